@@ -1,0 +1,1 @@
+"""bt_interp: a behaviour-tree interpreter for mission-critical autonomy."""

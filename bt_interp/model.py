@@ -1,0 +1,164 @@
+"""Inert, parsed trees: the one model behind both file formats.
+
+XML and YAML both parse into a `Document`; every stage after parsing (schema
+and semantic checks, building, rendering, conversion) reads only this model.
+Nothing here ticks or knows about the registry.  Every node carries the
+`SourceLoc` it came from, so any later stage can report `file:line:col`.
+
+Conventions (shared by the XML and YAML readers and writers):
+
+* `NodeSpec.id` is the node type ID as BT.CPP spells it (`Sequence`, `GoTo`,
+  `SubTree`).  The explicit XML form `<Action ID="GoTo"/>` is normalised to
+  `id="GoTo"` with `kind_hint="Action"`.
+* `NodeSpec.ports` holds every attribute that is a port value or a SubTree
+  remapping, as the raw string from the file (`"{target}"`, `"5.0"`).
+* `NodeSpec.ref` is the referenced tree ID of a `SubTree` (its `ID` attribute).
+* `NodeSpec.conditions` holds the scripted pre/post-condition attributes
+  (`_skipIf`, `_failureIf`, `_successIf`, `_while`, `_onSuccess`,
+  `_onFailure`, `_onHalted`, `_post`).
+* `NodeSpec.meta` holds every other underscore attribute (`_uid`,
+  `_fullpath`, `_description`, `_autoremap`, Groot2 UI attributes): kept for
+  round trips, never an error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Iterator
+
+CONDITION_ATTRS = ("_skipIf", "_failureIf", "_successIf", "_while",
+                   "_onSuccess", "_onFailure", "_onHalted", "_post")
+
+
+@dataclass(frozen=True)
+class SourceLoc:
+    """Where something came from: file (None for text input), 1-based line and column."""
+
+    file: str | None
+    line: int = 0
+    col: int = 0
+    #: the source text, for inputs that have no file (so errors can still show the line)
+    text: str | None = field(default=None, compare=False, repr=False)
+
+    def format(self) -> str:
+        name = self.file or "<string>"
+        if self.line:
+            return f"{name}:{self.line}:{self.col or 1}"
+        return name
+
+    def source_lines(self) -> list[str] | None:
+        if self.text is not None:
+            return self.text.splitlines()
+        if self.file:
+            return _read_lines(self.file)
+        return None
+
+
+@lru_cache(maxsize=64)
+def _read_lines(path: str) -> list[str] | None:
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(8 * 1024 * 1024)
+        return data.decode("utf-8", errors="replace").splitlines()
+    except OSError:
+        return None
+
+
+@dataclass
+class NodeSpec:
+    """One node instance in a parsed tree."""
+
+    id: str
+    loc: SourceLoc
+    name: str | None = None
+    ports: dict[str, str] = field(default_factory=dict)
+    children: list["NodeSpec"] = field(default_factory=list)
+    ref: str | None = None
+    conditions: dict[str, str] = field(default_factory=dict)
+    meta: dict[str, str] = field(default_factory=dict)
+    kind_hint: str | None = None  # "Action", "Condition", "Control", "Decorator" from the explicit XML form
+    #: where each attribute's value starts (for port errors); may be missing for some attributes
+    attr_locs: dict[str, SourceLoc] = field(default_factory=dict, compare=False, repr=False)
+    #: comments that stood right before this node in the file (kept for round trips)
+    comments: list[str] = field(default_factory=list, compare=False, repr=False)
+
+    @property
+    def display_name(self) -> str:
+        return self.name or self.id
+
+    def walk(self) -> Iterator["NodeSpec"]:
+        yield self
+        for c in self.children:
+            yield from c.walk()
+
+    def attr_loc(self, attr: str) -> SourceLoc:
+        return self.attr_locs.get(attr, self.loc)
+
+
+@dataclass
+class PortModel:
+    """A port as declared in a `<TreeNodesModel>` (or a SubTree's model)."""
+
+    name: str
+    direction: str = "input"  # "input" | "output" | "inout"
+    type: str | None = None
+    default: str | None = None
+    description: str | None = None
+
+
+@dataclass
+class NodeModel:
+    """A node type declared in a `<TreeNodesModel>`: its kind and ports."""
+
+    id: str
+    kind: str  # "Action" | "Condition" | "Control" | "Decorator" | "SubTree"
+    ports: list[PortModel] = field(default_factory=list)
+    description: str | None = None
+    loc: SourceLoc | None = None
+    meta: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class TreeSpec:
+    """One `<BehaviorTree ID="...">`: exactly one root node."""
+
+    id: str
+    root: NodeSpec | None
+    loc: SourceLoc
+    meta: dict[str, str] = field(default_factory=dict)
+    comments: list[str] = field(default_factory=list, compare=False, repr=False)
+
+
+@dataclass
+class IncludeSpec:
+    path: str
+    loc: SourceLoc
+    ros_pkg: str | None = None
+
+
+@dataclass
+class Document:
+    """A whole tree file (after includes are resolved, `trees` holds the included ones too)."""
+
+    trees: dict[str, TreeSpec] = field(default_factory=dict)
+    main_tree: str | None = None
+    models: dict[str, NodeModel] = field(default_factory=dict)
+    includes: list[IncludeSpec] = field(default_factory=list)
+    path: str | None = None
+    format_version: str | None = None  # "4", "3", or None when the file does not say
+    source_format: str = "xml"  # "xml" | "yaml"
+    loc: SourceLoc | None = None
+    meta: dict[str, str] = field(default_factory=dict)
+
+    def main_tree_id(self) -> str | None:
+        """BT.CPP's rule: `main_tree_to_execute`, else the only tree, else None."""
+        if self.main_tree:
+            return self.main_tree
+        if len(self.trees) == 1:
+            return next(iter(self.trees))
+        return None
+
+
+__all__ = ["SourceLoc", "NodeSpec", "PortModel", "NodeModel", "TreeSpec", "IncludeSpec", "Document",
+           "CONDITION_ATTRS"]
