@@ -1,0 +1,239 @@
+"""Seeded random BT.CPP v4 trees over the deterministic built-ins, with leaf scripts.
+
+`generate(seed)` returns a `Case`: XML text (a ``Main`` tree plus zero or more
+subtree definitions) and the `Script` that drives its leaves (see
+btcpp_oracle). The same seed always gives the same case, so a failing seed is a
+reproduction.
+
+Covered: Sequence, SequenceWithMemory, ReactiveSequence, Fallback,
+ReactiveFallback, AsyncSequence, AsyncFallback, Parallel (success_count /
+failure_count, negative and out-of-range values), ParallelAll (max_failures),
+IfThenElse, WhileDoElse, Switch2..6, Inverter, ForceSuccess, ForceFailure,
+Repeat, RetryUntilSuccessful, KeepRunningUntilFailure, RunOnce, SubTree
+(explicit remapping, ``{=}``, literals, ``_autoremap``, none), AlwaysSuccess,
+AlwaysFailure, SetBlackboard, UnsetBlackboard, and scripted leaves C/A/K.
+
+Left out on purpose:
+- Sleep, Delay, Timeout: BT.CPP runs them on wall-clock timer threads, so their
+  outcome per tick is not deterministic (tests/test_nodes_tables.py covers them
+  with a manual clock);
+- trees BT.CPP rejects when it builds them (wrong child counts, and a
+  ReactiveSequence with two AsyncSequence children), which test_diff_btcpp covers
+  by hand. Out-of-range Parallel thresholds are generated: BT.CPP raises during
+  the tick and bt_interp must raise too.
+- Switch values whose integer prefix differs from the whole (``1.5`` vs ``1``):
+  4.8.2 matches those by mistake (docs/btcpp-differences.md).
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from xml.sax.saxutils import quoteattr
+
+from btcpp_oracle import Script
+
+KEYS = ("x", "y", "z", "@x")          # blackboard keys used by writers and readers
+VALUES = ("1", "2", "3", "a", "b", "1.0")
+
+SEQUENCES = ("Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback",
+             "ReactiveFallback", "AsyncSequence", "AsyncFallback")
+SIMPLE_DECORATORS = ("Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure")
+
+
+@dataclass(frozen=True)
+class Case:
+    seed: int
+    xml: str
+    script: Script
+
+    def describe(self) -> str:
+        return f"seed {self.seed}\n{self.xml}\nscript:\n{self.script.describe()}"
+
+
+class _Node:
+    __slots__ = ("tag", "attrs", "children")
+
+    def __init__(self, tag: str, attrs: dict[str, str] | None = None,
+                 children: list["_Node"] | None = None) -> None:
+        self.tag = tag
+        self.attrs = attrs or {}
+        self.children = children or []
+
+    def render(self, indent: int, out: list[str]) -> None:
+        attrs = "".join(f" {k}={quoteattr(v)}" for k, v in self.attrs.items())
+        pad = "  " * indent
+        if not self.children:
+            out.append(f"{pad}<{self.tag}{attrs}/>")
+            return
+        out.append(f"{pad}<{self.tag}{attrs}>")
+        for child in self.children:
+            child.render(indent + 1, out)
+        out.append(f"{pad}</{self.tag}>")
+
+
+class _Generator:
+    def __init__(self, seed: int) -> None:
+        self.rng = random.Random(seed)
+        self.conditions: dict[str, tuple[str, ...]] = {}
+        self.actions: dict[str, tuple[tuple[int, str], ...]] = {}
+        self.readers: dict[str, str] = {}
+        self.subtrees: dict[str, _Node] = {}
+        self.in_progress: set[str] = set()
+
+    # -- leaves ------------------------------------------------------------------
+    def condition(self) -> _Node:
+        node_id = f"C{len(self.conditions)}"
+        self.conditions[node_id] = tuple(
+            self.rng.choice(("SUCCESS", "FAILURE")) for _ in range(self.rng.randint(1, 4)))
+        return _Node(node_id)
+
+    def action(self) -> _Node:
+        node_id = f"A{len(self.actions)}"
+        self.actions[node_id] = tuple(
+            (self.rng.choice((0, 1, 1, 2, 3)), self.rng.choice(("SUCCESS", "FAILURE")))
+            for _ in range(self.rng.randint(1, 3)))
+        return _Node(node_id)
+
+    def reader(self) -> _Node:
+        node_id = f"K{len(self.readers)}"
+        self.readers[node_id] = self.rng.choice(KEYS)
+        return _Node(node_id)
+
+    def leaf(self) -> _Node:
+        r = self.rng.random()
+        if r < 0.33:
+            return self.condition()
+        if r < 0.70:
+            return self.action()
+        if r < 0.78:
+            return self.reader()
+        if r < 0.84:
+            return self.setter()
+        if r < 0.87:
+            return _Node("UnsetBlackboard", {"key": self.rng.choice(KEYS)})
+        return _Node(self.rng.choice(("AlwaysSuccess", "AlwaysFailure")))
+
+    def setter(self) -> _Node:
+        return _Node("SetBlackboard", {"output_key": self.rng.choice(KEYS),
+                                       "value": self.rng.choice(VALUES)})
+
+    # -- inner nodes -------------------------------------------------------------
+    def children(self, depth: int, low: int = 1, high: int = 4) -> list[_Node]:
+        return [self.node(depth + 1) for _ in range(self.rng.randint(low, high))]
+
+    def node(self, depth: int) -> _Node:
+        if depth >= self.max_depth or self.rng.random() < 0.12 * depth:
+            return self.leaf()
+        r = self.rng.random()
+        if r < 0.40:
+            tag = self.rng.choice(SEQUENCES)
+            kids = self.children(depth)
+            if tag == "ReactiveSequence":
+                kids = self._at_most_one_async_sequence(kids, depth)
+            return _Node(tag, children=kids)
+        if r < 0.48:
+            kids = self.children(depth, 1, 4)
+            n = len(kids)
+            return _Node("Parallel", {
+                "success_count": str(self.rng.randint(-n - 2, n + 1)),
+                "failure_count": str(self.rng.randint(-n - 2, n + 1))}, kids)
+        if r < 0.52:
+            kids = self.children(depth, 1, 4)
+            n = len(kids)
+            return _Node("ParallelAll", {"max_failures": str(self.rng.randint(-n - 2, n + 1))}, kids)
+        if r < 0.58:
+            return _Node(self.rng.choice(("IfThenElse", "WhileDoElse")),
+                         children=self.children(depth, 2, 3))
+        if r < 0.64:
+            return self.switch(depth)
+        if r < 0.80:
+            return _Node(self.rng.choice(SIMPLE_DECORATORS), children=[self.node(depth + 1)])
+        if r < 0.86:
+            attr = self.rng.choice(("Repeat:num_cycles", "RetryUntilSuccessful:num_attempts"))
+            tag, port = attr.split(":")
+            return _Node(tag, {port: str(self.rng.choice((-1, 0, 1, 2, 3)))},
+                         [self.node(depth + 1)])
+        if r < 0.91:
+            attrs = {}
+            choice = self.rng.choice(("true", "false", None))
+            if choice is not None:
+                attrs["then_skip"] = choice
+            return _Node("RunOnce", attrs, [self.node(depth + 1)])
+        return self.subtree(depth)
+
+    def _at_most_one_async_sequence(self, kids: list[_Node], depth: int) -> list[_Node]:
+        # BT.CPP 4.8.2 refuses to build a ReactiveSequence with two AsyncSequence children.
+        seen = False
+        for i, kid in enumerate(kids):
+            if kid.tag == "AsyncSequence":
+                if seen:
+                    kids[i] = _Node("Sequence", children=kid.children)
+                seen = True
+        return kids
+
+    def switch(self, depth: int) -> _Node:
+        n_cases = self.rng.randint(2, 6)
+        key = self.rng.choice(KEYS)
+        attrs = {"variable": "{" + key + "}"}
+        for i in range(1, n_cases + 1):
+            attrs[f"case_{i}"] = self.rng.choice(VALUES)
+        switch = _Node(f"Switch{n_cases}", attrs,
+                       [self.node(depth + 1) for _ in range(n_cases + 1)])
+        if self.rng.random() < 0.5:   # make the chosen branch depend on a setter just before
+            return _Node("Sequence", children=[self.setter_for(key), switch])
+        return switch
+
+    def setter_for(self, key: str) -> _Node:
+        return _Node("SetBlackboard", {"output_key": key, "value": self.rng.choice(VALUES)})
+
+    def subtree(self, depth: int) -> _Node:
+        # reuse a definition now and then: two instances of one subtree
+        finished = sorted(set(self.subtrees) - self.in_progress)   # never recurse
+        if finished and self.rng.random() < 0.3:
+            tree_id = self.rng.choice(finished)
+        else:
+            if len(self.in_progress) >= 2:
+                return self.leaf()
+            tree_id = f"Sub{len(self.subtrees)}"
+            self.subtrees[tree_id] = _Node("placeholder")   # reserve the ID
+            self.in_progress.add(tree_id)
+            self.subtrees[tree_id] = self.node(depth + 1)
+            self.in_progress.discard(tree_id)
+        attrs = {"ID": tree_id}
+        mode = self.rng.choice(("isolated", "remap", "remap", "autoremap"))
+        if mode == "autoremap":
+            attrs["_autoremap"] = "true"
+        elif mode == "remap":
+            for inner in self.rng.sample(("x", "y", "z"), self.rng.randint(1, 3)):
+                how = self.rng.random()
+                if how < 0.5:
+                    attrs[inner] = "{" + self.rng.choice(("x", "y", "z")) + "}"
+                elif how < 0.75:
+                    attrs[inner] = "{=}"
+                else:
+                    attrs[inner] = self.rng.choice(VALUES)
+        return _Node("SubTree", attrs)
+
+    def build(self) -> str:
+        self.max_depth = self.rng.randint(1, 5)
+        root = self.node(0)
+        out = ['<root BTCPP_format="4" main_tree_to_execute="Main">']
+        _Node("BehaviorTree", {"ID": "Main"}, [root]).render(1, out)
+        for tree_id in sorted(self.subtrees):
+            _Node("BehaviorTree", {"ID": tree_id}, [self.subtrees[tree_id]]).render(1, out)
+        out.append("</root>")
+        return "\n".join(out) + "\n"
+
+
+def generate(seed: int) -> Case:
+    """The random case for ``seed`` (deterministic)."""
+    gen = _Generator(seed)
+    xml = gen.build()
+    return Case(seed, xml, Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+
+
+if __name__ == "__main__":   # python tests/treegen.py SEED: print one case
+    import sys
+
+    print(generate(int(sys.argv[1]) if len(sys.argv) > 1 else 0).describe())
