@@ -61,9 +61,18 @@ class Run:
     halt_events: list[Event] = field(default_factory=list)
 
     def comparable(self) -> tuple:
-        """The parts both engines must agree on (exception texts differ by design)."""
+        """The parts both engines must agree on.
+
+        Exception texts differ by design, so only *where* an error happened counts.
+        Rejecting a tree at build time and raising on the first tick before any leaf
+        ran are the same outcome: BT.CPP checks some child counts and thresholds
+        only when ticking, and bt_interp may check them when building (earlier and
+        with a source location), which is not a semantic difference.
+        """
+        if self.rejected is not None or (
+                self.error is not None and self.error[0] == 0 and not self.error_events):
+            return ("fails before any leaf runs",)
         return (
-            self.rejected is not None,
             [(s, list(ev)) for s, ev in self.ticks],
             None if self.error is None else self.error[0],
             list(self.error_events),
