@@ -20,6 +20,12 @@ both sides, and one comparable record of what happened. This module provides:
   not raised, so both sides can be compared (the comparison is on *whether and
   when* each side raised, not on the wording).
 
+- `steps_btcpp(xml, script, steps)` and `steps_bt_interp(xml, script, steps)`: the
+  same for an explicit program of ``"tick"`` / ``"halt"`` steps (bt_interp: each
+  step may first move a ManualClock to a given time), returning one
+  ``(label, events)`` row per step where label is the status name, ``"halt"`` or
+  ``"raises"``; a tree that cannot be built gives ``[("rejected", [])]``.
+
 Neither engine is imported at module import time, so this file loads without
 behaviortreepy.
 """
@@ -96,7 +102,7 @@ def _fmt_event(event: Event) -> str:
     return f"{event[0]}:{event[1]}"
 
 
-class _Leaves:
+class Leaves:
     """Leaf state shared by both engines: call counters and the event log."""
 
     def __init__(self, script: Script) -> None:
@@ -122,7 +128,7 @@ class _Leaves:
 # BehaviorTree.CPP (behaviortreepy)
 # ----------------------------------------------------------------------------------
 
-def _register_btcpp(factory: Any, leaves: _Leaves) -> None:
+def _register_btcpp(factory: Any, leaves: Leaves) -> None:
     import behaviortreepy as bt
 
     status = {name: getattr(bt.NodeStatus, name) for name in STATUSES}
@@ -171,7 +177,7 @@ def run_btcpp(xml: str, script: Script, ticks: int = 12) -> Run:
     """Build ``xml`` in BT.CPP with the scripted leaves, tick it, halt it."""
     import behaviortreepy as bt
 
-    leaves = _Leaves(script)
+    leaves = Leaves(script)
     factory = bt.BehaviorTreeFactory()
     _register_btcpp(factory, leaves)
     run = Run()
@@ -186,12 +192,12 @@ def run_btcpp(xml: str, script: Script, ticks: int = 12) -> Run:
             result = tree.tick_exactly_once()
         except Exception as exc:  # noqa: BLE001
             run.error = (i, f"{type(exc).__name__}: {exc}")
-            run.error_events = leaves.log
+            run.error_events = list(leaves.log)
             return run
-        run.ticks.append((result.name, leaves.log))
+        run.ticks.append((result.name, list(leaves.log)))
     leaves.log = []
     tree.halt_tree()
-    run.halt_events = leaves.log
+    run.halt_events = list(leaves.log)
     return run
 
 
@@ -199,7 +205,7 @@ def run_btcpp(xml: str, script: Script, ticks: int = 12) -> Run:
 # bt_interp
 # ----------------------------------------------------------------------------------
 
-def make_bt_interp_registry(leaves: _Leaves) -> Any:
+def make_bt_interp_registry(leaves: Leaves) -> Any:
     """A fresh bt_interp Registry holding the scripted leaves of ``leaves.script``.
 
     Each leaf is built by a small factory so its signature is exactly what
@@ -254,7 +260,7 @@ def run_bt_interp(xml: str, script: Script, ticks: int = 12) -> Run:
     from bt_interp import ManualClock, loads
     from bt_interp.errors import BTError
 
-    leaves = _Leaves(script)
+    leaves = Leaves(script)
     reg = make_bt_interp_registry(leaves)
     run = Run()
     try:
@@ -268,10 +274,71 @@ def run_bt_interp(xml: str, script: Script, ticks: int = 12) -> Run:
             result = tree.tick()
         except BTError as exc:
             run.error = (i, f"{type(exc).__name__}: {exc}")
-            run.error_events = leaves.log
+            run.error_events = list(leaves.log)
             return run
-        run.ticks.append((result.name, leaves.log))
+        run.ticks.append((result.name, list(leaves.log)))
     leaves.log = []
     tree.halt()
-    run.halt_events = leaves.log
+    run.halt_events = list(leaves.log)
     return run
+
+
+# ----------------------------------------------------------------------------------
+# Explicit step programs (tick tables)
+# ----------------------------------------------------------------------------------
+
+Step = tuple[str, "float | None"]      # ("tick" | "halt", clock time or None)
+Row = tuple[str, list[Event]]
+
+
+def steps_btcpp(xml: str, script: Script, steps: list[Step]) -> list[Row]:
+    """Run a tick/halt program in BT.CPP (clock times are ignored: no timers here)."""
+    import behaviortreepy as bt
+
+    leaves = Leaves(script)
+    factory = bt.BehaviorTreeFactory()
+    _register_btcpp(factory, leaves)
+    try:
+        tree = factory.create_tree_from_text(xml)
+    except Exception:  # noqa: BLE001
+        return [("rejected", [])]
+    rows: list[Row] = []
+    for kind, _time in steps:
+        leaves.log = []
+        try:
+            label = tree.tick_exactly_once().name if kind == "tick" else (tree.halt_tree() or "halt")
+        except Exception:  # noqa: BLE001
+            rows.append(("raises", list(leaves.log)))
+            return rows
+        rows.append((label, list(leaves.log)))
+    return rows
+
+
+def steps_bt_interp(xml: str, script: Script, steps: list[Step]) -> list[Row]:
+    """Run a tick/halt program in bt_interp on a ManualClock starting at 0."""
+    from bt_interp import ManualClock, loads
+    from bt_interp.errors import BTError
+
+    leaves = Leaves(script)
+    reg = make_bt_interp_registry(leaves)
+    clock = ManualClock()
+    try:
+        tree = loads(xml, registry=reg, clock=clock, strict=True)
+    except BTError:
+        return [("rejected", [])]
+    rows: list[Row] = []
+    for kind, when in steps:
+        if when is not None:
+            clock.advance(when - clock.now())
+        leaves.log = []
+        try:
+            if kind == "tick":
+                label = tree.tick().name
+            else:
+                tree.halt()
+                label = "halt"
+        except BTError:
+            rows.append(("raises", list(leaves.log)))
+            return rows
+        rows.append((label, list(leaves.log)))
+    return rows
