@@ -1,1 +1,33 @@
-"""bt_interp: a behaviour-tree interpreter for mission-critical autonomy."""
+"""bt_interp: a behaviour-tree interpreter for mission-critical autonomy, BehaviorTree.CPP v4 compatible.
+
+The public API::
+
+    from bt_interp import Registry, Status, load, loads
+    reg = Registry()                       # every BT.CPP built-in node
+    @reg.condition("BatteryOk")
+    def battery_ok(vehicle, min_level: float = 0.2) -> bool:
+        return vehicle.battery >= min_level
+    tree = load("mission.xml", registry=reg, backend=vehicle)
+    status = tree.tick()
+"""
+
+from .api import build, load, loads
+from .blackboard import Blackboard
+from .clock import Clock, ManualClock, WallClock
+from .errors import (BTError, BuildError, Diagnostic, LoadError, NodeExecutionError, RegistrationError,
+                     ScriptError)
+from .model import Document, NodeSpec, SourceLoc, TreeSpec
+from .ports import InOut, Output, OutputPort
+from .registry import Registry, action, condition
+from .status import Status
+from .trace import JsonlTrace, StatusChange
+from .tree import Tree
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Status", "Registry", "action", "condition", "load", "loads", "build", "Tree", "Blackboard",
+    "Output", "InOut", "OutputPort", "Clock", "ManualClock", "WallClock", "StatusChange", "JsonlTrace",
+    "BTError", "LoadError", "BuildError", "NodeExecutionError", "RegistrationError", "ScriptError",
+    "Diagnostic", "Document", "NodeSpec", "TreeSpec", "SourceLoc", "__version__",
+]

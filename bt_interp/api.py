@@ -1,0 +1,68 @@
+"""`load` and `loads`: file or text -> validated model -> runnable `Tree`."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from .blackboard import Blackboard
+from .build import build_tree
+from .errors import LoadError
+from .model import Document
+from .registry import Registry
+from .tree import Tree, make_context
+
+
+def loads(text: str | bytes, registry: Registry | None = None, format: str = "xml", *,
+          tree_id: str | None = None, backend: Any = None, clock: Any = None, strict: bool = False,
+          blackboard: Mapping[str, Any] | None = None, path: str | None = None, validate: bool = True) -> Tree:
+    """Parse tree text (BT.CPP v4 XML, or YAML with format="yaml") and build it.
+
+    `backend` is what plugins receive as `vehicle`; `clock` defaults to wall time;
+    `blackboard` gives initial entries of the root blackboard; `strict=True` makes a
+    plugin exception fatal (NodeExecutionError) instead of a FAILURE.
+    """
+    from . import formats
+
+    doc = formats.parse(text, path=path, format=format)
+    return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                 blackboard=blackboard, validate=validate)
+
+
+def load(path: str, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
+         clock: Any = None, strict: bool = False, blackboard: Mapping[str, Any] | None = None,
+         validate: bool = True) -> Tree:
+    """Read a tree file (.xml or .yaml/.yml; `<include>`s resolved relative to it) and build it."""
+    from . import formats
+
+    doc = formats.load_file(str(path))
+    return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                 blackboard=blackboard, validate=validate)
+
+
+def build(doc: Document, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
+          clock: Any = None, strict: bool = False, blackboard: Mapping[str, Any] | None = None,
+          validate: bool = True) -> Tree:
+    """Build a runnable Tree from a parsed Document."""
+    registry = registry if registry is not None else Registry()
+    if validate:
+        _schema_check(doc)
+    ctx = make_context(clock, backend, strict)
+    bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
+    if blackboard:
+        for k, v in blackboard.items():
+            bb[k] = v
+    root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+    return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+
+
+def _schema_check(doc: Document) -> None:
+    try:
+        from .schema import validate_document
+    except ImportError:  # the schema module is optional for the runtime
+        return
+    diags = [d for d in validate_document(doc) if d.severity == "error"]
+    if diags:
+        raise LoadError(diags)
+
+
+__all__ = ["load", "loads", "build"]

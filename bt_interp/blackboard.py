@@ -1,0 +1,118 @@
+"""The blackboard: per-tree storage, one child blackboard per SubTree instance.
+
+Lookup follows BT.CPP v4 (`Blackboard::getEntry`): `@key` is the root
+blackboard's entry; otherwise the local entry, else the SubTree remapping
+(`port="{parent_key}"`), else, with `_autoremap`, the parent's entry of the same
+name (keys starting with `_` are private and never auto-remapped).  Writes of a
+key that does not exist yet go where a lookup would look: to the remapped or
+auto-remapped parent entry, else locally.
+
+Values are plain Python objects.  A value written from a file is a string;
+typed ports convert it when they read it (as BT.CPP's `getInput<T>` does).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterator, Mapping
+
+_MISSING = object()
+
+
+class Blackboard:
+    __slots__ = ("_data", "parent", "root", "_remap", "autoremap", "name", "enums")
+
+    def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
+                 autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
+        self._data: dict[str, Any] = {}
+        self.parent = parent
+        self.root: Blackboard = parent.root if parent is not None else self
+        self._remap: dict[str, str] = dict(remap or {})
+        self.autoremap = autoremap
+        self.name = name
+        self.enums = enums if enums is not None else (parent.enums if parent is not None else {})
+
+    # -- resolution -------------------------------------------------------
+    def _owner(self, key: str) -> tuple["Blackboard", str]:
+        """The blackboard and key that `key` refers to from here (for reads and writes)."""
+        bb = self
+        while True:
+            if key[:1] == "@":
+                bb, key = bb.root, key[1:]
+                continue
+            if key in bb._data or bb.parent is None:
+                return bb, key
+            remapped = bb._remap.get(key)
+            if remapped is not None:
+                bb, key = bb.parent, remapped
+                continue
+            if bb.autoremap and key[:1] != "_":
+                bb = bb.parent
+                continue
+            return bb, key
+
+    def add_remapping(self, internal: str, external: str) -> None:
+        self._remap[internal] = external
+
+    # -- mapping API (what plugins use) ------------------------------------
+    def get(self, key: str, default: Any = None) -> Any:
+        data = self._data
+        if key in data:
+            return data[key]
+        bb, k = self._owner(key)
+        return bb._data.get(k, default)
+
+    def __getitem__(self, key: str) -> Any:
+        value = self.get(key, _MISSING)
+        if value is _MISSING:
+            raise KeyError(key)
+        return value
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        if key in self._data:
+            self._data[key] = value
+            return
+        bb, k = self._owner(key)
+        bb._data[k] = value
+
+    def __delitem__(self, key: str) -> None:
+        bb, k = self._owner(key)
+        del bb._data[k]
+
+    def unset(self, key: str) -> None:
+        bb, k = self._owner(key)
+        bb._data.pop(k, None)
+
+    def __contains__(self, key: str) -> bool:
+        return self.get(key, _MISSING) is not _MISSING
+
+    def set_local(self, key: str, value: Any) -> None:
+        """Write this blackboard's own entry, never a remapped one (SubTree literal ports)."""
+        self._data[key] = value
+
+    def keys(self) -> list[str]:
+        return list(self._data)
+
+    def items(self) -> Iterator[tuple[str, Any]]:
+        return iter(self._data.items())
+
+    def snapshot(self) -> dict[str, Any]:
+        return dict(self._data)
+
+    # -- the script language's environment protocol -----------------------
+    def get_value(self, key: str) -> Any:
+        value = self.get(key, _MISSING)
+        if value is _MISSING:
+            raise KeyError(key)
+        return value
+
+    def set_value(self, key: str, value: Any) -> None:
+        self[key] = value
+
+    def has_value(self, key: str) -> bool:
+        return key in self
+
+    def __repr__(self) -> str:
+        return f"Blackboard({self.name or 'root'}: {self._data!r})"
+
+
+__all__ = ["Blackboard"]

@@ -1,0 +1,289 @@
+"""Model + registry -> runtime tree.
+
+`build_tree` walks the inert `Document` once, resolves every node ID in the
+registry, converts constant port strings to their declared types, prepares each
+plugin leaf's zero-argument `call`, creates one child blackboard per SubTree
+instance (remapping, `_autoremap`, literal ports) and collects *every* problem
+before raising a single `BuildError`.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+from .blackboard import Blackboard
+from .errors import BuildError, Diagnostic, did_you_mean
+from .model import Document, NodeSpec, SourceLoc
+from .nodes.base import Node, TreeContext, _Pointer, resolve_port_value
+from .nodes.decorators import SubTree
+from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
+from .ports import REQUIRED, ConversionError, OutputPort, is_blackboard_pointer, strip_pointer, type_name
+from .registry import NodeType, Registry
+
+_TRUE = ("true", "True", "TRUE", "1")
+
+
+class _Builder:
+    def __init__(self, doc: Document, registry: Registry, ctx: TreeContext):
+        self.doc = doc
+        self.registry = registry
+        self.ctx = ctx
+        self.diags: list[Diagnostic] = []
+        self.nodes: list[Node] = []
+        self.script_support = None
+
+    def error(self, msg: str, loc: SourceLoc | None, hint: str | None = None, code: str = "build") -> None:
+        self.diags.append(Diagnostic(msg, loc, hint, code=code))
+
+    # ------------------------------------------------------------------------------------
+    def build(self, tree_id: str, bb: Blackboard) -> Node | None:
+        tree = self.doc.trees[tree_id]
+        if tree.root is None:
+            self.error(f"tree '{tree_id}' has no root node", tree.loc)
+            return None
+        return self.node(tree.root, bb, tree_id, (tree_id,))
+
+    def node(self, spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
+        nt = self.registry.get(spec.id)
+        if nt is None:
+            self._unknown(spec)
+            # still walk the children so their problems are reported too
+            for i, c in enumerate(spec.children):
+                self.node(c, bb, f"{path}/{c.name or c.id}", stack)
+            return None
+        if spec.id == "SubTree":
+            node = self.subtree(spec, nt, bb, path, stack)
+        elif nt.cls is not None:
+            node = self.builtin(spec, nt, bb, path)
+        else:
+            node = self.plugin(spec, nt, bb, path)
+        if node is None:
+            return None
+        if spec.id != "SubTree":  # a SubTree registered itself before building its child
+            self.nodes.append(node)
+            node.uid = len(self.nodes)
+        if spec.conditions:
+            self.attach_conditions(node, spec)
+        if spec.id != "SubTree":
+            self.children(spec, nt, node, bb, path, stack)
+        return node
+
+    def children(self, spec, nt: NodeType, node: Node, bb, path, stack) -> None:
+        n = len(spec.children)
+        lo, hi = nt.min_children, nt.max_children
+        if n < lo or (hi is not None and n > hi):
+            what = {"Action": "an action", "Condition": "a condition"}.get(nt.kind, f"{nt.id}")
+            if hi == 0:
+                msg = f"{what} '{spec.id}' cannot have children (it has {n})"
+            else:
+                msg = f"'{spec.id}' needs {nt.children_text}, it has {n}"
+            self.error(msg, spec.loc, code="children")
+        labels = _child_labels(spec.children)
+        kids = []
+        for c, label in zip(spec.children, labels):
+            k = self.node(c, bb, f"{path}/{label}", stack)
+            if k is not None:
+                kids.append(k)
+        node.children = kids
+
+    def _unknown(self, spec: NodeSpec) -> None:
+        model = self.doc.models.get(spec.id)
+        if model is not None:
+            self.error(f"node '{spec.id}' is declared in the TreeNodesModel but no plugin implements it",
+                       spec.loc, hint="load the plugin that registers it with --plugin MODULE_OR_PATH",
+                       code="unimplemented-node")
+            return
+        hint = did_you_mean(spec.id, self.registry.ids())
+        hint = (hint + " " if hint else "") + "(`btrun nodes` lists the known nodes)"
+        self.error(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
+
+    # ------------------------------------------------------------------------------------
+    def _ports_for(self, spec: NodeSpec, nt: NodeType) -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        for pname, raw in spec.ports.items():
+            info = nt.ports.get(pname)
+            if info is None:
+                hint = did_you_mean(pname, nt.ports)
+                known = ", ".join(nt.ports) or "none"
+                self.error(f"node '{spec.id}' has no port '{pname}'", spec.attr_loc(pname),
+                           hint=hint or f"its ports: {known}", code="unknown-port")
+                continue
+            try:
+                values[pname] = resolve_port_value(raw, info, pname)
+            except ConversionError as exc:
+                self.error(f"port '{pname}' of node '{spec.display_name}': {exc} "
+                           f"(expected {type_name(info.type)})", spec.attr_loc(pname),
+                           hint=f"write a {type_name(info.type)} value, or {{key}} to read the blackboard",
+                           code="port-type")
+        for pname, info in nt.ports.items():
+            if pname in values or pname in spec.ports:
+                continue
+            if info.default is REQUIRED:
+                if info.direction == "input":
+                    self.error(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
+                               spec.loc, hint=f'add {pname}="..." to the node', code="missing-port")
+                continue
+            d = info.default
+            if isinstance(d, str) and is_blackboard_pointer(d):
+                values[pname] = resolve_port_value(d, info, pname)
+            else:
+                values[pname] = d
+        return values
+
+    def builtin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
+        ports = self._ports_for(spec, nt)
+        kwargs = {}
+        if spec.id == "SetBlackboard":
+            kwargs["raw_value"] = spec.ports.get("value", "")
+        return nt.cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, ports=ports, node_id=spec.id, **kwargs)
+
+    def plugin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
+        values = self._ports_for(spec, nt)
+        if nt.kind == "Condition":
+            cls = FunctionCondition
+        elif nt.is_generator:
+            cls = GeneratorAction
+        else:
+            cls = FunctionAction
+        node = cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, node_id=spec.id)
+        const: dict[str, Any] = {}
+        dynamic: list[tuple[str, _Pointer]] = []
+        for pname in nt.param_order:
+            if pname in nt.context_params:
+                const[pname] = {"vehicle": self.ctx.vehicle, "blackboard": bb, "clock": self.ctx.clock,
+                                "node": node}[pname]
+                continue
+            info = nt.ports[pname]
+            if info.direction != "input":
+                raw = spec.ports.get(pname)
+                key = None
+                if raw is not None:
+                    if is_blackboard_pointer(raw):
+                        key = strip_pointer(raw)
+                        key = pname if key == "=" else key
+                    else:
+                        self.error(f"output port '{pname}' of node '{spec.display_name}' must name a blackboard "
+                                   f"entry, not the literal {raw!r}", spec.attr_loc(pname),
+                                   hint=f'write {pname}="{{{raw}}}"', code="port-type")
+                elif isinstance(info.default, str) and is_blackboard_pointer(info.default):
+                    key = strip_pointer(info.default)
+                const[pname] = OutputPort(pname, bb, key, info.type)
+                values[pname] = _Pointer(key, pname, info.type) if key else None
+                continue
+            if pname not in values:
+                continue  # missing required port: already reported
+            v = values[pname]
+            if v.__class__ is _Pointer:
+                dynamic.append((pname, v))
+            else:
+                const[pname] = v
+        node._ports = values
+        fn = nt.fn
+        if not dynamic:
+            node.call = functools.partial(fn, **const) if const else fn
+        else:
+            def call(fn=fn, const=const, dynamic=dynamic, node=node):
+                kw = dict(const)
+                for name, ptr in dynamic:
+                    kw[name] = ptr.read(node)
+                return fn(**kw)
+            node.call = call
+        return node
+
+    def subtree(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str, stack) -> Node | None:
+        ref = spec.ref
+        if not ref:
+            self.error("SubTree without an ID", spec.loc, hint='add ID="TreeName"', code="subtree")
+            return None
+        tree = self.doc.trees.get(ref)
+        if tree is None:
+            hint = did_you_mean(ref, self.doc.trees)
+            self.error(f"SubTree refers to unknown tree '{ref}'", spec.attr_loc("ID"),
+                       hint=hint or f"trees in this file: {', '.join(self.doc.trees) or 'none'}", code="subtree")
+            return None
+        if ref in stack:
+            chain = " -> ".join(stack + (ref,))
+            self.error(f"SubTree '{ref}' includes itself ({chain})", spec.loc,
+                       hint="a tree cannot contain itself, directly or through other subtrees", code="recursion")
+            return None
+        autoremap = spec.meta.get("_autoremap", "false").strip() in _TRUE
+        child_bb = Blackboard(parent=bb, autoremap=autoremap, name=path)
+        remap = dict(spec.ports)
+        model = self.doc.models.get(ref)
+        if model is not None and not autoremap:
+            for p in model.ports:
+                if p.name in remap:
+                    continue
+                if p.default is None or p.default == "":
+                    self.error(f"SubTree '{ref}' declares the required port '{p.name}' but this instance "
+                               f"does not remap it", spec.loc, hint=f'add {p.name}="{{key}}"', code="missing-port")
+                else:
+                    remap[p.name] = p.default
+        for port, raw in remap.items():
+            if raw == "{=}":
+                raw = "{" + port + "}"
+            if is_blackboard_pointer(raw):
+                child_bb.add_remapping(port, strip_pointer(raw))
+            else:
+                child_bb.set_local(port, raw)
+        node = SubTree(spec.name or ref, path, self.ctx, bb, spec.loc, node_id="SubTree", subtree_id=ref)
+        self.nodes.append(node)
+        node.uid = len(self.nodes)
+        root_spec = tree.root
+        if root_spec is None:
+            self.error(f"tree '{ref}' has no root node", tree.loc)
+            return node
+        child = self.node(root_spec, child_bb, f"{path}/{root_spec.name or root_spec.id}", stack + (ref,))
+        node.children = [child] if child is not None else []
+        return node
+
+    def attach_conditions(self, node: Node, spec: NodeSpec) -> None:
+        from .conditions import attach
+        try:
+            attach(node, spec)
+        except BuildError as exc:
+            self.diags.extend(exc.diagnostics)
+
+
+def _child_labels(children: list[NodeSpec]) -> list[str]:
+    labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
+    counts: dict[str, int] = {}
+    for lab in labels:
+        counts[lab] = counts.get(lab, 0) + 1
+    seen: dict[str, int] = {}
+    out = []
+    for lab in labels:
+        if counts[lab] > 1:
+            seen[lab] = seen.get(lab, 0) + 1
+            out.append(f"{lab}#{seen[lab]}")
+        else:
+            out.append(lab)
+    return out
+
+
+def build_tree(doc: Document, registry: Registry, *, tree_id: str | None = None, ctx: TreeContext,
+               blackboard: Blackboard | None = None):
+    """Build the runtime node graph for `tree_id` (default: the document's main tree).
+
+    Returns (root, nodes, blackboard, tree_id). Raises BuildError with every problem found.
+    """
+    tid = tree_id or doc.main_tree_id()
+    if tid is None:
+        ids = ", ".join(doc.trees) or "none"
+        raise BuildError([Diagnostic("the file has several trees and does not say which one to run", doc.loc,
+                                     hint=f"use --tree ID (trees: {ids}) or set main_tree_to_execute",
+                                     code="main-tree")])
+    if tid not in doc.trees:
+        hint = did_you_mean(tid, doc.trees)
+        raise BuildError([Diagnostic(f"no tree '{tid}' in the file", doc.loc,
+                                     hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="main-tree")])
+    bb = blackboard if blackboard is not None else Blackboard(name=tid)
+    b = _Builder(doc, registry, ctx)
+    root = b.build(tid, bb)
+    if b.diags:
+        raise BuildError(b.diags)
+    return root, b.nodes, bb, tid
+
+
+__all__ = ["build_tree"]

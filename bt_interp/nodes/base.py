@@ -1,0 +1,262 @@
+"""Runtime nodes: the base classes every built-in and plugin leaf derives from.
+
+A runtime node is built from an inert `NodeSpec` by `bt_interp.build`.  Its
+`tick()` is BT.CPP's `executeTick()`: it runs the node's logic and then records
+the status, except SKIPPED, which BT.CPP communicates to the parent but never
+stores (the node keeps its previous status).
+
+`status` is BT.CPP's status exactly, IDLE resets included, because the
+built-ins' logic depends on it.  Tracing is separate: a node reports a status
+change when the status it *returns* differs from the one it returned last
+time, and when it is halted while RUNNING (RUNNING -> IDLE).  Resets of
+completed nodes back to IDLE are bookkeeping and not reported; this keeps a
+trace readable ("IsLeak: FAILURE -> SUCCESS") and costs one comparison per tick.
+
+Every tick path here runs millions of times a second: keep it free of
+allocation, attribute chains and calls that are not needed.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from ..errors import BTError
+from ..model import SourceLoc
+from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
+from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+
+_MISSING = object()
+
+
+class LogicError(BTError):
+    """The tree is used in a way BT.CPP forbids (a child returned IDLE, a wrong child count...)."""
+
+
+class TreeContext:
+    """What every node of one tree shares: clock, vehicle, error policy, the trace hook."""
+
+    __slots__ = ("clock", "vehicle", "strict", "emit", "on_error", "tree", "tick_count")
+
+    def __init__(self, clock, vehicle=None, strict: bool = False):
+        self.clock = clock
+        self.vehicle = vehicle
+        self.strict = strict
+        self.emit: Callable[["Node", Status, Status], None] | None = None
+        self.on_error: Callable[["Node", BaseException], Status] | None = None
+        self.tree = None
+        self.tick_count = 0
+
+
+class Node:
+    """Base of all runtime nodes."""
+
+    #: BT.CPP registration ID
+    ID = ""
+    #: "Action" | "Condition" | "Control" | "Decorator" | "SubTree"
+    KIND = "Action"
+    #: declared ports (built-ins); plugin leaves get theirs from their signature
+    PORTS: dict[str, PortInfo] = {}
+    #: children allowed: (min, max); max None = unbounded
+    CHILDREN: tuple[int, int | None] = (0, 0)
+    DESCRIPTION = ""
+
+    def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
+                 ports: dict[str, Any] | None = None, node_id: str | None = None):
+        self.name = name
+        self.path = path
+        self.ctx = ctx
+        self.blackboard = blackboard
+        self.loc = loc
+        self.status = IDLE
+        self._last = IDLE
+        self.node_id = node_id or self.ID
+        self.uid = 0
+        #: port name -> constant value (already converted) or a `_Pointer` read per tick
+        self._ports: dict[str, Any] = ports or {}
+        self.children: list[Node] = []
+        self._on_halted = None  # a compiled `_onHalted` script, when the node has one
+
+    # -- context for plugins ------------------------------------------------
+    @property
+    def id(self) -> str:
+        return self.node_id
+
+    @property
+    def clock(self):
+        return self.ctx.clock
+
+    @property
+    def vehicle(self):
+        return self.ctx.vehicle
+
+    def input(self, port: str, default: Any = _MISSING) -> Any:
+        """The current value of an input port (reads the blackboard for `{key}` ports)."""
+        v = self._ports.get(port, _MISSING)
+        if v.__class__ is _Pointer:
+            return v.read(self, default)
+        if v is _MISSING:
+            if default is not _MISSING:
+                return default
+            raise KeyError(f"node '{self.path}' has no port '{port}'")
+        return v
+
+    def output(self, port: str, value: Any) -> bool:
+        """Write an output port; False when the port is not connected to a blackboard key."""
+        v = self._ports.get(port, _MISSING)
+        if v.__class__ is _Pointer:
+            self.blackboard[v.key] = value
+            return True
+        return False
+
+    # -- ticking ---------------------------------------------------------------
+    def tick(self) -> Status:  # pragma: no cover - every concrete node overrides it
+        raise NotImplementedError
+
+    def halt(self) -> None:
+        """Stop whatever the node is doing and go IDLE (BT.CPP's `halt()`)."""
+        self.status = IDLE
+
+    def halt_node(self) -> None:
+        """BT.CPP's `haltNode()`: `halt()` then the `_onHalted` script; reported as RUNNING -> IDLE."""
+        self.halt()
+        if self._on_halted is not None:
+            self._on_halted(self)
+        if self._last is not IDLE:
+            self._note(IDLE)
+
+    def _note(self, s: Status) -> None:
+        old = self._last
+        self._last = s
+        emit = self.ctx.emit
+        if emit is not None:
+            emit(self, old, s)
+
+    def _fail(self, exc: BaseException) -> Status:
+        """A plugin raised: FAILURE (reported once) or, in strict mode, a NodeExecutionError."""
+        handler = self.ctx.on_error
+        if handler is None:
+            raise exc
+        return handler(self, exc)
+
+    def iter_nodes(self):
+        yield self
+        for c in self.children:
+            yield from c.iter_nodes()
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.path} {self.status.name}>"
+
+
+class _Pointer:
+    """A port whose value is read from the blackboard at tick time (`port="{key}"`)."""
+
+    __slots__ = ("key", "port", "type")
+
+    def __init__(self, key: str, port: str, tp: Any):
+        self.key = key
+        self.port = port
+        self.type = tp
+
+    def read(self, node: Node, default: Any = _MISSING) -> Any:
+        value = node.blackboard.get(self.key, _MISSING)
+        if value is _MISSING:
+            if default is not _MISSING:
+                return default
+            raise PortReadError(
+                f"input port '{self.port}' of node '{node.path}' reads blackboard entry '{self.key}', "
+                f"which is not set", node.loc,
+                hint=f"set '{self.key}' before this node runs (SetBlackboard, a Script, or an output port)")
+        if self.type is not None and value.__class__ is str and self.type is not str:
+            try:
+                return convert(value, self.type)
+            except ConversionError as exc:
+                raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
+                                    f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+        return value
+
+
+class PortReadError(BTError):
+    """An input port could not be read at tick time (missing entry, unconvertible value)."""
+
+    exit_code = 3
+
+
+def resolve_port_value(raw: str, info: PortInfo | None, port: str) -> Any:
+    """Build-time: a constant (converted to the port type) or a `_Pointer` for `{key}`.
+
+    Raises ConversionError for a constant that does not convert.
+    """
+    tp = info.type if info is not None else None
+    if is_blackboard_pointer(raw):
+        key = strip_pointer(raw)
+        if key == "=":
+            key = port
+        return _Pointer(key, port, tp)
+    return convert(raw, tp)
+
+
+def port_defaults(ports: dict[str, PortInfo]) -> dict[str, Any]:
+    return {n: p.default for n, p in ports.items() if p.default is not REQUIRED}
+
+
+# ---------------------------------------------------------------------------------------------
+class LeafNode(Node):
+    KIND = "Action"
+    CHILDREN = (0, 0)
+
+
+class ControlNode(Node):
+    KIND = "Control"
+    CHILDREN = (1, None)
+
+    def reset_children(self) -> None:
+        for c in self.children:
+            if c.status is RUNNING:
+                c.halt_node()
+            c.status = IDLE
+
+    def halt_child(self, i: int) -> None:
+        c = self.children[i]
+        if c.status is RUNNING:
+            c.halt_node()
+        c.status = IDLE
+
+    def halt_children(self, first: int = 0) -> None:
+        for c in self.children[first:]:
+            if c.status is RUNNING:
+                c.halt_node()
+            c.status = IDLE
+
+    def halt(self) -> None:
+        self.reset_children()
+        self.status = IDLE
+
+    def _idle_child(self) -> LogicError:
+        return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
+
+
+class DecoratorNode(Node):
+    KIND = "Decorator"
+    CHILDREN = (1, 1)
+
+    @property
+    def child(self) -> Node:
+        return self.children[0]
+
+    def reset_child(self) -> None:
+        c = self.children[0]
+        if c.status is RUNNING:
+            c.halt_node()
+        c.status = IDLE
+
+    def halt(self) -> None:
+        self.reset_child()
+        self.status = IDLE
+
+    def _idle_child(self) -> LogicError:
+        return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
+
+
+__all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "LogicError",
+           "PortReadError", "resolve_port_value", "port_defaults", "IDLE", "RUNNING", "SUCCESS",
+           "FAILURE", "SKIPPED", "Status"]

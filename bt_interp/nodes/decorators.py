@@ -1,0 +1,333 @@
+"""Decorator nodes, with BehaviorTree.CPP 4.8 semantics (`src/decorators/*.cpp`).
+
+Every decorator ends its tick as BT.CPP's `DecoratorNode::executeTick` does: a
+child that completed (SUCCESS/FAILURE) is set back to IDLE.  The status
+mappings of the simple decorators are one table (`_MAPPED`), not one class each.
+"""
+
+from __future__ import annotations
+
+from ..ports import PortInfo
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, _Pointer
+
+
+def _finish(node, s):
+    """The common end of a decorator's tick (BT.CPP `DecoratorNode::executeTick`)."""
+    c = node.children[0]
+    cs = c.status
+    if cs is SUCCESS or cs is FAILURE:
+        c.status = IDLE
+    if s is not SKIPPED:
+        node.status = s
+    if s is not node._last:
+        node._note(s)
+    return s
+
+
+class _Mapped(DecoratorNode):
+    """A decorator that maps the child's completed status through a table."""
+
+    MAP: dict = {}
+
+    def tick(self):
+        self.status = RUNNING
+        c = self.children[0]
+        cs = c.tick()
+        s = self.MAP.get(cs, cs)
+        if cs is SUCCESS or cs is FAILURE:
+            if c.status is RUNNING:
+                c.halt_node()
+            c.status = IDLE
+        elif cs is IDLE:
+            raise self._idle_child()
+        if s is not SKIPPED:
+            self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+
+def _mapped(name: str, mapping: dict, doc: str) -> type:
+    return type(name, (_Mapped,), {"ID": name, "MAP": mapping, "__doc__": doc, "DESCRIPTION": doc})
+
+
+Inverter = _mapped("Inverter", {SUCCESS: FAILURE, FAILURE: SUCCESS},
+                   "SUCCESS becomes FAILURE and FAILURE becomes SUCCESS; RUNNING and SKIPPED pass")
+ForceSuccess = _mapped("ForceSuccess", {FAILURE: SUCCESS}, "a completed child is reported as SUCCESS")
+ForceFailure = _mapped("ForceFailure", {SUCCESS: FAILURE}, "a completed child is reported as FAILURE")
+
+
+class KeepRunningUntilFailure(DecoratorNode):
+    """The child's SUCCESS becomes RUNNING (the child is ticked again); FAILURE ends it."""
+
+    ID = "KeepRunningUntilFailure"
+    DESCRIPTION = "re-tick the child while it succeeds; FAILURE when it fails"
+
+    def tick(self):
+        self.status = RUNNING
+        c = self.children[0]
+        cs = c.tick()
+        if cs is FAILURE:
+            self.reset_child()
+            s = FAILURE
+        elif cs is SUCCESS:
+            self.reset_child()
+            s = RUNNING
+        elif cs is RUNNING:
+            s = RUNNING
+        else:  # SKIPPED/IDLE: BT.CPP returns its own (RUNNING) status
+            s = self.status
+        return _finish(self, s)
+
+
+class Repeat(DecoratorNode):
+    """Ticks the child until it has succeeded `num_cycles` times (-1: forever).
+
+    A child FAILURE ends it with FAILURE. After a success on a child's first tick,
+    RUNNING is returned so the tree yields (BT.CPP 4.8).
+    """
+
+    ID = "Repeat"
+    DESCRIPTION = "repeat a successful child num_cycles times (-1 = forever)"
+    PORTS = {"num_cycles": PortInfo("num_cycles", "input", int, description=
+                                    "repeat a successful child up to N times; -1 = infinite")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.count = 0
+
+    def tick(self):
+        n = self._ports["num_cycles"]
+        if n.__class__ is _Pointer:
+            n = n.read(self)
+        loop = self.count < n or n == -1
+        self.status = RUNNING
+        c = self.children[0]
+        s = None
+        while loop:
+            prev = c.status
+            cs = c.tick()
+            if cs is SUCCESS:
+                self.count += 1
+                loop = self.count < n or n == -1
+                self.reset_child()
+                if prev is IDLE and loop:
+                    s = RUNNING
+                    break
+            elif cs is FAILURE:
+                self.count = 0
+                self.reset_child()
+                s = FAILURE
+                break
+            elif cs is RUNNING:
+                s = RUNNING
+                break
+            elif cs is SKIPPED:
+                self.reset_child()
+                s = SKIPPED
+                break
+            else:
+                raise self._idle_child()
+        if s is None:
+            self.count = 0
+            s = SUCCESS
+        return _finish(self, s)
+
+    def halt(self):
+        self.count = 0
+        DecoratorNode.halt(self)
+
+
+class RetryUntilSuccessful(DecoratorNode):
+    """Ticks the child until it succeeds, at most `num_attempts` times (-1: forever).
+
+    SUCCESS on the child's success; FAILURE after the last failed attempt. After a
+    failure on a child's first tick, RUNNING is returned so the tree yields (BT.CPP 4.8).
+    """
+
+    ID = "RetryUntilSuccessful"
+    DESCRIPTION = "retry a failing child up to num_attempts times (-1 = forever)"
+    PORTS = {"num_attempts": PortInfo("num_attempts", "input", int, description=
+                                      "execute a failing child up to N times; -1 = infinite")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.count = 0
+
+    def tick(self):
+        n = self._ports["num_attempts"]
+        if n.__class__ is _Pointer:
+            n = n.read(self)
+        loop = self.count < n or n == -1
+        self.status = RUNNING
+        c = self.children[0]
+        s = None
+        while loop:
+            prev = c.status
+            cs = c.tick()
+            if cs is SUCCESS:
+                self.count = 0
+                self.reset_child()
+                s = SUCCESS
+                break
+            elif cs is FAILURE:
+                self.count += 1
+                loop = self.count < n or n == -1
+                self.reset_child()
+                if prev is IDLE and loop:
+                    s = RUNNING
+                    break
+            elif cs is RUNNING:
+                s = RUNNING
+                break
+            elif cs is SKIPPED:
+                self.reset_child()
+                s = SKIPPED
+                break
+            else:
+                raise self._idle_child()
+        if s is None:
+            self.count = 0
+            s = FAILURE
+        return _finish(self, s)
+
+    def halt(self):
+        self.count = 0
+        DecoratorNode.halt(self)
+
+
+class RunOnce(DecoratorNode):
+    """Ticks the child until it completes once; afterwards SKIPPED (`then_skip`, default)
+    or the status it returned."""
+
+    ID = "RunOnce"
+    DESCRIPTION = "tick the child until it completes once; then skip (or repeat its result)"
+    PORTS = {"then_skip": PortInfo("then_skip", "input", bool, True,
+                                   "if true, skip after the first execution, otherwise return the "
+                                   "status returned once by the child")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.done = False
+        self.result = IDLE
+
+    def tick(self):
+        if self.done:
+            skip = self._ports["then_skip"]
+            if skip.__class__ is _Pointer:
+                skip = skip.read(self, True)
+            s = SKIPPED if skip else self.result
+            return _finish(self, s)
+        self.status = RUNNING
+        s = self.children[0].tick()
+        if s is SUCCESS or s is FAILURE:
+            self.done = True
+            self.result = s
+            self.reset_child()
+        return _finish(self, s)
+
+
+class Timeout(DecoratorNode):
+    """Halts the child and returns FAILURE when it is still RUNNING `msec` after it started.
+
+    Time comes from the tree's clock; the deadline is checked at each tick.
+    `msec` 0 means no timeout (as in BT.CPP).
+    """
+
+    ID = "Timeout"
+    DESCRIPTION = "FAILURE (and halt the child) if it runs longer than msec"
+    PORTS = {"msec": PortInfo("msec", "input", int, description=
+                              "after a certain amount of time, halt() the child if it is still running")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.started = False
+        self.deadline = 0.0
+
+    def tick(self):
+        clock = self.ctx.clock
+        if not self.started:
+            msec = self._ports["msec"]
+            if msec.__class__ is _Pointer:
+                msec = msec.read(self)
+            self.started = True
+            self.status = RUNNING
+            self.deadline = clock.now() + msec / 1000.0 if msec > 0 else None
+        c = self.children[0]
+        if self.deadline is not None and c.status is RUNNING and clock.now() >= self.deadline:
+            self.reset_child()
+            self.started = False
+            return _finish(self, FAILURE)
+        cs = c.tick()
+        if cs is SUCCESS or cs is FAILURE:
+            self.started = False
+            self.reset_child()
+        return _finish(self, cs)
+
+    def halt(self):
+        self.started = False
+        DecoratorNode.halt(self)
+
+
+class Delay(DecoratorNode):
+    """Returns RUNNING for `delay_msec`, then ticks the child (time from the tree's clock)."""
+
+    ID = "Delay"
+    DESCRIPTION = "wait delay_msec, then tick the child"
+    PORTS = {"delay_msec": PortInfo("delay_msec", "input", int, description=
+                                    "tick the child after a few milliseconds")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.started = False
+        self.until = 0.0
+
+    def tick(self):
+        clock = self.ctx.clock
+        if not self.started:
+            msec = self._ports["delay_msec"]
+            if msec.__class__ is _Pointer:
+                msec = msec.read(self)
+            self.started = True
+            self.status = RUNNING
+            self.until = clock.now() + msec / 1000.0
+        if clock.now() >= self.until:
+            cs = self.children[0].tick()
+            if cs is SUCCESS or cs is FAILURE:
+                self.started = False
+                self.reset_child()
+            return _finish(self, cs)
+        return _finish(self, RUNNING)
+
+    def halt(self):
+        self.started = False
+        DecoratorNode.halt(self)
+
+
+class SubTree(DecoratorNode):
+    """An instance of another `<BehaviorTree>`, with its own blackboard (ports remapped)."""
+
+    ID = "SubTree"
+    KIND = "SubTree"
+    DESCRIPTION = "an instance of another tree, with its own (remapped) blackboard"
+
+    def __init__(self, *a, subtree_id: str = "", **kw):
+        super().__init__(*a, **kw)
+        self.subtree_id = subtree_id
+
+    def tick(self):
+        if self.status is IDLE:
+            self.status = RUNNING
+        c = self.children[0]
+        cs = c.tick()
+        if cs is SUCCESS or cs is FAILURE:
+            self.reset_child()
+        elif cs is IDLE:
+            raise self._idle_child()
+        return _finish(self, cs)
+
+
+DECORATORS = [Inverter, ForceSuccess, ForceFailure, KeepRunningUntilFailure, Repeat, RetryUntilSuccessful,
+              RunOnce, Timeout, Delay, SubTree]
+
+__all__ = [c.__name__ for c in DECORATORS] + ["DECORATORS", "LogicError"]

@@ -1,0 +1,133 @@
+"""Runtime leaves that run plugin callables.
+
+* `FunctionCondition`: a plain function, called every tick; returns bool or Status.
+* `FunctionAction`: a plain function used as a synchronous action (SUCCESS/FAILURE).
+* `GeneratorAction`: a generator function, BT.CPP's StatefulActionNode: entering it is
+  `onStart`, each resume `onRunning`, each `yield` means RUNNING, its `return` value is
+  the result and `generator.close()` is `onHalted` (so `finally` blocks run on halt).
+
+`call` is a zero-argument callable prepared at build time (`bt_interp.build`) that
+passes the plugin its ports and context, so the tick path does no argument work.
+An exception from the plugin goes to the tree's error policy (`Node._fail`).
+"""
+
+from __future__ import annotations
+
+from ..errors import BTError
+from ..status import Status
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
+
+_RESULT = {True: SUCCESS, False: FAILURE, SUCCESS: SUCCESS, FAILURE: FAILURE}
+_RESULT_WITH_SKIP = dict(_RESULT, **{})
+_RESULT_WITH_SKIP[SKIPPED] = SKIPPED
+
+
+class BadResult(BTError):
+    exit_code = 3
+
+
+def _bad(node, value, what: str) -> BadResult:
+    return BadResult(f"node '{node.path}' returned {value!r}; {what}", node.loc,
+                     hint="return True/False or Status.SUCCESS/Status.FAILURE"
+                     + (", or make it a generator that yields while running" if "RUNNING" in what else ""))
+
+
+class FunctionCondition(LeafNode):
+    KIND = "Condition"
+    WHAT = "a condition must return a bool or Status.SUCCESS/FAILURE"
+
+    def __init__(self, *a, call=None, **kw):
+        super().__init__(*a, **kw)
+        self.call = call
+
+    def tick(self):
+        try:
+            r = self.call()
+        except Exception as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
+            s = self._fail(exc)
+        else:
+            try:
+                s = _RESULT[r]
+            except (KeyError, TypeError):
+                s = self._bad_result(r)
+        self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+    def _bad_result(self, r):
+        return self._fail(_bad(self, r, self.WHAT))
+
+
+class FunctionAction(FunctionCondition):
+    KIND = "Action"
+    WHAT = "an action must return a bool or Status.SUCCESS/FAILURE"
+
+    def _bad_result(self, r):
+        if r is RUNNING:
+            return self._fail(_bad(self, r, "a plain function action cannot return RUNNING"))
+        return self._fail(_bad(self, r, self.WHAT))
+
+
+class GeneratorAction(LeafNode):
+    KIND = "Action"
+
+    def __init__(self, *a, call=None, **kw):
+        super().__init__(*a, **kw)
+        self.call = call
+        self.gen = None
+
+    def tick(self):
+        st = self.status
+        if st is IDLE:
+            try:
+                g = self.call()
+                self.gen = g
+                next(g)
+                s = RUNNING
+            except StopIteration as stop:
+                self.gen = None
+                s = self._result(stop.value)
+            except Exception as exc:  # noqa: BLE001
+                self.gen = None
+                s = self._fail(exc)
+        elif st is RUNNING:
+            try:
+                next(self.gen)
+                s = RUNNING
+            except StopIteration as stop:
+                self.gen = None
+                s = self._result(stop.value)
+            except Exception as exc:  # noqa: BLE001
+                self.gen = None
+                s = self._fail(exc)
+        else:
+            # completed and not reset by the parent: BT.CPP returns the same status again
+            s = st
+        self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+    def _result(self, value):
+        try:
+            return _RESULT_WITH_SKIP[value]
+        except (KeyError, TypeError):
+            if value is None:
+                return self._fail(_bad(self, value, "a generator action must `return` its result"))
+            return self._fail(_bad(self, value, "an action must return a bool or Status"))
+
+    def halt(self):
+        g = self.gen
+        self.gen = None
+        self.status = IDLE
+        if g is not None:
+            try:
+                g.close()
+            except Exception as exc:  # noqa: BLE001 - cleanup failed: report, keep halting
+                self._fail(exc)
+
+
+LEAF_CLASSES = {"condition": FunctionCondition, "action": FunctionAction, "generator": GeneratorAction}
+
+__all__ = ["FunctionCondition", "FunctionAction", "GeneratorAction", "BadResult", "LEAF_CLASSES", "Status"]

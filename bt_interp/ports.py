@@ -1,0 +1,195 @@
+"""Ports: declarations, string conversion (BT.CPP's `convertFromString`) and output handles.
+
+A plugin's ports are its signature.  `def go_to(vehicle, depth: float, speed: float = 1.2)`
+declares the input ports `depth` (required, float) and `speed` (optional, default 1.2).
+`Output[T]` declares an output port; the parameter then receives an `OutputPort` whose
+`set(value)` writes the blackboard entry the XML connects it to (`found="{found}"`).
+"""
+
+from __future__ import annotations
+
+import enum
+import inspect
+import typing
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+T = TypeVar("T")
+
+REQUIRED = inspect.Parameter.empty
+
+
+class _OutputMarker(Generic[T]):
+    pass
+
+
+class Output(Generic[T]):
+    """Annotation marking an output port: `def detect(found: Output[bool])`."""
+
+
+class InOut(Generic[T]):
+    """Annotation marking a bidirectional port: the parameter receives an `OutputPort` with `get()` too."""
+
+
+@dataclass
+class PortInfo:
+    name: str
+    direction: str = "input"  # "input" | "output" | "inout"
+    type: Any = None  # a Python type, typing alias (list[float]) or None (any)
+    default: Any = REQUIRED  # REQUIRED means the port must be given
+    description: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED and self.direction == "input"
+
+    @property
+    def type_name(self) -> str:
+        return type_name(self.type)
+
+    @property
+    def default_string(self) -> str | None:
+        if self.default is REQUIRED or self.default is None:
+            return None
+        return to_string(self.default)
+
+
+def type_name(tp: Any) -> str:
+    if tp is None:
+        return "any"
+    if tp is float:
+        return "double"
+    if tp is int:
+        return "int"
+    if tp is bool:
+        return "bool"
+    if tp is str:
+        return "std::string"
+    origin = typing.get_origin(tp)
+    if origin in (list, tuple):
+        args = typing.get_args(tp)
+        inner = type_name(args[0]) if args else "std::string"
+        return f"std::vector<{inner}>"
+    return getattr(tp, "__name__", str(tp))
+
+
+_TRUE = {"true", "True", "TRUE", "1"}
+_FALSE = {"false", "False", "FALSE", "0"}
+
+
+class ConversionError(ValueError):
+    pass
+
+
+def convert(value: Any, tp: Any) -> Any:
+    """Convert a port value (usually a string from the file) to the declared type.
+
+    Mirrors BT.CPP's `convertFromString`: ints and doubles must parse whole,
+    bools accept true/false/1/0 in BT.CPP's spellings, vectors are `;`-separated.
+    Non-string values pass through (ints widen to float where a float is wanted).
+    """
+    if tp is None or tp is Any:
+        return value
+    if not isinstance(value, str):
+        if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        if tp is str:
+            return to_string(value)
+        return value
+    s = value
+    if tp is str:
+        return s
+    if tp is float:
+        try:
+            return float(s.strip())
+        except ValueError:
+            raise ConversionError(f"'{s}' is not a number") from None
+    if tp is int:
+        t = s.strip()
+        try:
+            if t.lower().startswith(("0x", "-0x")):
+                return int(t, 16)
+            return int(t)
+        except ValueError:
+            raise ConversionError(f"'{s}' is not an integer") from None
+    if tp is bool:
+        t = s.strip()
+        if t in _TRUE:
+            return True
+        if t in _FALSE:
+            return False
+        raise ConversionError(f"'{s}' is not a bool (use true or false)")
+    origin = typing.get_origin(tp)
+    if origin in (list, tuple):
+        args = typing.get_args(tp)
+        inner = args[0] if args else str
+        parts = [p for p in s.split(";")] if s.strip() else []
+        out = [convert(p.strip() if inner is not str else p, inner) for p in parts]
+        return tuple(out) if origin is tuple else out
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        try:
+            return tp[s.strip()]
+        except KeyError:
+            names = ", ".join(m.name for m in tp)
+            raise ConversionError(f"'{s}' is not one of {names}") from None
+    if callable(tp):
+        try:
+            return tp(s)
+        except Exception as exc:  # a user type's own parser
+            raise ConversionError(f"'{s}' cannot be converted to {type_name(tp)}: {exc}") from None
+    return s
+
+
+def to_string(value: Any) -> str:
+    """The inverse of `convert` for writing values back to files."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return ";".join(to_string(v) for v in value)
+    if isinstance(value, enum.Enum):
+        return value.name
+    return str(value)
+
+
+def is_blackboard_pointer(s: str) -> bool:
+    return len(s) >= 3 and s[0] == "{" and s[-1] == "}"
+
+
+def strip_pointer(s: str) -> str:
+    return s[1:-1].strip()
+
+
+class OutputPort:
+    """What an `Output[T]` parameter receives: `set(value)` writes the connected blackboard entry."""
+
+    __slots__ = ("name", "_bb", "_key", "type")
+
+    def __init__(self, name: str, blackboard, key: str | None, tp: Any = None):
+        self.name = name
+        self._bb = blackboard
+        self._key = key
+        self.type = tp
+
+    @property
+    def connected(self) -> bool:
+        return self._key is not None
+
+    @property
+    def key(self) -> str | None:
+        return self._key
+
+    def set(self, value: Any) -> None:
+        if self._key is not None:
+            self._bb[self._key] = value
+
+    def get(self, default: Any = None) -> Any:
+        if self._key is None:
+            return default
+        return self._bb.get(self._key, default)
+
+    def __repr__(self) -> str:
+        return f"OutputPort({self.name!r} -> {self._key!r})"
+
+
+__all__ = ["Output", "InOut", "PortInfo", "REQUIRED", "convert", "to_string", "type_name",
+           "ConversionError", "OutputPort", "is_blackboard_pointer", "strip_pointer"]

@@ -1,0 +1,304 @@
+"""The registry: node IDs -> built-in node classes and plugin callables.
+
+Registering is explicit (as in pluggy): a fresh `Registry()` holds the
+built-ins only, and importing a plugin module changes no global state.  A
+plugin module either
+
+* defines `register(registry)` and registers its callables there, or
+* marks module-level functions with `bt_interp.action("ID")` /
+  `bt_interp.condition("ID")` (which only *mark*), and `registry.load_plugin(module)`
+  registers every marked function.
+
+Installed packages can expose plugin modules through the entry-point group
+`bt_interp.plugins` (`registry.load_entry_points()`).
+
+A plugin's ports are its signature: see `bt_interp.ports`.  Reserved parameter
+names receive context instead of ports: `vehicle` (the backend), `blackboard`
+(the node's Blackboard), `clock` (the tree's clock) and `node` (the runtime node:
+`.name`, `.path`, `.id`, `.input(port)`, `.output(port, value)`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import re
+import sys
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from .errors import RegistrationError, did_you_mean
+from .ports import REQUIRED, InOut, Output, PortInfo, type_name
+
+RESERVED_PARAMS = ("vehicle", "blackboard", "clock", "node")
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.:\-]*$")
+MARK_ATTR = "__bt_node__"
+
+
+@dataclass
+class NodeType:
+    """What the registry knows about one node ID."""
+
+    id: str
+    kind: str  # "Action" | "Condition" | "Control" | "Decorator" | "SubTree"
+    ports: dict[str, PortInfo] = field(default_factory=dict)
+    min_children: int = 0
+    max_children: int | None = 0
+    description: str = ""
+    builtin: bool = False
+    cls: type | None = None  # the runtime class (built-ins, custom node classes)
+    fn: Callable | None = None  # the plugin callable
+    is_generator: bool = False
+    context_params: tuple[str, ...] = ()
+    param_order: tuple[str, ...] = ()
+    source: str = ""
+
+    @property
+    def children_text(self) -> str:
+        lo, hi = self.min_children, self.max_children
+        if hi is None:
+            return f"at least {lo} child" + ("ren" if lo != 1 else "")
+        if lo == hi:
+            return f"exactly {lo} child" + ("ren" if lo != 1 else "")
+        return f"{lo} to {hi} children"
+
+
+def _source_of(fn: Callable) -> str:
+    mod = getattr(fn, "__module__", "?")
+    return f"{mod}:{getattr(fn, '__qualname__', getattr(fn, '__name__', '?'))}"
+
+
+def _ports_from_signature(node_id: str, fn: Callable, kind: str) -> tuple[dict[str, PortInfo], tuple, tuple]:
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError) as exc:
+        raise RegistrationError(f"cannot read the signature of {fn!r} for node '{node_id}': {exc}")
+    try:
+        hints = typing.get_type_hints(fn)
+    except Exception:  # noqa: BLE001 - unresolvable forward references: fall back to raw annotations
+        hints = {k: p.annotation for k, p in sig.parameters.items() if p.annotation is not inspect.Parameter.empty}
+    ports: dict[str, PortInfo] = {}
+    context: list[str] = []
+    order: list[str] = []
+    for name, p in sig.parameters.items():
+        if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            raise RegistrationError(
+                f"node '{node_id}': {_source_of(fn)}{sig} takes *{name}; ports must be named parameters",
+                hint="declare each port as its own parameter, e.g. def go_to(vehicle, depth: float)")
+        order.append(name)
+        if name in RESERVED_PARAMS:
+            context.append(name)
+            continue
+        ann = hints.get(name)
+        direction = "input"
+        tp = ann
+        origin = typing.get_origin(ann)
+        if origin is Output or origin is InOut:
+            direction = "output" if origin is Output else "inout"
+            args = typing.get_args(ann)
+            tp = args[0] if args else None
+        elif ann is Output or ann is InOut:
+            direction = "output" if ann is Output else "inout"
+            tp = None
+        doc = ""
+        ports[name] = PortInfo(name=name, direction=direction, type=tp,
+                               default=p.default if p.default is not inspect.Parameter.empty else REQUIRED,
+                               description=doc)
+    return ports, tuple(context), tuple(order)
+
+
+class Registry:
+    """Node IDs -> node types. `Registry()` already holds every BT.CPP built-in."""
+
+    def __init__(self, *, builtins: bool = True):
+        self._types: dict[str, NodeType] = {}
+        self.plugins_loaded: list[str] = []
+        if builtins:
+            from .nodes import BUILTIN_CLASSES
+            for cls in BUILTIN_CLASSES:
+                self.register_class(cls, builtin=True)
+
+    # -- registration ------------------------------------------------------------
+    def action(self, name: str, *, description: str = "", replace: bool = False):
+        """Decorator factory: register the function as the action `name`."""
+        def deco(fn):
+            self.register_action(name, fn, description=description, replace=replace)
+            return fn
+        return deco
+
+    def condition(self, name: str, *, description: str = "", replace: bool = False):
+        """Decorator factory: register the function as the condition `name`."""
+        def deco(fn):
+            self.register_condition(name, fn, description=description, replace=replace)
+            return fn
+        return deco
+
+    def register_action(self, name: str, fn: Callable, *, description: str = "", replace: bool = False) -> NodeType:
+        return self._register_callable(name, fn, "Action", description, replace)
+
+    def register_condition(self, name: str, fn: Callable, *, description: str = "",
+                           replace: bool = False) -> NodeType:
+        if inspect.isgeneratorfunction(fn):
+            raise RegistrationError(
+                f"condition '{name}' ({_source_of(fn)}) is a generator function; a condition answers at once",
+                hint="return True/False from a plain function, or register it with registry.action()")
+        return self._register_callable(name, fn, "Condition", description, replace)
+
+    def _check_name(self, name: str, replace: bool) -> None:
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            raise RegistrationError(f"invalid node ID {name!r}: use letters, digits and '_' "
+                                    f"(starting with a letter), as BT.CPP does")
+        existing = self._types.get(name)
+        if existing is not None and not replace:
+            what = "a built-in node" if existing.builtin else f"already registered by {existing.source}"
+            raise RegistrationError(f"node ID '{name}' is {what}",
+                                    hint="pick another ID, or pass replace=True to override it")
+
+    def _register_callable(self, name: str, fn: Callable, kind: str, description: str, replace: bool) -> NodeType:
+        if not callable(fn):
+            raise RegistrationError(f"node '{name}': {fn!r} is not callable")
+        self._check_name(name, replace)
+        ports, context, order = _ports_from_signature(name, fn, kind)
+        if kind == "Condition":
+            bad = [p for p in ports.values() if p.direction != "input"]
+            # conditions may write outputs in BT.CPP too; allowed, nothing to check
+            del bad
+        doc = description or (inspect.getdoc(fn) or "").split("\n\n")[0].replace("\n", " ")
+        nt = NodeType(id=name, kind=kind, ports=ports, min_children=0, max_children=0, description=doc,
+                      fn=fn, is_generator=inspect.isgeneratorfunction(fn), context_params=context,
+                      param_order=order, source=_source_of(fn))
+        self._types[name] = nt
+        return nt
+
+    def register_class(self, cls: type, *, builtin: bool = False, name: str | None = None,
+                       replace: bool = False) -> NodeType:
+        """Register a runtime node class (a subclass of `bt_interp.nodes.Node`)."""
+        node_id = name or cls.ID
+        if not builtin:
+            self._check_name(node_id, replace)
+        lo, hi = cls.CHILDREN
+        nt = NodeType(id=node_id, kind=cls.KIND, ports=dict(cls.PORTS), min_children=lo, max_children=hi,
+                      description=cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0],
+                      builtin=builtin, cls=cls, source=f"{cls.__module__}:{cls.__qualname__}")
+        self._types[node_id] = nt
+        return nt
+
+    # -- plugins -----------------------------------------------------------------
+    def load_plugin(self, module_or_path: str | Any) -> list[str]:
+        """Import a plugin (module name, path to a .py file, or a module object) and register it.
+
+        Returns the node IDs it registered.
+        """
+        before = set(self._types)
+        module = module_or_path
+        if isinstance(module_or_path, str):
+            module = _import_plugin(module_or_path)
+        register = getattr(module, "register", None)
+        if callable(register):
+            register(self)
+        else:
+            found = False
+            for attr in vars(module).values():
+                mark = getattr(attr, MARK_ATTR, None)
+                if mark is None or getattr(attr, "__module__", None) != module.__name__:
+                    continue
+                found = True
+                kind, node_id, description = mark
+                if kind == "Condition":
+                    self.register_condition(node_id, attr, description=description)
+                else:
+                    self.register_action(node_id, attr, description=description)
+            if not found:
+                raise RegistrationError(
+                    f"plugin {getattr(module, '__name__', module_or_path)!r} registers nothing",
+                    hint="define register(registry), or mark functions with @bt_interp.action('ID') / "
+                         "@bt_interp.condition('ID')")
+        self.plugins_loaded.append(getattr(module, "__name__", str(module_or_path)))
+        return sorted(set(self._types) - before)
+
+    def load_entry_points(self, group: str = "bt_interp.plugins") -> list[str]:
+        from importlib.metadata import entry_points
+        added: list[str] = []
+        for ep in entry_points(group=group):
+            added += self.load_plugin(ep.load())
+        return added
+
+    # -- lookup ------------------------------------------------------------------
+    def get(self, node_id: str) -> NodeType | None:
+        return self._types.get(node_id)
+
+    def __getitem__(self, node_id: str) -> NodeType:
+        nt = self._types.get(node_id)
+        if nt is None:
+            raise KeyError(node_id)
+        return nt
+
+    def __contains__(self, node_id: str) -> bool:
+        return node_id in self._types
+
+    def __iter__(self) -> Iterator[NodeType]:
+        return iter(self._types.values())
+
+    def __len__(self) -> int:
+        return len(self._types)
+
+    def ids(self) -> list[str]:
+        return list(self._types)
+
+    def suggest(self, node_id: str) -> str | None:
+        return did_you_mean(node_id, self._types)
+
+    def copy(self) -> "Registry":
+        r = Registry(builtins=False)
+        r._types = dict(self._types)
+        r.plugins_loaded = list(self.plugins_loaded)
+        return r
+
+
+def _import_plugin(spec: str):
+    path = Path(spec)
+    if spec.endswith(".py") or path.is_file():
+        if not path.is_file():
+            raise RegistrationError(f"plugin file not found: {spec}")
+        mod_name = "bt_interp_plugin_" + re.sub(r"\W", "_", str(path.resolve().with_suffix("")))
+        if mod_name in sys.modules:
+            return sys.modules[mod_name]
+        s = importlib.util.spec_from_file_location(mod_name, path)
+        module = importlib.util.module_from_spec(s)
+        sys.modules[mod_name] = module
+        try:
+            s.loader.exec_module(module)
+        except Exception:
+            sys.modules.pop(mod_name, None)
+            raise
+        return module
+    try:
+        return importlib.import_module(spec)
+    except ModuleNotFoundError as exc:
+        if exc.name and spec.startswith(exc.name):
+            raise RegistrationError(f"plugin module '{spec}' not found",
+                                    hint="give a module name on sys.path or a path to a .py file") from None
+        raise
+
+
+def _mark(kind: str, node_id: str, description: str = ""):
+    def deco(fn):
+        setattr(fn, MARK_ATTR, (kind, node_id, description))
+        return fn
+    return deco
+
+
+def action(node_id: str, *, description: str = ""):
+    """Mark a module-level function as the action `node_id` (registered by `Registry.load_plugin`)."""
+    return _mark("Action", node_id, description)
+
+
+def condition(node_id: str, *, description: str = ""):
+    """Mark a module-level function as the condition `node_id` (registered by `Registry.load_plugin`)."""
+    return _mark("Condition", node_id, description)
+
+
+__all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name"]

@@ -1,0 +1,37 @@
+"""Node statuses, with BehaviorTree.CPP's names."""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class Status(Enum):
+    """The result of ticking a node (BT.CPP's `NodeStatus`)."""
+
+    IDLE = "IDLE"
+    RUNNING = "RUNNING"
+    SUCCESS = "SUCCESS"
+    FAILURE = "FAILURE"
+    SKIPPED = "SKIPPED"
+
+    @property
+    def completed(self) -> bool:
+        """SUCCESS or FAILURE (BT.CPP's `isStatusCompleted`)."""
+        return self is Status.SUCCESS or self is Status.FAILURE
+
+    @property
+    def active(self) -> bool:
+        """Neither IDLE nor SKIPPED (BT.CPP's `isStatusActive`)."""
+        return self is not Status.IDLE and self is not Status.SKIPPED
+
+    def __str__(self) -> str:
+        return self.value
+
+
+IDLE = Status.IDLE
+RUNNING = Status.RUNNING
+SUCCESS = Status.SUCCESS
+FAILURE = Status.FAILURE
+SKIPPED = Status.SKIPPED
+
+__all__ = ["Status", "IDLE", "RUNNING", "SUCCESS", "FAILURE", "SKIPPED"]

@@ -1,0 +1,195 @@
+"""Tree: a built, runnable behaviour tree — tick, halt, the run loop, listeners, plugin errors."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Iterator
+
+from .blackboard import Blackboard
+from .clock import WallClock
+from .errors import NodeExecutionError
+from .nodes.base import Node, TreeContext
+from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
+from .trace import StatusChange
+
+
+class PluginErrorRecord:
+    """One node's plugin failures: the first error in full, and how often it happened."""
+
+    __slots__ = ("error", "count", "first_tick", "last_tick")
+
+    def __init__(self, error: NodeExecutionError, tick: int):
+        self.error = error
+        self.count = 1
+        self.first_tick = tick
+        self.last_tick = tick
+
+    def __repr__(self) -> str:
+        return f"PluginErrorRecord({self.error.node_path!r}, count={self.count})"
+
+
+class Tree:
+    """A runnable tree. Build one with `bt_interp.load`/`loads`."""
+
+    def __init__(self, root: Node, nodes: list[Node], blackboard: Blackboard, ctx: TreeContext, *,
+                 tree_id: str, document=None):
+        self.root = root
+        self.nodes = nodes
+        self.blackboard = blackboard
+        self.ctx = ctx
+        self.tree_id = tree_id
+        self.document = document
+        self.status = IDLE
+        self._listeners: list[Callable[[StatusChange], None]] = []
+        self._error_listeners: list[Callable[[NodeExecutionError], None]] = []
+        self.plugin_errors: dict[str, PluginErrorRecord] = {}
+        ctx.tree = self
+        ctx.on_error = self._plugin_error
+
+    # -- properties ---------------------------------------------------------------
+    @property
+    def clock(self):
+        return self.ctx.clock
+
+    @property
+    def vehicle(self):
+        return self.ctx.vehicle
+
+    @property
+    def strict(self) -> bool:
+        return self.ctx.strict
+
+    @property
+    def tick_count(self) -> int:
+        return self.ctx.tick_count
+
+    # -- ticking ----------------------------------------------------------------------
+    def tick(self) -> Status:
+        """Exactly one tick of the root (BT.CPP `tickExactlyOnce`)."""
+        ctx = self.ctx
+        ctx.tick_count += 1
+        root = self.root
+        s = root.tick()
+        if s is SUCCESS or s is FAILURE:
+            root.status = IDLE
+        self.status = s
+        return s
+
+    def halt(self) -> None:
+        """Halt the whole tree: running actions run their cleanup; every node ends IDLE."""
+        root = self.root
+        if root.status is RUNNING:
+            root.halt_node()
+        # defensive, as BT.CPP's haltTree: nothing may stay RUNNING
+        for n in self.nodes:
+            if n.status is RUNNING:
+                n.halt_node()
+        root.status = IDLE
+        self.status = IDLE
+
+    def run(self, rate: float = 10.0, max_ticks: int | None = None, *, clock=None,
+            until: Callable[["Tree", Status], bool] | None = None,
+            on_tick: Callable[["Tree", Status], Any] | None = None) -> Status:
+        """Tick at `rate` Hz of the tree's clock until the root is no longer RUNNING.
+
+        Stops early after `max_ticks` ticks or when `until(tree, status)` is true (the
+        tree is then halted, so running actions clean up). Ctrl-C halts the tree before
+        the KeyboardInterrupt propagates.
+        """
+        if rate <= 0:
+            raise ValueError("rate must be positive")
+        clock = clock or self.ctx.clock
+        period = 1.0 / rate
+        n = 0
+        try:
+            while True:
+                s = self.tick()
+                n += 1
+                if on_tick is not None:
+                    on_tick(self, s)
+                if s is not RUNNING:
+                    return s
+                if (max_ticks is not None and n >= max_ticks) or (until is not None and until(self, s)):
+                    self.halt()
+                    return s
+                clock.sleep(period)
+        except KeyboardInterrupt:
+            self.halt()
+            raise
+
+    # -- observers ----------------------------------------------------------------------
+    def add_listener(self, fn: Callable[[StatusChange], None]) -> None:
+        """Call `fn(event)` for every status change (see `bt_interp.trace`)."""
+        self._listeners.append(fn)
+        self._install_emit()
+
+    def remove_listener(self, fn) -> None:
+        self._listeners.remove(fn)
+        self._install_emit()
+
+    def add_error_listener(self, fn: Callable[[NodeExecutionError], None]) -> None:
+        """Call `fn(error)` the first time each node's plugin raises."""
+        self._error_listeners.append(fn)
+
+    def _install_emit(self) -> None:
+        listeners = tuple(self._listeners)
+        if not listeners:
+            self.ctx.emit = None
+            return
+        ctx = self.ctx
+        now = ctx.clock.now
+
+        if len(listeners) == 1:
+            only = listeners[0]
+
+            def emit(node, old, new):
+                only(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid))
+        else:
+            def emit(node, old, new):
+                ev = StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid)
+                for fn in listeners:
+                    fn(ev)
+        ctx.emit = emit
+
+    # -- plugin errors -----------------------------------------------------------------
+    def _plugin_error(self, node: Node, exc: BaseException) -> Status:
+        if isinstance(exc, NodeExecutionError):
+            err = exc
+        else:
+            err = NodeExecutionError(node.path, exc, node.loc)
+        if self.ctx.strict:
+            raise err from exc
+        rec = self.plugin_errors.get(node.path)
+        if rec is None:
+            self.plugin_errors[node.path] = PluginErrorRecord(err, self.ctx.tick_count)
+            for fn in self._error_listeners:
+                fn(err)
+        else:
+            rec.count += 1
+            rec.last_tick = self.ctx.tick_count
+        return FAILURE
+
+    # -- introspection -------------------------------------------------------------------
+    def iter_nodes(self) -> Iterator[Node]:
+        return iter(self.nodes)
+
+    def find(self, path_or_name: str) -> Node:
+        """The node with this path, or the only node with this name."""
+        for n in self.nodes:
+            if n.path == path_or_name:
+                return n
+        named = [n for n in self.nodes if n.name == path_or_name]
+        if len(named) == 1:
+            return named[0]
+        if not named:
+            raise KeyError(f"no node '{path_or_name}'")
+        raise KeyError(f"several nodes are named '{path_or_name}': " + ", ".join(n.path for n in named))
+
+    def __repr__(self) -> str:
+        return f"<Tree {self.tree_id}: {len(self.nodes)} nodes, {self.status.name}>"
+
+
+def make_context(clock=None, vehicle=None, strict: bool = False) -> TreeContext:
+    return TreeContext(clock if clock is not None else WallClock(), vehicle, strict)
+
+
+__all__ = ["Tree", "PluginErrorRecord", "make_context"]
