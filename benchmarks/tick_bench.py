@@ -1,0 +1,459 @@
+"""Tick speed: the same trees in bt_interp, py_trees and BT.CPP, in one run.
+
+    python benchmarks/tick_bench.py [--rounds N] [--quick] [--json out.json]
+
+Shapes (see common.py): "wide" (a Sequence of 1,000 Fallbacks), "deep" (200
+nested Sequences over a RUNNING leaf), "auv" (the mission shape: a
+ReactiveSequence of 5 Fallbacks of conditions and one action, the last
+action RUNNING). Each implementation's node-ticks per tree tick are counted
+before it is timed; a count that disagrees with the shape's definition is
+reported as an error instead of a rate.
+
+Leaves come in two variants: "callbacks" (plain Python functions: a Registry
+in bt_interp, Behaviour.update() in py_trees, register_simple_* callbacks in
+BT.CPP, which then measures pybind11 calls as much as BT.CPP) and "builtins"
+(AlwaysFailure / AlwaysSuccess / a never-ending Sleep; C++ nodes in BT.CPP).
+bt_interp is timed with status-change tracing off and on (a listener that
+appends every event to a list, emptied between rounds outside the timing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Callable
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import common  # noqa: E402
+from common import (ACTION, CALLBACK_IDS, CONDITION, FAILURE, RUNNING,  # noqa: E402
+                    SUCCESS, Control, Leaf, Node, Row, Shape)
+
+TARGET_VS_PY_TREES = 30.0  # bt_interp >= 30x py_trees on every shape ...
+TARGET_VS_BTCPP = 1.0  # ... and >= BT.CPP on "wide" and "auv", with tracing on
+BTCPP_TARGET_SHAPES = ("wide", "auv")
+
+
+# --- py_trees ---------------------------------------------------------------
+
+def py_trees_available() -> bool:
+    try:
+        import py_trees  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def build_py_trees(shape: Shape, counter: list[int] | None = None):
+    """The shape as py_trees behaviours; returns the root.
+
+    Sequences are memoryless (the shape's Sequences never hold a RUNNING
+    child except in "deep", where each has a single child, so memory makes
+    no difference); Selectors keep memory so that, like BT.CPP's Fallback,
+    they resume at a RUNNING child instead of re-checking earlier ones.
+    The leaves are Behaviours whose update() calls a plain function.
+    """
+    import py_trees
+    from py_trees.common import Status as S
+
+    status = {SUCCESS: S.SUCCESS, FAILURE: S.FAILURE, RUNNING: S.RUNNING}
+
+    class FunctionLeaf(py_trees.behaviour.Behaviour):
+        def __init__(self, name: str, fn: Callable[[], S]):
+            super().__init__(name)
+            self.fn = fn
+
+        def update(self) -> S:
+            return self.fn()
+
+    def leaf_fn(result: str) -> Callable[[], S]:
+        s = status[result]
+        if counter is None:
+            return lambda: s
+
+        def counted() -> S:
+            counter[0] += 1
+            return s
+        return counted
+
+    serial = iter(range(1 << 30))
+
+    def build(node: Node):
+        i = next(serial)
+        if isinstance(node, Leaf):
+            return FunctionLeaf(f"{CALLBACK_IDS[(node.role, node.result)]}_{i}",
+                                leaf_fn(node.result))
+        children = [build(c) for c in node.children]
+        if node.kind == "Fallback":
+            return py_trees.composites.Selector(f"Fallback_{i}", memory=True,
+                                                children=children)
+        if node.kind in ("Sequence", "ReactiveSequence"):
+            return py_trees.composites.Sequence(f"{node.kind}_{i}", memory=False,
+                                                children=children)
+        raise ValueError(node.kind)
+
+    return build(shape.root)
+
+
+def py_trees_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
+    """Node-ticks of each of `ticks` tree ticks: py_trees' tick() yields every
+    node it enters exactly once (a node yields itself when its tick ends)."""
+    root = build_py_trees(shape)
+    return [sum(1 for _ in root.tick()) for _ in range(ticks)]
+
+
+# --- BT.CPP (behaviortreepy) ------------------------------------------------
+
+def btcpp_available() -> bool:
+    try:
+        import behaviortreepy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def btcpp_factory(counter: list[int] | None = None):
+    """A BehaviorTreeFactory with the Python-callback leaves registered."""
+    import behaviortreepy as bt
+
+    factory = bt.BehaviorTreeFactory()
+    status = {SUCCESS: bt.NodeStatus.SUCCESS, FAILURE: bt.NodeStatus.FAILURE,
+              RUNNING: bt.NodeStatus.RUNNING}
+
+    def fn(result: str):
+        s = status[result]
+        if counter is None:
+            return lambda node: s
+
+        def counted(node):
+            counter[0] += 1
+            return s
+        return counted
+
+    for (role, result), name in CALLBACK_IDS.items():
+        if role == CONDITION:
+            factory.register_simple_condition(name, fn(result))
+        elif result == RUNNING:  # a SyncActionNode may not return RUNNING
+            factory.register_simple_stateful_action(name, fn(result), fn(result))
+        else:
+            factory.register_simple_action(name, fn(result))
+    return factory
+
+
+def build_btcpp(shape: Shape, leaves: str = "builtins", counter: list[int] | None = None):
+    """Returns (factory, tree); keep the factory alive as long as the tree."""
+    factory = btcpp_factory(counter)
+    return factory, factory.create_tree_from_text(common.to_xml(shape, leaves))
+
+
+def btcpp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
+    """Leaf ticks per tree tick (the callbacks count themselves)."""
+    counter = [0]
+    _factory, tree = build_btcpp(shape, "callbacks", counter)
+    out = []
+    for _ in range(ticks):
+        counter[0] = 0
+        tree.tick_exactly_once()
+        out.append(counter[0])
+    return out
+
+
+# --- bt_interp --------------------------------------------------------------
+
+def bt_interp_available() -> bool:
+    try:
+        import bt_interp
+    except ImportError:
+        return False
+    return all(hasattr(bt_interp, n) for n in ("Registry", "loads", "ManualClock"))
+
+
+def bt_interp_registry(counter: list[int] | None = None):
+    """A Registry with the Python-callback leaves: plain functions, one generator."""
+    from bt_interp import Registry
+
+    reg = Registry()
+
+    def plain(result: str):
+        value = result == SUCCESS
+        if counter is None:
+            return lambda: value
+
+        def counted() -> bool:
+            counter[0] += 1
+            return value
+        return counted
+
+    def running():
+        if counter is None:
+            while True:
+                yield
+        while True:
+            counter[0] += 1
+            yield
+
+    for (role, result), name in CALLBACK_IDS.items():
+        if role == CONDITION:
+            reg.condition(name)(plain(result))
+        elif result == RUNNING:
+            # the first tick runs the generator up to its first yield
+            reg.action(name)(running)
+        else:
+            reg.action(name)(plain(result))
+    return reg
+
+
+def bt_interp_can_parse() -> bool:
+    try:
+        from bt_interp import formats
+    except ImportError:
+        return False
+    return hasattr(formats, "parse")
+
+
+def bt_interp_document(shape: Shape, leaves: str = "callbacks"):
+    """The shape as bt_interp's inert model, for when `bt_interp.formats` cannot parse yet
+    (the same nodes `loads` would produce from `common.to_xml`)."""
+    from bt_interp.model import Document, NodeSpec, SourceLoc, TreeSpec
+
+    loc = SourceLoc(None)
+
+    def spec(node: Node) -> NodeSpec:
+        if isinstance(node, Control):
+            return NodeSpec(node.kind, loc, children=[spec(c) for c in node.children])
+        if leaves == "callbacks":
+            return NodeSpec(CALLBACK_IDS[(node.role, node.result)], loc)
+        if node.result == RUNNING:
+            return NodeSpec("Sleep", loc, ports={"msec": str(common.SLEEP_FOREVER_MSEC)})
+        return NodeSpec(common.BUILTIN_IDS[node.result], loc)
+
+    return Document(trees={"Main": TreeSpec("Main", spec(shape.root), loc)}, main_tree="Main",
+                    format_version="4")
+
+
+def build_bt_interp(shape: Shape, leaves: str = "callbacks", trace: list | None = None,
+                    counter: list[int] | None = None):
+    """The shape loaded from the same XML BT.CPP reads; `trace`, when given, is
+    the list a listener appends every status-change event to."""
+    import bt_interp
+
+    reg = bt_interp_registry(counter)
+    if bt_interp_can_parse():
+        tree = bt_interp.loads(common.to_xml(shape, leaves), registry=reg,
+                               clock=bt_interp.ManualClock())
+    else:
+        tree = bt_interp.build(bt_interp_document(shape, leaves), reg,
+                               clock=bt_interp.ManualClock())
+    if trace is not None:
+        tree.add_listener(trace.append)
+    return tree
+
+
+def bt_interp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
+    counter = [0]
+    tree = build_bt_interp(shape, "callbacks", counter=counter)
+    out = []
+    for _ in range(ticks):
+        counter[0] = 0
+        tree.tick()
+        out.append(counter[0])
+    return out
+
+
+def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 3) -> list[int]:
+    """Node-ticks of each tree tick, counted exactly: every runtime node's `tick` is
+    shadowed by a counting wrapper (parents call `child.tick()` through the instance)."""
+    tree = build_bt_interp(shape, leaves)
+    counter = [0]
+
+    def counting(inner):
+        def tick():
+            counter[0] += 1
+            return inner()
+        return tick
+
+    for node in tree.root.iter_nodes():
+        node.tick = counting(node.tick)
+    out = []
+    for _ in range(ticks):
+        counter[0] = 0
+        tree.tick()
+        out.append(counter[0])
+    return out
+
+
+def leaf_ticks(shape: Shape, first: bool = False) -> int:
+    """Leaf ticks per tree tick the shape defines: node-ticks minus control ticks
+    (every control of these shapes is entered on every tick)."""
+    controls = sum(1 for n in common.walk(shape.root) if isinstance(n, Control))
+    total = shape.first_tick_node_ticks if first else shape.node_ticks
+    return total - controls
+
+
+# --- the run ----------------------------------------------------------------
+
+def check_count(row: Row, measured: list[int], expected: list[int], what: str) -> bool:
+    row.extra[f"measured_{what}"] = measured
+    if measured != expected:
+        row.error = f"{what} per tick {measured}, shape defines {expected}"
+        return False
+    return True
+
+
+def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
+    rows: list[Row] = []
+    expected_nodes = [shape.first_tick_node_ticks] + [shape.node_ticks] * 2
+    expected_leaves = [leaf_ticks(shape, True)] + [leaf_ticks(shape)] * 2
+
+    if py_trees_available():
+        row = Row(shape.name, "py_trees", "update() leaves", shape.node_ticks)
+        if check_count(row, py_trees_tick_counts(shape), expected_nodes, "node_ticks"):
+            root = build_py_trees(shape)
+            row.timing = common.time_ticks(root.tick_once, rounds, round_s)
+        rows.append(row)
+        log(row)
+
+    if btcpp_available():
+        leaves_ok = True
+        for leaves, variant in (("builtins", "built-in leaves"),
+                                ("callbacks", "Python-callback leaves")):
+            row = Row(shape.name, "BT.CPP", variant, shape.node_ticks)
+            # leaves counted through the callbacks; controls by construction
+            if leaves == "builtins":
+                leaves_ok = check_count(row, btcpp_leaf_tick_counts(shape),
+                                        expected_leaves, "leaf_ticks")
+            elif not leaves_ok:
+                row.error = "leaf count mismatch (see built-in row)"
+            if row.error is None:
+                _factory, tree = build_btcpp(shape, leaves)
+                row.timing = common.time_ticks(tree.tick_exactly_once, rounds, round_s)
+                del tree, _factory
+            rows.append(row)
+            log(row)
+
+    if bt_interp_available():
+        counted = False
+        for leaves in ("callbacks", "builtins"):
+            for traced in (False, True):
+                variant = (f"{'Python functions' if leaves == 'callbacks' else 'built-in leaves'}, "
+                           f"trace {'on' if traced else 'off'}")
+                row = Row(shape.name, "bt_interp", variant, shape.node_ticks)
+                try:
+                    if not traced:  # once per leaf variant: every node counted
+                        counted = (check_count(row, bt_interp_tick_counts(shape, leaves),
+                                               expected_nodes, "node_ticks")
+                                   and check_count(row, bt_interp_leaf_tick_counts(shape),
+                                                   expected_leaves, "leaf_ticks"))
+                    elif not counted:
+                        row.error = "node-tick count mismatch (see the trace-off row)"
+                    if not bt_interp_can_parse():
+                        row.extra["built_from"] = "in-memory Document (formats.parse missing)"
+                    if row.error is None:
+                        trace: list | None = [] if traced else None
+                        tree = build_bt_interp(shape, leaves, trace)
+                        row.timing = common.time_ticks(
+                            tree.tick, rounds, round_s,
+                            before_round=trace.clear if trace is not None else None)
+                        if trace is not None:
+                            row.extra["events_in_last_round"] = len(trace)
+                except Exception as e:  # the runtime is young: report, don't crash the run
+                    row.error = f"{type(e).__name__}: {e}"
+                rows.append(row)
+                log(row)
+    return rows
+
+
+def ratio(a: float | None, b: float | None) -> str:
+    return f"{a / b:.2f}x" if a and b else "-"
+
+
+def report(rows: list[Row]) -> str:
+    by = {(r.shape, r.impl, r.variant): r for r in rows}
+    out = []
+    headers = ["shape", "implementation", "node-ticks/tick", "us/tick", "M node-ticks/s",
+               "vs py_trees", "vs BT.CPP built-in"]
+    table = []
+    for r in rows:
+        pt = by.get((r.shape, "py_trees", "update() leaves"))
+        bc = by.get((r.shape, "BT.CPP", "built-in leaves"))
+        if r.timing is None:
+            table.append([r.shape, r.label, str(r.node_ticks), "-", f"ERROR: {r.error}", "", ""])
+            continue
+        table.append([r.shape, r.label, str(r.node_ticks),
+                      f"{r.timing.seconds_per_tick * 1e6:.1f}", f"{r.mnt_per_s:.3f}",
+                      ratio(r.mnt_per_s, pt and pt.mnt_per_s) if r.impl != "py_trees" else "",
+                      ratio(r.mnt_per_s, bc and bc.mnt_per_s) if r.impl == "bt_interp" else ""])
+    out.append(common.fmt_table(headers, table))
+
+    # targets: bt_interp with plain Python functions and tracing on
+    out.append("")
+    out.append(f"Targets (bt_interp, Python functions, trace on): >= {TARGET_VS_PY_TREES:g}x "
+               f"py_trees on every shape; >= {TARGET_VS_BTCPP:g}x BT.CPP (built-in leaves) "
+               f"on {' and '.join(BTCPP_TARGET_SHAPES)}")
+    for shape in dict.fromkeys(r.shape for r in rows):
+        bi = by.get((shape, "bt_interp", "Python functions, trace on"))
+        pt = by.get((shape, "py_trees", "update() leaves"))
+        bc = by.get((shape, "BT.CPP", "built-in leaves"))
+        bi_rate = bi.mnt_per_s if bi else None
+        parts = []
+        for name, other, target, applies in (
+                ("py_trees", pt, TARGET_VS_PY_TREES, True),
+                ("BT.CPP", bc, TARGET_VS_BTCPP, shape in BTCPP_TARGET_SHAPES)):
+            if not applies:
+                continue
+            o = other.mnt_per_s if other else None
+            if bi_rate and o:
+                got = bi_rate / o
+                parts.append(f"{got:.2f}x {name} (target {target:g}x: "
+                             f"{'met' if got >= target else 'NOT met'})")
+            else:
+                parts.append(f"vs {name}: not measured")
+        out.append(f"  {shape:5s} " + "; ".join(parts))
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--rounds", type=int, default=5, help="timed rounds per case (median)")
+    ap.add_argument("--quick", action="store_true", help="short rounds, 3 of them")
+    ap.add_argument("--round-seconds", type=float, default=None,
+                    help="length of one timed round (default 0.25, 0.04 with --quick)")
+    ap.add_argument("--shape", action="append", choices=["wide", "deep", "auv"],
+                    help="only these shapes (repeatable)")
+    ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    args = ap.parse_args(argv)
+    rounds = 3 if args.quick and args.rounds == 5 else args.rounds
+    round_s = args.round_seconds or (0.04 if args.quick else 0.25)
+
+    info = common.machine()
+    print(f"# tick_bench {info['date']}  {info['cpu']}  {info['cores']} cores  "
+          f"Python {info['python']}")
+    print(f"# median of {rounds} rounds of ~{round_s:g} s each, after warm-up")
+    missing = [n for n, ok in (("bt_interp", bt_interp_available()),
+                               ("py_trees", py_trees_available()),
+                               ("behaviortreepy (BT.CPP)", btcpp_available())) if not ok]
+    if missing:
+        print(f"# not available, skipped: {', '.join(missing)}")
+    rows: list[Row] = []
+    selected = [s for s in common.shapes()
+                if not args.shape or s.name in args.shape]
+    for shape in selected:
+        print(f"# {shape.name}: {shape.description}; {shape.node_count()} nodes, "
+              f"{shape.node_ticks} node-ticks per tick "
+              f"({shape.first_tick_node_ticks} on the first)", flush=True)
+        rows += run_shape(shape, rounds, round_s,
+                          lambda r: print(f"#   done: {r.label}"
+                                          + (f" ERROR {r.error}" if r.error else ""),
+                                          file=sys.stderr, flush=True))
+    print()
+    print(report(rows))
+    if args.json:
+        common.dump_json(args.json, {"machine": info, "rounds": rounds,
+                                     "round_seconds": round_s,
+                                     "results": [r.as_dict() for r in rows]})
+    return 1 if any(r.error for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

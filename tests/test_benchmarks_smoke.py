@@ -1,0 +1,162 @@
+"""The benchmarks measure what they say: tree shapes, node-tick counts, generated files.
+
+Tiny sizes, one build each; correctness of the benchmark code, never speed.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+from lxml import etree
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+
+import common  # noqa: E402
+import load_bench  # noqa: E402
+import tick_bench  # noqa: E402
+
+needs_py_trees = pytest.mark.skipif(not tick_bench.py_trees_available(),
+                                    reason="py_trees not installed")
+needs_btcpp = pytest.mark.skipif(not tick_bench.btcpp_available(),
+                                 reason="behaviortreepy not installed")
+needs_bt_interp = pytest.mark.skipif(not tick_bench.bt_interp_available(),
+                                     reason="bt_interp runtime not importable yet")
+
+# (shape, node-ticks per tree tick for the first three ticks, leaf ticks for the same)
+SMALL = [
+    (common.wide(10), [31, 31, 31], [20, 20, 20]),  # 1 + 10 fallbacks + 20 leaves
+    (common.deep(5), [6, 6, 6], [1, 1, 1]),  # 5 sequences + the running leaf
+    # fallback 1: fail, succeed (action untouched); fallback 2: 3 fail, action RUNNING,
+    # then resumed at its action: 1 + 2 + (2 + 3) + 1, then 1 + 2 + 2 + 1
+    (common.auv((2, 3)), [9, 6, 6], [6, 3, 3]),
+    (common.auv(), [33, 27, 27], [27, 21, 21]),
+]
+FINAL_STATUS = {"wide": "SUCCESS", "deep": "RUNNING", "auv": "RUNNING"}
+
+
+def test_default_shapes_are_the_documented_ones():
+    wide, deep, auv = common.shapes()
+    assert (wide.node_count(), wide.node_ticks) == (3001, 3001)
+    assert (deep.node_count(), deep.node_ticks) == (201, 201)
+    assert (auv.node_count(), auv.first_tick_node_ticks, auv.node_ticks) == (37, 33, 27)
+    assert auv.root.kind == "ReactiveSequence"
+    assert [len(fb.children) for fb in auv.root.children] == [5, 6, 7, 6, 7]
+
+
+@pytest.mark.parametrize("shape,nodes,leaves", SMALL, ids=lambda v: getattr(v, "name", ""))
+def test_shape_definitions_match_the_counts(shape, nodes, leaves):
+    assert [shape.first_tick_node_ticks, shape.node_ticks, shape.node_ticks] == nodes
+    assert [tick_bench.leaf_ticks(shape, True), tick_bench.leaf_ticks(shape)] == leaves[:2]
+
+
+@pytest.mark.parametrize("leaves", common.LEAF_VARIANTS)
+def test_xml_has_one_element_per_node(leaves):
+    shape = common.auv((2, 3))
+    root = etree.fromstring(common.to_xml(shape, leaves).encode())
+    body = root.find("BehaviorTree")
+    assert root.get("BTCPP_format") == "4" and body.get("ID") == "Main"
+    assert sum(1 for _ in body.iter()) - 1 == shape.node_count()
+    tags = [e.tag for e in body.iter()][1:]
+    if leaves == "builtins":
+        assert tags.count("AlwaysFailure") == 4 and tags.count("Sleep") == 1
+    else:
+        model = {e.get("ID"): e.tag for e in root.find("TreeNodesModel")}
+        assert model["CondFailure"] == "Condition" and model["ActRunning"] == "Action"
+        assert tags.count("CondFailure") == 4 and tags.count("ActRunning") == 1
+
+
+@needs_py_trees
+@pytest.mark.parametrize("shape,nodes,leaves", SMALL, ids=lambda v: getattr(v, "name", ""))
+def test_py_trees_ticks_every_node_the_shape_defines(shape, nodes, leaves):
+    assert tick_bench.py_trees_tick_counts(shape) == nodes
+    counter = [0]
+    root = tick_bench.build_py_trees(shape, counter)
+    seen = []
+    for _ in range(3):
+        counter[0] = 0
+        root.tick_once()
+        seen.append(counter[0])
+    assert seen == leaves
+    assert root.status.name == FINAL_STATUS[shape.name]
+
+
+@needs_btcpp
+@pytest.mark.parametrize("shape,nodes,leaves", SMALL, ids=lambda v: getattr(v, "name", ""))
+def test_btcpp_ticks_every_leaf_the_shape_defines(shape, nodes, leaves):
+    assert tick_bench.btcpp_leaf_tick_counts(shape) == leaves
+
+
+@needs_btcpp
+@pytest.mark.parametrize("leaves", common.LEAF_VARIANTS)
+@pytest.mark.parametrize("shape", [common.wide(10), common.deep(5), common.auv((2, 3))],
+                         ids=lambda s: s.name)
+def test_btcpp_trees_reach_the_shape_status(shape, leaves):
+    _factory, tree = tick_bench.build_btcpp(shape, leaves)
+    statuses = [tree.tick_exactly_once().name for _ in range(3)]
+    assert statuses == [FINAL_STATUS[shape.name]] * 3
+
+
+@needs_bt_interp
+@pytest.mark.parametrize("shape,nodes,leaves", SMALL, ids=lambda v: getattr(v, "name", ""))
+def test_bt_interp_ticks_every_node_the_shape_defines(shape, nodes, leaves):
+    assert tick_bench.bt_interp_tick_counts(shape, "callbacks") == nodes
+    assert tick_bench.bt_interp_tick_counts(shape, "builtins") == nodes
+    assert tick_bench.bt_interp_leaf_tick_counts(shape) == leaves
+
+
+@needs_bt_interp
+@pytest.mark.parametrize("leaves", common.LEAF_VARIANTS)
+@pytest.mark.parametrize("shape", [common.wide(10), common.deep(5), common.auv((2, 3))],
+                         ids=lambda s: s.name)
+def test_bt_interp_trees_reach_the_shape_status(shape, leaves):
+    trace: list = []
+    tree = tick_bench.build_bt_interp(shape, leaves, trace)
+    statuses = [tree.tick().name for _ in range(3)]
+    assert statuses == [FINAL_STATUS[shape.name]] * 3
+    assert trace, "the listener saw no status change"
+
+
+def test_load_generator_produces_exactly_the_requested_nodes():
+    gen = load_bench.generate(200, legs=3)
+    assert load_bench.count_instances(gen) == 200
+    root = etree.fromstring(gen.to_xml().encode())
+    trees = root.findall("BehaviorTree")
+    assert [t.get("ID") for t in trees] == ["Mission", "Leg0", "Leg1", "Leg2"]
+    # elements in tree bodies (SubTree references counted once each) == instances
+    assert sum(sum(1 for _ in t.iter()) - 1 for t in trees) == 200
+    declared = {e.get("ID") for e in root.find("TreeNodesModel")}
+    used = {e.tag for t in trees for e in t.iter()}
+    assert used & set(load_bench.CONDITIONS + load_bench.ACTIONS) <= declared
+    with pytest.raises(ValueError, match="too few"):
+        load_bench.generate(20, legs=10)
+
+
+def test_load_generator_is_deterministic():
+    assert load_bench.generate(300).to_xml() == load_bench.generate(300).to_xml()
+
+
+@needs_py_trees
+def test_py_trees_builds_the_generated_tree_node_for_node():
+    gen = load_bench.generate(300, legs=4)
+    assert load_bench.py_trees_count(load_bench.build_py_trees(gen)) == 300
+
+
+@needs_btcpp
+def test_btcpp_loads_the_generated_file():
+    gen = load_bench.generate(300, legs=4)
+    tree = load_bench.btcpp_factory().create_tree_from_text(gen.to_xml())
+    assert tree.root_node().name() == "mission"
+
+
+@needs_bt_interp
+@pytest.mark.skipif(not tick_bench.bt_interp_can_parse(),
+                    reason="bt_interp.formats cannot parse XML yet")
+def test_bt_interp_loads_the_generated_file():
+    import bt_interp
+
+    gen = load_bench.generate(300, legs=4)
+    tree = bt_interp.loads(gen.to_xml(), registry=load_bench.bt_interp_registry(),
+                           clock=bt_interp.ManualClock())
+    assert tree.tick() is not None
