@@ -1,0 +1,490 @@
+"""The vehicle interface: everything a plugin may read from or ask of a vehicle.
+
+Plugins (the paper's conditions and actions) talk to a `Vehicle` and to nothing
+else, so a team can fly the same trees on its own vehicle or middleware (ROS 2,
+MOOS-IvP, LSTS IMC) by writing one adapter class; the built-in simulator
+(`bt_interp.backends.sim`) is one such adapter.
+
+Conventions (shared by every backend):
+
+* Frame: a local tangent plane.  ``x`` is metres **north** of the origin,
+  ``y`` metres **east**; ``depth`` is metres **below the surface** (positive
+  down, 0 at the surface).  ``heading`` is radians clockwise from north
+  (0 = north, pi/2 = east), wrapped to [-pi, pi).
+* ``battery`` is a **fraction** in [0, 1] (1 = full), never a percentage.
+* State members are read-only properties; reading them never changes the
+  vehicle.  A backend updates them between ticks (the simulator: once per
+  simulation step).
+* Commands are set-points, not blocking calls: each returns at once and the
+  vehicle works towards the latest one.  Repeating the same command every tick
+  is cheap and harmless (the simulator logs only changes).  A new motion
+  command replaces the previous one.
+* Operator messages and autonomy proposals are queues: a message stays queued
+  until a plugin pops it, so a condition can peek (`has_message`) and the
+  action that handles it can consume it (`pop_message`).
+
+A backend is selected by the CLI with ``--sim`` (the simulator) or
+``--backend MODULE:FACTORY``: see `Backend` for the factory's contract and
+``docs/backends.md`` for a walk-through.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+
+Waypoint = tuple[float, float]
+
+#: the message kinds the shipped plugins understand (a backend may deliver others)
+MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
+
+
+@dataclass(frozen=True)
+class Message:
+    """One operator message (or one autonomy proposal) as the vehicle received it.
+
+    kind:          ``"go"`` (start: dive), ``"continue"`` (start the survey),
+                   ``"surface"`` (go to the surface), ``"waypoints"`` (replace the
+                   survey's remaining waypoints with `waypoints`), ``"abort"``.
+    time_sent:     when the operator (or the on-board detector) issued it, seconds
+                   on the backend's clock.
+    time_received: when it reached the vehicle (``time_sent`` + latency).
+    channel:       ``"wifi"`` (surface link), ``"acoustic"`` (submerged modem) or
+                   ``"autonomy"`` (an on-board proposal).
+    waypoints:     for ``"waypoints"``: the new survey, a tuple of (x, y) in metres.
+    data:          anything else the sender attached (e.g. ``{"depth": 8.0}``,
+                   ``{"reason": "anomaly"}``).
+    """
+
+    kind: str
+    time_sent: float = 0.0
+    time_received: float = 0.0
+    channel: str = "acoustic"
+    waypoints: tuple[Waypoint, ...] = ()
+    data: Mapping[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "time_sent": self.time_sent, "time_received": self.time_received,
+                "channel": self.channel, "waypoints": [list(w) for w in self.waypoints],
+                "data": dict(self.data)}
+
+
+@runtime_checkable
+class Vehicle(Protocol):
+    """What plugins read from and command to a vehicle.  Units: SI, frame: see the module docstring.
+
+    Every state member is a property that changes only when the backend
+    advances (simulator: each step); every command returns immediately.
+    """
+
+    # ---- navigation -------------------------------------------------------------
+    @property
+    def x(self) -> float:
+        """Metres north of the origin (navigation estimate)."""
+        ...
+
+    @property
+    def y(self) -> float:
+        """Metres east of the origin (navigation estimate)."""
+        ...
+
+    @property
+    def depth(self) -> float:
+        """Metres below the surface, positive down; 0.0 at the surface."""
+        ...
+
+    @property
+    def altitude(self) -> float | None:
+        """Metres above the seabed from the altimeter/DVL; None when the sensor has no
+        bottom lock (dropout, out of range)."""
+        ...
+
+    @property
+    def heading(self) -> float:
+        """Radians clockwise from north, in [-pi, pi)."""
+        ...
+
+    @property
+    def speed(self) -> float:
+        """Forward speed through the water, m/s (>= 0)."""
+        ...
+
+    @property
+    def at_surface(self) -> bool:
+        """True when the vehicle is at the surface (depth below the backend's surface threshold)."""
+        ...
+
+    @property
+    def gps_fix(self) -> bool:
+        """True while a GPS fix is available (only ever at the surface)."""
+        ...
+
+    # ---- health ---------------------------------------------------------------
+    @property
+    def battery(self) -> float:
+        """State of charge as a fraction in [0, 1]."""
+        ...
+
+    @property
+    def leak(self) -> bool:
+        """True while a leak sensor reports water inside the hull."""
+        ...
+
+    @property
+    def prop_ok(self) -> bool:
+        """False while the propeller is stuck (commanded speed has no effect)."""
+        ...
+
+    @property
+    def actuator_ok(self) -> bool:
+        """False while a fin/rudder actuator is stuck (no steering, no fin depth control)."""
+        ...
+
+    @property
+    def can_ascend(self) -> bool:
+        """False while the buoyancy/fin system cannot make the vehicle rise."""
+        ...
+
+    @property
+    def can_descend(self) -> bool:
+        """False while the buoyancy/fin system cannot make the vehicle dive."""
+        ...
+
+    @property
+    def weight_dropped(self) -> bool:
+        """True once the drop weight has been released (irreversible)."""
+        ...
+
+    @property
+    def payload_on(self) -> bool:
+        """True while the science payload is powered."""
+        ...
+
+    @property
+    def compass_calibrated(self) -> bool:
+        """True once an in-water compass calibration has completed."""
+        ...
+
+    @property
+    def compass_calibrating(self) -> bool:
+        """True while a calibration started by `calibrate_compass` is in progress."""
+        ...
+
+    # ---- perception -----------------------------------------------------------
+    @property
+    def obstacle_ahead(self) -> bool:
+        """True when the forward sonar sees an obstacle on the current heading within its look-ahead."""
+        ...
+
+    @property
+    def obstacle_distance(self) -> float | None:
+        """Metres to the nearest obstacle ahead, None when `obstacle_ahead` is False."""
+        ...
+
+    # ---- mission configuration ------------------------------------------------
+    @property
+    def mission(self) -> Mapping[str, Any]:
+        """Mission parameters known to the backend (from the scenario or vehicle config), to seed
+        a tree's blackboard.  Keys (any may be missing): ``target_depth`` or ``target_altitude``
+        (m), ``waypoints`` (list of (x, y)), ``waypoint_tolerance`` (m), ``depth_tolerance`` (m),
+        ``max_depth`` (m), ``min_altitude`` (m), ``speed`` (m/s), ``ship`` ((x, y)),
+        ``stand_off`` (m), ``min_battery`` (fraction)."""
+        ...
+
+    # ---- operator messages and autonomy proposals -------------------------------
+    def messages(self) -> tuple[Message, ...]:
+        """Operator messages received and not yet popped, oldest first."""
+        ...
+
+    def has_message(self, kind: str) -> bool:
+        """True when a message of `kind` is queued."""
+        ...
+
+    def pop_message(self, kind: str | None = None) -> Message | None:
+        """Remove and return the oldest queued message (of `kind`, if given); None if there is none."""
+        ...
+
+    def proposals(self) -> tuple[Message, ...]:
+        """Survey proposals from the on-board autonomy (channel ``"autonomy"``, kind
+        ``"waypoints"``) not yet popped, oldest first."""
+        ...
+
+    def pop_proposal(self) -> Message | None:
+        """Remove and return the oldest proposal, or None."""
+        ...
+
+    # ---- commands (set-points; each returns immediately) ---------------------
+    def go_to(self, x: float, y: float, depth: float | None = None, altitude: float | None = None,
+              speed: float | None = None) -> None:
+        """Steer towards (x, y) at `speed` (None: cruise speed) and hold `depth`, or `altitude`
+        above the seabed (give at most one; neither keeps the current vertical set-point).
+        The vehicle does not stop at the point: the caller checks `distance_to` and gives
+        the next command."""
+        ...
+
+    def go_to_depth(self, depth: float) -> None:
+        """Change depth to `depth` (m).  Keeps an active `go_to` track; otherwise loiters in a
+        tight circle around the current position (an AUV needs way on to dive)."""
+        ...
+
+    def go_to_altitude(self, altitude: float) -> None:
+        """Like `go_to_depth`, but hold `altitude` m above the seabed (terrain following)."""
+        ...
+
+    def surface(self) -> None:
+        """Go to the surface (depth 0) using fins and buoyancy; the horizontal track stops."""
+        ...
+
+    def hold(self) -> None:
+        """Keep station as well as possible: stop at the surface; loiter at the current depth when
+        submerged.  Plugins call this when a motion action ends or is halted."""
+        ...
+
+    def stop(self) -> None:
+        """Propulsion off: the vehicle coasts to a stop and, being positively buoyant, floats up."""
+        ...
+
+    def drop_weight(self) -> None:
+        """Release the drop weight (irreversible): the vehicle becomes strongly buoyant."""
+        ...
+
+    def set_payload(self, on: bool) -> None:
+        """Power the payload on or off."""
+        ...
+
+    def calibrate_compass(self) -> None:
+        """Start an in-water compass calibration; `compass_calibrated` becomes True when it ends
+        (it takes time).  Calling it again while calibrating does nothing."""
+        ...
+
+    # ---- helpers --------------------------------------------------------------
+    def distance_to(self, x: float, y: float) -> float:
+        """Horizontal distance in metres from the vehicle to (x, y)."""
+        ...
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """The clock a backend hands to `Tree.run`: `sleep` advances the backend's world."""
+
+    def now(self) -> float:
+        ...
+
+    def sleep(self, dt: float) -> None:
+        ...
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What a backend factory returns (``--backend MODULE:FACTORY``; ``FACTORY(scenario: dict,
+    seed: int) -> Backend``).  The built-in `Simulator` has this shape.
+
+    vehicle:    the `Vehicle` the plugins receive.
+    clock:      a `Clock`; ``clock.sleep(dt)`` advances the backend by dt seconds (a simulator
+                steps; a real vehicle's adapter sleeps wall time and spins its middleware).
+    time:       seconds since the start on that clock.
+    time_limit: seconds after which the run should stop, or None.
+    events:     a list of dicts ``{"time", "kind", "detail", "data"}`` appended as things happen
+                (faults, messages, weight drop...); may stay empty.
+    world:      an object for plotting with ``ship`` ((x, y) or None), ``stand_off``,
+                ``obstacles`` (list of (x, y, radius)), ``waypoints`` (list of (x, y)),
+                ``seabed(x, y) -> float | None`` (depth of the seabed), ``anomaly``
+                ((x, y, radius) or None); attributes may be None when unknown.
+    step(dt):   advance by dt seconds (same as ``clock.sleep(dt)``).
+    sample():   a JSON-serialisable dict of the vehicle state now (at least ``t``, ``x``, ``y``,
+                ``depth``), for traces and plots.
+    """
+
+    vehicle: Vehicle
+    clock: Clock
+    events: list
+
+    @property
+    def time(self) -> float:
+        ...
+
+    @property
+    def time_limit(self) -> float | None:
+        ...
+
+    @property
+    def world(self) -> Any:
+        ...
+
+    def step(self, dt: float) -> None:
+        ...
+
+    def sample(self) -> dict:
+        ...
+
+
+def wrap_angle(a: float) -> float:
+    """`a` wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def heading_to(x0: float, y0: float, x1: float, y1: float) -> float:
+    """Heading (rad clockwise from north) from (x0, y0) to (x1, y1)."""
+    return math.atan2(y1 - y0, x1 - x0)
+
+
+# ---------------------------------------------------------------------------------
+# The do-nothing backend
+# ---------------------------------------------------------------------------------
+
+class NullVehicle:
+    """A vehicle that never moves: healthy, at the surface at the origin, no messages.
+
+    For trees that need no vehicle (tests, generic BTs).  Commands are accepted and
+    ignored, except the ones with an obvious instant effect on a flag
+    (`set_payload`, `drop_weight`, `calibrate_compass`), so preparation leaves can
+    complete.  `send` queues a message, which makes it handy in unit tests of plugins.
+    """
+
+    def __init__(self, mission: Mapping[str, Any] | None = None):
+        self._mission = dict(mission or {})
+        self._messages: list[Message] = []
+        self._proposals: list[Message] = []
+        self._payload = False
+        self._weight = False
+        self._compass = False
+
+    x = property(lambda self: 0.0)
+    y = property(lambda self: 0.0)
+    depth = property(lambda self: 0.0)
+    altitude = property(lambda self: None)
+    heading = property(lambda self: 0.0)
+    speed = property(lambda self: 0.0)
+    at_surface = property(lambda self: True)
+    gps_fix = property(lambda self: False)
+    battery = property(lambda self: 1.0)
+    leak = property(lambda self: False)
+    prop_ok = property(lambda self: True)
+    actuator_ok = property(lambda self: True)
+    can_ascend = property(lambda self: True)
+    can_descend = property(lambda self: True)
+    weight_dropped = property(lambda self: self._weight)
+    payload_on = property(lambda self: self._payload)
+    compass_calibrated = property(lambda self: self._compass)
+    compass_calibrating = property(lambda self: False)
+    obstacle_ahead = property(lambda self: False)
+    obstacle_distance = property(lambda self: None)
+    mission = property(lambda self: self._mission)
+
+    def send(self, message: Message) -> None:
+        """Queue `message` as if it had been received (autonomy proposals go to `proposals`)."""
+        (self._proposals if message.channel == "autonomy" else self._messages).append(message)
+
+    def messages(self) -> tuple[Message, ...]:
+        return tuple(self._messages)
+
+    def has_message(self, kind: str) -> bool:
+        return any(m.kind == kind for m in self._messages)
+
+    def pop_message(self, kind: str | None = None) -> Message | None:
+        return _pop(self._messages, kind)
+
+    def proposals(self) -> tuple[Message, ...]:
+        return tuple(self._proposals)
+
+    def pop_proposal(self) -> Message | None:
+        return _pop(self._proposals, None)
+
+    def go_to(self, x, y, depth=None, altitude=None, speed=None) -> None:
+        pass
+
+    def go_to_depth(self, depth) -> None:
+        pass
+
+    def go_to_altitude(self, altitude) -> None:
+        pass
+
+    def surface(self) -> None:
+        pass
+
+    def hold(self) -> None:
+        pass
+
+    def stop(self) -> None:
+        pass
+
+    def drop_weight(self) -> None:
+        self._weight = True
+
+    def set_payload(self, on: bool) -> None:
+        self._payload = bool(on)
+
+    def calibrate_compass(self) -> None:
+        self._compass = True
+
+    def distance_to(self, x: float, y: float) -> float:
+        return math.hypot(x, y)
+
+
+def _pop(queue: list[Message], kind: str | None) -> Message | None:
+    for i, m in enumerate(queue):
+        if kind is None or m.kind == kind:
+            return queue.pop(i)
+    return None
+
+
+class CountingClock:
+    """A clock whose `sleep` only adds to its time, and runs an optional callback per sleep."""
+
+    def __init__(self, on_sleep: Callable[[float], None] | None = None):
+        self._t = 0.0
+        self._on_sleep = on_sleep
+
+    def now(self) -> float:
+        return self._t
+
+    def sleep(self, dt: float) -> None:
+        if dt > 0:
+            self._t += dt
+            if self._on_sleep is not None:
+                self._on_sleep(dt)
+
+
+@dataclass
+class NullWorld:
+    ship: Waypoint | None = None
+    stand_off: float | None = None
+    obstacles: list = field(default_factory=list)
+    waypoints: list = field(default_factory=list)
+    anomaly: tuple | None = None
+
+    def seabed(self, x: float, y: float) -> float | None:
+        return None
+
+
+class NullBackend:
+    """A `Backend` around a `NullVehicle`: time passes, nothing else happens."""
+
+    def __init__(self, mission: Mapping[str, Any] | None = None, time_limit: float | None = None):
+        self.vehicle = NullVehicle(mission)
+        self.clock = CountingClock()
+        self.events: list[dict] = []
+        self.world = NullWorld()
+        self.time_limit = time_limit
+
+    @property
+    def time(self) -> float:
+        return self.clock.now()
+
+    def step(self, dt: float) -> None:
+        self.clock.sleep(dt)
+
+    def sample(self) -> dict:
+        v = self.vehicle
+        return {"t": self.time, "x": v.x, "y": v.y, "depth": v.depth}
+
+
+def null_backend(scenario: Mapping[str, Any] | None = None, seed: int = 0) -> NullBackend:
+    """Factory for ``--backend bt_interp.backends.base:null_backend``."""
+    scenario = scenario or {}
+    return NullBackend(mission=scenario.get("mission"), time_limit=scenario.get("time_limit"))
+
+
+__all__ = ["Waypoint", "MESSAGE_KINDS", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
+           "NullBackend", "NullWorld", "CountingClock", "null_backend", "wrap_angle", "heading_to"]

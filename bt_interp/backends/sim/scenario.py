@@ -1,0 +1,441 @@
+"""Scenario files: YAML → validated `Scenario`, with errors at file:line:col.
+
+A scenario holds everything a run of the simulator needs that is not the tree:
+the world (ship, seabed, currents, obstacles, anomaly), the vehicle's
+parameters, the mission parameters (target depth or altitude, survey pattern,
+tolerances, limits), the operator's messages and the faults.  The format is
+described by ``schemas/scenario.schema.json``; `load_scenario` checks a file
+against it and reports each problem where it is, with the offending line and a
+hint, the way tree files are reported.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+import bt_interp
+
+from ...errors import Diagnostic, LoadError, did_you_mean
+from ...model import SourceLoc
+
+REPO_ROOT = Path(bt_interp.__file__).resolve().parent.parent
+SCENARIO_DIR = REPO_ROOT / "scenarios"
+SCHEMA_PATH = REPO_ROOT / "schemas" / "scenario.schema.json"
+
+Waypoint = tuple[float, float]
+
+
+@dataclass
+class Scenario:
+    """A validated scenario.  `data` is the plain dict from the file (grid paths made absolute)."""
+
+    data: dict
+    name: str = "scenario"
+    path: Path | None = None
+    #: YAML nodes by JSON path (tuple of keys/indices), for locating later errors
+    _nodes: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def seed(self) -> int:
+        return int(self.data.get("seed", 0))
+
+    @property
+    def time_limit(self) -> float | None:
+        t = self.data.get("time_limit")
+        return float(t) if t is not None else None
+
+    @property
+    def mission(self) -> dict:
+        return self.data["mission"]
+
+    @property
+    def waypoints(self) -> list[Waypoint]:
+        """The primary survey as a list of (x, y)."""
+        return survey_waypoints(self.mission["survey"])
+
+    def mission_parameters(self) -> dict:
+        """The mission parameters a tree's blackboard is seeded from (see `Vehicle.mission`)."""
+        m = self.mission
+        ship = self.data["world"]["ship"]
+        out: dict[str, Any] = {
+            "waypoints": self.waypoints,
+            "waypoint_tolerance": float(m.get("waypoint_tolerance", 1.5)),
+            "depth_tolerance": float(m.get("depth_tolerance", 0.5)),
+            "max_depth": float(m.get("max_depth", 20.0)),
+            "min_altitude": float(m.get("min_altitude", 1.0)),
+            "min_battery": float(m.get("min_battery", 0.15)),
+            "ship": (float(ship["x"]), float(ship["y"])),
+            "stand_off": float(ship.get("stand_off", 50.0)),
+        }
+        if "target_altitude" in m:
+            out["target_altitude"] = float(m["target_altitude"])
+        else:
+            out["target_depth"] = float(m.get("target_depth", 10.0))
+        if "speed" in m:
+            out["speed"] = float(m["speed"])
+        return out
+
+    def loc(self, *path: Any) -> SourceLoc | None:
+        """Where the value at `path` (keys and indices) is in the file, if known."""
+        node = self._nodes.get(tuple(path))
+        if node is None:
+            return None
+        return _mark_loc(node.start_mark, self.path)
+
+    def as_dict(self) -> dict:
+        return copy.deepcopy(self.data)
+
+
+def survey_waypoints(survey: Mapping[str, Any]) -> list[Waypoint]:
+    """Expand a survey (explicit ``waypoints`` or a ``lawnmower``) to a list of (x, y)."""
+    if "waypoints" in survey:
+        return [(float(p[0]), float(p[1])) for p in survey["waypoints"]]
+    lm = survey["lawnmower"]
+    return lawnmower(tuple(lm["origin"]), float(lm["length"]), float(lm["width"]),
+                     float(lm["spacing"]), float(lm.get("heading", 0.0)))
+
+
+def lawnmower(origin: tuple[float, float], length: float, width: float, spacing: float,
+              heading: float = 0.0) -> list[Waypoint]:
+    """Boustrophedon rows of `length` m along `heading`, stepping `spacing` m to the right,
+    covering `width` m; starts at `origin`.  Two waypoints per row."""
+    rows = int(math.floor(width / spacing + 1e-9)) + 1
+    ux, uy = math.cos(heading), math.sin(heading)          # along the rows
+    rx, ry = math.cos(heading + math.pi / 2), math.sin(heading + math.pi / 2)  # to the right
+    ox, oy = float(origin[0]), float(origin[1])
+    out: list[Waypoint] = []
+    for i in range(rows):
+        off = i * spacing
+        a = (ox + rx * off, oy + ry * off)
+        b = (a[0] + ux * length, a[1] + uy * length)
+        out.extend([a, b] if i % 2 == 0 else [b, a])
+    return [(round(x, 6), round(y, 6)) for x, y in out]
+
+
+# ------------------------------------------------------------------------------------
+# loading
+# ------------------------------------------------------------------------------------
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios in the repository's ``scenarios/`` folder."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A bare name (``nominal``) is looked up in ``scenarios/``; anything else is a path."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    s = str(name_or_path)
+    if "/" not in s and "\\" not in s and p.suffix not in (".yaml", ".yml"):
+        candidate = SCENARIO_DIR / f"{s}.yaml"
+        if candidate.is_file():
+            return candidate
+        hint = did_you_mean(s, shipped_scenarios()) or \
+            "shipped scenarios: " + ", ".join(shipped_scenarios())
+        raise LoadError(f"unknown scenario '{s}'", hint=hint, code="unknown-scenario")
+    raise LoadError(f"scenario file '{s}' not found", hint="give a path or a shipped name "
+                    "(" + ", ".join(shipped_scenarios()) + ")", code="file-not-found")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario by shipped name or by path.  Raises LoadError."""
+    path = resolve_scenario_path(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise LoadError(f"cannot read scenario '{path}': {exc.strerror}", code="io-error") from exc
+    return loads_scenario(text, path=path)
+
+
+def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
+    """Parse and validate scenario YAML `text` (`path` is used for messages and relative files)."""
+    path = Path(path) if path is not None else None
+    fname = str(path) if path is not None else None
+    try:
+        loader = yaml.SafeLoader(text)
+        try:
+            root = loader.get_single_node()
+            data = loader.construct_document(root) if root is not None else None
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        loc = _mark_loc(mark, path, text if path is None else None)
+        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", loc,
+                                    hint="check the indentation and the ':' after each key",
+                                    code="yaml-syntax")]) from None
+    except yaml.YAMLError as exc:
+        raise LoadError(f"invalid YAML: {exc}", SourceLoc(fname), code="yaml-syntax") from None
+    nodes: dict = {}
+    if root is not None:
+        _index_nodes(root, (), nodes)
+    src_text = text if path is None else None
+    if not isinstance(data, dict):
+        raise LoadError([Diagnostic("a scenario must be a mapping (world:, mission:, ...)",
+                                    SourceLoc(fname, 1, 1, text=src_text), code="schema")])
+    diags = _schema_diagnostics(data, nodes, path, src_text)
+    if not diags:
+        diags = _semantic_diagnostics(data, nodes, path, src_text)
+    if diags:
+        raise LoadError(diags)
+    data = _resolve_files(data, path)
+    name = str(data.get("name") or (path.stem if path is not None else "scenario"))
+    return Scenario(data=data, name=name, path=path, _nodes=nodes)
+
+
+def scenario_from_dict(data: Mapping[str, Any], name: str | None = None) -> Scenario:
+    """Validate a scenario given as a dict (no line numbers: errors name the JSON path)."""
+    data = copy.deepcopy(dict(data))
+    diags = _schema_diagnostics(data, {}, None, None) or _semantic_diagnostics(data, {}, None, None)
+    if diags:
+        raise LoadError(diags)
+    data = _resolve_files(data, None)
+    return Scenario(data=data, name=name or str(data.get("name", "scenario")))
+
+
+def as_scenario(scenario: "Scenario | Mapping[str, Any] | str | Path") -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    return scenario_from_dict(scenario)
+
+
+# ------------------------------------------------------------------------------------
+# locating and checking
+# ------------------------------------------------------------------------------------
+
+def _mark_loc(mark, path: Path | None, text: str | None = None) -> SourceLoc:
+    if mark is None:
+        return SourceLoc(str(path) if path else None, text=text)
+    return SourceLoc(str(path) if path else None, mark.line + 1, mark.column + 1, text=text)
+
+
+def _index_nodes(node, prefix: tuple, out: dict) -> None:
+    """Record every value node under its JSON path; keys under (*path, ('key', name))."""
+    out[prefix] = node
+    if isinstance(node, yaml.MappingNode):
+        for knode, vnode in node.value:
+            key = knode.value
+            out[prefix + (("key", key),)] = knode
+            _index_nodes(vnode, prefix + (key,), out)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _index_nodes(item, prefix + (i,), out)
+
+
+def _path_text(path: tuple) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "<top level>"
+
+
+class _Locator:
+    def __init__(self, nodes: dict, path: Path | None, text: str | None):
+        self.nodes, self.path, self.text = nodes, path, text
+
+    def __call__(self, json_path: tuple, key: str | None = None) -> SourceLoc:
+        if key is not None and (tuple(json_path) + (("key", key),)) in self.nodes:
+            node = self.nodes[tuple(json_path) + (("key", key),)]
+            return _mark_loc(node.start_mark, self.path, self.text)
+        jp = tuple(json_path)
+        while jp and jp not in self.nodes:
+            jp = jp[:-1]
+        node = self.nodes.get(jp)
+        if node is None:
+            return SourceLoc(str(self.path) if self.path else None, text=self.text)
+        return _mark_loc(node.start_mark, self.path, self.text)
+
+
+@lru_cache(maxsize=1)
+def _validator():
+    import jsonschema
+    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    cls = jsonschema.validators.validator_for(schema)
+    cls.check_schema(schema)
+    return cls(schema)
+
+
+_TYPE_NAMES = {"number": "a number", "integer": "an integer", "string": "a string",
+               "boolean": "true or false", "object": "a mapping", "array": "a list"}
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    if value is None:
+        return "nothing (null)"
+    return repr(value)
+
+
+def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
+    locate = _Locator(nodes, path, text)
+    diags: list[Diagnostic] = []
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
+    seen = set()
+    for err in errors:
+        jp = tuple(err.absolute_path)
+        where = _path_text(jp)
+        v = err.validator
+        loc = locate(jp)
+        hint = None
+        if v == "additionalProperties":
+            allowed = sorted(err.schema.get("properties", {}))
+            for extra in [k for k in err.instance if k not in err.schema.get("properties", {})]:
+                key = (jp, extra)
+                if key in seen:
+                    continue
+                seen.add(key)
+                hint = did_you_mean(str(extra), allowed) or "allowed here: " + ", ".join(allowed)
+                diags.append(Diagnostic(f"unknown key '{extra}' in {where}", locate(jp, str(extra)), hint,
+                                        code="schema"))
+            continue
+        if v == "required":
+            missing = [r for r in err.validator_value if r not in err.instance]
+            msg = f"{where} is missing required key " + ", ".join(f"'{m}'" for m in missing)
+            hint = f"add '{missing[0]}:'"
+        elif v == "type":
+            expected = err.validator_value
+            expected = expected if isinstance(expected, list) else [expected]
+            msg = (f"{where} must be " + " or ".join(_TYPE_NAMES.get(t, t) for t in expected)
+                   + f", not {_describe(err.instance)}")
+        elif v == "enum":
+            choices = [str(c) for c in err.validator_value]
+            msg = f"{where}: {err.instance!r} is not one of " + ", ".join(choices)
+            hint = did_you_mean(str(err.instance), choices)
+        elif v in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+            op = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}[v]
+            msg = f"{where} must be {op} {err.validator_value}, not {err.instance!r}"
+        elif v in ("minItems", "maxItems"):
+            msg = f"{where}: {err.message}"
+            if jp and "point" in str(err.schema.get("description", "")):
+                hint = "a point is [x, y] (metres north, metres east)"
+        elif v == "minProperties":
+            msg = f"{where} must not be empty"
+        else:
+            msg = f"{where}: {err.message}"
+        if (jp, msg) in seen:
+            continue
+        seen.add((jp, msg))
+        diags.append(Diagnostic(msg, loc, hint, code="schema"))
+    return diags
+
+
+def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
+    """Rules the schema does not express, with friendlier messages."""
+    locate = _Locator(nodes, path, text)
+    diags: list[Diagnostic] = []
+
+    def err(msg: str, jp: tuple, hint: str | None = None, key: str | None = None) -> None:
+        diags.append(Diagnostic(msg, locate(jp, key), hint, code="scenario"))
+
+    def check_survey(survey: Mapping, jp: tuple) -> None:
+        if ("lawnmower" in survey) == ("waypoints" in survey):
+            err("a survey needs exactly one of 'lawnmower' or 'waypoints'", jp,
+                "e.g. lawnmower: {origin: [100, 0], length: 400, width: 200, spacing: 40}")
+
+    mission = data["mission"]
+    if "target_depth" in mission and "target_altitude" in mission:
+        err("give either target_depth or target_altitude, not both", ("mission",),
+            "the survey flies at constant depth or at constant altitude", key="target_altitude")
+    check_survey(mission["survey"], ("mission", "survey"))
+    bathy = data["world"]["bathymetry"]
+    if ("grid" in bathy) == ("depth" in bathy):
+        err("bathymetry needs exactly one of 'depth' (analytic seabed) or 'grid' (a grid file)",
+            ("world", "bathymetry"), "e.g. bathymetry: {depth: 40} or bathymetry: {grid: bathy.asc}")
+    elif "grid" in bathy:
+        base = path.parent if path is not None else Path.cwd()
+        gp = (base / bathy["grid"]) if not Path(bathy["grid"]).is_absolute() else Path(bathy["grid"])
+        if not gp.is_file():
+            err(f"bathymetry grid file '{bathy['grid']}' not found", ("world", "bathymetry", "grid"),
+                f"the path is relative to the scenario's folder ({base})")
+        else:
+            from .world import GridBathymetry
+            try:
+                GridBathymetry.load(gp)
+            except ValueError as exc:
+                err(f"bad bathymetry grid '{bathy['grid']}': {exc}", ("world", "bathymetry", "grid"),
+                    "an ESRI ASCII grid: ncols, nrows, xllcorner, yllcorner, cellsize, then rows (north first)")
+        extra = [k for k in ("slope", "hills", "ripple") if k in bathy]
+        if extra:
+            err(f"'{extra[0]}' applies to an analytic seabed, not to a grid", ("world", "bathymetry"),
+                key=extra[0])
+    anomaly = data["world"].get("anomaly")
+    if anomaly and "survey" in anomaly:
+        check_survey(anomaly["survey"], ("world", "anomaly", "survey"))
+    for i, msg in enumerate(data.get("messages", [])):
+        jp = ("messages", i)
+        if "at" in msg and "when" in msg:
+            err("give either 'at' or 'when', not both", jp, "combine them: when: {time_gt: T, ...}", key="when")
+        if msg["kind"] == "waypoints":
+            if ("waypoints" in msg) == ("survey" in msg):
+                err("a waypoints message needs exactly one of 'waypoints' or 'survey'", jp,
+                    "e.g. waypoints: [[300, 100], [300, 200]]")
+            elif "survey" in msg:
+                check_survey(msg["survey"], jp + ("survey",))
+        elif "waypoints" in msg or "survey" in msg:
+            err(f"only a 'waypoints' message carries waypoints (this one is '{msg['kind']}')", jp,
+                key="waypoints" if "waypoints" in msg else "survey")
+        if msg.get("channel") == "acoustic" and msg["kind"] == "go":
+            pass  # allowed: a scenario may test a go that cannot arrive
+        _check_condition_kinds(msg.get("when"), jp + ("when",), err)
+    for i, fault in enumerate(data.get("faults", [])):
+        jp = ("faults", i)
+        if "at" in fault and "when" in fault:
+            err("give either 'at' or 'when', not both", jp, "combine them: when: {time_gt: T, ...}", key="when")
+        allowed = _FAULT_PARAMS[fault["kind"]]
+        for k in fault:
+            if k not in _TRIGGER_KEYS and k != "kind" and k not in allowed:
+                err(f"'{k}' is not a parameter of a {fault['kind']} fault", jp,
+                    ("its parameters: " + ", ".join(sorted(allowed))) if allowed else
+                    f"a {fault['kind']} fault takes no parameters", key=k)
+        for ck in ("when", "clears_when"):
+            _check_condition_kinds(fault.get(ck), jp + (ck,), err)
+    return diags
+
+
+_TRIGGER_KEYS = {"at", "when", "delay", "clears_at", "clears_after", "clears_when"}
+_FAULT_PARAMS: dict[str, set[str]] = {
+    "leak": set(), "prop_stuck": set(), "actuator_stuck": {"turn_rate"},
+    "cannot_ascend": {"sink_rate"}, "cannot_descend": {"rise_rate"}, "over_depth": {"sink_rate"},
+    "under_altitude": {"altitude", "radius"}, "obstacle": {"distance", "radius"},
+    "low_battery": {"level", "drain"}, "sensor_dropout": {"sensor"}, "comms_loss": {"channel"},
+}
+FAULT_KINDS = tuple(_FAULT_PARAMS)
+_MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
+
+
+def _check_condition_kinds(cond, jp, err) -> None:
+    if not cond:
+        return
+    if "message_delivered" in cond and cond["message_delivered"] not in _MESSAGE_KINDS:
+        err(f"unknown message kind '{cond['message_delivered']}'", jp + ("message_delivered",),
+            did_you_mean(cond["message_delivered"], _MESSAGE_KINDS))
+    if "fault_active" in cond and cond["fault_active"] not in FAULT_KINDS:
+        err(f"unknown fault kind '{cond['fault_active']}'", jp + ("fault_active",),
+            did_you_mean(cond["fault_active"], FAULT_KINDS))
+
+
+def _resolve_files(data: dict, path: Path | None) -> dict:
+    bathy = data["world"]["bathymetry"]
+    if "grid" in bathy and not Path(bathy["grid"]).is_absolute():
+        base = path.parent if path is not None else Path.cwd()
+        bathy["grid"] = str((base / bathy["grid"]).resolve())
+    return data
+
+
+__all__ = ["Scenario", "load_scenario", "loads_scenario", "scenario_from_dict", "as_scenario",
+           "shipped_scenarios", "resolve_scenario_path", "survey_waypoints", "lawnmower",
+           "SCENARIO_DIR", "SCHEMA_PATH", "FAULT_KINDS"]

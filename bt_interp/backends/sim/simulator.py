@@ -1,0 +1,407 @@
+"""The simulator: a kinematic 4-DOF AUV in a scripted world, stepped in simulated time.
+
+Deterministic for a seed: one `random.Random(seed)` draws every random number
+(sensor noise, acoustic loss and latency, the anomaly reading), nothing reads
+the wall clock and nothing sleeps.  ``tree.run(rate=10, clock=sim.clock)``
+flies a mission: each ``clock.sleep(dt)`` steps the world by dt in fixed steps.
+
+The model, per step of h seconds (defaults in `VehicleParams`):
+
+* speed follows the commanded speed at <= ``accel`` m/s²; a stuck propeller or
+  an empty battery commands 0;
+* heading turns at <= ``turn_rate`` rad/s, scaled down below 0.1 m/s (no flow
+  over the rudder, no turn); ``go_to`` slows to ``turn_speed`` for sharp turns,
+  and further when the goal lies inside the turning circle, so that close
+  waypoints stay reachable (no orbiting);
+* depth changes at <= ``vertical_rate`` m/s from the fins, scaled with forward
+  speed up to ``full_vertical_speed`` (no way, no dive), plus the buoyancy
+  drift: a stopped vehicle rises at ``buoyancy_rate``, ``weight_drop_rate``
+  more once the weight is dropped;
+* the current adds to the position; depth stays within [0, seabed];
+* the battery drains with hotel load, payload power and a term in speed³.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, fields
+from typing import Any, Callable, Mapping
+
+from ..base import Message, wrap_angle
+from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
+from .scenario import Scenario, as_scenario
+from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle
+from .world import World
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class VehicleParams:
+    """Vehicle constants (the scenario's ``vehicle:`` block overrides any of them)."""
+
+    cruise_speed: float = 1.5        # m/s
+    max_speed: float = 2.5           # m/s
+    loiter_speed: float = 1.0        # m/s
+    turn_speed: float = 0.5          # m/s, speed for sharp turns
+    accel: float = 0.5               # m/s²
+    turn_rate: float = 0.1           # rad/s
+    vertical_rate: float = 0.5       # m/s at full way
+    full_vertical_speed: float = 1.0  # m/s
+    buoyancy_rate: float = 0.05      # m/s up, stopped
+    weight_drop_rate: float = 0.4    # m/s more, after the drop
+    surface_threshold: float = 0.5   # m
+    calibration_time: float = 60.0   # s
+    altitude_noise: float = 0.05     # m (1 sigma)
+    altitude_range: float = 100.0    # m, altimeter bottom lock
+    look_ahead: float = 20.0         # m, forward sonar
+    sonar_width: float = 2.0         # m, half width of the corridor the sonar watches
+    capacity_wh: float = 1000.0
+    hotel_w: float = 20.0
+    payload_w: float = 15.0
+    drag_w: float = 30.0             # W at 1 m/s (×speed³)
+
+    @classmethod
+    def from_spec(cls, spec: Mapping[str, Any]) -> "VehicleParams":
+        names = {f.name for f in fields(cls)}
+        kwargs = {k: float(v) for k, v in spec.items() if k in names}
+        for k, v in spec.get("battery", {}).items():
+            if k in names:
+                kwargs[k] = float(v)
+        return cls(**kwargs)
+
+
+class SimClock:
+    """The simulator's clock: `now()` is simulated seconds, `sleep(dt)` steps the world by dt."""
+
+    def __init__(self, sim: "Simulator"):
+        self._sim = sim
+
+    def now(self) -> float:
+        return self._sim.time
+
+    def sleep(self, dt: float) -> None:
+        self._sim.step(dt)
+
+    def __repr__(self) -> str:
+        return f"<SimClock t={self._sim.time:.1f}>"
+
+
+class Simulator:
+    """A deterministic AUV simulator for one scenario.
+
+    ``Simulator(scenario, seed=None)``: `scenario` is a `Scenario`, a scenario dict, or a
+    shipped name / path; `seed` overrides the scenario's ``seed`` (default 0).
+    """
+
+    def __init__(self, scenario: Scenario | Mapping[str, Any] | str, seed: int | None = None,
+                 step: float | None = None):
+        self.scenario = as_scenario(scenario)
+        data = self.scenario.data
+        self.seed = self.scenario.seed if seed is None else int(seed)
+        self.rng = random.Random(self.seed)
+        self.dt = float(step if step is not None else data.get("step", 0.1))
+        self._steps = 0
+        self._target_steps = 0.0
+        self.time_limit: float | None = self.scenario.time_limit
+        vspec = data.get("vehicle", {})
+        self.params = VehicleParams.from_spec(vspec)
+        self.world = World(data, self.scenario.waypoints)
+        self.mission = self.scenario.mission_parameters()
+        self.vehicle = SimVehicle(self, vspec, self.mission)
+        self.clock = SimClock(self)
+        self.events: list[dict] = []
+        self._listeners: list[Callable[[dict], None]] = []
+        comms = data.get("comms", {})
+        self.links = {name: Link(name, comms.get(name, {}), LINK_DEFAULTS[name]) for name in LINK_DEFAULTS}
+        self.operator = [OperatorMessage(i, m) for i, m in enumerate(data.get("messages", []))]
+        self.faults = [Fault(i, f) for i, f in enumerate(data.get("faults", []))]
+        self._in_flight: list[tuple[float, OperatorMessage, float]] = []
+        self.delivered_kinds: set[str] = set()
+        self.active_fault_kinds: set[str] = set()
+        self.faults_seen: list[str] = []
+        self._links_down: set[str] = set()
+        self._extra_drain = 0.0
+        self._over_depth_sink = 0.0
+        self._sink = 0.0
+        self._rise = 0.0
+        self._stuck_turn = 0.0
+        self.waypoints_reached = 0
+        self.distance = 0.0
+        self._seabed_contact = False
+        self._collided: set[int] = set()
+        self._battery_empty = False
+        self._anomaly_detected = False
+        self._was_at_surface = self.vehicle.at_surface
+        self._update_sensors()
+
+    # ---- public API -------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the start."""
+        return round(self._steps * self.dt, 9)
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    @property
+    def expired(self) -> bool:
+        return self.time_limit is not None and self.time >= self.time_limit - 1e-9
+
+    def add_listener(self, fn: Callable[[dict], None]) -> None:
+        """Call `fn(event_dict)` for every event from now on."""
+        self._listeners.append(fn)
+
+    def step(self, dt: float | None = None) -> None:
+        """Advance by `dt` seconds (default one step) in fixed steps of `self.dt`.
+        Fractions of a step carry over to the next call."""
+        if dt is None:
+            self._step_once()
+            self._target_steps = float(self._steps)
+            return
+        self._target_steps += dt / self.dt
+        n = int(math.floor(self._target_steps + 1e-6))
+        while self._steps < n:
+            self._step_once()
+
+    def run_until(self, pred: Callable[["Simulator"], bool], timeout: float) -> bool:
+        """Step until `pred(self)` holds or `timeout` more seconds pass; True if it held."""
+        end = self.time + timeout
+        while not pred(self):
+            if self.time >= end - 1e-9:
+                return False
+            self.step()
+        return True
+
+    def sample(self) -> dict:
+        """The vehicle's state now, JSON-friendly (floats rounded to mm / mrad)."""
+        v = self.vehicle
+        alt = v._altitude
+        return {
+            "t": round(self.time, 3), "x": round(v._x, 3), "y": round(v._y, 3),
+            "depth": round(v._depth, 3), "altitude": None if alt is None else round(alt, 3),
+            "seabed": round(self.world.seabed(v._x, v._y), 3), "heading": round(v._heading, 4),
+            "speed": round(v._speed, 3), "battery": round(v._battery, 5), "leak": v._leak,
+            "at_surface": v.at_surface, "weight_dropped": v._weight_dropped, "payload_on": v._payload_on,
+            "compass_calibrated": v._compass_calibrated, "mode": v.h_mode, "vertical_mode": v.v_mode,
+            "waypoints_reached": self.waypoints_reached, "distance": round(self.distance, 2),
+            "faults": sorted(self.active_fault_kinds),
+        }
+
+    def link_down(self, name: str) -> bool:
+        return name in self._links_down or "all" in self._links_down
+
+    def summary(self) -> dict:
+        """Facts for a run's final summary."""
+        return {"time": round(self.time, 2), "distance": round(self.distance, 1),
+                "waypoints_reached": self.waypoints_reached, "faults": list(self.faults_seen),
+                "battery": round(self.vehicle._battery, 4), "at_surface": self.vehicle.at_surface,
+                "weight_dropped": self.vehicle._weight_dropped}
+
+    # ---- internals ---------------------------------------------------------------
+    def _event(self, kind: str, detail: str, **data: Any) -> None:
+        ev = {"time": round(self.time, 3), "kind": kind, "detail": detail, "data": data}
+        self.events.append(ev)
+        for fn in self._listeners:
+            fn(ev)
+
+    def _apply_faults(self) -> None:
+        """Recompute the vehicle's health flags from the active faults."""
+        v = self.vehicle
+        active = [f for f in self.faults if f.active]
+        kinds = {f.kind for f in active}
+        self.active_fault_kinds = kinds
+        v._leak = "leak" in kinds
+        v._prop_ok = "prop_stuck" not in kinds
+        v._actuator_ok = "actuator_stuck" not in kinds
+        v._can_ascend = "cannot_ascend" not in kinds
+        v._can_descend = "cannot_descend" not in kinds
+        self._stuck_turn = sum(float(f.spec.get("turn_rate", 0.0)) for f in active if f.kind == "actuator_stuck")
+        self._sink = max([float(f.spec.get("sink_rate", 0.1)) for f in active if f.kind == "cannot_ascend"],
+                         default=0.0)
+        self._rise = max([float(f.spec.get("rise_rate", 0.2)) for f in active if f.kind == "cannot_descend"],
+                         default=0.0)
+        self._over_depth_sink = max([float(f.spec.get("sink_rate", 0.8)) for f in active
+                                     if f.kind == "over_depth"], default=0.0)
+        self._extra_drain = sum(float(f.spec.get("drain", 0.0)) for f in active if f.kind == "low_battery")
+        sensors = {f.spec.get("sensor", "altitude") for f in active if f.kind == "sensor_dropout"}
+        v._gps_ok = "gps" not in sensors
+        v._sonar_ok = "sonar" not in sensors
+        self._altimeter_ok = "altitude" not in sensors
+        self._links_down = {f.spec.get("channel", "acoustic") for f in active if f.kind == "comms_loss"}
+        for f in active:
+            if f.kind not in self.faults_seen:
+                self.faults_seen.append(f.kind)
+
+    def _update_sensors(self) -> None:
+        v, p = self.vehicle, self.params
+        if not hasattr(self, "_altimeter_ok"):
+            self._altimeter_ok = True
+        true_alt = self.world.seabed(v._x, v._y) - v._depth
+        noise = self.rng.gauss(0.0, p.altitude_noise) if p.altitude_noise > 0 else 0.0
+        if self._altimeter_ok and true_alt <= p.altitude_range:
+            alt = true_alt + noise
+            v._altitude = alt if alt > 0.0 else 0.0
+        else:
+            v._altitude = None
+
+    def _step_once(self) -> None:
+        h = self.dt
+        v, p, w = self.vehicle, self.params, self.world
+        # -- scripted faults and messages (their effects apply from this step on)
+        changed = False
+        for f in self.faults:
+            if not f.done and f.poll(self):
+                changed = True
+        if changed:
+            self._apply_faults()
+        for m in self.operator:
+            m.poll(self)
+
+        # -- horizontal set-points
+        x, y, psi, u = v._x, v._y, v._heading, v._speed
+        mode = v.h_mode
+        if mode == GOTO:
+            gx, gy = v.goal
+            err = wrap_angle(math.atan2(gy - y, gx - x) - psi)
+            aerr = abs(err)
+            u_cmd = v.speed_cmd
+            if aerr > 0.5:  # sharp turn: slow down to turn tighter
+                slow = max(p.turn_speed, u_cmd * math.cos(aerr)) if aerr < 1.5707963 else p.turn_speed
+                # a point inside the turning circle cannot be reached: slow until the
+                # turning radius (speed / turn rate) is under half the distance
+                dist = math.hypot(gx - x, gy - y)
+                reach = p.turn_rate * dist / 2.2
+                if reach < slow:
+                    slow = reach if reach > 0.1 else 0.1
+                u_cmd = min(u_cmd, slow)
+            r_cmd = err  # proportional heading control, gain 1 /s, limited below
+        elif mode == LOITER:
+            u_cmd, r_cmd = v.speed_cmd, p.turn_rate
+        else:
+            u_cmd, r_cmd = 0.0, 0.0
+        if not v._prop_ok or self._battery_empty:
+            u_cmd = 0.0
+        du = u_cmd - u
+        amax = p.accel * h
+        u += amax if du > amax else (-amax if du < -amax else du)
+        if u < 0.0:
+            u = 0.0
+        flow = u / 0.1 if u < 0.1 else 1.0
+        rmax = p.turn_rate * flow
+        if v._actuator_ok:
+            r = rmax if r_cmd > rmax else (-rmax if r_cmd < -rmax else r_cmd)
+        else:
+            r = self._stuck_turn * flow
+        psi = wrap_angle(psi + r * h)
+
+        # -- vertical
+        d = v._depth
+        vm = v.v_mode
+        if vm == ALTITUDE:
+            alt = v._altitude
+            target = d + (alt - v.v_target) if alt is not None else d
+            if target < 0.0:
+                target = 0.0
+        else:
+            target = v.v_target
+        b = p.buoyancy_rate + (p.weight_drop_rate if v._weight_dropped else 0.0) - self._sink + self._rise
+        scale = u / p.full_vertical_speed
+        wmax = p.vertical_rate * (scale if scale < 1.0 else 1.0)
+        if v._actuator_ok:
+            wf = 0.3 * (target - d) + b
+            wf = wmax if wf > wmax else (-wmax if wf < -wmax else wf)
+        else:
+            wf = 0.0
+        if not v._can_ascend and wf < 0.0:
+            wf = 0.0
+        if not v._can_descend and wf > 0.0:
+            wf = 0.0
+        d += (wf - b + self._over_depth_sink) * h
+        if d < 0.0:
+            d = 0.0
+
+        # -- position, current
+        cn, ce = w.current
+        nx = x + (u * math.cos(psi) + cn) * h
+        ny = y + (u * math.sin(psi) + ce) * h
+        self.distance += math.hypot(nx - x, ny - y)
+        seabed = w.seabed(nx, ny)
+        if d > seabed:
+            d = seabed
+            if not self._seabed_contact:
+                self._seabed_contact = True
+                v._x, v._y, v._depth = nx, ny, d
+                self._event("seabed_contact", "the vehicle touches the seabed", depth=round(d, 2))
+        elif self._seabed_contact and seabed - d > 0.5:
+            self._seabed_contact = False
+        v._x, v._y, v._heading, v._speed, v._depth = nx, ny, psi, u, d
+
+        # -- energy
+        if not self._battery_empty:
+            power = p.hotel_w + (p.payload_w if v._payload_on else 0.0) + p.drag_w * u * u * u
+            v._battery -= power * h / (p.capacity_wh * 3600.0) + self._extra_drain * h
+            if v._battery <= 0.0:
+                v._battery = 0.0
+                self._battery_empty = True
+                self._event("battery_empty", "battery empty: propulsion stops")
+
+        self._steps += 1
+        self._after_step()
+
+    def _after_step(self) -> None:
+        """Sensors, calibration, arrivals and detections for the state just reached."""
+        v, w = self.vehicle, self.world
+        self._update_sensors()
+        if v._calibration_left is not None:
+            v._calibration_left -= self.dt
+            if v._calibration_left <= 1e-9:
+                v._calibration_left = None
+                v._compass_calibrated = True
+                self._event("compass_calibrated", "compass calibrated")
+        if self._in_flight:
+            now = self.time
+            due = [m for m in self._in_flight if m[0] <= now + 1e-9]
+            if due:
+                self._in_flight = [m for m in self._in_flight if m[0] > now + 1e-9]
+                for _, msg, sent_at in due:
+                    msg.arrive(self, sent_at)
+        wps = w.waypoints
+        if self.waypoints_reached < len(wps):
+            tx, ty = wps[self.waypoints_reached]
+            tol = self.mission["waypoint_tolerance"]
+            if (v._x - tx) ** 2 + (v._y - ty) ** 2 <= tol * tol:
+                self.waypoints_reached += 1
+                self._event("waypoint_reached", f"survey waypoint {self.waypoints_reached} reached",
+                            index=self.waypoints_reached, x=tx, y=ty)
+        surf = v.at_surface
+        if surf != self._was_at_surface:
+            self._was_at_surface = surf
+            self._event("surfaced" if surf else "submerged", "at the surface" if surf else "submerged")
+        if w.obstacle_list:
+            o = w.inside_obstacle(v._x, v._y)
+            if o is not None and id(o) not in self._collided:
+                self._collided.add(id(o))
+                self._event("collision", f"the vehicle hits {o.name}", x=o.x, y=o.y)
+        a = w.anomaly_spec
+        if a is not None:
+            if v._payload_on and not surf:
+                reading = a.reading(v._x, v._y) + (self.rng.gauss(0.0, a.noise) if a.noise > 0 else 0.0)
+                v.anomaly_reading = reading
+                if not self._anomaly_detected and reading > a.threshold:
+                    self._anomaly_detected = True
+                    msg = Message(kind="waypoints", time_sent=self.time, time_received=self.time,
+                                  channel="autonomy", waypoints=tuple(a.survey),
+                                  data={"reason": "anomaly", "reading": round(reading, 3)})
+                    v._proposals.append(msg)
+                    self._event("autonomy_proposal", "on-board autonomy proposes an alternative survey",
+                                reading=round(reading, 3), waypoints=len(a.survey))
+            else:
+                v.anomaly_reading = None
+
+
+def create(scenario: Mapping[str, Any] | Scenario | str, seed: int = 0) -> Simulator:
+    """The backend factory (``--backend bt_interp.backends.sim:create``, what ``--sim`` uses)."""
+    return Simulator(scenario, seed=seed)

@@ -1,0 +1,275 @@
+"""`SimVehicle`: the simulator's implementation of the `Vehicle` interface.
+
+It holds the vehicle's state (which `Simulator.step` integrates) and turns the
+plugins' commands into set-points.  Reading a property never changes anything:
+sensor noise is drawn once per step by the simulator, so a tree that reads
+``altitude`` ten times a tick sees one value and leaves the random stream alone.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, Mapping
+
+from ..base import Message, _pop
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulator import Simulator
+
+# horizontal modes
+GOTO, LOITER, STOP = "goto", "loiter", "stop"
+# vertical modes
+DEPTH, ALTITUDE, SURFACE = "depth", "altitude", "surface"
+
+
+class SimVehicle:
+    """The simulated AUV (see `bt_interp.backends.base.Vehicle` for each member's meaning)."""
+
+    def __init__(self, sim: "Simulator", params: Mapping[str, Any], mission: Mapping[str, Any]):
+        self._sim = sim
+        start = params.get("start", {})
+        self._x = float(start.get("x", 0.0))
+        self._y = float(start.get("y", 0.0))
+        self._depth = float(start.get("depth", 0.0))
+        self._heading = float(start.get("heading", 0.0))
+        self._speed = float(start.get("speed", 0.0))
+        self._altitude: float | None = None
+        self._battery = float(params.get("battery", {}).get("initial", 1.0))
+        self._leak = False
+        self._prop_ok = True
+        self._actuator_ok = True
+        self._can_ascend = True
+        self._can_descend = True
+        self._weight_dropped = False
+        self._payload_on = bool(params.get("payload_on", False))
+        self._compass_calibrated = bool(params.get("compass_calibrated", False))
+        self._calibration_left: float | None = None
+        self._gps_ok = True
+        self._sonar_ok = True
+        self._surface_threshold = float(params.get("surface_threshold", 0.5))
+        self._messages: list[Message] = []
+        self._proposals: list[Message] = []
+        self._mission = dict(mission)
+        self._obstacle_cache: tuple[int, float | None] = (-1, None)
+        self.anomaly_reading: float | None = None  # the payload's last anomaly reading (sim only)
+        # set-points
+        self.cruise_speed = float(params.get("cruise_speed", mission.get("speed", 1.5)))
+        self.max_speed = float(params.get("max_speed", 2.5))
+        self.loiter_speed = float(params.get("loiter_speed", 1.0))
+        self.h_mode = STOP
+        self.goal: tuple[float, float] = (self._x, self._y)
+        self.speed_cmd = 0.0
+        self.v_mode = DEPTH
+        self.v_target = self._depth
+        self._last_command: tuple | None = None
+
+    # ---- state ---------------------------------------------------------------------
+    @property
+    def x(self) -> float:
+        return self._x
+
+    @property
+    def y(self) -> float:
+        return self._y
+
+    @property
+    def depth(self) -> float:
+        return self._depth
+
+    @property
+    def altitude(self) -> float | None:
+        return self._altitude
+
+    @property
+    def heading(self) -> float:
+        return self._heading
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @property
+    def at_surface(self) -> bool:
+        return self._depth <= self._surface_threshold
+
+    @property
+    def gps_fix(self) -> bool:
+        return self._gps_ok and self._depth <= self._surface_threshold
+
+    @property
+    def battery(self) -> float:
+        return self._battery
+
+    @property
+    def leak(self) -> bool:
+        return self._leak
+
+    @property
+    def prop_ok(self) -> bool:
+        return self._prop_ok
+
+    @property
+    def actuator_ok(self) -> bool:
+        return self._actuator_ok
+
+    @property
+    def can_ascend(self) -> bool:
+        return self._can_ascend
+
+    @property
+    def can_descend(self) -> bool:
+        return self._can_descend
+
+    @property
+    def weight_dropped(self) -> bool:
+        return self._weight_dropped
+
+    @property
+    def payload_on(self) -> bool:
+        return self._payload_on
+
+    @property
+    def compass_calibrated(self) -> bool:
+        return self._compass_calibrated
+
+    @property
+    def compass_calibrating(self) -> bool:
+        return self._calibration_left is not None
+
+    @property
+    def obstacle_distance(self) -> float | None:
+        if not self._sonar_ok:
+            return None
+        step = self._sim._steps
+        if self._obstacle_cache[0] != step:
+            p = self._sim.params
+            d = self._sim.world.obstacle_ahead(self._x, self._y, self._heading, p.look_ahead, p.sonar_width)
+            self._obstacle_cache = (step, d)
+        return self._obstacle_cache[1]
+
+    @property
+    def obstacle_ahead(self) -> bool:
+        return self.obstacle_distance is not None
+
+    @property
+    def mission(self) -> Mapping[str, Any]:
+        return self._mission
+
+    # ---- queues --------------------------------------------------------------------
+    def messages(self) -> tuple[Message, ...]:
+        return tuple(self._messages)
+
+    def has_message(self, kind: str) -> bool:
+        for m in self._messages:
+            if m.kind == kind:
+                return True
+        return False
+
+    def pop_message(self, kind: str | None = None) -> Message | None:
+        return _pop(self._messages, kind)
+
+    def proposals(self) -> tuple[Message, ...]:
+        return tuple(self._proposals)
+
+    def pop_proposal(self) -> Message | None:
+        return _pop(self._proposals, None)
+
+    # ---- commands ------------------------------------------------------------------
+    def _log(self, name: str, *args: Any, **kwargs: Any) -> None:
+        """Record a command as an event when it differs from the previous one."""
+        kwargs = {k: v for k, v in kwargs.items() if v is not None}
+        command = (name, args, tuple(sorted(kwargs.items())))
+        if command != self._last_command:
+            self._last_command = command
+            parts = [_fmt(a) for a in args] + [f"{k}={_fmt(v)}" for k, v in kwargs.items()]
+            self._sim._event("command", f"{name}({', '.join(parts)})", command=name,
+                             args=list(args), kwargs=kwargs)
+
+    def go_to(self, x: float, y: float, depth: float | None = None, altitude: float | None = None,
+              speed: float | None = None) -> None:
+        if depth is not None and altitude is not None:
+            raise ValueError("go_to: give depth or altitude, not both")
+        self._log("go_to", float(x), float(y), depth=depth, altitude=altitude, speed=speed)
+        self.h_mode = GOTO
+        self.goal = (float(x), float(y))
+        s = self.cruise_speed if speed is None else float(speed)
+        self.speed_cmd = max(0.0, min(s, self.max_speed))
+        if depth is not None:
+            self.v_mode, self.v_target = DEPTH, max(0.0, float(depth))
+        elif altitude is not None:
+            self.v_mode, self.v_target = ALTITUDE, max(0.0, float(altitude))
+        elif self.v_mode == SURFACE:
+            self.v_mode, self.v_target = DEPTH, 0.0
+
+    def go_to_depth(self, depth: float) -> None:
+        self._log("go_to_depth", float(depth))
+        self.v_mode, self.v_target = DEPTH, max(0.0, float(depth))
+        if self.h_mode != GOTO:
+            self._loiter()
+
+    def go_to_altitude(self, altitude: float) -> None:
+        """Like `go_to_depth`, holding `altitude` m above the seabed (sim extra)."""
+        self._log("go_to_altitude", float(altitude))
+        self.v_mode, self.v_target = ALTITUDE, max(0.0, float(altitude))
+        if self.h_mode != GOTO:
+            self._loiter()
+
+    def surface(self) -> None:
+        self._log("surface")
+        self.v_mode, self.v_target = SURFACE, 0.0
+        if self.at_surface:
+            self.h_mode, self.speed_cmd = STOP, 0.0
+        else:
+            self._loiter()
+
+    def hold(self) -> None:
+        if self._last_command == ("hold", (), ()):
+            return  # already holding: keep the depth captured when the hold began
+        self._log("hold")
+        if self.at_surface:
+            self.h_mode, self.speed_cmd = STOP, 0.0
+            if self.v_mode != SURFACE:
+                self.v_mode, self.v_target = DEPTH, 0.0
+        else:
+            if self.v_mode != SURFACE:
+                self.v_mode, self.v_target = DEPTH, self._depth
+            self._loiter()
+
+    def stop(self) -> None:
+        self._log("stop")
+        self.h_mode, self.speed_cmd = STOP, 0.0
+
+    def _loiter(self) -> None:
+        self.h_mode = LOITER
+        self.goal = (self._x, self._y)
+        self.speed_cmd = min(self.loiter_speed, self.max_speed)
+
+    def drop_weight(self) -> None:
+        if not self._weight_dropped:
+            self._weight_dropped = True
+            self._sim._event("weight_dropped", "drop weight released")
+
+    def set_payload(self, on: bool) -> None:
+        on = bool(on)
+        if on != self._payload_on:
+            self._payload_on = on
+            self._sim._event("payload_on" if on else "payload_off", "payload " + ("on" if on else "off"))
+
+    def calibrate_compass(self) -> None:
+        if self._calibration_left is None:
+            self._calibration_left = self._sim.params.calibration_time
+            self._compass_calibrated = False
+            self._sim._event("calibration_started", "compass calibration started")
+
+    def distance_to(self, x: float, y: float) -> float:
+        return math.hypot(x - self._x, y - self._y)
+
+    def __repr__(self) -> str:
+        return (f"<SimVehicle t={self._sim.time:.1f} x={self._x:.1f} y={self._y:.1f} "
+                f"depth={self._depth:.1f} speed={self._speed:.2f}>")
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
