@@ -13,6 +13,8 @@ say which side does what.
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 pytest.importorskip("behaviortreepy")
@@ -20,7 +22,8 @@ pytest.importorskip("behaviortreepy")
 from btcpp_oracle import Run, Script, run_bt_interp, run_btcpp  # noqa: E402
 from treegen import generate  # noqa: E402
 
-RANDOM_SEEDS = range(400)
+# BT_DIFF_SEEDS=5000 pytest tests/test_diff_btcpp.py runs a longer campaign by hand.
+RANDOM_SEEDS = range(int(os.environ.get("BT_DIFF_SEEDS", "400")))
 TICKS = 12
 
 
@@ -201,6 +204,27 @@ FOCUSED: dict[str, tuple[str, Script]] = {
     "switch-missing-variable-takes-default": (
         xml_of('<Switch2 variable="{nope}" case_1="1" case_2="2"><C0/><C1/><C2/></Switch2>'),
         sc({"C0": [S], "C1": [S], "C2": [F]})),
+    "unset-ignores-root-prefix-and-autoremap": (
+        xml_of('<Sequence><SetBlackboard value="3" output_key="x"/><UnsetBlackboard key="@x"/>'
+               '<SubTree ID="Sub" _autoremap="true"/><ForceSuccess><K0/></ForceSuccess>'
+               '<UnsetBlackboard key="x"/><K0/></Sequence>',
+               ("Sub", '<UnsetBlackboard key="x"/>')),
+        sc(readers={"K0": "x"})),
+    "set-blackboard-root-prefix-from-subtree": (
+        xml_of('<Sequence><SubTree ID="Sub"/><K0/></Sequence>',
+               ("Sub", '<Sequence><SetBlackboard value="3" output_key="@x"/><K1/>'
+                       "<ForceSuccess><K2/></ForceSuccess></Sequence>')),
+        sc(readers={"K0": "x", "K1": "@x", "K2": "x"})),
+    "set-blackboard-copy-from-missing-key-fails": (
+        xml_of('<Fallback><SetBlackboard value="{nope}" output_key="y"/><K0/></Fallback>'),
+        sc(readers={"K0": "y"})),
+    # --- SKIPPED where a condition is expected: BT.CPP raises --------------------------
+    "if-then-else-skipped-condition-raises": (
+        xml_of("<IfThenElse><RunOnce><C0/></RunOnce><A0/><A1/></IfThenElse>"),
+        sc({"C0": [S]}, {"A0": [(0, S)], "A1": [(0, F)]})),
+    "while-do-else-skipped-condition-raises": (
+        xml_of("<WhileDoElse><RunOnce><C0/></RunOnce><A0/><A1/></WhileDoElse>"),
+        sc({"C0": [S]}, {"A0": [(0, S)], "A1": [(0, F)]})),
     # --- trees BT.CPP refuses ---------------------------------------------------------
     "reject-decorator-without-child": (xml_of("<Inverter/>"), sc()),
     "reject-decorator-with-two-children": (
@@ -264,3 +288,18 @@ def test_switch_integer_prefix_bug_in_4_8_2() -> None:
     ours = run_bt_interp(xml, script, 1)
     assert ours.ticks == [("FAILURE", [("C2", "tick")])], report(
         "switch prefix", xml, script, btcpp, ours)
+
+
+def test_set_blackboard_copy_bug_in_btcpp() -> None:
+    # BT.CPP gives entry x the type BT::Any at build time (it appears in the untyped
+    # `value` port of the copying SetBlackboard) and then cannot store the string
+    # "3" in it: the reader sees nothing on tick 0 and tick 1 throws. bt_interp
+    # copies the value, as SetBlackboard's documentation says.
+    xml = xml_of('<Sequence><SetBlackboard value="3" output_key="x"/>'
+                 '<SetBlackboard value="{x}" output_key="y"/><K0/></Sequence>')
+    script = sc(readers={"K0": "y"})
+    btcpp = run_btcpp(xml, script, 2)
+    assert btcpp.ticks == [("FAILURE", [])] and btcpp.error is not None      # the bug
+    ours = run_bt_interp(xml, script, 2)
+    assert ours.ticks == [("SUCCESS", [("K0", "3")])] * 2, report(
+        "SetBlackboard copy", xml, script, btcpp, ours)

@@ -143,8 +143,11 @@ class _Generator:
             n = len(kids)
             return _Node("ParallelAll", {"max_failures": str(self.rng.randint(-n - 2, n + 1))}, kids)
         if r < 0.58:
-            return _Node(self.rng.choice(("IfThenElse", "WhileDoElse")),
-                         children=self.children(depth, 2, 3))
+            tag = self.rng.choice(("IfThenElse", "WhileDoElse"))
+            if self.rng.random() < 0.7:   # mostly a plain condition, as in real trees
+                first = self.rng.choice((self.condition, self.action, self.reader))()
+                return _Node(tag, children=[first] + self.children(depth, 1, 2))
+            return _Node(tag, children=self.children(depth, 2, 3))
         if r < 0.64:
             return self.switch(depth)
         if r < 0.80:
