@@ -194,16 +194,13 @@ class Timing:
         return self.median / self.ticks_per_round
 
 
-def time_ticks(tick: Callable[[], object], rounds: int, round_seconds: float,
-               before_round: Callable[[], None] | None = None) -> Timing:
-    """Warm up, pick a tick count that fills `round_seconds`, then time `rounds` rounds.
-
-    `before_round` runs outside the timed region (e.g. to empty a trace list).
-    """
+def calibrate(tick: Callable[[], object], round_seconds: float,
+              before_round: Callable[[], None] | None = None) -> int:
+    """Warm up, then the number of ticks that fills about `round_seconds`."""
     perf = time.perf_counter
     for _ in range(3):  # warm-up (also leaves RUNNING leaves in their steady state)
         tick()
-    n, elapsed = 1, 0.0
+    n = 1
     while True:
         if before_round:
             before_round()
@@ -214,16 +211,40 @@ def time_ticks(tick: Callable[[], object], rounds: int, round_seconds: float,
         if elapsed >= round_seconds / 4 or n >= 1 << 24:
             break
         n *= 4 if elapsed < round_seconds / 40 else 2
-    n = max(1, int(n * round_seconds / max(elapsed, 1e-9)))
-    results = []
+    return max(1, int(n * round_seconds / max(elapsed, 1e-9)))
+
+
+def time_round(tick: Callable[[], object], n: int,
+               before_round: Callable[[], None] | None = None) -> float:
+    if before_round:
+        before_round()  # outside the timed region (e.g. empties a trace list)
+    perf = time.perf_counter
+    t0 = perf()
+    for _ in range(n):
+        tick()
+    return perf() - t0
+
+
+@dataclass
+class Case:
+    tick: Callable[[], object]
+    before_round: Callable[[], None] | None = None
+
+
+def time_interleaved(cases: list[Case], rounds: int, round_seconds: float) -> list[Timing]:
+    """Time several cases round-robin (A B C A B C ...), so that a burst of load from
+    elsewhere on the machine hits every case alike; returns one Timing per case."""
+    counts = [calibrate(c.tick, round_seconds, c.before_round) for c in cases]
+    results: list[list[float]] = [[] for _ in cases]
     for _ in range(rounds):
-        if before_round:
-            before_round()
-        t0 = perf()
-        for _ in range(n):
-            tick()
-        results.append(perf() - t0)
-    return Timing(n, results)
+        for i, c in enumerate(cases):
+            results[i].append(time_round(c.tick, counts[i], c.before_round))
+    return [Timing(n, r) for n, r in zip(counts, results)]
+
+
+def time_ticks(tick: Callable[[], object], rounds: int, round_seconds: float,
+               before_round: Callable[[], None] | None = None) -> Timing:
+    return time_interleaved([Case(tick, before_round)], rounds, round_seconds)[0]
 
 
 @dataclass
@@ -280,10 +301,11 @@ def dump_json(path: str, payload: dict) -> None:
         f.write("\n")
 
 
-def fmt_table(headers: list[str], rows: list[list[str]]) -> str:
+def fmt_table(headers: list[str], rows: list[list[str]], left: tuple[int, ...] = (0, 1)) -> str:
+    """A plain-text table; columns in `left` are left-aligned, the others right-aligned."""
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
               for i, h in enumerate(headers)]
-    line = lambda cells: "  ".join(c.ljust(w) if i == 0 or i == 1 else c.rjust(w)  # noqa: E731
+    line = lambda cells: "  ".join(c.ljust(w) if i in left else c.rjust(w)  # noqa: E731
                                    for i, (c, w) in enumerate(zip(cells, widths)))
     sep = "  ".join("-" * w for w in widths)
     return "\n".join([line(headers), sep, *(line(r) for r in rows)])

@@ -246,6 +246,26 @@ def build_py_trees(gen: Generated):
     return build(next(iter(gen.trees.values())))
 
 
+def to_document(gen: Generated):
+    """The generated file as bt_interp's inert model, built directly (what
+    `formats.parse` returns for `gen.to_xml()`, minus source locations)."""
+    from bt_interp.model import Document, NodeModel, NodeSpec, SourceLoc, TreeSpec
+
+    loc = SourceLoc(None)
+
+    def spec(s: Spec) -> NodeSpec:
+        ports = {k: v for k, v in s.attrs.items() if k not in ("name", "ID")}
+        return NodeSpec(s.tag, loc, name=s.attrs.get("name"), ports=ports,
+                        children=[spec(c) for c in s.children],
+                        ref=s.attrs.get("ID") if s.tag == "SubTree" else None)
+
+    models = {c: NodeModel(c, "Condition") for c in CONDITIONS}
+    models.update({a: NodeModel(a, "Action") for a in ACTIONS})
+    trees = {tid: TreeSpec(tid, spec(root), loc) for tid, root in gen.trees.items()}
+    return Document(trees=trees, main_tree=next(iter(gen.trees)), models=models,
+                    format_version="4")
+
+
 def py_trees_count(root) -> int:
     return sum(1 for _ in root.iterate())
 
@@ -318,15 +338,22 @@ def main(argv: list[str] | None = None) -> int:
                lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock()))
         parse = optional_stage("bt_interp.formats", "parse")
         validate = optional_stage("bt_interp.schema", "validate_document")
+        doc = None
         if parse is not None:
             record("bt_interp formats.parse", lambda: parse(text))
-            if validate is not None:
-                try:
-                    doc = parse(text)
-                    record("bt_interp schema.validate_document", lambda: validate(doc))
-                except Exception as e:
-                    results["bt_interp schema.validate_document"] = {
-                        "error": f"{type(e).__name__}: {e}"}
+            try:
+                doc = parse(text)
+            except Exception as e:
+                results["bt_interp formats.parse"] = {"error": f"{type(e).__name__}: {e}"}
+        if validate is not None and doc is not None:
+            record("bt_interp schema.validate_document", lambda: validate(doc))
+        if doc is None:
+            doc, how = to_document(gen), "from an in-memory Document (no parser yet)"
+        else:
+            how = "from the parsed Document"
+        record("bt_interp build (no schema check)",
+               lambda: bt_interp.build(doc, reg, clock=bt_interp.ManualClock(), validate=False),
+               how)
     except ImportError as e:
         results["bt_interp loads (parse+validate+build)"] = {"error": f"not importable: {e}"}
 
@@ -343,11 +370,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for key, r in results.items():
         if "error" in r:
-            rows.append([key, "-", f"ERROR: {r['error']}"])
+            rows.append([key, "-", "", f"ERROR: {r['error']}"])
         else:
-            rows.append([key, f"{r['ms']:.1f}", f"{r['ms'] / ref:.2f}x" if ref else "-"])
+            rows.append([key, f"{r['ms']:.1f}", f"{r['ms'] / ref:.2f}x" if ref else "-",
+                         r.get("note", "")])
     print()
-    print(common.fmt_table(["stage", "ms (median)", "vs BT.CPP"], rows))
+    print(common.fmt_table(["stage", "ms (median)", "vs BT.CPP", "note"], rows, left=(0, 3)))
     bi = results.get("bt_interp loads (parse+validate+build)", {}).get("ms")
     print()
     if bi and ref:

@@ -302,43 +302,52 @@ def check_count(row: Row, measured: list[int], expected: list[int], what: str) -
 
 
 def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
+    """Check every implementation's tick counts, then time them all, interleaved."""
     rows: list[Row] = []
+    cases: list[tuple[Row, common.Case]] = []
+    keep_alive: list[object] = []  # BT.CPP factories must outlive their trees
     expected_nodes = [shape.first_tick_node_ticks] + [shape.node_ticks] * 2
     expected_leaves = [leaf_ticks(shape, True)] + [leaf_ticks(shape)] * 2
 
-    if py_trees_available():
-        row = Row(shape.name, "py_trees", "update() leaves", shape.node_ticks)
-        if check_count(row, py_trees_tick_counts(shape), expected_nodes, "node_ticks"):
-            root = build_py_trees(shape)
-            row.timing = common.time_ticks(root.tick_once, rounds, round_s)
+    def add(row: Row, case: common.Case | None) -> None:
         rows.append(row)
+        if case is not None and row.error is None:
+            cases.append((row, case))
         log(row)
 
+    if py_trees_available():
+        row = Row(shape.name, "py_trees", "update() leaves", shape.node_ticks)
+        case = None
+        if check_count(row, py_trees_tick_counts(shape), expected_nodes, "node_ticks"):
+            case = common.Case(build_py_trees(shape).tick_once)
+        add(row, case)
+
     if btcpp_available():
-        leaves_ok = True
+        leaves_ok = check_count(Row(shape.name, "BT.CPP", "", 0),
+                                btcpp_leaf_tick_counts(shape), expected_leaves, "leaf_ticks")
         for leaves, variant in (("builtins", "built-in leaves"),
                                 ("callbacks", "Python-callback leaves")):
             row = Row(shape.name, "BT.CPP", variant, shape.node_ticks)
+            case = None
             # leaves counted through the callbacks; controls by construction
-            if leaves == "builtins":
-                leaves_ok = check_count(row, btcpp_leaf_tick_counts(shape),
-                                        expected_leaves, "leaf_ticks")
-            elif not leaves_ok:
-                row.error = "leaf count mismatch (see built-in row)"
-            if row.error is None:
-                _factory, tree = build_btcpp(shape, leaves)
-                row.timing = common.time_ticks(tree.tick_exactly_once, rounds, round_s)
-                del tree, _factory
-            rows.append(row)
-            log(row)
+            if not leaves_ok:
+                row.error = "leaf-tick count differs from the shape's definition"
+            else:
+                factory, tree = build_btcpp(shape, leaves)
+                keep_alive += [factory, tree]
+                case = common.Case(tree.tick_exactly_once)
+            add(row, case)
 
     if bt_interp_available():
-        counted = False
         for leaves in ("callbacks", "builtins"):
+            counted = False
             for traced in (False, True):
                 variant = (f"{'Python functions' if leaves == 'callbacks' else 'built-in leaves'}, "
                            f"trace {'on' if traced else 'off'}")
                 row = Row(shape.name, "bt_interp", variant, shape.node_ticks)
+                case = None
+                if not bt_interp_can_parse():
+                    row.extra["built_from"] = "in-memory Document (formats.parse missing)"
                 try:
                     if not traced:  # once per leaf variant: every node counted
                         counted = (check_count(row, bt_interp_tick_counts(shape, leaves),
@@ -347,20 +356,22 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
                                                    expected_leaves, "leaf_ticks"))
                     elif not counted:
                         row.error = "node-tick count mismatch (see the trace-off row)"
-                    if not bt_interp_can_parse():
-                        row.extra["built_from"] = "in-memory Document (formats.parse missing)"
                     if row.error is None:
                         trace: list | None = [] if traced else None
                         tree = build_bt_interp(shape, leaves, trace)
-                        row.timing = common.time_ticks(
-                            tree.tick, rounds, round_s,
-                            before_round=trace.clear if trace is not None else None)
                         if trace is not None:
-                            row.extra["events_in_last_round"] = len(trace)
+                            row.extra["trace"] = trace
+                        case = common.Case(tree.tick, trace.clear if trace is not None else None)
                 except Exception as e:  # the runtime is young: report, don't crash the run
                     row.error = f"{type(e).__name__}: {e}"
-                rows.append(row)
-                log(row)
+                add(row, case)
+
+    timings = common.time_interleaved([c for _, c in cases], rounds, round_s)
+    for (row, _), timing in zip(cases, timings):
+        row.timing = timing
+        trace = row.extra.pop("trace", None)
+        if trace is not None:  # events of the last round
+            row.extra["events_per_tick"] = len(trace) / timing.ticks_per_round
     return rows
 
 
@@ -372,18 +383,20 @@ def report(rows: list[Row]) -> str:
     by = {(r.shape, r.impl, r.variant): r for r in rows}
     out = []
     headers = ["shape", "implementation", "node-ticks/tick", "us/tick", "M node-ticks/s",
-               "vs py_trees", "vs BT.CPP built-in"]
+               "vs py_trees", "vs BT.CPP built-in", "trace events/tick"]
     table = []
     for r in rows:
         pt = by.get((r.shape, "py_trees", "update() leaves"))
         bc = by.get((r.shape, "BT.CPP", "built-in leaves"))
         if r.timing is None:
-            table.append([r.shape, r.label, str(r.node_ticks), "-", f"ERROR: {r.error}", "", ""])
+            table.append([r.shape, r.label, str(r.node_ticks), "-", f"ERROR: {r.error}", "", "",
+                          ""])
             continue
         table.append([r.shape, r.label, str(r.node_ticks),
                       f"{r.timing.seconds_per_tick * 1e6:.1f}", f"{r.mnt_per_s:.3f}",
                       ratio(r.mnt_per_s, pt and pt.mnt_per_s) if r.impl != "py_trees" else "",
-                      ratio(r.mnt_per_s, bc and bc.mnt_per_s) if r.impl == "bt_interp" else ""])
+                      ratio(r.mnt_per_s, bc and bc.mnt_per_s) if r.impl == "bt_interp" else "",
+                      f"{r.extra['events_per_tick']:.1f}" if "events_per_tick" in r.extra else ""])
     out.append(common.fmt_table(headers, table))
 
     # targets: bt_interp with plain Python functions and tracing on
@@ -443,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{shape.node_ticks} node-ticks per tick "
               f"({shape.first_tick_node_ticks} on the first)", flush=True)
         rows += run_shape(shape, rounds, round_s,
-                          lambda r: print(f"#   done: {r.label}"
+                          lambda r: print(f"#   built and counted: {r.label}"
                                           + (f" ERROR {r.error}" if r.error else ""),
                                           file=sys.stderr, flush=True))
     print()

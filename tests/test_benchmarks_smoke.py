@@ -160,3 +160,14 @@ def test_bt_interp_loads_the_generated_file():
     tree = bt_interp.loads(gen.to_xml(), registry=load_bench.bt_interp_registry(),
                            clock=bt_interp.ManualClock())
     assert tree.tick() is not None
+
+
+@needs_bt_interp
+def test_bt_interp_builds_the_generated_model_node_for_node():
+    import bt_interp
+
+    gen = load_bench.generate(300, legs=4)
+    tree = bt_interp.build(load_bench.to_document(gen), load_bench.bt_interp_registry(),
+                           clock=bt_interp.ManualClock(), validate=False)
+    assert len(list(tree.root.iter_nodes())) == 300
+    assert tree.root.name == "mission"
