@@ -23,10 +23,11 @@ class StatusChange(NamedTuple):
     old: Status
     new: Status
     uid: int = 0
+    kind: str = ""
 
     def as_dict(self) -> dict[str, Any]:
         return {"type": "status", "tick": self.tick, "time": round(self.time, 6), "path": self.path,
-                "node_id": self.node_id, "name": self.name, "uid": self.uid,
+                "node_id": self.node_id, "name": self.name, "uid": self.uid, "kind": self.kind,
                 "old": self.old.value, "new": self.new.value}
 
 

@@ -142,10 +142,10 @@ class Tree:
             only = listeners[0]
 
             def emit(node, old, new):
-                only(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid))
+                only(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid, node.KIND))
         else:
             def emit(node, old, new):
-                ev = StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid)
+                ev = StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid, node.KIND)
                 for fn in listeners:
                     fn(ev)
         ctx.emit = emit

@@ -1,0 +1,366 @@
+"""`btrun`: the command line. The only place that prints and picks exit codes.
+
+Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation clean;
+1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError
+
+TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
+
+
+class DefaultGroup(click.Group):
+    """`btrun FILE ...` means `btrun run FILE ...`."""
+
+    def parse_args(self, ctx, args):
+        if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
+            args = ["run"] + list(args)
+        return super().parse_args(ctx, args)
+
+
+def _echo_err(text: str) -> None:
+    click.echo(text, err=True)
+
+
+def _report(exc: BTError) -> int:
+    for d in exc.diagnostics:
+        _echo_err(d.format())
+    n = len(exc.diagnostics)
+    if n > 1:
+        _echo_err(f"{n} errors")
+    return exc.exit_code
+
+
+def _guard(fn):
+    """Turn every bt_interp error into its message and exit code; nothing else escapes as a traceback."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*a, **kw):
+        try:
+            return fn(*a, **kw)
+        except click.exceptions.Exit:
+            raise
+        except click.ClickException:
+            raise
+        except BTError as exc:
+            sys.exit(_report(exc))
+        except KeyboardInterrupt:
+            _echo_err("interrupted")
+            sys.exit(130)
+        except OSError as exc:
+            _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
+            sys.exit(EXIT_LOAD)
+        except Exception as exc:  # noqa: BLE001 - last line of defence: a clear message, not a traceback
+            if os.environ.get("BTRUN_DEBUG"):
+                raise
+            _echo_err(f"internal error: {type(exc).__name__}: {exc}\n"
+                      f"  hint: this is a bug in bt_interp; rerun with BTRUN_DEBUG=1 for the traceback")
+            sys.exit(70)
+    return wrapper
+
+
+@click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="bt_interp")
+def main():
+    """btrun: run, validate and convert BehaviorTree.CPP v4 trees (XML or YAML).
+
+    \b
+    Examples:
+      btrun trees/auv_mission.xml --sim            fly the AUV mission in the simulator
+      btrun trees/auv_mission.xml --sim --scenario leak --plot run.png
+      btrun validate trees/                        check every tree file (CI)
+      btrun nodes --groot -o palette.xml           a node palette for Groot2
+    """
+
+
+# ---------------------------------------------------------------------------------------------
+@main.command("run")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--sim", is_flag=True, help="Fly against the built-in AUV simulator (simulated time).")
+@click.option("--scenario", metavar="NAME_OR_PATH", help="Simulator scenario (default: nominal).")
+@click.option("--seed", type=int, default=None, help="Random seed of the simulator (default: the scenario's).")
+@click.option("--backend", metavar="MODULE:FACTORY", help="Another vehicle backend: FACTORY(scenario, seed).")
+@click.option("--tree", "tree_id", metavar="ID", help="The tree to run (default: main_tree_to_execute).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--ticks", type=click.IntRange(min=1), help="Stop after N ticks.")
+@click.option("--rate", type=click.FloatRange(min=0.001), default=10.0, show_default=True,
+              help="Tick rate in Hz (of simulated time under --sim).")
+@click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
+@click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
+@click.option("--quiet", "-q", is_flag=True, help="No narrative; only the summary.")
+@click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
+@click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
+@click.option("--realtime", type=click.FloatRange(min=0.01), metavar="FACTOR",
+              help="Slow a simulation to FACTOR x real time (for demos).")
+@click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@_guard
+def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
+            quiet, live, plot, realtime, time_limit, as_json):
+    """Load, build and tick a tree file.
+
+    \b
+    Examples:
+      btrun trees/auv_mission.xml --sim
+      btrun trees/auv_mission.xml --sim --scenario leak --trace leak.jsonl
+      btrun my_tree.xml --plugin my_nodes.py --ticks 100
+    """
+    from .render.narrative import Narrative
+    from .runner import RunOptions, run_file
+
+    if not Path(file).exists():
+        raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
+    if scenario and not sim and not backend:
+        sim = True
+    opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
+                      sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
+                      strict=strict, realtime=realtime, time_limit=time_limit)
+    narrative = Narrative(click.echo, quiet=quiet or as_json, live=live)
+
+    def plugin_error(err):
+        _echo_err(err.format() if hasattr(err, "format") else str(err))
+
+    try:
+        result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
+                          on_plugin_error=plugin_error, on_tick=narrative.on_tick if live else None)
+    except NodeExecutionError as exc:
+        _report(exc)
+        sys.exit(EXIT_PLUGIN)
+    if as_json:
+        click.echo(json.dumps({"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+                               "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
+                               "summary": result.summary, "plugin_errors": result.plugin_errors}, indent=2))
+    else:
+        narrative.summary(result)
+    if plot:
+        from .render.plot import plot_trace_file, plot_result
+        if trace:
+            plot_trace_file(trace, plot)
+        else:
+            plot_result(result, plot)
+        click.echo(f"plot written to {plot}")
+    sys.exit(result.exit_code)
+
+
+# ---------------------------------------------------------------------------------------------
+def _iter_tree_files(paths):
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            for f in sorted(path.rglob("*")):
+                if f.is_file() and f.suffix.lower() in TREE_SUFFIXES:
+                    yield str(f)
+        else:
+            yield str(path)
+
+
+def validate_file(path: str, registry, *, resolve_includes: bool = True) -> list[Diagnostic]:
+    """Every problem in one file: parse, includes, schema, v3 constructs, semantics."""
+    from . import formats
+    from .check import check_document
+    from .errors import LoadError
+    from .schema import validate_document
+
+    try:
+        doc = formats.load_file(path, resolve_includes=resolve_includes)
+    except LoadError as exc:
+        return list(exc.diagnostics)
+    diags: list[Diagnostic] = []
+    diags += validate_document(doc)
+    try:
+        from .formats import v3
+        diags += v3.detect(doc)
+    except ImportError:
+        pass
+    seen_v3 = {(d.loc.file, d.loc.line, d.loc.col) for d in diags if d.loc and d.code == "v3"}
+    for d in check_document(doc, registry):
+        if d.code == "v3" and d.loc and (d.loc.file, d.loc.line, d.loc.col) in seen_v3:
+            continue
+        diags.append(d)
+    return diags
+
+
+@main.command("validate")
+@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True))
+@click.option("--format", "fmt", type=click.Choice(["text", "json", "github"]), default="text", show_default=True,
+              help="Output format; github prints workflow annotations.")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--warnings-as-errors", "-W", is_flag=True, help="Exit 1 on warnings too.")
+@_guard
+def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
+    """Check tree files (or directories of them) without running them.
+
+    Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
+    file's TreeNodesModel), child counts, ports and their value types, SubTree references,
+    include and recursion cycles and BT.CPP v3 constructs. Exit 0 clean, 1 problems, 2 usage.
+
+    \b
+    Examples:
+      btrun validate trees/
+      btrun validate --format github trees/*.xml
+    """
+    from .runner import make_registry
+
+    registry = make_registry(plugins, not no_default_plugins)
+    files = list(_iter_tree_files(paths))
+    if not files:
+        raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
+    results = {f: validate_file(f, registry) for f in files}
+    n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
+    n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
+    if fmt == "json":
+        click.echo(json.dumps({"files": {f: [d.as_dict() for d in ds] for f, ds in results.items()},
+                               "errors": n_err, "warnings": n_warn}, indent=2))
+    elif fmt == "github":
+        for f, ds in results.items():
+            for d in ds:
+                level = "error" if d.severity == "error" else "warning"
+                loc = d.loc
+                where = f"file={loc.file or f},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={f}"
+                msg = d.message + (f" (hint: {d.hint})" if d.hint else "")
+                click.echo(f"::{level} {where}::{_gh_escape(msg)}")
+    else:
+        for f, ds in results.items():
+            for d in ds:
+                click.echo(d.format())
+        clean = sum(1 for ds in results.values() if not ds)
+        click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s)")
+    bad = n_err > 0 or (warnings_as_errors and n_warn > 0)
+    sys.exit(1 if bad else 0)
+
+
+def _gh_escape(s: str) -> str:
+    return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+# ---------------------------------------------------------------------------------------------
+@main.command("nodes")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--groot", is_flag=True, help="Write a <TreeNodesModel> that Groot2 imports as a palette.")
+@click.option("--builtins/--no-builtins", default=True, show_default=True, help="Include BT.CPP built-in nodes.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
+@_guard
+def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
+    """List the node IDs the registry knows, with their ports.
+
+    \b
+    Examples:
+      btrun nodes
+      btrun nodes --plugin my_nodes.py --groot -o my_palette.xml
+    """
+    from .render.palette import groot_palette, node_table
+    from .runner import make_registry
+
+    registry = make_registry(plugins, not no_default_plugins)
+    types = [nt for nt in registry if builtins or not nt.builtin]
+    text = groot_palette(types) if groot else node_table(types)
+    if output:
+        Path(output).write_text(text, encoding="utf-8")
+        click.echo(f"wrote {len(types)} node(s) to {output}")
+    else:
+        click.echo(text, nl=False)
+
+
+@main.command("show")
+@click.argument("file", type=click.Path(exists=True, dir_okay=False))
+@click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
+@click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
+@_guard
+def show_cmd(file, tree_id, expand):
+    """Print a tree as a unicode outline (node IDs, names, ports).
+
+    \b
+    Example:
+      btrun show trees/auv_mission.xml --expand
+    """
+    from . import formats
+    from .errors import did_you_mean
+    from .render.outline import outline
+
+    doc = formats.load_file(file)
+    if tree_id and tree_id not in doc.trees:
+        hint = did_you_mean(tree_id, doc.trees)
+        raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
+    click.echo(outline(doc, tree_id, expand_subtrees=expand), nl=False)
+
+
+@main.command("convert")
+@click.argument("file", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output file (format from its extension).")
+@click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
+@click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
+@_guard
+def convert_cmd(file, output, to_fmt, from_v3):
+    """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
+
+    \b
+    Examples:
+      btrun convert trees/auv_mission.xml -o auv_mission.yaml
+      btrun convert old_v3_tree.xml --from-v3 -o new_tree.xml
+    """
+    from . import formats
+
+    if from_v3:
+        from .formats import v3
+        text = Path(file).read_text(encoding="utf-8", errors="replace")
+        out, diags = v3.convert(text, path=file)
+        for d in diags:
+            _echo_err(d.format())
+        if to_fmt == "yaml" or (output and output.endswith((".yaml", ".yml"))):
+            out = formats.dumps(formats.parse(out, path=file, format="xml"), "yaml")
+    else:
+        doc = formats.load_file(file, resolve_includes=False)
+        if to_fmt is None:
+            if output:
+                to_fmt = "yaml" if output.endswith((".yaml", ".yml")) else "xml"
+            else:
+                to_fmt = "xml" if doc.source_format == "yaml" else "yaml"
+        out = formats.dumps(doc, to_fmt)
+    if output:
+        Path(output).write_text(out, encoding="utf-8")
+        click.echo(f"wrote {output}")
+    else:
+        click.echo(out, nl=False)
+
+
+@main.command("replay")
+@click.argument("trace", type=click.Path(exists=True, dir_okay=False))
+@click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
+@click.option("--quiet", "-q", is_flag=True, help="Only the summary.")
+@_guard
+def replay_cmd(trace, plot, quiet):
+    """Re-read a trace written with --trace: narrative, summary, plot.
+
+    \b
+    Example:
+      btrun replay leak.jsonl --plot leak.png
+    """
+    from .render.narrative import replay
+    from .trace import read_jsonl
+
+    try:
+        records = read_jsonl(trace)
+    except ValueError as exc:
+        raise click.ClickException(str(exc))
+    replay(records, click.echo, quiet=quiet)
+    if plot:
+        from .render.plot import plot_records
+        plot_records(records, plot)
+        click.echo(f"plot written to {plot}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,1 @@
+"""Rendering trees and runs for people: outlines, diagrams, narratives, plots."""
