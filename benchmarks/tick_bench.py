@@ -232,10 +232,11 @@ def bt_interp_document(shape: Shape, leaves: str = "callbacks"):
                     format_version="4")
 
 
-def build_bt_interp(shape: Shape, leaves: str = "callbacks", trace: list | None = None,
+def build_bt_interp(shape: Shape, leaves: str = "callbacks", trace=None,
                     counter: list[int] | None = None):
-    """The shape loaded from the same XML BT.CPP reads; `trace`, when given, is
-    the list a listener appends every status-change event to."""
+    """The shape loaded from the same XML BT.CPP reads. `trace`, when given, is a
+    list that every status-change event is appended to, or any listener callable
+    (e.g. a `bt_interp.JsonlTrace`)."""
     import bt_interp
 
     reg = bt_interp_registry(counter)
@@ -246,7 +247,7 @@ def build_bt_interp(shape: Shape, leaves: str = "callbacks", trace: list | None 
         tree = bt_interp.build(bt_interp_document(shape, leaves), reg,
                                clock=bt_interp.ManualClock())
     if trace is not None:
-        tree.add_listener(trace.append)
+        tree.add_listener(trace.append if isinstance(trace, list) else trace)
     return tree
 
 
@@ -301,7 +302,16 @@ def check_count(row: Row, measured: list[int], expected: list[int], what: str) -
     return True
 
 
-def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
+def make_sink(kind: str):
+    """The status-change listener for "trace on": a list, or JSON Lines to /dev/null."""
+    if kind == "list":
+        return []
+    import os
+    from bt_interp import JsonlTrace
+    return JsonlTrace(open(os.devnull, "w", encoding="utf-8"))
+
+
+def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "list") -> list[Row]:
     """Check every implementation's tick counts, then time them all, interleaved."""
     rows: list[Row] = []
     cases: list[tuple[Row, common.Case]] = []
@@ -357,11 +367,12 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
                     elif not counted:
                         row.error = "node-tick count mismatch (see the trace-off row)"
                     if row.error is None:
-                        trace: list | None = [] if traced else None
+                        trace = make_sink(sink_kind) if traced else None
                         tree = build_bt_interp(shape, leaves, trace)
                         if trace is not None:
-                            row.extra["trace"] = trace
-                        case = common.Case(tree.tick, trace.clear if trace is not None else None)
+                            row.extra.update(trace_sink=sink_kind, sink=(trace, tree))
+                        case = common.Case(tree.tick,
+                                           trace.clear if isinstance(trace, list) else None)
                 except Exception as e:  # the runtime is young: report, don't crash the run
                     row.error = f"{type(e).__name__}: {e}"
                 add(row, case)
@@ -369,9 +380,14 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log) -> list[Row]:
     timings = common.time_interleaved([c for _, c in cases], rounds, round_s)
     for (row, _), timing in zip(cases, timings):
         row.timing = timing
-        trace = row.extra.pop("trace", None)
-        if trace is not None:  # events of the last round
-            row.extra["events_per_tick"] = len(trace) / timing.ticks_per_round
+        sink = row.extra.pop("sink", None)
+        if sink is not None:
+            trace, tree = sink
+            if isinstance(trace, list):  # the list holds the last round's events
+                row.extra["events_per_tick"] = len(trace) / timing.ticks_per_round
+            else:  # JSONL counts every event of every tick
+                row.extra["events_per_tick"] = trace.count / tree.tick_count
+                trace.close()
     return rows
 
 
@@ -434,6 +450,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="length of one timed round (default 0.25, 0.04 with --quick)")
     ap.add_argument("--shape", action="append", choices=["wide", "deep", "auv"],
                     help="only these shapes (repeatable)")
+    ap.add_argument("--trace-sink", choices=["list", "jsonl"], default="list",
+                    help="bt_interp's 'trace on' listener: append to a list (default) or "
+                         "bt_interp.JsonlTrace to /dev/null")
     ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
     args = ap.parse_args(argv)
     rounds = 3 if args.quick and args.rounds == 5 else args.rounds
@@ -442,7 +461,8 @@ def main(argv: list[str] | None = None) -> int:
     info = common.machine()
     print(f"# tick_bench {info['date']}  {info['cpu']}  {info['cores']} cores  "
           f"Python {info['python']}")
-    print(f"# median of {rounds} rounds of ~{round_s:g} s each, after warm-up")
+    print(f"# median of {rounds} rounds of ~{round_s:g} s each, after warm-up, implementations "
+          f"interleaved; bt_interp 'trace on' = listener ({args.trace_sink})")
     missing = [n for n, ok in (("bt_interp", bt_interp_available()),
                                ("py_trees", py_trees_available()),
                                ("behaviortreepy (BT.CPP)", btcpp_available())) if not ok]
@@ -455,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"# {shape.name}: {shape.description}; {shape.node_count()} nodes, "
               f"{shape.node_ticks} node-ticks per tick "
               f"({shape.first_tick_node_ticks} on the first)", flush=True)
-        rows += run_shape(shape, rounds, round_s,
+        rows += run_shape(shape, rounds, round_s, sink_kind=args.trace_sink, log=
                           lambda r: print(f"#   built and counted: {r.label}"
                                           + (f" ERROR {r.error}" if r.error else ""),
                                           file=sys.stderr, flush=True))
@@ -463,7 +483,7 @@ def main(argv: list[str] | None = None) -> int:
     print(report(rows))
     if args.json:
         common.dump_json(args.json, {"machine": info, "rounds": rounds,
-                                     "round_seconds": round_s,
+                                     "round_seconds": round_s, "trace_sink": args.trace_sink,
                                      "results": [r.as_dict() for r in rows]})
     return 1 if any(r.error for r in rows) else 0
 
