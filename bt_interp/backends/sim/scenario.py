@@ -252,6 +252,9 @@ class _Locator:
         while jp and jp not in self.nodes:
             jp = jp[:-1]
         node = self.nodes.get(jp)
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and jp and isinstance(jp[-1], str):
+            # a block mapping starts on the line after its key: point at the key instead
+            node = self.nodes.get(jp[:-1] + (("key", jp[-1]),), node)
         if node is None:
             return SourceLoc(str(self.path) if self.path else None, text=self.text)
         return _mark_loc(node.start_mark, self.path, self.text)
@@ -330,6 +333,7 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
             continue
         seen.add((jp, msg))
         diags.append(Diagnostic(msg, loc, hint, code="schema"))
+    diags.sort(key=lambda d: (d.loc.line, d.loc.col) if d.loc is not None else (0, 0))  # file order
     return diags
 
 
