@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterable, Mapping, Protocol, runtime_checkable
 
 from ..errors import ScriptError, did_you_mean
 from ..model import SourceLoc
-from .evaluator import EvalError, UnknownKey, compile_node, to_bool, to_string
+from .evaluator import EvalError, UnknownKey, compile_node, convert_from_string, to_bool, to_string
 from .parser import Name, ParseError, parse
 
 BTCPP_4_10_DIFFERENCES = """\
@@ -66,21 +66,38 @@ class ScriptEnv(Protocol):
     def has_value(self, key: str) -> bool:
         """Whether the entry exists (even if it holds no value)."""
 
+    # Optional: ``string_converter(key) -> Callable[[str], value] | None`` for typed
+    # entries (see `DictEnv`); without it every entry is untyped, as entries that
+    # scripts create are in BT.CPP.
+
 
 class DictEnv:
     """A `ScriptEnv` over a plain dict (tests, tools, the differential harness).
 
     ``@key`` reads and writes `root` (a dict; by default the same dict).
+    `types` marks *typed* entries (``{"depth": float}``), like BT.CPP entries
+    created by a typed port or ``Blackboard::set<T>``: a string assigned to one is
+    converted with BT.CPP's ``convertFromString<T>`` rather than strtod.
     """
 
-    __slots__ = ("data", "root", "enums")
+    __slots__ = ("data", "root", "enums", "types")
 
     def __init__(self, data: dict[str, Any] | None = None,
                  enums: Mapping[str, int] | None = None,
-                 root: dict[str, Any] | None = None):
+                 root: dict[str, Any] | None = None,
+                 types: Mapping[str, type] | None = None):
         self.data = {} if data is None else data
         self.root = self.data if root is None else root
         self.enums = {} if enums is None else enums
+        self.types = {} if types is None else types
+
+    def string_converter(self, key: str) -> Callable[[str], Any] | None:
+        """Optional `ScriptEnv` hook: how a string assigned to `key` is converted
+        (None: an untyped entry)."""
+        kind = self.types.get(key)
+        if kind is None or kind is str:
+            return None
+        return lambda text: convert_from_string(kind, text)
 
     def _where(self, key: str) -> tuple[dict[str, Any], str]:
         if key[:1] == "@":

@@ -122,7 +122,7 @@ def stod(s: str) -> float:
         tiny = v != 0.0 and abs(v) < _DBL_MIN
         zero_from_nonzero = v == 0.0 and any(c not in "0.x" for c in mant.lower())
         if math.isinf(v) or tiny or zero_from_nonzero:
-            raise EvalError("Any failed string to number conversion (out of range)")
+            raise EvalError("Any failed string to number conversion", "the number is out of range")
     return -v if sign == "-" else v
 
 
@@ -136,6 +136,28 @@ def string_to_double(s: str, env: Any) -> float:
     if enums and s in enums:
         return float(enums[s])
     return stod(s)
+
+
+_FROM_CHARS_INT = re.compile(r"-?[0-9]+")
+
+
+def convert_from_string(kind: type, text: str) -> Value:
+    """BT.CPP's convertFromString<T> for a typed entry (the port or C++ type of the
+    entry decides, as in ``Blackboard::entryInfo(key)->converter()``)."""
+    if kind is bool:
+        if text in ("1", "true", "TRUE", "True"):
+            return True
+        if text in ("0", "false", "FALSE", "False"):
+            return False
+        raise EvalError("convertFromString(): invalid bool conversion")
+    if kind is int:
+        m = _FROM_CHARS_INT.match(text)  # std::from_chars: a prefix, no '+', no blanks
+        if m is None or not INT64_MIN <= int(m.group()) <= INT64_MAX:
+            raise EvalError(f"Can't convert string [{text}] to integer")
+        return int(m.group())
+    if kind is float:
+        return stod(text)
+    return text
 
 
 def to_string(v: Value) -> str:
@@ -418,18 +440,18 @@ def _c_logic(node: Binary) -> Fn:
     return logic_or
 
 
+# BT.CPP tests the *opposite* relation and fails on it ("<" fails if lv >= rv), so
+# with a NaN operand every ordering comparison holds: nan < 1, nan > 1 and nan != 1
+# are all true there, and so here.
+_FAILS_IF = {"<": operator.ge, ">": operator.le, "<=": operator.gt, ">=": operator.lt}
+
+
 def _num_compare(op: str, lv: float, rv: float) -> bool:
     if op == "==":
         return abs(lv - rv) <= FLT_EPSILON
     if op == "!=":
         return not abs(lv - rv) <= FLT_EPSILON
-    if op == "<":
-        return lv < rv
-    if op == ">":
-        return lv > rv
-    if op == "<=":
-        return lv <= rv
-    return lv >= rv
+    return not _FAILS_IF[op](lv, rv)
 
 
 def _str_compare(op: str, lv: str, rv: str) -> bool:
@@ -437,13 +459,7 @@ def _str_compare(op: str, lv: str, rv: str) -> bool:
         return lv == rv
     if op == "!=":
         return lv != rv
-    if op == "<":
-        return lv < rv
-    if op == ">":
-        return lv > rv
-    if op == "<=":
-        return lv <= rv
-    return lv >= rv
+    return not _FAILS_IF[op](lv, rv)
 
 
 def _compare(op: str, a: Value, b: Value, env: Any) -> bool:
@@ -468,9 +484,8 @@ def _c_compare(node: Compare) -> Fn:
     if len(ops) == 1:
         op = ops[0]
         lhs, rhs = fns
-        fast = {"<": operator.lt, ">": operator.gt, "<=": operator.le,
-                ">=": operator.ge}.get(op)
-        if fast is not None:
+        fails = _FAILS_IF.get(op)
+        if fails is not None:
             def compare_one(env: Any) -> Value:
                 a = lhs(env)
                 b = rhs(env)
@@ -478,7 +493,7 @@ def _c_compare(node: Compare) -> Fn:
                 tb = type(b)
                 if (ta is float or ta is int) and (tb is float or tb is int) \
                         and -_MAX_EXACT <= a <= _MAX_EXACT and -_MAX_EXACT <= b <= _MAX_EXACT:
-                    return 1.0 if fast(a, b) else 0.0
+                    return 0.0 if fails(a, b) else 1.0
                 return 1.0 if _compare(op, a, b, env) else 0.0
             return compare_one
 
@@ -572,7 +587,12 @@ def _c_assign(node: Assign) -> Fn:
             if dst is None:
                 new = value
             elif type(value) is str and type(dst) is not str:
-                new = string_to_double(value, env)  # the entry becomes a double
+                conv = getattr(env, "string_converter", None)
+                convert = conv(key) if conv is not None else None
+                if convert is not None:  # a typed entry: its own string conversion
+                    new = convert(value)
+                else:  # an untyped entry holding a number becomes a double
+                    new = string_to_double(value, env)
             else:
                 try:
                     new = _store_into(value, dst)

@@ -245,6 +245,9 @@ class Parser:
             ctx.use(PREFIX_OPS[t.text], t)
             self.i += 1
             return Unary(t.text, self._prefix(ctx), t.pos)
+        if t.kind == OP and t.text == "-=":  # in operand position: prefix '-', then '='
+            ctx.use("arithmetic", t)
+            raise ParseError("expected operand", t.pos + 1)
         return self._atom()
 
     def _atom(self) -> object:
@@ -258,11 +261,15 @@ class Parser:
                     raise self._fail_here("expected ')'")
                 self.i += 1
                 return inner
+            if t.text == "+=":  # in operand position: the sign of a number, then '='
+                raise ParseError("expected digit", t.pos + 1,
+                                 "a '+' in front of an operand must be the sign of a number")
             if t.text == "+":  # the sign of a literal: '+5', '+1.5' (no space allowed)
-                nxt = self.toks[self.i + 1]
-                if nxt.kind in (INT, REAL, ERROR) and nxt.pos == t.pos + 1:
+                if self.src[t.pos + 1:t.pos + 2].isdigit():
                     signed = lexer.signed_number(self.src, t)
-                    self.i += 2
+                    self.i += 1
+                    while self.tok.kind != EOF and self.tok.pos < signed.end:
+                        self.i += 1
                     if signed.kind == ERROR:
                         raise ParseError(str(signed.value), signed.err_pos)
                     return Literal(signed.value, t.pos)
