@@ -19,11 +19,12 @@ _MISSING = object()
 
 
 class Blackboard:
-    __slots__ = ("_data", "parent", "root", "_remap", "autoremap", "name", "enums")
+    __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums")
 
     def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
                  autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
         self._data: dict[str, Any] = {}
+        self._seq: dict[str, int] = {}  # entry -> how many times it was written (BT.CPP sequence_id)
         self.parent = parent
         self.root: Blackboard = parent.root if parent is not None else self
         self._remap: dict[str, str] = dict(remap or {})
@@ -69,18 +70,27 @@ class Blackboard:
 
     def __setitem__(self, key: str, value: Any) -> None:
         if key in self._data:
-            self._data[key] = value
-            return
-        bb, k = self._owner(key)
+            bb, k = self, key
+        else:
+            bb, k = self._owner(key)
         bb._data[k] = value
+        seq = bb._seq
+        seq[k] = seq.get(k, 0) + 1
+
+    def sequence_id(self, key: str) -> int | None:
+        """How many times the entry was written (None: no such entry); for the *Updated nodes."""
+        bb, k = self._owner(key)
+        if k not in bb._data:
+            return None
+        return bb._seq.get(k, 0)
 
     def __delitem__(self, key: str) -> None:
         bb, k = self._owner(key)
         del bb._data[k]
 
     def unset(self, key: str) -> None:
-        bb, k = self._owner(key)
-        bb._data.pop(k, None)
+        """BT.CPP's `Blackboard::unset`: removes this blackboard's own entry only (no `@`, no remapping)."""
+        self._data.pop(key, None)
 
     def __contains__(self, key: str) -> bool:
         return self.get(key, _MISSING) is not _MISSING
@@ -88,6 +98,7 @@ class Blackboard:
     def set_local(self, key: str, value: Any) -> None:
         """Write this blackboard's own entry, never a remapped one (SubTree literal ports)."""
         self._data[key] = value
+        self._seq[key] = self._seq.get(key, 0) + 1
 
     def keys(self) -> list[str]:
         return list(self._data)

@@ -13,7 +13,7 @@ import functools
 from typing import Any
 
 from .blackboard import Blackboard
-from .errors import BuildError, Diagnostic, did_you_mean
+from .errors import BTError, BuildError, Diagnostic, did_you_mean
 from .model import Document, NodeSpec, SourceLoc
 from .nodes.base import Node, TreeContext, _Pointer, resolve_port_value
 from .nodes.decorators import SubTree
@@ -79,6 +79,9 @@ class _Builder:
             else:
                 msg = f"'{spec.id}' needs {nt.children_text}, it has {n}"
             self.error(msg, spec.loc, code="children")
+        if spec.id == "ReactiveSequence" and sum(c.id == "AsyncSequence" for c in spec.children) > 1:
+            self.error("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
+                       spec.loc, code="children")
         labels = _child_labels(spec.children)
         kids = []
         for c, label in zip(spec.children, labels):
@@ -136,7 +139,14 @@ class _Builder:
         kwargs = {}
         if spec.id == "SetBlackboard":
             kwargs["raw_value"] = spec.ports.get("value", "")
-        return nt.cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, ports=ports, node_id=spec.id, **kwargs)
+        node = nt.cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, ports=ports, node_id=spec.id, **kwargs)
+        prepare = getattr(node, "prepare", None)
+        if prepare is not None:
+            try:
+                prepare(spec)
+            except BTError as exc:
+                self.diags.extend(exc.diagnostics)
+        return node
 
     def plugin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
         values = self._ports_for(spec, nt)

@@ -79,6 +79,12 @@ class _Checker:
         elif nt is not None:
             self.children(spec, nt.min_children, nt.max_children, nt.kind)
             self.ports_registered(spec, nt)
+            script_port = getattr(nt.cls, "SCRIPT_PORT", None) if nt.cls is not None else None
+            if script_port and script_port in spec.ports and self.compile_script is not None:
+                try:
+                    self.compile_script(spec.ports[script_port], spec.attr_loc(script_port))
+                except ScriptError as exc:
+                    self.diags.extend(exc.diagnostics)
         elif model is not None:
             lo, hi = _KIND_CHILDREN.get(model.kind, (0, None))
             self.children(spec, lo, hi, model.kind)
@@ -105,6 +111,9 @@ class _Checker:
 
     def children(self, spec: NodeSpec, lo: int, hi: int | None, kind: str) -> None:
         n = len(spec.children)
+        if spec.id == "ReactiveSequence" and sum(c.id == "AsyncSequence" for c in spec.children) > 1:
+            self.err("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
+                     spec.loc, code="children")
         if n >= lo and (hi is None or n <= hi):
             return
         if hi == 0:

@@ -4,7 +4,8 @@ from .actions import ACTIONS
 from .base import ControlNode, DecoratorNode, LeafNode, LogicError, Node, TreeContext
 from .controls import CONTROLS
 from .decorators import DECORATORS
+from .scripting import SCRIPTING
 
-BUILTIN_CLASSES = CONTROLS + DECORATORS + ACTIONS
+BUILTIN_CLASSES = CONTROLS + DECORATORS + ACTIONS + SCRIPTING
 
 __all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "LogicError", "BUILTIN_CLASSES"]

@@ -91,8 +91,11 @@ class SetBlackboard(LeafNode):
         if is_blackboard_pointer(raw):
             src = strip_pointer(raw)
             if src not in bb:
-                raise LogicError(f"[{self.path}]: SetBlackboard: can't find the entry '{src}' referred by "
-                                 f"[value]", self.loc)
+                # BT.CPP creates the entry when the tree is built, empty: copying it fails
+                self.status = FAILURE
+                if self._last is not FAILURE:
+                    self._note(FAILURE)
+                return FAILURE
             value = bb[src]
         else:
             value = raw

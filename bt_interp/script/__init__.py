@@ -195,7 +195,7 @@ def _locate_in_file(loc: SourceLoc, script: str, offset: int) -> SourceLoc | Non
     raw = "\n".join(chunk_lines)
     base = max(0, (loc.col or 1) - 1)
     hit: int | None = None
-    i = base
+    i = max(0, base - 1)  # `loc` may be the attribute, its value, or the element
     while hit is None:
         qa = raw.find('"', i)
         qb = raw.find("'", i)

@@ -235,11 +235,13 @@ class Simulator:
             if f.kind not in self.faults_seen:
                 self.faults_seen.append(f.kind)
 
-    def _update_sensors(self) -> None:
+    def _update_sensors(self, seabed: float | None = None) -> None:
         v, p = self.vehicle, self.params
         if not hasattr(self, "_altimeter_ok"):
             self._altimeter_ok = True
-        true_alt = self.world.seabed(v._x, v._y) - v._depth
+        if seabed is None:
+            seabed = self.world.seabed(v._x, v._y)
+        true_alt = seabed - v._depth
         noise = self.rng.gauss(0.0, p.altitude_noise) if p.altitude_noise > 0 else 0.0
         if self._altimeter_ok and true_alt <= p.altitude_range:
             alt = true_alt + noise
@@ -349,12 +351,12 @@ class Simulator:
                 self._event("battery_empty", "battery empty: propulsion stops")
 
         self._steps += 1
-        self._after_step()
+        self._after_step(seabed)
 
-    def _after_step(self) -> None:
+    def _after_step(self, seabed: float) -> None:
         """Sensors, calibration, arrivals and detections for the state just reached."""
         v, w = self.vehicle, self.world
-        self._update_sensors()
+        self._update_sensors(seabed)
         if v._calibration_left is not None:
             v._calibration_left -= self.dt
             if v._calibration_left <= 1e-9:

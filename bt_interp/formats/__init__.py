@@ -1,0 +1,167 @@
+"""Tree files: BT.CPP v4 XML and YAML, both read into (and written from) one model.
+
+    doc = formats.load_file("trees/mission.xml")       # includes resolved, all problems in one LoadError
+    doc = formats.parse(text, path=None, format="yaml")  # one file, includes recorded but not read
+    text = formats.dumps(doc, "yaml")
+
+`load_file` reads exactly the file it is given and the files its `<include>`
+elements name (relative to the including file), nothing else.  Every reader
+first checks size and encoding (`limits`), so hostile input ends in a located
+LoadError quickly.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+
+from ..errors import Diagnostic, LoadError
+from ..model import Document, IncludeSpec, SourceLoc
+from . import limits
+from . import xml as xml_format
+
+XML_EXTENSIONS = (".xml", ".btproj", ".groot", ".bt")
+YAML_EXTENSIONS = (".yaml", ".yml")
+
+
+def detect_format(data: str | bytes, path: str | None = None) -> str:
+    """'xml' or 'yaml': by the file extension, else by the first non-blank character."""
+    if path:
+        ext = os.path.splitext(path)[1].lower()
+        if ext in XML_EXTENSIONS:
+            return "xml"
+        if ext in YAML_EXTENSIONS:
+            return "yaml"
+    head = data[:4096]
+    if isinstance(head, bytes):
+        head = head.decode("utf-8", errors="replace")
+    head = head.lstrip("\ufeff \t\r\n")
+    return "xml" if head.startswith("<") else "yaml"
+
+
+def parse(data: str | bytes, *, path: str | None = None, format: str | None = None) -> Document:
+    """Parse one tree file's content (XML or YAML) into a Document. Includes are not resolved."""
+    fmt = format or detect_format(data, path)
+    if fmt == "xml":
+        return xml_format.parse(data, path=path)
+    if fmt == "yaml":
+        from . import yaml as yaml_format
+        return yaml_format.parse(data, path=path)
+    raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
+
+
+def dumps(doc: Document, format: str) -> str:
+    """The document as XML or YAML text."""
+    if format == "xml":
+        return xml_format.dumps(doc)
+    if format == "yaml":
+        from . import yaml as yaml_format
+        return yaml_format.dumps(doc)
+    raise ValueError(f"unknown tree format {format!r} (expected 'xml' or 'yaml')")
+
+
+def read_file(path: str, loc: SourceLoc | None = None, what: str = "tree file") -> bytes:
+    """Read a file, refusing non-regular and oversized files before reading them. Raises LoadError."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise LoadError([Diagnostic(f"{what} not found: {path}", loc or SourceLoc(path),
+                                    code="not-found")]) from None
+    except OSError as exc:
+        raise LoadError([Diagnostic(f"cannot read {what} {path}: {exc.strerror}", loc or SourceLoc(path),
+                                    code="io")]) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise LoadError([Diagnostic(f"{path} is a directory, not a {what}", loc or SourceLoc(path), code="io")])
+    if not stat.S_ISREG(st.st_mode):
+        raise LoadError([Diagnostic(f"{path} is not a regular file", loc or SourceLoc(path), code="io")])
+    if st.st_size > limits.MAX_FILE_BYTES:
+        raise limits.size_error(st.st_size, path)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limits.MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise LoadError([Diagnostic(f"cannot read {what} {path}: {exc.strerror}", loc or SourceLoc(path),
+                                    code="io")]) from None
+    if len(data) > limits.MAX_FILE_BYTES:
+        raise limits.size_error(len(data), path)
+    return data
+
+
+def _parse_file(path: str) -> Document:
+    return parse(read_file(path), path=path)
+
+
+def _include_target(inc: IncludeSpec, including: str) -> str:
+    if os.path.isabs(inc.path):
+        return os.path.normpath(inc.path)
+    return os.path.normpath(os.path.join(os.path.dirname(including), inc.path))
+
+
+def load_file(path: str, *, resolve_includes: bool = True) -> Document:
+    """Read and parse a tree file; with `resolve_includes`, merge in the trees and models of its includes.
+
+    Raises LoadError carrying every problem found in the file and the files it includes.
+    """
+    doc = _parse_file(path)
+    if resolve_includes and doc.includes:
+        diags: list[Diagnostic] = []
+        loaded = {os.path.realpath(path)}
+        _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags)
+        if diags:
+            raise LoadError(diags)
+    return doc
+
+
+def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str], chain_shown: list[str],
+             loaded: set[str], diags: list[Diagnostic]) -> None:
+    for inc in doc.includes:
+        if not inc.path:
+            continue  # already reported by the parser
+        if inc.ros_pkg is not None:
+            diags.append(Diagnostic(
+                f"<include ros_pkg=\"{inc.ros_pkg}\"> is not supported (ROS package paths cannot be resolved here)",
+                inc.loc, hint="use a path relative to this file", code="include-unsupported"))
+            continue
+        target = _include_target(inc, doc_path)
+        real = os.path.realpath(target)
+        if real in chain_real:
+            cycle = " -> ".join(chain_shown + [target])
+            diags.append(Diagnostic(f"include cycle: {cycle}", inc.loc,
+                                    hint="a file must not include itself, directly or through other files",
+                                    code="include-cycle"))
+            continue
+        if real in loaded:
+            continue  # included twice (diamond): its trees are already merged
+        if len(chain_real) >= limits.MAX_INCLUDE_DEPTH:
+            diags.append(Diagnostic(f"includes are nested more than {limits.MAX_INCLUDE_DEPTH} levels deep",
+                                    inc.loc, code="include-depth"))
+            continue
+        if not os.path.exists(target):
+            shown = inc.path if target == inc.path else f"{inc.path} (looked for {target})"
+            hint = ("absolute include paths only work on the machine they were written on; "
+                    "use a path relative to this file") if os.path.isabs(inc.path) else \
+                "include paths are relative to the including file"
+            diags.append(Diagnostic(f"included file not found: {shown}", inc.loc, hint=hint,
+                                    code="include-not-found"))
+            continue
+        loaded.add(real)
+        try:
+            sub = parse(read_file(target, inc.loc, "included file"), path=target)
+        except LoadError as exc:
+            diags.extend(exc.diagnostics)
+            continue
+        for tid, tree in sub.trees.items():
+            if tid in top.trees:
+                first = top.trees[tid].loc
+                diags.append(Diagnostic(
+                    f"tree '{tid}' from {target} is already defined at {first.format()}", tree.loc,
+                    hint="tree IDs must be unique across a file and its includes", code="duplicate-tree"))
+            else:
+                top.trees[tid] = tree
+        for mid, model in sub.models.items():
+            top.models.setdefault(mid, model)
+        if sub.includes:
+            _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags)
+
+
+__all__ = ["parse", "load_file", "dumps", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]

@@ -1,0 +1,669 @@
+"""BT.CPP v4 XML <-> the inert model.
+
+Reading uses the C expat parser through stdlib ``pyexpat`` with one Python
+callback per element: it reports line *and* column for every start tag (lxml
+gives lines only, and touching each lxml element from Python costs more than
+expat's callback), and it is safe by construction here: any DOCTYPE is refused
+before a single entity can be declared (so no entity bombs, no XXE), external
+entities are never fetched, and nesting is capped.  Everything structural
+that is wrong with a file is collected, so one run reports all of it.
+
+Writing produces what Groot2 saves: ``<root BTCPP_format="4"
+main_tree_to_execute=...>``, one ``<BehaviorTree>`` per tree, the compact node
+form (``<GoTo/>``) unless the model says the file used the explicit one, and a
+``<TreeNodesModel>`` when the document declares node models.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import re
+import xml.parsers.expat as expat
+from typing import Any
+
+from ..errors import Diagnostic, LoadError, did_you_mean
+from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
+                     TreeSpec)
+from .limits import MAX_DEPTH, decode_source, depth_error
+
+EXPLICIT_KINDS = ("Action", "Condition", "Control", "Decorator")
+_EXPLICIT = frozenset(EXPLICIT_KINDS)
+MODEL_KINDS = EXPLICIT_KINDS + ("SubTree",)
+SUBTREE_TAGS = ("SubTree", "SubTreePlus")  # SubTreePlus: v3; v3.detect reports it
+PORT_TAGS = {"input_port": "input", "output_port": "output", "inout_port": "inout",
+             "bidirectional_port": "inout"}
+TOP_LEVEL = ("BehaviorTree", "TreeNodesModel", "include")
+METADATA_PREFIX = "metadata."
+_CONDITIONS = frozenset(CONDITION_ATTRS)
+
+# Frame kinds of the element stack
+_ROOT, _TREE, _NODE, _MODELS, _MODEL, _PORT, _DESC, _METAFIELDS, _SKIP = range(9)
+
+
+class _Abort(Exception):
+    """Stops expat at the first fatal problem (DOCTYPE, depth, bad encoding declaration)."""
+
+    def __init__(self, diag: Diagnostic):
+        super().__init__(diag.message)
+        self.diag = diag
+
+
+# -- fast construction -------------------------------------------------------------------------
+# Building 10,000 NodeSpecs through the dataclass __init__ costs more than parsing the file; the
+# instances are made by filling __dict__ directly, which gives equal objects.  This is used only
+# when the dataclasses are plain (no __post_init__, no slots) and the fields are the ones below.
+_NODE_FIELDS = ("id", "loc", "name", "ports", "children", "ref", "conditions", "meta", "kind_hint",
+                "attr_locs", "comments")
+_LOC_FIELDS = ("file", "line", "col", "text")
+
+
+def _plain(cls: type, names: tuple[str, ...]) -> bool:
+    return (tuple(f.name for f in dataclasses.fields(cls)) == names and not hasattr(cls, "__post_init__")
+            and "__slots__" not in cls.__dict__)
+
+
+_FAST = _plain(NodeSpec, _NODE_FIELDS) and _plain(SourceLoc, _LOC_FIELDS)
+_new = object.__new__
+
+
+class _Source:
+    """The text of one file, shared by the lazily computed attribute locations of its nodes."""
+
+    __slots__ = ("text", "file", "loc_text", "_line_starts")
+
+    def __init__(self, text: str, file: str | None):
+        self.text = text
+        self.file = file
+        self.loc_text = None if file else text
+        self._line_starts: list[int] | None = None
+
+    def offset(self, line: int, col: int) -> int:
+        if self._line_starts is None:
+            starts = [0]
+            starts.extend(m.end() for m in re.finditer("\n", self.text))
+            self._line_starts = starts
+        return self._line_starts[line - 1] + col - 1
+
+    def loc_at(self, offset: int) -> SourceLoc:
+        if self._line_starts is None:
+            self.offset(1, 1)
+        import bisect
+        line = bisect.bisect_right(self._line_starts, offset)
+        return SourceLoc(self.file, line, offset - self._line_starts[line - 1] + 1, self.loc_text)
+
+
+_ATTR_RE = re.compile(r"""\s*([^\s=/>]+)\s*=\s*(?:"([^"]*)"|'([^']*)')""")
+_TAG_NAME_RE = re.compile(r"<[^\s/>]+")
+
+
+def attribute_locations(source: _Source, loc: SourceLoc) -> dict[str, SourceLoc]:
+    """Where each attribute value of the start tag at `loc` begins (the first character inside the quotes)."""
+    text = source.text
+    try:
+        pos = source.offset(loc.line, loc.col)
+    except IndexError:
+        return {}
+    m = _TAG_NAME_RE.match(text, pos)
+    if not m:
+        return {}
+    pos = m.end()
+    out: dict[str, SourceLoc] = {}
+    while True:
+        m = _ATTR_RE.match(text, pos)
+        if not m:
+            break
+        value_start = m.start(2) if m.group(2) is not None else m.start(3)
+        out[m.group(1)] = source.loc_at(value_start)
+        pos = m.end()
+    return out
+
+
+class _AttrLocs(dict):
+    """`NodeSpec.attr_locs`, computed from the source text the first time anyone looks."""
+
+    __slots__ = ("_src", "_loc", "_done")
+
+    def _fill(self) -> None:
+        self._done = True
+        dict.update(self, attribute_locations(self._src, self._loc))
+
+    def __getitem__(self, key):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.__getitem__(self, key)
+
+    def get(self, key, default=None):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.get(self, key, default)
+
+    def __contains__(self, key):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.__contains__(self, key)
+
+    def __iter__(self):
+        if not self._done:
+            self._fill()
+        return dict.__iter__(self)
+
+    def __len__(self):
+        if not self._done:
+            self._fill()
+        return dict.__len__(self)
+
+    def items(self):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.items(self)
+
+    def keys(self):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.keys(self)
+
+    def values(self):  # type: ignore[override]
+        if not self._done:
+            self._fill()
+        return dict.values(self)
+
+    def __repr__(self) -> str:
+        if not self._done:
+            self._fill()
+        return dict.__repr__(self)
+
+    def __reduce__(self):
+        return (dict, (dict(self.items()),))
+
+
+def _lazy_attr_locs(src: _Source, loc: SourceLoc) -> _AttrLocs:
+    d = _AttrLocs()
+    d._src = src
+    d._loc = loc
+    d._done = False
+    return d
+
+
+# -- reading -----------------------------------------------------------------------------------
+_XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
+
+
+class _Reader:
+    def __init__(self, text: str, path: str | None):
+        self.text = text
+        self.path = path
+        self.src = _Source(text, path)
+        self.diags: list[Diagnostic] = []
+        self.doc = Document(path=path, source_format="xml")
+        self.stack: list[tuple[int, Any]] = []
+        self.pending_comments: list[str] = []
+        self.chars: list[str] = []
+        self.seen_models_block = False
+        self.unnamed_trees: list[TreeSpec] = []
+        self.tree_count = 0
+        self.root_seen = False
+
+    def loc(self, line: int, col: int) -> SourceLoc:
+        return SourceLoc(self.path, line, col, self.src.loc_text)
+
+    def error(self, message: str, loc: SourceLoc, hint: str | None = None, code: str = "structure") -> None:
+        self.diags.append(Diagnostic(message, loc, hint, code=code))
+
+    # expat callbacks -----------------------------------------------------------------------
+    def run(self) -> Document:
+        m = _XMLDECL_ENC.match(self.text)
+        if m and m.group(1).replace("-", "").replace("_", "").lower() not in ("utf8",):
+            col = m.start(1) + 1 - (self.text.rfind("\n", 0, m.start(1)) + 1)
+            line = self.text.count("\n", 0, m.start(1)) + 1
+            raise LoadError([Diagnostic(
+                f"the XML declaration says encoding=\"{m.group(1)}\"; tree files must be UTF-8",
+                self.loc(line, col), hint='re-save the file as UTF-8 and write encoding="UTF-8"',
+                code="encoding")])
+        p = expat.ParserCreate("UTF-8")
+        self.parser = p
+        p.buffer_text = True
+        p.StartElementHandler = self._make_start()
+        p.EndElementHandler = self._end
+        p.CommentHandler = self._comment
+        p.StartDoctypeDeclHandler = self._doctype
+        p.EntityDeclHandler = self._entity_decl
+        p.ExternalEntityRefHandler = self._external_entity
+        gc_was_enabled = gc.isenabled()
+        gc.disable()  # the parse allocates ~6 containers per node, all of which survive: skip the GC passes
+        try:
+            p.Parse(self.text.encode("utf-8"), True)
+        except _Abort as exc:
+            self.diags.append(exc.diag)
+            raise LoadError(self.diags) from None
+        except expat.ExpatError as exc:
+            self.diags.append(self._expat_diag(exc))
+            raise LoadError(self.diags) from None
+        except RecursionError:  # pragma: no cover - the depth limit comes first
+            self.diags.append(depth_error(self.loc(p.CurrentLineNumber, p.CurrentColumnNumber + 1)))
+            raise LoadError(self.diags) from None
+        finally:
+            if gc_was_enabled:
+                gc.enable()
+        self._finish()
+        if self.diags:
+            raise LoadError(self.diags)
+        return self.doc
+
+    def _expat_diag(self, exc: expat.ExpatError) -> Diagnostic:
+        msg = expat.ErrorString(exc.code) if exc.code else str(exc)
+        hint = None
+        if exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNDEFINED_ENTITY):
+            hint = "only &lt; &gt; &amp; &quot; &apos; and &#...; character references are allowed"
+        elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_TAG_MISMATCH):
+            open_tags = [f for f in self.stack]
+            hint = "an element was closed that is not the innermost open one" if open_tags else None
+        elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_INVALID_TOKEN):
+            hint = "attributes need a space between them and quoted values; '<' and '&' in values must be escaped"
+        return Diagnostic(f"malformed XML: {msg}", self.loc(exc.lineno, exc.offset + 1), hint, code="xml-syntax")
+
+    def _doctype(self, name, sysid, pubid, has_internal_subset):
+        p = self.parser
+        raise _Abort(Diagnostic(
+            "DOCTYPE declarations are not allowed in tree files", self.loc(p.CurrentLineNumber, p.CurrentColumnNumber + 1),
+            hint="remove the <!DOCTYPE ...> line: BT.CPP files never need one (and entities in it could "
+                 "read files or expand without bound)", code="doctype"))
+
+    def _entity_decl(self, *args):  # pragma: no cover - unreachable: DOCTYPE is refused first
+        p = self.parser
+        raise _Abort(Diagnostic("entity declarations are not allowed", self.loc(p.CurrentLineNumber, 1),
+                                code="doctype"))
+
+    def _external_entity(self, *args):  # pragma: no cover - unreachable: DOCTYPE is refused first
+        p = self.parser
+        raise _Abort(Diagnostic("external entities are not allowed", self.loc(p.CurrentLineNumber, 1),
+                                code="doctype"))
+
+    def _comment(self, text: str) -> None:
+        self.pending_comments.append(text)
+
+    def _make_start(self):
+        # A closure with everything it needs bound to locals: this runs once per element.
+        stack = self.stack
+        push = stack.append
+        p = self.parser
+        path = self.path
+        src = self.src
+        loc_text = src.loc_text
+        conditions_set = _CONDITIONS
+        explicit = _EXPLICIT
+        subtree_tags = frozenset(SUBTREE_TAGS)
+        fast = _FAST
+        new = _new
+        NODE, TREE = _NODE, _TREE
+        error = self.error
+
+        def start(tag: str, attrs: dict[str, str]) -> None:
+            line = p.CurrentLineNumber
+            col = p.CurrentColumnNumber + 1
+            if stack:
+                kind, parent = stack[-1]
+            else:
+                kind, parent = -1, None
+            if kind == NODE or kind == TREE:
+                if len(stack) >= MAX_DEPTH:
+                    raise _Abort(depth_error(SourceLoc(path, line, col, loc_text)))
+                if fast:
+                    loc = new(SourceLoc)
+                    d = loc.__dict__
+                    d["file"] = path
+                    d["line"] = line
+                    d["col"] = col
+                    d["text"] = loc_text
+                else:
+                    loc = SourceLoc(path, line, col, loc_text)
+                kind_hint = ref = None
+                if tag in explicit:
+                    nid = attrs.pop("ID", None)
+                    kind_hint = tag
+                    if not nid:
+                        error(f"<{tag}> needs an ID attribute (the node type)", loc,
+                              hint=f'write <{tag} ID="MyNode"/> or the compact form <MyNode/>', code="missing-id")
+                        nid = tag
+                elif tag in subtree_tags:
+                    nid = tag
+                    ref = attrs.pop("ID", None)
+                    if not ref:
+                        error(f"<{tag}> needs an ID attribute (the tree it runs)", loc,
+                              hint='write <SubTree ID="TreeName"/>', code="missing-id")
+                else:
+                    nid = tag
+                    if "ID" in attrs:
+                        error(f"attribute ID is not allowed in <{tag}>", loc,
+                              hint=f'use either the compact form <{tag}/> or the explicit form '
+                                   f'<Action ID="{tag}"/>', code="unexpected-id")
+                        attrs.pop("ID")
+                name = attrs.pop("name", None)
+                conditions: dict[str, str] = {}
+                meta: dict[str, str] = {}
+                for k in attrs:
+                    if k[0] == "_":
+                        if k in conditions_set:
+                            conditions[k] = attrs[k]
+                        else:
+                            meta[k] = attrs[k]
+                if conditions or meta:
+                    for k in conditions:
+                        del attrs[k]
+                    for k in meta:
+                        del attrs[k]
+                comments = self.pending_comments
+                if comments:
+                    self.pending_comments = []
+                else:
+                    comments = []
+                attr_locs = _AttrLocs()
+                attr_locs._src = src
+                attr_locs._loc = loc
+                attr_locs._done = False
+                if fast:
+                    node = new(NodeSpec)
+                    node.id = nid
+                    node.loc = loc
+                    node.name = name
+                    node.ports = attrs
+                    node.children = []
+                    node.ref = ref
+                    node.conditions = conditions
+                    node.meta = meta
+                    node.kind_hint = kind_hint
+                    node.attr_locs = attr_locs
+                    node.comments = comments
+                else:
+                    node = NodeSpec(nid, loc, name, attrs, [], ref, conditions, meta, kind_hint, attr_locs, comments)
+                if kind == NODE:
+                    parent.children.append(node)
+                else:
+                    if parent.root is None:
+                        parent.root = node
+                    else:
+                        error(f"BehaviorTree '{parent.id}' has more than one root node", loc,
+                              hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
+                              code="tree-roots")
+                push((NODE, node))
+                return
+            self._start_other(tag, attrs, kind, parent, line, col)
+
+        return start
+
+    def _start_other(self, tag: str, attrs: dict[str, str], kind: int, parent: Any, line: int, col: int) -> None:
+        loc = self.loc(line, col)
+        comments, self.pending_comments = self.pending_comments, []
+        push = self.stack.append
+        if len(self.stack) >= MAX_DEPTH:
+            raise _Abort(depth_error(loc))
+        if kind == -1:
+            self.root_seen = True
+            if tag != "root":
+                self.error(f"the top element must be <root>, found <{tag}>", loc,
+                           hint='BT.CPP v4 files start with <root BTCPP_format="4">', code="structure")
+            doc = self.doc
+            doc.loc = loc
+            for k, v in attrs.items():
+                if k == "BTCPP_format":
+                    doc.format_version = v
+                elif k == "main_tree_to_execute":
+                    doc.main_tree = v
+                else:
+                    doc.meta[k] = v
+            push((_ROOT, None))
+        elif kind == _ROOT:
+            if tag == "BehaviorTree":
+                self.tree_count += 1
+                tid = attrs.pop("ID", None)
+                tree = TreeSpec(id=tid or "", root=None, loc=loc, meta=attrs, comments=comments)
+                if not tid:
+                    self.unnamed_trees.append(tree)
+                elif tid in self.doc.trees:
+                    first = self.doc.trees[tid].loc
+                    self.error(f"duplicate BehaviorTree ID '{tid}' (first defined at line {first.line})", loc,
+                               hint="tree IDs must be unique in a file and its includes", code="duplicate-tree")
+                else:
+                    self.doc.trees[tid] = tree
+                push((_TREE, tree))
+            elif tag == "include":
+                path = attrs.get("path")
+                if not path:
+                    self.error("<include> needs a path attribute", loc, hint='write <include path="other.xml"/>',
+                               code="include")
+                self.doc.includes.append(IncludeSpec(path or "", loc, attrs.get("ros_pkg")))
+                push((_SKIP, None))
+            elif tag == "TreeNodesModel":
+                if self.seen_models_block:
+                    self.error("only one <TreeNodesModel> is allowed per file", loc,
+                               hint="merge the node models into the first <TreeNodesModel>", code="structure")
+                self.seen_models_block = True
+                push((_MODELS, None))
+            else:
+                hint = did_you_mean(tag, TOP_LEVEL) or "inside <root> only <BehaviorTree>, <TreeNodesModel> and <include> are allowed"
+                self.error(f"unknown element <{tag}> at the top level", loc, hint=hint, code="unknown-element")
+                push((_SKIP, None))
+        elif kind == _MODELS:
+            if tag in MODEL_KINDS:
+                mid = attrs.pop("ID", None)
+                if not mid:
+                    self.error(f"<{tag}> in <TreeNodesModel> needs an ID attribute", loc, code="missing-id")
+                model = NodeModel(id=mid or "", kind=tag, loc=loc, description=attrs.pop("description", None),
+                                  meta=attrs)
+                if mid:
+                    if mid in self.doc.models:
+                        first = self.doc.models[mid].loc
+                        self.error(f"node model '{mid}' is declared twice in <TreeNodesModel>"
+                                   + (f" (first at line {first.line})" if first else ""), loc,
+                                   code="duplicate-model")
+                    else:
+                        self.doc.models[mid] = model
+                push((_MODEL, model))
+            else:
+                hint = did_you_mean(tag, MODEL_KINDS) or "node models are <Action>, <Condition>, <Control>, <Decorator> or <SubTree>"
+                self.error(f"unknown element <{tag}> in <TreeNodesModel>", loc, hint=hint, code="unknown-element")
+                push((_SKIP, None))
+        elif kind == _MODEL:
+            if tag in PORT_TAGS:
+                pname = attrs.get("name")
+                if not pname:
+                    self.error(f"<{tag}> needs a name attribute", loc, code="missing-name")
+                port = PortModel(name=pname or "", direction=PORT_TAGS[tag], type=attrs.get("type"),
+                                 default=attrs.get("default"), description=attrs.get("description"))
+                if pname and any(pm.name == pname for pm in parent.ports):
+                    self.error(f"port '{pname}' of node model '{parent.id}' is declared twice", loc,
+                               code="duplicate-port")
+                else:
+                    parent.ports.append(port)
+                self._capture_text()
+                push((_PORT, port))
+            elif tag == "description":
+                self._capture_text()
+                push((_DESC, parent))
+            elif tag == "MetadataFields":
+                push((_METAFIELDS, parent))
+            else:
+                self.error(f"unknown element <{tag}> in node model '{parent.id}'", loc,
+                           hint="a node model holds <input_port>, <output_port>, <inout_port>, <description> "
+                                "and <MetadataFields>", code="unknown-element")
+                push((_SKIP, None))
+        elif kind == _METAFIELDS:
+            if tag == "Metadata":
+                for k, v in attrs.items():
+                    parent.meta[METADATA_PREFIX + k] = v
+            push((_SKIP, None))
+        else:  # inside <include>, a port, a description or an unknown element: ignored
+            push((_SKIP, None))
+
+    def _capture_text(self) -> None:
+        self.chars = []
+        self.parser.CharacterDataHandler = self.chars.append
+
+    def _end(self, tag: str) -> None:
+        kind, obj = self.stack.pop()
+        if self.pending_comments:
+            self.pending_comments = []
+        if kind == _NODE:
+            return
+        if kind == _PORT or kind == _DESC:
+            self.parser.CharacterDataHandler = None
+            text = "".join(self.chars).strip()
+            self.chars = []
+            if text:
+                obj.description = text
+        elif kind == _TREE:
+            if obj.root is None:
+                self.error(f"BehaviorTree '{obj.id or '?'}' has no root node", obj.loc,
+                           hint="put one node (e.g. a <Sequence>) inside <BehaviorTree>", code="tree-roots")
+
+    def _finish(self) -> None:
+        if self.unnamed_trees:
+            if self.tree_count == 1:
+                # BT.CPP's name for the one unnamed tree of a file
+                tree = self.unnamed_trees[0]
+                tree.id = "BehaviorTree_0"
+                self.doc.trees[tree.id] = tree
+            else:
+                for tree in self.unnamed_trees:
+                    self.error("<BehaviorTree> needs an ID attribute when a file has several trees", tree.loc,
+                               hint='write <BehaviorTree ID="MyTree">', code="missing-id")
+        doc = self.doc
+        if doc.main_tree is not None and doc.main_tree == "":
+            self.error("main_tree_to_execute is empty", doc.loc or self.loc(1, 1), code="main-tree")
+
+
+def parse(data: str | bytes, *, path: str | None = None) -> Document:
+    """Parse BT.CPP XML text into a Document (includes are recorded, not resolved). Raises LoadError."""
+    text = decode_source(data, path)
+    if not text.strip():
+        raise LoadError([Diagnostic("file is empty", SourceLoc(path, 1, 1, None if path else text),
+                                    hint='a tree file starts with <root BTCPP_format="4">', code="empty")])
+    return _Reader(text, path).run()
+
+
+# -- writing -----------------------------------------------------------------------------------
+def _esc(value: str) -> str:
+    return (value.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+            .replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;"))
+
+
+def _esc_text(value: str) -> str:
+    return value.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def _esc_comment(text: str) -> str:
+    # "--" cannot appear inside an XML comment
+    while "--" in text:
+        text = text.replace("--", "- -")
+    if text.endswith("-"):
+        text += " "
+    return text
+
+
+def _attrs(pairs) -> str:
+    return "".join(f' {k}="{_esc(v)}"' for k, v in pairs)
+
+
+def _write_node(node: NodeSpec, indent: str, out: list[str]) -> None:
+    for c in node.comments:
+        out.append(f"{indent}<!--{_esc_comment(c)}-->")
+    pairs: list[tuple[str, str]] = []
+    if node.kind_hint:
+        tag = node.kind_hint
+        pairs.append(("ID", node.id))
+    else:
+        tag = node.id
+        if node.ref is not None:
+            pairs.append(("ID", node.ref))
+    if node.name is not None:
+        pairs.append(("name", node.name))
+    pairs.extend(node.ports.items())
+    pairs.extend(node.conditions.items())
+    pairs.extend(node.meta.items())
+    head = f"{indent}<{tag}{_attrs(pairs)}"
+    if not node.children:
+        out.append(head + "/>")
+        return
+    out.append(head + ">")
+    inner = indent + "  "
+    for c in node.children:
+        _write_node(c, inner, out)
+    out.append(f"{indent}</{tag}>")
+
+
+def _write_model(model: NodeModel, out: list[str]) -> None:
+    meta = [(k, v) for k, v in model.meta.items() if not k.startswith(METADATA_PREFIX)]
+    metadata = [(k[len(METADATA_PREFIX):], v) for k, v in model.meta.items() if k.startswith(METADATA_PREFIX)]
+    head = f"    <{model.kind}{_attrs([('ID', model.id)] + meta)}"
+    if not model.ports and not model.description and not metadata:
+        out.append(head + "/>")
+        return
+    out.append(head + ">")
+    for p in model.ports:
+        tag = {"input": "input_port", "output": "output_port", "inout": "inout_port"}.get(p.direction, "input_port")
+        pairs = [("name", p.name)]
+        if p.type is not None:
+            pairs.append(("type", p.type))
+        if p.default is not None:
+            pairs.append(("default", p.default))
+        if p.description:
+            out.append(f"      <{tag}{_attrs(pairs)}>{_esc_text(p.description)}</{tag}>")
+        else:
+            out.append(f"      <{tag}{_attrs(pairs)}/>")
+    if model.description:
+        out.append(f"      <description>{_esc_text(model.description)}</description>")
+    if metadata:
+        out.append("      <MetadataFields>")
+        for k, v in metadata:
+            out.append(f"        <Metadata{_attrs([(k, v)])}/>")
+        out.append("      </MetadataFields>")
+    out.append(f"    </{model.kind}>")
+
+
+def own_trees(doc: Document) -> list[TreeSpec]:
+    """The trees written in the document's own file (not the ones merged in from includes)."""
+    if not doc.includes:
+        return list(doc.trees.values())
+    return [t for t in doc.trees.values() if t.loc is None or t.loc.file == doc.path]
+
+
+def own_models(doc: Document) -> list[NodeModel]:
+    if not doc.includes:
+        return list(doc.models.values())
+    return [m for m in doc.models.values() if m.loc is None or m.loc.file == doc.path]
+
+
+def dumps(doc: Document) -> str:
+    """The document as BT.CPP v4 XML, the way Groot2 writes it."""
+    out = ['<?xml version="1.0" encoding="UTF-8"?>']
+    root_attrs = [("BTCPP_format", doc.format_version or "4")]
+    main = doc.main_tree if doc.main_tree is not None else None
+    if main is not None:
+        root_attrs.append(("main_tree_to_execute", main))
+    root_attrs.extend(doc.meta.items())
+    out.append(f"<root{_attrs(root_attrs)}>")
+    for inc in doc.includes:
+        pairs = [("path", inc.path)]
+        if inc.ros_pkg is not None:
+            pairs.append(("ros_pkg", inc.ros_pkg))
+        out.append(f"  <include{_attrs(pairs)}/>")
+    for tree in own_trees(doc):
+        for c in tree.comments:
+            out.append(f"  <!--{_esc_comment(c)}-->")
+        out.append(f"  <BehaviorTree{_attrs([('ID', tree.id)] + list(tree.meta.items()))}>")
+        if tree.root is not None:
+            _write_node(tree.root, "    ", out)
+        out.append("  </BehaviorTree>")
+    models = own_models(doc)
+    if models:
+        out.append("")
+        out.append("  <!-- Description of Node Models (used by Groot) -->")
+        out.append("  <TreeNodesModel>")
+        for m in models:
+            _write_model(m, out)
+        out.append("  </TreeNodesModel>")
+    out.append("</root>")
+    return "\n".join(out) + "\n"
+
+
+__all__ = ["parse", "dumps", "attribute_locations", "own_trees", "own_models", "EXPLICIT_KINDS", "MODEL_KINDS"]

@@ -1,0 +1,268 @@
+"""Nodes built on the script language and on blackboard updates (BT.CPP 4.8):
+Script, ScriptCondition, Precondition, LoopInt/LoopDouble/LoopString/LoopBool,
+SkipUnlessUpdated, WaitValueUpdate, WasEntryUpdated.
+
+Scripts are compiled when the tree is built (`Node.prepare`), so a syntax error is a
+build error located at the attribute.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from ..ports import PortInfo, convert
+from ..status import Status
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError, _Pointer
+from .decorators import _finish
+
+_STATUS_NAMES = {"SUCCESS": SUCCESS, "FAILURE": FAILURE, "SKIPPED": SKIPPED, "RUNNING": RUNNING, "IDLE": IDLE}
+
+
+def _status_port(raw) -> Status:
+    if isinstance(raw, Status):
+        return raw
+    s = str(raw).strip().upper()
+    if s not in _STATUS_NAMES:
+        from ..ports import ConversionError
+        raise ConversionError(f"'{raw}' is not a status (SUCCESS, FAILURE, SKIPPED, RUNNING)")
+    return _STATUS_NAMES[s]
+
+
+class _Scripted:
+    """Mixin: compile the `code`-like port once, at build time."""
+
+    SCRIPT_PORT = "code"
+
+    def prepare(self, spec) -> None:
+        from ..script import compile_script
+        raw = spec.ports.get(self.SCRIPT_PORT, "")
+        self.script = compile_script(raw, spec.attr_loc(self.SCRIPT_PORT))
+
+
+class Script(_Scripted, LeafNode):
+    """Runs a script (assignments to the blackboard) and returns SUCCESS."""
+
+    ID = "Script"
+    DESCRIPTION = "run a script; SUCCESS"
+    PORTS = {"code": PortInfo("code", "input", str, description="piece of code that can be parsed")}
+
+    def tick(self):
+        self.script.run(self.blackboard)
+        self.status = SUCCESS
+        if self._last is not SUCCESS:
+            self._note(SUCCESS)
+        return SUCCESS
+
+
+class ScriptCondition(_Scripted, LeafNode):
+    """SUCCESS if the script's value is true, else FAILURE."""
+
+    ID = "ScriptCondition"
+    KIND = "Condition"
+    DESCRIPTION = "SUCCESS if the script evaluates to true"
+    PORTS = {"code": PortInfo("code", "input", str, description="piece of code that must return true or false")}
+
+    def tick(self):
+        s = SUCCESS if self.script.run_bool(self.blackboard) else FAILURE
+        self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+
+class Precondition(_Scripted, DecoratorNode):
+    """Ticks the child if the script `if` is true (checked again only once the child completed);
+    otherwise returns `else` (default FAILURE)."""
+
+    ID = "Precondition"
+    SCRIPT_PORT = "if"
+    DESCRIPTION = "tick the child if the script is true, else return the status 'else'"
+    PORTS = {"if": PortInfo("if", "input", str, description="the condition script"),
+             "else": PortInfo("else", "input", str, "FAILURE", description="return status if condition is false")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.running = False
+
+    def tick(self):
+        else_raw = self._ports.get("else", "FAILURE")
+        if else_raw.__class__ is _Pointer:
+            else_raw = else_raw.read(self)
+        else_status = _status_port(else_raw)
+        if not self.running:
+            self.running = self.script.run_bool(self.blackboard)
+        if not self.running:
+            return _finish(self, else_status)
+        cs = self.children[0].tick()
+        if cs is SUCCESS or cs is FAILURE:
+            self.reset_child()
+            self.running = False
+        return _finish(self, cs)
+
+
+class _Loop(DecoratorNode):
+    """Pops a value from `queue` into `value` and ticks the child, until the queue is empty.
+
+    `queue` is a literal (`"1;2;3"`) or a blackboard entry holding a deque/list (popped in
+    place, so it is shared) or a string. A child FAILURE ends the loop with FAILURE; an
+    empty queue returns `if_empty` (default SUCCESS).
+    """
+
+    ITEM = str
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.child_running = False
+        self.current = None
+
+    def _static(self):
+        q = self._ports.get("queue")
+        if q is None or q.__class__ is _Pointer:
+            return None
+        return q
+
+    def tick(self):
+        popped = False
+        if self.status is IDLE:
+            self.child_running = False
+            self.current = None
+            static = self._static()
+            if static is not None:
+                self.current = deque(static)
+        if not self.child_running:
+            q = self._ports.get("queue")
+            if q.__class__ is _Pointer:
+                value = self.blackboard.get(q.key)
+                if isinstance(value, str):
+                    if self.current is None:
+                        self.current = deque(convert(value, list[self.ITEM]))
+                elif value is not None:
+                    self.current = value  # deque or list: popped in place, shared with the blackboard
+            cur = self.current
+            if cur:
+                v = cur.popleft() if isinstance(cur, deque) else cur.pop(0)
+                if self.ITEM is not str or not isinstance(v, str):
+                    v = convert(v, self.ITEM) if isinstance(v, str) else v
+                popped = True
+                out = self._ports.get("value")
+                if out.__class__ is _Pointer:
+                    self.blackboard[out.key] = v
+        if not popped and not self.child_running:
+            raw = self._ports.get("if_empty", "SUCCESS")
+            if raw.__class__ is _Pointer:
+                raw = raw.read(self)
+            return _finish(self, _status_port(raw))
+        if self.status is IDLE:
+            self.status = RUNNING
+        cs = self.children[0].tick()
+        self.child_running = cs is RUNNING
+        if cs is SUCCESS or cs is FAILURE:
+            self.reset_child()
+        s = FAILURE if cs is FAILURE else RUNNING
+        return _finish(self, s)
+
+    def halt(self):
+        self.child_running = False
+        DecoratorNode.halt(self)
+
+
+def _loop_class(name: str, item) -> type:
+    return type(name, (_Loop,), {
+        "ID": name, "ITEM": item, "__doc__": _Loop.__doc__,
+        "DESCRIPTION": f"loop over a queue of {item.__name__} values",
+        "PORTS": {
+            "queue": PortInfo("queue", "inout", list[item], description="the values, ';'-separated or an entry"),
+            "if_empty": PortInfo("if_empty", "input", str, "SUCCESS",
+                                 description="status to return if queue is empty: SUCCESS, FAILURE, SKIPPED"),
+            "value": PortInfo("value", "output", item, description="the current value"),
+        },
+    })
+
+
+LoopInt = _loop_class("LoopInt", int)
+LoopDouble = _loop_class("LoopDouble", float)
+LoopString = _loop_class("LoopString", str)
+LoopBool = _loop_class("LoopBool", bool)
+
+
+def _entry_key(node) -> str:
+    v = node._ports.get("entry")
+    if v is None:
+        raise LogicError(f"missing port 'entry' in {node.path}", node.loc)
+    return v.key if v.__class__ is _Pointer else str(v)
+
+
+class _EntryUpdated(DecoratorNode):
+    """Ticks the child only if the blackboard entry `entry` was written since the last check;
+    otherwise returns IF_NOT_UPDATED. A RUNNING child keeps being ticked."""
+
+    IF_NOT_UPDATED = SKIPPED
+    PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.seen = 0
+        self.executing = False
+
+    def tick(self):
+        c = self.children[0]
+        if self.executing:
+            s = c.tick()
+            self.executing = s is RUNNING
+            return _finish(self, s)
+        seq = self.blackboard.sequence_id(_entry_key(self))
+        if seq is None:
+            return _finish(self, self.IF_NOT_UPDATED)
+        prev, self.seen = self.seen, seq
+        if prev == seq:
+            return _finish(self, self.IF_NOT_UPDATED)
+        s = c.tick()
+        self.executing = s is RUNNING
+        return _finish(self, s)
+
+    def halt(self):
+        self.executing = False
+        DecoratorNode.halt(self)
+
+
+class SkipUnlessUpdated(_EntryUpdated):
+    __doc__ = _EntryUpdated.__doc__
+    ID = "SkipUnlessUpdated"
+    IF_NOT_UPDATED = SKIPPED
+    DESCRIPTION = "tick the child only if the entry was updated; else SKIPPED"
+
+
+class WaitValueUpdate(_EntryUpdated):
+    __doc__ = _EntryUpdated.__doc__
+    ID = "WaitValueUpdate"
+    IF_NOT_UPDATED = RUNNING
+    DESCRIPTION = "RUNNING until the entry is updated, then tick the child"
+
+
+class WasEntryUpdated(LeafNode):
+    """SUCCESS if the blackboard entry `entry` was written since this node last looked, else FAILURE."""
+
+    ID = "WasEntryUpdated"
+    KIND = "Condition"
+    DESCRIPTION = "SUCCESS if the entry was updated since the last tick"
+    PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.seen = 0
+
+    def tick(self):
+        seq = self.blackboard.sequence_id(_entry_key(self))
+        if seq is None:
+            s = FAILURE
+        else:
+            prev, self.seen = self.seen, seq
+            s = SUCCESS if prev != seq else FAILURE
+        self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+
+SCRIPTING = [Script, ScriptCondition, Precondition, LoopInt, LoopDouble, LoopString, LoopBool,
+             SkipUnlessUpdated, WaitValueUpdate, WasEntryUpdated]
