@@ -184,6 +184,7 @@ def to_xml(shape: Shape, leaves: str = "callbacks") -> str:
 class Timing:
     ticks_per_round: int
     round_seconds: list[float]
+    stat: str = "median"  # or "min": the least disturbed round, on a busy machine
 
     @property
     def median(self) -> float:
@@ -191,7 +192,8 @@ class Timing:
 
     @property
     def seconds_per_tick(self) -> float:
-        return self.median / self.ticks_per_round
+        t = min(self.round_seconds) if self.stat == "min" else self.median
+        return t / self.ticks_per_round
 
 
 def calibrate(tick: Callable[[], object], round_seconds: float,
@@ -274,6 +276,8 @@ class Row:
             d.update(ticks_per_round=self.timing.ticks_per_round,
                      round_seconds=self.timing.round_seconds,
                      us_per_tick=self.timing.seconds_per_tick * 1e6,
+                     us_per_tick_min=min(self.timing.round_seconds)
+                     / self.timing.ticks_per_round * 1e6,
                      m_node_ticks_per_s=self.mnt_per_s)
         return d
 

@@ -272,15 +272,27 @@ def py_trees_count(root) -> int:
 
 # --- timing -----------------------------------------------------------------
 
-def median_ms(fn: Callable[[], object], rounds: int) -> tuple[float, list[float]]:
-    fn()  # warm-up (imports, caches)
-    times = []
+def time_stages(stages: dict[str, Callable[[], object]], rounds: int) -> dict[str, dict]:
+    """Warm each stage up once, then time them round-robin (A B C A B C ...), so that
+    load from elsewhere on the machine hits every stage alike; milliseconds."""
+    results: dict[str, dict] = {}
+    live = {}
+    for key, fn in stages.items():
+        try:
+            fn()  # warm-up (imports, caches) and a check that it works at all
+            live[key] = fn
+            results[key] = {"rounds_ms": []}
+        except Exception as e:  # report and carry on with the other implementations
+            results[key] = {"error": f"{type(e).__name__}: {e}"}
     for _ in range(rounds):
-        t0 = time.perf_counter()
-        result = fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-        del result
-    return statistics.median(times), times
+        for key, fn in live.items():
+            t0 = time.perf_counter()
+            result = fn()
+            results[key]["rounds_ms"].append((time.perf_counter() - t0) * 1e3)
+            del result
+    for key in live:
+        results[key]["ms"] = statistics.median(results[key]["rounds_ms"])
+    return results
 
 
 def optional_stage(module: str, name: str):
@@ -314,15 +326,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# {args.nodes} nodes ({args.legs} SubTree legs), {len(text) / 1024:.0f} KiB of XML, "
           f"median of {rounds} rounds")
 
-    results: dict[str, dict] = {}
+    results: dict[str, dict] = {}  # failures found while setting up
+    stages: dict[str, Callable[[], object]] = {}
+    notes: dict[str, str] = {}
 
     def record(key: str, fn: Callable[[], object], note: str = "") -> None:
-        try:
-            ms, times = median_ms(fn, rounds)
-            results[key] = {"ms": ms, "rounds_ms": times, "note": note}
-        except Exception as e:  # report and carry on with the other implementations
-            results[key] = {"error": f"{type(e).__name__}: {e}"}
-        print(f"#   done: {key}", file=sys.stderr, flush=True)
+        stages[key] = fn
+        notes[key] = note
 
     try:
         import behaviortreepy  # noqa: F401
@@ -334,10 +344,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         import bt_interp
         reg = bt_interp_registry()
-        record("bt_interp loads (parse+validate+build)",
-               lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock()))
         parse = optional_stage("bt_interp.formats", "parse")
         validate = optional_stage("bt_interp.schema", "validate_document")
+        record("bt_interp loads (parse+validate+build)",
+               lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock()),
+               "" if validate else "no schema check yet: bt_interp.schema is missing")
         doc = None
         if parse is not None:
             record("bt_interp formats.parse", lambda: parse(text))
@@ -366,6 +377,13 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         results["py_trees build (programmatic)"] = {"error": "py_trees not installed"}
 
+    for key, r in time_stages(stages, rounds).items():
+        results[key] = {**r, "note": notes[key]} if "error" not in r else r
+    order = ["BT.CPP", "bt_interp loads", "bt_interp formats", "bt_interp schema",
+             "bt_interp build", "py_trees"]
+    results = dict(sorted(results.items(),
+                          key=lambda kv: next(i for i, p in enumerate(order + [""])
+                                              if kv[0].startswith(p))))
     ref = results.get("BT.CPP create_tree_from_text", {}).get("ms")
     rows = []
     for key, r in results.items():

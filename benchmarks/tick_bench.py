@@ -311,7 +311,8 @@ def make_sink(kind: str):
     return JsonlTrace(open(os.devnull, "w", encoding="utf-8"))
 
 
-def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "list") -> list[Row]:
+def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "list",
+              stat: str = "median") -> list[Row]:
     """Check every implementation's tick counts, then time them all, interleaved."""
     rows: list[Row] = []
     cases: list[tuple[Row, common.Case]] = []
@@ -380,6 +381,7 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "
     timings = common.time_interleaved([c for _, c in cases], rounds, round_s)
     for (row, _), timing in zip(cases, timings):
         row.timing = timing
+        timing.stat = stat
         sink = row.extra.pop("sink", None)
         if sink is not None:
             trace, tree = sink
@@ -444,10 +446,12 @@ def report(rows: list[Row]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--rounds", type=int, default=5, help="timed rounds per case (median)")
+    ap.add_argument("--rounds", type=int, default=7, help="timed rounds per case (median)")
     ap.add_argument("--quick", action="store_true", help="short rounds, 3 of them")
     ap.add_argument("--round-seconds", type=float, default=None,
-                    help="length of one timed round (default 0.25, 0.04 with --quick)")
+                    help="length of one timed round (default 0.15, 0.04 with --quick)")
+    ap.add_argument("--stat", choices=["median", "min"], default="median",
+                    help="which round each rate is computed from (default: the median)")
     ap.add_argument("--shape", action="append", choices=["wide", "deep", "auv"],
                     help="only these shapes (repeatable)")
     ap.add_argument("--trace-sink", choices=["list", "jsonl"], default="list",
@@ -455,13 +459,13 @@ def main(argv: list[str] | None = None) -> int:
                          "bt_interp.JsonlTrace to /dev/null")
     ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
     args = ap.parse_args(argv)
-    rounds = 3 if args.quick and args.rounds == 5 else args.rounds
-    round_s = args.round_seconds or (0.04 if args.quick else 0.25)
+    rounds = 3 if args.quick and args.rounds == 7 else args.rounds
+    round_s = args.round_seconds or (0.04 if args.quick else 0.15)
 
     info = common.machine()
     print(f"# tick_bench {info['date']}  {info['cpu']}  {info['cores']} cores  "
           f"Python {info['python']}")
-    print(f"# median of {rounds} rounds of ~{round_s:g} s each, after warm-up, implementations "
+    print(f"# {args.stat} of {rounds} rounds of ~{round_s:g} s each, after warm-up, implementations "
           f"interleaved; bt_interp 'trace on' = listener ({args.trace_sink})")
     missing = [n for n, ok in (("bt_interp", bt_interp_available()),
                                ("py_trees", py_trees_available()),
@@ -475,7 +479,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"# {shape.name}: {shape.description}; {shape.node_count()} nodes, "
               f"{shape.node_ticks} node-ticks per tick "
               f"({shape.first_tick_node_ticks} on the first)", flush=True)
-        rows += run_shape(shape, rounds, round_s, sink_kind=args.trace_sink, log=
+        rows += run_shape(shape, rounds, round_s, sink_kind=args.trace_sink, stat=args.stat, log=
                           lambda r: print(f"#   built and counted: {r.label}"
                                           + (f" ERROR {r.error}" if r.error else ""),
                                           file=sys.stderr, flush=True))
@@ -484,6 +488,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         common.dump_json(args.json, {"machine": info, "rounds": rounds,
                                      "round_seconds": round_s, "trace_sink": args.trace_sink,
+                                     "stat": args.stat,
                                      "results": [r.as_dict() for r in rows]})
     return 1 if any(r.error for r in rows) else 0
 
