@@ -12,6 +12,7 @@ LoadError quickly.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import stat
 
@@ -58,6 +59,23 @@ def dumps(doc: Document, format: str) -> str:
         from . import yaml as yaml_format
         return yaml_format.dumps(doc)
     raise ValueError(f"unknown tree format {format!r} (expected 'xml' or 'yaml')")
+
+
+_NOT_MODEL = frozenset(("loc", "attr_locs", "comments", "path", "source_format"))
+
+
+def canonical(obj):
+    """A location-free plain form of a model object (Document, TreeSpec, NodeSpec...), for comparing models.
+
+    Two files that say the same thing (an XML file and its YAML conversion) have equal canonical forms.
+    """
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: canonical(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.name not in _NOT_MODEL}
+    if isinstance(obj, dict):
+        return {k: canonical(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [canonical(v) for v in obj]
+    return obj
 
 
 def read_file(path: str, loc: SourceLoc | None = None, what: str = "tree file") -> bytes:
@@ -164,4 +182,4 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
             _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags)
 
 
-__all__ = ["parse", "load_file", "dumps", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
+__all__ = ["parse", "load_file", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
