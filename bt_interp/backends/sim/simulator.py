@@ -31,7 +31,7 @@ from typing import Any, Callable, Mapping
 from ..base import Message, wrap_angle
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
-from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle
+from .vehicle import ALTITUDE, GOTO, LOITER, SimVehicle
 from .world import World
 
 TWO_PI = 2.0 * math.pi
