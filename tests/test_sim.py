@@ -206,6 +206,8 @@ def test_surface_and_gps():
     assert sim.run_until(lambda s: s.vehicle.at_surface, 120)
     assert v.gps_fix
     assert any(e["kind"] == "surfaced" for e in sim.events)
+    run(sim, 10)
+    assert v.speed == 0.0 and v.at_surface          # surface() stops once there
 
 
 def test_calibration_takes_time():

@@ -31,7 +31,7 @@ from typing import Any, Callable, Mapping
 from ..base import Message, wrap_angle
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
-from .vehicle import ALTITUDE, GOTO, LOITER, SimVehicle
+from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle
 from .world import World
 
 TWO_PI = 2.0 * math.pi
@@ -382,6 +382,8 @@ class Simulator:
         if surf != self._was_at_surface:
             self._was_at_surface = surf
             self._event("surfaced" if surf else "submerged", "at the surface" if surf else "submerged")
+            if surf and v.v_mode == SURFACE and v.h_mode == LOITER:
+                v.h_mode, v.speed_cmd = STOP, 0.0     # surface(): stop once there
         if w.obstacle_list:
             o = w.inside_obstacle(v._x, v._y)
             if o is not None and id(o) not in self._collided:
