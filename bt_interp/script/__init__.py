@@ -39,7 +39,8 @@ BT.CPP 4.10 replaced the lexy grammar of 4.8 by a tokenizer and a Pratt parser
 - true/false are double 1.0/0.0 (4.8: int64 1/0) and need a word boundary
   (4.8 reads 'true_flag' as 'true' followed by garbage);
 - '1..2' is 1 .. 2 (4.8: invalid suffix); empty statements and a trailing ';'
-  are accepted; double-quoted strings are not (4.8: accepted).
+  are accepted; double-quoted strings are not (4.8: accepted); '+5' is an
+  error (4.8: a signed literal, int64 5).
 This package implements 4.8.2, the version behaviortreepy wraps.
 """
 
