@@ -117,7 +117,7 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
       btrun my_tree.xml --plugin my_nodes.py --ticks 100
     """
     from .render.narrative import Narrative
-    from .runner import RunOptions, run_file
+    from .runner import RunOptions, make_registry, run_file
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
@@ -131,9 +131,12 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     def plugin_error(err):
         _echo_err(err.format() if hasattr(err, "format") else str(err))
 
+    registry = make_registry(opts.plugins, opts.default_plugins)
+    _warn_entry_points(registry)
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                          on_plugin_error=plugin_error, on_tick=narrative.on_tick if live else None)
+                          on_plugin_error=plugin_error, on_tick=narrative.on_tick if live else None,
+                          registry=registry)
     except NodeExecutionError as exc:
         _report(exc)
         sys.exit(EXIT_PLUGIN)
@@ -214,6 +217,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
     from .runner import make_registry
 
     registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
     files = list(_iter_tree_files(paths))
     if not files:
         raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
@@ -241,6 +245,11 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
     sys.exit(1 if bad else 0)
 
 
+def _warn_entry_points(registry) -> None:
+    for name, msg in registry.entry_point_errors:
+        _echo_err(f"warning: installed plugin '{name}' could not be loaded: {msg}")
+
+
 def _gh_escape(s: str) -> str:
     return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
 
@@ -265,6 +274,7 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
     from .runner import make_registry
 
     registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)
     if output:

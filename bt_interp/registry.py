@@ -116,6 +116,7 @@ class Registry:
     def __init__(self, *, builtins: bool = True):
         self._types: dict[str, NodeType] = {}
         self.plugins_loaded: list[str] = []
+        self.entry_point_errors: list[tuple[str, str]] = []
         if builtins:
             from .nodes import BUILTIN_CLASSES
             for cls in BUILTIN_CLASSES:
@@ -219,11 +220,18 @@ class Registry:
         self.plugins_loaded.append(getattr(module, "__name__", str(module_or_path)))
         return sorted(set(self._types) - before)
 
-    def load_entry_points(self, group: str = "bt_interp.plugins") -> list[str]:
+    def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False) -> list[str]:
+        """Load every installed plugin of the entry-point group. A plugin that fails to import is
+        recorded in `entry_point_errors` (name, message) and skipped, unless `strict`."""
         from importlib.metadata import entry_points
         added: list[str] = []
         for ep in entry_points(group=group):
-            added += self.load_plugin(ep.load())
+            try:
+                added += self.load_plugin(ep.load())
+            except Exception as exc:  # noqa: BLE001 - one broken plugin must not disable the others
+                if strict:
+                    raise
+                self.entry_point_errors.append((ep.name, f"{type(exc).__name__}: {exc}"))
         return added
 
     # -- lookup ------------------------------------------------------------------

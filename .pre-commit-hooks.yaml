@@ -1,0 +1,7 @@
+- id: btrun-validate
+  name: btrun validate
+  description: Check BehaviorTree.CPP v4 / YAML tree files (schema, node IDs, ports, subtrees, v3 constructs)
+  entry: btrun validate
+  language: python
+  files: '\.(xml|ya?ml)$'
+  exclude: '^(scenarios|schemas|\.github)/'
