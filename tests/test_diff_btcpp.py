@@ -213,7 +213,7 @@ FOCUSED: dict[str, tuple[str, Script]] = {
     "set-blackboard-root-prefix-from-subtree": (
         xml_of('<Sequence><SubTree ID="Sub"/><K0/></Sequence>',
                ("Sub", '<Sequence><SetBlackboard value="3" output_key="@x"/><K1/>'
-                       "<ForceSuccess><K2/></ForceSuccess></Sequence>')),
+                       "<ForceSuccess><K2/></ForceSuccess></Sequence>")),
         sc(readers={"K0": "x", "K1": "@x", "K2": "x"})),
     "set-blackboard-copy-from-missing-key-fails": (
         xml_of('<Fallback><SetBlackboard value="{nope}" output_key="y"/><K0/></Fallback>'),
@@ -303,3 +303,17 @@ def test_set_blackboard_copy_bug_in_btcpp() -> None:
     ours = run_bt_interp(xml, script, 2)
     assert ours.ticks == [("SUCCESS", [("K0", "3")])] * 2, report(
         "SetBlackboard copy", xml, script, btcpp, ours)
+
+
+def test_set_blackboard_over_literal_subtree_port_bug_in_btcpp() -> None:
+    # A literal SubTree port creates an untyped entry; BT.CPP's first SetBlackboard
+    # to it re-types the entry as BT::Any, after which the value cannot be read as
+    # a string and the second write throws. bt_interp just overwrites the value.
+    xml = xml_of('<SubTree ID="Sub" y="1.0"/>',
+                 ("Sub", '<Sequence><SetBlackboard value="3" output_key="y"/><K0/></Sequence>'))
+    script = sc(readers={"K0": "y"})
+    btcpp = run_btcpp(xml, script, 2)
+    assert btcpp.ticks == [("FAILURE", [("K0", None)])] and btcpp.error is not None  # the bug
+    ours = run_bt_interp(xml, script, 2)
+    assert ours.ticks == [("SUCCESS", [("K0", "3")])] * 2, report(
+        "SetBlackboard over a literal SubTree port", xml, script, btcpp, ours)

@@ -21,6 +21,8 @@ Left out on purpose:
   ReactiveSequence with two AsyncSequence children), which test_diff_btcpp covers
   by hand. Out-of-range Parallel thresholds are generated: BT.CPP raises during
   the tick and bt_interp must raise too.
+- literal SubTree port values for keys the subtree writes with SetBlackboard
+  (BT.CPP 4.8.2 and 4.10 throw on the second write; test_diff_btcpp covers it);
 - Switch values whose integer prefix differs from the whole (``1.5`` vs ``1``):
   4.8.2 matches those by mistake (docs/btcpp-differences.md).
 """
@@ -204,6 +206,7 @@ class _Generator:
             self.subtrees[tree_id] = self.node(depth + 1)
             self.in_progress.discard(tree_id)
         attrs = {"ID": tree_id}
+        written = _written_keys(self.subtrees[tree_id], self.subtrees)
         mode = self.rng.choice(("isolated", "remap", "remap", "autoremap"))
         if mode == "autoremap":
             attrs["_autoremap"] = "true"
@@ -214,7 +217,9 @@ class _Generator:
                     attrs[inner] = "{" + self.rng.choice(("x", "y", "z")) + "}"
                 elif how < 0.75:
                     attrs[inner] = "{=}"
-                else:
+                elif inner not in written:
+                    # BT.CPP bug: a SetBlackboard overwriting a literal SubTree port
+                    # breaks on its second write (docs/btcpp-differences.md)
                     attrs[inner] = self.rng.choice(VALUES)
         return _Node("SubTree", attrs)
 
@@ -227,6 +232,23 @@ class _Generator:
             _Node("BehaviorTree", {"ID": tree_id}, [self.subtrees[tree_id]]).render(1, out)
         out.append("</root>")
         return "\n".join(out) + "\n"
+
+
+def _written_keys(node: _Node, subtrees: dict[str, _Node]) -> set[str]:
+    """Keys of this scope that SetBlackboard writes, through nested SubTree remaps."""
+    if node.tag == "SetBlackboard":
+        return {node.attrs["output_key"]}
+    if node.tag == "SubTree":
+        inner = _written_keys(subtrees[node.attrs["ID"]], subtrees)
+        if node.attrs.get("_autoremap") == "true":
+            return set(inner)
+        return {value[1:-1] for key, value in node.attrs.items()
+                if key in inner and value.startswith("{") and value != "{=}"} | (
+            {key for key, value in node.attrs.items() if key in inner and value == "{=}"})
+    keys: set[str] = set()
+    for child in node.children:
+        keys |= _written_keys(child, subtrees)
+    return keys
 
 
 def generate(seed: int) -> Case:
