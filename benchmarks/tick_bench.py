@@ -334,16 +334,13 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "
         add(row, case)
 
     if btcpp_available():
-        leaves_ok = check_count(Row(shape.name, "BT.CPP", "", 0),
-                                btcpp_leaf_tick_counts(shape), expected_leaves, "leaf_ticks")
+        # leaves counted through the callbacks; controls by construction
+        measured = btcpp_leaf_tick_counts(shape)
         for leaves, variant in (("builtins", "built-in leaves"),
                                 ("callbacks", "Python-callback leaves")):
             row = Row(shape.name, "BT.CPP", variant, shape.node_ticks)
             case = None
-            # leaves counted through the callbacks; controls by construction
-            if not leaves_ok:
-                row.error = "leaf-tick count differs from the shape's definition"
-            else:
+            if check_count(row, measured, expected_leaves, "leaf_ticks"):
                 factory, tree = build_btcpp(shape, leaves)
                 keep_alive += [factory, tree]
                 case = common.Case(tree.tick_exactly_once)
@@ -366,7 +363,7 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "
                                    and check_count(row, bt_interp_leaf_tick_counts(shape),
                                                    expected_leaves, "leaf_ticks"))
                     elif not counted:
-                        row.error = "node-tick count mismatch (see the trace-off row)"
+                        row.error = "not timed: the trace-off row failed (see it)"
                     if row.error is None:
                         trace = make_sink(sink_kind) if traced else None
                         tree = build_bt_interp(shape, leaves, trace)
