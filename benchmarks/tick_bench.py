@@ -264,8 +264,12 @@ def bt_interp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
 
 def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 3) -> list[int]:
     """Node-ticks of each tree tick, counted exactly: every runtime node's `tick` is
-    shadowed by a counting wrapper (parents call `child.tick()` through the instance)."""
-    tree = build_bt_interp(shape, leaves)
+    shadowed by a counting wrapper (parents call `child.tick()` through the instance).
+    The generated fast path inlines leaves, so the count is taken on a tree built without it
+    (the differential tests show both paths tick the same nodes)."""
+    from bt_interp import fastpath
+    with fastpath.disabled():
+        tree = build_bt_interp(shape, leaves)
     counter = [0]
 
     def counting(inner):

@@ -7,6 +7,7 @@ from typing import Any, Mapping
 from .blackboard import Blackboard
 from .build import build_tree
 from .errors import LoadError
+from .fastpath import specialise
 from .model import Document
 from .registry import Registry
 from .tree import Tree, make_context
@@ -52,6 +53,7 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
         for k, v in blackboard.items():
             bb[k] = v
     root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+    specialise(nodes)
     return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 

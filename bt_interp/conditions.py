@@ -96,6 +96,7 @@ def attach(node, spec: NodeSpec) -> None:
 
     if pre or on_success is not None or on_failure is not None or post is not None:
         node.tick = tick
+        node._wrapped = True
     if on_halted is not None:
         def run_on_halted(n, code=on_halted):
             try:

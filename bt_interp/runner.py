@@ -29,6 +29,8 @@ class RunOptions:
     default_plugins: bool = True
     sim: bool = False
     scenario: str | None = None
+    #: a scenario given as data (a campaign's variation); wins over `scenario`
+    scenario_data: dict | None = None
     seed: int | None = None
     backend: str | None = None  # MODULE:FACTORY
     ticks: int | None = None
@@ -98,7 +100,10 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
         scenario_data = None
         if opts.sim:
             from .backends.sim import Simulator, load_scenario
-            scenario = load_scenario(opts.scenario or "nominal")
+            if opts.scenario_data is not None:
+                scenario = opts.scenario_data
+            else:
+                scenario = load_scenario(opts.scenario or "nominal")
             sim = Simulator(scenario, seed=opts.seed)
         else:
             sim = make_backend(opts.backend, scenario_data, opts.seed or 0)

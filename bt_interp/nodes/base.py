@@ -59,6 +59,8 @@ class Node:
     #: children allowed: (min, max); max None = unbounded
     CHILDREN: tuple[int, int | None] = (0, 0)
     DESCRIPTION = ""
+    #: True once `tick` is replaced on the instance (scripted conditions, generated fast path)
+    _wrapped = False
 
     def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
                  ports: dict[str, Any] | None = None, node_id: str | None = None):

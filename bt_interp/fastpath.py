@@ -1,0 +1,289 @@
+"""Specialised tick functions for the hot control nodes (generated Python, same semantics).
+
+The paper's trees are mostly Sequences and Fallbacks (reactive or not) over conditions
+and actions.  In the plain object design each child costs a method call plus attribute
+traffic on both sides.  Here, after a tree is built, each Sequence / Fallback /
+ReactiveSequence / ReactiveFallback (and the Async variants) with at most `MAX_CHILDREN`
+children gets a tick function generated for its exact shape:
+
+* plugin-function leaves (`FunctionCondition`, `FunctionAction` without scripted
+  conditions) and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called
+  directly and the leaf's status bookkeeping is done in place;
+* other children are called through their bound `tick`;
+* the loop over children is unrolled, so a memory node resumes with one comparison per
+  child, and "reset / halt the other children" is straight-line code.
+
+The generated code is the class's `tick` (in `nodes/controls.py`) with those
+substitutions, nothing more; the differential tests against BT.CPP run through it.
+Sources are cached per shape, so a 10,000-node tree compiles a handful of functions.
+Set `BT_INTERP_NO_FASTPATH=1` to disable it (for comparison).
+"""
+
+from __future__ import annotations
+
+import os
+
+from .nodes.actions import AlwaysFailure, AlwaysSuccess
+from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
+                             Sequence)
+from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition
+from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
+
+MAX_CHILDREN = 16
+ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
+
+_NOTHING = object()
+_CACHE: dict[tuple, object] = {}
+_ENV = {"RES": _RESULT, "NOTHING": _NOTHING, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
+        "FAILURE": FAILURE, "SKIPPED": SKIPPED}
+
+
+def _kind(child) -> str:
+    if child._wrapped:
+        return "N"  # scripted conditions wrap this child's tick (never touch __dict__: it slows attributes)
+    t = type(child)
+    if t is FunctionCondition or t is FunctionAction:
+        return "L"
+    if t is AlwaysSuccess:
+        return "S"
+    if t is AlwaysFailure:
+        return "F"
+    return "N"
+
+
+def _leaf(i: int, k: str, ind: str) -> list[str]:
+    """Code that ticks child i and leaves its status in `cs`."""
+    c = f"c{i}"
+    if k == "L":
+        return [f"{ind}r = NOTHING",
+                f"{ind}try:",
+                f"{ind}    r = f{i}()",
+                f"{ind}    cs = RES[r]",
+                f"{ind}except Exception as e:",
+                f"{ind}    cs = {c}._fail(e) if r is NOTHING else {c}._bad_result(r)",
+                f"{ind}{c}.status = cs",
+                f"{ind}if cs is not {c}._last:",
+                f"{ind}    {c}._note(cs)"]
+    if k in "SF":
+        st = "SUCCESS" if k == "S" else "FAILURE"
+        return [f"{ind}cs = {st}",
+                f"{ind}{c}.status = {st}",
+                f"{ind}if {c}._last is not {st}:",
+                f"{ind}    {c}._note({st})"]
+    return [f"{ind}cs = t{i}()"]
+
+
+def _reset_one(i: int, k: str, ind: str) -> list[str]:
+    if k == "N":
+        return [f"{ind}if c{i}.status is RUNNING:", f"{ind}    c{i}.halt_node()", f"{ind}c{i}.status = IDLE"]
+    return [f"{ind}c{i}.status = IDLE"]
+
+
+def _reset_all(kinds, ind: str, skip: int | None = None) -> list[str]:
+    out = []
+    for j, k in enumerate(kinds):
+        if j != skip:
+            out += _reset_one(j, k, ind)
+    return out
+
+
+def _epilogue() -> list[str]:
+    return ["    if s is not SKIPPED:",
+            "        node.status = s",
+            "    if s is not node._last:",
+            "        node._note(s)",
+            "    return s"]
+
+
+def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list[str]:
+    """Sequence / Fallback (and Async*): resume at the running child.
+
+    Two shapes need no memory at all, so they skip it: children that all answer at once
+    (plugin functions, AlwaysSuccess/Failure: never RUNNING, never SKIPPED), and a single
+    child (it is always the one to resume, and a skip completes the node in the same tick).
+    """
+    n = len(kinds)
+    go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
+    done = "FAILURE" if fallback else "SUCCESS"
+    sync = not asynch and all(k != "N" for k in kinds)
+    single = n == 1 and not sync
+    if sync:
+        L = ["    while True:"]
+    elif single:
+        L = ["    node.status = RUNNING", "    while True:"]
+    else:
+        L = ["    st = node.status",
+             "    if st is IDLE or st is SKIPPED:",
+             "        node.skipped = 0",
+             "    node.status = RUNNING",
+             "    idx = node.idx",
+             "    while True:"]
+    for i, k in enumerate(kinds):
+        if sync or single:
+            ind = "        "
+        else:
+            ind = "            "
+            L.append(f"        if idx <= {i}:")
+        if asynch and i < n - 1 and k == "N":
+            L.append(f"{ind}prev = c{i}.status")
+        L += _leaf(i, k, ind)
+        L.append(f"{ind}if cs is {go_on}:")
+        if asynch and i < n - 1:
+            if k == "N":
+                L.append(f"{ind}    if prev is IDLE:")
+                extra = "    "
+            else:
+                extra = ""  # a function leaf was IDLE before this tick: the async node yields
+            L += [f"{ind}    {extra}node.idx = {i + 1}",
+                  f"{ind}    {extra}s = RUNNING",
+                  f"{ind}    {extra}break"]
+        else:
+            L.append(f"{ind}    pass")
+        L.append(f"{ind}elif cs is {stop}:")
+        L += _reset_all(kinds, ind + "    ")
+        if not sync and not single:
+            L.append(f"{ind}    node.idx = 0")
+        L += [f"{ind}    s = {stop}", f"{ind}    break"]
+        if k == "N":
+            L += [f"{ind}elif cs is RUNNING:"]
+            if not single:
+                L.append(f"{ind}    node.idx = {i}")
+            L += [f"{ind}    s = RUNNING",
+                  f"{ind}    break",
+                  f"{ind}elif cs is SKIPPED:"]
+            if single:
+                L.append(f"{ind}    pass")
+            else:
+                L.append(f"{ind}    node.skipped += 1")
+            L += [f"{ind}else:",
+                  f"{ind}    raise node._idle_child()"]
+    if single:
+        L += ["        all_skipped = cs is SKIPPED"]
+    elif not sync:
+        L += [f"        all_skipped = node.skipped == {n}"]
+    L += _reset_all(kinds, "        ")
+    if sync:
+        L += [f"        s = {done}", "        break"]
+    elif single:
+        L += [f"        s = SKIPPED if all_skipped else {done}", "        break"]
+    else:
+        L += ["        node.idx = 0",
+              "        node.skipped = 0",
+              f"        s = SKIPPED if all_skipped else {done}",
+              "        break"]
+    return L + _epilogue()
+
+
+def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
+    """ReactiveSequence / ReactiveFallback: every child from the first on every tick."""
+    go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
+    done = "FAILURE" if fallback else "SUCCESS"
+    L = ["    node.status = RUNNING",
+         "    all_skipped = True",
+         "    while True:"]
+    ind = "        "
+    for i, k in enumerate(kinds):
+        L += _leaf(i, k, ind)
+        L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False"]
+        L.append(f"{ind}elif cs is {stop}:")
+        L += _reset_all(kinds, ind + "    ")
+        L += [f"{ind}    s = {stop}", f"{ind}    break"]
+        if k == "N":
+            L.append(f"{ind}elif cs is RUNNING:")
+            L += _reset_all(kinds, ind + "    ", skip=i)
+            L += [f"{ind}    s = RUNNING", f"{ind}    break",
+                  f"{ind}elif cs is SKIPPED:",
+                  f"{ind}    if c{i}.status is RUNNING:",
+                  f"{ind}        c{i}.halt_node()",
+                  f"{ind}    c{i}.status = IDLE",
+                  f"{ind}else:",
+                  f"{ind}    raise node._idle_child()"]
+    L += _reset_all(kinds, ind)
+    L += [f"{ind}s = SKIPPED if all_skipped else {done}", f"{ind}break"]
+    return L + _epilogue()
+
+
+_SHAPES = {
+    Sequence: ("memory", False, False), AsyncSequence: ("memory", False, True),
+    Fallback: ("memory", True, False), AsyncFallback: ("memory", True, True),
+    ReactiveSequence: ("reactive", False, False), ReactiveFallback: ("reactive", True, False),
+}
+
+
+def _factory(cls, kinds: tuple[str, ...]):
+    key = (cls, kinds)
+    fac = _CACHE.get(key)
+    if fac is not None:
+        return fac
+    shape, fallback, asynch = _SHAPES[cls]
+    body = _memory_source(kinds, fallback, asynch) if shape == "memory" else _reactive_source(kinds, fallback)
+    params = ["node"]
+    for i, k in enumerate(kinds):
+        params.append(f"c{i}")
+        if k == "L":
+            params.append(f"f{i}")
+        elif k == "N":
+            params.append(f"t{i}")
+    src = [f"def make({', '.join(params)}):", "  def tick():"]
+    src += ["  " + line for line in body]
+    src += ["  return tick"]
+    code = "\n".join(src) + "\n"
+    ns: dict = {}
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__}{kinds}>", "exec"), dict(_ENV), ns)
+    fac = ns["make"]
+    fac.__source__ = code
+    _CACHE[key] = fac
+    return fac
+
+
+def specialise(nodes) -> int:
+    """Install generated ticks on every eligible control node (children first). Returns how many."""
+    if not ENABLED:
+        return 0
+    count = 0
+    for node in reversed(nodes):
+        cls = type(node)
+        if cls not in _SHAPES or node._wrapped:
+            continue
+        children = node.children
+        if not 1 <= len(children) <= MAX_CHILDREN:
+            continue
+        kinds = tuple(_kind(c) for c in children)
+        args = [node]
+        for c, k in zip(children, kinds):
+            args.append(c)
+            if k == "L":
+                args.append(c.call)
+            elif k == "N":
+                args.append(c.tick)
+        node.tick = _factory(cls, kinds)(*args)
+        node._wrapped = True
+        count += 1
+    return count
+
+
+def source_for(node) -> str | None:
+    """The generated source behind a node's tick (for debugging), or None."""
+    cls = type(node)
+    if cls not in _SHAPES:
+        return None
+    kinds = tuple(_kind(c) for c in node.children)
+    fac = _CACHE.get((cls, kinds))
+    return getattr(fac, "__source__", None)
+
+
+__all__ = ["specialise", "source_for", "MAX_CHILDREN", "ENABLED"]
+
+
+class disabled:
+    """`with fastpath.disabled():` builds trees without generated ticks (e.g. to instrument
+    every node's `tick`, which the generated code bypasses for inlined children)."""
+
+    def __enter__(self):
+        global ENABLED
+        self._prev, ENABLED = ENABLED, False
+        return self
+
+    def __exit__(self, *exc):
+        global ENABLED
+        ENABLED = self._prev
