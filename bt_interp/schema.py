@@ -1,0 +1,368 @@
+"""JSON Schema checks of tree files, reported at file:line:col.
+
+One schema, `schemas/tree.schema.json`, describes the model behind both
+formats in its YAML form (`bt_interp.formats.yaml.to_data`).  A YAML file is
+validated as written (so hand-written mistakes are caught before the model is
+built); an XML file is validated in that same form after parsing.  Each error
+is reported at the line and column of the offending node, attribute or key,
+with the schema's `x-hint` for the part that failed; the JSON path is only
+the fallback.
+
+Speed: a compiled validator (`jsonschema-rs`, Rust, built from the same schema
+file) checks the common case, a valid file, in a few milliseconds even for
+10,000 nodes.  Only when it finds a problem does `jsonschema` run, over the
+invalid nodes only (valid ones are pruned first), to collect *every* error
+with its path.  Without jsonschema-rs, `jsonschema` does all of it, slower.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .errors import Diagnostic
+from .model import Document, SourceLoc
+
+_HERE = Path(__file__).resolve().parent
+_SEARCH = (_HERE / "data" / "schemas", _HERE.parent / "schemas")
+
+PathT = Sequence[Any]
+Locator = Callable[[PathT, bool], "SourceLoc | None"]
+
+
+def schema_path(name: str = "tree") -> str:
+    """The path of a schema file: `schema_path("tree")` -> .../schemas/tree.schema.json."""
+    fname = name if name.endswith(".json") else f"{name}.schema.json"
+    for d in _SEARCH:
+        p = d / fname
+        if p.is_file():
+            return str(p)
+    raise FileNotFoundError(f"no schema named {name!r} (looked in {', '.join(str(d) for d in _SEARCH)})")
+
+
+@functools.lru_cache(maxsize=None)
+def load_schema(name: str = "tree") -> dict:
+    with open(schema_path(name), encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+@functools.lru_cache(maxsize=None)
+def _fast(name: str, definition: str | None = None) -> Callable[[Any], bool] | None:
+    """A compiled (Rust) validator's is_valid for the schema or one of its definitions; None without jsonschema-rs."""
+    if os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
+        return None
+    try:
+        import jsonschema_rs
+    except ImportError:
+        return None
+    schema = load_schema(name)
+    if definition is not None:
+        schema = {"$schema": schema.get("$schema"), "$ref": f"#/definitions/{definition}",
+                  "definitions": schema["definitions"]}
+    return jsonschema_rs.validator_for(schema).is_valid
+
+
+@functools.lru_cache(maxsize=None)
+def _full(name: str):
+    import jsonschema
+
+    schema = load_schema(name)
+    cls = jsonschema.validators.validator_for(schema)
+    return cls(schema)
+
+
+def is_valid(data: Any, name: str = "tree") -> bool:
+    fast = _fast(name)
+    if fast is not None:
+        return fast(data)
+    return _full(name).is_valid(data)
+
+
+def schema_errors(data: Any, name: str = "tree") -> list:
+    """Every jsonschema ValidationError of `data`, in document order (empty when valid)."""
+    if is_valid(data, name):
+        return []
+    if name == "tree":
+        data = _prune(data)
+    errors = list(_full(name).iter_errors(data))
+    return _leaf_errors(errors)
+
+
+_PLACEHOLDER = "AlwaysSuccess"
+
+
+def _prune(data: Any) -> Any:
+    """The same tree file with every *valid* node replaced by a one-word node, so that the slow, complete
+    validator only walks the invalid parts of a 10,000-node file.  List positions are kept, so error
+    paths are the same as in the original data."""
+    node_ok = _fast("tree", "node")
+    tree_ok = _fast("tree", "tree")
+    if node_ok is None or tree_ok is None or not isinstance(data, dict) or not isinstance(data.get("trees"), dict):
+        return data
+
+    def children_pruned(node: Any) -> Any:
+        if isinstance(node, dict) and len(node) == 1:
+            (key, body), = node.items()
+            if isinstance(body, list):
+                return {key: [pruned(c) for c in body]}
+            if isinstance(body, dict) and isinstance(body.get("children"), list):
+                new_body = dict(body)
+                new_body["children"] = [pruned(c) for c in body["children"]]
+                return {key: new_body}
+        return node
+
+    def pruned(node: Any) -> Any:
+        return _PLACEHOLDER if node_ok(node) else children_pruned(node)
+
+    trees = {}
+    for tid, tree in data["trees"].items():
+        if tree_ok(tree):
+            trees[tid] = {_PLACEHOLDER: None}
+        elif isinstance(tree, dict):
+            trees[tid] = {k: (v if k.startswith("_") else next(iter(children_pruned({k: v}).values())))
+                          for k, v in tree.items()}
+        else:
+            trees[tid] = tree
+    out = dict(data)
+    out["trees"] = trees
+    return out
+
+
+def _leaf_errors(errors: list) -> list:
+    """Replace if/then/else and anyOf wrappers by the errors inside them that say something useful."""
+    out = []
+    for e in errors:
+        if e.validator in ("anyOf", "oneOf") and e.context:
+            # keep the errors of the branch whose type matched, if any
+            by_branch: dict[int, list] = {}
+            for sub in e.context:
+                by_branch.setdefault(sub.schema_path[0] if sub.schema_path else 0, []).append(sub)
+            typed = [errs for errs in by_branch.values() if not any(s.validator == "type" for s in errs)]
+            out.extend(_leaf_errors(typed[0] if typed else list(e.context)))
+        else:
+            out.append(e)
+    # a propertyNames error whose subschema is an if/then/else gives several equivalent errors: keep one
+    seen = set()
+    unique = []
+    for e in out:
+        key = (tuple(e.absolute_path), e.validator, str(e.instance)[:200], e.message)
+        if key not in seen:
+            seen.add(key)
+            unique.append(e)
+    return unique
+
+
+# -- messages -----------------------------------------------------------------------------------
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "empty"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, str):
+        return "text"
+    return type(value).__name__
+
+
+_EXPECTED = {"string": "text", "object": "a mapping", "array": "a list", "null": "empty"}
+
+
+def describe_path(data: Any, path: PathT) -> str:
+    """A human name for the thing at `path` in the data form: "port 'depth' of node 'GoTo'"."""
+    path = list(path)
+    if not path:
+        return "the file"
+    head = path[0]
+    if head == "trees" and len(path) >= 2:
+        tree = path[1]
+        if len(path) == 2:
+            return f"tree '{tree}'"
+        node_name = None
+        cur = _get(data, path[:3])
+        i = 2
+        if isinstance(path[2], str) and path[2].startswith("_"):
+            return f"'{path[2]}' of tree '{tree}'"
+        node_name = path[2]
+        i = 3
+        while i < len(path):
+            item = path[i]
+            if isinstance(item, int) or item == "children":
+                if item == "children":
+                    i += 1
+                    if i >= len(path):
+                        return f"the children of node '{node_name}'"
+                if i + 1 < len(path):
+                    node_name = path[i + 1]
+                    i += 2
+                    continue
+                cur = _get(data, path[:i + 1])
+                child = next(iter(cur)) if isinstance(cur, dict) and cur else cur
+                return f"child {path[i] + 1} of node '{node_name}'" + (
+                    f" ({child!r})" if isinstance(child, str) else "")
+            if item == "ID":
+                return f"the ID of node '{node_name}'"
+            if item == "name":
+                return f"the name of node '{node_name}'"
+            if isinstance(item, str) and item.startswith("_"):
+                return f"'{item}' of node '{node_name}'"
+            return f"port '{item}' of node '{node_name}'"
+        return f"node '{node_name}' in tree '{tree}'"
+    if head == "models" and len(path) >= 2:
+        if len(path) >= 4 and path[2] == "ports":
+            return f"port '{path[3]}' of node model '{path[1]}'"
+        if len(path) >= 3:
+            return f"'{path[2]}' of node model '{path[1]}'"
+        return f"node model '{path[1]}'"
+    if head == "includes" and len(path) >= 2 and isinstance(path[1], int):
+        return f"include {path[1] + 1}"
+    return "'" + "/".join(str(p) for p in path) + "'"
+
+
+def _get(data: Any, path: PathT) -> Any:
+    cur = data
+    for p in path:
+        try:
+            cur = cur[p]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return cur
+
+
+def _hint(error) -> str | None:
+    schema = error.schema if isinstance(error.schema, dict) else {}
+    hint = schema.get("x-hint")
+    if hint:
+        return hint
+    parent = error.parent
+    while parent is not None:
+        if isinstance(parent.schema, dict) and parent.schema.get("x-hint"):
+            return parent.schema["x-hint"]
+        parent = parent.parent
+    return None
+
+
+def _message(error, data: Any) -> tuple[str, str | None, list, bool]:
+    """(message, hint, path, on_key): where on_key means the error is about a mapping key."""
+    path = list(error.absolute_path)
+    what = describe_path(data, path)
+    v = error.validator
+    inst = error.instance
+    hint = _hint(error)
+    if v == "type":
+        expected = error.validator_value
+        expected = [expected] if isinstance(expected, str) else list(expected)
+        names = " or ".join(_EXPECTED.get(t, t) for t in expected)
+        msg = f"{what} must be {names}, not {_type_name(inst)}"
+        if isinstance(inst, dict) and len(inst) == 1 and next(iter(inst.values())) is None and "string" in expected:
+            key = next(iter(inst))
+            hint = f'in YAML {{{key}}} is a mapping: quote blackboard references, "{{{key}}}"'
+        return msg, hint, path, False
+    if v == "additionalProperties" and isinstance(inst, dict):
+        allowed = set((error.schema.get("properties") or {}))
+        import re
+        pats = [re.compile(p) for p in (error.schema.get("patternProperties") or {})]
+        extra = [k for k in inst if k not in allowed and not any(p.search(k) for p in pats)]
+        key = extra[0] if extra else None
+        msg = f"unexpected key '{key}' in {what}" if key is not None else error.message
+        if path == [] and key is not None:
+            from .errors import did_you_mean
+            hint = did_you_mean(str(key), ["btcpp_format", "main_tree", "includes", "trees", "models", "meta"]) or hint
+        return msg, hint, path + ([key] if key is not None else []), key is not None
+    if v == "required":
+        missing = [r for r in error.validator_value if not isinstance(inst, dict) or r not in inst]
+        return f"{what} needs '{missing[0] if missing else '?'}'", hint, path, False
+    if v == "enum":
+        choices = ", ".join(str(c) for c in error.validator_value)
+        from .errors import did_you_mean
+        dym = did_you_mean(str(inst), [str(c) for c in error.validator_value])
+        return f"{what} is {inst!r}, expected one of: {choices}", dym or hint, path, False
+    if v == "pattern":
+        return f"{what}: {inst!r} is not a valid name", hint, path, False
+    if v == "minLength":
+        return f"{what} must not be empty", hint, path, False
+    if v == "maxProperties" and isinstance(inst, dict):
+        keys = ", ".join(str(k) for k in inst)
+        return (f"a node mapping has exactly one key, the node ID; found {len(inst)}: {keys}",
+                "indent a node's attributes under its ID: `- GoTo:` then `    target: \"{wp}\"`", path, False)
+    if v == "minProperties":
+        return f"{what} is empty", hint, path, False
+    if v is False or error.validator_value is False or (v is None and error.schema is False):
+        key = path[-1] if path else None
+        return f"'{key}' is not allowed in {describe_path(data, path[:-1])}", hint, path, True
+    if v == "propertyNames" or (error.relative_schema_path and "propertyNames" in error.relative_schema_path):
+        return f"{what}: key {inst!r} is not a valid name", hint, path + [inst], True
+    return f"{what}: {error.message}", hint, path, False
+
+
+def check_data(data: Any, locate: Locator, name: str = "tree") -> list[Diagnostic]:
+    """Validate a data-form tree file; `locate(path, on_key)` maps a JSON path to a SourceLoc."""
+    diags = []
+    for err in schema_errors(data, name):
+        if err.validator == "propertyNames" or "propertyNames" in err.relative_schema_path:
+            # the error is about a key: jsonschema reports the key as the instance, at the mapping's path
+            msg_path = list(err.absolute_path)
+            what = describe_path(data, msg_path)
+            msg = f"{what}: {err.instance!r} is not a valid name" if msg_path else f"{err.instance!r} is not a valid name"
+            loc = locate(msg_path + [err.instance], True)
+            diags.append(Diagnostic(msg, loc, _hint(err), code="schema"))
+            continue
+        msg, hint, path, on_key = _message(err, data)
+        diags.append(Diagnostic(msg, locate(path, on_key), hint, code="schema"))
+    diags.sort(key=lambda d: (d.loc.file or "", d.loc.line, d.loc.col) if d.loc else ("", 0, 0))
+    return diags
+
+
+# -- documents ----------------------------------------------------------------------------------
+def locate_in_document(doc: Document, path: PathT, on_key: bool = False) -> SourceLoc | None:
+    """The SourceLoc of the model element at a data-form path."""
+    path = list(path)
+    fallback = doc.loc or SourceLoc(doc.path, 1, 1)
+    if len(path) >= 2 and path[0] == "trees":
+        tree = doc.trees.get(path[1])
+        if tree is None:
+            return fallback
+        if len(path) == 2 or tree.root is None or (isinstance(path[2], str) and path[2].startswith("_")):
+            return tree.loc
+        node = tree.root
+        i = 3
+        while i < len(path):
+            item = path[i]
+            if item == "children":
+                if i == len(path) - 1:
+                    return node.attr_loc("children")
+                i += 1
+                continue
+            if isinstance(item, int):
+                if not 0 <= item < len(node.children):
+                    return node.loc
+                node = node.children[item]
+                i += 2  # skip the child's node-ID key
+                continue
+            if item in ("ID", "name"):
+                return node.loc if item == "ID" else node.attr_loc("name")
+            return node.attr_loc(str(item))
+        return node.loc
+    if len(path) >= 2 and path[0] == "models":
+        model = doc.models.get(path[1])
+        return (model.loc if model is not None and model.loc is not None else fallback)
+    if len(path) >= 2 and path[0] == "includes" and isinstance(path[1], int) and path[1] < len(doc.includes):
+        return doc.includes[path[1]].loc
+    return fallback
+
+
+def validate_document(doc: Document) -> list[Diagnostic]:
+    """Validate a parsed Document against schemas/tree.schema.json; each problem located in its file."""
+    from .formats.yaml import to_data
+
+    data = to_data(doc)
+    if is_valid(data):
+        return []
+    return check_data(data, lambda path, on_key: locate_in_document(doc, path, on_key))
+
+
+__all__ = ["schema_path", "load_schema", "is_valid", "schema_errors", "check_data", "validate_document",
+           "locate_in_document", "describe_path"]
