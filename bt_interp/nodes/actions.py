@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..ports import PortInfo, REQUIRED, convert, ConversionError, is_blackboard_pointer, strip_pointer
-from .base import FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
+from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
 
 
 class AlwaysSuccess(LeafNode):
@@ -55,7 +55,7 @@ class Sleep(LeafNode):
                 self.until = self.ctx.clock.now() + msec / 1000.0
                 s = RUNNING
         elif st is RUNNING:
-            s = SUCCESS if self.ctx.clock.now() >= self.until else RUNNING
+            s = SUCCESS if self.ctx.clock.now() >= self.until - EPS else RUNNING
         else:
             s = st
         self.status = s

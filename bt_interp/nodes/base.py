@@ -26,6 +26,8 @@ from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 _MISSING = object()
+#: time comparisons tolerate float accumulation (ten 0.1 s ticks are one second)
+EPS = 1e-9
 
 
 class LogicError(BTError):

@@ -8,7 +8,7 @@ mappings of the simple decorators are one table (`_MAPPED`), not one class each.
 from __future__ import annotations
 
 from ..ports import PortInfo
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, _Pointer
+from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, _Pointer
 
 
 def _finish(node, s):
@@ -254,7 +254,7 @@ class Timeout(DecoratorNode):
             self.status = RUNNING
             self.deadline = clock.now() + msec / 1000.0 if msec > 0 else None
         c = self.children[0]
-        if self.deadline is not None and c.status is RUNNING and clock.now() >= self.deadline:
+        if self.deadline is not None and c.status is RUNNING and clock.now() >= self.deadline - EPS:
             self.reset_child()
             self.started = False
             return _finish(self, FAILURE)
@@ -291,7 +291,7 @@ class Delay(DecoratorNode):
             self.started = True
             self.status = RUNNING
             self.until = clock.now() + msec / 1000.0
-        if clock.now() >= self.until:
+        if clock.now() >= self.until - EPS:
             cs = self.children[0].tick()
             if cs is SUCCESS or cs is FAILURE:
                 self.started = False
