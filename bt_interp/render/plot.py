@@ -337,7 +337,7 @@ def build_figure(records: list[dict]):
 
     run = _Run(records)
     fig = Figure(figsize=(15, 8.5), layout="constrained")
-    gs = fig.add_gridspec(3, 2, width_ratios=(1.0, 1.45), height_ratios=(3.2, 0.55, 1.5))
+    gs = fig.add_gridspec(3, 2, width_ratios=(1.0, 1.45), height_ratios=(3.0, 0.5, 1.8))
     ax_map = fig.add_subplot(gs[:, 0])
     ax_depth = fig.add_subplot(gs[0, 1])
     ax_phase = fig.add_subplot(gs[1, 1], sharex=ax_depth)
@@ -412,12 +412,17 @@ def _plan_view(ax, run: _Run) -> None:
     if run.samples:
         pts = [(float(s["y"]), float(s["x"])) for s in run.samples]
         if run.segments and len(pts) > 1:
-            segs, colors = [], []
+            segs, colors = [], []  # one polyline per run of samples in the same phase
             for i in range(len(pts) - 1):
                 seg = run.phase_at(run.t[i])
-                segs.append([pts[i], pts[i + 1]])
-                colors.append(seg.color if seg else "#263238")
-            ax.add_collection(LineCollection(segs, colors=colors, linewidths=2.0, zorder=4))
+                color = seg.color if seg else "#263238"
+                if colors and colors[-1] == color:
+                    segs[-1].append(pts[i + 1])
+                else:
+                    segs.append([pts[i], pts[i + 1]])
+                    colors.append(color)
+            ax.add_collection(LineCollection(segs, colors=colors, linewidths=2.0, zorder=4, joinstyle="round",
+                                             capstyle="round"))
             seen = []
             for s in run.segments:
                 if s.phase not in seen:
@@ -456,7 +461,8 @@ def _plan_view(ax, run: _Run) -> None:
     ax.grid(True, color="#eeeeee", linewidth=0.8)
     ax.set_axisbelow(True)
     if handles:
-        ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9, ncols=2 if len(handles) > 9 else 1)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07), fontsize=8, frameon=False,
+                  ncols=3)
     else:
         ax.text(0.5, 0.5, "no world or track in this trace", transform=ax.transAxes, ha="center", color="#777777")
 
@@ -491,6 +497,7 @@ def _depth_panel(ax, run: _Run) -> None:
             ax.axvline(m.time, color=_STYLE[m.kind][1], linestyle=":", linewidth=1.0)
     ax.set_ylim(floor, -0.05 * floor)  # inverted: depth positive down
     ax.grid(True, color="#eeeeee", linewidth=0.8)
+    ax.set_axisbelow(True)
     ax.tick_params(labelbottom=False)
     alt = [(ti, float(s["altitude"])) for ti, s in zip(t, run.samples) if s.get("altitude") is not None]
     lines, labels = ax.get_legend_handles_labels()
@@ -521,7 +528,7 @@ def _phase_panel(ax, run: _Run) -> None:
     for s in run.segments:
         ax.broken_barh([(s.start, s.end - s.start)], (0.05, 0.9), facecolors=s.color, alpha=0.85,
                        edgecolor="white", linewidth=0.5, label=s.phase)
-        if (s.end - s.start) / span > 0.06:
+        if (s.end - s.start) / span > 0.009 * len(s.phase) + 0.01:  # the label fits in the band
             ax.text((s.start + s.end) / 2, 0.5, s.phase, ha="center", va="center", fontsize=9, color="white",
                     fontweight="bold", clip_on=True)
 
@@ -534,13 +541,16 @@ def _events_panel(ax, run: _Run) -> None:
     ax.set_title("Events", loc="left", fontweight="bold", fontsize=10)
     ax.set_xlabel("simulated time (s)")
     ax.set_yticks(range(len(_LANES)), [_LANE_TITLES[lane] for lane in _LANES])
-    ax.set_ylim(-0.6, len(_LANES) - 0.2)
+    ax.set_ylim(-0.5, len(_LANES) - 0.05)
     ax.grid(True, axis="x", color="#eeeeee", linewidth=0.8)
     for y in range(len(_LANES)):
         ax.axhline(y, color="#e0e0e0", linewidth=0.8, zorder=0)
     span = max(run.end, 1.0)
     seen: set[str] = set()
-    last_label: dict[str, tuple[float, int]] = {}
+    # labels that would overlap go up a level (greedy, per lane); widths estimated in data units
+    per_char = span * 7.0 / 820.0  # ~7 px a character at 7.5 pt on an ~820 px wide panel
+    level_end: dict[str, list[float]] = {lane: [] for lane in _LANES}
+    many_wps = len([k for k in run.markers if k.kind == "waypoint"]) > 25
     for m in run.markers:
         y = _LANES.index(m.lane)
         marker, color, size = _STYLE[m.kind]
@@ -550,15 +560,20 @@ def _events_panel(ax, run: _Run) -> None:
         ax.plot([m.time], [y], marker=marker, color=color, markersize=size, linestyle="",
                 label=name if name not in seen else None, zorder=3)
         seen.add(name)
-        if m.kind == "lost" or (m.kind == "waypoint" and len([k for k in run.markers if k.kind == "waypoint"]) > 25):
+        if m.kind == "lost" or (m.kind == "waypoint" and many_wps):
             continue
-        # stagger labels that would overlap the previous one in the same lane
-        prev = last_label.get(m.lane)
-        level = 0
-        if prev is not None and (m.time - prev[0]) / span < 0.045:
-            level = (prev[1] + 1) % 2
-        last_label[m.lane] = (m.time, level)
-        ax.annotate(m.label, (m.time, y), textcoords="offset points", xytext=(3, 6 + 9 * level), fontsize=7.5,
+        ends = level_end[m.lane]
+        level = next((i for i, e in enumerate(ends) if e < m.time), len(ends))
+        if level >= 4:  # crowded: reuse the level that frees first
+            level = min(range(len(ends)), key=lambda i: ends[i])
+        end = m.time + (len(m.label) + 1.5) * per_char
+        if level < len(ends):
+            ends[level] = end
+        else:
+            ends.append(end)
+        right = m.time + (len(m.label) + 1) * per_char > span  # would run off the right edge
+        ax.annotate(m.label, (m.time, y), textcoords="offset points", xytext=(-3 if right else 3, 5 + 9 * level),
+                    ha="right" if right else "left", fontsize=7.5,
                     color=color if m.kind not in ("milestone", "waypoint") else "#424242",
                     fontweight="bold" if m.kind in ("fault", "abort", "weight") else "normal", zorder=4)
     if not run.markers:
