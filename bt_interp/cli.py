@@ -372,5 +372,76 @@ def replay_cmd(trace, plot, quiet):
         click.echo(f"plot written to {plot}")
 
 
+@main.command("draw")
+@click.argument("file", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Output file: .svg, .dot, .md (Mermaid in Markdown) or .mmd.")
+@click.option("--tree", "tree_id", metavar="ID", help="The tree to draw (default: main tree).")
+@click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
+@click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_guard
+def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
+    """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
+
+    \b
+    Examples:
+      btrun draw trees/auv_mission.xml -o auv.svg
+      btrun draw trees/auv_mission.xml -o auv.md --trace run.jsonl
+    """
+    from .render.draw import draw_file
+    from .runner import make_registry
+
+    if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
+        raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
+    registry = make_registry(plugins, True)
+    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand)
+    click.echo(f"wrote {output}")
+
+
+@main.command("campaign")
+@click.argument("tree", type=click.Path(exists=True, dir_okay=False))
+@click.option("--plan", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Campaign plan (YAML): base scenario, variations, properties.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Local worker processes.")
+@click.option("--dask", metavar="ADDRESS", help="Run on a Dask cluster: tcp://host:8786, or local:N.")
+@click.option("-o", "--out", default="results", show_default=True, type=click.Path(file_okay=False),
+              help="Results folder (a rerun resumes from it).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_guard
+def campaign_cmd(tree, plan, jobs, dask, out, plugins):
+    """Fly the mission under every fault and condition of a plan; check safety properties.
+
+    Exit 0 when every run satisfies every property, 1 otherwise.
+
+    \b
+    Examples:
+      btrun campaign trees/auv_mission.xml --plan campaigns/faults.yaml -j 2
+      btrun campaign trees/auv_mission.xml --plan campaigns/montecarlo.yaml --dask local:2
+    """
+    from .campaign import run_campaign
+
+    state = {"shown": False}
+
+    def progress(done, total, failures, eta):
+        eta_txt = f"{eta:,.0f}s left" if eta is not None else "..."
+        width = 30
+        filled = int(width * done / total) if total else width
+        bar = "#" * filled + "-" * (width - filled)
+        click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
+        state["shown"] = True
+
+    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress)
+    if state["shown"]:
+        click.echo("", err=True)
+    n = len(result.rows)
+    n_fail = len(result.failures)
+    click.echo(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")
+    if getattr(result, "report_path", None):
+        click.echo(f"report: {result.report_path}")
+    sys.exit(1 if n_fail else 0)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
