@@ -1,0 +1,668 @@
+"""The paper's AUV conditions and actions (Sprague et al. 2018, Fig. "sbt"), against `Vehicle` only.
+
+Each leaf is a small function: conditions answer at once, long actions are generators
+that `yield` while running and clean up in `finally` (a halt is `generator.close()`).
+Loading this module changes nothing; `register(registry)` registers every node
+(`btrun --plugin plugins/auv.py`, or the `auv` entry point of group `bt_interp.plugins`).
+
+Where the numbers come from
+    Mission parameters are input ports whose defaults point at the blackboard entries
+    the runner seeds from the scenario (`max_depth="{max_depth}"`, `stand_off="{stand_off}"`,
+    `tolerance="{waypoint_tolerance}"` ...), so a tree can override any of them.  The
+    vertical reference is read from the blackboard: `target_altitude` when set (terrain
+    following), else `target_depth`.  Tuning knobs that are not mission parameters
+    (`margin`, `clearance`) are ports with a default, set explicitly in the shipped trees.
+
+Mission state (on the root blackboard, `@key`, so every SubTree shares it and traces show it)
+    mission_aborted     latched True by SetMissionAbort; never cleared by a plugin (the runner
+                        ends an aborted run once the vehicle has stayed at the surface)
+    abort_time          simulated time of the abort
+    go_received, continue_received    latched when WaitForGo / WaitForContinue take the message
+    surface_commanded   latched when a surface command is served: the mission is then complete
+    waypoints           the current survey plan (seeded from the scenario, replaced by updates)
+    waypoint_index      index of the target waypoint in `waypoints`
+    waypoints_visited   how many waypoints the vehicle has reached
+    waypoint_updates    how many plan updates were applied
+    detour              the point AvoidObstacles steers to, None when not avoiding
+    motion_owner        path of the node that gave the last motion command
+
+Why `motion_owner`: a reactive parent ticks the new running child *before* it halts the
+old one (BT.CPP's order), so a halted action that blindly called `vehicle.hold()` would
+overwrite the set-point its successor has just given.  A halted motion action holds the
+vehicle only when it still owns the motion.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+from bt_interp.backends.base import wrap_angle
+
+# ---- blackboard keys (root entries) ---------------------------------------------------
+ABORTED = "@mission_aborted"
+ABORT_TIME = "@abort_time"
+GO = "@go_received"
+CONTINUE = "@continue_received"
+SURFACE_COMMANDED = "@surface_commanded"
+WAYPOINTS = "@waypoints"
+INDEX = "@waypoint_index"
+VISITED = "@waypoints_visited"
+UPDATES = "@waypoint_updates"
+DETOUR = "@detour"
+OWNER = "@motion_owner"
+
+
+# ---- helpers ---------------------------------------------------------------------------
+def _command(bb, node, fn, *args, **kwargs) -> None:
+    """Give a motion command and record who gave it."""
+    bb[OWNER] = node.path
+    fn(*args, **kwargs)
+
+
+def _release(bb, node, vehicle) -> None:
+    """A motion action stopped without finishing: hold, unless another node has taken over."""
+    if bb.get(OWNER) == node.path:
+        bb[OWNER] = None
+        vehicle.hold()
+
+
+def _vertical(bb) -> tuple[str, float]:
+    """('altitude', m) when the mission flies at constant altitude, else ('depth', m)."""
+    alt = bb.get("target_altitude")
+    if alt is not None:
+        return "altitude", float(alt)
+    depth = bb.get("target_depth")
+    if depth is None:
+        raise KeyError("the blackboard has neither 'target_depth' nor 'target_altitude' "
+                       "(set one in the scenario's mission block or with SetBlackboard)")
+    return "depth", float(depth)
+
+
+def _at_vertical(vehicle, mode: str, target: float, tolerance: float) -> bool:
+    now = vehicle.altitude if mode == "altitude" else vehicle.depth
+    return now is not None and abs(now - target) <= tolerance
+
+
+def _plan(bb) -> tuple[list, int]:
+    return list(bb.get(WAYPOINTS) or ()), int(bb.get(INDEX, 0) or 0)
+
+
+def _target(bb) -> tuple[float, float] | None:
+    wps, i = _plan(bb)
+    if i < len(wps):
+        x, y = wps[i][0], wps[i][1]
+        return float(x), float(y)
+    return None
+
+
+def _complete(bb) -> bool:
+    if bb.get(SURFACE_COMMANDED, False):
+        return True
+    wps, i = _plan(bb)
+    return i >= len(wps)
+
+
+def _set_plan(bb, waypoints) -> None:
+    bb[WAYPOINTS] = [tuple(float(c) for c in w) for w in waypoints]
+    bb[INDEX] = 0
+    bb[UPDATES] = int(bb.get(UPDATES, 0) or 0) + 1
+
+
+# =========================================================================================
+# Safety
+# =========================================================================================
+def mission_not_aborted(blackboard) -> bool:
+    """The mission abort has not been set (it is latched: once set, this stays False)."""
+    return not blackboard.get(ABORTED, False)
+
+
+def able_to_ascend(vehicle) -> bool:
+    """The buoyancy and fins can make the vehicle rise."""
+    return bool(vehicle.can_ascend)
+
+
+def able_to_descend(vehicle) -> bool:
+    """The buoyancy and fins can make the vehicle dive."""
+    return bool(vehicle.can_descend)
+
+
+def actuator_operational(vehicle) -> bool:
+    """No fin/rudder actuator is stuck."""
+    return bool(vehicle.actuator_ok)
+
+
+def prop_operational(vehicle) -> bool:
+    """The propeller is not stuck."""
+    return bool(vehicle.prop_ok)
+
+
+def no_leaks(vehicle) -> bool:
+    """No leak sensor reports water in the hull."""
+    return not vehicle.leak
+
+
+def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
+    """Not deeper than max_depth (m)."""
+    return vehicle.depth <= max_depth
+
+
+def altitude_okay(vehicle, min_altitude: float = "{min_altitude}") -> bool:
+    """At least min_altitude (m) above the seabed; true at the surface and while the
+    altimeter has no bottom lock (no reading is not a violation)."""
+    alt = vehicle.altitude
+    return alt is None or vehicle.at_surface or alt >= min_altitude
+
+
+def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
+    """State of charge at least min_battery (a fraction)."""
+    return vehicle.battery >= min_battery
+
+
+def set_mission_abort(blackboard, clock) -> bool:
+    """Latch the mission abort on the blackboard (`mission_aborted` = true)."""
+    if not blackboard.get(ABORTED, False):
+        blackboard[ABORTED] = True
+        blackboard[ABORT_TIME] = clock.now() if clock is not None else None
+    return True
+
+
+def drop_weight(vehicle):
+    """Release the drop weight; done once the vehicle reports it released."""
+    vehicle.drop_weight()
+    while not vehicle.weight_dropped:
+        yield
+        vehicle.drop_weight()
+    return True
+
+
+def go_to_surface(vehicle, blackboard, node):
+    """Rise to the surface; done at the surface.  A queued operator surface command is
+    served by this (the mission is then complete: `surface_commanded`)."""
+    if vehicle.has_message("surface"):
+        vehicle.pop_message("surface")
+        blackboard[SURFACE_COMMANDED] = True
+    done = False
+    try:
+        while not vehicle.at_surface:
+            _command(blackboard, node, vehicle.surface)
+            yield
+        done = True
+        return True
+    finally:
+        if not done and not vehicle.at_surface:
+            _release(blackboard, node, vehicle)
+
+
+def wait_for_recovery(vehicle, blackboard, node):
+    """Stay at the surface until picked up: never finishes (the operator ends the run)."""
+    try:
+        while True:
+            if vehicle.at_surface:
+                _command(blackboard, node, vehicle.hold)
+            else:
+                _command(blackboard, node, vehicle.surface)
+            yield
+    finally:
+        _release(blackboard, node, vehicle)
+
+
+def path_obstacle_free(vehicle, blackboard) -> bool:
+    """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way."""
+    return not vehicle.obstacle_ahead and blackboard.get(DETOUR) is None
+
+
+def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
+                    tolerance: float = "{waypoint_tolerance}"):
+    """Side-step `clearance` m perpendicular to the heading, on the side of the target
+    waypoint (right when it is dead ahead), then hand back to the mission."""
+    detour = blackboard.get(DETOUR)
+    if detour is None:
+        h = vehicle.heading
+        side = 1.0  # +1: right (clockwise), -1: left
+        target = _target(blackboard)
+        if target is not None:
+            bearing = math.atan2(target[1] - vehicle.y, target[0] - vehicle.x)
+            if wrap_angle(bearing - h) < -1e-3:
+                side = -1.0
+        detour = (vehicle.x - side * clearance * math.sin(h), vehicle.y + side * clearance * math.cos(h))
+        blackboard[DETOUR] = detour
+    done = False
+    try:
+        while vehicle.distance_to(*detour) > tolerance:
+            _command(blackboard, node, vehicle.go_to, detour[0], detour[1])
+            yield
+        done = True
+        return True
+    finally:
+        blackboard[DETOUR] = None
+        if not done:
+            _release(blackboard, node, vehicle)
+
+
+# =========================================================================================
+# System preparation
+# =========================================================================================
+def continue_command_received(blackboard) -> bool:
+    """The operator's acoustic *continue* has been received (latched)."""
+    return bool(blackboard.get(CONTINUE, False))
+
+
+def away_from_ship(vehicle, ship: list[float] = "{ship}", stand_off: float = "{stand_off}") -> bool:
+    """At least stand_off (m) from the ship."""
+    return vehicle.distance_to(float(ship[0]), float(ship[1])) >= stand_off
+
+
+def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand_off: float = "{stand_off}",
+                  margin: float = 10.0):
+    """Transit radially away from the ship, at the current depth, to stand_off + margin (m)."""
+    sx, sy = float(ship[0]), float(ship[1])
+    goal = stand_off + margin
+    bx, by = vehicle.x - sx, vehicle.y - sy
+    n = math.hypot(bx, by)
+    if n < 1e-6:  # on top of the ship: any direction is away
+        bx, by, n = math.cos(vehicle.heading), math.sin(vehicle.heading), 1.0
+    # aim beyond the goal: the vehicle does not stop at a go_to point
+    aim = (sx + bx / n * (goal + margin), sy + by / n * (goal + margin))
+    done = False
+    try:
+        while vehicle.distance_to(sx, sy) < goal:
+            _command(blackboard, node, vehicle.go_to, *aim)
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, node, vehicle)
+
+
+def go_command_received(blackboard) -> bool:
+    """The operator's *go* (Wi-Fi, at the surface) has been received (latched)."""
+    return bool(blackboard.get(GO, False))
+
+
+def _wait_for(kind: str, key: str, vehicle, blackboard, node):
+    done = False
+    try:
+        while True:
+            msg = vehicle.pop_message(kind)
+            if msg is not None:
+                blackboard[key] = True
+                done = True
+                return True
+            _command(blackboard, node, vehicle.hold)
+            yield
+    finally:
+        if not done:
+            _release(blackboard, node, vehicle)
+
+
+def wait_for_go(vehicle, blackboard, node):
+    """Hold position until the operator's *go* arrives; take it off the queue."""
+    return (yield from _wait_for("go", GO, vehicle, blackboard, node))
+
+
+def compass_calibrated(vehicle) -> bool:
+    """The compass has been calibrated in the water."""
+    return bool(vehicle.compass_calibrated)
+
+
+def calibrate_compass(vehicle):
+    """Run the in-water compass calibration; done when the vehicle reports it calibrated."""
+    while not vehicle.compass_calibrated:
+        if not vehicle.compass_calibrating:
+            vehicle.calibrate_compass()
+        yield
+    return True
+
+
+def payload_on(vehicle) -> bool:
+    """The science payload is powered."""
+    return bool(vehicle.payload_on)
+
+
+def turn_on_payload(vehicle):
+    """Power the payload on; done when the vehicle reports it on."""
+    vehicle.set_payload(True)
+    while not vehicle.payload_on:
+        yield
+    return True
+
+
+def at_target_depth(vehicle, blackboard, tolerance: float = "{depth_tolerance}") -> bool:
+    """Within tolerance (m) of target_depth, or of target_altitude when the mission has one."""
+    mode, target = _vertical(blackboard)
+    return _at_vertical(vehicle, mode, target, tolerance)
+
+
+def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance}"):
+    """Go to the target depth (or altitude), diving on the way to the target waypoint
+    (an AUV needs way on to dive); loiter down when there is no waypoint."""
+    mode, target = _vertical(blackboard)
+    done = False
+    try:
+        while not _at_vertical(vehicle, mode, target, tolerance):
+            wp = _target(blackboard)
+            if wp is not None:
+                _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
+            elif mode == "altitude":
+                _command(blackboard, node, vehicle.go_to_altitude, target)
+            else:
+                _command(blackboard, node, vehicle.go_to_depth, target)
+            yield
+        done = True
+        return True
+    finally:
+        # halted at the target level (AtTargetDepth turned true): the next action takes over
+        if not done and not _at_vertical(vehicle, mode, target, tolerance):
+            _release(blackboard, node, vehicle)
+
+
+def wait_for_continue(vehicle, blackboard, node):
+    """Hold at depth until the operator's acoustic *continue* arrives; take it off the queue."""
+    return (yield from _wait_for("continue", CONTINUE, vehicle, blackboard, node))
+
+
+# =========================================================================================
+# Mission synchronisation
+# =========================================================================================
+def mission_synchronised(vehicle) -> bool:
+    """No operator command or autonomy proposal is waiting to be applied to the mission."""
+    return not (vehicle.has_message("surface") or vehicle.has_message("waypoints") or vehicle.proposals())
+
+
+def no_go_to_surface_command(vehicle) -> bool:
+    """No operator surface command is waiting."""
+    return not vehicle.has_message("surface")
+
+
+def no_commanded_waypoints(vehicle) -> bool:
+    """No operator waypoint update is waiting."""
+    return not vehicle.has_message("waypoints")
+
+
+def update_commanded_waypoints(vehicle, blackboard) -> bool:
+    """Replace the remaining survey with the operator's waypoints (oldest update first)."""
+    msg = vehicle.pop_message("waypoints")
+    if msg is not None and msg.waypoints:
+        _set_plan(blackboard, msg.waypoints)
+    return True
+
+
+def no_autonomy_waypoints(vehicle) -> bool:
+    """The on-board autonomy proposes no new survey."""
+    return not vehicle.proposals()
+
+
+def update_autonomy_waypoints(vehicle, blackboard) -> bool:
+    """Replace the remaining survey with the on-board autonomy's proposal."""
+    msg = vehicle.pop_proposal()
+    if msg is not None and msg.waypoints:
+        _set_plan(blackboard, msg.waypoints)
+    return True
+
+
+# =========================================================================================
+# Mission execution
+# =========================================================================================
+def mission_complete(blackboard) -> bool:
+    """Every waypoint of the current plan has been visited (or the operator called the vehicle up)."""
+    return _complete(blackboard)
+
+
+def at_target_waypoint(vehicle, blackboard, tolerance: float = "{waypoint_tolerance}") -> bool:
+    """Within tolerance (m) of the target waypoint."""
+    t = _target(blackboard)
+    return t is not None and vehicle.distance_to(*t) <= tolerance
+
+
+def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+    """Steer to the target waypoint at the mission's depth or altitude (following the plan
+    as it changes); done within tolerance (m).  Fails when there is no target."""
+    mode, level = _vertical(blackboard)
+    reached = False
+    try:
+        while True:
+            t = _target(blackboard)
+            if t is None:
+                return False
+            if vehicle.distance_to(*t) <= tolerance:
+                reached = True
+                return True
+            _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level})
+            yield
+    finally:
+        # halted because the waypoint was reached: keep way on for the next leg
+        if not reached:
+            t = _target(blackboard)
+            if t is None or vehicle.distance_to(*t) > tolerance:
+                _release(blackboard, node, vehicle)
+
+
+def update_target_waypoint(blackboard):
+    """Make the next waypoint the target.  Stays RUNNING for the tick it advances: the
+    execution is not finished until MissionComplete holds (the PPA's postcondition)."""
+    wps, i = _plan(blackboard)
+    blackboard[INDEX] = i + 1
+    blackboard[VISITED] = int(blackboard.get(VISITED, 0) or 0) + 1
+    yield
+    return True
+
+
+# =========================================================================================
+# Mission finalisation
+# =========================================================================================
+def mission_finalised(vehicle, blackboard) -> bool:
+    """The mission is complete, the vehicle at the surface and the payload off."""
+    return _complete(blackboard) and vehicle.at_surface and not vehicle.payload_on
+
+
+def at_surface(vehicle) -> bool:
+    """The vehicle is at the surface."""
+    return bool(vehicle.at_surface)
+
+
+def payload_off(vehicle) -> bool:
+    """The payload is not powered."""
+    return not vehicle.payload_on
+
+
+def shutdown_payload(vehicle):
+    """Power the payload off; done when the vehicle reports it off."""
+    vehicle.set_payload(False)
+    while vehicle.payload_on:
+        yield
+    return True
+
+
+# =========================================================================================
+# The general mission-critical BT (Fig. "gbt"): each leaf runs a whole module of Fig. "sbt"
+# with the same functions, so `trees/general_mission.xml` flies the same mission.
+# =========================================================================================
+def _step_until(cond, gen):
+    """The body of FB(cond, action): run `gen` until `cond()` holds (False if it cannot)."""
+    try:
+        while not cond():
+            try:
+                next(gen)
+            except StopIteration as stop:
+                return bool(stop.value) and cond()
+            yield
+        return True
+    finally:
+        gen.close()
+
+
+def safe(vehicle, blackboard, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
+         min_battery: float = "{min_battery}") -> bool:
+    """Not aborted, and every health and envelope check of the AUV safety module passes."""
+    return (mission_not_aborted(blackboard) and able_to_ascend(vehicle) and able_to_descend(vehicle)
+            and actuator_operational(vehicle) and prop_operational(vehicle) and no_leaks(vehicle)
+            and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, min_altitude)
+            and battery_okay(vehicle, min_battery))
+
+
+def perform_safety_action(vehicle, blackboard, node, clock):
+    """Latch the abort, drop the weight, surface and stay there (never finishes)."""
+    set_mission_abort(blackboard, clock)
+    yield from drop_weight(vehicle)
+    yield from go_to_surface(vehicle, blackboard, node)
+    yield from wait_for_recovery(vehicle, blackboard, node)
+    return False  # not reached
+
+
+def continue_command_issued(blackboard) -> bool:
+    """The operator's *continue* has been received (latched)."""
+    return continue_command_received(blackboard)
+
+
+def do_system_preparations(vehicle, blackboard, node, ship: list[float] = "{ship}",
+                           stand_off: float = "{stand_off}", margin: float = 10.0,
+                           depth_tolerance: float = "{depth_tolerance}"):
+    """Keep away from the ship, wait for go, calibrate the compass, payload on, go to the
+    target depth, wait for continue: each step only when its condition does not hold."""
+    steps = (
+        (lambda: away_from_ship(vehicle, ship, stand_off),
+         lambda: keep_distance(vehicle, blackboard, node, ship, stand_off, margin)),
+        (lambda: go_command_received(blackboard), lambda: wait_for_go(vehicle, blackboard, node)),
+        (lambda: compass_calibrated(vehicle), lambda: calibrate_compass(vehicle)),
+        (lambda: payload_on(vehicle), lambda: turn_on_payload(vehicle)),
+        (lambda: at_target_depth(vehicle, blackboard, depth_tolerance),
+         lambda: adjust_depth(vehicle, blackboard, node, depth_tolerance)),
+        (lambda: continue_command_received(blackboard), lambda: wait_for_continue(vehicle, blackboard, node)),
+    )
+    for cond, action in steps:
+        if not cond() and not (yield from _step_until(cond, action())):
+            return False
+    return True
+
+
+def update_mission(vehicle, blackboard) -> bool:
+    """Apply what is waiting: a surface command ends the survey; waypoint updates from the
+    operator, then from the on-board autonomy, replace the plan."""
+    if vehicle.pop_message("surface") is not None:
+        blackboard[SURFACE_COMMANDED] = True
+    while vehicle.has_message("waypoints"):
+        update_commanded_waypoints(vehicle, blackboard)
+    while vehicle.proposals():
+        update_autonomy_waypoints(vehicle, blackboard)
+    return True
+
+
+def execute_mission(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+    """Visit the plan's waypoints in order (the plan may change while it runs)."""
+    while not _complete(blackboard):
+        if at_target_waypoint(vehicle, blackboard, tolerance):
+            wps, i = _plan(blackboard)
+            blackboard[INDEX] = i + 1
+            blackboard[VISITED] = int(blackboard.get(VISITED, 0) or 0) + 1
+            continue
+        ok = yield from _step_until(lambda: at_target_waypoint(vehicle, blackboard, tolerance) or
+                                    _complete(blackboard),
+                                    go_to_target_waypoint(vehicle, blackboard, node, tolerance))
+        if not ok:
+            return False
+    return True
+
+
+def finalise_mission(vehicle, blackboard, node):
+    """Surface, then power the payload off."""
+    if not (yield from _step_until(lambda: at_surface(vehicle), go_to_surface(vehicle, blackboard, node))):
+        return False
+    return (yield from _step_until(lambda: payload_off(vehicle), shutdown_payload(vehicle)))
+
+
+# =========================================================================================
+# Registration
+# =========================================================================================
+CONDITIONS = {
+    # safety
+    "MissionNotAborted": mission_not_aborted,
+    "AbleToAscend": able_to_ascend,
+    "AbleToDescend": able_to_descend,
+    "ActuatorOperational": actuator_operational,
+    "PropOperational": prop_operational,
+    "NoLeaks": no_leaks,
+    "DepthOkay": depth_okay,
+    "AltitudeOkay": altitude_okay,
+    "BatteryOkay": battery_okay,
+    "PathObstacleFree": path_obstacle_free,
+    # preparation
+    "ContinueCommandReceived": continue_command_received,
+    "AwayFromShip": away_from_ship,
+    "GoCommandReceived": go_command_received,
+    "CompassCalibrated": compass_calibrated,
+    "PayloadOn": payload_on,
+    "AtTargetDepth": at_target_depth,
+    # synchronisation
+    "MissionSynchronised": mission_synchronised,
+    "NoGoToSurfaceCommand": no_go_to_surface_command,
+    "NoCommandedWaypoints": no_commanded_waypoints,
+    "NoAutonomyWaypoints": no_autonomy_waypoints,
+    # execution
+    "MissionComplete": mission_complete,
+    "AtTargetWaypoint": at_target_waypoint,
+    # finalisation
+    "MissionFinalised": mission_finalised,
+    "AtSurface": at_surface,
+    "PayloadOff": payload_off,
+    # the general BT
+    "Safe": safe,
+    "ContinueCommandIssued": continue_command_issued,
+}
+
+ACTIONS = {
+    "SetMissionAbort": set_mission_abort,
+    "DropWeight": drop_weight,
+    "GoToSurface": go_to_surface,
+    "WaitForRecovery": wait_for_recovery,
+    "AvoidObstacles": avoid_obstacles,
+    "KeepDistance": keep_distance,
+    "WaitForGo": wait_for_go,
+    "CalibrateCompass": calibrate_compass,
+    "TurnOnPayload": turn_on_payload,
+    "AdjustDepth": adjust_depth,
+    "WaitForContinue": wait_for_continue,
+    "UpdateCommandedWaypoints": update_commanded_waypoints,
+    "UpdateAutonomyWaypoints": update_autonomy_waypoints,
+    "GoToTargetWaypoint": go_to_target_waypoint,
+    "UpdateTargetWaypoint": update_target_waypoint,
+    "ShutdownPayload": shutdown_payload,
+    # the general BT
+    "PerformSafetyAction": perform_safety_action,
+    "DoSystemPreparations": do_system_preparations,
+    "UpdateMission": update_mission,
+    "ExecuteMission": execute_mission,
+    "FinaliseMission": finalise_mission,
+}
+
+#: the nodes the general tree (Fig. "gbt") uses; the rest are the AUV tree's (Fig. "sbt")
+GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSystemPreparations",
+                 "MissionSynchronised", "UpdateMission", "MissionComplete", "ExecuteMission",
+                 "MissionFinalised", "FinaliseMission")
+
+
+def _same_source(existing, fn) -> bool:
+    """The node is already registered from this very file (entry point + `--plugin plugins/auv.py`)."""
+    other = getattr(existing, "fn", None)
+    code, mine = getattr(other, "__code__", None), fn.__code__
+    return (code is not None and code.co_name == mine.co_name
+            and os.path.realpath(code.co_filename) == os.path.realpath(mine.co_filename))
+
+
+def register(registry) -> None:
+    """Register every AUV condition and action (and the general tree's) in `registry`.
+
+    Loading this module twice (as the `auv` entry point and again by path) is harmless:
+    a node this file registered already is left as it is.
+    """
+    for table, add in ((CONDITIONS, registry.register_condition), (ACTIONS, registry.register_action)):
+        for name, fn in table.items():
+            existing = registry.get(name)
+            if existing is not None and _same_source(existing, fn):
+                continue
+            add(name, fn)
+
+
+__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "ABORTED"]
