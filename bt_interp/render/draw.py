@@ -160,7 +160,9 @@ class _Builder:
         else:
             title = spec.name if named else spec.id
             details = ([spec.id] if named else []) + _port_lines(spec.ports)
-        status = self.statuses.get(path) or (self.statuses.get(spec.name) if spec.name else None)
+        # by path (from a trace), else by name (a leaf's name defaults to its ID)
+        key = spec.name or (spec.id if kind in ("Action", "Condition") else None)
+        status = self.statuses.get(path) or (self.statuses.get(key) if key else None)
         v = _View(f"n{self.count}", kind, title, details + extra, path, spec, status)
         kids: list[tuple[NodeSpec, str, tuple[str, ...]]] = []
         if kind == "SubTree":
