@@ -97,8 +97,9 @@ class _Builder:
                        spec.loc, hint="load the plugin that registers it with --plugin MODULE_OR_PATH",
                        code="unimplemented-node")
             return
-        hint = did_you_mean(spec.id, self.registry.ids())
-        hint = (hint + " " if hint else "") + "(`btrun nodes` lists the known nodes)"
+        close = did_you_mean(spec.id, self.registry.ids())
+        hint = f"{close} (`btrun nodes` lists the known nodes)" if close else \
+            "load the plugin that registers it with --plugin (`btrun nodes` lists the known nodes)"
         self.error(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
 
     # ------------------------------------------------------------------------------------

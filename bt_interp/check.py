@@ -104,9 +104,9 @@ class _Checker:
                      hint=f'in BT.CPP v4 a subtree is written <SubTree ID="{spec.id}"/>', code="unknown-node")
             return
         known = list(self.registry.ids()) + list(self.doc.models)
-        hint = did_you_mean(spec.id, known)
-        hint = (hint + " " if hint else "") + \
-            "(declare it in <TreeNodesModel> or load its plugin with --plugin; `btrun nodes` lists the known nodes)"
+        close = did_you_mean(spec.id, known)
+        where = "declare it in <TreeNodesModel> (or a --models palette) or load its plugin with --plugin"
+        hint = f"{close} ({where})" if close else where
         self.err(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
 
     def children(self, spec: NodeSpec, lo: int, hi: int | None, kind: str) -> None:

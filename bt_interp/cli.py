@@ -168,8 +168,10 @@ def _iter_tree_files(paths):
             yield str(path)
 
 
-def validate_file(path: str, registry, *, resolve_includes: bool = True) -> list[Diagnostic]:
-    """Every problem in one file: parse, includes, schema, v3 constructs, semantics."""
+def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None) -> list[Diagnostic]:
+    """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
+
+    `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file)."""
     from . import formats
     from .check import check_document
     from .errors import LoadError
@@ -181,6 +183,8 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True) -> list
         return list(exc.diagnostics)
     diags: list[Diagnostic] = []
     diags += validate_document(doc)
+    for node_id, model in (models or {}).items():
+        doc.models.setdefault(node_id, model)
     try:
         from .formats import v3
         diags += v3.detect(doc)
@@ -200,9 +204,11 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True) -> list
               help="Output format; github prints workflow annotations.")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--models", "model_files", multiple=True, type=click.Path(exists=True, dir_okay=False),
+              metavar="PALETTE", help="A file whose <TreeNodesModel> declares more nodes (repeatable).")
 @click.option("--warnings-as-errors", "-W", is_flag=True, help="Exit 1 on warnings too.")
 @_guard
-def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
+def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -213,7 +219,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
     Examples:
       btrun validate trees/
       btrun validate --format github trees/*.xml
+      btrun validate --models nav2_tree_nodes.xml behavior_trees/
     """
+    from . import formats
     from .runner import make_registry
 
     registry = make_registry(plugins, not no_default_plugins)
@@ -221,7 +229,10 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, warnings_as_errors):
     files = list(_iter_tree_files(paths))
     if not files:
         raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
-    results = {f: validate_file(f, registry) for f in files}
+    models = {}
+    for mf in model_files:
+        models.update(formats.load_file(mf, resolve_includes=False).models)
+    results = {f: validate_file(f, registry, models=models) for f in files}
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":
