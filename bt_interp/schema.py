@@ -181,9 +181,6 @@ def describe_path(data: Any, path: PathT) -> str:
         tree = path[1]
         if len(path) == 2:
             return f"tree '{tree}'"
-        node_name = None
-        cur = _get(data, path[:3])
-        i = 2
         if isinstance(path[2], str) and path[2].startswith("_"):
             return f"'{path[2]}' of tree '{tree}'"
         node_name = path[2]
@@ -199,10 +196,7 @@ def describe_path(data: Any, path: PathT) -> str:
                     node_name = path[i + 1]
                     i += 2
                     continue
-                cur = _get(data, path[:i + 1])
-                child = next(iter(cur)) if isinstance(cur, dict) and cur else cur
-                return f"child {path[i] + 1} of node '{node_name}'" + (
-                    f" ({child!r})" if isinstance(child, str) else "")
+                return f"child {path[i] + 1} of node '{node_name}'"
             if item == "ID":
                 return f"the ID of node '{node_name}'"
             if item == "name":
@@ -260,6 +254,9 @@ def _message(error, data: Any) -> tuple[str, str | None, list, bool]:
         if isinstance(inst, dict) and len(inst) == 1 and next(iter(inst.values())) is None and "string" in expected:
             key = next(iter(inst))
             hint = f'in YAML {{{key}}} is a mapping: quote blackboard references, "{{{key}}}"'
+        elif isinstance(inst, list) and path and isinstance(path[-1], str) and "string" in expected:
+            from .errors import did_you_mean
+            hint = did_you_mean(path[-1], ["children"]) or hint
         return msg, hint, path, False
     if v == "additionalProperties" and isinstance(inst, dict):
         allowed = set((error.schema.get("properties") or {}))
@@ -301,7 +298,13 @@ def _message(error, data: Any) -> tuple[str, str | None, list, bool]:
 def check_data(data: Any, locate: Locator, name: str = "tree") -> list[Diagnostic]:
     """Validate a data-form tree file; `locate(path, on_key)` maps a JSON path to a SourceLoc."""
     diags = []
-    for err in schema_errors(data, name):
+    errors = schema_errors(data, name)
+    # a mapping with several keys where one node was meant: its keys' own errors are noise
+    split = [tuple(e.absolute_path) for e in errors if e.validator == "maxProperties"]
+    if split:
+        errors = [e for e in errors if not any(len(e.absolute_path) > len(p) and tuple(e.absolute_path)[:len(p)] == p
+                                               for p in split)]
+    for err in errors:
         if err.validator == "propertyNames" or "propertyNames" in err.relative_schema_path:
             # the error is about a key: jsonschema reports the key as the instance, at the mapping's path
             msg_path = list(err.absolute_path)

@@ -452,7 +452,7 @@ def _scalar(value: str | None) -> str:
     """A YAML scalar that reads back as exactly `value` (text as written)."""
     if value is None:
         return "null"
-    if _PLAIN.match(value) and not value.endswith(" ") and value not in _NOT_PLAIN:
+    if _PLAIN.fullmatch(value) and not value.endswith(" ") and value not in _NOT_PLAIN:
         # booleans/null words are quoted only for readers' sake; our reader keeps them as text anyway
         return value
     return json.dumps(value, ensure_ascii=False)

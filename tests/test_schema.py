@@ -1,0 +1,118 @@
+"""schemas/tree.schema.json and bt_interp.schema: one schema for both formats, errors at file lines."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import jsonschema
+import pytest
+
+from bt_interp import schema
+from bt_interp.formats import xml as bxml
+from bt_interp.formats.yaml import to_data
+from bt_interp.model import Document, NodeSpec, SourceLoc, TreeSpec
+
+
+def test_schema_path_and_file_is_a_valid_draft7_schema():
+    p = schema.schema_path("tree")
+    assert p.endswith(os.path.join("schemas", "tree.schema.json"))
+    assert schema.schema_path("tree.schema.json") == p
+    with open(p) as fh:
+        s = json.load(fh)
+    jsonschema.Draft7Validator.check_schema(s)
+    with pytest.raises(FileNotFoundError):
+        schema.schema_path("nope")
+
+
+def test_valid_xml_document_has_no_schema_errors():
+    doc = bxml.parse('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence name="s">'
+                     '<GoTo target="{wp}" _skipIf="x"/><SubTree ID="U" a="{b}"/></Sequence></BehaviorTree>'
+                     '<BehaviorTree ID="U"><Action ID="A"/></BehaviorTree></root>')
+    assert schema.validate_document(doc) == []
+
+
+def _doc_with(node: NodeSpec) -> Document:
+    return Document(trees={"T": TreeSpec("T", node, SourceLoc("t.xml", 1, 1))}, path="t.xml")
+
+
+def test_errors_are_located_at_the_node_or_attribute():
+    bad_child = NodeSpec("Bad Id", SourceLoc("t.xml", 4, 7))
+    good = NodeSpec("GoTo", SourceLoc("t.xml", 3, 7), ports={"x": "1"},
+                    attr_locs={"x": SourceLoc("t.xml", 3, 16)})
+    bad_port = NodeSpec("GoTo", SourceLoc("t.xml", 5, 7), ports={"9lives": "1"},
+                        attr_locs={"9lives": SourceLoc("t.xml", 5, 20)})
+    root = NodeSpec("Sequence", SourceLoc("t.xml", 2, 5), children=[good, bad_child, bad_port])
+    diags = schema.validate_document(_doc_with(root))
+    assert [(d.loc.line, d.loc.col, d.message) for d in diags] == [
+        (4, 7, "child 2 of node 'Sequence': 'Bad Id' is not a valid name"),
+        (5, 20, "unexpected key '9lives' in node 'GoTo' in tree 'T'"),
+    ]
+    assert diags[0].hint == "a node ID starts with a letter and has no spaces (e.g. GoToDepth)"
+    assert diags[1].hint == "port names start with a letter; metadata attributes start with '_'"
+    assert all(d.code == "schema" and d.severity == "error" for d in diags)
+
+
+def test_explicit_form_needs_a_valid_node_id():
+    node = NodeSpec("has space", SourceLoc("t.xml", 2, 5), kind_hint="Action")
+    (d,) = schema.validate_document(_doc_with(node))
+    assert d.message == "the ID of node 'Action': 'has space' is not a valid name"
+    assert (d.loc.line, d.loc.col) == (2, 5)
+
+
+def test_large_invalid_document_reports_only_the_bad_node():
+    kids = [NodeSpec("AlwaysSuccess", SourceLoc("t.xml", i + 3, 5)) for i in range(3000)]
+    kids[1234] = NodeSpec("Bad!", SourceLoc("t.xml", 1237, 5))
+    root = NodeSpec("Sequence", SourceLoc("t.xml", 2, 3), children=kids)
+    diags = schema.validate_document(_doc_with(root))
+    assert [(d.loc.line, d.message) for d in diags] == [(1237, "child 1235 of node 'Sequence': 'Bad!' is not a valid name")]
+
+
+def test_data_form_of_a_document():
+    doc = bxml.parse('<root BTCPP_format="4" main_tree_to_execute="T"><include path="x.xml"/>'
+                     '<BehaviorTree ID="T" _description="d"><Sequence><A/><B x="1"/><Action ID="C" name="c"/>'
+                     '<SubTree ID="U"/><Fallback name="f"><A/></Fallback></Sequence></BehaviorTree>'
+                     '<TreeNodesModel><Action ID="B"><input_port name="x" type="int"/><output_port name="y"/>'
+                     '</Action></TreeNodesModel></root>')
+    assert to_data(doc) == {
+        "btcpp_format": "4", "main_tree": "T", "includes": ["x.xml"],
+        "trees": {"T": {"_description": "d", "Sequence": [
+            "A", {"B": {"x": "1"}}, {"Action": {"ID": "C", "name": "c"}}, {"SubTree": {"ID": "U"}},
+            {"Fallback": {"name": "f", "children": ["A"]}}]}},
+        "models": {"B": {"kind": "Action", "ports": {"x": {"type": "int"}, "y": "output"}}},
+    }
+    assert schema.is_valid(to_data(doc))
+
+
+@pytest.mark.parametrize("data,message", [
+    ({"trees": {"T": {"GoTo": {"t": {"wp": None}}}}}, "port 't' of node 'GoTo' must be text or empty, not a mapping"),
+    ({"trez": {}}, "unexpected key 'trez' in the file"),
+    ({"models": {"X": {"kind": "Acton"}}}, "'kind' of node model 'X' is 'Acton', expected one of: "
+                                            "Action, Condition, Control, Decorator, SubTree"),
+    ({"trees": {"T": {"Seq": [{"A": None, "name": "x"}]}}},
+     "a node mapping has exactly one key, the node ID; found 2: A, name"),
+    ({"trees": {"T": {"SubTree": {"name": "x"}}}}, "node 'SubTree' in tree 'T' needs 'ID'"),
+])
+def test_messages_for_common_mistakes(data, message):
+    diags = schema.check_data(data, lambda path, on_key: SourceLoc("f.yaml", 1, 1))
+    assert message in [d.message for d in diags]
+
+
+def test_hints_for_common_mistakes():
+    diags = schema.check_data({"trees": {"T": {"GoTo": {"t": {"wp": None}}}}}, lambda p, k: None)
+    assert diags[0].hint == 'in YAML {wp} is a mapping: quote blackboard references, "{wp}"'
+    diags = schema.check_data({"trez": {}}, lambda p, k: None)
+    assert diags[0].hint == "did you mean 'trees'?"
+    diags = schema.check_data({"models": {"X": {"kind": "Acton"}}}, lambda p, k: None)
+    assert diags[0].hint == "did you mean 'Action'?"
+
+
+def test_slow_path_without_the_compiled_validator(monkeypatch):
+    monkeypatch.setenv("BT_INTERP_NO_FAST_SCHEMA", "1")
+    schema._fast.cache_clear()
+    try:
+        assert schema.is_valid({"trees": {"T": {"A": None}}})
+        assert not schema.is_valid({"trees": {"T": {"A B": None}}})
+    finally:
+        monkeypatch.delenv("BT_INTERP_NO_FAST_SCHEMA")
+        schema._fast.cache_clear()
