@@ -248,8 +248,10 @@ def event_markers(records: list[dict]) -> list[Marker]:
 
 
 def abort_time(records: list[dict]) -> float | None:
+    """When an action whose name says "abort" first succeeded (SetMissionAbort); conditions
+    (MissionNotAborted) and composites (SafeOrAbort) do not count."""
     for r in records:
-        if (r.get("type") == "status" and r.get("new") == "SUCCESS" and r.get("kind") not in ("Condition",)
+        if (r.get("type") == "status" and r.get("new") == "SUCCESS" and r.get("kind") == "Action"
                 and "abort" in _norm(r.get("name")) + _norm(r.get("node_id"))
                 and "not" not in _norm(r.get("name"))):
             return float(r.get("time", 0.0))
@@ -528,8 +530,10 @@ def _phase_panel(ax, run: _Run) -> None:
     for s in run.segments:
         ax.broken_barh([(s.start, s.end - s.start)], (0.05, 0.9), facecolors=s.color, alpha=0.85,
                        edgecolor="white", linewidth=0.5, label=s.phase)
-        if (s.end - s.start) / span > 0.009 * len(s.phase) + 0.01:  # the label fits in the band
-            ax.text((s.start + s.end) / 2, 0.5, s.phase, ha="center", va="center", fontsize=9, color="white",
+        frac = (s.end - s.start) / span
+        label = next((text for text in (s.phase, s.phase[:4] + ".") if frac > 0.009 * len(text) + 0.01), None)
+        if label:  # the label fits in the band (else the plan view's legend names the colour)
+            ax.text((s.start + s.end) / 2, 0.5, label, ha="center", va="center", fontsize=9, color="white",
                     fontweight="bold", clip_on=True)
 
 
