@@ -28,4 +28,44 @@
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>
+  <TreeNodesModel>
+    <Action ID="DoSystemPreparations">
+      <input_port name="ship" type="std::vector&lt;double&gt;" default="{ship}"/>
+      <input_port name="stand_off" type="double" default="{stand_off}"/>
+      <input_port name="margin" type="double" default="10.0"/>
+      <input_port name="depth_tolerance" type="double" default="{depth_tolerance}"/>
+      <description>Keep away from the ship, wait for go, calibrate the compass, payload on, go to the target depth, wait for continue: each step only when its condition does not hold.</description>
+    </Action>
+    <Action ID="ExecuteMission">
+      <input_port name="tolerance" type="double" default="{waypoint_tolerance}"/>
+      <description>Visit the plan's waypoints in order (the plan may change while it runs).</description>
+    </Action>
+    <Action ID="FinaliseMission">
+      <description>Surface, then power the payload off.</description>
+    </Action>
+    <Action ID="PerformSafetyAction">
+      <description>Latch the abort, drop the weight, surface and stay there (never finishes).</description>
+    </Action>
+    <Action ID="UpdateMission">
+      <description>Apply what is waiting: a surface command ends the survey; waypoint updates from the operator, then from the on-board autonomy, replace the plan.</description>
+    </Action>
+    <Condition ID="ContinueCommandIssued">
+      <description>The operator's *continue* has been received (latched).</description>
+    </Condition>
+    <Condition ID="MissionComplete">
+      <description>Every waypoint of the current plan has been visited (or the operator called the vehicle up).</description>
+    </Condition>
+    <Condition ID="MissionFinalised">
+      <description>The mission is complete, the vehicle at the surface and the payload off.</description>
+    </Condition>
+    <Condition ID="MissionSynchronised">
+      <description>No operator command or autonomy proposal is waiting to be applied to the mission.</description>
+    </Condition>
+    <Condition ID="Safe">
+      <input_port name="max_depth" type="double" default="{max_depth}"/>
+      <input_port name="min_altitude" type="double" default="{min_altitude}"/>
+      <input_port name="min_battery" type="double" default="{min_battery}"/>
+      <description>Not aborted, and every health and envelope check of the AUV safety module passes.</description>
+    </Condition>
+  </TreeNodesModel>
 </root>

@@ -30,4 +30,56 @@
       </ReactiveFallback>
     </ReactiveSequence>
   </BehaviorTree>
+  <TreeNodesModel>
+    <Action ID="AvoidObstacles">
+      <input_port name="clearance" type="double" default="15.0"/>
+      <input_port name="tolerance" type="double" default="{waypoint_tolerance}"/>
+      <description>Side-step `clearance` m perpendicular to the heading, on the side of the target waypoint (right when it is dead ahead), then hand back to the mission.</description>
+    </Action>
+    <Action ID="DropWeight">
+      <description>Release the drop weight; done once the vehicle reports it released.</description>
+    </Action>
+    <Action ID="GoToSurface">
+      <description>Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`).</description>
+    </Action>
+    <Action ID="SetMissionAbort">
+      <description>Latch the mission abort on the blackboard (`mission_aborted` = true).</description>
+    </Action>
+    <Action ID="WaitForRecovery">
+      <description>Stay at the surface until picked up: never finishes (the operator ends the run).</description>
+    </Action>
+    <Condition ID="AbleToAscend">
+      <description>The buoyancy and fins can make the vehicle rise.</description>
+    </Condition>
+    <Condition ID="AbleToDescend">
+      <description>The buoyancy and fins can make the vehicle dive.</description>
+    </Condition>
+    <Condition ID="ActuatorOperational">
+      <description>No fin/rudder actuator is stuck.</description>
+    </Condition>
+    <Condition ID="AltitudeOkay">
+      <input_port name="min_altitude" type="double" default="{min_altitude}"/>
+      <description>At least min_altitude (m) above the seabed; true at the surface and while the altimeter has no bottom lock (no reading is not a violation).</description>
+    </Condition>
+    <Condition ID="BatteryOkay">
+      <input_port name="min_battery" type="double" default="{min_battery}"/>
+      <description>State of charge at least min_battery (a fraction).</description>
+    </Condition>
+    <Condition ID="DepthOkay">
+      <input_port name="max_depth" type="double" default="{max_depth}"/>
+      <description>Not deeper than max_depth (m).</description>
+    </Condition>
+    <Condition ID="MissionNotAborted">
+      <description>The mission abort has not been set (it is latched: once set, this stays False).</description>
+    </Condition>
+    <Condition ID="NoLeaks">
+      <description>No leak sensor reports water in the hull.</description>
+    </Condition>
+    <Condition ID="PathObstacleFree">
+      <description>The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.</description>
+    </Condition>
+    <Condition ID="PropOperational">
+      <description>The propeller is not stuck.</description>
+    </Condition>
+  </TreeNodesModel>
 </root>

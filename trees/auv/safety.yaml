@@ -1,0 +1,79 @@
+# Behaviour tree (bt_interp YAML form of BT.CPP v4; see docs/yaml-format.md)
+btcpp_format: 4
+trees:
+  Safety:
+    ReactiveSequence:
+      name: Safety
+      children:
+        - ReactiveFallback:
+            name: SafeOrAbort
+            children:
+              - ReactiveSequence:
+                  name: SafetyChecks
+                  children:
+                    - MissionNotAborted
+                    - AbleToAscend
+                    - AbleToDescend
+                    - ActuatorOperational
+                    - PropOperational
+                    - NoLeaks
+                    - DepthOkay
+                    - AltitudeOkay
+                    - BatteryOkay
+              - Sequence:
+                  name: AbortMission
+                  children:
+                    - SetMissionAbort
+                    - DropWeight
+                    - GoToSurface
+                    - WaitForRecovery
+        - ReactiveFallback:
+            name: ObstacleSafety
+            children:
+              - PathObstacleFree
+              - AvoidObstacles: {clearance: 15}
+models:
+  AvoidObstacles:
+    kind: Action
+    description: "Side-step `clearance` m perpendicular to the heading, on the side of the target waypoint (right when it is dead ahead), then hand back to the mission."
+    ports:
+      clearance: {type: double, default: 15.0}
+      tolerance: {type: double, default: "{waypoint_tolerance}"}
+  DropWeight:
+    kind: Action
+    description: "Release the drop weight; done once the vehicle reports it released."
+  GoToSurface:
+    kind: Action
+    description: "Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`)."
+  SetMissionAbort:
+    kind: Action
+    description: "Latch the mission abort on the blackboard (`mission_aborted` = true)."
+  WaitForRecovery:
+    kind: Action
+    description: "Stay at the surface until picked up: never finishes (the operator ends the run)."
+  AbleToAscend: {kind: Condition, description: The buoyancy and fins can make the vehicle rise.}
+  AbleToDescend: {kind: Condition, description: The buoyancy and fins can make the vehicle dive.}
+  ActuatorOperational: {kind: Condition, description: No fin/rudder actuator is stuck.}
+  AltitudeOkay:
+    kind: Condition
+    description: "At least min_altitude (m) above the seabed; true at the surface and while the altimeter has no bottom lock (no reading is not a violation)."
+    ports:
+      min_altitude: {type: double, default: "{min_altitude}"}
+  BatteryOkay:
+    kind: Condition
+    description: State of charge at least min_battery (a fraction).
+    ports:
+      min_battery: {type: double, default: "{min_battery}"}
+  DepthOkay:
+    kind: Condition
+    description: Not deeper than max_depth (m).
+    ports:
+      max_depth: {type: double, default: "{max_depth}"}
+  MissionNotAborted:
+    kind: Condition
+    description: "The mission abort has not been set (it is latched: once set, this stays False)."
+  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull.}
+  PathObstacleFree:
+    kind: Condition
+    description: The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.
+  PropOperational: {kind: Condition, description: The propeller is not stuck.}
