@@ -235,25 +235,29 @@ def event_markers(records: list[dict]) -> list[Marker]:
     """The events worth a marker: simulator events (`_SIM_EVENTS`) and the abort, i.e. the
     first time an action whose name says "abort" succeeds (SetMissionAbort)."""
     out = []
-    for r in records:
+    abort_seen = False
+    for r in records:  # in record order, so an abort and the weight drop it causes stay in order
         t = r.get("type")
         if t == "sim" and r.get("kind") in _SIM_EVENTS:
             lane, mk = _SIM_EVENTS[r["kind"]]
             out.append(Marker(float(r.get("time", 0.0)), lane, _short_label(r), mk))
-    abort = abort_time(records)
-    if abort is not None:
-        out.append(Marker(abort, "fault", "abort", "abort"))
-    out.sort(key=lambda m: m.time)
+        elif t == "status" and not abort_seen and _is_abort(r):
+            abort_seen = True
+            out.append(Marker(float(r.get("time", 0.0)), "fault", "abort", "abort"))
+    out.sort(key=lambda m: m.time)  # stable: equal times keep the record order
     return out
+
+
+def _is_abort(r: dict) -> bool:
+    return (r.get("new") == "SUCCESS" and r.get("kind") == "Action"
+            and "abort" in _norm(r.get("name")) + _norm(r.get("node_id")) and "not" not in _norm(r.get("name")))
 
 
 def abort_time(records: list[dict]) -> float | None:
     """When an action whose name says "abort" first succeeded (SetMissionAbort); conditions
     (MissionNotAborted) and composites (SafeOrAbort) do not count."""
     for r in records:
-        if (r.get("type") == "status" and r.get("new") == "SUCCESS" and r.get("kind") == "Action"
-                and "abort" in _norm(r.get("name")) + _norm(r.get("node_id"))
-                and "not" not in _norm(r.get("name"))):
+        if r.get("type") == "status" and _is_abort(r):
             return float(r.get("time", 0.0))
     return None
 
