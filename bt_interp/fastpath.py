@@ -236,16 +236,155 @@ def _factory(cls, kinds: tuple[str, ...]):
     return fac
 
 
+MAX_CHAIN = 40
+
+
+def _wide_memory(node, fallback: bool, asynch: bool):
+    """Sequence / Fallback with more children than are worth unrolling: the class's loop over
+    pre-bound child ticks (no attribute lookup or bound-method creation per child)."""
+    children = tuple(node.children)
+    ticks = tuple(c.tick for c in children)
+    n = len(children)
+    go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
+    done = FAILURE if fallback else SUCCESS
+
+    def reset():
+        for c in children:
+            if c.status is RUNNING:
+                c.halt_node()
+            c.status = IDLE
+
+    def tick():
+        st = node.status
+        if st is IDLE or st is SKIPPED:
+            node.skipped = 0
+        node.status = RUNNING
+        idx = node.idx
+        while idx < n:
+            prev = children[idx].status if asynch else None
+            cs = ticks[idx]()
+            if cs is go_on:
+                idx += 1
+                if asynch and prev is IDLE and idx < n:
+                    node.idx = idx
+                    s = RUNNING
+                    break
+            elif cs is stop:
+                reset()
+                node.idx = 0
+                s = stop
+                break
+            elif cs is RUNNING:
+                node.idx = idx
+                s = RUNNING
+                break
+            elif cs is SKIPPED:
+                idx += 1
+                node.skipped += 1
+            else:
+                raise node._idle_child()
+        else:
+            all_skipped = node.skipped == n
+            reset()
+            node.idx = 0
+            node.skipped = 0
+            s = SKIPPED if all_skipped else done
+        if s is not SKIPPED:
+            node.status = s
+        if s is not node._last:
+            node._note(s)
+        return s
+
+    return tick
+
+
+def _chain_factory(length: int, kind: str):
+    """A chain of `length` single-child controls over one child of `kind`, in one function.
+
+    With one child, Sequence, Fallback and their reactive and async variants all behave the
+    same: set RUNNING, tick the child, reset it once it completed or was skipped, return its
+    status (SKIPPED not stored). So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line
+    code: every level's bookkeeping, no call per level.
+    """
+    key = ("chain", length, kind)
+    fac = _CACHE.get(key)
+    if fac is not None:
+        return fac
+    ind = "    "
+    L = [f"{ind}n{j}.status = RUNNING" for j in range(length)]
+    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
+    for j in range(length - 1, -1, -1):
+        child = "x" if j == length - 1 else f"n{j + 1}"
+        L += [f"{ind}if cs is not RUNNING:",
+              f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
+        if kind == "N" or j < length - 1:
+            L += [f"{ind}        if {child}.status is RUNNING:",
+                  f"{ind}            {child}.halt_node()"]
+        L += [f"{ind}        {child}.status = IDLE",
+              f"{ind}    else:",
+              f"{ind}        raise n{j}._idle_child()",
+              f"{ind}if cs is not SKIPPED:",
+              f"{ind}    n{j}.status = cs",
+              f"{ind}if cs is not n{j}._last:",
+              f"{ind}    n{j}._note(cs)"]
+    L.append(f"{ind}return cs")
+    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind == "N" else [])
+    src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
+    code = "\n".join(src) + "\n"
+    ns: dict = {}
+    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind}>", "exec"), dict(_ENV), ns)
+    fac = ns["make"]
+    fac.__source__ = code
+    _CACHE[key] = fac
+    return fac
+
+
+def _chainable(node) -> bool:
+    return type(node) in _SHAPES and not node._wrapped and len(node.children) == 1
+
+
+def _chains(nodes) -> dict[int, list]:
+    """Top-down: the chains of single-child controls (head id -> the chain's nodes)."""
+    chains: dict[int, list] = {}
+    inner: set[int] = set()
+    for node in nodes:  # preorder: a head comes before its chain
+        if id(node) in inner or not _chainable(node):
+            continue
+        chain = [node]
+        while len(chain) < MAX_CHAIN and _chainable(chain[-1].children[0]):
+            chain.append(chain[-1].children[0])
+        if len(chain) >= 2:
+            chains[id(node)] = chain
+            inner.update(id(n) for n in chain[1:])
+    return chains
+
+
 def specialise(nodes) -> int:
     """Install generated ticks on every eligible control node (children first). Returns how many."""
     if not ENABLED:
         return 0
+    chains = _chains(nodes)
+    members = {id(n) for chain in chains.values() for n in chain[1:]}
     count = 0
     for node in reversed(nodes):
         cls = type(node)
-        if cls not in _SHAPES or node._wrapped:
+        if cls not in _SHAPES or node._wrapped or id(node) in members:
+            continue
+        chain = chains.get(id(node))
+        if chain is not None:
+            x = chain[-1].children[0]
+            k = _kind(x)
+            extra = [x.call] if k == "L" else [x.tick] if k == "N" else []
+            node.tick = _chain_factory(len(chain), k)(*chain, x, *extra)
+            node._fast = True
+            count += 1
             continue
         children = node.children
+        if len(children) > MAX_CHILDREN and _SHAPES[cls][0] == "memory":
+            node.tick = _wide_memory(node, _SHAPES[cls][1], _SHAPES[cls][2])
+            node._fast = True
+            count += 1
+            continue
         if not 1 <= len(children) <= MAX_CHILDREN:
             continue
         kinds = tuple(_kind(c) for c in children)
@@ -257,7 +396,7 @@ def specialise(nodes) -> int:
             elif k == "N":
                 args.append(c.tick)
         node.tick = _factory(cls, kinds)(*args)
-        node._wrapped = True
+        node._fast = True
         count += 1
     return count
 

@@ -61,8 +61,10 @@ class Node:
     #: children allowed: (min, max); max None = unbounded
     CHILDREN: tuple[int, int | None] = (0, 0)
     DESCRIPTION = ""
-    #: True once `tick` is replaced on the instance (scripted conditions, generated fast path)
+    #: True once scripted conditions wrap `tick` on the instance
     _wrapped = False
+    #: True once `bt_interp.fastpath` installed a generated `tick` on the instance
+    _fast = False
 
     def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
                  ports: dict[str, Any] | None = None, node_id: str | None = None):

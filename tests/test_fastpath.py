@@ -1,0 +1,73 @@
+"""The generated fast path ticks exactly as the node classes do, and as BT.CPP does.
+
+The differential tests (test_diff_btcpp.py) already run through the fast path; these add
+the shapes it treats specially: wide nodes (more children than are unrolled), chains of
+single-child controls, and a direct on/off comparison.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import bt_interp
+from bt_interp import Registry, fastpath
+
+from btcpp_oracle import run_bt_interp
+import treegen
+
+btcpp = pytest.importorskip("behaviortreepy")
+from btcpp_oracle import run_btcpp  # noqa: E402
+
+
+class _WideGenerator(treegen._Generator):
+    """The random generator, with wide roots (up to 30 children) and single-child chains."""
+
+    def children(self, depth, low=1, high=4):
+        variadic = (low, high) == (1, 4)  # a control that takes any number of children
+        if depth == 0 and variadic:
+            return super().children(depth, 17, 30)
+        if variadic and self.rng.random() < 0.3:
+            return super().children(depth, 1, 1)
+        return super().children(depth, low, high)
+
+
+def wide_case(seed: int) -> treegen.Case:
+    gen = _WideGenerator(seed)
+    xml = gen.build()
+    return treegen.Case(seed, xml, treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+
+
+@pytest.mark.parametrize("seed", range(150))
+def test_wide_and_chained_trees_match_btcpp(seed):
+    case = wide_case(seed)
+    expected = run_btcpp(case.xml, case.script)
+    actual = run_bt_interp(case.xml, case.script)
+    assert actual.comparable() == expected.comparable(), (
+        f"seed {seed}\n{case.xml}\n{case.script.describe()}\nBT.CPP:\n{expected.format()}\n"
+        f"bt_interp:\n{actual.format()}")
+
+
+@pytest.mark.parametrize("seed", range(0, 400, 7))
+def test_fast_path_on_and_off_agree(seed):
+    case = treegen.generate(seed)
+    fast = run_bt_interp(case.xml, case.script)
+    with fastpath.disabled():
+        slow = run_bt_interp(case.xml, case.script)
+    assert fast.comparable() == slow.comparable()
+
+
+def test_the_fast_path_is_used_for_the_shapes_it_knows():
+    reg = Registry()
+    reg.register_condition("C", lambda: False)
+    reg.register_action("A", lambda: True)
+    wide = "".join("<Fallback><C/><A/></Fallback>" for _ in range(20))
+    text = (f'<root BTCPP_format="4"><BehaviorTree ID="M"><ReactiveSequence><Sequence>{wide}</Sequence>'
+            f'<Sequence><Sequence><Inverter><C/></Inverter></Sequence></Sequence></ReactiveSequence>'
+            f'</BehaviorTree></root>')
+    tree = bt_interp.loads(text, registry=reg)
+    fast = {n.path for n in tree.nodes if n._fast}
+    assert "M" in fast and "M/Sequence#1" in fast and "M/Sequence#2" in fast
+    assert "M/Sequence#1/Fallback#7" in fast
+    assert "M/Sequence#2/Sequence" not in fast  # inner member of a chain: ticked by the chain's head
+    assert fastpath.source_for(tree.find("M/Sequence#1/Fallback#7")) is not None
+    assert tree.tick() is bt_interp.Status.SUCCESS
