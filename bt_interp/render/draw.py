@@ -322,7 +322,8 @@ def _text_width(s: str, size: float) -> float:
 
 def _measure(v: _View) -> None:
     title_size = _FONT + (5 if v.kind == "Control" and len(v.title) <= 2 else 0)
-    widths = [_text_width(v.title, title_size)] + [_text_width(d, _SMALL) for d in v.details]
+    bold = 1.1 if v.kind == "Control" else 1.0  # control titles are bold
+    widths = [_text_width(v.title, title_size) * bold] + [_text_width(d, _SMALL) for d in v.details]
     v.w = max(widths) + 2 * _PAD_X + (12 if v.kind in ("Decorator", "SubTree") else 0)
     if v.kind == "Condition":
         v.w += 14
