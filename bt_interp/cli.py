@@ -123,6 +123,12 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
     if scenario and not sim and not backend:
         sim = True
+    tmp_trace = None
+    if plot and not trace:
+        import tempfile
+        fd, tmp_trace = tempfile.mkstemp(prefix="btrun-", suffix=".jsonl")
+        os.close(fd)
+        trace = tmp_trace
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit)
@@ -147,11 +153,12 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     else:
         narrative.summary(result)
     if plot:
-        from .render.plot import plot_trace_file, plot_result
-        if trace:
+        from .render.plot import plot_trace_file
+        try:
             plot_trace_file(trace, plot)
-        else:
-            plot_result(result, plot)
+        finally:
+            if tmp_trace:
+                os.unlink(tmp_trace)
         click.echo(f"plot written to {plot}")
     sys.exit(result.exit_code)
 

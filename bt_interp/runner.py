@@ -156,8 +156,10 @@ def _world_record(sim) -> dict | None:
     if sim is None or not hasattr(sim, "world"):
         return None
     w = sim.world
+    if hasattr(w, "as_dict"):
+        return _jsonable(w.as_dict())
     rec = {}
-    for name in ("ship", "obstacles", "anomaly", "waypoints", "start", "standoff"):
+    for name in ("ship", "obstacles", "anomaly", "waypoints", "start", "stand_off"):
         if hasattr(w, name):
             rec[name] = _jsonable(getattr(w, name))
     return rec

@@ -14,6 +14,10 @@ class Status(Enum):
     FAILURE = "FAILURE"
     SKIPPED = "SKIPPED"
 
+    # Members are singletons compared by identity: an identity hash keeps dict lookups keyed
+    # by Status (the result table of every plugin call) in C instead of Enum's Python __hash__.
+    __hash__ = object.__hash__
+
     @property
     def completed(self) -> bool:
         """SUCCESS or FAILURE (BT.CPP's `isStatusCompleted`)."""
