@@ -15,6 +15,7 @@ restarts from its first child on every tick.
 
 from __future__ import annotations
 
+import gc
 import json
 import platform
 import statistics
@@ -220,6 +221,7 @@ def time_round(tick: Callable[[], object], n: int,
                before_round: Callable[[], None] | None = None) -> float:
     if before_round:
         before_round()  # outside the timed region (e.g. empties a trace list)
+    gc.collect()  # start every round from the same heap; the collector stays on
     perf = time.perf_counter
     t0 = perf()
     for _ in range(n):

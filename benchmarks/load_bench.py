@@ -25,6 +25,7 @@ Target: bt_interp.loads within 2x of BT.CPP.
 from __future__ import annotations
 
 import argparse
+import gc
 import random
 import statistics
 import sys
@@ -274,7 +275,8 @@ def py_trees_count(root) -> int:
 
 def time_stages(stages: dict[str, Callable[[], object]], rounds: int) -> dict[str, dict]:
     """Warm each stage up once, then time them round-robin (A B C A B C ...), so that
-    load from elsewhere on the machine hits every stage alike; milliseconds."""
+    load from elsewhere on the machine hits every stage alike; milliseconds. The
+    garbage collector stays on while a stage runs (its cost is part of loading)."""
     results: dict[str, dict] = {}
     live = {}
     for key, fn in stages.items():
@@ -286,6 +288,10 @@ def time_stages(stages: dict[str, Callable[[], object]], rounds: int) -> dict[st
             results[key] = {"error": f"{type(e).__name__}: {e}"}
     for _ in range(rounds):
         for key, fn in live.items():
+            # bt_interp's runtime trees hold reference cycles (parent <-> child), so the
+            # previous stage's trees are garbage only the cyclic collector frees; collect
+            # them here, untimed, or they are charged to whichever stage runs next
+            gc.collect()
             t0 = time.perf_counter()
             result = fn()
             results[key]["rounds_ms"].append((time.perf_counter() - t0) * 1e3)
