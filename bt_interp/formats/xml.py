@@ -264,8 +264,13 @@ class _Reader:
 
     def _doctype(self, name, sysid, pubid, has_internal_subset):
         p = self.parser
+        line, col = p.CurrentLineNumber, p.CurrentColumnNumber + 1
+        at = self.text.find("<!DOCTYPE")
+        if at >= 0:  # point at the declaration itself, not where expat has read to
+            line = self.text.count("\n", 0, at) + 1
+            col = at - (self.text.rfind("\n", 0, at) + 1) + 1
         raise _Abort(Diagnostic(
-            "DOCTYPE declarations are not allowed in tree files", self.loc(p.CurrentLineNumber, p.CurrentColumnNumber + 1),
+            "DOCTYPE declarations are not allowed in tree files", self.loc(line, col),
             hint="remove the <!DOCTYPE ...> line: BT.CPP files never need one (and entities in it could "
                  "read files or expand without bound)", code="doctype"))
 

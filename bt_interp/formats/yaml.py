@@ -272,6 +272,8 @@ def _yaml_error_diag(exc: _pyyaml.YAMLError, path: str | None, text: str) -> Dia
         return Diagnostic(f"YAML cannot contain the character {exc.character!r}", SourceLoc(path, line, col, loc_text),
                           hint="tree files are printable UTF-8 text", code="yaml-syntax")
     problem = getattr(exc, "problem", None) or str(exc)
+    if "maximum nesting depth" in problem and mark is not None:  # libyaml's own limit
+        return depth_error(SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), "mappings and lists")
     context = getattr(exc, "context", None)
     msg = f"malformed YAML: {problem}" + (f" ({context})" if context else "")
     hint = None
