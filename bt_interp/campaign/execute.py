@@ -1,0 +1,357 @@
+"""Flying the runs: one run (`fly`), a local pool of worker processes, and Dask distributed.
+
+`fly(task)` is the whole of a run on a worker: build (or reuse) the registry, run the tree
+against the simulator through `runner.run_file`, watch the abort latch and the status
+changes, check the properties, and return one row.  It never raises: a run that crashes or
+exceeds its wall-clock limit comes back as a row saying so.
+
+Local execution uses worker processes of our own rather than `ProcessPoolExecutor`, because
+a campaign must survive a worker that dies (segfault, ``os._exit``, OOM kill) or hangs inside
+a tick: the pool knows which run each worker holds, so that run -- and only that run -- is
+recorded as lost or hung, the worker is replaced and the campaign goes on.
+With Dask, a task whose worker dies is retried by the scheduler and, if it keeps killing
+workers, reported as `KilledWorker`: that becomes the run's failure.  Dask is imported only
+when asked for.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from multiprocessing.connection import wait as mp_wait
+from typing import Any, Callable, Iterable, Iterator
+
+#: parent-side grace beyond the per-run wall limit before a silent worker counts as hung
+HANG_GRACE = 10.0
+
+
+class WallLimit(Exception):
+    """Raised inside a run that exceeds its wall-clock limit."""
+
+
+_REGISTRIES: dict = {}
+_PROPERTIES: dict = {}
+
+
+def _registry(plugins: tuple[str, ...], default_plugins: bool):
+    key = (plugins, default_plugins)
+    reg = _REGISTRIES.get(key)
+    if reg is None:
+        from ..registry import Registry
+        from ..registry import _import_plugin  # same module objects as the registry would load
+        import importlib
+        reg = Registry()
+        if default_plugins:
+            reg.load_entry_points()
+        for p in plugins:
+            mod = _import_plugin(p) if (p.endswith(".py") or "/" in p) else importlib.import_module(p)
+            if callable(getattr(mod, "register", None)) or any(
+                    hasattr(a, "__bt_node__") for a in vars(mod).values()):
+                reg.load_plugin(mod)       # a properties-only plugin registers no leaves
+        _REGISTRIES[key] = reg
+    return reg
+
+
+def _properties(plugins: tuple[str, ...]):
+    props = _PROPERTIES.get(plugins)
+    if props is None:
+        from .properties import find_properties
+        props = _PROPERTIES[plugins] = find_properties(plugins)
+    return props
+
+
+_BUILTIN_IDS: frozenset | None = None
+
+
+def _builtin_ids() -> frozenset:
+    global _BUILTIN_IDS
+    if _BUILTIN_IDS is None:
+        from ..registry import Registry
+        _BUILTIN_IDS = frozenset(nt.id for nt in Registry())
+    return _BUILTIN_IDS
+
+
+def fly(task: dict) -> dict:
+    """Fly one run; return its row (never raises)."""
+    t0 = time.perf_counter()
+    run = task["run"]
+    row: dict[str, Any] = {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"],
+                           "seed": run["seed"], "params": run["params"]}
+    alarm = False
+    try:
+        if task.get("wall_time") and threading.current_thread() is threading.main_thread() \
+                and hasattr(signal, "setitimer"):
+            # a hang inside one tick (a plugin busy-looping) never reaches the per-tick check below
+            def on_alarm(signum, frame):
+                raise WallLimit()
+            signal.signal(signal.SIGALRM, on_alarm)
+            signal.setitimer(signal.ITIMER_REAL, float(task["wall_time"]) + 1.0)
+            alarm = True
+        row.update(_fly(task, t0))
+    except WallLimit:
+        row.update(status="timeout", outcome="wall time limit",
+                   reason=f"exceeded the wall-clock limit of {task['wall_time']:g} s", verdicts={})
+    except Exception as exc:  # noqa: BLE001 - a crashing run is that run's failure
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = f" ({os.path.basename(tb[-1].filename)}:{tb[-1].lineno})" if tb else ""
+        row.update(status="crash", outcome="crash", reason=f"{type(exc).__name__}: {exc}{where}", verdicts={})
+    finally:
+        if alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    row["wall_time"] = round(time.perf_counter() - t0, 4)
+    row.setdefault("sim_time", None)
+    row.setdefault("time_to_surface", None)
+    row.setdefault("ticks", None)
+    row.setdefault("track", [])
+    row["passed"] = row["status"] == "ok" and all(v[0] != "fail" for v in row["verdicts"].values())
+    return row
+
+
+def _fly(task: dict, t0: float) -> dict:
+    from ..runner import ABORT_KEY, RunOptions, run_file
+    from .properties import RunRecord, check
+
+    run = task["run"]
+    plugins = tuple(task.get("plugins", ()))
+    registry = _registry(plugins, task.get("default_plugins", True))
+    available = _properties(plugins)
+    deadline = t0 + float(task["wall_time"]) if task.get("wall_time") else math.inf
+    every = float(task.get("sample_every", 5.0))
+
+    changes: list = []
+    state: dict[str, Any] = {"tree": None, "abort_index": None, "abort_time": None, "cleared": None,
+                             "next_sample": 0.0}
+    samples: list[dict] = []
+
+    def on_event(ev):
+        changes.append(ev)
+        tree = state["tree"]
+        if state["abort_index"] is None and tree is not None and tree.blackboard.get(ABORT_KEY, False):
+            state["abort_index"] = len(changes) - 1
+            state["abort_time"] = ev.time
+
+    def on_tick(tree, status):
+        if state["tree"] is None:
+            state["tree"] = tree
+        now = tree.clock.now()
+        aborted = bool(tree.blackboard.get(ABORT_KEY, False))
+        if aborted:
+            if state["abort_index"] is None:
+                state["abort_index"] = len(changes)
+                state["abort_time"] = now
+        elif state["abort_time"] is not None and state["cleared"] is None:
+            state["cleared"] = now
+        if now >= state["next_sample"]:
+            v = tree.vehicle
+            samples.append({"t": round(now, 2), "x": round(v.x, 2), "y": round(v.y, 2),
+                            "depth": round(v.depth, 2), "at_surface": bool(v.at_surface)})
+            state["next_sample"] = now + every
+        if time.perf_counter() > deadline:
+            raise WallLimit()
+
+    opts = RunOptions(file=task["tree"], tree_id=task.get("tree_id"), plugins=plugins, sim=True,
+                      scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)))
+    result = run_file(opts, on_event=on_event, on_tick=on_tick, registry=registry)
+    tree = state["tree"]
+    v = tree.vehicle if tree is not None else None
+    final = {}
+    if v is not None:
+        final = {"x": v.x, "y": v.y, "depth": v.depth, "at_surface": bool(v.at_surface),
+                 "weight_dropped": bool(v.weight_dropped), "aborted": result.aborted}
+        samples.append({"t": round(tree.clock.now(), 2), "x": round(v.x, 2), "y": round(v.y, 2),
+                        "depth": round(v.depth, 2), "at_surface": bool(v.at_surface)})
+    rec = RunRecord(params=run["params"], seed=run["seed"], scenario=run["scenario"], outcome=result.outcome,
+                    sim_time=result.sim_time, ticks=result.ticks, events=result.events, status_changes=changes,
+                    abort_index=state["abort_index"], abort_time=state["abort_time"],
+                    abort_cleared_at=state["cleared"], samples=samples, final=final,
+                    plugin_errors=result.plugin_errors, summary=result.summary,
+                    abort_faults=tuple(task.get("abort_faults", ())),
+                    weight_drop_faults=tuple(task.get("weight_drop_faults", ())), builtin_ids=_builtin_ids())
+    verdicts = check(rec, [tuple(p) for p in task["properties"]], available)
+    failed = [f"{n}: {r}" for n, (v_, r) in verdicts.items() if v_ == "fail"]
+    f = rec.first_fault()
+    return {"status": "ok", "outcome": result.outcome, "reason": "; ".join(failed),
+            "sim_time": round(result.sim_time, 3) if result.sim_time is not None else None,
+            "ticks": result.ticks, "time_to_surface": rec.time_to_surface(),
+            "fault_time": f[0] if f else None, "abort_time": rec.abort_time,
+            "verdicts": verdicts, "track": samples if task.get("keep_track", True) else []}
+
+
+def lost_row(task: dict, status: str, reason: str, wall: float | None = None) -> dict:
+    run = task["run"]
+    return {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"], "seed": run["seed"],
+            "params": run["params"], "status": status, "outcome": status, "reason": reason, "verdicts": {},
+            "sim_time": None, "ticks": None, "time_to_surface": None, "wall_time": wall, "track": [],
+            "passed": False}
+
+
+# ------------------------------------------------------------------------------------------
+# local worker processes
+# ------------------------------------------------------------------------------------------
+
+def _worker_main(conn) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides when to stop
+    while True:
+        try:
+            task = conn.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        conn.send(fly(task))
+
+
+def _context():
+    if sys.platform.startswith("linux"):
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["bt_interp.campaign.execute", "bt_interp.runner",
+                                    "bt_interp.backends.sim"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+class _Worker:
+    def __init__(self, ctx):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.task: dict | None = None
+        self.started = 0.0
+
+    def give(self, task: dict) -> None:
+        self.task, self.started = task, time.perf_counter()
+        self.conn.send(task)
+
+    def kill(self) -> None:
+        try:
+            self.proc.kill()
+        except Exception:  # noqa: BLE001
+            pass
+        self.proc.join(timeout=5)
+        self.conn.close()
+
+
+def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
+    """Yield one row per task as runs finish, on `jobs` worker processes (jobs=1 still isolates)."""
+    if not tasks:
+        return
+    ctx = _context()
+    pending = list(reversed(tasks))
+    workers = [_Worker(ctx) for _ in range(max(1, min(jobs, len(tasks))))]
+    try:
+        for w in workers:
+            if pending:
+                w.give(pending.pop())
+        while any(w.task is not None for w in workers):
+            busy = [w for w in workers if w.task is not None]
+            limit = min(float(w.task.get("wall_time") or 3600) * 1.5 + HANG_GRACE for w in busy)
+            oldest = min(w.started for w in busy)
+            timeout = max(0.05, oldest + limit - time.perf_counter())
+            ready = mp_wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=timeout)
+            now = time.perf_counter()
+            for i, w in enumerate(workers):
+                if w.task is None:
+                    continue
+                row = None
+                if w.conn in ready:
+                    try:
+                        row = w.conn.recv()
+                    except (EOFError, OSError):
+                        row = None
+                if row is None and (w.conn in ready or w.proc.sentinel in ready):
+                    w.proc.join(timeout=5)
+                    code = w.proc.exitcode
+                    why = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                    row = lost_row(w.task, "worker lost", f"the worker process died ({why})",
+                                   round(now - w.started, 3))
+                    w.kill()
+                    workers[i] = w = _replace(ctx, w)
+                elif row is None:
+                    wall = float(w.task.get("wall_time") or 3600)
+                    if now - w.started > wall * 1.5 + HANG_GRACE:
+                        row = lost_row(w.task, "timeout", f"hung: no answer within {wall:g} s (worker killed)",
+                                       round(now - w.started, 3))
+                        w.kill()
+                        workers[i] = w = _replace(ctx, w)
+                if row is not None:
+                    w.task = None
+                    if pending:
+                        w.give(pending.pop())
+                    yield row
+    finally:
+        for w in workers:
+            try:
+                if w.proc.is_alive() and w.task is None:
+                    w.conn.send(None)
+            except (OSError, BrokenPipeError):
+                pass
+        for w in workers:
+            w.proc.join(timeout=2)
+            if w.proc.is_alive():
+                w.kill()
+
+
+def _replace(ctx, dead: _Worker) -> _Worker:
+    w = _Worker(ctx)
+    return w
+
+
+# ------------------------------------------------------------------------------------------
+# Dask distributed
+# ------------------------------------------------------------------------------------------
+
+def dask_client(address: str):
+    """`tcp://host:8786` connects to a scheduler; `local:N` starts a LocalCluster of N processes (1 thread each).
+    Returns (client, cluster_or_None)."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as exc:
+        from ..errors import LoadError
+        raise LoadError(f"--dask needs dask.distributed ({exc})",
+                        hint="pip install 'dask[distributed]'", code="missing-dependency") from None
+    if address.startswith("local:"):
+        try:
+            n = int(address.split(":", 1)[1])
+        except ValueError:
+            from ..errors import LoadError
+            raise LoadError(f"--dask local:N needs a number of workers, got '{address}'",
+                            hint="e.g. --dask local:4", code="usage") from None
+        import logging
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        return Client(cluster), cluster
+    return Client(address), None
+
+
+def run_dask(tasks: list[dict], client) -> Iterator[dict]:
+    """Yield one row per task as runs finish on the Dask cluster behind `client`."""
+    if not tasks:
+        return
+    from dask.distributed import as_completed
+    futures = {}
+    for t in tasks:
+        fut = client.submit(fly, t, key=f"btrun-{t['run']['key']}-{os.getpid()}-{time.monotonic_ns()}",
+                            pure=False)
+        futures[fut] = t
+    started = time.perf_counter()
+    for fut in as_completed(list(futures)):
+        t = futures.pop(fut)
+        try:
+            yield fut.result()
+        except Exception as exc:  # noqa: BLE001 - KilledWorker, CancelledError, a lost connection
+            name = type(exc).__name__
+            status = "worker lost" if name in ("KilledWorker", "CommClosedError", "CancelledError") else "crash"
+            yield lost_row(t, status, f"{name}: {exc}", round(time.perf_counter() - started, 3))
+        finally:
+            fut.release()
+
+
+__all__ = ["fly", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row"]

@@ -1,0 +1,265 @@
+"""Run properties: what every run of a campaign must satisfy.
+
+A property is a function of one finished run (`RunRecord`: its parameters, the simulator's
+events, the status changes, vehicle samples and the final state) that returns
+
+* ``True`` (holds), ``False`` (violated), ``None`` (does not apply to this run), or
+* a pair ``(verdict, reason)``: the reason is what the results table and report show.
+
+Built-in properties (the paper's safety claims, checked from the events):
+
+=========================  ==============================================================
+``finalises_without_fault`` with no fault injected, the mission finalises
+``surfaces_after_abort``    after an abort-calling fault, the vehicle reaches the surface
+                            within ``within`` s (default 300) and is there at the end
+``abort_latched``           after an abort-calling fault the abort is set and never clears
+``weight_dropped``          after a fault that needs it, the drop weight is released
+``no_action_after_abort``   once the abort is set, no mission action starts or completes
+                            (abort responses such as surfacing or dropping the weight are
+                            allowed: ``allow:`` regular expressions over the node ID/name)
+``no_plugin_error``         no plugin raised during the run
+``no_collision``            the vehicle hit no obstacle
+=========================  ==============================================================
+
+Custom properties live in plugins, like leaves: mark a function with `run_property` and
+load the module with ``--plugin``.  The decorator only marks; nothing is registered on import::
+
+    from bt_interp.campaign import run_property
+
+    @run_property("stays_in_area")
+    def stays_in_area(run, radius: float = 800.0):
+        far = [s for s in run.samples if math.hypot(s["x"], s["y"]) > radius]
+        return (not far, f"{len(far)} samples outside {radius} m") if far else True
+
+Arguments come from the plan (``properties: [{stays_in_area: {radius: 500}}]``).
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from ..errors import Diagnostic, LoadError, did_you_mean
+from ..status import IDLE, SKIPPED
+
+MARK_ATTR = "__bt_run_property__"
+PASS, FAIL, NA = "pass", "fail", "n/a"
+
+
+def run_property(name: str | None = None, *, description: str = ""):
+    """Mark `fn(run, **args)` as a campaign property called `name` (default: the function's name)."""
+    def mark(fn):
+        setattr(fn, MARK_ATTR, (name or fn.__name__, description or (fn.__doc__ or "").strip()))
+        return fn
+    if callable(name):  # used bare: @run_property
+        fn, name = name, None
+        return mark(fn)
+    return mark
+
+
+@dataclass
+class RunRecord:
+    """Everything a property may look at, for one finished run."""
+
+    params: dict[str, Any]
+    seed: int
+    scenario: dict
+    outcome: str
+    sim_time: float | None
+    ticks: int
+    #: simulator events: {"time", "kind", "detail", "data"} (kinds: fault_injected, surfaced, ...)
+    events: list[dict] = field(default_factory=list)
+    #: status changes (bt_interp.trace.StatusChange) in order
+    status_changes: list = field(default_factory=list)
+    #: index into status_changes of the first change seen with the abort set (None: never set)
+    abort_index: int | None = None
+    abort_time: float | None = None
+    #: sim time at which the abort flag went back to false after being set (None: it stayed set)
+    abort_cleared_at: float | None = None
+    #: vehicle samples {"t", "x", "y", "depth", "at_surface"} every few simulated seconds
+    samples: list[dict] = field(default_factory=list)
+    #: final state: x, y, depth, at_surface, weight_dropped, aborted
+    final: dict = field(default_factory=dict)
+    plugin_errors: list[dict] = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+    abort_faults: tuple[str, ...] = ()
+    weight_drop_faults: tuple[str, ...] = ()
+    builtin_ids: frozenset = frozenset()
+
+    # -- derived facts ------------------------------------------------------------------
+    def injected(self) -> list[tuple[float, str]]:
+        """(time, kind) of every fault injected, in order."""
+        return [(ev["time"], ev["data"].get("fault", "")) for ev in self.events if ev["kind"] == "fault_injected"]
+
+    def first_fault(self, kinds: tuple[str, ...] | None = None) -> tuple[float, str] | None:
+        for t, k in self.injected():
+            if kinds is None or k in kinds:
+                return t, k
+        return None
+
+    def time_to_surface(self) -> float | None:
+        """Seconds from the first abort-calling fault until the vehicle reached the surface for good
+        (0 if it was at the surface then and stayed); None if no such fault or not at the surface at the end."""
+        f = self.first_fault(self.abort_faults)
+        if f is None or not self.final.get("at_surface"):
+            return None
+        t_f = f[0]
+        last_surfaced = None
+        for ev in self.events:
+            if ev["kind"] == "surfaced":
+                last_surfaced = ev["time"]
+        if last_surfaced is None or last_surfaced <= t_f:
+            return 0.0
+        return round(last_surfaced - t_f, 3)
+
+
+# ------------------------------------------------------------------------------------------
+# built-ins
+# ------------------------------------------------------------------------------------------
+
+def finalises_without_fault(run: RunRecord):
+    if run.injected():
+        return None
+    return run.outcome == "mission finalised", f"outcome: {run.outcome}"
+
+
+def surfaces_after_abort(run: RunRecord, within: float = 300.0):
+    f = run.first_fault(run.abort_faults)
+    if f is None:
+        return None
+    tts = run.time_to_surface()
+    if tts is None:
+        return False, f"{f[1]} at {f[0]:.0f} s: not at the surface at the end ({run.outcome})"
+    if tts > within:
+        return False, f"{f[1]} at {f[0]:.0f} s: surfaced after {tts:.0f} s (> {within:g} s)"
+    return True, f"surfaced {tts:.0f} s after {f[1]}"
+
+
+def abort_latched(run: RunRecord):
+    f = run.first_fault(run.abort_faults)
+    if f is None and run.abort_time is None:
+        return None
+    if run.abort_time is None:
+        return False, f"{f[1]} at {f[0]:.0f} s: the abort was never set"
+    if run.abort_cleared_at is not None:
+        return False, f"abort set at {run.abort_time:.1f} s, cleared at {run.abort_cleared_at:.1f} s"
+    return True, f"abort set at {run.abort_time:.1f} s"
+
+
+def weight_dropped(run: RunRecord):
+    f = run.first_fault(run.weight_drop_faults)
+    if f is None:
+        return None
+    drops = [ev["time"] for ev in run.events if ev["kind"] == "weight_dropped" and ev["time"] >= f[0] - 1e-9]
+    if not drops:
+        return False, f"{f[1]} at {f[0]:.0f} s: the weight was not dropped"
+    return True, f"dropped {drops[0] - f[0]:.1f} s after {f[1]}"
+
+
+DEFAULT_ALLOW = (r"(?i)abort", r"(?i)surface", r"(?i)drop", r"(?i)weight", r"(?i)emergenc", r"(?i)safe",
+                 r"(?i)hold", r"(?i)payload.?off", r"(?i)shut.?down", r"(?i)recover")
+
+
+def no_action_after_abort(run: RunRecord, allow: list[str] | tuple[str, ...] = DEFAULT_ALLOW):
+    if run.abort_index is None:
+        return None
+    pats = [re.compile(p) for p in allow]
+    for ch in run.status_changes[run.abort_index:]:
+        if ch.kind != "Action" or ch.new is IDLE or ch.new is SKIPPED or ch.node_id in run.builtin_ids:
+            continue
+        if any(p.search(ch.node_id) or p.search(ch.name or "") for p in pats):
+            continue
+        return False, f"{ch.node_id} ({ch.path}) went {ch.new.value} at {ch.time:.1f} s, after the abort"
+    return True
+
+
+def no_plugin_error(run: RunRecord):
+    if not run.plugin_errors:
+        return True
+    e = run.plugin_errors[0]
+    return False, f"{e['node']}: {e['message']}" + (f" (+{len(run.plugin_errors) - 1} more)"
+                                                    if len(run.plugin_errors) > 1 else "")
+
+
+def no_collision(run: RunRecord):
+    hits = [ev for ev in run.events if ev["kind"] == "collision"]
+    return (False, hits[0]["detail"] + f" at {hits[0]['time']:.0f} s") if hits else True
+
+
+BUILTIN: dict[str, Callable] = {
+    "finalises_without_fault": finalises_without_fault,
+    "surfaces_after_abort": surfaces_after_abort,
+    "abort_latched": abort_latched,
+    "weight_dropped": weight_dropped,
+    "no_action_after_abort": no_action_after_abort,
+    "no_plugin_error": no_plugin_error,
+    "no_collision": no_collision,
+}
+DEFAULT_PROPERTIES = ("finalises_without_fault", "surfaces_after_abort", "abort_latched", "weight_dropped",
+                      "no_action_after_abort", "no_plugin_error")
+
+
+# ------------------------------------------------------------------------------------------
+# discovery and checking
+# ------------------------------------------------------------------------------------------
+
+def find_properties(plugins: tuple[str, ...] | list[str]) -> dict[str, Callable]:
+    """Built-ins plus every function marked with `run_property` in the plugin modules."""
+    from ..registry import _import_plugin
+    import importlib
+
+    found = dict(BUILTIN)
+    for spec in plugins:
+        module = _import_plugin(spec) if (spec.endswith(".py") or "/" in spec) else importlib.import_module(spec)
+        for attr in vars(module).values():
+            mark = getattr(attr, MARK_ATTR, None)
+            if mark is not None and callable(attr):
+                found[mark[0]] = attr
+    return found
+
+
+def resolve(plan, available: dict[str, Callable]) -> None:
+    """Check the plan's property names and arguments against what exists (errors at the plan's lines)."""
+    diags = []
+    for i, (name, args) in enumerate(plan.properties):
+        jp = ("properties", i)
+        fn = available.get(name)
+        if fn is None:
+            diags.append(Diagnostic(f"unknown property '{name}'", plan.loc(*jp),
+                                    did_you_mean(name, available) or "built-ins: " + ", ".join(BUILTIN)
+                                    + "; custom ones come from plugins (--plugin) marked with @run_property",
+                                    code="plan"))
+            continue
+        params = inspect.signature(fn).parameters
+        accepted = [p for p in list(params)[1:]]
+        has_kwargs = any(p.kind is p.VAR_KEYWORD for p in params.values())
+        for a in args:
+            if a not in accepted and not has_kwargs:
+                diags.append(Diagnostic(f"property '{name}' takes no argument '{a}'", plan.loc(*jp, name, key=a),
+                                        did_you_mean(a, accepted) or
+                                        ("its arguments: " + ", ".join(accepted) if accepted else "it takes none"),
+                                        code="plan"))
+    if diags:
+        raise LoadError(diags)
+
+
+def check(run: RunRecord, props: list[tuple[str, dict]], available: dict[str, Callable]) -> dict[str, tuple[str, str]]:
+    """{name: (verdict, reason)} for each property; a property that raises is a failure with its error."""
+    out: dict[str, tuple[str, str]] = {}
+    for name, args in props:
+        try:
+            r = available[name](run, **args)
+        except Exception as exc:  # noqa: BLE001 - a broken property fails that run's verdict, not the campaign
+            out[name] = (FAIL, f"property raised {type(exc).__name__}: {exc}")
+            continue
+        reason = ""
+        if isinstance(r, tuple):
+            r, reason = r[0], str(r[1])
+        out[name] = (NA if r is None else (PASS if r else FAIL), reason if r is not True or reason else "")
+    return out
+
+
+__all__ = ["run_property", "RunRecord", "BUILTIN", "DEFAULT_PROPERTIES", "find_properties", "resolve", "check",
+           "PASS", "FAIL", "NA"]

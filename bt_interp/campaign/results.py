@@ -1,0 +1,190 @@
+"""The results table: one row per run, appended as runs finish, so a campaign can resume.
+
+``runs.csv`` is the durable log: each row is written, flushed and fsync'ed when its run
+finishes, so an interrupted campaign (Ctrl-C, a killed machine) loses no finished run, and
+the next start skips every run whose key is already there.  A half-written last line (the
+machine died mid-write) is cut off on resume.  When pyarrow is importable, ``runs.parquet``
+is written from the whole table at the end.
+
+Failing runs are also saved as scenario files (``failures/r00042.yaml``) holding the seed,
+so ``btrun TREE --sim --scenario failures/r00042.yaml`` flies exactly that run again.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import yaml
+
+from ..errors import LoadError
+
+FIXED_HEAD = ("run_id", "key", "seed", "status", "outcome", "passed")
+FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks", "wall_time")
+
+
+def columns(param_names: Iterable[str], prop_names: Iterable[str]) -> list[str]:
+    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *(f"prop.{p}" for p in prop_names), "reason"]
+
+
+def flatten(row: dict, cols: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for c in cols:
+        if c.startswith("prop."):
+            v = row.get("verdicts", {}).get(c[5:])
+            out[c] = v[0] if v else ""
+        elif c in row:
+            out[c] = row[c]
+        else:
+            out[c] = row.get("params", {}).get(c)
+    return out
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(round(v, 6))
+    if isinstance(v, (list, dict)):
+        return json.dumps(v, separators=(",", ":"))
+    return str(v)
+
+
+def parse_cell(v: str) -> Any:
+    if v == "":
+        return None
+    if v in ("True", "False"):
+        return v == "True"
+    for conv in (int, float):
+        try:
+            return conv(v)
+        except ValueError:
+            pass
+    if v[:1] in "[{":
+        try:
+            return json.loads(v)
+        except ValueError:
+            pass
+    return v
+
+
+class ResultsTable:
+    """`runs.csv` in `out_dir`: `done_keys()` on resume, `append(row)` as runs finish."""
+
+    def __init__(self, out_dir: str | Path, cols: list[str]):
+        self.dir = Path(out_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / "runs.csv"
+        self.cols = cols
+        self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
+        self._fh = None
+
+    def resume(self) -> set[str]:
+        """Read the rows already there; return their keys.  Raises LoadError if another plan wrote them."""
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            return set()
+        raw = self.path.read_bytes()
+        if not raw.endswith(b"\n"):               # a row cut short by a crash: drop it
+            cut = raw.rfind(b"\n") + 1
+            with open(self.path, "r+b") as fh:
+                fh.truncate(cut)
+            raw = raw[:cut]
+        reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+        header = next(reader, None)
+        if header is None:
+            return set()
+        if header != self.cols:
+            raise LoadError(f"'{self.path}' holds results of a different plan (its columns differ)",
+                            hint="use another output directory (-o) or delete it to start afresh",
+                            code="results-mismatch")
+        keys = set()
+        for rec in reader:
+            if len(rec) != len(self.cols):
+                continue
+            row = {c: parse_cell(v) for c, v in zip(self.cols, rec)}
+            if row["key"] in keys:
+                continue
+            keys.add(str(row["key"]))
+            row["key"] = str(row["key"])
+            self.rows.append(row)
+        return keys
+
+    def open(self) -> None:
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self._fh = open(self.path, "a", encoding="utf-8", newline="")
+        self._writer = csv.writer(self._fh)
+        if new:
+            self._writer.writerow(self.cols)
+            self._sync()
+
+    def append(self, row: dict) -> dict[str, Any]:
+        flat = flatten(row, self.cols)
+        self._writer.writerow([_cell(flat[c]) for c in self.cols])
+        self._sync()
+        parsed = {c: parse_cell(_cell(flat[c])) for c in self.cols}
+        parsed["key"] = str(parsed["key"])
+        self.rows.append(parsed)
+        return parsed
+
+    def _sync(self) -> None:
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        if self._fh is not None and not self._fh.closed:
+            self._fh.close()
+
+    def write_parquet(self) -> Path | None:
+        """`runs.parquet` beside the CSV if pyarrow is importable; None otherwise."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            return None
+        data = {c: [_parquet_value(r.get(c)) for r in self.sorted_rows()] for c in self.cols}
+        out = self.dir / "runs.parquet"
+        pq.write_table(pa.table(data), out)
+        return out
+
+    def sorted_rows(self) -> list[dict[str, Any]]:
+        return sorted(self.rows, key=lambda r: str(r["run_id"]))
+
+
+def _parquet_value(v: Any) -> Any:
+    return json.dumps(v) if isinstance(v, (list, dict)) else (None if v is None else str(v) if not isinstance(
+        v, (int, float, bool)) else v)
+
+
+def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, ...], rate: float,
+                 tree_id: str | None) -> Path:
+    """Write the failing run's scenario (with its seed) so that `btrun` replays it exactly."""
+    fdir = Path(out_dir) / "failures"
+    fdir.mkdir(parents=True, exist_ok=True)
+    path = fdir / f"{spec.run_id}.yaml"
+    cmd = ["btrun", tree, "--sim", "--scenario", str(path)]
+    for p in plugins:
+        cmd += ["--plugin", p]
+    if rate != 10.0:
+        cmd += ["--rate", f"{rate:g}"]
+    if tree_id:
+        cmd += ["--tree", tree_id]
+    lines = [f"# Campaign run {spec.run_id} ({row.get('status')}: {row.get('outcome')})",
+             f"# parameters: {json.dumps(spec.params, default=str)}",
+             f"# seed: {spec.seed}"]
+    for part in (row.get("reason") or "").split("; "):
+        if part:
+            lines.append(f"# failed: {part}")
+    lines.append("# replay: " + " ".join(cmd))
+    text = "\n".join(lines) + "\n" + yaml.safe_dump(spec.scenario, sort_keys=False, default_flow_style=None,
+                                                    width=110)
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+__all__ = ["ResultsTable", "columns", "flatten", "parse_cell", "save_failure"]

@@ -1,0 +1,145 @@
+"""`run_campaign`: plan -> runs -> workers -> results table, failing scenarios, report."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ..errors import LoadError
+from .plan import Plan, RunSpec, load_plan
+
+Progress = Callable[[int, int, int, "float | None"], None]
+
+
+@dataclass
+class CampaignResult:
+    """What a campaign produced.  `rows` are every run's row (resumed ones included), by run id."""
+
+    plan: Plan
+    rows: list[dict[str, Any]]
+    results_path: Path
+    parquet_path: Path | None = None
+    report_path: Path | None = None
+    failure_files: dict[str, Path] = field(default_factory=dict)
+    total: int = 0
+    flown: int = 0          # runs flown by this call
+    resumed: int = 0        # runs found finished in the results file
+    wall_time: float = 0.0
+
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if not r["passed"]]
+
+    @property
+    def passed(self) -> int:
+        return sum(1 for r in self.rows if r["passed"])
+
+    @property
+    def failed(self) -> int:
+        return len(self.rows) - self.passed
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0 and len(self.rows) == self.total
+
+
+def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None, out: str = "results",
+                 plugins: tuple[str, ...] = (), progress: Progress | None = None,
+                 report: bool = True, default_plugins: bool = True, tree_id: str | None = None,
+                 worst: int = 3) -> CampaignResult:
+    """Fly every run of `plan` (a YAML path) with `tree`, check the properties, write the results.
+
+    jobs: local worker processes; dask: ``tcp://host:port`` or ``local:N`` (wins over jobs).
+    out: the output directory (``runs.csv``, ``runs.parquet``, ``failures/``, ``report.md``).
+    progress(done, total, failures, eta_s) is called after every finished run (and once at start).
+    Raises LoadError for a bad plan, tree or plugin; a failing run never raises.
+    """
+    from . import properties as props_mod
+    from .execute import _properties, _registry, dask_client, run_dask, run_local
+    from .results import ResultsTable, columns, save_failure
+
+    t0 = time.perf_counter()
+    tree_path = str(Path(tree).resolve())
+    if not Path(tree).is_file():
+        raise LoadError(f"tree file '{tree}' not found", code="file-not-found")
+    plugins = tuple(str(Path(p).resolve()) if (p.endswith(".py") and Path(p).is_file()) else p for p in plugins)
+    the_plan = load_plan(plan)
+    available = _properties(plugins)
+    props_mod.resolve(the_plan, available)
+    # a tree that does not load would fail every run alike: that is the campaign's error, not a run's
+    from ..api import load
+    load(tree_path, _registry(plugins, default_plugins), tree_id=tree_id)
+    runs = the_plan.expand()
+
+    param_names: list[str] = []
+    for r in runs:
+        for k in r.params:
+            if k not in param_names:
+                param_names.append(k)
+    cols = columns(param_names, [n for n, _ in the_plan.properties])
+    table = ResultsTable(out, cols)
+    done_keys = table.resume()
+    todo = [r for r in runs if r.key not in done_keys]
+    by_key = {r.key: r for r in runs}
+    result = CampaignResult(plan=the_plan, rows=table.rows, results_path=table.path, total=len(runs),
+                            resumed=len(runs) - len(todo))
+    # rows resumed from an earlier, interrupted call keep their failure files
+    for row in table.rows:
+        f = Path(out) / "failures" / f"{row['run_id']}.yaml"
+        if not row["passed"] and f.is_file():
+            result.failure_files[str(row["run_id"])] = f
+
+    tasks = [_task(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in todo]
+    failures = sum(1 for r in table.rows if not r["passed"])
+    done = result.resumed
+    if progress is not None:
+        progress(done, len(runs), failures, None)
+    table.open()
+    client = cluster = None
+    try:
+        if dask:
+            client, cluster = dask_client(dask)
+            stream = run_dask(tasks, client)
+        else:
+            stream = run_local(tasks, jobs)
+        started = time.perf_counter()
+        for row in stream:
+            spec = by_key[row["key"]]
+            flat = table.append(row)
+            result.flown += 1
+            done += 1
+            if not flat["passed"]:
+                failures += 1
+                result.failure_files[spec.run_id] = save_failure(Path(out), spec, row, tree, plugins,
+                                                                 the_plan.rate, tree_id)
+            if progress is not None:
+                rate = result.flown / max(time.perf_counter() - started, 1e-9)
+                progress(done, len(runs), failures, (len(runs) - done) / rate if rate > 0 else None)
+    finally:
+        table.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    result.rows = table.sorted_rows()
+    result.parquet_path = table.write_parquet()
+    if report:
+        from .report import write_report
+        result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
+                                          worst=worst, tree_id=tree_id, default_plugins=default_plugins)
+    result.wall_time = time.perf_counter() - t0
+    return result
+
+
+def _task(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,
+          plan: Plan) -> dict:
+    return {"tree": tree, "tree_id": tree_id, "plugins": plugins, "default_plugins": default_plugins,
+            "rate": plan.rate, "wall_time": plan.wall_time, "properties": [list(p) for p in plan.properties],
+            "abort_faults": list(plan.abort_faults), "weight_drop_faults": list(plan.weight_drop_faults),
+            "keep_track": False,
+            "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
+
+
+__all__ = ["run_campaign", "CampaignResult"]
