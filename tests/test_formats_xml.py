@@ -228,6 +228,11 @@ def test_malformed_xml_is_located():
     assert d.message == "malformed XML: mismatched tag"
 
 
+def test_unknown_tree_attribute():
+    (d,) = errors_of('<root BTCPP_format="4"><BehaviorTree ID="T" main="1"><A/></BehaviorTree></root>')
+    assert (d.code, d.message) == ("unknown-attribute", "unknown attribute 'main' on <BehaviorTree>")
+
+
 def test_models_errors():
     diags = errors_of("""
         <root BTCPP_format="4">

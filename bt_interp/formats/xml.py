@@ -122,67 +122,59 @@ def attribute_locations(source: _Source, loc: SourceLoc) -> dict[str, SourceLoc]
 class _AttrLocs(dict):
     """`NodeSpec.attr_locs`, computed from the source text the first time anyone looks."""
 
-    __slots__ = ("_src", "_loc", "_done")
+    __slots__ = ("_src", "_loc")
 
     def _fill(self) -> None:
-        self._done = True
-        dict.update(self, attribute_locations(self._src, self._loc))
+        loc, self._loc = self._loc, None
+        dict.update(self, attribute_locations(self._src, loc))
 
     def __getitem__(self, key):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.__getitem__(self, key)
 
     def get(self, key, default=None):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.get(self, key, default)
 
     def __contains__(self, key):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.__contains__(self, key)
 
     def __iter__(self):
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.__iter__(self)
 
     def __len__(self):
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.__len__(self)
 
     def items(self):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.items(self)
 
     def keys(self):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.keys(self)
 
     def values(self):  # type: ignore[override]
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.values(self)
 
     def __repr__(self) -> str:
-        if not self._done:
+        if self._loc is not None:
             self._fill()
         return dict.__repr__(self)
 
     def __reduce__(self):
         return (dict, (dict(self.items()),))
-
-
-def _lazy_attr_locs(src: _Source, loc: SourceLoc) -> _AttrLocs:
-    d = _AttrLocs()
-    d._src = src
-    d._loc = loc
-    d._done = False
-    return d
 
 
 # -- reading -----------------------------------------------------------------------------------
@@ -301,7 +293,10 @@ class _Reader:
         fast = _FAST
         new = _new
         NODE, TREE = _NODE, _TREE
+        max_depth = MAX_DEPTH
         error = self.error
+        # one subclass per parse holds the source, so each node's lazy dict stores only its location
+        attr_locs_cls = type("_FileAttrLocs", (_AttrLocs,), {"__slots__": (), "_src": src})
 
         def start(tag: str, attrs: dict[str, str]) -> None:
             line = p.CurrentLineNumber
@@ -311,7 +306,7 @@ class _Reader:
             else:
                 kind, parent = -1, None
             if kind == NODE or kind == TREE:
-                if len(stack) >= MAX_DEPTH:
+                if len(stack) >= max_depth:
                     raise _Abort(depth_error(SourceLoc(path, line, col, loc_text)))
                 if fast:
                     loc = new(SourceLoc)
@@ -346,26 +341,25 @@ class _Reader:
                 name = attrs.pop("name", None)
                 conditions: dict[str, str] = {}
                 meta: dict[str, str] = {}
-                for k in attrs:
-                    if k[0] == "_":
-                        if k in conditions_set:
-                            conditions[k] = attrs[k]
-                        else:
-                            meta[k] = attrs[k]
-                if conditions or meta:
-                    for k in conditions:
-                        del attrs[k]
-                    for k in meta:
-                        del attrs[k]
+                if attrs:
+                    for k in attrs:
+                        if k[0] == "_":
+                            if k in conditions_set:
+                                conditions[k] = attrs[k]
+                            else:
+                                meta[k] = attrs[k]
+                    if conditions or meta:
+                        for k in conditions:
+                            del attrs[k]
+                        for k in meta:
+                            del attrs[k]
                 comments = self.pending_comments
                 if comments:
                     self.pending_comments = []
                 else:
                     comments = []
-                attr_locs = _AttrLocs()
-                attr_locs._src = src
+                attr_locs = attr_locs_cls()
                 attr_locs._loc = loc
-                attr_locs._done = False
                 if fast:
                     node = new(NodeSpec)
                     node.id = nid
@@ -421,6 +415,11 @@ class _Reader:
             if tag == "BehaviorTree":
                 self.tree_count += 1
                 tid = attrs.pop("ID", None)
+                for k in [k for k in attrs if not k.startswith("_")]:
+                    self.error(f"unknown attribute '{k}' on <BehaviorTree>", loc,
+                               hint="a tree has an ID; its metadata attributes start with '_' (e.g. _description)",
+                               code="unknown-attribute")
+                    del attrs[k]
                 tree = TreeSpec(id=tid or "", root=None, loc=loc, meta=attrs, comments=comments)
                 if not tid:
                     self.unnamed_trees.append(tree)

@@ -25,6 +25,7 @@ checked on the data as written, so mistakes are reported at their line.
 
 from __future__ import annotations
 
+import gc
 import json
 import re
 from typing import Any
@@ -47,12 +48,18 @@ _DIRECTIONS = ("input", "output", "inout")
 # -- model -> data (the schema's form) ----------------------------------------------------------
 def node_to_data(node: NodeSpec) -> Any:
     """One node in the data form: "ID", {ID: [children]} or {ID: {attributes}}."""
-    if node.kind_hint:
-        key = node.kind_hint
+    kind_hint = node.kind_hint
+    if kind_hint:
+        key = kind_hint
         body: dict[str, Any] = {"ID": node.id}
     else:
         key = node.id
-        body = {"ID": node.ref} if node.ref is not None else {}
+        ref = node.ref
+        if ref is None and node.name is None and not node.ports and not node.conditions and not node.meta:
+            # the common case: no attributes at all
+            children = node.children
+            return {key: [node_to_data(c) for c in children]} if children else key
+        body = {"ID": ref} if ref is not None else {}
     if node.name is not None:
         body["name"] = node.name
     if node.ports:
@@ -61,8 +68,9 @@ def node_to_data(node: NodeSpec) -> Any:
         body.update(node.conditions)
     if node.meta:
         body.update(node.meta)
-    if node.children:
-        kids = [node_to_data(c) for c in node.children]
+    children = node.children
+    if children:
+        kids = [node_to_data(c) for c in children]
         if not body:
             return {key: kids}
         body["children"] = kids
@@ -102,6 +110,16 @@ def to_data(doc: Document, own_only: bool = False) -> dict[str, Any]:
 
     With `own_only`, trees and models merged in from includes are left out (for writing the file).
     """
+    gc_was_enabled = gc.isenabled()
+    gc.disable()  # thousands of small containers that all survive: skip the GC passes
+    try:
+        return _to_data(doc, own_only)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+
+
+def _to_data(doc: Document, own_only: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if doc.format_version is not None:
         out["btcpp_format"] = doc.format_version
