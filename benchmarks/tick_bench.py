@@ -27,7 +27,7 @@ from typing import Callable
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import common  # noqa: E402
-from common import (ACTION, CALLBACK_IDS, CONDITION, FAILURE, RUNNING,  # noqa: E402
+from common import (CALLBACK_IDS, CONDITION, FAILURE, RUNNING,  # noqa: E402
                     SUCCESS, Control, Leaf, Node, Row, Shape)
 
 TARGET_VS_PY_TREES = 30.0  # bt_interp >= 30x py_trees on every shape ...
