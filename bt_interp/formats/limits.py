@@ -13,8 +13,8 @@ import codecs
 from ..errors import Diagnostic, LoadError
 from ..model import SourceLoc
 
-#: the largest tree file read (a 10,000-node file is about 0.5 MB)
-MAX_FILE_BYTES = 16 * 1024 * 1024
+#: the largest tree file read (a 10,000-node file is about 0.5 MB; parsing a file near the limit still takes only seconds)
+MAX_FILE_BYTES = 8 * 1024 * 1024
 #: the deepest element/node nesting accepted (libxml2's own default is 256)
 MAX_DEPTH = 256
 #: the longest include chain
