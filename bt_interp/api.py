@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+import gc
+from contextlib import contextmanager
+from typing import Any, Iterator, Mapping
 
 from .blackboard import Blackboard
 from .build import build_tree
@@ -11,6 +13,19 @@ from .fastpath import specialise
 from .model import Document
 from .registry import Registry
 from .tree import Tree, make_context
+
+
+@contextmanager
+def _no_gc() -> Iterator[None]:
+    """Building a large tree allocates tens of thousands of objects and nothing to collect;
+    the cyclic GC would rescan them all many times over (quadratic). Pause it meanwhile."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def loads(text: str | bytes, registry: Registry | None = None, format: str = "xml", *,
@@ -24,7 +39,8 @@ def loads(text: str | bytes, registry: Registry | None = None, format: str = "xm
     """
     from . import formats
 
-    doc = formats.parse(text, path=path, format=format)
+    with _no_gc():
+        doc = formats.parse(text, path=path, format=format)
     return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
                  blackboard=blackboard, validate=validate)
 
@@ -35,7 +51,8 @@ def load(path: str, registry: Registry | None = None, *, tree_id: str | None = N
     """Read a tree file (.xml or .yaml/.yml; `<include>`s resolved relative to it) and build it."""
     from . import formats
 
-    doc = formats.load_file(str(path))
+    with _no_gc():
+        doc = formats.load_file(str(path))
     return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
                  blackboard=blackboard, validate=validate)
 
@@ -45,15 +62,16 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
           validate: bool = True) -> Tree:
     """Build a runnable Tree from a parsed Document."""
     registry = registry if registry is not None else Registry()
-    if validate:
-        _schema_check(doc)
-    ctx = make_context(clock, backend, strict)
-    bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
-    if blackboard:
-        for k, v in blackboard.items():
-            bb[k] = v
-    root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-    specialise(nodes)
+    with _no_gc():
+        if validate:
+            _schema_check(doc)
+        ctx = make_context(clock, backend, strict)
+        bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
+        if blackboard:
+            for k, v in blackboard.items():
+                bb[k] = v
+        root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+        specialise(nodes)
     return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 

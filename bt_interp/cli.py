@@ -99,6 +99,7 @@ def main():
 @click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
 @click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
 @click.option("--quiet", "-q", is_flag=True, help="No narrative; only the summary.")
+@click.option("--verbose", "-v", is_flag=True, help="Narrate halts of running actions too.")
 @click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
 @click.option("--realtime", type=click.FloatRange(min=0.01), metavar="FACTOR",
@@ -107,7 +108,7 @@ def main():
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @_guard
 def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
-            quiet, live, plot, realtime, time_limit, as_json):
+            quiet, verbose, live, plot, realtime, time_limit, as_json):
     """Load, build and tick a tree file.
 
     \b
@@ -132,7 +133,7 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit)
-    narrative = Narrative(click.echo, quiet=quiet or as_json, live=live)
+    narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
 
     def plugin_error(err):
         _echo_err(err.format() if hasattr(err, "format") else str(err))

@@ -66,6 +66,20 @@ class NodeType:
         return f"{lo} to {hi} children"
 
 
+def _same_callable(a: Callable | None, b: Callable) -> bool:
+    """The same plugin function loaded twice (by entry point and by path): same file, same name."""
+    if a is None:
+        return False
+    if a is b:
+        return True
+    try:
+        ca, cb = getattr(a, "__code__", None), getattr(b, "__code__", None)
+        return (ca is not None and cb is not None and inspect.getsourcefile(a) == inspect.getsourcefile(b)
+                and a.__qualname__ == b.__qualname__ and ca.co_firstlineno == cb.co_firstlineno)
+    except TypeError:
+        return False
+
+
 def _source_of(fn: Callable) -> str:
     mod = getattr(fn, "__module__", "?")
     return f"{mod}:{getattr(fn, '__qualname__', getattr(fn, '__name__', '?'))}"
@@ -148,12 +162,12 @@ class Registry:
                 hint="return True/False from a plain function, or register it with registry.action()")
         return self._register_callable(name, fn, "Condition", description, replace)
 
-    def _check_name(self, name: str, replace: bool) -> None:
+    def _check_name(self, name: str, replace: bool, fn: Callable | None = None) -> None:
         if not isinstance(name, str) or not _NAME_RE.match(name):
             raise RegistrationError(f"invalid node ID {name!r}: use letters, digits and '_' "
                                     f"(starting with a letter), as BT.CPP does")
         existing = self._types.get(name)
-        if existing is not None and not replace:
+        if existing is not None and not replace and not (fn is not None and _same_callable(existing.fn, fn)):
             what = "a built-in node" if existing.builtin else f"already registered by {existing.source}"
             raise RegistrationError(f"node ID '{name}' is {what}",
                                     hint="pick another ID, or pass replace=True to override it")
@@ -161,7 +175,7 @@ class Registry:
     def _register_callable(self, name: str, fn: Callable, kind: str, description: str, replace: bool) -> NodeType:
         if not callable(fn):
             raise RegistrationError(f"node '{name}': {fn!r} is not callable")
-        self._check_name(name, replace)
+        self._check_name(name, replace, fn)
         ports, context, order = _ports_from_signature(name, fn, kind)
         if kind == "Condition":
             bad = [p for p in ports.values() if p.direction != "input"]

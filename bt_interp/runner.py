@@ -234,6 +234,9 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
     if outcome != "mission finalised" and s is RUNNING:
         tree.halt()
     summary = sim.summary() if sim is not None and hasattr(sim, "summary") else {}
+    visited = tree.blackboard.get("waypoints_visited")
+    if summary and isinstance(visited, int):
+        summary["waypoints_reached"] = visited  # the plugins count updated waypoints too
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]

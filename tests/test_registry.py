@@ -138,3 +138,17 @@ def test_plugin_that_registers_nothing(tmp_path):
 def test_missing_plugin_module():
     with pytest.raises(RegistrationError, match="not found"):
         Registry().load_plugin("no_such_module_xyz")
+
+
+def test_the_same_plugin_file_loaded_twice_is_not_a_clash(tmp_path):
+    f = tmp_path / "twice.py"
+    f.write_text("def register(registry):\n    registry.register_condition('Once', lambda: True)\n")
+    reg = Registry()
+    reg.load_plugin(str(f))
+    # loaded again under another module name (an entry point and --plugin PATH, say)
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("twice_again", f)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    reg.load_plugin(mod)
+    assert reg["Once"].fn() is True

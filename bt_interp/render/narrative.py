@@ -30,9 +30,11 @@ def _fmt_time(t: float | None) -> str:
 
 
 class Narrative:
-    def __init__(self, echo: Callable[[str], None], *, quiet: bool = False, live: bool = False):
+    def __init__(self, echo: Callable[[str], None], *, quiet: bool = False, live: bool = False,
+                 verbose: bool = False):
         self.echo = echo
         self.quiet = quiet
+        self.verbose = verbose
         self.live = live
         self.n = 0
         self._live_lines = 0
@@ -44,7 +46,9 @@ class Narrative:
             return
         new = ev.new
         if new is Status.IDLE:
-            if ev.old is Status.RUNNING:
+            # a reactive parent halts an action as soon as its condition holds: routine, so
+            # halts are shown only with --verbose
+            if ev.old is Status.RUNNING and self.verbose:
                 self._line(ev.time, f"{ev.name}: halted")
             return
         if ev.old is Status.IDLE and new is Status.SUCCESS and ev.kind == "Condition":
