@@ -34,8 +34,8 @@ Locator = Callable[[PathT, bool], "SourceLoc | None"]
 
 
 def schema_path(name: str = "tree") -> str:
-    """The path of a schema file: `schema_path("tree")` -> .../schemas/tree.schema.json."""
-    fname = name if name.endswith(".json") else f"{name}.schema.json"
+    """The path of a schema file: `schema_path("tree")` -> .../schemas/tree.schema.json; "btcpp4.xsd" as named."""
+    fname = name if name.endswith((".json", ".xsd")) else f"{name}.schema.json"
     for d in _SEARCH:
         p = d / fname
         if p.is_file():

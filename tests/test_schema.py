@@ -116,3 +116,31 @@ def test_slow_path_without_the_compiled_validator(monkeypatch):
     finally:
         monkeypatch.delenv("BT_INTERP_NO_FAST_SCHEMA")
         schema._fast.cache_clear()
+
+
+# -- the XSD for XML editors ----------------------------------------------------------------------
+def _xsd():
+    from lxml import etree
+    return etree, etree.XMLSchema(etree.parse(schema.schema_path("btcpp4.xsd")))
+
+
+def test_xsd_accepts_the_v4_corpus_and_checks_the_skeleton():
+    import glob
+    etree, xsd = _xsd()
+    files = glob.glob("/work/shared/corpus/btcpp/*.xml") + glob.glob(
+        os.path.join(os.path.dirname(__file__), "data", "formats", "**", "*.xml"), recursive=True)
+    checked = 0
+    for f in files:
+        try:
+            doc = etree.parse(f)
+        except etree.XMLSyntaxError:
+            continue
+        if "broken" in f:
+            continue
+        assert xsd.validate(doc), (f, xsd.error_log.last_error)
+        checked += 1
+    assert checked > 10
+    two_roots = etree.fromstring('<root BTCPP_format="4"><BehaviorTree ID="T"><A/><B/></BehaviorTree></root>')
+    assert not xsd.validate(two_roots)
+    no_path = etree.fromstring('<root BTCPP_format="4"><include/></root>')
+    assert not xsd.validate(no_path)
