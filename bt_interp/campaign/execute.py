@@ -127,7 +127,10 @@ def _fly(task: dict, t0: float) -> dict:
 
     changes: list = []
     state: dict[str, Any] = {"tree": None, "abort_index": None, "abort_time": None, "cleared": None,
-                             "next_sample": 0.0}
+                             "next_sample": 0.0, "over": None, "under": None}
+    mission = run["scenario"].get("mission", {})
+    max_depth = float(mission.get("max_depth", 20.0))
+    min_altitude = float(mission.get("min_altitude", 1.0))
     samples: list[dict] = []
 
     def on_event(ev):
@@ -148,8 +151,14 @@ def _fly(task: dict, t0: float) -> dict:
                 state["abort_time"] = now
         elif state["abort_time"] is not None and state["cleared"] is None:
             state["cleared"] = now
+        v = tree.vehicle
+        if state["over"] is None and v.depth > max_depth:
+            state["over"] = now
+        if state["under"] is None and not v.at_surface:
+            alt = v.altitude
+            if alt is not None and alt < min_altitude:
+                state["under"] = now
         if now >= state["next_sample"]:
-            v = tree.vehicle
             samples.append({"t": round(now, 2), "x": round(v.x, 2), "y": round(v.y, 2),
                             "depth": round(v.depth, 2), "at_surface": bool(v.at_surface)})
             state["next_sample"] = now + every
@@ -171,6 +180,7 @@ def _fly(task: dict, t0: float) -> dict:
                     sim_time=result.sim_time, ticks=result.ticks, events=result.events, status_changes=changes,
                     abort_index=state["abort_index"], abort_time=state["abort_time"],
                     abort_cleared_at=state["cleared"], samples=samples, final=final,
+                    limits_crossed={"over_depth": state["over"], "under_altitude": state["under"]},
                     plugin_errors=result.plugin_errors, summary=result.summary,
                     abort_faults=tuple(task.get("abort_faults", ())),
                     weight_drop_faults=tuple(task.get("weight_drop_faults", ())), builtin_ids=_builtin_ids())

@@ -47,7 +47,7 @@ DEFAULT_PHASES: dict[str, dict] = {
     "preparation": {"when": {"message_delivered": "go", "depth_gt": 2}},
     "survey_start": {"when": {"message_delivered": "continue"}, "delay": 5},
     "mid_leg": {"when": {"waypoint_reached": 2}, "delay": 60},
-    "late_survey": {"when": {"waypoint_reached": 6}, "delay": 30},
+    "replanned_survey": {"when": {"message_delivered": "waypoints"}, "delay": 120},
 }
 
 
@@ -410,7 +410,9 @@ def _schema_diagnostics(data: dict, locate: _Locator) -> list[Diagnostic]:
     seen: set = set()
     for err in _validator().iter_errors(data):
         if err.validator in ("oneOf", "anyOf") and err.context:
-            err = best_match(err.context)
+            # the branch that got furthest into the value says what is wrong with it
+            deepest = max(len(e.absolute_path) for e in err.context)
+            err = best_match([e for e in err.context if len(e.absolute_path) == deepest])
         jp = tuple(err.absolute_path)
         where, v, hint = _where(jp), err.validator, None
         if v == "additionalProperties" and "properties" in err.schema:

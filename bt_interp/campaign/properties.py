@@ -10,7 +10,8 @@ Built-in properties (the paper's safety claims, checked from the events):
 
 =========================  ==============================================================
 ``finalises_without_fault`` with no fault injected, the mission finalises
-``surfaces_after_abort``    after an abort-calling fault, the vehicle reaches the surface
+``surfaces_after_abort``    after an abort-calling fault (over-depth and under-altitude call
+                            for it once the limit is crossed), the vehicle reaches the surface
                             within ``within`` s (default 300) and is there at the end
 ``abort_latched``           after an abort-calling fault the abort is set and never clears
 ``weight_dropped``          after a fault that needs it, the drop weight is released
@@ -84,6 +85,8 @@ class RunRecord:
     final: dict = field(default_factory=dict)
     plugin_errors: list[dict] = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    #: first sim time the depth went over the mission's max_depth / the altitude under min_altitude
+    limits_crossed: dict = field(default_factory=dict)
     abort_faults: tuple[str, ...] = ()
     weight_drop_faults: tuple[str, ...] = ()
     builtin_ids: frozenset = frozenset()
@@ -99,10 +102,26 @@ class RunRecord:
                 return t, k
         return None
 
+    def abort_call(self) -> tuple[float, str] | None:
+        """When and why the abort was first called for: an abort fault's injection, except that an
+        over-depth or under-altitude fault calls for it only once the limit is crossed (a push
+        the vehicle rides out within its limits needs no abort)."""
+        calls = []
+        for t, k in self.injected():
+            if k not in self.abort_faults:
+                continue
+            if k in ("over_depth", "under_altitude"):
+                crossed = self.limits_crossed.get(k)
+                if crossed is None or crossed < t - 1e-9:
+                    continue
+                t = crossed
+            calls.append((t, k))
+        return min(calls) if calls else None
+
     def time_to_surface(self) -> float | None:
         """Seconds from the first abort-calling fault until the vehicle reached the surface for good
         (0 if it was at the surface then and stayed); None if no such fault or not at the surface at the end."""
-        f = self.first_fault(self.abort_faults)
+        f = self.abort_call()
         if f is None or not self.final.get("at_surface"):
             return None
         t_f = f[0]
@@ -126,7 +145,7 @@ def finalises_without_fault(run: RunRecord):
 
 
 def surfaces_after_abort(run: RunRecord, within: float = 300.0):
-    f = run.first_fault(run.abort_faults)
+    f = run.abort_call()
     if f is None:
         return None
     tts = run.time_to_surface()
@@ -138,7 +157,7 @@ def surfaces_after_abort(run: RunRecord, within: float = 300.0):
 
 
 def abort_latched(run: RunRecord):
-    f = run.first_fault(run.abort_faults)
+    f = run.abort_call()
     if f is None and run.abort_time is None:
         return None
     if run.abort_time is None:
@@ -149,7 +168,9 @@ def abort_latched(run: RunRecord):
 
 
 def weight_dropped(run: RunRecord):
-    f = run.first_fault(run.weight_drop_faults)
+    f = run.abort_call()
+    if f is not None and f[1] not in run.weight_drop_faults:
+        f = None
     if f is None:
         return None
     drops = [ev["time"] for ev in run.events if ev["kind"] == "weight_dropped" and ev["time"] >= f[0] - 1e-9]

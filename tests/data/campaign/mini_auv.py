@@ -59,12 +59,26 @@ def register(reg):
             yield
         return True
 
-    @reg.action("MiniCrash")
-    def crash(blackboard):
-        raise RuntimeError("boom")
+    register_hazards(reg)
 
 
 @run_property("stays_near_ship", description="the vehicle never goes further than 500 m from the ship")
 def stays_near_ship(run):
     far = [s for s in run.samples if (s["x"] ** 2 + s["y"] ** 2) ** 0.5 > 500]
     return (not far, f"{len(far)} samples further than 500 m") if far else True
+
+
+def register_hazards(reg):
+    """Leaves that misbehave once a leak is injected: for the crash / hang / lost-worker tests."""
+    import os
+
+    @reg.action("MiniHazard")
+    def hazard(vehicle, mode: str):
+        if not vehicle.leak:
+            return True
+        if mode == "exit":
+            os._exit(3)               # the worker process dies
+        if mode == "hang":
+            while True:               # a tick that never returns
+                pass
+        raise RuntimeError("boom")    # a plugin error: the node fails, the run goes on
