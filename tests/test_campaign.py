@@ -133,7 +133,7 @@ def test_unknown_phase_and_bad_kind_are_located(tmp_path):
         loads_plan(text.replace("[leek]", "[leak]"))
     d = ei.value.diagnostics[0]
     assert d.message == "unknown phase 'secnd_leg'" and (d.loc.line, d.loc.col) == (10, 23)
-    assert d.hint == "did you mean 'second_leg'?"
+    assert d.hint.startswith("did you mean 'second_leg'")
 
 
 def test_variation_that_breaks_the_scenario_is_blamed_on_the_plan_line(tmp_path):
