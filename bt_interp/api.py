@@ -9,7 +9,6 @@ from typing import Any, Iterator, Mapping
 from .blackboard import Blackboard
 from .build import build_tree
 from .errors import LoadError
-from .fastpath import specialise
 from .model import Document
 from .registry import Registry
 from .tree import Tree, make_context
@@ -71,7 +70,6 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
             for k, v in blackboard.items():
                 bb[k] = v
         root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-        specialise(nodes)
     return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 

@@ -65,7 +65,7 @@ class _Builder:
             node.uid = len(self.nodes)
         if spec.conditions:
             self.attach_conditions(node, spec)
-        if spec.id != "SubTree":
+        if spec.id != "SubTree" and (spec.children or nt.min_children):
             self.children(spec, nt, node, bb, path, stack)
         return node
 
@@ -259,6 +259,8 @@ class _Builder:
 
 def _child_labels(children: list[NodeSpec]) -> list[str]:
     labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
+    if len(labels) < 2 or len(set(labels)) == len(labels):
+        return labels
     counts: dict[str, int] = {}
     for lab in labels:
         counts[lab] = counts.get(lab, 0) + 1

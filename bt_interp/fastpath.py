@@ -15,7 +15,9 @@ children gets a tick function generated for its exact shape:
 
 The generated code is the class's `tick` (in `nodes/controls.py`) with those
 substitutions, nothing more; the differential tests against BT.CPP run through it.
-Sources are cached per shape, so a 10,000-node tree compiles a handful of functions.
+Sources are cached per shape. Nodes with more than `MAX_CHILDREN` children use a loop over
+pre-bound ticks instead of unrolled code. A `Tree` specialises itself before its second tick,
+so loading stays fast and a tree ticked once pays nothing.
 Set `BT_INTERP_NO_FASTPATH=1` to disable it (for comparison).
 """
 
@@ -29,7 +31,7 @@ from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFal
 from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition
 from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 
-MAX_CHILDREN = 16
+MAX_CHILDREN = 8
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
 _NOTHING = object()
@@ -237,6 +239,56 @@ def _factory(cls, kinds: tuple[str, ...]):
 
 
 MAX_CHAIN = 40
+#: at most this many new shapes are compiled per tree; rarer shapes use the loop variants
+MAX_NEW_SHAPES = 48
+
+
+def _loop_reactive(node, fallback: bool):
+    """ReactiveSequence / ReactiveFallback over pre-bound child ticks (no code generation)."""
+    children = tuple(node.children)
+    ticks = tuple(c.tick for c in children)
+    go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
+    done = FAILURE if fallback else SUCCESS
+
+    def reset(skip=-1):
+        for j, c in enumerate(children):
+            if j != skip:
+                if c.status is RUNNING:
+                    c.halt_node()
+                c.status = IDLE
+
+    def tick():
+        node.status = RUNNING
+        all_skipped = True
+        for i, t in enumerate(ticks):
+            cs = t()
+            if cs is go_on:
+                all_skipped = False
+            elif cs is stop:
+                reset()
+                s = stop
+                break
+            elif cs is RUNNING:
+                reset(i)
+                s = RUNNING
+                break
+            elif cs is SKIPPED:
+                c = children[i]
+                if c.status is RUNNING:
+                    c.halt_node()
+                c.status = IDLE
+            else:
+                raise node._idle_child()
+        else:
+            reset()
+            s = SKIPPED if all_skipped else done
+        if s is not SKIPPED:
+            node.status = s
+        if s is not node._last:
+            node._note(s)
+        return s
+
+    return tick
 
 
 def _wide_memory(node, fallback: bool, asynch: bool):
@@ -365,6 +417,15 @@ def specialise(nodes) -> int:
         return 0
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
+    # compile the most common new shapes only, so a large, varied tree costs little
+    freq: dict[tuple, int] = {}
+    for node in nodes:
+        cls = type(node)
+        if cls in _SHAPES and not node._wrapped and 1 <= len(node.children) <= MAX_CHILDREN:
+            key = (cls, tuple(_kind(c) for c in node.children))
+            freq[key] = freq.get(key, 0) + 1
+    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
+    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
     count = 0
     for node in reversed(nodes):
         cls = type(node)
@@ -380,14 +441,18 @@ def specialise(nodes) -> int:
             count += 1
             continue
         children = node.children
-        if len(children) > MAX_CHILDREN and _SHAPES[cls][0] == "memory":
-            node.tick = _wide_memory(node, _SHAPES[cls][1], _SHAPES[cls][2])
+        if not children:
+            continue
+        kinds = tuple(_kind(c) for c in children)
+        if len(children) > MAX_CHILDREN or (cls, kinds) not in allowed:
+            shape, fallback, asynch = _SHAPES[cls]
+            if shape == "memory":
+                node.tick = _wide_memory(node, fallback, asynch)
+            else:
+                node.tick = _loop_reactive(node, fallback)
             node._fast = True
             count += 1
             continue
-        if not 1 <= len(children) <= MAX_CHILDREN:
-            continue
-        kinds = tuple(_kind(c) for c in children)
         args = [node]
         for c, k in zip(children, kinds):
             args.append(c)

@@ -12,6 +12,11 @@ from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
 from .trace import StatusChange
 
 
+def _no_gc():
+    from .api import _no_gc as ctx
+    return ctx()
+
+
 class PluginErrorRecord:
     """One node's plugin failures: the first error in full, and how often it happened."""
 
@@ -42,6 +47,10 @@ class Tree:
         self._listeners: list[Callable[[StatusChange], None]] = []
         self._error_listeners: list[Callable[[NodeExecutionError], None]] = []
         self.plugin_errors: dict[str, PluginErrorRecord] = {}
+        #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
+        #: unless the tree was built with the fast path disabled
+        from . import fastpath
+        self._specialise_pending = fastpath.ENABLED
         ctx.tree = self
         ctx.on_error = self._plugin_error
 
@@ -66,6 +75,8 @@ class Tree:
     def tick(self) -> Status:
         """Exactly one tick of the root (BT.CPP `tickExactlyOnce`)."""
         ctx = self.ctx
+        if self._specialise_pending and ctx.tick_count:
+            self.specialise()
         ctx.tick_count += 1
         root = self.root
         s = root.tick()
@@ -73,6 +84,14 @@ class Tree:
             root.status = IDLE
         self.status = s
         return s
+
+    def specialise(self) -> int:
+        """Install the generated fast-path ticks now (done automatically before the second tick)."""
+        from .fastpath import specialise
+        self._specialise_pending = False
+        with _no_gc():
+            n = specialise(self.nodes)
+        return n
 
     def halt(self) -> None:
         """Halt the whole tree: running actions run their cleanup; every node ends IDLE."""

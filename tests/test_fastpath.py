@@ -60,14 +60,16 @@ def test_the_fast_path_is_used_for_the_shapes_it_knows():
     reg = Registry()
     reg.register_condition("C", lambda: False)
     reg.register_action("A", lambda: True)
-    wide = "".join("<Fallback><C/><A/></Fallback>" for _ in range(20))
+    wide = "".join("<Fallback><C/><A/></Fallback>" for _ in range(12))
     text = (f'<root BTCPP_format="4"><BehaviorTree ID="M"><ReactiveSequence><Sequence>{wide}</Sequence>'
             f'<Sequence><Sequence><Inverter><C/></Inverter></Sequence></Sequence></ReactiveSequence>'
             f'</BehaviorTree></root>')
     tree = bt_interp.loads(text, registry=reg)
+    assert not any(n._fast for n in tree.nodes)  # loading stays cheap: specialised before the 2nd tick
+    assert tree.tick() is bt_interp.Status.SUCCESS
+    assert tree.tick() is bt_interp.Status.SUCCESS
     fast = {n.path for n in tree.nodes if n._fast}
     assert "M" in fast and "M/Sequence#1" in fast and "M/Sequence#2" in fast
     assert "M/Sequence#1/Fallback#7" in fast
     assert "M/Sequence#2/Sequence" not in fast  # inner member of a chain: ticked by the chain's head
     assert fastpath.source_for(tree.find("M/Sequence#1/Fallback#7")) is not None
-    assert tree.tick() is bt_interp.Status.SUCCESS
