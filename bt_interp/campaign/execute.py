@@ -249,14 +249,23 @@ class _Worker:
         self.conn.close()
 
 
-def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
-    """Yield one row per task as runs finish, on `jobs` worker processes (jobs=1 still isolates)."""
-    if not tasks:
-        return
-    ctx = _context()
-    pending = list(reversed(tasks))
-    workers = [_Worker(ctx) for _ in range(max(1, min(jobs, len(tasks))))]
-    try:
+class LocalPool:
+    """`jobs` worker processes that fly tasks; reusable across `run` calls (a benchmark warms it once)."""
+
+    def __init__(self, jobs: int):
+        self.ctx = _context()
+        self.workers = [_Worker(self.ctx) for _ in range(max(1, jobs))]
+
+    def __enter__(self) -> "LocalPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def run(self, tasks: list[dict]) -> Iterator[dict]:
+        """Yield one row per task as runs finish."""
+        ctx, workers = self.ctx, self.workers
+        pending = list(reversed(tasks))
         for w in workers:
             if pending:
                 w.give(pending.pop())
@@ -283,35 +292,41 @@ def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
                     row = lost_row(w.task, "worker lost", f"the worker process died ({why})",
                                    round(now - w.started, 3))
                     w.kill()
-                    workers[i] = w = _replace(ctx, w)
+                    workers[i] = w = _Worker(ctx)
                 elif row is None:
                     wall = float(w.task.get("wall_time") or 3600)
                     if now - w.started > wall * 1.5 + HANG_GRACE:
                         row = lost_row(w.task, "timeout", f"hung: no answer within {wall:g} s (worker killed)",
                                        round(now - w.started, 3))
                         w.kill()
-                        workers[i] = w = _replace(ctx, w)
+                        workers[i] = w = _Worker(ctx)
                 if row is not None:
                     w.task = None
                     if pending:
                         w.give(pending.pop())
                     yield row
-    finally:
-        for w in workers:
+
+    def close(self) -> None:
+        for w in self.workers:
+            if w.task is not None:      # interrupted mid-run: nothing to wait for
+                w.kill()
+                continue
             try:
-                if w.proc.is_alive() and w.task is None:
-                    w.conn.send(None)
+                w.conn.send(None)
             except (OSError, BrokenPipeError):
                 pass
-        for w in workers:
+        for w in self.workers:
             w.proc.join(timeout=2)
             if w.proc.is_alive():
                 w.kill()
 
 
-def _replace(ctx, dead: _Worker) -> _Worker:
-    w = _Worker(ctx)
-    return w
+def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
+    """Yield one row per task as runs finish, on `jobs` worker processes (jobs=1 still isolates)."""
+    if not tasks:
+        return
+    with LocalPool(min(jobs, len(tasks))) as pool:
+        yield from pool.run(tasks)
 
 
 # ------------------------------------------------------------------------------------------
@@ -364,4 +379,4 @@ def run_dask(tasks: list[dict], client) -> Iterator[dict]:
             fut.release()
 
 
-__all__ = ["fly", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row"]
+__all__ = ["fly", "LocalPool", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row"]
