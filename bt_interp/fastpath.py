@@ -53,23 +53,31 @@ def _kind(child) -> str:
     return "N"
 
 
-def _leaf(i: int, k: str, ind: str) -> list[str]:
-    """Code that ticks child i and leaves its status in `cs`."""
+def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
+    """Code that ticks child i and leaves its status in `cs`.
+
+    `store=False` skips writing the leaf's status: in a node whose children all answer at
+    once, every child is reset to IDLE before the node returns, so nothing can see it.
+    """
     c = f"c{i}"
+    keep = [f"{ind}{c}.status = cs"] if store else []
     if k == "L":
-        return [f"{ind}r = NOTHING",
-                f"{ind}try:",
+        return [f"{ind}try:",
                 f"{ind}    r = f{i}()",
-                f"{ind}    cs = RES[r]",
                 f"{ind}except Exception as e:",
-                f"{ind}    cs = {c}._fail(e) if r is NOTHING else {c}._bad_result(r)",
-                f"{ind}{c}.status = cs",
+                f"{ind}    cs = {c}._fail(e)",
+                f"{ind}else:",
+                f"{ind}    try:",
+                f"{ind}        cs = RES[r]",
+                f"{ind}    except Exception:",
+                f"{ind}        cs = {c}._bad_result(r)",
+                *keep,
                 f"{ind}if cs is not {c}._last:",
                 f"{ind}    {c}._note(cs)"]
     if k in "SF":
         st = "SUCCESS" if k == "S" else "FAILURE"
         return [f"{ind}cs = {st}",
-                f"{ind}{c}.status = {st}",
+                *([f"{ind}{c}.status = {st}"] if store else []),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
     return [f"{ind}cs = t{i}()"]
@@ -128,7 +136,7 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
             L.append(f"        if idx <= {i}:")
         if asynch and i < n - 1 and k == "N":
             L.append(f"{ind}prev = c{i}.status")
-        L += _leaf(i, k, ind)
+        L += _leaf(i, k, ind, store=not sync)
         L.append(f"{ind}if cs is {go_on}:")
         if asynch and i < n - 1:
             if k == "N":
@@ -142,7 +150,8 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
         else:
             L.append(f"{ind}    pass")
         L.append(f"{ind}elif cs is {stop}:")
-        L += _reset_all(kinds, ind + "    ")
+        if not sync:
+            L += _reset_all(kinds, ind + "    ")
         if not sync and not single:
             L.append(f"{ind}    node.idx = 0")
         L += [f"{ind}    s = {stop}", f"{ind}    break"]
@@ -163,7 +172,8 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
         L += ["        all_skipped = cs is SKIPPED"]
     elif not sync:
         L += [f"        all_skipped = node.skipped == {n}"]
-    L += _reset_all(kinds, "        ")
+    if not sync:
+        L += _reset_all(kinds, "        ")
     if sync:
         L += [f"        s = {done}", "        break"]
     elif single:
@@ -180,12 +190,15 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
     """ReactiveSequence / ReactiveFallback: every child from the first on every tick."""
     go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
     done = "FAILURE" if fallback else "SUCCESS"
-    L = ["    node.status = RUNNING",
-         "    all_skipped = True",
-         "    while True:"]
+    sync = all(k != "N" for k in kinds)  # then every child is IDLE again when the node returns
+    L = (["    while True:"] if sync else
+         ["    node.status = RUNNING", "    all_skipped = True", "    while True:"])
     ind = "        "
     for i, k in enumerate(kinds):
-        L += _leaf(i, k, ind)
+        L += _leaf(i, k, ind, store=not sync)
+        if sync:
+            L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
+            continue
         L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False"]
         L.append(f"{ind}elif cs is {stop}:")
         L += _reset_all(kinds, ind + "    ")
@@ -200,8 +213,11 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
                   f"{ind}    c{i}.status = IDLE",
                   f"{ind}else:",
                   f"{ind}    raise node._idle_child()"]
-    L += _reset_all(kinds, ind)
-    L += [f"{ind}s = SKIPPED if all_skipped else {done}", f"{ind}break"]
+    if sync:
+        L += [f"{ind}s = {done}", f"{ind}break"]
+    else:
+        L += _reset_all(kinds, ind)
+        L += [f"{ind}s = SKIPPED if all_skipped else {done}", f"{ind}break"]
     return L + _epilogue()
 
 
