@@ -134,6 +134,9 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit)
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
+    show_progress = quiet and not as_json and sys.stderr.isatty()
+    if show_progress:
+        narrative.progress = lambda text: click.echo(text, err=True, nl=False)
 
     def plugin_error(err):
         _echo_err(err.format() if hasattr(err, "format") else str(err))
@@ -142,11 +145,13 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     _warn_entry_points(registry)
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                          on_plugin_error=plugin_error, on_tick=narrative.on_tick if live else None,
-                          registry=registry)
+                          on_plugin_error=plugin_error,
+                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry)
     except NodeExecutionError as exc:
         _report(exc)
         sys.exit(EXIT_PLUGIN)
+    if show_progress:
+        click.echo("", err=True)
     if as_json:
         click.echo(json.dumps({"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
                                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),

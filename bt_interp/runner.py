@@ -69,22 +69,6 @@ def make_registry(plugins=(), default_plugins: bool = True) -> Registry:
     return reg
 
 
-def make_backend(spec: str, scenario: dict | None, seed: int):
-    """`--backend MODULE:FACTORY`: FACTORY(scenario_dict, seed) returns an object shaped like the simulator
-    (`.vehicle`, `.clock`, optionally `.step`, `.sample()`, `.events`, `.summary()`)."""
-    if ":" not in spec:
-        raise LoadError(f"--backend must be MODULE:FACTORY, got '{spec}'", hint="e.g. --backend my_ros_bridge:create")
-    mod_name, _, attr = spec.partition(":")
-    try:
-        module = importlib.import_module(mod_name)
-    except ImportError as exc:
-        raise LoadError(f"backend module '{mod_name}' cannot be imported: {exc}") from None
-    factory = getattr(module, attr, None)
-    if factory is None:
-        raise LoadError(f"backend module '{mod_name}' has no '{attr}'")
-    return factory(scenario or {}, seed)
-
-
 def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | None = None,
              on_sim_event: Callable[[dict], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
@@ -97,16 +81,20 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     sim = None
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
-        scenario_data = None
+        from .backends.sim import Simulator, load_scenario
+        if opts.scenario_data is not None:
+            scenario = opts.scenario_data
+        elif opts.scenario or opts.sim:
+            scenario = load_scenario(opts.scenario or "nominal")
+        else:
+            scenario = None
         if opts.sim:
-            from .backends.sim import Simulator, load_scenario
-            if opts.scenario_data is not None:
-                scenario = opts.scenario_data
-            else:
-                scenario = load_scenario(opts.scenario or "nominal")
             sim = Simulator(scenario, seed=opts.seed)
         else:
-            sim = make_backend(opts.backend, scenario_data, opts.seed or 0)
+            # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
+            from .backends import create_backend
+            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
+            sim = create_backend(opts.backend, data, opts.seed or 0)
         vehicle, clock = sim.vehicle, sim.clock
         mission = getattr(sim, "mission", None) or {}
         blackboard.update(mission)

@@ -71,6 +71,8 @@ class Narrative:
 
     def on_tick(self, tree, status) -> None:
         if not self.live:
+            if self.progress is not None:
+                self._progress(tree, status)
             return
         from .outline import live_outline
         text = live_outline(tree)
@@ -80,6 +82,16 @@ class Narrative:
             self.echo(f"\x1b[{self._live_lines}F\x1b[J", )
         self.echo(out)
         self._live_lines = out.count("\n") + 2
+
+    def _progress(self, tree, status) -> None:
+        import time as _time
+        now = _time.monotonic()
+        if now < self._next_progress:
+            return
+        self._next_progress = now + 0.2
+        phase = mission_phase(tree)
+        self.progress(f"\r  t={_fmt_time(tree.clock.now()).strip():>10}  tick {tree.tick_count:>7}  "
+                      f"phase: {phase:<24}")
 
     def summary(self, result) -> None:
         lines = ["", f"outcome: {result.outcome}  (root {result.status.value})"]
@@ -99,6 +111,19 @@ class Narrative:
             lines.append(f"plugin error: {e['node']}: {e['message']} ({e['count']}x)")
         for line in lines:
             self.echo(line)
+
+
+def mission_phase(tree) -> str:
+    """The running top-level module (the root's running child, through SubTrees), for progress lines."""
+    node = tree.root
+    for _ in range(3):
+        running = [c for c in node.children if c.status.value == "RUNNING"]
+        if not running:
+            break
+        node = running[0]
+        if node.KIND == "SubTree" or node is not tree.root:
+            return node.name
+    return node.name if node is not tree.root else "-"
 
 
 def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet: bool = False) -> None:
