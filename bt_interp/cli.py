@@ -433,8 +433,9 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
 @click.option("-o", "--out", default="results", show_default=True, type=click.Path(file_okay=False),
               help="Results folder (a rerun resumes from it).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @_guard
-def campaign_cmd(tree, plan, jobs, dask, out, plugins):
+def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -456,7 +457,8 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins):
         click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
         state["shown"] = True
 
-    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress)
+    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
+                          default_plugins=not no_default_plugins)
     if state["shown"]:
         click.echo("", err=True)
     n = len(result.rows)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import textwrap
 
 import pytest
@@ -213,3 +214,18 @@ def test_every_command_has_help_with_an_example(runner, cmd):
     r = runner.invoke(main, [cmd, "--help"])
     assert r.exit_code == 0
     assert "Example" in r.output and "btrun" in r.output
+
+
+def test_campaign_command(runner, tmp_path):
+    data = Path(__file__).resolve().parent / "data" / "campaign"
+    out = tmp_path / "results"
+    r = runner.invoke(main, ["campaign", str(data / "mini_mission.xml"), "--plan", str(data / "mini_plan.yaml"),
+                             "--plugin", str(data / "mini_auv.py"), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "5 runs, 5 passed every property, 0 failed" in r.output
+    assert (out / "runs.csv").read_text().count("\n") == 6  # header + one row per run
+    # a rerun resumes: nothing is flown again
+    r = runner.invoke(main, ["campaign", str(data / "mini_mission.xml"), "--plan", str(data / "mini_plan.yaml"),
+                             "--plugin", str(data / "mini_auv.py"), "-o", str(out)])
+    assert r.exit_code == 0 and "5 runs" in r.output
+    assert (out / "runs.csv").read_text().count("\n") == 6
