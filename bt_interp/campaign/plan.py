@@ -33,6 +33,7 @@ import yaml
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
+from ..yamlloc import Locator, index_nodes, mark_loc
 
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 SCHEMA_PATH = REPO_ROOT / "schemas" / "campaign.schema.json"
@@ -83,7 +84,7 @@ class Plan:
     _nodes: dict = field(default_factory=dict, repr=False)
 
     def loc(self, *path: Any, key: str | None = None) -> SourceLoc | None:
-        return _Locator(self._nodes, self.path)(tuple(path), key)
+        return Locator(self._nodes, self.path)(tuple(path), key)
 
     def expand(self) -> list[RunSpec]:
         """Every run of the plan, in order.  Raises LoadError if a variation makes a bad scenario."""
@@ -122,16 +123,16 @@ def loads_plan(text: str, path: str | Path | None = None) -> Plan:
             loader.dispose()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", _mark_loc(mark, path, src),
+        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", mark_loc(mark, path, src),
                                     hint="check the indentation and the ':' after each key",
                                     code="yaml-syntax")]) from None
     nodes: dict = {}
     if root is not None:
-        _index_nodes(root, (), nodes)
+        index_nodes(root, (), nodes)
     if not isinstance(data, dict):
         raise LoadError([Diagnostic("a campaign plan must be a mapping (base:, faults:, properties:, ...)",
                                     SourceLoc(str(path) if path else None, 1, 1, text=src), code="schema")])
-    locate = _Locator(nodes, path, src)
+    locate = Locator(nodes, path, src)
     diags = _schema_diagnostics(data, locate)
     if diags:
         raise LoadError(diags)
@@ -353,39 +354,6 @@ def _check_scenario(sc: dict, params: dict, plan: Plan, axes, checked: set) -> N
 # locating errors (the same approach as the scenario loader: YAML nodes by JSON path)
 # ------------------------------------------------------------------------------------------
 
-def _mark_loc(mark, path: Path | None, text: str | None = None) -> SourceLoc:
-    if mark is None:
-        return SourceLoc(str(path) if path else None, text=text)
-    return SourceLoc(str(path) if path else None, mark.line + 1, mark.column + 1, text=text)
-
-
-def _index_nodes(node, prefix: tuple, out: dict) -> None:
-    out[prefix] = node
-    if isinstance(node, yaml.MappingNode):
-        for knode, vnode in node.value:
-            out[prefix + (("key", knode.value),)] = knode
-            _index_nodes(vnode, prefix + (knode.value,), out)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            _index_nodes(item, prefix + (i,), out)
-
-
-class _Locator:
-    def __init__(self, nodes: dict, path: Path | None, text: str | None = None):
-        self.nodes, self.path, self.text = nodes, path, text
-
-    def __call__(self, jp: tuple, key: str | None = None) -> SourceLoc:
-        if key is not None and (tuple(jp) + (("key", key),)) in self.nodes:
-            return _mark_loc(self.nodes[tuple(jp) + (("key", key),)].start_mark, self.path, self.text)
-        jp = tuple(jp)
-        while jp and jp not in self.nodes:
-            jp = jp[:-1]
-        node = self.nodes.get(jp)
-        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and jp and isinstance(jp[-1], str):
-            node = self.nodes.get(jp[:-1] + (("key", jp[-1]),), node)
-        if node is None:
-            return SourceLoc(str(self.path) if self.path else None, text=self.text)
-        return _mark_loc(node.start_mark, self.path, self.text)
 
 
 @lru_cache(maxsize=1)

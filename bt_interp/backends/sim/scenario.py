@@ -25,6 +25,7 @@ import bt_interp
 
 from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
+from ...yamlloc import Locator, index_nodes, mark_loc
 
 REPO_ROOT = Path(bt_interp.__file__).resolve().parent.parent
 SCENARIO_DIR = REPO_ROOT / "scenarios"
@@ -88,7 +89,7 @@ class Scenario:
         node = self._nodes.get(tuple(path))
         if node is None:
             return None
-        return _mark_loc(node.start_mark, self.path)
+        return mark_loc(node.start_mark, self.path)
 
     def as_dict(self) -> dict:
         return copy.deepcopy(self.data)
@@ -169,7 +170,7 @@ def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
             loader.dispose()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        loc = _mark_loc(mark, path, text if path is None else None)
+        loc = mark_loc(mark, path, text if path is None else None)
         raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", loc,
                                     hint="check the indentation and the ':' after each key",
                                     code="yaml-syntax")]) from None
@@ -177,7 +178,7 @@ def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
         raise LoadError(f"invalid YAML: {exc}", SourceLoc(fname), code="yaml-syntax") from None
     nodes: dict = {}
     if root is not None:
-        _index_nodes(root, (), nodes)
+        index_nodes(root, (), nodes)
     src_text = text if path is None else None
     if not isinstance(data, dict):
         raise LoadError([Diagnostic("a scenario must be a mapping (world:, mission:, ...)",
@@ -214,23 +215,6 @@ def as_scenario(scenario: "Scenario | Mapping[str, Any] | str | Path") -> Scenar
 # locating and checking
 # ------------------------------------------------------------------------------------
 
-def _mark_loc(mark, path: Path | None, text: str | None = None) -> SourceLoc:
-    if mark is None:
-        return SourceLoc(str(path) if path else None, text=text)
-    return SourceLoc(str(path) if path else None, mark.line + 1, mark.column + 1, text=text)
-
-
-def _index_nodes(node, prefix: tuple, out: dict) -> None:
-    """Record every value node under its JSON path; keys under (*path, ('key', name))."""
-    out[prefix] = node
-    if isinstance(node, yaml.MappingNode):
-        for knode, vnode in node.value:
-            key = knode.value
-            out[prefix + (("key", key),)] = knode
-            _index_nodes(vnode, prefix + (key,), out)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            _index_nodes(item, prefix + (i,), out)
 
 
 def _path_text(path: tuple) -> str:
@@ -238,26 +222,6 @@ def _path_text(path: tuple) -> str:
     for p in path:
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
     return out or "<top level>"
-
-
-class _Locator:
-    def __init__(self, nodes: dict, path: Path | None, text: str | None):
-        self.nodes, self.path, self.text = nodes, path, text
-
-    def __call__(self, json_path: tuple, key: str | None = None) -> SourceLoc:
-        if key is not None and (tuple(json_path) + (("key", key),)) in self.nodes:
-            node = self.nodes[tuple(json_path) + (("key", key),)]
-            return _mark_loc(node.start_mark, self.path, self.text)
-        jp = tuple(json_path)
-        while jp and jp not in self.nodes:
-            jp = jp[:-1]
-        node = self.nodes.get(jp)
-        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and jp and isinstance(jp[-1], str):
-            # a block mapping starts on the line after its key: point at the key instead
-            node = self.nodes.get(jp[:-1] + (("key", jp[-1]),), node)
-        if node is None:
-            return SourceLoc(str(self.path) if self.path else None, text=self.text)
-        return _mark_loc(node.start_mark, self.path, self.text)
 
 
 @lru_cache(maxsize=1)
@@ -284,7 +248,7 @@ def _describe(value: Any) -> str:
 
 
 def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
-    locate = _Locator(nodes, path, text)
+    locate = Locator(nodes, path, text)
     diags: list[Diagnostic] = []
     errors = sorted(_validator().iter_errors(data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
     seen = set()
@@ -339,7 +303,7 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
 
 def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
     """Rules the schema does not express, with friendlier messages."""
-    locate = _Locator(nodes, path, text)
+    locate = Locator(nodes, path, text)
     diags: list[Diagnostic] = []
 
     def err(msg: str, jp: tuple, hint: str | None = None, key: str | None = None) -> None:

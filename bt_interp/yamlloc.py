@@ -1,0 +1,62 @@
+"""Locating YAML data: every value node of a composed YAML document by its JSON path, so a
+schema error about `faults[2].at` is reported at that file line and column.
+
+Used by the scenario and campaign-plan loaders (the tree reader has its own event-based
+parser, `formats/yaml.py`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from .model import SourceLoc
+
+
+def mark_loc(mark, path: Path | str | None, text: str | None = None) -> SourceLoc:
+    """The SourceLoc of a PyYAML mark (0-based) in `path`."""
+    if mark is None:
+        return SourceLoc(str(path) if path else None, text=text)
+    return SourceLoc(str(path) if path else None, mark.line + 1, mark.column + 1, text=text)
+
+
+def index_nodes(node, prefix: tuple = (), out: dict | None = None) -> dict:
+    """Record every value node under its JSON path; keys under (*path, ('key', name))."""
+    if out is None:
+        out = {}
+    out[prefix] = node
+    if isinstance(node, yaml.MappingNode):
+        for knode, vnode in node.value:
+            key = knode.value
+            out[prefix + (("key", key),)] = knode
+            index_nodes(vnode, prefix + (key,), out)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            index_nodes(item, prefix + (i,), out)
+    return out
+
+
+class Locator:
+    """`locate(json_path, key=None) -> SourceLoc`: the closest located node of a JSON path."""
+
+    def __init__(self, nodes: dict, path: Path | str | None, text: str | None = None):
+        self.nodes, self.path, self.text = nodes, path, text
+
+    def __call__(self, json_path: tuple, key: str | None = None) -> SourceLoc:
+        if key is not None and (tuple(json_path) + (("key", key),)) in self.nodes:
+            node = self.nodes[tuple(json_path) + (("key", key),)]
+            return mark_loc(node.start_mark, self.path, self.text)
+        jp = tuple(json_path)
+        while jp and jp not in self.nodes:
+            jp = jp[:-1]
+        node = self.nodes.get(jp)
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and jp and isinstance(jp[-1], str):
+            # a block mapping starts on the line after its key: point at the key instead
+            node = self.nodes.get(jp[:-1] + (("key", jp[-1]),), node)
+        if node is None:
+            return SourceLoc(str(self.path) if self.path else None, text=self.text)
+        return mark_loc(node.start_mark, self.path, self.text)
+
+
+__all__ = ["mark_loc", "index_nodes", "Locator"]
