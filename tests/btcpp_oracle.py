@@ -18,7 +18,10 @@ both sides, and one comparable record of what happened. This module provides:
   the tree, tick it with tickExactlyOnce semantics, then halt it, and return a
   `Run`. Construction failures and exceptions raised during a tick are recorded,
   not raised, so both sides can be compared (the comparison is on *whether and
-  when* each side raised, not on the wording).
+  when* each side raised, not on the wording). With ``keys=[...]`` the run also
+  records the final value of those root-blackboard entries (after the halt, or
+  after the tick that raised), as BT.CPP's ``get_string`` renders them
+  (`btcpp_string`); absent or empty entries are None.
 
 - `steps_btcpp(xml, script, steps)` and `steps_bt_interp(xml, script, steps)`: the
   same for an explicit program of ``"tick"`` / ``"halt"`` steps (bt_interp: each
@@ -65,6 +68,7 @@ class Run:
     error: tuple[int, str] | None = None     # (tick index, message) of a tick that raised
     error_events: list[Event] = field(default_factory=list)   # logged before it raised
     halt_events: list[Event] = field(default_factory=list)
+    final: dict[str, str | None] | None = None   # root blackboard at the end (keys=...)
 
     def comparable(self) -> tuple:
         """The parts both engines must agree on.
@@ -78,12 +82,15 @@ class Run:
         if self.rejected is not None or (
                 self.error is not None and self.error[0] == 0 and not self.error_events):
             return ("fails before any leaf runs",)
-        return (
+        out: tuple = (
             [(s, list(ev)) for s, ev in self.ticks],
             None if self.error is None else self.error[0],
             list(self.error_events),
             list(self.halt_events),
         )
+        if self.final is not None:
+            out += (dict(self.final),)
+        return out
 
     def format(self) -> str:
         if self.rejected is not None:
@@ -95,6 +102,8 @@ class Run:
             out.append(f"  tick {self.error[0]:2d}: {' '.join(_fmt_event(e) for e in self.error_events)}"
                        f" -> raised {self.error[1]}")
         out.append(f"  halt   : {' '.join(_fmt_event(e) for e in self.halt_events)}")
+        if self.final is not None:
+            out.append("  final  : " + " ".join(f"{k}={v!r}" for k, v in sorted(self.final.items())))
         return "\n".join(out)
 
 
@@ -173,7 +182,20 @@ def _register_btcpp(factory: Any, leaves: Leaves) -> None:
         factory.register_simple_condition(node_id, read)
 
 
-def run_btcpp(xml: str, script: Script, ticks: int = 12) -> Run:
+def _final_btcpp(tree: Any, keys: "list[str] | None") -> "dict[str, str | None] | None":
+    if keys is None:
+        return None
+    bb = tree.root_blackboard()
+    out: dict[str, str | None] = {}
+    for key in keys:
+        try:
+            out[key] = bb.get_string(key)
+        except Exception:  # noqa: BLE001 - missing or empty entry
+            out[key] = None
+    return out
+
+
+def run_btcpp(xml: str, script: Script, ticks: int = 12, keys: "list[str] | None" = None) -> Run:
     """Build ``xml`` in BT.CPP with the scripted leaves, tick it, halt it."""
     import behaviortreepy as bt
 
@@ -193,11 +215,13 @@ def run_btcpp(xml: str, script: Script, ticks: int = 12) -> Run:
         except Exception as exc:  # noqa: BLE001
             run.error = (i, f"{type(exc).__name__}: {exc}")
             run.error_events = list(leaves.log)
+            run.final = _final_btcpp(tree, keys)
             return run
         run.ticks.append((result.name, list(leaves.log)))
     leaves.log = []
     tree.halt_tree()
     run.halt_events = list(leaves.log)
+    run.final = _final_btcpp(tree, keys)
     return run
 
 
@@ -234,7 +258,7 @@ def make_bt_interp_registry(leaves: Leaves) -> Any:
     def make_reader(node_id: str, key: str) -> Callable:
         def read(blackboard: Any) -> Any:
             raw = blackboard.get(key, None)
-            value = None if raw is None else _as_btcpp_string(raw)
+            value = None if raw is None else btcpp_string(raw)
             leaves.log.append((node_id, value))
             return Status.FAILURE if value is None else Status.SUCCESS
         return read
@@ -249,13 +273,30 @@ def make_bt_interp_registry(leaves: Leaves) -> Any:
     return reg
 
 
-def _as_btcpp_string(value: Any) -> str:
+def btcpp_string(value: Any) -> str | None:
+    """``value`` as BT.CPP's ``Blackboard::get<std::string>`` renders it: bools as
+    ``1``/``0``, doubles with ``std::to_string`` (``1.500000``), queues are not
+    strings (None)."""
     if isinstance(value, bool):
-        return "true" if value else "false"
+        return "1" if value else "0"
+    if isinstance(value, float):
+        return "%f" % value
+    if isinstance(value, (list, tuple)) or type(value).__name__ == "deque":
+        return None
     return str(value)
 
 
-def run_bt_interp(xml: str, script: Script, ticks: int = 12) -> Run:
+def _final_bt_interp(tree: Any, keys: "list[str] | None") -> "dict[str, str | None] | None":
+    if keys is None:
+        return None
+    out: dict[str, str | None] = {}
+    for key in keys:
+        raw = tree.blackboard.get(key, None)
+        out[key] = None if raw is None else btcpp_string(raw)
+    return out
+
+
+def run_bt_interp(xml: str, script: Script, ticks: int = 12, keys: "list[str] | None" = None) -> Run:
     """Build ``xml`` in bt_interp with the scripted leaves, tick it, halt it."""
     from bt_interp import ManualClock, loads
     from bt_interp.errors import BTError
@@ -275,11 +316,13 @@ def run_bt_interp(xml: str, script: Script, ticks: int = 12) -> Run:
         except BTError as exc:
             run.error = (i, f"{type(exc).__name__}: {exc}")
             run.error_events = list(leaves.log)
+            run.final = _final_bt_interp(tree, keys)
             return run
         run.ticks.append((result.name, list(leaves.log)))
     leaves.log = []
     tree.halt()
     run.halt_events = list(leaves.log)
+    run.final = _final_bt_interp(tree, keys)
     return run
 
 

@@ -258,7 +258,208 @@ def generate(seed: int) -> Case:
     return Case(seed, xml, Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
 
 
+# ----------------------------------------------------------------------------------
+# Scripted trees (issue 4): pre/post-conditions, Script, ScriptCondition, Precondition,
+# Loop*, SkipUnlessUpdated, WaitValueUpdate, WasEntryUpdated
+# ----------------------------------------------------------------------------------
+
+#: entries the scripts write (created by the initial Script); SetBlackboard keeps to KEYS,
+#: because BT.CPP 4.8.2 breaks when SetBlackboard writes a typed (script-created) entry
+SCRIPT_KEYS = ("n", "m", "f", "s")
+#: one output key per Loop type: BT.CPP refuses two port types for one entry
+LOOP_KEYS = {"LoopInt": "vi", "LoopDouble": "vd", "LoopString": "vs", "LoopBool": "vb"}
+LOOP_QUEUES = {"LoopInt": ("1;2;3", "0", "5;-1", ""), "LoopDouble": ("1.5;2", "0.25"),
+               "LoopString": ("a;b;c", "x"), "LoopBool": ("true;false", "1;0;true")}
+#: every root entry a scripted tree may write, for the final blackboard comparison
+FINAL_KEYS = ("n", "m", "f", "s", "x", "y", "z", "q", "vi", "vd", "vs", "vb")
+PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
+POST_CONDITIONS = ("_onSuccess", "_onFailure", "_post", "_onHalted")
+
+
+class _ScriptedGenerator(_Generator):
+    """`_Generator` plus the scripting nodes and attributes (see `generate_scripted`)."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(seed)
+        self.subtree_depth = 0
+
+    # -- script text ---------------------------------------------------------------
+    def key(self, name: str) -> str:
+        # inside a SubTree the script entries live on the root blackboard: '@n' finds
+        # them; a bare name there is a local entry (or an error), now and then on purpose
+        if self.subtree_depth and self.rng.random() < 0.9:
+            return "@" + name
+        if not self.subtree_depth and self.rng.random() < 0.15:
+            return "@" + name
+        return name
+
+    def expression(self) -> str:
+        k, rng = self.key, self.rng
+        small = lambda: str(rng.randint(0, 4))  # noqa: E731
+        forms = [
+            lambda: f"{k('n')} > {small()}",
+            lambda: f"{k('n')} < {small()}",
+            lambda: f"{k('n')} == {small()}",
+            lambda: f"{k('m')} >= {small()}",
+            lambda: f"{k('n')} != {k('m')}",
+            lambda: k("f"),
+            lambda: f"!{k('f')}",
+            lambda: f"{k('s')} == 'a'",
+            lambda: f"{k('n')} > {small()} && {k('m')} < {small()}",
+            lambda: f"{k('n')} == {small()} || {k('f')}",
+            lambda: f"{k('n')} + {k('m')} >= {small()}",
+            lambda: f"{rng.choice(KEYS)} == '1'",          # a SetBlackboard key: may not exist
+            lambda: rng.choice(("true", "false", "1", "0")),
+        ]
+        return rng.choice(forms)()
+
+    def assignment(self) -> str:
+        k, rng = self.key, self.rng
+        forms = [
+            lambda: f"{k('n')} += 1",
+            lambda: f"{k('n')} := {k('n')} + 1",
+            lambda: f"{k('m')} := {rng.randint(0, 3)}",
+            lambda: f"{k('m')} -= 1",
+            lambda: f"{k('f')} := !{k('f')}",
+            lambda: f"{k('f')} := {k('n')} > {rng.randint(0, 3)}",
+            lambda: f"{k('s')} := {k('s')} == 'a' ? 'b' : 'a'",
+            lambda: f"{k('n')} := {k('n')} > 3 ? 0 : {k('n')} + 1",
+            lambda: f"{k('m')} := {k('n')} - {k('m')} - 1",
+            lambda: f"{k('m')} *= 2",
+        ]
+        return "; ".join(rng.choice(forms)() for _ in range(rng.choice((1, 1, 2))))
+
+    def init_script(self) -> _Node:
+        rng = self.rng
+        code = (f"n := {rng.randint(0, 2)}; m := {rng.randint(0, 2)}; "
+                f"f := {rng.choice(('true', 'false'))}; s := '{rng.choice('ab')}'")
+        return _Node("Script", {"code": code})
+
+    # -- leaves ------------------------------------------------------------------------
+    def reader(self) -> _Node:
+        node_id = f"K{len(self.readers)}"
+        pool = KEYS + SCRIPT_KEYS + tuple(LOOP_KEYS.values())
+        self.readers[node_id] = self.key(self.rng.choice(pool)) if self.rng.random() < 0.5 \
+            else self.rng.choice(pool)
+        return _Node(node_id)
+
+    def leaf(self) -> _Node:
+        r = self.rng.random()
+        if r < 0.18:
+            node = _Node("Script", {"code": self.assignment()})
+        elif r < 0.28:
+            node = _Node("ScriptCondition", {"code": self.expression()})
+        elif r < 0.32:
+            node = _Node("WasEntryUpdated", {"entry": self.entry()})
+        else:
+            node = super().leaf()
+        return self.decorate(node)
+
+    def instant(self, depth: int) -> _Node:
+        """A subtree that never returns RUNNING (no actions), for the *Updated decorators:
+        BT.CPP 4.8.2's EntryUpdatedDecorator::halt() does not halt a RUNNING child."""
+        r = self.rng.random()
+        if r < 0.3:
+            return _Node("Script", {"code": self.assignment()})
+        if r < 0.5:
+            return _Node("ScriptCondition", {"code": self.expression()})
+        if r < 0.7 or depth >= self.max_depth:
+            return self.condition()
+        return _Node(self.rng.choice(("Sequence", "Fallback")),
+                     children=[self.instant(depth + 1) for _ in range(self.rng.randint(1, 3))])
+
+    def entry(self) -> str:
+        name = self.rng.choice(("n", "m", "f", "x", "vi"))
+        key = self.key(name) if name in SCRIPT_KEYS else name
+        return "{" + key + "}" if self.rng.random() < 0.5 else key
+
+    # -- inner nodes -------------------------------------------------------------------
+    def node(self, depth: int) -> _Node:
+        if depth < self.max_depth and self.rng.random() < 0.22:
+            return self.decorate(self.scripting_node(depth))
+        node = super().node(depth)
+        if node.tag.startswith(("C", "A", "K")) and node.tag[1:].isdigit():
+            return node   # a leaf: decorated in leaf()
+        return self.decorate(node)
+
+    def scripting_node(self, depth: int) -> _Node:
+        r = self.rng.random()
+        if r < 0.25:
+            return _Node("Precondition", {
+                "if": self.expression(),
+                "else": self.rng.choice(("SUCCESS", "FAILURE", "SKIPPED", "RUNNING", "FAILURE"))},
+                [self.node(depth + 1)])
+        if r < 0.55:
+            tag = self.rng.choice(tuple(LOOP_KEYS))
+            attrs = {"value": "{" + LOOP_KEYS[tag] + "}"}
+            if self.rng.random() < 0.5:
+                attrs["if_empty"] = self.rng.choice(("SUCCESS", "FAILURE", "SKIPPED"))
+            if tag == "LoopInt" and self.rng.random() < 0.3 and not self.subtree_depth:
+                # a queue on the blackboard, written by a Script just before the loop
+                attrs["queue"] = "{q}"
+                values = ";".join(str(self.rng.randint(0, 3)) for _ in range(self.rng.randint(1, 3)))
+                return _Node("Sequence", children=[
+                    _Node("Script", {"code": f"q := '{values}'"}),
+                    _Node(tag, attrs, [self.node(depth + 1)])])
+            attrs["queue"] = self.rng.choice(LOOP_QUEUES[tag])
+            return _Node(tag, attrs, [self.node(depth + 1)])
+        tag = self.rng.choice(("SkipUnlessUpdated", "WaitValueUpdate"))
+        child = self.instant(depth + 1)
+        updated = _Node(tag, {"entry": self.entry()}, [child])
+        if self.rng.random() < 0.5:   # something that writes the entry, now and then
+            writer = _Node("Script", {"code": self.assignment()})
+            return _Node("Sequence", children=[writer, updated])
+        return updated
+
+    def decorate(self, node: _Node) -> _Node:
+        rng = self.rng
+        if rng.random() < 0.3:
+            for attr in rng.sample(PRE_CONDITIONS, rng.choice((1, 1, 2))):
+                node.attrs[attr] = self.expression()
+        if rng.random() < 0.25:
+            for attr in rng.sample(POST_CONDITIONS, rng.choice((1, 1, 2))):
+                node.attrs[attr] = self.assignment() if attr != "_onHalted" else self.constant()
+        return node
+
+    def constant(self) -> str:
+        """An `_onHalted` script that cannot fail: BT.CPP halts the tree in its destructor
+        (after a tick that threw), where a throwing script aborts the process."""
+        name = self.rng.choice(("m", "s", "f"))
+        value = {"m": str(self.rng.randint(0, 3)), "s": "'h'", "f": "true"}[name]
+        return f"{self.key(name)} := {value}"
+
+    def subtree(self, depth: int) -> _Node:
+        self.subtree_depth += 1
+        try:
+            return super().subtree(depth)
+        finally:
+            self.subtree_depth -= 1
+
+    def build(self) -> str:
+        self.max_depth = self.rng.randint(1, 5)
+        body = self.node(0)
+        if self.rng.random() < 0.9:
+            body = _Node("Sequence", children=[self.init_script(), body])
+        out = ['<root BTCPP_format="4" main_tree_to_execute="Main">']
+        _Node("BehaviorTree", {"ID": "Main"}, [body]).render(1, out)
+        for tree_id in sorted(self.subtrees):
+            _Node("BehaviorTree", {"ID": tree_id}, [self.subtrees[tree_id]]).render(1, out)
+        out.append("</root>")
+        return "\n".join(out) + "\n"
+
+
+def generate_scripted(seed: int) -> Case:
+    """A random tree for ``seed`` mixing scripted pre/post-conditions, script nodes and
+    blackboard writes with the control nodes of `generate` (deterministic)."""
+    gen = _ScriptedGenerator(seed)
+    xml = gen.build()
+    return Case(seed, xml, Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+
+
 if __name__ == "__main__":   # python tests/treegen.py SEED: print one case
     import sys
 
-    print(generate(int(sys.argv[1]) if len(sys.argv) > 1 else 0).describe())
+    # python tests/treegen.py --scripted SEED: a scripted case (generate_scripted)
+    args = [a for a in sys.argv[1:] if a != "--scripted"]
+    make = generate_scripted if "--scripted" in sys.argv[1:] else generate
+    print(make(int(args[0]) if args else 0).describe())

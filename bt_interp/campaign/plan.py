@@ -372,7 +372,7 @@ def _where(jp: tuple) -> str:
     return out or "<top level>"
 
 
-def _schema_diagnostics(data: dict, locate: _Locator) -> list[Diagnostic]:
+def _schema_diagnostics(data: dict, locate: Locator) -> list[Diagnostic]:
     from jsonschema.exceptions import best_match
     diags: list[Diagnostic] = []
     seen: set = set()
