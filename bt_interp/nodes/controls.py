@@ -17,18 +17,19 @@ from ..ports import PortInfo
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, _Pointer
 
 
-class Sequence(ControlNode):
-    """Ticks children left to right, remembering the running one.
+class _MemoryComposite(ControlNode):
+    """Sequence and Fallback: one algorithm, with the roles of SUCCESS and FAILURE swapped.
 
-    - a child RUNNING: return RUNNING (the next tick resumes at that child);
-    - a child FAILURE: reset all children, return FAILURE;
-    - all SUCCESS (or SKIPPED): reset all, return SUCCESS (SKIPPED if all skipped).
-    Earlier children are not re-checked while a later one runs: use ReactiveSequence for that.
+    Children are ticked left to right from the remembered one; GO_ON moves to the next child,
+    STOP resets all children and is returned, RUNNING is returned (the next tick resumes at
+    that child), SKIPPED moves on; after the last child: reset all, DONE (SKIPPED if all were
+    skipped). The Async variants return RUNNING after a child that was IDLE gave GO_ON.
     """
 
-    ID = "Sequence"
+    GO_ON = SUCCESS
+    STOP = FAILURE
+    DONE = SUCCESS
     ASYNC = False
-    DESCRIPTION = "Tick children in order; FAILURE on the first failure; resumes the running child"
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
@@ -38,6 +39,7 @@ class Sequence(ControlNode):
     def tick(self):
         children = self.children
         n = len(children)
+        go_on, stop = self.GO_ON, self.STOP
         st = self.status
         if st is IDLE or st is SKIPPED:
             self.skipped = 0
@@ -47,7 +49,7 @@ class Sequence(ControlNode):
             c = children[idx]
             prev = c.status
             cs = c.tick()
-            if cs is SUCCESS:
+            if cs is go_on:
                 idx += 1
                 if self.ASYNC and prev is IDLE and idx < n:
                     self.idx = idx
@@ -57,10 +59,10 @@ class Sequence(ControlNode):
                 self.idx = idx
                 s = RUNNING
                 break
-            elif cs is FAILURE:
+            elif cs is stop:
                 self.reset_children()
                 self.idx = 0
-                s = FAILURE
+                s = stop
                 break
             elif cs is SKIPPED:
                 idx += 1
@@ -72,7 +74,7 @@ class Sequence(ControlNode):
             self.reset_children()
             self.idx = 0
             self.skipped = 0
-            s = SKIPPED if all_skipped else SUCCESS
+            s = SKIPPED if all_skipped else self.DONE
         if s is not SKIPPED:
             self.status = s
         if s is not self._last:
@@ -83,6 +85,19 @@ class Sequence(ControlNode):
         self.idx = 0
         self.skipped = 0
         ControlNode.halt(self)
+
+
+class Sequence(_MemoryComposite):
+    """Ticks children left to right, remembering the running one.
+
+    - a child RUNNING: return RUNNING (the next tick resumes at that child);
+    - a child FAILURE: reset all children, return FAILURE;
+    - all SUCCESS (or SKIPPED): reset all, return SUCCESS (SKIPPED if all skipped).
+    Earlier children are not re-checked while a later one runs: use ReactiveSequence for that.
+    """
+
+    ID = "Sequence"
+    DESCRIPTION = "Tick children in order; FAILURE on the first failure; resumes the running child"
 
 
 class AsyncSequence(Sequence):
@@ -158,7 +173,7 @@ class SequenceWithMemory(ControlNode):
         ControlNode.halt(self)
 
 
-class Fallback(ControlNode):
+class Fallback(_MemoryComposite):
     """Ticks children left to right until one does not fail.
 
     - a child RUNNING: return RUNNING (resume there next tick);
@@ -167,62 +182,10 @@ class Fallback(ControlNode):
     """
 
     ID = "Fallback"
-    ASYNC = False
+    GO_ON = FAILURE
+    STOP = SUCCESS
+    DONE = FAILURE
     DESCRIPTION = "Tick children in order until one succeeds; resumes the running child"
-
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.idx = 0
-        self.skipped = 0
-
-    def tick(self):
-        children = self.children
-        n = len(children)
-        st = self.status
-        if st is IDLE or st is SKIPPED:
-            self.skipped = 0
-        self.status = RUNNING
-        idx = self.idx
-        while idx < n:
-            c = children[idx]
-            prev = c.status
-            cs = c.tick()
-            if cs is FAILURE:
-                idx += 1
-                if self.ASYNC and prev is IDLE and idx < n:
-                    self.idx = idx
-                    s = RUNNING
-                    break
-            elif cs is SUCCESS:
-                self.reset_children()
-                self.idx = 0
-                s = SUCCESS
-                break
-            elif cs is RUNNING:
-                self.idx = idx
-                s = RUNNING
-                break
-            elif cs is SKIPPED:
-                idx += 1
-                self.skipped += 1
-            else:
-                raise self._idle_child()
-        else:
-            all_skipped = self.skipped == n
-            self.reset_children()
-            self.idx = 0
-            self.skipped = 0
-            s = SKIPPED if all_skipped else FAILURE
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
-        return s
-
-    def halt(self):
-        self.idx = 0
-        self.skipped = 0
-        ControlNode.halt(self)
 
 
 class AsyncFallback(Fallback):
@@ -233,7 +196,56 @@ class AsyncFallback(Fallback):
     DESCRIPTION = "Fallback that yields (returns RUNNING) between children"
 
 
-class ReactiveSequence(ControlNode):
+class _Reactive(ControlNode):
+    """ReactiveSequence and ReactiveFallback: every child from the first on every tick.
+
+    GO_ON goes on to the next child; RUNNING halts every other child and is returned; STOP
+    resets all and is returned; SKIPPED resets that child and goes on; after the last child:
+    reset all, DONE (SKIPPED if all were skipped).
+    """
+
+    GO_ON = SUCCESS
+    STOP = FAILURE
+    DONE = SUCCESS
+
+    def tick(self):
+        self.status = RUNNING
+        go_on, stop = self.GO_ON, self.STOP
+        all_skipped = True
+        children = self.children
+        for i, c in enumerate(children):
+            cs = c.tick()
+            if cs is go_on:
+                all_skipped = False
+            elif cs is RUNNING:
+                for j, o in enumerate(children):
+                    if j != i:
+                        if o.status is RUNNING:
+                            o.halt_node()
+                        o.status = IDLE
+                s = RUNNING
+                break
+            elif cs is stop:
+                self.reset_children()
+                s = stop
+                break
+            elif cs is SKIPPED:
+                if c.status is RUNNING:
+                    c.halt_node()
+                c.status = IDLE
+            else:
+                raise self._idle_child()
+        else:
+            self.reset_children()
+            s = SKIPPED if all_skipped else self.DONE
+        if s is not SKIPPED:
+            self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+
+class ReactiveSequence(_Reactive):
     """Ticks every child from the first on every tick (the paper's memoryless Sequence).
 
     - a child RUNNING: halt every other child, return RUNNING;
@@ -247,43 +259,8 @@ class ReactiveSequence(ControlNode):
     ID = "ReactiveSequence"
     DESCRIPTION = "Re-tick all children every tick; a failure halts the running child"
 
-    def tick(self):
-        self.status = RUNNING
-        all_skipped = True
-        children = self.children
-        for i, c in enumerate(children):
-            cs = c.tick()
-            if cs is SUCCESS:
-                all_skipped = False
-            elif cs is RUNNING:
-                for j, o in enumerate(children):
-                    if j != i:
-                        if o.status is RUNNING:
-                            o.halt_node()
-                        o.status = IDLE
-                s = RUNNING
-                break
-            elif cs is FAILURE:
-                self.reset_children()
-                s = FAILURE
-                break
-            elif cs is SKIPPED:
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            else:
-                raise self._idle_child()
-        else:
-            self.reset_children()
-            s = SKIPPED if all_skipped else SUCCESS
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
-        return s
 
-
-class ReactiveFallback(ControlNode):
+class ReactiveFallback(_Reactive):
     """Ticks every child from the first on every tick (the paper's memoryless Fallback).
 
     - a child RUNNING: halt every other child, return RUNNING;
@@ -293,42 +270,10 @@ class ReactiveFallback(ControlNode):
     """
 
     ID = "ReactiveFallback"
+    GO_ON = FAILURE
+    STOP = SUCCESS
+    DONE = FAILURE
     DESCRIPTION = "Re-tick all children every tick until one succeeds"
-
-    def tick(self):
-        self.status = RUNNING
-        all_skipped = True
-        children = self.children
-        for i, c in enumerate(children):
-            cs = c.tick()
-            if cs is FAILURE:
-                all_skipped = False
-            elif cs is RUNNING:
-                for j, o in enumerate(children):
-                    if j != i:
-                        if o.status is RUNNING:
-                            o.halt_node()
-                        o.status = IDLE
-                s = RUNNING
-                break
-            elif cs is SUCCESS:
-                self.reset_children()
-                s = SUCCESS
-                break
-            elif cs is SKIPPED:
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            else:
-                raise self._idle_child()
-        else:
-            self.reset_children()
-            s = SKIPPED if all_skipped else FAILURE
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
-        return s
 
 
 def _threshold(value: int, n: int) -> int:

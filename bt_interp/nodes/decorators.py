@@ -80,7 +80,71 @@ class KeepRunningUntilFailure(DecoratorNode):
         return _finish(self, s)
 
 
-class Repeat(DecoratorNode):
+class _Looping(DecoratorNode):
+    """Repeat and RetryUntilSuccessful: one loop, with SUCCESS and FAILURE swapped.
+
+    The child is ticked again after AGAIN, at most N times (-1: forever); the other result
+    ends the loop and is returned; after N times, EXHAUSTED. After AGAIN on a child's first
+    tick, RUNNING is returned so the tree yields (BT.CPP 4.8). RUNNING and SKIPPED pass.
+    """
+
+    PORT = ""
+    AGAIN = SUCCESS
+    EXHAUSTED = SUCCESS
+    REREAD = False  # BT.CPP's Retry reads num_attempts again after each failure
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.count = 0
+
+    def _limit(self):
+        n = self._ports[self.PORT]
+        return n.read(self) if n.__class__ is _Pointer else n
+
+    def tick(self):
+        n = self._limit()
+        again = self.AGAIN
+        loop = self.count < n or n == -1
+        self.status = RUNNING
+        c = self.children[0]
+        s = None
+        while loop:
+            prev = c.status
+            cs = c.tick()
+            if cs is again:
+                self.count += 1
+                if self.REREAD:
+                    n = self._limit()
+                loop = self.count < n or n == -1
+                self.reset_child()
+                if prev is IDLE and loop:
+                    s = RUNNING
+                    break
+            elif cs is SUCCESS or cs is FAILURE:
+                self.count = 0
+                self.reset_child()
+                s = cs
+                break
+            elif cs is RUNNING:
+                s = RUNNING
+                break
+            elif cs is SKIPPED:
+                self.reset_child()
+                s = SKIPPED
+                break
+            else:
+                raise self._idle_child()
+        if s is None:
+            self.count = 0
+            s = self.EXHAUSTED
+        return _finish(self, s)
+
+    def halt(self):
+        self.count = 0
+        DecoratorNode.halt(self)
+
+
+class Repeat(_Looping):
     """Ticks the child until it has succeeded `num_cycles` times (-1: forever).
 
     A child FAILURE ends it with FAILURE. After a success on a child's first tick,
@@ -88,57 +152,15 @@ class Repeat(DecoratorNode):
     """
 
     ID = "Repeat"
+    PORT = "num_cycles"
+    AGAIN = SUCCESS
+    EXHAUSTED = SUCCESS
     DESCRIPTION = "repeat a successful child num_cycles times (-1 = forever)"
     PORTS = {"num_cycles": PortInfo("num_cycles", "input", int, description=
                                     "repeat a successful child up to N times; -1 = infinite")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.count = 0
 
-    def tick(self):
-        n = self._ports["num_cycles"]
-        if n.__class__ is _Pointer:
-            n = n.read(self)
-        loop = self.count < n or n == -1
-        self.status = RUNNING
-        c = self.children[0]
-        s = None
-        while loop:
-            prev = c.status
-            cs = c.tick()
-            if cs is SUCCESS:
-                self.count += 1
-                loop = self.count < n or n == -1
-                self.reset_child()
-                if prev is IDLE and loop:
-                    s = RUNNING
-                    break
-            elif cs is FAILURE:
-                self.count = 0
-                self.reset_child()
-                s = FAILURE
-                break
-            elif cs is RUNNING:
-                s = RUNNING
-                break
-            elif cs is SKIPPED:
-                self.reset_child()
-                s = SKIPPED
-                break
-            else:
-                raise self._idle_child()
-        if s is None:
-            self.count = 0
-            s = SUCCESS
-        return _finish(self, s)
-
-    def halt(self):
-        self.count = 0
-        DecoratorNode.halt(self)
-
-
-class RetryUntilSuccessful(DecoratorNode):
+class RetryUntilSuccessful(_Looping):
     """Ticks the child until it succeeds, at most `num_attempts` times (-1: forever).
 
     SUCCESS on the child's success; FAILURE after the last failed attempt. After a
@@ -146,54 +168,13 @@ class RetryUntilSuccessful(DecoratorNode):
     """
 
     ID = "RetryUntilSuccessful"
+    PORT = "num_attempts"
+    AGAIN = FAILURE
+    EXHAUSTED = FAILURE
+    REREAD = True
     DESCRIPTION = "retry a failing child up to num_attempts times (-1 = forever)"
     PORTS = {"num_attempts": PortInfo("num_attempts", "input", int, description=
                                       "execute a failing child up to N times; -1 = infinite")}
-
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.count = 0
-
-    def tick(self):
-        n = self._ports["num_attempts"]
-        if n.__class__ is _Pointer:
-            n = n.read(self)
-        loop = self.count < n or n == -1
-        self.status = RUNNING
-        c = self.children[0]
-        s = None
-        while loop:
-            prev = c.status
-            cs = c.tick()
-            if cs is SUCCESS:
-                self.count = 0
-                self.reset_child()
-                s = SUCCESS
-                break
-            elif cs is FAILURE:
-                self.count += 1
-                loop = self.count < n or n == -1
-                self.reset_child()
-                if prev is IDLE and loop:
-                    s = RUNNING
-                    break
-            elif cs is RUNNING:
-                s = RUNNING
-                break
-            elif cs is SKIPPED:
-                self.reset_child()
-                s = SKIPPED
-                break
-            else:
-                raise self._idle_child()
-        if s is None:
-            self.count = 0
-            s = FAILURE
-        return _finish(self, s)
-
-    def halt(self):
-        self.count = 0
-        DecoratorNode.halt(self)
 
 
 class RunOnce(DecoratorNode):
