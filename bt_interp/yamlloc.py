@@ -59,4 +59,23 @@ class Locator:
         return mark_loc(node.start_mark, self.path, self.text)
 
 
-__all__ = ["mark_loc", "index_nodes", "Locator"]
+def path_text(path: tuple) -> str:
+    """A JSON path for people: `faults[2].at`."""
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "<top level>"
+
+
+def schema_validator(schema_path: Path):
+    """A checked jsonschema validator for the schema file (callers cache it)."""
+    import json
+
+    import jsonschema
+    schema = json.loads(Path(schema_path).read_text(encoding="utf-8"))
+    cls = jsonschema.validators.validator_for(schema)
+    cls.check_schema(schema)
+    return cls(schema)
+
+
+__all__ = ["mark_loc", "index_nodes", "Locator", "path_text", "schema_validator"]

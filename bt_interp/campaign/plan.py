@@ -33,7 +33,7 @@ import yaml
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
-from ..yamlloc import Locator, index_nodes, mark_loc
+from ..yamlloc import Locator, index_nodes, mark_loc, path_text, schema_validator
 
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 SCHEMA_PATH = REPO_ROOT / "schemas" / "campaign.schema.json"
@@ -358,18 +358,7 @@ def _check_scenario(sc: dict, params: dict, plan: Plan, axes, checked: set) -> N
 
 @lru_cache(maxsize=1)
 def _validator():
-    import jsonschema
-    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
-    cls = jsonschema.validators.validator_for(schema)
-    cls.check_schema(schema)
-    return cls(schema)
-
-
-def _where(jp: tuple) -> str:
-    out = ""
-    for p in jp:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "<top level>"
+    return schema_validator(SCHEMA_PATH)
 
 
 def _schema_diagnostics(data: dict, locate: Locator) -> list[Diagnostic]:
@@ -382,7 +371,7 @@ def _schema_diagnostics(data: dict, locate: Locator) -> list[Diagnostic]:
             deepest = max(len(e.absolute_path) for e in err.context)
             err = best_match([e for e in err.context if len(e.absolute_path) == deepest])
         jp = tuple(err.absolute_path)
-        where, v, hint = _where(jp), err.validator, None
+        where, v, hint = path_text(jp), err.validator, None
         if v == "additionalProperties" and "properties" in err.schema:
             allowed = sorted(err.schema["properties"])
             for extra in [k for k in err.instance if k not in err.schema["properties"]]:

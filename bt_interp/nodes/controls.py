@@ -60,8 +60,7 @@ class _MemoryComposite(ControlNode):
                 s = RUNNING
                 break
             elif cs is stop:
-                self.reset_children()
-                self.idx = 0
+                self._stopped(idx)
                 s = stop
                 break
             elif cs is SKIPPED:
@@ -80,6 +79,10 @@ class _MemoryComposite(ControlNode):
         if s is not self._last:
             self._note(s)
         return s
+
+    def _stopped(self, idx: int) -> None:
+        self.reset_children()
+        self.idx = 0
 
     def halt(self):
         self.idx = 0
@@ -108,68 +111,24 @@ class AsyncSequence(Sequence):
     DESCRIPTION = "Sequence that yields (returns RUNNING) between children"
 
 
-class SequenceWithMemory(ControlNode):
+class SequenceWithMemory(_MemoryComposite):
     """Like Sequence, but a FAILURE does not restart from the first child.
 
     - a child FAILURE: halt the children from the failed one on, return FAILURE; the
       next tick starts again at the failed child;
-    - as in BT.CPP 4.8, returns RUNNING after a child that was IDLE succeeded.
+    - as in BT.CPP 4.8, returns RUNNING after a child that was IDLE succeeded;
+    - a halt keeps the position (BT.CPP 4.8 only resets the children).
     """
 
     ID = "SequenceWithMemory"
+    ASYNC = True
     DESCRIPTION = "Sequence that retries from the failed child instead of the first"
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.idx = 0
-        self.skipped = 0
-
-    def tick(self):
-        children = self.children
-        n = len(children)
-        st = self.status
-        if st is IDLE or st is SKIPPED:
-            self.skipped = 0
-        self.status = RUNNING
-        idx = self.idx
-        while idx < n:
-            c = children[idx]
-            prev = c.status
-            cs = c.tick()
-            if cs is SUCCESS:
-                idx += 1
-                if prev is IDLE and idx < n:
-                    self.idx = idx
-                    s = RUNNING
-                    break
-            elif cs is RUNNING:
-                self.idx = idx
-                s = RUNNING
-                break
-            elif cs is FAILURE:
-                self.idx = idx
-                self.halt_children(idx)
-                s = FAILURE
-                break
-            elif cs is SKIPPED:
-                idx += 1
-                self.skipped += 1
-            else:
-                raise self._idle_child()
-        else:
-            all_skipped = self.skipped == n
-            self.reset_children()
-            self.idx = 0
-            self.skipped = 0
-            s = SKIPPED if all_skipped else SUCCESS
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
-        return s
+    def _stopped(self, idx: int) -> None:
+        self.idx = idx
+        self.halt_children(idx)
 
     def halt(self):
-        # BT.CPP 4.8 keeps the child index across a halt (only ControlNode::halt runs)
         ControlNode.halt(self)
 
 

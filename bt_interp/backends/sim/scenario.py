@@ -25,7 +25,7 @@ import bt_interp
 
 from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
-from ...yamlloc import Locator, index_nodes, mark_loc
+from ...yamlloc import Locator, index_nodes, mark_loc, path_text, schema_validator
 
 REPO_ROOT = Path(bt_interp.__file__).resolve().parent.parent
 SCENARIO_DIR = REPO_ROOT / "scenarios"
@@ -217,20 +217,9 @@ def as_scenario(scenario: "Scenario | Mapping[str, Any] | str | Path") -> Scenar
 
 
 
-def _path_text(path: tuple) -> str:
-    out = ""
-    for p in path:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "<top level>"
-
-
 @lru_cache(maxsize=1)
 def _validator():
-    import jsonschema
-    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
-    cls = jsonschema.validators.validator_for(schema)
-    cls.check_schema(schema)
-    return cls(schema)
+    return schema_validator(SCHEMA_PATH)
 
 
 _TYPE_NAMES = {"number": "a number", "integer": "an integer", "string": "a string",
@@ -254,7 +243,7 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
     seen = set()
     for err in errors:
         jp = tuple(err.absolute_path)
-        where = _path_text(jp)
+        where = path_text(jp)
         v = err.validator
         loc = locate(jp)
         hint = None
