@@ -12,20 +12,21 @@ from collections import deque
 
 from ..ports import PortInfo, convert
 from ..status import Status
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError, _Pointer
+from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError,
+                   PortReadError, _Pointer)
 from .decorators import _finish
 
-_STATUS_NAMES = {"SUCCESS": SUCCESS, "FAILURE": FAILURE, "SKIPPED": SKIPPED, "RUNNING": RUNNING, "IDLE": IDLE}
-
-
-def _status_port(raw) -> Status:
-    if isinstance(raw, Status):
-        return raw
-    s = str(raw).strip().upper()
-    if s not in _STATUS_NAMES:
-        from ..ports import ConversionError
-        raise ConversionError(f"'{raw}' is not a status (SUCCESS, FAILURE, SKIPPED, RUNNING)")
-    return _STATUS_NAMES[s]
+def _returned_status(node, port: str) -> Status:
+    """The status port `port` (`else`, `if_empty`): converted when the tree was built (the
+    port type is Status: an unknown name is a build error) or read from the blackboard.
+    IDLE converts, as in BT.CPP, but a node may not return it: BT.CPP throws then too."""
+    value = node._ports.get(port)
+    if value.__class__ is _Pointer:
+        value = value.read(node)
+    if value is IDLE:
+        raise LogicError(f"[{node.path}]: port '{port}' is IDLE, which a node may not return "
+                         "(SUCCESS, FAILURE, SKIPPED or RUNNING)", node.loc)
+    return value
 
 
 class _Scripted:
@@ -46,8 +47,17 @@ class Script(_Scripted, LeafNode):
     DESCRIPTION = "run a script; SUCCESS"
     PORTS = {"code": PortInfo("code", "input", str, description="piece of code that can be parsed")}
 
+    def prepare(self, spec) -> None:
+        # BT.CPP 4.8 never parses an empty `code` (it equals the "already loaded" script,
+        # which starts empty): the node just succeeds. Any other script must parse.
+        if spec.ports.get(self.SCRIPT_PORT, "") == "":
+            self.script = None
+        else:
+            super().prepare(spec)
+
     def tick(self):
-        self.script.run(self.blackboard)
+        if self.script is not None:
+            self.script.run(self.blackboard)
         self.status = SUCCESS
         if self._last is not SUCCESS:
             self._note(SUCCESS)
@@ -78,17 +88,14 @@ class Precondition(_Scripted, DecoratorNode):
     SCRIPT_PORT = "if"
     DESCRIPTION = "tick the child if the script is true, else return the status 'else'"
     PORTS = {"if": PortInfo("if", "input", str, description="the condition script"),
-             "else": PortInfo("else", "input", str, "FAILURE", description="return status if condition is false")}
+             "else": PortInfo("else", "input", Status, FAILURE, description="return status if condition is false")}
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
         self.running = False
 
     def tick(self):
-        else_raw = self._ports.get("else", "FAILURE")
-        if else_raw.__class__ is _Pointer:
-            else_raw = else_raw.read(self)
-        else_status = _status_port(else_raw)
+        else_status = _returned_status(self, "else")
         if not self.running:
             self.running = self.script.run_bool(self.blackboard)
         if not self.running:
@@ -133,10 +140,14 @@ class _Loop(DecoratorNode):
             q = self._ports.get("queue")
             if q.__class__ is _Pointer:
                 value = self.blackboard.get(q.key)
+                if value is None:  # BT.CPP: the port created the entry, empty: Any::cast throws
+                    raise PortReadError(f"port 'queue' of node '{self.path}' reads blackboard entry "
+                                        f"'{q.key}', which is not set", self.loc,
+                                        hint=f"write the queue first, e.g. a Script {q.key} := '1;2;3'")
                 if isinstance(value, str):
                     if self.current is None:
                         self.current = deque(convert(value, list[self.ITEM]))
-                elif value is not None:
+                else:
                     self.current = value  # deque or list: popped in place, shared with the blackboard
             cur = self.current
             if cur:
@@ -148,10 +159,7 @@ class _Loop(DecoratorNode):
                 if out.__class__ is _Pointer:
                     self.blackboard[out.key] = v
         if not popped and not self.child_running:
-            raw = self._ports.get("if_empty", "SUCCESS")
-            if raw.__class__ is _Pointer:
-                raw = raw.read(self)
-            return _finish(self, _status_port(raw))
+            return _finish(self, _returned_status(self, "if_empty"))
         if self.status is IDLE:
             self.status = RUNNING
         cs = self.children[0].tick()
@@ -172,7 +180,7 @@ def _loop_class(name: str, item) -> type:
         "DESCRIPTION": f"loop over a queue of {item.__name__} values",
         "PORTS": {
             "queue": PortInfo("queue", "inout", list[item], description="the values, ';'-separated or an entry"),
-            "if_empty": PortInfo("if_empty", "input", str, "SUCCESS",
+            "if_empty": PortInfo("if_empty", "input", Status, SUCCESS,
                                  description="status to return if queue is empty: SUCCESS, FAILURE, SKIPPED"),
             "value": PortInfo("value", "output", item, description="the current value"),
         },
