@@ -19,8 +19,9 @@ both sides, and one comparable record of what happened. This module provides:
   `Run`. Construction failures and exceptions raised during a tick are recorded,
   not raised, so both sides can be compared (the comparison is on *whether and
   when* each side raised, not on the wording). With ``keys=[...]`` the run also
-  records the final value of those root-blackboard entries (after the halt, or
-  after the tick that raised), as BT.CPP's ``get_string`` renders them
+  records the final value of those root-blackboard entries (after the last tick,
+  before the halt: BT.CPP's haltTree runs the ``_onHalted`` script of every node,
+  see test_diff_scripted), as BT.CPP's ``get_string`` renders them
   (`btcpp_string`); absent or empty entries are None.
 
 - `steps_btcpp(xml, script, steps)` and `steps_bt_interp(xml, script, steps)`: the
@@ -218,10 +219,10 @@ def run_btcpp(xml: str, script: Script, ticks: int = 12, keys: "list[str] | None
             run.final = _final_btcpp(tree, keys)
             return run
         run.ticks.append((result.name, list(leaves.log)))
+    run.final = _final_btcpp(tree, keys)
     leaves.log = []
     tree.halt_tree()
     run.halt_events = list(leaves.log)
-    run.final = _final_btcpp(tree, keys)
     return run
 
 
@@ -319,10 +320,10 @@ def run_bt_interp(xml: str, script: Script, ticks: int = 12, keys: "list[str] | 
             run.final = _final_bt_interp(tree, keys)
             return run
         run.ticks.append((result.name, list(leaves.log)))
+    run.final = _final_bt_interp(tree, keys)
     leaves.log = []
     tree.halt()
     run.halt_events = list(leaves.log)
-    run.final = _final_bt_interp(tree, keys)
     return run
 
 

@@ -270,8 +270,9 @@ SCRIPT_KEYS = ("n", "m", "f", "s")
 LOOP_KEYS = {"LoopInt": "vi", "LoopDouble": "vd", "LoopString": "vs", "LoopBool": "vb"}
 LOOP_QUEUES = {"LoopInt": ("1;2;3", "0", "5;-1", ""), "LoopDouble": ("1.5;2", "0.25"),
                "LoopString": ("a;b;c", "x"), "LoopBool": ("true;false", "1;0;true")}
-#: every root entry a scripted tree may write, for the final blackboard comparison
-FINAL_KEYS = ("n", "m", "f", "s", "x", "y", "z", "q", "vi", "vd", "vs", "vb")
+#: the root entries a scripted tree may write, for the final blackboard comparison (not
+#: "q": BT.CPP turns a string queue into a deque in place, get_string then fails)
+FINAL_KEYS = ("n", "m", "f", "s", "x", "y", "z", "vi", "vd", "vs", "vb")
 PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
 POST_CONDITIONS = ("_onSuccess", "_onFailure", "_post", "_onHalted")
 
@@ -308,9 +309,10 @@ class _ScriptedGenerator(_Generator):
             lambda: f"{k('n')} > {small()} && {k('m')} < {small()}",
             lambda: f"{k('n')} == {small()} || {k('f')}",
             lambda: f"{k('n')} + {k('m')} >= {small()}",
-            lambda: f"{rng.choice(KEYS)} == '1'",          # a SetBlackboard key: may not exist
             lambda: rng.choice(("true", "false", "1", "0")),
         ]
+        if rng.random() < 0.04:   # a SetBlackboard key: a string, and maybe not there yet
+            return f"{rng.choice(KEYS)} == '1'"
         return rng.choice(forms)()
 
     def assignment(self) -> str:
@@ -371,7 +373,9 @@ class _ScriptedGenerator(_Generator):
     def entry(self) -> str:
         name = self.rng.choice(("n", "m", "f", "x", "vi"))
         key = self.key(name) if name in SCRIPT_KEYS else name
-        return "{" + key + "}" if self.rng.random() < 0.5 else key
+        # not "{x}": the BT::Any port makes x an Any entry, and BT.CPP's SetBlackboard
+        # then fails to write it (test_diff_scripted.test_entry_port_breaks_set_blackboard)
+        return "{" + key + "}" if name != "x" and self.rng.random() < 0.5 else key
 
     # -- inner nodes -------------------------------------------------------------------
     def node(self, depth: int) -> _Node:
@@ -438,7 +442,7 @@ class _ScriptedGenerator(_Generator):
     def build(self) -> str:
         self.max_depth = self.rng.randint(1, 5)
         body = self.node(0)
-        if self.rng.random() < 0.9:
+        if self.rng.random() < 0.95:
             body = _Node("Sequence", children=[self.init_script(), body])
         out = ['<root BTCPP_format="4" main_tree_to_execute="Main">']
         _Node("BehaviorTree", {"ID": "Main"}, [body]).render(1, out)
