@@ -77,8 +77,25 @@ def _builtin_ids() -> frozenset:
     return _BUILTIN_IDS
 
 
+_HEAP_FROZEN = False
+
+
+def _freeze_heap() -> None:
+    """Once per worker process, after the first run's imports: move everything alive into the
+    GC's permanent generation. A run allocates many short-lived objects; without this every
+    full collection rescans the worker's whole heap (large in a Dask worker: its scheduler
+    client, event loop and imports), which cost 15-30% of a run."""
+    global _HEAP_FROZEN
+    if not _HEAP_FROZEN:
+        import gc
+        gc.collect()
+        gc.freeze()
+        _HEAP_FROZEN = True
+
+
 def fly(task: dict) -> dict:
     """Fly one run; return its row (never raises)."""
+    _freeze_heap()
     t0 = time.perf_counter()
     run = task["run"]
     row: dict[str, Any] = {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"],
