@@ -143,6 +143,11 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
 
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
+    # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
+    # end, so keep the cyclic GC from rescanning it during the run
+    import gc
+    gc.collect()
+    gc.freeze()
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
                           on_plugin_error=plugin_error,
