@@ -19,7 +19,7 @@ _MISSING = object()
 
 
 class Blackboard:
-    __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums")
+    __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums", "version")
 
     def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
                  autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
@@ -31,6 +31,9 @@ class Blackboard:
         self.autoremap = autoremap
         self.name = name
         self.enums = enums if enums is not None else (parent.enums if parent is not None else {})
+        #: one counter for the whole tree's blackboards, bumped on every write: a script that
+        #: only reads can reuse its value while it has not moved (`bt_interp.conditions`)
+        self.version: list[int] = parent.version if parent is not None else [0]
 
     # -- resolution -------------------------------------------------------
     def _owner(self, key: str) -> tuple["Blackboard", str]:
@@ -76,6 +79,7 @@ class Blackboard:
         bb._data[k] = value
         seq = bb._seq
         seq[k] = seq.get(k, 0) + 1
+        self.version[0] += 1
 
     def sequence_id(self, key: str) -> int | None:
         """How many times the entry was written (None: no such entry); for the *Updated nodes."""
@@ -87,10 +91,12 @@ class Blackboard:
     def __delitem__(self, key: str) -> None:
         bb, k = self._owner(key)
         del bb._data[k]
+        self.version[0] += 1
 
     def unset(self, key: str) -> None:
         """BT.CPP's `Blackboard::unset`: removes this blackboard's own entry only (no `@`, no remapping)."""
-        self._data.pop(key, None)
+        if self._data.pop(key, _MISSING) is not _MISSING:
+            self.version[0] += 1
 
     def __contains__(self, key: str) -> bool:
         return self.get(key, _MISSING) is not _MISSING
@@ -99,6 +105,7 @@ class Blackboard:
         """Write this blackboard's own entry, never a remapped one (SubTree literal ports)."""
         self._data[key] = value
         self._seq[key] = self._seq.get(key, 0) + 1
+        self.version[0] += 1
 
     def keys(self) -> list[str]:
         return list(self._data)

@@ -45,42 +45,90 @@ def attach(node, spec: NodeSpec) -> None:
     if diags:
         raise BuildError(diags)
 
-    pre = [(a, compiled[a]) for a in PRE_ORDER if a in compiled]
-    while_code = compiled.get("_while")
-    on_success = compiled.get("_onSuccess")
-    on_failure = compiled.get("_onFailure")
-    post = compiled.get("_post")
-    on_halted = compiled.get("_onHalted")
-    cls_tick = type(node).tick
     bb = node.blackboard
+    pre = tuple((_PRE_RESULT.get(a), a == "_while", _check(compiled[a], bb)) for a in PRE_ORDER if a in compiled)
+    while_check = _check(compiled["_while"], bb) if "_while" in compiled else None
+    post = (compiled.get("_onSuccess"), compiled.get("_onFailure"), compiled.get("_post"))
+    node._conds = (pre, while_check, post)
+    if pre or any(c is not None for c in post):
+        node.tick = wrap(node, node.tick)
+        node._wrapped = True
+    on_halted = compiled.get("_onHalted")
+    if on_halted is not None:
+        def run_on_halted(n, code=on_halted):
+            try:
+                code.run(bb)
+            except ScriptError as exc:
+                n._fail(exc)
+        node._on_halted = run_on_halted
+
+
+def _check(code, bb):
+    """A zero-argument condition check. A script without assignments only depends on the
+    blackboard, so its value is kept until the tree's blackboards are written again."""
+    run_bool = code.run_bool
+    if not code.pure:
+        return lambda: run_bool(bb)
+    version = bb.version
+    seen = [-1, False]
+
+    def check():
+        v = version[0]
+        if v != seen[0]:
+            seen[1] = run_bool(bb)
+            seen[0] = v
+        return seen[1]
+    check.state = seen  # the generated fast path reads and fills the same cache
+    check.run_bool = run_bool
+    return check
+
+
+def wrap(node, inner):
+    """The node's tick with its pre/post conditions around `inner` (the class's tick, or the
+    generated one: `bt_interp.fastpath` re-wraps a node it specialises)."""
+    pre, while_check, (on_success, on_failure, post) = node._conds
+    bb = node.blackboard
+
+    def decided(s):
+        if s is not SKIPPED:
+            node.status = s
+        if s is not node._last:
+            node._note(s)
+        return s
+
+    if while_check is None and on_success is None and on_failure is None and post is None:
+        # the common case: only _failureIf / _successIf / _skipIf, checked while IDLE
+        def tick():
+            if node.status is IDLE:
+                try:
+                    for result, _, check in pre:
+                        if check():
+                            return decided(result)
+                except ScriptError as exc:
+                    return decided(node._fail(exc))
+            return inner()
+        return tick
 
     def tick():
         try:
             st = node.status
             result = None
             if st is IDLE or st is SKIPPED:
-                for attr, code in pre:
-                    if code.run_bool(bb):
-                        if attr != "_while":
-                            result = _PRE_RESULT[attr]
+                for res, is_while, check in pre:
+                    if check():
+                        if not is_while:
+                            result = res
                             break
-                    elif attr == "_while":
+                    elif is_while:
                         result = SKIPPED
                         break
-            elif st is RUNNING and while_code is not None:
-                if not while_code.run_bool(bb):
+            elif st is RUNNING and while_check is not None:
+                if not while_check():
                     node.halt_node()
                     result = SKIPPED
         except ScriptError as exc:
             result = node._fail(exc)
-        if result is None:
-            s = cls_tick(node)
-        else:
-            s = result
-            if s is not SKIPPED:
-                node.status = s
-            if s is not node._last:
-                node._note(s)
+        s = inner() if result is None else decided(result)
         if s is SUCCESS or s is FAILURE:
             try:
                 if s is SUCCESS:
@@ -93,17 +141,7 @@ def attach(node, spec: NodeSpec) -> None:
             except ScriptError as exc:
                 node._fail(exc)
         return s
-
-    if pre or on_success is not None or on_failure is not None or post is not None:
-        node.tick = tick
-        node._wrapped = True
-    if on_halted is not None:
-        def run_on_halted(n, code=on_halted):
-            try:
-                code.run(bb)
-            except ScriptError as exc:
-                n._fail(exc)
-        node._on_halted = run_on_halted
+    return tick
 
 
-__all__ = ["attach", "PRE_ORDER"]
+__all__ = ["attach", "wrap", "PRE_ORDER"]

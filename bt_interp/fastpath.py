@@ -36,14 +36,21 @@ ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
 _NOTHING = object()
 _CACHE: dict[tuple, object] = {}
-_ENV = {"RES": _RESULT, "NOTHING": _NOTHING, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
+from .errors import ScriptError  # noqa: E402
+
+_ENV = {"RES": _RESULT, "NOTHING": _NOTHING, "ScriptError": ScriptError, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
         "FAILURE": FAILURE, "SKIPPED": SKIPPED}
 
 
 def _kind(child) -> str:
-    if child._wrapped:
-        return "N"  # scripted conditions wrap this child's tick (never touch __dict__: it slows attributes)
     t = type(child)
+    if child._wrapped:
+        # scripted conditions wrap this child's tick (never touch __dict__: it slows attributes);
+        # a function leaf guarded only by pure pre-conditions is inlined with them ("P")
+        guards = _pure_guards(child) if (t is FunctionCondition or t is FunctionAction) else None
+        if guards is not None:
+            return "P" if len(guards) == 1 else "G"
+        return "N"
     if t is FunctionCondition or t is FunctionAction:
         return "L"
     if t is AlwaysSuccess:
@@ -51,6 +58,71 @@ def _kind(child) -> str:
     if t is AlwaysFailure:
         return "F"
     return "N"
+
+
+def _pure_guards(node):
+    """((result, state, run_bool), ...) for a node whose only conditions are pure
+    _failureIf/_successIf/_skipIf scripts (checked while IDLE), else None."""
+    conds = node._conds
+    if conds is None:
+        return None
+    pre, while_check, post = conds
+    if while_check is not None or any(c is not None for c in post) or not pre:
+        return None
+    guards = []
+    for result, is_while, check in pre:
+        state = getattr(check, "state", None)
+        if is_while or state is None:
+            return None
+        guards.append((result, state, check.run_bool))
+    return tuple(guards)
+
+
+def _guarded_leaf(i: int, ind: str, store: bool, single: bool = False) -> list[str]:
+    """A function leaf behind pure pre-conditions: each guard's value is kept until the
+    blackboard version moves (`conditions._check`), so a cached guard costs a comparison.
+    `single`: one guard, unrolled (its state list gs, script rb, result res)."""
+    c = f"c{i}"
+    if single:
+        head = [f"{ind}cs = None",
+                f"{ind}if {c}.status is IDLE:",
+                f"{ind}    st = gs{i}",
+                f"{ind}    if st[0] != ver{i}[0]:",
+                f"{ind}        try:",
+                f"{ind}            st[1] = grb{i}(bb{i})",
+                f"{ind}            st[0] = ver{i}[0]",
+                f"{ind}        except ScriptError as e:",
+                f"{ind}            cs = {c}._fail(e)",
+                f"{ind}    if st[1] and cs is None:",
+                f"{ind}        cs = gres{i}"]
+    else:
+        head = None
+    if head is not None:
+        return head + [f"{ind}if cs is None:",
+                       *["    " + line for line in _leaf(i, "L", ind, store)],
+                       f"{ind}else:",
+                       *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
+                       f"{ind}    if cs is not {c}._last:",
+                       f"{ind}        {c}._note(cs)"]
+    return [f"{ind}cs = None",
+            f"{ind}if {c}.status is IDLE:",
+            f"{ind}    v = ver{i}[0]",
+            f"{ind}    try:",
+            f"{ind}        for res, st, rb in g{i}:",
+            f"{ind}            if st[0] != v:",
+            f"{ind}                st[1] = rb(bb{i})",
+            f"{ind}                st[0] = v",
+            f"{ind}            if st[1]:",
+            f"{ind}                cs = res",
+            f"{ind}                break",
+            f"{ind}    except ScriptError as e:",
+            f"{ind}        cs = {c}._fail(e)",
+            f"{ind}if cs is None:",
+            *["    " + line for line in _leaf(i, "L", ind, store)],
+            f"{ind}else:",
+            *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
+            f"{ind}    if cs is not {c}._last:",
+            f"{ind}        {c}._note(cs)"]
 
 
 def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
@@ -74,6 +146,10 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 *keep,
                 f"{ind}if cs is not {c}._last:",
                 f"{ind}    {c}._note(cs)"]
+    if k == "P":
+        return _guarded_leaf(i, ind, store, single=True)
+    if k == "G":
+        return _guarded_leaf(i, ind, store)
     if k in "SF":
         st = "SUCCESS" if k == "S" else "FAILURE"
         return [f"{ind}cs = {st}",
@@ -115,7 +191,7 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
     n = len(kinds)
     go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
     done = "FAILURE" if fallback else "SUCCESS"
-    sync = not asynch and all(k != "N" for k in kinds)
+    sync = not asynch and all(k in "LSF" for k in kinds)
     single = n == 1 and not sync
     if sync:
         L = ["    while True:"]
@@ -168,6 +244,9 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
                 L.append(f"{ind}    node.skipped += 1")
             L += [f"{ind}else:",
                   f"{ind}    raise node._idle_child()"]
+        elif k in ("P", "G"):
+            L += [f"{ind}elif cs is SKIPPED:",
+                  f"{ind}    {'pass' if single else 'node.skipped += 1'}"]
     if single:
         L += ["        all_skipped = cs is SKIPPED"]
     elif not sync:
@@ -190,7 +269,7 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
     """ReactiveSequence / ReactiveFallback: every child from the first on every tick."""
     go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
     done = "FAILURE" if fallback else "SUCCESS"
-    sync = all(k != "N" for k in kinds)  # then every child is IDLE again when the node returns
+    sync = all(k in "LSF" for k in kinds)  # then every child is IDLE again when the node returns
     L = (["    while True:"] if sync else
          ["    node.status = RUNNING", "    all_skipped = True", "    while True:"])
     ind = "        "
@@ -213,6 +292,8 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
                   f"{ind}    c{i}.status = IDLE",
                   f"{ind}else:",
                   f"{ind}    raise node._idle_child()"]
+        elif k in ("P", "G"):
+            L += [f"{ind}elif cs is SKIPPED:", f"{ind}    c{i}.status = IDLE"]
     if sync:
         L += [f"{ind}s = {done}", f"{ind}break"]
     else:
@@ -228,20 +309,48 @@ _SHAPES = {
 }
 
 
-def _factory(cls, kinds: tuple[str, ...]):
-    key = (cls, kinds)
+_GUARD_PRELUDE = [
+    "    if node.status is IDLE:",
+    "        st = ngs",
+    "        s = None",
+    "        if st[0] != nver[0]:",
+    "            try:",
+    "                st[1] = ngrb(nbb)",
+    "                st[0] = nver[0]",
+    "            except ScriptError as e:",
+    "                s = node._fail(e)",
+    "        if st[1] and s is None:",
+    "            s = ngres",
+    "        if s is not None:",
+    "            if s is not SKIPPED:",
+    "                node.status = s",
+    "            if s is not node._last:",
+    "                node._note(s)",
+    "            return s",
+]
+
+
+def _factory(cls, kinds: tuple[str, ...], guarded: bool = False):
+    """`guarded`: the node itself has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
+    key = (cls, kinds, guarded)
     fac = _CACHE.get(key)
     if fac is not None:
         return fac
     shape, fallback, asynch = _SHAPES[cls]
     body = _memory_source(kinds, fallback, asynch) if shape == "memory" else _reactive_source(kinds, fallback)
-    params = ["node"]
+    if guarded:
+        body = _GUARD_PRELUDE + body
+    params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
     for i, k in enumerate(kinds):
         params.append(f"c{i}")
         if k == "L":
             params.append(f"f{i}")
         elif k == "N":
             params.append(f"t{i}")
+        elif k == "P":
+            params += [f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
+        elif k == "G":
+            params += [f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
     src = [f"def make({', '.join(params)}):", "  def tick():"]
     src += ["  " + line for line in body]
     src += ["  return tick"]
@@ -437,15 +546,15 @@ def specialise(nodes) -> int:
     freq: dict[tuple, int] = {}
     for node in nodes:
         cls = type(node)
-        if cls in _SHAPES and not node._wrapped and 1 <= len(node.children) <= MAX_CHILDREN:
-            key = (cls, tuple(_kind(c) for c in node.children))
+        if cls in _SHAPES and 1 <= len(node.children) <= MAX_CHILDREN:
+            key = (cls, tuple(_kind(c) for c in node.children), _single_guard(node) is not None)
             freq[key] = freq.get(key, 0) + 1
     new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
     allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
     count = 0
     for node in reversed(nodes):
         cls = type(node)
-        if cls not in _SHAPES or node._wrapped or id(node) in members:
+        if cls not in _SHAPES or node._fast or id(node) in members:
             continue
         chain = chains.get(id(node))
         if chain is not None:
@@ -460,26 +569,51 @@ def specialise(nodes) -> int:
         if not children:
             continue
         kinds = tuple(_kind(c) for c in children)
-        if len(children) > MAX_CHILDREN or (cls, kinds) not in allowed:
+        guard = _single_guard(node)
+        if len(children) > MAX_CHILDREN or (cls, kinds, guard is not None) not in allowed:
             shape, fallback, asynch = _SHAPES[cls]
-            if shape == "memory":
-                node.tick = _wide_memory(node, fallback, asynch)
-            else:
-                node.tick = _loop_reactive(node, fallback)
-            node._fast = True
+            fast = (_wide_memory(node, fallback, asynch) if shape == "memory"
+                    else _loop_reactive(node, fallback))
+            _install(node, fast)
             count += 1
             continue
         args = [node]
+        if guard is not None:
+            res, state, rb = guard
+            args += [state, rb, res, node.blackboard.version, node.blackboard]
         for c, k in zip(children, kinds):
             args.append(c)
             if k == "L":
                 args.append(c.call)
             elif k == "N":
                 args.append(c.tick)
-        node.tick = _factory(cls, kinds)(*args)
-        node._fast = True
+            elif k == "P":
+                ((res, state, rb),) = _pure_guards(c)
+                args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
+            elif k == "G":
+                args += [c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
+        fast = _factory(cls, kinds, guard is not None)(*args)
+        if guard is not None:
+            node.tick = fast  # its only condition is in the generated code
+            node._fast = True
+        else:
+            _install(node, fast)
         count += 1
     return count
+
+
+def _single_guard(node):
+    guards = _pure_guards(node)
+    return guards[0] if guards is not None and len(guards) == 1 else None
+
+
+def _install(node, fast) -> None:
+    """A node with scripted conditions keeps them, around the generated tick."""
+    if node._conds is not None:
+        from .conditions import wrap
+        fast = wrap(node, fast)
+    node.tick = fast
+    node._fast = True
 
 
 def source_for(node) -> str | None:
@@ -488,7 +622,7 @@ def source_for(node) -> str | None:
     if cls not in _SHAPES:
         return None
     kinds = tuple(_kind(c) for c in node.children)
-    fac = _CACHE.get((cls, kinds))
+    fac = _CACHE.get((cls, kinds, _single_guard(node) is not None))
     return getattr(fac, "__source__", None)
 
 

@@ -65,6 +65,8 @@ class Node:
     _wrapped = False
     #: True once `bt_interp.fastpath` installed a generated `tick` on the instance
     _fast = False
+    #: the compiled pre/post conditions (`bt_interp.conditions`), when the node has any
+    _conds = None
 
     def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
                  ports: dict[str, Any] | None = None, node_id: str | None = None):

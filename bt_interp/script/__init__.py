@@ -268,10 +268,20 @@ def _names(node: object, out: set[str]) -> None:
         _names(child, out)
 
 
+def _assigns(node: object) -> bool:
+    if type(node).__name__ == "Assign":
+        return True
+    for attr in ("operand", "lhs", "rhs", "cond", "then", "other", "target", "value"):
+        child = getattr(node, attr, None)
+        if hasattr(child, "pos") and _assigns(child):
+            return True
+    return any(_assigns(c) for c in (getattr(node, "operands", ()) or ()))
+
+
 class CompiledScript:
     """A parsed script, ready to run against any `ScriptEnv`."""
 
-    __slots__ = ("source", "loc", "names", "_first", "_last")
+    __slots__ = ("source", "loc", "names", "pure", "_first", "_last")
 
     def __init__(self, source: str, statements: list[object], loc: SourceLoc | None):
         self.source = source
@@ -284,6 +294,9 @@ class CompiledScript:
             _names(s, found)
         #: every name the script mentions (blackboard keys or enums)
         self.names: frozenset[str] = frozenset(found)
+        #: no assignment anywhere: the value depends on the blackboard only (it can be cached
+        #: until the blackboard is written)
+        self.pure: bool = not any(_assigns(s) for s in statements)
 
     def run(self, env: ScriptEnv) -> Any:
         """Evaluate every statement; the last one's value (None: BT.CPP's empty value)."""
