@@ -191,10 +191,15 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
     n = len(kinds)
     go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
     done = "FAILURE" if fallback else "SUCCESS"
-    sync = not asynch and all(k in "LSF" for k in kinds)
+    # children that never run (functions, constants, guarded functions that may be SKIPPED):
+    # the node never returns RUNNING, so it needs no memory and every child is IDLE again
+    # when it returns
+    sync = not asynch and all(k in "LSFPG" for k in kinds)
+    can_skip = any(k in "PG" for k in kinds)
     single = n == 1 and not sync
     if sync:
-        L = ["    while True:"]
+        # (a node whose children were all skipped returns SKIPPED and, as in BT.CPP, stays RUNNING)
+        L = (["    node.status = RUNNING", "    skipped = 0"] if can_skip else []) + ["    while True:"]
     elif single:
         L = ["    node.status = RUNNING", "    while True:"]
     else:
@@ -246,7 +251,7 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
                   f"{ind}    raise node._idle_child()"]
         elif k in ("P", "G"):
             L += [f"{ind}elif cs is SKIPPED:",
-                  f"{ind}    {'pass' if single else 'node.skipped += 1'}"]
+                  f"{ind}    {'skipped += 1' if sync else 'pass' if single else 'node.skipped += 1'}"]
     if single:
         L += ["        all_skipped = cs is SKIPPED"]
     elif not sync:
@@ -254,7 +259,8 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
     if not sync:
         L += _reset_all(kinds, "        ")
     if sync:
-        L += [f"        s = {done}", "        break"]
+        L += [f"        s = SKIPPED if skipped == {n} else {done}" if can_skip else f"        s = {done}",
+              "        break"]
     elif single:
         L += [f"        s = SKIPPED if all_skipped else {done}", "        break"]
     else:
@@ -269,14 +275,17 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
     """ReactiveSequence / ReactiveFallback: every child from the first on every tick."""
     go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
     done = "FAILURE" if fallback else "SUCCESS"
-    sync = all(k in "LSF" for k in kinds)  # then every child is IDLE again when the node returns
-    L = (["    while True:"] if sync else
+    sync = all(k in "LSFPG" for k in kinds)  # then every child is IDLE again when the node returns
+    can_skip = any(k in "PG" for k in kinds)
+    L = ((["    node.status = RUNNING", "    all_skipped = True"] if can_skip else []) + ["    while True:"] if sync else
          ["    node.status = RUNNING", "    all_skipped = True", "    while True:"])
     ind = "        "
     for i, k in enumerate(kinds):
         L += _leaf(i, k, ind, store=not sync)
         if sync:
             L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
+            if can_skip:
+                L += [f"{ind}if cs is not SKIPPED:", f"{ind}    all_skipped = False"]
             continue
         L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False"]
         L.append(f"{ind}elif cs is {stop}:")
@@ -295,7 +304,7 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
         elif k in ("P", "G"):
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    c{i}.status = IDLE"]
     if sync:
-        L += [f"{ind}s = {done}", f"{ind}break"]
+        L += [f"{ind}s = SKIPPED if all_skipped else {done}" if can_skip else f"{ind}s = {done}", f"{ind}break"]
     else:
         L += _reset_all(kinds, ind)
         L += [f"{ind}s = SKIPPED if all_skipped else {done}", f"{ind}break"]

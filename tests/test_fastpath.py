@@ -73,3 +73,19 @@ def test_the_fast_path_is_used_for_the_shapes_it_knows():
     assert "M/Sequence#1/Fallback#7" in fast
     assert "M/Sequence#2/Sequence" not in fast  # inner member of a chain: ticked by the chain's head
     assert fastpath.source_for(tree.find("M/Sequence#1/Fallback#7")) is not None
+
+
+@pytest.mark.parametrize("outer,inner", [("Sequence", "Sequence"), ("Sequence", "Fallback"),
+                                         ("ReactiveSequence", "ReactiveFallback"),
+                                         ("Fallback", "ReactiveSequence")])
+def test_all_skipped_guarded_leaves_keep_the_node_running_as_btcpp_does(outer, inner):
+    # a control whose children were all skipped returns SKIPPED but keeps the RUNNING it set:
+    # its parent then halts it, which runs its _onHalted (BT.CPP quirk, kept by the fast path)
+    from btcpp_oracle import Script
+    xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">'
+           f'<{outer}><Script code="h := 0"/><{inner} _onHalted="h := h + 1">'
+           f'<C0 _skipIf="true"/><C1 _skipIf="true"/></{inner}><C2/></{outer}></BehaviorTree></root>')
+    script = Script(conditions={"C0": ("SUCCESS",), "C1": ("FAILURE",), "C2": ("SUCCESS", "FAILURE")})
+    expected = run_btcpp(xml, script, ticks=4, keys=["h"])
+    actual = run_bt_interp(xml, script, ticks=4, keys=["h"])
+    assert actual.comparable() == expected.comparable(), f"{expected.format()}\n{actual.format()}"
