@@ -367,6 +367,16 @@ def dask_client(address: str):
             raise LoadError(f"--dask local:N needs a number of workers, got '{address}'",
                             hint="e.g. --dask local:4", code="usage") from None
         import logging
+
+        import dask
+        # runs are pure-Python CPU work: Dask's sampling profiler (every 10 ms) and GIL monitor
+        # (every 1 ms) would compete with them for the GIL on every worker
+        dask.config.set({"distributed.worker.profile.enabled": False,
+                         "distributed.admin.system-monitor.gil.enabled": False,
+                         "distributed.admin.tick.interval": "500ms",
+                         "distributed.admin.system-monitor.interval": "2s",
+                         "distributed.worker.memory.monitor-interval": "2s",
+                         "distributed.scheduler.work-stealing": False})
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
         return Client(cluster), cluster
