@@ -97,6 +97,12 @@ class _Builder:
                        spec.loc, hint="load the plugin that registers it with --plugin MODULE_OR_PATH",
                        code="unimplemented-node")
             return
+        from .check import V3_RENAMES
+        if spec.id in V3_RENAMES:
+            self.error(f"'{spec.id}' is a BehaviorTree.CPP v3 node", spec.loc,
+                       hint=f"in v4 use {V3_RENAMES[spec.id]} (`btrun convert --from-v3` rewrites the file)",
+                       code="v3")
+            return
         close = did_you_mean(spec.id, self.registry.ids())
         hint = f"{close} (`btrun nodes` lists the known nodes)" if close else \
             "load the plugin that registers it with --plugin (`btrun nodes` lists the known nodes)"

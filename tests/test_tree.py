@@ -307,3 +307,10 @@ def test_script_syntax_error_is_located_in_the_file():
         bt_interp.loads(xml('\n  <Script code="x := := 1"/>'))
     d = ei.value.diagnostics[0]
     assert d.loc.line == 2 and d.loc.col > 10
+
+
+def test_v3_node_ids_name_their_v4_replacement_at_build():
+    with pytest.raises(BuildError) as ei:
+        bt_interp.loads(xml("<SequenceStar><AlwaysSuccess/></SequenceStar>"))
+    d = ei.value.diagnostics[0]
+    assert "v3 node" in d.message and "SequenceWithMemory" in d.hint and "--from-v3" in d.hint
