@@ -135,6 +135,10 @@ class Registry:
             from .nodes import BUILTIN_CLASSES
             for cls in BUILTIN_CLASSES:
                 self.register_class(cls, builtin=True)
+            # BT.CPP 4.x keeps the v3 name as an alias, so v3-era files still run
+            from .nodes.controls import SequenceWithMemory
+            alias = self.register_class(SequenceWithMemory, builtin=True, name="SequenceStar")
+            alias.description = "deprecated v3 name of SequenceWithMemory (BT.CPP keeps it as an alias)"
 
     # -- registration ------------------------------------------------------------
     def action(self, name: str, *, description: str = "", replace: bool = False):

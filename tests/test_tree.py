@@ -310,7 +310,9 @@ def test_script_syntax_error_is_located_in_the_file():
 
 
 def test_v3_node_ids_name_their_v4_replacement_at_build():
+    # SequenceStar stays an alias of SequenceWithMemory, as in BT.CPP 4.x
+    assert bt_interp.loads(xml("<SequenceStar><AlwaysSuccess/></SequenceStar>")).tick() is S
     with pytest.raises(BuildError) as ei:
-        bt_interp.loads(xml("<SequenceStar><AlwaysSuccess/></SequenceStar>"))
+        bt_interp.loads(xml("<RetryUntilSuccesful num_attempts='2'><AlwaysSuccess/></RetryUntilSuccesful>"))
     d = ei.value.diagnostics[0]
-    assert "v3 node" in d.message and "SequenceWithMemory" in d.hint and "--from-v3" in d.hint
+    assert "v3 node" in d.message and "RetryUntilSuccessful" in d.hint and "--from-v3" in d.hint
