@@ -54,8 +54,8 @@ class Diagnostic:
 
     def format(self, source_lines: Sequence[str] | None = None) -> str:
         """Compiler-style text: `path:line:col: error: msg`, the line, a caret, a hint."""
-        where = self.loc.format() if self.loc else "<input>"
-        out = [f"{where}: {self.severity}: {self.message}"]
+        where = self.loc.format() + ": " if self.loc else ""
+        out = [f"{where}{self.severity}: {self.message}"]
         line_text = None
         if self.loc is not None and self.loc.line:
             if source_lines is None:
