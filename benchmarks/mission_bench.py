@@ -8,6 +8,7 @@ the JSON Lines trace, and the simulator alone with its scripted pilot as the pee
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import statistics
 import sys
@@ -31,11 +32,15 @@ def tree_run(scenario: str, trace: bool) -> tuple[float, float, str]:
     if trace:
         fd, path = tempfile.mkstemp(suffix=".jsonl")
         os.close(fd)
+    # as `btrun` does before a run: the startup heap is frozen, so the GC does not rescan it
+    gc.collect()
+    gc.freeze()
     try:
         t0 = time.perf_counter()
         res = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=path, rate=10.0), registry=reg)
         wall = time.perf_counter() - t0
     finally:
+        gc.unfreeze()
         if path:
             os.unlink(path)
     return res.sim_time, wall, res.outcome
