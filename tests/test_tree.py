@@ -316,3 +316,15 @@ def test_v3_node_ids_name_their_v4_replacement_at_build():
         bt_interp.loads(xml("<RetryUntilSuccesful num_attempts='2'><AlwaysSuccess/></RetryUntilSuccesful>"))
     d = ei.value.diagnostics[0]
     assert "v3 node" in d.message and "RetryUntilSuccessful" in d.hint and "--from-v3" in d.hint
+
+
+def test_scripts_work_in_yaml_trees():
+    from bt_interp import formats
+    text = xml('<Sequence><Script code="n := 2"/><AlwaysSuccess _skipIf="n > 1" _onSuccess="hit := true"/>'
+               '<ScriptCondition code="n == 2" _post="seen := n * 10"/></Sequence>')
+    yaml_text = formats.dumps(formats.parse(text), "yaml")
+    assert "n := 2" in yaml_text and "_skipIf" in yaml_text
+    t_xml = bt_interp.loads(text)
+    t_yaml = bt_interp.loads(yaml_text, format="yaml")
+    assert t_xml.tick() is t_yaml.tick() is S
+    assert t_yaml.blackboard.snapshot() == t_xml.blackboard.snapshot() == {"n": 2, "seen": 20.0}
