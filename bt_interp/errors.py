@@ -18,7 +18,7 @@ exit code 3 in strict mode).
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 from .model import SourceLoc

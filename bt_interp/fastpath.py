@@ -34,11 +34,10 @@ from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 MAX_CHILDREN = 8
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
-_NOTHING = object()
 _CACHE: dict[tuple, object] = {}
 from .errors import ScriptError  # noqa: E402
 
-_ENV = {"RES": _RESULT, "NOTHING": _NOTHING, "ScriptError": ScriptError, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
+_ENV = {"RES": _RESULT, "ScriptError": ScriptError, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
         "FAILURE": FAILURE, "SKIPPED": SKIPPED}
 
 

@@ -181,10 +181,6 @@ class Registry:
             raise RegistrationError(f"node '{name}': {fn!r} is not callable")
         self._check_name(name, replace, fn)
         ports, context, order = _ports_from_signature(name, fn, kind)
-        if kind == "Condition":
-            bad = [p for p in ports.values() if p.direction != "input"]
-            # conditions may write outputs in BT.CPP too; allowed, nothing to check
-            del bad
         doc = description or (inspect.getdoc(fn) or "").split("\n\n")[0].replace("\n", " ")
         nt = NodeType(id=name, kind=kind, ports=ports, min_children=0, max_children=0, description=doc,
                       fn=fn, is_generator=inspect.isgeneratorfunction(fn), context_params=context,

@@ -6,13 +6,11 @@ same answer from the CLI, from Python and on a campaign worker.
 
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable
 
-from .errors import BTError, LoadError
+from .errors import BTError
 from .registry import Registry
 from .status import FAILURE, RUNNING, SUCCESS, Status
 from .trace import JsonlTrace, StatusChange

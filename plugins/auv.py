@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any
 
 from bt_interp.backends.base import wrap_angle
 

@@ -25,7 +25,7 @@ import threading
 import time
 import traceback
 from multiprocessing.connection import wait as mp_wait
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Iterator
 
 #: parent-side grace beyond the per-run wall limit before a silent worker counts as hung
 HANG_GRACE = 10.0

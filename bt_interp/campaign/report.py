@@ -14,7 +14,6 @@ matplotlib is imported here only, with its object API (no pyplot, no window).
 from __future__ import annotations
 
 import html
-import json
 from collections import defaultdict
 from pathlib import Path
 from typing import Any

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..ports import PortInfo, REQUIRED, convert, ConversionError, is_blackboard_pointer, strip_pointer
+from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
 from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
 
 

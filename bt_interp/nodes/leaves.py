@@ -18,8 +18,7 @@ from ..status import Status
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
 
 _RESULT = {True: SUCCESS, False: FAILURE, SUCCESS: SUCCESS, FAILURE: FAILURE}
-_RESULT_WITH_SKIP = dict(_RESULT, **{})
-_RESULT_WITH_SKIP[SKIPPED] = SKIPPED
+_RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
 
 
 class BadResult(BTError):

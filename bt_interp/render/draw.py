@@ -387,7 +387,7 @@ def _to_svg(tid: str, root: _View, with_legend: bool) -> str:
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
            f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="Helvetica, Arial, DejaVu Sans, sans-serif">',
            f"<title>{escape(tid)}</title>",
-           f'<rect width="100%" height="100%" fill="white"/>',
+           '<rect width="100%" height="100%" fill="white"/>',
            f'<text x="{_MARGIN}" y="{_MARGIN + 8}" font-size="14" font-weight="bold" fill="#263238">'
            f"BehaviorTree {escape(tid)}</text>",
            '<g class="edges" fill="none" stroke="#607d8b" stroke-width="1.2">']

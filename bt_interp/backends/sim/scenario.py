@@ -12,7 +12,6 @@ hint, the way tree files are reported.
 from __future__ import annotations
 
 import copy
-import json
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
