@@ -31,7 +31,8 @@ class _Builder:
         self.ctx = ctx
         self.diags: list[Diagnostic] = []
         self.nodes: list[Node] = []
-        self.script_support = None
+        self._plans: dict[str, tuple] = {}
+        self._types = registry._types
 
     def error(self, msg: str, loc: SourceLoc | None, hint: str | None = None, code: str = "build") -> None:
         self.diags.append(Diagnostic(msg, loc, hint, code=code))
@@ -45,7 +46,7 @@ class _Builder:
         return self.node(tree.root, bb, tree_id, (tree_id,))
 
     def node(self, spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
-        nt = self.registry.get(spec.id)
+        nt = self._types.get(spec.id)
         if nt is None:
             self._unknown(spec)
             # still walk the children so their problems are reported too
@@ -109,9 +110,32 @@ class _Builder:
         self.error(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
 
     # ------------------------------------------------------------------------------------
+    def _port_plan(self, nt: NodeType):
+        """Per node type, once: the default values (constants or pointers) and the required ports."""
+        plan = self._plans.get(nt.id)
+        if plan is None:
+            defaults: dict[str, Any] = {}
+            required = []
+            for pname, info in nt.ports.items():
+                if info.default is REQUIRED:
+                    if info.direction == "input":
+                        required.append(pname)
+                    continue
+                d = info.default
+                defaults[pname] = resolve_port_value(d, info, pname) \
+                    if isinstance(d, str) and is_blackboard_pointer(d) else d
+            plan = self._plans[nt.id] = (defaults, tuple(required))
+        return plan
+
     def _ports_for(self, spec: NodeSpec, nt: NodeType) -> dict[str, Any]:
-        values: dict[str, Any] = {}
-        for pname, raw in spec.ports.items():
+        defaults, required = self._port_plan(nt)
+        ports = spec.ports
+        if not ports:
+            if required:
+                self._missing(spec, required)
+            return dict(defaults)
+        values: dict[str, Any] = dict(defaults)
+        for pname, raw in ports.items():
             info = nt.ports.get(pname)
             if info is None:
                 hint = did_you_mean(pname, nt.ports)
@@ -122,24 +146,20 @@ class _Builder:
             try:
                 values[pname] = resolve_port_value(raw, info, pname)
             except ConversionError as exc:
+                values.pop(pname, None)
                 self.error(f"port '{pname}' of node '{spec.display_name}': {exc} "
                            f"(expected {type_name(info.type)})", spec.attr_loc(pname),
                            hint=f"write a {type_name(info.type)} value, or {{key}} to read the blackboard",
                            code="port-type")
-        for pname, info in nt.ports.items():
-            if pname in values or pname in spec.ports:
-                continue
-            if info.default is REQUIRED:
-                if info.direction == "input":
-                    self.error(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
-                               spec.loc, hint=f'add {pname}="..." to the node', code="missing-port")
-                continue
-            d = info.default
-            if isinstance(d, str) and is_blackboard_pointer(d):
-                values[pname] = resolve_port_value(d, info, pname)
-            else:
-                values[pname] = d
+        missing = [p for p in required if p not in ports]
+        if missing:
+            self._missing(spec, missing)
         return values
+
+    def _missing(self, spec: NodeSpec, names) -> None:
+        for pname in names:
+            self.error(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
+                       spec.loc, hint=f'add {pname}="..." to the node', code="missing-port")
 
     def builtin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
         ports = self._ports_for(spec, nt)

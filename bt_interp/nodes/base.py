@@ -67,6 +67,12 @@ class Node:
     _fast = False
     #: the compiled pre/post conditions (`bt_interp.conditions`), when the node has any
     _conds = None
+    #: a compiled `_onHalted` script, when the node has one
+    _on_halted = None
+    #: defaults for what most nodes never set: the builder assigns them per instance
+    uid = 0
+    _ports: dict[str, Any] = {}
+    children: "list[Node] | tuple" = ()
 
     def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
                  ports: dict[str, Any] | None = None, node_id: str | None = None):
@@ -78,11 +84,9 @@ class Node:
         self.status = IDLE
         self._last = IDLE
         self.node_id = node_id or self.ID
-        self.uid = 0
-        #: port name -> constant value (already converted) or a `_Pointer` read per tick
-        self._ports: dict[str, Any] = ports or {}
-        self.children: list[Node] = []
-        self._on_halted = None  # a compiled `_onHalted` script, when the node has one
+        if ports:
+            #: port name -> constant value (already converted) or a `_Pointer` read per tick
+            self._ports: dict[str, Any] = ports
 
     # -- context for plugins ------------------------------------------------
     @property
