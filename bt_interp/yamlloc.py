@@ -11,7 +11,60 @@ from pathlib import Path
 
 import yaml
 
+from .errors import Diagnostic, LoadError
 from .model import SourceLoc
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """SafeLoader that refuses aliases: a few lines of `*a` references would otherwise expand
+    into billions of paths for the schema check and the locator (an 'alias bomb')."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.MarkedYAMLError(problem=f"alias '*{event.anchor}' is not allowed here",
+                                       problem_mark=event.start_mark)
+        return super().compose_node(parent, index)
+
+
+def read_text(path: Path, what: str) -> str:
+    """A UTF-8 file's text, or a LoadError naming the file (unreadable, or not UTF-8)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise LoadError(f"cannot read {what} '{path}': {exc.strerror}", code="io-error") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise LoadError([Diagnostic(f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x})",
+                                    SourceLoc(str(path), line, col), hint="save the file as UTF-8",
+                                    code="encoding")]) from None
+
+
+def compose(text: str, path: Path | None) -> tuple[object, dict]:
+    """One YAML document: (data, nodes by JSON path). Syntax errors and aliases are LoadErrors
+    located in the file (or in `text` when there is no file)."""
+    src = text if path is None else None
+    try:
+        loader = _NoAliasLoader(text)
+        try:
+            root = loader.get_single_node()
+            data = loader.construct_document(root) if root is not None else None
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        alias = "alias" in str(exc.problem or "")
+        hint = ("write the value out: anchors and aliases are not supported" if alias
+                else "check the indentation and the ':' after each key")
+        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", mark_loc(mark, path, src),
+                                    hint=hint, code="yaml-syntax")]) from None
+    except yaml.YAMLError as exc:
+        raise LoadError(f"invalid YAML: {exc}", SourceLoc(str(path) if path else None, text=src),
+                        code="yaml-syntax") from None
+    return data, (index_nodes(root) if root is not None else {})
 
 
 def mark_loc(mark, path: Path | str | None, text: str | None = None) -> SourceLoc:
@@ -78,4 +131,4 @@ def schema_validator(schema_path: Path):
     return cls(schema)
 
 
-__all__ = ["mark_loc", "index_nodes", "Locator", "path_text", "schema_validator"]
+__all__ = ["mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]

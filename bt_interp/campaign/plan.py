@@ -29,11 +29,10 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
-from ..yamlloc import Locator, index_nodes, mark_loc, path_text, schema_validator
+from ..yamlloc import Locator, compose, path_text, read_text, schema_validator
 
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 SCHEMA_PATH = REPO_ROOT / "schemas" / "campaign.schema.json"
@@ -104,31 +103,13 @@ def load_plan(path: str | Path) -> Plan:
         else:
             raise LoadError(f"campaign plan '{path}' not found", hint="give a path to a plan YAML file "
                             "(shipped: campaigns/faults.yaml, campaigns/montecarlo.yaml)", code="file-not-found")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise LoadError(f"cannot read plan '{path}': {exc.strerror}", code="io-error") from exc
-    return loads_plan(text, path=path)
+    return loads_plan(read_text(path, "campaign plan"), path=path)
 
 
 def loads_plan(text: str, path: str | Path | None = None) -> Plan:
     path = Path(path) if path is not None else None
     src = text if path is None else None
-    try:
-        loader = yaml.SafeLoader(text)
-        try:
-            root = loader.get_single_node()
-            data = loader.construct_document(root) if root is not None else None
-        finally:
-            loader.dispose()
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", mark_loc(mark, path, src),
-                                    hint="check the indentation and the ':' after each key",
-                                    code="yaml-syntax")]) from None
-    nodes: dict = {}
-    if root is not None:
-        index_nodes(root, (), nodes)
+    data, nodes = compose(text, path)
     if not isinstance(data, dict):
         raise LoadError([Diagnostic("a campaign plan must be a mapping (base:, faults:, properties:, ...)",
                                     SourceLoc(str(path) if path else None, 1, 1, text=src), code="schema")])

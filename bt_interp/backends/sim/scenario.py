@@ -18,13 +18,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 import bt_interp
 
 from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
-from ...yamlloc import Locator, index_nodes, mark_loc, path_text, schema_validator
+from ...yamlloc import Locator, compose, mark_loc, path_text, read_text, schema_validator
 
 REPO_ROOT = Path(bt_interp.__file__).resolve().parent.parent
 SCENARIO_DIR = REPO_ROOT / "scenarios"
@@ -149,35 +148,14 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario by shipped name or by path.  Raises LoadError."""
     path = resolve_scenario_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise LoadError(f"cannot read scenario '{path}': {exc.strerror}", code="io-error") from exc
-    return loads_scenario(text, path=path)
+    return loads_scenario(read_text(path, "scenario"), path=path)
 
 
 def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
     """Parse and validate scenario YAML `text` (`path` is used for messages and relative files)."""
     path = Path(path) if path is not None else None
     fname = str(path) if path is not None else None
-    try:
-        loader = yaml.SafeLoader(text)
-        try:
-            root = loader.get_single_node()
-            data = loader.construct_document(root) if root is not None else None
-        finally:
-            loader.dispose()
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        loc = mark_loc(mark, path, text if path is None else None)
-        raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", loc,
-                                    hint="check the indentation and the ':' after each key",
-                                    code="yaml-syntax")]) from None
-    except yaml.YAMLError as exc:
-        raise LoadError(f"invalid YAML: {exc}", SourceLoc(fname), code="yaml-syntax") from None
-    nodes: dict = {}
-    if root is not None:
-        index_nodes(root, (), nodes)
+    data, nodes = compose(text, path)
     src_text = text if path is None else None
     if not isinstance(data, dict):
         raise LoadError([Diagnostic("a scenario must be a mapping (world:, mission:, ...)",
