@@ -210,10 +210,21 @@ class Registry:
         before = set(self._types)
         module = module_or_path
         if isinstance(module_or_path, str):
-            module = _import_plugin(module_or_path)
+            try:
+                module = _import_plugin(module_or_path)
+            except RegistrationError:
+                raise
+            except Exception as exc:  # the plugin's own code failed: say where, not "internal error"
+                raise _plugin_failure(module_or_path, "importing", exc) from exc
         register = getattr(module, "register", None)
         if callable(register):
-            register(self)
+            try:
+                register(self)
+            except RegistrationError:
+                raise
+            except Exception as exc:
+                name = module_or_path if isinstance(module_or_path, str) else getattr(module, "__name__", "?")
+                raise _plugin_failure(name, "register()", exc) from exc
         else:
             found = False
             for attr in vars(module).values():
@@ -278,6 +289,24 @@ class Registry:
         r._types = dict(self._types)
         r.plugins_loaded = list(self.plugins_loaded)
         return r
+
+
+def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationError:
+    """A plugin raised while loading: located at the plugin's own line (a SyntaxError's position,
+    else the deepest traceback frame in the plugin's file)."""
+    from .model import SourceLoc
+    loc = None
+    if isinstance(exc, SyntaxError) and exc.filename:
+        loc = SourceLoc(exc.filename, exc.lineno or 0, exc.offset or 1)
+    else:
+        import traceback
+        ours = str(Path(__file__).resolve().parent)
+        frames = [f for f in traceback.extract_tb(exc.__traceback__)
+                  if not f.filename.startswith(("<", ours))]
+        if frames:
+            loc = SourceLoc(frames[-1].filename, frames[-1].lineno or 0, 1)
+    return RegistrationError(f"plugin '{name}' failed while {stage}: {type(exc).__name__}: {exc}", loc,
+                             hint="the error is in the plugin's code, at the line shown", code="plugin-load")
 
 
 def _import_plugin(spec: str):

@@ -152,3 +152,18 @@ def test_the_same_plugin_file_loaded_twice_is_not_a_clash(tmp_path):
     spec.loader.exec_module(mod)
     reg.load_plugin(mod)
     assert reg["Once"].fn() is True
+
+
+@pytest.mark.parametrize("source,stage,line", [
+    ("def register(registry:\n", "importing", 1),
+    ("import no_such_module_for_bt_interp\n", "importing", 1),
+    ("def register(registry):\n    d = {}\n    d['k']\n", "register()", 3),
+])
+def test_a_broken_plugin_is_located_in_its_own_file(tmp_path, source, stage, line):
+    f = tmp_path / "broken.py"
+    f.write_text(source)
+    with pytest.raises(RegistrationError) as ei:
+        Registry().load_plugin(str(f))
+    err = ei.value
+    assert f"failed while {stage}" in err.message
+    assert err.loc.file == str(f) and err.loc.line == line
