@@ -6,30 +6,33 @@ from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, s
 from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
 
 
-class AlwaysSuccess(LeafNode):
+class _Constant(LeafNode):
+    """Returns RESULT."""
+
+    RESULT = SUCCESS
+
+    def tick(self):
+        s = self.RESULT
+        self.status = s
+        if self._last is not s:
+            self._note(s)
+        return s
+
+
+class AlwaysSuccess(_Constant):
     """Returns SUCCESS."""
 
     ID = "AlwaysSuccess"
+    RESULT = SUCCESS
     DESCRIPTION = "returns SUCCESS"
 
-    def tick(self):
-        self.status = SUCCESS
-        if self._last is not SUCCESS:
-            self._note(SUCCESS)
-        return SUCCESS
 
-
-class AlwaysFailure(LeafNode):
+class AlwaysFailure(_Constant):
     """Returns FAILURE."""
 
     ID = "AlwaysFailure"
+    RESULT = FAILURE
     DESCRIPTION = "returns FAILURE"
-
-    def tick(self):
-        self.status = FAILURE
-        if self._last is not FAILURE:
-            self._note(FAILURE)
-        return FAILURE
 
 
 class Sleep(LeafNode):
