@@ -16,14 +16,26 @@ from .tree import Tree, make_context
 
 @contextmanager
 def _no_gc() -> Iterator[None]:
-    """Building a large tree allocates tens of thousands of objects and nothing to collect;
-    the cyclic GC would rescan them all many times over (quadratic). Pause it meanwhile."""
+    """Loading a large tree allocates tens of thousands of objects that all survive.
+
+    The cyclic GC would rescan them all many times over while they are made, and once more on
+    the first allocation after it is re-enabled (every one of them is still in the youngest
+    generation): 10-20 ms for a 10,000-node tree.  So the GC is paused meanwhile, and at the
+    end the survivors go straight to the oldest generation (`gc.freeze()` then `gc.unfreeze()`
+    moves every tracked object there without scanning it), which is where a collection would
+    have put them anyway.  They are still collected when the tree is dropped (at the next full
+    collection).  When the process already keeps objects frozen (`btrun`, campaign workers),
+    unfreezing would undo that, so the GC is only re-enabled.
+    """
     was = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if was:
+            if not gc.get_freeze_count():
+                gc.freeze()
+                gc.unfreeze()
             gc.enable()
 
 
@@ -40,8 +52,8 @@ def loads(text: str | bytes, registry: Registry | None = None, format: str = "xm
 
     with _no_gc():
         doc = formats.parse(text, path=path, format=format)
-    return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
-                 blackboard=blackboard, validate=validate)
+        return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                     blackboard=blackboard, validate=validate)
 
 
 def load(path: str, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
@@ -52,8 +64,8 @@ def load(path: str, registry: Registry | None = None, *, tree_id: str | None = N
 
     with _no_gc():
         doc = formats.load_file(str(path))
-    return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
-                 blackboard=blackboard, validate=validate)
+        return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                     blackboard=blackboard, validate=validate)
 
 
 def build(doc: Document, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
@@ -70,7 +82,7 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
             for k, v in blackboard.items():
                 bb[k] = v
         root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-    return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+        return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 
 def _schema_check(doc: Document) -> None:

@@ -15,13 +15,14 @@ from typing import Any
 from .blackboard import Blackboard
 from .errors import BTError, BuildError, Diagnostic, did_you_mean
 from .model import Document, NodeSpec, SourceLoc
-from .nodes.base import Node, TreeContext, _Pointer, resolve_port_value
+from .nodes.base import Node, TreeContext, _Pointer, make_factory, resolve_port_value
 from .nodes.decorators import SubTree
 from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
 from .ports import REQUIRED, ConversionError, OutputPort, is_blackboard_pointer, strip_pointer, type_name
 from .registry import NodeType, Registry
 
 _TRUE = ("true", "True", "TRUE", "1")
+_BUILTIN, _PLUGIN, _SUBTREE = 0, 1, 2
 
 
 class _Builder:
@@ -32,6 +33,7 @@ class _Builder:
         self.diags: list[Diagnostic] = []
         self.nodes: list[Node] = []
         self._plans: dict[str, tuple] = {}
+        self._port_plans: dict[str, tuple] = {}
         self._types = registry._types
 
     def error(self, msg: str, loc: SourceLoc | None, hint: str | None = None, code: str = "build") -> None:
@@ -46,31 +48,91 @@ class _Builder:
         return self.node(tree.root, bb, tree_id, (tree_id,))
 
     def node(self, spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
-        nt = self._types.get(spec.id)
-        if nt is None:
-            self._unknown(spec)
-            # still walk the children so their problems are reported too
-            for i, c in enumerate(spec.children):
-                self.node(c, bb, f"{path}/{c.name or c.id}", stack)
-            return None
-        if spec.id == "SubTree":
+        # The hot loop of loading: one call per node, everything per node type precomputed in
+        # its plan (`_plan`); the rare and the wrong cases go to the methods below.
+        sid = spec.id
+        plan = self._plans.get(sid)
+        if plan is None:
+            nt = self._types.get(sid)
+            if nt is None:
+                self._unknown(spec)
+                # still walk the children so their problems are reported too
+                for c in spec.children:
+                    self.node(c, bb, f"{path}/{c.name or c.id}", stack)
+                return None
+            plan = self._plan(nt)
+        kind, make, nt, defaults, required, fn, prepare, lo, hi = plan
+        if kind == _SUBTREE:
             node = self.subtree(spec, nt, bb, path, stack)
-        elif nt.cls is not None:
-            node = self.builtin(spec, nt, bb, path)
+            if node is not None and spec.conditions:
+                self.attach_conditions(node, spec)
+            return node
+        if kind == _BUILTIN:
+            values = self._ports_for(spec, nt) if spec.ports or required else (dict(defaults) if defaults else None)
+            node = make(spec.name or sid, path, self.ctx, bb, spec.loc, values, sid)
+            if prepare:
+                if sid == "SetBlackboard":
+                    node.raw_value = spec.ports.get("value", "")
+                else:
+                    try:
+                        node.prepare(spec)
+                    except BTError as exc:
+                        self.diags.extend(exc.diagnostics)
+        elif fn is not None and not spec.ports:  # a plugin function without parameters
+            node = make(spec.name or sid, path, self.ctx, bb, spec.loc, None, sid)
+            node.call = fn
         else:
-            node = self.plugin(spec, nt, bb, path)
-        if node is None:
-            return None
-        if spec.id != "SubTree":  # a SubTree registered itself before building its child
-            self.nodes.append(node)
-            node.uid = len(self.nodes)
+            node = self.plugin(spec, nt, make, bb, path)
+        nodes = self.nodes
+        nodes.append(node)
+        node.uid = len(nodes)
         if spec.conditions:
             self.attach_conditions(node, spec)
-        if spec.id != "SubTree" and (spec.children or nt.min_children):
-            self.children(spec, nt, node, bb, path, stack)
+        children = spec.children
+        if children or lo:
+            n = len(children)
+            if n < lo or (hi is not None and n > hi) or sid == "ReactiveSequence":
+                self._check_children(spec, nt)
+            kids = []
+            if n == 1:
+                c = children[0]
+                k = self.node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}", stack)
+                if k is not None:
+                    kids.append(k)
+            elif n:
+                build = self.node
+                for c, label in zip(children, _child_labels(children)):
+                    k = build(c, bb, f"{path}/{label}", stack)
+                    if k is not None:
+                        kids.append(k)
+            node.children = kids
         return node
 
-    def children(self, spec, nt: NodeType, node: Node, bb, path, stack) -> None:
+    def _plan(self, nt: NodeType) -> tuple:
+        """Per node type, once: how to make its nodes, its port defaults and required ports."""
+        defaults, required = self._port_plan(nt)
+        fn = prepare = None
+        if nt.id == "SubTree":
+            kind, make = _SUBTREE, None
+        elif nt.cls is not None:
+            kind, make = _BUILTIN, make_factory(nt.cls)
+            prepare = nt.id == "SetBlackboard" or getattr(nt.cls, "prepare", None) is not None
+        else:
+            kind = _PLUGIN
+            if nt.kind == "Condition":
+                cls = FunctionCondition
+            elif nt.is_generator:
+                cls = GeneratorAction
+            else:
+                cls = FunctionAction
+            make = make_factory(cls)
+            if not nt.param_order and not nt.ports:
+                fn = nt.fn
+        plan = self._plans[nt.id] = (kind, make, nt, defaults, required, fn, prepare,
+                                     nt.min_children, nt.max_children)
+        return plan
+
+    def _check_children(self, spec: NodeSpec, nt: NodeType) -> None:
         n = len(spec.children)
         lo, hi = nt.min_children, nt.max_children
         if n < lo or (hi is not None and n > hi):
@@ -83,13 +145,6 @@ class _Builder:
         if spec.id == "ReactiveSequence" and sum(c.id == "AsyncSequence" for c in spec.children) > 1:
             self.error("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
                        spec.loc, code="children")
-        labels = _child_labels(spec.children)
-        kids = []
-        for c, label in zip(spec.children, labels):
-            k = self.node(c, bb, f"{path}/{label}", stack)
-            if k is not None:
-                kids.append(k)
-        node.children = kids
 
     def _unknown(self, spec: NodeSpec) -> None:
         model = self.doc.models.get(spec.id)
@@ -112,7 +167,7 @@ class _Builder:
     # ------------------------------------------------------------------------------------
     def _port_plan(self, nt: NodeType):
         """Per node type, once: the default values (constants or pointers) and the required ports."""
-        plan = self._plans.get(nt.id)
+        plan = self._port_plans.get(nt.id)
         if plan is None:
             defaults: dict[str, Any] = {}
             required = []
@@ -124,7 +179,7 @@ class _Builder:
                 d = info.default
                 defaults[pname] = resolve_port_value(d, info, pname) \
                     if isinstance(d, str) and is_blackboard_pointer(d) else d
-            plan = self._plans[nt.id] = (defaults, tuple(required))
+            plan = self._port_plans[nt.id] = (defaults, tuple(required))
         return plan
 
     def _ports_for(self, spec: NodeSpec, nt: NodeType) -> dict[str, Any]:
@@ -161,29 +216,9 @@ class _Builder:
             self.error(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
                        spec.loc, hint=f'add {pname}="..." to the node', code="missing-port")
 
-    def builtin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
-        ports = self._ports_for(spec, nt)
-        kwargs = {}
-        if spec.id == "SetBlackboard":
-            kwargs["raw_value"] = spec.ports.get("value", "")
-        node = nt.cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, ports=ports, node_id=spec.id, **kwargs)
-        prepare = getattr(node, "prepare", None)
-        if prepare is not None:
-            try:
-                prepare(spec)
-            except BTError as exc:
-                self.diags.extend(exc.diagnostics)
-        return node
-
-    def plugin(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str) -> Node | None:
+    def plugin(self, spec: NodeSpec, nt: NodeType, make, bb: Blackboard, path: str) -> Node:
         values = self._ports_for(spec, nt)
-        if nt.kind == "Condition":
-            cls = FunctionCondition
-        elif nt.is_generator:
-            cls = GeneratorAction
-        else:
-            cls = FunctionAction
-        node = cls(spec.name or spec.id, path, self.ctx, bb, spec.loc, node_id=spec.id)
+        node = make(spec.name or spec.id, path, self.ctx, bb, spec.loc, None, spec.id)
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:
@@ -264,7 +299,8 @@ class _Builder:
                 child_bb.add_remapping(port, strip_pointer(raw))
             else:
                 child_bb.set_local(port, raw)
-        node = SubTree(spec.name or ref, path, self.ctx, bb, spec.loc, node_id="SubTree", subtree_id=ref)
+        node = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec.loc, None, "SubTree")
+        node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)
         root_spec = tree.root

@@ -328,3 +328,61 @@ def test_scripts_work_in_yaml_trees():
     t_yaml = bt_interp.loads(yaml_text, format="yaml")
     assert t_xml.tick() is t_yaml.tick() is S
     assert t_yaml.blackboard.snapshot() == t_xml.blackboard.snapshot() == {"n": 2, "seen": 20.0}
+
+
+# -- how trees are made: node factories and the GC ---------------------------------------------
+def test_node_factories_give_each_node_fresh_state_and_keep_custom_init_classes_working():
+    from bt_interp.nodes.base import LeafNode, make_factory
+    from bt_interp.nodes.controls import Parallel
+
+    class Counter(LeafNode):  # a user's node class with its own __init__
+        ID = "Counter"
+
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            self.ticks = 0
+
+        def tick(self):
+            self.ticks += 1
+            self.status = S if self.ticks >= 2 else R
+            return self.status
+
+    reg = Registry()
+    reg.register_class(Counter)
+    tree = bt_interp.loads(xml('<Parallel success_count="2" failure_count="1"><Counter/><Counter/></Parallel>'),
+                           registry=reg, clock=ManualClock())
+    par = tree.root
+    assert isinstance(par, Parallel) and [type(c) for c in par.children] == [Counter, Counter]
+    assert [tree.tick(), tree.tick()] == [R, S]
+    assert [c.ticks for c in par.children] == [2, 2]
+    # a factory-made node equals an __init__-made one, and mutable state is not shared
+    make = make_factory(Parallel)
+    a, b = make("p", "Main/p", None, None, None, None, "Parallel"), Parallel("p", "Main/p", None, None)
+    assert vars(a) == vars(b) and a.completed is not b.completed
+    a.completed.add(1)
+    assert make("q", "q", None, None, None, None, "Parallel").completed == set()
+    with pytest.raises(TypeError, match="no state 'bogus'"):
+        Parallel("p", "p", None, None, bogus=1)
+
+
+def test_loading_moves_the_new_tree_to_the_oldest_gc_generation_without_unfreezing_others():
+    import gc
+
+    text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
+    gc.collect()
+    tree = bt_interp.loads(text, clock=ManualClock())
+    assert gc.isenabled()
+    young = {id(o) for o in gc.get_objects(generation=0)} | {id(o) for o in gc.get_objects(generation=1)}
+    assert not any(id(n) in young for n in tree.nodes)  # no collection will rescan them soon
+    assert gc.get_freeze_count() == 0
+    # a process that keeps objects frozen (btrun does) keeps them frozen
+    keep = [object(), [1]]
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        tree2 = bt_interp.loads(text, clock=ManualClock())
+        assert gc.get_freeze_count() == frozen and tree2.tick() is S
+    finally:
+        gc.unfreeze()
+    del keep, tree, tree2
+    gc.collect()

@@ -42,9 +42,7 @@ class Sleep(LeafNode):
     DESCRIPTION = "RUNNING for msec milliseconds, then SUCCESS"
     PORTS = {"msec": PortInfo("msec", "input", int, description="milliseconds to wait")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.until = 0.0
+    STATE = (("until", 0.0),)
 
     def tick(self):
         st = self.status
@@ -78,9 +76,7 @@ class SetBlackboard(LeafNode):
                                "name of the blackboard entry where the value should be written"),
     }
 
-    def __init__(self, *a, raw_value: str = "", **kw):
-        super().__init__(*a, **kw)
-        self.raw_value = raw_value
+    STATE = (("raw_value", ""),)
 
     def tick(self):
         key = self._ports.get("output_key")

@@ -31,10 +31,7 @@ class _MemoryComposite(ControlNode):
     DONE = SUCCESS
     ASYNC = False
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.idx = 0
-        self.skipped = 0
+    STATE = (("idx", 0), ("skipped", 0))
 
     def tick(self):
         children = self.children
@@ -257,11 +254,7 @@ class Parallel(ControlNode):
                                   "number of children that must fail (negative: n + value + 1)"),
     }
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.completed: set[int] = set()
-        self.success = 0
-        self.failure = 0
+    STATE = (("completed", set), ("success", 0), ("failure", 0))
 
     def tick(self):
         ps = self._ports
@@ -339,10 +332,7 @@ class ParallelAll(ControlNode):
                                  "FAILURE if at least this many children failed (negative: n + value + 1)"),
     }
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.completed: set[int] = set()
-        self.failure = 0
+    STATE = (("completed", set), ("failure", 0))
 
     def tick(self):
         raw = self._ports["max_failures"]
@@ -401,9 +391,7 @@ class IfThenElse(ControlNode):
     CHILDREN = (2, 3)
     DESCRIPTION = "if child 1 succeeds tick child 2, else child 3 (or FAILURE)"
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.branch = 0
+    STATE = (("branch", 0),)
 
     def tick(self):
         children = self.children
@@ -531,9 +519,7 @@ class _Switch(ControlNode):
 
     CASES = 0
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.running = -1
+    STATE = (("running", -1),)
 
     def _read(self, name):
         v = self._ports.get(name)
@@ -622,11 +608,7 @@ class TryCatch(ControlNode):
     PORTS = {"catch_on_halt": PortInfo("catch_on_halt", "input", bool, False,
                                        "if true, run the catch child when halted during the try block")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.idx = 0
-        self.skipped = 0
-        self.in_catch = False
+    STATE = (("idx", 0), ("skipped", 0), ("in_catch", False))
 
     def tick(self):
         s = self._tick()

@@ -93,9 +93,7 @@ class _Looping(DecoratorNode):
     EXHAUSTED = SUCCESS
     REREAD = False  # BT.CPP's Retry reads num_attempts again after each failure
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.count = 0
+    STATE = (("count", 0),)
 
     def _limit(self):
         n = self._ports[self.PORT]
@@ -187,10 +185,7 @@ class RunOnce(DecoratorNode):
                                    "if true, skip after the first execution, otherwise return the "
                                    "status returned once by the child")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.done = False
-        self.result = IDLE
+    STATE = (("done", False), ("result", IDLE))
 
     def tick(self):
         if self.done:
@@ -220,10 +215,7 @@ class Timeout(DecoratorNode):
     PORTS = {"msec": PortInfo("msec", "input", int, description=
                               "after a certain amount of time, halt() the child if it is still running")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.started = False
-        self.deadline = 0.0
+    STATE = (("started", False), ("deadline", 0.0))
 
     def tick(self):
         clock = self.ctx.clock
@@ -258,10 +250,7 @@ class Delay(DecoratorNode):
     PORTS = {"delay_msec": PortInfo("delay_msec", "input", int, description=
                                     "tick the child after a few milliseconds")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.started = False
-        self.until = 0.0
+    STATE = (("started", False), ("until", 0.0))
 
     def tick(self):
         clock = self.ctx.clock
@@ -292,9 +281,7 @@ class SubTree(DecoratorNode):
     KIND = "SubTree"
     DESCRIPTION = "an instance of another tree, with its own (remapped) blackboard"
 
-    def __init__(self, *a, subtree_id: str = "", **kw):
-        super().__init__(*a, **kw)
-        self.subtree_id = subtree_id
+    STATE = (("subtree_id", ""),)
 
     def tick(self):
         if self.status is IDLE:

@@ -35,9 +35,7 @@ class FunctionCondition(LeafNode):
     KIND = "Condition"
     WHAT = "a condition must return a bool or Status.SUCCESS/FAILURE"
 
-    def __init__(self, *a, call=None, **kw):
-        super().__init__(*a, **kw)
-        self.call = call
+    STATE = (("call", None),)
 
     def tick(self):
         try:
@@ -71,10 +69,7 @@ class FunctionAction(FunctionCondition):
 class GeneratorAction(LeafNode):
     KIND = "Action"
 
-    def __init__(self, *a, call=None, **kw):
-        super().__init__(*a, **kw)
-        self.call = call
-        self.gen = None
+    STATE = (("call", None), ("gen", None))
 
     def tick(self):
         st = self.status

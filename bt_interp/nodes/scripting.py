@@ -90,9 +90,7 @@ class Precondition(_Scripted, DecoratorNode):
     PORTS = {"if": PortInfo("if", "input", str, description="the condition script"),
              "else": PortInfo("else", "input", Status, FAILURE, description="return status if condition is false")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.running = False
+    STATE = (("running", False),)
 
     def tick(self):
         else_status = _returned_status(self, "else")
@@ -117,10 +115,7 @@ class _Loop(DecoratorNode):
 
     ITEM = str
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.child_running = False
-        self.current = None
+    STATE = (("child_running", False), ("current", None))
 
     def _static(self):
         q = self._ports.get("queue")
@@ -207,10 +202,7 @@ class _EntryUpdated(DecoratorNode):
     IF_NOT_UPDATED = SKIPPED
     PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.seen = 0
-        self.executing = False
+    STATE = (("seen", 0), ("executing", False))
 
     def tick(self):
         c = self.children[0]
@@ -255,9 +247,7 @@ class WasEntryUpdated(LeafNode):
     DESCRIPTION = "SUCCESS if the entry was updated since the last tick"
     PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.seen = 0
+    STATE = (("seen", 0),)
 
     def tick(self):
         seq = self.blackboard.sequence_id(_entry_key(self))
