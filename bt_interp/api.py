@@ -51,9 +51,9 @@ def loads(text: str | bytes, registry: Registry | None = None, format: str = "xm
     from . import formats
 
     with _no_gc():
-        doc = formats.parse(text, path=path, format=format)
-        return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
-                     blackboard=blackboard, validate=validate)
+        doc, data = formats.parse_with_data(text, path=path, format=format)
+        return _build(doc, data, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                      blackboard=blackboard, validate=validate)
 
 
 def load(path: str, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
@@ -63,19 +63,26 @@ def load(path: str, registry: Registry | None = None, *, tree_id: str | None = N
     from . import formats
 
     with _no_gc():
-        doc = formats.load_file(str(path))
-        return build(doc, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
-                     blackboard=blackboard, validate=validate)
+        doc, data = formats.load_file_with_data(str(path))
+        return _build(doc, data, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                      blackboard=blackboard, validate=validate)
 
 
 def build(doc: Document, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
           clock: Any = None, strict: bool = False, blackboard: Mapping[str, Any] | None = None,
           validate: bool = True) -> Tree:
     """Build a runnable Tree from a parsed Document."""
+    return _build(doc, None, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+                  blackboard=blackboard, validate=validate)
+
+
+def _build(doc: Document, data: dict | None, registry: Registry | None, *, tree_id: str | None, backend: Any,
+           clock: Any, strict: bool, blackboard: Mapping[str, Any] | None, validate: bool) -> Tree:
+    """`build`, given the document's data form when the reader made it (for the schema check)."""
     registry = registry if registry is not None else Registry()
     with _no_gc():
         if validate:
-            _schema_check(doc)
+            _schema_check(doc, data)
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:
@@ -85,12 +92,12 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
         return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 
-def _schema_check(doc: Document) -> None:
+def _schema_check(doc: Document, data: dict | None = None) -> None:
     try:
         from .schema import validate_document
     except ImportError:  # the schema module is optional for the runtime
         return
-    diags = [d for d in validate_document(doc) if d.severity == "error"]
+    diags = [d for d in validate_document(doc, data) if d.severity == "error"]
     if diags:
         raise LoadError(diags)
 

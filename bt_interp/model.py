@@ -31,9 +31,14 @@ CONDITION_ATTRS = ("_skipIf", "_failureIf", "_successIf", "_while",
                    "_onSuccess", "_onFailure", "_onHalted", "_post")
 
 
-@dataclass(frozen=True)
+@dataclass(eq=True, unsafe_hash=True, slots=True)
 class SourceLoc:
-    """Where something came from: file (None for text input), 1-based line and column."""
+    """Where something came from: file (None for text input), 1-based line and column.
+
+    Treat it as immutable (it is hashable).  It is not `frozen` only because a frozen
+    dataclass cannot be made fast: the XML reader makes one per element, and slots make
+    that (and every object holding locations) cheaper.
+    """
 
     file: str | None
     line: int = 0
@@ -80,8 +85,9 @@ class NodeSpec:
     kind_hint: str | None = None  # "Action", "Condition", "Control", "Decorator" from the explicit XML form
     #: where each attribute's value starts (for port errors); may be missing for some attributes
     attr_locs: dict[str, SourceLoc] = field(default_factory=dict, compare=False, repr=False)
-    #: comments that stood right before this node in the file (kept for round trips)
-    comments: list[str] = field(default_factory=list, compare=False, repr=False)
+    #: comments that stood right before this node in the file (kept for round trips); a list when
+    #: there are any (the default is an empty tuple, shared: assign a list, do not append to it)
+    comments: "list[str] | tuple[str, ...]" = field(default=(), compare=False, repr=False)
 
     @property
     def display_name(self) -> str:

@@ -357,11 +357,17 @@ def locate_in_document(doc: Document, path: PathT, on_key: bool = False) -> Sour
     return fallback
 
 
-def validate_document(doc: Document) -> list[Diagnostic]:
-    """Validate a parsed Document against schemas/tree.schema.json; each problem located in its file."""
+def validate_document(doc: Document, data: Any = None) -> list[Diagnostic]:
+    """Validate a parsed Document against schemas/tree.schema.json; each problem located in its file.
+
+    `data` is the document's data form if the caller has it already (`formats.parse_with_data`);
+    it must equal `formats.yaml.to_data(doc)`.
+    """
     from .formats.yaml import to_data
 
-    data = to_data(doc)
+    if data is not None and is_valid(data):
+        return []
+    data = to_data(doc)  # the problems are reported from the model's own data form
     if is_valid(data):
         return []
     return check_data(data, lambda path, on_key: locate_in_document(doc, path, on_key))

@@ -144,3 +144,63 @@ def test_xsd_accepts_the_v4_corpus_and_checks_the_skeleton():
     assert not xsd.validate(two_roots)
     no_path = etree.fromstring('<root BTCPP_format="4"><include/></root>')
     assert not xsd.validate(no_path)
+
+
+# -- the data form made while reading (what `loads` and `load` validate) ---------------------------
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CORPUS = "/work/shared/corpus/btcpp"
+
+
+def _xml_files() -> list[str]:
+    import glob
+    files = glob.glob(os.path.join(REPO, "trees", "**", "*.xml"), recursive=True)
+    files += glob.glob(os.path.join(CORPUS, "*.xml"))
+    return sorted(files)
+
+
+@pytest.mark.parametrize("path", _xml_files(), ids=os.path.basename)
+def test_data_form_made_while_reading_equals_the_models(path):
+    from bt_interp.errors import LoadError
+    raw = open(path, "rb").read()
+    try:
+        doc, data = bxml.parse_with_data(raw, path=path)
+    except LoadError:
+        with pytest.raises(LoadError):
+            bxml.parse(raw, path=path)
+        return
+    assert data == to_data(bxml.parse(raw, path=path))
+    assert json.dumps(data, sort_keys=True) == json.dumps(to_data(doc), sort_keys=True)
+
+
+def test_data_form_with_includes_equals_the_merged_models(tmp_path):
+    from bt_interp import formats
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "legs.xml").write_text(
+        '<root BTCPP_format="4"><include path="../more.yaml"/><BehaviorTree ID="Leg"><Sequence name="leg">'
+        '<GoTo target="{wp}"/><Inverter><Check _skipIf="x"/></Inverter></Sequence></BehaviorTree>'
+        '<TreeNodesModel><Action ID="GoTo"><input_port name="target"/></Action></TreeNodesModel></root>')
+    (tmp_path / "more.yaml").write_text("btcpp_format: 4\ntrees:\n  More:\n    AlwaysSuccess:\n")
+    main = tmp_path / "main.xml"
+    main.write_text('<root BTCPP_format="4" main_tree_to_execute="M"><include path="sub/legs.xml"/>'
+                    '<BehaviorTree ID="M"><Sequence><SubTree ID="Leg"/><SubTree ID="More"/></Sequence>'
+                    '</BehaviorTree></root>')
+    doc, data = formats.load_file_with_data(str(main))
+    assert data is None  # a YAML file has no data form from its reader: validate_document makes it
+    assert set(doc.trees) == {"M", "Leg", "More"}
+    (tmp_path / "sub" / "legs.xml").write_text(
+        (tmp_path / "sub" / "legs.xml").read_text().replace('<include path="../more.yaml"/>', ""))
+    main.write_text(main.read_text().replace('<SubTree ID="More"/>', ""))
+    doc, data = formats.load_file_with_data(str(main))
+    assert data == to_data(formats.load_file(str(main))) and set(data["trees"]) == {"M", "Leg"}
+    assert set(data["models"]) == {"GoTo"}
+
+
+def test_loads_reports_schema_errors_from_the_reader_s_data_form():
+    import bt_interp
+    from bt_interp.errors import LoadError
+    text = '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n  <Action ID="has space"/>\n</BehaviorTree>\n</root>\n'
+    with pytest.raises(LoadError) as err:
+        bt_interp.loads(text)
+    (d,) = err.value.diagnostics
+    assert (d.loc.line, d.loc.col, d.code) == (3, 3, "schema")
+    assert d.message == "the ID of node 'Action': 'has space' is not a valid name"

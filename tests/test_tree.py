@@ -369,6 +369,7 @@ def test_loading_moves_the_new_tree_to_the_oldest_gc_generation_without_unfreezi
     import gc
 
     text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
+    gc.unfreeze()  # in-process CLI tests leave btrun's frozen heap behind
     gc.collect()
     tree = bt_interp.loads(text, clock=ManualClock())
     assert gc.isenabled()

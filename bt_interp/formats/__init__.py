@@ -51,6 +51,16 @@ def parse(data: str | bytes, *, path: str | None = None, format: str | None = No
     raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
 
 
+def parse_with_data(data: str | bytes, *, path: str | None = None,
+                    format: str | None = None) -> tuple[Document, dict | None]:
+    """`parse`, plus the data form for the schema check when the reader made it on the way
+    (XML), else None (then `schema.validate_document` makes it from the Document)."""
+    fmt = format or detect_format(data, path)
+    if fmt == "xml":
+        return xml_format.parse_with_data(data, path=path)
+    return parse(data, path=path, format=fmt), None
+
+
 def dumps(doc: Document, format: str) -> str:
     """The document as XML or YAML text."""
     if format == "xml":
@@ -105,8 +115,6 @@ def read_file(path: str, loc: SourceLoc | None = None, what: str = "tree file") 
     return data
 
 
-def _parse_file(path: str) -> Document:
-    return parse(read_file(path), path=path)
 
 
 def _include_target(inc: IncludeSpec, including: str) -> str:
@@ -120,18 +128,37 @@ def load_file(path: str, *, resolve_includes: bool = True) -> Document:
 
     Raises LoadError carrying every problem found in the file and the files it includes.
     """
-    doc = _parse_file(path)
+    return _load_file(path, resolve_includes, False)[0]
+
+
+def load_file_with_data(path: str) -> tuple[Document, dict | None]:
+    """`load_file` (includes resolved), plus the merged data form for the schema check when every
+    file's reader made one (see `parse_with_data`), else None."""
+    return _load_file(path, True, True)
+
+
+def _load_file(path: str, resolve_includes: bool, want_data: bool) -> tuple[Document, dict | None]:
+    if want_data:
+        doc, data = parse_with_data(read_file(path), path=path)
+    else:
+        doc, data = parse(read_file(path), path=path), None
     if resolve_includes and doc.includes:
         diags: list[Diagnostic] = []
         loaded = {os.path.realpath(path)}
-        _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags)
+        merged = [data] if data is not None else None
+        _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags, merged)
         if diags:
             raise LoadError(diags)
-    return doc
+        if not merged:
+            data = None
+    return doc, data
 
 
 def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str], chain_shown: list[str],
-             loaded: set[str], diags: list[Diagnostic]) -> None:
+             loaded: set[str], diags: list[Diagnostic], merged: list | None = None) -> None:
+    """Merge the includes of `doc` into `top`; `merged`, when given, holds the top file's data
+    form, which gets the included trees and models as well (or is emptied when an included
+    file has none)."""
     for inc in doc.includes:
         if not inc.path:
             continue  # already reported by the parser
@@ -164,10 +191,17 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
             continue
         loaded.add(real)
         try:
-            sub = parse(read_file(target, inc.loc, "included file"), path=target)
+            raw = read_file(target, inc.loc, "included file")
+            if merged:
+                sub, sub_data = parse_with_data(raw, path=target)
+                if sub_data is None:
+                    merged.clear()
+            else:
+                sub, sub_data = parse(raw, path=target), None
         except LoadError as exc:
             diags.extend(exc.diagnostics)
             continue
+        top_data = merged[0] if merged else None
         for tid, tree in sub.trees.items():
             if tid in top.trees:
                 first = top.trees[tid].loc
@@ -176,10 +210,14 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
                     hint="tree IDs must be unique across a file and its includes", code="duplicate-tree"))
             else:
                 top.trees[tid] = tree
+                if top_data is not None:
+                    top_data["trees"][tid] = sub_data["trees"][tid]
         for mid, model in sub.models.items():
+            if top_data is not None and mid not in top.models:
+                top_data.setdefault("models", {})[mid] = sub_data["models"][mid]
             top.models.setdefault(mid, model)
         if sub.includes:
-            _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags)
+            _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags, merged)
 
 
-__all__ = ["parse", "load_file", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
+__all__ = ["parse", "parse_with_data", "load_file", "load_file_with_data", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]

@@ -51,19 +51,23 @@ class _Abort(Exception):
 
 # -- fast construction -------------------------------------------------------------------------
 # Building 10,000 NodeSpecs through the dataclass __init__ costs more than parsing the file; the
-# instances are made by filling __dict__ directly, which gives equal objects.  This is used only
-# when the dataclasses are plain (no __post_init__, no slots) and the fields are the ones below.
+# instances are made with object.__new__ and attribute stores, which gives equal objects (fields
+# with a plain default, such as `ref`, are left to the class attribute unless the element sets
+# them).  This is used only while the dataclasses are as below: these fields, no __post_init__,
+# SourceLoc not frozen.
 _NODE_FIELDS = ("id", "loc", "name", "ports", "children", "ref", "conditions", "meta", "kind_hint",
                 "attr_locs", "comments")
+_NODE_CLASS_DEFAULTS = ("name", "ref", "kind_hint", "comments")
 _LOC_FIELDS = ("file", "line", "col", "text")
 
 
 def _plain(cls: type, names: tuple[str, ...]) -> bool:
     return (tuple(f.name for f in dataclasses.fields(cls)) == names and not hasattr(cls, "__post_init__")
-            and "__slots__" not in cls.__dict__)
+            and not cls.__dataclass_params__.frozen)  # type: ignore[attr-defined]
 
 
-_FAST = _plain(NodeSpec, _NODE_FIELDS) and _plain(SourceLoc, _LOC_FIELDS)
+_FAST = (_plain(NodeSpec, _NODE_FIELDS) and "__slots__" not in NodeSpec.__dict__
+         and all(f in NodeSpec.__dict__ for f in _NODE_CLASS_DEFAULTS) and _plain(SourceLoc, _LOC_FIELDS))
 _new = object.__new__
 
 
@@ -182,7 +186,9 @@ _XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']"""
 
 
 class _Reader:
-    def __init__(self, text: str, path: str | None):
+    def __init__(self, text: str, path: str | None, want_data: bool = False):
+        self.want_data = want_data
+        self.tree_items: list[tuple[TreeSpec, Any]] = []  # (tree, its root's data form), with want_data
         self.text = text
         self.path = path
         self.src = _Source(text, path)
@@ -215,8 +221,7 @@ class _Reader:
         p = expat.ParserCreate("UTF-8")
         self.parser = p
         p.buffer_text = True
-        p.StartElementHandler = self._make_start()
-        p.EndElementHandler = self._end
+        p.StartElementHandler, p.EndElementHandler = self._make_handlers()
         p.CommentHandler = self._comment
         p.StartDoctypeDeclHandler = self._doctype
         p.EntityDeclHandler = self._entity_decl
@@ -279,10 +284,11 @@ class _Reader:
     def _comment(self, text: str) -> None:
         self.pending_comments.append(text)
 
-    def _make_start(self):
-        # A closure with everything it needs bound to locals: this runs once per element.
+    def _make_handlers(self):
+        # Closures with everything they need bound to locals: they run once per element.
         stack = self.stack
         push = stack.append
+        pop = stack.pop
         p = self.parser
         path = self.path
         src = self.src
@@ -297,51 +303,66 @@ class _Reader:
         error = self.error
         # one subclass per parse holds the source, so each node's lazy dict stores only its location
         attr_locs_cls = type("_FileAttrLocs", (_AttrLocs,), {"__slots__": (), "_src": src})
+        # the schema's data form of each node ([key, attributes or None, children data or None]),
+        # made on the way when asked for: cheaper than walking the model again afterwards
+        want_data = self.want_data
+        dstack: list[list] = []
+        dpush = dstack.append
+        dpop = dstack.pop
+        tree_items = self.tree_items
 
         def start(tag: str, attrs: dict[str, str]) -> None:
-            line = p.CurrentLineNumber
-            col = p.CurrentColumnNumber + 1
             if stack:
                 kind, parent = stack[-1]
             else:
                 kind, parent = -1, None
             if kind == NODE or kind == TREE:
+                line = p.CurrentLineNumber
+                col = p.CurrentColumnNumber + 1
                 if len(stack) >= max_depth:
                     raise _Abort(depth_error(SourceLoc(path, line, col, loc_text)))
                 if fast:
                     loc = new(SourceLoc)
-                    d = loc.__dict__
-                    d["file"] = path
-                    d["line"] = line
-                    d["col"] = col
-                    d["text"] = loc_text
+                    loc.file = path
+                    loc.line = line
+                    loc.col = col
+                    loc.text = loc_text
                 else:
                     loc = SourceLoc(path, line, col, loc_text)
-                kind_hint = ref = None
+                if want_data:
+                    dpush([tag, attrs.copy() if attrs else None, None])
+                if fast:
+                    node = new(NodeSpec)
+                    node.loc = loc
+                else:
+                    node = NodeSpec(tag, loc)
                 if tag in explicit:
                     nid = attrs.pop("ID", None)
-                    kind_hint = tag
+                    node.kind_hint = tag
                     if not nid:
                         error(f"<{tag}> needs an ID attribute (the node type)", loc,
                               hint=f'write <{tag} ID="MyNode"/> or the compact form <MyNode/>', code="missing-id")
                         nid = tag
+                    node.id = nid
                 elif tag in subtree_tags:
-                    nid = tag
-                    ref = attrs.pop("ID", None)
+                    node.id = tag
+                    ref = node.ref = attrs.pop("ID", None)
                     if not ref:
                         error(f"<{tag}> needs an ID attribute (the tree it runs)", loc,
                               hint='write <SubTree ID="TreeName"/>', code="missing-id")
                 else:
-                    nid = tag
+                    node.id = tag
                     if "ID" in attrs:
                         error(f"attribute ID is not allowed in <{tag}>", loc,
                               hint=f'use either the compact form <{tag}/> or the explicit form '
                                    f'<Action ID="{tag}"/>', code="unexpected-id")
                         attrs.pop("ID")
-                name = attrs.pop("name", None)
                 conditions: dict[str, str] = {}
                 meta: dict[str, str] = {}
                 if attrs:
+                    name = attrs.pop("name", None)
+                    if name is not None:
+                        node.name = name
                     for k in attrs:
                         if k[0] == "_":
                             if k in conditions_set:
@@ -353,28 +374,16 @@ class _Reader:
                             del attrs[k]
                         for k in meta:
                             del attrs[k]
+                node.ports = attrs
+                node.children = []
+                node.conditions = conditions
+                node.meta = meta
+                attr_locs = node.attr_locs = attr_locs_cls()
+                attr_locs._loc = loc
                 comments = self.pending_comments
                 if comments:
-                    self.pending_comments = []
-                else:
-                    comments = []
-                attr_locs = attr_locs_cls()
-                attr_locs._loc = loc
-                if fast:
-                    node = new(NodeSpec)
-                    node.id = nid
-                    node.loc = loc
-                    node.name = name
-                    node.ports = attrs
-                    node.children = []
-                    node.ref = ref
-                    node.conditions = conditions
-                    node.meta = meta
-                    node.kind_hint = kind_hint
-                    node.attr_locs = attr_locs
                     node.comments = comments
-                else:
-                    node = NodeSpec(nid, loc, name, attrs, [], ref, conditions, meta, kind_hint, attr_locs, comments)
+                    self.pending_comments = []
                 if kind == NODE:
                     parent.children.append(node)
                 else:
@@ -386,9 +395,33 @@ class _Reader:
                               code="tree-roots")
                 push((NODE, node))
                 return
-            self._start_other(tag, attrs, kind, parent, line, col)
+            self._start_other(tag, attrs, kind, parent, p.CurrentLineNumber, p.CurrentColumnNumber + 1)
 
-        return start
+        def end(tag: str) -> None:
+            kind, obj = pop()
+            if self.pending_comments:
+                self.pending_comments = []
+            if kind == NODE:
+                if want_data:
+                    key, body, kids = dpop()
+                    if body is None:
+                        item = {key: kids} if kids else key
+                    else:
+                        if kids:
+                            body["children"] = kids
+                        item = {key: body}
+                    if dstack:
+                        pk = dstack[-1]
+                        if pk[2] is None:
+                            pk[2] = [item]
+                        else:
+                            pk[2].append(item)
+                    else:
+                        tree_items.append((stack[-1][1], item))
+                return
+            self._end_other(kind, obj)
+
+        return start, end
 
     def _start_other(self, tag: str, attrs: dict[str, str], kind: int, parent: Any, line: int, col: int) -> None:
         loc = self.loc(line, col)
@@ -503,12 +536,7 @@ class _Reader:
         self.chars = []
         self.parser.CharacterDataHandler = self.chars.append
 
-    def _end(self, tag: str) -> None:
-        kind, obj = self.stack.pop()
-        if self.pending_comments:
-            self.pending_comments = []
-        if kind == _NODE:
-            return
+    def _end_other(self, kind: int, obj: Any) -> None:
         if kind == _PORT or kind == _DESC:
             self.parser.CharacterDataHandler = None
             text = "".join(self.chars).strip()
@@ -538,11 +566,24 @@ class _Reader:
 
 def parse(data: str | bytes, *, path: str | None = None) -> Document:
     """Parse BT.CPP XML text into a Document (includes are recorded, not resolved). Raises LoadError."""
+    return _reader(data, path, False).run()
+
+
+def parse_with_data(data: str | bytes, *, path: str | None = None) -> tuple[Document, dict[str, Any]]:
+    """`parse`, plus the document's data form for the schema check: equal to
+    `formats.yaml.to_data(doc)` (key order aside), made while reading, which is cheaper."""
+    reader = _reader(data, path, True)
+    doc = reader.run()
+    from .yaml import to_data
+    return doc, to_data(doc, root_items={id(tree): item for tree, item in reader.tree_items})
+
+
+def _reader(data: str | bytes, path: str | None, want_data: bool) -> "_Reader":
     text = decode_source(data, path)
     if not text.strip():
         raise LoadError([Diagnostic("file is empty", SourceLoc(path, 1, 1, None if path else text),
                                     hint='a tree file starts with <root BTCPP_format="4">', code="empty")])
-    return _Reader(text, path).run()
+    return _Reader(text, path, want_data)
 
 
 # -- writing -----------------------------------------------------------------------------------

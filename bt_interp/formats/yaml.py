@@ -105,21 +105,23 @@ def model_to_data(model: NodeModel) -> dict[str, Any]:
     return out
 
 
-def to_data(doc: Document, own_only: bool = False) -> dict[str, Any]:
+def to_data(doc: Document, own_only: bool = False, *, root_items: dict[int, Any] | None = None) -> dict[str, Any]:
     """The document as plain data (dicts, lists, strings): the YAML structure, the schema's form.
 
     With `own_only`, trees and models merged in from includes are left out (for writing the file).
+    `root_items` (id of a TreeSpec -> its root node's data form) gives trees whose data form was
+    made while reading (`formats.xml.parse_with_data`).
     """
     gc_was_enabled = gc.isenabled()
     gc.disable()  # thousands of small containers that all survive: skip the GC passes
     try:
-        return _to_data(doc, own_only)
+        return _to_data(doc, own_only, root_items or {})
     finally:
         if gc_was_enabled:
             gc.enable()
 
 
-def _to_data(doc: Document, own_only: bool) -> dict[str, Any]:
+def _to_data(doc: Document, own_only: bool, root_items: dict[int, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if doc.format_version is not None:
         out["btcpp_format"] = doc.format_version
@@ -135,7 +137,9 @@ def _to_data(doc: Document, own_only: bool) -> dict[str, Any]:
     for tree in trees:
         t: dict[str, Any] = dict(tree.meta)
         if tree.root is not None:
-            root = node_to_data(tree.root)
+            root = root_items.get(id(tree))
+            if root is None:
+                root = node_to_data(tree.root)
             if isinstance(root, str):
                 t[root] = None
             else:
