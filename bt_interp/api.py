@@ -51,8 +51,9 @@ def loads(text: str | bytes, registry: Registry | None = None, format: str = "xm
     from . import formats
 
     with _no_gc():
-        doc, data = formats.parse_with_data(text, path=path, format=format)
-        return _build(doc, data, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+        doc, shapes = formats.parse_with_shapes(text, path=path, format=format) if validate else \
+            (formats.parse(text, path=path, format=format), None)
+        return _build(doc, shapes, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
                       blackboard=blackboard, validate=validate)
 
 
@@ -63,8 +64,8 @@ def load(path: str, registry: Registry | None = None, *, tree_id: str | None = N
     from . import formats
 
     with _no_gc():
-        doc, data = formats.load_file_with_data(str(path))
-        return _build(doc, data, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
+        doc, shapes = formats.load_file_with_shapes(str(path)) if validate else (formats.load_file(str(path)), None)
+        return _build(doc, shapes, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
                       blackboard=blackboard, validate=validate)
 
 
@@ -76,13 +77,13 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
                   blackboard=blackboard, validate=validate)
 
 
-def _build(doc: Document, data: dict | None, registry: Registry | None, *, tree_id: str | None, backend: Any,
+def _build(doc: Document, shapes: list | None, registry: Registry | None, *, tree_id: str | None, backend: Any,
            clock: Any, strict: bool, blackboard: Mapping[str, Any] | None, validate: bool) -> Tree:
-    """`build`, given the document's data form when the reader made it (for the schema check)."""
+    """`build`, given the node shapes when the reader collected them (for the schema check)."""
     registry = registry if registry is not None else Registry()
     with _no_gc():
         if validate:
-            _schema_check(doc, data)
+            _schema_check(doc, shapes)
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:
@@ -92,12 +93,12 @@ def _build(doc: Document, data: dict | None, registry: Registry | None, *, tree_
         return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 
-def _schema_check(doc: Document, data: dict | None = None) -> None:
+def _schema_check(doc: Document, shapes: list | None = None) -> None:
     try:
         from .schema import validate_document
     except ImportError:  # the schema module is optional for the runtime
         return
-    diags = [d for d in validate_document(doc, data) if d.severity == "error"]
+    diags = [d for d in validate_document(doc, shapes) if d.severity == "error"]
     if diags:
         raise LoadError(diags)
 

@@ -35,6 +35,7 @@ class _Builder:
         self._plans: dict[str, tuple] = {}
         self._port_plans: dict[str, tuple] = {}
         self._types = registry._types
+        self.node = self._make_node_fn()
 
     def error(self, msg: str, loc: SourceLoc | None, hint: str | None = None, code: str = "build") -> None:
         self.diags.append(Diagnostic(msg, loc, hint, code=code))
@@ -47,65 +48,78 @@ class _Builder:
             return None
         return self.node(tree.root, bb, tree_id, (tree_id,))
 
-    def node(self, spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
-        # The hot loop of loading: one call per node, everything per node type precomputed in
-        # its plan (`_plan`); the rare and the wrong cases go to the methods below.
-        sid = spec.id
-        plan = self._plans.get(sid)
-        if plan is None:
-            nt = self._types.get(sid)
-            if nt is None:
-                self._unknown(spec)
-                # still walk the children so their problems are reported too
-                for c in spec.children:
-                    self.node(c, bb, f"{path}/{c.name or c.id}", stack)
-                return None
-            plan = self._plan(nt)
-        kind, make, nt, defaults, required, fn, prepare, lo, hi = plan
-        if kind == _SUBTREE:
-            node = self.subtree(spec, nt, bb, path, stack)
-            if node is not None and spec.conditions:
-                self.attach_conditions(node, spec)
-            return node
-        if kind == _BUILTIN:
-            values = self._ports_for(spec, nt) if spec.ports or required else (dict(defaults) if defaults else None)
-            node = make(spec.name or sid, path, self.ctx, bb, spec.loc, values, sid)
-            if prepare:
-                if sid == "SetBlackboard":
-                    node.raw_value = spec.ports.get("value", "")
-                else:
-                    try:
-                        node.prepare(spec)
-                    except BTError as exc:
-                        self.diags.extend(exc.diagnostics)
-        elif fn is not None and not spec.ports:  # a plugin function without parameters
-            node = make(spec.name or sid, path, self.ctx, bb, spec.loc, None, sid)
-            node.call = fn
-        else:
-            node = self.plugin(spec, nt, make, bb, path)
+    def _make_node_fn(self):
+        """The builder's hot loop, one call per node: a closure with everything bound to locals,
+        everything per node type precomputed in its plan (`_plan`); the rare and the wrong cases
+        go to the methods below."""
+        plans = self._plans
+        types = self._types
+        ctx = self.ctx
         nodes = self.nodes
-        nodes.append(node)
-        node.uid = len(nodes)
-        if spec.conditions:
-            self.attach_conditions(node, spec)
-        children = spec.children
-        if children or lo:
-            n = len(children)
-            if n < lo or (hi is not None and n > hi) or sid == "ReactiveSequence":
-                self._check_children(spec, nt)
-            kids = []
-            if n == 1:
-                c = children[0]
-                k = self.node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}", stack)
-                if k is not None:
-                    kids.append(k)
-            elif n:
-                build = self.node
-                for c, label in zip(children, _child_labels(children)):
-                    k = build(c, bb, f"{path}/{label}", stack)
-                    if k is not None:
-                        kids.append(k)
-            node.children = kids
+        add = nodes.append
+        get_plan = plans.get
+
+        def node(spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
+            sid = spec.id
+            plan = get_plan(sid)
+            if plan is None:
+                nt = types.get(sid)
+                if nt is None:
+                    self._unknown(spec)
+                    # still walk the children so their problems are reported too
+                    for c in spec.children:
+                        node(c, bb, f"{path}/{c.name or c.id}", stack)
+                    return None
+                plan = self._plan(nt)
+            kind, make, nt, defaults, required, fn, prepare, lo, hi = plan
+            if kind == _SUBTREE:
+                n = self.subtree(spec, nt, bb, path, stack)
+                if n is not None and spec.conditions:
+                    self.attach_conditions(n, spec)
+                return n
+            if kind == _BUILTIN:
+                values = self._ports_for(spec, nt) if spec.ports or required else \
+                    (dict(defaults) if defaults else None)
+                n = make(spec.name or sid, path, ctx, bb, spec.loc, values, sid)
+                if prepare:
+                    if sid == "SetBlackboard":
+                        n.raw_value = spec.ports.get("value", "")
+                    else:
+                        try:
+                            n.prepare(spec)
+                        except BTError as exc:
+                            self.diags.extend(exc.diagnostics)
+            elif fn is not None and not spec.ports:  # a plugin function without parameters
+                n = make(spec.name or sid, path, ctx, bb, spec.loc, None, sid)
+                n.call = fn
+            else:
+                n = self.plugin(spec, nt, make, bb, path)
+            add(n)
+            n.uid = len(nodes)
+            if spec.conditions:
+                self.attach_conditions(n, spec)
+            children = spec.children
+            if children or lo:
+                count = len(children)
+                if count < lo or (hi is not None and count > hi) or sid == "ReactiveSequence":
+                    self._check_children(spec, nt)
+                if count == 1:
+                    c = children[0]
+                    k = node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}", stack)
+                    n.children = [k] if k is not None else []
+                else:
+                    kids = []
+                    if count:
+                        labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
+                        if len(set(labels)) != count:
+                            labels = _unique_labels(labels)
+                        for c, label in zip(children, labels):
+                            k = node(c, bb, f"{path}/{label}", stack)
+                            if k is not None:
+                                kids.append(k)
+                    n.children = kids
+            return n
+
         return node
 
     def _plan(self, nt: NodeType) -> tuple:
@@ -320,9 +334,14 @@ class _Builder:
 
 
 def _child_labels(children: list[NodeSpec]) -> list[str]:
+    """Each child's path segment: its name, else its ID (a SubTree's tree ID); repeats get #1, #2..."""
     labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
     if len(labels) < 2 or len(set(labels)) == len(labels):
         return labels
+    return _unique_labels(labels)
+
+
+def _unique_labels(labels: list[str]) -> list[str]:
     counts: dict[str, int] = {}
     for lab in labels:
         counts[lab] = counts.get(lab, 0) + 1

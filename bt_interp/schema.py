@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .errors import Diagnostic
-from .model import Document, SourceLoc
+from .model import Document, NodeSpec, SourceLoc
 
 _HERE = Path(__file__).resolve().parent
 _SEARCH = (_HERE / "data" / "schemas", _HERE.parent / "schemas")
@@ -357,21 +357,114 @@ def locate_in_document(doc: Document, path: PathT, on_key: bool = False) -> Sour
     return fallback
 
 
-def validate_document(doc: Document, data: Any = None) -> list[Diagnostic]:
+def validate_document(doc: Document, shapes: Sequence[NodeSpec] | None = None) -> list[Diagnostic]:
     """Validate a parsed Document against schemas/tree.schema.json; each problem located in its file.
 
-    `data` is the document's data form if the caller has it already (`formats.parse_with_data`);
-    it must equal `formats.yaml.to_data(doc)`.
+    `shapes`: one node of each shape among the nodes below the trees' roots, as collected by
+    `formats.parse_with_shapes` for a file read from XML.  When `shapes_decide()` holds, the
+    document is valid exactly when its shallow form (each root's children emptied) and each
+    shape's node (children emptied) are, which checks a 10,000-node file through a few hundred
+    nodes.  Problems are always found and reported from the whole document.
     """
-    from .formats.yaml import to_data
+    from .formats.yaml import node_to_data, to_data
 
-    if data is not None and is_valid(data):
-        return []
-    data = to_data(doc)  # the problems are reported from the model's own data form
+    if shapes is not None and shapes_decide():
+        node_ok, top_ok = _fast("tree", "node"), _fast("tree")
+        if top_ok(to_data(doc, shallow=True)) and all(node_ok(node_to_data(n, True)) for n in shapes):
+            return []
+    data = to_data(doc)
     if is_valid(data):
         return []
     return check_data(data, lambda path, on_key: locate_in_document(doc, path, on_key))
 
 
+# -- when shapes decide validity ------------------------------------------------------------------
+_ANNOTATIONS = frozenset(("description", "x-hint", "title", "$comment"))
+#: keywords about the type of an instance, its keys or (for a string node) the node ID itself
+_KEYWORDS_ON_SHAPE = frozenset(("type", "required", "minProperties", "maxProperties", "propertyNames",
+                                "pattern", "minLength", "maxLength", "enum", "const")) | _ANNOTATIONS
+_NODE_REF = {"$ref": "#/definitions/node"}
+
+
+@functools.lru_cache(maxsize=None)
+def shapes_decide() -> bool:
+    """Whether the tree schema sees no more of a node read from XML than its shape (tag, ID
+    attribute, attribute names, whether it has children) and reaches children only as "node"
+    items.  Then one node per shape stands for all of them (`validate_document`).
+
+    Checked on the schema file itself, so a schema that starts constraining values (a pattern
+    on port values, a minimum number of children...) turns the shortcut off by itself.
+    """
+    if _fast("tree") is None or _fast("tree", "node") is None:
+        return False
+    schema = load_schema("tree")
+    defs = schema.get("definitions", {})
+
+    def resolve(s: Any, depth: int = 0) -> Any:
+        while isinstance(s, dict) and set(s) - _ANNOTATIONS == {"$ref"} and depth < 16:
+            ref = s["$ref"]
+            if not ref.startswith("#/definitions/") or ref[len("#/definitions/"):] not in defs:
+                return None
+            s = defs[ref[len("#/definitions/"):]]
+            depth += 1
+        return s
+
+    def value_free(s: Any) -> bool:  # holds or fails for every text value alike
+        s = resolve(s)
+        return isinstance(s, bool) or (isinstance(s, dict) and set(s) <= {"type"} | _ANNOTATIONS)
+
+    def children_ok(s: Any) -> bool:
+        s = resolve(s) if s is not False else s
+        if s is False:
+            return True
+        return isinstance(s, dict) and {k: v for k, v in s.items() if k not in _ANNOTATIONS} == \
+            {"type": "array", "items": _NODE_REF}
+
+    def body_ok(s: Any) -> bool:  # a schema for the value under a node ID: the node's body
+        s = resolve(s)
+        if isinstance(s, bool) or value_free(s):
+            return True
+        if not isinstance(s, dict):
+            return False
+        for kw, v in s.items():
+            if kw == "items":
+                ok = v == _NODE_REF
+            elif kw == "properties":
+                ok = all(name == "ID" or (children_ok(x) if name == "children" else value_free(x))
+                         for name, x in v.items())
+            elif kw == "patternProperties":
+                ok = all(value_free(x) for x in v.values())
+            elif kw == "additionalProperties":
+                ok = value_free(v)
+            else:
+                ok = kw in _KEYWORDS_ON_SHAPE and kw not in ("pattern", "minLength", "maxLength", "enum", "const")
+            if not ok:
+                return False
+        return True
+
+    def item_ok(s: Any) -> bool:  # a schema for a node item ("ID" or {ID: body}) or a tree
+        s = resolve(s)
+        if isinstance(s, bool):
+            return True
+        if not isinstance(s, dict):
+            return False
+        for kw, v in s.items():
+            if kw in ("if", "then", "else", "not"):
+                ok = item_ok(v)
+            elif kw in ("allOf", "anyOf", "oneOf"):
+                ok = all(item_ok(x) for x in v)
+            elif kw in ("properties", "patternProperties"):
+                ok = all(body_ok(x) for x in v.values())
+            elif kw == "additionalProperties":
+                ok = body_ok(v)
+            else:
+                ok = kw in _KEYWORDS_ON_SHAPE
+            if not ok:
+                return False
+        return True
+
+    return "node" in defs and "tree" in defs and item_ok(defs["node"]) and item_ok(defs["tree"])
+
+
 __all__ = ["schema_path", "load_schema", "is_valid", "schema_errors", "check_data", "validate_document",
-           "locate_in_document", "describe_path"]
+           "locate_in_document", "describe_path", "shapes_decide"]

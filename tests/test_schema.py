@@ -146,7 +146,7 @@ def test_xsd_accepts_the_v4_corpus_and_checks_the_skeleton():
     assert not xsd.validate(no_path)
 
 
-# -- the data form made while reading (what `loads` and `load` validate) ---------------------------
+# -- shapes: what `loads` and `load` check (`formats.parse_with_shapes`) ---------------------------
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CORPUS = "/work/shared/corpus/btcpp"
 
@@ -158,24 +158,133 @@ def _xml_files() -> list[str]:
     return sorted(files)
 
 
+def _shape(node: NodeSpec) -> tuple:
+    """A node's shape from the model (independently of the reader's own key)."""
+    attrs = set(node.ports) | set(node.conditions) | set(node.meta) | ({"name"} if node.name is not None else set())
+    if node.kind_hint or node.ref is not None:
+        attrs.add("ID")
+    ident = node.id if node.kind_hint else node.ref
+    return (node.kind_hint or node.id, ident, frozenset(attrs), bool(node.children))
+
+
+def test_the_shipped_schema_lets_shapes_decide():
+    assert schema.shapes_decide()
+
+
 @pytest.mark.parametrize("path", _xml_files(), ids=os.path.basename)
-def test_data_form_made_while_reading_equals_the_models(path):
+def test_shapes_stand_for_every_node_below_the_roots(path):
     from bt_interp.errors import LoadError
     raw = open(path, "rb").read()
     try:
-        doc, data = bxml.parse_with_data(raw, path=path)
+        doc, shapes = bxml.parse_with_shapes(raw, path=path)
     except LoadError:
         with pytest.raises(LoadError):
             bxml.parse(raw, path=path)
         return
-    assert data == to_data(bxml.parse(raw, path=path))
-    assert json.dumps(data, sort_keys=True) == json.dumps(to_data(doc), sort_keys=True)
+    below_roots = [n for t in doc.trees.values() if t.root for c in t.root.children for n in c.walk()]
+    assert {_shape(n) for n in shapes} == {_shape(n) for n in below_roots}
+    assert len(shapes) <= len(below_roots)
+    assert all(any(n is m for m in below_roots) for n in shapes)
+    assert schema.validate_document(doc, shapes) == schema.validate_document(doc)
 
 
-def test_data_form_with_includes_equals_the_merged_models(tmp_path):
+def _random_xml(rng, faults: int) -> str:
+    """A random v4 file with `faults` things in it that only the schema rejects."""
+    ids = ["Sequence", "Fallback", "Inverter", "GoTo", "Check", "My.Node", "ns:Leaf", "a-b"]
+    bad_ids = ["_Hidden", "Tâche", "Ünknown"]
+    ports = ["target", "depth", "x1", "_meta", "_skipIf", "name", "_uid", "a.b"]
+    bad_ports = ["children", "é", "_", "ID"]
+    spots = set(rng.sample(range(1, 15), faults))
+    serial = iter(range(1, 1000))
+
+    def node(depth: int) -> str:
+        i = next(serial)
+        bad = i in spots
+        how = rng.choice(["id", "port", "explicit", "subtree"]) if bad else None
+        attrs = {p: str(rng.randint(0, 9)) for p in rng.sample(ports, rng.randint(0, 3))}
+        if how == "port":
+            attrs[rng.choice(bad_ports)] = "1"
+        form = rng.random()
+        if how == "subtree" or (not bad and form < 0.1):
+            if how == "subtree":
+                ref, kids = rng.choice([(" Leg", False), ("Leg", True), ("", False)])
+                ref = ref or "Leg "
+            else:
+                ref, kids = "Leg", False
+            body = "<Inverter><Check/></Inverter>" if kids else ""
+            a = "".join(f' {k}="{v}"' for k, v in attrs.items() if not k.startswith("_") and k not in bad_ports)
+            return f'<SubTree ID="{ref}"{a}>{body}</SubTree>' if body else f'<SubTree ID="{ref}"{a}/>'
+        if how == "explicit" or (not bad and form < 0.2):
+            tag, nid = rng.choice(["Action", "Condition", "Control"]), ("has space" if how == "explicit" else "GoTo")
+            attrs = {"ID": nid, **attrs}
+        else:
+            tag = rng.choice(bad_ids) if how == "id" else rng.choice(ids)
+        a = "".join(f' {k}="{v}"' for k, v in attrs.items())
+        if depth < 4 and rng.random() < 0.5:
+            kids = "".join(node(depth + 1) for _ in range(rng.randint(1, 3)))
+            return f"<{tag}{a}>{kids}</{tag}>"
+        return f"<{tag}{a}/>"
+
+    main = node(0)
+    return (f'<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M">{main}</BehaviorTree>'
+            '<BehaviorTree ID="Leg"><Sequence><Check/><GoTo target="1"/></Sequence></BehaviorTree></root>')
+
+
+@pytest.mark.parametrize("seed", range(300))
+def test_shapes_decide_exactly_as_the_whole_document(seed):
+    import random
+    from bt_interp.errors import LoadError
+    rng = random.Random(seed)
+    text = _random_xml(rng, faults=[0, 0, 1, 2, 3][seed % 5])
+    try:
+        doc, shapes = bxml.parse_with_shapes(text)
+    except LoadError:  # e.g. a fault the reader itself reports
+        return
+    full = schema.validate_document(doc)
+    assert schema.validate_document(doc, shapes) == full
+    assert bool(full) == (not schema.is_valid(to_data(doc)))
+
+
+@pytest.mark.parametrize("change", [
+    ("portValue", {"type": "string", "pattern": "^[^;]*$"}),  # a constraint on port values
+    ("script", {"type": "string", "minLength": 1}),
+    ("body", "minItems"),  # a body that is a list of children needs some
+    ("children", {"type": "array", "items": {"$ref": "#/definitions/node"}, "maxItems": 3}),
+])
+def test_a_schema_that_looks_at_values_turns_the_shortcut_off(monkeypatch, change):
+    import copy
+    original = schema.load_schema("tree")
+    changed = copy.deepcopy(original)
+    what, new = change
+    defs = changed["definitions"]
+    if what == "children":
+        defs["body"]["properties"]["children"] = new
+    elif new == "minItems":
+        defs["body"]["minItems"] = 1
+    else:
+        defs[what] = new
+    monkeypatch.setattr(schema, "load_schema", lambda name="tree": changed if name == "tree" else original)
+    for cached in (schema.shapes_decide, schema._fast, schema._full):
+        cached.cache_clear()
+    try:
+        assert not schema.shapes_decide()
+        # and a document whose nodes share a shape is still judged node by node
+        doc, shapes = bxml.parse_with_shapes('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>'
+                                             '<GoTo target="1"/><GoTo target="a;b"/></Sequence>'
+                                             '</BehaviorTree></root>')
+        assert len(shapes) == 1
+        assert bool(schema.validate_document(doc, shapes)) == (what == "portValue")
+    finally:
+        monkeypatch.undo()
+        for cached in (schema.shapes_decide, schema._fast, schema._full):
+            cached.cache_clear()
+
+
+def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
     from bt_interp import formats
     (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "legs.xml").write_text(
+    legs = tmp_path / "sub" / "legs.xml"
+    legs.write_text(
         '<root BTCPP_format="4"><include path="../more.yaml"/><BehaviorTree ID="Leg"><Sequence name="leg">'
         '<GoTo target="{wp}"/><Inverter><Check _skipIf="x"/></Inverter></Sequence></BehaviorTree>'
         '<TreeNodesModel><Action ID="GoTo"><input_port name="target"/></Action></TreeNodesModel></root>')
@@ -184,23 +293,29 @@ def test_data_form_with_includes_equals_the_merged_models(tmp_path):
     main.write_text('<root BTCPP_format="4" main_tree_to_execute="M"><include path="sub/legs.xml"/>'
                     '<BehaviorTree ID="M"><Sequence><SubTree ID="Leg"/><SubTree ID="More"/></Sequence>'
                     '</BehaviorTree></root>')
-    doc, data = formats.load_file_with_data(str(main))
-    assert data is None  # a YAML file has no data form from its reader: validate_document makes it
+    doc, shapes = formats.load_file_with_shapes(str(main))
+    assert shapes is None  # the YAML reader collects none: the whole document is checked
     assert set(doc.trees) == {"M", "Leg", "More"}
-    (tmp_path / "sub" / "legs.xml").write_text(
-        (tmp_path / "sub" / "legs.xml").read_text().replace('<include path="../more.yaml"/>', ""))
+    legs.write_text(legs.read_text().replace('<include path="../more.yaml"/>', ""))
     main.write_text(main.read_text().replace('<SubTree ID="More"/>', ""))
-    doc, data = formats.load_file_with_data(str(main))
-    assert data == to_data(formats.load_file(str(main))) and set(data["trees"]) == {"M", "Leg"}
-    assert set(data["models"]) == {"GoTo"}
-
-
-def test_loads_reports_schema_errors_from_the_reader_s_data_form():
+    doc, shapes = formats.load_file_with_shapes(str(main))
+    assert sorted(n.id for n in shapes) == ["Check", "GoTo", "Inverter", "SubTree"]
+    legs.write_text(legs.read_text().replace("<Check ", '<Action ID="bad id" '))
     import bt_interp
     from bt_interp.errors import LoadError
-    text = '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n  <Action ID="has space"/>\n</BehaviorTree>\n</root>\n'
+    with pytest.raises(LoadError) as err:
+        bt_interp.load(str(main))
+    (d,) = err.value.diagnostics
+    assert d.loc.file == str(legs) and "'bad id' is not a valid name" in d.message
+
+
+def test_loads_reports_schema_errors_located_in_the_file():
+    import bt_interp
+    from bt_interp.errors import LoadError
+    text = ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n  <Action ID="GoTo"/>\n'
+            '  <Action ID="has space"/>\n</Sequence>\n</BehaviorTree>\n</root>\n')
     with pytest.raises(LoadError) as err:
         bt_interp.loads(text)
     (d,) = err.value.diagnostics
-    assert (d.loc.line, d.loc.col, d.code) == (3, 3, "schema")
+    assert (d.loc.line, d.loc.col, d.code) == (5, 3, "schema")
     assert d.message == "the ID of node 'Action': 'has space' is not a valid name"

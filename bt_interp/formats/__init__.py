@@ -51,13 +51,13 @@ def parse(data: str | bytes, *, path: str | None = None, format: str | None = No
     raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
 
 
-def parse_with_data(data: str | bytes, *, path: str | None = None,
-                    format: str | None = None) -> tuple[Document, dict | None]:
-    """`parse`, plus the data form for the schema check when the reader made it on the way
-    (XML), else None (then `schema.validate_document` makes it from the Document)."""
+def parse_with_shapes(data: str | bytes, *, path: str | None = None,
+                      format: str | None = None) -> tuple[Document, list | None]:
+    """`parse`, plus the node shapes for a quick schema check when the reader collects them
+    (XML: `formats.xml.parse_with_shapes`), else None."""
     fmt = format or detect_format(data, path)
     if fmt == "xml":
-        return xml_format.parse_with_data(data, path=path)
+        return xml_format.parse_with_shapes(data, path=path)
     return parse(data, path=path, format=fmt), None
 
 
@@ -131,15 +131,15 @@ def load_file(path: str, *, resolve_includes: bool = True) -> Document:
     return _load_file(path, resolve_includes, False)[0]
 
 
-def load_file_with_data(path: str) -> tuple[Document, dict | None]:
-    """`load_file` (includes resolved), plus the merged data form for the schema check when every
-    file's reader made one (see `parse_with_data`), else None."""
+def load_file_with_shapes(path: str) -> tuple[Document, list | None]:
+    """`load_file` (includes resolved), plus the node shapes of all its files for a quick schema
+    check when every file's reader collects them (see `parse_with_shapes`), else None."""
     return _load_file(path, True, True)
 
 
-def _load_file(path: str, resolve_includes: bool, want_data: bool) -> tuple[Document, dict | None]:
-    if want_data:
-        doc, data = parse_with_data(read_file(path), path=path)
+def _load_file(path: str, resolve_includes: bool, want_shapes: bool) -> tuple[Document, list | None]:
+    if want_shapes:
+        doc, data = parse_with_shapes(read_file(path), path=path)
     else:
         doc, data = parse(read_file(path), path=path), None
     if resolve_includes and doc.includes:
@@ -156,8 +156,8 @@ def _load_file(path: str, resolve_includes: bool, want_data: bool) -> tuple[Docu
 
 def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str], chain_shown: list[str],
              loaded: set[str], diags: list[Diagnostic], merged: list | None = None) -> None:
-    """Merge the includes of `doc` into `top`; `merged`, when given, holds the top file's data
-    form, which gets the included trees and models as well (or is emptied when an included
+    """Merge the includes of `doc` into `top`; `merged`, when given, holds the top file's node
+    shapes, which get those of the included files as well (or is emptied when an included
     file has none)."""
     for inc in doc.includes:
         if not inc.path:
@@ -193,15 +193,16 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
         try:
             raw = read_file(target, inc.loc, "included file")
             if merged:
-                sub, sub_data = parse_with_data(raw, path=target)
-                if sub_data is None:
+                sub, sub_shapes = parse_with_shapes(raw, path=target)
+                if sub_shapes is None:
                     merged.clear()
+                else:
+                    merged[0].extend(sub_shapes)
             else:
-                sub, sub_data = parse(raw, path=target), None
+                sub = parse(raw, path=target)
         except LoadError as exc:
             diags.extend(exc.diagnostics)
             continue
-        top_data = merged[0] if merged else None
         for tid, tree in sub.trees.items():
             if tid in top.trees:
                 first = top.trees[tid].loc
@@ -210,14 +211,10 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
                     hint="tree IDs must be unique across a file and its includes", code="duplicate-tree"))
             else:
                 top.trees[tid] = tree
-                if top_data is not None:
-                    top_data["trees"][tid] = sub_data["trees"][tid]
         for mid, model in sub.models.items():
-            if top_data is not None and mid not in top.models:
-                top_data.setdefault("models", {})[mid] = sub_data["models"][mid]
             top.models.setdefault(mid, model)
         if sub.includes:
             _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags, merged)
 
 
-__all__ = ["parse", "parse_with_data", "load_file", "load_file_with_data", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
+__all__ = ["parse", "parse_with_shapes", "load_file", "load_file_with_shapes", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]

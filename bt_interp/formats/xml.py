@@ -186,9 +186,10 @@ _XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']"""
 
 
 class _Reader:
-    def __init__(self, text: str, path: str | None, want_data: bool = False):
-        self.want_data = want_data
-        self.tree_items: list[tuple[TreeSpec, Any]] = []  # (tree, its root's data form), with want_data
+    def __init__(self, text: str, path: str | None, want_shapes: bool = False):
+        self.want_shapes = want_shapes
+        #: with want_shapes: one node of each shape (see `parse_with_shapes`), roots left out
+        self.shapes: list[NodeSpec] = []
         self.text = text
         self.path = path
         self.src = _Source(text, path)
@@ -303,13 +304,15 @@ class _Reader:
         error = self.error
         # one subclass per parse holds the source, so each node's lazy dict stores only its location
         attr_locs_cls = type("_FileAttrLocs", (_AttrLocs,), {"__slots__": (), "_src": src})
-        # the schema's data form of each node ([key, attributes or None, children data or None]),
-        # made on the way when asked for: cheaper than walking the model again afterwards
-        want_data = self.want_data
-        dstack: list[list] = []
-        dpush = dstack.append
-        dpop = dstack.pop
-        tree_items = self.tree_items
+        # the schema check's shapes (`parse_with_shapes`): a node's shape is its tag, ID attribute,
+        # attribute names and whether it has children; one node of each goes to `shapes`
+        want_shapes = self.want_shapes
+        kstack: list[Any] = []
+        kpush = kstack.append
+        kpop = kstack.pop
+        seen_leaf: set[Any] = set()
+        seen_inner: set[Any] = set()
+        add_shape = self.shapes.append
 
         def start(tag: str, attrs: dict[str, str]) -> None:
             if stack:
@@ -329,8 +332,8 @@ class _Reader:
                     loc.text = loc_text
                 else:
                     loc = SourceLoc(path, line, col, loc_text)
-                if want_data:
-                    dpush([tag, attrs.copy() if attrs else None, None])
+                if want_shapes:
+                    kpush((tag, attrs.get("ID"), *attrs) if attrs else tag)
                 if fast:
                     node = new(NodeSpec)
                     node.loc = loc
@@ -402,22 +405,13 @@ class _Reader:
             if self.pending_comments:
                 self.pending_comments = []
             if kind == NODE:
-                if want_data:
-                    key, body, kids = dpop()
-                    if body is None:
-                        item = {key: kids} if kids else key
-                    else:
-                        if kids:
-                            body["children"] = kids
-                        item = {key: body}
-                    if dstack:
-                        pk = dstack[-1]
-                        if pk[2] is None:
-                            pk[2] = [item]
-                        else:
-                            pk[2].append(item)
-                    else:
-                        tree_items.append((stack[-1][1], item))
+                if want_shapes:
+                    key = kpop()
+                    if stack[-1][0] == NODE:  # a tree's root is checked with its tree
+                        seen = seen_inner if obj.children else seen_leaf
+                        if key not in seen:
+                            seen.add(key)
+                            add_shape(obj)
                 return
             self._end_other(kind, obj)
 
@@ -569,13 +563,18 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     return _reader(data, path, False).run()
 
 
-def parse_with_data(data: str | bytes, *, path: str | None = None) -> tuple[Document, dict[str, Any]]:
-    """`parse`, plus the document's data form for the schema check: equal to
-    `formats.yaml.to_data(doc)` (key order aside), made while reading, which is cheaper."""
+def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Document, list[NodeSpec]]:
+    """`parse`, plus one node of each *shape* among the nodes below the trees' roots, for
+    `schema.validate_document(doc, shapes)`.
+
+    A shape is what the tree schema can see of a node read from XML: its tag, its ID attribute,
+    its attribute names and whether it has children (every value is text).  When the schema
+    says nothing about values beyond that (`schema.shapes_decide` checks), one node per shape
+    stands for all nodes of that shape, so a 10,000-node file is checked through a few hundred.
+    """
     reader = _reader(data, path, True)
     doc = reader.run()
-    from .yaml import to_data
-    return doc, to_data(doc, root_items={id(tree): item for tree, item in reader.tree_items})
+    return doc, reader.shapes
 
 
 def _reader(data: str | bytes, path: str | None, want_data: bool) -> "_Reader":

@@ -46,8 +46,12 @@ _DIRECTIONS = ("input", "output", "inout")
 
 
 # -- model -> data (the schema's form) ----------------------------------------------------------
-def node_to_data(node: NodeSpec) -> Any:
-    """One node in the data form: "ID", {ID: [children]} or {ID: {attributes}}."""
+def node_to_data(node: NodeSpec, shallow: bool = False) -> Any:
+    """One node in the data form: "ID", {ID: [children]} or {ID: {attributes}}.
+
+    `shallow`: the node's children become an empty list (the form stays that of a node with
+    children), for checking one node on its own (`schema.validate_document` with shapes).
+    """
     kind_hint = node.kind_hint
     if kind_hint:
         key = kind_hint
@@ -58,7 +62,7 @@ def node_to_data(node: NodeSpec) -> Any:
         if ref is None and node.name is None and not node.ports and not node.conditions and not node.meta:
             # the common case: no attributes at all
             children = node.children
-            return {key: [node_to_data(c) for c in children]} if children else key
+            return {key: [] if shallow else [node_to_data(c) for c in children]} if children else key
         body = {"ID": ref} if ref is not None else {}
     if node.name is not None:
         body["name"] = node.name
@@ -70,7 +74,7 @@ def node_to_data(node: NodeSpec) -> Any:
         body.update(node.meta)
     children = node.children
     if children:
-        kids = [node_to_data(c) for c in children]
+        kids = [] if shallow else [node_to_data(c) for c in children]
         if not body:
             return {key: kids}
         body["children"] = kids
@@ -105,23 +109,22 @@ def model_to_data(model: NodeModel) -> dict[str, Any]:
     return out
 
 
-def to_data(doc: Document, own_only: bool = False, *, root_items: dict[int, Any] | None = None) -> dict[str, Any]:
+def to_data(doc: Document, own_only: bool = False, *, shallow: bool = False) -> dict[str, Any]:
     """The document as plain data (dicts, lists, strings): the YAML structure, the schema's form.
 
     With `own_only`, trees and models merged in from includes are left out (for writing the file).
-    `root_items` (id of a TreeSpec -> its root node's data form) gives trees whose data form was
-    made while reading (`formats.xml.parse_with_data`).
+    With `shallow`, each tree's root has its children emptied (see `node_to_data`).
     """
     gc_was_enabled = gc.isenabled()
     gc.disable()  # thousands of small containers that all survive: skip the GC passes
     try:
-        return _to_data(doc, own_only, root_items or {})
+        return _to_data(doc, own_only, shallow)
     finally:
         if gc_was_enabled:
             gc.enable()
 
 
-def _to_data(doc: Document, own_only: bool, root_items: dict[int, Any]) -> dict[str, Any]:
+def _to_data(doc: Document, own_only: bool, shallow: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if doc.format_version is not None:
         out["btcpp_format"] = doc.format_version
@@ -137,9 +140,7 @@ def _to_data(doc: Document, own_only: bool, root_items: dict[int, Any]) -> dict[
     for tree in trees:
         t: dict[str, Any] = dict(tree.meta)
         if tree.root is not None:
-            root = root_items.get(id(tree))
-            if root is None:
-                root = node_to_data(tree.root)
+            root = node_to_data(tree.root, shallow)
             if isinstance(root, str):
                 t[root] = None
             else:
