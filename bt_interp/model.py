@@ -102,6 +102,24 @@ class NodeSpec:
         return self.attr_locs.get(attr, self.loc)
 
 
+class _LazyAttrLocs:
+    """`NodeSpec.attr_locs` of a node whose reader left it to be computed: the XML reader gives
+    each node only `_src` (its file's source, with an `attribute_locations(loc)` method), and
+    the mapping is made from the source text the first time anyone reads it."""
+
+    def __get__(self, node: "NodeSpec | None", owner: type | None = None):
+        if node is None:
+            return self
+        d = node.__dict__
+        src = d.pop("_src", None)
+        locs = src.attribute_locations(node.loc) if src is not None else {}
+        d["attr_locs"] = locs
+        return locs
+
+
+NodeSpec.attr_locs = _LazyAttrLocs()  # type: ignore[assignment]  # instances that set their own keep it
+
+
 @dataclass
 class PortModel:
     """A port as declared in a `<TreeNodesModel>` (or a SubTree's model)."""

@@ -360,7 +360,7 @@ def locate_in_document(doc: Document, path: PathT, on_key: bool = False) -> Sour
 def validate_document(doc: Document, shapes: Sequence[NodeSpec] | None = None) -> list[Diagnostic]:
     """Validate a parsed Document against schemas/tree.schema.json; each problem located in its file.
 
-    `shapes`: one node of each shape among the nodes below the trees' roots, as collected by
+    `shapes`: one node of each shape among the document's nodes, as collected by
     `formats.parse_with_shapes` for a file read from XML.  When `shapes_decide()` holds, the
     document is valid exactly when its shallow form (each root's children emptied) and each
     shape's node (children emptied) are, which checks a 10,000-node file through a few hundred

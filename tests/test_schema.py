@@ -172,7 +172,7 @@ def test_the_shipped_schema_lets_shapes_decide():
 
 
 @pytest.mark.parametrize("path", _xml_files(), ids=os.path.basename)
-def test_shapes_stand_for_every_node_below_the_roots(path):
+def test_shapes_stand_for_every_node(path):
     from bt_interp.errors import LoadError
     raw = open(path, "rb").read()
     try:
@@ -181,10 +181,10 @@ def test_shapes_stand_for_every_node_below_the_roots(path):
         with pytest.raises(LoadError):
             bxml.parse(raw, path=path)
         return
-    below_roots = [n for t in doc.trees.values() if t.root for c in t.root.children for n in c.walk()]
-    assert {_shape(n) for n in shapes} == {_shape(n) for n in below_roots}
-    assert len(shapes) <= len(below_roots)
-    assert all(any(n is m for m in below_roots) for n in shapes)
+    nodes = [n for t in doc.trees.values() if t.root for n in t.root.walk()]
+    assert {_shape(n) for n in shapes} == {_shape(n) for n in nodes}
+    assert len(shapes) <= len(nodes)
+    assert all(any(n is m for m in nodes) for n in shapes)
     assert schema.validate_document(doc, shapes) == schema.validate_document(doc)
 
 
@@ -272,7 +272,7 @@ def test_a_schema_that_looks_at_values_turns_the_shortcut_off(monkeypatch, chang
         doc, shapes = bxml.parse_with_shapes('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>'
                                              '<GoTo target="1"/><GoTo target="a;b"/></Sequence>'
                                              '</BehaviorTree></root>')
-        assert len(shapes) == 1
+        assert [n.id for n in shapes] == ["GoTo", "Sequence"]  # the two GoTos share one
         assert bool(schema.validate_document(doc, shapes)) == (what == "portValue")
     finally:
         monkeypatch.undo()
@@ -299,7 +299,7 @@ def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
     legs.write_text(legs.read_text().replace('<include path="../more.yaml"/>', ""))
     main.write_text(main.read_text().replace('<SubTree ID="More"/>', ""))
     doc, shapes = formats.load_file_with_shapes(str(main))
-    assert sorted(n.id for n in shapes) == ["Check", "GoTo", "Inverter", "SubTree"]
+    assert sorted(n.id for n in shapes) == ["Check", "GoTo", "Inverter", "Sequence", "Sequence", "SubTree"]
     legs.write_text(legs.read_text().replace("<Check ", '<Action ID="bad id" '))
     import bt_interp
     from bt_interp.errors import LoadError

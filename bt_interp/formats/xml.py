@@ -39,6 +39,7 @@ _CONDITIONS = frozenset(CONDITION_ATTRS)
 
 # Frame kinds of the element stack
 _ROOT, _TREE, _NODE, _MODELS, _MODEL, _PORT, _DESC, _METAFIELDS, _SKIP = range(9)
+_BOTTOM = (-1, None)  # what is "above" the document element
 
 
 class _Abort(Exception):
@@ -67,7 +68,8 @@ def _plain(cls: type, names: tuple[str, ...]) -> bool:
 
 
 _FAST = (_plain(NodeSpec, _NODE_FIELDS) and "__slots__" not in NodeSpec.__dict__
-         and all(f in NodeSpec.__dict__ for f in _NODE_CLASS_DEFAULTS) and _plain(SourceLoc, _LOC_FIELDS))
+         and all(f in NodeSpec.__dict__ for f in _NODE_CLASS_DEFAULTS + ("attr_locs",))
+         and _plain(SourceLoc, _LOC_FIELDS))
 _new = object.__new__
 
 
@@ -88,6 +90,12 @@ class _Source:
             starts.extend(m.end() for m in re.finditer("\n", self.text))
             self._line_starts = starts
         return self._line_starts[line - 1] + col - 1
+
+    def attribute_locations(self, loc: SourceLoc) -> dict[str, SourceLoc]:
+        return attribute_locations(self, loc)
+
+    def __reduce__(self):
+        return (_Source, (self.text, self.file))
 
     def loc_at(self, offset: int) -> SourceLoc:
         if self._line_starts is None:
@@ -123,64 +131,6 @@ def attribute_locations(source: _Source, loc: SourceLoc) -> dict[str, SourceLoc]
     return out
 
 
-class _AttrLocs(dict):
-    """`NodeSpec.attr_locs`, computed from the source text the first time anyone looks."""
-
-    __slots__ = ("_src", "_loc")
-
-    def _fill(self) -> None:
-        loc, self._loc = self._loc, None
-        dict.update(self, attribute_locations(self._src, loc))
-
-    def __getitem__(self, key):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.__getitem__(self, key)
-
-    def get(self, key, default=None):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.get(self, key, default)
-
-    def __contains__(self, key):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.__contains__(self, key)
-
-    def __iter__(self):
-        if self._loc is not None:
-            self._fill()
-        return dict.__iter__(self)
-
-    def __len__(self):
-        if self._loc is not None:
-            self._fill()
-        return dict.__len__(self)
-
-    def items(self):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.items(self)
-
-    def keys(self):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.keys(self)
-
-    def values(self):  # type: ignore[override]
-        if self._loc is not None:
-            self._fill()
-        return dict.values(self)
-
-    def __repr__(self) -> str:
-        if self._loc is not None:
-            self._fill()
-        return dict.__repr__(self)
-
-    def __reduce__(self):
-        return (dict, (dict(self.items()),))
-
-
 # -- reading -----------------------------------------------------------------------------------
 _XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
 
@@ -188,7 +138,7 @@ _XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']"""
 class _Reader:
     def __init__(self, text: str, path: str | None, want_shapes: bool = False):
         self.want_shapes = want_shapes
-        #: with want_shapes: one node of each shape (see `parse_with_shapes`), roots left out
+        #: with want_shapes: one node of each shape (see `parse_with_shapes`)
         self.shapes: list[NodeSpec] = []
         self.text = text
         self.path = path
@@ -302,24 +252,19 @@ class _Reader:
         NODE, TREE = _NODE, _TREE
         max_depth = MAX_DEPTH
         error = self.error
-        # one subclass per parse holds the source, so each node's lazy dict stores only its location
-        attr_locs_cls = type("_FileAttrLocs", (_AttrLocs,), {"__slots__": (), "_src": src})
         # the schema check's shapes (`parse_with_shapes`): a node's shape is its tag, ID attribute,
         # attribute names and whether it has children; one node of each goes to `shapes`
         want_shapes = self.want_shapes
-        kstack: list[Any] = []
-        kpush = kstack.append
-        kpop = kstack.pop
         seen_leaf: set[Any] = set()
         seen_inner: set[Any] = set()
         add_shape = self.shapes.append
 
+        # stack entries: (kind, object) and, for nodes, (NODE, node, shape key or None)
         def start(tag: str, attrs: dict[str, str]) -> None:
-            if stack:
-                kind, parent = stack[-1]
-            else:
-                kind, parent = -1, None
+            top = stack[-1] if stack else _BOTTOM
+            kind = top[0]
             if kind == NODE or kind == TREE:
+                parent = top[1]
                 line = p.CurrentLineNumber
                 col = p.CurrentColumnNumber + 1
                 if len(stack) >= max_depth:
@@ -332,8 +277,7 @@ class _Reader:
                     loc.text = loc_text
                 else:
                     loc = SourceLoc(path, line, col, loc_text)
-                if want_shapes:
-                    kpush((tag, attrs.get("ID"), *attrs) if attrs else tag)
+                key = ((tag, *attrs) if attrs else tag) if want_shapes else None
                 if fast:
                     node = new(NodeSpec)
                     node.loc = loc
@@ -347,12 +291,16 @@ class _Reader:
                               hint=f'write <{tag} ID="MyNode"/> or the compact form <MyNode/>', code="missing-id")
                         nid = tag
                     node.id = nid
+                    if key is not None:
+                        key = (key, nid)
                 elif tag in subtree_tags:
                     node.id = tag
                     ref = node.ref = attrs.pop("ID", None)
                     if not ref:
                         error(f"<{tag}> needs an ID attribute (the tree it runs)", loc,
                               hint='write <SubTree ID="TreeName"/>', code="missing-id")
+                    if key is not None:
+                        key = (key, ref)
                 else:
                     node.id = tag
                     if "ID" in attrs:
@@ -381,8 +329,10 @@ class _Reader:
                 node.children = []
                 node.conditions = conditions
                 node.meta = meta
-                attr_locs = node.attr_locs = attr_locs_cls()
-                attr_locs._loc = loc
+                if fast:
+                    node._src = src  # attr_locs are computed from it when needed (model._LazyAttrLocs)
+                else:
+                    node.attr_locs = src.attribute_locations(loc)
                 comments = self.pending_comments
                 if comments:
                     node.comments = comments
@@ -396,24 +346,24 @@ class _Reader:
                         error(f"BehaviorTree '{parent.id}' has more than one root node", loc,
                               hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
                               code="tree-roots")
-                push((NODE, node))
+                push((NODE, node, key))
                 return
-            self._start_other(tag, attrs, kind, parent, p.CurrentLineNumber, p.CurrentColumnNumber + 1)
+            self._start_other(tag, attrs, kind, top[1], p.CurrentLineNumber, p.CurrentColumnNumber + 1)
 
         def end(tag: str) -> None:
-            kind, obj = pop()
+            top = pop()
             if self.pending_comments:
                 self.pending_comments = []
-            if kind == NODE:
-                if want_shapes:
-                    key = kpop()
-                    if stack[-1][0] == NODE:  # a tree's root is checked with its tree
-                        seen = seen_inner if obj.children else seen_leaf
-                        if key not in seen:
-                            seen.add(key)
-                            add_shape(obj)
+            if top[0] == NODE:
+                key = top[2]
+                if key is not None:  # a shape (roots too: checking one twice does no harm)
+                    node = top[1]
+                    seen = seen_inner if node.children else seen_leaf
+                    if key not in seen:
+                        seen.add(key)
+                        add_shape(node)
                 return
-            self._end_other(kind, obj)
+            self._end_other(top[0], top[1])
 
         return start, end
 
@@ -564,7 +514,7 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
 
 
 def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Document, list[NodeSpec]]:
-    """`parse`, plus one node of each *shape* among the nodes below the trees' roots, for
+    """`parse`, plus one node of each *shape* among the document's nodes, for
     `schema.validate_document(doc, shapes)`.
 
     A shape is what the tree schema can see of a node read from XML: its tag, its ID attribute,
