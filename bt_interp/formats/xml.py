@@ -40,6 +40,7 @@ _CONDITIONS = frozenset(CONDITION_ATTRS)
 # Frame kinds of the element stack
 _ROOT, _TREE, _NODE, _MODELS, _MODEL, _PORT, _DESC, _METAFIELDS, _SKIP = range(9)
 _BOTTOM = (-1, None)  # what is "above" the document element
+_SPECIAL_TAGS = {**{k: 1 for k in EXPLICIT_KINDS}, **{k: 2 for k in SUBTREE_TAGS}}  # 1 explicit, 2 SubTree
 
 
 class _Abort(Exception):
@@ -145,7 +146,10 @@ class _Reader:
         self.src = _Source(text, path)
         self.diags: list[Diagnostic] = []
         self.doc = Document(path=path, source_format="xml")
-        self.stack: list[tuple[int, Any]] = []
+        #: the open elements: (kind, object) and, for nodes, (NODE, node, shape key or None);
+        #: at the bottom, what is "above" the document element
+        self.stack: list[tuple] = [_BOTTOM]
+        #: comments since the last start or end tag (one list, emptied in place)
         self.pending_comments: list[str] = []
         self.chars: list[str] = []
         self.seen_models_block = False
@@ -204,8 +208,7 @@ class _Reader:
         if exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNDEFINED_ENTITY):
             hint = "only &lt; &gt; &amp; &quot; &apos; and &#...; character references are allowed"
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_TAG_MISMATCH):
-            open_tags = [f for f in self.stack]
-            hint = "an element was closed that is not the innermost open one" if open_tags else None
+            hint = "an element was closed that is not the innermost open one" if len(self.stack) > 1 else None
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_INVALID_TOKEN):
             hint = "attributes need a space between them and quoted values; '<' and '&' in values must be escaped"
         return Diagnostic(f"malformed XML: {msg}", self.loc(exc.lineno, exc.offset + 1), hint, code="xml-syntax")
@@ -245,8 +248,6 @@ class _Reader:
         src = self.src
         loc_text = src.loc_text
         conditions_set = _CONDITIONS
-        explicit = _EXPLICIT
-        subtree_tags = frozenset(SUBTREE_TAGS)
         fast = _FAST
         new = _new
         NODE, TREE = _NODE, _TREE
@@ -259,15 +260,17 @@ class _Reader:
         seen_inner: set[Any] = set()
         add_shape = self.shapes.append
 
-        # stack entries: (kind, object) and, for nodes, (NODE, node, shape key or None)
+        pending = self.pending_comments
+        special = _SPECIAL_TAGS
+
         def start(tag: str, attrs: dict[str, str]) -> None:
-            top = stack[-1] if stack else _BOTTOM
+            top = stack[-1]
             kind = top[0]
             if kind == NODE or kind == TREE:
                 parent = top[1]
                 line = p.CurrentLineNumber
                 col = p.CurrentColumnNumber + 1
-                if len(stack) >= max_depth:
+                if len(stack) > max_depth:
                     raise _Abort(depth_error(SourceLoc(path, line, col, loc_text)))
                 if fast:
                     loc = new(SourceLoc)
@@ -277,13 +280,30 @@ class _Reader:
                     loc.text = loc_text
                 else:
                     loc = SourceLoc(path, line, col, loc_text)
-                key = ((tag, *attrs) if attrs else tag) if want_shapes else None
+                if want_shapes:
+                    if not attrs:
+                        key = tag
+                    elif len(attrs) == 1:
+                        for key in attrs:  # the one attribute name (cheaper than unpacking)
+                            key = (tag, key)
+                    else:
+                        key = (tag, *attrs)
+                else:
+                    key = None
                 if fast:
                     node = new(NodeSpec)
                     node.loc = loc
                 else:
                     node = NodeSpec(tag, loc)
-                if tag in explicit:
+                sp = special.get(tag)
+                if sp is None:
+                    node.id = tag
+                    if "ID" in attrs:
+                        error(f"attribute ID is not allowed in <{tag}>", loc,
+                              hint=f'use either the compact form <{tag}/> or the explicit form '
+                                   f'<Action ID="{tag}"/>', code="unexpected-id")
+                        attrs.pop("ID")
+                elif sp == 1:  # <Action ID="GoTo"/>
                     nid = attrs.pop("ID", None)
                     node.kind_hint = tag
                     if not nid:
@@ -293,7 +313,7 @@ class _Reader:
                     node.id = nid
                     if key is not None:
                         key = (key, nid)
-                elif tag in subtree_tags:
+                else:  # <SubTree ID="Leg"/>
                     node.id = tag
                     ref = node.ref = attrs.pop("ID", None)
                     if not ref:
@@ -301,13 +321,6 @@ class _Reader:
                               hint='write <SubTree ID="TreeName"/>', code="missing-id")
                     if key is not None:
                         key = (key, ref)
-                else:
-                    node.id = tag
-                    if "ID" in attrs:
-                        error(f"attribute ID is not allowed in <{tag}>", loc,
-                              hint=f'use either the compact form <{tag}/> or the explicit form '
-                                   f'<Action ID="{tag}"/>', code="unexpected-id")
-                        attrs.pop("ID")
                 conditions: dict[str, str] = {}
                 meta: dict[str, str] = {}
                 if attrs:
@@ -333,10 +346,9 @@ class _Reader:
                     node._src = src  # attr_locs are computed from it when needed (model._LazyAttrLocs)
                 else:
                     node.attr_locs = src.attribute_locations(loc)
-                comments = self.pending_comments
-                if comments:
-                    node.comments = comments
-                    self.pending_comments = []
+                if pending:
+                    node.comments = pending[:]
+                    pending.clear()
                 if kind == NODE:
                     parent.children.append(node)
                 else:
@@ -352,8 +364,8 @@ class _Reader:
 
         def end(tag: str) -> None:
             top = pop()
-            if self.pending_comments:
-                self.pending_comments = []
+            if pending:
+                pending.clear()
             if top[0] == NODE:
                 key = top[2]
                 if key is not None:  # a shape (roots too: checking one twice does no harm)
@@ -369,9 +381,10 @@ class _Reader:
 
     def _start_other(self, tag: str, attrs: dict[str, str], kind: int, parent: Any, line: int, col: int) -> None:
         loc = self.loc(line, col)
-        comments, self.pending_comments = self.pending_comments, []
+        comments = self.pending_comments[:]
+        self.pending_comments.clear()
         push = self.stack.append
-        if len(self.stack) >= MAX_DEPTH:
+        if len(self.stack) > MAX_DEPTH:
             raise _Abort(depth_error(loc))
         if kind == -1:
             self.root_seen = True
