@@ -16,7 +16,12 @@ rare because each BT.CPP Timeout instance starts its own timer thread.
 
 Timed, median of rounds, each in the same run:
   bt_interp  loads(text)                      parse + schema check + build (the target)
-             formats.parse / schema.validate_document separately, when they exist
+             formats.parse_with_shapes        the reader, as loads runs it (it also collects
+                                              one node per shape for the schema check)
+             schema.validate_document(doc, shapes)  the schema check as loads runs it
+             schema.validate_document(doc)    the same check over the whole document (what
+                                              `btrun validate` reports problems from)
+             build                            runtime nodes from the parsed Document
   BT.CPP     BehaviorTreeFactory.create_tree_from_text(text)
   py_trees   building the same tree programmatically (no file involved)
 Target: bt_interp.loads within 2x of BT.CPP.
@@ -314,12 +319,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--nodes", type=int, default=10_000)
     ap.add_argument("--legs", type=int, default=10, help="SubTrees in the main tree")
-    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--rounds", type=int, default=11)
     ap.add_argument("--quick", action="store_true", help="3 rounds")
     ap.add_argument("--write", metavar="FILE", help="also save the generated XML")
     ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
     args = ap.parse_args(argv)
-    rounds = 3 if args.quick and args.rounds == 7 else args.rounds
+    rounds = 3 if args.quick and args.rounds == 11 else args.rounds
 
     gen = generate(args.nodes, args.legs)
     assert count_instances(gen) == args.nodes, count_instances(gen)
@@ -355,15 +360,26 @@ def main(argv: list[str] | None = None) -> int:
         record("bt_interp loads (parse+validate+build)",
                lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock()),
                "" if validate else "no schema check yet: bt_interp.schema is missing")
-        doc = None
-        if parse is not None:
+        doc = shapes = None
+        parse_with_shapes = optional_stage("bt_interp.formats", "parse_with_shapes")
+        if parse_with_shapes is not None:
+            record("bt_interp formats.parse_with_shapes", lambda: parse_with_shapes(text), "as loads reads")
+            try:
+                doc, shapes = parse_with_shapes(text)
+            except Exception as e:
+                results["bt_interp formats.parse_with_shapes"] = {"error": f"{type(e).__name__}: {e}"}
+        elif parse is not None:
             record("bt_interp formats.parse", lambda: parse(text))
             try:
                 doc = parse(text)
             except Exception as e:
                 results["bt_interp formats.parse"] = {"error": f"{type(e).__name__}: {e}"}
         if validate is not None and doc is not None:
-            record("bt_interp schema.validate_document", lambda: validate(doc))
+            if shapes is not None:
+                record("bt_interp schema.validate_document(doc, shapes)", lambda: validate(doc, shapes),
+                       f"as loads checks: {len(shapes)} shapes")
+            record("bt_interp schema.validate_document(doc)", lambda: validate(doc),
+                   "whole document (btrun validate)")
         if doc is None:
             doc, how = to_document(gen), "from an in-memory Document (no parser yet)"
         else:
