@@ -80,7 +80,7 @@ class _Builder:
             if kind == _BUILTIN:
                 values = self._ports_for(spec, nt) if spec.ports or required else \
                     (dict(defaults) if defaults else None)
-                n = make(spec.name or sid, path, ctx, bb, spec.loc, values, sid)
+                n = make(spec.name or sid, path, ctx, bb, spec, values, sid)
                 if prepare:
                     if sid == "SetBlackboard":
                         n.raw_value = spec.ports.get("value", "")
@@ -90,7 +90,7 @@ class _Builder:
                         except BTError as exc:
                             self.diags.extend(exc.diagnostics)
             elif fn is not None and not spec.ports:  # a plugin function without parameters
-                n = make(spec.name or sid, path, ctx, bb, spec.loc, None, sid)
+                n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
                 n.call = fn
             else:
                 n = self.plugin(spec, nt, make, bb, path)
@@ -232,7 +232,7 @@ class _Builder:
 
     def plugin(self, spec: NodeSpec, nt: NodeType, make, bb: Blackboard, path: str) -> Node:
         values = self._ports_for(spec, nt)
-        node = make(spec.name or spec.id, path, self.ctx, bb, spec.loc, None, spec.id)
+        node = make(spec.name or spec.id, path, self.ctx, bb, spec, None, spec.id)
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:
@@ -313,7 +313,7 @@ class _Builder:
                 child_bb.add_remapping(port, strip_pointer(raw))
             else:
                 child_bb.set_local(port, raw)
-        node = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec.loc, None, "SubTree")
+        node = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec, None, "SubTree")
         node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)

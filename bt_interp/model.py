@@ -102,6 +102,23 @@ class NodeSpec:
         return self.attr_locs.get(attr, self.loc)
 
 
+class _LazyLoc:
+    """`NodeSpec.loc` of a node whose reader left it to be computed: the XML reader gives each
+    node only `_src` (its file's source) and `_off` (the byte offset of its start tag), and the
+    SourceLoc is made the first time anyone reads it."""
+
+    def __get__(self, node: "NodeSpec | None", owner: type | None = None):
+        if node is None:
+            return self
+        d = node.__dict__
+        try:
+            src, off = d["_src"], d["_off"]
+        except KeyError:
+            raise AttributeError("loc") from None
+        loc = d["loc"] = src.loc_at_byte(off)
+        return loc
+
+
 class _LazyAttrLocs:
     """`NodeSpec.attr_locs` of a node whose reader left it to be computed: the XML reader gives
     each node only `_src` (its file's source, with an `attribute_locations(loc)` method), and
@@ -111,13 +128,15 @@ class _LazyAttrLocs:
         if node is None:
             return self
         d = node.__dict__
-        src = d.pop("_src", None)
+        src = d.get("_src")
         locs = src.attribute_locations(node.loc) if src is not None else {}
         d["attr_locs"] = locs
         return locs
 
 
-NodeSpec.attr_locs = _LazyAttrLocs()  # type: ignore[assignment]  # instances that set their own keep it
+# instances that set their own (the dataclass __init__ does) keep theirs
+NodeSpec.loc = _LazyLoc()  # type: ignore[assignment]
+NodeSpec.attr_locs = _LazyAttrLocs()  # type: ignore[assignment]
 
 
 @dataclass

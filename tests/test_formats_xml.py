@@ -362,3 +362,59 @@ def test_dumps_escapes_values():
 
 def _strip(doc):
     return formats.canonical(doc)
+
+
+# -- locations made on demand ------------------------------------------------------------------
+def _all_locs(doc):
+    return [(n.id, n.loc, dict(n.attr_locs)) for t in doc.trees.values() if t.root for n in t.root.walk()]
+
+
+_LINE_ENDINGS = (b'<root BTCPP_format="4">\r\n<BehaviorTree ID="T">\r\n\t<Sequence  name="\xc3\xa9t\xc3\xa9">\r'
+                 b'<A x="1"\r\n   y="2"/><B/>\n\r\n  <C z="\xe2\x82\xac"/>\r\r<D/></Sequence></BehaviorTree></root>')
+
+
+@pytest.mark.parametrize("raw", [_LINE_ENDINGS, "corpus", "trees"], ids=["line-endings", "corpus", "trees"])
+def test_locations_made_on_demand_equal_expat_s_own(raw, monkeypatch):
+    """The reader keeps each node's byte offset and makes its SourceLoc when first asked; the
+    result must be what expat reports while parsing (the reader's slow path reads that)."""
+    import glob
+    if raw == "corpus":
+        files = sorted(glob.glob("/work/shared/corpus/btcpp/*.xml"))
+        if not files:
+            pytest.skip("corpus not available")
+    elif raw == "trees":
+        files = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "trees", "**", "*.xml"),
+                             recursive=True))
+    else:
+        files = [None]
+    checked = 0
+    for f in files:
+        data = raw if f is None else open(f, "rb").read()
+        try:
+            lazy = _all_locs(bxml.parse(data, path=f))
+        except LoadError:
+            continue
+        with monkeypatch.context() as m:
+            m.setattr(bxml, "_FAST", False)
+            eager = _all_locs(bxml.parse(data, path=f))
+        assert lazy == eager, f
+        checked += 1
+    assert checked
+    if raw is _LINE_ENDINGS:
+        locs = {nid: (loc.line, loc.col) for nid, loc, _ in lazy}
+        assert locs == {"Sequence": (3, 2), "A": (4, 1), "B": (5, 11), "C": (7, 3), "D": (9, 1)}
+
+
+def test_built_nodes_and_diagnostics_get_the_lazy_locations():
+    import bt_interp
+    text = '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n  <Sequence>\n    <Inverter/>\n  </Sequence>\n</BehaviorTree>\n</root>\n'
+    with pytest.raises(bt_interp.errors.BuildError) as err:
+        bt_interp.loads(text)
+    (d,) = err.value.diagnostics
+    assert (d.loc.line, d.loc.col) == (4, 5) and "Inverter" in d.message
+    tree = bt_interp.loads(text.replace("<Inverter/>", "<Inverter><AlwaysSuccess/></Inverter>"))
+    assert [(n.node_id, n.loc.line, n.loc.col) for n in tree.nodes] == [
+        ("Sequence", 3, 3), ("Inverter", 4, 5), ("AlwaysSuccess", 4, 15)]
+    import pickle
+    doc = pickle.loads(pickle.dumps(tree.document))
+    assert doc == tree.document and doc.trees["T"].root.children[0].loc == SourceLoc(None, 4, 5)

@@ -349,8 +349,8 @@ def test_node_factories_give_each_node_fresh_state_and_keep_custom_init_classes_
 
     reg = Registry()
     reg.register_class(Counter)
-    tree = bt_interp.loads(xml('<Parallel success_count="2" failure_count="1"><Counter/><Counter/></Parallel>'),
-                           registry=reg, clock=ManualClock())
+    text = xml('<Parallel success_count="2" failure_count="1"><Counter/><Counter/></Parallel>')
+    tree = bt_interp.loads(text, registry=reg, clock=ManualClock())
     par = tree.root
     assert isinstance(par, Parallel) and [type(c) for c in par.children] == [Counter, Counter]
     assert [tree.tick(), tree.tick()] == [R, S]
@@ -358,7 +358,13 @@ def test_node_factories_give_each_node_fresh_state_and_keep_custom_init_classes_
     # a factory-made node equals an __init__-made one, and mutable state is not shared
     make = make_factory(Parallel)
     a, b = make("p", "Main/p", None, None, None, None, "Parallel"), Parallel("p", "Main/p", None, None)
-    assert vars(a) == vars(b) and a.completed is not b.completed
+    drop = ("loc", "_spec")  # a factory-made node looks its loc up in its NodeSpec, when asked
+    assert {k: v for k, v in vars(a).items() if k not in drop} == {k: v for k, v in vars(b).items() if k not in drop}
+    assert a.loc is None and b.loc is None and a.completed is not b.completed
+    # built nodes know where they came from
+    first = text.index("<Counter/>")
+    assert [(c.loc.line, c.loc.col) for c in par.children] == [(1, first + 1), (1, first + 11)]
+    assert par.loc.col == text.index("<Parallel") + 1
     a.completed.add(1)
     assert make("q", "q", None, None, None, None, "Parallel").completed == set()
     with pytest.raises(TypeError, match="no state 'bogus'"):

@@ -69,7 +69,7 @@ def _plain(cls: type, names: tuple[str, ...]) -> bool:
 
 
 _FAST = (_plain(NodeSpec, _NODE_FIELDS) and "__slots__" not in NodeSpec.__dict__
-         and all(f in NodeSpec.__dict__ for f in _NODE_CLASS_DEFAULTS + ("attr_locs",))
+         and all(f in NodeSpec.__dict__ for f in _NODE_CLASS_DEFAULTS + ("attr_locs", "loc"))
          and _plain(SourceLoc, _LOC_FIELDS))
 _new = object.__new__
 
@@ -77,13 +77,27 @@ _new = object.__new__
 class _Source:
     """The text of one file, shared by the lazily computed attribute locations of its nodes."""
 
-    __slots__ = ("text", "file", "loc_text", "_line_starts")
+    __slots__ = ("text", "file", "loc_text", "_line_starts", "data", "_byte_line_starts")
 
     def __init__(self, text: str, file: str | None):
         self.text = text
         self.file = file
         self.loc_text = None if file else text
         self._line_starts: list[int] | None = None
+        self.data = b""  #: the UTF-8 bytes expat read (set by the reader)
+        self._byte_line_starts: list[int] | None = None
+
+    def loc_at_byte(self, offset: int) -> SourceLoc:
+        """The SourceLoc of a byte offset in `data`, as expat counts it: lines end at LF, CR or
+        CR LF, columns count characters from 1."""
+        starts = self._byte_line_starts
+        if starts is None:
+            starts = self._byte_line_starts = [0] + [m.end() for m in _NEWLINES.finditer(self.data)]
+        import bisect
+        line = bisect.bisect_right(starts, offset)
+        start = starts[line - 1]
+        col = len(self.data[start:offset].decode("utf-8", errors="replace")) + 1
+        return SourceLoc(self.file, line, col, self.loc_text)
 
     def offset(self, line: int, col: int) -> int:
         if self._line_starts is None:
@@ -96,7 +110,7 @@ class _Source:
         return attribute_locations(self, loc)
 
     def __reduce__(self):
-        return (_Source, (self.text, self.file))
+        return (_source_from, (self.text, self.file))
 
     def loc_at(self, offset: int) -> SourceLoc:
         if self._line_starts is None:
@@ -106,6 +120,13 @@ class _Source:
         return SourceLoc(self.file, line, offset - self._line_starts[line - 1] + 1, self.loc_text)
 
 
+def _source_from(text: str, file: str | None) -> _Source:
+    src = _Source(text, file)
+    src.data = text.encode("utf-8")
+    return src
+
+
+_NEWLINES = re.compile(rb"\r\n|\r|\n")
 _ATTR_RE = re.compile(r"""\s*([^\s=/>]+)\s*=\s*(?:"([^"]*)"|'([^']*)')""")
 _TAG_NAME_RE = re.compile(r"<[^\s/>]+")
 
@@ -184,7 +205,8 @@ class _Reader:
         gc_was_enabled = gc.isenabled()
         gc.disable()  # the parse allocates ~6 containers per node, all of which survive: skip the GC passes
         try:
-            p.Parse(self.text.encode("utf-8"), True)
+            data = self.src.data = self.text.encode("utf-8")
+            p.Parse(data, True)
         except _Abort as exc:
             self.diags.append(exc.diag)
             raise LoadError(self.diags) from None
@@ -268,18 +290,9 @@ class _Reader:
             kind = top[0]
             if kind == NODE or kind == TREE:
                 parent = top[1]
-                line = p.CurrentLineNumber
-                col = p.CurrentColumnNumber + 1
                 if len(stack) > max_depth:
-                    raise _Abort(depth_error(SourceLoc(path, line, col, loc_text)))
-                if fast:
-                    loc = new(SourceLoc)
-                    loc.file = path
-                    loc.line = line
-                    loc.col = col
-                    loc.text = loc_text
-                else:
-                    loc = SourceLoc(path, line, col, loc_text)
+                    raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
+                                                       loc_text)))
                 if want_shapes:
                     if not attrs:
                         key = tag
@@ -291,15 +304,19 @@ class _Reader:
                 else:
                     key = None
                 if fast:
+                    # the node's SourceLoc and attribute locations are made from its byte offset when
+                    # first asked for (model._LazyLoc, model._LazyAttrLocs): most never are
                     node = new(NodeSpec)
-                    node.loc = loc
+                    node._off = p.CurrentByteIndex
+                    node._src = src
                 else:
-                    node = NodeSpec(tag, loc)
+                    node = NodeSpec(tag, SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1, loc_text))
+                    node.attr_locs = src.attribute_locations(node.loc)
                 sp = special.get(tag)
                 if sp is None:
                     node.id = tag
                     if "ID" in attrs:
-                        error(f"attribute ID is not allowed in <{tag}>", loc,
+                        error(f"attribute ID is not allowed in <{tag}>", node.loc,
                               hint=f'use either the compact form <{tag}/> or the explicit form '
                                    f'<Action ID="{tag}"/>', code="unexpected-id")
                         attrs.pop("ID")
@@ -307,7 +324,7 @@ class _Reader:
                     nid = attrs.pop("ID", None)
                     node.kind_hint = tag
                     if not nid:
-                        error(f"<{tag}> needs an ID attribute (the node type)", loc,
+                        error(f"<{tag}> needs an ID attribute (the node type)", node.loc,
                               hint=f'write <{tag} ID="MyNode"/> or the compact form <MyNode/>', code="missing-id")
                         nid = tag
                     node.id = nid
@@ -317,7 +334,7 @@ class _Reader:
                     node.id = tag
                     ref = node.ref = attrs.pop("ID", None)
                     if not ref:
-                        error(f"<{tag}> needs an ID attribute (the tree it runs)", loc,
+                        error(f"<{tag}> needs an ID attribute (the tree it runs)", node.loc,
                               hint='write <SubTree ID="TreeName"/>', code="missing-id")
                     if key is not None:
                         key = (key, ref)
@@ -342,10 +359,6 @@ class _Reader:
                 node.children = []
                 node.conditions = conditions
                 node.meta = meta
-                if fast:
-                    node._src = src  # attr_locs are computed from it when needed (model._LazyAttrLocs)
-                else:
-                    node.attr_locs = src.attribute_locations(loc)
                 if pending:
                     node.comments = pending[:]
                     pending.clear()
@@ -355,7 +368,7 @@ class _Reader:
                     if parent.root is None:
                         parent.root = node
                     else:
-                        error(f"BehaviorTree '{parent.id}' has more than one root node", loc,
+                        error(f"BehaviorTree '{parent.id}' has more than one root node", node.loc,
                               hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
                               code="tree-roots")
                 push((NODE, node, key))

@@ -73,6 +73,8 @@ class Node:
     uid = 0
     _ports: dict[str, Any] = {}
     children: "list[Node] | tuple" = ()
+    #: the NodeSpec a built node came from; its `loc` is looked up from it when first needed
+    _spec = None
 
     #: the per-instance state a subclass adds, in order: (attribute, initial value); an initial
     #: value that is a type (`set`) is called for a fresh object per instance.  Declaring state
@@ -173,8 +175,9 @@ class Node:
 
 
 def make_factory(cls: type) -> Callable[..., Node]:
-    """A function `(name, path, ctx, blackboard, loc, ports, node_id) -> node` doing what
-    `cls(...)` does, generated for the class (no `__init__` chain, no argument packing).
+    """A function `(name, path, ctx, blackboard, spec, ports, node_id) -> node` doing what
+    `cls(..., loc=spec.loc, ...)` does, generated for the class (no `__init__` chain, no argument
+    packing); the node's `loc` is read from `spec` (its NodeSpec) only when first asked for.
 
     Only for classes that keep `Node.__init__` and declare their state in `STATE`; a class with
     its own `__init__` (a user's custom node) gets `cls` itself, called with keywords.
@@ -183,13 +186,14 @@ def make_factory(cls: type) -> Callable[..., Node]:
     if made is not None:
         return made
     if cls.__init__ is not Node.__init__:
-        def made(name, path, ctx, blackboard, loc, ports, node_id, cls=cls):
-            return cls(name, path, ctx, blackboard, loc, ports=ports, node_id=node_id)
+        def made(name, path, ctx, blackboard, spec, ports, node_id, cls=cls):
+            return cls(name, path, ctx, blackboard, spec.loc if spec is not None else None, ports=ports,
+                       node_id=node_id)
     else:
         env: dict[str, Any] = {"new": object.__new__, "cls": cls, "IDLE": IDLE}
-        lines = ["def made(name, path, ctx, blackboard, loc, ports, node_id):",
+        lines = ["def made(name, path, ctx, blackboard, spec, ports, node_id):",
                  "    n = new(cls)", "    n.name = name", "    n.path = path", "    n.ctx = ctx",
-                 "    n.blackboard = blackboard", "    n.loc = loc", "    n.status = IDLE", "    n._last = IDLE",
+                 "    n.blackboard = blackboard", "    n._spec = spec", "    n.status = IDLE", "    n._last = IDLE",
                  f"    n.node_id = node_id or {cls.ID!r}", "    if ports:", "        n._ports = ports"]
         for i, (attr, initial) in enumerate(cls.STATE):
             if not attr.isidentifier():
@@ -204,6 +208,22 @@ def make_factory(cls: type) -> Callable[..., Node]:
 
 
 _FACTORIES: dict[type, Callable[..., Node]] = {}
+
+
+class _SpecLoc:
+    """`Node.loc` of a built node: its NodeSpec's location, looked up when first read (a
+    non-data descriptor: nodes made by `Node.__init__` carry their own `loc`)."""
+
+    def __get__(self, node: "Node | None", owner: type | None = None):
+        if node is None:
+            return self
+        spec = node._spec
+        loc = spec.loc if spec is not None else None
+        node.loc = loc
+        return loc
+
+
+Node.loc = _SpecLoc()  # type: ignore[attr-defined]
 
 
 class _Pointer:
