@@ -72,12 +72,10 @@ class _Builder:
                     return None
                 plan = self._plan(nt)
             kind, make, nt, defaults, required, fn, prepare, lo, hi = plan
-            if kind == _SUBTREE:
-                n = self.subtree(spec, nt, bb, path, stack)
-                if n is not None and spec.conditions:
-                    self.attach_conditions(n, spec)
-                return n
-            if kind == _BUILTIN:
+            if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
+                n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
+                n.call = fn
+            elif kind == _BUILTIN:
                 values = self._ports_for(spec, nt) if spec.ports or required else \
                     (dict(defaults) if defaults else None)
                 n = make(spec.name or sid, path, ctx, bb, spec, values, sid)
@@ -89,9 +87,11 @@ class _Builder:
                             n.prepare(spec)
                         except BTError as exc:
                             self.diags.extend(exc.diagnostics)
-            elif fn is not None and not spec.ports:  # a plugin function without parameters
-                n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
-                n.call = fn
+            elif kind == _SUBTREE:
+                n = self.subtree(spec, nt, bb, path, stack)
+                if n is not None and spec.conditions:
+                    self.attach_conditions(n, spec)
+                return n
             else:
                 n = self.plugin(spec, nt, make, bb, path)
             add(n)
