@@ -171,3 +171,18 @@ def test_bt_interp_builds_the_generated_model_node_for_node():
                            clock=bt_interp.ManualClock(), validate=False)
     assert len(list(tree.root.iter_nodes())) == 300
     assert tree.root.name == "mission"
+
+
+@needs_btcpp
+@needs_bt_interp
+def test_load_instructions_child_loads_each_implementation(tmp_path):
+    """The valgrind benchmark's child process (run here without valgrind): every kind loads."""
+    import subprocess
+    import load_instructions
+    xml = tmp_path / "tree.xml"
+    xml.write_text(load_bench.generate(200, legs=3).to_xml())
+    child = tmp_path / "child.py"
+    child.write_text(load_instructions.CHILD.format(here=str(Path(load_instructions.__file__).parent)))
+    for what in ("btcpp", "loads", "parse", "build"):
+        done = subprocess.run([sys.executable, str(child), what, "2", str(xml)], capture_output=True, text=True)
+        assert done.returncode == 0, (what, done.stderr[-2000:])
