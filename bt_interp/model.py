@@ -19,6 +19,11 @@ Conventions (shared by the XML and YAML readers and writers):
 * `NodeSpec.meta` holds every other underscore attribute (`_uid`,
   `_fullpath`, `_description`, `_autoremap`, Groot2 UI attributes): kept for
   round trips, never an error.
+
+Nodes read from XML carry their location as a byte offset into their file's
+source (`_off`, `_src`): `NodeSpec.loc` and `NodeSpec.attr_locs` are made from
+it the first time they are read (most never are), and are then ordinary
+attributes.  Nodes made any other way have them from the start.
 """
 
 from __future__ import annotations
