@@ -333,7 +333,7 @@ class _Builder:
             self.diags.extend(exc.diagnostics)
 
 
-def _child_labels(children: list[NodeSpec]) -> list[str]:
+def child_labels(children: list[NodeSpec]) -> list[str]:
     """Each child's path segment: its name, else its ID (a SubTree's tree ID); repeats get #1, #2..."""
     labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
     if len(labels) < 2 or len(set(labels)) == len(labels):

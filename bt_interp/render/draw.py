@@ -27,6 +27,7 @@ import re
 from dataclasses import dataclass, field
 from xml.sax.saxutils import escape, quoteattr
 
+from ..build import child_labels  # trace paths and drawn paths name children alike
 from ..model import Document, NodeSpec
 from .outline import SYMBOLS
 
@@ -171,25 +172,10 @@ class _Builder:
                 root = tree.root
                 kids.append((root, f"{path}/{root.name or root.id}", stack + (spec.ref,)))
         else:
-            for c, label in zip(spec.children, _child_labels(spec.children)):
+            for c, label in zip(spec.children, child_labels(spec.children)):
                 kids.append((c, f"{path}/{label}", stack))
         v.children = [self.view(c, p, s) for c, p, s in kids]
         return v
-
-
-def _child_labels(children: list[NodeSpec]) -> list[str]:
-    """The path segment of each child, as the builder names runtime nodes (so trace paths match):
-    name, else the SubTree's tree ID, else the node ID; repeated labels get #1, #2, ..."""
-    labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
-    seen: dict[str, int] = {}
-    out = []
-    for lab in labels:
-        if labels.count(lab) > 1:
-            seen[lab] = seen.get(lab, 0) + 1
-            out.append(f"{lab}#{seen[lab]}")
-        else:
-            out.append(lab)
-    return out
 
 
 def _root_view(doc: Document, tree_id: str | None, registry, statuses, expand: bool) -> tuple[str, _View]:
