@@ -139,26 +139,22 @@ def load_file_with_shapes(path: str) -> tuple[Document, list | None]:
 
 def _load_file(path: str, resolve_includes: bool, want_shapes: bool) -> tuple[Document, list | None]:
     if want_shapes:
-        doc, data = parse_with_shapes(read_file(path), path=path)
+        doc, shapes = parse_with_shapes(read_file(path), path=path)
     else:
-        doc, data = parse(read_file(path), path=path), None
+        doc, shapes = parse(read_file(path), path=path), None
     if resolve_includes and doc.includes:
         diags: list[Diagnostic] = []
         loaded = {os.path.realpath(path)}
-        merged = [data] if data is not None else None
-        _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags, merged)
+        shapes = _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags, shapes)
         if diags:
             raise LoadError(diags)
-        if not merged:
-            data = None
-    return doc, data
+    return doc, shapes
 
 
 def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str], chain_shown: list[str],
-             loaded: set[str], diags: list[Diagnostic], merged: list | None = None) -> None:
-    """Merge the includes of `doc` into `top`; `merged`, when given, holds the top file's node
-    shapes, which get those of the included files as well (or is emptied when an included
-    file has none)."""
+             loaded: set[str], diags: list[Diagnostic], shapes: list | None = None) -> list | None:
+    """Merge the includes of `doc` into `top`.  `shapes`, when given, is extended with the
+    included files' node shapes; returned, or None once an included file has none."""
     for inc in doc.includes:
         if not inc.path:
             continue  # already reported by the parser
@@ -192,14 +188,14 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
         loaded.add(real)
         try:
             raw = read_file(target, inc.loc, "included file")
-            if merged:
+            if shapes is None:
+                sub = parse(raw, path=target)
+            else:
                 sub, sub_shapes = parse_with_shapes(raw, path=target)
                 if sub_shapes is None:
-                    merged.clear()
+                    shapes = None
                 else:
-                    merged[0].extend(sub_shapes)
-            else:
-                sub = parse(raw, path=target)
+                    shapes.extend(sub_shapes)
         except LoadError as exc:
             diags.extend(exc.diagnostics)
             continue
@@ -214,7 +210,8 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
         for mid, model in sub.models.items():
             top.models.setdefault(mid, model)
         if sub.includes:
-            _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags, merged)
+            shapes = _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags, shapes)
+    return shapes
 
 
 __all__ = ["parse", "parse_with_shapes", "load_file", "load_file_with_shapes", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]

@@ -28,7 +28,6 @@ from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec
 from .limits import MAX_DEPTH, decode_source, depth_error
 
 EXPLICIT_KINDS = ("Action", "Condition", "Control", "Decorator")
-_EXPLICIT = frozenset(EXPLICIT_KINDS)
 MODEL_KINDS = EXPLICIT_KINDS + ("SubTree",)
 SUBTREE_TAGS = ("SubTree", "SubTreePlus")  # SubTreePlus: v3; v3.detect reports it
 PORT_TAGS = {"input_port": "input", "output_port": "output", "inout_port": "inout",
@@ -553,12 +552,12 @@ def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Do
     return doc, reader.shapes
 
 
-def _reader(data: str | bytes, path: str | None, want_data: bool) -> "_Reader":
+def _reader(data: str | bytes, path: str | None, want_shapes: bool) -> "_Reader":
     text = decode_source(data, path)
     if not text.strip():
         raise LoadError([Diagnostic("file is empty", SourceLoc(path, 1, 1, None if path else text),
                                     hint='a tree file starts with <root BTCPP_format="4">', code="empty")])
-    return _Reader(text, path, want_data)
+    return _Reader(text, path, want_shapes)
 
 
 # -- writing -----------------------------------------------------------------------------------
