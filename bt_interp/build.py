@@ -103,17 +103,14 @@ class _Builder:
                 count = len(children)
                 if count < lo or (hi is not None and count > hi) or sid == "ReactiveSequence":
                     self._check_children(spec, nt)
-                if count == 1:
+                if count == 1:  # child_labels' rule for one child, without the call
                     c = children[0]
                     k = node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}", stack)
                     n.children = [k] if k is not None else []
                 else:
                     kids = []
                     if count:
-                        labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
-                        if len(set(labels)) != count:
-                            labels = _unique_labels(labels)
-                        for c, label in zip(children, labels):
+                        for c, label in zip(children, child_labels(children)):
                             k = node(c, bb, f"{path}/{label}", stack)
                             if k is not None:
                                 kids.append(k)
