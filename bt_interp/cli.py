@@ -89,7 +89,12 @@ def main():
 @click.option("--sim", is_flag=True, help="Fly against the built-in AUV simulator (simulated time).")
 @click.option("--scenario", metavar="NAME_OR_PATH", help="Simulator scenario (default: nominal).")
 @click.option("--seed", type=int, default=None, help="Random seed of the simulator (default: the scenario's).")
-@click.option("--backend", metavar="MODULE:FACTORY", help="Another vehicle backend: FACTORY(scenario, seed).")
+@click.option("--backend", metavar="MODULE:FACTORY", help="Another vehicle backend: FACTORY(scenario, seed); "
+              "'mavlink' flies a MAVLink vehicle (ArduSub).")
+@click.option("--connect", metavar="CONNECTION", help="--backend mavlink: tcp:HOST:PORT, udpin:HOST:PORT, "
+              "udpout:HOST:PORT or a serial device (default tcp:127.0.0.1:5760).")
+@click.option("--vehicle-config", type=click.Path(dir_okay=False), metavar="FILE",
+              help="--backend mavlink: the vehicle mapping file (YAML; see docs/mavlink.md).")
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to run (default: main_tree_to_execute).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
@@ -107,7 +112,7 @@ def main():
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @_guard
-def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
+def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
             quiet, verbose, live, plot, realtime, time_limit, as_json):
     """Load, build and tick a tree file.
 
@@ -124,6 +129,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
     if scenario and not sim and not backend:
         sim = True
+    if (connect or vehicle_config) and backend != "mavlink":
+        raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
     tmp_trace = None
     if plot and not trace:
         import tempfile
@@ -132,7 +139,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         trace = tmp_trace
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
-                      strict=strict, realtime=realtime, time_limit=time_limit)
+                      strict=strict, realtime=realtime, time_limit=time_limit, connect=connect,
+                      vehicle_config=vehicle_config)
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
     show_progress = quiet and not as_json and sys.stderr.isatty()
     if show_progress:
@@ -426,6 +434,60 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
     registry = make_registry(plugins, True)
     draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand)
     click.echo(f"wrote {output}")
+
+
+@main.command("serve-sim")
+@click.option("--mavlink", "connect", required=True, metavar="CONNECTION",
+              help="Where to serve: tcpin:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device.")
+@click.option("--scenario", default="nominal", show_default=True, metavar="NAME_OR_PATH", help="Simulator scenario.")
+@click.option("--seed", type=int, default=None, help="Random seed (default: the scenario's).")
+@click.option("--speedup", type=click.FloatRange(min=0.01), default=1.0, show_default=True, metavar="X",
+              help="Run the simulated vehicle up to X times faster than real time.")
+@click.option("--vehicle-config", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Vehicle mapping file: which relay/servo is the drop weight and the payload.")
+@click.option("--gcs-timeout", type=click.FloatRange(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
+              help="GCS failsafe: vehicle seconds without a ground-station HEARTBEAT.")
+@click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "off"]), default="surface",
+              show_default=True, help="What the GCS failsafe does (SURFACE mode, ALT_HOLD, disarm, nothing).")
+@click.option("--link-loss", metavar="START:DURATION",
+              help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
+@click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")
+@_guard
+def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout, gcs_failsafe, link_loss, quiet):
+    """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.
+
+    Fly it with `btrun TREE --backend mavlink --connect ...`, MAVProxy or QGroundControl.
+    The simulated world starts with a ground station's first command; Ctrl-C stops it.
+
+    \b
+    Examples:
+      btrun serve-sim --mavlink tcpin:127.0.0.1:5760 --scenario leak --speedup 10
+      btrun trees/auv_mission.xml --backend mavlink --connect tcp:127.0.0.1:5760 --scenario leak
+    """
+    from .backends.mavlink import SimServer, load_vehicle_config
+    from .backends.sim import load_scenario
+
+    loss = None
+    if link_loss:
+        start, sep, duration = link_loss.partition(":")
+        try:
+            loss = (float(start), float(duration))
+        except ValueError:
+            loss = None
+        if not sep or loss is None or loss[0] < 0 or loss[1] <= 0:
+            raise click.BadParameter("expected START:DURATION in vehicle seconds, e.g. 300:200",
+                                     param_hint="--link-loss")
+    server = SimServer(load_scenario(scenario), connect, speedup=speedup, seed=seed,
+                       config=load_vehicle_config(vehicle_config), gcs_timeout=gcs_timeout,
+                       gcs_failsafe={"hold": "ALT_HOLD"}.get(gcs_failsafe, gcs_failsafe.upper()), link_loss=loss,
+                       log=(lambda text: None) if quiet else (lambda text: click.echo(text)))
+    click.echo(f"serving scenario '{server.sim.scenario.name}' as MAVLink system 1 on {connect} "
+               f"(up to {speedup:g}x real time); waiting for a ground station", err=True)
+    try:
+        server.serve()
+    except KeyboardInterrupt:
+        pass
+    click.echo(f"stopped at vehicle time {server.sim.time:.1f} s", err=True)
 
 
 @main.command("campaign")

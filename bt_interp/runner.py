@@ -39,6 +39,8 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    connect: str | None = None  # --backend mavlink: the connection string
+    vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
 
 
 @dataclass
@@ -88,6 +90,11 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
             scenario = None
         if opts.sim:
             sim = Simulator(scenario, seed=opts.seed)
+        elif opts.backend == "mavlink":
+            from .backends.mavlink import MavlinkBackend, load_vehicle_config
+            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
+            sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
+                                 data)
         else:
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
@@ -101,8 +108,13 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     else:
         from .backends.base import NullVehicle
         vehicle, clock = NullVehicle(), WallClock()
-    tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
-                blackboard=blackboard)
+    try:
+        tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
+                    blackboard=blackboard)
+    except BaseException:
+        if hasattr(sim, "close"):
+            sim.close()
+        raise
 
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
@@ -136,6 +148,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
             tree.halt()
         if trace is not None:
             trace.close()
+        if hasattr(sim, "close"):
+            sim.close()  # a live link (MAVLink) stops its thread
 
 
 def _world_record(sim) -> dict | None:

@@ -1,0 +1,461 @@
+"""`Link`: one MAVLink 2 connection to one vehicle, kept by a background thread.
+
+The link thread reads and decodes everything the vehicle sends, keeps the latest value of
+each telemetry item with the vehicle time it was received at, sends the GCS HEARTBEAT
+(every second of vehicle time, and at least every wall second, so a vehicle simulated
+faster than real time still sees one a second), resends commands that were not
+acknowledged and notices when the vehicle goes quiet (link lost).
+
+Rules it keeps:
+
+* Only messages from `target_system` count; messages from other systems, and bytes that do
+  not decode (bad CRC, truncated frames), are counted and ignored.
+* Vehicle time is the vehicle's ``time_boot_ms`` (ATTITUDE, GLOBAL_POSITION_INT,
+  LOCAL_POSITION_NED, DISTANCE_SENSOR, SYSTEM_TIME), made monotonic across a reboot.  While
+  the link is lost it is extrapolated at the last observed vehicle/wall rate, so timeouts in
+  the tree keep running.
+* A COMMAND_LONG is acknowledged by a COMMAND_ACK for its command id: ACCEPTED completes it,
+  IN_PROGRESS extends its wait, anything else fails it with the result's name; with no ACK
+  after `command_timeout` wall seconds it is resent (``confirmation`` counts up) up to
+  `command_retries` times, then it fails as a timeout.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from .config import VehicleConfig
+from .protocol import (CMD_DO_SET_MODE, EARTH_RADIUS, LEAK_TEXT, MAG_CAL_SUCCESS, MAV_AUTOPILOT_INVALID,
+                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_SENSOR_ROTATION_PITCH_270,
+                       MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, MAV_SYS_STATUS_SENSOR_WATER, MAV_STATE_ACTIVE,
+                       MAV_TYPE_GCS, MODE_NAMES, RESULT_ACCEPTED, RESULT_IN_PROGRESS, RESULT_NAMES,
+                       StatustextAssembler, decode_operator, dialect, text_of)
+from .transport import open_transport, wait_readable
+
+TIMED = ("ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "DISTANCE_SENSOR", "SYSTEM_TIME",
+         "SCALED_PRESSURE", "SCALED_PRESSURE2")
+
+
+@dataclass
+class Command:
+    """One COMMAND_LONG and what became of it."""
+
+    name: str                 # the Vehicle method (or "arm", "set_mode", ...) it serves
+    command: int
+    params: tuple
+    state: str = "pending"    # pending | accepted | failed | superseded
+    reason: str | None = None
+    attempts: int = 0
+    sent_wall: float = 0.0
+    on_accept: Callable[[], None] | None = None
+    label: str = ""
+
+
+@dataclass
+class Reading:
+    value: Any
+    vtime: float              # vehicle time it was received at
+
+
+@dataclass
+class Stats:
+    received: int = 0
+    bad: int = 0
+    foreign: int = 0
+    sent: int = 0
+    link_losses: int = 0
+    retries: int = 0
+    failed_commands: list = field(default_factory=list)
+
+
+class Link:
+    """The connection, its thread and what it knows.  `wall` is the wall clock (injectable)."""
+
+    def __init__(self, connect: str, config: VehicleConfig, *, wall: Callable[[], float] = time.monotonic,
+                 transport=None):
+        self.cfg = config
+        self.wall = wall
+        self.spec = connect
+        self.transport = transport or open_transport(connect, source_system=config.system_id,
+                                                     source_component=config.component_id)
+        d = dialect()
+        self.d = d
+        self.mav = d.MAVLink(self.transport, srcSystem=config.system_id, srcComponent=config.component_id)
+        self.mav.robust_parsing = True
+        self.lock = threading.RLock()
+        self.cond = threading.Condition(self.lock)
+        self.stats = Stats()
+        self.readings: dict[str, Reading] = {}
+        self.commands: dict[str, Command] = {}
+        self.events: list[tuple[float, str, str, dict]] = []   # handed to the backend's listeners
+        self.messages: list[dict] = []                          # operator messages, decoded
+        self.statustext = StatustextAssembler()
+        self.leak = False
+        self.distance = 0.0     # m travelled, from successive fresh positions
+        self.mode: int | None = None
+        self.armed: bool | None = None
+        self.heartbeat_seen = False
+        self.mag_cal_done = False
+        self.link_ok = False
+        self.last_rx_wall: float | None = None
+        # vehicle clock
+        self._boot0: float | None = None
+        self._offset = 0.0
+        self._vt = 0.0          # latest vehicle time observed (monotonic)
+        self._floor = 0.0       # latest time handed out by now() (monotonic)
+        self._rate = 1.0        # vehicle seconds per wall second
+        self._rate_known = False
+        self._anchor: tuple[float, float] | None = None
+        self._last_hb_vt = -math.inf
+        self._last_hb_wall = -math.inf
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.on_housekeeping: Callable[[], None] | None = None  # the vehicle's set-point refresh
+
+    # ---- lifecycle -----------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="mavlink-link", daemon=True)
+        self._thread.start()
+
+    def wait_heartbeat(self, timeout: float) -> bool:
+        end = self.wall() + timeout
+        with self.cond:
+            while not self.heartbeat_seen:
+                left = end - self.wall()
+                if left <= 0 or self._stop.is_set():
+                    return False
+                self.cond.wait(min(left, 0.1))
+        return True
+
+    def wait_reading(self, key: str, timeout: float) -> bool:
+        """Wait (at most `timeout` wall s) until `key` has a reading."""
+        end = self.wall() + timeout
+        with self.cond:
+            while key not in self.readings:
+                left = end - self.wall()
+                if left <= 0 or self._stop.is_set():
+                    return False
+                self.cond.wait(min(left, 0.05))
+        return True
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        self.transport.close()
+
+    # ---- clock ---------------------------------------------------------------------------
+    def now(self) -> float:
+        """Vehicle seconds since the first time stamp seen (extrapolated while the link is lost)."""
+        with self.lock:
+            t = self._vt
+            if not self.link_ok and self.last_rx_wall is not None and self.heartbeat_seen:
+                t = max(t, self._vt + (self.wall() - self.last_rx_wall) * self._rate)
+            if t > self._floor:
+                self._floor = t
+            return self._floor
+
+    def wait_until(self, target: float) -> None:
+        """Block until vehicle time reaches `target` (or the link is closed)."""
+        with self.cond:
+            while not self._stop.is_set():
+                now = self.now()
+                if now >= target - 1e-9:
+                    return
+                if self.link_ok or not self.heartbeat_seen:
+                    self.cond.wait(0.05)
+                else:
+                    self.cond.wait(min(0.05, max(0.0005, (target - now) / max(self._rate, 1e-3))))
+
+    @property
+    def rate(self) -> float:
+        return self._rate
+
+    def _stamp(self, ms: int) -> None:
+        t = ms / 1000.0
+        if self._boot0 is None:
+            self._boot0 = t
+        v = t - self._boot0 + self._offset
+        if v < self._vt - 1.0:   # time went back: the vehicle rebooted
+            self._offset += self._vt - v
+            v = self._vt
+            self._event("vehicle_rebooted", "the vehicle's boot time went back: it rebooted")
+        if v > self._vt:
+            self._vt = v
+        w = self.wall()
+        if self._anchor is None:
+            self._anchor = (self._vt, w)
+        elif w - self._anchor[1] >= 0.25:
+            r = (self._vt - self._anchor[0]) / (w - self._anchor[1])
+            if r > 0:
+                self._rate = 0.5 * self._rate + 0.5 * r if self._rate_known else r
+                self._rate_known = True
+            self._anchor = (self._vt, w)
+
+    # ---- readings ------------------------------------------------------------------------
+    def fresh(self, key: str) -> Any:
+        """The value of `key` when it is fresh (received within `stale_after` vehicle seconds and
+        the link is up), else None: a stale value is missing, never silently old."""
+        with self.lock:
+            if not self.link_ok:
+                return None
+            r = self.readings.get(key)
+            if r is None or self._vt - r.vtime > self.cfg.stale_after:
+                return None
+            return r.value
+
+    def _put(self, key: str, value: Any) -> None:
+        self.readings[key] = Reading(value, self._vt)
+
+    # ---- sending ---------------------------------------------------------------------------
+    def send(self, msg) -> None:
+        with self.lock:
+            try:
+                self.mav.send(msg)
+            except OSError:
+                return
+            self.stats.sent += 1
+
+    def command(self, name: str, command: int, params: tuple, *, on_accept=None, label: str = "") -> Command:
+        """Send COMMAND_LONG `command` for `name`, unless the same command with the same params
+        is pending or was accepted (a repeated call is cheap).  A failed one is sent anew."""
+        params = tuple(float(p) for p in params) + (0.0,) * (7 - len(params))
+        with self.lock:
+            old = self.commands.get(name)
+            if old is not None and old.command == command and old.params == params and \
+                    old.state in ("pending", "accepted"):
+                return old
+            for other in self.commands.values():   # an ACK names only the command id
+                if other.command == command and other.state == "pending" and other is not old:
+                    other.state = "superseded"
+            cmd = Command(name, command, params, on_accept=on_accept, label=label or name)
+            self.commands[name] = cmd
+            self._send_command(cmd)
+            self._event("command", label or name, command=command, params=list(params))
+            return cmd
+
+    def forget(self, name: str) -> None:
+        with self.lock:
+            cmd = self.commands.pop(name, None)
+            if cmd is not None and cmd.state == "pending":
+                cmd.state = "superseded"
+
+    def failure(self, name: str) -> str | None:
+        with self.lock:
+            cmd = self.commands.get(name)
+            return cmd.reason if cmd is not None and cmd.state == "failed" else None
+
+    def _send_command(self, cmd: Command) -> None:
+        cmd.attempts += 1
+        cmd.sent_wall = self.wall()
+        self.send(self.d.MAVLink_command_long_message(
+            self.cfg.target_system, self.cfg.target_component, cmd.command, min(cmd.attempts - 1, 255),
+            *cmd.params))
+
+    def _heartbeat(self) -> None:
+        self.send(self.d.MAVLink_heartbeat_message(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, 3))
+        self._last_hb_vt, self._last_hb_wall = self._vt, self.wall()
+
+    # ---- the thread ------------------------------------------------------------------------
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            wait_readable(self.transport, 0.02)
+            try:
+                data = self.transport.recv()
+            except OSError:
+                data = b""
+            with self.cond:
+                if data:
+                    try:
+                        msgs = self.mav.parse_buffer(data) or []
+                    except Exception:   # noqa: BLE001 - pymavlink raises on garbage it cannot resync
+                        msgs = []
+                        self.stats.bad += 1
+                    for m in msgs:
+                        self.handle(m)
+                self.housekeeping()
+                self.cond.notify_all()
+
+    def housekeeping(self) -> None:
+        """Heartbeat, command retries, link timeout: called by the thread after each read."""
+        w = self.wall()
+        if self._vt - self._last_hb_vt >= 1.0 or w - self._last_hb_wall >= 1.0:
+            self._heartbeat()
+        if self.link_ok and self.last_rx_wall is not None and w - self.last_rx_wall > self.cfg.link_timeout:
+            self.link_ok = False
+            self.stats.link_losses += 1
+            self._event("link_lost", f"link to the vehicle lost: nothing heard for {self.cfg.link_timeout:g} s "
+                        "(its state is unknown until it is heard again)")
+        for cmd in list(self.commands.values()):
+            if cmd.state != "pending" or w - cmd.sent_wall < self.cfg.command_timeout:
+                continue
+            if cmd.attempts <= self.cfg.command_retries:
+                self.stats.retries += 1
+                self._send_command(cmd)
+            else:
+                self._fail(cmd, f"no COMMAND_ACK after {cmd.attempts} attempt(s) "
+                                f"({self.cfg.command_timeout:g} s each)")
+        if self.on_housekeeping is not None:
+            self.on_housekeeping()
+
+    def _fail(self, cmd: Command, reason: str) -> None:
+        cmd.state, cmd.reason = "failed", reason
+        self.stats.failed_commands.append(cmd.label)
+        self._event("command_failed", f"{cmd.label}: {reason}", command=cmd.command)
+
+    def _event(self, kind: str, detail: str, **data: Any) -> None:
+        self.events.append((self._vt, kind, detail, data))
+
+    # ---- decoding ----------------------------------------------------------------------------
+    def handle(self, m) -> None:
+        """Take one decoded message (the thread calls this with the lock held)."""
+        t = m.get_type()
+        if t == "BAD_DATA" or t.startswith("UNKNOWN"):
+            self.stats.bad += 1
+            return
+        if m.get_srcSystem() != self.cfg.target_system:
+            self.stats.foreign += 1
+            return
+        self.stats.received += 1
+        self.last_rx_wall = self.wall()
+        if not self.link_ok and self.heartbeat_seen:
+            self.link_ok = True
+            self._event("link_restored", "link to the vehicle restored")
+        if t in TIMED:
+            ms = getattr(m, "time_boot_ms", None)
+            if isinstance(ms, int):
+                self._stamp(ms)
+        handler = getattr(self, "_on_" + t.lower(), None)
+        if handler is not None:
+            try:
+                handler(m)
+            except (TypeError, ValueError, AttributeError):
+                self.stats.bad += 1   # a field pymavlink decoded but that makes no sense
+
+    def _on_heartbeat(self, m) -> None:
+        if m.get_srcComponent() != self.cfg.target_component or m.type == MAV_TYPE_GCS:
+            return
+        armed = bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        mode = int(m.custom_mode)
+        if not self.heartbeat_seen:
+            self.heartbeat_seen = True
+            self.link_ok = True
+            self._event("connected", f"vehicle {self.cfg.target_system} heard on {self.spec} "
+                        f"(mode {MODE_NAMES.get(mode, mode)}, {'armed' if armed else 'disarmed'})")
+        elif armed != self.armed:
+            self._event("armed" if armed else "disarmed", "vehicle " + ("armed" if armed else "disarmed"))
+        if mode != self.mode and self.mode is not None:
+            self._event("mode", f"mode {MODE_NAMES.get(mode, mode)}", mode=mode)
+        self.armed, self.mode = armed, mode
+        self._put("heartbeat", (mode, armed))
+
+    def _on_command_ack(self, m) -> None:
+        if m.target_system not in (0, self.cfg.system_id):
+            return
+        cmds = [c for c in self.commands.values() if c.command == m.command and c.state == "pending"]
+        if not cmds:
+            return
+        cmd = cmds[-1]
+        if m.result == RESULT_ACCEPTED:
+            cmd.state = "accepted"
+            if cmd.command == CMD_DO_SET_MODE:
+                self.mode = int(cmd.params[1])
+            if cmd.on_accept is not None:
+                cmd.on_accept()
+        elif m.result == RESULT_IN_PROGRESS:
+            cmd.sent_wall = self.wall()
+        else:
+            self._fail(cmd, f"refused by the vehicle ({RESULT_NAMES.get(m.result, m.result)})")
+
+    def _on_attitude(self, m) -> None:
+        self._put("heading", (float(m.yaw) + math.pi) % (2 * math.pi) - math.pi)
+
+    def _on_global_position_int(self, m) -> None:
+        if self.cfg.depth == "global_position_int":
+            self._put("depth", max(0.0, -m.relative_alt / 1000.0))
+        if self.cfg.origin is not None:
+            lat0, lon0 = self.cfg.origin
+            lat, lon = m.lat / 1e7, m.lon / 1e7
+            self._position(math.radians(lat - lat0) * EARTH_RADIUS,
+                           math.radians(lon - lon0) * EARTH_RADIUS * math.cos(math.radians(lat0)))
+
+    def _on_local_position_ned(self, m) -> None:
+        if self.cfg.origin is None:
+            self._position(float(m.x), float(m.y))
+
+    def _position(self, x: float, y: float) -> None:
+        last = self.readings.get("x"), self.readings.get("y")
+        if last[0] is not None and last[1] is not None and self._vt - last[0].vtime <= self.cfg.stale_after:
+            self.distance += math.hypot(x - last[0].value, y - last[1].value)
+        self._put("x", x)
+        self._put("y", y)
+
+    def _on_vfr_hud(self, m) -> None:
+        self._put("speed", max(0.0, float(m.groundspeed)))
+        if self.cfg.depth == "vfr_hud":
+            self._put("depth", max(0.0, -float(m.alt)))
+
+    def _on_distance_sensor(self, m) -> None:
+        if m.orientation != MAV_SENSOR_ROTATION_PITCH_270 or self.cfg.altitude == "rangefinder":
+            return
+        in_range = m.min_distance <= m.current_distance < m.max_distance
+        self._put("altitude", m.current_distance / 100.0 if in_range else None)
+
+    def _on_rangefinder(self, m) -> None:
+        if self.cfg.altitude != "distance_sensor":
+            self._put("altitude", float(m.distance) if m.distance > 0 else None)
+
+    def _on_sys_status(self, m) -> None:
+        if m.battery_remaining >= 0:
+            self._put("battery", min(1.0, m.battery_remaining / 100.0))
+        bad = m.onboard_control_sensors_enabled & ~m.onboard_control_sensors_health
+        self._put("motors_ok", not (bad & MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS))
+        if self.cfg.leak in ("sys_status", "any") and bad & MAV_SYS_STATUS_SENSOR_WATER:
+            self._latch_leak("SYS_STATUS water sensor unhealthy")
+
+    def _on_battery_status(self, m) -> None:
+        if m.battery_remaining >= 0 and m.id == 0:
+            self._put("battery", min(1.0, m.battery_remaining / 100.0))
+
+    def _on_gps_raw_int(self, m) -> None:
+        self._put("gps_fix", m.fix_type >= 3)
+
+    def _on_mag_cal_report(self, m) -> None:
+        if m.cal_status == MAG_CAL_SUCCESS:
+            if not self.mag_cal_done:
+                self._event("compass_calibrated", "compass calibrated (MAG_CAL_REPORT success)")
+            self.mag_cal_done = True
+            cmd = self.commands.get("calibrate_compass")
+            if cmd is not None and cmd.state == "accepted":
+                cmd.state = "done"
+        else:
+            cmd = self.commands.get("calibrate_compass")
+            if cmd is not None and cmd.state in ("pending", "accepted"):
+                self._fail(cmd, f"calibration failed (MAG_CAL_REPORT status {m.cal_status})")
+
+    def _on_statustext(self, m) -> None:
+        text = self.statustext.add((m.get_srcSystem(), m.get_srcComponent()), text_of(m.text),
+                                   int(getattr(m, "id", 0) or 0), int(getattr(m, "chunk_seq", 0) or 0))
+        if text is None:
+            return
+        op = decode_operator(text)
+        if op is not None:
+            op["time_received"] = self._vt
+            self.messages.append(op)
+            return
+        if LEAK_TEXT in text and self.cfg.leak in ("statustext", "any"):
+            self._latch_leak(f"STATUSTEXT '{text}'")
+            return
+        self._event("statustext", text, severity=int(m.severity))
+
+    def _latch_leak(self, why: str) -> None:
+        if not self.leak:
+            self.leak = True
+            self._event("leak", f"leak reported by the vehicle ({why}); latched")
+
+
+__all__ = ["Link", "Command", "Stats"]

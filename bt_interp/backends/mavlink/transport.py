@@ -1,0 +1,213 @@
+"""Byte transports for MAVLink connection strings.
+
+``tcp:HOST:PORT`` (connect), ``tcpin:HOST:PORT`` (listen, one peer at a time) are plain
+sockets here, so a closed peer is a state, not a message printed by a library;
+``udpin:HOST:PORT``, ``udpout:HOST:PORT`` and serial devices (``/dev/ttyUSB0``,
+``/dev/ttyACM0:115200``, ``COM3``) go through pymavlink's `mavutil`.
+"""
+
+from __future__ import annotations
+
+import errno
+import select
+import socket
+import time
+
+from ...errors import LoadError
+
+PREFIXES = ("tcp:", "tcpin:", "udpin:", "udpout:", "udp:")
+HINT = "use tcp:HOST:PORT, tcpin:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device[:BAUD]"
+
+
+def _host_port(spec: str, rest: str) -> tuple[str, int]:
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise LoadError(f"bad connection string '{spec}': expected HOST:PORT after the prefix",
+                        hint=HINT, code="bad-connection")
+    return host, int(port)
+
+
+class TcpClient:
+    """``tcp:HOST:PORT``."""
+
+    def __init__(self, spec: str, timeout: float = 5.0):
+        self.spec = spec
+        addr = _host_port(spec, spec[len("tcp:"):])
+        try:
+            self.sock = socket.create_connection(addr, timeout=timeout)
+        except OSError as exc:
+            raise LoadError(f"cannot connect to {spec}: {exc.strerror or exc}",
+                            hint="is the vehicle (or `btrun serve-sim`) listening there?",
+                            code="no-connection") from None
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.sock.setblocking(False)
+        self.closed_by_peer = False
+
+    def fileno(self) -> int | None:
+        return None if self.sock is None else self.sock.fileno()
+
+    def recv(self) -> bytes:
+        if self.sock is None:
+            return b""
+        try:
+            data = self.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        except OSError:
+            data = b""
+        if not data:
+            self.closed_by_peer = True
+            self.close()
+        return data
+
+    def write(self, buf: bytes) -> None:
+        if self.sock is not None:
+            _send_all(self.sock, buf)
+
+    def close(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+
+class TcpServer:
+    """``tcpin:HOST:PORT``: listens; one peer at a time (a new one is accepted when it leaves)."""
+
+    def __init__(self, spec: str):
+        self.spec = spec
+        addr = _host_port(spec, spec[len("tcpin:"):])
+        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self.listener.bind(addr)
+        except OSError as exc:
+            self.listener.close()
+            raise LoadError(f"cannot listen on {spec}: {exc.strerror or exc}",
+                            hint="is another program using that port?", code="no-connection") from None
+        self.listener.listen(1)
+        self.listener.setblocking(False)
+        self.peer: socket.socket | None = None
+        self.peers_seen = 0
+
+    def fileno(self) -> int:
+        return (self.peer or self.listener).fileno()
+
+    def recv(self) -> bytes:
+        if self.peer is None:
+            try:
+                self.peer, _ = self.listener.accept()
+            except (BlockingIOError, InterruptedError):
+                return b""
+            self.peer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.peer.setblocking(False)
+            self.peers_seen += 1
+        try:
+            data = self.peer.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        except OSError:
+            data = b""
+        if not data:
+            self.peer.close()
+            self.peer = None
+        return data
+
+    def write(self, buf: bytes) -> None:
+        if self.peer is not None and not _send_all(self.peer, buf):
+            self.peer.close()
+            self.peer = None
+
+    def close(self) -> None:
+        if self.peer is not None:
+            self.peer.close()
+            self.peer = None
+        self.listener.close()
+
+
+class MavutilTransport:
+    """UDP and serial links through pymavlink's `mavutil`."""
+
+    def __init__(self, spec: str, source_system: int, source_component: int):
+        from .protocol import mavlink
+        mavutil = mavlink()
+        self.spec = spec
+        kwargs = {"source_system": source_system, "source_component": source_component}
+        device = spec
+        if spec.startswith(("udpin:", "udpout:", "udp:")):
+            _host_port(spec, spec.split(":", 1)[1])
+        else:
+            path, sep, baud = spec.rpartition(":")
+            if sep and baud.isdigit() and path:
+                device, kwargs["baud"] = path, int(baud)
+        try:
+            self.conn = mavutil.mavlink_connection(device, **kwargs)
+        except (OSError, ValueError) as exc:
+            raise LoadError(f"cannot open {spec}: {exc}", hint=HINT, code="no-connection") from None
+
+    def fileno(self) -> int | None:
+        fd = getattr(self.conn, "fd", None)
+        return fd if isinstance(fd, int) and fd >= 0 else None
+
+    def recv(self) -> bytes:
+        try:
+            data = self.conn.recv(65536)
+        except OSError:
+            return b""
+        if isinstance(data, str):
+            data = data.encode("latin-1")
+        return bytes(data or b"")
+
+    def write(self, buf: bytes) -> None:
+        try:
+            self.conn.write(buf)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def _send_all(sock: socket.socket, buf: bytes, timeout: float = 2.0) -> bool:
+    """Send every byte (waiting for the peer to read); False when the peer is gone or stuck."""
+    view = memoryview(buf)
+    deadline = time.monotonic() + timeout
+    while view:
+        try:
+            n = sock.send(view)
+            view = view[n:]
+        except (BlockingIOError, InterruptedError):
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            select.select([], [sock], [], min(left, 0.1))
+        except OSError as exc:
+            if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+                continue
+            return False
+    return True
+
+
+def open_transport(spec: str, *, source_system: int = 255, source_component: int = 190):
+    """The transport for a connection string; a LoadError with the accepted forms otherwise."""
+    spec = spec.strip()
+    if spec.startswith("tcp:"):
+        return TcpClient(spec)
+    if spec.startswith("tcpin:"):
+        return TcpServer(spec)
+    if spec.startswith(("udpin:", "udpout:", "udp:")) or spec.startswith(("/dev/", "COM")):
+        return MavutilTransport(spec, source_system, source_component)
+    raise LoadError(f"bad connection string '{spec}'", hint=HINT, code="bad-connection")
+
+
+def wait_readable(transport, timeout: float) -> None:
+    fd = transport.fileno()
+    if fd is None:
+        time.sleep(min(timeout, 0.005))
+        return
+    try:
+        select.select([fd], [], [], timeout)
+    except (OSError, ValueError):
+        time.sleep(min(timeout, 0.005))
+
+
+__all__ = ["open_transport", "TcpClient", "TcpServer", "MavutilTransport", "wait_readable", "PREFIXES"]
