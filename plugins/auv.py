@@ -143,8 +143,9 @@ def no_leaks(vehicle) -> bool:
 
 
 def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
-    """Not deeper than max_depth (m)."""
-    return vehicle.depth <= max_depth
+    """Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."""
+    depth = vehicle.depth
+    return depth is not None and depth <= max_depth
 
 
 def altitude_okay(vehicle, min_altitude: float = "{min_altitude}") -> bool:
@@ -155,8 +156,9 @@ def altitude_okay(vehicle, min_altitude: float = "{min_altitude}") -> bool:
 
 
 def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
-    """State of charge at least min_battery (a fraction)."""
-    return vehicle.battery >= min_battery
+    """State of charge at least min_battery (a fraction); a missing reading is not okay."""
+    battery = vehicle.battery
+    return battery is not None and battery >= min_battery
 
 
 def set_mission_abort(blackboard, clock) -> bool:
@@ -167,11 +169,20 @@ def set_mission_abort(blackboard, clock) -> bool:
     return True
 
 
+def _failed(vehicle, command: str) -> bool:
+    """The vehicle reports its last `command` failed (refused, or not acknowledged in time)."""
+    failure = getattr(vehicle, "command_failure", None)  # backends written before it existed
+    return failure is not None and failure(command) is not None
+
+
 def drop_weight(vehicle):
-    """Release the drop weight; done once the vehicle reports it released."""
+    """Release the drop weight; done once the vehicle reports it released, failed when the
+    vehicle reports the release command failed."""
     vehicle.drop_weight()
     while not vehicle.weight_dropped:
         yield
+        if _failed(vehicle, "drop_weight"):
+            return False
         vehicle.drop_weight()
     return True
 
@@ -309,10 +320,14 @@ def compass_calibrated(vehicle) -> bool:
 
 def calibrate_compass(vehicle):
     """Run the in-water compass calibration; done when the vehicle reports it calibrated."""
+    if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+        vehicle.calibrate_compass()
     while not vehicle.compass_calibrated:
-        if not vehicle.compass_calibrating:
-            vehicle.calibrate_compass()
         yield
+        if _failed(vehicle, "calibrate_compass"):
+            return False
+        if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+            vehicle.calibrate_compass()
     return True
 
 
@@ -326,6 +341,8 @@ def turn_on_payload(vehicle):
     vehicle.set_payload(True)
     while not vehicle.payload_on:
         yield
+        if _failed(vehicle, "set_payload"):
+            return False
     return True
 
 
@@ -472,6 +489,8 @@ def shutdown_payload(vehicle):
     vehicle.set_payload(False)
     while vehicle.payload_on:
         yield
+        if _failed(vehicle, "set_payload"):
+            return False
     return True
 
 

@@ -258,6 +258,40 @@ class Vehicle(Protocol):
         (it takes time).  Calling it again while calibrating does nothing."""
         ...
 
+    # ---- link, arming, modes, acknowledgements ----------------------------------
+    @property
+    def link_ok(self) -> bool:
+        """True while the backend hears the vehicle.  False once it has gone quiet: the state
+        members are then missing (None) until it is heard again.  Always True in-process."""
+        ...
+
+    @property
+    def armed(self) -> bool | None:
+        """True while the motors are armed; None when unknown (link lost)."""
+        ...
+
+    @property
+    def mode(self) -> str | None:
+        """The autopilot's mode name (ArduSub's "GUIDED", "SURFACE"...), or None when the backend
+        has no autopilot modes or does not know the mode."""
+        ...
+
+    def arm(self, on: bool = True) -> None:
+        """Arm (or disarm) the motors."""
+        ...
+
+    def set_mode(self, mode: str) -> None:
+        """Ask for the autopilot mode `mode` (a name, as `mode` reports it)."""
+        ...
+
+    def command_failure(self, command: str) -> str | None:
+        """Why the last `command` failed: refused by the vehicle, or not acknowledged in time.
+        `command` is the command method's name (``"drop_weight"``, ``"set_payload"``,
+        ``"calibrate_compass"``, ``"arm"``, ``"set_mode"``, ``"surface"``...).  None while it is
+        pending, once it succeeded, or when it was never given; calling the command again
+        starts a new attempt.  An action whose command failed returns FAILURE."""
+        ...
+
     # ---- helpers --------------------------------------------------------------
     def distance_to(self, x: float, y: float) -> float:
         """Horizontal distance in metres from the vehicle to (x, y)."""
@@ -371,6 +405,18 @@ class NullVehicle:
     obstacle_ahead = property(lambda self: False)
     obstacle_distance = property(lambda self: None)
     mission = property(lambda self: self._mission)
+    link_ok = property(lambda self: True)
+    armed = property(lambda self: True)
+    mode = property(lambda self: None)
+
+    def arm(self, on: bool = True) -> None:
+        pass
+
+    def set_mode(self, mode: str) -> None:
+        pass
+
+    def command_failure(self, command: str) -> str | None:
+        return None
 
     def send(self, message: Message) -> None:
         """Queue `message` as if it had been received (autonomy proposals go to `proposals`)."""

@@ -268,17 +268,21 @@ class Link:
                 data = self.transport.recv()
             except OSError:
                 data = b""
-            with self.cond:
-                if data:
-                    try:
-                        msgs = self.mav.parse_buffer(data) or []
-                    except Exception:   # noqa: BLE001 - pymavlink raises on garbage it cannot resync
-                        msgs = []
-                        self.stats.bad += 1
-                    for m in msgs:
-                        self.handle(m)
-                self.housekeeping()
-                self.cond.notify_all()
+            self.feed(data)
+
+    def feed(self, data: bytes) -> None:
+        """Decode and take `data` (bytes from the vehicle), then do the housekeeping."""
+        with self.cond:
+            if data:
+                try:
+                    msgs = self.mav.parse_buffer(data) or []
+                except Exception:   # noqa: BLE001 - pymavlink raises on garbage it cannot resync on
+                    msgs = []
+                    self.stats.bad += 1
+                for m in msgs:
+                    self.handle(m)
+            self.housekeeping()
+            self.cond.notify_all()
 
     def housekeeping(self) -> None:
         """Heartbeat, command retries, link timeout: called by the thread after each read."""
@@ -308,7 +312,7 @@ class Link:
         self._event("command_failed", f"{cmd.label}: {reason}", command=cmd.command)
 
     def _event(self, kind: str, detail: str, **data: Any) -> None:
-        self.events.append((self._vt, kind, detail, data))
+        self.events.append((self.now(), kind, detail, data))
 
     # ---- decoding ----------------------------------------------------------------------------
     def handle(self, m) -> None:

@@ -62,6 +62,9 @@ class SimVehicle:
         self.v_mode = DEPTH
         self.v_target = self._depth
         self._last_command: tuple | None = None
+        self._armed = True
+        self._mode: str | None = None
+        self._failures: dict[str, str] = {}
 
     # ---- state ---------------------------------------------------------------------
     @property
@@ -260,6 +263,34 @@ class SimVehicle:
             self._calibration_left = self._sim.params.calibration_time
             self._compass_calibrated = False
             self._sim._event("calibration_started", "compass calibration started")
+
+    # ---- link, arming, modes, acknowledgements: an in-process vehicle hears every command ----
+    link_ok = property(lambda self: True)
+    armed = property(lambda self: self._armed)
+    #: the modes `set_mode` understands (ArduSub's names), as the vehicle command they mean
+    MODES = {"SURFACE": "surface", "POSHOLD": "hold", "MANUAL": "stop"}
+
+    @property
+    def mode(self) -> str | None:
+        return self._mode
+
+    def arm(self, on: bool = True) -> None:
+        """The simulator does not model arming: disarming stops the propeller (`stop`)."""
+        self._armed = bool(on)
+        if not on:
+            self.stop()
+
+    def set_mode(self, mode: str) -> None:
+        command = self.MODES.get(mode)
+        if command is None:
+            self._failures["set_mode"] = f"the simulator has no mode '{mode}'"
+            return
+        self._failures.pop("set_mode", None)
+        self._mode = mode
+        getattr(self, command)()
+
+    def command_failure(self, command: str) -> str | None:
+        return self._failures.get(command)
 
     def distance_to(self, x: float, y: float) -> float:
         return math.hypot(x - self._x, y - self._y)

@@ -1,0 +1,356 @@
+"""The MAVLink backend's protocol, checked with pymavlink's own message definitions.
+
+A `Link` is driven without its thread: the test plays the vehicle, packing messages with
+pymavlink (system 1) and feeding the bytes to `Link.feed`, the path the link thread takes
+for every read; what the backend sends is captured by an in-memory transport and decoded
+with a fresh pymavlink parser that refuses bad CRCs.  The wall clock is a manual one, so
+retries and timeouts are exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytest.importorskip("pymavlink")
+
+from bt_interp import Registry, Status  # noqa: E402
+from bt_interp.api import loads  # noqa: E402
+from bt_interp.backends.mavlink import Link, MavlinkVehicle, from_dict  # noqa: E402
+from bt_interp.backends.mavlink.protocol import (MODES, chunks, decode_operator, dialect,  # noqa: E402
+                                                 encode_operator)
+from bt_interp.backends.base import Message  # noqa: E402
+from bt_interp.clock import ManualClock  # noqa: E402
+from bt_interp.errors import LoadError  # noqa: E402
+
+D = dialect()
+
+
+class Capture:
+    """An in-memory transport: what the backend writes, decoded strictly by pymavlink."""
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.parser = D.MAVLink(None)
+        self.parser.robust_parsing = False
+
+    def write(self, data: bytes) -> None:
+        assert data[0] == 0xFD, "every frame we send is MAVLink 2"
+        self.buf += data
+
+    def recv(self) -> bytes:
+        return b""
+
+    def fileno(self):
+        return None
+
+    def close(self) -> None:
+        pass
+
+    def take(self) -> list:
+        msgs = self.parser.parse_buffer(bytes(self.buf)) or []
+        self.buf.clear()
+        return msgs
+
+
+class Wall:
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class FakeVehicle:
+    """Packs messages as ArduSub (system 1, component 1) would."""
+
+    def __init__(self, system: int = 1):
+        self.mav = D.MAVLink(None, srcSystem=system, srcComponent=1)
+        self.ms = 0
+
+    def pack(self, msg) -> bytes:
+        return msg.pack(self.mav)
+
+    def heartbeat(self, mode: str = "MANUAL", armed: bool = False) -> bytes:
+        return self.pack(D.MAVLink_heartbeat_message(12, 3, 1 | (128 if armed else 0), MODES[mode], 4, 3))
+
+    def telemetry(self, ms: int, *, depth: float = 5.0, x: float = 10.0, y: float = -3.0, yaw: float = 0.5,
+                  battery: int = 80, altitude_cm: int = 1200) -> bytes:
+        self.ms = ms
+        return b"".join([
+            self.pack(D.MAVLink_attitude_message(ms, 0, 0, yaw, 0, 0, 0)),
+            self.pack(D.MAVLink_global_position_int_message(ms, 470000000, 80000000, int(-depth * 1000),
+                                                            int(-depth * 1000), 0, 0, 0, 0)),
+            self.pack(D.MAVLink_local_position_ned_message(ms, x, y, depth, 1.0, 0, 0)),
+            self.pack(D.MAVLink_vfr_hud_message(1.2, 1.2, 28, 0, -depth, 0)),
+            self.pack(D.MAVLink_distance_sensor_message(ms, 20, 5000, altitude_cm, 1, 0, 25, 255)),
+            self.pack(D.MAVLink_sys_status_message(0x20008000, 0x20008000, 0x20008000, 0, 16000, -1, battery,
+                                                   0, 0, 0, 0, 0, 0, 0, 0, 0)),
+        ])
+
+    def ack(self, command: int, result: int = 0) -> bytes:
+        return self.pack(D.MAVLink_command_ack_message(command, result, 0, 0, 255, 190))
+
+    def text(self, text: str, severity: int = 6, id_: int = 0, seq: int = 0) -> bytes:
+        return self.pack(D.MAVLink_statustext_message(severity, text.encode(), id_, seq))
+
+
+def make(config: dict | None = None, mission: dict | None = None):
+    wall = Wall()
+    cap = Capture()
+    link = Link("tcp:127.0.0.1:1", from_dict(config or {}), wall=wall, transport=cap)
+    vehicle = MavlinkVehicle(link, mission)
+    fake = FakeVehicle()
+    link.feed(fake.heartbeat())
+    link.feed(fake.telemetry(1000))
+    cap.take()
+    return link, vehicle, fake, cap, wall
+
+
+def commands(msgs, command=None):
+    return [m for m in msgs if m.get_type() == "COMMAND_LONG" and (command is None or m.command == command)]
+
+
+# ---- what we send -----------------------------------------------------------------------------
+def test_every_message_we_send_decodes_with_pymavlink_and_says_what_ardusub_expects():
+    link, v, fake, cap, wall = make({"drop_weight": {"servo": 9, "pwm": 1900}, "payload": {"relay": 0}})
+    v.go_to(50.0, -20.0, depth=8.0)                 # arms, GUIDED, then the target once GUIDED
+    msgs = cap.take()
+    arm, mode = commands(msgs, 400), commands(msgs, 176)
+    assert arm[0].param1 == 1 and (arm[0].target_system, arm[0].target_component) == (1, 1)
+    assert (mode[0].param1, mode[0].param2) == (1, MODES["GUIDED"])
+    assert not [m for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]  # not in GUIDED yet
+    link.feed(fake.ack(176))
+    (target,) = [m for m in cap.take() if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert (target.x, target.y, target.z, target.coordinate_frame) == (50.0, -20.0, 8.0, 1)
+    assert target.type_mask & 7 == 0 and target.type_mask & (8 | 16 | 32 | 64 | 128 | 256) == 504
+
+    v.surface()
+    assert commands(cap.take(), 176)[0].param2 == MODES["SURFACE"]
+    link.feed(fake.ack(176))
+    v.go_to_depth(12.0)                              # no track: ALT_HOLD and a z-only target
+    assert commands(cap.take(), 176)[0].param2 == MODES["ALT_HOLD"]
+    link.feed(fake.ack(176))
+    (z,) = [m for m in cap.take() if m.get_type() == "SET_POSITION_TARGET_GLOBAL_INT"]
+    assert z.alt == -12.0 and z.type_mask & 7 == 3 and z.coordinate_frame == 6
+    for call, mode_name in ((v.hold, "POSHOLD"), (v.stop, "MANUAL")):
+        call()
+        assert commands(cap.take(), 176)[0].param2 == MODES[mode_name]
+        link.feed(fake.ack(176))
+    v.drop_weight()
+    (servo,) = commands(cap.take(), 183)
+    assert (servo.param1, servo.param2) == (9, 1900)
+    v.set_payload(True)
+    (relay,) = commands(cap.take(), 181)
+    assert (relay.param1, relay.param2) == (0, 1)
+    v.calibrate_compass()
+    (cal,) = commands(cap.take(), 42424)
+    assert cal.param3 == 1                            # autosave
+    wall.t += 1.0
+    link.feed(b"")
+    beats = [m for m in cap.take() if m.get_type() == "HEARTBEAT"]
+    assert beats and beats[0].type == 6 and beats[0].get_srcSystem() == 255 and beats[0].get_srcComponent() == 190
+
+
+def test_a_repeated_command_is_not_resent_while_pending_or_accepted():
+    link, v, fake, cap, wall = make()
+    for _ in range(5):
+        v.drop_weight()
+    assert len(commands(cap.take(), 181)) == 1
+    link.feed(fake.ack(181))
+    assert v.weight_dropped
+    v.drop_weight()
+    assert commands(cap.take()) == []
+
+
+# ---- acknowledgements, retries, timeouts ---------------------------------------------------------
+def test_accepted_command_completes_and_denied_one_fails_with_the_result_name():
+    link, v, fake, cap, wall = make()
+    v.set_payload(True)
+    assert not v.payload_on and v.command_failure("set_payload") is None   # pending
+    link.feed(fake.ack(181, 0))
+    assert v.payload_on and v.command_failure("set_payload") is None
+    v.drop_weight()
+    link.feed(fake.ack(181, 2))
+    assert not v.weight_dropped
+    assert v.command_failure("drop_weight") == "refused by the vehicle (DENIED)"
+
+
+def test_unacknowledged_command_is_retried_then_fails_as_a_timeout():
+    link, v, fake, cap, wall = make({"command_timeout": 1.0, "command_retries": 2})
+    v.drop_weight()
+    sent = commands(cap.take(), 181)
+    for _ in range(2):
+        wall.t += 0.5
+        link.feed(b"")
+        assert commands(cap.take(), 181) == []          # not yet
+        wall.t += 0.6
+        link.feed(fake.heartbeat())                      # the vehicle is there, the ACK is not
+        sent += commands(cap.take(), 181)
+    assert [m.confirmation for m in sent] == [0, 1, 2]
+    assert v.command_failure("drop_weight") is None
+    wall.t += 1.1
+    link.feed(fake.heartbeat())
+    assert v.command_failure("drop_weight") == "no COMMAND_ACK after 3 attempt(s) (1 s each)"
+    assert link.stats.retries == 2 and link.stats.failed_commands == ["drop_weight: relay 1 on"]
+    v.drop_weight()                                      # a new attempt after a failure
+    assert len(commands(cap.take(), 181)) == 1 and v.command_failure("drop_weight") is None
+
+
+def test_a_timed_out_command_makes_its_action_return_failure():
+    link, v, fake, cap, wall = make({"command_timeout": 1.0, "command_retries": 0})
+    reg = Registry()
+    reg.load_plugin("plugins/auv.py")
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><DropWeight/></BehaviorTree></root>',
+                 registry=reg, backend=v, clock=ManualClock())
+    assert tree.tick() is Status.RUNNING
+    wall.t += 1.5
+    link.feed(fake.heartbeat())
+    assert tree.tick() is Status.FAILURE
+    assert not v.weight_dropped
+
+
+# ---- telemetry: ages, staleness, link loss ----------------------------------------------------------
+def test_telemetry_maps_to_the_vehicle_frame():
+    link, v, fake, cap, wall = make()
+    assert (v.x, v.y, v.depth, v.altitude, v.battery) == (10.0, -3.0, 5.0, 12.0, 0.8)
+    assert v.heading == pytest.approx(0.5) and v.speed == pytest.approx(1.2)
+    assert v.mode == "MANUAL" and v.armed is False and v.link_ok
+    assert v.distance_to(13.0, 1.0) == pytest.approx(5.0)
+
+
+def test_origin_in_the_config_takes_position_from_global_position_int():
+    link, v, fake, cap, wall = make({"origin": {"lat": 46.9999, "lon": 8.0}})
+    assert v.x == pytest.approx(math.radians(0.0001) * 6378137.0)
+    assert v.y == pytest.approx(0.0, abs=1e-6)
+
+
+def test_stale_value_is_missing_not_silently_old():
+    link, v, fake, cap, wall = make({"stale_after": 2.0})
+    wall.t += 0.1
+    link.feed(fake.pack(D.MAVLink_attitude_message(2500, 0, 0, 0.1, 0, 0, 0)))   # 1.5 s later: fresh
+    assert v.depth == 5.0
+    link.feed(fake.pack(D.MAVLink_attitude_message(3100, 0, 0, 0.1, 0, 0, 0)))   # 2.1 s: depth is stale
+    assert v.depth is None and v.x is None and v.battery is None and v.altitude is None
+    assert not v.at_surface and v.distance_to(0.0, 0.0) == math.inf
+    assert v.heading == pytest.approx(0.1)                                      # fresh
+    reg = Registry()
+    reg.load_plugin("plugins/auv.py")
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><DepthOkay max_depth="20"/></BehaviorTree></root>',
+                 registry=reg, backend=v, clock=ManualClock())
+    assert tree.tick() is Status.FAILURE
+
+
+def test_out_of_range_altimeter_reads_none():
+    link, v, fake, cap, wall = make()
+    link.feed(fake.pack(D.MAVLink_distance_sensor_message(1100, 20, 5000, 5000, 1, 0, 25, 255)))
+    assert v.altitude is None
+    link.feed(fake.pack(D.MAVLink_distance_sensor_message(1200, 20, 5000, 800, 1, 0, 0, 255)))  # forward
+    assert v.altitude is None
+
+
+def test_lost_link_is_reported_and_the_clock_keeps_running_at_the_vehicle_rate():
+    link, v, fake, cap, wall = make({"link_timeout": 3.0})
+    for i in range(1, 5):              # the vehicle runs 10x real time
+        wall.t += 0.3
+        link.feed(fake.telemetry(1000 + 3000 * i))
+    assert link.rate == pytest.approx(10.0)
+    t0 = link.now()
+    wall.t += 2.9
+    link.feed(b"")
+    assert v.link_ok and link.now() == t0             # quiet, but not for long: time waits
+    wall.t += 0.2
+    link.feed(b"")
+    assert not v.link_ok
+    assert v.depth is None and v.prop_ok is None and v.can_ascend is None and v.armed is None
+    assert [e[1] for e in link.events].count("link_lost") == 1
+    assert link.now() == pytest.approx(t0 + 31.0)    # 3.1 wall s at 10x
+    link.feed(fake.telemetry(14000))                  # back, its clock behind ours: ours does not go back
+    assert v.link_ok and v.depth == 5.0 and link.now() == pytest.approx(t0 + 31.0)
+    link.feed(fake.telemetry(50000))
+    assert link.now() == pytest.approx(49.0)
+    assert [e[1] for e in link.events][-1] == "link_restored"
+
+
+def test_the_clock_follows_time_boot_ms_and_survives_a_reboot():
+    link, v, fake, cap, wall = make()
+    assert link.now() == 0.0
+    link.feed(fake.telemetry(4000))
+    assert link.now() == 3.0
+    link.feed(fake.telemetry(500))                    # rebooted: time_boot_ms starts again
+    assert link.now() == 3.0
+    link.feed(fake.telemetry(1500))
+    assert link.now() == 4.0
+    assert "vehicle_rebooted" in [e[1] for e in link.events]
+
+
+# ---- what we ignore -----------------------------------------------------------------------------------
+def test_malformed_bytes_are_counted_and_ignored():
+    link, v, fake, cap, wall = make()
+    link.feed(b"\x00\x01garbage-not-mavlink\x55" * 3)
+    frame = bytearray(fake.pack(D.MAVLink_global_position_int_message(1100, 0, 0, -40000, -40000, 0, 0, 0, 0)))
+    frame[-1] ^= 0xFF                                  # bad CRC: a 40 m depth that must not be believed
+    link.feed(bytes(frame))
+    assert link.stats.bad >= 1 and v.depth == 5.0
+    link.feed(fake.telemetry(1200, depth=6.0))
+    assert v.depth == 6.0
+
+
+def test_messages_from_another_system_are_ignored():
+    link, v, fake, cap, wall = make()
+    other = FakeVehicle(system=2)
+    link.feed(other.text("Leak Detected", 2) + other.telemetry(9000, depth=30.0) + other.ack(181))
+    assert not v.leak and v.depth == 5.0 and link.now() == 0.0
+    assert link.stats.foreign == 8
+
+
+def test_leak_statustext_is_latched():
+    link, v, fake, cap, wall = make()
+    link.feed(fake.text("Leak Detected", severity=2))
+    link.feed(fake.telemetry(30000))
+    assert v.leak
+    cfg_link, cfg_v, cfg_fake, *_ = make({"leak": "sys_status"})
+    cfg_link.feed(cfg_fake.text("Leak Detected", severity=2))
+    assert not cfg_v.leak                             # the mapping file says: not from STATUSTEXT
+    cfg_link.feed(cfg_fake.pack(D.MAVLink_sys_status_message(0x20000000, 0x20000000, 0, 0, 0, -1, 50,
+                                                             0, 0, 0, 0, 0, 0, 0, 0, 0)))
+    assert cfg_v.leak
+
+
+def test_operator_messages_travel_as_chunked_statustext():
+    msg = Message("waypoints", channel="acoustic", waypoints=tuple((100.0 + i, -20.0 * i) for i in range(8)),
+                  data={"reason": "operator"})
+    text = encode_operator(msg, 12.5)
+    parts = chunks(text)
+    assert len(parts) > 1 and all(len(p) == 50 for p in parts[:-1]) and len(parts[-1]) < 50
+    link, v, fake, cap, wall = make()
+    link.feed(b"".join(fake.text(p, 6, 7, seq) for seq, p in enumerate(parts)))
+    (got,) = v.messages()
+    assert got.kind == "waypoints" and got.waypoints == msg.waypoints and got.time_sent == 12.5
+    assert got.data == {"reason": "operator"} and v.pop_message("waypoints") == got and not v.messages()
+    link.feed(fake.text(parts[1], 6, 8, 1))           # a chunk without its start: dropped
+    link.feed(fake.text("BT {not json", 6))
+    assert v.messages() == () and decode_operator("BT {not json") is None
+
+
+# ---- the mapping file -------------------------------------------------------------------------------
+def test_vehicle_config_errors_are_located_with_a_hint(tmp_path):
+    from bt_interp.backends.mavlink import load_vehicle_config
+    path = tmp_path / "rov.yaml"
+    path.write_text("target_system: 1\ndrop_wieght: {relay: 2}\npayload: {relay: 300}\nleak: smoke\n")
+    with pytest.raises(LoadError) as err:
+        load_vehicle_config(path)
+    text = err.value.format()
+    assert f"{path}:2:1: error: unknown key 'drop_wieght' in the vehicle config" in text
+    assert "did you mean 'drop_weight'?" in text
+    assert f"{path}:3:" in text and "payload.relay must be an integer 0-255, not 300" in text
+    assert f"{path}:4:7: error: leak must be one of statustext, sys_status, any, not 'smoke'" in text
+    cfg = load_vehicle_config(_write(tmp_path, "drop_weight: {servo: 10, pwm: 1800}\nlink_timeout: 0.5\n"))
+    assert (cfg.drop_weight.servo, cfg.drop_weight.pwm, cfg.link_timeout) == (10, 1800, 0.5)
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "ok.yaml"
+    p.write_text(text)
+    return p
