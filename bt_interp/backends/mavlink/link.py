@@ -329,6 +329,11 @@ class Link:
         if not self.link_ok and self.heartbeat_seen:
             self.link_ok = True
             self._event("link_restored", "link to the vehicle restored")
+            for cmd in self.commands.values():   # what was sent into the silence: again, now
+                if cmd.state == "pending":
+                    self.stats.retries += 1
+                    cmd.attempts = min(cmd.attempts, self.cfg.command_retries)
+                    self._send_command(cmd)
         if t in TIMED:
             ms = getattr(m, "time_boot_ms", None)
             if isinstance(ms, int):

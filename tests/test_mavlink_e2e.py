@@ -1,0 +1,192 @@
+"""End to end over MAVLink: `btrun serve-sim` and `btrun --backend mavlink` as two processes
+on a loopback port chosen free at test time.
+
+The simulated vehicle runs at a high --speedup so a mission takes seconds; every process is
+killed in fixture teardown.  Missions are compared with `--sim` by their sequence of mission
+actions (the actions started, in order, with the legs between survey waypoints counted as
+one step: how many legs fly before the operator's plan update lands depends on acoustic
+timing, not on the backend), never tick for tick.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytest.importorskip("pymavlink")
+
+from bt_interp.runner import RunOptions, run_file  # noqa: E402
+
+BTRUN = [sys.executable, "-m", "bt_interp.cli"]
+TREE = "trees/auv_mission.xml"
+SPEEDUP = "200"
+LEGS = ("GoToTargetWaypoint", "UpdateTargetWaypoint")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    def __init__(self, tmp_path, scenario: str, *extra: str):
+        self.port = free_port()
+        self.log = tmp_path / f"serve-{scenario}-{self.port}.log"
+        self._out = open(self.log, "w")
+        self.proc = subprocess.Popen(BTRUN + ["serve-sim", "--mavlink", f"tcpin:127.0.0.1:{self.port}",
+                                              "--scenario", scenario, "--speedup", SPEEDUP, *extra],
+                                     stdout=self._out, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stderr.readline()     # "serving ... waiting for a ground station"
+        assert line.startswith("serving scenario"), line + self.proc.stderr.read()
+
+    @property
+    def text(self) -> str:
+        self._out.flush()
+        return self.log.read_text()
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc.stderr.close()
+        self._out.close()
+
+
+@pytest.fixture
+def serve(tmp_path):
+    servers = []
+
+    def start(scenario: str, *extra: str) -> Server:
+        s = Server(tmp_path, scenario, *extra)
+        servers.append(s)
+        return s
+    yield start
+    for s in servers:
+        s.stop()
+
+
+def fly(tmp_path, server: Server, scenario: str, *extra: str):
+    trace = tmp_path / f"mav-{scenario}.jsonl"
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", f"tcp:127.0.0.1:{server.port}",
+                                   "--scenario", scenario, "--trace", str(trace), "--json", *extra],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.stdout, proc.stderr
+    return proc, json.loads(proc.stdout), records(trace)
+
+
+def records(path) -> list[dict]:
+    return [json.loads(line) for line in open(path, encoding="utf-8")]
+
+
+def mission_actions(recs: list[dict]) -> list[str]:
+    out: list[str] = []
+    for r in recs:
+        if r.get("type") == "status" and r.get("kind") == "Action" and r["old"] == "IDLE" \
+                and r["new"] in ("RUNNING", "SUCCESS"):
+            step = "waypoint legs" if r["node_id"] in LEGS else r["node_id"]
+            if not out or out[-1] != step:
+                out.append(step)
+    return out
+
+
+def with_sim(tmp_path, scenario: str) -> list[dict]:
+    trace = tmp_path / f"sim-{scenario}.jsonl"
+    run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=str(trace)))
+    return records(trace)
+
+
+def test_nominal_mission_finalises_over_mavlink_as_in_the_simulator(tmp_path, serve):
+    server = serve("nominal")
+    proc, summary, recs = fly(tmp_path, server, "nominal")
+    assert proc.returncode == 0, proc.stderr
+    assert summary["outcome"] == "mission finalised" and summary["status"] == "SUCCESS"
+    assert summary["plugin_errors"] == [] and summary["summary"]["link_losses"] == 0
+    expected = ["KeepDistance", "WaitForGo", "CalibrateCompass", "TurnOnPayload", "AdjustDepth",
+                "WaitForContinue", "waypoint legs", "UpdateCommandedWaypoints", "waypoint legs",
+                "GoToSurface", "ShutdownPayload"]
+    assert mission_actions(with_sim(tmp_path, "nominal")) == expected
+    assert mission_actions(recs) == expected
+    log = server.text
+    assert "[compass_calibrated]" in log and "[payload_off] payload off" in log
+    assert log.index("[mode] GUIDED") < log.index("[mode] SURFACE")
+
+
+def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve):
+    server = serve("leak")
+    proc, summary, recs = fly(tmp_path, server, "leak")
+    assert proc.returncode == 1
+    assert summary["outcome"] == "aborted and surfaced"
+    assert summary["summary"]["weight_dropped"] and summary["summary"]["at_surface"]
+    assert summary["summary"]["faults"] == ["leak"]
+    actions = mission_actions(recs)
+    assert actions == mission_actions(with_sim(tmp_path, "leak"))
+    assert actions[-4:] == ["SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery"]
+    events = [r["kind"] for r in recs if r.get("type") == "sim"]
+    assert events.index("leak") < events.index("weight_dropped")
+    log = server.text
+    assert log.index("[weight_dropped] drop weight released") < log.rindex("[surfaced] at the surface")
+
+
+def test_lost_link_fires_the_vehicle_failsafe_and_the_tree_safety_branch(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("link_timeout: 0.5\ncommand_timeout: 1.0\ncommand_retries: 8\n")
+    server = serve("nominal", "--link-loss", "300:400")
+    proc, summary, recs = fly(tmp_path, server, "nominal", "--vehicle-config", str(config))
+    assert summary["outcome"] == "aborted and surfaced", proc.stdout
+    assert summary["summary"]["link_losses"] == 1 and summary["summary"]["weight_dropped"]
+    log = server.text
+    assert "[failsafe] GCS heartbeat lost" in log and "mode SURFACE" in log
+    stream = [(r.get("kind"), r.get("name"), r.get("new")) for r in recs if r.get("type") in ("sim", "status")]
+    assert ("SafetyChecks", "FAILURE") not in [(n, s) for _, n, s in stream[:stream.index(("link_lost", None, None))]]
+    after = stream[stream.index(("link_lost", None, None)):]
+    names = [(n, s) for _, n, s in after]
+    assert names.index(("SafetyChecks", "FAILURE")) < names.index(("SetMissionAbort", "SUCCESS")) \
+        < names.index(("DropWeight", "SUCCESS"))
+    kinds = [k for k, _, _ in after]
+    assert kinds.index("link_restored") < kinds.index("weight_dropped")
+
+
+def test_a_plain_pymavlink_ground_station_sees_an_ardusub_vehicle(serve):
+    from pymavlink import mavutil
+    server = serve("nominal")
+    conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{server.port}", source_system=255, source_component=190)
+    try:
+        hb = conn.wait_heartbeat(timeout=10)
+        assert hb is not None and hb.type == mavutil.mavlink.MAV_TYPE_SUBMARINE
+        assert conn.flightmode == "MANUAL" and not conn.motors_armed()
+        conn.arducopter_arm()
+        conn.set_mode("ALT_HOLD")
+        acks, end = {}, time.monotonic() + 10
+        while len(acks) < 2 and time.monotonic() < end:
+            m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=1)
+            if m is not None:
+                acks[m.command] = m.result
+        assert acks == {400: 0, 176: 0}
+        end = time.monotonic() + 10
+        while time.monotonic() < end:
+            hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=1)
+            if hb is not None and hb.custom_mode == 2:
+                break
+        assert conn.flightmode == "ALT_HOLD" and conn.motors_armed()
+    finally:
+        conn.close()
+
+
+def test_connection_refused_is_a_clear_load_error(tmp_path):
+    port = free_port()
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", f"tcp:127.0.0.1:{port}"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert f"error: cannot connect to tcp:127.0.0.1:{port}: Connection refused" in proc.stderr
+    assert "hint: is the vehicle (or `btrun serve-sim`) listening there?" in proc.stderr
+    assert "Traceback" not in proc.stderr
