@@ -190,3 +190,25 @@ def test_connection_refused_is_a_clear_load_error(tmp_path):
     assert f"error: cannot connect to tcp:127.0.0.1:{port}: Connection refused" in proc.stderr
     assert "hint: is the vehicle (or `btrun serve-sim`) listening there?" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+# ---- usage errors ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("args, message", [
+    ([TREE, "--sim", "--connect", "tcp:127.0.0.1:5760"], "--connect and --vehicle-config go with --backend mavlink"),
+    ([TREE, "--backend", "mavlink", "--connect", "bogus:1"], "error: bad connection string 'bogus:1'"),
+    ([TREE, "--backend", "mavlink", "--connect", "tcp:localhost"],
+     "error: bad connection string 'tcp:localhost': expected HOST:PORT after the prefix"),
+    ([TREE, "--backend", "mavlink", "--vehicle-config", "no/such.yaml"], "error: vehicle config 'no/such.yaml' not found"),
+    (["serve-sim", "--mavlink", "tcpin:127.0.0.1:0", "--link-loss", "soon"], "expected START:DURATION"),
+    (["serve-sim", "--mavlink", "udpin:nowhere", "--scenario", "nominal"], "error: bad connection string 'udpin:nowhere'"),
+    (["serve-sim", "--mavlink", "tcpin:127.0.0.1:1", "--scenario", "no_such_scenario"],
+     "error: unknown scenario 'no_such_scenario'"),
+])
+def test_usage_errors_are_clear_with_exit_code_2(args, message):
+    from click.testing import CliRunner
+
+    from bt_interp.cli import main
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
