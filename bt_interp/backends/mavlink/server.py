@@ -60,7 +60,8 @@ class SimServer:
     def __init__(self, scenario, connect: str, *, speedup: float = 1.0, seed: int | None = None,
                  config: VehicleConfig | None = None, gcs_sysid: int = 255, gcs_timeout: float = 5.0,
                  gcs_failsafe: str = "SURFACE", link_loss: tuple[float, float] | None = None,
-                 log: Callable[[str], None] = print, wall: Callable[[], float] = time.monotonic):
+                 log: Callable[[str], None] = print, wall: Callable[[], float] = time.monotonic,
+                 transport=None):
         from ..sim import Simulator
         from .config import from_dict
         self.sim = Simulator(scenario, seed=seed)
@@ -73,7 +74,7 @@ class SimServer:
         self.log = log
         self.wall = wall
         self.origin = self.cfg.origin or DEFAULT_ORIGIN
-        self.transport = open_transport(connect, source_system=1, source_component=1)
+        self.transport = transport or open_transport(connect, source_system=1, source_component=1)
         self.spec = connect
         self.d = dialect()
         self.mav = self.d.MAVLink(self.transport, srcSystem=1, srcComponent=1)
