@@ -354,3 +354,30 @@ def _write(tmp_path, text):
     p = tmp_path / "ok.yaml"
     p.write_text(text)
     return p
+
+
+def test_tcp_link_reconnects_when_the_vehicle_side_closes():
+    import socket
+    import time
+
+    from bt_interp.backends.mavlink.transport import TcpClient
+    with socket.socket() as srv:
+        srv.bind(("127.0.0.1", 0))
+        srv.listen(2)
+        client = TcpClient(f"tcp:127.0.0.1:{srv.getsockname()[1]}")
+        client.RECONNECT_EVERY = 0.01
+        first, _ = srv.accept()
+        first.close()
+        srv.settimeout(5.0)
+        deadline = time.monotonic() + 5.0
+        while client.reconnects == 0 and time.monotonic() < deadline:
+            client.recv()
+        second, _ = srv.accept()
+        second.sendall(b"\xfd")
+        data = b""
+        while not data and time.monotonic() < deadline:
+            data = client.recv()
+        assert client.reconnects == 1 and data == b"\xfd"
+        second.close()
+        client.close()
+        assert client.recv() == b"" and client.sock is None   # closed by us: stays closed

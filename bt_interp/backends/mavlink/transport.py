@@ -28,27 +28,43 @@ def _host_port(spec: str, rest: str) -> tuple[str, int]:
 
 
 class TcpClient:
-    """``tcp:HOST:PORT``."""
+    """``tcp:HOST:PORT``.  When the peer closes, it reconnects (one try a second)."""
+
+    RECONNECT_EVERY = 1.0  # wall s
 
     def __init__(self, spec: str, timeout: float = 5.0):
         self.spec = spec
-        addr = _host_port(spec, spec[len("tcp:"):])
+        self.addr = _host_port(spec, spec[len("tcp:"):])
         try:
-            self.sock = socket.create_connection(addr, timeout=timeout)
+            self.sock: socket.socket | None = self._connect(timeout)
         except OSError as exc:
             raise LoadError(f"cannot connect to {spec}: {exc.strerror or exc}",
                             hint="is the vehicle (or `btrun serve-sim`) listening there?",
                             code="no-connection") from None
-        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.sock.setblocking(False)
         self.closed_by_peer = False
+        self.reconnects = 0
+        self._last_try = 0.0
+
+    def _connect(self, timeout: float) -> socket.socket:
+        sock = socket.create_connection(self.addr, timeout=timeout)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        sock.setblocking(False)
+        return sock
 
     def fileno(self) -> int | None:
         return None if self.sock is None else self.sock.fileno()
 
     def recv(self) -> bytes:
         if self.sock is None:
-            return b""
+            now = time.monotonic()
+            if not self.closed_by_peer or now - self._last_try < self.RECONNECT_EVERY:
+                return b""
+            self._last_try = now
+            try:
+                self.sock = self._connect(0.5)
+            except OSError:
+                return b""
+            self.reconnects += 1
         try:
             data = self.sock.recv(65536)
         except (BlockingIOError, InterruptedError):
@@ -57,14 +73,20 @@ class TcpClient:
             data = b""
         if not data:
             self.closed_by_peer = True
-            self.close()
+            self._last_try = time.monotonic()
+            self._drop()
         return data
 
     def write(self, buf: bytes) -> None:
-        if self.sock is not None:
-            _send_all(self.sock, buf)
+        if self.sock is not None and not _send_all(self.sock, buf):
+            self.closed_by_peer = True
+            self._drop()
 
     def close(self) -> None:
+        self.closed_by_peer = False   # closed by us: stay closed
+        self._drop()
+
+    def _drop(self) -> None:
         if self.sock is not None:
             self.sock.close()
             self.sock = None
