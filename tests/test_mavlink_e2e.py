@@ -24,7 +24,7 @@ from bt_interp.runner import RunOptions, run_file  # noqa: E402
 
 BTRUN = [sys.executable, "-m", "bt_interp.cli"]
 TREE = "trees/auv_mission.xml"
-SPEEDUP = "200"
+SPEEDUP = "300"
 LEGS = ("GoToTargetWaypoint", "UpdateTargetWaypoint")
 
 

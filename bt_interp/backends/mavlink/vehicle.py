@@ -307,17 +307,26 @@ class MavlinkVehicle:
 
 class MavlinkClock:
     """Vehicle time: `now()` follows the vehicle's ``time_boot_ms``; `sleep(dt)` waits until the
-    vehicle's clock has moved dt on (so a vehicle simulated faster runs the tree faster)."""
+    vehicle's clock reaches the next period (so a vehicle simulated faster runs the tree
+    faster).  Periods keep to their schedule: a sleep that starts late, because a tick took
+    long against a fast vehicle, waits less; one more than a period late drops the missed
+    ticks instead of running them in a burst."""
 
     def __init__(self, backend: "MavlinkBackend"):
         self._b = backend
+        self._due: float | None = None
 
     def now(self) -> float:
         return self._b.link.now()
 
     def sleep(self, dt: float) -> None:
         if dt > 0:
-            self._b.link.wait_until(self._b.link.now() + dt)
+            now = self._b.link.now()
+            due = (now if self._due is None else self._due) + dt
+            if due < now - dt:
+                due = now
+            self._due = due
+            self._b.link.wait_until(due)
         self._b.flush_events()
 
 
