@@ -34,12 +34,20 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 class Server:
-    def __init__(self, tmp_path, scenario: str, *extra: str):
-        self.port = free_port()
+    def __init__(self, tmp_path, scenario: str, *extra: str, udp: bool = False):
+        self.port = free_udp_port() if udp else free_port()
+        self.connect = f"{'udpout' if udp else 'tcp'}:127.0.0.1:{self.port}"
         self.log = tmp_path / f"serve-{scenario}-{self.port}.log"
         self._out = open(self.log, "w")
-        self.proc = subprocess.Popen(BTRUN + ["serve-sim", "--mavlink", f"tcpin:127.0.0.1:{self.port}",
+        listen = f"{'udpin' if udp else 'tcpin'}:127.0.0.1:{self.port}"
+        self.proc = subprocess.Popen(BTRUN + ["serve-sim", "--mavlink", listen,
                                               "--scenario", scenario, "--speedup", SPEEDUP, *extra],
                                      stdout=self._out, stderr=subprocess.PIPE, text=True)
         line = self.proc.stderr.readline()     # "serving ... waiting for a ground station"
@@ -66,8 +74,8 @@ class Server:
 def serve(tmp_path):
     servers = []
 
-    def start(scenario: str, *extra: str) -> Server:
-        s = Server(tmp_path, scenario, *extra)
+    def start(scenario: str, *extra: str, udp: bool = False) -> Server:
+        s = Server(tmp_path, scenario, *extra, udp=udp)
         servers.append(s)
         return s
     yield start
@@ -77,7 +85,7 @@ def serve(tmp_path):
 
 def fly(tmp_path, server: Server, scenario: str, *extra: str):
     trace = tmp_path / f"mav-{scenario}.jsonl"
-    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", f"tcp:127.0.0.1:{server.port}",
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect,
                                    "--scenario", scenario, "--trace", str(trace), "--json", *extra],
                           capture_output=True, text=True, timeout=180)
     assert proc.stdout, proc.stderr
@@ -121,8 +129,9 @@ def test_nominal_mission_finalises_over_mavlink_as_in_the_simulator(tmp_path, se
     assert log.index("[mode] GUIDED") < log.index("[mode] SURFACE")
 
 
-def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve):
-    server = serve("leak")
+@pytest.mark.parametrize("udp", [False, True], ids=["tcp", "udp"])
+def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve, udp):
+    server = serve("leak", udp=udp)
     proc, summary, recs = fly(tmp_path, server, "leak")
     assert proc.returncode == 1
     assert summary["outcome"] == "aborted and surfaced"

@@ -171,13 +171,17 @@ class MavutilTransport:
         return fd if isinstance(fd, int) and fd >= 0 else None
 
     def recv(self) -> bytes:
-        try:
-            data = self.conn.recv(65536)
-        except OSError:
-            return b""
-        if isinstance(data, str):
-            data = data.encode("latin-1")
-        return bytes(data or b"")
+        """Everything waiting (UDP gives one datagram per read: take up to 256 at once)."""
+        out = bytearray()
+        for _ in range(256):
+            try:
+                data = self.conn.recv(65536)
+            except OSError:
+                break
+            if not data:
+                break
+            out += data.encode("latin-1") if isinstance(data, str) else data
+        return bytes(out)
 
     def write(self, buf: bytes) -> None:
         try:
