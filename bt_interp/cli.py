@@ -447,8 +447,9 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
               help="Vehicle mapping file: which relay/servo is the drop weight and the payload.")
 @click.option("--gcs-timeout", type=click.FloatRange(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
               help="GCS failsafe: vehicle seconds without a ground-station HEARTBEAT.")
-@click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "off"]), default="surface",
-              show_default=True, help="What the GCS failsafe does (SURFACE mode, ALT_HOLD, disarm, nothing).")
+@click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "warn", "off"]), default="surface",
+              show_default=True, help="What the GCS failsafe does (FS_GCS_ENABLE: SURFACE mode, ALT_HOLD, disarm, "
+              "a warning, nothing).")
 @click.option("--link-loss", metavar="START:DURATION",
               help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
 @click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")

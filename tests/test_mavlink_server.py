@@ -226,3 +226,50 @@ def test_operator_messages_are_relayed_as_statustext():
     op = decode_operator(text)
     assert op["kind"] == "waypoints" and op["waypoints"][9] == (9.0, -9.0) and op["time_sent"] == 3.0
     assert server.sim.vehicle._messages == []
+
+
+def test_parameters_can_be_listed_read_and_set_and_change_the_failsafe():
+    server, pipe, wall, logs, gcs = make()
+    send(server, pipe, gcs, D.MAVLink_param_request_list_message(1, 1))
+    values = {m.param_id: (m.param_value, m.param_index, m.param_count) for m in pipe.take("PARAM_VALUE")}
+    assert values == {"SYSID_THISMAV": (1.0, 0, 5), "SYSID_MYGCS": (255.0, 1, 5), "FS_GCS_ENABLE": (4.0, 2, 5),
+                      "FS_GCS_TIMEOUT": (5.0, 3, 5), "FS_LEAK_ENABLE": (1.0, 4, 5)}
+    send(server, pipe, gcs, D.MAVLink_param_set_message(1, 1, b"FS_GCS_ENABLE", 2.0, 9))
+    (echo,) = pipe.take("PARAM_VALUE")
+    assert (echo.param_id, echo.param_value) == ("FS_GCS_ENABLE", 2.0) and server.gcs_failsafe == "DISARM"
+    send(server, pipe, gcs, D.MAVLink_param_set_message(1, 1, b"FS_GCS_ENABLE", 9.0, 9))   # out of range
+    assert pipe.take("PARAM_VALUE")[0].param_value == 2.0
+    send(server, pipe, gcs, D.MAVLink_param_request_read_message(1, 1, b"", 3))
+    assert pipe.take("PARAM_VALUE")[0].param_id == "FS_GCS_TIMEOUT"
+    send(server, pipe, gcs, D.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3))
+    command(server, pipe, gcs, 400, 1)
+    steps(server, 60)
+    wall.t += 1.0
+    server.step()
+    assert server.failsafe and not server.armed                       # FS_GCS_ENABLE 2: disarm
+
+
+def test_leak_failsafe_surface_when_fs_leak_enable_is_2():
+    data = load_scenario("nominal").as_dict()
+    data["messages"] = []
+    data["faults"] = [{"kind": "leak", "at": 1.0}]
+    server, pipe, wall, logs, gcs = make(data)
+    send(server, pipe, gcs, D.MAVLink_param_set_message(1, 1, b"FS_LEAK_ENABLE", 2.0, 9))
+    command(server, pipe, gcs, 400, 1)
+    command(server, pipe, gcs, 176, 1, MODES["POSHOLD"])
+    steps(server, 20)
+    assert server.mode == MODES["SURFACE"] and any("[failsafe] leak: mode SURFACE" in line for line in logs)
+
+
+def test_ground_station_housekeeping_requests_are_answered():
+    server, pipe, wall, logs, gcs = make()
+    send(server, pipe, gcs, D.MAVLink_mission_request_list_message(1, 1, 0))
+    (count,) = pipe.take("MISSION_COUNT")
+    assert (count.count, count.target_system, count.target_component) == (0, 255, 190)
+    send(server, pipe, gcs, D.MAVLink_command_long_message(1, 1, 520, 0, 1, 0, 0, 0, 0, 0, 0))
+    msgs = pipe.take()
+    (version,) = [m for m in msgs if m.get_type() == "AUTOPILOT_VERSION"]
+    assert version.capabilities & 8192                                  # MAVLINK2
+    assert [m.result for m in msgs if m.get_type() == "COMMAND_ACK"] == [0]
+    assert command(server, pipe, gcs, 512, D.MAVLINK_MSG_ID_ATTITUDE) == 0
+    assert command(server, pipe, gcs, 512, 9999) == 3

@@ -18,10 +18,14 @@ autopilot), so `btrun --backend mavlink`, MAVProxy or QGroundControl can fly it:
   AUV: it needs way on to change depth, so "holding" at depth is a slow loiter;
 * a leak: STATUSTEXT "Leak Detected" (CRITICAL) at once and every 20 s while wet, and the
   SYS_STATUS water-sensor bit unhealthy;
-* the GCS failsafe: once a GCS (system `gcs_sysid`) has been heard and while armed, no
-  HEARTBEAT from it for `gcs_timeout` vehicle seconds (and at least `FAILSAFE_WALL_FLOOR`
+* the GCS failsafe: once a GCS (system SYSID_MYGCS) has been heard and while armed, no
+  HEARTBEAT from it for FS_GCS_TIMEOUT vehicle seconds (and at least `FAILSAFE_WALL_FLOOR`
   wall seconds, so a GCS starved of CPU for an instant does not trip it at high speedups)
-  sends "MYGCS: 255, heartbeat lost" and switches to the `gcs_failsafe` mode (SURFACE);
+  sends "MYGCS: 255, heartbeat lost" and does what FS_GCS_ENABLE says (ArduSub's values:
+  0 nothing, 1 warn, 2 disarm, 3 ALT_HOLD, 4 SURFACE; 4 by default here);
+* parameters SYSID_THISMAV, SYSID_MYGCS, FS_GCS_ENABLE, FS_GCS_TIMEOUT, FS_LEAK_ENABLE (1 warn,
+  2 SURFACE on a leak) through PARAM_REQUEST_LIST / _READ / PARAM_SET; an empty mission
+  (MISSION_COUNT 0) and AUTOPILOT_VERSION for the ground stations that ask;
 * the scenario's operator messages (go, continue, waypoints...) as ``BT {...}`` STATUSTEXTs.
 
 The simulated world stands still at time 0 until a ground station sends its first command
@@ -52,6 +56,12 @@ STREAMS = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "ATTITUDE": 
            "GLOBAL_POSITION_INT": 0.1, "LOCAL_POSITION_NED": 0.1, "DISTANCE_SENSOR": 0.1, "VFR_HUD": 0.2}
 SENSORS = MAV_SYS_STATUS_SENSOR_WATER | MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 REFUSED_MODES = ("AUTO", "CIRCLE", "MOTOR_DETECT")
+#: FS_GCS_ENABLE values (ArduSub/defines.h) -> what the failsafe does
+GCS_FAILSAFE_ACTIONS = {0: "OFF", 1: "WARN", 2: "DISARM", 3: "ALT_HOLD", 4: "SURFACE"}
+PARAM_LIMITS = {"SYSID_MYGCS": (1, 255), "FS_GCS_ENABLE": (0, 4), "FS_GCS_TIMEOUT": (0.1, 120.0),
+                "FS_LEAK_ENABLE": (0, 2)}
+CMD_REQUEST_MESSAGE = 512
+CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 
 
 class SimServer:
@@ -67,9 +77,13 @@ class SimServer:
         self.sim = Simulator(scenario, seed=seed)
         self.cfg = config or from_dict({})
         self.speedup = float(speedup)
-        self.gcs_sysid = gcs_sysid
-        self.gcs_timeout = float(gcs_timeout)
-        self.gcs_failsafe = gcs_failsafe
+        if gcs_failsafe not in GCS_FAILSAFE_ACTIONS.values():
+            raise ValueError(f"gcs_failsafe must be one of {sorted(GCS_FAILSAFE_ACTIONS.values())}")
+        fs_enable = {v: k for k, v in GCS_FAILSAFE_ACTIONS.items()}[gcs_failsafe]
+        #: ArduSub parameters a ground station can read and set (PARAM_REQUEST_LIST / PARAM_SET)
+        self.params: dict[str, float] = {"SYSID_THISMAV": 1.0, "SYSID_MYGCS": float(gcs_sysid),
+                                         "FS_GCS_ENABLE": float(fs_enable), "FS_GCS_TIMEOUT": float(gcs_timeout),
+                                         "FS_LEAK_ENABLE": 1.0}
         self.link_loss = link_loss
         self.log = log
         self.wall = wall
@@ -97,6 +111,24 @@ class SimServer:
         self._new_peer = False
         self.sim.add_listener(lambda ev: self.log(f"{ev['time']:9.1f}  [{ev['kind']}] {ev['detail']}"))
         self._apply_mode()
+
+    # ---- parameters -------------------------------------------------------------------------------
+    @property
+    def gcs_sysid(self) -> int:
+        return int(self.params["SYSID_MYGCS"])
+
+    @property
+    def gcs_timeout(self) -> float:
+        return self.params["FS_GCS_TIMEOUT"]
+
+    @property
+    def gcs_failsafe(self) -> str:
+        return GCS_FAILSAFE_ACTIONS[int(self.params["FS_GCS_ENABLE"])]
+
+    def send_param(self, name: str) -> None:
+        names = list(self.params)
+        self.send(self.d.MAVLink_param_value_message(name.encode(), self.params[name], 9, len(names),
+                                                     names.index(name)))
 
     # ---- time ---------------------------------------------------------------------------------
     @property
@@ -157,8 +189,15 @@ class SimServer:
                                                             0, 0, 0, 1.0, 0, 0, 1.0))
         self._was_calibrated = v.compass_calibrated
         if v._leak and t - self.last_leak_text >= 20.0:
+            if self.last_leak_text == -math.inf and self.params["FS_LEAK_ENABLE"] == 2 and self.armed \
+                    and self.mode != MODES["SURFACE"]:
+                self.mode = MODES["SURFACE"]   # FS_LEAK_SURFACE
+                self.log(f"{t:9.1f}  [failsafe] leak: mode SURFACE")
+                self._apply_mode()
             self.last_leak_text = t
             self.text(LEAK_TEXT, MAV_SEVERITY_CRITICAL)
+        elif not v._leak:
+            self.last_leak_text = -math.inf
         for queue in (v._messages, v._proposals):
             while queue:
                 msg = queue.pop(0)
@@ -180,7 +219,7 @@ class SimServer:
         if self.sim.time - self.last_gcs_warn > 30.0:
             self.last_gcs_warn = self.sim.time
             self.text(f"MYGCS: {self.gcs_sysid}, heartbeat lost", MAV_SEVERITY_WARNING)
-        if self.failsafe or not self.armed:
+        if self.failsafe or not self.armed or self.gcs_failsafe == "WARN":
             return
         self.failsafe = True
         if self.gcs_failsafe == "DISARM":
@@ -291,6 +330,32 @@ class SimServer:
         target = getattr(m, "target_system", None)
         if target not in (None, 0, 1):
             return
+        if t == "PARAM_REQUEST_LIST":
+            for name in self.params:
+                self.send_param(name)
+            return
+        if t == "PARAM_REQUEST_READ":
+            names = list(self.params)
+            pid = _param_id(m.param_id)
+            name = pid if pid in self.params else (names[m.param_index] if 0 <= m.param_index < len(names) else None)
+            if name is not None:
+                self.send_param(name)
+            return
+        if t == "PARAM_SET":
+            name = _param_id(m.param_id)
+            lo, hi = PARAM_LIMITS.get(name, (None, None))
+            if lo is not None and lo <= m.param_value <= hi:
+                value = float(m.param_value) if name == "FS_GCS_TIMEOUT" else float(int(m.param_value))
+                if value != self.params[name]:
+                    self.params[name] = value
+                    self.log(f"{self.sim.time:9.1f}  [param] {name} = {value:g}")
+            if name in self.params:
+                self.send_param(name)   # ArduPilot answers a PARAM_SET with the value it now has
+            return
+        if t == "MISSION_REQUEST_LIST":
+            self.send(self.d.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0,
+                                                           getattr(m, "mission_type", 0)))
+            return
         if t in ("COMMAND_LONG", "SET_MODE") and not self.started:
             self.started = True
             self.log(f"{self.sim.time:9.1f}  [gcs] first command from system {m.get_srcSystem()}: "
@@ -346,6 +411,21 @@ class SimServer:
         if c == CMD_DO_START_MAG_CAL:
             v.calibrate_compass()
             return RESULT_ACCEPTED
+        if c == CMD_REQUEST_AUTOPILOT_CAPABILITIES or (c == CMD_REQUEST_MESSAGE and
+                                                        int(m.param1) == self.d.MAVLINK_MSG_ID_AUTOPILOT_VERSION):
+            caps = (self.d.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | self.d.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                    | self.d.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                    | self.d.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
+            self.send(self.d.MAVLink_autopilot_version_message(caps, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
+                                                               0, 0, 0, [0] * 18))
+            return RESULT_ACCEPTED
+        if c == CMD_REQUEST_MESSAGE:
+            names = {getattr(self.d, "MAVLINK_MSG_ID_" + n): n for n in STREAMS}
+            name = names.get(int(m.param1))
+            if name is None:
+                return RESULT_UNSUPPORTED
+            self.send_named(name)
+            return RESULT_ACCEPTED
         if c == CMD_SET_MESSAGE_INTERVAL:
             names = {getattr(self.d, "MAVLINK_MSG_ID_" + n): n for n in STREAMS}
             name = names.get(int(m.param1))
@@ -385,6 +465,12 @@ class SimServer:
             v.hold()
         elif name == "SURFTRAK":
             v.go_to_altitude(v._altitude if v._altitude is not None else 0.0)
+
+
+def _param_id(field) -> str:
+    if isinstance(field, (bytes, bytearray)):
+        field = bytes(field).decode("ascii", errors="replace")
+    return str(field).split("\x00", 1)[0]
 
 
 def serve_sim(scenario, connect: str, **kwargs: Any) -> None:
