@@ -365,6 +365,10 @@ class MavlinkBackend:
                                 hint="is the vehicle on and the connection string right? (check target_system "
                                      "in --vehicle-config)", code="no-connection")
             self.link.wait_reading("depth", min(2.0, config.connect_timeout))  # the first telemetry
+            if not mission:
+                with self.link.lock:
+                    self.link._event("warning", "no mission parameters (target_depth, waypoints, max_depth...): "
+                                     "give --scenario NAME or a mission: block in --vehicle-config")
             self.flush_events()
 
     @property
@@ -376,6 +380,9 @@ class MavlinkBackend:
         return self.time_limit is not None and self.time >= float(self.time_limit) - 1e-9
 
     def add_listener(self, fn) -> None:
+        """Call `fn(event)` for every event, starting with those of the connection."""
+        for ev in self.events:
+            fn(ev)
         self._listeners.append(fn)
 
     def flush_events(self) -> None:
