@@ -381,3 +381,23 @@ def test_tcp_link_reconnects_when_the_vehicle_side_closes():
         second.close()
         client.close()
         assert client.recv() == b"" and client.sock is None   # closed by us: stays closed
+
+
+def test_the_simulator_and_null_vehicle_implement_the_grown_protocol():
+    from bt_interp.backends.base import NullVehicle, Vehicle
+    from bt_interp.backends.sim import Simulator, load_scenario
+    sim = Simulator(load_scenario("nominal"))
+    v = sim.vehicle
+    assert isinstance(v, Vehicle) and isinstance(NullVehicle(), Vehicle)
+    assert (v.link_ok, v.armed, v.mode, v.command_failure("drop_weight")) == (True, True, None, None)
+    v.go_to(100.0, 0.0, depth=5.0)
+    v.set_mode("SURFACE")
+    assert v.mode == "SURFACE" and v.v_mode == "surface"
+    v.set_mode("GUIDED")
+    assert v.command_failure("set_mode") == "the simulator has no mode 'GUIDED'" and v.mode == "SURFACE"
+    v.arm(False)
+    assert not v.armed and v.h_mode == "stop"
+    n = NullVehicle()
+    n.arm(False)
+    n.set_mode("X")
+    assert (n.link_ok, n.mode, n.command_failure("set_mode")) == (True, None, None)
