@@ -401,3 +401,30 @@ def test_the_simulator_and_null_vehicle_implement_the_grown_protocol():
     n.arm(False)
     n.set_mode("X")
     assert (n.link_ok, n.mode, n.command_failure("set_mode")) == (True, None, None)
+
+
+def test_serial_link_over_a_pseudo_terminal():
+    import os
+    import select
+    import time
+
+    pytest.importorskip("serial")
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    link = Link(f"{path}:115200", from_dict({}))           # pymavlink's serial transport (pyserial)
+    try:
+        link.start()
+        fake = FakeVehicle()
+        os.write(master, fake.heartbeat("POSHOLD", armed=True) + fake.telemetry(2000, depth=3.5))
+        assert link.wait_heartbeat(5.0) and link.wait_reading("depth", 5.0)
+        assert (link.mode, link.armed, link.fresh("depth")) == (MODES["POSHOLD"], True, 3.5)
+        parser, got, deadline = D.MAVLink(None), [], time.monotonic() + 5.0
+        while not any(m.get_type() == "HEARTBEAT" for m in got) and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.1)[0]:
+                got += parser.parse_buffer(os.read(master, 4096)) or []
+        (beat,) = [m for m in got if m.get_type() == "HEARTBEAT"][:1]
+        assert beat.get_srcSystem() == 255 and beat.type == 6
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)

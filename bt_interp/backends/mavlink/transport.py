@@ -163,7 +163,10 @@ class MavutilTransport:
                 device, kwargs["baud"] = path, int(baud)
         try:
             self.conn = mavutil.mavlink_connection(device, **kwargs)
-        except (OSError, ValueError) as exc:
+        except ImportError as exc:
+            raise LoadError(f"cannot open {spec}: {exc}", hint="serial links need pyserial: "
+                            "pip install 'bt_interp[mavlink]'", code="missing-dependency") from None
+        except Exception as exc:  # noqa: BLE001 - pyserial's SerialException is not an OSError
             raise LoadError(f"cannot open {spec}: {exc}", hint=HINT, code="no-connection") from None
 
     def fileno(self) -> int | None:
