@@ -257,9 +257,12 @@ def test_lost_link_is_reported_and_the_clock_keeps_running_at_the_vehicle_rate()
         link.feed(fake.telemetry(1000 + 3000 * i))
     assert link.rate == pytest.approx(10.0)
     t0 = link.now()
-    wall.t += 2.9
+    wall.t += 0.9
     link.feed(b"")
     assert v.link_ok and link.now() == t0             # quiet, but not for long: time waits
+    wall.t += 2.0
+    link.feed(b"")                                    # no time stamp for 2.9 s: extrapolated, values age
+    assert v.link_ok and link.now() == pytest.approx(t0 + 29.0) and v.depth is None
     wall.t += 0.2
     link.feed(b"")
     assert not v.link_ok
@@ -428,3 +431,15 @@ def test_serial_link_over_a_pseudo_terminal():
         link.close()
         os.close(master)
         os.close(slave)
+
+
+def test_the_backend_asks_for_its_telemetry_streams():
+    from bt_interp.backends.mavlink import MavlinkBackend
+    link, v, fake, cap, wall = make()
+    backend = MavlinkBackend("tcp:127.0.0.1:1", link.cfg, {}, link=link, start=False)
+    backend.request_streams()
+    asked = {m.param1: m.param2 for m in commands(cap.take(), 511)}
+    assert asked == {D.MAVLINK_MSG_ID_ATTITUDE: 1e5, D.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e5,
+                     D.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1e5, D.MAVLINK_MSG_ID_DISTANCE_SENSOR: 1e5,
+                     D.MAVLINK_MSG_ID_VFR_HUD: 2e5, D.MAVLINK_MSG_ID_SYS_STATUS: 1e6, D.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6}
+    assert "command" not in [e[1] for e in link.events]      # asked quietly

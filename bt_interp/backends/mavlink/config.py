@@ -18,6 +18,7 @@ same file, so both sides agree on the relays).
     origin: {lat: 47.0, lon: 8.0}   # then x/y come from GLOBAL_POSITION_INT; else LOCAL_POSITION_NED
     compass_calibration: mag_cal    # MAV_CMD_DO_START_MAG_CAL; "skip": report it calibrated
     auto_arm: true              # arm when the tree first commands motion
+    request_streams: true       # ask for the telemetry with MAV_CMD_SET_MESSAGE_INTERVAL
     surface_depth: 0.5          # m: at_surface below this depth
     stale_after: 2.0            # vehicle-time s a telemetry value stays valid
     link_timeout: 3.0           # wall s without any message from the vehicle: link lost
@@ -41,7 +42,7 @@ DEFAULTS: dict[str, Any] = {
     "target_system": 1, "target_component": 1, "system_id": 255, "component_id": 190,
     "drop_weight": {"relay": 1}, "payload": {"relay": 0},
     "leak": "any", "depth": "global_position_int", "altitude": "any", "origin": None,
-    "compass_calibration": "mag_cal", "auto_arm": True, "surface_depth": 0.5,
+    "compass_calibration": "mag_cal", "auto_arm": True, "request_streams": True, "surface_depth": 0.5,
     "stale_after": 2.0, "link_timeout": 3.0, "command_timeout": 1.0, "command_retries": 2,
     "connect_timeout": 10.0, "mission": {},
 }
@@ -76,6 +77,7 @@ class VehicleConfig:
     origin: tuple[float, float] | None = None
     compass_calibration: str = "mag_cal"
     auto_arm: bool = True
+    request_streams: bool = True
     surface_depth: float = 0.5
     stale_after: float = 2.0
     link_timeout: float = 3.0
@@ -142,10 +144,11 @@ def from_dict(data: Any, locate: Locator | None = None, source: str | None = Non
         bad(("command_retries",), f"command_retries must be an integer 0-20, not {v!r}")
     else:
         cfg.command_retries = v
-    if not isinstance(merged["auto_arm"], bool):
-        bad(("auto_arm",), f"auto_arm must be true or false, not {merged['auto_arm']!r}")
-    else:
-        cfg.auto_arm = merged["auto_arm"]
+    for key in ("auto_arm", "request_streams"):
+        if not isinstance(merged[key], bool):
+            bad((key,), f"{key} must be true or false, not {merged[key]!r}")
+        else:
+            setattr(cfg, key, merged[key])
     for key in ("drop_weight", "payload"):
         act = _actuator(merged[key], (key,), bad)
         if act is not None:

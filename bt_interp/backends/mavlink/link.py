@@ -36,6 +36,7 @@ from .protocol import (CMD_DO_SET_MODE, EARTH_RADIUS, LEAK_TEXT, MAG_CAL_SUCCESS
                        StatustextAssembler, decode_operator, dialect, text_of)
 from .transport import open_transport, wait_readable
 
+STAMP_GRACE = 1.0   # wall s without a time stamp (link up) before vehicle time is extrapolated
 TIMED = ("ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "DISTANCE_SENSOR", "SYSTEM_TIME",
          "SCALED_PRESSURE", "SCALED_PRESSURE2")
 
@@ -109,6 +110,7 @@ class Link:
         self._floor = 0.0       # latest time handed out by now() (monotonic)
         self._rate = 1.0        # vehicle seconds per wall second
         self._rate_known = False
+        self._last_stamp_wall: float | None = None
         self._anchor: tuple[float, float] | None = None
         self._last_hb_vt = -math.inf
         self._last_hb_wall = -math.inf
@@ -150,11 +152,14 @@ class Link:
 
     # ---- clock ---------------------------------------------------------------------------
     def now(self) -> float:
-        """Vehicle seconds since the first time stamp seen (extrapolated while the link is lost)."""
+        """Vehicle seconds since the first time stamp seen; extrapolated at the last observed rate
+        while the link is lost or no time stamp came for `STAMP_GRACE` wall seconds."""
         with self.lock:
             t = self._vt
-            if not self.link_ok and self.last_rx_wall is not None and self.heartbeat_seen:
-                t = max(t, self._vt + (self.wall() - self.last_rx_wall) * self._rate)
+            if self.heartbeat_seen and self._last_stamp_wall is not None:
+                quiet = self.wall() - self._last_stamp_wall
+                if not self.link_ok or quiet > STAMP_GRACE:
+                    t = self._vt + quiet * self._rate
             if t > self._floor:
                 self._floor = t
             return self._floor
@@ -187,6 +192,7 @@ class Link:
         if v > self._vt:
             self._vt = v
         w = self.wall()
+        self._last_stamp_wall = w
         if self._anchor is None:
             self._anchor = (self._vt, w)
         elif w - self._anchor[1] >= 0.25:
@@ -204,12 +210,12 @@ class Link:
             if not self.link_ok:
                 return None
             r = self.readings.get(key)
-            if r is None or self._vt - r.vtime > self.cfg.stale_after:
+            if r is None or self.now() - r.vtime > self.cfg.stale_after:
                 return None
             return r.value
 
     def _put(self, key: str, value: Any) -> None:
-        self.readings[key] = Reading(value, self._vt)
+        self.readings[key] = Reading(value, self.now())
 
     # ---- sending ---------------------------------------------------------------------------
     def send(self, msg) -> None:
@@ -220,7 +226,8 @@ class Link:
                 return
             self.stats.sent += 1
 
-    def command(self, name: str, command: int, params: tuple, *, on_accept=None, label: str = "") -> Command:
+    def command(self, name: str, command: int, params: tuple, *, on_accept=None, label: str = "",
+                quiet: bool = False) -> Command:
         """Send COMMAND_LONG `command` for `name`, unless the same command with the same params
         is pending or was accepted (a repeated call is cheap).  A failed one is sent anew."""
         params = tuple(float(p) for p in params) + (0.0,) * (7 - len(params))
@@ -235,7 +242,8 @@ class Link:
             cmd = Command(name, command, params, on_accept=on_accept, label=label or name)
             self.commands[name] = cmd
             self._send_command(cmd)
-            self._event("command", label or name, command=command, params=list(params))
+            if not quiet:
+                self._event("command", label or name, command=command, params=list(params))
             return cmd
 
     def forget(self, name: str) -> None:
@@ -398,7 +406,7 @@ class Link:
 
     def _position(self, x: float, y: float) -> None:
         last = self.readings.get("x"), self.readings.get("y")
-        if last[0] is not None and last[1] is not None and self._vt - last[0].vtime <= self.cfg.stale_after:
+        if last[0] is not None and last[1] is not None and self.now() - last[0].vtime <= self.cfg.stale_after:
             self.distance += math.hypot(x - last[0].value, y - last[1].value)
         self._put("x", x)
         self._put("y", y)

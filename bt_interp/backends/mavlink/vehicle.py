@@ -31,10 +31,13 @@ from ..base import Message, NullWorld, _pop
 from .config import VehicleConfig
 from .link import Link
 from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO,
-                       CMD_DO_START_MAG_CAL, MASK_POSITION_ONLY, MASK_Z_ONLY, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                       CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, MASK_POSITION_ONLY, MASK_Z_ONLY, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                        MAV_FRAME_LOCAL_NED, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODE_NAMES, MODES)
 
 SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and whenever it changes)
+#: the telemetry asked for at connection, Hz
+STREAM_RATES = {"ATTITUDE": 10.0, "GLOBAL_POSITION_INT": 10.0, "LOCAL_POSITION_NED": 10.0, "DISTANCE_SENSOR": 10.0,
+                "VFR_HUD": 5.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0}
 
 
 class MavlinkVehicle:
@@ -194,7 +197,7 @@ class MavlinkVehicle:
         link = self.link
         if sp is None or link.mode != sp[2]:
             return
-        vt = link._vt
+        vt = link.now()
         if sp == self._sent and vt - self._sent_vt < SETPOINT_REFRESH:
             return
         kind, f, _ = sp
@@ -364,12 +367,23 @@ class MavlinkBackend:
                                 f"{config.target_component} on {connect} within {config.connect_timeout:g} s",
                                 hint="is the vehicle on and the connection string right? (check target_system "
                                      "in --vehicle-config)", code="no-connection")
+            if config.request_streams:
+                self.request_streams()
             self.link.wait_reading("depth", min(2.0, config.connect_timeout))  # the first telemetry
             if not mission:
                 with self.link.lock:
                     self.link._event("warning", "no mission parameters (target_depth, waypoints, max_depth...): "
                                      "give --scenario NAME or a mission: block in --vehicle-config")
             self.flush_events()
+
+    def request_streams(self) -> None:
+        """Ask for the telemetry the vehicle members read (MAV_CMD_SET_MESSAGE_INTERVAL), as a
+        ground station does; a vehicle that refuses one is reported, not fatal."""
+        d = self.link.d
+        for name, hz in STREAM_RATES.items():
+            self.link.command(f"interval:{name}", CMD_SET_MESSAGE_INTERVAL,
+                              (getattr(d, "MAVLINK_MSG_ID_" + name), 1e6 / hz),
+                              label=f"stream {name} at {hz:g} Hz", quiet=True)
 
     @property
     def time(self) -> float:
