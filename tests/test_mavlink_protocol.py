@@ -443,3 +443,22 @@ def test_the_backend_asks_for_its_telemetry_streams():
                      D.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1e5, D.MAVLINK_MSG_ID_DISTANCE_SENSOR: 1e5,
                      D.MAVLINK_MSG_ID_VFR_HUD: 2e5, D.MAVLINK_MSG_ID_SYS_STATUS: 1e6, D.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6}
     assert "command" not in [e[1] for e in link.events]      # asked quietly
+
+
+def test_timeout_and_delay_follow_vehicle_time_not_wall_time():
+    from bt_interp.backends.mavlink import MavlinkBackend
+    link, v, fake, cap, wall = make()
+    backend = MavlinkBackend("tcp:127.0.0.1:1", link.cfg, {}, link=link, start=False)
+    reg = Registry()
+    xml = ('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>'
+           '<Delay delay_msec="1000"><AlwaysSuccess/></Delay>'
+           '<Timeout msec="2000"><Sleep msec="60000"/></Timeout>'
+           '</Sequence></BehaviorTree></root>')
+    tree = loads(xml, registry=reg, backend=v, clock=backend.clock)
+    statuses = []
+    for ms in (1000, 1900, 2100, 3000, 4000, 4200):    # vehicle time stamps; the wall clock never moves
+        link.feed(fake.telemetry(ms))
+        statuses.append((link.now(), tree.tick().value))
+    # the Delay ends at 1.1 s (1 s after it started); the Timeout, started then, fails at 3.2 s
+    assert [t for t, _ in statuses] == pytest.approx([0.0, 0.9, 1.1, 2.0, 3.0, 3.2])
+    assert [s for _, s in statuses] == ["RUNNING"] * 5 + ["FAILURE"]
