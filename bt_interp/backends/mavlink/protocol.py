@@ -8,8 +8,10 @@
   ``alt`` in metres, up positive) and SET_POSITION_TARGET_LOCAL_NED only in GUIDED
   (ArduSub/GCS_MAVLink_Sub.cpp).
 * A leak is STATUSTEXT "Leak Detected", severity CRITICAL, repeated every 20 s while wet
-  (ArduSub/failsafe.cpp ``failsafe_leak_check``); a leak detector on another MAVLink
-  subsystem reports SYS_STATUS with MAV_SYS_STATUS_SENSOR_WATER enabled and unhealthy.
+  (ArduSub/failsafe.cpp ``failsafe_leak_check``).  ArduSub also takes a leak from a
+  detector on another MAVLink subsystem as SYS_STATUS with bit 0x20000000 enabled and
+  unhealthy (its private ``MAV_SENSOR_WATER``; in MAVLink's common set that bit is
+  MAV_SYS_STATUS_OBSTACLE_AVOIDANCE, so use ``leak: statustext`` with other autopilots).
 * The GCS failsafe fires when no HEARTBEAT from SYSID_MYGCS (255 by default) arrived for
   FS_GCS_TIMEOUT seconds, only once a GCS has been seen and only while armed; the vehicle
   says "MYGCS: 255, heartbeat lost" (severity WARNING).
@@ -57,7 +59,7 @@ RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUP
 MAV_SEVERITY_CRITICAL = 2
 MAV_SEVERITY_WARNING = 4
 MAV_SEVERITY_INFO = 6
-MAV_SYS_STATUS_SENSOR_WATER = 0x20000000
+MAV_SYS_STATUS_SENSOR_WATER = 0x20000000   # ArduSub's MAV_SENSOR_WATER (GCS_MAVLink_Sub.cpp)
 MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS = 0x8000
 MAV_SENSOR_ROTATION_PITCH_270 = 25   # a downward-looking DISTANCE_SENSOR
 MAG_CAL_SUCCESS = 4
