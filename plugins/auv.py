@@ -54,10 +54,12 @@ OWNER = "@motion_owner"
 
 
 # ---- helpers ---------------------------------------------------------------------------
-def _command(bb, node, fn, *args, **kwargs) -> None:
-    """Give a motion command and record who gave it."""
+def _command(bb, node, fn, *args, **kwargs) -> bool:
+    """Give a motion command and record who gave it; True when the vehicle reports that
+    command failed (refused, or not acknowledged in time): the action then fails."""
     bb[OWNER] = node.path
     fn(*args, **kwargs)
+    return _failed(fn.__self__, fn.__name__) if hasattr(fn, "__self__") else False
 
 
 def _release(bb, node, vehicle) -> None:
@@ -196,7 +198,8 @@ def go_to_surface(vehicle, blackboard, node):
     done = False
     try:
         while not vehicle.at_surface:
-            _command(blackboard, node, vehicle.surface)
+            if _command(blackboard, node, vehicle.surface):
+                return False
             yield
         done = True
         return True
@@ -241,7 +244,8 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
     done = False
     try:
         while vehicle.distance_to(*detour) > tolerance:
-            _command(blackboard, node, vehicle.go_to, detour[0], detour[1])
+            if _command(blackboard, node, vehicle.go_to, detour[0], detour[1]):
+                return False
             yield
         done = True
         return True
@@ -278,7 +282,8 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
     done = False
     try:
         while vehicle.distance_to(sx, sy) < goal:
-            _command(blackboard, node, vehicle.go_to, *aim)
+            if _command(blackboard, node, vehicle.go_to, *aim):
+                return False
             yield
         done = True
         return True
@@ -301,7 +306,8 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node):
                 blackboard[key] = True
                 done = True
                 return True
-            _command(blackboard, node, vehicle.hold)
+            if _command(blackboard, node, vehicle.hold):
+                return False
             yield
     finally:
         if not done:
@@ -361,11 +367,13 @@ def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance
         while not _at_vertical(vehicle, mode, target, tolerance):
             wp = _target(blackboard)
             if wp is not None:
-                _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
+                failed = _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
             elif mode == "altitude":
-                _command(blackboard, node, vehicle.go_to_altitude, target)
+                failed = _command(blackboard, node, vehicle.go_to_altitude, target)
             else:
-                _command(blackboard, node, vehicle.go_to_depth, target)
+                failed = _command(blackboard, node, vehicle.go_to_depth, target)
+            if failed:
+                return False
             yield
         done = True
         return True
@@ -446,7 +454,8 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             if vehicle.distance_to(*t) <= tolerance:
                 reached = True
                 return True
-            _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level})
+            if _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level}):
+                return False
             yield
     finally:
         # halted because the waypoint was reached: keep way on for the next leg

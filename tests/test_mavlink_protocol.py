@@ -462,3 +462,19 @@ def test_timeout_and_delay_follow_vehicle_time_not_wall_time():
     # the Delay ends at 1.1 s (1 s after it started); the Timeout, started then, fails at 3.2 s
     assert [t for t, _ in statuses] == pytest.approx([0.0, 0.9, 1.1, 2.0, 3.0, 3.2])
     assert [s for _, s in statuses] == ["RUNNING"] * 5 + ["FAILURE"]
+
+
+def test_a_refused_mode_change_makes_the_motion_action_fail():
+    link, v, fake, cap, wall = make()
+    reg = Registry()
+    reg.load_plugin("plugins/auv.py")
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><GoToSurface/></BehaviorTree></root>',
+                 registry=reg, backend=v, clock=ManualClock())
+    assert tree.tick() is Status.RUNNING                      # at 5 m: SURFACE asked for
+    (mode,) = commands(cap.take(), 176)
+    assert mode.param2 == MODES["SURFACE"]
+    link.feed(fake.ack(176, 4))                               # MAV_RESULT_FAILED
+    assert v.command_failure("surface") == "refused by the vehicle (FAILED)"
+    assert tree.tick() is Status.FAILURE
+    # not asked again within command_timeout; the failed action lets go of the motion: POSHOLD
+    assert [m.param2 for m in commands(cap.take(), 176)] == [MODES["POSHOLD"]]

@@ -234,8 +234,9 @@ class Link:
         with self.lock:
             old = self.commands.get(name)
             if old is not None and old.command == command and old.params == params and \
-                    old.state in ("pending", "accepted"):
-                return old
+                    (old.state in ("pending", "accepted")
+                     or (old.state == "failed" and self.wall() - old.sent_wall < self.cfg.command_timeout)):
+                return old   # a failure stands for a command_timeout before the same command is tried again
             for other in self.commands.values():   # an ACK names only the command id
                 if other.command == command and other.state == "pending" and other is not old:
                     other.state = "superseded"

@@ -135,6 +135,8 @@ class MavlinkVehicle:
                           label=f"{name}: mode {mode}")
 
     def command_failure(self, command: str) -> str | None:
+        if command == "go_to_altitude":
+            command = "go_to_depth"   # it is flown as the depth that gives the altitude
         return self.link.failure(command)
 
     # ---- queues ----------------------------------------------------------------------------
