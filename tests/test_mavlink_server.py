@@ -273,3 +273,15 @@ def test_ground_station_housekeeping_requests_are_answered():
     assert [m.result for m in msgs if m.get_type() == "COMMAND_ACK"] == [0]
     assert command(server, pipe, gcs, 512, D.MAVLINK_MSG_ID_ATTITUDE) == 0
     assert command(server, pipe, gcs, 512, 9999) == 3
+
+
+def test_commands_for_another_system_and_malformed_bytes_are_ignored():
+    server, pipe, wall, logs, gcs = make()
+    send(server, pipe, gcs, D.MAVLink_command_long_message(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+    assert pipe.take("COMMAND_ACK") == [] and not server.armed and not server.started
+    frame = bytearray(D.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs))
+    frame[-2] ^= 0x5A                                     # bad CRC
+    pipe.inbox.append(b"\x00noise\x01" + bytes(frame))
+    server.poll()
+    assert pipe.take("COMMAND_ACK") == [] and not server.armed and server.stats["bad"] >= 1
+    assert command(server, pipe, gcs, 400, 1) == 0 and server.armed   # and the link still works
