@@ -1,10 +1,10 @@
 """`Link`: one MAVLink 2 connection to one vehicle, kept by a background thread.
 
 The link thread reads and decodes everything the vehicle sends, keeps the latest value of
-each telemetry item with the vehicle time it was received at, sends the GCS HEARTBEAT
-(every second of vehicle time, and at least every wall second, so a vehicle simulated
-faster than real time still sees one a second), resends commands that were not
-acknowledged and notices when the vehicle goes quiet (link lost).
+each telemetry item with the vehicle time it was received at, resends commands that were
+not acknowledged and notices when the vehicle goes quiet (link lost).  The GCS heartbeat
+thread sends the HEARTBEAT every second of vehicle time, and at least every wall second,
+so a vehicle simulated faster than real time still sees one a second.
 
 Rules it keeps:
 
@@ -116,12 +116,15 @@ class Link:
         self._last_hb_wall = -math.inf
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._hb_thread: threading.Thread | None = None
         self.on_housekeeping: Callable[[], None] | None = None  # the vehicle's set-point refresh
 
     # ---- lifecycle -----------------------------------------------------------------------
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="mavlink-link", daemon=True)
         self._thread.start()
+        self._hb_thread = threading.Thread(target=self._beat, name="mavlink-gcs-heartbeat", daemon=True)
+        self._hb_thread.start()
 
     def wait_heartbeat(self, timeout: float) -> bool:
         end = self.wall() + timeout
@@ -146,8 +149,9 @@ class Link:
 
     def close(self) -> None:
         self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
+        for thread in (self._thread, self._hb_thread):
+            if thread is not None and thread is not threading.current_thread():
+                thread.join(timeout=2.0)
         self.transport.close()
 
     # ---- clock ---------------------------------------------------------------------------
@@ -293,11 +297,23 @@ class Link:
             self.housekeeping()
             self.cond.notify_all()
 
-    def housekeeping(self) -> None:
-        """Heartbeat, command retries, link timeout: called by the thread after each read."""
-        w = self.wall()
-        if self._vt - self._last_hb_vt >= 1.0 or w - self._last_hb_wall >= 1.0:
+    def _beat(self) -> None:
+        """The GCS heartbeat thread: one HEARTBEAT a vehicle second, and at least one a wall second."""
+        while not self._stop.is_set():
+            with self.lock:
+                self.heartbeat_due()
+                wait = min(1.0, 1.0 / max(self._rate, 1.0)) if self.link_ok else 1.0
+            self._stop.wait(max(0.001, wait / 2))
+
+    def heartbeat_due(self) -> None:
+        """Send the GCS HEARTBEAT when a vehicle second or a wall second has passed since the last."""
+        if self._vt - self._last_hb_vt >= 1.0 or self.wall() - self._last_hb_wall >= 1.0:
             self._heartbeat()
+
+    def housekeeping(self) -> None:
+        """Command retries, link timeout (and the heartbeat, when due): after each read."""
+        w = self.wall()
+        self.heartbeat_due()
         if self.link_ok and self.last_rx_wall is not None and w - self.last_rx_wall > self.cfg.link_timeout:
             self.link_ok = False
             self.stats.link_losses += 1
