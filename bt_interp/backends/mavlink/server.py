@@ -256,7 +256,9 @@ class SimServer:
             self.send(d.MAVLink_heartbeat_message(MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA, base,
                                                   self.mode, state, 3))
         elif name == "SYS_STATUS":
-            health = SENSORS & ~(MAV_SYS_STATUS_SENSOR_WATER if v._leak else 0) \
+            # every bit healthy but what is not (as ArduPilot reports sensors it does not have),
+            # so ground stations do not read a missing fence as a breached one
+            health = 0x7FFFFFFF & ~(MAV_SYS_STATUS_SENSOR_WATER if v._leak else 0) \
                 & ~(0 if v._prop_ok and v._actuator_ok else MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
             self.send(d.MAVLink_sys_status_message(SENSORS, SENSORS, health, 0, 16000, -1,
                                                    max(0, min(100, int(round(v._battery * 100)))),
