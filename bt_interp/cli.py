@@ -458,7 +458,7 @@ def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout,
     """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.
 
     Fly it with `btrun TREE --backend mavlink --connect ...`, MAVProxy or QGroundControl.
-    The simulated world starts with a ground station's first command; Ctrl-C stops it.
+    The simulated world starts when a ground station arms it or changes its mode; Ctrl-C stops it.
 
     \b
     Examples:

@@ -285,3 +285,12 @@ def test_commands_for_another_system_and_malformed_bytes_are_ignored():
     server.poll()
     assert pipe.take("COMMAND_ACK") == [] and not server.armed and server.stats["bad"] >= 1
     assert command(server, pipe, gcs, 400, 1) == 0 and server.armed   # and the link still works
+
+
+def test_asking_for_streams_or_parameters_does_not_start_the_world():
+    server, pipe, wall, logs, gcs = make()
+    command(server, pipe, gcs, 511, D.MAVLINK_MSG_ID_ATTITUDE, 1e5)
+    send(server, pipe, gcs, D.MAVLink_param_request_list_message(1, 1))
+    assert not server.started
+    command(server, pipe, gcs, 176, 1, MODES["POSHOLD"])
+    assert server.started

@@ -28,8 +28,9 @@ autopilot), so `btrun --backend mavlink`, MAVProxy or QGroundControl can fly it:
   (MISSION_COUNT 0) and AUTOPILOT_VERSION for the ground stations that ask;
 * the scenario's operator messages (go, continue, waypoints...) as ``BT {...}`` STATUSTEXTs.
 
-The simulated world stands still at time 0 until a ground station sends its first command
-(arming, a mode change...), so a mission starts when its ground station starts it.
+The simulated world stands still at time 0 until a ground station arms the vehicle, changes
+its mode or works a relay, servo or the compass calibration (asking for streams, parameters
+or versions does not start it), so a mission starts when its ground station starts it.
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ REFUSED_MODES = ("AUTO", "CIRCLE", "MOTOR_DETECT")
 GCS_FAILSAFE_ACTIONS = {0: "OFF", 1: "WARN", 2: "DISARM", 3: "ALT_HOLD", 4: "SURFACE"}
 PARAM_LIMITS = {"SYSID_MYGCS": (1, 255), "FS_GCS_ENABLE": (0, 4), "FS_GCS_TIMEOUT": (0.1, 120.0),
                 "FS_LEAK_ENABLE": (0, 2)}
+#: the commands that start the world (asking for streams, parameters or versions does not)
+START_COMMANDS = (CMD_DO_SET_MODE, CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO, CMD_DO_START_MAG_CAL)
 CMD_REQUEST_MESSAGE = 512
 CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 
@@ -358,7 +361,7 @@ class SimServer:
             self.send(self.d.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0,
                                                            getattr(m, "mission_type", 0)))
             return
-        if t in ("COMMAND_LONG", "SET_MODE") and not self.started:
+        if not self.started and (t == "SET_MODE" or (t == "COMMAND_LONG" and m.command in START_COMMANDS)):
             self.started = True
             self.log(f"{self.sim.time:9.1f}  [gcs] first command from system {m.get_srcSystem()}: "
                      "the simulation starts")
