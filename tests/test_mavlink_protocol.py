@@ -478,3 +478,13 @@ def test_a_refused_mode_change_makes_the_motion_action_fail():
     assert tree.tick() is Status.FAILURE
     # not asked again within command_timeout; the failed action lets go of the motion: POSHOLD
     assert [m.param2 for m in commands(cap.take(), 176)] == [MODES["POSHOLD"]]
+
+
+def test_mavlink_1_frames_from_the_vehicle_are_understood():
+    from pymavlink.dialects.v10 import ardupilotmega as v1
+    link, v, fake, cap, wall = make()
+    frame = v1.MAVLink_heartbeat_message(12, 3, 1 | 128, MODES["ALT_HOLD"], 4, 3).pack(
+        v1.MAVLink(None, srcSystem=1, srcComponent=1))
+    assert frame[0] == 0xFE
+    link.feed(frame)
+    assert (v.mode, v.armed) == ("ALT_HOLD", True)
