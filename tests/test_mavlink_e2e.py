@@ -222,3 +222,14 @@ def test_usage_errors_are_clear_with_exit_code_2(args, message):
     assert result.exit_code == 2, result.output
     assert message in result.output
     assert "Traceback" not in result.output
+
+
+def test_without_mission_parameters_the_run_says_so(serve):
+    server = serve("nominal")
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--ticks", "3"],
+                          capture_output=True, text=True, timeout=120)
+    lines = proc.stdout.splitlines()
+    assert lines[0].endswith(f"[connected] vehicle 1 heard on {server.connect} (mode MANUAL, disarmed)")
+    assert lines[1].endswith("[warning] no mission parameters (target_depth, waypoints, max_depth...): "
+                             "give --scenario NAME or a mission: block in --vehicle-config")
+    assert proc.returncode == 1 and "outcome: tick limit" in proc.stdout
