@@ -488,3 +488,23 @@ def test_mavlink_1_frames_from_the_vehicle_are_understood():
     assert frame[0] == 0xFE
     link.feed(frame)
     assert (v.mode, v.armed) == ("ALT_HOLD", True)
+
+
+def test_with_an_origin_positions_go_out_as_lat_lon_from_that_origin():
+    link, v, fake, cap, wall = make({"origin": {"lat": 47.0, "lon": 8.0}})
+    link.feed(fake.heartbeat("GUIDED", armed=True))
+    v.go_to(111.0, -76.0, depth=4.0)
+    (target,) = [m for m in cap.take() if m.get_type().startswith("SET_POSITION_TARGET")]
+    assert target.get_type() == "SET_POSITION_TARGET_GLOBAL_INT" and target.coordinate_frame == 6
+    assert target.lat_int == round((47.0 + math.degrees(111.0 / 6378137.0)) * 1e7)
+    assert target.lon_int == round((8.0 - math.degrees(76.0 / (6378137.0 * math.cos(math.radians(47.0))))) * 1e7)
+    assert target.alt == -4.0 and target.type_mask & 7 == 0
+    # and serve-sim, reading the same mapping file, puts the vehicle's goal back at (111, -76)
+    from bt_interp.backends.mavlink import SimServer
+    from bt_interp.backends.sim import load_scenario
+    server = SimServer(load_scenario("nominal"), "tcpin:127.0.0.1:0", config=link.cfg, transport=Capture(),
+                       log=lambda _: None)
+    server.armed, server.mode = True, MODES["GUIDED"]
+    server.handle(target)
+    assert server.sim.vehicle.goal == (pytest.approx(111.0, abs=0.01), pytest.approx(-76.0, abs=0.01))
+    assert server.sim.vehicle.v_target == 4.0

@@ -8,7 +8,8 @@ outputs health bit.
 
 Commands map onto ArduSub as follows (docs/mavlink.md):
 
-    go_to(x, y, depth)      GUIDED + SET_POSITION_TARGET_LOCAL_NED (x north, y east, z down)
+    go_to(x, y, depth)      GUIDED + SET_POSITION_TARGET_LOCAL_NED (x north, y east, z down), or
+                            _GLOBAL_INT (lat/lon from the mapping file's origin) when it has one
     go_to_depth(d)          ALT_HOLD + SET_POSITION_TARGET_GLOBAL_INT with z only (alt = -d);
                             during a go_to track: the track's z instead
     go_to_altitude(a)       as go_to_depth, to the depth that puts the vehicle a m above the seabed
@@ -31,7 +32,7 @@ from ..base import Message, NullWorld, _pop
 from .config import VehicleConfig
 from .link import Link
 from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO,
-                       CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, MASK_POSITION_ONLY, MASK_Z_ONLY, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                       CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, EARTH_RADIUS, MASK_POSITION_ONLY, MASK_Z_ONLY, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                        MAV_FRAME_LOCAL_NED, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODE_NAMES, MODES)
 
 SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and whenever it changes)
@@ -204,7 +205,16 @@ class MavlinkVehicle:
             return
         kind, f, _ = sp
         d, c = link.d, self.cfg
-        if kind == "local":
+        if kind == "local" and c.origin is not None:
+            # x/y are metres from the configured origin, not from the EKF origin: say where in lat/lon
+            x, y, z = f
+            lat0, lon0 = c.origin
+            lat = lat0 + math.degrees(x / EARTH_RADIUS)
+            lon = lon0 + math.degrees(y / (EARTH_RADIUS * math.cos(math.radians(lat0))))
+            msg = d.MAVLink_set_position_target_global_int_message(
+                int(vt * 1000) & 0xFFFFFFFF, c.target_system, c.target_component, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                MASK_POSITION_ONLY, int(round(lat * 1e7)), int(round(lon * 1e7)), -z, 0, 0, 0, 0, 0, 0, 0, 0)
+        elif kind == "local":
             x, y, z = f
             msg = d.MAVLink_set_position_target_local_ned_message(
                 int(vt * 1000) & 0xFFFFFFFF, c.target_system, c.target_component, MAV_FRAME_LOCAL_NED,
