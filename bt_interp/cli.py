@@ -112,8 +112,8 @@ def main():
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @_guard
-def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
-            quiet, verbose, live, plot, realtime, time_limit, as_json):
+def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks,
+            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json):
     """Load, build and tick a tree file.
 
     \b

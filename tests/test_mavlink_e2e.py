@@ -203,14 +203,17 @@ def test_connection_refused_is_a_clear_load_error(tmp_path):
 
 # ---- usage errors ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("args, message", [
-    ([TREE, "--sim", "--connect", "tcp:127.0.0.1:5760"], "--connect and --vehicle-config go with --backend mavlink"),
+    ([TREE, "--sim", "--connect", "tcp:127.0.0.1:5760"],
+     "--connect and --vehicle-config go with --backend mavlink"),
     ([TREE, "--backend", "mavlink", "--connect", "bogus:1"], "error: bad connection string 'bogus:1'"),
     ([TREE, "--backend", "mavlink", "--connect", "tcp:localhost"],
      "error: bad connection string 'tcp:localhost': expected HOST:PORT after the prefix"),
-    ([TREE, "--backend", "mavlink", "--vehicle-config", "no/such.yaml"], "error: vehicle config 'no/such.yaml' not found"),
+    ([TREE, "--backend", "mavlink", "--vehicle-config", "no/such.yaml"],
+     "error: vehicle config 'no/such.yaml' not found"),
     ([TREE, "--backend", "mavlink", "--connect", "/dev/ttyNOPE0:57600"], "error: cannot open /dev/ttyNOPE0:57600"),
     (["serve-sim", "--mavlink", "tcpin:127.0.0.1:0", "--link-loss", "soon"], "expected START:DURATION"),
-    (["serve-sim", "--mavlink", "udpin:nowhere", "--scenario", "nominal"], "error: bad connection string 'udpin:nowhere'"),
+    (["serve-sim", "--mavlink", "udpin:nowhere", "--scenario", "nominal"],
+     "error: bad connection string 'udpin:nowhere'"),
     (["serve-sim", "--mavlink", "tcpin:127.0.0.1:1", "--scenario", "no_such_scenario"],
      "error: unknown scenario 'no_such_scenario'"),
 ])

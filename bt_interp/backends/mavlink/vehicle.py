@@ -32,8 +32,9 @@ from ..base import Message, NullWorld, _pop
 from .config import VehicleConfig
 from .link import Link
 from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO,
-                       CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, EARTH_RADIUS, MASK_POSITION_ONLY, MASK_Z_ONLY, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                       MAV_FRAME_LOCAL_NED, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODE_NAMES, MODES)
+                       CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, EARTH_RADIUS, MASK_POSITION_ONLY, MASK_Z_ONLY,
+                       MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV_FRAME_LOCAL_NED, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                       MODE_NAMES, MODES)
 
 SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and whenever it changes)
 #: the telemetry asked for at connection, Hz
