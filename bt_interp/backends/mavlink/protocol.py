@@ -13,8 +13,8 @@
   unhealthy (its private ``MAV_SENSOR_WATER``; in MAVLink's common set that bit is
   MAV_SYS_STATUS_OBSTACLE_AVOIDANCE, so use ``leak: statustext`` with other autopilots).
 * The GCS failsafe fires when no HEARTBEAT from SYSID_MYGCS (MAV_GCS_SYSID from ArduPilot
-  4.7; 255 by default) arrived for FS_GCS_TIMEOUT seconds, only once a GCS has been seen and only while armed; the vehicle
-  says "MYGCS: 255, heartbeat lost" (severity WARNING).
+  4.7; 255 by default) arrived for FS_GCS_TIMEOUT seconds, only once a GCS has been seen and
+  only while armed; the vehicle says "MYGCS: 255, heartbeat lost" (severity WARNING).
 
 Operator messages (bt_interp's own convention, not ArduSub's): a STATUSTEXT whose text
 starts with ``BT `` carries one `Message` as compact JSON, in MAVLink 2 chunks (``id`` and
