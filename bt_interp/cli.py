@@ -175,17 +175,6 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
 
 
 # ---------------------------------------------------------------------------------------------
-def _iter_tree_files(paths):
-    for p in paths:
-        path = Path(p)
-        if path.is_dir():
-            for f in sorted(path.rglob("*")):
-                if f.is_file() and f.suffix.lower() in TREE_SUFFIXES:
-                    yield str(f)
-        else:
-            yield str(path)
-
-
 def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None) -> list[Diagnostic]:
     """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
 
@@ -217,45 +206,82 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
 
 
 @main.command("validate")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True))
-@click.option("--format", "fmt", type=click.Choice(["text", "json", "github"]), default="text", show_default=True,
-              help="Output format; github prints workflow annotations.")
+@click.argument("paths", nargs=-1, type=click.Path(exists=True))
+@click.option("--format", "fmt", type=click.Choice(["text", "json", "github", "sarif"]), default="text",
+              show_default=True, help="Output format; github prints workflow annotations, sarif a SARIF 2.1.0 log.")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
-@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--no-default-plugins", is_flag=True, default=None, help="Do not load installed plugins (entry points).")
 @click.option("--models", "model_files", multiple=True, type=click.Path(exists=True, dir_okay=False),
               metavar="PALETTE", help="A file whose <TreeNodesModel> declares more nodes (repeatable).")
-@click.option("--warnings-as-errors", "-W", is_flag=True, help="Exit 1 on warnings too.")
+@click.option("--warnings-as-errors/--no-warnings-as-errors", "-W", default=None, help="Exit 1 on warnings too.")
+@click.option("--exclude", "excludes", multiple=True, metavar="GLOB", help="Skip paths matching GLOB (repeatable).")
+@click.option("--verbose", "-v", is_flag=True, help="List the files skipped as not trees, and why.")
+@click.option("--config", "config_file", type=click.Path(exists=True, dir_okay=False), metavar="FILE",
+              help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
+@click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
+@click.option("--show-config", is_flag=True, help="Print the resolved settings and where each came from; exit.")
 @_guard
-def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors):
+def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
+                 config_file, no_config, show_config):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
     include and recursion cycles and BT.CPP v3 constructs. Exit 0 clean, 1 problems, 2 usage.
 
+    Files are recognised by content: XML whose root is <root>, YAML with the tree keys
+    (btcpp_format, main_tree, trees); others are skipped. Folders are walked, but not hidden
+    folders or virtual environments. Settings come from btrun.toml or [tool.btrun] in
+    pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors); flags override.
+
     \b
     Examples:
       btrun validate trees/
       btrun validate --format github trees/*.xml
+      btrun validate --format sarif . > btrun.sarif
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
+      btrun validate --show-config
     """
     from . import formats
+    from .config import load_settings
+    from .discover import discover
     from .runner import make_registry
 
-    registry = make_registry(plugins, not no_default_plugins)
+    settings = load_settings(config_file, use_config=not no_config)
+    settings.override("plugins", plugins)
+    settings.override("models", model_files)
+    settings.override("exclude", excludes)
+    settings.override("warnings_as_errors", warnings_as_errors)
+    settings.override("default_plugins", False if no_default_plugins else None)
+    if show_config:
+        click.echo(json.dumps(settings.as_dict(), indent=2) if fmt == "json" else settings.format(), nl=False)
+        sys.exit(0)
+    if not paths:
+        raise click.UsageError("give the tree files or folders to check (or --show-config)")
+    registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
-    files = list(_iter_tree_files(paths))
-    if not files:
+    found = discover(paths, settings.exclude)
+    files = found.trees
+    if verbose:
+        for f, why in found.skipped:
+            _echo_err(f"skipped {f}: {why}")
+    if not files and not found.skipped:
         raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
     models = {}
-    for mf in model_files:
+    for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False).models)
     results = {f: validate_file(f, registry, models=models) for f in files}
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":
         click.echo(json.dumps({"files": {f: [d.as_dict() for d in ds] for f, ds in results.items()},
-                               "errors": n_err, "warnings": n_warn}, indent=2))
+                               "errors": n_err, "warnings": n_warn,
+                               "skipped": {f: why for f, why in found.skipped}}, indent=2))
+    elif fmt == "sarif":
+        from importlib.metadata import version
+
+        from .sarif import to_sarif
+        click.echo(json.dumps(to_sarif(results, version("bt_interp")), indent=2))
     elif fmt == "github":
         for f, ds in results.items():
             for d in ds:
@@ -269,8 +295,10 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
             for d in ds:
                 click.echo(d.format())
         clean = sum(1 for ds in results.values() if not ds)
-        click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s)")
-    bad = n_err > 0 or (warnings_as_errors and n_warn > 0)
+        skipped = f"; {len(found.skipped)} skipped{'' if verbose else ' (--verbose lists them)'}" \
+            if found.skipped else ""
+        click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s){skipped}")
+    bad = n_err > 0 or (settings.warnings_as_errors and n_warn > 0)
     sys.exit(1 if bad else 0)
 
 
@@ -472,6 +500,29 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
     if getattr(result, "report_path", None):
         click.echo(f"report: {result.report_path}")
     sys.exit(1 if n_fail else 0)
+
+
+@main.command("examples")
+@click.argument("folder", type=click.Path(file_okay=False), default="bt_examples")
+@click.option("--force", is_flag=True, help="Overwrite files that already exist.")
+@_guard
+def examples_cmd(folder, force):
+    """Copy the shipped trees, scenarios, campaign plans and the AUV plugin into FOLDER to edit.
+
+    \b
+    Example:
+      btrun examples my_missions && cd my_missions
+      btrun trees/auv_mission.xml --sim --scenario scenarios/leak.yaml
+    """
+    from .resources import copy_examples
+
+    try:
+        written = copy_examples(folder, force=force)
+    except FileExistsError as exc:
+        raise click.UsageError(str(exc))
+    kinds = sorted({p.relative_to(folder).parts[0] for p in written})
+    click.echo(f"wrote {len(written)} file(s) to {folder}/ ({', '.join(k + '/' for k in kinds)})")
+    click.echo(f"try: cd {folder} && btrun trees/auv_mission.xml --sim")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -26,8 +26,6 @@ from typing import Any, Callable, Sequence
 from .errors import Diagnostic
 from .model import Document, NodeSpec, SourceLoc
 
-_HERE = Path(__file__).resolve().parent
-_SEARCH = (_HERE / "data" / "schemas", _HERE.parent / "schemas")
 
 PathT = Sequence[Any]
 Locator = Callable[[PathT, bool], "SourceLoc | None"]
@@ -35,12 +33,14 @@ Locator = Callable[[PathT, bool], "SourceLoc | None"]
 
 def schema_path(name: str = "tree") -> str:
     """The path of a schema file: `schema_path("tree")` -> .../schemas/tree.schema.json; "btcpp4.xsd" as named."""
+    from .resources import data_dir
+
     fname = name if name.endswith((".json", ".xsd")) else f"{name}.schema.json"
-    for d in _SEARCH:
-        p = d / fname
-        if p.is_file():
-            return str(p)
-    raise FileNotFoundError(f"no schema named {name!r} (looked in {', '.join(str(d) for d in _SEARCH)})")
+    d = data_dir("schemas")
+    p = d / fname
+    if p.is_file():
+        return str(p)
+    raise FileNotFoundError(f"no schema named {name!r} (looked in {d})")
 
 
 @functools.lru_cache(maxsize=None)

@@ -32,10 +32,10 @@ from typing import Any, Mapping
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
+from ..resources import data_dir
 from ..yamlloc import Locator, compose, path_text, read_text, schema_validator
 
-REPO_ROOT = Path(__file__).resolve().parent.parent.parent
-SCHEMA_PATH = REPO_ROOT / "schemas" / "campaign.schema.json"
+SCHEMA_PATH = data_dir("schemas") / "campaign.schema.json"
 
 #: faults that call for an abort (the paper, Section III: drop the weight and surface)
 ABORT_FAULTS = ("leak", "prop_stuck", "actuator_stuck", "cannot_ascend", "cannot_descend", "over_depth",
@@ -97,7 +97,7 @@ class Plan:
 def load_plan(path: str | Path) -> Plan:
     path = Path(path)
     if not path.is_file():
-        shipped = REPO_ROOT / "campaigns" / f"{path}.yaml"
+        shipped = data_dir("campaigns") / f"{path}.yaml"
         if "/" not in str(path) and shipped.is_file():
             path = shipped
         else:

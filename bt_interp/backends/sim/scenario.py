@@ -19,15 +19,14 @@ from pathlib import Path
 from typing import Any, Mapping
 
 
-import bt_interp
 
 from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
+from ...resources import data_dir
 from ...yamlloc import Locator, compose, mark_loc, path_text, read_text, schema_validator
 
-REPO_ROOT = Path(bt_interp.__file__).resolve().parent.parent
-SCENARIO_DIR = REPO_ROOT / "scenarios"
-SCHEMA_PATH = REPO_ROOT / "schemas" / "scenario.schema.json"
+SCENARIO_DIR = data_dir("scenarios")
+SCHEMA_PATH = data_dir("schemas") / "scenario.schema.json"
 
 Waypoint = tuple[float, float]
 
@@ -124,7 +123,7 @@ def lawnmower(origin: tuple[float, float], length: float, width: float, spacing:
 # ------------------------------------------------------------------------------------
 
 def shipped_scenarios() -> list[str]:
-    """Names of the scenarios in the repository's ``scenarios/`` folder."""
+    """Names of the shipped scenarios (``scenarios/`` in the repository, package data once installed)."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 

@@ -1,0 +1,157 @@
+"""Which files are trees: `btrun validate DIR` and the pre-commit hook decide by content.
+
+A repository holds many XML and YAML files that are not behaviour trees (`.pre-commit-config.yaml`,
+CI workflows, campaign plans, scenarios, launch files).  Feeding them to the tree checks reports
+them as broken trees, so each candidate is opened and classified:
+
+- XML (`.xml`, `.btproj`): a tree when its root element is `<root>`.  A file that does not parse is
+  a tree when its text has a `<root` or `<BehaviorTree` tag, so a half-edited tree is still
+  reported (with its parse error), not silently skipped.
+- YAML (`.yaml`, `.yml`): a tree when it is a mapping with one of the tree format's top-level keys
+  that only a tree has (`btcpp_format`, `main_tree`, `trees`).  A file that does not parse is a
+  tree when one of those keys starts a line.
+
+Walking a folder does not descend into hidden folders (`.git`, `.github`, `.venv`...), virtual
+environments (a `pyvenv.cfg` or `conda-meta` inside), `__pycache__` or `node_modules`; `--exclude
+GLOB` (matched against the path as given and against each trailing part of it) skips the rest.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator
+
+XML_SUFFIXES = (".xml", ".btproj")
+YAML_SUFFIXES = (".yaml", ".yml")
+TREE_SUFFIXES = XML_SUFFIXES + YAML_SUFFIXES
+
+#: top-level keys only a YAML tree file has (docs/yaml-format.md)
+YAML_TREE_KEYS = ("btcpp_format", "main_tree", "trees")
+
+_SKIP_DIRS = ("__pycache__", "node_modules")
+_XML_ROOT = re.compile(rb"<\s*(?:[A-Za-z_][\w.-]*:)?([A-Za-z_][\w.-]*)")
+_XML_TREE_TEXT = re.compile(rb"<\s*(root|BehaviorTree)\b")
+_YAML_TREE_TEXT = re.compile(r"^(" + "|".join(YAML_TREE_KEYS) + r")\s*:", re.MULTILINE)
+
+
+@dataclass
+class Discovery:
+    """The outcome of looking through the given paths."""
+
+    trees: list[str] = field(default_factory=list)
+    #: (path, why it is not checked)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+
+
+def tree_kind(path: str | Path) -> str | None:
+    """Why `path` is not a tree (a short reason), or None when it is one."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in TREE_SUFFIXES:
+        return f"not a tree file type ({suffix or 'no extension'})"
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        return None if p.exists() else f"cannot read it: {exc.strerror or exc}"
+    if suffix in XML_SUFFIXES:
+        return _xml_reason(data)
+    return _yaml_reason(data)
+
+
+def _xml_reason(data: bytes) -> str | None:
+    from lxml import etree
+
+    try:
+        parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False, recover=False)
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError:
+        return None if _XML_TREE_TEXT.search(data) else "XML that is neither well formed nor a tree"
+    except ValueError:  # e.g. an encoding declaration lxml refuses on bytes: let the reader say so
+        return None
+    tag = etree.QName(root).localname if isinstance(root.tag, str) else ""
+    return None if tag == "root" else f"XML whose root is <{tag}>, not <root>"
+
+
+def _yaml_reason(data: bytes) -> str | None:
+    import yaml
+
+    text = data.decode("utf-8", errors="replace")
+    try:
+        docs = list(yaml.safe_load_all(text))
+    except yaml.YAMLError:
+        return None if _YAML_TREE_TEXT.search(text) else "YAML that does not parse and has no tree keys"
+    for doc in docs:
+        if isinstance(doc, dict) and any(k in doc for k in YAML_TREE_KEYS):
+            return None
+    keys = next((sorted(map(str, d))[:4] for d in docs if isinstance(d, dict)), None)
+    if keys is not None:
+        return "YAML without the tree keys (" + "/".join(YAML_TREE_KEYS) + "); top-level keys: " + ", ".join(keys)
+    return "YAML that is not a mapping"
+
+
+def _excluded(path: Path, excludes: Iterable[str]) -> bool:
+    text = path.as_posix()
+    parts = path.parts
+    tails = ["/".join(parts[i:]) for i in range(len(parts))]
+    for pattern in excludes:
+        pat = pattern.rstrip("/")
+        if fnmatch.fnmatch(text, pat) or any(fnmatch.fnmatch(t, pat) for t in tails):
+            return True
+    return False
+
+
+def skip_dir(d: Path) -> str | None:
+    """Why a folder is not walked into, or None."""
+    name = d.name
+    if name.startswith(".") and name not in (".", ".."):
+        return "hidden folder"
+    if name in _SKIP_DIRS:
+        return f"{name} folder"
+    if (d / "pyvenv.cfg").is_file() or (d / "conda-meta").is_dir():
+        return "virtual environment"
+    return None
+
+
+def _walk(root: Path, excludes: tuple[str, ...], skipped: list[tuple[str, str]]) -> Iterator[Path]:
+    for dirpath, dirnames, filenames in os.walk(root):
+        here = Path(dirpath)
+        keep = []
+        for d in sorted(dirnames):
+            sub = here / d
+            why = skip_dir(sub) or ("excluded" if _excluded(sub, excludes) else None)
+            if why:
+                skipped.append((str(sub) + "/", why))
+            else:
+                keep.append(d)
+        dirnames[:] = keep
+        for f in sorted(filenames):
+            yield here / f
+
+
+def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Discovery:
+    """Classify every file under `paths` (files as given, folders walked)."""
+    excl = tuple(excludes)
+    out = Discovery()
+    for given in paths:
+        path = Path(given)
+        files: Iterable[Path] = _walk(path, excl, out.skipped) if path.is_dir() else (path,)
+        walked = path.is_dir()
+        for f in files:
+            if _excluded(f, excl):
+                out.skipped.append((str(f), "excluded"))
+                continue
+            if walked and f.suffix.lower() not in TREE_SUFFIXES:
+                continue  # a folder's other files are not candidates at all; listing them is noise
+            why = tree_kind(f)
+            if why is None:
+                out.trees.append(str(f))
+            else:
+                out.skipped.append((str(f), why))
+    return out
+
+
+__all__ = ["Discovery", "discover", "tree_kind", "skip_dir", "TREE_SUFFIXES", "YAML_TREE_KEYS"]
