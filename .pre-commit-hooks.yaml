@@ -1,7 +1,11 @@
+# btrun validate as a pre-commit hook.  Every XML/YAML file of a commit is offered; btrun decides
+# by content which are trees (XML with a <root> root, YAML with btcpp_format/main_tree/trees), so
+# .pre-commit-config.yaml, CI workflows, campaign plans and scenarios are skipped, not reported.
+# Plugins, palettes (--models), excludes and warnings-as-errors come from [tool.btrun] in
+# pyproject.toml or a btrun.toml (see docs/ci.md); `args:` in your config adds flags.
 - id: btrun-validate
   name: btrun validate
   description: Check BehaviorTree.CPP v4 / YAML tree files (schema, node IDs, ports, subtrees, v3 constructs)
   entry: btrun validate
   language: python
-  files: '\.(xml|ya?ml)$'
-  exclude: '^(scenarios|schemas|\.github)/'
+  files: '\.(xml|ya?ml|btproj)$'
