@@ -295,8 +295,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
             for d in ds:
                 click.echo(d.format())
         clean = sum(1 for ds in results.values() if not ds)
-        skipped = f"; {len(found.skipped)} skipped{'' if verbose else ' (--verbose lists them)'}" \
-            if found.skipped else ""
+        n_skip = sum(1 for f, _ in found.skipped if not f.endswith("/"))  # files; folders only with -v
+        skipped = f"; {n_skip} skipped{'' if verbose else ' (--verbose lists them)'}" if n_skip else ""
         click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s){skipped}")
     bad = n_err > 0 or (settings.warnings_as_errors and n_warn > 0)
     sys.exit(1 if bad else 0)

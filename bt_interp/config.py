@@ -106,15 +106,18 @@ def _read(path: Path) -> dict:
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        line, col = _toml_pos(str(exc))
+        line, col = _toml_pos(str(exc), path.read_text(encoding="utf-8"))
         raise LoadError(f"{path.name} is not valid TOML: {exc}", SourceLoc(str(path), line, col),
                         code="config") from None
 
 
-def _toml_pos(msg: str) -> tuple[int, int]:
+def _toml_pos(msg: str, text: str) -> tuple[int, int]:
     import re
     m = re.search(r"line (\d+), column (\d+)", msg)
-    return (int(m.group(1)), int(m.group(2))) if m else (1, 1)
+    if m:
+        return int(m.group(1)), int(m.group(2))
+    lines = text.splitlines() or [""]
+    return len(lines), len(lines[-1]) + 1  # "at end of document"
 
 
 def _key_line(path: Path, key: str) -> int:

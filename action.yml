@@ -1,0 +1,49 @@
+# A composite GitHub Action: `uses: <owner>/bt_interp@<tag>` installs btrun from this repository at
+# that tag (pip, non-editable: the wheel carries schemas, scenarios and the AUV plugin) and runs
+# `btrun validate`.  Settings (plugins, models, excludes, warnings-as-errors) come from
+# [tool.btrun] in your pyproject.toml or a btrun.toml, as for the pre-commit hook.  docs/ci.md
+# shows whole workflows; tests/test_ci_recipes.py runs this file's validate step.
+name: btrun validate
+description: Check BehaviorTree.CPP v4 / YAML behaviour trees (schema, node IDs, ports, subtrees) with btrun
+branding:
+  icon: check-circle
+  color: blue
+inputs:
+  paths:
+    description: Files or folders to check (space-separated); folders are searched for trees by content
+    default: "."
+  format:
+    description: "github (annotations on the pull request), sarif (a SARIF 2.1.0 log in sarif-file), text or json"
+    default: github
+  sarif-file:
+    description: With format sarif, the file the log is written to (upload it with github/codeql-action/upload-sarif)
+    default: btrun.sarif
+  args:
+    description: More `btrun validate` arguments, e.g. "--plugin my_nodes.py --warnings-as-errors"
+    default: ""
+  python-version:
+    description: The Python that runs btrun
+    default: "3.11"
+runs:
+  using: composite
+  steps:
+    - uses: actions/setup-python@v5
+      with:
+        python-version: ${{ inputs.python-version }}
+    - name: Install btrun
+      shell: bash
+      run: python -m pip install --disable-pip-version-check "${{ github.action_path }}"
+    - name: btrun validate
+      shell: bash
+      env:
+        BTRUN_PATHS: ${{ inputs.paths }}
+        BTRUN_FORMAT: ${{ inputs.format }}
+        BTRUN_SARIF: ${{ inputs.sarif-file }}
+        BTRUN_ARGS: ${{ inputs.args }}
+      run: |
+        # word splitting of BTRUN_ARGS and BTRUN_PATHS is intended: several flags, several paths
+        if [ "$BTRUN_FORMAT" = sarif ]; then
+          btrun validate --format sarif $BTRUN_ARGS $BTRUN_PATHS > "$BTRUN_SARIF"
+        else
+          btrun validate --format "$BTRUN_FORMAT" $BTRUN_ARGS $BTRUN_PATHS
+        fi
