@@ -390,6 +390,9 @@ def convert_cmd(file, output, to_fmt, from_v3):
             out = formats.dumps(formats.parse(out, path=file, format="xml"), "yaml")
     else:
         doc = formats.load_file(file, resolve_includes=False)
+        if output:
+            from .formats.rebase import rebase_includes
+            doc = rebase_includes(doc, file, output)  # includes stay relative to the file that has them
         if to_fmt is None:
             if output:
                 to_fmt = "yaml" if output.endswith((".yaml", ".yml")) else "xml"

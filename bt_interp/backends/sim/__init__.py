@@ -2,8 +2,9 @@
 
     from bt_interp.backends.sim import Simulator, load_scenario
     sim = Simulator(load_scenario("nominal"), seed=1)
-    tree = load("trees/auv_mission.xml", registry=reg, backend=sim.vehicle, clock=sim.clock)
-    tree.run(rate=10)          # each tick's clock.sleep(0.1) steps the simulated world
+    tree = load("trees/auv_mission.xml", registry=reg, backend=sim.vehicle, clock=sim.clock,
+                blackboard=sim.mission)
+    tree.run(rate=10, max_ticks=50_000)   # each tick's clock.sleep(0.1) steps the simulated world
 
 Modules: `scenario` (YAML files, schema, survey patterns), `world` (seabed,
 ship, obstacles, anomaly), `vehicle` (the `Vehicle` implementation),

@@ -1,0 +1,138 @@
+"""The CI recipes users copy: action.yml (a composite GitHub Action) and .pre-commit-hooks.yaml.
+
+action.yml is parsed, its command lines are checked against the CLI's own options, and its
+validate step is run as GitHub would run it (bash, the inputs substituted), against trees.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from bt_interp.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+ACTION = yaml.safe_load((REPO / "action.yml").read_text(encoding="utf-8"))
+EXPR = re.compile(r"\$\{\{\s*([\w.-]+)\s*\}\}")
+
+BROKEN = """\
+<root BTCPP_format="4" main_tree_to_execute="M">
+  <BehaviorTree ID="M">
+    <Sequence>
+      <NoLeeks/>
+    </Sequence>
+  </BehaviorTree>
+</root>
+"""
+
+
+def substitute(text: str, inputs: dict[str, str]) -> str:
+    def one(m: re.Match) -> str:
+        name = m.group(1)
+        if name.startswith("inputs."):
+            return inputs[name[len("inputs."):]]
+        if name == "github.action_path":
+            return str(REPO)
+        raise AssertionError(f"unknown expression {name} in action.yml")
+    return EXPR.sub(one, text)
+
+
+def action_inputs(given: dict[str, str] | None = None) -> dict[str, str]:
+    inputs = {k: str(v.get("default", "")) for k, v in ACTION["inputs"].items()}
+    unknown = set(given or {}) - set(inputs)
+    assert not unknown, f"not inputs of action.yml: {unknown}"
+    inputs.update({k: str(v) for k, v in (given or {}).items()})
+    return inputs
+
+
+def run_action(cwd: Path, given: dict[str, str] | None = None) -> list[subprocess.CompletedProcess]:
+    """Run the action's own steps (not the setup-python / pip install ones: btrun is installed here)."""
+    inputs = action_inputs(given)
+    results = []
+    for step in ACTION["runs"]["steps"]:
+        if "run" not in step or "pip install" in step["run"]:
+            continue
+        env = dict(os.environ)
+        env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+        env.update({k: substitute(str(v), inputs) for k, v in step.get("env", {}).items()})
+        assert step["shell"] == "bash"
+        results.append(subprocess.run(["bash", "-e", "-c", substitute(step["run"], inputs)], cwd=cwd, env=env,
+                                      capture_output=True, text=True, timeout=300))
+    return results
+
+
+def test_action_is_a_composite_action_with_documented_inputs():
+    assert ACTION["runs"]["using"] == "composite"
+    assert ACTION["name"] and ACTION["description"]
+    for name, spec in ACTION["inputs"].items():
+        assert spec.get("description"), name
+    steps = ACTION["runs"]["steps"]
+    assert steps[0]["uses"].startswith("actions/setup-python@")
+    install = steps[1]["run"]
+    assert "pip install" in install and "${{ github.action_path }}" in install and " -e " not in install
+    for step in steps:
+        if "run" in step:
+            assert step["shell"] == "bash"
+            for expr in EXPR.findall(step["run"]) + EXPR.findall(str(step.get("env", ""))):
+                assert expr == "github.action_path" or expr.removeprefix("inputs.") in ACTION["inputs"], expr
+
+
+def test_action_command_lines_match_the_cli():
+    """Every flag the action passes is a flag of `btrun validate`; its formats are the CLI's."""
+    validate = main.commands["validate"]
+    flags = {o for p in validate.params for o in getattr(p, "opts", []) + getattr(p, "secondary_opts", [])}
+    fmt = next(p for p in validate.params if p.name == "fmt")
+    script = next(s["run"] for s in ACTION["runs"]["steps"] if "btrun validate" in s.get("run", ""))
+    lines = [ln.strip() for ln in script.splitlines() if ln.strip().startswith("btrun ")]
+    assert lines
+    for line in lines:
+        words = shlex.split(line.split(">")[0])
+        assert words[:2] == ["btrun", "validate"]
+        for w in words[2:]:
+            if w.startswith("-"):
+                assert w in flags, w
+        if "--format" in words:
+            value = words[words.index("--format") + 1]
+            assert value == "sarif" or value == '$BTRUN_FORMAT', value
+    described = re.findall(r"\b(github|sarif|text|json)\b", ACTION["inputs"]["format"]["description"])
+    assert sorted(set(described)) == sorted(fmt.type.choices)
+    assert ACTION["inputs"]["format"]["default"] in fmt.type.choices
+
+
+def test_action_validate_step_annotates_a_broken_tree(tmp_path):
+    (tmp_path / "trees").mkdir()
+    (tmp_path / "trees" / "bad.xml").write_text(BROKEN, encoding="utf-8")
+    (tmp_path / "notes.yaml").write_text("name: not a tree\n", encoding="utf-8")
+    (r,) = run_action(tmp_path)
+    assert r.returncode == 1, r.stderr
+    assert r.stdout.startswith("::error file=trees/bad.xml,line=4,col=7::unknown node 'NoLeeks'"), r.stdout
+    (r,) = run_action(tmp_path, {"paths": "notes.yaml"})
+    assert (r.returncode, r.stdout) == (0, "")
+
+
+def test_action_sarif_mode_writes_the_file(tmp_path):
+    import json
+    (tmp_path / "bad.xml").write_text(BROKEN, encoding="utf-8")
+    (r,) = run_action(tmp_path, {"format": "sarif", "sarif-file": "out.sarif", "args": "--no-default-plugins"})
+    assert r.returncode == 1 and r.stdout == ""
+    log = json.loads((tmp_path / "out.sarif").read_text(encoding="utf-8"))
+    (result,) = log["runs"][0]["results"]
+    assert result["ruleId"] == "unknown-node" and result["locations"][0]["physicalLocation"]["region"] == \
+        {"startLine": 4, "startColumn": 7}
+
+
+def test_pre_commit_hook_definition():
+    (hook,) = yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+    assert hook["id"] == "btrun-validate" and hook["language"] == "python"
+    assert shlex.split(hook["entry"])[:2] == ["btrun", "validate"]
+    files = re.compile(hook["files"])
+    for name in ("trees/a.xml", "a.yaml", ".github/workflows/ci.yml", "p.btproj"):
+        assert files.search(name), name
+    assert not files.search("README.md")
+    assert "exclude" not in hook  # btrun decides by content which files are trees
