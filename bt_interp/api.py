@@ -77,7 +77,7 @@ def build(doc: Document, registry: Registry | None = None, *, tree_id: str | Non
                   blackboard=blackboard, validate=validate)
 
 
-def _build(doc: Document, shapes: list | None, registry: Registry | None, *, tree_id: str | None, backend: Any,
+def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *, tree_id: str | None, backend: Any,
            clock: Any, strict: bool, blackboard: Mapping[str, Any] | None, validate: bool) -> Tree:
     """`build`, given the node shapes when the reader collected them (for the schema check)."""
     registry = registry if registry is not None else Registry()
@@ -93,7 +93,7 @@ def _build(doc: Document, shapes: list | None, registry: Registry | None, *, tre
         return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 
-def _schema_check(doc: Document, shapes: list | None = None) -> None:
+def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:
     try:
         from .schema import validate_document
     except ImportError:  # the schema module is optional for the runtime

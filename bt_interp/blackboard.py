@@ -30,7 +30,7 @@ class Blackboard:
         self._remap: dict[str, str] = dict(remap or {})
         self.autoremap = autoremap
         self.name = name
-        self.enums = enums if enums is not None else (parent.enums if parent is not None else {})
+        self.enums: Mapping[str, int] = enums if enums is not None else (parent.enums if parent is not None else {})
         #: one counter for the whole tree's blackboards, bumped on every write: a script that
         #: only reads can reuse its value while it has not moved (`bt_interp.conditions`)
         self.version: list[int] = parent.version if parent is not None else [0]
@@ -50,7 +50,7 @@ class Blackboard:
                 bb, key = bb.parent, remapped
                 continue
             if bb.autoremap and key[:1] != "_":
-                bb = bb.parent
+                bb = bb.parent  # type: ignore[assignment]  # not None: returned above when it is
                 continue
             return bb, key
 

@@ -130,6 +130,7 @@ class _Builder:
             prepare = nt.id == "SetBlackboard" or getattr(nt.cls, "prepare", None) is not None
         else:
             kind = _PLUGIN
+            cls: type[Node]
             if nt.kind == "Condition":
                 cls = FunctionCondition
             elif nt.is_generator:
@@ -263,6 +264,7 @@ class _Builder:
                 const[pname] = v
         node._ports = values
         fn = nt.fn
+        assert fn is not None  # a plugin node type always has its function
         if not dynamic:
             node.call = functools.partial(fn, **const) if const else fn
         else:
@@ -310,7 +312,7 @@ class _Builder:
                 child_bb.add_remapping(port, strip_pointer(raw))
             else:
                 child_bb.set_local(port, raw)
-        node = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec, None, "SubTree")
+        node: Any = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec, None, "SubTree")
         node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)

@@ -9,7 +9,7 @@ a located `Diagnostic`; nothing is raised.
 
 from __future__ import annotations
 
-from typing import Iterable
+from typing import Any, Callable, Iterable
 
 from .errors import Diagnostic, ScriptError, did_you_mean
 from .model import Document, NodeModel, NodeSpec, TreeSpec
@@ -49,7 +49,7 @@ class _Checker:
         self.diags: list[Diagnostic] = []
         try:
             from .script import compile_script
-            self.compile_script = compile_script
+            self.compile_script: Callable[..., Any] | None = compile_script
         except ImportError:
             self.compile_script = None
 
@@ -225,6 +225,8 @@ class _Checker:
             state[tid] = 1
             for s in edges.get(tid, ()):
                 nxt = s.ref
+                if nxt is None:
+                    continue  # a SubTree without an ID, reported on its own
                 if state.get(nxt) == 1:
                     cyc = chain[chain.index(nxt):] + [nxt] if nxt in chain else [tid, nxt]
                     key = "->".join(sorted(set(cyc)))

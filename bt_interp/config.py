@@ -29,7 +29,7 @@ from .model import SourceLoc
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
 
 #: key -> (type name, is a list of paths)
 KEYS: dict[str, tuple[type, bool]] = {
@@ -93,8 +93,8 @@ def find_config(start: str | Path | None = None) -> tuple[Path, str] | None:
     return None
 
 
-def _table(path: Path, dotted: str) -> dict | None:
-    data = _read(path)
+def _table(path: Path, dotted: str) -> dict[str, Any] | None:
+    data: Any = _read(path)
     for part in dotted.split(".") if dotted else ():
         data = data.get(part) if isinstance(data, dict) else None
         if data is None:
@@ -102,9 +102,9 @@ def _table(path: Path, dotted: str) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def _read(path: Path) -> dict:
+def _read(path: Path) -> dict[str, Any]:
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return dict(tomllib.loads(path.read_text(encoding="utf-8")))
     except tomllib.TOMLDecodeError as exc:
         line, col = _toml_pos(str(exc), path.read_text(encoding="utf-8"))
         raise LoadError(f"{path.name} is not valid TOML: {exc}", SourceLoc(str(path), line, col),

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 from .model import SourceLoc
 
@@ -62,7 +62,7 @@ class Diagnostic:
                 source_lines = self.loc.source_lines()
             if source_lines and 0 < self.loc.line <= len(source_lines):
                 line_text = source_lines[self.loc.line - 1].rstrip("\r\n")
-        if line_text is not None:
+        if line_text is not None and self.loc is not None:
             shown = line_text.expandtabs(4)
             if len(shown) > 200:
                 start = max(0, (self.loc.col or 1) - 80)
@@ -76,8 +76,8 @@ class Diagnostic:
             out.append(f"  hint: {self.hint}")
         return "\n".join(out)
 
-    def as_dict(self) -> dict:
-        d = {"severity": self.severity, "code": self.code, "message": self.message, "hint": self.hint}
+    def as_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"severity": self.severity, "code": self.code, "message": self.message, "hint": self.hint}
         if self.loc is not None:
             d.update(file=self.loc.file, line=self.loc.line, col=self.loc.col)
         return d

@@ -28,10 +28,13 @@ import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import TYPE_CHECKING, Any, Callable, Iterator
 
 from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .nodes.base import Node
 
 RESERVED_PARAMS = ("vehicle", "blackboard", "clock", "node")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.:\-]*$")
@@ -188,7 +191,7 @@ class Registry:
         self._types[name] = nt
         return nt
 
-    def register_class(self, cls: type, *, builtin: bool = False, name: str | None = None,
+    def register_class(self, cls: type[Node], *, builtin: bool = False, name: str | None = None,
                        replace: bool = False) -> NodeType:
         """Register a runtime node class (a subclass of `bt_interp.nodes.Node`)."""
         node_id = name or cls.ID
@@ -208,7 +211,7 @@ class Registry:
         Returns the node IDs it registered.
         """
         before = set(self._types)
-        module = module_or_path
+        module: Any = module_or_path
         if isinstance(module_or_path, str):
             try:
                 module = _import_plugin(module_or_path)
@@ -318,6 +321,8 @@ def _import_plugin(spec: str):
         if mod_name in sys.modules:
             return sys.modules[mod_name]
         s = importlib.util.spec_from_file_location(mod_name, path)
+        if s is None or s.loader is None:
+            raise RegistrationError(f"cannot import plugin file {spec} (not a Python source file?)")
         module = importlib.util.module_from_spec(s)
         sys.modules[mod_name] = module
         try:

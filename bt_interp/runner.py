@@ -80,6 +80,7 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
         from .backends.sim import Simulator, load_scenario
+        scenario: Any
         if opts.scenario_data is not None:
             scenario = opts.scenario_data
         elif opts.scenario or opts.sim:
@@ -92,7 +93,7 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
             data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            sim = create_backend(opts.backend, data, opts.seed or 0)
+            sim = create_backend(opts.backend or "", data, opts.seed or 0)  # set: not --sim
         vehicle, clock = sim.vehicle, sim.clock
         mission = getattr(sim, "mission", None) or {}
         blackboard.update(mission)

@@ -370,7 +370,7 @@ def validate_document(doc: Document, shapes: Sequence[NodeSpec] | None = None) -
 
     if shapes is not None and shapes_decide():
         node_ok, top_ok = _fast("tree", "node"), _fast("tree")
-        if top_ok(to_data(doc, shallow=True)) and all(node_ok(node_to_data(n, True)) for n in shapes):
+        if node_ok is not None and top_ok is not None and top_ok(to_data(doc, shallow=True)) and all(node_ok(node_to_data(n, True)) for n in shapes):
             return []
     data = to_data(doc)
     if is_valid(data):

@@ -250,7 +250,7 @@ class _Worker:
         self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
         self.proc.start()
         child.close()
-        self.task: dict | None = None
+        self.task: Any = None  # the task dict while busy, None when idle
         self.started = 0.0
 
     def give(self, task: dict) -> None:

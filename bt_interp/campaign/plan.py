@@ -145,7 +145,7 @@ def loads_plan(text: str, path: str | Path | None = None) -> Plan:
             raise LoadError([Diagnostic(exc.message, locate(("base",)), exc.hint, code="plan")]) from None
         raise
     limits = data.get("limits", {})
-    props = []
+    props: list[Any] = []
     for item in data.get("properties", []) or []:
         if isinstance(item, str):
             props.append((item, {}))
@@ -155,12 +155,12 @@ def loads_plan(text: str, path: str | Path | None = None) -> Plan:
     if not data.get("properties"):
         from .properties import DEFAULT_PROPERTIES
         props = [(n, {}) for n in DEFAULT_PROPERTIES]
+    abort_faults: list[str] | tuple[str, ...] = data.get("abort_faults", ABORT_FAULTS)
     return Plan(data=data, path=path, base=base_sc.as_dict(), base_name=base_sc.name,
                 seed=int(data.get("seed", 0)), rate=float(data.get("rate", 10.0)),
                 sim_time=float(limits["sim_time"]) if "sim_time" in limits else base_sc.time_limit,
                 wall_time=float(limits.get("wall_time", 120.0)), properties=props,
-                abort_faults=tuple(data.get("abort_faults", ABORT_FAULTS)),
-                weight_drop_faults=tuple(data.get("weight_drop_faults", data.get("abort_faults", ABORT_FAULTS))),
+                abort_faults=tuple(abort_faults), weight_drop_faults=tuple(data.get("weight_drop_faults", abort_faults)),
                 name=str(data.get("name") or (path.stem if path else "campaign")), _nodes=nodes)
 
 
@@ -183,7 +183,7 @@ def expand(plan: Plan) -> list[RunSpec]:
     from ..backends.sim import FAULT_KINDS
     data = plan.data
     axes: list[tuple[str, list, tuple]] = []       # (parameter name, values, plan path for errors)
-    faults = data.get("faults")
+    faults: Any = data.get("faults")
     if faults:
         kinds = list(FAULT_KINDS) if faults["kinds"] == "all" else list(faults["kinds"])
         axes.append(("fault", kinds, ("faults", "kinds")))
@@ -310,6 +310,7 @@ def _check_scenario(sc: dict, params: dict, plan: Plan, axes, checked: set) -> N
         scenario_from_dict(sc)
     except LoadError as exc:
         d = exc.diagnostics[0]
+        where: tuple[str, ...]
         where, key = ("faults",), "kinds"
         inj = params.get("inject")
         if d.message.startswith("faults[") and isinstance(inj, str):

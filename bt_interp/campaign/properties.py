@@ -161,6 +161,7 @@ def abort_latched(run: RunRecord):
     if f is None and run.abort_time is None:
         return None
     if run.abort_time is None:
+        assert f is not None  # both None returned above
         return False, f"{f[1]} at {f[0]:.0f} s: the abort was never set"
     if run.abort_cleared_at is not None:
         return False, f"abort set at {run.abort_time:.1f} s, cleared at {run.abort_cleared_at:.1f} s"

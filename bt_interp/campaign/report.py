@@ -139,7 +139,7 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
             v = r.get(f"prop.{n}")
             if v in counts[n]:
                 counts[n][v] += 1
-    status = defaultdict(int)
+    status: defaultdict[str, int] = defaultdict(int)
     for r in rows:
         status[str(r.get("status"))] += 1
     param_cols = [c for c in (rows[0] if rows else {}) if c not in _NOT_PARAMS and not c.startswith("prop.")]

@@ -81,7 +81,7 @@ class ResultsTable:
         self.path = self.dir / "runs.csv"
         self.cols = cols
         self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
-        self._fh = None
+        self._fh: Any = None  # the open runs.csv
 
     def resume(self) -> set[str]:
         """Read the rows already there; return their keys.  Raises LoadError if another plan wrote them."""

@@ -114,6 +114,7 @@ class _Source:
     def loc_at(self, offset: int) -> SourceLoc:
         if self._line_starts is None:
             self.offset(1, 1)
+        assert self._line_starts is not None  # offset() computed them
         import bisect
         line = bisect.bisect_right(self._line_starts, offset)
         return SourceLoc(self.file, line, offset - self._line_starts[line - 1] + 1, self.loc_text)
@@ -294,7 +295,7 @@ class _Reader:
                                                        loc_text)))
                 if want_shapes:
                     if not attrs:
-                        key = tag
+                        key: Any = tag
                     elif len(attrs) == 1:
                         for key in attrs:  # the one attribute name (cheaper than unpacking)
                             key = (tag, key)
@@ -458,9 +459,9 @@ class _Reader:
                                   meta=attrs)
                 if mid:
                     if mid in self.doc.models:
-                        first = self.doc.models[mid].loc
+                        earlier = self.doc.models[mid].loc
                         self.error(f"node model '{mid}' is declared twice in <TreeNodesModel>"
-                                   + (f" (first at line {first.line})" if first else ""), loc,
+                                   + (f" (first at line {earlier.line})" if earlier else ""), loc,
                                    code="duplicate-model")
                     else:
                         self.doc.models[mid] = model
@@ -605,8 +606,8 @@ def _write_node(node: NodeSpec, indent: str, out: list[str]) -> None:
         return
     out.append(head + ">")
     inner = indent + "  "
-    for c in node.children:
-        _write_node(c, inner, out)
+    for child in node.children:
+        _write_node(child, inner, out)
     out.append(f"{indent}</{tag}>")
 
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 import gc
 import json
 import re
-from typing import Any
+from typing import Any, Sequence
 
 import yaml as _pyyaml
 
@@ -216,6 +216,7 @@ def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tup
     root_mark = (1, 1)
     documents = 0
     E = _pyyaml.events
+    ev: Any  # one of the event classes, told apart by `type(ev) is` (faster than isinstance)
     for ev in _pyyaml.parse(text, Loader=_Loader):
         cls = type(ev)
         if cls is E.ScalarEvent or cls is E.MappingStartEvent or cls is E.SequenceStartEvent:
@@ -491,7 +492,7 @@ def _flow_map(body: dict) -> str:
     return "{" + ", ".join(f"{_key(k)}: {_scalar(v)}" for k, v in body.items()) + "}"
 
 
-def _comment_lines(comments: list[str], indent: str, out: list[str]) -> None:
+def _comment_lines(comments: Sequence[str], indent: str, out: list[str]) -> None:
     for c in comments:
         for line in c.splitlines() or [""]:
             out.append(f"{indent}#{line}" if line.startswith(" ") else f"{indent}# {line}" if line else f"{indent}#")

@@ -45,7 +45,7 @@ class TreeContext:
         self.strict = strict
         self.emit: Callable[["Node", Status, Status], None] | None = None
         self.on_error: Callable[["Node", BaseException], Status] | None = None
-        self.tree = None
+        self.tree: Any = None  # the Tree, once built
         self.tick_count = 0
 
 
@@ -174,7 +174,7 @@ class Node:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
 
 
-def make_factory(cls: type) -> Callable[..., Node]:
+def make_factory(cls: "type[Node]") -> Callable[..., Node]:
     """A function `(name, path, ctx, blackboard, spec, ports, node_id) -> node` doing what
     `cls(..., loc=spec.loc, ...)` does, generated for the class (no `__init__` chain, no argument
     packing); the node's `loc` is read from `spec` (its NodeSpec) only when first asked for.
@@ -223,7 +223,7 @@ class _SpecLoc:
         return loc
 
 
-Node.loc = _SpecLoc()  # type: ignore[attr-defined]
+Node.loc = _SpecLoc()  # type: ignore[assignment]
 
 
 class _Pointer:
@@ -286,7 +286,7 @@ class LeafNode(Node):
 
 class ControlNode(Node):
     KIND = "Control"
-    CHILDREN = (1, None)
+    CHILDREN: tuple[int, int | None] = (1, None)
 
     def reset_children(self) -> None:
         for c in self.children:

@@ -9,12 +9,16 @@ build error located at the attribute.
 from __future__ import annotations
 
 from collections import deque
+from typing import TYPE_CHECKING
 
 from ..ports import PortInfo, convert
 from ..status import Status
 from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError,
                    PortReadError, _Pointer)
 from .decorators import _finish
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..script import CompiledScript
 
 def _returned_status(node, port: str) -> Status:
     """The status port `port` (`else`, `if_empty`): converted when the tree was built (the
@@ -33,6 +37,7 @@ class _Scripted:
     """Mixin: compile the `code`-like port once, at build time."""
 
     SCRIPT_PORT = "code"
+    script: CompiledScript | None
 
     def prepare(self, spec) -> None:
         from ..script import compile_script

@@ -154,12 +154,12 @@ class _Builder:
         elif kind == "Decorator":
             text, rest = _decorator_text(spec)
             title = f"◇ {text}"
-            details = ([spec.name] if named else []) + rest
+            details = ([spec.name or ""] if named else []) + rest
         elif kind == "SubTree":
             title = f"▸ {spec.ref or '?'}"
             details = ([spec.name] if spec.name and spec.name != spec.ref else []) + _port_lines(spec.ports)
         else:
-            title = spec.name if named else spec.id
+            title = (spec.name or spec.id) if named else spec.id
             details = ([spec.id] if named else []) + _port_lines(spec.ports)
         # by path (from a trace), else by name (a leaf's name defaults to its ID)
         key = spec.name or (spec.id if kind in ("Action", "Condition") else None)
@@ -170,7 +170,7 @@ class _Builder:
             tree = self.doc.trees.get(spec.ref or "")
             if self.expand and tree is not None and tree.root is not None and spec.ref not in stack:
                 root = tree.root
-                kids.append((root, f"{path}/{root.name or root.id}", stack + (spec.ref,)))
+                kids.append((root, f"{path}/{root.name or root.id}", stack + (spec.ref or "",)))
         else:
             for c, label in zip(spec.children, child_labels(spec.children)):
                 kids.append((c, f"{path}/{label}", stack))
@@ -446,6 +446,8 @@ def statuses_from_trace(records: list[dict]) -> dict[str, str]:
         if r.get("type") != "status" or "path" not in r:
             continue
         new = r.get("new")
+        if new is None:
+            continue  # not a status record of this trace format
         if new == "IDLE":
             if r.get("old") == "RUNNING":
                 out[r["path"]] = "HALTED"

@@ -38,6 +38,9 @@ class Narrative:
         self.live = live
         self.n = 0
         self._live_lines = 0
+        #: called with a one-line progress text (`btrun --quiet` on a terminal sets it)
+        self.progress: Callable[[str], None] | None = None
+        self._next_progress = 0.0
 
     def on_status(self, ev) -> None:
         if self.quiet or self.live:
@@ -86,7 +89,7 @@ class Narrative:
     def _progress(self, tree, status) -> None:
         import time as _time
         now = _time.monotonic()
-        if now < self._next_progress:
+        if now < self._next_progress or self.progress is None:
             return
         self._next_progress = now + 0.2
         phase = mission_phase(tree)

@@ -31,7 +31,8 @@ def _label(spec: NodeSpec) -> str:
 def outline(doc: Document, tree_id: str | None = None, *, expand_subtrees: bool = False,
             statuses: dict[str, str] | None = None) -> str:
     """The outline of one tree (default: main tree; all trees if the file does not say)."""
-    ids = [tree_id] if tree_id else ([doc.main_tree_id()] if doc.main_tree_id() else list(doc.trees))
+    main = doc.main_tree_id()
+    ids = [tree_id] if tree_id else ([main] if main else list(doc.trees))
     lines: list[str] = []
     for tid in ids:
         tree = doc.trees[tid]

@@ -228,7 +228,8 @@ def _short_label(ev: dict) -> str:
         return "alt. survey"
     return {"weight_dropped": "weight dropped", "compass_calibrated": "compass ok",
             "calibration_started": "calibrate", "payload_on": "payload on", "payload_off": "payload off",
-            "seabed_contact": "seabed contact", "battery_empty": "battery empty"}.get(kind, ev.get("detail", kind))
+            "seabed_contact": "seabed contact", "battery_empty": "battery empty"}.get(
+        kind or "", str(ev.get("detail", kind or "")))
 
 
 def event_markers(records: list[dict]) -> list[Marker]:
@@ -283,7 +284,7 @@ class _Run:
         self.world: dict[str, Any] = self.run.get("world") or {}
         self.samples = [r for r in records if r.get("type") == "sample"]
         self.sim = [r for r in records if r.get("type") == "sim"]
-        self.summary = next((r for r in reversed(records) if r.get("type") == "summary"), {})
+        self.summary: dict[str, Any] = next((r for r in reversed(records) if r.get("type") == "summary"), {})
         self.end = _end_time(records)
         self.segments = phase_segments(records)
         self.markers = event_markers(records)
@@ -418,7 +419,8 @@ def _plan_view(ax, run: _Run) -> None:
     if run.samples:
         pts = [(float(s["y"]), float(s["x"])) for s in run.samples]
         if run.segments and len(pts) > 1:
-            segs, colors = [], []  # one polyline per run of samples in the same phase
+            segs: list[Any] = []
+            colors: list[Any] = []  # one polyline per run of samples in the same phase
             for i in range(len(pts) - 1):
                 seg = run.phase_at(run.t[i])
                 color = seg.color if seg else "#263238"

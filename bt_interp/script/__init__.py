@@ -231,7 +231,7 @@ class ScriptSyntaxError(ScriptError):
             else f"column {self.script_col}"
         message = f"invalid script: {reason} (at {where} of the script)"
         if loc is None:
-            diag_loc = SourceLoc(None, self.script_line, self.script_col, text=script)
+            diag_loc: SourceLoc | None = SourceLoc(None, self.script_line, self.script_col, text=script)
         else:
             diag_loc = _locate_in_file(loc, script, offset)
             if diag_loc is None:  # show the script itself, with the caret, in the hint

@@ -233,7 +233,7 @@ def _not_init(side: str, op: str) -> EvalError:
 
 # --- compilation ---------------------------------------------------------------
 
-def compile_node(node: object) -> Fn:
+def compile_node(node: Any) -> Fn:
     t = type(node)
     if t is Literal:
         return _c_literal(node)

@@ -31,6 +31,7 @@ Literals are Python values: int (int64), float (double), str, and ``true`` /
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from . import lexer
 from .lexer import BOOL, EOF, ERROR, INT, NAME, OP, REAL, STRING, Token
@@ -216,7 +217,7 @@ class Parser:
         if not (t.kind == OP and t.text in COMPARE_OPS):
             return first
         ops: list[str] = []
-        operands = [first]
+        operands: list[Any] = [first]
         while t.kind == OP and t.text in COMPARE_OPS:
             self.i += 1
             ops.append(t.text)

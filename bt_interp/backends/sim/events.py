@@ -54,19 +54,19 @@ def compile_condition(cond: Mapping[str, Any] | None, at: float | None = None) -
             getter = _GETTERS[key[:-3]]
             v = float(value)
             if key.endswith("_gt"):
-                tests.append(lambda s, g=getter, v=v: g(s) > v)
+                tests.append(lambda s, g=getter, v=v: g(s) > v)  # type: ignore[misc]
             else:
-                tests.append(lambda s, g=getter, v=v: g(s) < v)
+                tests.append(lambda s, g=getter, v=v: g(s) < v)  # type: ignore[misc]
         elif key in _FLAGS:
             flag, want = _FLAGS[key], bool(value)
-            tests.append(lambda s, f=flag, w=want: f(s) == w)
+            tests.append(lambda s, f=flag, w=want: f(s) == w)  # type: ignore[misc]
         elif key == "waypoint_reached":
             n = int(value)
-            tests.append(lambda s, n=n: s.waypoints_reached >= n)
+            tests.append(lambda s, n=n: s.waypoints_reached >= n)  # type: ignore[misc]
         elif key == "message_delivered":
-            tests.append(lambda s, k=str(value): k in s.delivered_kinds)
+            tests.append(lambda s, k=str(value): k in s.delivered_kinds)  # type: ignore[misc]
         elif key == "fault_active":
-            tests.append(lambda s, k=str(value): k in s.active_fault_kinds)
+            tests.append(lambda s, k=str(value): k in s.active_fault_kinds)  # type: ignore[misc]
         else:  # the schema rejects these; keep library callers honest too
             raise ValueError(f"unknown condition '{key}'")
     if not tests:
@@ -258,7 +258,8 @@ class Fault:
             return False
         t = sim.time
         if ((self.clears_at is not None and t >= float(self.clears_at) - EPS)
-                or (self.clears_after is not None and t >= self.injected_at + float(self.clears_after) - EPS)
+                or (self.clears_after is not None and self.injected_at is not None
+                    and t >= self.injected_at + float(self.clears_after) - EPS)
                 or (self.clear_pred is not None and self.clear_pred(sim))):
             self.clear(sim)
             return True

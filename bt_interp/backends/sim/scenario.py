@@ -171,12 +171,12 @@ def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
 
 def scenario_from_dict(data: Mapping[str, Any], name: str | None = None) -> Scenario:
     """Validate a scenario given as a dict (no line numbers: errors name the JSON path)."""
-    data = copy.deepcopy(dict(data))
-    diags = _schema_diagnostics(data, {}, None, None) or _semantic_diagnostics(data, {}, None, None)
+    plain: dict = copy.deepcopy(dict(data))
+    diags = _schema_diagnostics(plain, {}, None, None) or _semantic_diagnostics(plain, {}, None, None)
     if diags:
         raise LoadError(diags)
-    data = _resolve_files(data, None)
-    return Scenario(data=data, name=name or str(data.get("name", "scenario")))
+    plain = _resolve_files(plain, None)
+    return Scenario(data=plain, name=name or str(plain.get("name", "scenario")))
 
 
 def as_scenario(scenario: "Scenario | Mapping[str, Any] | str | Path") -> Scenario:
@@ -241,7 +241,7 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
         elif v == "type":
             expected = err.validator_value
             expected = expected if isinstance(expected, list) else [expected]
-            msg = (f"{where} must be " + " or ".join(_TYPE_NAMES.get(t, t) for t in expected)
+            msg = (f"{where} must be " + " or ".join(_TYPE_NAMES.get(t) or str(t) for t in expected)
                    + f", not {_describe(err.instance)}")
         elif v == "enum":
             choices = [str(c) for c in err.validator_value]

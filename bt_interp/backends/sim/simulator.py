@@ -107,9 +107,9 @@ class Simulator:
         self.time_limit: float | None = self.scenario.time_limit
         vspec = data.get("vehicle", {})
         self.params = VehicleParams.from_spec(vspec)
-        self.world = World(data, self.scenario.waypoints)
+        self.world: World = World(data, self.scenario.waypoints)
         self.mission = self.scenario.mission_parameters()
-        self.vehicle = SimVehicle(self, vspec, self.mission)
+        self.vehicle: SimVehicle = SimVehicle(self, vspec, self.mission)
         self.clock = SimClock(self)
         self.events: list[dict] = []
         self._listeners: list[Callable[[dict], None]] = []
@@ -396,10 +396,10 @@ class Simulator:
                 v.anomaly_reading = reading
                 if not self._anomaly_detected and reading > a.threshold:
                     self._anomaly_detected = True
-                    msg = Message(kind="waypoints", time_sent=self.time, time_received=self.time,
-                                  channel="autonomy", waypoints=tuple(a.survey),
-                                  data={"reason": "anomaly", "reading": round(reading, 3)})
-                    v._proposals.append(msg)
+                    proposal = Message(kind="waypoints", time_sent=self.time, time_received=self.time,
+                                       channel="autonomy", waypoints=tuple(a.survey),
+                                       data={"reason": "anomaly", "reading": round(reading, 3)})
+                    v._proposals.append(proposal)
                     self._event("autonomy_proposal", "on-board autonomy proposes an alternative survey",
                                 reading=round(reading, 3), waypoints=len(a.survey))
             else:

@@ -33,7 +33,8 @@ class AnalyticBathymetry:
         if r:
             k = 2.0 * math.pi / float(r["wavelength"])
             hd = float(r.get("heading", 0.0))
-            self.ripple = (float(r["amplitude"]), k * math.cos(hd), k * math.sin(hd))
+            self.ripple: tuple[float, float, float] | None = (float(r["amplitude"]), k * math.cos(hd),
+                                                               k * math.sin(hd))
         else:
             self.ripple = None
 

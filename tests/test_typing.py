@@ -1,0 +1,45 @@
+"""The package ships py.typed, so its types are a promise: mypy passes on bt_interp/ (settings in
+pyproject.toml, [tool.mypy]), and `mypy --strict` passes on the public modules users import."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "bt_interp/resources.py",
+          "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py"]
+
+pytest.importorskip("mypy")
+
+
+def mypy(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir=/dev/null", "--no-error-summary", *args],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+
+
+def test_py_typed_is_shipped():
+    assert (REPO / "bt_interp" / "py.typed").is_file()
+
+
+def test_mypy_passes_on_the_package():
+    r = mypy()  # files and options from [tool.mypy]
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_mypy_strict_passes_on_the_public_modules():
+    r = mypy("--strict", "--follow-imports=silent", *PUBLIC)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_mypy_would_catch_a_wrong_type(tmp_path):
+    """The check can fail: a call against the public API with a wrong type is reported."""
+    bad = tmp_path / "use_api.py"
+    bad.write_text("import bt_interp\n\ntree: int = bt_interp.loads('<root/>')\n", encoding="utf-8")
+    r = subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir=/dev/null", "--strict", str(bad)], cwd=REPO,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 1
+    assert 'Incompatible types in assignment (expression has type "Tree", variable has type "int")' in r.stdout
