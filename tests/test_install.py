@@ -211,3 +211,28 @@ def test_examples_then_fly_them_and_read_a_shipped_plan(venv, user_dir):
                                  "print(p.name, len(p.expand()))")
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["faults", "56"]
+
+
+def test_the_sdist_carries_what_the_wheel_needs(tmp_path, wheel):
+    """A wheel built from the sdist (as PyPI users get it) has the same files as one built from the tree."""
+    import tarfile
+    import zipfile
+    src = copy_source(tmp_path / "src")
+    out = tmp_path / "sdist"
+    r = subprocess.run([sys.executable, "-c", f"from setuptools import build_meta as b; print(b.build_sdist({str(out)!r}))"],
+                       cwd=src, capture_output=True, text=True, env=clean_env())
+    assert r.returncode == 0, r.stderr
+    sdist = out / r.stdout.strip().splitlines()[-1]
+    with tarfile.open(sdist) as tf:
+        if hasattr(tarfile, "data_filter"):
+            tf.extractall(tmp_path / "unpacked", filter="data")
+        else:  # pragma: no cover - Python before 3.10.12 / 3.11.4; our own sdist
+            tf.extractall(tmp_path / "unpacked")
+    (unpacked,) = (tmp_path / "unpacked").iterdir()
+    assert (unpacked / "_build_hooks.py").is_file() and (unpacked / "schemas" / "tree.schema.json").is_file()
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-build-isolation", "--no-deps", "-q",
+                        str(unpacked), "-w", str(tmp_path / "from-sdist")], capture_output=True, text=True,
+                       env=clean_env())
+    assert r.returncode == 0, r.stderr
+    (again,) = (tmp_path / "from-sdist").glob("*.whl")
+    assert sorted(zipfile.ZipFile(again).namelist()) == sorted(zipfile.ZipFile(wheel).namelist())
