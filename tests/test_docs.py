@@ -183,7 +183,9 @@ def test_skips_name_real_commands():
 @pytest.mark.parametrize("doc,line,lang,text", ids("python"), ids=names("python"))
 def test_python_block(checkout, doc, line, lang, text, tmp_path):
     script = tmp_path / "block.py"
-    script.write_text(text, encoding="utf-8")
+    # a plugin block is also registered into a fresh registry, as `btrun --plugin` would
+    check = "\n\nfrom bt_interp import Registry as _R\nregister(_R())\n" if "def register(" in text else ""
+    script.write_text(text + check, encoding="utf-8")
     r = subprocess.run([sys.executable, str(script)], cwd=checkout, env=shell_env(), capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 0, f"{doc}:{line}:\n{r.stdout}{r.stderr}"

@@ -16,8 +16,14 @@ PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "b
 pytest.importorskip("mypy")
 
 
-def mypy(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir=/dev/null", "--no-error-summary", *args],
+@pytest.fixture(scope="session")
+def cache(tmp_path_factory) -> str:
+    """One mypy cache for the session (fresh, outside the checkout): later runs reuse the analysis."""
+    return str(tmp_path_factory.mktemp("mypy-cache"))
+
+
+def mypy(cache: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mypy", f"--cache-dir={cache}", "--no-error-summary", *args],
                           cwd=REPO, capture_output=True, text=True, timeout=600)
 
 
@@ -25,21 +31,20 @@ def test_py_typed_is_shipped():
     assert (REPO / "bt_interp" / "py.typed").is_file()
 
 
-def test_mypy_passes_on_the_package():
-    r = mypy()  # files and options from [tool.mypy]
+def test_mypy_passes_on_the_package(cache):
+    r = mypy(cache)  # files and options from [tool.mypy]
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_mypy_strict_passes_on_the_public_modules():
-    r = mypy("--strict", "--follow-imports=silent", *PUBLIC)
+def test_mypy_strict_passes_on_the_public_modules(cache):
+    r = mypy(cache, "--strict", "--follow-imports=silent", *PUBLIC)
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_mypy_would_catch_a_wrong_type(tmp_path):
+def test_mypy_would_catch_a_wrong_type(tmp_path, cache):
     """The check can fail: a call against the public API with a wrong type is reported."""
     bad = tmp_path / "use_api.py"
     bad.write_text("import bt_interp\n\ntree: int = bt_interp.loads('<root/>')\n", encoding="utf-8")
-    r = subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir=/dev/null", "--strict", str(bad)], cwd=REPO,
-                       capture_output=True, text=True, timeout=600)
+    r = mypy(cache, "--strict", "--follow-imports=silent", str(bad))
     assert r.returncode == 1
     assert 'Incompatible types in assignment (expression has type "Tree", variable has type "int")' in r.stdout
