@@ -258,6 +258,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         sys.exit(0)
     if not paths:
         raise click.UsageError("give the tree files or folders to check (or --show-config)")
+    if settings.include_roots:
+        _echo_err(f"warning: include_roots ({settings.origin.get('include_roots')}) is ignored: "
+                  "this btrun does not confine includes yet")
     registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
     found = discover(paths, settings.exclude)

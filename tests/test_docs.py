@@ -274,6 +274,7 @@ def test_toml_block_is_what_show_config_reports(project):
     assert s["file"] == str(project / "pyproject.toml")
     assert s["plugins"] == [str(project / "my_nodes.py")] and s["models"] == [str(project / "palettes/vendor_nodes.xml")]
     assert s["exclude"] == ["build", "*.generated.xml"] and s["warnings_as_errors"] is True
+    assert s["include_roots"] == []
 
 
 def test_show_outline_block_is_the_real_output(checkout):
