@@ -112,14 +112,20 @@ def test_clean_tree_and_non_tree_yaml_commit(project, git_env):
 
 def test_broken_tree_is_blocked_with_the_located_error(project, git_env):
     config = (project / ".pre-commit-config.yaml").read_text(encoding="utf-8")
-    r = commit(project, git_env, {"trees/broken.xml": BROKEN_TREE, ".pre-commit-config.yaml": config}, "broken")
+    r = commit(project, git_env, {"trees/dive.xml": BROKEN_TREE, ".pre-commit-config.yaml": config}, "broken")
     out = r.stdout + r.stderr
     assert r.returncode != 0, out
     assert "Failed" in out
-    assert "trees/broken.xml:4:7: error: unknown node 'NoLeeks'" in out
+    assert "trees/dive.xml:4:7: error: unknown node 'NoLeeks'" in out
     assert "hint: did you mean 'NoLeaks'?" in out
+    # what docs/ci.md shows a refused commit prints is what it prints
+    doc = (REPO / "docs" / "ci.md").read_text(encoding="utf-8")
+    sample = doc.split("```text\n", 1)[1].split("```", 1)[0]
+    report = sample[sample.index("trees/dive.xml:4:7"):]
+    assert report in out.replace("\r\n", "\n"), out
+    assert "- hook id: btrun-validate" in sample and "- hook id: btrun-validate" in out
     # only the broken tree is reported
     assert "faults.yaml" not in out and "workflows" not in out and ".pre-commit-config" not in out
     assert "broken" not in git(project, "log", "--format=%s", env=git_env).stdout.split()
-    git(project, "reset", "-q", "HEAD", "--", "trees/broken.xml", env=git_env)
-    (project / "trees" / "broken.xml").unlink()
+    git(project, "reset", "-q", "HEAD", "--", "trees/dive.xml", env=git_env)
+    (project / "trees" / "dive.xml").unlink()
