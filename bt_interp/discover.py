@@ -49,17 +49,30 @@ class Discovery:
 
 def tree_kind(path: str | Path) -> str | None:
     """Why `path` is not a tree (a short reason), or None when it is one."""
+    from .formats.limits import MAX_FILE_BYTES
+
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in TREE_SUFFIXES:
         return f"not a tree file type ({suffix or 'no extension'})"
     try:
-        data = p.read_bytes()
+        size = p.stat().st_size
+        with open(p, "rb") as fh:
+            data = fh.read(_HEAD if size > MAX_FILE_BYTES else size + 1)
     except OSError as exc:
         return None if p.exists() else f"cannot read it: {exc.strerror or exc}"
+    if size > MAX_FILE_BYTES:
+        # too large to be read as a tree: decided by its start; a tree is reported as too large
+        looks = _XML_TREE_TEXT.search(data) if suffix in XML_SUFFIXES else \
+            _YAML_TREE_TEXT.search(data.decode("utf-8", errors="replace"))
+        return None if looks else f"{size / 1e6:.0f} MB, and its start is not a tree's"
     if suffix in XML_SUFFIXES:
         return _xml_reason(data)
     return _yaml_reason(data)
+
+
+#: how much of an over-large file is looked at
+_HEAD = 64 * 1024
 
 
 def _xml_reason(data: bytes) -> str | None:
@@ -76,21 +89,49 @@ def _xml_reason(data: bytes) -> str | None:
     return None if tag == "root" else f"XML whose root is <{tag}>, not <root>"
 
 
+def _top_level_keys(text: str) -> list[str] | None:
+    """The top-level mapping keys of each YAML document, read from the event stream (nothing is
+    constructed, nothing recurses: deep nesting or tags cannot hurt); None when it is not a mapping."""
+    import yaml
+
+    keys: list[str] = []
+    depth = 0
+    mapping_doc = False
+    in_map = expect_key = False
+    for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(ev, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            if depth == 0:
+                in_map = isinstance(ev, yaml.MappingStartEvent)  # this document's top level
+                mapping_doc = mapping_doc or in_map
+                expect_key = in_map
+            elif depth == 1 and in_map:
+                expect_key = True  # this collection was a value; the next depth-1 scalar is a key
+            depth += 1
+        elif isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+        elif isinstance(ev, (yaml.ScalarEvent, yaml.AliasEvent)) and depth == 1 and in_map:
+            if expect_key and isinstance(ev, yaml.ScalarEvent):
+                keys.append(ev.value)
+                if ev.value in YAML_TREE_KEYS:
+                    return keys
+            expect_key = not expect_key
+    return keys if mapping_doc else None
+
+
 def _yaml_reason(data: bytes) -> str | None:
     import yaml
 
     text = data.decode("utf-8", errors="replace")
     try:
-        docs = list(yaml.safe_load_all(text))
+        keys = _top_level_keys(text)
     except yaml.YAMLError:
         return None if _YAML_TREE_TEXT.search(text) else "YAML that does not parse and has no tree keys"
-    for doc in docs:
-        if isinstance(doc, dict) and any(k in doc for k in YAML_TREE_KEYS):
-            return None
-    keys = next((sorted(map(str, d))[:4] for d in docs if isinstance(d, dict)), None)
-    if keys is not None:
-        return "YAML without the tree keys (" + "/".join(YAML_TREE_KEYS) + "); top-level keys: " + ", ".join(keys)
-    return "YAML that is not a mapping"
+    if keys is None:
+        return "YAML that is not a mapping"
+    if any(k in YAML_TREE_KEYS for k in keys):
+        return None
+    return "YAML without the tree keys (" + "/".join(YAML_TREE_KEYS) + "); top-level keys: " + \
+        ", ".join(sorted(keys)[:4])
 
 
 def _excluded(path: Path, excludes: Iterable[str]) -> bool:

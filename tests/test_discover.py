@@ -38,9 +38,33 @@ def write(root: Path, rel: str, text: str) -> Path:
     ("list.yaml", "- id: btrun-validate\n", "YAML that is not a mapping"),
     ("broken.yaml", "a: [1,\n", "YAML that does not parse and has no tree keys"),
     ("notes.txt", "hello", "not a tree file type (.txt)"),
+    ("items.yaml", "- trees\n- btcpp_format\n", "YAML that is not a mapping"),
+    ("values.yaml", "name: trees\nlist: [trees, main_tree]\nmap: {trees: 1}\n",
+     "YAML without the tree keys (btcpp_format/main_tree/trees); top-level keys: list, map, name"),
+    ("later.yaml", "meta: {a: [1, {b: 2}]}\nnotes: x\ntrees: {}\n", None),
+    ("two.yaml", "name: a\n---\nbtcpp_format: 4\n", None),
+    ("deep.yaml", "a: " + "[" * 5000 + "]" * 5000 + "\n", "YAML without the tree keys "
+     "(btcpp_format/main_tree/trees); top-level keys: a"),
+    ("tagged.yaml", "x: !!python/object:os.system echo\n", "YAML without the tree keys "
+     "(btcpp_format/main_tree/trees); top-level keys: x"),
+    ("deep.xml", "<a>" * 3000 + "</a>" * 3000, "XML that is neither well formed nor a tree"),
 ])
 def test_tree_kind(tmp_path, name, text, reason):
     assert tree_kind(write(tmp_path, name, text)) == reason
+
+
+def test_a_huge_file_is_judged_by_its_start_without_being_read(tmp_path):
+    from bt_interp.formats.limits import MAX_FILE_BYTES
+    big = tmp_path / "big.xml"
+    with open(big, "wb") as fh:
+        fh.write(b'<root BTCPP_format="4">\n')
+        fh.truncate(MAX_FILE_BYTES + 10)
+    assert tree_kind(big) is None  # a tree: validate then reports it as too large
+    other = tmp_path / "dump.yaml"
+    with open(other, "wb") as fh:
+        fh.write(b"rows:\n")
+        fh.truncate(MAX_FILE_BYTES + 10)
+    assert tree_kind(other) == "8 MB, and its start is not a tree's"
 
 
 def test_shipped_non_trees_are_not_trees():
