@@ -49,7 +49,10 @@ def git_env(tmp_path_factory) -> dict[str, str]:
                GIT_COMMITTER_NAME="t", GIT_COMMITTER_EMAIL="t@example.invalid",
                PRE_COMMIT_HOME=str(tmp_path_factory.mktemp("pre-commit-cache")),
                PIP_NO_INDEX="1", PIP_NO_DEPS="1", PIP_NO_BUILD_ISOLATION="0",
-               PIP_DISABLE_PIP_VERSION_CHECK="1")
+               PIP_DISABLE_PIP_VERSION_CHECK="1",
+               # the hook environment builds bt_interp with its own setuptools (no isolation): seed
+               # virtualenv's bundled one, which newer Pythons no longer get by default
+               VIRTUALENV_SETUPTOOLS="bundle")
     (home / "gitconfig").write_text("[init]\n\tdefaultBranch = main\n", encoding="utf-8")
     # pre-commit itself runs from this environment
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
