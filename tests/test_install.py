@@ -236,3 +236,28 @@ def test_the_sdist_carries_what_the_wheel_needs(tmp_path, wheel):
     assert r.returncode == 0, r.stderr
     (again,) = (tmp_path / "from-sdist").glob("*.whl")
     assert sorted(zipfile.ZipFile(again).namelist()) == sorted(zipfile.ZipFile(wheel).namelist())
+
+
+CHECK_REQUIREMENTS = """
+import importlib.metadata as md, sys
+from packaging.requirements import Requirement
+dist = md.distribution("bt_interp")
+print(dist.locate_file(""))
+for line in dist.requires or []:
+    req = Requirement(line)
+    if req.marker is not None and not req.marker.evaluate({"extra": ""}):
+        continue                      # an extra's, or another Python's
+    have = md.version(req.name)
+    print(req.name, have, "ok" if req.specifier.contains(have, prereleases=True) else "UNSATISFIED")
+"""
+
+
+def test_the_wheel_declares_its_runtime_dependencies(venv, user_dir):
+    """What the installed wheel requires (its METADATA) is what btrun runs with, every version satisfied."""
+    r = py(venv, user_dir, "-c", CHECK_REQUIREMENTS)
+    assert r.returncode == 0, r.stderr
+    where, *reqs = r.stdout.splitlines()
+    assert Path(where).is_relative_to(venv)
+    names = {line.split()[0].lower() for line in reqs}
+    assert {"lxml", "pyyaml", "click", "jsonschema", "jsonschema-rs", "matplotlib"} <= names
+    assert all(line.endswith(" ok") for line in reqs), reqs
