@@ -177,16 +177,20 @@ def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Disco
     """Classify every file under `paths` (files as given, folders walked)."""
     excl = tuple(excludes)
     out = Discovery()
+    seen: set[str] = set()
     for given in paths:
         path = Path(given)
         files: Iterable[Path] = _walk(path, excl, out.skipped) if path.is_dir() else (path,)
         walked = path.is_dir()
         for f in files:
+            if walked and f.suffix.lower() not in TREE_SUFFIXES:
+                continue  # a folder's other files are not candidates at all; listing them is noise
+            if str(f) in seen:
+                continue  # named twice (a folder and a file in it)
+            seen.add(str(f))
             if _excluded(f, excl):
                 out.skipped.append((str(f), "excluded"))
                 continue
-            if walked and f.suffix.lower() not in TREE_SUFFIXES:
-                continue  # a folder's other files are not candidates at all; listing them is noise
             why = tree_kind(f)
             if why is None:
                 out.trees.append(str(f))

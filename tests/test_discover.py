@@ -98,6 +98,11 @@ def test_walk_skips_hidden_folders_venvs_and_excludes(tmp_path):
         ("env/", "virtual environment"), ("node_modules/", "node_modules folder"),
         ("plan.yaml", "YAML without the tree keys (btcpp_format/main_tree/trees); top-level keys: base, name"),
         ("venv/", "virtual environment")]
+    # a file named twice is checked once; excluding other files does not list them
+    found = discover([root / "trees", root / "trees/a.xml"], excludes=["*.md"])
+    assert found.trees == [str(root / "trees/a.xml"), str(root / "trees/b.yaml")] and found.skipped == []
+    found = discover([root], excludes=["*.md", "build", ".github", "env", "venv", "node_modules", "plan.yaml"])
+    assert "README.md" not in str(found.skipped)
     # an exclude by file glob, and files given one by one are classified by content too
     found = discover([root / "trees/a.xml", root / "plan.yaml"], excludes=["*.xml"])
     assert found.trees == [] and [why for _, why in found.skipped] == [
