@@ -18,6 +18,7 @@ given on the command line overrides the key (a repeated flag replaces the whole 
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,7 +74,7 @@ class Settings:
                  "# no btrun.toml or [tool.btrun] found; defaults and command line"]
         for k in KEYS:
             v = getattr(self, k)
-            shown = ("true" if v else "false") if isinstance(v, bool) else "[" + ", ".join(f'"{x}"' for x in v) + "]"
+            shown = ("true" if v else "false") if isinstance(v, bool) else "[" + ", ".join(json.dumps(x) for x in v) + "]"
             lines.append(f"{k} = {shown}".ljust(48) + f"# {self.origin.get(k, 'default')}")
         return "\n".join(lines) + "\n"
 
