@@ -78,7 +78,7 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     from .clock import WallClock
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
-    sim = None
+    sim: Any = None  # the simulator, or any backend shaped like it (--backend)
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
         from .backends.sim import Simulator, load_scenario

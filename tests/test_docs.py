@@ -44,6 +44,9 @@ SKIPPED = {
 SKIPPED_PREFIXES = {
     "python benchmarks/": "benchmarks take minutes; tests/test_benchmarks_smoke.py runs them small",
     "btrun campaign ": "a 56-run campaign takes minutes; tests/test_campaign.py flies plans end to end",
+    "btrun serve-sim ": "serves until stopped; tests/test_mavlink_e2e.py runs it beside --backend mavlink on a free port",
+    "btrun trees/auv_mission.xml --backend mavlink ": "needs a vehicle listening: tests/test_mavlink_e2e.py flies "
+                                                      "it against serve-sim",
 }
 #: commands whose documented exit code is not 0
 EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1}
@@ -240,6 +243,11 @@ def test_yaml_block(checkout, project, doc, line, lang, text, tmp_path):
         from bt_interp.campaign.plan import loads_plan
         plan = loads_plan(text, path=checkout / "campaigns" / "from_docs.yaml")
         assert plan.expand(), where
+    elif isinstance(data, dict) and ("target_system" in data or "drop_weight" in data):  # a MAVLink mapping file
+        from bt_interp.backends.mavlink import load_vehicle_config
+        f = tmp_path / "vehicle.yaml"
+        f.write_text(text, encoding="utf-8")
+        load_vehicle_config(f)
     elif isinstance(data, dict) and ("vehicle" in data or "world" in data):  # a scenario
         from bt_interp.backends.sim import loads_scenario
         loads_scenario(text, path=checkout / "scenarios" / "from_docs.yaml")

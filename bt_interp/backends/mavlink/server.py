@@ -211,7 +211,7 @@ class SimServer:
                 self.send_named(name)
 
     def check_failsafe(self) -> None:
-        if self.gcs_seen_vt is None or self.gcs_failsafe == "OFF":
+        if self.gcs_seen_vt is None or self.gcs_seen_wall is None or self.gcs_failsafe == "OFF":
             return
         quiet = self.sim.time - self.gcs_seen_vt
         if quiet < self.gcs_timeout or self.wall() - self.gcs_seen_wall < FAILSAFE_WALL_FLOOR:
@@ -336,15 +336,16 @@ class SimServer:
         if target not in (None, 0, 1):
             return
         if t == "PARAM_REQUEST_LIST":
-            for name in self.params:
-                self.send_param(name)
+            for each in self.params:
+                self.send_param(each)
             return
         if t == "PARAM_REQUEST_READ":
             names = list(self.params)
             pid = _param_id(m.param_id)
-            name = pid if pid in self.params else (names[m.param_index] if 0 <= m.param_index < len(names) else None)
-            if name is not None:
-                self.send_param(name)
+            if pid in self.params:
+                self.send_param(pid)
+            elif 0 <= m.param_index < len(names):
+                self.send_param(names[m.param_index])
             return
         if t == "PARAM_SET":
             name = _param_id(m.param_id)
@@ -408,10 +409,11 @@ class SimServer:
             return RESULT_ACCEPTED
         if c == CMD_DO_SET_SERVO:
             inst, pwm = int(m.param1), m.param2
-            for act, apply in ((self.cfg.drop_weight, lambda on: on and v.drop_weight()),
-                               (self.cfg.payload, v.set_payload)):
-                if act.servo == inst:
-                    apply(pwm >= (act.pwm + act.off_pwm) / 2)
+            if self.cfg.payload.servo == inst:
+                v.set_payload(pwm >= (self.cfg.payload.pwm + self.cfg.payload.off_pwm) / 2)
+            drop = self.cfg.drop_weight
+            if drop.servo == inst and pwm >= (drop.pwm + drop.off_pwm) / 2:
+                v.drop_weight()
             return RESULT_ACCEPTED
         if c == CMD_DO_START_MAG_CAL:
             v.calibrate_compass()
