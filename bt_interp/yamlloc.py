@@ -7,6 +7,7 @@ parser, `formats/yaml.py`).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import yaml
@@ -120,15 +121,55 @@ def path_text(path: tuple) -> str:
     return out or "<top level>"
 
 
-def schema_validator(schema_path: Path):
-    """A checked jsonschema validator for the schema file (callers cache it)."""
+class _SchemaValidator:
+    """`iter_errors(data)` of a schema file: a compiled validator (jsonschema-rs) answers the common case,
+    valid data, in microseconds; the complete `jsonschema` validator is built (and the schema itself
+    checked) only when the data is invalid, to collect every error with its path."""
+
+    def __init__(self, schema: dict):
+        self.schema = schema
+        self._full = None
+        self._fast = None
+        if not os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
+            try:
+                import jsonschema_rs
+            except ImportError:
+                pass
+            else:
+                self._fast = jsonschema_rs.validator_for(schema).is_valid
+
+    def full(self):
+        if self._full is None:
+            import jsonschema
+            cls = jsonschema.validators.validator_for(self.schema)
+            cls.check_schema(self.schema)
+            self._full = cls(self.schema)
+        return self._full
+
+    def _fast_valid(self, data) -> bool:
+        """True when the compiled validator says valid; False when it says invalid or cannot take the
+        data (YAML dates, binary, non-string keys, huge integers: the complete validator judges those)."""
+        if self._fast is None:
+            return False
+        try:
+            return self._fast(data)
+        except (ValueError, TypeError, OverflowError):
+            return False
+
+    def is_valid(self, data) -> bool:
+        return self._fast_valid(data) or self.full().is_valid(data)
+
+    def iter_errors(self, data):
+        if self._fast_valid(data):
+            return iter(())
+        return self.full().iter_errors(data)
+
+
+def schema_validator(schema_path: Path) -> _SchemaValidator:
+    """A validator for the schema file with jsonschema's `iter_errors` (callers cache it)."""
     import json
 
-    import jsonschema
-    schema = json.loads(Path(schema_path).read_text(encoding="utf-8"))
-    cls = jsonschema.validators.validator_for(schema)
-    cls.check_schema(schema)
-    return cls(schema)
+    return _SchemaValidator(json.loads(Path(schema_path).read_text(encoding="utf-8")))
 
 
 __all__ = ["mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]

@@ -37,3 +37,38 @@ def test_syntax_errors_are_located(loads):
         loads("name: x\nworld: [unclosed\n")
     d = ei.value.diagnostics[0]
     assert d.message.startswith("invalid YAML") and d.loc.line >= 2
+
+
+# --- the compiled validator (jsonschema-rs) answers "valid" only where jsonschema finds no error ---
+
+def _variants():
+    import datetime
+    from pathlib import Path
+
+    import yaml
+
+    from bt_interp.backends.sim.scenario import SCHEMA_PATH as SCENARIO_SCHEMA
+    from bt_interp.campaign.plan import SCHEMA_PATH as PLAN_SCHEMA
+    root = Path(__file__).resolve().parent.parent
+    for f in sorted((root / "scenarios").glob("*.yaml")):
+        yield SCENARIO_SCHEMA, f.name, yaml.safe_load(f.read_text(encoding="utf-8"))
+    for f in sorted((root / "campaigns").glob("*.yaml")):
+        yield PLAN_SCHEMA, f.name, yaml.safe_load(f.read_text(encoding="utf-8"))
+    nominal = yaml.safe_load((root / "scenarios" / "nominal.yaml").read_text(encoding="utf-8"))
+    for label, key, value in [("date", "description", datetime.date(2020, 1, 1)), ("bytes", "name", b"x"),
+                              ("huge seed", "seed", 10 ** 40), ("string seed", "seed", "x"),
+                              ("int key", 1, 2), ("unknown key", "wrold", {}), ("nan step", "step", float("nan"))]:
+        yield SCENARIO_SCHEMA, label, {**nominal, key: value}
+    yield SCENARIO_SCHEMA, "no world", {k: v for k, v in nominal.items() if k != "world"}
+
+
+@pytest.mark.parametrize("schema,label,data", list(_variants()), ids=lambda x: x if isinstance(x, str) else "")
+def test_compiled_schema_check_agrees_with_jsonschema(schema, label, data):
+    from bt_interp.yamlloc import schema_validator
+    v = schema_validator(schema)
+    assert v._fast is not None  # jsonschema-rs is a dependency: the fast path is the one under test
+    complete = list(v.full().iter_errors(data))
+    assert (list(v.iter_errors(data)) == []) == (complete == [])
+    assert v.is_valid(data) == (complete == [])
+    if label.endswith(".yaml"):
+        assert complete == []  # shipped files are valid

@@ -344,11 +344,11 @@ def _validator():
 
 
 def _schema_diagnostics(data: dict, locate: Locator) -> list[Diagnostic]:
-    from jsonschema.exceptions import best_match
     diags: list[Diagnostic] = []
     seen: set = set()
     for err in _validator().iter_errors(data):
         if err.validator in ("oneOf", "anyOf") and err.context:
+            from jsonschema.exceptions import best_match
             # the branch that got furthest into the value says what is wrong with it
             deepest = max(len(e.absolute_path) for e in err.context)
             err = best_match([e for e in err.context if len(e.absolute_path) == deepest])
