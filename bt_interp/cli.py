@@ -152,9 +152,9 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
-    # end, so keep the cyclic GC from rescanning it during the run
+    # end, so keep the cyclic GC from rescanning it during the run (no collect first: start-up
+    # leaves little garbage, and a full collection costs more than it frees)
     import gc
-    gc.collect()
     gc.freeze()
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,

@@ -251,7 +251,7 @@ class Registry:
     def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False) -> list[str]:
         """Load every installed plugin of the entry-point group. A plugin that fails to import is
         recorded in `entry_point_errors` (name, message) and skipped, unless `strict`."""
-        from importlib.metadata import entry_points
+        from .entrypoints import entry_points
         added: list[str] = []
         for ep in entry_points(group=group):
             try:

@@ -28,6 +28,9 @@ class _NoAliasLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+_CLoader = getattr(yaml, "CSafeLoader", None)  # None when PyYAML was built without libyaml
+
+
 def read_text(path: Path, what: str) -> str:
     """A UTF-8 file's text, or a LoadError naming the file (unreadable, or not UTF-8)."""
     try:
@@ -48,6 +51,19 @@ def compose(text: str, path: Path | None) -> tuple[object, dict]:
     """One YAML document: (data, nodes by JSON path). Syntax errors and aliases are LoadErrors
     located in the file (or in `text` when there is no file)."""
     src = text if path is None else None
+    if "*" not in text and _CLoader is not None:
+        # no alias can be written without '*': libyaml composes the same nodes (same marks), several
+        # times faster; any YAML error is re-read below so that its message is the pure-Python one
+        try:
+            loader = _CLoader(text)
+            try:
+                root = loader.get_single_node()
+                data = loader.construct_document(root) if root is not None else None
+            finally:
+                loader.dispose()
+            return data, (index_nodes(root) if root is not None else {})
+        except yaml.YAMLError:
+            pass
     try:
         loader = _NoAliasLoader(text)
         try:

@@ -72,3 +72,39 @@ def test_compiled_schema_check_agrees_with_jsonschema(schema, label, data):
     assert v.is_valid(data) == (complete == [])
     if label.endswith(".yaml"):
         assert complete == []  # shipped files are valid
+
+
+def test_libyaml_and_pure_python_composition_agree(monkeypatch):
+    """compose() uses libyaml when the text can hold no alias: the same data, the same JSON paths,
+    the same marks as the pure-Python loader, for every shipped scenario and plan."""
+    from pathlib import Path
+
+    import bt_interp.yamlloc as yl
+    if yl._CLoader is None:
+        pytest.skip("PyYAML without libyaml")
+    root = Path(__file__).resolve().parent.parent
+    files = sorted((root / "scenarios").glob("*.yaml")) + sorted((root / "campaigns").glob("*.yaml"))
+    assert len(files) > 10
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        fast_data, fast_nodes = yl.compose(text, f)
+        monkeypatch.setattr(yl, "_CLoader", None)
+        slow_data, slow_nodes = yl.compose(text, f)
+        monkeypatch.undo()
+        assert fast_data == slow_data and list(fast_nodes) == list(slow_nodes), f
+        marks = {k: (n.start_mark.line, n.start_mark.column, n.end_mark.line, n.end_mark.column)
+                 for k, n in fast_nodes.items()}
+        assert marks == {k: (n.start_mark.line, n.start_mark.column, n.end_mark.line, n.end_mark.column)
+                         for k, n in slow_nodes.items()}, f
+
+
+@pytest.mark.parametrize("loads", [loads_scenario, loads_plan])
+def test_yaml_errors_read_by_libyaml_keep_the_pure_python_message(loads, monkeypatch):
+    import bt_interp.yamlloc as yl
+    text = "name: x\nworld: {a: 1\nb: [\n"
+    with pytest.raises(LoadError) as fast:
+        loads(text)
+    monkeypatch.setattr(yl, "_CLoader", None)
+    with pytest.raises(LoadError) as slow:
+        loads(text)
+    assert [d.format() for d in fast.value.diagnostics] == [d.format() for d in slow.value.diagnostics]
