@@ -186,3 +186,11 @@ def test_load_instructions_child_loads_each_implementation(tmp_path):
     for what in ("btcpp", "loads", "parse", "build"):
         done = subprocess.run([sys.executable, str(child), what, "2", str(xml)], capture_output=True, text=True)
         assert done.returncode == 0, (what, done.stderr[-2000:])
+
+
+def test_startup_bench_times_a_real_btrun_run_and_its_peer():
+    import startup_bench
+    res = startup_bench.measure(startup_bench.btrun_command("trees/auv_mission.xml"), startup_bench.PEER, runs=1,
+                                warmup=0)
+    assert res["runs"] == 1 and res["btrun_cpu_s"] > 0 and res["peer_cpu_s"] > 0
+    assert res["ratio_cpu"] == res["btrun_cpu_s"] / res["peer_cpu_s"]

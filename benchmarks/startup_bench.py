@@ -1,0 +1,100 @@
+"""Start-up: a whole `btrun` process against the imports any such tool pays for.
+
+    python benchmarks/startup_bench.py [--runs N] [--tree FILE] [--no-compile] [--json out.json]
+
+Timed, whole processes started in turn (A B A B ...), the ratio taken pair by pair so that
+a machine whose speed drifts during the run still gives a fair ratio:
+  A  btrun trees/auv_mission.xml --sim --ticks 1    start, plugins, scenario, load, one tick
+  B  python -c "import lxml, yaml, click"            the peer: the libraries btrun is built on
+CPU seconds (user + system, the kernel's accounting of each child) and wall seconds.
+Target: A within 2x of B (median of the pair ratios).
+
+Before timing, the package's bytecode is written (`compileall`, as `pip install` of a wheel
+does): with an editable install under PYTHONDONTWRITEBYTECODE every run would otherwise
+compile bt_interp from source, a cost no installed user pays.  --no-compile skips it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER = [sys.executable, "-c", "import lxml, yaml, click"]
+
+
+def btrun_command(tree: str) -> list[str]:
+    exe = Path(sys.executable).with_name("btrun")
+    btrun = str(exe) if exe.exists() else shutil.which("btrun")
+    if btrun is None:
+        raise SystemExit("btrun is not installed in this environment (pip install -e .)")
+    return [btrun, tree, "--sim", "--ticks", "1"]
+
+
+def run_once(cmd: list[str]) -> tuple[float, float, int, bytes]:
+    """(cpu seconds, wall seconds, exit code, output) of one whole process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                            cwd=ROOT)
+    out = proc.stdout.read() if proc.stdout else b""
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.stdout:
+        proc.stdout.close()
+    return usage.ru_utime + usage.ru_stime, wall, proc.returncode, out
+
+
+def measure(a: list[str], b: list[str], runs: int, warmup: int = 1) -> dict:
+    for _ in range(warmup):
+        run_once(a), run_once(b)
+    rows = []
+    for _ in range(runs):
+        ra, rb = run_once(a), run_once(b)
+        if ra[2] not in (0, 1) or b"outcome:" not in ra[3]:
+            raise SystemExit(f"btrun failed (exit {ra[2]}):\n{ra[3].decode(errors='replace')}")
+        if rb[2] != 0:
+            raise SystemExit(f"the peer failed (exit {rb[2]}):\n{rb[3].decode(errors='replace')}")
+        rows.append((ra[0], ra[1], rb[0], rb[1]))
+    med = statistics.median
+    return {"runs": runs,
+            "btrun_cpu_s": med(r[0] for r in rows), "btrun_wall_s": med(r[1] for r in rows),
+            "peer_cpu_s": med(r[2] for r in rows), "peer_wall_s": med(r[3] for r in rows),
+            "ratio_cpu": med(r[0] / r[2] for r in rows), "ratio_wall": med(r[1] / r[3] for r in rows),
+            "ratio_cpu_min": min(r[0] / r[2] for r in rows), "ratio_cpu_max": max(r[0] / r[2] for r in rows)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--tree", default="trees/auv_mission.xml")
+    ap.add_argument("--no-compile", action="store_true", help="do not write the package's bytecode first")
+    ap.add_argument("--json", metavar="FILE")
+    args = ap.parse_args(argv)
+    if not args.no_compile:
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "bt_interp")], check=True,
+                       stdout=subprocess.DEVNULL)
+    a = btrun_command(args.tree)
+    res = measure(a, PEER, args.runs)
+    print(f"start-up, {args.runs} pairs, medians (whole processes)")
+    print(f"  A  {' '.join(['btrun'] + a[1:]):52s} cpu {res['btrun_cpu_s'] * 1000:7.1f} ms   "
+          f"wall {res['btrun_wall_s'] * 1000:7.1f} ms")
+    peer = 'python -c "import lxml, yaml, click"'
+    print(f"  B  {peer:52s} cpu {res['peer_cpu_s'] * 1000:7.1f} ms   "
+          f"wall {res['peer_wall_s'] * 1000:7.1f} ms")
+    print(f"  A/B cpu {res['ratio_cpu']:.2f}x (pairs {res['ratio_cpu_min']:.2f}-{res['ratio_cpu_max']:.2f}), "
+          f"wall {res['ratio_wall']:.2f}x   target <= 2.0x: {'met' if res['ratio_cpu'] <= 2.0 else 'not met'}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
