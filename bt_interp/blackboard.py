@@ -19,7 +19,8 @@ _MISSING = object()
 
 
 class Blackboard:
-    __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums", "version")
+    __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums", "version", "shape",
+                 "_resolved")
 
     def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
                  autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
@@ -34,6 +35,12 @@ class Blackboard:
         #: one counter for the whole tree's blackboards, bumped on every write: a script that
         #: only reads can reuse its value while it has not moved (`bt_interp.conditions`)
         self.version: list[int] = parent.version if parent is not None else [0]
+        #: one counter for the whole tree's blackboards, bumped when an entry is created or removed
+        #: anywhere (or a remapping added): only then can a key resolve to another entry than before
+        self.shape: list[int] = parent.shape if parent is not None else [0]
+        #: key -> (shape when resolved, the owner's entries, the owner's key): a key that is not
+        #: local resolves once (`_owner`), then every read is one lookup while the shape holds
+        self._resolved: dict[str, tuple[int, dict[str, Any], str]] = {}
 
     # -- resolution -------------------------------------------------------
     def _owner(self, key: str) -> tuple["Blackboard", str]:
@@ -54,16 +61,30 @@ class Blackboard:
                 continue
             return bb, key
 
+    def _target(self, key: str) -> tuple[dict[str, Any], str]:
+        """(the owner's entries, the owner's key) of a key that is not local: `_owner`, cached."""
+        hit = self._resolved.get(key)
+        shape = self.shape[0]
+        if hit is not None and hit[0] == shape:
+            return hit[1], hit[2]
+        bb, k = self._owner(key)
+        self._resolved[key] = (shape, bb._data, k)
+        return bb._data, k
+
     def add_remapping(self, internal: str, external: str) -> None:
         self._remap[internal] = external
+        self.shape[0] += 1
 
     # -- mapping API (what plugins use) ------------------------------------
     def get(self, key: str, default: Any = None) -> Any:
         data = self._data
         if key in data:
             return data[key]
-        bb, k = self._owner(key)
-        return bb._data.get(k, default)
+        hit = self._resolved.get(key)
+        if hit is not None and hit[0] == self.shape[0]:
+            return hit[1].get(hit[2], default)
+        data, k = self._target(key)
+        return data.get(k, default)
 
     def __getitem__(self, key: str) -> Any:
         value = self.get(key, _MISSING)
@@ -76,6 +97,8 @@ class Blackboard:
             bb, k = self, key
         else:
             bb, k = self._owner(key)
+            if k not in bb._data:
+                self.shape[0] += 1
         bb._data[k] = value
         seq = bb._seq
         seq[k] = seq.get(k, 0) + 1
@@ -91,11 +114,13 @@ class Blackboard:
     def __delitem__(self, key: str) -> None:
         bb, k = self._owner(key)
         del bb._data[k]
+        self.shape[0] += 1
         self.version[0] += 1
 
     def unset(self, key: str) -> None:
         """BT.CPP's `Blackboard::unset`: removes this blackboard's own entry only (no `@`, no remapping)."""
         if self._data.pop(key, _MISSING) is not _MISSING:
+            self.shape[0] += 1
             self.version[0] += 1
 
     def __contains__(self, key: str) -> bool:
@@ -103,6 +128,8 @@ class Blackboard:
 
     def set_local(self, key: str, value: Any) -> None:
         """Write this blackboard's own entry, never a remapped one (SubTree literal ports)."""
+        if key not in self._data:
+            self.shape[0] += 1
         self._data[key] = value
         self._seq[key] = self._seq.get(key, 0) + 1
         self.version[0] += 1

@@ -10,6 +10,7 @@ before raising a single `BuildError`.
 from __future__ import annotations
 
 import functools
+import keyword
 from typing import Any
 
 from .blackboard import Blackboard
@@ -23,6 +24,23 @@ from .registry import NodeType, Registry
 
 _TRUE = ("true", "True", "TRUE", "1")
 _BUILTIN, _PLUGIN, _SUBTREE = 0, 1, 2
+
+
+@functools.lru_cache(maxsize=None)
+def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]):
+    """A maker of `call()` for a plugin function whose ports are `const` (values fixed at build time)
+    and `dynamic` (blackboard-backed, read at every call): `fn(a=c0, b=r0(node))`, the signature
+    written out once per port layout, so a call builds no argument dict."""
+    cs = [f"c{i}" for i in range(len(const))]
+    rs = [f"r{i}" for i in range(len(dynamic))]
+    kws = [f"{n}={c}" for n, c in zip(const, cs)] + [f"{n}={r}(node)" for n, r in zip(dynamic, rs)]
+    src = (f"def make(fn, node, {', '.join(cs + rs)}):\n"
+           f"    def call():\n"
+           f"        return fn({', '.join(kws)})\n"
+           f"    return call\n")
+    env: dict[str, Any] = {}
+    exec(src, env)  # noqa: S102 - generated from parameter names of the plugin's own signature
+    return env["make"]
 
 
 class _Builder:
@@ -267,7 +285,10 @@ class _Builder:
         assert fn is not None  # a plugin node type always has its function
         if not dynamic:
             node.call = functools.partial(fn, **const) if const else fn
-        else:
+        elif all(n.isidentifier() and not keyword.iskeyword(n) for n in [*const, *(n for n, _ in dynamic)]):
+            node.call = _caller(tuple(const), tuple(name for name, _ in dynamic))(
+                fn, node, *const.values(), *(ptr.read for _, ptr in dynamic))
+        else:  # a port name Python cannot write as a keyword (the function takes **kwargs)
             def call(fn=fn, const=const, dynamic=dynamic, node=node):
                 kw = dict(const)
                 for name, ptr in dynamic:
