@@ -1,0 +1,64 @@
+"""Blackboard reads of keys that are not local resolve once and are then one lookup: the cached
+resolution must give what a fresh walk (`_owner`, BT.CPP's getEntry) gives after every change
+that can move a key to another entry."""
+
+from __future__ import annotations
+
+from bt_interp import Blackboard
+
+_MISSING = object()
+
+
+def fresh(bb: Blackboard, key: str):
+    owner, k = bb._owner(key)
+    return owner._data.get(k, _MISSING)
+
+
+def check(bb: Blackboard, *keys: str):
+    for key in keys:
+        assert bb.get(key, _MISSING) is fresh(bb, key), key
+
+
+def test_reads_follow_entries_created_after_the_first_read():
+    root = Blackboard()
+    mid = Blackboard(root, autoremap=True, name="mid")
+    leaf = Blackboard(mid, autoremap=True, name="leaf")
+    assert leaf.get("x") is None and leaf.get("@x") is None
+    root["x"] = 1
+    assert leaf.get("x") == 1 and leaf.get("@x") == 1
+    mid.set_local("x", 5)  # a SubTree literal port between the reader and the root
+    assert leaf.get("x") == 5 and leaf.get("@x") == 1
+    check(leaf, "x", "@x")
+
+
+def test_reads_follow_removed_entries_and_new_remappings():
+    root = Blackboard()
+    root["x"] = 1
+    child = Blackboard(root, autoremap=True, name="c")
+    child.set_local("x", 2)
+    grandchild = Blackboard(child, autoremap=True, name="g")
+    assert grandchild.get("x") == 2
+    child.unset("x")
+    assert grandchild.get("x") == 1
+    del root["x"]
+    assert grandchild.get("x", "gone") == "gone"
+    plain = Blackboard(root, name="p")  # no autoremap: 'y' is its own entry until remapped
+    root["target"] = "T"
+    assert plain.get("y") is None
+    plain.add_remapping("y", "target")
+    assert plain.get("y") == "T"
+    plain["y"] = "U"  # the write goes where the read looks: the remapped parent entry
+    assert root["target"] == "U" and plain.get("y") == "U"
+    check(plain, "y", "target", "@target")
+    check(grandchild, "x", "target")
+
+
+def test_writes_through_a_cached_resolution_reach_the_owner():
+    root = Blackboard()
+    sub = Blackboard(root, remap={"speed": "cruise"}, name="s")
+    assert sub.get("speed") is None
+    sub["speed"] = 1.5
+    assert root["cruise"] == 1.5 and "speed" not in sub.keys()
+    root["cruise"] = 2.0
+    assert sub["speed"] == 2.0
+    check(sub, "speed", "cruise", "@cruise", "_private")
