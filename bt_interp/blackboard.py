@@ -38,9 +38,9 @@ class Blackboard:
         #: one counter for the whole tree's blackboards, bumped when an entry is created or removed
         #: anywhere (or a remapping added): only then can a key resolve to another entry than before
         self.shape: list[int] = parent.shape if parent is not None else [0]
-        #: key -> (shape when resolved, the owner's entries, the owner's key): a key that is not
-        #: local resolves once (`_owner`), then every read is one lookup while the shape holds
-        self._resolved: dict[str, tuple[int, dict[str, Any], str]] = {}
+        #: key -> (shape when resolved, the owner's entries, the owner's key, the owner): a key that
+        #: is not local resolves once (`_owner`), then every read is one lookup while the shape holds
+        self._resolved: dict[str, tuple[int, dict[str, Any], str, Blackboard]] = {}
 
     # -- resolution -------------------------------------------------------
     def _owner(self, key: str) -> tuple["Blackboard", str]:
@@ -61,15 +61,15 @@ class Blackboard:
                 continue
             return bb, key
 
-    def _target(self, key: str) -> tuple[dict[str, Any], str]:
-        """(the owner's entries, the owner's key) of a key that is not local: `_owner`, cached."""
+    def _target(self, key: str) -> tuple["Blackboard", str]:
+        """`_owner` of a key that is not local, cached while the tree's shape holds."""
         hit = self._resolved.get(key)
         shape = self.shape[0]
         if hit is not None and hit[0] == shape:
-            return hit[1], hit[2]
+            return hit[3], hit[2]
         bb, k = self._owner(key)
-        self._resolved[key] = (shape, bb._data, k)
-        return bb._data, k
+        self._resolved[key] = (shape, bb._data, k, bb)
+        return bb, k
 
     def add_remapping(self, internal: str, external: str) -> None:
         self._remap[internal] = external
@@ -83,8 +83,8 @@ class Blackboard:
         hit = self._resolved.get(key)
         if hit is not None and hit[0] == self.shape[0]:
             return hit[1].get(hit[2], default)
-        data, k = self._target(key)
-        return data.get(k, default)
+        bb, k = self._target(key)
+        return bb._data.get(k, default)
 
     def __getitem__(self, key: str) -> Any:
         value = self.get(key, _MISSING)
@@ -96,7 +96,7 @@ class Blackboard:
         if key in self._data:
             bb, k = self, key
         else:
-            bb, k = self._owner(key)
+            bb, k = self._target(key)
             if k not in bb._data:
                 self.shape[0] += 1
         bb._data[k] = value

@@ -62,3 +62,19 @@ def test_writes_through_a_cached_resolution_reach_the_owner():
     root["cruise"] = 2.0
     assert sub["speed"] == 2.0
     check(sub, "speed", "cruise", "@cruise", "_private")
+
+
+def test_a_resolved_key_is_not_walked_again(monkeypatch):
+    root = Blackboard()
+    root["plan"] = [1]
+    sub = Blackboard(Blackboard(root, autoremap=True), autoremap=True)
+    assert sub.get("@plan") == [1] and sub.get("plan") == [1]
+    walks = []
+    real = Blackboard._owner
+    monkeypatch.setattr(Blackboard, "_owner", lambda self, key: walks.append(key) or real(self, key))
+    for i in range(100):
+        assert sub.get("@plan") == sub["plan"]
+        sub["plan"] = [i]  # writes to an existing entry keep the shape
+    assert walks == [] and root["plan"] == [99]
+    sub["fresh"] = 1  # a new entry: the next read of another key resolves once more
+    assert sub.get("plan") == [99] and walks == ["fresh", "plan"]
