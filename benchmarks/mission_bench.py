@@ -36,21 +36,21 @@ def tree_run(scenario: str, trace: bool) -> tuple[float, float, str]:
     gc.collect()
     gc.freeze()
     try:
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         res = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=path, rate=10.0), registry=reg)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         gc.unfreeze()
         if path:
             os.unlink(path)
-    return res.sim_time, wall, res.outcome
+    return res.sim_time, wall, cpu, res.outcome
 
 
-def pilot_run(scenario: str) -> tuple[float, float]:
+def pilot_run(scenario: str) -> tuple[float, float, float]:
     sim = Simulator(load_scenario(scenario), seed=1)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     fly(sim, rate=10.0)
-    return sim.time, time.perf_counter() - t0
+    return sim.time, time.perf_counter() - t0, time.process_time() - c0
 
 
 def main(argv=None) -> int:
@@ -58,22 +58,24 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="nominal")
     args = ap.parse_args(argv)
-    rows = {"tree, trace on": [], "tree, trace off": [], "scripted pilot (no tree)": []}
+    rows: dict[str, list] = {"tree, trace on": [], "tree, trace off": [], "scripted pilot (no tree)": []}
     outcome = None
     for _ in range(args.repeat):  # interleaved, so load on the machine hits all alike
-        st, wall, outcome = tree_run(args.scenario, True)
-        rows["tree, trace on"].append(st / wall)
-        st, wall, _ = tree_run(args.scenario, False)
-        rows["tree, trace off"].append(st / wall)
-        st, wall = pilot_run(args.scenario)
-        rows["scripted pilot (no tree)"].append(st / wall)
+        st, wall, cpu, outcome = tree_run(args.scenario, True)
+        rows["tree, trace on"].append((st / wall, st / cpu))
+        st, wall, cpu, _ = tree_run(args.scenario, False)
+        rows["tree, trace off"].append((st / wall, st / cpu))
+        st, wall, cpu = pilot_run(args.scenario)
+        rows["scripted pilot (no tree)"].append((st / wall, st / cpu))
     print(f"# mission_bench: scenario {args.scenario}, 10 Hz tick, median of {args.repeat}; outcome: {outcome}")
-    print(f"{'run':28} {'x real time':>12} {'vs pilot':>9}")
-    peer = statistics.median(rows["scripted pilot (no tree)"])
+    print("# 'cpu' columns: simulated seconds per CPU second of this process (a loaded machine's waits left out)")
+    print(f"{'run':28} {'x real time':>12} {'vs pilot':>9} {'cpu x real':>11} {'cpu vs pilot':>13}")
+    peer = statistics.median(r[0] for r in rows["scripted pilot (no tree)"])
+    peer_cpu = statistics.median(r[1] for r in rows["scripted pilot (no tree)"])
     for name, vals in rows.items():
-        m = statistics.median(vals)
-        print(f"{name:28} {m:12,.0f} {m / peer:8.2f}x")
-    on = statistics.median(rows["tree, trace on"])
+        m, mc = statistics.median(r[0] for r in vals), statistics.median(r[1] for r in vals)
+        print(f"{name:28} {m:12,.0f} {m / peer:8.2f}x {mc:11,.0f} {mc / peer_cpu:12.2f}x")
+    on = statistics.median(r[0] for r in rows["tree, trace on"])
     print(f"target: >= 2,000x real time with tracing on: {on:,.0f}x ({'met' if on >= 2000 else 'NOT met'})")
     return 0
 
