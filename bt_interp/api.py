@@ -100,7 +100,8 @@ def _schema_check(doc: Document, shapes: list | None = None) -> None:
         return
     diags = [d for d in validate_document(doc, shapes) if d.severity == "error"]
     if diags:
-        raise LoadError(diags)
+        from .formats import v3
+        raise LoadError(v3.explain(doc, diags))
 
 
 __all__ = ["load", "loads", "build"]

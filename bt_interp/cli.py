@@ -34,7 +34,7 @@ def _echo_err(text: str) -> None:
 def _report(exc: BTError) -> int:
     for d in exc.diagnostics:
         _echo_err(d.format())
-    n = len(exc.diagnostics)
+    n = sum(1 for d in exc.diagnostics if d.severity == "error")
     if n > 1:
         _echo_err(f"{n} errors")
     return exc.exit_code
@@ -199,21 +199,14 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
         doc = formats.load_file(path, resolve_includes=resolve_includes)
     except LoadError as exc:
         return list(exc.diagnostics)
+    from .formats import v3
+
     diags: list[Diagnostic] = []
     diags += validate_document(doc)
     for node_id, model in (models or {}).items():
         doc.models.setdefault(node_id, model)
-    try:
-        from .formats import v3
-        diags += v3.detect(doc)
-    except ImportError:
-        pass
-    seen_v3 = {(d.loc.file, d.loc.line, d.loc.col) for d in diags if d.loc and d.code == "v3"}
-    for d in check_document(doc, registry):
-        if d.code == "v3" and d.loc and (d.loc.file, d.loc.line, d.loc.col) in seen_v3:
-            continue
-        diags.append(d)
-    return diags
+    diags += check_document(doc, registry)
+    return v3.explain(doc, diags)
 
 
 @main.command("validate")

@@ -31,7 +31,7 @@ EXIT_PLUGIN = 3
 
 def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     """A 'did you mean ...?' hint, or None when nothing is close."""
-    choices = list(choices)
+    choices = list(dict.fromkeys(choices))  # a name known twice (registry and palette) is one suggestion
     close = difflib.get_close_matches(word, choices, n=n, cutoff=0.6)
     if not close:
         lowered = {c.lower(): c for c in choices}
@@ -150,10 +150,23 @@ class NodeExecutionError(BTError):
 
     exit_code = EXIT_PLUGIN
 
-    def __init__(self, node_path: str, original: BaseException, loc: SourceLoc | None = None):
-        msg = f"node '{node_path}' raised {type(original).__name__}: {original}"
-        super().__init__(msg, loc, hint="the node returned FAILURE; run with --strict to stop on plugin errors",
-                         code="plugin-error")
+    def __init__(self, node_path: str, original: BaseException, loc: SourceLoc | None = None, *,
+                 strict: bool = False):
+        then = None if strict else "the node returned FAILURE; run with --strict to stop on plugin errors"
+        if isinstance(original, BTError):
+            # already a located message of ours (a bad result, a script, a port read): say it once,
+            # at its own location, with its own hint
+            msg = original.message
+            if f"'{node_path}'" not in msg:
+                msg = f"node '{node_path}': {msg}"
+            loc = original.loc or loc
+            hint = "; ".join(h for h in (original.hint, then) if h) or None
+        else:
+            msg = f"node '{node_path}' raised {type(original).__name__}: {original}"
+            hint = then
+        #: what raised, for the user: "script error" when the node's script (a built-in) failed
+        self.label = "script error" if isinstance(original, ScriptError) else "plugin error"
+        super().__init__(msg, loc, hint=hint, code=self.label.replace(" ", "-"))
         self.node_path = node_path
         self.original = original
 

@@ -224,6 +224,7 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
     if summary and isinstance(visited, int):
         summary["waypoints_reached"] = visited  # the plugins count updated waypoints too
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
+               "label": getattr(rec.error, "label", "plugin error"),
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,

@@ -174,7 +174,7 @@ class Tree:
         if isinstance(exc, NodeExecutionError):
             err = exc
         else:
-            err = NodeExecutionError(node.path, exc, node.loc)
+            err = NodeExecutionError(node.path, exc, node.loc, strict=self.ctx.strict)
         if self.ctx.strict:
             raise err from exc
         rec = self.plugin_errors.get(node.path)

@@ -225,7 +225,7 @@ def test_malformed_xml_is_located():
     assert len(diags) == 1
     d = diags[0]
     assert (d.loc.line, d.loc.col, d.code) == (5, 7, "xml-syntax")
-    assert d.message == "malformed XML: mismatched tag"
+    assert d.message == "malformed XML: mismatched tag: <AlwaysSuccess> (line 4) is still open at </Sequence>"
 
 
 def test_unknown_tree_attribute():

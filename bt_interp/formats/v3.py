@@ -199,6 +199,17 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
     return diags
 
 
+def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
+    """`diags` (schema or semantic problems) with the v3 constructs of `doc` put first: a problem at the
+    location of a v3 construct is that construct seen by a v4 check, so only the v3 diagnostic, which
+    names the v4 replacement, is kept."""
+    found = detect(doc)
+    if not found:
+        return list(diags)
+    at = {(d.loc.file, d.loc.line, d.loc.col) for d in found if d.loc}
+    return found + [d for d in diags if not (d.loc and (d.loc.file, d.loc.line, d.loc.col) in at)]
+
+
 def detect(doc: Document) -> list[Diagnostic]:
     """Every v3 construct in the document, located, with its v4 replacement (code "v3")."""
     diags = []

@@ -229,10 +229,39 @@ class _Reader:
         if exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNDEFINED_ENTITY):
             hint = "only &lt; &gt; &amp; &quot; &apos; and &#...; character references are allowed"
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_TAG_MISMATCH):
-            hint = "an element was closed that is not the innermost open one" if len(self.stack) > 1 else None
+            opened = _open_elements(self.src.data)
+            if opened:
+                tag, line, col = opened[-1]
+                closing = self._closing_tag_at(exc.lineno, exc.offset)
+                msg = (f"mismatched tag: <{tag}> (line {line}) is still open at "
+                       f"{'</' + closing + '>' if closing else 'this closing tag'}")
+                hint = f"close <{tag}> with </{tag}> first, or fix the name of the closing tag"
+            else:
+                hint = "an element was closed that is not the innermost open one"
+        elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_NO_ELEMENTS):
+            opened = _open_elements(self.src.data)
+            if opened:
+                tag, line, col = opened[-1]
+                closers = "".join(f"</{t}>" for t, _, _ in reversed(opened))
+                return Diagnostic(f"malformed XML: the file ends while <{tag}> (line {line}) is still open",
+                                  self.loc(line, col),
+                                  f"the file looks truncated: it still needs {closers}", code="xml-syntax")
+            return Diagnostic("malformed XML: no element found", self.loc(1, 1),
+                              'the file is empty: a tree file starts with <root BTCPP_format="4">',
+                              code="xml-syntax")
+        elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNCLOSED_TOKEN):
+            hint = "a tag, comment or CDATA section is not finished (is the file truncated?)"
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_INVALID_TOKEN):
             hint = "attributes need a space between them and quoted values; '<' and '&' in values must be escaped"
         return Diagnostic(f"malformed XML: {msg}", self.loc(exc.lineno, exc.offset + 1), hint, code="xml-syntax")
+
+    def _closing_tag_at(self, line: int, offset: int) -> str | None:
+        """The name in the `</name>` that expat stopped at (line from 1, offset from 0)."""
+        lines = self.text.splitlines()
+        if not 0 < line <= len(lines):
+            return None
+        m = re.compile(r"<?/\s*([^\s>]+)").match(lines[line - 1], max(0, offset - 1))
+        return m.group(1) if m else None
 
     def _doctype(self, name, sysid, pubid, has_internal_subset):
         p = self.parser
@@ -684,5 +713,30 @@ def dumps(doc: Document) -> str:
     out.append("</root>")
     return "\n".join(out) + "\n"
 
+
+
+def _open_elements(data: bytes) -> list[tuple[str, int, int]]:
+    """The elements still open where a broken file stops parsing: (tag, line, column), outermost
+    first. Only used to explain a syntax error, so it re-reads the file with a plain parser."""
+    opened: list[tuple[str, int, int]] = []
+    p = expat.ParserCreate("UTF-8")
+
+    def start(tag, attrs):
+        opened.append((tag, p.CurrentLineNumber, p.CurrentColumnNumber + 1))
+
+    def end(tag):
+        if opened:
+            opened.pop()
+
+    def doctype(*_):  # no entity expansion on this second read: stop at a DOCTYPE
+        raise ValueError
+
+    p.StartElementHandler, p.EndElementHandler = start, end
+    p.StartDoctypeDeclHandler = doctype
+    try:
+        p.Parse(data, True)
+    except (expat.ExpatError, ValueError):
+        pass
+    return opened
 
 __all__ = ["parse", "dumps", "attribute_locations", "own_trees", "own_models", "EXPLICIT_KINDS", "MODEL_KINDS"]

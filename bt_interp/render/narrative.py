@@ -108,7 +108,7 @@ class Narrative:
             faults = s.get("faults") or []
             lines.append("faults seen: " + (", ".join(faults) if faults else "none"))
         for e in result.plugin_errors:
-            lines.append(f"plugin error: {e['node']}: {e['message']} ({e['count']}x)")
+            lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
         for line in lines:
             self.echo(line)
 
