@@ -133,13 +133,27 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit)
+    view = None
+    if live and not as_json:
+        from .render.live import LiveView, live_unsupported
+        why = live_unsupported()
+        if why is None:
+            view = LiveView(title=Path(file).name, realtime=realtime, verbose=verbose)
+            opts.pacer = view.pacer
+        else:
+            _echo_err(f"note: {why}; narrating instead")
+            live = False
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
     show_progress = quiet and not as_json and sys.stderr.isatty()
     if show_progress:
         narrative.progress = lambda text: click.echo(text, err=True, nl=False)
 
     def plugin_error(err):
-        _echo_err(err.format() if hasattr(err, "format") else str(err))
+        text = err.format() if hasattr(err, "format") else str(err)
+        if view is not None:  # on the screen, not under it; the summary repeats it
+            view.events.append(text.splitlines()[0])
+        else:
+            _echo_err(text)
 
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
@@ -149,12 +163,22 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     gc.collect()
     gc.freeze()
     try:
-        result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                          on_plugin_error=plugin_error,
-                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry)
+        if view is not None:
+            result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
+                              on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry)
+        else:
+            result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
+                              on_plugin_error=plugin_error,
+                              on_tick=narrative.on_tick if show_progress else None, registry=registry)
     except NodeExecutionError as exc:
+        if view is not None:
+            view.close()
+            view = None
         _report(exc)
         sys.exit(EXIT_PLUGIN)
+    finally:
+        if view is not None:
+            view.close()
     if show_progress:
         click.echo("", err=True)
     if as_json:

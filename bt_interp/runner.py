@@ -39,6 +39,8 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    #: holds the run to real time and pauses it (`bt_interp.pacing.Pacer`; --live passes its own)
+    pacer: Any = None
 
 
 @dataclass
@@ -165,9 +167,23 @@ def _jsonable(v):
     return str(v)
 
 
+class _SleepPacer:
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def wait(self, _sim_next: float) -> None:
+        time.sleep(self.seconds)
+
+
 def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
+    pacer = opts.pacer
+    if pacer is None and opts.realtime and sim is not None:
+        from .pacing import Pacer
+        pacer = Pacer(opts.realtime)
+    elif pacer is None and opts.realtime:  # a wall-clock run: the old extra sleep per tick
+        pacer = _SleepPacer(period / opts.realtime)
     wall0 = time.perf_counter()
     next_sample = 0.0
     surfaced_since = None
@@ -200,8 +216,8 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
                 if getattr(sim, "expired", False):
                     outcome = "timed out"
                     break
-            if opts.realtime:
-                time.sleep(period / opts.realtime)
+            if pacer is not None:
+                pacer.wait(clock.now() + period)
             clock.sleep(period)
     except KeyboardInterrupt:
         tree.halt()
