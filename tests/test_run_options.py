@@ -57,10 +57,14 @@ def test_live_view_shows_the_tree_with_statuses(tmp_path):
     f = tmp_path / "t.xml"
     f.write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><Sleep msec="150"/><AlwaysSuccess/>'
                  '</Sequence></BehaviorTree></root>')
+    # not a terminal (CliRunner's output is a buffer): the plain narrative, no screen frames;
+    # the terminal UI itself is tested under a pseudo-terminal in tests/test_live.py
     r = CliRunner().invoke(main, [str(f), "--no-default-plugins", "--live", "--rate", "20"])
     assert r.exit_code == 0, r.output
-    assert "root: RUNNING" in r.output and "Sleep  [RUNNING]" in r.output
-    assert "AlwaysSuccess  [SUCCESS]" in r.output
+    assert r.stderr == "note: --live needs a terminal; narrating instead\n"
+    assert "\x1b[" not in r.stdout
+    assert [line.split(None, 2)[2] for line in r.stdout.splitlines()[:3]] == [
+        "Sleep running", "Sleep done", "AlwaysSuccess done"]
 
 
 def test_mission_phase_follows_the_running_module():
