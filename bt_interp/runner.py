@@ -17,6 +17,11 @@ from .trace import JsonlTrace, StatusChange
 
 #: blackboard key the AUV plugins latch when the mission is aborted
 ABORT_KEY = "mission_aborted"
+SUCCESS_WORDS = "tree returned SUCCESS"
+FAILURE_WORDS = "tree returned FAILURE"
+#: the node whose presence makes a tree's SUCCESS a finalised mission
+MISSION_FINAL_NODE = "MissionFinalised"
+MISSION_FINAL_PHASE = "Finalisation"
 
 
 @dataclass
@@ -54,10 +59,12 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
+    #: the tree has the mission's phases (see `has_mission_phases`): the summary speaks of waypoints
+    mission: bool = False
 
     @property
     def exit_code(self) -> int:
-        return 0 if self.outcome in ("mission finalised", "success") else 1
+        return 0 if self.outcome in ("mission finalised", SUCCESS_WORDS) else 1
 
 
 def make_registry(plugins=(), default_plugins: bool = True) -> Registry:
@@ -110,8 +117,10 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     events: list[dict] = []
     try:
         if trace is not None:
+            # the effective scenario and seed (not only what was asked), so a replay says what ran
             trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
-                          "scenario": opts.scenario, "seed": opts.seed, "rate": opts.rate,
+                          "scenario": _scenario_name(sim, opts), "seed": getattr(sim, "seed", opts.seed),
+                          "rate": opts.rate,
                           "world": _world_record(sim)})
             tree.add_listener(trace)
         if on_event is not None:
@@ -131,13 +140,33 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
         if trace is not None:
             trace.record({"type": "summary", "status": result.status.value, "outcome": result.outcome,
                           "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
-                          "plugin_errors": result.plugin_errors})
+                          "plugin_errors": result.plugin_errors, "wall_time": result.wall_time,
+                          "mission": result.mission})
         return result
     finally:
         if tree.status is RUNNING:
             tree.halt()
         if trace is not None:
             trace.close()
+
+
+def _scenario_name(sim, opts: RunOptions) -> str | None:
+    if sim is None:
+        return None
+    sc = getattr(sim, "scenario", None)
+    name = getattr(sc, "name", None)
+    if name:
+        return str(name)
+    if opts.scenario_data is not None:
+        return str(opts.scenario_data.get("name") or "(campaign variation)")
+    return opts.scenario or ("nominal" if opts.sim else None)
+
+
+def has_mission_phases(tree) -> bool:
+    """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
+    named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
+    "returned SUCCESS"."""
+    return any(n.node_id == MISSION_FINAL_NODE or n.name == MISSION_FINAL_PHASE for n in tree.iter_nodes())
 
 
 def _world_record(sim) -> dict | None:
@@ -224,13 +253,15 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
     aborted = bool(tree.blackboard.get(ABORT_KEY, False))
+    mission = has_mission_phases(tree)
     if outcome is None:
-        if s is SUCCESS:
-            outcome = "mission finalised" if sim is not None and not aborted else "success"
-            if aborted:
-                outcome = "aborted and surfaced"
+        if s is SUCCESS and aborted:
+            surfaced = getattr(sim.vehicle, "at_surface", False) if sim is not None else False
+            outcome = "aborted and surfaced" if surfaced else "aborted"
+        elif s is SUCCESS:
+            outcome = "mission finalised" if sim is not None and mission else SUCCESS_WORDS
         elif s is FAILURE:
-            outcome = "failure"
+            outcome = FAILURE_WORDS
         else:
             outcome = s.value.lower()
     if outcome != "mission finalised" and s is RUNNING:
@@ -244,7 +275,8 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,
-                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted)
+                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted, mission=mission)
 
 
-__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "ABORT_KEY"]
+__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "has_mission_phases", "ABORT_KEY",
+           "SUCCESS_WORDS", "FAILURE_WORDS"]

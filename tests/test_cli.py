@@ -52,7 +52,7 @@ def test_run_success_is_exit_0_and_prints_a_narrative(runner, tmp_path):
     r = runner.invoke(main, [f, "--no-default-plugins"])
     assert r.exit_code == 0, r.output
     assert "ScriptCondition? yes" in r.output
-    assert "outcome: success" in r.output
+    assert "outcome: tree returned SUCCESS" in r.output
 
 
 def test_run_is_the_default_command_and_run_works_too(runner, tmp_path):
@@ -64,7 +64,7 @@ def test_run_failure_is_exit_1(runner, tmp_path):
     f = write(tmp_path, "fail.xml", '<root BTCPP_format="4"><BehaviorTree ID="M"><AlwaysFailure/></BehaviorTree></root>')
     r = runner.invoke(main, [f, "--no-default-plugins"])
     assert r.exit_code == 1
-    assert "outcome: failure" in r.output
+    assert "outcome: tree returned FAILURE" in r.output
 
 
 def test_malformed_file_is_a_located_error_with_exit_2(runner, tmp_path):
@@ -129,7 +129,7 @@ def test_trace_and_replay(runner, tmp_path):
     assert any(x["type"] == "status" and x["name"] == "ScriptCondition" and x["new"] == "SUCCESS" for x in lines)
     r = runner.invoke(main, ["replay", trace])
     assert r.exit_code == 0
-    assert "ScriptCondition? yes" in r.output and "outcome: success" in r.output
+    assert "ScriptCondition? yes" in r.output and "outcome: tree returned SUCCESS" in r.output
 
 
 def test_validate_clean_and_problems(runner, tmp_path):

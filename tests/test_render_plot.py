@@ -262,7 +262,7 @@ def test_a_real_short_simulated_run_plots_its_track_and_phases(tmp_path):
     trace = tmp_path / "mini.jsonl"
     result = run_file(RunOptions(file=str(tree), sim=True, scenario="nominal", trace=str(trace),
                                  default_plugins=False, time_limit=600), registry=reg)
-    assert result.outcome == "mission finalised"
+    assert result.outcome == "tree returned SUCCESS"  # no finalisation phase: not a "finalised mission"
     recs = read_jsonl(str(trace))
     assert [s.phase for s in phase_segments(recs)] == ["Preparation", "Execution"]
     fig = build_figure(recs)

@@ -13,6 +13,7 @@ from typing import Any, Callable
 from ..status import Status
 
 _LEAF_KINDS = ("Action", "Condition")
+_FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")
 _SIM_KINDS_SHOWN = None  # all
 
 
@@ -38,12 +39,18 @@ class Narrative:
         self.live = live
         self.n = 0
         self._live_lines = 0
+        self.progress: Callable[[str], None] | None = None
+        self._next_progress = 0.0
+        self._tick = -1
+        self._changes: list = []
 
     def on_status(self, ev) -> None:
         if self.quiet or self.live:
             return
         if ev.kind not in _LEAF_KINDS:
+            self._inner(ev)
             return
+        self._tick_events(ev)
         new = ev.new
         if new is Status.IDLE:
             # a reactive parent halts an action as soon as its condition holds: routine, so
@@ -59,6 +66,36 @@ class Narrative:
             what = {"RUNNING": "running", "SUCCESS": "done", "FAILURE": "failed"}.get(new.value, new.value)
         label = f"{ev.name}?" if ev.kind == "Condition" else ev.name
         self._line(ev.time, f"{label} {what}")
+
+    def _tick_events(self, ev) -> None:
+        """Remember this tick's status changes: an inner node's outcome is explained by its children's."""
+        if ev.tick != self._tick:
+            self._tick = ev.tick
+            self._changes = []
+        self._changes.append(ev)
+
+    def _inner(self, ev) -> None:
+        """Decorator and control outcomes that decide a run: a Timeout that fired, a retry that ran
+        out of attempts, a Fallback whose last child failed."""
+        self._tick_events(ev)
+        if ev.new is not Status.FAILURE:
+            return
+        below = [c for c in self._changes[:-1] if c.path.startswith(ev.path + "/")]
+        direct = [c for c in below if "/" not in c.path[len(ev.path) + 1:]] or below
+        failed = [c for c in direct if c.new is Status.FAILURE]
+        who = ev.name or ev.node_id
+        if ev.node_id == "Timeout":
+            if failed:
+                return  # the child failed by itself: already narrated
+            halted = [c for c in direct if c.new is Status.IDLE]
+            text = f"{who}: Timeout fired" + (f", {halted[-1].name} halted" if halted else "")
+        elif ev.node_id == "RetryUntilSuccessful":
+            text = f"{who}: retries exhausted" + (f", {failed[-1].name} failed" if failed else "")
+        elif ev.node_id in _FALLBACKS:
+            text = f"{who}: every child failed" + (f", the last one {failed[-1].name}" if failed else "")
+        else:
+            return
+        self._line(ev.time, text)
 
     def on_sim_event(self, ev: dict) -> None:
         if self.quiet or self.live:
@@ -94,23 +131,45 @@ class Narrative:
                       f"phase: {phase:<24}")
 
     def summary(self, result) -> None:
-        lines = ["", f"outcome: {result.outcome}  (root {result.status.value})"]
-        if result.sim_time is not None:
-            speed = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
-            lines.append(f"simulated time: {_fmt_time(result.sim_time).strip()}   ticks: {result.ticks}   "
-                         f"wall time: {result.wall_time:.2f}s ({speed:,.0f}x real time)")
-        else:
-            lines.append(f"ticks: {result.ticks}   wall time: {result.wall_time:.2f}s")
-        s = result.summary
-        if s:
-            lines.append(f"distance: {s.get('distance', 0):.0f} m   waypoints visited: {s.get('waypoints_reached', 0)}"
-                         f"   battery: {100 * s.get('battery', 0):.0f}%")
-            faults = s.get("faults") or []
-            lines.append("faults seen: " + (", ".join(faults) if faults else "none"))
-        for e in result.plugin_errors:
-            lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
-        for line in lines:
+        for line in summary_lines(_as_summary(result)):
             self.echo(line)
+
+
+def _as_summary(result) -> dict[str, Any]:
+    return {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+            "sim_time": result.sim_time, "wall_time": result.wall_time, "summary": result.summary,
+            "plugin_errors": result.plugin_errors, "mission": getattr(result, "mission", True)}
+
+
+def summary_lines(d: dict[str, Any]) -> list[str]:
+    """The end-of-run summary, from a run's result or a trace's summary record (so `btrun replay`
+    prints what the run printed). Waypoints are spoken of only for a tree with the mission's phases."""
+    outcome, status = d.get("outcome"), d.get("status")
+    head = f"outcome: {outcome}"
+    if not str(outcome).startswith("tree returned"):
+        head += f"  (root {status})"
+    lines = ["", head]
+    wall = d.get("wall_time")
+    if d.get("sim_time") is not None:
+        text = f"simulated time: {_fmt_time(d['sim_time']).strip()}   ticks: {d.get('ticks')}"
+        if wall is not None:
+            speed = d["sim_time"] / wall if wall > 0 else float("inf")
+            text += f"   wall time: {wall:.2f}s ({speed:,.0f}x real time)"
+        lines.append(text)
+    else:
+        lines.append(f"ticks: {d.get('ticks')}" + (f"   wall time: {wall:.2f}s" if wall is not None else ""))
+    s = d.get("summary") or {}
+    if s:
+        parts = [f"distance: {s.get('distance', 0):.0f} m"]
+        if d.get("mission", True):
+            parts.append(f"waypoints visited: {s.get('waypoints_reached', 0)}")
+        parts.append(f"battery: {100 * s.get('battery', 0):.0f}%")
+        lines.append("   ".join(parts))
+        faults = s.get("faults") or []
+        lines.append("faults seen: " + (", ".join(faults) if faults else "none"))
+    for e in d.get("plugin_errors") or []:
+        lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
+    return lines
 
 
 def mission_phase(tree) -> str:
@@ -133,8 +192,10 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
     nar = Narrative(echo, quiet=quiet)
     head = next((r for r in records if r.get("type") == "run"), None)
     if head:
-        echo(f"replay of {head.get('file')} (tree {head.get('tree')}, scenario {head.get('scenario') or '-'}, "
-             f"seed {head.get('seed')})")
+        what = f"tree {head.get('tree')}"
+        if head.get("sim"):
+            what += f", scenario {head.get('scenario') or 'nominal'}, seed {head.get('seed')}"
+        echo(f"replay of {head.get('file')} ({what})")
     for r in records:
         t = r.get("type")
         if t == "status":
@@ -145,16 +206,10 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
             nar.on_sim_event(r)
     summ = next((r for r in records if r.get("type") == "summary"), None)
     if summ:
-        echo("")
-        echo(f"outcome: {summ.get('outcome')}  (root {summ.get('status')})")
-        if summ.get("sim_time") is not None:
-            echo(f"simulated time: {_fmt_time(summ['sim_time']).strip()}   ticks: {summ.get('ticks')}")
-        s = summ.get("summary") or {}
-        if s:
-            echo(f"distance: {s.get('distance', 0):.0f} m   waypoints visited: {s.get('waypoints_reached', 0)}")
-            echo("faults seen: " + (", ".join(s.get("faults") or []) or "none"))
+        for line in summary_lines(summ):
+            echo(line)
     else:
         echo("(the trace has no summary: the run did not finish)")
 
 
-__all__ = ["Narrative", "replay"]
+__all__ = ["Narrative", "replay", "summary_lines", "mission_phase"]
