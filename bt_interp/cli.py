@@ -144,9 +144,13 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
             _echo_err(f"note: {why}; narrating instead")
             live = False
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
-    show_progress = quiet and not as_json and sys.stderr.isatty()
-    if show_progress:
-        narrative.progress = lambda text: click.echo(text, err=True, nl=False)
+    report = None
+    show_progress = quiet and not as_json
+    if show_progress:  # a bar on a terminal, a line every 10 s in a log
+        from .render.progress import ProgressReport
+        report = ProgressReport("run", sys.stderr)
+        narrative.progress = report.update
+        narrative.progress_total = time_limit
 
     def plugin_error(err):
         text = err.format() if hasattr(err, "format") else str(err)
@@ -179,8 +183,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     finally:
         if view is not None:
             view.close()
-    if show_progress:
-        click.echo("", err=True)
+        if report is not None:
+            report.close()
     if as_json:
         click.echo(json.dumps({"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
                                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
@@ -469,20 +473,19 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
     """
     from .campaign import run_campaign
 
-    state = {"shown": False}
+    from .render.progress import ProgressReport
+
+    report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
     def progress(done, total, failures, eta):
-        eta_txt = f"{eta:,.0f}s left" if eta is not None else "..."
-        width = 30
-        filled = int(width * done / total) if total else width
-        bar = "#" * filled + "-" * (width - filled)
-        click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
-        state["shown"] = True
+        eta_txt = f", {eta:,.0f}s left" if eta is not None and done < total else ""
+        report.update(f"{done}/{total} runs, {failures} failing{eta_txt}", done, total)
 
-    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
-                          default_plugins=not no_default_plugins)
-    if state["shown"]:
-        click.echo("", err=True)
+    try:
+        result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
+                              default_plugins=not no_default_plugins)
+    finally:
+        report.close()
     n = len(result.rows)
     n_fail = len(result.failures)
     click.echo(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")

@@ -38,9 +38,10 @@ class Narrative:
         self.verbose = verbose
         self.live = live
         self.n = 0
-        self._live_lines = 0
-        self.progress: Callable[[str], None] | None = None
+        self.progress: Callable[..., None] | None = None
         self._next_progress = 0.0
+        #: what the progress counts up to (the --time-limit), when known
+        self.progress_total: float | None = None
         self._tick = -1
         self._changes: list = []
 
@@ -107,18 +108,9 @@ class Narrative:
         self.echo(f"{self.n:4d}. {_fmt_time(t)}  {text}")
 
     def on_tick(self, tree, status) -> None:
-        if not self.live:
-            if self.progress is not None:
-                self._progress(tree, status)
-            return
-        from .outline import live_outline
-        text = live_outline(tree)
-        header = f"tick {tree.tick_count}  t={_fmt_time(tree.clock.now()).strip()}  root: {status.value}"
-        out = header + "\n" + text
-        if self._live_lines:
-            self.echo(f"\x1b[{self._live_lines}F\x1b[J", )
-        self.echo(out)
-        self._live_lines = out.count("\n") + 2
+        """Per tick: feeds the progress display (--quiet); the --live screen is `render.live`."""
+        if self.progress is not None:
+            self._progress(tree, status)
 
     def _progress(self, tree, status) -> None:
         import time as _time
@@ -127,8 +119,9 @@ class Narrative:
             return
         self._next_progress = now + 0.2
         phase = mission_phase(tree)
-        self.progress(f"\r  t={_fmt_time(tree.clock.now()).strip():>10}  tick {tree.tick_count:>7}  "
-                      f"phase: {phase:<24}")
+        now = tree.clock.now()
+        self.progress(f"t={_fmt_time(now).strip()}  tick {tree.tick_count}  phase: {phase}", now,
+                      self.progress_total)
 
     def summary(self, result) -> None:
         for line in summary_lines(_as_summary(result)):
