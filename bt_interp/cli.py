@@ -309,7 +309,8 @@ def _gh_escape(s: str) -> str:
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--groot", is_flag=True, help="Write a <TreeNodesModel> that Groot2 imports as a palette.")
-@click.option("--builtins/--no-builtins", default=True, show_default=True, help="Include BT.CPP built-in nodes.")
+@click.option("--builtins/--no-builtins", default=True, show_default=True,
+              help="Include BT.CPP built-in nodes. --no-builtins with --plugin: only the given plugins' nodes.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
 @_guard
 def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
@@ -323,7 +324,9 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
     from .render.palette import groot_palette, node_table
     from .runner import make_registry
 
-    registry = make_registry(plugins, not no_default_plugins)
+    # --no-builtins --plugin my.py: the palette of my.py alone, not of every installed plugin too
+    only_given = plugins and not builtins
+    registry = make_registry(plugins, not no_default_plugins and not only_given)
     _warn_entry_points(registry)
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)

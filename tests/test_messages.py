@@ -195,3 +195,16 @@ def test_script_of_a_node_is_a_script_error_not_a_plugin_error(runner, tmp_path)
         "                            ^"]
     assert lines[-1] == "script error: T/Nothing: node 'T/Nothing': error in script [nope == 1]: " \
                         "Variable not found: nope (1x)"
+
+
+def test_nodes_no_builtins_with_a_plugin_writes_only_that_plugins_nodes(runner, tmp_path):
+    p = write(tmp_path, "my.py", PLUGIN)
+    out = tmp_path / "palette.xml"
+    code, text = run(runner, tmp_path, "nodes", "--groot", "--plugin", p, "--no-builtins", "-o", out)
+    assert code == 0
+    assert text == "wrote 1 node(s) to palette.xml\n"
+    assert out.read_text() == ('<?xml version="1.0" encoding="UTF-8"?>\n<root BTCPP_format="4">\n'
+                               '  <TreeNodesModel>\n    <Action ID="Nothing"/>\n  </TreeNodesModel>\n</root>\n')
+    # without --plugin, --no-builtins still lists the installed plugins (the AUV nodes)
+    code, text = run(runner, tmp_path, "nodes", "--no-builtins")
+    assert "NoLeaks" in text and "Sequence" not in text
