@@ -291,3 +291,30 @@ def test_the_leak_mission_shows_the_abort_on_the_track(tmp_path):
     out = tmp_path / "leak.svg"
     plot_records(recs, str(out))
     assert os.path.getsize(out) > 10_000
+
+
+@pytest.mark.skipif(not (ROOT / "trees" / "auv_mission.xml").exists() or not (ROOT / "plugins" / "auv.py").exists(),
+                    reason="the AUV mission tree and plugins are not in this checkout")
+def test_the_nominal_mission_plots_the_replan_and_every_waypoint(tmp_path):
+    trace = tmp_path / "nominal.jsonl"
+    reg = make_registry(default_plugins=False, plugins=(str(ROOT / "plugins" / "auv.py"),))
+    result = run_file(RunOptions(file=str(ROOT / "trees" / "auv_mission.xml"), sim=True, scenario="nominal",
+                                 trace=str(trace), default_plugins=False), registry=reg)
+    assert result.outcome == "mission finalised" and result.summary["waypoints_reached"] == 13
+    recs = read_jsonl(str(trace))
+    fig = build_figure(recs)
+    p = panels(fig)
+    # the header counts what was flown: 5 waypoints of the first plan, then the operator's 8
+    assert "13/13 waypoints" in p["Depth"].get_title(loc="right")
+    plan = p["Plan view"]
+    legend = legend_texts(plan)
+    assert "waypoints (planned)" in legend and "waypoints (replanned at 16m52s)" in legend
+    assert "waypoints dropped by a replan" in legend
+    numbers = [t.get_text() for t in plan.texts if t.get_text().isdigit()]
+    assert numbers == [str(i) for i in range(1, 14)]  # each number once, in flying order
+    # every waypoint reached has its marker on the events lane, not only the first five
+    wp = [m.label for m in event_markers(recs) if m.kind == "waypoint"]
+    assert wp == [str(i) for i in range(1, 14)]
+    out = tmp_path / "nominal.png"
+    plot_records(recs, str(out))
+    assert out.read_bytes()[:8] == PNG_MAGIC

@@ -322,13 +322,36 @@ class _Run:
             parts.append(f"{outcome} after {_fmt_duration(self.end)}")
         return " — ".join(parts)
 
+    def plans(self) -> list[tuple[float, list, int]]:
+        """The routes flown: (from time, waypoints, number of the first one): the world's, then each
+        operator replan delivered (its waypoints are numbered after the ones reached before it)."""
+        out = []
+        wps = self.world.get("waypoints") or []
+        if wps:
+            out.append((0.0, list(wps), 1))
+        reached = 0
+        for r in self.sim:
+            if r.get("kind") == "waypoint_reached":
+                reached += 1
+            elif r.get("kind") == "message_delivered" and (r.get("data") or {}).get("waypoints"):
+                out.append((float(r.get("time", 0.0)), list(r["data"]["waypoints"]), reached + 1))
+        return out
+
+    def planned_count(self) -> int:
+        """How many waypoints the flown routes hold: those reached before the last replan, and that plan."""
+        plans = self.plans()
+        if not plans:
+            return 0
+        _, wps, first = plans[-1]
+        return first - 1 + len(wps)
+
     def subtitle(self) -> str:
         s = self.summary.get("summary") or {}
         bits = []
         if "distance" in s:
             bits.append(f"{s['distance']:.0f} m travelled")
-        if "waypoints_reached" in s:
-            n = len(self.world.get("waypoints") or [])
+        if "waypoints_reached" in s and self.summary.get("mission", True):
+            n = self.planned_count()
             bits.append(f"{s['waypoints_reached']}" + (f"/{n}" if n else "") + " waypoints")
         if s.get("faults"):
             bits.append("faults: " + ", ".join(s["faults"]))
@@ -371,18 +394,34 @@ def _plan_view(ax, run: _Run) -> None:
     ax.set_ylabel("north (m)")
     handles: list = []
 
-    wps = w.get("waypoints") or []
-    if wps:
+    plans = run.plans()
+    dropped_shown = False
+    for k, (t0, wps, first) in enumerate(plans):
+        # the first plan in grey; each operator replan in purple, numbered after the waypoints
+        # already reached, so the numbers are the order in which they are flown; what a replan
+        # dropped from the plan before it stays as a faint, unnumbered outline
+        color, edge = ("#9e9e9e", "#616161") if k == 0 else ("#8e24aa", "#6a1b9a")
+        kept = len(wps) if k + 1 == len(plans) else max(0, min(len(wps), plans[k + 1][2] - first))
         e = [p[1] for p in wps]
         n = [p[0] for p in wps]
-        ax.plot(e, n, linestyle=(0, (4, 3)), color="#9e9e9e", linewidth=1.0, zorder=1)
-        h = ax.scatter(e, n, s=28, facecolor="white", edgecolor="#616161", linewidth=1.2, zorder=3,
-                       label="waypoints (planned)")
-        handles.append(h)
-        step = max(1, math.ceil(len(wps) / 30))
-        for i in range(0, len(wps), step):
-            ax.annotate(str(i + 1), (e[i], n[i]), textcoords="offset points", xytext=(4, 4), fontsize=8,
-                        color="#424242", zorder=4)
+        if kept < len(wps):
+            ax.plot(e[max(0, kept - 1):], n[max(0, kept - 1):], linestyle=(0, (2, 3)), color="#d6d6d6",
+                    linewidth=0.9, zorder=1)
+            h = ax.scatter(e[kept:], n[kept:], s=18, facecolor="white", edgecolor="#c2c2c2", linewidth=0.9,
+                           zorder=2, label="waypoints dropped by a replan")
+            if not dropped_shown:
+                dropped_shown = True
+                handles.append(h)
+        if kept:
+            ax.plot(e[:kept], n[:kept], linestyle=(0, (4, 3)), color=color, linewidth=1.0, zorder=1)
+            label = "waypoints (planned)" if k == 0 else f"waypoints (replanned at {_fmt_duration(t0)})"
+            h = ax.scatter(e[:kept], n[:kept], s=28, facecolor="white", edgecolor=edge, linewidth=1.2, zorder=3,
+                           label=label)
+            handles.append(h)
+        step = max(1, math.ceil(kept / 30))
+        for i in range(0, kept, step):
+            ax.annotate(str(first + i), (e[i], n[i]), textcoords="offset points", xytext=(4, 4), fontsize=8,
+                        color=edge if k else "#424242", zorder=4)
 
     for k, (ox, oy, r) in enumerate(w.get("obstacles") or []):
         ax.add_patch(Circle((oy, ox), r, facecolor="#757575", edgecolor="#424242", alpha=0.7, zorder=2))

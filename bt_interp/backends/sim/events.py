@@ -203,6 +203,9 @@ class OperatorMessage:
                       waypoints=self.waypoints, data=self.data)
         sim.vehicle._messages.append(msg)
         sim.delivered_kinds.add(self.kind)
+        if self.waypoints:  # the new plan goes into the trace, so a plot can draw it
+            data["waypoints"] = [list(p) for p in self.waypoints]
+            sim.replan(self.waypoints)
         sim._event("message_delivered", f"'{self.kind}' received ({self.channel})",
                    latency=round(sim.time - sent_at, 3), **data)
 

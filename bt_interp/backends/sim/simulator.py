@@ -128,6 +128,9 @@ class Simulator:
         self._rise = 0.0
         self._stuck_turn = 0.0
         self.waypoints_reached = 0
+        #: the route being flown: the world's waypoints until an operator message replans it
+        self.route: tuple | None = None
+        self._route_done = 0
         self.distance = 0.0
         self._seabed_contact = False
         self._collided: set[int] = set()
@@ -201,6 +204,12 @@ class Simulator:
                 "weight_dropped": self.vehicle._weight_dropped}
 
     # ---- internals ---------------------------------------------------------------
+    def replan(self, waypoints) -> None:
+        """An operator's new waypoints were delivered: they are the route from now on (the count of
+        waypoints reached goes on, so a plot numbers them after the ones already reached)."""
+        self.route = tuple(waypoints)
+        self._route_done = 0
+
     def _event(self, kind: str, detail: str, **data: Any) -> None:
         ev = {"time": round(self.time, 3), "kind": kind, "detail": detail, "data": data}
         self.events.append(ev)
@@ -370,11 +379,12 @@ class Simulator:
                 self._in_flight = [m for m in self._in_flight if m[0] > now + 1e-9]
                 for _, msg, sent_at in due:
                     msg.arrive(self, sent_at)
-        wps = w.waypoints
-        if self.waypoints_reached < len(wps):
-            tx, ty = wps[self.waypoints_reached]
+        wps = w.waypoints if self.route is None else self.route
+        if self._route_done < len(wps):
+            tx, ty = wps[self._route_done]
             tol = self.mission["waypoint_tolerance"]
             if (v._x - tx) ** 2 + (v._y - ty) ** 2 <= tol * tol:
+                self._route_done += 1
                 self.waypoints_reached += 1
                 self._event("waypoint_reached", f"survey waypoint {self.waypoints_reached} reached",
                             index=self.waypoints_reached, x=tx, y=ty)
