@@ -302,7 +302,11 @@ def test_report_has_tables_and_pictures(tmp_path):
         assert (tmp_path / "out" / png).read_bytes()[:4] == b"\x89PNG"
     worst = sorted(p.name for p in (tmp_path / "out" / "worst").glob("*.png"))
     assert len(worst) == 2 and all(f"worst/{w}" in md for w in worst)
-    assert (tmp_path / "out" / "report.html").read_text().count("<img") == 4
+    page = (tmp_path / "out" / "report.html").read_text()
+    # rendered from the Markdown (no raw ** or | left), every picture embedded in the one file
+    assert page.count("<img") == 4 and page.count('<img src="data:image/png;base64,') == 4
+    assert "**" not in page and "<strong>" in page and "<td>surfaces_after_abort</td>" in page
+    assert "<code>mini_fragile.xml</code>" in page
     header = (tmp_path / "out" / "runs.csv").read_text().splitlines()[0].split(",")
     assert header[:8] == ["run_id", "key", "seed", "status", "outcome", "passed", "fault", "inject"]
     assert "time_to_surface" in header and "wall_time" in header and "prop.abort_latched" in header
@@ -354,3 +358,34 @@ def test_paper_tree_passes_where_the_fragile_tree_fails(tmp_path):
     assert paper.total == 2 and paper.failed == 0, [r["reason"] for r in paper.failures]
     assert fragile.failed == 2
     assert all(r["prop.surfaces_after_abort"] == "fail" for r in fragile.rows)
+
+
+LOW_BATTERY_PLAN = """\
+name: low-battery
+base: nominal
+seed: 3
+limits: {sim_time: 1200, wall_time: 60}
+phases:
+  survey_start: {when: {message_delivered: continue}, delay: 5}
+faults:
+  kinds: [low_battery]
+  inject: [survey_start]
+  params:
+    low_battery: {level: 0.1}
+properties: [surfaces_after_abort, weight_dropped, abort_latched]
+"""
+
+
+def test_low_battery_that_aborts_is_judged_on_surfacing_and_weight(tmp_path):
+    """A battery under the mission's minimum calls for the abort: surfacing and the weight drop
+    are checked (they were 'n/a' although the run aborted)."""
+    if not (REPO / "trees" / "auv_mission.xml").exists():
+        pytest.skip("the AUV mission is not in this checkout")
+    plan = tmp_path / "low.yaml"
+    plan.write_text(LOW_BATTERY_PLAN)
+    res = campaign(str(REPO / "trees" / "auv_mission.xml"), str(plan), tmp_path / "out", plugins=(),
+                   default_plugins=True)
+    (row,) = res.rows
+    assert row["outcome"] == "aborted and surfaced"
+    assert (row["prop.surfaces_after_abort"], row["prop.weight_dropped"], row["prop.abort_latched"]) == (
+        "pass", "pass", "pass")

@@ -144,10 +144,11 @@ def _fly(task: dict, t0: float) -> dict:
 
     changes: list = []
     state: dict[str, Any] = {"tree": None, "abort_index": None, "abort_time": None, "cleared": None,
-                             "next_sample": 0.0, "over": None, "under": None}
+                             "next_sample": 0.0, "over": None, "under": None, "low": None}
     mission = run["scenario"].get("mission", {})
     max_depth = float(mission.get("max_depth", 20.0))
     min_altitude = float(mission.get("min_altitude", 1.0))
+    min_battery = float(mission.get("min_battery", 0.15))
     samples: list[dict] = []
 
     def on_event(ev):
@@ -171,6 +172,8 @@ def _fly(task: dict, t0: float) -> dict:
         v = tree.vehicle
         if state["over"] is None and v.depth > max_depth:
             state["over"] = now
+        if state["low"] is None and v.battery < min_battery:
+            state["low"] = now
         if state["under"] is None and not v.at_surface:
             alt = v.altitude
             if alt is not None and alt < min_altitude:
@@ -197,7 +200,8 @@ def _fly(task: dict, t0: float) -> dict:
                     sim_time=result.sim_time, ticks=result.ticks, events=result.events, status_changes=changes,
                     abort_index=state["abort_index"], abort_time=state["abort_time"],
                     abort_cleared_at=state["cleared"], samples=samples, final=final,
-                    limits_crossed={"over_depth": state["over"], "under_altitude": state["under"]},
+                    limits_crossed={"over_depth": state["over"], "under_altitude": state["under"],
+                                    "low_battery": state["low"]},
                     plugin_errors=result.plugin_errors, summary=result.summary,
                     abort_faults=tuple(task.get("abort_faults", ())),
                     weight_drop_faults=tuple(task.get("weight_drop_faults", ())), builtin_ids=_builtin_ids())

@@ -39,7 +39,7 @@ SCHEMA_PATH = REPO_ROOT / "schemas" / "campaign.schema.json"
 
 #: faults that call for an abort (the paper, Section III: drop the weight and surface)
 ABORT_FAULTS = ("leak", "prop_stuck", "actuator_stuck", "cannot_ascend", "cannot_descend", "over_depth",
-                "under_altitude")
+                "under_altitude", "low_battery")
 
 #: injection phases for the shipped scenarios (go over Wi-Fi, continue acoustically, a lawnmower)
 DEFAULT_PHASES: dict[str, dict] = {

@@ -104,13 +104,14 @@ class RunRecord:
 
     def abort_call(self) -> tuple[float, str] | None:
         """When and why the abort was first called for: an abort fault's injection, except that an
-        over-depth or under-altitude fault calls for it only once the limit is crossed (a push
-        the vehicle rides out within its limits needs no abort)."""
+        over-depth, under-altitude or low-battery fault calls for it only once the limit is crossed
+        (a push the vehicle rides out within its limits, a battery still above the mission's
+        minimum, needs no abort)."""
         calls = []
         for t, k in self.injected():
             if k not in self.abort_faults:
                 continue
-            if k in ("over_depth", "under_altitude"):
+            if k in ("over_depth", "under_altitude", "low_battery"):
                 crossed = self.limits_crossed.get(k)
                 if crossed is None or crossed < t - 1e-9:
                     continue

@@ -174,8 +174,11 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
         if len(failures) > 200:
             doc.append(("p", f"... and {len(failures) - 200} more (see runs.csv)."))
     md = out / "report.md"
-    md.write_text(_markdown(doc), encoding="utf-8")
-    (out / "report.html").write_text(_html(doc, plan.name), encoding="utf-8")
+    text = _markdown(doc)
+    md.write_text(text, encoding="utf-8")
+    page = markdown_to_html(text, f"Campaign '{plan.name}'", out)
+    if page is not None:
+        (out / "report.html").write_text(page, encoding="utf-8")
     return md
 
 
@@ -203,25 +206,37 @@ def _markdown(doc) -> str:
     return "\n".join(lines)
 
 
-def _html(doc, title: str) -> str:
+def markdown_to_html(md: str, title: str, base: Path | None = None) -> str | None:
+    """The report's HTML: its Markdown rendered by markdown-it-py (CommonMark and tables), each picture
+    found under `base` embedded as a data URI so the one file can be mailed or attached to CI.
+    None when markdown-it-py is not installed (pip install 'bt_interp[campaign]')."""
+    try:
+        from markdown_it import MarkdownIt
+    except ImportError:
+        return None
+    import base64
+    import re
+
+    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(md)
+
+    def embed(m: "re.Match[str]") -> str:
+        src = html.unescape(m.group(1))
+        path = (base / src) if base is not None else None
+        if path is None or not path.is_file() or "://" in src:
+            return m.group(0)
+        mime = {".png": "image/png", ".svg": "image/svg+xml"}.get(path.suffix.lower())
+        if mime is None:
+            return m.group(0)
+        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        return f'src="data:{mime};base64,{data}"'
+
+    body = re.sub(r'src="([^"]+)"', embed, body)
     e = html.escape
-    parts = [f"<!doctype html><meta charset='utf-8'><title>{e(title)}</title>",
-             "<style>body{font-family:sans-serif;max-width:70em;margin:auto}table{border-collapse:collapse}"
-             "td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}img{max-width:100%}</style>"]
-    for item in doc:
-        kind = item[0]
-        if kind in ("h1", "h2", "h3"):
-            parts.append(f"<{kind}>{e(item[1])}</{kind}>")
-        elif kind == "p":
-            parts.append(f"<p>{e(item[1])}</p>")
-        elif kind == "img":
-            parts.append(f"<img src='{e(item[1])}' alt='{e(item[2])}'>")
-        elif kind == "table":
-            parts.append("<table><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in item[1]) + "</tr>")
-            for row in item[2]:
-                parts.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>")
-            parts.append("</table>")
-    return "\n".join(parts) + "\n"
+    return (f"<!doctype html>\n<html><head><meta charset='utf-8'><title>{e(title)}</title>\n"
+            "<style>body{font-family:sans-serif;max-width:70em;margin:auto;padding:0 1em}"
+            "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}"
+            "img{max-width:100%}code{background:#f4f4f4;padding:0 3px}</style></head>\n<body>\n"
+            + body + "</body></html>\n")
 
 
-__all__ = ["write_report", "passfail_figure", "tts_figure", "worst_rows"]
+__all__ = ["write_report", "passfail_figure", "tts_figure", "worst_rows", "markdown_to_html"]
