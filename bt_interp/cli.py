@@ -432,15 +432,22 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to draw (default: main tree).")
 @click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
 @click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
+@click.option("--layout", type=click.Choice(["tb", "lr"]), default="tb", show_default=True,
+              help="Top-down or left-right.")
+@click.option("--depth", type=click.IntRange(min=0), metavar="N",
+              help="Draw SubTrees more than N levels below the root as one box.")
+@click.option("--wrap", type=click.IntRange(min=0), default=1600, show_default=True, metavar="PX",
+              help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @_guard
-def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
+def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins):
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
     Examples:
       btrun draw trees/auv_mission.xml -o auv.svg
       btrun draw trees/auv_mission.xml -o auv.md --trace run.jsonl
+      btrun draw trees/auv_mission.xml -o auv.svg --layout lr --depth 1
     """
     from .render.draw import draw_file
     from .runner import make_registry
@@ -448,7 +455,8 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
     if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
     registry = make_registry(plugins, True)
-    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand)
+    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
+              layout=layout, depth=depth, wrap=wrap or None)
     click.echo(f"wrote {output}")
 
 

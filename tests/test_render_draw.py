@@ -309,3 +309,103 @@ def test_draw_file_picks_the_format_by_extension(tmp_path):
 def test_status_enum_values_match_the_colour_table():
     from bt_interp.render.draw import STATUS_COLORS
     assert {s.value for s in Status} <= set(STATUS_COLORS)
+
+
+# ---------------------------------------------------------------------------------------------
+# layouts, depth, wrapping (issue 18: the expanded AUV mission was 6584 px in one row)
+# ---------------------------------------------------------------------------------------------
+from pathlib import Path  # noqa: E402
+
+from click.testing import CliRunner  # noqa: E402
+
+from bt_interp.cli import main  # noqa: E402
+
+AUV = str(Path(__file__).resolve().parent.parent / "trees" / "auv_mission.xml")
+
+
+def boxes(text):
+    """{path: (x, y, w, h)} of every node's outline."""
+    out = {}
+    for g in node_groups(text):
+        shape = g.find(f"{SVG_NS}rect")
+        if shape is None:
+            pts = [tuple(map(float, p.split(","))) for p in g.find(f"{SVG_NS}polygon").get("points").split()]
+            xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+            out[g.get("data-path")] = (min(xs), min(ys), max(xs) - min(xs), max(ys) - min(ys))
+        else:
+            out[g.get("data-path")] = tuple(float(shape.get(k)) for k in ("x", "y", "width", "height"))
+    return out
+
+
+def no_overlaps(bx):
+    items = list(bx.values())
+    for i, a in enumerate(items):
+        for b in items[i + 1:]:
+            if a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]:
+                return False
+    return True
+
+
+def size(text):
+    root = svg_root(text)
+    return float(root.get("width")), float(root.get("height"))
+
+
+def auv_doc():
+    from bt_interp.formats import load_file
+    return load_file(AUV)
+
+
+def test_wide_levels_wrap_into_rows_that_fit_and_never_overlap():
+    text = draw(auv_doc(), "svg")
+    bx = boxes(text)
+    assert len(bx) == 75  # every node of the expanded mission
+    w, h = size(text)
+    assert w <= 1700 and h < 2000
+    assert all(x >= 0 and y >= 0 and x + bw <= w and y + bh <= h for x, y, bw, bh in bx.values())
+    assert no_overlaps(bx)
+    # the root's five branches no longer share one row: Execution and Finalisation sit below Safety
+    assert bx["AUVMission/Execution"][1] > bx["AUVMission/Safety"][1]
+    edges = svg_root(text).find(f".//{SVG_NS}g[@class='edges']")
+    assert len(edges.findall(f"{SVG_NS}path")) == 74
+    # without wrapping: the old single row
+    one_row = draw(auv_doc(), "svg", wrap=None)
+    assert size(one_row)[0] > 6000 and no_overlaps(boxes(one_row))
+
+
+def test_left_right_layout_puts_children_right_of_their_parent_in_order():
+    text = draw(doc(), "svg", layout="lr")
+    bx = boxes(text)
+    seq = bx["Mission/Sequence"]
+    kids = [bx[f"Mission/Sequence/{k}"] for k in ("Fallback", "Timeout", "Parallel")]
+    assert all(k[0] > seq[0] + seq[2] for k in kids)  # to the right
+    assert len({round(k[0], 1) for k in kids}) == 1    # one column
+    assert kids[0][1] + kids[0][3] < kids[1][1] < kids[1][1] + kids[1][3] < kids[2][1]  # top to bottom
+    assert no_overlaps(bx)
+    assert "rankdir=LR" in draw(doc(), "dot", layout="lr")
+    assert draw(doc(), "mermaid", layout="lr").startswith("flowchart LR\n")
+    with pytest.raises(ValueError, match="unknown layout 'up'"):
+        draw(doc(), "svg", layout="up")
+
+
+def test_depth_collapses_subtrees_below_it_and_says_how_many_nodes_they_hold():
+    text = draw(auv_doc(), "svg", depth=0)
+    groups = {g.get("data-path"): g for g in node_groups(text)}
+    assert sorted(groups) == ["AUVMission"] + sorted(f"AUVMission/{b}" for b in (
+        "Safety", "Preparation", "Synchronisation", "Execution", "Finalisation"))
+    assert texts(groups["AUVMission/Safety"]) == ["▸ Safety", "+20 nodes"]
+    assert texts(groups["AUVMission/Execution"]) == ["▸ Execution", "+7 nodes"]
+    assert len(boxes(draw(auv_doc(), "svg", depth=1))) == 75  # nothing deeper to collapse in this tree
+    assert "+20 nodes" in draw(auv_doc(), "mermaid", depth=0)
+
+
+def test_draw_command_takes_layout_depth_and_wrap(tmp_path):
+    out = tmp_path / "auv.svg"
+    r = CliRunner().invoke(main, ["draw", AUV, "-o", str(out), "--layout", "lr", "--depth", "0"])
+    assert r.exit_code == 0, r.output
+    bx = boxes(out.read_text())
+    assert len(bx) == 6 and bx["AUVMission/Safety"][0] > bx["AUVMission"][0] + bx["AUVMission"][2]
+    r = CliRunner().invoke(main, ["draw", AUV, "-o", str(out), "--wrap", "0"])
+    assert size(out.read_text())[0] > 6000
+    r = CliRunner().invoke(main, ["draw", AUV, "-o", str(out), "--layout", "diagonal"])
+    assert r.exit_code == 2 and "'diagonal' is not one of 'tb', 'lr'" in r.output

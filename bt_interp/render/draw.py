@@ -33,6 +33,7 @@ from .outline import SYMBOLS
 
 #: output formats and the file extensions `draw_file` maps to them
 FORMATS = ("dot", "svg", "mermaid", "md")
+LAYOUTS = ("tb", "lr")
 EXTENSIONS = {".svg": "svg", ".dot": "dot", ".gv": "dot", ".md": "md", ".mmd": "mermaid"}
 
 #: status -> (fill, stroke) for nodes coloured from a trace
@@ -76,7 +77,10 @@ class _View:
     h: float = 0.0
     x: float = 0.0  # centre
     y: float = 0.0  # top
-    span: float = 0.0
+    left: float = 0.0  # of the subtree's box
+    bw: float = 0.0  # the subtree's box
+    bh: float = 0.0
+    rows: list = field(default_factory=list)  # children, row by row (top-down wrapping)
 
 
 def _seconds(ms: str) -> str:
@@ -117,11 +121,13 @@ def _port_lines(ports: dict[str, str], limit: int = 3) -> list[str]:
 
 
 class _Builder:
-    def __init__(self, doc: Document, registry, statuses: dict[str, str] | None, expand: bool):
+    def __init__(self, doc: Document, registry, statuses: dict[str, str] | None, expand: bool,
+                 depth: int | None = None):
         self.doc = doc
         self.registry = registry
         self.statuses = statuses or {}
         self.expand = expand
+        self.depth = depth  # SubTrees deeper than this stay one box
         self.count = 0
 
     def kind(self, spec: NodeSpec) -> str:
@@ -142,7 +148,7 @@ class _Builder:
             return "Decorator"
         return "Condition" if _CONDITION_PREFIX.match(spec.id) else "Action"
 
-    def view(self, spec: NodeSpec, path: str, stack: tuple[str, ...]) -> _View:
+    def view(self, spec: NodeSpec, path: str, stack: tuple[str, ...], level: int = 0) -> _View:
         self.count += 1
         kind = self.kind(spec)
         named = spec.name and spec.name != spec.id
@@ -170,15 +176,23 @@ class _Builder:
             tree = self.doc.trees.get(spec.ref or "")
             if self.expand and tree is not None and tree.root is not None and spec.ref not in stack:
                 root = tree.root
-                kids.append((root, f"{path}/{root.name or root.id}", stack + (spec.ref,)))
+                if self.depth is not None and level > self.depth:
+                    v.details.append(f"+{_count(root)} nodes")  # collapsed by --depth
+                else:
+                    kids.append((root, f"{path}/{root.name or root.id}", stack + (spec.ref,)))
         else:
             for c, label in zip(spec.children, child_labels(spec.children)):
                 kids.append((c, f"{path}/{label}", stack))
-        v.children = [self.view(c, p, s) for c, p, s in kids]
+        v.children = [self.view(c, p, s, level + 1) for c, p, s in kids]
         return v
 
 
-def _root_view(doc: Document, tree_id: str | None, registry, statuses, expand: bool) -> tuple[str, _View]:
+def _count(spec: NodeSpec) -> int:
+    return 1 + sum(_count(c) for c in spec.children)
+
+
+def _root_view(doc: Document, tree_id: str | None, registry, statuses, expand: bool,
+               depth: int | None = None) -> tuple[str, _View]:
     tid = tree_id or doc.main_tree_id() or next(iter(doc.trees), None)
     if tid is None:
         raise ValueError("the document has no trees to draw")
@@ -190,7 +204,7 @@ def _root_view(doc: Document, tree_id: str | None, registry, statuses, expand: b
     if registry is None:
         from ..registry import Registry
         registry = Registry()  # the built-ins, so Sequence/Timeout/Script are known
-    return tid, _Builder(doc, registry, statuses, expand).view(tree.root, tid, (tid,))
+    return tid, _Builder(doc, registry, statuses, expand, depth).view(tree.root, tid, (tid,))
 
 
 def _walk(v: _View):
@@ -217,9 +231,9 @@ def _colors(v: _View) -> tuple[str, str]:
     return KIND_COLORS[v.kind]
 
 
-def _to_dot(tid: str, root: _View) -> str:
+def _to_dot(tid: str, root: _View, layout: str = "tb") -> str:
     lines = [f"digraph {_dot_str(tid)} {{",
-             '  graph [rankdir=TB, ordering=out, nodesep=0.25, ranksep=0.45, fontname="Helvetica"];',
+             f'  graph [rankdir={layout.upper()}, ordering=out, nodesep=0.25, ranksep=0.45, fontname="Helvetica"];',
              '  node [fontname="Helvetica", fontsize=11, style=filled, penwidth=1.2];',
              '  edge [arrowhead=none, color="#607d8b"];']
     for v in _walk(root):
@@ -259,8 +273,8 @@ def _mermaid_text(s: str) -> str:
     return s.replace("&", "#amp;").replace("`", "#96;")
 
 
-def _to_mermaid(tid: str, root: _View) -> str:
-    lines = ["flowchart TD"]
+def _to_mermaid(tid: str, root: _View, layout: str = "tb") -> str:
+    lines = ["flowchart TD" if layout == "tb" else "flowchart LR"]
     used: dict[str, list[str]] = {}
     for v in _walk(root):
         opening, closing = _MERMAID_SHAPES[v.kind]
@@ -317,26 +331,93 @@ def _measure(v: _View) -> None:
     v.h = 2 * _PAD_Y + title_size * 1.15 + len(v.details) * _SMALL * 1.25
     for c in v.children:
         _measure(c)
-    kids = sum(c.span for c in v.children) + _GAP_X * max(0, len(v.children) - 1)
-    v.span = max(v.w, kids)
 
 
-def _place(v: _View, left: float, depth: int, rows: list[float]) -> None:
-    v.x = left + v.span / 2
-    if len(rows) <= depth:
-        rows.append(0.0)
-    rows[depth] = max(rows[depth], v.h)
-    kids = sum(c.span for c in v.children) + _GAP_X * max(0, len(v.children) - 1)
-    x = left + (v.span - kids) / 2
+_TRUNK = 18.0  # room left of wrapped rows for the line that feeds them
+_GAP_LR = 36.0  # between a parent and its children in a left-right layout
+#: a top-down diagram wraps a node's children into several rows when they are wider than this (px)
+WRAP_WIDTH = 1600.0
+
+
+def _box_tb(v: _View, wrap: float | None) -> None:
+    """The size of v's subtree drawn top-down; children that do not fit in `wrap` go on more rows."""
     for c in v.children:
-        _place(c, x, depth + 1, rows)
-        x += c.span + _GAP_X
-
-
-def _set_y(v: _View, depth: int, tops: list[float]) -> None:
-    v.y = tops[depth]
+        _box_tb(c, wrap)
+    v.rows = []
+    if not v.children:
+        v.bw, v.bh = v.w, v.h
+        return
+    limit = max([wrap or float("inf")] + [c.bw for c in v.children])
+    rows: list[list[_View]] = [[]]
+    width = 0.0
     for c in v.children:
-        _set_y(c, depth + 1, tops)
+        if rows[-1] and width + _GAP_X + c.bw > limit:
+            rows.append([])
+            width = 0.0
+        width += (_GAP_X if rows[-1] else 0.0) + c.bw
+        rows[-1].append(c)
+    v.rows = rows
+    indent = _TRUNK if len(rows) > 1 else 0.0
+    widths = [sum(c.bw for c in r) + _GAP_X * (len(r) - 1) for r in rows]
+    v.bw = max(v.w, indent + max(widths))
+    v.bh = v.h + sum(_GAP_Y + max(c.bh for c in r) for r in rows)
+
+
+def _place_tb(v: _View, left: float, top: float) -> None:
+    v.x, v.y, v.left = left + v.bw / 2, top, left
+    indent = _TRUNK if len(v.rows) > 1 else 0.0
+    y = top + v.h + _GAP_Y
+    for r in v.rows:
+        width = sum(c.bw for c in r) + _GAP_X * (len(r) - 1)
+        x = left + indent + (v.bw - indent - width) / 2
+        for c in r:
+            _place_tb(c, x, y)
+            x += c.bw + _GAP_X
+        y += max(c.bh for c in r) + _GAP_Y
+
+
+def _box_lr(v: _View) -> None:
+    for c in v.children:
+        _box_lr(c)
+    v.rows = [v.children] if v.children else []
+    if not v.children:
+        v.bw, v.bh = v.w, v.h
+        return
+    kids_h = sum(c.bh for c in v.children) + _GAP_X * (len(v.children) - 1)
+    v.bw = v.w + _GAP_LR + max(c.bw for c in v.children)
+    v.bh = max(v.h, kids_h)
+
+
+def _place_lr(v: _View, left: float, top: float) -> None:
+    v.x, v.y, v.left = left + v.w / 2, top + (v.bh - v.h) / 2, left
+    kids_h = sum(c.bh for c in v.children) + _GAP_X * max(0, len(v.children) - 1)
+    y = top + (v.bh - kids_h) / 2
+    for c in v.children:
+        _place_lr(c, left + v.w + _GAP_LR, y)
+        y += c.bh + _GAP_X
+
+
+def _edges(v: _View, layout: str) -> list[str]:
+    """SVG paths from v to its children: elbows, one trunk for wrapped rows."""
+    out = []
+    if layout == "lr":
+        x1, y1 = v.x + v.w / 2, v.y + v.h / 2
+        xm = x1 + _GAP_LR / 2
+        for c in v.children:
+            out.append(f'<path d="M{x1:.1f},{y1:.1f} H{xm:.1f} V{c.y + c.h / 2:.1f} H{c.x - c.w / 2:.1f}"/>')
+        return out
+    y1 = v.y + v.h
+    trunk = v.left + _TRUNK / 2
+    for k, r in enumerate(v.rows):
+        for c in r:
+            ym = c.y - _GAP_Y / 2
+            if k == 0:
+                out.append(f'<path d="M{v.x:.1f},{y1:.1f} V{ym:.1f} H{c.x:.1f} V{c.y:.1f}"/>')
+            else:  # down the trunk at the left, then across to the child
+                y0 = v.rows[0][0].y - _GAP_Y / 2
+                out.append(f'<path d="M{v.x:.1f},{y1:.1f} V{y0:.1f} H{trunk:.1f} V{ym:.1f} H{c.x:.1f} '
+                           f'V{c.y:.1f}"/>')
+    return out
 
 
 def _shape(v: _View, fill: str, stroke: str) -> str:
@@ -359,17 +440,17 @@ def _shape(v: _View, fill: str, stroke: str) -> str:
     return f'<rect x="{x0:.1f}" y="{y0:.1f}" width="{w:.1f}" height="{h:.1f}" rx="{rx}" {common}/>'
 
 
-def _to_svg(tid: str, root: _View, with_legend: bool) -> str:
+def _to_svg(tid: str, root: _View, with_legend: bool, layout: str = "tb", wrap: float | None = WRAP_WIDTH) -> str:
     _measure(root)
-    rows: list[float] = []
-    _place(root, _MARGIN, 0, rows)
-    tops, y = [], _MARGIN + 22.0
-    for h in rows:
-        tops.append(y)
-        y += h + _GAP_Y
-    _set_y(root, 0, tops)
-    width = root.span + 2 * _MARGIN
-    height = y - _GAP_Y + _MARGIN + (26 if with_legend else 0)
+    top = _MARGIN + 22.0
+    if layout == "lr":
+        _box_lr(root)
+        _place_lr(root, _MARGIN, top)
+    else:
+        _box_tb(root, wrap)
+        _place_tb(root, _MARGIN, top)
+    width = max(root.bw + 2 * _MARGIN, 260.0)
+    height = top + root.bh + _MARGIN + (26 if with_legend else 0)
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
            f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="Helvetica, Arial, DejaVu Sans, sans-serif">',
            f"<title>{escape(tid)}</title>",
@@ -378,10 +459,7 @@ def _to_svg(tid: str, root: _View, with_legend: bool) -> str:
            f"BehaviorTree {escape(tid)}</text>",
            '<g class="edges" fill="none" stroke="#607d8b" stroke-width="1.2">']
     for v in _walk(root):
-        for c in v.children:
-            y1, y2 = v.y + v.h, c.y
-            ym = y1 + (y2 - y1) / 2
-            out.append(f'<path d="M{v.x:.1f},{y1:.1f} V{ym:.1f} H{c.x:.1f} V{y2:.1f}"/>')
+        out += _edges(v, layout)
     out.append("</g>")
     out.append('<g class="nodes">')
     for v in _walk(root):
@@ -422,19 +500,26 @@ def _to_svg(tid: str, root: _View, with_legend: bool) -> str:
 # ---------------------------------------------------------------------------------------
 
 def draw(doc: Document, out_format: str, *, tree_id: str | None = None, expand_subtrees: bool = True,
-         statuses: dict[str, str] | None = None, registry=None) -> str:
+         statuses: dict[str, str] | None = None, registry=None, layout: str = "tb", depth: int | None = None,
+         wrap: float | None = WRAP_WIDTH) -> str:
     """The diagram of one tree (default: the main tree) as text: "dot", "svg", "mermaid" or "md"
-    (Mermaid in a fenced block).  `statuses` ({node path or name: status}) colours the nodes."""
+    (Mermaid in a fenced block).  `statuses` ({node path or name: status}) colours the nodes.
+
+    `layout`: "tb" (top-down) or "lr" (left-right). `depth`: SubTrees more than `depth` levels
+    below the root are drawn as one box (saying how many nodes they hold). `wrap` (SVG, top-down):
+    children wider than this many pixels go on several rows (None: one row, however wide)."""
     fmt = out_format.lower().lstrip(".")
     fmt = {"mmd": "mermaid", "gv": "dot"}.get(fmt, fmt)
     if fmt not in FORMATS:
         raise ValueError(f"unknown diagram format '{out_format}' (use one of: {', '.join(FORMATS)})")
-    tid, root = _root_view(doc, tree_id, registry, statuses, expand_subtrees)
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown layout '{layout}' (use one of: {', '.join(LAYOUTS)})")
+    tid, root = _root_view(doc, tree_id, registry, statuses, expand_subtrees, depth)
     if fmt == "dot":
-        return _to_dot(tid, root)
+        return _to_dot(tid, root, layout)
     if fmt == "svg":
-        return _to_svg(tid, root, with_legend=bool(statuses))
-    text = _to_mermaid(tid, root)
+        return _to_svg(tid, root, with_legend=bool(statuses), layout=layout, wrap=wrap)
+    text = _to_mermaid(tid, root, layout)
     return f"```mermaid\n{text}```\n" if fmt == "md" else text
 
 
@@ -455,7 +540,8 @@ def statuses_from_trace(records: list[dict]) -> dict[str, str]:
 
 
 def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trace: str | None = None,
-              registry=None, expand_subtrees: bool = True) -> None:
+              registry=None, expand_subtrees: bool = True, layout: str = "tb", depth: int | None = None,
+              wrap: float | None = WRAP_WIDTH) -> None:
     """`btrun draw FILE -o OUT`: the format from OUT's extension (.svg .dot .gv .md .mmd)."""
     ext = os.path.splitext(out_path)[1].lower()
     fmt = EXTENSIONS.get(ext)
@@ -470,9 +556,10 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
     if trace:
         from ..trace import read_jsonl
         statuses = statuses_from_trace(read_jsonl(trace))
-    text = draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry)
+    text = draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry,
+                layout=layout, depth=depth, wrap=wrap)
     with open(out_path, "w", encoding="utf-8") as fh:
         fh.write(text)
 
 
-__all__ = ["draw", "draw_file", "statuses_from_trace", "FORMATS", "EXTENSIONS", "STATUS_COLORS", "KIND_COLORS"]
+__all__ = ["draw", "draw_file", "statuses_from_trace", "FORMATS", "LAYOUTS", "WRAP_WIDTH", "EXTENSIONS", "STATUS_COLORS", "KIND_COLORS"]
