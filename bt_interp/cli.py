@@ -439,8 +439,9 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
               help="Results folder (a rerun resumes from it).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
 @_guard
-def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
+def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -463,9 +464,14 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
         state["shown"] = True
 
     result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
-                          default_plugins=not no_default_plugins)
+                          default_plugins=not no_default_plugins, fresh=fresh)
     if state["shown"]:
         click.echo("", err=True)
+    for why, count in result.stale.items():
+        _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why} changed")
+    if result.resumed:
+        _echo_err(f"note: {result.resumed} run(s) reused from '{out}' (same tree, plugins, scenario, plan entry, "
+                  f"seed and bt_interp version; --fresh flies them again)")
     n = len(result.rows)
     n_fail = len(result.failures)
     click.echo(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")

@@ -183,7 +183,8 @@ def _fly(task: dict, t0: float) -> dict:
             raise WallLimit()
 
     opts = RunOptions(file=task["tree"], tree_id=task.get("tree_id"), plugins=plugins, sim=True,
-                      scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)))
+                      scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)),
+                      trace=task.get("trace"))
     result = run_file(opts, on_event=on_event, on_tick=on_tick, registry=registry)
     tree = state["tree"]
     v = tree.vehicle if tree is not None else None

@@ -91,25 +91,36 @@ def worst_rows(rows: list[dict], n: int) -> list[dict]:
     return sorted(cand, key=score, reverse=True)[:n]
 
 
-def _refly(spec, row: dict, tree: str, plugins, tree_id, default_plugins: bool, rate: float, out: Path) -> Path | None:
-    """Fly a run again with a trace and draw it (runs are deterministic, so this is that run)."""
-    from ..runner import RunOptions, run_file
-    from .execute import _registry
-    trace = out / f"{spec.run_id}.jsonl"
-    try:
-        run_file(RunOptions(file=tree, tree_id=tree_id, plugins=tuple(plugins), sim=True,
-                            scenario_data=spec.scenario, seed=spec.seed, rate=rate, trace=str(trace)),
-                 registry=_registry(tuple(plugins), default_plugins))
-        from ..render.plot import plot_trace_file
-        png = out / f"{spec.run_id}.png"
-        plot_trace_file(str(trace), str(png))
-        return png
-    except Exception:  # noqa: BLE001 - a picture must not sink the report (the run's row says what failed)
-        return None
+def _refly(tasks: list[tuple[Any, dict]], out: Path, jobs: int = 1) -> dict[str, tuple[Path | None, str]]:
+    """Fly runs again with a trace and draw them (runs are deterministic, so this is that run).
+
+    Each flies like a campaign run: in a worker process of its own, under the plan's wall-time
+    limit, so a plugin that kills its process or hangs costs that picture, not the report.
+    Returns {run id: (picture or None, why there is none)}."""
+    from .execute import run_local
+    todo = []
+    for spec, task in tasks:
+        task = dict(task, trace=str(out / f"{spec.run_id}.jsonl"), keep_track=False)
+        todo.append(task)
+    pics: dict[str, tuple[Path | None, str]] = {}
+    for row in run_local(todo, jobs):
+        rid = row["run_id"]
+        trace = out / f"{rid}.jsonl"
+        if row.get("status") in ("worker lost", "timeout") or not trace.is_file():
+            pics[rid] = (None, f"not re-flown: {row.get('reason') or row.get('status')}")
+            continue
+        try:
+            from ..render.plot import plot_trace_file
+            png = out / f"{rid}.png"
+            plot_trace_file(str(trace), str(png))
+            pics[rid] = (png, "")
+        except Exception as exc:  # noqa: BLE001 - a picture must not sink the report (the row says what failed)
+            pics[rid] = (None, f"no picture: {type(exc).__name__}")
+    return pics
 
 
 def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3, tree_id=None,
-                 default_plugins: bool = True) -> Path:
+                 default_plugins: bool = True, jobs: int = 1) -> Path:
     plan = result.plan
     rows = result.rows
     out.mkdir(parents=True, exist_ok=True)
@@ -125,12 +136,11 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
     by_id = {r.run_id: r for r in runs}
     worst_dir = out / "worst"
     worst_dir.mkdir(exist_ok=True)
-    worst_pics = []
-    for r in worst_rows(rows, worst):
-        spec = by_id.get(str(r["run_id"]))
-        if spec is not None:
-            png = _refly(spec, r, tree, plugins, tree_id, default_plugins, plan.rate, worst_dir)
-            worst_pics.append((r, png))
+    from .run import _task
+    chosen = [(r, by_id[str(r["run_id"])]) for r in worst_rows(rows, worst) if str(r["run_id"]) in by_id]
+    flown = _refly([(spec, _task(spec, tree, tuple(plugins), default_plugins, tree_id, plan)) for _, spec in chosen],
+                   worst_dir, jobs)
+    worst_pics = [(r, *flown.get(str(r["run_id"]), (None, "not re-flown"))) for r, _ in chosen]
 
     prop_names = [n for n, _ in plan.properties]
     counts = {n: {"pass": 0, "fail": 0, "n/a": 0} for n in prop_names}
@@ -149,6 +159,10 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
         ("p", f"Tree `{Path(tree).name}`, base scenario `{plan.base_name}`, {result.total} runs: "
               f"**{result.passed} passed, {result.failed} failed** "
               f"({', '.join(f'{k}: {v}' for k, v in sorted(status.items()))})."),
+        *([("p", f"Tree hash `{result.keys.tree[:16]}` (the tree file and every file it includes), plugins hash "
+                 f"`{result.keys.plugins[:16]}` (their source), bt_interp {result.keys.version}; "
+                 f"{result.resumed} of {result.total} rows reused from an earlier call with the same content key.")]
+          if getattr(result, "keys", None) is not None else []),
         ("h2", "Properties"),
         ("table", ["property", "pass", "fail", "n/a"],
          [[n, counts[n]["pass"], counts[n]["fail"], counts[n]["n/a"]] for n in prop_names]),
@@ -157,13 +171,15 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
         doc += [("h2", title), ("img", p.name, title)]
     if worst_pics:
         doc.append(("h2", "Worst runs"))
-        for r, png in worst_pics:
+        for r, png, why in worst_pics:
             params = ", ".join(f"{c}={_label(r.get(c))}" for c in param_cols if r.get(c) is not None)
             doc.append(("h3", f"{r['run_id']}: {r['outcome']} ({'passed' if r['passed'] else 'FAILED'})"))
             doc.append(("p", f"{params}; seed {r['seed']}; time to surface {_label(r.get('time_to_surface'))}."
                         + (f" {r['reason']}" if r.get("reason") else "")))
             if png is not None:
                 doc.append(("img", f"worst/{png.name}", f"run {r['run_id']}"))
+            elif why:
+                doc.append(("p", f"(No picture: {why}.)"))
     failures = [r for r in rows if not r["passed"]]
     if failures:
         doc.append(("h2", f"Failing runs ({len(failures)})"))
@@ -180,7 +196,8 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
 
 
 _NOT_PARAMS = {"run_id", "key", "seed", "status", "outcome", "passed", "time_to_surface", "fault_time",
-               "abort_time", "sim_time", "ticks", "wall_time", "reason"}
+               "abort_time", "sim_time", "ticks", "wall_time", "reason", "content_key", "tree_hash", "plugins_hash",
+               "bt_interp_version"}
 
 
 def _markdown(doc) -> str:

@@ -27,8 +27,13 @@ FIXED_HEAD = ("run_id", "key", "seed", "status", "outcome", "passed")
 FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks", "wall_time")
 
 
+#: columns read back as text: a hex key of digits only must not become a number (and lose zeros)
+_TEXT_COLS = frozenset({"run_id", "key", "content_key", "tree_hash", "plugins_hash", "bt_interp_version"})
+
+
 def columns(param_names: Iterable[str], prop_names: Iterable[str]) -> list[str]:
-    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *(f"prop.{p}" for p in prop_names), "reason"]
+    from .keys import KEY_COLUMNS
+    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *(f"prop.{p}" for p in prop_names), "reason", *KEY_COLUMNS]
 
 
 def flatten(row: dict, cols: list[str]) -> dict[str, Any]:
@@ -83,35 +88,52 @@ class ResultsTable:
         self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
         self._fh = None
 
-    def resume(self) -> set[str]:
-        """Read the rows already there; return their keys.  Raises LoadError if another plan wrote them."""
+    def resume(self) -> dict[str, dict[str, Any]]:
+        """Read the rows already there: {run key: row}, the last row of a key winning (a run flown
+        again after its inputs changed is appended after its stale row).  Nothing is kept in
+        `rows` yet: the caller decides which rows still hold (`keep`).  Raises LoadError if the
+        file has other columns (another plan, or a bt_interp without content keys wrote it)."""
         if not self.path.exists() or self.path.stat().st_size == 0:
-            return set()
+            return {}
         raw = self.path.read_bytes()
         if not raw.endswith(b"\n"):               # a row cut short by a crash: drop it
             cut = raw.rfind(b"\n") + 1
             with open(self.path, "r+b") as fh:
                 fh.truncate(cut)
             raw = raw[:cut]
-        reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+        reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
         header = next(reader, None)
         if header is None:
-            return set()
+            return {}
         if header != self.cols:
-            raise LoadError(f"'{self.path}' holds results of a different plan (its columns differ)",
-                            hint="use another output directory (-o) or delete it to start afresh",
+            from .keys import KEY_COLUMNS
+            if "content_key" not in header:
+                msg = (f"'{self.path}' holds results without content keys (written by an older bt_interp): "
+                       "they cannot be checked against this tree, its plugins and plan")
+            else:
+                msg = f"'{self.path}' holds results of a different plan (its columns differ)"
+            raise LoadError(msg, hint="start over with --fresh, or use another output directory (-o)",
                             code="results-mismatch")
-        keys = set()
+        found: dict[str, dict[str, Any]] = {}
         for rec in reader:
             if len(rec) != len(self.cols):
                 continue
-            row = {c: parse_cell(v) for c, v in zip(self.cols, rec)}
-            if row["key"] in keys:
-                continue
-            keys.add(str(row["key"]))
-            row["key"] = str(row["key"])
-            self.rows.append(row)
-        return keys
+            row = {c: (v if c in _TEXT_COLS else parse_cell(v)) for c, v in zip(self.cols, rec)}
+            found[row["key"]] = row
+        return found
+
+    def keep(self, rows: Iterable[dict[str, Any]]) -> None:
+        """Rewrite the file with exactly `rows` (atomically: a crash leaves the old file or the new)."""
+        self.rows = list(rows)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(self.cols)
+            for r in self.rows:
+                w.writerow([_cell(r.get(c)) for c in self.cols])
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path)
 
     def open(self) -> None:
         new = not self.path.exists() or self.path.stat().st_size == 0
@@ -125,8 +147,7 @@ class ResultsTable:
         flat = flatten(row, self.cols)
         self._writer.writerow([_cell(flat[c]) for c in self.cols])
         self._sync()
-        parsed = {c: parse_cell(_cell(flat[c])) for c in self.cols}
-        parsed["key"] = str(parsed["key"])
+        parsed = {c: (_cell(flat[c]) if c in _TEXT_COLS else parse_cell(_cell(flat[c]))) for c in self.cols}
         self.rows.append(parsed)
         return parsed
 
@@ -159,6 +180,22 @@ def _parquet_value(v: Any) -> Any:
         v, (int, float, bool)) else v)
 
 
+def clear_results(out_dir: Path) -> None:
+    """Remove what a campaign wrote in `out_dir` (``--fresh``): the table, the failing scenarios
+    and the worst runs' traces and pictures; nothing else in the folder is touched."""
+    import re
+    out_dir = Path(out_dir)
+    for name in ("runs.csv", "runs.csv.tmp", "runs.parquet"):
+        (out_dir / name).unlink(missing_ok=True)
+    run_file = re.compile(r"^r\d{5,}\.(yaml|yaml\.tmp|jsonl|png)$")
+    for sub in ("failures", "worst"):
+        d = out_dir / sub
+        if d.is_dir():
+            for f in d.iterdir():
+                if f.is_file() and run_file.match(f.name):
+                    f.unlink()
+
+
 def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, ...], rate: float,
                  tree_id: str | None) -> Path:
     """Write the failing run's scenario (with its seed) so that `btrun` replays it exactly."""
@@ -187,4 +224,4 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
     return path
 
 
-__all__ = ["ResultsTable", "columns", "flatten", "parse_cell", "save_failure"]
+__all__ = ["ResultsTable", "columns", "flatten", "parse_cell", "save_failure", "clear_results"]

@@ -25,8 +25,12 @@ class CampaignResult:
     failure_files: dict[str, Path] = field(default_factory=dict)
     total: int = 0
     flown: int = 0          # runs flown by this call
-    resumed: int = 0        # runs found finished in the results file
+    resumed: int = 0        # runs found finished in the results file (their content key matches)
     wall_time: float = 0.0
+    #: the content hashes this campaign's rows are keyed by (see `bt_interp.campaign.keys`)
+    keys: Any = None
+    #: rows found in the results file whose content key differs, flown again: {what changed: count}
+    stale: dict[str, int] = field(default_factory=dict)
 
     @property
     def failures(self) -> list[dict[str, Any]]:
@@ -48,17 +52,22 @@ class CampaignResult:
 def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None, out: str = "results",
                  plugins: tuple[str, ...] = (), progress: Progress | None = None,
                  report: bool = True, default_plugins: bool = True, tree_id: str | None = None,
-                 worst: int = 3) -> CampaignResult:
+                 worst: int = 3, fresh: bool = False) -> CampaignResult:
     """Fly every run of `plan` (a YAML path) with `tree`, check the properties, write the results.
 
     jobs: local worker processes; dask: ``tcp://host:port`` or ``local:N`` (wins over jobs).
     out: the output directory (``runs.csv``, ``runs.parquet``, ``failures/``, ``report.md``).
     progress(done, total, failures, eta_s) is called after every finished run (and once at start).
+    Resume: a row already in ``runs.csv`` is kept only when its content key (the tree and its
+    includes, the plugins' source, the resolved scenario, the plan entry, the seed, bt_interp's
+    version: `bt_interp.campaign.keys`) equals this run's; every other run is flown again and
+    `CampaignResult.stale` says what changed.  fresh: discard the folder's results first.
     Raises LoadError for a bad plan, tree or plugin; a failing run never raises.
     """
     from . import properties as props_mod
     from .execute import _properties, _registry, dask_client, run_dask, run_local
-    from .results import ResultsTable, columns, save_failure
+    from .keys import CampaignKeys, run_part, what_changed
+    from .results import ResultsTable, clear_results, columns, save_failure
 
     t0 = time.perf_counter()
     tree_path = str(Path(tree).resolve())
@@ -79,19 +88,37 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
             if k not in param_names:
                 param_names.append(k)
     cols = columns(param_names, [n for n, _ in the_plan.properties])
+    keys = CampaignKeys.compute(tree_path, plugins, default_plugins)
+    tasks_by_key = {r.key: _task(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in runs}
+    expected = {k: keys.columns(run_part(t)) for k, t in tasks_by_key.items()}
+    if fresh:
+        clear_results(Path(out))
     table = ResultsTable(out, cols)
-    done_keys = table.resume()
+    found = table.resume()
+    kept: list[dict[str, Any]] = []
+    stale: dict[str, int] = {}
+    for k, row in found.items():
+        if k not in expected:
+            continue                       # a run this plan no longer has
+        if row.get("content_key") == expected[k]["content_key"]:
+            kept.append(row)
+        else:
+            why = what_changed(row, keys)
+            stale[why] = stale.get(why, 0) + 1
+    if found:
+        table.keep(kept)                   # the file now holds only rows that are still true
+    done_keys = {r["key"] for r in kept}
     todo = [r for r in runs if r.key not in done_keys]
     by_key = {r.key: r for r in runs}
     result = CampaignResult(plan=the_plan, rows=table.rows, results_path=table.path, total=len(runs),
-                            resumed=len(runs) - len(todo))
+                            resumed=len(runs) - len(todo), keys=keys, stale=stale)
     # rows resumed from an earlier, interrupted call keep their failure files
     for row in table.rows:
         f = Path(out) / "failures" / f"{row['run_id']}.yaml"
         if not row["passed"] and f.is_file():
             result.failure_files[str(row["run_id"])] = f
 
-    tasks = [_task(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in todo]
+    tasks = [tasks_by_key[r.key] for r in todo]
     failures = sum(1 for r in table.rows if not r["passed"])
     done = result.resumed
     if progress is not None:
@@ -107,6 +134,7 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
         started = time.perf_counter()
         for row in stream:
             spec = by_key[row["key"]]
+            row.update(expected[row["key"]])
             flat = table.append(row)
             result.flown += 1
             done += 1
@@ -114,6 +142,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
                 failures += 1
                 result.failure_files[spec.run_id] = save_failure(Path(out), spec, row, tree, plugins,
                                                                  the_plan.rate, tree_id)
+            else:                            # a stale failure file of this run's earlier inputs
+                (Path(out) / "failures" / f"{spec.run_id}.yaml").unlink(missing_ok=True)
             if progress is not None:
                 rate = result.flown / max(time.perf_counter() - started, 1e-9)
                 progress(done, len(runs), failures, (len(runs) - done) / rate if rate > 0 else None)
@@ -128,7 +158,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     if report:
         from .report import write_report
         result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
-                                          worst=worst, tree_id=tree_id, default_plugins=default_plugins)
+                                          worst=worst, tree_id=tree_id, default_plugins=default_plugins,
+                                          jobs=1 if dask else jobs)
     result.wall_time = time.perf_counter() - t0
     return result
 

@@ -1,0 +1,213 @@
+"""Campaign resume keyed by content: a row is reused only when everything that decides it is the same.
+
+Flies the mini mission of `tests/data/campaign` (5 runs of a few hundredths of a second each).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from bt_interp.campaign import run_campaign
+from bt_interp.cli import main
+from bt_interp.errors import LoadError
+
+DATA = Path(__file__).parent / "data" / "campaign"
+PLUGIN = str(DATA / "mini_auv.py")
+TREE = str(DATA / "mini_mission.xml")
+FRAGILE = str(DATA / "mini_fragile.xml")
+PLAN = str(DATA / "mini_plan.yaml")
+
+
+def campaign(tree, plan, out, **kw):
+    kw.setdefault("plugins", (PLUGIN,))
+    kw.setdefault("default_plugins", False)
+    kw.setdefault("report", False)
+    return run_campaign(tree, plan, out=str(out), **kw)
+
+
+def comparable(rows):
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+
+
+def csv_rows(out):
+    with open(Path(out) / "runs.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_other_tree_in_the_same_folder_is_flown_not_reused(tmp_path):
+    out = tmp_path / "results"
+    good = campaign(TREE, PLAN, out)
+    assert good.failed == 0 and good.flown == 5
+    bad = campaign(FRAGILE, PLAN, out)
+    assert (bad.resumed, bad.flown, bad.failed) == (0, 5, 4)
+    (why, n), = bad.stale.items()
+    assert n == 5 and why.startswith("the tree or a file it includes (tree hash ")
+    alone = campaign(FRAGILE, PLAN, tmp_path / "alone")
+    assert comparable(bad.rows) == comparable(alone.rows)
+    # the file holds the fragile tree's rows only, each stamped with its hashes
+    rows = csv_rows(out)
+    assert len(rows) == 5 and {r["tree_hash"] for r in rows} == {bad.keys.tree[:16]}
+    assert sum(r["passed"] == "False" for r in rows) == 4
+    # and back: the paper's tree again passes everything, and no failure file is left over
+    again = campaign(TREE, PLAN, out)
+    assert (again.flown, again.failed) == (5, 0)
+    assert not list((out / "failures").glob("r*.yaml"))
+
+
+def test_same_inputs_reuse_every_row(tmp_path):
+    first = campaign(FRAGILE, PLAN, tmp_path / "out")
+    again = campaign(FRAGILE, PLAN, tmp_path / "out")
+    assert (again.resumed, again.flown, again.stale) == (5, 0, {})
+    assert comparable(again.rows) == comparable(first.rows)
+    assert set(again.failure_files) == set(first.failure_files)
+
+
+def copy_mini(tmp_path):
+    """The mini tree split over an include, the plugin and the scenario, all in tmp_path."""
+    d = tmp_path / "src"
+    d.mkdir()
+    text = Path(TREE).read_text()
+    start, end = text.index('      <Sequence name="Execution">'), text.index("      </Sequence>", text.index('name="Execution"')) + 17
+    (d / "legs.xml").write_text('<root BTCPP_format="4">\n  <BehaviorTree ID="Legs">\n'
+                                + text[start:end] + "\n  </BehaviorTree>\n</root>\n")
+    main_text = text[:start] + '      <SubTree ID="Legs" _autoremap="true"/>' + text[end:]
+    (d / "tree.xml").write_text(main_text.replace('<root BTCPP_format="4" main_tree_to_execute="Mission">',
+                                                  '<root BTCPP_format="4" main_tree_to_execute="Mission">\n'
+                                                  '  <include path="legs.xml"/>'))
+    shutil.copy(PLUGIN, d / "plugin.py")
+    shutil.copy(DATA / "mini.yaml", d / "mini.yaml")
+    shutil.copy(PLAN, d / "plan.yaml")          # its base, mini.yaml, is beside it
+    return d
+
+
+@pytest.mark.parametrize("change,expect", [
+    ("include", "the tree or a file it includes"),
+    ("plugin", "the plugins' source (plugins hash "),
+    ("scenario", "the run's scenario, plan entry or seed"),
+    ("plan", "the run's scenario, plan entry or seed"),
+])
+def test_a_changed_input_flies_every_run_again_and_says_what_changed(tmp_path, change, expect):
+    d = copy_mini(tmp_path)
+    tree, plan, plugin, out = str(d / "tree.xml"), str(d / "plan.yaml"), str(d / "plugin.py"), tmp_path / "out"
+    first = campaign(tree, plan, out, plugins=(plugin,))
+    assert first.failed == 0 and first.flown == 5
+    if change == "include":                      # the second leg's waypoint index: a different tree
+        p = d / "legs.xml"
+        p.write_text(p.read_text().replace('index="2"', 'index="1"'))
+    elif change == "plugin":
+        p = d / "plugin.py"
+        p.write_text(p.read_text() + "\n# an edit that changes nothing it does\n")
+    elif change == "scenario":
+        p = d / "mini.yaml"
+        p.write_text(p.read_text().replace("cruise_speed: 1.5", "cruise_speed: 1.4"))
+    else:
+        p = d / "plan.yaml"
+        p.write_text(p.read_text().replace("within: 60", "within: 59"))
+    second = campaign(tree, plan, out, plugins=(plugin,))
+    assert second.resumed == 0 and second.flown == 5
+    (why, n), = second.stale.items()
+    assert n == 5 and why.startswith(expect), why
+
+
+def test_fresh_flies_everything_and_clears_failure_files(tmp_path):
+    out = tmp_path / "out"
+    campaign(FRAGILE, PLAN, out)
+    assert len(list((out / "failures").glob("r*.yaml"))) == 4
+    (out / "failures" / "notes.txt").write_text("mine")
+    res = campaign(TREE, PLAN, out, fresh=True)
+    assert (res.resumed, res.flown, res.stale, res.failed) == (0, 5, {}, 0)
+    assert [p.name for p in (out / "failures").iterdir()] == ["notes.txt"]
+
+
+def test_results_without_content_keys_are_refused_with_a_hint(tmp_path):
+    out = tmp_path / "out"
+    campaign(TREE, PLAN, out)
+    path = out / "runs.csv"
+    lines = [line.split(",") for line in path.read_text().splitlines()]
+    n = lines[0].index("content_key")
+    path.write_text("".join(",".join(cells[:n]) + "\n" for cells in lines))   # as an older bt_interp wrote it
+    with pytest.raises(LoadError) as ei:
+        campaign(TREE, PLAN, out)
+    assert "holds results without content keys" in ei.value.message and "--fresh" in ei.value.hint
+    r = CliRunner().invoke(main, ["campaign", FRAGILE, "--plan", PLAN, "-o", str(out), "--plugin", PLUGIN,
+                                  "--no-default-plugins"])
+    assert r.exit_code == 2 and "holds results without content keys" in r.output and "--fresh" in r.output
+    r = CliRunner().invoke(main, ["campaign", FRAGILE, "--plan", PLAN, "-o", str(out), "--plugin", PLUGIN,
+                                  "--no-default-plugins", "--fresh"])
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output
+
+
+def test_cli_names_what_changed_and_the_report_states_the_hashes(tmp_path):
+    out = tmp_path / "out"
+    args = ["--plan", PLAN, "-o", str(out), "--plugin", PLUGIN, "--no-default-plugins"]
+    assert CliRunner().invoke(main, ["campaign", TREE, *args]).exit_code == 0
+    r = CliRunner().invoke(main, ["campaign", FRAGILE, *args])
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output
+    assert "note: 5 earlier run(s) in" in r.output and "flown again: the tree or a file it includes" in r.output
+    md = (out / "report.md").read_text()
+    res = run_campaign(FRAGILE, PLAN, out=str(out), plugins=(PLUGIN,), default_plugins=False, report=False)
+    assert f"Tree hash `{res.keys.tree[:16]}`" in md and f"plugins hash `{res.keys.plugins[:16]}`" in md
+    assert "0 of 5 rows reused" in md
+
+
+GATE = """\
+import os, time
+from pathlib import Path
+
+def register(reg):
+    @reg.condition("TestGate")
+    def gate(clock, hold: str, counter: str):
+        # the first tick of each run counts it; from the third run on, wait while `hold` exists
+        if clock.now() == 0.0:
+            c = Path(counter)
+            n = int(c.read_text()) + 1 if c.is_file() else 1
+            c.write_text(str(n))
+            parent = os.getppid()
+            while n >= 3 and Path(hold).exists() and os.getppid() == parent:
+                time.sleep(0.005)
+        return True
+"""
+
+
+def test_sigkill_of_the_coordinator_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path):
+    (tmp_path / "gate.py").write_text(GATE)
+    hold, counter = tmp_path / "hold", tmp_path / "count"
+    tree = tmp_path / "gated.xml"
+    tree.write_text(Path(FRAGILE).read_text().replace(
+        '<Sequence name="root">',
+        f'<Sequence name="root">\n<TestGate hold="{hold}" counter="{counter}"/>', 1))
+    assert "TestGate" in tree.read_text()
+    plugins = (PLUGIN, str(tmp_path / "gate.py"))
+    full = campaign(str(tree), PLAN, tmp_path / "full", plugins=plugins)
+    assert full.failed == 4
+    counter.unlink()
+    hold.write_text("")
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "bt_interp.cli", "campaign", str(tree), "--plan", PLAN, "-o",
+                             str(out), "--plugin", PLUGIN, "--plugin", plugins[1], "--no-default-plugins", "-j", "1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        # the third run waits on `hold`: kill the coordinator once it has counted that run
+        while proc.poll() is None and not (counter.is_file() and counter.read_text() == "3"):
+            pass
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        hold.unlink()
+        proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL
+    done = csv_rows(out)
+    assert [r["run_id"] for r in done] == ["r00000", "r00001"]
+    res = campaign(str(tree), PLAN, out, plugins=plugins)
+    assert (res.resumed, res.flown) == (2, 3)
+    assert comparable(res.rows) == comparable(full.rows)
+    assert sorted(r["run_id"] for r in csv_rows(out)) == [f"r0000{i}" for i in range(5)]
