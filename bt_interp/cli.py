@@ -22,6 +22,8 @@ class DefaultGroup(click.Group):
     """`btrun FILE ...` means `btrun run FILE ...`."""
 
     def parse_args(self, ctx, args):
+        from .interrupts import end_startup
+        end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _guard reports
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         return super().parse_args(ctx, args)
@@ -54,9 +56,11 @@ def _guard(fn):
             raise
         except BTError as exc:
             sys.exit(_report(exc))
-        except KeyboardInterrupt:
-            _echo_err("interrupted")
-            sys.exit(130)
+        except KeyboardInterrupt as exc:
+            from .interrupts import Interrupted
+            signum = exc.signum if isinstance(exc, Interrupted) else 2
+            _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
+            sys.exit(128 + signum)
         except OSError as exc:
             _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
             sys.exit(EXIT_LOAD)
@@ -117,11 +121,14 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
       btrun trees/auv_mission.xml --sim --scenario leak --trace leak.jsonl
       btrun my_tree.xml --plugin my_nodes.py --ticks 100
     """
-    from .render.narrative import Narrative
-    from .runner import RunOptions, make_registry, run_file
+    from .render.plot import FORMATS as PLOT_FORMATS
+    from .runner import RunOptions
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
+    # every option is checked before anything flies
+    if plot and Path(plot).suffix.lower() not in PLOT_FORMATS:
+        raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
     if scenario and not sim and not backend:
         sim = True
     tmp_trace = None
@@ -132,17 +139,65 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         trace = tmp_trace
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
-                      strict=strict, realtime=realtime, time_limit=time_limit)
-    narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
+                      strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend))
+    try:
+        _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace)
+    finally:
+        if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
+            Path(tmp_trace).unlink(missing_ok=True)
+
+
+class _Stdout:
+    """stdout that a closed pipe (`btrun ... | head -1`) does not break: once the reader is gone,
+    output stops and the run goes on to its end and its own exit code (the trace is complete)."""
+
+    closed = False
+
+    @classmethod
+    def echo(cls, text: str = "", **kw) -> None:
+        if cls.closed:
+            return
+        try:
+            click.echo(text, **kw)          # click flushes every line: a closed reader shows at once
+        except BrokenPipeError:
+            cls.closed = True
+            # Python's final flush of stdout would fail again: point it at /dev/null
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, sys.stdout.fileno())
+                os.close(devnull)
+            except (OSError, ValueError):
+                pass
+
+
+def _say(text: str = "", **kw) -> None:
+    _Stdout.echo(text, **kw)
+
+
+def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool, show_trace: bool):
+    """`btrun run` once every option is checked: fly, print, exit with the run's code."""
+    from .render.narrative import Narrative
+    from .runner import make_registry, run_file
+
+    narrative = Narrative(_say, quiet=quiet or as_json, live=live, verbose=verbose)
     show_progress = quiet and not as_json and sys.stderr.isatty()
     if show_progress:
-        narrative.progress = lambda text: click.echo(text, err=True, nl=False)
+        narrative.progress = lambda text: _say(text, err=True, nl=False)
 
     def plugin_error(err):
         _echo_err(err.format() if hasattr(err, "format") else str(err))
 
+    def overrun(rec):
+        from .overrun import describe
+        _echo_err(describe(rec))
+
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
+    if opts.backend:
+        _echo_err(f"backend: {opts.backend}")
+    elif not opts.sim:
+        _echo_err("backend: none: a vehicle that does nothing, in wall-clock time (--sim flies the simulator, "
+                  "--backend MODULE:FACTORY your own)")
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
     # end, so keep the cyclic GC from rescanning it during the run
     import gc
@@ -151,26 +206,31 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
                           on_plugin_error=plugin_error,
-                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry)
+                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry,
+                          on_overrun=overrun)
     except NodeExecutionError as exc:
         _report(exc)
         sys.exit(EXIT_PLUGIN)
     if show_progress:
-        click.echo("", err=True)
+        _say("", err=True)
     if as_json:
-        click.echo(json.dumps({"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
-                               "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
-                               "summary": result.summary, "plugin_errors": result.plugin_errors}, indent=2))
+        data = {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
+                "summary": result.summary, "plugin_errors": result.plugin_errors}
+        if result.signal:
+            data["signal"] = result.signal
+        if result.overruns:
+            data["overruns"] = result.overruns
+        _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)
-    if plot:
+    if result.signal:
+        _echo_err(f"interrupted by {result.signal}: the tree was halted"
+                  + (f"; the trace {opts.trace} is complete" if opts.trace and show_trace else ""))
+    elif plot:
         from .render.plot import plot_trace_file
-        try:
-            plot_trace_file(trace, plot)
-        finally:
-            if tmp_trace:
-                os.unlink(tmp_trace)
-        click.echo(f"plot written to {plot}")
+        plot_trace_file(opts.trace, plot)
+        _say(f"plot written to {plot}")
     sys.exit(result.exit_code)
 
 
@@ -390,10 +450,16 @@ def replay_cmd(trace, plot, quiet):
     from .render.narrative import replay
     from .trace import read_jsonl
 
+    if Path(trace).suffix.lower() in TREE_SUFFIXES:
+        raise click.BadParameter(f"'{trace}' is a tree file, not a trace; `btrun {trace} --sim --trace run.jsonl` "
+                                 "writes one to replay", param_hint="TRACE")
     try:
         records = read_jsonl(trace)
-    except ValueError as exc:
-        raise click.ClickException(str(exc))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise click.BadParameter(f"'{trace}' is not a trace written by --trace: {exc}", param_hint="TRACE")
+    if records and (not isinstance(records[0], dict) or records[0].get("type") != "run"):
+        raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
+                                 "record)", param_hint="TRACE")
     replay(records, click.echo, quiet=quiet)
     if plot:
         from .render.plot import plot_records
@@ -452,10 +518,12 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
       btrun campaign trees/auv_mission.xml --plan campaigns/montecarlo.yaml --dask local:2
     """
     from .campaign import run_campaign
+    from .interrupts import Interrupted, handle_signals
 
-    state = {"shown": False}
+    state = {"shown": False, "done": 0, "total": 0}
 
     def progress(done, total, failures, eta):
+        state["done"], state["total"] = done, total
         eta_txt = f"{eta:,.0f}s left" if eta is not None else "..."
         width = 30
         filled = int(width * done / total) if total else width
@@ -463,8 +531,17 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
         click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
         state["shown"] = True
 
-    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
-                          default_plugins=not no_default_plugins, fresh=fresh)
+    try:
+        # SIGINT, SIGTERM, SIGHUP: the workers are ended, every finished row is already on disk
+        with handle_signals():
+            result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins),
+                                  progress=progress, default_plugins=not no_default_plugins, fresh=fresh)
+    except Interrupted as exc:
+        if state["shown"]:
+            click.echo("", err=True)
+        _echo_err(f"interrupted by {exc.name}: {state['done']} of {state['total']} runs are recorded in "
+                  f"'{Path(out) / 'runs.csv'}'; the same command resumes from there")
+        sys.exit(128 + exc.signum)
     if state["shown"]:
         click.echo("", err=True)
     for why, count in result.stale.items():
@@ -474,9 +551,9 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
                   f"seed and bt_interp version; --fresh flies them again)")
     n = len(result.rows)
     n_fail = len(result.failures)
-    click.echo(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")
+    _say(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")
     if getattr(result, "report_path", None):
-        click.echo(f"report: {result.report_path}")
+        _say(f"report: {result.report_path}")
     sys.exit(1 if n_fail else 0)
 
 

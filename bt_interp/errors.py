@@ -151,7 +151,8 @@ class NodeExecutionError(BTError):
     exit_code = EXIT_PLUGIN
 
     def __init__(self, node_path: str, original: BaseException, loc: SourceLoc | None = None):
-        msg = f"node '{node_path}' raised {type(original).__name__}: {original}"
+        from .interrupts import safe_str
+        msg = f"node '{node_path}' raised {type(original).__name__}: {safe_str(original)}"
         super().__init__(msg, loc, hint="the node returned FAILURE; run with --strict to stop on plugin errors",
                          code="plugin-error")
         self.node_path = node_path

@@ -135,7 +135,7 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
     if k == "L":
         return [f"{ind}try:",
                 f"{ind}    r = f{i}()",
-                f"{ind}except Exception as e:",
+                f"{ind}except BaseException as e:",
                 f"{ind}    cs = {c}._fail(e)",
                 f"{ind}else:",
                 f"{ind}    if r is True:",

@@ -34,7 +34,7 @@ from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
 
 RESERVED_PARAMS = ("vehicle", "blackboard", "clock", "node")
-_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.:\-]*$")
+_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 MARK_ATTR = "__bt_node__"
 
 
@@ -117,11 +117,62 @@ def _ports_from_signature(node_id: str, fn: Callable, kind: str) -> tuple[dict[s
         elif ann is Output or ann is InOut:
             direction = "output" if ann is Output else "inout"
             tp = None
+        if direction != "output":
+            _check_port_type(node_id, fn, name, tp)
         doc = ""
         ports[name] = PortInfo(name=name, direction=direction, type=tp,
                                default=p.default if p.default is not inspect.Parameter.empty else REQUIRED,
                                description=doc)
     return ports, tuple(context), tuple(order)
+
+
+#: annotations that look like types but that no port value converts to
+_NOT_PORT_TYPES = (dict, set, frozenset, bytes, bytearray, complex, object, type)
+
+
+def _port_type_problem(tp: Any) -> str | None:
+    """Why `tp` cannot be an input port's type (None: it can)."""
+    import enum
+    if tp is None or tp is Any or tp in (str, int, float, bool):
+        return None
+    origin = typing.get_origin(tp)
+    if origin in (list, tuple):
+        args = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        if len(args) > 1 and origin is list:
+            return "a list takes one element type"
+        for a in args:
+            why = _port_type_problem(a)
+            if why is not None:
+                return why
+            if typing.get_origin(a) in (list, tuple):
+                return "a port holds a flat ';'-separated list, not a list of lists"
+        return None
+    if tp in (list, tuple):
+        return None
+    if origin is not None:
+        return f"{type_name(tp)} is not a type a port value converts to"
+    if isinstance(tp, type):
+        if issubclass(tp, enum.Enum):
+            return None
+        if tp in _NOT_PORT_TYPES or getattr(tp, "__module__", None) == "builtins":
+            return f"'{tp.__name__}' is not a type a port value converts to"
+        return None                    # a class of the plugin's own, constructed from the string
+    return f"{tp!r} is not a type"
+
+
+def _check_port_type(node_id: str, fn: Callable, name: str, tp: Any) -> None:
+    why = _port_type_problem(tp)
+    if why is not None:
+        raise RegistrationError(
+            f"node '{node_id}' ({_source_of(fn)}): port '{name}': {why}",
+            _fn_loc(fn), hint="annotate with int, float, bool, str, list[T], an Enum, a class built from the "
+                              "port's string, Output[T]/InOut[T], or nothing (any value)", code="port-type")
+
+
+def _fn_loc(fn: Callable):
+    from .model import SourceLoc
+    code = getattr(fn, "__code__", None)
+    return SourceLoc(code.co_filename, code.co_firstlineno, 1) if code is not None else None
 
 
 class Registry:
@@ -208,13 +259,25 @@ class Registry:
         Returns the node IDs it registered.
         """
         before = set(self._types)
+        saved, loaded = dict(self._types), list(self.plugins_loaded)
+        try:
+            return self._load_plugin(module_or_path, before)
+        except BaseException:
+            # all or nothing: a register() that raised midway leaves no half of the plugin behind
+            self._types, self.plugins_loaded = saved, loaded
+            raise
+
+    def _load_plugin(self, module_or_path: str | Any, before: set) -> list[str]:
+        from .interrupts import is_stop
         module = module_or_path
         if isinstance(module_or_path, str):
             try:
                 module = _import_plugin(module_or_path)
             except RegistrationError:
                 raise
-            except Exception as exc:  # the plugin's own code failed: say where, not "internal error"
+            except BaseException as exc:  # the plugin's own code failed: say where, not "internal error"
+                if is_stop(exc):
+                    raise
                 raise _plugin_failure(module_or_path, "importing", exc) from exc
         register = getattr(module, "register", None)
         if callable(register):
@@ -222,7 +285,9 @@ class Registry:
                 register(self)
             except RegistrationError:
                 raise
-            except Exception as exc:
+            except BaseException as exc:
+                if is_stop(exc):
+                    raise
                 name = module_or_path if isinstance(module_or_path, str) else getattr(module, "__name__", "?")
                 raise _plugin_failure(name, "register()", exc) from exc
         else:
@@ -250,13 +315,14 @@ class Registry:
         recorded in `entry_point_errors` (name, message) and skipped, unless `strict`."""
         from importlib.metadata import entry_points
         added: list[str] = []
+        from .interrupts import is_stop, safe_str
         for ep in entry_points(group=group):
             try:
                 added += self.load_plugin(ep.load())
-            except Exception as exc:  # noqa: BLE001 - one broken plugin must not disable the others
-                if strict:
+            except BaseException as exc:  # noqa: BLE001 - one broken plugin must not disable the others
+                if strict or is_stop(exc):
                     raise
-                self.entry_point_errors.append((ep.name, f"{type(exc).__name__}: {exc}"))
+                self.entry_point_errors.append((ep.name, f"{type(exc).__name__}: {safe_str(exc)}"))
         return added
 
     # -- lookup ------------------------------------------------------------------
@@ -305,7 +371,8 @@ def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationEr
                   if not f.filename.startswith(("<", ours))]
         if frames:
             loc = SourceLoc(frames[-1].filename, frames[-1].lineno or 0, 1)
-    return RegistrationError(f"plugin '{name}' failed while {stage}: {type(exc).__name__}: {exc}", loc,
+    from .interrupts import safe_str
+    return RegistrationError(f"plugin '{name}' failed while {stage}: {type(exc).__name__}: {safe_str(exc)}", loc,
                              hint="the error is in the plugin's code, at the line shown", code="plugin-load")
 
 
@@ -322,7 +389,7 @@ def _import_plugin(spec: str):
         sys.modules[mod_name] = module
         try:
             s.loader.exec_module(module)
-        except Exception:
+        except BaseException:
             sys.modules.pop(mod_name, None)
             raise
         return module

@@ -39,6 +39,13 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    #: SIGINT, SIGTERM and SIGHUP halt the tree and end the run (`bt_interp.interrupts`); a
+    #: campaign worker, whose coordinator decides when to stop, turns this off
+    signals: bool = True
+    #: refuse (a usage error) to run a tree whose plugins take a `vehicle` without --sim/--backend
+    need_backend: bool = False
+    #: a synchronous plugin call longer than this many tick periods is reported (once per node)
+    overrun_factor: float = 10.0
 
 
 @dataclass
@@ -52,9 +59,16 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
+    #: the signal that ended the run ("SIGTERM"), or None
+    signal: str | None = None
+    #: synchronous plugin calls that overran the tick period: {"node", "where", "seconds", "period"}
+    overruns: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
+        if self.signal is not None:
+            import signal as _signal
+            return 128 + int(_signal.Signals[self.signal])
         return 0 if self.outcome in ("mission finalised", "success") else 1
 
 
@@ -71,9 +85,26 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
              on_sim_event: Callable[[dict], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
-             registry: Registry | None = None) -> RunResult:
+             registry: Registry | None = None,
+             on_overrun: Callable[[dict], None] | None = None) -> RunResult:
+    """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
+    and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
+    its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
+    from contextlib import nullcontext
+
+    from .interrupts import SignalState, handle_signals
+    guard = handle_signals() if opts.signals else nullcontext(SignalState())
+    with guard as sig:
+        try:
+            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun)
+        finally:
+            sig.armed = False
+
+
+def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun) -> RunResult:
     from .api import load
     from .clock import WallClock
+    from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
     sim = None
@@ -103,39 +134,93 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
         vehicle, clock = NullVehicle(), WallClock()
     tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
                 blackboard=blackboard)
+    if sim is None and opts.need_backend:
+        _refuse_without_backend(tree, registry, opts.file)
 
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
+    result = None
+    watch = None
     try:
-        if trace is not None:
-            trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
-                          "scenario": opts.scenario, "seed": opts.seed, "rate": opts.rate,
-                          "world": _world_record(sim)})
-            tree.add_listener(trace)
-        if on_event is not None:
-            tree.add_listener(on_event)
-        if on_plugin_error is not None:
-            tree.add_error_listener(on_plugin_error)
-        if sim is not None and hasattr(sim, "add_listener"):
-            def sim_event(ev):
-                events.append(ev)
-                if trace is not None:
-                    trace.record({"type": "sim", "tick": tree.tick_count, **ev})
-                if on_sim_event is not None:
-                    on_sim_event(ev)
-            sim.add_listener(sim_event)
-        result = _loop(tree, sim, opts, trace, on_tick)
+        try:
+            if trace is not None:
+                trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
+                              "scenario": opts.scenario, "seed": opts.seed, "rate": opts.rate,
+                              "world": _world_record(sim)})
+                tree.add_listener(trace)
+            if on_event is not None:
+                tree.add_listener(on_event)
+            if on_plugin_error is not None:
+                tree.add_error_listener(on_plugin_error)
+            if sim is not None and hasattr(sim, "add_listener"):
+                def sim_event(ev):
+                    events.append(ev)
+                    if trace is not None:
+                        trace.record({"type": "sim", "tick": tree.tick_count, **ev})
+                    if on_sim_event is not None:
+                        on_sim_event(ev)
+                sim.add_listener(sim_event)
+            from .overrun import OverrunWatch
+            watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
+            result = _loop(tree, sim, opts, trace, on_tick, watch)
+        except (KeyboardInterrupt, Interrupted):
+            # the signal came outside the tick loop (setting up, writing the trace): same ending
+            if tree.status is RUNNING:
+                tree.halt()
+            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [])
+        except BaseException as exc:
+            # a strict-mode plugin error, a campaign's wall limit: the trace still says how it ended
+            if trace is not None:
+                from .interrupts import safe_str
+                trace.record({"type": "summary", "status": tree.status.value, "outcome": _ended_by(exc),
+                              "ticks": tree.tick_count, "error": f"{type(exc).__name__}: {safe_str(exc)}"})
+            raise
+        if sig.first is not None:
+            result.outcome, result.signal = "interrupted", sig.name
         result.events = events
         if trace is not None:
-            trace.record({"type": "summary", "status": result.status.value, "outcome": result.outcome,
-                          "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
-                          "plugin_errors": result.plugin_errors})
+            rec = {"type": "summary", "status": result.status.value, "outcome": result.outcome,
+                   "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
+                   "plugin_errors": result.plugin_errors}
+            if result.signal is not None:
+                rec["signal"] = result.signal
+            if result.overruns:
+                rec["overruns"] = result.overruns
+            trace.record(rec)
         return result
     finally:
+        if watch is not None:
+            watch.close()
         if tree.status is RUNNING:
             tree.halt()
         if trace is not None:
             trace.close()
+
+
+def _ended_by(exc: BaseException) -> str:
+    from .errors import NodeExecutionError
+    if isinstance(exc, NodeExecutionError):
+        return "plugin error (strict)"
+    from .interrupts import RunStop
+    if isinstance(exc, RunStop):
+        return "stopped"
+    return "internal error"
+
+
+def _refuse_without_backend(tree, registry: Registry, file: str) -> None:
+    """A usage error when the tree's plugin leaves take a `vehicle` and no backend was chosen."""
+    from .errors import LoadError
+    needing: list[Any] = []
+    for n in tree.nodes:
+        nt = registry.get(n.node_id)
+        if nt is not None and "vehicle" in nt.context_params and n.node_id not in [x.node_id for x in needing]:
+            needing.append(n)
+    if needing:
+        names = ", ".join(f"'{n.node_id}'" for n in needing[:4]) + (" ..." if len(needing) > 4 else "")
+        first = needing[0]
+        raise LoadError(f"the tree's nodes {names} drive a vehicle, and no backend was chosen",
+                        first.loc, hint="add --sim (the built-in simulator) or --backend MODULE:FACTORY; "
+                        "without either there is no vehicle to drive", code="usage")
 
 
 def _world_record(sim) -> dict | None:
@@ -165,7 +250,7 @@ def _jsonable(v):
     return str(v)
 
 
-def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
+def _loop(tree, sim, opts: RunOptions, trace, on_tick, watch=None) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     wall0 = time.perf_counter()
@@ -174,9 +259,10 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
     outcome = None
     s = RUNNING
     n = 0
+    tick = tree.tick if watch is None else watch.tick
     try:
         while True:
-            s = tree.tick()
+            s = tick()
             n += 1
             if on_tick is not None:
                 on_tick(tree, s)
@@ -207,6 +293,11 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
         tree.halt()
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
+    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [])
+
+
+def _result(tree, sim, s: Status, outcome: str | None, n: int, wall: float, overruns: list) -> RunResult:
+    clock = tree.clock
     aborted = bool(tree.blackboard.get(ABORT_KEY, False))
     if outcome is None:
         if s is SUCCESS:
@@ -227,7 +318,8 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,
-                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted)
+                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted,
+                     overruns=list(overruns))
 
 
 __all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "ABORT_KEY"]

@@ -7,6 +7,7 @@ from typing import Any, Callable, Iterator
 from .blackboard import Blackboard
 from .clock import WallClock
 from .errors import NodeExecutionError
+from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
 from .trace import StatusChange
@@ -171,11 +172,15 @@ class Tree:
 
     # -- plugin errors -----------------------------------------------------------------
     def _plugin_error(self, node: Node, exc: BaseException) -> Status:
+        if is_stop(exc):               # a signal or bt_interp's own stop, not the plugin's error
+            raise exc
         if isinstance(exc, NodeExecutionError):
             err = exc
         else:
             err = NodeExecutionError(node.path, exc, node.loc)
         if self.ctx.strict:
+            err.hint = ("--strict stops the run at the first plugin error; without it the node returns FAILURE "
+                        "(the fallback takes over) and the run goes on")
             raise err from exc
         rec = self.plugin_errors.get(node.path)
         if rec is None:

@@ -31,8 +31,11 @@ from typing import Any, Iterator
 HANG_GRACE = 10.0
 
 
-class WallLimit(Exception):
-    """Raised inside a run that exceeds its wall-clock limit."""
+from ..interrupts import RunStop
+
+
+class WallLimit(RunStop):
+    """Raised inside a run that exceeds its wall-clock limit (a stop, so no plugin handler swallows it)."""
 
 
 _REGISTRIES: dict = {}
@@ -114,10 +117,12 @@ def fly(task: dict) -> dict:
     except WallLimit:
         row.update(status="timeout", outcome="wall time limit",
                    reason=f"exceeded the wall-clock limit of {task['wall_time']:g} s", verdicts={})
-    except Exception as exc:  # noqa: BLE001 - a crashing run is that run's failure
+    except BaseException as exc:  # noqa: BLE001 - a crashing run (sys.exit at a plugin's import too) is that run's failure
+        from ..interrupts import safe_str
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" ({os.path.basename(tb[-1].filename)}:{tb[-1].lineno})" if tb else ""
-        row.update(status="crash", outcome="crash", reason=f"{type(exc).__name__}: {exc}{where}", verdicts={})
+        row.update(status="crash", outcome="crash", reason=f"{type(exc).__name__}: {safe_str(exc)}{where}",
+                   verdicts={})
     finally:
         if alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
@@ -184,7 +189,7 @@ def _fly(task: dict, t0: float) -> dict:
 
     opts = RunOptions(file=task["tree"], tree_id=task.get("tree_id"), plugins=plugins, sim=True,
                       scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)),
-                      trace=task.get("trace"))
+                      trace=task.get("trace"), signals=False, overrun_factor=0.0)
     result = run_file(opts, on_event=on_event, on_tick=on_tick, registry=registry)
     tree = state["tree"]
     v = tree.vehicle if tree is not None else None
@@ -224,16 +229,37 @@ def lost_row(task: dict, status: str, reason: str, wall: float | None = None) ->
 # local worker processes
 # ------------------------------------------------------------------------------------------
 
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this worker when its parent (the forkserver, which exits with the
+    coordinator) dies, so a coordinator killed with SIGKILL leaves no worker flying on."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)       # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
 def _worker_main(conn) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides when to stop
+    # the coordinator decides when to stop: Ctrl-C in a terminal (SIGINT to the whole process
+    # group), SIGTERM or SIGHUP to the group reach it, and it ends its workers itself
+    for s in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, s):
+            signal.signal(getattr(signal, s), signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        _die_with_parent()
     while True:
         try:
             task = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):
             return
         if task is None:
             return
-        conn.send(fly(task))
+        row = fly(task)
+        try:
+            conn.send(row)
+        except (BrokenPipeError, ConnectionError, OSError):
+            return                          # the coordinator is gone: nobody wants the row
 
 
 def _context():

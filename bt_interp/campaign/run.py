@@ -124,7 +124,7 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     if progress is not None:
         progress(done, len(runs), failures, None)
     table.open()
-    client = cluster = None
+    client = cluster = stream = None
     try:
         if dask:
             client, cluster = dask_client(dask)
@@ -148,6 +148,9 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
                 rate = result.flown / max(time.perf_counter() - started, 1e-9)
                 progress(done, len(runs), failures, (len(runs) - done) / rate if rate > 0 else None)
     finally:
+        # interrupted (a signal, an error): end the workers now, keep every finished row
+        if stream is not None and hasattr(stream, "close"):
+            stream.close()
         table.close()
         if client is not None:
             client.close()

@@ -8,7 +8,10 @@
 
 `call` is a zero-argument callable prepared at build time (`bt_interp.build`) that
 passes the plugin its ports and context, so the tick path does no argument work.
-An exception from the plugin goes to the tree's error policy (`Node._fail`).
+Whatever the plugin raises (any `BaseException`: `SystemExit`, its own `KeyboardInterrupt`,
+an exception whose `__str__` raises) goes to the tree's error policy (`Node._fail`), which
+lets only bt_interp's own stops through (`bt_interp.interrupts`).  A result is a bool or a
+Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.
 """
 
 from __future__ import annotations
@@ -17,7 +20,9 @@ from ..errors import BTError
 from ..status import Status
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
 
-_RESULT = {True: SUCCESS, False: FAILURE, SUCCESS: SUCCESS, FAILURE: FAILURE}
+# Status hashes by identity, so only the members themselves match (1 == True does not sneak in);
+# bools are tested with `is` before the lookup
+_RESULT = {SUCCESS: SUCCESS, FAILURE: FAILURE}
 _RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
 
 
@@ -40,13 +45,18 @@ class FunctionCondition(LeafNode):
     def tick(self):
         try:
             r = self.call()
-        except Exception as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
+        except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
             s = self._fail(exc)
         else:
-            try:
-                s = _RESULT[r]
-            except (KeyError, TypeError):
-                s = self._bad_result(r)
+            if r is True:
+                s = SUCCESS
+            elif r is False:
+                s = FAILURE
+            else:
+                try:
+                    s = _RESULT[r]
+                except (KeyError, TypeError):
+                    s = self._bad_result(r)
         self.status = s
         if s is not self._last:
             self._note(s)
@@ -82,7 +92,7 @@ class GeneratorAction(LeafNode):
             except StopIteration as stop:
                 self.gen = None
                 s = self._result(stop.value)
-            except Exception as exc:  # noqa: BLE001
+            except BaseException as exc:  # noqa: BLE001
                 self.gen = None
                 s = self._fail(exc)
         elif st is RUNNING:
@@ -92,7 +102,7 @@ class GeneratorAction(LeafNode):
             except StopIteration as stop:
                 self.gen = None
                 s = self._result(stop.value)
-            except Exception as exc:  # noqa: BLE001
+            except BaseException as exc:  # noqa: BLE001
                 self.gen = None
                 s = self._fail(exc)
         else:
@@ -104,6 +114,10 @@ class GeneratorAction(LeafNode):
         return s
 
     def _result(self, value):
+        if value is True:
+            return SUCCESS
+        if value is False:
+            return FAILURE
         try:
             return _RESULT_WITH_SKIP[value]
         except (KeyError, TypeError):
@@ -118,7 +132,7 @@ class GeneratorAction(LeafNode):
         if g is not None:
             try:
                 g.close()
-            except Exception as exc:  # noqa: BLE001 - cleanup failed: report, keep halting
+            except BaseException as exc:  # noqa: BLE001 - cleanup failed: report, keep halting
                 self._fail(exc)
 
 

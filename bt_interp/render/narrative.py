@@ -38,6 +38,8 @@ class Narrative:
         self.live = live
         self.n = 0
         self._live_lines = 0
+        self.progress: Callable[[str], None] | None = None   # set by btrun -q on a terminal
+        self._next_progress = 0.0
 
     def on_status(self, ev) -> None:
         if self.quiet or self.live:
