@@ -92,8 +92,18 @@ def _ports_from_signature(node_id: str, fn: Callable, kind: str) -> tuple[dict[s
         raise RegistrationError(f"cannot read the signature of {fn!r} for node '{node_id}': {exc}")
     try:
         hints = typing.get_type_hints(fn)
-    except Exception:  # noqa: BLE001 - unresolvable forward references: fall back to raw annotations
-        hints = {k: p.annotation for k, p in sig.parameters.items() if p.annotation is not inspect.Parameter.empty}
+    except Exception:  # noqa: BLE001 - an unresolvable forward reference: resolve each one alone
+        hints = {}
+        for k, p in sig.parameters.items():
+            a = p.annotation
+            if a is inspect.Parameter.empty:
+                continue
+            if isinstance(a, str):
+                try:
+                    a = eval(a, dict(getattr(fn, "__globals__", {})), {})  # as typing.get_type_hints does
+                except Exception:  # noqa: BLE001 - stays a string: refused as unresolvable below
+                    pass
+            hints[k] = a
     ports: dict[str, PortInfo] = {}
     context: list[str] = []
     order: list[str] = []
@@ -150,7 +160,10 @@ def _port_type_problem(tp: Any) -> str | None:
     if tp in (list, tuple):
         return None
     if origin is not None:
-        return f"{type_name(tp)} is not a type a port value converts to"
+        return f"'{str(tp).replace('typing.', '')}' is not a type a port value converts to"
+    if isinstance(tp, str):
+        return (f"its annotation '{tp}' names nothing the plugin's module defines (a class defined inside "
+                "a function cannot be seen from the annotation)")
     if isinstance(tp, type):
         if issubclass(tp, enum.Enum):
             return None
@@ -259,12 +272,16 @@ class Registry:
         Returns the node IDs it registered.
         """
         before = set(self._types)
-        saved, loaded = dict(self._types), list(self.plugins_loaded)
+        saved, loaded, modules = dict(self._types), list(self.plugins_loaded), set(sys.modules)
         try:
             return self._load_plugin(module_or_path, before)
         except BaseException:
-            # all or nothing: a register() that raised midway leaves no half of the plugin behind
+            # all or nothing: a register() that raised midway leaves no half of the plugin behind,
+            # and the plugin file imported for it is forgotten (a fixed file loads afresh)
             self._types, self.plugins_loaded = saved, loaded
+            for name in set(sys.modules) - modules:
+                if name.startswith("bt_interp_plugin_"):
+                    sys.modules.pop(name, None)
             raise
 
     def _load_plugin(self, module_or_path: str | Any, before: set) -> list[str]:

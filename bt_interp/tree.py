@@ -178,6 +178,9 @@ class Tree:
             err = exc
         else:
             err = NodeExecutionError(node.path, exc, node.loc)
+            if getattr(exc, "result_contract", False):   # the plugin returned a non-result: say so plainly
+                err.message, err.hint = exc.message, exc.hint
+                err.args = (exc.message,)
         if self.ctx.strict:
             err.hint = ("--strict stops the run at the first plugin error; without it the node returns FAILURE "
                         "(the fallback takes over) and the run goes on")

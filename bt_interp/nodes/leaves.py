@@ -27,7 +27,10 @@ _RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
 
 
 class BadResult(BTError):
+    """A plugin returned something that is not a result (only bool and Status are)."""
+
     exit_code = 3
+    result_contract = True
 
 
 def _bad(node, value, what: str) -> BadResult:
