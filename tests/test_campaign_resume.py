@@ -168,9 +168,9 @@ def register(reg):
     def gate(clock, hold: str, counter: str):
         # the first tick of each run counts it; from the third run on, wait while `hold` exists
         if clock.now() == 0.0:
-            c = Path(counter)
-            n = int(c.read_text()) + 1 if c.is_file() else 1
-            c.write_text(str(n))
+            with open(counter, "a") as fh:       # one byte per run, appended: no torn counts
+                fh.write("x")
+            n = Path(counter).stat().st_size
             parent = os.getppid()
             while n >= 3 and Path(hold).exists() and os.getppid() == parent:
                 time.sleep(0.005)
@@ -197,7 +197,7 @@ def test_sigkill_of_the_coordinator_then_resume_gives_the_rows_of_an_uninterrupt
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         # the third run waits on `hold`: kill the coordinator once it has counted that run
-        while proc.poll() is None and not (counter.is_file() and counter.read_text() == "3"):
+        while proc.poll() is None and not (counter.is_file() and counter.stat().st_size >= 3):
             pass
         proc.send_signal(signal.SIGKILL)
         proc.wait()
