@@ -211,3 +211,27 @@ def test_sigkill_of_the_coordinator_then_resume_gives_the_rows_of_an_uninterrupt
     assert (res.resumed, res.flown) == (2, 3)
     assert comparable(res.rows) == comparable(full.rows)
     assert sorted(r["run_id"] for r in csv_rows(out)) == [f"r0000{i}" for i in range(5)]
+
+
+def hazard_tree(tmp_path, mode):
+    t = tmp_path / f"hazard_{mode}.xml"
+    t.write_text(Path(TREE).read_text().replace('<ReactiveSequence name="root">',
+                                                 f'<ReactiveSequence name="root">\n<MiniHazard mode="{mode}"/>'))
+    return str(t)
+
+
+@pytest.mark.parametrize("mode,why", [
+    ("exit", "(No picture: not re-flown: the worker process died (exit code 3).)"),
+    ("hang", "(No picture: not re-flown: exceeded the wall-clock limit of 2 s.)"),
+])
+def test_the_reports_re_flight_is_isolated_and_time_limited(tmp_path, mode, why):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(Path(PLAN).read_text().replace("base: mini.yaml", f"base: {DATA / 'mini.yaml'}")
+                    .replace("kinds: [none, leak, prop_stuck]", "kinds: [none, leak]")
+                    .replace("wall_time: 30", "wall_time: 2").replace("inject: [first_leg, second_leg]",
+                                                                      "inject: [first_leg]"))
+    res = campaign(hazard_tree(tmp_path, mode), str(plan), tmp_path / "out", report=True, worst=1)
+    assert res.failed == 1 and res.report_path is not None      # the coordinator lived to write it
+    md = res.report_path.read_text()
+    assert "## Worst runs" in md and why in md, md
+    assert "| no_plugin_error |" in md
