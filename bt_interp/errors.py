@@ -162,7 +162,8 @@ class NodeExecutionError(BTError):
             loc = original.loc or loc
             hint = "; ".join(h for h in (original.hint, then) if h) or None
         else:
-            msg = f"node '{node_path}' raised {type(original).__name__}: {original}"
+            from .interrupts import safe_str
+            msg = f"node '{node_path}' raised {type(original).__name__}: {safe_str(original)}"
             hint = then
         #: what raised, for the user: "script error" when the node's script (a built-in) failed
         self.label = "script error" if isinstance(original, ScriptError) else "plugin error"
