@@ -553,16 +553,15 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
     from .campaign import run_campaign
     from .interrupts import Interrupted, handle_signals
 
-    state = {"shown": False, "done": 0, "total": 0}
+    from .render.progress import ProgressReport
+
+    state = {"done": 0, "total": 0}
+    report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
     def progress(done, total, failures, eta):
         state["done"], state["total"] = done, total
-        eta_txt = f"{eta:,.0f}s left" if eta is not None else "..."
-        width = 30
-        filled = int(width * done / total) if total else width
-        bar = "#" * filled + "-" * (width - filled)
-        click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
-        state["shown"] = True
+        eta_txt = f", {eta:,.0f}s left" if eta is not None and done < total else ""
+        report.update(f"{done}/{total} runs, {failures} failing{eta_txt}", done, total)
 
     try:
         # SIGINT, SIGTERM, SIGHUP: the workers are ended, every finished row is already on disk
@@ -570,13 +569,12 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
             result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins),
                                   progress=progress, default_plugins=not no_default_plugins, fresh=fresh)
     except Interrupted as exc:
-        if state["shown"]:
-            click.echo("", err=True)
+        report.close()
         _echo_err(f"interrupted by {exc.name}: {state['done']} of {state['total']} runs are recorded in "
                   f"'{Path(out) / 'runs.csv'}'; the same command resumes from there")
         sys.exit(128 + exc.signum)
-    if state["shown"]:
-        click.echo("", err=True)
+    finally:
+        report.close()
     for why, count in result.stale.items():
         _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why} changed")
     if result.resumed:

@@ -154,7 +154,10 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
         try:
             if trace is not None:
                 trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
-                              "scenario": opts.scenario, "seed": opts.seed, "rate": opts.rate,
+                              # the effective scenario and seed, not only what was asked: a replay
+                              # says what ran
+                              "scenario": _scenario_name(sim, opts), "seed": getattr(sim, "seed", opts.seed),
+                              "rate": opts.rate,
                               "world": _world_record(sim)})
                 tree.add_listener(trace)
             if on_event is not None:

@@ -24,7 +24,9 @@ def write(tmp_path, name, text):
 
 def run(runner, tmp_path, *args):
     res = runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
-    return res.exit_code, res.output.replace(str(tmp_path) + "/", "")
+    out = "".join(line for line in res.output.splitlines(keepends=True)
+                  if not line.startswith("backend: none:"))  # the note of a run without a vehicle
+    return res.exit_code, out.replace(str(tmp_path) + "/", "")
 
 
 def test_did_you_mean_names_each_candidate_once():
@@ -171,7 +173,10 @@ def test_plugin_bad_result_says_its_location_and_hint_once(runner, tmp_path):
         "run with --strict to stop on plugin errors"]
     code, out = run(runner, tmp_path, f, "--plugin", p, "--strict")
     assert code == 3
-    assert out.splitlines()[-1] == "  hint: return True/False or Status.SUCCESS/Status.FAILURE"
+    assert out.splitlines()[-3:] == [
+        "          <Nothing name=\"nada\"/>", "          ^",
+        "  hint: --strict stops the run at the first plugin error; without it the node returns FAILURE "
+        "(the fallback takes over) and the run goes on"]
 
 
 def test_script_of_a_node_is_a_script_error_not_a_plugin_error(runner, tmp_path):

@@ -164,9 +164,9 @@ def test_cli_reports_each_plugin_error_once_with_location_and_the_run_goes_on(tm
     assert MESSAGES[mode] in out
     assert ("hint: return True/False or Status.SUCCESS/Status.FAILURE" if mode == "one" else
             "hint: the node returned FAILURE; run with --strict to stop on plugin errors") in out
-    assert "outcome: success" in out and r.exit_code == 0      # the fallback made the root succeed
+    assert "outcome: tree returned SUCCESS" in out and r.exit_code == 0      # the fallback made the root succeed
     recs = assert_complete_trace(trace)
-    assert recs[-1]["outcome"] == "success" and recs[-1]["plugin_errors"][0]["count"] == 1
+    assert recs[-1]["outcome"] == "tree returned SUCCESS" and recs[-1]["plugin_errors"][0]["count"] == 1
     assert "signal" not in recs[-1]
 
 

@@ -61,7 +61,7 @@ def test_live_view_shows_the_tree_with_statuses(tmp_path):
     # the terminal UI itself is tested under a pseudo-terminal in tests/test_live.py
     r = CliRunner().invoke(main, [str(f), "--no-default-plugins", "--live", "--rate", "20"])
     assert r.exit_code == 0, r.output
-    assert r.stderr == "note: --live needs a terminal; narrating instead\n"
+    assert r.stderr.splitlines()[0] == "note: --live needs a terminal; narrating instead"
     assert "\x1b[" not in r.stdout
     assert [line.split(None, 2)[2] for line in r.stdout.splitlines()[:3]] == [
         "Sleep running", "Sleep done", "AlwaysSuccess done"]
