@@ -31,31 +31,34 @@ class Pacer:
         self._steps += 1
 
     def wait(self, sim_next: float) -> None:
-        """Return when simulated time `sim_next` is due."""
-        while self.paused:
-            if self._steps:
-                self._steps -= 1
-                break
-            if self.poll is not None:
-                self.poll()
-            time.sleep(0.02)
-        if self.factor is None:
-            if self.poll is not None:
-                self.poll()
-            return
-        now = time.perf_counter()
-        if self._anchor is None:
-            self._anchor = (now, sim_next)
-            return
-        wall0, sim0 = self._anchor
-        target = wall0 + (sim_next - sim0) / self.factor
-        if now - target > 0.5:  # far behind (a pause, a slow machine): do not rush to catch up
-            self._anchor = (now, sim_next)
-            return
+        """Return when simulated time `sim_next` is due (at once when unpaced), or, while paused,
+        when one step is asked for."""
         while True:
+            if self.paused:
+                if self._steps:
+                    self._steps -= 1
+                    self._anchor = None
+                    return
+                if self.poll is not None:
+                    self.poll()
+                time.sleep(0.02)
+                continue
             if self.poll is not None:
                 self.poll()
-            left = target - time.perf_counter()
+            if self.paused:
+                continue
+            if self.factor is None:
+                return
+            now = time.perf_counter()
+            if self._anchor is None:
+                self._anchor = (now, sim_next)
+                return
+            wall0, sim0 = self._anchor
+            target = wall0 + (sim_next - sim0) / self.factor
+            if now - target > 0.5:  # far behind (a slow machine): do not rush to catch up
+                self._anchor = (now, sim_next)
+                return
+            left = target - now
             if left <= 0:
                 return
             time.sleep(min(left, 0.05))

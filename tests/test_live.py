@@ -151,3 +151,23 @@ def test_fold_keeps_running_path_and_top_branches_when_short_of_rows():
     # what was dropped is counted on its parent
     by = {ln.label: ln.hidden for ln in small}
     assert (by["▸ Safety"], by["? SafeOrAbort"], by["→ AbortMission"]) == (3, 10, 3)
+
+
+def test_pacer_pauses_until_a_step_or_a_resume():
+    from bt_interp.pacing import Pacer
+    calls = []
+    p = Pacer(None)
+
+    def poll():  # the "keys": the second poll asks for one step, the fourth resumes
+        calls.append(p.paused)
+        if len(calls) == 2:
+            p.step()
+        if len(calls) == 4:
+            p.pause(False)
+
+    p.poll = poll
+    p.pause(True)
+    p.wait(0.1)  # returns on the step, still paused
+    assert calls == [True, True] and p.paused
+    p.wait(0.2)  # returns once resumed
+    assert calls == [True, True, True, True, False] and not p.paused

@@ -14,9 +14,10 @@ What it shows, on every frame and whatever the terminal's size:
 Keys: space/p pause, s (or n) one tick while paused, + / - double / halve the real-time factor,
 0 as fast as possible, e expand all, arrows / PgUp / PgDn scroll, q quit (the tree is halted).
 
-Frames are drawn at most `fps` times per wall second, and at once when something decides the
-run (a fault, an operator message, the abort flag, the root finishing), so a run costs a few
-frames, not one per tick. `benchmarks/live_bench.py` measures what it costs.
+Frames are drawn at most `fps` times per wall second and take at most a tenth of the wall time
+between them, and are drawn at once when something decides the run (a fault, an operator
+message, the abort flag, the root finishing), so a run costs a few frames, not one per tick.
+`benchmarks/live_bench.py` measures what it costs.
 """
 
 from __future__ import annotations
@@ -200,10 +201,12 @@ class LiveView:
         self.tree = None
         self.status = Status.IDLE
         self.frames = 0
+        self.draw_time = 0.0  # wall seconds spent drawing
         self.faults: dict[str, bool] = {}  # fault kind -> still active
         self.expand_all = False
         self.scroll = 0
         self._next_frame = 0.0
+        self._next_poll = 0.0
         self._urgent = False
         self._aborted = False
         self._wall0 = time.perf_counter()
@@ -235,10 +238,9 @@ class LiveView:
         if aborted != self._aborted:
             self._aborted = aborted
             self._urgent = True
-        now = time.perf_counter()
-        if self._urgent or now >= self._next_frame or status is not Status.RUNNING or self.pacer.paused:
+        if (self._urgent or status is not Status.RUNNING or self.pacer.paused
+                or time.perf_counter() >= self._next_frame):
             self.draw()
-        self._poll()
 
     # -- screen --------------------------------------------------------------------------
     def _start(self) -> None:
@@ -251,10 +253,15 @@ class LiveView:
         if self.tree is None:
             return
         self._urgent = False
-        self._next_frame = time.perf_counter() + self.min_interval
+        t0 = time.perf_counter()
         self.frames += 1
         if self._live is not None:
             self._live.update(self.render(), refresh=True)
+        # at most `fps` frames a second, and drawing at most a tenth of the run's time: a slow
+        # terminal or a big screen gets fewer frames, not a slower run
+        spent = time.perf_counter() - t0
+        self.draw_time += spent
+        self._next_frame = t0 + spent + max(self.min_interval, 9.0 * spent)
 
     def close(self) -> None:
         try:
@@ -269,6 +276,10 @@ class LiveView:
 
     # -- keys --------------------------------------------------------------------------------
     def _poll(self) -> None:
+        now = time.perf_counter()
+        if now < self._next_poll:
+            return
+        self._next_poll = now + 0.03  # keys are read ~30 times a second, not on every tick
         keys = self.keys.read()
         if not keys:
             return
