@@ -191,7 +191,7 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
             live = False
     narrative = Narrative(_say, quiet=quiet or as_json, live=live, verbose=verbose)
     report = None
-    show_progress = quiet and not as_json
+    show_progress = quiet and not as_json and view is None
     if show_progress:  # a bar on a terminal, a line every 10 s in a log
         from .render.progress import ProgressReport
         report = ProgressReport("run", sys.stderr)

@@ -25,7 +25,7 @@ HOME = b"\x1b[H"
 class Terminal:
     """btrun under a pty of COLS x ROWS; `frames` are the screens rich drew, one per redraw."""
 
-    def __init__(self, cols: int, rows: int, *args: str):
+    def __init__(self, cols: int, rows: int, *args: str, keep_cells: bool = False):
         self.cols, self.rows = cols, rows
         master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
@@ -39,6 +39,8 @@ class Terminal:
         self.stream = pyte.ByteStream(self.screen)
         self.raw = b""
         self.frames: list[list[str]] = []
+        self.keep_cells = keep_cells
+        self.cells: list[dict] = []
         self._pending = b""
         self._since = 0
         self._alt = False
@@ -57,6 +59,8 @@ class Terminal:
             mark = m.group()
             if self._alt and mark != b"\x1b[?1049h" and self._since > 200:
                 self.frames.append(list(self.screen.display))
+                if self.keep_cells:  # characters with their colours (docs/make_screenshots.py)
+                    self.cells.append({y: dict(line) for y, line in self.screen.buffer.items()})
             if mark == b"\x1b[H":
                 self._since = 0
             else:

@@ -171,3 +171,51 @@ def test_pacer_pauses_until_a_step_or_a_resume():
     assert calls == [True, True] and p.paused
     p.wait(0.2)  # returns once resumed
     assert calls == [True, True, True, True, False] and not p.paused
+
+
+def test_expand_all_and_scroll_keys_move_through_the_whole_tree():
+    import io
+
+    from rich.console import Console
+
+    from bt_interp.render.live import LiveView
+    tree = _mission_at(60.0, "nominal")  # preparation running
+    console = Console(file=io.StringIO(), width=100, height=24, force_terminal=False, color_system=None)
+    view = LiveView(console, keys=_NoKeys())
+    view.tree, view.status = tree, tree.root.status
+
+    def pane():
+        console.file = io.StringIO()
+        console.print(view.render())
+        screen = console.file.getvalue().splitlines()
+        return [line.split("│")[1].strip() for line in screen[2:] if line.startswith("│")]
+
+    folded = pane()
+    assert folded[:5] == ["⋯ → AUVMission", "✔ ▸ Safety +19", "⋯ ▸ Preparation", "✘ ContinueCommandReceived?",
+                          "⋯ → Prepare"]
+    assert folded[13:16] == ["· ▸ Synchronisation +11", "· ▸ Execution +6", "· ▸ Finalisation +8"]
+    view.key("e")  # the whole tree (70 lines), from its top, in a 20-line pane
+    full = pane()
+    assert len(full) == 20 and len(tree_lines(tree.root, expand_all=True)) == 70
+    assert full[:4] == ["⋯ → AUVMission", "✔ ▸ Safety", "✔ ? SafeOrAbort", "✔ → SafetyChecks"]
+    assert not any("+" in line for line in full)  # nothing folded
+    for _ in range(5):
+        view.key("down")
+    assert pane()[0] == full[5] == "✔ AbleToAscend?"
+    view.key("pgdn")
+    assert pane()[0] == "· DropWeight"  # line 15 of the whole tree
+    for _ in range(10):
+        view.key("pgdn")
+    assert pane()[-1] == "· ShutdownPayload"  # the end of the tree: scrolling stops there
+    view.key("home")
+    assert pane() == full
+    view.key("e")
+    assert pane() == folded
+
+
+class _NoKeys:
+    def read(self):
+        return []
+
+    def close(self):
+        pass
