@@ -1,12 +1,12 @@
 """The README's pictures, made by running btrun (needs the test extra: pyte for the terminal).
 
-    python docs/make_screenshots.py            # writes docs/img/live.png, leak-plot.png, campaign-*.png
+    python docs/make_screenshots.py    # writes docs/img/live.png, leak-plot.png, campaign-passfail.png
 
 * `live.png`: `btrun trees/auv_mission.xml --sim --scenario leak --live` in a 100x30 terminal
   (a pseudo-terminal read back by the pyte emulator), the first frame after the leak's abort,
   drawn cell by cell with its colours;
 * `leak-plot.png`: `btrun trees/auv_mission.xml --sim --scenario leak --plot ...`;
-* `campaign-passfail.png`, `campaign-report.png`: the pictures of the report of
+* `campaign-passfail.png`: the report's pass/fail picture of
   `btrun campaign trees/fragile_mission.xml --plan campaigns/faults.yaml -j 2` (about a minute).
 """
 
@@ -87,9 +87,6 @@ def main() -> int:
         subprocess.run(BTRUN + ["campaign", str(ROOT / "trees" / "fragile_mission.xml"), "--plan",
                                 str(ROOT / "campaigns" / "faults.yaml"), "-j", "2", "-o", tmp], check=False, cwd=ROOT)
         shutil.copy(Path(tmp) / "passfail.png", IMG / "campaign-passfail.png")
-        worst = sorted((Path(tmp) / "worst").glob("*.png"))
-        if worst:
-            shutil.copy(worst[0], IMG / "campaign-worst-run.png")
     for p in sorted(IMG.glob("*.png")):
         print(f"{p.relative_to(ROOT)}: {p.stat().st_size // 1024} KB")
     return 0

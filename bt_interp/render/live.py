@@ -233,6 +233,7 @@ class LiveView:
         self.status = status
         if self._sim0 is None:
             self._sim0 = tree.clock.now()
+            self._wall0 = time.perf_counter()  # the achieved factor counts from the first tick
             self._start()
         aborted = bool(tree.blackboard.get(ABORT_KEY, False))
         if aborted != self._aborted:
