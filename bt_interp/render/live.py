@@ -460,7 +460,7 @@ class LiveView:
         for i, (k, val) in enumerate(items[:max(1, height)]):
             if i:
                 text.append("\n")
-            s = repr(val) if not isinstance(val, str) else val
+            s = val if isinstance(val, str) and val.isprintable() else repr(val)  # no control characters
             if isinstance(val, float):
                 s = f"{val:g}"
             text.append(f"{k}", style="bold")
