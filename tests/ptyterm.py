@@ -29,7 +29,9 @@ class Terminal:
         self.cols, self.rows = cols, rows
         master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
-        env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
+        # the size comes from the pty alone; nothing in the environment turns rich's terminal off
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("COLUMNS", "LINES", "NO_COLOR", "FORCE_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE")}
         env.update(TERM="xterm-256color")
         self.proc = subprocess.Popen(BTRUN + list(args), stdin=slave, stdout=slave, stderr=slave, env=env,
                                      close_fds=True, cwd=ROOT)

@@ -224,6 +224,8 @@ def test_campaign_command(runner, tmp_path):
     assert r.exit_code == 0, r.output
     assert "5 runs, 5 passed every property, 0 failed" in r.output
     assert (out / "runs.csv").read_text().count("\n") == 6  # header + one row per run
+    # progress into a log: plain lines, never "\r" frames (a bar only on a terminal: test_progress.py)
+    assert "\r" not in r.stderr and r.stderr.splitlines()[-1] == "campaign: 5/5 runs, 0 failing"
     # a rerun resumes: nothing is flown again
     r = runner.invoke(main, ["campaign", str(data / "mini_mission.xml"), "--plan", str(data / "mini_plan.yaml"),
                              "--plugin", str(data / "mini_auv.py"), "-o", str(out)])

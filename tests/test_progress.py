@@ -6,14 +6,25 @@ import io
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
-
-from bt_interp.cli import main
 from bt_interp.render.progress import ProgressReport
 
 DATA = Path(__file__).parent / "data" / "campaign"
-CAMPAIGN = ["campaign", str(DATA / "mini_mission.xml"), "--plan", str(DATA / "mini_plan.yaml"),
-            "--plugin", str(DATA / "mini_auv.py")]
+ONE_RUN_PLAN = """\
+name: one
+base: mini.yaml
+seed: 7
+limits: {sim_time: 400, wall_time: 30}
+faults: {kinds: [none]}
+properties: [finalises_without_fault]
+"""
+
+
+def campaign_args(tmp_path):
+    (tmp_path / "mini.yaml").write_text((DATA / "mini.yaml").read_text())
+    plan = tmp_path / "one.yaml"
+    plan.write_text(ONE_RUN_PLAN)
+    return ["campaign", str(DATA / "mini_mission.xml"), "--plan", str(plan), "--plugin", str(DATA / "mini_auv.py"),
+            "-o", str(tmp_path / "res")]
 
 
 def test_plain_lines_at_most_every_period_and_at_the_end():
@@ -30,26 +41,19 @@ def test_plain_lines_at_most_every_period_and_at_the_end():
     assert out.getvalue() == "run: t=1.0s\nrun: t=2.0s\n"
 
 
-def test_campaign_into_a_log_writes_lines_not_frames(tmp_path):
-    r = CliRunner().invoke(main, CAMPAIGN + ["-o", str(tmp_path / "res")])
-    assert r.exit_code == 0, r.output
-    assert "\r" not in r.stderr
-    assert r.stderr.splitlines()[-1] == "campaign: 5/5 runs, 0 failing"
-
-
 def test_campaign_on_a_terminal_draws_a_bar(tmp_path):
     pytest.importorskip("pyte")
     pytest.importorskip("rich")
     from ptyterm import Terminal
-    term = Terminal(100, 12, *CAMPAIGN, "-o", str(tmp_path / "res"))
+    term = Terminal(100, 12, *campaign_args(tmp_path))
     try:
         assert term.finish() == 0
         screen = term.now()
     finally:
         term.close()
     bar = [line for line in screen if line.lstrip().startswith("campaign ━")]
-    assert len(bar) == 1 and "5/5 runs, 0 failing" in bar[0]
-    assert "5 runs, 5 passed every property, 0 failed" in "\n".join(screen)
+    assert len(bar) == 1 and "1/1 runs, 0 failing" in bar[0]
+    assert "1 runs, 1 passed every property, 0 failed" in "\n".join(screen)
 
 
 def test_quiet_run_on_a_terminal_shows_its_progress(tmp_path):
