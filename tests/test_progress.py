@@ -6,6 +6,7 @@ import io
 from pathlib import Path
 
 import pytest
+
 from bt_interp.render.progress import ProgressReport
 
 DATA = Path(__file__).parent / "data" / "campaign"
