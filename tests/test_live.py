@@ -219,3 +219,16 @@ class _NoKeys:
 
     def close(self):
         pass
+
+
+def test_a_run_without_a_vehicle_shows_none_not_made_up_values(terminal, tmp_path):
+    f = tmp_path / "t.xml"
+    f.write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><Sleep msec="200"/><AlwaysFailure/>'
+                 '</Sequence></BehaviorTree></root>')
+    term = terminal(80, 24, str(f), "--no-default-plugins", "--live")
+    assert term.finish() == 1
+    last = term.frames[-1]
+    assert HEADER.match(last[0]).group(3) == "FAILURE"
+    assert any("│ vehicle  none " in line for line in last)
+    assert not any("battery" in line for line in last)
+    assert [line.split("│")[1].strip() for line in last[2:5]] == ["✘ → Sequence", "✔ Sleep", "✘ AlwaysFailure"]

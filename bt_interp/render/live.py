@@ -411,7 +411,8 @@ class LiveView:
             except Exception:  # noqa: BLE001 - a backend's property may fail: show "-"
                 return None
 
-        if v is None or get("depth") is None:
+        from ..backends.base import NullVehicle
+        if v is None or isinstance(v, NullVehicle) or get("depth") is None:
             rows.append(("vehicle", "none"))
         else:
             def num(name, fmt):
