@@ -89,7 +89,14 @@ def _build(doc: Document, shapes: list | None, registry: Registry | None, *, tre
         if blackboard:
             for k, v in blackboard.items():
                 bb[k] = v
-        root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+        try:
+            root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+        except LoadError as exc:  # a v3 construct is explained as one, not as an unknown v4 node
+            from .formats import v3
+            explained = v3.explain(doc, exc.diagnostics)
+            if explained != exc.diagnostics:
+                raise type(exc)(explained) from None
+            raise
         return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 

@@ -132,7 +132,7 @@ def test_v3_file_gets_the_v3_explanations_not_the_v4_checks_noise(runner, tmp_pa
     assert firsts == [
         "v3.xml:1:1: warning: <root> has no BTCPP_format: this may be a BT.CPP v3 file",
         "v3.xml:3:34: error: Parallel port 'success_threshold' is v3",
-        "v3.xml:4:7: error: SubTreePlus is v3: in v4 SubTree itself remaps {key} ports and passes literals",
+        "v3.xml:4:7: error: 'SubTreePlus' is a BehaviorTree.CPP v3 node",
         "v3.xml:5:7: error: ManualSelector is a v3 node",
     ]
     # running it reports the same, not the schema's "'SubTreePlus' is not allowed in child 1"
@@ -140,6 +140,23 @@ def test_v3_file_gets_the_v3_explanations_not_the_v4_checks_noise(runner, tmp_pa
     assert code == 2
     assert "not allowed" not in out
     assert out.splitlines()[-1] == "3 errors"
+
+
+def test_running_a_v3_file_explains_its_v3_nodes_not_unknown_v4_ones(runner, tmp_path):
+    f = write(tmp_path, "v3e.xml", """
+        <root main_tree_to_execute="T">
+          <BehaviorTree ID="T">
+            <ManualSelector><AlwaysSuccess/></ManualSelector>
+          </BehaviorTree>
+        </root>
+        """)
+    code, out = run(runner, tmp_path, f)
+    assert code == 2
+    assert out.splitlines()[4:] == ["v3e.xml:3:5: error: ManualSelector is a v3 node",
+                                    "        <ManualSelector><AlwaysSuccess/></ManualSelector>",
+                                    "        ^",
+                                    "  hint: there is no v4 node: choose the branch with a Switch or a script"]
+    assert "unknown node" not in out
 
 
 PLUGIN = """

@@ -203,11 +203,17 @@ def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
     """`diags` (schema or semantic problems) with the v3 constructs of `doc` put first: a problem at the
     location of a v3 construct is that construct seen by a v4 check, so only the v3 diagnostic, which
     names the v4 replacement, is kept."""
-    found = detect(doc)
-    if not found:
+    def key(d: Diagnostic):
+        return (d.loc.file, d.loc.line, d.loc.col) if d.loc else None
+
+    given = [d for d in diags if d.code == "v3"]  # already explained as v3 (the build, the checks)
+    have = {key(d) for d in given if d.loc}
+    found = [d for d in detect(doc) if key(d) not in have]
+    if not found and not given:
         return list(diags)
-    at = {(d.loc.file, d.loc.line, d.loc.col) for d in found if d.loc}
-    return found + [d for d in diags if not (d.loc and (d.loc.file, d.loc.line, d.loc.col) in at)]
+    at = have | {key(d) for d in found if d.loc}
+    first = sorted(found + given, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
+    return first + [d for d in diags if d.code != "v3" and key(d) not in at]
 
 
 def detect(doc: Document) -> list[Diagnostic]:
