@@ -120,6 +120,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
         from .backends.sim import Simulator, load_scenario
+        scenario: Any
         if opts.scenario_data is not None:
             scenario = opts.scenario_data
         elif opts.scenario or opts.sim:
@@ -132,7 +133,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
             data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            sim = create_backend(opts.backend, data, opts.seed or 0)
+            sim = create_backend(opts.backend or "", data, opts.seed or 0)  # set: not --sim
         vehicle, clock = sim.vehicle, sim.clock
         mission = getattr(sim, "mission", None) or {}
         blackboard.update(mission)

@@ -86,7 +86,7 @@ class ResultsTable:
         self.path = self.dir / "runs.csv"
         self.cols = cols
         self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
-        self._fh = None
+        self._fh: Any = None  # the open runs.csv
 
     def resume(self) -> dict[str, dict[str, Any]]:
         """Read the rows already there: {run key: row}, the last row of a key winning (a run flown

@@ -115,7 +115,7 @@ class Narrative:
     def _progress(self, tree, status) -> None:
         import time as _time
         now = _time.monotonic()
-        if now < self._next_progress:
+        if now < self._next_progress or self.progress is None:
             return
         self._next_progress = now + 0.2
         phase = mission_phase(tree)
