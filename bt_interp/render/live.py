@@ -27,6 +27,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any
 
 from ..pacing import Pacer
 from ..status import Status
@@ -198,7 +199,7 @@ class LiveView:
         self.pacer = Pacer(realtime, poll=self._poll)
         self.events: collections.deque[str] = collections.deque(maxlen=200)
         self.narrative = Narrative(self.events.append, verbose=verbose)
-        self.tree = None
+        self.tree: Any = None  # the running Tree, from the first tick on
         self.status = Status.IDLE
         self.frames = 0
         self.draw_time = 0.0  # wall seconds spent drawing
@@ -211,7 +212,7 @@ class LiveView:
         self._aborted = False
         self._wall0 = time.perf_counter()
         self._sim0 = None
-        self._live = None
+        self._live: Any = None  # rich.live.Live while the screen is up
 
     # -- run callbacks ---------------------------------------------------------------------
     def on_status(self, ev) -> None:

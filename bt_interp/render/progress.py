@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from typing import Any, TextIO
 
 
 def _is_terminal(stream) -> bool:
@@ -31,8 +31,8 @@ class ProgressReport:
         self.lines = 0
         self._next = time.monotonic() + every
         self._last_text = ""
-        self._bar = None
-        self._task = None
+        self._bar: Any = None
+        self._task: Any = None
         if terminal is None:
             terminal = _is_terminal(self.stream)
         if terminal:
