@@ -40,6 +40,8 @@ SKIPPED = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test]' && btrun trees/auv_mission.xml --sim":
         ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
     ". .venv/bin/activate && pytest": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
+    "btrun trees/auv_mission.xml --sim --scenario leak --live --realtime 20":
+        "half a minute at 20x real time; tests/test_live.py flies --live on the leak under a pseudo-terminal",
 }
 SKIPPED_PREFIXES = {
     "python benchmarks/": "benchmarks take minutes; tests/test_benchmarks_smoke.py runs them small",
