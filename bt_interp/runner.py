@@ -53,6 +53,8 @@ class RunOptions:
     overrun_factor: float = 10.0
     #: holds the run to real time and pauses it (`bt_interp.pacing.Pacer`; --live passes its own)
     pacer: Any = None
+    connect: str | None = None  # --backend mavlink: the connection string
+    vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
 
 
 @dataclass
@@ -116,7 +118,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
-    sim = None
+    sim: Any = None  # the simulator, or any backend shaped like it (--backend)
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
         from .backends.sim import Simulator, load_scenario
@@ -129,6 +131,11 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             scenario = None
         if opts.sim:
             sim = Simulator(scenario, seed=opts.seed)
+        elif opts.backend == "mavlink":
+            from .backends.mavlink import MavlinkBackend, load_vehicle_config
+            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
+            sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
+                                 data)
         else:
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
@@ -142,10 +149,15 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     else:
         from .backends.base import NullVehicle
         vehicle, clock = NullVehicle(), WallClock()
-    tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
-                blackboard=blackboard)
-    if sim is None and opts.need_backend:
-        _refuse_without_backend(tree, registry, opts.file)
+    try:
+        tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
+                    blackboard=blackboard)
+        if sim is None and opts.need_backend:
+            _refuse_without_backend(tree, registry, opts.file)
+    except BaseException:
+        if hasattr(sim, "close"):
+            sim.close()
+        raise
 
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
@@ -209,6 +221,8 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             tree.halt()
         if trace is not None:
             trace.close()
+        if hasattr(sim, "close"):
+            sim.close()  # a live link (MAVLink) stops its thread
 
 
 def _scenario_name(sim, opts: RunOptions) -> str | None:
