@@ -89,7 +89,14 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
         if blackboard:
             for k, v in blackboard.items():
                 bb[k] = v
-        root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+        try:
+            root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
+        except LoadError as exc:  # a v3 construct is explained as one, not as an unknown v4 node
+            from .formats import v3
+            explained = v3.explain(doc, exc.diagnostics)
+            if explained != exc.diagnostics:
+                raise type(exc)(explained) from None
+            raise
         return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
 
 
@@ -100,7 +107,8 @@ def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:
         return
     diags = [d for d in validate_document(doc, shapes) if d.severity == "error"]
     if diags:
-        raise LoadError(diags)
+        from .formats import v3
+        raise LoadError(v3.explain(doc, diags))
 
 
 __all__ = ["load", "loads", "build"]

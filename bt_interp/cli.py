@@ -22,6 +22,8 @@ class DefaultGroup(click.Group):
     """`btrun FILE ...` means `btrun run FILE ...`."""
 
     def parse_args(self, ctx, args):
+        from .interrupts import end_startup
+        end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _guard reports
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         return super().parse_args(ctx, args)
@@ -34,7 +36,7 @@ def _echo_err(text: str) -> None:
 def _report(exc: BTError) -> int:
     for d in exc.diagnostics:
         _echo_err(d.format())
-    n = len(exc.diagnostics)
+    n = sum(1 for d in exc.diagnostics if d.severity == "error")
     if n > 1:
         _echo_err(f"{n} errors")
     return exc.exit_code
@@ -54,9 +56,11 @@ def _guard(fn):
             raise
         except BTError as exc:
             sys.exit(_report(exc))
-        except KeyboardInterrupt:
-            _echo_err("interrupted")
-            sys.exit(130)
+        except KeyboardInterrupt as exc:
+            from .interrupts import Interrupted
+            signum = exc.signum if isinstance(exc, Interrupted) else 2
+            _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
+            sys.exit(128 + signum)
         except OSError as exc:
             _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
             sys.exit(EXIT_LOAD)
@@ -122,11 +126,14 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
       btrun trees/auv_mission.xml --sim --scenario leak --trace leak.jsonl
       btrun my_tree.xml --plugin my_nodes.py --ticks 100
     """
-    from .render.narrative import Narrative
-    from .runner import RunOptions, make_registry, run_file
+    from .render.plot import FORMATS as PLOT_FORMATS
+    from .runner import RunOptions
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
+    # every option is checked before anything flies
+    if plot and Path(plot).suffix.lower() not in PLOT_FORMATS:
+        raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
     if scenario and not sim and not backend:
         sim = True
     if (connect or vehicle_config) and backend != "mavlink":
@@ -139,46 +146,128 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
         trace = tmp_trace
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
-                      strict=strict, realtime=realtime, time_limit=time_limit, connect=connect,
-                      vehicle_config=vehicle_config)
-    narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
-    show_progress = quiet and not as_json and sys.stderr.isatty()
-    if show_progress:
-        narrative.progress = lambda text: click.echo(text, err=True, nl=False)
+                      strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
+                      connect=connect, vehicle_config=vehicle_config)
+    try:
+        _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace)
+    finally:
+        if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
+            Path(tmp_trace).unlink(missing_ok=True)
+
+
+class _Stdout:
+    """stdout that a closed pipe (`btrun ... | head -1`) does not break: once the reader is gone,
+    output stops and the run goes on to its end and its own exit code (the trace is complete)."""
+
+    closed = False
+
+    @classmethod
+    def echo(cls, text: str = "", **kw) -> None:
+        if cls.closed:
+            return
+        try:
+            click.echo(text, **kw)          # click flushes every line: a closed reader shows at once
+        except BrokenPipeError:
+            cls.closed = True
+            # Python's final flush of stdout would fail again: point it at /dev/null
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, sys.stdout.fileno())
+                os.close(devnull)
+            except (OSError, ValueError):
+                pass
+
+
+def _say(text: str = "", **kw) -> None:
+    _Stdout.echo(text, **kw)
+
+
+def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool, show_trace: bool):
+    """`btrun run` once every option is checked: fly, print, exit with the run's code."""
+    from .render.narrative import Narrative
+    from .runner import make_registry, run_file
+
+    view = None
+    if live and not as_json:
+        from .render.live import LiveView, live_unsupported
+        why = live_unsupported()
+        if why is None:
+            view = LiveView(title=Path(opts.file).name, realtime=opts.realtime, verbose=verbose)
+            opts.pacer = view.pacer
+        else:
+            _echo_err(f"note: {why}; narrating instead")
+            live = False
+    narrative = Narrative(_say, quiet=quiet or as_json, live=live, verbose=verbose)
+    report = None
+    show_progress = quiet and not as_json and view is None
+    if show_progress:  # a bar on a terminal, a line every 10 s in a log
+        from .render.progress import ProgressReport
+        report = ProgressReport("run", sys.stderr)
+        narrative.progress = report.update
+        narrative.progress_total = opts.time_limit
 
     def plugin_error(err):
-        _echo_err(err.format() if hasattr(err, "format") else str(err))
+        text = err.format() if hasattr(err, "format") else str(err)
+        if view is not None:  # on the screen, not under it; the summary repeats it
+            view.events.append(text.splitlines()[0])
+        else:
+            _echo_err(text)
+
+    def overrun(rec):
+        from .overrun import describe
+        _echo_err(describe(rec))
 
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
+    if opts.backend:
+        _echo_err(f"backend: {opts.backend}")
+    elif not opts.sim:
+        _echo_err("backend: none: a vehicle that does nothing, in wall-clock time (--sim flies the simulator, "
+                  "--backend MODULE:FACTORY your own)")
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
     # end, so keep the cyclic GC from rescanning it during the run (no collect first: start-up
     # leaves little garbage, and a full collection costs more than it frees)
     import gc
     gc.freeze()
     try:
-        result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                          on_plugin_error=plugin_error,
-                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry)
+        if view is not None:
+            result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
+                              on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry,
+                              on_overrun=overrun)
+        else:
+            result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
+                              on_plugin_error=plugin_error,
+                              on_tick=narrative.on_tick if show_progress else None, registry=registry,
+                              on_overrun=overrun)
     except NodeExecutionError as exc:
+        if view is not None:
+            view.close()
+            view = None
         _report(exc)
         sys.exit(EXIT_PLUGIN)
-    if show_progress:
-        click.echo("", err=True)
+    finally:
+        if view is not None:
+            view.close()
+        if report is not None:
+            report.close()
     if as_json:
-        click.echo(json.dumps({"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
-                               "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
-                               "summary": result.summary, "plugin_errors": result.plugin_errors}, indent=2))
+        data = {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
+                "summary": result.summary, "plugin_errors": result.plugin_errors}
+        if result.signal:
+            data["signal"] = result.signal
+        if result.overruns:
+            data["overruns"] = result.overruns
+        _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)
-    if plot:
+    if result.signal:
+        _echo_err(f"interrupted by {result.signal}: the tree was halted"
+                  + (f"; the trace {opts.trace} is complete" if opts.trace and show_trace else ""))
+    elif plot:
         from .render.plot import plot_trace_file
-        try:
-            plot_trace_file(trace, plot)
-        finally:
-            if tmp_trace:
-                os.unlink(tmp_trace)
-        click.echo(f"plot written to {plot}")
+        plot_trace_file(opts.trace, plot)
+        _say(f"plot written to {plot}")
     sys.exit(result.exit_code)
 
 
@@ -196,21 +285,14 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
         doc = formats.load_file(path, resolve_includes=resolve_includes)
     except LoadError as exc:
         return list(exc.diagnostics)
+    from .formats import v3
+
     diags: list[Diagnostic] = []
     diags += validate_document(doc)
     for node_id, model in (models or {}).items():
         doc.models.setdefault(node_id, model)
-    try:
-        from .formats import v3
-        diags += v3.detect(doc)
-    except ImportError:
-        pass
-    seen_v3 = {(d.loc.file, d.loc.line, d.loc.col) for d in diags if d.loc and d.code == "v3"}
-    for d in check_document(doc, registry):
-        if d.code == "v3" and d.loc and (d.loc.file, d.loc.line, d.loc.col) in seen_v3:
-            continue
-        diags.append(d)
-    return diags
+    diags += check_document(doc, registry)
+    return v3.explain(doc, diags)
 
 
 @main.command("validate")
@@ -327,7 +409,8 @@ def _gh_escape(s: str) -> str:
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--groot", is_flag=True, help="Write a <TreeNodesModel> that Groot2 imports as a palette.")
-@click.option("--builtins/--no-builtins", default=True, show_default=True, help="Include BT.CPP built-in nodes.")
+@click.option("--builtins/--no-builtins", default=True, show_default=True,
+              help="Include BT.CPP built-in nodes. --no-builtins with --plugin: only the given plugins' nodes.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
 @_guard
 def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
@@ -341,7 +424,9 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
     from .render.palette import groot_palette, node_table
     from .runner import make_registry
 
-    registry = make_registry(plugins, not no_default_plugins)
+    # --no-builtins --plugin my.py: the palette of my.py alone, not of every installed plugin too
+    only_given = plugins and not builtins
+    registry = make_registry(plugins, not no_default_plugins and not only_given)
     _warn_entry_points(registry)
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)
@@ -432,10 +517,16 @@ def replay_cmd(trace, plot, quiet):
     from .render.narrative import replay
     from .trace import read_jsonl
 
+    if Path(trace).suffix.lower() in TREE_SUFFIXES:
+        raise click.BadParameter(f"'{trace}' is a tree file, not a trace; `btrun {trace} --sim --trace run.jsonl` "
+                                 "writes one to replay", param_hint="TRACE")
     try:
         records = read_jsonl(trace)
-    except ValueError as exc:
-        raise click.ClickException(str(exc))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise click.BadParameter(f"'{trace}' is not a trace written by --trace: {exc}", param_hint="TRACE")
+    if records and (not isinstance(records[0], dict) or records[0].get("type") != "run"):
+        raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
+                                 "record)", param_hint="TRACE")
     replay(records, click.echo, quiet=quiet)
     if plot:
         from .render.plot import plot_records
@@ -450,15 +541,22 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to draw (default: main tree).")
 @click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
 @click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
+@click.option("--layout", type=click.Choice(["tb", "lr"]), default="tb", show_default=True,
+              help="Top-down or left-right.")
+@click.option("--depth", type=click.IntRange(min=0), metavar="N",
+              help="Draw SubTrees more than N levels below the root as one box.")
+@click.option("--wrap", type=click.IntRange(min=0), default=1600, show_default=True, metavar="PX",
+              help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @_guard
-def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
+def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins):
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
     Examples:
       btrun draw trees/auv_mission.xml -o auv.svg
       btrun draw trees/auv_mission.xml -o auv.md --trace run.jsonl
+      btrun draw trees/auv_mission.xml -o auv.svg --layout lr --depth 1
     """
     from .render.draw import draw_file
     from .runner import make_registry
@@ -466,7 +564,8 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
     if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
     registry = make_registry(plugins, True)
-    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand)
+    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
+              layout=layout, depth=depth, wrap=wrap or None)
     click.echo(f"wrote {output}")
 
 
@@ -536,8 +635,9 @@ def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout,
               help="Results folder (a rerun resumes from it).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
 @_guard
-def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
+def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -548,26 +648,40 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
       btrun campaign trees/auv_mission.xml --plan campaigns/montecarlo.yaml --dask local:2
     """
     from .campaign import run_campaign
+    from .interrupts import Interrupted, handle_signals
 
-    state = {"shown": False}
+    from .render.progress import ProgressReport
+
+    state = {"done": 0, "total": 0}
+    report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
     def progress(done, total, failures, eta):
-        eta_txt = f"{eta:,.0f}s left" if eta is not None else "..."
-        width = 30
-        filled = int(width * done / total) if total else width
-        bar = "#" * filled + "-" * (width - filled)
-        click.echo(f"\r[{bar}] {done}/{total} runs, {failures} failing, {eta_txt}   ", nl=False, err=True)
-        state["shown"] = True
+        state["done"], state["total"] = done, total
+        eta_txt = f", {eta:,.0f}s left" if eta is not None and done < total else ""
+        report.update(f"{done}/{total} runs, {failures} failing{eta_txt}", done, total)
 
-    result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
-                          default_plugins=not no_default_plugins)
-    if state["shown"]:
-        click.echo("", err=True)
+    try:
+        # SIGINT, SIGTERM, SIGHUP: the workers are ended, every finished row is already on disk
+        with handle_signals():
+            result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins),
+                                  progress=progress, default_plugins=not no_default_plugins, fresh=fresh)
+    except Interrupted as exc:
+        report.close()
+        _echo_err(f"interrupted by {exc.name}: {state['done']} of {state['total']} runs are recorded in "
+                  f"'{Path(out) / 'runs.csv'}'; the same command resumes from there")
+        sys.exit(128 + exc.signum)
+    finally:
+        report.close()
+    for why, count in result.stale.items():
+        _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why} changed")
+    if result.resumed:
+        _echo_err(f"note: {result.resumed} run(s) reused from '{out}' (same tree, plugins, scenario, plan entry, "
+                  f"seed and bt_interp version; --fresh flies them again)")
     n = len(result.rows)
     n_fail = len(result.failures)
-    click.echo(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")
+    _say(f"{n} runs, {n - n_fail} passed every property, {n_fail} failed")
     if getattr(result, "report_path", None):
-        click.echo(f"report: {result.report_path}")
+        _say(f"report: {result.report_path}")
     sys.exit(1 if n_fail else 0)
 
 
