@@ -126,13 +126,12 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
       btrun trees/auv_mission.xml --sim --scenario leak --trace leak.jsonl
       btrun my_tree.xml --plugin my_nodes.py --ticks 100
     """
-    from .render.plot import FORMATS as PLOT_FORMATS
     from .runner import RunOptions
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
     # every option is checked before anything flies
-    if plot and Path(plot).suffix.lower() not in PLOT_FORMATS:
+    if plot and Path(plot).suffix.lower() not in _plot_formats():
         raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
     if scenario and not sim and not backend:
         sim = True
@@ -393,6 +392,11 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s){skipped}")
     bad = n_err > 0 or (settings.warnings_as_errors and n_warn > 0)
     sys.exit(1 if bad else 0)
+
+
+def _plot_formats():
+    from .render.plot import FORMATS  # imported only for --plot: the plot module is not start-up's cost
+    return FORMATS
 
 
 def _warn_entry_points(registry) -> None:
