@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import gc
+import os
 from contextlib import contextmanager
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterator, Mapping, Sequence
 
 from .blackboard import Blackboard
 from .build import build_tree
@@ -59,12 +60,15 @@ def loads(text: str | bytes, registry: Registry | None = None, format: str = "xm
 
 def load(path: str, registry: Registry | None = None, *, tree_id: str | None = None, backend: Any = None,
          clock: Any = None, strict: bool = False, blackboard: Mapping[str, Any] | None = None,
-         validate: bool = True) -> Tree:
-    """Read a tree file (.xml or .yaml/.yml; `<include>`s resolved relative to it) and build it."""
+         validate: bool = True, include_roots: Sequence[str | os.PathLike[str]] = ()) -> Tree:
+    """Read a tree file (.xml or .yaml/.yml; `<include>`s resolved relative to it) and build it.
+
+    Included files must be inside the file's folder or `include_roots` (`bt_interp.confine`)."""
     from . import formats
 
     with _no_gc():
-        doc, shapes = formats.load_file_with_shapes(str(path)) if validate else (formats.load_file(str(path)), None)
+        doc, shapes = formats.load_file_with_shapes(str(path), include_roots=include_roots) if validate else \
+            (formats.load_file(str(path), include_roots=include_roots), None)
         return _build(doc, shapes, registry, tree_id=tree_id, backend=backend, clock=clock, strict=strict,
                       blackboard=blackboard, validate=validate)
 

@@ -10,6 +10,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Sequence
 
 import click
 
@@ -25,6 +26,13 @@ class DefaultGroup(click.Group):
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         return super().parse_args(ctx, args)
+
+
+def _include_root_option(fn):
+    return click.option("--include-root", "include_roots", multiple=True, metavar="DIR",
+                        type=click.Path(exists=True, file_okay=False),
+                        help="Also read referenced files (includes, grids, plan bases) inside DIR "
+                             "(repeatable; default: only the folder of the file named).")(fn)
 
 
 def _echo_err(text: str) -> None:
@@ -106,9 +114,10 @@ def main():
               help="Slow a simulation to FACTOR x real time (for demos).")
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@_include_root_option
 @_guard
 def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
-            quiet, verbose, live, plot, realtime, time_limit, as_json):
+            quiet, verbose, live, plot, realtime, time_limit, as_json, include_roots=()):
     """Load, build and tick a tree file.
 
     \b
@@ -132,7 +141,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         trace = tmp_trace
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
-                      strict=strict, realtime=realtime, time_limit=time_limit)
+                      strict=strict, realtime=realtime, time_limit=time_limit,
+                      include_roots=tuple(include_roots))
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
     show_progress = quiet and not as_json and sys.stderr.isatty()
     if show_progress:
@@ -175,17 +185,19 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
 
 
 # ---------------------------------------------------------------------------------------------
-def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None) -> list[Diagnostic]:
+def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None,
+                  include_roots: Sequence[str | os.PathLike[str]] = ()) -> list[Diagnostic]:
     """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
 
-    `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file)."""
+    `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file).
+    `include_roots`: folders besides the file's own whose files it may include."""
     from . import formats
     from .check import check_document
     from .errors import LoadError
     from .schema import validate_document
 
     try:
-        doc = formats.load_file(path, resolve_includes=resolve_includes)
+        doc = formats.load_file(path, resolve_includes=resolve_includes, include_roots=include_roots)
     except LoadError as exc:
         return list(exc.diagnostics)
     diags: list[Diagnostic] = []
@@ -220,9 +232,10 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
 @click.option("--show-config", is_flag=True, help="Print the resolved settings and where each came from; exit.")
+@_include_root_option
 @_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config):
+                 config_file, no_config, show_config, include_roots=()):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -258,9 +271,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         sys.exit(0)
     if not paths:
         raise click.UsageError("give the tree files or folders to check (or --show-config)")
-    if settings.include_roots:
-        _echo_err(f"warning: include_roots ({settings.origin.get('include_roots')}) is ignored: "
-                  "this btrun does not confine includes yet")
+    # a folder named on the command line is an include root of every file found in it, and so is
+    # each --include-root / include_roots setting (see bt_interp.confine)
+    roots = tuple(p for p in paths if os.path.isdir(p)) + tuple(include_roots) + tuple(settings.include_roots or ())
     registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
     found = discover(paths, settings.exclude)
@@ -272,8 +285,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
     models = {}
     for mf in settings.models:
-        models.update(formats.load_file(mf, resolve_includes=False).models)
-    results = {f: validate_file(f, registry, models=models) for f in files}
+        models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
+    results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":
@@ -348,8 +361,9 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
+@_include_root_option
 @_guard
-def show_cmd(file, tree_id, expand):
+def show_cmd(file, tree_id, expand, include_roots=()):
     """Print a tree as a unicode outline (node IDs, names, ports).
 
     \b
@@ -360,7 +374,7 @@ def show_cmd(file, tree_id, expand):
     from .errors import did_you_mean
     from .render.outline import outline
 
-    doc = formats.load_file(file)
+    doc = formats.load_file(file, include_roots=include_roots)
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
@@ -372,8 +386,9 @@ def show_cmd(file, tree_id, expand):
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output file (format from its extension).")
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
+@_include_root_option
 @_guard
-def convert_cmd(file, output, to_fmt, from_v3):
+def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
     \b
@@ -392,7 +407,7 @@ def convert_cmd(file, output, to_fmt, from_v3):
         if to_fmt == "yaml" or (output and output.endswith((".yaml", ".yml"))):
             out = formats.dumps(formats.parse(out, path=file, format="xml"), "yaml")
     else:
-        doc = formats.load_file(file, resolve_includes=False)
+        doc = formats.load_file(file, resolve_includes=False, include_roots=include_roots)
         if output:
             from .formats.rebase import rebase_includes
             doc = rebase_includes(doc, file, output)  # includes stay relative to the file that has them
@@ -443,8 +458,9 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
 @click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_include_root_option
 @_guard
-def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
+def draw_cmd(file, output, tree_id, trace, no_expand, plugins, include_roots=()):
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
@@ -458,7 +474,8 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
     if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
     registry = make_registry(plugins, True)
-    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand)
+    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
+              include_roots=include_roots)
     click.echo(f"wrote {output}")
 
 
@@ -473,8 +490,9 @@ def draw_cmd(file, output, tree_id, trace, no_expand, plugins):
               help="Results folder (a rerun resumes from it).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@_include_root_option
 @_guard
-def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
+def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, include_roots=()):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -497,7 +515,7 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins):
         state["shown"] = True
 
     result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins), progress=progress,
-                          default_plugins=not no_default_plugins)
+                          default_plugins=not no_default_plugins, include_roots=tuple(include_roots))
     if state["shown"]:
         click.echo("", err=True)
     n = len(result.rows)

@@ -5,7 +5,7 @@ So that CI and the pre-commit hook need no long command line::
     [tool.btrun]                       # in btrun.toml: the same keys at top level
     plugins = ["my_nodes.py"]          # --plugin
     models = ["palettes/nav2.xml"]     # --models
-    include_roots = ["trees"]          # read and shown; not applied yet (no include confinement)
+    include_roots = ["trees"]          # more include roots, as --include-root (bt_interp.confine)
     exclude = ["build/*"]              # --exclude
     warnings_as_errors = true          # --warnings-as-errors
     default_plugins = true             # false: --no-default-plugins

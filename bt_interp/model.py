@@ -60,19 +60,43 @@ class SourceLoc:
     def source_lines(self) -> list[str] | None:
         if self.text is not None:
             return self.text.splitlines()
-        if self.file:
+        if self.file and self.file in _EXCERPTS_ALLOWED:
             return _read_lines(self.file)
         return None
 
 
+#: files whose lines may be quoted under an error: the readers add each file they recognised
+#: as one of the kind they expected (a tree, scenario or plan file); any other file (a secret a
+#: tree tried to include, a binary) is never quoted (see `bt_interp.confine`)
+_EXCERPTS_ALLOWED: set[str] = set()
+
+
+def allow_excerpts(path: str | None) -> None:
+    """Let errors located in `path` quote its lines (the reader recognised the file's format)."""
+    if path:
+        _EXCERPTS_ALLOWED.add(path)
+
+
 @lru_cache(maxsize=64)
 def _read_lines(path: str) -> list[str] | None:
+    import os
+    import stat
     try:
-        with open(path, "rb") as fh:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError:
+        return None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        with os.fdopen(fd, "rb") as fh:
+            fd = -1
             data = fh.read(8 * 1024 * 1024)
         return data.decode("utf-8", errors="replace").splitlines()
     except OSError:
         return None
+    finally:
+        if fd >= 0:
+            os.close(fd)
 
 
 @dataclass
@@ -208,5 +232,5 @@ class Document:
         return None
 
 
-__all__ = ["SourceLoc", "NodeSpec", "PortModel", "NodeModel", "TreeSpec", "IncludeSpec", "Document",
+__all__ = ["allow_excerpts", "SourceLoc", "NodeSpec", "PortModel", "NodeModel", "TreeSpec", "IncludeSpec", "Document",
            "CONDITION_ATTRS"]

@@ -39,6 +39,8 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    #: folders besides the tree's (and the scenario's) own whose files they may refer to
+    include_roots: tuple[str, ...] = ()
 
 
 @dataclass
@@ -84,7 +86,7 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
         if opts.scenario_data is not None:
             scenario = opts.scenario_data
         elif opts.scenario or opts.sim:
-            scenario = load_scenario(opts.scenario or "nominal")
+            scenario = load_scenario(opts.scenario or "nominal", include_roots=opts.include_roots)
         else:
             scenario = None
         if opts.sim:
@@ -103,7 +105,7 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
         from .backends.base import NullVehicle
         vehicle, clock = NullVehicle(), WallClock()
     tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
-                blackboard=blackboard)
+                blackboard=blackboard, include_roots=opts.include_roots)
 
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []

@@ -27,12 +27,20 @@ class _NoAliasLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
-def read_text(path: Path, what: str) -> str:
-    """A UTF-8 file's text, or a LoadError naming the file (unreadable, or not UTF-8)."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise LoadError(f"cannot read {what} '{path}': {exc.strerror}", code="io-error") from None
+#: the largest scenario or campaign plan read (the shipped ones are about 2 KB)
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_text(path: Path, what: str, max_bytes: int = MAX_CONFIG_BYTES) -> str:
+    """A UTF-8 file's text, or a LoadError naming the file (unreadable, not a regular file,
+    larger than `max_bytes`, or not UTF-8).  The file's content is never quoted here."""
+    from .confine import read_regular
+    data = read_regular(str(path), SourceLoc(str(path)), what, max_bytes)
+    if b"\x00" in data:
+        line = data[:data.index(b"\x00")].count(b"\n") + 1
+        raise LoadError([Diagnostic(f"{what} contains a NUL byte: this is a binary file, not a {what}",
+                                    SourceLoc(str(path), line, 1), hint="save the file as UTF-8 text",
+                                    code="binary")])
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -41,6 +49,23 @@ def read_text(path: Path, what: str) -> str:
         raise LoadError([Diagnostic(f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x})",
                                     SourceLoc(str(path), line, col), hint="save the file as UTF-8",
                                     code="encoding")]) from None
+
+
+def recognise(text: str, path: Path | str | None, keys: "tuple[str, ...]", what: str) -> None:
+    """Refuse a file that does not look like a `what` (no top-level line `key:` for any of
+    `keys`) with one message that shows nothing of it; let a file that does be quoted in
+    messages.  So a secret a plan names as its `base:` is never printed."""
+    import re
+
+    from .model import allow_excerpts
+    if path is None:
+        return
+    pattern = re.compile(r"(?m)^(?:" + "|".join(map(re.escape, keys)) + r")[ \t]*:")
+    if pattern.search(text) is None:
+        raise LoadError([Diagnostic(f"{path} is not a {what} file (it has none of the top-level keys "
+                                    + ", ".join(f"{k}:" for k in keys) + ")", SourceLoc(str(path), 1, 1),
+                                    hint="its content is not shown", code="not-a-" + what.replace(" ", "-"))])
+    allow_excerpts(str(path))
 
 
 def compose(text: str, path: Path | None) -> tuple[object, dict]:
@@ -131,4 +156,4 @@ def schema_validator(schema_path: Path):
     return cls(schema)
 
 
-__all__ = ["mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]
+__all__ = ["MAX_CONFIG_BYTES", "recognise", "mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]

@@ -47,7 +47,8 @@ properties:
 
 def write_plan(tmp_path, kinds="[none, leak, prop_stuck]", wall=30, name="plan.yaml", extra=""):
     p = tmp_path / name
-    p.write_text(MINI_PLAN.format(base=DATA / "mini.yaml", kinds=kinds, wall=wall) + extra)
+    shutil.copy(DATA / "mini.yaml", tmp_path / "mini.yaml")  # the base must be inside the plan's folder
+    p.write_text(MINI_PLAN.format(base="mini.yaml", kinds=kinds, wall=wall) + extra)
     return str(p)
 
 
@@ -220,7 +221,7 @@ def test_custom_property_from_plugin_fails_with_its_reason(tmp_path):
     far = tmp_path / "far.yaml"
     far.write_text((DATA / "mini.yaml").read_text().replace("waypoints: [[60, 0], [60, 60], [0, 60]]",
                                                             "waypoints: [[520, 0]]"))
-    Path(p).write_text(Path(p).read_text().replace(str(DATA / "mini.yaml"), str(far)).replace(
+    Path(p).write_text(Path(p).read_text().replace("base: mini.yaml", "base: far.yaml").replace(
         "sim_time: 300", "sim_time: 500"))
     res = campaign(TREE, p, tmp_path / "out2")
     row = res.rows[0]

@@ -49,10 +49,9 @@ def test_pyproject_table_is_found_from_a_subfolder_and_paths_are_relative_to_it(
     assert s.plugins == [str(root / "nodes" / "my_nodes.py")] and s.include_roots == [str(root / "trees")]
     assert s.exclude == ["generated"] and s.warnings_as_errors is True and s.default_plugins is True
     assert s.origin["plugins"] == str(root / "pyproject.toml") and "models" not in s.origin
-    r = CliRunner().invoke(main, ["validate", "m.xml"])  # not applied yet, and it says so
+    r = CliRunner().invoke(main, ["validate", "m.xml"])  # applied: an include root (bt_interp.confine)
     assert r.exit_code == 0
-    assert r.stderr.startswith(f"warning: include_roots ({root / 'pyproject.toml'}) is ignored: "
-                               "this btrun does not confine includes yet\n")
+    assert "include_roots" not in r.stderr
 
 
 def test_validate_uses_the_settings_and_flags_override(tmp_path, monkeypatch):

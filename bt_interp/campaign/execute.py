@@ -183,6 +183,7 @@ def _fly(task: dict, t0: float) -> dict:
             raise WallLimit()
 
     opts = RunOptions(file=task["tree"], tree_id=task.get("tree_id"), plugins=plugins, sim=True,
+                      include_roots=tuple(task.get("include_roots", ())),
                       scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)))
     result = run_file(opts, on_event=on_event, on_tick=on_tick, registry=registry)
     tree = state["tree"]

@@ -23,17 +23,19 @@ import copy
 import hashlib
 import itertools
 import json
+import os
 import random
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
+from .. import confine
 from ..resources import data_dir
-from ..yamlloc import Locator, compose, path_text, read_text, schema_validator
+from ..yamlloc import Locator, compose, path_text, read_text, recognise, schema_validator
 
 SCHEMA_PATH = data_dir("schemas") / "campaign.schema.json"
 
@@ -81,6 +83,8 @@ class Plan:
     weight_drop_faults: tuple[str, ...]
     name: str = "campaign"
     _nodes: dict = field(default_factory=dict, repr=False)
+    #: the include roots its files (base scenario, grids) must be inside
+    roots: tuple[str, ...] = ()
 
     def loc(self, *path: Any, key: str | None = None) -> SourceLoc | None:
         return Locator(self._nodes, self.path)(tuple(path), key)
@@ -94,7 +98,13 @@ class Plan:
 # loading
 # ------------------------------------------------------------------------------------------
 
-def load_plan(path: str | Path) -> Plan:
+PLAN_KEYS = ("base", "faults", "grid", "samples", "properties", "phases", "limits", "seed", "rate", "name",
+             "description", "abort_faults", "weight_drop_faults")
+
+
+def load_plan(path: str | Path, *, include_roots: Sequence[str | os.PathLike[str]] = ()) -> Plan:
+    """Load a campaign plan.  Its `base:` scenario (and that scenario's grid) must be a shipped
+    scenario name or a file inside the plan's folder or `include_roots` (see `bt_interp.confine`)."""
     path = Path(path)
     if not path.is_file():
         shipped = data_dir("campaigns") / f"{path}.yaml"
@@ -103,12 +113,18 @@ def load_plan(path: str | Path) -> Plan:
         else:
             raise LoadError(f"campaign plan '{path}' not found", hint="give a path to a plan YAML file "
                             "(shipped: campaigns/faults.yaml, campaigns/montecarlo.yaml)", code="file-not-found")
-    return loads_plan(read_text(path, "campaign plan"), path=path)
+    roots = confine.roots_for(path, include_roots)
+    confine.resolve(str(path), roots, None, "campaign plan")
+    return loads_plan(read_text(path, "campaign plan"), path=path, include_roots=roots)
 
 
-def loads_plan(text: str, path: str | Path | None = None) -> Plan:
+def loads_plan(text: str, path: str | Path | None = None, *,
+               include_roots: Sequence[str | os.PathLike[str]] = ()) -> Plan:
     path = Path(path) if path is not None else None
     src = text if path is None else None
+    recognise(text, path, PLAN_KEYS, "campaign plan")
+    roots = confine.roots_for(path, include_roots) if path is not None else \
+        confine.roots_for(None, include_roots or (Path.cwd(),))
     data, nodes = compose(text, path)
     if not isinstance(data, dict):
         raise LoadError([Diagnostic("a campaign plan must be a mapping (base:, faults:, properties:, ...)",
@@ -136,10 +152,16 @@ def loads_plan(text: str, path: str | Path | None = None) -> Plan:
     from ..backends.sim.scenario import load_scenario
     base_ref = data["base"]
     base_path = Path(base_ref)
-    if path is not None and not base_path.is_absolute() and (path.parent / base_path).is_file():
+    if path is not None and not base_path.is_absolute():
         base_path = path.parent / base_path
+    is_name = "/" not in base_ref and "\\" not in base_ref and base_path.suffix not in (".yaml", ".yml")
     try:
-        base_sc = load_scenario(base_path if base_path.is_file() else base_ref)
+        if is_name and not base_path.is_file():
+            base_sc = load_scenario(base_ref)  # a shipped scenario, by name
+        else:
+            confine.resolve(str(base_path), roots, locate(("base",)), "base scenario", shown=repr(base_ref))
+            base_sc = load_scenario(base_path if base_path.is_file() else base_ref, include_roots=roots,
+                                    loc=locate(("base",)))
     except LoadError as exc:
         if exc.code in ("unknown-scenario", "file-not-found"):
             raise LoadError([Diagnostic(exc.message, locate(("base",)), exc.hint, code="plan")]) from None
@@ -156,7 +178,7 @@ def loads_plan(text: str, path: str | Path | None = None) -> Plan:
         from .properties import DEFAULT_PROPERTIES
         props = [(n, {}) for n in DEFAULT_PROPERTIES]
     abort_faults: list[str] | tuple[str, ...] = data.get("abort_faults", ABORT_FAULTS)
-    return Plan(data=data, path=path, base=base_sc.as_dict(), base_name=base_sc.name,
+    return Plan(data=data, path=path, base=base_sc.as_dict(), base_name=base_sc.name, roots=roots,
                 seed=int(data.get("seed", 0)), rate=float(data.get("rate", 10.0)),
                 sim_time=float(limits["sim_time"]) if "sim_time" in limits else base_sc.time_limit,
                 wall_time=float(limits.get("wall_time", 120.0)), properties=props,
@@ -307,7 +329,7 @@ def _check_scenario(sc: dict, params: dict, plan: Plan, axes, checked: set) -> N
         return
     from ..backends.sim.scenario import scenario_from_dict
     try:
-        scenario_from_dict(sc)
+        scenario_from_dict(sc, include_roots=plan.roots)
     except LoadError as exc:
         d = exc.diagnostics[0]
         where: tuple[str, ...]

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from ..errors import LoadError
 from .plan import Plan, RunSpec, load_plan
@@ -48,7 +49,7 @@ class CampaignResult:
 def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None, out: str = "results",
                  plugins: tuple[str, ...] = (), progress: Progress | None = None,
                  report: bool = True, default_plugins: bool = True, tree_id: str | None = None,
-                 worst: int = 3) -> CampaignResult:
+                 worst: int = 3, include_roots: Sequence[str | os.PathLike[str]] = ()) -> CampaignResult:
     """Fly every run of `plan` (a YAML path) with `tree`, check the properties, write the results.
 
     jobs: local worker processes; dask: ``tcp://host:port`` or ``local:N`` (wins over jobs).
@@ -65,12 +66,13 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     if not Path(tree).is_file():
         raise LoadError(f"tree file '{tree}' not found", code="file-not-found")
     plugins = tuple(str(Path(p).resolve()) if (p.endswith(".py") and Path(p).is_file()) else p for p in plugins)
-    the_plan = load_plan(plan)
+    the_plan = load_plan(plan, include_roots=include_roots)
     available = _properties(plugins)
     props_mod.resolve(the_plan, available)
     # a tree that does not load would fail every run alike: that is the campaign's error, not a run's
     from ..api import load
-    load(tree_path, _registry(plugins, default_plugins), tree_id=tree_id)
+    tree_roots = tuple(str(Path(r).resolve()) for r in include_roots)
+    load(tree, _registry(plugins, default_plugins), tree_id=tree_id, include_roots=tree_roots)
     runs = the_plan.expand()
 
     param_names: list[str] = []
@@ -91,7 +93,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
         if not row["passed"] and f.is_file():
             result.failure_files[str(row["run_id"])] = f
 
-    tasks = [_task(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in todo]
+    tasks = [dict(_task(r, tree_path, plugins, default_plugins, tree_id, the_plan), include_roots=tree_roots)
+             for r in todo]
     failures = sum(1 for r in table.rows if not r["passed"])
     done = result.resumed
     if progress is not None:

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import stat
+import re
+from typing import Sequence
 
+from .. import confine
 from ..errors import Diagnostic, LoadError
-from ..model import Document, IncludeSpec, SourceLoc
+from ..model import Document, IncludeSpec, SourceLoc, allow_excerpts
 from . import limits
 from . import xml as xml_format
 
@@ -40,15 +42,35 @@ def detect_format(data: str | bytes, path: str | None = None) -> str:
     return "xml" if head.startswith("<") else "yaml"
 
 
+_XML_TREE = re.compile(rb"""\s*(?:\xef\xbb\xbf)?\s*(?:<\?[^>]*\?>\s*|<!--(?:[^-]|-(?!->))*-->\s*|<!DOCTYPE[^>\[]*(?:\[[^\]]*\])?\s*>\s*)*<root[\s/>]""")
+_YAML_TREE = re.compile(rb"(?m)^(?:trees|main_tree|btcpp_format|includes|models|meta)[ \t]*:")
+
+
+def recognised(data: str | bytes, fmt: str) -> bool:
+    """Does `data` look like a tree file of format `fmt` (XML whose document element is
+    `<root>`, YAML with a top-level `trees:`-family key)?  Only such files are ever quoted in
+    messages: any other file (a secret a tree tried to include) is named, never shown."""
+    raw = data.encode("utf-8", "replace") if isinstance(data, str) else data
+    if fmt == "xml":
+        return _XML_TREE.match(raw) is not None
+    return _YAML_TREE.search(raw) is not None
+
+
+def _note(data: str | bytes, path: str | None, fmt: str) -> None:
+    if path and recognised(data, fmt):
+        allow_excerpts(path)
+
+
 def parse(data: str | bytes, *, path: str | None = None, format: str | None = None) -> Document:
     """Parse one tree file's content (XML or YAML) into a Document. Includes are not resolved."""
     fmt = format or detect_format(data, path)
+    if fmt not in ("xml", "yaml"):
+        raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
+    _note(data, path, fmt)
     if fmt == "xml":
         return xml_format.parse(data, path=path)
-    if fmt == "yaml":
-        from . import yaml as yaml_format
-        return yaml_format.parse(data, path=path)
-    raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
+    from . import yaml as yaml_format
+    return yaml_format.parse(data, path=path)
 
 
 def parse_with_shapes(data: str | bytes, *, path: str | None = None,
@@ -57,6 +79,7 @@ def parse_with_shapes(data: str | bytes, *, path: str | None = None,
     (XML: `formats.xml.parse_with_shapes`), else None."""
     fmt = format or detect_format(data, path)
     if fmt == "xml":
+        _note(data, path, fmt)
         return xml_format.parse_with_shapes(data, path=path)
     return parse(data, path=path, format=fmt), None
 
@@ -90,31 +113,8 @@ def canonical(obj):
 
 def read_file(path: str, loc: SourceLoc | None = None, what: str = "tree file") -> bytes:
     """Read a file, refusing non-regular and oversized files before reading them. Raises LoadError."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise LoadError([Diagnostic(f"{what} not found: {path}", loc or SourceLoc(path),
-                                    code="not-found")]) from None
-    except OSError as exc:
-        raise LoadError([Diagnostic(f"cannot read {what} {path}: {exc.strerror}", loc or SourceLoc(path),
-                                    code="io")]) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise LoadError([Diagnostic(f"{path} is a directory, not a {what}", loc or SourceLoc(path), code="io")])
-    if not stat.S_ISREG(st.st_mode):
-        raise LoadError([Diagnostic(f"{path} is not a regular file", loc or SourceLoc(path), code="io")])
-    if st.st_size > limits.MAX_FILE_BYTES:
-        raise limits.size_error(st.st_size, path)
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(limits.MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise LoadError([Diagnostic(f"cannot read {what} {path}: {exc.strerror}", loc or SourceLoc(path),
-                                    code="io")]) from None
-    if len(data) > limits.MAX_FILE_BYTES:
-        raise limits.size_error(len(data), path)
-    return data
-
-
+    return confine.read_regular(path, loc, what, limits.MAX_FILE_BYTES,
+                                too_large=lambda size: limits.size_error(size, path))
 
 
 def _include_target(inc: IncludeSpec, including: str) -> str:
@@ -123,36 +123,47 @@ def _include_target(inc: IncludeSpec, including: str) -> str:
     return os.path.normpath(os.path.join(os.path.dirname(including), inc.path))
 
 
-def load_file(path: str, *, resolve_includes: bool = True) -> Document:
+def load_file(path: str, *, resolve_includes: bool = True,
+              include_roots: Sequence[str | os.PathLike[str]] = ()) -> Document:
     """Read and parse a tree file; with `resolve_includes`, merge in the trees and models of its includes.
 
-    Raises LoadError carrying every problem found in the file and the files it includes.
+    Only files inside the include roots are read: the folder of `path`, and `include_roots`
+    (see `bt_interp.confine`); `path` itself must resolve inside them too (a symlink out of
+    the folder is refused).  Raises LoadError carrying every problem found in the file and
+    the files it includes.
     """
-    return _load_file(path, resolve_includes, False)[0]
+    return _load_file(path, resolve_includes, False, include_roots)[0]
 
 
-def load_file_with_shapes(path: str) -> tuple[Document, list | None]:
+def load_file_with_shapes(path: str, *, include_roots: Sequence[str | os.PathLike[str]] = ()
+                          ) -> tuple[Document, list | None]:
     """`load_file` (includes resolved), plus the node shapes of all its files for a quick schema
     check when every file's reader collects them (see `parse_with_shapes`), else None."""
-    return _load_file(path, True, True)
+    return _load_file(path, True, True, include_roots)
 
 
-def _load_file(path: str, resolve_includes: bool, want_shapes: bool) -> tuple[Document, list | None]:
+def _load_file(path: str, resolve_includes: bool, want_shapes: bool,
+               include_roots: Sequence[str | os.PathLike[str]]) -> tuple[Document, list | None]:
+    path = os.fspath(path)
+    roots = confine.roots_for(path, include_roots)
+    real = confine.resolve(path, roots, None, "tree file")
+    raw = read_file(path)
     if want_shapes:
-        doc, shapes = parse_with_shapes(read_file(path), path=path)
+        doc, shapes = parse_with_shapes(raw, path=path)
     else:
-        doc, shapes = parse(read_file(path), path=path), None
+        doc, shapes = parse(raw, path=path), None
     if resolve_includes and doc.includes:
         diags: list[Diagnostic] = []
-        loaded = {os.path.realpath(path)}
-        shapes = _resolve(doc, doc, path, [os.path.realpath(path)], [path], loaded, diags, shapes)
+        loaded = {real}
+        shapes = _resolve(doc, doc, path, [real], [path], loaded, diags, shapes, roots)
         if diags:
             raise LoadError(diags)
     return doc, shapes
 
 
 def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str], chain_shown: list[str],
-             loaded: set[str], diags: list[Diagnostic], shapes: list | None = None) -> list | None:
+             loaded: set[str], diags: list[Diagnostic], shapes: list | None, roots: Sequence[str]
+             ) -> list | None:
     """Merge the includes of `doc` into `top`.  `shapes`, when given, is extended with the
     included files' node shapes; returned, or None once an included file has none."""
     for inc in doc.includes:
@@ -164,7 +175,11 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
                 inc.loc, hint="use a path relative to this file", code="include-unsupported"))
             continue
         target = _include_target(inc, doc_path)
-        real = os.path.realpath(target)
+        try:
+            real = confine.resolve(target, roots, inc.loc, "included file", shown=inc.path)
+        except LoadError as exc:
+            diags.extend(exc.diagnostics)
+            continue
         if real in chain_real:
             cycle = " -> ".join(chain_shown + [target])
             diags.append(Diagnostic(f"include cycle: {cycle}", inc.loc,
@@ -177,7 +192,7 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
             diags.append(Diagnostic(f"includes are nested more than {limits.MAX_INCLUDE_DEPTH} levels deep",
                                     inc.loc, code="include-depth"))
             continue
-        if not os.path.exists(target):
+        if not os.path.exists(real):
             shown = inc.path if target == inc.path else f"{inc.path} (looked for {target})"
             hint = ("absolute include paths only work on the machine they were written on; "
                     "use a path relative to this file") if os.path.isabs(inc.path) else \
@@ -188,10 +203,18 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
         loaded.add(real)
         try:
             raw = read_file(target, inc.loc, "included file")
+            fmt = detect_format(raw, target)
+            if not recognised(raw, fmt):
+                kind = "an XML tree file (no <root> element)" if fmt == "xml" else \
+                    "a YAML tree file (no top-level trees: key)"
+                diags.append(Diagnostic(f"included file {inc.path} is not {kind}", inc.loc,
+                                        hint="an include names another tree file; its content is not shown",
+                                        code="not-a-tree-file"))
+                continue
             if shapes is None:
-                sub = parse(raw, path=target)
+                sub = parse(raw, path=target, format=fmt)
             else:
-                sub, sub_shapes = parse_with_shapes(raw, path=target)
+                sub, sub_shapes = parse_with_shapes(raw, path=target, format=fmt)
                 if sub_shapes is None:
                     shapes = None
                 else:
@@ -210,8 +233,10 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
         for mid, model in sub.models.items():
             top.models.setdefault(mid, model)
         if sub.includes:
-            shapes = _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags, shapes)
+            shapes = _resolve(top, sub, target, chain_real + [real], chain_shown + [target], loaded, diags,
+                              shapes, roots)
     return shapes
 
 
-__all__ = ["parse", "parse_with_shapes", "load_file", "load_file_with_shapes", "dumps", "canonical", "detect_format", "read_file", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
+__all__ = ["parse", "parse_with_shapes", "load_file", "load_file_with_shapes", "dumps", "canonical", "detect_format",
+           "read_file", "recognised", "XML_EXTENSIONS", "YAML_EXTENSIONS"]

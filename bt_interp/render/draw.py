@@ -457,8 +457,9 @@ def statuses_from_trace(records: list[dict]) -> dict[str, str]:
 
 
 def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trace: str | None = None,
-              registry=None, expand_subtrees: bool = True) -> None:
-    """`btrun draw FILE -o OUT`: the format from OUT's extension (.svg .dot .gv .md .mmd)."""
+              registry=None, expand_subtrees: bool = True, include_roots=()) -> None:
+    """`btrun draw FILE -o OUT`: the format from OUT's extension (.svg .dot .gv .md .mmd).
+    `include_roots`: folders besides the tree's own whose files its includes may name."""
     ext = os.path.splitext(out_path)[1].lower()
     fmt = EXTENSIONS.get(ext)
     if fmt is None:
@@ -467,7 +468,7 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
                          f"(use {', '.join(EXTENSIONS)})")
     from ..formats import load_file
 
-    doc = load_file(tree_path)
+    doc = load_file(tree_path, include_roots=include_roots)
     statuses = None
     if trace:
         from ..trace import read_jsonl

@@ -13,17 +13,19 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 
 
 from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
+from ... import confine
 from ...resources import data_dir
-from ...yamlloc import Locator, compose, mark_loc, path_text, read_text, schema_validator
+from ...yamlloc import Locator, compose, mark_loc, path_text, read_text, recognise, schema_validator
 
 SCENARIO_DIR = data_dir("scenarios")
 SCHEMA_PATH = data_dir("schemas") / "scenario.schema.json"
@@ -144,16 +146,33 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
                     "(" + ", ".join(shipped_scenarios()) + ")", code="file-not-found")
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load and validate a scenario by shipped name or by path.  Raises LoadError."""
+SCENARIO_KEYS = ("world", "mission", "vehicle", "faults", "messages", "comms", "time_limit", "step", "seed",
+                 "name", "description")
+
+
+def load_scenario(name_or_path: str | Path, *, include_roots: Sequence[str | os.PathLike[str]] = (),
+                  loc: SourceLoc | None = None) -> Scenario:
+    """Load and validate a scenario by shipped name or by path.  Raises LoadError.
+
+    The file and its bathymetry grid must be inside the scenario's folder or `include_roots`
+    (see `bt_interp.confine`); `loc` is where the scenario was named (a plan's `base:`)."""
     path = resolve_scenario_path(name_or_path)
-    return loads_scenario(read_text(path, "scenario"), path=path)
+    roots = confine.roots_for(path, include_roots)
+    confine.resolve(str(path), roots, loc, "scenario")
+    return loads_scenario(read_text(path, "scenario"), path=path, include_roots=roots)
 
 
-def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
-    """Parse and validate scenario YAML `text` (`path` is used for messages and relative files)."""
+def loads_scenario(text: str, path: str | Path | None = None, *,
+                   include_roots: Sequence[str | os.PathLike[str]] | None = None) -> Scenario:
+    """Parse and validate scenario YAML `text` (`path` is used for messages and relative files).
+
+    A bathymetry grid must be inside the folder of `path` or `include_roots` (with neither,
+    anywhere: the text came from Python, not from a file)."""
     path = Path(path) if path is not None else None
     fname = str(path) if path is not None else None
+    recognise(text, path, SCENARIO_KEYS, "scenario")
+    roots = None if path is None and include_roots is None else \
+        confine.roots_for(path, include_roots or ())
     data, nodes = compose(text, path)
     src_text = text if path is None else None
     if not isinstance(data, dict):
@@ -161,7 +180,7 @@ def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
                                     SourceLoc(fname, 1, 1, text=src_text), code="schema")])
     diags = _schema_diagnostics(data, nodes, path, src_text)
     if not diags:
-        diags = _semantic_diagnostics(data, nodes, path, src_text)
+        diags = _semantic_diagnostics(data, nodes, path, src_text, roots)
     if diags:
         raise LoadError(diags)
     data = _resolve_files(data, path)
@@ -169,10 +188,13 @@ def loads_scenario(text: str, path: str | Path | None = None) -> Scenario:
     return Scenario(data=data, name=name, path=path, _nodes=nodes)
 
 
-def scenario_from_dict(data: Mapping[str, Any], name: str | None = None) -> Scenario:
-    """Validate a scenario given as a dict (no line numbers: errors name the JSON path)."""
+def scenario_from_dict(data: Mapping[str, Any], name: str | None = None, *,
+                       include_roots: Sequence[str | os.PathLike[str]] | None = None) -> Scenario:
+    """Validate a scenario given as a dict (no line numbers: errors name the JSON path).
+    With `include_roots`, a bathymetry grid must be inside them (a campaign's variations)."""
     plain: dict = copy.deepcopy(dict(data))
-    diags = _schema_diagnostics(plain, {}, None, None) or _semantic_diagnostics(plain, {}, None, None)
+    roots = None if include_roots is None else confine.roots_for(None, include_roots)
+    diags = _schema_diagnostics(plain, {}, None, None) or _semantic_diagnostics(plain, {}, None, None, roots)
     if diags:
         raise LoadError(diags)
     plain = _resolve_files(plain, None)
@@ -266,7 +288,8 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
     return diags
 
 
-def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
+def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None,
+                          roots: Sequence[str] | None = None) -> list[Diagnostic]:
     """Rules the schema does not express, with friendlier messages."""
     locate = Locator(nodes, path, text)
     diags: list[Diagnostic] = []
@@ -291,15 +314,25 @@ def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str 
     elif "grid" in bathy:
         base = path.parent if path is not None else Path.cwd()
         gp = (base / bathy["grid"]) if not Path(bathy["grid"]).is_absolute() else Path(bathy["grid"])
-        if not gp.is_file():
-            err(f"bathymetry grid file '{bathy['grid']}' not found", ("world", "bathymetry", "grid"),
+        where = ("world", "bathymetry", "grid")
+        try:
+            if roots is not None:
+                confine.resolve(str(gp), roots, locate(where), "bathymetry grid", shown=repr(bathy["grid"]))
+            outside = False
+        except LoadError as exc:
+            outside = True
+            diags.extend(exc.diagnostics)
+        if outside:
+            pass
+        elif not gp.is_file():
+            err(f"bathymetry grid file '{bathy['grid']}' not found", where,
                 f"the path is relative to the scenario's folder ({base})")
         else:
             from .world import GridBathymetry
             try:
                 GridBathymetry.load(gp)
             except ValueError as exc:
-                err(f"bad bathymetry grid '{bathy['grid']}': {exc}", ("world", "bathymetry", "grid"),
+                err(f"bad bathymetry grid '{bathy['grid']}': {exc}", where,
                     "an ESRI ASCII grid: ncols, nrows, xllcorner, yllcorner, cellsize, then rows (north first)")
         extra = [k for k in ("slope", "hills", "ripple") if k in bathy]
         if extra:

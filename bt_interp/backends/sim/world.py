@@ -48,6 +48,10 @@ class AnalyticBathymetry:
         return d if d > 0.1 else 0.1
 
 
+_GRID_HEADERS = ("ncols", "nrows", "xllcorner", "yllcorner", "xllcenter", "yllcenter", "cellsize",
+                 "nodata_value")
+
+
 class GridBathymetry:
     """A regular grid with bilinear interpolation (clamped at the edges).
 
@@ -66,27 +70,62 @@ class GridBathymetry:
         self.values = values
         self.ni, self.nj = len(values), len(values[0])
 
+    #: the largest grid file read, and the most cells a grid may have
+    MAX_BYTES = 16 << 20
+    MAX_CELLS = 4_000_000
+
     @classmethod
     def load(cls, path: str | Path, positive: str = "down") -> "GridBathymetry":
+        """Read an ESRI ASCII grid (a regular file of at most MAX_BYTES).  ValueError says what
+        is wrong and on which line, never what the line holds (the file may not be a grid)."""
+        from ...confine import read_regular
+        from ...errors import LoadError
+        try:
+            data = read_regular(str(path), None, "bathymetry grid", cls.MAX_BYTES)
+        except LoadError as exc:
+            raise ValueError(exc.message) from None
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ValueError("not UTF-8 text") from None
         header: dict[str, float] = {}
         rows: list[list[float]] = []
-        with open(path, encoding="utf-8") as fh:
-            for lineno, line in enumerate(fh, 1):
-                parts = line.split()
-                if not parts or parts[0].startswith("#"):
-                    continue
-                if parts[0][0].isalpha():
-                    if len(parts) != 2:
-                        raise ValueError(f"line {lineno}: header lines are 'name value'")
-                    try:
-                        header[parts[0].lower()] = float(parts[1])
-                    except ValueError:
-                        raise ValueError(f"line {lineno}: '{parts[1]}' is not a number") from None
-                    continue
+        for lineno, line in enumerate(text.splitlines(), 1):
+            parts = line.split()
+            if not parts or parts[0].startswith("#"):
+                continue
+            if parts[0][0].isalpha():
+                name = parts[0].lower()
+                if len(parts) != 2 or name not in _GRID_HEADERS:
+                    raise ValueError(f"line {lineno}: header lines are 'name value' with name one of "
+                                     + ", ".join(_GRID_HEADERS))
                 try:
-                    rows.append([float(v) for v in parts])
+                    header[name] = float(parts[1])
                 except ValueError:
-                    raise ValueError(f"line {lineno}: values must be numbers") from None
+                    raise ValueError(f"line {lineno}: the {name} value is not a number") from None
+                if not math.isfinite(header[name]):
+                    raise ValueError(f"line {lineno}: the {name} value is not a finite number")
+                continue
+            if "ncols" not in header or "nrows" not in header:
+                raise ValueError(f"line {lineno}: the header (ncols, nrows, cellsize) must come first")
+            try:
+                row = [float(v) for v in parts]
+            except ValueError:
+                raise ValueError(f"line {lineno}: values must be numbers") from None
+            if not all(math.isfinite(v) for v in row):
+                raise ValueError(f"line {lineno}: values must be finite numbers")
+            rows.append(row)
+            if len(rows) > header["nrows"]:
+                break
+        for key in ("ncols", "nrows", "cellsize"):
+            if key not in header:
+                raise ValueError(f"missing header '{key}'")
+        if not (2 <= header["ncols"] <= cls.MAX_CELLS and 2 <= header["nrows"] <= cls.MAX_CELLS
+                and header["ncols"] * header["nrows"] <= cls.MAX_CELLS and header["ncols"].is_integer()
+                and header["nrows"].is_integer()):
+            raise ValueError(f"ncols and nrows must be whole numbers >= 2 with at most {cls.MAX_CELLS:,} cells")
+        if not header["cellsize"] > 0:
+            raise ValueError("cellsize must be > 0")
         for key in ("ncols", "nrows", "cellsize"):
             if key not in header:
                 raise ValueError(f"missing header '{key}'")
@@ -94,7 +133,7 @@ class GridBathymetry:
         if len(rows) != nrows or any(len(r) != ncols for r in rows):
             raise ValueError(f"expected {nrows} rows of {ncols} values, found {len(rows)} rows")
         if "xllcenter" in header:
-            east0, north0 = header["xllcenter"], header["yllcenter"]
+            east0, north0 = header["xllcenter"], header.get("yllcenter", 0.0)
         else:
             east0 = header.get("xllcorner", 0.0) + cell / 2
             north0 = header.get("yllcorner", 0.0) + cell / 2
