@@ -14,7 +14,7 @@ from typing import Sequence
 
 import click
 
-from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError
+from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError, printable, safe_line, safe_lines
 
 TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
 
@@ -36,7 +36,7 @@ def _include_root_option(fn):
 
 
 def _echo_err(text: str) -> None:
-    click.echo(text, err=True)
+    click.echo(safe_lines(text), err=True)
 
 
 def _report(exc: BTError) -> int:
@@ -303,8 +303,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
             for d in ds:
                 level = "error" if d.severity == "error" else "warning"
                 loc = d.loc
-                where = f"file={loc.file or f},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={f}"
-                msg = d.message + (f" (hint: {d.hint})" if d.hint else "")
+                file = _gh_property(printable(loc.file or f if loc else f))
+                where = f"file={file},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={file}"
+                msg = printable(d.message + (f" (hint: {d.hint})" if d.hint else ""))
                 click.echo(f"::{level} {where}::{_gh_escape(msg)}")
     else:
         for f, ds in results.items():
@@ -324,7 +325,14 @@ def _warn_entry_points(registry) -> None:
 
 
 def _gh_escape(s: str) -> str:
+    """A workflow command's message, escaped as GitHub's toolkit does (`escapeData`)."""
     return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+def _gh_property(s: str) -> str:
+    """A workflow command's property value (file=...), escaped as GitHub's toolkit does
+    (`escapeProperty`: also ':' and ',', which would end the value)."""
+    return _gh_escape(s).replace(":", "%3A").replace(",", "%2C")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -378,7 +386,7 @@ def show_cmd(file, tree_id, expand, include_roots=()):
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
-    click.echo(outline(doc, tree_id, expand_subtrees=expand), nl=False)
+    click.echo(safe_lines(outline(doc, tree_id, expand_subtrees=expand)), nl=False)
 
 
 @main.command("convert")

@@ -18,6 +18,7 @@ exit code 3 in strict mode).
 from __future__ import annotations
 
 import difflib
+import re
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
@@ -27,6 +28,41 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_LOAD = 2
 EXIT_PLUGIN = 3
+
+
+# C0 and C1 controls, DEL, line/paragraph separators and the bidirectional overrides
+# (which reorder what a terminal shows): text from a file never reaches a terminal raw
+_CONTROLS = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
+_NAMED = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape_char(m: "re.Match[str]") -> str:
+    c = m.group()
+    if c in _NAMED:
+        return _NAMED[c]
+    return f"\\x{ord(c):02x}" if ord(c) < 0x100 else f"\\u{ord(c):04x}"
+
+
+def printable(text: str) -> str:
+    """`text` with every control character shown escaped (`\\x1b`, `\\n`, `\\u202e`): safe to
+    print on one line of a terminal or a CI log."""
+    return _CONTROLS.sub(_escape_char, text) if _CONTROLS.search(text) else text
+
+
+def safe_line(text: str) -> str:
+    """`printable(text)`, and a line that would start with `::` (a GitHub workflow command, even
+    after leading blanks) has its first colon escaped, so a log line can never be a command."""
+    text = printable(text)
+    stripped = text.lstrip()
+    if stripped.startswith("::"):
+        i = len(text) - len(stripped)
+        text = text[:i] + "\\x3a" + text[i + 1:]
+    return text
+
+
+def safe_lines(text: str) -> str:
+    """`safe_line` applied to each line of `text` (its own line breaks kept)."""
+    return "\n".join(safe_line(line) for line in text.split("\n"))
 
 
 def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
@@ -55,7 +91,7 @@ class Diagnostic:
     def format(self, source_lines: Sequence[str] | None = None) -> str:
         """Compiler-style text: `path:line:col: error: msg`, the line, a caret, a hint."""
         where = self.loc.format() + ": " if self.loc else ""
-        out = [f"{where}{self.severity}: {self.message}"]
+        out = [safe_line(f"{where}{self.severity}: {self.message}")]
         line_text = None
         if self.loc is not None and self.loc.line:
             if source_lines is None:
@@ -70,10 +106,12 @@ class Diagnostic:
                 caret_col = (self.loc.col or 1) - start
             else:
                 caret_col = self.loc.col or 1
-            out.append("    " + shown)
+            prefix = shown[:max(0, caret_col - 1)]
+            caret_col = len(printable(prefix)) + 1  # escapes widen what precedes the caret
+            out.append(safe_line("    " + shown))
             out.append("    " + " " * max(0, caret_col - 1) + "^")
         if self.hint:
-            out.append(f"  hint: {self.hint}")
+            out.append(safe_line(f"  hint: {self.hint}"))
         return "\n".join(out)
 
     def as_dict(self) -> dict[str, Any]:
@@ -167,5 +205,5 @@ class ScriptError(BTError):
 __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
-    "NodeExecutionError", "ScriptError", "did_you_mean",
+    "NodeExecutionError", "ScriptError", "did_you_mean", "printable", "safe_line", "safe_lines",
 ]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+from ..errors import safe_line
 from ..status import Status
 
 _LEAF_KINDS = ("Action", "Condition")
@@ -70,7 +71,7 @@ class Narrative:
 
     def _line(self, t, text: str) -> None:
         self.n += 1
-        self.echo(f"{self.n:4d}. {_fmt_time(t)}  {text}")
+        self.echo(safe_line(f"{self.n:4d}. {_fmt_time(t)}  {text}"))
 
     def on_tick(self, tree, status) -> None:
         if not self.live:
@@ -136,8 +137,8 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
     nar = Narrative(echo, quiet=quiet)
     head = next((r for r in records if r.get("type") == "run"), None)
     if head:
-        echo(f"replay of {head.get('file')} (tree {head.get('tree')}, scenario {head.get('scenario') or '-'}, "
-             f"seed {head.get('seed')})")
+        echo(safe_line(f"replay of {head.get('file')} (tree {head.get('tree')}, "
+                       f"scenario {head.get('scenario') or '-'}, seed {head.get('seed')})"))
     for r in records:
         t = r.get("type")
         if t == "status":
@@ -149,7 +150,7 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
     summ = next((r for r in records if r.get("type") == "summary"), None)
     if summ:
         echo("")
-        echo(f"outcome: {summ.get('outcome')}  (root {summ.get('status')})")
+        echo(safe_line(f"outcome: {summ.get('outcome')}  (root {summ.get('status')})"))
         if summ.get("sim_time") is not None:
             echo(f"simulated time: {_fmt_time(summ['sim_time']).strip()}   ticks: {summ.get('ticks')}")
         s = summ.get("summary") or {}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..errors import printable
 from ..model import Document, NodeSpec
 
 SYMBOLS = {
@@ -64,7 +65,7 @@ def live_outline(tree) -> str:
     def walk(node, prefix, last):
         st = node._last.value if hasattr(node, "_last") else node.status.value
         sym = SYMBOLS.get(node.node_id, "")
-        label = f"{sym + ' ' if sym else ''}{node.name}"
+        label = printable(f"{sym + ' ' if sym else ''}{node.name}")
         lines.append(f"{prefix}{'└── ' if last else '├── '}{STATUS_MARK.get(st, '?')} {label}  [{st}]")
         p = prefix + ("    " if last else "│   ")
         for i, c in enumerate(node.children):
