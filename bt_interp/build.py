@@ -371,6 +371,9 @@ def build_tree(doc: Document, registry: Registry, *, tree_id: str | None = None,
         hint = did_you_mean(tid, doc.trees)
         raise BuildError([Diagnostic(f"no tree '{tid}' in the file", doc.loc,
                                      hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="main-tree")])
+    from .expansion import check_expansion, ensure_recursion_limit
+    check_expansion(doc, tid)  # before building it: a 4 KB file can expand to 2^40 nodes
+    ensure_recursion_limit()  # building, ticking and halting recurse once or more per level
     bb = blackboard if blackboard is not None else Blackboard(name=tid)
     b = _Builder(doc, registry, ctx)
     root = b.build(tid, bb)

@@ -68,6 +68,8 @@ class _Checker:
                 for spec in tree.root.walk():
                     self.node(spec, tree)
         self.recursion()
+        from .expansion import expansion_diagnostics
+        self.diags.extend(expansion_diagnostics(doc))
         return self.diags
 
     # -- one node ---------------------------------------------------------------------
@@ -221,9 +223,22 @@ class _Checker:
         state: dict[str, int] = {}
         reported: set[str] = set()
 
-        def visit(tid: str, chain: list[str]) -> None:
-            state[tid] = 1
-            for s in edges.get(tid, ()):
+        def visit(start: str) -> None:
+            # depth-first over the SubTree graph with an explicit stack: a chain of 10,000
+            # SubTrees must not exhaust Python's recursion limit
+            chain = [start]
+            state[start] = 1
+            stack = [(start, 0)]
+            while stack:
+                tid, i = stack[-1]
+                out = edges.get(tid, ())
+                if i == len(out):
+                    stack.pop()
+                    chain.pop()
+                    state[tid] = 2
+                    continue
+                stack[-1] = (tid, i + 1)
+                s = out[i]
                 nxt = s.ref
                 if nxt is None:
                     continue  # a SubTree without an ID, reported on its own
@@ -236,12 +251,13 @@ class _Checker:
                                  hint="a tree cannot contain itself, directly or through other subtrees",
                                  code="recursion")
                 elif state.get(nxt) is None:
-                    visit(nxt, chain + [nxt])
-            state[tid] = 2
+                    state[nxt] = 1
+                    chain.append(nxt)
+                    stack.append((nxt, 0))
 
         for tid in self.doc.trees:
             if state.get(tid) is None:
-                visit(tid, [tid])
+                visit(tid)
 
 
 def known_ids(registry: Registry, docs: Iterable[Document] = ()) -> list[str]:

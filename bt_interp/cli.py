@@ -386,6 +386,9 @@ def show_cmd(file, tree_id, expand, include_roots=()):
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
+    if expand:
+        from .expansion import check_expansion
+        check_expansion(doc, tree_id or doc.main_tree_id())
     click.echo(safe_lines(outline(doc, tree_id, expand_subtrees=expand)), nl=False)
 
 

@@ -111,7 +111,7 @@ class Diagnostic:
             out.append(safe_line("    " + shown))
             out.append("    " + " " * max(0, caret_col - 1) + "^")
         if self.hint:
-            out.append(safe_line(f"  hint: {self.hint}"))
+            out.append(safe_lines(f"  hint: {self.hint}"))  # a hint may hold its own lines (a script and a caret)
         return "\n".join(out)
 
     def as_dict(self) -> dict[str, Any]:

@@ -469,6 +469,9 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
     from ..formats import load_file
 
     doc = load_file(tree_path, include_roots=include_roots)
+    if expand_subtrees:
+        from ..expansion import check_expansion
+        check_expansion(doc, tree_id or doc.main_tree_id())
     statuses = None
     if trace:
         from ..trace import read_jsonl

@@ -316,6 +316,18 @@ def _c_unary(node: Unary) -> Fn:
     return complement
 
 
+#: the longest string a script may make (a script doubling a string in a loop would otherwise
+#: take all memory); past it the script fails with a run-time error at its node
+MAX_STRING_CHARS = 1 << 20
+
+
+def _capped(s: str) -> str:
+    if len(s) > MAX_STRING_CHARS:
+        raise EvalError(f"string too long ({len(s):,} characters; a script's strings are limited to "
+                        f"{MAX_STRING_CHARS:,})", "keep large data out of the blackboard's strings")
+    return s
+
+
 def _binary_operands(node: Binary) -> tuple[Fn, Fn]:
     return compile_node(node.lhs), compile_node(node.rhs)
 
@@ -333,7 +345,7 @@ def _c_arith(node: Binary) -> Fn:
         if _is_num(a) and _is_num(b):
             return fn(to_double(a), to_double(b))
         if op == "+" and type(a) is str and type(b) is str:
-            return a + b
+            return _capped(a + b) if len(a) + len(b) > MAX_STRING_CHARS else a + b
         raise EvalError("Operation not permitted",
                         f"'{op}' needs two numbers ({type_name(a)} {op} {type_name(b)}); "
                         "join strings with '..'" if op == "+" else
@@ -361,7 +373,8 @@ def _c_concat(node: Binary) -> Fn:
         sa = type(a) is str
         sb = type(b) is str
         if sa or sb:
-            return to_string(a) + to_string(b)
+            out = to_string(a) + to_string(b)
+            return _capped(out) if len(out) > MAX_STRING_CHARS else out
         # two numbers: BT.CPP 4.8 falls through its switch and returns an empty value
         to_double(a), to_double(b)
         return None
@@ -621,6 +634,8 @@ def _c_assign(node: Assign) -> Fn:
             if op != "+=":
                 raise EvalError("Operator not supported for strings")
             new = to_string(dst) + value
+            if len(new) > MAX_STRING_CHARS:
+                _capped(new)
             if type(dst) is not str:
                 raise EvalError("Any::copyInto fails",
                                 f"cannot append a string to the numeric entry '{key}'")

@@ -37,6 +37,12 @@ from . import lexer
 from .lexer import BOOL, EOF, ERROR, INT, NAME, OP, REAL, STRING, Token
 
 
+#: the longest script accepted (BT.CPP scripts are one-liners; the corpus' longest is ~300 characters)
+MAX_SCRIPT_CHARS = 16_384
+#: the deepest nesting of parentheses, operators and prefixes (the parser and the evaluator recurse)
+MAX_SCRIPT_DEPTH = 100
+
+
 class ParseError(Exception):
     """A syntax error at `pos` (0-based offset into the script)."""
 
@@ -136,9 +142,20 @@ class _Context:
 
 class Parser:
     def __init__(self, source: str):
+        if len(source) > MAX_SCRIPT_CHARS:
+            raise ParseError(f"script is too long ({len(source):,} characters; the limit is "
+                             f"{MAX_SCRIPT_CHARS:,})", 0, "move the logic into a plugin action")
         self.src = source
         self.toks = lexer.tokenize(source)
         self.i = 0
+        self.depth = 0
+
+    def _deeper(self) -> None:
+        self.depth += 1
+        if self.depth > MAX_SCRIPT_DEPTH:
+            raise ParseError(f"script is nested too deeply (more than {MAX_SCRIPT_DEPTH} levels of "
+                             "parentheses, operators or prefixes)", self.tok.pos,
+                             "split it into several statements or scripts")
 
     # token helpers
     @property
@@ -172,6 +189,13 @@ class Parser:
         return exprs
 
     def parse_expression(self) -> object:
+        self._deeper()
+        try:
+            return self._expression()
+        finally:
+            self.depth -= 1
+
+    def _expression(self) -> object:
         ctx = _Context()
         lhs = self._conditional(ctx)
         t = self.tok
@@ -226,6 +250,13 @@ class Parser:
         return Compare(ops, operands, operands[0].pos)
 
     def _group(self, ctx: _Context, min_prec: int) -> object:
+        self._deeper()
+        try:
+            return self._group_at(ctx, min_prec)
+        finally:
+            self.depth -= 1
+
+    def _group_at(self, ctx: _Context, min_prec: int) -> object:
         lhs = self._prefix(ctx)
         while True:
             t = self.tok
@@ -245,7 +276,11 @@ class Parser:
         if t.kind == OP and t.text in PREFIX_OPS:
             ctx.use(PREFIX_OPS[t.text], t)
             self.i += 1
-            return Unary(t.text, self._prefix(ctx), t.pos)
+            self._deeper()
+            try:
+                return Unary(t.text, self._prefix(ctx), t.pos)
+            finally:
+                self.depth -= 1
         if t.kind == OP and t.text == "-=":  # in operand position: prefix '-', then '='
             ctx.use("arithmetic", t)
             raise ParseError("expected operand", t.pos + 1)
@@ -287,5 +322,30 @@ class Parser:
 
 
 def parse(source: str) -> list[object]:
-    """Parse a script into its statements; raises ParseError."""
-    return Parser(source).parse_program()
+    """Parse a script into its statements; raises ParseError (also for a script longer than
+    MAX_SCRIPT_CHARS or whose syntax tree is deeper than MAX_SCRIPT_DEPTH)."""
+    statements = Parser(source).parse_program()
+    for s in statements:
+        _check_depth(s)
+    return statements
+
+
+_CHILD_ATTRS = ("operand", "lhs", "rhs", "cond", "then", "other", "target", "value")
+
+
+def _check_depth(root: object) -> None:
+    """Left-associative chains (`a || b || c ...`) nest without the parser recursing; the
+    evaluator would, so the tree's depth is checked here, without recursion."""
+    stack = [(root, 1)]
+    while stack:
+        node, d = stack.pop()
+        if d > MAX_SCRIPT_DEPTH:
+            raise ParseError(f"script is nested too deeply (more than {MAX_SCRIPT_DEPTH} levels of "
+                             "parentheses, operators or prefixes)", getattr(node, "pos", 0),
+                             "split it into several statements or scripts")
+        for attr in _CHILD_ATTRS:
+            child = getattr(node, attr, None)
+            if hasattr(child, "pos"):
+                stack.append((child, d + 1))
+        for child in getattr(node, "operands", ()) or ():
+            stack.append((child, d + 1))

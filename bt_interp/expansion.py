@@ -1,0 +1,158 @@
+"""How big and how deep a tree is once its SubTrees are expanded, computed without expanding it.
+
+A 4 KB file of 40 trees, each using the next one twice, expands to 2^40 nodes: building,
+running, `show --expand` or `draw` of it would take all memory.  And a chain of 500
+SubTrees is 500 levels deep even though no file nests more than a few elements.  So every
+tree's expanded size and depth are computed here, once per tree (memoised over the
+SubTree graph, iteratively: no recursion however deep the chain), and a tree past
+`MAX_EXPANDED_NODES` nodes or `limits.MAX_DEPTH` levels is refused by `validate`, `load`,
+`show` and `draw` alike, with the numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import Diagnostic, LoadError
+from .formats.limits import MAX_DEPTH
+from .model import Document, NodeSpec
+
+#: the most nodes a tree may have with its SubTrees expanded (a 10,000-node mission is large)
+MAX_EXPANDED_NODES = 1_000_000
+
+
+@dataclass(frozen=True)
+class Expanded:
+    """A tree's size (nodes, SubTree nodes included) and depth (levels) with SubTrees expanded."""
+
+    nodes: int
+    depth: int
+
+
+def _tree_refs(doc: Document, tid: str) -> list[str]:
+    tree = doc.trees[tid]
+    if tree.root is None:
+        return []
+    out = []
+    stack = [tree.root]
+    while stack:
+        n = stack.pop()
+        if n.id == "SubTree" and n.ref in doc.trees:
+            out.append(n.ref)
+        stack.extend(n.children)
+    return out
+
+
+def _measure(root: NodeSpec | None, done: dict[str, Expanded], trees: dict) -> Expanded:
+    """Size and depth of one tree, its SubTrees' already in `done` (a SubTree in a cycle or
+    to an unknown tree counts as one node)."""
+    if root is None:
+        return Expanded(0, 0)
+    nodes = 0
+    depth = 0
+    stack: list[tuple[NodeSpec, int]] = [(root, 1)]
+    while stack:
+        n, d = stack.pop()
+        nodes += 1
+        if d > depth:
+            depth = d
+        if n.id == "SubTree" and n.ref in trees:
+            sub = done.get(n.ref)
+            if sub is not None:
+                nodes += sub.nodes
+                if d + sub.depth > depth:
+                    depth = d + sub.depth
+            continue
+        for c in n.children:
+            stack.append((c, d + 1))
+    return Expanded(nodes, depth)
+
+
+def expand_sizes(doc: Document) -> dict[str, Expanded]:
+    """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut)."""
+    refs = {tid: _tree_refs(doc, tid) for tid in doc.trees}
+    done: dict[str, Expanded] = {}
+    state: dict[str, int] = {}
+    for start in doc.trees:
+        if start in state:
+            continue
+        # iterative post-order over the SubTree graph
+        stack: list[tuple[str, int]] = [(start, 0)]
+        state[start] = 1
+        while stack:
+            tid, i = stack[-1]
+            nxt = refs[tid]
+            if i < len(nxt):
+                stack[-1] = (tid, i + 1)
+                r = nxt[i]
+                if r not in state:
+                    state[r] = 1
+                    stack.append((r, 0))
+                continue
+            stack.pop()
+            state[tid] = 2
+            done[tid] = _measure(doc.trees[tid].root, done, doc.trees)
+    return done
+
+
+def expansion_diagnostics(doc: Document, tree_id: str | None = None) -> list[Diagnostic]:
+    """A located error for each tree (only `tree_id` when given) past the expanded size or depth."""
+    sizes = expand_sizes(doc)
+    ids = [tree_id] if tree_id in doc.trees else list(doc.trees)
+    # report a tree only when no tree that uses it is itself too large (one error, at the top)
+    users: dict[str, list[str]] = {}
+    for tid in ids:
+        for r in _tree_refs(doc, tid):
+            users.setdefault(r, []).append(tid)
+    diags = []
+    for tid in ids:
+        e = sizes.get(tid)
+        if e is None:
+            continue
+        too_big = e.nodes > MAX_EXPANDED_NODES
+        too_deep = e.depth > MAX_DEPTH
+        if not (too_big or too_deep):
+            continue
+        if tree_id is None and any(_over(sizes.get(u)) for u in users.get(tid, ())):
+            continue
+        loc = doc.trees[tid].loc
+        if too_big:
+            diags.append(Diagnostic(
+                f"tree '{tid}' has {e.nodes:,} nodes with its SubTrees expanded (the limit is "
+                f"{MAX_EXPANDED_NODES:,})", loc,
+                hint="a SubTree used several times is copied each time; use it fewer times",
+                code="expansion-limit"))
+        if too_deep:
+            diags.append(Diagnostic(
+                f"tree '{tid}' is {e.depth:,} levels deep with its SubTrees expanded (the limit is "
+                f"{MAX_DEPTH})", loc, hint="make the chain of SubTrees shorter", code="depth-limit"))
+    return diags
+
+
+def _over(e: Expanded | None) -> bool:
+    return e is not None and (e.nodes > MAX_EXPANDED_NODES or e.depth > MAX_DEPTH)
+
+
+#: Python frames one tree level may take while building, ticking or halting (a decorator's
+#: tick, its child's execute_tick, a generator's send...), measured with margin
+FRAMES_PER_LEVEL = 8
+
+
+def ensure_recursion_limit() -> None:
+    """Raise Python's recursion limit (never lower it) so that a tree as deep as the format
+    allows (`limits.MAX_DEPTH` levels, SubTrees expanded) builds, ticks and halts."""
+    import sys
+    need = MAX_DEPTH * FRAMES_PER_LEVEL + 1000  # + what the caller's own stack may use
+    if sys.getrecursionlimit() < need:
+        sys.setrecursionlimit(need)
+
+
+def check_expansion(doc: Document, tree_id: str | None = None) -> None:
+    """Raise LoadError when `tree_id` (default: every tree) is too large or too deep expanded."""
+    diags = expansion_diagnostics(doc, tree_id)
+    if diags:
+        raise LoadError(diags)
+
+
+__all__ = ["MAX_EXPANDED_NODES", "Expanded", "expand_sizes", "expansion_diagnostics", "check_expansion",
+           "ensure_recursion_limit"]
