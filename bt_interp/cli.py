@@ -450,10 +450,7 @@ def replay_cmd(trace, plot, quiet):
     from .render.narrative import replay
     from .trace import read_jsonl
 
-    try:
-        records = read_jsonl(trace)
-    except ValueError as exc:
-        raise click.ClickException(str(exc))
+    records = read_jsonl(trace)  # a TraceError (exit 2) located at the bad line
     replay(records, click.echo, quiet=quiet)
     if plot:
         from .render.plot import plot_records

@@ -9,8 +9,11 @@ per line and flushes on close, so a trace survives a crash or Ctrl-C.
 from __future__ import annotations
 
 import json
+import math
 from typing import IO, Any, NamedTuple
 
+from .errors import Diagnostic, LoadError
+from .model import SourceLoc
 from .status import Status
 
 
@@ -76,19 +79,139 @@ def _default(o):
     return str(o)
 
 
+#: the largest trace read back, the longest line in it, and the deepest nesting of a record
+MAX_TRACE_BYTES = 256 << 20
+MAX_TRACE_LINE = 1 << 20
+MAX_RECORD_DEPTH = 16
+
+_NUM = (int, float)
+_OPT_NUM = (int, float, type(None))
+_OPT_STR = (str, type(None))
+_OPT_INT = (int, type(None))
+#: the fields each record type must or may have, with their JSON types (what replay, draw
+#: --trace and the plots read); records of other types are kept and ignored by them
+_SHAPES: dict[str, dict[str, tuple[bool, tuple[type, ...]]]] = {
+    "status": {"tick": (True, (int,)), "time": (True, _NUM), "path": (True, (str,)),
+               "node_id": (True, (str,)), "old": (True, (str,)), "new": (True, (str,)),
+               "name": (False, _OPT_STR), "uid": (False, _OPT_INT), "kind": (False, _OPT_STR)},
+    "sim": {"kind": (True, (str,)), "time": (False, _NUM), "tick": (False, _OPT_INT),
+            "detail": (False, _OPT_STR), "data": (False, (dict, type(None)))},
+    "sample": {"t": (True, _NUM), "x": (True, _NUM), "y": (True, _NUM), "depth": (True, _NUM),
+               "altitude": (False, _OPT_NUM), "seabed": (False, _OPT_NUM), "faults": (False, (list,))},
+    "run": {"file": (False, _OPT_STR), "tree": (False, _OPT_STR), "scenario": (False, _OPT_STR),
+            "seed": (False, _OPT_INT), "rate": (False, _OPT_NUM), "world": (False, (dict, type(None)))},
+    "summary": {"status": (False, _OPT_STR), "outcome": (False, _OPT_STR), "ticks": (False, _OPT_INT),
+                "sim_time": (False, _OPT_NUM), "summary": (False, (dict, type(None))),
+                "plugin_errors": (False, (list, type(None)))},
+}
+_STATUSES = frozenset(s.value for s in Status)
+_JSON_NAMES = {dict: "an object", list: "a list", str: "a string", int: "an integer", float: "a number",
+               bool: "true or false", type(None): "null"}
+
+
+class TraceError(LoadError, ValueError):
+    """A trace file that cannot be read back: located at its line (`file:line`); nothing of
+    the line is quoted (the file may not be a trace at all)."""
+
+
+def _bad(path: str, line: int, msg: str, col: int = 1) -> TraceError:
+    return TraceError([Diagnostic(msg, SourceLoc(path, line, col),
+                                  hint="a trace is what `btrun --trace FILE` writes: one JSON object a line",
+                                  code="trace")])
+
+
+def _type_name(v: Any) -> str:
+    return _JSON_NAMES.get(type(v), type(v).__name__)
+
+
+def _depth_ok(obj: Any) -> bool:
+    stack = [(obj, 1)]
+    while stack:
+        o, d = stack.pop()
+        if d > MAX_RECORD_DEPTH:
+            return False
+        if isinstance(o, dict):
+            stack.extend((v, d + 1) for v in o.values())
+        elif isinstance(o, list):
+            stack.extend((v, d + 1) for v in o)
+    return True
+
+
+def check_record(rec: Any, path: str, line: int) -> dict[str, Any]:
+    """`rec` if it has the shape of a trace record, else a TraceError at `path:line`."""
+    if not isinstance(rec, dict):
+        raise _bad(path, line, f"a trace line must be a JSON object, not {_type_name(rec)}")
+    if not _depth_ok(rec):
+        raise _bad(path, line, f"record is nested more than {MAX_RECORD_DEPTH} levels deep")
+    kind = rec.get("type")
+    if not isinstance(kind, str):
+        raise _bad(path, line, "record has no \"type\" string")
+    shape = _SHAPES.get(kind)
+    if shape is None:
+        return rec
+    for field, (required, types) in shape.items():
+        if field not in rec:
+            if required:
+                raise _bad(path, line, f"'{kind}' record is missing \"{field}\"")
+            continue
+        v = rec[field]
+        if isinstance(v, bool) and bool not in types or not isinstance(v, types):
+            want = " or ".join(dict.fromkeys(_JSON_NAMES.get(t, t.__name__) for t in types))
+            raise _bad(path, line, f"'{kind}' record: \"{field}\" must be {want}, not {_type_name(v)}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise _bad(path, line, f"'{kind}' record: \"{field}\" must be a finite number")
+    if kind == "status":
+        for field in ("old", "new"):
+            if rec[field] not in _STATUSES:
+                raise _bad(path, line, f"'status' record: \"{field}\" must be one of "
+                           + ", ".join(sorted(_STATUSES)))
+    if kind == "sample" and not all(isinstance(f, str) for f in rec.get("faults", ())):
+        raise _bad(path, line, "'sample' record: \"faults\" must be a list of strings")
+    if kind == "summary" and isinstance(rec.get("summary"), dict):
+        summ = rec["summary"]
+        for field in ("distance", "waypoints_reached"):
+            if field in summ and (isinstance(summ[field], bool) or not isinstance(summ[field], _NUM)):
+                raise _bad(path, line, f"'summary' record: \"summary.{field}\" must be a number")
+        faults = summ.get("faults")
+        if faults is not None and not (isinstance(faults, list) and all(isinstance(f, str) for f in faults)):
+            raise _bad(path, line, "'summary' record: \"summary.faults\" must be a list of strings")
+    return rec
+
+
 def read_jsonl(path: str) -> list[dict[str, Any]]:
-    """Read a trace back (`btrun replay`). Raises ValueError with the line number on bad lines."""
+    """Read a trace back (`btrun replay`, `draw --trace`, plots).  A regular file of at most
+    MAX_TRACE_BYTES; each line at most MAX_TRACE_LINE bytes, a JSON object with the shape of
+    its record type (`check_record`).  Raises TraceError (a LoadError and a ValueError)
+    located at the bad line."""
+    from .confine import read_regular
+    data = read_regular(path, SourceLoc(path), "trace", MAX_TRACE_BYTES)
     out = []
-    with open(path, encoding="utf-8") as fh:
-        for i, line in enumerate(fh, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"{path}:{i}:{exc.colno}: not a JSON line: {exc.msg}") from None
+    start = 0
+    n = len(data)
+    i = 0
+    while start < n:
+        i += 1
+        end = data.find(b"\n", start)
+        if end < 0:
+            end = n
+        if end - start > MAX_TRACE_LINE:
+            raise _bad(path, i, f"line is longer than {MAX_TRACE_LINE:,} bytes")
+        raw = data[start:end]
+        start = end + 1
+        if not raw.strip():
+            continue
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise _bad(path, i, f"not UTF-8 text (byte 0x{raw[exc.start]:02x})", exc.start + 1) from None
+        try:
+            rec = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise _bad(path, i, f"not a JSON line: {exc.msg}", exc.colno) from None
+        except RecursionError:
+            raise _bad(path, i, f"record is nested more than {MAX_RECORD_DEPTH} levels deep") from None
+        out.append(check_record(rec, path, i))
     return out
 
 
-__all__ = ["StatusChange", "JsonlTrace", "read_jsonl"]
+__all__ = ["StatusChange", "JsonlTrace", "read_jsonl", "check_record", "TraceError", "MAX_TRACE_BYTES", "MAX_TRACE_LINE"]

@@ -92,6 +92,25 @@ def compose(text: str, path: Path | None) -> tuple[object, dict]:
     return data, (index_nodes(root) if root is not None else {})
 
 
+def nonfinite_diagnostics(data: object, locate: "Locator", code: str) -> list[Diagnostic]:
+    """A located error for every `.nan` / `.inf` in `data` (JSON Schema's minimum and maximum
+    let NaN through: every comparison with it is false)."""
+    import math
+    out = []
+    stack: list[tuple[object, tuple]] = [(data, ())]
+    while stack:
+        v, jp = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            out.append(Diagnostic(f"{path_text(jp)} must be a finite number, not {v!r}", locate(jp),
+                                  hint="write a number (.nan and .inf are not allowed)", code=code))
+        elif isinstance(v, dict):
+            stack.extend((x, jp + (k,)) for k, x in v.items())
+        elif isinstance(v, list):
+            stack.extend((x, jp + (i,)) for i, x in enumerate(v))
+    out.sort(key=lambda d: (d.loc.line, d.loc.col) if d.loc is not None else (0, 0))
+    return out
+
+
 def mark_loc(mark, path: Path | str | None, text: str | None = None) -> SourceLoc:
     """The SourceLoc of a PyYAML mark (0-based) in `path`."""
     if mark is None:
@@ -156,4 +175,4 @@ def schema_validator(schema_path: Path):
     return cls(schema)
 
 
-__all__ = ["MAX_CONFIG_BYTES", "recognise", "mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]
+__all__ = ["MAX_CONFIG_BYTES", "recognise", "nonfinite_diagnostics", "mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]

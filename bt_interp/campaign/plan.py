@@ -35,7 +35,7 @@ from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import SourceLoc
 from .. import confine
 from ..resources import data_dir
-from ..yamlloc import Locator, compose, path_text, read_text, recognise, schema_validator
+from ..yamlloc import Locator, compose, nonfinite_diagnostics, path_text, read_text, recognise, schema_validator
 
 SCHEMA_PATH = data_dir("schemas") / "campaign.schema.json"
 
@@ -130,7 +130,7 @@ def loads_plan(text: str, path: str | Path | None = None, *,
         raise LoadError([Diagnostic("a campaign plan must be a mapping (base:, faults:, properties:, ...)",
                                     SourceLoc(str(path) if path else None, 1, 1, text=src), code="schema")])
     locate = Locator(nodes, path, src)
-    diags = _schema_diagnostics(data, locate)
+    diags = nonfinite_diagnostics(data, locate, "plan") or _schema_diagnostics(data, locate)
     if diags:
         raise LoadError(diags)
     diags = []
@@ -201,6 +201,10 @@ def run_key(params: Mapping[str, Any], seed: int) -> str:
     return hashlib.sha256(json.dumps([params, seed], sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+#: the most runs one plan may make (every run is a scenario in memory before any is flown)
+MAX_RUNS = 100_000
+
+
 def expand(plan: Plan) -> list[RunSpec]:
     from ..backends.sim import FAULT_KINDS
     data = plan.data
@@ -218,6 +222,13 @@ def expand(plan: Plan) -> list[RunSpec]:
     draws = [_draw(samples["vary"], random.Random(derive_seed("sample", sample_seed, j)))
              for j in range(n_samples)] if samples else [None]
     phases = {**DEFAULT_PHASES, **data.get("phases", {})}
+    total = max(1, n_samples)
+    for a in axes:
+        total *= len(a[1])
+    if total > MAX_RUNS:
+        raise LoadError([Diagnostic(f"the plan makes {total:,} runs (the limit is {MAX_RUNS:,})",
+                                    plan.loc(*(axes[0][2] if axes else ("samples",))), code="plan",
+                                    hint="fewer fault kinds, injections, grid values or samples")])
 
     runs: list[RunSpec] = []
     checked: set = set()

@@ -25,7 +25,8 @@ from ...errors import Diagnostic, LoadError, did_you_mean
 from ...model import SourceLoc
 from ... import confine
 from ...resources import data_dir
-from ...yamlloc import Locator, compose, mark_loc, path_text, read_text, recognise, schema_validator
+from ...yamlloc import (Locator, compose, mark_loc, nonfinite_diagnostics, path_text, read_text, recognise,
+                        schema_validator)
 
 SCENARIO_DIR = data_dir("scenarios")
 SCHEMA_PATH = data_dir("schemas") / "scenario.schema.json"
@@ -146,6 +147,9 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
                     "(" + ", ".join(shipped_scenarios()) + ")", code="file-not-found")
 
 
+#: the most waypoints a survey may have (a lawnmower's rows included)
+MAX_WAYPOINTS = 10_000
+
 SCENARIO_KEYS = ("world", "mission", "vehicle", "faults", "messages", "comms", "time_limit", "step", "seed",
                  "name", "description")
 
@@ -236,7 +240,9 @@ def _describe(value: Any) -> str:
 
 def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
     locate = Locator(nodes, path, text)
-    diags: list[Diagnostic] = []
+    diags: list[Diagnostic] = nonfinite_diagnostics(data, locate, "schema")
+    if diags:
+        return diags
     errors = sorted(_validator().iter_errors(data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
     seen = set()
     for err in errors:
@@ -301,6 +307,12 @@ def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str 
         if ("lawnmower" in survey) == ("waypoints" in survey):
             err("a survey needs exactly one of 'lawnmower' or 'waypoints'", jp,
                 "e.g. lawnmower: {origin: [100, 0], length: 400, width: 200, spacing: 40}")
+        elif "lawnmower" in survey:
+            lm = survey["lawnmower"]
+            n = 2 * (int(lm["width"] / lm["spacing"]) + 1)
+            if n > MAX_WAYPOINTS:
+                err(f"the lawnmower makes {n:,} waypoints (the limit is {MAX_WAYPOINTS:,})",
+                    jp + ("lawnmower",), "a wider spacing or a narrower width", key="spacing")
 
     mission = data["mission"]
     if "target_depth" in mission and "target_altitude" in mission:
