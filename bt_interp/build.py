@@ -13,7 +13,7 @@ import functools
 from typing import Any
 
 from .blackboard import Blackboard
-from .errors import BTError, BuildError, Diagnostic, did_you_mean
+from .errors import BTError, BuildError, Diagnostic, HintBudget, did_you_mean
 from .model import Document, NodeSpec, SourceLoc
 from .nodes.base import Node, TreeContext, _Pointer, make_factory, resolve_port_value
 from .nodes.decorators import SubTree
@@ -31,6 +31,7 @@ class _Builder:
         self.registry = registry
         self.ctx = ctx
         self.diags: list[Diagnostic] = []
+        self.did_you_mean = HintBudget()  # hints for the first errors only: bounded time
         self.nodes: list[Node] = []
         self._plans: dict[str, tuple] = {}
         self._port_plans: dict[str, tuple] = {}
@@ -171,7 +172,7 @@ class _Builder:
                        hint=f"in v4 use {V3_RENAMES[spec.id]} (`btrun convert --from-v3` rewrites the file)",
                        code="v3")
             return
-        close = did_you_mean(spec.id, self.registry.ids())
+        close = self.did_you_mean(spec.id, self.registry.ids())
         hint = f"{close} (`btrun nodes` lists the known nodes)" if close else \
             "load the plugin that registers it with --plugin (`btrun nodes` lists the known nodes)"
         self.error(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
@@ -205,7 +206,7 @@ class _Builder:
         for pname, raw in ports.items():
             info = nt.ports.get(pname)
             if info is None:
-                hint = did_you_mean(pname, nt.ports)
+                hint = self.did_you_mean(pname, nt.ports)
                 known = ", ".join(nt.ports) or "none"
                 self.error(f"node '{spec.id}' has no port '{pname}'", spec.attr_loc(pname),
                            hint=hint or f"its ports: {known}", code="unknown-port")
@@ -283,7 +284,7 @@ class _Builder:
             return None
         tree = self.doc.trees.get(ref)
         if tree is None:
-            hint = did_you_mean(ref, self.doc.trees)
+            hint = self.did_you_mean(ref, self.doc.trees)
             self.error(f"SubTree refers to unknown tree '{ref}'", spec.attr_loc("ID"),
                        hint=hint or f"trees in this file: {', '.join(self.doc.trees) or 'none'}", code="subtree")
             return None

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable
 
-from .errors import Diagnostic, ScriptError, did_you_mean
+from .errors import Diagnostic, HintBudget, ScriptError
 from .model import Document, NodeModel, NodeSpec, TreeSpec
 from .ports import ConversionError, convert, is_blackboard_pointer
 from .registry import NodeType, Registry
@@ -47,6 +47,7 @@ class _Checker:
         self.doc = doc
         self.registry = registry
         self.diags: list[Diagnostic] = []
+        self.did_you_mean = HintBudget()  # hints for the first errors only: bounded time
         try:
             from .script import compile_script
             self.compile_script: Callable[..., Any] | None = compile_script
@@ -60,7 +61,7 @@ class _Checker:
         doc = self.doc
         main = tree_id or doc.main_tree
         if main and main not in doc.trees:
-            hint = did_you_mean(main, doc.trees)
+            hint = self.did_you_mean(main, doc.trees)
             self.err(f"main tree '{main}' is not defined", doc.loc,
                      hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="main-tree")
         for tree in doc.trees.values():
@@ -106,7 +107,7 @@ class _Checker:
                      hint=f'in BT.CPP v4 a subtree is written <SubTree ID="{spec.id}"/>', code="unknown-node")
             return
         known = list(self.registry.ids()) + list(self.doc.models)
-        close = did_you_mean(spec.id, known)
+        close = self.did_you_mean(spec.id, known)
         where = "declare it in <TreeNodesModel> (or a --models palette) or load its plugin with --plugin"
         hint = f"{close} ({where})" if close else where
         self.err(f"unknown node '{spec.id}'", spec.loc, hint=hint, code="unknown-node")
@@ -135,7 +136,7 @@ class _Checker:
         for pname, raw in spec.ports.items():
             info = nt.ports.get(pname)
             if info is None:
-                hint = did_you_mean(pname, nt.ports)
+                hint = self.did_you_mean(pname, nt.ports)
                 self.err(f"node '{spec.id}' has no port '{pname}'", spec.attr_loc(pname),
                          hint=hint or f"its ports: {', '.join(nt.ports) or 'none'}", code="unknown-port")
                 continue
@@ -162,7 +163,7 @@ class _Checker:
         for pname, raw in spec.ports.items():
             p = declared.get(pname)
             if p is None:
-                hint = did_you_mean(pname, declared)
+                hint = self.did_you_mean(pname, declared)
                 self.err(f"node '{spec.id}' has no port '{pname}' in its TreeNodesModel", spec.attr_loc(pname),
                          hint=hint or f"declared ports: {', '.join(declared) or 'none'}", code="unknown-port")
                 continue
@@ -182,7 +183,7 @@ class _Checker:
             self.err("SubTree without an ID", spec.loc, hint='add ID="TreeName"', code="subtree")
             return
         if ref not in self.doc.trees:
-            hint = did_you_mean(ref, self.doc.trees)
+            hint = self.did_you_mean(ref, self.doc.trees)
             self.err(f"SubTree refers to unknown tree '{ref}'", spec.attr_loc("ID"),
                      hint=hint or f"trees: {', '.join(self.doc.trees) or 'none'}", code="subtree")
             return
@@ -196,7 +197,7 @@ class _Checker:
                              spec.loc, hint=f'add {p.name}="{{key}}"', code="missing-port")
             for pname in spec.ports:
                 if declared and pname not in declared:
-                    hint = did_you_mean(pname, declared)
+                    hint = self.did_you_mean(pname, declared)
                     self.err(f"SubTree '{ref}' has no port '{pname}' in its model", spec.attr_loc(pname),
                              hint=hint or f"declared ports: {', '.join(sorted(declared))}",
                              severity="warning", code="unknown-port")

@@ -65,10 +65,24 @@ def safe_lines(text: str) -> str:
     return "\n".join(safe_line(line) for line in text.split("\n"))
 
 
+#: did-you-mean compares a word with at most this many choices (those closest in length), and
+#: only words up to MAX_HINT_WORD characters: its cost per hint is bounded whatever the input
+MAX_HINT_CHOICES = 200
+MAX_HINT_WORD = 100
+
+
 def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     """A 'did you mean ...?' hint, or None when nothing is close."""
     choices = list(choices)
-    close = difflib.get_close_matches(word, choices, n=n, cutoff=0.6)
+    if len(word) > MAX_HINT_WORD:
+        return None
+    # a ratio of 0.6 needs lengths within a factor of 4 of each other
+    lo, hi = len(word) / 4, len(word) * 4 + 1
+    near = [c for c in choices if lo <= len(c) <= hi and len(c) <= 4 * MAX_HINT_WORD]
+    if len(near) > MAX_HINT_CHOICES:
+        near.sort(key=lambda c: abs(len(c) - len(word)))
+        near = near[:MAX_HINT_CHOICES]
+    close = difflib.get_close_matches(word, near, n=n, cutoff=0.6)
     if not close:
         lowered = {c.lower(): c for c in choices}
         if word.lower() in lowered:
@@ -76,6 +90,21 @@ def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     if not close:
         return None
     return "did you mean " + " or ".join(repr(c) for c in close) + "?"
+
+
+class HintBudget:
+    """`did_you_mean` for one pass over one document, for its first `limit` questions only: a
+    file with 20,000 unknown nodes gets 20,000 errors, and hints on the first hundred of them
+    (each hint compares the word with up to MAX_HINT_CHOICES names)."""
+
+    def __init__(self, limit: int = 100):
+        self.left = limit
+
+    def __call__(self, word: str, choices: Iterable[str], n: int = 3) -> str | None:
+        if self.left <= 0:
+            return None
+        self.left -= 1
+        return did_you_mean(word, choices, n)
 
 
 @dataclass
@@ -99,13 +128,13 @@ class Diagnostic:
             if source_lines and 0 < self.loc.line <= len(source_lines):
                 line_text = source_lines[self.loc.line - 1].rstrip("\r\n")
         if line_text is not None and self.loc is not None:
+            col = self.loc.col or 1
+            if len(line_text) > 200:  # a window around the column (cut before expanding: linear time)
+                start = max(0, col - 80)
+                line_text = line_text[start:start + 160]
+                col -= start
             shown = line_text.expandtabs(4)
-            if len(shown) > 200:
-                start = max(0, (self.loc.col or 1) - 80)
-                shown = shown[start:start + 160]
-                caret_col = (self.loc.col or 1) - start
-            else:
-                caret_col = self.loc.col or 1
+            caret_col = len(line_text[:col - 1].expandtabs(4)) + 1
             prefix = shown[:max(0, caret_col - 1)]
             caret_col = len(printable(prefix)) + 1  # escapes widen what precedes the caret
             out.append(safe_line("    " + shown))
@@ -205,5 +234,5 @@ class ScriptError(BTError):
 __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
-    "NodeExecutionError", "ScriptError", "did_you_mean", "printable", "safe_line", "safe_lines",
+    "NodeExecutionError", "ScriptError", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
 ]

@@ -59,7 +59,7 @@ class SourceLoc:
 
     def source_lines(self) -> list[str] | None:
         if self.text is not None:
-            return self.text.splitlines()
+            return _split_text(self.text)
         if self.file and self.file in _EXCERPTS_ALLOWED:
             return _read_lines(self.file)
         return None
@@ -75,6 +75,12 @@ def allow_excerpts(path: str | None) -> None:
     """Let errors located in `path` quote its lines (the reader recognised the file's format)."""
     if path:
         _EXCERPTS_ALLOWED.add(path)
+
+
+@lru_cache(maxsize=8)
+def _split_text(text: str) -> list[str]:
+    # every diagnostic of a text input asks for its lines: split once (a str caches its hash)
+    return text.splitlines()
 
 
 @lru_cache(maxsize=64)

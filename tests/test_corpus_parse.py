@@ -68,13 +68,17 @@ def test_corpus_file(path):
             assert (d.code, d.loc.line, d.loc.col) == ("xml-syntax", 2, 23)
             return
         # the only other load failures are includes the flattened names broke
-        assert codes == {"include-not-found"}, [d.format() for d in diags]
+        # (an absolute include path outside the corpus folder is refused before it is looked for)
+        assert codes <= {"include-not-found", "outside-root"} and codes, [d.format() for d in diags]
         with open(path, encoding="utf-8") as fh:
             lines = fh.read().splitlines()
         for d in diags:
             assert d.loc.file == path
             assert lines[d.loc.line - 1][d.loc.col - 1:].startswith("<include")
-            assert d.message.startswith("included file not found: ")
+            if d.code == "outside-root":
+                assert d.message.startswith("included file /") and "outside the include root" in d.message
+            else:
+                assert d.message.startswith("included file not found: ")
         # without includes the file itself is fine
         doc = formats.load_file(path, resolve_includes=False)
         diags = schema.validate_document(doc) + v3.detect(doc)

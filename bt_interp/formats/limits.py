@@ -19,6 +19,15 @@ MAX_FILE_BYTES = 8 * 1024 * 1024
 MAX_DEPTH = 256
 #: the longest include chain
 MAX_INCLUDE_DEPTH = 32
+#: the most nodes one tree file may hold (XML elements below <BehaviorTree>; YAML: values, three
+#: per node), so a file near the size limit is refused in a second instead of parsed for minutes
+MAX_FILE_NODES = 100_000
+MAX_YAML_VALUES = 3 * MAX_FILE_NODES
+
+
+def count_error(loc: SourceLoc, what: str, limit: int) -> Diagnostic:
+    return Diagnostic(f"the file has more than {limit:,} {what}", loc,
+                      hint="tree files are small; split it into several files (<include>)", code="size-limit")
 
 _BOMS = (
     (codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
@@ -91,4 +100,4 @@ def _binary_error(data: bytes, offset: int, path: str | None) -> LoadError:
                                  hint="tree files are UTF-8 text (XML or YAML)", code="binary")])
 
 
-__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "decode_source", "size_error", "depth_error"]
+__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "MAX_FILE_NODES", "MAX_YAML_VALUES", "count_error", "decode_source", "size_error", "depth_error"]

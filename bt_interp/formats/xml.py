@@ -25,7 +25,7 @@ from typing import Any
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
                      TreeSpec)
-from .limits import MAX_DEPTH, decode_source, depth_error
+from .limits import MAX_DEPTH, MAX_FILE_NODES, count_error, decode_source, depth_error
 
 EXPLICIT_KINDS = ("Action", "Condition", "Control", "Decorator")
 MODEL_KINDS = EXPLICIT_KINDS + ("SubTree",)
@@ -76,7 +76,7 @@ _new = object.__new__
 class _Source:
     """The text of one file, shared by the lazily computed attribute locations of its nodes."""
 
-    __slots__ = ("text", "file", "loc_text", "_line_starts", "data", "_byte_line_starts")
+    __slots__ = ("text", "file", "loc_text", "_line_starts", "data", "_byte_line_starts", "_ascii", "_last")
 
     def __init__(self, text: str, file: str | None):
         self.text = text
@@ -85,6 +85,10 @@ class _Source:
         self._line_starts: list[int] | None = None
         self.data = b""  #: the UTF-8 bytes expat read (set by the reader)
         self._byte_line_starts: list[int] | None = None
+        self._ascii: bool | None = None
+        #: (line start, offset, column) of the last location made: columns on one long line are
+        #: counted from there, not from the line's start again (linear, not quadratic, time)
+        self._last = (-1, -1, 0)
 
     def loc_at_byte(self, offset: int) -> SourceLoc:
         """The SourceLoc of a byte offset in `data`, as expat counts it: lines end at LF, CR or
@@ -95,7 +99,17 @@ class _Source:
         import bisect
         line = bisect.bisect_right(starts, offset)
         start = starts[line - 1]
-        col = len(self.data[start:offset].decode("utf-8", errors="replace")) + 1
+        if self._ascii is None:
+            self._ascii = self.data.isascii()
+        if self._ascii:
+            col = offset - start + 1
+        else:
+            last_start, last_off, last_col = self._last
+            if last_start == start and last_off <= offset:
+                col = last_col + _chars(self.data, last_off, offset)
+            else:
+                col = _chars(self.data, start, offset) + 1
+            self._last = (start, offset, col)
         return SourceLoc(self.file, line, col, self.loc_text)
 
     def offset(self, line: int, col: int) -> int:
@@ -118,6 +132,12 @@ class _Source:
         import bisect
         line = bisect.bisect_right(self._line_starts, offset)
         return SourceLoc(self.file, line, offset - self._line_starts[line - 1] + 1, self.loc_text)
+
+
+def _chars(data: bytes, start: int, end: int) -> int:
+    """How many characters the UTF-8 bytes data[start:end] hold (both offsets are tag starts,
+    so character boundaries)."""
+    return len(data[start:end].decode("utf-8", errors="replace"))
 
 
 def _source_from(text: str, file: str | None) -> _Source:
@@ -274,6 +294,7 @@ class _Reader:
         new = _new
         NODE, TREE = _NODE, _TREE
         max_depth = MAX_DEPTH
+        max_nodes = MAX_FILE_NODES
         error = self.error
         # the schema check's shapes (`parse_with_shapes`): a node's shape is its tag, ID attribute,
         # attribute names and whether it has children; one node of each goes to `shapes`
@@ -285,7 +306,10 @@ class _Reader:
         pending = self.pending_comments
         special = _SPECIAL_TAGS
 
+        count = 0
+
         def start(tag: str, attrs: dict[str, str]) -> None:
+            nonlocal count
             top = stack[-1]
             kind = top[0]
             if kind == NODE or kind == TREE:
@@ -293,6 +317,10 @@ class _Reader:
                 if len(stack) > max_depth:
                     raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
                                                        loc_text)))
+                count += 1
+                if count > max_nodes:
+                    raise _Abort(count_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
+                                                       loc_text), "nodes", max_nodes))
                 if want_shapes:
                     if not attrs:
                         key: Any = tag

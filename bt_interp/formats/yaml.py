@@ -35,7 +35,7 @@ import yaml as _pyyaml
 from ..errors import Diagnostic, LoadError
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
                      TreeSpec)
-from .limits import MAX_DEPTH, decode_source, depth_error
+from .limits import MAX_DEPTH, MAX_YAML_VALUES, count_error, decode_source, depth_error
 from .xml import EXPLICIT_KINDS, own_models, own_trees
 
 _Loader = getattr(_pyyaml, "CSafeLoader", None) or _pyyaml.SafeLoader
@@ -217,9 +217,14 @@ def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tup
     documents = 0
     E = _pyyaml.events
     ev: Any  # one of the event classes, told apart by `type(ev) is` (faster than isinstance)
+    values = 0
     for ev in _pyyaml.parse(text, Loader=_Loader):
         cls = type(ev)
         if cls is E.ScalarEvent or cls is E.MappingStartEvent or cls is E.SequenceStartEvent:
+            values += 1
+            if values > MAX_YAML_VALUES:
+                raise _Refused(count_error(loc(ev.start_mark), "YAML values (scalars, lists, mappings)",
+                                           MAX_YAML_VALUES))
             if ev.anchor is not None:
                 raise _Refused(Diagnostic(f"YAML anchors (&{ev.anchor}) are not allowed in tree files", loc(ev.start_mark),
                                           hint="write the node out again, or make it a SubTree and use it twice",
