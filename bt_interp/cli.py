@@ -410,8 +410,10 @@ def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
     from . import formats
 
     if from_v3:
-        from .formats import v3
-        text = Path(file).read_text(encoding="utf-8", errors="replace")
+        from . import confine
+        from .formats import limits, v3
+        confine.resolve(file, confine.roots_for(file, include_roots), None, "tree file")
+        text = limits.decode_source(formats.read_file(file), file)  # a regular file, size-checked
         out, diags = v3.convert(text, path=file)
         for d in diags:
             _echo_err(d.format())
@@ -428,11 +430,28 @@ def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
             else:
                 to_fmt = "xml" if doc.source_format == "yaml" else "yaml"
         out = formats.dumps(doc, to_fmt)
+    _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
         Path(output).write_text(out, encoding="utf-8")
         click.echo(f"wrote {output}")
     else:
         click.echo(out, nl=False)
+
+
+def _loads_back(out: str, fmt: str, file: str) -> None:
+    """Whatever `convert` writes must load: refuse (exit 2) rather than write a file `btrun` would
+    then reject (a limit of the output format that the input format does not have)."""
+    from . import formats
+    from .errors import LoadError
+    from .model import SourceLoc
+    try:
+        formats.parse(out, format=fmt)
+    except LoadError as exc:
+        first = exc.diagnostics[0]
+        raise LoadError([Diagnostic(f"the {fmt.upper()} this file converts to would not load back "
+                                    f"({first.message})", SourceLoc(file),
+                                    hint="nothing was written; split the tree into SubTrees or files",
+                                    code="convert")]) from None
 
 
 @main.command("replay")

@@ -209,7 +209,7 @@ def test_deep_xml_nesting_hits_the_depth_limit():
     text = '<root BTCPP_format="4"><BehaviorTree ID="T">' + "<Inverter>" * n + "<A/>" + "</Inverter>" * n
     err = refused(text + "</BehaviorTree></root>", format="xml")
     d = located(err, 1, code="depth-limit")
-    assert d.message == f"elements are nested more than {limits.MAX_DEPTH} levels deep"
+    assert d.message == f"nodes are nested more than {limits.MAX_DEPTH} levels deep"
     assert d.hint == "split the tree into SubTrees"
 
 
@@ -217,7 +217,7 @@ def test_deep_yaml_nesting_hits_the_depth_limit():
     n = 100_000
     err = refused("trees: " + "[" * n + "]" * n + "\n", format="yaml")
     d = located(err, 1, code="depth-limit")
-    assert d.message == f"mappings and lists are nested more than {limits.MAX_DEPTH} levels deep"
+    assert d.message == f"mappings and lists are nested more than {limits.MAX_YAML_NESTING} levels deep"
 
 
 def test_50_mb_file_is_refused_before_reading(tmp_path):

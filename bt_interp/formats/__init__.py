@@ -61,12 +61,19 @@ def _note(data: str | bytes, path: str | None, fmt: str) -> None:
         allow_excerpts(path)
 
 
+def _deep_enough() -> None:
+    # the readers and writers recurse once or more per node level, up to limits.MAX_DEPTH
+    from ..expansion import ensure_recursion_limit
+    ensure_recursion_limit()
+
+
 def parse(data: str | bytes, *, path: str | None = None, format: str | None = None) -> Document:
     """Parse one tree file's content (XML or YAML) into a Document. Includes are not resolved."""
     fmt = format or detect_format(data, path)
     if fmt not in ("xml", "yaml"):
         raise ValueError(f"unknown tree format {fmt!r} (expected 'xml' or 'yaml')")
     _note(data, path, fmt)
+    _deep_enough()
     if fmt == "xml":
         return xml_format.parse(data, path=path)
     from . import yaml as yaml_format
@@ -80,12 +87,14 @@ def parse_with_shapes(data: str | bytes, *, path: str | None = None,
     fmt = format or detect_format(data, path)
     if fmt == "xml":
         _note(data, path, fmt)
+        _deep_enough()
         return xml_format.parse_with_shapes(data, path=path)
     return parse(data, path=path, format=fmt), None
 
 
 def dumps(doc: Document, format: str) -> str:
     """The document as XML or YAML text."""
+    _deep_enough()
     if format == "xml":
         return xml_format.dumps(doc)
     if format == "yaml":

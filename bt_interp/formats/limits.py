@@ -15,8 +15,12 @@ from ..model import SourceLoc
 
 #: the largest tree file read (a 10,000-node file is about 0.5 MB; parsing a file near the limit still takes only seconds)
 MAX_FILE_BYTES = 8 * 1024 * 1024
-#: the deepest element/node nesting accepted (libxml2's own default is 256)
+#: the deepest tree accepted, in node levels (the root node is level 1), the same for XML, YAML
+#: and SubTree chains (expanded; see `bt_interp.expansion`); libxml2's own default is 256
 MAX_DEPTH = 256
+#: the deepest raw YAML nesting (a named node with children is three levels: the node's mapping,
+#: its fields, the children list): a safety net before the node depth is checked
+MAX_YAML_NESTING = 3 * MAX_DEPTH + 8
 #: the longest include chain
 MAX_INCLUDE_DEPTH = 32
 #: the most nodes one tree file may hold (XML elements below <BehaviorTree>; YAML: values, three
@@ -41,9 +45,26 @@ def size_error(size: int, path: str | None) -> LoadError:
         SourceLoc(path), hint="tree files are small; is this the right file?", code="size-limit")])
 
 
-def depth_error(loc: SourceLoc, what: str = "elements") -> Diagnostic:
-    return Diagnostic(f"{what} are nested more than {MAX_DEPTH} levels deep", loc,
+def depth_error(loc: SourceLoc, what: str = "nodes", limit: int = MAX_DEPTH) -> Diagnostic:
+    return Diagnostic(f"{what} are nested more than {limit} levels deep", loc,
                       hint="split the tree into SubTrees", code="depth-limit")
+
+
+def tree_depth_diagnostics(doc) -> list[Diagnostic]:
+    """A depth error for each tree of `doc` deeper than MAX_DEPTH node levels, at its first node
+    past the limit (counted without recursion)."""
+    out = []
+    for tree in doc.trees.values():
+        if tree.root is None:
+            continue
+        stack = [(tree.root, 1)]
+        while stack:
+            node, d = stack.pop()
+            if d > MAX_DEPTH:
+                out.append(depth_error(node.loc))
+                break
+            stack.extend((c, d + 1) for c in node.children)
+    return out
 
 
 def _loc_of_offset(data: bytes, offset: int, path: str | None) -> SourceLoc:
@@ -100,4 +121,4 @@ def _binary_error(data: bytes, offset: int, path: str | None) -> LoadError:
                                  hint="tree files are UTF-8 text (XML or YAML)", code="binary")])
 
 
-__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "MAX_FILE_NODES", "MAX_YAML_VALUES", "count_error", "decode_source", "size_error", "depth_error"]
+__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "MAX_FILE_NODES", "MAX_YAML_VALUES", "count_error", "MAX_YAML_NESTING", "tree_depth_diagnostics", "decode_source", "size_error", "depth_error"]

@@ -314,7 +314,7 @@ class _Reader:
             kind = top[0]
             if kind == NODE or kind == TREE:
                 parent = top[1]
-                if len(stack) > max_depth:
+                if len(stack) > max_depth + 2:  # below <root> and <BehaviorTree>: node levels
                     raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
                                                        loc_text)))
                 count += 1
@@ -426,7 +426,7 @@ class _Reader:
         self.pending_comments.clear()
         push = self.stack.append
         if len(self.stack) > MAX_DEPTH:
-            raise _Abort(depth_error(loc))
+            raise _Abort(depth_error(loc, "elements"))
         if kind == -1:
             self.root_seen = True
             if tag != "root":

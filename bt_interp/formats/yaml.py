@@ -35,7 +35,8 @@ import yaml as _pyyaml
 from ..errors import Diagnostic, LoadError
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
                      TreeSpec)
-from .limits import MAX_DEPTH, MAX_YAML_VALUES, count_error, decode_source, depth_error
+from .limits import (MAX_DEPTH, MAX_YAML_NESTING, MAX_YAML_VALUES, count_error, decode_source, depth_error,
+                     tree_depth_diagnostics)
 from .xml import EXPLICIT_KINDS, own_models, own_trees
 
 _Loader = getattr(_pyyaml, "CSafeLoader", None) or _pyyaml.SafeLoader
@@ -272,8 +273,8 @@ def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tup
                         frame[1][key] = (frame[3][0], frame[3][1], mark[0], mark[1])
                     frame[2] = _NO_KEY
             if cls is not E.ScalarEvent:
-                if len(stack) >= MAX_DEPTH:
-                    raise _Refused(depth_error(loc(ev.start_mark), "mappings and lists"))
+                if len(stack) >= MAX_YAML_NESTING:
+                    raise _Refused(depth_error(loc(ev.start_mark), "mappings and lists", MAX_YAML_NESTING))
                 stack.append([value, marks.by_id[id(value)], _NO_KEY, None])
         elif cls is E.MappingEndEvent or cls is E.SequenceEndEvent:
             stack.pop()
@@ -466,6 +467,9 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     doc = builder.build()
     if builder.diags:
         raise LoadError(builder.diags)
+    deep = tree_depth_diagnostics(doc)  # the node depth, as XML counts it
+    if deep:
+        raise LoadError(deep)
     return doc
 
 
