@@ -303,7 +303,7 @@ def _yaml_error_diag(exc: _pyyaml.YAMLError, path: str | None, text: str) -> Dia
                           hint="tree files are printable UTF-8 text", code="yaml-syntax")
     problem = getattr(exc, "problem", None) or str(exc)
     if "maximum nesting depth" in problem and mark is not None:  # libyaml's own limit
-        return depth_error(SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), "mappings and lists")
+        return depth_error(SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), "mappings and lists", MAX_YAML_NESTING)
     context = getattr(exc, "context", None)
     msg = f"malformed YAML: {problem}" + (f" ({context})" if context else "")
     hint = None
@@ -445,7 +445,7 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     except _pyyaml.YAMLError as exc:
         raise LoadError(diags + [_yaml_error_diag(exc, path, text)]) from None
     except RecursionError:  # pragma: no cover - the depth limit comes first
-        raise LoadError([depth_error(SourceLoc(path, 1, 1), "mappings and lists")]) from None
+        raise LoadError([depth_error(SourceLoc(path, 1, 1), "mappings and lists", MAX_YAML_NESTING)]) from None
     loc_text = None if path else text
     if raw is None:
         raise LoadError(diags + [Diagnostic("file is empty", SourceLoc(path, 1, 1, loc_text),
