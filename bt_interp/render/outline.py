@@ -26,7 +26,7 @@ def _label(spec: NodeSpec) -> str:
         attrs.append(f"_autoremap={spec.meta['_autoremap']}")
     if attrs:
         head += "  (" + ", ".join(attrs) + ")"
-    return head
+    return printable(head)  # one line, whatever the names and values hold
 
 
 def outline(doc: Document, tree_id: str | None = None, *, expand_subtrees: bool = False,
