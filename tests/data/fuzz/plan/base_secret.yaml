@@ -1,0 +1,2 @@
+base: ../secret.xml
+faults: {kinds: [leak]}

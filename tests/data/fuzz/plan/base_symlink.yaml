@@ -1,0 +1,2 @@
+base: link.xml
+faults: {kinds: [leak]}

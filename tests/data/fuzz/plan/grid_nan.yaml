@@ -1,0 +1,3 @@
+base: nominal
+grid:
+  world.current.north: [.nan]

@@ -1,0 +1,1 @@
+<root BTCPP_format="4" main_tree_to_execute="T"><include path="sub"/><BehaviorTree ID="T"><AlwaysSuccess/></BehaviorTree></root>

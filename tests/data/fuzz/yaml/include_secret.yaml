@@ -1,0 +1,3 @@
+includes: [../secret.xml, link.xml, .env]
+trees:
+  T: AlwaysSuccess

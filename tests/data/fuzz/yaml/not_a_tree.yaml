@@ -1,0 +1,1 @@
+token: FUZZ-CANARY-91b2

@@ -1,0 +1,403 @@
+"""Fuzzing every reader of outside input (hypothesis): tree files (XML, YAML, includes), the
+script lexer/parser/evaluator, scenarios, campaign plans and traces.
+
+Inputs are structure-aware (trees built from real node IDs, includes aimed inside and outside
+the root, scripts from the language's tokens) and byte or line mutations of real files (the
+corpus in `../shared/corpus/btcpp/`, `trees/`, `scenarios/`, `campaigns/`).  Each input must
+end in success or a located bt_interp error (what the CLI turns into exit 0, 1 or 2: never an
+internal error), print no raw control character, open no file outside the root (an audit hook;
+the secret next to the root is never opened) and stay small (a tracemalloc peak).
+
+Profiles: CI runs a bounded, derandomised one (about a minute in all); `FUZZ_LONG=1` runs many
+more examples with fresh randomness.  An input that ever failed is kept under
+`tests/data/fuzz/<target>/` and replayed by `test_fuzz_corpus` (with `FUZZ_SAVE=1`, a failing
+input found here is written there).
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+import sys
+import tracemalloc
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bt_interp import formats
+from bt_interp.errors import BTError
+from bt_interp.registry import Registry
+
+REPO = Path(__file__).resolve().parent.parent
+CORPUS_DIR = Path(__file__).resolve().parent / "data" / "fuzz"
+LONG = bool(os.environ.get("FUZZ_LONG"))
+SAVE = bool(os.environ.get("FUZZ_SAVE")) or LONG
+CANARY = "FUZZ-CANARY-91b2"
+
+
+def profile(ci_examples: int):
+    return settings(max_examples=ci_examples * 40 if LONG else ci_examples, deadline=None,
+                    derandomize=not LONG, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                           HealthCheck.filter_too_much, HealthCheck.function_scoped_fixture])
+
+
+# -- the sandbox: a root with files to include, a secret beside it -----------------------------
+BASE = Path(os.environ.get("TMPDIR", "/tmp")) / f"bt_fuzz_{os.getpid()}"
+ROOT = BASE / "root"
+SECRET = BASE / "secret.xml"
+
+
+def _sandbox() -> None:
+    if ROOT.is_dir():
+        return
+    (ROOT / "sub").mkdir(parents=True)
+    SECRET.write_text(f'<root BTCPP_format="4"><BehaviorTree ID="S"><{CANARY}/></BehaviorTree></root>\n{CANARY}\n')
+    (ROOT / "inc.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="Inc"><AlwaysSuccess/></BehaviorTree></root>\n')
+    (ROOT / "sub" / "inc.yaml").write_text("trees:\n  IncY:\n    AlwaysFailure\n")
+    (ROOT / "link.xml").symlink_to(SECRET)
+    (ROOT / ".env").write_text(f"TOKEN={CANARY}\n")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def sandbox():
+    _sandbox()
+    yield
+    import shutil
+    shutil.rmtree(BASE, ignore_errors=True)
+
+
+_opened: list[str] = []
+_watch = [False]
+
+
+def _audit(event: str, args: tuple) -> None:
+    if _watch[0] and event == "open" and isinstance(args[0], (str, bytes, os.PathLike)):
+        _opened.append(os.fsdecode(args[0]))
+
+
+sys.addaudithook(_audit)
+
+
+def _check_text(text: str) -> None:
+    assert CANARY not in text
+    for ch in text:
+        assert ch in "\n\t" or not (ord(ch) < 32 or 0x7f <= ord(ch) < 0xa0), repr(ch)
+
+
+def guarded(target: str, data: bytes, fn) -> None:
+    """Run `fn()`: it may succeed or raise a located BTError; anything else fails the case (and,
+    with FUZZ_SAVE, keeps the input under tests/data/fuzz/<target>/)."""
+    _sandbox()
+    _opened.clear()
+    tracemalloc.start()
+    _watch[0] = True
+    try:
+        try:
+            fn()
+        except BTError as exc:
+            for d in exc.diagnostics:
+                assert d.loc is not None, d
+                _check_text(d.format())
+                json.dumps(d.as_dict())
+        finally:
+            _watch[0] = False
+        peak = tracemalloc.get_traced_memory()[1]
+        assert peak < 200e6, f"peak memory {peak / 1e6:.0f} MB"
+        real_secret = os.path.realpath(SECRET)
+        for p in _opened:
+            real = os.path.realpath(p)
+            assert real != real_secret, "the secret outside the root was opened"
+            assert not real.startswith(str(BASE.resolve()) + os.sep) or real.startswith(str(ROOT.resolve())), real
+            assert not real.startswith("/proc/") and not real.startswith("/dev/"), real
+    except BaseException:
+        if SAVE:
+            d = CORPUS_DIR / target
+            d.mkdir(parents=True, exist_ok=True)
+            (d / hashlib.sha256(data).hexdigest()[:16]).write_bytes(data)
+        raise
+    finally:
+        tracemalloc.stop()
+        _watch[0] = False
+
+
+# -- targets -------------------------------------------------------------------------------------
+_REGISTRY = Registry()
+
+
+def tree_target(data: bytes, suffix: str = ".xml") -> None:
+    """validate (includes resolved inside ROOT), then load and tick what validates."""
+    from bt_interp.api import build
+    from bt_interp.cli import validate_file
+    path = ROOT / f"fuzz{suffix}"
+    path.write_bytes(data)
+
+    def run():
+        diags = validate_file(str(path), _REGISTRY)
+        for d in diags:
+            assert d.loc is not None
+            _check_text(d.format())
+        if any(d.severity == "error" for d in diags):
+            return
+        doc = formats.load_file(str(path))
+        for fmt in ("xml", "yaml"):  # whatever convert writes loads back
+            formats.parse(formats.dumps(doc, fmt), format=fmt)
+        tree = build(doc, _REGISTRY)
+        for _ in range(3):
+            tree.tick()
+        tree.halt()
+    guarded("yaml" if suffix == ".yaml" else "xml", data, run)
+
+
+def script_target(data: bytes) -> None:
+    from bt_interp.script import DictEnv, compile_script
+    source = data.decode("utf-8", "replace")
+
+    def run():
+        from bt_interp.model import SourceLoc
+        script = compile_script(source, SourceLoc(None, 1, 1, text=source))
+        env = DictEnv({"x": 1.0, "s": "ab", "flag": True})
+        for _ in range(3):
+            script.run(env)
+    guarded("script", data, run)
+
+
+def scenario_target(data: bytes) -> None:
+    from bt_interp.backends.sim import Simulator
+    from bt_interp.backends.sim.scenario import load_scenario
+    path = ROOT / "scenario.yaml"
+    path.write_bytes(data)
+
+    def run():
+        sc = load_scenario(str(path))
+        Simulator(sc, seed=1)
+    guarded("scenario", data, run)
+
+
+def plan_target(data: bytes) -> None:
+    from bt_interp.campaign import load_plan
+    path = ROOT / "plan.yaml"
+    path.write_bytes(data)
+
+    def run():
+        plan = load_plan(str(path))
+        if len(plan.data.get("faults", {}).get("kinds", []) or []) * 1 < 50 and \
+                int((plan.data.get("samples") or {}).get("count", 0)) <= 20:
+            plan.expand()
+    guarded("plan", data, run)
+
+
+def trace_target(data: bytes) -> None:
+    from bt_interp.render.draw import statuses_from_trace
+    from bt_interp.render.narrative import replay
+    from bt_interp.trace import read_jsonl
+    path = ROOT / "trace.jsonl"
+    path.write_bytes(data)
+
+    def run():
+        records = read_jsonl(str(path))
+        lines: list[str] = []
+        replay(records, lines.append)
+        statuses_from_trace(records)
+        for line in lines:
+            _check_text(line)
+    guarded("trace", data, run)
+
+
+TARGETS = {"xml": tree_target, "yaml": lambda d: tree_target(d, ".yaml"), "script": script_target,
+           "scenario": scenario_target, "plan": plan_target, "trace": trace_target}
+
+
+# -- inputs ----------------------------------------------------------------------------------------
+def _files(pattern: str) -> list[bytes]:
+    return [Path(p).read_bytes() for p in sorted(glob.glob(pattern, recursive=True)) if os.path.isfile(p)]
+
+
+XML_SEEDS = _files("/work/shared/corpus/btcpp/*.xml") or _files(str(REPO / "tests/data/**/*.xml"))
+XML_SEEDS += _files(str(REPO / "trees/**/*.xml"))
+YAML_SEEDS = _files(str(REPO / "trees/**/*.yaml"))
+SCENARIO_SEEDS = _files(str(REPO / "scenarios/*.yaml"))
+PLAN_SEEDS = _files(str(REPO / "campaigns/*.yaml"))
+
+TOKENS = [b"<include path=\"../secret.xml\"/>", b"<include path=\"link.xml\"/>", b"<include path=\"/proc/self/environ\"/>",
+          b"<include path=\".env\"/>", b"<include path=\"inc.xml\"/>", b"<include path=\"/dev/zero\"/>",
+          b"<!DOCTYPE r [<!ENTITY e SYSTEM \"file:///etc/passwd\">]>", b"&e;", b"&#27;", b"&#10;::add-mask::x",
+          b"\x00", b"\x1b[2J", b"\r", b"]]>", b"<![CDATA[", b"<SubTree ID=\"T\"/>", b"<Repeat num_cycles=\"-1\">",
+          b"{x}", b"\"", b"'", b"<", b">", b"/>", b"\xff\xfe", b"\xc3", b"*a", b"&a ", b"!!python/object:os.system",
+          b"\n---\n", b"includes: [../secret.xml]\n", b"  - SubTree: {ID: T}\n", b"code=\"" + b"(" * 60 + b"\"",
+          b".nan", b".inf", b"-1", b"1e400", b"99999999999999999999", b"[", b"{", b"\t"]
+
+
+@st.composite
+def mutated(draw, seeds: list[bytes]):
+    data = bytearray(draw(st.sampled_from(seeds)))
+    for _ in range(draw(st.integers(1, 6))):
+        op = draw(st.integers(0, 4))
+        pos = draw(st.integers(0, len(data))) if data else 0
+        if op == 0 and data:
+            data[min(pos, len(data) - 1)] = draw(st.integers(0, 255))
+        elif op == 1:
+            data[pos:pos] = draw(st.sampled_from(TOKENS))
+        elif op == 2:
+            data[pos:pos] = draw(st.binary(max_size=8))
+        elif op == 3 and data:
+            end = draw(st.integers(pos, min(len(data), pos + 200)))
+            del data[pos:end]
+        else:
+            end = draw(st.integers(pos, min(len(data), pos + 200)))
+            data[pos:pos] = data[pos:end]
+    return bytes(data)
+
+
+_IDS = sorted(nt.id for nt in _REGISTRY)[:80] + ["SubTree", "Unknown", "Script", "Sleep", "Repeat"]
+_VALUES = st.one_of(st.sampled_from(["1", "-1", "0", "{x}", "{=}", "true", "x := x + 1", "1e309", "nan",
+                                     "(" * 30, "s:='a'..s", "", "\x1b[31m", "::add-mask::y", "T", "Inc"]),
+                    st.text(max_size=12))
+_ATTRS = st.sampled_from(["num_cycles", "num_attempts", "msec", "code", "ID", "name", "if", "else",
+                          "_skipIf", "_while", "_onSuccess", "value", "key", "_autoremap", "queue"])
+
+
+@st.composite
+def xml_tree(draw):
+    def node(depth):
+        tag = draw(st.sampled_from(_IDS))
+        attrs = draw(st.dictionaries(_ATTRS, _VALUES, max_size=3))
+        a = "".join(f' {k}="{_esc(v)}"' for k, v in attrs.items())
+        kids = [] if depth > 4 else [node(depth + 1) for _ in range(draw(st.integers(0, 3)))]
+        return f"<{tag}{a}/>" if not kids else f"<{tag}{a}>{''.join(kids)}</{tag}>"
+    incs = draw(st.lists(st.sampled_from(["inc.xml", "sub/inc.yaml", "../secret.xml", "link.xml", ".env",
+                                          str(SECRET), "/proc/self/environ", "/dev/zero", "sub", "nope.xml",
+                                          "fuzz.xml", "file:///etc/passwd"]), max_size=3))
+    trees = draw(st.lists(st.sampled_from(["T", "A", "B", "Inc"]), min_size=1, max_size=3, unique=True))
+    body = "".join(f'<include path="{i}"/>' for i in incs)
+    body += "".join(f'<BehaviorTree ID="{t}">{node(0)}</BehaviorTree>' for t in trees)
+    main = draw(st.sampled_from(trees + ["Nope"]))
+    return f'<root BTCPP_format="4" main_tree_to_execute="{main}">{body}</root>'.encode()
+
+
+def _esc(v: str) -> str:
+    return v.replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
+
+
+@st.composite
+def yaml_tree(draw):
+    import yaml
+
+    def node(depth):
+        nid = draw(st.sampled_from(_IDS))
+        attrs = draw(st.dictionaries(_ATTRS, _VALUES, max_size=3))
+        kids = [] if depth > 4 else [node(depth + 1) for _ in range(draw(st.integers(0, 3)))]
+        if kids:
+            attrs["children"] = kids
+        return {nid: attrs} if attrs else nid
+    data = {"btcpp_format": 4, "trees": {t: node(0) for t in draw(st.lists(st.sampled_from(["T", "A"]),
+                                                                           min_size=1, max_size=2, unique=True))}}
+    if draw(st.booleans()):
+        data["includes"] = draw(st.lists(st.sampled_from(["inc.xml", "../secret.xml", "link.xml", ".env",
+                                                          str(SECRET)]), max_size=2))
+    return yaml.safe_dump(data, allow_unicode=True).encode()
+
+
+_SCRIPT_TOKENS = ["x", "s", "flag", "1", "2.5", "'a'", "\"b\"", "+", "-", "*", "/", "..", ":=", "=", "+=", "==",
+                  "!=", "<", ">", "&&", "||", "!", "~", "&", "|", "^", "?", ":", "(", ")", ";", " ", "true",
+                  "0x1F", "1e308", "nan", "\x00", "\x1b", "s:=s+s", "s:=s..s"]
+
+
+JSON_VALUES = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=10),
+                           lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4),
+                           max_leaves=20)
+RECORD_KEYS = ["type", "tick", "time", "path", "node_id", "name", "old", "new", "kind", "detail", "data", "t",
+               "x", "y", "depth", "summary", "outcome", "status", "file", "tree", "seed", "faults"]
+
+
+@st.composite
+def trace_lines(draw):
+    lines = []
+    for _ in range(draw(st.integers(1, 6))):
+        rec = draw(st.dictionaries(st.sampled_from(RECORD_KEYS), JSON_VALUES | st.sampled_from(
+            ["status", "sim", "run", "summary", "sample", "IDLE", "RUNNING", "SUCCESS", "/T"]), max_size=8))
+        if draw(st.booleans()):
+            rec["type"] = draw(st.sampled_from(["status", "sim", "run", "summary", "sample", "other"]))
+        lines.append(json.dumps(rec) if draw(st.integers(0, 9)) else json.dumps(draw(JSON_VALUES)))
+    return ("\n".join(lines) + "\n").encode()
+
+
+def _real_trace() -> bytes:
+    from bt_interp.trace import JsonlTrace
+    import io
+    buf = io.StringIO()
+    from bt_interp import loads
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><AlwaysSuccess/><Sleep msec="1"/>'
+                 "</Sequence></BehaviorTree></root>")
+    t = JsonlTrace(buf)
+    t.record({"type": "run", "file": "t.xml", "tree": "T", "sim": False, "scenario": None, "seed": None, "rate": 10})
+    tree.add_listener(t)
+    for _ in range(3):
+        tree.tick()
+    t.record({"type": "summary", "status": "SUCCESS", "outcome": "success", "ticks": 3, "sim_time": None,
+              "summary": {"distance": 1.0, "faults": []}, "plugin_errors": []})
+    return buf.getvalue().encode()
+
+
+TRACE_SEEDS = [_real_trace()]
+
+
+# -- the tests -----------------------------------------------------------------------------------
+@profile(250)
+@given(mutated(XML_SEEDS))
+def test_fuzz_xml_mutations(data):
+    tree_target(data)
+
+
+@profile(250)
+@given(xml_tree())
+def test_fuzz_xml_structured(data):
+    tree_target(data)
+
+
+@profile(150)
+@given(st.one_of(mutated(YAML_SEEDS), yaml_tree()))
+def test_fuzz_yaml(data):
+    tree_target(data, ".yaml")
+
+
+@profile(600)
+@given(st.one_of(st.lists(st.sampled_from(_SCRIPT_TOKENS), max_size=40).map(lambda t: "".join(t).encode()),
+                 st.binary(max_size=60)))
+def test_fuzz_script(data):
+    script_target(data)
+
+
+@profile(150)
+@given(mutated(SCENARIO_SEEDS))
+def test_fuzz_scenario(data):
+    scenario_target(data)
+
+
+@profile(100)
+@given(mutated(PLAN_SEEDS))
+def test_fuzz_plan(data):
+    plan_target(data)
+
+
+@profile(300)
+@given(st.one_of(mutated(TRACE_SEEDS), trace_lines(), st.binary(max_size=200)))
+def test_fuzz_trace(data):
+    trace_target(data)
+
+
+KEPT = sorted(glob.glob(str(CORPUS_DIR / "*" / "*")))
+
+
+@pytest.mark.parametrize("path", KEPT, ids=lambda p: "/".join(Path(p).parts[-2:]))
+def test_fuzz_corpus(path):
+    """Every input that ever failed, replayed."""
+    TARGETS[Path(path).parent.name](Path(path).read_bytes())
+
+
+def test_the_corpus_is_replayed():
+    assert {Path(p).parent.name for p in KEPT} == set(TARGETS)
