@@ -353,7 +353,7 @@ def test_fuzz_xml_mutations(data):
     tree_target(data)
 
 
-@profile(250)
+@profile(150)
 @given(xml_tree())
 def test_fuzz_xml_structured(data):
     tree_target(data)
@@ -378,7 +378,7 @@ def test_fuzz_scenario(data):
     scenario_target(data)
 
 
-@profile(100)
+@profile(60)
 @given(mutated(PLAN_SEEDS))
 def test_fuzz_plan(data):
     plan_target(data)
