@@ -21,9 +21,12 @@ from __future__ import annotations
 import fnmatch
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator
+
+from . import confine
 
 XML_SUFFIXES = (".xml", ".btproj")
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -56,7 +59,10 @@ def tree_kind(path: str | Path) -> str | None:
     if suffix not in TREE_SUFFIXES:
         return f"not a tree file type ({suffix or 'no extension'})"
     try:
-        size = p.stat().st_size
+        st = p.stat()
+        if not stat.S_ISREG(st.st_mode):
+            return None  # a FIFO or device is never opened here: the reader refuses it, located
+        size = st.st_size
         with open(p, "rb") as fh:
             data = fh.read(_HEAD if size > MAX_FILE_BYTES else size + 1)
     except OSError as exc:
@@ -190,6 +196,9 @@ def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Disco
             seen.add(str(f))
             if _excluded(f, excl):
                 out.skipped.append((str(f), "excluded"))
+                continue
+            if walked and not confine.inside(os.path.realpath(f), (os.path.realpath(path),)):
+                out.trees.append(str(f))  # a symlink out of the folder: not read here, refused by the reader
                 continue
             why = tree_kind(f)
             if why is None:

@@ -252,9 +252,12 @@ def test_included_non_tree_file_inside_the_root_is_named_not_shown(tmp_path):
 def test_a_non_tree_file_named_directly_is_never_quoted(tmp_path, content):
     f = tmp_path / "x.yaml"
     f.write_text(content)
-    for fmt in ("text", "json", "github"):
-        code, out = btrun("validate", "--format", fmt, f)
-        assert code == 1 and CANARY not in out, out
+    for args in (["--format", "text"], ["--format", "json"], ["--format", "github"], ["--verbose"]):
+        code, out = btrun("validate", *args, f)  # skipped as not a tree (exit 0), or refused (exit 1)
+        assert CANARY not in out, out
+    for command in (["show"], ["convert"], ["run"], ["draw", "-o", tmp_path / "o.svg"]):
+        code, out = btrun(*command, f)
+        assert code == 2 and CANARY not in out, out
 
 
 @pytest.mark.parametrize("special", ["/dev/zero", "/dev/null", "fifo", "dir"])
