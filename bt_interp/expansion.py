@@ -56,7 +56,7 @@ def _measure(root: NodeSpec | None, done: dict[str, Expanded], trees: dict) -> E
         nodes += 1
         if d > depth:
             depth = d
-        if n.id == "SubTree" and n.ref in trees:
+        if n.id == "SubTree" and n.ref is not None and n.ref in trees:
             sub = done.get(n.ref)
             if sub is not None:
                 nodes += sub.nodes
