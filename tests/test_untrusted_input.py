@@ -33,9 +33,18 @@ def _audit(event: str, args: tuple) -> None:
 sys.addaudithook(_audit)
 
 
+# the peak resident memory of this process image: VmHWM (ru_maxrss would carry over the forking
+# parent's peak across exec on Linux)
 _CHILD = ("import atexit, resource, sys\n"
-          "atexit.register(lambda: sys.stderr.write("
-          "'\\nMAXRSS_KB=%d\\n' % resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))\n"
+          "def peak():\n"
+          "    try:\n"
+          "        for line in open('/proc/self/status'):\n"
+          "            if line.startswith('VmHWM:'):\n"
+          "                return int(line.split()[1])\n"
+          "    except OSError:\n"
+          "        pass\n"
+          "    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+          "atexit.register(lambda: sys.stderr.write('\\nMAXRSS_KB=%d\\n' % peak()))\n"
           "from bt_interp.cli import main\n"
           "sys.argv = ['btrun'] + sys.argv[1:]\n"
           "main()\n")
