@@ -55,6 +55,8 @@ class RunOptions:
     pacer: Any = None
     connect: str | None = None  # --backend mavlink: the connection string
     vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
+    #: folders besides the tree's (and the scenario's) own whose files they may refer to
+    include_roots: tuple[str, ...] = ()
 
 
 @dataclass
@@ -126,7 +128,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
         if opts.scenario_data is not None:
             scenario = opts.scenario_data
         elif opts.scenario or opts.sim:
-            scenario = load_scenario(opts.scenario or "nominal")
+            scenario = load_scenario(opts.scenario or "nominal", include_roots=opts.include_roots)
         else:
             scenario = None
         if opts.sim:
@@ -151,7 +153,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
         vehicle, clock = NullVehicle(), WallClock()
     try:
         tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
-                    blackboard=blackboard)
+                    blackboard=blackboard, include_roots=opts.include_roots)
         if sim is None and opts.need_backend:
             _refuse_without_backend(tree, registry, opts.file)
     except BaseException:

@@ -35,7 +35,8 @@ import yaml as _pyyaml
 from ..errors import Diagnostic, LoadError
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
                      TreeSpec)
-from .limits import MAX_DEPTH, decode_source, depth_error
+from .limits import (MAX_DEPTH, MAX_YAML_NESTING, MAX_YAML_VALUES, count_error, decode_source, depth_error,
+                     tree_depth_diagnostics)
 from .xml import EXPLICIT_KINDS, own_models, own_trees
 
 _Loader = getattr(_pyyaml, "CSafeLoader", None) or _pyyaml.SafeLoader
@@ -217,9 +218,14 @@ def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tup
     documents = 0
     E = _pyyaml.events
     ev: Any  # one of the event classes, told apart by `type(ev) is` (faster than isinstance)
+    values = 0
     for ev in _pyyaml.parse(text, Loader=_Loader):
         cls = type(ev)
         if cls is E.ScalarEvent or cls is E.MappingStartEvent or cls is E.SequenceStartEvent:
+            values += 1
+            if values > MAX_YAML_VALUES:
+                raise _Refused(count_error(loc(ev.start_mark), "YAML values (scalars, lists, mappings)",
+                                           MAX_YAML_VALUES))
             if ev.anchor is not None:
                 raise _Refused(Diagnostic(f"YAML anchors (&{ev.anchor}) are not allowed in tree files", loc(ev.start_mark),
                                           hint="write the node out again, or make it a SubTree and use it twice",
@@ -267,8 +273,8 @@ def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tup
                         frame[1][key] = (frame[3][0], frame[3][1], mark[0], mark[1])
                     frame[2] = _NO_KEY
             if cls is not E.ScalarEvent:
-                if len(stack) >= MAX_DEPTH:
-                    raise _Refused(depth_error(loc(ev.start_mark), "mappings and lists"))
+                if len(stack) >= MAX_YAML_NESTING:
+                    raise _Refused(depth_error(loc(ev.start_mark), "mappings and lists", MAX_YAML_NESTING))
                 stack.append([value, marks.by_id[id(value)], _NO_KEY, None])
         elif cls is E.MappingEndEvent or cls is E.SequenceEndEvent:
             stack.pop()
@@ -297,7 +303,7 @@ def _yaml_error_diag(exc: _pyyaml.YAMLError, path: str | None, text: str) -> Dia
                           hint="tree files are printable UTF-8 text", code="yaml-syntax")
     problem = getattr(exc, "problem", None) or str(exc)
     if "maximum nesting depth" in problem and mark is not None:  # libyaml's own limit
-        return depth_error(SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), "mappings and lists")
+        return depth_error(SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), "mappings and lists", MAX_YAML_NESTING)
     context = getattr(exc, "context", None)
     msg = f"malformed YAML: {problem}" + (f" ({context})" if context else "")
     hint = None
@@ -439,7 +445,7 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     except _pyyaml.YAMLError as exc:
         raise LoadError(diags + [_yaml_error_diag(exc, path, text)]) from None
     except RecursionError:  # pragma: no cover - the depth limit comes first
-        raise LoadError([depth_error(SourceLoc(path, 1, 1), "mappings and lists")]) from None
+        raise LoadError([depth_error(SourceLoc(path, 1, 1), "mappings and lists", MAX_YAML_NESTING)]) from None
     loc_text = None if path else text
     if raw is None:
         raise LoadError(diags + [Diagnostic("file is empty", SourceLoc(path, 1, 1, loc_text),
@@ -461,6 +467,9 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     doc = builder.build()
     if builder.diags:
         raise LoadError(builder.diags)
+    deep = tree_depth_diagnostics(doc)  # the node depth, as XML counts it
+    if deep:
+        raise LoadError(deep)
     return doc
 
 

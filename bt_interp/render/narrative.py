@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+from ..errors import safe_line
 from ..status import Status
 
 _LEAF_KINDS = ("Action", "Condition")
@@ -105,7 +106,7 @@ class Narrative:
 
     def _line(self, t, text: str) -> None:
         self.n += 1
-        self.echo(f"{self.n:4d}. {_fmt_time(t)}  {text}")
+        self.echo(safe_line(f"{self.n:4d}. {_fmt_time(t)}  {text}"))
 
     def on_tick(self, tree, status) -> None:
         """Per tick: feeds the progress display (--quiet); the --live screen is `render.live`."""
@@ -188,7 +189,7 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
         what = f"tree {head.get('tree')}"
         if head.get("sim"):
             what += f", scenario {head.get('scenario') or 'nominal'}, seed {head.get('seed')}"
-        echo(f"replay of {head.get('file')} ({what})")
+        echo(safe_line(f"replay of {head.get('file')} ({what})"))
     for r in records:
         t = r.get("type")
         if t == "status":
@@ -200,7 +201,7 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
     summ = next((r for r in records if r.get("type") == "summary"), None)
     if summ:
         for line in summary_lines(summ):
-            echo(line)
+            echo(safe_line(line))
     else:
         echo("(the trace has no summary: the run did not finish)")
 
