@@ -443,7 +443,7 @@ def test_repeat_253_deep_validates_and_runs(tmp_path):
                       + "</Repeat>" * 253 + "</BehaviorTree>"))
     assert btrun("validate", f)[0] == 0
     code, out = btrun("run", f)
-    assert code == 0 and "outcome: success" in out
+    assert code == 0 and "outcome: tree returned SUCCESS" in out
 
 
 @pytest.mark.parametrize("levels", [100, 256])
