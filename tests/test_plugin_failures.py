@@ -310,3 +310,34 @@ def test_supported_annotations_still_register():
     reg = Registry()
     reg.register_action("Ok", ok)
     assert set(reg["Ok"].ports) == {"a", "b", "c", "d", "e", "f", "g", "h", "out", "t"}
+
+
+def test_a_property_that_raises_anything_or_returns_a_non_verdict_fails_the_run():
+    from bt_interp.campaign.properties import RunRecord, check
+    rec = RunRecord(params={}, seed=1, scenario={}, outcome="mission finalised", sim_time=1.0, ticks=1)
+
+    class Odd(BaseException):
+        def __str__(self):
+            raise RuntimeError("unprintable")
+
+    def exits(run):
+        raise SystemExit(4)
+
+    def odd(run):
+        raise Odd()
+
+    def one(run):
+        return 1
+
+    def text(run):
+        return ("yes", "it looked fine")
+
+    props = {"exits": exits, "odd": odd, "one": one, "text": text, "fine": lambda run: (True, "ok")}
+    out = check(rec, [(n, {}) for n in props], props)
+    assert out == {
+        "exits": ("fail", "property raised SystemExit: 4"),
+        "odd": ("fail", "property raised Odd: <unprintable Odd: its __str__ raised RuntimeError>"),
+        "one": ("fail", "property returned 1; a property returns True, False, None or (verdict, reason)"),
+        "text": ("fail", "property returned 'yes'; a property returns True, False, None or (verdict, reason)"),
+        "fine": ("pass", "ok"),
+    }

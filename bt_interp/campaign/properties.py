@@ -272,12 +272,18 @@ def check(run: RunRecord, props: list[tuple[str, dict]], available: dict[str, Ca
     for name, args in props:
         try:
             r = available[name](run, **args)
-        except Exception as exc:  # noqa: BLE001 - a broken property fails that run's verdict, not the campaign
-            out[name] = (FAIL, f"property raised {type(exc).__name__}: {exc}")
+        except BaseException as exc:  # noqa: BLE001 - a broken property fails that run's verdict, not the campaign
+            from ..interrupts import is_stop, safe_str
+            if is_stop(exc):
+                raise
+            out[name] = (FAIL, f"property raised {type(exc).__name__}: {safe_str(exc)}")
             continue
         reason = ""
-        if isinstance(r, tuple):
+        if isinstance(r, tuple) and len(r) == 2:
             r, reason = r[0], str(r[1])
+        if r is not None and r is not True and r is not False:   # 1, "fail", [] are not verdicts
+            out[name] = (FAIL, f"property returned {r!r}; a property returns True, False, None or (verdict, reason)")
+            continue
         out[name] = (NA if r is None else (PASS if r else FAIL), reason if r is not True or reason else "")
     return out
 
