@@ -61,6 +61,11 @@ def _guard(fn):
             signum = exc.signum if isinstance(exc, Interrupted) else 2
             _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
             sys.exit(128 + signum)
+        except BrokenPipeError:
+            # the reader of stdout went away (`btrun nodes | head -1`): stop quietly, as a shell's
+            # SIGPIPE would (btrun run keeps flying instead: see _Stdout)
+            _Stdout.echo("")
+            sys.exit(128 + 13)
         except OSError as exc:
             _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
             sys.exit(EXIT_LOAD)

@@ -177,3 +177,27 @@ def test_a_signal_to_a_campaign_ends_its_workers_quietly_and_it_resumes(tmp_path
     assert (res.resumed, res.flown) == (kept, 5 - kept)
     strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in res.rows]
     assert strip == [{k: v for k, v in r.items() if k != "wall_time"} for r in full.rows]
+
+
+def test_other_commands_stop_quietly_when_stdout_is_closed(tmp_path):
+    r, w = os.pipe()
+    os.close(r)                                  # the reader is gone before anything is written
+    try:
+        p = subprocess.run(BTRUN + ["nodes"], stdout=w, stderr=subprocess.PIPE, text=True, cwd=REPO, timeout=120)
+    finally:
+        os.close(w)
+    assert (p.returncode, p.stderr) == (128 + signal.SIGPIPE, "")
+
+
+def test_a_run_whose_stdout_is_closed_from_the_start_still_flies_and_writes_its_trace(tmp_path):
+    trace = tmp_path / "t.jsonl"
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        p = subprocess.run(BTRUN + ["trees/auv_mission.xml", "--sim", "--scenario", "leak", "--trace", str(trace)],
+                           stdout=w, stderr=subprocess.PIPE, text=True, cwd=REPO, timeout=300)
+    finally:
+        os.close(w)
+    recs = assert_complete_trace(trace)
+    assert p.returncode == (0 if recs[-1]["outcome"] == "mission finalised" else 1)
+    assert recs[-1]["outcome"] == "aborted and surfaced" and p.stderr == ""
