@@ -7,7 +7,7 @@ A row of ``runs.csv`` is the outcome of one run; the run is decided by
   points), the whole package for a module that lives in one (helpers it imports),
 * the run: the scenario as resolved (the base with the run's variation applied), its plan
   entry (parameters, the plan's rate, limits, properties and fault lists) and its seed,
-* bt_interp's version.
+* bt_interp's version and the hash of its own source (an edited checkout is another version).
 
 `CampaignKeys` holds the tree and plugins hashes for a campaign; `row_key` combines them with
 one run's part into the row's ``content_key``.  Resume (`bt_interp.campaign.run`) keeps a row
@@ -128,6 +128,19 @@ def plugins_hash(plugins: Iterable[str], default_plugins: bool) -> str:
     return h.hexdigest()
 
 
+_OWN: str | None = None
+
+
+def bt_interp_version() -> str:
+    """The version, with a hash of bt_interp's own source: ``0.1.0+src.1a2b3c4d5e6f``."""
+    global _OWN
+    if _OWN is None:
+        pkg = Path(__file__).resolve().parent.parent
+        files = sorted(str(p) for p in pkg.rglob("*.py") if "__pycache__" not in p.parts)
+        _OWN = f"{__version__}+src.{hash_files(files, str(pkg))[:12]}"
+    return _OWN
+
+
 @dataclass(frozen=True)
 class CampaignKeys:
     """The campaign-wide parts of every row's key."""
@@ -138,7 +151,7 @@ class CampaignKeys:
 
     @classmethod
     def compute(cls, tree: str, plugins: Iterable[str], default_plugins: bool) -> "CampaignKeys":
-        return cls(tree_hash(tree), plugins_hash(tuple(plugins), default_plugins))
+        return cls(tree_hash(tree), plugins_hash(tuple(plugins), default_plugins), bt_interp_version())
 
     def row_key(self, run_part: dict) -> str:
         """The row's content key: these hashes and the run's own part (see `run_part`)."""
@@ -176,4 +189,4 @@ def what_changed(stored: dict, keys: CampaignKeys) -> str:
     return " and ".join(parts)
 
 
-__all__ = ["CampaignKeys", "KEY_COLUMNS", "tree_files", "tree_hash", "plugins_hash", "run_part", "what_changed"]
+__all__ = ["bt_interp_version", "CampaignKeys", "KEY_COLUMNS", "tree_files", "tree_hash", "plugins_hash", "run_part", "what_changed"]
