@@ -127,6 +127,9 @@ class _Builder:
             kind, make = _SUBTREE, None
         elif nt.cls is not None:
             kind, make = _BUILTIN, make_factory(nt.cls)
+            if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
+                from .nodes.leaves import contain
+                make = (lambda made: lambda *a: contain(made(*a)))(make)
             prepare = nt.id == "SetBlackboard" or getattr(nt.cls, "prepare", None) is not None
         else:
             kind = _PLUGIN

@@ -341,3 +341,30 @@ def test_a_property_that_raises_anything_or_returns_a_non_verdict_fails_the_run(
         "text": ("fail", "property returned 'yes'; a property returns True, False, None or (verdict, reason)"),
         "fine": ("pass", "ok"),
     }
+
+
+def test_a_users_node_class_that_raises_is_a_plugin_error_at_the_node():
+    from bt_interp.nodes import Node
+
+    class Flaky(Node):
+        ID = "Flaky"
+        KIND = "Action"
+        CHILDREN = (0, 0)
+
+        def tick(self):
+            raise SystemExit("class-level trouble")
+
+    reg = Registry()
+    reg.register_class(Flaky)
+    tree = loads(TREE.format(node="Flaky", mode="x").replace(' mode="x"', ""), registry=reg, clock=ManualClock())
+    seen = []
+    tree.add_error_listener(seen.append)
+    with handle_signals():
+        for _ in range(3):
+            assert tree.tick() is Status.SUCCESS and tree.blackboard["fallback_ran"] is True
+    assert [e.message for e in seen] == ["node 'T/Flaky' raised SystemExit: class-level trouble"]
+    assert tree.plugin_errors["T/Flaky"].count == 3
+    strict = loads(TREE.format(node="Flaky", mode="x").replace(' mode="x"', ""), registry=reg, clock=ManualClock(),
+                   strict=True)
+    with pytest.raises(NodeExecutionError, match="raised SystemExit: class-level trouble"):
+        strict.tick()

@@ -139,6 +139,32 @@ class GeneratorAction(LeafNode):
                 self._fail(exc)
 
 
+def contain(node):
+    """A node of a user's own class (`Registry.register_class`) is plugin code too: what its `tick`
+    or `halt` raises is a plugin error at that node (FAILURE, reported once), as for a function."""
+    inner_tick, inner_halt = node.tick, node.halt
+
+    def tick():
+        try:
+            return inner_tick()
+        except BaseException as exc:  # noqa: BLE001 - bt_interp's own stops pass through _fail
+            s = node._fail(exc)
+            node.status = s
+            if s is not node._last:
+                node._note(s)
+            return s
+
+    def halt():
+        try:
+            inner_halt()
+        except BaseException as exc:  # noqa: BLE001
+            node._fail(exc)
+            node.status = IDLE
+
+    node.tick, node.halt = tick, halt
+    return node
+
+
 LEAF_CLASSES = {"condition": FunctionCondition, "action": FunctionAction, "generator": GeneratorAction}
 
-__all__ = ["FunctionCondition", "FunctionAction", "GeneratorAction", "BadResult", "LEAF_CLASSES", "Status"]
+__all__ = ["contain", "FunctionCondition", "FunctionAction", "GeneratorAction", "BadResult", "LEAF_CLASSES", "Status"]
