@@ -5,10 +5,10 @@ branch and `Timeout` decorators included (a `Timeout msec=500` over a function t
 for 60 s fires after the 60 s, when the function returns).  Long work belongs in a generator
 action that yields while it waits (`docs/backends.md`).
 
-`OverrunWatch` wraps `tree.tick`: it times each tick (two clock reads) and, when one takes
-longer than `factor` tick periods, says which node was running.  To know that, a watchdog
-thread, waking every half threshold, looks at the ticking thread's stack once a tick has
-run past the threshold and finds the leaf being called there.  Each node is reported once.
+`OverrunWatch` costs the tick loop nothing: a watchdog thread, waking every quarter of the
+threshold (`factor` tick periods), looks at the ticking thread's stack, finds the leaf being
+called there and notes in which tick; the same call seen across more than the threshold is
+reported, once per node, with its location and how long it held the tree.
 """
 
 from __future__ import annotations
@@ -54,85 +54,87 @@ def running_leaf(frame) -> Any:
 
 
 class OverrunWatch:
-    """`tick()` = `tree.tick()`, noting ticks that took over `factor` periods (wall time)."""
+    """Watches the thread that ticks `tree` for a synchronous call longer than `factor` periods.
+
+    Costs the tick loop nothing but a list check (`pending`): a watchdog thread wakes every
+    quarter threshold, notes which leaf is running and in which tick, and when one and the
+    same call was seen across more than the threshold, queues a report; `flush()` (from the
+    ticking thread, after a tick) hands it to `on_overrun`.  The time is measured to within a
+    quarter threshold."""
 
     def __init__(self, tree, period: float, factor: float, on_overrun: Callable[[dict], None] | None = None):
         self.tree = tree
         self.period = period
         self.threshold = period * factor if factor and factor > 0 else 0.0
+        self.step = self.threshold / 4
         self.on_overrun = on_overrun
         self.overruns: list[dict[str, Any]] = []
+        self.pending: list[dict[str, Any]] = []
         self._reported: set[str] = set()
-        self._t0: float | None = None
-        self._seq = 0
-        self._suspect: tuple[int, Any] | None = None
-        self._thread: threading.Thread | None = None
+        self._suspect: list | None = None          # [tick, node, first seen, last seen]
         self._stop = threading.Event()
         self._ident = threading.get_ident()
-
-    def tick(self):
-        if not self.threshold:
-            return self.tree.tick()
-        if self._thread is None:
-            self._start()
-        self._seq += 1
-        t0 = self._t0 = time.perf_counter()
-        try:
-            return self.tree.tick()
-        finally:
-            self._t0 = None
-            dt = time.perf_counter() - t0
-            if dt > self.threshold:
-                self._note(dt)
-
-    def _start(self) -> None:
-        self._ident = threading.get_ident()
-        self._thread = threading.Thread(target=self._watch, name="bt_interp-overrun-watch", daemon=True)
-        self._thread.start()
+        self._thread: threading.Thread | None = None
+        if self.threshold:
+            self._thread = threading.Thread(target=self._watch, name="bt_interp-overrun-watch", daemon=True)
+            self._thread.start()
 
     def _watch(self) -> None:
-        while not self._stop.wait(self.threshold / 2):
-            t0, seq = self._t0, self._seq
-            if t0 is None or time.perf_counter() - t0 <= self.threshold:
-                continue
-            if self._suspect is not None and self._suspect[0] == seq:
-                continue
+        ctx = self.tree.ctx
+        while not self._stop.wait(self.step):
             frame = sys._current_frames().get(self._ident)
             try:
                 node = running_leaf(frame)
-            except Exception:  # noqa: BLE001 - a racing stack: try again at the next wake
+            except Exception:  # noqa: BLE001 - a stack changing under us: look again at the next wake
                 continue
             finally:
                 del frame
-            if node is not None:
-                self._suspect = (seq, node)
+            now = time.perf_counter()
+            tick = ctx.tick_count
+            sus = self._suspect
+            if sus is not None and node is sus[1] and tick == sus[0]:
+                sus[3] = now
+                continue
+            if sus is not None:
+                self._judge(sus, now)
+            self._suspect = [tick, node, now, now] if node is not None else None
 
-    def _note(self, dt: float) -> None:
-        suspect = self._suspect
-        node = suspect[1] if suspect is not None and suspect[0] == self._seq else None
-        key = node.path if node is not None else ""
-        if key in self._reported:
+    def _judge(self, sus: list, now: float) -> None:
+        tick, node, first, last = sus
+        seconds = (last - first) + self.step         # between the first and last sighting, and a step
+        if seconds <= self.threshold or node.path in self._reported:
             return
-        self._reported.add(key)
-        loc = getattr(node, "loc", None) if node is not None else None
-        rec = {"node": node.path if node is not None else None, "id": getattr(node, "node_id", None),
-               "where": loc.format() if loc is not None else None, "seconds": round(dt, 3),
-               "period": self.period, "tick": self.tree.tick_count, "time": self.tree.clock.now()}
-        self.overruns.append(rec)
-        if self.on_overrun is not None:
-            self.on_overrun(rec)
+        self._reported.add(node.path)
+        loc = getattr(node, "loc", None)
+        self.pending.append({"node": node.path, "id": getattr(node, "node_id", None),
+                             "where": loc.format() if loc is not None else None, "seconds": round(seconds, 2),
+                             "period": self.period, "tick": tick})
+
+    def flush(self) -> None:
+        """Hand queued reports to `on_overrun` (call from the ticking thread)."""
+        while self.pending:
+            rec = self.pending.pop(0)
+            rec["time"] = self.tree.clock.now()
+            self.overruns.append(rec)
+            if self.on_overrun is not None:
+                self.on_overrun(rec)
 
     def close(self) -> None:
-        self._stop.set()
         if self._thread is not None:
+            self._stop.set()
             self._thread.join(timeout=5)
+            self._thread = None
+            if self._suspect is not None:          # a call still running when the run ended
+                self._judge(self._suspect, time.perf_counter())
+                self._suspect = None
+        self.flush()
 
 
 def describe(rec: dict) -> str:
     """The warning for one overrun, compiler-style when the node's location is known."""
     where = f"{rec['where']}: " if rec.get("where") else ""
     who = f"node '{rec['node']}'" if rec.get("node") else "a tick"
-    return (f"{where}warning: {who} held the tree for {rec['seconds']:.3g} s in one synchronous call, "
+    return (f"{where}warning: {who} held the tree for about {rec['seconds']:.3g} s in one synchronous call, "
             f"{rec['seconds'] / rec['period']:,.0f}x the tick period ({rec['period']:g} s)\n"
             f"  hint: while a plugin function runs no other node is ticked (the safety branch and Timeout "
             f"included); make it a generator action that yields while it waits (docs/backends.md)")

@@ -163,6 +163,8 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             from .overrun import OverrunWatch
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
             result = _loop(tree, sim, opts, trace, on_tick, watch)
+            watch.close()                     # judges a call that was still running at the end
+            result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
             # the signal came outside the tick loop (setting up, writing the trace): same ending
             if tree.status is RUNNING:
@@ -259,11 +261,13 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick, watch=None) -> RunResult:
     outcome = None
     s = RUNNING
     n = 0
-    tick = tree.tick if watch is None else watch.tick
+    pending = watch.pending if watch is not None else None
     try:
         while True:
-            s = tick()
+            s = tree.tick()
             n += 1
+            if pending:
+                watch.flush()
             if on_tick is not None:
                 on_tick(tree, s)
             if sim is not None and trace is not None and hasattr(sim, "sample") and clock.now() >= next_sample:
