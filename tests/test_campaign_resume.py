@@ -235,3 +235,32 @@ def test_the_reports_re_flight_is_isolated_and_time_limited(tmp_path, mode, why)
     md = res.report_path.read_text()
     assert "## Worst runs" in md and why in md, md
     assert "| no_plugin_error |" in md
+
+
+EVIDENCE = """\
+name: evidence
+base: nominal
+seed: 1
+limits: {sim_time: 2700, wall_time: 60}
+faults:
+  kinds: [leak, prop_stuck]
+  inject: [mid_leg]
+properties:
+  - surfaces_after_abort: {within: 180}
+  - abort_latched
+  - no_action_after_abort
+"""
+
+
+def test_the_shipped_fragile_tree_fails_in_a_folder_the_paper_tree_filled(tmp_path):
+    repo = Path(__file__).resolve().parent.parent
+    plan = tmp_path / "evidence.yaml"
+    plan.write_text(EVIDENCE)
+    out = str(tmp_path / "results")
+    r = CliRunner().invoke(main, ["campaign", str(repo / "trees" / "auv_mission.xml"), "--plan", str(plan), "-o", out,
+                                  "-j", "2"])
+    assert r.exit_code == 0 and "2 runs, 2 passed every property, 0 failed" in r.output, r.output
+    r = CliRunner().invoke(main, ["campaign", str(repo / "trees" / "fragile_mission.xml"), "--plan", str(plan),
+                                  "-o", out, "-j", "2"])
+    assert r.exit_code == 1 and "2 runs, 0 passed every property, 2 failed" in r.output, r.output
+    assert "flown again: the tree or a file it includes" in r.output
