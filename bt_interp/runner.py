@@ -177,8 +177,12 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
                 trace.record({"type": "summary", "status": tree.status.value, "outcome": _ended_by(exc),
                               "ticks": tree.tick_count, "error": f"{type(exc).__name__}: {safe_str(exc)}"})
             raise
+        sig.armed = False                     # a signal from now on is noted, not raised: the record gets written
         if sig.first is not None:
-            result.outcome, result.signal = "interrupted", sig.name
+            if result.ticks and result.outcome != "interrupted" and result.status is not RUNNING:
+                result.signal = sig.name      # it came after the tree had finished: keep the outcome
+            else:
+                result.outcome, result.signal = "interrupted", sig.name
         result.events = events
         if trace is not None:
             rec = {"type": "summary", "status": result.status.value, "outcome": result.outcome,
