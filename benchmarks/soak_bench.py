@@ -63,7 +63,9 @@ def missions(n: int) -> dict:
     outcomes: dict[str, int] = {}
     t0 = time.perf_counter()
     for i in range(n):
-        res = run_file(RunOptions(file=TREE, sim=True, seed=1000 + i, signals=True), registry=reg)
+        res = run_file(RunOptions(file=TREE, sim=True, seed=1000 + i), registry=reg)
+        if res.signal:                      # run_file returns on a signal: the benchmark stops with it
+            raise SystemExit(res.exit_code)
         outcomes[res.outcome] = outcomes.get(res.outcome, 0) + 1
         if i == 0 or (i + 1) % max(1, n // 10) == 0 or i == n - 1:
             gc.collect()
@@ -97,6 +99,8 @@ def long_mission(hours: float) -> dict:
     start = (round(rss_mb(), 1), fds())
     t0 = time.perf_counter()
     res = run_file(RunOptions(file=TREE, sim=True, scenario_data=data, seed=7), on_tick=on_tick)
+    if res.signal:
+        raise SystemExit(res.exit_code)
     wall = time.perf_counter() - t0
     gc.collect()
     end = (round(rss_mb(), 1), fds())
