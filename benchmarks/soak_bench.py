@@ -137,6 +137,12 @@ def _count(out: Path) -> int:
         return 0
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT as in a terminal (a background job inherits it ignored, and btrun keeps
+    an inherited ignore)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def campaign(n: int, jobs: int) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="soak-"))
     plan = tmp / "plan.yaml"
@@ -152,7 +158,8 @@ def campaign(n: int, jobs: int) -> dict:
     stages = []
     for sig, share in ((signal.SIGINT, 0.2), (signal.SIGTERM, 0.5), (signal.SIGKILL, 0.8)):
         before = _count(out)
-        p = subprocess.Popen(cmd + ["-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen(cmd + ["-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=_default_signals)
         while p.poll() is None and _count(out) < int(share * n):
             time.sleep(0.02)
         p.send_signal(sig)

@@ -54,8 +54,15 @@ def assert_complete_trace(path) -> list[dict]:
     return recs
 
 
+def default_signals() -> None:
+    """In a child: SIGINT as in a terminal, even when pytest runs as a background job (which
+    inherits SIGINT ignored, and btrun rightly keeps an inherited ignore)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def run(args, **kw):
-    return subprocess.run(BTRUN + args, capture_output=True, text=True, cwd=REPO, timeout=300, **kw)
+    return subprocess.run(BTRUN + args, capture_output=True, text=True, cwd=REPO, timeout=300,
+                          preexec_fn=default_signals, **kw)
 
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP"])
@@ -106,7 +113,8 @@ sys.meta_path.insert(0, Finder())
 from bt_interp.cli import main
 main()
 '''
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO,
+                       preexec_fn=default_signals)
     assert (r.returncode, r.stderr, r.stdout) == (130, "interrupted\n", "")
 
 
@@ -159,7 +167,8 @@ def test_a_signal_to_a_campaign_ends_its_workers_quietly_and_it_resumes(tmp_path
     out = tmp_path / "out"
     p = subprocess.Popen(BTRUN + ["campaign", str(tree), "--plan", plan, "-o", str(out), "--plugin", plugins[0],
                                   "--plugin", plugins[1], "--no-default-plugins", "-j", "2"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                         preexec_fn=default_signals)
     try:
         while p.poll() is None and not (counter.is_file() and counter.stat().st_size >= 3):
             pass
@@ -201,3 +210,21 @@ def test_a_run_whose_stdout_is_closed_from_the_start_still_flies_and_writes_its_
     recs = assert_complete_trace(trace)
     assert p.returncode == (0 if recs[-1]["outcome"] == "mission finalised" else 1)
     assert recs[-1]["outcome"] == "aborted and surfaced" and p.stderr == ""
+
+
+def test_a_signal_the_process_was_started_ignoring_stays_ignored(tmp_path):
+    # nohup: SIGHUP ignored from the start; the run goes on to its tick limit
+    (tmp_path / "p.py").write_text(SELF_KILL)
+    tree = tmp_path / "t.xml"
+    tree.write_text(TREE.format(sig="SIGHUP", log=tmp_path / "log"))
+    trace = tmp_path / "t.jsonl"
+
+    def nohup():
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    r = subprocess.run(BTRUN + [str(tree), "--plugin", str(tmp_path / "p.py"), "--no-default-plugins", "--sim",
+                                "--rate", "20", "--ticks", "60", "--trace", str(trace)],
+                       capture_output=True, text=True, cwd=REPO, timeout=300, preexec_fn=nohup)
+    assert r.returncode == 1 and "outcome: tick limit" in r.stdout, r.stderr
+    recs = assert_complete_trace(trace)
+    assert recs[-1]["outcome"] == "tick limit" and "signal" not in recs[-1]
