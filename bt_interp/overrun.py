@@ -134,7 +134,8 @@ def describe(rec: dict) -> str:
     """The warning for one overrun, compiler-style when the node's location is known."""
     where = f"{rec['where']}: " if rec.get("where") else ""
     who = f"node '{rec['node']}'" if rec.get("node") else "a tick"
-    return (f"{where}warning: {who} held the tree for about {rec['seconds']:.3g} s in one synchronous call, "
+    at = f" (tick {rec['tick']}, t={rec['time']:.1f} s)" if rec.get("time") is not None else ""
+    return (f"{where}warning: {who} held the tree for about {rec['seconds']:.3g} s in one synchronous call{at}, "
             f"{rec['seconds'] / rec['period']:,.0f}x the tick period ({rec['period']:g} s)\n"
             f"  hint: while a plugin function runs no other node is ticked (the safety branch and Timeout "
             f"included); make it a generator action that yields while it waits (docs/backends.md)")

@@ -186,7 +186,7 @@ def test_a_blocking_synchronous_plugin_is_reported_once_with_node_and_time(runne
     assert r.exit_code == 0, r.output
     warn = f"{t}:5:9: warning: node 'T/Timeout/Blocks' held the tree for "
     assert r.output.count(warn) == 1, r.output                # twice blocked, reported once
-    assert "x the tick period (0.01 s)" in r.output
+    assert " in one synchronous call (tick 1, t=" in r.output and "x the tick period (0.01 s)" in r.output
     assert "make it a generator action that yields while it waits" in r.output
     recs = assert_complete_trace(trace)
     (over,) = recs[-1]["overruns"]
