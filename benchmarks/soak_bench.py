@@ -72,9 +72,10 @@ def missions(n: int) -> dict:
             samples.append((i + 1, round(rss_mb(), 1), fds()))
     wall = time.perf_counter() - t0
     first, last = samples[0], samples[-1]
+    warm = samples[1] if len(samples) > 2 else first      # after a tenth of the missions: caches, arenas
     return {"missions": n, "outcomes": outcomes, "wall_s": round(wall, 1), "samples": samples,
-            "rss_first_mb": first[1], "rss_last_mb": last[1], "rss_growth_mb": round(last[1] - first[1], 1),
-            "fds_first": first[2], "fds_last": last[2]}
+            "rss_first_mb": first[1], "rss_warm_mb": warm[1], "warm_after": warm[0], "rss_last_mb": last[1],
+            "rss_growth_after_warmup_mb": round(last[1] - warm[1], 1), "fds_first": first[2], "fds_last": last[2]}
 
 
 def long_mission(hours: float) -> dict:
@@ -197,8 +198,9 @@ def main(argv=None) -> int:
     if "missions" in out:
         m = out["missions"]
         print(f"{m['missions']} nominal missions in one process ({m['wall_s']} s): outcomes {m['outcomes']}")
-        print(f"  RSS after the first {m['rss_first_mb']} MB, after the last {m['rss_last_mb']} MB "
-              f"(growth {m['rss_growth_mb']:+} MB); fds {m['fds_first']} -> {m['fds_last']}")
+        print(f"  RSS after the first {m['rss_first_mb']} MB, after {m['warm_after']} (warm) {m['rss_warm_mb']} MB, "
+              f"after the last {m['rss_last_mb']} MB (growth after warm-up {m['rss_growth_after_warmup_mb']:+} MB); "
+              f"fds {m['fds_first']} -> {m['fds_last']}")
         print("  (missions, RSS MB, fds): " + ", ".join(str(s) for s in m["samples"]))
     if "long_mission" in out:
         lm = out["long_mission"]
