@@ -39,6 +39,8 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    connect: str | None = None  # --backend mavlink: the connection string
+    vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
     #: SIGINT, SIGTERM and SIGHUP halt the tree and end the run (`bt_interp.interrupts`); a
     #: campaign worker, whose coordinator decides when to stop, turns this off
     signals: bool = True
@@ -107,10 +109,11 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
-    sim = None
+    sim: Any = None  # the simulator, or any backend shaped like it (--backend)
     blackboard: dict[str, Any] = {}
     if opts.sim or opts.backend:
         from .backends.sim import Simulator, load_scenario
+        scenario: Any
         if opts.scenario_data is not None:
             scenario = opts.scenario_data
         elif opts.scenario or opts.sim:
@@ -119,11 +122,16 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             scenario = None
         if opts.sim:
             sim = Simulator(scenario, seed=opts.seed)
+        elif opts.backend == "mavlink":
+            from .backends.mavlink import MavlinkBackend, load_vehicle_config
+            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
+            sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
+                                 data)
         else:
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
             data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            sim = create_backend(opts.backend, data, opts.seed or 0)
+            sim = create_backend(opts.backend or "", data, opts.seed or 0)  # set: not --sim
         vehicle, clock = sim.vehicle, sim.clock
         mission = getattr(sim, "mission", None) or {}
         blackboard.update(mission)
@@ -132,8 +140,13 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     else:
         from .backends.base import NullVehicle
         vehicle, clock = NullVehicle(), WallClock()
-    tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
-                blackboard=blackboard)
+    try:
+        tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
+                    blackboard=blackboard)
+    except BaseException:
+        if hasattr(sim, "close"):
+            sim.close()
+        raise
     if sim is None and opts.need_backend:
         _refuse_without_backend(tree, registry, opts.file)
 
@@ -201,6 +214,8 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             tree.halt()
         if trace is not None:
             trace.close()
+        if hasattr(sim, "close"):
+            sim.close()  # a live link (MAVLink) stops its thread
 
 
 def _ended_by(exc: BaseException) -> str:
