@@ -15,7 +15,7 @@ import signal as _signal
 import sys as _sys
 
 
-def _startup_sigint(signum, frame):  # pragma: no cover - runs in a process about to end
+def _startup_sigint(signum: int, frame: object) -> None:  # pragma: no cover - runs in a process about to end
     """btrun's SIGINT handler while its modules import (see bt_interp.interrupts.end_startup)."""
     import os
     try:

@@ -19,7 +19,7 @@ import time
 from typing import Any, Callable
 
 
-def _leaf_codes() -> dict:
+def _leaf_codes() -> set:
     from .nodes.leaves import FunctionCondition, GeneratorAction
     return {FunctionCondition.tick.__code__, GeneratorAction.tick.__code__, GeneratorAction.halt.__code__}
 

@@ -6,7 +6,7 @@ from typing import Any, Callable, Iterator
 
 from .blackboard import Blackboard
 from .clock import WallClock
-from .errors import NodeExecutionError
+from .errors import BTError, NodeExecutionError
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
@@ -178,7 +178,8 @@ class Tree:
             err = exc
         else:
             err = NodeExecutionError(node.path, exc, node.loc)
-            if getattr(exc, "result_contract", False):   # the plugin returned a non-result: say so plainly
+            if isinstance(exc, BTError) and getattr(exc, "result_contract", False):
+                # the plugin returned a non-result: say so plainly
                 err.message, err.hint = exc.message, exc.hint
                 err.args = (exc.message,)
         if self.ctx.strict:
