@@ -6,7 +6,7 @@ from typing import Any, Callable, Iterator
 
 from .blackboard import Blackboard
 from .clock import WallClock
-from .errors import NodeExecutionError
+from .errors import BTError, NodeExecutionError
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
@@ -178,6 +178,10 @@ class Tree:
             err = exc
         else:
             err = NodeExecutionError(node.path, exc, node.loc, strict=self.ctx.strict)
+            if isinstance(exc, BTError) and getattr(exc, "result_contract", False):
+                # the plugin returned a non-result: say so plainly
+                err.message, err.hint = exc.message, exc.hint
+                err.args = (exc.message,)
         if self.ctx.strict:
             err.hint = ("--strict stops the run at the first plugin error; without it the node returns FAILURE "
                         "(the fallback takes over) and the run goes on")
