@@ -177,11 +177,9 @@ class Tree:
         if isinstance(exc, NodeExecutionError):
             err = exc
         else:
+            # a located error of ours (a non-result, a script, a port read) is said once, at its
+            # own location, with its own hint (NodeExecutionError does that)
             err = NodeExecutionError(node.path, exc, node.loc, strict=self.ctx.strict)
-            if isinstance(exc, BTError) and getattr(exc, "result_contract", False):
-                # the plugin returned a non-result: say so plainly
-                err.message, err.hint = exc.message, exc.hint
-                err.args = (exc.message,)
         if self.ctx.strict:
             err.hint = ("--strict stops the run at the first plugin error; without it the node returns FAILURE "
                         "(the fallback takes over) and the run goes on")

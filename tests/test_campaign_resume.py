@@ -31,6 +31,7 @@ def campaign(tree, plan, out, **kw):
     kw.setdefault("plugins", (PLUGIN,))
     kw.setdefault("default_plugins", False)
     kw.setdefault("report", False)
+    kw.setdefault("include_roots", (str(DATA),))   # plans in tmp_path name bases under tests/data
     return run_campaign(tree, plan, out=str(out), **kw)
 
 

@@ -147,7 +147,8 @@ def test_replay_of_a_non_trace_is_a_usage_error(runner, tmp_path):
     f = tmp_path / "x.jsonl"
     f.write_text('{"a": 1}\n')
     r = runner.invoke(main, ["replay", str(f)])
-    assert r.exit_code == 2 and "is not a trace written by --trace" in r.output
+    # the trace reader locates the first record that is not one (issue 10's per-line checks)
+    assert r.exit_code == 2 and f"{f}:1:1: error: record has no \"type\" string" in r.output
 
 
 def test_a_vehicle_tree_without_a_backend_is_refused_with_a_hint(runner, tmp_path):

@@ -199,7 +199,7 @@ def test_keyboard_interrupt_from_a_plugin_fails_no_plugin_error_in_a_campaign(tm
     plan.write_text((data / "mini_plan.yaml").read_text().replace("base: mini.yaml", f"base: {data / 'mini.yaml'}")
                     .replace("kinds: [none, leak, prop_stuck]", "kinds: [leak]"))
     res = run_campaign(str(tree), str(plan), out=str(tmp_path / "out"), plugins=(str(data / "mini_auv.py"),
-                       str(kbd)), default_plugins=False, report=False)
+                       str(kbd)), default_plugins=False, report=False, include_roots=(str(data),))
     assert res.total == 2 and res.failed == 2
     for row in res.rows:
         assert row["status"] == "ok" and row["outcome"] != "interrupted"
