@@ -10,10 +10,11 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Sequence
 
 import click
 
-from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError
+from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError, printable, safe_line, safe_lines
 
 TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
 
@@ -29,8 +30,15 @@ class DefaultGroup(click.Group):
         return super().parse_args(ctx, args)
 
 
+def _include_root_option(fn):
+    return click.option("--include-root", "include_roots", multiple=True, metavar="DIR",
+                        type=click.Path(exists=True, file_okay=False),
+                        help="Also read referenced files (includes, grids, plan bases) inside DIR "
+                             "(repeatable; default: only the folder of the file named).")(fn)
+
+
 def _echo_err(text: str) -> None:
-    click.echo(text, err=True)
+    click.echo(safe_lines(text), err=True)
 
 
 def _report(exc: BTError) -> int:
@@ -61,6 +69,11 @@ def _guard(fn):
             signum = exc.signum if isinstance(exc, Interrupted) else 2
             _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
             sys.exit(128 + signum)
+        except BrokenPipeError:
+            # the reader of stdout went away (`btrun nodes | head -1`): stop quietly, as a shell's
+            # SIGPIPE would (btrun run keeps flying instead: see _Stdout)
+            _Stdout.echo("")
+            sys.exit(128 + 13)
         except OSError as exc:
             _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
             sys.exit(EXIT_LOAD)
@@ -115,9 +128,10 @@ def main():
               help="Slow a simulation to FACTOR x real time (for demos).")
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@_include_root_option
 @_guard
 def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks,
-            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json):
+            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json, include_roots=()):
     """Load, build and tick a tree file.
 
     \b
@@ -146,7 +160,7 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
-                      connect=connect, vehicle_config=vehicle_config)
+                      connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots))
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace)
     finally:
@@ -271,17 +285,19 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
 
 
 # ---------------------------------------------------------------------------------------------
-def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None) -> list[Diagnostic]:
+def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None,
+                  include_roots: Sequence[str | os.PathLike[str]] = ()) -> list[Diagnostic]:
     """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
 
-    `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file)."""
+    `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file).
+    `include_roots`: folders besides the file's own whose files it may include."""
     from . import formats
     from .check import check_document
     from .errors import LoadError
     from .schema import validate_document
 
     try:
-        doc = formats.load_file(path, resolve_includes=resolve_includes)
+        doc = formats.load_file(path, resolve_includes=resolve_includes, include_roots=include_roots)
     except LoadError as exc:
         return list(exc.diagnostics)
     from .formats import v3
@@ -309,9 +325,10 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
 @click.option("--show-config", is_flag=True, help="Print the resolved settings and where each came from; exit.")
+@_include_root_option
 @_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config):
+                 config_file, no_config, show_config, include_roots=()):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -347,9 +364,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         sys.exit(0)
     if not paths:
         raise click.UsageError("give the tree files or folders to check (or --show-config)")
-    if settings.include_roots:
-        _echo_err(f"warning: include_roots ({settings.origin.get('include_roots')}) is ignored: "
-                  "this btrun does not confine includes yet")
+    # a folder named on the command line is an include root of every file found in it, and so is
+    # each --include-root / include_roots setting (see bt_interp.confine)
+    roots = tuple(p for p in paths if os.path.isdir(p)) + tuple(include_roots) + tuple(settings.include_roots or ())
     registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
     found = discover(paths, settings.exclude)
@@ -361,8 +378,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
     models = {}
     for mf in settings.models:
-        models.update(formats.load_file(mf, resolve_includes=False).models)
-    results = {f: validate_file(f, registry, models=models) for f in files}
+        models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
+    results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":
@@ -379,8 +396,9 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
             for d in ds:
                 level = "error" if d.severity == "error" else "warning"
                 loc = d.loc
-                where = f"file={loc.file or f},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={f}"
-                msg = d.message + (f" (hint: {d.hint})" if d.hint else "")
+                file = _gh_property(printable(loc.file or f if loc else f))
+                where = f"file={file},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={file}"
+                msg = printable(d.message + (f" (hint: {d.hint})" if d.hint else ""))
                 click.echo(f"::{level} {where}::{_gh_escape(msg)}")
     else:
         for f, ds in results.items():
@@ -405,7 +423,14 @@ def _warn_entry_points(registry) -> None:
 
 
 def _gh_escape(s: str) -> str:
+    """A workflow command's message, escaped as GitHub's toolkit does (`escapeData`)."""
     return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+def _gh_property(s: str) -> str:
+    """A workflow command's property value (file=...), escaped as GitHub's toolkit does
+    (`escapeProperty`: also ':' and ',', which would end the value)."""
+    return _gh_escape(s).replace(":", "%3A").replace(",", "%2C")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -445,8 +470,9 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
+@_include_root_option
 @_guard
-def show_cmd(file, tree_id, expand):
+def show_cmd(file, tree_id, expand, include_roots=()):
     """Print a tree as a unicode outline (node IDs, names, ports).
 
     \b
@@ -457,11 +483,14 @@ def show_cmd(file, tree_id, expand):
     from .errors import did_you_mean
     from .render.outline import outline
 
-    doc = formats.load_file(file)
+    doc = formats.load_file(file, include_roots=include_roots)
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
-    click.echo(outline(doc, tree_id, expand_subtrees=expand), nl=False)
+    if expand:
+        from .expansion import check_expansion
+        check_expansion(doc, tree_id or doc.main_tree_id())
+    click.echo(safe_lines(outline(doc, tree_id, expand_subtrees=expand)), nl=False)
 
 
 @main.command("convert")
@@ -469,8 +498,9 @@ def show_cmd(file, tree_id, expand):
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output file (format from its extension).")
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
+@_include_root_option
 @_guard
-def convert_cmd(file, output, to_fmt, from_v3):
+def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
     \b
@@ -481,15 +511,17 @@ def convert_cmd(file, output, to_fmt, from_v3):
     from . import formats
 
     if from_v3:
-        from .formats import v3
-        text = Path(file).read_text(encoding="utf-8", errors="replace")
+        from . import confine
+        from .formats import limits, v3
+        confine.resolve(file, confine.roots_for(file, include_roots), None, "tree file")
+        text = limits.decode_source(formats.read_file(file), file)  # a regular file, size-checked
         out, diags = v3.convert(text, path=file)
         for d in diags:
             _echo_err(d.format())
         if to_fmt == "yaml" or (output and output.endswith((".yaml", ".yml"))):
             out = formats.dumps(formats.parse(out, path=file, format="xml"), "yaml")
     else:
-        doc = formats.load_file(file, resolve_includes=False)
+        doc = formats.load_file(file, resolve_includes=False, include_roots=include_roots)
         if output:
             from .formats.rebase import rebase_includes
             doc = rebase_includes(doc, file, output)  # includes stay relative to the file that has them
@@ -499,11 +531,28 @@ def convert_cmd(file, output, to_fmt, from_v3):
             else:
                 to_fmt = "xml" if doc.source_format == "yaml" else "yaml"
         out = formats.dumps(doc, to_fmt)
+    _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
         Path(output).write_text(out, encoding="utf-8")
         click.echo(f"wrote {output}")
     else:
         click.echo(out, nl=False)
+
+
+def _loads_back(out: str, fmt: str, file: str) -> None:
+    """Whatever `convert` writes must load: refuse (exit 2) rather than write a file `btrun` would
+    then reject (a limit of the output format that the input format does not have)."""
+    from . import formats
+    from .errors import LoadError
+    from .model import SourceLoc
+    try:
+        formats.parse(out, format=fmt)
+    except LoadError as exc:
+        first = exc.diagnostics[0]
+        raise LoadError([Diagnostic(f"the {fmt.upper()} this file converts to would not load back "
+                                    f"({first.message})", SourceLoc(file),
+                                    hint="nothing was written; split the tree into SubTrees or files",
+                                    code="convert")]) from None
 
 
 @main.command("replay")
@@ -524,11 +573,8 @@ def replay_cmd(trace, plot, quiet):
     if Path(trace).suffix.lower() in TREE_SUFFIXES:
         raise click.BadParameter(f"'{trace}' is a tree file, not a trace; `btrun {trace} --sim --trace run.jsonl` "
                                  "writes one to replay", param_hint="TRACE")
-    try:
-        records = read_jsonl(trace)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise click.BadParameter(f"'{trace}' is not a trace written by --trace: {exc}", param_hint="TRACE")
-    if records and (not isinstance(records[0], dict) or records[0].get("type") != "run"):
+    records = read_jsonl(trace)  # a TraceError (exit 2) located at the bad line
+    if records and records[0].get("type") != "run":
         raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
                                  "record)", param_hint="TRACE")
     replay(records, click.echo, quiet=quiet)
@@ -552,8 +598,9 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--wrap", type=click.IntRange(min=0), default=1600, show_default=True, metavar="PX",
               help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_include_root_option
 @_guard
-def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins):
+def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins, include_roots=()):
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
@@ -569,7 +616,7 @@ def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugi
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
     registry = make_registry(plugins, True)
     draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
-              layout=layout, depth=depth, wrap=wrap or None)
+              layout=layout, depth=depth, wrap=wrap or None, include_roots=include_roots)
     click.echo(f"wrote {output}")
 
 
@@ -640,8 +687,9 @@ def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout,
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
+@_include_root_option
 @_guard
-def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh):
+def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh, include_roots=()):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -668,7 +716,8 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
         # SIGINT, SIGTERM, SIGHUP: the workers are ended, every finished row is already on disk
         with handle_signals():
             result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins),
-                                  progress=progress, default_plugins=not no_default_plugins, fresh=fresh)
+                                  progress=progress, default_plugins=not no_default_plugins, fresh=fresh,
+                                  include_roots=tuple(include_roots))
     except Interrupted as exc:
         report.close()
         _echo_err(f"interrupted by {exc.name}: {state['done']} of {state['total']} runs are recorded in "

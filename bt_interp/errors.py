@@ -18,6 +18,7 @@ exit code 3 in strict mode).
 from __future__ import annotations
 
 import difflib
+import re
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
@@ -29,10 +30,59 @@ EXIT_LOAD = 2
 EXIT_PLUGIN = 3
 
 
+# C0 and C1 controls, DEL, line/paragraph separators and the bidirectional overrides
+# (which reorder what a terminal shows): text from a file never reaches a terminal raw
+_CONTROLS = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
+_NAMED = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape_char(m: "re.Match[str]") -> str:
+    c = m.group()
+    if c in _NAMED:
+        return _NAMED[c]
+    return f"\\x{ord(c):02x}" if ord(c) < 0x100 else f"\\u{ord(c):04x}"
+
+
+def printable(text: str) -> str:
+    """`text` with every control character shown escaped (`\\x1b`, `\\n`, `\\u202e`): safe to
+    print on one line of a terminal or a CI log."""
+    return _CONTROLS.sub(_escape_char, text) if _CONTROLS.search(text) else text
+
+
+def safe_line(text: str) -> str:
+    """`printable(text)`, and a line that would start with `::` (a GitHub workflow command, even
+    after leading blanks) has its first colon escaped, so a log line can never be a command."""
+    text = printable(text)
+    stripped = text.lstrip()
+    if stripped.startswith("::"):
+        i = len(text) - len(stripped)
+        text = text[:i] + "\\x3a" + text[i + 1:]
+    return text
+
+
+def safe_lines(text: str) -> str:
+    """`safe_line` applied to each line of `text` (its own line breaks kept)."""
+    return "\n".join(safe_line(line) for line in text.split("\n"))
+
+
+#: did-you-mean compares a word with at most this many choices (those closest in length), and
+#: only words up to MAX_HINT_WORD characters: its cost per hint is bounded whatever the input
+MAX_HINT_CHOICES = 200
+MAX_HINT_WORD = 100
+
+
 def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     """A 'did you mean ...?' hint, or None when nothing is close."""
     choices = list(dict.fromkeys(choices))  # a name known twice (registry and palette) is one suggestion
-    close = difflib.get_close_matches(word, choices, n=n, cutoff=0.6)
+    if len(word) > MAX_HINT_WORD:
+        return None
+    # a ratio of 0.6 needs lengths within a factor of 4 of each other
+    lo, hi = len(word) / 4, len(word) * 4 + 1
+    near = [c for c in choices if lo <= len(c) <= hi and len(c) <= 4 * MAX_HINT_WORD]
+    if len(near) > MAX_HINT_CHOICES:
+        near.sort(key=lambda c: abs(len(c) - len(word)))
+        near = near[:MAX_HINT_CHOICES]
+    close = difflib.get_close_matches(word, near, n=n, cutoff=0.6)
     if not close:
         lowered = {c.lower(): c for c in choices}
         if word.lower() in lowered:
@@ -40,6 +90,21 @@ def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     if not close:
         return None
     return "did you mean " + " or ".join(repr(c) for c in close) + "?"
+
+
+class HintBudget:
+    """`did_you_mean` for one pass over one document, for its first `limit` questions only: a
+    file with 20,000 unknown nodes gets 20,000 errors, and hints on the first hundred of them
+    (each hint compares the word with up to MAX_HINT_CHOICES names)."""
+
+    def __init__(self, limit: int = 100):
+        self.left = limit
+
+    def __call__(self, word: str, choices: Iterable[str], n: int = 3) -> str | None:
+        if self.left <= 0:
+            return None
+        self.left -= 1
+        return did_you_mean(word, choices, n)
 
 
 @dataclass
@@ -55,7 +120,7 @@ class Diagnostic:
     def format(self, source_lines: Sequence[str] | None = None) -> str:
         """Compiler-style text: `path:line:col: error: msg`, the line, a caret, a hint."""
         where = self.loc.format() + ": " if self.loc else ""
-        out = [f"{where}{self.severity}: {self.message}"]
+        out = [safe_line(f"{where}{self.severity}: {self.message}")]
         line_text = None
         if self.loc is not None and self.loc.line:
             if source_lines is None:
@@ -63,17 +128,19 @@ class Diagnostic:
             if source_lines and 0 < self.loc.line <= len(source_lines):
                 line_text = source_lines[self.loc.line - 1].rstrip("\r\n")
         if line_text is not None and self.loc is not None:
+            col = self.loc.col or 1
+            if len(line_text) > 200:  # a window around the column (cut before expanding: linear time)
+                start = max(0, col - 80)
+                line_text = line_text[start:start + 160]
+                col -= start
             shown = line_text.expandtabs(4)
-            if len(shown) > 200:
-                start = max(0, (self.loc.col or 1) - 80)
-                shown = shown[start:start + 160]
-                caret_col = (self.loc.col or 1) - start
-            else:
-                caret_col = self.loc.col or 1
-            out.append("    " + shown)
+            caret_col = len(line_text[:col - 1].expandtabs(4)) + 1
+            prefix = shown[:max(0, caret_col - 1)]
+            caret_col = len(printable(prefix)) + 1  # escapes widen what precedes the caret
+            out.append(safe_line("    " + shown))
             out.append("    " + " " * max(0, caret_col - 1) + "^")
         if self.hint:
-            out.append(f"  hint: {self.hint}")
+            out.append(safe_lines(f"  hint: {self.hint}"))  # a hint may hold its own lines (a script and a caret)
         return "\n".join(out)
 
     def as_dict(self) -> dict[str, Any]:
@@ -181,5 +248,5 @@ class ScriptError(BTError):
 __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
-    "NodeExecutionError", "ScriptError", "did_you_mean",
+    "NodeExecutionError", "ScriptError", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
 ]

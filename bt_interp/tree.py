@@ -6,7 +6,7 @@ from typing import Any, Callable, Iterator
 
 from .blackboard import Blackboard
 from .clock import WallClock
-from .errors import NodeExecutionError
+from .errors import BTError, NodeExecutionError
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
@@ -177,6 +177,8 @@ class Tree:
         if isinstance(exc, NodeExecutionError):
             err = exc
         else:
+            # a located error of ours (a non-result, a script, a port read) is said once, at its
+            # own location, with its own hint (NodeExecutionError does that)
             err = NodeExecutionError(node.path, exc, node.loc, strict=self.ctx.strict)
         if self.ctx.strict:
             err.hint = ("--strict stops the run at the first plugin error; without it the node returns FAILURE "

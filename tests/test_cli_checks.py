@@ -147,7 +147,8 @@ def test_replay_of_a_non_trace_is_a_usage_error(runner, tmp_path):
     f = tmp_path / "x.jsonl"
     f.write_text('{"a": 1}\n')
     r = runner.invoke(main, ["replay", str(f)])
-    assert r.exit_code == 2 and "is not a trace written by --trace" in r.output
+    # the trace reader locates the first record that is not one (issue 10's per-line checks)
+    assert r.exit_code == 2 and f"{f}:1:1: error: record has no \"type\" string" in r.output
 
 
 def test_a_vehicle_tree_without_a_backend_is_refused_with_a_hint(runner, tmp_path):
@@ -186,7 +187,7 @@ def test_a_blocking_synchronous_plugin_is_reported_once_with_node_and_time(runne
     assert r.exit_code == 0, r.output
     warn = f"{t}:5:9: warning: node 'T/Timeout/Blocks' held the tree for "
     assert r.output.count(warn) == 1, r.output                # twice blocked, reported once
-    assert "x the tick period (0.01 s)" in r.output
+    assert " in one synchronous call (tick 1, t=" in r.output and "x the tick period (0.01 s)" in r.output
     assert "make it a generator action that yields while it waits" in r.output
     recs = assert_complete_trace(trace)
     (over,) = recs[-1]["overruns"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..errors import printable
 from ..model import Document, NodeSpec
 
 SYMBOLS = {
@@ -25,7 +26,7 @@ def _label(spec: NodeSpec) -> str:
         attrs.append(f"_autoremap={spec.meta['_autoremap']}")
     if attrs:
         head += "  (" + ", ".join(attrs) + ")"
-    return head
+    return printable(head)  # one line, whatever the names and values hold
 
 
 def outline(doc: Document, tree_id: str | None = None, *, expand_subtrees: bool = False,
@@ -64,7 +65,7 @@ def live_outline(tree) -> str:
     def walk(node, prefix, last):
         st = node._last.value if hasattr(node, "_last") else node.status.value
         sym = SYMBOLS.get(node.node_id, "")
-        label = f"{sym + ' ' if sym else ''}{node.name}"
+        label = printable(f"{sym + ' ' if sym else ''}{node.name}")
         lines.append(f"{prefix}{'└── ' if last else '├── '}{STATUS_MARK.get(st, '?')} {label}  [{st}]")
         p = prefix + ("    " if last else "│   ")
         for i, c in enumerate(node.children):
