@@ -6,7 +6,7 @@ from typing import Any, Callable, Iterator
 
 from .blackboard import Blackboard
 from .clock import WallClock
-from .errors import BTError, NodeExecutionError
+from .errors import NodeExecutionError
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
