@@ -55,6 +55,8 @@ class NodeType:
     context_params: tuple[str, ...] = ()
     param_order: tuple[str, ...] = ()
     source: str = ""
+    #: a safety check (a condition whose failure must stop the mission): `btrun validate --safety`
+    safety: bool = False
 
     @property
     def children_text(self) -> str:
@@ -148,10 +150,11 @@ class Registry:
             return fn
         return deco
 
-    def condition(self, name: str, *, description: str = "", replace: bool = False):
-        """Decorator factory: register the function as the condition `name`."""
+    def condition(self, name: str, *, description: str = "", replace: bool = False, safety: bool = False):
+        """Decorator factory: register the function as the condition `name` (`safety=True`: a
+        safety check, which `btrun validate --safety` expects to be re-checked every tick)."""
         def deco(fn):
-            self.register_condition(name, fn, description=description, replace=replace)
+            self.register_condition(name, fn, description=description, replace=replace, safety=safety)
             return fn
         return deco
 
@@ -159,12 +162,14 @@ class Registry:
         return self._register_callable(name, fn, "Action", description, replace)
 
     def register_condition(self, name: str, fn: Callable, *, description: str = "",
-                           replace: bool = False) -> NodeType:
+                           replace: bool = False, safety: bool = False) -> NodeType:
         if inspect.isgeneratorfunction(fn):
             raise RegistrationError(
                 f"condition '{name}' ({_source_of(fn)}) is a generator function; a condition answers at once",
                 hint="return True/False from a plain function, or register it with registry.action()")
-        return self._register_callable(name, fn, "Condition", description, replace)
+        nt = self._register_callable(name, fn, "Condition", description, replace)
+        nt.safety = bool(safety)
+        return nt
 
     def _check_name(self, name: str, replace: bool, fn: Callable | None = None) -> None:
         if not isinstance(name, str) or not _NAME_RE.match(name):
@@ -232,9 +237,10 @@ class Registry:
                 if mark is None or getattr(attr, "__module__", None) != module.__name__:
                     continue
                 found = True
-                kind, node_id, description = mark
+                kind, node_id, description = mark[:3]
                 if kind == "Condition":
-                    self.register_condition(node_id, attr, description=description)
+                    self.register_condition(node_id, attr, description=description,
+                                            safety=bool(mark[3]) if len(mark) > 3 else False)
                 else:
                     self.register_action(node_id, attr, description=description)
             if not found:
@@ -335,9 +341,9 @@ def _import_plugin(spec: str):
         raise
 
 
-def _mark(kind: str, node_id: str, description: str = ""):
+def _mark(kind: str, node_id: str, description: str = "", safety: bool = False):
     def deco(fn):
-        setattr(fn, MARK_ATTR, (kind, node_id, description))
+        setattr(fn, MARK_ATTR, (kind, node_id, description, safety) if safety else (kind, node_id, description))
         return fn
     return deco
 
@@ -347,9 +353,10 @@ def action(node_id: str, *, description: str = ""):
     return _mark("Action", node_id, description)
 
 
-def condition(node_id: str, *, description: str = ""):
-    """Mark a module-level function as the condition `node_id` (registered by `Registry.load_plugin`)."""
-    return _mark("Condition", node_id, description)
+def condition(node_id: str, *, description: str = "", safety: bool = False):
+    """Mark a module-level function as the condition `node_id` (registered by `Registry.load_plugin`);
+    `safety=True` declares it a safety check (see `btrun validate --safety`)."""
+    return _mark("Condition", node_id, description, safety)
 
 
 __all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name"]

@@ -25,6 +25,17 @@ Mission state (on the root blackboard, `@key`, so every SubTree shares it and tr
     waypoint_updates    how many plan updates were applied
     detour              the point AvoidObstacles steers to, None when not avoiding
     motion_owner        path of the node that gave the last motion command
+    bottom_lock_lost_at simulated time the altimeter lost bottom lock while submerged (None: it has one)
+
+Sensor health (a missing or stale reading is `None` on the `Vehicle`, and unsafe for the checks
+that need it).  Parameters, read from the blackboard (seeded from the scenario's mission block,
+or set with SetBlackboard), with these defaults when a backend does not give them:
+    bottom_lock_required   true: a submerged vehicle must keep the altimeter's bottom lock
+                           (false for a mission flying at depth over water deeper than its range)
+    bottom_lock_grace      180 s: how long a submerged vehicle may be without bottom lock
+                           (holding or climbing to `safe_depth`) before AltitudeOkay fails: abort
+    safe_depth             5 m: ClimbToSafeDepth's depth while the lock is lost (a shallower
+                           vehicle holds its depth)
 
 Why `motion_owner`: a reactive parent ticks the new running child *before* it halts the
 old one (BT.CPP's order), so a halted action that blindly called `vehicle.hold()` would
@@ -51,6 +62,10 @@ VISITED = "@waypoints_visited"
 UPDATES = "@waypoint_updates"
 DETOUR = "@detour"
 OWNER = "@motion_owner"
+LOCK_LOST_AT = "@bottom_lock_lost_at"
+
+#: sensor-health parameters (blackboard key: default when the backend does not seed it)
+HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -147,11 +162,62 @@ def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
     return vehicle.depth <= max_depth
 
 
-def altitude_okay(vehicle, min_altitude: float = "{min_altitude}") -> bool:
-    """At least min_altitude (m) above the seabed; true at the surface and while the
-    altimeter has no bottom lock (no reading is not a violation)."""
+def _param(bb, key: str):
+    v = bb.get(key)
+    return HEALTH_DEFAULTS[key] if v is None else v
+
+
+def _lock_lost_for(vehicle, bb, clock) -> float | None:
+    """Seconds the altimeter has been without bottom lock while submerged; None while it has a
+    reading, at the surface, or when the mission does not require the lock.  Keeps the time the
+    lock was lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
+    required = _param(bb, "bottom_lock_required")
+    if isinstance(required, str):
+        required = required.strip().lower() not in ("false", "0", "no", "off")
+    if vehicle.at_surface or vehicle.altitude is not None or not required:
+        if bb.get(LOCK_LOST_AT) is not None:
+            bb[LOCK_LOST_AT] = None
+        return None
+    now = clock.now() if clock is not None else 0.0
+    lost = bb.get(LOCK_LOST_AT)
+    if lost is None:
+        bb[LOCK_LOST_AT] = lost = now
+    return now - float(lost)
+
+
+def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitude}") -> bool:
+    """At least min_altitude (m) above the seabed (true at the surface).  Without a reading
+    (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than
+    `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."""
+    if vehicle.at_surface:
+        _lock_lost_for(vehicle, blackboard, clock)
+        return True
     alt = vehicle.altitude
-    return alt is None or vehicle.at_surface or alt >= min_altitude
+    if alt is None:
+        lost = _lock_lost_for(vehicle, blackboard, clock)
+        return lost is None or lost <= float(_param(blackboard, "bottom_lock_grace"))
+    _lock_lost_for(vehicle, blackboard, clock)
+    return alt >= min_altitude
+
+
+def bottom_lock_okay(vehicle, blackboard, clock) -> bool:
+    """The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not
+    need the lock: `bottom_lock_required` false)."""
+    return _lock_lost_for(vehicle, blackboard, clock) is None
+
+
+def climb_to_safe_depth(vehicle, blackboard, node):
+    """Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower
+    vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay
+    halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."""
+    target = min(float(vehicle.depth), float(_param(blackboard, "safe_depth")))
+    try:
+        _command(blackboard, node, vehicle.hold)
+        while True:
+            _command(blackboard, node, vehicle.go_to_depth, target)
+            yield
+    finally:
+        _release(blackboard, node, vehicle)
 
 
 def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
@@ -281,7 +347,7 @@ def go_command_received(blackboard) -> bool:
     return bool(blackboard.get(GO, False))
 
 
-def _wait_for(kind: str, key: str, vehicle, blackboard, node):
+def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool = False):
     done = False
     try:
         while True:
@@ -290,7 +356,10 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node):
                 blackboard[key] = True
                 done = True
                 return True
-            _command(blackboard, node, vehicle.hold)
+            if at_surface and not vehicle.at_surface:
+                _command(blackboard, node, vehicle.surface)
+            else:
+                _command(blackboard, node, vehicle.hold)
             yield
     finally:
         if not done:
@@ -298,8 +367,9 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node):
 
 
 def wait_for_go(vehicle, blackboard, node):
-    """Hold position until the operator's *go* arrives; take it off the queue."""
-    return (yield from _wait_for("go", GO, vehicle, blackboard, node))
+    """Wait at the surface for the operator's *go* (Wi-Fi reaches only a surfaced vehicle): a
+    vehicle below the surface climbs back first; take the go off the queue."""
+    return (yield from _wait_for("go", GO, vehicle, blackboard, node, at_surface=True))
 
 
 def compass_calibrated(vehicle) -> bool:
@@ -493,22 +563,60 @@ def _step_until(cond, gen):
         gen.close()
 
 
-def safe(vehicle, blackboard, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
-         min_battery: float = "{min_battery}") -> bool:
+def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery) -> bool:
     """Not aborted, and every health and envelope check of the AUV safety module passes."""
     return (mission_not_aborted(blackboard) and able_to_ascend(vehicle) and able_to_descend(vehicle)
             and actuator_operational(vehicle) and prop_operational(vehicle) and no_leaks(vehicle)
-            and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, min_altitude)
+            and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
             and battery_okay(vehicle, min_battery))
 
 
-def perform_safety_action(vehicle, blackboard, node, clock):
-    """Latch the abort, drop the weight, surface and stay there (never finishes)."""
-    set_mission_abort(blackboard, clock)
-    yield from drop_weight(vehicle)
-    yield from go_to_surface(vehicle, blackboard, node)
-    yield from wait_for_recovery(vehicle, blackboard, node)
-    return False  # not reached
+def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
+         min_battery: float = "{min_battery}") -> bool:
+    """Not aborted, every health and envelope check of the AUV safety module passes, the
+    altimeter has bottom lock and the path is free of obstacles."""
+    return (_abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery)
+            and bottom_lock_okay(vehicle, blackboard, clock) and path_obstacle_free(vehicle, blackboard))
+
+
+def perform_safety_action(vehicle, blackboard, node, clock, max_depth: float = "{max_depth}",
+                          min_altitude: float = "{min_altitude}", min_battery: float = "{min_battery}",
+                          clearance: float = 15.0, tolerance: float = "{waypoint_tolerance}"):
+    """Re-decided every tick, in the safety module's priority order: when a health or envelope
+    check fails, latch the abort, drop the weight, surface and stay there (never finishes);
+    else climb to the safe depth while the altimeter has no bottom lock; else avoid an obstacle
+    on the path.  Done when none is needed."""
+    current, sub = None, None
+    try:
+        while True:
+            if not _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery):
+                if sub is not None:
+                    sub.close()
+                    sub = None
+                set_mission_abort(blackboard, clock)
+                yield from drop_weight(vehicle)
+                yield from go_to_surface(vehicle, blackboard, node)
+                yield from wait_for_recovery(vehicle, blackboard, node)
+            if not bottom_lock_okay(vehicle, blackboard, clock):
+                want = "climb"
+            elif not path_obstacle_free(vehicle, blackboard):
+                want = "avoid"
+            else:
+                return True
+            if want != current:
+                if sub is not None:
+                    sub.close()
+                current = want
+                sub = (climb_to_safe_depth(vehicle, blackboard, node) if want == "climb" else
+                       avoid_obstacles(vehicle, blackboard, node, clearance, tolerance))
+            try:
+                next(sub)
+            except StopIteration:
+                current, sub = None, None
+            yield
+    finally:
+        if sub is not None:
+            sub.close()
 
 
 def continue_command_issued(blackboard) -> bool:
@@ -587,6 +695,7 @@ CONDITIONS = {
     "AltitudeOkay": altitude_okay,
     "BatteryOkay": battery_okay,
     "PathObstacleFree": path_obstacle_free,
+    "BottomLockOkay": bottom_lock_okay,
     # preparation
     "ContinueCommandReceived": continue_command_received,
     "AwayFromShip": away_from_ship,
@@ -617,6 +726,7 @@ ACTIONS = {
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,
     "AvoidObstacles": avoid_obstacles,
+    "ClimbToSafeDepth": climb_to_safe_depth,
     "KeepDistance": keep_distance,
     "WaitForGo": wait_for_go,
     "CalibrateCompass": calibrate_compass,
@@ -635,6 +745,11 @@ ACTIONS = {
     "ExecuteMission": execute_mission,
     "FinaliseMission": finalise_mission,
 }
+
+#: the conditions that are safety checks (`safety=True` in the registry: `btrun validate --safety`)
+SAFETY_CHECKS = ("MissionNotAborted", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
+                 "NoLeaks", "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree",
+                 "Safe")
 
 #: the nodes the general tree (Fig. "gbt") uses; the rest are the AUV tree's (Fig. "sbt")
 GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSystemPreparations",
@@ -656,12 +771,16 @@ def register(registry) -> None:
     Loading this module twice (as the `auv` entry point and again by path) is harmless:
     a node this file registered already is left as it is.
     """
-    for table, add in ((CONDITIONS, registry.register_condition), (ACTIONS, registry.register_action)):
-        for name, fn in table.items():
-            existing = registry.get(name)
-            if existing is not None and _same_source(existing, fn):
-                continue
-            add(name, fn)
+    for name, fn in CONDITIONS.items():
+        existing = registry.get(name)
+        if existing is not None and _same_source(existing, fn):
+            continue
+        registry.register_condition(name, fn, safety=name in SAFETY_CHECKS)
+    for name, fn in ACTIONS.items():
+        existing = registry.get(name)
+        if existing is not None and _same_source(existing, fn):
+            continue
+        registry.register_action(name, fn)
 
 
-__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "ABORTED"]
+__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS"]

@@ -8,7 +8,7 @@
     <ReactiveSequence name="GeneralMission">
       <ReactiveFallback name="Safety">
         <Safe/>
-        <PerformSafetyAction/>
+        <PerformSafetyAction clearance="15"/>
       </ReactiveFallback>
       <ReactiveFallback name="Preparation">
         <ContinueCommandIssued/>
@@ -44,7 +44,12 @@
       <description>Surface, then power the payload off.</description>
     </Action>
     <Action ID="PerformSafetyAction">
-      <description>Latch the abort, drop the weight, surface and stay there (never finishes).</description>
+      <input_port name="max_depth" type="double" default="{max_depth}"/>
+      <input_port name="min_altitude" type="double" default="{min_altitude}"/>
+      <input_port name="min_battery" type="double" default="{min_battery}"/>
+      <input_port name="clearance" type="double" default="15.0"/>
+      <input_port name="tolerance" type="double" default="{waypoint_tolerance}"/>
+      <description>Re-decided every tick, in the safety module's priority order: when a health or envelope check fails, latch the abort, drop the weight, surface and stay there (never finishes); else climb to the safe depth while the altimeter has no bottom lock; else avoid an obstacle on the path.  Done when none is needed.</description>
     </Action>
     <Action ID="UpdateMission">
       <description>Apply what is waiting: a surface command ends the survey; waypoint updates from the operator, then from the on-board autonomy, replace the plan.</description>
@@ -65,7 +70,7 @@
       <input_port name="max_depth" type="double" default="{max_depth}"/>
       <input_port name="min_altitude" type="double" default="{min_altitude}"/>
       <input_port name="min_battery" type="double" default="{min_battery}"/>
-      <description>Not aborted, and every health and envelope check of the AUV safety module passes.</description>
+      <description>Not aborted, every health and envelope check of the AUV safety module passes, the altimeter has bottom lock and the path is free of obstacles.</description>
     </Condition>
   </TreeNodesModel>
 </root>

@@ -10,7 +10,7 @@ trees:
             name: Safety
             children:
               - Safe
-              - PerformSafetyAction
+              - PerformSafetyAction: {clearance: 15}
         - ReactiveFallback:
             name: Preparation
             children:
@@ -48,7 +48,13 @@ models:
   FinaliseMission: {kind: Action, description: "Surface, then power the payload off."}
   PerformSafetyAction:
     kind: Action
-    description: "Latch the abort, drop the weight, surface and stay there (never finishes)."
+    description: "Re-decided every tick, in the safety module's priority order: when a health or envelope check fails, latch the abort, drop the weight, surface and stay there (never finishes); else climb to the safe depth while the altimeter has no bottom lock; else avoid an obstacle on the path.  Done when none is needed."
+    ports:
+      max_depth: {type: double, default: "{max_depth}"}
+      min_altitude: {type: double, default: "{min_altitude}"}
+      min_battery: {type: double, default: "{min_battery}"}
+      clearance: {type: double, default: 15.0}
+      tolerance: {type: double, default: "{waypoint_tolerance}"}
   UpdateMission:
     kind: Action
     description: "Apply what is waiting: a surface command ends the survey; waypoint updates from the operator, then from the on-board autonomy, replace the plan."
@@ -66,7 +72,7 @@ models:
     description: No operator command or autonomy proposal is waiting to be applied to the mission.
   Safe:
     kind: Condition
-    description: "Not aborted, and every health and envelope check of the AUV safety module passes."
+    description: "Not aborted, every health and envelope check of the AUV safety module passes, the altimeter has bottom lock and the path is free of obstacles."
     ports:
       max_depth: {type: double, default: "{max_depth}"}
       min_altitude: {type: double, default: "{min_altitude}"}

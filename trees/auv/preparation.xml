@@ -55,7 +55,7 @@
       <description>Hold at depth until the operator's acoustic *continue* arrives; take it off the queue.</description>
     </Action>
     <Action ID="WaitForGo">
-      <description>Hold position until the operator's *go* arrives; take it off the queue.</description>
+      <description>Wait at the surface for the operator's *go* (Wi-Fi reaches only a surfaced vehicle): a vehicle below the surface climbs back first; take the go off the queue.</description>
     </Action>
     <Condition ID="AtTargetDepth">
       <input_port name="tolerance" type="double" default="{depth_tolerance}"/>

@@ -63,7 +63,7 @@ models:
     description: "Hold at depth until the operator's acoustic *continue* arrives; take it off the queue."
   WaitForGo:
     kind: Action
-    description: "Hold position until the operator's *go* arrives; take it off the queue."
+    description: "Wait at the surface for the operator's *go* (Wi-Fi reaches only a surfaced vehicle): a vehicle below the surface climbs back first; take the go off the queue."
   AtTargetDepth:
     kind: Condition
     description: "Within tolerance (m) of target_depth, or of target_altitude when the mission has one."

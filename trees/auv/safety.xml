@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Safety (paper, Fig. "sbt"): abort on inability to ascend/descend, actuator or propeller
-     problems, leaks, over depth, under altitude or a flat battery: latch the abort, drop the
-     weight, surface and stay there.  Then obstacle safety: avoid obstacles on the way. -->
+     problems, leaks, over depth, under altitude (or no altimeter reading for longer than the
+     grace period) or a flat battery: latch the abort, drop the weight, surface and stay there.
+     Without bottom lock, climb to the safe depth until the lock is back.  Then obstacle safety:
+     avoid obstacles on the way. -->
 <root BTCPP_format="4">
   <BehaviorTree ID="Safety">
     <ReactiveSequence name="Safety">
@@ -24,6 +26,10 @@
           <WaitForRecovery/>
         </Sequence>
       </ReactiveFallback>
+      <ReactiveFallback name="BottomLock">
+        <BottomLockOkay/>
+        <ClimbToSafeDepth/>
+      </ReactiveFallback>
       <ReactiveFallback name="ObstacleSafety">
         <PathObstacleFree/>
         <AvoidObstacles clearance="15"/>
@@ -35,6 +41,9 @@
       <input_port name="clearance" type="double" default="15.0"/>
       <input_port name="tolerance" type="double" default="{waypoint_tolerance}"/>
       <description>Side-step `clearance` m perpendicular to the heading, on the side of the target waypoint (right when it is dead ahead), then hand back to the mission.</description>
+    </Action>
+    <Action ID="ClimbToSafeDepth">
+      <description>Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over).</description>
     </Action>
     <Action ID="DropWeight">
       <description>Release the drop weight; done once the vehicle reports it released.</description>
@@ -59,7 +68,10 @@
     </Condition>
     <Condition ID="AltitudeOkay">
       <input_port name="min_altitude" type="double" default="{min_altitude}"/>
-      <description>At least min_altitude (m) above the seabed; true at the surface and while the altimeter has no bottom lock (no reading is not a violation).</description>
+      <description>At least min_altitude (m) above the seabed (true at the surface).  Without a reading (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than `bottom_lock_grace` s (blackboard): a missing reading is not a safe one.</description>
+    </Condition>
+    <Condition ID="BottomLockOkay">
+      <description>The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false).</description>
     </Condition>
     <Condition ID="BatteryOkay">
       <input_port name="min_battery" type="double" default="{min_battery}"/>

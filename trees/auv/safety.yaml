@@ -28,6 +28,11 @@ trees:
                     - GoToSurface
                     - WaitForRecovery
         - ReactiveFallback:
+            name: BottomLock
+            children:
+              - BottomLockOkay
+              - ClimbToSafeDepth
+        - ReactiveFallback:
             name: ObstacleSafety
             children:
               - PathObstacleFree
@@ -39,6 +44,9 @@ models:
     ports:
       clearance: {type: double, default: 15.0}
       tolerance: {type: double, default: "{waypoint_tolerance}"}
+  ClimbToSafeDepth:
+    kind: Action
+    description: "Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."
   DropWeight:
     kind: Action
     description: "Release the drop weight; done once the vehicle reports it released."
@@ -56,9 +64,12 @@ models:
   ActuatorOperational: {kind: Condition, description: No fin/rudder actuator is stuck.}
   AltitudeOkay:
     kind: Condition
-    description: "At least min_altitude (m) above the seabed; true at the surface and while the altimeter has no bottom lock (no reading is not a violation)."
+    description: "At least min_altitude (m) above the seabed (true at the surface).  Without a reading (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."
     ports:
       min_altitude: {type: double, default: "{min_altitude}"}
+  BottomLockOkay:
+    kind: Condition
+    description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
     description: State of charge at least min_battery (a fraction).
