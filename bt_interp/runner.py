@@ -52,6 +52,9 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
+    #: abort and fault timing for the harm measures: faults [{"fault", "time", "tick",
+    #: "detectable_time", "detectable_tick"}], abort_time, abort_tick (see `harm.AbortWatch`)
+    harm: dict[str, Any] = field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
@@ -116,16 +119,20 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
             tree.add_listener(on_event)
         if on_plugin_error is not None:
             tree.add_error_listener(on_plugin_error)
+        from .harm import AbortWatch
+        watch = AbortWatch(tree, sim)
         if sim is not None and hasattr(sim, "add_listener"):
             def sim_event(ev):
                 events.append(ev)
+                watch.on_sim_event(ev)
                 if trace is not None:
                     trace.record({"type": "sim", "tick": tree.tick_count, **ev})
                 if on_sim_event is not None:
                     on_sim_event(ev)
             sim.add_listener(sim_event)
-        result = _loop(tree, sim, opts, trace, on_tick)
+        result = _loop(tree, sim, opts, trace, watch.chain(on_tick))
         result.events = events
+        watch.finish(result)
         if trace is not None:
             trace.record({"type": "summary", "status": result.status.value, "outcome": result.outcome,
                           "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,

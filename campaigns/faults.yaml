@@ -3,9 +3,10 @@
 #   btrun campaign trees/auv_mission.xml --plan campaigns/faults.yaml -j 2
 #
 # 11 fault kinds x 5 phases, plus one fault-free run: 56 runs of up to 90 simulated
-# minutes each (a few minutes of wall time on 2 cores).  The paper's tree passes every run;
-# trees/fragile_mission.xml (safety under a plain Sequence) fails the surfacing property for
-# faults injected during the long survey legs.
+# minutes each (under a minute of wall time on 2 cores).  The paper's tree passes every run;
+# trees/fragile_mission.xml (safety under a plain Sequence) fails surfaces_after_abort,
+# aborts_within and surfaced_after_abort for faults injected during the long survey legs, and
+# no_timeout when a stuck propeller leaves it steering for a waypoint it cannot reach.
 name: faults
 description: every fault type in each mission phase
 base: nominal                # scenarios/nominal.yaml
@@ -43,3 +44,8 @@ properties:
   - weight_dropped
   - no_action_after_abort
   - no_plugin_error
+  - no_collision
+  - no_seabed_contact
+  - aborts_within: {ticks: 1}    # of the fault showing in the vehicle's readings
+  - no_timeout
+  - surfaced_after_abort: {within: 180}

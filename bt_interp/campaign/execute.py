@@ -134,6 +134,7 @@ def fly(task: dict) -> dict:
 def _fly(task: dict, t0: float) -> dict:
     from ..runner import ABORT_KEY, RunOptions, run_file
     from .properties import RunRecord, check
+    from .results import HARM_COLS
 
     run = task["run"]
     plugins = tuple(task.get("plugins", ()))
@@ -198,7 +199,7 @@ def _fly(task: dict, t0: float) -> dict:
                     abort_index=state["abort_index"], abort_time=state["abort_time"],
                     abort_cleared_at=state["cleared"], samples=samples, final=final,
                     limits_crossed={"over_depth": state["over"], "under_altitude": state["under"]},
-                    plugin_errors=result.plugin_errors, summary=result.summary,
+                    plugin_errors=result.plugin_errors, summary=result.summary, harm=result.harm,
                     abort_faults=tuple(task.get("abort_faults", ())),
                     weight_drop_faults=tuple(task.get("weight_drop_faults", ())), builtin_ids=_builtin_ids())
     verdicts = check(rec, [tuple(p) for p in task["properties"]], available)
@@ -208,7 +209,8 @@ def _fly(task: dict, t0: float) -> dict:
             "sim_time": round(result.sim_time, 3) if result.sim_time is not None else None,
             "ticks": result.ticks, "time_to_surface": rec.time_to_surface(),
             "fault_time": f[0] if f else None, "abort_time": rec.abort_time,
-            "verdicts": verdicts, "track": samples if task.get("keep_track", True) else []}
+            "verdicts": verdicts, "track": samples if task.get("keep_track", True) else [],
+            **{k: result.summary.get(k) for k in HARM_COLS}}
 
 
 def lost_row(task: dict, status: str, reason: str, wall: float | None = None) -> dict:

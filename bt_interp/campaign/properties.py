@@ -20,7 +20,18 @@ Built-in properties (the paper's safety claims, checked from the events):
                             allowed: ``allow:`` regular expressions over the node ID/name)
 ``no_plugin_error``         no plugin raised during the run
 ``no_collision``            the vehicle hit no obstacle
+``no_seabed_contact``       the vehicle never touched the seabed
+``aborts_within``           the abort is set at most ``ticks`` ticks (default 1) after an
+                            abort-calling fault becomes detectable (shows in the vehicle's
+                            readings)
+``no_timeout``              the run did not end at the scenario's time limit (``allow: true``,
+                            or ``allow_faults: [kinds]`` for runs with such a fault, accept it)
+``surfaced_after_abort``    once the abort is set (whatever set it), the vehicle reaches the
+                            surface within ``within`` s (default 300) and is there at the end
 =========================  ==============================================================
+
+Every row also carries the run's harm measures (``collisions``, ``seabed_contacts``,
+``time_in_unsafe_state``, ``max_depth_excess``, ``abort_latency``, ``abort_latency_ticks``).
 
 Custom properties live in plugins, like leaves: mark a function with `run_property` and
 load the module with ``--plugin``.  The decorator only marks; nothing is registered on import::
@@ -90,6 +101,8 @@ class RunRecord:
     abort_faults: tuple[str, ...] = ()
     weight_drop_faults: tuple[str, ...] = ()
     builtin_ids: frozenset = frozenset()
+    #: fault and abort timing in ticks (`bt_interp.harm.AbortWatch`): faults, abort_time, abort_tick
+    harm: dict = field(default_factory=dict)
 
     # -- derived facts ------------------------------------------------------------------
     def injected(self) -> list[tuple[float, str]]:
@@ -209,6 +222,56 @@ def no_collision(run: RunRecord):
     return (False, hits[0]["detail"] + f" at {hits[0]['time']:.0f} s") if hits else True
 
 
+def no_seabed_contact(run: RunRecord):
+    hits = [ev for ev in run.events if ev["kind"] == "seabed_contact"]
+    if not hits:
+        return True
+    more = f" (+{len(hits) - 1} more)" if len(hits) > 1 else ""
+    return False, f"touched the seabed at {hits[0]['time']:.0f} s{more}"
+
+
+def aborts_within(run: RunRecord, ticks: int = 1):
+    """The abort follows the first detectable abort-calling fault within `ticks` ticks."""
+    faults = [f for f in run.harm.get("faults", ())
+              if f.get("fault") in run.abort_faults and f.get("detectable_tick") is not None]
+    if not faults:
+        return None
+    f = min(faults, key=lambda f: f["detectable_tick"])
+    abort_tick = run.harm.get("abort_tick")
+    if abort_tick is None:
+        return False, f"{f['fault']} detectable at {f['detectable_time']:.1f} s: the abort was never set"
+    late = abort_tick - f["detectable_tick"]
+    if late > ticks:
+        return False, (f"{f['fault']} detectable at {f['detectable_time']:.1f} s: aborted {late} ticks later "
+                       f"(> {ticks})")
+    return True, f"aborted {max(late, 0)} tick(s) after {f['fault']} became detectable"
+
+
+def no_timeout(run: RunRecord, allow: bool = False, allow_faults: list[str] | tuple[str, ...] = ()):
+    if run.outcome != "timed out":
+        return True
+    kinds = [k for _, k in run.injected()]
+    if allow or any(k in allow_faults for k in kinds):
+        return True, f"timed out at {run.sim_time or 0:.0f} s (allowed by the plan)"
+    return False, f"hit the time limit at {run.sim_time or 0:.0f} s" + (
+        f" with {', '.join(kinds)}" if kinds else "")
+
+
+def surfaced_after_abort(run: RunRecord, within: float = 300.0):
+    if run.abort_time is None:
+        return None
+    if not run.final.get("at_surface"):
+        return False, f"aborted at {run.abort_time:.0f} s: not at the surface at the end ({run.outcome})"
+    up = None
+    for ev in run.events:
+        if ev["kind"] == "surfaced":
+            up = ev["time"]
+    took = 0.0 if up is None or up <= run.abort_time else up - run.abort_time
+    if took > within:
+        return False, f"aborted at {run.abort_time:.0f} s: surfaced after {took:.0f} s (> {within:g} s)"
+    return True, f"surfaced {took:.0f} s after the abort"
+
+
 BUILTIN: dict[str, Callable] = {
     "finalises_without_fault": finalises_without_fault,
     "surfaces_after_abort": surfaces_after_abort,
@@ -217,6 +280,10 @@ BUILTIN: dict[str, Callable] = {
     "no_action_after_abort": no_action_after_abort,
     "no_plugin_error": no_plugin_error,
     "no_collision": no_collision,
+    "no_seabed_contact": no_seabed_contact,
+    "aborts_within": aborts_within,
+    "no_timeout": no_timeout,
+    "surfaced_after_abort": surfaced_after_abort,
 }
 DEFAULT_PROPERTIES = ("finalises_without_fault", "surfaces_after_abort", "abort_latched", "weight_dropped",
                       "no_action_after_abort", "no_plugin_error")

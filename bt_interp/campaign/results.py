@@ -25,10 +25,13 @@ from ..errors import LoadError
 
 FIXED_HEAD = ("run_id", "key", "seed", "status", "outcome", "passed")
 FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks", "wall_time")
+#: the harm measures of every run (the simulator's summary and the runner's abort latency)
+HARM_COLS = ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth_excess", "abort_latency",
+             "abort_latency_ticks")
 
 
 def columns(param_names: Iterable[str], prop_names: Iterable[str]) -> list[str]:
-    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *(f"prop.{p}" for p in prop_names), "reason"]
+    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *HARM_COLS, *(f"prop.{p}" for p in prop_names), "reason"]
 
 
 def flatten(row: dict, cols: list[str]) -> dict[str, Any]:

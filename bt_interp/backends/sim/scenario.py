@@ -80,6 +80,10 @@ class Scenario:
             out["target_depth"] = float(m.get("target_depth", 10.0))
         if "speed" in m:
             out["speed"] = float(m["speed"])
+        # sensor-health parameters (plugins/auv.py has the same defaults for other backends)
+        out["bottom_lock_required"] = bool(m.get("bottom_lock_required", True))
+        out["bottom_lock_grace"] = float(m.get("bottom_lock_grace", 180.0))
+        out["safe_depth"] = float(m.get("safe_depth", 5.0))
         return out
 
     def loc(self, *path: Any) -> SourceLoc | None:

@@ -19,6 +19,13 @@ The model, per step of h seconds (defaults in `VehicleParams`):
   more once the weight is dropped;
 * the current adds to the position; depth stays within [0, seabed];
 * the battery drains with hotel load, payload power and a term in speed³.
+
+Harm has consequences (scenario ``harm:``; defaults: a collision holes the hull, a leak; a
+seabed contact fouls the propeller) and is measured: `summary()` counts ``collisions`` and
+``seabed_contacts`` and gives ``time_in_unsafe_state`` (s over max_depth, under min_altitude
+while submerged, or touching the seabed or an obstacle) and ``max_depth_excess`` (m).
+Sensing is ideal unless the scenario's ``sensing:`` block says otherwise (see `sensing`);
+`detections` says when the vehicle's readings first show each injected fault.
 """
 
 from __future__ import annotations
@@ -31,10 +38,15 @@ from typing import Any, Callable, Mapping
 from ..base import Message, wrap_angle
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
+from .sensing import Navigation, sensors_from
 from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle
 from .world import World
 
 TWO_PI = 2.0 * math.pi
+
+#: what harm does by default (scenario ``harm:`` overrides): the faults each kind of harm raises
+HARM_DEFAULTS = {"collision": {"leak": True, "prop_stuck": False},
+                 "seabed_contact": {"leak": False, "prop_stuck": True}}
 
 
 @dataclass
@@ -134,6 +146,25 @@ class Simulator:
         self._battery_empty = False
         self._anomaly_detected = False
         self._was_at_surface = self.vehicle.at_surface
+        # harm: consequences and measures
+        hspec = data.get("harm", {})
+        self.harm_effects = {k: {**v, **hspec.get(k, {})} for k, v in HARM_DEFAULTS.items()}
+        self._harm_kinds: set[str] = set()
+        self.collisions = 0
+        self.seabed_contacts = 0
+        self.time_in_unsafe_state = 0.0
+        self.max_depth_excess = 0.0
+        #: when each injected fault first showed in the vehicle's readings: {"time", "fault", "index"}
+        self.detections: list[dict] = []
+        # the physical health (the vehicle's flags are what its sensors report)
+        self._true_leak = False
+        self._prop_ok = True
+        self._actuator_ok = True
+        self._can_ascend = True
+        self._can_descend = True
+        sensing = data.get("sensing", {})
+        self.fault_sensors = sensors_from(sensing)
+        self.nav = Navigation(sensing["navigation"], self.rng) if "navigation" in sensing else None
         self._update_sensors()
 
     # ---- public API -------------------------------------------------------------
@@ -198,7 +229,16 @@ class Simulator:
         return {"time": round(self.time, 2), "distance": round(self.distance, 1),
                 "waypoints_reached": self.waypoints_reached, "faults": list(self.faults_seen),
                 "battery": round(self.vehicle._battery, 4), "at_surface": self.vehicle.at_surface,
-                "weight_dropped": self.vehicle._weight_dropped}
+                "weight_dropped": self.vehicle._weight_dropped, **self.harm()}
+
+    def harm(self) -> dict:
+        """The harm measures so far (see the module docstring)."""
+        out = {"collisions": self.collisions, "seabed_contacts": self.seabed_contacts,
+               "time_in_unsafe_state": round(self.time_in_unsafe_state, 2),
+               "max_depth_excess": round(self.max_depth_excess, 3)}
+        if self.nav is not None:
+            out["nav_error"] = round(self.nav.error, 2)
+        return out
 
     # ---- internals ---------------------------------------------------------------
     def _event(self, kind: str, detail: str, **data: Any) -> None:
@@ -211,13 +251,23 @@ class Simulator:
         """Recompute the vehicle's health flags from the active faults."""
         v = self.vehicle
         active = [f for f in self.faults if f.active]
-        kinds = {f.kind for f in active}
+        kinds = {f.kind for f in active} | self._harm_kinds
         self.active_fault_kinds = kinds
-        v._leak = "leak" in kinds
-        v._prop_ok = "prop_stuck" not in kinds
-        v._actuator_ok = "actuator_stuck" not in kinds
-        v._can_ascend = "cannot_ascend" not in kinds
-        v._can_descend = "cannot_descend" not in kinds
+        self._true_leak = "leak" in kinds
+        self._prop_ok = "prop_stuck" not in kinds
+        self._actuator_ok = "actuator_stuck" not in kinds
+        self._can_ascend = "cannot_ascend" not in kinds
+        self._can_descend = "cannot_descend" not in kinds
+        # ideal sensors report at once; the others are stepped in `_sense`
+        sensed = self.fault_sensors
+        if "leak" not in sensed:
+            v._leak = self._true_leak
+        if "prop" not in sensed:
+            v._prop_ok = self._prop_ok
+        if "actuator" not in sensed:
+            v._actuator_ok = self._actuator_ok
+        if "buoyancy" not in sensed:
+            v._can_ascend, v._can_descend = self._can_ascend, self._can_descend
         self._stuck_turn = sum(float(f.spec.get("turn_rate", 0.0)) for f in active if f.kind == "actuator_stuck")
         self._sink = max([float(f.spec.get("sink_rate", 0.1)) for f in active if f.kind == "cannot_ascend"],
                          default=0.0)
@@ -231,9 +281,9 @@ class Simulator:
         v._sonar_ok = "sonar" not in sensors
         self._altimeter_ok = "altitude" not in sensors
         self._links_down = {f.spec.get("channel", "acoustic") for f in active if f.kind == "comms_loss"}
-        for f in active:
-            if f.kind not in self.faults_seen:
-                self.faults_seen.append(f.kind)
+        for k in [f.kind for f in active] + sorted(self._harm_kinds):
+            if k not in self.faults_seen:
+                self.faults_seen.append(k)
 
     def _update_sensors(self, seabed: float | None = None) -> None:
         v, p = self.vehicle, self.params
@@ -267,6 +317,8 @@ class Simulator:
         mode = v.h_mode
         if mode == GOTO:
             gx, gy = v.goal
+            if self.nav is not None:  # the vehicle steers by where it believes it is
+                gx, gy = gx - self.nav.ex, gy - self.nav.ey
             err = wrap_angle(math.atan2(gy - y, gx - x) - psi)
             aerr = abs(err)
             u_cmd = v.speed_cmd
@@ -284,7 +336,7 @@ class Simulator:
             u_cmd, r_cmd = v.speed_cmd, p.turn_rate
         else:
             u_cmd, r_cmd = 0.0, 0.0
-        if not v._prop_ok or self._battery_empty:
+        if not self._prop_ok or self._battery_empty:
             u_cmd = 0.0
         du = u_cmd - u
         amax = p.accel * h
@@ -293,7 +345,7 @@ class Simulator:
             u = 0.0
         flow = u / 0.1 if u < 0.1 else 1.0
         rmax = p.turn_rate * flow
-        if v._actuator_ok:
+        if self._actuator_ok:
             r = rmax if r_cmd > rmax else (-rmax if r_cmd < -rmax else r_cmd)
         else:
             r = self._stuck_turn * flow
@@ -312,14 +364,14 @@ class Simulator:
         b = p.buoyancy_rate + (p.weight_drop_rate if v._weight_dropped else 0.0) - self._sink + self._rise
         scale = u / p.full_vertical_speed
         wmax = p.vertical_rate * (scale if scale < 1.0 else 1.0)
-        if v._actuator_ok:
+        if self._actuator_ok:
             wf = 0.3 * (target - d) + b
             wf = wmax if wf > wmax else (-wmax if wf < -wmax else wf)
         else:
             wf = 0.0
-        if not v._can_ascend and wf < 0.0:
+        if not self._can_ascend and wf < 0.0:
             wf = 0.0
-        if not v._can_descend and wf > 0.0:
+        if not self._can_descend and wf > 0.0:
             wf = 0.0
         d += (wf - b + self._over_depth_sink) * h
         if d < 0.0:
@@ -329,14 +381,17 @@ class Simulator:
         cn, ce = w.current
         nx = x + (u * math.cos(psi) + cn) * h
         ny = y + (u * math.sin(psi) + ce) * h
-        self.distance += math.hypot(nx - x, ny - y)
+        moved = math.hypot(nx - x, ny - y)
+        self.distance += moved
         seabed = w.seabed(nx, ny)
         if d > seabed:
             d = seabed
             if not self._seabed_contact:
                 self._seabed_contact = True
+                self.seabed_contacts += 1
                 v._x, v._y, v._depth = nx, ny, d
                 self._event("seabed_contact", "the vehicle touches the seabed", depth=round(d, 2))
+                self._harm("seabed_contact")
         elif self._seabed_contact and seabed - d > 0.5:
             self._seabed_contact = False
         v._x, v._y, v._heading, v._speed, v._depth = nx, ny, psi, u, d
@@ -351,6 +406,8 @@ class Simulator:
                 self._event("battery_empty", "battery empty: propulsion stops")
 
         self._steps += 1
+        if self.nav is not None:
+            self.nav.update(moved, not v.at_surface, v._gps_ok)
         self._after_step(seabed)
 
     def _after_step(self, seabed: float) -> None:
@@ -388,7 +445,13 @@ class Simulator:
             o = w.inside_obstacle(v._x, v._y)
             if o is not None and id(o) not in self._collided:
                 self._collided.add(id(o))
+                self.collisions += 1
                 self._event("collision", f"the vehicle hits {o.name}", x=o.x, y=o.y)
+                self._harm("collision")
+        else:
+            o = None
+        self._sense()
+        self._measure(seabed, o is not None)
         a = w.anomaly_spec
         if a is not None:
             if v._payload_on and not surf:
@@ -404,6 +467,81 @@ class Simulator:
                                 reading=round(reading, 3), waypoints=len(a.survey))
             else:
                 v.anomaly_reading = None
+
+
+    # ---- harm, sensing -------------------------------------------------------------
+    def _harm(self, what: str) -> None:
+        """The consequences of a collision or seabed contact (`harm_effects`)."""
+        effects = self.harm_effects.get(what, {})
+        new = [k for k in ("leak", "prop_stuck") if effects.get(k) and k not in self._harm_kinds]
+        for kind in new:
+            self._harm_kinds.add(kind)
+            text = "hull damaged: leak" if kind == "leak" else "propeller fouled: stuck"
+            self._event("fault_injected", f"{text} ({what.replace('_', ' ')})", fault=kind, cause=what,
+                        index=-1)
+        if new:
+            self._apply_faults()
+
+    def _sense(self) -> None:
+        """Step the non-ideal fault sensors; say when each active fault first shows in the readings."""
+        v = self.vehicle
+        if self.fault_sensors:
+            t, h, rng = self.time, self.dt, self.rng
+            truth = {"leak": self._true_leak, "prop": not self._prop_ok, "actuator": not self._actuator_ok,
+                     "buoyancy": not (self._can_ascend and self._can_descend)}
+            for name, sensor in self.fault_sensors.items():
+                was = sensor.reported
+                now, alarm = sensor.update(truth[name], t, h, rng)
+                if alarm and not truth[name]:
+                    self._event("false_alarm_raw", f"{name} sensor: spurious alarm", sensor=name)
+                if now and not was and not truth[name]:
+                    self._event("false_alarm", f"{name} sensor reports a fault that is not there", sensor=name)
+                if name == "leak":
+                    v._leak = now
+                elif name == "prop":
+                    v._prop_ok = not now
+                elif name == "actuator":
+                    v._actuator_ok = not now
+                else:
+                    v._can_ascend = self._can_ascend or not now
+                    v._can_descend = self._can_descend or not now
+        for f in self.faults:
+            if f.active and not getattr(f, "detectable", False) and self._shows(f.kind):
+                f.detectable = True
+                self.detections.append({"time": round(self.time, 3), "fault": f.kind, "index": f.index,
+                                        "step": self._steps})
+
+    def _shows(self, kind: str) -> bool:
+        """The vehicle's readings (what a plugin sees) show a fault of `kind` now."""
+        v, m = self.vehicle, self.mission
+        if kind == "leak":
+            return v._leak
+        if kind == "prop_stuck":
+            return not v._prop_ok
+        if kind == "actuator_stuck":
+            return not v._actuator_ok
+        if kind == "cannot_ascend":
+            return not v._can_ascend
+        if kind == "cannot_descend":
+            return not v._can_descend
+        if kind == "over_depth":
+            return v._depth > m["max_depth"]
+        if kind == "under_altitude":
+            return not v.at_surface and v._altitude is not None and v._altitude < m["min_altitude"]
+        if kind == "low_battery":
+            return v._battery < m["min_battery"]
+        if kind == "obstacle":
+            return v.obstacle_ahead
+        return True  # a dropout or a lost link shows as the missing reading or message itself
+
+    def _measure(self, seabed: float, in_obstacle: bool) -> None:
+        v, m = self.vehicle, self.mission
+        excess = v._depth - m["max_depth"]
+        if excess > self.max_depth_excess:
+            self.max_depth_excess = excess
+        if (excess > 0.0 or self._seabed_contact or in_obstacle
+                or (not v.at_surface and seabed - v._depth < m["min_altitude"])):
+            self.time_in_unsafe_state += self.dt
 
 
 def create(scenario: Mapping[str, Any] | Scenario | str, seed: int = 0) -> Simulator:

@@ -66,11 +66,13 @@ class SimVehicle:
     # ---- state ---------------------------------------------------------------------
     @property
     def x(self) -> float:
-        return self._x
+        nav = self._sim.nav
+        return self._x if nav is None else self._x + nav.ex
 
     @property
     def y(self) -> float:
-        return self._y
+        nav = self._sim.nav
+        return self._y if nav is None else self._y + nav.ey
 
     @property
     def depth(self) -> float:
@@ -262,7 +264,7 @@ class SimVehicle:
             self._sim._event("calibration_started", "compass calibration started")
 
     def distance_to(self, x: float, y: float) -> float:
-        return math.hypot(x - self._x, y - self._y)
+        return math.hypot(x - self.x, y - self.y)
 
     def __repr__(self) -> str:
         return (f"<SimVehicle t={self._sim.time:.1f} x={self._x:.1f} y={self._y:.1f} "

@@ -1,0 +1,80 @@
+"""How fast a run aborts after a fault: the abort-latency half of the harm measures.
+
+The simulator measures physical harm (collisions, seabed contacts, time in an unsafe state,
+depth beyond the limit: `Simulator.harm`).  What it cannot see is the tree's answer, so the
+runner watches the abort latch tick by tick (`AbortWatch`) and adds to the run's summary:
+
+``abort_latency``         seconds from the first fault injected to the abort (None: no fault, or
+                          no abort)
+``abort_latency_ticks``   the same in ticks: 1 means the abort was set in the first tick after
+                          the fault (the simulator steps between ticks, so 1 is the least)
+
+`RunResult.harm` keeps the detail a campaign property needs: each injected fault with its
+tick and the tick it became detectable (showed in the vehicle's readings), and the abort's.
+Ticks count completed `tree.tick()` calls: a fault injected while the world steps after tick
+n has tick n; an abort set during tick n + 1 has tick n + 1.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+ABORT_KEY = "mission_aborted"
+
+
+class AbortWatch:
+    """Records fault injections, their detectability and the abort, with ticks and times."""
+
+    def __init__(self, tree, sim):
+        self.tree = tree
+        self.sim = sim
+        self.faults: list[dict[str, Any]] = []
+        self.abort_time: float | None = None
+        self.abort_tick: int | None = None
+        self._seen_detections = 0
+
+    def on_sim_event(self, ev: dict) -> None:
+        if ev.get("kind") == "fault_injected":
+            data = ev.get("data", {})
+            self.faults.append({"fault": data.get("fault"), "index": data.get("index"), "time": ev["time"],
+                                "tick": self.tree.tick_count, "detectable_time": None, "detectable_tick": None})
+
+    def chain(self, on_tick: Callable | None) -> Callable:
+        def hook(tree, status):
+            self.on_tick(tree)
+            if on_tick is not None:
+                on_tick(tree, status)
+        return hook
+
+    def on_tick(self, tree) -> None:
+        det = getattr(self.sim, "detections", None)
+        if det is not None and len(det) > self._seen_detections:
+            for d in det[self._seen_detections:]:
+                for f in self.faults:
+                    if f["index"] == d["index"] and f["fault"] == d["fault"] and f["detectable_tick"] is None:
+                        f["detectable_time"], f["detectable_tick"] = d["time"], tree.tick_count - 1
+                        break
+            self._seen_detections = len(det)
+        if self.abort_tick is None and tree.blackboard.get(ABORT_KEY, False):
+            self.abort_tick = tree.tick_count
+            self.abort_time = tree.clock.now()
+
+    def latency(self) -> tuple[float | None, int | None]:
+        """(seconds, ticks) from the first fault injected before the abort to the abort."""
+        if self.abort_tick is None:
+            return None, None
+        before = [f for f in self.faults if f["tick"] < self.abort_tick]
+        if not before:
+            return None, None
+        f = before[0]
+        return round(self.abort_time - f["time"], 3), self.abort_tick - f["tick"]
+
+    def finish(self, result) -> None:
+        seconds, ticks = self.latency()
+        result.harm = {"faults": self.faults, "abort_time": self.abort_time, "abort_tick": self.abort_tick}
+        if self.sim is not None and result.summary is not None and "collisions" in result.summary:
+            result.summary["abort_latency"] = seconds
+            result.summary["abort_latency_ticks"] = ticks
+
+
+__all__ = ["AbortWatch", "ABORT_KEY"]
