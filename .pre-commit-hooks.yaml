@@ -5,3 +5,10 @@
   language: python
   files: '\.(xml|ya?ml)$'
   exclude: '^(scenarios|schemas|\.github)/'
+- id: btrun-validate-safety
+  name: btrun validate --safety
+  description: The checks of btrun-validate plus the safety lints (docs/safety-lints.md)
+  entry: btrun validate --safety
+  language: python
+  files: '\.(xml|ya?ml)$'
+  exclude: '^(scenarios|schemas|campaigns|\.github)/'

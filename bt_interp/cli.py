@@ -225,8 +225,12 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
 @click.option("--models", "model_files", multiple=True, type=click.Path(exists=True, dir_okay=False),
               metavar="PALETTE", help="A file whose <TreeNodesModel> declares more nodes (repeatable).")
 @click.option("--warnings-as-errors", "-W", is_flag=True, help="Exit 1 on warnings too.")
+@click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
+@click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
+              help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @_guard
-def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors):
+def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, safety=False,
+                 lint_disable=()):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -238,6 +242,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
       btrun validate trees/
       btrun validate --format github trees/*.xml
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
+      btrun validate --safety trees/auv_mission.xml
     """
     from . import formats
     from .runner import make_registry
@@ -251,6 +256,11 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     for mf in model_files:
         models.update(formats.load_file(mf, resolve_includes=False).models)
     results = {f: validate_file(f, registry, models=models) for f in files}
+    if safety:
+        from .lint import lint_file
+        for f, ds in results.items():
+            if not any(d.severity == "error" for d in ds):
+                ds.extend(lint_file(f, registry, models=models, disabled=lint_disable))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":

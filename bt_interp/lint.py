@@ -1,0 +1,429 @@
+"""Safety lints: a static analysis of a tree against the registry's node kinds.
+
+`btrun validate --safety` runs these after the ordinary checks.  Which conditions are
+safety checks is declared, not guessed: ``@registry.condition("NoLeaks", safety=True)`` (or
+``registry.register_condition(..., safety=True)``) in a plugin, or ``safety="true"`` on the
+node's model in a ``<TreeNodesModel>`` (a Groot palette).  Every rule has a code, reports a
+location and a hint; `docs/safety-lints.md` shows an example of each.
+
+====  ========================  =========  ==================================================
+code  name                      severity   what it finds
+====  ========================  =========  ==================================================
+S101  safety-not-reactive       error      a safety check under a non-reactive control
+                                           (Sequence, Fallback, IfThenElse...) with a later
+                                           child that can run: it is not re-checked meanwhile
+S102  safety-after-mission      error      a safety branch placed after a mission branch
+S103  abort-not-latched         error      an abort whose checks do not read the abort back,
+                                           so a later tick can undo it
+S104  unguarded-long-action     error      an asynchronous action with no Timeout and no
+                                           reactive, safety-checked ancestor
+S105  unreachable-child         warning    a child after an always-succeeding child of a
+                                           Fallback or an always-failing child of a Sequence
+S106  key-never-written         warning    a blackboard key read but written nowhere in the
+                                           tree (through SubTree remapping; did-you-mean)
+S107  key-never-read            warning    a blackboard key written but read nowhere
+S108  reactive-multiple-async   warning    a ReactiveSequence/ReactiveFallback with more than
+                                           one asynchronous child
+====  ========================  =========  ==================================================
+
+Disable a rule on a node and everything under it with ``_lint="off:S104"`` (several:
+``off:S104,S105``), or everywhere with `lint_document(..., disabled=("S104",))` (what a
+config file's entry feeds).  Keys the backend seeds (``known_keys``, e.g. the mission
+parameters) count as written.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+from .errors import Diagnostic, did_you_mean
+from .model import Document, NodeSpec, SourceLoc
+
+
+@dataclass(frozen=True)
+class Rule:
+    code: str
+    name: str
+    severity: str
+    summary: str
+
+
+RULES: dict[str, Rule] = {r.code: r for r in (
+    Rule("S101", "safety-not-reactive", "error", "a safety check is not re-checked while a later sibling runs"),
+    Rule("S102", "safety-after-mission", "error", "a safety branch comes after a mission branch"),
+    Rule("S103", "abort-not-latched", "error", "the abort can be undone by a later tick"),
+    Rule("S104", "unguarded-long-action", "error", "a long-running action has no Timeout or safety guard"),
+    Rule("S105", "unreachable-child", "warning", "a child can never be ticked"),
+    Rule("S106", "key-never-written", "warning", "a blackboard key is read but never written"),
+    Rule("S107", "key-never-read", "warning", "a blackboard key is written but never read"),
+    Rule("S108", "reactive-multiple-async", "warning", "a reactive control has several asynchronous children"),
+)}
+
+SEQUENCES = {"Sequence", "SequenceWithMemory", "SequenceStar", "ReactiveSequence", "AsyncSequence"}
+FALLBACKS = {"Fallback", "ReactiveFallback", "AsyncFallback"}
+REACTIVE = {"ReactiveSequence", "ReactiveFallback", "WhileDoElse", "Parallel", "ParallelAll"}
+#: controls that resume at their running child: earlier children are not ticked again meanwhile
+NON_REACTIVE = {"Sequence", "SequenceWithMemory", "SequenceStar", "Fallback", "AsyncSequence", "AsyncFallback",
+                "IfThenElse"}
+ALWAYS_SUCCESS = {"AlwaysSuccess", "SetBlackboard", "UnsetBlackboard", "Script"}
+ALWAYS_FAILURE = {"AlwaysFailure"}
+ASYNC_BUILTINS = {"Sleep"}
+_ABORT_SETTER = re.compile(r"(?i)^set.*abort|abort.*set$|^abort$|^setmissionabort$")
+_ABORT_LATCH = re.compile(r"(?i)not.?aborted|^aborted|abort.*(latched|set)\b")
+_KEY = re.compile(r"^\{([^{}]+)\}$")
+_ASSIGN = re.compile(r"(@?[A-Za-z_][A-Za-z0-9_]*)\s*(?::=|=(?!=)|\+=|-=|\*=|/=)")
+
+
+def _off(node: NodeSpec) -> set[str]:
+    v = node.meta.get("_lint", "")
+    v = v.strip()
+    if not v.lower().startswith("off:"):
+        return set()
+    return {c.strip().upper() for c in v[4:].split(",") if c.strip()}
+
+
+class _Linter:
+    def __init__(self, doc: Document, registry, disabled: Iterable[str], known_keys: Iterable[str]):
+        self.doc = doc
+        self.registry = registry
+        self.disabled = {c.upper() for c in disabled}
+        self.known = set(known_keys)
+        self.diags: list[Diagnostic] = []
+        self._reported: set = set()
+
+    # ---- node facts ----------------------------------------------------------------------
+    def kind(self, node: NodeSpec) -> str:
+        if node.id == "SubTree":
+            return "SubTree"
+        nt = self.registry.get(node.id) if self.registry is not None else None
+        if nt is not None:
+            return nt.kind
+        m = self.doc.models.get(node.id)
+        if m is not None:
+            return m.kind
+        return node.kind_hint or ("Control" if len(node.children) > 1 else "Action")
+
+    def is_safety(self, node: NodeSpec) -> bool:
+        nt = self.registry.get(node.id) if self.registry is not None else None
+        if nt is not None and getattr(nt, "safety", False):
+            return True
+        m = self.doc.models.get(node.id)
+        return m is not None and str(m.meta.get("safety", "")).strip().lower() in ("true", "1", "yes")
+
+    def subtree(self, node: NodeSpec) -> NodeSpec | None:
+        if node.id != "SubTree" or not node.ref:
+            return None
+        t = self.doc.trees.get(node.ref)
+        return t.root if t is not None else None
+
+    def children(self, node: NodeSpec) -> list[NodeSpec]:
+        sub = self.subtree(node)
+        return [sub] if sub is not None else list(node.children)
+
+    def is_async_leaf(self, node: NodeSpec) -> bool:
+        if node.id in ASYNC_BUILTINS:
+            return True
+        if self.kind(node) != "Action" or node.children:
+            return False
+        nt = self.registry.get(node.id) if self.registry is not None else None
+        if nt is not None:
+            return bool(nt.is_generator) or (not nt.builtin and nt.fn is None and nt.cls is not None)
+        return node.id in self.doc.models  # declared, implementation unknown: assume it may run
+
+    def walk(self, node: NodeSpec, seen: tuple = ()) -> Iterator[NodeSpec]:
+        yield node
+        if node.id == "SubTree":
+            if node.ref in seen:
+                return
+            seen = seen + (node.ref,)
+        for c in self.children(node):
+            yield from self.walk(c, seen)
+
+    def has_safety(self, node: NodeSpec) -> list[NodeSpec]:
+        return [n for n in self.walk(node) if self.is_safety(n)]
+
+    def has_async(self, node: NodeSpec) -> bool:
+        return any(self.is_async_leaf(n) for n in self.walk(node))
+
+    def is_async_child(self, node: NodeSpec) -> bool:
+        """A direct child that is itself an asynchronous leaf (through decorators and SubTrees)."""
+        while True:
+            if self.is_async_leaf(node):
+                return True
+            kids = self.children(node)
+            if len(kids) != 1 or self.kind(node) not in ("Decorator", "SubTree"):
+                return False
+            node = kids[0]
+
+    def always(self, node: NodeSpec) -> str | None:
+        """'success' / 'failure' when the node always ends so (statically), else None."""
+        if node.id in ALWAYS_SUCCESS or node.id == "ForceSuccess":
+            return "success"
+        if node.id in ALWAYS_FAILURE or node.id == "ForceFailure":
+            return "failure"
+        if node.id == "Inverter" and node.children:
+            inner = self.always(node.children[0])
+            return {"success": "failure", "failure": "success"}.get(inner or "")
+        sub = self.subtree(node)
+        if sub is not None:
+            return self.always(sub)
+        return None
+
+    # ---- reporting -----------------------------------------------------------------------
+    def report(self, code: str, node: NodeSpec, off: set[str], message: str, hint: str,
+               loc: SourceLoc | None = None) -> None:
+        if code in self.disabled or code in off:
+            return
+        key = (code, id(node), message)
+        if key in self._reported:
+            return
+        self._reported.add(key)
+        rule = RULES[code]
+        self.diags.append(Diagnostic(f"{message} [{code} {rule.name}]", loc or node.loc, hint,
+                                     severity=rule.severity, code=code))
+
+    @staticmethod
+    def label(node: NodeSpec) -> str:
+        if node.id == "SubTree":
+            return f"SubTree '{node.ref}'"
+        return f"{node.id} '{node.name}'" if node.name and node.name != node.id else node.id
+
+    # ---- the structural rules ------------------------------------------------------------
+    def visit(self, node: NodeSpec, off: set[str], guarded: bool, timed: bool, seen: tuple) -> None:
+        off = off | _off(node)
+        if node.id == "SubTree":
+            if node.ref in seen:
+                return
+            seen = seen + (node.ref,)
+        kids = self.children(node)
+        kind = self.kind(node)
+        if kind == "Action" and not kids and self.is_async_leaf(node) and not guarded and not timed:
+            self.report("S104", node, off, f"long-running action {self.label(node)} has no Timeout ancestor "
+                        "and no safety check re-checked while it runs",
+                        "put it under a ReactiveSequence/ReactiveFallback whose earlier child holds the safety "
+                        "checks, or under a <Timeout msec=...>")
+        if node.id == "Timeout":
+            timed = True
+        if node.id in NON_REACTIVE and len(kids) > 1:
+            for i, child in enumerate(kids[:-1]):
+                checks = self.has_safety(child)
+                later = [c for c in kids[i + 1:] if self.has_async(c)]
+                if checks and later:
+                    names = ", ".join(dict.fromkeys(c.id for c in checks))
+                    self.report("S101", node, off,
+                                f"{node.id} does not re-check the safety check(s) {names} in "
+                                f"{self.label(child)} while {self.label(later[0])} runs",
+                                f"{node.id} resumes at its running child; use "
+                                f"{'ReactiveFallback' if node.id in FALLBACKS else 'ReactiveSequence'} "
+                                "so the checks are ticked every tick")
+        if node.id in SEQUENCES:
+            mission = None
+            for child in kids:
+                checks = self.has_safety(child)
+                if checks and mission is not None:
+                    self.report("S102", child, off, f"safety branch {self.label(child)} comes after the mission "
+                                f"branch {self.label(mission)}",
+                                "put the safety branch first: a sequence ticks its children in order")
+                if not checks and mission is None and self.has_async(child):
+                    mission = child
+        if node.id in ("ReactiveSequence", "ReactiveFallback"):
+            asyncs = [c for c in kids if self.is_async_child(c)]
+            if len(asyncs) > 1:
+                self.report("S108", node, off, f"{node.id} has {len(asyncs)} asynchronous children "
+                            f"({', '.join(self.label(c) for c in asyncs)})",
+                            "a reactive control halts and restarts its running child as earlier ones change: "
+                            "give each long action its own Fallback with its postcondition")
+        if node.id in FALLBACKS | SEQUENCES:
+            stop = "success" if node.id in FALLBACKS else "failure"
+            for i, child in enumerate(kids[:-1]):
+                if self.always(child) == stop:
+                    nxt = kids[i + 1]
+                    self.report("S105", nxt, off, f"{self.label(nxt)} can never be ticked: {self.label(child)} "
+                                f"always {'succeeds' if stop == 'success' else 'fails'} before it in {node.id}",
+                                "remove the unreachable children or the constant one before them")
+                    break
+        if node.id in FALLBACKS and len(kids) > 1:
+            self.check_latch(node, kids, off)
+        for i, child in enumerate(kids):
+            g = guarded
+            if node.id in REACTIVE and any(self.has_safety(c) for c in kids[:i]):
+                g = True
+            if node.id in ("Parallel", "ParallelAll") and any(self.has_safety(c) for c in kids if c is not child):
+                g = True
+            self.visit(child, off, g, timed, seen)
+
+    def check_latch(self, node: NodeSpec, kids: list[NodeSpec], off: set[str]) -> None:
+        checks = [n for c in kids[:1] for n in self.walk(c)]
+        if not any(self.is_safety(n) for n in checks):
+            return
+        for branch in kids[1:]:
+            setters = [n for n in self.walk(branch) if self._sets_abort(n)]
+            if not setters:
+                continue
+            if not any(self._reads_abort(n) for n in checks):
+                self.report("S103", setters[0], off,
+                            f"{self.label(setters[0])} sets the abort but the checks of {self.label(node)} do not "
+                            "read it back: when the fault clears, a later tick halts the abort",
+                            "latch it: start the checks with MissionNotAborted (or a check of the abort key)")
+
+    def _sets_abort(self, n: NodeSpec) -> bool:
+        if self.kind(n) == "Action" and _ABORT_SETTER.search(n.id):
+            return True
+        if n.id == "SetBlackboard" and "abort" in n.ports.get("output_key", "").lower():
+            return True
+        if n.id == "Script" and re.search(r"(?i)abort\w*\s*:?=", n.ports.get("code", "")):
+            return True
+        return False
+
+    def _reads_abort(self, n: NodeSpec) -> bool:
+        if self.kind(n) == "Condition" and _ABORT_LATCH.search(n.id):
+            return True
+        if n.id == "ScriptCondition" and "abort" in n.ports.get("code", "").lower():
+            return True
+        return any("abort" in v.lower() for v in n.conditions.values())
+
+    # ---- blackboard keys -----------------------------------------------------------------
+    def keys(self, root: NodeSpec, tree_id: str) -> None:
+        reads: list[tuple[str, str, NodeSpec, set]] = []   # (global key, local key, node, off)
+        writes: list[tuple[str, str, NodeSpec, set]] = []
+
+        def resolve(mapping, scope: str, key: str) -> str | None:
+            if key.startswith("@"):
+                return key
+            if key in mapping:
+                return mapping[key]
+            return f"{scope}/{key}" if scope else key
+
+        def go(node: NodeSpec, mapping: dict, scope: str, off: set, seen: tuple):
+            off = off | _off(node)
+            nt = self.registry.get(node.id) if self.registry is not None else None
+            for pname, value in node.ports.items():
+                m = _KEY.match(value.strip()) if isinstance(value, str) else None
+                if not m:
+                    continue
+                direction = "input"
+                if nt is not None and pname in nt.ports:
+                    direction = nt.ports[pname].direction
+                else:
+                    model = self.doc.models.get(node.id)
+                    pm = next((p for p in model.ports if p.name == pname), None) if model else None
+                    direction = pm.direction if pm else "input"
+                if node.id == "SubTree":
+                    continue
+                g = resolve(mapping, scope, m.group(1))
+                if g is None:
+                    continue
+                if node.id == "SetBlackboard" and pname == "output_key":
+                    writes.append((g, m.group(1), node, off))
+                elif direction == "output":
+                    writes.append((g, m.group(1), node, off))
+                elif direction == "inout":
+                    writes.append((g, m.group(1), node, off))
+                    reads.append((g, m.group(1), node, off))
+                else:
+                    reads.append((g, m.group(1), node, off))
+            if node.id == "SetBlackboard" and "output_key" in node.ports and not _KEY.match(node.ports["output_key"]):
+                k = node.ports["output_key"].strip()
+                g = resolve(mapping, scope, k)
+                if g is not None:
+                    writes.append((g, k, node, off))
+            for code in [node.ports.get("code", "")] if node.id in ("Script", "ScriptCondition") else []:
+                for k in _ASSIGN.findall(code):
+                    g = resolve(mapping, scope, k)
+                    if g is not None:
+                        writes.append((g, k, node, off))
+            for code in node.conditions.values():
+                for k in _ASSIGN.findall(code):
+                    g = resolve(mapping, scope, k)
+                    if g is not None:
+                        writes.append((g, k, node, off))
+            if node.id == "SubTree":
+                if node.ref in seen or node.ref not in self.doc.trees:
+                    return
+                sub = self.doc.trees[node.ref].root
+                if sub is None:
+                    return
+                auto = node.meta.get("_autoremap", "false").strip().lower() in ("true", "1")
+                child_scope = f"{scope}/{node.ref}" if not auto else scope
+                child_map: dict = {}
+                if auto:
+                    child_map = dict(mapping)
+                for k, v in node.ports.items():
+                    m = _KEY.match(v.strip())
+                    if m:
+                        target = resolve(mapping, scope, m.group(1))
+                        child_map[k] = target
+                        # the remap both feeds the child and takes its result: count it as used
+                        reads.append((target, m.group(1), node, off | {"S106"}))
+                    else:
+                        child_map[k] = f"{child_scope}/{k}"
+                        writes.append((f"{child_scope}/{k}", k, node, off | {"S107"}))
+                go(sub, child_map, child_scope, off, seen + (node.ref,))
+                return
+            for c in node.children:
+                go(c, mapping, scope, off, seen)
+
+        go(root, {}, "", set(), (tree_id,))
+        written = {g for g, *_ in writes} | set(self.known) | {"@" + k for k in self.known}
+        read = {g for g, *_ in reads}
+        local_written = sorted({k for _, k, *_ in writes} | set(self.known))
+        for g, k, node, off in reads:
+            if g not in written:
+                self.report("S106", node, off, f"blackboard key '{k}' is read by {self.label(node)} but written "
+                            "nowhere in the tree",
+                            did_you_mean(k, local_written) or "write it first (an output port, SetBlackboard or a "
+                            "Script), remap it into the SubTree, or declare it as seeded by the backend")
+        for g, k, node, off in writes:
+            if g not in read:
+                self.report("S107", node, off, f"blackboard key '{k}' is written by {self.label(node)} but read "
+                            "nowhere in the tree", "remove the write, or read the key where it is needed")
+
+    def run(self) -> list[Diagnostic]:
+        main = self.doc.main_tree or (next(iter(self.doc.trees)) if self.doc.trees else None)
+        tree = self.doc.trees.get(main) if main else None
+        if tree is None or tree.root is None:
+            return []
+        self.visit(tree.root, set(), False, False, (main,))
+        self.keys(tree.root, main)
+        self.diags.sort(key=lambda d: ((d.loc.file or "") if d.loc else "", d.loc.line if d.loc else 0,
+                                       d.loc.col if d.loc else 0, d.code))
+        return self.diags
+
+
+def lint_document(doc: Document, registry, *, disabled: Iterable[str] = (),
+                  known_keys: Iterable[str] = ()) -> list[Diagnostic]:
+    """The safety-lint diagnostics of `doc`'s main tree (includes resolved), in file order.
+
+    disabled:   rule codes not to report (e.g. from a config file's entry)
+    known_keys: blackboard keys the backend seeds (mission parameters): they count as written
+    """
+    return _Linter(doc, registry, disabled, known_keys).run()
+
+
+#: blackboard keys the shipped backends seed (the scenario's mission parameters)
+SEEDED_KEYS = ("waypoints", "waypoint_tolerance", "depth_tolerance", "max_depth", "min_altitude", "min_battery",
+               "ship", "stand_off", "target_depth", "target_altitude", "speed", "bottom_lock_required",
+               "bottom_lock_grace", "safe_depth")
+
+
+def lint_file(path: str, registry, *, models=None, disabled: Iterable[str] = (),
+              known_keys: Iterable[str] = SEEDED_KEYS) -> list[Diagnostic]:
+    """Load `path` (includes resolved) and lint it; a file that does not load gives no lint."""
+    from . import formats
+    from .errors import LoadError
+    try:
+        doc = formats.load_file(path)
+    except LoadError:
+        return []
+    for node_id, model in (models or {}).items():
+        doc.models.setdefault(node_id, model)
+    return lint_document(doc, registry, disabled=disabled, known_keys=known_keys)
+
+
+def rules_text() -> str:
+    return "\n".join(f"{r.code}  {r.name:<24} {r.severity:<8} {r.summary}" for r in RULES.values())
+
+
+__all__ = ["lint_document", "lint_file", "RULES", "Rule", "rules_text", "SEEDED_KEYS"]

@@ -1,0 +1,296 @@
+"""Safety lints (bt_interp/lint.py, `btrun validate --safety`): every rule has a tree that
+triggers it (positive) and a near-identical one that does not (negative); the shipped trees."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import pytest
+from click.testing import CliRunner
+
+from bt_interp import Registry, formats
+from bt_interp.cli import main
+from bt_interp.lint import RULES, lint_document
+from bt_interp.ports import Output
+
+
+def registry() -> Registry:
+    reg = Registry()
+
+    @reg.condition("NoLeaks", safety=True)
+    def no_leaks(vehicle) -> bool:
+        return not vehicle.leak
+
+    @reg.condition("DepthOkay", safety=True)
+    def depth_okay(vehicle) -> bool:
+        return True
+
+    @reg.condition("MissionNotAborted", safety=True)
+    def not_aborted(blackboard) -> bool:
+        return not blackboard.get("@mission_aborted", False)
+
+    @reg.condition("AtGoal")
+    def at_goal() -> bool:
+        return False
+
+    @reg.action("Survey")
+    def survey():
+        yield
+
+    @reg.action("Transit")
+    def transit():
+        yield
+
+    @reg.action("SetMissionAbort")
+    def set_abort(blackboard) -> bool:
+        blackboard["@mission_aborted"] = True
+        return True
+
+    @reg.action("Surface")
+    def surface():
+        yield
+
+    @reg.action("Log")
+    def log(message: str = "") -> bool:
+        return True
+
+    @reg.action("ReadGoal")
+    def read_goal(goal: str = "") -> bool:
+        return True
+
+    @reg.action("FindGoal")
+    def find_goal(goal: Output[str] = "{goal}") -> bool:
+        return True
+
+    return reg
+
+
+def tree(body: str, extra: str = "") -> str:
+    return (f'<root BTCPP_format="4" main_tree_to_execute="Main">\n'
+            f'  <BehaviorTree ID="Main">\n{textwrap.indent(textwrap.dedent(body).strip(), "    ")}\n'
+            f'  </BehaviorTree>\n{extra}</root>\n')
+
+
+def lint(text: str, **kw):
+    doc = formats.parse(text, path="t.xml", format="xml")
+    return lint_document(doc, registry(), **kw)
+
+
+def codes(text: str, **kw) -> list[str]:
+    return [d.code for d in lint(text, **kw)]
+
+
+GUARDED = """
+<ReactiveSequence>
+  <NoLeaks/>
+  <Survey/>
+</ReactiveSequence>"""
+
+CASES = {
+    "S101": (
+        """<Sequence>
+             <NoLeaks/>
+             <Survey/>
+           </Sequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>"""),
+    "S102": (
+        """<ReactiveSequence>
+             <ReactiveFallback><AtGoal/><Survey/></ReactiveFallback>
+             <NoLeaks/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <ReactiveFallback><AtGoal/><Survey/></ReactiveFallback>
+           </ReactiveSequence>"""),
+    "S103": (
+        """<ReactiveFallback>
+             <NoLeaks/>
+             <Sequence><SetMissionAbort/><Surface/></Sequence>
+           </ReactiveFallback>""",
+        """<ReactiveFallback>
+             <ReactiveSequence><MissionNotAborted/><NoLeaks/></ReactiveSequence>
+             <Sequence><SetMissionAbort/><Surface/></Sequence>
+           </ReactiveFallback>"""),
+    "S104": (
+        """<Survey/>""",
+        """<Timeout msec="1000"><Survey/></Timeout>"""),
+    "S105": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Fallback><AlwaysSuccess/><Survey/></Fallback>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Fallback><AlwaysFailure/><Survey/></Fallback>
+           </ReactiveSequence>"""),
+    "S106": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <FindGoal goal="{goal}"/>
+             <ReadGoal goal="{gaol}"/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <FindGoal goal="{goal}"/>
+             <ReadGoal goal="{goal}"/>
+           </ReactiveSequence>"""),
+    "S107": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <FindGoal goal="{goal}"/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <FindGoal goal="{goal}"/>
+             <ReadGoal goal="{goal}"/>
+           </ReactiveSequence>"""),
+    "S108": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Transit/>
+             <Survey/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <ReactiveFallback><AtGoal/><Transit/></ReactiveFallback>
+             <Survey/>
+           </ReactiveSequence>"""),
+}
+
+
+def test_every_rule_has_a_case():
+    assert set(CASES) == set(RULES)
+
+
+@pytest.mark.parametrize("code", sorted(CASES))
+def test_positive_tree_triggers_the_rule(code):
+    ds = [d for d in lint(tree(CASES[code][0])) if d.code == code]
+    assert ds, code
+    d = ds[0]
+    assert d.severity == RULES[code].severity
+    assert f"[{code} {RULES[code].name}]" in d.message
+    assert d.loc is not None and d.loc.file == "t.xml" and d.loc.line >= 3 and d.hint
+
+
+@pytest.mark.parametrize("code", sorted(CASES))
+def test_negative_tree_is_clean_of_the_rule(code):
+    assert code not in codes(tree(CASES[code][1]))
+
+
+def test_messages_and_locations():
+    (d,) = [d for d in lint(tree(CASES["S101"][0])) if d.code == "S101"]
+    assert d.message == ("Sequence does not re-check the safety check(s) NoLeaks in NoLeaks while Survey runs "
+                         "[S101 safety-not-reactive]")
+    assert (d.loc.line, d.loc.col) == (3, 5)
+    assert "use ReactiveSequence" in d.hint
+    (d,) = [d for d in lint(tree(CASES["S106"][0])) if d.code == "S106"]
+    assert d.message.startswith("blackboard key 'gaol' is read by ReadGoal but written nowhere")
+    assert d.hint == "did you mean 'goal'?"
+    (d,) = [d for d in lint(tree(CASES["S105"][0])) if d.code == "S105"]
+    assert d.message.startswith("Survey can never be ticked: AlwaysSuccess always succeeds before it in Fallback")
+    (d,) = [d for d in lint(tree(CASES["S103"][0])) if d.code == "S103"]
+    assert "MissionNotAborted" in d.hint and (d.loc.line, d.loc.col) == (5, 28)
+
+
+def test_a_safety_check_through_a_subtree_and_the_palette_attribute():
+    text = tree("""<Sequence>
+                     <SubTree ID="Checks"/>
+                     <Survey/>
+                   </Sequence>""",
+                """  <BehaviorTree ID="Checks"><PumpOkay/></BehaviorTree>
+  <TreeNodesModel><Condition ID="PumpOkay" safety="true"/></TreeNodesModel>
+""")
+    ds = [d for d in lint(text) if d.code == "S101"]
+    assert len(ds) == 1 and "PumpOkay in SubTree 'Checks' while Survey runs" in ds[0].message
+    # without the declaration PumpOkay is an ordinary condition
+    assert "S101" not in codes(text.replace(' safety="true"', ""))
+
+
+def test_subtree_remapping_connects_keys_and_isolates_scopes():
+    sub = """  <BehaviorTree ID="Find"><FindGoal goal="{target}"/></BehaviorTree>
+"""
+    remapped = tree("""<ReactiveSequence>
+                         <NoLeaks/>
+                         <SubTree ID="Find" target="{goal}"/>
+                         <ReadGoal goal="{goal}"/>
+                       </ReactiveSequence>""", sub)
+    assert [c for c in codes(remapped) if c in ("S106", "S107")] == []
+    isolated = remapped.replace(' target="{goal}"', "")
+    got = sorted(c for c in codes(isolated) if c in ("S106", "S107"))
+    assert got == ["S106", "S107"]   # parent's goal never written; the subtree's target never read
+    auto = isolated.replace('<SubTree ID="Find"/>', '<SubTree ID="Find" _autoremap="true"/>').replace(
+        '{target}', '{goal}')
+    assert [c for c in codes(auto) if c in ("S106", "S107")] == []
+
+
+def test_keys_seeded_by_the_backend_count_as_written():
+    text = tree(CASES["S106"][0].replace("{gaol}", "{max_depth}"))
+    assert "S106" in codes(text)
+    assert "S106" not in codes(text, known_keys=("max_depth",))
+
+
+def test_disable_per_node_and_by_config():
+    text = tree(CASES["S104"][0].replace("<Survey/>", '<Survey _lint="off:S104"/>'))
+    assert "S104" not in codes(text)
+    # on an ancestor: everything under it
+    text = tree('<Sequence _lint="off:S101,S104"><NoLeaks/><Survey/></Sequence>')
+    assert codes(text) == []
+    assert "S104" in codes(tree('<Sequence _lint="off:S101"><NoLeaks/><Survey/></Sequence>'))
+    assert "S104" not in codes(tree(CASES["S104"][0]), disabled=("S104",))
+
+
+# ---- the shipped trees, through the CLI ------------------------------------------------------
+def run(*args):
+    return CliRunner().invoke(main, ["validate", "--no-default-plugins", "--plugin", "plugins/auv.py", *args])
+
+
+@pytest.mark.parametrize("path", ["trees/auv_mission.xml", "trees/auv_mission.yaml", "trees/general_mission.xml",
+                                  "trees/general_mission.yaml"])
+def test_the_papers_trees_are_clean(path):
+    r = run("--safety", path)
+    assert r.exit_code == 0, r.output
+    assert r.output.strip() == "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)"
+
+
+@pytest.mark.parametrize("path", ["trees/fragile_mission.xml", "trees/fragile_mission.yaml"])
+def test_the_fragile_tree_reports_the_rules_its_campaign_failures_come_from(path):
+    r = run("--safety", "--format", "json", path)
+    assert r.exit_code == 1
+    ds = json.loads(r.output)["files"][path]
+    s101 = [d for d in ds if d["code"] == "S101"]
+    assert len(s101) == 1 and s101[0]["file"] == path and "NoLeaks" in s101[0]["message"]
+    unguarded = {d["message"].split()[2] for d in ds if d["code"] == "S104"}
+    # the survey leg (a leak there goes unnoticed) and the waits (a stuck propeller times out)
+    assert {"GoToTargetWaypoint", "WaitForContinue", "KeepDistance"} <= unguarded
+    assert {d["code"] for d in ds} == {"S101", "S104"}
+
+
+def test_without_safety_the_fragile_tree_validates_and_github_format():
+    assert run("trees/fragile_mission.xml").exit_code == 0
+    r = run("--safety", "--format", "github", "trees/fragile_mission.xml")
+    lines = r.output.splitlines()
+    assert r.exit_code == 1
+    assert "::error file=trees/fragile_mission.xml,line=13,col=5::Sequence does not re-check" in r.output
+    assert all(line.startswith("::error ") for line in lines)
+
+
+def test_cli_disable_option():
+    r = run("--safety", "--lint-disable", "S104", "--lint-disable", "S101", "trees/fragile_mission.xml")
+    assert r.exit_code == 0, r.output
+
+
+def test_registry_declaration_and_marked_plugins(tmp_path):
+    p = tmp_path / "nodes.py"
+    p.write_text("import bt_interp\n\n@bt_interp.condition('HullOkay', safety=True)\ndef hull_okay() -> bool:\n"
+                 "    return True\n\n@bt_interp.condition('Plain')\ndef plain() -> bool:\n    return True\n")
+    reg = Registry()
+    reg.load_plugin(str(p))
+    assert reg["HullOkay"].safety is True and reg["Plain"].safety is False
+    import plugins.auv as auv
+    reg2 = Registry()
+    reg2.load_plugin("plugins/auv.py")
+    assert {nt.id for nt in reg2 if nt.safety} == set(auv.SAFETY_CHECKS)
