@@ -257,9 +257,10 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         models.update(formats.load_file(mf, resolve_includes=False).models)
     results = {f: validate_file(f, registry, models=models) for f in files}
     if safety:
-        from .lint import lint_file
+        from .lint import included_libraries, lint_file
+        libraries = included_libraries(files)   # linted as part of the files that include them
         for f, ds in results.items():
-            if not any(d.severity == "error" for d in ds):
+            if f not in libraries and not any(d.severity == "error" for d in ds):
                 ds.extend(lint_file(f, registry, models=models, disabled=lint_disable))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")

@@ -26,6 +26,10 @@ S108  reactive-multiple-async   warning    a ReactiveSequence/ReactiveFallback w
                                            one asynchronous child
 ====  ========================  =========  ==================================================
 
+`btrun validate --safety DIR` lints each mission file with its includes; a file without
+``main_tree_to_execute`` that another checked file includes is a library and is linted only
+as part of that mission (on its own, its first tree is linted as a mission).
+
 Disable a rule on a node and everything under it with ``_lint="off:S104"`` (several:
 ``off:S104,S105``), or everywhere with `lint_document(..., disabled=("S104",))` (what a
 config file's entry feeds).  Keys the backend seeds (``known_keys``, e.g. the mission
@@ -420,6 +424,33 @@ def lint_file(path: str, registry, *, models=None, disabled: Iterable[str] = (),
     for node_id, model in (models or {}).items():
         doc.models.setdefault(node_id, model)
     return lint_document(doc, registry, disabled=disabled, known_keys=known_keys)
+
+
+def included_libraries(paths: Iterable[str]) -> set[str]:
+    """Of `paths`, the files without ``main_tree_to_execute`` that another of `paths` includes:
+    their trees are linted in the context of the including mission, not alone."""
+    import os
+
+    from . import formats
+    from .errors import LoadError
+    real = {os.path.realpath(p): p for p in paths}
+    out: set[str] = set()
+    for p in paths:
+        try:
+            doc = formats.load_file(p, resolve_includes=False)
+        except LoadError:
+            continue
+        for inc in doc.includes:
+            target = os.path.realpath(os.path.join(os.path.dirname(p), inc.path))
+            lib = real.get(target)
+            if lib is None or lib == p:
+                continue
+            try:
+                if formats.load_file(lib, resolve_includes=False).main_tree is None:
+                    out.add(lib)
+            except LoadError:
+                pass
+    return out
 
 
 def rules_text() -> str:
