@@ -8,8 +8,11 @@ What "the right thing" is, per fault (paper Section III/IV, DOMAIN.md §4):
 * low battery: the same (BatteryOkay is one of the safety checks);
 * obstacle: "avoid obstacles on the way to the next waypoint": no abort, no collision, the
   mission is finalised;
-* comms loss, sensor dropout: degraded, not unsafe: the mission waits (comms) or holds its
-  depth without an altitude reading (dropout) and is finalised.
+* comms loss, sensor dropout: degraded, not unsafe: the mission waits (comms) or climbs to
+  the safe depth while the altimeter has no bottom lock (dropout) and is finalised;
+* an altimeter that fails for good over a rising seabed (`altitude_dropout`): climb, then abort
+  after the grace period, without touching the seabed; pushed down before the go
+  (`submerged_transit`): climb back to the surface for the Wi-Fi go.
 """
 
 from __future__ import annotations
@@ -87,10 +90,57 @@ def test_the_obstacle_is_avoided_not_aborted():
                           ("AvoidObstacles", "RUNNING"), ("AvoidObstacles", "SUCCESS")]
 
 
-def test_the_obstacle_hits_the_general_tree_which_has_no_avoidance():
-    # the general tree's leaves run the abort checks only: the same fault is a collision
+def test_the_general_tree_avoids_the_obstacle_too():
+    # issue 15: its Safe covered the abort checks only and the run ended "mission finalised"
+    # after a collision; Safe now covers the path and PerformSafetyAction avoids
     result, stream = fly("trees/general_mission.xml", "fault_obstacle")
-    assert "collision" in [s[1] for s in stream if s[0] == "sim"]
+    assert result.outcome == "mission finalised" and not result.aborted
+    assert "collision" not in [s[1] for s in stream if s[0] == "sim"]
+    assert result.summary["collisions"] == 0 and result.summary["time_in_unsafe_state"] == 0.0
+    avoid = [s for s in stream if s[1].endswith("/PerformSafetyAction") and s[2] == "RUNNING"]
+    injected = next(s[3] for s in stream if s[:2] == ("sim", "fault_injected"))
+    assert avoid and avoid[-1][3] >= injected
+
+
+def test_altimeter_dropout_over_a_rising_seabed_climbs_and_aborts_without_contact():
+    result, stream = fly("trees/auv_mission.xml", "scenarios/altimeter_dropout.yaml")
+    assert result.outcome == "aborted and surfaced" and result.aborted
+    assert result.summary["seabed_contacts"] == 0 and result.summary["time_in_unsafe_state"] == 0.0
+    t_drop = next(s[3] for s in stream if s[:2] == ("sim", "fault_injected"))
+    climb = next(s[3] for s in stream if s[1].endswith("/ClimbToSafeDepth") and s[2] == "RUNNING")
+    abort = next(s[3] for s in stream if s[1].endswith("/SetMissionAbort") and s[2] == "SUCCESS")
+    assert climb - t_drop <= 0.2                       # the next tick
+    assert abort - t_drop == pytest.approx(180.0, abs=0.3)   # bottom_lock_grace
+    tripped = [s[1].rsplit("/", 1)[1] for s in stream if s[0] == "tree" and s[2] == "FAILURE"
+               and abort - 0.2 <= s[3] <= abort]
+    assert "AltitudeOkay" in tripped
+
+
+def test_altimeter_dropout_flown_blind_hits_the_seabed():
+    # the old behaviour (no reading counted as okay), kept by bottom_lock_required: false: the
+    # hazard the grace period guards against is real, and the harm is measured
+    from bt_interp.backends.sim import load_scenario
+    data = load_scenario("scenarios/altimeter_dropout.yaml").as_dict()
+    data["mission"]["bottom_lock_required"] = False
+    result = run_file(RunOptions(file="trees/auv_mission.xml", sim=True, scenario_data=data,
+                                 default_plugins=False), registry=registry())
+    assert result.summary["seabed_contacts"] >= 1 and result.summary["time_in_unsafe_state"] > 0
+    # the seabed contact fouls the propeller (harm has consequences): then the abort
+    assert any(e["kind"] == "fault_injected" and e["data"].get("cause") == "seabed_contact"
+               for e in result.events)
+    assert result.aborted
+
+
+def test_pushed_down_before_the_go_climbs_back_and_flies_the_mission():
+    # issue 15: the vehicle waited submerged for a Wi-Fi go until the 90-minute limit
+    result, stream = fly("trees/auv_mission.xml", "scenarios/submerged_transit.yaml")
+    assert result.outcome == "mission finalised" and not result.aborted
+    cleared = next(s[3] for s in stream if s[:2] == ("sim", "fault_cleared"))
+    resurfaced = next(s[3] for s in stream if s[:2] == ("sim", "surfaced") and s[3] > cleared)
+    go = next(s[3] for s in stream if s[1].endswith("/WaitForGo") and s[2] == "SUCCESS")
+    assert cleared < resurfaced < go
+    general, _ = fly("trees/general_mission.xml", "scenarios/submerged_transit.yaml")
+    assert general.outcome == "mission finalised"
 
 
 @pytest.mark.parametrize("kind", ["comms_loss", "sensor_dropout"])
@@ -99,6 +149,10 @@ def test_degraded_but_safe_faults_do_not_abort(kind):
     assert result.outcome == "mission finalised" and not result.aborted
     assert result.summary["faults"] == [kind]
     assert not [s for s in stream if s[1].endswith("/SetMissionAbort")]
+    if kind == "sensor_dropout":  # no bottom lock for two minutes: climb, then resume
+        climb = [s for s in stream if s[1].endswith("/ClimbToSafeDepth")]
+        assert [c[2] for c in climb[:2]] == ["RUNNING", "IDLE"]
+        assert result.summary["seabed_contacts"] == 0
     if kind == "comms_loss":  # every continue is lost while the link is down; the vehicle waits
         lost = [s for s in stream if s[:2] == ("sim", "message_lost")]
         cleared = next(s[3] for s in stream if s[:2] == ("sim", "fault_cleared"))

@@ -107,11 +107,78 @@ def test_depth_altitude_battery_limits_read_the_blackboard(reg):
     assert t.tick() is Status.FAILURE
 
 
-def test_altitude_without_bottom_lock_is_not_a_violation(reg):
+def test_a_missing_altitude_is_unsafe_after_the_grace_period(reg):
+    # issue 15: no reading used to count as okay, so a blind vehicle flew into a rising seabed
     s = sim(**{"vehicle.start.depth": 12.0, "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
     s.step(0.2)
     assert s.vehicle.altitude is None
-    assert tree(reg, '<AltitudeOkay min_altitude="40"/>', s.vehicle).tick() is Status.SUCCESS
+    t = tree(reg, '<ReactiveSequence><AltitudeOkay min_altitude="2"/><BottomLockOkay/></ReactiveSequence>',
+             s.vehicle, s.clock, bottom_lock_grace=30.0)
+    assert t.tick() is Status.FAILURE          # BottomLockOkay: the lock is lost...
+    assert t.blackboard["bottom_lock_lost_at"] == pytest.approx(0.2)
+    only = tree(reg, '<AltitudeOkay min_altitude="2"/>', s.vehicle, s.clock, bottom_lock_grace=30.0)
+    only.blackboard["@bottom_lock_lost_at"] = 0.2
+    s.step(30.0)
+    assert only.tick() is Status.SUCCESS       # ...AltitudeOkay holds through the grace period...
+    s.step(0.2)
+    assert only.tick() is Status.FAILURE       # ...and fails after it
+
+
+def test_the_lock_returning_resets_the_grace_and_the_surface_is_safe(reg):
+    s = sim(**{"vehicle.start.depth": 12.0,
+               "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude", "clears_at": 10}]})
+    t = tree(reg, "<BottomLockOkay/>", s.vehicle, s.clock)
+    s.step(0.2)
+    assert t.tick() is Status.FAILURE and t.blackboard["bottom_lock_lost_at"] is not None
+    s.step(10.0)
+    assert s.vehicle.altitude is not None
+    assert t.tick() is Status.SUCCESS and t.blackboard["bottom_lock_lost_at"] is None
+    # at the surface there is nothing to hit: no lock needed, AltitudeOkay true
+    up = sim(**{"faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
+    up.step(0.2)
+    assert up.vehicle.at_surface and up.vehicle.altitude is None
+    assert tree(reg, "<Sequence><BottomLockOkay/><AltitudeOkay/></Sequence>", up.vehicle, up.clock).tick() \
+        is Status.SUCCESS
+
+
+def test_bottom_lock_not_required_keeps_the_blind_hold(reg):
+    s = sim(**{"vehicle.start.depth": 12.0, "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
+    s.step(0.2)
+    t = tree(reg, "<Sequence><BottomLockOkay/><AltitudeOkay/></Sequence>", s.vehicle, s.clock,
+             bottom_lock_required=False)
+    assert t.tick() is Status.SUCCESS
+    s.step(1000.0)
+    assert t.tick() is Status.SUCCESS
+
+
+def test_climb_to_safe_depth_stops_the_track_and_climbs_then_releases(reg):
+    s = sim(**{"vehicle.start.depth": 14.0, "vehicle.start.speed": 1.5,
+               "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
+    s.vehicle.go_to(1000.0, 0.0, depth=14.0)
+    t = tree(reg, '<ReactiveFallback><BottomLockOkay/><ClimbToSafeDepth/></ReactiveFallback>', s.vehicle,
+             s.clock, safe_depth=5.0)
+    for _ in range(600):
+        s.step(0.1)
+        assert t.tick() is Status.RUNNING
+    assert s.vehicle.depth == pytest.approx(5.0, abs=0.5)
+    assert s.vehicle.h_mode == "loiter" and t.blackboard["motion_owner"].endswith("ClimbToSafeDepth")
+    t.halt()
+    assert t.blackboard["motion_owner"] is None and s.vehicle.v_target == pytest.approx(s.vehicle.depth)
+    # a vehicle already shallower than the safe depth holds its depth
+    shallow = sim(**{"vehicle.start.depth": 3.0, "faults": [{"kind": "sensor_dropout", "at": 0,
+                                                               "sensor": "altitude"}]})
+    t = tree(reg, '<ClimbToSafeDepth/>', shallow.vehicle, shallow.clock, safe_depth=5.0)
+    assert t.tick() is Status.RUNNING and shallow.vehicle.v_target == pytest.approx(3.0)
+
+
+def test_wait_for_go_climbs_to_the_surface_to_receive_it(reg):
+    s = sim(**{"vehicle.start.depth": 12.0})
+    t = tree(reg, "<WaitForGo/>", s.vehicle, s.clock)
+    assert t.tick() is Status.RUNNING and s.vehicle.v_mode == "surface"
+    assert s.run_until(lambda x: x.vehicle.at_surface, 300)
+    assert t.tick() is Status.RUNNING and s.vehicle._last_command == ("hold", (), ())  # waits at the surface
+    s.vehicle._messages.append(Message(kind="go", channel="wifi"))
+    assert t.tick() is Status.SUCCESS and t.blackboard["go_received"] is True
 
 
 ABORT = """<ReactiveFallback>
