@@ -150,6 +150,7 @@ class Simulator:
         hspec = data.get("harm", {})
         self.harm_effects = {k: {**v, **hspec.get(k, {})} for k, v in HARM_DEFAULTS.items()}
         self._harm_kinds: set[str] = set()
+        self._harm_faults: list[dict] = []
         self.collisions = 0
         self.seabed_contacts = 0
         self.time_in_unsafe_state = 0.0
@@ -476,9 +477,11 @@ class Simulator:
         new = [k for k in ("leak", "prop_stuck") if effects.get(k) and k not in self._harm_kinds]
         for kind in new:
             self._harm_kinds.add(kind)
+            index = -1 - len(self._harm_faults)      # harm's faults: negative indices
+            self._harm_faults.append({"kind": kind, "index": index, "detectable": False})
             text = "hull damaged: leak" if kind == "leak" else "propeller fouled: stuck"
             self._event("fault_injected", f"{text} ({what.replace('_', ' ')})", fault=kind, cause=what,
-                        index=-1)
+                        index=index)
         if new:
             self._apply_faults()
 
@@ -509,6 +512,11 @@ class Simulator:
             if f.active and not getattr(f, "detectable", False) and self._shows(f.kind):
                 f.detectable = True
                 self.detections.append({"time": round(self.time, 3), "fault": f.kind, "index": f.index,
+                                        "step": self._steps})
+        for h in self._harm_faults:
+            if not h["detectable"] and self._shows(h["kind"]):
+                h["detectable"] = True
+                self.detections.append({"time": round(self.time, 3), "fault": h["kind"], "index": h["index"],
                                         "step": self._steps})
 
     def _shows(self, kind: str) -> bool:
