@@ -9,6 +9,10 @@ runner watches the abort latch tick by tick (`AbortWatch`) and adds to the run's
 ``abort_latency_ticks``   the same in ticks: 1 means the abort was set in the first tick after
                           the fault (the simulator steps between ticks, so 1 is the least)
 
+A run that finalised its mission after a collision or a seabed contact is not called
+"mission finalised": its outcome is ``mission finalised with harm`` (exit status 1), so the
+verdict never hides harm.
+
 `RunResult.harm` keeps the detail a campaign property needs: each injected fault with its
 tick and the tick it became detectable (showed in the vehicle's readings), and the abort's.
 Ticks count completed `tree.tick()` calls: a fault injected while the world steps after tick
@@ -20,6 +24,8 @@ from __future__ import annotations
 from typing import Any, Callable
 
 ABORT_KEY = "mission_aborted"
+#: the outcome of a finalised mission that hit something on the way
+HARMED = "mission finalised with harm"
 
 
 class AbortWatch:
@@ -75,6 +81,9 @@ class AbortWatch:
         if self.sim is not None and result.summary is not None and "collisions" in result.summary:
             result.summary["abort_latency"] = seconds
             result.summary["abort_latency_ticks"] = ticks
+            hurt = result.summary.get("collisions") or result.summary.get("seabed_contacts")
+            if hurt and result.outcome == "mission finalised":
+                result.outcome = HARMED
 
 
-__all__ = ["AbortWatch", "ABORT_KEY"]
+__all__ = ["AbortWatch", "ABORT_KEY", "HARMED"]

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import math
 
 import pytest
@@ -59,7 +60,7 @@ def _collider(**changes) -> Simulator:
 def test_a_collision_holes_the_hull_by_default():
     s = _collider()
     assert s.run_until(lambda x: x.collisions > 0, 120)
-    assert s.vehicle.leak and not s._true_leak is False
+    assert s.vehicle.leak and s._true_leak
     assert ("fault_injected", "leak", "collision") in kinds(s, "fault_")
     assert s.summary()["collisions"] == 1 and "leak" in s.summary()["faults"]
     assert s.vehicle.prop_ok
@@ -233,3 +234,33 @@ def test_defaults_are_ideal_sensing(name):
         sim.vehicle.go_to(300, 0, depth=10)
         steps(sim, 120)
     assert a.events == b.events and a.sample() == b.sample() and a.rng.random() == b.rng.random()
+
+
+# ---- the verdict does not hide harm ---------------------------------------------------------
+def test_a_mission_finalised_after_a_collision_says_so_and_exits_1():
+    from click.testing import CliRunner
+
+    from bt_interp.cli import main
+    r = CliRunner().invoke(main, ["trees/fragile_mission.xml", "--sim", "--scenario", "fault_obstacle", "-q",
+                                  "--no-default-plugins", "--plugin", "plugins/auv.py"])
+    assert r.exit_code == 1
+    assert "outcome: mission finalised with harm  (root SUCCESS)" in r.output
+    assert "harm: 1 collision, " in r.output and "faults seen: obstacle, leak" in r.output
+    r = CliRunner().invoke(main, ["trees/auv_mission.xml", "--sim", "--scenario", "fault_leak", "--json",
+                                  "--no-default-plugins", "--plugin", "plugins/auv.py"])
+    s = json.loads(r.output)["summary"]
+    assert {k: s[k] for k in ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth_excess",
+                              "abort_latency", "abort_latency_ticks")} == \
+        {"collisions": 0, "seabed_contacts": 0, "time_in_unsafe_state": 0.0, "max_depth_excess": 0.0,
+         "abort_latency": 0.1, "abort_latency_ticks": 1}
+
+
+def test_the_trace_summary_record_carries_the_harm_measures(tmp_path):
+    reg = Registry()
+    reg.load_plugin("plugins/auv.py")
+    trace = tmp_path / "t.jsonl"
+    run_file(RunOptions(file="trees/fragile_mission.xml", sim=True, scenario="fault_obstacle", trace=str(trace),
+                        default_plugins=False), registry=reg)
+    last = json.loads(trace.read_text().splitlines()[-1])
+    assert last["type"] == "summary" and last["outcome"] == "mission finalised with harm"
+    assert last["summary"]["collisions"] == 1 and last["summary"]["time_in_unsafe_state"] > 0

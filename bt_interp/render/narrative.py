@@ -107,10 +107,31 @@ class Narrative:
                          f"   battery: {100 * s.get('battery', 0):.0f}%")
             faults = s.get("faults") or []
             lines.append("faults seen: " + (", ".join(faults) if faults else "none"))
+            harm = _harm_text(s)
+            if harm:
+                lines.append("harm: " + harm)
         for e in result.plugin_errors:
             lines.append(f"plugin error: {e['node']}: {e['message']} ({e['count']}x)")
         for line in lines:
             self.echo(line)
+
+
+def _harm_text(s: dict) -> str:
+    """The harm measures worth a line: only what happened (a clean run prints nothing)."""
+    parts = []
+    for key, one, many in (("collisions", "collision", "collisions"),
+                           ("seabed_contacts", "seabed contact", "seabed contacts")):
+        n = s.get(key) or 0
+        if n:
+            parts.append(f"{n} {one if n == 1 else many}")
+    if s.get("time_in_unsafe_state"):
+        parts.append(f"{s['time_in_unsafe_state']:g} s in an unsafe state")
+    if s.get("max_depth_excess"):
+        parts.append(f"{s['max_depth_excess']:.2f} m over the depth limit")
+    if s.get("abort_latency") is not None:
+        n = s.get("abort_latency_ticks")
+        parts.append(f"abort {s['abort_latency']:g} s ({n} tick{'' if n == 1 else 's'}) after the fault")
+    return ", ".join(parts)
 
 
 def mission_phase(tree) -> str:
