@@ -10,8 +10,8 @@ location and a hint; `docs/safety-lints.md` shows an example of each.
 code  name                      severity   what it finds
 ====  ========================  =========  ==================================================
 S101  safety-not-reactive       error      a safety check under a non-reactive control
-                                           (Sequence, Fallback, IfThenElse...) with a later
-                                           child that can run: it is not re-checked meanwhile
+                                           (Sequence, SequenceWithMemory, IfThenElse...) with
+                                           a later child that can run: it is not re-checked
 S102  safety-after-mission      error      a safety branch placed after a mission branch
 S103  abort-not-latched         error      an abort whose checks do not read the abort back,
                                            so a later tick can undo it
@@ -68,9 +68,11 @@ RULES: dict[str, Rule] = {r.code: r for r in (
 SEQUENCES = {"Sequence", "SequenceWithMemory", "SequenceStar", "ReactiveSequence", "AsyncSequence"}
 FALLBACKS = {"Fallback", "ReactiveFallback", "AsyncFallback"}
 REACTIVE = {"ReactiveSequence", "ReactiveFallback", "WhileDoElse", "Parallel", "ParallelAll"}
-#: controls that resume at their running child: earlier children are not ticked again meanwhile
-NON_REACTIVE = {"Sequence", "SequenceWithMemory", "SequenceStar", "Fallback", "AsyncSequence", "AsyncFallback",
-                "IfThenElse"}
+#: controls that resume at their running child, so earlier children are not ticked again meanwhile,
+#: and their reactive counterpart.  (A Fallback is left out: its later children run only after the
+#: earlier ones failed, as the response to them; whether that response is latched is S103's matter.)
+NON_REACTIVE = {"Sequence": "ReactiveSequence", "SequenceWithMemory": "ReactiveSequence",
+                "SequenceStar": "ReactiveSequence", "AsyncSequence": "ReactiveSequence", "IfThenElse": "WhileDoElse"}
 ALWAYS_SUCCESS = {"AlwaysSuccess", "SetBlackboard", "UnsetBlackboard", "Script"}
 ALWAYS_FAILURE = {"AlwaysFailure"}
 ASYNC_BUILTINS = {"Sleep"}
@@ -219,8 +221,7 @@ class _Linter:
                     self.report("S101", node, off,
                                 f"{node.id} does not re-check the safety check(s) {names} in "
                                 f"{self.label(child)} while {self.label(later[0])} runs",
-                                f"{node.id} resumes at its running child; use "
-                                f"{'ReactiveFallback' if node.id in FALLBACKS else 'ReactiveSequence'} "
+                                f"{node.id} resumes at its running child; use {NON_REACTIVE[node.id]} "
                                 "so the checks are ticked every tick")
         if node.id in SEQUENCES:
             mission = None

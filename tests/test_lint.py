@@ -196,6 +196,13 @@ def test_messages_and_locations():
     assert "MissionNotAborted" in d.hint and (d.loc.line, d.loc.col) == (5, 28)
 
 
+def test_s101_covers_if_then_else_not_a_fallbacks_response():
+    (d,) = [d for d in lint(tree("<IfThenElse><NoLeaks/><Survey/><Surface/></IfThenElse>")) if d.code == "S101"]
+    assert "use WhileDoElse" in d.hint
+    assert "S101" not in codes(tree("<WhileDoElse><NoLeaks/><Survey/><Surface/></WhileDoElse>"))
+    assert "S101" not in codes(tree("<Fallback><NoLeaks/><Surface/></Fallback>"))
+
+
 def test_a_safety_check_through_a_subtree_and_the_palette_attribute():
     text = tree("""<Sequence>
                      <SubTree ID="Checks"/>

@@ -12,6 +12,9 @@ Conventions (shared by every backend):
   down, 0 at the surface).  ``heading`` is radians clockwise from north
   (0 = north, pi/2 = east), wrapped to [-pi, pi).
 * ``battery`` is a **fraction** in [0, 1] (1 = full), never a percentage.
+* A missing or stale reading is ``None`` (an altimeter without bottom lock, a
+  failed sensor), never a last-known value: the plugins treat it as unsafe for
+  the checks that need it (AltitudeOkay fails after a grace period).
 * State members are read-only properties; reading them never changes the
   vehicle.  A backend updates them between ticks (the simulator: once per
   simulation step).
