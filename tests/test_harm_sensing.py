@@ -264,3 +264,20 @@ def test_the_trace_summary_record_carries_the_harm_measures(tmp_path):
     last = json.loads(trace.read_text().splitlines()[-1])
     assert last["type"] == "summary" and last["outcome"] == "mission finalised with harm"
     assert last["summary"]["collisions"] == 1 and last["summary"]["time_in_unsafe_state"] > 0
+
+
+@pytest.mark.parametrize("kind,sensor,reported", [
+    ("prop_stuck", "prop", lambda v: not v.prop_ok),
+    ("actuator_stuck", "actuator", lambda v: not v.actuator_ok),
+    ("cannot_ascend", "buoyancy", lambda v: not v.can_ascend),
+    ("cannot_descend", "buoyancy", lambda v: not v.can_descend),
+])
+def test_the_other_fault_sensors_delay_the_report_not_the_physics(kind, sensor, reported):
+    s = Simulator(scenario(faults=[{"kind": kind, "at": 5}], sensing={sensor: {"delay": 1.5}}))
+    s.vehicle.go_to(500, 0, depth=10)
+    seen = steps(s, 10, lambda x: (x.time, reported(x.vehicle), kind in x.active_fault_kinds))
+    t_true = next(t for t, _, true in seen if true)
+    t_seen = next(t for t, rep, _ in seen if rep)
+    assert t_seen - t_true == pytest.approx(1.5, abs=0.11)
+    if kind == "prop_stuck":   # the propeller stopped at once: the vehicle slows before it knows
+        assert s.detections[0]["time"] == pytest.approx(t_seen)
