@@ -235,7 +235,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
-    include and recursion cycles and BT.CPP v3 constructs. Exit 0 clean, 1 problems, 2 usage.
+    include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
+    (S101-S108, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
     \b
     Examples:

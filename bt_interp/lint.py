@@ -306,7 +306,7 @@ class _Linter:
             nt = self.registry.get(node.id) if self.registry is not None else None
             for pname, value in node.ports.items():
                 m = _KEY.match(value.strip()) if isinstance(value, str) else None
-                if not m:
+                if not m or node.id == "SubTree":   # a SubTree's ports are remaps: below
                     continue
                 direction = "input"
                 if nt is not None and pname in nt.ports:
@@ -315,8 +315,6 @@ class _Linter:
                     model = self.doc.models.get(node.id)
                     pm = next((p for p in model.ports if p.name == pname), None) if model else None
                     direction = pm.direction if pm else "input"
-                if node.id == "SubTree":
-                    continue
                 g = resolve(mapping, scope, m.group(1))
                 if g is None:
                     continue
