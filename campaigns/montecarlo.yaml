@@ -27,6 +27,8 @@ samples:
     comms.acoustic.latency: {uniform: [1.0, 6.0]}      # s
     world.bathymetry.depth: {uniform: [30.0, 60.0]}    # m at the origin
     vehicle.altitude_noise: {uniform: [0.0, 0.2]}      # m, 1 sigma
+    sensing.leak.delay: {uniform: [0.0, 3.0]}          # s, leak sensor detection delay
+    sensing.navigation.drift: {uniform: [0.0, 0.002]}  # dead-reckoning error per metre travelled
 
 properties:
   - finalises_without_fault
@@ -35,3 +37,8 @@ properties:
   - weight_dropped
   - no_action_after_abort
   - no_plugin_error
+  - no_collision
+  - no_seabed_contact
+  - aborts_within: {ticks: 1}
+  - no_timeout
+  - surfaced_after_abort: {within: 180}

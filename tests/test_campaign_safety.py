@@ -139,3 +139,12 @@ def test_the_fragile_tree_fails_with_the_property_named(tmp_path):
     # the fragile tree does not avoid the obstacle: the collision holes the hull, and it never aborts
     assert obstacle["prop.no_collision"] == "fail" and int(obstacle["collisions"]) == 1
     assert obstacle["prop.aborts_within"] == "fail"
+
+
+def test_montecarlo_varies_the_sensing_options():
+    from bt_interp.campaign import load_plan
+    runs = load_plan(REPO / "campaigns" / "montecarlo.yaml").expand()
+    delays = {r.scenario["sensing"]["leak"]["delay"] for r in runs}
+    drifts = {r.scenario["sensing"]["navigation"]["drift"] for r in runs}
+    assert len(runs) == 60 and len(delays) > 20 and 0.0 <= min(delays) and max(delays) <= 3.0
+    assert len(drifts) > 20 and max(drifts) <= 0.002
