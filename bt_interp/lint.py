@@ -79,7 +79,10 @@ ASYNC_BUILTINS = {"Sleep"}
 _ABORT_SETTER = re.compile(r"(?i)^set.*abort|abort.*set$|^abort$|^setmissionabort$")
 _ABORT_LATCH = re.compile(r"(?i)not.?aborted|^aborted|abort.*(latched|set)\b")
 _KEY = re.compile(r"^\{([^{}]+)\}$")
-_ASSIGN = re.compile(r"(@?[A-Za-z_][A-Za-z0-9_]*)\s*(?::=|=(?!=)|\+=|-=|\*=|/=)")
+_ASSIGN = re.compile(r"(?<![\w@])(@?[A-Za-z_][A-Za-z0-9_]*)\s*(?::=|=(?!=)|\+=|-=|\*=|/=)")
+_READ = re.compile(r"(?<![\w@])(@?[A-Za-z_][A-Za-z0-9_]*)\b(?!\s*(?::=|=(?!=)|\+=|-=|\*=|/=))")
+_STRING = re.compile(r"'[^']*'|\"[^\"]*\"")
+_SCRIPT_WORDS = {"true", "false"}
 
 
 def _off(node: NodeSpec) -> set[str]:
@@ -308,13 +311,13 @@ class _Linter:
                 m = _KEY.match(value.strip()) if isinstance(value, str) else None
                 if not m or node.id == "SubTree":   # a SubTree's ports are remaps: below
                     continue
-                direction = "input"
                 if nt is not None and pname in nt.ports:
                     direction = nt.ports[pname].direction
                 else:
+                    # a port no model declares may read or write: count both, report neither
                     model = self.doc.models.get(node.id)
                     pm = next((p for p in model.ports if p.name == pname), None) if model else None
-                    direction = pm.direction if pm else "input"
+                    direction = pm.direction if pm else "inout"
                 g = resolve(mapping, scope, m.group(1))
                 if g is None:
                     continue
@@ -327,21 +330,21 @@ class _Linter:
                     reads.append((g, m.group(1), node, off))
                 else:
                     reads.append((g, m.group(1), node, off))
-            if node.id == "SetBlackboard" and "output_key" in node.ports and not _KEY.match(node.ports["output_key"]):
+            if node.id == "SetBlackboard" and node.ports.get("output_key", "").strip() \
+                    and not _KEY.match(node.ports["output_key"]):
                 k = node.ports["output_key"].strip()
                 g = resolve(mapping, scope, k)
                 if g is not None:
                     writes.append((g, k, node, off))
-            for code in [node.ports.get("code", "")] if node.id in ("Script", "ScriptCondition") else []:
+            codes = [node.ports.get("code", "")] if node.id in ("Script", "ScriptCondition") else []
+            for code in codes + list(node.conditions.values()):
+                code = _STRING.sub("''", code)
                 for k in _ASSIGN.findall(code):
-                    g = resolve(mapping, scope, k)
-                    if g is not None:
-                        writes.append((g, k, node, off))
-            for code in node.conditions.values():
-                for k in _ASSIGN.findall(code):
-                    g = resolve(mapping, scope, k)
-                    if g is not None:
-                        writes.append((g, k, node, off))
+                    writes.append((resolve(mapping, scope, k), k, node, off))
+                # a script's other names are reads (or enum names: never reported as unwritten)
+                for k in _READ.findall(code):
+                    if k not in _SCRIPT_WORDS:
+                        reads.append((resolve(mapping, scope, k), k, node, off | {"S106"}))
             if node.id == "SubTree":
                 if node.ref in seen or node.ref not in self.doc.trees:
                     return

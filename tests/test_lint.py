@@ -4,6 +4,7 @@ triggers it (positive) and a near-identical one that does not (negative); the sh
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import textwrap
 
 import pytest
@@ -234,6 +235,29 @@ def test_subtree_remapping_connects_keys_and_isolates_scopes():
     assert [c for c in codes(auto) if c in ("S106", "S107")] == []
 
 
+def test_a_port_of_unknown_direction_is_neither_reported():
+    text = tree("""<ReactiveSequence>
+                     <NoLeaks/>
+                     <RecColor color="{color}"/>
+                   </ReactiveSequence>""")
+    assert [c for c in codes(text) if c in ("S106", "S107")] == []
+    declared = text.replace("</root>", '<TreeNodesModel><Action ID="RecColor"><input_port name="color"/>'
+                            "</Action></TreeNodesModel></root>")
+    assert "S106" in codes(declared)
+
+
+def test_script_reads_and_writes_count():
+    text = tree("""<ReactiveSequence>
+                     <NoLeaks/>
+                     <Script code="count := 0; label := 'a := b'"/>
+                     <ReadGoal goal="{label}" _skipIf="count &gt; 3"/>
+                   </ReactiveSequence>""")
+    assert [c for c in codes(text) if c in ("S106", "S107")] == []
+    unread = text.replace(' _skipIf="count &gt; 3"', "")
+    ds = [d for d in lint(unread) if d.code == "S107"]
+    assert [d.message.split("'")[1] for d in ds] == ["count"]     # nothing in the string literal counts
+
+
 def test_keys_seeded_by_the_backend_count_as_written():
     text = tree(CASES["S106"][0].replace("{gaol}", "{max_depth}"))
     assert "S106" in codes(text)
@@ -301,3 +325,23 @@ def test_registry_declaration_and_marked_plugins(tmp_path):
     reg2 = Registry()
     reg2.load_plugin("plugins/auv.py")
     assert {nt.id for nt in reg2 if nt.safety} == set(auv.SAFETY_CHECKS)
+
+
+CORPUS = sorted((Path(__file__).resolve().parents[2] / "shared" / "corpus" / "btcpp").glob("*.xml"))
+
+
+@pytest.mark.skipif(not CORPUS, reason="shared corpus not found")
+def test_the_lints_run_over_the_real_corpus_and_locate_everything():
+    from bt_interp.errors import LoadError
+    from bt_interp.runner import make_registry
+    reg = make_registry((), True)
+    linted = 0
+    for path in CORPUS:
+        try:
+            doc = formats.load_file(str(path))
+        except LoadError:
+            continue
+        linted += 1
+        for d in lint_document(doc, reg):
+            assert d.code in RULES and d.loc is not None and d.loc.line > 0 and d.hint, (path, d)
+    assert linted > 40
