@@ -153,13 +153,15 @@ def prop_operational(vehicle) -> bool:
 
 
 def no_leaks(vehicle) -> bool:
-    """No leak sensor reports water in the hull."""
-    return not vehicle.leak
+    """No leak sensor reports water in the hull (no reading is not a dry hull)."""
+    leak = vehicle.leak
+    return leak is not None and not leak
 
 
 def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
-    """Not deeper than max_depth (m)."""
-    return vehicle.depth <= max_depth
+    """Not deeper than max_depth (m); false without a depth reading."""
+    depth = vehicle.depth
+    return depth is not None and depth <= max_depth
 
 
 def _param(bb, key: str):
@@ -221,8 +223,9 @@ def climb_to_safe_depth(vehicle, blackboard, node):
 
 
 def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
-    """State of charge at least min_battery (a fraction)."""
-    return vehicle.battery >= min_battery
+    """State of charge at least min_battery (a fraction); false without a reading."""
+    battery = vehicle.battery
+    return battery is not None and battery >= min_battery
 
 
 def set_mission_abort(blackboard, clock) -> bool:
@@ -275,7 +278,8 @@ def wait_for_recovery(vehicle, blackboard, node):
 
 def path_obstacle_free(vehicle, blackboard) -> bool:
     """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way."""
-    return not vehicle.obstacle_ahead and blackboard.get(DETOUR) is None
+    ahead = vehicle.obstacle_ahead
+    return ahead is not None and not ahead and blackboard.get(DETOUR) is None
 
 
 def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,

@@ -124,6 +124,26 @@ def test_a_missing_altitude_is_unsafe_after_the_grace_period(reg):
     assert only.tick() is Status.FAILURE       # ...and fails after it
 
 
+class NoReadings(NullVehicle):
+    """A vehicle whose sensors give nothing (the `Vehicle` convention: a missing reading is None)."""
+    at_surface = property(lambda self: False)
+    depth = property(lambda self: None)
+    battery = property(lambda self: None)
+    leak = property(lambda self: None)
+    prop_ok = property(lambda self: None)
+    actuator_ok = property(lambda self: None)
+    can_ascend = property(lambda self: None)
+    can_descend = property(lambda self: None)
+    obstacle_ahead = property(lambda self: None)
+
+
+@pytest.mark.parametrize("check", ["NoLeaks", "DepthOkay", "BatteryOkay", "PropOperational", "ActuatorOperational",
+                                   "AbleToAscend", "AbleToDescend", "PathObstacleFree"])
+def test_a_missing_reading_fails_the_check_that_needs_it(reg, check):
+    assert tree(reg, f"<{check}/>", NoReadings()).tick() is Status.FAILURE
+    assert tree(reg, f"<{check}/>", NullVehicle()).tick() is Status.SUCCESS
+
+
 def test_the_lock_returning_resets_the_grace_and_the_surface_is_safe(reg):
     s = sim(**{"vehicle.start.depth": 12.0,
                "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude", "clears_at": 10}]})

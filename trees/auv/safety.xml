@@ -75,17 +75,17 @@
     </Condition>
     <Condition ID="BatteryOkay">
       <input_port name="min_battery" type="double" default="{min_battery}"/>
-      <description>State of charge at least min_battery (a fraction).</description>
+      <description>State of charge at least min_battery (a fraction); false without a reading.</description>
     </Condition>
     <Condition ID="DepthOkay">
       <input_port name="max_depth" type="double" default="{max_depth}"/>
-      <description>Not deeper than max_depth (m).</description>
+      <description>Not deeper than max_depth (m); false without a depth reading.</description>
     </Condition>
     <Condition ID="MissionNotAborted">
       <description>The mission abort has not been set (it is latched: once set, this stays False).</description>
     </Condition>
     <Condition ID="NoLeaks">
-      <description>No leak sensor reports water in the hull.</description>
+      <description>No leak sensor reports water in the hull (no reading is not a dry hull).</description>
     </Condition>
     <Condition ID="PathObstacleFree">
       <description>The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.</description>

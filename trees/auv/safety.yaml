@@ -72,18 +72,18 @@ models:
     description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
-    description: State of charge at least min_battery (a fraction).
+    description: State of charge at least min_battery (a fraction); false without a reading.
     ports:
       min_battery: {type: double, default: "{min_battery}"}
   DepthOkay:
     kind: Condition
-    description: Not deeper than max_depth (m).
+    description: Not deeper than max_depth (m); false without a depth reading.
     ports:
       max_depth: {type: double, default: "{max_depth}"}
   MissionNotAborted:
     kind: Condition
     description: "The mission abort has not been set (it is latched: once set, this stays False)."
-  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull.}
+  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull (no reading is not a dry hull).}
   PathObstacleFree:
     kind: Condition
     description: The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.
