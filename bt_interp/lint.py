@@ -297,7 +297,7 @@ class _Linter:
         reads: list[tuple[str, str, NodeSpec, set]] = []   # (global key, local key, node, off)
         writes: list[tuple[str, str, NodeSpec, set]] = []
 
-        def resolve(mapping, scope: str, key: str) -> str | None:
+        def resolve(mapping, scope: str, key: str) -> str:
             if key.startswith("@"):
                 return key
             if key in mapping:
@@ -319,8 +319,6 @@ class _Linter:
                     pm = next((p for p in model.ports if p.name == pname), None) if model else None
                     direction = pm.direction if pm else "inout"
                 g = resolve(mapping, scope, m.group(1))
-                if g is None:
-                    continue
                 if node.id == "SetBlackboard" and pname == "output_key":
                     writes.append((g, m.group(1), node, off))
                 elif direction == "output":
@@ -333,9 +331,7 @@ class _Linter:
             if node.id == "SetBlackboard" and node.ports.get("output_key", "").strip() \
                     and not _KEY.match(node.ports["output_key"]):
                 k = node.ports["output_key"].strip()
-                g = resolve(mapping, scope, k)
-                if g is not None:
-                    writes.append((g, k, node, off))
+                writes.append((resolve(mapping, scope, k), k, node, off))
             codes = [node.ports.get("code", "")] if node.id in ("Script", "ScriptCondition") else []
             for code in codes + list(node.conditions.values()):
                 code = _STRING.sub("''", code)
@@ -391,6 +387,7 @@ class _Linter:
         tree = self.doc.trees.get(main) if main else None
         if tree is None or tree.root is None:
             return []
+        assert main is not None
         self.visit(tree.root, set(), False, False, (main,))
         self.keys(tree.root, main)
         self.diags.sort(key=lambda d: ((d.loc.file or "") if d.loc else "", d.loc.line if d.loc else 0,

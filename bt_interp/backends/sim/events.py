@@ -235,6 +235,8 @@ class Fault:
         self.active = False
         self.done = False
         self.injected_at: float | None = None
+        #: the fault has shown in the vehicle's readings (set by the simulator)
+        self.detectable = False
         self.obstacle: Obstacle | None = None
         self.shoal: Shoal | None = None
 

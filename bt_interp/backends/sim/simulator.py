@@ -509,14 +509,14 @@ class Simulator:
                     v._can_ascend = self._can_ascend or not now
                     v._can_descend = self._can_descend or not now
         for f in self.faults:
-            if f.active and not getattr(f, "detectable", False) and self._shows(f.kind):
+            if f.active and not f.detectable and self._shows(f.kind):
                 f.detectable = True
                 self.detections.append({"time": round(self.time, 3), "fault": f.kind, "index": f.index,
                                         "step": self._steps})
-        for h in self._harm_faults:
-            if not h["detectable"] and self._shows(h["kind"]):
-                h["detectable"] = True
-                self.detections.append({"time": round(self.time, 3), "fault": h["kind"], "index": h["index"],
+        for harm in self._harm_faults:
+            if not harm["detectable"] and self._shows(harm["kind"]):
+                harm["detectable"] = True
+                self.detections.append({"time": round(self.time, 3), "fault": harm["kind"], "index": harm["index"],
                                         "step": self._steps})
 
     def _shows(self, kind: str) -> bool:
