@@ -345,3 +345,12 @@ def test_the_lints_run_over_the_real_corpus_and_locate_everything():
         for d in lint_document(doc, reg):
             assert d.code in RULES and d.loc is not None and d.loc.line > 0 and d.hint, (path, d)
     assert linted > 40
+
+
+def test_sarif_carries_the_lint_rules():
+    r = run("--safety", "--format", "sarif", "trees/fragile_mission.xml")
+    assert r.exit_code == 1
+    log = json.loads(r.output)["runs"][0]
+    assert {rule["id"] for rule in log["tool"]["driver"]["rules"]} == {"S101", "S104"}
+    s101 = next(x for x in log["results"] if x["ruleId"] == "S101")
+    assert s101["locations"][0]["physicalLocation"]["artifactLocation"]["uri"] == "trees/fragile_mission.xml"
