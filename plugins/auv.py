@@ -69,10 +69,12 @@ HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "sa
 
 
 # ---- helpers ---------------------------------------------------------------------------
-def _command(bb, node, fn, *args, **kwargs) -> None:
-    """Give a motion command and record who gave it."""
+def _command(bb, node, fn, *args, **kwargs) -> bool:
+    """Give a motion command and record who gave it; True when the vehicle reports that
+    command failed (refused, or not acknowledged in time): the action then fails."""
     bb[OWNER] = node.path
     fn(*args, **kwargs)
+    return _failed(fn.__self__, fn.__name__) if hasattr(fn, "__self__") else False
 
 
 def _release(bb, node, vehicle) -> None:
@@ -159,7 +161,7 @@ def no_leaks(vehicle) -> bool:
 
 
 def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
-    """Not deeper than max_depth (m); false without a depth reading."""
+    """Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."""
     depth = vehicle.depth
     return depth is not None and depth <= max_depth
 
@@ -212,18 +214,22 @@ def climb_to_safe_depth(vehicle, blackboard, node):
     """Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower
     vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay
     halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."""
-    target = min(float(vehicle.depth), float(_param(blackboard, "safe_depth")))
+    depth = vehicle.depth
+    safe_depth = float(_param(blackboard, "safe_depth"))
+    target = safe_depth if depth is None else min(float(depth), safe_depth)
     try:
-        _command(blackboard, node, vehicle.hold)
+        if _command(blackboard, node, vehicle.hold):
+            return False
         while True:
-            _command(blackboard, node, vehicle.go_to_depth, target)
+            if _command(blackboard, node, vehicle.go_to_depth, target):
+                return False
             yield
     finally:
         _release(blackboard, node, vehicle)
 
 
 def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
-    """State of charge at least min_battery (a fraction); false without a reading."""
+    """State of charge at least min_battery (a fraction); a missing reading is not okay."""
     battery = vehicle.battery
     return battery is not None and battery >= min_battery
 
@@ -236,11 +242,20 @@ def set_mission_abort(blackboard, clock) -> bool:
     return True
 
 
+def _failed(vehicle, command: str) -> bool:
+    """The vehicle reports its last `command` failed (refused, or not acknowledged in time)."""
+    failure = getattr(vehicle, "command_failure", None)  # backends written before it existed
+    return failure is not None and failure(command) is not None
+
+
 def drop_weight(vehicle):
-    """Release the drop weight; done once the vehicle reports it released."""
+    """Release the drop weight; done once the vehicle reports it released, failed when the
+    vehicle reports the release command failed."""
     vehicle.drop_weight()
     while not vehicle.weight_dropped:
         yield
+        if _failed(vehicle, "drop_weight"):
+            return False
         vehicle.drop_weight()
     return True
 
@@ -254,7 +269,8 @@ def go_to_surface(vehicle, blackboard, node):
     done = False
     try:
         while not vehicle.at_surface:
-            _command(blackboard, node, vehicle.surface)
+            if _command(blackboard, node, vehicle.surface):
+                return False
             yield
         done = True
         return True
@@ -300,7 +316,8 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
     done = False
     try:
         while vehicle.distance_to(*detour) > tolerance:
-            _command(blackboard, node, vehicle.go_to, detour[0], detour[1])
+            if _command(blackboard, node, vehicle.go_to, detour[0], detour[1]):
+                return False
             yield
         done = True
         return True
@@ -337,7 +354,8 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
     done = False
     try:
         while vehicle.distance_to(sx, sy) < goal:
-            _command(blackboard, node, vehicle.go_to, *aim)
+            if _command(blackboard, node, vehicle.go_to, *aim):
+                return False
             yield
         done = True
         return True
@@ -360,10 +378,9 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
                 blackboard[key] = True
                 done = True
                 return True
-            if at_surface and not vehicle.at_surface:
-                _command(blackboard, node, vehicle.surface)
-            else:
-                _command(blackboard, node, vehicle.hold)
+            move = vehicle.surface if at_surface and not vehicle.at_surface else vehicle.hold
+            if _command(blackboard, node, move):
+                return False
             yield
     finally:
         if not done:
@@ -383,10 +400,14 @@ def compass_calibrated(vehicle) -> bool:
 
 def calibrate_compass(vehicle):
     """Run the in-water compass calibration; done when the vehicle reports it calibrated."""
+    if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+        vehicle.calibrate_compass()
     while not vehicle.compass_calibrated:
-        if not vehicle.compass_calibrating:
-            vehicle.calibrate_compass()
         yield
+        if _failed(vehicle, "calibrate_compass"):
+            return False
+        if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+            vehicle.calibrate_compass()
     return True
 
 
@@ -400,6 +421,8 @@ def turn_on_payload(vehicle):
     vehicle.set_payload(True)
     while not vehicle.payload_on:
         yield
+        if _failed(vehicle, "set_payload"):
+            return False
     return True
 
 
@@ -418,11 +441,13 @@ def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance
         while not _at_vertical(vehicle, mode, target, tolerance):
             wp = _target(blackboard)
             if wp is not None:
-                _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
+                failed = _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
             elif mode == "altitude":
-                _command(blackboard, node, vehicle.go_to_altitude, target)
+                failed = _command(blackboard, node, vehicle.go_to_altitude, target)
             else:
-                _command(blackboard, node, vehicle.go_to_depth, target)
+                failed = _command(blackboard, node, vehicle.go_to_depth, target)
+            if failed:
+                return False
             yield
         done = True
         return True
@@ -503,7 +528,8 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             if vehicle.distance_to(*t) <= tolerance:
                 reached = True
                 return True
-            _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level})
+            if _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level}):
+                return False
             yield
     finally:
         # halted because the waypoint was reached: keep way on for the next leg
@@ -546,6 +572,8 @@ def shutdown_payload(vehicle):
     vehicle.set_payload(False)
     while vehicle.payload_on:
         yield
+        if _failed(vehicle, "set_payload"):
+            return False
     return True
 
 

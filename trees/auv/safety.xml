@@ -75,11 +75,11 @@
     </Condition>
     <Condition ID="BatteryOkay">
       <input_port name="min_battery" type="double" default="{min_battery}"/>
-      <description>State of charge at least min_battery (a fraction); false without a reading.</description>
+      <description>State of charge at least min_battery (a fraction); a missing reading is not okay.</description>
     </Condition>
     <Condition ID="DepthOkay">
       <input_port name="max_depth" type="double" default="{max_depth}"/>
-      <description>Not deeper than max_depth (m); false without a depth reading.</description>
+      <description>Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.</description>
     </Condition>
     <Condition ID="MissionNotAborted">
       <description>The mission abort has not been set (it is latched: once set, this stays False).</description>

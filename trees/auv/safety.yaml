@@ -72,12 +72,12 @@ models:
     description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
-    description: State of charge at least min_battery (a fraction); false without a reading.
+    description: State of charge at least min_battery (a fraction); a missing reading is not okay.
     ports:
       min_battery: {type: double, default: "{min_battery}"}
   DepthOkay:
     kind: Condition
-    description: Not deeper than max_depth (m); false without a depth reading.
+    description: Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.
     ports:
       max_depth: {type: double, default: "{max_depth}"}
   MissionNotAborted:
