@@ -17,6 +17,11 @@ from .trace import JsonlTrace, StatusChange
 
 #: blackboard key the AUV plugins latch when the mission is aborted
 ABORT_KEY = "mission_aborted"
+SUCCESS_WORDS = "tree returned SUCCESS"
+FAILURE_WORDS = "tree returned FAILURE"
+#: the node whose presence makes a tree's SUCCESS a finalised mission
+MISSION_FINAL_NODE = "MissionFinalised"
+MISSION_FINAL_PHASE = "Finalisation"
 
 
 @dataclass
@@ -39,6 +44,15 @@ class RunOptions:
     time_limit: float | None = None  # simulated seconds
     surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
+    #: SIGINT, SIGTERM and SIGHUP halt the tree and end the run (`bt_interp.interrupts`); a
+    #: campaign worker, whose coordinator decides when to stop, turns this off
+    signals: bool = True
+    #: refuse (a usage error) to run a tree whose plugins take a `vehicle` without --sim/--backend
+    need_backend: bool = False
+    #: a synchronous plugin call longer than this many tick periods is reported (once per node)
+    overrun_factor: float = 10.0
+    #: holds the run to real time and pauses it (`bt_interp.pacing.Pacer`; --live passes its own)
+    pacer: Any = None
     connect: str | None = None  # --backend mavlink: the connection string
     vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
 
@@ -54,13 +68,22 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
+    #: the tree has the mission's phases (see `has_mission_phases`): the summary speaks of waypoints
+    mission: bool = False
+    #: the signal that ended the run ("SIGTERM"), or None
+    signal: str | None = None
+    #: synchronous plugin calls that overran the tick period: {"node", "where", "seconds", "period"}
+    overruns: list[dict[str, Any]] = field(default_factory=list)
     #: abort and fault timing for the harm measures: faults [{"fault", "time", "tick",
     #: "detectable_time", "detectable_tick"}], abort_time, abort_tick (see `harm.AbortWatch`)
     harm: dict[str, Any] = field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
-        return 0 if self.outcome in ("mission finalised", "success") else 1
+        if self.signal is not None:
+            import signal as _signal
+            return 128 + int(_signal.Signals[self.signal])
+        return 0 if self.outcome in ("mission finalised", SUCCESS_WORDS) else 1
 
 
 def make_registry(plugins=(), default_plugins: bool = True) -> Registry:
@@ -76,9 +99,26 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
              on_sim_event: Callable[[dict], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
-             registry: Registry | None = None) -> RunResult:
+             registry: Registry | None = None,
+             on_overrun: Callable[[dict], None] | None = None) -> RunResult:
+    """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
+    and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
+    its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
+    from contextlib import nullcontext
+
+    from .interrupts import SignalState, handle_signals
+    guard = handle_signals() if opts.signals else nullcontext(SignalState())
+    with guard as sig:
+        try:
+            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun)
+        finally:
+            sig.armed = False
+
+
+def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun) -> RunResult:
     from .api import load
     from .clock import WallClock
+    from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
     sim: Any = None  # the simulator, or any backend shaped like it (--backend)
@@ -115,6 +155,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     try:
         tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
                     blackboard=blackboard)
+        if sim is None and opts.need_backend:
+            _refuse_without_backend(tree, registry, opts.file)
     except BaseException:
         if hasattr(sim, "close"):
             sim.close()
@@ -122,42 +164,117 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
 
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
+    result = None
+    watch = None
+    abort_watch = None
     try:
-        if trace is not None:
-            trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
-                          "scenario": opts.scenario, "seed": opts.seed, "rate": opts.rate,
-                          "world": _world_record(sim)})
-            tree.add_listener(trace)
-        if on_event is not None:
-            tree.add_listener(on_event)
-        if on_plugin_error is not None:
-            tree.add_error_listener(on_plugin_error)
-        from .harm import AbortWatch
-        watch = AbortWatch(tree, sim)
-        if sim is not None and hasattr(sim, "add_listener"):
-            def sim_event(ev):
-                events.append(ev)
-                watch.on_sim_event(ev)
-                if trace is not None:
-                    trace.record({"type": "sim", "tick": tree.tick_count, **ev})
-                if on_sim_event is not None:
-                    on_sim_event(ev)
-            sim.add_listener(sim_event)
-        result = _loop(tree, sim, opts, trace, watch.chain(on_tick))
+        try:
+            if trace is not None:
+                trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
+                              # the effective scenario and seed, not only what was asked: a replay
+                              # says what ran
+                              "scenario": _scenario_name(sim, opts), "seed": getattr(sim, "seed", opts.seed),
+                              "rate": opts.rate,
+                              "world": _world_record(sim)})
+                tree.add_listener(trace)
+            if on_event is not None:
+                tree.add_listener(on_event)
+            if on_plugin_error is not None:
+                tree.add_error_listener(on_plugin_error)
+            from .harm import AbortWatch
+            abort_watch = AbortWatch(tree, sim)
+            if sim is not None and hasattr(sim, "add_listener"):
+                def sim_event(ev):
+                    events.append(ev)
+                    abort_watch.on_sim_event(ev)
+                    if trace is not None:
+                        trace.record({"type": "sim", "tick": tree.tick_count, **ev})
+                    if on_sim_event is not None:
+                        on_sim_event(ev)
+                sim.add_listener(sim_event)
+            from .overrun import OverrunWatch
+            watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
+            result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick), watch)
+        except (KeyboardInterrupt, Interrupted):
+            # the signal came outside the tick loop (setting up, writing the trace): same ending
+            if tree.status is RUNNING:
+                tree.halt()
+            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [])
+        except BaseException as exc:
+            # a strict-mode plugin error, a campaign's wall limit: the trace still says how it ended
+            if trace is not None:
+                from .interrupts import safe_str
+                trace.record({"type": "summary", "status": tree.status.value, "outcome": _ended_by(exc),
+                              "ticks": tree.tick_count, "error": f"{type(exc).__name__}: {safe_str(exc)}"})
+            raise
+        if sig.first is not None:
+            result.outcome, result.signal = "interrupted", sig.name
         result.events = events
-        watch.finish(result)
+        if abort_watch is not None:
+            abort_watch.finish(result)
         if trace is not None:
-            trace.record({"type": "summary", "status": result.status.value, "outcome": result.outcome,
-                          "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
-                          "plugin_errors": result.plugin_errors})
+            rec = {"type": "summary", "status": result.status.value, "outcome": result.outcome,
+                   "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
+                   "plugin_errors": result.plugin_errors, "wall_time": result.wall_time,
+                   "mission": result.mission}
+            if result.signal is not None:
+                rec["signal"] = result.signal
+            if result.overruns:
+                rec["overruns"] = result.overruns
+            trace.record(rec)
         return result
     finally:
+        if watch is not None:
+            watch.close()
         if tree.status is RUNNING:
             tree.halt()
         if trace is not None:
             trace.close()
         if hasattr(sim, "close"):
             sim.close()  # a live link (MAVLink) stops its thread
+
+
+def _scenario_name(sim, opts: RunOptions) -> str | None:
+    if sim is None:
+        return None
+    sc = getattr(sim, "scenario", None)
+    name = getattr(sc, "name", None)
+    if name:
+        return str(name)
+    if opts.scenario_data is not None:
+        return str(opts.scenario_data.get("name") or "(campaign variation)")
+    return opts.scenario or ("nominal" if opts.sim else None)
+
+
+def has_mission_phases(tree) -> bool:
+    """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
+    named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
+    "returned SUCCESS"."""
+    return any(n.node_id == MISSION_FINAL_NODE or n.name == MISSION_FINAL_PHASE for n in tree.iter_nodes())
+def _ended_by(exc: BaseException) -> str:
+    from .errors import NodeExecutionError
+    if isinstance(exc, NodeExecutionError):
+        return "plugin error (strict)"
+    from .interrupts import RunStop
+    if isinstance(exc, RunStop):
+        return "stopped"
+    return "internal error"
+
+
+def _refuse_without_backend(tree, registry: Registry, file: str) -> None:
+    """A usage error when the tree's plugin leaves take a `vehicle` and no backend was chosen."""
+    from .errors import LoadError
+    needing: list[Any] = []
+    for n in tree.nodes:
+        nt = registry.get(n.node_id)
+        if nt is not None and "vehicle" in nt.context_params and n.node_id not in [x.node_id for x in needing]:
+            needing.append(n)
+    if needing:
+        names = ", ".join(f"'{n.node_id}'" for n in needing[:4]) + (" ..." if len(needing) > 4 else "")
+        first = needing[0]
+        raise LoadError(f"the tree's nodes {names} drive a vehicle, and no backend was chosen",
+                        first.loc, hint="add --sim (the built-in simulator) or --backend MODULE:FACTORY; "
+                        "without either there is no vehicle to drive", code="usage")
 
 
 def _world_record(sim) -> dict | None:
@@ -187,18 +304,33 @@ def _jsonable(v):
     return str(v)
 
 
-def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
+class _SleepPacer:
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def wait(self, _sim_next: float) -> None:
+        time.sleep(self.seconds)
+
+
+def _loop(tree, sim, opts: RunOptions, trace, on_tick, watch=None) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
+    pacer = opts.pacer
+    if pacer is None and opts.realtime and sim is not None:
+        from .pacing import Pacer
+        pacer = Pacer(opts.realtime)
+    elif pacer is None and opts.realtime:  # a wall-clock run: the old extra sleep per tick
+        pacer = _SleepPacer(period / opts.realtime)
     wall0 = time.perf_counter()
     next_sample = 0.0
     surfaced_since = None
     outcome = None
     s = RUNNING
     n = 0
+    tick = tree.tick if watch is None else watch.tick
     try:
         while True:
-            s = tree.tick()
+            s = tick()
             n += 1
             if on_tick is not None:
                 on_tick(tree, s)
@@ -222,21 +354,28 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
                 if getattr(sim, "expired", False):
                     outcome = "timed out"
                     break
-            if opts.realtime:
-                time.sleep(period / opts.realtime)
+            if pacer is not None:
+                pacer.wait(clock.now() + period)
             clock.sleep(period)
     except KeyboardInterrupt:
         tree.halt()
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
+    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [])
+
+
+def _result(tree, sim, s: Status, outcome: str | None, n: int, wall: float, overruns: list) -> RunResult:
+    clock = tree.clock
     aborted = bool(tree.blackboard.get(ABORT_KEY, False))
+    mission = has_mission_phases(tree)
     if outcome is None:
-        if s is SUCCESS:
-            outcome = "mission finalised" if sim is not None and not aborted else "success"
-            if aborted:
-                outcome = "aborted and surfaced"
+        if s is SUCCESS and aborted:
+            surfaced = getattr(sim.vehicle, "at_surface", False) if sim is not None else False
+            outcome = "aborted and surfaced" if surfaced else "aborted"
+        elif s is SUCCESS:
+            outcome = "mission finalised" if sim is not None and mission else SUCCESS_WORDS
         elif s is FAILURE:
-            outcome = "failure"
+            outcome = FAILURE_WORDS
         else:
             outcome = s.value.lower()
     if outcome != "mission finalised" and s is RUNNING:
@@ -246,10 +385,13 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick) -> RunResult:
     if summary and isinstance(visited, int):
         summary["waypoints_reached"] = visited  # the plugins count updated waypoints too
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
+               "label": getattr(rec.error, "label", "plugin error"),
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,
-                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted)
+                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted, mission=mission,
+                     overruns=list(overruns))
 
 
-__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "ABORT_KEY"]
+__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "has_mission_phases", "ABORT_KEY",
+           "SUCCESS_WORDS", "FAILURE_WORDS"]

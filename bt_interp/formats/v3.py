@@ -199,6 +199,23 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
     return diags
 
 
+def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
+    """`diags` (schema or semantic problems) with the v3 constructs of `doc` put first: a problem at the
+    location of a v3 construct is that construct seen by a v4 check, so only the v3 diagnostic, which
+    names the v4 replacement, is kept."""
+    def key(d: Diagnostic):
+        return (d.loc.file, d.loc.line, d.loc.col) if d.loc else None
+
+    given = [d for d in diags if d.code == "v3"]  # already explained as v3 (the build, the checks)
+    have = {key(d) for d in given if d.loc}
+    found = [d for d in detect(doc) if key(d) not in have]
+    if not found and not given:
+        return list(diags)
+    at = have | {key(d) for d in found if d.loc}
+    first = sorted(found + given, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
+    return first + [d for d in diags if d.code != "v3" and key(d) not in at]
+
+
 def detect(doc: Document) -> list[Diagnostic]:
     """Every v3 construct in the document, located, with its v4 replacement (code "v3")."""
     diags = []
