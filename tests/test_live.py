@@ -150,7 +150,8 @@ def test_fold_keeps_running_path_and_top_branches_when_short_of_rows():
                     "▸ Preparation", "▸ Synchronisation", "▸ Execution", "▸ Finalisation"]
     # what was dropped is counted on its parent
     by = {ln.label: ln.hidden for ln in small}
-    assert (by["▸ Safety"], by["? SafeOrAbort"], by["→ AbortMission"]) == (3, 10, 3)
+    # Safety hides ObstacleSafety and BottomLock (issue 15), 3 nodes each
+    assert (by["▸ Safety"], by["? SafeOrAbort"], by["→ AbortMission"]) == (6, 10, 3)
 
 
 def test_pacer_pauses_until_a_step_or_a_resume():
@@ -191,12 +192,12 @@ def test_expand_all_and_scroll_keys_move_through_the_whole_tree():
         return [line.split("│")[1].strip() for line in screen[2:] if line.startswith("│")]
 
     folded = pane()
-    assert folded[:5] == ["⋯ → AUVMission", "✔ ▸ Safety +19", "⋯ ▸ Preparation", "✘ ContinueCommandReceived?",
+    assert folded[:5] == ["⋯ → AUVMission", "✔ ▸ Safety +22", "⋯ ▸ Preparation", "✘ ContinueCommandReceived?",
                           "⋯ → Prepare"]
     assert folded[13:16] == ["· ▸ Synchronisation +11", "· ▸ Execution +6", "· ▸ Finalisation +8"]
-    view.key("e")  # the whole tree (70 lines), from its top, in a 20-line pane
+    view.key("e")  # the whole tree (73 lines with BottomLock, issue 15), from its top, in a 20-line pane
     full = pane()
-    assert len(full) == 20 and len(tree_lines(tree.root, expand_all=True)) == 70
+    assert len(full) == 20 and len(tree_lines(tree.root, expand_all=True)) == 73
     assert full[:4] == ["⋯ → AUVMission", "✔ ▸ Safety", "✔ ? SafeOrAbort", "✔ → SafetyChecks"]
     assert not any("+" in line for line in full)  # nothing folded
     for _ in range(5):
