@@ -326,15 +326,19 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
 @click.option("--show-config", is_flag=True, help="Print the resolved settings and where each came from; exit.")
+@click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
+@click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
+              help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @_include_root_option
 @_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config, include_roots=()):
+                 config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=()):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
-    include and recursion cycles and BT.CPP v3 constructs. Exit 0 clean, 1 problems, 2 usage.
+    include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
+    (S101-S108, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
     Files are recognised by content: XML whose root is <root>, YAML with the tree keys
     (btcpp_format, main_tree, trees); others are skipped. Folders are walked, but not hidden
@@ -348,6 +352,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
       btrun validate --format sarif . > btrun.sarif
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
       btrun validate --show-config
+      btrun validate --safety trees/auv_mission.xml
     """
     from . import formats
     from .config import load_settings
@@ -381,6 +386,12 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
     results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
+    if safety:
+        from .lint import included_libraries, lint_file
+        libraries = included_libraries(files)   # linted as part of the files that include them
+        for f, ds in results.items():
+            if f not in libraries and not any(d.severity == "error" for d in ds):
+                ds.extend(lint_file(f, registry, models=models, disabled=lint_disable))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":

@@ -28,6 +28,11 @@ trees:
                     - GoToSurface
                     - WaitForRecovery
         - ReactiveFallback:
+            name: BottomLock
+            children:
+              - BottomLockOkay
+              - ClimbToSafeDepth
+        - ReactiveFallback:
             name: ObstacleSafety
             children:
               - PathObstacleFree
@@ -39,6 +44,9 @@ models:
     ports:
       clearance: {type: double, default: 15.0}
       tolerance: {type: double, default: "{waypoint_tolerance}"}
+  ClimbToSafeDepth:
+    kind: Action
+    description: "Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."
   DropWeight:
     kind: Action
     description: "Release the drop weight; done once the vehicle reports it released."
@@ -56,23 +64,26 @@ models:
   ActuatorOperational: {kind: Condition, description: No fin/rudder actuator is stuck.}
   AltitudeOkay:
     kind: Condition
-    description: "At least min_altitude (m) above the seabed; true at the surface and while the altimeter has no bottom lock (no reading is not a violation)."
+    description: "At least min_altitude (m) above the seabed (true at the surface).  Without a reading (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."
     ports:
       min_altitude: {type: double, default: "{min_altitude}"}
+  BottomLockOkay:
+    kind: Condition
+    description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
-    description: State of charge at least min_battery (a fraction).
+    description: State of charge at least min_battery (a fraction); a missing reading is not okay.
     ports:
       min_battery: {type: double, default: "{min_battery}"}
   DepthOkay:
     kind: Condition
-    description: Not deeper than max_depth (m).
+    description: Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.
     ports:
       max_depth: {type: double, default: "{max_depth}"}
   MissionNotAborted:
     kind: Condition
     description: "The mission abort has not been set (it is latched: once set, this stays False)."
-  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull.}
+  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull (no reading is not a dry hull).}
   PathObstacleFree:
     kind: Condition
     description: The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.
