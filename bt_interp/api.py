@@ -90,7 +90,9 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
             for k, v in blackboard.items():
                 bb[k] = v
         root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-        return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+        tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+        tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
+        return tree
 
 
 def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:

@@ -47,6 +47,10 @@ class Tree:
         self._listeners: list[Callable[[StatusChange], None]] = []
         self._error_listeners: list[Callable[[NodeExecutionError], None]] = []
         self.plugin_errors: dict[str, PluginErrorRecord] = {}
+        #: listeners of every stored-status change, resets included (bt_interp.watch)
+        self._watch = None
+        #: the registry the tree was built with (api.load sets it; Groot2's node models come from it)
+        self.registry = None
         #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
         #: unless the tree was built with the fast path disabled
         from . import fastpath
@@ -89,6 +93,8 @@ class Tree:
         """Install the generated fast-path ticks now (done automatically before the second tick)."""
         from .fastpath import specialise
         self._specialise_pending = False
+        if self._watch is not None and self._watch.listeners:
+            return 0  # bypassed while every status change is watched (bt_interp.watch)
         with _no_gc():
             n = specialise(self.nodes)
         return n
@@ -102,6 +108,12 @@ class Tree:
         for n in self.nodes:
             if n.status is RUNNING:
                 n.halt_node()
+        # and, as BT.CPP's haltTree (haltNode on every node), completed nodes are reset too:
+        # each node's children, then the node (no `_onHalted`: nothing was running)
+        for n in self.nodes:
+            for c in n.children:
+                c.status = IDLE
+            n.status = IDLE
         root.status = IDLE
         self.status = IDLE
 
@@ -136,12 +148,24 @@ class Tree:
             raise
 
     # -- observers ----------------------------------------------------------------------
-    def add_listener(self, fn: Callable[[StatusChange], None]) -> None:
-        """Call `fn(event)` for every status change (see `bt_interp.trace`)."""
+    def add_listener(self, fn: Callable[[StatusChange], None], *, resets: bool = False) -> None:
+        """Call `fn(event)` for every status change (see `bt_interp.trace`).
+
+        `resets=True`: every change of a node's stored status instead, BT.CPP's notifications,
+        resets of completed nodes to IDLE included (`bt_interp.watch`; what Groot2 and BT.CPP's
+        loggers see)."""
+        if resets:
+            from . import watch
+            watch.add(self, fn)
+            return
         self._listeners.append(fn)
         self._install_emit()
 
     def remove_listener(self, fn) -> None:
+        if self._watch is not None:
+            from . import watch
+            if watch.remove(self, fn):
+                return
         self._listeners.remove(fn)
         self._install_emit()
 

@@ -12,13 +12,14 @@ from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, 
 
 
 def _finish(node, s):
-    """The common end of a decorator's tick (BT.CPP `DecoratorNode::executeTick`)."""
+    """The common end of a decorator's tick (BT.CPP `DecoratorNode::executeTick`: the node's
+    status is stored, then a completed child is reset, in that order, as Groot2 sees it)."""
+    if s is not SKIPPED:
+        node.status = s
     c = node.children[0]
     cs = c.status
     if cs is SUCCESS or cs is FAILURE:
         c.status = IDLE
-    if s is not SKIPPED:
-        node.status = s
     if s is not node._last:
         node._note(s)
     return s

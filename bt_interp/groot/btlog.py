@@ -1,0 +1,193 @@
+"""BT.CPP's FileLogger2 format (`.btlog`, what Groot2 replays), written and read.
+
+The file: the 18 bytes `BTCPP4-FileLogger2`, a protocol byte (1), the length of the tree XML
+(int32, little-endian), the XML (`write_tree_xml`: `_uid`, `_fullpath`, node models), the start
+time (int64, µs since the epoch), then one 9-byte transition per stored-status change: µs since
+the start (6 bytes), node UID (uint16), status (uint8, BT.CPP's NodeStatus number). Every change
+is logged, resets to IDLE included, as BT.CPP's logger does.
+
+Times: the start time is the wall clock when the logger started; each transition's offset is
+the tree's clock, so under `--sim` the offsets are simulated time.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+from ..status import IDLE, RUNNING, Status
+from .protocol import CODE_STATUS, pack_transition, unpack_transitions
+from .treeinfo import write_tree_xml
+
+MAGIC = b"BTCPP4-FileLogger2"
+_KINDS = {"Action", "Condition", "Control", "Decorator", "SubTree"}
+
+__all__ = ["FileLogger2", "BtLog", "read_btlog", "btlog_records", "write_btlog", "MAGIC"]
+
+
+def _header(xml: str, start_usec: int) -> bytes:
+    data = xml.encode("utf-8")
+    return MAGIC + bytes([1]) + struct.pack("<i", len(data)) + data + struct.pack("<q", start_usec)
+
+
+class FileLogger2:
+    """Log every status change of `tree` to `path` (.btlog) until `close()`."""
+
+    def __init__(self, tree, path: str, *, registry=None):
+        if not str(path).endswith(".btlog"):
+            raise ValueError("FileLogger2: the file extension must be [.btlog]")
+        self.tree = tree
+        self.path = str(path)
+        self._fh = open(path, "wb")
+        self._fh.write(_header(write_tree_xml(tree, registry), int(time.time() * 1e6)))
+        self._t0 = tree.clock.now()
+        self._write = self._fh.write
+        self.count = 0
+        tree.add_listener(self._on_change, resets=True)
+
+    def _on_change(self, ev) -> None:
+        self._write(pack_transition(max(int(round((ev.time - self._t0) * 1e6)), 0), ev.uid, ev.new))
+        self.count += 1
+
+    def flush(self) -> None:
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh.closed:
+            return
+        try:
+            self.tree.remove_listener(self._on_change)
+        except ValueError:
+            pass
+        self._fh.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def write_btlog(path: str, xml: str, start_usec: int, transitions) -> int:
+    """Write a whole .btlog from (usec, uid, Status) transitions (`btrun export`)."""
+    n = 0
+    with open(path, "wb") as fh:
+        fh.write(_header(xml, start_usec))
+        for usec, uid, status in transitions:
+            fh.write(pack_transition(usec, uid, status))
+            n += 1
+    return n
+
+
+@dataclass
+class BtLog:
+    xml: str
+    start_usec: int
+    #: (µs since start, uid, BT.CPP status number)
+    transitions: list[tuple[int, int, int]] = field(default_factory=list)
+    #: bytes at the end that do not make a whole transition (a writer that was killed)
+    trailing: int = 0
+
+
+def read_btlog(path: str) -> BtLog:
+    """Read a .btlog (ours or BT.CPP's). Raises ValueError saying what is wrong with the file."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    if not data.startswith(MAGIC):
+        raise ValueError(f"{path}: not a .btlog file (it does not start with {MAGIC.decode()})")
+    pos = len(MAGIC)
+    if len(data) < pos + 5:
+        raise ValueError(f"{path}: truncated .btlog header")
+    if data[pos] != 1:
+        raise ValueError(f"{path}: unsupported .btlog protocol {data[pos]} (this reader knows 1)")
+    (size,) = struct.unpack_from("<i", data, pos + 1)
+    pos += 5
+    if size < 0 or len(data) < pos + size + 8:
+        raise ValueError(f"{path}: truncated .btlog (the tree XML says {size} bytes)")
+    xml = data[pos:pos + size].decode("utf-8", errors="replace")
+    pos += size
+    (start,) = struct.unpack_from("<q", data, pos)
+    body = data[pos + 8:]
+    return BtLog(xml, start, unpack_transitions(body), len(body) % 9)
+
+
+# -- a .btlog as trace records (btrun replay / --plot) --------------------------------------------
+@dataclass
+class _NodeInfo:
+    node_id: str
+    name: str
+    kind: str
+    path: str
+
+
+def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo]]:
+    """(main tree ID, uid -> node) from the XML of a .btlog; paths as bt_interp writes them
+    (`Main/Sequence/Child`, repeated labels numbered #1, #2...)."""
+    from ..build import _unique_labels
+
+    root = ET.fromstring(xml)
+    kinds: dict[str, str] = {}
+    model = root.find("TreeNodesModel")
+    if model is not None:
+        for m in model:
+            if m.tag in _KINDS and m.get("ID"):
+                kinds[m.get("ID")] = m.tag
+    trees = [t for t in root.findall("BehaviorTree")]
+    if not trees:
+        raise ValueError("the log's tree XML has no <BehaviorTree>")
+    by_fullpath = {t.get("_fullpath", ""): t for t in trees}
+    main = trees[0]
+    table: dict[int, _NodeInfo] = {}
+
+    def label(e) -> str:
+        if e.tag == "SubTree":
+            seg = e.get("_fullpath", "").rsplit("/", 1)[-1]
+            ref = e.get("ID", "SubTree")
+            return ref if seg == f"{ref}::{e.get('_uid')}" or not seg else seg
+        return e.get("name") or e.tag
+
+    def walk(e, path: str) -> None:
+        uid = int(e.get("_uid", "0"))
+        if e.tag == "SubTree":
+            table[uid] = _NodeInfo("SubTree", label(e), "SubTree", path)
+            inner = by_fullpath.get(e.get("_fullpath", ""))
+            kids = list(inner) if inner is not None else []
+        else:
+            table[uid] = _NodeInfo(e.tag, e.get("name") or e.tag, kinds.get(e.tag, ""), path)
+            kids = list(e)
+        labels = [label(k) for k in kids]
+        if len(labels) > 1 and len(set(labels)) != len(labels):
+            labels = _unique_labels(labels)
+        for k, lab in zip(kids, labels):
+            walk(k, f"{path}/{lab}")
+
+    main_id = main.get("ID", "Main")
+    for top in main:
+        walk(top, main_id)  # the root's path is the tree's ID
+    return main_id, table
+
+
+def btlog_records(log: BtLog, file: str = "") -> list[dict]:
+    """The log as trace records (`bt_interp.trace` semantics: resets of completed nodes to IDLE are
+    left out, a halt of a RUNNING node is RUNNING -> IDLE). A .btlog has no tick numbers (0)."""
+    main_id, table = _node_table(log.xml)
+    records: list[dict] = [{"type": "run", "file": file, "tree": main_id, "sim": False, "source": "btlog",
+                            "start_usec": log.start_usec}]
+    last: dict[int, Status] = {}
+    for usec, uid, code in log.transitions:
+        new = CODE_STATUS.get(code)
+        info = table.get(uid)
+        if new is None or info is None:
+            continue
+        old = last.get(uid, IDLE)
+        if new is IDLE and old is not RUNNING:
+            continue  # a reset, not a change of what the node returned
+        if new is old:
+            continue
+        last[uid] = new
+        records.append({"type": "status", "tick": 0, "time": usec / 1e6, "path": info.path,
+                        "node_id": info.node_id, "name": info.name, "uid": uid, "kind": info.kind,
+                        "old": old.value, "new": new.value})
+    return records

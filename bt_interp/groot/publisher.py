@@ -1,0 +1,432 @@
+"""`Publisher(tree, port)`: a running tree served to Groot2 as BT.CPP's `Groot2Publisher` serves it.
+
+A ZMQ REP server on PORT answers Groot2's requests (a thread of its own); a PUB socket on PORT+1
+announces breakpoints reached. Status changes come from the tree's watching listener
+(`tree.add_listener(fn, resets=True)`, `bt_interp.watch`), so the STATUS buffer carries the
+resets to IDLE that BT.CPP reports (10 + previous status). Hooks wrap the node's `tick` on the
+instance while they exist; a BREAKPOINT blocks the ticking thread before (or after) the node
+until Groot2 unlocks it with the status to use, a REPLACE hook substitutes its status without
+stopping. When no request has arrived for `max_heartbeat_delay` seconds (Groot2 is gone) every
+hook is disabled and a paused tree goes on; hooks are enabled again when requests come back.
+
+Differences from BT.CPP, on purpose: the server binds 127.0.0.1 unless `address` says otherwise
+(a breakpoint stops a vehicle: exposing that on every interface must be asked for); a malformed
+JSON payload gets an error reply (BT.CPP 4.8 ends the server thread); a hook runs before the
+node's scripted pre-conditions (BT.CPP checks those first).
+"""
+
+from __future__ import annotations
+
+import collections
+import enum
+import json
+import struct
+import threading
+import time
+from typing import Any
+
+from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+from . import protocol as P
+from .treeinfo import tree_info, write_tree_xml
+
+__all__ = ["Publisher", "GrootError", "require_extra"]
+
+
+class GrootError(RuntimeError):
+    """The Groot2 publisher cannot start (missing extra, port in use)."""
+
+
+def require_extra():
+    """(zmq, msgpack), or a GrootError naming the extra to install."""
+    try:
+        import msgpack
+        import zmq
+    except ImportError as exc:
+        raise GrootError(f"Groot2 support needs pyzmq and msgpack ({exc.name} is not installed); "
+                         f"install them with: pip install 'bt_interp[groot]'") from None
+    return zmq, msgpack
+
+
+class _Hook:
+    __slots__ = ("uid", "position", "mode", "enabled", "once", "desired", "ready")
+
+    def __init__(self, uid: int, position: int):
+        self.uid = uid
+        self.position = position       # 0 PRE, 1 POST
+        self.mode = 0                  # 0 BREAKPOINT, 1 REPLACE
+        self.enabled = True
+        self.once = False
+        self.desired = SKIPPED
+        self.ready = False
+
+    def update(self, js: dict) -> None:
+        """BT.CPP's `from_json`: every field is required."""
+        enabled, uid, once = js["enabled"], js["uid"], js["once"]
+        mode, position, desired = int(js["mode"]), int(js["position"]), str(js["desired_status"])
+        try:
+            status = Status(desired)
+        except ValueError:
+            raise ValueError(f"Cannot convert this to NodeStatus: {desired}") from None
+        self.enabled, self.uid, self.once = bool(enabled), int(uid), bool(once)
+        self.mode, self.position, self.desired = mode, position, status
+
+
+def _json_value(v: Any) -> Any:
+    """A blackboard value as BT.CPP's JSON export gives it (other types: their text)."""
+    if v is None or isinstance(v, (bool, int, float, str)):
+        if isinstance(v, int) and not isinstance(v, bool) and not -2 ** 63 <= v < 2 ** 64:
+            return str(v)
+        return v
+    if isinstance(v, (list, tuple)) and all(isinstance(x, (bool, int, float, str)) for x in v):
+        return list(v)
+    if isinstance(v, enum.Enum):
+        return v.name
+    return str(v)
+
+
+class Publisher:
+    """Serve `tree` to Groot2 on `port` (REP) and `port + 1` (PUB). Close it (or use `with`)."""
+
+    def __init__(self, tree, port: int = 1667, *, address: str = "127.0.0.1", registry=None,
+                 max_heartbeat_delay: float = 5.0):
+        zmq, self._msgpack = require_extra()
+        self.tree = tree
+        self.port = int(port)
+        self.address = address
+        self.max_heartbeat_delay = float(max_heartbeat_delay)
+        self.info = tree_info(tree)
+        self.xml = write_tree_xml(tree, registry, self.info)
+        self.uuid = P.random_uuid()
+        nodes = self.info.ordered_nodes()
+        self._status = bytearray(3 * len(nodes))
+        self._offset: dict[int, int] = {}
+        for i, n in enumerate(nodes):
+            struct.pack_into("<HB", self._status, 3 * i, n.uid, 0)
+            self._offset[n.uid] = 3 * i + 2
+        self._declared = self._declared_keys()
+        self._lock = threading.Condition()
+        self._pre: dict[int, _Hook] = {}
+        self._post: dict[int, _Hook] = {}
+        self._wrapped: dict[int, Any] = {}   # uid -> the instance tick the hook wrapper replaced (or None)
+        self._recording = False
+        self._rec_t0 = 0.0
+        self._transitions: collections.deque = collections.deque(maxlen=1000)
+        self._last_heartbeat = time.monotonic()
+        self._has_heartbeat = True
+        self._closing = False
+        #: the hook a paused tree waits on (None when not paused)
+        self.paused_at: int | None = None
+
+        self._ctx = zmq.Context()
+        self._server = self._ctx.socket(zmq.REP)
+        self._pub = self._ctx.socket(zmq.PUB)
+        for s in (self._server, self._pub):
+            s.setsockopt(zmq.LINGER, 0)
+            s.setsockopt(zmq.SNDTIMEO, 1000)
+        try:
+            self._server.bind(f"tcp://{address}:{self.port}")
+            self._pub.bind(f"tcp://{address}:{self.port + 1}")
+        except zmq.ZMQError as exc:
+            self._server.close()
+            self._pub.close()
+            self._ctx.term()
+            raise GrootError(f"cannot serve Groot2 on {address} ports {self.port} and {self.port + 1}: "
+                             f"{exc.strerror}") from None
+        self._zmq = zmq
+        self._thread = threading.Thread(target=self._serve, name=f"groot2-{self.port}", daemon=True)
+        self._thread.start()
+        tree.add_listener(self._on_change, resets=True)
+
+    # -- status changes (the ticking thread) -------------------------------------------------
+    def _on_change(self, ev) -> None:
+        off = self._offset.get(ev.uid)
+        if off is not None:
+            self._status[off] = P.status_byte(ev.old, ev.new)
+        if self._recording:
+            usec = int(round((ev.time - self._rec_t0) * 1e6))
+            self._transitions.append((max(usec, 0), ev.uid, ev.new))
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def close(self) -> None:
+        """Stop serving; wake a paused tree; leave the tree as it was (no hooks, no listener)."""
+        if self._closing:
+            return
+        self._closing = True
+        self._thread.join()
+        self.remove_all_hooks()
+        try:
+            self.tree.remove_listener(self._on_change)
+        except ValueError:
+            pass
+        self._server.close()
+        self._pub.close()
+        self._ctx.term()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- the server thread ---------------------------------------------------------------------
+    def _serve(self) -> None:
+        zmq = self._zmq
+        sock = self._server
+        poller = zmq.Poller()
+        poller.register(sock, zmq.POLLIN)
+        while not self._closing:
+            if not poller.poll(20):
+                self._check_heartbeat()
+                continue
+            try:
+                parts = sock.recv_multipart(zmq.NOBLOCK)
+            except zmq.ZMQError:
+                continue
+            self._last_heartbeat = time.monotonic()
+            self._check_heartbeat()
+            try:
+                reply = self.handle(parts)
+            except Exception as exc:  # noqa: BLE001 - a bad request must not end the server
+                reply = [b"error", str(exc).encode()]
+            try:
+                sock.send_multipart(reply)
+            except zmq.ZMQError:
+                break
+
+    def _check_heartbeat(self) -> None:
+        has = time.monotonic() - self._last_heartbeat < self.max_heartbeat_delay
+        if has != self._has_heartbeat:
+            self._has_heartbeat = has
+            self.enable_all_hooks(has)
+
+    def handle(self, parts: list[bytes]) -> list[bytes]:
+        """The reply to one request (public for tests and other transports)."""
+        if not parts or len(parts[0]) != P.HEADER_SIZE:
+            return [b"error", b"wrong request header"]
+        _proto, kind, rid = P.parse_request_header(parts[0])
+        head = P.reply_header(kind, rid, self.uuid)
+
+        def payload() -> bytes | None:
+            return parts[1] if len(parts) == 2 else None
+
+        if kind == P.FULLTREE:
+            return [head, self.xml.encode()]
+        if kind == P.STATUS:
+            return [head, bytes(self._status)]
+        if kind in (P.BLACKBOARD, P.HOOK_INSERT, P.BREAKPOINT_UNLOCK, P.HOOK_REMOVE, P.TOGGLE_RECORDING):
+            data = payload()
+            if data is None:
+                return [b"error", b"must be 2 parts message"]
+            if kind == P.BLACKBOARD:
+                return [head, self.blackboards_dump(data.decode())]
+            if kind == P.TOGGLE_RECORDING:
+                cmd = data.decode()
+                if cmd == "start":
+                    with self._lock:
+                        self._rec_t0 = self.tree.clock.now()
+                        self._transitions.clear()
+                        self._recording = True
+                    return [head, str(int(time.time() * 1e6)).encode()]
+                if cmd == "stop":
+                    self._recording = False
+                return [head]
+            js = json.loads(data.decode())
+            if kind == P.HOOK_INSERT:
+                for item in (js if isinstance(js, list) else [js]):
+                    self.insert_hook(item)
+                return [head]
+            uid, position = int(js["uid"]), int(js["position"])
+            if kind == P.BREAKPOINT_UNLOCK:
+                desired = {"SUCCESS": SUCCESS, "FAILURE": FAILURE}.get(str(js["desired_status"]), SKIPPED)
+                ok = self.unlock_breakpoint(position, uid, desired, bool(js["remove_when_done"]))
+            else:
+                ok = self.remove_hook(position, uid)
+            return [head] if ok else [b"error", b"Node ID not found"]
+        if kind == P.REMOVE_ALL_HOOKS:
+            self.remove_all_hooks()
+            return [head]
+        if kind == P.DISABLE_ALL_HOOKS:
+            self.enable_all_hooks(False)
+            return [head]
+        if kind == P.HOOKS_DUMP:
+            with self._lock:
+                hooks = [P.hook_json(h) for table in (self._pre, self._post) for h in table.values()]
+            return [head, P.dumps(hooks).encode()]
+        if kind == P.GET_TRANSITIONS:
+            with self._lock:
+                items = list(self._transitions)
+                self._transitions.clear()
+            return [head, b"".join(P.pack_transition(t, uid, s) for t, uid, s in items)]
+        return [b"error", b"Request not recognized"]
+
+    # -- blackboards ------------------------------------------------------------------------------
+    def _declared_keys(self) -> list[tuple[object, str]]:
+        """(blackboard, key) of every port remapped to an entry: BT.CPP creates those entries (empty)
+        when it builds the tree, so they appear in its dumps (as null) before anything writes them."""
+        from ..ports import is_blackboard_pointer, strip_pointer
+        out = []
+        for n in self.tree.nodes:
+            spec = n._spec
+            if spec is None or n.KIND == "SubTree":
+                continue
+            for port, raw in spec.ports.items():
+                if is_blackboard_pointer(raw):
+                    key = strip_pointer(raw)
+                    out.append((n.blackboard, port if key == "=" else key))
+        return out
+
+    def blackboards_dump(self, names: str) -> bytes:
+        """MessagePack of {subtree: {entry: value}} for the `;`-separated subtree names."""
+        wanted = {}
+        by_key = {s.key: s for s in self.info.subtrees}
+        declared: dict[int, set] = {}
+        for bb, key in self._declared:
+            owner, k = bb._owner(key)
+            declared.setdefault(id(owner), set()).add(k)
+        for name in names.split(";"):
+            sub = by_key.get(name)
+            if sub is None:
+                continue
+            bb = sub.blackboard
+            entries = {k: _json_value(v) for k, v in list(bb._data.items())}
+            for k in declared.get(id(bb), ()):
+                entries.setdefault(k, None)
+            wanted[name] = entries or None
+        return self._msgpack.packb(wanted or None, use_bin_type=True)
+
+    # -- hooks ------------------------------------------------------------------------------------
+    def _table(self, position: int) -> dict[int, _Hook]:
+        return self._pre if position == 0 else self._post
+
+    def insert_hook(self, js: dict) -> bool:
+        """Insert a hook (BT.CPP's HOOK_INSERT); an existing one at the same place is updated (a
+        BREAKPOINT turned into REPLACE lets a paused tree go on)."""
+        uid, position = int(js["uid"]), int(js["position"])
+        with self._lock:
+            hook = self._table(position).get(uid)
+            if hook is not None:
+                was_interactive = hook.mode == 0
+                hook.update(js)
+                if was_interactive and hook.mode == 1:
+                    hook.ready = True
+                    self._lock.notify_all()
+                return True
+            node = self.info.by_uid.get(uid)
+            if node is None:
+                return False
+            hook = _Hook(uid, position)
+            hook.update(js)
+            self._table(hook.position)[uid] = hook
+            self._install(node)
+        return True
+
+    def unlock_breakpoint(self, position: int, uid: int, desired: Status, remove: bool) -> bool:
+        with self._lock:
+            hook = self._table(position).get(uid)
+            if hook is None or uid not in self.info.by_uid:
+                return False
+            hook.desired = desired
+            hook.once |= remove
+            if hook.mode == 0:
+                hook.ready = True
+                self._lock.notify_all()
+        return True
+
+    def remove_hook(self, position: int, uid: int) -> bool:
+        with self._lock:
+            hook = self._table(position).pop(uid, None)
+            if hook is None:
+                return False
+            hook.enabled = False
+            self._uninstall_if_unused(uid)
+            self._lock.notify_all()
+        return True
+
+    def remove_all_hooks(self) -> None:
+        with self._lock:
+            for table in (self._pre, self._post):
+                for uid in list(table):
+                    self.remove_hook(table[uid].position, uid)
+
+    def enable_all_hooks(self, enable: bool) -> None:
+        with self._lock:
+            for table in (self._pre, self._post):
+                for hook in table.values():
+                    hook.enabled = enable
+            self._lock.notify_all()
+
+    def _install(self, node) -> None:
+        """Wrap the node's tick (called with the lock held) with BT.CPP's pre/post tick callbacks."""
+        uid = node.uid
+        if uid in self._wrapped:
+            return
+        self._wrapped[uid] = node.__dict__.get("tick")
+        inner = node.tick
+        pre, post, run = self._pre, self._post, self._run_hook
+
+        def tick():
+            h = pre.get(uid)
+            st = node.status
+            s = None
+            if h is not None and (st is IDLE or st is RUNNING):
+                o = run(h, node)
+                if o is SUCCESS or o is FAILURE:
+                    s = o
+            if s is None:
+                s = inner()
+            elif s is not SKIPPED:
+                node.status = s
+                if s is not node._last:
+                    node._note(s)
+            h = post.get(uid)
+            if h is not None:
+                o = run(h, node)
+                if o is SUCCESS or o is FAILURE:
+                    s = o
+                    node.status = s
+                    if s is not node._last:
+                        node._note(s)
+            return s
+
+        node.tick = tick
+
+    def _uninstall_if_unused(self, uid: int) -> None:
+        if uid in self._pre or uid in self._post or uid not in self._wrapped:
+            return
+        node = self.info.by_uid[uid]
+        previous = self._wrapped.pop(uid)
+        if previous is None:
+            node.__dict__.pop("tick", None)
+        else:
+            node.tick = previous
+
+    def _run_hook(self, hook: _Hook, node) -> Status:
+        """The body of an injected callback (the ticking thread): announce, wait if a breakpoint."""
+        with self._lock:
+            if not hook.enabled:
+                return SKIPPED
+        try:
+            self._pub.send_multipart([P.request_header(P.BREAKPOINT_REACHED, int.from_bytes(P.random_uuid()[:4],
+                                                                                              "little")),
+                                      str(hook.uid).encode()])
+        except self._zmq.ZMQError:
+            return SKIPPED
+        with self._lock:
+            if hook.mode == 0:
+                self.paused_at = hook.uid
+                try:
+                    while not (hook.ready or not hook.enabled or self._closing):
+                        self._lock.wait(0.1)
+                finally:
+                    self.paused_at = None
+                hook.ready = False
+            if not hook.enabled or self._closing:
+                return SKIPPED
+            desired = hook.desired
+            if hook.once:
+                hook.enabled = False
+                table = self._table(hook.position)
+                if table.get(hook.uid) is hook:
+                    del table[hook.uid]
+                    self._uninstall_if_unused(hook.uid)
+        return desired

@@ -1,0 +1,123 @@
+"""Every change of a node's stored status: BT.CPP's status-change notifications, resets included.
+
+The ordinary listeners (`tree.add_listener(fn)`) see what a node *returns* (see `bt_interp.trace`);
+BT.CPP's loggers and Groot2 see every change of the status a node *stores*, including the resets of
+completed nodes back to IDLE (`resetStatus()`), which tell Groot2 that a node is no longer active.
+`tree.add_listener(fn, resets=True)` asks for that stream: `fn` gets a `StatusChange` for every
+change of `node.status` (old != new), in the order BT.CPP's `setStatus`/`resetStatus` make them.
+
+How, at no cost when nobody asks: while at least one such listener is attached, each node of the
+tree is switched to a subclass of its own class, made for this tree, whose `status` is a property
+(the setter stores the value and reports a change); every write of `status` anywhere (node logic,
+resets, halts) goes through it. When the last one is removed the nodes get their classes back, so
+the tick path is exactly what it was.
+
+The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks inline
+children and would still write through the property, but hooks (breakpoints, `bt_interp.groot`)
+must see every node's own `tick`, so the generated ticks are removed when watching starts and the
+tree is specialised again on its next tick after watching stops. The semantics are the same either
+way (the differential tests run both).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from .status import IDLE
+from .trace import StatusChange
+
+__all__ = ["add", "remove", "watching"]
+
+
+class _Watch:
+    """The per-tree state: listeners and the watched subclasses (one per node class)."""
+
+    def __init__(self, tree) -> None:
+        self.tree = tree
+        self.listeners: list[Callable[[StatusChange], None]] = []
+        self.classes: dict[type, type] = {}
+        ctx = tree.ctx
+        now = ctx.clock.now
+        listeners = self.listeners
+
+        def emit(node, old, new) -> None:
+            ev = StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid,
+                              node.KIND)
+            for fn in listeners:
+                fn(ev)
+
+        self.emit = emit
+
+    def _watched(self, base: type) -> type:
+        sub = self.classes.get(base)
+        if sub is None:
+            emit = self.emit
+
+            def get(node):
+                return node.__dict__.get("status", IDLE)
+
+            def put(node, new) -> None:
+                d = node.__dict__
+                old = d.get("status", IDLE)
+                d["status"] = new
+                if new is not old:
+                    emit(node, old, new)
+
+            sub = type(base.__name__, (base,), {"status": property(get, put), "_watch_base": base,
+                                                "__module__": base.__module__, "__qualname__": base.__qualname__})
+            self.classes[base] = sub
+        return sub
+
+    def start(self) -> None:
+        tree = self.tree
+        _unspecialise(tree.nodes)
+        tree._specialise_pending = False
+        for node in tree.nodes:
+            node.__class__ = self._watched(type(node))
+
+    def stop(self) -> None:
+        from . import fastpath
+        tree = self.tree
+        for node in tree.nodes:
+            base = type(node).__dict__.get("_watch_base")
+            if base is not None:
+                node.__class__ = base
+        tree._specialise_pending = fastpath.ENABLED
+
+
+def _unspecialise(nodes) -> None:
+    """Take the generated fast-path ticks off (a node with scripted conditions keeps its wrapper)."""
+    for node in nodes:
+        if not node._fast:
+            continue
+        d = node.__dict__
+        d.pop("tick", None)
+        if node._wrapped:
+            from .conditions import wrap
+            node.tick = wrap(node, type(node).tick.__get__(node))
+        d["_fast"] = False
+
+
+def watching(tree) -> bool:
+    w = getattr(tree, "_watch", None)
+    return bool(w is not None and w.listeners)
+
+
+def add(tree, fn: Callable[[StatusChange], None]) -> None:
+    w = getattr(tree, "_watch", None)
+    if w is None:
+        w = tree._watch = _Watch(tree)
+    if not w.listeners:
+        w.start()
+    w.listeners.append(fn)
+
+
+def remove(tree, fn) -> bool:
+    """Remove `fn`; False when it was not a watching listener."""
+    w = getattr(tree, "_watch", None)
+    if w is None or fn not in w.listeners:
+        return False
+    w.listeners.remove(fn)
+    if not w.listeners:
+        w.stop()
+    return True
