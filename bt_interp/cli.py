@@ -106,9 +106,16 @@ def main():
               help="Slow a simulation to FACTOR x real time (for demos).")
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--groot", "groot_port", type=click.IntRange(1, 65534), is_flag=False, flag_value=1667, default=None,
+              metavar="[PORT]", help="Serve the running tree to Groot2 on PORT and PORT+1 (default 1667); "
+                                     "a simulation then runs at real time unless --realtime is given.")
+@click.option("--groot-address", default="127.0.0.1", show_default=True, metavar="ADDRESS",
+              help="Interface the Groot2 server binds (0.0.0.0: every interface).")
+@click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_guard
 def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plugins, ticks, rate, trace, strict,
-            quiet, verbose, live, plot, realtime, time_limit, as_json):
+            quiet, verbose, live, plot, realtime, time_limit, as_json, groot_port, groot_address, log_file):
     """Load, build and tick a tree file.
 
     \b
@@ -124,6 +131,13 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
     if scenario and not sim and not backend:
         sim = True
+    attach = None
+    if groot_port is not None or log_file:
+        from .groot.cli import Attachments
+        attach = Attachments(groot=groot_port, address=groot_address, log=log_file, registry=None,
+                             echo=lambda text: click.echo(text, err=True))
+        if groot_port is not None and (sim or backend) and realtime is None:
+            realtime = 1.0  # a simulation Groot2 can follow
     tmp_trace = None
     if plot and not trace:
         import tempfile
@@ -143,6 +157,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
 
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
+    if attach is not None:
+        attach.registry = registry
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
     # end, so keep the cyclic GC from rescanning it during the run
     import gc
@@ -151,10 +167,14 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     try:
         result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
                           on_plugin_error=plugin_error,
-                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry)
+                          on_tick=narrative.on_tick if (live or show_progress) else None, registry=registry,
+                          on_tree=attach)
     except NodeExecutionError as exc:
         _report(exc)
         sys.exit(EXIT_PLUGIN)
+    finally:
+        if attach is not None:
+            attach.close()
     if show_progress:
         click.echo("", err=True)
     if as_json:
@@ -425,7 +445,12 @@ def replay_cmd(trace, plot, quiet):
     from .trace import read_jsonl
 
     try:
-        records = read_jsonl(trace)
+        from .groot.cli import is_btlog
+        if is_btlog(trace):  # a .btlog (ours or BT.CPP's FileLogger2)
+            from .groot.btlog import btlog_records, read_btlog
+            records = btlog_records(read_btlog(trace), file=trace)
+        else:
+            records = read_jsonl(trace)
     except ValueError as exc:
         raise click.ClickException(str(exc))
     replay(records, click.echo, quiet=quiet)
@@ -433,6 +458,28 @@ def replay_cmd(trace, plot, quiet):
         from .render.plot import plot_records
         plot_records(records, plot)
         click.echo(f"plot written to {plot}")
+
+
+@main.command("export")
+@click.argument("trace", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="run.btlog (BT.CPP FileLogger2, Groot2 replays it) or run.db3 (BT.CPP's SQLite logger).")
+@click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
+              help="The tree file the trace was recorded from (default: the one the trace names).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_guard
+def export_cmd(trace, output, tree_file, plugins):
+    """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
+
+    \b
+    Example:
+      btrun export leak.jsonl -o leak.btlog
+    """
+    from .groot.cli import export_trace
+    from .runner import make_registry
+
+    n, src = export_trace(trace, output, make_registry(plugins, True), tree_file=tree_file)
+    click.echo(f"wrote {output}: {n} transitions of {src}")
 
 
 @main.command("draw")

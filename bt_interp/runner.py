@@ -71,7 +71,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
              on_sim_event: Callable[[dict], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
-             registry: Registry | None = None) -> RunResult:
+             registry: Registry | None = None,
+             on_tree: Callable[[Any], None] | None = None) -> RunResult:
     from .api import load
     from .clock import WallClock
 
@@ -105,6 +106,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     tree = load(opts.file, registry, tree_id=opts.tree_id, backend=vehicle, clock=clock, strict=opts.strict,
                 blackboard=blackboard)
 
+    if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
+        on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
     try:

@@ -27,7 +27,7 @@ from typing import Any
 
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 from . import protocol as P
-from .treeinfo import tree_info, write_tree_xml
+from .treeinfo import _model_of, tree_info, write_tree_xml
 
 __all__ = ["Publisher", "GrootError", "require_extra"]
 
@@ -84,6 +84,30 @@ def _json_value(v: Any) -> Any:
     return str(v)
 
 
+def _as_declared(v: Any, cpp: str | None) -> Any:
+    """A value as BT.CPP stores it in an entry a typed port declared: a string written to it is
+    converted to the port's type; queues and statuses have no JSON form (null)."""
+    if cpp is None:
+        return v
+    if cpp.startswith(("std::shared_ptr", "BT::NodeStatus")):
+        return None
+    if not isinstance(v, str):
+        return v
+    try:
+        if cpp in ("int", "unsigned int", "long", "unsigned long", "int64_t", "uint64_t"):
+            return int(v)
+        if cpp in ("double", "float"):
+            return float(v)
+        if cpp == "bool":
+            return {"true": 1, "false": 0, "1": 1, "0": 0}.get(v.strip().lower(), v)
+        if cpp.startswith("std::vector<"):
+            conv = float if "double" in cpp else int if "int" in cpp else str
+            return [conv(x) for x in v.split(";")] if v else []
+    except ValueError:
+        return v
+    return v
+
+
 class Publisher:
     """Serve `tree` to Groot2 on `port` (REP) and `port + 1` (PUB). Close it (or use `with`)."""
 
@@ -103,6 +127,8 @@ class Publisher:
         for i, n in enumerate(nodes):
             struct.pack_into("<HB", self._status, 3 * i, n.uid, 0)
             self._offset[n.uid] = 3 * i + 2
+        self._removed: set[tuple[int, str]] = set()
+        self._unsets: dict[int, tuple[object, str]] = {}
         self._declared = self._declared_keys()
         self._lock = threading.Condition()
         self._pre: dict[int, _Hook] = {}
@@ -142,6 +168,9 @@ class Publisher:
         off = self._offset.get(ev.uid)
         if off is not None:
             self._status[off] = P.status_byte(ev.old, ev.new)
+        if ev.uid in self._unsets and ev.new is SUCCESS:
+            bb, key = self._unsets[ev.uid]
+            self._removed.add((id(bb), key))
         if self._recording:
             usec = int(round((ev.time - self._rec_t0) * 1e6))
             self._transitions.append((max(usec, 0), ev.uid, ev.new))
@@ -269,10 +298,14 @@ class Publisher:
             spec = n._spec
             if spec is None or n.KIND == "SubTree":
                 continue
+            if n.node_id == "UnsetBlackboard" and not is_blackboard_pointer(spec.ports.get("key", "{}")):
+                self._unsets[n.uid] = (n.blackboard, spec.ports["key"])  # removes the entry, declared or not
+            model = _model_of(n.node_id, self.tree.registry)
+            types = {p[1]: p[2] for p in model[1]} if model else {}
             for port, raw in spec.ports.items():
                 if is_blackboard_pointer(raw):
                     key = strip_pointer(raw)
-                    out.append((n.blackboard, port if key == "=" else key))
+                    out.append((n.blackboard, port if key == "=" else key, types.get(port)))
         return out
 
     def blackboards_dump(self, names: str) -> bytes:
@@ -280,15 +313,19 @@ class Publisher:
         wanted = {}
         by_key = {s.key: s for s in self.info.subtrees}
         declared: dict[int, set] = {}
-        for bb, key in self._declared:
+        typed: dict[tuple[int, str], str] = {}
+        for bb, key, cpp in self._declared:
             owner, k = bb._owner(key)
-            declared.setdefault(id(owner), set()).add(k)
+            if cpp:
+                typed.setdefault((id(owner), k), cpp)
+            if (id(owner), k) not in self._removed:
+                declared.setdefault(id(owner), set()).add(k)
         for name in names.split(";"):
             sub = by_key.get(name)
             if sub is None:
                 continue
             bb = sub.blackboard
-            entries = {k: _json_value(v) for k, v in list(bb._data.items())}
+            entries = {k: _json_value(_as_declared(v, typed.get((id(bb), k)))) for k, v in list(bb._data.items())}
             for k in declared.get(id(bb), ()):
                 entries.setdefault(k, None)
             wanted[name] = entries or None

@@ -1,0 +1,133 @@
+"""What `btrun` needs from this package: attach a publisher / logger to a run, export a trace,
+read a .btlog for replay. Kept here so the CLI module only wires options."""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+from ..errors import BTError
+
+LOG_SUFFIXES = (".btlog", ".db3", ".btdb")
+DEFAULT_PORT = 1667
+
+__all__ = ["Attachments", "check_log_path", "export_trace", "is_btlog", "LOG_SUFFIXES", "DEFAULT_PORT"]
+
+
+class UsageProblem(BTError):
+    """A bad --groot / --log / export request (exit code 2)."""
+
+    exit_code = 2
+
+
+def _problem(msg: str, hint: str | None = None) -> UsageProblem:
+    return UsageProblem(msg, None, hint, "groot")
+
+
+def check_log_path(path: str, option: str = "--log") -> None:
+    if not path.lower().endswith(LOG_SUFFIXES):
+        raise _problem(f"{option} {path}: unknown log format",
+                       hint="use a .btlog file (BT.CPP's FileLogger2, Groot2 replays it) or .db3 / .btdb "
+                            "(BT.CPP's SQLite logger)")
+
+
+class Attachments:
+    """`on_tree` for `run_file`: starts the Groot2 publisher and/or a log on the built tree."""
+
+    def __init__(self, *, groot: int | None, address: str, log: str | None, registry,
+                 echo: Callable[[str], None]):
+        self.groot, self.address, self.log, self.registry, self.echo = groot, address, log, registry, echo
+        self.items: list = []
+        if groot is not None:
+            from .publisher import GrootError, require_extra
+            try:
+                require_extra()
+            except GrootError as exc:
+                raise _problem(str(exc)) from None
+        if log is not None:
+            check_log_path(log)
+
+    def __call__(self, tree) -> None:
+        if self.log is not None:
+            if self.log.lower().endswith(".btlog"):
+                from .btlog import FileLogger2
+                self.items.append(FileLogger2(tree, self.log, registry=self.registry))
+            else:
+                from .sqlite import SqliteLogger
+                self.items.append(SqliteLogger(tree, self.log, registry=self.registry))
+        if self.groot is not None:
+            from .publisher import GrootError, Publisher
+            try:
+                pub = Publisher(tree, self.groot, address=self.address, registry=self.registry)
+            except GrootError as exc:
+                raise _problem(str(exc), hint="pick another port: --groot PORT (it uses PORT and PORT+1)") from None
+            self.items.append(pub)
+            n = len(tree.nodes)
+            note = (f"; Groot2's free edition monitors at most 20 nodes, this tree has {n}"
+                    if n > 20 else "")
+            self.echo(f"Groot2: serving '{tree.tree_id}' on tcp://{self.address}:{self.groot} "
+                      f"(and {self.groot + 1}){note}")
+
+    def close(self) -> None:
+        for item in reversed(self.items):
+            item.close()
+        self.items = []
+
+
+def is_btlog(path: str) -> bool:
+    from .btlog import MAGIC
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return False
+
+
+def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -> tuple[int, str]:
+    """Write a JSONL trace as a .btlog or SQLite file. Returns (transitions written, tree file).
+
+    The tree is rebuilt from the file the trace names (or `tree_file`) for its XML and UIDs; the
+    trace's own UIDs and paths must match it. A trace records what nodes *returned*, so the
+    export has no resets of completed nodes to IDLE (a live `--log` has them)."""
+    from ..api import load
+    from ..status import Status
+    from ..trace import read_jsonl
+    from .treeinfo import tree_info, write_tree_xml
+
+    check_log_path(out, "-o")
+    try:
+        records = read_jsonl(trace)
+    except ValueError as exc:
+        raise _problem(str(exc)) from None
+    head = next((r for r in records if r.get("type") == "run"), None)
+    src = tree_file or (head or {}).get("file")
+    if not src:
+        raise _problem(f"{trace}: the trace does not say which tree it was recorded from",
+                       hint="pass the tree file: --tree-file TREE.xml")
+    if not os.path.exists(src):
+        raise _problem(f"{trace}: the tree file '{src}' it was recorded from does not exist",
+                       hint="run from the directory of the run, or pass --tree-file TREE.xml")
+    tree = load(src, registry, tree_id=(head or {}).get("tree"))
+    info = tree_info(tree)
+    changes = []
+    for r in records:
+        if r.get("type") != "status":
+            continue
+        uid = r.get("uid")
+        node = info.by_uid.get(uid) if isinstance(uid, int) else None
+        if node is None or node.path != r.get("path"):
+            raise _problem(f"{trace}: the trace does not match {src}: node {r.get('path')!r} (uid {uid}) is "
+                           f"{node.path if node is not None else 'not in the tree'!r} there",
+                           hint="export with the tree file the trace was recorded from: --tree-file")
+        changes.append((max(int(round(float(r["time"]) * 1e6)), 0), uid, Status(r["old"]), Status(r["new"])))
+    end = max((c[0] for c in changes), default=0)
+    start = int(os.path.getmtime(trace) * 1e6) - end
+    xml = write_tree_xml(tree, registry, info)
+    if out.lower().endswith(".btlog"):
+        from .btlog import write_btlog
+        n = write_btlog(out, xml, start, ((t, uid, new) for t, uid, _old, new in changes))
+    else:
+        from .sqlite import write_sqlite
+        nodes = [(n.uid, info.fullpath[n.uid]) for n in info.ordered_nodes()]
+        n = write_sqlite(out, xml, nodes, start, changes)
+    return n, src
