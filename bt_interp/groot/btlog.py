@@ -122,7 +122,7 @@ class _NodeInfo:
     path: str
 
 
-def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo]]:
+def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     """(main tree ID, uid -> node) from the XML of a .btlog; paths as bt_interp writes them
     (`Main/Sequence/Child`, repeated labels numbered #1, #2...)."""
     from ..build import _unique_labels
@@ -164,19 +164,24 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo]]:
             walk(k, f"{path}/{lab}")
 
     main_id = main.get("ID", "Main")
+    root_uid = 0
     for top in main:
+        root_uid = root_uid or int(top.get("_uid", "0"))
         walk(top, main_id)  # the root's path is the tree's ID
-    return main_id, table
+    return main_id, table, root_uid
 
 
 def btlog_records(log: BtLog, file: str = "") -> list[dict]:
     """The log as trace records (`bt_interp.trace` semantics: resets of completed nodes to IDLE are
     left out, a halt of a RUNNING node is RUNNING -> IDLE). A .btlog has no tick numbers (0)."""
-    main_id, table = _node_table(log.xml)
+    main_id, table, root_uid = _node_table(log.xml)
     records: list[dict] = [{"type": "run", "file": file, "tree": main_id, "sim": False, "source": "btlog",
                             "start_usec": log.start_usec}]
     last: dict[int, Status] = {}
+    root_last = None
     for usec, uid, code in log.transitions:
+        if uid == root_uid:
+            root_last = (CODE_STATUS.get(code), root_last[0] if root_last else IDLE)
         new = CODE_STATUS.get(code)
         info = table.get(uid)
         if new is None or info is None:
@@ -190,4 +195,14 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
         records.append({"type": "status", "tick": 0, "time": usec / 1e6, "path": info.path,
                         "node_id": info.node_id, "name": info.name, "uid": uid, "kind": info.kind,
                         "old": old.value, "new": new.value})
+    if root_last is not None:
+        # a log holds no outcome: say how it ends (the root's last status; back to IDLE after
+        # SUCCESS/FAILURE is the end of a run, after RUNNING a halt)
+        end, before = root_last
+        status = before if end is IDLE else end
+        how = {"SUCCESS": "success", "FAILURE": "failure"}.get(status.value, "still running")
+        if end is IDLE and before is RUNNING:
+            how = "halted"
+        records.append({"type": "summary", "status": status.value, "outcome": f"the log ends: {how}",
+                        "ticks": None, "sim_time": None, "summary": {}})
     return records
