@@ -8,8 +8,8 @@ change of `node.status` (old != new), in the order BT.CPP's `setStatus`/`resetSt
 
 How, at no cost when nobody asks: while at least one such listener is attached, each node of the
 tree is switched to a subclass of its own class, made for this tree, whose `status` is a property
-(the setter stores the value and reports a change); every write of `status` anywhere (node logic,
-resets, halts) goes through it. When the last one is removed the nodes get their classes back, so
+(the value lives in `_st`; the setter stores it and reports a change); every write of `status`
+anywhere (node logic, resets, halts) goes through it. When the last one is removed the nodes get their classes back, so
 the tick path is exactly what it was.
 
 The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks inline
@@ -21,6 +21,7 @@ way (the differential tests run both).
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import Callable
 
 from .status import IDLE
@@ -32,38 +33,38 @@ __all__ = ["add", "remove", "watching"]
 class _Watch:
     """The per-tree state: listeners and the watched subclasses (one per node class)."""
 
+    __slots__ = ("tree", "listeners", "classes", "call")
+
     def __init__(self, tree) -> None:
         self.tree = tree
-        self.listeners: list[Callable[[StatusChange], None]] = []
+        #: raw listeners, `fn(node, old, new)`, called from the ticking thread
+        self.listeners: list[Callable] = []
         self.classes: dict[type, type] = {}
-        ctx = tree.ctx
-        now = ctx.clock.now
-        listeners = self.listeners
+        self.call: Callable | None = None
 
-        def emit(node, old, new) -> None:
-            ev = StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid,
-                              node.KIND)
-            for fn in listeners:
-                fn(ev)
-
-        self.emit = emit
+    def _refresh(self) -> None:
+        fns = tuple(self.listeners)
+        if len(fns) == 1:
+            self.call = fns[0]
+        else:
+            def fan_out(node, old, new) -> None:
+                for fn in fns:
+                    fn(node, old, new)
+            self.call = fan_out
 
     def _watched(self, base: type) -> type:
         sub = self.classes.get(base)
         if sub is None:
-            emit = self.emit
-
-            def get(node):
-                return node.__dict__.get("status", IDLE)
+            w = self
 
             def put(node, new) -> None:
-                d = node.__dict__
-                old = d.get("status", IDLE)
-                d["status"] = new
+                old = node._st
+                node._st = new
                 if new is not old:
-                    emit(node, old, new)
+                    w.call(node, old, new)
 
-            sub = type(base.__name__, (base,), {"status": property(get, put), "_watch_base": base,
+            # the getter is C (attrgetter): reading a status stays cheap
+            sub = type(base.__name__, (base,), {"status": property(attrgetter("_st"), put), "_watch_base": base,
                                                 "__module__": base.__module__, "__qualname__": base.__qualname__})
             self.classes[base] = sub
         return sub
@@ -73,6 +74,8 @@ class _Watch:
         _unspecialise(tree.nodes)
         tree._specialise_pending = False
         for node in tree.nodes:
+            d = node.__dict__
+            d["_st"] = d.pop("status", IDLE)
             node.__class__ = self._watched(type(node))
 
     def stop(self) -> None:
@@ -82,7 +85,21 @@ class _Watch:
             base = type(node).__dict__.get("_watch_base")
             if base is not None:
                 node.__class__ = base
+                d = node.__dict__
+                d["status"] = d.pop("_st", IDLE)
         tree._specialise_pending = fastpath.ENABLED
+
+
+def event_adapter(tree, fn: Callable[[StatusChange], None]) -> Callable:
+    """A raw listener that hands `fn` a `StatusChange` (what `tree.add_listener(fn, resets=True)` adds)."""
+    ctx = tree.ctx
+    now = ctx.clock.now
+
+    def raw(node, old, new) -> None:
+        fn(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid, node.KIND))
+
+    raw.wraps = fn
+    return raw
 
 
 def _unspecialise(nodes) -> None:
@@ -103,21 +120,30 @@ def watching(tree) -> bool:
     return bool(w is not None and w.listeners)
 
 
-def add(tree, fn: Callable[[StatusChange], None]) -> None:
+def add(tree, fn: Callable, *, raw: bool = False) -> None:
+    """Watch every stored-status change: `fn(StatusChange)`, or with `raw=True` `fn(node, old, new)`
+    (cheaper: bt_interp.groot's publisher and loggers use it)."""
     w = getattr(tree, "_watch", None)
     if w is None:
         w = tree._watch = _Watch(tree)
-    if not w.listeners:
+    w.listeners.append(fn if raw else event_adapter(tree, fn))
+    w._refresh()
+    if len(w.listeners) == 1:
         w.start()
-    w.listeners.append(fn)
 
 
 def remove(tree, fn) -> bool:
-    """Remove `fn`; False when it was not a watching listener."""
+    """Remove `fn` (raw or not); False when it was not a watching listener."""
     w = getattr(tree, "_watch", None)
-    if w is None or fn not in w.listeners:
+    if w is None:
         return False
-    w.listeners.remove(fn)
+    for i, x in enumerate(w.listeners):
+        if x == fn or getattr(x, "wraps", None) == fn:
+            del w.listeners[i]
+            break
+    else:
+        return False
+    w._refresh()
     if not w.listeners:
         w.stop()
     return True

@@ -18,10 +18,13 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from ..status import IDLE, RUNNING, Status
-from .protocol import CODE_STATUS, pack_transition, unpack_transitions
+from .. import watch
+from .protocol import CODE_STATUS, STATUS_CODE, pack_transition, unpack_transitions
 from .treeinfo import write_tree_xml
 
 MAGIC = b"BTCPP4-FileLogger2"
+#: one transition: the 6-byte time as a uint32 and a uint16, the UID, the status
+_TRANSITION = struct.Struct("<IHHB").pack
 _KINDS = {"Action", "Condition", "Control", "Decorator", "SubTree"}
 
 __all__ = ["FileLogger2", "BtLog", "read_btlog", "btlog_records", "write_btlog", "MAGIC"]
@@ -42,13 +45,16 @@ class FileLogger2:
         self.path = str(path)
         self._fh = open(path, "wb")
         self._fh.write(_header(write_tree_xml(tree, registry), int(time.time() * 1e6)))
-        self._t0 = tree.clock.now()
+        self._now = tree.clock.now
+        self._t0 = self._now()
         self._write = self._fh.write
+        self._code = dict(STATUS_CODE)
         self.count = 0
-        tree.add_listener(self._on_change, resets=True)
+        watch.add(tree, self._on_change, raw=True)
 
-    def _on_change(self, ev) -> None:
-        self._write(pack_transition(max(int(round((ev.time - self._t0) * 1e6)), 0), ev.uid, ev.new))
+    def _on_change(self, node, old, new) -> None:
+        usec = int((self._now() - self._t0) * 1e6 + 0.5)
+        self._write(_TRANSITION(usec & 0xFFFFFFFF, (usec >> 32) & 0xFFFF, node.uid, self._code[new]))
         self.count += 1
 
     def flush(self) -> None:
@@ -57,10 +63,7 @@ class FileLogger2:
     def close(self) -> None:
         if self._fh.closed:
             return
-        try:
-            self.tree.remove_listener(self._on_change)
-        except ValueError:
-            pass
+        watch.remove(self.tree, self._on_change)
         self._fh.close()
 
     def __enter__(self):

@@ -26,6 +26,7 @@ import time
 from typing import Any
 
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+from .. import watch
 from . import protocol as P
 from .treeinfo import _model_of, tree_info, write_tree_xml
 
@@ -161,19 +162,21 @@ class Publisher:
         self._zmq = zmq
         self._thread = threading.Thread(target=self._serve, name=f"groot2-{self.port}", daemon=True)
         self._thread.start()
-        tree.add_listener(self._on_change, resets=True)
+        self._now = tree.clock.now
+        self._code = dict(P.STATUS_CODE)
+        self._idle_code = {k: 10 + v for k, v in P.STATUS_CODE.items()}
+        watch.add(tree, self._on_change, raw=True)
 
     # -- status changes (the ticking thread) -------------------------------------------------
-    def _on_change(self, ev) -> None:
-        off = self._offset.get(ev.uid)
-        if off is not None:
-            self._status[off] = P.status_byte(ev.old, ev.new)
-        if ev.uid in self._unsets and ev.new is SUCCESS:
-            bb, key = self._unsets[ev.uid]
-            self._removed.add((id(bb), key))
+    def _on_change(self, node, old, new) -> None:
+        uid = node.uid
+        self._status[self._offset[uid]] = self._idle_code[old] if new is IDLE else self._code[new]
         if self._recording:
-            usec = int(round((ev.time - self._rec_t0) * 1e6))
-            self._transitions.append((max(usec, 0), ev.uid, ev.new))
+            usec = int(round((self._now() - self._rec_t0) * 1e6))
+            self._transitions.append((max(usec, 0), uid, new))
+        if new is SUCCESS and uid in self._unsets:
+            bb, key = self._unsets[uid]
+            self._removed.add((id(bb), key))
 
     # -- lifecycle ----------------------------------------------------------------------------
     def close(self) -> None:
@@ -183,10 +186,7 @@ class Publisher:
         self._closing = True
         self._thread.join()
         self.remove_all_hooks()
-        try:
-            self.tree.remove_listener(self._on_change)
-        except ValueError:
-            pass
+        watch.remove(self.tree, self._on_change)
         self._server.close()
         self._pub.close()
         self._ctx.term()

@@ -13,6 +13,7 @@ import sqlite3
 import time
 
 from ..status import IDLE, RUNNING
+from .. import watch
 from .protocol import STATUS_CODE
 from .treeinfo import tree_info, write_tree_xml
 
@@ -92,11 +93,12 @@ class SqliteLogger:
                                 [(n.uid, info.fullpath[n.uid]) for n in info.ordered_nodes()])
         self._rows = _Rows(self.session)
         self._epoch = int(time.time() * 1e6)
-        self._t0 = tree.clock.now()
-        tree.add_listener(self._on_change, resets=True)
+        self._now = tree.clock.now
+        self._t0 = self._now()
+        watch.add(tree, self._on_change, raw=True)
 
-    def _on_change(self, ev) -> None:
-        self._rows.add(self._epoch + int(round((ev.time - self._t0) * 1e6)), ev.uid, ev.old, ev.new)
+    def _on_change(self, node, old, new) -> None:
+        self._rows.add(self._epoch + int(round((self._now() - self._t0) * 1e6)), node.uid, old, new)
         if len(self._rows.rows) >= 4096:
             self.flush()
 
@@ -109,10 +111,7 @@ class SqliteLogger:
     def close(self) -> None:
         if self._con is None:
             return
-        try:
-            self.tree.remove_listener(self._on_change)
-        except ValueError:
-            pass
+        watch.remove(self.tree, self._on_change)
         self.flush()
         self._con.execute("PRAGMA optimize;")
         self._con.close()
