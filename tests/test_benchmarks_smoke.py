@@ -186,3 +186,16 @@ def test_load_instructions_child_loads_each_implementation(tmp_path):
     for what in ("btcpp", "loads", "parse", "build"):
         done = subprocess.run([sys.executable, str(child), what, "2", str(xml)], capture_output=True, text=True)
         assert done.returncode == 0, (what, done.stderr[-2000:])
+
+
+def test_groot_bench_runs_and_prints_its_ratios(capsys):
+    pytest.importorskip("zmq")
+    pytest.importorskip("msgpack")
+    import groot_bench
+
+    assert groot_bench.main(["--rounds", "1", "--round-seconds", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "bt_interp + Publisher (connected)" in out
+    assert "bt_interp with a connected publisher:" in out and "x the speed without" in out
+    if tick_bench.btcpp_available():
+        assert "BT.CPP + Groot2Publisher (connected)" in out and "not measured" not in out
