@@ -428,3 +428,31 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
     assert f"Groot2: serving 'AUVMission' on tcp://127.0.0.1:{port}" in stderr
     assert "monitors at most 20 nodes" in stderr
     assert "DropWeight done" in stdout and "aborted and surfaced" in stdout
+
+
+def test_ctrl_c_ends_a_run_stopped_at_a_breakpoint(tmp_path) -> None:
+    import signal
+    import subprocess
+    import sys
+
+    port = free_port_pair()
+    err = open(tmp_path / "err.txt", "w")
+    cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
+           "--sim", "--groot", str(port), "-q"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=str(tmp_path))
+    try:
+        with Client(port, sub=True, timeout=30) as c:
+            c.fulltree()
+            c.request("I", hook_json(1))  # the root: RUNNING, so its pre-hook runs every tick
+            assert c.sub.poll(30000), "the breakpoint was not reached"
+            assert c.sub.recv_multipart()[1] == b"1"
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        err.close()
+    stderr = (tmp_path / "err.txt").read_text()
+    assert proc.returncode == 130, stderr
+    assert "interrupted by SIGINT" in stderr and "Traceback" not in stderr

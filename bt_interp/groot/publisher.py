@@ -141,6 +141,7 @@ class Publisher:
         self._last_heartbeat = time.monotonic()
         self._has_heartbeat = True
         self._closing = False
+        self._in_hook = 0
         #: the hook a paused tree waits on (None when not paused)
         self.paused_at: int | None = None
 
@@ -186,6 +187,10 @@ class Publisher:
         self._closing = True
         self._thread.join()
         self.remove_all_hooks()
+        with self._lock:  # a hook running in the ticking thread leaves before its socket closes
+            end = time.monotonic() + 5.0
+            while self._in_hook and time.monotonic() < end:
+                self._lock.wait(0.05)
         watch.remove(self.tree, self._on_change)
         self._server.close()
         self._pub.close()
@@ -440,8 +445,17 @@ class Publisher:
     def _run_hook(self, hook: _Hook, node) -> Status:
         """The body of an injected callback (the ticking thread): announce, wait if a breakpoint."""
         with self._lock:
-            if not hook.enabled:
+            if not hook.enabled or self._closing:
                 return SKIPPED
+            self._in_hook += 1
+        try:
+            return self._hook_body(hook)
+        finally:
+            with self._lock:
+                self._in_hook -= 1
+                self._lock.notify_all()
+
+    def _hook_body(self, hook: _Hook) -> Status:
         try:
             self._pub.send_multipart([P.request_header(P.BREAKPOINT_REACHED, int.from_bytes(P.random_uuid()[:4],
                                                                                               "little")),
