@@ -12,10 +12,11 @@ tree is switched to a subclass of its own class, made for this tree, whose `stat
 anywhere (node logic, resets, halts) goes through it. When the last one is removed the nodes get their classes back, so
 the tick path is exactly what it was.
 
-The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks inline
-children and would still write through the property, but hooks (breakpoints, `bt_interp.groot`)
-must see every node's own `tick`, so the generated ticks are removed when watching starts and the
-tree is specialised again on its next tick after watching stops. The semantics are the same either
+The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks skip
+storing a leaf's status when the parent resets it before anyone can see it (a watcher would miss
+those changes), and they inline children, which hooks (breakpoints, `bt_interp.groot`) must see
+tick; so the generated ticks are removed when watching starts and the tree is specialised again
+on its next tick after watching stops. The semantics are the same either
 way (the differential tests run both).
 """
 
