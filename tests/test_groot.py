@@ -456,3 +456,21 @@ def test_ctrl_c_ends_a_run_stopped_at_a_breakpoint(tmp_path) -> None:
     stderr = (tmp_path / "err.txt").read_text()
     assert proc.returncode == 130, stderr
     assert "interrupted by SIGINT" in stderr and "Traceback" not in stderr
+
+
+def test_groot_port_in_use_exits_2_with_a_hint(tmp_path) -> None:
+    import zmq
+    port = free_port_pair()
+    ctx = zmq.Context()
+    busy = ctx.socket(zmq.REP)
+    busy.setsockopt(zmq.LINGER, 0)
+    busy.bind(f"tcp://127.0.0.1:{port}")
+    try:
+        res = CliRunner().invoke(main, [os.path.join(REPO, "trees/auv_mission.xml"), "--sim", "--ticks", "2",
+                                        "--groot", str(port), "--log", str(tmp_path / "run.btlog")])
+    finally:
+        busy.close()
+        ctx.term()
+    assert res.exit_code == 2, res.output
+    assert f"cannot serve Groot2 on 127.0.0.1 ports {port} and {port + 1}" in res.output
+    assert "pick another port: --groot PORT" in res.output
