@@ -22,7 +22,6 @@ import struct
 import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -90,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# groot_bench {info['date']}  {info['cpu']}  {info['cores']} cores  Python {info['python']}")
     print(f"# auv: {shape.description}; {shape.node_count()} nodes, {shape.node_ticks} node-ticks per tick; "
           f"median of {args.rounds} rounds of ~{args.round_seconds:g} s, cases interleaved")
-    tmp = tempfile.mkdtemp(prefix="groot_bench-")
+    tmpdir = tempfile.TemporaryDirectory(prefix="groot_bench-")
+    tmp = tmpdir.name
     closers: list = []
     cases: dict[str, common.Case] = {}
 
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bt_interp vs BT.CPP, both logging a .btlog: {r('bt_interp + FileLogger2', 'BT.CPP + FileLogger2')}")
     del keep
     gc.collect()
-    time.sleep(0)
+    tmpdir.cleanup()
     return 0
 
 
