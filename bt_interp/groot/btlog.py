@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import struct
 import time
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from ..status import IDLE, RUNNING, Status
@@ -130,7 +129,15 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     (`Main/Sequence/Child`, repeated labels numbered #1, #2...)."""
     from ..build import _unique_labels
 
-    root = ET.fromstring(xml)
+    from lxml import etree
+
+    # a log may come from anywhere: no entities, no network, no huge trees
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False, remove_comments=True,
+                             remove_pis=True)
+    try:
+        root = etree.fromstring(xml.encode("utf-8"), parser)
+    except etree.XMLSyntaxError as exc:
+        raise ValueError(f"the log's tree XML is not well-formed: {exc}") from None
     kinds: dict[str, str] = {}
     model = root.find("TreeNodesModel")
     if model is not None:
