@@ -11,7 +11,8 @@ publisher on a loopback port pair chosen free now and a plain pyzmq client (what
 - TOGGLE_RECORDING / GET_TRANSITIONS: the same (uid, status) sequence over the run;
 - .btlog: the same header and tree XML (normalised as FULLTREE) and the same (uid, status)
   transitions; only timestamps differ;
-- error replies: equal for bad headers and incomplete requests.
+- error replies: equal for bad headers and incomplete requests;
+- a REPLACE hook on one node: the same statuses, STATUS buffers and leaf calls tick by tick.
 
 Runs whose tick raises (a script error) are left out: where an exception leaves the statuses is
 not part of the protocol. Reproduce one case: `python tests/treegen.py SEED`.
@@ -230,3 +231,55 @@ def test_error_replies_equal(tmp_path) -> None:
     assert ours[9] == [b"error", b"Node ID not found"]
     assert ours[12][1] == (b'[{"desired_status":"FAILURE","enabled":true,"mode":1,"once":false,"position":0,'
                            b'"uid":2}]')
+
+
+def _hooked_run(tick, halt, leaves: O.Leaves, client: Client, uid: int, desired: str) -> list:
+    rep = client.request("I", hook_json(uid, mode=1, desired=desired))  # REPLACE: never stops
+    assert rep[0] != b"error"
+    rows = []
+    for _ in range(6):
+        leaves.log = []
+        try:
+            s = tick()
+        except Exception:  # noqa: BLE001 - not compared
+            return []
+        rows.append((s, client.status().hex(), list(leaves.log)))
+    halt()
+    rows.append(("halt", client.status().hex(), []))
+    return rows
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_replace_hook_substitutes_as_btcpp(seed: int) -> None:
+    # a REPLACE hook on one node (chosen by the seed) with SUCCESS or FAILURE: the node is not
+    # ticked while it is IDLE or RUNNING, its status is the hook's; the rest of the tree follows
+    case = generate(seed)
+    ours_leaves, theirs_leaves = O.Leaves(case.script), O.Leaves(case.script)
+    try:
+        ours_tree = loads(case.xml, registry=O.make_bt_interp_registry(ours_leaves), clock=ManualClock(),
+                          strict=True)
+    except BTError:
+        return
+    factory = bt.BehaviorTreeFactory()
+    O._register_btcpp(factory, theirs_leaves)
+    try:
+        theirs_tree = factory.create_tree_from_text(case.xml)
+    except Exception:  # noqa: BLE001
+        return
+    uid = 2 + seed % max(len(ours_tree.nodes) - 1, 1)
+    desired = "SUCCESS" if seed % 2 == 0 else "FAILURE"
+    port = free_port_pair()
+    with Publisher(ours_tree, port), Client(port) as c:
+        ours = _hooked_run(lambda: ours_tree.tick().name, ours_tree.halt, ours_leaves, c, uid, desired)
+    port = free_port_pair()
+    cpub = bt.Groot2Publisher(theirs_tree, port)
+    try:
+        with Client(port) as c:
+            theirs = _hooked_run(lambda: theirs_tree.tick_exactly_once().name, theirs_tree.halt_tree, theirs_leaves,
+                                 c, uid, desired)
+    finally:
+        del cpub
+        gc.collect()
+    if not ours or not theirs:
+        return
+    assert ours == theirs, f"seed {seed}, hook on uid {uid} -> {desired}\n{case.xml}"
