@@ -7,9 +7,10 @@ completed nodes back to IDLE (`resetStatus()`), which tell Groot2 that a node is
 change of `node.status` (old != new), in the order BT.CPP's `setStatus`/`resetStatus` make them.
 
 How, at no cost when nobody asks: while at least one such listener is attached, each node of the
-tree is switched to a subclass of its own class, made for this tree, whose `status` is a property
-(the value lives in `_st`; the setter stores it and reports a change); every write of `status`
-anywhere (node logic, resets, halts) goes through it. When the last one is removed the nodes get their classes back, so
+tree is switched to a subclass of its own class, made for this tree, whose `status` is a
+descriptor with only a `__set__`: a read is still the plain instance attribute, a write stores
+the value and reports a change; every write of `status` anywhere (node logic, resets, halts)
+goes through it. When the last one is removed the nodes get their classes back, so
 the tick path is exactly what it was.
 
 The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks skip
@@ -22,7 +23,6 @@ way (the differential tests run both).
 
 from __future__ import annotations
 
-from operator import attrgetter
 from typing import Callable
 
 from .status import IDLE
@@ -56,16 +56,7 @@ class _Watch:
     def _watched(self, base: type) -> type:
         sub = self.classes.get(base)
         if sub is None:
-            w = self
-
-            def put(node, new) -> None:
-                old = node._st
-                node._st = new
-                if new is not old:
-                    w.call(node, old, new)
-
-            # the getter is C (attrgetter): reading a status stays cheap
-            sub = type(base.__name__, (base,), {"status": property(attrgetter("_st"), put), "_watch_base": base,
+            sub = type(base.__name__, (base,), {"status": _StatusSetter(self), "_watch_base": base,
                                                 "__module__": base.__module__, "__qualname__": base.__qualname__})
             self.classes[base] = sub
         return sub
@@ -75,8 +66,7 @@ class _Watch:
         _unspecialise(tree.nodes)
         tree._specialise_pending = False
         for node in tree.nodes:
-            d = node.__dict__
-            d["_st"] = d.pop("status", IDLE)
+            node.__dict__.setdefault("status", IDLE)
             node.__class__ = self._watched(type(node))
 
     def stop(self) -> None:
@@ -86,9 +76,24 @@ class _Watch:
             base = type(node).__dict__.get("_watch_base")
             if base is not None:
                 node.__class__ = base
-                d = node.__dict__
-                d["status"] = d.pop("_st", IDLE)
         tree._specialise_pending = fastpath.ENABLED
+
+
+class _StatusSetter:
+    """`status` of a watched node: a descriptor with `__set__` and no `__get__`, so a read is the
+    plain instance attribute (no cost) and only a write comes here."""
+
+    __slots__ = ("w",)
+
+    def __init__(self, w: _Watch) -> None:
+        self.w = w
+
+    def __set__(self, node, new) -> None:
+        d = node.__dict__
+        old = d["status"]
+        d["status"] = new
+        if new is not old:
+            self.w.call(node, old, new)
 
 
 def event_adapter(tree, fn: Callable[[StatusChange], None]) -> Callable:

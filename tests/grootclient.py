@@ -44,7 +44,17 @@ class Client:
             self.sub = self.ctx.socket(zmq.SUB)
             self.sub.setsockopt(zmq.LINGER, 0)
             self.sub.setsockopt(zmq.SUBSCRIBE, b"")
+            monitor = self.sub.get_monitor_socket(zmq.EVENT_HANDSHAKE_SUCCEEDED)
             self.sub.connect(f"tcp://127.0.0.1:{port + 1}")
+            # a PUB drops what it sends before the subscription arrived: wait for the handshake
+            # (the subscription follows it at once), bounded by `timeout`
+            try:
+                if not monitor.poll(int(timeout * 1000)):
+                    raise AssertionError(f"no connection to the publisher on port {port + 1}")
+                monitor.recv_multipart()
+            finally:
+                self.sub.disable_monitor()
+                monitor.close()
         self.next_id = 1
 
     def raw(self, parts: list[bytes]) -> list[bytes]:
