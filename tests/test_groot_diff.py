@@ -249,11 +249,13 @@ def _hooked_run(tick, halt, leaves: O.Leaves, client: Client, uid: int, desired:
     return rows
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_replace_hook_substitutes_as_btcpp(seed: int) -> None:
+@pytest.mark.parametrize("seed", [*range(20), *(f"s{i}" for i in range(20))])
+def test_replace_hook_substitutes_as_btcpp(seed) -> None:
     # a REPLACE hook on one node (chosen by the seed) with SUCCESS or FAILURE: the node is not
-    # ticked while it is IDLE or RUNNING, its status is the hook's; the rest of the tree follows
-    case = generate(seed)
+    # ticked while it is IDLE or RUNNING, its status is the hook's; the rest of the tree follows.
+    # "sN": a scripted tree, where the hook comes after the node's pre-conditions, as in BT.CPP
+    case = generate_scripted(int(seed[1:])) if isinstance(seed, str) else generate(seed)
+    seed = int(seed[1:]) if isinstance(seed, str) else seed
     ours_leaves, theirs_leaves = O.Leaves(case.script), O.Leaves(case.script)
     try:
         ours_tree = loads(case.xml, registry=O.make_bt_interp_registry(ours_leaves), clock=ManualClock(),

@@ -11,8 +11,7 @@ hook is disabled and a paused tree goes on; hooks are enabled again when request
 
 Differences from BT.CPP, on purpose: the server binds 127.0.0.1 unless `address` says otherwise
 (a breakpoint stops a vehicle: exposing that on every interface must be asked for); a malformed
-JSON payload gets an error reply (BT.CPP 4.8 ends the server thread); a hook runs before the
-node's scripted pre-conditions (BT.CPP checks those first).
+JSON payload gets an error reply (BT.CPP 4.8 ends the server thread).
 """
 
 from __future__ import annotations
@@ -398,36 +397,46 @@ class Publisher:
             self._lock.notify_all()
 
     def _install(self, node) -> None:
-        """Wrap the node's tick (called with the lock held) with BT.CPP's pre/post tick callbacks."""
+        """Wrap the node's tick (called with the lock held) with BT.CPP's pre/post tick callbacks,
+        in BT.CPP's order: scripted pre-conditions, pre-hook, tick, post-conditions, post-hook."""
         uid = node.uid
         if uid in self._wrapped:
             return
         self._wrapped[uid] = node.__dict__.get("tick")
-        inner = node.tick
         pre, post, run = self._pre, self._post, self._run_hook
 
-        def tick():
-            h = pre.get(uid)
-            st = node.status
-            s = None
-            if h is not None and (st is IDLE or st is RUNNING):
-                o = run(h, node)
-                if o is SUCCESS or o is FAILURE:
-                    s = o
-            if s is None:
-                s = inner()
-            elif s is not SKIPPED:
+        def store(s):
+            if s is not SKIPPED:
                 node.status = s
-                if s is not node._last:
-                    node._note(s)
+            if s is not node._last:
+                node._note(s)
+            return s
+
+        def with_pre(inner):
+            def ticked():
+                h = pre.get(uid)
+                if h is not None:
+                    st = node.status
+                    if st is IDLE or st is RUNNING:
+                        o = run(h, node)
+                        if o is SUCCESS or o is FAILURE:
+                            return store(o)  # substituted: the node's own tick is skipped
+                return inner()
+            return ticked
+
+        if node._wrapped and node._conds is not None:
+            from ..conditions import wrap  # the hook goes inside the node's scripted conditions
+            inner = wrap(node, with_pre(type(node).tick.__get__(node)))
+        else:
+            inner = with_pre(node.tick)
+
+        def tick():
+            s = inner()
             h = post.get(uid)
             if h is not None:
                 o = run(h, node)
                 if o is SUCCESS or o is FAILURE:
-                    s = o
-                    node.status = s
-                    if s is not node._last:
-                        node._note(s)
+                    s = store(o)
             return s
 
         node.tick = tick
