@@ -384,7 +384,7 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
     port = free_port_pair()
     out, err = open(tmp_path / "out.txt", "w"), open(tmp_path / "err.txt", "w")
     cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
-           "--sim", "--scenario", "leak", "--groot", str(port), "--realtime", "100", "--time-limit", "1200"]
+           "--sim", "--scenario", "leak", "--groot", str(port), "--realtime", "200", "--time-limit", "1200"]
     proc = subprocess.Popen(cmd, stdout=out, stderr=err, cwd=str(tmp_path))
     try:
         with Client(port, sub=True, timeout=30) as c:
@@ -410,7 +410,7 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
             assert seen[0][0][1:2] == b"N" and seen[0][1] == str(drop).encode()
             paused = c.status()
             assert status_map(paused)[drop] in (0, 10, 12, 13)     # not run yet: IDLE
-            for _ in range(5):                                     # 100x: a second is 100 s of mission
+            for _ in range(5):                                     # 200x: a second is 200 s of mission
                 time.sleep(0.2)
                 assert c.status() == paused and proc.poll() is None
             c.request("U", json.dumps({"uid": drop, "desired_status": "SKIPPED", "position": 0,

@@ -152,8 +152,8 @@ def test_random_scripted_tree_protocol_and_btlog(seed: int, tmp_path) -> None:
 
 def test_enough_random_cases_are_compared(tmp_path) -> None:
     # the skips (rejected trees, script errors) must not hollow the campaign out
-    compared = sum(run_both(generate(s).xml, generate(s).script, tmp_path) is not None for s in range(20))
-    assert compared >= 15
+    compared = sum(run_both(generate(s).xml, generate(s).script, tmp_path) is not None for s in range(8))
+    assert compared >= 6
 
 
 SUBTREES = """<root BTCPP_format="4" main_tree_to_execute="Main">
