@@ -147,6 +147,8 @@ def run_cmd(file, sim, scenario, seed, backend, tree_id, plugins, no_default_plu
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit)
+    if groot_port is not None and hasattr(opts, "overrun_factor"):
+        opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun (when overruns are watched)
     narrative = Narrative(click.echo, quiet=quiet or as_json, live=live, verbose=verbose)
     show_progress = quiet and not as_json and sys.stderr.isatty()
     if show_progress:
