@@ -48,9 +48,9 @@ class Tree:
         self._error_listeners: list[Callable[[NodeExecutionError], None]] = []
         self.plugin_errors: dict[str, PluginErrorRecord] = {}
         #: listeners of every stored-status change, resets included (bt_interp.watch)
-        self._watch = None
+        self._watch: Any = None
         #: the registry the tree was built with (api.load sets it; Groot2's node models come from it)
-        self.registry = None
+        self.registry: Any = None
         #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
         #: unless the tree was built with the fast path disabled
         from . import fastpath

@@ -41,7 +41,7 @@ class _Watch:
         #: raw listeners, `fn(node, old, new)`, called from the ticking thread
         self.listeners: list[Callable] = []
         self.classes: dict[type, type] = {}
-        self.call: Callable | None = None
+        self.call: Callable[..., None] = _nothing
 
     def _refresh(self) -> None:
         fns = tuple(self.listeners)
@@ -79,6 +79,10 @@ class _Watch:
         tree._specialise_pending = fastpath.ENABLED
 
 
+def _nothing(node, old, new) -> None:
+    pass
+
+
 class _StatusSetter:
     """`status` of a watched node: a descriptor with `__set__` and no `__get__`, so a read is the
     plain instance attribute (no cost) and only a write comes here."""
@@ -104,7 +108,7 @@ def event_adapter(tree, fn: Callable[[StatusChange], None]) -> Callable:
     def raw(node, old, new) -> None:
         fn(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid, node.KIND))
 
-    raw.wraps = fn
+    setattr(raw, "wraps", fn)  # noqa: B010 - remove() finds the adapter of `fn` by it
     return raw
 
 

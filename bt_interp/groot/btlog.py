@@ -188,7 +188,7 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
     records: list[dict] = [{"type": "run", "file": file, "tree": main_id, "sim": False, "source": "btlog",
                             "start_usec": log.start_usec}]
     last: dict[int, Status] = {}
-    root_last = None
+    root_last: tuple[Status | None, Status | None] | None = None
     for usec, uid, code in log.transitions:
         if uid == root_uid:
             root_last = (CODE_STATUS.get(code), root_last[0] if root_last else IDLE)
@@ -209,7 +209,7 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
         # a log holds no outcome: say how it ends (the root's last status; back to IDLE after
         # SUCCESS/FAILURE is the end of a run, after RUNNING a halt)
         end, before = root_last
-        status = before if end is IDLE else end
+        status = (before if end is IDLE else end) or IDLE
         how = {"SUCCESS": "success", "FAILURE": "failure"}.get(status.value, "still running")
         if end is IDLE and before is RUNNING:
             how = "halted"

@@ -128,7 +128,7 @@ class Publisher:
             struct.pack_into("<HB", self._status, 3 * i, n.uid, 0)
             self._offset[n.uid] = 3 * i + 2
         self._removed: set[tuple[int, str]] = set()
-        self._unsets: dict[int, tuple[object, str]] = {}
+        self._unsets: dict[int, tuple[Any, str]] = {}
         self._declared = self._declared_keys()
         self._lock = threading.Condition()
         self._pre: dict[int, _Hook] = {}
@@ -293,7 +293,7 @@ class Publisher:
         return [b"error", b"Request not recognized"]
 
     # -- blackboards ------------------------------------------------------------------------------
-    def _declared_keys(self) -> list[tuple[object, str]]:
+    def _declared_keys(self) -> list[tuple[Any, str, str | None]]:
         """(blackboard, key) of every port remapped to an entry: BT.CPP creates those entries (empty)
         when it builds the tree, so they appear in its dumps (as null) before anything writes them."""
         from ..ports import is_blackboard_pointer, strip_pointer

@@ -87,7 +87,7 @@ class SqliteLogger:
     def __init__(self, tree, path: str, *, append: bool = False, registry=None):
         self.tree = tree
         self.path = str(path)
-        self._con = _open(path, append)
+        self._con: sqlite3.Connection | None = _open(path, append)
         info = tree_info(tree)
         self.session = _session(self._con, write_tree_xml(tree, registry, info),
                                 [(n.uid, info.fullpath[n.uid]) for n in info.ordered_nodes()])
@@ -104,6 +104,8 @@ class SqliteLogger:
 
     def flush(self) -> None:
         rows, self._rows.rows = self._rows.rows, []
+        if self._con is None:
+            return
         if rows:
             self._con.executemany("INSERT INTO Transitions VALUES (?, ?, ?, ?, ?, ?)", rows)
         self._con.commit()
@@ -113,6 +115,7 @@ class SqliteLogger:
             return
         watch.remove(self.tree, self._on_change)
         self.flush()
+        assert self._con is not None
         self._con.execute("PRAGMA optimize;")
         self._con.close()
         self._con = None

@@ -12,6 +12,7 @@ of its own (its name is its ID); a subtree instance is named by the SubTree's `n
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from .models import BUILTIN_MODELS
 
@@ -25,7 +26,7 @@ class Subtree:
 
     instance_name: str          # "" for the main tree
     tree_id: str
-    blackboard: object
+    blackboard: Any
     nodes: list = field(default_factory=list)
 
     @property
@@ -38,7 +39,7 @@ class Subtree:
 class TreeInfo:
     subtrees: list[Subtree]
     fullpath: dict[int, str]     # uid -> BT.CPP fullPath()
-    by_uid: dict[int, object]    # uid -> runtime node
+    by_uid: dict[int, Any]       # uid -> runtime node
 
     def ordered_nodes(self) -> list:
         """Nodes in the status-buffer order: subtree by subtree, creation order in each."""
@@ -55,7 +56,7 @@ def tree_info(tree) -> TreeInfo:
     main = Subtree("", tree.tree_id, tree.blackboard)
     subtrees = [main]
     fullpath: dict[int, str] = {}
-    by_uid: dict[int, object] = {}
+    by_uid: dict[int, Any] = {}
 
     def walk(node, sub: Subtree, prefix: str) -> None:
         sub.nodes.append(node)
