@@ -40,13 +40,16 @@ SKIPPED = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test]' && btrun trees/auv_mission.xml --sim":
         ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
     ". .venv/bin/activate && pytest": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
+    "btrun trees/auv_mission.xml --sim --groot": "serves the mission at real time on the fixed port 1667; "
+        "tests/test_groot.py flies it with --groot on a free port and a client (the DropWeight breakpoint)",
 }
 SKIPPED_PREFIXES = {
     "python benchmarks/": "benchmarks take minutes; tests/test_benchmarks_smoke.py runs them small",
     "btrun campaign ": "a 56-run campaign takes minutes; tests/test_campaign.py flies plans end to end",
 }
 #: commands whose documented exit code is not 0
-EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1}
+EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1,
+        "btrun trees/auv_mission.xml --sim --scenario leak --log leak.btlog": 1}
 
 V3_TREE = """\
 <root main_tree_to_execute="Main">
