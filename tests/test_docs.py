@@ -42,6 +42,8 @@ SKIPPED = {
     ". .venv/bin/activate && pytest": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
     "btrun trees/auv_mission.xml --sim --groot": "serves the mission at real time on the fixed port 1667; "
         "tests/test_groot.py flies it with --groot on a free port and a client (the DropWeight breakpoint)",
+    "btrun trees/auv_mission.xml --sim --scenario leak --live --realtime 20":
+        "half a minute at 20x real time; tests/test_live.py flies --live on the leak under a pseudo-terminal",
 }
 SKIPPED_PREFIXES = {
     "python benchmarks/": "benchmarks take minutes; tests/test_benchmarks_smoke.py runs them small",
