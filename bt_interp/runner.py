@@ -102,7 +102,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
              registry: Registry | None = None,
-             on_overrun: Callable[[dict], None] | None = None) -> RunResult:
+             on_overrun: Callable[[dict], None] | None = None,
+             on_tree: Callable[[Any], None] | None = None) -> RunResult:
     """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
     and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
     its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
@@ -112,12 +113,14 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     guard = handle_signals() if opts.signals else nullcontext(SignalState())
     with guard as sig:
         try:
-            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun)
+            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
+                             on_tree)
         finally:
             sig.armed = False
 
 
-def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun) -> RunResult:
+def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
+              on_tree=None) -> RunResult:
     from .api import load
     from .clock import WallClock
     from .interrupts import Interrupted
@@ -164,6 +167,8 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             sim.close()
         raise
 
+    if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
+        on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
     result = None

@@ -40,6 +40,8 @@ SKIPPED = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test]' && btrun trees/auv_mission.xml --sim":
         ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
     ". .venv/bin/activate && pytest": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
+    "btrun trees/auv_mission.xml --sim --groot": "serves the mission at real time on the fixed port 1667; "
+        "tests/test_groot.py flies it with --groot on a free port and a client (the DropWeight breakpoint)",
     "btrun trees/auv_mission.xml --sim --scenario leak --live --realtime 20":
         "half a minute at 20x real time; tests/test_live.py flies --live on the leak under a pseudo-terminal",
 }
@@ -51,7 +53,8 @@ SKIPPED_PREFIXES = {
                                                       "it against serve-sim",
 }
 #: commands whose documented exit code is not 0
-EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1}
+EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1,
+        "btrun trees/auv_mission.xml --sim --scenario leak --log leak.btlog": 1}
 
 V3_TREE = """\
 <root main_tree_to_execute="Main">
