@@ -340,6 +340,23 @@ def test_export_of_a_trace_that_does_not_match_its_tree(tmp_path) -> None:
     assert res.exit_code == 2 and "does not match" in res.output and "--tree-file" in res.output
 
 
+def test_export_never_opens_a_tree_file_outside_the_trace_folder_or_the_current_one(tmp_path, monkeypatch) -> None:
+    # a trace is untrusted input: the tree file it names is confined like an include
+    secret = tmp_path / "secret" / "token.xml"
+    secret.parent.mkdir()
+    secret.write_text("CANARY-7f3a9\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    trace = work / "t.jsonl"
+    for named in (str(secret), "../secret/token.xml"):
+        trace.write_text(json.dumps({"type": "run", "file": named}) + "\n")
+        res = CliRunner().invoke(main, ["export", str(trace), "-o", str(work / "o.btlog")])
+        assert res.exit_code == 2, res.output
+        assert "the tree file named by the trace" in res.output and "is outside" in res.output
+        assert "CANARY" not in res.output and not (work / "o.btlog").exists()
+
+
 def test_replay_of_a_btlog_written_by_btcpp(tmp_path) -> None:
     bt = pytest.importorskip("behaviortreepy")
     import gc

@@ -104,18 +104,18 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
         raise _problem(str(exc)) from None
     head = next((r for r in records if r.get("type") == "run"), None)
     src = tree_file or (head or {}).get("file")
-    if not src:
+    if not src or not isinstance(src, str):
         raise _problem(f"{trace}: the trace does not say which tree it was recorded from",
                        hint="pass the tree file: --tree-file TREE.xml")
-    if not os.path.exists(src):
-        raise _problem(f"{trace}: the tree file '{src}' it was recorded from does not exist",
-                       hint="run from the directory of the run, or pass --tree-file TREE.xml")
     if not tree_file:
         # a path read from the trace is untrusted: it must stay inside the current folder or the
         # trace's own (as includes stay inside their roots); --tree-file names any tree the user means
         from ..confine import resolve
         resolve(src, (os.path.realpath(os.getcwd()), os.path.realpath(os.path.dirname(os.path.abspath(trace)))),
                 None, "the tree file named by the trace", shown=repr(src))
+    if not os.path.exists(src):
+        raise _problem(f"{trace}: the tree file '{src}' it was recorded from does not exist",
+                       hint="run from the directory of the run, or pass --tree-file TREE.xml")
     tree = load(src, registry, tree_id=(head or {}).get("tree"))
     info = tree_info(tree)
     changes = []
