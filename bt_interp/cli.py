@@ -388,6 +388,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     settings.override("exclude", excludes)
     settings.override("warnings_as_errors", warnings_as_errors)
     settings.override("default_plugins", False if no_default_plugins else None)
+    settings.override("safety", True if safety else None)
+    settings.override("lint_disable", lint_disable)
     if show_config:
         click.echo(json.dumps(settings.as_dict(), indent=2) if fmt == "json" else settings.format(), nl=False)
         sys.exit(0)
@@ -409,12 +411,12 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
     results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
-    if safety:
+    if settings.safety:
         from .lint import included_libraries, lint_file
         libraries = included_libraries(files)   # linted as part of the files that include them
         for f, ds in results.items():
             if f not in libraries and not any(d.severity == "error" for d in ds):
-                ds.extend(lint_file(f, registry, models=models, disabled=lint_disable))
+                ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":

@@ -9,6 +9,8 @@ So that CI and the pre-commit hook need no long command line::
     exclude = ["build/*"]              # --exclude
     warnings_as_errors = true          # --warnings-as-errors
     default_plugins = true             # false: --no-default-plugins
+    safety = true                      # --safety: also run the safety lints
+    lint_disable = ["S105"]            # --lint-disable: safety-lint rules not to report
 
 Found by walking up from the current folder to the first folder that has a `btrun.toml` or a
 `pyproject.toml` with a `[tool.btrun]` table (a `btrun.toml` wins when a folder has both); the
@@ -40,6 +42,8 @@ KEYS: dict[str, tuple[type, bool]] = {
     "exclude": (list, False),
     "warnings_as_errors": (bool, False),
     "default_plugins": (bool, False),
+    "safety": (bool, False),
+    "lint_disable": (list, False),
 }
 
 
@@ -53,6 +57,8 @@ class Settings:
     exclude: list[str] = field(default_factory=list)
     warnings_as_errors: bool = False
     default_plugins: bool = True
+    safety: bool = False
+    lint_disable: list[str] = field(default_factory=list)
     #: the file the settings were read from, None when none was found
     file: str | None = None
     #: key -> "default", "<file>" or "command line"

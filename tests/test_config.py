@@ -74,6 +74,26 @@ def test_btrun_toml_wins_and_models_key(tmp_path, monkeypatch):
     assert (r.exit_code, r.stdout) == (0, "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)\n")
 
 
+def test_safety_lints_are_configured_in_the_settings(tmp_path, monkeypatch):
+    # `safety` and `lint_disable` do what --safety and --lint-disable do (issue 15's config entry)
+    repo = Path(__file__).resolve().parent.parent
+    root = tmp_path / "proj"
+    (root / "trees").mkdir(parents=True)
+    (root / "trees" / "fragile.xml").write_text((repo / "trees" / "fragile_mission.xml").read_text(), encoding="utf-8")
+    for name in ("auv",):
+        import shutil
+        shutil.copytree(repo / "trees" / name, root / "trees" / name)
+    (root / "btrun.toml").write_text('safety = true\n', encoding="utf-8")
+    monkeypatch.chdir(root)
+    r = CliRunner().invoke(main, ["validate", "trees/fragile.xml"])
+    assert r.exit_code == 1 and "S101" in r.stdout and "S104" in r.stdout, r.stdout
+    (root / "btrun.toml").write_text('safety = true\nlint_disable = ["S101", "S104"]\n', encoding="utf-8")
+    r = CliRunner().invoke(main, ["validate", "trees/fragile.xml"])
+    assert "S101" not in r.stdout and "S104" not in r.stdout, r.stdout
+    r = CliRunner().invoke(main, ["validate", "trees/fragile.xml", "--lint-disable", "S101"])
+    assert "S101" not in r.stdout and "S104" in r.stdout, r.stdout   # the flag replaces the list
+
+
 def test_show_config_says_where_each_value_came_from(tmp_path, monkeypatch):
     root = project(tmp_path, '[tool.btrun]\nexclude = ["generated"]\nwarnings_as_errors = true\n')
     monkeypatch.chdir(root)
@@ -86,7 +106,9 @@ def test_show_config_says_where_each_value_came_from(tmp_path, monkeypatch):
         'include_roots = []                              # default',
         f'exclude = ["generated"]                         # {root / "pyproject.toml"}',
         'warnings_as_errors = false                      # command line',
-        'default_plugins = true                          # default']
+        'default_plugins = true                          # default',
+        'safety = false                                  # default',
+        'lint_disable = []                               # default']
     r = CliRunner().invoke(main, ["validate", "--show-config", "--format", "json", "--no-default-plugins"])
     data = json.loads(r.stdout)
     assert data["default_plugins"] is False and data["origin"]["default_plugins"] == "command line"
