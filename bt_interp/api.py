@@ -101,7 +101,9 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
             if explained != exc.diagnostics:
                 raise type(exc)(explained) from None
             raise
-        return Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+        tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
+        tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
+        return tree
 
 
 def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:

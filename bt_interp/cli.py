@@ -128,10 +128,18 @@ def main():
               help="Slow a simulation to FACTOR x real time (for demos).")
 @click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--groot", "groot_port", type=click.IntRange(1, 65534), is_flag=False, flag_value=1667, default=None,
+              metavar="[PORT]", help="Serve the running tree to Groot2 on PORT and PORT+1 (default 1667); "
+                                     "a simulation then runs at real time unless --realtime is given.")
+@click.option("--groot-address", default="127.0.0.1", show_default=True, metavar="ADDRESS",
+              help="Interface the Groot2 server binds (0.0.0.0: every interface).")
+@click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_include_root_option
 @_guard
 def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks,
-            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json, include_roots=()):
+            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json, groot_port, groot_address,
+            log_file, include_roots=()):
     """Load, build and tick a tree file.
 
     \b
@@ -151,6 +159,13 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
         sim = True
     if (connect or vehicle_config) and backend != "mavlink":
         raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
+    attach = None
+    if groot_port is not None or log_file:
+        from .groot.cli import Attachments
+        attach = Attachments(groot=groot_port, address=groot_address, log=log_file, registry=None,
+                             echo=lambda text: click.echo(text, err=True))
+        if groot_port is not None and sim and realtime is None:
+            realtime = 1.0  # a simulation Groot2 can follow
     tmp_trace = None
     if plot and not trace:
         import tempfile
@@ -161,8 +176,11 @@ def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
                       connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots))
+    if groot_port is not None and hasattr(opts, "overrun_factor"):
+        opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     try:
-        _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace)
+        _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
+             attach=attach)
     finally:
         if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
             Path(tmp_trace).unlink(missing_ok=True)
@@ -195,7 +213,8 @@ def _say(text: str = "", **kw) -> None:
     _Stdout.echo(text, **kw)
 
 
-def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool, show_trace: bool):
+def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool, show_trace: bool,
+         attach=None):
     """`btrun run` once every option is checked: fly, print, exit with the run's code."""
     from .render.narrative import Narrative
     from .runner import make_registry, run_file
@@ -232,6 +251,8 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
 
     registry = make_registry(opts.plugins, opts.default_plugins)
     _warn_entry_points(registry)
+    if attach is not None:
+        attach.registry = registry
     if opts.backend:
         _echo_err(f"backend: {opts.backend}")
     elif not opts.sim:
@@ -246,12 +267,12 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
         if view is not None:
             result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
                               on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry,
-                              on_overrun=overrun)
+                              on_overrun=overrun, on_tree=attach)
         else:
             result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
                               on_plugin_error=plugin_error,
                               on_tick=narrative.on_tick if show_progress else None, registry=registry,
-                              on_overrun=overrun)
+                              on_overrun=overrun, on_tree=attach)
     except NodeExecutionError as exc:
         if view is not None:
             view.close()
@@ -263,6 +284,8 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
             view.close()
         if report is not None:
             report.close()
+        if attach is not None:
+            attach.close()
     if as_json:
         data = {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
                 "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
@@ -325,15 +348,19 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
 @click.option("--show-config", is_flag=True, help="Print the resolved settings and where each came from; exit.")
+@click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
+@click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
+              help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @_include_root_option
 @_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config, include_roots=()):
+                 config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=()):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
-    include and recursion cycles and BT.CPP v3 constructs. Exit 0 clean, 1 problems, 2 usage.
+    include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
+    (S101-S108, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
     Files are recognised by content: XML whose root is <root>, YAML with the tree keys
     (btcpp_format, main_tree, trees); others are skipped. Folders are walked, but not hidden
@@ -347,6 +374,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
       btrun validate --format sarif . > btrun.sarif
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
       btrun validate --show-config
+      btrun validate --safety trees/auv_mission.xml
     """
     from . import formats
     from .config import load_settings
@@ -359,6 +387,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     settings.override("exclude", excludes)
     settings.override("warnings_as_errors", warnings_as_errors)
     settings.override("default_plugins", False if no_default_plugins else None)
+    settings.override("safety", True if safety else None)
+    settings.override("lint_disable", lint_disable)
     if show_config:
         click.echo(json.dumps(settings.as_dict(), indent=2) if fmt == "json" else settings.format(), nl=False)
         sys.exit(0)
@@ -380,6 +410,12 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
     results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
+    if settings.safety:
+        from .lint import included_libraries, lint_file
+        libraries = included_libraries(files)   # linted as part of the files that include them
+        for f, ds in results.items():
+            if f not in libraries and not any(d.severity == "error" for d in ds):
+                ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":
@@ -573,7 +609,15 @@ def replay_cmd(trace, plot, quiet):
     if Path(trace).suffix.lower() in TREE_SUFFIXES:
         raise click.BadParameter(f"'{trace}' is a tree file, not a trace; `btrun {trace} --sim --trace run.jsonl` "
                                  "writes one to replay", param_hint="TRACE")
-    records = read_jsonl(trace)  # a TraceError (exit 2) located at the bad line
+    from .groot.cli import is_btlog
+    if is_btlog(trace):  # a .btlog (ours or BT.CPP's FileLogger2)
+        from .groot.btlog import btlog_records, read_btlog
+        try:
+            records = btlog_records(read_btlog(trace), file=trace)
+        except ValueError as exc:  # the message names the file and what is wrong
+            raise click.BadParameter(str(exc), param_hint="TRACE")
+    else:
+        records = read_jsonl(trace)  # a TraceError (exit 2) located at the bad line
     if records and records[0].get("type") != "run":
         raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
                                  "record)", param_hint="TRACE")
@@ -582,6 +626,28 @@ def replay_cmd(trace, plot, quiet):
         from .render.plot import plot_records
         plot_records(records, plot)
         click.echo(f"plot written to {plot}")
+
+
+@main.command("export")
+@click.argument("trace", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="run.btlog (BT.CPP FileLogger2, Groot2 replays it) or run.db3 (BT.CPP's SQLite logger).")
+@click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
+              help="The tree file the trace was recorded from (default: the one the trace names).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@_guard
+def export_cmd(trace, output, tree_file, plugins):
+    """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
+
+    \b
+    Example:
+      btrun export leak.jsonl -o leak.btlog
+    """
+    from .groot.cli import export_trace
+    from .runner import make_registry
+
+    n, src = export_trace(trace, output, make_registry(plugins, True), tree_file=tree_file)
+    click.echo(f"wrote {output}: {n} transitions of {src}")
 
 
 @main.command("draw")

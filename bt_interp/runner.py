@@ -76,6 +76,9 @@ class RunResult:
     signal: str | None = None
     #: synchronous plugin calls that overran the tick period: {"node", "where", "seconds", "period"}
     overruns: list[dict[str, Any]] = field(default_factory=list)
+    #: abort and fault timing for the harm measures: faults [{"fault", "time", "tick",
+    #: "detectable_time", "detectable_tick"}], abort_time, abort_tick (see `harm.AbortWatch`)
+    harm: dict[str, Any] = field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
@@ -99,7 +102,8 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
              registry: Registry | None = None,
-             on_overrun: Callable[[dict], None] | None = None) -> RunResult:
+             on_overrun: Callable[[dict], None] | None = None,
+             on_tree: Callable[[Any], None] | None = None) -> RunResult:
     """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
     and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
     its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
@@ -109,12 +113,14 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
     guard = handle_signals() if opts.signals else nullcontext(SignalState())
     with guard as sig:
         try:
-            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun)
+            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
+                             on_tree)
         finally:
             sig.armed = False
 
 
-def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun) -> RunResult:
+def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
+              on_tree=None) -> RunResult:
     from .api import load
     from .clock import WallClock
     from .interrupts import Interrupted
@@ -161,10 +167,13 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             sim.close()
         raise
 
+    if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
+        on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
     events: list[dict] = []
     result = None
     watch = None
+    abort_watch = None
     try:
         try:
             if trace is not None:
@@ -179,9 +188,12 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
                 tree.add_listener(on_event)
             if on_plugin_error is not None:
                 tree.add_error_listener(on_plugin_error)
+            from .harm import AbortWatch
+            abort_watch = AbortWatch(tree, sim)
             if sim is not None and hasattr(sim, "add_listener"):
                 def sim_event(ev):
                     events.append(ev)
+                    abort_watch.on_sim_event(ev)
                     if trace is not None:
                         trace.record({"type": "sim", "tick": tree.tick_count, **ev})
                     if on_sim_event is not None:
@@ -189,7 +201,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
                 sim.add_listener(sim_event)
             from .overrun import OverrunWatch
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
-            result = _loop(tree, sim, opts, trace, on_tick, watch)
+            result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick), watch)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
@@ -211,6 +223,8 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             else:
                 result.outcome, result.signal = "interrupted", sig.name
         result.events = events
+        if abort_watch is not None:
+            abort_watch.finish(result)
         if trace is not None:
             rec = {"type": "summary", "status": result.status.value, "outcome": result.outcome,
                    "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,

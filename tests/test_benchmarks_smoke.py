@@ -194,3 +194,16 @@ def test_startup_bench_times_a_real_btrun_run_and_its_peer():
                                 warmup=0)
     assert res["runs"] == 1 and res["btrun_cpu_s"] > 0 and res["peer_cpu_s"] > 0
     assert res["ratio_cpu"] == res["btrun_cpu_s"] / res["peer_cpu_s"]
+
+
+def test_groot_bench_runs_and_prints_its_ratios(capsys):
+    pytest.importorskip("zmq")
+    pytest.importorskip("msgpack")
+    import groot_bench
+
+    assert groot_bench.main(["--rounds", "1", "--round-seconds", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "bt_interp + Publisher (connected)" in out
+    assert "bt_interp with a connected publisher:" in out and "x the speed without" in out
+    if tick_bench.btcpp_available():
+        assert "BT.CPP + Groot2Publisher (connected)" in out and "not measured" not in out
