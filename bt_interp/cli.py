@@ -444,8 +444,32 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         n_skip = sum(1 for f, _ in found.skipped if not f.endswith("/"))  # files; folders only with -v
         skipped = f"; {n_skip} skipped{'' if verbose else ' (--verbose lists them)'}" if n_skip else ""
         click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s){skipped}")
+        if verbose:
+            _echo_expanded_sizes(files, results, roots)
     bad = n_err > 0 or (settings.warnings_as_errors and n_warn > 0)
     sys.exit(1 if bad else 0)
+
+
+def _echo_expanded_sizes(files, results, roots) -> None:
+    """`validate -v`: each clean file's main tree as it will run, SubTrees expanded (the
+    bound that `bt_interp.expansion` enforces; a file past it already has its error)."""
+    from . import formats
+    from .errors import LoadError
+    from .expansion import MAX_EXPANDED_NODES, expand_sizes
+    from .formats.limits import MAX_DEPTH
+
+    for f in files:
+        if any(d.severity == "error" for d in results.get(f, ())):
+            continue
+        try:
+            doc = formats.load_file(f, include_roots=roots)
+        except LoadError:
+            continue
+        tid = doc.main_tree_id()
+        e = expand_sizes(doc).get(tid) if tid else None
+        if e is not None:
+            _echo_err(printable(f"{f}: tree '{tid}': {e.nodes:,} nodes, {e.depth} levels with its SubTrees "
+                                f"expanded (limits {MAX_EXPANDED_NODES:,} and {MAX_DEPTH})"))
 
 
 def _plot_formats():

@@ -533,3 +533,17 @@ def test_plan_run_count_is_bounded(tmp_path):
                  + "]}\ngrid:\n  world.current.north: [" + ", ".join(["0.1"] * 1000) + "]\n")
     code, out = btrun_bounded("campaign", TREES / "auv_mission.xml", "--plan", f, "-o", tmp_path / "r")
     assert code == 2 and "error: the plan makes 11,000,000 runs (the limit is 100,000)" in out, out
+
+
+def test_validate_verbose_reports_each_trees_expanded_size(tmp_path):
+    # issue 10: validate reports the expanded size (the bound is 1,000,000 nodes, 256 levels)
+    f = tmp_path / "twice.xml"
+    f.write_text('<root BTCPP_format="4" main_tree_to_execute="M">'
+                 '<BehaviorTree ID="M"><Sequence><SubTree ID="S"/><SubTree ID="S"/></Sequence></BehaviorTree>'
+                 '<BehaviorTree ID="S"><Sequence><AlwaysSuccess/><AlwaysSuccess/></Sequence></BehaviorTree>'
+                 '</root>')
+    r = CliRunner().invoke(main, ["validate", "-v", str(f)])
+    assert r.exit_code == 0, r.output
+    # M: Sequence + 2 x (SubTree + Sequence + 2 leaves) = 9 nodes; Sequence > SubTree > Sequence > leaf = 4
+    assert f"{f}: tree 'M': 9 nodes, 4 levels with its SubTrees expanded (limits 1,000,000 and 256)" in r.stderr
+    assert "SubTrees expanded" not in CliRunner().invoke(main, ["validate", str(f)]).stderr
