@@ -89,12 +89,7 @@ def wrap(node, inner):
     pre, while_check, (on_success, on_failure, post) = node._conds
     bb = node.blackboard
 
-    def decided(s):
-        if s is not SKIPPED:
-            node.status = s
-        if s is not node._last:
-            node._note(s)
-        return s
+    decided = node._decided
 
     if while_check is None and on_success is None and on_failure is None and post is None:
         # the common case: only _failureIf / _successIf / _skipIf, checked while IDLE

@@ -201,7 +201,9 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
                 sim.add_listener(sim_event)
             from .overrun import OverrunWatch
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
-            result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick), watch)
+            # the abort latency is a simulator measure: no per-tick watch without one
+            result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick) if sim is not None else on_tick,
+                           watch)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):

@@ -238,19 +238,7 @@ def test_the_reports_re_flight_is_isolated_and_time_limited(tmp_path, mode, why)
     assert "| no_plugin_error |" in md
 
 
-EVIDENCE = """\
-name: evidence
-base: nominal
-seed: 1
-limits: {sim_time: 2700, wall_time: 60}
-faults:
-  kinds: [leak, prop_stuck]
-  inject: [mid_leg]
-properties:
-  - surfaces_after_abort: {within: 180}
-  - abort_latched
-  - no_action_after_abort
-"""
+from test_campaign import EVIDENCE  # noqa: E402 - the plan test_campaign measures the shipped trees with
 
 
 def test_the_shipped_fragile_tree_fails_in_a_folder_the_paper_tree_filled(tmp_path):

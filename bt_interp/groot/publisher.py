@@ -405,12 +405,7 @@ class Publisher:
         self._wrapped[uid] = node.__dict__.get("tick")
         pre, post, run = self._pre, self._post, self._run_hook
 
-        def store(s):
-            if s is not SKIPPED:
-                node.status = s
-            if s is not node._last:
-                node._note(s)
-            return s
+        store = node._decided  # a substituted result is stored as the node's own
 
         def with_pre(inner):
             def ticked():

@@ -151,6 +151,15 @@ class Node:
         if self._last is not IDLE:
             self._note(IDLE)
 
+    def _decided(self, s: Status) -> Status:
+        """End a tick with `s` decided from outside the node's own tick (a pre/post-condition, a
+        Groot2 hook): store it (a SKIPPED node keeps its status) and report a change."""
+        if s is not SKIPPED:
+            self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
     def _note(self, s: Status) -> None:
         old = self._last
         self._last = s
