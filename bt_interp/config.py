@@ -109,11 +109,19 @@ def _table(path: Path, dotted: str) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
+def _text(path: Path) -> str:
+    """The settings file's text: a regular UTF-8 file of at most 1 MiB (it comes with the
+    repository being checked, so it is outside input like the trees)."""
+    from .yamlloc import read_text
+    return read_text(path, "settings file")
+
+
 def _read(path: Path) -> dict[str, Any]:
+    text = _text(path)
     try:
-        return dict(tomllib.loads(path.read_text(encoding="utf-8")))
+        return dict(tomllib.loads(text))
     except tomllib.TOMLDecodeError as exc:
-        line, col = _toml_pos(str(exc), path.read_text(encoding="utf-8"))
+        line, col = _toml_pos(str(exc), text)
         raise LoadError(f"{path.name} is not valid TOML: {exc}", SourceLoc(str(path), line, col),
                         code="config") from None
 
@@ -128,7 +136,7 @@ def _toml_pos(msg: str, text: str) -> tuple[int, int]:
 
 
 def _key_line(path: Path, key: str) -> int:
-    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+    for i, line in enumerate(_text(path).splitlines(), 1):
         if line.strip().startswith((key + " ", key + "=")):
             return i
     return 1

@@ -136,3 +136,14 @@ def test_search_stops_at_the_repository_root(tmp_path, monkeypatch):
     (inner / ".git").mkdir(parents=True)
     monkeypatch.chdir(inner)
     assert load_settings().file is None
+
+
+def test_a_settings_file_is_read_as_bounded_outside_input(tmp_path, monkeypatch):
+    # the settings come with the checked repository: a huge or binary one is a located error
+    root = project(tmp_path, "[tool.btrun]\n# " + "x" * (1 << 20) + "\n", name="btrun.toml")
+    monkeypatch.chdir(root)
+    r = CliRunner().invoke(main, ["validate", "trees"])
+    assert r.exit_code == 2 and str(root / "btrun.toml") in r.stderr and "Traceback" not in r.output, r.output
+    (root / "btrun.toml").write_bytes(b"plugins = []\n\x00\x01")
+    r = CliRunner().invoke(main, ["validate", "trees"])
+    assert r.exit_code == 2 and "settings file contains a NUL byte" in r.stderr, r.stderr
