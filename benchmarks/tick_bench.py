@@ -264,7 +264,7 @@ def bt_interp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
 
 def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 3) -> list[int]:
     """Node-ticks of each tree tick, counted exactly: every runtime node's `tick` is
-    shadowed by a counting wrapper (parents call `child.tick()` through the instance).
+    shadowed by a counting wrapper (parents call `child.execute_tick()` through the instance).
     The generated fast path inlines leaves, so the count is taken on a tree built without it
     (the differential tests show both paths tick the same nodes)."""
     from bt_interp import fastpath
@@ -278,8 +278,10 @@ def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 
             return inner()
         return tick
 
+    # parents tick children through `execute_tick` (issue 16), before that through `tick`
+    name = "execute_tick" if hasattr(tree.root, "execute_tick") else "tick"
     for node in tree.root.iter_nodes():
-        node.tick = counting(node.tick)
+        setattr(node, name, counting(getattr(node, name)))
     out = []
     for _ in range(ticks):
         counter[0] = 0

@@ -9,16 +9,18 @@ BT.CPP 4.8 `TreeNode::executeTick` / `checkPreConditions` / `checkPostConditions
 * after a tick that completed the node: `_onSuccess` or `_onFailure`, then `_post`;
 * `_onHalted` runs when the node is halted.
 
-Scripts are compiled once, at build time; a node without conditions keeps its plain
-`tick` (no cost).  A node with conditions gets an instance-level `tick` that wraps the
-class's one.
+Scripts are compiled once, at build time, into a `Conditions` on the node (`node._conds`);
+`Node.execute_tick` runs them (`before`, `after`) around the node's own `_tick()`.  A node
+without conditions pays nothing (one flag, `node._guarded`, is false).
 """
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from .errors import BuildError, Diagnostic, ScriptError
 from .model import NodeSpec
-from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
+from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 PRE_ORDER = ("_failureIf", "_successIf", "_skipIf", "_while")
 _PRE_RESULT = {"_failureIf": FAILURE, "_successIf": SUCCESS, "_skipIf": SKIPPED}
@@ -48,19 +50,69 @@ def attach(node, spec: NodeSpec) -> None:
     bb = node.blackboard
     pre = tuple((_PRE_RESULT.get(a), a == "_while", _check(compiled[a], bb)) for a in PRE_ORDER if a in compiled)
     while_check = _check(compiled["_while"], bb) if "_while" in compiled else None
-    post = (compiled.get("_onSuccess"), compiled.get("_onFailure"), compiled.get("_post"))
-    node._conds = (pre, while_check, post)
-    if pre or any(c is not None for c in post):
-        node.tick = wrap(node, node.tick)
-        node._wrapped = True
+    conds = Conditions(bb, pre, while_check, compiled.get("_onSuccess"), compiled.get("_onFailure"),
+                       compiled.get("_post"))
+    node._conds = conds
+    if pre or conds.on_success is not None or conds.on_failure is not None or conds.post is not None:
+        node._guarded = True
     on_halted = compiled.get("_onHalted")
     if on_halted is not None:
-        def run_on_halted(n, code=on_halted):
+        def run_on_halted(n: Any, code: Any = on_halted) -> None:
             try:
                 code.run(bb)
             except ScriptError as exc:
                 n._fail(exc)
         node._on_halted = run_on_halted
+
+
+class Conditions:
+    """A node's compiled pre/post conditions, run by `Node.execute_tick` (`before`, `after`)."""
+
+    __slots__ = ("bb", "pre", "while_check", "on_success", "on_failure", "post")
+
+    def __init__(self, bb: Any, pre: tuple[tuple[Status | None, bool, Callable[[], bool]], ...],
+                 while_check: Callable[[], bool] | None, on_success: Any, on_failure: Any, post: Any) -> None:
+        self.bb = bb
+        #: (result, is_while, check) in BT.CPP's order (`PRE_ORDER`)
+        self.pre = pre
+        self.while_check = while_check
+        self.on_success = on_success
+        self.on_failure = on_failure
+        self.post = post
+
+    def before(self, node: Any) -> Status | None:
+        """BT.CPP's `checkPreConditions`: the status that replaces this tick, or None to tick."""
+        try:
+            st = node.status
+            if st is IDLE or st is SKIPPED:
+                for res, is_while, check in self.pre:
+                    if check():
+                        if not is_while:
+                            return res
+                    elif is_while:
+                        return SKIPPED
+            elif st is RUNNING:
+                while_check = self.while_check
+                if while_check is not None and not while_check():
+                    node.halt_node()
+                    return SKIPPED
+        except ScriptError as exc:
+            return node._fail(exc)  # type: ignore[no-any-return]
+        return None
+
+    def after(self, node: Any, s: Status) -> None:
+        """BT.CPP's `checkPostConditions`, after a tick that completed the node."""
+        bb = self.bb
+        try:
+            if s is SUCCESS:
+                if self.on_success is not None:
+                    self.on_success.run(bb)
+            elif self.on_failure is not None:
+                self.on_failure.run(bb)
+            if self.post is not None:
+                self.post.run(bb)
+        except ScriptError as exc:
+            node._fail(exc)
 
 
 def _check(code, bb):
@@ -83,60 +135,4 @@ def _check(code, bb):
     return check
 
 
-def wrap(node, inner):
-    """The node's tick with its pre/post conditions around `inner` (the class's tick, or the
-    generated one: `bt_interp.fastpath` re-wraps a node it specialises)."""
-    pre, while_check, (on_success, on_failure, post) = node._conds
-    bb = node.blackboard
-
-    decided = node._decided
-
-    if while_check is None and on_success is None and on_failure is None and post is None:
-        # the common case: only _failureIf / _successIf / _skipIf, checked while IDLE
-        def tick():
-            if node.status is IDLE:
-                try:
-                    for result, _, check in pre:
-                        if check():
-                            return decided(result)
-                except ScriptError as exc:
-                    return decided(node._fail(exc))
-            return inner()
-        return tick
-
-    def tick():
-        try:
-            st = node.status
-            result = None
-            if st is IDLE or st is SKIPPED:
-                for res, is_while, check in pre:
-                    if check():
-                        if not is_while:
-                            result = res
-                            break
-                    elif is_while:
-                        result = SKIPPED
-                        break
-            elif st is RUNNING and while_check is not None:
-                if not while_check():
-                    node.halt_node()
-                    result = SKIPPED
-        except ScriptError as exc:
-            result = node._fail(exc)
-        s = inner() if result is None else decided(result)
-        if s is SUCCESS or s is FAILURE:
-            try:
-                if s is SUCCESS:
-                    if on_success is not None:
-                        on_success.run(bb)
-                elif on_failure is not None:
-                    on_failure.run(bb)
-                if post is not None:
-                    post.run(bb)
-            except ScriptError as exc:
-                node._fail(exc)
-        return s
-    return tick
-
-
-__all__ = ["attach", "wrap", "PRE_ORDER"]
+__all__ = ["attach", "Conditions", "PRE_ORDER"]

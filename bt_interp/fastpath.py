@@ -43,9 +43,11 @@ _ENV = {"RES": _RESULT, "ScriptError": ScriptError, "IDLE": IDLE, "RUNNING": RUN
 
 def _kind(child) -> str:
     t = type(child)
-    if child._wrapped:
-        # scripted conditions wrap this child's tick (never touch __dict__: it slows attributes);
-        # a function leaf guarded only by pure pre-conditions is inlined with them ("P")
+    if child._hooks is not None:
+        return "N"
+    if child._guarded:
+        # scripted conditions run in this child's execute_tick (never touch __dict__: it slows
+        # attributes); a function leaf guarded only by pure pre-conditions is inlined with them ("P")
         guards = _pure_guards(child) if (t is FunctionCondition or t is FunctionAction) else None
         if guards is not None:
             return "P" if len(guards) == 1 else "G"
@@ -65,11 +67,11 @@ def _pure_guards(node):
     conds = node._conds
     if conds is None:
         return None
-    pre, while_check, post = conds
-    if while_check is not None or any(c is not None for c in post) or not pre:
+    if (conds.while_check is not None or conds.on_success is not None or conds.on_failure is not None
+            or conds.post is not None or not conds.pre):
         return None
     guards = []
-    for result, is_while, check in pre:
+    for result, is_while, check in conds.pre:
         state = getattr(check, "state", None)
         if is_while or state is None:
             return None
@@ -252,7 +254,8 @@ def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list
             else:
                 L.append(f"{ind}    node.skipped += 1")
             L += [f"{ind}else:",
-                  f"{ind}    raise node._idle_child()"]
+                  f"{ind}    s = node._tick_error(node._idle_child())",
+                  f"{ind}    break"]
         elif k in ("P", "G"):
             L += [f"{ind}elif cs is SKIPPED:",
                   f"{ind}    {'skipped += 1' if sync else 'pass' if single else 'node.skipped += 1'}"]
@@ -304,7 +307,8 @@ def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
                   f"{ind}        c{i}.halt_node()",
                   f"{ind}    c{i}.status = IDLE",
                   f"{ind}else:",
-                  f"{ind}    raise node._idle_child()"]
+                  f"{ind}    s = node._tick_error(node._idle_child())",
+                  f"{ind}    break"]
         elif k in ("P", "G"):
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    c{i}.status = IDLE"]
     if sync:
@@ -384,7 +388,7 @@ MAX_NEW_SHAPES = 48
 def _loop_reactive(node, fallback: bool):
     """ReactiveSequence / ReactiveFallback over pre-bound child ticks (no code generation)."""
     children = tuple(node.children)
-    ticks = tuple(c.tick for c in children)
+    ticks = tuple(c.execute_tick for c in children)
     go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
     done = FAILURE if fallback else SUCCESS
 
@@ -416,7 +420,8 @@ def _loop_reactive(node, fallback: bool):
                     c.halt_node()
                 c.status = IDLE
             else:
-                raise node._idle_child()
+                s = node._tick_error(node._idle_child())
+                break
         else:
             reset()
             s = SKIPPED if all_skipped else done
@@ -433,7 +438,7 @@ def _wide_memory(node, fallback: bool, asynch: bool):
     """Sequence / Fallback with more children than are worth unrolling: the class's loop over
     pre-bound child ticks (no attribute lookup or bound-method creation per child)."""
     children = tuple(node.children)
-    ticks = tuple(c.tick for c in children)
+    ticks = tuple(c.execute_tick for c in children)
     n = len(children)
     go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
     done = FAILURE if fallback else SUCCESS
@@ -472,7 +477,8 @@ def _wide_memory(node, fallback: bool, asynch: bool):
                 idx += 1
                 node.skipped += 1
             else:
-                raise node._idle_child()
+                s = node._tick_error(node._idle_child())
+                break
         else:
             all_skipped = node.skipped == n
             reset()
@@ -512,7 +518,7 @@ def _chain_factory(length: int, kind: str):
                   f"{ind}            {child}.halt_node()"]
         L += [f"{ind}        {child}.status = IDLE",
               f"{ind}    else:",
-              f"{ind}        raise n{j}._idle_child()",
+              f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
               f"{ind}if cs is not SKIPPED:",
               f"{ind}    n{j}.status = cs",
               f"{ind}if cs is not n{j}._last:",
@@ -530,7 +536,8 @@ def _chain_factory(length: int, kind: str):
 
 
 def _chainable(node) -> bool:
-    return type(node) in _SHAPES and not node._wrapped and len(node.children) == 1
+    return (type(node) in _SHAPES and not node._guarded and node._hooks is None
+            and len(node.children) == 1)
 
 
 def _chains(nodes) -> dict[int, list]:
@@ -567,14 +574,14 @@ def specialise(nodes) -> int:
     count = 0
     for node in reversed(nodes):
         cls = type(node)
-        if cls not in _SHAPES or node._fast or id(node) in members:
+        if cls not in _SHAPES or node._fast or id(node) in members or node._hooks is not None:
             continue
         chain = chains.get(id(node))
         if chain is not None:
             x = chain[-1].children[0]
             k = _kind(x)
-            extra = [x.call] if k == "L" else [x.tick] if k == "N" else []
-            node.tick = _chain_factory(len(chain), k)(*chain, x, *extra)
+            extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else []
+            node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
             count += 1
             continue
@@ -599,7 +606,7 @@ def specialise(nodes) -> int:
             if k == "L":
                 args.append(c.call)
             elif k == "N":
-                args.append(c.tick)
+                args.append(c.execute_tick)
             elif k == "P":
                 ((res, state, rb),) = _pure_guards(c)
                 args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
@@ -607,7 +614,7 @@ def specialise(nodes) -> int:
                 args += [c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
         fast = _factory(cls, kinds, guard is not None)(*args)
         if guard is not None:
-            node.tick = fast  # its only condition is in the generated code
+            node.execute_tick = fast  # its only condition is in the generated code
             node._fast = True
         else:
             _install(node, fast)
@@ -621,11 +628,12 @@ def _single_guard(node):
 
 
 def _install(node, fast) -> None:
-    """A node with scripted conditions keeps them, around the generated tick."""
-    if node._conds is not None:
-        from .conditions import wrap
-        fast = wrap(node, fast)
-    node.tick = fast
+    """A node with scripted conditions keeps them: the generated code is its `_tick`, which
+    `execute_tick` runs between them (the generated epilogue then finds nothing to do)."""
+    if node._guarded:
+        node._tick = fast
+    else:
+        node.execute_tick = fast
     node._fast = True
 
 

@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 def _leaf_codes() -> set:
     from .nodes.leaves import FunctionCondition, GeneratorAction
-    return {FunctionCondition.tick.__code__, GeneratorAction.tick.__code__, GeneratorAction.halt.__code__}
+    return {FunctionCondition._tick.__code__, GeneratorAction._tick.__code__, GeneratorAction._halt.__code__}
 
 
 def _code_of(call: Any):

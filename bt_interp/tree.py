@@ -84,7 +84,7 @@ class Tree:
             self.specialise()
         ctx.tick_count += 1
         root = self.root
-        s = root.tick()
+        s = root.execute_tick()
         if s is SUCCESS or s is FAILURE:
             root.status = IDLE
         self.status = s

@@ -113,15 +113,13 @@ def event_adapter(tree, fn: Callable[[StatusChange], None]) -> Callable:
 
 
 def _unspecialise(nodes) -> None:
-    """Take the generated fast-path ticks off (a node with scripted conditions keeps its wrapper)."""
+    """Take the generated fast-path ticks off (scripted conditions live in `execute_tick`)."""
     for node in nodes:
         if not node._fast:
             continue
         d = node.__dict__
-        d.pop("tick", None)
-        if node._wrapped:
-            from .conditions import wrap
-            node.tick = wrap(node, type(node).tick.__get__(node))
+        d.pop("execute_tick", None)
+        d.pop("_tick", None)
         d["_fast"] = False
 
 

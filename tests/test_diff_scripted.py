@@ -251,12 +251,17 @@ def test_focused_cases_are_not_vacuous() -> None:
 # ----------------------------------------------------------------------------------
 
 def test_precondition_else_idle_is_an_error_not_a_status() -> None:
-    from bt_interp import loads
-    from bt_interp.errors import BTError
+    # a tick-time error is the node's FAILURE (reported once), or stops a strict run
+    from bt_interp import Status, loads
+    from bt_interp.errors import NodeExecutionError
 
-    tree = loads(xml_of('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>'))
-    with pytest.raises(BTError, match="IDLE"):
-        tree.tick()
+    text = xml_of('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>')
+    tree = loads(text)
+    assert tree.tick() is Status.FAILURE
+    (rec,) = tree.plugin_errors.values()
+    assert "port 'else' is IDLE, which a node may not return" in rec.error.message
+    with pytest.raises(NodeExecutionError, match="IDLE"):
+        loads(text, strict=True).tick()
 
 
 def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
@@ -270,12 +275,16 @@ def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
 
 
 def test_loop_queue_entry_missing_is_an_error() -> None:
-    from bt_interp import loads
+    from bt_interp import Status, loads
     from bt_interp.errors import BTError
 
-    tree = loads(xml_of('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>'))
+    text = xml_of('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>')
+    tree = loads(text)
+    assert tree.tick() is Status.FAILURE
+    (rec,) = tree.plugin_errors.values()
+    assert "reads blackboard entry 'q', which is not set" in rec.error.message
     with pytest.raises(BTError, match="'q'"):
-        tree.tick()
+        loads(text, strict=True).tick()
 
 
 def test_empty_script_succeeds() -> None:

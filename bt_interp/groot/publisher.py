@@ -32,6 +32,36 @@ from .treeinfo import _model_of, tree_info, write_tree_xml
 __all__ = ["Publisher", "GrootError", "require_extra"]
 
 
+class _NodeHooks:
+    """One node's injected pre/post tick callbacks (`Node._hooks`, run by `Node.execute_tick`)."""
+
+    __slots__ = ("pub", "uid")
+
+    def __init__(self, pub: "Publisher", uid: int) -> None:
+        self.pub = pub
+        self.uid = uid
+
+    def before(self, node: Any) -> Status | None:
+        """A substituted result (the node's own tick is skipped), or None."""
+        h = self.pub._pre.get(self.uid)
+        if h is not None:
+            st = node.status
+            if st is IDLE or st is RUNNING:
+                o = self.pub._run_hook(h, node)
+                if o is SUCCESS or o is FAILURE:
+                    return o
+        return None
+
+    def after(self, node: Any, s: Status) -> Status | None:
+        """The result that replaces `s`, or None."""
+        h = self.pub._post.get(self.uid)
+        if h is not None:
+            o = self.pub._run_hook(h, node)
+            if o is SUCCESS or o is FAILURE:
+                return o
+        return None
+
+
 class GrootError(RuntimeError):
     """The Groot2 publisher cannot start (missing extra, port in use)."""
 
@@ -133,7 +163,7 @@ class Publisher:
         self._lock = threading.Condition()
         self._pre: dict[int, _Hook] = {}
         self._post: dict[int, _Hook] = {}
-        self._wrapped: dict[int, Any] = {}   # uid -> the instance tick the hook wrapper replaced (or None)
+        self._wrapped: dict[int, Any] = {}   # uid -> the node's `_guarded` before its hooks were installed
         self._recording = False
         self._rec_t0 = 0.0
         self._transitions: collections.deque = collections.deque(maxlen=1000)
@@ -397,54 +427,27 @@ class Publisher:
             self._lock.notify_all()
 
     def _install(self, node) -> None:
-        """Wrap the node's tick (called with the lock held) with BT.CPP's pre/post tick callbacks,
-        in BT.CPP's order: scripted pre-conditions, pre-hook, tick, post-conditions, post-hook."""
+        """Give the node BT.CPP's pre/post tick callbacks (called with the lock held); its
+        `execute_tick` runs them in BT.CPP's order: scripted pre-conditions, pre-hook, tick,
+        post-conditions, post-hook."""
         uid = node.uid
         if uid in self._wrapped:
             return
-        self._wrapped[uid] = node.__dict__.get("tick")
-        pre, post, run = self._pre, self._post, self._run_hook
-
-        store = node._decided  # a substituted result is stored as the node's own
-
-        def with_pre(inner):
-            def ticked():
-                h = pre.get(uid)
-                if h is not None:
-                    st = node.status
-                    if st is IDLE or st is RUNNING:
-                        o = run(h, node)
-                        if o is SUCCESS or o is FAILURE:
-                            return store(o)  # substituted: the node's own tick is skipped
-                return inner()
-            return ticked
-
-        if node._wrapped and node._conds is not None:
-            from ..conditions import wrap  # the hook goes inside the node's scripted conditions
-            inner = wrap(node, with_pre(type(node).tick.__get__(node)))
-        else:
-            inner = with_pre(node.tick)
-
-        def tick():
-            s = inner()
-            h = post.get(uid)
-            if h is not None:
-                o = run(h, node)
-                if o is SUCCESS or o is FAILURE:
-                    s = store(o)
-            return s
-
-        node.tick = tick
+        self._wrapped[uid] = node.__dict__.get("_guarded")
+        node._hooks = _NodeHooks(self, uid)
+        node._guarded = True
 
     def _uninstall_if_unused(self, uid: int) -> None:
         if uid in self._pre or uid in self._post or uid not in self._wrapped:
             return
         node = self.info.by_uid[uid]
         previous = self._wrapped.pop(uid)
+        d = node.__dict__
+        d.pop("_hooks", None)
         if previous is None:
-            node.__dict__.pop("tick", None)
+            d.pop("_guarded", None)
         else:
-            node.tick = previous
+            d["_guarded"] = previous
 
     def _run_hook(self, hook: _Hook, node) -> Status:
         """The body of an injected callback (the ticking thread): announce, wait if a breakpoint."""

@@ -11,12 +11,8 @@ class _Constant(LeafNode):
 
     RESULT = SUCCESS
 
-    def tick(self):
-        s = self.RESULT
-        self.status = s
-        if self._last is not s:
-            self._note(s)
-        return s
+    def _tick(self):
+        return self.RESULT
 
 
 class AlwaysSuccess(_Constant):
@@ -44,7 +40,7 @@ class Sleep(LeafNode):
 
     STATE = (("until", 0.0),)
 
-    def tick(self):
+    def _tick(self):
         st = self.status
         if st is IDLE:
             msec = self._ports["msec"]
@@ -59,9 +55,6 @@ class Sleep(LeafNode):
             s = SUCCESS if self.ctx.clock.now() >= self.until - EPS else RUNNING
         else:
             s = st
-        self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
@@ -78,7 +71,7 @@ class SetBlackboard(LeafNode):
 
     STATE = (("raw_value", ""),)
 
-    def tick(self):
+    def _tick(self):
         key = self._ports.get("output_key")
         if key is None:
             raise LogicError(f"[{self.path}]: SetBlackboard needs output_key", self.loc)
@@ -91,9 +84,6 @@ class SetBlackboard(LeafNode):
             src = strip_pointer(raw)
             if src not in bb:
                 # BT.CPP creates the entry when the tree is built, empty: copying it fails
-                self.status = FAILURE
-                if self._last is not FAILURE:
-                    self._note(FAILURE)
                 return FAILURE
             value = bb[src]
         else:
@@ -107,9 +97,6 @@ class SetBlackboard(LeafNode):
                     raise LogicError(f"[{self.path}]: can't convert '{raw}' to the type of '{key}': {exc}",
                                      self.loc) from None
         bb[key] = value
-        self.status = SUCCESS
-        if self._last is not SUCCESS:
-            self._note(SUCCESS)
         return SUCCESS
 
 
@@ -120,14 +107,11 @@ class UnsetBlackboard(LeafNode):
     DESCRIPTION = "remove the blackboard entry key"
     PORTS = {"key": PortInfo("key", "input", str, description="key of the entry to remove")}
 
-    def tick(self):
+    def _tick(self):
         key = self._ports.get("key")
         if key.__class__ is _Pointer:
             key = key.read(self)
         self.blackboard.unset(key)
-        self.status = SUCCESS
-        if self._last is not SUCCESS:
-            self._note(SUCCESS)
         return SUCCESS
 
 

@@ -1,9 +1,11 @@
 """Runtime nodes: the base classes every built-in and plugin leaf derives from.
 
-A runtime node is built from an inert `NodeSpec` by `bt_interp.build`.  Its
-`tick()` is BT.CPP's `executeTick()`: it runs the node's logic and then records
-the status, except SKIPPED, which BT.CPP communicates to the parent but never
-stores (the node keeps its previous status).
+A runtime node is built from an inert `NodeSpec` by `bt_interp.build`.  One method,
+`Node.execute_tick()`, is BT.CPP's `TreeNode::executeTick()`: scripted pre-conditions,
+the Groot2 pre-hook, the node's own `_tick()`, storing the status (except SKIPPED, which
+BT.CPP communicates to the parent but never stores: the node keeps its previous status),
+reporting a change, post-conditions, the Groot2 post-hook.  Node classes only say what
+they decide (`_tick()`, `_halt()`); parents tick children with `child.execute_tick()`.
 
 `status` is BT.CPP's status exactly, IDLE resets included, because the
 built-ins' logic depends on it.  Tracing is separate: a node reports a status
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from ..errors import BTError
+from ..errors import BTError, ScriptError
 from ..model import SourceLoc
 from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
@@ -50,7 +52,29 @@ class TreeContext:
 
 
 class Node:
-    """Base of all runtime nodes."""
+    """Base of all runtime nodes, built-in or a plugin's own class.
+
+    The subclass contract (BT.CPP's `TreeNode`):
+
+    * implement `_tick(self) -> Status`: decide this tick's status and return it, nothing
+      else. Tick children with `child.execute_tick()`. Do not store `self.status` or
+      report changes: `execute_tick()` does that, with the scripted pre/post-conditions
+      (`_skipIf`, `_while`, `_successIf`, `_post`, ...), the Groot2 hooks and the trace
+      events, for every node alike. `self.status` is the status stored by the previous
+      tick (IDLE on the first one, or after a reset), which the rule may read;
+    * optionally `_halt(self)`: stop what the node is doing (close files, cancel a goal);
+      `halt()` calls it and sets the node IDLE, `halt_node()` adds `_onHalted`;
+    * an exception raised in `_tick()` is that node's problem: a tick-time error of ours
+      (`LogicError`, `PortReadError`, `ScriptError`, a bad result) and, for a plugin's
+      class, any exception becomes the node's FAILURE (reported once per node), or stops
+      the run with exit 3 under `--strict` (`ctx.on_error`);
+    * per-instance state goes in `STATE` (see below), ports in `PORTS`, the child count
+      in `CHILDREN`.
+
+    A class written before this contract, which overrides `tick()` itself, is adapted
+    when it is defined (`__init_subclass__`): its `tick` becomes its `_tick`, so it gets the
+    same bookkeeping instead of silently staying IDLE.
+    """
 
     #: BT.CPP registration ID
     ID = ""
@@ -61,12 +85,17 @@ class Node:
     #: children allowed: (min, max); max None = unbounded
     CHILDREN: tuple[int, int | None] = (0, 0)
     DESCRIPTION = ""
-    #: True once scripted conditions wrap `tick` on the instance
-    _wrapped = False
-    #: True once `bt_interp.fastpath` installed a generated `tick` on the instance
+    #: True when `execute_tick` must take its full path: the instance has scripted pre/post
+    #: conditions (`_conds`) or Groot2 hooks (`_hooks`)
+    _guarded = False
+    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance
     _fast = False
-    #: the compiled pre/post conditions (`bt_interp.conditions`), when the node has any
-    _conds = None
+    #: the compiled pre/post conditions (`bt_interp.conditions.Conditions`), when the node has any
+    _conds: Any = None
+    #: the Groot2 pre/post tick hooks (`bt_interp.groot.publisher`), while some are installed
+    _hooks: Any = None
+    #: True for a node of a plugin's own class: whatever its `_tick`/`_halt` raise is a plugin error
+    _contained = False
     #: a compiled `_onHalted` script, when the node has one
     _on_halted = None
     #: defaults for what most nodes never set: the builder assigns them per instance
@@ -136,24 +165,97 @@ class Node:
         return False
 
     # -- ticking ---------------------------------------------------------------
-    def tick(self) -> Status:  # pragma: no cover - every concrete node overrides it
-        raise NotImplementedError
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__.get("tick")
+        if own is not None and own is not Node.tick and "_tick" not in cls.__dict__:
+            # a class written against the old contract (it overrides `tick()` and returns a
+            # status): its tick is its rule body, so execute_tick() still does the bookkeeping
+            cls._tick = own  # type: ignore[method-assign]
+            cls.tick = Node.tick  # type: ignore[method-assign]
+
+    def tick(self) -> Status:
+        """Tick the node once: `execute_tick()` (kept as the short public name)."""
+        return self.execute_tick()
+
+    def execute_tick(self) -> Status:
+        """BT.CPP's `executeTick()`, the one place a node is ticked: pre-conditions, `_tick()`,
+        store the status (SKIPPED is returned, never stored), report a change, post-conditions.
+
+        `bt_interp.fastpath` may put a generated function equal to this one on an instance."""
+        if self._guarded:
+            return self._full_tick()
+        try:
+            s = self._tick()
+        except BaseException as exc:  # noqa: BLE001 - routed by _tick_error
+            s = self._tick_error(exc)
+        if s is not SKIPPED:
+            self.status = s
+        if s is not self._last:
+            self._note(s)
+        return s
+
+    def _full_tick(self) -> Status:
+        """`execute_tick` of a node with scripted conditions or Groot2 hooks, in BT.CPP's order:
+        pre-conditions, pre-hook, `_tick()`, store and report, post-conditions, post-hook."""
+        conds = self._conds
+        hooks = self._hooks
+        s = conds.before(self) if conds is not None else None
+        if s is None and hooks is not None:
+            s = hooks.before(self)
+        if s is None:
+            try:
+                s = self._tick()
+            except BaseException as exc:  # noqa: BLE001 - routed by _tick_error
+                s = self._tick_error(exc)
+        if s is not SKIPPED:
+            self.status = s
+        if s is not self._last:
+            self._note(s)
+        if conds is not None and (s is SUCCESS or s is FAILURE):
+            conds.after(self, s)
+        if hooks is not None:
+            o = hooks.after(self, s)
+            if o is not None:
+                s = self._decided(o)
+        return s
+
+    def _tick(self) -> Status:
+        """The node's own rule: this tick's status (see the class docstring)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _tick()")
+
+    def _tick_error(self, exc: BaseException) -> Status:
+        """An exception out of `_tick()`: a tick-time error of ours, or anything a plugin's own
+        class raised, goes to the tree's error policy (`_fail`); anything else is a bug of ours."""
+        if self._contained or isinstance(exc, TICK_ERRORS):
+            return self._fail(exc)
+        raise exc
+
+    def _halt(self) -> None:
+        """Stop whatever the node is doing (the subclass's part of `halt()`)."""
 
     def halt(self) -> None:
         """Stop whatever the node is doing and go IDLE (BT.CPP's `halt()`)."""
+        self._halt()
         self.status = IDLE
 
     def halt_node(self) -> None:
         """BT.CPP's `haltNode()`: `halt()` then the `_onHalted` script; reported as RUNNING -> IDLE."""
-        self.halt()
+        try:
+            self.halt()
+        except BaseException as exc:  # noqa: BLE001
+            if not self._contained:
+                raise
+            self._fail(exc)  # a plugin's own class failed to halt: report it, keep halting
+            self.status = IDLE
         if self._on_halted is not None:
             self._on_halted(self)
         if self._last is not IDLE:
             self._note(IDLE)
 
     def _decided(self, s: Status) -> Status:
-        """End a tick with `s` decided from outside the node's own tick (a pre/post-condition, a
-        Groot2 hook): store it (a SKIPPED node keeps its status) and report a change."""
+        """End a tick with `s` decided from outside the node's own tick (a Groot2 hook that
+        substitutes the result): store it (a SKIPPED node keeps its status) and report a change."""
         if s is not SKIPPED:
             self.status = s
         if s is not self._last:
@@ -269,6 +371,10 @@ class PortReadError(BTError):
     exit_code = 3
 
 
+#: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
+TICK_ERRORS: tuple[type[BaseException], ...] = (LogicError, PortReadError, ScriptError)
+
+
 def resolve_port_value(raw: str, info: PortInfo | None, port: str) -> Any:
     """Build-time: a constant (converted to the port type) or a `_Pointer` for `{key}`.
 
@@ -315,9 +421,8 @@ class ControlNode(Node):
                 c.halt_node()
             c.status = IDLE
 
-    def halt(self) -> None:
+    def _halt(self) -> None:
         self.reset_children()
-        self.status = IDLE
 
     def _idle_child(self) -> LogicError:
         return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
@@ -337,14 +442,23 @@ class DecoratorNode(Node):
             c.halt_node()
         c.status = IDLE
 
-    def halt(self) -> None:
+    def execute_tick(self) -> Status:
+        """BT.CPP's `DecoratorNode::executeTick`: the node's tick, then a child that completed
+        (SUCCESS/FAILURE) is set back to IDLE."""
+        s = Node.execute_tick(self)
+        c = self.children[0]
+        cs = c.status
+        if cs is SUCCESS or cs is FAILURE:
+            c.status = IDLE
+        return s
+
+    def _halt(self) -> None:
         self.reset_child()
-        self.status = IDLE
 
     def _idle_child(self) -> LogicError:
         return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
 
 
 __all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "LogicError",
-           "PortReadError", "resolve_port_value", "port_defaults", "IDLE", "RUNNING", "SUCCESS",
+           "PortReadError", "TICK_ERRORS", "resolve_port_value", "port_defaults", "IDLE", "RUNNING", "SUCCESS",
            "FAILURE", "SKIPPED", "Status"]

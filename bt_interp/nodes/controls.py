@@ -33,7 +33,7 @@ class _MemoryComposite(ControlNode):
 
     STATE = (("idx", 0), ("skipped", 0))
 
-    def tick(self):
+    def _tick(self):
         children = self.children
         n = len(children)
         go_on, stop = self.GO_ON, self.STOP
@@ -45,7 +45,7 @@ class _MemoryComposite(ControlNode):
         while idx < n:
             c = children[idx]
             prev = c.status
-            cs = c.tick()
+            cs = c.execute_tick()
             if cs is go_on:
                 idx += 1
                 if self.ASYNC and prev is IDLE and idx < n:
@@ -71,20 +71,16 @@ class _MemoryComposite(ControlNode):
             self.idx = 0
             self.skipped = 0
             s = SKIPPED if all_skipped else self.DONE
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
     def _stopped(self, idx: int) -> None:
         self.reset_children()
         self.idx = 0
 
-    def halt(self):
+    def _halt(self):
         self.idx = 0
         self.skipped = 0
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 class Sequence(_MemoryComposite):
@@ -125,8 +121,8 @@ class SequenceWithMemory(_MemoryComposite):
         self.idx = idx
         self.halt_children(idx)
 
-    def halt(self):
-        ControlNode.halt(self)
+    def _halt(self):
+        ControlNode._halt(self)
 
 
 class Fallback(_MemoryComposite):
@@ -164,13 +160,13 @@ class _Reactive(ControlNode):
     STOP = FAILURE
     DONE = SUCCESS
 
-    def tick(self):
+    def _tick(self):
         self.status = RUNNING
         go_on, stop = self.GO_ON, self.STOP
         all_skipped = True
         children = self.children
         for i, c in enumerate(children):
-            cs = c.tick()
+            cs = c.execute_tick()
             if cs is go_on:
                 all_skipped = False
             elif cs is RUNNING:
@@ -194,10 +190,6 @@ class _Reactive(ControlNode):
         else:
             self.reset_children()
             s = SKIPPED if all_skipped else self.DONE
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
@@ -256,7 +248,7 @@ class Parallel(ControlNode):
 
     STATE = (("completed", set), ("success", 0), ("failure", 0))
 
-    def tick(self):
+    def _tick(self):
         ps = self._ports
         succ_raw = ps["success_count"]
         fail_raw = ps["failure_count"]
@@ -280,7 +272,7 @@ class Parallel(ControlNode):
         s = None
         for i in range(n):
             if i not in completed:
-                cs = children[i].tick()
+                cs = children[i].execute_tick()
                 if cs is SKIPPED:
                     skipped += 1
                 elif cs is SUCCESS:
@@ -303,10 +295,6 @@ class Parallel(ControlNode):
                 break
         if s is None:
             s = SKIPPED if skipped == n else RUNNING
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
     def _clear(self):
@@ -314,9 +302,9 @@ class Parallel(ControlNode):
         self.success = 0
         self.failure = 0
 
-    def halt(self):
+    def _halt(self):
         self._clear()
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 class ParallelAll(ControlNode):
@@ -334,7 +322,7 @@ class ParallelAll(ControlNode):
 
     STATE = (("completed", set), ("failure", 0))
 
-    def tick(self):
+    def _tick(self):
         raw = self._ports["max_failures"]
         if raw.__class__ is _Pointer:
             raw = raw.read(self)
@@ -350,7 +338,7 @@ class ParallelAll(ControlNode):
         for i in range(n):
             if i in completed:
                 continue
-            cs = children[i].tick()
+            cs = children[i].execute_tick()
             if cs is SUCCESS:
                 completed.add(i)
             elif cs is FAILURE:
@@ -369,16 +357,12 @@ class ParallelAll(ControlNode):
             self.failure = 0
         else:
             s = RUNNING
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
-    def halt(self):
+    def _halt(self):
         self.completed.clear()
         self.failure = 0
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 class IfThenElse(ControlNode):
@@ -393,13 +377,13 @@ class IfThenElse(ControlNode):
 
     STATE = (("branch", 0),)
 
-    def tick(self):
+    def _tick(self):
         children = self.children
         n = len(children)
         self.status = RUNNING
         s = None
         if self.branch == 0:
-            cs = children[0].tick()
+            cs = children[0].execute_tick()
             if cs is RUNNING:
                 s = RUNNING
             elif cs is SUCCESS:
@@ -412,7 +396,7 @@ class IfThenElse(ControlNode):
             # SKIPPED: falls through to the error below, as in BT.CPP
         if s is None:
             if self.branch > 0:
-                bs = children[self.branch].tick()
+                bs = children[self.branch].execute_tick()
                 if bs is RUNNING:
                     s = RUNNING
                 else:
@@ -422,15 +406,11 @@ class IfThenElse(ControlNode):
             else:
                 raise LogicError(f"[{self.path}]: IfThenElse: the condition child returned "
                                  f"an unexpected status", self.loc)
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
-    def halt(self):
+    def _halt(self):
         self.branch = 0
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 class WhileDoElse(ControlNode):
@@ -443,11 +423,11 @@ class WhileDoElse(ControlNode):
     CHILDREN = (2, 3)
     DESCRIPTION = "reactive if/then/else: re-checks child 1 every tick"
 
-    def tick(self):
+    def _tick(self):
         children = self.children
         n = len(children)
         self.status = RUNNING
-        cs = children[0].tick()
+        cs = children[0].execute_tick()
         if cs is RUNNING:
             s = RUNNING
         else:
@@ -455,11 +435,11 @@ class WhileDoElse(ControlNode):
             if cs is SUCCESS:
                 if n == 3:
                     self.halt_child(2)
-                s = children[1].tick()
+                s = children[1].execute_tick()
             elif cs is FAILURE:
                 if n == 3:
                     self.halt_child(1)
-                    s = children[2].tick()
+                    s = children[2].execute_tick()
                 else:
                     s = FAILURE
             if s is not RUNNING:
@@ -467,10 +447,6 @@ class WhileDoElse(ControlNode):
         if s is IDLE:
             # the condition was SKIPPED: BT.CPP ends up setting IDLE, which it forbids
             raise LogicError(f"[{self.path}]: WhileDoElse: the condition child was skipped", self.loc)
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
@@ -532,7 +508,7 @@ class _Switch(ControlNode):
             return _as_string(value)
         return v
 
-    def tick(self):
+    def _tick(self):
         n_cases = self.CASES
         children = self.children
         if len(children) != n_cases + 1:
@@ -549,7 +525,7 @@ class _Switch(ControlNode):
                     break
         if self.running != -1 and self.running != match:
             self.halt_child(self.running)
-        s = children[match].tick()
+        s = children[match].execute_tick()
         if s is SKIPPED:
             self.running = -1
         elif s is RUNNING:
@@ -558,15 +534,11 @@ class _Switch(ControlNode):
             self.reset_children()
             self.running = -1
         # BT.CPP's Switch does not set itself RUNNING before ticking the child
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
-    def halt(self):
+    def _halt(self):
         self.running = -1
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 _UNSET = object()
@@ -610,14 +582,6 @@ class TryCatch(ControlNode):
 
     STATE = (("idx", 0), ("skipped", 0), ("in_catch", False))
 
-    def tick(self):
-        s = self._tick()
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
-        return s
-
     def _tick(self):
         children = self.children
         st = self.status
@@ -627,7 +591,7 @@ class TryCatch(ControlNode):
         self.status = RUNNING
         n_try = len(children) - 1
         if self.in_catch:
-            cs = children[-1].tick()
+            cs = children[-1].execute_tick()
             if cs is RUNNING:
                 return RUNNING
             self.reset_children()
@@ -635,7 +599,7 @@ class TryCatch(ControlNode):
             self.in_catch = False
             return FAILURE
         while self.idx < n_try:
-            cs = children[self.idx].tick()
+            cs = children[self.idx].execute_tick()
             if cs is RUNNING:
                 return RUNNING
             if cs is FAILURE:
@@ -656,18 +620,18 @@ class TryCatch(ControlNode):
         self.skipped = 0
         return SKIPPED if all_skipped else SUCCESS
 
-    def halt(self):
+    def _halt(self):
         catch_on_halt = self.input("catch_on_halt", False)
         children = self.children
         if catch_on_halt and not self.in_catch and self.status is not IDLE and len(children) >= 2:
             for i in range(len(children) - 1):
                 self.halt_child(i)
-            if children[-1].tick() is RUNNING:
+            if children[-1].execute_tick() is RUNNING:
                 self.halt_child(len(children) - 1)
         self.idx = 0
         self.skipped = 0
         self.in_catch = False
-        ControlNode.halt(self)
+        ControlNode._halt(self)
 
 
 CONTROLS = [Sequence, AsyncSequence, SequenceWithMemory, Fallback, AsyncFallback, ReactiveSequence,

@@ -1,7 +1,7 @@
 """Decorator nodes, with BehaviorTree.CPP 4.8 semantics (`src/decorators/*.cpp`).
 
 Every decorator ends its tick as BT.CPP's `DecoratorNode::executeTick` does: a
-child that completed (SUCCESS/FAILURE) is set back to IDLE.  The status
+child that completed (SUCCESS/FAILURE) is set back to IDLE (`DecoratorNode.execute_tick`).  The status
 mappings of the simple decorators are one table (`_MAPPED`), not one class each.
 """
 
@@ -11,29 +11,15 @@ from ..ports import PortInfo
 from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, _Pointer
 
 
-def _finish(node, s):
-    """The common end of a decorator's tick (BT.CPP `DecoratorNode::executeTick`: the node's
-    status is stored, then a completed child is reset, in that order, as Groot2 sees it)."""
-    if s is not SKIPPED:
-        node.status = s
-    c = node.children[0]
-    cs = c.status
-    if cs is SUCCESS or cs is FAILURE:
-        c.status = IDLE
-    if s is not node._last:
-        node._note(s)
-    return s
-
-
 class _Mapped(DecoratorNode):
     """A decorator that maps the child's completed status through a table."""
 
     MAP: dict = {}
 
-    def tick(self):
+    def _tick(self):
         self.status = RUNNING
         c = self.children[0]
-        cs = c.tick()
+        cs = c.execute_tick()
         s = self.MAP.get(cs, cs)
         if cs is SUCCESS or cs is FAILURE:
             if c.status is RUNNING:
@@ -41,10 +27,6 @@ class _Mapped(DecoratorNode):
             c.status = IDLE
         elif cs is IDLE:
             raise self._idle_child()
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
@@ -64,10 +46,10 @@ class KeepRunningUntilFailure(DecoratorNode):
     ID = "KeepRunningUntilFailure"
     DESCRIPTION = "re-tick the child while it succeeds; FAILURE when it fails"
 
-    def tick(self):
+    def _tick(self):
         self.status = RUNNING
         c = self.children[0]
-        cs = c.tick()
+        cs = c.execute_tick()
         if cs is FAILURE:
             self.reset_child()
             s = FAILURE
@@ -78,7 +60,7 @@ class KeepRunningUntilFailure(DecoratorNode):
             s = RUNNING
         else:  # SKIPPED/IDLE: BT.CPP returns its own (RUNNING) status
             s = self.status
-        return _finish(self, s)
+        return s
 
 
 class _Looping(DecoratorNode):
@@ -100,7 +82,7 @@ class _Looping(DecoratorNode):
         n = self._ports[self.PORT]
         return n.read(self) if n.__class__ is _Pointer else n
 
-    def tick(self):
+    def _tick(self):
         n = self._limit()
         again = self.AGAIN
         loop = self.count < n or n == -1
@@ -109,7 +91,7 @@ class _Looping(DecoratorNode):
         s = None
         while loop:
             prev = c.status
-            cs = c.tick()
+            cs = c.execute_tick()
             if cs is again:
                 self.count += 1
                 if self.REREAD:
@@ -136,11 +118,11 @@ class _Looping(DecoratorNode):
         if s is None:
             self.count = 0
             s = self.EXHAUSTED
-        return _finish(self, s)
+        return s
 
-    def halt(self):
+    def _halt(self):
         self.count = 0
-        DecoratorNode.halt(self)
+        DecoratorNode._halt(self)
 
 
 class Repeat(_Looping):
@@ -188,20 +170,20 @@ class RunOnce(DecoratorNode):
 
     STATE = (("done", False), ("result", IDLE))
 
-    def tick(self):
+    def _tick(self):
         if self.done:
             skip = self._ports["then_skip"]
             if skip.__class__ is _Pointer:
                 skip = skip.read(self, True)
             s = SKIPPED if skip else self.result
-            return _finish(self, s)
+            return s
         self.status = RUNNING
-        s = self.children[0].tick()
+        s = self.children[0].execute_tick()
         if s is SUCCESS or s is FAILURE:
             self.done = True
             self.result = s
             self.reset_child()
-        return _finish(self, s)
+        return s
 
 
 class Timeout(DecoratorNode):
@@ -218,7 +200,7 @@ class Timeout(DecoratorNode):
 
     STATE = (("started", False), ("deadline", 0.0))
 
-    def tick(self):
+    def _tick(self):
         clock = self.ctx.clock
         if not self.started:
             msec = self._ports["msec"]
@@ -231,16 +213,16 @@ class Timeout(DecoratorNode):
         if self.deadline is not None and c.status is RUNNING and clock.now() >= self.deadline - EPS:
             self.reset_child()
             self.started = False
-            return _finish(self, FAILURE)
-        cs = c.tick()
+            return FAILURE
+        cs = c.execute_tick()
         if cs is SUCCESS or cs is FAILURE:
             self.started = False
             self.reset_child()
-        return _finish(self, cs)
+        return cs
 
-    def halt(self):
+    def _halt(self):
         self.started = False
-        DecoratorNode.halt(self)
+        DecoratorNode._halt(self)
 
 
 class Delay(DecoratorNode):
@@ -253,7 +235,7 @@ class Delay(DecoratorNode):
 
     STATE = (("started", False), ("until", 0.0))
 
-    def tick(self):
+    def _tick(self):
         clock = self.ctx.clock
         if not self.started:
             msec = self._ports["delay_msec"]
@@ -263,16 +245,16 @@ class Delay(DecoratorNode):
             self.status = RUNNING
             self.until = clock.now() + msec / 1000.0
         if clock.now() >= self.until - EPS:
-            cs = self.children[0].tick()
+            cs = self.children[0].execute_tick()
             if cs is SUCCESS or cs is FAILURE:
                 self.started = False
                 self.reset_child()
-            return _finish(self, cs)
-        return _finish(self, RUNNING)
+            return cs
+        return RUNNING
 
-    def halt(self):
+    def _halt(self):
         self.started = False
-        DecoratorNode.halt(self)
+        DecoratorNode._halt(self)
 
 
 class SubTree(DecoratorNode):
@@ -284,16 +266,16 @@ class SubTree(DecoratorNode):
 
     STATE = (("subtree_id", ""),)
 
-    def tick(self):
+    def _tick(self):
         if self.status is IDLE:
             self.status = RUNNING
         c = self.children[0]
-        cs = c.tick()
+        cs = c.execute_tick()
         if cs is SUCCESS or cs is FAILURE:
             self.reset_child()
         elif cs is IDLE:
             raise self._idle_child()
-        return _finish(self, cs)
+        return cs
 
 
 DECORATORS = [Inverter, ForceSuccess, ForceFailure, KeepRunningUntilFailure, Repeat, RetryUntilSuccessful,

@@ -45,7 +45,7 @@ class FunctionCondition(LeafNode):
 
     STATE = (("call", None),)
 
-    def tick(self):
+    def _tick(self):
         try:
             r = self.call()
         except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
@@ -60,9 +60,6 @@ class FunctionCondition(LeafNode):
                     s = _RESULT[r]
                 except (KeyError, TypeError):
                     s = self._bad_result(r)
-        self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
     def _bad_result(self, r):
@@ -84,7 +81,7 @@ class GeneratorAction(LeafNode):
 
     STATE = (("call", None), ("gen", None))
 
-    def tick(self):
+    def _tick(self):
         st = self.status
         if st is IDLE:
             try:
@@ -111,9 +108,6 @@ class GeneratorAction(LeafNode):
         else:
             # completed and not reset by the parent: BT.CPP returns the same status again
             s = st
-        self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
     def _result(self, value):
@@ -128,10 +122,10 @@ class GeneratorAction(LeafNode):
                 return self._fail(_bad(self, value, "a generator action must `return` its result"))
             return self._fail(_bad(self, value, "an action must return a bool or Status"))
 
-    def halt(self):
+    def _halt(self):
         g = self.gen
         self.gen = None
-        self.status = IDLE
+        self.status = IDLE  # before the generator's cleanup runs, as a halt is reported
         if g is not None:
             try:
                 g.close()
@@ -140,28 +134,10 @@ class GeneratorAction(LeafNode):
 
 
 def contain(node):
-    """A node of a user's own class (`Registry.register_class`) is plugin code too: what its `tick`
-    or `halt` raises is a plugin error at that node (FAILURE, reported once), as for a function."""
-    inner_tick, inner_halt = node.tick, node.halt
-
-    def tick():
-        try:
-            return inner_tick()
-        except BaseException as exc:  # noqa: BLE001 - bt_interp's own stops pass through _fail
-            s = node._fail(exc)
-            node.status = s
-            if s is not node._last:
-                node._note(s)
-            return s
-
-    def halt():
-        try:
-            inner_halt()
-        except BaseException as exc:  # noqa: BLE001
-            node._fail(exc)
-            node.status = IDLE
-
-    node.tick, node.halt = tick, halt
+    """A node of a user's own class (`Registry.register_class`) is plugin code too: what its `_tick`
+    or `_halt` raises is a plugin error at that node (FAILURE, reported once), as for a function
+    (`Node._tick_error`, `Node.halt_node`)."""
+    node._contained = True
     return node
 
 

@@ -15,7 +15,6 @@ from ..ports import PortInfo, convert
 from ..status import Status
 from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError,
                    PortReadError, _Pointer)
-from .decorators import _finish
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..script import CompiledScript
@@ -60,12 +59,9 @@ class Script(_Scripted, LeafNode):
         else:
             super().prepare(spec)
 
-    def tick(self):
+    def _tick(self):
         if self.script is not None:
             self.script.run(self.blackboard)
-        self.status = SUCCESS
-        if self._last is not SUCCESS:
-            self._note(SUCCESS)
         return SUCCESS
 
 
@@ -77,11 +73,8 @@ class ScriptCondition(_Scripted, LeafNode):
     DESCRIPTION = "SUCCESS if the script evaluates to true"
     PORTS = {"code": PortInfo("code", "input", str, description="piece of code that must return true or false")}
 
-    def tick(self):
+    def _tick(self):
         s = SUCCESS if self.script.run_bool(self.blackboard) else FAILURE
-        self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
@@ -97,17 +90,17 @@ class Precondition(_Scripted, DecoratorNode):
 
     STATE = (("running", False),)
 
-    def tick(self):
+    def _tick(self):
         else_status = _returned_status(self, "else")
         if not self.running:
             self.running = self.script.run_bool(self.blackboard)
         if not self.running:
-            return _finish(self, else_status)
-        cs = self.children[0].tick()
+            return else_status
+        cs = self.children[0].execute_tick()
         if cs is SUCCESS or cs is FAILURE:
             self.reset_child()
             self.running = False
-        return _finish(self, cs)
+        return cs
 
 
 class _Loop(DecoratorNode):
@@ -128,7 +121,7 @@ class _Loop(DecoratorNode):
             return None
         return q
 
-    def tick(self):
+    def _tick(self):
         popped = False
         if self.status is IDLE:
             self.child_running = False
@@ -159,19 +152,19 @@ class _Loop(DecoratorNode):
                 if out.__class__ is _Pointer:
                     self.blackboard[out.key] = v
         if not popped and not self.child_running:
-            return _finish(self, _returned_status(self, "if_empty"))
+            return _returned_status(self, "if_empty")
         if self.status is IDLE:
             self.status = RUNNING
-        cs = self.children[0].tick()
+        cs = self.children[0].execute_tick()
         self.child_running = cs is RUNNING
         if cs is SUCCESS or cs is FAILURE:
             self.reset_child()
         s = FAILURE if cs is FAILURE else RUNNING
-        return _finish(self, s)
+        return s
 
-    def halt(self):
+    def _halt(self):
         self.child_running = False
-        DecoratorNode.halt(self)
+        DecoratorNode._halt(self)
 
 
 def _loop_class(name: str, item) -> type:
@@ -209,25 +202,25 @@ class _EntryUpdated(DecoratorNode):
 
     STATE = (("seen", 0), ("executing", False))
 
-    def tick(self):
+    def _tick(self):
         c = self.children[0]
         if self.executing:
-            s = c.tick()
+            s = c.execute_tick()
             self.executing = s is RUNNING
-            return _finish(self, s)
+            return s
         seq = self.blackboard.sequence_id(_entry_key(self))
         if seq is None:
-            return _finish(self, self.IF_NOT_UPDATED)
+            return self.IF_NOT_UPDATED
         prev, self.seen = self.seen, seq
         if prev == seq:
-            return _finish(self, self.IF_NOT_UPDATED)
-        s = c.tick()
+            return self.IF_NOT_UPDATED
+        s = c.execute_tick()
         self.executing = s is RUNNING
-        return _finish(self, s)
+        return s
 
-    def halt(self):
+    def _halt(self):
         self.executing = False
-        DecoratorNode.halt(self)
+        DecoratorNode._halt(self)
 
 
 class SkipUnlessUpdated(_EntryUpdated):
@@ -254,16 +247,13 @@ class WasEntryUpdated(LeafNode):
 
     STATE = (("seen", 0),)
 
-    def tick(self):
+    def _tick(self):
         seq = self.blackboard.sequence_id(_entry_key(self))
         if seq is None:
             s = FAILURE
         else:
             prev, self.seen = self.seen, seq
             s = SUCCESS if prev != seq else FAILURE
-        self.status = s
-        if s is not self._last:
-            self._note(s)
         return s
 
 
