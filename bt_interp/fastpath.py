@@ -1,24 +1,25 @@
-"""Specialised tick functions for the hot control nodes (generated Python, same semantics).
+"""The fast path: `execute_tick` compiled for the hot control nodes (generated Python, same semantics).
 
 The paper's trees are mostly Sequences and Fallbacks (reactive or not) over conditions
 and actions.  In the plain object design each child costs a method call plus attribute
 traffic on both sides.  Here, after a tree is built, each Sequence / Fallback /
-ReactiveSequence / ReactiveFallback (and the Async variants) with at most `MAX_CHILDREN`
-children gets a tick function generated for its exact shape:
+ReactiveSequence / ReactiveFallback (and the Async variants, SequenceWithMemory) gets a
+function equal to its `execute_tick` over its subtree, compiled from (the node's class, its
+children's kinds, its conditions):
 
-* plugin-function leaves (`FunctionCondition`, `FunctionAction` without scripted
-  conditions) and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called
-  directly and the leaf's status bookkeeping is done in place;
-* other children are called through their bound `tick`;
-* the loop over children is unrolled, so a memory node resumes with one comparison per
-  child, and "reset / halt the other children" is straight-line code.
+* the class's rule (`nodes.composite.CompositeRule`) is compiled by `nodes.composite`, the same
+  source that makes the class's own `_tick`: unrolled for the node's exact children when it has
+  at most `MAX_CHILDREN`, otherwise the loop form; the bookkeeping of `execute_tick` is appended;
+* plugin-function leaves (`FunctionCondition`, `FunctionAction`, also behind pure pre-conditions)
+  and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called directly and the
+  leaf's `execute_tick` is done in place (`_leaf`);
+* other children are called through their bound `execute_tick`;
+* a chain of single-child controls becomes one function (`_chain_factory`).
 
-The generated code is the class's `tick` (in `nodes/controls.py`) with those
-substitutions, nothing more; the differential tests against BT.CPP run through it.
-Sources are cached per shape. Nodes with more than `MAX_CHILDREN` children use a loop over
-pre-bound ticks instead of unrolled code. A `Tree` specialises itself before its second tick,
-so loading stays fast and a tree ticked once pays nothing.
-Set `BT_INTERP_NO_FASTPATH=1` to disable it (for comparison).
+Nothing here restates a rule: tests/test_fastpath_equivalence.py ticks random trees with the fast
+path on and off, and the differential tests against BT.CPP run through it. Sources are cached
+per shape. A `Tree` specialises itself before its second tick, so loading stays fast and a tree
+ticked once pays nothing. Set `BT_INTERP_NO_FASTPATH=1` to disable it (for comparison).
 """
 
 from __future__ import annotations
@@ -26,8 +27,9 @@ from __future__ import annotations
 import os
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
+from .nodes.composite import ENV, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
-                             Sequence)
+                             Sequence, SequenceWithMemory)
 from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition
 from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
 
@@ -37,8 +39,7 @@ ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 _CACHE: dict[tuple, object] = {}
 from .errors import ScriptError  # noqa: E402
 
-_ENV = {"RES": _RESULT, "ScriptError": ScriptError, "IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS,
-        "FAILURE": FAILURE, "SKIPPED": SKIPPED}
+_ENV = {**ENV, "RES": _RESULT, "ScriptError": ScriptError}
 
 
 def _kind(child) -> str:
@@ -165,20 +166,6 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
     return [f"{ind}cs = t{i}()"]
 
 
-def _reset_one(i: int, k: str, ind: str) -> list[str]:
-    if k == "N":
-        return [f"{ind}if c{i}.status is RUNNING:", f"{ind}    c{i}.halt_node()", f"{ind}c{i}.status = IDLE"]
-    return [f"{ind}c{i}.status = IDLE"]
-
-
-def _reset_all(kinds, ind: str, skip: int | None = None) -> list[str]:
-    out = []
-    for j, k in enumerate(kinds):
-        if j != skip:
-            out += _reset_one(j, k, ind)
-    return out
-
-
 def _epilogue() -> list[str]:
     return ["    if s is not SKIPPED:",
             "        node.status = s",
@@ -187,143 +174,9 @@ def _epilogue() -> list[str]:
             "    return s"]
 
 
-def _memory_source(kinds: tuple[str, ...], fallback: bool, asynch: bool) -> list[str]:
-    """Sequence / Fallback (and Async*): resume at the running child.
-
-    Two shapes need no memory at all, so they skip it: children that all answer at once
-    (plugin functions, AlwaysSuccess/Failure: never RUNNING, never SKIPPED), and a single
-    child (it is always the one to resume, and a skip completes the node in the same tick).
-    """
-    n = len(kinds)
-    go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
-    done = "FAILURE" if fallback else "SUCCESS"
-    # children that never run (functions, constants, guarded functions that may be SKIPPED):
-    # the node never returns RUNNING, so it needs no memory and every child is IDLE again
-    # when it returns
-    sync = not asynch and all(k in "LSFPG" for k in kinds)
-    can_skip = any(k in "PG" for k in kinds)
-    single = n == 1 and not sync
-    if sync:
-        # (a node whose children were all skipped returns SKIPPED and, as in BT.CPP, stays RUNNING)
-        L = (["    node.status = RUNNING", "    skipped = 0"] if can_skip else []) + ["    while True:"]
-    elif single:
-        L = ["    node.status = RUNNING", "    while True:"]
-    else:
-        L = ["    st = node.status",
-             "    if st is IDLE or st is SKIPPED:",
-             "        node.skipped = 0",
-             "    node.status = RUNNING",
-             "    idx = node.idx",
-             "    while True:"]
-    for i, k in enumerate(kinds):
-        if sync or single:
-            ind = "        "
-        else:
-            ind = "            "
-            L.append(f"        if idx <= {i}:")
-        if asynch and i < n - 1 and k == "N":
-            L.append(f"{ind}prev = c{i}.status")
-        L += _leaf(i, k, ind, store=not sync)
-        L.append(f"{ind}if cs is {go_on}:")
-        if asynch and i < n - 1:
-            if k == "N":
-                L.append(f"{ind}    if prev is IDLE:")
-                extra = "    "
-            else:
-                extra = ""  # a function leaf was IDLE before this tick: the async node yields
-            L += [f"{ind}    {extra}node.idx = {i + 1}",
-                  f"{ind}    {extra}s = RUNNING",
-                  f"{ind}    {extra}break"]
-        else:
-            L.append(f"{ind}    pass")
-        L.append(f"{ind}elif cs is {stop}:")
-        if not sync:
-            L += _reset_all(kinds, ind + "    ")
-        if not sync and not single:
-            L.append(f"{ind}    node.idx = 0")
-        L += [f"{ind}    s = {stop}", f"{ind}    break"]
-        if k == "N":
-            L += [f"{ind}elif cs is RUNNING:"]
-            if not single:
-                L.append(f"{ind}    node.idx = {i}")
-            L += [f"{ind}    s = RUNNING",
-                  f"{ind}    break",
-                  f"{ind}elif cs is SKIPPED:"]
-            if single:
-                L.append(f"{ind}    pass")
-            else:
-                L.append(f"{ind}    node.skipped += 1")
-            L += [f"{ind}else:",
-                  f"{ind}    s = node._tick_error(node._idle_child())",
-                  f"{ind}    break"]
-        elif k in ("P", "G"):
-            L += [f"{ind}elif cs is SKIPPED:",
-                  f"{ind}    {'skipped += 1' if sync else 'pass' if single else 'node.skipped += 1'}"]
-    if single:
-        L += ["        all_skipped = cs is SKIPPED"]
-    elif not sync:
-        L += [f"        all_skipped = node.skipped == {n}"]
-    if not sync:
-        L += _reset_all(kinds, "        ")
-    if sync:
-        L += [f"        s = SKIPPED if skipped == {n} else {done}" if can_skip else f"        s = {done}",
-              "        break"]
-    elif single:
-        L += [f"        s = SKIPPED if all_skipped else {done}", "        break"]
-    else:
-        L += ["        node.idx = 0",
-              "        node.skipped = 0",
-              f"        s = SKIPPED if all_skipped else {done}",
-              "        break"]
-    return L + _epilogue()
-
-
-def _reactive_source(kinds: tuple[str, ...], fallback: bool) -> list[str]:
-    """ReactiveSequence / ReactiveFallback: every child from the first on every tick."""
-    go_on, stop = ("FAILURE", "SUCCESS") if fallback else ("SUCCESS", "FAILURE")
-    done = "FAILURE" if fallback else "SUCCESS"
-    sync = all(k in "LSFPG" for k in kinds)  # then every child is IDLE again when the node returns
-    can_skip = any(k in "PG" for k in kinds)
-    L = ((["    node.status = RUNNING", "    all_skipped = True"] if can_skip else []) + ["    while True:"] if sync else
-         ["    node.status = RUNNING", "    all_skipped = True", "    while True:"])
-    ind = "        "
-    for i, k in enumerate(kinds):
-        L += _leaf(i, k, ind, store=not sync)
-        if sync:
-            L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
-            if can_skip:
-                L += [f"{ind}if cs is not SKIPPED:", f"{ind}    all_skipped = False"]
-            continue
-        L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False"]
-        L.append(f"{ind}elif cs is {stop}:")
-        L += _reset_all(kinds, ind + "    ")
-        L += [f"{ind}    s = {stop}", f"{ind}    break"]
-        if k == "N":
-            L.append(f"{ind}elif cs is RUNNING:")
-            L += _reset_all(kinds, ind + "    ", skip=i)
-            L += [f"{ind}    s = RUNNING", f"{ind}    break",
-                  f"{ind}elif cs is SKIPPED:",
-                  f"{ind}    if c{i}.status is RUNNING:",
-                  f"{ind}        c{i}.halt_node()",
-                  f"{ind}    c{i}.status = IDLE",
-                  f"{ind}else:",
-                  f"{ind}    s = node._tick_error(node._idle_child())",
-                  f"{ind}    break"]
-        elif k in ("P", "G"):
-            L += [f"{ind}elif cs is SKIPPED:", f"{ind}    c{i}.status = IDLE"]
-    if sync:
-        L += [f"{ind}s = SKIPPED if all_skipped else {done}" if can_skip else f"{ind}s = {done}", f"{ind}break"]
-    else:
-        L += _reset_all(kinds, ind)
-        L += [f"{ind}s = SKIPPED if all_skipped else {done}", f"{ind}break"]
-    return L + _epilogue()
-
-
-_SHAPES = {
-    Sequence: ("memory", False, False), AsyncSequence: ("memory", False, True),
-    Fallback: ("memory", True, False), AsyncFallback: ("memory", True, True),
-    ReactiveSequence: ("reactive", False, False), ReactiveFallback: ("reactive", True, False),
-}
+#: the classes whose rule (`nodes.composite.CompositeRule`) the fast path compiles
+_SHAPES = {cls: cls.RULE for cls in (Sequence, AsyncSequence, SequenceWithMemory, Fallback, AsyncFallback,
+                                     ReactiveSequence, ReactiveFallback)}
 
 
 _GUARD_PRELUDE = [
@@ -347,18 +200,19 @@ _GUARD_PRELUDE = [
 ]
 
 
-def _factory(cls, kinds: tuple[str, ...], guarded: bool = False):
-    """`guarded`: the node itself has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
+def _factory(cls, kinds: tuple[str, ...] | None, guarded: bool = False):
+    """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled),
+    or over any children (`kinds=None`: the loop form, for wide nodes); `guarded`: the node itself
+    has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
     fac = _CACHE.get(key)
     if fac is not None:
         return fac
-    shape, fallback, asynch = _SHAPES[cls]
-    body = _memory_source(kinds, fallback, asynch) if shape == "memory" else _reactive_source(kinds, fallback)
+    body = composite_source(_SHAPES[cls], kinds, _leaf)
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
-    for i, k in enumerate(kinds):
+    for i, k in enumerate(kinds or ()):
         params.append(f"c{i}")
         if k == "L":
             params.append(f"f{i}")
@@ -369,11 +223,12 @@ def _factory(cls, kinds: tuple[str, ...], guarded: bool = False):
         elif k == "G":
             params += [f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
     src = [f"def make({', '.join(params)}):", "  def tick():"]
-    src += ["  " + line for line in body]
+    src += ["  " + line for line in body + _epilogue()]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict = {}
-    exec(compile(code, f"<bt_interp.fastpath {cls.__name__}{kinds}>", "exec"), dict(_ENV), ns)
+    label = "loop" if kinds is None else "".join(kinds)
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {label}>", "exec"), dict(_ENV), ns)
     fac = ns["make"]
     fac.__source__ = code
     _CACHE[key] = fac
@@ -383,115 +238,6 @@ def _factory(cls, kinds: tuple[str, ...], guarded: bool = False):
 MAX_CHAIN = 40
 #: at most this many new shapes are compiled per tree; rarer shapes use the loop variants
 MAX_NEW_SHAPES = 48
-
-
-def _loop_reactive(node, fallback: bool):
-    """ReactiveSequence / ReactiveFallback over pre-bound child ticks (no code generation)."""
-    children = tuple(node.children)
-    ticks = tuple(c.execute_tick for c in children)
-    go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
-    done = FAILURE if fallback else SUCCESS
-
-    def reset(skip=-1):
-        for j, c in enumerate(children):
-            if j != skip:
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-
-    def tick():
-        node.status = RUNNING
-        all_skipped = True
-        for i, t in enumerate(ticks):
-            cs = t()
-            if cs is go_on:
-                all_skipped = False
-            elif cs is stop:
-                reset()
-                s = stop
-                break
-            elif cs is RUNNING:
-                reset(i)
-                s = RUNNING
-                break
-            elif cs is SKIPPED:
-                c = children[i]
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            else:
-                s = node._tick_error(node._idle_child())
-                break
-        else:
-            reset()
-            s = SKIPPED if all_skipped else done
-        if s is not SKIPPED:
-            node.status = s
-        if s is not node._last:
-            node._note(s)
-        return s
-
-    return tick
-
-
-def _wide_memory(node, fallback: bool, asynch: bool):
-    """Sequence / Fallback with more children than are worth unrolling: the class's loop over
-    pre-bound child ticks (no attribute lookup or bound-method creation per child)."""
-    children = tuple(node.children)
-    ticks = tuple(c.execute_tick for c in children)
-    n = len(children)
-    go_on, stop = (FAILURE, SUCCESS) if fallback else (SUCCESS, FAILURE)
-    done = FAILURE if fallback else SUCCESS
-
-    def reset():
-        for c in children:
-            if c.status is RUNNING:
-                c.halt_node()
-            c.status = IDLE
-
-    def tick():
-        st = node.status
-        if st is IDLE or st is SKIPPED:
-            node.skipped = 0
-        node.status = RUNNING
-        idx = node.idx
-        while idx < n:
-            prev = children[idx].status if asynch else None
-            cs = ticks[idx]()
-            if cs is go_on:
-                idx += 1
-                if asynch and prev is IDLE and idx < n:
-                    node.idx = idx
-                    s = RUNNING
-                    break
-            elif cs is stop:
-                reset()
-                node.idx = 0
-                s = stop
-                break
-            elif cs is RUNNING:
-                node.idx = idx
-                s = RUNNING
-                break
-            elif cs is SKIPPED:
-                idx += 1
-                node.skipped += 1
-            else:
-                s = node._tick_error(node._idle_child())
-                break
-        else:
-            all_skipped = node.skipped == n
-            reset()
-            node.idx = 0
-            node.skipped = 0
-            s = SKIPPED if all_skipped else done
-        if s is not SKIPPED:
-            node.status = s
-        if s is not node._last:
-            node._note(s)
-        return s
-
-    return tick
 
 
 def _chain_factory(length: int, kind: str):
@@ -591,10 +337,7 @@ def specialise(nodes) -> int:
         kinds = tuple(_kind(c) for c in children)
         guard = _single_guard(node)
         if len(children) > MAX_CHILDREN or (cls, kinds, guard is not None) not in allowed:
-            shape, fallback, asynch = _SHAPES[cls]
-            fast = (_wide_memory(node, fallback, asynch) if shape == "memory"
-                    else _loop_reactive(node, fallback))
-            _install(node, fast)
+            _install(node, _factory(cls, None)(node))  # the loop form: children through execute_tick
             count += 1
             continue
         args = [node]

@@ -208,10 +208,7 @@ class Node:
                 s = self._tick()
             except BaseException as exc:  # noqa: BLE001 - routed by _tick_error
                 s = self._tick_error(exc)
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
+        s = self._decided(s)
         if conds is not None and (s is SUCCESS or s is FAILURE):
             conds.after(self, s)
         if hooks is not None:
@@ -254,8 +251,8 @@ class Node:
             self._note(IDLE)
 
     def _decided(self, s: Status) -> Status:
-        """End a tick with `s` decided from outside the node's own tick (a Groot2 hook that
-        substitutes the result): store it (a SKIPPED node keeps its status) and report a change."""
+        """End a tick with `s` (`execute_tick`'s bookkeeping, for the full path and a Groot2 hook
+        that substitutes the result): store it (a SKIPPED node keeps its status), report a change."""
         if s is not SKIPPED:
             self.status = s
         if s is not self._last:

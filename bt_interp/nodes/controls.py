@@ -15,9 +15,37 @@ from __future__ import annotations
 
 from ..ports import PortInfo
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, _Pointer
+from .composite import CompositeRule, compile_tick
 
 
-class _MemoryComposite(ControlNode):
+class _Composite(ControlNode):
+    """Sequence, Fallback and their variants: one rule each, declared by the class attributes
+    below and compiled into the class's `_tick` when the class is defined (`nodes.composite`:
+    the fast path compiles the same rule, unrolled for a node's exact children)."""
+
+    REACTIVE = False
+    GO_ON = SUCCESS
+    STOP = FAILURE
+    DONE = SUCCESS
+    ASYNC = False
+    KEEP_POSITION = False
+    RULE: CompositeRule
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        rule = CompositeRule(cls.REACTIVE, cls.GO_ON, cls.STOP, cls.DONE, cls.ASYNC, cls.KEEP_POSITION)
+        cls.RULE = rule
+        if "_tick" not in cls.__dict__ and rule != getattr(cls.__mro__[1], "RULE", None):
+            tick = _TICKS.get(rule)
+            if tick is None:
+                tick = _TICKS[rule] = compile_tick(rule, cls.__name__)
+            cls._tick = tick
+
+
+_TICKS: dict[CompositeRule, object] = {}
+
+
+class _MemoryComposite(_Composite):
     """Sequence and Fallback: one algorithm, with the roles of SUCCESS and FAILURE swapped.
 
     Children are ticked left to right from the remembered one; GO_ON moves to the next child,
@@ -26,56 +54,7 @@ class _MemoryComposite(ControlNode):
     skipped). The Async variants return RUNNING after a child that was IDLE gave GO_ON.
     """
 
-    GO_ON = SUCCESS
-    STOP = FAILURE
-    DONE = SUCCESS
-    ASYNC = False
-
     STATE = (("idx", 0), ("skipped", 0))
-
-    def _tick(self):
-        children = self.children
-        n = len(children)
-        go_on, stop = self.GO_ON, self.STOP
-        st = self.status
-        if st is IDLE or st is SKIPPED:
-            self.skipped = 0
-        self.status = RUNNING
-        idx = self.idx
-        while idx < n:
-            c = children[idx]
-            prev = c.status
-            cs = c.execute_tick()
-            if cs is go_on:
-                idx += 1
-                if self.ASYNC and prev is IDLE and idx < n:
-                    self.idx = idx
-                    s = RUNNING
-                    break
-            elif cs is RUNNING:
-                self.idx = idx
-                s = RUNNING
-                break
-            elif cs is stop:
-                self._stopped(idx)
-                s = stop
-                break
-            elif cs is SKIPPED:
-                idx += 1
-                self.skipped += 1
-            else:
-                raise self._idle_child()
-        else:
-            all_skipped = self.skipped == n
-            self.reset_children()
-            self.idx = 0
-            self.skipped = 0
-            s = SKIPPED if all_skipped else self.DONE
-        return s
-
-    def _stopped(self, idx: int) -> None:
-        self.reset_children()
-        self.idx = 0
 
     def _halt(self):
         self.idx = 0
@@ -115,11 +94,8 @@ class SequenceWithMemory(_MemoryComposite):
 
     ID = "SequenceWithMemory"
     ASYNC = True
+    KEEP_POSITION = True
     DESCRIPTION = "Sequence that retries from the failed child instead of the first"
-
-    def _stopped(self, idx: int) -> None:
-        self.idx = idx
-        self.halt_children(idx)
 
     def _halt(self):
         ControlNode._halt(self)
@@ -148,7 +124,7 @@ class AsyncFallback(Fallback):
     DESCRIPTION = "Fallback that yields (returns RUNNING) between children"
 
 
-class _Reactive(ControlNode):
+class _Reactive(_Composite):
     """ReactiveSequence and ReactiveFallback: every child from the first on every tick.
 
     GO_ON goes on to the next child; RUNNING halts every other child and is returned; STOP
@@ -156,41 +132,7 @@ class _Reactive(ControlNode):
     reset all, DONE (SKIPPED if all were skipped).
     """
 
-    GO_ON = SUCCESS
-    STOP = FAILURE
-    DONE = SUCCESS
-
-    def _tick(self):
-        self.status = RUNNING
-        go_on, stop = self.GO_ON, self.STOP
-        all_skipped = True
-        children = self.children
-        for i, c in enumerate(children):
-            cs = c.execute_tick()
-            if cs is go_on:
-                all_skipped = False
-            elif cs is RUNNING:
-                for j, o in enumerate(children):
-                    if j != i:
-                        if o.status is RUNNING:
-                            o.halt_node()
-                        o.status = IDLE
-                s = RUNNING
-                break
-            elif cs is stop:
-                self.reset_children()
-                s = stop
-                break
-            elif cs is SKIPPED:
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            else:
-                raise self._idle_child()
-        else:
-            self.reset_children()
-            s = SKIPPED if all_skipped else self.DONE
-        return s
+    REACTIVE = True
 
 
 class ReactiveSequence(_Reactive):

@@ -83,21 +83,13 @@ class GeneratorAction(LeafNode):
 
     def _tick(self):
         st = self.status
-        if st is IDLE:
+        if st is IDLE or st is RUNNING:
             try:
-                g = self.call()
-                self.gen = g
+                if st is IDLE:
+                    g = self.gen = self.call()  # onStart
+                else:
+                    g = self.gen                # onRunning
                 next(g)
-                s = RUNNING
-            except StopIteration as stop:
-                self.gen = None
-                s = self._result(stop.value)
-            except BaseException as exc:  # noqa: BLE001
-                self.gen = None
-                s = self._fail(exc)
-        elif st is RUNNING:
-            try:
-                next(self.gen)
                 s = RUNNING
             except StopIteration as stop:
                 self.gen = None

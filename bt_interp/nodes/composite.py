@@ -1,0 +1,234 @@
+"""The rules of the Sequence and Fallback families, written once, compiled to Python.
+
+Sequence, Fallback, their Async variants and SequenceWithMemory resume at the running child
+("memory"); ReactiveSequence and ReactiveFallback start from the first child on every tick
+("reactive"). Each class only declares its rule (`CompositeRule`: the roles of SUCCESS and
+FAILURE, async, whether a stop keeps the position); `composite_source` turns a rule into the
+body of a tick function, in one of two forms:
+
+* the *loop* form (`kinds=None`): over `node.children`, any number of them, each ticked with
+  `child.execute_tick()`. It is the class's `_tick` (compiled when the class is defined);
+* the *unrolled* form, for one node's exact children (`kinds`, one letter per child, see
+  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`. The
+  fast path installs it, with `execute_tick`'s bookkeeping appended, as the node's
+  `execute_tick`.
+
+Both forms come from the same lines below, so the two cannot drift apart; the
+always-on property test (tests/test_fastpath_equivalence.py) ticks both on random trees.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple
+
+from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+
+#: the names the generated code uses
+ENV: dict[str, Any] = {"IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE,
+                       "SKIPPED": SKIPPED}
+
+#: kinds of children that answer at once (never RUNNING): plugin functions, constants,
+#: and guarded functions (which may also be SKIPPED)
+INSTANT = "LSFPG"
+GUARDED = "PG"
+
+#: `leaf(i, kind, indent, store) -> lines` ticks child i and leaves its status in `cs`
+Leaf = Callable[[int, str, str, bool], list[str]]
+
+
+class CompositeRule(NamedTuple):
+    """What distinguishes one composite from another."""
+
+    reactive: bool
+    #: the child status that goes on to the next child, the one that ends the node, the result
+    #: after the last child
+    go_on: Status
+    stop: Status
+    done: Status
+    #: RUNNING after a child that was IDLE gave `go_on` (the tree yields between children)
+    asynch: bool = False
+    #: on `stop`, halt the children from the stopped one on and resume there (SequenceWithMemory)
+    keep_position: bool = False
+
+
+def _reset_one(c: str, kind: str | None, ind: str) -> list[str]:
+    if kind is None or kind == "N":
+        return [f"{ind}if {c}.status is RUNNING:", f"{ind}    {c}.halt_node()", f"{ind}{c}.status = IDLE"]
+    return [f"{ind}{c}.status = IDLE"]  # an instant child never runs
+
+
+def _reset(kinds: tuple[str, ...] | None, ind: str, skip: int | None = None) -> list[str]:
+    if kinds is None:
+        if skip is None:
+            return [f"{ind}node.reset_children()"]
+        return [f"{ind}for j, o in enumerate(children):", f"{ind}    if j != i:",
+                *_reset_one("o", None, ind + "        ")]
+    out: list[str] = []
+    for j, k in enumerate(kinds):
+        if j != skip:
+            out += _reset_one(f"c{j}", k, ind)
+    return out
+
+
+def _idle_child(ind: str) -> list[str]:
+    # BT.CPP throws; the node's error policy makes it the node's FAILURE (or stops a strict run)
+    return [f"{ind}s = node._tick_error(node._idle_child())", f"{ind}break"]
+
+
+def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None) -> list[str]:
+    """The body (indented 4) of a function that leaves the node's status in `s`."""
+    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf)
+
+
+def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None) -> list[str]:
+    """Resume at the running child; `go_on` moves on; `stop` resets all (or, keeping the position,
+    the children from there) and is returned; SKIPPED moves on; after the last child reset all
+    and return `done` (SKIPPED if every child was skipped)."""
+    go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
+    loop = kinds is None
+    n = "n" if kinds is None else str(len(kinds))
+    # unrolled, two shapes need no memory: children that all answer at once (the node never
+    # returns RUNNING, every child is IDLE again when it returns, so their statuses need not
+    # even be stored), and a single child (always the one to resume)
+    sync = not loop and not rule.asynch and not rule.keep_position and all(k in INSTANT for k in kinds or ())
+    single = not loop and len(kinds or ()) == 1 and not sync
+    can_skip = loop or any(k in GUARDED for k in kinds or ())
+    if loop:
+        L = ["    children = node.children", "    n = len(children)"]
+    else:
+        L = []
+    if sync:
+        L += (["    node.status = RUNNING", "    skipped = 0"] if can_skip else []) + ["    while True:"]
+    elif single:
+        L += ["    node.status = RUNNING", "    while True:"]
+    else:
+        L += ["    st = node.status",
+              "    if st is IDLE or st is SKIPPED:",
+              "        node.skipped = 0",
+              "    node.status = RUNNING",
+              "    idx = node.idx",
+              "    while idx < n:" if loop else "    while True:"]
+    skip_count = "skipped += 1" if sync else "pass" if single else "node.skipped += 1"
+    for i, k in enumerate(kinds if kinds is not None else (None,)):
+        if loop:
+            ind = "        "
+            c, here, last = "c", "idx", None
+            L.append(f"{ind}c = children[idx]")
+        elif sync or single:
+            ind, c, here, last = "        ", f"c{i}", str(i), i == len(kinds or ()) - 1
+        else:
+            ind, c, here, last = "            ", f"c{i}", str(i), i == len(kinds or ()) - 1
+            L.append(f"        if idx <= {i}:")
+        ticks_running = k is None or k == "N"
+        if rule.asynch and not last and ticks_running:
+            L.append(f"{ind}prev = {c}.status")
+        L += [f"{ind}cs = {c}.execute_tick()"] if loop else leaf(i, k, ind, not sync)  # type: ignore[misc]
+        L.append(f"{ind}if cs is {go_on}:")
+        if loop:
+            L.append(f"{ind}    idx += 1")
+        if rule.asynch and not last:
+            # a child that was IDLE (an instant child always was) completed: yield
+            cond = ("prev is IDLE and idx < n" if loop else "prev is IDLE") if ticks_running else None
+            extra = "    " if cond else ""
+            if cond:
+                L.append(f"{ind}    if {cond}:")
+            L += [f"{ind}    {extra}node.idx = {'idx' if loop else i + 1}",
+                  f"{ind}    {extra}s = RUNNING",
+                  f"{ind}    {extra}break"]
+        elif not loop:
+            L.append(f"{ind}    pass")
+        L.append(f"{ind}elif cs is {stop}:")
+        if rule.keep_position:
+            L += [f"{ind}    node.idx = {here}"]
+            L += ([f"{ind}    node.halt_children(idx)"] if loop else
+                  [line for j, kj in enumerate(kinds or ()) if j >= i for line in _reset_one(f"c{j}", kj, ind + "    ")])
+        elif not sync:
+            L += _reset(kinds, ind + "    ")
+            if not single:
+                L.append(f"{ind}    node.idx = 0")
+        L += [f"{ind}    s = {stop}", f"{ind}    break"]
+        if ticks_running:
+            L.append(f"{ind}elif cs is RUNNING:")
+            if not single:
+                L.append(f"{ind}    node.idx = {here}")
+            L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:"]
+            if loop:
+                L.append(f"{ind}    idx += 1")
+            L += [f"{ind}    {skip_count}", f"{ind}else:", *_idle_child(ind + "    ")]
+        elif k in GUARDED:
+            L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {skip_count}"]
+    if loop:
+        L.append("    else:")
+    if single:
+        L += ["        all_skipped = cs is SKIPPED"]
+    elif not sync:
+        L += [f"        all_skipped = node.skipped == {n}"]
+    if not sync:
+        L += _reset(kinds, "        ")
+    if sync:
+        L += [f"        s = SKIPPED if skipped == {n} else {done}" if can_skip else f"        s = {done}"]
+    elif single:
+        L += [f"        s = SKIPPED if all_skipped else {done}"]
+    else:
+        L += ["        node.idx = 0",
+              "        node.skipped = 0",
+              f"        s = SKIPPED if all_skipped else {done}"]
+    return L + ([] if loop else ["        break"])
+
+
+def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None) -> list[str]:
+    """Every child from the first on every tick: `go_on` goes on; RUNNING halts every other child
+    and is returned; `stop` resets all and is returned; SKIPPED resets that child and goes on;
+    after the last child reset all and return `done` (SKIPPED if every child was skipped)."""
+    go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
+    loop = kinds is None
+    # unrolled, children that all answer at once need no resets: nothing can see their statuses
+    sync = not loop and all(k in INSTANT for k in kinds or ())
+    can_skip = loop or any(k in GUARDED for k in kinds or ())
+    ind = "        "
+    if loop:
+        L = ["    node.status = RUNNING", "    all_skipped = True", "    children = node.children",
+             "    for i, c in enumerate(children):"]
+    elif sync:
+        L = (["    node.status = RUNNING", "    all_skipped = True"] if can_skip else []) + ["    while True:"]
+    else:
+        L = ["    node.status = RUNNING", "    all_skipped = True", "    while True:"]
+    for i, k in enumerate(kinds if kinds is not None else (None,)):
+        c = "c" if loop else f"c{i}"
+        L += [f"{ind}cs = c.execute_tick()"] if loop else leaf(i, k, ind, not sync)  # type: ignore[misc]
+        if sync:
+            L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
+            if can_skip:
+                L += [f"{ind}if cs is not SKIPPED:", f"{ind}    all_skipped = False"]
+            continue
+        L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False", f"{ind}elif cs is {stop}:"]
+        L += _reset(kinds, ind + "    ")
+        L += [f"{ind}    s = {stop}", f"{ind}    break"]
+        if k is None or k == "N":
+            L.append(f"{ind}elif cs is RUNNING:")
+            L += _reset(kinds, ind + "    ", skip=i)
+            L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:",
+                  *_reset_one(c, None, ind + "    "), f"{ind}else:", *_idle_child(ind + "    ")]
+        elif k in GUARDED:
+            L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {c}.status = IDLE"]
+    if loop:
+        L.append("    else:")
+    if sync:
+        L += [f"{ind}s = SKIPPED if all_skipped else {done}" if can_skip else f"{ind}s = {done}", f"{ind}break"]
+    else:
+        L += _reset(kinds, ind)
+        L += [f"{ind}s = SKIPPED if all_skipped else {done}"] + ([] if loop else [f"{ind}break"])
+    return L
+
+
+def compile_tick(rule: CompositeRule, name: str) -> Callable[[Any], Status]:
+    """The loop form of `rule` as a `_tick(node)` method."""
+    code = "\n".join(["def _tick(node):", *composite_source(rule, None), "    return s"]) + "\n"
+    ns: dict[str, Any] = {}
+    exec(compile(code, f"<bt_interp.nodes.composite {name}>", "exec"), dict(ENV), ns)  # noqa: S102
+    tick: Callable[[Any], Status] = ns["_tick"]
+    tick.__source__ = code  # type: ignore[attr-defined]
+    return tick
+
+
+__all__ = ["CompositeRule", "composite_source", "compile_tick", "INSTANT", "GUARDED"]
