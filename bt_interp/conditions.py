@@ -26,12 +26,12 @@ PRE_ORDER = ("_failureIf", "_successIf", "_skipIf", "_while")
 _PRE_RESULT = {"_failureIf": FAILURE, "_successIf": SUCCESS, "_skipIf": SKIPPED}
 
 
-def compile_attr(spec: NodeSpec, attr: str):
+def compile_attr(spec: NodeSpec, attr: str) -> Any:
     from .script import compile_script
     return compile_script(spec.conditions[attr], spec.attr_loc(attr))
 
 
-def attach(node, spec: NodeSpec) -> None:
+def attach(node: Any, spec: NodeSpec) -> None:
     diags: list[Diagnostic] = []
     compiled = {}
     try:
@@ -97,7 +97,8 @@ class Conditions:
                     node.halt_node()
                     return SKIPPED
         except ScriptError as exc:
-            return node._fail(exc)  # type: ignore[no-any-return]
+            failed: Status = node._fail(exc)
+            return failed
         return None
 
     def after(self, node: Any, s: Status) -> None:
@@ -115,23 +116,24 @@ class Conditions:
             node._fail(exc)
 
 
-def _check(code, bb):
+def _check(code: Any, bb: Any) -> Callable[[], bool]:
     """A zero-argument condition check. A script without assignments only depends on the
     blackboard, so its value is kept until the tree's blackboards are written again."""
-    run_bool = code.run_bool
+    run_bool: Callable[[Any], bool] = code.run_bool
     if not code.pure:
         return lambda: run_bool(bb)
     version = bb.version
-    seen = [-1, False]
+    seen: list[Any] = [-1, False]  # [blackboard version, value]
 
-    def check():
+    def check() -> bool:
         v = version[0]
         if v != seen[0]:
             seen[1] = run_bool(bb)
             seen[0] = v
-        return seen[1]
-    check.state = seen  # the generated fast path reads and fills the same cache
-    check.run_bool = run_bool
+        value: bool = seen[1]
+        return value
+    check.state = seen  # type: ignore[attr-defined]  # the generated fast path fills the same cache
+    check.run_bool = run_bool  # type: ignore[attr-defined]
     return check
 
 

@@ -25,24 +25,26 @@ ticked once pays nothing. Set `BT_INTERP_NO_FASTPATH=1` to disable it (for compa
 from __future__ import annotations
 
 import os
+from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition
-from .status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS
+from .nodes.base import Node
+from .status import SKIPPED, Status
 
 MAX_CHILDREN = 8
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
-_CACHE: dict[tuple, object] = {}
+_CACHE: dict[tuple[Any, ...], Any] = {}
 from .errors import ScriptError  # noqa: E402
 
 _ENV = {**ENV, "RES": _RESULT, "ScriptError": ScriptError}
 
 
-def _kind(child) -> str:
+def _kind(child: Node) -> str:
     t = type(child)
     if child._hooks is not None:
         return "N"
@@ -62,7 +64,7 @@ def _kind(child) -> str:
     return "N"
 
 
-def _pure_guards(node):
+def _pure_guards(node: Node) -> tuple[tuple[Status, list[Any], Callable[[Any], bool]], ...] | None:
     """((result, state, run_bool), ...) for a node whose only conditions are pure
     _failureIf/_successIf/_skipIf scripts (checked while IDLE), else None."""
     conds = node._conds
@@ -98,33 +100,26 @@ def _guarded_leaf(i: int, ind: str, store: bool, single: bool = False) -> list[s
                 f"{ind}    if st[1] and cs is None:",
                 f"{ind}        cs = gres{i}"]
     else:
-        head = None
-    if head is not None:
-        return head + [f"{ind}if cs is None:",
-                       *["    " + line for line in _leaf(i, "L", ind, store)],
-                       f"{ind}else:",
-                       *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
-                       f"{ind}    if cs is not {c}._last:",
-                       f"{ind}        {c}._note(cs)"]
-    return [f"{ind}cs = None",
-            f"{ind}if {c}.status is IDLE:",
-            f"{ind}    v = ver{i}[0]",
-            f"{ind}    try:",
-            f"{ind}        for res, st, rb in g{i}:",
-            f"{ind}            if st[0] != v:",
-            f"{ind}                st[1] = rb(bb{i})",
-            f"{ind}                st[0] = v",
-            f"{ind}            if st[1]:",
-            f"{ind}                cs = res",
-            f"{ind}                break",
-            f"{ind}    except ScriptError as e:",
-            f"{ind}        cs = {c}._fail(e)",
-            f"{ind}if cs is None:",
-            *["    " + line for line in _leaf(i, "L", ind, store)],
-            f"{ind}else:",
-            *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
-            f"{ind}    if cs is not {c}._last:",
-            f"{ind}        {c}._note(cs)"]
+        head = [f"{ind}cs = None",
+                f"{ind}if {c}.status is IDLE:",
+                f"{ind}    v = ver{i}[0]",
+                f"{ind}    try:",
+                f"{ind}        for res, st, rb in g{i}:",
+                f"{ind}            if st[0] != v:",
+                f"{ind}                st[1] = rb(bb{i})",
+                f"{ind}                st[0] = v",
+                f"{ind}            if st[1]:",
+                f"{ind}                cs = res",
+                f"{ind}                break",
+                f"{ind}    except ScriptError as e:",
+                f"{ind}        cs = {c}._fail(e)"]
+    # not decided by a guard: the leaf's tick; decided: execute_tick's bookkeeping of the result
+    return head + [f"{ind}if cs is None:",
+                   *["    " + line for line in _leaf(i, "L", ind, store)],
+                   f"{ind}else:",
+                   *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
+                   f"{ind}    if cs is not {c}._last:",
+                   f"{ind}        {c}._note(cs)"]
 
 
 def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
@@ -200,15 +195,15 @@ _GUARD_PRELUDE = [
 ]
 
 
-def _factory(cls, kinds: tuple[str, ...] | None, guarded: bool = False):
+def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = False) -> Callable[..., Any]:
     """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled),
     or over any children (`kinds=None`: the loop form, for wide nodes); `guarded`: the node itself
     has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
-    fac = _CACHE.get(key)
+    fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
-    body = composite_source(_SHAPES[cls], kinds, _leaf)
+    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
@@ -226,13 +221,13 @@ def _factory(cls, kinds: tuple[str, ...] | None, guarded: bool = False):
     src += ["  " + line for line in body + _epilogue()]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns: dict = {}
+    ns: dict[str, Any] = {}
     label = "loop" if kinds is None else "".join(kinds)
     exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {label}>", "exec"), dict(_ENV), ns)
-    fac = ns["make"]
-    fac.__source__ = code
-    _CACHE[key] = fac
-    return fac
+    made: Callable[..., Any] = ns["make"]
+    made.__source__ = code  # type: ignore[attr-defined]
+    _CACHE[key] = made
+    return made
 
 
 MAX_CHAIN = 40
@@ -240,7 +235,7 @@ MAX_CHAIN = 40
 MAX_NEW_SHAPES = 48
 
 
-def _chain_factory(length: int, kind: str):
+def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
     """A chain of `length` single-child controls over one child of `kind`, in one function.
 
     With one child, Sequence, Fallback and their reactive and async variants all behave the
@@ -249,7 +244,7 @@ def _chain_factory(length: int, kind: str):
     code: every level's bookkeeping, no call per level.
     """
     key = ("chain", length, kind)
-    fac = _CACHE.get(key)
+    fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
     ind = "    "
@@ -273,22 +268,22 @@ def _chain_factory(length: int, kind: str):
     params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind == "N" else [])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns: dict = {}
+    ns: dict[str, Any] = {}
     exec(compile(code, f"<bt_interp.fastpath chain{length}{kind}>", "exec"), dict(_ENV), ns)
-    fac = ns["make"]
-    fac.__source__ = code
-    _CACHE[key] = fac
-    return fac
+    made: Callable[..., Any] = ns["make"]
+    made.__source__ = code  # type: ignore[attr-defined]
+    _CACHE[key] = made
+    return made
 
 
-def _chainable(node) -> bool:
+def _chainable(node: Node) -> bool:
     return (type(node) in _SHAPES and not node._guarded and node._hooks is None
             and len(node.children) == 1)
 
 
-def _chains(nodes) -> dict[int, list]:
+def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
     """Top-down: the chains of single-child controls (head id -> the chain's nodes)."""
-    chains: dict[int, list] = {}
+    chains: dict[int, list[Node]] = {}
     inner: set[int] = set()
     for node in nodes:  # preorder: a head comes before its chain
         if id(node) in inner or not _chainable(node):
@@ -302,14 +297,14 @@ def _chains(nodes) -> dict[int, list]:
     return chains
 
 
-def specialise(nodes) -> int:
+def specialise(nodes: list[Any]) -> int:
     """Install generated ticks on every eligible control node (children first). Returns how many."""
     if not ENABLED:
         return 0
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
     # compile the most common new shapes only, so a large, varied tree costs little
-    freq: dict[tuple, int] = {}
+    freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
         if cls in _SHAPES and 1 <= len(node.children) <= MAX_CHILDREN:
@@ -324,7 +319,7 @@ def specialise(nodes) -> int:
             continue
         chain = chains.get(id(node))
         if chain is not None:
-            x = chain[-1].children[0]
+            x: Any = chain[-1].children[0]
             k = _kind(x)
             extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else []
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
@@ -340,10 +335,11 @@ def specialise(nodes) -> int:
             _install(node, _factory(cls, None)(node))  # the loop form: children through execute_tick
             count += 1
             continue
-        args = [node]
+        args: list[Any] = [node]
         if guard is not None:
             res, state, rb = guard
             args += [state, rb, res, node.blackboard.version, node.blackboard]
+        c: Any
         for c, k in zip(children, kinds):
             args.append(c)
             if k == "L":
@@ -351,7 +347,7 @@ def specialise(nodes) -> int:
             elif k == "N":
                 args.append(c.execute_tick)
             elif k == "P":
-                ((res, state, rb),) = _pure_guards(c)
+                ((res, state, rb),) = _pure_guards(c) or ()
                 args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
             elif k == "G":
                 args += [c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
@@ -365,12 +361,12 @@ def specialise(nodes) -> int:
     return count
 
 
-def _single_guard(node):
+def _single_guard(node: Node) -> tuple[Status, list[Any], Callable[[Any], bool]] | None:
     guards = _pure_guards(node)
     return guards[0] if guards is not None and len(guards) == 1 else None
 
 
-def _install(node, fast) -> None:
+def _install(node: Any, fast: Callable[[], Status]) -> None:
     """A node with scripted conditions keeps them: the generated code is its `_tick`, which
     `execute_tick` runs between them (the generated epilogue then finds nothing to do)."""
     if node._guarded:
@@ -380,7 +376,7 @@ def _install(node, fast) -> None:
     node._fast = True
 
 
-def source_for(node) -> str | None:
+def source_for(node: Node) -> str | None:
     """The generated source behind a node's tick (for debugging), or None."""
     cls = type(node)
     if cls not in _SHAPES:
@@ -397,11 +393,11 @@ class disabled:
     """`with fastpath.disabled():` builds trees without generated ticks (e.g. to instrument
     every node's `tick`, which the generated code bypasses for inlined children)."""
 
-    def __enter__(self):
+    def __enter__(self) -> "disabled":
         global ENABLED
         self._prev, ENABLED = ENABLED, False
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         global ENABLED
         ENABLED = self._prev

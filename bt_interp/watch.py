@@ -23,9 +23,9 @@ way (the differential tests run both).
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
 
-from .status import IDLE
+from .status import IDLE, Status
 from .trace import StatusChange
 
 __all__ = ["add", "remove", "watching"]
@@ -36,10 +36,10 @@ class _Watch:
 
     __slots__ = ("tree", "listeners", "classes", "call")
 
-    def __init__(self, tree) -> None:
+    def __init__(self, tree: Any) -> None:
         self.tree = tree
         #: raw listeners, `fn(node, old, new)`, called from the ticking thread
-        self.listeners: list[Callable] = []
+        self.listeners: list[Callable[..., None]] = []
         self.classes: dict[type, type] = {}
         self.call: Callable[..., None] = _nothing
 
@@ -48,7 +48,7 @@ class _Watch:
         if len(fns) == 1:
             self.call = fns[0]
         else:
-            def fan_out(node, old, new) -> None:
+            def fan_out(node: Any, old: Status, new: Status) -> None:
                 for fn in fns:
                     fn(node, old, new)
             self.call = fan_out
@@ -79,7 +79,7 @@ class _Watch:
         tree._specialise_pending = fastpath.ENABLED
 
 
-def _nothing(node, old, new) -> None:
+def _nothing(node: Any, old: Status, new: Status) -> None:
     pass
 
 
@@ -92,7 +92,7 @@ class _StatusSetter:
     def __init__(self, w: _Watch) -> None:
         self.w = w
 
-    def __set__(self, node, new) -> None:
+    def __set__(self, node: Any, new: Status) -> None:
         d = node.__dict__
         old = d["status"]
         d["status"] = new
@@ -100,19 +100,19 @@ class _StatusSetter:
             self.w.call(node, old, new)
 
 
-def event_adapter(tree, fn: Callable[[StatusChange], None]) -> Callable:
+def event_adapter(tree: Any, fn: Callable[[StatusChange], None]) -> Callable[..., None]:
     """A raw listener that hands `fn` a `StatusChange` (what `tree.add_listener(fn, resets=True)` adds)."""
     ctx = tree.ctx
     now = ctx.clock.now
 
-    def raw(node, old, new) -> None:
+    def raw(node: Any, old: Status, new: Status) -> None:
         fn(StatusChange(ctx.tick_count, now(), node.path, node.node_id, node.name, old, new, node.uid, node.KIND))
 
     setattr(raw, "wraps", fn)  # noqa: B010 - remove() finds the adapter of `fn` by it
     return raw
 
 
-def _unspecialise(nodes) -> None:
+def _unspecialise(nodes: Any) -> None:
     """Take the generated fast-path ticks off (scripted conditions live in `execute_tick`)."""
     for node in nodes:
         if not node._fast:
@@ -123,12 +123,12 @@ def _unspecialise(nodes) -> None:
         d["_fast"] = False
 
 
-def watching(tree) -> bool:
+def watching(tree: Any) -> bool:
     w = getattr(tree, "_watch", None)
     return bool(w is not None and w.listeners)
 
 
-def add(tree, fn: Callable, *, raw: bool = False) -> None:
+def add(tree: Any, fn: Callable[..., None], *, raw: bool = False) -> None:
     """Watch every stored-status change: `fn(StatusChange)`, or with `raw=True` `fn(node, old, new)`
     (cheaper: bt_interp.groot's publisher and loggers use it)."""
     w = getattr(tree, "_watch", None)
@@ -140,7 +140,7 @@ def add(tree, fn: Callable, *, raw: bool = False) -> None:
         w.start()
 
 
-def remove(tree, fn) -> bool:
+def remove(tree: Any, fn: Any) -> bool:
     """Remove `fn` (raw or not); False when it was not a watching listener."""
     w = getattr(tree, "_watch", None)
     if w is None:

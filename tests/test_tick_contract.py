@@ -284,3 +284,20 @@ def test_a_plugins_own_class_that_raises_in_tick_or_halt_is_a_plugin_error():
     tree.blackboard["boom"] = True
     assert tree.tick() is S
     assert tree.plugin_errors["M/Breaks"].count == 2
+
+
+# -- the core is typed ---------------------------------------------------------------------------
+
+CORE = ["bt_interp/nodes", "bt_interp/fastpath.py", "bt_interp/conditions.py", "bt_interp/watch.py"]
+
+
+def test_mypy_strict_passes_on_the_tick_core(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent",
+                        f"--cache-dir={tmp_path / 'cache'}", "--no-error-summary", *CORE],
+                       cwd=repo, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr

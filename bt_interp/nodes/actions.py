@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
-from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
+from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, Status, _Pointer
 
 
 class _Constant(LeafNode):
@@ -11,7 +11,7 @@ class _Constant(LeafNode):
 
     RESULT = SUCCESS
 
-    def _tick(self):
+    def _tick(self) -> Status:
         return self.RESULT
 
 
@@ -39,8 +39,9 @@ class Sleep(LeafNode):
     PORTS = {"msec": PortInfo("msec", "input", int, description="milliseconds to wait")}
 
     STATE = (("until", 0.0),)
+    until: float
 
-    def _tick(self):
+    def _tick(self) -> Status:
         st = self.status
         if st is IDLE:
             msec = self._ports["msec"]
@@ -70,8 +71,9 @@ class SetBlackboard(LeafNode):
     }
 
     STATE = (("raw_value", ""),)
+    raw_value: str
 
-    def _tick(self):
+    def _tick(self) -> Status:
         key = self._ports.get("output_key")
         if key is None:
             raise LogicError(f"[{self.path}]: SetBlackboard needs output_key", self.loc)
@@ -107,7 +109,7 @@ class UnsetBlackboard(LeafNode):
     DESCRIPTION = "remove the blackboard entry key"
     PORTS = {"key": PortInfo("key", "input", str, description="key of the entry to remove")}
 
-    def _tick(self):
+    def _tick(self) -> Status:
         key = self._ports.get("key")
         if key.__class__ is _Pointer:
             key = key.read(self)

@@ -20,7 +20,7 @@ allocation, attribute chains and calls that are not needed.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from ..errors import BTError, ScriptError
 from ..model import SourceLoc
@@ -41,7 +41,7 @@ class TreeContext:
 
     __slots__ = ("clock", "vehicle", "strict", "emit", "on_error", "tree", "tick_count")
 
-    def __init__(self, clock, vehicle=None, strict: bool = False):
+    def __init__(self, clock: Any, vehicle: Any = None, strict: bool = False) -> None:
         self.clock = clock
         self.vehicle = vehicle
         self.strict = strict
@@ -101,7 +101,7 @@ class Node:
     #: defaults for what most nodes never set: the builder assigns them per instance
     uid = 0
     _ports: dict[str, Any] = {}
-    children: "list[Node] | tuple" = ()
+    children: "list[Node] | tuple[Node, ...]" = ()
     #: the NodeSpec a built node came from; its `loc` is looked up from it when first needed
     _spec = None
 
@@ -111,8 +111,17 @@ class Node:
     #: (`make_factory`), about 5x cheaper than the `__init__` chain.
     STATE: tuple[tuple[str, Any], ...] = ()
 
-    def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
-                 ports: dict[str, Any] | None = None, node_id: str | None = None, **state: Any):
+    #: set per instance by `__init__` or `make_factory`
+    name: str
+    path: str
+    ctx: TreeContext
+    blackboard: Any
+    status: Status
+    _last: Status
+    node_id: str
+
+    def __init__(self, name: str, path: str, ctx: TreeContext, blackboard: Any, loc: SourceLoc | None = None,
+                 ports: dict[str, Any] | None = None, node_id: str | None = None, **state: Any) -> None:
         self.name = name
         self.path = path
         self.ctx = ctx
@@ -138,11 +147,11 @@ class Node:
         return self.node_id
 
     @property
-    def clock(self):
+    def clock(self) -> Any:
         return self.ctx.clock
 
     @property
-    def vehicle(self):
+    def vehicle(self) -> Any:
         return self.ctx.vehicle
 
     def input(self, port: str, default: Any = _MISSING) -> Any:
@@ -273,7 +282,7 @@ class Node:
             raise exc
         return handler(self, exc)
 
-    def iter_nodes(self):
+    def iter_nodes(self) -> Iterator["Node"]:
         yield self
         for c in self.children:
             yield from c.iter_nodes()
@@ -294,7 +303,8 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
     if made is not None:
         return made
     if cls.__init__ is not Node.__init__:
-        def made(name, path, ctx, blackboard, spec, ports, node_id, cls=cls):
+        def made(name: str, path: str, ctx: TreeContext, blackboard: Any, spec: Any, ports: Any, node_id: str,
+                 cls: "type[Node]" = cls) -> Node:
             return cls(name, path, ctx, blackboard, spec.loc if spec is not None else None, ports=ports,
                        node_id=node_id)
     else:
@@ -322,7 +332,7 @@ class _SpecLoc:
     """`Node.loc` of a built node: its NodeSpec's location, looked up when first read (a
     non-data descriptor: nodes made by `Node.__init__` carry their own `loc`)."""
 
-    def __get__(self, node: "Node | None", owner: type | None = None):
+    def __get__(self, node: "Node | None", owner: type | None = None) -> Any:
         if node is None:
             return self
         spec = node._spec

@@ -75,6 +75,13 @@ def _idle_child(ind: str) -> list[str]:
     return [f"{ind}s = node._tick_error(node._idle_child())", f"{ind}break"]
 
 
+def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: Leaf | None) -> list[str]:
+    """Tick a child into `cs`: through its `execute_tick` (loop form), or as `leaf` compiles it."""
+    if kind is None or leaf is None:
+        return [f"{ind}cs = {c}.execute_tick()"]
+    return leaf(i, kind, ind, store)
+
+
 def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None) -> list[str]:
     """The body (indented 4) of a function that leaves the node's status in `s`."""
     return (_reactive if rule.reactive else _memory)(rule, kinds, leaf)
@@ -122,7 +129,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         ticks_running = k is None or k == "N"
         if rule.asynch and not last and ticks_running:
             L.append(f"{ind}prev = {c}.status")
-        L += [f"{ind}cs = {c}.execute_tick()"] if loop else leaf(i, k, ind, not sync)  # type: ignore[misc]
+        L += _tick_child(c, i, k, ind, not sync, leaf)
         L.append(f"{ind}if cs is {go_on}:")
         if loop:
             L.append(f"{ind}    idx += 1")
@@ -155,7 +162,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
             if loop:
                 L.append(f"{ind}    idx += 1")
             L += [f"{ind}    {skip_count}", f"{ind}else:", *_idle_child(ind + "    ")]
-        elif k in GUARDED:
+        elif k is not None and k in GUARDED:
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {skip_count}"]
     if loop:
         L.append("    else:")
@@ -195,7 +202,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
         L = ["    node.status = RUNNING", "    all_skipped = True", "    while True:"]
     for i, k in enumerate(kinds if kinds is not None else (None,)):
         c = "c" if loop else f"c{i}"
-        L += [f"{ind}cs = c.execute_tick()"] if loop else leaf(i, k, ind, not sync)  # type: ignore[misc]
+        L += _tick_child(c, i, k, ind, not sync, leaf)
         if sync:
             L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
             if can_skip:
@@ -209,7 +216,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
             L += _reset(kinds, ind + "    ", skip=i)
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:",
                   *_reset_one(c, None, ind + "    "), f"{ind}else:", *_idle_child(ind + "    ")]
-        elif k in GUARDED:
+        elif k is not None and k in GUARDED:
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {c}.status = IDLE"]
     if loop:
         L.append("    else:")

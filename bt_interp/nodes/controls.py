@@ -13,8 +13,10 @@ Each class states its rules; the code follows BT.CPP's, including its quirks:
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from ..ports import PortInfo
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, _Pointer
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, Status, _Pointer
 from .composite import CompositeRule, compile_tick
 
 
@@ -31,7 +33,7 @@ class _Composite(ControlNode):
     KEEP_POSITION = False
     RULE: CompositeRule
 
-    def __init_subclass__(cls, **kwargs):
+    def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         rule = CompositeRule(cls.REACTIVE, cls.GO_ON, cls.STOP, cls.DONE, cls.ASYNC, cls.KEEP_POSITION)
         cls.RULE = rule
@@ -39,10 +41,10 @@ class _Composite(ControlNode):
             tick = _TICKS.get(rule)
             if tick is None:
                 tick = _TICKS[rule] = compile_tick(rule, cls.__name__)
-            cls._tick = tick
+            cls._tick = tick  # type: ignore[method-assign,assignment]
 
 
-_TICKS: dict[CompositeRule, object] = {}
+_TICKS: dict[CompositeRule, Callable[[Any], Status]] = {}
 
 
 class _MemoryComposite(_Composite):
@@ -55,8 +57,10 @@ class _MemoryComposite(_Composite):
     """
 
     STATE = (("idx", 0), ("skipped", 0))
+    idx: int
+    skipped: int
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.idx = 0
         self.skipped = 0
         ControlNode._halt(self)
@@ -97,7 +101,7 @@ class SequenceWithMemory(_MemoryComposite):
     KEEP_POSITION = True
     DESCRIPTION = "Sequence that retries from the failed child instead of the first"
 
-    def _halt(self):
+    def _halt(self) -> None:
         ControlNode._halt(self)
 
 
@@ -189,8 +193,11 @@ class Parallel(ControlNode):
     }
 
     STATE = (("completed", set), ("success", 0), ("failure", 0))
+    completed: set[int]
+    success: int
+    failure: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         ps = self._ports
         succ_raw = ps["success_count"]
         fail_raw = ps["failure_count"]
@@ -239,12 +246,12 @@ class Parallel(ControlNode):
             s = SKIPPED if skipped == n else RUNNING
         return s
 
-    def _clear(self):
+    def _clear(self) -> None:
         self.completed.clear()
         self.success = 0
         self.failure = 0
 
-    def _halt(self):
+    def _halt(self) -> None:
         self._clear()
         ControlNode._halt(self)
 
@@ -263,8 +270,10 @@ class ParallelAll(ControlNode):
     }
 
     STATE = (("completed", set), ("failure", 0))
+    completed: set[int]
+    failure: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         raw = self._ports["max_failures"]
         if raw.__class__ is _Pointer:
             raw = raw.read(self)
@@ -301,7 +310,7 @@ class ParallelAll(ControlNode):
             s = RUNNING
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.completed.clear()
         self.failure = 0
         ControlNode._halt(self)
@@ -318,8 +327,9 @@ class IfThenElse(ControlNode):
     DESCRIPTION = "if child 1 succeeds tick child 2, else child 3 (or FAILURE)"
 
     STATE = (("branch", 0),)
+    branch: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         n = len(children)
         self.status = RUNNING
@@ -350,7 +360,7 @@ class IfThenElse(ControlNode):
                                  f"an unexpected status", self.loc)
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.branch = 0
         ControlNode._halt(self)
 
@@ -365,7 +375,7 @@ class WhileDoElse(ControlNode):
     CHILDREN = (2, 3)
     DESCRIPTION = "reactive if/then/else: re-checks child 1 every tick"
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         n = len(children)
         self.status = RUNNING
@@ -392,7 +402,7 @@ class WhileDoElse(ControlNode):
         return s
 
 
-def _to_int(s, enums):
+def _to_int(s: str, enums: dict[str, int] | None) -> int | None:
     if enums and s in enums:
         return enums[s]
     t = s
@@ -405,7 +415,7 @@ def _to_int(s, enums):
         return None
 
 
-def _to_real(s):
+def _to_real(s: str) -> float | None:
     t = s
     if not t or t[0] in "+ \t" or t.lower() in ("inf", "-inf", "nan", "infinity", "-infinity"):
         if t.lower() not in ("inf", "-inf", "nan", "infinity", "-infinity"):
@@ -416,7 +426,7 @@ def _to_real(s):
         return None
 
 
-def switch_equal(v1: str, v2: str, enums=None) -> bool:
+def switch_equal(v1: str, v2: str, enums: dict[str, int] | None = None) -> bool:
     """BT.CPP's `CheckStringEquality`: equal as strings, else as ints (enums too), else as reals."""
     if v1 == v2:
         return True
@@ -438,8 +448,9 @@ class _Switch(ControlNode):
     CASES = 0
 
     STATE = (("running", -1),)
+    running: int
 
-    def _read(self, name):
+    def _read(self, name: str) -> str | None:
         v = self._ports.get(name)
         if v is None:
             return None
@@ -448,9 +459,10 @@ class _Switch(ControlNode):
             if value is _UNSET:
                 return None
             return _as_string(value)
-        return v
+        constant: str = v  # converted to str at build time
+        return constant
 
-    def _tick(self):
+    def _tick(self) -> Status:
         n_cases = self.CASES
         children = self.children
         if len(children) != n_cases + 1:
@@ -478,7 +490,7 @@ class _Switch(ControlNode):
         # BT.CPP's Switch does not set itself RUNNING before ticking the child
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.running = -1
         ControlNode._halt(self)
 
@@ -486,7 +498,7 @@ class _Switch(ControlNode):
 _UNSET = object()
 
 
-def _as_string(value) -> str:
+def _as_string(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float) and value.is_integer():
@@ -523,8 +535,11 @@ class TryCatch(ControlNode):
                                        "if true, run the catch child when halted during the try block")}
 
     STATE = (("idx", 0), ("skipped", 0), ("in_catch", False))
+    idx: int
+    skipped: int
+    in_catch: bool
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         st = self.status
         if st is IDLE or st is SKIPPED:
@@ -562,7 +577,7 @@ class TryCatch(ControlNode):
         self.skipped = 0
         return SKIPPED if all_skipped else SUCCESS
 
-    def _halt(self):
+    def _halt(self) -> None:
         catch_on_halt = self.input("catch_on_halt", False)
         children = self.children
         if catch_on_halt and not self.in_catch and self.status is not IDLE and len(children) >= 2:

@@ -8,19 +8,19 @@ mappings of the simple decorators are one table (`_MAPPED`), not one class each.
 from __future__ import annotations
 
 from ..ports import PortInfo
-from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, _Pointer
+from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, Status, _Pointer
 
 
 class _Mapped(DecoratorNode):
     """A decorator that maps the child's completed status through a table."""
 
-    MAP: dict = {}
+    MAP: dict[Status, Status] = {}
 
-    def _tick(self):
+    def _tick(self) -> Status:
         self.status = RUNNING
         c = self.children[0]
         cs = c.execute_tick()
-        s = self.MAP.get(cs, cs)
+        s: Status = self.MAP.get(cs, cs)
         if cs is SUCCESS or cs is FAILURE:
             if c.status is RUNNING:
                 c.halt_node()
@@ -30,7 +30,7 @@ class _Mapped(DecoratorNode):
         return s
 
 
-def _mapped(name: str, mapping: dict, doc: str) -> type:
+def _mapped(name: str, mapping: dict[Status, Status], doc: str) -> type:
     return type(name, (_Mapped,), {"ID": name, "MAP": mapping, "__doc__": doc, "DESCRIPTION": doc})
 
 
@@ -46,7 +46,7 @@ class KeepRunningUntilFailure(DecoratorNode):
     ID = "KeepRunningUntilFailure"
     DESCRIPTION = "re-tick the child while it succeeds; FAILURE when it fails"
 
-    def _tick(self):
+    def _tick(self) -> Status:
         self.status = RUNNING
         c = self.children[0]
         cs = c.execute_tick()
@@ -77,12 +77,14 @@ class _Looping(DecoratorNode):
     REREAD = False  # BT.CPP's Retry reads num_attempts again after each failure
 
     STATE = (("count", 0),)
+    count: int
 
-    def _limit(self):
+    def _limit(self) -> int:
         n = self._ports[self.PORT]
-        return n.read(self) if n.__class__ is _Pointer else n
+        limit: int = n.read(self) if n.__class__ is _Pointer else n
+        return limit
 
-    def _tick(self):
+    def _tick(self) -> Status:
         n = self._limit()
         again = self.AGAIN
         loop = self.count < n or n == -1
@@ -120,7 +122,7 @@ class _Looping(DecoratorNode):
             s = self.EXHAUSTED
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.count = 0
         DecoratorNode._halt(self)
 
@@ -169,8 +171,10 @@ class RunOnce(DecoratorNode):
                                    "status returned once by the child")}
 
     STATE = (("done", False), ("result", IDLE))
+    done: bool
+    result: Status
 
-    def _tick(self):
+    def _tick(self) -> Status:
         if self.done:
             skip = self._ports["then_skip"]
             if skip.__class__ is _Pointer:
@@ -199,8 +203,10 @@ class Timeout(DecoratorNode):
                               "after a certain amount of time, halt() the child if it is still running")}
 
     STATE = (("started", False), ("deadline", 0.0))
+    started: bool
+    deadline: float | None
 
-    def _tick(self):
+    def _tick(self) -> Status:
         clock = self.ctx.clock
         if not self.started:
             msec = self._ports["msec"]
@@ -220,7 +226,7 @@ class Timeout(DecoratorNode):
             self.reset_child()
         return cs
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.started = False
         DecoratorNode._halt(self)
 
@@ -234,8 +240,10 @@ class Delay(DecoratorNode):
                                     "tick the child after a few milliseconds")}
 
     STATE = (("started", False), ("until", 0.0))
+    started: bool
+    until: float
 
-    def _tick(self):
+    def _tick(self) -> Status:
         clock = self.ctx.clock
         if not self.started:
             msec = self._ports["delay_msec"]
@@ -252,7 +260,7 @@ class Delay(DecoratorNode):
             return cs
         return RUNNING
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.started = False
         DecoratorNode._halt(self)
 
@@ -265,8 +273,9 @@ class SubTree(DecoratorNode):
     DESCRIPTION = "an instance of another tree, with its own (remapped) blackboard"
 
     STATE = (("subtree_id", ""),)
+    subtree_id: str
 
-    def _tick(self):
+    def _tick(self) -> Status:
         if self.status is IDLE:
             self.status = RUNNING
         c = self.children[0]

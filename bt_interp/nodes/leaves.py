@@ -17,8 +17,10 @@ Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.
 from __future__ import annotations
 
 from ..errors import BTError
+from typing import Any, Callable, Generator
+
 from ..status import Status
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode, Node
 
 # Status hashes by identity, so only the members themselves match (1 == True does not sneak in);
 # bools are tested with `is` before the lookup
@@ -33,7 +35,7 @@ class BadResult(BTError):
     result_contract = True
 
 
-def _bad(node, value, what: str) -> BadResult:
+def _bad(node: Any, value: Any, what: str) -> BadResult:
     return BadResult(f"node '{node.path}' returned {value!r}; {what}", node.loc,
                      hint="return True/False or Status.SUCCESS/Status.FAILURE"
                      + (", or make it a generator that yields while running" if "RUNNING" in what else ""))
@@ -44,8 +46,9 @@ class FunctionCondition(LeafNode):
     WHAT = "a condition must return a bool or Status.SUCCESS/FAILURE"
 
     STATE = (("call", None),)
+    call: Callable[[], Any]
 
-    def _tick(self):
+    def _tick(self) -> Status:
         try:
             r = self.call()
         except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
@@ -62,7 +65,7 @@ class FunctionCondition(LeafNode):
                     s = self._bad_result(r)
         return s
 
-    def _bad_result(self, r):
+    def _bad_result(self, r: Any) -> Status:
         return self._fail(_bad(self, r, self.WHAT))
 
 
@@ -70,7 +73,7 @@ class FunctionAction(FunctionCondition):
     KIND = "Action"
     WHAT = "an action must return a bool or Status.SUCCESS/FAILURE"
 
-    def _bad_result(self, r):
+    def _bad_result(self, r: Any) -> Status:
         if r is RUNNING:
             return self._fail(_bad(self, r, "a plain function action cannot return RUNNING"))
         return self._fail(_bad(self, r, self.WHAT))
@@ -80,8 +83,10 @@ class GeneratorAction(LeafNode):
     KIND = "Action"
 
     STATE = (("call", None), ("gen", None))
+    call: Callable[[], Any]
+    gen: Generator[Any, Any, Any] | None
 
-    def _tick(self):
+    def _tick(self) -> Status:
         st = self.status
         if st is IDLE or st is RUNNING:
             try:
@@ -102,7 +107,7 @@ class GeneratorAction(LeafNode):
             s = st
         return s
 
-    def _result(self, value):
+    def _result(self, value: Any) -> Status:
         if value is True:
             return SUCCESS
         if value is False:
@@ -114,7 +119,7 @@ class GeneratorAction(LeafNode):
                 return self._fail(_bad(self, value, "a generator action must `return` its result"))
             return self._fail(_bad(self, value, "an action must return a bool or Status"))
 
-    def _halt(self):
+    def _halt(self) -> None:
         g = self.gen
         self.gen = None
         self.status = IDLE  # before the generator's cleanup runs, as a halt is reported
@@ -125,7 +130,7 @@ class GeneratorAction(LeafNode):
                 self._fail(exc)
 
 
-def contain(node):
+def contain(node: Node) -> Node:
     """A node of a user's own class (`Registry.register_class`) is plugin code too: what its `_tick`
     or `_halt` raises is a plugin error at that node (FAILURE, reported once), as for a function
     (`Node._tick_error`, `Node.halt_node`)."""

@@ -9,27 +9,29 @@ build error located at the attribute.
 from __future__ import annotations
 
 from collections import deque
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..ports import PortInfo, convert
 from ..status import Status
-from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError,
+from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError, Node,
                    PortReadError, _Pointer)
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ..model import NodeSpec
     from ..script import CompiledScript
 
-def _returned_status(node, port: str) -> Status:
+def _returned_status(node: Node, port: str) -> Status:
     """The status port `port` (`else`, `if_empty`): converted when the tree was built (the
     port type is Status: an unknown name is a build error) or read from the blackboard.
     IDLE converts, as in BT.CPP, but a node may not return it: BT.CPP throws then too."""
-    value = node._ports.get(port)
+    value: Any = node._ports.get(port)
     if value.__class__ is _Pointer:
         value = value.read(node)
     if value is IDLE:
         raise LogicError(f"[{node.path}]: port '{port}' is IDLE, which a node may not return "
                          "(SUCCESS, FAILURE, SKIPPED or RUNNING)", node.loc)
-    return value
+    status: Status = value  # the port type is Status: converted at build time
+    return status
 
 
 class _Scripted:
@@ -38,7 +40,7 @@ class _Scripted:
     SCRIPT_PORT = "code"
     script: CompiledScript | None
 
-    def prepare(self, spec) -> None:
+    def prepare(self, spec: NodeSpec) -> None:
         from ..script import compile_script
         raw = spec.ports.get(self.SCRIPT_PORT, "")
         self.script = compile_script(raw, spec.attr_loc(self.SCRIPT_PORT))
@@ -51,7 +53,7 @@ class Script(_Scripted, LeafNode):
     DESCRIPTION = "run a script; SUCCESS"
     PORTS = {"code": PortInfo("code", "input", str, description="piece of code that can be parsed")}
 
-    def prepare(self, spec) -> None:
+    def prepare(self, spec: NodeSpec) -> None:
         # BT.CPP 4.8 never parses an empty `code` (it equals the "already loaded" script,
         # which starts empty): the node just succeeds. Any other script must parse.
         if spec.ports.get(self.SCRIPT_PORT, "") == "":
@@ -59,7 +61,7 @@ class Script(_Scripted, LeafNode):
         else:
             super().prepare(spec)
 
-    def _tick(self):
+    def _tick(self) -> Status:
         if self.script is not None:
             self.script.run(self.blackboard)
         return SUCCESS
@@ -72,8 +74,9 @@ class ScriptCondition(_Scripted, LeafNode):
     KIND = "Condition"
     DESCRIPTION = "SUCCESS if the script evaluates to true"
     PORTS = {"code": PortInfo("code", "input", str, description="piece of code that must return true or false")}
+    script: CompiledScript  # compiled by `prepare`, never empty
 
-    def _tick(self):
+    def _tick(self) -> Status:
         s = SUCCESS if self.script.run_bool(self.blackboard) else FAILURE
         return s
 
@@ -87,10 +90,12 @@ class Precondition(_Scripted, DecoratorNode):
     DESCRIPTION = "tick the child if the script is true, else return the status 'else'"
     PORTS = {"if": PortInfo("if", "input", str, description="the condition script"),
              "else": PortInfo("else", "input", Status, FAILURE, description="return status if condition is false")}
+    script: CompiledScript  # compiled by `prepare`, never empty
 
     STATE = (("running", False),)
+    running: bool
 
-    def _tick(self):
+    def _tick(self) -> Status:
         else_status = _returned_status(self, "else")
         if not self.running:
             self.running = self.script.run_bool(self.blackboard)
@@ -114,14 +119,16 @@ class _Loop(DecoratorNode):
     ITEM = str
 
     STATE = (("child_running", False), ("current", None))
+    child_running: bool
+    current: Any
 
-    def _static(self):
+    def _static(self) -> Any:
         q = self._ports.get("queue")
         if q is None or q.__class__ is _Pointer:
             return None
         return q
 
-    def _tick(self):
+    def _tick(self) -> Status:
         popped = False
         if self.status is IDLE:
             self.child_running = False
@@ -139,7 +146,7 @@ class _Loop(DecoratorNode):
                                         hint=f"write the queue first, e.g. a Script {q.key} := '1;2;3'")
                 if isinstance(value, str):
                     if self.current is None:
-                        self.current = deque(convert(value, list[self.ITEM]))
+                        self.current = deque(convert(value, list[self.ITEM]))  # type: ignore[name-defined]
                 else:
                     self.current = value  # deque or list: popped in place, shared with the blackboard
             cur = self.current
@@ -162,17 +169,17 @@ class _Loop(DecoratorNode):
         s = FAILURE if cs is FAILURE else RUNNING
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.child_running = False
         DecoratorNode._halt(self)
 
 
-def _loop_class(name: str, item) -> type:
+def _loop_class(name: str, item: type) -> type:
     return type(name, (_Loop,), {
         "ID": name, "ITEM": item, "__doc__": _Loop.__doc__,
         "DESCRIPTION": f"loop over a queue of {item.__name__} values",
         "PORTS": {
-            "queue": PortInfo("queue", "inout", list[item], description="the values, ';'-separated or an entry"),
+            "queue": PortInfo("queue", "inout", list[item], description="the values, ';'-separated or an entry"),  # type: ignore[valid-type]
             "if_empty": PortInfo("if_empty", "input", Status, SUCCESS,
                                  description="status to return if queue is empty: SUCCESS, FAILURE, SKIPPED"),
             "value": PortInfo("value", "output", item, description="the current value"),
@@ -186,7 +193,7 @@ LoopString = _loop_class("LoopString", str)
 LoopBool = _loop_class("LoopBool", bool)
 
 
-def _entry_key(node) -> str:
+def _entry_key(node: Node) -> str:
     v = node._ports.get("entry")
     if v is None:
         raise LogicError(f"missing port 'entry' in {node.path}", node.loc)
@@ -201,8 +208,10 @@ class _EntryUpdated(DecoratorNode):
     PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
 
     STATE = (("seen", 0), ("executing", False))
+    seen: int
+    executing: bool
 
-    def _tick(self):
+    def _tick(self) -> Status:
         c = self.children[0]
         if self.executing:
             s = c.execute_tick()
@@ -218,7 +227,7 @@ class _EntryUpdated(DecoratorNode):
         self.executing = s is RUNNING
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.executing = False
         DecoratorNode._halt(self)
 
@@ -246,8 +255,9 @@ class WasEntryUpdated(LeafNode):
     PORTS = {"entry": PortInfo("entry", "input", str, description="the blackboard entry to watch")}
 
     STATE = (("seen", 0),)
+    seen: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         seq = self.blackboard.sequence_id(_entry_key(self))
         if seq is None:
             s = FAILURE
