@@ -203,10 +203,12 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
-    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf, bound=kinds is None)  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
+    if kinds is None:
+        params += ["children", "ticks"]  # the loop form over pre-bound child ticks
     for i, k in enumerate(kinds or ()):
         params.append(f"c{i}")
         if k == "L":
@@ -332,7 +334,9 @@ def specialise(nodes: list[Any]) -> int:
         kinds = tuple(_kind(c) for c in children)
         guard = _single_guard(node)
         if len(children) > MAX_CHILDREN or (cls, kinds, guard is not None) not in allowed:
-            _install(node, _factory(cls, None)(node))  # the loop form: children through execute_tick
+            # the loop form, over the children's pre-bound execute_tick
+            children = tuple(children)
+            _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
             count += 1
             continue
         args: list[Any] = [node]

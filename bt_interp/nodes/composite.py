@@ -82,12 +82,14 @@ def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: L
     return leaf(i, kind, ind, store)
 
 
-def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None) -> list[str]:
-    """The body (indented 4) of a function that leaves the node's status in `s`."""
-    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf)
+def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None,
+                     bound: bool = False) -> list[str]:
+    """The body (indented 4) of a function that leaves the node's status in `s`. `bound` (loop
+    form only): `children` and their bound `ticks` are the function's free variables."""
+    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound)
 
 
-def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None) -> list[str]:
+def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool) -> list[str]:
     """Resume at the running child; `go_on` moves on; `stop` resets all (or, keeping the position,
     the children from there) and is returned; SKIPPED moves on; after the last child reset all
     and return `done` (SKIPPED if every child was skipped)."""
@@ -101,7 +103,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     single = not loop and len(kinds or ()) == 1 and not sync
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     if loop:
-        L = ["    children = node.children", "    n = len(children)"]
+        L = ([] if bound else ["    children = node.children"]) + ["    n = len(children)"]
     else:
         L = []
     if sync:
@@ -120,7 +122,8 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         if loop:
             ind = "        "
             c, here, last = "c", "idx", None
-            L.append(f"{ind}c = children[idx]")
+            if not bound or rule.asynch:
+                L.append(f"{ind}c = children[idx]")
         elif sync or single:
             ind, c, here, last = "        ", f"c{i}", str(i), i == len(kinds or ()) - 1
         else:
@@ -129,7 +132,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         ticks_running = k is None or k == "N"
         if rule.asynch and not last and ticks_running:
             L.append(f"{ind}prev = {c}.status")
-        L += _tick_child(c, i, k, ind, not sync, leaf)
+        L += [f"{ind}cs = ticks[idx]()"] if bound else _tick_child(c, i, k, ind, not sync, leaf)
         L.append(f"{ind}if cs is {go_on}:")
         if loop:
             L.append(f"{ind}    idx += 1")
@@ -183,7 +186,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     return L + ([] if loop else ["        break"])
 
 
-def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None) -> list[str]:
+def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool) -> list[str]:
     """Every child from the first on every tick: `go_on` goes on; RUNNING halts every other child
     and is returned; `stop` resets all and is returned; SKIPPED resets that child and goes on;
     after the last child reset all and return `done` (SKIPPED if every child was skipped)."""
@@ -193,7 +196,9 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
     sync = not loop and all(k in INSTANT for k in kinds or ())
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     ind = "        "
-    if loop:
+    if bound:
+        L = ["    node.status = RUNNING", "    all_skipped = True", "    for i, t in enumerate(ticks):"]
+    elif loop:
         L = ["    node.status = RUNNING", "    all_skipped = True", "    children = node.children",
              "    for i, c in enumerate(children):"]
     elif sync:
@@ -202,7 +207,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
         L = ["    node.status = RUNNING", "    all_skipped = True", "    while True:"]
     for i, k in enumerate(kinds if kinds is not None else (None,)):
         c = "c" if loop else f"c{i}"
-        L += _tick_child(c, i, k, ind, not sync, leaf)
+        L += [f"{ind}cs = t()"] if bound else _tick_child(c, i, k, ind, not sync, leaf)
         if sync:
             L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
             if can_skip:
@@ -215,6 +220,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
             L.append(f"{ind}elif cs is RUNNING:")
             L += _reset(kinds, ind + "    ", skip=i)
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:",
+                  *([f"{ind}    c = children[i]"] if bound else []),
                   *_reset_one(c, None, ind + "    "), f"{ind}else:", *_idle_child(ind + "    ")]
         elif k is not None and k in GUARDED:
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {c}.status = IDLE"]
