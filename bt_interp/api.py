@@ -12,6 +12,7 @@ from .build import build_tree
 from .errors import LoadError
 from .model import Document
 from .registry import Registry
+from .tickguard import guard
 from .tree import Tree, make_context
 
 
@@ -101,6 +102,7 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
             if explained != exc.diagnostics:
                 raise type(exc)(explained) from None
             raise
+        guard(nodes)  # a built-in's tick-time problem fails that node, as a plugin's does
         tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
         tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
         return tree

@@ -10,9 +10,14 @@ them into a compiler-style message::
          ^
       hint: did you mean 'GoToDepth'? (`btrun nodes` lists them)
 
-Two families, as in BehaviorTree.CPP: `LogicError`-like problems of the tree or
-code (load/build time, exit code 2) and run-time problems (a plugin raised,
-exit code 3 in strict mode).
+Two families, by *when* a problem is found:
+
+* build time (`LoadError`, `BuildError`, `RegistrationError`, a script that does not
+  parse): the tree cannot be loaded; `btrun` exits 2 and nothing flies;
+* tick time (`TickError`: `LogicError`, `PortReadError`, `BadResult`; a script that fails
+  while it runs; anything a plugin raises, wrapped once in `NodeExecutionError`): the node
+  where it happened returns FAILURE (reported once, the safety branch takes over) or, in
+  strict mode, the run stops with exit 3.  A tick-time problem is never a load error.
 """
 
 from __future__ import annotations
@@ -232,8 +237,11 @@ class NodeExecutionError(BTError):
             from .interrupts import safe_str
             msg = f"node '{node_path}' raised {type(original).__name__}: {safe_str(original)}"
             hint = then
-        #: what raised, for the user: "script error" when the node's script (a built-in) failed
-        self.label = "script error" if isinstance(original, ScriptError) else "plugin error"
+        #: what raised, for the user: "script error" when the node's script (a built-in) failed,
+        #: "port error" / "logic error" for the tree's own tick-time problems, else "plugin error"
+        self.label = ("script error" if isinstance(original, ScriptError) else
+                      "port error" if isinstance(original, PortReadError) else
+                      "logic error" if isinstance(original, LogicError) else "plugin error")
         super().__init__(msg, loc, hint=hint, code=self.label.replace(" ", "-"))
         self.node_path = node_path
         self.original = original
@@ -245,8 +253,37 @@ class ScriptError(BTError):
     exit_code = EXIT_LOAD
 
 
+class TickError(BTError):
+    """A problem found while the tree was ticking, not while it was loaded: the node returns
+    FAILURE (the tree's error policy, `Node._fail`) or, in strict mode, the run stops (exit 3)."""
+
+    exit_code = EXIT_PLUGIN
+
+
+class LogicError(TickError):
+    """The tree is used in a way BT.CPP forbids, found while ticking (a child returned IDLE, a
+    Parallel with fewer children than its thresholds...)."""
+
+
+class PortReadError(TickError):
+    """An input port could not be read at tick time (missing entry, unconvertible value)."""
+
+
+class BadResult(TickError):
+    """A plugin returned something that is not a result (only bool and Status are)."""
+
+    result_contract = True
+
+
+#: what a node may raise while it is ticked that is a problem of the tree or its data, not a
+#: bug of bt_interp: each one is a failure of that node (or exit 3 in strict mode).  A ScriptError
+#: raised while ticking is one (the script parsed at build time; it failed while it ran)
+TICK_TIME_ERRORS: tuple[type[BTError], ...] = (TickError, ScriptError)
+
+
 __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
-    "NodeExecutionError", "ScriptError", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
+    "NodeExecutionError", "ScriptError", "TickError", "LogicError", "PortReadError", "BadResult",
+    "TICK_TIME_ERRORS", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
 ]

@@ -254,9 +254,13 @@ def test_precondition_else_idle_is_an_error_not_a_status() -> None:
     from bt_interp import loads
     from bt_interp.errors import BTError
 
-    tree = loads(xml_of('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>'))
-    with pytest.raises(BTError, match="IDLE"):
-        tree.tick()
+    xml = xml_of('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>')
+    with pytest.raises(BTError, match="IDLE"):   # strict: the run stops, as BT.CPP's throws
+        loads(xml, strict=True).tick()
+    tree = loads(xml)                             # otherwise a tick-time error fails the node (issue 16)
+    seen: list = []
+    tree.add_error_listener(seen.append)
+    assert tree.tick().name == "FAILURE" and len(seen) == 1 and "IDLE" in seen[0].message
 
 
 def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
@@ -273,9 +277,13 @@ def test_loop_queue_entry_missing_is_an_error() -> None:
     from bt_interp import loads
     from bt_interp.errors import BTError
 
-    tree = loads(xml_of('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>'))
-    with pytest.raises(BTError, match="'q'"):
-        tree.tick()
+    xml = xml_of('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>')
+    with pytest.raises(BTError, match="'q'"):   # strict: the run stops, as BT.CPP's throws
+        loads(xml, strict=True).tick()
+    tree = loads(xml)                            # otherwise a tick-time error fails the node (issue 16)
+    seen: list = []
+    tree.add_error_listener(seen.append)
+    assert tree.tick().name == "FAILURE" and len(seen) == 1 and "'q'" in seen[0].message
 
 
 def test_empty_script_succeeds() -> None:

@@ -11,7 +11,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "bt_interp/resources.py",
-          "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py"]
+          "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py",
+          "bt_interp/tickguard.py"]
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> str:

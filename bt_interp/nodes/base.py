@@ -18,20 +18,18 @@ allocation, attribute chains and calls that are not needed.
 
 from __future__ import annotations
 
+from numbers import Real
 from typing import Any, Callable
 
-from ..errors import BTError
+from ..errors import LogicError, PortReadError  # their home is bt_interp.errors; imported here as before
 from ..model import SourceLoc
 from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 _MISSING = object()
+_NUMBER_TYPES = (int, float, bool)
 #: time comparisons tolerate float accumulation (ten 0.1 s ticks are one second)
 EPS = 1e-9
-
-
-class LogicError(BTError):
-    """The tree is used in a way BT.CPP forbids (a child returned IDLE, a wrong child count...)."""
 
 
 class TreeContext:
@@ -254,19 +252,20 @@ class _Pointer:
                 f"input port '{self.port}' of node '{node.path}' reads blackboard entry '{self.key}', "
                 f"which is not set", node.loc,
                 hint=f"set '{self.key}' before this node runs (SetBlackboard, a Script, or an output port)")
-        if self.type is not None and value.__class__ is str and self.type is not str:
-            try:
-                return convert(value, self.type)
-            except ConversionError as exc:
+        tp = self.type
+        if tp is not None and value.__class__ is not tp:
+            if value.__class__ is str:
+                if tp is not str:
+                    try:
+                        return convert(value, tp)
+                    except ConversionError as exc:
+                        raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
+                                            f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+            elif tp in _NUMBER_TYPES and not isinstance(value, Real):  # a plugin wrote a list where a number goes
                 raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
-                                    f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+                                    f"'{self.key}' = {value!r} is a {type(value).__name__}, not {tp.__name__}",
+                                    node.loc, hint=f"write a {tp.__name__} to '{self.key}'")
         return value
-
-
-class PortReadError(BTError):
-    """An input port could not be read at tick time (missing entry, unconvertible value)."""
-
-    exit_code = 3
 
 
 def resolve_port_value(raw: str, info: PortInfo | None, port: str) -> Any:

@@ -16,7 +16,7 @@ Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.
 
 from __future__ import annotations
 
-from ..errors import BTError
+from ..errors import BadResult  # its home is bt_interp.errors; imported here as before
 from ..status import Status
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
 
@@ -24,13 +24,6 @@ from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
 # bools are tested with `is` before the lookup
 _RESULT = {SUCCESS: SUCCESS, FAILURE: FAILURE}
 _RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
-
-
-class BadResult(BTError):
-    """A plugin returned something that is not a result (only bool and Status are)."""
-
-    exit_code = 3
-    result_contract = True
 
 
 def _bad(node, value, what: str) -> BadResult:
