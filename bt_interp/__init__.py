@@ -34,8 +34,8 @@ if _sys.argv and _sys.argv[0].replace("\\", "/").rsplit("/", 1)[-1] in ("btrun",
 from .api import build, load, loads
 from .blackboard import Blackboard
 from .clock import Clock, ManualClock, WallClock
-from .errors import (BTError, BuildError, Diagnostic, LoadError, NodeExecutionError, RegistrationError,
-                     ScriptError)
+from .errors import (BadResult, BTError, BuildError, Diagnostic, LoadError, LogicError, NodeExecutionError,
+                     PortReadError, RegistrationError, ScriptError, TickError)
 from .model import Document, NodeSpec, SourceLoc, TreeSpec
 from .ports import InOut, Output, OutputPort
 from .registry import Registry, action, condition
@@ -49,5 +49,6 @@ __all__ = [
     "Status", "Registry", "action", "condition", "load", "loads", "build", "Tree", "Blackboard",
     "Output", "InOut", "OutputPort", "Clock", "ManualClock", "WallClock", "StatusChange", "JsonlTrace",
     "BTError", "LoadError", "BuildError", "NodeExecutionError", "RegistrationError", "ScriptError",
+    "TickError", "LogicError", "PortReadError", "BadResult",
     "Diagnostic", "Document", "NodeSpec", "TreeSpec", "SourceLoc", "__version__",
 ]
