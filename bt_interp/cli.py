@@ -10,11 +10,12 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Sequence
+from contextlib import contextmanager
+from typing import Iterator, Sequence
 
 import click
 
-from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError, printable, safe_line, safe_lines
+from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
 
@@ -24,10 +25,14 @@ class DefaultGroup(click.Group):
 
     def parse_args(self, ctx, args):
         from .interrupts import end_startup
-        end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _guard reports
+        end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         return super().parse_args(ctx, args)
+
+    def invoke(self, ctx):
+        with _handled():                  # every subcommand, and its own argument parsing
+            return super().invoke(ctx)
 
 
 def _include_root_option(fn):
@@ -50,40 +55,40 @@ def _report(exc: BTError) -> int:
     return exc.exit_code
 
 
-def _guard(fn):
-    """Turn every bt_interp error into its message and exit code; nothing else escapes as a traceback."""
-    import functools
-
-    @functools.wraps(fn)
-    def wrapper(*a, **kw):
-        try:
-            return fn(*a, **kw)
-        except click.exceptions.Exit:
+@contextmanager
+def _handled() -> Iterator[None]:
+    """The one place that turns what a command raises into a message and an exit code (every
+    subcommand runs inside it, `DefaultGroup.invoke`): a bt_interp error says itself and exits
+    with its own code (2 load/usage, 3 a tick-time or plugin error that stopped a run), Ctrl-C
+    exits 128 + the signal, a closed stdout quietly, an unreadable file 2, and anything else is
+    a bug of bt_interp: exit 70 with a hint, never a traceback (unless BTRUN_DEBUG is set)."""
+    try:
+        yield
+    except click.exceptions.Exit:
+        raise
+    except click.ClickException:
+        raise
+    except BTError as exc:
+        sys.exit(_report(exc))
+    except KeyboardInterrupt as exc:
+        from .interrupts import Interrupted
+        signum = exc.signum if isinstance(exc, Interrupted) else 2
+        _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
+        sys.exit(128 + signum)
+    except BrokenPipeError:
+        # the reader of stdout went away (`btrun nodes | head -1`): stop quietly, as a shell's
+        # SIGPIPE would (btrun run keeps flying instead: see _Stdout)
+        _Stdout.echo("")
+        sys.exit(128 + 13)
+    except OSError as exc:
+        _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
+        sys.exit(EXIT_LOAD)
+    except Exception as exc:  # noqa: BLE001 - last line of defence: a clear message, not a traceback
+        if os.environ.get("BTRUN_DEBUG"):
             raise
-        except click.ClickException:
-            raise
-        except BTError as exc:
-            sys.exit(_report(exc))
-        except KeyboardInterrupt as exc:
-            from .interrupts import Interrupted
-            signum = exc.signum if isinstance(exc, Interrupted) else 2
-            _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
-            sys.exit(128 + signum)
-        except BrokenPipeError:
-            # the reader of stdout went away (`btrun nodes | head -1`): stop quietly, as a shell's
-            # SIGPIPE would (btrun run keeps flying instead: see _Stdout)
-            _Stdout.echo("")
-            sys.exit(128 + 13)
-        except OSError as exc:
-            _echo_err(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace(": : ", ": "))
-            sys.exit(EXIT_LOAD)
-        except Exception as exc:  # noqa: BLE001 - last line of defence: a clear message, not a traceback
-            if os.environ.get("BTRUN_DEBUG"):
-                raise
-            _echo_err(f"internal error: {type(exc).__name__}: {exc}\n"
-                      f"  hint: this is a bug in bt_interp; rerun with BTRUN_DEBUG=1 for the traceback")
-            sys.exit(70)
-    return wrapper
+        _echo_err(f"internal error: {type(exc).__name__}: {exc}\n"
+                  f"  hint: this is a bug in bt_interp; rerun with BTRUN_DEBUG=1 for the traceback")
+        sys.exit(EXIT_INTERNAL)
 
 
 @click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -136,7 +141,6 @@ def main():
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_include_root_option
-@_guard
 def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks,
             rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json, groot_port, groot_address,
             log_file, include_roots=()):
@@ -273,13 +277,7 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
                               on_plugin_error=plugin_error,
                               on_tick=narrative.on_tick if show_progress else None, registry=registry,
                               on_overrun=overrun, on_tree=attach)
-    except NodeExecutionError as exc:
-        if view is not None:
-            view.close()
-            view = None
-        _report(exc)
-        sys.exit(EXIT_PLUGIN)
-    finally:
+    finally:                              # (a strict-mode error goes on to _handled: exit 3)
         if view is not None:
             view.close()
         if report is not None:
@@ -352,7 +350,6 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @_include_root_option
-@_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
                  config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=()):
     """Check tree files (or directories of them) without running them.
@@ -501,7 +498,6 @@ def _gh_property(s: str) -> str:
 @click.option("--builtins/--no-builtins", default=True, show_default=True,
               help="Include BT.CPP built-in nodes. --no-builtins with --plugin: only the given plugins' nodes.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
-@_guard
 def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
     """List the node IDs the registry knows, with their ports.
 
@@ -531,7 +527,6 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
 @_include_root_option
-@_guard
 def show_cmd(file, tree_id, expand, include_roots=()):
     """Print a tree as a unicode outline (node IDs, names, ports).
 
@@ -559,7 +554,6 @@ def show_cmd(file, tree_id, expand, include_roots=()):
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
 @_include_root_option
-@_guard
 def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
@@ -619,7 +613,6 @@ def _loads_back(out: str, fmt: str, file: str) -> None:
 @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
 @click.option("--quiet", "-q", is_flag=True, help="Only the summary.")
-@_guard
 def replay_cmd(trace, plot, quiet):
     """Re-read a trace written with --trace: narrative, summary, plot.
 
@@ -659,7 +652,6 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
               help="The tree file the trace was recorded from (default: the one the trace names).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
-@_guard
 def export_cmd(trace, output, tree_file, plugins):
     """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
 
@@ -689,7 +681,6 @@ def export_cmd(trace, output, tree_file, plugins):
               help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @_include_root_option
-@_guard
 def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins, include_roots=()):
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
@@ -727,7 +718,6 @@ def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugi
 @click.option("--link-loss", metavar="START:DURATION",
               help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
 @click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")
-@_guard
 def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout, gcs_failsafe, link_loss, quiet):
     """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.
 
@@ -778,7 +768,6 @@ def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout,
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
 @_include_root_option
-@_guard
 def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh, include_roots=()):
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
@@ -831,7 +820,6 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
 @main.command("examples")
 @click.argument("folder", type=click.Path(file_okay=False), default="bt_examples")
 @click.option("--force", is_flag=True, help="Overwrite files that already exist.")
-@_guard
 def examples_cmd(folder, force):
     """Copy the shipped trees, scenarios, campaign plans and the AUV plugin into FOLDER to edit.
 

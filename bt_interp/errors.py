@@ -33,6 +33,8 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_LOAD = 2
 EXIT_PLUGIN = 3
+#: a bug of bt_interp itself (BSD's EX_SOFTWARE); nothing a user's file or plugin does gives it
+EXIT_INTERNAL = 70
 
 
 # C0 and C1 controls, DEL, line/paragraph separators and the bidirectional overrides
@@ -282,7 +284,7 @@ TICK_TIME_ERRORS: tuple[type[BTError], ...] = (TickError, ScriptError)
 
 
 __all__ = [
-    "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN",
+    "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN", "EXIT_INTERNAL",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
     "NodeExecutionError", "ScriptError", "TickError", "LogicError", "PortReadError", "BadResult",
     "TICK_TIME_ERRORS", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
