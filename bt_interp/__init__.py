@@ -11,25 +11,10 @@ The public API::
     status = tree.tick()
 """
 
-import signal as _signal
-import sys as _sys
+from ._startup import _startup_sigint, install as _install_startup_sigint
+from ._version import __version__
 
-
-def _startup_sigint(signum: int, frame: object) -> None:  # pragma: no cover - runs in a process about to end
-    """btrun's SIGINT handler while its modules import (see bt_interp.interrupts.end_startup)."""
-    import os
-    try:
-        _sys.stderr.write("interrupted\n")
-        _sys.stderr.flush()
-    finally:
-        os._exit(128 + signum)
-
-
-if _sys.argv and _sys.argv[0].replace("\\", "/").rsplit("/", 1)[-1] in ("btrun", "btrun.exe", "btrun-script.py") \
-        and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
-    # imported by the btrun command, first thing: a Ctrl-C during the imports below exits with
-    # "interrupted" and 130 instead of an import-time traceback (only builtin modules so far)
-    _signal.signal(_signal.SIGINT, _startup_sigint)
+_install_startup_sigint()  # first thing: a Ctrl-C while the modules below import exits 130, quietly
 
 from .api import build, load, loads
 from .blackboard import Blackboard
@@ -42,8 +27,6 @@ from .registry import Registry, action, condition
 from .status import Status
 from .trace import JsonlTrace, StatusChange
 from .tree import Tree
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Status", "Registry", "action", "condition", "load", "loads", "build", "Tree", "Blackboard",

@@ -2,43 +2,17 @@
 
 from __future__ import annotations
 
-import gc
 import os
-from contextlib import contextmanager
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from .blackboard import Blackboard
 from .build import build_tree
 from .errors import LoadError
+from .gcpause import no_gc as _no_gc
 from .model import Document
 from .registry import Registry
 from .tickguard import guard
 from .tree import Tree, make_context
-
-
-@contextmanager
-def _no_gc() -> Iterator[None]:
-    """Loading a large tree allocates tens of thousands of objects that all survive.
-
-    The cyclic GC would rescan them all many times over while they are made, and once more on
-    the first allocation after it is re-enabled (every one of them is still in the youngest
-    generation): 10-20 ms for a 10,000-node tree.  So the GC is paused meanwhile, and at the
-    end the survivors go straight to the oldest generation (`gc.freeze()` then `gc.unfreeze()`
-    moves every tracked object there without scanning it), which is where a collection would
-    have put them anyway.  They are still collected when the tree is dropped (at the next full
-    collection).  When the process already keeps objects frozen (`btrun`, campaign workers),
-    unfreezing would undo that, so the GC is only re-enabled.
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            if not gc.get_freeze_count():
-                gc.freeze()
-                gc.unfreeze()
-            gc.enable()
 
 
 def loads(text: str | bytes, registry: Registry | None = None, format: str = "xml", *,

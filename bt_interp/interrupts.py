@@ -112,7 +112,7 @@ def handle_signals(signals: tuple[int, ...] = STOP_SIGNALS) -> Iterator[SignalSt
 def end_startup() -> None:
     """btrun's CLI is running: give SIGINT back to Python's handler (a KeyboardInterrupt that the
     CLI reports), replacing the quiet exit `bt_interp/__init__` installed for its imports."""
-    from . import _startup_sigint
+    from ._startup import _startup_sigint
     if signal.getsignal(signal.SIGINT) is _startup_sigint:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 

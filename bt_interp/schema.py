@@ -1,7 +1,7 @@
 """JSON Schema checks of tree files, reported at file:line:col.
 
 One schema, `schemas/tree.schema.json`, describes the model behind both
-formats in its YAML form (`bt_interp.formats.yaml.to_data`).  A YAML file is
+formats in its YAML form (`bt_interp.formats.data.to_data`).  A YAML file is
 validated as written (so hand-written mistakes are caught before the model is
 built); an XML file is validated in that same form after parsing.  Each error
 is reported at the line and column of the offending node, attribute or key,
@@ -366,7 +366,7 @@ def validate_document(doc: Document, shapes: Sequence[NodeSpec] | None = None) -
     shape's node (children emptied) are, which checks a 10,000-node file through a few hundred
     nodes.  Problems are always found and reported from the whole document.
     """
-    from .formats.yaml import node_to_data, to_data
+    from .formats.data import node_to_data, to_data
 
     if shapes is not None and shapes_decide():
         node_ok, top_ok = _fast("tree", "node"), _fast("tree")

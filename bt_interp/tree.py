@@ -7,15 +7,11 @@ from typing import Any, Callable, Iterator
 from .blackboard import Blackboard
 from .clock import WallClock
 from .errors import NodeExecutionError
+from .gcpause import no_gc as _no_gc
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
 from .trace import StatusChange
-
-
-def _no_gc():
-    from .api import _no_gc as ctx
-    return ctx()
 
 
 class PluginErrorRecord:

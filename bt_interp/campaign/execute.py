@@ -25,13 +25,16 @@ import threading
 import time
 import traceback
 from multiprocessing.connection import wait as mp_wait
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 #: parent-side grace beyond the per-run wall limit before a silent worker counts as hung
 HANG_GRACE = 10.0
 
 
 from ..interrupts import RunStop
+
+if TYPE_CHECKING:
+    from .plan import Plan, RunSpec
 
 
 class WallLimit(RunStop):
@@ -222,6 +225,16 @@ def _fly(task: dict, t0: float) -> dict:
             "fault_time": f[0] if f else None, "abort_time": rec.abort_time,
             "verdicts": verdicts, "track": samples if task.get("keep_track", True) else [],
             **{k: result.summary.get(k) for k in HARM_COLS}}
+
+
+def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,
+             plan: Plan) -> dict:
+    """What a worker needs to fly run `r` (`fly(task)`): plain data, picklable."""
+    return {"tree": tree, "tree_id": tree_id, "plugins": plugins, "default_plugins": default_plugins,
+            "rate": plan.rate, "wall_time": plan.wall_time, "properties": [list(p) for p in plan.properties],
+            "abort_faults": list(plan.abort_faults), "weight_drop_faults": list(plan.weight_drop_faults),
+            "keep_track": False,
+            "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
 
 
 def lost_row(task: dict, status: str, reason: str, wall: float | None = None) -> dict:
@@ -440,4 +453,4 @@ def run_dask(tasks: list[dict], client) -> Iterator[dict]:
             fut.release()
 
 
-__all__ = ["fly", "LocalPool", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row"]
+__all__ = ["fly", "LocalPool", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row", "task_for"]

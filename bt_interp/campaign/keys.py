@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from .. import __version__
+from .._version import __version__
 
 #: columns the keys add to every row (after the existing ones; nothing is renamed)
 KEY_COLUMNS = ("content_key", "tree_hash", "plugins_hash", "bt_interp_version")

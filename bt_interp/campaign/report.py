@@ -136,9 +136,9 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
     by_id = {r.run_id: r for r in runs}
     worst_dir = out / "worst"
     worst_dir.mkdir(exist_ok=True)
-    from .run import _task
+    from .execute import task_for
     chosen = [(r, by_id[str(r["run_id"])]) for r in worst_rows(rows, worst) if str(r["run_id"]) in by_id]
-    flown = _refly([(spec, _task(spec, tree, tuple(plugins), default_plugins, tree_id, plan)) for _, spec in chosen],
+    flown = _refly([(spec, task_for(spec, tree, tuple(plugins), default_plugins, tree_id, plan)) for _, spec in chosen],
                    worst_dir, jobs)
     worst_pics = [(r, *flown.get(str(r["run_id"]), (None, "not re-flown"))) for r, _ in chosen]
 

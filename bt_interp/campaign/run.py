@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from ..errors import LoadError
-from .plan import Plan, RunSpec, load_plan
+from .execute import task_for
+from .plan import Plan, load_plan
 
 Progress = Callable[[int, int, int, "float | None"], None]
 
@@ -92,7 +93,7 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
                 param_names.append(k)
     cols = columns(param_names, [n for n, _ in the_plan.properties])
     keys = CampaignKeys.compute(tree_path, plugins, default_plugins)
-    tasks_by_key = {r.key: _task(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in runs}
+    tasks_by_key = {r.key: task_for(r, tree_path, plugins, default_plugins, tree_id, the_plan) for r in runs}
     expected = {k: keys.columns(run_part(t)) for k, t in tasks_by_key.items()}
     if fresh:
         clear_results(Path(out))
@@ -170,13 +171,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     return result
 
 
-def _task(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,
-          plan: Plan) -> dict:
-    return {"tree": tree, "tree_id": tree_id, "plugins": plugins, "default_plugins": default_plugins,
-            "rate": plan.rate, "wall_time": plan.wall_time, "properties": [list(p) for p in plan.properties],
-            "abort_faults": list(plan.abort_faults), "weight_drop_faults": list(plan.weight_drop_faults),
-            "keep_track": False,
-            "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
+#: the old name (benchmarks/campaign_bench.py imports it)
+_task = task_for
 
 
 __all__ = ["run_campaign", "CampaignResult"]

@@ -8,26 +8,49 @@ step, drawing randomness only from the simulator's own `random.Random`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Callable, Mapping
+import random
+from typing import Any, Callable, Mapping, Protocol
 
 from ..base import Message
-from .scenario import survey_waypoints
-from .world import Obstacle, Shoal
+from .survey import survey_waypoints
+from .vehicle import SimVehicle
+from .world import Obstacle, Shoal, World
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .simulator import Simulator
 
-Predicate = Callable[["Simulator"], bool]
+class SimulatorView(Protocol):
+    """What the scheduled things read and change of the simulator (`Simulator` is one): they
+    name this face of it, not the class that steps them."""
+
+    rng: random.Random
+    world: World
+    vehicle: SimVehicle
+    links: dict[str, "Link"]
+    delivered_kinds: set[str]
+    active_fault_kinds: set[str]
+    waypoints_reached: int
+    _in_flight: list[tuple[float, "OperatorMessage", float]]
+
+    @property
+    def time(self) -> float: ...
+
+    def _event(self, kind: str, detail: str, **data: Any) -> None: ...
+
+    def replan(self, waypoints: Any) -> None: ...
+
+    def link_down(self, name: str) -> bool: ...
+
+
+Predicate = Callable[["SimulatorView"], bool]
 EPS = 1e-9
 SOUND_SPEED = 1500.0  # m/s, for acoustic travel time
 
 
-def _true_altitude(sim: "Simulator") -> float:
+def _true_altitude(sim: SimulatorView) -> float:
     v = sim.vehicle
     return sim.world.seabed(v._x, v._y) - v._depth
 
 
-_GETTERS: dict[str, Callable[["Simulator"], Any]] = {
+_GETTERS: dict[str, Callable[["SimulatorView"], Any]] = {
     "time": lambda s: s.time,
     "depth": lambda s: s.vehicle._depth,
     "altitude": _true_altitude,
@@ -35,7 +58,7 @@ _GETTERS: dict[str, Callable[["Simulator"], Any]] = {
     "battery": lambda s: s.vehicle._battery,
     "ship_distance": lambda s: s.world.ship_distance(s.vehicle._x, s.vehicle._y),
 }
-_FLAGS: dict[str, Callable[["Simulator"], bool]] = {
+_FLAGS: dict[str, Callable[["SimulatorView"], bool]] = {
     "at_surface": lambda s: s.vehicle.at_surface,
     "payload_on": lambda s: s.vehicle._payload_on,
     "compass_calibrated": lambda s: s.vehicle._compass_calibrated,
@@ -85,7 +108,7 @@ class Trigger:
         self.due: float | None = None
         self.fired = False
 
-    def poll(self, sim: "Simulator") -> bool:
+    def poll(self, sim: SimulatorView) -> bool:
         if self.fired:
             return False
         if self.due is None:
@@ -110,7 +133,7 @@ class Link:
         self.jitter = float(spec.get("jitter", defaults["jitter"]))
         self.loss = float(spec.get("loss", defaults["loss"]))
 
-    def available(self, sim: "Simulator") -> str | None:
+    def available(self, sim: SimulatorView) -> str | None:
         """None when the link works now, else why not."""
         v = sim.vehicle
         if sim.link_down(self.name):
@@ -127,7 +150,7 @@ class Link:
                 return "out of acoustic range"
         return None
 
-    def slant_range(self, sim: "Simulator") -> float:
+    def slant_range(self, sim: SimulatorView) -> float:
         v = sim.vehicle
         return math.hypot(sim.world.ship_distance(v._x, v._y), v._depth)
 
@@ -161,7 +184,7 @@ class OperatorMessage:
         self.delivered = False
         self.label = f"{self.kind} #{index + 1}"
 
-    def poll(self, sim: "Simulator") -> None:
+    def poll(self, sim: SimulatorView) -> None:
         if self.delivered or self.sends >= self.max_sends:
             return
         if self.next_send is None:
@@ -170,7 +193,7 @@ class OperatorMessage:
         elif sim.time >= self.next_send - EPS:
             self.send(sim)
 
-    def send(self, sim: "Simulator") -> None:
+    def send(self, sim: SimulatorView) -> None:
         self.sends += 1
         self.next_send = sim.time + float(self.retry) if self.retry else math.inf
         link = sim.links[self.channel]
@@ -189,7 +212,7 @@ class OperatorMessage:
             delay += link.slant_range(sim) / SOUND_SPEED
         sim._in_flight.append((sim.time + delay, self, sim.time))
 
-    def arrive(self, sim: "Simulator", sent_at: float) -> None:
+    def arrive(self, sim: SimulatorView, sent_at: float) -> None:
         if self.delivered:
             return  # a resent copy of a message that already arrived
         link = sim.links[self.channel]
@@ -252,7 +275,7 @@ class Fault:
             extra = f" ({self.spec.get('channel', 'acoustic')})"
         return FAULT_TEXT[self.kind] + extra
 
-    def poll(self, sim: "Simulator") -> bool:
+    def poll(self, sim: SimulatorView) -> bool:
         """Step the state machine; True when the fault set changed."""
         if self.done:
             return False
@@ -270,7 +293,7 @@ class Fault:
             return True
         return False
 
-    def inject(self, sim: "Simulator") -> None:
+    def inject(self, sim: SimulatorView) -> None:
         self.active = True
         self.injected_at = sim.time
         v, w, s = sim.vehicle, sim.world, self.spec
@@ -296,7 +319,7 @@ class Fault:
             data.update(battery=round(v._battery, 4))
         sim._event("fault_injected", self.label, **data)
 
-    def clear(self, sim: "Simulator") -> None:
+    def clear(self, sim: SimulatorView) -> None:
         self.active = False
         self.done = True
         if self.obstacle is not None and self.obstacle in sim.world.obstacle_list:

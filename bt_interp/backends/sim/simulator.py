@@ -32,14 +32,13 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, fields
 from typing import Any, Callable, Mapping
 
 from ..base import Message, wrap_angle
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
 from .sensing import Navigation, sensors_from
-from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle
+from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle, VehicleParams
 from .world import World
 
 TWO_PI = 2.0 * math.pi
@@ -47,41 +46,6 @@ TWO_PI = 2.0 * math.pi
 #: what harm does by default (scenario ``harm:`` overrides): the faults each kind of harm raises
 HARM_DEFAULTS = {"collision": {"leak": True, "prop_stuck": False},
                  "seabed_contact": {"leak": False, "prop_stuck": True}}
-
-
-@dataclass
-class VehicleParams:
-    """Vehicle constants (the scenario's ``vehicle:`` block overrides any of them)."""
-
-    cruise_speed: float = 1.5        # m/s
-    max_speed: float = 2.5           # m/s
-    loiter_speed: float = 1.0        # m/s
-    turn_speed: float = 0.5          # m/s, speed for sharp turns
-    accel: float = 0.5               # m/s²
-    turn_rate: float = 0.1           # rad/s
-    vertical_rate: float = 0.5       # m/s at full way
-    full_vertical_speed: float = 1.0  # m/s
-    buoyancy_rate: float = 0.05      # m/s up, stopped
-    weight_drop_rate: float = 0.4    # m/s more, after the drop
-    surface_threshold: float = 0.5   # m
-    calibration_time: float = 60.0   # s
-    altitude_noise: float = 0.05     # m (1 sigma)
-    altitude_range: float = 100.0    # m, altimeter bottom lock
-    look_ahead: float = 20.0         # m, forward sonar
-    sonar_width: float = 2.0         # m, half width of the corridor the sonar watches
-    capacity_wh: float = 1000.0
-    hotel_w: float = 20.0
-    payload_w: float = 15.0
-    drag_w: float = 30.0             # W at 1 m/s (×speed³)
-
-    @classmethod
-    def from_spec(cls, spec: Mapping[str, Any]) -> "VehicleParams":
-        names = {f.name for f in fields(cls)}
-        kwargs = {k: float(v) for k, v in spec.items() if k in names}
-        for k, v in spec.get("battery", {}).items():
-            if k in names:
-                kwargs[k] = float(v)
-        return cls(**kwargs)
 
 
 class SimClock:

@@ -9,12 +9,12 @@ sensor noise is drawn once per step by the simulator, so a tree that reads
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Mapping
+from dataclasses import dataclass, fields
+from typing import Any, Mapping, Protocol
 
 from ..base import Message, _pop
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .simulator import Simulator
+from .sensing import Navigation
+from .world import World
 
 # horizontal modes
 GOTO, LOITER, STOP = "goto", "loiter", "stop"
@@ -22,10 +22,60 @@ GOTO, LOITER, STOP = "goto", "loiter", "stop"
 DEPTH, ALTITUDE, SURFACE = "depth", "altitude", "surface"
 
 
+@dataclass
+class VehicleParams:
+    """Vehicle constants (the scenario's ``vehicle:`` block overrides any of them)."""
+
+    cruise_speed: float = 1.5        # m/s
+    max_speed: float = 2.5           # m/s
+    loiter_speed: float = 1.0        # m/s
+    turn_speed: float = 0.5          # m/s, speed for sharp turns
+    accel: float = 0.5               # m/s²
+    turn_rate: float = 0.1           # rad/s
+    vertical_rate: float = 0.5       # m/s at full way
+    full_vertical_speed: float = 1.0  # m/s
+    buoyancy_rate: float = 0.05      # m/s up, stopped
+    weight_drop_rate: float = 0.4    # m/s more, after the drop
+    surface_threshold: float = 0.5   # m
+    calibration_time: float = 60.0   # s
+    altitude_noise: float = 0.05     # m (1 sigma)
+    altitude_range: float = 100.0    # m, altimeter bottom lock
+    look_ahead: float = 20.0         # m, forward sonar
+    sonar_width: float = 2.0         # m, half width of the corridor the sonar watches
+    capacity_wh: float = 1000.0
+    hotel_w: float = 20.0
+    payload_w: float = 15.0
+    drag_w: float = 30.0             # W at 1 m/s (×speed³)
+
+    @classmethod
+    def from_spec(cls, spec: Mapping[str, Any]) -> "VehicleParams":
+        names = {f.name for f in fields(cls)}
+        kwargs = {k: float(v) for k, v in spec.items() if k in names}
+        for k, v in spec.get("battery", {}).items():
+            if k in names:
+                kwargs[k] = float(v)
+        return cls(**kwargs)
+
+
+class SimulatorView(Protocol):
+    """What the vehicle reads of its simulator (`Simulator` is one): the vehicle is a part of
+    it, and names only this face of it, not the class."""
+
+    params: VehicleParams
+    world: World
+    nav: Navigation | None
+    _steps: int
+
+    @property
+    def time(self) -> float: ...
+
+    def _event(self, kind: str, detail: str, **data: Any) -> None: ...
+
+
 class SimVehicle:
     """The simulated AUV (see `bt_interp.backends.base.Vehicle` for each member's meaning)."""
 
-    def __init__(self, sim: "Simulator", params: Mapping[str, Any], mission: Mapping[str, Any]):
+    def __init__(self, sim: SimulatorView, params: Mapping[str, Any], mission: Mapping[str, Any]):
         self._sim = sim
         start = params.get("start", {})
         self._x = float(start.get("x", 0.0))

@@ -11,9 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from .scenario import survey_waypoints, lawnmower
-
-Waypoint = tuple[float, float]
+from .survey import Waypoint, lawnmower, survey_waypoints
 
 
 class AnalyticBathymetry:
