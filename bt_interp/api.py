@@ -11,7 +11,6 @@ from .errors import LoadError
 from .gcpause import no_gc as _no_gc
 from .model import Document
 from .registry import Registry
-from .tickguard import guard
 from .tree import Tree, make_context
 
 
@@ -76,7 +75,6 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
             if explained != exc.diagnostics:
                 raise type(exc)(explained) from None
             raise
-        guard(nodes)  # a built-in's tick-time problem fails that node, as a plugin's does
         tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
         tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
         return tree

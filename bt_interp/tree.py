@@ -80,7 +80,7 @@ class Tree:
             self.specialise()
         ctx.tick_count += 1
         root = self.root
-        s = root.tick()
+        s = root.execute_tick()
         if s is SUCCESS or s is FAILURE:
             root.status = IDLE
         self.status = s
@@ -212,6 +212,9 @@ class Tree:
         else:
             rec.count += 1
             rec.last_tick = self.ctx.tick_count
+        for c in node.children:        # nothing keeps running under a node that failed
+            if c.status is RUNNING:
+                c.halt_node()
         return FAILURE
 
     # -- introspection -------------------------------------------------------------------

@@ -93,9 +93,8 @@ CASES = {
     "IfThenElse condition skipped": ('<IfThenElse><AlwaysSuccess _skipIf="true"/><AlwaysSuccess/></IfThenElse>',
                                      "4:7", "node 'T/IfThenElse': [T/IfThenElse]: IfThenElse: the condition child "
                                      "returned an unexpected status", "logic error"),
-    "a node class returns IDLE": ('<Sequence><Idler/></Sequence>', "4:17",
-                                  "node 'T/Sequence/Idler' returned IDLE, which a node's tick may not return",
-                                  "logic error"),
+    "a node class returns IDLE": ('<Sequence><Idler/></Sequence>', "4:7",
+                                  "node 'T/Sequence': [T/Sequence]: a child must not return IDLE", "logic error"),
     "a plugin leaf's port unset": ('<NeedsDepth depth="{m}"/>', "4:7",
                                    "input port 'depth' of node 'T/NeedsDepth' reads blackboard entry 'm', which is "
                                    "not set", "port error"),
@@ -219,43 +218,3 @@ def test_a_plugin_value_of_the_wrong_type_in_a_built_in_port_is_a_port_error(tmp
     assert "internal error" not in r.output and "Traceback" not in r.output, r.output
     assert r.exit_code == 0, r.output
     assert f"{f}:6:1: error: input port 'msec' of node 'T/Sequence/Sleep': blackboard entry 'm' = [1, 2]" in r.output
-
-
-def test_every_built_in_that_can_raise_while_ticking_is_guarded():
-    """The built-ins left unguarded (`tickguard`'s safe set, when no port reads the blackboard)
-    raise nothing at tick time but the IDLE-child LogicError, which the guard of a user's node
-    class turns into that node's failure first; every other built-in is guarded."""
-    import inspect
-    import re
-
-    from bt_interp.nodes import BUILTIN_CLASSES
-    from bt_interp.tickguard import _classes
-    safe, ours = _classes()
-    assert set(BUILTIN_CLASSES) <= ours
-    def source(k):
-        try:
-            return inspect.getsource(k)
-        except OSError:  # a class made from a table (`type(...)`): its tick is its base's
-            return ""
-    for cls in safe & set(BUILTIN_CLASSES):
-        src = "".join(source(k) for k in cls.__mro__ if k.__module__.startswith("bt_interp.nodes.")
-                      and k.__name__ not in ("Node", "ControlNode", "DecoratorNode", "LeafNode"))
-        assert "def tick" in src, cls.__name__
-        raises = re.findall(r"raise (.*)", src)
-        assert all(r.strip() in ("self._idle_child()",) for r in raises), (cls.__name__, raises)
-        assert not re.search(r"\.run\(|run_bool|compile_script|ScriptError", src), cls.__name__  # runs no script
-
-
-def test_guards_cost_nothing_where_nothing_can_raise():
-    """A Sequence/Fallback tree over plugin leaves and constants, the shipped missions' shape,
-    gets no guard: its tick path is what it was."""
-    from bt_interp.tickguard import needs_guard
-    tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><ReactiveSequence>'
-                 '<Fallback><AlwaysFailure/><Inverter><AlwaysFailure/></Inverter></Fallback>'
-                 '<Sleep msec="10"/><Sequence><AlwaysSuccess/></Sequence></ReactiveSequence>'
-                 '</BehaviorTree></root>', clock=ManualClock())
-    assert [needs_guard(n) for n in tree.nodes] == [None] * len(tree.nodes)
-    assert not any("tick" in vars(n) for n in tree.nodes)
-    tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence>'
-                 '<Sleep msec="{m}"/><Script code="a := 1"/></Sequence></BehaviorTree></root>', clock=ManualClock())
-    assert [needs_guard(n) for n in tree.nodes] == [None, "errors", "errors"]
