@@ -14,6 +14,9 @@ from typing import Protocol, runtime_checkable
 
 @runtime_checkable
 class Clock(Protocol):
+    """What a tree reads time from: the tree's clock, and the `clock` a backend hands to
+    `Tree.run` (`bt_interp.backends.base.Backend`), whose `sleep` advances the backend's world."""
+
     def now(self) -> float:
         """Seconds, monotonic."""
 

@@ -21,7 +21,6 @@ names receive context instead of ports: `vehicle` (the backend), `blackboard`
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import inspect
 import re
 import sys
@@ -386,20 +385,11 @@ class Registry:
 def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationError:
     """A plugin raised while loading: located at the plugin's own line (a SyntaxError's position,
     else the deepest traceback frame in the plugin's file)."""
-    from .model import SourceLoc
-    loc = None
-    if isinstance(exc, SyntaxError) and exc.filename:
-        loc = SourceLoc(exc.filename, exc.lineno or 0, exc.offset or 1)
-    else:
-        import traceback
-        ours = str(Path(__file__).resolve().parent)
-        frames = [f for f in traceback.extract_tb(exc.__traceback__)
-                  if not f.filename.startswith(("<", ours))]
-        if frames:
-            loc = SourceLoc(frames[-1].filename, frames[-1].lineno or 0, 1)
     from .interrupts import safe_str
-    return RegistrationError(f"plugin '{name}' failed while {stage}: {type(exc).__name__}: {safe_str(exc)}", loc,
-                             hint="the error is in the plugin's code, at the line shown", code="plugin-load")
+    from .pyfile import failure_location
+    return RegistrationError(f"plugin '{name}' failed while {stage}: {type(exc).__name__}: {safe_str(exc)}",
+                             failure_location(exc), hint="the error is in the plugin's code, at the line shown",
+                             code="plugin-load")
 
 
 def _import_plugin(spec: str):
@@ -407,20 +397,11 @@ def _import_plugin(spec: str):
     if spec.endswith(".py") or path.is_file():
         if not path.is_file():
             raise RegistrationError(f"plugin file not found: {spec}")
-        mod_name = "bt_interp_plugin_" + re.sub(r"\W", "_", str(path.resolve().with_suffix("")))
-        if mod_name in sys.modules:
-            return sys.modules[mod_name]
-        s = importlib.util.spec_from_file_location(mod_name, path)
-        if s is None or s.loader is None:
-            raise RegistrationError(f"cannot import plugin file {spec} (not a Python source file?)")
-        module = importlib.util.module_from_spec(s)
-        sys.modules[mod_name] = module
+        from .pyfile import NotSourceFile, import_file, module_name
         try:
-            s.loader.exec_module(module)
-        except BaseException:
-            sys.modules.pop(mod_name, None)
-            raise
-        return module
+            return import_file(path, module_name(path, "bt_interp_plugin_"))
+        except NotSourceFile:
+            raise RegistrationError(f"cannot import plugin file {spec} (not a Python source file?)") from None
     try:
         return importlib.import_module(spec)
     except ModuleNotFoundError as exc:

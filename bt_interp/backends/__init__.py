@@ -8,8 +8,6 @@
 from __future__ import annotations
 
 import importlib
-import importlib.util
-import sys
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -37,15 +35,23 @@ def resolve_factory(spec: str) -> Callable[[Mapping[str, Any], int], Any]:
             path = Path(module_name)
             if not path.is_file():
                 raise LoadError(f"backend module file '{module_name}' not found", code="bad-backend")
-            mod_spec = importlib.util.spec_from_file_location(f"_bt_backend_{path.stem}", path)
-            module = importlib.util.module_from_spec(mod_spec)  # type: ignore[arg-type]
-            sys.modules[mod_spec.name] = module  # type: ignore[union-attr]
-            mod_spec.loader.exec_module(module)  # type: ignore[union-attr]
+            from ..pyfile import import_file, module_name as file_module_name
+            module = import_file(path, file_module_name(path, "_bt_backend_"))
         else:
             module = importlib.import_module(module_name)
+    except LoadError:
+        raise
     except ImportError as exc:
         raise LoadError(f"cannot import backend module '{module_name}': {exc}",
                         hint="is it installed, or on PYTHONPATH?", code="bad-backend") from exc
+    except (Exception, SystemExit) as exc:  # the backend's own code failed while importing
+        from ..interrupts import is_stop, safe_str
+        from ..pyfile import failure_location
+        if is_stop(exc):
+            raise
+        raise LoadError(f"backend module '{module_name}' failed while importing: {type(exc).__name__}: "
+                        f"{safe_str(exc)}", failure_location(exc),
+                        hint="the error is in the backend's code, at the line shown", code="bad-backend") from None
     factory = getattr(module, attr, None)
     if factory is None or not callable(factory):
         names = [n for n in dir(module) if not n.startswith("_") and callable(getattr(module, n))]

@@ -37,6 +37,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
+from ..clock import Clock  # the one Clock protocol; a backend's `clock` is one (its sleep advances its world)
+
 Waypoint = tuple[float, float]
 
 #: the message kinds the shipped plugins understand (a backend may deliver others)
@@ -298,17 +300,6 @@ class Vehicle(Protocol):
     # ---- helpers --------------------------------------------------------------
     def distance_to(self, x: float, y: float) -> float:
         """Horizontal distance in metres from the vehicle to (x, y)."""
-        ...
-
-
-@runtime_checkable
-class Clock(Protocol):
-    """The clock a backend hands to `Tree.run`: `sleep` advances the backend's world."""
-
-    def now(self) -> float:
-        ...
-
-    def sleep(self, dt: float) -> None:
         ...
 
 
