@@ -86,7 +86,7 @@ def compose(text: str, path: Path | None) -> tuple[object, dict]:
                 data = loader.construct_document(root) if root is not None else None
             finally:
                 loader.dispose()
-            return data, (index_nodes(root) if root is not None else {})
+            return data, _indexed(root, path, src)
         except yaml.YAMLError:
             pass
     try:
@@ -106,7 +106,35 @@ def compose(text: str, path: Path | None) -> tuple[object, dict]:
     except yaml.YAMLError as exc:
         raise LoadError(f"invalid YAML: {exc}", SourceLoc(str(path) if path else None, text=src),
                         code="yaml-syntax") from None
-    return data, (index_nodes(root) if root is not None else {})
+    return data, _indexed(root, path, src)
+
+
+def _indexed(root, path: Path | None, src: str | None) -> dict:
+    """`index_nodes(root)`, refusing a mapping that has a key twice (YAML would keep the last
+    value and drop the first without a word): the same rule and message as tree files."""
+    if root is None:
+        return {}
+    diags = []
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, yaml.MappingNode):
+            first: dict = {}
+            for knode, vnode in node.value:
+                key = knode.value if isinstance(knode, yaml.ScalarNode) else None
+                if key is not None and key in first:
+                    diags.append(Diagnostic(f"duplicate key '{key}' (first at line {first[key]})",
+                                            mark_loc(knode.start_mark, path, src),
+                                            hint="each key may appear once in a mapping", code="yaml-duplicate"))
+                elif key is not None:
+                    first[key] = knode.start_mark.line + 1
+                stack.append(vnode)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+    if diags:
+        diags.sort(key=lambda d: (d.loc.line, d.loc.col) if d.loc is not None else (0, 0))
+        raise LoadError(diags)
+    return index_nodes(root)
 
 
 def nonfinite_diagnostics(data: object, locate: "Locator", code: str) -> list[Diagnostic]:

@@ -108,3 +108,18 @@ def test_yaml_errors_read_by_libyaml_keep_the_pure_python_message(loads, monkeyp
     with pytest.raises(LoadError) as slow:
         loads(text)
     assert [d.format() for d in fast.value.diagnostics] == [d.format() for d in slow.value.diagnostics]
+
+
+@pytest.mark.parametrize("libyaml", [True, False])
+@pytest.mark.parametrize("loads", [loads_scenario, loads_plan])
+def test_a_key_written_twice_is_an_error_as_in_tree_files(loads, libyaml, monkeypatch):
+    """YAML keeps the last of two equal keys and drops the first silently: a scenario's second
+    `seed:` or a fault's second `at:` would win unseen.  Refused, located, as in tree files."""
+    import bt_interp.yamlloc as yl
+    if not libyaml:
+        monkeypatch.setattr(yl, "_CLoader", None)
+    with pytest.raises(LoadError) as ei:
+        loads("name: x\nseed: 1\nworld:\n  depth: 40\n  depth: 50\nseed: 2\n")
+    assert [(d.message, d.loc.line, d.loc.col, d.hint) for d in ei.value.diagnostics] == [
+        ("duplicate key 'depth' (first at line 4)", 5, 3, "each key may appear once in a mapping"),
+        ("duplicate key 'seed' (first at line 2)", 6, 1, "each key may appear once in a mapping")]
