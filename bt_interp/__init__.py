@@ -42,11 +42,12 @@ from .registry import Registry, action, condition
 from .status import Status
 from .trace import JsonlTrace, StatusChange
 from .tree import Tree
+from .validation import validate
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Status", "Registry", "action", "condition", "load", "loads", "build", "Tree", "Blackboard",
+    "Status", "Registry", "action", "condition", "load", "loads", "build", "validate", "Tree", "Blackboard",
     "Output", "InOut", "OutputPort", "Clock", "ManualClock", "WallClock", "StatusChange", "JsonlTrace",
     "BTError", "LoadError", "BuildError", "NodeExecutionError", "RegistrationError", "ScriptError",
     "Diagnostic", "Document", "NodeSpec", "TreeSpec", "SourceLoc", "__version__",

@@ -9,7 +9,6 @@ from typing import Any, Iterator, Mapping, Sequence
 
 from .blackboard import Blackboard
 from .build import build_tree
-from .errors import LoadError
 from .model import Document
 from .registry import Registry
 from .tree import Tree, make_context
@@ -86,35 +85,18 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
     """`build`, given the node shapes when the reader collected them (for the schema check)."""
     registry = registry if registry is not None else Registry()
     with _no_gc():
-        if validate:
-            _schema_check(doc, shapes)
+        # the rules btrun validate reports from, with runnable=True; validate=False skips the schema only
+        from .validation import raise_for_errors
+        raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate)
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:
             for k, v in blackboard.items():
                 bb[k] = v
-        try:
-            root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-        except LoadError as exc:  # a v3 construct is explained as one, not as an unknown v4 node
-            from .formats import v3
-            explained = v3.explain(doc, exc.diagnostics)
-            if explained != exc.diagnostics:
-                raise type(exc)(explained) from None
-            raise
+        root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb, checked=True)
         tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
         tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
         return tree
-
-
-def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:
-    try:
-        from .schema import validate_document
-    except ImportError:  # the schema module is optional for the runtime
-        return
-    diags = [d for d in validate_document(doc, shapes) if d.severity == "error"]
-    if diags:
-        from .formats import v3
-        raise LoadError(v3.explain(doc, diags))
 
 
 __all__ = ["load", "loads", "build"]

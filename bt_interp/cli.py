@@ -309,28 +309,16 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
 
 # ---------------------------------------------------------------------------------------------
 def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None,
-                  include_roots: Sequence[str | os.PathLike[str]] = ()) -> list[Diagnostic]:
-    """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
+                  include_roots: Sequence[str | os.PathLike[str]] = (), runnable: bool = False) -> list[Diagnostic]:
+    """Every problem in one file (`bt_interp.validate`: parse, includes, schema, rules, v3 constructs).
 
     `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file).
-    `include_roots`: folders besides the file's own whose files it may include."""
-    from . import formats
-    from .check import check_document
-    from .errors import LoadError
-    from .schema import validate_document
+    `include_roots`: folders besides the file's own whose files it may include.
+    `runnable`: judge as `btrun run` does (every node implemented, a main tree chosen)."""
+    from .validation import validate
 
-    try:
-        doc = formats.load_file(path, resolve_includes=resolve_includes, include_roots=include_roots)
-    except LoadError as exc:
-        return list(exc.diagnostics)
-    from .formats import v3
-
-    diags: list[Diagnostic] = []
-    diags += validate_document(doc)
-    for node_id, model in (models or {}).items():
-        doc.models.setdefault(node_id, model)
-    diags += check_document(doc, registry)
-    return v3.explain(doc, diags)
+    return validate(Path(path), registry=registry, models=models, include_roots=include_roots,
+                    resolve_includes=resolve_includes, runnable=runnable)
 
 
 @main.command("validate")
@@ -351,10 +339,13 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
 @click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
+@click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
+              "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")
 @_include_root_option
 @_guard
 def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=()):
+                 config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=(),
+                 runnable=False):
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -409,7 +400,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     models = {}
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
-    results = {f: validate_file(f, registry, models=models, include_roots=roots) for f in files}
+    results = {f: validate_file(f, registry, models=models, include_roots=roots, runnable=runnable) for f in files}
     if settings.safety:
         from .lint import included_libraries, lint_file
         libraries = included_libraries(files)   # linted as part of the files that include them

@@ -238,5 +238,30 @@ class Document:
         return None
 
 
+def child_labels(children: "list[NodeSpec]") -> list[str]:
+    """Each child's path segment: its name, else its ID (a SubTree's tree ID); repeats get #1, #2...
+    (the runtime tree's node paths, trace paths and drawn paths all name children this way)."""
+    labels = [c.name or (c.ref if c.id == "SubTree" and c.ref else c.id) for c in children]
+    if len(labels) < 2 or len(set(labels)) == len(labels):
+        return labels
+    return unique_labels(labels)
+
+
+def unique_labels(labels: list[str]) -> list[str]:
+    """`labels` with each repeated one numbered: a, b, a -> a#1, b, a#2."""
+    counts: dict[str, int] = {}
+    for lab in labels:
+        counts[lab] = counts.get(lab, 0) + 1
+    seen: dict[str, int] = {}
+    out = []
+    for lab in labels:
+        if counts[lab] > 1:
+            seen[lab] = seen.get(lab, 0) + 1
+            out.append(f"{lab}#{seen[lab]}")
+        else:
+            out.append(lab)
+    return out
+
+
 __all__ = ["allow_excerpts", "SourceLoc", "NodeSpec", "PortModel", "NodeModel", "TreeSpec", "IncludeSpec", "Document",
-           "CONDITION_ATTRS"]
+           "CONDITION_ATTRS", "child_labels", "unique_labels"]

@@ -132,7 +132,7 @@ def test_v3_file_gets_the_v3_explanations_not_the_v4_checks_noise(runner, tmp_pa
     assert firsts == [
         "v3.xml:1:1: warning: <root> has no BTCPP_format: this may be a BT.CPP v3 file",
         "v3.xml:3:34: error: Parallel port 'success_threshold' is v3",
-        "v3.xml:4:7: error: 'SubTreePlus' is a BehaviorTree.CPP v3 node",
+        "v3.xml:4:7: error: SubTreePlus is v3: in v4 SubTree itself remaps {key} ports and passes literals",
         "v3.xml:5:7: error: ManualSelector is a v3 node",
     ]
     # running it reports the same, not the schema's "'SubTreePlus' is not allowed in child 1"

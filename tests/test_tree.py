@@ -229,7 +229,7 @@ def test_subtree_remapping_autoremap_and_root_key():
 
 def test_subtree_recursion_is_a_build_error():
     text = xml('<SubTree ID="A"/>', '<BehaviorTree ID="A"><SubTree ID="Main"/></BehaviorTree>')
-    with pytest.raises(BuildError, match="includes itself"):
+    with pytest.raises(BuildError, match=r"SubTree recursion: Main -> A -> Main"):
         bt_interp.loads(text)
 
 
@@ -315,7 +315,8 @@ def test_v3_node_ids_name_their_v4_replacement_at_build():
     with pytest.raises(BuildError) as ei:
         bt_interp.loads(xml("<RetryUntilSuccesful num_attempts='2'><AlwaysSuccess/></RetryUntilSuccesful>"))
     d = ei.value.diagnostics[0]
-    assert "v3 node" in d.message and "RetryUntilSuccessful" in d.hint and "--from-v3" in d.hint
+    assert d.message == "RetryUntilSuccesful is the v3 spelling of RetryUntilSuccessful"
+    assert "RetryUntilSuccessful" in d.hint and "--from-v3" in d.hint and d.code == "v3"
 
 
 def test_scripts_work_in_yaml_trees():

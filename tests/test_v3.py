@@ -58,9 +58,9 @@ def test_detect_names_each_construct_its_location_and_replacement():
     assert all(d.code == "v3" for d in diags)
     by_line = {d.loc.line: d for d in diags}
     assert diags[1].hint == "v4 calls it success_count" and diags[2].hint == "v4 calls it failure_count"
-    assert by_line[5].hint == "use RetryUntilSuccessful"
+    assert by_line[5].hint == "use RetryUntilSuccessful; `btrun convert --from-v3` rewrites the file"
     assert by_line[6].hint.startswith('v4 has no BlackboardCheck: use <ReactiveSequence><ScriptCondition code="n == 3"/>')
-    assert by_line[7].hint == "use SubTree (and _autoremap instead of __autoremap)"
+    assert by_line[7].hint == "use SubTree (and _autoremap instead of __autoremap); `btrun convert --from-v3` rewrites the file"
     assert by_line[11].hint in ('write goal="{target}" to keep the v3 meaning',
                                 "v4 subtrees are isolated by default: remove it")
 

@@ -130,7 +130,8 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
                 diags.append(_diag(f"converted {nid} to {new}", loc, None, "warning"))
             else:
                 diags.append(_diag(msg, loc, f"use {new}" + (" (and _autoremap instead of __autoremap)"
-                                                            if nid == "SubTreePlus" else ""), sev))
+                                                            if nid == "SubTreePlus" else "")
+                                   + "; `btrun convert --from-v3` rewrites the file", sev))
             if nid == "SubTreePlus":
                 continue
         if nid in CHECKS:
@@ -200,20 +201,20 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
 
 
 def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
-    """`diags` (schema or semantic problems) with the v3 constructs of `doc` put first: a problem at the
-    location of a v3 construct is that construct seen by a v4 check, so only the v3 diagnostic, which
-    names the v4 replacement, is kept."""
+    """`diags` (schema and rule problems) with the v3 constructs of `doc` put first: a problem at the
+    location of a v3 error is that construct seen by a v4 rule, so only the v3 diagnostic, which names
+    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.validation`)."""
     def key(d: Diagnostic):
         return (d.loc.file, d.loc.line, d.loc.col) if d.loc else None
 
-    given = [d for d in diags if d.code == "v3"]  # already explained as v3 (the build, the checks)
-    have = {key(d) for d in given if d.loc}
-    found = [d for d in detect(doc) if key(d) not in have]
-    if not found and not given:
+    found = detect(doc)
+    if not found:
         return list(diags)
-    at = have | {key(d) for d in found if d.loc}
-    first = sorted(found + given, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
-    return first + [d for d in diags if d.code != "v3" and key(d) not in at]
+    # only a v3 *error* stands for the v4 problems at its place: beside a v3 warning (SequenceStar,
+    # which v4 still runs) a v4 problem is still reported
+    at = {key(d) for d in found if d.loc and d.severity == "error"}
+    first = sorted(found, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
+    return first + [d for d in diags if key(d) not in at]
 
 
 def detect(doc: Document) -> list[Diagnostic]:

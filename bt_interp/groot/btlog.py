@@ -129,7 +129,7 @@ class _NodeInfo:
 def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     """(main tree ID, uid -> node) from the XML of a .btlog; paths as bt_interp writes them
     (`Main/Sequence/Child`, repeated labels numbered #1, #2...)."""
-    from ..build import _unique_labels
+    from ..model import unique_labels as _unique_labels
 
     from lxml import etree
 

@@ -78,6 +78,10 @@ class SetBlackboard(LeafNode):
 
     STATE = (("raw_value", ""),)
 
+    def prepare(self, spec) -> None:
+        """Build hook: `value` is kept as written (a constant, or {key} read when the node ticks)."""
+        self.raw_value = spec.ports.get("value", "")
+
     def tick(self):
         key = self._ports.get("output_key")
         if key is None:

@@ -215,6 +215,15 @@ class ReactiveSequence(_Reactive):
     ID = "ReactiveSequence"
     DESCRIPTION = "Re-tick all children every tick; a failure halts the running child"
 
+    @classmethod
+    def check_spec(cls, spec, compile_script=None) -> list:
+        """The build rule this class adds (`bt_interp.rules.node_class_rules`): one AsyncSequence child at most."""
+        if sum(c.id == "AsyncSequence" for c in spec.children) > 1:
+            from ..errors import Diagnostic
+            return [Diagnostic("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
+                               spec.loc, code="children")]
+        return []
+
 
 class ReactiveFallback(_Reactive):
     """Ticks every child from the first on every tick (the paper's memoryless Fallback).

@@ -39,6 +39,14 @@ class _Scripted:
     SCRIPT_PORT = "code"
     script: CompiledScript | None
 
+    @classmethod
+    def check_spec(cls, spec, compile_script) -> list:
+        """The build rule this class adds (`bt_interp.rules.node_class_rules`): its script parses."""
+        if cls.SCRIPT_PORT not in spec.ports:
+            return []  # a missing required port, reported as one
+        from ..rules import script_port
+        return list(script_port(spec, cls.SCRIPT_PORT, compile_script))
+
     def prepare(self, spec) -> None:
         from ..script import compile_script
         raw = spec.ports.get(self.SCRIPT_PORT, "")
@@ -51,6 +59,12 @@ class Script(_Scripted, LeafNode):
     ID = "Script"
     DESCRIPTION = "run a script; SUCCESS"
     PORTS = {"code": PortInfo("code", "input", str, description="piece of code that can be parsed")}
+
+    @classmethod
+    def check_spec(cls, spec, compile_script) -> list:
+        if spec.ports.get(cls.SCRIPT_PORT, "") == "":
+            return []  # as `prepare`: an empty script is never parsed
+        return super().check_spec(spec, compile_script)
 
     def prepare(self, spec) -> None:
         # BT.CPP 4.8 never parses an empty `code` (it equals the "already loaded" script,

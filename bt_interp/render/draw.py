@@ -27,7 +27,7 @@ import re
 from dataclasses import dataclass, field
 from xml.sax.saxutils import escape, quoteattr
 
-from ..build import child_labels  # trace paths and drawn paths name children alike
+from ..model import child_labels  # trace paths and drawn paths name children alike
 from ..model import Document, NodeSpec
 from .outline import SYMBOLS
 

@@ -1,0 +1,424 @@
+"""The semantic rules of a tree file, each written once.
+
+`btrun validate`, `bt_interp.validate`, `load` and the builder all judge a parsed `Document`
+with `check_document` below: the builder builds only what these rules accepted, so a tree
+that validates loads, and a tree that `load` refuses is refused by validate with the same
+message at the same place.
+
+Each rule is a function returning `Diagnostic`s (an empty tuple when the rule holds):
+
+==========================  ===============================================================
+rule                        what it checks
+==========================  ===============================================================
+`main_tree`                 the tree to run exists (and, to run, one is chosen)
+`unknown_node`              the node ID is registered, a tree or declared in a TreeNodesModel
+`unimplemented_node`        (to run only) a TreeNodesModel declaration has an implementation
+`child_count`               the number of children the node type takes
+`registered_ports`          unknown ports, literal output ports, constants of the wrong type,
+                            missing required ports (registered node types)
+`model_ports`               unknown ports and typed constants of a node declared in a model
+`subtree`                   a SubTree's ID, tree, `_autoremap` value, remaps of its model
+`node_class_rules`          what the node's class adds (`check_spec`: scripts that must
+                            parse, ReactiveSequence's one AsyncSequence child)
+`conditions`                pre- and post-condition scripts parse
+`empty_tree`                a tree has a root node
+`recursion`                 no tree contains itself through SubTrees
+`expansion`                 no tree is too large or too deep with its SubTrees expanded
+==========================  ===============================================================
+
+BT.CPP v3 constructs are not known here: `formats.v3.explain` puts its v3 diagnostic in place of
+what these rules report at the same location (`bt_interp.validation` does it for every caller).
+
+`runnable=True` judges as `load` does: every node must have an implementation (a model
+declaration is not enough) and the file must say which tree to run.  Without it, a node
+declared in a TreeNodesModel (or a `--models` palette) is enough, since its implementation may
+be C++, and a file of several trees without a main one is a library.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from .errors import Diagnostic, HintBudget, ScriptError
+from .model import Document, NodeModel, NodeSpec, TreeSpec
+from .ports import ConversionError, convert, is_blackboard_pointer
+from .registry import NodeType, Registry
+
+#: `_autoremap` values, as BT.CPP's `convertFromString<bool>` reads them (anything else is an error)
+TRUE_WORDS = ("true", "True", "TRUE", "1")
+FALSE_WORDS = ("false", "False", "FALSE", "0")
+
+#: a TreeNodesModel's C++ type names whose constants can be checked here
+MODEL_TYPES: dict[str, type] = {
+    "int": int, "unsigned": int, "unsigned int": int, "long": int, "unsigned long": int, "int64_t": int,
+    "uint64_t": int, "int32_t": int, "uint32_t": int, "size_t": int, "short": int, "uint16_t": int,
+    "int16_t": int, "uint8_t": int, "int8_t": int, "double": float, "float": float, "bool": bool,
+}
+
+#: children a node declared in a TreeNodesModel takes, by its kind
+MODEL_CHILDREN: dict[str, tuple[int, int | None]] = {
+    "Action": (0, 0), "Condition": (0, 0), "Decorator": (1, 1), "SubTree": (0, 0), "Control": (1, None)}
+
+_NONE: tuple[Diagnostic, ...] = ()
+
+Diags = Sequence[Diagnostic]
+
+
+class Context:
+    """What the rules of one pass over one document share: the document, the registry, the
+    models a palette adds, the hint budget and the script compiler."""
+
+    def __init__(self, doc: Document, registry: Registry, *, runnable: bool = False,
+                 models: Mapping[str, NodeModel] | None = None) -> None:
+        self.doc = doc
+        self.registry = registry
+        self.runnable = runnable
+        self.models: Mapping[str, NodeModel] = doc.models if not models else {**models, **doc.models}
+        self.hint = HintBudget()  # hints for the first problems only: bounded time
+        self.compile_script: Callable[..., Any] | None
+        try:
+            from .script import compile_script
+            self.compile_script = compile_script
+        except ImportError:  # the script language is optional
+            self.compile_script = None
+
+
+# -- the document ----------------------------------------------------------------------------------
+def main_tree(cx: Context, tree_id: str | None) -> Diags:
+    """The tree asked for (`tree_id`, else `main_tree_to_execute`) exists; to run, one is chosen."""
+    doc = cx.doc
+    if tree_id is not None and tree_id not in doc.trees:
+        hint = cx.hint(tree_id, doc.trees)
+        return [Diagnostic(f"no tree '{tree_id}' in the file", doc.loc,
+                           hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="main-tree")]
+    if tree_id is None and doc.main_tree and doc.main_tree not in doc.trees:
+        hint = cx.hint(doc.main_tree, doc.trees)
+        return [Diagnostic(f"main tree '{doc.main_tree}' is not defined", doc.loc,
+                           hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="main-tree")]
+    if cx.runnable and tree_id is None and doc.main_tree_id() is None:
+        return [Diagnostic("the file has several trees and does not say which one to run", doc.loc,
+                           hint=f"use --tree ID (trees: {', '.join(doc.trees) or 'none'}) or set "
+                                f"main_tree_to_execute", code="no-main-tree")]
+    return _NONE
+
+
+def empty_tree(cx: Context, tree: TreeSpec) -> Diags:
+    if tree.root is None:
+        return [Diagnostic(f"tree '{tree.id}' has no root node", tree.loc, code="empty-tree")]
+    return _NONE
+
+
+def recursion(cx: Context) -> Diags:
+    """Every cycle of SubTree references, once, at the SubTree that closes it."""
+    doc = cx.doc
+    edges: dict[str, list[NodeSpec]] = {}
+    for tid, tree in doc.trees.items():
+        refs: list[NodeSpec] = []
+        if tree.root is not None:
+            stack = [tree.root]
+            while stack:
+                s = stack.pop()
+                if s.id == "SubTree" and s.ref in doc.trees:
+                    refs.append(s)
+                stack.extend(reversed(s.children))
+        edges[tid] = refs
+    state: dict[str, int] = {}
+    reported: set[str] = set()
+    diags: list[Diagnostic] = []
+    for start in doc.trees:
+        if state.get(start) is not None:
+            continue
+        # depth-first with an explicit stack: a chain of 10,000 SubTrees must not exhaust Python's stack
+        chain = [start]
+        state[start] = 1
+        todo = [(start, 0)]
+        while todo:
+            tid, i = todo[-1]
+            out = edges.get(tid, [])
+            if i == len(out):
+                todo.pop()
+                chain.pop()
+                state[tid] = 2
+                continue
+            todo[-1] = (tid, i + 1)
+            s = out[i]
+            nxt = s.ref
+            if nxt is None:
+                continue
+            if state.get(nxt) == 1:
+                cyc = chain[chain.index(nxt):] + [nxt] if nxt in chain else [tid, nxt]
+                key = "->".join(sorted(set(cyc)))
+                if key not in reported:
+                    reported.add(key)
+                    diags.append(Diagnostic(f"SubTree recursion: {' -> '.join(cyc)}", s.loc,
+                                            hint="a tree cannot contain itself, directly or through other subtrees",
+                                            code="recursion"))
+            elif state.get(nxt) is None:
+                state[nxt] = 1
+                chain.append(nxt)
+                todo.append((nxt, 0))
+    return diags
+
+
+def expansion(cx: Context) -> Diags:
+    from .expansion import expansion_diagnostics
+    return expansion_diagnostics(cx.doc)
+
+
+# -- one node --------------------------------------------------------------------------------------
+def unknown_node(cx: Context, spec: NodeSpec) -> Diags:
+    """A node ID that nothing defines."""
+    doc = cx.doc
+    if spec.id in doc.trees:
+        return [Diagnostic(f"unknown node '{spec.id}'; a tree of that name exists", spec.loc,
+                           hint=f'in BT.CPP v4 a subtree is written <SubTree ID="{spec.id}"/>', code="unknown-node")]
+    close = cx.hint(spec.id, [*cx.registry.ids(), *cx.models])
+    where = "declare it in <TreeNodesModel> (or a --models palette) or load its plugin with --plugin"
+    return [Diagnostic(f"unknown node '{spec.id}'", spec.loc, hint=f"{close} ({where})" if close else where,
+                       code="unknown-node")]
+
+
+def unimplemented_node(cx: Context, spec: NodeSpec) -> Diags:
+    """To run: a node only declared in a TreeNodesModel has nothing to run."""
+    if not cx.runnable:
+        return _NONE
+    return [Diagnostic(f"node '{spec.id}' is declared in the TreeNodesModel but no plugin implements it", spec.loc,
+                       hint="load the plugin that registers it with --plugin MODULE_OR_PATH",
+                       code="unimplemented-node")]
+
+
+def child_count(cx: Context, spec: NodeSpec, lo: int, hi: int | None, kind: str) -> Diags:
+    n = len(spec.children)
+    if n >= lo and (hi is None or n <= hi):
+        return _NONE
+    if hi == 0:
+        what = {"Action": "an action", "Condition": "a condition", "SubTree": "a SubTree"}.get(kind, "the node")
+        return [Diagnostic(f"{what} '{spec.id}' cannot have children (it has {n})", spec.loc, code="children")]
+    if hi is None:
+        need = f"at least {lo}"
+    elif lo == hi:
+        need = f"exactly {lo}"
+    else:
+        need = f"{lo} to {hi}"
+    return [Diagnostic(f"'{spec.id}' needs {need} child{'ren' if (hi or lo) != 1 else ''}, it has {n}", spec.loc,
+                       code="children")]
+
+
+def registered_ports(cx: Context, spec: NodeSpec, nt: NodeType) -> Diags:
+    """The ports of a registered node type: known, outputs to entries, constants of the port's type,
+    required ones given."""
+    diags: list[Diagnostic] = []
+    ports = nt.ports
+    for pname, raw in spec.ports.items():
+        info = ports.get(pname)
+        if info is None:
+            hint = cx.hint(pname, ports)
+            diags.append(Diagnostic(f"node '{spec.id}' has no port '{pname}'", spec.attr_loc(pname),
+                                    hint=hint or f"its ports: {', '.join(ports) or 'none'}", code="unknown-port"))
+            continue
+        if is_blackboard_pointer(raw):
+            continue
+        if info.direction == "output":
+            diags.append(Diagnostic(f"output port '{pname}' of node '{spec.display_name}' must name a blackboard "
+                                    f"entry, not the literal {raw!r}", spec.attr_loc(pname),
+                                    hint=f'write {pname}="{{{raw}}}"', code="port-type"))
+            continue
+        if info.type is not None:
+            try:
+                convert(raw, info.type)
+            except ConversionError as exc:
+                tn = info.type_name
+                diags.append(Diagnostic(f"port '{pname}' of node '{spec.display_name}': {exc} (expected {tn})",
+                                        spec.attr_loc(pname),
+                                        hint=f"write a {tn} value, or {{key}} to read the blackboard",
+                                        code="port-type"))
+    for pname, info in ports.items():
+        if info.required and pname not in spec.ports:
+            diags.append(Diagnostic(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
+                                    spec.loc, hint=f'add {pname}="..." to the node', code="missing-port"))
+    return diags
+
+
+def model_ports(cx: Context, spec: NodeSpec, model: NodeModel) -> Diags:
+    """The ports of a node declared in a TreeNodesModel: declared, typed constants of their type."""
+    diags: list[Diagnostic] = []
+    declared = {p.name: p for p in model.ports}
+    for pname, raw in spec.ports.items():
+        p = declared.get(pname)
+        if p is None:
+            hint = cx.hint(pname, declared)
+            diags.append(Diagnostic(f"node '{spec.id}' has no port '{pname}' in its TreeNodesModel",
+                                    spec.attr_loc(pname), hint=hint or f"declared ports: {', '.join(declared) or 'none'}",
+                                    code="unknown-port"))
+            continue
+        tp = MODEL_TYPES.get((p.type or "").strip())
+        if tp is not None and p.direction == "input" and not is_blackboard_pointer(raw):
+            try:
+                convert(raw, tp)
+            except ConversionError as exc:
+                diags.append(Diagnostic(f"port '{pname}' of node '{spec.display_name}': {exc} (declared {p.type})",
+                                        spec.attr_loc(pname), hint="write a value of the declared type, or {key}",
+                                        code="port-type"))
+    return diags
+
+
+def autoremap(spec: NodeSpec) -> bool:
+    """A SubTree's `_autoremap` (BT.CPP's bool spellings; `subtree` reports any other value)."""
+    return spec.meta.get("_autoremap", "false") in TRUE_WORDS
+
+
+def subtree(cx: Context, spec: NodeSpec) -> Diags:
+    """A SubTree node: no children, an ID naming a tree, a valid `_autoremap`, the remaps its model asks."""
+    doc = cx.doc
+    diags: list[Diagnostic] = []
+    if spec.children:
+        diags.append(Diagnostic("a SubTree node cannot have children", spec.loc, code="children"))
+    raw_auto = spec.meta.get("_autoremap")
+    if raw_auto is not None and raw_auto not in TRUE_WORDS and raw_auto not in FALSE_WORDS:
+        diags.append(Diagnostic(f"_autoremap must be true or false, not {raw_auto!r}", spec.attr_loc("_autoremap"),
+                                hint='write _autoremap="true" or _autoremap="false" (as BT.CPP reads a bool)',
+                                code="subtree"))
+    ref = spec.ref
+    if not ref:
+        diags.append(Diagnostic("SubTree without an ID", spec.loc, hint='add ID="TreeName"', code="subtree"))
+        return diags
+    if ref not in doc.trees:
+        hint = cx.hint(ref, doc.trees)
+        diags.append(Diagnostic(f"SubTree refers to unknown tree '{ref}'", spec.attr_loc("ID"),
+                                hint=hint or f"trees: {', '.join(doc.trees) or 'none'}", code="subtree"))
+        return diags
+    model = cx.models.get(ref)
+    if model is not None and not autoremap(spec):
+        declared = {p.name for p in model.ports}
+        for p in model.ports:
+            if p.name not in spec.ports and not p.default:
+                diags.append(Diagnostic(f"SubTree '{ref}' declares the required port '{p.name}' but this instance "
+                                        f"does not remap it", spec.loc, hint=f'add {p.name}="{{key}}"',
+                                        code="missing-port"))
+        for pname in spec.ports:
+            if declared and pname not in declared:
+                hint = cx.hint(pname, declared)
+                diags.append(Diagnostic(f"SubTree '{ref}' has no port '{pname}' in its model", spec.attr_loc(pname),
+                                        hint=hint or f"declared ports: {', '.join(sorted(declared))}",
+                                        severity="warning", code="unknown-port"))
+    return diags
+
+
+def node_class_rules(cx: Context, spec: NodeSpec, nt: NodeType) -> Diags:
+    """What the node's class adds: its `check_spec(spec, compile_script)` classmethod, when it has one."""
+    hook = getattr(nt.cls, "check_spec", None) if nt.cls is not None else None
+    if hook is None:
+        return _NONE
+    out: Diags = hook(spec, cx.compile_script)
+    return out
+
+
+def conditions(cx: Context, spec: NodeSpec) -> Diags:
+    """Pre- and post-condition scripts (`_skipIf`, `_while`, `_onSuccess`...) parse."""
+    if not spec.conditions:
+        return _NONE
+    if cx.compile_script is None:
+        return [Diagnostic(f"node '{spec.display_name}' uses {', '.join(spec.conditions)}, which needs the script "
+                           f"language", spec.loc, code="script")]
+    diags: list[Diagnostic] = []
+    for attr, code in spec.conditions.items():
+        try:
+            cx.compile_script(code, spec.attr_loc(attr))
+        except ScriptError as exc:
+            diags.extend(exc.diagnostics)
+    return diags
+
+
+def script_port(spec: NodeSpec, port: str, compile_script: Callable[..., Any] | None) -> Diags:
+    """The script in `port` parses (a `check_spec` helper for scripted node classes)."""
+    if compile_script is None:
+        return [Diagnostic(f"node '{spec.display_name}' runs a script, which needs the script language", spec.loc,
+                           code="script")]
+    try:
+        compile_script(spec.ports.get(port, ""), spec.attr_loc(port))
+    except ScriptError as exc:
+        return list(exc.diagnostics)
+    return _NONE
+
+
+# -- the pass -------------------------------------------------------------------------------------
+def check_node(cx: Context, spec: NodeSpec) -> list[Diagnostic]:
+    """Every rule about one node (not its children)."""
+    diags: list[Diagnostic] = []
+    if spec.id == "SubTree":
+        diags += subtree(cx, spec)
+    else:
+        nt = cx.registry.get(spec.id)
+        if nt is not None:
+            diags += child_count(cx, spec, nt.min_children, nt.max_children, nt.kind)
+            diags += registered_ports(cx, spec, nt)
+            diags += node_class_rules(cx, spec, nt)
+        else:
+            model = cx.models.get(spec.id)
+            if model is not None:
+                lo, hi = MODEL_CHILDREN.get(model.kind, (0, None))
+                diags += unimplemented_node(cx, spec)
+                diags += child_count(cx, spec, lo, hi, model.kind)
+                diags += model_ports(cx, spec, model)
+            else:
+                diags += unknown_node(cx, spec)
+    if spec.conditions:
+        diags += conditions(cx, spec)
+    return diags
+
+
+def check_document(doc: Document, registry: Registry, *, tree_id: str | None = None, runnable: bool = False,
+                   models: Mapping[str, NodeModel] | None = None) -> list[Diagnostic]:
+    """Every semantic problem in the document, all its trees (not only the main one), in file order.
+
+    `tree_id`: the tree to run (default `main_tree_to_execute`); `runnable`: judge as `load` does;
+    `models`: node declarations from elsewhere (a Groot palette), besides the file's TreeNodesModel."""
+    cx = Context(doc, registry, runnable=runnable, models=models)
+    diags: list[Diagnostic] = list(main_tree(cx, tree_id))
+    plain = _plain_types(registry)
+    for tree in doc.trees.values():
+        root = tree.root
+        if root is None:
+            diags += empty_tree(cx, tree)
+            continue
+        stack = [root]
+        pop, push = stack.pop, stack.extend
+        while stack:
+            spec = pop()
+            children = spec.children
+            if children:
+                push(reversed(children))
+            # the common case, without a call: a registered node type whose only rule here is its
+            # child count (no ports given, none required, no class rules, no conditions)
+            limits = plain.get(spec.id)
+            if limits is not None and not spec.ports and not spec.conditions and \
+                    limits[0] <= len(children) and (limits[1] is None or len(children) <= limits[1]):
+                continue
+            diags += check_node(cx, spec)
+    diags += recursion(cx)
+    diags += expansion(cx)
+    return diags
+
+
+def _plain_types(registry: Registry) -> dict[str, tuple[int, int | None]]:
+    """The registered node types whose nodes need no rule but the child count when they give no
+    ports: no required port, no class rules, not SubTree (a few microseconds per type)."""
+    out: dict[str, tuple[int, int | None]] = {}
+    for nid, nt in registry._types.items():
+        if nid == "SubTree" or any(p.required for p in nt.ports.values()):
+            continue
+        if nt.cls is not None and getattr(nt.cls, "check_spec", None) is not None:
+            continue
+        out[nid] = (nt.min_children, nt.max_children)
+    return out
+
+
+def accepted(diags: Iterable[Diagnostic]) -> bool:
+    """No error among `diags` (warnings allowed)."""
+    return not any(d.severity == "error" for d in diags)
+
+
+__all__ = ["check_document", "check_node", "Context", "autoremap", "accepted", "main_tree", "unknown_node",
+           "unimplemented_node", "child_count", "registered_ports", "model_ports", "subtree", "node_class_rules",
+           "conditions", "script_port", "empty_tree", "recursion", "expansion", "TRUE_WORDS", "FALSE_WORDS",
+           "MODEL_TYPES", "MODEL_CHILDREN"]
