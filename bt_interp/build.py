@@ -35,7 +35,7 @@ class BuildPlan(NamedTuple):
     """How the builder makes the nodes of one node type (computed once per type and build)."""
 
     kind: int  # _BUILTIN (a node class), _PLUGIN (a plugin function), _SUBTREE
-    make: Factory | None  # None for SubTree
+    make: Factory  # SubTree's is unused: `subtree` makes those nodes
     nt: NodeType
     defaults: dict[str, Any]  # port defaults: constants, or pointers for "{key}" defaults
     fn: Callable[..., Any] | None  # a plugin function without parameters: the node calls it as is
@@ -96,11 +96,9 @@ class _Builder:
             kind, make, nt, defaults, fn, prepare = plan
             n: Node
             if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
-                assert make is not None
                 n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
                 n.call = fn  # type: ignore[attr-defined]
             elif kind == _BUILTIN:
-                assert make is not None
                 values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
                 n = make(spec.name or sid, path, ctx, bb, spec, values, sid)
                 if prepare:
@@ -114,7 +112,6 @@ class _Builder:
                     self.attach_conditions(st, spec)
                 return st
             else:
-                assert make is not None
                 n = self.plugin(spec, nt, make, bb, path)
             add(n)
             n.uid = len(nodes)
@@ -142,9 +139,9 @@ class _Builder:
         defaults = self._port_plan(nt)
         fn = None
         prepare = False
-        make: Factory | None
+        make: Factory
         if nt.id == "SubTree":
-            kind, make = _SUBTREE, None
+            kind, make = _SUBTREE, make_factory(SubTree)
         elif nt.cls is not None:
             kind, made = _BUILTIN, make_factory(nt.cls)
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node

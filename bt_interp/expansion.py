@@ -29,48 +29,48 @@ class Expanded:
     depth: int
 
 
-def _tree_refs(doc: Document, tid: str) -> list[str]:
-    tree = doc.trees[tid]
-    if tree.root is None:
-        return []
-    out = []
-    stack = [tree.root]
-    while stack:
-        n = stack.pop()
-        if n.id == "SubTree" and n.ref in doc.trees:
-            out.append(n.ref)
-        stack.extend(n.children)
-    return out
+@dataclass
+class TreeShape:
+    """One tree as written: its nodes (SubTree nodes count one each), its depth, and its SubTree
+    nodes that name a tree of the document, with the level each stands at (the root is level 1)."""
+
+    nodes: int
+    depth: int
+    subtrees: list[tuple[str, int]]
 
 
-def _measure(root: NodeSpec | None, done: dict[str, Expanded], trees: dict) -> Expanded:
-    """Size and depth of one tree, its SubTrees' already in `done` (a SubTree in a cycle or
-    to an unknown tree counts as one node)."""
+def tree_shape(root: NodeSpec | None, trees: dict) -> TreeShape:
+    """`TreeShape` of one tree, level by level (no recursion however deep)."""
     if root is None:
-        return Expanded(0, 0)
+        return TreeShape(0, 0, [])
     nodes = 0
     depth = 0
-    stack: list[tuple[NodeSpec, int]] = [(root, 1)]
-    while stack:
-        n, d = stack.pop()
-        nodes += 1
-        if d > depth:
-            depth = d
-        if n.id == "SubTree" and n.ref is not None and n.ref in trees:
-            sub = done.get(n.ref)
-            if sub is not None:
-                nodes += sub.nodes
-                if d + sub.depth > depth:
-                    depth = d + sub.depth
-            continue
-        for c in n.children:
-            stack.append((c, d + 1))
-    return Expanded(nodes, depth)
+    subtrees: list[tuple[str, int]] = []
+    level = [root]
+    while level:
+        depth += 1
+        nodes += len(level)
+        nxt: list[NodeSpec] = []
+        for n in level:
+            if n.id == "SubTree" and n.ref is not None and n.ref in trees:
+                subtrees.append((n.ref, depth))
+            elif n.children:
+                nxt += n.children
+        level = nxt
+    return TreeShape(nodes, depth, subtrees)
 
 
-def expand_sizes(doc: Document) -> dict[str, Expanded]:
-    """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut)."""
-    refs = {tid: _tree_refs(doc, tid) for tid in doc.trees}
+def _shapes(doc: Document, shapes: dict[str, TreeShape] | None) -> dict[str, TreeShape]:
+    if shapes is not None:
+        return shapes
+    return {tid: tree_shape(t.root, doc.trees) for tid, t in doc.trees.items()}
+
+
+def expand_sizes(doc: Document, shapes: dict[str, TreeShape] | None = None) -> dict[str, Expanded]:
+    """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut).
+
+    `shapes`: each tree's `TreeShape` when the caller already walked the trees (`bt_interp.rules`)."""
+    shapes = _shapes(doc, shapes)
     done: dict[str, Expanded] = {}
     state: dict[str, int] = {}
     for start in doc.trees:
@@ -81,28 +81,42 @@ def expand_sizes(doc: Document) -> dict[str, Expanded]:
         state[start] = 1
         while stack:
             tid, i = stack[-1]
-            nxt = refs[tid]
+            nxt = shapes[tid].subtrees
             if i < len(nxt):
                 stack[-1] = (tid, i + 1)
-                r = nxt[i]
+                r = nxt[i][0]
                 if r not in state:
                     state[r] = 1
                     stack.append((r, 0))
                 continue
             stack.pop()
             state[tid] = 2
-            done[tid] = _measure(doc.trees[tid].root, done, doc.trees)
+            done[tid] = _measure(shapes[tid], done)
     return done
 
 
-def expansion_diagnostics(doc: Document, tree_id: str | None = None) -> list[Diagnostic]:
+def _measure(shape: TreeShape, done: dict[str, Expanded]) -> Expanded:
+    """Size and depth of one tree, its SubTrees' already in `done` (a SubTree in a cycle counts as one node)."""
+    nodes, depth = shape.nodes, shape.depth
+    for ref, d in shape.subtrees:
+        sub = done.get(ref)
+        if sub is not None:
+            nodes += sub.nodes
+            if d + sub.depth > depth:
+                depth = d + sub.depth
+    return Expanded(nodes, depth)
+
+
+def expansion_diagnostics(doc: Document, tree_id: str | None = None,
+                          shapes: dict[str, TreeShape] | None = None) -> list[Diagnostic]:
     """A located error for each tree (only `tree_id` when given) past the expanded size or depth."""
-    sizes = expand_sizes(doc)
+    shapes = _shapes(doc, shapes)
+    sizes = expand_sizes(doc, shapes)
     ids = [tree_id] if tree_id in doc.trees else list(doc.trees)
     # report a tree only when no tree that uses it is itself too large (one error, at the top)
     users: dict[str, list[str]] = {}
     for tid in ids:
-        for r in _tree_refs(doc, tid):
+        for r, _ in shapes[tid].subtrees:
             users.setdefault(r, []).append(tid)
     diags = []
     for tid in ids:
@@ -154,5 +168,5 @@ def check_expansion(doc: Document, tree_id: str | None = None) -> None:
         raise LoadError(diags)
 
 
-__all__ = ["MAX_EXPANDED_NODES", "Expanded", "expand_sizes", "expansion_diagnostics", "check_expansion",
+__all__ = ["MAX_EXPANDED_NODES", "Expanded", "TreeShape", "tree_shape", "expand_sizes", "expansion_diagnostics", "check_expansion",
            "ensure_recursion_limit"]

@@ -37,12 +37,15 @@ be C++, and a file of several trees without a main one is a library.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import Diagnostic, HintBudget, ScriptError
 from .model import Document, NodeModel, NodeSpec, TreeSpec
 from .ports import ConversionError, convert, is_blackboard_pointer
 from .registry import NodeType, Registry
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .expansion import TreeShape
 
 #: `_autoremap` values, as BT.CPP's `convertFromString<bool>` reads them (anything else is an error)
 TRUE_WORDS = ("true", "True", "TRUE", "1")
@@ -108,20 +111,14 @@ def empty_tree(cx: Context, tree: TreeSpec) -> Diags:
     return _NONE
 
 
-def recursion(cx: Context) -> Diags:
-    """Every cycle of SubTree references, once, at the SubTree that closes it."""
+def recursion(cx: Context, refs: Mapping[str, Sequence[NodeSpec]] | None = None) -> Diags:
+    """Every cycle of SubTree references, once, at the SubTree node that closes it.
+
+    `refs`: each tree's SubTree nodes that name a tree of the document, when the caller already
+    walked the trees."""
     doc = cx.doc
-    edges: dict[str, list[NodeSpec]] = {}
-    for tid, tree in doc.trees.items():
-        refs: list[NodeSpec] = []
-        if tree.root is not None:
-            stack = [tree.root]
-            while stack:
-                s = stack.pop()
-                if s.id == "SubTree" and s.ref in doc.trees:
-                    refs.append(s)
-                stack.extend(reversed(s.children))
-        edges[tid] = refs
+    if refs is None:
+        refs = {tid: [s for s in _nodes(t) if s.id == "SubTree" and s.ref in doc.trees] for tid, t in doc.trees.items()}
     state: dict[str, int] = {}
     reported: set[str] = set()
     diags: list[Diagnostic] = []
@@ -134,7 +131,7 @@ def recursion(cx: Context) -> Diags:
         todo = [(start, 0)]
         while todo:
             tid, i = todo[-1]
-            out = edges.get(tid, [])
+            out = refs.get(tid, ())
             if i == len(out):
                 todo.pop()
                 chain.pop()
@@ -143,8 +140,7 @@ def recursion(cx: Context) -> Diags:
             todo[-1] = (tid, i + 1)
             s = out[i]
             nxt = s.ref
-            if nxt is None:
-                continue
+            assert nxt is not None
             if state.get(nxt) == 1:
                 cyc = chain[chain.index(nxt):] + [nxt] if nxt in chain else [tid, nxt]
                 key = "->".join(sorted(set(cyc)))
@@ -160,9 +156,22 @@ def recursion(cx: Context) -> Diags:
     return diags
 
 
-def expansion(cx: Context) -> Diags:
+def _nodes(tree: TreeSpec) -> list[NodeSpec]:
+    """The nodes of `tree` in file order (iteratively)."""
+    out: list[NodeSpec] = []
+    stack = [tree.root] if tree.root is not None else []
+    while stack:
+        n = stack.pop()
+        out.append(n)
+        if n.children:
+            stack.extend(reversed(n.children))
+    return out
+
+
+def expansion(cx: Context, shapes: Mapping[str, TreeShape] | None = None) -> Diags:
+    """No tree past the expanded size or depth (`bt_interp.expansion`)."""
     from .expansion import expansion_diagnostics
-    return expansion_diagnostics(cx.doc)
+    return expansion_diagnostics(cx.doc, shapes=dict(shapes) if shapes is not None else None)
 
 
 # -- one node --------------------------------------------------------------------------------------
@@ -373,43 +382,89 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
 
     `tree_id`: the tree to run (default `main_tree_to_execute`); `runnable`: judge as `load` does;
     `models`: node declarations from elsewhere (a Groot palette), besides the file's TreeNodesModel."""
+    from .expansion import TreeShape
     cx = Context(doc, registry, runnable=runnable, models=models)
     diags: list[Diagnostic] = list(main_tree(cx, tree_id))
-    plain = _plain_types(registry)
-    for tree in doc.trees.values():
+    simple_get = _simple_types(registry).get
+    accepted_ports: set[tuple[Any, ...]] = set()
+    trees = doc.trees
+    shapes: dict[str, TreeShape] = {}
+    refs: dict[str, list[NodeSpec]] = {}
+    for tid, tree in trees.items():
         root = tree.root
         if root is None:
             diags += empty_tree(cx, tree)
+            shapes[tid] = TreeShape(0, 0, [])
             continue
-        stack = [root]
-        pop, push = stack.pop, stack.extend
-        while stack:
-            spec = pop()
-            children = spec.children
-            if children:
-                push(reversed(children))
-            # the common case, without a call: a registered node type whose only rule here is its
-            # child count (no ports given, none required, no class rules, no conditions)
-            limits = plain.get(spec.id)
-            if limits is not None and not spec.ports and not spec.conditions and \
-                    limits[0] <= len(children) and (limits[1] is None or len(children) <= limits[1]):
-                continue
-            diags += check_node(cx, spec)
-    diags += recursion(cx)
-    diags += expansion(cx)
+        # level by level (no recursion however deep), measuring the tree for `expansion` and
+        # collecting its SubTree references for `recursion` on the way
+        found: list[Diagnostic] = []
+        subtrees: list[tuple[str, int]] = []
+        specs: list[NodeSpec] = []
+        count = depth = 0
+        level = [root]
+        while level:
+            depth += 1
+            count += len(level)
+            nxt: list[NodeSpec] = []
+            for spec in level:
+                sid = spec.id
+                if sid == "SubTree":
+                    ref = spec.ref
+                    if ref is not None and ref in trees:
+                        subtrees.append((ref, depth))
+                        specs.append(spec)
+                    found += check_node(cx, spec)
+                    continue  # a SubTree node has no children (`subtree` says so when it has)
+                children = spec.children
+                if children:
+                    nxt += children
+                # the common cases, without a call: a registered node type without class rules,
+                # a node without conditions, its child count right, and either no ports given (and
+                # none required) or the same ports and values as a node of its type already accepted
+                lim = simple_get(sid)
+                if lim is not None and not spec.conditions and lim[0] <= len(children) <= lim[1]:
+                    ports = spec.ports
+                    if not ports:
+                        if not lim[2]:
+                            continue
+                    else:
+                        key = (sid, *ports.items())
+                        if key in accepted_ports:
+                            continue
+                        more = check_node(cx, spec)
+                        if more:
+                            found += more
+                        else:  # registered_ports depends only on the type and the ports given
+                            accepted_ports.add(key)
+                        continue
+                found += check_node(cx, spec)
+            level = nxt
+        shapes[tid] = TreeShape(count, depth, subtrees)
+        refs[tid] = specs
+        if len(found) > 1:
+            found.sort(key=_file_order)  # level order -> file order
+        diags += found
+    diags += recursion(cx, refs)
+    diags += expansion(cx, shapes)
     return diags
 
 
-def _plain_types(registry: Registry) -> dict[str, tuple[int, int | None]]:
-    """The registered node types whose nodes need no rule but the child count when they give no
-    ports: no required port, no class rules, not SubTree (a few microseconds per type)."""
-    out: dict[str, tuple[int, int | None]] = {}
+def _file_order(d: Diagnostic) -> tuple[int, int]:
+    loc = d.loc
+    return (loc.line or 0, loc.col or 0) if loc is not None else (0, 0)
+
+
+def _simple_types(registry: Registry) -> dict[str, tuple[int, float, bool]]:
+    """The registered node types whose nodes only the child count and port rules concern (no class
+    rules, not SubTree): (fewest children, most children or infinity, whether a port is required),
+    a few microseconds per type."""
+    out: dict[str, tuple[int, float, bool]] = {}
     for nid, nt in registry._types.items():
-        if nid == "SubTree" or any(p.required for p in nt.ports.values()):
+        if nid == "SubTree" or (nt.cls is not None and getattr(nt.cls, "check_spec", None) is not None):
             continue
-        if nt.cls is not None and getattr(nt.cls, "check_spec", None) is not None:
-            continue
-        out[nid] = (nt.min_children, nt.max_children)
+        hi = float("inf") if nt.max_children is None else nt.max_children
+        out[nid] = (nt.min_children, hi, any(p.required for p in nt.ports.values()))
     return out
 
 

@@ -50,16 +50,31 @@ def _diag(message: str, loc: SourceLoc | None, hint: str | None, severity: str =
     return Diagnostic(message, loc, hint, severity=severity, code="v3")
 
 
-def _walk(doc: Document):
+#: the node IDs `_scan` looks at (every other node is v4 as it stands)
+_LOOKED_AT = frozenset(RENAMES) | frozenset(CHECKS) | frozenset(NO_EQUIVALENT) | {"Parallel", "SubTree"}
+
+
+def _walk(doc: Document) -> list[NodeSpec]:
+    """The nodes `_scan` looks at, in file order (level by level: no recursion however deep)."""
+    out = []
+    looked_at = _LOOKED_AT
     for tree in doc.trees.values():
-        if tree.root is not None:
-            yield from _walk_node(tree.root, None)
-
-
-def _walk_node(node: NodeSpec, parent: NodeSpec | None):
-    yield node, parent
-    for c in list(node.children):
-        yield from _walk_node(c, node)
+        if tree.root is None:
+            continue
+        found = []
+        level = [tree.root]
+        while level:
+            nxt: list[NodeSpec] = []
+            for node in level:
+                if node.id in looked_at:
+                    found.append(node)
+                if node.children:
+                    nxt += node.children
+            level = nxt
+        if len(found) > 1:
+            found.sort(key=lambda n: (n.loc.line or 0, n.loc.col or 0))
+        out += found
+    return out
 
 
 def _format_diag(doc: Document) -> Diagnostic | None:
@@ -109,7 +124,7 @@ def _check_script(node: NodeSpec, kind: str) -> tuple[str, str] | None:
 def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
     diags: list[Diagnostic] = []
     v3_file = not _is_v4(doc) and doc.source_format == "xml"
-    for node, parent in list(_walk(doc)):
+    for node in _walk(doc):
         nid = node.id
         loc = node.loc
         if nid in RENAMES:
