@@ -16,7 +16,7 @@ import click
 
 from .errors import EXIT_LOAD, EXIT_PLUGIN, BTError, Diagnostic, NodeExecutionError, printable, safe_line, safe_lines
 
-TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
+from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
 
 
 class DefaultGroup(click.Group):
@@ -396,7 +396,7 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
         for f, why in found.skipped:
             _echo_err(f"skipped {f}: {why}")
     if not files and not found.skipped:
-        raise click.UsageError("no tree files (.xml, .yaml, .yml) found in the given paths")
+        raise click.UsageError(f"no tree files ({', '.join(TREE_SUFFIXES)}) found in the given paths")
     models = {}
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)

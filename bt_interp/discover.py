@@ -4,7 +4,7 @@ A repository holds many XML and YAML files that are not behaviour trees (`.pre-c
 CI workflows, campaign plans, scenarios, launch files).  Feeding them to the tree checks reports
 them as broken trees, so each candidate is opened and classified:
 
-- XML (`.xml`, `.btproj`): a tree when its root element is `<root>`.  A file that does not parse is
+- XML (`.xml`, `.btproj`, `.groot`, `.bt`: `formats.XML_EXTENSIONS`): a tree when its root element is `<root>`.  A file that does not parse is
   a tree when its text has a `<root` or `<BehaviorTree` tag, so a half-edited tree is still
   reported (with its parse error), not silently skipped.
 - YAML (`.yaml`, `.yml`): a tree when it is a mapping with one of the tree format's top-level keys
@@ -28,9 +28,9 @@ from typing import Iterable, Iterator
 
 from . import confine
 
-XML_SUFFIXES = (".xml", ".btproj")
-YAML_SUFFIXES = (".yaml", ".yml")
-TREE_SUFFIXES = XML_SUFFIXES + YAML_SUFFIXES
+from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
+from .formats import XML_EXTENSIONS as XML_SUFFIXES  # noqa: E402
+from .formats import YAML_EXTENSIONS as YAML_SUFFIXES  # noqa: E402,F401
 
 #: top-level keys only a YAML tree file has (docs/yaml-format.md)
 YAML_TREE_KEYS = ("btcpp_format", "main_tree", "trees")

@@ -145,4 +145,25 @@ def test_half_edited_tree_is_reported_not_skipped(tmp_path, monkeypatch):
 
 def test_empty_folder_is_a_usage_error(tmp_path):
     r = CliRunner().invoke(main, ["validate", "--no-config", str(tmp_path)])
-    assert r.exit_code == 2 and "no tree files (.xml, .yaml, .yml) found" in r.stderr
+    assert r.exit_code == 2 and "no tree files (.xml, .btproj, .groot, .bt, .yaml, .yml) found" in r.stderr
+
+
+def test_validate_dir_checks_every_suffix_btrun_runs(tmp_path):
+    """One suffix table (formats.TREE_EXTENSIONS): `validate DIR` used to skip the .groot and .bt
+    files that `btrun f.groot` runs."""
+    from bt_interp import formats
+    from bt_interp.discover import TREE_SUFFIXES
+
+    assert TREE_SUFFIXES == formats.TREE_EXTENSIONS
+    tree = '<root BTCPP_format="4"><BehaviorTree ID="T"><AlwaysSuccess/></BehaviorTree></root>'
+    for name in ("a.groot", "b.bt", "c.btproj", "d.xml"):
+        write(tmp_path, name, tree)
+    write(tmp_path, "e.groot", tree.replace("AlwaysSuccess", "Nope"))
+    assert sorted(Path(f).name for f in discover([tmp_path]).trees) == ["a.groot", "b.bt", "c.btproj", "d.xml",
+                                                                        "e.groot"]
+    r = CliRunner().invoke(main, ["validate", "--no-config", str(tmp_path)])
+    assert r.exit_code == 1
+    assert "e.groot:1:45: error: unknown node 'Nope'" in r.output
+    assert "5 file(s) checked: 4 clean, 1 error(s)" in r.output
+    r = CliRunner().invoke(main, ["run", "--no-default-plugins", str(tmp_path / "a.groot")])
+    assert r.exit_code == 0, r.output

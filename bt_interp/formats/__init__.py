@@ -23,8 +23,11 @@ from ..model import Document, IncludeSpec, SourceLoc, allow_excerpts
 from . import limits
 from . import xml as xml_format
 
+#: the one table of tree file suffixes: what `btrun FILE` reads as XML or YAML, what `btrun validate
+#: DIR` looks at (`bt_interp.discover`), what `btrun replay` refuses as a tree instead of a trace
 XML_EXTENSIONS = (".xml", ".btproj", ".groot", ".bt")
 YAML_EXTENSIONS = (".yaml", ".yml")
+TREE_EXTENSIONS = XML_EXTENSIONS + YAML_EXTENSIONS
 
 
 def detect_format(data: str | bytes, path: str | None = None) -> str:
@@ -248,4 +251,4 @@ def _resolve(top: Document, doc: Document, doc_path: str, chain_real: list[str],
 
 
 __all__ = ["parse", "parse_with_shapes", "load_file", "load_file_with_shapes", "dumps", "canonical", "detect_format",
-           "read_file", "recognised", "XML_EXTENSIONS", "YAML_EXTENSIONS"]
+           "read_file", "recognised", "XML_EXTENSIONS", "YAML_EXTENSIONS", "TREE_EXTENSIONS"]

@@ -37,6 +37,8 @@ CHECKS = {"BlackboardCheckInt": "int", "BlackboardCheckDouble": "double", "Black
           "BlackboardCheckBool": "bool"}
 PARALLEL_PORTS = {"success_threshold": "success_count", "failure_threshold": "failure_count"}
 NO_EQUIVALENT = {"ManualSelector": "there is no v4 node: choose the branch with a Switch or a script"}
+#: v3 element names the XML reader reads as SubTree nodes (their ID attribute names the tree)
+SUBTREE_TAGS = ("SubTreePlus",)
 
 _KEY = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_]*)\}$")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -260,4 +262,4 @@ def convert(text: str, path: str | None = None) -> tuple[str, list[Diagnostic]]:
     return dumps(doc), diags
 
 
-__all__ = ["detect", "convert", "RENAMES", "CHECKS", "PARALLEL_PORTS"]
+__all__ = ["detect", "convert", "explain", "RENAMES", "CHECKS", "PARALLEL_PORTS", "NO_EQUIVALENT", "SUBTREE_TAGS"]
