@@ -43,7 +43,7 @@ class BuildPlan(NamedTuple):
 
 
 @functools.lru_cache(maxsize=None)
-def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]):
+def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]) -> Callable[..., Callable[[], Any]]:
     """A maker of `call()` for a plugin function whose ports are `const` (values fixed at build time)
     and `dynamic` (blackboard-backed, read at every call): `fn(a=c0, b=r0(node))`, the signature
     written out once per port layout, so a call builds no argument dict."""
@@ -56,7 +56,8 @@ def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]):
            f"    return call\n")
     env: dict[str, Any] = {}
     exec(src, env)  # noqa: S102 - generated from parameter names of the plugin's own signature
-    return env["make"]
+    made: Callable[..., Callable[[], Any]] = env["make"]
+    return made
 
 
 class _Builder:
@@ -72,12 +73,12 @@ class _Builder:
         self.node = self._make_node_fn()
 
     # ------------------------------------------------------------------------------------
-    def build(self, tree_id: str, bb: Blackboard) -> Node | None:
+    def build(self, tree_id: str, bb: Blackboard) -> Node:
         tree = self.doc.trees[tree_id]
         assert tree.root is not None  # rules.empty_tree
         return self.node(tree.root, bb, tree_id)
 
-    def _make_node_fn(self) -> Callable[[NodeSpec, Blackboard, str], Node | None]:
+    def _make_node_fn(self) -> Callable[[NodeSpec, Blackboard, str], Node]:
         """The builder's hot loop, one call per node: a closure with everything bound to locals,
         everything per node type precomputed in its plan (`_plan`); the rare cases go to the
         methods below."""
@@ -88,7 +89,7 @@ class _Builder:
         add = nodes.append
         get_plan = plans.get
 
-        def node(spec: NodeSpec, bb: Blackboard, path: str) -> Node | None:
+        def node(spec: NodeSpec, bb: Blackboard, path: str) -> Node:
             sid = spec.id
             plan = get_plan(sid)
             if plan is None:
@@ -121,15 +122,9 @@ class _Builder:
             if children:
                 if len(children) == 1:  # child_labels' rule for one child, without the call
                     c = children[0]
-                    k = node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}")
-                    n.children = [k] if k is not None else []
+                    n.children = [node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}")]
                 else:
-                    kids = []
-                    for c, label in zip(children, child_labels(children)):
-                        k = node(c, bb, f"{path}/{label}")
-                        if k is not None:
-                            kids.append(k)
-                    n.children = kids
+                    n.children = [node(c, bb, f"{path}/{label}") for c, label in zip(children, child_labels(children))]
             return n
 
         return node
@@ -146,9 +141,10 @@ class _Builder:
             kind, made = _BUILTIN, make_factory(nt.cls)
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
                 from .nodes.leaves import contain
+                wrap: Callable[[Node], Node] = contain
 
-                def make(*a: Any, made: Factory = made) -> Node:
-                    return contain(made(*a))
+                def make(*a: Any, made: Factory = made, wrap: Callable[[Node], Node] = wrap) -> Node:
+                    return wrap(made(*a))
             else:
                 make = made
             prepare = getattr(nt.cls, "prepare", None) is not None
@@ -193,7 +189,7 @@ class _Builder:
 
     def plugin(self, spec: NodeSpec, nt: NodeType, make: Factory, bb: Blackboard, path: str) -> Node:
         values = self._ports_for(spec, nt)
-        node = make(spec.name or spec.id, path, self.ctx, bb, spec, None, spec.id)
+        node: Any = make(spec.name or spec.id, path, self.ctx, bb, spec, None, spec.id)  # a Function* leaf
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:
@@ -236,7 +232,8 @@ class _Builder:
                     kw[name] = ptr.read(node)
                 return fn(**kw)
             node.call = call
-        return node
+        made: Node = node
+        return made
 
     def subtree(self, spec: NodeSpec, bb: Blackboard, path: str) -> Node:
         ref = spec.ref
@@ -263,8 +260,7 @@ class _Builder:
         node.uid = len(self.nodes)
         root_spec = tree.root
         assert root_spec is not None  # rules.empty_tree
-        child = self.node(root_spec, child_bb, f"{path}/{root_spec.name or root_spec.id}")
-        node.children = [child] if child is not None else []
+        node.children = [self.node(root_spec, child_bb, f"{path}/{root_spec.name or root_spec.id}")]
         result: Node = node
         return result
 
@@ -278,7 +274,7 @@ class _Builder:
 
 def build_tree(doc: Document, registry: Registry, *, tree_id: str | None = None, ctx: TreeContext,
                blackboard: Blackboard | None = None, checked: bool = False
-               ) -> tuple[Node | None, list[Node], Blackboard, str]:
+               ) -> tuple[Node, list[Node], Blackboard, str]:
     """Build the runtime node graph for `tree_id` (default: the document's main tree).
 
     The document is judged by `rules.check_document` first (`checked=True`: the caller did, and

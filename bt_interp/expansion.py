@@ -12,6 +12,7 @@ SubTree graph, iteratively: no recursion however deep the chain), and a tree pas
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 from .errors import Diagnostic, LoadError
 from .formats.limits import MAX_DEPTH
@@ -39,7 +40,7 @@ class TreeShape:
     subtrees: list[tuple[str, int]]
 
 
-def tree_shape(root: NodeSpec | None, trees: dict) -> TreeShape:
+def tree_shape(root: NodeSpec | None, trees: Mapping[str, object]) -> TreeShape:
     """`TreeShape` of one tree, level by level (no recursion however deep)."""
     if root is None:
         return TreeShape(0, 0, [])
@@ -168,5 +169,5 @@ def check_expansion(doc: Document, tree_id: str | None = None) -> None:
         raise LoadError(diags)
 
 
-__all__ = ["MAX_EXPANDED_NODES", "Expanded", "TreeShape", "tree_shape", "expand_sizes", "expansion_diagnostics", "check_expansion",
-           "ensure_recursion_limit"]
+__all__ = ["MAX_EXPANDED_NODES", "Expanded", "TreeShape", "tree_shape", "expand_sizes", "expansion_diagnostics",
+           "check_expansion", "ensure_recursion_limit"]

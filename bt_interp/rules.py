@@ -257,8 +257,8 @@ def model_ports(cx: Context, spec: NodeSpec, model: NodeModel) -> Diags:
         if p is None:
             hint = cx.hint(pname, declared)
             diags.append(Diagnostic(f"node '{spec.id}' has no port '{pname}' in its TreeNodesModel",
-                                    spec.attr_loc(pname), hint=hint or f"declared ports: {', '.join(declared) or 'none'}",
-                                    code="unknown-port"))
+                                    spec.attr_loc(pname),
+                                    hint=hint or f"declared ports: {', '.join(declared) or 'none'}", code="unknown-port"))
             continue
         tp = MODEL_TYPES.get((p.type or "").strip())
         if tp is not None and p.direction == "input" and not is_blackboard_pointer(raw):

@@ -46,8 +46,8 @@ def validate(source: str | bytes | os.PathLike[str], *, registry: Registry | Non
         reg.load_plugin(p)
     from . import formats
     try:
-        if _is_text(source):
-            doc, shapes = formats.parse_with_shapes(source, path=path, format=format)  # type: ignore[arg-type]
+        if isinstance(source, bytes) or (isinstance(source, str) and _is_text(source)):
+            doc, shapes = formats.parse_with_shapes(source, path=path, format=format)
         elif resolve_includes:
             doc, shapes = formats.load_file_with_shapes(os.fspath(source), include_roots=include_roots)
         else:
@@ -62,14 +62,10 @@ def validate(source: str | bytes | os.PathLike[str], *, registry: Registry | Non
     return diags
 
 
-def _is_text(source: object) -> bool:
-    if isinstance(source, bytes):
+def _is_text(source: str) -> bool:
+    if source.lstrip("\ufeff \t\r\n").startswith("<"):
         return True
-    if isinstance(source, str):
-        if source.lstrip("\ufeff \t\r\n").startswith("<"):
-            return True
-        return "\n" in source and not os.path.lexists(source)  # a file name may hold a line break
-    return False
+    return "\n" in source and not os.path.lexists(source)  # a file name may hold a line break
 
 
 def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None, tree_id: str | None = None,
