@@ -44,6 +44,7 @@ from typing import Iterable, Iterator
 
 from .errors import Diagnostic, did_you_mean
 from .model import Document, NodeSpec, SourceLoc
+from .rules import autoremap
 
 
 @dataclass(frozen=True)
@@ -347,7 +348,7 @@ class _Linter:
                 sub = self.doc.trees[node.ref].root
                 if sub is None:
                     return
-                auto = node.meta.get("_autoremap", "false").strip().lower() in ("true", "1")
+                auto = autoremap(node)  # the rule set's reading of _autoremap (lint runs on valid files)
                 child_scope = f"{scope}/{node.ref}" if not auto else scope
                 child_map: dict = {}
                 if auto:
