@@ -27,9 +27,10 @@ from .registry import Registry, action, condition
 from .status import Status
 from .trace import JsonlTrace, StatusChange
 from .tree import Tree
+from .validation import validate
 
 __all__ = [
-    "Status", "Registry", "action", "condition", "load", "loads", "build", "Tree", "Blackboard",
+    "Status", "Registry", "action", "condition", "load", "loads", "build", "validate", "Tree", "Blackboard",
     "Output", "InOut", "OutputPort", "Clock", "ManualClock", "WallClock", "StatusChange", "JsonlTrace",
     "BTError", "LoadError", "BuildError", "NodeExecutionError", "RegistrationError", "ScriptError",
     "TickError", "LogicError", "PortReadError", "BadResult",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
 from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, Status, _Pointer
 
@@ -72,6 +74,10 @@ class SetBlackboard(LeafNode):
 
     STATE = (("raw_value", ""),)
     raw_value: str
+
+    def prepare(self, spec: Any) -> None:
+        """Build hook: `value` is kept as written (a constant, or {key} read when the node ticks)."""
+        self.raw_value = spec.ports.get("value", "")
 
     def _tick(self) -> Status:
         key = self._ports.get("output_key")
