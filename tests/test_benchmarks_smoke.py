@@ -207,3 +207,117 @@ def test_groot_bench_runs_and_prints_its_ratios(capsys):
     assert "bt_interp with a connected publisher:" in out and "x the speed without" in out
     if tick_bench.btcpp_available():
         assert "BT.CPP + Groot2Publisher (connected)" in out and "not measured" not in out
+
+
+# --- scale_bench: its shapes have the stated size and depth, every node entered per tick ---------
+
+@pytest.mark.parametrize("make,n", [("wide", 100), ("wide", 1000), ("chain", 100), ("chain", 1000),
+                                    ("chain", 10_000), ("legs", 1000)])
+def test_scale_shapes_have_the_stated_node_count(make, n):
+    import scale_bench
+
+    case = scale_bench.MAKERS[make](n)
+    assert (case.shape, case.nodes) == (make, n)
+    root = etree.fromstring(case.text.encode())
+    trees = root.findall("BehaviorTree")
+    # every tree is used once, so elements in tree bodies (SubTree nodes included) == instances
+    assert sum(sum(1 for _ in t.iter()) - 1 for t in trees) == n
+    if make == "chain":
+        levels = scale_bench.chain_levels(n)
+        assert [t.get("ID") for t in trees] == [f"L{i}" for i in range(levels)]
+        assert [len(t.findall(".//SubTree")) for t in trees] == [1] * (levels - 1) + [0]
+        assert [t.find("Sequence")[-1].get("ID") for t in trees[:-1]] == [f"L{i}" for i in range(1, levels)]
+
+
+def test_scale_shapes_refuse_sizes_they_cannot_make():
+    import scale_bench
+
+    with pytest.raises(ValueError, match="do not split"):
+        scale_bench.chain(1001)
+    with pytest.raises(ValueError, match="at least 2"):
+        scale_bench.wide(1)
+
+
+@needs_bt_interp
+@pytest.mark.parametrize("make,n", [("wide", 100), ("chain", 100), ("chain", 1000)])
+def test_scale_shapes_bt_interp_enters_every_node_each_tick(make, n):
+    import bt_interp
+    from bt_interp import expansion, fastpath
+    import scale_bench
+
+    case = scale_bench.MAKERS[make](n)
+    with fastpath.disabled():
+        tree = bt_interp.loads(case.text, clock=bt_interp.ManualClock())
+    nodes = list(tree.root.iter_nodes())
+    assert len(nodes) == n
+    assert expansion.expand_sizes(tree.document)[tree.tree_id].depth == case.depth
+    counter = [0]
+
+    def counting(inner):
+        def tick():
+            counter[0] += 1
+            return inner()
+        return tick
+
+    for node in nodes:
+        node.tick = counting(node.tick)
+    for _ in range(2):
+        counter[0] = 0
+        assert tree.tick().name == "SUCCESS"
+        assert counter[0] == n
+    fast = bt_interp.loads(case.text, clock=bt_interp.ManualClock())
+    assert [fast.tick().name for _ in range(2)] == ["SUCCESS", "SUCCESS"]
+
+
+@needs_btcpp
+@pytest.mark.parametrize("make,n", [("wide", 100), ("chain", 1000)])
+def test_scale_shapes_btcpp_loads_and_succeeds(make, n):
+    import behaviortreepy as bt
+    import scale_bench
+
+    tree = bt.BehaviorTreeFactory().create_tree_from_text(scale_bench.MAKERS[make](n).text)
+    assert [tree.tick_exactly_once().name for _ in range(2)] == ["SUCCESS", "SUCCESS"]
+
+
+@needs_btcpp
+@needs_bt_interp
+def test_scale_bench_children_report_memory_and_times(tmp_path):
+    """The real child processes on a small case: both implementations load, memory and times come back."""
+    import scale_bench
+
+    ns = type("A", (), {"mem_limit_gb": 4.0, "timeout": 120.0, "rounds": 1, "round_seconds": 0.01})()
+    res = scale_bench.measure(scale_bench.chain(100), ns, str(tmp_path), lambda s: None)
+    assert list(tmp_path.iterdir()) == []
+    for impl in scale_bench.IMPLS:
+        r = res["impl"][impl]
+        assert "error" not in r, r
+        assert r["load_ms"] > 0 and r["tick_ns_per_node"] > 0 and r["peak_mib"] >= 0
+    table = scale_bench.report([res])
+    assert "chain" in table and "FAILED" not in table
+    assert any("not measured (case not run)" in g for g in scale_bench.goals([res]))
+
+
+@needs_btcpp
+@needs_bt_interp
+def test_scale_bench_reports_a_child_that_runs_out_of_memory(tmp_path):
+    import scale_bench
+
+    # a 100k-node load needs more than 100 MB of address space (imports included) in either one
+    ns = type("A", (), {"mem_limit_gb": 0.1, "timeout": 120.0, "rounds": 1, "round_seconds": 0.01})()
+    res = scale_bench.measure(scale_bench.wide(100_000), ns, str(tmp_path), lambda s: None)
+    for impl in scale_bench.IMPLS:
+        assert res["impl"][impl]["error"].startswith("exit 1: MemoryError"), res
+    table = scale_bench.report([res])
+    assert table.count("FAILED") == 2 and "wide 100,000 BT.CPP: exit 1: MemoryError" in table
+
+
+def test_scale_bench_reports_a_case_that_blew_up():
+    import scale_bench
+
+    res = {"shape": "chain", "nodes": 100_000, "depth": 200, "impl": {
+        "bt_interp": {"load_ms": 10.0, "peak_mib": 5.0, "held_mib": 5.0},
+        "BT.CPP": {"error": "killed by signal 9"}}}
+    table = scale_bench.report([res])
+    assert "FAILED" in table and "- chain 100,000 BT.CPP: killed by signal 9" in table
+    assert "Goal: load time of the 100k-node SubTree chain under 1.5x of BT.CPP: not measured " \
+           "(BT.CPP failed: killed by signal 9)" in scale_bench.goals([res])
