@@ -23,7 +23,12 @@ from .ports import REQUIRED, ConversionError, OutputPort, is_blackboard_pointer,
 from .registry import NodeType, Registry
 
 _TRUE = ("true", "True", "TRUE", "1")
-_BUILTIN, _PLUGIN, _SUBTREE = 0, 1, 2
+_BUILTIN, _PLUGIN, _SUBTREE, _CUSTOM = 0, 1, 2, 3
+
+
+def _join(up: Node | None, seg: str) -> str:
+    """The path of a node whose parent is `up` (None: `seg` is the whole path)."""
+    return seg if up is None else f"{up.path}/{seg}"
 
 
 @functools.lru_cache(maxsize=None)
@@ -65,7 +70,7 @@ class _Builder:
         if tree.root is None:
             self.error(f"tree '{tree_id}' has no root node", tree.loc)
             return None
-        return self.node(tree.root, bb, tree_id, (tree_id,))
+        return self.node(tree.root, bb, None, tree_id, (tree_id,))
 
     def _make_node_fn(self):
         """The builder's hot loop, one call per node: a closure with everything bound to locals,
@@ -78,7 +83,10 @@ class _Builder:
         add = nodes.append
         get_plan = plans.get
 
-        def node(spec: NodeSpec, bb: Blackboard, path: str, stack: tuple[str, ...]) -> Node | None:
+        def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str,
+                 stack: tuple[str, ...]) -> Node | None:
+            """Build `spec` under `up` (None for the root) as the path segment `seg`: a node's
+            `path` is made from its parent and segment when read (`nodes.base._TreePath`)."""
             sid = spec.id
             plan = get_plan(sid)
             if plan is None:
@@ -86,18 +94,24 @@ class _Builder:
                 if nt is None:
                     self._unknown(spec)
                     # still walk the children so their problems are reported too
+                    path = _join(up, seg)
                     for c in spec.children:
-                        node(c, bb, f"{path}/{c.name or c.id}", stack)
+                        node(c, bb, None, f"{path}/{c.name or c.id}", stack)
                     return None
                 plan = self._plan(nt)
             kind, make, nt, defaults, required, fn, prepare, lo, hi = plan
             if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
-                n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
+                n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
+                n._up = up
+                n._seg = seg
                 n.call = fn
-            elif kind == _BUILTIN:
+            elif kind == _BUILTIN or kind == _CUSTOM:
                 values = self._ports_for(spec, nt) if spec.ports or required else \
                     (dict(defaults) if defaults else None)
-                n = make(spec.name or sid, path, ctx, bb, spec, values, sid)
+                # a class with its own __init__ is given its path, as it always was
+                n = make(spec.name or sid, _join(up, seg) if kind == _CUSTOM else None, ctx, bb, spec, values, sid)
+                n._up = up
+                n._seg = seg
                 if prepare:
                     if sid == "SetBlackboard":
                         n.raw_value = spec.ports.get("value", "")
@@ -107,12 +121,12 @@ class _Builder:
                         except BTError as exc:
                             self.diags.extend(exc.diagnostics)
             elif kind == _SUBTREE:
-                n = self.subtree(spec, nt, bb, path, stack)
+                n = self.subtree(spec, nt, bb, up, seg, stack)
                 if n is not None and spec.conditions:
                     self.attach_conditions(n, spec)
                 return n
             else:
-                n = self.plugin(spec, nt, make, bb, path)
+                n = self.plugin(spec, nt, make, bb, up, seg)
             add(n)
             n.uid = len(nodes)
             if spec.conditions:
@@ -124,13 +138,13 @@ class _Builder:
                     self._check_children(spec, nt)
                 if count == 1:  # child_labels' rule for one child, without the call
                     c = children[0]
-                    k = node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}", stack)
+                    k = node(c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id), stack)
                     n.children = [k] if k is not None else []
                 else:
                     kids = []
                     if count:
                         for c, label in zip(children, child_labels(children)):
-                            k = node(c, bb, f"{path}/{label}", stack)
+                            k = node(c, bb, n, label, stack)
                             if k is not None:
                                 kids.append(k)
                     n.children = kids
@@ -146,6 +160,8 @@ class _Builder:
             kind, make = _SUBTREE, None
         elif nt.cls is not None:
             kind, make = _BUILTIN, make_factory(nt.cls)
+            if nt.cls.__init__ is not Node.__init__:
+                kind = _CUSTOM
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
                 from .nodes.leaves import contain
                 make = (lambda made: lambda *a: contain(made(*a)))(make)
@@ -250,9 +266,11 @@ class _Builder:
             self.error(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
                        spec.loc, hint=f'add {pname}="..." to the node', code="missing-port")
 
-    def plugin(self, spec: NodeSpec, nt: NodeType, make, bb: Blackboard, path: str) -> Node:
+    def plugin(self, spec: NodeSpec, nt: NodeType, make, bb: Blackboard, up: Node | None, seg: str) -> Node:
         values = self._ports_for(spec, nt)
-        node = make(spec.name or spec.id, path, self.ctx, bb, spec, None, spec.id)
+        node = make(spec.name or spec.id, None, self.ctx, bb, spec, None, spec.id)
+        node._up = up
+        node._seg = seg
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:
@@ -301,7 +319,8 @@ class _Builder:
             node.call = call
         return node
 
-    def subtree(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, path: str, stack) -> Node | None:
+    def subtree(self, spec: NodeSpec, nt: NodeType, bb: Blackboard, up: Node | None, seg: str,
+                stack) -> Node | None:
         ref = spec.ref
         if not ref:
             self.error("SubTree without an ID", spec.loc, hint='add ID="TreeName"', code="subtree")
@@ -318,6 +337,7 @@ class _Builder:
                        hint="a tree cannot contain itself, directly or through other subtrees", code="recursion")
             return None
         autoremap = spec.meta.get("_autoremap", "false").strip() in _TRUE
+        path = _join(up, seg)
         child_bb = Blackboard(parent=bb, autoremap=autoremap, name=path)
         remap = dict(spec.ports)
         model = self.doc.models.get(ref)
@@ -337,7 +357,9 @@ class _Builder:
                 child_bb.add_remapping(port, strip_pointer(raw))
             else:
                 child_bb.set_local(port, raw)
-        node: Any = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec, None, "SubTree")
+        node: Any = make_factory(SubTree)(spec.name or ref, None, self.ctx, bb, spec, None, "SubTree")
+        node._up = up
+        node._seg = seg
         node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)
@@ -345,7 +367,7 @@ class _Builder:
         if root_spec is None:
             self.error(f"tree '{ref}' has no root node", tree.loc)
             return node
-        child = self.node(root_spec, child_bb, f"{path}/{root_spec.name or root_spec.id}", stack + (ref,))
+        child = self.node(root_spec, child_bb, node, root_spec.name or root_spec.id, stack + (ref,))
         node.children = [child] if child is not None else []
         return node
 

@@ -75,6 +75,9 @@ class Node:
     children: "list[Node] | tuple" = ()
     #: the NodeSpec a built node came from; its `loc` is looked up from it when first needed
     _spec = None
+    #: a built node's parent and its own path segment: `path` is made from them when read
+    _up: "Node | None" = None
+    _seg = ""
 
     #: the per-instance state a subclass adds, in order: (attribute, initial value); an initial
     #: value that is a type (`set`) is called for a fresh object per instance.  Declaring state
@@ -201,7 +204,8 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
     else:
         env: dict[str, Any] = {"new": object.__new__, "cls": cls, "IDLE": IDLE}
         lines = ["def made(name, path, ctx, blackboard, spec, ports, node_id):",
-                 "    n = new(cls)", "    n.name = name", "    n.path = path", "    n.ctx = ctx",
+                 "    n = new(cls)", "    n.name = name", "    if path is not None:", "        n.path = path",
+                 "    n.ctx = ctx",
                  "    n.blackboard = blackboard", "    n._spec = spec", "    n.status = IDLE", "    n._last = IDLE",
                  f"    n.node_id = node_id or {cls.ID!r}", "    if ports:", "        n._ports = ports"]
         for i, (attr, initial) in enumerate(cls.STATE):
@@ -233,6 +237,26 @@ class _SpecLoc:
 
 
 Node.loc = _SpecLoc()  # type: ignore[assignment]
+
+
+class _TreePath:
+    """`Node.path` of a built node: its parent's path, "/" and its own segment, made when read, so
+    a tree holds no string per node that grows with its depth.  A node with children keeps its
+    path once made (it is the prefix of every path below it); a leaf makes its path on each read.
+    A non-data descriptor: a node given a path (`Node.__init__`, a factory call with a path)
+    keeps that string."""
+
+    def __get__(self, node: "Node | None", owner: type | None = None):
+        if node is None:
+            return self
+        up = node._up
+        path = node._seg if up is None else f"{up.path}/{node._seg}"
+        if node.children:
+            node.path = path
+        return path
+
+
+Node.path = _TreePath()  # type: ignore[assignment]
 
 
 class _Pointer:
