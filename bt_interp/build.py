@@ -360,6 +360,7 @@ class _Builder:
         node: Any = make_factory(SubTree)(spec.name or ref, None, self.ctx, bb, spec, None, "SubTree")
         node._up = up
         node._seg = seg
+        node.path = path  # made already; kept as the prefix of the paths below (no walk up per SubTree)
         node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)

@@ -43,34 +43,53 @@ def _tree_refs(doc: Document, tid: str) -> list[str]:
     return out
 
 
-def _measure(root: NodeSpec | None, done: dict[str, Expanded], trees: dict) -> Expanded:
-    """Size and depth of one tree, its SubTrees' already in `done` (a SubTree in a cycle or
-    to an unknown tree counts as one node)."""
+def _skeleton(root: NodeSpec | None, trees: dict) -> tuple[int, int, list[tuple[int, str]]]:
+    """One walk of a tree: its own nodes and depth, and each SubTree of a known tree as (level,
+    tree ID), in `_tree_refs`' order (what `_measure` adds the SubTrees' sizes to)."""
     if root is None:
-        return Expanded(0, 0)
+        return 0, 0, []
     nodes = 0
     depth = 0
+    subs: list[tuple[int, str]] = []
     stack: list[tuple[NodeSpec, int]] = [(root, 1)]
+    pop, push = stack.pop, stack.append
     while stack:
-        n, d = stack.pop()
+        n, d = pop()
         nodes += 1
         if d > depth:
             depth = d
         if n.id == "SubTree" and n.ref is not None and n.ref in trees:
-            sub = done.get(n.ref)
-            if sub is not None:
-                nodes += sub.nodes
-                if d + sub.depth > depth:
-                    depth = d + sub.depth
+            subs.append((d, n.ref))
             continue
-        for c in n.children:
-            stack.append((c, d + 1))
+        kids = n.children
+        if kids:
+            d += 1
+            for c in kids:
+                push((c, d))
+    return nodes, depth, subs
+
+
+def _measure(skeleton: tuple[int, int, list[tuple[int, str]]], done: dict[str, Expanded]) -> Expanded:
+    """Size and depth of one tree from its skeleton, its SubTrees' already in `done` (a SubTree in
+    a cycle or to an unknown tree counts as one node)."""
+    nodes, depth, subs = skeleton
+    for d, ref in subs:
+        sub = done.get(ref)
+        if sub is not None:
+            nodes += sub.nodes
+            if d + sub.depth > depth:
+                depth = d + sub.depth
     return Expanded(nodes, depth)
 
 
-def expand_sizes(doc: Document) -> dict[str, Expanded]:
+def _skeletons(doc: Document) -> dict[str, tuple[int, int, list[tuple[int, str]]]]:
+    return {tid: _skeleton(t.root, doc.trees) for tid, t in doc.trees.items()}
+
+
+def expand_sizes(doc: Document, skeletons: dict | None = None) -> dict[str, Expanded]:
     """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut)."""
-    refs = {tid: _tree_refs(doc, tid) for tid in doc.trees}
+    skeletons = skeletons if skeletons is not None else _skeletons(doc)
+    refs = {tid: [r for _, r in sk[2]] for tid, sk in skeletons.items()}
     done: dict[str, Expanded] = {}
     state: dict[str, int] = {}
     for start in doc.trees:
@@ -91,18 +110,19 @@ def expand_sizes(doc: Document) -> dict[str, Expanded]:
                 continue
             stack.pop()
             state[tid] = 2
-            done[tid] = _measure(doc.trees[tid].root, done, doc.trees)
+            done[tid] = _measure(skeletons[tid], done)
     return done
 
 
 def expansion_diagnostics(doc: Document, tree_id: str | None = None) -> list[Diagnostic]:
     """A located error for each tree (only `tree_id` when given) past the expanded size or depth."""
-    sizes = expand_sizes(doc)
+    skeletons = _skeletons(doc)
+    sizes = expand_sizes(doc, skeletons)
     ids = [tree_id] if tree_id in doc.trees else list(doc.trees)
     # report a tree only when no tree that uses it is itself too large (one error, at the top)
     users: dict[str, list[str]] = {}
     for tid in ids:
-        for r in _tree_refs(doc, tid):
+        for _, r in skeletons[tid][2]:
             users.setdefault(r, []).append(tid)
     diags = []
     for tid in ids:

@@ -59,9 +59,11 @@ def test_every_node_path_is_the_full_string_parent_by_parent():
     nodes = list(tree.root.iter_nodes())
     assert [n.path for n in nodes] == PATHS
     assert [n.path for n in tree.nodes] == [n.path for n in nodes]  # the builder's list: same nodes
-    # nothing per node holds its whole path until it is read; a leaf never keeps it
+    # no node but a SubTree (whose path names its blackboard) holds its path until it is read;
+    # a leaf never keeps it
     fresh = bt_interp.loads(TEXT, registry=registry(), clock=ManualClock())
-    assert not any("path" in vars(n) for n in fresh.root.iter_nodes())
+    assert [vars(n)["path"] for n in fresh.root.iter_nodes() if "path" in vars(n)] == ["Main/Sub",
+                                                                                    "Main/Sub/Fallback/deep"]
     [n.path for n in fresh.root.iter_nodes()]
     assert [n.path for n in fresh.root.iter_nodes() if "path" in vars(n)] == \
         [p for p, n in zip(PATHS, nodes) if n.children]
