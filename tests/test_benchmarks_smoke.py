@@ -5,6 +5,7 @@ Tiny sizes, one build each; correctness of the benchmark code, never speed.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -321,3 +322,48 @@ def test_scale_bench_reports_a_case_that_blew_up():
     assert "FAILED" in table and "- chain 100,000 BT.CPP: killed by signal 9" in table
     assert "Goal: load time of the 100k-node SubTree chain under 1.5x of BT.CPP: not measured " \
            "(BT.CPP failed: killed by signal 9)" in scale_bench.goals([res])
+
+
+# --- campaign_bench: the idle-core check and the CPU a campaign's workers use ---------------------
+
+WORKER_SCRIPT = """\
+import multiprocessing as mp, sys, time
+
+def burn(_):
+    t0 = time.process_time()
+    while time.process_time() - t0 < 0.6:
+        pass
+    return time.process_time()
+
+if __name__ == "__main__":
+    ctx = mp.get_context("forkserver")  # as LocalPool: the worker is not this process's child
+    p = ctx.Process(target=burn, args=(0,))
+    q = ctx.Process(target=burn, args=(0,))
+    p.start(); q.start(); p.join(); q.join()
+    open(sys.argv[1], "w").write(str(p.exitcode + q.exitcode))
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/stat").exists(), reason="needs Linux /proc")
+def test_campaign_bench_counts_the_cpu_of_forkserver_workers(tmp_path):
+    import campaign_bench
+
+    script = tmp_path / "w.py"
+    script.write_text(WORKER_SCRIPT)
+    res = campaign_bench.run_cli([sys.executable, str(script), str(tmp_path / "done")])
+    assert res["returncode"] == 0 and (tmp_path / "done").read_text() == "0"
+    # two workers burnt 0.6 s of CPU each; each process's last 0.2 s may be missed
+    assert res["cpu_s"] >= 2 * 0.6 - 2 * 0.25, res
+    assert 0 <= res["others_cores"] <= (os.cpu_count() or 1) and 0 < res["busy_cores"] <= (os.cpu_count() or 1)
+
+
+def test_campaign_bench_reports_a_speedup_only_on_two_idle_cores():
+    import campaign_bench as cb
+
+    assert cb.speedup_verdict(1.95, [0.05, 0.1]) is None
+    why = cb.speedup_verdict(0.4, [0.05, 1.3])
+    assert why.startswith("only 0.40 cores were idle before the runs (needed 1.8); "
+                          "other processes used 1.30 cores during a timed run (allowed 0.2); load average ")
+    assert cb.speedup_verdict(1.9, [0.5]).startswith("other processes used 0.50 cores")
+    idle = cb.idle_cores(0.05)
+    assert 0 <= idle <= (os.cpu_count() or 1)
