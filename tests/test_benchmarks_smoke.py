@@ -260,8 +260,10 @@ def test_scale_shapes_bt_interp_enters_every_node_each_tick(make, n):
             return inner()
         return tick
 
+    # parents tick children through `execute_tick` (issue 16), before that through `tick`
+    name = "execute_tick" if hasattr(tree.root, "execute_tick") else "tick"
     for node in nodes:
-        node.tick = counting(node.tick)
+        setattr(node, name, counting(getattr(node, name)))
     for _ in range(2):
         counter[0] = 0
         assert tree.tick().name == "SUCCESS"
