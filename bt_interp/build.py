@@ -25,7 +25,12 @@ from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
 from .ports import REQUIRED, OutputPort, is_blackboard_pointer, strip_pointer
 from .registry import NodeType, Registry
 
-_BUILTIN, _PLUGIN, _SUBTREE = 0, 1, 2
+_BUILTIN, _PLUGIN, _SUBTREE, _CUSTOM = 0, 1, 2, 3
+
+
+def _join(up: Node | None, seg: str) -> str:
+    """The path of a node whose parent is `up` (None: `seg` is the whole path)."""
+    return seg if up is None else f"{up.path}/{seg}"
 
 #: `make_factory`'s result: (name, path, ctx, blackboard, spec, ports, node_id) -> node
 Factory = Callable[..., Node]
@@ -34,7 +39,7 @@ Factory = Callable[..., Node]
 class BuildPlan(NamedTuple):
     """How the builder makes the nodes of one node type (computed once per type and build)."""
 
-    kind: int  # _BUILTIN (a node class), _PLUGIN (a plugin function), _SUBTREE
+    kind: int  # _BUILTIN (a node class), _CUSTOM (one with its own __init__), _PLUGIN (a plugin function), _SUBTREE
     make: Factory  # SubTree's is unused: `subtree` makes those nodes
     nt: NodeType
     defaults: dict[str, Any]  # port defaults: constants, or pointers for "{key}" defaults
@@ -76,9 +81,9 @@ class _Builder:
     def build(self, tree_id: str, bb: Blackboard) -> Node:
         tree = self.doc.trees[tree_id]
         assert tree.root is not None  # rules.empty_tree
-        return self.node(tree.root, bb, tree_id)
+        return self.node(tree.root, bb, None, tree_id)
 
-    def _make_node_fn(self) -> Callable[[NodeSpec, Blackboard, str], Node]:
+    def _make_node_fn(self) -> Callable[[NodeSpec, Blackboard, Node | None, str], Node]:
         """The builder's hot loop, one call per node: a closure with everything bound to locals,
         everything per node type precomputed in its plan (`_plan`); the rare cases go to the
         methods below."""
@@ -89,7 +94,9 @@ class _Builder:
         add = nodes.append
         get_plan = plans.get
 
-        def node(spec: NodeSpec, bb: Blackboard, path: str) -> Node:
+        def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str) -> Node:
+            """Build `spec` under `up` (None for the root) as the path segment `seg`: a node's
+            `path` is made from its parent and segment when read (`nodes.base._TreePath`)."""
             sid = spec.id
             plan = get_plan(sid)
             if plan is None:
@@ -97,23 +104,28 @@ class _Builder:
             kind, make, nt, defaults, fn, prepare = plan
             n: Node
             if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
-                n = make(spec.name or sid, path, ctx, bb, spec, None, sid)
+                n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
+                n._up = up
+                n._seg = seg
                 n.call = fn  # type: ignore[attr-defined]
-            elif kind == _BUILTIN:
+            elif kind == _BUILTIN or kind == _CUSTOM:
                 values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
-                n = make(spec.name or sid, path, ctx, bb, spec, values, sid)
+                # a class with its own __init__ is given its path, as it always was
+                n = make(spec.name or sid, _join(up, seg) if kind == _CUSTOM else None, ctx, bb, spec, values, sid)
+                n._up = up
+                n._seg = seg
                 if prepare:
                     try:
                         n.prepare(spec)  # type: ignore[attr-defined]
                     except BTError as exc:
                         self.diags.extend(exc.diagnostics)
             elif kind == _SUBTREE:
-                st = self.subtree(spec, bb, path)
+                st = self.subtree(spec, bb, up, seg)
                 if spec.conditions:
                     self.attach_conditions(st, spec)
                 return st
             else:
-                n = self.plugin(spec, nt, make, bb, path)
+                n = self.plugin(spec, nt, make, bb, up, seg)
             add(n)
             n.uid = len(nodes)
             if spec.conditions:
@@ -122,9 +134,9 @@ class _Builder:
             if children:
                 if len(children) == 1:  # child_labels' rule for one child, without the call
                     c = children[0]
-                    n.children = [node(c, bb, f"{path}/{c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id)}")]
+                    n.children = [node(c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id))]
                 else:
-                    n.children = [node(c, bb, f"{path}/{label}") for c, label in zip(children, child_labels(children))]
+                    n.children = [node(c, bb, n, label) for c, label in zip(children, child_labels(children))]
             return n
 
         return node
@@ -139,6 +151,8 @@ class _Builder:
             kind, make = _SUBTREE, make_factory(SubTree)
         elif nt.cls is not None:
             kind, made = _BUILTIN, make_factory(nt.cls)
+            if nt.cls.__init__ is not Node.__init__:
+                kind = _CUSTOM
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
                 from .nodes.leaves import contain
                 wrap: Callable[[Node], Node] = contain
@@ -187,9 +201,12 @@ class _Builder:
             values[pname] = resolve_port_value(raw, ports[pname], pname)
         return values
 
-    def plugin(self, spec: NodeSpec, nt: NodeType, make: Factory, bb: Blackboard, path: str) -> Node:
+    def plugin(self, spec: NodeSpec, nt: NodeType, make: Factory, bb: Blackboard, up: Node | None,
+               seg: str) -> Node:
         values = self._ports_for(spec, nt)
-        node: Any = make(spec.name or spec.id, path, self.ctx, bb, spec, None, spec.id)  # a Function* leaf
+        node: Any = make(spec.name or spec.id, None, self.ctx, bb, spec, None, spec.id)  # a Function* leaf
+        node._up = up
+        node._seg = seg
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:
@@ -235,11 +252,12 @@ class _Builder:
         made: Node = node
         return made
 
-    def subtree(self, spec: NodeSpec, bb: Blackboard, path: str) -> Node:
+    def subtree(self, spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str) -> Node:
         ref = spec.ref
         assert ref is not None  # rules.subtree
         tree = self.doc.trees[ref]
         auto = autoremap(spec)
+        path = _join(up, seg)
         child_bb = Blackboard(parent=bb, autoremap=auto, name=path)
         remap = dict(spec.ports)
         model = self.doc.models.get(ref)
@@ -254,13 +272,16 @@ class _Builder:
                 child_bb.add_remapping(port, strip_pointer(raw))
             else:
                 child_bb.set_local(port, raw)
-        node: Any = make_factory(SubTree)(spec.name or ref, path, self.ctx, bb, spec, None, "SubTree")
+        node: Any = make_factory(SubTree)(spec.name or ref, None, self.ctx, bb, spec, None, "SubTree")
+        node._up = up
+        node._seg = seg
+        node.path = path  # made already; kept as the prefix of the paths below (no walk up per SubTree)
         node.subtree_id = ref
         self.nodes.append(node)
         node.uid = len(self.nodes)
         root_spec = tree.root
         assert root_spec is not None  # rules.empty_tree
-        node.children = [self.node(root_spec, child_bb, f"{path}/{root_spec.name or root_spec.id}")]
+        node.children = [self.node(root_spec, child_bb, node, root_spec.name or root_spec.id)]
         result: Node = node
         return result
 
