@@ -305,8 +305,11 @@ def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
     from bt_interp.errors import LoadError
     with pytest.raises(LoadError) as err:
         bt_interp.load(str(main))
-    (d,) = err.value.diagnostics
+    # the schema's problem, and (as validate reports them) the rules' at the same node
+    d, *rules = err.value.diagnostics
     assert d.loc.file == str(legs) and "'bad id' is not a valid name" in d.message
+    assert sorted(r.message for r in rules) == [
+        "node 'GoTo' is declared in the TreeNodesModel but no plugin implements it", "unknown node 'bad id'"]
 
 
 def test_loads_reports_schema_errors_located_in_the_file():
@@ -316,6 +319,9 @@ def test_loads_reports_schema_errors_located_in_the_file():
             '  <Action ID="has space"/>\n</Sequence>\n</BehaviorTree>\n</root>\n')
     with pytest.raises(LoadError) as err:
         bt_interp.loads(text)
-    (d,) = err.value.diagnostics
+    # the schema's problem first, then the rules' (as btrun validate reports them)
+    d, *rules = err.value.diagnostics
+    assert [(r.loc.line, r.message) for r in rules] == [
+        (4, "unknown node 'GoTo'"), (5, "unknown node 'has space'")]
     assert (d.loc.line, d.loc.col, d.code) == (5, 3, "schema")
     assert d.message == "the ID of node 'Action': 'has space' is not a valid name"
