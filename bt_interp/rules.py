@@ -338,18 +338,6 @@ def conditions(cx: Context, spec: NodeSpec) -> Diags:
     return diags
 
 
-def script_port(spec: NodeSpec, port: str, compile_script: Callable[..., Any] | None) -> Diags:
-    """The script in `port` parses (a `check_spec` helper for scripted node classes)."""
-    if compile_script is None:
-        return [Diagnostic(f"node '{spec.display_name}' runs a script, which needs the script language", spec.loc,
-                           code="script")]
-    try:
-        compile_script(spec.ports.get(port, ""), spec.attr_loc(port))
-    except ScriptError as exc:
-        return list(exc.diagnostics)
-    return _NONE
-
-
 # -- the pass -------------------------------------------------------------------------------------
 def check_node(cx: Context, spec: NodeSpec) -> list[Diagnostic]:
     """Every rule about one node (not its children)."""
@@ -475,5 +463,5 @@ def accepted(diags: Iterable[Diagnostic]) -> bool:
 
 __all__ = ["check_document", "check_node", "Context", "autoremap", "accepted", "main_tree", "unknown_node",
            "unimplemented_node", "child_count", "registered_ports", "model_ports", "subtree", "node_class_rules",
-           "conditions", "script_port", "empty_tree", "recursion", "expansion", "TRUE_WORDS", "FALSE_WORDS",
+           "conditions", "empty_tree", "recursion", "expansion", "TRUE_WORDS", "FALSE_WORDS",
            "MODEL_TYPES", "MODEL_CHILDREN"]

@@ -37,7 +37,8 @@ CHECKS = {"BlackboardCheckInt": "int", "BlackboardCheckDouble": "double", "Black
           "BlackboardCheckBool": "bool"}
 PARALLEL_PORTS = {"success_threshold": "success_count", "failure_threshold": "failure_count"}
 NO_EQUIVALENT = {"ManualSelector": "there is no v4 node: choose the branch with a Switch or a script"}
-#: v3 element names the XML reader reads as SubTree nodes (their ID attribute names the tree)
+#: v3 element names the XML reader reads as SubTree nodes (their ID attribute names the tree); the
+#: reader keeps its own copy of this name (`formats.xml.SUBTREE_TAGS`: v3 imports the reader)
 SUBTREE_TAGS = ("SubTreePlus",)
 
 _KEY = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_]*)\}$")

@@ -26,11 +26,10 @@ from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
                      TreeSpec)
 from .limits import MAX_DEPTH, MAX_FILE_NODES, count_error, decode_source, depth_error
-from .v3 import SUBTREE_TAGS as V3_SUBTREE_TAGS
 
 EXPLICIT_KINDS = ("Action", "Condition", "Control", "Decorator")
 MODEL_KINDS = EXPLICIT_KINDS + ("SubTree",)
-SUBTREE_TAGS = ("SubTree",) + V3_SUBTREE_TAGS  # read as SubTree nodes; v3.detect reports the v3 ones
+SUBTREE_TAGS = ("SubTree", "SubTreePlus")  # SubTreePlus: v3 (formats.v3.SUBTREE_TAGS); v3.detect reports it
 PORT_TAGS = {"input_port": "input", "output_port": "output", "inout_port": "inout",
              "bidirectional_port": "inout"}
 TOP_LEVEL = ("BehaviorTree", "TreeNodesModel", "include")

@@ -45,8 +45,15 @@ class _Scripted:
         """The build rule this class adds (`bt_interp.rules.node_class_rules`): its script parses."""
         if cls.SCRIPT_PORT not in spec.ports:
             return []  # a missing required port, reported as one
-        from ..rules import script_port
-        return list(script_port(spec, cls.SCRIPT_PORT, compile_script))
+        from ..errors import Diagnostic, ScriptError
+        if compile_script is None:
+            return [Diagnostic(f"node '{spec.display_name}' runs a script, which needs the script language",
+                               spec.loc, code="script")]
+        try:
+            compile_script(spec.ports[cls.SCRIPT_PORT], spec.attr_loc(cls.SCRIPT_PORT))
+        except ScriptError as exc:
+            return list(exc.diagnostics)
+        return []
 
     def prepare(self, spec: NodeSpec) -> None:
         from ..script import compile_script
