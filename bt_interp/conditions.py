@@ -16,6 +16,7 @@ without conditions pays nothing (one flag, `node._guarded`, is false).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from .errors import BuildError, Diagnostic, ScriptError
@@ -65,20 +66,17 @@ def attach(node: Any, spec: NodeSpec) -> None:
         node._on_halted = run_on_halted
 
 
+@dataclass(slots=True)
 class Conditions:
     """A node's compiled pre/post conditions, run by `Node.execute_tick` (`before`, `after`)."""
 
-    __slots__ = ("bb", "pre", "while_check", "on_success", "on_failure", "post")
-
-    def __init__(self, bb: Any, pre: tuple[tuple[Status | None, bool, Callable[[], bool]], ...],
-                 while_check: Callable[[], bool] | None, on_success: Any, on_failure: Any, post: Any) -> None:
-        self.bb = bb
-        #: (result, is_while, check) in BT.CPP's order (`PRE_ORDER`)
-        self.pre = pre
-        self.while_check = while_check
-        self.on_success = on_success
-        self.on_failure = on_failure
-        self.post = post
+    bb: Any
+    #: (result, is_while, check) in BT.CPP's order (`PRE_ORDER`)
+    pre: tuple[tuple[Status | None, bool, Callable[[], bool]], ...]
+    while_check: Callable[[], bool] | None
+    on_success: Any
+    on_failure: Any
+    post: Any
 
     def before(self, node: Any) -> Status | None:
         """BT.CPP's `checkPreConditions`: the status that replaces this tick, or None to tick."""

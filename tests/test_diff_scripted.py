@@ -250,18 +250,24 @@ def test_focused_cases_are_not_vacuous() -> None:
 # Fixed bt_interp bugs found by this harness (kept as exact expectations)
 # ----------------------------------------------------------------------------------
 
-def test_precondition_else_idle_is_an_error_not_a_status() -> None:
-    # a tick-time error is the node's FAILURE (reported once), or stops a strict run
+def _fails_at_tick_time(body: str, message: str) -> None:
+    """A tick-time error is the node's FAILURE (reported once), or stops a strict run (exit 3)."""
     from bt_interp import Status, loads
     from bt_interp.errors import NodeExecutionError
 
-    text = xml_of('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>')
+    text = xml_of(body)
     tree = loads(text)
     assert tree.tick() is Status.FAILURE
     (rec,) = tree.plugin_errors.values()
-    assert "port 'else' is IDLE, which a node may not return" in rec.error.message
-    with pytest.raises(NodeExecutionError, match="IDLE"):
+    assert message in rec.error.message
+    with pytest.raises(NodeExecutionError) as err:
         loads(text, strict=True).tick()
+    assert message in str(err.value) and err.value.exit_code == 3
+
+
+def test_precondition_else_idle_is_an_error_not_a_status() -> None:
+    _fails_at_tick_time('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>',
+                        "port 'else' is IDLE, which a node may not return")
 
 
 def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
@@ -275,16 +281,8 @@ def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
 
 
 def test_loop_queue_entry_missing_is_an_error() -> None:
-    from bt_interp import Status, loads
-    from bt_interp.errors import BTError
-
-    text = xml_of('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>')
-    tree = loads(text)
-    assert tree.tick() is Status.FAILURE
-    (rec,) = tree.plugin_errors.values()
-    assert "reads blackboard entry 'q', which is not set" in rec.error.message
-    with pytest.raises(BTError, match="'q'"):
-        loads(text, strict=True).tick()
+    _fails_at_tick_time('<LoopInt queue="{q}" value="{v}"><AlwaysSuccess/></LoopInt>',
+                        "reads blackboard entry 'q', which is not set")
 
 
 def test_empty_script_succeeds() -> None:
