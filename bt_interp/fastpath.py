@@ -31,7 +31,7 @@ from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
-from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition
+from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition, GeneratorAction
 from .nodes.base import Node
 from .status import SKIPPED, Status
 
@@ -61,6 +61,8 @@ def _kind(child: Node) -> str:
         return "S"
     if t is AlwaysFailure:
         return "F"
+    if t is GeneratorAction and "execute_tick" not in child.__dict__:
+        return "Y"
     return "N"
 
 
@@ -158,6 +160,14 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 *([f"{ind}{c}.status = {st}"] if store else []),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
+    if k == "Y":
+        # a generator action: its own _tick (which contains what the plugin raises), then its
+        # execute_tick's bookkeeping in place
+        return [f"{ind}cs = t{i}()",
+                f"{ind}if cs is not SKIPPED:",
+                f"{ind}    {c}.status = cs",
+                f"{ind}if cs is not {c}._last:",
+                f"{ind}    {c}._note(cs)"]
     return [f"{ind}cs = t{i}()"]
 
 
@@ -213,7 +223,7 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
         params.append(f"c{i}")
         if k == "L":
             params.append(f"f{i}")
-        elif k == "N":
+        elif k in "NY":
             params.append(f"t{i}")
         elif k == "P":
             params += [f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
@@ -256,7 +266,7 @@ def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
         child = "x" if j == length - 1 else f"n{j + 1}"
         L += [f"{ind}if cs is not RUNNING:",
               f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
-        if kind == "N" or j < length - 1:
+        if kind in "NY" or j < length - 1:
             L += [f"{ind}        if {child}.status is RUNNING:",
                   f"{ind}            {child}.halt_node()"]
         L += [f"{ind}        {child}.status = IDLE",
@@ -267,7 +277,7 @@ def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
               f"{ind}if cs is not n{j}._last:",
               f"{ind}    n{j}._note(cs)"]
     L.append(f"{ind}return cs")
-    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind == "N" else [])
+    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind in "NY" else [])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
@@ -323,7 +333,7 @@ def specialise(nodes: list[Any]) -> int:
         if chain is not None:
             x: Any = chain[-1].children[0]
             k = _kind(x)
-            extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else []
+            extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else [x._tick] if k == "Y" else []
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
             count += 1
@@ -350,6 +360,8 @@ def specialise(nodes: list[Any]) -> int:
                 args.append(c.call)
             elif k == "N":
                 args.append(c.execute_tick)
+            elif k == "Y":
+                args.append(c._tick)
             elif k == "P":
                 ((res, state, rb),) = _pure_guards(c) or ()
                 args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]

@@ -116,5 +116,5 @@ def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
                     wide += len(n.children) > fastpath.MAX_CHILDREN
                     guarded_controls += n._guarded
             chains += len(fastpath._chains(tree.nodes))
-    assert kinds == {"L", "N", "P", "G", "S", "F"}
+    assert kinds == {"L", "N", "P", "G", "S", "F", "Y"}
     assert wide > 50 and chains > 20 and guarded_controls > 100, (wide, chains, guarded_controls)

@@ -301,3 +301,27 @@ def test_mypy_strict_passes_on_the_tick_core(tmp_path):
                         f"--cache-dir={tmp_path / 'cache'}", "--no-error-summary", *CORE],
                        cwd=repo, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "interpreted"])
+def test_a_generator_action_that_returns_skipped_keeps_its_status_on_both_paths(fast):
+    reg = Registry()
+
+    def skipper():
+        yield
+        return K
+
+    reg.register_action("Skipper", skipper)
+    reg.register_condition("C", lambda: True)
+    with fastpath.disabled() if not fast else _nothing():
+        tree = bt_interp.loads(xml('<Sequence><C/><Skipper/><C/></Sequence>'), registry=reg, clock=ManualClock())
+    events = []
+    tree.add_listener(lambda e: events.append((e.tick, e.path, e.new)))
+    assert [tree.tick() for _ in range(3)] == [R, S, R]
+    assert tree.root._fast is fast  # the fast path inlines the generator action ("Y")
+    assert (2, "M/Skipper", K) in events
+    # SKIPPED is returned and reported, never stored: the stored statuses (bt_interp.watch) say so
+    stored = []
+    tree.add_listener(lambda e: stored.append((e.path, e.new)), resets=True)
+    assert [tree.tick() for _ in range(2)] == [S, R]
+    assert ("M/Skipper", K) not in stored and ("M/Skipper", I) in stored

@@ -52,7 +52,7 @@ class CompositeRule(NamedTuple):
 
 
 def _reset_one(c: str, kind: str | None, ind: str) -> list[str]:
-    if kind is None or kind == "N":
+    if kind is None or kind not in INSTANT:
         return [f"{ind}if {c}.status is RUNNING:", f"{ind}    {c}.halt_node()", f"{ind}{c}.status = IDLE"]
     return [f"{ind}{c}.status = IDLE"]  # an instant child never runs
 
@@ -129,7 +129,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         else:
             ind, c, here, last = "            ", f"c{i}", str(i), i == len(kinds or ()) - 1
             L.append(f"        if idx <= {i}:")
-        ticks_running = k is None or k == "N"
+        ticks_running = k is None or k not in INSTANT
         if rule.asynch and not last and ticks_running:
             L.append(f"{ind}prev = {c}.status")
         L += [f"{ind}cs = ticks[idx]()"] if bound else _tick_child(c, i, k, ind, not sync, leaf)
@@ -216,7 +216,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
         L += [f"{ind}if cs is {go_on}:", f"{ind}    all_skipped = False", f"{ind}elif cs is {stop}:"]
         L += _reset(kinds, ind + "    ")
         L += [f"{ind}    s = {stop}", f"{ind}    break"]
-        if k is None or k == "N":
+        if k is None or k not in INSTANT:
             L.append(f"{ind}elif cs is RUNNING:")
             L += _reset(kinds, ind + "    ", skip=i)
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:",
