@@ -2,42 +2,15 @@
 
 from __future__ import annotations
 
-import gc
 import os
-from contextlib import contextmanager
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from .blackboard import Blackboard
 from .build import build_tree
-from .errors import LoadError
+from .gcpause import no_gc as _no_gc
 from .model import Document
 from .registry import Registry
 from .tree import Tree, make_context
-
-
-@contextmanager
-def _no_gc() -> Iterator[None]:
-    """Loading a large tree allocates tens of thousands of objects that all survive.
-
-    The cyclic GC would rescan them all many times over while they are made, and once more on
-    the first allocation after it is re-enabled (every one of them is still in the youngest
-    generation): 10-20 ms for a 10,000-node tree.  So the GC is paused meanwhile, and at the
-    end the survivors go straight to the oldest generation (`gc.freeze()` then `gc.unfreeze()`
-    moves every tracked object there without scanning it), which is where a collection would
-    have put them anyway.  They are still collected when the tree is dropped (at the next full
-    collection).  When the process already keeps objects frozen (`btrun`, campaign workers),
-    unfreezing would undo that, so the GC is only re-enabled.
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            if not gc.get_freeze_count():
-                gc.freeze()
-                gc.unfreeze()
-            gc.enable()
 
 
 def loads(text: str | bytes, registry: Registry | None = None, format: str = "xml", *,
@@ -86,35 +59,18 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
     """`build`, given the node shapes when the reader collected them (for the schema check)."""
     registry = registry if registry is not None else Registry()
     with _no_gc():
-        if validate:
-            _schema_check(doc, shapes)
+        # the rules btrun validate reports from, with runnable=True; validate=False skips the schema only
+        from .validation import raise_for_errors
+        raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate)
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:
             for k, v in blackboard.items():
                 bb[k] = v
-        try:
-            root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb)
-        except LoadError as exc:  # a v3 construct is explained as one, not as an unknown v4 node
-            from .formats import v3
-            explained = v3.explain(doc, exc.diagnostics)
-            if explained != exc.diagnostics:
-                raise type(exc)(explained) from None
-            raise
+        root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb, checked=True)
         tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
         tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
         return tree
-
-
-def _schema_check(doc: Document, shapes: list[Any] | None = None) -> None:
-    try:
-        from .schema import validate_document
-    except ImportError:  # the schema module is optional for the runtime
-        return
-    diags = [d for d in validate_document(doc, shapes) if d.severity == "error"]
-    if diags:
-        from .formats import v3
-        raise LoadError(v3.explain(doc, diags))
 
 
 __all__ = ["load", "loads", "build"]

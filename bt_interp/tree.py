@@ -7,15 +7,11 @@ from typing import Any, Callable, Iterator
 from .blackboard import Blackboard
 from .clock import WallClock
 from .errors import NodeExecutionError
+from .gcpause import no_gc as _no_gc
 from .interrupts import is_stop
 from .nodes.base import Node, TreeContext
 from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
 from .trace import StatusChange
-
-
-def _no_gc():
-    from .api import _no_gc as ctx
-    return ctx()
 
 
 class PluginErrorRecord:
@@ -216,6 +212,9 @@ class Tree:
         else:
             rec.count += 1
             rec.last_tick = self.ctx.tick_count
+        for c in node.children:        # nothing keeps running under a node that failed
+            if c.status is RUNNING:
+                c.halt_node()
         return FAILURE
 
     # -- introspection -------------------------------------------------------------------

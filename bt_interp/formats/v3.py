@@ -37,6 +37,8 @@ CHECKS = {"BlackboardCheckInt": "int", "BlackboardCheckDouble": "double", "Black
           "BlackboardCheckBool": "bool"}
 PARALLEL_PORTS = {"success_threshold": "success_count", "failure_threshold": "failure_count"}
 NO_EQUIVALENT = {"ManualSelector": "there is no v4 node: choose the branch with a Switch or a script"}
+#: v3 element names the XML reader reads as SubTree nodes (their ID attribute names the tree)
+SUBTREE_TAGS = ("SubTreePlus",)
 
 _KEY = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_]*)\}$")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -50,16 +52,31 @@ def _diag(message: str, loc: SourceLoc | None, hint: str | None, severity: str =
     return Diagnostic(message, loc, hint, severity=severity, code="v3")
 
 
-def _walk(doc: Document):
+#: the node IDs `_scan` looks at (every other node is v4 as it stands)
+_LOOKED_AT = frozenset(RENAMES) | frozenset(CHECKS) | frozenset(NO_EQUIVALENT) | {"Parallel", "SubTree"}
+
+
+def _walk(doc: Document) -> list[NodeSpec]:
+    """The nodes `_scan` looks at, in file order (level by level: no recursion however deep)."""
+    out = []
+    looked_at = _LOOKED_AT
     for tree in doc.trees.values():
-        if tree.root is not None:
-            yield from _walk_node(tree.root, None)
-
-
-def _walk_node(node: NodeSpec, parent: NodeSpec | None):
-    yield node, parent
-    for c in list(node.children):
-        yield from _walk_node(c, node)
+        if tree.root is None:
+            continue
+        found = []
+        level = [tree.root]
+        while level:
+            nxt: list[NodeSpec] = []
+            for node in level:
+                if node.id in looked_at:
+                    found.append(node)
+                if node.children:
+                    nxt += node.children
+            level = nxt
+        if len(found) > 1:
+            found.sort(key=lambda n: (n.loc.line or 0, n.loc.col or 0))
+        out += found
+    return out
 
 
 def _format_diag(doc: Document) -> Diagnostic | None:
@@ -109,7 +126,7 @@ def _check_script(node: NodeSpec, kind: str) -> tuple[str, str] | None:
 def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
     diags: list[Diagnostic] = []
     v3_file = not _is_v4(doc) and doc.source_format == "xml"
-    for node, parent in list(_walk(doc)):
+    for node in _walk(doc):
         nid = node.id
         loc = node.loc
         if nid in RENAMES:
@@ -130,7 +147,8 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
                 diags.append(_diag(f"converted {nid} to {new}", loc, None, "warning"))
             else:
                 diags.append(_diag(msg, loc, f"use {new}" + (" (and _autoremap instead of __autoremap)"
-                                                            if nid == "SubTreePlus" else ""), sev))
+                                                            if nid == "SubTreePlus" else "")
+                                   + "; `btrun convert --from-v3` rewrites the file", sev))
             if nid == "SubTreePlus":
                 continue
         if nid in CHECKS:
@@ -200,20 +218,20 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
 
 
 def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
-    """`diags` (schema or semantic problems) with the v3 constructs of `doc` put first: a problem at the
-    location of a v3 construct is that construct seen by a v4 check, so only the v3 diagnostic, which
-    names the v4 replacement, is kept."""
+    """`diags` (schema and rule problems) with the v3 constructs of `doc` put first: a problem at the
+    location of a v3 error is that construct seen by a v4 rule, so only the v3 diagnostic, which names
+    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.validation`)."""
     def key(d: Diagnostic):
         return (d.loc.file, d.loc.line, d.loc.col) if d.loc else None
 
-    given = [d for d in diags if d.code == "v3"]  # already explained as v3 (the build, the checks)
-    have = {key(d) for d in given if d.loc}
-    found = [d for d in detect(doc) if key(d) not in have]
-    if not found and not given:
+    found = detect(doc)
+    if not found:
         return list(diags)
-    at = have | {key(d) for d in found if d.loc}
-    first = sorted(found + given, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
-    return first + [d for d in diags if d.code != "v3" and key(d) not in at]
+    # only a v3 *error* stands for the v4 problems at its place: beside a v3 warning (SequenceStar,
+    # which v4 still runs) a v4 problem is still reported
+    at = {key(d) for d in found if d.loc and d.severity == "error"}
+    first = sorted(found, key=lambda d: (d.loc.line or 0, d.loc.col or 0) if d.loc else (0, 0))
+    return first + [d for d in diags if key(d) not in at]
 
 
 def detect(doc: Document) -> list[Diagnostic]:
@@ -244,4 +262,4 @@ def convert(text: str, path: str | None = None) -> tuple[str, list[Diagnostic]]:
     return dumps(doc), diags
 
 
-__all__ = ["detect", "convert", "RENAMES", "CHECKS", "PARALLEL_PORTS"]
+__all__ = ["detect", "convert", "explain", "RENAMES", "CHECKS", "PARALLEL_PORTS", "NO_EQUIVALENT", "SUBTREE_TAGS"]

@@ -20,20 +20,18 @@ allocation, attribute chains and calls that are not needed.
 
 from __future__ import annotations
 
+from numbers import Real
 from typing import Any, Callable, Iterator
 
-from ..errors import BTError, ScriptError
+from ..errors import TICK_TIME_ERRORS, LogicError, PortReadError  # their home is bt_interp.errors
 from ..model import SourceLoc
 from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 _MISSING = object()
+_NUMBER_TYPES = (int, float, bool)
 #: time comparisons tolerate float accumulation (ten 0.1 s ticks are one second)
 EPS = 1e-9
-
-
-class LogicError(BTError):
-    """The tree is used in a way BT.CPP forbids (a child returned IDLE, a wrong child count...)."""
 
 
 class TreeContext:
@@ -104,6 +102,9 @@ class Node:
     children: "list[Node] | tuple[Node, ...]" = ()
     #: the NodeSpec a built node came from; its `loc` is looked up from it when first needed
     _spec = None
+    #: a built node's parent and its own path segment: `path` is made from them when read
+    _up: "Node | None" = None
+    _seg = ""
 
     #: the per-instance state a subclass adds, in order: (attribute, initial value); an initial
     #: value that is a type (`set`) is called for a fresh object per instance.  Declaring state
@@ -310,7 +311,8 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
     else:
         env: dict[str, Any] = {"new": object.__new__, "cls": cls, "IDLE": IDLE}
         lines = ["def made(name, path, ctx, blackboard, spec, ports, node_id):",
-                 "    n = new(cls)", "    n.name = name", "    n.path = path", "    n.ctx = ctx",
+                 "    n = new(cls)", "    n.name = name", "    if path is not None:", "        n.path = path",
+                 "    n.ctx = ctx",
                  "    n.blackboard = blackboard", "    n._spec = spec", "    n.status = IDLE", "    n._last = IDLE",
                  f"    n.node_id = node_id or {cls.ID!r}", "    if ports:", "        n._ports = ports"]
         for i, (attr, initial) in enumerate(cls.STATE):
@@ -344,6 +346,26 @@ class _SpecLoc:
 Node.loc = _SpecLoc()  # type: ignore[assignment]
 
 
+class _TreePath:
+    """`Node.path` of a built node: its parent's path, "/" and its own segment, made when read, so
+    a tree holds no string per node that grows with its depth.  A node with children keeps its
+    path once made (it is the prefix of every path below it); a leaf makes its path on each read.
+    A non-data descriptor: a node given a path (`Node.__init__`, a factory call with a path)
+    keeps that string."""
+
+    def __get__(self, node: "Node | None", owner: type | None = None):
+        if node is None:
+            return self
+        up = node._up
+        path = node._seg if up is None else f"{up.path}/{node._seg}"
+        if node.children:
+            node.path = path
+        return path
+
+
+Node.path = _TreePath()  # type: ignore[assignment]
+
+
 class _Pointer:
     """A port whose value is read from the blackboard at tick time (`port="{key}"`)."""
 
@@ -363,23 +385,25 @@ class _Pointer:
                 f"input port '{self.port}' of node '{node.path}' reads blackboard entry '{self.key}', "
                 f"which is not set", node.loc,
                 hint=f"set '{self.key}' before this node runs (SetBlackboard, a Script, or an output port)")
-        if self.type is not None and value.__class__ is str and self.type is not str:
-            try:
-                return convert(value, self.type)
-            except ConversionError as exc:
+        tp = self.type
+        if tp is not None and value.__class__ is not tp:
+            if value.__class__ is str:
+                if tp is not str:
+                    try:
+                        return convert(value, tp)
+                    except ConversionError as exc:
+                        raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
+                                            f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+            elif tp in _NUMBER_TYPES and not isinstance(value, Real):  # a plugin wrote a list where a number goes
                 raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
-                                    f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+                                    f"'{self.key}' = {value!r} is a {type(value).__name__}, not {tp.__name__}",
+                                    node.loc, hint=f"write a {tp.__name__} to '{self.key}'")
         return value
 
 
-class PortReadError(BTError):
-    """An input port could not be read at tick time (missing entry, unconvertible value)."""
-
-    exit_code = 3
-
-
 #: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
-TICK_ERRORS: tuple[type[BaseException], ...] = (LogicError, PortReadError, ScriptError)
+#: (`bt_interp.errors.TICK_TIME_ERRORS`: every TickError, and a script failing while it runs)
+TICK_ERRORS: tuple[type[BaseException], ...] = TICK_TIME_ERRORS
 
 
 def resolve_port_value(raw: str, info: PortInfo | None, port: str) -> Any:
