@@ -154,7 +154,7 @@ class ReactiveSequence(_Reactive):
     DESCRIPTION = "Re-tick all children every tick; a failure halts the running child"
 
     @classmethod
-    def check_spec(cls, spec, compile_script=None) -> list:
+    def check_spec(cls, spec: Any, compile_script: Any = None) -> list[Any]:
         """The build rule this class adds (`bt_interp.rules.node_class_rules`): one AsyncSequence child at most."""
         if sum(c.id == "AsyncSequence" for c in spec.children) > 1:
             from ..errors import Diagnostic
