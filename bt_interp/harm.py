@@ -31,7 +31,7 @@ HARMED = "mission finalised with harm"
 class AbortWatch:
     """Records fault injections, their detectability and the abort, with ticks and times."""
 
-    def __init__(self, tree, sim):
+    def __init__(self, tree: Any, sim: Any) -> None:
         self.tree = tree
         self.sim = sim
         self.faults: list[dict[str, Any]] = []

@@ -87,7 +87,7 @@ def handle_signals(signals: tuple[int, ...] = STOP_SIGNALS) -> Iterator[SignalSt
         yield state
         return
 
-    def on_signal(signum, frame):
+    def on_signal(signum: int, frame: object) -> None:
         state.count += 1
         if state.first is None:
             state.first = signum

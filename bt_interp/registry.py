@@ -27,13 +27,18 @@ import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterator
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Callable, Iterator, TypeVar
 
 from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .model import SourceLoc
     from .nodes.base import Node
+
+#: a decorated plugin function keeps its own type
+F = TypeVar("F", bound=Callable[..., Any])
 
 RESERVED_PARAMS = ("vehicle", "blackboard", "clock", "node")
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
@@ -52,7 +57,7 @@ class NodeType:
     description: str = ""
     builtin: bool = False
     cls: type | None = None  # the runtime class (built-ins, custom node classes)
-    fn: Callable | None = None  # the plugin callable
+    fn: Callable[..., Any] | None = None  # the plugin callable
     is_generator: bool = False
     context_params: tuple[str, ...] = ()
     param_order: tuple[str, ...] = ()
@@ -70,7 +75,7 @@ class NodeType:
         return f"{lo} to {hi} children"
 
 
-def _same_callable(a: Callable | None, b: Callable) -> bool:
+def _same_callable(a: Callable[..., Any] | None, b: Callable[..., Any]) -> bool:
     """The same plugin function loaded twice (by entry point and by path): same file, same name."""
     if a is None:
         return False
@@ -84,12 +89,12 @@ def _same_callable(a: Callable | None, b: Callable) -> bool:
         return False
 
 
-def _source_of(fn: Callable) -> str:
+def _source_of(fn: Callable[..., Any]) -> str:
     mod = getattr(fn, "__module__", "?")
     return f"{mod}:{getattr(fn, '__qualname__', getattr(fn, '__name__', '?'))}"
 
 
-def _ports_from_signature(node_id: str, fn: Callable, kind: str) -> tuple[dict[str, PortInfo], tuple, tuple]:
+def _ports_from_signature(node_id: str, fn: Callable[..., Any], kind: str) -> tuple[dict[str, PortInfo], tuple[Any, ...], tuple[Any, ...]]:
     try:
         sig = inspect.signature(fn)
     except (TypeError, ValueError) as exc:
@@ -177,7 +182,7 @@ def _port_type_problem(tp: Any) -> str | None:
     return f"{tp!r} is not a type"
 
 
-def _check_port_type(node_id: str, fn: Callable, name: str, tp: Any) -> None:
+def _check_port_type(node_id: str, fn: Callable[..., Any], name: str, tp: Any) -> None:
     why = _port_type_problem(tp)
     if why is not None:
         raise RegistrationError(
@@ -186,7 +191,7 @@ def _check_port_type(node_id: str, fn: Callable, name: str, tp: Any) -> None:
                               "port's string, Output[T]/InOut[T], or nothing (any value)", code="port-type")
 
 
-def _fn_loc(fn: Callable):
+def _fn_loc(fn: Callable[..., Any]) -> "SourceLoc | None":
     from .model import SourceLoc
     code = getattr(fn, "__code__", None)
     return SourceLoc(code.co_filename, code.co_firstlineno, 1) if code is not None else None
@@ -209,25 +214,26 @@ class Registry:
             alias.description = "deprecated v3 name of SequenceWithMemory (BT.CPP keeps it as an alias)"
 
     # -- registration ------------------------------------------------------------
-    def action(self, name: str, *, description: str = "", replace: bool = False):
+    def action(self, name: str, *, description: str = "", replace: bool = False) -> Callable[[F], F]:
         """Decorator factory: register the function as the action `name`."""
-        def deco(fn):
+        def deco(fn: F) -> F:
             self.register_action(name, fn, description=description, replace=replace)
             return fn
         return deco
 
-    def condition(self, name: str, *, description: str = "", replace: bool = False, safety: bool = False):
+    def condition(self, name: str, *, description: str = "", replace: bool = False,
+                  safety: bool = False) -> Callable[[F], F]:
         """Decorator factory: register the function as the condition `name` (`safety=True`: a
         safety check, which `btrun validate --safety` expects to be re-checked every tick)."""
-        def deco(fn):
+        def deco(fn: F) -> F:
             self.register_condition(name, fn, description=description, replace=replace, safety=safety)
             return fn
         return deco
 
-    def register_action(self, name: str, fn: Callable, *, description: str = "", replace: bool = False) -> NodeType:
+    def register_action(self, name: str, fn: Callable[..., Any], *, description: str = "", replace: bool = False) -> NodeType:
         return self._register_callable(name, fn, "Action", description, replace)
 
-    def register_condition(self, name: str, fn: Callable, *, description: str = "",
+    def register_condition(self, name: str, fn: Callable[..., Any], *, description: str = "",
                            replace: bool = False, safety: bool = False) -> NodeType:
         if inspect.isgeneratorfunction(fn):
             raise RegistrationError(
@@ -237,7 +243,7 @@ class Registry:
         nt.safety = bool(safety)
         return nt
 
-    def _check_name(self, name: str, replace: bool, fn: Callable | None = None) -> None:
+    def _check_name(self, name: str, replace: bool, fn: Callable[..., Any] | None = None) -> None:
         if not isinstance(name, str) or not _NAME_RE.match(name):
             raise RegistrationError(f"invalid node ID {name!r}: use letters, digits and '_' "
                                     f"(starting with a letter), as BT.CPP does")
@@ -247,7 +253,7 @@ class Registry:
             raise RegistrationError(f"node ID '{name}' is {what}",
                                     hint="pick another ID, or pass replace=True to override it")
 
-    def _register_callable(self, name: str, fn: Callable, kind: str, description: str, replace: bool) -> NodeType:
+    def _register_callable(self, name: str, fn: Callable[..., Any], kind: str, description: str, replace: bool) -> NodeType:
         if not callable(fn):
             raise RegistrationError(f"node '{name}': {fn!r} is not callable")
         self._check_name(name, replace, fn)
@@ -291,7 +297,7 @@ class Registry:
                     sys.modules.pop(name, None)
             raise
 
-    def _load_plugin(self, module_or_path: str | Any, before: set) -> list[str]:
+    def _load_plugin(self, module_or_path: str | Any, before: set[Any]) -> list[str]:
         from .interrupts import is_stop
         module: Any = module_or_path
         if isinstance(module_or_path, str):
@@ -392,7 +398,7 @@ def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationEr
                              code="plugin-load")
 
 
-def _import_plugin(spec: str):
+def _import_plugin(spec: str) -> ModuleType:
     path = Path(spec)
     if spec.endswith(".py") or path.is_file():
         if not path.is_file():
@@ -411,19 +417,19 @@ def _import_plugin(spec: str):
         raise
 
 
-def _mark(kind: str, node_id: str, description: str = "", safety: bool = False):
-    def deco(fn):
+def _mark(kind: str, node_id: str, description: str = "", safety: bool = False) -> Callable[[F], F]:
+    def deco(fn: F) -> F:
         setattr(fn, MARK_ATTR, (kind, node_id, description, safety) if safety else (kind, node_id, description))
         return fn
     return deco
 
 
-def action(node_id: str, *, description: str = ""):
+def action(node_id: str, *, description: str = "") -> Callable[[F], F]:
     """Mark a module-level function as the action `node_id` (registered by `Registry.load_plugin`)."""
     return _mark("Action", node_id, description)
 
 
-def condition(node_id: str, *, description: str = "", safety: bool = False):
+def condition(node_id: str, *, description: str = "", safety: bool = False) -> Callable[[F], F]:
     """Mark a module-level function as the condition `node_id` (registered by `Registry.load_plugin`);
     `safety=True` declares it a safety check (see `btrun validate --safety`)."""
     return _mark("Condition", node_id, description, safety)

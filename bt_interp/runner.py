@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from .errors import BTError
 from .registry import Registry
@@ -33,7 +33,7 @@ class RunOptions:
     sim: bool = False
     scenario: str | None = None
     #: a scenario given as data (a campaign's variation); wins over `scenario`
-    scenario_data: dict | None = None
+    scenario_data: dict[str, Any] | None = None
     seed: int | None = None
     backend: str | None = None  # MODULE:FACTORY
     ticks: int | None = None
@@ -88,7 +88,7 @@ class RunResult:
         return 0 if self.outcome in ("mission finalised", SUCCESS_WORDS) else 1
 
 
-def make_registry(plugins=(), default_plugins: bool = True) -> Registry:
+def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> Registry:
     reg = Registry()
     if default_plugins:
         reg.load_entry_points()
@@ -98,11 +98,11 @@ def make_registry(plugins=(), default_plugins: bool = True) -> Registry:
 
 
 def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | None = None,
-             on_sim_event: Callable[[dict], None] | None = None,
+             on_sim_event: Callable[[dict[str, Any]], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
              registry: Registry | None = None,
-             on_overrun: Callable[[dict], None] | None = None,
+             on_overrun: Callable[[dict[str, Any]], None] | None = None,
              on_tree: Callable[[Any], None] | None = None) -> RunResult:
     """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
     and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
@@ -119,8 +119,11 @@ def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | Non
             sig.armed = False
 
 
-def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
-              on_tree=None) -> RunResult:
+def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], None] | None,
+              on_sim_event: Callable[[dict[str, Any]], None] | None,
+              on_plugin_error: Callable[[BTError], None] | None, on_tick: Callable[[Any, Status], None] | None,
+              registry: Registry | None, on_overrun: Callable[[dict[str, Any]], None] | None,
+              on_tree: Callable[[Any], None] | None = None) -> RunResult:
     from .api import load
     from .clock import WallClock
     from .interrupts import Interrupted
@@ -170,7 +173,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
     if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
         on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
-    events: list[dict] = []
+    events: list[dict[str, Any]] = []
     result = None
     watch = None
     abort_watch = None
@@ -191,7 +194,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             from .harm import AbortWatch
             abort_watch = AbortWatch(tree, sim)
             if sim is not None and hasattr(sim, "add_listener"):
-                def sim_event(ev):
+                def sim_event(ev: dict[str, Any]) -> None:
                     events.append(ev)
                     abort_watch.on_sim_event(ev)
                     if trace is not None:
@@ -249,7 +252,7 @@ def _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, regis
             sim.close()  # a live link (MAVLink) stops its thread
 
 
-def _scenario_name(sim, opts: RunOptions) -> str | None:
+def _scenario_name(sim: Any, opts: RunOptions) -> str | None:
     if sim is None:
         return None
     sc = getattr(sim, "scenario", None)
@@ -261,7 +264,7 @@ def _scenario_name(sim, opts: RunOptions) -> str | None:
     return opts.scenario or ("nominal" if opts.sim else None)
 
 
-def has_mission_phases(tree) -> bool:
+def has_mission_phases(tree: Any) -> bool:
     """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
     named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
     "returned SUCCESS"."""
@@ -276,7 +279,7 @@ def _ended_by(exc: BaseException) -> str:
     return "internal error"
 
 
-def _refuse_without_backend(tree, registry: Registry, file: str) -> None:
+def _refuse_without_backend(tree: Any, registry: Registry, file: str) -> None:
     """A usage error when the tree's plugin leaves take a `vehicle` and no backend was chosen."""
     from .errors import LoadError
     needing: list[Any] = []
@@ -292,7 +295,7 @@ def _refuse_without_backend(tree, registry: Registry, file: str) -> None:
                         "without either there is no vehicle to drive", code="usage")
 
 
-def _world_record(sim) -> dict | None:
+def _world_record(sim: Any) -> Any:
     if sim is None or not hasattr(sim, "world"):
         return None
     w = sim.world
@@ -305,7 +308,7 @@ def _world_record(sim) -> dict | None:
     return rec
 
 
-def _jsonable(v):
+def _jsonable(v: Any) -> Any:
     if isinstance(v, (str, int, float, bool)) or v is None:
         return v
     if isinstance(v, dict):
@@ -327,7 +330,8 @@ class _SleepPacer:
         time.sleep(self.seconds)
 
 
-def _loop(tree, sim, opts: RunOptions, trace, on_tick, watch=None) -> RunResult:
+def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
+          on_tick: Callable[[Any, Status], None] | None, watch: Any = None) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     pacer = opts.pacer
@@ -381,7 +385,7 @@ def _loop(tree, sim, opts: RunOptions, trace, on_tick, watch=None) -> RunResult:
     return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [])
 
 
-def _result(tree, sim, s: Status, outcome: str | None, n: int, wall: float, overruns: list) -> RunResult:
+def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any]) -> RunResult:
     clock = tree.clock
     aborted = bool(tree.blackboard.get(ABORT_KEY, False))
     mission = has_mission_phases(tree)

@@ -44,9 +44,10 @@ def schema_path(name: str = "tree") -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def load_schema(name: str = "tree") -> dict:
+def load_schema(name: str = "tree") -> dict[str, Any]:
     with open(schema_path(name), encoding="utf-8") as fh:
-        return json.load(fh)
+        schema: dict[str, Any] = json.load(fh)
+    return schema
 
 
 @functools.lru_cache(maxsize=None)
@@ -66,7 +67,7 @@ def _fast(name: str, definition: str | None = None) -> Callable[[Any], bool] | N
 
 
 @functools.lru_cache(maxsize=None)
-def _full(name: str):
+def _full(name: str) -> Any:
     import jsonschema
 
     schema = load_schema(name)
@@ -78,10 +79,10 @@ def is_valid(data: Any, name: str = "tree") -> bool:
     fast = _fast(name)
     if fast is not None:
         return fast(data)
-    return _full(name).is_valid(data)
+    return bool(_full(name).is_valid(data))
 
 
-def schema_errors(data: Any, name: str = "tree") -> list:
+def schema_errors(data: Any, name: str = "tree") -> list[Any]:
     """Every jsonschema ValidationError of `data`, in document order (empty when valid)."""
     if is_valid(data, name):
         return []
@@ -131,13 +132,13 @@ def _prune(data: Any) -> Any:
     return out
 
 
-def _leaf_errors(errors: list) -> list:
+def _leaf_errors(errors: list[Any]) -> list[Any]:
     """Replace if/then/else and anyOf wrappers by the errors inside them that say something useful."""
     out = []
     for e in errors:
         if e.validator in ("anyOf", "oneOf") and e.context:
             # keep the errors of the branch whose type matched, if any
-            by_branch: dict[int, list] = {}
+            by_branch: dict[int, list[Any]] = {}
             for sub in e.context:
                 by_branch.setdefault(sub.schema_path[0] if sub.schema_path else 0, []).append(sub)
             typed = [errs for errs in by_branch.values() if not any(s.validator == "type" for s in errs)]
@@ -226,20 +227,20 @@ def _get(data: Any, path: PathT) -> Any:
     return cur
 
 
-def _hint(error) -> str | None:
+def _hint(error: Any) -> str | None:
     schema = error.schema if isinstance(error.schema, dict) else {}
     hint = schema.get("x-hint")
     if hint:
-        return hint
+        return str(hint)
     parent = error.parent
     while parent is not None:
         if isinstance(parent.schema, dict) and parent.schema.get("x-hint"):
-            return parent.schema["x-hint"]
+            return str(parent.schema["x-hint"])
         parent = parent.parent
     return None
 
 
-def _message(error, data: Any) -> tuple[str, str | None, list, bool]:
+def _message(error: Any, data: Any) -> tuple[str, str | None, list[Any], bool]:
     """(message, hint, path, on_key): where on_key means the error is about a mapping key."""
     path = list(error.absolute_path)
     what = describe_path(data, path)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any, Iterator
 
 import yaml
 
@@ -20,9 +21,9 @@ class _NoAliasLoader(yaml.SafeLoader):
     """SafeLoader that refuses aliases: a few lines of `*a` references would otherwise expand
     into billions of paths for the schema check and the locator (an 'alias bomb')."""
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
+            event = self.peek_event()  # type: ignore[no-untyped-call]
             raise yaml.MarkedYAMLError(problem=f"alias '*{event.anchor}' is not allowed here",
                                        problem_mark=event.start_mark)
         return super().compose_node(parent, index)
@@ -72,7 +73,7 @@ def recognise(text: str, path: Path | str | None, keys: "tuple[str, ...]", what:
     allow_excerpts(str(path))
 
 
-def compose(text: str, path: Path | None) -> tuple[object, dict]:
+def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], Any]]:
     """One YAML document: (data, nodes by JSON path). Syntax errors and aliases are LoadErrors
     located in the file (or in `text` when there is no file)."""
     src = text if path is None else None
@@ -109,7 +110,7 @@ def compose(text: str, path: Path | None) -> tuple[object, dict]:
     return data, _indexed(root, path, src)
 
 
-def _indexed(root, path: Path | None, src: str | None) -> dict:
+def _indexed(root: Any, path: Path | None, src: str | None) -> dict[tuple[Any, ...], Any]:
     """`index_nodes(root)`, refusing a mapping that has a key twice (YAML would keep the last
     value and drop the first without a word): the same rule and message as tree files."""
     if root is None:
@@ -119,7 +120,7 @@ def _indexed(root, path: Path | None, src: str | None) -> dict:
     while stack:
         node = stack.pop()
         if isinstance(node, yaml.MappingNode):
-            first: dict = {}
+            first: dict[str, Any] = {}
             for knode, vnode in node.value:
                 key = knode.value if isinstance(knode, yaml.ScalarNode) else None
                 if key is not None and key in first:
@@ -142,7 +143,7 @@ def nonfinite_diagnostics(data: object, locate: "Locator", code: str) -> list[Di
     let NaN through: every comparison with it is false)."""
     import math
     out = []
-    stack: list[tuple[object, tuple]] = [(data, ())]
+    stack: list[tuple[object, tuple[Any, ...]]] = [(data, ())]
     while stack:
         v, jp = stack.pop()
         if isinstance(v, float) and not math.isfinite(v):
@@ -156,14 +157,14 @@ def nonfinite_diagnostics(data: object, locate: "Locator", code: str) -> list[Di
     return out
 
 
-def mark_loc(mark, path: Path | str | None, text: str | None = None) -> SourceLoc:
+def mark_loc(mark: Any, path: Path | str | None, text: str | None = None) -> SourceLoc:
     """The SourceLoc of a PyYAML mark (0-based) in `path`."""
     if mark is None:
         return SourceLoc(str(path) if path else None, text=text)
     return SourceLoc(str(path) if path else None, mark.line + 1, mark.column + 1, text=text)
 
 
-def index_nodes(node, prefix: tuple = (), out: dict | None = None) -> dict:
+def index_nodes(node: Any, prefix: tuple[Any, ...] = (), out: dict[tuple[Any, ...], Any] | None = None) -> dict[tuple[Any, ...], Any]:
     """Record every value node under its JSON path; keys under (*path, ('key', name))."""
     if out is None:
         out = {}
@@ -182,10 +183,10 @@ def index_nodes(node, prefix: tuple = (), out: dict | None = None) -> dict:
 class Locator:
     """`locate(json_path, key=None) -> SourceLoc`: the closest located node of a JSON path."""
 
-    def __init__(self, nodes: dict, path: Path | str | None, text: str | None = None):
+    def __init__(self, nodes: dict[tuple[Any, ...], Any], path: Path | str | None, text: str | None = None) -> None:
         self.nodes, self.path, self.text = nodes, path, text
 
-    def __call__(self, json_path: tuple, key: str | None = None) -> SourceLoc:
+    def __call__(self, json_path: tuple[Any, ...], key: str | None = None) -> SourceLoc:
         if key is not None and (tuple(json_path) + (("key", key),)) in self.nodes:
             node = self.nodes[tuple(json_path) + (("key", key),)]
             return mark_loc(node.start_mark, self.path, self.text)
@@ -201,7 +202,7 @@ class Locator:
         return mark_loc(node.start_mark, self.path, self.text)
 
 
-def path_text(path: tuple) -> str:
+def path_text(path: tuple[Any, ...]) -> str:
     """A JSON path for people: `faults[2].at`."""
     out = ""
     for p in path:
@@ -214,7 +215,7 @@ class _SchemaValidator:
     valid data, in microseconds; the complete `jsonschema` validator is built (and the schema itself
     checked) only when the data is invalid, to collect every error with its path."""
 
-    def __init__(self, schema: dict):
+    def __init__(self, schema: dict[str, Any]):
         self.schema = schema
         self._full = None
         self._fast = None
@@ -226,7 +227,7 @@ class _SchemaValidator:
             else:
                 self._fast = jsonschema_rs.validator_for(schema).is_valid
 
-    def full(self):
+    def full(self) -> Any:
         if self._full is None:
             import jsonschema
             cls = jsonschema.validators.validator_for(self.schema)
@@ -234,23 +235,24 @@ class _SchemaValidator:
             self._full = cls(self.schema)
         return self._full
 
-    def _fast_valid(self, data) -> bool:
+    def _fast_valid(self, data: Any) -> bool:
         """True when the compiled validator says valid; False when it says invalid or cannot take the
         data (YAML dates, binary, non-string keys, huge integers: the complete validator judges those)."""
         if self._fast is None:
             return False
         try:
-            return self._fast(data)
+            return bool(self._fast(data))
         except (ValueError, TypeError, OverflowError):
             return False
 
-    def is_valid(self, data) -> bool:
-        return self._fast_valid(data) or self.full().is_valid(data)
+    def is_valid(self, data: Any) -> bool:
+        return self._fast_valid(data) or bool(self.full().is_valid(data))
 
-    def iter_errors(self, data):
+    def iter_errors(self, data: Any) -> Iterator[Any]:
         if self._fast_valid(data):
             return iter(())
-        return self.full().iter_errors(data)
+        errors: Iterator[Any] = self.full().iter_errors(data)
+        return errors
 
 
 def schema_validator(schema_path: Path) -> _SchemaValidator:

@@ -12,6 +12,18 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "bt_interp/resources.py",
           "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py"]
+#: the modules issue 16 (part C) typed: `--strict` too (pyproject.toml's strict override lists them)
+STRICT = ["bt_interp/clock.py", "bt_interp/gcpause.py", "bt_interp/_startup.py", "bt_interp/_version.py",
+          "bt_interp/pyfile.py", "bt_interp/formats/data.py", "bt_interp/formats/yaml.py", "bt_interp/schema.py",
+          "bt_interp/yamlloc.py", "bt_interp/registry.py", "bt_interp/runner.py", "bt_interp/interrupts.py",
+          "bt_interp/backends/__init__.py", "bt_interp/backends/base.py", "bt_interp/backends/sim/__init__.py",
+          "bt_interp/backends/sim/events.py", "bt_interp/backends/sim/scenario.py",
+          "bt_interp/backends/sim/simulator.py", "bt_interp/backends/sim/survey.py",
+          "bt_interp/backends/sim/vehicle.py", "bt_interp/backends/sim/world.py", "bt_interp/campaign/keys.py",
+          "bt_interp/campaign/run.py"]
+#: whose function bodies `--check-untyped-defs` does not check yet: issue 16 part A's tick-contract
+#: modules (the lead removes them from here once A's typing is merged)
+UNCHECKED_BODIES = ("bt_interp/nodes/", "bt_interp/conditions.py")
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> str:
@@ -36,6 +48,29 @@ def test_mypy_passes_on_the_package(cache):
 def test_mypy_strict_passes_on_the_public_modules(cache):
     r = mypy(cache, "--strict", "--follow-imports=silent", *PUBLIC)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_mypy_strict_passes_on_the_typed_modules(cache):
+    r = mypy(cache, "--strict", "--follow-imports=silent", *STRICT)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_strict_list_is_the_pyprojects():
+    """The modules checked strictly here are the ones pyproject.toml makes plain `mypy` strict on."""
+    import re
+    text = (REPO / "pyproject.toml").read_text(encoding="utf-8")
+    block = text[text.index("# the public modules"):]
+    listed = set(re.findall(r'"(bt_interp[\w.]*)"', block[:block.index("disallow_untyped_defs")]))
+    names = {p.removesuffix(".py").removesuffix("/__init__").replace("/", ".") for p in PUBLIC + STRICT}
+    assert names <= listed
+
+
+def test_mypy_checks_every_function_body_of_the_package(cache):
+    """`mypy --check-untyped-defs bt_interp`: clean outside the modules still being typed."""
+    r = mypy(cache, "--check-untyped-defs")
+    errors = [line for line in r.stdout.splitlines() if ": error:" in line and not line.startswith(UNCHECKED_BODIES)]
+    assert errors == [], "\n".join(errors)
+    assert "error" not in r.stderr
 
 
 def test_mypy_would_catch_a_wrong_type(tmp_path, cache):

@@ -59,7 +59,8 @@ def resolve_factory(spec: str) -> Callable[[Mapping[str, Any], int], Any]:
         raise LoadError(f"backend module '{module_name}' has no callable '{attr}'",
                         hint=did_you_mean(attr, names) or "the factory takes (scenario: dict, seed: int)",
                         code="bad-backend")
-    return factory
+    made: Callable[[Mapping[str, Any], int], Any] = factory
+    return made
 
 
 def create_backend(spec: str, scenario: Mapping[str, Any] | None = None, seed: int = 0) -> Any:

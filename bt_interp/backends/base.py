@@ -69,7 +69,7 @@ class Message:
     waypoints: tuple[Waypoint, ...] = ()
     data: Mapping[str, Any] = field(default_factory=dict)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "time_sent": self.time_sent, "time_received": self.time_received,
                 "channel": self.channel, "waypoints": [list(w) for w in self.waypoints],
                 "data": dict(self.data)}
@@ -326,7 +326,7 @@ class Backend(Protocol):
 
     vehicle: Vehicle
     clock: Clock
-    events: list
+    events: list[Any]
 
     @property
     def time(self) -> float:
@@ -343,7 +343,7 @@ class Backend(Protocol):
     def step(self, dt: float) -> None:
         ...
 
-    def sample(self) -> dict:
+    def sample(self) -> dict[str, Any]:
         ...
 
 
@@ -431,13 +431,14 @@ class NullVehicle:
     def pop_proposal(self) -> Message | None:
         return _pop(self._proposals, None)
 
-    def go_to(self, x, y, depth=None, altitude=None, speed=None) -> None:
+    def go_to(self, x: float, y: float, depth: float | None = None, altitude: float | None = None,
+              speed: float | None = None) -> None:
         pass
 
-    def go_to_depth(self, depth) -> None:
+    def go_to_depth(self, depth: float) -> None:
         pass
 
-    def go_to_altitude(self, altitude) -> None:
+    def go_to_altitude(self, altitude: float) -> None:
         pass
 
     def surface(self) -> None:
@@ -490,9 +491,9 @@ class CountingClock:
 class NullWorld:
     ship: Waypoint | None = None
     stand_off: float | None = None
-    obstacles: list = field(default_factory=list)
-    waypoints: list = field(default_factory=list)
-    anomaly: tuple | None = None
+    obstacles: list[Any] = field(default_factory=list)
+    waypoints: list[Any] = field(default_factory=list)
+    anomaly: tuple[Any, ...] | None = None
 
     def seabed(self, x: float, y: float) -> float | None:
         return None
@@ -504,7 +505,7 @@ class NullBackend:
     def __init__(self, mission: Mapping[str, Any] | None = None, time_limit: float | None = None):
         self.vehicle = NullVehicle(mission)
         self.clock = CountingClock()
-        self.events: list[dict] = []
+        self.events: list[dict[str, Any]] = []
         self.world = NullWorld()
         self.time_limit = time_limit
 
@@ -515,7 +516,7 @@ class NullBackend:
     def step(self, dt: float) -> None:
         self.clock.sleep(dt)
 
-    def sample(self) -> dict:
+    def sample(self) -> dict[str, Any]:
         v = self.vehicle
         return {"t": self.time, "x": v.x, "y": v.y, "depth": v.depth}
 

@@ -41,8 +41,8 @@ class WallLimit(RunStop):
     """Raised inside a run that exceeds its wall-clock limit (a stop, so no plugin handler swallows it)."""
 
 
-_REGISTRIES: dict = {}
-_PROPERTIES: dict = {}
+_REGISTRIES: dict[Any, Any] = {}
+_PROPERTIES: dict[Any, Any] = {}
 
 
 def _registry(plugins: tuple[str, ...], default_plugins: bool):
@@ -72,10 +72,10 @@ def _properties(plugins: tuple[str, ...]):
     return props
 
 
-_BUILTIN_IDS: frozenset | None = None
+_BUILTIN_IDS: frozenset[Any] | None = None
 
 
-def _builtin_ids() -> frozenset:
+def _builtin_ids() -> frozenset[Any]:
     global _BUILTIN_IDS
     if _BUILTIN_IDS is None:
         from ..registry import Registry
@@ -99,7 +99,7 @@ def _freeze_heap() -> None:
         _HEAP_FROZEN = True
 
 
-def fly(task: dict) -> dict:
+def fly(task: dict[str, Any]) -> dict[str, Any]:
     """Fly one run; return its row (never raises)."""
     _freeze_heap()
     t0 = time.perf_counter()
@@ -139,7 +139,7 @@ def fly(task: dict) -> dict:
     return row
 
 
-def _fly(task: dict, t0: float) -> dict:
+def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
     from ..runner import ABORT_KEY, RunOptions, run_file
     from .properties import RunRecord, check
     from .results import HARM_COLS
@@ -151,14 +151,14 @@ def _fly(task: dict, t0: float) -> dict:
     deadline = t0 + float(task["wall_time"]) if task.get("wall_time") else math.inf
     every = float(task.get("sample_every", 5.0))
 
-    changes: list = []
+    changes: list[Any] = []
     state: dict[str, Any] = {"tree": None, "abort_index": None, "abort_time": None, "cleared": None,
                              "next_sample": 0.0, "over": None, "under": None, "low": None}
     mission = run["scenario"].get("mission", {})
     max_depth = float(mission.get("max_depth", 20.0))
     min_altitude = float(mission.get("min_altitude", 1.0))
     min_battery = float(mission.get("min_battery", 0.15))
-    samples: list[dict] = []
+    samples: list[dict[str, Any]] = []
 
     def on_event(ev):
         changes.append(ev)
@@ -228,7 +228,7 @@ def _fly(task: dict, t0: float) -> dict:
 
 
 def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,
-             plan: Plan) -> dict:
+             plan: Plan) -> dict[str, Any]:
     """What a worker needs to fly run `r` (`fly(task)`): plain data, picklable."""
     return {"tree": tree, "tree_id": tree_id, "plugins": plugins, "default_plugins": default_plugins,
             "rate": plan.rate, "wall_time": plan.wall_time, "properties": [list(p) for p in plan.properties],
@@ -237,7 +237,7 @@ def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: b
             "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
 
 
-def lost_row(task: dict, status: str, reason: str, wall: float | None = None) -> dict:
+def lost_row(task: dict[str, Any], status: str, reason: str, wall: float | None = None) -> dict[str, Any]:
     run = task["run"]
     return {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"], "seed": run["seed"],
             "params": run["params"], "status": status, "outcome": status, "reason": reason, "verdicts": {},
@@ -300,7 +300,7 @@ class _Worker:
         self.task: Any = None  # the task dict while busy, None when idle
         self.started = 0.0
 
-    def give(self, task: dict) -> None:
+    def give(self, task: dict[str, Any]) -> None:
         self.task, self.started = task, time.perf_counter()
         self.conn.send(task)
 
@@ -326,7 +326,7 @@ class LocalPool:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def run(self, tasks: list[dict]) -> Iterator[dict]:
+    def run(self, tasks: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
         """Yield one row per task as runs finish."""
         ctx, workers = self.ctx, self.workers
         pending = list(reversed(tasks))
@@ -385,7 +385,7 @@ class LocalPool:
                 w.kill()
 
 
-def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
+def run_local(tasks: list[dict[str, Any]], jobs: int) -> Iterator[dict[str, Any]]:
     """Yield one row per task as runs finish, on `jobs` worker processes (jobs=1 still isolates)."""
     if not tasks:
         return
@@ -430,7 +430,7 @@ def dask_client(address: str):
     return Client(address), None
 
 
-def run_dask(tasks: list[dict], client) -> Iterator[dict]:
+def run_dask(tasks: list[dict[str, Any]], client) -> Iterator[dict[str, Any]]:
     """Yield one row per task as runs finish on the Dask cluster behind `client`."""
     if not tasks:
         return

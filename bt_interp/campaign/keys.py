@@ -153,17 +153,17 @@ class CampaignKeys:
     def compute(cls, tree: str, plugins: Iterable[str], default_plugins: bool) -> "CampaignKeys":
         return cls(tree_hash(tree), plugins_hash(tuple(plugins), default_plugins), bt_interp_version())
 
-    def row_key(self, run_part: dict) -> str:
+    def row_key(self, run_part: dict[str, Any]) -> str:
         """The row's content key: these hashes and the run's own part (see `run_part`)."""
         blob = json.dumps([self.tree, self.plugins, self.version, run_part], sort_keys=True, default=str)
         return _sha(blob.encode())[:32]
 
-    def columns(self, run_part: dict) -> dict[str, str]:
+    def columns(self, run_part: dict[str, Any]) -> dict[str, str]:
         return {"content_key": self.row_key(run_part), "tree_hash": self.tree[:16],
                 "plugins_hash": self.plugins[:16], "bt_interp_version": self.version}
 
 
-def run_part(task: dict) -> dict:
+def run_part(task: dict[str, Any]) -> dict[str, Any]:
     """Everything of one run's task that decides its row (not where it runs nor the tree path)."""
     run = task["run"]
     return {"scenario": run["scenario"], "params": run["params"], "seed": run["seed"],
@@ -173,7 +173,7 @@ def run_part(task: dict) -> dict:
             "weight_drop_faults": task.get("weight_drop_faults"), "sample_every": task.get("sample_every")}
 
 
-def what_changed(stored: dict, keys: CampaignKeys) -> str:
+def what_changed(stored: dict[str, Any], keys: CampaignKeys) -> str:
     """Why a stored row's key differs from the one computed now, in words."""
     parts = []
     if str(stored.get("tree_hash") or "") != keys.tree[:16]:

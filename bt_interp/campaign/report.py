@@ -30,7 +30,7 @@ def _label(v: Any) -> str:
     return f"{v:g} s" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
 
-def passfail_figure(rows: list[dict], out: Path) -> Path | None:
+def passfail_figure(rows: list[dict[str, Any]], out: Path) -> Path | None:
     faults = [r for r in rows if r.get("fault") is not None]
     if not faults:
         return None
@@ -38,7 +38,7 @@ def passfail_figure(rows: list[dict], out: Path) -> Path | None:
     injects = list(dict.fromkeys(r.get("inject") for r in faults if r.get("fault") != "none"))
     if not injects:
         injects = [None]
-    cell: dict[tuple, list[bool]] = defaultdict(list)
+    cell: dict[tuple[Any, ...], list[bool]] = defaultdict(list)
     for r in faults:
         cell[(r["fault"], r.get("inject") if r["fault"] != "none" else injects[0])].append(bool(r["passed"]))
     import numpy as np
@@ -61,7 +61,7 @@ def passfail_figure(rows: list[dict], out: Path) -> Path | None:
     return out
 
 
-def tts_figure(rows: list[dict], out: Path, bound: float | None) -> Path | None:
+def tts_figure(rows: list[dict[str, Any]], out: Path, bound: float | None) -> Path | None:
     by_kind: dict[str, list[float]] = defaultdict(list)
     for r in rows:
         if r.get("time_to_surface") is not None:
@@ -82,7 +82,7 @@ def tts_figure(rows: list[dict], out: Path, bound: float | None) -> Path | None:
     return out
 
 
-def worst_rows(rows: list[dict], n: int) -> list[dict]:
+def worst_rows(rows: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
     """Failed runs first (most properties failed), then the slowest to surface."""
     def score(r):
         fails = sum(1 for k, v in r.items() if k.startswith("prop.") and v == "fail")
@@ -91,7 +91,7 @@ def worst_rows(rows: list[dict], n: int) -> list[dict]:
     return sorted(cand, key=score, reverse=True)[:n]
 
 
-def _refly(tasks: list[tuple[Any, dict]], out: Path, jobs: int = 1) -> dict[str, tuple[Path | None, str]]:
+def _refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int = 1) -> dict[str, tuple[Path | None, str]]:
     """Fly runs again with a trace and draw them (runs are deterministic, so this is that run).
 
     Each flies like a campaign run: in a worker process of its own, under the plan's wall-time
@@ -154,7 +154,7 @@ def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3,
         status[str(r.get("status"))] += 1
     param_cols = [c for c in (rows[0] if rows else {}) if c not in _NOT_PARAMS and not c.startswith("prop.")]
 
-    doc: list[tuple] = [
+    doc: list[tuple[Any, ...]] = [
         ("h1", f"Campaign '{plan.name}'"),
         ("p", f"Tree `{Path(tree).name}`, base scenario `{plan.base_name}`, {result.total} runs: "
               f"**{result.passed} passed, {result.failed} failed** "

@@ -189,7 +189,7 @@ class _Reader:
         self.doc = Document(path=path, source_format="xml")
         #: the open elements: (kind, object) and, for nodes, (NODE, node, shape key or None);
         #: at the bottom, what is "above" the document element
-        self.stack: list[tuple] = [_BOTTOM]
+        self.stack: list[tuple[Any, ...]] = [_BOTTOM]
         #: comments since the last start or end tag (one list, emptied in place)
         self.pending_comments: list[str] = []
         self.chars: list[str] = []
@@ -363,9 +363,10 @@ class _Reader:
                 if fast:
                     # the node's SourceLoc and attribute locations are made from its byte offset when
                     # first asked for (model._LazyLoc, model._LazyAttrLocs): most never are
-                    node = new(NodeSpec)
-                    node._off = p.CurrentByteIndex
-                    node._src = src
+                    lazy: Any = new(NodeSpec)  # the two private slots model._LazyLoc reads
+                    lazy._off = p.CurrentByteIndex
+                    lazy._src = src
+                    node = lazy
                 else:
                     node = NodeSpec(tag, SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1, loc_text))
                     node.attr_locs = src.attribute_locations(node.loc)

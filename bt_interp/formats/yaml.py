@@ -58,7 +58,7 @@ class _Marks:
         self.by_id[id(container)] = marks
         self.keep.append(container)
 
-    def locate(self, root: Any, root_mark: tuple[int, int], path, on_key: bool) -> tuple[int, int]:
+    def locate(self, root: Any, root_mark: tuple[int, int], path: Sequence[Any], on_key: bool) -> tuple[int, int]:
         cur = root
         line, col = root_mark
         for i, p in enumerate(path):
@@ -81,7 +81,7 @@ class _Marks:
                 break
         return line, col
 
-    def key_mark(self, container: dict, key: str) -> tuple[int, int]:
+    def key_mark(self, container: dict[str, Any], key: str) -> tuple[int, int]:
         m = self.by_id[id(container)][key]
         return m[0], m[1]
 
@@ -99,7 +99,7 @@ class _Refused(Exception):
 def _events_to_data(text: str, path: str | None, diags: list[Diagnostic]) -> tuple[Any, _Marks, tuple[int, int]]:
     loc_text = None if path else text
 
-    def loc(mark) -> SourceLoc:
+    def loc(mark: Any) -> SourceLoc:
         return SourceLoc(path, mark.line + 1, mark.column + 1, loc_text)
 
     marks = _Marks()
@@ -212,7 +212,7 @@ def _yaml_error_diag(exc: _pyyaml.YAMLError, path: str | None, text: str) -> Dia
 
 # -- data -> model ----------------------------------------------------------------------------
 class _Builder:
-    def __init__(self, data: dict, marks: _Marks, path: str | None, text: str):
+    def __init__(self, data: dict[str, Any], marks: _Marks, path: str | None, text: str):
         self.data = data
         self.marks = marks
         self.path = path
@@ -281,7 +281,7 @@ class _Builder:
                                         dict(mdata.get("meta") or {}))
         return doc
 
-    def node_from_item(self, lst: list, index: int) -> NodeSpec:
+    def node_from_item(self, lst: list[Any], index: int) -> NodeSpec:
         item = lst[index]
         if isinstance(item, str):
             lc = self.marks.value_mark(lst, index)
@@ -290,7 +290,7 @@ class _Builder:
         key = next(iter(item))
         return self.node_from_pair(item, key)
 
-    def node_from_pair(self, container: dict, key: str) -> NodeSpec:
+    def node_from_pair(self, container: dict[str, Any], key: str) -> NodeSpec:
         kl = self.marks.key_mark(container, key)
         loc = self.loc(kl)
         body = container[key]
@@ -347,7 +347,7 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
                                             SourceLoc(path, root_mark[0], root_mark[1], loc_text),
                                             hint="see docs/yaml-format.md", code="schema")])
 
-    def locate(p, on_key):
+    def locate(p: Sequence[Any], on_key: bool) -> SourceLoc:
         line, col = marks.locate(raw, root_mark, p, on_key)
         return SourceLoc(path, line, col, loc_text)
 
@@ -389,7 +389,7 @@ def _key(value: str) -> str:
     return _scalar(value)
 
 
-def _flow_map(body: dict) -> str:
+def _flow_map(body: dict[str, Any]) -> str:
     return "{" + ", ".join(f"{_key(k)}: {_scalar(v)}" for k, v in body.items()) + "}"
 
 

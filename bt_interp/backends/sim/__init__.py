@@ -14,7 +14,8 @@ ship, obstacles, anomaly), `vehicle` (the `Vehicle` implementation),
 
 from .scenario import (FAULT_KINDS, SCENARIO_DIR, Scenario, lawnmower, load_scenario, loads_scenario,
                        scenario_from_dict, shipped_scenarios, survey_waypoints)
-from .simulator import SimClock, Simulator, VehicleParams, create
+from .simulator import SimClock, Simulator, create
+from .vehicle import VehicleParams
 from .vehicle import SimVehicle
 from .world import AnalyticBathymetry, GridBathymetry, World
 

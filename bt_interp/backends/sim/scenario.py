@@ -16,7 +16,7 @@ import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 
 
@@ -35,11 +35,11 @@ SCHEMA_PATH = data_dir("schemas") / "scenario.schema.json"
 class Scenario:
     """A validated scenario.  `data` is the plain dict from the file (grid paths made absolute)."""
 
-    data: dict
+    data: dict[str, Any]
     name: str = "scenario"
     path: Path | None = None
     #: YAML nodes by JSON path (tuple of keys/indices), for locating later errors
-    _nodes: dict = field(default_factory=dict, repr=False, compare=False)
+    _nodes: dict[tuple[Any, ...], Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def seed(self) -> int:
@@ -51,15 +51,16 @@ class Scenario:
         return float(t) if t is not None else None
 
     @property
-    def mission(self) -> dict:
-        return self.data["mission"]
+    def mission(self) -> dict[str, Any]:
+        mission: dict[str, Any] = self.data["mission"]
+        return mission
 
     @property
     def waypoints(self) -> list[Waypoint]:
         """The primary survey as a list of (x, y)."""
         return survey_waypoints(self.mission["survey"])
 
-    def mission_parameters(self) -> dict:
+    def mission_parameters(self) -> dict[str, Any]:
         """The mission parameters a tree's blackboard is seeded from (see `Vehicle.mission`)."""
         m = self.mission
         ship = self.data["world"]["ship"]
@@ -92,7 +93,7 @@ class Scenario:
             return None
         return mark_loc(node.start_mark, self.path)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return copy.deepcopy(self.data)
 
 
@@ -171,7 +172,7 @@ def scenario_from_dict(data: Mapping[str, Any], name: str | None = None, *,
                        include_roots: Sequence[str | os.PathLike[str]] | None = None) -> Scenario:
     """Validate a scenario given as a dict (no line numbers: errors name the JSON path).
     With `include_roots`, a bathymetry grid must be inside them (a campaign's variations)."""
-    plain: dict = copy.deepcopy(dict(data))
+    plain: dict[str, Any] = copy.deepcopy(dict(data))
     roots = None if include_roots is None else confine.roots_for(None, include_roots)
     diags = _schema_diagnostics(plain, {}, None, None) or _semantic_diagnostics(plain, {}, None, None, roots)
     if diags:
@@ -195,7 +196,7 @@ def as_scenario(scenario: "Scenario | Mapping[str, Any] | str | Path") -> Scenar
 
 
 @lru_cache(maxsize=1)
-def _validator():
+def _validator() -> Any:
     return schema_validator(SCHEMA_PATH)
 
 
@@ -213,7 +214,7 @@ def _describe(value: Any) -> str:
     return repr(value)
 
 
-def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None) -> list[Diagnostic]:
+def _schema_diagnostics(data: dict[str, Any], nodes: dict[tuple[Any, ...], Any], path: Path | None, text: str | None) -> list[Diagnostic]:
     locate = Locator(nodes, path, text)
     diags: list[Diagnostic] = nonfinite_diagnostics(data, locate, "schema")
     if diags:
@@ -269,16 +270,16 @@ def _schema_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | 
     return diags
 
 
-def _semantic_diagnostics(data: dict, nodes: dict, path: Path | None, text: str | None,
+def _semantic_diagnostics(data: dict[str, Any], nodes: dict[tuple[Any, ...], Any], path: Path | None, text: str | None,
                           roots: Sequence[str] | None = None) -> list[Diagnostic]:
     """Rules the schema does not express, with friendlier messages."""
     locate = Locator(nodes, path, text)
     diags: list[Diagnostic] = []
 
-    def err(msg: str, jp: tuple, hint: str | None = None, key: str | None = None) -> None:
+    def err(msg: str, jp: tuple[Any, ...], hint: str | None = None, key: str | None = None) -> None:
         diags.append(Diagnostic(msg, locate(jp, key), hint, code="scenario"))
 
-    def check_survey(survey: Mapping, jp: tuple) -> None:
+    def check_survey(survey: Mapping[str, Any], jp: tuple[Any, ...]) -> None:
         if ("lawnmower" in survey) == ("waypoints" in survey):
             err("a survey needs exactly one of 'lawnmower' or 'waypoints'", jp,
                 "e.g. lawnmower: {origin: [100, 0], length: 400, width: 200, spacing: 40}")
@@ -370,7 +371,7 @@ FAULT_KINDS = tuple(_FAULT_PARAMS)
 _MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
 
 
-def _check_condition_kinds(cond, jp, err) -> None:
+def _check_condition_kinds(cond: Any, jp: tuple[Any, ...], err: Callable[..., None]) -> None:
     if not cond:
         return
     if "message_delivered" in cond and cond["message_delivered"] not in _MESSAGE_KINDS:
@@ -381,7 +382,7 @@ def _check_condition_kinds(cond, jp, err) -> None:
             did_you_mean(cond["fault_active"], FAULT_KINDS))
 
 
-def _resolve_files(data: dict, path: Path | None) -> dict:
+def _resolve_files(data: dict[str, Any], path: Path | None) -> dict[str, Any]:
     bathy = data["world"]["bathymetry"]
     if "grid" in bathy and not Path(bathy["grid"]).is_absolute():
         base = path.parent if path is not None else Path.cwd()

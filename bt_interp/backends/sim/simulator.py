@@ -87,8 +87,8 @@ class Simulator:
         self.mission = self.scenario.mission_parameters()
         self.vehicle: SimVehicle = SimVehicle(self, vspec, self.mission)
         self.clock = SimClock(self)
-        self.events: list[dict] = []
-        self._listeners: list[Callable[[dict], None]] = []
+        self.events: list[dict[str, Any]] = []
+        self._listeners: list[Callable[[dict[str, Any]], None]] = []
         comms = data.get("comms", {})
         self.links = {name: Link(name, comms.get(name, {}), LINK_DEFAULTS[name]) for name in LINK_DEFAULTS}
         self.operator = [OperatorMessage(i, m) for i, m in enumerate(data.get("messages", []))]
@@ -105,7 +105,7 @@ class Simulator:
         self._stuck_turn = 0.0
         self.waypoints_reached = 0
         #: the route being flown: the world's waypoints until an operator message replans it
-        self.route: tuple | None = None
+        self.route: tuple[Any, ...] | None = None
         self._route_done = 0
         self.distance = 0.0
         self._seabed_contact = False
@@ -117,13 +117,13 @@ class Simulator:
         hspec = data.get("harm", {})
         self.harm_effects = {k: {**v, **hspec.get(k, {})} for k, v in HARM_DEFAULTS.items()}
         self._harm_kinds: set[str] = set()
-        self._harm_faults: list[dict] = []
+        self._harm_faults: list[dict[str, Any]] = []
         self.collisions = 0
         self.seabed_contacts = 0
         self.time_in_unsafe_state = 0.0
         self.max_depth_excess = 0.0
         #: when each injected fault first showed in the vehicle's readings: {"time", "fault", "index"}
-        self.detections: list[dict] = []
+        self.detections: list[dict[str, Any]] = []
         # the physical health (the vehicle's flags are what its sensors report)
         self._true_leak = False
         self._prop_ok = True
@@ -149,7 +149,7 @@ class Simulator:
     def expired(self) -> bool:
         return self.time_limit is not None and self.time >= self.time_limit - 1e-9
 
-    def add_listener(self, fn: Callable[[dict], None]) -> None:
+    def add_listener(self, fn: Callable[[dict[str, Any]], None]) -> None:
         """Call `fn(event_dict)` for every event from now on."""
         self._listeners.append(fn)
 
@@ -174,7 +174,7 @@ class Simulator:
             self.step()
         return True
 
-    def sample(self) -> dict:
+    def sample(self) -> dict[str, Any]:
         """The vehicle's state now, JSON-friendly (floats rounded to mm / mrad)."""
         v = self.vehicle
         alt = v._altitude
@@ -192,14 +192,14 @@ class Simulator:
     def link_down(self, name: str) -> bool:
         return name in self._links_down or "all" in self._links_down
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """Facts for a run's final summary."""
         return {"time": round(self.time, 2), "distance": round(self.distance, 1),
                 "waypoints_reached": self.waypoints_reached, "faults": list(self.faults_seen),
                 "battery": round(self.vehicle._battery, 4), "at_surface": self.vehicle.at_surface,
                 "weight_dropped": self.vehicle._weight_dropped, **self.harm()}
 
-    def harm(self) -> dict:
+    def harm(self) -> dict[str, Any]:
         """The harm measures so far (see the module docstring)."""
         out = {"collisions": self.collisions, "seabed_contacts": self.seabed_contacts,
                "time_in_unsafe_state": round(self.time_in_unsafe_state, 2),
@@ -209,7 +209,7 @@ class Simulator:
         return out
 
     # ---- internals ---------------------------------------------------------------
-    def replan(self, waypoints) -> None:
+    def replan(self, waypoints: Any) -> None:
         """An operator's new waypoints were delivered: they are the route from now on (the count of
         waypoints reached goes on, so a plot numbers them after the ones already reached)."""
         self.route = tuple(waypoints)
@@ -507,11 +507,11 @@ class Simulator:
         if kind == "cannot_descend":
             return not v._can_descend
         if kind == "over_depth":
-            return v._depth > m["max_depth"]
+            return bool(v._depth > m["max_depth"])
         if kind == "under_altitude":
             return not v.at_surface and v._altitude is not None and v._altitude < m["min_altitude"]
         if kind == "low_battery":
-            return v._battery < m["min_battery"]
+            return bool(v._battery < m["min_battery"])
         if kind == "obstacle":
             return v.obstacle_ahead
         return True  # a dropout or a lost link shows as the missing reading or message itself

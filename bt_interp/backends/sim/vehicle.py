@@ -111,7 +111,7 @@ class SimVehicle:
         self.speed_cmd = 0.0
         self.v_mode = DEPTH
         self.v_target = self._depth
-        self._last_command: tuple | None = None
+        self._last_command: tuple[Any, ...] | None = None
         self._armed = True
         self._mode: str | None = None
         self._failures: dict[str, str] = {}

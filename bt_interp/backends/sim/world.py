@@ -285,7 +285,7 @@ class World:
                 return o
         return None
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {"ship": list(self.ship), "stand_off": self.stand_off, "current": list(self.current),
                 "obstacles": [list(o) for o in self.obstacles],
                 "waypoints": [list(w) for w in self.waypoints],
