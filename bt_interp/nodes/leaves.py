@@ -16,9 +16,11 @@ Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.
 
 from __future__ import annotations
 
+from typing import Any, Callable, Generator
+
 from ..errors import BadResult  # its home is bt_interp.errors; imported here as before
 from ..status import Status
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode, Node
 
 # Status hashes by identity, so only the members themselves match (1 == True does not sneak in);
 # bools are tested with `is` before the lookup
@@ -26,7 +28,7 @@ _RESULT = {SUCCESS: SUCCESS, FAILURE: FAILURE}
 _RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
 
 
-def _bad(node, value, what: str) -> BadResult:
+def _bad(node: Any, value: Any, what: str) -> BadResult:
     return BadResult(f"node '{node.path}' returned {value!r}; {what}", node.loc,
                      hint="return True/False or Status.SUCCESS/Status.FAILURE"
                      + (", or make it a generator that yields while running" if "RUNNING" in what else ""))
@@ -37,8 +39,9 @@ class FunctionCondition(LeafNode):
     WHAT = "a condition must return a bool or Status.SUCCESS/FAILURE"
 
     STATE = (("call", None),)
+    call: Callable[[], Any]
 
-    def _tick(self):
+    def _tick(self) -> Status:
         try:
             r = self.call()
         except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
@@ -55,7 +58,7 @@ class FunctionCondition(LeafNode):
                     s = self._bad_result(r)
         return s
 
-    def _bad_result(self, r):
+    def _bad_result(self, r: Any) -> Status:
         return self._fail(_bad(self, r, self.WHAT))
 
 
@@ -63,7 +66,7 @@ class FunctionAction(FunctionCondition):
     KIND = "Action"
     WHAT = "an action must return a bool or Status.SUCCESS/FAILURE"
 
-    def _bad_result(self, r):
+    def _bad_result(self, r: Any) -> Status:
         if r is RUNNING:
             return self._fail(_bad(self, r, "a plain function action cannot return RUNNING"))
         return self._fail(_bad(self, r, self.WHAT))
@@ -73,24 +76,18 @@ class GeneratorAction(LeafNode):
     KIND = "Action"
 
     STATE = (("call", None), ("gen", None))
+    call: Callable[[], Any]
+    gen: Generator[Any, Any, Any] | None
 
-    def _tick(self):
+    def _tick(self) -> Status:
         st = self.status
-        if st is IDLE:
+        if st is IDLE or st is RUNNING:
             try:
-                g = self.call()
-                self.gen = g
+                if st is IDLE:
+                    g = self.gen = self.call()  # onStart
+                else:
+                    g = self.gen                # onRunning
                 next(g)
-                s = RUNNING
-            except StopIteration as stop:
-                self.gen = None
-                s = self._result(stop.value)
-            except BaseException as exc:  # noqa: BLE001
-                self.gen = None
-                s = self._fail(exc)
-        elif st is RUNNING:
-            try:
-                next(self.gen)
                 s = RUNNING
             except StopIteration as stop:
                 self.gen = None
@@ -103,7 +100,7 @@ class GeneratorAction(LeafNode):
             s = st
         return s
 
-    def _result(self, value):
+    def _result(self, value: Any) -> Status:
         if value is True:
             return SUCCESS
         if value is False:
@@ -115,7 +112,7 @@ class GeneratorAction(LeafNode):
                 return self._fail(_bad(self, value, "a generator action must `return` its result"))
             return self._fail(_bad(self, value, "an action must return a bool or Status"))
 
-    def _halt(self):
+    def _halt(self) -> None:
         g = self.gen
         self.gen = None
         self.status = IDLE  # before the generator's cleanup runs, as a halt is reported
@@ -126,7 +123,7 @@ class GeneratorAction(LeafNode):
                 self._fail(exc)
 
 
-def contain(node):
+def contain(node: Node) -> Node:
     """A node of a user's own class (`Registry.register_class`) is plugin code too: what its `_tick`
     or `_halt` raises is a plugin error at that node (FAILURE, reported once), as for a function
     (`Node._tick_error`, `Node.halt_node`)."""
