@@ -21,9 +21,6 @@ STRICT = ["bt_interp/clock.py", "bt_interp/gcpause.py", "bt_interp/_startup.py",
           "bt_interp/backends/sim/simulator.py", "bt_interp/backends/sim/survey.py",
           "bt_interp/backends/sim/vehicle.py", "bt_interp/backends/sim/world.py", "bt_interp/campaign/keys.py",
           "bt_interp/campaign/run.py"]
-#: whose function bodies `--check-untyped-defs` does not check yet: issue 16 part A's tick-contract
-#: modules (the lead removes them from here once A's typing is merged)
-UNCHECKED_BODIES = ("bt_interp/nodes/", "bt_interp/conditions.py")
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> str:
@@ -66,11 +63,9 @@ def test_the_strict_list_is_the_pyprojects():
 
 
 def test_mypy_checks_every_function_body_of_the_package(cache):
-    """`mypy --check-untyped-defs bt_interp`: clean outside the modules still being typed."""
+    """`mypy --check-untyped-defs bt_interp`: the bodies of untyped functions are checked too."""
     r = mypy(cache, "--check-untyped-defs")
-    errors = [line for line in r.stdout.splitlines() if ": error:" in line and not line.startswith(UNCHECKED_BODIES)]
-    assert errors == [], "\n".join(errors)
-    assert "error" not in r.stderr
+    assert r.returncode == 0, r.stdout + r.stderr
 
 
 def test_mypy_would_catch_a_wrong_type(tmp_path, cache):
