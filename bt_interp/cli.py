@@ -9,13 +9,20 @@ from __future__ import annotations
 import json
 import os
 import sys
-from pathlib import Path
 from contextlib import contextmanager
-from typing import Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, TypeVar
 
 import click
 
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .model import NodeModel
+    from .registry import Registry
+    from .runner import RunOptions
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
 
@@ -23,19 +30,19 @@ TREE_SUFFIXES = (".xml", ".yaml", ".yml", ".btproj")
 class DefaultGroup(click.Group):
     """`btrun FILE ...` means `btrun run FILE ...`."""
 
-    def parse_args(self, ctx, args):
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
         from .interrupts import end_startup
         end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         return super().parse_args(ctx, args)
 
-    def invoke(self, ctx):
+    def invoke(self, ctx: click.Context) -> Any:
         with _handled():                  # every subcommand, and its own argument parsing
             return super().invoke(ctx)
 
 
-def _include_root_option(fn):
+def _include_root_option(fn: F) -> F:
     return click.option("--include-root", "include_roots", multiple=True, metavar="DIR",
                         type=click.Path(exists=True, file_okay=False),
                         help="Also read referenced files (includes, grids, plan bases) inside DIR "
@@ -93,7 +100,7 @@ def _handled() -> Iterator[None]:
 
 @click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="bt_interp")
-def main():
+def main() -> None:
     """btrun: run, validate and convert BehaviorTree.CPP v4 trees (XML or YAML).
 
     \b
@@ -141,9 +148,11 @@ def main():
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_include_root_option
-def run_cmd(file, sim, scenario, seed, backend, connect, vehicle_config, tree_id, plugins, no_default_plugins, ticks,
-            rate, trace, strict, quiet, verbose, live, plot, realtime, time_limit, as_json, groot_port, groot_address,
-            log_file, include_roots=()):
+def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backend: str | None, connect: str | None,
+            vehicle_config: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
+            ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
+            plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
+            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = ()) -> None:
     """Load, build and tick a tree file.
 
     \b
@@ -197,7 +206,7 @@ class _Stdout:
     closed = False
 
     @classmethod
-    def echo(cls, text: str = "", **kw) -> None:
+    def echo(cls, text: str = "", **kw: Any) -> None:
         if cls.closed:
             return
         try:
@@ -213,12 +222,12 @@ class _Stdout:
                 pass
 
 
-def _say(text: str = "", **kw) -> None:
+def _say(text: str = "", **kw: Any) -> None:
     _Stdout.echo(text, **kw)
 
 
-def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool, show_trace: bool,
-         attach=None):
+def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_json: bool,
+         show_trace: bool, attach: Any = None) -> None:
     """`btrun run` once every option is checked: fly, print, exit with the run's code."""
     from .render.narrative import Narrative
     from .runner import make_registry, run_file
@@ -242,14 +251,14 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
         narrative.progress = report.update
         narrative.progress_total = opts.time_limit
 
-    def plugin_error(err):
+    def plugin_error(err: BTError) -> None:
         text = err.format() if hasattr(err, "format") else str(err)
         if view is not None:  # on the screen, not under it; the summary repeats it
             view.events.append(text.splitlines()[0])
         else:
             _echo_err(text)
 
-    def overrun(rec):
+    def overrun(rec: dict[str, Any]) -> None:
         from .overrun import describe
         _echo_err(describe(rec))
 
@@ -298,7 +307,7 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
     if result.signal:
         _echo_err(f"interrupted by {result.signal}: the tree was halted"
                   + (f"; the trace {opts.trace} is complete" if opts.trace and show_trace else ""))
-    elif plot:
+    elif plot and opts.trace is not None:  # --plot always records a trace (a temporary one at least)
         from .render.plot import plot_trace_file
         plot_trace_file(opts.trace, plot)
         _say(f"plot written to {plot}")
@@ -306,7 +315,8 @@ def _fly(opts, *, quiet: bool, verbose: bool, live: bool, plot: str | None, as_j
 
 
 # ---------------------------------------------------------------------------------------------
-def validate_file(path: str, registry, *, resolve_includes: bool = True, models=None,
+def validate_file(path: str, registry: Registry, *, resolve_includes: bool = True,
+                  models: Mapping[str, NodeModel] | None = None,
                   include_roots: Sequence[str | os.PathLike[str]] = ()) -> list[Diagnostic]:
     """Every problem in one file: parse, includes, schema, v3 constructs, semantics.
 
@@ -350,8 +360,10 @@ def validate_file(path: str, registry, *, resolve_includes: bool = True, models=
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @_include_root_option
-def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_as_errors, excludes, verbose,
-                 config_file, no_config, show_config, safety=False, lint_disable=(), include_roots=()):
+def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_default_plugins: bool | None,
+                 model_files: tuple[str, ...], warnings_as_errors: bool | None, excludes: tuple[str, ...],
+                 verbose: bool, config_file: str | None, no_config: bool, show_config: bool, safety: bool = False,
+                 lint_disable: tuple[str, ...] = (), include_roots: tuple[str, ...] = ()) -> None:
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -447,7 +459,8 @@ def validate_cmd(paths, fmt, plugins, no_default_plugins, model_files, warnings_
     sys.exit(1 if bad else 0)
 
 
-def _echo_expanded_sizes(files, results, roots) -> None:
+def _echo_expanded_sizes(files: list[str], results: Mapping[str, list[Diagnostic]],
+                         roots: Sequence[str]) -> None:
     """`validate -v`: each clean file's main tree as it will run, SubTrees expanded (the
     bound that `bt_interp.expansion` enforces; a file past it already has its error)."""
     from . import formats
@@ -469,12 +482,12 @@ def _echo_expanded_sizes(files, results, roots) -> None:
                                 f"expanded (limits {MAX_EXPANDED_NODES:,} and {MAX_DEPTH})"))
 
 
-def _plot_formats():
+def _plot_formats() -> Any:
     from .render.plot import FORMATS  # imported only for --plot: the plot module is not start-up's cost
     return FORMATS
 
 
-def _warn_entry_points(registry) -> None:
+def _warn_entry_points(registry: Registry) -> None:
     for name, msg in registry.entry_point_errors:
         _echo_err(f"warning: installed plugin '{name}' could not be loaded: {msg}")
 
@@ -498,7 +511,8 @@ def _gh_property(s: str) -> str:
 @click.option("--builtins/--no-builtins", default=True, show_default=True,
               help="Include BT.CPP built-in nodes. --no-builtins with --plugin: only the given plugins' nodes.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
-def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
+def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, builtins: bool,
+              output: str | None) -> None:
     """List the node IDs the registry knows, with their ports.
 
     \b
@@ -527,7 +541,7 @@ def nodes_cmd(plugins, no_default_plugins, groot, builtins, output):
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
 @_include_root_option
-def show_cmd(file, tree_id, expand, include_roots=()):
+def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[str, ...] = ()) -> None:
     """Print a tree as a unicode outline (node IDs, names, ports).
 
     \b
@@ -554,7 +568,8 @@ def show_cmd(file, tree_id, expand, include_roots=()):
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
 @_include_root_option
-def convert_cmd(file, output, to_fmt, from_v3, include_roots=()):
+def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool,
+                include_roots: tuple[str, ...] = ()) -> None:
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
     \b
@@ -613,7 +628,7 @@ def _loads_back(out: str, fmt: str, file: str) -> None:
 @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
 @click.option("--quiet", "-q", is_flag=True, help="Only the summary.")
-def replay_cmd(trace, plot, quiet):
+def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
     """Re-read a trace written with --trace: narrative, summary, plot.
 
     \b
@@ -652,7 +667,7 @@ def replay_cmd(trace, plot, quiet):
 @click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
               help="The tree file the trace was recorded from (default: the one the trace names).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
-def export_cmd(trace, output, tree_file, plugins):
+def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[str, ...]) -> None:
     """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
 
     \b
@@ -681,7 +696,8 @@ def export_cmd(trace, output, tree_file, plugins):
               help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @_include_root_option
-def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugins, include_roots=()):
+def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_expand: bool, layout: str,
+             depth: int | None, wrap: int, plugins: tuple[str, ...], include_roots: tuple[str, ...] = ()) -> None:
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
@@ -718,7 +734,8 @@ def draw_cmd(file, output, tree_id, trace, no_expand, layout, depth, wrap, plugi
 @click.option("--link-loss", metavar="START:DURATION",
               help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
 @click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")
-def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout, gcs_failsafe, link_loss, quiet):
+def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float, vehicle_config: str | None,
+                  gcs_timeout: float, gcs_failsafe: str, link_loss: str | None, quiet: bool) -> None:
     """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.
 
     Fly it with `btrun TREE --backend mavlink --connect ...`, MAVProxy or QGroundControl.
@@ -768,7 +785,8 @@ def serve_sim_cmd(connect, scenario, seed, speedup, vehicle_config, gcs_timeout,
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
 @_include_root_option
-def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh, include_roots=()):
+def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, plugins: tuple[str, ...],
+                 no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = ()) -> None:
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -786,7 +804,7 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
     state = {"done": 0, "total": 0}
     report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
-    def progress(done, total, failures, eta):
+    def progress(done: int, total: int, failures: int, eta: float | None) -> None:
         state["done"], state["total"] = done, total
         eta_txt = f", {eta:,.0f}s left" if eta is not None and done < total else ""
         report.update(f"{done}/{total} runs, {failures} failing{eta_txt}", done, total)
@@ -820,7 +838,7 @@ def campaign_cmd(tree, plan, jobs, dask, out, plugins, no_default_plugins, fresh
 @main.command("examples")
 @click.argument("folder", type=click.Path(file_okay=False), default="bt_examples")
 @click.option("--force", is_flag=True, help="Overwrite files that already exist.")
-def examples_cmd(folder, force):
+def examples_cmd(folder: str, force: bool) -> None:
     """Copy the shipped trees, scenarios, campaign plans and the AUV plugin into FOLDER to edit.
 
     \b
