@@ -39,20 +39,20 @@ class AbortWatch:
         self.abort_tick: int | None = None
         self._seen_detections = 0
 
-    def on_sim_event(self, ev: dict) -> None:
+    def on_sim_event(self, ev: dict[str, Any]) -> None:
         if ev.get("kind") == "fault_injected":
             data = ev.get("data", {})
             self.faults.append({"fault": data.get("fault"), "index": data.get("index"), "time": ev["time"],
                                 "tick": self.tree.tick_count, "detectable_time": None, "detectable_tick": None})
 
-    def chain(self, on_tick: Callable | None) -> Callable:
-        def hook(tree, status):
+    def chain(self, on_tick: Callable[[Any, Any], Any] | None) -> Callable[[Any, Any], None]:
+        def hook(tree: Any, status: Any) -> None:
             self.on_tick(tree)
             if on_tick is not None:
                 on_tick(tree, status)
         return hook
 
-    def on_tick(self, tree) -> None:
+    def on_tick(self, tree: Any) -> None:
         det = getattr(self.sim, "detections", None)
         if det is not None and len(det) > self._seen_detections:
             for d in det[self._seen_detections:]:
@@ -75,7 +75,7 @@ class AbortWatch:
         f = before[0]
         return round(self.abort_time - f["time"], 3), self.abort_tick - f["tick"]
 
-    def finish(self, result) -> None:
+    def finish(self, result: Any) -> None:
         seconds, ticks = self.latency()
         result.harm = {"faults": self.faults, "abort_time": self.abort_time, "abort_tick": self.abort_tick}
         if self.sim is not None and result.summary is not None and "collisions" in result.summary:

@@ -45,7 +45,7 @@ _REGISTRIES: dict[Any, Any] = {}
 _PROPERTIES: dict[Any, Any] = {}
 
 
-def _registry(plugins: tuple[str, ...], default_plugins: bool):
+def _registry(plugins: tuple[str, ...], default_plugins: bool) -> Any:
     key = (plugins, default_plugins)
     reg = _REGISTRIES.get(key)
     if reg is None:
@@ -64,7 +64,7 @@ def _registry(plugins: tuple[str, ...], default_plugins: bool):
     return reg
 
 
-def _properties(plugins: tuple[str, ...]):
+def _properties(plugins: tuple[str, ...]) -> Any:
     props = _PROPERTIES.get(plugins)
     if props is None:
         from .properties import find_properties
@@ -111,7 +111,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
         if task.get("wall_time") and threading.current_thread() is threading.main_thread() \
                 and hasattr(signal, "setitimer"):
             # a hang inside one tick (a plugin busy-looping) never reaches the per-tick check below
-            def on_alarm(signum, frame):
+            def on_alarm(signum: int, frame: object) -> None:
                 raise WallLimit()
             signal.signal(signal.SIGALRM, on_alarm)
             signal.setitimer(signal.ITIMER_REAL, float(task["wall_time"]) + 1.0)
@@ -160,14 +160,14 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
     min_battery = float(mission.get("min_battery", 0.15))
     samples: list[dict[str, Any]] = []
 
-    def on_event(ev):
+    def on_event(ev: Any) -> None:
         changes.append(ev)
         tree = state["tree"]
         if state["abort_index"] is None and tree is not None and tree.blackboard.get(ABORT_KEY, False):
             state["abort_index"] = len(changes) - 1
             state["abort_time"] = ev.time
 
-    def on_tick(tree, status):
+    def on_tick(tree: Any, status: Any) -> None:
         if state["tree"] is None:
             state["tree"] = tree
         now = tree.clock.now()
@@ -260,7 +260,7 @@ def _die_with_parent() -> None:
         pass
 
 
-def _worker_main(conn) -> None:
+def _worker_main(conn: Any) -> None:
     # the coordinator decides when to stop: Ctrl-C in a terminal (SIGINT to the whole process
     # group), SIGTERM or SIGHUP to the group reach it, and it ends its workers itself
     for s in ("SIGINT", "SIGTERM", "SIGHUP"):
@@ -282,7 +282,7 @@ def _worker_main(conn) -> None:
             return                          # the coordinator is gone: nobody wants the row
 
 
-def _context():
+def _context() -> Any:
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["bt_interp.campaign.execute", "bt_interp.runner",
@@ -292,7 +292,7 @@ def _context():
 
 
 class _Worker:
-    def __init__(self, ctx):
+    def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
         self.proc.start()
@@ -323,7 +323,7 @@ class LocalPool:
     def __enter__(self) -> "LocalPool":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def run(self, tasks: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
@@ -397,7 +397,7 @@ def run_local(tasks: list[dict[str, Any]], jobs: int) -> Iterator[dict[str, Any]
 # Dask distributed
 # ------------------------------------------------------------------------------------------
 
-def dask_client(address: str):
+def dask_client(address: str) -> tuple[Any, Any]:
     """`tcp://host:8786` connects to a scheduler; `local:N` starts a LocalCluster of N processes (1 thread each).
     Returns (client, cluster_or_None)."""
     try:
@@ -424,13 +424,13 @@ def dask_client(address: str):
                          "distributed.admin.system-monitor.interval": "2s",
                          "distributed.worker.memory.monitor-interval": "2s",
                          "distributed.scheduler.work-stealing": False})
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
-        return Client(cluster), cluster
-    return Client(address), None
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,  # type: ignore[no-untyped-call]
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        return Client(cluster), cluster  # type: ignore[no-untyped-call]
+    return Client(address), None  # type: ignore[no-untyped-call]
 
 
-def run_dask(tasks: list[dict[str, Any]], client) -> Iterator[dict[str, Any]]:
+def run_dask(tasks: list[dict[str, Any]], client: Any) -> Iterator[dict[str, Any]]:
     """Yield one row per task as runs finish on the Dask cluster behind `client`."""
     if not tasks:
         return
@@ -441,7 +441,7 @@ def run_dask(tasks: list[dict[str, Any]], client) -> Iterator[dict[str, Any]]:
                             pure=False)
         futures[fut] = t
     started = time.perf_counter()
-    for fut in as_completed(list(futures)):
+    for fut in as_completed(list(futures)):  # type: ignore[no-untyped-call]
         t = futures.pop(fut)
         try:
             yield fut.result()

@@ -16,10 +16,10 @@ from __future__ import annotations
 import html
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 
-def _figure(w: float, h: float):
+def _figure(w: float, h: float) -> Any:
     from matplotlib.figure import Figure
     return Figure(figsize=(w, h), dpi=100, layout="constrained")
 
@@ -84,7 +84,7 @@ def tts_figure(rows: list[dict[str, Any]], out: Path, bound: float | None) -> Pa
 
 def worst_rows(rows: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
     """Failed runs first (most properties failed), then the slowest to surface."""
-    def score(r):
+    def score(r: dict[str, Any]) -> tuple[bool, bool, int, float]:
         fails = sum(1 for k, v in r.items() if k.startswith("prop.") and v == "fail")
         return (not r["passed"], r.get("status") != "ok", fails, r.get("time_to_surface") or 0.0)
     cand = [r for r in rows if r.get("status") in ("ok",) or not r["passed"]]
@@ -119,7 +119,8 @@ def _refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int = 1) ->
     return pics
 
 
-def write_report(result, *, tree: str, plugins, runs, out: Path, worst: int = 3, tree_id=None,
+def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequence[Any], out: Path, worst: int = 3,
+                 tree_id: str | None = None,
                  default_plugins: bool = True, jobs: int = 1) -> Path:
     plan = result.plan
     rows = result.rows
@@ -203,7 +204,7 @@ _NOT_PARAMS = {"run_id", "key", "seed", "status", "outcome", "passed", "time_to_
                "bt_interp_version"}
 
 
-def _markdown(doc) -> str:
+def _markdown(doc: Sequence[Any]) -> str:
     lines: list[str] = []
     for item in doc:
         kind = item[0]

@@ -20,7 +20,7 @@ import dataclasses
 import gc
 import re
 import xml.parsers.expat as expat
-from typing import Any
+from typing import Any, Callable, Iterable, NoReturn
 
 from ..errors import Diagnostic, LoadError, did_you_mean
 from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
@@ -122,7 +122,7 @@ class _Source:
     def attribute_locations(self, loc: SourceLoc) -> dict[str, SourceLoc]:
         return attribute_locations(self, loc)
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         return (_source_from, (self.text, self.file))
 
     def loc_at(self, offset: int) -> SourceLoc:
@@ -284,7 +284,7 @@ class _Reader:
         m = re.compile(r"<?/\s*([^\s>]+)").match(lines[line - 1], max(0, offset - 1))
         return m.group(1) if m else None
 
-    def _doctype(self, name, sysid, pubid, has_internal_subset):
+    def _doctype(self, name: str, sysid: str | None, pubid: str | None, has_internal_subset: bool) -> NoReturn:
         p = self.parser
         line, col = p.CurrentLineNumber, p.CurrentColumnNumber + 1
         at = self.text.find("<!DOCTYPE")
@@ -296,12 +296,12 @@ class _Reader:
             hint="remove the <!DOCTYPE ...> line: BT.CPP files never need one (and entities in it could "
                  "read files or expand without bound)", code="doctype"))
 
-    def _entity_decl(self, *args):  # pragma: no cover - unreachable: DOCTYPE is refused first
+    def _entity_decl(self, *args: Any) -> NoReturn:  # pragma: no cover - unreachable: DOCTYPE is refused first
         p = self.parser
         raise _Abort(Diagnostic("entity declarations are not allowed", self.loc(p.CurrentLineNumber, 1),
                                 code="doctype"))
 
-    def _external_entity(self, *args):  # pragma: no cover - unreachable: DOCTYPE is refused first
+    def _external_entity(self, *args: Any) -> NoReturn:  # pragma: no cover - unreachable: DOCTYPE is refused first
         p = self.parser
         raise _Abort(Diagnostic("external entities are not allowed", self.loc(p.CurrentLineNumber, 1),
                                 code="doctype"))
@@ -309,7 +309,7 @@ class _Reader:
     def _comment(self, text: str) -> None:
         self.pending_comments.append(text)
 
-    def _make_handlers(self):
+    def _make_handlers(self) -> tuple[Callable[[str, dict[str, str]], None], Callable[[str], None]]:
         # Closures with everything they need bound to locals: they run once per element.
         stack = self.stack
         push = stack.append
@@ -638,7 +638,7 @@ def _esc_comment(text: str) -> str:
     return text
 
 
-def _attrs(pairs) -> str:
+def _attrs(pairs: Iterable[tuple[str, str]]) -> str:
     return "".join(f' {k}="{_esc(v)}"' for k, v in pairs)
 
 
@@ -751,14 +751,14 @@ def _open_elements(data: bytes) -> list[tuple[str, int, int]]:
     opened: list[tuple[str, int, int]] = []
     p = expat.ParserCreate("UTF-8")
 
-    def start(tag, attrs):
+    def start(tag: str, attrs: dict[str, str]) -> None:
         opened.append((tag, p.CurrentLineNumber, p.CurrentColumnNumber + 1))
 
-    def end(tag):
+    def end(tag: str) -> None:
         if opened:
             opened.pop()
 
-    def doctype(*_):  # no entity expansion on this second read: stop at a DOCTYPE
+    def doctype(*_: Any) -> NoReturn:  # no entity expansion on this second read: stop at a DOCTYPE
         raise ValueError
 
     p.StartElementHandler, p.EndElementHandler = start, end
