@@ -212,7 +212,14 @@ class Tree:
         else:
             rec.count += 1
             rec.last_tick = self.ctx.tick_count
-        for c in node.children:        # nothing keeps running under a node that failed
+        # nothing keeps running in or under a node that failed: a running action is halted (its
+        # cleanup runs), whichever way the failure came (its own tick, a `_while` check, a child)
+        if node.status is RUNNING:
+            if node._contained:
+                node.halt_node()       # a plugin's own class: what its halt raises is contained too
+            else:
+                node.halt()
+        for c in node.children:
             if c.status is RUNNING:
                 c.halt_node()
         return FAILURE

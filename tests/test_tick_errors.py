@@ -218,3 +218,27 @@ def test_a_plugin_value_of_the_wrong_type_in_a_built_in_port_is_a_port_error(tmp
     assert "internal error" not in r.output and "Traceback" not in r.output, r.output
     assert r.exit_code == 0, r.output
     assert f"{f}:6:1: error: input port 'msec' of node 'T/Sequence/Sleep': blackboard entry 'm' = [1, 2]" in r.output
+
+
+def test_a_running_action_whose_while_check_fails_is_halted(tmp_path):
+    """`_while` re-checked on a RUNNING generator action fails to evaluate: the action is halted
+    (its `finally` runs) before it fails, not abandoned with its generator open."""
+    reg = Registry()
+
+    @reg.action("Hold")
+    def hold(blackboard):
+        try:
+            while True:
+                yield
+        finally:
+            blackboard["cleaned"] = True
+
+    tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><Fallback>'
+                 '<Hold _while="x > 1"/><AlwaysSuccess name="safety"/></Fallback></BehaviorTree></root>',
+                 registry=reg, clock=ManualClock(), blackboard={"x": 3})
+    assert tree.tick() is Status.RUNNING and "cleaned" not in tree.blackboard
+    del tree.blackboard["x"]
+    assert tree.tick() is Status.SUCCESS
+    assert tree.blackboard["cleaned"] is True and tree.find("T/Hold").status is Status.IDLE
+    (rec,) = tree.plugin_errors.values()
+    assert rec.error.label == "script error" and "Variable not found: x" in rec.error.message
