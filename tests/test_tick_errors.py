@@ -9,7 +9,6 @@ first one stops the run with exit 3 and the trace says so.  Built-ins and plugin
 from __future__ import annotations
 
 import json
-import textwrap
 
 import pytest
 from click.testing import CliRunner
@@ -162,22 +161,24 @@ def test_a_built_in_and_a_plugin_leaf_fail_alike_on_the_same_unset_port(tmp_path
     assert outs[0] == outs[1] == (0, "port error", 1, f"{tmp_path / 't.xml'}:4:7")
 
 
-def test_the_failing_node_halts_what_it_was_running(tmp_path):
+def _holding() -> Registry:
+    """A registry with `Hold`, a generator action that runs until halted and notes its cleanup."""
+    reg = Registry()
+
+    @reg.action("Hold")
+    def hold(blackboard):
+        try:
+            while True:
+                yield
+        finally:
+            blackboard["cleaned"] = True
+    return reg
+
+
+def test_the_failing_node_halts_what_it_was_running():
     """A node that fails on a tick-time problem first halts its running children: nothing stays
     RUNNING under a failed node (a generator's cleanup runs)."""
-    plugin = tmp_path / "p.py"
-    plugin.write_text(textwrap.dedent('''
-        def register(reg):
-            @reg.action("Hold")
-            def hold(blackboard):
-                try:
-                    while True:
-                        yield
-                finally:
-                    blackboard["cleaned"] = True
-        '''), encoding="utf-8")
-    reg = Registry()
-    reg.load_plugin(str(plugin))
+    reg = _holding()
     tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><Fallback>'
                  '<RetryUntilSuccessful num_attempts="{n}"><Hold/></RetryUntilSuccessful>'
                  '<AlwaysSuccess name="safety"/></Fallback></BehaviorTree></root>', registry=reg,
@@ -220,19 +221,10 @@ def test_a_plugin_value_of_the_wrong_type_in_a_built_in_port_is_a_port_error(tmp
     assert f"{f}:6:1: error: input port 'msec' of node 'T/Sequence/Sleep': blackboard entry 'm' = [1, 2]" in r.output
 
 
-def test_a_running_action_whose_while_check_fails_is_halted(tmp_path):
+def test_a_running_action_whose_while_check_fails_is_halted():
     """`_while` re-checked on a RUNNING generator action fails to evaluate: the action is halted
     (its `finally` runs) before it fails, not abandoned with its generator open."""
-    reg = Registry()
-
-    @reg.action("Hold")
-    def hold(blackboard):
-        try:
-            while True:
-                yield
-        finally:
-            blackboard["cleaned"] = True
-
+    reg = _holding()
     tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><Fallback>'
                  '<Hold _while="x > 1"/><AlwaysSuccess name="safety"/></Fallback></BehaviorTree></root>',
                  registry=reg, clock=ManualClock(), blackboard={"x": 3})
