@@ -272,7 +272,7 @@ def has_mission_phases(tree: Any) -> bool:
 def _ended_by(exc: BaseException) -> str:
     from .errors import NodeExecutionError
     if isinstance(exc, NodeExecutionError):
-        return "plugin error (strict)"
+        return f"{exc.label} (strict)"  # "plugin error (strict)", "port error (strict)", ...
     from .interrupts import RunStop
     if isinstance(exc, RunStop):
         return "stopped"

@@ -140,13 +140,13 @@ def test_a_tick_time_problem_fails_the_node_and_the_safety_branch_runs(tmp_path,
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_a_tick_time_problem_in_strict_mode_exits_3_never_2(tmp_path, case):
-    problem, where, message, _ = CASES[case]
+    problem, where, message, label = CASES[case]
     r, f, recs = _run(tmp_path, problem, "--strict")
     assert r.exit_code == EXIT_PLUGIN, r.output
     assert "Traceback" not in r.output and "load error" not in r.output
     assert f"{f}:{where}: error: {message}" in r.output
     assert "hint: --strict stops the run at the first plugin error" in r.output
-    assert recs[-1]["type"] == "summary" and recs[-1]["outcome"] == "plugin error (strict)"
+    assert recs[-1]["type"] == "summary" and recs[-1]["outcome"] == f"{label} (strict)"
     assert not [e for e in recs if e["type"] == "status" and e["path"] == "T/safety"]
 
 
