@@ -56,7 +56,7 @@ class NodeType:
     max_children: int | None = 0
     description: str = ""
     builtin: bool = False
-    cls: type | None = None  # the runtime class (built-ins, custom node classes)
+    cls: "type[Node] | None" = None  # the runtime class (built-ins, custom node classes)
     fn: Callable[..., Any] | None = None  # the plugin callable
     is_generator: bool = False
     context_params: tuple[str, ...] = ()

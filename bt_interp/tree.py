@@ -214,11 +214,10 @@ class Tree:
             rec.last_tick = self.ctx.tick_count
         # nothing keeps running in or under a node that failed: a running action is halted (its
         # cleanup runs), whichever way the failure came (its own tick, a `_while` check, a child)
-        if node.status is RUNNING:
-            if node._contained:
-                node.halt_node()       # a plugin's own class: what its halt raises is contained too
-            else:
-                node.halt()
+        # (a plugin's own class is halted by its parent or the tree, through halt_node, which
+        # contains what its halt raises: halting it here could fail again inside that halt)
+        if node.status is RUNNING and not node._contained:
+            node.halt()
         for c in node.children:
             if c.status is RUNNING:
                 c.halt_node()

@@ -105,8 +105,16 @@ def _graph() -> dict[str, set[str]]:
     return {m: {t for t in _arrows(m, p, modules) if t not in faces} for m, p in modules.items() if m not in faces}
 
 
+#: circles left on purpose, each with its owner: nothing else may close one
+KNOWN = [
+    # issue 16 part B: "v3 knowledge only in formats/v3.py": the XML reader takes v3's SubTree
+    # tags from v3, and v3.convert reads and writes XML; B's to break (e.g. convert given the reader)
+    ["bt_interp.formats.v3", "bt_interp.formats.xml"],
+]
+
+
 def test_no_import_circles():
-    assert _circles(_graph()) == []
+    assert _circles(_graph()) == KNOWN
 
 
 def test_the_check_sees_a_circle():
