@@ -305,7 +305,7 @@ def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
     from bt_interp.errors import LoadError
     with pytest.raises(LoadError) as err:
         bt_interp.load(str(main))
-    (d,) = err.value.diagnostics
+    d = err.value.diagnostics[0]  # the schema's, first; the rules' follow (load judges as validate does)
     assert d.loc.file == str(legs) and "'bad id' is not a valid name" in d.message
 
 
@@ -316,6 +316,7 @@ def test_loads_reports_schema_errors_located_in_the_file():
             '  <Action ID="has space"/>\n</Sequence>\n</BehaviorTree>\n</root>\n')
     with pytest.raises(LoadError) as err:
         bt_interp.loads(text)
-    (d,) = err.value.diagnostics
+    d = err.value.diagnostics[0]  # the schema's, first; the rules' follow (load judges as validate does)
+    assert [x.code for x in err.value.diagnostics] == ["schema", "unknown-node", "unknown-node"]
     assert (d.loc.line, d.loc.col, d.code) == (5, 3, "schema")
     assert d.message == "the ID of node 'Action': 'has space' is not a valid name"
