@@ -151,7 +151,7 @@ class _Builder:
             kind, make = _SUBTREE, make_factory(SubTree)
         elif nt.cls is not None:
             kind, made = _BUILTIN, make_factory(nt.cls)
-            if nt.cls.__init__ is not Node.__init__:  # type: ignore[misc]  # a class-level check
+            if nt.cls.__init__ is not Node.__init__:  # a class-level check (NodeType.cls is a type[Node])
                 kind = _CUSTOM
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
                 from .nodes.leaves import contain
