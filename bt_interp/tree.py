@@ -212,7 +212,13 @@ class Tree:
         else:
             rec.count += 1
             rec.last_tick = self.ctx.tick_count
-        for c in node.children:        # nothing keeps running under a node that failed
+        # nothing keeps running in or under a node that failed: a running action is halted (its
+        # cleanup runs), whichever way the failure came (its own tick, a `_while` check, a child)
+        # (a plugin's own class is halted by its parent or the tree, through halt_node, which
+        # contains what its halt raises: halting it here could fail again inside that halt)
+        if node.status is RUNNING and not node._contained:
+            node.halt()
+        for c in node.children:
             if c.status is RUNNING:
                 c.halt_node()
         return FAILURE

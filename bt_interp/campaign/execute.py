@@ -41,11 +41,11 @@ class WallLimit(RunStop):
     """Raised inside a run that exceeds its wall-clock limit (a stop, so no plugin handler swallows it)."""
 
 
-_REGISTRIES: dict = {}
-_PROPERTIES: dict = {}
+_REGISTRIES: dict[Any, Any] = {}
+_PROPERTIES: dict[Any, Any] = {}
 
 
-def _registry(plugins: tuple[str, ...], default_plugins: bool):
+def _registry(plugins: tuple[str, ...], default_plugins: bool) -> Any:
     key = (plugins, default_plugins)
     reg = _REGISTRIES.get(key)
     if reg is None:
@@ -64,7 +64,7 @@ def _registry(plugins: tuple[str, ...], default_plugins: bool):
     return reg
 
 
-def _properties(plugins: tuple[str, ...]):
+def _properties(plugins: tuple[str, ...]) -> Any:
     props = _PROPERTIES.get(plugins)
     if props is None:
         from .properties import find_properties
@@ -72,10 +72,10 @@ def _properties(plugins: tuple[str, ...]):
     return props
 
 
-_BUILTIN_IDS: frozenset | None = None
+_BUILTIN_IDS: frozenset[Any] | None = None
 
 
-def _builtin_ids() -> frozenset:
+def _builtin_ids() -> frozenset[Any]:
     global _BUILTIN_IDS
     if _BUILTIN_IDS is None:
         from ..registry import Registry
@@ -99,7 +99,7 @@ def _freeze_heap() -> None:
         _HEAP_FROZEN = True
 
 
-def fly(task: dict) -> dict:
+def fly(task: dict[str, Any]) -> dict[str, Any]:
     """Fly one run; return its row (never raises)."""
     _freeze_heap()
     t0 = time.perf_counter()
@@ -111,7 +111,7 @@ def fly(task: dict) -> dict:
         if task.get("wall_time") and threading.current_thread() is threading.main_thread() \
                 and hasattr(signal, "setitimer"):
             # a hang inside one tick (a plugin busy-looping) never reaches the per-tick check below
-            def on_alarm(signum, frame):
+            def on_alarm(signum: int, frame: object) -> None:
                 raise WallLimit()
             signal.signal(signal.SIGALRM, on_alarm)
             signal.setitimer(signal.ITIMER_REAL, float(task["wall_time"]) + 1.0)
@@ -139,7 +139,7 @@ def fly(task: dict) -> dict:
     return row
 
 
-def _fly(task: dict, t0: float) -> dict:
+def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
     from ..runner import ABORT_KEY, RunOptions, run_file
     from .properties import RunRecord, check
     from .results import HARM_COLS
@@ -151,23 +151,23 @@ def _fly(task: dict, t0: float) -> dict:
     deadline = t0 + float(task["wall_time"]) if task.get("wall_time") else math.inf
     every = float(task.get("sample_every", 5.0))
 
-    changes: list = []
+    changes: list[Any] = []
     state: dict[str, Any] = {"tree": None, "abort_index": None, "abort_time": None, "cleared": None,
                              "next_sample": 0.0, "over": None, "under": None, "low": None}
     mission = run["scenario"].get("mission", {})
     max_depth = float(mission.get("max_depth", 20.0))
     min_altitude = float(mission.get("min_altitude", 1.0))
     min_battery = float(mission.get("min_battery", 0.15))
-    samples: list[dict] = []
+    samples: list[dict[str, Any]] = []
 
-    def on_event(ev):
+    def on_event(ev: Any) -> None:
         changes.append(ev)
         tree = state["tree"]
         if state["abort_index"] is None and tree is not None and tree.blackboard.get(ABORT_KEY, False):
             state["abort_index"] = len(changes) - 1
             state["abort_time"] = ev.time
 
-    def on_tick(tree, status):
+    def on_tick(tree: Any, status: Any) -> None:
         if state["tree"] is None:
             state["tree"] = tree
         now = tree.clock.now()
@@ -228,7 +228,7 @@ def _fly(task: dict, t0: float) -> dict:
 
 
 def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,
-             plan: Plan) -> dict:
+             plan: Plan) -> dict[str, Any]:
     """What a worker needs to fly run `r` (`fly(task)`): plain data, picklable."""
     return {"tree": tree, "tree_id": tree_id, "plugins": plugins, "default_plugins": default_plugins,
             "rate": plan.rate, "wall_time": plan.wall_time, "properties": [list(p) for p in plan.properties],
@@ -237,7 +237,7 @@ def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: b
             "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
 
 
-def lost_row(task: dict, status: str, reason: str, wall: float | None = None) -> dict:
+def lost_row(task: dict[str, Any], status: str, reason: str, wall: float | None = None) -> dict[str, Any]:
     run = task["run"]
     return {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"], "seed": run["seed"],
             "params": run["params"], "status": status, "outcome": status, "reason": reason, "verdicts": {},
@@ -260,7 +260,7 @@ def _die_with_parent() -> None:
         pass
 
 
-def _worker_main(conn) -> None:
+def _worker_main(conn: Any) -> None:
     # the coordinator decides when to stop: Ctrl-C in a terminal (SIGINT to the whole process
     # group), SIGTERM or SIGHUP to the group reach it, and it ends its workers itself
     for s in ("SIGINT", "SIGTERM", "SIGHUP"):
@@ -282,7 +282,7 @@ def _worker_main(conn) -> None:
             return                          # the coordinator is gone: nobody wants the row
 
 
-def _context():
+def _context() -> Any:
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["bt_interp.campaign.execute", "bt_interp.runner",
@@ -292,7 +292,7 @@ def _context():
 
 
 class _Worker:
-    def __init__(self, ctx):
+    def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
         self.proc.start()
@@ -300,7 +300,7 @@ class _Worker:
         self.task: Any = None  # the task dict while busy, None when idle
         self.started = 0.0
 
-    def give(self, task: dict) -> None:
+    def give(self, task: dict[str, Any]) -> None:
         self.task, self.started = task, time.perf_counter()
         self.conn.send(task)
 
@@ -323,10 +323,10 @@ class LocalPool:
     def __enter__(self) -> "LocalPool":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def run(self, tasks: list[dict]) -> Iterator[dict]:
+    def run(self, tasks: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
         """Yield one row per task as runs finish."""
         ctx, workers = self.ctx, self.workers
         pending = list(reversed(tasks))
@@ -385,7 +385,7 @@ class LocalPool:
                 w.kill()
 
 
-def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
+def run_local(tasks: list[dict[str, Any]], jobs: int) -> Iterator[dict[str, Any]]:
     """Yield one row per task as runs finish, on `jobs` worker processes (jobs=1 still isolates)."""
     if not tasks:
         return
@@ -397,7 +397,7 @@ def run_local(tasks: list[dict], jobs: int) -> Iterator[dict]:
 # Dask distributed
 # ------------------------------------------------------------------------------------------
 
-def dask_client(address: str):
+def dask_client(address: str) -> tuple[Any, Any]:
     """`tcp://host:8786` connects to a scheduler; `local:N` starts a LocalCluster of N processes (1 thread each).
     Returns (client, cluster_or_None)."""
     try:
@@ -424,13 +424,13 @@ def dask_client(address: str):
                          "distributed.admin.system-monitor.interval": "2s",
                          "distributed.worker.memory.monitor-interval": "2s",
                          "distributed.scheduler.work-stealing": False})
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
-        return Client(cluster), cluster
-    return Client(address), None
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,  # type: ignore[no-untyped-call]
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        return Client(cluster), cluster  # type: ignore[no-untyped-call]
+    return Client(address), None  # type: ignore[no-untyped-call]
 
 
-def run_dask(tasks: list[dict], client) -> Iterator[dict]:
+def run_dask(tasks: list[dict[str, Any]], client: Any) -> Iterator[dict[str, Any]]:
     """Yield one row per task as runs finish on the Dask cluster behind `client`."""
     if not tasks:
         return
@@ -441,7 +441,7 @@ def run_dask(tasks: list[dict], client) -> Iterator[dict]:
                             pure=False)
         futures[fut] = t
     started = time.perf_counter()
-    for fut in as_completed(list(futures)):
+    for fut in as_completed(list(futures)):  # type: ignore[no-untyped-call]
         t = futures.pop(fut)
         try:
             yield fut.result()
