@@ -106,11 +106,7 @@ def _graph() -> dict[str, set[str]]:
 
 
 #: circles left on purpose, each with its owner: nothing else may close one
-KNOWN = [
-    # issue 16 part B: "v3 knowledge only in formats/v3.py": the XML reader takes v3's SubTree
-    # tags from v3, and v3.convert reads and writes XML; B's to break (e.g. convert given the reader)
-    ["bt_interp.formats.v3", "bt_interp.formats.xml"],
-]
+KNOWN: list[list[str]] = []  # none left: a new circle is a failure
 
 
 def test_no_import_circles():
