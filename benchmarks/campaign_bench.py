@@ -17,7 +17,7 @@ And, first, the shipped plan through the real CLI (issue 17):
   results folder each time), timed as whole processes: runs per second for each;
 * the same runs flown one after another in this process by the campaign's own run function
   (`campaign.execute.fly`: the mission, its trace and the property checks; no CLI, worker or
-  results folder), and the CLI's per-run overhead at -j 1 against it;
+  results folder), and the CLI's per-run overhead at -j 1 against it, in wall and CPU time;
 * the machine's idle-core check: idle cores from /proc/stat for a second before the timed
   runs, and during each run the CPU that other processes used (the machine's busy time minus
   the CPU of the btrun process and its workers, from `wait4`).  The -j 1 -> -j 2 speed-up is
@@ -175,7 +175,9 @@ def shipped(args, out: dict) -> None:
     sh: dict = {"plan": os.path.relpath(str(Path(args.plan).resolve()), REPO), "runs": n}
     fly(tasks[0])  # imports and the registry of this process, as a worker warms its own
     rows: list = []
+    c0 = time.process_time()
     sh["bare_s"] = timed(lambda: rows.extend(fly(t) for t in tasks))
+    sh["bare_cpu_s"] = time.process_time() - c0
     assert all(r["status"] == "ok" for r in rows), [r.get("reason") for r in rows if r["status"] != "ok"]
     sh["idle_cores_before"] = idle_cores()
     for j in (1, 2):
@@ -192,6 +194,9 @@ def shipped(args, out: dict) -> None:
     bare_run = sh["bare_s"] / n
     sh["overhead_per_run_s"] = sh["j1"]["wall_s"] / n - bare_run
     sh["overhead_share"] = sh["overhead_per_run_s"] / bare_run
+    # the same in CPU time (the CLI process, its workers), which other load moves less
+    sh["overhead_cpu_per_run_s"] = (sh["j1"]["cpu_s"] - sh["bare_cpu_s"]) / n
+    sh["overhead_cpu_share"] = sh["overhead_cpu_per_run_s"] / (sh["bare_cpu_s"] / n)
     why = speedup_verdict(sh["idle_cores_before"], [sh["j1"]["others_cores"], sh["j2"]["others_cores"]])
     sh["speedup_1_to_2"] = sh["j1"]["wall_s"] / sh["j2"]["wall_s"] if why is None else None
     sh["speedup_not_measured"] = why
@@ -271,13 +276,15 @@ def report(out: dict, as_json: bool) -> int:
     sh = out["shipped"]
     print(f"shipped plan {sh['plan']} through btrun campaign: {sh['runs']} runs, {out['cpus']} CPUs, "
           f"{sh['idle_cores_before']:.2f} cores idle before")
-    print(f"  bare, in this process       {sh['bare_runs_per_s']:8.2f} runs/s   ({sh['bare_s']:.1f} s)")
+    print(f"  bare, in this process       {sh['bare_runs_per_s']:8.2f} runs/s   ({sh['bare_s']:.1f} s; "
+          f"CPU {sh['bare_cpu_s']:.1f} s)")
     for j in (1, 2):
         r = sh[f"j{j}"]
         print(f"  btrun campaign -j {j}         {sh['runs_per_s'][f'j{j}']:8.2f} runs/s   ({r['wall_s']:.1f} s; "
               f"CPU {r['cpu_s']:.1f} s; other processes {r['others_cores']:.2f} cores)")
     print(f"  overhead per run at -j 1    {1e3 * sh['overhead_per_run_s']:+8.1f} ms       "
-          f"({100 * sh['overhead_share']:+.1f} % of a bare run)")
+          f"({100 * sh['overhead_share']:+.1f} % of a bare run); in CPU "
+          f"{1e3 * sh['overhead_cpu_per_run_s']:+.1f} ms ({100 * sh['overhead_cpu_share']:+.1f} %)")
     if sh["speedup_1_to_2"] is not None:
         print(f"  speed-up -j 1 -> -j 2       {sh['speedup_1_to_2']:8.2f}x   (two cores idle)")
     else:
