@@ -160,7 +160,7 @@ class _Builder:
             kind, make = _SUBTREE, None
         elif nt.cls is not None:
             kind, make = _BUILTIN, make_factory(nt.cls)
-            if nt.cls.__init__ is not Node.__init__:
+            if nt.cls.__init__ is not Node.__init__:  # type: ignore[misc]
                 kind = _CUSTOM
             if not nt.builtin:                  # a user's class: its errors are plugin errors at the node
                 from .nodes.leaves import contain
