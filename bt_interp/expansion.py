@@ -12,6 +12,7 @@ SubTree graph, iteratively: no recursion however deep the chain), and a tree pas
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 from .errors import Diagnostic, LoadError
 from .formats.limits import MAX_DEPTH
@@ -29,67 +30,48 @@ class Expanded:
     depth: int
 
 
-def _tree_refs(doc: Document, tid: str) -> list[str]:
-    tree = doc.trees[tid]
-    if tree.root is None:
-        return []
-    out = []
-    stack = [tree.root]
-    while stack:
-        n = stack.pop()
-        if n.id == "SubTree" and n.ref in doc.trees:
-            out.append(n.ref)
-        stack.extend(n.children)
-    return out
+@dataclass
+class TreeShape:
+    """One tree as written: its nodes (SubTree nodes count one each), its depth, and its SubTree
+    nodes that name a tree of the document, with the level each stands at (the root is level 1)."""
+
+    nodes: int
+    depth: int
+    subtrees: list[tuple[str, int]]
 
 
-def _skeleton(root: NodeSpec | None, trees: dict) -> tuple[int, int, list[tuple[int, str]]]:
-    """One walk of a tree: its own nodes and depth, and each SubTree of a known tree as (level,
-    tree ID), in `_tree_refs`' order (what `_measure` adds the SubTrees' sizes to)."""
+def tree_shape(root: NodeSpec | None, trees: Mapping[str, object]) -> TreeShape:
+    """`TreeShape` of one tree, level by level (no recursion however deep)."""
     if root is None:
-        return 0, 0, []
+        return TreeShape(0, 0, [])
     nodes = 0
     depth = 0
-    subs: list[tuple[int, str]] = []
-    stack: list[tuple[NodeSpec, int]] = [(root, 1)]
-    pop, push = stack.pop, stack.append
-    while stack:
-        n, d = pop()
-        nodes += 1
-        if d > depth:
-            depth = d
-        if n.id == "SubTree" and n.ref is not None and n.ref in trees:
-            subs.append((d, n.ref))
-            continue
-        kids = n.children
-        if kids:
-            d += 1
-            for c in kids:
-                push((c, d))
-    return nodes, depth, subs
+    subtrees: list[tuple[str, int]] = []
+    level = [root]
+    while level:
+        depth += 1
+        nodes += len(level)
+        nxt: list[NodeSpec] = []
+        for n in level:
+            if n.id == "SubTree" and n.ref is not None and n.ref in trees:
+                subtrees.append((n.ref, depth))
+            elif n.children:
+                nxt += n.children
+        level = nxt
+    return TreeShape(nodes, depth, subtrees)
 
 
-def _measure(skeleton: tuple[int, int, list[tuple[int, str]]], done: dict[str, Expanded]) -> Expanded:
-    """Size and depth of one tree from its skeleton, its SubTrees' already in `done` (a SubTree in
-    a cycle or to an unknown tree counts as one node)."""
-    nodes, depth, subs = skeleton
-    for d, ref in subs:
-        sub = done.get(ref)
-        if sub is not None:
-            nodes += sub.nodes
-            if d + sub.depth > depth:
-                depth = d + sub.depth
-    return Expanded(nodes, depth)
+def _shapes(doc: Document, shapes: dict[str, TreeShape] | None) -> dict[str, TreeShape]:
+    if shapes is not None:
+        return shapes
+    return {tid: tree_shape(t.root, doc.trees) for tid, t in doc.trees.items()}
 
 
-def _skeletons(doc: Document) -> dict[str, tuple[int, int, list[tuple[int, str]]]]:
-    return {tid: _skeleton(t.root, doc.trees) for tid, t in doc.trees.items()}
+def expand_sizes(doc: Document, shapes: dict[str, TreeShape] | None = None) -> dict[str, Expanded]:
+    """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut).
 
-
-def expand_sizes(doc: Document, skeletons: dict | None = None) -> dict[str, Expanded]:
-    """Every tree's expanded size and depth (trees in a SubTree cycle: as if the cycle were cut)."""
-    skeletons = skeletons if skeletons is not None else _skeletons(doc)
-    refs = {tid: [r for _, r in sk[2]] for tid, sk in skeletons.items()}
+    `shapes`: each tree's `TreeShape` when the caller already walked the trees (`bt_interp.rules`)."""
+    shapes = _shapes(doc, shapes)
     done: dict[str, Expanded] = {}
     state: dict[str, int] = {}
     for start in doc.trees:
@@ -100,29 +82,42 @@ def expand_sizes(doc: Document, skeletons: dict | None = None) -> dict[str, Expa
         state[start] = 1
         while stack:
             tid, i = stack[-1]
-            nxt = refs[tid]
+            nxt = shapes[tid].subtrees
             if i < len(nxt):
                 stack[-1] = (tid, i + 1)
-                r = nxt[i]
+                r = nxt[i][0]
                 if r not in state:
                     state[r] = 1
                     stack.append((r, 0))
                 continue
             stack.pop()
             state[tid] = 2
-            done[tid] = _measure(skeletons[tid], done)
+            done[tid] = _measure(shapes[tid], done)
     return done
 
 
-def expansion_diagnostics(doc: Document, tree_id: str | None = None) -> list[Diagnostic]:
+def _measure(shape: TreeShape, done: dict[str, Expanded]) -> Expanded:
+    """Size and depth of one tree, its SubTrees' already in `done` (a SubTree in a cycle counts as one node)."""
+    nodes, depth = shape.nodes, shape.depth
+    for ref, d in shape.subtrees:
+        sub = done.get(ref)
+        if sub is not None:
+            nodes += sub.nodes
+            if d + sub.depth > depth:
+                depth = d + sub.depth
+    return Expanded(nodes, depth)
+
+
+def expansion_diagnostics(doc: Document, tree_id: str | None = None,
+                          shapes: dict[str, TreeShape] | None = None) -> list[Diagnostic]:
     """A located error for each tree (only `tree_id` when given) past the expanded size or depth."""
-    skeletons = _skeletons(doc)
-    sizes = expand_sizes(doc, skeletons)
+    shapes = _shapes(doc, shapes)
+    sizes = expand_sizes(doc, shapes)
     ids = [tree_id] if tree_id in doc.trees else list(doc.trees)
     # report a tree only when no tree that uses it is itself too large (one error, at the top)
     users: dict[str, list[str]] = {}
     for tid in ids:
-        for _, r in skeletons[tid][2]:
+        for r, _ in shapes[tid].subtrees:
             users.setdefault(r, []).append(tid)
     diags = []
     for tid in ids:
@@ -174,5 +169,5 @@ def check_expansion(doc: Document, tree_id: str | None = None) -> None:
         raise LoadError(diags)
 
 
-__all__ = ["MAX_EXPANDED_NODES", "Expanded", "expand_sizes", "expansion_diagnostics", "check_expansion",
-           "ensure_recursion_limit"]
+__all__ = ["MAX_EXPANDED_NODES", "Expanded", "TreeShape", "tree_shape", "expand_sizes", "expansion_diagnostics",
+           "check_expansion", "ensure_recursion_limit"]

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
-from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, _Pointer
+from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, Status, _Pointer
 
 
 class _Constant(LeafNode):
@@ -11,7 +13,7 @@ class _Constant(LeafNode):
 
     RESULT = SUCCESS
 
-    def _tick(self):
+    def _tick(self) -> Status:
         return self.RESULT
 
 
@@ -39,8 +41,9 @@ class Sleep(LeafNode):
     PORTS = {"msec": PortInfo("msec", "input", int, description="milliseconds to wait")}
 
     STATE = (("until", 0.0),)
+    until: float
 
-    def _tick(self):
+    def _tick(self) -> Status:
         st = self.status
         if st is IDLE:
             msec = self._ports["msec"]
@@ -70,8 +73,13 @@ class SetBlackboard(LeafNode):
     }
 
     STATE = (("raw_value", ""),)
+    raw_value: str
 
-    def _tick(self):
+    def prepare(self, spec: Any) -> None:
+        """Build hook: `value` is kept as written (a constant, or {key} read when the node ticks)."""
+        self.raw_value = spec.ports.get("value", "")
+
+    def _tick(self) -> Status:
         key = self._ports.get("output_key")
         if key is None:
             raise LogicError(f"[{self.path}]: SetBlackboard needs output_key", self.loc)
@@ -107,7 +115,7 @@ class UnsetBlackboard(LeafNode):
     DESCRIPTION = "remove the blackboard entry key"
     PORTS = {"key": PortInfo("key", "input", str, description="key of the entry to remove")}
 
-    def _tick(self):
+    def _tick(self) -> Status:
         key = self._ports.get("key")
         if key.__class__ is _Pointer:
             key = key.read(self)

@@ -20,20 +20,18 @@ allocation, attribute chains and calls that are not needed.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from numbers import Real
+from typing import Any, Callable, Iterator
 
-from ..errors import BTError, ScriptError
+from ..errors import TICK_TIME_ERRORS, LogicError, PortReadError  # their home is bt_interp.errors
 from ..model import SourceLoc
 from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 _MISSING = object()
+_NUMBER_TYPES = (int, float, bool)
 #: time comparisons tolerate float accumulation (ten 0.1 s ticks are one second)
 EPS = 1e-9
-
-
-class LogicError(BTError):
-    """The tree is used in a way BT.CPP forbids (a child returned IDLE, a wrong child count...)."""
 
 
 class TreeContext:
@@ -41,7 +39,7 @@ class TreeContext:
 
     __slots__ = ("clock", "vehicle", "strict", "emit", "on_error", "tree", "tick_count")
 
-    def __init__(self, clock, vehicle=None, strict: bool = False):
+    def __init__(self, clock: Any, vehicle: Any = None, strict: bool = False) -> None:
         self.clock = clock
         self.vehicle = vehicle
         self.strict = strict
@@ -101,7 +99,7 @@ class Node:
     #: defaults for what most nodes never set: the builder assigns them per instance
     uid = 0
     _ports: dict[str, Any] = {}
-    children: "list[Node] | tuple" = ()
+    children: "list[Node] | tuple[Node, ...]" = ()
     #: the NodeSpec a built node came from; its `loc` is looked up from it when first needed
     _spec = None
     #: a built node's parent and its own path segment: `path` is made from them when read
@@ -114,8 +112,17 @@ class Node:
     #: (`make_factory`), about 5x cheaper than the `__init__` chain.
     STATE: tuple[tuple[str, Any], ...] = ()
 
-    def __init__(self, name: str, path: str, ctx: TreeContext, blackboard, loc: SourceLoc | None = None,
-                 ports: dict[str, Any] | None = None, node_id: str | None = None, **state: Any):
+    #: set per instance by `__init__` or `make_factory`
+    name: str
+    path: str
+    ctx: TreeContext
+    blackboard: Any
+    status: Status
+    _last: Status
+    node_id: str
+
+    def __init__(self, name: str, path: str, ctx: TreeContext, blackboard: Any, loc: SourceLoc | None = None,
+                 ports: dict[str, Any] | None = None, node_id: str | None = None, **state: Any) -> None:
         self.name = name
         self.path = path
         self.ctx = ctx
@@ -141,11 +148,11 @@ class Node:
         return self.node_id
 
     @property
-    def clock(self):
+    def clock(self) -> Any:
         return self.ctx.clock
 
     @property
-    def vehicle(self):
+    def vehicle(self) -> Any:
         return self.ctx.vehicle
 
     def input(self, port: str, default: Any = _MISSING) -> Any:
@@ -211,10 +218,7 @@ class Node:
                 s = self._tick()
             except BaseException as exc:  # noqa: BLE001 - routed by _tick_error
                 s = self._tick_error(exc)
-        if s is not SKIPPED:
-            self.status = s
-        if s is not self._last:
-            self._note(s)
+        s = self._decided(s)
         if conds is not None and (s is SUCCESS or s is FAILURE):
             conds.after(self, s)
         if hooks is not None:
@@ -257,8 +261,8 @@ class Node:
             self._note(IDLE)
 
     def _decided(self, s: Status) -> Status:
-        """End a tick with `s` decided from outside the node's own tick (a Groot2 hook that
-        substitutes the result): store it (a SKIPPED node keeps its status) and report a change."""
+        """End a tick with `s` (`execute_tick`'s bookkeeping, for the full path and a Groot2 hook
+        that substitutes the result): store it (a SKIPPED node keeps its status), report a change."""
         if s is not SKIPPED:
             self.status = s
         if s is not self._last:
@@ -279,7 +283,7 @@ class Node:
             raise exc
         return handler(self, exc)
 
-    def iter_nodes(self):
+    def iter_nodes(self) -> Iterator["Node"]:
         yield self
         for c in self.children:
             yield from c.iter_nodes()
@@ -300,7 +304,8 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
     if made is not None:
         return made
     if cls.__init__ is not Node.__init__:
-        def made(name, path, ctx, blackboard, spec, ports, node_id, cls=cls):
+        def made(name: str, path: str, ctx: TreeContext, blackboard: Any, spec: Any, ports: Any, node_id: str,
+                 cls: "type[Node]" = cls) -> Node:
             return cls(name, path, ctx, blackboard, spec.loc if spec is not None else None, ports=ports,
                        node_id=node_id)
     else:
@@ -329,7 +334,7 @@ class _SpecLoc:
     """`Node.loc` of a built node: its NodeSpec's location, looked up when first read (a
     non-data descriptor: nodes made by `Node.__init__` carry their own `loc`)."""
 
-    def __get__(self, node: "Node | None", owner: type | None = None):
+    def __get__(self, node: "Node | None", owner: type | None = None) -> Any:
         if node is None:
             return self
         spec = node._spec
@@ -380,23 +385,25 @@ class _Pointer:
                 f"input port '{self.port}' of node '{node.path}' reads blackboard entry '{self.key}', "
                 f"which is not set", node.loc,
                 hint=f"set '{self.key}' before this node runs (SetBlackboard, a Script, or an output port)")
-        if self.type is not None and value.__class__ is str and self.type is not str:
-            try:
-                return convert(value, self.type)
-            except ConversionError as exc:
+        tp = self.type
+        if tp is not None and value.__class__ is not tp:
+            if value.__class__ is str:
+                if tp is not str:
+                    try:
+                        return convert(value, tp)
+                    except ConversionError as exc:
+                        raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
+                                            f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+            elif tp in _NUMBER_TYPES and not isinstance(value, Real):  # a plugin wrote a list where a number goes
                 raise PortReadError(f"input port '{self.port}' of node '{node.path}': blackboard entry "
-                                    f"'{self.key}' = {value!r}: {exc}", node.loc) from None
+                                    f"'{self.key}' = {value!r} is a {type(value).__name__}, not {tp.__name__}",
+                                    node.loc, hint=f"write a {tp.__name__} to '{self.key}'")
         return value
 
 
-class PortReadError(BTError):
-    """An input port could not be read at tick time (missing entry, unconvertible value)."""
-
-    exit_code = 3
-
-
 #: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
-TICK_ERRORS: tuple[type[BaseException], ...] = (LogicError, PortReadError, ScriptError)
+#: (`bt_interp.errors.TICK_TIME_ERRORS`: every TickError, and a script failing while it runs)
+TICK_ERRORS: tuple[type[BaseException], ...] = TICK_TIME_ERRORS
 
 
 def resolve_port_value(raw: str, info: PortInfo | None, port: str) -> Any:

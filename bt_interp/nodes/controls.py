@@ -13,11 +13,41 @@ Each class states its rules; the code follows BT.CPP's, including its quirks:
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from ..ports import PortInfo
-from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, _Pointer
+from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, Status, _Pointer
+from .composite import CompositeRule, compile_tick
 
 
-class _MemoryComposite(ControlNode):
+class _Composite(ControlNode):
+    """Sequence, Fallback and their variants: one rule each, declared by the class attributes
+    below and compiled into the class's `_tick` when the class is defined (`nodes.composite`:
+    the fast path compiles the same rule, unrolled for a node's exact children)."""
+
+    REACTIVE = False
+    GO_ON = SUCCESS
+    STOP = FAILURE
+    DONE = SUCCESS
+    ASYNC = False
+    KEEP_POSITION = False
+    RULE: CompositeRule
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        rule = CompositeRule(cls.REACTIVE, cls.GO_ON, cls.STOP, cls.DONE, cls.ASYNC, cls.KEEP_POSITION)
+        cls.RULE = rule
+        if "_tick" not in cls.__dict__ and rule != getattr(cls.__mro__[1], "RULE", None):
+            tick = _TICKS.get(rule)
+            if tick is None:
+                tick = _TICKS[rule] = compile_tick(rule, cls.__name__)
+            cls._tick = tick  # type: ignore[method-assign,assignment]
+
+
+_TICKS: dict[CompositeRule, Callable[[Any], Status]] = {}
+
+
+class _MemoryComposite(_Composite):
     """Sequence and Fallback: one algorithm, with the roles of SUCCESS and FAILURE swapped.
 
     Children are ticked left to right from the remembered one; GO_ON moves to the next child,
@@ -26,58 +56,11 @@ class _MemoryComposite(ControlNode):
     skipped). The Async variants return RUNNING after a child that was IDLE gave GO_ON.
     """
 
-    GO_ON = SUCCESS
-    STOP = FAILURE
-    DONE = SUCCESS
-    ASYNC = False
-
     STATE = (("idx", 0), ("skipped", 0))
+    idx: int
+    skipped: int
 
-    def _tick(self):
-        children = self.children
-        n = len(children)
-        go_on, stop = self.GO_ON, self.STOP
-        st = self.status
-        if st is IDLE or st is SKIPPED:
-            self.skipped = 0
-        self.status = RUNNING
-        idx = self.idx
-        while idx < n:
-            c = children[idx]
-            prev = c.status
-            cs = c.execute_tick()
-            if cs is go_on:
-                idx += 1
-                if self.ASYNC and prev is IDLE and idx < n:
-                    self.idx = idx
-                    s = RUNNING
-                    break
-            elif cs is RUNNING:
-                self.idx = idx
-                s = RUNNING
-                break
-            elif cs is stop:
-                self._stopped(idx)
-                s = stop
-                break
-            elif cs is SKIPPED:
-                idx += 1
-                self.skipped += 1
-            else:
-                raise self._idle_child()
-        else:
-            all_skipped = self.skipped == n
-            self.reset_children()
-            self.idx = 0
-            self.skipped = 0
-            s = SKIPPED if all_skipped else self.DONE
-        return s
-
-    def _stopped(self, idx: int) -> None:
-        self.reset_children()
-        self.idx = 0
-
-    def _halt(self):
+    def _halt(self) -> None:
         self.idx = 0
         self.skipped = 0
         ControlNode._halt(self)
@@ -115,13 +98,10 @@ class SequenceWithMemory(_MemoryComposite):
 
     ID = "SequenceWithMemory"
     ASYNC = True
+    KEEP_POSITION = True
     DESCRIPTION = "Sequence that retries from the failed child instead of the first"
 
-    def _stopped(self, idx: int) -> None:
-        self.idx = idx
-        self.halt_children(idx)
-
-    def _halt(self):
+    def _halt(self) -> None:
         ControlNode._halt(self)
 
 
@@ -148,7 +128,7 @@ class AsyncFallback(Fallback):
     DESCRIPTION = "Fallback that yields (returns RUNNING) between children"
 
 
-class _Reactive(ControlNode):
+class _Reactive(_Composite):
     """ReactiveSequence and ReactiveFallback: every child from the first on every tick.
 
     GO_ON goes on to the next child; RUNNING halts every other child and is returned; STOP
@@ -156,41 +136,7 @@ class _Reactive(ControlNode):
     reset all, DONE (SKIPPED if all were skipped).
     """
 
-    GO_ON = SUCCESS
-    STOP = FAILURE
-    DONE = SUCCESS
-
-    def _tick(self):
-        self.status = RUNNING
-        go_on, stop = self.GO_ON, self.STOP
-        all_skipped = True
-        children = self.children
-        for i, c in enumerate(children):
-            cs = c.execute_tick()
-            if cs is go_on:
-                all_skipped = False
-            elif cs is RUNNING:
-                for j, o in enumerate(children):
-                    if j != i:
-                        if o.status is RUNNING:
-                            o.halt_node()
-                        o.status = IDLE
-                s = RUNNING
-                break
-            elif cs is stop:
-                self.reset_children()
-                s = stop
-                break
-            elif cs is SKIPPED:
-                if c.status is RUNNING:
-                    c.halt_node()
-                c.status = IDLE
-            else:
-                raise self._idle_child()
-        else:
-            self.reset_children()
-            s = SKIPPED if all_skipped else self.DONE
-        return s
+    REACTIVE = True
 
 
 class ReactiveSequence(_Reactive):
@@ -206,6 +152,15 @@ class ReactiveSequence(_Reactive):
 
     ID = "ReactiveSequence"
     DESCRIPTION = "Re-tick all children every tick; a failure halts the running child"
+
+    @classmethod
+    def check_spec(cls, spec, compile_script=None) -> list:
+        """The build rule this class adds (`bt_interp.rules.node_class_rules`): one AsyncSequence child at most."""
+        if sum(c.id == "AsyncSequence" for c in spec.children) > 1:
+            from ..errors import Diagnostic
+            return [Diagnostic("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
+                               spec.loc, code="children")]
+        return []
 
 
 class ReactiveFallback(_Reactive):
@@ -247,8 +202,11 @@ class Parallel(ControlNode):
     }
 
     STATE = (("completed", set), ("success", 0), ("failure", 0))
+    completed: set[int]
+    success: int
+    failure: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         ps = self._ports
         succ_raw = ps["success_count"]
         fail_raw = ps["failure_count"]
@@ -297,12 +255,12 @@ class Parallel(ControlNode):
             s = SKIPPED if skipped == n else RUNNING
         return s
 
-    def _clear(self):
+    def _clear(self) -> None:
         self.completed.clear()
         self.success = 0
         self.failure = 0
 
-    def _halt(self):
+    def _halt(self) -> None:
         self._clear()
         ControlNode._halt(self)
 
@@ -321,8 +279,10 @@ class ParallelAll(ControlNode):
     }
 
     STATE = (("completed", set), ("failure", 0))
+    completed: set[int]
+    failure: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         raw = self._ports["max_failures"]
         if raw.__class__ is _Pointer:
             raw = raw.read(self)
@@ -359,7 +319,7 @@ class ParallelAll(ControlNode):
             s = RUNNING
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.completed.clear()
         self.failure = 0
         ControlNode._halt(self)
@@ -376,8 +336,9 @@ class IfThenElse(ControlNode):
     DESCRIPTION = "if child 1 succeeds tick child 2, else child 3 (or FAILURE)"
 
     STATE = (("branch", 0),)
+    branch: int
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         n = len(children)
         self.status = RUNNING
@@ -408,7 +369,7 @@ class IfThenElse(ControlNode):
                                  f"an unexpected status", self.loc)
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.branch = 0
         ControlNode._halt(self)
 
@@ -423,7 +384,7 @@ class WhileDoElse(ControlNode):
     CHILDREN = (2, 3)
     DESCRIPTION = "reactive if/then/else: re-checks child 1 every tick"
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         n = len(children)
         self.status = RUNNING
@@ -450,7 +411,7 @@ class WhileDoElse(ControlNode):
         return s
 
 
-def _to_int(s, enums):
+def _to_int(s: str, enums: dict[str, int] | None) -> int | None:
     if enums and s in enums:
         return enums[s]
     t = s
@@ -463,7 +424,7 @@ def _to_int(s, enums):
         return None
 
 
-def _to_real(s):
+def _to_real(s: str) -> float | None:
     t = s
     if not t or t[0] in "+ \t" or t.lower() in ("inf", "-inf", "nan", "infinity", "-infinity"):
         if t.lower() not in ("inf", "-inf", "nan", "infinity", "-infinity"):
@@ -474,7 +435,7 @@ def _to_real(s):
         return None
 
 
-def switch_equal(v1: str, v2: str, enums=None) -> bool:
+def switch_equal(v1: str, v2: str, enums: dict[str, int] | None = None) -> bool:
     """BT.CPP's `CheckStringEquality`: equal as strings, else as ints (enums too), else as reals."""
     if v1 == v2:
         return True
@@ -496,8 +457,9 @@ class _Switch(ControlNode):
     CASES = 0
 
     STATE = (("running", -1),)
+    running: int
 
-    def _read(self, name):
+    def _read(self, name: str) -> str | None:
         v = self._ports.get(name)
         if v is None:
             return None
@@ -506,9 +468,10 @@ class _Switch(ControlNode):
             if value is _UNSET:
                 return None
             return _as_string(value)
-        return v
+        constant: str = v  # converted to str at build time
+        return constant
 
-    def _tick(self):
+    def _tick(self) -> Status:
         n_cases = self.CASES
         children = self.children
         if len(children) != n_cases + 1:
@@ -536,7 +499,7 @@ class _Switch(ControlNode):
         # BT.CPP's Switch does not set itself RUNNING before ticking the child
         return s
 
-    def _halt(self):
+    def _halt(self) -> None:
         self.running = -1
         ControlNode._halt(self)
 
@@ -544,7 +507,7 @@ class _Switch(ControlNode):
 _UNSET = object()
 
 
-def _as_string(value) -> str:
+def _as_string(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float) and value.is_integer():
@@ -581,8 +544,11 @@ class TryCatch(ControlNode):
                                        "if true, run the catch child when halted during the try block")}
 
     STATE = (("idx", 0), ("skipped", 0), ("in_catch", False))
+    idx: int
+    skipped: int
+    in_catch: bool
 
-    def _tick(self):
+    def _tick(self) -> Status:
         children = self.children
         st = self.status
         if st is IDLE or st is SKIPPED:
@@ -620,7 +586,7 @@ class TryCatch(ControlNode):
         self.skipped = 0
         return SKIPPED if all_skipped else SUCCESS
 
-    def _halt(self):
+    def _halt(self) -> None:
         catch_on_halt = self.input("catch_on_halt", False)
         children = self.children
         if catch_on_halt and not self.in_catch and self.status is not IDLE and len(children) >= 2:
