@@ -353,7 +353,7 @@ class _TreePath:
     A non-data descriptor: a node given a path (`Node.__init__`, a factory call with a path)
     keeps that string."""
 
-    def __get__(self, node: "Node | None", owner: type | None = None):
+    def __get__(self, node: "Node | None", owner: type | None = None) -> Any:  # the descriptor itself, or a str
         if node is None:
             return self
         up = node._up
