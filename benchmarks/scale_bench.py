@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/scale_bench.py                    # all shapes and sizes, ~2-3 min
     .venv/bin/python benchmarks/scale_bench.py --sizes 100 1000 --shape wide --rounds 5
     .venv/bin/python benchmarks/scale_bench.py --json out.json
+    .venv/bin/python benchmarks/scale_bench.py --stages chain 10000 --rounds 25   # where loads spends it
 
 Shapes (every file is BT.CPP v4 XML that both implementations load, built-in leaves only except
 for `legs`):
@@ -198,6 +199,55 @@ def child_time(impls: list[str], shape: str, path: str, nodes: int, rounds: int,
     return out
 
 
+def stages(shape: str, n: int, rounds: int) -> list[tuple[str, float]]:
+    """Where `loads` spends its time: its stages timed apart, interleaved with BT.CPP's load,
+    the fastest of `rounds` each (ms), in this process."""
+    import behaviortreepy  # noqa: F401
+    import inspect
+
+    from bt_interp import api, formats, schema
+    from bt_interp.build import build_tree
+    from bt_interp.expansion import check_expansion
+    try:  # issue 16: loads checks the tree by the rules `btrun validate` reports from, then builds
+        from bt_interp.validation import raise_for_errors
+    except ImportError:
+        raise_for_errors = None
+    checked = {"checked": True} if "checked" in inspect.signature(build_tree).parameters else {}
+
+    import bt_interp
+    text = MAKERS[shape](n).text
+    reg = load_bench.bt_interp_registry() if shape == "legs" else bt_interp.Registry()
+    doc, shapes = formats.parse_with_shapes(text)
+
+    def build():
+        with api._no_gc():  # as loads builds
+            return build_tree(doc, reg, ctx=api.make_context(bt_interp.ManualClock(), None, False), **checked)
+
+    def rules():
+        with api._no_gc():
+            return raise_for_errors(doc, reg, shapes=shapes)
+
+    fns = {"BT.CPP create_tree_from_text": _loader("BT.CPP", shape, text),
+           "bt_interp loads": _loader("bt_interp", shape, text),
+           "  reader (formats.parse_with_shapes)": lambda: formats.parse_with_shapes(text),
+           "  schema check (by shapes)": lambda: schema.validate_document(doc, shapes),
+           "  expansion check": lambda: check_expansion(doc, None),
+           **({"  rules (validation.raise_for_errors: schema, expansion, rules)": rules}
+              if raise_for_errors is not None else {}),
+           "  build_tree" + (" (rules already checked)" if checked else " (expansion check included)"): build}
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for fn in fns.values():
+        fn()
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            gc.collect()
+            t0 = time.perf_counter()
+            r = fn()
+            times[k].append((time.perf_counter() - t0) * 1e3)
+            del r
+    return [(k, min(v)) for k, v in times.items()]
+
+
 # --- the parent -----------------------------------------------------------------------------------
 
 def _run_child(args: list[str], limit_gb: float, timeout: float) -> tuple[dict | None, str | None]:
@@ -326,6 +376,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="address-space limit of each child (0: none)")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per child")
     ap.add_argument("--json", metavar="OUT")
+    ap.add_argument("--stages", nargs=2, metavar=("SHAPE", "NODES"),
+                    help="only: the stages of bt_interp's load of one case (fastest of --rounds)")
     ap.add_argument("--child-mem", nargs=3, metavar=("IMPL", "SHAPE", "FILE"), help=argparse.SUPPRESS)
     ap.add_argument("--child-time", nargs=6, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -340,6 +392,14 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out))
         return 0
 
+    if args.stages:
+        got = stages(args.stages[0], int(args.stages[1]), args.rounds)
+        ref = got[0][1]
+        print(f"# {args.stages[0]} {int(args.stages[1]):,} nodes, fastest of {args.rounds}; uptime: "
+              f"{subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
+        print(common.fmt_table(["stage", "ms", "vs BT.CPP"],
+                               [[k, f"{v:.2f}", f"{v / ref:.2f}x"] for k, v in got], left=(0,)))
+        return 0
     shapes = args.shape or list(SHAPES)
     info = common.machine()
     print(f"# scale_bench {info['date']}  {info['cpu']}  {info['cores']} cores  Python {info['python']}")

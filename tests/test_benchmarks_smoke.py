@@ -369,3 +369,14 @@ def test_campaign_bench_reports_a_speedup_only_on_two_idle_cores():
     assert cb.speedup_verdict(1.9, [0.5]).startswith("other processes used 0.50 cores")
     idle = cb.idle_cores(0.05)
     assert 0 <= idle <= (os.cpu_count() or 1)
+
+
+@needs_btcpp
+@needs_bt_interp
+def test_scale_bench_stages_time_each_part_of_loads():
+    import scale_bench
+
+    got = dict(scale_bench.stages("chain", 100, 1))
+    assert list(got)[:2] == ["BT.CPP create_tree_from_text", "bt_interp loads"]
+    assert "  reader (formats.parse_with_shapes)" in got and any(k.startswith("  build_tree") for k in got)
+    assert all(v > 0 for v in got.values())
