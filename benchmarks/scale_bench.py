@@ -12,9 +12,9 @@ for `legs`):
 - `chain`: a chain of SubTrees, `levels` trees (10 below 1,000 nodes, else 100) of n/levels nodes
   each: tree i is a `Sequence` of `AlwaysSuccess` leaves whose last child is a `SubTree` of tree
   i+1 (the last tree has only leaves). 100 levels are 201 node levels deep with the SubTrees
-  expanded (the loader's limit is 256). Every tick enters every node. The issue's "chain of
-  SubTrees with 10,100 nodes" is this shape with 101 nodes per level; 100,000 is the most nodes a
-  file may hold, so the 100k chain is 100 levels of 1,000.
+  expanded (the loader's limit is 256). Every tick enters every node. 100 levels of 101 nodes
+  make the issue's "chain of SubTrees with 10,100 nodes"; 100,000 is the most nodes a file may
+  hold, so the 100k chain is 100 levels of 1,000.
 - `legs` (10,000 nodes unless `--legs-sizes` says otherwise): `load_bench.generate`'s seeded
   file, a Sequence of 10 SubTree legs of a realistic node mix, 24 Python-callback leaves
   (registered on both sides, all returning SUCCESS). Load and memory only: a tick of it ends
