@@ -231,6 +231,8 @@ class NodeExecutionError(BTError):
             # already a located message of ours (a bad result, a script, a port read): say it once,
             # at its own location, with its own hint
             msg = original.message
+            if msg.startswith(f"[{node_path}]: "):  # BT.CPP's own "[path]: ..." form (LogicError)
+                msg = msg[len(node_path) + 4:]
             if f"'{node_path}'" not in msg:
                 msg = f"node '{node_path}': {msg}"
             loc = original.loc or loc

@@ -65,7 +65,7 @@ CASES = {
     "Parallel threshold from the blackboard": (
         '<Sequence>\n<SetBlackboard output_key="m" value="5"/>\n'
         '<Parallel success_count="{m}"><AlwaysSuccess/><AlwaysSuccess/></Parallel>\n</Sequence>', "6:1",
-        "node 'T/Sequence/Parallel': [T/Sequence/Parallel]: Parallel has 2 children, fewer than success_count 5",
+        "node 'T/Sequence/Parallel': Parallel has 2 children, fewer than success_count 5",
         "logic error"),
     "UnsetBlackboard port unset": ('<UnsetBlackboard key="{m}"/>', "4:7",
                                    f"input port 'key' of node 'T/UnsetBlackboard' {UNSET}", "port error"),
@@ -84,16 +84,16 @@ CASES = {
                             "port 'queue' of node 'T/LoopInt' reads blackboard entry 'q', which is not set",
                             "port error"),
     "Precondition else IDLE": ('<Precondition if="false" else="IDLE"><AlwaysSuccess/></Precondition>', "4:7",
-                               "node 'T/Precondition': [T/Precondition]: port 'else' is IDLE, which a node may not "
+                               "node 'T/Precondition': port 'else' is IDLE, which a node may not "
                                "return", "logic error"),
     "WhileDoElse condition skipped": ('<WhileDoElse><AlwaysSuccess _skipIf="true"/><AlwaysSuccess/></WhileDoElse>',
-                                      "4:7", "node 'T/WhileDoElse': [T/WhileDoElse]: WhileDoElse: the condition "
+                                      "4:7", "node 'T/WhileDoElse': WhileDoElse: the condition "
                                       "child was skipped", "logic error"),
     "IfThenElse condition skipped": ('<IfThenElse><AlwaysSuccess _skipIf="true"/><AlwaysSuccess/></IfThenElse>',
-                                     "4:7", "node 'T/IfThenElse': [T/IfThenElse]: IfThenElse: the condition child "
+                                     "4:7", "node 'T/IfThenElse': IfThenElse: the condition child "
                                      "returned an unexpected status", "logic error"),
     "a node class returns IDLE": ('<Sequence><Idler/></Sequence>', "4:7",
-                                  "node 'T/Sequence': [T/Sequence]: a child must not return IDLE", "logic error"),
+                                  "node 'T/Sequence': a child must not return IDLE", "logic error"),
     "a plugin leaf's port unset": ('<NeedsDepth depth="{m}"/>', "4:7",
                                    "input port 'depth' of node 'T/NeedsDepth' reads blackboard entry 'm', which is "
                                    "not set", "port error"),
