@@ -365,12 +365,17 @@ def check_node(cx: Context, spec: NodeSpec) -> list[Diagnostic]:
 
 
 def check_document(doc: Document, registry: Registry, *, tree_id: str | None = None, runnable: bool = False,
-                   models: Mapping[str, NodeModel] | None = None) -> list[Diagnostic]:
+                   models: Mapping[str, NodeModel] | None = None,
+                   v3_nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
     """Every semantic problem in the document, all its trees (not only the main one), in file order.
 
     `tree_id`: the tree to run (default `main_tree_to_execute`); `runnable`: judge as `load` does;
-    `models`: node declarations from elsewhere (a Groot palette), besides the file's TreeNodesModel."""
+    `models`: node declarations from elsewhere (a Groot palette), besides the file's TreeNodesModel;
+    `v3_nodes`: a list to which the walk adds the nodes `formats.v3` looks at (so that v3's
+    explanation needs no walk of its own)."""
     from .expansion import TreeShape
+    from .formats.v3 import LOOKED_AT
+    v3_add = v3_nodes.append if v3_nodes is not None else None
     cx = Context(doc, registry, runnable=runnable, models=models)
     diags: list[Diagnostic] = list(main_tree(cx, tree_id))
     simple_get = _simple_types(registry).get
@@ -397,6 +402,8 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
             nxt: list[NodeSpec] = []
             for spec in level:
                 sid = spec.id
+                if v3_add is not None and sid in LOOKED_AT:
+                    v3_add(spec)
                 if sid == "SubTree":
                     ref = spec.ref
                     if ref is not None and ref in trees:

@@ -19,7 +19,7 @@ import os
 from typing import Any, Mapping, Sequence
 
 from .errors import BuildError, Diagnostic, LoadError
-from .model import Document, NodeModel
+from .model import Document, NodeModel, NodeSpec
 from .registry import Registry
 
 __all__ = ["validate", "judge", "raise_for_errors"]
@@ -86,9 +86,10 @@ def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
             diags = validate_document(doc, shapes)
             schema_failed = any(d.severity == "error" for d in diags)
     from .rules import check_document
-    diags += check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models)
+    looked_at: list[NodeSpec] = []
+    diags += check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models, v3_nodes=looked_at)
     from .formats import v3
-    return v3.explain(doc, diags), schema_failed
+    return v3.explain(doc, diags, looked_at), schema_failed
 
 
 def raise_for_errors(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,

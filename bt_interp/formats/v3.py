@@ -54,29 +54,25 @@ def _diag(message: str, loc: SourceLoc | None, hint: str | None, severity: str =
 
 
 #: the node IDs `_scan` looks at (every other node is v4 as it stands)
-_LOOKED_AT = frozenset(RENAMES) | frozenset(CHECKS) | frozenset(NO_EQUIVALENT) | {"Parallel", "SubTree"}
+LOOKED_AT = frozenset(RENAMES) | frozenset(CHECKS) | frozenset(NO_EQUIVALENT) | {"Parallel", "SubTree"}
 
 
 def _walk(doc: Document) -> list[NodeSpec]:
-    """The nodes `_scan` looks at, in file order (level by level: no recursion however deep)."""
+    """The nodes `_scan` looks at, in file order: preorder, with an explicit stack (no recursion
+    however deep, and no node's location is computed to order them)."""
     out = []
-    looked_at = _LOOKED_AT
+    looked_at = LOOKED_AT
     for tree in doc.trees.values():
         if tree.root is None:
             continue
-        found = []
-        level = [tree.root]
-        while level:
-            nxt: list[NodeSpec] = []
-            for node in level:
-                if node.id in looked_at:
-                    found.append(node)
-                if node.children:
-                    nxt += node.children
-            level = nxt
-        if len(found) > 1:
-            found.sort(key=lambda n: (n.loc.line or 0, n.loc.col or 0))
-        out += found
+        stack = [tree.root]
+        pop, push = stack.pop, stack.extend
+        while stack:
+            node = pop()
+            if node.id in looked_at:
+                out.append(node)
+            if node.children:
+                push(reversed(node.children))
     return out
 
 
@@ -124,12 +120,12 @@ def _check_script(node: NodeSpec, kind: str) -> tuple[str, str] | None:
     return f"{left} {op} {right}", mismatch
 
 
-def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
+def _scan(doc: Document, fix: bool, nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
+    """The v3 constructs at `nodes` (default: every node `_walk` finds, in file order)."""
     diags: list[Diagnostic] = []
     v3_file = not _is_v4(doc) and doc.source_format == "xml"
-    for node in _walk(doc):
+    for node in (_walk(doc) if nodes is None else nodes):
         nid = node.id
-        loc = node.loc
         if nid in RENAMES:
             new = RENAMES[nid]
             if nid == "SequenceStar":
@@ -145,9 +141,9 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
                 node.id = new
                 if nid == "SubTreePlus" and "__autoremap" in node.meta:
                     node.meta["_autoremap"] = node.meta.pop("__autoremap")
-                diags.append(_diag(f"converted {nid} to {new}", loc, None, "warning"))
+                diags.append(_diag(f"converted {nid} to {new}", node.loc, None, "warning"))
             else:
-                diags.append(_diag(msg, loc, f"use {new}" + (" (and _autoremap instead of __autoremap)"
+                diags.append(_diag(msg, node.loc, f"use {new}" + (" (and _autoremap instead of __autoremap)"
                                                             if nid == "SubTreePlus" else "")
                                    + "; `btrun convert --from-v3` rewrites the file", sev))
             if nid == "SubTreePlus":
@@ -157,12 +153,12 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
             if fix and conv is not None and len(node.children) == 1:
                 script, mismatch = conv
                 control = "ReactiveSequence" if mismatch == "FAILURE" else "ReactiveFallback"
-                cond = NodeSpec("ScriptCondition", loc, ports={"code": script})
+                cond = NodeSpec("ScriptCondition", node.loc, ports={"code": script})
                 node.id = control
                 node.kind_hint = None
                 node.ports = {}
                 node.children = [cond] + node.children
-                diags.append(_diag(f"converted {nid} to {control} with ScriptCondition \"{script}\"", loc, None,
+                diags.append(_diag(f"converted {nid} to {control} with ScriptCondition \"{script}\"", node.loc, None,
                                    "warning"))
             else:
                 example = conv[0] if conv else "key == value"
@@ -171,27 +167,27 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
                 msg = f"{nid} is v3 (removed in v4)"
                 if fix:
                     msg += "; not converted: the values or return_on_mismatch cannot be translated exactly"
-                diags.append(_diag(msg, loc, hint))
+                diags.append(_diag(msg, node.loc, hint))
         if nid == "Parallel":
             old = [p for p in PARALLEL_PORTS if p in node.ports]
             if old:
                 if fix:
                     node.ports = {PARALLEL_PORTS.get(k, k): v for k, v in node.ports.items()}
                     diags.append(_diag("converted Parallel " + ", ".join(old) + " to "
-                                       + ", ".join(PARALLEL_PORTS[p] for p in old), loc, None, "warning"))
+                                       + ", ".join(PARALLEL_PORTS[p] for p in old), node.loc, None, "warning"))
                 else:
                     for p in old:
                         diags.append(_diag(f"Parallel port '{p}' is v3", node.attr_loc(p),
                                            f"v4 calls it {PARALLEL_PORTS[p]}"))
         if nid in NO_EQUIVALENT:
-            diags.append(_diag(f"{nid} is a v3 node", loc, NO_EQUIVALENT[nid]))
+            diags.append(_diag(f"{nid} is a v3 node", node.loc, NO_EQUIVALENT[nid]))
         if nid == "SubTree":
             shared = node.meta.get("__shared_blackboard")
             if shared is not None:
                 if shared.strip().lower() in ("false", "0") and fix:
                     del node.meta["__shared_blackboard"]
                     diags.append(_diag("removed __shared_blackboard=\"false\" (v4 subtrees are isolated by default)",
-                                       loc, None, "warning"))
+                                       node.loc, None, "warning"))
                 elif shared.strip().lower() in ("false", "0"):
                     diags.append(_diag("__shared_blackboard is v3", node.attr_loc("__shared_blackboard"),
                                        "v4 subtrees are isolated by default: remove it", "warning"))
@@ -218,14 +214,16 @@ def _scan(doc: Document, fix: bool) -> list[Diagnostic]:
     return diags
 
 
-def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
+def explain(doc: Document, diags: list[Diagnostic], nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
     """`diags` (schema and rule problems) with the v3 constructs of `doc` put first: a problem at the
     location of a v3 error is that construct seen by a v4 rule, so only the v3 diagnostic, which names
-    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.validation`)."""
+    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.validation`).
+
+    `nodes`: the document's nodes whose ID is in `LOOKED_AT`, when the caller's walk collected them."""
     def key(d: Diagnostic):
         return (d.loc.file, d.loc.line, d.loc.col) if d.loc else None
 
-    found = detect(doc)
+    found = detect(doc, nodes)
     if not found:
         return list(diags)
     # only a v3 *error* stands for the v4 problems at its place: beside a v3 warning (SequenceStar,
@@ -235,13 +233,14 @@ def explain(doc: Document, diags: list[Diagnostic]) -> list[Diagnostic]:
     return first + [d for d in diags if key(d) not in at]
 
 
-def detect(doc: Document) -> list[Diagnostic]:
-    """Every v3 construct in the document, located, with its v4 replacement (code "v3")."""
+def detect(doc: Document, nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
+    """Every v3 construct in the document, located, with its v4 replacement (code "v3"); `nodes`:
+    the nodes to look at, when already collected (default: a walk of every tree)."""
     diags = []
     fd = _format_diag(doc)
     if fd is not None:
         diags.append(fd)
-    diags.extend(_scan(doc, fix=False))
+    diags.extend(_scan(doc, fix=False, nodes=nodes))
     return diags
 
 
