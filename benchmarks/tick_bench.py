@@ -262,14 +262,9 @@ def bt_interp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     return out
 
 
-def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 3) -> list[int]:
-    """Node-ticks of each tree tick, counted exactly: every runtime node's `tick` is
-    shadowed by a counting wrapper (parents call `child.execute_tick()` through the instance).
-    The generated fast path inlines leaves, so the count is taken on a tree built without it
-    (the differential tests show both paths tick the same nodes)."""
-    from bt_interp import fastpath
-    with fastpath.disabled():
-        tree = build_bt_interp(shape, leaves)
+def count_node_ticks(nodes) -> list[int]:
+    """Shadow each node's tick entry with a counting wrapper; returns the counter ([n]).
+    Parents tick children through `execute_tick` (issue 16), before that through `tick`."""
     counter = [0]
 
     def counting(inner):
@@ -278,10 +273,21 @@ def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 
             return inner()
         return tick
 
-    # parents tick children through `execute_tick` (issue 16), before that through `tick`
-    name = "execute_tick" if hasattr(tree.root, "execute_tick") else "tick"
-    for node in tree.root.iter_nodes():
+    for node in nodes:
+        name = "execute_tick" if hasattr(node, "execute_tick") else "tick"
         setattr(node, name, counting(getattr(node, name)))
+    return counter
+
+
+def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 3) -> list[int]:
+    """Node-ticks of each tree tick, counted exactly: every runtime node's `tick` is
+    shadowed by a counting wrapper (parents call `child.execute_tick()` through the instance).
+    The generated fast path inlines leaves, so the count is taken on a tree built without it
+    (the differential tests show both paths tick the same nodes)."""
+    from bt_interp import fastpath
+    with fastpath.disabled():
+        tree = build_bt_interp(shape, leaves)
+    counter = count_node_ticks(tree.root.iter_nodes())
     out = []
     for _ in range(ticks):
         counter[0] = 0

@@ -252,18 +252,7 @@ def test_scale_shapes_bt_interp_enters_every_node_each_tick(make, n):
     nodes = list(tree.root.iter_nodes())
     assert len(nodes) == n
     assert expansion.expand_sizes(tree.document)[tree.tree_id].depth == case.depth
-    counter = [0]
-
-    def counting(inner):
-        def tick():
-            counter[0] += 1
-            return inner()
-        return tick
-
-    # parents tick children through `execute_tick` (issue 16), before that through `tick`
-    name = "execute_tick" if hasattr(tree.root, "execute_tick") else "tick"
-    for node in nodes:
-        setattr(node, name, counting(getattr(node, name)))
+    counter = tick_bench.count_node_ticks(nodes)
     for _ in range(2):
         counter[0] = 0
         assert tree.tick().name == "SUCCESS"
