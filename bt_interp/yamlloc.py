@@ -73,6 +73,16 @@ def recognise(text: str, path: Path | str | None, keys: "tuple[str, ...]", what:
     allow_excerpts(str(path))
 
 
+def _single(loader_cls: Any, text: str) -> tuple[Any, Any]:
+    """(root node, data) of the one YAML document in `text`, read by `loader_cls`."""
+    loader = loader_cls(text)
+    try:
+        root = loader.get_single_node()
+        return root, (loader.construct_document(root) if root is not None else None)
+    finally:
+        loader.dispose()
+
+
 def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], Any]]:
     """One YAML document: (data, nodes by JSON path). Syntax errors and aliases are LoadErrors
     located in the file (or in `text` when there is no file)."""
@@ -81,22 +91,12 @@ def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], An
         # no alias can be written without '*': libyaml composes the same nodes (same marks), several
         # times faster; any YAML error is re-read below so that its message is the pure-Python one
         try:
-            loader = _CLoader(text)
-            try:
-                root = loader.get_single_node()
-                data = loader.construct_document(root) if root is not None else None
-            finally:
-                loader.dispose()
+            root, data = _single(_CLoader, text)
             return data, _indexed(root, path, src)
         except yaml.YAMLError:
             pass
     try:
-        loader = _NoAliasLoader(text)
-        try:
-            root = loader.get_single_node()
-            data = loader.construct_document(root) if root is not None else None
-        finally:
-            loader.dispose()
+        root, data = _single(_NoAliasLoader, text)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         alias = "alias" in str(exc.problem or "")

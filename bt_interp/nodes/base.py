@@ -241,6 +241,10 @@ class Node:
     def _halt(self) -> None:
         """Stop whatever the node is doing (the subclass's part of `halt()`)."""
 
+    def _idle_child(self) -> LogicError:
+        """BT.CPP's error for a child that returned IDLE (raised by controls and decorators)."""
+        return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
+
     def halt(self) -> None:
         """Stop whatever the node is doing and go IDLE (BT.CPP's `halt()`)."""
         self._halt()
@@ -455,9 +459,6 @@ class ControlNode(Node):
     def _halt(self) -> None:
         self.reset_children()
 
-    def _idle_child(self) -> LogicError:
-        return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
-
 
 class DecoratorNode(Node):
     KIND = "Decorator"
@@ -485,9 +486,6 @@ class DecoratorNode(Node):
 
     def _halt(self) -> None:
         self.reset_child()
-
-    def _idle_child(self) -> LogicError:
-        return LogicError(f"[{self.path}]: a child must not return IDLE", self.loc)
 
 
 __all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "LogicError",

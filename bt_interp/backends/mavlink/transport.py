@@ -65,16 +65,12 @@ class TcpClient:
             except OSError:
                 return b""
             self.reconnects += 1
-        try:
-            data = self.sock.recv(65536)
-        except (BlockingIOError, InterruptedError):
-            return b""
-        except OSError:
-            data = b""
-        if not data:
+        data = _recv(self.sock)
+        if data is None:
             self.closed_by_peer = True
             self._last_try = time.monotonic()
             self._drop()
+            return b""
         return data
 
     def write(self, buf: bytes) -> None:
@@ -123,15 +119,11 @@ class TcpServer:
             self.peer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.peer.setblocking(False)
             self.peers_seen += 1
-        try:
-            data = self.peer.recv(65536)
-        except (BlockingIOError, InterruptedError):
-            return b""
-        except OSError:
-            data = b""
-        if not data:
+        data = _recv(self.peer)
+        if data is None:
             self.peer.close()
             self.peer = None
+            return b""
         return data
 
     def write(self, buf: bytes) -> None:
@@ -194,6 +186,17 @@ class MavutilTransport:
 
     def close(self) -> None:
         self.conn.close()
+
+
+def _recv(sock: socket.socket) -> bytes | None:
+    """What a non-blocking socket has: b"" when nothing has come yet, None when the peer has gone."""
+    try:
+        data = sock.recv(65536)
+    except (BlockingIOError, InterruptedError):
+        return b""
+    except OSError:
+        return None
+    return data or None
 
 
 def _send_all(sock: socket.socket, buf: bytes, timeout: float = 2.0) -> bool:
