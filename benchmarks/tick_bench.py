@@ -33,6 +33,9 @@ from common import (CALLBACK_IDS, CONDITION, FAILURE, RUNNING,  # noqa: E402
 TARGET_VS_PY_TREES = 30.0  # bt_interp >= 30x py_trees on every shape ...
 TARGET_VS_BTCPP = 1.0  # ... and >= BT.CPP on "wide" and "auv", with tracing on
 BTCPP_TARGET_SHAPES = ("wide", "auv")
+TARGET_VS_ANCHORS = 1.0  # ... and >= the plain object-oriented Python floor on "auv" (issue 17)
+ANCHORS_TARGET_SHAPES = ("auv",)
+ANCHORS_VARIANT = "OO Python floor, Python functions"
 
 
 # --- py_trees ---------------------------------------------------------------
@@ -155,6 +158,71 @@ def btcpp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     for _ in range(ticks):
         counter[0] = 0
         tree.tick_exactly_once()
+        out.append(counter[0])
+    return out
+
+
+# --- anchors: the plain object-oriented Python floor -----------------------
+
+def build_anchors(shape: Shape, counter: list[int] | None = None):
+    """The shape as `anchors` objects (benchmarks/anchors.py) with the same leaf functions
+    bt_interp's registry gets: `lambda: False`, `lambda: True`, a generator that yields forever."""
+    import anchors
+
+    def plain(result: str):
+        value = result == SUCCESS
+        if counter is None:
+            return lambda: value
+
+        def counted() -> bool:
+            counter[0] += 1
+            return value
+        return counted
+
+    def running():
+        if counter is None:
+            while True:
+                yield
+        while True:
+            counter[0] += 1
+            yield
+
+    serial = iter(range(1 << 30))
+
+    def build(node: Node):
+        i = next(serial)
+        if isinstance(node, Leaf):
+            name = f"{CALLBACK_IDS[(node.role, node.result)]}_{i}"
+            if node.role == CONDITION:
+                return anchors.Condition(name, plain(node.result))
+            if node.result == RUNNING:
+                return anchors.GeneratorAction(name, running)
+            return anchors.Action(name, plain(node.result))
+        return anchors.CONTROLS[node.kind](f"{node.kind}_{i}", [build(c) for c in node.children])
+
+    return anchors.Tree(build(shape.root))
+
+
+def anchors_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
+    """Node-ticks of each tree tick: every node class's `tick` counts while it runs."""
+    import anchors
+    tree = build_anchors(shape)
+    out = []
+    with anchors.counting_ticks() as counter:
+        for _ in range(ticks):
+            counter[0] = 0
+            tree.tick()
+            out.append(counter[0])
+    return out
+
+
+def anchors_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
+    counter = [0]
+    tree = build_anchors(shape, counter)
+    out = []
+    for _ in range(ticks):
+        counter[0] = 0
+        tree.tick()
         out.append(counter[0])
     return out
 
@@ -358,6 +426,13 @@ def run_shape(shape: Shape, rounds: int, round_s: float, log, sink_kind: str = "
                 case = common.Case(tree.tick_exactly_once)
             add(row, case)
 
+    row = Row(shape.name, "anchors", ANCHORS_VARIANT, shape.node_ticks)
+    case = None
+    if (check_count(row, anchors_tick_counts(shape), expected_nodes, "node_ticks")
+            and check_count(row, anchors_leaf_tick_counts(shape), expected_leaves, "leaf_ticks")):
+        case = common.Case(build_anchors(shape).tick)
+    add(row, case)
+
     if bt_interp_available():
         for leaves in ("callbacks", "builtins"):
             counted = False
@@ -410,19 +485,22 @@ def report(rows: list[Row]) -> str:
     by = {(r.shape, r.impl, r.variant): r for r in rows}
     out = []
     headers = ["shape", "implementation", "node-ticks/tick", "us/tick", "M node-ticks/s",
-               "vs py_trees", "vs BT.CPP built-in", "trace events/tick"]
+               "vs py_trees", "vs BT.CPP built-in", "vs anchors", "trace events/tick"]
     table = []
     for r in rows:
         pt = by.get((r.shape, "py_trees", "update() leaves"))
         bc = by.get((r.shape, "BT.CPP", "built-in leaves"))
+        an = by.get((r.shape, "anchors", ANCHORS_VARIANT))
         if r.timing is None:
             table.append([r.shape, r.label, str(r.node_ticks), "-", f"ERROR: {r.error}", "", "",
-                          ""])
+                          "", ""])
             continue
         table.append([r.shape, r.label, str(r.node_ticks),
                       f"{r.timing.seconds_per_tick * 1e6:.1f}", f"{r.mnt_per_s:.3f}",
                       ratio(r.mnt_per_s, pt and pt.mnt_per_s) if r.impl != "py_trees" else "",
-                      ratio(r.mnt_per_s, bc and bc.mnt_per_s) if r.impl == "bt_interp" else "",
+                      ratio(r.mnt_per_s, bc and bc.mnt_per_s) if r.impl in ("bt_interp", "anchors")
+                      else "",
+                      ratio(r.mnt_per_s, an and an.mnt_per_s) if r.impl == "bt_interp" else "",
                       f"{r.extra['events_per_tick']:.1f}" if "events_per_tick" in r.extra else ""])
     out.append(common.fmt_table(headers, table))
 
@@ -430,16 +508,19 @@ def report(rows: list[Row]) -> str:
     out.append("")
     out.append(f"Targets (bt_interp, Python functions, trace on): >= {TARGET_VS_PY_TREES:g}x "
                f"py_trees on every shape; >= {TARGET_VS_BTCPP:g}x BT.CPP (built-in leaves) "
-               f"on {' and '.join(BTCPP_TARGET_SHAPES)}")
+               f"on {' and '.join(BTCPP_TARGET_SHAPES)}; >= {TARGET_VS_ANCHORS:g}x the "
+               f"object-oriented floor (anchors) on {' and '.join(ANCHORS_TARGET_SHAPES)}")
     for shape in dict.fromkeys(r.shape for r in rows):
         bi = by.get((shape, "bt_interp", "Python functions, trace on"))
         pt = by.get((shape, "py_trees", "update() leaves"))
         bc = by.get((shape, "BT.CPP", "built-in leaves"))
+        an = by.get((shape, "anchors", ANCHORS_VARIANT))
         bi_rate = bi.mnt_per_s if bi else None
         parts = []
         for name, other, target, applies in (
                 ("py_trees", pt, TARGET_VS_PY_TREES, True),
-                ("BT.CPP", bc, TARGET_VS_BTCPP, shape in BTCPP_TARGET_SHAPES)):
+                ("BT.CPP", bc, TARGET_VS_BTCPP, shape in BTCPP_TARGET_SHAPES),
+                ("anchors", an, TARGET_VS_ANCHORS, shape in ANCHORS_TARGET_SHAPES)):
             if not applies:
                 continue
             o = other.mnt_per_s if other else None
