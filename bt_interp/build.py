@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import keyword
+from enum import Enum
 from typing import Any, Callable, NamedTuple
 
 from .blackboard import Blackboard
@@ -27,10 +28,28 @@ from .registry import NodeType, Registry
 
 _BUILTIN, _PLUGIN, _SUBTREE, _CUSTOM = 0, 1, 2, 3
 
+#: port values that nodes may share (`_Builder._ports_for`): nothing can change them in place; a `_Pointer`
+#: holds only its key, port name and type
+_IMMUTABLE = frozenset((int, float, str, bool, type(None), _Pointer))
+
 
 def _join(up: Node | None, seg: str) -> str:
     """The path of a node whose parent is `up` (None: `seg` is the whole path)."""
     return seg if up is None else f"{up.path}/{seg}"
+
+
+def _segment(up: Node | None, spec: NodeSpec) -> str:
+    """The path segment of `spec`, one of several children of `up`'s NodeSpec, made now (a SubTree's
+    path names its blackboard; a node class with its own `__init__` is given its path): its
+    `child_labels` label, numbering only among the siblings that share its name (no label made for
+    the others)."""
+    assert up is not None and up._spec is not None  # only children are built without a segment
+    siblings = up._spec.children
+    base = spec.name or (spec.ref if spec.id == "SubTree" and spec.ref else spec.id)
+    same = [c for c in siblings if (c.name or (c.ref if c.id == "SubTree" and c.ref else c.id)) == base]
+    if len(same) < 2:
+        return base
+    return f"{base}#{next(i for i, c in enumerate(same, 1) if c is spec)}"
 
 #: `make_factory`'s result: (name, path, ctx, blackboard, spec, ports, node_id) -> node
 Factory = Callable[..., Node]
@@ -74,6 +93,10 @@ class _Builder:
         self.nodes: list[Node] = []
         self._plans: dict[str, BuildPlan] = {}
         self._port_plans: dict[str, dict[str, Any]] = {}
+        #: (node ID, *ports given) -> the port values of such a node (`_ports_for`)
+        self._port_values: dict[tuple[Any, ...], dict[str, Any]] = {}
+        #: id(parent node) -> {id(child NodeSpec): path segment}, for `segment`
+        self._labels: dict[int, dict[int, str]] = {}
         self._types = registry._types
         self.node = self._make_node_fn()
 
@@ -94,9 +117,11 @@ class _Builder:
         add = nodes.append
         get_plan = plans.get
 
-        def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str) -> Node:
+        def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str | None) -> Node:
             """Build `spec` under `up` (None for the root) as the path segment `seg`: a node's
-            `path` is made from its parent and segment when read (`nodes.base._TreePath`)."""
+            `path` is made from its parent and segment when read (`nodes.base._TreePath`).  `seg`
+            None: one of several children, whose label is made when first read
+            (`nodes.base._ChildSegment`)."""
             sid = spec.id
             plan = get_plan(sid)
             if plan is None:
@@ -106,21 +131,27 @@ class _Builder:
             if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
                 n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
                 n._up = up
-                n._seg = seg
+                if seg is not None:
+                    n._seg = seg
                 n.call = fn  # type: ignore[attr-defined]
             elif kind == _BUILTIN or kind == _CUSTOM:
                 values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
                 # a class with its own __init__ is given its path, as it always was
-                n = make(spec.name or sid, _join(up, seg) if kind == _CUSTOM else None, ctx, bb, spec, values, sid)
+                if kind == _CUSTOM:
+                    n = make(spec.name or sid, _join(up, self.segment(up, spec) if seg is None else seg), ctx, bb, spec,
+                             values, sid)
+                else:
+                    n = make(spec.name or sid, None, ctx, bb, spec, values, sid)
                 n._up = up
-                n._seg = seg
+                if seg is not None:
+                    n._seg = seg
                 if prepare:
                     try:
                         n.prepare(spec)  # type: ignore[attr-defined]
                     except BTError as exc:
                         self.diags.extend(exc.diagnostics)
             elif kind == _SUBTREE:
-                st = self.subtree(spec, bb, up, seg)
+                st = self.subtree(spec, bb, up, self.segment(up, spec) if seg is None else seg)
                 if spec.conditions:
                     self.attach_conditions(st, spec)
                 return st
@@ -135,8 +166,10 @@ class _Builder:
                 if len(children) == 1:  # child_labels' rule for one child, without the call
                     c = children[0]
                     n.children = [node(c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id))]
-                else:
+                elif kind == _CUSTOM:  # not made by `make_factory`: no `_spec` to name its children from
                     n.children = [node(c, bb, n, label) for c, label in zip(children, child_labels(children))]
+                else:
+                    n.children = [node(c, bb, n, None) for c in children]
             return n
 
         return node
@@ -177,6 +210,20 @@ class _Builder:
         plan = self._plans[nt.id] = BuildPlan(kind, make, nt, defaults, fn, prepare)
         return plan
 
+    def segment(self, up: Node | None, spec: NodeSpec) -> str:
+        """The path segment of `spec`, one of several children of `up`, made now (`_segment`); from
+        the second one asked for under one parent on, all of its children's labels at once."""
+        key = id(up)
+        labels = self._labels.get(key)
+        if labels is None:
+            self._labels[key] = {}
+            return _segment(up, spec)
+        if not labels:
+            assert up is not None and up._spec is not None
+            siblings = up._spec.children
+            labels.update({id(c): label for c, label in zip(siblings, child_labels(siblings))})
+        return labels[id(spec)]
+
     # ------------------------------------------------------------------------------------
     def _port_plan(self, nt: NodeType) -> dict[str, Any]:
         """Per node type, once: the default values (constants or pointers) of its ports."""
@@ -194,19 +241,29 @@ class _Builder:
 
     def _ports_for(self, spec: NodeSpec, nt: NodeType) -> dict[str, Any]:
         """The node's port values: its defaults, then each port given, converted (`rules.registered_ports`
-        accepted every one)."""
+        accepted every one).  Nodes of one type with the same ports written the same way get the same
+        values: converted once per build, each node given its own dict of them (when every value is
+        immutable, so that sharing them cannot be seen)."""
+        key = (nt.id, *spec.ports.items())
+        made = self._port_values.get(key)
+        if made is not None:
+            return dict(made)
         values: dict[str, Any] = dict(self._port_plan(nt))
         ports = nt.ports
         for pname, raw in spec.ports.items():
             values[pname] = resolve_port_value(raw, ports[pname], pname)
+        if all(v.__class__ in _IMMUTABLE or isinstance(v, Enum) for v in values.values()):
+            self._port_values[key] = values
+            return dict(values)
         return values
 
     def plugin(self, spec: NodeSpec, nt: NodeType, make: Factory, bb: Blackboard, up: Node | None,
-               seg: str) -> Node:
+               seg: str | None) -> Node:
         values = self._ports_for(spec, nt)
         node: Any = make(spec.name or spec.id, None, self.ctx, bb, spec, None, spec.id)  # a Function* leaf
         node._up = up
-        node._seg = seg
+        if seg is not None:
+            node._seg = seg
         const: dict[str, Any] = {}
         dynamic: list[tuple[str, _Pointer]] = []
         for pname in nt.param_order:

@@ -370,6 +370,37 @@ class _TreePath:
 Node.path = _TreePath()  # type: ignore[assignment]
 
 
+class _ChildSegment:
+    """`Node._seg` of a node the builder made as one of several children without naming it: its
+    label among its siblings (`model.child_labels` of its parent's NodeSpec children), made for all
+    the siblings at once when the first of them is asked (most paths are never read)."""
+
+    def __get__(self, node: "Node | None", owner: type | None = None) -> Any:
+        if node is None:
+            return self
+        up = node._up
+        spec = up._spec if up is not None else None
+        if spec is None:
+            return ""
+        from ..model import child_labels
+        kids = up.children
+        labels = child_labels(spec.children)
+        if len(labels) == len(kids):
+            for kid, label in zip(kids, labels):
+                kid._seg = label
+        else:  # asked while the parent's children are being built: this node's label alone
+            mine = node._spec
+            for c, label in zip(spec.children, labels):
+                if c is mine:
+                    node._seg = label
+                    break
+        seg: str = node.__dict__.get("_seg", "")
+        return seg
+
+
+Node._seg = _ChildSegment()  # type: ignore[assignment]
+
+
 class _Pointer:
     """A port whose value is read from the blackboard at tick time (`port="{key}"`)."""
 
