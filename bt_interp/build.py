@@ -107,9 +107,15 @@ class _Builder:
         return self.node(tree.root, bb, None, tree_id)
 
     def _make_node_fn(self) -> Callable[[NodeSpec, Blackboard, Node | None, str], Node]:
-        """The builder's hot loop, one call per node: a closure with everything bound to locals,
+        """The builder's hot loop, one pass per node: a closure with everything bound to locals,
         everything per node type precomputed in its plan (`_plan`); the rare cases go to the
-        methods below."""
+        methods below.
+
+        It builds with a list of what is still to be built, not by recursion: a SubTree chain 200
+        levels deep would otherwise keep some 400 Python frames open, and calls that cross a
+        boundary of CPython's frame stack map and unmap its next chunk every time (4 ms of system
+        time and 700 page faults for a 10,000-node chain).  Nodes are made in the order the
+        recursion made them (depth first, a parent before its children, children in order)."""
         plans = self._plans
         types = self._types
         ctx = self.ctx
@@ -118,59 +124,81 @@ class _Builder:
         get_plan = plans.get
 
         def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str | None) -> Node:
-            """Build `spec` under `up` (None for the root) as the path segment `seg`: a node's
-            `path` is made from its parent and segment when read (`nodes.base._TreePath`).  `seg`
-            None: one of several children, whose label is made when first read
-            (`nodes.base._ChildSegment`)."""
-            sid = spec.id
-            plan = get_plan(sid)
-            if plan is None:
-                plan = self._plan(types[sid])  # the rules accepted the ID
-            kind, make, nt, defaults, fn, prepare = plan
-            n: Node
-            if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
-                n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
-                n._up = up
-                if seg is not None:
-                    n._seg = seg
-                n.call = fn  # type: ignore[attr-defined]
-            elif kind == _BUILTIN or kind == _CUSTOM:
-                values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
-                # a class with its own __init__ is given its path, as it always was
-                if kind == _CUSTOM:
-                    n = make(spec.name or sid, _join(up, self.segment(up, spec) if seg is None else seg), ctx, bb, spec,
-                             values, sid)
+            """Build `spec` under `up` (None for the root) as the path segment `seg`, and everything
+            below it: a node's `path` is made from its parent and segment when read
+            (`nodes.base._TreePath`).  `seg` None: one of several children, whose label is made when
+            first read (`nodes.base._ChildSegment`)."""
+            top: list[Node] = []
+            # (spec, blackboard, parent, segment, the list the node goes into); below the children
+            # of a node, (None, the node, its children, the SubTree's spec with conditions or None,
+            # None): a node is given its children once they are all built (a node's `path` is kept
+            # only once it has children, `nodes.base._TreePath`), then a SubTree its conditions
+            todo: list[tuple[Any, Any, Any, Any, Any]] = [(spec, bb, up, seg, top)]
+            pop = todo.pop
+            push = todo.append
+            while todo:
+                spec, bb, up, seg, into = pop()
+                if spec is None:
+                    bb.children = up
+                    if seg is not None:
+                        self.attach_conditions(bb, seg)
+                    continue
+                sid = spec.id
+                plan = get_plan(sid)
+                if plan is None:
+                    plan = self._plan(types[sid])  # the rules accepted the ID
+                kind, make, nt, defaults, fn, prepare = plan
+                n: Node
+                if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
+                    n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
+                    n._up = up
+                    if seg is not None:
+                        n._seg = seg
+                    n.call = fn  # type: ignore[attr-defined]
+                elif kind == _BUILTIN or kind == _CUSTOM:
+                    values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
+                    # a class with its own __init__ is given its path, as it always was
+                    if kind == _CUSTOM:
+                        n = make(spec.name or sid, _join(up, self.segment(up, spec) if seg is None else seg), ctx,
+                                 bb, spec, values, sid)
+                    else:
+                        n = make(spec.name or sid, None, ctx, bb, spec, values, sid)
+                    n._up = up
+                    if seg is not None:
+                        n._seg = seg
+                    if prepare:
+                        try:
+                            n.prepare(spec)  # type: ignore[attr-defined]
+                        except BTError as exc:
+                            self.diags.extend(exc.diagnostics)
+                elif kind == _SUBTREE:
+                    st, child_bb, root_spec = self.subtree(spec, bb, up, self.segment(up, spec) if seg is None else seg)
+                    into.append(st)
+                    body: list[Node] = []
+                    push((None, st, body, spec if spec.conditions else None, None))  # conditions after its body
+                    push((root_spec, child_bb, st, root_spec.name or root_spec.id, body))
+                    continue
                 else:
-                    n = make(spec.name or sid, None, ctx, bb, spec, values, sid)
-                n._up = up
-                if seg is not None:
-                    n._seg = seg
-                if prepare:
-                    try:
-                        n.prepare(spec)  # type: ignore[attr-defined]
-                    except BTError as exc:
-                        self.diags.extend(exc.diagnostics)
-            elif kind == _SUBTREE:
-                st = self.subtree(spec, bb, up, self.segment(up, spec) if seg is None else seg)
+                    n = self.plugin(spec, nt, make, bb, up, seg)
+                add(n)
+                n.uid = len(nodes)
                 if spec.conditions:
-                    self.attach_conditions(st, spec)
-                return st
-            else:
-                n = self.plugin(spec, nt, make, bb, up, seg)
-            add(n)
-            n.uid = len(nodes)
-            if spec.conditions:
-                self.attach_conditions(n, spec)
-            children = spec.children
-            if children:
-                if len(children) == 1:  # child_labels' rule for one child, without the call
-                    c = children[0]
-                    n.children = [node(c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id))]
-                elif kind == _CUSTOM:  # not made by `make_factory`: no `_spec` to name its children from
-                    n.children = [node(c, bb, n, label) for c, label in zip(children, child_labels(children))]
-                else:
-                    n.children = [node(c, bb, n, None) for c in children]
-            return n
+                    self.attach_conditions(n, spec)
+                into.append(n)
+                children = spec.children
+                if children:
+                    kids: list[Node] = []
+                    push((None, n, kids, None, None))
+                    if len(children) == 1:  # child_labels' rule for one child, without the call
+                        c = children[0]
+                        push((c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id), kids))
+                    elif kind == _CUSTOM:  # not made by `make_factory`: no `_spec` to name its children from
+                        for c, label in reversed(list(zip(children, child_labels(children)))):
+                            push((c, bb, n, label, kids))
+                    else:
+                        for c in reversed(children):
+                            push((c, bb, n, None, kids))
+            return top[0]
 
         return node
 
@@ -309,7 +337,9 @@ class _Builder:
         made: Node = node
         return made
 
-    def subtree(self, spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str) -> Node:
+    def subtree(self, spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str) -> tuple[Node, Blackboard, NodeSpec]:
+        """The SubTree node of `spec`, its blackboard, and the root of the tree it runs (which the
+        caller builds below it, into its `children`)."""
         ref = spec.ref
         assert ref is not None  # rules.subtree
         tree = self.doc.trees[ref]
@@ -338,9 +368,7 @@ class _Builder:
         node.uid = len(self.nodes)
         root_spec = tree.root
         assert root_spec is not None  # rules.empty_tree
-        node.children = [self.node(root_spec, child_bb, node, root_spec.name or root_spec.id)]
-        result: Node = node
-        return result
+        return node, child_bb, root_spec
 
     def attach_conditions(self, node: Node, spec: NodeSpec) -> None:
         from .conditions import attach
