@@ -111,11 +111,11 @@ class _Builder:
         everything per node type precomputed in its plan (`_plan`); the rare cases go to the
         methods below.
 
-        It builds with a list of what is still to be built, not by recursion: a SubTree chain 200
-        levels deep would otherwise keep some 400 Python frames open, and calls that cross a
-        boundary of CPython's frame stack map and unmap its next chunk every time (4 ms of system
-        time and 700 page faults for a 10,000-node chain).  Nodes are made in the order the
-        recursion made them (depth first, a parent before its children, children in order)."""
+        It builds with a stack of the nodes whose children are being built, not by recursion: a
+        SubTree chain 200 levels deep would otherwise keep some 400 Python frames open, and calls
+        that cross a boundary of CPython's frame stack map and unmap its next chunk every time (4 ms
+        of system time and 700 page faults for a 10,000-node chain).  Nodes are made in the order
+        the recursion made them (depth first, a parent before its children, children in order)."""
         plans = self._plans
         types = self._types
         ctx = self.ctx
@@ -129,75 +129,77 @@ class _Builder:
             (`nodes.base._TreePath`).  `seg` None: one of several children, whose label is made when
             first read (`nodes.base._ChildSegment`)."""
             top: list[Node] = []
-            # (spec, blackboard, parent, segment, the list the node goes into); below the children
-            # of a node, (None, the node, its children, the SubTree's spec with conditions or None,
-            # None): a node is given its children once they are all built (a node's `path` is kept
-            # only once it has children, `nodes.base._TreePath`), then a SubTree its conditions
-            todo: list[tuple[Any, Any, Any, Any, Any]] = [(spec, bb, up, seg, top)]
-            pop = todo.pop
-            push = todo.append
-            while todo:
-                spec, bb, up, seg, into = pop()
-                if spec is None:
-                    bb.children = up
-                    if seg is not None:
-                        self.attach_conditions(bb, seg)
-                    continue
-                sid = spec.id
-                plan = get_plan(sid)
-                if plan is None:
-                    plan = self._plan(types[sid])  # the rules accepted the ID
-                kind, make, nt, defaults, fn, prepare = plan
-                n: Node
-                if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
-                    n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
-                    n._up = up
-                    if seg is not None:
-                        n._seg = seg
-                    n.call = fn  # type: ignore[attr-defined]
-                elif kind == _BUILTIN or kind == _CUSTOM:
-                    values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
-                    # a class with its own __init__ is given its path, as it always was
-                    if kind == _CUSTOM:
-                        n = make(spec.name or sid, _join(up, self.segment(up, spec) if seg is None else seg), ctx,
-                                 bb, spec, values, sid)
+            # one frame per node whose children are being built: (its children's specs, their
+            # segments or None, their blackboard, the node, the list its children go into, the
+            # SubTree spec whose conditions are attached after its body or None).  A node is given
+            # its children once they are all built (a node's `path` is kept only once it has
+            # children, `nodes.base._TreePath`)
+            frames: list[tuple[Any, Any, Any, Any, list[Node], Any]] = [
+                (iter((spec,)), iter((seg,)), bb, up, top, None)]
+            push = frames.append
+            while frames:
+                specs, segs, bb, up, into, post = frames[-1]
+                for spec in specs:
+                    seg = next(segs) if segs is not None else None
+                    sid = spec.id
+                    plan = get_plan(sid)
+                    if plan is None:
+                        plan = self._plan(types[sid])  # the rules accepted the ID
+                    kind, make, nt, defaults, fn, prepare = plan
+                    n: Node
+                    if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
+                        n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
+                        n._up = up
+                        if seg is not None:
+                            n._seg = seg
+                        n.call = fn  # type: ignore[attr-defined]
+                    elif kind == _BUILTIN or kind == _CUSTOM:
+                        values = self._ports_for(spec, nt) if spec.ports else (dict(defaults) if defaults else None)
+                        # a class with its own __init__ is given its path, as it always was
+                        if kind == _CUSTOM:
+                            n = make(spec.name or sid, _join(up, self.segment(up, spec) if seg is None else seg),
+                                     ctx, bb, spec, values, sid)
+                        else:
+                            n = make(spec.name or sid, None, ctx, bb, spec, values, sid)
+                        n._up = up
+                        if seg is not None:
+                            n._seg = seg
+                        if prepare:
+                            try:
+                                n.prepare(spec)  # type: ignore[attr-defined]
+                            except BTError as exc:
+                                self.diags.extend(exc.diagnostics)
+                    elif kind == _SUBTREE:
+                        st, child_bb, root_spec = self.subtree(spec, bb, up,
+                                                               self.segment(up, spec) if seg is None else seg)
+                        into.append(st)
+                        push((iter((root_spec,)), iter((root_spec.name or root_spec.id,)), child_bb, st, [],
+                              spec if spec.conditions else None))
+                        break
                     else:
-                        n = make(spec.name or sid, None, ctx, bb, spec, values, sid)
-                    n._up = up
-                    if seg is not None:
-                        n._seg = seg
-                    if prepare:
-                        try:
-                            n.prepare(spec)  # type: ignore[attr-defined]
-                        except BTError as exc:
-                            self.diags.extend(exc.diagnostics)
-                elif kind == _SUBTREE:
-                    st, child_bb, root_spec = self.subtree(spec, bb, up, self.segment(up, spec) if seg is None else seg)
-                    into.append(st)
-                    body: list[Node] = []
-                    push((None, st, body, spec if spec.conditions else None, None))  # conditions after its body
-                    push((root_spec, child_bb, st, root_spec.name or root_spec.id, body))
-                    continue
-                else:
-                    n = self.plugin(spec, nt, make, bb, up, seg)
-                add(n)
-                n.uid = len(nodes)
-                if spec.conditions:
-                    self.attach_conditions(n, spec)
-                into.append(n)
-                children = spec.children
-                if children:
-                    kids: list[Node] = []
-                    push((None, n, kids, None, None))
-                    if len(children) == 1:  # child_labels' rule for one child, without the call
-                        c = children[0]
-                        push((c, bb, n, c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id), kids))
-                    elif kind == _CUSTOM:  # not made by `make_factory`: no `_spec` to name its children from
-                        for c, label in reversed(list(zip(children, child_labels(children)))):
-                            push((c, bb, n, label, kids))
-                    else:
-                        for c in reversed(children):
-                            push((c, bb, n, None, kids))
+                        n = self.plugin(spec, nt, make, bb, up, seg)
+                    add(n)
+                    n.uid = len(nodes)
+                    if spec.conditions:
+                        self.attach_conditions(n, spec)
+                    into.append(n)
+                    children = spec.children
+                    if children:
+                        if len(children) == 1:  # child_labels' rule for one child, without the call
+                            c = children[0]
+                            labels: Any = iter((c.name or (c.ref if c.id == 'SubTree' and c.ref else c.id),))
+                        elif kind == _CUSTOM:  # not made by `make_factory`: no `_spec` to name its children from
+                            labels = iter(child_labels(children))
+                        else:
+                            labels = None
+                        push((iter(children), labels, bb, n, [], None))
+                        break
+                else:  # every child of `up` built
+                    frames.pop()
+                    if into is not top:
+                        up.children = into
+                        if post is not None:  # a SubTree's conditions, after its body, as the recursion did
+                            self.attach_conditions(up, post)
             return top[0]
 
         return node
