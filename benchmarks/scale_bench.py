@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/scale_bench.py --sizes 100 1000 --shape wide --rounds 5
     .venv/bin/python benchmarks/scale_bench.py --json out.json
     .venv/bin/python benchmarks/scale_bench.py --stages chain 10000 --rounds 25   # where loads spends it
+    .venv/bin/python benchmarks/scale_bench.py --cpu ...          # loads timed in CPU time (shared machine)
 
 Shapes (every file is BT.CPP v4 XML that both implementations load, built-in leaves only except
 for `legs`):
@@ -173,7 +174,9 @@ def child_mem(impl: str, shape: str, path: str) -> dict:
 
 
 def child_time(impls: list[str], shape: str, path: str, nodes: int, rounds: int,
-               round_seconds: float) -> dict:
+               round_seconds: float, cpu: bool = False) -> dict:
+    """Load times (ms, wall clock, or with `cpu` this process's CPU time) and tick times."""
+    clock = time.process_time if cpu else time.perf_counter
     text = Path(path).read_text()
     loaders = {impl: _loader(impl, shape, text) for impl in impls}
     load_ms: dict[str, list[float]] = {impl: [] for impl in impls}
@@ -182,9 +185,9 @@ def child_time(impls: list[str], shape: str, path: str, nodes: int, rounds: int,
     for _ in range(rounds):
         for impl in impls:
             gc.collect()
-            t0 = time.perf_counter()
+            t0 = clock()
             tree = loaders[impl]()
-            load_ms[impl].append((time.perf_counter() - t0) * 1e3)
+            load_ms[impl].append((clock() - t0) * 1e3)
             del tree
     out = {impl: {"load_ms": statistics.median(load_ms[impl]), "load_rounds_ms": load_ms[impl]}
            for impl in impls}
@@ -199,9 +202,11 @@ def child_time(impls: list[str], shape: str, path: str, nodes: int, rounds: int,
     return out
 
 
-def stages(shape: str, n: int, rounds: int) -> list[tuple[str, float]]:
+def stages(shape: str, n: int, rounds: int, cpu: bool = False) -> list[tuple[str, float]]:
     """Where `loads` spends its time: its stages timed apart, interleaved with BT.CPP's load,
-    the fastest of `rounds` each (ms), in this process."""
+    the fastest of `rounds` each (ms; wall clock, or with `cpu` this process's CPU time), in
+    this process."""
+    clock = time.process_time if cpu else time.perf_counter
     import behaviortreepy  # noqa: F401
     import inspect
 
@@ -241,9 +246,9 @@ def stages(shape: str, n: int, rounds: int) -> list[tuple[str, float]]:
     for _ in range(rounds):
         for k, fn in fns.items():
             gc.collect()
-            t0 = time.perf_counter()
+            t0 = clock()
             r = fn()
-            times[k].append((time.perf_counter() - t0) * 1e3)
+            times[k].append((clock() - t0) * 1e3)
             del r
     return [(k, min(v)) for k, v in times.items()]
 
@@ -291,8 +296,9 @@ def measure(case: Case, args, workdir: str, log) -> dict:
             live.append(impl)
     if live:
         rounds = args.rounds if case.nodes < 100_000 else max(3, args.rounds // 2)
-        got, err = _run_child(["--child-time", ",".join(live), case.shape, path, str(case.nodes),
-                               str(rounds), str(args.round_seconds)], args.mem_limit_gb, args.timeout)
+        got, err = _run_child([*(["--cpu"] if getattr(args, "cpu", False) else []), "--child-time", ",".join(live), case.shape,
+                               path, str(case.nodes), str(rounds), str(args.round_seconds)],
+                              args.mem_limit_gb, args.timeout)
         for impl in live:
             if got is None:
                 res["impl"][impl]["error"] = f"timing: {err}"
@@ -376,6 +382,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="address-space limit of each child (0: none)")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per child")
     ap.add_argument("--json", metavar="OUT")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time loads in the process's CPU time (time.process_time), not wall time: on a "
+                         "shared machine it leaves out the time spent waiting for a core")
     ap.add_argument("--stages", nargs=2, metavar=("SHAPE", "NODES"),
                     help="only: the stages of bt_interp's load of one case (fastest of --rounds)")
     ap.add_argument("--child-mem", nargs=3, metavar=("IMPL", "SHAPE", "FILE"), help=argparse.SUPPRESS)
@@ -388,14 +397,15 @@ def main(argv: list[str] | None = None) -> int:
             out = child_mem(*args.child_mem)
         else:
             impls, shape, path, nodes, rounds, round_s = args.child_time
-            out = child_time(impls.split(","), shape, path, int(nodes), int(rounds), float(round_s))
+            out = child_time(impls.split(","), shape, path, int(nodes), int(rounds), float(round_s), args.cpu)
         print(json.dumps(out))
         return 0
 
     if args.stages:
-        got = stages(args.stages[0], int(args.stages[1]), args.rounds)
+        got = stages(args.stages[0], int(args.stages[1]), args.rounds, args.cpu)
         ref = got[0][1]
-        print(f"# {args.stages[0]} {int(args.stages[1]):,} nodes, fastest of {args.rounds}; uptime: "
+        print(f"# {args.stages[0]} {int(args.stages[1]):,} nodes, fastest of {args.rounds}"
+              f"{' (CPU time)' if args.cpu else ''}; uptime: "
               f"{subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
         print(common.fmt_table(["stage", "ms", "vs BT.CPP"],
                                [[k, f"{v:.2f}", f"{v / ref:.2f}x"] for k, v in got], left=(0,)))
@@ -404,8 +414,8 @@ def main(argv: list[str] | None = None) -> int:
     info = common.machine()
     print(f"# scale_bench {info['date']}  {info['cpu']}  {info['cores']} cores  Python {info['python']}")
     print(f"# uptime: {subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
-    print(f"# load: median of {args.rounds} rounds ({max(3, args.rounds // 2)} at 100k); memory: one load in "
-          f"a fresh process each; ratios bt_interp / BT.CPP")
+    print(f"# load: median of {args.rounds} rounds ({max(3, args.rounds // 2)} at 100k)"
+          f"{', CPU time' if args.cpu else ''}; memory: one load in a fresh process each; ratios bt_interp / BT.CPP")
     results = []
     log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
     with tempfile.TemporaryDirectory(prefix="scale_bench_") as workdir:

@@ -369,3 +369,23 @@ def test_scale_bench_stages_time_each_part_of_loads():
     assert list(got)[:2] == ["BT.CPP create_tree_from_text", "bt_interp loads"]
     assert "  reader (formats.parse_with_shapes)" in got and any(k.startswith("  build_tree") for k in got)
     assert all(v > 0 for v in got.values())
+
+
+@needs_bt_interp
+def test_scale_child_times_loads_in_cpu_time_when_asked(tmp_path, monkeypatch):
+    import time
+
+    import scale_bench
+
+    case = scale_bench.wide(100)
+    path = tmp_path / "wide.xml"
+    path.write_text(case.text)
+    calls = []
+    real = time.process_time
+    monkeypatch.setattr(time, "process_time", lambda: calls.append(1) or real())
+    out = scale_bench.child_time(["bt_interp"], "wide", str(path), case.nodes, 2, 0.01, cpu=True)
+    assert len(out["bt_interp"]["load_rounds_ms"]) == 2
+    assert len(calls) == 4  # the two timed loads, start and end, on the CPU clock
+    calls.clear()
+    scale_bench.child_time(["bt_interp"], "wide", str(path), case.nodes, 2, 0.01)
+    assert calls == []
