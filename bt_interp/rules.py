@@ -414,20 +414,26 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
                 children = spec.children
                 if children:
                     nxt += children
-                # the common cases, without a call: a registered node type without class rules,
-                # a node without conditions, its child count right, and either no ports given (and
-                # none required) or the same ports and values as a node of its type already accepted
+                # the common cases, with no call or one: a registered node type, a node without
+                # conditions, its child count right, and either no ports given (and none required:
+                # only a class rule can still say something) or, for a type without class rules, the
+                # same ports and values as a node of its type already accepted (or only its ports checked)
                 lim = simple_get(sid)
                 if lim is not None and not spec.conditions and lim[0] <= len(children) <= lim[1]:
                     ports = spec.ports
                     if not ports:
                         if not lim[2]:
+                            hook = lim[4]
+                            if hook is not None:  # what check_node adds here: the class's rule alone
+                                found += hook(spec, cx.compile_script)
                             continue
-                    else:
+                    elif lim[4] is None:
                         key = (sid, *ports.items())
                         if key in accepted_ports:
                             continue
-                        more = check_node(cx, spec)
+                        # what check_node adds here: the child count holds and there are no class
+                        # rules or conditions, so only the ports can be wrong
+                        more = registered_ports(cx, spec, lim[3])
                         if more:
                             found += more
                         else:  # registered_ports depends only on the type and the ports given
@@ -450,16 +456,17 @@ def _file_order(d: Diagnostic) -> tuple[int, int]:
     return (loc.line or 0, loc.col or 0) if loc is not None else (0, 0)
 
 
-def _simple_types(registry: Registry) -> dict[str, tuple[int, float, bool]]:
-    """The registered node types whose nodes only the child count and port rules concern (no class
-    rules, not SubTree): (fewest children, most children or infinity, whether a port is required),
-    a few microseconds per type."""
-    out: dict[str, tuple[int, float, bool]] = {}
+def _simple_types(registry: Registry) -> dict[str, tuple[int, float, bool, NodeType, Any]]:
+    """The registered node types (not SubTree) whose nodes only the child count, the port rules
+    and their class's own rule concern: (fewest children, most children or infinity, whether a
+    port is required, the type, its class's `check_spec` or None), a few microseconds per type."""
+    out: dict[str, tuple[int, float, bool, NodeType, Any]] = {}
     for nid, nt in registry._types.items():
-        if nid == "SubTree" or (nt.cls is not None and getattr(nt.cls, "check_spec", None) is not None):
+        if nid == "SubTree":
             continue
+        hook = getattr(nt.cls, "check_spec", None) if nt.cls is not None else None
         hi = float("inf") if nt.max_children is None else nt.max_children
-        out[nid] = (nt.min_children, hi, any(p.required for p in nt.ports.values()))
+        out[nid] = (nt.min_children, hi, any(p.required for p in nt.ports.values()), nt, hook)
     return out
 
 
