@@ -69,17 +69,26 @@ HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "sa
 
 
 # ---- helpers ---------------------------------------------------------------------------
-def _command(bb, node, fn, *args, **kwargs) -> bool:
-    """Give a motion command and record who gave it; True when the vehicle reports that
-    command failed (refused, or not acknowledged in time): the action then fails."""
-    bb[OWNER] = node.path
+# Every condition runs on every tick, so the helpers read each blackboard entry once per call,
+# write an entry only when its value changes, and keep what is computed from the plan (the
+# target waypoint, whether the plan is complete) until the next blackboard write: the tree's
+# blackboards share one write counter, `Blackboard.version`, and a value computed while the
+# counter stood at n stays right for as long as it stands at n.  (The plan is replaced, never
+# changed in place: `_set_plan` writes a new list.)
+def _command(bb, me: str, fn, *args, **kwargs) -> bool:
+    """Give a motion command as the node whose path is `me` and record who gave it (the entry is
+    written only when the owner changes); True when the vehicle reports that command failed
+    (refused, or not acknowledged in time): the action then fails."""
+    if bb.get(OWNER) != me:
+        bb[OWNER] = me
     fn(*args, **kwargs)
     return _failed(fn.__self__, fn.__name__) if hasattr(fn, "__self__") else False
 
 
-def _release(bb, node, vehicle) -> None:
-    """A motion action stopped without finishing: hold, unless another node has taken over."""
-    if bb.get(OWNER) == node.path:
+def _release(bb, me: str, vehicle) -> None:
+    """A motion action (the node whose path is `me`) stopped without finishing: hold, unless
+    another node has taken over."""
+    if bb.get(OWNER) == me:
         bb[OWNER] = None
         vehicle.hold()
 
@@ -105,19 +114,39 @@ def _plan(bb) -> tuple[list, int]:
     return list(bb.get(WAYPOINTS) or ()), int(bb.get(INDEX, 0) or 0)
 
 
+#: the last `_target` and `_complete` answers: (the tree's write counter, its value then, answer)
+_TARGET: list = [None]
+_COMPLETE: list = [None]
+
+
 def _target(bb) -> tuple[float, float] | None:
+    version = getattr(bb, "version", None)  # None: not a bt_interp Blackboard (a dict): no cache
+    hit = _TARGET[0]
+    if hit is not None and hit[0] is version and hit[1] == version[0]:
+        return hit[2]
     wps, i = _plan(bb)
+    t = None
     if i < len(wps):
         x, y = wps[i][0], wps[i][1]
-        return float(x), float(y)
-    return None
+        t = float(x), float(y)
+    if version is not None:
+        _TARGET[0] = (version, version[0], t)
+    return t
 
 
 def _complete(bb) -> bool:
+    version = getattr(bb, "version", None)
+    hit = _COMPLETE[0]
+    if hit is not None and hit[0] is version and hit[1] == version[0]:
+        return hit[2]
     if bb.get(SURFACE_COMMANDED, False):
-        return True
-    wps, i = _plan(bb)
-    return i >= len(wps)
+        done = True
+    else:
+        wps, i = _plan(bb)
+        done = i >= len(wps)
+    if version is not None:
+        _COMPLETE[0] = (version, version[0], done)
+    return done
 
 
 def _set_plan(bb, waypoints) -> None:
@@ -171,14 +200,19 @@ def _param(bb, key: str):
     return HEALTH_DEFAULTS[key] if v is None else v
 
 
+def _lock_required(bb):
+    """`bottom_lock_required` (a string from a file: false/0/no/off are false)."""
+    required = _param(bb, "bottom_lock_required")
+    if isinstance(required, str):
+        required = required.strip().lower() not in ("false", "0", "no", "off")
+    return required
+
+
 def _lock_lost_for(vehicle, bb, clock) -> float | None:
     """Seconds the altimeter has been without bottom lock while submerged; None while it has a
     reading, at the surface, or when the mission does not require the lock.  Keeps the time the
     lock was lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
-    required = _param(bb, "bottom_lock_required")
-    if isinstance(required, str):
-        required = required.strip().lower() not in ("false", "0", "no", "off")
-    if vehicle.at_surface or vehicle.altitude is not None or not required:
+    if vehicle.at_surface or vehicle.altitude is not None or not _lock_required(bb):
         if bb.get(LOCK_LOST_AT) is not None:
             bb[LOCK_LOST_AT] = None
         return None
@@ -214,18 +248,19 @@ def climb_to_safe_depth(vehicle, blackboard, node):
     """Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower
     vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay
     halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."""
+    me = node.path  # once: a leaf builds its path on each read
     depth = vehicle.depth
     safe_depth = float(_param(blackboard, "safe_depth"))
     target = safe_depth if depth is None else min(float(depth), safe_depth)
     try:
-        if _command(blackboard, node, vehicle.hold):
+        if _command(blackboard, me, vehicle.hold):
             return False
         while True:
-            if _command(blackboard, node, vehicle.go_to_depth, target):
+            if _command(blackboard, me, vehicle.go_to_depth, target):
                 return False
             yield
     finally:
-        _release(blackboard, node, vehicle)
+        _release(blackboard, me, vehicle)
 
 
 def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
@@ -263,33 +298,35 @@ def drop_weight(vehicle):
 def go_to_surface(vehicle, blackboard, node):
     """Rise to the surface; done at the surface.  A queued operator surface command is
     served by this (the mission is then complete: `surface_commanded`)."""
+    me = node.path  # once: a leaf builds its path on each read
     if vehicle.has_message("surface"):
         vehicle.pop_message("surface")
         blackboard[SURFACE_COMMANDED] = True
     done = False
     try:
         while not vehicle.at_surface:
-            if _command(blackboard, node, vehicle.surface):
+            if _command(blackboard, me, vehicle.surface):
                 return False
             yield
         done = True
         return True
     finally:
         if not done and not vehicle.at_surface:
-            _release(blackboard, node, vehicle)
+            _release(blackboard, me, vehicle)
 
 
 def wait_for_recovery(vehicle, blackboard, node):
     """Stay at the surface until picked up: never finishes (the operator ends the run)."""
+    me = node.path  # once: a leaf builds its path on each read
     try:
         while True:
             if vehicle.at_surface:
-                _command(blackboard, node, vehicle.hold)
+                _command(blackboard, me, vehicle.hold)
             else:
-                _command(blackboard, node, vehicle.surface)
+                _command(blackboard, me, vehicle.surface)
             yield
     finally:
-        _release(blackboard, node, vehicle)
+        _release(blackboard, me, vehicle)
 
 
 def path_obstacle_free(vehicle, blackboard) -> bool:
@@ -302,6 +339,7 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
                     tolerance: float = "{waypoint_tolerance}"):
     """Side-step `clearance` m perpendicular to the heading, on the side of the target
     waypoint (right when it is dead ahead), then hand back to the mission."""
+    me = node.path  # once: a leaf builds its path on each read
     detour = blackboard.get(DETOUR)
     if detour is None:
         h = vehicle.heading
@@ -316,7 +354,7 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
     done = False
     try:
         while vehicle.distance_to(*detour) > tolerance:
-            if _command(blackboard, node, vehicle.go_to, detour[0], detour[1]):
+            if _command(blackboard, me, vehicle.go_to, detour[0], detour[1]):
                 return False
             yield
         done = True
@@ -324,7 +362,7 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
     finally:
         blackboard[DETOUR] = None
         if not done:
-            _release(blackboard, node, vehicle)
+            _release(blackboard, me, vehicle)
 
 
 # =========================================================================================
@@ -343,6 +381,7 @@ def away_from_ship(vehicle, ship: list[float] = "{ship}", stand_off: float = "{s
 def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand_off: float = "{stand_off}",
                   margin: float = 10.0):
     """Transit radially away from the ship, at the current depth, to stand_off + margin (m)."""
+    me = node.path  # once: a leaf builds its path on each read
     sx, sy = float(ship[0]), float(ship[1])
     goal = stand_off + margin
     bx, by = vehicle.x - sx, vehicle.y - sy
@@ -354,14 +393,14 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
     done = False
     try:
         while vehicle.distance_to(sx, sy) < goal:
-            if _command(blackboard, node, vehicle.go_to, *aim):
+            if _command(blackboard, me, vehicle.go_to, *aim):
                 return False
             yield
         done = True
         return True
     finally:
         if not done:
-            _release(blackboard, node, vehicle)
+            _release(blackboard, me, vehicle)
 
 
 def go_command_received(blackboard) -> bool:
@@ -370,6 +409,7 @@ def go_command_received(blackboard) -> bool:
 
 
 def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool = False):
+    me = node.path  # once: a leaf builds its path on each read
     done = False
     try:
         while True:
@@ -379,12 +419,12 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
                 done = True
                 return True
             move = vehicle.surface if at_surface and not vehicle.at_surface else vehicle.hold
-            if _command(blackboard, node, move):
+            if _command(blackboard, me, move):
                 return False
             yield
     finally:
         if not done:
-            _release(blackboard, node, vehicle)
+            _release(blackboard, me, vehicle)
 
 
 def wait_for_go(vehicle, blackboard, node):
@@ -435,17 +475,18 @@ def at_target_depth(vehicle, blackboard, tolerance: float = "{depth_tolerance}")
 def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance}"):
     """Go to the target depth (or altitude), diving on the way to the target waypoint
     (an AUV needs way on to dive); loiter down when there is no waypoint."""
+    me = node.path  # once: a leaf builds its path on each read
     mode, target = _vertical(blackboard)
     done = False
     try:
         while not _at_vertical(vehicle, mode, target, tolerance):
             wp = _target(blackboard)
             if wp is not None:
-                failed = _command(blackboard, node, vehicle.go_to, wp[0], wp[1], **{mode: target})
+                failed = _command(blackboard, me, vehicle.go_to, wp[0], wp[1], **{mode: target})
             elif mode == "altitude":
-                failed = _command(blackboard, node, vehicle.go_to_altitude, target)
+                failed = _command(blackboard, me, vehicle.go_to_altitude, target)
             else:
-                failed = _command(blackboard, node, vehicle.go_to_depth, target)
+                failed = _command(blackboard, me, vehicle.go_to_depth, target)
             if failed:
                 return False
             yield
@@ -454,7 +495,7 @@ def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance
     finally:
         # halted at the target level (AtTargetDepth turned true): the next action takes over
         if not done and not _at_vertical(vehicle, mode, target, tolerance):
-            _release(blackboard, node, vehicle)
+            _release(blackboard, me, vehicle)
 
 
 def wait_for_continue(vehicle, blackboard, node):
@@ -518,7 +559,9 @@ def at_target_waypoint(vehicle, blackboard, tolerance: float = "{waypoint_tolera
 def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
     """Steer to the target waypoint at the mission's depth or altitude (following the plan
     as it changes); done within tolerance (m).  Fails when there is no target."""
+    me = node.path  # once: a leaf builds its path on each read
     mode, level = _vertical(blackboard)
+    vertical = {mode: level}
     reached = False
     try:
         while True:
@@ -528,7 +571,7 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             if vehicle.distance_to(*t) <= tolerance:
                 reached = True
                 return True
-            if _command(blackboard, node, vehicle.go_to, t[0], t[1], **{mode: level}):
+            if _command(blackboard, me, vehicle.go_to, t[0], t[1], **vertical):
                 return False
             yield
     finally:
@@ -536,7 +579,7 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
         if not reached:
             t = _target(blackboard)
             if t is None or vehicle.distance_to(*t) > tolerance:
-                _release(blackboard, node, vehicle)
+                _release(blackboard, me, vehicle)
 
 
 def update_target_waypoint(blackboard):
