@@ -2,7 +2,13 @@
 at least 2,000x real time at a 10 Hz tick, tracing on), measured in one run with and without
 the JSON Lines trace, and the simulator alone with its scripted pilot as the peer.
 
-    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME]
+    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split]
+
+``--split`` also says where a mission's time goes, in process (`time.perf_counter` around the
+calls, so about 0.1 us a call is the timers' own): load (scenario, tree, plugins), the tree's
+ticks (`Tree.tick`), the simulator's steps (`Simulator.step`) and the rest of the run loop
+(`runner._loop`'s own per-tick work, trace samples, simulator events, the summary); for the
+pilot, its ticks and the same simulator steps.
 """
 
 from __future__ import annotations
@@ -53,10 +59,95 @@ def pilot_run(scenario: str) -> tuple[float, float, float]:
     return sim.time, time.perf_counter() - t0, time.process_time() - c0
 
 
+class _Timed:
+    """Adds the wall time of every call of `cls.name` to `self.seconds` while installed."""
+
+    def __init__(self, cls, name: str):
+        self.cls, self.name, self.seconds, self.calls = cls, name, 0.0, 0
+        self.orig = cls.__dict__[name]
+
+    def __enter__(self) -> "_Timed":
+        orig, pc = self.orig, time.perf_counter
+
+        def timed(*args, **kwargs):
+            t = pc()
+            try:
+                return orig(*args, **kwargs)
+            finally:
+                self.seconds += pc() - t
+                self.calls += 1
+        setattr(self.cls, self.name, timed)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        setattr(self.cls, self.name, self.orig)
+
+
+def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
+    """One tree mission's wall time split into load, tree ticks, simulator steps and the rest."""
+    from bt_interp.tree import Tree
+    reg = make_registry()
+    path = None
+    if trace:
+        fd, path = tempfile.mkstemp(suffix=".jsonl")
+        os.close(fd)
+    marks: dict[str, float] = {}
+    gc.collect()
+    gc.freeze()
+    try:
+        with _Timed(Tree, "tick") as tick, _Timed(Simulator, "step") as step:
+            t0 = time.perf_counter()
+            res = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=path, rate=10.0), registry=reg,
+                           on_tree=lambda _tree: marks.setdefault("loaded", time.perf_counter()))
+            total = time.perf_counter() - t0
+    finally:
+        gc.unfreeze()
+        if path:
+            os.unlink(path)
+    load = marks["loaded"] - t0
+    return {"total": total, "load": load, "tick": tick.seconds, "step": step.seconds,
+            "loop": total - load - tick.seconds - step.seconds, "ticks": res.ticks, "steps": step.calls}
+
+
+def split_pilot_run(scenario: str) -> dict[str, float]:
+    from bt_interp.backends.sim.pilot import ScriptedPilot
+    t0 = time.perf_counter()
+    sim = Simulator(load_scenario(scenario), seed=1)
+    load = time.perf_counter() - t0
+    with _Timed(ScriptedPilot, "tick") as tick, _Timed(Simulator, "step") as step:
+        t1 = time.perf_counter()
+        fly(sim, rate=10.0)
+        flown = time.perf_counter() - t1
+    return {"total": load + flown, "load": load, "tick": tick.seconds, "step": step.seconds,
+            "loop": flown - tick.seconds - step.seconds, "ticks": tick.calls, "steps": step.calls}
+
+
+def print_split(scenario: str, repeat: int) -> None:
+    rows: dict[str, list[dict[str, float]]] = {"tree, trace on": [], "tree, trace off": [],
+                                               "scripted pilot (no tree)": []}
+    for _ in range(repeat):  # interleaved, as the rates above
+        rows["tree, trace on"].append(split_tree_run(scenario, True))
+        rows["tree, trace off"].append(split_tree_run(scenario, False))
+        rows["scripted pilot (no tree)"].append(split_pilot_run(scenario))
+    print(f"# split of one mission (wall seconds, median of {repeat}; perf_counter around the calls, in process)")
+    print("# load: scenario + tree + plugins; tick: Tree.tick (pilot: ScriptedPilot.tick); step: Simulator.step;")
+    print("# loop: the rest of the run loop (runner._loop's per-tick work, trace samples and events, the summary)")
+    cols = ("total", "load", "tick", "step", "loop")
+    print(f"{'run':28} " + " ".join(f"{c:>8}" for c in cols) + f" {'us/tick':>8} {'us/step':>8} {'ticks':>7}")
+    for name, runs in rows.items():
+        med = {c: statistics.median(r[c] for r in runs) for c in (*cols, "ticks", "steps")}
+        per_tick = med["tick"] / med["ticks"] * 1e6 if med["ticks"] else 0.0
+        per_step = med["step"] / med["steps"] * 1e6 if med["steps"] else 0.0
+        print(f"{name:28} " + " ".join(f"{med[c]:8.3f}" for c in cols)
+              + f" {per_tick:8.1f} {per_step:8.1f} {int(med['ticks']):7d}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="nominal")
+    ap.add_argument("--split", action="store_true",
+                    help="also split a mission's time into load, tree ticks, simulator steps and the run loop")
     args = ap.parse_args(argv)
     rows: dict[str, list] = {"tree, trace on": [], "tree, trace off": [], "scripted pilot (no tree)": []}
     outcome = None
@@ -77,6 +168,8 @@ def main(argv=None) -> int:
         print(f"{name:28} {m:12,.0f} {m / peer:8.2f}x {mc:11,.0f} {mc / peer_cpu:12.2f}x")
     on = statistics.median(r[0] for r in rows["tree, trace on"])
     print(f"target: >= 2,000x real time with tracing on: {on:,.0f}x ({'met' if on >= 2000 else 'NOT met'})")
+    if args.split:
+        print_split(args.scenario, args.repeat)
     return 0
 
 

@@ -46,13 +46,15 @@ class AbortWatch:
                                 "tick": self.tree.tick_count, "detectable_time": None, "detectable_tick": None})
 
     def chain(self, on_tick: Callable[[Any, Any], Any] | None) -> Callable[[Any, Any], None]:
+        if on_tick is None:
+            return self.on_tick  # the run loop's per-tick hook: no frame between
+
         def hook(tree: Any, status: Any) -> None:
             self.on_tick(tree)
-            if on_tick is not None:
-                on_tick(tree, status)
+            on_tick(tree, status)
         return hook
 
-    def on_tick(self, tree: Any) -> None:
+    def on_tick(self, tree: Any, _status: Any = None) -> None:
         det = getattr(self.sim, "detections", None)
         if det is not None and len(det) > self._seen_detections:
             for d in det[self._seen_detections:]:

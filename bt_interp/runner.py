@@ -347,24 +347,27 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
     s = RUNNING
     n = 0
     pending = watch.pending if watch is not None else None
+    # what stays the same for the whole run, looked up once (the loop runs every tick)
+    tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
+    sampling = sim is not None and trace is not None and hasattr(sim, "sample")
     try:
         while True:
-            s = tree.tick()
+            s = tick()
             n += 1
             if pending:
                 watch.flush()
             if on_tick is not None:
                 on_tick(tree, s)
-            if sim is not None and trace is not None and hasattr(sim, "sample") and clock.now() >= next_sample:
-                trace.record({"type": "sample", "tick": n, **sim.sample()})
+            if sampling and clock.now() >= next_sample:
+                trace.record({"type": "sample", "tick": n, **sim.sample()})  # type: ignore[union-attr]
                 next_sample = clock.now() + opts.sample_every
             if s is not RUNNING:
                 break
-            if opts.ticks is not None and n >= opts.ticks:
+            if max_ticks is not None and n >= max_ticks:
                 outcome = "tick limit"
                 break
             if sim is not None:
-                aborted = bool(tree.blackboard.get(ABORT_KEY, False))
+                aborted = bool(blackboard.get(ABORT_KEY, False))
                 if aborted and getattr(sim.vehicle, "at_surface", False):
                     surfaced_since = clock.now() if surfaced_since is None else surfaced_since
                     if clock.now() - surfaced_since >= opts.surface_hold:
@@ -377,7 +380,7 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
                     break
             if pacer is not None:
                 pacer.wait(clock.now() + period)
-            clock.sleep(period)
+            sleep(period)
     except KeyboardInterrupt:
         tree.halt()
         outcome = "interrupted"

@@ -82,7 +82,8 @@ def _command(bb, me: str, fn, *args, **kwargs) -> bool:
     if bb.get(OWNER) != me:
         bb[OWNER] = me
     fn(*args, **kwargs)
-    return _failed(fn.__self__, fn.__name__) if hasattr(fn, "__self__") else False
+    vehicle = getattr(fn, "__self__", None)
+    return vehicle is not None and _failed(vehicle, fn.__name__)
 
 
 def _release(bb, me: str, vehicle) -> None:

@@ -184,14 +184,17 @@ class OperatorMessage:
         self.delivered = False
         self.label = f"{self.kind} #{index + 1}"
 
-    def poll(self, sim: SimulatorView) -> None:
+    def poll(self, sim: SimulatorView) -> bool:
+        """Send when due; True once the message is done with (delivered, or sent `max_sends`
+        times): polling it again would never send it (the simulator stops polling it)."""
         if self.delivered or self.sends >= self.max_sends:
-            return
+            return True
         if self.next_send is None:
             if self.trigger.poll(sim):
                 self.send(sim)
         elif sim.time >= self.next_send - EPS:
             self.send(sim)
+        return False
 
     def send(self, sim: SimulatorView) -> None:
         self.sends += 1

@@ -92,6 +92,8 @@ class Simulator:
         comms = data.get("comms", {})
         self.links = {name: Link(name, comms.get(name, {}), LINK_DEFAULTS[name]) for name in LINK_DEFAULTS}
         self.operator = [OperatorMessage(i, m) for i, m in enumerate(data.get("messages", []))]
+        #: the operator messages still to be polled (not yet delivered, sends left), in order
+        self._unsent = list(self.operator)
         self.faults = [Fault(i, f) for i, f in enumerate(data.get("faults", []))]
         self._in_flight: list[tuple[float, OperatorMessage, float]] = []
         self.delivered_kinds: set[str] = set()
@@ -130,6 +132,7 @@ class Simulator:
         self._actuator_ok = True
         self._can_ascend = True
         self._can_descend = True
+        self._altimeter_ok = True
         sensing = data.get("sensing", {})
         self.fault_sensors = sensors_from(sensing)
         self.nav = Navigation(sensing["navigation"], self.rng) if "navigation" in sensing else None
@@ -261,8 +264,6 @@ class Simulator:
 
     def _update_sensors(self, seabed: float | None = None) -> None:
         v, p = self.vehicle, self.params
-        if not hasattr(self, "_altimeter_ok"):
-            self._altimeter_ok = True
         if seabed is None:
             seabed = self.world.seabed(v._x, v._y)
         true_alt = seabed - v._depth
@@ -283,8 +284,14 @@ class Simulator:
                 changed = True
         if changed:
             self._apply_faults()
-        for m in self.operator:
-            m.poll(self)
+        unsent = self._unsent
+        if unsent:
+            finished = False
+            for m in unsent:
+                if m.poll(self):
+                    finished = True
+            if finished:  # done with: never polled again (the others keep their order)
+                self._unsent = [m for m in unsent if not (m.delivered or m.sends >= m.max_sends)]
 
         # -- horizontal set-points
         x, y, psi, u = v._x, v._y, v._heading, v._speed
@@ -425,7 +432,8 @@ class Simulator:
                 self._harm("collision")
         else:
             o = None
-        self._sense()
+        if self.fault_sensors or self.faults or self._harm_faults:
+            self._sense()
         self._measure(seabed, o is not None)
         a = w.anomaly_spec
         if a is not None:

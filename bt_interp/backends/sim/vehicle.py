@@ -112,6 +112,11 @@ class SimVehicle:
         self.v_mode = DEPTH
         self.v_target = self._depth
         self._last_command: tuple[Any, ...] | None = None
+        #: go_to's arguments as given last, and the command `_log` held after them: a go_to
+        #: repeated with equal arguments while that is still the last command logs nothing
+        #: new, so it skips building the command (a tree repeats its go_to every tick)
+        self._go_to_args: tuple[Any, ...] | None = None
+        self._go_to_command: tuple[Any, ...] | None = None
         self._armed = True
         self._mode: str | None = None
         self._failures: dict[str, str] = {}
@@ -244,7 +249,10 @@ class SimVehicle:
               speed: float | None = None) -> None:
         if depth is not None and altitude is not None:
             raise ValueError("go_to: give depth or altitude, not both")
-        self._log("go_to", float(x), float(y), depth=depth, altitude=altitude, speed=speed)
+        given = (x, y, depth, altitude, speed)
+        if given != self._go_to_args or self._last_command is not self._go_to_command:
+            self._log("go_to", float(x), float(y), depth=depth, altitude=altitude, speed=speed)
+            self._go_to_args, self._go_to_command = given, self._last_command
         self.h_mode = GOTO
         self.goal = (float(x), float(y))
         s = self.cruise_speed if speed is None else float(speed)
