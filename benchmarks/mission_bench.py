@@ -109,29 +109,53 @@ def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
             "loop": total - load - tick.seconds - step.seconds, "ticks": res.ticks, "steps": step.calls}
 
 
-def split_pilot_run(scenario: str) -> dict[str, float]:
+def split_pilot_run(scenario: str, tree_between: bool = False) -> dict[str, float]:
+    """The pilot's mission split as the tree's.  `tree_between`: after each pilot tick, also tick
+    the mission tree of another, never-stepped simulator (its ticks are left out of every column):
+    the pilot's simulator then steps as slowly as the tree run's, because a tree's tick leaves
+    the CPU caches cold for the step that follows, whatever the tree commanded."""
+    from bt_interp.api import load as load_tree
     from bt_interp.backends.sim.pilot import ScriptedPilot
+    from bt_interp.tree import Tree
     t0 = time.perf_counter()
     sim = Simulator(load_scenario(scenario), seed=1)
     load = time.perf_counter() - t0
-    with _Timed(ScriptedPilot, "tick") as tick, _Timed(Simulator, "step") as step:
+    other = None
+    if tree_between:
+        idle = Simulator(load_scenario(scenario), seed=1)
+        for _ in range(3000):  # in mid-mission, so that its tree ticks what a mission ticks
+            idle.step()
+        other = load_tree(TREE, make_registry(), backend=idle.vehicle, clock=idle.clock,
+                          blackboard=dict(idle.mission))
+    period = 1.0 / 10.0
+    with (_Timed(ScriptedPilot, "tick") as tick, _Timed(Simulator, "step") as step,
+          _Timed(Tree, "tick") as extra):
         t1 = time.perf_counter()
-        fly(sim, rate=10.0)
-        flown = time.perf_counter() - t1
+        pilot = ScriptedPilot(sim.vehicle)
+        limit = sim.time_limit or 7200.0
+        while not pilot.done and sim.time < limit - 1e-9:  # as `pilot.fly`
+            pilot.tick()
+            if other is not None:
+                other.tick()
+            sim.clock.sleep(period)
+        flown = time.perf_counter() - t1 - extra.seconds
     return {"total": load + flown, "load": load, "tick": tick.seconds, "step": step.seconds,
             "loop": flown - tick.seconds - step.seconds, "ticks": tick.calls, "steps": step.calls}
 
 
 def print_split(scenario: str, repeat: int) -> None:
     rows: dict[str, list[dict[str, float]]] = {"tree, trace on": [], "tree, trace off": [],
-                                               "scripted pilot (no tree)": []}
+                                               "scripted pilot (no tree)": [], "pilot, a tree ticked between": []}
     for _ in range(repeat):  # interleaved, as the rates above
         rows["tree, trace on"].append(split_tree_run(scenario, True))
         rows["tree, trace off"].append(split_tree_run(scenario, False))
         rows["scripted pilot (no tree)"].append(split_pilot_run(scenario))
+        rows["pilot, a tree ticked between"].append(split_pilot_run(scenario, tree_between=True))
     print(f"# split of one mission (wall seconds, median of {repeat}; perf_counter around the calls, in process)")
     print("# load: scenario + tree + plugins; tick: Tree.tick (pilot: ScriptedPilot.tick); step: Simulator.step;")
     print("# loop: the rest of the run loop (runner._loop's per-tick work, trace samples and events, the summary)")
+    print("# last row: the pilot again, with another simulator's mission tree ticked after each pilot tick (left")
+    print("# out of every column): its us/step against the pilot's alone is what a tree's tick costs the step")
     cols = ("total", "load", "tick", "step", "loop")
     print(f"{'run':28} " + " ".join(f"{c:>8}" for c in cols) + f" {'us/tick':>8} {'us/step':>8} {'ticks':>7}")
     for name, runs in rows.items():

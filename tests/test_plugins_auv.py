@@ -340,3 +340,54 @@ def test_general_preparation_runs_each_step_only_when_needed(reg):
     assert v.compass_calibrated and v.payload_on and t.blackboard["go_received"]
     v.send(Message("continue"))
     assert t.tick() is Status.SUCCESS and t.blackboard["continue_received"]
+
+
+# ---- cheap per tick, same answers (issue 17) -------------------------------------------------
+def test_the_plan_answers_follow_a_blackboard_write_within_the_same_tick(reg):
+    # MissionComplete is answered before and after a write in one tick: the kept answer must not
+    # outlive the write (the plugin keeps it only while Blackboard.version stands still)
+    body = """<Sequence><Inverter><MissionComplete/></Inverter>
+      <SetBlackboard output_key="waypoint_index" value="2"/><MissionComplete/></Sequence>"""
+    t = tree(reg, body)
+    assert t.tick() is Status.SUCCESS
+    t.blackboard["waypoint_index"] = 0
+    t2 = tree(reg, '<Sequence><AtTargetWaypoint tolerance="0.5"/></Sequence>', waypoints=[(0.0, 0.0)])
+    assert t2.tick() is Status.SUCCESS  # NullVehicle sits at (0, 0)
+    t2.blackboard["waypoints"] = [(30.0, 0.0)]
+    assert t2.tick() is Status.FAILURE  # the new plan's target, read after the write
+
+
+def test_two_trees_in_one_process_each_see_their_own_plan(reg):
+    done = tree(reg, "<MissionComplete/>", waypoint_index=2)
+    going = tree(reg, "<MissionComplete/>", waypoint_index=0)
+    assert [done.tick(), going.tick(), done.tick(), going.tick()] == [
+        Status.SUCCESS, Status.FAILURE, Status.SUCCESS, Status.FAILURE]
+
+
+def test_plugin_functions_called_with_a_plain_mapping_read_it_every_call():
+    import plugins.auv as auv
+    assert auv.mission_complete({"@waypoints": [(1.0, 2.0)], "@waypoint_index": 1}) is True
+    assert auv.mission_complete({"@waypoints": [(1.0, 2.0)], "@waypoint_index": 0}) is False
+    assert auv._target({"@waypoints": [(1.0, 2.0)], "@waypoint_index": 0}) == (1.0, 2.0)
+    assert auv._target({"@waypoints": [(3.0, 4.0)], "@waypoint_index": 0}) == (3.0, 4.0)
+
+
+def test_motion_owner_is_written_when_it_changes_not_on_every_command(reg):
+    s = sim(**{"vehicle.start.depth": 10.0, "vehicle.start.speed": 1.5})
+    t = tree(reg, "<ReactiveFallback><AtTargetWaypoint/><GoToTargetWaypoint/></ReactiveFallback>",
+             s.vehicle, s.clock)
+    bb = t.blackboard
+    assert t.tick() is Status.RUNNING
+    owner = bb["motion_owner"]
+    assert owner.endswith("GoToTargetWaypoint") and bb.sequence_id("motion_owner") == 1
+    version = bb.version[0]
+    for _ in range(5):
+        s.step(0.1)
+        assert t.tick() is Status.RUNNING
+    # the same node commanded five more times: no write, so nothing else is invalidated either
+    assert bb.sequence_id("motion_owner") == 1 and bb.version[0] == version
+    assert [e["detail"] for e in s.events if e["kind"] == "command"] == ["go_to(100, 0, depth=10)"]
+    bb["motion_owner"] = "someone/else"  # another node took over: the next command takes it back
+    s.step(0.1)
+    assert t.tick() is Status.RUNNING and bb["motion_owner"] == owner
+    assert bb.sequence_id("motion_owner") == 3

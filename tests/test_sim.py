@@ -231,6 +231,22 @@ def test_commands_are_logged_once_per_change():
     assert cmds == ["go_to(100, 0, depth=5)", "go_to(100, 0, altitude=4)"]
 
 
+def test_a_repeated_go_to_is_logged_again_after_another_command_and_keeps_its_set_points():
+    sim = Simulator(scenario())
+    v = sim.vehicle
+    v.go_to(100, 0, depth=5)
+    v.go_to(100.0, 0.0, depth=5.0)       # equal arguments, other types: the same command
+    v.hold()
+    v.go_to(100, 0, depth=5)             # the same arguments as before the hold: a new command
+    sim.step()
+    v.go_to(100, 0, depth=5)
+    cmds = [e["detail"] for e in sim.events if e["kind"] == "command"]
+    assert cmds == ["go_to(100, 0, depth=5)", "hold()", "go_to(100, 0, depth=5)"]
+    assert (v.h_mode, v.goal, v.v_mode, v.v_target) == ("goto", (100.0, 0.0), "depth", 5.0)
+    with pytest.raises(ValueError, match="give depth or altitude, not both"):
+        v.go_to(100, 0, depth=5, altitude=4)
+
+
 # ---------------------------------------------------------------------------------
 # world
 # ---------------------------------------------------------------------------------
@@ -353,6 +369,18 @@ def test_state_triggered_message_with_delay_and_retry():
         assert sent[1]["time"] - sent[0]["time"] == pytest.approx(20, abs=0.11)
     run(sim, 100)
     assert len(_msgs(sim, "message_sent")) == len(sent)      # no resend after delivery
+
+
+def test_a_message_that_is_never_delivered_is_sent_max_sends_times():
+    msgs = [{"kind": "continue", "at": 1, "retry": 5, "max_sends": 3},
+            {"kind": "waypoints", "at": 2, "waypoints": [[1, 1]]}]
+    sim = sim_at_depth(10.0, messages=msgs, comms={"acoustic": {"loss": 1.0}})
+    sim.vehicle.hold()
+    run(sim, 60)
+    sent = [(e["data"]["message"], e["data"]["send"], e["time"]) for e in _msgs(sim, "message_sent")]
+    assert sent == [("continue #1", 1, 1.0), ("waypoints #2", 1, 2.0), ("continue #1", 2, 6.0),
+                    ("continue #1", 3, 11.0)]
+    assert len(_msgs(sim, "message_lost")) == 4 and not sim.vehicle.messages()
 
 
 def _loss_pattern(seed: int) -> list[bool]:
