@@ -9,10 +9,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 import mission_bench  # noqa: E402
-import pytest  # noqa: E402
 
 from bt_interp.backends.sim import Simulator  # noqa: E402
 from bt_interp.backends.sim.pilot import ScriptedPilot  # noqa: E402
