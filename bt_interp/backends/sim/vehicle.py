@@ -353,7 +353,10 @@ class SimVehicle:
         return self._failures.get(command)
 
     def distance_to(self, x: float, y: float) -> float:
-        return math.hypot(x - self.x, y - self.y)
+        nav = self._sim.nav  # as `self.x`, `self.y` (where the vehicle believes it is), read once
+        if nav is None:
+            return math.hypot(x - self._x, y - self._y)
+        return math.hypot(x - (self._x + nav.ex), y - (self._y + nav.ey))
 
     def __repr__(self) -> str:
         return (f"<SimVehicle t={self._sim.time:.1f} x={self._x:.1f} y={self._y:.1f} "
