@@ -350,7 +350,9 @@ def test_the_plan_answers_follow_a_blackboard_write_within_the_same_tick(reg):
       <SetBlackboard output_key="waypoint_index" value="2"/><MissionComplete/></Sequence>"""
     t = tree(reg, body)
     assert t.tick() is Status.SUCCESS
-    t.blackboard["waypoint_index"] = 0
+    scripted = body.replace('<SetBlackboard output_key="waypoint_index" value="2"/>',
+                            '<Script code="waypoint_index := 2"/>')
+    assert tree(reg, scripted).tick() is Status.SUCCESS  # a script's write counts as well
     t2 = tree(reg, '<Sequence><AtTargetWaypoint tolerance="0.5"/></Sequence>', waypoints=[(0.0, 0.0)])
     assert t2.tick() is Status.SUCCESS  # NullVehicle sits at (0, 0)
     t2.blackboard["waypoints"] = [(30.0, 0.0)]
