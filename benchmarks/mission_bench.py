@@ -5,7 +5,7 @@ the JSON Lines trace, and the simulator alone with its scripted pilot as the pee
     python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split]
 
 ``--split`` also says where a mission's time goes, in process (`time.perf_counter` around the
-calls, so about 0.1 us a call is the timers' own): load (scenario, tree, plugins), the tree's
+calls; what the timers add to each call is measured and printed): load (scenario, tree, plugins), the tree's
 ticks (`Tree.tick`), the simulator's steps (`Simulator.step`) and the rest of the run loop
 (`runner._loop`'s own per-tick work, trace samples, simulator events, the summary); for the
 pilot, its ticks and the same simulator steps.
@@ -67,20 +67,41 @@ class _Timed:
         self.orig = cls.__dict__[name]
 
     def __enter__(self) -> "_Timed":
-        orig, pc = self.orig, time.perf_counter
+        orig, pc, acc = self.orig, time.perf_counter, [0.0, 0]
+        self._acc = acc
 
-        def timed(*args, **kwargs):
+        def timed(*args):  # the methods timed take positional arguments only
             t = pc()
-            try:
-                return orig(*args, **kwargs)
-            finally:
-                self.seconds += pc() - t
-                self.calls += 1
+            r = orig(*args)
+            acc[0] += pc() - t
+            acc[1] += 1
+            return r
         setattr(self.cls, self.name, timed)
         return self
 
     def __exit__(self, *exc) -> None:
         setattr(self.cls, self.name, self.orig)
+        self.seconds, self.calls = self._acc[0], self._acc[1]
+
+
+def timer_overhead() -> float:
+    """Seconds a `_Timed` wrapper adds to one call (it lands in the 'loop' column)."""
+    class Probe:
+        def call(self) -> None:
+            return None
+    probe = Probe()
+    n = 100_000
+    bare = min(_calls(probe.call, n) for _ in range(3))
+    with _Timed(Probe, "call"):
+        timed = min(_calls(probe.call, n) for _ in range(3))
+    return max(0.0, (timed - bare) / n)
+
+
+def _calls(fn, n: int) -> float:
+    t = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return time.perf_counter() - t
 
 
 def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
@@ -138,7 +159,8 @@ def split_pilot_run(scenario: str, tree_between: bool = False) -> dict[str, floa
             if other is not None:
                 other.tick()
             sim.clock.sleep(period)
-        flown = time.perf_counter() - t1 - extra.seconds
+        flown = time.perf_counter() - t1
+    flown -= extra.seconds
     return {"total": load + flown, "load": load, "tick": tick.seconds, "step": step.seconds,
             "loop": flown - tick.seconds - step.seconds, "ticks": tick.calls, "steps": step.calls}
 
@@ -156,6 +178,8 @@ def print_split(scenario: str, repeat: int) -> None:
     print("# loop: the rest of the run loop (runner._loop's per-tick work, trace samples and events, the summary)")
     print("# last row: the pilot again, with another simulator's mission tree ticked after each pilot tick (left")
     print("# out of every column): its us/step against the pilot's alone is what a tree's tick costs the step")
+    over = timer_overhead()
+    print(f"# the timers add {over * 1e6:.2f} us to each timed call: about {2 * over * 1e6:.1f} us a tick of 'loop'")
     cols = ("total", "load", "tick", "step", "loop")
     print(f"{'run':28} " + " ".join(f"{c:>8}" for c in cols) + f" {'us/tick':>8} {'us/step':>8} {'ticks':>7}")
     for name, runs in rows.items():
