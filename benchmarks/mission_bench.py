@@ -5,10 +5,12 @@ the JSON Lines trace, and the simulator alone with its scripted pilot as the pee
     python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split]
 
 ``--split`` also says where a mission's time goes, in process (`time.perf_counter` around the
-calls; what the timers add to each call is measured and printed): load (scenario, tree, plugins), the tree's
-ticks (`Tree.tick`), the simulator's steps (`Simulator.step`) and the rest of the run loop
-(`runner._loop`'s own per-tick work, trace samples, simulator events, the summary); for the
-pilot, its ticks and the same simulator steps.
+calls; what the timers add to each call is measured and printed): load (scenario, tree,
+plugins), the tree's ticks (`Tree.tick`), the simulator's steps (`Simulator.step`) and the rest
+of the run loop (`runner._loop`'s own per-tick work, trace samples, simulator events, the
+summary); for the pilot, its ticks and the same simulator steps.  Its last row flies the pilot
+with an unrelated mission tree ticked between its ticks: the simulator's step then costs what
+it costs in the tree's run, because a tree's tick leaves the CPU caches cold for the step.
 """
 
 from __future__ import annotations
