@@ -13,6 +13,11 @@ children's kinds, its conditions):
 * plugin-function leaves (`FunctionCondition`, `FunctionAction`, also behind pure pre-conditions)
   and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called directly and the
   leaf's `execute_tick` is done in place (`_leaf`);
+* a SubTree child ("T") and a child that is one of the simple decorators Inverter, ForceSuccess,
+  ForceFailure ("M") are done in place too: their grandchild is ticked through its (generated)
+  `execute_tick` and the SubTree's or decorator's own rule and bookkeeping (`SubTree._tick`,
+  `_Mapped._tick`, `DecoratorNode.execute_tick`) are generated around it (`_wrapper`), so a
+  SubTree boundary costs no call of its own;
 * other children are called through their bound `execute_tick`;
 * a chain of single-child controls becomes one function (`_chain_factory`).
 
@@ -28,14 +33,18 @@ import os
 from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
-from .nodes.composite import ENV, composite_source
+from .nodes.composite import ENV, INSTANT, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition, GeneratorAction
 from .nodes.base import Node
+from .nodes.decorators import ForceFailure, ForceSuccess, Inverter, SubTree
 from .status import SKIPPED, Status
 
 MAX_CHILDREN = 8
+#: children that all answer at once (plugin functions, constants) compile to code linear in their
+#: number, so such a node is unrolled up to this many (the AUV's safety checks are nine)
+MAX_INSTANT_CHILDREN = 16
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
 _CACHE: dict[tuple[Any, ...], Any] = {}
@@ -63,7 +72,58 @@ def _kind(child: Node) -> str:
         return "F"
     if t is GeneratorAction and "execute_tick" not in child.__dict__:
         return "Y"
+    if (t is SubTree or t in _MAPPED) and "execute_tick" not in child.__dict__:
+        return "T" if t is SubTree else "M"
     return "N"
+
+
+#: the simple decorators done in place ("M"): a completed child's status goes through `MAP`
+_MAPPED = (Inverter, ForceSuccess, ForceFailure)
+
+
+def _unrolled(kinds: tuple[str, ...]) -> bool:
+    """Whether a node over children of `kinds` gets the unrolled form (else the loop form)."""
+    n = len(kinds)
+    return 1 <= n <= MAX_CHILDREN or (n <= MAX_INSTANT_CHILDREN and all(k in INSTANT for k in kinds))
+
+
+def _wrapper(i: int, k: str, ind: str) -> list[str]:
+    """Child i is a SubTree ("T") or a mapped decorator ("M") over the node x{i}, ticked with t{i}:
+    its `execute_tick` in place (`Node.execute_tick` over `SubTree._tick` / `_Mapped._tick`, then
+    `DecoratorNode.execute_tick`'s reset of a completed child), its status left in `cs`.  Whatever
+    x{i} lets escape passes through, as it does through the parent's own generated code."""
+    c, x = f"c{i}", f"x{i}"
+    if k == "T":
+        head = [f"{ind}if {c}.status is IDLE:",
+                f"{ind}    {c}.status = RUNNING",
+                f"{ind}cs = t{i}()",
+                f"{ind}if cs is SUCCESS or cs is FAILURE:"]
+        result = "cs"
+    else:
+        head = [f"{ind}{c}.status = RUNNING",
+                f"{ind}xs = t{i}()",
+                f"{ind}cs = m{i}.get(xs, xs)",
+                f"{ind}if xs is SUCCESS or xs is FAILURE:"]
+        result = "xs"
+    # completed: the decorator's reset of its child (`reset_child`), then execute_tick's store and
+    # report; otherwise execute_tick's bookkeeping, then `DecoratorNode.execute_tick`'s reset of a
+    # child left completed
+    return head + [f"{ind}    if {x}.status is RUNNING:",
+                   f"{ind}        {x}.halt_node()",
+                   f"{ind}    {x}.status = IDLE",
+                   f"{ind}    {c}.status = cs",
+                   f"{ind}    if cs is not {c}._last:",
+                   f"{ind}        {c}._note(cs)",
+                   f"{ind}else:",
+                   f"{ind}    if {result} is IDLE:",
+                   f"{ind}        cs = {c}._tick_error({c}._idle_child())",
+                   f"{ind}    if cs is not SKIPPED:",
+                   f"{ind}        {c}.status = cs",
+                   f"{ind}    if cs is not {c}._last:",
+                   f"{ind}        {c}._note(cs)",
+                   f"{ind}    xs = {x}.status",
+                   f"{ind}    if xs is SUCCESS or xs is FAILURE:",
+                   f"{ind}        {x}.status = IDLE"]
 
 
 def _pure_guards(node: Node) -> tuple[tuple[Status, list[Any], Callable[[Any], bool]], ...] | None:
@@ -160,6 +220,8 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 *([f"{ind}{c}.status = {st}"] if store else []),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
+    if k in "TM":
+        return _wrapper(i, k, ind)
     if k == "Y":
         # a generator action: its own _tick (which contains what the plugin raises), then its
         # execute_tick's bookkeeping in place
@@ -225,6 +287,10 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
             params.append(f"f{i}")
         elif k in "NY":
             params.append(f"t{i}")
+        elif k == "T":
+            params += [f"x{i}", f"t{i}"]
+        elif k == "M":
+            params += [f"x{i}", f"t{i}", f"m{i}"]
         elif k == "P":
             params += [f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
         elif k == "G":
@@ -319,9 +385,11 @@ def specialise(nodes: list[Any]) -> int:
     freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
-        if cls in _SHAPES and 1 <= len(node.children) <= MAX_CHILDREN:
-            key = (cls, tuple(_kind(c) for c in node.children), _single_guard(node) is not None)
-            freq[key] = freq.get(key, 0) + 1
+        if cls in _SHAPES and 1 <= len(node.children) <= MAX_INSTANT_CHILDREN:
+            kinds = tuple(_kind(c) for c in node.children)
+            if _unrolled(kinds):
+                key = (cls, kinds, _single_guard(node) is not None)
+                freq[key] = freq.get(key, 0) + 1
     new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
     allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
     count = 0
@@ -333,6 +401,8 @@ def specialise(nodes: list[Any]) -> int:
         if chain is not None:
             x: Any = chain[-1].children[0]
             k = _kind(x)
+            if k not in "LNYSF":
+                k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
             extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else [x._tick] if k == "Y" else []
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
@@ -343,7 +413,7 @@ def specialise(nodes: list[Any]) -> int:
             continue
         kinds = tuple(_kind(c) for c in children)
         guard = _single_guard(node)
-        if len(children) > MAX_CHILDREN or (cls, kinds, guard is not None) not in allowed:
+        if not _unrolled(kinds) or (cls, kinds, guard is not None) not in allowed:
             # the loop form, over the children's pre-bound execute_tick
             children = tuple(children)
             _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
@@ -362,6 +432,12 @@ def specialise(nodes: list[Any]) -> int:
                 args.append(c.execute_tick)
             elif k == "Y":
                 args.append(c._tick)
+            elif k == "T":
+                x = c.children[0]
+                args += [x, x.execute_tick]
+            elif k == "M":
+                x = c.children[0]
+                args += [x, x.execute_tick, c.MAP]
             elif k == "P":
                 ((res, state, rb),) = _pure_guards(c) or ()
                 args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
@@ -402,7 +478,7 @@ def source_for(node: Node) -> str | None:
     return getattr(fac, "__source__", None)
 
 
-__all__ = ["specialise", "source_for", "MAX_CHILDREN", "ENABLED"]
+__all__ = ["specialise", "source_for", "MAX_CHILDREN", "MAX_INSTANT_CHILDREN", "ENABLED"]
 
 
 class disabled:

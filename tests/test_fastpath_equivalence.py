@@ -2,7 +2,8 @@
 
 Always on (no BT.CPP needed): random trees from both generators of `tests/treegen.py` (plain and
 scripted: guarded leaves and controls, post-conditions, script nodes), also in a wide variant
-(roots with more children than `fastpath.MAX_CHILDREN`, single-child chains). Each tree is ticked
+(roots with more children than `fastpath.MAX_CHILDREN`, single-child chains) and one dense in
+SubTrees and simple decorators (ticked in place by their parent's generated code). Each tree is ticked
 with the fast path on and off; after every tick each node's stored status, the leaf calls, the
 trace events and the plugin errors must be the same, and so after the final halt.
 """
@@ -32,6 +33,27 @@ class _Wide:
         return super().children(depth, low, high)
 
 
+class _Boundaries:
+    """Mixin for a generator: many SubTrees and simple decorators (Inverter, ForceSuccess,
+    ForceFailure) under the controls, which the fast path ticks in place of their own calls."""
+
+    def node(self, depth):
+        if 0 < depth < self.max_depth and self.rng.random() < 0.4:
+            if self.rng.random() < 0.5:
+                return self.subtree(depth)
+            return treegen._Node(self.rng.choice(("Inverter", "ForceSuccess", "ForceFailure")),
+                                 children=[self.node(depth + 1)])
+        return super().node(depth)
+
+
+class _BoundariesPlain(_Boundaries, treegen._Generator):
+    pass
+
+
+class _BoundariesScripted(_Boundaries, treegen._ScriptedGenerator):
+    pass
+
+
 class _WidePlain(_Wide, treegen._Generator):
     pass
 
@@ -51,6 +73,8 @@ GENERATORS: dict[str, Callable[[int], treegen.Case]] = {
     "scripted": treegen.generate_scripted,
     "wide": lambda seed: _case(_WidePlain, seed),
     "wide-scripted": lambda seed: _case(_WideScripted, seed),
+    "boundaries": lambda seed: _case(_BoundariesPlain, seed),
+    "boundaries-scripted": lambda seed: _case(_BoundariesScripted, seed),
 }
 TICKS = 10
 
@@ -116,5 +140,83 @@ def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
                     wide += len(n.children) > fastpath.MAX_CHILDREN
                     guarded_controls += n._guarded
             chains += len(fastpath._chains(tree.nodes))
-    assert kinds == {"L", "N", "P", "G", "S", "F", "Y"}
+    assert kinds == {"L", "N", "P", "G", "S", "F", "Y", "T", "M"}
     assert wide > 50 and chains > 20 and guarded_controls > 100, (wide, chains, guarded_controls)
+
+
+@pytest.mark.parametrize("end", ['<C0 _skipIf="false"/>', '<C0 _skipIf="true"/>', '<C0 _failureIf="false"/>',
+                                 '<C0 _skipIf="false" _failureIf="false"/>', '<SubTree ID="S"/>',
+                                 '<Inverter><A0/></Inverter>', '<ForceFailure><C0/></ForceFailure>'])
+def test_a_chain_of_single_child_controls_may_end_in_any_child(end):
+    # a chain's last child used to be compiled in place whatever it was: one guarded by pure
+    # conditions ("P"/"G") raised NameError on the second tick; it is now ticked by its own execute_tick
+    xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">'
+           f'<Sequence><ReactiveFallback><Fallback>{end}</Fallback></ReactiveFallback></Sequence></BehaviorTree>'
+           f'<BehaviorTree ID="S"><Sequence><C0/><A0/></Sequence></BehaviorTree></root>')
+    script = treegen.Script(conditions={"C0": ("SUCCESS", "FAILURE", "FAILURE", "SUCCESS")},
+                            actions={"A0": ((1, "SUCCESS"), (0, "FAILURE"), (2, "SUCCESS"))})
+    case = treegen.Case(0, xml, script)
+    fast, slow = _run(case, True), _run(case, False)
+    assert fast[-1] == ("fast nodes", True)
+    assert not any(label.startswith("tick") for label, *_ in fast[:-1])  # no tick raised
+    assert fast[:-1] == slow[:-1]
+
+
+class _Odd(bt_interp.nodes.Node):
+    """A user's class that breaks the tick contract in the ways a parent must still handle exactly:
+    it answers IDLE (a LogicError at its parent), stores one status and returns another, and (its
+    own `execute_tick`) returns SUCCESS while it stays RUNNING."""
+
+    ID = "Odd"
+    KIND = "Action"
+    PLAN = ("RUNNING", "IDLE", "STORE_SUCCESS_SKIP", "RUNNING", "SUCCESS_BUT_RUNNING", "FAILURE")
+
+    def _tick(self):
+        what = self.PLAN[self.ctx.tick_count % len(self.PLAN)]
+        if what == "STORE_SUCCESS_SKIP":
+            self.status = bt_interp.Status.SUCCESS
+            return bt_interp.Status.SKIPPED
+        if what == "SUCCESS_BUT_RUNNING":
+            self.status = bt_interp.Status.RUNNING
+            return bt_interp.Status.SUCCESS
+        return bt_interp.Status[what]
+
+    def execute_tick(self):
+        s = bt_interp.nodes.Node.execute_tick(self)
+        if s is bt_interp.Status.SUCCESS and self.PLAN[self.ctx.tick_count % len(self.PLAN)] == "SUCCESS_BUT_RUNNING":
+            self.status = bt_interp.Status.RUNNING
+        return s
+
+
+@pytest.mark.parametrize("wrap", ["SubTree", "Inverter", "ForceSuccess", "ForceFailure"])
+@pytest.mark.parametrize("parent", ["Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback"])
+def test_subtrees_and_decorators_in_place_handle_a_child_breaking_the_contract(wrap, parent):
+    inner = '<SubTree ID="S"/>' if wrap == "SubTree" else f"<{wrap}><Odd/></{wrap}>"
+    xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">'
+           f'<{parent}>{inner}<A0/></{parent}></BehaviorTree>'
+           f'<BehaviorTree ID="S"><Odd/></BehaviorTree></root>')
+    script = treegen.Script(actions={"A0": ((2, "SUCCESS"), (1, "FAILURE"))})
+
+    def run(fast: bool) -> list[Any]:
+        leaves = Leaves(script)
+        reg = make_bt_interp_registry(leaves)
+        reg.register_class(_Odd)
+        if fast:
+            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        else:
+            with fastpath.disabled():
+                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        events: list[tuple] = []
+        tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+        rows = []
+        for _ in range(2 * len(_Odd.PLAN)):
+            rows.append((tree.tick().name, list(events), [(n.path, n.status.name) for n in tree.nodes]))
+            events.clear()
+        rows.append(sorted((p, r.count, str(r.error)) for p, r in tree.plugin_errors.items()))
+        rows.append(sum(n._fast for n in tree.nodes))
+        return rows
+
+    fast, slow = run(True), run(False)
+    assert fast[-1] > 0 and slow[-1] == 0
+    assert any("must not return IDLE" in err for _, _, err in fast[-2]), fast[-2]
+    assert fast[:-1] == slow[:-1]
