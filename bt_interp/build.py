@@ -50,11 +50,11 @@ class BuildPlan(NamedTuple):
 @functools.lru_cache(maxsize=None)
 def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]) -> Callable[..., Callable[[], Any]]:
     """A maker of `call()` for a plugin function whose ports are `const` (values fixed at build time)
-    and `dynamic` (blackboard-backed, read at every call): `fn(a=c0, b=r0(node))`, the signature
+    and `dynamic` (blackboard-backed, read at every call by `_Pointer.bind`): `fn(a=c0, b=r0())`, the signature
     written out once per port layout, so a call builds no argument dict."""
     cs = [f"c{i}" for i in range(len(const))]
     rs = [f"r{i}" for i in range(len(dynamic))]
-    kws = [f"{n}={c}" for n, c in zip(const, cs)] + [f"{n}={r}(node)" for n, r in zip(dynamic, rs)]
+    kws = [f"{n}={c}" for n, c in zip(const, cs)] + [f"{n}={r}()" for n, r in zip(dynamic, rs)]
     src = (f"def make(fn, node, {', '.join(cs + rs)}):\n"
            f"    def call():\n"
            f"        return fn({', '.join(kws)})\n"
@@ -240,7 +240,7 @@ class _Builder:
             node.call = functools.partial(fn, **const) if const else fn
         elif all(n.isidentifier() and not keyword.iskeyword(n) for n in [*const, *(n for n, _ in dynamic)]):
             node.call = _caller(tuple(const), tuple(name for name, _ in dynamic))(
-                fn, node, *const.values(), *(ptr.read for _, ptr in dynamic))
+                fn, node, *const.values(), *(ptr.bind(node) for _, ptr in dynamic))
         else:  # a port name Python cannot write as a keyword (the function takes **kwargs)
             def call(fn: Callable[..., Any] = fn, const: dict[str, Any] = const,
                      dynamic: list[tuple[str, _Pointer]] = dynamic, node: Node = node) -> Any:

@@ -404,6 +404,39 @@ class _Pointer:
                                     node.loc, hint=f"write a {tp.__name__} to '{self.key}'")
         return value
 
+    def bind(self, node: Node) -> Callable[[], Any]:
+        """`read(node)` as a function of no arguments, for a port read on every call of a plugin
+        (`bt_interp.build`): the entry is resolved once and again only when the tree's blackboards
+        change shape (`Blackboard.shape`: an entry created or removed, a remapping added), so a read
+        is one lookup; a value that is missing or not of the port's type goes through `read`."""
+        bb = node.blackboard
+        key, tp, slow = self.key, self.type, self.read
+        shape, owner = bb.shape, bb._owner
+        resolved = -1
+        data: dict[str, Any] = {}
+        k = key
+        if tp is None:
+            def read() -> Any:
+                nonlocal resolved, data, k
+                if resolved != shape[0]:
+                    o, k = owner(key)
+                    data, resolved = o._data, shape[0]
+                v = data.get(k, _MISSING)
+                if v is not _MISSING:
+                    return v
+                return slow(node)
+        else:
+            def read() -> Any:
+                nonlocal resolved, data, k
+                if resolved != shape[0]:
+                    o, k = owner(key)
+                    data, resolved = o._data, shape[0]
+                v = data.get(k, _MISSING)
+                if v.__class__ is tp:
+                    return v
+                return slow(node)
+        return read
+
 
 #: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
 #: (`bt_interp.errors.TICK_TIME_ERRORS`: every TickError, and a script failing while it runs)
