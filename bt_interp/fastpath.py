@@ -29,7 +29,10 @@ ticked once pays nothing. Set `BT_INTERP_NO_FASTPATH=1` to disable it (for compa
 
 from __future__ import annotations
 
+import builtins
+import keyword
 import os
+import re
 from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
@@ -93,15 +96,18 @@ def _wrapper(i: int, k: str, ind: str) -> list[str]:
     `DecoratorNode.execute_tick`'s reset of a completed child), its status left in `cs`.  Whatever
     x{i} lets escape passes through, as it does through the parent's own generated code."""
     c, x = f"c{i}", f"x{i}"
-    if k == "T":
+    # the grandchild: called, or (k = "T" or "M" + its nested kind) its body generated here
+    tick = [f"{ind}cs = t{i}()"] if len(k) == 1 else _nested(i, k[1:], ind, x)
+    if k[0] == "T":
         head = [f"{ind}if {c}.status is IDLE:",
                 f"{ind}    {c}.status = RUNNING",
-                f"{ind}cs = t{i}()",
+                *tick,
                 f"{ind}if cs is SUCCESS or cs is FAILURE:"]
         result = "cs"
     else:
         head = [f"{ind}{c}.status = RUNNING",
-                f"{ind}xs = t{i}()",
+                *tick,
+                f"{ind}xs = cs",
                 f"{ind}cs = m{i}.get(xs, xs)",
                 f"{ind}if xs is SUCCESS or xs is FAILURE:"]
         result = "xs"
@@ -124,6 +130,115 @@ def _wrapper(i: int, k: str, ind: str) -> list[str]:
                    f"{ind}    xs = {x}.status",
                    f"{ind}    if xs is SUCCESS or xs is FAILURE:",
                    f"{ind}        {x}.status = IDLE"]
+
+
+#: nested kinds: "C<n>" -> (class, children's kinds): a control whose body is generated inside its
+#: parent's function ("one generated function for a small subtree"), with its names prefixed
+_NESTED: dict[str, tuple[type[Node], tuple[str, ...]]] = {}
+_NESTED_IDS: dict[tuple[Any, ...], str] = {}
+#: how many nodes a kind stands for, and how deeply its generated code nests
+_SIZE: dict[str, tuple[int, int]] = {}
+#: a control is generated inside its parent while the parent's function stays this small
+MAX_NESTED_NODES = 40
+MAX_NESTED_DEPTH = 5
+#: larger trees get one function per control (their shapes are too varied to nest them)
+MAX_NESTING_TREE = 400
+
+
+def _nested_kind(cls: type[Node], kinds: tuple[str, ...]) -> str:
+    key = (cls, kinds)
+    k = _NESTED_IDS.get(key)
+    if k is None:
+        k = _NESTED_IDS[key] = f"C{len(_NESTED_IDS)}"
+        _NESTED[k] = key
+        sizes = [_size(kj) for kj in kinds]
+        _SIZE[k] = (1 + sum(n for n, _ in sizes), 1 + max(d for _, d in sizes))
+    return k
+
+
+def _size(k: str) -> tuple[int, int]:
+    """(nodes, nesting depth) of a child of kind `k` in its parent's function."""
+    if k[0] == "C":
+        return _SIZE[k]
+    if len(k) > 1:  # a SubTree or decorator over a nested control
+        n, d = _SIZE[k[1:]]
+        return n + 1, d
+    return 1, 0
+
+
+_KEEP = frozenset(_ENV) | frozenset(dir(builtins)) | frozenset(keyword.kwlist)
+_NAME = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
+
+
+def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
+    """The body of the nested control `k` (child i of the function being generated, `name` in it),
+    its `execute_tick` bookkeeping included, its status left in `cs`: every name of its own is
+    prefixed `q{i}_` so it cannot touch the parent's."""
+    cls, kinds = _NESTED[k]
+    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
+    body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
+             "        node._note(s)"]
+    pre = f"q{i}_"
+
+    def rename(m: re.Match[str]) -> str:
+        w = m.group(0)
+        return name if w == "node" else w if w in _KEEP else pre + w
+
+    out = []
+    for line in body:
+        assert line.startswith("    ") and "return" not in line, line
+        out.append(ind + _NAME.sub(rename, line[4:]))
+    return out + [f"{ind}cs = {pre}s"]
+
+
+def _child_params(i: int, k: str) -> list[str]:
+    """The parameters of the generated `make` for child i of kind `k` (`_child_args` gives their values)."""
+    c = f"c{i}"
+    if k == "L":
+        return [c, f"f{i}"]
+    if k == "N" or k == "Y":
+        return [c, f"t{i}"]
+    if k == "P":
+        return [c, f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
+    if k == "G":
+        return [c, f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
+    if k[0] == "C":
+        return [c, *_nested_params(i, k)]
+    if k[0] == "T" or k[0] == "M":
+        grand = [f"t{i}"] if len(k) == 1 else _nested_params(i, k[1:])
+        return [c, f"x{i}", *grand, *([f"m{i}"] if k[0] == "M" else [])]
+    return [c]  # "S", "F": constants
+
+
+def _nested_params(i: int, k: str) -> list[str]:
+    _, kinds = _NESTED[k]
+    return [f"q{i}_{p}" for j, kj in enumerate(kinds) for p in _child_params(j, kj)]
+
+
+def _child_args(c: Any, k: str) -> list[Any]:
+    if k == "L":
+        return [c, c.call]
+    if k == "N":
+        return [c, c.execute_tick]
+    if k == "Y":
+        return [c, c._tick]
+    if k == "P":
+        ((res, state, rb),) = _pure_guards(c) or ()
+        return [c, c.call, state, rb, res, c.blackboard.version, c.blackboard]
+    if k == "G":
+        return [c, c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
+    if k[0] == "C":
+        return [c, *_nested_args(c, k)]
+    if k[0] == "T" or k[0] == "M":
+        x = c.children[0]
+        grand = [x.execute_tick] if len(k) == 1 else _nested_args(x, k[1:])
+        return [c, x, *grand, *([c.MAP] if k[0] == "M" else [])]
+    return [c]
+
+
+def _nested_args(node: Node, k: str) -> list[Any]:
+    _, kinds = _NESTED[k]
+    return [a for c, kc in zip(node.children, kinds) for a in _child_args(c, kc)]
 
 
 def _pure_guards(node: Node) -> tuple[tuple[Status, list[Any], Callable[[Any], bool]], ...] | None:
@@ -220,8 +335,10 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 *([f"{ind}{c}.status = {st}"] if store else []),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
-    if k in "TM":
+    if k[0] == "T" or k[0] == "M":
         return _wrapper(i, k, ind)
+    if k[0] == "C":
+        return _nested(i, k, ind, f"c{i}")
     if k == "Y":
         # a generator action: its own _tick (which contains what the plugin raises), then its
         # execute_tick's bookkeeping in place
@@ -282,19 +399,7 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     if kinds is None:
         params += ["children", "ticks"]  # the loop form over pre-bound child ticks
     for i, k in enumerate(kinds or ()):
-        params.append(f"c{i}")
-        if k == "L":
-            params.append(f"f{i}")
-        elif k in "NY":
-            params.append(f"t{i}")
-        elif k == "T":
-            params += [f"x{i}", f"t{i}"]
-        elif k == "M":
-            params += [f"x{i}", f"t{i}", f"m{i}"]
-        elif k == "P":
-            params += [f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
-        elif k == "G":
-            params += [f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
+        params += _child_params(i, k)
     src = [f"def make({', '.join(params)}):", "  def tick():"]
     src += ["  " + line for line in body + _epilogue()]
     src += ["  return tick"]
@@ -381,24 +486,42 @@ def specialise(nodes: list[Any]) -> int:
         return 0
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
+    kind = _kinds_of(nodes, chains, members) if len(nodes) <= MAX_NESTING_TREE else _kind
     # compile the most common new shapes only, so a large, varied tree costs little
     freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
         if cls in _SHAPES and 1 <= len(node.children) <= MAX_INSTANT_CHILDREN:
-            kinds = tuple(_kind(c) for c in node.children)
+            kinds = tuple(kind(c) for c in node.children)
             if _unrolled(kinds):
                 key = (cls, kinds, _single_guard(node) is not None)
                 freq[key] = freq.get(key, 0) + 1
     new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
     allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
+    # top-down: each node's shape; a control generated inside its parent's function gets none
+    plan: dict[int, tuple[str, ...] | None] = {}
+    inside: set[int] = set()
+    for node in nodes:
+        cls = type(node)
+        if (cls not in _SHAPES or node._fast or id(node) in members or node._hooks is not None
+                or id(node) in inside or not node.children or id(node) in chains):
+            continue
+        children = node.children
+        shape: tuple[str, ...] | None = tuple(kind(c) for c in children)
+        key_guard = _single_guard(node) is not None
+        if shape is None or not _unrolled(shape) or (cls, shape, key_guard) not in allowed:
+            flat = tuple(_kind(c) for c in children)  # the shape without nested children, if known
+            shape = flat if _unrolled(flat) and (cls, flat, key_guard) in _CACHE else None
+        plan[id(node)] = shape
+        if shape is not None:
+            _mark_nested(node.children, shape, inside)
     count = 0
     for node in reversed(nodes):
         cls = type(node)
-        if cls not in _SHAPES or node._fast or id(node) in members or node._hooks is not None:
-            continue
         chain = chains.get(id(node))
         if chain is not None:
+            if cls not in _SHAPES or node._fast or node._hooks is not None or id(node) in inside:
+                continue
             x: Any = chain[-1].children[0]
             k = _kind(x)
             if k not in "LNYSF":
@@ -408,42 +531,24 @@ def specialise(nodes: list[Any]) -> int:
             node._fast = True
             count += 1
             continue
-        children = node.children
-        if not children:
+        if id(node) not in plan:
             continue
-        kinds = tuple(_kind(c) for c in children)
-        guard = _single_guard(node)
-        if not _unrolled(kinds) or (cls, kinds, guard is not None) not in allowed:
+        planned = plan[id(node)]
+        children = node.children
+        if planned is None:
             # the loop form, over the children's pre-bound execute_tick
             children = tuple(children)
             _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
             count += 1
             continue
+        guard = _single_guard(node)
         args: list[Any] = [node]
         if guard is not None:
             res, state, rb = guard
             args += [state, rb, res, node.blackboard.version, node.blackboard]
-        c: Any
-        for c, k in zip(children, kinds):
-            args.append(c)
-            if k == "L":
-                args.append(c.call)
-            elif k == "N":
-                args.append(c.execute_tick)
-            elif k == "Y":
-                args.append(c._tick)
-            elif k == "T":
-                x = c.children[0]
-                args += [x, x.execute_tick]
-            elif k == "M":
-                x = c.children[0]
-                args += [x, x.execute_tick, c.MAP]
-            elif k == "P":
-                ((res, state, rb),) = _pure_guards(c) or ()
-                args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
-            elif k == "G":
-                args += [c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
-        fast = _factory(cls, kinds, guard is not None)(*args)
+        for c, k in zip(children, planned):
+            args += _child_args(c, k)
+        fast = _factory(cls, planned, guard is not None)(*args)
         if guard is not None:
             node.execute_tick = fast  # its only condition is in the generated code
             node._fast = True
@@ -451,6 +556,50 @@ def specialise(nodes: list[Any]) -> int:
             _install(node, fast)
         count += 1
     return count
+
+
+def _kinds_of(nodes: list[Any], chains: dict[int, list[Node]], members: set[int]) -> Callable[[Node], str]:
+    """`_kind`, with the controls that can be generated inside their parent as nested kinds
+    (`_nested_kind`): unguarded, not part of a chain, unrolled, and small enough."""
+    memo: dict[int, str] = {}
+
+    def kind(c: Node) -> str:
+        k = memo.get(id(c))
+        if k is not None:
+            return k
+        k = _kind(c)
+        if k == "N" and type(c) in _SHAPES and not c._guarded and id(c) not in chains and id(c) not in members:
+            inner = tuple(kind(g) for g in c.children)
+            if _unrolled(inner):
+                nk = _nested_kind(type(c), inner)
+                n, d = _SIZE[nk]
+                if n <= MAX_NESTED_NODES and d <= MAX_NESTED_DEPTH:
+                    k = nk
+        elif k == "T" or k == "M":
+            xk = kind(c.children[0])
+            if xk[0] == "C":
+                n, d = _SIZE[xk]
+                if n < MAX_NESTED_NODES:
+                    k += xk
+        memo[id(c)] = k
+        return k
+
+    return kind
+
+
+def _mark_nested(children: Any, kinds: tuple[str, ...], inside: set[int]) -> None:
+    """Mark the controls whose code is generated in their parent's: they get no function of their
+    own, and are `_fast` (ticked by generated code) all the same."""
+    for c, k in zip(children, kinds):
+        if k[0] == "C":
+            inside.add(id(c))
+            c._fast = True
+            _mark_nested(c.children, _NESTED[k][1], inside)
+        elif (k[0] == "T" or k[0] == "M") and len(k) > 1:
+            x = c.children[0]
+            inside.add(id(x))
+            x._fast = True
+            _mark_nested(x.children, _NESTED[k[1:]][1], inside)
 
 
 def _single_guard(node: Node) -> tuple[Status, list[Any], Callable[[Any], bool]] | None:
@@ -473,9 +622,13 @@ def source_for(node: Node) -> str | None:
     cls = type(node)
     if cls not in _SHAPES:
         return None
-    kinds = tuple(_kind(c) for c in node.children)
-    fac = _CACHE.get((cls, kinds, _single_guard(node) is not None))
-    return getattr(fac, "__source__", None)
+    guard = _single_guard(node) is not None
+    nested = _kinds_of([], _chains(list(node.iter_nodes())), set())
+    for kind in (nested, _kind):  # with the controls generated inside it, else without
+        fac = _CACHE.get((cls, tuple(kind(c) for c in node.children), guard))
+        if fac is not None:
+            return getattr(fac, "__source__", None)
+    return None
 
 
 __all__ = ["specialise", "source_for", "MAX_CHILDREN", "MAX_INSTANT_CHILDREN", "ENABLED"]

@@ -220,3 +220,26 @@ def test_subtrees_and_decorators_in_place_handle_a_child_breaking_the_contract(w
     assert fast[-1] > 0 and slow[-1] == 0
     assert any("must not return IDLE" in err for _, _, err in fast[-2]), fast[-2]
     assert fast[:-1] == slow[:-1]
+
+
+_CONTROLS = ["Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "SequenceWithMemory"]
+
+
+@pytest.mark.parametrize("inner", _CONTROLS)
+@pytest.mark.parametrize("outer", _CONTROLS)
+def test_a_nested_control_skipped_as_a_whole_keeps_its_parents_count(outer, inner):
+    # the inner control's body is generated inside the outer's function (its names prefixed): its
+    # "every child skipped" must not leak into the outer's, which had a child answer first
+    xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">'
+           f'<{outer}><C0/><{inner}><C1 _skipIf="true"/><C2 _skipIf="true"/></{inner}><C3/></{outer}>'
+           f'</BehaviorTree></root>')
+    script = treegen.Script(conditions={"C0": ("SUCCESS", "FAILURE"), "C1": ("SUCCESS",), "C2": ("FAILURE",),
+                                        "C3": ("FAILURE", "FAILURE", "SUCCESS")})
+    case = treegen.Case(0, xml, script)
+    fast, slow = _run(case, True), _run(case, False)
+    assert fast[-1] == ("fast nodes", True)
+    assert fast[:-1] == slow[:-1]
+    tree = bt_interp.loads(xml, registry=make_bt_interp_registry(Leaves(script)), clock=ManualClock())
+    tree.tick()
+    tree.tick()
+    assert "q1_c0" in fastpath.source_for(tree.root)  # the inner control's first child, in the outer's code

@@ -86,7 +86,8 @@ class Node:
     #: True when `execute_tick` must take its full path: the instance has scripted pre/post
     #: conditions (`_conds`) or Groot2 hooks (`_hooks`)
     _guarded = False
-    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance
+    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance,
+    #: or generates the node's tick inside its parent's function
     _fast = False
     #: the compiled pre/post conditions (`bt_interp.conditions.Conditions`), when the node has any
     _conds: Any = None
