@@ -98,6 +98,12 @@ def _wrapper(i: int, k: str, ind: str) -> list[str]:
     c, x = f"c{i}", f"x{i}"
     # the grandchild: called, or (k = "T" or "M" + its nested kind) its body generated here
     tick = [f"{ind}cs = t{i}()"] if len(k) == 1 else _nested(i, k[1:], ind, x)
+    if len(k) > 1:  # the grandchild's lines are marked (`_nested`): so must the wrapper's be
+        return [line if "@@" in line else _mark(line) for line in _wrapper_lines(i, k, ind, c, x, tick)]
+    return _wrapper_lines(i, k, ind, c, x, tick)
+
+
+def _wrapper_lines(i: int, k: str, ind: str, c: str, x: str, tick: list[str]) -> list[str]:
     if k[0] == "T":
         head = [f"{ind}if {c}.status is IDLE:",
                 f"{ind}    {c}.status = RUNNING",
@@ -173,22 +179,40 @@ _NAME = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
 def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
     """The body of the nested control `k` (child i of the function being generated, `name` in it),
     its `execute_tick` bookkeeping included, its status left in `cs`: every name of its own is
-    prefixed `q{i}_` so it cannot touch the parent's."""
+    prefixed `q{i}_` so it cannot touch the parent's.
+
+    Names are returned marked `@@` (names of the function being generated): the body of an
+    enclosing nested control marks only its own lines, and `_factory` removes the marks."""
+    pre = "@@" + f"q{i}_"
+    mine = "@@" + name
+    own = pre + "node"
+    return ([ind + line.replace("@@", pre).replace(own, mine) for line in _nested_body(k)]
+            + [f"{ind}@@cs = {pre}s"])
+
+
+_BODIES: dict[str, list[str]] = {}
+
+
+def _nested_body(k: str) -> list[str]:
+    """The lines of `_nested` for kind `k`, unindented, every name marked `@@` (made once per kind)."""
+    lines = _BODIES.get(k)
+    if lines is not None:
+        return lines
     cls, kinds = _NESTED[k]
     body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
     body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
              "        node._note(s)"]
-    pre = f"q{i}_"
-
-    def rename(m: re.Match[str]) -> str:
-        w = m.group(0)
-        return name if w == "node" else w if w in _KEEP else pre + w
-
-    out = []
+    lines = []
     for line in body:
         assert line.startswith("    ") and "return" not in line, line
-        out.append(ind + _NAME.sub(rename, line[4:]))
-    return out + [f"{ind}cs = {pre}s"]
+        # a line of a control nested in this one is marked already
+        lines.append(line[4:] if "@@" in line else _mark(line[4:]))
+    _BODIES[k] = lines
+    return lines
+
+
+def _mark(line: str) -> str:
+    return _NAME.sub(lambda m: m.group(0) if m.group(0) in _KEEP else "@@" + m.group(0), line)
 
 
 def _child_params(i: int, k: str) -> list[str]:
@@ -400,8 +424,12 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
         params += ["children", "ticks"]  # the loop form over pre-bound child ticks
     for i, k in enumerate(kinds or ()):
         params += _child_params(i, k)
+    # the lines of nested controls are marked (`_nested`), and so are the own lines of a body
+    # that has any: every marked name is one of this function's
+    marked = any("@@" in line for line in body)
+    body = [line if "@@" in line or not marked else _mark(line) for line in body]
     src = [f"def make({', '.join(params)}):", "  def tick():"]
-    src += ["  " + line for line in body + _epilogue()]
+    src += ["  " + line.replace("@@", "") for line in body + _epilogue()]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
