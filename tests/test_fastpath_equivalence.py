@@ -225,13 +225,14 @@ def test_subtrees_and_decorators_in_place_handle_a_child_breaking_the_contract(w
 _CONTROLS = ["Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "SequenceWithMemory"]
 
 
+@pytest.mark.parametrize("tail", ["", "<C3/>"])
 @pytest.mark.parametrize("inner", _CONTROLS)
 @pytest.mark.parametrize("outer", _CONTROLS)
-def test_a_nested_control_skipped_as_a_whole_keeps_its_parents_count(outer, inner):
+def test_a_nested_control_skipped_as_a_whole_keeps_its_parents_count(outer, inner, tail):
     # the inner control's body is generated inside the outer's function (its names prefixed): its
     # "every child skipped" must not leak into the outer's, which had a child answer first
     xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">'
-           f'<{outer}><C0/><{inner}><C1 _skipIf="true"/><C2 _skipIf="true"/></{inner}><C3/></{outer}>'
+           f'<{outer}><C0/><{inner}><C1 _skipIf="true"/><C2 _skipIf="true"/></{inner}>{tail}</{outer}>'
            f'</BehaviorTree></root>')
     script = treegen.Script(conditions={"C0": ("SUCCESS", "FAILURE"), "C1": ("SUCCESS",), "C2": ("FAILURE",),
                                         "C3": ("FAILURE", "FAILURE", "SUCCESS")})
