@@ -18,6 +18,10 @@ children's kinds, its conditions):
   `execute_tick` and the SubTree's or decorator's own rule and bookkeeping (`SubTree._tick`,
   `_Mapped._tick`, `DecoratorNode.execute_tick`) are generated around it (`_wrapper`), so a
   SubTree boundary costs no call of its own;
+* in a tree of up to `MAX_NESTING_TREE` nodes, a control child (unguarded, not in a chain) is
+  generated inside its parent's function ("C<n>", `_nested`: its names prefixed `q<i>_`), also
+  under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
+  `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
 * other children are called through their bound `execute_tick`;
 * a chain of single-child controls becomes one function (`_chain_factory`).
 
