@@ -77,7 +77,7 @@ def _kind(child: Node) -> str:
         return "S"
     if t is AlwaysFailure:
         return "F"
-    if t is GeneratorAction and "execute_tick" not in child.__dict__:
+    if t is GeneratorAction and "execute_tick" not in child.__dict__ and "_tick" not in child.__dict__:
         return "Y"
     if (t is SubTree or t in _MAPPED) and "execute_tick" not in child.__dict__:
         return "T" if t is SubTree else "M"
@@ -224,8 +224,10 @@ def _child_params(i: int, k: str) -> list[str]:
     c = f"c{i}"
     if k == "L":
         return [c, f"f{i}"]
-    if k == "N" or k == "Y":
+    if k == "N":
         return [c, f"t{i}"]
+    if k == "Y":
+        return [c, f"f{i}"]
     if k == "P":
         return [c, f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
     if k == "G":
@@ -249,7 +251,7 @@ def _child_args(c: Any, k: str) -> list[Any]:
     if k == "N":
         return [c, c.execute_tick]
     if k == "Y":
-        return [c, c._tick]
+        return [c, c.call]
     if k == "P":
         ((res, state, rb),) = _pure_guards(c) or ()
         return [c, c.call, state, rb, res, c.blackboard.version, c.blackboard]
@@ -368,9 +370,25 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
     if k[0] == "C":
         return _nested(i, k, ind, f"c{i}")
     if k == "Y":
-        # a generator action: its own _tick (which contains what the plugin raises), then its
-        # execute_tick's bookkeeping in place
-        return [f"{ind}cs = t{i}()",
+        # a generator action: its `_tick` (entering the generator is onStart, each resume
+        # onRunning; what the plugin raises is contained), then its execute_tick's bookkeeping
+        return [f"{ind}ys = {c}.status",
+                f"{ind}if ys is IDLE or ys is RUNNING:",
+                f"{ind}    try:",
+                f"{ind}        if ys is IDLE:",
+                f"{ind}            g = {c}.gen = f{i}()",
+                f"{ind}        else:",
+                f"{ind}            g = {c}.gen",
+                f"{ind}        next(g)",
+                f"{ind}        cs = RUNNING",
+                f"{ind}    except StopIteration as stop:",
+                f"{ind}        {c}.gen = None",
+                f"{ind}        cs = {c}._result(stop.value)",
+                f"{ind}    except BaseException as e:",
+                f"{ind}        {c}.gen = None",
+                f"{ind}        cs = {c}._fail(e)",
+                f"{ind}else:",
+                f"{ind}    cs = ys  # completed and not reset by the parent: the same status again",
                 f"{ind}if cs is not SKIPPED:",
                 f"{ind}    {c}.status = cs",
                 f"{ind}if cs is not {c}._last:",
@@ -480,7 +498,7 @@ def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
               f"{ind}if cs is not n{j}._last:",
               f"{ind}    n{j}._note(cs)"]
     L.append(f"{ind}return cs")
-    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind in "NY" else [])
+    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
@@ -558,7 +576,7 @@ def specialise(nodes: list[Any]) -> int:
             k = _kind(x)
             if k not in "LNYSF":
                 k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
-            extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else [x._tick] if k == "Y" else []
+            extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
             count += 1

@@ -244,3 +244,54 @@ def test_a_nested_control_skipped_as_a_whole_keeps_its_parents_count(outer, inne
     tree.tick()
     tree.tick()
     assert "q1_c0" in fastpath.source_for(tree.root)  # the inner control's first child, in the outer's code
+
+
+#: what successive starts of the generator action G do: (yields before the end, the end)
+_G_PLAN = [(1, True), (0, "raise"), (2, False), (0, "SKIPPED"), (0, None), (1, "raise"), (0, 7), (0, True)]
+
+
+@pytest.mark.parametrize("parent", _CONTROLS + ["AsyncSequence", "AsyncFallback"])
+@pytest.mark.parametrize("where", ["first", "last", "nested"])
+def test_a_generator_action_ticked_in_place_starts_resumes_ends_and_fails_as_its_own_tick(parent, where):
+    # the generated code enters and resumes the generator itself (GeneratorAction._tick in place):
+    # results, raised errors (contained: FAILURE, reported once) and bad results must be the same
+    def run(fast: bool) -> list[Any]:
+        starts = iter(range(10_000))
+
+        def g_action():
+            n, end = _G_PLAN[next(starts) % len(_G_PLAN)]
+            for _ in range(n):
+                yield
+            if end == "raise":
+                raise RuntimeError("boom")
+            return bt_interp.Status.SKIPPED if end == "SKIPPED" else end
+
+        script = treegen.Script(conditions={"C0": ("SUCCESS", "FAILURE", "FAILURE")})
+        reg = make_bt_interp_registry(Leaves(script))
+        reg.register_action("G", g_action)
+        kids = "<G/><C0/>" if where == "first" else "<C0/><G/>"
+        body = f"<{parent}>{kids}</{parent}>"
+        if where == "nested":
+            body = f"<ReactiveFallback><{parent}>{kids}</{parent}><AlwaysSuccess/></ReactiveFallback>"
+        xml = f'<root BTCPP_format="4"><BehaviorTree ID="Main">{body}</BehaviorTree></root>'
+        if fast:
+            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        else:
+            with fastpath.disabled():
+                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        events: list[tuple] = []
+        tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+        rows: list[Any] = []
+        for _ in range(24):
+            rows.append((tree.tick().name, list(events), [(n.path, n.status.name) for n in tree.nodes]))
+            events.clear()
+        tree.halt()
+        rows.append(sorted((p, r.count, str(r.error)) for p, r in tree.plugin_errors.items()))
+        rows.append(sum(n._fast for n in tree.nodes))
+        return rows
+
+    fast, slow = run(True), run(False)
+    assert fast[-1] > 0 and slow[-1] == 0
+    (path, count, first), = fast[-2]  # it raises, returns None and 7 in each round of the plan
+    assert path.endswith("/G") and "boom" in first and count >= 2, fast[-2]
+    assert fast[:-1] == slow[:-1]
