@@ -530,48 +530,68 @@ def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
     return chains
 
 
+#: in `specialise`'s plan, the head of a chain (`_chain_factory`)
+_CHAIN = object()
+
+
 def specialise(nodes: list[Any]) -> int:
     """Install generated ticks on every eligible control node (children first). Returns how many."""
     if not ENABLED:
         return 0
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
-    kind = _kinds_of(nodes, chains, members) if len(nodes) <= MAX_NESTING_TREE else _kind
-    # compile the most common new shapes only, so a large, varied tree costs little
+    nesting = len(nodes) <= MAX_NESTING_TREE
+    kind = _kinds_of(nodes, chains, members) if nesting else _kind
+    # every control to compile, in preorder: (node, its children's kinds (None: the loop form),
+    # its single pure guard, or _CHAIN); the most common new shapes only are compiled, so a large,
+    # varied tree costs little
+    todo: list[tuple[Any, tuple[str, ...] | None, Any]] = []
     freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
-        if cls in _SHAPES and 1 <= len(node.children) <= MAX_INSTANT_CHILDREN:
-            kinds = tuple(kind(c) for c in node.children)
-            if _unrolled(kinds):
-                key = (cls, kinds, _single_guard(node) is not None)
-                freq[key] = freq.get(key, 0) + 1
-    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
-    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
-    # top-down: each node's shape; a control generated inside its parent's function gets none
-    plan: dict[int, tuple[str, ...] | None] = {}
-    inside: set[int] = set()
-    for node in nodes:
-        cls = type(node)
-        if (cls not in _SHAPES or node._fast or id(node) in members or node._hooks is not None
-                or id(node) in inside or not node.children or id(node) in chains):
+        if cls not in _SHAPES or node._fast or node._hooks is not None or id(node) in members:
             continue
         children = node.children
-        shape: tuple[str, ...] | None = tuple(kind(c) for c in children)
-        key_guard = _single_guard(node) is not None
-        if shape is None or not _unrolled(shape) or (cls, shape, key_guard) not in allowed:
-            flat = tuple(_kind(c) for c in children)  # the shape without nested children, if known
-            shape = flat if _unrolled(flat) and (cls, flat, key_guard) in _CACHE else None
-        plan[id(node)] = shape
-        if shape is not None:
-            _mark_nested(node.children, shape, inside)
+        if id(node) in chains:
+            todo.append((node, None, _CHAIN))
+            continue
+        if not children:
+            continue
+        guard = _single_guard(node)
+        kinds: tuple[str, ...] | None = None
+        if len(children) <= MAX_INSTANT_CHILDREN:
+            kinds = tuple(kind(c) for c in children)
+            if _unrolled(kinds):
+                key = (cls, kinds, guard is not None)
+                freq[key] = freq.get(key, 0) + 1
+            else:
+                kinds = None
+        todo.append((node, kinds, guard))
+    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
+    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
+    # top-down: a control generated inside its parent's function gets no function of its own
+    inside: set[int] = set()
+    plan: list[tuple[Any, tuple[str, ...] | None, Any]] = []
+    for node, kinds, guard in todo:
+        if guard is _CHAIN:
+            plan.append((node, kinds, guard))
+            continue
+        if nesting and id(node) in inside:
+            continue
+        if kinds is not None and (type(node), kinds, guard is not None) not in allowed:
+            kinds = None
+            if nesting:  # the shape without nested children, if it is compiled already
+                flat = tuple(_kind(c) for c in node.children)
+                if _unrolled(flat) and (type(node), flat, guard is not None) in _CACHE:
+                    kinds = flat
+        if nesting and kinds is not None:
+            _mark_nested(node.children, kinds, inside)
+        plan.append((node, kinds, guard))
     count = 0
-    for node in reversed(nodes):
+    for node, kinds, guard in reversed(plan):  # children first: a parent binds their ticks
         cls = type(node)
-        chain = chains.get(id(node))
-        if chain is not None:
-            if cls not in _SHAPES or node._fast or node._hooks is not None or id(node) in inside:
-                continue
+        if guard is _CHAIN:
+            chain = chains[id(node)]
             x: Any = chain[-1].children[0]
             k = _kind(x)
             if k not in "LNYSF":
@@ -579,31 +599,23 @@ def specialise(nodes: list[Any]) -> int:
             extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
-            count += 1
-            continue
-        if id(node) not in plan:
-            continue
-        planned = plan[id(node)]
-        children = node.children
-        if planned is None:
+        elif kinds is None:
             # the loop form, over the children's pre-bound execute_tick
-            children = tuple(children)
+            children = tuple(node.children)
             _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
-            count += 1
-            continue
-        guard = _single_guard(node)
-        args: list[Any] = [node]
-        if guard is not None:
-            res, state, rb = guard
-            args += [state, rb, res, node.blackboard.version, node.blackboard]
-        for c, k in zip(children, planned):
-            args += _child_args(c, k)
-        fast = _factory(cls, planned, guard is not None)(*args)
-        if guard is not None:
-            node.execute_tick = fast  # its only condition is in the generated code
-            node._fast = True
         else:
-            _install(node, fast)
+            args: list[Any] = [node]
+            if guard is not None:
+                res, state, rb = guard
+                args += [state, rb, res, node.blackboard.version, node.blackboard]
+            for c, k in zip(node.children, kinds):
+                args += _child_args(c, k)
+            fast = _factory(cls, kinds, guard is not None)(*args)
+            if guard is not None:
+                node.execute_tick = fast  # its only condition is in the generated code
+                node._fast = True
+            else:
+                _install(node, fast)
         count += 1
     return count
 
