@@ -24,7 +24,7 @@ Timed, median of rounds, each in the same run:
              build                            runtime nodes from the parsed Document
   BT.CPP     BehaviorTreeFactory.create_tree_from_text(text)
   py_trees   building the same tree programmatically (no file involved)
-Target: bt_interp.loads within 2x of BT.CPP.
+Targets: bt_interp.loads within 2x of BT.CPP (issue 3), within 1.2x (issue 17).
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import common  # noqa: E402
 
-TARGET_VS_BTCPP = 2.0
+TARGET_VS_BTCPP = 2.0  # issue 3
+TARGET_ISSUE17 = 1.2  # issue 17: the 10k-node file (and a 10k SubTree chain: scale_bench.py)
 
 CONDITIONS = ["IsBatteryOk", "IsLeakDetected", "IsDepthReached", "IsAltitudeSafe",
               "IsGpsFixed", "IsAtWaypoint", "IsPayloadReady", "IsCommsUp", "IsSurfaced",
@@ -420,10 +421,11 @@ def main(argv: list[str] | None = None) -> int:
     print()
     if bi and ref:
         got = bi / ref
-        print(f"Target: bt_interp loads within {TARGET_VS_BTCPP:g}x of BT.CPP: {got:.2f}x "
-              f"({'met' if got <= TARGET_VS_BTCPP else 'NOT met'})")
+        for target, which in ((TARGET_VS_BTCPP, "issue 3"), (TARGET_ISSUE17, "issue 17")):
+            print(f"Target ({which}): bt_interp loads within {target:g}x of BT.CPP: {got:.2f}x "
+                  f"({'met' if got <= target else 'NOT met'})")
     else:
-        print(f"Target: bt_interp loads within {TARGET_VS_BTCPP:g}x of BT.CPP: not measured")
+        print(f"Target: bt_interp loads within {TARGET_ISSUE17:g}x of BT.CPP: not measured")
     if args.json:
         common.dump_json(args.json, {"machine": info, "nodes": args.nodes, "legs": args.legs,
                                      "xml_bytes": len(text), "rounds": rounds,
