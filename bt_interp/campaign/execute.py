@@ -291,6 +291,15 @@ def _context() -> Any:
     return mp.get_context("spawn")
 
 
+def prestart() -> None:
+    """Start the forkserver now, so that its imports run while the coordinator reads the plan,
+    loads the tree and hashes the inputs, instead of after (Linux; elsewhere workers spawn)."""
+    if sys.platform.startswith("linux"):
+        _context()
+        from multiprocessing import forkserver
+        forkserver.ensure_running()
+
+
 class _Worker:
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
@@ -327,12 +336,16 @@ class LocalPool:
         self.close()
 
     def run(self, tasks: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
-        """Yield one row per task as runs finish."""
-        ctx, workers = self.ctx, self.workers
+        """Yield one row per task as runs finish.  The first tasks go to the workers now, not at the
+        first row asked for, so the caller can do other work while they fly (the report does)."""
         pending = list(reversed(tasks))
-        for w in workers:
-            if pending:
+        for w in self.workers:
+            if pending and w.task is None:
                 w.give(pending.pop())
+        return self._rows(pending)
+
+    def _rows(self, pending: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+        ctx, workers = self.ctx, self.workers
         while any(w.task is not None for w in workers):
             busy = [w for w in workers if w.task is not None]
             limit = min(float(w.task.get("wall_time") or 3600) * 1.5 + HANG_GRACE for w in busy)
@@ -453,4 +466,4 @@ def run_dask(tasks: list[dict[str, Any]], client: Any) -> Iterator[dict[str, Any
             fut.release()
 
 
-__all__ = ["fly", "LocalPool", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row", "task_for"]
+__all__ = ["fly", "LocalPool", "prestart", "run_local", "run_dask", "dask_client", "WallLimit", "lost_row", "task_for"]

@@ -4,8 +4,9 @@
 * ``passfail.png``: the share of runs that passed, fault kind x injection,
 * ``time_to_surface.png``: how long the vehicle took to surface after an abort-calling
   fault, per fault kind, with the property's bound,
-* the worst runs, flown again (runs are deterministic) with a trace and drawn by
-  `bt_interp.render.plot`, each beside its replay file,
+* the worst runs, flown again (runs are deterministic) with a trace on the campaign's warm
+  workers, checked against their rows and drawn by `bt_interp.render.plot`, each beside its
+  replay file,
 * the failing runs, each with its reason and scenario file.
 
 matplotlib is imported here only, with its object API (no pyplot, no window).
@@ -14,6 +15,8 @@ matplotlib is imported here only, with its object API (no pyplot, no window).
 from __future__ import annotations
 
 import html
+import importlib
+import threading
 from collections import defaultdict
 from pathlib import Path
 from typing import Any, Sequence
@@ -91,23 +94,53 @@ def worst_rows(rows: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
     return sorted(cand, key=score, reverse=True)[:n]
 
 
-def _refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int = 1) -> dict[str, tuple[Path | None, str]]:
-    """Fly runs again with a trace and draw them (runs are deterministic, so this is that run).
+#: columns of a row that say when or under which keys it was flown, not what the run did
+_NOT_COMPARED = frozenset({"wall_time", "content_key", "tree_hash", "plugins_hash", "bt_interp_version"})
 
-    Each flies like a campaign run: in a worker process of its own, under the plan's wall-time
-    limit, so a plugin that kills its process or hangs costs that picture, not the report.
-    Returns {run id: (picture or None, why there is none)}."""
-    from .execute import run_local
+
+def _start_refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int, pool: Any) -> tuple[Any, Any]:
+    """Hand the runs to fly again (with a trace) to `pool`, the campaign's warm workers, or to a
+    pool of `jobs` started for them; they fly while the caller draws the summary figures.
+    Returns (the rows as they come, the pool started here or None)."""
+    from .execute import LocalPool
     todo = []
     for spec, task in tasks:
-        task = dict(task, trace=str(out / f"{spec.run_id}.jsonl"), keep_track=False)
-        todo.append(task)
+        trace = out / f"{spec.run_id}.jsonl"
+        trace.unlink(missing_ok=True)     # an earlier report's trace must not stand in for this flight
+        todo.append(dict(task, trace=str(trace), keep_track=False))
+    own = None
+    if pool is None and todo:
+        pool = own = LocalPool(min(jobs, len(todo)))
+    return (pool.run(todo) if todo else iter(())), own
+
+
+def _differs(flown: dict[str, Any], recorded: dict[str, Any]) -> str:
+    """'' when the run flown again did what the recorded row says; else the first differences."""
+    from .results import flatten, read_back
+    cols = [c for c in recorded if c not in _NOT_COMPARED]
+    again = read_back(flatten(flown, cols), cols)
+    diff = [f"{c} {_label(recorded[c])} -> {_label(again[c])}" for c in cols if again[c] != recorded[c]]
+    return ", ".join(diff[:3]) + (f" and {len(diff) - 3} more" if len(diff) > 3 else "")
+
+
+def _pictures(stream: Any, recorded: dict[str, dict[str, Any]], out: Path) -> dict[str, tuple[Path | None, str]]:
+    """Draw each run flown again from its trace (runs are deterministic, so this is that run; a
+    flight that comes back different from its row gets no picture, and its trace is removed).
+
+    Each flew like a campaign run: in a worker process, under the plan's wall-time limit, so a
+    plugin that kills its process or hangs costs that picture, not the report.
+    Returns {run id: (picture or None, why there is none)}."""
     pics: dict[str, tuple[Path | None, str]] = {}
-    for row in run_local(todo, jobs):
+    for row in stream:
         rid = row["run_id"]
         trace = out / f"{rid}.jsonl"
         if row.get("status") in ("worker lost", "timeout") or not trace.is_file():
             pics[rid] = (None, f"not re-flown: {row.get('reason') or row.get('status')}")
+            continue
+        diff = _differs(row, recorded[rid]) if rid in recorded else ""
+        if diff:
+            trace.unlink(missing_ok=True)
+            pics[rid] = (None, f"flown again, the run differed from its row: {diff}")
             continue
         try:
             from ..render.plot import plot_trace_file
@@ -119,28 +152,53 @@ def _refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int = 1) ->
     return pics
 
 
+def import_in_background() -> threading.Thread:
+    """Import what the report draws with (matplotlib's Agg canvas, the run plots, markdown-it),
+    in a thread, while the campaign's workers fly: the coordinator waits for them anyway."""
+    def work() -> None:
+        for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "bt_interp.render.plot",
+                     "markdown_it"):
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001 - the report itself meets (and says) what is missing
+                pass
+    t = threading.Thread(target=work, name="report-imports", daemon=True)
+    t.start()
+    return t
+
+
 def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequence[Any], out: Path, worst: int = 3,
                  tree_id: str | None = None,
-                 default_plugins: bool = True, jobs: int = 1) -> Path:
+                 default_plugins: bool = True, jobs: int = 1, pool: Any = None,
+                 include_roots: Sequence[str] = ()) -> Path:
+    """pool: the campaign's `LocalPool`, still open, to fly the worst runs again on warm workers
+    (None: a pool of `jobs` workers is started for them)."""
     plan = result.plan
     rows = result.rows
     out.mkdir(parents=True, exist_ok=True)
     bound = next((float(a.get("within", 300.0)) for n, a in plan.properties if n == "surfaces_after_abort"), None)
-    pics: list[tuple[str, Path]] = []
-    pf = passfail_figure(rows, out / "passfail.png")
-    if pf:
-        pics.append(("Pass/fail over fault type x injection", pf))
-    tt = tts_figure(rows, out / "time_to_surface.png", bound)
-    if tt:
-        pics.append(("Time to surface after an abort-calling fault", tt))
 
     by_id = {r.run_id: r for r in runs}
     worst_dir = out / "worst"
     worst_dir.mkdir(exist_ok=True)
     from .execute import task_for
     chosen = [(r, by_id[str(r["run_id"])]) for r in worst_rows(rows, worst) if str(r["run_id"]) in by_id]
-    flown = _refly([(spec, task_for(spec, tree, tuple(plugins), default_plugins, tree_id, plan)) for _, spec in chosen],
-                   worst_dir, jobs)
+    # the worst runs fly again while the summary figures are drawn
+    stream, own = _start_refly([(spec, dict(task_for(spec, tree, tuple(plugins), default_plugins, tree_id, plan),
+                                            include_roots=tuple(include_roots)))
+                                for _, spec in chosen], worst_dir, jobs, pool)
+    try:
+        pics: list[tuple[str, Path]] = []
+        pf = passfail_figure(rows, out / "passfail.png")
+        if pf:
+            pics.append(("Pass/fail over fault type x injection", pf))
+        tt = tts_figure(rows, out / "time_to_surface.png", bound)
+        if tt:
+            pics.append(("Time to surface after an abort-calling fault", tt))
+        flown = _pictures(stream, {str(r["run_id"]): r for r, _ in chosen}, worst_dir)
+    finally:
+        if own is not None:
+            own.close()
     worst_pics = [(r, *flown.get(str(r["run_id"]), (None, "not re-flown"))) for r, _ in chosen]
 
     prop_names = [n for n, _ in plan.properties]

@@ -80,6 +80,11 @@ def parse_cell(v: str) -> Any:
     return v
 
 
+def read_back(flat: dict[str, Any], cols: Iterable[str]) -> dict[str, Any]:
+    """A flattened row as `runs.csv` gives it back: each cell written and parsed again."""
+    return {c: (_cell(flat[c]) if c in _TEXT_COLS else parse_cell(_cell(flat[c]))) for c in cols}
+
+
 class ResultsTable:
     """`runs.csv` in `out_dir`: `done_keys()` on resume, `append(row)` as runs finish."""
 
@@ -150,7 +155,7 @@ class ResultsTable:
         flat = flatten(row, self.cols)
         self._writer.writerow([_cell(flat[c]) for c in self.cols])
         self._sync()
-        parsed = {c: (_cell(flat[c]) if c in _TEXT_COLS else parse_cell(_cell(flat[c]))) for c in self.cols}
+        parsed = read_back(flat, self.cols)
         self.rows.append(parsed)
         return parsed
 
@@ -227,4 +232,4 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
     return path
 
 
-__all__ = ["ResultsTable", "columns", "flatten", "parse_cell", "save_failure", "clear_results"]
+__all__ = ["ResultsTable", "columns", "flatten", "read_back", "parse_cell", "save_failure", "clear_results"]

@@ -68,7 +68,7 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     Raises LoadError for a bad plan, tree or plugin; a failing run never raises.
     """
     from . import properties as props_mod
-    from .execute import _properties, _registry, dask_client, run_dask, run_local
+    from .execute import LocalPool, _properties, _registry, dask_client, prestart, run_dask
     from .keys import CampaignKeys, run_part, what_changed
     from .results import ResultsTable, clear_results, columns, save_failure
 
@@ -76,6 +76,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     tree_path = str(Path(tree).resolve())
     if not Path(tree).is_file():
         raise LoadError(f"tree file '{tree}' not found", code="file-not-found")
+    if not dask:
+        prestart()                         # the workers' imports run while this process sets up
     plugins = tuple(str(Path(p).resolve()) if (p.endswith(".py") and Path(p).is_file()) else p for p in plugins)
     the_plan = load_plan(plan, include_roots=include_roots)
     available = _properties(plugins)
@@ -128,15 +130,20 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     if progress is not None:
         progress(done, len(runs), failures, None)
     table.open()
-    client = cluster = stream = None
+    client = cluster = stream = pool = None
     try:
         if dask:
             client, cluster = dask_client(dask)
             stream = run_dask(tasks, client)
-        else:
-            stream = run_local(tasks, jobs)
+        elif tasks:
+            # kept open after the runs: the report flies its worst runs again on these warm workers
+            pool = LocalPool(min(jobs, len(tasks)))
+            stream = pool.run(tasks)
+        if report:
+            from .report import import_in_background
+            import_in_background()
         started = time.perf_counter()
-        for row in stream:
+        for row in stream or ():
             spec = by_key[row["key"]]
             row.update(expected[row["key"]])
             flat = table.append(row)
@@ -151,8 +158,12 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
             if progress is not None:
                 rate = result.flown / max(time.perf_counter() - started, 1e-9)
                 progress(done, len(runs), failures, (len(runs) - done) / rate if rate > 0 else None)
-    finally:
+    except BaseException:
         # interrupted (a signal, an error): end the workers now, keep every finished row
+        if pool is not None:
+            pool.close()
+        raise
+    finally:
         if stream is not None and hasattr(stream, "close"):
             stream.close()
         table.close()
@@ -160,13 +171,17 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
             client.close()
         if cluster is not None:
             cluster.close()
-    result.rows = table.sorted_rows()
-    result.parquet_path = table.write_parquet()
-    if report:
-        from .report import write_report
-        result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
-                                          worst=worst, tree_id=tree_id, default_plugins=default_plugins,
-                                          jobs=1 if dask else jobs)
+    try:
+        result.rows = table.sorted_rows()
+        result.parquet_path = table.write_parquet()
+        if report:
+            from .report import write_report
+            result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
+                                              worst=worst, tree_id=tree_id, default_plugins=default_plugins,
+                                              jobs=1 if dask else jobs, pool=pool, include_roots=tree_roots)
+    finally:
+        if pool is not None:
+            pool.close()
     result.wall_time = time.perf_counter() - t0
     return result
 

@@ -1,0 +1,162 @@
+"""The campaign report's worst runs: chosen from the rows, flown again on the campaign's own
+(warm) workers, checked against their rows, drawn from the trace of that flight.
+
+The re-flight is what makes the pictures true: a run flown again must be the run in the
+table.  These tests fly the small mission of `test_campaign` with a plugin that notes each
+flight (its process) in a file, so they can see where the worst runs flew and make a flight
+come back different on purpose.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from bt_interp.campaign import load_plan, run_campaign
+from bt_interp.runner import RunOptions, run_file
+from bt_interp.trace import read_jsonl
+
+DATA = Path(__file__).parent / "data" / "campaign"
+PLUGIN = str(DATA / "mini_auv.py")
+TREE = str(DATA / "mini_mission.xml")
+FRAGILE = str(DATA / "mini_fragile.xml")
+PLAN = str(DATA / "mini_plan.yaml")
+
+#: notes every flight (its pid) in `log`; from flight number `limit` + 1 on, the condition fails
+FLIGHTS = """\
+import os
+
+def register(reg):
+    @reg.condition("TestFlights")
+    def flights(clock, log: str, limit: int):
+        if clock.now() == 0.0:
+            with open(log, "a") as fh:          # one line per flight, appended
+                fh.write(f"{os.getpid()}\\n")
+        with open(log) as fh:
+            return sum(1 for _ in fh) <= limit
+"""
+
+
+def noted_tree(tmp_path, limit):
+    """The fragile mini mission with TestFlights first in its root Sequence."""
+    (tmp_path / "flights.py").write_text(FLIGHTS)
+    log = tmp_path / "flights.log"
+    tree = tmp_path / "noted.xml"
+    tree.write_text(Path(FRAGILE).read_text().replace(
+        '<Sequence name="root">', f'<Sequence name="root">\n<TestFlights log="{log}" limit="{limit}"/>', 1))
+    return str(tree), (PLUGIN, str(tmp_path / "flights.py")), log
+
+
+def campaign(tree, out, plugins, **kw):
+    return run_campaign(tree, PLAN, out=str(out), plugins=plugins, default_plugins=False, report=True, **kw)
+
+
+def worst_sections(md):
+    """[(run id, heading, picture or the no-picture line)] of the report's worst runs, in order."""
+    part = md.split("## Worst runs", 1)[1].split("\n## ", 1)[0]
+    out = []
+    for block in part.split("### ")[1:]:
+        head = block.splitlines()[0]
+        pic = re.search(r"!\[run (r\d+)\]\((worst/r\d+\.png)\)", block)
+        why = re.search(r"\(No picture: (.*)\.\)", block)
+        out.append((head.split(":")[0], head, pic.group(2) if pic else f"no picture: {why.group(1)}"))
+    return out
+
+
+def expected_worst(rows, n):
+    """The report's order, written out: failed first, then crashed, most failed properties, longest to surface;
+    ties in run order."""
+    def fails(r):
+        return sum(1 for k, v in r.items() if k.startswith("prop.") and v == "fail")
+    order = sorted(rows, key=lambda r: (r["passed"], r["status"] == "ok", -fails(r), -(r["time_to_surface"] or 0.0),
+                                        r["run_id"]))
+    return [r["run_id"] for r in order[:n]]
+
+
+def records_of(path):
+    """A trace's records, without the one field that differs between two flights: wall time."""
+    recs = read_jsonl(str(path))
+    for r in recs:
+        r.pop("wall_time", None)
+    return recs
+
+
+def test_worst_runs_fly_again_on_the_campaigns_warm_worker_and_draw_that_flight(tmp_path):
+    tree, plugins, log = noted_tree(tmp_path, limit=1000)
+    res = campaign(tree, tmp_path / "out", plugins, worst=3, jobs=1)
+    assert (res.total, res.failed) == (5, 4)
+    pids = log.read_text().split()
+    # five campaign flights and three re-flights, all in the one worker: no pool started for the report
+    assert len(pids) == 8 and len(set(pids)) == 1
+    md = res.report_path.read_text()
+    sections = worst_sections(md)
+    assert [s[0] for s in sections] == expected_worst(res.rows, 3)
+    plan = load_plan(PLAN)
+    specs = {r.run_id: r for r in plan.expand()}
+    for rid, head, pic in sections:
+        row = next(r for r in res.rows if r["run_id"] == rid)
+        assert head == f"{rid}: {row['outcome']} ({'passed' if row['passed'] else 'FAILED'})"
+        assert pic == f"worst/{rid}.png"
+        assert (tmp_path / "out" / pic).read_bytes()[:4] == b"\x89PNG"
+        # the picture's data is that run: its trace is the trace of the run flown on its own
+        log.write_text("")
+        spec = specs[rid]
+        alone = tmp_path / f"{rid}.jsonl"
+        ran = run_file(RunOptions(file=tree, plugins=plugins, default_plugins=False, sim=True,
+                                  scenario_data=spec.scenario, seed=spec.seed, rate=plan.rate,
+                                  trace=str(alone), signals=False, overrun_factor=0.0))
+        assert (ran.outcome, ran.ticks) == (row["outcome"], row["ticks"])
+        kept = records_of(tmp_path / "out" / "worst" / f"{rid}.jsonl")
+        assert kept == records_of(alone) and len(kept) > 50
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert page.count('<img src="data:image/png;base64,') == 5      # pass/fail, time to surface, 3 worst runs
+
+
+def test_a_re_flight_that_differs_from_its_row_gets_no_picture(tmp_path):
+    # the five campaign flights pass TestFlights; every flight after them fails it at the first tick
+    tree, plugins, log = noted_tree(tmp_path, limit=5)
+    res = campaign(tree, tmp_path / "out", plugins, worst=2, jobs=2)
+    assert (res.total, res.failed) == (5, 4)
+    assert len(log.read_text().split()) == 7
+    sections = worst_sections(res.report_path.read_text())
+    assert [s[0] for s in sections] == expected_worst(res.rows, 2)
+    for rid, _, pic in sections:
+        row = next(r for r in res.rows if r["run_id"] == rid)
+        assert pic.startswith(f"no picture: flown again, the run differed from its row: outcome {row['outcome']} -> "), pic
+        # neither a picture nor a replay file that would pass for this run's
+        assert not (tmp_path / "out" / "worst" / f"{rid}.png").exists()
+        assert not (tmp_path / "out" / "worst" / f"{rid}.jsonl").exists()
+
+
+#: a plugin that cannot be imported once `broken` exists (a re-flight then crashes before its trace opens)
+BREAKS = """\
+from pathlib import Path
+
+if Path(__file__).with_name("broken").exists():
+    raise RuntimeError("plugin broken since the campaign")
+
+def register(reg):
+    pass
+"""
+
+
+def test_a_re_flight_that_crashes_before_its_trace_never_draws_an_earlier_reports_trace(tmp_path):
+    (tmp_path / "breaks.py").write_text(BREAKS)
+    plugins = (PLUGIN, str(tmp_path / "breaks.py"))
+    out = tmp_path / "out"
+    first = run_campaign(FRAGILE, PLAN, out=str(out), plugins=plugins, default_plugins=False, report=False)
+    rid = expected_worst(first.rows, 1)[0]
+    stale = out / "worst" / f"{rid}.jsonl"          # as an earlier report of this folder left it
+    stale.parent.mkdir()
+    spec = next(r for r in load_plan(PLAN).expand() if r.run_id == rid)
+    run_file(RunOptions(file=FRAGILE, plugins=(PLUGIN,), default_plugins=False, sim=True, scenario_data=spec.scenario,
+                        seed=spec.seed, trace=str(stale), signals=False, overrun_factor=0.0))
+    assert stale.stat().st_size > 0
+    (tmp_path / "broken").write_text("")
+    # every row is resumed (this process has the plugin already); the report's fresh worker cannot import it
+    again = campaign(FRAGILE, out, plugins, worst=1)
+    assert (again.resumed, again.flown) == (5, 0)
+    [(got, _, pic)] = worst_sections(again.report_path.read_text())
+    assert got == rid
+    assert pic.startswith("no picture: not re-flown: RuntimeError: plugin broken since the campaign"), pic
+    assert not stale.exists() and not stale.with_suffix(".png").exists()
