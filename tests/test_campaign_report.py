@@ -160,3 +160,29 @@ def test_a_re_flight_that_crashes_before_its_trace_never_draws_an_earlier_report
     assert got == rid
     assert pic.startswith("no picture: not re-flown: RuntimeError: plugin broken since the campaign"), pic
     assert not stale.exists() and not stale.with_suffix(".png").exists()
+
+
+def test_the_pictures_are_written_in_one_pass_with_the_bytes_savefig_writes(tmp_path, monkeypatch):
+    # save_png draws once where savefig draws twice (a layout pass, then the picture): same file
+    import matplotlib.figure
+
+    from bt_interp.campaign import report
+    from bt_interp.render import plot
+
+    tree, plugins, _ = noted_tree(tmp_path, limit=1000)
+    res = campaign(tree, tmp_path / "out", plugins, worst=1)
+    rows = res.rows
+    [(rid, _, pic)] = worst_sections(res.report_path.read_text())
+    records = read_jsonl(str(tmp_path / "out" / "worst" / f"{rid}.jsonl"))
+    made = {"passfail": lambda out: report.passfail_figure(rows, out),
+            "time_to_surface": lambda out: report.tts_figure(rows, out, 60.0),
+            "run": lambda out: plot.plot_records(records, str(out))}
+    ours = {k: (f(tmp_path / f"{k}.png"), (tmp_path / f"{k}.png").read_bytes())[1] for k, f in made.items()}
+    # the same figures through Figure.savefig, as the report wrote them before
+    saves = []
+    monkeypatch.setattr(plot, "save_png", lambda fig, out, *, dpi=None, metadata=None: (
+        saves.append(out), matplotlib.figure.Figure.savefig(fig, out, dpi=dpi or "figure", metadata=metadata)))
+    for k, f in made.items():
+        f(tmp_path / f"{k}-savefig.png")
+        assert (tmp_path / f"{k}-savefig.png").read_bytes() == ours[k], k
+    assert len(saves) == 3 and ours["run"][:4] == b"\x89PNG" and len(ours["run"]) > 20_000

@@ -22,6 +22,11 @@ from pathlib import Path
 from typing import Any, Sequence
 
 
+def save_png(fig: Any, out: Path) -> None:
+    from ..render.plot import save_png as save
+    save(fig, out)
+
+
 def _figure(w: float, h: float) -> Any:
     from matplotlib.figure import Figure
     return Figure(figsize=(w, h), dpi=100, layout="constrained")
@@ -60,7 +65,7 @@ def passfail_figure(rows: list[dict[str, Any]], out: Path) -> Path | None:
     ax.set_xlabel("injection (time or phase)")
     ax.set_title("runs passing every property")
     fig.colorbar(im, ax=ax, label="share passed")
-    fig.savefig(out)
+    save_png(fig, out)
     return out
 
 
@@ -81,7 +86,7 @@ def tts_figure(rows: list[dict[str, Any]], out: Path, bound: float | None) -> Pa
         ax.legend(loc="upper left", fontsize=8)
     ax.set_ylabel("time to surface after the fault (s)")
     ax.set_title("time to surface")
-    fig.savefig(out)
+    save_png(fig, out)
     return out
 
 

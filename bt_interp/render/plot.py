@@ -644,11 +644,31 @@ def _format_for(out: str) -> str:
     return fmt
 
 
+def save_png(fig, out, *, dpi: float | None = None, metadata: dict | None = None) -> None:
+    """Write `fig` as a PNG, the same bytes as ``fig.savefig(out, dpi=dpi, metadata=metadata)``
+    with matplotlib's defaults, in one drawing pass: savefig with a layout engine draws the whole
+    figure twice (once, not rendered, to lay it out), this draws it once, laid out on the way."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.image import imsave
+
+    old = fig.dpi
+    fig.dpi = old if dpi is None else dpi
+    try:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        imsave(out, canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi, metadata=metadata)
+    finally:
+        fig.dpi = old
+
+
 def plot_records(records: list[dict], out: str) -> None:
     """Write the picture of a run (records of a `--trace` file) to `out` (.png or .svg)."""
     fmt = _format_for(out)
     fig = build_figure(records)
-    fig.savefig(out, format=fmt, dpi=110, metadata={"Software": "bt_interp"} if fmt == "png" else None)
+    if fmt == "png":
+        save_png(fig, out, dpi=110, metadata={"Software": "bt_interp"})
+    else:
+        fig.savefig(out, format=fmt, dpi=110)
 
 
 def plot_trace_file(path: str, out: str) -> None:
@@ -683,4 +703,4 @@ def plot_result(result, out: str) -> None:
 
 
 __all__ = ["PHASES", "Phase", "Segment", "Marker", "phase_segments", "event_markers", "abort_time",
-           "build_figure", "plot_records", "plot_trace_file", "plot_result", "result_records"]
+           "build_figure", "plot_records", "save_png", "plot_trace_file", "plot_result", "result_records"]
