@@ -157,9 +157,13 @@ def _pictures(stream: Any, recorded: dict[str, dict[str, Any]], out: Path) -> di
     return pics
 
 
+_IMPORTING: list[threading.Thread] = []
+
+
 def import_in_background() -> threading.Thread:
     """Import what the report draws with (matplotlib's Agg canvas, the run plots, markdown-it),
-    in a thread, while the campaign's workers fly: the coordinator waits for them anyway."""
+    in a thread, while the campaign's workers fly: the coordinator waits for them anyway.
+    `write_report` waits for it first, so the two threads never import the same modules at once."""
     def work() -> None:
         for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "bt_interp.render.plot",
                      "markdown_it"):
@@ -169,6 +173,7 @@ def import_in_background() -> threading.Thread:
                 pass
     t = threading.Thread(target=work, name="report-imports", daemon=True)
     t.start()
+    _IMPORTING.append(t)
     return t
 
 
@@ -193,6 +198,8 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
                                             include_roots=tuple(include_roots)))
                                 for _, spec in chosen], worst_dir, jobs, pool)
     try:
+        while _IMPORTING:
+            _IMPORTING.pop().join()
         pics: list[tuple[str, Path]] = []
         pf = passfail_figure(rows, out / "passfail.png")
         if pf:
