@@ -186,3 +186,14 @@ def test_the_pictures_are_written_in_one_pass_with_the_bytes_savefig_writes(tmp_
         f(tmp_path / f"{k}-savefig.png")
         assert (tmp_path / f"{k}-savefig.png").read_bytes() == ours[k], k
     assert len(saves) == 3 and ours["run"][:4] == b"\x89PNG" and len(ours["run"]) > 20_000
+    # a matplotlibrc's savefig settings are savefig's to apply: the one pass steps aside
+    monkeypatch.undo()
+    import matplotlib as mpl
+    with mpl.rc_context({"savefig.facecolor": "#ffee00", "savefig.dpi": 72}):
+        made["passfail"](tmp_path / "yellow.png")
+        fig = report._figure(4, 3)
+        fig.add_subplot().plot([0, 1], [1, 0])
+        fig.savefig(tmp_path / "yellow-savefig.png")
+        report.save_png(fig, tmp_path / "yellow-ours.png")
+    assert (tmp_path / "yellow-ours.png").read_bytes() == (tmp_path / "yellow-savefig.png").read_bytes()
+    assert (tmp_path / "yellow.png").read_bytes() != ours["passfail"]

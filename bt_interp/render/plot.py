@@ -644,15 +644,27 @@ def _format_for(out: str) -> str:
     return fmt
 
 
+#: matplotlib's own savefig settings under which `save_png` writes what savefig writes
+_SAVEFIG_DEFAULTS = {"savefig.facecolor": "auto", "savefig.edgecolor": "auto", "savefig.transparent": False,
+                     "savefig.bbox": None, "savefig.orientation": "portrait"}
+
+
 def save_png(fig, out, *, dpi: float | None = None, metadata: dict | None = None) -> None:
-    """Write `fig` as a PNG, the same bytes as ``fig.savefig(out, dpi=dpi, metadata=metadata)``
-    with matplotlib's defaults, in one drawing pass: savefig with a layout engine draws the whole
-    figure twice (once, not rendered, to lay it out), this draws it once, laid out on the way."""
+    """Write `fig` as a PNG, the same bytes as ``fig.savefig(out, dpi=dpi, metadata=metadata)``,
+    in one drawing pass: savefig with a layout engine draws the whole figure twice (once, not
+    rendered, to lay it out); this draws it once, laid out on the way.  Under savefig settings
+    of a matplotlibrc other than the defaults (a background, a tight box), it is savefig."""
+    import matplotlib as mpl
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.image import imsave
 
+    if dpi is None:
+        dpi = fig.dpi if mpl.rcParams["savefig.dpi"] == "figure" else mpl.rcParams["savefig.dpi"]
+    if any(mpl.rcParams[k] != v for k, v in _SAVEFIG_DEFAULTS.items()):
+        fig.savefig(out, format="png", dpi=dpi, metadata=metadata)
+        return
     old = fig.dpi
-    fig.dpi = old if dpi is None else dpi
+    fig.dpi = dpi
     try:
         canvas = FigureCanvasAgg(fig)
         canvas.draw()
