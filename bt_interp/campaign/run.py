@@ -139,7 +139,8 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
             # kept open after the runs: the report flies its worst runs again on these warm workers
             pool = LocalPool(min(jobs, len(tasks)))
             stream = pool.run(tasks)
-        if report:
+        if report and not dask and jobs < (os.cpu_count() or 1):
+            # a core is free while the workers fly: the report's imports are done on it meanwhile
             from .report import import_in_background
             import_in_background()
         started = time.perf_counter()
