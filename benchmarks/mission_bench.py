@@ -2,7 +2,15 @@
 at least 2,000x real time at a 10 Hz tick, tracing on), measured in one run with and without
 the JSON Lines trace, and the simulator alone with its scripted pilot as the peer.
 
-    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME]
+    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split]
+
+``--split`` also says where a mission's time goes, in process (`time.perf_counter` around the
+calls; what the timers add to each call is measured and printed): load (scenario, tree,
+plugins), the tree's ticks (`Tree.tick`), the simulator's steps (`Simulator.step`) and the rest
+of the run loop (`runner._loop`'s own per-tick work, trace samples, simulator events, the
+summary); for the pilot, its ticks and the same simulator steps.  Its last row flies the pilot
+with an unrelated mission tree ticked between its ticks: the simulator's step then costs what
+it costs in the tree's run, because a tree's tick leaves the CPU caches cold for the step.
 """
 
 from __future__ import annotations
@@ -53,10 +61,143 @@ def pilot_run(scenario: str) -> tuple[float, float, float]:
     return sim.time, time.perf_counter() - t0, time.process_time() - c0
 
 
+class _Timed:
+    """Adds the wall time of every call of `cls.name` to `self.seconds` while installed."""
+
+    def __init__(self, cls, name: str):
+        self.cls, self.name, self.seconds, self.calls = cls, name, 0.0, 0
+        self.orig = cls.__dict__[name]
+
+    def __enter__(self) -> "_Timed":
+        orig, pc, acc = self.orig, time.perf_counter, [0.0, 0]
+        self._acc = acc
+
+        def timed(*args):  # the methods timed take positional arguments only
+            t = pc()
+            r = orig(*args)
+            acc[0] += pc() - t
+            acc[1] += 1
+            return r
+        setattr(self.cls, self.name, timed)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        setattr(self.cls, self.name, self.orig)
+        self.seconds, self.calls = self._acc[0], self._acc[1]
+
+
+def timer_overhead() -> float:
+    """Seconds a `_Timed` wrapper adds to one call (it lands in the 'loop' column)."""
+    class Probe:
+        def call(self) -> None:
+            return None
+    probe = Probe()
+    n = 100_000
+    bare = min(_calls(probe.call, n) for _ in range(3))
+    with _Timed(Probe, "call"):
+        timed = min(_calls(probe.call, n) for _ in range(3))
+    return max(0.0, (timed - bare) / n)
+
+
+def _calls(fn, n: int) -> float:
+    t = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return time.perf_counter() - t
+
+
+def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
+    """One tree mission's wall time split into load, tree ticks, simulator steps and the rest."""
+    from bt_interp.tree import Tree
+    reg = make_registry()
+    path = None
+    if trace:
+        fd, path = tempfile.mkstemp(suffix=".jsonl")
+        os.close(fd)
+    marks: dict[str, float] = {}
+    gc.collect()
+    gc.freeze()
+    try:
+        with _Timed(Tree, "tick") as tick, _Timed(Simulator, "step") as step:
+            t0 = time.perf_counter()
+            res = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=path, rate=10.0), registry=reg,
+                           on_tree=lambda _tree: marks.setdefault("loaded", time.perf_counter()))
+            total = time.perf_counter() - t0
+    finally:
+        gc.unfreeze()
+        if path:
+            os.unlink(path)
+    load = marks["loaded"] - t0
+    return {"total": total, "load": load, "tick": tick.seconds, "step": step.seconds,
+            "loop": total - load - tick.seconds - step.seconds, "ticks": res.ticks, "steps": step.calls}
+
+
+def split_pilot_run(scenario: str, tree_between: bool = False) -> dict[str, float]:
+    """The pilot's mission split as the tree's.  `tree_between`: after each pilot tick, also tick
+    the mission tree of another, never-stepped simulator (its ticks are left out of every column):
+    the pilot's simulator then steps as slowly as the tree run's, because a tree's tick leaves
+    the CPU caches cold for the step that follows, whatever the tree commanded."""
+    from bt_interp.api import load as load_tree
+    from bt_interp.backends.sim.pilot import ScriptedPilot
+    from bt_interp.tree import Tree
+    t0 = time.perf_counter()
+    sim = Simulator(load_scenario(scenario), seed=1)
+    load = time.perf_counter() - t0
+    other = None
+    if tree_between:
+        idle = Simulator(load_scenario(scenario), seed=1)
+        for _ in range(3000):  # in mid-mission, so that its tree ticks what a mission ticks
+            idle.step()
+        other = load_tree(TREE, make_registry(), backend=idle.vehicle, clock=idle.clock,
+                          blackboard=dict(idle.mission))
+    period = 1.0 / 10.0
+    with (_Timed(ScriptedPilot, "tick") as tick, _Timed(Simulator, "step") as step,
+          _Timed(Tree, "tick") as extra):
+        t1 = time.perf_counter()
+        pilot = ScriptedPilot(sim.vehicle)
+        limit = sim.time_limit or 7200.0
+        while not pilot.done and sim.time < limit - 1e-9:  # as `pilot.fly`
+            pilot.tick()
+            if other is not None:
+                other.tick()
+            sim.clock.sleep(period)
+        flown = time.perf_counter() - t1
+    flown -= extra.seconds
+    return {"total": load + flown, "load": load, "tick": tick.seconds, "step": step.seconds,
+            "loop": flown - tick.seconds - step.seconds, "ticks": tick.calls, "steps": step.calls}
+
+
+def print_split(scenario: str, repeat: int) -> None:
+    rows: dict[str, list[dict[str, float]]] = {"tree, trace on": [], "tree, trace off": [],
+                                               "scripted pilot (no tree)": [], "pilot, a tree ticked between": []}
+    for _ in range(repeat):  # interleaved, as the rates above
+        rows["tree, trace on"].append(split_tree_run(scenario, True))
+        rows["tree, trace off"].append(split_tree_run(scenario, False))
+        rows["scripted pilot (no tree)"].append(split_pilot_run(scenario))
+        rows["pilot, a tree ticked between"].append(split_pilot_run(scenario, tree_between=True))
+    print(f"# split of one mission (wall seconds, median of {repeat}; perf_counter around the calls, in process)")
+    print("# load: scenario + tree + plugins; tick: Tree.tick (pilot: ScriptedPilot.tick); step: Simulator.step;")
+    print("# loop: the rest of the run loop (runner._loop's per-tick work, trace samples and events, the summary)")
+    print("# last row: the pilot again, with another simulator's mission tree ticked after each pilot tick (left")
+    print("# out of every column): its us/step against the pilot's alone is what a tree's tick costs the step")
+    over = timer_overhead()
+    print(f"# the timers add {over * 1e6:.2f} us to each timed call: about {2 * over * 1e6:.1f} us a tick of 'loop'")
+    cols = ("total", "load", "tick", "step", "loop")
+    print(f"{'run':28} " + " ".join(f"{c:>8}" for c in cols) + f" {'us/tick':>8} {'us/step':>8} {'ticks':>7}")
+    for name, runs in rows.items():
+        med = {c: statistics.median(r[c] for r in runs) for c in (*cols, "ticks", "steps")}
+        per_tick = med["tick"] / med["ticks"] * 1e6 if med["ticks"] else 0.0
+        per_step = med["step"] / med["steps"] * 1e6 if med["steps"] else 0.0
+        print(f"{name:28} " + " ".join(f"{med[c]:8.3f}" for c in cols)
+              + f" {per_tick:8.1f} {per_step:8.1f} {int(med['ticks']):7d}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="nominal")
+    ap.add_argument("--split", action="store_true",
+                    help="also split a mission's time into load, tree ticks, simulator steps and the run loop")
     args = ap.parse_args(argv)
     rows: dict[str, list] = {"tree, trace on": [], "tree, trace off": [], "scripted pilot (no tree)": []}
     outcome = None
@@ -77,6 +218,8 @@ def main(argv=None) -> int:
         print(f"{name:28} {m:12,.0f} {m / peer:8.2f}x {mc:11,.0f} {mc / peer_cpu:12.2f}x")
     on = statistics.median(r[0] for r in rows["tree, trace on"])
     print(f"target: >= 2,000x real time with tracing on: {on:,.0f}x ({'met' if on >= 2000 else 'NOT met'})")
+    if args.split:
+        print_split(args.scenario, args.repeat)
     return 0
 
 
