@@ -658,9 +658,10 @@ def save_png(fig, out, *, dpi: float | None = None, metadata: dict | None = None
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.image import imsave
 
+    rc: Any = mpl.rcParams
     if dpi is None:
-        dpi = fig.dpi if mpl.rcParams["savefig.dpi"] == "figure" else mpl.rcParams["savefig.dpi"]
-    if any(mpl.rcParams[k] != v for k, v in _SAVEFIG_DEFAULTS.items()):
+        dpi = fig.dpi if rc["savefig.dpi"] == "figure" else rc["savefig.dpi"]
+    if any(rc[k] != v for k, v in _SAVEFIG_DEFAULTS.items()):
         fig.savefig(out, format="png", dpi=dpi, metadata=metadata)
         return
     old = fig.dpi
