@@ -335,11 +335,12 @@ class LocalPool:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def run(self, tasks: list[dict[str, Any]]) -> Iterator[dict[str, Any]]:
-        """Yield one row per task as runs finish.  The first tasks go to the workers now, not at the
-        first row asked for, so the caller can do other work while they fly (the report does)."""
+    def run(self, tasks: list[dict[str, Any]], at_once: int | None = None) -> Iterator[dict[str, Any]]:
+        """Yield one row per task as runs finish, on at most `at_once` workers at a time (all by
+        default).  The first tasks go to the workers now, not at the first row asked for, so the
+        caller can do other work while they fly (the report does)."""
         pending = list(reversed(tasks))
-        for w in self.workers:
+        for w in self.workers[:at_once]:
             if pending and w.task is None:
                 w.give(pending.pop())
         return self._rows(pending)

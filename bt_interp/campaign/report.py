@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import html
 import importlib
+import os
 import threading
 from collections import defaultdict
 from pathlib import Path
@@ -105,7 +106,7 @@ _NOT_COMPARED = frozenset({"wall_time", "content_key", "tree_hash", "plugins_has
 
 def _start_refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int, pool: Any) -> tuple[Any, Any]:
     """Hand the runs to fly again (with a trace) to `pool`, the campaign's warm workers, or to a
-    pool of `jobs` started for them; they fly while the caller draws the summary figures.
+    pool started for them; they fly while the caller draws the summary figures.
     Returns (the rows as they come, the pool started here or None)."""
     from .execute import LocalPool
     todo = []
@@ -113,10 +114,13 @@ def _start_refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int, 
         trace = out / f"{spec.run_id}.jsonl"
         trace.unlink(missing_ok=True)     # an earlier report's trace must not stand in for this flight
         todo.append(dict(task, trace=str(trace), keep_track=False))
+    # the pictures are drawn here one after another, as the flights come back: leave this
+    # process a core, so the flights keep ahead of the drawing without slowing it
+    at_once = max(1, min(jobs, len(todo), (os.cpu_count() or 1) - 1))
     own = None
     if pool is None and todo:
-        pool = own = LocalPool(min(jobs, len(todo)))
-    return (pool.run(todo) if todo else iter(())), own
+        pool = own = LocalPool(at_once)
+    return (pool.run(todo, at_once) if todo else iter(())), own
 
 
 def _differs(flown: dict[str, Any], recorded: dict[str, Any]) -> str:
