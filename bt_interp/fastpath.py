@@ -13,6 +13,15 @@ children's kinds, its conditions):
 * plugin-function leaves (`FunctionCondition`, `FunctionAction`, also behind pure pre-conditions)
   and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called directly and the
   leaf's `execute_tick` is done in place (`_leaf`);
+* a SubTree child ("T") and a child that is one of the simple decorators Inverter, ForceSuccess,
+  ForceFailure ("M") are done in place too: their grandchild is ticked through its (generated)
+  `execute_tick` and the SubTree's or decorator's own rule and bookkeeping (`SubTree._tick`,
+  `_Mapped._tick`, `DecoratorNode.execute_tick`) are generated around it (`_wrapper`), so a
+  SubTree boundary costs no call of its own;
+* in a tree of up to `MAX_NESTING_TREE` nodes, a control child (unguarded, not in a chain) is
+  generated inside its parent's function ("C<n>", `_nested`: its names prefixed `q<i>_`), also
+  under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
+  `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
 * other children are called through their bound `execute_tick`;
 * a chain of single-child controls becomes one function (`_chain_factory`).
 
@@ -24,18 +33,25 @@ ticked once pays nothing. Set `BT_INTERP_NO_FASTPATH=1` to disable it (for compa
 
 from __future__ import annotations
 
+import builtins
+import keyword
 import os
+import re
 from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
-from .nodes.composite import ENV, composite_source
+from .nodes.composite import ENV, INSTANT, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition, GeneratorAction
 from .nodes.base import Node
+from .nodes.decorators import ForceFailure, ForceSuccess, Inverter, SubTree
 from .status import SKIPPED, Status
 
 MAX_CHILDREN = 8
+#: children that all answer at once (plugin functions, constants) compile to code linear in their
+#: number, so such a node is unrolled up to this many (the AUV's safety checks are nine)
+MAX_INSTANT_CHILDREN = 16
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
 _CACHE: dict[tuple[Any, ...], Any] = {}
@@ -61,9 +77,198 @@ def _kind(child: Node) -> str:
         return "S"
     if t is AlwaysFailure:
         return "F"
-    if t is GeneratorAction and "execute_tick" not in child.__dict__:
+    if t is GeneratorAction and "execute_tick" not in child.__dict__ and "_tick" not in child.__dict__:
         return "Y"
+    if (t is SubTree or t in _MAPPED) and "execute_tick" not in child.__dict__:
+        return "T" if t is SubTree else "M"
     return "N"
+
+
+#: the simple decorators done in place ("M"): a completed child's status goes through `MAP`
+_MAPPED = (Inverter, ForceSuccess, ForceFailure)
+
+
+def _unrolled(kinds: tuple[str, ...]) -> bool:
+    """Whether a node over children of `kinds` gets the unrolled form (else the loop form)."""
+    n = len(kinds)
+    return 1 <= n <= MAX_CHILDREN or (n <= MAX_INSTANT_CHILDREN and all(k in INSTANT for k in kinds))
+
+
+def _wrapper(i: int, k: str, ind: str) -> list[str]:
+    """Child i is a SubTree ("T") or a mapped decorator ("M") over the node x{i}, ticked with t{i}:
+    its `execute_tick` in place (`Node.execute_tick` over `SubTree._tick` / `_Mapped._tick`, then
+    `DecoratorNode.execute_tick`'s reset of a completed child), its status left in `cs`.  Whatever
+    x{i} lets escape passes through, as it does through the parent's own generated code."""
+    c, x = f"c{i}", f"x{i}"
+    # the grandchild: called, or (k = "T" or "M" + its nested kind) its body generated here
+    tick = [f"{ind}cs = t{i}()"] if len(k) == 1 else _nested(i, k[1:], ind, x)
+    if len(k) > 1:  # the grandchild's lines are marked (`_nested`): so must the wrapper's be
+        return [line if "@@" in line else _mark(line) for line in _wrapper_lines(i, k, ind, c, x, tick)]
+    return _wrapper_lines(i, k, ind, c, x, tick)
+
+
+def _wrapper_lines(i: int, k: str, ind: str, c: str, x: str, tick: list[str]) -> list[str]:
+    if k[0] == "T":
+        head = [f"{ind}if {c}.status is IDLE:",
+                f"{ind}    {c}.status = RUNNING",
+                *tick,
+                f"{ind}if cs is SUCCESS or cs is FAILURE:"]
+        result = "cs"
+    else:
+        head = [f"{ind}{c}.status = RUNNING",
+                *tick,
+                f"{ind}xs = cs",
+                f"{ind}cs = m{i}.get(xs, xs)",
+                f"{ind}if xs is SUCCESS or xs is FAILURE:"]
+        result = "xs"
+    # completed: the decorator's reset of its child (`reset_child`), then execute_tick's store and
+    # report; otherwise execute_tick's bookkeeping, then `DecoratorNode.execute_tick`'s reset of a
+    # child left completed
+    return head + [f"{ind}    if {x}.status is RUNNING:",
+                   f"{ind}        {x}.halt_node()",
+                   f"{ind}    {x}.status = IDLE",
+                   f"{ind}    {c}.status = cs",
+                   f"{ind}    if cs is not {c}._last:",
+                   f"{ind}        {c}._note(cs)",
+                   f"{ind}else:",
+                   f"{ind}    if {result} is IDLE:",
+                   f"{ind}        cs = {c}._tick_error({c}._idle_child())",
+                   f"{ind}    if cs is not SKIPPED:",
+                   f"{ind}        {c}.status = cs",
+                   f"{ind}    if cs is not {c}._last:",
+                   f"{ind}        {c}._note(cs)",
+                   f"{ind}    xs = {x}.status",
+                   f"{ind}    if xs is SUCCESS or xs is FAILURE:",
+                   f"{ind}        {x}.status = IDLE"]
+
+
+#: nested kinds: "C<n>" -> (class, children's kinds): a control whose body is generated inside its
+#: parent's function ("one generated function for a small subtree"), with its names prefixed
+_NESTED: dict[str, tuple[type[Node], tuple[str, ...]]] = {}
+_NESTED_IDS: dict[tuple[Any, ...], str] = {}
+#: how many nodes a kind stands for, and how deeply its generated code nests
+_SIZE: dict[str, tuple[int, int]] = {}
+#: a control is generated inside its parent while the parent's function stays this small
+MAX_NESTED_NODES = 40
+MAX_NESTED_DEPTH = 5
+#: larger trees get one function per control (their shapes are too varied to nest them)
+MAX_NESTING_TREE = 400
+
+
+def _nested_kind(cls: type[Node], kinds: tuple[str, ...]) -> str:
+    key = (cls, kinds)
+    k = _NESTED_IDS.get(key)
+    if k is None:
+        k = _NESTED_IDS[key] = f"C{len(_NESTED_IDS)}"
+        _NESTED[k] = key
+        sizes = [_size(kj) for kj in kinds]
+        _SIZE[k] = (1 + sum(n for n, _ in sizes), 1 + max(d for _, d in sizes))
+    return k
+
+
+def _size(k: str) -> tuple[int, int]:
+    """(nodes, nesting depth) of a child of kind `k` in its parent's function."""
+    if k[0] == "C":
+        return _SIZE[k]
+    if len(k) > 1:  # a SubTree or decorator over a nested control
+        n, d = _SIZE[k[1:]]
+        return n + 1, d
+    return 1, 0
+
+
+_KEEP = frozenset(_ENV) | frozenset(dir(builtins)) | frozenset(keyword.kwlist)
+_NAME = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
+
+
+def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
+    """The body of the nested control `k` (child i of the function being generated, `name` in it),
+    its `execute_tick` bookkeeping included, its status left in `cs`: every name of its own is
+    prefixed `q{i}_` so it cannot touch the parent's.
+
+    Names are returned marked `@@` (names of the function being generated): the body of an
+    enclosing nested control marks only its own lines, and `_factory` removes the marks."""
+    pre = "@@" + f"q{i}_"
+    mine = "@@" + name
+    own = pre + "node"
+    return ([ind + line.replace("@@", pre).replace(own, mine) for line in _nested_body(k)]
+            + [f"{ind}@@cs = {pre}s"])
+
+
+_BODIES: dict[str, list[str]] = {}
+
+
+def _nested_body(k: str) -> list[str]:
+    """The lines of `_nested` for kind `k`, unindented, every name marked `@@` (made once per kind)."""
+    lines = _BODIES.get(k)
+    if lines is not None:
+        return lines
+    cls, kinds = _NESTED[k]
+    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
+    body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
+             "        node._note(s)"]
+    lines = []
+    for line in body:
+        assert line.startswith("    ") and "return" not in line, line
+        # a line of a control nested in this one is marked already
+        lines.append(line[4:] if "@@" in line else _mark(line[4:]))
+    _BODIES[k] = lines
+    return lines
+
+
+def _mark(line: str) -> str:
+    return _NAME.sub(lambda m: m.group(0) if m.group(0) in _KEEP else "@@" + m.group(0), line)
+
+
+def _child_params(i: int, k: str) -> list[str]:
+    """The parameters of the generated `make` for child i of kind `k` (`_child_args` gives their values)."""
+    c = f"c{i}"
+    if k == "L":
+        return [c, f"f{i}"]
+    if k == "N":
+        return [c, f"t{i}"]
+    if k == "Y":
+        return [c, f"f{i}"]
+    if k == "P":
+        return [c, f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
+    if k == "G":
+        return [c, f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
+    if k[0] == "C":
+        return [c, *_nested_params(i, k)]
+    if k[0] == "T" or k[0] == "M":
+        grand = [f"t{i}"] if len(k) == 1 else _nested_params(i, k[1:])
+        return [c, f"x{i}", *grand, *([f"m{i}"] if k[0] == "M" else [])]
+    return [c]  # "S", "F": constants
+
+
+def _nested_params(i: int, k: str) -> list[str]:
+    _, kinds = _NESTED[k]
+    return [f"q{i}_{p}" for j, kj in enumerate(kinds) for p in _child_params(j, kj)]
+
+
+def _child_args(c: Any, k: str) -> list[Any]:
+    if k == "L":
+        return [c, c.call]
+    if k == "N":
+        return [c, c.execute_tick]
+    if k == "Y":
+        return [c, c.call]
+    if k == "P":
+        ((res, state, rb),) = _pure_guards(c) or ()
+        return [c, c.call, state, rb, res, c.blackboard.version, c.blackboard]
+    if k == "G":
+        return [c, c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
+    if k[0] == "C":
+        return [c, *_nested_args(c, k)]
+    if k[0] == "T" or k[0] == "M":
+        x = c.children[0]
+        grand = [x.execute_tick] if len(k) == 1 else _nested_args(x, k[1:])
+        return [c, x, *grand, *([c.MAP] if k[0] == "M" else [])]
+    return [c]
+
+
+def _nested_args(node: Node, k: str) -> list[Any]:
+    _, kinds = _NESTED[k]
+    return [a for c, kc in zip(node.children, kinds) for a in _child_args(c, kc)]
 
 
 def _pure_guards(node: Node) -> tuple[tuple[Status, list[Any], Callable[[Any], bool]], ...] | None:
@@ -160,10 +365,30 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 *([f"{ind}{c}.status = {st}"] if store else []),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
+    if k[0] == "T" or k[0] == "M":
+        return _wrapper(i, k, ind)
+    if k[0] == "C":
+        return _nested(i, k, ind, f"c{i}")
     if k == "Y":
-        # a generator action: its own _tick (which contains what the plugin raises), then its
-        # execute_tick's bookkeeping in place
-        return [f"{ind}cs = t{i}()",
+        # a generator action: its `_tick` (entering the generator is onStart, each resume
+        # onRunning; what the plugin raises is contained), then its execute_tick's bookkeeping
+        return [f"{ind}ys = {c}.status",
+                f"{ind}if ys is IDLE or ys is RUNNING:",
+                f"{ind}    try:",
+                f"{ind}        if ys is IDLE:",
+                f"{ind}            g = {c}.gen = f{i}()",
+                f"{ind}        else:",
+                f"{ind}            g = {c}.gen",
+                f"{ind}        next(g)",
+                f"{ind}        cs = RUNNING",
+                f"{ind}    except StopIteration as stop:",
+                f"{ind}        {c}.gen = None",
+                f"{ind}        cs = {c}._result(stop.value)",
+                f"{ind}    except BaseException as e:",
+                f"{ind}        {c}.gen = None",
+                f"{ind}        cs = {c}._fail(e)",
+                f"{ind}else:",
+                f"{ind}    cs = ys  # completed and not reset by the parent: the same status again",
                 f"{ind}if cs is not SKIPPED:",
                 f"{ind}    {c}.status = cs",
                 f"{ind}if cs is not {c}._last:",
@@ -220,17 +445,13 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     if kinds is None:
         params += ["children", "ticks"]  # the loop form over pre-bound child ticks
     for i, k in enumerate(kinds or ()):
-        params.append(f"c{i}")
-        if k == "L":
-            params.append(f"f{i}")
-        elif k in "NY":
-            params.append(f"t{i}")
-        elif k == "P":
-            params += [f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
-        elif k == "G":
-            params += [f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
+        params += _child_params(i, k)
+    # the lines of nested controls are marked (`_nested`), and so are the own lines of a body
+    # that has any: every marked name is one of this function's
+    marked = any("@@" in line for line in body)
+    body = [line if "@@" in line or not marked else _mark(line) for line in body]
     src = [f"def make({', '.join(params)}):", "  def tick():"]
-    src += ["  " + line for line in body + _epilogue()]
+    src += ["  " + line.replace("@@", "") for line in body + _epilogue()]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
@@ -277,7 +498,7 @@ def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
               f"{ind}if cs is not n{j}._last:",
               f"{ind}    n{j}._note(cs)"]
     L.append(f"{ind}return cs")
-    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind == "L" else ["tx"] if kind in "NY" else [])
+    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
@@ -309,72 +530,138 @@ def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
     return chains
 
 
+#: in `specialise`'s plan, the head of a chain (`_chain_factory`)
+_CHAIN = object()
+
+
 def specialise(nodes: list[Any]) -> int:
     """Install generated ticks on every eligible control node (children first). Returns how many."""
     if not ENABLED:
         return 0
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
-    # compile the most common new shapes only, so a large, varied tree costs little
+    nesting = len(nodes) <= MAX_NESTING_TREE
+    kind = _kinds_of(nodes, chains, members) if nesting else _kind
+    # every control to compile, in preorder: (node, its children's kinds (None: the loop form),
+    # its single pure guard, or _CHAIN); the most common new shapes only are compiled, so a large,
+    # varied tree costs little
+    todo: list[tuple[Any, tuple[str, ...] | None, Any]] = []
     freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
-        if cls in _SHAPES and 1 <= len(node.children) <= MAX_CHILDREN:
-            key = (cls, tuple(_kind(c) for c in node.children), _single_guard(node) is not None)
-            freq[key] = freq.get(key, 0) + 1
-    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
-    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
-    count = 0
-    for node in reversed(nodes):
-        cls = type(node)
-        if cls not in _SHAPES or node._fast or id(node) in members or node._hooks is not None:
-            continue
-        chain = chains.get(id(node))
-        if chain is not None:
-            x: Any = chain[-1].children[0]
-            k = _kind(x)
-            extra = [x.call] if k == "L" else [x.execute_tick] if k == "N" else [x._tick] if k == "Y" else []
-            node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
-            node._fast = True
-            count += 1
+        if cls not in _SHAPES or node._fast or node._hooks is not None or id(node) in members:
             continue
         children = node.children
+        if id(node) in chains:
+            todo.append((node, None, _CHAIN))
+            continue
         if not children:
             continue
-        kinds = tuple(_kind(c) for c in children)
         guard = _single_guard(node)
-        if len(children) > MAX_CHILDREN or (cls, kinds, guard is not None) not in allowed:
-            # the loop form, over the children's pre-bound execute_tick
-            children = tuple(children)
-            _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
-            count += 1
+        kinds: tuple[str, ...] | None = None
+        if len(children) <= MAX_INSTANT_CHILDREN:
+            kinds = tuple(kind(c) for c in children)
+            if _unrolled(kinds):
+                key = (cls, kinds, guard is not None)
+                freq[key] = freq.get(key, 0) + 1
+            else:
+                kinds = None
+        todo.append((node, kinds, guard))
+    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
+    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
+    # top-down: a control generated inside its parent's function gets no function of its own
+    inside: set[int] = set()
+    plan: list[tuple[Any, tuple[str, ...] | None, Any]] = []
+    for node, kinds, guard in todo:
+        if guard is _CHAIN:
+            plan.append((node, kinds, guard))
             continue
-        args: list[Any] = [node]
-        if guard is not None:
-            res, state, rb = guard
-            args += [state, rb, res, node.blackboard.version, node.blackboard]
-        c: Any
-        for c, k in zip(children, kinds):
-            args.append(c)
-            if k == "L":
-                args.append(c.call)
-            elif k == "N":
-                args.append(c.execute_tick)
-            elif k == "Y":
-                args.append(c._tick)
-            elif k == "P":
-                ((res, state, rb),) = _pure_guards(c) or ()
-                args += [c.call, state, rb, res, c.blackboard.version, c.blackboard]
-            elif k == "G":
-                args += [c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
-        fast = _factory(cls, kinds, guard is not None)(*args)
-        if guard is not None:
-            node.execute_tick = fast  # its only condition is in the generated code
+        if nesting and id(node) in inside:
+            continue
+        if kinds is not None and (type(node), kinds, guard is not None) not in allowed:
+            kinds = None
+            if nesting:  # the shape without nested children, if it is compiled already
+                flat = tuple(_kind(c) for c in node.children)
+                if _unrolled(flat) and (type(node), flat, guard is not None) in _CACHE:
+                    kinds = flat
+        if nesting and kinds is not None:
+            _mark_nested(node.children, kinds, inside)
+        plan.append((node, kinds, guard))
+    count = 0
+    for node, kinds, guard in reversed(plan):  # children first: a parent binds their ticks
+        cls = type(node)
+        if guard is _CHAIN:
+            chain = chains[id(node)]
+            x: Any = chain[-1].children[0]
+            k = _kind(x)
+            if k not in "LNYSF":
+                k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
+            extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
+            node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
+        elif kinds is None:
+            # the loop form, over the children's pre-bound execute_tick
+            children = tuple(node.children)
+            _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
         else:
-            _install(node, fast)
+            args: list[Any] = [node]
+            if guard is not None:
+                res, state, rb = guard
+                args += [state, rb, res, node.blackboard.version, node.blackboard]
+            for c, k in zip(node.children, kinds):
+                args += _child_args(c, k)
+            fast = _factory(cls, kinds, guard is not None)(*args)
+            if guard is not None:
+                node.execute_tick = fast  # its only condition is in the generated code
+                node._fast = True
+            else:
+                _install(node, fast)
         count += 1
     return count
+
+
+def _kinds_of(nodes: list[Any], chains: dict[int, list[Node]], members: set[int]) -> Callable[[Node], str]:
+    """`_kind`, with the controls that can be generated inside their parent as nested kinds
+    (`_nested_kind`): unguarded, not part of a chain, unrolled, and small enough."""
+    memo: dict[int, str] = {}
+
+    def kind(c: Node) -> str:
+        k = memo.get(id(c))
+        if k is not None:
+            return k
+        k = _kind(c)
+        if k == "N" and type(c) in _SHAPES and not c._guarded and id(c) not in chains and id(c) not in members:
+            inner = tuple(kind(g) for g in c.children)
+            if _unrolled(inner):
+                nk = _nested_kind(type(c), inner)
+                n, d = _SIZE[nk]
+                if n <= MAX_NESTED_NODES and d <= MAX_NESTED_DEPTH:
+                    k = nk
+        elif k == "T" or k == "M":
+            xk = kind(c.children[0])
+            if xk[0] == "C":
+                n, d = _SIZE[xk]
+                if n < MAX_NESTED_NODES:
+                    k += xk
+        memo[id(c)] = k
+        return k
+
+    return kind
+
+
+def _mark_nested(children: Any, kinds: tuple[str, ...], inside: set[int]) -> None:
+    """Mark the controls whose code is generated in their parent's: they get no function of their
+    own, and are `_fast` (ticked by generated code) all the same."""
+    for c, k in zip(children, kinds):
+        if k[0] == "C":
+            inside.add(id(c))
+            c._fast = True
+            _mark_nested(c.children, _NESTED[k][1], inside)
+        elif (k[0] == "T" or k[0] == "M") and len(k) > 1:
+            x = c.children[0]
+            inside.add(id(x))
+            x._fast = True
+            _mark_nested(x.children, _NESTED[k[1:]][1], inside)
 
 
 def _single_guard(node: Node) -> tuple[Status, list[Any], Callable[[Any], bool]] | None:
@@ -397,12 +684,16 @@ def source_for(node: Node) -> str | None:
     cls = type(node)
     if cls not in _SHAPES:
         return None
-    kinds = tuple(_kind(c) for c in node.children)
-    fac = _CACHE.get((cls, kinds, _single_guard(node) is not None))
-    return getattr(fac, "__source__", None)
+    guard = _single_guard(node) is not None
+    nested = _kinds_of([], _chains(list(node.iter_nodes())), set())
+    for kind in (nested, _kind):  # with the controls generated inside it, else without
+        fac = _CACHE.get((cls, tuple(kind(c) for c in node.children), guard))
+        if fac is not None:
+            return getattr(fac, "__source__", None)
+    return None
 
 
-__all__ = ["specialise", "source_for", "MAX_CHILDREN", "ENABLED"]
+__all__ = ["specialise", "source_for", "MAX_CHILDREN", "MAX_INSTANT_CHILDREN", "ENABLED"]
 
 
 class disabled:

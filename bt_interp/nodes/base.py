@@ -86,7 +86,8 @@ class Node:
     #: True when `execute_tick` must take its full path: the instance has scripted pre/post
     #: conditions (`_conds`) or Groot2 hooks (`_hooks`)
     _guarded = False
-    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance
+    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance,
+    #: or generates the node's tick inside its parent's function
     _fast = False
     #: the compiled pre/post conditions (`bt_interp.conditions.Conditions`), when the node has any
     _conds: Any = None
@@ -370,6 +371,37 @@ class _TreePath:
 Node.path = _TreePath()  # type: ignore[assignment]
 
 
+class _ChildSegment:
+    """`Node._seg` of a node the builder made as one of several children without naming it: its
+    label among its siblings (`model.child_labels` of its parent's NodeSpec children), made for all
+    the siblings at once when the first of them is asked (most paths are never read)."""
+
+    def __get__(self, node: "Node | None", owner: type | None = None) -> Any:
+        if node is None:
+            return self
+        up = node._up
+        spec = up._spec if up is not None else None
+        if spec is None:
+            return ""
+        from ..model import child_labels
+        kids = up.children
+        labels = child_labels(spec.children)
+        if len(labels) == len(kids):
+            for kid, label in zip(kids, labels):
+                kid._seg = label
+        else:  # asked while the parent's children are being built: this node's label alone
+            mine = node._spec
+            for c, label in zip(spec.children, labels):
+                if c is mine:
+                    node._seg = label
+                    break
+        seg: str = node.__dict__.get("_seg", "")
+        return seg
+
+
+Node._seg = _ChildSegment()  # type: ignore[assignment]
+
+
 class _Pointer:
     """A port whose value is read from the blackboard at tick time (`port="{key}"`)."""
 
@@ -403,6 +435,39 @@ class _Pointer:
                                     f"'{self.key}' = {value!r} is a {type(value).__name__}, not {tp.__name__}",
                                     node.loc, hint=f"write a {tp.__name__} to '{self.key}'")
         return value
+
+    def bind(self, node: Node) -> Callable[[], Any]:
+        """`read(node)` as a function of no arguments, for a port read on every call of a plugin
+        (`bt_interp.build`): the entry is resolved once and again only when the tree's blackboards
+        change shape (`Blackboard.shape`: an entry created or removed, a remapping added), so a read
+        is one lookup; a value that is missing or not of the port's type goes through `read`."""
+        bb = node.blackboard
+        key, tp, slow = self.key, self.type, self.read
+        shape, owner = bb.shape, bb._owner
+        resolved = -1
+        data: dict[str, Any] = {}
+        k = key
+        if tp is None:
+            def read() -> Any:
+                nonlocal resolved, data, k
+                if resolved != shape[0]:
+                    o, k = owner(key)
+                    data, resolved = o._data, shape[0]
+                v = data.get(k, _MISSING)
+                if v is not _MISSING:
+                    return v
+                return slow(node)
+        else:
+            def read() -> Any:
+                nonlocal resolved, data, k
+                if resolved != shape[0]:
+                    o, k = owner(key)
+                    data, resolved = o._data, shape[0]
+                v = data.get(k, _MISSING)
+                if v.__class__ is tp:
+                    return v
+                return slow(node)
+        return read
 
 
 #: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
