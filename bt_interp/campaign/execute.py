@@ -25,6 +25,7 @@ import threading
 import time
 import traceback
 from multiprocessing.connection import wait as mp_wait
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterator
 
 #: parent-side grace beyond the per-run wall limit before a silent worker counts as hung
@@ -282,11 +283,29 @@ def _worker_main(conn: Any) -> None:
             return                          # the coordinator is gone: nobody wants the row
 
 
+def _shadowed() -> bool:
+    """True when the working directory holds a `bt_interp` other than this one.  The forkserver
+    starts with the working directory first on its path (Python 3.11 ignores the parent's), so
+    preloading would import that one, and every run would fly other code than the coordinator's
+    (whose source the resume keys hash)."""
+    from importlib.machinery import PathFinder
+    try:
+        spec = PathFinder.find_spec("bt_interp", [os.getcwd()])
+    except (OSError, ValueError):  # no working directory any more: nothing there to import
+        return False
+    if spec is None:
+        return False
+    ours = Path(__file__).resolve().parents[1]
+    places = spec.submodule_search_locations or []
+    return all(Path(p).resolve() != ours for p in places)
+
+
 def _context() -> Any:
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["bt_interp.campaign.execute", "bt_interp.runner",
-                                    "bt_interp.backends.sim"])
+        # without the preload, a worker imports bt_interp after it has taken the coordinator's path
+        ctx.set_forkserver_preload([] if _shadowed() else ["bt_interp.campaign.execute", "bt_interp.runner",
+                                                          "bt_interp.backends.sim"])
         return ctx
     return mp.get_context("spawn")
 
