@@ -162,13 +162,10 @@ def btcpp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     return out
 
 
-# --- anchors: the plain object-oriented Python floor -----------------------
-
-def build_anchors(shape: Shape, counter: list[int] | None = None):
-    """The shape as `anchors` objects (benchmarks/anchors.py) with the same leaf functions
-    bt_interp's registry gets: `lambda: False`, `lambda: True`, a generator that yields forever."""
-    import anchors
-
+def leaf_functions(counter: list[int] | None = None):
+    """(plain, running): the Python-callback leaves every Python peer gets. `plain(result)` is a
+    function returning that result's bool; `running` a generator that yields forever. With a
+    `counter`, every call and every resume adds one to counter[0]."""
     def plain(result: str):
         value = result == SUCCESS
         if counter is None:
@@ -186,6 +183,17 @@ def build_anchors(shape: Shape, counter: list[int] | None = None):
         while True:
             counter[0] += 1
             yield
+    return plain, running
+
+
+# --- anchors: the plain object-oriented Python floor -----------------------
+
+def build_anchors(shape: Shape, counter: list[int] | None = None):
+    """The shape as `anchors` objects (benchmarks/anchors.py) with the same leaf functions
+    bt_interp's registry gets: `lambda: False`, `lambda: True`, a generator that yields forever."""
+    import anchors
+
+    plain, running = leaf_functions(counter)
 
     serial = iter(range(1 << 30))
 
@@ -243,23 +251,7 @@ def bt_interp_registry(counter: list[int] | None = None):
 
     reg = Registry()
 
-    def plain(result: str):
-        value = result == SUCCESS
-        if counter is None:
-            return lambda: value
-
-        def counted() -> bool:
-            counter[0] += 1
-            return value
-        return counted
-
-    def running():
-        if counter is None:
-            while True:
-                yield
-        while True:
-            counter[0] += 1
-            yield
+    plain, running = leaf_functions(counter)
 
     for (role, result), name in CALLBACK_IDS.items():
         if role == CONDITION:
