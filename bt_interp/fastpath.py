@@ -77,11 +77,18 @@ def _kind(child: Node) -> str:
         return "S"
     if t is AlwaysFailure:
         return "F"
-    if t is GeneratorAction and "execute_tick" not in child.__dict__ and "_tick" not in child.__dict__:
+    if t is GeneratorAction and _own(child, "execute_tick") and _own(child, "_tick"):
         return "Y"
-    if (t is SubTree or t in _MAPPED) and "execute_tick" not in child.__dict__:
+    if (t is SubTree or t in _MAPPED) and _own(child, "execute_tick"):
         return "T" if t is SubTree else "M"
     return "N"
+
+
+def _own(node: Node, name: str) -> bool:
+    """Whether the node's method `name` is its class's (not replaced on the instance). Asked without
+    reading `node.__dict__`, which would give the node a dict of its own (see `nodes.base._prime_keys`)."""
+    m = getattr(node, name)
+    return getattr(m, "__self__", None) is node and getattr(m, "__func__", None) is getattr(type(node), name)
 
 
 #: the simple decorators done in place ("M"): a completed child's status goes through `MAP`

@@ -328,11 +328,40 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
         lines.append("    return n")
         exec("\n".join(lines), env)  # noqa: S102 - generated from the class's own declarations
         made = env["made"]
+        _prime_keys(cls)
     _FACTORIES[cls] = made
     return made
 
 
 _FACTORIES: dict[type, Callable[..., Node]] = {}
+
+#: the attributes a built node may be given after it is made (by the builder, `_TreePath`, `_SpecLoc`,
+#: `_ChildSegment`, the conditions, the fast path), in about the order they come
+_LATE_KEYS = ("_up", "_seg", "call", "uid", "_conds", "_guarded", "_on_halted", "_contained", "children",
+              "path", "loc", "execute_tick", "_tick", "_fast")
+
+
+def _prime_keys(cls: "type[Node]") -> None:
+    """Give the class's shared instance-dict keys (CPython 3.11+) every attribute a node of it may get,
+    before its nodes are made.
+
+    CPython keeps instance attributes in a compact array indexed by keys shared across the class, and
+    after a few dozen instances it stops adding new keys to them: a node that is then given an attribute
+    none of the first instances had (`execute_tick` installed by the fast path, a path or segment made
+    when a trace first reads it) gets a full dict of its own, and every attribute read in the generated
+    ticks of such nodes takes the slower lookup. One throw-away instance that has them all, made first,
+    keeps every node of the class in the compact form."""
+    try:
+        dummy = object.__new__(cls)
+    except TypeError:  # a class that cannot be made this way: nothing to prime
+        return
+    names = ["name", "path", "ctx", "blackboard", "_spec", "status", "_last", "node_id", "_ports",
+             *(attr for attr, _ in cls.STATE), *_LATE_KEYS]
+    for attr in dict.fromkeys(names):
+        try:
+            object.__setattr__(dummy, attr, None)
+        except (AttributeError, TypeError):  # a property or slot of the class: not an instance key
+            pass
 
 
 class _SpecLoc:
@@ -386,16 +415,20 @@ class _ChildSegment:
         from ..model import child_labels
         kids = up.children
         labels = child_labels(spec.children)
+        # (the label is returned as found: reading `node.__dict__` would give the node a dict of its
+        # own, and every attribute read in its generated tick the slower lookup, see `_prime_keys`)
+        seg = ""
         if len(labels) == len(kids):
             for kid, label in zip(kids, labels):
                 kid._seg = label
+                if kid is node:
+                    seg = label
         else:  # asked while the parent's children are being built: this node's label alone
             mine = node._spec
             for c, label in zip(spec.children, labels):
                 if c is mine:
-                    node._seg = label
+                    node._seg = seg = label
                     break
-        seg: str = node.__dict__.get("_seg", "")
         return seg
 
 
