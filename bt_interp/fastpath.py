@@ -470,6 +470,97 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     return made
 
 
+#: the kinds a loop-form node (too many children to unroll) ticks in its own code, each child by its
+#: kind's code (`_loop_child`): a plugin function, a constant, a generator action, a SubTree or simple
+#: decorator in place ("T", "M", their grandchild called); any other child is called ("N")
+LOOP_KINDS = "LSFYTMN"
+
+
+def _loop_kind(c: Node) -> str:
+    k = _kind(c)
+    return k if k in LOOP_KINDS else "N"
+
+
+_RENAME = re.compile(r"\b([cftxm])0\b")
+_LOOP_NAMES = {"c": "c", "f": "t", "t": "t", "x": "x", "m": "m"}
+
+
+def _loop_child(present: tuple[str, ...]) -> Callable[[str, str], list[str]]:
+    """`composite_source`'s `child` for a loop-form node whose children are of the kinds `present`
+    (most common first): dispatch on the child's kind code (`codes[i]`, its index in `present`) to
+    that kind's code from `_leaf`, with `ticks[i]` the child's call (its `execute_tick`, its plugin
+    function, or its grandchild's `execute_tick`), `grand[i]` a grandchild, `maps[i]` a decorator's map."""
+    def child(index: str, ind: str) -> list[str]:
+        out: list[str] = []
+        for code, k in enumerate(present):
+            inner = ind if len(present) == 1 else ind + "    "
+            if len(present) > 1:
+                out.append(f"{ind}{'if' if code == 0 else 'elif'} k == {code}:" if code < len(present) - 1
+                           else f"{ind}else:")
+            if k == "N":
+                out.append(f"{inner}cs = ticks[{index}]()")
+                continue
+            if k in "LYTM":
+                out.append(f"{inner}t = ticks[{index}]")
+            if k in "TM":
+                out.append(f"{inner}x = grand[{index}]")
+            if k == "M":
+                out.append(f"{inner}m = maps[{index}]")
+            out += [_RENAME.sub(lambda g: _LOOP_NAMES[g.group(1)], line) for line in _leaf(0, k, inner)]
+        if len(present) > 1:
+            out.insert(0, f"{ind}k = codes[{index}]")
+        return out
+    return child
+
+
+def _loop_factory(cls: type[Node], present: tuple[str, ...]) -> Callable[..., Any]:
+    """`make(node, children, ticks, codes, grand, maps) -> execute_tick`: the class's rule in the loop
+    form, each child ticked in place by its kind (`_loop_child`)."""
+    key = ("loop", cls, present)
+    fac: Callable[..., Any] | None = _CACHE.get(key)
+    if fac is not None:
+        return fac
+    body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+    src = ["def make(node, children, ticks, codes, grand, maps):", "  def tick():"]
+    src += ["  " + line for line in body + _epilogue()]
+    src += ["  return tick"]
+    code = "\n".join(src) + "\n"
+    ns: dict[str, Any] = {}
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} loop {''.join(present)}>", "exec"), dict(_ENV), ns)
+    made: Callable[..., Any] = ns["make"]
+    made.__source__ = code  # type: ignore[attr-defined]
+    _CACHE[key] = made
+    return made
+
+
+def _loop_tick(node: Node) -> Callable[[], Status]:
+    """The generated loop-form tick of `node` over its children (`_loop_factory`)."""
+    children: tuple[Any, ...] = tuple(node.children)
+    kinds = [_loop_kind(c) for c in children]
+    counts: dict[str, int] = {}
+    for k in kinds:
+        counts[k] = counts.get(k, 0) + 1
+    present = tuple(sorted(counts, key=lambda k: (-counts[k], LOOP_KINDS.index(k))))
+    index = {k: i for i, k in enumerate(present)}
+    ticks: list[Any] = []
+    grand: list[Any] = []
+    maps: list[Any] = []
+    for c, k in zip(children, kinds):
+        if k == "N":
+            ticks.append(c.execute_tick)
+        elif k in "LY":
+            ticks.append(c.call)
+        elif k in "TM":
+            ticks.append(c.children[0].execute_tick)
+        else:
+            ticks.append(None)
+        grand.append(c.children[0] if k in "TM" else None)
+        maps.append(c.MAP if k == "M" else None)
+    tick: Callable[[], Status] = _loop_factory(type(node), present)(
+        node, children, tuple(ticks), tuple(index[k] for k in kinds), tuple(grand), tuple(maps))
+    return tick
+
+
 MAX_CHAIN = 40
 #: at most this many new shapes are compiled per tree; rarer shapes use the loop variants
 MAX_NEW_SHAPES = 48
@@ -607,9 +698,8 @@ def specialise(nodes: list[Any]) -> int:
             node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
             node._fast = True
         elif kinds is None:
-            # the loop form, over the children's pre-bound execute_tick
-            children = tuple(node.children)
-            _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
+            # the loop form, each child ticked by its kind's code
+            _install(node, _loop_tick(node))
         else:
             args: list[Any] = [node]
             if guard is not None:

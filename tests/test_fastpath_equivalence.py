@@ -62,6 +62,67 @@ class _WideScripted(_Wide, treegen._ScriptedGenerator):
     pass
 
 
+class _WideTwoLevels:
+    """Mixin for a generator: nodes with more children than the fast path unrolls
+    (`fastpath.MAX_INSTANT_CHILDREN`) at the root and, often, one level below, so trees of more than
+    `fastpath.MAX_NESTING_TREE` nodes come too; with `_Boundaries` their children are of every kind
+    the loop form ticks in place (`fastpath.LOOP_KINDS`)."""
+
+    def children(self, depth, low=1, high=4):
+        variadic = (low, high) == (1, 4)
+        if variadic and (depth == 0 or (depth == 1 and self.rng.random() < 0.35)):
+            return super().children(depth, fastpath.MAX_INSTANT_CHILDREN + 1, 30 if depth == 0 else 22)
+        return super().children(depth, low, high)
+
+
+class _WideBoundariesPlain(_WideTwoLevels, _Boundaries, treegen._Generator):
+    pass
+
+
+class _WideBoundariesScripted(_WideTwoLevels, _Boundaries, treegen._ScriptedGenerator):
+    pass
+
+
+def _subtree_chain(seed: int) -> treegen.Case:
+    """A chain of 30-80 SubTree levels (as `benchmarks/scale_bench.py`'s chain, with every kind of
+    child): each level's tree is a control over leaves and the next level, in place or under a simple
+    decorator, the level sometimes its only child (a single-child boundary), sometimes among more
+    children than the fast path unrolls."""
+    gen = treegen._Generator(seed)
+    rng = gen.rng
+    levels = rng.randint(30, 80)  # at most 3 levels each: within the builder's 256
+    controls = treegen.SEQUENCES + ("AsyncSequence", "AsyncFallback")
+    out = ['<root BTCPP_format="4" main_tree_to_execute="L0">']
+    for i in range(levels):
+        shape = rng.random()
+        n = 0 if shape < 0.3 else rng.randint(1, 4) if shape < 0.7 else rng.randint(17, 26)
+        leaves: list[list[str]] = []
+        for _ in range(n):
+            lines: list[str] = []
+            gen.leaf().render(3, lines)
+            leaves.append(lines)
+        if i < levels - 1:
+            sub = [f'      <SubTree ID="L{i + 1}"/>']
+            r = rng.random()
+            if r < 0.25:
+                deco = rng.choice(("Inverter", "ForceSuccess", "ForceFailure"))
+                sub = [f"      <{deco}>", "  " + sub[0], f"      </{deco}>"]
+            leaves.insert(rng.randint(0, len(leaves)), sub)
+        elif not leaves:
+            lines = []
+            gen.leaf().render(3, lines)
+            leaves.append(lines)
+        tag = rng.choice(controls)
+        out.append(f'  <BehaviorTree ID="L{i}">')
+        out.append(f"    <{tag}>")
+        out += [line for lines in leaves for line in lines]
+        out.append(f"    </{tag}>")
+        out.append("  </BehaviorTree>")
+    out.append("</root>")
+    script = treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers))
+    return treegen.Case(seed, "\n".join(out) + "\n", script)
+
+
 def _case(gen_cls: type, seed: int) -> treegen.Case:
     gen = gen_cls(seed)
     text = gen.build()
@@ -75,6 +136,9 @@ GENERATORS: dict[str, Callable[[int], treegen.Case]] = {
     "wide-scripted": lambda seed: _case(_WideScripted, seed),
     "boundaries": lambda seed: _case(_BoundariesPlain, seed),
     "boundaries-scripted": lambda seed: _case(_BoundariesScripted, seed),
+    "wide-boundaries": lambda seed: _case(_WideBoundariesPlain, seed),
+    "wide-boundaries-scripted": lambda seed: _case(_WideBoundariesScripted, seed),
+    "subtree-chain": _subtree_chain,
 }
 TICKS = 10
 
@@ -111,37 +175,48 @@ def _run(case: treegen.Case, fast: bool) -> list[Any]:
 
 
 SEEDS = range(120)
+#: fewer for the generators of big trees (a SubTree chain is 100-700 nodes)
+FEWER_SEEDS = {"subtree-chain": range(40)}
 
 
 @pytest.mark.parametrize("kind", sorted(GENERATORS))
 def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind):
     make = GENERATORS[kind]
     specialised = 0
-    for seed in SEEDS:
+    seeds = FEWER_SEEDS.get(kind, SEEDS)
+    for seed in seeds:
         case = make(seed)
         fast, slow = _run(case, True), _run(case, False)
         if fast[-1] == ("fast nodes", True):
             specialised += 1
         assert fast[:-1] == slow[:-1], f"{kind} {case.describe()}\nfast: {fast}\nslow: {slow}"
     # the comparison means something only if the fast path was really used
-    assert specialised > len(SEEDS) // 2, specialised
+    assert specialised > len(seeds) // 2, specialised
 
 
 def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
     kinds: set[str] = set()
-    wide = chains = guarded_controls = 0
-    for make in GENERATORS.values():
-        for seed in SEEDS:
-            tree = bt_interp.loads(make(seed).xml, registry=make_bt_interp_registry(Leaves(make(seed).script)),
+    loop_kinds: set[str] = set()
+    wide = chains = guarded_controls = big = deep = 0
+    for name, make in GENERATORS.items():
+        for seed in FEWER_SEEDS.get(name, SEEDS):
+            case = make(seed)
+            tree = bt_interp.loads(case.xml, registry=make_bt_interp_registry(Leaves(case.script)),
                                    clock=ManualClock())
             for n in tree.nodes:
                 if type(n) in fastpath._SHAPES:
                     kinds.update(fastpath._kind(c) for c in n.children)
                     wide += len(n.children) > fastpath.MAX_CHILDREN
                     guarded_controls += n._guarded
+                    if len(n.children) > fastpath.MAX_INSTANT_CHILDREN:  # the loop form
+                        loop_kinds.update(fastpath._loop_kind(c) for c in n.children)
             chains += len(fastpath._chains(tree.nodes))
+            big += len(tree.nodes) > fastpath.MAX_NESTING_TREE
+            deep += sum(1 for n in tree.nodes if type(n) is bt_interp.nodes.decorators.SubTree) >= 30
     assert kinds == {"L", "N", "P", "G", "S", "F", "Y", "T", "M"}
+    assert loop_kinds == set(fastpath.LOOP_KINDS)
     assert wide > 50 and chains > 20 and guarded_controls > 100, (wide, chains, guarded_controls)
+    assert big > 30 and deep >= 40, (big, deep)
 
 
 @pytest.mark.parametrize("end", ['<C0 _skipIf="false"/>', '<C0 _skipIf="true"/>', '<C0 _failureIf="false"/>',

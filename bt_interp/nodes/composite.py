@@ -34,6 +34,9 @@ GUARDED = "PG"
 
 #: `leaf(i, kind, indent, store) -> lines` ticks child i and leaves its status in `cs`
 Leaf = Callable[[int, str, str, bool], list[str]]
+#: `child(index, indent) -> lines` (the bound loop form): ticks the child at `index` (the name of the
+#: loop's index variable) into `cs`, with `c` the child itself
+Child = Callable[[str, str], list[str]]
 
 
 class CompositeRule(NamedTuple):
@@ -83,13 +86,21 @@ def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: L
 
 
 def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None,
-                     bound: bool = False) -> list[str]:
+                     bound: bool = False, child: Child | None = None) -> list[str]:
     """The body (indented 4) of a function that leaves the node's status in `s`. `bound` (loop
-    form only): `children` and their bound `ticks` are the function's free variables."""
-    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound)
+    form only): `children` and their bound `ticks` are the function's free variables; `child`
+    (with `bound`): how each child is ticked, instead of `ticks[i]()`."""
+    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child)
 
 
-def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool) -> list[str]:
+def _bound_child(child: Child | None, index: str, ind: str, tick: str) -> list[str]:
+    if child is None:
+        return [f"{ind}cs = {tick}()"]
+    return child(index, ind)
+
+
+def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool,
+            child: Child | None = None) -> list[str]:
     """Resume at the running child; `go_on` moves on; `stop` resets all (or, keeping the position,
     the children from there) and is returned; SKIPPED moves on; after the last child reset all
     and return `done` (SKIPPED if every child was skipped)."""
@@ -122,7 +133,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         if loop:
             ind = "        "
             c, here, last = "c", "idx", None
-            if not bound or rule.asynch:
+            if not bound or rule.asynch or child is not None:
                 L.append(f"{ind}c = children[idx]")
         elif sync or single:
             ind, c, here, last = "        ", f"c{i}", str(i), i == len(kinds or ()) - 1
@@ -132,7 +143,7 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         ticks_running = k is None or k not in INSTANT
         if rule.asynch and not last and ticks_running:
             L.append(f"{ind}prev = {c}.status")
-        L += [f"{ind}cs = ticks[idx]()"] if bound else _tick_child(c, i, k, ind, not sync, leaf)
+        L += _bound_child(child, "idx", ind, "ticks[idx]") if bound else _tick_child(c, i, k, ind, not sync, leaf)
         L.append(f"{ind}if cs is {go_on}:")
         if loop:
             L.append(f"{ind}    idx += 1")
@@ -186,7 +197,8 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     return L + ([] if loop else ["        break"])
 
 
-def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool) -> list[str]:
+def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool,
+              child: Child | None = None) -> list[str]:
     """Every child from the first on every tick: `go_on` goes on; RUNNING halts every other child
     and is returned; `stop` resets all and is returned; SKIPPED resets that child and goes on;
     after the last child reset all and return `done` (SKIPPED if every child was skipped)."""
@@ -196,7 +208,9 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
     sync = not loop and all(k in INSTANT for k in kinds or ())
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     ind = "        "
-    if bound:
+    if bound and child is not None:
+        L = ["    node.status = RUNNING", "    all_skipped = True", "    for i, c in enumerate(children):"]
+    elif bound:
         L = ["    node.status = RUNNING", "    all_skipped = True", "    for i, t in enumerate(ticks):"]
     elif loop:
         L = ["    node.status = RUNNING", "    all_skipped = True", "    children = node.children",
@@ -207,7 +221,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
         L = ["    node.status = RUNNING", "    all_skipped = True", "    while True:"]
     for i, k in enumerate(kinds if kinds is not None else (None,)):
         c = "c" if loop else f"c{i}"
-        L += [f"{ind}cs = t()"] if bound else _tick_child(c, i, k, ind, not sync, leaf)
+        L += _bound_child(child, "i", ind, "t") if bound else _tick_child(c, i, k, ind, not sync, leaf)
         if sync:
             L += [f"{ind}if cs is {stop}:", f"{ind}    s = {stop}", f"{ind}    break"]
             if can_skip:
@@ -220,7 +234,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
             L.append(f"{ind}elif cs is RUNNING:")
             L += _reset(kinds, ind + "    ", skip=i)
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:",
-                  *([f"{ind}    c = children[i]"] if bound else []),
+                  *([f"{ind}    c = children[i]"] if bound and child is None else []),
                   *_reset_one(c, None, ind + "    "), f"{ind}else:", *_idle_child(ind + "    ")]
         elif k is not None and k in GUARDED:
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {c}.status = IDLE"]
