@@ -37,6 +37,7 @@ import builtins
 import keyword
 import os
 import re
+from collections import Counter
 from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
@@ -536,29 +537,47 @@ def _loop_factory(cls: type[Node], present: tuple[str, ...]) -> Callable[..., An
 def _loop_tick(node: Node) -> Callable[[], Status]:
     """The generated loop-form tick of `node` over its children (`_loop_factory`)."""
     children: tuple[Any, ...] = tuple(node.children)
-    kinds = [_loop_kind(c) for c in children]
-    counts: dict[str, int] = {}
-    for k in kinds:
-        counts[k] = counts.get(k, 0) + 1
+    kinds: list[str] = []
+    add = kinds.append
+    constant = _CONSTANT_KINDS
+    others: list[int] = []  # the children that are not constants
+    for i, c in enumerate(children):
+        k = constant.get(type(c))  # the most common children of a wide node, checked inline
+        if k is None or c._guarded or c._hooks is not None:
+            k = _loop_kind(c)
+        add(k)
+        if k != "S" and k != "F":
+            others.append(i)
+    counts = Counter(kinds)
     present = tuple(sorted(counts, key=lambda k: (-counts[k], LOOP_KINDS.index(k))))
     index = {k: i for i, k in enumerate(present)}
+    # what the kinds present read (`_loop_child`): a call per child, a grandchild and a map per child
     ticks: list[Any] = []
     grand: list[Any] = []
     maps: list[Any] = []
-    for c, k in zip(children, kinds):
-        if k == "N":
-            ticks.append(c.execute_tick)
-        elif k in "LY":
-            ticks.append(c.call)
-        elif k in "TM":
-            ticks.append(c.children[0].execute_tick)
-        else:
-            ticks.append(None)
-        grand.append(c.children[0] if k in "TM" else None)
-        maps.append(c.MAP if k == "M" else None)
+    if others:
+        ticks = [None] * len(children)
+        if "T" in present or "M" in present:
+            grand = [None] * len(children)
+            maps = [None] * len(children)
+        for i in others:
+            c, k = children[i], kinds[i]
+            if k == "N":
+                ticks[i] = c.execute_tick
+            elif k == "L" or k == "Y":
+                ticks[i] = c.call
+            else:  # "T", "M"
+                ticks[i] = c.children[0].execute_tick
+                grand[i] = c.children[0]
+                if k == "M":
+                    maps[i] = c.MAP
     tick: Callable[[], Status] = _loop_factory(type(node), present)(
-        node, children, tuple(ticks), tuple(index[k] for k in kinds), tuple(grand), tuple(maps))
+        node, children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps))
     return tick
+
+
+_CONSTANT_KINDS: dict[type, str] = {AlwaysSuccess: "S", AlwaysFailure: "F", FunctionCondition: "L",
+                                    FunctionAction: "L"}
 
 
 MAX_CHAIN = 40
@@ -616,8 +635,9 @@ def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
     """Top-down: the chains of single-child controls (head id -> the chain's nodes)."""
     chains: dict[int, list[Node]] = {}
     inner: set[int] = set()
+    shapes = _SHAPES
     for node in nodes:  # preorder: a head comes before its chain
-        if id(node) in inner or not _chainable(node):
+        if type(node) not in shapes or id(node) in inner or not _chainable(node):  # (most nodes: the first test)
             continue
         chain = [node]
         while len(chain) < MAX_CHAIN and _chainable(chain[-1].children[0]):
