@@ -23,7 +23,8 @@ children's kinds, its conditions):
   under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
   `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
 * other children are called through their bound `execute_tick`;
-* a chain of single-child controls becomes one function (`_chain_factory`).
+* a chain of single-child controls, SubTrees and simple decorators becomes one function
+  (`_chain_factory`), whatever the size of the tree.
 
 Nothing here restates a rule: tests/test_fastpath_equivalence.py ticks random trees with the fast
 path on and off, and the differential tests against BT.CPP run through it. Sources are cached
@@ -38,7 +39,7 @@ import keyword
 import os
 import re
 from collections import Counter
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, INSTANT, composite_source
@@ -585,41 +586,57 @@ MAX_CHAIN = 40
 MAX_NEW_SHAPES = 48
 
 
-def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
-    """A chain of `length` single-child controls over one child of `kind`, in one function.
+def _chain_factory(roles: str, kind: str) -> Callable[..., Any]:
+    """A chain of single-child nodes over one child of `kind`, in one function: `roles` has a letter
+    per node, "C" a control, "T" a SubTree, "M" a simple decorator (the head is always a control).
 
     With one child, Sequence, Fallback and their reactive and async variants all behave the
     same: set RUNNING, tick the child, reset it once it completed or was skipped, return its
-    status (SKIPPED not stored). So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line
-    code: every level's bookkeeping, no call per level.
+    status (SKIPPED not stored). A SubTree or a simple decorator is its `_wrapper` code split around
+    its child's tick. So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line code: every
+    level's bookkeeping on the way down, the child, every level's on the way up, no call per level.
     """
-    key = ("chain", length, kind)
+    key = ("chain", roles, kind)
     fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
     ind = "    "
-    L = [f"{ind}n{j}.status = RUNNING" for j in range(length)]
-    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
-    for j in range(length - 1, -1, -1):
+    length = len(roles)
+    down: list[str] = []
+    up: list[list[str]] = []
+    for j, role in enumerate(roles):
         child = "x" if j == length - 1 else f"n{j + 1}"
-        L += [f"{ind}if cs is not RUNNING:",
-              f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
-        if kind in "NY" or j < length - 1:
-            L += [f"{ind}        if {child}.status is RUNNING:",
-                  f"{ind}            {child}.halt_node()"]
-        L += [f"{ind}        {child}.status = IDLE",
-              f"{ind}    else:",
-              f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
-              f"{ind}if cs is not SKIPPED:",
-              f"{ind}    n{j}.status = cs",
-              f"{ind}if cs is not n{j}._last:",
-              f"{ind}    n{j}._note(cs)"]
+        if role == "C":
+            down.append(f"{ind}n{j}.status = RUNNING")
+            lines = [f"{ind}if cs is not RUNNING:",
+                     f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
+            if kind in "NY" or j < length - 1:
+                lines += [f"{ind}        if {child}.status is RUNNING:",
+                          f"{ind}            {child}.halt_node()"]
+            lines += [f"{ind}        {child}.status = IDLE",
+                      f"{ind}    else:",
+                      f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
+                      f"{ind}if cs is not SKIPPED:",
+                      f"{ind}    n{j}.status = cs",
+                      f"{ind}if cs is not n{j}._last:",
+                      f"{ind}    n{j}._note(cs)"]
+            up.append(lines)
+        else:
+            lines = _wrapper_lines(j, role, ind, f"n{j}", child, ["@@tick"])
+            cut = lines.index("@@tick")
+            down += lines[:cut]
+            up.append(lines[cut + 1:])
+    L = down
+    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
+    for lines in reversed(up):
+        L += lines
     L.append(f"{ind}return cs")
-    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
+    params = ([f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
+              + [f"m{j}" for j, role in enumerate(roles) if role == "M"])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind}>", "exec"), dict(_ENV), ns)
+    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind} {roles}>", "exec"), dict(_ENV), ns)
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
     _CACHE[key] = made
@@ -631,8 +648,16 @@ def _chainable(node: Node) -> bool:
             and len(node.children) == 1)
 
 
+def _role(node: Node) -> str | None:
+    """A node's role in a chain (`_chain_factory`), or None if it cannot be in one."""
+    if _chainable(node):
+        return "C"
+    k = _kind(node)
+    return k if k == "T" or k == "M" else None
+
+
 def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
-    """Top-down: the chains of single-child controls (head id -> the chain's nodes)."""
+    """Top-down: the chains of single-child nodes, each headed by a control (head id -> the chain's nodes)."""
     chains: dict[int, list[Node]] = {}
     inner: set[int] = set()
     shapes = _SHAPES
@@ -640,7 +665,7 @@ def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
         if type(node) not in shapes or id(node) in inner or not _chainable(node):  # (most nodes: the first test)
             continue
         chain = [node]
-        while len(chain) < MAX_CHAIN and _chainable(chain[-1].children[0]):
+        while len(chain) < MAX_CHAIN and _role(chain[-1].children[0]) is not None:
             chain.append(chain[-1].children[0])
         if len(chain) >= 2:
             chains[id(node)] = chain
@@ -715,7 +740,9 @@ def specialise(nodes: list[Any]) -> int:
             if k not in "LNYSF":
                 k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
             extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
-            node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
+            roles = "".join(_role(n) or "C" for n in chain)
+            extra += [cast(Any, n).MAP for n, role in zip(chain, roles) if role == "M"]
+            node.execute_tick = _chain_factory(roles, k)(*chain, x, *extra)
             node._fast = True
         elif kinds is None:
             # the loop form, each child ticked by its kind's code

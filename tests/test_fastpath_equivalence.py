@@ -197,6 +197,7 @@ def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind):
 def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
     kinds: set[str] = set()
     loop_kinds: set[str] = set()
+    roles: set[str | None] = set()
     wide = chains = guarded_controls = big = deep = 0
     for name, make in GENERATORS.items():
         for seed in FEWER_SEEDS.get(name, SEEDS):
@@ -210,11 +211,14 @@ def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
                     guarded_controls += n._guarded
                     if len(n.children) > fastpath.MAX_INSTANT_CHILDREN:  # the loop form
                         loop_kinds.update(fastpath._loop_kind(c) for c in n.children)
-            chains += len(fastpath._chains(tree.nodes))
+            found = fastpath._chains(tree.nodes)
+            chains += len(found)
+            roles.update(fastpath._role(n) for chain in found.values() for n in chain)
             big += len(tree.nodes) > fastpath.MAX_NESTING_TREE
             deep += sum(1 for n in tree.nodes if type(n) is bt_interp.nodes.decorators.SubTree) >= 30
     assert kinds == {"L", "N", "P", "G", "S", "F", "Y", "T", "M"}
     assert loop_kinds == set(fastpath.LOOP_KINDS)
+    assert roles == {"C", "T", "M"}  # chains of single-child nodes through SubTrees and decorators
     assert wide > 50 and chains > 20 and guarded_controls > 100, (wide, chains, guarded_controls)
     assert big > 30 and deep >= 40, (big, deep)
 
