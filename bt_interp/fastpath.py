@@ -23,6 +23,9 @@ children's kinds, its conditions):
   under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
   `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
 * other children are called through their bound `execute_tick`;
+* a node with more children than are unrolled gets the loop form, which ticks each child by its
+  kind's code all the same (`_loop_tick`: plugin functions, constants, generator actions, SubTrees
+  and simple decorators in place, `LOOP_KINDS`), so a wide node costs no call per child either;
 * a chain of single-child controls, SubTrees and simple decorators becomes one function
   (`_chain_factory`), whatever the size of the tree.
 
