@@ -442,21 +442,19 @@ _GUARD_PRELUDE = [
 ]
 
 
-def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = False) -> Callable[..., Any]:
-    """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled),
-    or over any children (`kinds=None`: the loop form, for wide nodes); `guarded`: the node itself
-    has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
+def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> Callable[..., Any]:
+    """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled; a
+    wide node gets `_loop_factory`'s); `guarded`: the node itself has one pure pre-condition, checked
+    first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
     fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
-    body = composite_source(cls.RULE, kinds, _leaf, bound=kinds is None)  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
-    if kinds is None:
-        params += ["children", "ticks"]  # the loop form over pre-bound child ticks
-    for i, k in enumerate(kinds or ()):
+    for i, k in enumerate(kinds):
         params += _child_params(i, k)
     # the lines of nested controls are marked (`_nested`), and so are the own lines of a body
     # that has any: every marked name is one of this function's
@@ -467,8 +465,7 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
-    label = "loop" if kinds is None else "".join(kinds)
-    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {label}>", "exec"), dict(_ENV), ns)
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {''.join(kinds)}>", "exec"), dict(_ENV), ns)
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
     _CACHE[key] = made
