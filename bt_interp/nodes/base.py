@@ -358,10 +358,13 @@ def _prime_keys(cls: "type[Node]") -> None:
     names = ["name", "path", "ctx", "blackboard", "_spec", "status", "_last", "node_id", "_ports",
              *(attr for attr, _ in cls.STATE), *_LATE_KEYS]
     for attr in dict.fromkeys(names):
+        owner = next((k.__dict__[attr] for k in cls.__mro__ if attr in k.__dict__), None)
+        if hasattr(type(owner), "__set__"):  # a property or slot of the class: not an instance key
+            continue
         try:
             object.__setattr__(dummy, attr, None)
-        except (AttributeError, TypeError):  # a property or slot of the class: not an instance key
-            pass
+        except (AttributeError, TypeError):  # a class without an instance dict
+            return
 
 
 class _SpecLoc:
