@@ -335,28 +335,30 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
 
 _FACTORIES: dict[type, Callable[..., Node]] = {}
 
-#: the attributes a built node may be given after it is made (by the builder, `_TreePath`, `_SpecLoc`,
-#: `_ChildSegment`, the conditions, the fast path), in about the order they come
-_LATE_KEYS = ("_up", "_seg", "call", "uid", "_conds", "_guarded", "_on_halted", "_contained", "children",
-              "path", "loc", "execute_tick", "_tick", "_fast")
+#: the attributes the builder gives every built node after making it, in its order
+_BUILT_KEYS = ("_up", "_seg", "uid")
+#: and those a node with children may get later: its children, its path once read (`_TreePath`), the
+#: fast path's installed tick
+_INNER_KEYS = ("children", "path", "execute_tick", "_tick", "_fast")
 
 
 def _prime_keys(cls: "type[Node]") -> None:
-    """Give the class's shared instance-dict keys (CPython 3.11+) every attribute a node of it may get,
-    before its nodes are made.
+    """Give the class's shared instance-dict keys (CPython 3.11+) the attributes a node of it gets
+    after it is made, before its nodes are made.
 
     CPython keeps instance attributes in a compact array indexed by keys shared across the class, and
     after a few dozen instances it stops adding new keys to them: a node that is then given an attribute
     none of the first instances had (`execute_tick` installed by the fast path, a path or segment made
     when a trace first reads it) gets a full dict of its own, and every attribute read in the generated
-    ticks of such nodes takes the slower lookup. One throw-away instance that has them all, made first,
-    keeps every node of the class in the compact form."""
+    ticks of such nodes takes the slower lookup. One throw-away instance that has them, made first,
+    keeps every node of the class in the compact form. (Every key primed is a slot in each node's
+    array: a leaf gets only the builder's keys, which it is given anyway.)"""
     try:
         dummy = object.__new__(cls)
     except TypeError:  # a class that cannot be made this way: nothing to prime
         return
-    names = ["name", "path", "ctx", "blackboard", "_spec", "status", "_last", "node_id", "_ports",
-             *(attr for attr, _ in cls.STATE), *_LATE_KEYS]
+    names = ["name", "ctx", "blackboard", "_spec", "status", "_last", "node_id",
+             *(attr for attr, _ in cls.STATE), *_BUILT_KEYS, *(_INNER_KEYS if cls.CHILDREN != (0, 0) else ())]
     for attr in dict.fromkeys(names):
         owner = next((k.__dict__[attr] for k in cls.__mro__ if attr in k.__dict__), None)
         if hasattr(type(owner), "__set__"):  # a property or slot of the class: not an instance key
