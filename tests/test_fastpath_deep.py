@@ -92,3 +92,16 @@ def test_a_subtree_chain_of_wide_levels_ticks_in_one_frame_per_level():
     assert slow[1] >= 4 * levels
     # one frame per level: the level's generated loop, the SubTree and its leaves ticked in it
     assert second == third <= levels + 2
+
+
+def test_engine_bench_prints_codegen_tick_and_frame_stack_cost_per_case(capsys):
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import engine_bench
+
+    assert engine_bench.main(["--sizes", "1000", "--rounds", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines() if line.startswith(("chain ", "wide "))]
+    assert [r[:2] for r in rows] == [["chain", "1,000"], ["wide", "1,000"]], out
+    for r in rows:
+        assert all(float(x) >= 0 for x in r[2:]) and float(r[4]) > 0, out  # codegen, ..., tick ns/node
