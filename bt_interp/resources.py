@@ -9,14 +9,27 @@ An editable install has no `bt_interp/data`; there the checkout's folders are th
 
 from __future__ import annotations
 
-import shutil
-from importlib.resources import files
+import importlib
+import os
 from pathlib import Path
 
 #: the kinds of shipped files, each a folder
 KINDS = ("schemas", "scenarios", "trees", "campaigns", "plugins")
 
 _CHECKOUT = Path(__file__).resolve().parent.parent
+
+
+def _package_dir(package: str) -> Path:
+    """`importlib.resources.files(package)` as a Path.  For a package of plain files (a wheel or
+    an editable install) that is the folder of its `__init__`, found without importing
+    importlib.resources (it brings zipfile, tempfile and shutil: about 4 ms of every `btrun`
+    start); a package in a zip file or behind another loader asks importlib.resources."""
+    spec = importlib.import_module(package).__spec__
+    if spec is not None and spec.submodule_search_locations and spec.origin and os.path.isfile(spec.origin) \
+            and type(spec.loader).__name__ == "SourceFileLoader":
+        return Path(spec.origin).parent
+    from importlib.resources import files
+    return Path(str(files(package)))
 
 
 def _checkout_dir(kind: str) -> Path | None:
@@ -30,11 +43,11 @@ def data_dir(kind: str) -> Path:
     if kind not in KINDS:
         raise ValueError(f"unknown kind of shipped file {kind!r} (one of {', '.join(KINDS)})")
     if kind == "plugins":
-        installed = Path(str(files("bt_interp.plugins")))
+        installed = _package_dir("bt_interp.plugins")
         if (installed / "auv.py").is_file():
             return installed
     else:
-        installed = Path(str(files("bt_interp") / "data" / kind))
+        installed = _package_dir("bt_interp") / "data" / kind
         if installed.is_dir():
             return installed
     found = _checkout_dir(kind)
@@ -76,6 +89,7 @@ def copy_examples(dest: str | Path, *, force: bool = False) -> list[Path]:
             if not src.is_file() or not _shipped(rel):
                 continue
             plan.append((src, dest / kind / rel))
+    import shutil
     existing = [d for _, d in plan if d.exists()]
     if existing and not force:
         raise FileExistsError(f"{existing[0]} already exists ({len(existing)} file(s) would be overwritten); "

@@ -52,18 +52,26 @@ def load_schema(name: str = "tree") -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=None)
 def _fast(name: str, definition: str | None = None) -> Callable[[Any], bool] | None:
-    """A compiled (Rust) validator's is_valid for the schema or one of its definitions; None without jsonschema-rs."""
+    """A compiled validator's is_valid for the schema or one of its definitions: `bt_interp.schemacheck`'s
+    (pure Python, no import cost) until the process has spent its small budget, then jsonschema-rs's
+    (Rust); None when neither can compile the schema."""
     if os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
         return None
-    try:
-        import jsonschema_rs
-    except ImportError:
-        return None
+    from .schemacheck import budgeted
     schema = load_schema(name)
-    if definition is not None:
-        schema = {"$schema": schema.get("$schema"), "$ref": f"#/definitions/{definition}",
-                  "definitions": schema["definitions"]}
-    return jsonschema_rs.validator_for(schema).is_valid
+
+    def rust() -> Callable[[Any], bool] | None:
+        try:
+            import jsonschema_rs
+        except ImportError:
+            return None
+        wrapped = schema
+        if definition is not None:
+            wrapped = {"$schema": schema.get("$schema"), "$ref": f"#/definitions/{definition}",
+                       "definitions": schema["definitions"]}
+        return jsonschema_rs.validator_for(wrapped).is_valid
+
+    return budgeted(schema, None if definition is None else f"#/definitions/{definition}", rust)
 
 
 @functools.lru_cache(maxsize=None)

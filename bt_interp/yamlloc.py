@@ -211,21 +211,19 @@ def path_text(path: tuple[Any, ...]) -> str:
 
 
 class _SchemaValidator:
-    """`iter_errors(data)` of a schema file: a compiled validator (jsonschema-rs) answers the common case,
-    valid data, in microseconds; the complete `jsonschema` validator is built (and the schema itself
-    checked) only when the data is invalid, to collect every error with its path."""
+    """`iter_errors(data)` of a schema file: a compiled check answers the common case, valid data,
+    in microseconds (`bt_interp.schemacheck`'s pure-Python one first, so a short run does not
+    import jsonschema-rs; jsonschema-rs once the process has checked a lot); the complete
+    `jsonschema` validator is built (and the schema itself checked) only when the data is
+    invalid, to collect every error with its path."""
 
     def __init__(self, schema: dict[str, Any]):
         self.schema = schema
         self._full = None
         self._fast = None
         if not os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
-            try:
-                import jsonschema_rs
-            except ImportError:
-                pass
-            else:
-                self._fast = jsonschema_rs.validator_for(schema).is_valid
+            from .schemacheck import budgeted
+            self._fast = budgeted(schema, None, lambda: _rust_is_valid(schema))
 
     def full(self) -> Any:
         if self._full is None:
@@ -253,6 +251,15 @@ class _SchemaValidator:
             return iter(())
         errors: Iterator[Any] = self.full().iter_errors(data)
         return errors
+
+
+def _rust_is_valid(schema: dict[str, Any]) -> Any:
+    """jsonschema-rs's is_valid for `schema`; None when it is not installed."""
+    try:
+        import jsonschema_rs
+    except ImportError:
+        return None
+    return jsonschema_rs.validator_for(schema).is_valid
 
 
 def schema_validator(schema_path: Path) -> _SchemaValidator:
