@@ -1,9 +1,14 @@
-"""btrun's quiet Ctrl-C while its modules are still importing (`bt_interp/__init__` installs it
-first thing; `bt_interp.interrupts.end_startup` hands SIGINT back once the CLI runs).  Builtin
+"""btrun's start-up: a quiet Ctrl-C while its modules are still importing (`bt_interp/__init__`
+installs it first thing; `bt_interp.interrupts.end_startup` hands SIGINT back once the CLI runs),
+and no cyclic garbage collection until the command is ready to work (`resume_gc`).  Builtin
 modules only, so that it is in place before anything slow is imported."""
 
+import gc as _gc
 import signal as _signal
 import sys as _sys
+
+#: the cyclic GC was paused by `install` (and not yet resumed)
+_gc_paused = [False]
 
 
 def _startup_sigint(signum: int, frame: object) -> None:  # pragma: no cover - runs in a process about to end
@@ -18,9 +23,27 @@ def _startup_sigint(signum: int, frame: object) -> None:  # pragma: no cover - r
 
 def install() -> None:
     """Under the btrun command (and only while SIGINT is still Python's default), a Ctrl-C ends
-    the process with "interrupted" and 130 until the CLI takes over."""
-    if _sys.argv and _sys.argv[0].replace("\\", "/").rsplit("/", 1)[-1] in ("btrun", "btrun.exe", "btrun-script.py") \
-            and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
-        # imported by the btrun command, first thing: a Ctrl-C during the imports below exits with
-        # "interrupted" and 130 instead of an import-time traceback (only builtin modules so far)
-        _signal.signal(_signal.SIGINT, _startup_sigint)
+    the process with "interrupted" and 130 until the CLI takes over.  Under the btrun command the
+    cyclic GC is also paused until `resume_gc`: the imports and the set-up of a run make many
+    objects that all live to the end and few cycles, and rescanning them cost about 5% of a
+    short run."""
+    if _sys.argv and _sys.argv[0].replace("\\", "/").rsplit("/", 1)[-1] in ("btrun", "btrun.exe", "btrun-script.py"):
+        if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+            # imported by the btrun command, first thing: a Ctrl-C during the imports below exits with
+            # "interrupted" and 130 instead of an import-time traceback (only builtin modules so far)
+            _signal.signal(_signal.SIGINT, _startup_sigint)
+        if _gc.isenabled() and not _gc_paused[0]:
+            _gc.disable()
+            _gc_paused[0] = True
+
+
+def resume_gc(freeze: bool = False) -> None:
+    """Turn the cyclic GC back on if `install` paused it; `freeze`: first move everything alive
+    now to the permanent generation (`gc.freeze`), for a process that keeps it to the end."""
+    if _gc_paused[0]:
+        _gc_paused[0] = False
+        if freeze:
+            _gc.freeze()
+        _gc.enable()
+    elif freeze:
+        _gc.freeze()

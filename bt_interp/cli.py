@@ -35,6 +35,9 @@ class DefaultGroup(click.Group):
         end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
+        if not args or args[0] != "run":  # `btrun run` resumes the cyclic GC once set up (_fly)
+            from ._startup import resume_gc
+            resume_gc()
         return super().parse_args(ctx, args)
 
     def invoke(self, ctx: click.Context) -> Any:
@@ -274,8 +277,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
     # end, so keep the cyclic GC from rescanning it during the run (no collect first: start-up
     # leaves little garbage, and a full collection costs more than it frees)
-    import gc
-    gc.freeze()
+    from ._startup import resume_gc
+    resume_gc(freeze=True)                # (the GC was paused while btrun started: bt_interp._startup)
     try:
         if view is not None:
             result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,

@@ -37,6 +37,7 @@ be C++, and a file of several trees without a main one is a library.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import Diagnostic, HintBudget, ScriptError
@@ -78,12 +79,20 @@ class Context:
         self.runnable = runnable
         self.models: Mapping[str, NodeModel] = doc.models if not models else {**models, **doc.models}
         self.hint = HintBudget()  # hints for the first problems only: bounded time
-        self.compile_script: Callable[..., Any] | None
-        try:
-            from .script import compile_script
-            self.compile_script = compile_script
-        except ImportError:  # the script language is optional
-            self.compile_script = None
+        # the script language is optional; it is imported when a script is first compiled (a tree
+        # without scripts does not pay its import at start-up)
+        self.compile_script: Callable[..., Any] | None = _compile_script if _has_scripts() else None
+
+
+@functools.lru_cache(maxsize=1)
+def _has_scripts() -> bool:
+    import importlib.util
+    return importlib.util.find_spec(f"{__package__}.script") is not None
+
+
+def _compile_script(*args: Any, **kw: Any) -> Any:
+    from .script import compile_script
+    return compile_script(*args, **kw)
 
 
 # -- the document ----------------------------------------------------------------------------------

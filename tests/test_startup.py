@@ -1,0 +1,71 @@
+"""btrun's start-up path (issue 17): what a short run does not pay for, and that it still works.
+
+No timings here (they live in benchmarks/startup_bench.py); these check the mechanisms."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BTRUN = Path(sys.executable).with_name("btrun")
+
+PLUGIN = '''
+import gc, sys
+
+def register(reg):
+    @reg.action("GcState")
+    def gc_state() -> bool:
+        print("GC", gc.isenabled(), gc.get_freeze_count() > 0, "SCRIPT", "bt_interp.script" in sys.modules)
+        return True
+'''
+
+TREE = '''<root BTCPP_format="4" main_tree_to_execute="M">
+  <BehaviorTree ID="M"><Sequence><GcState/></Sequence></BehaviorTree>
+</root>
+'''
+
+
+def _btrun(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(BTRUN), *args], capture_output=True, text=True, cwd=cwd, timeout=120,
+                          stdin=subprocess.DEVNULL)
+
+
+def test_the_gc_paused_for_start_up_runs_again_when_the_tree_ticks(tmp_path: Path) -> None:
+    (tmp_path / "p.py").write_text(PLUGIN)
+    (tmp_path / "t.xml").write_text(TREE)
+    r = _btrun("t.xml", "--plugin", "p.py", "--ticks", "1", "--no-default-plugins", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    # the cyclic GC is on during the run, with start-up's objects frozen; a tree without scripts
+    # did not import the script language
+    assert "GC True True SCRIPT False" in r.stdout, r.stdout
+
+
+def test_other_commands_run_with_the_gc_on(tmp_path: Path) -> None:
+    code = ("import gc, sys\nsys.argv[0] = 'btrun'\nimport bt_interp\npaused = not gc.isenabled()\n"
+            "from bt_interp.cli import main\nsys.argv = ['btrun', 'validate', sys.argv[1]]\n"
+            "import atexit\natexit.register(lambda: print('PAUSED', paused, 'AFTER', gc.isenabled()))\nmain()\n")
+    r = subprocess.run([sys.executable, "-c", code, str(ROOT / "trees" / "auv_mission.xml")], capture_output=True,
+                       text=True, cwd=tmp_path, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "PAUSED True AFTER True" in r.stdout, r.stdout
+
+
+def test_importing_bt_interp_outside_btrun_leaves_the_gc_alone() -> None:
+    r = subprocess.run([sys.executable, "-c", "import gc, bt_interp; print(gc.isenabled())"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.stdout.strip() == "True", r.stderr
+
+
+def test_a_script_in_the_tree_still_compiles_and_runs(tmp_path: Path) -> None:
+    (tmp_path / "s.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence>'
+                                    '<Script code="x := 2"/><ScriptCondition code="x == 2"/>'
+                                    '<Script code="y := x +"/></Sequence></BehaviorTree></root>')
+    r = _btrun("s.xml", "--ticks", "1", "--no-default-plugins", cwd=tmp_path)
+    assert r.returncode == 2 and "s.xml:1:" in r.stderr and "error" in r.stderr, r.stderr
+    (tmp_path / "ok.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence>'
+                                     '<Script code="x := 2"/><ScriptCondition code="x == 2"/>'
+                                     '</Sequence></BehaviorTree></root>')
+    r = _btrun("ok.xml", "--ticks", "1", "--no-default-plugins", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
