@@ -82,6 +82,12 @@ _HEAD = 64 * 1024
 
 
 def _xml_reason(data: bytes) -> str | None:
+    from .formats import _XML_TREE
+    if _XML_TREE.match(data):
+        # the first element (after the declaration, comments and DOCTYPE) is <root>: a tree
+        # whether or not the rest is well formed (the reader then says where it breaks), so there
+        # is no need to parse it here (importing lxml alone costs a short `btrun validate` ~10 ms)
+        return None
     from lxml import etree
 
     try:

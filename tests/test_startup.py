@@ -69,3 +69,27 @@ def test_a_script_in_the_tree_still_compiles_and_runs(tmp_path: Path) -> None:
                                      '</Sequence></BehaviorTree></root>')
     r = _btrun("ok.xml", "--ticks", "1", "--no-default-plugins", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
+
+
+def test_xml_files_named_trees_without_parsing_agree_with_lxml(monkeypatch) -> None:
+    """`discover` decides a file whose first element is <root> without importing lxml; every
+    verdict is the one the lxml parse gives."""
+    import re
+
+    import bt_interp.formats as formats
+    from bt_interp.discover import _xml_reason
+    cases = [p.read_bytes() for p in sorted((ROOT / "trees").glob("*.xml"))] + [
+        b'<root BTCPP_format="4"><BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></root>',
+        b'\xef\xbb\xbf<?xml version="1.0"?>\n<!-- a comment -->\n<root/>',
+        b'<!DOCTYPE root [ <!ELEMENT root ANY> ]>\n<root>\n</root>',
+        b'<root><BehaviorTree ID="M"><Sequence></BehaviorTree></root>',      # a half-edited tree
+        b'<root>', b'  <root\n BTCPP_format="4">', b'<?pi x?><root/>',
+        b'<launch><root/></launch>', b'<!-- <root> -->\n<launch/>', b'<rooted/>', b'<ns:root xmlns:ns="u"/>',
+        b'<BehaviorTree ID="x"/>', b'not xml at all', b'<a><b></a>', b'', b'<?xml version="1.0"?><robot/>',
+        b'<!DOCTYPE r [ <!ENTITY x "]"> ]><root/>', b'<?xml version="1.0" encoding="latin-1"?><root>\xe9</root>',
+    ]
+    fast = [_xml_reason(c) for c in cases]
+    monkeypatch.setattr(formats, "_XML_TREE", re.compile(rb"(?!)"))   # never matches: lxml decides all
+    slow = [_xml_reason(c) for c in cases]
+    assert fast == slow
+    assert fast[-12] is None and fast[-11] is not None                  # the shortcut said "tree"; a launch file is not
