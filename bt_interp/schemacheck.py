@@ -364,14 +364,24 @@ class _Compiler:
     }
 
 
+#: compilers by schema (the schema is kept with its compiler, so its id stays its own)
+_COMPILERS: dict[int, tuple[Mapping[str, Any], "_Compiler"]] = {}
+
+
 def compile_schema(schema: Mapping[str, Any], ref: str | None = None) -> Check | None:
     """`is_valid(data)` for `schema` (or for the definition at `ref`, e.g. "#/definitions/node"),
     True only when jsonschema says the data is valid; None when the schema uses something this
     module does not implement."""
     try:
-        comp = _Compiler(schema)
+        kept = _COMPILERS.get(id(schema))
+        if kept is not None and kept[0] is schema:
+            comp = kept[1]               # one schema's definitions are compiled once (the tree's
+        else:                            # top level and its "node" share them)
+            comp = _Compiler(schema)
+            _COMPILERS[id(schema)] = (schema, comp)
         inner = comp.ref(ref) if ref is not None else comp.schema(schema)
     except (Unsupported, re.error, TypeError, ValueError):
+        _COMPILERS.pop(id(schema), None)   # (a half-compiled reference must not be reused)
         return None
 
     def is_valid(data: Any) -> bool:
