@@ -2,12 +2,13 @@
 
     python benchmarks/startup_bench.py [--runs N] [--tree FILE] [--no-compile] [--json out.json]
 
-Timed, whole processes started in turn (A B A B ...), the ratio taken pair by pair so that
-a machine whose speed drifts during the run still gives a fair ratio:
+Timed, whole processes started in turn (A B V A B V ...), each ratio taken against the B of its
+own round so that a machine whose speed drifts during the run still gives a fair ratio:
   A  btrun trees/auv_mission.xml --sim --ticks 1    start, plugins, scenario, load, one tick
   B  python -c "import lxml, yaml, click"            the peer: the libraries btrun is built on
+  V  btrun validate trees/auv_mission.xml           the CI / pre-commit path: one file checked
 CPU seconds (user + system, the kernel's accounting of each child) and wall seconds.
-Target: A within 2x of B (median of the pair ratios).
+Target: A within 2x of B (median of the round ratios); issue 17 aims at 1.6x for the margin.
 
 Before timing, the package's bytecode is written (`compileall`, as `pip install` of a wheel
 does): with an editable install under PYTHONDONTWRITEBYTECODE every run would otherwise
@@ -38,6 +39,10 @@ def btrun_command(tree: str) -> list[str]:
     return [btrun, tree, "--sim", "--ticks", "1"]
 
 
+def validate_command(tree: str) -> list[str]:
+    return [btrun_command(tree)[0], "validate", tree]
+
+
 def run_once(cmd: list[str]) -> tuple[float, float, int, bytes]:
     """(cpu seconds, wall seconds, exit code, output) of one whole process."""
     t0 = time.perf_counter()
@@ -52,10 +57,17 @@ def run_once(cmd: list[str]) -> tuple[float, float, int, bytes]:
     return usage.ru_utime + usage.ru_stime, wall, proc.returncode, out
 
 
-def measure(a: list[str], b: list[str], runs: int, warmup: int = 1) -> dict:
+def measure(a: list[str], b: list[str], runs: int, warmup: int = 1,
+            others: dict[str, list[str]] | None = None) -> dict:
+    """A against B, and each of `others` (name: command, exit 0 expected) against the same B:
+    the keys of A's figures are btrun_*, ratio_*; an other's are <name>_cpu_s, ratio_<name>_cpu..."""
+    others = others or {}
     for _ in range(warmup):
         run_once(a), run_once(b)
+        for cmd in others.values():
+            run_once(cmd)
     rows = []
+    extra: dict[str, list[tuple[float, float]]] = {name: [] for name in others}
     for _ in range(runs):
         ra, rb = run_once(a), run_once(b)
         if ra[2] not in (0, 1) or b"outcome:" not in ra[3]:
@@ -63,12 +75,23 @@ def measure(a: list[str], b: list[str], runs: int, warmup: int = 1) -> dict:
         if rb[2] != 0:
             raise SystemExit(f"the peer failed (exit {rb[2]}):\n{rb[3].decode(errors='replace')}")
         rows.append((ra[0], ra[1], rb[0], rb[1]))
+        for name, cmd in others.items():
+            ro = run_once(cmd)
+            if ro[2] != 0:
+                raise SystemExit(f"{' '.join(cmd)} failed (exit {ro[2]}):\n{ro[3].decode(errors='replace')}")
+            extra[name].append((ro[0] / rb[0], ro[1] / rb[1], ro[0], ro[1]))
     med = statistics.median
-    return {"runs": runs,
-            "btrun_cpu_s": med(r[0] for r in rows), "btrun_wall_s": med(r[1] for r in rows),
-            "peer_cpu_s": med(r[2] for r in rows), "peer_wall_s": med(r[3] for r in rows),
-            "ratio_cpu": med(r[0] / r[2] for r in rows), "ratio_wall": med(r[1] / r[3] for r in rows),
-            "ratio_cpu_min": min(r[0] / r[2] for r in rows), "ratio_cpu_max": max(r[0] / r[2] for r in rows)}
+    res = {"runs": runs,
+           "btrun_cpu_s": med(r[0] for r in rows), "btrun_wall_s": med(r[1] for r in rows),
+           "peer_cpu_s": med(r[2] for r in rows), "peer_wall_s": med(r[3] for r in rows),
+           "ratio_cpu": med(r[0] / r[2] for r in rows), "ratio_wall": med(r[1] / r[3] for r in rows),
+           "ratio_cpu_min": min(r[0] / r[2] for r in rows), "ratio_cpu_max": max(r[0] / r[2] for r in rows)}
+    for name, got in extra.items():
+        res.update({f"{name}_cpu_s": med(g[2] for g in got), f"{name}_wall_s": med(g[3] for g in got),
+                    f"ratio_{name}_cpu": med(g[0] for g in got), f"ratio_{name}_wall": med(g[1] for g in got),
+                    f"ratio_{name}_cpu_min": min(g[0] for g in got),
+                    f"ratio_{name}_cpu_max": max(g[0] for g in got)})
+    return res
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,15 +105,21 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "bt_interp")], check=True,
                        stdout=subprocess.DEVNULL)
     a = btrun_command(args.tree)
-    res = measure(a, PEER, args.runs)
-    print(f"start-up, {args.runs} pairs, medians (whole processes)")
+    v = validate_command(args.tree)
+    res = measure(a, PEER, args.runs, others={"validate": v})
+    print(f"start-up, {args.runs} rounds, medians (whole processes)")
     print(f"  A  {' '.join(['btrun'] + a[1:]):52s} cpu {res['btrun_cpu_s'] * 1000:7.1f} ms   "
           f"wall {res['btrun_wall_s'] * 1000:7.1f} ms")
     peer = 'python -c "import lxml, yaml, click"'
     print(f"  B  {peer:52s} cpu {res['peer_cpu_s'] * 1000:7.1f} ms   "
           f"wall {res['peer_wall_s'] * 1000:7.1f} ms")
-    print(f"  A/B cpu {res['ratio_cpu']:.2f}x (pairs {res['ratio_cpu_min']:.2f}-{res['ratio_cpu_max']:.2f}), "
-          f"wall {res['ratio_wall']:.2f}x   target <= 2.0x: {'met' if res['ratio_cpu'] <= 2.0 else 'not met'}")
+    print(f"  V  {' '.join(['btrun'] + v[1:]):52s} cpu {res['validate_cpu_s'] * 1000:7.1f} ms   "
+          f"wall {res['validate_wall_s'] * 1000:7.1f} ms")
+    print(f"  A/B cpu {res['ratio_cpu']:.2f}x (rounds {res['ratio_cpu_min']:.2f}-{res['ratio_cpu_max']:.2f}), "
+          f"wall {res['ratio_wall']:.2f}x   target <= 2.0x: {'met' if res['ratio_cpu'] <= 2.0 else 'not met'}"
+          f" (aim <= 1.6x: {'met' if res['ratio_cpu'] <= 1.6 else 'not met'})")
+    print(f"  V/B cpu {res['ratio_validate_cpu']:.2f}x (rounds {res['ratio_validate_cpu_min']:.2f}-"
+          f"{res['ratio_validate_cpu_max']:.2f}), wall {res['ratio_validate_wall']:.2f}x")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
     return 0

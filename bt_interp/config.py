@@ -112,7 +112,7 @@ def _table(path: Path, dotted: str) -> dict[str, Any] | None:
 def _text(path: Path) -> str:
     """The settings file's text: a regular UTF-8 file of at most 1 MiB (it comes with the
     repository being checked, so it is outside input like the trees)."""
-    from .yamlloc import read_text
+    from .confine import read_text
     return read_text(path, "settings file")
 
 

@@ -135,4 +135,27 @@ def read_confined(target: str, roots: Sequence[str], loc: SourceLoc | None, what
     return read_regular(real, loc, what, max_bytes)
 
 
-__all__ = ["roots_for", "inside", "resolve", "read_regular", "read_confined", "describe_roots"]
+#: the largest scenario or campaign plan read (the shipped ones are about 2 KB)
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_text(path: "str | os.PathLike[str]", what: str, max_bytes: int = MAX_CONFIG_BYTES) -> str:
+    """A UTF-8 file's text, or a LoadError naming the file (unreadable, not a regular file,
+    larger than `max_bytes`, or not UTF-8).  The file's content is never quoted here."""
+    data = read_regular(str(path), SourceLoc(str(path)), what, max_bytes)
+    if b"\x00" in data:
+        line = data[:data.index(b"\x00")].count(b"\n") + 1
+        raise LoadError([Diagnostic(f"{what} contains a NUL byte: this is a binary file, not a {what}",
+                                    SourceLoc(str(path), line, 1), hint="save the file as UTF-8 text",
+                                    code="binary")])
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise LoadError([Diagnostic(f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x})",
+                                    SourceLoc(str(path), line, col), hint="save the file as UTF-8",
+                                    code="encoding")]) from None
+
+
+__all__ = ["MAX_CONFIG_BYTES", "read_text", "roots_for", "inside", "resolve", "read_regular", "read_confined", "describe_roots"]

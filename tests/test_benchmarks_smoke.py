@@ -197,6 +197,14 @@ def test_startup_bench_times_a_real_btrun_run_and_its_peer():
     assert res["ratio_cpu"] == res["btrun_cpu_s"] / res["peer_cpu_s"]
 
 
+def test_startup_bench_times_btrun_validate_against_the_same_peer_runs():
+    import startup_bench
+    res = startup_bench.measure(startup_bench.btrun_command("trees/auv_mission.xml"), startup_bench.PEER, runs=1,
+                                warmup=0, others={"validate": startup_bench.validate_command("trees/auv_mission.xml")})
+    assert res["validate_cpu_s"] > 0
+    assert res["ratio_validate_cpu"] == res["validate_cpu_s"] / res["peer_cpu_s"]
+
+
 def test_groot_bench_runs_and_prints_its_ratios(capsys):
     pytest.importorskip("zmq")
     pytest.importorskip("msgpack")
