@@ -129,19 +129,16 @@ class _Compiler:
         if "$ref" in s and self.draft <= 7:
             return self.ref(s["$ref"])          # jsonschema ignores $ref's siblings up to draft 7
         checks: list[Check] = []
-        handled = set(_ANNOTATIONS)
-        for key, make in self._KEYWORDS.items():
-            if key in s:
-                c = make(self, s[key], s)
-                if c is not None:
-                    checks.append(c)
-                handled.add(key)
-        handled |= {"then", "else"}         # read by "if"
-        if "then" in s or "else" in s:
-            handled.add("if")
-        unknown = set(s) - handled
-        if unknown:
-            raise Unsupported(f"keywords {sorted(unknown)}")
+        keywords = self._KEYWORDS
+        for key, value in s.items():
+            make = keywords.get(key)
+            if make is None:
+                if key in _ANNOTATIONS or key in ("then", "else"):   # ("then"/"else": read by "if")
+                    continue
+                raise Unsupported(f"keyword {key!r}")
+            c = make(self, value, s)
+            if c is not None:
+                checks.append(c)
         if not checks:
             return lambda x: True
         if len(checks) == 1:
