@@ -197,3 +197,82 @@ def test_the_pictures_are_written_in_one_pass_with_the_bytes_savefig_writes(tmp_
         report.save_png(fig, tmp_path / "yellow-ours.png")
     assert (tmp_path / "yellow-ours.png").read_bytes() == (tmp_path / "yellow-savefig.png").read_bytes()
     assert (tmp_path / "yellow.png").read_bytes() != ours["passfail"]
+
+
+def test_pictures_drawn_side_by_side_are_the_bytes_drawn_here(tmp_path, monkeypatch):
+    """With two cores or more the worst runs are drawn at once, each in a child of the coordinator
+    (`report._Drawers`): the same files as drawing them one after another in this process."""
+    import os
+
+    from bt_interp.campaign import report
+    from bt_interp.render.plot import plot_trace_file
+    if not report._Drawers.usable(2):
+        import pytest
+        pytest.skip("pictures are drawn side by side on Linux only")
+    pids = tmp_path / "drew.pids"
+    draw = report._draw
+
+    def noting(trace, png):
+        with open(pids, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return draw(trace, png)
+    monkeypatch.setattr(report, "_draw", noting)
+    monkeypatch.setattr(report.os, "cpu_count", lambda: 2)
+    tree, plugins, _ = noted_tree(tmp_path, limit=1000)
+    res = campaign(tree, tmp_path / "out", plugins, worst=3, jobs=2)
+    sections = worst_sections(res.report_path.read_text())
+    assert [s[2] for s in sections] == [f"worst/{rid}.png" for rid in expected_worst(res.rows, 3)]
+    drew = pids.read_text().split()
+    assert len(drew) == 3 and len(set(drew)) == 3 and str(os.getpid()) not in drew
+    for rid, _, pic in sections:
+        here = tmp_path / f"{rid}-here.png"
+        plot_trace_file(str(tmp_path / "out" / "worst" / f"{rid}.jsonl"), str(here))
+        assert (tmp_path / "out" / pic).read_bytes() == here.read_bytes(), rid
+
+
+def test_a_picture_that_fails_or_dies_in_its_child_says_so(tmp_path, monkeypatch):
+    import os
+
+    from bt_interp.campaign import report
+    from bt_interp.render import plot
+    if not report._Drawers.usable(2):
+        import pytest
+        pytest.skip("pictures are drawn side by side on Linux only")
+    trace = tmp_path / "t.jsonl"
+    trace.write_text("")
+    drawers = report._Drawers(2)
+
+    def fails(trace, out):
+        open(out, "wb").write(b"half")          # a partial file must not stay behind
+        raise ValueError("no")
+    monkeypatch.setattr(plot, "plot_trace_file", fails)
+    drawers.start("r1", trace, tmp_path / "r1.png")
+    monkeypatch.setattr(plot, "plot_trace_file", lambda trace, out: os._exit(3))
+    drawers.start("r2", trace, tmp_path / "r2.png")
+    assert drawers.finish() == {"r1": (None, "no picture: ValueError"),
+                                "r2": (None, "no picture: the drawing process died (exit code 3)")}
+    assert not (tmp_path / "r1.png").exists()
+
+
+def test_an_interrupted_report_leaves_no_drawing_child(tmp_path, monkeypatch):
+    import os
+
+    from bt_interp.campaign import report
+    if not report._Drawers.usable(2):
+        import pytest
+        pytest.skip("pictures are drawn side by side on Linux only")
+    r, w = os.pipe()
+    monkeypatch.setattr(report, "_draw", lambda trace, png: (os.read(r, 1), (None, ""))[1])  # blocks
+    drawers = report._Drawers(2)
+    drawers.start("r1", tmp_path / "t.jsonl", tmp_path / "r1.png")
+    [(pid, *_)] = drawers.running
+    drawers.abandon()
+    os.close(r)
+    os.close(w)
+    assert drawers.running == []
+    try:
+        os.kill(pid, 0)
+        alive = True
+    except ProcessLookupError:
+        alive = False
+    assert not alive                            # killed and reaped

@@ -17,6 +17,7 @@ from __future__ import annotations
 import html
 import importlib
 import os
+import sys
 import threading
 from collections import defaultdict
 from pathlib import Path
@@ -132,32 +133,130 @@ def _differs(flown: dict[str, Any], recorded: dict[str, Any]) -> str:
     return ", ".join(diff[:3]) + (f" and {len(diff) - 3} more" if len(diff) > 3 else "")
 
 
-def _pictures(stream: Any, recorded: dict[str, dict[str, Any]], out: Path) -> dict[str, tuple[Path | None, str]]:
+def _draw(trace: Path, png: Path) -> tuple[Path | None, str]:
+    """One run's picture from its trace: (the picture, "") or (None, why there is none)."""
+    try:
+        from ..render.plot import plot_trace_file
+        plot_trace_file(str(trace), str(png))
+        return png, ""
+    except Exception as exc:  # noqa: BLE001 - a picture must not sink the report (the row says what failed)
+        png.unlink(missing_ok=True)
+        return None, f"no picture: {type(exc).__name__}"
+
+
+class _Drawers:
+    """The worst runs' pictures drawn side by side, each in a child forked from this process.
+
+    A picture costs about half a second of matplotlib (layout and rendering), and the report
+    draws three: one after another they were most of the report's time.  A forked child starts
+    with matplotlib and the plotting code already imported (a campaign worker would first import
+    them, which costs as much again as a picture), draws with the same code from the same trace,
+    so the file has the same bytes, and tells its outcome through a pipe.  Used on Linux, when
+    this process runs no other thread (a fork copies only the calling thread); elsewhere, and
+    with one core, the pictures are drawn here as before."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.running: list[tuple[int, str, Path, int]] = []      # (pid, run id, picture, pipe read end)
+        self.done: dict[str, tuple[Path | None, str]] = {}
+
+    @staticmethod
+    def usable(limit: int) -> bool:
+        return limit > 1 and sys.platform.startswith("linux") and hasattr(os, "fork") \
+            and threading.active_count() == 1
+
+    def start(self, rid: str, trace: Path, png: Path) -> None:
+        while len(self.running) >= self.limit:
+            self._reap()
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:                                              # the child: draw, say how it went, go
+            try:
+                os.close(r)
+                _, why = _draw(trace, png)
+                os.write(w, (why or "ok").encode("utf-8", "replace"))
+            except BaseException:                                  # noqa: BLE001 - (an interrupt): nothing said
+                pass
+            finally:
+                os._exit(0)
+        os.close(w)
+        self.running.append((pid, rid, png, r))
+
+    def _reap(self) -> None:
+        pid, rid, png, r = self.running.pop(0)
+        try:
+            _, status = os.waitpid(pid, 0)
+            chunks = []
+            while True:
+                chunk = os.read(r, 4096)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+        finally:
+            os.close(r)
+        said = b"".join(chunks).decode("utf-8", "replace")
+        if said == "ok" and png.is_file():
+            self.done[rid] = (png, "")
+            return
+        png.unlink(missing_ok=True)
+        if said:
+            self.done[rid] = (None, said)
+        else:
+            code = os.waitstatus_to_exitcode(status)
+            how = f"signal {-code}" if code < 0 else f"exit code {code}"
+            self.done[rid] = (None, f"no picture: the drawing process died ({how})")
+
+    def finish(self) -> dict[str, tuple[Path | None, str]]:
+        while self.running:
+            self._reap()
+        return self.done
+
+    def abandon(self) -> None:
+        """Interrupted: end the children still drawing (their pictures are not used)."""
+        for pid, _, png, r in self.running:
+            try:
+                os.kill(pid, 9)
+                os.waitpid(pid, 0)
+            except OSError:
+                pass
+            os.close(r)
+            png.unlink(missing_ok=True)
+        self.running = []
+
+
+def _pictures(stream: Any, recorded: dict[str, dict[str, Any]], out: Path,
+              cores: int = 1) -> dict[str, tuple[Path | None, str]]:
     """Draw each run flown again from its trace (runs are deterministic, so this is that run; a
     flight that comes back different from its row gets no picture, and its trace is removed).
 
     Each flew like a campaign run: in a worker process, under the plan's wall-time limit, so a
-    plugin that kills its process or hangs costs that picture, not the report.
+    plugin that kills its process or hangs costs that picture, not the report.  Up to `cores`
+    pictures are drawn at once (`_Drawers`), each as soon as its flight is back.
     Returns {run id: (picture or None, why there is none)}."""
     pics: dict[str, tuple[Path | None, str]] = {}
-    for row in stream:
-        rid = row["run_id"]
-        trace = out / f"{rid}.jsonl"
-        if row.get("status") in ("worker lost", "timeout") or not trace.is_file():
-            pics[rid] = (None, f"not re-flown: {row.get('reason') or row.get('status')}")
-            continue
-        diff = _differs(row, recorded[rid]) if rid in recorded else ""
-        if diff:
-            trace.unlink(missing_ok=True)
-            pics[rid] = (None, f"flown again, the run differed from its row: {diff}")
-            continue
-        try:
-            from ..render.plot import plot_trace_file
-            png = out / f"{rid}.png"
-            plot_trace_file(str(trace), str(png))
-            pics[rid] = (png, "")
-        except Exception as exc:  # noqa: BLE001 - a picture must not sink the report (the row says what failed)
-            pics[rid] = (None, f"no picture: {type(exc).__name__}")
+    drawers = _Drawers(cores) if _Drawers.usable(cores) else None
+    try:
+        for row in stream:
+            rid = row["run_id"]
+            trace = out / f"{rid}.jsonl"
+            if row.get("status") in ("worker lost", "timeout") or not trace.is_file():
+                pics[rid] = (None, f"not re-flown: {row.get('reason') or row.get('status')}")
+                continue
+            diff = _differs(row, recorded[rid]) if rid in recorded else ""
+            if diff:
+                trace.unlink(missing_ok=True)
+                pics[rid] = (None, f"flown again, the run differed from its row: {diff}")
+                continue
+            if drawers is not None:
+                drawers.start(rid, trace, out / f"{rid}.png")
+            else:
+                pics[rid] = _draw(trace, out / f"{rid}.png")
+        if drawers is not None:
+            pics.update(drawers.finish())
+    except BaseException:
+        if drawers is not None:
+            drawers.abandon()
+        raise
     return pics
 
 
@@ -211,7 +310,10 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
         tt = tts_figure(rows, out / "time_to_surface.png", bound)
         if tt:
             pics.append(("Time to surface after an abort-calling fault", tt))
-        flown = _pictures(stream, {str(r["run_id"]): r for r, _ in chosen}, worst_dir)
+        # as many pictures at once as the campaign had cores (at -j 1 this process and one
+        # worker already ran side by side: two)
+        cores = max(1, min(os.cpu_count() or 1, max(jobs, 2)))
+        flown = _pictures(stream, {str(r["run_id"]): r for r, _ in chosen}, worst_dir, cores)
     finally:
         if own is not None:
             own.close()
