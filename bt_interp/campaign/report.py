@@ -14,6 +14,7 @@ matplotlib is imported here only, with its object API (no pyplot, no window).
 
 from __future__ import annotations
 
+import gc
 import html
 import importlib
 import os
@@ -172,6 +173,9 @@ class _Drawers:
         pid = os.fork()
         if pid == 0:                                              # the child: draw, say how it went, go
             try:
+                # no cyclic GC in a child that lives for one picture: a collection would write to
+                # every object it inherited, copying the parent's memory page by page
+                gc.disable()
                 os.close(r)
                 _, why = _draw(trace, png)
                 os.write(w, (why or "ok").encode("utf-8", "replace"))
