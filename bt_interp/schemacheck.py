@@ -24,7 +24,6 @@ So a False costs time, never a verdict; a True is jsonschema's True.
 from __future__ import annotations
 
 import re
-from time import perf_counter
 from typing import Any, Callable, Mapping
 
 Check = Callable[[Any], bool]
@@ -64,23 +63,33 @@ def _equal(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-def plain_json(data: Any) -> bool:
-    """Whether `data` is plain JSON data: dicts with string keys, lists, strings, numbers, booleans,
-    None (a YAML date, bytes, a tuple or a Decimal is not)."""
+def json_size(data: Any, limit: int | None = None) -> int:
+    """How many values `data` holds when it is plain JSON data (dicts with string keys, lists,
+    strings, numbers, booleans, None); -1 when it is not (a YAML date, bytes, a tuple, a Decimal).
+    With `limit`, counting stops past it (the answer is then limit + 1)."""
     stack = [data]
     pop, push = stack.pop, stack.extend
+    n = 0
     while stack:
         x = pop()
+        n += 1
         if isinstance(x, dict):
             for k in x:
                 if not isinstance(k, str):
-                    return False
+                    return -1
             push(x.values())
         elif isinstance(x, list):
             push(x)
         elif not isinstance(x, _JSON_SCALARS):
-            return False
-    return True
+            return -1
+        if limit is not None and n > limit:
+            return n
+    return n
+
+
+def plain_json(data: Any) -> bool:
+    """Whether `data` is plain JSON data (see `json_size`)."""
+    return json_size(data) >= 0
 
 
 def _draft(schema: Mapping[str, Any]) -> int:
@@ -365,7 +374,7 @@ class _Compiler:
 _COMPILERS: dict[int, tuple[Mapping[str, Any], "_Compiler"]] = {}
 
 
-def compile_schema(schema: Mapping[str, Any], ref: str | None = None) -> Check | None:
+def compile_schema(schema: Mapping[str, Any], ref: str | None = None) -> "_Compiled | None":
     """`is_valid(data)` for `schema` (or for the definition at `ref`, e.g. "#/definitions/node"),
     True only when jsonschema says the data is valid; None when the schema uses something this
     module does not implement."""
@@ -381,32 +390,49 @@ def compile_schema(schema: Mapping[str, Any], ref: str | None = None) -> Check |
         _COMPILERS.pop(id(schema), None)   # (a half-compiled reference must not be reused)
         return None
 
-    def is_valid(data: Any) -> bool:
-        if not plain_json(data):
-            return False
+    return _Compiled(inner)
+
+
+class _Compiled:
+    """`compile_schema`'s answer: called with data, True only when jsonschema says it is valid."""
+
+    __slots__ = ("inner",)
+
+    def __init__(self, inner: Check) -> None:
+        self.inner = inner
+
+    def __call__(self, data: Any) -> bool:
+        return plain_json(data) and self.checked(data)
+
+    def checked(self, data: Any) -> bool:
+        """The check of data already known to be plain JSON."""
         try:
-            return bool(inner(data))
+            return bool(self.inner(data))
         except (_Unknown, RecursionError, TypeError):
             return False
-    return is_valid
 
 
-#: seconds of pure-Python checks a process spends before it switches to the compiled validators:
-#: about half of what importing jsonschema-rs and compiling a schema costs, so a short run never
-#: imports it, and a long one (a 10,000-node file loaded again and again) pays at most this much more
-BUDGET = 0.005
-_spent = [0.0]
+#: how many values (`json_size`) a process checks in pure Python before it switches to the compiled
+#: validators, counted over every check: at a microsecond or two a value, a few milliseconds, about
+#: half of what importing jsonschema-rs and compiling a schema costs, so a short run never imports
+#: it and a long one (a large file loaded again and again, a campaign worker) pays little more.
+#: Counted in values, not timed, so which validator answers does not depend on the machine's load.
+BUDGET = 5000
+#: the largest data checked in pure Python; larger goes to the compiled validator at once
+MAX_VALUES = 2500
+_spent = [0]
 
 
 class BudgetedCheck:
-    """`is_valid(data)`: this module's check while the process has spent less than `BUDGET`
-    seconds in such checks (all of them together), then `make_fast()`'s validator (jsonschema-rs,
-    imported only then) for every later call.  Both answer True only for data jsonschema calls
-    valid, so which one answered never changes a verdict, only its cost."""
+    """`is_valid(data)`: this module's check while the process has checked fewer than `BUDGET`
+    values this way (all such checks together) and the data holds at most `MAX_VALUES`, then
+    `make_fast()`'s validator (jsonschema-rs, imported only then) for every later call.  Both
+    answer True only for data jsonschema calls valid, so which one answered never changes a
+    verdict, only its cost."""
 
     __slots__ = ("_py", "_make_fast", "_fast", "_switched")
 
-    def __init__(self, py: Check, make_fast: Callable[[], Check | None]):
+    def __init__(self, py: "_Compiled", make_fast: Callable[[], Check | None]):
         self._py, self._make_fast = py, make_fast
         self._fast: Check | None = None
         self._switched = False
@@ -428,11 +454,13 @@ class BudgetedCheck:
             return fast(data)
         if not self._switched:
             if _spent[0] <= BUDGET:
-                t0 = perf_counter()
-                ok = self._py(data)
-                _spent[0] += perf_counter() - t0
-                return ok
-            self.switch()
+                n = json_size(data, MAX_VALUES)
+                if n < 0:
+                    return False                  # not plain JSON: the complete validator judges
+                if n <= MAX_VALUES:
+                    _spent[0] += n
+                    return self._py.checked(data)
+            self.switch()                         # the budget is spent, or this data is large
             if self._fast is not None:
                 return self._fast(data)
         return self._py(data)
@@ -447,4 +475,4 @@ def budgeted(schema: Mapping[str, Any], ref: str | None, make_fast: Callable[[],
     return BudgetedCheck(py, make_fast)
 
 
-__all__ = ["compile_schema", "plain_json", "budgeted", "BudgetedCheck", "BUDGET", "Unsupported"]
+__all__ = ["compile_schema", "plain_json", "json_size", "budgeted", "BudgetedCheck", "BUDGET", "MAX_VALUES", "Unsupported"]

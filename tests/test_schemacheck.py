@@ -197,13 +197,13 @@ def test_budgeted_check_switches_to_the_compiled_validator_with_the_same_verdict
     data = _samples("scenario")
     rng = random.Random(5)
     data += [_mutate(data[i % len(data)], rng) for i in range(60)]
-    monkeypatch.setattr(sc, "_spent", [0.0])
-    monkeypatch.setattr(sc, "BUDGET", 1e9)            # never spent: pure Python throughout
+    monkeypatch.setattr(sc, "_spent", [0])
+    monkeypatch.setattr(sc, "BUDGET", 10**9)            # never spent: pure Python throughout
     check = sc.budgeted(schema, None, rust)
     assert isinstance(check, sc.BudgetedCheck)
     assert [check(d) for d in data] == [full.is_valid(d) for d in data]
     assert made == [] and check.compiled is None
-    monkeypatch.setattr(sc, "BUDGET", 0.0)            # spent: the next call switches, once
+    monkeypatch.setattr(sc, "BUDGET", 0)              # spent: the next call switches, once
     assert [check(d) for d in data] == [full.is_valid(d) for d in data]
     assert made == ["rust"] and check.compiled is not None
 
@@ -227,3 +227,26 @@ def test_a_short_btrun_run_and_validate_do_not_import_jsonschema_rs(tmp_path) ->
         r = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=tmp_path,
                            timeout=120)
         assert f"RS False CODE {want}" in r.stdout, (args, r.stdout[-500:], r.stderr[-2000:])
+
+
+def test_large_data_goes_to_the_compiled_validator_at_once(monkeypatch) -> None:
+    """At a microsecond or two a value, a 10,000-node document would cost more in pure Python than
+    importing jsonschema-rs: data past MAX_VALUES switches at once, with the same verdict."""
+    import bt_interp.schemacheck as sc
+    schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "array",
+              "items": {"type": "integer", "minimum": 0}}
+    made: list[int] = []
+
+    def rust() -> Any:
+        import jsonschema_rs
+        made.append(1)
+        return jsonschema_rs.validator_for(schema).is_valid
+
+    monkeypatch.setattr(sc, "_spent", [0])
+    monkeypatch.setattr(sc, "BUDGET", 10**9)
+    monkeypatch.setattr(sc, "MAX_VALUES", 100)
+    check = sc.budgeted(schema, None, rust)
+    assert check(list(range(50))) and not check([1, -1]) and made == []
+    assert sc.json_size(list(range(500)), 100) == 101 and sc.json_size({"a": b"x"}) == -1
+    assert check(list(range(500))) and made == [1]
+    assert not check(list(range(-1, 500)))
