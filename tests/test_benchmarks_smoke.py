@@ -302,8 +302,9 @@ def test_scale_bench_children_report_memory_and_times(tmp_path):
 def test_scale_bench_reports_a_child_that_runs_out_of_memory(tmp_path):
     import scale_bench
 
-    # a 100k-node load needs more than 100 MB of address space (imports included) in either one
-    ns = type("A", (), {"mem_limit_gb": 0.1, "timeout": 120.0, "rounds": 1, "round_seconds": 0.01})()
+    # a 100k-node load needs more than 80 MB of address space (imports included) in either one
+    # (100 MB until a short load stopped importing jsonschema-rs, issue 17: bt_interp then fit)
+    ns = type("A", (), {"mem_limit_gb": 0.08, "timeout": 120.0, "rounds": 1, "round_seconds": 0.01})()
     res = scale_bench.measure(scale_bench.wide(100_000), ns, str(tmp_path), lambda s: None)
     for impl in scale_bench.IMPLS:
         assert res["impl"][impl]["error"].startswith("exit 1: MemoryError"), res
