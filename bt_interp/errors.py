@@ -22,7 +22,6 @@ Two families, by *when* a problem is found:
 
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -89,6 +88,7 @@ def did_you_mean(word: str, choices: Iterable[str], n: int = 3) -> str | None:
     if len(near) > MAX_HINT_CHOICES:
         near.sort(key=lambda c: abs(len(c) - len(word)))
         near = near[:MAX_HINT_CHOICES]
+    import difflib  # (here, not at the top: a run with nothing to hint at does not import it)
     close = difflib.get_close_matches(word, near, n=n, cutoff=0.6)
     if not close:
         lowered = {c.lower(): c for c in choices}
