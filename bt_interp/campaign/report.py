@@ -160,6 +160,13 @@ class _Drawers:
         self.limit = limit
         self.running: list[tuple[int, str, Path, int]] = []      # (pid, run id, picture, pipe read end)
         self.done: dict[str, tuple[Path | None, str]] = {}
+        # imported here once, so that no child imports them for itself (a report without
+        # summary figures has not imported them yet); a missing one is each picture's to say
+        for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "bt_interp.render.plot"):
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001 - the child meets it and says it ("no picture: ...")
+                pass
 
     @staticmethod
     def usable(limit: int) -> bool:
