@@ -402,13 +402,16 @@ class _Compiled:
         self.inner = inner
 
     def __call__(self, data: Any) -> bool:
-        return plain_json(data) and self.checked(data)
+        try:
+            return plain_json(data) and self.checked(data)
+        except RecursionError:
+            return False
 
     def checked(self, data: Any) -> bool:
-        """The check of data already known to be plain JSON."""
+        """The check of data already known to be plain JSON (RecursionError: too deep for it)."""
         try:
             return bool(self.inner(data))
-        except (_Unknown, RecursionError, TypeError):
+        except (_Unknown, TypeError):
             return False
 
 
@@ -459,7 +462,10 @@ class BudgetedCheck:
                     return False                  # not plain JSON: the complete validator judges
                 if n <= MAX_VALUES:
                     _spent[0] += n
-                    return self._py.checked(data)
+                    try:
+                        return self._py.checked(data)
+                    except RecursionError:        # nested deeper than Python's stack: not for us
+                        pass
             self.switch()                         # the budget is spent, or this data is large
             if self._fast is not None:
                 return self._fast(data)

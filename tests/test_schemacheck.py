@@ -250,3 +250,29 @@ def test_large_data_goes_to_the_compiled_validator_at_once(monkeypatch) -> None:
     assert sc.json_size(list(range(500)), 100) == 101 and sc.json_size({"a": b"x"}) == -1
     assert check(list(range(500))) and made == [1]
     assert not check(list(range(-1, 500)))
+
+
+def test_data_nested_deeper_than_the_python_stack_goes_to_the_compiled_validator(monkeypatch) -> None:
+    import sys
+
+    import bt_interp.schemacheck as sc
+    schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$defs": {
+        "n": {"type": "object", "properties": {"c": {"$ref": "#/$defs/n"}}, "additionalProperties": False}},
+        "$ref": "#/$defs/n"}
+    made: list[int] = []
+
+    def rust() -> Any:
+        import jsonschema_rs
+        made.append(1)
+        return jsonschema_rs.validator_for(schema).is_valid
+
+    deep: dict[str, Any] = {}
+    for _ in range(sys.getrecursionlimit()):
+        deep = {"c": deep}
+    monkeypatch.setattr(sc, "_spent", [0])
+    monkeypatch.setattr(sc, "BUDGET", 10**9)
+    monkeypatch.setattr(sc, "MAX_VALUES", 10**6)
+    check = sc.budgeted(schema, None, rust)
+    assert check({"c": {}}) and made == []
+    assert check(deep) and made == [1]            # valid, said by jsonschema-rs, not "unknown"
+    assert sc.compile_schema(schema)(deep) is False  # on its own: not known valid
