@@ -337,22 +337,54 @@ class _Reader:
 
         count = 0
 
+        deepest = max_depth + 2  # below <root> and <BehaviorTree>: node levels
+
         def start(tag: str, attrs: dict[str, str]) -> None:
             nonlocal count
             top = stack[-1]
             kind = top[0]
             if kind == NODE or kind == TREE:
                 parent = top[1]
-                if len(stack) > max_depth + 2:  # below <root> and <BehaviorTree>: node levels
+                if len(stack) > deepest:
                     raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
                                                        loc_text)))
                 count += 1
                 if count > max_nodes:
                     raise _Abort(count_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
                                                        loc_text), "nodes", max_nodes))
+                if fast and tag not in special and (not attrs or (len(attrs) == 1 and "name" in attrs)):
+                    # the common nodes, `<Sequence>`, `<AlwaysSuccess/>`, `<GoTo name="..."/>`: what the
+                    # general case below makes of them, in fewer steps
+                    node: Any = new(NodeSpec)
+                    node._off = p.CurrentByteIndex
+                    node._src = src
+                    node.id = tag
+                    key: Any
+                    if attrs:
+                        node.name = attrs.pop("name")
+                        key = (tag, "name") if want_shapes else None
+                    else:
+                        key = tag if want_shapes else None
+                    node.ports = attrs
+                    node.children = []
+                    node.conditions = {}
+                    node.meta = {}
+                    if pending:
+                        node.comments = pending[:]
+                        pending.clear()
+                    if kind == NODE:
+                        parent.children.append(node)
+                    elif parent.root is None:
+                        parent.root = node
+                    else:
+                        error(f"BehaviorTree '{parent.id}' has more than one root node", node.loc,
+                              hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
+                              code="tree-roots")
+                    push((NODE, node, key))
+                    return
                 if want_shapes:
                     if not attrs:
-                        key: Any = tag
+                        key = tag
                     elif len(attrs) == 1:
                         for key in attrs:  # the one attribute name (cheaper than unpacking)
                             key = (tag, key)
@@ -613,7 +645,7 @@ def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Do
 
 def _reader(data: str | bytes, path: str | None, want_shapes: bool) -> "_Reader":
     text = decode_source(data, path)
-    if not text.strip():
+    if not text or text.isspace():  # `not text.strip()` without copying the text
         raise LoadError([Diagnostic("file is empty", SourceLoc(path, 1, 1, None if path else text),
                                     hint='a tree file starts with <root BTCPP_format="4">', code="empty")])
     return _Reader(text, path, want_shapes)
