@@ -98,6 +98,9 @@ class _Builder:
         #: id(parent node) -> {id(child NodeSpec): path segment}, for `segment`
         self._labels: dict[int, dict[int, str]] = {}
         self._types = registry._types
+        #: node ID -> (factory, the plugin function or None) for the types whose nodes, given no ports,
+        #: are the factory's node (and, for a plugin function without parameters, its `call`); `_plan` fills it
+        self._quick: dict[str, tuple[Factory, Any]] = {}
         self.node = self._make_node_fn()
 
     # ------------------------------------------------------------------------------------
@@ -122,6 +125,7 @@ class _Builder:
         nodes = self.nodes
         add = nodes.append
         get_plan = plans.get
+        quick_get = self._quick.get
 
         def node(spec: NodeSpec, bb: Blackboard, up: Node | None, seg: str | None) -> Node:
             """Build `spec` under `up` (None for the root) as the path segment `seg`, and everything
@@ -142,11 +146,25 @@ class _Builder:
                 for spec in specs:
                     seg = next(segs) if segs is not None else None
                     sid = spec.id
+                    n: Node
+                    quick = quick_get(sid)
+                    if quick is not None and not spec.ports and not spec.conditions and not spec.children:
+                        # most leaves: what the general case below makes of them, in fewer steps
+                        n = quick[0](spec.name or sid, None, ctx, bb, spec, None, sid)
+                        n._up = up
+                        if seg is not None:
+                            n._seg = seg
+                        fn = quick[1]
+                        if fn is not None:
+                            n.call = fn  # type: ignore[attr-defined]
+                        add(n)
+                        n.uid = len(nodes)
+                        into.append(n)
+                        continue
                     plan = get_plan(sid)
                     if plan is None:
                         plan = self._plan(types[sid])  # the rules accepted the ID
                     kind, make, nt, defaults, fn, prepare = plan
-                    n: Node
                     if fn is not None and not spec.ports:  # a plugin function without parameters: the most common
                         n = make(spec.name or sid, None, ctx, bb, spec, None, sid)
                         n._up = up
@@ -238,6 +256,8 @@ class _Builder:
             if not nt.param_order and not nt.ports:
                 fn = nt.fn
         plan = self._plans[nt.id] = BuildPlan(kind, make, nt, defaults, fn, prepare)
+        if fn is not None or (kind == _BUILTIN and not prepare and not defaults):
+            self._quick[nt.id] = (make, fn)
         return plan
 
     def segment(self, up: Node | None, spec: NodeSpec) -> str:

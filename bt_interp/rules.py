@@ -378,7 +378,12 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
     v3_add = v3_nodes.append if v3_nodes is not None else None
     cx = Context(doc, registry, runnable=runnable, models=models)
     diags: list[Diagnostic] = list(main_tree(cx, tree_id))
-    simple_get = _simple_types(registry).get
+    simple = _simple_types(registry)
+    simple_get = simple.get
+    # the registered types whose nodes, given no ports and no conditions, only the child count
+    # concerns (no required port, no class rule, nothing for formats.v3): (fewest, most children)
+    trivial_get = {sid: (lim[0], lim[1]) for sid, lim in simple.items()
+                   if not lim[2] and lim[4] is None and sid not in LOOKED_AT}.get
     accepted_ports: set[tuple[Any, ...]] = set()
     trees = doc.trees
     shapes: dict[str, TreeShape] = {}
@@ -402,6 +407,15 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
             nxt: list[NodeSpec] = []
             for spec in level:
                 sid = spec.id
+                lim2 = trivial_get(sid)
+                if lim2 is not None and not spec.ports and not spec.conditions:
+                    # most nodes: nothing to check beyond the child count (what the general case
+                    # below finds for them, in fewer steps)
+                    children = spec.children
+                    if lim2[0] <= len(children) <= lim2[1]:
+                        if children:
+                            nxt += children
+                        continue
                 if v3_add is not None and sid in LOOKED_AT:
                     v3_add(spec)
                 if sid == "SubTree":
