@@ -46,6 +46,7 @@ from .registry import NodeType, Registry
 
 if TYPE_CHECKING:  # pragma: no cover
     from .expansion import TreeShape
+    from .formats.xml import NodeIndex
 
 #: `_autoremap` values, as BT.CPP's `convertFromString<bool>` reads them (anything else is an error)
 TRUE_WORDS = ("true", "True", "TRUE", "1")
@@ -366,13 +367,15 @@ def check_node(cx: Context, spec: NodeSpec) -> list[Diagnostic]:
 
 def check_document(doc: Document, registry: Registry, *, tree_id: str | None = None, runnable: bool = False,
                    models: Mapping[str, NodeModel] | None = None,
-                   v3_nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
+                   v3_nodes: list[NodeSpec] | None = None, index: NodeIndex | None = None) -> list[Diagnostic]:
     """Every semantic problem in the document, all its trees (not only the main one), in file order.
 
     `tree_id`: the tree to run (default `main_tree_to_execute`); `runnable`: judge as `load` does;
     `models`: node declarations from elsewhere (a Groot palette), besides the file's TreeNodesModel;
     `v3_nodes`: a list to which the walk adds the nodes `formats.v3` looks at (so that v3's
-    explanation needs no walk of its own)."""
+    explanation needs no walk of its own); `index`: the XML reader's `NodeIndex` of the document as
+    read (`formats.xml.parse_with_shapes`), which spares the walk: the same diagnostics, in the same
+    order (`_check_indexed`)."""
     from .expansion import TreeShape
     from .formats.v3 import LOOKED_AT
     v3_add = v3_nodes.append if v3_nodes is not None else None
@@ -382,12 +385,22 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
     simple_get = simple.get
     # the registered types whose nodes, given no ports and no conditions, only the child count
     # concerns (no required port, no class rule, nothing for formats.v3): (fewest, most children)
-    trivial_get = {sid: (lim[0], lim[1]) for sid, lim in simple.items()
-                   if not lim[2] and lim[4] is None and sid not in LOOKED_AT}.get
+    trivial = {sid: (lim[0], lim[1]) for sid, lim in simple.items()
+               if not lim[2] and lim[4] is None and sid not in LOOKED_AT}
+    trivial_get = trivial.get
     accepted_ports: set[tuple[Any, ...]] = set()
     trees = doc.trees
     shapes: dict[str, TreeShape] = {}
     refs: dict[str, list[NodeSpec]] = {}
+    if index is not None:
+        seen = len(v3_nodes) if v3_nodes is not None else 0
+        if _check_indexed(cx, index, trivial, simple_get, accepted_ports, v3_add, diags, shapes, refs):
+            diags += recursion(cx, refs)
+            diags += expansion(cx, shapes)
+            return diags
+        if v3_nodes is not None:
+            del v3_nodes[seen:]
+        return check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models, v3_nodes=v3_nodes)
     for tid, tree in trees.items():
         root = tree.root
         if root is None:
@@ -428,32 +441,7 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
                 children = spec.children
                 if children:
                     nxt += children
-                # the common cases, with no call or one: a registered node type, a node without
-                # conditions, its child count right, and either no ports given (and none required:
-                # only a class rule can still say something) or, for a type without class rules, the
-                # same ports and values as a node of its type already accepted (or only its ports checked)
-                lim = simple_get(sid)
-                if lim is not None and not spec.conditions and lim[0] <= len(children) <= lim[1]:
-                    ports = spec.ports
-                    if not ports:
-                        if not lim[2]:
-                            hook = lim[4]
-                            if hook is not None:  # what check_node adds here: the class's rule alone
-                                found += hook(spec, cx.compile_script)
-                            continue
-                    elif lim[4] is None:
-                        key = (sid, *ports.items())
-                        if key in accepted_ports:
-                            continue
-                        # what check_node adds here: the child count holds and there are no class
-                        # rules or conditions, so only the ports can be wrong
-                        more = registered_ports(cx, spec, lim[3])
-                        if more:
-                            found += more
-                        else:  # registered_ports depends only on the type and the ports given
-                            accepted_ports.add(key)
-                        continue
-                found += check_node(cx, spec)
+                _judge(cx, spec, found, simple_get, accepted_ports)
             level = nxt
         shapes[tid] = TreeShape(count, depth, subtrees)
         refs[tid] = specs
@@ -463,6 +451,113 @@ def check_document(doc: Document, registry: Registry, *, tree_id: str | None = N
     diags += recursion(cx, refs)
     diags += expansion(cx, shapes)
     return diags
+
+
+def _judge(cx: Context, spec: NodeSpec, found: list[Diagnostic], simple_get: Callable[[str], Any],
+           accepted_ports: set[tuple[Any, ...]]) -> None:
+    """`check_node` of a node other than a SubTree, added to `found`; the common cases with no call or
+    one: a registered node type, a node without conditions, its child count right, and either no ports
+    given (and none required: only a class rule can still say something) or, for a type without class
+    rules, the same ports and values as a node of its type already accepted (or only its ports checked)."""
+    sid = spec.id
+    lim = simple_get(sid)
+    if lim is not None and not spec.conditions and lim[0] <= len(spec.children) <= lim[1]:
+        ports = spec.ports
+        if not ports:
+            if not lim[2]:
+                hook = lim[4]
+                if hook is not None:  # what check_node adds here: the class's rule alone
+                    found += hook(spec, cx.compile_script)
+                return
+        elif lim[4] is None:
+            key = (sid, *ports.items())
+            if key in accepted_ports:
+                return
+            # what check_node adds here: the child count holds and there are no class rules or
+            # conditions, so only the ports can be wrong
+            more = registered_ports(cx, spec, lim[3])
+            if more:
+                found += more
+            else:  # registered_ports depends only on the type and the ports given
+                accepted_ports.add(key)
+            return
+    found += check_node(cx, spec)
+
+
+def _check_indexed(cx: Context, index: NodeIndex, trivial: Mapping[str, tuple[int, float]],
+                   simple_get: Callable[[str], Any], accepted_ports: set[tuple[Any, ...]],
+                   v3_add: Callable[[NodeSpec], None] | None, diags: list[Diagnostic],
+                   shapes: dict[str, TreeShape], refs: dict[str, list[NodeSpec]]) -> bool:
+    """`check_document`'s pass over the trees, from the reader's index instead of a walk: only the
+    nodes that a rule can concern are looked at (a whole shape of nodes of a registered type, with no
+    ports or conditions and the right children, is passed over at once), tree by tree, each tree's in
+    file order.  The result is the walk's: what it adds is its diagnostics, v3 nodes, shapes and refs.
+    False (nothing usable added) when the walk's order could show: the hint budget ran out (hints go
+    to the first problems in the walk's order) or two nodes reported at one place; or when the index
+    does not match the document (a SubTree node with children, which the walk does not enter)."""
+    from bisect import bisect_right
+
+    from .expansion import TreeShape
+    from .formats.v3 import LOOKED_AT
+    trees = cx.doc.trees
+    read = index.trees
+    if len(read) != len(trees) or {id(t[0]) for t in read} != {id(t) for t in trees.values()}:
+        return False
+    inf = float("inf")
+    todo: list[NodeSpec] = []
+    for members in index.groups:
+        rep = members[0]  # every node of a shape has its ID, its attribute names and children or none
+        lim = trivial.get(rep.id)
+        if lim is not None and not rep.ports and not rep.conditions:
+            lo, hi = lim
+            if rep.children:
+                if lo > 1 or hi != inf:
+                    todo += [m for m in members if not lo <= len(m.children) <= hi]
+            elif lo > 0:
+                todo += members
+            continue
+        todo += members
+    todo.sort(key=_byte_offset)
+    starts = [t[1] for t in read]
+    per_tree: list[list[NodeSpec]] = [[] for _ in read]
+    for spec in todo:
+        per_tree[bisect_right(starts, spec._off) - 1].append(spec)  # type: ignore[attr-defined]
+    position = {id(t[0]): i for i, t in enumerate(read)}
+    for tid, tree in trees.items():
+        i = position[id(tree)]
+        _, _, count, depth, subtree_nodes = read[i]
+        if any(s.children for s, _ in subtree_nodes):
+            return False
+        found: list[Diagnostic] = []
+        by: list[int] = []  # which node of the tree reported each of `found`
+        for n, spec in enumerate(per_tree[i]):
+            before = len(found)
+            sid = spec.id
+            if v3_add is not None and sid in LOOKED_AT:
+                v3_add(spec)
+            if sid == "SubTree":
+                found += check_node(cx, spec)
+            else:
+                _judge(cx, spec, found, simple_get, accepted_ports)
+            by += [n] * (len(found) - before)
+        # the walk's SubTree references: in level order
+        ordered = sorted(subtree_nodes, key=lambda sl: (sl[1], sl[0]._off))  # type: ignore[attr-defined]
+        listed = [(s, level) for s, level in ordered if s.ref is not None and s.ref in trees]
+        shapes[tid] = TreeShape(count, depth, [(s.ref, level) for s, level in listed])  # type: ignore[misc]
+        refs[tid] = [s for s, _ in listed]
+        if len(found) > 1:
+            order = sorted(range(len(found)), key=lambda k: _file_order(found[k]))
+            for a, b in zip(order, order[1:]):
+                if by[a] != by[b] and _file_order(found[a]) == _file_order(found[b]):
+                    return False  # the walk's order (levels) would decide which comes first
+            found = [found[k] for k in order]
+        diags += found
+    return cx.hint.left > 0
+
+
+def _byte_offset(spec: NodeSpec) -> int:
+    off: int = spec._off  # type: ignore[attr-defined]
+    return off
 
 
 def _file_order(d: Diagnostic) -> tuple[int, int]:

@@ -87,7 +87,8 @@ def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
             schema_failed = any(d.severity == "error" for d in diags)
     from .rules import check_document
     looked_at: list[NodeSpec] = []
-    diags += check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models, v3_nodes=looked_at)
+    diags += check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models, v3_nodes=looked_at,
+                            index=getattr(shapes, "node_index", None))  # the XML reader's (formats.xml.NodeIndex)
     from .formats import v3
     return v3.explain(doc, diags, looked_at), schema_failed
 

@@ -174,14 +174,40 @@ def attribute_locations(source: _Source, loc: SourceLoc) -> dict[str, SourceLoc]
 
 
 # -- reading -----------------------------------------------------------------------------------
+class NodeIndex:
+    """What the reader learnt about a document's nodes while reading them, so that the rules
+    (`rules.check_document`) need not walk its trees again: the nodes grouped by shape, and each
+    tree's size, depth and SubTree nodes.  It describes the document as read: whoever changes
+    the document must not pass it on (`parse_with_shapes` hands it out on its shapes list only)."""
+
+    __slots__ = ("groups", "trees")
+
+    def __init__(self) -> None:
+        #: the nodes of each shape (`parse_with_shapes`; leaves and nodes with children apart), in
+        #: the order their elements end; the first of each is the shape's node in `shapes`
+        self.groups: list[list[NodeSpec]] = []
+        #: per tree, in file order: (the tree, its root's byte offset, its nodes, its depth in
+        #: levels, its SubTree nodes with the level each stands at, the root being level 1)
+        self.trees: list[tuple[TreeSpec, int, int, int, list[tuple[NodeSpec, int]]]] = []
+
+
+class Shapes(list):  # type: ignore[type-arg]
+    """`parse_with_shapes`' list of shape nodes; `node_index` is the reader's `NodeIndex` of the document
+    (None when the reader made none)."""
+
+    node_index: "NodeIndex | None" = None
+
+
 _XMLDECL_ENC = re.compile(r"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
 
 
 class _Reader:
     def __init__(self, text: str, path: str | None, want_shapes: bool = False):
         self.want_shapes = want_shapes
-        #: with want_shapes: one node of each shape (see `parse_with_shapes`)
-        self.shapes: list[NodeSpec] = []
+        #: with want_shapes: one node of each shape (see `parse_with_shapes`), and the node index
+        self.shapes = Shapes()
+        if want_shapes and _FAST:
+            self.shapes.node_index = NodeIndex()
         self.text = text
         self.path = path
         self.src = _Source(text, path)
@@ -328,9 +354,17 @@ class _Reader:
         # the schema check's shapes (`parse_with_shapes`): a node's shape is its tag, ID attribute,
         # attribute names and whether it has children; one node of each goes to `shapes`
         want_shapes = self.want_shapes
-        seen_leaf: set[Any] = set()
-        seen_inner: set[Any] = set()
+        #: shape key -> the nodes of that shape (`NodeIndex.groups`)
+        seen_leaf: dict[Any, list[NodeSpec]] = {}
+        seen_inner: dict[Any, list[NodeSpec]] = {}
         add_shape = self.shapes.append
+        index = self.shapes.node_index
+        add_group = index.groups.append if index is not None else None
+        add_tree = index.trees.append if index is not None else None
+        # the tree being read: its first node's number, its deepest stack, its SubTree nodes
+        tree_first = 0
+        tree_deepest = 0
+        tree_subtrees: list[tuple[NodeSpec, int]] = []
 
         pending = self.pending_comments
         special = _SPECIAL_TAGS
@@ -340,14 +374,17 @@ class _Reader:
         deepest = max_depth + 2  # below <root> and <BehaviorTree>: node levels
 
         def start(tag: str, attrs: dict[str, str]) -> None:
-            nonlocal count
+            nonlocal count, tree_deepest
             top = stack[-1]
             kind = top[0]
             if kind == NODE or kind == TREE:
                 parent = top[1]
-                if len(stack) > deepest:
+                d = len(stack)
+                if d > deepest:
                     raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
                                                        loc_text)))
+                if d > tree_deepest:
+                    tree_deepest = d
                 count += 1
                 if count > max_nodes:
                     raise _Abort(count_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
@@ -423,6 +460,8 @@ class _Reader:
                 else:  # <SubTree ID="Leg"/>
                     node.id = tag
                     ref = node.ref = attrs.pop("ID", None)
+                    if tag == "SubTree":
+                        tree_subtrees.append((node, d - 2))  # below <root> and <BehaviorTree>
                     if not ref:
                         error(f"<{tag}> needs an ID attribute (the tree it runs)", node.loc,
                               hint='write <SubTree ID="TreeName"/>', code="missing-id")
@@ -466,6 +505,7 @@ class _Reader:
             self._start_other(tag, attrs, kind, top[1], p.CurrentLineNumber, p.CurrentColumnNumber + 1)
 
         def end(tag: str) -> None:
+            nonlocal tree_first, tree_deepest, tree_subtrees
             top = pop()
             if pending:
                 pending.clear()
@@ -474,10 +514,20 @@ class _Reader:
                 if key is not None:  # a shape (roots too: checking one twice does no harm)
                     node = top[1]
                     seen = seen_inner if node.children else seen_leaf
-                    if key not in seen:
-                        seen.add(key)
+                    members = seen.get(key)
+                    if members is None:
+                        members = seen[key] = [node]
                         add_shape(node)
+                        if add_group is not None:
+                            add_group(members)
+                    else:
+                        members.append(node)
                 return
+            if top[0] == TREE:
+                tree = top[1]
+                if add_tree is not None and tree.root is not None:
+                    add_tree((tree, tree.root._off, count - tree_first, tree_deepest - 2, tree_subtrees))
+                tree_first, tree_deepest, tree_subtrees = count, 0, []  # for the next tree
             self._end_other(top[0], top[1])
 
         return start, end
@@ -629,7 +679,7 @@ def parse(data: str | bytes, *, path: str | None = None) -> Document:
     return _reader(data, path, False).run()
 
 
-def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Document, list[NodeSpec]]:
+def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Document, Shapes]:
     """`parse`, plus one node of each *shape* among the document's nodes, for
     `schema.validate_document(doc, shapes)`.
 
@@ -637,6 +687,9 @@ def parse_with_shapes(data: str | bytes, *, path: str | None = None) -> tuple[Do
     its attribute names and whether it has children (every value is text).  When the schema
     says nothing about values beyond that (`schema.shapes_decide` checks), one node per shape
     stands for all nodes of that shape, so a 10,000-node file is checked through a few hundred.
+
+    The list's `node_index` (`NodeIndex`) lets `rules.check_document` judge the document as read
+    without walking it again.
     """
     reader = _reader(data, path, True)
     doc = reader.run()
