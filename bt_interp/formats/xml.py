@@ -380,10 +380,10 @@ class _Reader:
             if kind == NODE or kind == TREE:
                 parent = top[1]
                 d = len(stack)
-                if d > deepest:
-                    raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
-                                                       loc_text)))
-                if d > tree_deepest:
+                if d > tree_deepest:  # deeper than the tree so far: perhaps too deep
+                    if d > deepest:
+                        raise _Abort(depth_error(SourceLoc(path, p.CurrentLineNumber, p.CurrentColumnNumber + 1,
+                                                           loc_text)))
                     tree_deepest = d
                 count += 1
                 if count > max_nodes:
