@@ -37,6 +37,7 @@ be C++, and a file of several trees without a main one is a library.
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import Diagnostic, HintBudget, ScriptError
@@ -517,11 +518,14 @@ def _check_indexed(cx: Context, index: NodeIndex, trivial: Mapping[str, tuple[in
                 todo += members
             continue
         todo += members
-    todo.sort(key=_byte_offset)
-    starts = [t[1] for t in read]
-    per_tree: list[list[NodeSpec]] = [[] for _ in read]
-    for spec in todo:
-        per_tree[bisect_right(starts, spec._off) - 1].append(spec)  # type: ignore[attr-defined]
+    todo.sort(key=_BYTE_OFFSET)
+    if len(read) == 1:
+        per_tree = [todo]
+    else:
+        starts = [t[1] for t in read]
+        per_tree = [[] for _ in read]
+        for spec in todo:
+            per_tree[bisect_right(starts, spec._off) - 1].append(spec)  # type: ignore[attr-defined]
     position = {id(t[0]): i for i, t in enumerate(read)}
     for tid, tree in trees.items():
         i = position[id(tree)]
@@ -539,7 +543,8 @@ def _check_indexed(cx: Context, index: NodeIndex, trivial: Mapping[str, tuple[in
                 found += check_node(cx, spec)
             else:
                 _judge(cx, spec, found, simple_get, accepted_ports)
-            by += [n] * (len(found) - before)
+            if len(found) != before:
+                by += [n] * (len(found) - before)
         # the walk's SubTree references: in level order
         ordered = sorted(subtree_nodes, key=lambda sl: (sl[1], sl[0]._off))  # type: ignore[attr-defined]
         listed = [(s, level) for s, level in ordered if s.ref is not None and s.ref in trees]
@@ -555,9 +560,8 @@ def _check_indexed(cx: Context, index: NodeIndex, trivial: Mapping[str, tuple[in
     return cx.hint.left > 0
 
 
-def _byte_offset(spec: NodeSpec) -> int:
-    off: int = spec._off  # type: ignore[attr-defined]
-    return off
+#: a node's byte offset in its file (the XML reader's `_off`), for sorting into file order
+_BYTE_OFFSET = attrgetter("_off")
 
 
 def _file_order(d: Diagnostic) -> tuple[int, int]:
