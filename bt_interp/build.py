@@ -144,7 +144,6 @@ class _Builder:
             while frames:
                 specs, segs, bb, up, into, post = frames[-1]
                 for spec in specs:
-                    seg = next(segs) if segs is not None else None
                     sid = spec.id
                     n: Node
                     quick = quick_get(sid)
@@ -152,8 +151,8 @@ class _Builder:
                         # most leaves: what the general case below makes of them, in fewer steps
                         n = quick[0](spec.name or sid, None, ctx, bb, spec, None, sid)
                         n._up = up
-                        if seg is not None:
-                            n._seg = seg
+                        if segs is not None:  # (its segments are never None)
+                            n._seg = next(segs)
                         fn = quick[1]
                         if fn is not None:
                             n.call = fn  # type: ignore[attr-defined]
@@ -161,6 +160,7 @@ class _Builder:
                         n.uid = len(nodes)
                         into.append(n)
                         continue
+                    seg = next(segs) if segs is not None else None
                     plan = get_plan(sid)
                     if plan is None:
                         plan = self._plan(types[sid])  # the rules accepted the ID

@@ -516,7 +516,7 @@ class _Reader:
                     seen = seen_inner if node.children else seen_leaf
                     members = seen.get(key)
                     if members is None:
-                        members = seen[key] = [node]
+                        seen[key] = members = [node]
                         add_shape(node)
                         if add_group is not None:
                             add_group(members)
