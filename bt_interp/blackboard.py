@@ -13,7 +13,8 @@ typed ports convert it when they read it (as BT.CPP's `getInput<T>` does).
 
 from __future__ import annotations
 
-from typing import Any, Iterator, Mapping
+import functools
+from typing import Any, Callable, Iterator, Mapping
 
 _MISSING = object()
 
@@ -85,6 +86,30 @@ class Blackboard:
             return hit[1].get(hit[2], default)
         bb, k = self._target(key)
         return bb._data.get(k, default)
+
+    def reader(self, key: str, default: Any = None) -> Callable[[], Any]:
+        """`get(key, default)` as a function of no arguments, for a plugin or a loop that reads the
+        same key on every tick: the entry is resolved once, and again only when the tree's
+        blackboards change shape (`shape`: an entry created or removed, a remapping added), so a
+        read is one lookup.  A root entry (`@key`, or any key read from the root blackboard) never
+        moves: its reader is the root's own lookup, with no Python frame in between.
+
+        The reader follows every write, removal and change of shape, as `get` does; it does not
+        read through a plain dict (call `get` on one)."""
+        if key[:1] == "@" or self.parent is None:
+            return functools.partial(self.root._data.get, key.lstrip("@"), default)
+        shape, owner = self.shape, self._owner
+        resolved = -1
+        data: dict[str, Any] = {}
+        k = key
+
+        def read() -> Any:
+            nonlocal resolved, data, k
+            if resolved != shape[0]:
+                o, k = owner(key)
+                data, resolved = o._data, shape[0]
+            return data.get(k, default)
+        return read
 
     def __getitem__(self, key: str) -> Any:
         value = self.get(key, _MISSING)

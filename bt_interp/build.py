@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import keyword
+import types
 from enum import Enum
 from typing import Any, Callable, NamedTuple
 
@@ -66,17 +67,36 @@ class BuildPlan(NamedTuple):
     prepare: bool  # the class has a `prepare(spec)` build hook
 
 
+def _positional(fn: Callable[..., Any], names: list[str]) -> int:
+    """How many of `names` (the arguments a plugin call passes, in the signature's order) go by
+    position: the leading ones that are `fn`'s own positional parameters, in the same order.  Only
+    a plain Python function's own code is asked (not a signature that `functools.wraps` copied onto
+    a wrapper), so a call by position binds exactly what the call by keyword bound; it is cheaper
+    (a `functools.partial` with keywords builds a dict on every call)."""
+    if type(fn) is not types.FunctionType or fn.__code__.co_posonlyargcount:
+        return 0
+    code = fn.__code__
+    own = code.co_varnames[:code.co_argcount]
+    n = 0
+    while n < len(names) and n < len(own) and names[n] == own[n]:
+        n += 1
+    return n
+
+
 @functools.lru_cache(maxsize=None)
-def _caller(const: tuple[str, ...], dynamic: tuple[str, ...]) -> Callable[..., Callable[[], Any]]:
-    """A maker of `call()` for a plugin function whose ports are `const` (values fixed at build time)
-    and `dynamic` (blackboard-backed, read at every call by `_Pointer.bind`): `fn(a=c0, b=r0())`, the signature
-    written out once per port layout, so a call builds no argument dict."""
-    cs = [f"c{i}" for i in range(len(const))]
-    rs = [f"r{i}" for i in range(len(dynamic))]
-    kws = [f"{n}={c}" for n, c in zip(const, cs)] + [f"{n}={r}()" for n, r in zip(dynamic, rs)]
+def _caller(layout: tuple[tuple[str, bool], ...], npos: int = 0) -> Callable[..., Callable[[], Any]]:
+    """A maker of `call()` for a plugin function whose arguments are `layout`, in the signature's
+    order: (name, dynamic) where a dynamic one is blackboard-backed (read at every call by
+    `_Pointer.bind`) and the others are values fixed at build time.  The first `npos` go by
+    position (`_positional`), the rest by keyword: `fn(c0, r0(), b=c1)`, the call written out once
+    per layout, so it builds no argument dict.  Its parameters: the constants, then the readers."""
+    cs = [f"c{i}" for i, (_, dyn) in enumerate(layout) if not dyn]
+    rs = [f"r{i}" for i, (_, dyn) in enumerate(layout) if dyn]
+    args = [f"r{i}()" if dyn else f"c{i}" for i, (_, dyn) in enumerate(layout)]
+    args = args[:npos] + [f"{name}={a}" for (name, _), a in zip(layout[npos:], args[npos:])]
     src = (f"def make(fn, node, {', '.join(cs + rs)}):\n"
            f"    def call():\n"
-           f"        return fn({', '.join(kws)})\n"
+           f"        return fn({', '.join(args)})\n"
            f"    return call\n")
     env: dict[str, Any] = {}
     exec(src, env)  # noqa: S102 - generated from parameter names of the plugin's own signature
@@ -324,10 +344,19 @@ class _Builder:
         fn = nt.fn
         assert fn is not None  # a plugin node type always has its function
         if not dynamic:
-            node.call = functools.partial(fn, **const) if const else fn
+            if not const:
+                node.call = fn
+            else:
+                npos = _positional(fn, list(const))
+                items = list(const.items())
+                node.call = functools.partial(fn, *(v for _, v in items[:npos]), **dict(items[npos:]))
         elif all(n.isidentifier() and not keyword.iskeyword(n) for n in [*const, *(n for n, _ in dynamic)]):
-            node.call = _caller(tuple(const), tuple(name for name, _ in dynamic))(
-                fn, node, *const.values(), *(ptr.bind(node) for _, ptr in dynamic))
+            pointers = dict(dynamic)
+            layout = tuple((pname, pname in pointers) for pname in nt.param_order
+                           if pname in const or pname in pointers)
+            node.call = _caller(layout, _positional(fn, [name for name, _ in layout]))(
+                fn, node, *(const[name] for name, dyn in layout if not dyn),
+                *(pointers[name].bind(node) for name, dyn in layout if dyn))
         else:  # a port name Python cannot write as a keyword (the function takes **kwargs)
             def call(fn: Callable[..., Any] = fn, const: dict[str, Any] = const,
                      dynamic: list[tuple[str, _Pointer]] = dynamic, node: Node = node) -> Any:

@@ -38,6 +38,9 @@ class AbortWatch:
         self.abort_time: float | None = None
         self.abort_tick: int | None = None
         self._seen_detections = 0
+        bb = tree.blackboard  # read every tick: a bound reader (one lookup), a mapping's own get else
+        reader = getattr(bb, "reader", None)
+        self._aborted = reader(ABORT_KEY, False) if reader is not None else lambda: bb.get(ABORT_KEY, False)
 
     def on_sim_event(self, ev: dict[str, Any]) -> None:
         if ev.get("kind") == "fault_injected":
@@ -63,7 +66,7 @@ class AbortWatch:
                         f["detectable_time"], f["detectable_tick"] = d["time"], tree.tick_count - 1
                         break
             self._seen_detections = len(det)
-        if self.abort_tick is None and tree.blackboard.get(ABORT_KEY, False):
+        if self.abort_tick is None and self._aborted():  # `self.tree`'s blackboard (the tree ticked)
             self.abort_tick = tree.tick_count
             self.abort_time = tree.clock.now()
 

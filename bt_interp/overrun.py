@@ -43,14 +43,24 @@ def running_leaf(frame) -> Any:
                      and f"c{i[1:]}" in loc and _code_of(loc[i]) is callee.f_code]
             if len(found) > 1:      # the same plugin twice among siblings: tell them apart by their ports
                 args = callee.f_locals
-                same = [n for n in found if all(args.get(k) is v for k, v in
-                                                getattr(getattr(n, "call", None), "keywords", {}).items())]
+                same = [n for n in found if all(args.get(k) is v for k, v in _bound(n).items())]
                 found = same or found
             if found:
                 return found[0]
         callee = frame
         frame = frame.f_back
     return None
+
+
+def _bound(node) -> dict:
+    """The arguments a leaf's `call` (a `functools.partial` made by `bt_interp.build`) fixes, by name:
+    its keywords, and its positional arguments named after the function's parameters."""
+    call = getattr(node, "call", None)
+    out = dict(getattr(call, "keywords", None) or {})
+    args, code = getattr(call, "args", None), getattr(getattr(call, "func", None), "__code__", None)
+    if args and code is not None:
+        out.update(zip(code.co_varnames[:code.co_argcount], args))
+    return out
 
 
 class OverrunWatch:

@@ -350,6 +350,8 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
     # what stays the same for the whole run, looked up once (the loop runs every tick)
     tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
     sampling = sim is not None and trace is not None and hasattr(sim, "sample")
+    reader = getattr(blackboard, "reader", None)  # the abort latch, read every tick: one lookup
+    abort_latched = reader(ABORT_KEY, False) if reader is not None else lambda: blackboard.get(ABORT_KEY, False)
     try:
         while True:
             s = tick()
@@ -367,8 +369,7 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
                 outcome = "tick limit"
                 break
             if sim is not None:
-                aborted = bool(blackboard.get(ABORT_KEY, False))
-                if aborted and getattr(sim.vehicle, "at_surface", False):
+                if abort_latched() and getattr(sim.vehicle, "at_surface", False):
                     surfaced_since = clock.now() if surfaced_since is None else surfaced_since
                     if clock.now() - surfaced_since >= opts.surface_hold:
                         outcome = "aborted and surfaced"

@@ -86,6 +86,15 @@ def _command(bb, me: str, fn, *args, **kwargs) -> bool:
     return vehicle is not None and _failed(vehicle, fn.__name__)
 
 
+def _reader(bb, key: str, default=None):
+    """A function of no arguments reading `key` as `bb.get(key, default)` does: the blackboard's
+    bound reader (`Blackboard.reader`: one lookup a read), or a plain mapping's `get`."""
+    reader = getattr(bb, "reader", None)
+    if reader is not None:
+        return reader(key, default)
+    return lambda: bb.get(key, default)
+
+
 def _release(bb, me: str, vehicle) -> None:
     """A motion action (the node whose path is `me`) stopped without finishing: hold, unless
     another node has taken over."""
@@ -213,7 +222,13 @@ def _lock_lost_for(vehicle, bb, clock) -> float | None:
     """Seconds the altimeter has been without bottom lock while submerged; None while it has a
     reading, at the surface, or when the mission does not require the lock.  Keeps the time the
     lock was lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
-    if vehicle.at_surface or vehicle.altitude is not None or not _lock_required(bb):
+    return _lock_lost(bb, clock, vehicle.at_surface or vehicle.altitude is not None)
+
+
+def _lock_lost(bb, clock, locked: bool) -> float | None:
+    """`_lock_lost_for` once the vehicle's readings are known: `locked` when it is at the surface
+    or has an altitude reading (a caller that read them already does not read them again)."""
+    if locked or not _lock_required(bb):
         if bb.get(LOCK_LOST_AT) is not None:
             bb[LOCK_LOST_AT] = None
         return None
@@ -229,13 +244,13 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
     (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than
     `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."""
     if vehicle.at_surface:
-        _lock_lost_for(vehicle, blackboard, clock)
+        _lock_lost(blackboard, clock, True)
         return True
     alt = vehicle.altitude
     if alt is None:
-        lost = _lock_lost_for(vehicle, blackboard, clock)
+        lost = _lock_lost(blackboard, clock, False)
         return lost is None or lost <= float(_param(blackboard, "bottom_lock_grace"))
-    _lock_lost_for(vehicle, blackboard, clock)
+    _lock_lost(blackboard, clock, True)
     return alt >= min_altitude
 
 
@@ -563,16 +578,24 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
     me = node.path  # once: a leaf builds its path on each read
     mode, level = _vertical(blackboard)
     vertical = {mode: level}
+    # `_command(blackboard, me, vehicle.go_to, ...)` written out, with what it looks up every
+    # tick looked up once: this runs on every tick of a survey leg
+    owner, go_to, distance_to = _reader(blackboard, OWNER), vehicle.go_to, vehicle.distance_to
+    failure = getattr(vehicle, "command_failure", None)
     reached = False
     try:
         while True:
             t = _target(blackboard)
             if t is None:
                 return False
-            if vehicle.distance_to(*t) <= tolerance:
+            x, y = t
+            if distance_to(x, y) <= tolerance:
                 reached = True
                 return True
-            if _command(blackboard, me, vehicle.go_to, t[0], t[1], **vertical):
+            if owner() != me:
+                blackboard[OWNER] = me
+            go_to(x, y, **vertical)
+            if failure is not None and failure("go_to") is not None:
                 return False
             yield
     finally:

@@ -34,14 +34,15 @@ import math
 import random
 from typing import Any, Callable, Mapping
 
-from ..base import Message, wrap_angle
+from ..base import Message
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
 from .sensing import Navigation, sensors_from
 from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle, VehicleParams
 from .world import World
 
-TWO_PI = 2.0 * math.pi
+PI = math.pi
+TWO_PI = 2.0 * math.pi  # as `wrap_angle` computes it (the step inlines it, bit for bit)
 
 #: what harm does by default (scenario ``harm:`` overrides): the faults each kind of harm raises
 HARM_DEFAULTS = {"collision": {"leak": True, "prop_stuck": False},
@@ -55,7 +56,8 @@ class SimClock:
         self._sim = sim
 
     def now(self) -> float:
-        return self._sim.time
+        sim = self._sim  # `Simulator.time`, without the property's frame (the run loop asks every tick)
+        return round(sim._steps * sim.dt, 9)
 
     def sleep(self, dt: float) -> None:
         self._sim.step(dt)
@@ -150,7 +152,8 @@ class Simulator:
 
     @property
     def expired(self) -> bool:
-        return self.time_limit is not None and self.time >= self.time_limit - 1e-9
+        limit = self.time_limit
+        return limit is not None and round(self._steps * self.dt, 9) >= limit - 1e-9
 
     def add_listener(self, fn: Callable[[dict[str, Any]], None]) -> None:
         """Call `fn(event_dict)` for every event from now on."""
@@ -300,7 +303,7 @@ class Simulator:
             gx, gy = v.goal
             if self.nav is not None:  # the vehicle steers by where it believes it is
                 gx, gy = gx - self.nav.ex, gy - self.nav.ey
-            err = wrap_angle(math.atan2(gy - y, gx - x) - psi)
+            err = (math.atan2(gy - y, gx - x) - psi + PI) % TWO_PI - PI  # wrap_angle, inlined
             aerr = abs(err)
             u_cmd = v.speed_cmd
             if aerr > 0.5:  # sharp turn: slow down to turn tighter
@@ -330,7 +333,7 @@ class Simulator:
             r = rmax if r_cmd > rmax else (-rmax if r_cmd < -rmax else r_cmd)
         else:
             r = self._stuck_turn * flow
-        psi = wrap_angle(psi + r * h)
+        psi = (psi + r * h + PI) % TWO_PI - PI  # wrap_angle, inlined
 
         # -- vertical
         d = v._depth
@@ -393,8 +396,15 @@ class Simulator:
 
     def _after_step(self, seabed: float) -> None:
         """Sensors, calibration, arrivals and detections for the state just reached."""
-        v, w = self.vehicle, self.world
-        self._update_sensors(seabed)
+        v, w, p = self.vehicle, self.world, self.params
+        # the altimeter (`_update_sensors`, inlined: it runs every step)
+        true_alt = seabed - v._depth
+        noise = self.rng.gauss(0.0, p.altitude_noise) if p.altitude_noise > 0 else 0.0
+        if self._altimeter_ok and true_alt <= p.altitude_range:
+            alt = true_alt + noise
+            v._altitude = alt if alt > 0.0 else 0.0
+        else:
+            v._altitude = None
         if v._calibration_left is not None:
             v._calibration_left -= self.dt
             if v._calibration_left <= 1e-9:
@@ -417,7 +427,7 @@ class Simulator:
                 self.waypoints_reached += 1
                 self._event("waypoint_reached", f"survey waypoint {self.waypoints_reached} reached",
                             index=self.waypoints_reached, x=tx, y=ty)
-        surf = v.at_surface
+        surf = v._depth <= v._surface_threshold  # `v.at_surface`
         if surf != self._was_at_surface:
             self._was_at_surface = surf
             self._event("surfaced" if surf else "submerged", "at the surface" if surf else "submerged")
@@ -434,7 +444,14 @@ class Simulator:
             o = None
         if self.fault_sensors or self.faults or self._harm_faults:
             self._sense()
-        self._measure(seabed, o is not None)
+        # the harm measures (`_measure`, inlined: it runs every step)
+        m = self.mission
+        excess = v._depth - m["max_depth"]
+        if excess > self.max_depth_excess:
+            self.max_depth_excess = excess
+        if (excess > 0.0 or self._seabed_contact or o is not None
+                or (not surf and seabed - v._depth < m["min_altitude"])):
+            self.time_in_unsafe_state += self.dt
         a = w.anomaly_spec
         if a is not None:
             if v._payload_on and not surf:
@@ -523,15 +540,6 @@ class Simulator:
         if kind == "obstacle":
             return v.obstacle_ahead
         return True  # a dropout or a lost link shows as the missing reading or message itself
-
-    def _measure(self, seabed: float, in_obstacle: bool) -> None:
-        v, m = self.vehicle, self.mission
-        excess = v._depth - m["max_depth"]
-        if excess > self.max_depth_excess:
-            self.max_depth_excess = excess
-        if (excess > 0.0 or self._seabed_contact or in_obstacle
-                or (not v.at_surface and seabed - v._depth < m["min_altitude"])):
-            self.time_in_unsafe_state += self.dt
 
 
 def create(scenario: Mapping[str, Any] | Scenario | str, seed: int = 0) -> Simulator:

@@ -209,6 +209,8 @@ class SimVehicle:
 
     @property
     def obstacle_ahead(self) -> bool:
+        if not self._sonar_ok or not self._sim.world.obstacle_list:
+            return False  # what `obstacle_distance` answers then (None), without casting the ray
         return self.obstacle_distance is not None
 
     @property
