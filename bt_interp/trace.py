@@ -46,13 +46,17 @@ class JsonlTrace:
             self._own = False
         self._write = self._fh.write
         self.count = 0
+        # `json.dumps(obj, separators=..., default=...)` builds this encoder on every call; one
+        # made here writes the same text (a mission writes a sample record every simulated second)
+        self._status = json.JSONEncoder(separators=(",", ":")).encode
+        self._record = json.JSONEncoder(separators=(",", ":"), default=_default).encode
 
     def __call__(self, event: StatusChange) -> None:
-        self._write(json.dumps(event.as_dict(), separators=(",", ":")) + "\n")
+        self._write(self._status(event.as_dict()) + "\n")
         self.count += 1
 
     def record(self, obj: dict[str, Any]) -> None:
-        self._write(json.dumps(obj, separators=(",", ":"), default=_default) + "\n")
+        self._write(self._record(obj) + "\n")
 
     def flush(self) -> None:
         self._fh.flush()

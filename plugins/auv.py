@@ -218,16 +218,11 @@ def _lock_required(bb):
     return required
 
 
-def _lock_lost_for(vehicle, bb, clock) -> float | None:
-    """Seconds the altimeter has been without bottom lock while submerged; None while it has a
-    reading, at the surface, or when the mission does not require the lock.  Keeps the time the
-    lock was lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
-    return _lock_lost(bb, clock, vehicle.at_surface or vehicle.altitude is not None)
-
-
 def _lock_lost(bb, clock, locked: bool) -> float | None:
-    """`_lock_lost_for` once the vehicle's readings are known: `locked` when it is at the surface
-    or has an altitude reading (a caller that read them already does not read them again)."""
+    """Seconds the altimeter has been without bottom lock while submerged; None while it has a
+    reading or is at the surface (`locked`: the caller read the vehicle once, it does not read it
+    again here), or when the mission does not require the lock.  Keeps the time the lock was
+    lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
     if locked or not _lock_required(bb):
         if bb.get(LOCK_LOST_AT) is not None:
             bb[LOCK_LOST_AT] = None
@@ -257,7 +252,7 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
 def bottom_lock_okay(vehicle, blackboard, clock) -> bool:
     """The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not
     need the lock: `bottom_lock_required` false)."""
-    return _lock_lost_for(vehicle, blackboard, clock) is None
+    return _lock_lost(blackboard, clock, vehicle.at_surface or vehicle.altitude is not None) is None
 
 
 def climb_to_safe_depth(vehicle, blackboard, node):
