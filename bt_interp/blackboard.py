@@ -21,7 +21,7 @@ _MISSING = object()
 
 class Blackboard:
     __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums", "version", "shape",
-                 "_resolved")
+                 "_resolved", "_rooted")
 
     def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
                  autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
@@ -42,6 +42,8 @@ class Blackboard:
         #: key -> (shape when resolved, the owner's entries, the owner's key, the owner): a key that
         #: is not local resolves once (`_owner`), then every read is one lookup while the shape holds
         self._resolved: dict[str, tuple[int, dict[str, Any], str, Blackboard]] = {}
+        #: `@key` -> (the root's entries, key): a root entry never moves, whatever the shape
+        self._rooted: dict[str, tuple[dict[str, Any], str]] = {}
 
     # -- resolution -------------------------------------------------------
     def _owner(self, key: str) -> tuple["Blackboard", str]:
@@ -81,9 +83,15 @@ class Blackboard:
         data = self._data
         if key in data:
             return data[key]
+        rooted = self._rooted.get(key)
+        if rooted is not None:
+            return rooted[0].get(rooted[1], default)
         hit = self._resolved.get(key)
         if hit is not None and hit[0] == self.shape[0]:
             return hit[1].get(hit[2], default)
+        if key[:1] == "@":
+            rooted = self._rooted[key] = (self.root._data, key.lstrip("@"))
+            return rooted[0].get(rooted[1], default)
         bb, k = self._target(key)
         return bb._data.get(k, default)
 

@@ -68,6 +68,24 @@ def test_a_root_entry_reader_is_the_roots_own_lookup_and_walks_nothing(monkeypat
     assert remapped() == 1 and remapped() == 1 and walks == ["@mission_aborted", "other", "other"]  # once
 
 
+def test_root_entry_reads_through_get_follow_writes_removals_and_a_local_entry_of_the_same_name():
+    root = Blackboard()
+    child = Blackboard(Blackboard(root, autoremap=True), autoremap=True)
+    seen = []
+    for step in ("unset", "write", "local", "remove", "rewrite"):
+        if step == "write":
+            root["x"] = 1
+        elif step == "local":
+            child.set_local("@x", "mine")   # a local entry named '@x' is read before the root's
+        elif step == "remove":
+            del root["x"]
+        elif step == "rewrite":
+            child["@@x"] = 2
+        seen.append((child.get("@x", "-"), child.get("@@x", "-"), child.get("x", "-")))
+        assert child.get("@@x", "-") == fresh(child, "@@x", "-")
+    assert seen == [("-", "-", "-"), (1, 1, 1), ("mine", 1, 1), ("mine", "-", "-"), ("mine", 2, 2)]
+
+
 def _tree(reg: Registry, node: str, **bb):
     xml = f'<root BTCPP_format="4"><BehaviorTree ID="T">{node}</BehaviorTree></root>'
     tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
