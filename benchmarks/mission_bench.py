@@ -2,7 +2,7 @@
 at least 2,000x real time at a 10 Hz tick, tracing on), measured in one run with and without
 the JSON Lines trace, and the simulator alone with its scripted pilot as the peer.
 
-    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split]
+    python benchmarks/mission_bench.py [--repeat N] [--scenario NAME] [--split] [--ops [--ticks N]]
 
 ``--split`` also says where a mission's time goes, in process (`time.perf_counter` around the
 calls; what the timers add to each call is measured and printed): load (scenario, tree,
@@ -11,6 +11,11 @@ of the run loop (`runner._loop`'s own per-tick work, trace samples, simulator ev
 summary); for the pilot, its ticks and the same simulator steps.  Its last row flies the pilot
 with an unrelated mission tree ticked between its ticks: the simulator's step then costs what
 it costs in the tree's run, because a tree's tick leaves the CPU caches cold for the step.
+
+``--ops`` counts the Python bytecodes each part executes a tick (`sys.settrace` opcode events):
+the same numbers on a loaded machine as on a quiet one, so an A/B on a shared machine can be read
+without noise.  It is a proxy: work done in C (dict lookups, `json`, `math`) counts as the one
+bytecode that called it, and cache effects (the step's cold caches) do not show at all.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -167,6 +173,100 @@ def split_pilot_run(scenario: str, tree_between: bool = False) -> dict[str, floa
             "loop": flown - tick.seconds - step.seconds, "ticks": tick.calls, "steps": step.calls}
 
 
+class _Counted:
+    """While installed, the bytecodes run inside `cls.name` count for `part` (see `count_ops`)."""
+
+    def __init__(self, cls, name: str, part: str, current: list[str], calls: dict[str, int]):
+        self.cls, self.name, self.orig = cls, name, cls.__dict__[name]
+        self.part, self.current, self.calls = part, current, calls
+
+    def __enter__(self) -> "_Counted":
+        orig, part, current, calls = self.orig, self.part, self.current, self.calls
+
+        def counted(*args):
+            calls[part] += 1
+            outer, current[0] = current[0], part
+            try:
+                return orig(*args)
+            finally:
+                current[0] = outer
+        setattr(self.cls, self.name, counted)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        setattr(self.cls, self.name, self.orig)
+
+
+def _count(fn, current: list[str]) -> dict[str, int]:
+    """Run `fn()` with every bytecode it executes counted for the part named in `current[0]`."""
+    ops: dict[str, int] = {"load": 0, "tick": 0, "step": 0, "loop": 0}
+
+    def tracer(frame, event, _arg):
+        if event == "call":
+            frame.f_trace_opcodes = True
+            frame.f_trace_lines = False
+        elif event == "opcode":
+            ops[current[0]] += 1
+        return tracer
+    sys.settrace(tracer)
+    try:
+        fn()
+    finally:
+        sys.settrace(None)
+    return ops
+
+
+def ops_tree_run(scenario: str, ticks: int | None = None) -> dict[str, int]:
+    """Bytecodes of one tree mission (trace off; at most `ticks` ticks), by part: load (scenario,
+    tree, plugins), tick (`Tree.tick`), step (`Simulator.step`), loop (the rest of the run)."""
+    from bt_interp.tree import Tree
+    reg = make_registry()
+    current, calls = ["load"], {"tick": 0, "step": 0}
+    out: dict[str, Any] = {}
+
+    def run() -> None:
+        out["res"] = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, rate=10.0, ticks=ticks),
+                              registry=reg, on_tree=lambda _tree: current.__setitem__(0, "loop"))
+    with _Counted(Tree, "tick", "tick", current, calls), _Counted(Simulator, "step", "step", current, calls):
+        ops = _count(run, current)
+    return {**ops, "ticks": calls["tick"], "steps": calls["step"], "outcome": out["res"].outcome}
+
+
+def ops_pilot_run(scenario: str, ticks: int | None = None) -> dict[str, int]:
+    """The scripted pilot's mission counted as `ops_tree_run` counts the tree's."""
+    from bt_interp.backends.sim.pilot import ScriptedPilot
+    current, calls = ["load"], {"tick": 0, "step": 0}
+
+    def run() -> None:
+        sim = Simulator(load_scenario(scenario), seed=1)
+        current[0] = "loop"
+        pilot = ScriptedPilot(sim.vehicle)
+        limit = sim.time_limit or 7200.0
+        n = 0
+        while not pilot.done and sim.time < limit - 1e-9 and (ticks is None or n < ticks):  # as `pilot.fly`
+            pilot.tick()
+            n += 1
+            sim.clock.sleep(0.1)
+    with _Counted(ScriptedPilot, "tick", "tick", current, calls), _Counted(Simulator, "step", "step", current, calls):
+        ops = _count(run, current)
+    return {**ops, "ticks": calls["tick"], "steps": calls["step"]}
+
+
+def print_ops(scenario: str, ticks: int | None) -> None:
+    tree, pilot = ops_tree_run(scenario, ticks), ops_pilot_run(scenario, ticks)
+    print("# bytecodes executed a tick (sys.settrace opcode events; deterministic: load on the machine does not")
+    print("# change them); C work counts as the bytecode that called it; the counting wrappers add a few a call")
+    print(f"{'run':28} {'tick':>8} {'step':>8} {'loop':>8} {'total':>8} {'ticks':>7}   (load: whole run)")
+    for name, r in (("tree, trace off", tree), ("scripted pilot (no tree)", pilot)):
+        n = r["ticks"] or 1
+        per = {k: r[k] / n for k in ("tick", "step", "loop")}
+        print(f"{name:28} {per['tick']:8.0f} {per['step']:8.0f} {per['loop']:8.0f} {sum(per.values()):8.0f} "
+              f"{r['ticks']:7d}   ({r['load']:,})")
+    t = (tree["tick"] + tree["step"] + tree["loop"]) / (tree["ticks"] or 1)
+    p = (pilot["tick"] + pilot["step"] + pilot["loop"]) / (pilot["ticks"] or 1)
+    print(f"bytecodes a tick, pilot / tree: {p / t:.2f}x (the rate ratio if every bytecode cost the same)")
+
+
 def print_split(scenario: str, repeat: int) -> None:
     rows: dict[str, list[dict[str, float]]] = {"tree, trace on": [], "tree, trace off": [],
                                                "scripted pilot (no tree)": [], "pilot, a tree ticked between": []}
@@ -198,7 +298,13 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="nominal")
     ap.add_argument("--split", action="store_true",
                     help="also split a mission's time into load, tree ticks, simulator steps and the run loop")
+    ap.add_argument("--ops", action="store_true",
+                    help="only count the bytecodes each part executes a tick (deterministic; no timing)")
+    ap.add_argument("--ticks", type=int, default=None, help="with --ops: at most this many ticks a run")
     args = ap.parse_args(argv)
+    if args.ops:
+        print_ops(args.scenario, args.ticks)
+        return 0
     rows: dict[str, list] = {"tree, trace on": [], "tree, trace off": [], "scripted pilot (no tree)": []}
     outcome = None
     for _ in range(args.repeat):  # interleaved, so load on the machine hits all alike

@@ -48,3 +48,25 @@ def test_split_prints_one_row_per_run(capsys):
     assert [line for line in out if not line.startswith("#")][0].split()[:2] == ["run", "total"]
     names = [line[:28].strip() for line in out if not line.startswith("#")][1:]
     assert names == ["tree, trace on", "tree, trace off", "scripted pilot (no tree)", "pilot, a tree ticked between"]
+
+
+def test_ops_counts_are_deterministic_cover_every_tick_and_put_the_methods_back():
+    originals = (Tree.tick, Simulator.step, ScriptedPilot.tick)
+    a = mission_bench.ops_tree_run(SHORT, ticks=40)
+    b = mission_bench.ops_tree_run(SHORT, ticks=40)
+    assert a == b                                   # the same bytecodes, whatever the machine's load
+    assert a["ticks"] == 40 and a["steps"] == 39 and a["outcome"] == "tick limit"
+    assert all(a[k] > 0 for k in ("load", "tick", "step", "loop"))
+    pilot = mission_bench.ops_pilot_run(SHORT, ticks=40)
+    assert pilot["ticks"] == pilot["steps"] == 40 and pilot["tick"] > 0 and pilot["step"] > 0
+    assert (Tree.tick, Simulator.step, ScriptedPilot.tick) == originals
+    assert sys.gettrace() is None
+
+
+def test_ops_prints_one_row_per_run_and_the_ratio(capsys):
+    mission_bench.main(["--ops", "--ticks", "20", "--scenario", SHORT])
+    out = [line for line in capsys.readouterr().out.splitlines() if not line.startswith("#")]
+    assert out[0].split()[:5] == ["run", "tick", "step", "loop", "total"]
+    assert [line[:28].strip() for line in out[1:3]] == ["tree, trace off", "scripted pilot (no tree)"]
+    assert [int(line.split()[-2]) for line in out[1:3]] == [20, 20]
+    assert out[3].startswith("bytecodes a tick, pilot / tree: ") and out[3].split()[6].endswith("x")
