@@ -208,11 +208,12 @@ def _count(fn, current: list[str]) -> dict[str, int]:
         elif event == "opcode":
             ops[current[0]] += 1
         return tracer
+    outer = sys.gettrace()  # a coverage tool's tracer, say: put back after
     sys.settrace(tracer)
     try:
         fn()
     finally:
-        sys.settrace(None)
+        sys.settrace(outer)
     return ops
 
 

@@ -52,6 +52,7 @@ def test_split_prints_one_row_per_run(capsys):
 
 def test_ops_counts_are_deterministic_cover_every_tick_and_put_the_methods_back():
     originals = (Tree.tick, Simulator.step, ScriptedPilot.tick)
+    tracer = sys.gettrace()
     a = mission_bench.ops_tree_run(SHORT, ticks=40)
     b = mission_bench.ops_tree_run(SHORT, ticks=40)
     assert a == b                                   # the same bytecodes, whatever the machine's load
@@ -60,7 +61,7 @@ def test_ops_counts_are_deterministic_cover_every_tick_and_put_the_methods_back(
     pilot = mission_bench.ops_pilot_run(SHORT, ticks=40)
     assert pilot["ticks"] == pilot["steps"] == 40 and pilot["tick"] > 0 and pilot["step"] > 0
     assert (Tree.tick, Simulator.step, ScriptedPilot.tick) == originals
-    assert sys.gettrace() is None
+    assert sys.gettrace() is tracer
 
 
 def test_ops_prints_one_row_per_run_and_the_ratio(capsys):
