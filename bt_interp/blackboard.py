@@ -13,14 +13,15 @@ typed ports convert it when they read it (as BT.CPP's `getInput<T>` does).
 
 from __future__ import annotations
 
-from typing import Any, Iterator, Mapping
+import functools
+from typing import Any, Callable, Iterator, Mapping
 
 _MISSING = object()
 
 
 class Blackboard:
     __slots__ = ("_data", "_seq", "parent", "root", "_remap", "autoremap", "name", "enums", "version", "shape",
-                 "_resolved")
+                 "_resolved", "_rooted")
 
     def __init__(self, parent: "Blackboard | None" = None, *, remap: Mapping[str, str] | None = None,
                  autoremap: bool = False, name: str = "", enums: Mapping[str, int] | None = None):
@@ -41,6 +42,8 @@ class Blackboard:
         #: key -> (shape when resolved, the owner's entries, the owner's key, the owner): a key that
         #: is not local resolves once (`_owner`), then every read is one lookup while the shape holds
         self._resolved: dict[str, tuple[int, dict[str, Any], str, Blackboard]] = {}
+        #: `@key` -> (the root's entries, key): a root entry never moves, whatever the shape
+        self._rooted: dict[str, tuple[dict[str, Any], str]] = {}
 
     # -- resolution -------------------------------------------------------
     def _owner(self, key: str) -> tuple["Blackboard", str]:
@@ -80,11 +83,41 @@ class Blackboard:
         data = self._data
         if key in data:
             return data[key]
+        rooted = self._rooted.get(key)
+        if rooted is not None:
+            return rooted[0].get(rooted[1], default)
         hit = self._resolved.get(key)
         if hit is not None and hit[0] == self.shape[0]:
             return hit[1].get(hit[2], default)
+        if key[:1] == "@":
+            rooted = self._rooted[key] = (self.root._data, key.lstrip("@"))
+            return rooted[0].get(rooted[1], default)
         bb, k = self._target(key)
         return bb._data.get(k, default)
+
+    def reader(self, key: str, default: Any = None) -> Callable[[], Any]:
+        """`get(key, default)` as a function of no arguments, for a plugin or a loop that reads the
+        same key on every tick: the entry is resolved once, and again only when the tree's
+        blackboards change shape (`shape`: an entry created or removed, a remapping added), so a
+        read is one lookup.  A root entry (`@key`, or any key read from the root blackboard) never
+        moves: its reader is the root's own lookup, with no Python frame in between.
+
+        The reader follows every write, removal and change of shape, as `get` does; it does not
+        read through a plain dict (call `get` on one)."""
+        if key[:1] == "@" or self.parent is None:
+            return functools.partial(self.root._data.get, key.lstrip("@"), default)
+        shape, owner = self.shape, self._owner
+        resolved = -1
+        data: dict[str, Any] = {}
+        k = key
+
+        def read() -> Any:
+            nonlocal resolved, data, k
+            if resolved != shape[0]:
+                o, k = owner(key)
+                data, resolved = o._data, shape[0]
+            return data.get(k, default)
+        return read
 
     def __getitem__(self, key: str) -> Any:
         value = self.get(key, _MISSING)
