@@ -23,7 +23,11 @@ children's kinds, its conditions):
   under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
   `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
 * other children are called through their bound `execute_tick`;
-* a chain of single-child controls becomes one function (`_chain_factory`).
+* a node with more children than are unrolled gets the loop form, which ticks each child by its
+  kind's code all the same (`_loop_tick`: plugin functions, constants, generator actions, SubTrees
+  and simple decorators in place, `LOOP_KINDS`), so a wide node costs no call per child either;
+* a chain of single-child controls, SubTrees and simple decorators becomes one function
+  (`_chain_factory`), whatever the size of the tree.
 
 Nothing here restates a rule: tests/test_fastpath_equivalence.py ticks random trees with the fast
 path on and off, and the differential tests against BT.CPP run through it. Sources are cached
@@ -37,7 +41,8 @@ import builtins
 import keyword
 import os
 import re
-from typing import Any, Callable
+from collections import Counter
+from typing import Any, Callable, cast
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, INSTANT, composite_source
@@ -77,11 +82,18 @@ def _kind(child: Node) -> str:
         return "S"
     if t is AlwaysFailure:
         return "F"
-    if t is GeneratorAction and "execute_tick" not in child.__dict__ and "_tick" not in child.__dict__:
+    if t is GeneratorAction and _own(child, "execute_tick") and _own(child, "_tick"):
         return "Y"
-    if (t is SubTree or t in _MAPPED) and "execute_tick" not in child.__dict__:
+    if (t is SubTree or t in _MAPPED) and _own(child, "execute_tick"):
         return "T" if t is SubTree else "M"
     return "N"
+
+
+def _own(node: Node, name: str) -> bool:
+    """Whether the node's method `name` is its class's (not replaced on the instance). Asked without
+    reading `node.__dict__`, which would give the node a dict of its own (see `nodes.base._prime_keys`)."""
+    m = getattr(node, name)
+    return getattr(m, "__self__", None) is node and getattr(m, "__func__", None) is getattr(type(node), name)
 
 
 #: the simple decorators done in place ("M"): a completed child's status goes through `MAP`
@@ -430,21 +442,19 @@ _GUARD_PRELUDE = [
 ]
 
 
-def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = False) -> Callable[..., Any]:
-    """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled),
-    or over any children (`kinds=None`: the loop form, for wide nodes); `guarded`: the node itself
-    has one pure pre-condition, checked first (see _GUARD_PRELUDE)."""
+def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> Callable[..., Any]:
+    """`make(node, ...) -> execute_tick` for the class's rule over children of `kinds` (unrolled; a
+    wide node gets `_loop_factory`'s); `guarded`: the node itself has one pure pre-condition, checked
+    first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
     fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
-    body = composite_source(cls.RULE, kinds, _leaf, bound=kinds is None)  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
-    if kinds is None:
-        params += ["children", "ticks"]  # the loop form over pre-bound child ticks
-    for i, k in enumerate(kinds or ()):
+    for i, k in enumerate(kinds):
         params += _child_params(i, k)
     # the lines of nested controls are marked (`_nested`), and so are the own lines of a body
     # that has any: every marked name is one of this function's
@@ -455,12 +465,120 @@ def _factory(cls: type[Node], kinds: tuple[str, ...] | None, guarded: bool = Fal
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
-    label = "loop" if kinds is None else "".join(kinds)
-    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {label}>", "exec"), dict(_ENV), ns)
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {''.join(kinds)}>", "exec"), dict(_ENV), ns)
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
     _CACHE[key] = made
     return made
+
+
+#: the kinds a loop-form node (too many children to unroll) ticks in its own code, each child by its
+#: kind's code (`_loop_child`): a plugin function, a constant, a generator action, a SubTree or simple
+#: decorator in place ("T", "M", their grandchild called); any other child is called ("N")
+LOOP_KINDS = "LSFYTMN"
+
+
+def _loop_kind(c: Node) -> str:
+    k = _kind(c)
+    return k if k in LOOP_KINDS else "N"
+
+
+_RENAME = re.compile(r"\b([cftxm])0\b")
+_LOOP_NAMES = {"c": "c", "f": "t", "t": "t", "x": "x", "m": "m"}
+
+
+def _loop_child(present: tuple[str, ...]) -> Callable[[str, str], list[str]]:
+    """`composite_source`'s `child` for a loop-form node whose children are of the kinds `present`
+    (most common first): dispatch on the child's kind code (`codes[i]`, its index in `present`) to
+    that kind's code from `_leaf`, with `ticks[i]` the child's call (its `execute_tick`, its plugin
+    function, or its grandchild's `execute_tick`), `grand[i]` a grandchild, `maps[i]` a decorator's map."""
+    def child(index: str, ind: str) -> list[str]:
+        out: list[str] = []
+        for code, k in enumerate(present):
+            inner = ind if len(present) == 1 else ind + "    "
+            if len(present) > 1:
+                out.append(f"{ind}{'if' if code == 0 else 'elif'} k == {code}:" if code < len(present) - 1
+                           else f"{ind}else:")
+            if k == "N":
+                out.append(f"{inner}cs = ticks[{index}]()")
+                continue
+            if k in "LYTM":
+                out.append(f"{inner}t = ticks[{index}]")
+            if k in "TM":
+                out.append(f"{inner}x = grand[{index}]")
+            if k == "M":
+                out.append(f"{inner}m = maps[{index}]")
+            out += [_RENAME.sub(lambda g: _LOOP_NAMES[g.group(1)], line) for line in _leaf(0, k, inner)]
+        if len(present) > 1:
+            out.insert(0, f"{ind}k = codes[{index}]")
+        return out
+    return child
+
+
+def _loop_factory(cls: type[Node], present: tuple[str, ...]) -> Callable[..., Any]:
+    """`make(node, children, ticks, codes, grand, maps) -> execute_tick`: the class's rule in the loop
+    form, each child ticked in place by its kind (`_loop_child`)."""
+    key = ("loop", cls, present)
+    fac: Callable[..., Any] | None = _CACHE.get(key)
+    if fac is not None:
+        return fac
+    body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+    src = ["def make(node, children, ticks, codes, grand, maps):", "  def tick():"]
+    src += ["  " + line for line in body + _epilogue()]
+    src += ["  return tick"]
+    code = "\n".join(src) + "\n"
+    ns: dict[str, Any] = {}
+    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} loop {''.join(present)}>", "exec"), dict(_ENV), ns)
+    made: Callable[..., Any] = ns["make"]
+    made.__source__ = code  # type: ignore[attr-defined]
+    _CACHE[key] = made
+    return made
+
+
+def _loop_tick(node: Node) -> Callable[[], Status]:
+    """The generated loop-form tick of `node` over its children (`_loop_factory`)."""
+    children: tuple[Any, ...] = tuple(node.children)
+    kinds: list[str] = []
+    add = kinds.append
+    constant = _CONSTANT_KINDS
+    others: list[int] = []  # the children that are not constants
+    for i, c in enumerate(children):
+        k = constant.get(type(c))  # the most common children of a wide node, checked inline
+        if k is None or c._guarded or c._hooks is not None:
+            k = _loop_kind(c)
+        add(k)
+        if k != "S" and k != "F":
+            others.append(i)
+    counts = Counter(kinds)
+    present = tuple(sorted(counts, key=lambda k: (-counts[k], LOOP_KINDS.index(k))))
+    index = {k: i for i, k in enumerate(present)}
+    # what the kinds present read (`_loop_child`): a call per child, a grandchild and a map per child
+    ticks: list[Any] = []
+    grand: list[Any] = []
+    maps: list[Any] = []
+    if others:
+        ticks = [None] * len(children)
+        if "T" in present or "M" in present:
+            grand = [None] * len(children)
+            maps = [None] * len(children)
+        for i in others:
+            c, k = children[i], kinds[i]
+            if k == "N":
+                ticks[i] = c.execute_tick
+            elif k == "L" or k == "Y":
+                ticks[i] = c.call
+            else:  # "T", "M"
+                ticks[i] = c.children[0].execute_tick
+                grand[i] = c.children[0]
+                if k == "M":
+                    maps[i] = c.MAP
+    tick: Callable[[], Status] = _loop_factory(type(node), present)(
+        node, children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps))
+    return tick
+
+
+_CONSTANT_KINDS: dict[type, str] = {AlwaysSuccess: "S", AlwaysFailure: "F", FunctionCondition: "L",
+                                    FunctionAction: "L"}
 
 
 MAX_CHAIN = 40
@@ -468,41 +586,57 @@ MAX_CHAIN = 40
 MAX_NEW_SHAPES = 48
 
 
-def _chain_factory(length: int, kind: str) -> Callable[..., Any]:
-    """A chain of `length` single-child controls over one child of `kind`, in one function.
+def _chain_factory(roles: str, kind: str) -> Callable[..., Any]:
+    """A chain of single-child nodes over one child of `kind`, in one function: `roles` has a letter
+    per node, "C" a control, "T" a SubTree, "M" a simple decorator (the head is always a control).
 
     With one child, Sequence, Fallback and their reactive and async variants all behave the
     same: set RUNNING, tick the child, reset it once it completed or was skipped, return its
-    status (SKIPPED not stored). So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line
-    code: every level's bookkeeping, no call per level.
+    status (SKIPPED not stored). A SubTree or a simple decorator is its `_wrapper` code split around
+    its child's tick. So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line code: every
+    level's bookkeeping on the way down, the child, every level's on the way up, no call per level.
     """
-    key = ("chain", length, kind)
+    key = ("chain", roles, kind)
     fac: Callable[..., Any] | None = _CACHE.get(key)
     if fac is not None:
         return fac
     ind = "    "
-    L = [f"{ind}n{j}.status = RUNNING" for j in range(length)]
-    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
-    for j in range(length - 1, -1, -1):
+    length = len(roles)
+    down: list[str] = []
+    up: list[list[str]] = []
+    for j, role in enumerate(roles):
         child = "x" if j == length - 1 else f"n{j + 1}"
-        L += [f"{ind}if cs is not RUNNING:",
-              f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
-        if kind in "NY" or j < length - 1:
-            L += [f"{ind}        if {child}.status is RUNNING:",
-                  f"{ind}            {child}.halt_node()"]
-        L += [f"{ind}        {child}.status = IDLE",
-              f"{ind}    else:",
-              f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
-              f"{ind}if cs is not SKIPPED:",
-              f"{ind}    n{j}.status = cs",
-              f"{ind}if cs is not n{j}._last:",
-              f"{ind}    n{j}._note(cs)"]
+        if role == "C":
+            down.append(f"{ind}n{j}.status = RUNNING")
+            lines = [f"{ind}if cs is not RUNNING:",
+                     f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
+            if kind in "NY" or j < length - 1:
+                lines += [f"{ind}        if {child}.status is RUNNING:",
+                          f"{ind}            {child}.halt_node()"]
+            lines += [f"{ind}        {child}.status = IDLE",
+                      f"{ind}    else:",
+                      f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
+                      f"{ind}if cs is not SKIPPED:",
+                      f"{ind}    n{j}.status = cs",
+                      f"{ind}if cs is not n{j}._last:",
+                      f"{ind}    n{j}._note(cs)"]
+            up.append(lines)
+        else:
+            lines = _wrapper_lines(j, role, ind, f"n{j}", child, ["@@tick"])
+            cut = lines.index("@@tick")
+            down += lines[:cut]
+            up.append(lines[cut + 1:])
+    L = down
+    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
+    for lines in reversed(up):
+        L += lines
     L.append(f"{ind}return cs")
-    params = [f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
+    params = ([f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
+              + [f"m{j}" for j, role in enumerate(roles) if role == "M"])
     src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
     ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind}>", "exec"), dict(_ENV), ns)
+    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind} {roles}>", "exec"), dict(_ENV), ns)
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
     _CACHE[key] = made
@@ -514,15 +648,24 @@ def _chainable(node: Node) -> bool:
             and len(node.children) == 1)
 
 
+def _role(node: Node) -> str | None:
+    """A node's role in a chain (`_chain_factory`), or None if it cannot be in one."""
+    if _chainable(node):
+        return "C"
+    k = _kind(node)
+    return k if k == "T" or k == "M" else None
+
+
 def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
-    """Top-down: the chains of single-child controls (head id -> the chain's nodes)."""
+    """Top-down: the chains of single-child nodes, each headed by a control (head id -> the chain's nodes)."""
     chains: dict[int, list[Node]] = {}
     inner: set[int] = set()
+    shapes = _SHAPES
     for node in nodes:  # preorder: a head comes before its chain
-        if id(node) in inner or not _chainable(node):
+        if type(node) not in shapes or id(node) in inner or not _chainable(node):  # (most nodes: the first test)
             continue
         chain = [node]
-        while len(chain) < MAX_CHAIN and _chainable(chain[-1].children[0]):
+        while len(chain) < MAX_CHAIN and _role(chain[-1].children[0]) is not None:
             chain.append(chain[-1].children[0])
         if len(chain) >= 2:
             chains[id(node)] = chain
@@ -597,12 +740,13 @@ def specialise(nodes: list[Any]) -> int:
             if k not in "LNYSF":
                 k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
             extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
-            node.execute_tick = _chain_factory(len(chain), k)(*chain, x, *extra)
+            roles = "".join(_role(n) or "C" for n in chain)
+            extra += [cast(Any, n).MAP for n, role in zip(chain, roles) if role == "M"]
+            node.execute_tick = _chain_factory(roles, k)(*chain, x, *extra)
             node._fast = True
         elif kinds is None:
-            # the loop form, over the children's pre-bound execute_tick
-            children = tuple(node.children)
-            _install(node, _factory(cls, None)(node, children, tuple(c.execute_tick for c in children)))
+            # the loop form, each child ticked by its kind's code
+            _install(node, _loop_tick(node))
         else:
             args: list[Any] = [node]
             if guard is not None:

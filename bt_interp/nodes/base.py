@@ -328,11 +328,45 @@ def make_factory(cls: "type[Node]") -> Callable[..., Node]:
         lines.append("    return n")
         exec("\n".join(lines), env)  # noqa: S102 - generated from the class's own declarations
         made = env["made"]
+        _prime_keys(cls)
     _FACTORIES[cls] = made
     return made
 
 
 _FACTORIES: dict[type, Callable[..., Node]] = {}
+
+#: the attributes the builder gives every built node after making it, in its order
+_BUILT_KEYS = ("_up", "_seg", "uid")
+#: and those a node with children may get later: its children, its path once read (`_TreePath`), the
+#: fast path's installed tick
+_INNER_KEYS = ("children", "path", "execute_tick", "_tick", "_fast")
+
+
+def _prime_keys(cls: "type[Node]") -> None:
+    """Give the class's shared instance-dict keys (CPython 3.11+) the attributes a node of it gets
+    after it is made, before its nodes are made.
+
+    CPython keeps instance attributes in a compact array indexed by keys shared across the class, and
+    after a few dozen instances it stops adding new keys to them: a node that is then given an attribute
+    none of the first instances had (`execute_tick` installed by the fast path, a path or segment made
+    when a trace first reads it) gets a full dict of its own, and every attribute read in the generated
+    ticks of such nodes takes the slower lookup. One throw-away instance that has them, made first,
+    keeps every node of the class in the compact form. (Every key primed is a slot in each node's
+    array: a leaf gets only the builder's keys, which it is given anyway.)"""
+    try:
+        dummy = object.__new__(cls)
+    except TypeError:  # a class that cannot be made this way: nothing to prime
+        return
+    names = ["name", "ctx", "blackboard", "_spec", "status", "_last", "node_id",
+             *(attr for attr, _ in cls.STATE), *_BUILT_KEYS, *(_INNER_KEYS if cls.CHILDREN != (0, 0) else ())]
+    for attr in dict.fromkeys(names):
+        owner = next((k.__dict__[attr] for k in cls.__mro__ if attr in k.__dict__), None)
+        if hasattr(type(owner), "__set__"):  # a property or slot of the class: not an instance key
+            continue
+        try:
+            object.__setattr__(dummy, attr, None)
+        except (AttributeError, TypeError):  # a class without an instance dict
+            return
 
 
 class _SpecLoc:
@@ -386,16 +420,20 @@ class _ChildSegment:
         from ..model import child_labels
         kids = up.children
         labels = child_labels(spec.children)
+        # (the label is returned as found: reading `node.__dict__` would give the node a dict of its
+        # own, and every attribute read in its generated tick the slower lookup, see `_prime_keys`)
+        seg = ""
         if len(labels) == len(kids):
             for kid, label in zip(kids, labels):
                 kid._seg = label
+                if kid is node:
+                    seg = label
         else:  # asked while the parent's children are being built: this node's label alone
             mine = node._spec
             for c, label in zip(spec.children, labels):
                 if c is mine:
-                    node._seg = label
+                    node._seg = seg = label
                     break
-        seg: str = node.__dict__.get("_seg", "")
         return seg
 
 
