@@ -23,8 +23,10 @@ for `legs`):
 
 Per case (shape, size):
 - memory: each implementation loads the file once in a fresh subprocess (`--child-mem`): the
-  peak resident set (`ru_maxrss`) after loading minus the peak after the imports, the leaf
-  registration and reading the file (the baseline), and the resident set still held after
+  peak resident set after loading (`VmHWM`, reset to the current resident set just before the
+  load through `/proc/self/clear_refs`; `ru_maxrss` where that is refused) minus the one before
+  the load (the baseline: after the imports, the leaf registration and reading the file), and
+  the resident set still held after
   loading (`/proc/self/statm`) minus the one before. A 100-node tree of the same shape is loaded
   (and dropped) before the baseline, so what the first load imports is not counted. Each child runs under an address-space
   limit (`--mem-limit-gb`, default 8) so a case that blows up fails alone, and is reported as
@@ -151,6 +153,27 @@ def _rss_kib() -> int:
         return int(f.read().split()[1]) * (os.sysconf("SC_PAGE_SIZE") // 1024)
 
 
+def _reset_peak() -> bool:
+    """Reset the kernel's peak resident set (VmHWM) to the current one (Linux >= 4.0). Without it the
+    baseline peak is whatever the imports and the warm-up load reached, and a load that only reuses
+    memory freed since then adds nothing to ru_maxrss: the peak then reads below the memory held."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_kib(reset: bool) -> int:
+    if reset:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 def _limit_memory(gb: float) -> None:
     if gb > 0:
         lim = int(gb * (1 << 30))
@@ -163,10 +186,11 @@ def child_mem(impl: str, shape: str, path: str) -> dict:
     warm = _loader(impl, shape, MAKERS[shape](100).text)()  # what the first load imports
     del warm
     gc.collect()
-    base_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    reset = _reset_peak()
+    base_peak = _peak_kib(reset)
     base_rss = _rss_kib()
     tree = load()
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    peak = _peak_kib(reset)
     gc.collect()
     rss = _rss_kib()
     del tree
