@@ -306,10 +306,14 @@ def test_scale_bench_reports_a_child_that_runs_out_of_memory(tmp_path):
     # (100 MB until a short load stopped importing jsonschema-rs, issue 17: bt_interp then fit)
     ns = type("A", (), {"mem_limit_gb": 0.08, "timeout": 120.0, "rounds": 1, "round_seconds": 0.01})()
     res = scale_bench.measure(scale_bench.wide(100_000), ns, str(tmp_path), lambda s: None)
+    # CPython mostly says MemoryError when an allocation fails under RLIMIT_AS; a C path that returns
+    # NULL without setting one (seen now and then in both implementations' children) says SystemError
+    out_of_memory = ("exit 1: MemoryError", "exit 1: SystemError: error return without exception set")
     for impl in scale_bench.IMPLS:
-        assert res["impl"][impl]["error"].startswith("exit 1: MemoryError"), res
+        assert res["impl"][impl]["error"].startswith(out_of_memory), res
     table = scale_bench.report([res])
-    assert table.count("FAILED") == 2 and "wide 100,000 BT.CPP: exit 1: MemoryError" in table
+    bt_cpp = res["impl"]["BT.CPP"]["error"]
+    assert table.count("FAILED") == 2 and f"wide 100,000 BT.CPP: {bt_cpp}" in table
 
 
 def test_scale_bench_reports_a_case_that_blew_up():
