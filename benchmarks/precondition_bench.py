@@ -23,7 +23,7 @@ from xml.sax.saxutils import quoteattr
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import common  # noqa: E402
-from tick_bench import bt_interp_registry  # noqa: E402
+from tick_bench import bt_interp_registry, counts_per_tick  # noqa: E402
 
 TARGET_RATIO = 0.5  # rate with preconditions / rate without
 
@@ -48,12 +48,7 @@ def build(xml: str, counter: list[int] | None = None):
 def leaf_calls(xml: str, ticks: int = 3) -> list[int]:
     counter = [0]
     tree = build(xml, counter)
-    out = []
-    for _ in range(ticks):
-        counter[0] = 0
-        tree.tick()
-        out.append(counter[0])
-    return out
+    return counts_per_tick(tree.tick, counter, ticks)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -150,16 +150,21 @@ def build_btcpp(shape: Shape, leaves: str = "builtins", counter: list[int] | Non
     return factory, factory.create_tree_from_text(common.to_xml(shape, leaves))
 
 
+def counts_per_tick(tick, counter: list[int], ticks: int = 3) -> list[int]:
+    """`counter[0]` after each of `ticks` calls of `tick()`, reset before each."""
+    out = []
+    for _ in range(ticks):
+        counter[0] = 0
+        tick()
+        out.append(counter[0])
+    return out
+
+
 def btcpp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     """Leaf ticks per tree tick (the callbacks count themselves)."""
     counter = [0]
     _factory, tree = build_btcpp(shape, "callbacks", counter)
-    out = []
-    for _ in range(ticks):
-        counter[0] = 0
-        tree.tick_exactly_once()
-        out.append(counter[0])
-    return out
+    return counts_per_tick(tree.tick_exactly_once, counter, ticks)
 
 
 def leaf_functions(counter: list[int] | None = None):
@@ -215,24 +220,14 @@ def anchors_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     """Node-ticks of each tree tick: every node class's `tick` counts while it runs."""
     import anchors
     tree = build_anchors(shape)
-    out = []
     with anchors.counting_ticks() as counter:
-        for _ in range(ticks):
-            counter[0] = 0
-            tree.tick()
-            out.append(counter[0])
-    return out
+        return counts_per_tick(tree.tick, counter, ticks)
 
 
 def anchors_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     counter = [0]
     tree = build_anchors(shape, counter)
-    out = []
-    for _ in range(ticks):
-        counter[0] = 0
-        tree.tick()
-        out.append(counter[0])
-    return out
+    return counts_per_tick(tree.tick, counter, ticks)
 
 
 # --- bt_interp --------------------------------------------------------------
@@ -314,12 +309,7 @@ def build_bt_interp(shape: Shape, leaves: str = "callbacks", trace=None,
 def bt_interp_leaf_tick_counts(shape: Shape, ticks: int = 3) -> list[int]:
     counter = [0]
     tree = build_bt_interp(shape, "callbacks", counter=counter)
-    out = []
-    for _ in range(ticks):
-        counter[0] = 0
-        tree.tick()
-        out.append(counter[0])
-    return out
+    return counts_per_tick(tree.tick, counter, ticks)
 
 
 def count_node_ticks(nodes) -> list[int]:
@@ -348,12 +338,7 @@ def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 
     with fastpath.disabled():
         tree = build_bt_interp(shape, leaves)
     counter = count_node_ticks(tree.root.iter_nodes())
-    out = []
-    for _ in range(ticks):
-        counter[0] = 0
-        tree.tick()
-        out.append(counter[0])
-    return out
+    return counts_per_tick(tree.tick, counter, ticks)
 
 
 def leaf_ticks(shape: Shape, first: bool = False) -> int:
