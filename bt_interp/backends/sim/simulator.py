@@ -397,14 +397,7 @@ class Simulator:
     def _after_step(self, seabed: float) -> None:
         """Sensors, calibration, arrivals and detections for the state just reached."""
         v, w, p = self.vehicle, self.world, self.params
-        # the altimeter (`_update_sensors`, inlined: it runs every step)
-        true_alt = seabed - v._depth
-        noise = self.rng.gauss(0.0, p.altitude_noise) if p.altitude_noise > 0 else 0.0
-        if self._altimeter_ok and true_alt <= p.altitude_range:
-            alt = true_alt + noise
-            v._altitude = alt if alt > 0.0 else 0.0
-        else:
-            v._altitude = None
+        self._update_sensors(seabed)
         if v._calibration_left is not None:
             v._calibration_left -= self.dt
             if v._calibration_left <= 1e-9:
