@@ -227,6 +227,11 @@ class _Reader:
     def loc(self, line: int, col: int) -> SourceLoc:
         return SourceLoc(self.path, line, col, self.src.loc_text)
 
+    def second_root(self, tree: Any, node: NodeSpec) -> None:
+        self.error(f"BehaviorTree '{tree.id}' has more than one root node", node.loc,
+                   hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
+                   code="tree-roots")
+
     def error(self, message: str, loc: SourceLoc, hint: str | None = None, code: str = "structure") -> None:
         self.diags.append(Diagnostic(message, loc, hint, code=code))
 
@@ -351,6 +356,7 @@ class _Reader:
         max_depth = MAX_DEPTH
         max_nodes = MAX_FILE_NODES
         error = self.error
+        second_root = self.second_root
         # the schema check's shapes (`parse_with_shapes`): a node's shape is its tag, ID attribute,
         # attribute names and whether it has children; one node of each goes to `shapes`
         want_shapes = self.want_shapes
@@ -414,9 +420,7 @@ class _Reader:
                     elif parent.root is None:
                         parent.root = node
                     else:
-                        error(f"BehaviorTree '{parent.id}' has more than one root node", node.loc,
-                              hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
-                              code="tree-roots")
+                        second_root(parent, node)
                     push((NODE, node, key))
                     return
                 if want_shapes:
@@ -493,13 +497,10 @@ class _Reader:
                     pending.clear()
                 if kind == NODE:
                     parent.children.append(node)
+                elif parent.root is None:
+                    parent.root = node
                 else:
-                    if parent.root is None:
-                        parent.root = node
-                    else:
-                        error(f"BehaviorTree '{parent.id}' has more than one root node", node.loc,
-                              hint="a tree has exactly one root: wrap the nodes in a <Sequence> (or another control)",
-                              code="tree-roots")
+                    second_root(parent, node)
                 push((NODE, node, key))
                 return
             self._start_other(tag, attrs, kind, top[1], p.CurrentLineNumber, p.CurrentColumnNumber + 1)
