@@ -276,3 +276,14 @@ def test_data_nested_deeper_than_the_python_stack_goes_to_the_compiled_validator
     assert check({"c": {}}) and made == []
     assert check(deep) and made == [1]            # valid, said by jsonschema-rs, not "unknown"
     assert sc.compile_schema(schema)(deep) is False  # on its own: not known valid
+
+
+def test_additional_properties_joins_the_patterns_as_jsonschema_does() -> None:
+    # jsonschema decides what is "additional" with the patterns joined by "|" (the second pattern's
+    # \1 then refers to the first's group): the check must say exactly what it says, quirk included
+    schema = {"$schema": "http://json-schema.org/draft-07/schema#", "type": "object",
+              "patternProperties": {"^(a)x$": {}, "^(b)\\1$": {}}, "additionalProperties": False}
+    check = compile_schema(schema)
+    assert check is not None
+    for data in ({"ax": 1}, {"bb": 1}, {"ba": 1}, {"bx": 1}):
+        assert check(data) is _full(schema).is_valid(data), data
