@@ -125,8 +125,12 @@ def main() -> None:
               "'mavlink' flies a MAVLink vehicle (ArduSub).")
 @click.option("--connect", metavar="CONNECTION", help="--backend mavlink: tcp:HOST:PORT, udpin:HOST:PORT, "
               "udpout:HOST:PORT or a serial device (default tcp:127.0.0.1:5760).")
-@click.option("--vehicle-config", type=click.Path(dir_okay=False), metavar="FILE",
-              help="--backend mavlink: the vehicle mapping file (YAML; see docs/mavlink.md).")
+@click.option("--vehicle-config", metavar="NAME_OR_PATH",
+              help="--backend mavlink: the vehicle mapping: ardusub-sitl, bluerov2-blueos or a YAML file "
+                   "(see docs/mavlink.md).")
+@click.option("--mission", "mission", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Mission parameters (YAML, schemas/mission.schema.json): over the scenario's with --sim, "
+                   "the only source with a vehicle.")
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to run (default: main_tree_to_execute).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
@@ -152,7 +156,7 @@ def main() -> None:
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_include_root_option
 def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backend: str | None, connect: str | None,
-            vehicle_config: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
+            vehicle_config: str | None, mission: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
             ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
             plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
             groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = ()) -> None:
@@ -191,7 +195,8 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
-                      connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots))
+                      connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots),
+                      mission=mission)
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     try:
@@ -718,8 +723,8 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
 @click.option("--seed", type=int, default=None, help="Random seed (default: the scenario's).")
 @click.option("--speedup", type=click.FloatRange(min=0.01), default=1.0, show_default=True, metavar="X",
               help="Run the simulated vehicle up to X times faster than real time.")
-@click.option("--vehicle-config", type=click.Path(dir_okay=False), metavar="FILE",
-              help="Vehicle mapping file: which relay/servo is the drop weight and the payload.")
+@click.option("--vehicle-config", metavar="NAME_OR_PATH",
+              help="Vehicle mapping (a shipped name or a file): which relay/servo is the drop weight and the payload.")
 @click.option("--gcs-timeout", type=click.FloatRange(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
               help="GCS failsafe: vehicle seconds without a ground-station HEARTBEAT.")
 @click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "warn", "off"]), default="surface",
@@ -764,6 +769,38 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
     except KeyboardInterrupt:
         pass
     click.echo(f"stopped at vehicle time {server.sim.time:.1f} s", err=True)
+
+
+@main.command("send")
+@click.argument("kind", type=click.Choice(["go", "continue", "surface", "abort", "waypoints"]))
+@click.option("--data", metavar="JSON", help='The message\'s fields: {"waypoints": [[north, east], ...]}, '
+              '{"channel": "acoustic"}.')
+@click.option("--connect", required=True, metavar="CONNECTION",
+              help="A link of the vehicle: tcp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device "
+                   "(ArduSub SITL: its second port).")
+@click.option("--target-system", type=click.IntRange(1, 255), default=1, show_default=True,
+              help="The vehicle's SYSID_THISMAV.")
+@click.option("--system-id", type=click.IntRange(1, 255), default=254, show_default=True,
+              help="Ours: an operator console (not the ground station the vehicle's GCS failsafe watches).")
+@click.option("--timeout", type=click.FloatRange(min=0.1, max=600), default=10.0, show_default=True,
+              metavar="SECONDS", help="How long to wait for the vehicle's HEARTBEAT.")
+def send_cmd(kind: str, data: str | None, connect: str, target_system: int, system_id: int, timeout: float) -> None:
+    """Send an operator message to a running `btrun --backend mavlink`, as a ground station would.
+
+    The vehicle routes it to every other link, so `btrun` hears it wherever it is connected.
+
+    \b
+    Examples:
+      btrun send go --connect tcp:127.0.0.1:5762
+      btrun send continue --connect tcp:127.0.0.1:5762 --data '{"channel": "acoustic"}'
+      btrun send waypoints --connect tcp:127.0.0.1:5762 --data '{"waypoints": [[40, -20], [60, -20]]}'
+    """
+    from .backends.mavlink.operator import operator_message, send_operator
+
+    message = operator_message(kind, data)
+    n = send_operator(message, connect, target_system=target_system, system_id=system_id, timeout=timeout)
+    click.echo(f"sent '{kind}' to system {target_system} on {connect} ({n} STATUSTEXT{'s' if n > 1 else ''} "
+               f"from system {system_id})")
 
 
 @main.command("campaign")

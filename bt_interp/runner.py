@@ -55,6 +55,7 @@ class RunOptions:
     pacer: Any = None
     connect: str | None = None  # --backend mavlink: the connection string
     vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
+    mission: str | None = None  # --mission FILE: the mission parameters (bt_interp.mission_file)
     #: folders besides the tree's (and the scenario's) own whose files they may refer to
     include_roots: tuple[str, ...] = ()
 
@@ -140,13 +141,22 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             scenario = load_scenario(opts.scenario or "nominal", include_roots=opts.include_roots)
         else:
             scenario = None
+        mission_file = None
+        if opts.mission:
+            from .mission_file import load_mission
+            mission_file = load_mission(opts.mission)
+            if opts.sim:   # the file's mission and ship over the scenario's
+                scenario = mission_file.apply_to_scenario(
+                    scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {}))
         if opts.sim:
             sim = Simulator(scenario, seed=opts.seed)
         elif opts.backend == "mavlink":
             from .backends.mavlink import MavlinkBackend, load_vehicle_config
             data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
+            # connected once the tree is loaded and its mission parameters are all there
             sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
-                                 data)
+                                 data, start=False,
+                                 mission=mission_file.parameters() if mission_file is not None else None)
         else:
             # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
             from .backends import create_backend
@@ -165,6 +175,11 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                     blackboard=blackboard, include_roots=opts.include_roots)
         if sim is None and opts.need_backend:
             _refuse_without_backend(tree, registry, opts.file)
+        if sim is not None:
+            from .mission_file import refuse_missing_parameters
+            refuse_missing_parameters(tree, opts.file, bool(opts.sim))
+            if opts.backend == "mavlink":
+                sim.start()   # a live link: connect only now, before the first tick
     except BaseException:
         if hasattr(sim, "close"):
             sim.close()

@@ -227,12 +227,14 @@ def test_usage_errors_are_clear_with_exit_code_2(args, message):
     assert "Traceback" not in result.output
 
 
-def test_without_mission_parameters_the_run_says_so(serve):
+def test_without_mission_parameters_the_run_refuses_to_start_before_commanding_anything(serve):
     server = serve("nominal")
     proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--ticks", "3"],
                           capture_output=True, text=True, timeout=120)
-    lines = proc.stdout.splitlines()
-    assert lines[0].endswith(f"[connected] vehicle 1 heard on {server.connect} (mode MANUAL, disarmed)")
-    assert lines[1].endswith("[warning] no mission parameters (target_depth, waypoints, max_depth...): "
-                             "give --scenario NAME or a mission: block in --vehicle-config")
-    assert proc.returncode == 1 and "outcome: tick limit" in proc.stdout
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert ("error: trees/auv_mission.xml: the tree reads mission parameter(s) that nothing provides: "
+            "depth_tolerance, max_depth, min_altitude, min_battery, ship, stand_off, target_depth, "
+            "waypoint_tolerance, waypoints") in proc.stderr
+    assert "give --mission FILE" in proc.stderr and "Traceback" not in proc.stderr
+    time.sleep(0.5)
+    assert "[gcs]" not in server.text and "[armed]" not in server.text   # never heard from, never armed

@@ -25,6 +25,8 @@ from bt_interp.clock import ManualClock  # noqa: E402
 from bt_interp.errors import LoadError  # noqa: E402
 
 D = dialect()
+GROUND = 1013.25                   # hPa: the fake vehicle's ground pressure
+HPA_PER_M = 1000.0 * 9.80665 / 100.0
 
 
 class Capture:
@@ -84,6 +86,7 @@ class FakeVehicle:
                                                             int(-depth * 1000), 0, 0, 0, 0)),
             self.pack(D.MAVLink_local_position_ned_message(ms, x, y, depth, 1.0, 0, 0)),
             self.pack(D.MAVLink_vfr_hud_message(1.2, 1.2, 28, 0, -depth, 0)),
+            self.pack(D.MAVLink_scaled_pressure2_message(ms, GROUND + depth * HPA_PER_M, 0.0, 1500)),
             self.pack(D.MAVLink_distance_sensor_message(ms, 20, 5000, altitude_cm, 1, 0, 25, 255)),
             self.pack(D.MAVLink_sys_status_message(0x20008000, 0x20008000, 0x20008000, 0, 16000, -1, battery,
                                                    0, 0, 0, 0, 0, 0, 0, 0, 0)),
@@ -99,7 +102,7 @@ class FakeVehicle:
 def make(config: dict | None = None, mission: dict | None = None):
     wall = Wall()
     cap = Capture()
-    link = Link("tcp:127.0.0.1:1", from_dict(config or {}), wall=wall, transport=cap)
+    link = Link("tcp:127.0.0.1:1", from_dict({"ground_pressure": GROUND, **(config or {})}), wall=wall, transport=cap)
     vehicle = MavlinkVehicle(link, mission)
     fake = FakeVehicle()
     link.feed(fake.heartbeat())
@@ -214,7 +217,7 @@ def test_a_timed_out_command_makes_its_action_return_failure():
 # ---- telemetry: ages, staleness, link loss ----------------------------------------------------------
 def test_telemetry_maps_to_the_vehicle_frame():
     link, v, fake, cap, wall = make()
-    assert (v.x, v.y, v.depth, v.altitude, v.battery) == (10.0, -3.0, 5.0, 12.0, 0.8)
+    assert (v.x, v.y, v.depth, v.altitude, v.battery) == pytest.approx((10.0, -3.0, 5.0, 12.0, 0.8), abs=1e-4)
     assert v.heading == pytest.approx(0.5) and v.speed == pytest.approx(1.2)
     assert v.mode == "MANUAL" and v.armed is False and v.link_ok
     assert v.distance_to(13.0, 1.0) == pytest.approx(5.0)
@@ -230,7 +233,7 @@ def test_stale_value_is_missing_not_silently_old():
     link, v, fake, cap, wall = make({"stale_after": 2.0})
     wall.t += 0.1
     link.feed(fake.pack(D.MAVLink_attitude_message(2500, 0, 0, 0.1, 0, 0, 0)))   # 1.5 s later: fresh
-    assert v.depth == 5.0
+    assert v.depth == pytest.approx(5.0, abs=1e-4)
     link.feed(fake.pack(D.MAVLink_attitude_message(3100, 0, 0, 0.1, 0, 0, 0)))   # 2.1 s: depth is stale
     assert v.depth is None and v.x is None and v.battery is None and v.altitude is None
     assert not v.at_surface and v.distance_to(0.0, 0.0) == math.inf
@@ -270,7 +273,7 @@ def test_lost_link_is_reported_and_the_clock_keeps_running_at_the_vehicle_rate()
     assert [e[1] for e in link.events].count("link_lost") == 1
     assert link.now() == pytest.approx(t0 + 31.0)    # 3.1 wall s at 10x
     link.feed(fake.telemetry(14000))                  # back, its clock behind ours: ours does not go back
-    assert v.link_ok and v.depth == 5.0 and link.now() == pytest.approx(t0 + 31.0)
+    assert v.link_ok and v.depth == pytest.approx(5.0, abs=1e-4) and link.now() == pytest.approx(t0 + 31.0)
     link.feed(fake.telemetry(50000))
     assert link.now() == pytest.approx(49.0)
     assert [e[1] for e in link.events][-1] == "link_restored"
@@ -295,17 +298,17 @@ def test_malformed_bytes_are_counted_and_ignored():
     frame = bytearray(fake.pack(D.MAVLink_global_position_int_message(1100, 0, 0, -40000, -40000, 0, 0, 0, 0)))
     frame[-1] ^= 0xFF                                  # bad CRC: a 40 m depth that must not be believed
     link.feed(bytes(frame))
-    assert link.stats.bad >= 1 and v.depth == 5.0
+    assert link.stats.bad >= 1 and v.depth == pytest.approx(5.0, abs=1e-4)
     link.feed(fake.telemetry(1200, depth=6.0))
-    assert v.depth == 6.0
+    assert v.depth == pytest.approx(6.0, abs=1e-4)
 
 
 def test_messages_from_another_system_are_ignored():
     link, v, fake, cap, wall = make()
     other = FakeVehicle(system=2)
     link.feed(other.text("Leak Detected", 2) + other.telemetry(9000, depth=30.0) + other.ack(181))
-    assert not v.leak and v.depth == 5.0 and link.now() == 0.0
-    assert link.stats.foreign == 8
+    assert not v.leak and v.depth == pytest.approx(5.0, abs=1e-4) and link.now() == 0.0
+    assert link.stats.foreign == 9                          # 7 telemetry messages, a text, an ACK
 
 
 def test_leak_statustext_is_latched():
@@ -414,13 +417,13 @@ def test_serial_link_over_a_pseudo_terminal():
     pytest.importorskip("serial")
     master, slave = os.openpty()
     path = os.ttyname(slave)
-    link = Link(f"{path}:115200", from_dict({}))           # pymavlink's serial transport (pyserial)
+    link = Link(f"{path}:115200", from_dict({"ground_pressure": GROUND}))           # pymavlink's serial transport (pyserial)
     try:
         link.start()
         fake = FakeVehicle()
         os.write(master, fake.heartbeat("POSHOLD", armed=True) + fake.telemetry(2000, depth=3.5))
         assert link.wait_heartbeat(5.0) and link.wait_reading("depth", 5.0)
-        assert (link.mode, link.armed, link.fresh("depth")) == (MODES["POSHOLD"], True, 3.5)
+        assert (link.mode, link.armed, link.fresh("depth")) == (MODES["POSHOLD"], True, pytest.approx(3.5, abs=1e-4))
         parser, got, deadline = D.MAVLink(None), [], time.monotonic() + 5.0
         while not any(m.get_type() == "HEARTBEAT" for m in got) and time.monotonic() < deadline:
             if select.select([master], [], [], 0.1)[0]:
@@ -441,7 +444,8 @@ def test_the_backend_asks_for_its_telemetry_streams():
     asked = {m.param1: m.param2 for m in commands(cap.take(), 511)}
     assert asked == {D.MAVLINK_MSG_ID_ATTITUDE: 1e5, D.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e5,
                      D.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1e5, D.MAVLINK_MSG_ID_DISTANCE_SENSOR: 1e5,
-                     D.MAVLINK_MSG_ID_VFR_HUD: 2e5, D.MAVLINK_MSG_ID_SYS_STATUS: 1e6, D.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6}
+                     D.MAVLINK_MSG_ID_VFR_HUD: 2e5, D.MAVLINK_MSG_ID_SYS_STATUS: 1e6, D.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6,
+                     D.MAVLINK_MSG_ID_SCALED_PRESSURE2: 2e5}
     assert "command" not in [e[1] for e in link.events]      # asked quietly
 
 

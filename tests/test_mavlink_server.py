@@ -93,8 +93,8 @@ def test_it_looks_like_ardusub_and_stands_still_until_the_first_command():
 
 def test_mode_changes_follow_ardusub_numbers_and_refuse_what_is_not_simulated():
     server, pipe, wall, logs, gcs = make()
-    assert command(server, pipe, gcs, 176, 1, MODES["AUTO"]) == 2          # DENIED
-    assert command(server, pipe, gcs, 176, 1, 99) == 2
+    assert command(server, pipe, gcs, 176, 1, MODES["AUTO"]) == 4          # FAILED, as ArduSub says it
+    assert command(server, pipe, gcs, 176, 1, 99) == 4
     assert command(server, pipe, gcs, 176, 0, MODES["SURFACE"]) == 2        # not a custom mode
     assert command(server, pipe, gcs, 176, 1, MODES["SURFACE"]) == 0
     assert server.sim.vehicle.h_mode == "stop"                               # disarmed: thrusters idle
@@ -128,7 +128,9 @@ def test_relays_and_servos_follow_the_mapping_file():
     server, pipe, wall, logs, gcs = make(config=from_dict({"drop_weight": {"servo": 9, "pwm": 1900},
                                                            "payload": {"relay": 3}}))
     v = server.sim.vehicle
-    assert command(server, pipe, gcs, 181, 0, 1) == 0 and not v.payload_on   # a relay with nothing on it
+    assert command(server, pipe, gcs, 181, 0, 1) == 4 and not v.payload_on   # an unconfigured relay: FAILED
+    assert command(server, pipe, gcs, 183, 3, 1900) == 4                     # a thruster's output: FAILED
+    assert command(server, pipe, gcs, 183, 10, 1900) == 0 and not v.weight_dropped   # a free output
     command(server, pipe, gcs, 181, 3, 1)
     assert v.payload_on
     command(server, pipe, gcs, 183, 9, 1100)
@@ -232,8 +234,12 @@ def test_parameters_can_be_listed_read_and_set_and_change_the_failsafe():
     server, pipe, wall, logs, gcs = make()
     send(server, pipe, gcs, D.MAVLink_param_request_list_message(1, 1))
     values = {m.param_id: (m.param_value, m.param_index, m.param_count) for m in pipe.take("PARAM_VALUE")}
-    assert values == {"SYSID_THISMAV": (1.0, 0, 5), "SYSID_MYGCS": (255.0, 1, 5), "FS_GCS_ENABLE": (4.0, 2, 5),
-                      "FS_GCS_TIMEOUT": (5.0, 3, 5), "FS_LEAK_ENABLE": (1.0, 4, 5)}
+    n = len(server.params)
+    assert {k: values[k] for k in list(values)[:5]} == {
+        "SYSID_THISMAV": (1.0, 0, n), "SYSID_MYGCS": (255.0, 1, n), "FS_GCS_ENABLE": (4.0, 2, n),
+        "FS_GCS_TIMEOUT": (5.0, 3, n), "FS_LEAK_ENABLE": (1.0, 4, n)}
+    assert len(values) == n and values["BARO2_GND_PRESS"][0] == 101325.0    # what the backend reads at connection
+    assert (values["RELAY1_FUNCTION"][0], values["RELAY2_FUNCTION"][0], values["RELAY3_FUNCTION"][0]) == (1, 1, 0)
     send(server, pipe, gcs, D.MAVLink_param_set_message(1, 1, b"FS_GCS_ENABLE", 2.0, 9))
     (echo,) = pipe.take("PARAM_VALUE")
     assert (echo.param_id, echo.param_value) == ("FS_GCS_ENABLE", 2.0) and server.gcs_failsafe == "DISARM"

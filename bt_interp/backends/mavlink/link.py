@@ -17,7 +17,19 @@ Rules it keeps:
 * A COMMAND_LONG is acknowledged by a COMMAND_ACK for its command id: ACCEPTED completes it,
   IN_PROGRESS extends its wait, anything else fails it with the result's name; with no ACK
   after `command_timeout` wall seconds it is resent (``confirmation`` counts up) up to
-  `command_retries` times, then it fails as a timeout.
+  `command_retries` times, then it fails as a timeout.  A command still IN_PROGRESS
+  `command_budget` wall seconds after it was first sent has failed.
+* Every field is checked: a non-finite or out-of-range value is a missing reading (None),
+  never a number (VFR_HUD alt = NaN is no depth, not depth 0).
+* Depth is the pressure sensor's (SCALED_PRESSURE2 by default, as ArduSub's own depth):
+  (press_abs - ground pressure) / (rho g), the ground pressure and the specific gravity read
+  from the vehicle's BARO<n>_GND_PRESS and BARO_SPEC_GRAV, never an altitude that depends on
+  the home position.
+* The vehicle clock is checked for jumps: a time stamp far ahead of what the wall clock
+  allows is a jump, absorbed (an event says so), not elapsed time.
+* STATUSTEXTs become events at a bounded rate: a repeated text at most once per
+  `STATUSTEXT_REPEAT` vehicle seconds, at most `STATUSTEXT_BURST` texts per
+  `STATUSTEXT_WINDOW`; the others are counted and said in the next one.
 """
 
 from __future__ import annotations
@@ -28,15 +40,21 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from .config import VehicleConfig
+from .config import DEPTH_SOURCES, VehicleConfig
 from .protocol import (CMD_DO_SET_MODE, EARTH_RADIUS, LEAK_TEXT, MAG_CAL_SUCCESS, MAV_AUTOPILOT_INVALID,
                        MAV_MODE_FLAG_SAFETY_ARMED, MAV_SENSOR_ROTATION_PITCH_270,
                        MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, MAV_SYS_STATUS_SENSOR_WATER, MAV_STATE_ACTIVE,
                        MAV_TYPE_GCS, MODE_NAMES, RESULT_ACCEPTED, RESULT_IN_PROGRESS, RESULT_NAMES,
-                       StatustextAssembler, decode_operator, dialect, text_of)
+                       MAV_STATE_CRITICAL, StatustextAssembler, decode_operator, dialect, finite, text_of)
 from .transport import open_transport, wait_readable
 
 STAMP_GRACE = 1.0   # wall s without a time stamp (link up) before vehicle time is extrapolated
+CLOCK_JUMP = 600.0  # vehicle s a stamp may run ahead of what the wall clock allows before it is a jump
+STATUSTEXT_REPEAT = 30.0   # vehicle s: the same text is shown at most once in this long
+STATUSTEXT_WINDOW = 10.0   # vehicle s
+STATUSTEXT_BURST = 8       # texts shown per window at most
+GRAVITY = 9.80665
+MAX_DEPTH_READING = 11000.0   # m: deeper than the deepest ocean is no reading
 TIMED = ("ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "DISTANCE_SENSOR", "SYSTEM_TIME",
          "SCALED_PRESSURE", "SCALED_PRESSURE2")
 
@@ -54,6 +72,7 @@ class Command:
     sent_wall: float = 0.0
     on_accept: Callable[[], None] | None = None
     label: str = ""
+    first_wall: float | None = None   # when it was first sent (the IN_PROGRESS budget runs from here)
 
 
 @dataclass
@@ -102,6 +121,14 @@ class Link:
         self.heartbeat_seen = False
         self.mag_cal_done = False
         self.link_ok = False
+        self.system_status: int | None = None   # HEARTBEAT system_status (MAV_STATE_CRITICAL: a failsafe)
+        self.params: dict[str, float] = {}      # PARAM_VALUEs heard
+        self.ground_pressure: float | None = config.ground_pressure   # hPa
+        self.specific_gravity = 1.0
+        self._st_last: dict[str, float] = {}
+        self._st_window = -math.inf
+        self._st_count = 0
+        self.statustext_suppressed = 0
         self.last_rx_wall: float | None = None
         # vehicle clock
         self._boot0: float | None = None
@@ -147,6 +174,48 @@ class Link:
                 self.cond.wait(min(left, 0.05))
         return True
 
+    def ready_missing(self) -> list[str]:
+        """What the vehicle has not yet sent that a first tick needs (empty: ready)."""
+        with self.lock:
+            need = {"HEARTBEAT": "heartbeat", "SYS_STATUS": "sys_status",
+                    f"depth ({self.cfg.depth.upper()})": "depth",
+                    "position estimate (" + ("GLOBAL_POSITION_INT" if self.cfg.origin else "LOCAL_POSITION_NED")
+                    + ")": "x"}
+            return [name for name, key in need.items() if self.fresh(key) is None]
+
+    def wait_ready(self, timeout: float) -> list[str]:
+        """Wait (at most `timeout` wall s) until `ready_missing` is empty; what is still missing."""
+        end = self.wall() + timeout
+        with self.cond:
+            while True:
+                missing = self.ready_missing()
+                if not missing or self.wall() >= end or self._stop.is_set():
+                    return missing
+                self.cond.wait(0.05)
+
+    def param(self, name: str, timeout: float, value: float | None = None) -> float | None:
+        """Read parameter `name` (PARAM_REQUEST_READ), or set it first (PARAM_SET) when `value`
+        is given; the value the vehicle reports, None when it does not answer in `timeout` wall s
+        (each request is resent every second)."""
+        d, c = self.d, self.cfg
+        pid = name.encode("ascii")
+        end = self.wall() + timeout
+        with self.cond:
+            self.params.pop(name, None)
+            while True:
+                if value is not None:
+                    self.send(d.MAVLink_param_set_message(c.target_system, c.target_component, pid, float(value),
+                                                          9))   # MAV_PARAM_TYPE_REAL32: ArduPilot converts
+                else:
+                    self.send(d.MAVLink_param_request_read_message(c.target_system, c.target_component, pid, -1))
+                again = min(end, self.wall() + 1.0)
+                while name not in self.params and self.wall() < again and not self._stop.is_set():
+                    self.cond.wait(0.05)
+                if name in self.params:
+                    return self.params[name]
+                if self.wall() >= end or self._stop.is_set():
+                    return None
+
     def close(self) -> None:
         self._stop.set()
         for thread in (self._thread, self._hb_thread):
@@ -189,13 +258,21 @@ class Link:
         if self._boot0 is None:
             self._boot0 = t
         v = t - self._boot0 + self._offset
+        w = self.wall()
         if v < self._vt - 1.0:   # time went back: the vehicle rebooted
             self._offset += self._vt - v
             v = self._vt
             self._event("vehicle_rebooted", "the vehicle's boot time went back: it rebooted")
+        elif self._last_stamp_wall is not None:
+            allowed = (w - self._last_stamp_wall) * max(self._rate, 1.0)
+            if v - self._vt > CLOCK_JUMP + 10.0 * allowed:   # far more than the wall clock allows
+                jump = v - self._vt - allowed
+                self._offset -= jump
+                v = self._vt + allowed
+                self._event("clock_jump", f"the vehicle's clock jumped {jump:.3g} s ahead: taken as a jump, "
+                            "not as elapsed time")
         if v > self._vt:
             self._vt = v
-        w = self.wall()
         self._last_stamp_wall = w
         if self._anchor is None:
             self._anchor = (self._vt, w)
@@ -265,6 +342,8 @@ class Link:
     def _send_command(self, cmd: Command) -> None:
         cmd.attempts += 1
         cmd.sent_wall = self.wall()
+        if cmd.first_wall is None:
+            cmd.first_wall = cmd.sent_wall
         self.send(self.d.MAVLink_command_long_message(
             self.cfg.target_system, self.cfg.target_component, cmd.command, min(cmd.attempts - 1, 255),
             *cmd.params))
@@ -320,6 +399,9 @@ class Link:
             self._event("link_lost", f"link to the vehicle lost: nothing heard for {self.cfg.link_timeout:g} s "
                         "(its state is unknown until it is heard again)")
         for cmd in list(self.commands.values()):
+            if cmd.state == "pending" and cmd.first_wall is not None and w - cmd.first_wall > self.cfg.command_budget:
+                self._fail(cmd, f"not completed in {self.cfg.command_budget:g} s (command_budget)")
+                continue
             if cmd.state != "pending" or w - cmd.sent_wall < self.cfg.command_timeout:
                 continue
             if cmd.attempts <= self.cfg.command_retries:
@@ -348,6 +430,11 @@ class Link:
             return
         if m.get_srcSystem() != self.cfg.target_system:
             self.stats.foreign += 1
+            if t == "STATUSTEXT":   # an operator message from a ground station, routed by the vehicle
+                try:
+                    self._on_statustext(m, vehicle=False)
+                except (TypeError, ValueError, AttributeError):
+                    self.stats.bad += 1
             return
         self.stats.received += 1
         self.last_rx_wall = self.wall()
@@ -375,6 +462,13 @@ class Link:
             return
         armed = bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
         mode = int(m.custom_mode)
+        status = int(m.system_status)
+        if status != self.system_status:
+            if status == MAV_STATE_CRITICAL:
+                self._event("failsafe", "the vehicle reports a failsafe (HEARTBEAT system_status CRITICAL)")
+            elif self.system_status == MAV_STATE_CRITICAL:
+                self._event("failsafe_cleared", "the vehicle's failsafe cleared")
+            self.system_status = status
         if not self.heartbeat_seen:
             self.heartbeat_seen = True
             self.link_ok = True
@@ -401,62 +495,105 @@ class Link:
             if cmd.on_accept is not None:
                 cmd.on_accept()
         elif m.result == RESULT_IN_PROGRESS:
-            cmd.sent_wall = self.wall()
+            if cmd.first_wall is not None and self.wall() - cmd.first_wall > self.cfg.command_budget:
+                self._fail(cmd, f"still IN_PROGRESS after {self.cfg.command_budget:g} s (command_budget)")
+            else:
+                cmd.sent_wall = self.wall()
         else:
             self._fail(cmd, f"refused by the vehicle ({RESULT_NAMES.get(m.result, m.result)})")
 
     def _on_attitude(self, m) -> None:
-        self._put("heading", (float(m.yaw) + math.pi) % (2 * math.pi) - math.pi)
+        yaw = finite(m.yaw, -10.0, 10.0)
+        self._put("heading", None if yaw is None else (yaw + math.pi) % (2 * math.pi) - math.pi)
 
     def _on_global_position_int(self, m) -> None:
-        if self.cfg.depth == "global_position_int":
-            self._put("depth", max(0.0, -m.relative_alt / 1000.0))
         if self.cfg.origin is not None:
             lat0, lon0 = self.cfg.origin
-            lat, lon = m.lat / 1e7, m.lon / 1e7
+            lat, lon = finite(m.lat / 1e7, -90.0, 90.0), finite(m.lon / 1e7, -180.0, 180.0)
+            if lat is None or lon is None or (m.lat == 0 and m.lon == 0):   # 0, 0: no position yet
+                self._put("x", None)
+                self._put("y", None)
+                return
             self._position(math.radians(lat - lat0) * EARTH_RADIUS,
                            math.radians(lon - lon0) * EARTH_RADIUS * math.cos(math.radians(lat0)))
 
     def _on_local_position_ned(self, m) -> None:
         if self.cfg.origin is None:
-            self._position(float(m.x), float(m.y))
+            x, y = finite(m.x, -1e7, 1e7), finite(m.y, -1e7, 1e7)
+            if x is None or y is None:
+                self._put("x", None)
+                self._put("y", None)
+                return
+            self._position(x, y)
 
     def _position(self, x: float, y: float) -> None:
         last = self.readings.get("x"), self.readings.get("y")
-        if last[0] is not None and last[1] is not None and self.now() - last[0].vtime <= self.cfg.stale_after:
+        if last[0] is not None and last[1] is not None and last[0].value is not None and last[1].value is not None \
+                and self.now() - last[0].vtime <= self.cfg.stale_after:
             self.distance += math.hypot(x - last[0].value, y - last[1].value)
         self._put("x", x)
         self._put("y", y)
 
     def _on_vfr_hud(self, m) -> None:
-        self._put("speed", max(0.0, float(m.groundspeed)))
-        if self.cfg.depth == "vfr_hud":
-            self._put("depth", max(0.0, -float(m.alt)))
+        speed = finite(m.groundspeed, 0.0, 100.0)
+        self._put("speed", speed)
+
+    def _pressure(self, m, instance: int) -> None:
+        if DEPTH_SOURCES[self.cfg.depth] != instance:
+            return
+        p, p0 = finite(m.press_abs, 1.0, 1e6), self.ground_pressure
+        if p is None or p0 is None:
+            self._put("depth", None)
+            return
+        depth = (p - p0) * 100.0 / (1000.0 * self.specific_gravity * GRAVITY)
+        self._put("depth", max(0.0, depth) if depth <= MAX_DEPTH_READING else None)
+
+    def _on_scaled_pressure(self, m) -> None:
+        self._pressure(m, 1)
+
+    def _on_scaled_pressure2(self, m) -> None:
+        self._pressure(m, 2)
+
+    def _on_scaled_pressure3(self, m) -> None:
+        self._pressure(m, 3)
 
     def _on_distance_sensor(self, m) -> None:
         if m.orientation != MAV_SENSOR_ROTATION_PITCH_270 or self.cfg.altitude == "rangefinder":
             return
-        in_range = m.min_distance <= m.current_distance < m.max_distance
+        in_range = 0 <= m.min_distance <= m.current_distance < m.max_distance
         self._put("altitude", m.current_distance / 100.0 if in_range else None)
 
     def _on_rangefinder(self, m) -> None:
         if self.cfg.altitude != "distance_sensor":
-            self._put("altitude", float(m.distance) if m.distance > 0 else None)
+            d = finite(m.distance, 0.0, 1e4)
+            self._put("altitude", d if d is not None and d > 0 else None)
+
+    def _battery(self, remaining: int, source: str) -> None:
+        if self.cfg.battery in (source, "any"):
+            self._put("battery", remaining / 100.0 if 0 <= remaining <= 100 else None)
 
     def _on_sys_status(self, m) -> None:
-        if m.battery_remaining >= 0:
-            self._put("battery", min(1.0, m.battery_remaining / 100.0))
+        self._battery(m.battery_remaining, "sys_status")
         bad = m.onboard_control_sensors_enabled & ~m.onboard_control_sensors_health
         self._put("motors_ok", not (bad & MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS))
+        self._put("sys_status", True)
         if self.cfg.leak in ("sys_status", "any") and bad & MAV_SYS_STATUS_SENSOR_WATER:
             self._latch_leak("SYS_STATUS water sensor unhealthy")
 
     def _on_battery_status(self, m) -> None:
-        if m.battery_remaining >= 0 and m.id == 0:
-            self._put("battery", min(1.0, m.battery_remaining / 100.0))
+        if m.id == 0:
+            self._battery(m.battery_remaining, "battery_status")
 
     def _on_gps_raw_int(self, m) -> None:
         self._put("gps_fix", m.fix_type >= 3)
+
+    def _on_param_value(self, m) -> None:
+        name = text_of(m.param_id)
+        value = finite(m.param_value)
+        if value is None:
+            return
+        if len(self.params) < 4096 or name in self.params:
+            self.params[name] = value
 
     def _on_mag_cal_report(self, m) -> None:
         if m.cal_status == MAG_CAL_SUCCESS:
@@ -471,20 +608,46 @@ class Link:
             if cmd is not None and cmd.state in ("pending", "accepted"):
                 self._fail(cmd, f"calibration failed (MAG_CAL_REPORT status {m.cal_status})")
 
-    def _on_statustext(self, m) -> None:
+    def _on_statustext(self, m, vehicle: bool = True) -> None:
         text = self.statustext.add((m.get_srcSystem(), m.get_srcComponent()), text_of(m.text),
                                    int(getattr(m, "id", 0) or 0), int(getattr(m, "chunk_seq", 0) or 0))
         if text is None:
             return
         op = decode_operator(text)
         if op is not None:
-            op["time_received"] = self._vt
-            self.messages.append(op)
+            if len(self.messages) < 1000:   # a flood of operator messages is bounded
+                op["time_received"] = self._vt
+                op["sender"] = m.get_srcSystem()
+                self.messages.append(op)
+                self._event("operator", f"operator message '{op['kind']}' from system {m.get_srcSystem()}")
             return
+        if not vehicle:
+            return   # only the vehicle's own texts are its reports (a ground station cannot fake a leak)
         if LEAK_TEXT in text and self.cfg.leak in ("statustext", "any"):
             self._latch_leak(f"STATUSTEXT '{text}'")
             return
-        self._event("statustext", text, severity=int(m.severity))
+        self._statustext_event(text, int(m.severity))
+
+    def _statustext_event(self, text: str, severity: int) -> None:
+        """A vehicle STATUSTEXT as an event, at a bounded rate (see the module docstring)."""
+        vt = self._vt
+        last = self._st_last.get(text)
+        if last is not None and vt - last < STATUSTEXT_REPEAT:
+            self.statustext_suppressed += 1
+            return
+        if vt - self._st_window >= STATUSTEXT_WINDOW:
+            self._st_window, self._st_count = vt, 0
+        if self._st_count >= STATUSTEXT_BURST:
+            self.statustext_suppressed += 1
+            return
+        self._st_count += 1
+        if len(self._st_last) >= 256:
+            self._st_last.pop(next(iter(self._st_last)))
+        self._st_last[text] = vt
+        if self.statustext_suppressed:
+            text += f" ({self.statustext_suppressed} more STATUSTEXT(s) not shown)"
+            self.statustext_suppressed = 0
+        self._event("statustext", text, severity=severity)
 
     def _latch_leak(self, why: str) -> None:
         if not self.leak:

@@ -24,6 +24,7 @@ starts with ``BT `` carries one `Message` as compact JSON, in MAVLink 2 chunks (
 from __future__ import annotations
 
 import json
+import math
 import os
 from typing import Any
 
@@ -170,6 +171,14 @@ class StatustextAssembler:
         if len(self._parts) > 64:   # a sender that never finishes its texts
             self._parts.pop(next(iter(self._parts)))
         return None
+
+
+def finite(value: Any, lo: float = -math.inf, hi: float = math.inf) -> float | None:
+    """`value` as a float when it is a finite number within [lo, hi], else None (a missing reading)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    v = float(value)
+    return v if math.isfinite(v) and lo <= v <= hi else None
 
 
 def text_of(field) -> str:

@@ -54,7 +54,11 @@ FAILSAFE_WALL_FLOOR = 0.5   # s
 DEFAULT_ORIGIN = (47.0, 8.0)  # lat, lon of the local frame's origin when the config gives none
 #: message -> interval in vehicle seconds
 STREAMS = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "ATTITUDE": 0.1,
-           "GLOBAL_POSITION_INT": 0.1, "LOCAL_POSITION_NED": 0.1, "DISTANCE_SENSOR": 0.1, "VFR_HUD": 0.2}
+           "GLOBAL_POSITION_INT": 0.1, "LOCAL_POSITION_NED": 0.1, "DISTANCE_SENSOR": 0.1, "VFR_HUD": 0.2,
+           "SCALED_PRESSURE2": 0.2}
+GROUND_PRESSURE = 1013.25   # hPa at the surface (BARO2_GND_PRESS, in Pa, says it)
+HPA_PER_METRE = 1000.0 * 9.80665 / 100.0   # fresh water (BARO_SPEC_GRAV 1)
+RESULT_FAILED = 4
 SENSORS = MAV_SYS_STATUS_SENSOR_WATER | MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 REFUSED_MODES = ("AUTO", "CIRCLE", "MOTOR_DETECT")
 #: FS_GCS_ENABLE values (ArduSub/defines.h) -> what the failsafe does
@@ -86,7 +90,17 @@ class SimServer:
         #: ArduSub parameters a ground station can read and set (PARAM_REQUEST_LIST / PARAM_SET)
         self.params: dict[str, float] = {"SYSID_THISMAV": 1.0, "SYSID_MYGCS": float(gcs_sysid),
                                          "FS_GCS_ENABLE": float(fs_enable), "FS_GCS_TIMEOUT": float(gcs_timeout),
-                                         "FS_LEAK_ENABLE": 1.0}
+                                         "FS_LEAK_ENABLE": 1.0,
+                                         "BARO2_GND_PRESS": GROUND_PRESSURE * 100.0, "BARO_SPEC_GRAV": 1.0}
+        # outputs as ArduSub has them: a relay the vehicle config names is configured (RELAYn_FUNCTION
+        # 1 and a pin), the others are not (DO_SET_RELAY FAILS on them); SERVO1-8 drive the thrusters
+        # (functions 33-40) and refuse DO_SET_SERVO, the others are free
+        relays = {a.relay for a in (self.cfg.drop_weight, self.cfg.payload) if a is not None and a.relay is not None}
+        for n in range(6):
+            self.params[f"RELAY{n + 1}_FUNCTION"] = 1.0 if n in relays else 0.0
+            self.params[f"RELAY{n + 1}_PIN"] = float(13 + n) if n in relays else -1.0
+        for n in range(1, 17):
+            self.params[f"SERVO{n}_FUNCTION"] = float(32 + n) if n <= 8 else 0.0
         self.link_loss = link_loss
         self.log = log
         self.wall = wall
@@ -289,6 +303,8 @@ class SimServer:
             cur = top if alt is None else int(max(0, min(top - 1, round(alt * 100))))
             self.send(d.MAVLink_distance_sensor_message(ms, 20, top, cur, 1, 0, MAV_SENSOR_ROTATION_PITCH_270,
                                                         255))
+        elif name == "SCALED_PRESSURE2":
+            self.send(d.MAVLink_scaled_pressure2_message(ms, GROUND_PRESSURE + v._depth * HPA_PER_METRE, 0.0, 1500))
         elif name == "VFR_HUD":
             self.send(d.MAVLink_vfr_hud_message(v._speed, v._speed, int(math.degrees(v._heading)) % 360, 0,
                                                 -v._depth, 0.0))
@@ -368,12 +384,19 @@ class SimServer:
                      "the simulation starts")
         if t == "COMMAND_LONG":
             self.stats["commands"] += 1
-            result = self.command(m)
+            params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
+            if not all(math.isfinite(p) for p in params):
+                result = RESULT_DENIED   # invalid parameters: refused, never acted on
+            else:
+                result = self.command(m)
             self.send(self.d.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                          m.get_srcComponent()))
         elif t == "SET_MODE":
             if m.base_mode & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 self.set_mode(int(m.custom_mode))
+        elif t.startswith("SET_POSITION_TARGET") and not all(
+                math.isfinite(getattr(m, f, 0.0)) for f in ("x", "y", "z", "alt")):
+            return   # a non-finite target is no target
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
             if self.mode == MODES["GUIDED"] and m.coordinate_frame == 1 and not m.type_mask & 7:
                 self.guided(float(m.x), float(m.y), max(0.0, float(m.z)))
@@ -402,17 +425,22 @@ class SimServer:
             return RESULT_ACCEPTED
         if c == CMD_DO_SET_RELAY:
             inst, on = int(m.param1), m.param2 >= 0.5
-            if self.cfg.payload.relay == inst:
+            if not 0 <= inst < 6 or self.params[f"RELAY{inst + 1}_FUNCTION"] != 1.0:
+                return RESULT_FAILED   # as ArduSub: an unconfigured relay
+            pay, drop = self.cfg.payload, self.cfg.drop_weight
+            if pay is not None and pay.relay == inst:
                 v.set_payload(on)
-            if self.cfg.drop_weight.relay == inst and on:
+            if drop is not None and drop.relay == inst and on:
                 v.drop_weight()
             return RESULT_ACCEPTED
         if c == CMD_DO_SET_SERVO:
             inst, pwm = int(m.param1), m.param2
-            if self.cfg.payload.servo == inst:
-                v.set_payload(pwm >= (self.cfg.payload.pwm + self.cfg.payload.off_pwm) / 2)
-            drop = self.cfg.drop_weight
-            if drop.servo == inst and pwm >= (drop.pwm + drop.off_pwm) / 2:
+            if not 1 <= inst <= 16 or self.params[f"SERVO{inst}_FUNCTION"] != 0.0:
+                return RESULT_FAILED   # as ArduSub: "ServoRelayEvent: Channel N is already in use"
+            pay, drop = self.cfg.payload, self.cfg.drop_weight
+            if pay is not None and pay.servo == inst:
+                v.set_payload(pwm >= (pay.pwm + pay.off_pwm) / 2)
+            if drop is not None and drop.servo == inst and pwm >= (drop.pwm + drop.off_pwm) / 2:
                 v.drop_weight()
             return RESULT_ACCEPTED
         if c == CMD_DO_START_MAG_CAL:
@@ -445,9 +473,9 @@ class SimServer:
     def set_mode(self, number: int) -> int:
         name = MODE_NAMES.get(number)
         if name is None or name in REFUSED_MODES:
-            return RESULT_DENIED
+            return RESULT_FAILED   # as ArduSub: "No such mode", "AUTO requires position"
         if name == "SURFTRAK" and self.sim.vehicle._altitude is None:
-            return RESULT_DENIED   # needs a rangefinder reading, as ArduSub's does
+            return RESULT_FAILED   # needs a rangefinder reading, as ArduSub's does
         if number != self.mode:
             self.mode = number
             self.althold_depth = self.sim.vehicle._depth

@@ -89,7 +89,11 @@ class TcpClient:
 
 
 class TcpServer:
-    """``tcpin:HOST:PORT``: listens; one peer at a time (a new one is accepted when it leaves)."""
+    """``tcpin:HOST:PORT``: listens; one peer at a time (a new one is accepted when it leaves).
+    A peer that has sent nothing for `IDLE_PEER` wall seconds while another one is waiting to
+    connect is dropped for it, so one idle client cannot keep a ground station out."""
+
+    IDLE_PEER = 3.0  # wall s
 
     def __init__(self, spec: str):
         self.spec = spec
@@ -102,29 +106,47 @@ class TcpServer:
             self.listener.close()
             raise LoadError(f"cannot listen on {spec}: {exc.strerror or exc}",
                             hint="is another program using that port?", code="no-connection") from None
-        self.listener.listen(1)
+        self.listener.listen(8)
         self.listener.setblocking(False)
         self.peer: socket.socket | None = None
         self.peers_seen = 0
+        self.peers_dropped = 0
+        self._peer_rx = 0.0   # wall time the peer last sent something (or connected)
 
     def fileno(self) -> int:
         return (self.peer or self.listener).fileno()
 
     def recv(self) -> bytes:
+        now = time.monotonic()
+        if self.peer is not None and now - self._peer_rx > self.IDLE_PEER and self._waiting():
+            self.peer.close()   # silent, and someone else wants the link
+            self.peer = None
+            self.peers_dropped += 1
         if self.peer is None:
             try:
                 self.peer, _ = self.listener.accept()
-            except (BlockingIOError, InterruptedError):
+            except (BlockingIOError, InterruptedError, OSError):
                 return b""
             self.peer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.peer.setblocking(False)
             self.peers_seen += 1
+            self._peer_rx = now
         data = _recv(self.peer)
         if data is None:
             self.peer.close()
             self.peer = None
             return b""
+        if data:
+            self._peer_rx = now
         return data
+
+    def _waiting(self) -> bool:
+        """A client is waiting in the listen queue."""
+        try:
+            ready, _, _ = select.select([self.listener], [], [], 0)
+        except (OSError, ValueError):
+            return False
+        return bool(ready)
 
     def write(self, buf: bytes) -> None:
         if self.peer is not None and not _send_all(self.peer, buf):

@@ -29,17 +29,18 @@ import math
 from typing import Any, Mapping
 
 from ..base import Message, NullWorld, _pop
-from .config import VehicleConfig
+from .config import DEPTH_SOURCES, VehicleConfig
 from .link import Link
 from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO,
                        CMD_DO_START_MAG_CAL, CMD_SET_MESSAGE_INTERVAL, EARTH_RADIUS, MASK_POSITION_ONLY, MASK_Z_ONLY,
                        MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV_FRAME_LOCAL_NED, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                       MODE_NAMES, MODES)
+                       MAV_STATE_CRITICAL, MODE_NAMES, MODES)
 
 SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and whenever it changes)
 #: the telemetry asked for at connection, Hz
 STREAM_RATES = {"ATTITUDE": 10.0, "GLOBAL_POSITION_INT": 10.0, "LOCAL_POSITION_NED": 10.0, "DISTANCE_SENSOR": 10.0,
-                "VFR_HUD": 5.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0}
+                "VFR_HUD": 5.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "SCALED_PRESSURE2": 5.0}
+PARAM_TIMEOUT = 5.0   # wall s for the vehicle to answer a parameter read or set
 
 
 class MavlinkVehicle:
@@ -58,6 +59,7 @@ class MavlinkVehicle:
         self._setpoint: tuple[str, tuple, int] | None = None
         self._sent: tuple | None = None
         self._sent_vt = -math.inf
+        self._holding = False   # the set-point is a hold's (where the vehicle was when it was asked)
         link.on_housekeeping = self._refresh
 
     # ---- state ---------------------------------------------------------------------------
@@ -88,6 +90,8 @@ class MavlinkVehicle:
     def _motors(self) -> bool | None:
         if not self.link.link_ok:
             return None
+        if self.link.system_status == MAV_STATE_CRITICAL:
+            return False   # a vehicle failsafe (GCS, battery, EKF, pilot input) has the thrusters
         ok = self.link.fresh("motors_ok")
         return None if ok is None else bool(ok)
 
@@ -139,6 +143,10 @@ class MavlinkVehicle:
     def command_failure(self, command: str) -> str | None:
         if command == "go_to_altitude":
             command = "go_to_depth"   # it is flown as the depth that gives the altitude
+        if command == "drop_weight" and self.cfg.drop_weight is None:
+            return "the vehicle has no drop weight (vehicle config drop_weight: none)"
+        if command == "set_payload" and self.cfg.payload is None:
+            return "the vehicle has no payload output (vehicle config payload: none)"
         return self.link.failure(command)
 
     # ---- queues ----------------------------------------------------------------------------
@@ -182,16 +190,20 @@ class MavlinkVehicle:
                 and (arm is None or arm.state == "failed")):
             self.arm(True)   # once: a vehicle disarmed later (failsafe, pilot) stays disarmed
         cmd = link.commands.get(name)
-        if link.mode != MODES[mode]:
+        surfaced = (name == "surface" and cmd is not None and cmd.state == "accepted"
+                    and link.mode == MODES["ALT_HOLD"] and self.at_surface)
+        if link.mode != MODES[mode] and not surfaced:   # ArduSub's SURFACE hands over to ALT_HOLD at the top
             if cmd is not None and cmd.state == "accepted":
                 link.forget(name)   # the mode changed since (failsafe, pilot): ask again
             self.set_mode(mode, name=name)
         for other in ("go_to", "go_to_depth", "go_to_altitude", "surface", "hold", "stop"):
-            if other != name:
+            if other != name and not (self.cfg.motion == "guided" and mode == "GUIDED"
+                                      and other in ("go_to", "go_to_depth", "go_to_altitude", "hold")):
                 link.forget(other)
 
-    def _fly(self, kind: str, fields: tuple, mode: str) -> None:
+    def _fly(self, kind: str, fields: tuple, mode: str, holding: bool = False) -> None:
         with self.link.lock:
+            self._holding = holding
             self._setpoint = (kind, fields, MODES[mode])
             self._refresh()
 
@@ -246,10 +258,26 @@ class MavlinkVehicle:
         self._motion("go_to", "GUIDED")
         self._fly("local", (float(x), float(y), max(0.0, float(depth))), "GUIDED")
 
+    def _here(self) -> tuple[float, float] | None:
+        sp = self._setpoint
+        if sp is not None and sp[0] == "local":
+            return sp[1][0], sp[1][1]
+        x, y = self.x, self.y
+        return None if x is None or y is None else (x, y)
+
     def go_to_depth(self, depth: float) -> None:
+        if not math.isfinite(float(depth)):
+            return
         sp = self._setpoint
         if sp is not None and sp[0] == "local":
             self._fly("local", (sp[1][0], sp[1][1], max(0.0, float(depth))), "GUIDED")
+            return
+        if self.cfg.motion == "guided":   # one mode for every motion: no GUIDED/ALT_HOLD flapping
+            here = self._here()
+            if here is None:
+                return   # no position: keep what is being flown until it reads again
+            self._motion("go_to_depth", "GUIDED")
+            self._fly("local", (here[0], here[1], max(0.0, float(depth))), "GUIDED", holding=self._holding)
             return
         self._motion("go_to_depth", "ALT_HOLD")
         self._fly("z", (max(0.0, float(depth)),), "ALT_HOLD")
@@ -269,6 +297,15 @@ class MavlinkVehicle:
         self._mode_only("surface", "SURFACE")
 
     def hold(self) -> None:
+        if self.cfg.motion == "guided":
+            if self._holding and self._setpoint is not None and self.link.mode == MODES["GUIDED"]:
+                return   # holding already: GUIDED keeps the vehicle at that target
+            x, y, d = self.x, self.y, self.depth
+            if x is None or y is None or d is None:
+                return   # no position: nothing to hold on to until it reads again
+            self._motion("hold", "GUIDED")
+            self._fly("local", (x, y, d), "GUIDED", holding=True)
+            return
         self._mode_only("hold", "POSHOLD")
 
     def stop(self) -> None:
@@ -285,7 +322,7 @@ class MavlinkVehicle:
                                                          f"{act.pwm if on else act.off_pwm}")
 
     def drop_weight(self) -> None:
-        if not self._weight_dropped:
+        if not self._weight_dropped and self.cfg.drop_weight is not None:
             self._actuate("drop_weight", self.cfg.drop_weight, True, self._dropped)
 
     def _dropped(self) -> None:
@@ -302,7 +339,8 @@ class MavlinkVehicle:
                 self._payload_on = on
                 self.link._event("payload_on" if on else "payload_off",
                                  "payload " + ("on" if on else "off") + " (acknowledged)")
-        self._actuate("set_payload", self.cfg.payload, on, accepted)
+        if self.cfg.payload is not None:
+            self._actuate("set_payload", self.cfg.payload, on, accepted)
 
     def calibrate_compass(self) -> None:
         if self.compass_calibrated or self.compass_calibrating:
@@ -350,18 +388,27 @@ class MavlinkBackend:
     """A `Backend` around a `MavlinkVehicle` (what ``--backend mavlink`` builds)."""
 
     def __init__(self, connect: str, config: VehicleConfig, scenario: Mapping[str, Any] | None = None,
-                 *, link: Link | None = None, start: bool = True):
+                 *, link: Link | None = None, start: bool = True, mission: Mapping[str, Any] | None = None):
+        """`mission`: the mission parameters (a mission file's), the only source when given;
+        else the scenario's, under the vehicle config's ``mission:``.  `start`: connect and
+        wait for the vehicle now (else `start()` does, once the tree is checked)."""
         from ..sim.scenario import as_scenario
         scenario = dict(scenario or {})
-        mission: dict[str, Any] = {}
         ship = None
         waypoints: list = []
-        if scenario:
-            sc = as_scenario(scenario)
-            mission = dict(sc.mission_parameters())
+        if mission is not None:
+            mission = dict(mission)
             ship = mission.get("ship")
-            waypoints = list(sc.waypoints)
-        mission.update(config.mission)
+            waypoints = list(mission.get("waypoints") or [])
+        else:
+            mission = {}
+            if scenario:
+                sc = as_scenario(scenario)
+                mission = dict(sc.mission_parameters())
+                ship = mission.get("ship")
+                waypoints = list(sc.waypoints)
+            mission.update(config.mission)
+        self.connect, self.config = connect, config
         self.link = link or Link(connect, config)
         self.vehicle = MavlinkVehicle(self.link, mission)
         self.mission = mission
@@ -371,7 +418,17 @@ class MavlinkBackend:
         self.time_limit = scenario.get("time_limit")
         self.world = NullWorld(ship=tuple(ship) if ship else None, stand_off=mission.get("stand_off"),
                                waypoints=waypoints)
+        self.started = False
         if start:
+            self.start()
+
+    def start(self) -> None:
+        """Start the link and wait for the vehicle (see `_prepare`); a LoadError when it is not there."""
+        if self.started:
+            return
+        self.started = True
+        connect, config = self.connect, self.config
+        if True:
             self.link.start()
             if not self.link.wait_heartbeat(config.connect_timeout):
                 self.close()
@@ -380,14 +437,89 @@ class MavlinkBackend:
                                 f"{config.target_component} on {connect} within {config.connect_timeout:g} s",
                                 hint="is the vehicle on and the connection string right? (check target_system "
                                      "in --vehicle-config)", code="no-connection")
-            if config.request_streams:
-                self.request_streams()
-            self.link.wait_reading("depth", min(2.0, config.connect_timeout))  # the first telemetry
-            if not mission:
-                with self.link.lock:
-                    self.link._event("warning", "no mission parameters (target_depth, waypoints, max_depth...): "
-                                     "give --scenario NAME or a mission: block in --vehicle-config")
+            try:
+                self._prepare(connect, config)
+            except BaseException:
+                self.close()
+                raise
             self.flush_events()
+
+    def _prepare(self, connect: str, config: VehicleConfig) -> None:
+        """Before the first tick: the parameters set and verified, the ground pressure known, the
+        streams asked for and heard (heartbeat, status, depth, position), what the vehicle cannot
+        do said.  Anything wrong is a LoadError (exit 2) before anything is armed or commanded."""
+        from ...errors import LoadError
+        link = self.link
+        wrong = []
+        for name, value in config.params.items():
+            got = link.param(name, PARAM_TIMEOUT, value)
+            if got is None:
+                wrong.append(f"{name}: no answer to PARAM_SET")
+            elif not math.isclose(got, value, rel_tol=1e-6, abs_tol=1e-6):
+                wrong.append(f"{name}: set to {value:g}, reads back {got:g}")
+        if wrong:
+            raise LoadError("the vehicle's parameters are not as the vehicle config says: " + "; ".join(wrong),
+                            hint="check the names and values in --vehicle-config params: (ArduSub's full "
+                                 "parameter list is in QGroundControl or MAVProxy's `param show`)",
+                            code="vehicle-params")
+        self._check_outputs(config)
+        if config.ground_pressure is None:
+            instance = DEPTH_SOURCES[config.depth]
+            pname = f"BARO{instance}_GND_PRESS"
+            got = link.param(pname, PARAM_TIMEOUT)
+            if got is None or not 30000.0 <= got <= 120000.0:
+                raise LoadError(f"cannot read the ground pressure of the depth sensor ({pname}: "
+                                f"{'no answer' if got is None else got})", code="no-connection",
+                                hint="give ground_pressure: HPA in --vehicle-config, or depth: the sensor the "
+                                     "vehicle has")
+            sg = link.param("BARO_SPEC_GRAV", PARAM_TIMEOUT)
+            with link.lock:
+                link.ground_pressure = got / 100.0
+                if sg is not None and 0.5 <= sg <= 2.0:
+                    link.specific_gravity = sg
+        if config.request_streams:
+            self.request_streams()
+        missing = link.wait_ready(config.ready_timeout)
+        if missing:
+            raise LoadError(f"the vehicle on {connect} is not ready after {config.ready_timeout:g} s: not heard "
+                            + ", ".join(missing), code="vehicle-not-ready",
+                            hint="a vehicle without a position estimate (no GPS/DVL lock, EKF not ready) cannot "
+                                 "fly a mission; raise ready_timeout in --vehicle-config to wait longer")
+        with link.lock:
+            if config.drop_weight is None:
+                link._event("capability", "the vehicle has no drop weight (vehicle config drop_weight: none): "
+                            "DropWeight fails, and the tree's fallback (a powered ascent) is what runs")
+            if config.payload is None:
+                link._event("capability", "the vehicle has no payload output (vehicle config payload: none)")
+
+    def _check_outputs(self, config: VehicleConfig) -> None:
+        """The relays and servos of the drop weight and the payload are ones ArduSub will work:
+        a relay needs RELAY<n>_FUNCTION 1 (relay) and a pin, a servo an output no function uses
+        (SERVO<n>_FUNCTION 0, or an RC pass-through); else ArduSub refuses the command in flight
+        ("Channel 10 is already in use").  A vehicle without the parameter is not checked."""
+        from ...errors import LoadError
+        problems = []
+        for what, act in (("drop_weight", config.drop_weight), ("payload", config.payload)):
+            if act is None:
+                continue
+            if act.relay is not None:
+                fn = self.link.param(f"RELAY{act.relay + 1}_FUNCTION", PARAM_TIMEOUT)
+                pin = self.link.param(f"RELAY{act.relay + 1}_PIN", PARAM_TIMEOUT)
+                if fn is not None and int(fn) != 1:
+                    problems.append(f"{what}: relay {act.relay} is RELAY{act.relay + 1}, whose RELAY{act.relay + 1}"
+                                    f"_FUNCTION is {fn:g}, not 1 (relay)")
+                elif pin is not None and pin < 0:
+                    problems.append(f"{what}: relay {act.relay} (RELAY{act.relay + 1}) has no pin "
+                                    f"(RELAY{act.relay + 1}_PIN -1)")
+            elif act.servo is not None:
+                fn = self.link.param(f"SERVO{act.servo}_FUNCTION", PARAM_TIMEOUT)
+                if fn is not None and not (int(fn) == 0 or 51 <= int(fn) <= 66):
+                    problems.append(f"{what}: servo {act.servo} is in use (SERVO{act.servo}_FUNCTION {fn:g}); "
+                                    "ArduSub refuses DO_SET_SERVO on it")
+        if problems:
+            raise LoadError("the vehicle cannot work the outputs the vehicle config names: " + "; ".join(problems),
+                            hint="pick a free output (SERVO<n>_FUNCTION 0) or a configured relay, or say "
+                                 "drop_weight: none / payload: none", code="vehicle-outputs")
 
     def request_streams(self) -> None:
         """Ask for the telemetry the vehicle members read (MAV_CMD_SET_MESSAGE_INTERVAL), as a
