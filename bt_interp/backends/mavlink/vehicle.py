@@ -90,8 +90,9 @@ class MavlinkVehicle:
     def _motors(self) -> bool | None:
         if not self.link.link_ok:
             return None
-        if self.link.system_status == MAV_STATE_CRITICAL:
+        if self.link.system_status == MAV_STATE_CRITICAL and not self.link.leak:
             return False   # a vehicle failsafe (GCS, battery, EKF, pilot input) has the thrusters
+            # (a leak's failsafe is the leak: NoLeaks says so, as it is)
         ok = self.link.fresh("motors_ok")
         return None if ok is None else bool(ok)
 
