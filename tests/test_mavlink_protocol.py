@@ -512,3 +512,136 @@ def test_with_an_origin_positions_go_out_as_lat_lon_from_that_origin():
     server.handle(target)
     assert server.sim.vehicle.goal == (pytest.approx(111.0, abs=0.01), pytest.approx(-76.0, abs=0.01))
     assert server.sim.vehicle.v_target == 4.0
+
+
+# ---- issue 29 item 0 / issue 25: a reading that is not a number is no reading -----------------------
+def test_depth_comes_from_the_pressure_sensor_not_from_an_altitude_that_depends_on_home():
+    # ArduPilot's default home is 584 m above sea level: relative_alt read +583.8 m at the surface
+    link, v, fake, cap, wall = make()
+    link.feed(fake.pack(D.MAVLink_global_position_int_message(1100, 0, 0, 584000, 583800, 0, 0, 0, 0))
+              + fake.pack(D.MAVLink_vfr_hud_message(0, 0, 0, 0, 583.8, 0))
+              + fake.pack(D.MAVLink_scaled_pressure2_message(1100, GROUND + 7.5 * HPA_PER_M, 0, 1500)))
+    assert v.depth == pytest.approx(7.5, abs=1e-3) and not v.at_surface
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(1200, GROUND - 3.0, 0, 1500)))   # above the water
+    assert v.depth == 0.0 and v.at_surface
+    link.specific_gravity = 1.025                                                            # sea water
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(1300, GROUND + 1.025 * 10 * HPA_PER_M, 0, 1500)))
+    assert v.depth == pytest.approx(10.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), -5.0, 2e6])
+def test_a_non_finite_or_impossible_pressure_is_no_depth_and_not_the_surface(bad):
+    link, v, fake, cap, wall = make()
+    link.feed(fake.pack(D.MAVLink_vfr_hud_message(float("nan"), float("nan"), 0, 0, float("nan"), 0))
+              + fake.pack(D.MAVLink_scaled_pressure2_message(1100, bad, 0, 1500)))
+    assert v.depth is None and v.at_surface is False and v.speed is None
+
+
+def test_non_finite_telemetry_fields_are_missing_readings():
+    link, v, fake, cap, wall = make({"origin": {"lat": 47.0, "lon": 8.0}})
+    nan, inf = float("nan"), float("inf")
+    link.feed(fake.pack(D.MAVLink_attitude_message(1100, 0, 0, nan, 0, 0, 0))
+              + fake.pack(D.MAVLink_global_position_int_message(1100, 0, 0, 0, 0, 0, 0, 0, 0))   # 0, 0: no fix
+              + fake.pack(D.MAVLink_rangefinder_message(inf, 0))
+              + fake.pack(D.MAVLink_sys_status_message(0, 0, 0, 0, 16000, -1, 120, 0, 0, 0, 0, 0, 0, 0, 0, 0)))
+    assert (v.heading, v.x, v.y, v.battery) == (None, None, None, None)
+    assert v.distance_to(0.0, 0.0) == math.inf
+    link2, v2, fake2, _, _ = make()
+    link2.feed(fake2.pack(D.MAVLink_local_position_ned_message(1100, nan, 3.0, 1.0, 0, 0, 0)))
+    assert (v2.x, v2.y) == (None, None)
+
+
+def test_the_vehicle_clock_is_checked_for_jumps():
+    link, v, fake, cap, wall = make()
+    wall.t += 1.0
+    link.feed(fake.telemetry(2000))
+    t = link.now()
+    wall.t += 0.1
+    link.feed(fake.telemetry(2000 + 10 ** 9))            # 10^9 ms (11.6 days) in 0.1 s of wall time
+    assert link.now() - t < 5.0                           # not elapsed time: no Timeout fires on it
+    assert [e[2] for e in link.events if e[1] == "clock_jump"] == [
+        "the vehicle's clock jumped 1e+06 s ahead: taken as a jump, not as elapsed time"]
+    wall.t += 0.1
+    link.feed(fake.telemetry(2100 + 10 ** 9))             # and it goes on from there at the vehicle's rate
+    assert link.now() - t == pytest.approx(0.1 + 0.1, abs=0.05)
+
+
+def test_a_command_that_stays_in_progress_past_its_budget_fails():
+    link, v, fake, cap, wall = make({"command_budget": 10.0, "drop_weight": {"servo": 12, "pwm": 1900}})
+    v.drop_weight()
+    for _ in range(12):                                   # IN_PROGRESS every second, forever
+        wall.t += 1.0
+        link.feed(fake.ack(183, 5))
+    assert not v.weight_dropped
+    assert v.command_failure("drop_weight") == "still IN_PROGRESS after 10 s (command_budget)"
+    assert link.stats.failed_commands == ["drop_weight: servo 12 pwm 1900"]
+
+
+def test_a_statustext_flood_becomes_a_bounded_number_of_events():
+    link, v, fake, cap, wall = make()
+    link.events.clear()
+    burst = b"".join(fake.text(f"PreArm: noise {i}", 4) for i in range(20000))
+    link.feed(burst)
+    texts = [e for e in link.events if e[1] == "statustext"]
+    assert len(texts) == 8                                # one window's worth
+    for ms in range(2000, 62000, 1000):                   # a minute of the same text every vehicle second
+        link.feed(fake.telemetry(ms) + fake.text("EKF3 IMU0 MAG0 in-flight yaw alignment complete"))
+    shown = [e[2] for e in link.events if e[1] == "statustext"][8:]
+    # the window is full until vehicle second 10: 19,992 of the burst and 9 repeats not shown, then said
+    assert shown[0] == "EKF3 IMU0 MAG0 in-flight yaw alignment complete (20001 more STATUSTEXT(s) not shown)"
+    assert len(shown) == 2 and shown[1].startswith("EKF3 IMU0 MAG0 in-flight yaw alignment complete (")
+
+
+def test_operator_messages_come_from_any_ground_station_but_only_the_vehicle_reports_a_leak():
+    link, v, fake, cap, wall = make()
+    console = FakeVehicle(system=254)                     # `btrun send`, routed by the autopilot
+    link.feed(console.text('BT {"k":"go","c":"wifi"}') + console.text("Leak Detected", 2))
+    assert [m.kind for m in v.messages()] == ["go"] and not v.leak
+    assert [e[2] for e in link.events if e[1] == "operator"] == ["operator message 'go' from system 254"]
+    link.feed(fake.text("Leak Detected", 2))
+    assert v.leak
+
+
+def test_a_vehicle_failsafe_fails_the_actuator_check_and_is_an_event():
+    link, v, fake, cap, wall = make()
+    assert v.actuator_ok is True
+    link.feed(fake.pack(D.MAVLink_heartbeat_message(12, 3, 129, MODES["SURFACE"], 5, 3)))   # MAV_STATE_CRITICAL
+    assert v.actuator_ok is False and v.prop_ok is False
+    assert "failsafe" in [e[1] for e in link.events]
+    link.feed(fake.heartbeat("ALT_HOLD", armed=True))
+    assert v.actuator_ok is True and "failsafe_cleared" in [e[1] for e in link.events]
+
+
+def test_a_vehicle_without_a_drop_weight_fails_the_drop_cleanly_and_sends_nothing():
+    from bt_interp.runner import make_registry
+    link, v, fake, cap, wall = make({"drop_weight": "none"})
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><DropWeight/></BehaviorTree></root>',
+                 registry=make_registry(), backend=v, clock=ManualClock())
+    statuses = [tree.tick().value for _ in range(2)]
+    assert statuses == ["RUNNING", "FAILURE"] and not v.weight_dropped
+    assert v.command_failure("drop_weight") == "the vehicle has no drop weight (vehicle config drop_weight: none)"
+    assert commands(cap.take()) == []
+
+
+def test_surface_is_not_asked_again_when_ardusub_hands_over_to_alt_hold_at_the_top():
+    link, v, fake, cap, wall = make()
+    link.feed(fake.heartbeat("MANUAL", armed=True))
+    v.surface()
+    (mode,) = commands(cap.take(), 176)
+    link.feed(fake.ack(176))
+    link.feed(fake.heartbeat("SURFACE", armed=True))
+    link.feed(fake.heartbeat("ALT_HOLD", armed=True) + fake.telemetry(1200, depth=0.2))   # ArduSub at the top
+    v.surface()
+    assert commands(cap.take(), 176) == []                 # no SURFACE / ALT_HOLD flapping
+
+
+def test_guided_motion_holds_and_changes_depth_without_changing_mode():
+    link, v, fake, cap, wall = make({"motion": "guided"})
+    link.feed(fake.heartbeat("GUIDED", armed=True))
+    v.hold()
+    v.go_to_depth(4.0)
+    msgs = cap.take()
+    assert commands(msgs, 176) == []                       # GUIDED already: no mode change at all
+    targets = [(m.x, m.y, m.z) for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert targets[0] == pytest.approx((10.0, -3.0, 5.0), abs=1e-3)     # hold: where it is
+    assert targets[-1] == pytest.approx((10.0, -3.0, 4.0), abs=1e-3)    # then 4 m down, same place

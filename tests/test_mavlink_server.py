@@ -300,3 +300,95 @@ def test_asking_for_streams_or_parameters_does_not_start_the_world():
     assert not server.started
     command(server, pipe, gcs, 176, 1, MODES["POSHOLD"])
     assert server.started
+
+
+# ---- issue 25: bad commands are refused, never fatal; an idle peer cannot hold the link --------
+@pytest.mark.parametrize("params", [
+    (1, float("nan")),                       # DO_SET_MODE, mode NaN (ArduSub SITL dies of it: SIGFPE)
+    (float("inf"), 2),
+    (1, 2, 0, 0, float("-inf")),
+    (float("nan"),) * 7,
+])
+def test_a_command_with_non_finite_parameters_is_denied_and_the_vehicle_lives_on(params):
+    server, pipe, wall, logs, gcs = make()
+    for cmd in (176, 400, 181, 183, 511, 512, 42424):
+        assert command(server, pipe, gcs, cmd, *params) == 2                  # DENIED: invalid parameters
+    assert not server.armed and server.mode == MODES["MANUAL"] and not server.started
+    assert command(server, pipe, gcs, 176, 1, MODES["ALT_HOLD"]) == 0       # still answering
+    assert server.mode == MODES["ALT_HOLD"]
+
+
+def test_a_non_finite_position_target_is_no_target():
+    server, pipe, wall, logs, gcs = make()
+    command(server, pipe, gcs, 400, 1)
+    command(server, pipe, gcs, 176, 1, MODES["GUIDED"])
+    v = server.sim.vehicle
+    before = (v.h_mode, v.goal)
+    for x, z in ((float("nan"), 5.0), (10.0, float("inf"))):
+        send(server, pipe, gcs, D.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0b110111111000, x, 3,
+                                                                                 z, 0, 0, 0, 0, 0, 0, 0, 0))
+    send(server, pipe, gcs, D.MAVLink_set_position_target_global_int_message(0, 1, 1, 6, 0b110111111000, 0, 0,
+                                                                             float("nan"), 0, 0, 0, 0, 0, 0, 0, 0))
+    assert (v.h_mode, v.goal) == before
+    server.step()                                                             # and the world goes on
+    assert server.sim.time > 0
+
+
+def test_an_idle_tcp_peer_is_dropped_for_a_waiting_ground_station():
+    import socket
+    import time
+
+    from bt_interp.backends.mavlink.transport import TcpServer
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = TcpServer(f"tcpin:127.0.0.1:{port}")
+    server.IDLE_PEER = 0.3
+    idle = socket.create_connection(("127.0.0.1", port))
+    try:
+        assert server.recv() == b"" and server.peers_seen == 1              # the idle one has the link
+        gcs = socket.create_connection(("127.0.0.1", port))
+        hb = D.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(D.MAVLink(None, srcSystem=255, srcComponent=190))
+        gcs.sendall(hb)
+        deadline = time.monotonic() + 10
+        got = b""
+        while not got and time.monotonic() < deadline:                      # bounded: 10 s at most
+            got = server.recv()
+            time.sleep(0.05)
+        assert got == hb and server.peers_seen == 2 and server.peers_dropped == 1
+        idle.settimeout(5)
+        assert idle.recv(10) == b""                                          # closed on the idle one
+        server.write(b"\xfd")                                                # and the GCS hears us
+        gcs.settimeout(5)
+        assert gcs.recv(1) == b"\xfd"
+        gcs.close()
+    finally:
+        idle.close()
+        server.close()
+
+
+def test_a_busy_peer_is_not_dropped_while_it_talks():
+    import socket
+    import time
+
+    from bt_interp.backends.mavlink.transport import TcpServer
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = TcpServer(f"tcpin:127.0.0.1:{port}")
+    server.IDLE_PEER = 0.3
+    first = socket.create_connection(("127.0.0.1", port))
+    second = None
+    try:
+        server.recv()
+        second = socket.create_connection(("127.0.0.1", port))
+        for _ in range(12):                       # the first peer keeps talking for about 1 s
+            first.sendall(b"x")
+            time.sleep(0.08)
+            server.recv()
+        assert server.peers_seen == 1 and server.peers_dropped == 0
+    finally:
+        first.close()
+        if second is not None:
+            second.close()
+        server.close()

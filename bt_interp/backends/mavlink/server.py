@@ -378,17 +378,19 @@ class SimServer:
             self.send(self.d.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0,
                                                            getattr(m, "mission_type", 0)))
             return
+        if t == "COMMAND_LONG" and not all(math.isfinite(p) for p in (m.param1, m.param2, m.param3, m.param4,
+                                                                       m.param5, m.param6, m.param7)):
+            self.stats["commands"] += 1   # invalid parameters: refused (DENIED), never acted on
+            self.send(self.d.MAVLink_command_ack_message(m.command, RESULT_DENIED, 0, 0, m.get_srcSystem(),
+                                                         m.get_srcComponent()))
+            return
         if not self.started and (t == "SET_MODE" or (t == "COMMAND_LONG" and m.command in START_COMMANDS)):
             self.started = True
             self.log(f"{self.sim.time:9.1f}  [gcs] first command from system {m.get_srcSystem()}: "
                      "the simulation starts")
         if t == "COMMAND_LONG":
             self.stats["commands"] += 1
-            params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
-            if not all(math.isfinite(p) for p in params):
-                result = RESULT_DENIED   # invalid parameters: refused, never acted on
-            else:
-                result = self.command(m)
+            result = self.command(m)
             self.send(self.d.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                          m.get_srcComponent()))
         elif t == "SET_MODE":
