@@ -135,12 +135,12 @@ def _schema_diagnostics(data: Any, locate: Locator) -> list[Diagnostic]:
         elif v in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
             op = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}[v]
             msg = f"{where} must be {op} {err.validator_value}, not {err.instance!r}"
-        elif v == "anyOf" and "point" in str(err.schema.get("description", "")):
-            msg = f"{where} must be a point: [north, east] metres from home, or {{lat: .., lon: ..}}"
-            hint = "e.g. [40, -20] or {lat: -35.3632, lon: 149.1652}"
         elif v == "anyOf" and jp == ("ship",):
             msg = "ship needs x and y (metres north/east of home) or lat and lon"
             hint = "e.g. ship: {x: 0, y: 0, stand_off: 20}"
+        elif v == "anyOf" and "point" in str(err.schema.get("description", "")):
+            msg = f"{where} must be a point: [north, east] metres from home, or {{lat: .., lon: ..}}"
+            hint = "e.g. [40, -20] or {lat: -35.3632, lon: 149.1652}"
         elif v in ("minProperties", "maxProperties") and jp == ("survey",):
             msg = "survey needs exactly one of waypoints: or lawnmower:"
         else:
