@@ -322,3 +322,114 @@ def test_a_lost_ground_station_heartbeat_trips_ardusubs_failsafe_and_the_tree_ab
     assert "failsafe" in [r["kind"] for r in sim]
     statuses = [(r["name"], r["new"]) for r in recs if r.get("type") == "status"]
     assert ("ActuatorOperational", "FAILURE") in statuses and ("SetMissionAbort", "SUCCESS") in statuses
+
+
+# ---- serve-sim against ArduSub: the same requests, the same answers ------------------------------
+#: what the backend reads: both vehicles must stream it
+NEEDED = {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD",
+          "SCALED_PRESSURE2", "DISTANCE_SENSOR", "GPS_RAW_INT"}
+
+
+def ground_station_session(connect: str) -> dict:
+    """One ground station's requests (streams, versions, parameters, modes, relays, servos, arming,
+    position targets, COMMAND_INT), and what the vehicle answered: ACK results, the modes its
+    HEARTBEAT showed, the message types it streamed."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+    m = mavutil.mavlink_connection(connect, source_system=255, source_component=190)
+    seen: set[str] = set()
+    modes: list[int] = []
+    params: dict[str, float] = {}
+    last_hb = [0.0]
+
+    def pump(dur: float, want=None):
+        end = time.monotonic() + dur
+        while time.monotonic() < end:
+            if time.monotonic() - last_hb[0] > 0.3:
+                m.mav.heartbeat_send(6, 8, 0, 0, 4)
+                last_hb[0] = time.monotonic()
+            msg = m.recv_match(blocking=True, timeout=0.05)
+            if msg is None or msg.get_srcSystem() != 1:
+                continue
+            t = msg.get_type()
+            seen.add(t)
+            if t == "HEARTBEAT" and (not modes or modes[-1] != msg.custom_mode):
+                modes.append(msg.custom_mode)
+            if t == "PARAM_VALUE":
+                params[msg.param_id] = msg.param_value
+            if want is not None and want(msg):
+                return msg
+        return None
+
+    def cmd(c: int, *p: float, as_int: bool = False):
+        p = tuple(p) + (0.0,) * (7 - len(p))
+        if as_int:
+            m.mav.command_int_send(1, 1, 0, c, 0, 0, p[0], p[1], p[2], p[3], int(p[4]), int(p[5]), p[6])
+        else:
+            m.mav.command_long_send(1, 1, c, 0, *p)
+        ack = pump(5, lambda x: x.get_type() == "COMMAND_ACK" and x.command == c)
+        return None if ack is None else ack.result
+
+    try:
+        assert pump(20, lambda x: x.get_type() == "HEARTBEAT"), f"no HEARTBEAT on {connect}"
+        out: dict = {}
+        out["interval LOCAL_POSITION_NED"] = cmd(511, 32, 200000)
+        out["interval SCALED_PRESSURE2"] = cmd(511, 137, 200000)
+        out["request AUTOPILOT_VERSION"] = cmd(512, 148)
+        for name in ("FS_GCS_ENABLE", "FS_LEAK_ENABLE", "BARO2_GND_PRESS", "RELAY1_FUNCTION", "SERVO12_FUNCTION"):
+            m.mav.param_request_read_send(1, 1, name.encode(), -1)
+            pump(3, lambda x, n=name: x.get_type() == "PARAM_VALUE" and x.param_id == n)
+        out["params answered"] = sorted(params)
+        out["mode 99"] = cmd(176, 1, 99)
+        out["mode AUTO"] = cmd(176, 1, 3)
+        out["relay 0 on"] = cmd(181, 0, 1)
+        out["relay 3 on"] = cmd(181, 3, 1)
+        out["servo 10"] = cmd(183, 10, 1900)
+        out["servo 12"] = cmd(183, 12, 1900)
+        out["arm"] = cmd(400, 1)
+        out["mode ALT_HOLD"] = cmd(176, 1, 2)
+        assert pump(120, lambda x: x.get_type() == "LOCAL_POSITION_NED"), "no position estimate"
+        out["mode GUIDED"] = cmd(176, 1, 4)
+        m.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 3, 2, 1, 0, 0, 0, 0, 0, 0, 0, 0)
+        pump(2)
+        out["mode SURFACE"] = cmd(176, 1, 9)
+        pump(2)
+        out["disarm"] = cmd(400, 0)
+        out["COMMAND_INT mode MANUAL"] = cmd(176, 1, 19, as_int=True)
+        pump(3)
+        out["modes"] = modes
+        out["streamed"] = seen
+        return out
+    finally:
+        m.close()
+
+
+def test_serve_sim_answers_a_ground_station_as_ardusub_sitl_does(tmp_path, sitl):
+    from bt_interp.backends.mavlink.protocol import MODES as M
+    real = ground_station_session(sitl.main)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    served = subprocess.Popen(BTRUN + ["serve-sim", "--mavlink", f"tcpin:127.0.0.1:{port}", "--speedup", "5",
+                                       "--vehicle-config", "ardusub-sitl", "--quiet"],
+                              cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert served.stderr.readline().startswith("serving scenario")
+        ours = ground_station_session(f"tcp:127.0.0.1:{port}")
+    finally:
+        served.terminate()
+        served.wait(timeout=10)
+        served.stderr.close()
+    streamed_real, streamed_ours = real.pop("streamed"), ours.pop("streamed")
+    modes_real, modes_ours = real.pop("modes"), ours.pop("modes")
+    assert ours == real                                      # every ACK result, every parameter answered
+    assert real["mode 99"] == real["mode AUTO"] == real["relay 3 on"] == real["servo 10"] == 4    # FAILED
+    assert real["servo 12"] == real["relay 0 on"] == real["COMMAND_INT mode MANUAL"] == 0
+    # the same mode transitions: MANUAL, ALT_HOLD, GUIDED, SURFACE, ALT_HOLD (SURFACE ends itself at the
+    # top), MANUAL (by COMMAND_INT)
+    assert modes_ours == modes_real == [M["MANUAL"], M["ALT_HOLD"], M["GUIDED"], M["SURFACE"], M["ALT_HOLD"],
+                                        M["MANUAL"]], (modes_real, modes_ours)
+    # what the backend reads comes from both; serve-sim sends nothing ArduSub does not
+    assert NEEDED <= streamed_real and NEEDED <= streamed_ours
+    assert streamed_ours - streamed_real <= {"COMMAND_ACK", "PARAM_VALUE", "AUTOPILOT_VERSION"}, \
+        streamed_ours - streamed_real

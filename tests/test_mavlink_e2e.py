@@ -238,3 +238,37 @@ def test_without_mission_parameters_the_run_refuses_to_start_before_commanding_a
     assert "give --mission FILE" in proc.stderr and "Traceback" not in proc.stderr
     time.sleep(0.5)
     assert "[gcs]" not in server.text and "[armed]" not in server.text   # never heard from, never armed
+
+def test_the_vehicle_configs_parameters_are_set_and_read_back_before_flight(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("params: {FS_LEAK_ENABLE: 2, FS_GCS_TIMEOUT: 3.5}\n")
+    server = serve("nominal")
+    proc, summary, recs = fly(tmp_path, server, "nominal", "--vehicle-config", str(config), "--ticks", "5")
+    assert proc.returncode == 1 and summary["outcome"] == "tick limit", proc.stderr
+    time.sleep(0.5)
+    assert "[param] FS_LEAK_ENABLE = 2" in server.text and "[param] FS_GCS_TIMEOUT = 3.5" in server.text
+
+
+def test_a_parameter_the_vehicle_does_not_take_stops_the_run_before_anything_is_commanded(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("params: {FS_GCS_ENABLE: 9}\n")          # out of ArduSub's range: it keeps 4
+    server = serve("nominal")
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--scenario",
+                                   "nominal", "--vehicle-config", str(config)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert ("error: the vehicle's parameters are not as the vehicle config says: FS_GCS_ENABLE: set to 9, "
+            "reads back 4") in proc.stderr
+    time.sleep(0.5)
+    assert "[armed]" not in server.text and "first command" not in server.text
+
+
+def test_a_vehicle_config_naming_an_output_the_vehicle_cannot_work_stops_before_flight(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("drop_weight: {servo: 3, pwm: 1900}\n")   # a thruster's output on the served vehicle
+    server = serve("nominal")
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--scenario",
+                                   "nominal", "--vehicle-config", str(config)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "drop_weight: servo 3 is in use (SERVO3_FUNCTION 35); ArduSub refuses DO_SET_SERVO on it" in proc.stderr

@@ -130,7 +130,8 @@ def test_relays_and_servos_follow_the_mapping_file():
     v = server.sim.vehicle
     assert command(server, pipe, gcs, 181, 0, 1) == 4 and not v.payload_on   # an unconfigured relay: FAILED
     assert command(server, pipe, gcs, 183, 3, 1900) == 4                     # a thruster's output: FAILED
-    assert command(server, pipe, gcs, 183, 10, 1900) == 0 and not v.weight_dropped   # a free output
+    assert command(server, pipe, gcs, 183, 10, 1900) == 4                    # the camera mount: FAILED
+    assert command(server, pipe, gcs, 183, 11, 1900) == 0 and not v.weight_dropped   # a free output
     command(server, pipe, gcs, 181, 3, 1)
     assert v.payload_on
     command(server, pipe, gcs, 183, 9, 1100)

@@ -59,6 +59,8 @@ STREAMS = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "ATTITUDE": 
 GROUND_PRESSURE = 1013.25   # hPa at the surface (BARO2_GND_PRESS, in Pa, says it)
 HPA_PER_METRE = 1000.0 * 9.80665 / 100.0   # fresh water (BARO_SPEC_GRAV 1)
 RESULT_FAILED = 4
+SURFACE_TOP = 0.05   # m: SURFACE has reached the top (ArduSub then switches to ALT_HOLD)
+SURFACE_DWELL = 1.0  # vehicle s in SURFACE before that: a HEARTBEAT shows it (as ArduSub SITL's do)
 SENSORS = MAV_SYS_STATUS_SENSOR_WATER | MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 REFUSED_MODES = ("AUTO", "CIRCLE", "MOTOR_DETECT")
 #: FS_GCS_ENABLE values (ArduSub/defines.h) -> what the failsafe does
@@ -101,6 +103,8 @@ class SimServer:
             self.params[f"RELAY{n + 1}_PIN"] = float(13 + n) if n in relays else -1.0
         for n in range(1, 17):
             self.params[f"SERVO{n}_FUNCTION"] = float(32 + n) if n <= 8 else 0.0
+        self.params["SERVO9_FUNCTION"] = 59.0    # as ArduPilot's sub.parm: RCIN9 pass-through (usable)
+        self.params["SERVO10_FUNCTION"] = 7.0    # the camera mount's tilt: "Channel 10 is already in use"
         self.link_loss = link_loss
         self.log = log
         self.wall = wall
@@ -111,6 +115,7 @@ class SimServer:
         self.mav = self.d.MAVLink(self.transport, srcSystem=1, srcComponent=1)
         self.mav.robust_parsing = True
         self.mode = MODES["MANUAL"]
+        self.mode_since = 0.0
         self.armed = False
         self.intervals = dict(STREAMS)
         self.next_send = {name: 0.0 for name in STREAMS}
@@ -201,6 +206,7 @@ class SimServer:
         sim.step()
         t = sim.time
         self.check_failsafe()
+        self.surfaced()
         if v.compass_calibrated and not self._was_calibrated:
             self.send(self.d.MAVLink_mag_cal_report_message(0, 1, MAG_CAL_SUCCESS, 1, 0.5, 0, 0, 0, 1, 1, 1,
                                                             0, 0, 0, 1.0, 0, 0, 1.0))
@@ -208,7 +214,7 @@ class SimServer:
         if v._leak and t - self.last_leak_text >= 20.0:
             if self.last_leak_text == -math.inf and self.params["FS_LEAK_ENABLE"] == 2 and self.armed \
                     and self.mode != MODES["SURFACE"]:
-                self.mode = MODES["SURFACE"]   # FS_LEAK_SURFACE
+                self.mode, self.mode_since = MODES["SURFACE"], t   # FS_LEAK_SURFACE
                 self.log(f"{t:9.1f}  [failsafe] leak: mode SURFACE")
                 self._apply_mode()
             self.last_leak_text = t
@@ -223,6 +229,17 @@ class SimServer:
             if interval > 0 and t >= self.next_send[name] - 1e-9:
                 self.next_send[name] = t + interval
                 self.send_named(name)
+
+    def surfaced(self) -> None:
+        """ArduSub's SURFACE mode ends itself at the top: ALT_HOLD at the surface (as measured on SITL)."""
+        if self.mode == MODES["SURFACE"] and self.armed and self.sim.vehicle._depth <= SURFACE_TOP \
+                and self.sim.time - self.mode_since >= SURFACE_DWELL:
+            self.mode = MODES["ALT_HOLD"]
+            self.althold_depth = 0.0
+            self.mode_since = self.sim.time
+            self.log(f"{self.sim.time:9.1f}  [mode] ALT_HOLD (surfaced)")
+            self._apply_mode()
+            self.send_named("HEARTBEAT")
 
     def check_failsafe(self) -> None:
         if self.gcs_seen_vt is None or self.gcs_seen_wall is None or self.gcs_failsafe == "OFF":
@@ -243,7 +260,7 @@ class SimServer:
             self.armed = False
             what = "disarmed"
         else:
-            self.mode = MODES[self.gcs_failsafe]
+            self.mode, self.mode_since = MODES[self.gcs_failsafe], self.sim.time
             what = f"mode {self.gcs_failsafe}"
         self.log(f"{self.sim.time:9.1f}  [failsafe] GCS heartbeat lost for {quiet:.1f} s: {what}")
         self._apply_mode()
@@ -378,6 +395,11 @@ class SimServer:
             self.send(self.d.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0,
                                                            getattr(m, "mission_type", 0)))
             return
+        if t == "COMMAND_INT":   # as ArduPilot: the same command, x/y/z in param5-7, its own ACK
+            cl = self.d.MAVLink_command_long_message(m.target_system, m.target_component, m.command, 0, m.param1,
+                                                     m.param2, m.param3, m.param4, float(m.x), float(m.y), m.z)
+            cl._header = m._header   # who sent it: the ACK goes back to them
+            m, t = cl, "COMMAND_LONG"
         if t == "COMMAND_LONG" and not all(math.isfinite(p) for p in (m.param1, m.param2, m.param3, m.param4,
                                                                        m.param5, m.param6, m.param7)):
             self.stats["commands"] += 1   # invalid parameters: refused (DENIED), never acted on
@@ -437,7 +459,8 @@ class SimServer:
             return RESULT_ACCEPTED
         if c == CMD_DO_SET_SERVO:
             inst, pwm = int(m.param1), m.param2
-            if not 1 <= inst <= 16 or self.params[f"SERVO{inst}_FUNCTION"] != 0.0:
+            fn = self.params.get(f"SERVO{inst}_FUNCTION") if 1 <= inst <= 16 else None
+            if fn is None or not (fn == 0.0 or 51.0 <= fn <= 66.0):
                 return RESULT_FAILED   # as ArduSub: "ServoRelayEvent: Channel N is already in use"
             pay, drop = self.cfg.payload, self.cfg.drop_weight
             if pay is not None and pay.servo == inst:
@@ -480,6 +503,7 @@ class SimServer:
             return RESULT_FAILED   # needs a rangefinder reading, as ArduSub's does
         if number != self.mode:
             self.mode = number
+            self.mode_since = self.sim.time
             self.althold_depth = self.sim.vehicle._depth
             self.log(f"{self.sim.time:9.1f}  [mode] {name}")
             self._apply_mode()
