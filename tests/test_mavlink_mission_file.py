@@ -187,3 +187,13 @@ def test_btrun_send_refuses_bad_input_with_exit_2(args, message):
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 2, result.output
     assert message in result.output and "Traceback" not in result.output
+
+
+def test_the_mission_file_in_docs_mavlink_md_is_valid(tmp_path):
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "mavlink.md").read_text(encoding="utf-8")
+    marker = "<!-- mission.yaml: tests/test_mavlink_mission_file.py loads this block -->\n```text\n"
+    block = doc[doc.index(marker) + len(marker):].split("```", 1)[0]
+    m = loads_mission(block)
+    assert m.parameters()["waypoints"] == [(20.0, 10.0), (20.0, 25.0)] and m.stand_off == 8.0
+    assert m.parameters()["bottom_lock_required"] is False
