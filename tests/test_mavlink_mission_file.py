@@ -142,11 +142,13 @@ class FakeAutopilot:
         conn.settimeout(0.1)
         end = time.monotonic() + 10
         while time.monotonic() < end:
-            conn.sendall(self.d.MAVLink_heartbeat_message(12, 3, 81, 19, 3, 3).pack(mav))
             try:
+                conn.sendall(self.d.MAVLink_heartbeat_message(12, 3, 81, 19, 3, 3).pack(mav))
                 data = conn.recv(4096)
             except socket.timeout:
                 continue
+            except OSError:   # the client has gone (a reset is how it may go)
+                break
             if not data:
                 break
             for m in parser.parse_buffer(data) or []:
