@@ -299,7 +299,7 @@ def test_malformed_bytes_are_counted_and_ignored():
     frame[-1] ^= 0xFF                                  # bad CRC: a 40 m depth that must not be believed
     link.feed(bytes(frame))
     assert link.stats.bad >= 1 and v.depth == pytest.approx(5.0, abs=1e-4)
-    link.feed(fake.telemetry(1200, depth=6.0))
+    link.feed(fake.telemetry(2000, depth=6.0))
     assert v.depth == pytest.approx(6.0, abs=1e-4)
 
 
@@ -520,12 +520,12 @@ def test_depth_comes_from_the_pressure_sensor_not_from_an_altitude_that_depends_
     link, v, fake, cap, wall = make()
     link.feed(fake.pack(D.MAVLink_global_position_int_message(1100, 0, 0, 584000, 583800, 0, 0, 0, 0))
               + fake.pack(D.MAVLink_vfr_hud_message(0, 0, 0, 0, 583.8, 0))
-              + fake.pack(D.MAVLink_scaled_pressure2_message(1100, GROUND + 7.5 * HPA_PER_M, 0, 1500)))
+              + fake.pack(D.MAVLink_scaled_pressure2_message(2000, GROUND + 7.5 * HPA_PER_M, 0, 1500)))
     assert v.depth == pytest.approx(7.5, abs=1e-3) and not v.at_surface
-    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(1200, GROUND - 3.0, 0, 1500)))   # above the water
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(3000, GROUND - 3.0, 0, 1500)))   # above the water
     assert v.depth == 0.0 and v.at_surface
     link.specific_gravity = 1.025                                                            # sea water
-    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(1300, GROUND + 1.025 * 10 * HPA_PER_M, 0, 1500)))
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(4000, GROUND + 1.025 * 10 * HPA_PER_M, 0, 1500)))
     assert v.depth == pytest.approx(10.0, abs=1e-3)
 
 
@@ -630,7 +630,7 @@ def test_surface_is_not_asked_again_when_ardusub_hands_over_to_alt_hold_at_the_t
     (mode,) = commands(cap.take(), 176)
     link.feed(fake.ack(176))
     link.feed(fake.heartbeat("SURFACE", armed=True))
-    link.feed(fake.heartbeat("ALT_HOLD", armed=True) + fake.telemetry(1200, depth=0.2))   # ArduSub at the top
+    link.feed(fake.heartbeat("ALT_HOLD", armed=True) + fake.telemetry(2000, depth=0.2))   # ArduSub at the top
     v.surface()
     assert commands(cap.take(), 176) == []                 # no SURFACE / ALT_HOLD flapping
 
@@ -645,3 +645,17 @@ def test_guided_motion_holds_and_changes_depth_without_changing_mode():
     targets = [(m.x, m.y, m.z) for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
     assert targets[0] == pytest.approx((10.0, -3.0, 5.0), abs=1e-3)     # hold: where it is
     assert targets[-1] == pytest.approx((10.0, -3.0, 4.0), abs=1e-3)    # then 4 m down, same place
+
+
+def test_pressure_noise_does_not_take_a_floating_vehicle_in_and_out_of_at_surface():
+    # SITL's pressure is noisy by about 0.15 m; the vehicle floats 0.25 m deep, at_surface below 0.5 m
+    link, v, fake, cap, wall = make()
+    noise = [0.25, 0.42, 0.1, 0.55, 0.28, 0.18, 0.6, 0.3, 0.22, 0.51, 0.27]
+    surface = []
+    for i, d in enumerate(noise):
+        link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(5000 + 200 * i, GROUND + d * HPA_PER_M, 0, 1500)))
+        surface.append(v.at_surface)
+    assert all(surface[2:]), surface           # once the median has three readings: at the surface throughout
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(8000, GROUND + 4.0 * HPA_PER_M, 0, 1500)))
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(8200, GROUND + 4.0 * HPA_PER_M, 0, 1500)))
+    assert v.depth == pytest.approx(4.0, abs=1e-3)          # a real dive shows within two readings

@@ -24,7 +24,7 @@ Rules it keeps:
 * Depth is the pressure sensor's (SCALED_PRESSURE2 by default, as ArduSub's own depth):
   (press_abs - ground pressure) / (rho g), the ground pressure and the specific gravity read
   from the vehicle's BARO<n>_GND_PRESS and BARO_SPEC_GRAV, never an altitude that depends on
-  the home position.
+  the home position; the median of the readings of the last `DEPTH_MEDIAN` vehicle seconds.
 * The vehicle clock is checked for jumps: a time stamp far ahead of what the wall clock
   allows is a jump, absorbed (an event says so), not elapsed time.
 * STATUSTEXTs become events at a bounded rate: a repeated text at most once per
@@ -34,7 +34,9 @@ Rules it keeps:
 
 from __future__ import annotations
 
+import collections
 import math
+import statistics
 import threading
 import time
 from dataclasses import dataclass, field
@@ -55,6 +57,7 @@ STATUSTEXT_WINDOW = 10.0   # vehicle s
 STATUSTEXT_BURST = 8       # texts shown per window at most
 GRAVITY = 9.80665
 MAX_DEPTH_READING = 11000.0   # m: deeper than the deepest ocean is no reading
+DEPTH_MEDIAN = 0.6   # vehicle s of pressure readings the depth is the median of
 TIMED = ("ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "DISTANCE_SENSOR", "SYSTEM_TIME",
          "SCALED_PRESSURE", "SCALED_PRESSURE2")
 
@@ -125,6 +128,7 @@ class Link:
         self.params: dict[str, float] = {}      # PARAM_VALUEs heard
         self.ground_pressure: float | None = config.ground_pressure   # hPa
         self.specific_gravity = 1.0
+        self._depths: collections.deque[tuple[float, float]] = collections.deque()
         self._st_last: dict[str, float] = {}
         self._st_window = -math.inf
         self._st_count = 0
@@ -542,11 +546,18 @@ class Link:
         if DEPTH_SOURCES[self.cfg.depth] != instance:
             return
         p, p0 = finite(m.press_abs, 1.0, 1e6), self.ground_pressure
-        if p is None or p0 is None:
+        depth = None if p is None or p0 is None else (p - p0) * 100.0 / (1000.0 * self.specific_gravity * GRAVITY)
+        if depth is None or depth > MAX_DEPTH_READING:
+            self._depths.clear()   # a missing reading is missing: no median over it
             self._put("depth", None)
             return
-        depth = (p - p0) * 100.0 / (1000.0 * self.specific_gravity * GRAVITY)
-        self._put("depth", max(0.0, depth) if depth <= MAX_DEPTH_READING else None)
+        # the median of the last DEPTH_MEDIAN vehicle s: a sensor's noise (SITL's is +-0.15 m) does not
+        # take a floating vehicle in and out of `at_surface`
+        now = self.now()
+        self._depths.append((now, max(0.0, depth)))
+        while len(self._depths) > 64 or self._depths[0][0] < now - DEPTH_MEDIAN:
+            self._depths.popleft()
+        self._put("depth", statistics.median(d for _, d in self._depths))
 
     def _on_scaled_pressure(self, m) -> None:
         self._pressure(m, 1)

@@ -304,6 +304,8 @@ class MavlinkVehicle:
             x, y, d = self.x, self.y, self.depth
             if x is None or y is None or d is None:
                 return   # no position: nothing to hold on to until it reads again
+            if self.at_surface:
+                d = 0.0   # holding at the surface is holding at the top, not just under it
             self._motion("hold", "GUIDED")
             self._fly("local", (x, y, d), "GUIDED", holding=True)
             return
