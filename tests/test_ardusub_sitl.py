@@ -249,7 +249,8 @@ def test_the_papers_tree_finalises_at_the_true_position_with_operator_go_and_con
     assert (s["outcome"], result["code"]) == ("mission finalised", 0), result["stderr"][-3000:]
     sim = [r for r in recs if r.get("type") == "sim"]
     kinds = [r["kind"] for r in sim]
-    assert "operator" in kinds and kinds.count("leak") == 0 and "command_failed" not in kinds
+    assert "operator" in kinds and kinds.count("leak") == 0, kinds
+    assert "command_failed" not in kinds, [r["detail"] for r in sim if r["kind"] == "command_failed"]
     assert [r["detail"] for r in sim if r["kind"] == "operator"] == [
         "operator message 'go' from system 254", "operator message 'continue' from system 254"]
     # the vehicle's own position (GLOBAL_POSITION_INT, heard on another link) is where the mission ended:
@@ -388,6 +389,7 @@ def ground_station_session(connect: str) -> dict:
         out["servo 12"] = cmd(183, 12, 1900)
         out["arm"] = cmd(400, 1)
         out["mode ALT_HOLD"] = cmd(176, 1, 2)
+        pump(1.0)                      # a HEARTBEAT or more in each mode
         assert pump(120, lambda x: x.get_type() == "LOCAL_POSITION_NED"), "no position estimate"
         out["mode GUIDED"] = cmd(176, 1, 4)
         m.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 3, 2, 1, 0, 0, 0, 0, 0, 0, 0, 0)
