@@ -179,6 +179,8 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
         sim = True
     if (connect or vehicle_config) and backend != "mavlink":
         raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
+    if mission and not (sim or backend):
+        raise click.UsageError("--mission goes with --sim or --backend (without a vehicle nothing reads it)")
     attach = None
     if groot_port is not None or log_file:
         from .groot.cli import Attachments

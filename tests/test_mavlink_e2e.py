@@ -148,8 +148,8 @@ def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve,
 
 def test_lost_link_fires_the_vehicle_failsafe_and_the_tree_safety_branch(tmp_path, serve):
     config = tmp_path / "vehicle.yaml"
-    config.write_text("link_timeout: 0.5\ncommand_timeout: 1.0\ncommand_retries: 8\n")
-    server = serve("nominal", "--link-loss", "300:400")
+    config.write_text("link_timeout: 1.0\ncommand_timeout: 1.0\ncommand_retries: 8\n")
+    server = serve("nominal", "--link-loss", "300:900")
     proc, summary, recs = fly(tmp_path, server, "nominal", "--vehicle-config", str(config))
     assert summary["outcome"] == "aborted and surfaced", proc.stdout
     assert summary["summary"]["link_losses"] == 1 and summary["summary"]["weight_dropped"]

@@ -79,6 +79,11 @@ def test_with_sim_the_mission_file_replaces_the_scenarios_mission(tmp_path):
     assert result.outcome == "mission finalised" and result.summary["waypoints_reached"] >= 2
 
 
+def test_a_mission_file_without_a_vehicle_is_a_usage_error(tmp_path):
+    result = CliRunner().invoke(main, [TREE, "--mission", str(write(tmp_path, GOOD))])
+    assert result.exit_code == 2 and "--mission goes with --sim or --backend" in result.output, result.output
+
+
 def test_a_missing_mission_file_is_a_clear_error(tmp_path):
     result = CliRunner().invoke(main, [TREE, "--sim", "--mission", str(tmp_path / "nope.yaml")])
     assert result.exit_code == 2 and "mission file" in result.output and "not found" in result.output

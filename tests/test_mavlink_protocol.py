@@ -659,3 +659,23 @@ def test_pressure_noise_does_not_take_a_floating_vehicle_in_and_out_of_at_surfac
     link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(8000, GROUND + 4.0 * HPA_PER_M, 0, 1500)))
     link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(8200, GROUND + 4.0 * HPA_PER_M, 0, 1500)))
     assert v.depth == pytest.approx(4.0, abs=1e-3)          # a real dive shows within two readings
+
+
+def test_a_flood_of_operator_messages_is_bounded():
+    link, v, fake, cap, wall = make()
+    console = FakeVehicle(system=254)
+    for _ in range(3):
+        link.feed(b"".join(console.text('BT {"k":"waypoints","w":[[1,2]]}') for _ in range(800)))
+        v.messages()
+    assert len(v.messages()) == 1000
+
+
+def test_a_chunked_statustext_that_never_ends_is_dropped_not_gathered_for_ever():
+    link, v, fake, cap, wall = make()
+    console = FakeVehicle(system=254)
+    link.feed(b"".join(console.text("x" * 50, 6, 7, seq) for seq in range(256)))   # chunk_seq is a byte
+    assert link.statustext._parts == {} and v.messages() == ()
+    text = 'BT {"k":"go","c":"wifi","d":{"note":"' + "y" * 60 + '"}}'
+    from bt_interp.backends.mavlink.protocol import chunks
+    link.feed(b"".join(console.text(part, 6, 8, seq) for seq, part in enumerate(chunks(text))))
+    assert [m.kind for m in v.messages()] == ["go"]           # and the next one is heard whole

@@ -81,6 +81,7 @@ MASK_Z_ONLY = MASK_POSITION_ONLY | 1 | 2
 LEAK_TEXT = "Leak Detected"
 OPERATOR_PREFIX = "BT "
 STATUSTEXT_LEN = 50
+MAX_CHUNKS = 64   # chunks of one STATUSTEXT at most (3,200 characters)
 
 EARTH_RADIUS = 6378137.0  # m, WGS-84 equatorial (as ArduPilot's Location uses)
 
@@ -164,6 +165,9 @@ class StatustextAssembler:
                 self._parts.pop(key, None)
                 return None
         parts.append(text)
+        if len(parts) > MAX_CHUNKS:   # a text that never ends: dropped, not gathered for ever
+            self._parts.pop(key, None)
+            return None
         if len(text) < STATUSTEXT_LEN:
             self._parts.pop(key, None)
             return "".join(parts)

@@ -41,6 +41,7 @@ SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and when
 STREAM_RATES = {"ATTITUDE": 10.0, "GLOBAL_POSITION_INT": 10.0, "LOCAL_POSITION_NED": 10.0, "DISTANCE_SENSOR": 10.0,
                 "VFR_HUD": 5.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "SCALED_PRESSURE2": 5.0}
 PARAM_TIMEOUT = 5.0   # wall s for the vehicle to answer a parameter read or set
+MAX_WAITING = 1000    # operator messages (or proposals) waiting for the tree, at most
 
 
 class MavlinkVehicle:
@@ -159,7 +160,9 @@ class MavlinkVehicle:
             msg = Message(kind=op["kind"], time_sent=float(op["time_sent"] if op["time_sent"] is not None else t_recv),
                           time_received=t_recv, channel=op["channel"], waypoints=op["waypoints"],
                           data=op["data"])
-            (self._proposals if msg.channel == "autonomy" else self._messages).append(msg)
+            queue = self._proposals if msg.channel == "autonomy" else self._messages
+            if len(queue) < MAX_WAITING:   # a flood of operator messages is bounded: the rest are dropped
+                queue.append(msg)
 
     def messages(self) -> tuple[Message, ...]:
         self._drain()
