@@ -64,6 +64,13 @@ class NodeType:
     source: str = ""
     #: a safety check (a condition whose failure must stop the mission): `btrun validate --safety`
     safety: bool = False
+    #: `btrun verify` contracts (bt_interp.verify): the blackboard entry an abort latch lives in (an
+    #: action that sets it True when ticked; a condition that returns FAILURE once it is True), the
+    #: action an abort must reach (surfacing), and the statuses an action can return ("RUNNING" alone:
+    #: it never finishes); empty: what its kind allows
+    latch: str = ""
+    abort_goal: bool = False
+    outcomes: tuple[str, ...] = ()
 
     @property
     def children_text(self) -> str:
@@ -241,6 +248,25 @@ class Registry:
                 hint="return True/False from a plain function, or register it with registry.action()")
         nt = self._register_callable(name, fn, "Condition", description, replace)
         nt.safety = bool(safety)
+        return nt
+
+    def contract(self, name: str, *, latch: str = "", abort_goal: bool = False,
+                 outcomes: tuple[str, ...] = ()) -> NodeType:
+        """Declare what `btrun verify` may assume of the registered leaf `name` (docs/verify.md):
+        `latch="@key"` (an action: ticking it latches the abort in that entry; a condition: FAILURE once
+        it is latched), `abort_goal=True` (the action an abort must reach: surfacing), `outcomes` (the
+        statuses an action can return, e.g. ("RUNNING",) for one that never finishes)."""
+        nt = self._types.get(name)
+        if nt is None or nt.kind not in ("Action", "Condition"):
+            raise RegistrationError(f"contract for '{name}': no such action or condition is registered")
+        bad = [o for o in outcomes if o not in ("SUCCESS", "FAILURE", "RUNNING")]
+        if bad or (outcomes and nt.kind == "Condition"):
+            raise RegistrationError(f"contract for '{name}': outcomes {tuple(outcomes)!r} are not statuses "
+                                    f"a{'' if nt.kind == 'Action' else ' condition'} can return",
+                                    hint="outcomes of an action: a subset of SUCCESS, FAILURE, RUNNING")
+        if "RUNNING" in outcomes and not nt.is_generator and nt.fn is not None:
+            raise RegistrationError(f"contract for '{name}': a plain function action cannot return RUNNING")
+        nt.latch, nt.abort_goal, nt.outcomes = latch, bool(abort_goal), tuple(outcomes)
         return nt
 
     def _check_name(self, name: str, replace: bool, fn: Callable[..., Any] | None = None) -> None:

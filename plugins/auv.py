@@ -851,6 +851,18 @@ GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSyst
                  "MissionFinalised", "FinaliseMission")
 
 
+#: what `btrun verify` may assume of these nodes (`Registry.contract`, docs/verify.md): SetMissionAbort
+#: latches the abort that MissionNotAborted reads back, GoToSurface is what an abort must reach, and
+#: the actions that run until something else halts them never finish
+VERIFY_CONTRACTS = {
+    "SetMissionAbort": {"latch": ABORTED, "outcomes": ("SUCCESS",)},
+    "MissionNotAborted": {"latch": ABORTED},
+    "GoToSurface": {"abort_goal": True},
+    "WaitForRecovery": {"outcomes": ("RUNNING",)},
+    "ClimbToSafeDepth": {"outcomes": ("RUNNING", "FAILURE")},
+}
+
+
 def _same_source(existing, fn) -> bool:
     """The node is already registered from this very file (entry point + `--plugin plugins/auv.py`)."""
     other = getattr(existing, "fn", None)
@@ -875,6 +887,8 @@ def register(registry) -> None:
         if existing is not None and _same_source(existing, fn):
             continue
         registry.register_action(name, fn)
+    for name, contract in VERIFY_CONTRACTS.items():
+        registry.contract(name, **contract)
 
 
 __all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS"]
