@@ -675,6 +675,45 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
     click.echo(f"wrote {output}: {n} transitions of {src}")
 
 
+@main.command("verify")
+@click.argument("trees", nargs=-1, required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--property", "properties", multiple=True, metavar="NAME",
+              help="Check only this property (repeatable): a default one or one of the spec's.")
+@click.option("--spec", type=click.Path(exists=True, dir_okay=False), metavar="FILE",
+              help="A YAML file of user properties and assumptions (docs/verify.md).")
+@click.option("--trace", type=click.Path(dir_okay=False), metavar="CEX.jsonl",
+              help="Write the first counterexample as a trace (btrun replay / draw --trace read it).")
+@click.option("--format", "fmt", type=click.Choice(["text", "json", "github", "sarif"]), default="text",
+              show_default=True, help="Output format (as btrun validate).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+@click.option("--max-states", type=click.IntRange(1, 10_000_000), default=200_000, show_default=True,
+              help="Stop exploring after this many states (the verdict is then incomplete, exit 4).")
+@_include_root_option
+def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | None, trace: str | None, fmt: str,
+               plugins: tuple[str, ...], no_default_plugins: bool, max_states: int,
+               include_roots: tuple[str, ...] = ()) -> None:
+    """Prove a tree's safety properties over every possible run (docs/verify.md).
+
+    The interpreter is the model: every plugin condition is a free boolean each tick, every
+    plugin action returns any status it can; controls, decorators, scripts and halts run as they
+    do in flight. Default properties: reactive-safety, abort-latched, no-mission-after-abort,
+    abort-completes, checks-every-tick, reachable. Exit 0 every property holds, 1 a
+    counterexample (the shortest run is printed), 2 usage or load error, 4 incomplete.
+
+    \b
+    Examples:
+      btrun verify trees/auv_mission.xml
+      btrun verify trees/fragile_mission.xml --trace cex.jsonl && btrun replay cex.jsonl
+      btrun verify trees/auv_mission.xml --spec mission.verify.yaml --property leak-surfaces
+    """
+    from .verify.report import run as verify_run
+
+    sys.exit(verify_run(trees, properties=properties, spec=spec, trace=trace, fmt=fmt, plugins=plugins,
+                        default_plugins=not no_default_plugins, include_roots=include_roots,
+                        max_states=max_states, echo=click.echo))
+
+
 @main.command("draw")
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),

@@ -73,6 +73,32 @@ class NodeState:
             setattr(n, a, thaw(v))
 
 
+_PLAIN = (bool, int, float, str, type(None), Status)
+
+
+def make_snapshot(states: "list[NodeState]") -> tuple[Callable[[], Snapshot], Callable[[Snapshot], None]]:
+    """A generated (get, put) pair for a group of nodes: one flat tuple, read and written attribute
+    by attribute (snapshots are taken millions of times)."""
+    env: dict[str, Any] = {"F": freeze, "T": thaw}
+    gets: list[str] = []
+    puts: list[str] = []
+    k = 0
+    for i, st in enumerate(states):
+        env[f"n{i}"] = st.node
+        for a in ("status",) + st.attrs:
+            if not a.isidentifier():
+                raise ValueError(f"state attribute {a!r}")
+            v = st.node.__dict__.get(a, getattr(st.node, a, None))
+            plain = a == "status" or isinstance(v, _PLAIN)
+            gets.append(f"n{i}.{a}" if plain else f"F(n{i}.{a})")
+            puts.append(f"    n{i}.{a} = v[{k}]" if plain else f"    n{i}.{a} = T(v[{k}])")
+            k += 1
+    src = "def get():\n    return (" + "".join(g + ", " for g in gets) + ")\n"
+    src += "def put(v):\n" + ("\n".join(puts) if puts else "    pass") + "\n"
+    exec(src, env)  # noqa: S102 - generated from the nodes' own STATE declarations
+    return env["get"], env["put"]
+
+
 def disable_fastpath(tree: Tree) -> None:
     """The explorer ticks nodes one by one: never install the generated ticks."""
     tree._specialise_pending = False
@@ -112,12 +138,26 @@ class BlackboardState:
     def __init__(self, tree: Tree) -> None:
         self.bbs = blackboards(tree)
         self.root = tree.blackboard.root
+        self.root_index = next(i for i, bb in enumerate(self.bbs) if bb is self.root)
+        self.version = self.root.version
+        self._ver = -1
+        self._snap: Snapshot = ()
 
     def get(self) -> Snapshot:
-        return tuple((tuple(sorted((k, freeze(v)) for k, v in bb._data.items())),
+        if self.version[0] == self._ver:
+            return self._snap
+        snap = tuple((tuple(sorted((k, freeze(v)) for k, v in bb._data.items())),
                       tuple(sorted(bb._seq.items()))) for bb in self.bbs)
+        self._snap, self._ver = snap, self.version[0]
+        return snap
 
     def put(self, snap: Snapshot) -> None:
+        if self.version[0] == self._ver and (snap is self._snap or snap == self._snap):
+            return
+        self._put(snap)
+        self._snap, self._ver = snap, self.version[0]
+
+    def _put(self, snap: Snapshot) -> None:
         changed = False
         for bb, (data, seq) in zip(self.bbs, snap):
             d = bb._data

@@ -44,6 +44,7 @@ class Edge:
     status: Status
     label: tuple[Any, ...]
     trace: tuple[Any, ...]
+    post: tuple[Any, Any] | None = None   # (node snapshot, blackboard snapshot) after the tick
 
 
 @dataclass
@@ -88,7 +89,9 @@ class Explorer:
         self.root = root
         if compositional:
             for n in model.nodes:
-                if n is not root and n.children:
+                up = model.parent.get(id(n))
+                only_child = up is not None and len(up.children) == 1
+                if n is not root and n.children and not only_child:
                     adapter.stand_in_tick(n, self._interceptor(n))
         else:
             for n in model.nodes:
@@ -119,6 +122,8 @@ class Explorer:
         m = self.m
         idxs = m.subtree[id(n)]
         me = m.index[id(n)]
+        snap, put = m.snappers(idxs)
+        bbs = m.bb
         ev_static = bool(m.region_of_root.get(id(n))) or n.name in m.watched or n.node_id in m.watched
 
         def tick() -> Status:
@@ -127,8 +132,8 @@ class Explorer:
                 if ev_static:
                     m.emit(self._node_events(n, s))
                 return s
-            pre = m.snap(idxs)
-            bb = m.bb.get()
+            pre = snap()
+            bb = bbs.get()
             key = (me, pre, bb)
             summ = self.cache.get(key)
             if summ is None:
@@ -137,8 +142,8 @@ class Explorer:
                 self.hits += 1
             c = m.choices
             o = summ[c.choose(len(summ))]
-            m.put(idxs, o.state)
-            m.bb.put(o.bb)
+            put(o.state)
+            bbs.put(o.bb)
             f = c.stack[-1]
             add_events(f.label, o.label)
             f.trace.extend(o.trace)
@@ -239,7 +244,7 @@ class Explorer:
                             depth.append(depth[i] + 1)
                 else:
                     j = END
-                out.append(Edge(i, j, o.status, o.label, o.trace))
+                out.append(Edge(i, j, o.status, o.label, o.trace, (o.state, o.bb)))
                 transitions += 1
             edges.append(out)
             i += 1

@@ -209,10 +209,13 @@ class Model:
                                                      extra=("_stuck",) if li.stuck_false else ()))
             else:
                 self.states.append(adapter.NodeState(n))
-        # each node's subtree, as indices into self.nodes/self.states
+        # each node's subtree, as indices into self.nodes/self.states, and its generated snapshot
         self.subtree: dict[int, tuple[int, ...]] = {}
+        self._snappers: dict[tuple[int, ...], tuple[Any, Any]] = {}
         for n in self.nodes:
-            self.subtree[id(n)] = tuple(self.index[id(x)] for x in n.iter_nodes())
+            idxs = tuple(self.index[id(x)] for x in n.iter_nodes())
+            self.subtree[id(n)] = idxs
+            self._snappers[idxs] = adapter.make_snapshot([self.states[i] for i in idxs])
 
     # -- classification -------------------------------------------------------------
     def _find_regions(self) -> None:
@@ -322,25 +325,31 @@ class Model:
 
     # -- snapshots --------------------------------------------------------------------------
     def snap(self, idxs: tuple[int, ...]) -> tuple[Any, ...]:
-        st = self.states
-        return tuple(st[i].get() for i in idxs)
+        return self._snappers[idxs][0]()  # type: ignore[no-any-return]
 
     def put(self, idxs: tuple[int, ...], snap: tuple[Any, ...]) -> None:
-        st = self.states
-        for i, s in zip(idxs, snap):
-            st[i].put(s)
+        self._snappers[idxs][1](snap)
+
+    def snappers(self, idxs: tuple[int, ...]) -> tuple[Any, Any]:
+        return self._snappers[idxs]
+
+    def leaf_status(self, snap: tuple[Any, ...]) -> dict[int, Status]:
+        """The stored status of each oracle leaf in a whole-tree snapshot."""
+        out: dict[int, Status] = {}
+        k = 0
+        for i in self.all_idxs():
+            st = self.states[i]
+            n = st.node
+            if not n.children and n.uid in self.leaves:
+                out[n.uid] = snap[k]
+            k += 1 + len(st.attrs)
+        return out
 
     def all_idxs(self) -> tuple[int, ...]:
         return self.subtree[id(self.tree.root)]
 
     def running_leaves(self, snap: tuple[Any, ...]) -> list[LeafInfo]:
-        out = []
-        for i, s in zip(self.all_idxs(), snap):
-            n = self.nodes[i]
-            li = self.leaves.get(n.uid) if not n.children else None
-            if li is not None and s[0] is RUNNING:
-                out.append(li)
-        return out
+        return [self.leaves[u] for u, s in self.leaf_status(snap).items() if s is RUNNING]
 
     def describe(self, li: LeafInfo) -> str:
         return li.name if li.name == li.node_id else f"{li.name} ({li.node_id})"
