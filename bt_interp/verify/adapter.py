@@ -15,6 +15,7 @@ What the explorer needs from a built `Tree`:
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any, Callable, Iterable
 
 from ..blackboard import Blackboard
@@ -35,7 +36,13 @@ def freeze(v: Any) -> Any:
         return ("__set__", tuple(sorted((freeze(x) for x in v), key=repr)))
     if isinstance(v, dict):
         return ("__map__", tuple(sorted(((str(k), freeze(x)) for k, x in v.items()))))
-    return ("__obj__", type(v).__name__, repr(v))
+    if isinstance(v, deque):
+        return ("__deque__", tuple(freeze(x) for x in v))
+    try:
+        hash(v)
+    except TypeError:
+        raise TypeError(f"cannot snapshot a {type(v).__name__} value for exploration") from None
+    return v
 
 
 def thaw(v: Any) -> Any:
@@ -45,6 +52,8 @@ def thaw(v: Any) -> Any:
         return {thaw(x) for x in v[1]}
     if isinstance(v, tuple) and v and v[0] == "__map__":
         return {k: thaw(x) for k, x in v[1]}
+    if isinstance(v, tuple) and v and v[0] == "__deque__":
+        return deque(thaw(x) for x in v[1])
     return v
 
 
@@ -73,7 +82,7 @@ class NodeState:
             setattr(n, a, thaw(v))
 
 
-_PLAIN = (bool, int, float, str, type(None), Status)
+_PLAIN = (bool, int, float, str, Status)
 
 
 def make_snapshot(states: "list[NodeState]") -> tuple[Callable[[], Snapshot], Callable[[Snapshot], None]]:
@@ -135,7 +144,10 @@ def blackboards(tree: Tree) -> list[Blackboard]:
 class BlackboardState:
     """Snapshot and restore of every blackboard of a tree (entries and write counters)."""
 
-    def __init__(self, tree: Tree) -> None:
+    def __init__(self, tree: Tree, *, counters: bool = False) -> None:
+        #: the write counters (`_seq`) are state only for a tree whose nodes read them
+        #: (WasEntryUpdated, SkipUnlessUpdated, WaitValueUpdate); they grow without bound otherwise
+        self.counters = counters
         self.bbs = blackboards(tree)
         self.root = tree.blackboard.root
         self.root_index = next(i for i, bb in enumerate(self.bbs) if bb is self.root)
@@ -147,7 +159,7 @@ class BlackboardState:
         if self.version[0] == self._ver:
             return self._snap
         snap = tuple((tuple(sorted((k, freeze(v)) for k, v in bb._data.items())),
-                      tuple(sorted(bb._seq.items()))) for bb in self.bbs)
+                      tuple(sorted(bb._seq.items())) if self.counters else ()) for bb in self.bbs)
         self._snap, self._ver = snap, self.version[0]
         return snap
 
@@ -165,8 +177,9 @@ class BlackboardState:
                 changed = True
             d.clear()
             d.update((k, thaw(v)) for k, v in data)
-            bb._seq.clear()
-            bb._seq.update(seq)
+            if self.counters:
+                bb._seq.clear()
+                bb._seq.update(seq)
         if self.bbs:
             first = self.bbs[0]
             first.version[0] += 1

@@ -77,8 +77,9 @@ class Graph:
 
 class Explorer:
     def __init__(self, model: Model, *, max_states: int = 200_000, compositional: bool = True,
-                 deadline: float | None = None) -> None:
+                 deadline: float | None = None, max_depth: int | None = None) -> None:
         self.m = model
+        self.max_depth = max_depth
         self.max_states = max_states
         self.compositional = compositional
         self.deadline = deadline
@@ -229,6 +230,11 @@ class Explorer:
                 complete = False
                 break
             out: list[Edge] = []
+            if self.max_depth is not None and depth[i] >= self.max_depth:
+                complete = False
+                edges.append(out)
+                i += 1
+                continue
             for o in self.tick_outcomes(states[i]):
                 if o.status is RUNNING:
                     nxt = (o.state, o.bb)

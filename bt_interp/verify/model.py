@@ -200,7 +200,8 @@ class Model:
                 self.region_of_root.setdefault(id(root), []).append(r.index)
         for li in self.leaves.values():
             li.regions = tuple(self.region_of_root.get(id(li.node), ()))
-        self.bb = adapter.BlackboardState(tree)
+        self.bb = adapter.BlackboardState(tree, counters=any(
+            n.node_id in ("WasEntryUpdated", "SkipUnlessUpdated", "WaitValueUpdate") for n in self.nodes))
         self.states: list[adapter.NodeState] = []
         for n in self.nodes:
             li = self.leaves.get(n.uid) if not n.children else None
