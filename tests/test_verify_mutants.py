@@ -90,7 +90,7 @@ UNSAFE = {
         "auv_mission.xml", "auv_mission.xml", _move_safety_after_preparation, "checks-every-tick"),
     "latch-cleared": (
         "auv/safety.xml", "auv_mission.xml",
-        lambda t: _edit(t, "<SetMissionAbort/>", '<SetMissionAbort/>\n          <UnsetBlackboard key="@mission_aborted"/>'),
+        lambda t: _edit(t, "<SetMissionAbort/>", '<SetMissionAbort/>\n          <SetBlackboard output_key="@mission_aborted" value="false"/>'),
         "abort-latched"),
     "no-surfacing (a missing surfacing step)": (
         "auv/safety.xml", "auv_mission.xml",
