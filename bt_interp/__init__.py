@@ -34,5 +34,14 @@ __all__ = [
     "Output", "InOut", "OutputPort", "Clock", "ManualClock", "WallClock", "StatusChange", "JsonlTrace",
     "BTError", "LoadError", "BuildError", "NodeExecutionError", "RegistrationError", "ScriptError",
     "TickError", "LogicError", "PortReadError", "BadResult",
-    "Diagnostic", "Document", "NodeSpec", "TreeSpec", "SourceLoc", "__version__",
+    "Diagnostic", "Document", "NodeSpec", "TreeSpec", "SourceLoc", "__version__", "verify",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """`bt_interp.verify(...)` (`btrun verify`, docs/verify.md), imported when first used: the
+    subpackage `bt_interp.verify` is itself callable as its `verify` function."""
+    if name == "verify":
+        import importlib
+        return importlib.import_module(".verify", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,7 +10,9 @@ the user's; a violated property comes with its shortest run, re-executed on a fr
 from __future__ import annotations
 
 import os
+import sys
 import time
+import types
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -220,6 +222,15 @@ def _classification(model: Model) -> dict[str, list[str]]:
                                         for r in model.regions}),
             "mission actions": names(lambda li: li.mission)}
 
+
+class _CallableModule(types.ModuleType):
+    """`bt_interp.verify(...)` calls `bt_interp.verify.verify(...)`: the public name is both."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> VerifyResult:
+        return verify(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = ["verify", "VerifyResult", "Counterexample", "DEFAULT_PROPERTIES", "DESCRIPTIONS", "EXIT_HOLDS",
            "EXIT_VIOLATED", "EXIT_USAGE", "EXIT_INCOMPLETE", "Status"]
