@@ -65,7 +65,7 @@ class NodeType:
     #: a safety check (a condition whose failure must stop the mission): `btrun validate --safety`
     safety: bool = False
     #: `btrun verify` contracts (bt_interp.verify): the blackboard entry an abort latch lives in (an
-    #: action that sets it True when ticked; a condition that returns FAILURE once it is True), the
+    #: action that sets it True when ticked; a condition that returns FAILURE once it is True, else SUCCESS), the
     #: action an abort must reach (surfacing), and the statuses an action can return ("RUNNING" alone:
     #: it never finishes); empty: what its kind allows
     latch: str = ""
@@ -253,8 +253,8 @@ class Registry:
     def contract(self, name: str, *, latch: str = "", abort_goal: bool = False,
                  outcomes: tuple[str, ...] = ()) -> NodeType:
         """Declare what `btrun verify` may assume of the registered leaf `name` (docs/verify.md):
-        `latch="@key"` (an action: ticking it latches the abort in that entry; a condition: FAILURE once
-        it is latched), `abort_goal=True` (the action an abort must reach: surfacing), `outcomes` (the
+        `latch="@key"` (an action: ticking it latches the abort in that entry; a condition: reads it back,
+        FAILURE once it is latched, SUCCESS before), `abort_goal=True` (the action an abort must reach: surfacing), `outcomes` (the
         statuses an action can return, e.g. ("RUNNING",) for one that never finishes)."""
         nt = self._types.get(name)
         if nt is None or nt.kind not in ("Action", "Condition"):

@@ -156,7 +156,7 @@ def test_spec_properties(tmp_path: Path) -> None:
 
 def test_spec_eventually(tmp_path: Path) -> None:
     spec = tmp_path / "s.yaml"
-    spec.write_text("properties:\n  - name: checked\n    eventually: ticked(NoLeaks)\n"
+    spec.write_text("properties:\n  - name: checked\n    eventually: ticked(MissionNotAborted)\n"
                     "  - name: finalises\n    eventually: ticked(MissionFinalised)\n", encoding="utf-8")
     code, out = btrun("verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec))
     assert code == 1, out

@@ -4,7 +4,7 @@ Every node of the tree is built by the interpreter (`bt_interp.load`); only the 
 talks to the world are replaced, per instance, by *oracle* leaves:
 
 * a plugin condition answers SUCCESS or FAILURE, freely; one with a latch contract (`latch="@key"`,
-  `Registry.contract`) answers FAILURE once that entry is true;
+  `Registry.contract`) reads the latch back: FAILURE once that entry is true, SUCCESS before;
 * a plugin action answers any status of its `outcomes` contract, else SUCCESS, FAILURE or RUNNING
   (a synchronous function never RUNNING); one with a latch contract sets its entry True when ticked;
 * the tree's clock answers "the timer fired" or "not yet" each time a node reads it (Timeout, Delay,
@@ -276,8 +276,8 @@ class Model:
 
         def tick() -> Status:
             opts = options
-            if latch_read and bb.get(li.latch, False) is True:
-                opts = (FAILURE,)
+            if latch_read:
+                opts = (FAILURE,) if bb.get(li.latch, False) is True else (SUCCESS,)
             elif li.stuck_false and node._stuck:  # type: ignore[attr-defined]
                 opts = (FAILURE,)
             r = model.replay
