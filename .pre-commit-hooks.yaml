@@ -9,3 +9,13 @@
   entry: btrun validate
   language: python
   files: '\.(xml|ya?ml|btproj)$'
+# btrun verify as a second hook: proves the default safety properties of the mission trees named in
+# `args:` (e.g. `args: [trees/auv_mission.xml]`) over every run, whenever a tree file changes;
+# exit 1 with the shortest counterexample (docs/verify.md).
+- id: btrun-verify
+  name: btrun verify
+  description: Prove a mission tree's safety properties over every possible run (the trees to prove go in args)
+  entry: btrun verify
+  language: python
+  files: '\.(xml|ya?ml)$'
+  pass_filenames: false

@@ -21,6 +21,12 @@ inputs:
   args:
     description: More `btrun validate` arguments, e.g. "--plugin my_nodes.py --warnings-as-errors"
     default: ""
+  verify:
+    description: "Mission trees to prove with `btrun verify` (space-separated; empty: no proof), e.g. trees/auv_mission.xml"
+    default: ""
+  verify-args:
+    description: More `btrun verify` arguments, e.g. "--spec mission.verify.yaml --plugin my_nodes.py"
+    default: ""
   python-version:
     description: The Python that runs btrun
     default: "3.11"
@@ -46,4 +52,19 @@ runs:
           btrun validate --format sarif $BTRUN_ARGS $BTRUN_PATHS > "$BTRUN_SARIF"
         else
           btrun validate --format "$BTRUN_FORMAT" $BTRUN_ARGS $BTRUN_PATHS
+        fi
+    - name: btrun verify
+      if: ${{ inputs.verify != '' }}
+      shell: bash
+      env:
+        BTRUN_VERIFY: ${{ inputs.verify }}
+        BTRUN_VERIFY_FORMAT: ${{ inputs.format }}
+        BTRUN_VERIFY_ARGS: ${{ inputs.verify-args }}
+      run: |
+        # every default property over every run (docs/verify.md); a counterexample is exit 1, as an
+        # annotation with format github (and with sarif: the SARIF file holds validate's problems)
+        fmt="$BTRUN_VERIFY_FORMAT"
+        if [ "$fmt" = sarif ]; then fmt=github; fi
+        if [ -n "$BTRUN_VERIFY" ]; then
+          btrun verify --format "$fmt" $BTRUN_VERIFY_ARGS $BTRUN_VERIFY
         fi

@@ -51,12 +51,14 @@ def action_inputs(given: dict[str, str] | None = None) -> dict[str, str]:
     return inputs
 
 
-def run_action(cwd: Path, given: dict[str, str] | None = None) -> list[subprocess.CompletedProcess]:
-    """Run the action's own steps (not the setup-python / pip install ones: btrun is installed here)."""
+def run_action(cwd: Path, given: dict[str, str] | None = None,
+               command: str = "btrun validate") -> list[subprocess.CompletedProcess]:
+    """Run the action's own steps that run `command` (not the setup-python / pip install ones: btrun is
+    installed here)."""
     inputs = action_inputs(given)
     results = []
     for step in ACTION["runs"]["steps"]:
-        if "run" not in step or "pip install" in step["run"]:
+        if "run" not in step or "pip install" in step["run"] or command not in step["run"]:
             continue
         env = dict(os.environ)
         env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
@@ -128,7 +130,9 @@ def test_action_sarif_mode_writes_the_file(tmp_path):
 
 
 def test_pre_commit_hook_definition():
-    (hook,) = yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+    hook, verify_hook = yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+    assert verify_hook["id"] == "btrun-verify" and shlex.split(verify_hook["entry"]) == ["btrun", "verify"]
+    assert verify_hook["pass_filenames"] is False  # the mission trees to prove are the hook's args
     assert hook["id"] == "btrun-validate" and hook["language"] == "python"
     assert shlex.split(hook["entry"])[:2] == ["btrun", "validate"]
     files = re.compile(hook["files"])

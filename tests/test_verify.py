@@ -217,3 +217,34 @@ def test_api_is_exported(registry) -> None:
     assert isinstance(res, bt_interp.verify.VerifyResult) and res.exit_code == 0
     assert [r.name for r in res.results] == ["reactive-safety"]
     assert "verify" in bt_interp.__all__
+
+
+def test_pre_commit_hook_runs_verify_on_its_args() -> None:
+    """The `btrun-verify` hook as pre-commit runs it: its entry plus the config's `args:`, no file names."""
+    import shlex
+    import subprocess
+    import sys
+
+    import yaml
+    hooks = {h["id"]: h for h in yaml.safe_load((ROOT / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))}
+    hook = hooks["btrun-verify"]
+    btrun_exe = str(Path(sys.executable).parent / "btrun")
+    entry = shlex.split(hook["entry"])
+    for tree, code in (("trees/auv_mission.xml", 0), ("trees/fragile_mission.xml", 1)):
+        r = subprocess.run([btrun_exe, *entry[1:], tree], cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert r.returncode == code, r.stdout + r.stderr
+
+
+def test_github_action_verify_input(tmp_path: Path) -> None:
+    import shutil
+
+    from test_ci_recipes import run_action
+    shutil.copytree(TREES, tmp_path / "trees")
+    (r,) = run_action(tmp_path, {"verify": "trees/fragile_mission.xml"}, command="btrun verify")
+    assert r.returncode == 1, r.stderr
+    assert r.stdout.startswith("::error file=trees/fragile_mission.xml,line=1,col=1::verify reactive-safety: "
+                               "violated at tick 2"), r.stdout
+    (r,) = run_action(tmp_path, {"verify": "trees/auv_mission.xml"}, command="btrun verify")
+    assert r.returncode == 0 and "every property holds" in r.stdout, r.stdout + r.stderr
+    (r,) = run_action(tmp_path, {}, command="btrun verify")
+    assert (r.returncode, r.stdout) == (0, "")

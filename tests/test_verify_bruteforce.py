@@ -135,11 +135,10 @@ def test_explorer_equals_brute_force(seed: int, scripted: bool) -> None:
 
 
 def test_brute_force_can_tell_trees_apart() -> None:
-    """The comparison can fail: a Sequence and a ReactiveSequence of the same leaves differ."""
-    a = '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><C0/><A0/></Sequence></BehaviorTree></root>'
+    """The comparison can fail: trees whose runs differ give different sets."""
+    a = ('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><C0/><AlwaysFailure/><A0/></Sequence>'
+         '</BehaviorTree></root>')
     b = a.replace("Sequence>", "Fallback>")
-    assert _explored(a, True) == _brute_force(a)
+    assert _explored(a, True) == _brute_force(a) == {("FAILURE",)}
     assert _explored(b, True) == _brute_force(b)
-    assert _brute_force(a) != _brute_force(b)
-    assert ("RUNNING", "RUNNING", "RUNNING") in _brute_force(a)
-    assert ("SUCCESS",) not in _brute_force(a) or ("FAILURE",) in _brute_force(a)
+    assert ("SUCCESS",) in _brute_force(b) and ("RUNNING", "RUNNING", "RUNNING") in _brute_force(b)
