@@ -54,6 +54,7 @@ SKIPPED_PREFIXES = {
 }
 #: commands whose documented exit code is not 0
 EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1,
+        "btrun verify trees/fragile_mission.xml --trace cex.jsonl": 1,
         "btrun trees/auv_mission.xml --sim --scenario leak --log leak.btlog": 1}
 
 V3_TREE = """\
@@ -253,6 +254,12 @@ def test_yaml_block(checkout, project, doc, line, lang, text, tmp_path):
         f = tmp_path / "vehicle.yaml"
         f.write_text(text, encoding="utf-8")
         load_vehicle_config(f)
+    elif isinstance(data, dict) and "properties" in data and ("verify" in data or "assume" in data):  # a verify spec
+        from bt_interp.verify.spec import loads_spec
+        f = tmp_path / "spec.yaml"
+        f.write_text(text, encoding="utf-8")
+        r = sh(f"btrun verify trees/auv_mission.xml --spec {f}", checkout)
+        assert r.returncode == 0 and loads_spec(text).properties, f"{where}:\n{r.stdout}{r.stderr}"
     elif isinstance(data, dict) and ("vehicle" in data or "world" in data):  # a scenario
         from bt_interp.backends.sim import loads_scenario
         loads_scenario(text, path=checkout / "scenarios" / "from_docs.yaml")
