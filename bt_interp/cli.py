@@ -818,6 +818,10 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
         report.close()
     for why, count in result.stale.items():
         _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why} changed")
+    for why, count in getattr(result, "untrusted", {}).items():
+        _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why}")
+    for why, count in getattr(result, "discarded", {}).items():
+        _echo_err(f"warning: {count} worker answer(s) discarded: {why}")
     if result.resumed:
         _echo_err(f"note: {result.resumed} run(s) reused from '{out}' (same tree, plugins, scenario, plan entry, "
                   f"seed and bt_interp version; --fresh flies them again)")

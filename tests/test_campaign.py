@@ -60,7 +60,7 @@ def campaign(tree, plan, out, **kw):
 
 
 def comparable(rows):
-    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    return [{k: v for k, v in r.items() if k not in ("wall_time", "row_digest")} for r in rows]
 
 
 # ---------------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ def campaign(tree, plan, out, **kw):
 
 
 def comparable(rows):
-    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    return [{k: v for k, v in r.items() if k not in ("wall_time", "row_digest")} for r in rows]
 
 
 def csv_rows(out):
@@ -253,3 +253,128 @@ def test_the_shipped_fragile_tree_fails_in_a_folder_the_paper_tree_filled(tmp_pa
                                   "-o", out, "-j", "2"])
     assert r.exit_code == 1 and "2 runs, 0 passed every property, 2 failed" in r.output, r.output
     assert "flown again: the tree or a file it includes" in r.output
+
+
+# -- rows are trusted only as btrun wrote them (issue 25) -----------------------------------------
+def cli_campaign(tree, out, *extra, plugins=(PLUGIN,)):
+    args = ["campaign", tree, "--plan", PLAN, "-o", str(out), "--no-default-plugins", *extra]
+    for p in plugins:
+        args += ["--plugin", p]
+    return CliRunner().invoke(main, args)
+
+
+def rewrite_rows(out, edit, sign=False):
+    """Edit runs.csv as another program would: `edit(row)` changes a row (a dict of cells);
+    sign=True also recomputes each edited row's digest (a tool that knows the format)."""
+    from bt_interp.campaign.results import row_digest
+    path = Path(out) / "runs.csv"
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    head, body = rows[0], rows[1:]
+    for i, cells in enumerate(body):
+        row = dict(zip(head, cells))
+        if edit(row) is False:
+            continue
+        cells = [row[c] for c in head]
+        if sign:
+            cells[-1] = row_digest(cells[:-1])
+        body[i] = cells
+    with open(path, "w", newline="") as fh:
+        csv.writer(fh).writerows([head, *body])
+
+
+def test_a_spreadsheet_that_saved_false_as_FALSE_cannot_turn_failures_into_passes(tmp_path):
+    out = tmp_path / "out"
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output
+    rewrite_rows(out, lambda row: row.update(passed=row["passed"].upper()))
+    assert sum(r["passed"] == "FALSE" for r in csv_rows(out)) == 4
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
+    assert ("note: 5 earlier run(s) in '%s' flown again: the row's cells do not match its digest "
+            "(edited after btrun wrote it)" % out) in r.output
+    assert sum(r["passed"] == "False" for r in csv_rows(out)) == 4
+    # and the rows written again are trusted again
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "note: 5 run(s) reused" in r.output and "flown again" not in r.output
+
+
+@pytest.mark.parametrize("cell", ["FALSE", "false", "TRUE", "true", "1", "0", " False", "False ", "yes", ""])
+def test_a_boolean_is_True_or_False_only_even_with_a_matching_digest(tmp_path, cell):
+    out = tmp_path / "out"
+    assert cli_campaign(FRAGILE, out).exit_code == 1
+    rewrite_rows(out, lambda row: row.update(passed=cell), sign=True)
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
+    assert "flown again: the row's 'passed' cell is not True or False" in r.output
+
+
+@pytest.mark.parametrize("edit,why", [
+    (lambda row: row.update(passed="True") if row["passed"] == "False" else False,
+     "the row's 'passed' cell disagrees with its status and properties"),
+    (lambda row: row.update(status="OK"), "the row's 'status' cell is not a run status"),
+    (lambda row: row.update({"prop.abort_latched": "PASS"}), "the row's 'prop.abort_latched' cell is not pass"),
+    (lambda row: row.update(sim_time="１０"), "the row's 'sim_time' cell is not a number"),
+    (lambda row: row.update(ticks="1_000"), "the row's 'ticks' cell is not a number"),
+])
+def test_a_signed_row_that_contradicts_itself_is_flown_again(tmp_path, edit, why):
+    out = tmp_path / "out"
+    assert cli_campaign(FRAGILE, out).exit_code == 1
+    rewrite_rows(out, edit, sign=True)
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
+    assert f"flown again: {why}" in r.output
+
+
+def test_a_cell_over_128_kib_is_a_located_error(tmp_path):
+    out = tmp_path / "out"
+    assert cli_campaign(FRAGILE, out).exit_code == 1
+    rewrite_rows(out, lambda row: row.update(reason="x" * (200 * 1024)) if row["run_id"] == "r00002" else False)
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 2, r.output
+    assert f"{out / 'runs.csv'}:4:1: error: 'runs.csv' cannot be read back: a cell is longer than 131,072 " \
+           "characters" in r.output
+    assert "--fresh" in r.output and "Traceback" not in r.output and "internal error" not in r.output
+    assert cli_campaign(FRAGILE, out, "--fresh").exit_code == 1
+
+
+@pytest.mark.parametrize("column", ["sim_time", "reason", "seed"])
+@pytest.mark.parametrize("sign", [False, True])
+def test_a_deeply_nested_cell_is_bounded(tmp_path, column, sign):
+    out = tmp_path / "out"
+    assert cli_campaign(FRAGILE, out).exit_code == 1
+    rewrite_rows(out, lambda row: row.update({column: "[" * 60000 + "]" * 60000}), sign=sign)
+    r = cli_campaign(FRAGILE, out)
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
+    assert "internal error" not in r.output and "Traceback" not in r.output
+
+
+FORK = """\
+import os
+
+def register(reg):
+    @reg.condition("TestFork")
+    def fork(clock) -> bool:
+        # the first tick of every run forks the worker; parent and child fly on
+        if clock.now() == 0.0:
+            os.fork()
+        return True
+"""
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_plugin_that_forks_its_worker_records_each_run_once(tmp_path, jobs):
+    (tmp_path / "fork.py").write_text(FORK)
+    tree = tmp_path / "forking.xml"
+    tree.write_text(Path(TREE).read_text().replace('<ReactiveSequence name="root">',
+                                                   '<ReactiveSequence name="root">\n<TestFork/>', 1))
+    assert "TestFork" in tree.read_text()
+    out = tmp_path / "out"
+    r = cli_campaign(str(tree), out, "-j", jobs, plugins=(PLUGIN, str(tmp_path / "fork.py")))
+    # every run passes: a second answer from the forked child would be recorded, or cost the
+    # next run its row (worker lost), and the count would be wrong
+    assert r.exit_code == 0 and "5 runs, 5 passed every property, 0 failed" in r.output, r.output
+    assert "discarded" not in r.output
+    rows = csv_rows(out)
+    assert sorted(r["run_id"] for r in rows) == [f"r0000{i}" for i in range(5)]
+    assert {r["status"] for r in rows} == {"ok"}

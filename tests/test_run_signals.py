@@ -184,8 +184,8 @@ def test_a_signal_to_a_campaign_ends_its_workers_quietly_and_it_resumes(tmp_path
     assert 0 < kept < 5
     res = run_campaign(str(tree), plan, out=str(out), plugins=plugins, default_plugins=False, report=False)
     assert (res.resumed, res.flown) == (kept, 5 - kept)
-    strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in res.rows]
-    assert strip == [{k: v for k, v in r.items() if k != "wall_time"} for r in full.rows]
+    strip = [{k: v for k, v in r.items() if k not in ("wall_time", "row_digest")} for r in res.rows]
+    assert strip == [{k: v for k, v in r.items() if k not in ("wall_time", "row_digest")} for r in full.rows]
 
 
 def test_other_commands_stop_quietly_when_stdout_is_closed(tmp_path):

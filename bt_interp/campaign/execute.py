@@ -238,6 +238,12 @@ def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: b
             "run": {"index": r.index, "params": r.params, "seed": r.seed, "scenario": r.scenario, "key": r.key}}
 
 
+def _answers(row: Any, task: dict[str, Any]) -> bool:
+    """True when `row` is a row for the run of `task` (its key and index)."""
+    return (isinstance(row, dict) and row.get("key") == task["run"]["key"]
+            and row.get("index") == task["run"]["index"])
+
+
 def lost_row(task: dict[str, Any], status: str, reason: str, wall: float | None = None) -> dict[str, Any]:
     run = task["run"]
     return {"run_id": f"r{run['index']:05d}", "key": run["key"], "index": run["index"], "seed": run["seed"],
@@ -269,6 +275,7 @@ def _worker_main(conn: Any) -> None:
             signal.signal(getattr(signal, s), signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         _die_with_parent()
+    me = os.getpid()
     while True:
         try:
             task = conn.recv()
@@ -277,6 +284,10 @@ def _worker_main(conn: Any) -> None:
         if task is None:
             return
         row = fly(task)
+        if os.getpid() != me:
+            # a plugin forked this worker and its child came back here: only the worker itself
+            # answers (the child's row would be recorded twice, and it would take the next task)
+            os._exit(0)
         try:
             conn.send(row)
         except (BrokenPipeError, ConnectionError, OSError):
@@ -382,6 +393,13 @@ class LocalPool:
                         row = w.conn.recv()
                     except (EOFError, OSError):
                         row = None
+                    if row is not None and not _answers(row, w.task):
+                        # not the run it was given (something else writes to its pipe): the
+                        # worker cannot be trusted; the run counts as lost, the worker is replaced
+                        row = lost_row(w.task, "worker lost", "the worker answered for another run than the one "
+                                       "it was given (did a plugin fork it?)", round(now - w.started, 3))
+                        w.kill()
+                        workers[i] = w = _Worker(ctx)
                 if row is None and (w.conn in ready or w.proc.sentinel in ready):
                     w.proc.join(timeout=5)
                     code = w.proc.exitcode
@@ -477,7 +495,10 @@ def run_dask(tasks: list[dict[str, Any]], client: Any) -> Iterator[dict[str, Any
     for fut in as_completed(list(futures)):  # type: ignore[no-untyped-call]
         t = futures.pop(fut)
         try:
-            yield fut.result()
+            row = fut.result()
+            yield row if _answers(row, t) else lost_row(
+                t, "worker lost", "the worker answered for another run than the one it was given",
+                round(time.perf_counter() - started, 3))
         except Exception as exc:  # noqa: BLE001 - KilledWorker, CancelledError, a lost connection
             name = type(exc).__name__
             status = "worker lost" if name in ("KilledWorker", "CommClosedError", "CancelledError") else "crash"

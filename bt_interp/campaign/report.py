@@ -103,7 +103,8 @@ def worst_rows(rows: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
 
 
 #: columns of a row that say when or under which keys it was flown, not what the run did
-_NOT_COMPARED = frozenset({"wall_time", "content_key", "tree_hash", "plugins_hash", "bt_interp_version"})
+_NOT_COMPARED = frozenset({"wall_time", "content_key", "tree_hash", "plugins_hash", "bt_interp_version",
+                           "row_digest"})
 
 
 def _start_refly(tasks: list[tuple[Any, dict[str, Any]]], out: Path, jobs: int, pool: Any) -> tuple[Any, Any]:
@@ -388,7 +389,7 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
 
 _NOT_PARAMS = {"run_id", "key", "seed", "status", "outcome", "passed", "time_to_surface", "fault_time",
                "abort_time", "sim_time", "ticks", "wall_time", "reason", "content_key", "tree_hash", "plugins_hash",
-               "bt_interp_version"}
+               "bt_interp_version", "row_digest"}
 
 
 def _markdown(doc: Sequence[Any]) -> str:

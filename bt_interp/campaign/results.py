@@ -6,6 +6,12 @@ the next start skips every run whose key is already there.  A half-written last 
 machine died mid-write) is cut off on resume.  When pyarrow is importable, ``runs.parquet``
 is written from the whole table at the end.
 
+Every row carries ``row_digest``: a SHA-256 over its own cells as written.  On resume a row is
+kept only when its cells still give that digest, every cell parses strictly (a boolean is
+``True`` or ``False``, nothing else) and its verdict agrees with its status and properties;
+any other row is flown again.  A spreadsheet that saved ``False`` as ``FALSE`` cannot turn a
+failing run into a pass.
+
 Failing runs are also saved as scenario files (``failures/r00042.yaml``) holding the seed,
 so ``btrun TREE --sim --scenario failures/r00042.yaml`` flies exactly that run again.
 """
@@ -13,9 +19,12 @@ so ``btrun TREE --sim --scenario failures/r00042.yaml`` flies exactly that run a
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
+import math
 import os
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -31,12 +40,30 @@ HARM_COLS = ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth
 
 
 #: columns read back as text: a hex key of digits only must not become a number (and lose zeros)
-_TEXT_COLS = frozenset({"run_id", "key", "content_key", "tree_hash", "plugins_hash", "bt_interp_version"})
+_TEXT_COLS = frozenset({"run_id", "key", "content_key", "tree_hash", "plugins_hash", "bt_interp_version",
+                        "row_digest"})
+
+
+#: the last column of every row: a digest of the row's other cells (`row_digest`)
+DIGEST_COL = "row_digest"
+#: the longest cell read back (the csv module's own field limit, said as an error, not a crash)
+MAX_CELL = 128 * 1024
+#: the deepest nesting of a list or object cell read back
+MAX_CELL_DEPTH = 16
+#: what a run's status can be (`execute.fly`, `execute.lost_row`)
+STATUSES = frozenset({"ok", "timeout", "crash", "worker lost"})
+VERDICTS = frozenset({"pass", "fail", "n/a"})
 
 
 def columns(param_names: Iterable[str], prop_names: Iterable[str]) -> list[str]:
     from .keys import KEY_COLUMNS
-    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *HARM_COLS, *(f"prop.{p}" for p in prop_names), "reason", *KEY_COLUMNS]
+    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *HARM_COLS, *(f"prop.{p}" for p in prop_names), "reason",
+            *KEY_COLUMNS, DIGEST_COL]
+
+
+def row_digest(cells: Iterable[str]) -> str:
+    """The digest of a row: SHA-256 over its cells as written (every column but the digest's own)."""
+    return hashlib.sha256(json.dumps(list(cells), separators=(",", ":")).encode("utf-8")).hexdigest()[:32]
 
 
 def flatten(row: dict, cols: list[str]) -> dict[str, Any]:
@@ -62,22 +89,81 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
+#: exactly what `_cell` writes for an int and for a float (`repr`): no spaces, signs, `_`, other digits
+_INT = re.compile(r"-?(?:0|[1-9][0-9]{0,63})")
+_FLOAT = re.compile(r"-?(?:[0-9]+\.[0-9]+(?:e[+-][0-9]{2,3})?|[0-9]e[+-][0-9]{2,3}|inf|nan)")
+
+
+def _depth(text: str) -> int:
+    """How deeply the brackets of a JSON text nest (strings skipped), without parsing it."""
+    depth = top = 0
+    in_str = esc = False
+    for ch in text:
+        if in_str:
+            if esc:
+                esc = False
+            elif ch == "\\":
+                esc = True
+            elif ch == '"':
+                in_str = False
+        elif ch == '"':
+            in_str = True
+        elif ch in "[{":
+            depth += 1
+            top = max(top, depth)
+        elif ch in "]}":
+            depth -= 1
+    return top
+
+
 def parse_cell(v: str) -> Any:
+    """A cell as `_cell` wrote it, parsed back strictly: '' is None, ``True``/``False`` the
+    booleans (not ``TRUE``, ``true``, ``1``), an int or float only in the form `_cell` writes,
+    a list or object only as JSON nested at most MAX_CELL_DEPTH deep; anything else is text."""
     if v == "":
         return None
     if v in ("True", "False"):
         return v == "True"
-    for conv in (int, float):
-        try:
-            return conv(v)
-        except ValueError:
-            pass
-    if v[:1] in "[{":
+    if _INT.fullmatch(v):
+        return int(v)
+    if _FLOAT.fullmatch(v):
+        f = float(v)
+        return f if math.isfinite(f) or v.lstrip("-") in ("inf", "nan") else v
+    if v[:1] in "[{" and len(v) <= MAX_CELL and _depth(v) <= MAX_CELL_DEPTH:
         try:
             return json.loads(v)
-        except ValueError:
+        except (ValueError, RecursionError):
             pass
     return v
+
+
+def _num(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def check_row(row: dict[str, Any], cols: Iterable[str]) -> str:
+    """'' when a row read back is well-formed; else what is wrong with it (the row is flown again).
+    Its verdict must be a boolean that agrees with its status and its properties' verdicts."""
+    passed = row.get("passed")
+    if not isinstance(passed, bool):
+        return "the row's 'passed' cell is not True or False"
+    if row.get("status") not in STATUSES:
+        return "the row's 'status' cell is not a run status"
+    if not isinstance(row.get("run_id"), str) or not re.fullmatch(r"r[0-9]{5,}", row["run_id"]):
+        return "the row's 'run_id' cell is not a run id"
+    fails = False
+    for c in cols:
+        v = row.get(c)
+        if c.startswith("prop."):
+            if v is not None and v not in VERDICTS:
+                return f"the row's '{c}' cell is not pass, fail or n/a"
+            fails = fails or v == "fail"
+        elif c in FIXED_TAIL or c in HARM_COLS:
+            if not _num(v):
+                return f"the row's '{c}' cell is not a number"
+    if passed != (row["status"] == "ok" and not fails):
+        return "the row's 'passed' cell disagrees with its status and properties"
+    return ""
 
 
 def read_back(flat: dict[str, Any], cols: Iterable[str]) -> dict[str, Any]:
@@ -95,6 +181,8 @@ class ResultsTable:
         self.cols = cols
         self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
         self._fh: Any = None  # the open runs.csv
+        #: rows `resume` found but does not trust (flown again): {run key: why}
+        self.untrusted: dict[str, str] = {}
 
     def resume(self) -> dict[str, dict[str, Any]]:
         """Read the rows already there: {run key: row}, the last row of a key winning (a run flown
@@ -110,7 +198,10 @@ class ResultsTable:
                 fh.truncate(cut)
             raw = raw[:cut]
         reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
-        header = next(reader, None)
+        try:
+            header = next(reader, None)
+        except csv.Error as exc:
+            raise self._unreadable(reader.line_num, exc) from None
         if header is None:
             return {}
         if header != self.cols:
@@ -123,12 +214,43 @@ class ResultsTable:
             raise LoadError(msg, hint="start over with --fresh, or use another output directory (-o)",
                             code="results-mismatch")
         found: dict[str, dict[str, Any]] = {}
-        for rec in reader:
+        self.untrusted: dict[str, str] = {}
+        while True:
+            try:
+                rec = next(reader, None)
+            except csv.Error as exc:
+                raise self._unreadable(reader.line_num, exc) from None
+            if rec is None:
+                break
             if len(rec) != len(self.cols):
                 continue
-            row = {c: (v if c in _TEXT_COLS else parse_cell(v)) for c, v in zip(self.cols, rec)}
-            found[row["key"]] = row
+            key = rec[self.cols.index("key")]
+            why = ""
+            if row_digest(rec[:-1]) != rec[-1]:
+                why = "the row's cells do not match its digest (edited after btrun wrote it)"
+                row: dict[str, Any] = {"key": key}
+            else:
+                row = {c: (v if c in _TEXT_COLS else parse_cell(v)) for c, v in zip(self.cols, rec)}
+                why = check_row(row, self.cols)
+            if why:
+                # the last row of a key wins: a bad row hides an earlier good one of the same run
+                found.pop(key, None)
+                self.untrusted[key] = why
+                continue
+            self.untrusted.pop(key, None)
+            found[key] = row
         return found
+
+    def _unreadable(self, line: int, exc: csv.Error) -> LoadError:
+        from ..errors import Diagnostic
+        from ..model import SourceLoc
+        what = str(exc)
+        if "field larger than field limit" in what:
+            what = f"a cell is longer than {MAX_CELL:,} characters"
+        return LoadError([Diagnostic(f"'{self.path.name}' cannot be read back: {what}",
+                                     SourceLoc(str(self.path), max(line, 1), 1),
+                                     hint="btrun did not write this row; start over with --fresh, or use another "
+                                          "output directory (-o)", code="results-mismatch")])
 
     def keep(self, rows: Iterable[dict[str, Any]]) -> None:
         """Rewrite the file with exactly `rows` (atomically: a crash leaves the old file or the new)."""
@@ -138,7 +260,7 @@ class ResultsTable:
             w = csv.writer(fh)
             w.writerow(self.cols)
             for r in self.rows:
-                w.writerow([_cell(r.get(c)) for c in self.cols])
+                w.writerow(_signed([_cell(r.get(c)) for c in self.cols[:-1]]))
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, self.path)
@@ -152,10 +274,12 @@ class ResultsTable:
             self._sync()
 
     def append(self, row: dict) -> dict[str, Any]:
-        flat = flatten(row, self.cols)
-        self._writer.writerow([_cell(flat[c]) for c in self.cols])
+        flat = flatten(row, self.cols[:-1])
+        cells = _signed([_cell(flat[c]) for c in self.cols[:-1]])
+        self._writer.writerow(cells)
         self._sync()
-        parsed = read_back(flat, self.cols)
+        parsed = read_back(flat, self.cols[:-1])
+        parsed[DIGEST_COL] = cells[-1]
         self.rows.append(parsed)
         return parsed
 
@@ -181,6 +305,10 @@ class ResultsTable:
 
     def sorted_rows(self) -> list[dict[str, Any]]:
         return sorted(self.rows, key=lambda r: str(r["run_id"]))
+
+
+def _signed(cells: list[str]) -> list[str]:
+    return [*cells, row_digest(cells)]
 
 
 def _parquet_value(v: Any) -> Any:
@@ -232,4 +360,5 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
     return path
 
 
-__all__ = ["ResultsTable", "columns", "flatten", "read_back", "parse_cell", "save_failure", "clear_results"]
+__all__ = ["ResultsTable", "columns", "flatten", "read_back", "parse_cell", "check_row", "row_digest", "save_failure",
+           "clear_results", "DIGEST_COL"]

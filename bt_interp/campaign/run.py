@@ -33,6 +33,10 @@ class CampaignResult:
     keys: Any = None
     #: rows found in the results file whose content key differs, flown again: {what changed: count}
     stale: dict[str, int] = field(default_factory=dict)
+    #: rows found in the results file that are not as btrun wrote them, flown again: {why: count}
+    untrusted: dict[str, int] = field(default_factory=dict)
+    #: answers from workers that were not for the run they were given, discarded: {why: count}
+    discarded: dict[str, int] = field(default_factory=dict)
 
     @property
     def failures(self) -> list[dict[str, Any]]:
@@ -111,13 +115,17 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
         else:
             why = what_changed(row, keys)
             stale[why] = stale.get(why, 0) + 1
-    if found:
+    untrusted: dict[str, int] = {}
+    for k, why in table.untrusted.items():
+        if k in expected:
+            untrusted[why] = untrusted.get(why, 0) + 1
+    if found or table.untrusted:
         table.keep(kept)                   # the file now holds only rows that are still true
     done_keys = {r["key"] for r in kept}
     todo = [r for r in runs if r.key not in done_keys]
     by_key = {r.key: r for r in runs}
     result = CampaignResult(plan=the_plan, rows=table.rows, results_path=table.path, total=len(runs),
-                            resumed=len(runs) - len(todo), keys=keys, stale=stale)
+                            resumed=len(runs) - len(todo), keys=keys, stale=stale, untrusted=untrusted)
     # rows resumed from an earlier, interrupted call keep their failure files
     for row in table.rows:
         f = Path(out) / "failures" / f"{row['run_id']}.yaml"
@@ -144,8 +152,17 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
             from .report import import_in_background
             import_in_background()
         started = time.perf_counter()
+        waiting = {r.key for r in todo}
         for row in stream or ():
-            spec = by_key[row["key"]]
+            # one row per run given out, and only for it: a second answer for a run (a plugin that
+            # forked its worker) or one for a run nobody asked for is not recorded
+            key = row.get("key") if isinstance(row, dict) else None
+            if key not in waiting:
+                why = "a second answer for a run already recorded" if key in by_key else "an answer for no run given out"
+                result.discarded[why] = result.discarded.get(why, 0) + 1
+                continue
+            waiting.discard(key)
+            spec = by_key[key]
             row.update(expected[row["key"]])
             flat = table.append(row)
             result.flown += 1
