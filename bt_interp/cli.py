@@ -524,7 +524,8 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)
     if output:
-        Path(output).write_text(text, encoding="utf-8")
+        from .safewrite import write_text
+        write_text(output, text)
         click.echo(f"wrote {len(types)} node(s) to {output}")
     else:
         click.echo(text, nl=False)
@@ -596,7 +597,8 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
         out = formats.dumps(doc, to_fmt)
     _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
-        Path(output).write_text(out, encoding="utf-8")
+        from .safewrite import write_text
+        write_text(output, out)
         click.echo(f"wrote {output}")
     else:
         click.echo(out, nl=False)

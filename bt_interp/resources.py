@@ -89,14 +89,14 @@ def copy_examples(dest: str | Path, *, force: bool = False) -> list[Path]:
             if not src.is_file() or not _shipped(rel):
                 continue
             plan.append((src, dest / kind / rel))
-    import shutil
     existing = [d for _, d in plan if d.exists()]
     if existing and not force:
         raise FileExistsError(f"{existing[0]} already exists ({len(existing)} file(s) would be overwritten); "
                               f"pick an empty folder or pass --force")
+    from .safewrite import make_dir, write_bytes
     for src, dst in plan:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, dst)
+        make_dir(dst.parent)
+        write_bytes(dst, src.read_bytes())       # never through a link already there
     return sorted(d for _, d in plan)
 
 

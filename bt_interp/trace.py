@@ -39,7 +39,8 @@ class JsonlTrace:
 
     def __init__(self, path_or_file: str | IO[str]):
         if isinstance(path_or_file, str):
-            self._fh: IO[str] = open(path_or_file, "w", encoding="utf-8")
+            from .safewrite import open_stream
+            self._fh: IO[str] = open_stream(path_or_file, "w", encoding="utf-8")  # never through a link
             self._own = True
         else:
             self._fh = path_or_file

@@ -300,12 +300,14 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
     (None: a pool of `jobs` workers is started for them)."""
     plan = result.plan
     rows = result.rows
-    out.mkdir(parents=True, exist_ok=True)
+    from ..safewrite import make_dir, write_text
+    from .results import _subdir
+    make_dir(out)                                  # refused if it is a link
     bound = next((float(a.get("within", 300.0)) for n, a in plan.properties if n == "surfaces_after_abort"), None)
 
     by_id = {r.run_id: r for r in runs}
     worst_dir = out / "worst"
-    worst_dir.mkdir(exist_ok=True)
+    _subdir(worst_dir)                             # a link there is replaced by a folder
     from .execute import task_for
     chosen = [(r, by_id[str(r["run_id"])]) for r in worst_rows(rows, worst) if str(r["run_id"]) in by_id]
     # the worst runs fly again while the summary figures are drawn
@@ -380,10 +382,10 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
             doc.append(("p", f"... and {len(failures) - 200} more (see runs.csv)."))
     md = out / "report.md"
     text = _markdown(doc)
-    md.write_text(text, encoding="utf-8")
+    write_text(md, text)                           # whole, never through a link
     page = markdown_to_html(text, f"Campaign '{plan.name}'", out)
     if page is not None:
-        (out / "report.html").write_text(page, encoding="utf-8")
+        write_text(out / "report.html", page)
     return md
 
 

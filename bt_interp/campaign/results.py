@@ -175,8 +175,8 @@ class ResultsTable:
     """`runs.csv` in `out_dir`: `done_keys()` on resume, `append(row)` as runs finish."""
 
     def __init__(self, out_dir: str | Path, cols: list[str]):
-        self.dir = Path(out_dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        from ..safewrite import make_dir
+        self.dir = make_dir(out_dir)               # refused if it is a link
         self.path = self.dir / "runs.csv"
         self.cols = cols
         self.rows: list[dict[str, Any]] = []   # flattened, parsed back: resumed rows and new ones
@@ -193,10 +193,9 @@ class ResultsTable:
             return {}
         raw = self.path.read_bytes()
         if not raw.endswith(b"\n"):               # a row cut short by a crash: drop it
-            cut = raw.rfind(b"\n") + 1
-            with open(self.path, "r+b") as fh:
-                fh.truncate(cut)
-            raw = raw[:cut]
+            from ..safewrite import write_bytes
+            raw = raw[:raw.rfind(b"\n") + 1]
+            write_bytes(self.path, raw)
         reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
         try:
             header = next(reader, None)
@@ -254,20 +253,18 @@ class ResultsTable:
 
     def keep(self, rows: Iterable[dict[str, Any]]) -> None:
         """Rewrite the file with exactly `rows` (atomically: a crash leaves the old file or the new)."""
+        from ..safewrite import atomic
         self.rows = list(rows)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        with atomic(self.path, "w", encoding="utf-8", newline="") as fh:   # a link there is replaced
             w = csv.writer(fh)
             w.writerow(self.cols)
             for r in self.rows:
                 w.writerow(_signed([_cell(r.get(c)) for c in self.cols[:-1]]))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
 
     def open(self) -> None:
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._fh = open(self.path, "a", encoding="utf-8", newline="")
+        from ..safewrite import open_stream
+        self._fh = open_stream(self.path, "a", encoding="utf-8", newline="")   # never through a link
+        new = os.fstat(self._fh.fileno()).st_size == 0
         self._writer = csv.writer(self._fh)
         if new:
             self._writer.writerow(self.cols)
@@ -298,9 +295,12 @@ class ResultsTable:
             import pyarrow.parquet as pq
         except ImportError:
             return None
+        from ..safewrite import write_bytes
         data = {c: [_parquet_value(r.get(c)) for r in self.sorted_rows()] for c in self.cols}
         out = self.dir / "runs.parquet"
-        pq.write_table(pa.table(data), out)
+        buf = pa.BufferOutputStream()
+        pq.write_table(pa.table(data), buf)
+        write_bytes(out, buf.getvalue().to_pybytes())
         return out
 
     def sorted_rows(self) -> list[dict[str, Any]]:
@@ -326,7 +326,9 @@ def clear_results(out_dir: Path) -> None:
     run_file = re.compile(r"^r\d{5,}\.(yaml|yaml\.tmp|jsonl|png)$")
     for sub in ("failures", "worst"):
         d = out_dir / sub
-        if d.is_dir():
+        if d.is_symlink():
+            d.unlink()                     # a link is removed, what it points at is not looked at
+        elif d.is_dir():
             for f in d.iterdir():
                 if f.is_file() and run_file.match(f.name):
                     f.unlink()
@@ -335,8 +337,8 @@ def clear_results(out_dir: Path) -> None:
 def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, ...], rate: float,
                  tree_id: str | None) -> Path:
     """Write the failing run's scenario (with its seed) so that `btrun` replays it exactly."""
-    fdir = Path(out_dir) / "failures"
-    fdir.mkdir(parents=True, exist_ok=True)
+    from ..safewrite import write_text
+    fdir = _subdir(Path(out_dir) / "failures")
     path = fdir / f"{spec.run_id}.yaml"
     cmd = ["btrun", tree, "--sim", "--scenario", str(path)]
     for p in plugins:
@@ -354,10 +356,16 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
     lines.append("# replay: " + " ".join(cmd))
     text = "\n".join(lines) + "\n" + yaml.safe_dump(spec.scenario, sort_keys=False, default_flow_style=None,
                                                     width=110)
-    tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    write_text(path, text)
     return path
+
+
+def _subdir(d: Path) -> Path:
+    """A folder the campaign makes in its own: a link there is replaced by a folder."""
+    from ..safewrite import make_dir
+    if d.is_symlink():
+        d.unlink()
+    return make_dir(d)
 
 
 __all__ = ["ResultsTable", "columns", "flatten", "read_back", "parse_cell", "check_row", "row_digest", "save_failure",

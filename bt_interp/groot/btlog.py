@@ -42,7 +42,8 @@ class FileLogger2:
             raise ValueError("FileLogger2: the file extension must be [.btlog]")
         self.tree = tree
         self.path = str(path)
-        self._fh = open(path, "wb")
+        from ..safewrite import open_stream
+        self._fh = open_stream(path, "wb")        # never through a link
         self._fh.write(_header(write_tree_xml(tree, registry), int(time.time() * 1e6)))
         self._now = tree.clock.now
         self._t0 = self._now()
@@ -74,8 +75,9 @@ class FileLogger2:
 
 def write_btlog(path: str, xml: str, start_usec: int, transitions) -> int:
     """Write a whole .btlog from (usec, uid, Status) transitions (`btrun export`)."""
+    from ..safewrite import atomic
     n = 0
-    with open(path, "wb") as fh:
+    with atomic(path, "wb") as fh:               # whole or not at all, never through a link
         fh.write(_header(xml, start_usec))
         for usec, uid, status in transitions:
             fh.write(pack_transition(usec, uid, status))

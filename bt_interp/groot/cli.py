@@ -24,11 +24,41 @@ def _problem(msg: str, hint: str | None = None) -> UsageProblem:
     return UsageProblem(msg, None, hint, "groot")
 
 
+#: the most nodes a .btlog or the Groot2 protocol can name (a node's UID is a uint16)
+MAX_UID = 0xFFFF
+#: the latest time a log can hold: a .btlog's transition time is 48 bits of µs (about 8.9 years)
+MAX_LOG_USEC = (1 << 48) - 1
+
+
 def check_log_path(path: str, option: str = "--log") -> None:
+    """Before anything flies: the log's format is known, and the file can be written as that log
+    (its folder is there; an existing .db3 is BT.CPP's log, not someone else's database)."""
     if not path.lower().endswith(LOG_SUFFIXES):
         raise _problem(f"{option} {path}: unknown log format",
                        hint="use a .btlog file (BT.CPP's FileLogger2, Groot2 replays it) or .db3 / .btdb "
                             "(BT.CPP's SQLite logger)")
+    if path.lower().endswith(".btlog"):
+        folder = os.path.dirname(os.path.abspath(path))
+        if os.path.isdir(path) and not os.path.islink(path):
+            raise _problem(f"{option} {path}: cannot write it: it is a folder")
+        if not os.path.isdir(folder):
+            raise _problem(f"{option} {path}: cannot write it: its folder does not exist")
+        return
+    from .sqlite import LogFileError, check_log_file
+    try:
+        check_log_file(path)
+    except LogFileError as exc:
+        raise _problem(f"{option} {exc}", hint=exc.hint) from None
+
+
+def check_uids(tree, what: str) -> None:
+    """Refuse, before the first tick, a tree whose UIDs a 16-bit field cannot hold."""
+    top = max((n.uid for n in tree.nodes), default=0)
+    if top > MAX_UID:
+        raise _problem(f"{what}: this tree has {len(tree.nodes):,} nodes; {what.split()[0]} numbers nodes with "
+                       f"16 bits (at most {MAX_UID:,})",
+                       hint="log to a .db3 file instead (BT.CPP's SQLite logger has no such limit), or split "
+                            "the tree")
 
 
 class Attachments:
@@ -48,6 +78,11 @@ class Attachments:
             check_log_path(log)
 
     def __call__(self, tree) -> None:
+        # checked before anything is opened or served: nothing dies mid-tick or at start
+        if self.log is not None and self.log.lower().endswith(".btlog"):
+            check_uids(tree, f".btlog (--log {self.log})")
+        if self.groot is not None:
+            check_uids(tree, "Groot2's protocol (--groot)")
         if self.log is not None:
             if self.log.lower().endswith(".btlog"):
                 from .btlog import FileLogger2
@@ -128,15 +163,25 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
             raise _problem(f"{trace}: the trace does not match {src}: node {r.get('path')!r} (uid {uid}) is "
                            f"{node.path if node is not None else 'not in the tree'!r} there",
                            hint="export with the tree file the trace was recorded from: --tree-file")
-        changes.append((max(int(round(float(r["time"]) * 1e6)), 0), uid, Status(r["old"]), Status(r["new"])))
+        t = float(r["time"])               # (read_jsonl: a finite number)
+        if t * 1e6 > MAX_LOG_USEC:
+            raise _problem(f"{trace}: the trace's status change at time {t:g} s is later than a BT.CPP log can "
+                           f"hold ({MAX_LOG_USEC / 1e6:,.0f} s, 2^48 µs)",
+                           hint="a trace written by `btrun --trace` starts at 0 s; this one was edited")
+        changes.append((max(int(round(t * 1e6)), 0), uid, Status(r["old"]), Status(r["new"])))
     end = max((c[0] for c in changes), default=0)
     start = int(os.path.getmtime(trace) * 1e6) - end
     xml = write_tree_xml(tree, registry, info)
     if out.lower().endswith(".btlog"):
+        check_uids(tree, f".btlog (-o {out})")
         from .btlog import write_btlog
         n = write_btlog(out, xml, start, ((t, uid, new) for t, uid, _old, new in changes))
     else:
         from .sqlite import write_sqlite
+        from .sqlite import LogFileError
         nodes = [(n.uid, info.fullpath[n.uid]) for n in info.ordered_nodes()]
-        n = write_sqlite(out, xml, nodes, start, changes)
+        try:
+            n = write_sqlite(out, xml, nodes, start, changes)
+        except LogFileError as exc:
+            raise _problem(f"-o {exc}", hint=exc.hint) from None
     return n, src

@@ -36,13 +36,88 @@ SCHEMA = (
     "xml_tree   TEXT NOT NULL);",
 )
 
-__all__ = ["SqliteLogger", "SCHEMA", "write_sqlite"]
+__all__ = ["SqliteLogger", "SCHEMA", "write_sqlite", "check_log_file", "LogFileError"]
+
+#: BT.CPP's tables and their columns: an existing file must have these and no others to be written
+_TABLES = {"Transitions": ["timestamp", "session_id", "node_uid", "duration", "state", "extra_data"],
+           "Nodes": ["session_id", "fullpath", "node_uid"],
+           "Definitions": ["session_id", "date", "xml_tree"]}
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+class LogFileError(ValueError):
+    """An SQLite log target btrun will not write (says which file and why; `hint`: what to do)."""
+
+    def __init__(self, message: str, hint: str = "name a new file, or remove this one if it is yours to lose"):
+        super().__init__(message)
+        self.hint = hint
+
+
+def check_log_file(path: str) -> None:
+    """Before anything flies: `path` may be written as BT.CPP's SQLite log. It is missing (and its
+    folder is there), empty, or an SQLite file holding BT.CPP's logger tables and nothing else.
+    A file that is not SQLite, or holds other tables, is refused (LogFileError): it is someone
+    else's data, not a log to overwrite."""
+    import os
+    import stat
+    p = str(path)
+    try:
+        st = os.lstat(p)
+    except FileNotFoundError:
+        folder = os.path.dirname(os.path.abspath(p))
+        if not os.path.isdir(folder):
+            raise LogFileError(f"cannot create '{p}': its folder does not exist",
+                               hint="make the folder first, or name a file in one that exists") from None
+        if not os.access(folder, os.W_OK):
+            raise LogFileError(f"cannot create '{p}': the folder is not writable",
+                               hint="name a file in a folder you can write") from None
+        return
+    if stat.S_ISLNK(st.st_mode):
+        return                              # replaced by a file of its own (`safewrite`), never followed
+    if stat.S_ISDIR(st.st_mode):
+        raise LogFileError(f"cannot write '{p}': it is a folder", hint="name a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise LogFileError(f"cannot write '{p}': it is not a regular file", hint="name a regular file")
+    if st.st_size == 0:
+        return
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(len(_SQLITE_MAGIC))
+    except OSError as exc:
+        raise LogFileError(f"cannot read '{p}': {exc.strerror}") from None
+    if head != _SQLITE_MAGIC:
+        raise LogFileError(f"'{p}' exists and is not an SQLite database: btrun does not overwrite it")
+    try:
+        con = sqlite3.connect(f"file:{_uri(p)}?mode=ro", uri=True)
+        try:
+            tables = {name for (name,) in con.execute(
+                "SELECT name FROM sqlite_master WHERE type='table' AND name NOT LIKE 'sqlite_%'")}
+            cols = {t: [r[1] for r in con.execute(f'PRAGMA table_info("{t}")')] for t in tables & set(_TABLES)}
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        raise LogFileError(f"'{p}' is not a readable SQLite database ({exc})") from None
+    other = sorted(tables - set(_TABLES))
+    wrong = sorted(t for t, c in cols.items() if c != _TABLES[t])
+    if other or wrong:
+        what = (f"other tables ({', '.join(other[:5])})" if other
+                else f"table {wrong[0]} with other columns than BT.CPP's logger's")
+        raise LogFileError(f"'{p}' is an SQLite database with {what}: it is not a BT.CPP log, btrun does not "
+                           "overwrite it")
+
+
+def _uri(p: str) -> str:
+    from urllib.parse import quote
+    return quote(p)
 
 
 def _open(path: str, append: bool) -> sqlite3.Connection:
     p = str(path)
     if not (p.endswith(".db3") or p.endswith(".btdb")):
         raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
+    check_log_file(p)
+    from ..safewrite import open_stream
+    open_stream(p, "ab").close()            # a link there is replaced by a file, never followed
     con = sqlite3.connect(p, check_same_thread=False)
     for stmt in SCHEMA:
         con.execute(stmt)
@@ -128,12 +203,32 @@ class SqliteLogger:
 
 
 def write_sqlite(path: str, xml: str, nodes, start_usec: int, changes) -> int:
-    """A whole session from (usec since start, uid, old, new) changes (`btrun export`)."""
-    con = _open(path, False)
-    rows = _Rows(_session(con, xml, nodes))
-    for usec, uid, old, new in changes:
-        rows.add(start_usec + usec, uid, old, new)
-    con.executemany("INSERT INTO Transitions VALUES (?, ?, ?, ?, ?, ?)", rows.rows)
-    con.commit()
-    con.close()
+    """A whole session from (usec since start, uid, old, new) changes (`btrun export`): made in a
+    temporary file beside `path` and moved over it when complete (`bt_interp.safewrite`)."""
+    from ..safewrite import replace, temp_beside
+    if not (str(path).endswith(".db3") or str(path).endswith(".btdb")):
+        raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
+    check_log_file(str(path))
+    tmp = temp_beside(path)
+    try:
+        con = sqlite3.connect(tmp)
+        try:
+            for stmt in SCHEMA:
+                con.execute(stmt)
+            rows = _Rows(_session(con, xml, nodes))
+            for usec, uid, old, new in changes:
+                rows.add(start_usec + usec, uid, old, new)
+            con.executemany("INSERT INTO Transitions VALUES (?, ?, ?, ?, ?, ?)", rows.rows)
+            con.commit()
+        finally:
+            con.close()
+    except BaseException:
+        import os
+        for leftover in (tmp, tmp + "-journal"):
+            try:
+                os.unlink(leftover)
+            except OSError:
+                pass
+        raise
+    replace(tmp, path)
     return len(rows.rows)

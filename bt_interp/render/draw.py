@@ -564,8 +564,8 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
         statuses = statuses_from_trace(read_jsonl(trace))
     text = draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry,
                 layout=layout, depth=depth, wrap=wrap)
-    with open(out_path, "w", encoding="utf-8") as fh:
-        fh.write(text)
+    from ..safewrite import write_text
+    write_text(out_path, text)
 
 
 __all__ = ["draw", "draw_file", "statuses_from_trace", "FORMATS", "LAYOUTS", "WRAP_WIDTH", "EXTENSIONS", "STATUS_COLORS", "KIND_COLORS"]

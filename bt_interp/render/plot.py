@@ -25,6 +25,7 @@ pyplot), so `import bt_interp` stays fast and no window ever opens.
 from __future__ import annotations
 
 import bisect
+import io
 import math
 import os
 import re
@@ -661,17 +662,30 @@ def save_png(fig, out, *, dpi: float | None = None, metadata: dict | None = None
     rc: Any = mpl.rcParams
     if dpi is None:
         dpi = fig.dpi if rc["savefig.dpi"] == "figure" else rc["savefig.dpi"]
+    buf = io.BytesIO()
     if any(rc[k] != v for k, v in _SAVEFIG_DEFAULTS.items()):
-        fig.savefig(out, format="png", dpi=dpi, metadata=metadata)
+        fig.savefig(buf, format="png", dpi=dpi, metadata=metadata)
+        _write(out, buf)
         return
     old = fig.dpi
     fig.dpi = dpi
     try:
         canvas = FigureCanvasAgg(fig)
         canvas.draw()
-        imsave(out, canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi, metadata=metadata)
+        imsave(buf, canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi, metadata=metadata)
     finally:
         fig.dpi = old
+    _write(out, buf)
+
+
+def _write(out: Any, buf: io.BytesIO) -> None:
+    """The picture to `out`: a path through `bt_interp.safewrite` (whole, never through a link), or a
+    file object as it is."""
+    if isinstance(out, (str, os.PathLike)):
+        from ..safewrite import write_bytes
+        write_bytes(out, buf.getvalue())
+    else:
+        out.write(buf.getvalue())
 
 
 def plot_records(records: list[dict], out: str) -> None:
@@ -681,7 +695,9 @@ def plot_records(records: list[dict], out: str) -> None:
     if fmt == "png":
         save_png(fig, out, dpi=110, metadata={"Software": "bt_interp"})
     else:
-        fig.savefig(out, format=fmt, dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=110)
+        _write(out, buf)
 
 
 def plot_trace_file(path: str, out: str) -> None:
