@@ -296,7 +296,7 @@ def test_results_of_another_plan_are_not_mixed(tmp_path):
 def test_report_has_tables_and_pictures(tmp_path):
     res = campaign(FRAGILE, PLAN, tmp_path / "out", report=True, worst=2)
     md = res.report_path.read_text()
-    assert "| surfaces_after_abort | 0 | 4 | 1 |" in md
+    assert "| surfaces\\_after\\_abort | 0 | 4 | 1 |" in md   # plan text, escaped as Markdown text
     assert "![Pass/fail over fault type x injection](passfail.png)" in md
     assert "## Worst runs" in md and "failures/r00001.yaml" in md
     for png in ("passfail.png", "time_to_surface.png"):

@@ -53,6 +53,7 @@ def campaign(tree, out, plugins, **kw):
 
 def worst_sections(md):
     """[(run id, heading, picture or the no-picture line)] of the report's worst runs, in order."""
+    md = re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", md)     # the report escapes text as Markdown text
     part = md.split("## Worst runs", 1)[1].split("\n## ", 1)[0]
     out = []
     for block in part.split("### ")[1:]:

@@ -235,7 +235,7 @@ def test_the_reports_re_flight_is_isolated_and_time_limited(tmp_path, mode, why)
     assert res.failed == 1 and res.report_path is not None      # the coordinator lived to write it
     md = res.report_path.read_text()
     assert "## Worst runs" in md and why in md, md
-    assert "| no_plugin_error |" in md
+    assert "| no\\_plugin\\_error |" in md          # text from the plan, escaped as Markdown text
 
 
 from test_campaign import EVIDENCE  # noqa: E402 - the plan test_campaign measures the shipped trees with

@@ -225,3 +225,54 @@ def test_a_failed_write_leaves_the_old_file_whole(work):
     assert r.exit_code == 2
     assert (work / "old.yaml").read_text() == "kept\n"
     assert not [q for q in work.iterdir() if q.name.endswith(".tmp")]
+
+
+# -- the report shows text from a tree as text, and embeds only its own pictures ----------------
+PNG = b"\x89PNG\r\n\x1a\n" + b"SECRET-PICTURE-5e2b" * 8
+
+
+@pytest.mark.parametrize("where", ["absolute", "dotdot", "html"])
+def test_a_node_name_in_markdown_image_syntax_is_text_and_embeds_nothing(work, where):
+    import base64
+    secret = work.parent / "secret.png"
+    secret.write_bytes(PNG)
+    (work.parent / "secret.svg").write_text("<svg>SECRET-SVG-5e2b</svg>")
+    name = {"absolute": f"![pwn]({secret})",
+            "dotdot": "![pwn](../../secret.png) ![s](../../secret.svg)",
+            "html": '<img src="../../secret.png"> <script>alert(1)</script> | **bold** `x`'}[where]
+    from xml.sax.saxutils import quoteattr
+    tree = work / "hazard.xml"
+    tree.write_text(Path(MINI_TREE).read_text().replace(
+        '<ReactiveSequence name="root">',
+        f'<ReactiveSequence name="root">\n<MiniHazard mode="raise" name={quoteattr(name)}/>'))
+    plan = work / "plan.yaml"
+    plan.write_text(Path(MINI_PLAN).read_text().replace("base: mini.yaml", f"base: {DATA / 'mini.yaml'}")
+                    .replace("name: mini-faults", "name: '![plan](/etc/x.png) <b>x</b>'"))
+    out = work / "results"
+    r = btrun("campaign", tree, "--plan", plan, "-o", out, "--plugin", MINI_PLUGIN, "--no-default-plugins",
+              "--include-root", DATA)
+    assert r.exit_code == 1, r.output
+    md = (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    assert "raised RuntimeError" in md or "boom" in md, md
+    # Markdown: every such character escaped, so no image, link, HTML or table cell comes of it
+    import re
+    ours = re.compile(r"!\[[^\]]*\]\((passfail|time_to_surface|worst/r[0-9]+)\.png\)")
+    for line in md.splitlines():
+        if "pwn" in line or "script" in line or "plan" in line:
+            assert not re.search(r"(?<!\\)[<\[`*]", ours.sub("", line)), line
+    # HTML: the text shows as text; the only pictures are the report's own, embedded
+    for secret_text in (base64.b64encode(PNG).decode()[:40], "SECRET-SVG", "U0VDUkVULVNWRy"):
+        assert secret_text not in page
+    assert "<script" not in page and "<b>x</b>" not in page
+    imgs = page.count("<img")
+    assert imgs == page.count('<img src="data:image/png;base64,') and imgs >= 1
+    shown = {"absolute": f"![pwn]({secret})", "dotdot": "![pwn](../../secret.png)",
+             "html": "&lt;img src=&quot;../../secret.png&quot;&gt; &lt;script&gt;alert(1)&lt;/script&gt; | **bold** `x`"}
+    assert shown[where] in page, page[:3000]
+    assert "Campaign &#x27;![plan](/etc/x.png) &lt;b&gt;x&lt;/b&gt;&#x27;" in page or \
+        "Campaign '![plan](/etc/x.png) &lt;b&gt;x&lt;/b&gt;'" in page
+    # the failure scenario's comments stay comments
+    import yaml
+    for f in (out / "failures").glob("r*.yaml"):
+        assert isinstance(yaml.safe_load(f.read_text()), dict)

@@ -18,6 +18,7 @@ import gc
 import html
 import importlib
 import os
+import re
 import sys
 import threading
 from collections import defaultdict
@@ -33,6 +34,29 @@ def save_png(fig: Any, out: Path) -> None:
 def _figure(w: float, h: float) -> Any:
     from matplotlib.figure import Figure
     return Figure(figsize=(w, h), dpi=100, layout="constrained")
+
+
+#: what can start Markdown inline syntax (emphasis, code, links and images, raw HTML and
+#: autolinks, entities, table cells, strike-through) or escape it
+_MD_PUNCT = re.compile(r"([\\`*_\[\]<>!|&~])")
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]+")
+
+
+def md_text(v: Any) -> str:
+    """`v` as Markdown that renders as exactly its text: each character that can start inline
+    syntax backslash-escaped (no image, link, emphasis, code, HTML or table syntax survives),
+    line breaks and control characters made one space (no new block; the text is never at the
+    start of a line).  Every text of a tree, a plan or a
+    row that the report shows goes through here."""
+    return _MD_PUNCT.sub(r"\\\1", _CONTROL.sub(" ", str(v)))
+
+
+def md_code(v: Any) -> str:
+    """`v` as a Markdown code span (a fence longer than any run of backticks in it)."""
+    text = _CONTROL.sub(" ", str(v))
+    runs = [len(r) for r in re.findall(r"`+", text)]
+    fence = "`" * (max(runs, default=0) + 1)
+    return f"{fence} {text} {fence}" if runs or text[:1] == " " or text[-1:] == " " else f"{fence}{text}{fence}"
 
 
 def _label(v: Any) -> str:
@@ -345,11 +369,12 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
         status[str(r.get("status"))] += 1
     param_cols = [c for c in (rows[0] if rows else {}) if c not in _NOT_PARAMS and not c.startswith("prop.")]
 
+    m = md_text
     doc: list[tuple[Any, ...]] = [
-        ("h1", f"Campaign '{plan.name}'"),
-        ("p", f"Tree `{Path(tree).name}`, base scenario `{plan.base_name}`, {result.total} runs: "
+        ("h1", f"Campaign '{m(plan.name)}'"),
+        ("p", f"Tree {md_code(Path(tree).name)}, base scenario {md_code(plan.base_name)}, {result.total} runs: "
               f"**{result.passed} passed, {result.failed} failed** "
-              f"({', '.join(f'{k}: {v}' for k, v in sorted(status.items()))})."),
+              f"({', '.join(f'{m(k)}: {v}' for k, v in sorted(status.items()))})."),
         *([("p", f"Tree hash `{result.keys.tree[:16]}` (the tree file and every file it includes), plugins hash "
                  f"`{result.keys.plugins[:16]}` (their source), bt_interp {result.keys.version}; "
                  f"{result.resumed} of {result.total} rows reused from an earlier call with the same content key.")]
@@ -358,19 +383,22 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
         ("table", ["property", "pass", "fail", "n/a"],
          [[n, counts[n]["pass"], counts[n]["fail"], counts[n]["n/a"]] for n in prop_names]),
     ]
+    wrote: set[str] = set()                        # the pictures this report made: the only ones embedded
     for title, p in pics:
         doc += [("h2", title), ("img", p.name, title)]
+        wrote.add(p.name)
     if worst_pics:
         doc.append(("h2", "Worst runs"))
         for r, png, why in worst_pics:
-            params = ", ".join(f"{c}={_label(r.get(c))}" for c in param_cols if r.get(c) is not None)
-            doc.append(("h3", f"{r['run_id']}: {r['outcome']} ({'passed' if r['passed'] else 'FAILED'})"))
-            doc.append(("p", f"{params}; seed {r['seed']}; time to surface {_label(r.get('time_to_surface'))}."
-                        + (f" {r['reason']}" if r.get("reason") else "")))
+            params = ", ".join(f"{m(c)}={m(_label(r.get(c)))}" for c in param_cols if r.get(c) is not None)
+            doc.append(("h3", f"{m(r['run_id'])}: {m(r['outcome'])} ({'passed' if r['passed'] else 'FAILED'})"))
+            doc.append(("p", f"{params}; seed {m(r['seed'])}; time to surface {m(_label(r.get('time_to_surface')))}."
+                        + (f" {m(r['reason'])}" if r.get("reason") else "")))
             if png is not None:
-                doc.append(("img", f"worst/{png.name}", f"run {r['run_id']}"))
+                doc.append(("img", f"worst/{png.name}", f"run {m(r['run_id'])}"))
+                wrote.add(f"worst/{png.name}")
             elif why:
-                doc.append(("p", f"(No picture: {why}.)"))
+                doc.append(("p", f"(No picture: {m(why)}.)"))
     failures = [r for r in rows if not r["passed"]]
     if failures:
         doc.append(("h2", f"Failing runs ({len(failures)})"))
@@ -383,7 +411,7 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
     md = out / "report.md"
     text = _markdown(doc)
     write_text(md, text)                           # whole, never through a link
-    page = markdown_to_html(text, f"Campaign '{plan.name}'", out)
+    page = markdown_to_html(text, f"Campaign '{plan.name}'", out, embed=wrote)
     if page is not None:
         write_text(out / "report.html", page)
     return md
@@ -406,18 +434,21 @@ def _markdown(doc: Sequence[Any]) -> str:
             lines += [f"![{item[2]}]({item[1]})", ""]
         elif kind == "table":
             head, body = item[1], item[2]
-            lines.append("| " + " | ".join(map(str, head)) + " |")
+            # every cell is data (names and values from the plan, the tree and the rows): text only
+            lines.append("| " + " | ".join(md_text(c) for c in head) + " |")
             lines.append("|" + "---|" * len(head))
             for row in body:
-                lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
+                lines.append("| " + " | ".join(md_text(c) for c in row) + " |")
             lines.append("")
     return "\n".join(lines)
 
 
-def markdown_to_html(md: str, title: str, base: Path | None = None) -> str | None:
-    """The report's HTML: its Markdown rendered by markdown-it-py (CommonMark and tables), each picture
-    found under `base` embedded as a data URI so the one file can be mailed or attached to CI.
-    None when markdown-it-py is not installed (pip install 'bt_interp[campaign]')."""
+def markdown_to_html(md: str, title: str, base: Path | None = None,
+                     embed: "set[str] | frozenset[str]" = frozenset()) -> str | None:
+    """The report's HTML: its Markdown rendered by markdown-it-py (CommonMark and tables, raw HTML
+    shown as text), each picture named in `embed` (paths relative to `base`: the pictures the
+    report wrote) embedded as a data URI so the one file can be mailed or attached to CI; no
+    other file is ever read.  None when markdown-it-py is not installed (pip install 'bt_interp[campaign]')."""
     try:
         from markdown_it import MarkdownIt
     except ImportError:
@@ -427,10 +458,12 @@ def markdown_to_html(md: str, title: str, base: Path | None = None) -> str | Non
 
     body = MarkdownIt("commonmark", {"html": False}).enable("table").render(md)
 
-    def embed(m: "re.Match[str]") -> str:
+    def inline(m: "re.Match[str]") -> str:
         src = html.unescape(m.group(1))
-        path = (base / src) if base is not None else None
-        if path is None or not path.is_file() or "://" in src:
+        if base is None or src not in embed:
+            return m.group(0)
+        path = base / src
+        if path.is_symlink() or not path.is_file():
             return m.group(0)
         mime = {".png": "image/png", ".svg": "image/svg+xml"}.get(path.suffix.lower())
         if mime is None:
@@ -438,7 +471,7 @@ def markdown_to_html(md: str, title: str, base: Path | None = None) -> str | Non
         data = base64.b64encode(path.read_bytes()).decode("ascii")
         return f'src="data:{mime};base64,{data}"'
 
-    body = re.sub(r'src="([^"]+)"', embed, body)
+    body = re.sub(r'src="([^"]+)"', inline, body)
     e = html.escape
     return (f"<!doctype html>\n<html><head><meta charset='utf-8'><title>{e(title)}</title>\n"
             "<style>body{font-family:sans-serif;max-width:70em;margin:auto;padding:0 1em}"

@@ -347,12 +347,14 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
         cmd += ["--rate", f"{rate:g}"]
     if tree_id:
         cmd += ["--tree", tree_id]
-    lines = [f"# Campaign run {spec.run_id} ({row.get('status')}: {row.get('outcome')})",
+    def one_line(v: Any) -> str:           # a comment stays one comment line (a reason may name a node)
+        return re.sub(r"[\x00-\x1f\x7f-\x9f\u2028\u2029\x85]+", " ", str(v))
+    lines = [f"# Campaign run {spec.run_id} ({one_line(row.get('status'))}: {one_line(row.get('outcome'))})",
              f"# parameters: {json.dumps(spec.params, default=str)}",
              f"# seed: {spec.seed}"]
     for part in (row.get("reason") or "").split("; "):
         if part:
-            lines.append(f"# failed: {part}")
+            lines.append(f"# failed: {one_line(part)}")
     lines.append("# replay: " + " ".join(cmd))
     text = "\n".join(lines) + "\n" + yaml.safe_dump(spec.scenario, sort_keys=False, default_flow_style=None,
                                                     width=110)
