@@ -7,6 +7,7 @@ Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation cle
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 from contextlib import contextmanager
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 
 import click
 
+from .cliopts import FiniteFloat
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
@@ -53,7 +55,9 @@ def _include_root_option(fn: F) -> F:
 
 
 def _echo_err(text: str) -> None:
-    click.echo(safe_lines(text), err=True)
+    from .stdio import current
+    own = current()                         # while a tree flies: btrun's own stderr (bt_interp.stdio)
+    click.echo(safe_lines(text), err=True, **({"file": own[1]} if own else {}))
 
 
 def _report(exc: BTError) -> int:
@@ -131,7 +135,7 @@ def main() -> None:
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--ticks", type=click.IntRange(min=1), help="Stop after N ticks.")
-@click.option("--rate", type=click.FloatRange(min=0.001), default=10.0, show_default=True,
+@click.option("--rate", type=FiniteFloat(min=0.001), default=10.0, show_default=True,
               help="Tick rate in Hz (of simulated time under --sim).")
 @click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
 @click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
@@ -139,9 +143,9 @@ def main() -> None:
 @click.option("--verbose", "-v", is_flag=True, help="Narrate halts of running actions too.")
 @click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
-@click.option("--realtime", type=click.FloatRange(min=0.01), metavar="FACTOR",
+@click.option("--realtime", type=FiniteFloat(min=0.01), metavar="FACTOR",
               help="Slow a simulation to FACTOR x real time (for demos).")
-@click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
+@click.option("--time-limit", type=FiniteFloat(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--groot", "groot_port", type=click.IntRange(1, 65534), is_flag=False, flag_value=1667, default=None,
               metavar="[PORT]", help="Serve the running tree to Groot2 on PORT and PORT+1 (default 1667); "
@@ -194,10 +198,15 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
                       connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots))
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
+    from .stdio import release, streams
+    streams()                               # btrun's output out of the plugins' reach (bt_interp.stdio)
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
              attach=attach)
     finally:
+        for what in release():
+            _echo_err(f"warning: a plugin closed {what} during the run (os.close); btrun's narrative and "
+                      "summary went to a copy of it, and it is open again")
         if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
             Path(tmp_trace).unlink(missing_ok=True)
 
@@ -212,6 +221,10 @@ class _Stdout:
     def echo(cls, text: str = "", **kw: Any) -> None:
         if cls.closed:
             return
+        from .stdio import current
+        own = current()                     # while a tree flies: btrun's own stdout (bt_interp.stdio)
+        if own is not None:
+            kw.setdefault("file", own[1] if kw.pop("err", False) else own[0])
         try:
             click.echo(text, **kw)          # click flushes every line: a closed reader shows at once
         except BrokenPipeError:
@@ -219,7 +232,8 @@ class _Stdout:
             # Python's final flush of stdout would fail again: point it at /dev/null
             try:
                 devnull = os.open(os.devnull, os.O_WRONLY)
-                os.dup2(devnull, sys.stdout.fileno())
+                for fd in {sys.stdout.fileno(), *((own[0].fileno(),) if own is not None else ())}:
+                    os.dup2(devnull, fd)
                 os.close(devnull)
             except (OSError, ValueError):
                 pass
@@ -718,11 +732,11 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
               help="Where to serve: tcpin:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device.")
 @click.option("--scenario", default="nominal", show_default=True, metavar="NAME_OR_PATH", help="Simulator scenario.")
 @click.option("--seed", type=int, default=None, help="Random seed (default: the scenario's).")
-@click.option("--speedup", type=click.FloatRange(min=0.01), default=1.0, show_default=True, metavar="X",
+@click.option("--speedup", type=FiniteFloat(min=0.01), default=1.0, show_default=True, metavar="X",
               help="Run the simulated vehicle up to X times faster than real time.")
 @click.option("--vehicle-config", type=click.Path(dir_okay=False), metavar="FILE",
               help="Vehicle mapping file: which relay/servo is the drop weight and the payload.")
-@click.option("--gcs-timeout", type=click.FloatRange(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
+@click.option("--gcs-timeout", type=FiniteFloat(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
               help="GCS failsafe: vehicle seconds without a ground-station HEARTBEAT.")
 @click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "warn", "off"]), default="surface",
               show_default=True, help="What the GCS failsafe does (FS_GCS_ENABLE: SURFACE mode, ALT_HOLD, disarm, "
@@ -752,7 +766,7 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
             loss = (float(start), float(duration))
         except ValueError:
             loss = None
-        if not sep or loss is None or loss[0] < 0 or loss[1] <= 0:
+        if not sep or loss is None or not all(map(math.isfinite, loss)) or loss[0] < 0 or loss[1] <= 0:
             raise click.BadParameter("expected START:DURATION in vehicle seconds, e.g. 300:200",
                                      param_hint="--link-loss")
     server = SimServer(load_scenario(scenario), connect, speedup=speedup, seed=seed,

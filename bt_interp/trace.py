@@ -129,25 +129,34 @@ def _type_name(v: Any) -> str:
     return _JSON_NAMES.get(type(v), type(v).__name__)
 
 
-def _depth_ok(obj: Any) -> bool:
+#: the largest integer a record may hold anywhere (a tick, a uid, a seed: 64 bits)
+MAX_RECORD_INT = 1 << 64
+
+
+def _shape_problem(obj: Any) -> str:
+    """'' when `obj` nests at most MAX_RECORD_DEPTH levels and every integer in it is within
+    MAX_RECORD_INT; else what is wrong."""
     stack = [(obj, 1)]
     while stack:
         o, d = stack.pop()
         if d > MAX_RECORD_DEPTH:
-            return False
+            return f"record is nested more than {MAX_RECORD_DEPTH} levels deep"
         if isinstance(o, dict):
             stack.extend((v, d + 1) for v in o.values())
         elif isinstance(o, list):
             stack.extend((v, d + 1) for v in o)
-    return True
+        elif isinstance(o, int) and not isinstance(o, bool) and not -MAX_RECORD_INT <= o <= MAX_RECORD_INT:
+            return "record holds an integer larger than 2^64"
+    return ""
 
 
 def check_record(rec: Any, path: str, line: int) -> dict[str, Any]:
     """`rec` if it has the shape of a trace record, else a TraceError at `path:line`."""
     if not isinstance(rec, dict):
         raise _bad(path, line, f"a trace line must be a JSON object, not {_type_name(rec)}")
-    if not _depth_ok(rec):
-        raise _bad(path, line, f"record is nested more than {MAX_RECORD_DEPTH} levels deep")
+    problem = _shape_problem(rec)
+    if problem:
+        raise _bad(path, line, problem)
     kind = rec.get("type")
     if not isinstance(kind, str):
         raise _bad(path, line, "record has no \"type\" string")
@@ -215,6 +224,8 @@ def read_jsonl(path: str) -> list[dict[str, Any]]:
             raise _bad(path, i, f"not a JSON line: {exc.msg}", exc.colno) from None
         except RecursionError:
             raise _bad(path, i, f"record is nested more than {MAX_RECORD_DEPTH} levels deep") from None
+        except ValueError:       # an integer of more than 4,300 digits (Python's int limit)
+            raise _bad(path, i, "record holds an integer larger than 2^64") from None
         out.append(check_record(rec, path, i))
     return out
 

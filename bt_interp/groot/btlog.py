@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import struct
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any, Iterator, Optional
 
 from ..status import IDLE, RUNNING, Status
 from .. import watch
-from .protocol import CODE_STATUS, STATUS_CODE, pack_transition, unpack_transitions
+from .protocol import CODE_STATUS, STATUS_CODE, pack_transition
 from .treeinfo import write_tree_xml
 
 MAGIC = b"BTCPP4-FileLogger2"
@@ -26,7 +27,8 @@ MAGIC = b"BTCPP4-FileLogger2"
 _TRANSITION = struct.Struct("<IHHB").pack
 _KINDS = {"Action", "Condition", "Control", "Decorator", "SubTree"}
 
-__all__ = ["FileLogger2", "BtLog", "read_btlog", "btlog_records", "write_btlog", "MAGIC"]
+__all__ = ["FileLogger2", "BtLog", "BtLogError", "read_btlog", "btlog_records", "write_btlog", "MAGIC",
+           "MAX_LOG_XML", "MAX_LOG_NODES", "MAX_LOG_CHANGES"]
 
 
 def _header(xml: str, start_usec: int) -> bytes:
@@ -85,14 +87,38 @@ def write_btlog(path: str, xml: str, start_usec: int, transitions) -> int:
     return n
 
 
+#: the largest tree XML a .btlog may carry (a tree of 65,535 nodes takes about 10 MB)
+MAX_LOG_XML = 16 << 20
+#: the most nodes a log's tree may expand to: a transition names its node with 16 bits
+MAX_LOG_NODES = 0xFFFF
+#: the most status changes read back from a .btlog (each is a record in memory, some 500
+#: bytes: about 125 MB at most; the paper's 33-minute mission makes about 4,500)
+MAX_LOG_CHANGES = 250_000
+_UNPACK = struct.Struct("<IHHB")
+
+
+class BtLogError(ValueError):
+    """A .btlog that cannot be read back (the message names the file and what is wrong)."""
+
+
 @dataclass
 class BtLog:
     xml: str
     start_usec: int
-    #: (µs since start, uid, BT.CPP status number)
-    transitions: list[tuple[int, int, int]] = field(default_factory=list)
+    #: the transitions as stored: 9 bytes each (`iter_transitions`, `transitions`)
+    body: bytes = b""
     #: bytes at the end that do not make a whole transition (a writer that was killed)
     trailing: int = 0
+
+    def iter_transitions(self) -> Iterator[tuple[int, int, int]]:
+        """(µs since start, uid, BT.CPP status number), one at a time (none held in memory)."""
+        n = len(self.body) - len(self.body) % 9
+        for lo, hi, uid, code in _UNPACK.iter_unpack(memoryview(self.body)[:n]):
+            yield lo | (hi << 32), uid, code
+
+    @property
+    def transitions(self) -> list[tuple[int, int, int]]:
+        return list(self.iter_transitions())
 
 
 def read_btlog(path: str) -> BtLog:
@@ -102,21 +128,23 @@ def read_btlog(path: str) -> BtLog:
     from ..trace import MAX_TRACE_BYTES
     data = read_regular(path, SourceLoc(path), ".btlog", MAX_TRACE_BYTES)  # a regular file, bounded
     if not data.startswith(MAGIC):
-        raise ValueError(f"{path}: not a .btlog file (it does not start with {MAGIC.decode()})")
+        raise BtLogError(f"{path}: not a .btlog file (it does not start with {MAGIC.decode()})")
     pos = len(MAGIC)
     if len(data) < pos + 5:
-        raise ValueError(f"{path}: truncated .btlog header")
+        raise BtLogError(f"{path}: truncated .btlog header")
     if data[pos] != 1:
-        raise ValueError(f"{path}: unsupported .btlog protocol {data[pos]} (this reader knows 1)")
+        raise BtLogError(f"{path}: unsupported .btlog protocol {data[pos]} (this reader knows 1)")
     (size,) = struct.unpack_from("<i", data, pos + 1)
     pos += 5
+    if size > MAX_LOG_XML:
+        raise BtLogError(f"{path}: the log's tree XML is {size:,} bytes, more than the {MAX_LOG_XML:,} read back")
     if size < 0 or len(data) < pos + size + 8:
-        raise ValueError(f"{path}: truncated .btlog (the tree XML says {size} bytes)")
+        raise BtLogError(f"{path}: truncated .btlog (the tree XML says {size} bytes)")
     xml = data[pos:pos + size].decode("utf-8", errors="replace")
     pos += size
     (start,) = struct.unpack_from("<q", data, pos)
     body = data[pos + 8:]
-    return BtLog(xml, start, unpack_transitions(body), len(body) % 9)
+    return BtLog(xml, start, body, len(body) % 9)
 
 
 # -- a .btlog as trace records (btrun replay / --plot) --------------------------------------------
@@ -130,7 +158,14 @@ class _NodeInfo:
 
 def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     """(main tree ID, uid -> node) from the XML of a .btlog; paths as bt_interp writes them
-    (`Main/Sequence/Child`, repeated labels numbered #1, #2...)."""
+    (`Main/Sequence/Child`, repeated labels numbered #1, #2...).
+
+    The XML comes from a file: it is walked without recursion, a SubTree is expanded through
+    the `<BehaviorTree _fullpath=...>` it names, and the whole is bounded: at most
+    MAX_LOG_NODES nodes (a transition's UID is 16 bits; SubTrees that name the same tree
+    several times at every level would otherwise expand exponentially), at most
+    `limits.MAX_DEPTH` levels, and no SubTree that expands a tree it is already inside."""
+    from ..formats.limits import MAX_DEPTH
     from ..model import unique_labels as _unique_labels
 
     from lxml import etree
@@ -141,7 +176,9 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     try:
         root = etree.fromstring(xml.encode("utf-8"), parser)
     except etree.XMLSyntaxError as exc:
-        raise ValueError(f"the log's tree XML is not well-formed: {exc}") from None
+        raise BtLogError(f"the log's tree XML is not well-formed: {exc}") from None
+    if not isinstance(root.tag, str):
+        raise BtLogError("the log's tree XML has no <BehaviorTree>")
     kinds: dict[str, str] = {}
     model = root.find("TreeNodesModel")
     if model is not None:
@@ -150,38 +187,67 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
                 kinds[m.get("ID")] = m.tag
     trees = [t for t in root.findall("BehaviorTree")]
     if not trees:
-        raise ValueError("the log's tree XML has no <BehaviorTree>")
-    by_fullpath = {t.get("_fullpath", ""): t for t in trees}
+        raise BtLogError("the log's tree XML has no <BehaviorTree>")
+    by_fullpath: dict[str, Any] = {}
+    for t in trees:
+        by_fullpath.setdefault(t.get("_fullpath", ""), t)
     main = trees[0]
     table: dict[int, _NodeInfo] = {}
 
-    def label(e) -> str:
+    def label(e: Any) -> str:
         if e.tag == "SubTree":
             seg = e.get("_fullpath", "").rsplit("/", 1)[-1]
             ref = e.get("ID", "SubTree")
             return ref if seg == f"{ref}::{e.get('_uid')}" or not seg else seg
         return e.get("name") or e.tag
 
-    def walk(e, path: str) -> None:
-        uid = int(e.get("_uid", "0"))
-        if e.tag == "SubTree":
-            table[uid] = _NodeInfo("SubTree", label(e), "SubTree", path)
-            inner = by_fullpath.get(e.get("_fullpath", ""))
-            kids = list(inner) if inner is not None else []
-        else:
-            table[uid] = _NodeInfo(e.tag, e.get("name") or e.tag, kinds.get(e.tag, ""), path)
-            kids = list(e)
-        labels = [label(k) for k in kids]
-        if len(labels) > 1 and len(set(labels)) != len(labels):
-            labels = _unique_labels(labels)
-        for k, lab in zip(kids, labels):
-            walk(k, f"{path}/{lab}")
+    def uid_of(e: Any) -> int:
+        raw = e.get("_uid", "0")
+        if not (raw.isascii() and raw.isdigit() and len(raw) <= 5):
+            raise BtLogError(f"the log's tree XML: node <{e.tag}> has _uid={raw[:20]!r}, not a number "
+                             f"from 0 to {MAX_LOG_NODES}")
+        return int(raw)
 
     main_id = main.get("ID", "Main")
     root_uid = 0
+    count = 0
+    # (element, its path, its depth, the trees it is inside: (tree element, outer chain) or None)
+    Chain = Optional[tuple[Any, Any]]
+    todo: list[tuple[Any, str, int, Chain]] = []
+    for top in reversed([k for k in main if isinstance(k.tag, str)]):
+        todo.append((top, main_id, 1, (main, None)))       # the root's path is the tree's ID
     for top in main:
-        root_uid = root_uid or int(top.get("_uid", "0"))
-        walk(top, main_id)  # the root's path is the tree's ID
+        if isinstance(top.tag, str):
+            root_uid = root_uid or uid_of(top)
+    while todo:
+        e, path, depth, chain = todo.pop()
+        count += 1
+        if count > MAX_LOG_NODES:
+            raise BtLogError(f"the log's tree expands to more than {MAX_LOG_NODES:,} nodes (the most a .btlog "
+                             "can number)")
+        if depth > MAX_DEPTH:
+            raise BtLogError(f"the log's tree is more than {MAX_DEPTH} levels deep with its SubTrees expanded "
+                             f"(the limit is {MAX_DEPTH})")
+        uid = uid_of(e)
+        if e.tag == "SubTree":
+            table[uid] = _NodeInfo("SubTree", label(e), "SubTree", path)
+            inner = by_fullpath.get(e.get("_fullpath", ""))
+            link: Chain = chain
+            while link is not None and inner is not None:
+                if link[0] is inner:
+                    raise BtLogError(f"the log's tree: SubTree {path!r} (uid {uid}) expands "
+                                     f"'{inner.get('ID', '?')}', a tree it is inside of")
+                link = link[1]
+            kids = [k for k in inner if isinstance(k.tag, str)] if inner is not None else []
+            chain = (inner, chain) if inner is not None else chain
+        else:
+            table[uid] = _NodeInfo(e.tag, e.get("name") or e.tag, kinds.get(e.tag, ""), path)
+            kids = [k for k in e if isinstance(k.tag, str)]
+        labels = [label(k) for k in kids]
+        if len(labels) > 1 and len(set(labels)) != len(labels):
+            labels = _unique_labels(labels)
+        for k, lab in reversed(list(zip(kids, labels))):
+            todo.append((k, f"{path}/{lab}", depth + 1, chain))
     return main_id, table, root_uid
 
 
@@ -193,7 +259,8 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
                             "start_usec": log.start_usec}]
     last: dict[int, Status] = {}
     root_last: tuple[Status | None, Status | None] | None = None
-    for usec, uid, code in log.transitions:
+    changes = 0
+    for usec, uid, code in log.iter_transitions():
         if uid == root_uid:
             root_last = (CODE_STATUS.get(code), root_last[0] if root_last else IDLE)
         new = CODE_STATUS.get(code)
@@ -206,6 +273,10 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
         if new is old:
             continue
         last[uid] = new
+        changes += 1
+        if changes > MAX_LOG_CHANGES:
+            raise BtLogError(f"{file or 'the log'}: more than {MAX_LOG_CHANGES:,} status changes (the most "
+                             "read back)")
         records.append({"type": "status", "tick": 0, "time": usec / 1e6, "path": info.path,
                         "node_id": info.node_id, "name": info.name, "uid": uid, "kind": info.kind,
                         "old": old.value, "new": new.value})

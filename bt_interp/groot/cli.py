@@ -51,11 +51,11 @@ def check_log_path(path: str, option: str = "--log") -> None:
         raise _problem(f"{option} {exc}", hint=exc.hint) from None
 
 
-def check_uids(tree, what: str) -> None:
+def check_uids(tree, what: str, who: str) -> None:
     """Refuse, before the first tick, a tree whose UIDs a 16-bit field cannot hold."""
     top = max((n.uid for n in tree.nodes), default=0)
     if top > MAX_UID:
-        raise _problem(f"{what}: this tree has {len(tree.nodes):,} nodes; {what.split()[0]} numbers nodes with "
+        raise _problem(f"{what}: this tree has {len(tree.nodes):,} nodes; {who} numbers nodes with "
                        f"16 bits (at most {MAX_UID:,})",
                        hint="log to a .db3 file instead (BT.CPP's SQLite logger has no such limit), or split "
                             "the tree")
@@ -80,9 +80,9 @@ class Attachments:
     def __call__(self, tree) -> None:
         # checked before anything is opened or served: nothing dies mid-tick or at start
         if self.log is not None and self.log.lower().endswith(".btlog"):
-            check_uids(tree, f".btlog (--log {self.log})")
+            check_uids(tree, f"--log {self.log}", "a .btlog")
         if self.groot is not None:
-            check_uids(tree, "Groot2's protocol (--groot)")
+            check_uids(tree, f"--groot {self.groot}", "Groot2's protocol")
         if self.log is not None:
             if self.log.lower().endswith(".btlog"):
                 from .btlog import FileLogger2
@@ -133,10 +133,7 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
     from .treeinfo import tree_info, write_tree_xml
 
     check_log_path(out, "-o")
-    try:
-        records = read_jsonl(trace)
-    except ValueError as exc:
-        raise _problem(str(exc)) from None
+    records = read_jsonl(trace)         # a TraceError (exit 2) located at the bad line
     head = next((r for r in records if r.get("type") == "run"), None)
     src = tree_file or (head or {}).get("file")
     if not src or not isinstance(src, str):
@@ -173,7 +170,7 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
     start = int(os.path.getmtime(trace) * 1e6) - end
     xml = write_tree_xml(tree, registry, info)
     if out.lower().endswith(".btlog"):
-        check_uids(tree, f".btlog (-o {out})")
+        check_uids(tree, f"-o {out}", "a .btlog")
         from .btlog import write_btlog
         n = write_btlog(out, xml, start, ((t, uid, new) for t, uid, _old, new in changes))
     else:
