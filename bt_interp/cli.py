@@ -7,6 +7,7 @@ Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation cle
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 from contextlib import contextmanager
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 
 import click
 
+from .cliopts import FiniteFloat
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
@@ -53,7 +55,9 @@ def _include_root_option(fn: F) -> F:
 
 
 def _echo_err(text: str) -> None:
-    click.echo(safe_lines(text), err=True)
+    from .stdio import current
+    own = current()                         # while a tree flies: btrun's own stderr (bt_interp.stdio)
+    click.echo(safe_lines(text), err=True, **({"file": own[1]} if own else {}))
 
 
 def _report(exc: BTError) -> int:
@@ -135,7 +139,7 @@ def main() -> None:
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--ticks", type=click.IntRange(min=1), help="Stop after N ticks.")
-@click.option("--rate", type=click.FloatRange(min=0.001), default=10.0, show_default=True,
+@click.option("--rate", type=FiniteFloat(min=0.001), default=10.0, show_default=True,
               help="Tick rate in Hz (of simulated time under --sim).")
 @click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
 @click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
@@ -143,9 +147,9 @@ def main() -> None:
 @click.option("--verbose", "-v", is_flag=True, help="Narrate halts of running actions too.")
 @click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
-@click.option("--realtime", type=click.FloatRange(min=0.01), metavar="FACTOR",
+@click.option("--realtime", type=FiniteFloat(min=0.01), metavar="FACTOR",
               help="Slow a simulation to FACTOR x real time (for demos).")
-@click.option("--time-limit", type=click.FloatRange(min=0), metavar="SECONDS", help="Simulated time limit.")
+@click.option("--time-limit", type=FiniteFloat(min=0), metavar="SECONDS", help="Simulated time limit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--groot", "groot_port", type=click.IntRange(1, 65534), is_flag=False, flag_value=1667, default=None,
               metavar="[PORT]", help="Serve the running tree to Groot2 on PORT and PORT+1 (default 1667); "
@@ -201,10 +205,15 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
                       mission=mission)
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
+    from .stdio import release, streams
+    streams()                               # btrun's output out of the plugins' reach (bt_interp.stdio)
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
              attach=attach)
     finally:
+        for what in release():
+            _echo_err(f"warning: a plugin closed {what} during the run (os.close); btrun's narrative and "
+                      "summary went to a copy of it, and it is open again")
         if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
             Path(tmp_trace).unlink(missing_ok=True)
 
@@ -219,6 +228,10 @@ class _Stdout:
     def echo(cls, text: str = "", **kw: Any) -> None:
         if cls.closed:
             return
+        from .stdio import current
+        own = current()                     # while a tree flies: btrun's own stdout (bt_interp.stdio)
+        if own is not None:
+            kw.setdefault("file", own[1] if kw.pop("err", False) else own[0])
         try:
             click.echo(text, **kw)          # click flushes every line: a closed reader shows at once
         except BrokenPipeError:
@@ -226,7 +239,8 @@ class _Stdout:
             # Python's final flush of stdout would fail again: point it at /dev/null
             try:
                 devnull = os.open(os.devnull, os.O_WRONLY)
-                os.dup2(devnull, sys.stdout.fileno())
+                for fd in {sys.stdout.fileno(), *((own[0].fileno(),) if own is not None else ())}:
+                    os.dup2(devnull, fd)
                 os.close(devnull)
             except (OSError, ValueError):
                 pass
@@ -531,7 +545,8 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)
     if output:
-        Path(output).write_text(text, encoding="utf-8")
+        from .safewrite import write_text
+        write_text(output, text)
         click.echo(f"wrote {len(types)} node(s) to {output}")
     else:
         click.echo(text, nl=False)
@@ -603,7 +618,8 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
         out = formats.dumps(doc, to_fmt)
     _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
-        Path(output).write_text(out, encoding="utf-8")
+        from .safewrite import write_text
+        write_text(output, out)
         click.echo(f"wrote {output}")
     else:
         click.echo(out, nl=False)
@@ -762,11 +778,11 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
               help="Where to serve: tcpin:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device.")
 @click.option("--scenario", default="nominal", show_default=True, metavar="NAME_OR_PATH", help="Simulator scenario.")
 @click.option("--seed", type=int, default=None, help="Random seed (default: the scenario's).")
-@click.option("--speedup", type=click.FloatRange(min=0.01), default=1.0, show_default=True, metavar="X",
+@click.option("--speedup", type=FiniteFloat(min=0.01), default=1.0, show_default=True, metavar="X",
               help="Run the simulated vehicle up to X times faster than real time.")
 @click.option("--vehicle-config", metavar="NAME_OR_PATH",
               help="Vehicle mapping (a shipped name or a file): which relay/servo is the drop weight and the payload.")
-@click.option("--gcs-timeout", type=click.FloatRange(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
+@click.option("--gcs-timeout", type=FiniteFloat(min=0.1), default=5.0, show_default=True, metavar="SECONDS",
               help="GCS failsafe: vehicle seconds without a ground-station HEARTBEAT.")
 @click.option("--gcs-failsafe", type=click.Choice(["surface", "hold", "disarm", "warn", "off"]), default="surface",
               show_default=True, help="What the GCS failsafe does (FS_GCS_ENABLE: SURFACE mode, ALT_HOLD, disarm, "
@@ -796,7 +812,7 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
             loss = (float(start), float(duration))
         except ValueError:
             loss = None
-        if not sep or loss is None or loss[0] < 0 or loss[1] <= 0:
+        if not sep or loss is None or not all(map(math.isfinite, loss)) or loss[0] < 0 or loss[1] <= 0:
             raise click.BadParameter("expected START:DURATION in vehicle seconds, e.g. 300:200",
                                      param_hint="--link-loss")
     server = SimServer(load_scenario(scenario), connect, speedup=speedup, seed=seed,
@@ -823,7 +839,7 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
               help="The vehicle's SYSID_THISMAV.")
 @click.option("--system-id", type=click.IntRange(1, 255), default=254, show_default=True,
               help="Ours: an operator console (not the ground station the vehicle's GCS failsafe watches).")
-@click.option("--timeout", type=click.FloatRange(min=0.1, max=600), default=10.0, show_default=True,
+@click.option("--timeout", type=FiniteFloat(min=0.1, max=600), default=10.0, show_default=True,
               metavar="SECONDS", help="How long to wait for the vehicle's HEARTBEAT.")
 def send_cmd(kind: str, data: str | None, connect: str, target_system: int, system_id: int, timeout: float) -> None:
     """Send an operator message to a running `btrun --backend mavlink`, as a ground station would.
@@ -896,6 +912,10 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
         report.close()
     for why, count in result.stale.items():
         _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why} changed")
+    for why, count in getattr(result, "untrusted", {}).items():
+        _echo_err(f"note: {count} earlier run(s) in '{out}' flown again: {why}")
+    for why, count in getattr(result, "discarded", {}).items():
+        _echo_err(f"warning: {count} worker answer(s) discarded: {why}")
     if result.resumed:
         _echo_err(f"note: {result.resumed} run(s) reused from '{out}' (same tree, plugins, scenario, plan entry, "
                   f"seed and bt_interp version; --fresh flies them again)")
