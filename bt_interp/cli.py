@@ -343,6 +343,9 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--warnings-as-errors/--no-warnings-as-errors", "-W", default=None, help="Exit 1 on warnings too.")
 @click.option("--exclude", "excludes", multiple=True, metavar="GLOB", help="Skip paths matching GLOB (repeatable).")
 @click.option("--verbose", "-v", is_flag=True, help="List the files skipped as not trees, and why.")
+@click.option("--skip-non-trees", is_flag=True, help="Skip the named files that are not trees (by content, as in "
+              "folders) instead of reporting them as errors (the pre-commit hook passes it).")
+@click.option("--allow-empty", is_flag=True, help="Exit 0 when no tree file was checked (default: exit 2).")
 @click.option("--config", "config_file", type=click.Path(exists=True, dir_okay=False), metavar="FILE",
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
@@ -357,7 +360,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                  model_files: tuple[str, ...], warnings_as_errors: bool | None, excludes: tuple[str, ...],
                  verbose: bool, config_file: str | None, no_config: bool, show_config: bool, safety: bool = False,
                  lint_disable: tuple[str, ...] = (), include_roots: tuple[str, ...] = (),
-                 runnable: bool = False) -> None:
+                 runnable: bool = False, skip_non_trees: bool = False, allow_empty: bool = False) -> None:
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -365,10 +368,13 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
     (S101-S108, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
-    Files are recognised by content: XML whose root is <root>, YAML with the tree keys
-    (btcpp_format, main_tree, trees); others are skipped. Folders are walked, but not hidden
-    folders or virtual environments. Settings come from btrun.toml or [tool.btrun] in
-    pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors); flags override.
+    A file named here is always checked as a tree (not a tree: an error). In folders, files
+    are recognised by content: XML whose root is <root>, YAML with the tree keys (btcpp_format,
+    main_tree, trees); others are skipped, and so are hidden folders and virtual environments
+    (each named in the summary). --skip-non-trees treats named files so too. A run that checked
+    no file exits 2 unless --allow-empty. Settings come from btrun.toml or [tool.btrun] in
+    pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors, safety,
+    lint_disable, default_plugins); flags override.
 
     \b
     Examples:
@@ -381,6 +387,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     """
     from . import formats
     from .config import load_settings
+    from . import validate_report as vr
     from .discover import discover
     from .runner import make_registry
 
@@ -402,17 +409,16 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     roots = tuple(p for p in paths if os.path.isdir(p)) + tuple(include_roots) + tuple(settings.include_roots or ())
     registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
-    found = discover(paths, settings.exclude)
+    found = discover(paths, settings.exclude, skip_non_trees=skip_non_trees)
     files = found.trees
     if verbose:
         for f, why in found.skipped:
             _echo_err(f"skipped {f}: {why}")
-    if not files and not found.skipped:
-        raise click.UsageError(f"no tree files ({', '.join(TREE_SUFFIXES)}) found in the given paths")
     models = {}
     for mf in settings.models:
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
-    results = {f: validate_file(f, registry, models=models, include_roots=roots, runnable=runnable) for f in files}
+    results = {f: validate_file(f, registry, models=models, include_roots=roots, runnable=runnable)
+               if vr.is_tree_suffix(f) else [vr.not_a_tree_file(f)] for f in files}
     if settings.safety:
         from .lint import included_libraries, lint_file
         libraries = included_libraries(files)   # linted as part of the files that include them
@@ -421,15 +427,20 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                 ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
+    clean = sum(1 for ds in results.values() if not ds)
+    summary = vr.summary_line(len(files), clean, n_err, n_warn, found.skipped, verbose)
     if fmt == "json":
         click.echo(json.dumps({"files": {f: [d.as_dict() for d in ds] for f, ds in results.items()},
-                               "errors": n_err, "warnings": n_warn,
-                               "skipped": {f: why for f, why in found.skipped}}, indent=2))
+                               "errors": n_err, "warnings": n_warn, "checked": len(files),
+                               "skipped": {f: why for f, why in found.skipped},
+                               "skipped_folders": {f: why for f, why in vr.skipped_folders(found.skipped)},
+                               "summary": summary}, indent=2))
     elif fmt == "sarif":
         from importlib.metadata import version
 
         from .sarif import to_sarif
-        click.echo(json.dumps(to_sarif(results, version("bt_interp")), indent=2))
+        click.echo(json.dumps(to_sarif(results, version("bt_interp"), skipped=found.skipped, summary=summary),
+                              indent=2))
     elif fmt == "github":
         for f, ds in results.items():
             for d in ds:
@@ -439,16 +450,17 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                 where = f"file={file},line={loc.line or 1},col={loc.col or 1}" if loc else f"file={file}"
                 msg = printable(d.message + (f" (hint: {d.hint})" if d.hint else ""))
                 click.echo(f"::{level} {where}::{_gh_escape(msg)}")
+        click.echo(f"::notice title=btrun validate::{_gh_escape(summary)}")
     else:
         for f, ds in results.items():
             for d in ds:
                 click.echo(d.format())
-        clean = sum(1 for ds in results.values() if not ds)
-        n_skip = sum(1 for f, _ in found.skipped if not f.endswith("/"))  # files; folders only with -v
-        skipped = f"; {n_skip} skipped{'' if verbose else ' (--verbose lists them)'}" if n_skip else ""
-        click.echo(f"{len(files)} file(s) checked: {clean} clean, {n_err} error(s), {n_warn} warning(s){skipped}")
+        click.echo(summary)
         if verbose:
             _echo_expanded_sizes(files, results, roots)
+    if not files and not allow_empty:
+        _echo_err(vr.nothing_checked(found.skipped))
+        sys.exit(EXIT_LOAD)
     bad = n_err > 0 or (settings.warnings_as_errors and n_warn > 0)
     sys.exit(1 if bad else 0)
 

@@ -11,9 +11,18 @@ them as broken trees, so each candidate is opened and classified:
   that only a tree has (`btcpp_format`, `main_tree`, `trees`).  A file that does not parse is a
   tree when one of those keys starts a line.
 
+Only the files found by walking a folder are classified so.  A file named on the command line is
+always judged as a tree (a file that is not one is an error, located, never "skipped"), unless
+`skip_non_trees=True` (`btrun validate --skip-non-trees`, what the pre-commit hook passes: it
+offers every XML/YAML file of a commit) asks for the same classification as in a folder.
+
 Walking a folder does not descend into hidden folders (`.git`, `.github`, `.venv`...), virtual
-environments (a `pyvenv.cfg` or `conda-meta` inside), `__pycache__` or `node_modules`; `--exclude
-GLOB` (matched against the path as given and against each trailing part of it) skips the rest.
+environments, `__pycache__` or `node_modules`; `--exclude GLOB` (matched against the path as given
+and against each trailing part of it) skips the rest.  A folder is a virtual environment only when
+it looks like one: a `pyvenv.cfg` with a `home =` line, or a `conda-meta/` folder, AND a Python
+interpreter in its `bin/` or `Scripts/` (or, for conda on Windows, at its top).  A marker file alone
+(an empty `trees/pyvenv.cfg`) hides nothing.  Every folder not walked is listed in
+`Discovery.skipped` (with a trailing `/`), and `btrun validate` names them in its summary.
 """
 
 from __future__ import annotations
@@ -164,9 +173,36 @@ def skip_dir(d: Path) -> str | None:
         return "hidden folder"
     if name in _SKIP_DIRS:
         return f"{name} folder"
-    if (d / "pyvenv.cfg").is_file() or (d / "conda-meta").is_dir():
+    if looks_like_venv(d):
         return "virtual environment"
     return None
+
+
+#: how much of a pyvenv.cfg is read to find its `home =` line
+_CFG_HEAD = 64 * 1024
+_HOME_LINE = re.compile(r"(?m)^[ \t]*home[ \t]*=")
+
+
+def _has_python(d: Path) -> bool:
+    candidates = (d / "bin" / "python", d / "bin" / "python3", d / "Scripts" / "python.exe",
+                  d / "python.exe")
+    return any(os.path.lexists(c) and not os.path.isdir(c) for c in candidates)
+
+
+def looks_like_venv(d: Path) -> bool:
+    """Is folder `d` a virtual environment: a `pyvenv.cfg` with a `home =` line (what `venv` and
+    `virtualenv` write) or a `conda-meta/` folder, and a Python interpreter where it puts one?"""
+    marker = False
+    cfg = d / "pyvenv.cfg"
+    try:
+        if cfg.is_file():
+            with open(cfg, "rb") as fh:
+                marker = _HOME_LINE.search(fh.read(_CFG_HEAD).decode("utf-8", "replace")) is not None
+    except OSError:
+        marker = False
+    if not marker:
+        marker = (d / "conda-meta").is_dir()
+    return marker and _has_python(d)
 
 
 def _walk(root: Path, excludes: tuple[str, ...], skipped: list[tuple[str, str]]) -> Iterator[Path]:
@@ -185,8 +221,11 @@ def _walk(root: Path, excludes: tuple[str, ...], skipped: list[tuple[str, str]])
             yield here / f
 
 
-def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Discovery:
-    """Classify every file under `paths` (files as given, folders walked)."""
+def discover(paths: Iterable[str | Path], excludes: Iterable[str] = (), *,
+             skip_non_trees: bool = False) -> Discovery:
+    """Classify every file under `paths`: folders are walked and their files classified by
+    content; a file named in `paths` is a tree to judge (unless excluded), or, with
+    `skip_non_trees`, classified by content as well."""
     excl = tuple(excludes)
     out = Discovery()
     seen: set[str] = set()
@@ -206,7 +245,7 @@ def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Disco
             if walked and not confine.inside(os.path.realpath(f), (os.path.realpath(path),)):
                 out.trees.append(str(f))  # a symlink out of the folder: not read here, refused by the reader
                 continue
-            why = tree_kind(f)
+            why = tree_kind(f) if walked or skip_non_trees else None
             if why is None:
                 out.trees.append(str(f))
             else:
@@ -214,4 +253,4 @@ def discover(paths: Iterable[str | Path], excludes: Iterable[str] = ()) -> Disco
     return out
 
 
-__all__ = ["Discovery", "discover", "tree_kind", "skip_dir", "TREE_SUFFIXES", "YAML_TREE_KEYS"]
+__all__ = ["Discovery", "discover", "tree_kind", "skip_dir", "looks_like_venv", "TREE_SUFFIXES", "YAML_TREE_KEYS"]

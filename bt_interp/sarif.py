@@ -27,8 +27,11 @@ def _uri(file: str) -> tuple[str, bool]:
         return p.resolve().as_uri(), False
 
 
-def to_sarif(results: Mapping[str, Sequence[Diagnostic]], version: str) -> dict[str, Any]:
-    """The SARIF log of one `validate` run: `results` maps each checked file to its diagnostics."""
+def to_sarif(results: Mapping[str, Sequence[Diagnostic]], version: str, *,
+             skipped: Sequence[tuple[str, str]] = (), summary: str | None = None) -> dict[str, Any]:
+    """The SARIF log of one `validate` run: `results` maps each checked file to its diagnostics;
+    `skipped` (path, why) what was not looked at (a folder ends in `/`) and `summary` the run's
+    summary line: both go to the run's invocation as notifications (level `note`)."""
     rules: dict[str, int] = {}
     out: list[dict[str, Any]] = []
     for file, diags in results.items():
@@ -52,8 +55,19 @@ def to_sarif(results: Mapping[str, Sequence[Diagnostic]], version: str) -> dict[
                          "shortDescription": {"text": f"btrun validate: {code.replace('-', ' ')}"}}
                         for code in rules]}
     root = Path.cwd().resolve().as_uri() + "/"
+    notes: list[dict[str, Any]] = []
+    if summary is not None:
+        notes.append({"level": "note", "message": {"text": summary}})
+    for path, why in skipped:
+        uri, relative = _uri(path.rstrip("/") or path)
+        artifact = {"uri": uri + ("/" if path.endswith("/") and not uri.endswith("/") else "")}
+        if relative:
+            artifact["uriBaseId"] = "%SRCROOT%"
+        notes.append({"level": "note", "message": {"text": f"not checked: {path}: {why}"},
+                      "locations": [{"physicalLocation": {"artifactLocation": artifact}}]})
+    invocation = {"executionSuccessful": True, "toolExecutionNotifications": notes}
     return {"$schema": SARIF_SCHEMA, "version": "2.1.0",
-            "runs": [{"tool": {"driver": driver}, "results": out,
+            "runs": [{"tool": {"driver": driver}, "results": out, "invocations": [invocation],
                       "originalUriBaseIds": {"%SRCROOT%": {"uri": root}},
                       "columnKind": "unicodeCodePoints"}]}
 

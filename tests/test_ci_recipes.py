@@ -15,6 +15,8 @@ from pathlib import Path
 
 import yaml
 
+from click.testing import CliRunner
+
 from bt_interp.cli import main
 
 REPO = Path(__file__).resolve().parent.parent
@@ -112,8 +114,25 @@ def test_action_validate_step_annotates_a_broken_tree(tmp_path):
     (r,) = run_action(tmp_path)
     assert r.returncode == 1, r.stderr
     assert r.stdout.startswith("::error file=trees/bad.xml,line=4,col=7::unknown node 'NoLeeks'"), r.stdout
+    # a file named is judged (issue 25): a YAML file that is not a tree is an error, not skipped
     (r,) = run_action(tmp_path, {"paths": "notes.yaml"})
-    assert (r.returncode, r.stdout) == (0, "")
+    assert r.returncode == 1 and r.stdout.startswith("::error file=notes.yaml,line=1,col=1::"), r.stdout
+
+
+def test_pre_commit_hook_entry_skips_non_trees_and_passes_a_commit_without_trees(tmp_path, monkeypatch):
+    """The hook's own command line on the files a commit offers (what pre-commit appends)."""
+    (hook,) = yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+    entry = shlex.split(hook["entry"])[2:]
+    assert entry == ["--skip-non-trees", "--allow-empty"]
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / ".pre-commit-config.yaml").write_text("repos: []\n", encoding="utf-8")
+    (tmp_path / "pom.xml").write_text("<project/>\n", encoding="utf-8")
+    (tmp_path / "bad.xml").write_text(BROKEN, encoding="utf-8")
+    r = CliRunner().invoke(main, ["validate", *entry, ".pre-commit-config.yaml", "pom.xml"])
+    assert (r.exit_code, r.stdout) == (0, "0 file(s) checked: 0 clean, 0 error(s), 0 warning(s); "
+                                          "2 skipped (--verbose lists them)\n")
+    r = CliRunner().invoke(main, ["validate", "--no-default-plugins", *entry, ".pre-commit-config.yaml", "bad.xml"])
+    assert r.exit_code == 1 and r.stdout.startswith("bad.xml:4:7: error: unknown node 'NoLeeks'"), r.stdout
 
 
 def test_action_sarif_mode_writes_the_file(tmp_path):

@@ -58,7 +58,8 @@ def test_validate_uses_the_settings_and_flags_override(tmp_path, monkeypatch):
     root = project(tmp_path, '[tool.btrun]\nplugins = ["nodes/my_nodes.py"]\nexclude = ["generated"]\n')
     monkeypatch.chdir(root)
     r = CliRunner().invoke(main, ["validate", "."])
-    assert (r.exit_code, r.stdout) == (0, "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)\n")
+    assert (r.exit_code, r.stdout) == (0, "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s); "
+                                          "not walked: .git/ (hidden folder), generated/ (excluded)\n")
     r = CliRunner().invoke(main, ["validate", "--exclude", "nothing", "."])  # a flag replaces the list
     assert r.exit_code == 1 and "generated/bad.xml:3:5: error: unknown node 'Nope'" in r.stdout
     r = CliRunner().invoke(main, ["validate", "--no-config", "trees"])

@@ -306,7 +306,8 @@ def test_without_safety_the_fragile_tree_validates_and_github_format():
     lines = r.output.splitlines()
     assert r.exit_code == 1
     assert "::error file=trees/fragile_mission.xml,line=13,col=5::Sequence does not re-check" in r.output
-    assert all(line.startswith("::error ") for line in lines)
+    assert all(line.startswith("::error ") for line in lines[:-1])
+    assert lines[-1].startswith("::notice title=btrun validate::1 file(s) checked: 0 clean, ")
 
 
 def test_cli_disable_option():

@@ -98,7 +98,8 @@ def clean_output(out: str) -> None:
     for ch in out:
         assert ch in "\n\t" or not (ord(ch) < 32 or 0x7f <= ord(ch) < 0xa0), repr(ch)
     for line in out.splitlines():
-        assert not line.lstrip().startswith("::") or line.startswith(("::error ", "::warning ")), line
+        assert not line.lstrip().startswith("::") or line.startswith(("::error ", "::warning ",
+                                                                       "::notice title=btrun validate::")), line
 
 
 @pytest.fixture
@@ -304,7 +305,8 @@ def test_github_annotations_cannot_be_injected(tmp_path):
     code, out = btrun("validate", "--format", "github", d)
     assert code == 1
     lines = out.splitlines()
-    assert all(line.startswith(("::error ", "::warning ")) for line in lines), lines
+    assert all(line.startswith(("::error ", "::warning ")) for line in lines[:-1]), lines
+    assert lines[-1].startswith("::notice title=btrun validate::2 file(s) checked: "), lines
     assert any("file=" in line and "%3A%3Aadd-mask%3A%3Afoo" in line and "%2Cline=1" in line for line in lines)
     clean_output(out)
     code, out = btrun("validate", d)

@@ -278,6 +278,12 @@ class _Reader:
     def _expat_diag(self, exc: expat.ExpatError) -> Diagnostic:
         msg = expat.ErrorString(exc.code) if exc.code else str(exc)
         hint = None
+        head = bytes(self.src.data[:64]).lstrip(b"\xef\xbb\xbf \t\r\n")
+        if head and not head.startswith(b"<"):
+            # not XML at all (a text file named .xml): say so, without quoting what it holds
+            return Diagnostic("not XML: the file does not start with '<'", self.loc(1, 1),
+                              'a tree file starts with <root BTCPP_format="4"> (or an <?xml ...?> declaration)',
+                              code="xml-syntax")
         if exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNDEFINED_ENTITY):
             hint = "only &lt; &gt; &amp; &quot; &apos; and &#...; character references are allowed"
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_TAG_MISMATCH):
