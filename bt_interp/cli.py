@@ -366,7 +366,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
     include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
-    (S101-S108, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
+    (S101-S109, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
     A file named here is always checked as a tree (not a tree: an error). In folders, files
     are recognised by content: XML whose root is <root>, YAML with the tree keys (btcpp_format,

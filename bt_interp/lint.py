@@ -24,7 +24,16 @@ S106  key-never-written         warning    a blackboard key read but written now
 S107  key-never-read            warning    a blackboard key written but read nowhere
 S108  reactive-multiple-async   warning    a ReactiveSequence/ReactiveFallback with more than
                                            one asynchronous child
+S109  safety-check-neutralised  error      a safety check that cannot fail, or is never ticked:
+                                           under ForceSuccess/ForceFailure/RunOnce, a forever
+                                           Retry, a constant _skipIf/_successIf/_failureIf/
+                                           _while or Precondition, an always-succeeding later
+                                           sibling in a Fallback
 ====  ========================  =========  ==================================================
+
+A check that cannot fail is no check: only the safety checks whose result can reach the control
+that uses them count as checks for S101-S104 (the same tree without the check gets the same
+findings), and one that reaches no control at all is S109.
 
 `btrun validate --safety DIR` lints each mission file with its includes; a file without
 ``main_tree_to_execute`` that another checked file includes is a library and is linted only
@@ -64,6 +73,7 @@ RULES: dict[str, Rule] = {r.code: r for r in (
     Rule("S106", "key-never-written", "warning", "a blackboard key is read but never written"),
     Rule("S107", "key-never-read", "warning", "a blackboard key is written but never read"),
     Rule("S108", "reactive-multiple-async", "warning", "a reactive control has several asynchronous children"),
+    Rule("S109", "safety-check-neutralised", "error", "a safety check cannot fail or is never ticked"),
 )}
 
 SEQUENCES = {"Sequence", "SequenceWithMemory", "SequenceStar", "ReactiveSequence", "AsyncSequence"}
@@ -86,6 +96,27 @@ _STRING = re.compile(r"'[^']*'|\"[^\"]*\"")
 _SCRIPT_WORDS = {"true", "false"}
 
 
+def constant_truth(code: str) -> bool | None:
+    """The truth value of a script that reads no blackboard entry (`true`, `1 == 1`, `!false`),
+    evaluated as BT.CPP would; None when it depends on the blackboard, assigns, or fails."""
+    from .errors import ScriptError
+    from .script import DictEnv, compile_script
+    try:
+        cs = compile_script(code)
+        if cs.names or not cs.pure:
+            return None
+        return cs.run_bool(DictEnv({}))
+    except (ScriptError, ArithmeticError, ValueError):
+        return None
+
+
+#: (attribute, the constant value that makes the node's result not depend on its tick, why)
+_NEUTRALISING = (("_skipIf", True, "is always true: it is skipped"),
+                 ("_successIf", True, "is always true: it succeeds without being ticked"),
+                 ("_failureIf", True, "is always true: it fails without being ticked"),
+                 ("_while", False, "is always false: it is skipped"))
+
+
 def _off(node: NodeSpec) -> set[str]:
     v = node.meta.get("_lint", "")
     v = v.strip()
@@ -102,6 +133,10 @@ class _Linter:
         self.known = set(known_keys)
         self.diags: list[Diagnostic] = []
         self._reported: set = set()
+        self._checks: dict[int, tuple[list[NodeSpec], list[tuple[NodeSpec, NodeSpec, str, SourceLoc]]]] = {}
+        #: safety checks that count somewhere / that some control sees neutralised (S109)
+        self._effective: set[int] = set()
+        self._neutralised: dict[int, tuple[NodeSpec, NodeSpec, str, SourceLoc]] = {}
 
     # ---- node facts ----------------------------------------------------------------------
     def kind(self, node: NodeSpec) -> str:
@@ -152,7 +187,79 @@ class _Linter:
             yield from self.walk(c, seen)
 
     def has_safety(self, node: NodeSpec) -> list[NodeSpec]:
-        return [n for n in self.walk(node) if self.is_safety(n)]
+        """The safety checks in `node` whose result can decide `node`'s (a check that cannot
+        fail is no check: see `neutraliser`)."""
+        return self.checks(node)[0]
+
+    def neutraliser(self, n: NodeSpec) -> tuple[str, SourceLoc] | None:
+        """Why `n`'s own result does not depend on ticking what is under it (and on it), with
+        where that is said; None when it may."""
+        for attr, value, why in _NEUTRALISING:
+            code = n.conditions.get(attr)
+            if code is not None and constant_truth(code) is value:
+                return f'{attr}="{code}" on {self.label(n)} {why}', n.attr_loc(attr)
+        if n.id in ("ForceSuccess", "ForceFailure"):
+            return f"{n.id} above it decides the result", n.loc
+        if n.id == "RunOnce":
+            return "RunOnce above it ticks it once only", n.loc
+        if n.id == "RetryUntilSuccessful" and n.ports.get("num_attempts", "").strip() == "-1":
+            return 'RetryUntilSuccessful num_attempts="-1" above it retries it until it succeeds', \
+                n.attr_loc("num_attempts")
+        if n.id == "Precondition" and "if" in n.ports and constant_truth(n.ports["if"]) is False:
+            return f'Precondition if="{n.ports["if"]}" above it is always false: it is never ticked', \
+                n.attr_loc("if")
+        return None
+
+    def checks(self, node: NodeSpec) -> tuple[list[NodeSpec], list[tuple[NodeSpec, NodeSpec, str, SourceLoc]]]:
+        """(the safety checks under `node` that can decide its result, the ones that cannot:
+        (check, the node at fault, why, where))."""
+        cached = self._checks.get(id(node))
+        if cached is not None:
+            return cached
+        eff: list[NodeSpec] = []
+        neut: list[tuple[NodeSpec, NodeSpec, str, SourceLoc]] = []
+
+        def go(n: NodeSpec, blocked: tuple[NodeSpec, str, SourceLoc] | None, seen: tuple) -> None:
+            if blocked is None:
+                own = self.neutraliser(n)
+                if own is not None:
+                    blocked = (n, own[0], own[1])
+            if self.is_safety(n):
+                if blocked is None:
+                    eff.append(n)
+                else:
+                    neut.append((n, *blocked))
+            if n.id == "SubTree":
+                if n.ref in seen:
+                    return
+                seen = seen + (n.ref,)
+            kids = self.children(n)
+            for i, c in enumerate(kids):
+                why = blocked
+                if why is None and n.id in FALLBACKS:
+                    # a later child that always succeeds: the fallback succeeds whatever `c` says
+                    later = next((k for k in kids[i + 1:] if self.always(k) == "success"), None)
+                    if later is not None:
+                        why = (later, f"{self.label(later)} after it in {n.id} always succeeds", later.loc)
+                go(c, why, seen)
+
+        go(node, None, ())
+        for c in eff:
+            self._effective.add(id(c))
+        for item in neut:
+            self._neutralised.setdefault(id(item[0]), item)
+        self._checks[id(node)] = (eff, neut)
+        return eff, neut
+
+    def report_neutralised(self) -> None:
+        """S109: each safety check that some control would use but that decides nothing anywhere."""
+        for key, (check, at, why, loc) in self._neutralised.items():
+            if key in self._effective:
+                continue
+            self.report("S109", at, _off(at) | _off(check), f"safety check {self.label(check)} can never stop "
+                        f"anything: {why}",
+                        "a check that cannot fail is no check: remove the decorator or the constant condition "
+                        "(the tree is then linted as if the check were absent)", loc=loc)
 
     def has_async(self, node: NodeSpec) -> bool:
         return any(self.is_async_leaf(n) for n in self.walk(node))
@@ -169,6 +276,10 @@ class _Linter:
 
     def always(self, node: NodeSpec) -> str | None:
         """'success' / 'failure' when the node always ends so (statically), else None."""
+        if "_failureIf" in node.conditions and constant_truth(node.conditions["_failureIf"]) is True:
+            return "failure"
+        if "_successIf" in node.conditions and constant_truth(node.conditions["_successIf"]) is True:
+            return "success"
         if node.id in ALWAYS_SUCCESS or node.id == "ForceSuccess":
             return "success"
         if node.id in ALWAYS_FAILURE or node.id == "ForceFailure":
@@ -259,13 +370,15 @@ class _Linter:
             g = guarded
             if node.id in REACTIVE and any(self.has_safety(c) for c in kids[:i]):
                 g = True
+            if node.id in SEQUENCES and any(self.always(c) == "failure" for c in kids[:i]):
+                g = True   # never ticked (S105 says so): nothing of it runs unguarded
             if node.id in ("Parallel", "ParallelAll") and any(self.has_safety(c) for c in kids if c is not child):
                 g = True
             self.visit(child, off, g, timed, seen)
 
     def check_latch(self, node: NodeSpec, kids: list[NodeSpec], off: set[str]) -> None:
         checks = [n for c in kids[:1] for n in self.walk(c)]
-        if not any(self.is_safety(n) for n in checks):
+        if not self.has_safety(kids[0]):
             return
         for branch in kids[1:]:
             setters = [n for n in self.walk(branch) if self._sets_abort(n)]
@@ -390,6 +503,7 @@ class _Linter:
             return []
         assert main is not None
         self.visit(tree.root, set(), False, False, (main,))
+        self.report_neutralised()
         self.keys(tree.root, main)
         self.diags.sort(key=lambda d: ((d.loc.file or "") if d.loc else "", d.loc.line if d.loc else 0,
                                        d.loc.col if d.loc else 0, d.code))

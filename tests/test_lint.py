@@ -160,6 +160,15 @@ CASES = {
              <ReactiveFallback><AtGoal/><Transit/></ReactiveFallback>
              <Survey/>
            </ReactiveSequence>"""),
+    "S109": (
+        """<ReactiveSequence>
+             <ForceSuccess><NoLeaks/></ForceSuccess>
+             <Survey/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>"""),
 }
 
 
@@ -272,6 +281,108 @@ def test_disable_per_node_and_by_config():
     assert codes(text) == []
     assert "S104" in codes(tree('<Sequence _lint="off:S101"><NoLeaks/><Survey/></Sequence>'))
     assert "S104" not in codes(tree(CASES["S104"][0]), disabled=("S104",))
+
+
+# ---- a check that cannot fail is no check (issue 25) -----------------------------------------
+CHECKS_SUB = '  <BehaviorTree ID="Checks"><NoLeaks/></BehaviorTree>\n'
+#: (how the check is neutralised, the S109 message's reason, (line, col) of the S109 in tree())
+NEUTRALISED = {
+    "ForceSuccess": ("<ForceSuccess><NoLeaks/></ForceSuccess>", "ForceSuccess above it decides the result", (3, 23)),
+    "_skipIf": ('<NoLeaks _skipIf="true"/>', '_skipIf="true" on NoLeaks is always true: it is skipped', (3, 41)),
+    "_successIf": ('<NoLeaks _successIf="true"/>',
+                   '_successIf="true" on NoLeaks is always true: it succeeds without being ticked', (3, 44)),
+    "_successIf-expression": ('<NoLeaks _successIf="1 == 1 &amp;&amp; !false"/>',
+                              '_successIf="1 == 1 && !false" on NoLeaks is always true: it succeeds without '
+                              'being ticked', (3, 44)),
+    "_skipIf-arithmetic": ('<NoLeaks _skipIf="2 &gt; 1"/>', '_skipIf="2 > 1" on NoLeaks is always true: it is skipped',
+                           (3, 41)),
+    "_while": ('<NoLeaks _while="false"/>', '_while="false" on NoLeaks is always false: it is skipped', (3, 40)),
+    "_while-zero": ('<NoLeaks _while="0"/>', '_while="0" on NoLeaks is always false: it is skipped', (3, 40)),
+    "Inverter-ForceFailure": ("<Inverter><ForceFailure><NoLeaks/></ForceFailure></Inverter>",
+                              "ForceFailure above it decides the result", (3, 33)),
+    "ForceSuccess-Inverter-pair": ("<ForceSuccess><Inverter><Inverter><NoLeaks/></Inverter></Inverter></ForceSuccess>",
+                                   "ForceSuccess above it decides the result", (3, 23)),
+    "RunOnce": ("<RunOnce><NoLeaks/></RunOnce>", "RunOnce above it ticks it once only", (3, 23)),
+    "Retry-forever": ('<RetryUntilSuccessful num_attempts="-1"><NoLeaks/></RetryUntilSuccessful>',
+                      'RetryUntilSuccessful num_attempts="-1" above it retries it until it succeeds', (3, 59)),
+    "Precondition-false": ('<Precondition if="false" else="SUCCESS"><NoLeaks/></Precondition>',
+                           'Precondition if="false" above it is always false: it is never ticked', (3, 41)),
+    "SubTree-_skipIf": ('<SubTree ID="Checks" _skipIf="true"/>',
+                        "_skipIf=\"true\" on SubTree 'Checks' is always true: it is skipped", (3, 53)),
+    "SubTree-_successIf": ('<SubTree ID="Checks" _successIf="true" _autoremap="true"/>',
+                           "_successIf=\"true\" on SubTree 'Checks' is always true: it succeeds without being ticked",
+                           (3, 56)),
+    "Fallback-AlwaysSuccess": ("<Fallback><NoLeaks/><AlwaysSuccess/></Fallback>", None, None),
+}
+
+
+@pytest.mark.parametrize("how", sorted(NEUTRALISED))
+def test_a_neutralised_check_is_no_check(how):
+    """`<ForceSuccess><NoLeaks/></ForceSuccess>`, `_skipIf="true"`, `_successIf="true"` on the check
+    came out clean where the same tree without the check gets S104."""
+    wrapped, reason, where = NEUTRALISED[how]
+    text = tree(f"<ReactiveSequence>{wrapped}<Survey/></ReactiveSequence>", CHECKS_SUB)
+    without = tree("<ReactiveSequence><AlwaysSuccess/><Survey/></ReactiveSequence>", CHECKS_SUB)
+    ds = lint(text)
+    assert [d.code for d in ds if d.code == "S104"] == [d.code for d in lint(without) if d.code == "S104"] == ["S104"]
+    s109 = [d for d in ds if d.code == "S109"]
+    if reason is None:
+        return
+    (d,) = s109
+    assert d.message == f"safety check NoLeaks can never stop anything: {reason} [S109 safety-check-neutralised]"
+    assert (d.loc.line, d.loc.col) == where and d.severity == "error"
+
+
+@pytest.mark.parametrize("live", [
+    '<NoLeaks _successIf="done"/>',                          # depends on the blackboard
+    '<NoLeaks _skipIf="false"/>', '<NoLeaks _while="true"/>', '<NoLeaks _failureIf="1 &gt; 2"/>',
+    "<Inverter><Inverter><NoLeaks/></Inverter></Inverter>",   # an Inverter pair passes the result through
+    "<Inverter><NoLeaks/></Inverter>",
+    '<RetryUntilSuccessful num_attempts="3"><NoLeaks/></RetryUntilSuccessful>',
+    '<Precondition if="true" else="FAILURE"><NoLeaks/></Precondition>',
+    '<Timeout msec="100"><NoLeaks/></Timeout>',
+    '<KeepRunningUntilFailure><NoLeaks/></KeepRunningUntilFailure>',
+])
+def test_a_check_that_can_still_fail_counts(live):
+    codes_ = codes(tree(f"<ReactiveSequence>{live}<Survey/></ReactiveSequence>"))
+    assert "S104" not in codes_ and "S109" not in codes_, codes_
+
+
+def test_neutralised_checks_in_the_other_rules():
+    # S101: a non-reactive Sequence whose only check is skipped re-checks nothing, and S104 says so
+    assert sorted(set(codes(tree('<Sequence><NoLeaks _skipIf="true"/><Survey/></Sequence>')))) == ["S104", "S109"]
+    # a ForceFailure check in a reactive fallback: the action always runs, never halted
+    assert "S104" in codes(tree("<ReactiveFallback><ForceFailure><NoLeaks/></ForceFailure><Survey/></ReactiveFallback>"))
+    # where ForceFailure only makes the rest unreachable, that is S105, not an unguarded action
+    got = codes(tree("<ReactiveSequence><ForceFailure><NoLeaks/></ForceFailure><Survey/></ReactiveSequence>"))
+    assert "S105" in got and "S104" not in got
+    # S103: the abort fallback whose checks are all neutralised is not a latch question any more
+    text = tree("""<ReactiveFallback>
+                     <ForceSuccess><NoLeaks/></ForceSuccess>
+                     <Sequence><SetMissionAbort/><Surface/></Sequence>
+                   </ReactiveFallback>""")
+    assert "S103" not in codes(text) and "S109" in codes(text)
+    # a neutralised copy beside a live one: the live one counts, no S109 for a check that decides somewhere
+    both = tree("<ReactiveSequence><NoLeaks/><ForceSuccess><DepthOkay/></ForceSuccess><Survey/></ReactiveSequence>")
+    assert [d.message.split(":")[0] for d in lint(both) if d.code == "S109"] == [
+        "safety check DepthOkay can never stop anything"]
+    assert "S104" not in codes(both)
+    # off per node
+    assert "S109" not in codes(tree('<ReactiveSequence><ForceSuccess _lint="off:S109"><NoLeaks/></ForceSuccess>'
+                                    '<Survey/></ReactiveSequence>'))
+
+
+def test_neutralised_check_through_the_cli(tmp_path):
+    f = tmp_path / "t.xml"
+    f.write_text(tree('<ReactiveSequence><NoLeaks _successIf="true"/><GoToSurface/></ReactiveSequence>'),
+                 encoding="utf-8")
+    r = run("--safety", str(f))
+    assert r.exit_code == 1, r.output
+    assert f"{f}:3:44: error: safety check NoLeaks can never stop anything: _successIf=\"true\" on NoLeaks " \
+           "is always true: it succeeds without being ticked [S109 safety-check-neutralised]" in r.output
+    assert f"{f}:3:51: error: long-running action GoToSurface has no Timeout ancestor" in r.output
+    f.write_text(tree('<ReactiveSequence><NoLeaks/><GoToSurface/></ReactiveSequence>'), encoding="utf-8")
+    assert run("--safety", str(f)).exit_code == 0
 
 
 # ---- the shipped trees, through the CLI ------------------------------------------------------
