@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import enum
 import inspect
+import re
 import typing
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
@@ -81,12 +82,49 @@ class ConversionError(ValueError):
     pass
 
 
+#: BT.CPP's `int` (what an `int` port is in a palette: `type_name(int) == "int"`)
+INT_MIN, INT_MAX = -2**31, 2**31 - 1
+_INT_PREFIX = re.compile(r"-?[0-9]+")
+
+
+def int_prefix(s: str) -> tuple[int, str] | None:
+    """`std::from_chars` for an integer, as BT.CPP 4.8's `convertFromString<int>` calls it: an
+    optional '-' and ASCII digits at the very start (no blank, no '+', no fullwidth or
+    Arabic-Indic digit), the rest of the text ignored; (value, the ignored rest) or None."""
+    m = _INT_PREFIX.match(s)
+    if m is None:
+        return None
+    digits = m.group().lstrip("-").lstrip("0")
+    if len(digits) > 19:   # beyond int64 (and Python's 4,300-digit int() limit): out of range
+        return (INT_MAX + 1) * (-1 if s.startswith("-") else 1) * 2**40, s[m.end():]
+    return int(m.group()), s[m.end():]
+
+
+def ignored_tail(value: str, tp: Any) -> str | None:
+    """The text after the number that BT.CPP's conversion of `value` to `tp` silently ignores
+    (`'10abc'` read as 10, `'0x10'` as 0), or None: for `validate`'s warning."""
+    if not isinstance(value, str):
+        return None
+    if tp is int:
+        got = int_prefix(value)
+        return got[1] if got is not None and got[1] else None
+    if tp is float:
+        from .script.evaluator import _STRTOD
+        m = _STRTOD.match(value)
+        return value[m.end():] if m is not None and m.end() < len(value) else None
+    return None
+
+
 def convert(value: Any, tp: Any) -> Any:
     """Convert a port value (usually a string from the file) to the declared type.
 
-    Mirrors BT.CPP's `convertFromString`: ints and doubles must parse whole,
-    bools accept true/false/1/0 in BT.CPP's spellings, vectors are `;`-separated.
-    Non-string values pass through (ints widen to float where a float is wanted).
+    Follows BT.CPP 4.8's `convertFromString` exactly (checked against behaviortreepy in
+    tests/test_port_numbers.py): an int is `std::from_chars` (`int_prefix`: ASCII digits at the
+    start, an optional '-', no blank or '+', what follows ignored) within C++ `int`'s range; a
+    double is `std::stod` (C `strtod`: leading blanks, a sign, hex, inf/nan; what follows
+    ignored); a bool is exactly one of 1/true/True/TRUE, 0/false/False/FALSE; vectors are
+    `;`-separated, each part converted so.  Non-string values pass through (ints widen to
+    float where a float is wanted).
     """
     if tp is None or tp is Any:
         return value
@@ -100,31 +138,32 @@ def convert(value: Any, tp: Any) -> Any:
     if tp is str:
         return s
     if tp is float:
+        from .script.evaluator import EvalError, stod
         try:
-            return float(s.strip())
-        except ValueError:
-            raise ConversionError(f"'{s}' is not a number") from None
+            return stod(s)
+        except EvalError as exc:
+            why = " (out of range)" if exc.hint else ""
+            raise ConversionError(f"'{_shown(s)}' is not a number{why}") from None
     if tp is int:
-        t = s.strip()
-        try:
-            if t.lower().startswith(("0x", "-0x")):
-                return int(t, 16)
-            return int(t)
-        except ValueError:
-            raise ConversionError(f"'{s}' is not an integer") from None
+        got = int_prefix(s)
+        if got is None:
+            raise ConversionError(f"'{_shown(s)}' is not an integer" + _why_not_int(s))
+        if not INT_MIN <= got[0] <= INT_MAX:
+            raise ConversionError(f"'{_shown(s)}' is out of the range of an int ({INT_MIN} to {INT_MAX})")
+        return got[0]
     if tp is bool:
-        t = s.strip()
-        if t in _TRUE:
+        if s in _TRUE:
             return True
-        if t in _FALSE:
+        if s in _FALSE:
             return False
-        raise ConversionError(f"'{s}' is not a bool (use true or false)")
+        raise ConversionError(f"'{_shown(s)}' is not a bool (use true or false" +
+                              ("; no blanks around it)" if s.strip() in _TRUE | _FALSE else ")"))
     origin = typing.get_origin(tp)
     if origin in (list, tuple):
         args = typing.get_args(tp)
         inner = args[0] if args else str
         parts = [p for p in s.split(";")] if s.strip() else []
-        out = [convert(p.strip() if inner is not str else p, inner) for p in parts]
+        out = [convert(p, inner) for p in parts]
         return tuple(out) if origin is tuple else out
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         try:
@@ -138,6 +177,21 @@ def convert(value: Any, tp: Any) -> Any:
         except Exception as exc:  # a user type's own parser
             raise ConversionError(f"'{s}' cannot be converted to {type_name(tp)}: {exc}") from None
     return s
+
+
+def _shown(s: str) -> str:
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+def _why_not_int(s: str) -> str:
+    t = s.lstrip()
+    if t != s and int_prefix(t) is not None:
+        return " (BT.CPP allows no blank before it)"
+    if t.startswith("+"):
+        return " (BT.CPP allows no '+' sign)"
+    if t[:1].isdigit() or t[1:2].isdigit():
+        return " (BT.CPP reads ASCII digits 0-9 only)"
+    return ""
 
 
 def to_string(value: Any) -> str:

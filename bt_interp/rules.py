@@ -41,7 +41,7 @@ import functools
 from operator import attrgetter
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
-from .errors import Diagnostic, HintBudget, ScriptError
+from .errors import Diagnostic, HintBudget, ScriptError, printable
 from .model import Document, NodeModel, NodeSpec, TreeSpec
 from .ports import ConversionError, convert, is_blackboard_pointer
 from .registry import NodeType, Registry
@@ -245,13 +245,15 @@ def registered_ports(cx: Context, spec: NodeSpec, nt: NodeType) -> Diags:
             continue
         if info.type is not None:
             try:
-                convert(raw, info.type)
+                value = convert(raw, info.type)
             except ConversionError as exc:
                 tn = info.type_name
                 diags.append(Diagnostic(f"port '{pname}' of node '{spec.display_name}': {exc} (expected {tn})",
                                         spec.attr_loc(pname),
                                         hint=f"write a {tn} value, or {{key}} to read the blackboard",
                                         code="port-type"))
+            else:
+                diags.extend(_ignored_tail(spec, pname, raw, info.type, value))
     for pname, info in ports.items():
         if info.required and pname not in spec.ports:
             diags.append(Diagnostic(f"node '{spec.display_name}' ({spec.id}) is missing the required port '{pname}'",
@@ -274,12 +276,27 @@ def model_ports(cx: Context, spec: NodeSpec, model: NodeModel) -> Diags:
         tp = MODEL_TYPES.get((p.type or "").strip())
         if tp is not None and p.direction == "input" and not is_blackboard_pointer(raw):
             try:
-                convert(raw, tp)
+                value = convert(raw, tp)
             except ConversionError as exc:
                 diags.append(Diagnostic(f"port '{pname}' of node '{spec.display_name}': {exc} (declared {p.type})",
                                         spec.attr_loc(pname), hint="write a value of the declared type, or {key}",
                                         code="port-type"))
+            else:
+                diags.extend(_ignored_tail(spec, pname, raw, tp, value))
     return diags
+
+
+def _ignored_tail(spec: NodeSpec, pname: str, raw: str, tp: object, value: object) -> Diags:
+    """A number whose end BT.CPP ignores (`'10abc'` is 10, `'0x10'` is 0): it converts, as in
+    BT.CPP, but it is a warning, never silently clean."""
+    from .ports import ignored_tail
+    tail = ignored_tail(raw, tp)
+    if tail is None or not tail.strip():
+        return []
+    return [Diagnostic(f"port '{pname}' of node '{spec.display_name}': BT.CPP reads '{printable(raw[:40])}' as "
+                       f"{value!r} and ignores the rest ('{printable(tail[:40])}')", spec.attr_loc(pname),
+                       hint=f'write {pname}="{value!r}" if that is what you mean', severity="warning",
+                       code="port-type")]
 
 
 def autoremap(spec: NodeSpec) -> bool:

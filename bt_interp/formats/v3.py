@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import re
 
-from ..errors import Diagnostic
+from ..errors import Diagnostic, printable
 from ..model import Document, NodeSpec, SourceLoc
 
 RENAMES = {
@@ -77,9 +77,16 @@ def _walk(doc: Document) -> list[NodeSpec]:
 
 
 def _format_diag(doc: Document) -> Diagnostic | None:
-    if doc.source_format != "xml":
-        return None
     loc = doc.loc or SourceLoc(doc.path, 1, 1)
+    if doc.source_format != "xml":
+        # YAML: btcpp_format may be left out, but another version than 4 is refused as in XML
+        # (`convert` would write XML that says BTCPP_format="3"); the reader put `loc` at the value
+        if doc.format_version is None or str(doc.format_version).strip() == "4":
+            return None
+        shown = printable(str(doc.format_version))[:40]
+        return _diag(f"btcpp_format: {shown}: this is not a BT.CPP v4 file", loc,
+                     "v4 tree files say btcpp_format: 4 (BT.CPP v3 files are XML; `btrun convert --from-v3` "
+                     "rewrites them)")
     if doc.format_version is None:
         return _diag("<root> has no BTCPP_format: this may be a BT.CPP v3 file", loc,
                      'add BTCPP_format="4" once the file is v4 (`btrun convert --from-v3` does both)', "warning")

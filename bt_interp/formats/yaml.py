@@ -239,6 +239,9 @@ class _Builder:
         data = self.data
         doc = Document(path=self.path, source_format="yaml", loc=SourceLoc(self.path, 1, 1, self.loc_text))
         doc.format_version = data.get("btcpp_format")
+        if doc.format_version is not None and str(doc.format_version).strip() != "4":
+            # formats.v3 reports it, as it does BTCPP_format="3" in XML: at the value
+            doc.loc = self.loc(self.marks.value_mark(data, "btcpp_format"))
         doc.main_tree = data.get("main_tree")
         doc.meta = dict(data.get("meta") or {})
         for i, inc in enumerate(data.get("includes") or []):

@@ -41,6 +41,8 @@ _OPS1 = frozenset("+-*/&|^~!<>=?:();")
 _WHITESPACE = frozenset(" \t\n\r\f\v")
 _SUFFIX = frozenset("._abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
 _DIGITS = frozenset("0123456789")
+#: the digits of BT.CPP's grammar: ASCII only (fullwidth or Arabic-Indic digits are no digits)
+ASCII_DIGITS = ("0", "1", "2", "3", "4", "5", "6", "7", "8", "9")
 _HEX = frozenset("0123456789abcdefABCDEF")
 
 
@@ -130,7 +132,10 @@ def _number(src: str, start: int, sign_start: int) -> Token:
         digits_at = start + 2
     else:
         i = _scan_digits(src, start, _DIGITS)
-        value = int(src[start:i])
+        digits = src[start:i].lstrip("0")
+        # more than 19 digits always overflows int64; never hand Python's int() more (it refuses
+        # over 4,300 digits with a ValueError)
+        value = int(digits or "0") if len(digits) <= 19 else INT64_MAX + 1
         digits_at = start
     if value > INT64_MAX:
         return Token(ERROR, src[text_start:i], text_start, "integer overflow", digits_at)

@@ -301,7 +301,7 @@ class Parser:
                 raise ParseError("expected digit", t.pos + 1,
                                  "a '+' in front of an operand must be the sign of a number")
             if t.text == "+":  # the sign of a literal: '+5', '+1.5' (no space allowed)
-                if self.src[t.pos + 1:t.pos + 2].isdigit():
+                if self.src[t.pos + 1:t.pos + 2] in lexer.ASCII_DIGITS:  # not str.isdigit: '１' is no digit here
                     signed = lexer.signed_number(self.src, t)
                     self.i += 1
                     while self.tok.kind != EOF and self.tok.pos < signed.end:
