@@ -425,12 +425,14 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         for f, ds in results.items():
             if f not in libraries and not any(d.severity == "error" for d in ds):
                 ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
-    n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
-    n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     clean = sum(1 for ds in results.values() if not ds)
+    problems = vr.dedupe(results)   # one problem once, at its place, with the files that reach it
+    shown = {f: [p.shown() for p in ps] for f, ps in problems.items()}
+    n_err = sum(1 for ds in shown.values() for d in ds if d.severity == "error")
+    n_warn = sum(1 for ds in shown.values() for d in ds if d.severity != "error")
     summary = vr.summary_line(len(files), clean, n_err, n_warn, found.skipped, verbose)
     if fmt == "json":
-        click.echo(json.dumps({"files": {f: [d.as_dict() for d in ds] for f, ds in results.items()},
+        click.echo(json.dumps({"files": {f: [p.as_dict() for p in ps] for f, ps in problems.items()},
                                "errors": n_err, "warnings": n_warn, "checked": len(files),
                                "skipped": {f: why for f, why in found.skipped},
                                "skipped_folders": {f: why for f, why in vr.skipped_folders(found.skipped)},
@@ -439,10 +441,10 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         from importlib.metadata import version
 
         from .sarif import to_sarif
-        click.echo(json.dumps(to_sarif(results, version("bt_interp"), skipped=found.skipped, summary=summary),
+        click.echo(json.dumps(to_sarif(shown, version("bt_interp"), skipped=found.skipped, summary=summary),
                               indent=2))
     elif fmt == "github":
-        for f, ds in results.items():
+        for f, ds in shown.items():
             for d in ds:
                 level = "error" if d.severity == "error" else "warning"
                 loc = d.loc
@@ -452,7 +454,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                 click.echo(f"::{level} {where}::{_gh_escape(msg)}")
         click.echo(f"::notice title=btrun validate::{_gh_escape(summary)}")
     else:
-        for f, ds in results.items():
+        for f, ds in shown.items():
             for d in ds:
                 click.echo(d.format())
         click.echo(summary)

@@ -2,14 +2,20 @@
 
 - A file named on the command line is always judged (`bt_interp.discover`): one whose suffix is
   not a tree file type is an error here (`not_a_tree_file`), never "skipped".
+- A problem in a file that several checked files reach (an included `finalisation.xml` of two
+  missions) is one problem (`dedupe`): it is reported once, at its place, under the file it is in
+  when that file is checked (else under the first checked file that reaches it), and says which
+  other checked files reach it (`Problem.reached_from`).  The counts count problems, not copies.
 - The summary (`summary_line`) names what was not looked at: files skipped as not trees (with
   `--skip-non-trees` or in folders) and every folder not walked, and why.
 """
 
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 from .errors import Diagnostic, printable
 from .formats import TREE_EXTENSIONS
@@ -30,6 +36,69 @@ def not_a_tree_file(path: str) -> Diagnostic:
 
 def is_tree_suffix(path: str) -> bool:
     return Path(path).suffix.lower() in TREE_EXTENSIONS
+
+
+@dataclass
+class Problem:
+    """One problem, once: the diagnostic, the checked file it is reported under, and every
+    checked file whose check found it (itself included when it was checked)."""
+
+    diagnostic: Diagnostic
+    owner: str
+    reached_from: list[str] = field(default_factory=list)
+
+    def others(self) -> list[str]:
+        """The checked files other than the one the problem is in that reach it."""
+        here = _real(self.diagnostic.loc.file) if self.diagnostic.loc and self.diagnostic.loc.file else None
+        return [f for f in self.reached_from if _real(f) != here]
+
+    def shown(self) -> Diagnostic:
+        """The diagnostic as printed: with the including files that reach it, when it is in
+        another file than theirs."""
+        others = self.others()
+        d = self.diagnostic
+        if not others or (d.loc is None or not d.loc.file):
+            return d
+        if len(others) == 1 and _real(others[0]) == _real(self.owner) and len(self.reached_from) == 1:
+            return d   # one file reaching its own include's problem: its location says it all
+        via = ", ".join(others)
+        return Diagnostic(f"{d.message} (reached from {via})", d.loc, d.hint, severity=d.severity, code=d.code)
+
+    def as_dict(self) -> dict[str, Any]:
+        out = self.diagnostic.as_dict()
+        out["reached_from"] = list(self.reached_from)
+        return out
+
+
+def _real(path: str) -> str:
+    return os.path.realpath(path)
+
+
+def _key(d: Diagnostic) -> tuple[Any, ...]:
+    loc = d.loc
+    where = (_real(loc.file) if loc.file else None, loc.line, loc.col) if loc is not None else None
+    return (where, d.severity, d.code, d.message, d.hint)
+
+
+def dedupe(results: Mapping[str, Sequence[Diagnostic]]) -> dict[str, list[Problem]]:
+    """Each distinct problem of `results` (checked file -> its diagnostics) once, under its owner:
+    the checked file it is located in, else the first checked file that found it."""
+    checked = {_real(f): f for f in results}
+    problems: dict[tuple[Any, ...], Problem] = {}
+    for f, diags in results.items():
+        for d in diags:
+            k = _key(d)
+            p = problems.get(k)
+            if p is None:
+                where = d.loc.file if d.loc is not None and d.loc.file else None
+                owner = checked.get(_real(where), f) if where else f
+                p = problems[k] = Problem(d, owner)
+            if f not in p.reached_from:
+                p.reached_from.append(f)
+    out: dict[str, list[Problem]] = {f: [] for f in results}
+    for p in problems.values():
+        out[p.owner].append(p)
+    return out
 
 
 def skipped_folders(skipped: Sequence[tuple[str, str]]) -> list[tuple[str, str]]:
@@ -66,5 +135,5 @@ def nothing_checked(skipped: Sequence[tuple[str, str]]) -> str:
             "that checks nothing")
 
 
-__all__ = ["not_a_tree_file", "is_tree_suffix", "summary_line", "nothing_checked",
+__all__ = ["Problem", "dedupe", "not_a_tree_file", "is_tree_suffix", "summary_line", "nothing_checked",
            "skipped_folders", "skipped_files", "MAX_FOLDERS_NAMED"]
