@@ -419,12 +419,15 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         models.update(formats.load_file(mf, resolve_includes=False, include_roots=roots).models)
     results = {f: validate_file(f, registry, models=models, include_roots=roots, runnable=runnable)
                if vr.is_tree_suffix(f) else [vr.not_a_tree_file(f)] for f in files}
+    notes: list[str] = []
     if settings.safety:
-        from .lint import included_libraries, lint_file
-        libraries = included_libraries(files)   # linted as part of the files that include them
+        from .lint_context import MissionLinter   # a file others include is linted in their missions
+        linter = MissionLinter(registry, models=models, disabled=tuple(settings.lint_disable), include_roots=roots,
+                               named_dirs=[p for p in paths if os.path.isdir(p)], checked=files)
         for f, ds in results.items():
-            if f not in libraries and not any(d.severity == "error" for d in ds):
-                ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
+            if vr.is_tree_suffix(f) and not any(d.severity == "error" for d in ds):
+                ds.extend(linter.for_file(f))
+        notes = linter.notes
     clean = sum(1 for ds in results.values() if not ds)
     problems = vr.dedupe(results)   # one problem once, at its place, with the files that reach it
     shown = {f: [p.shown() for p in ps] for f, ps in problems.items()}
@@ -460,6 +463,8 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         click.echo(summary)
         if verbose:
             _echo_expanded_sizes(files, results, roots)
+    for note in notes:
+        _echo_err(note)
     if not files and not allow_empty:
         _echo_err(vr.nothing_checked(found.skipped))
         sys.exit(EXIT_LOAD)

@@ -35,9 +35,9 @@ A check that cannot fail is no check: only the safety checks whose result can re
 that uses them count as checks for S101-S104 (the same tree without the check gets the same
 findings), and one that reaches no control at all is S109.
 
-`btrun validate --safety DIR` lints each mission file with its includes; a file without
-``main_tree_to_execute`` that another checked file includes is a library and is linted only
-as part of that mission (on its own, its first tree is linted as a mission).
+`btrun validate --safety` lints each mission file with its includes; a file that other tree
+files include is linted as part of each mission that includes it, named or not, and a finding
+only some of those missions show is placed at the mission (`bt_interp.lint_context`).
 
 Disable a rule on a node and everything under it with ``_lint="off:S104"`` (several:
 ``off:S104,S105``), or everywhere with `lint_document(..., disabled=("S104",))` (what a
@@ -527,44 +527,17 @@ SEEDED_KEYS = ("waypoints", "waypoint_tolerance", "depth_tolerance", "max_depth"
 
 
 def lint_file(path: str, registry, *, models=None, disabled: Iterable[str] = (),
-              known_keys: Iterable[str] = SEEDED_KEYS) -> list[Diagnostic]:
+              known_keys: Iterable[str] = SEEDED_KEYS, include_roots: Iterable[str] = ()) -> list[Diagnostic]:
     """Load `path` (includes resolved) and lint it; a file that does not load gives no lint."""
     from . import formats
     from .errors import LoadError
     try:
-        doc = formats.load_file(path)
+        doc = formats.load_file(path, include_roots=tuple(include_roots))
     except LoadError:
         return []
     for node_id, model in (models or {}).items():
         doc.models.setdefault(node_id, model)
     return lint_document(doc, registry, disabled=disabled, known_keys=known_keys)
-
-
-def included_libraries(paths: Iterable[str]) -> set[str]:
-    """Of `paths`, the files without ``main_tree_to_execute`` that another of `paths` includes:
-    their trees are linted in the context of the including mission, not alone."""
-    import os
-
-    from . import formats
-    from .errors import LoadError
-    real = {os.path.realpath(p): p for p in paths}
-    out: set[str] = set()
-    for p in paths:
-        try:
-            doc = formats.load_file(p, resolve_includes=False)
-        except LoadError:
-            continue
-        for inc in doc.includes:
-            target = os.path.realpath(os.path.join(os.path.dirname(p), inc.path))
-            lib = real.get(target)
-            if lib is None or lib == p:
-                continue
-            try:
-                if formats.load_file(lib, resolve_includes=False).main_tree is None:
-                    out.add(lib)
-            except LoadError:
-                pass
-    return out
 
 
 def rules_text() -> str:

@@ -91,3 +91,77 @@ def test_distinct_problems_on_one_line_stay_distinct(tmp_path, monkeypatch):
     assert heads == ["lib.xml:1:55: error: unknown node 'Nope' (reached from a.xml, b.xml)",
                      "lib.xml:1:62: error: unknown node 'Nada' (reached from a.xml, b.xml)",
                      "3 file(s) checked: 0 clean, 2 error(s), 0 warning(s)"]
+
+
+# ---- --safety: a file others include is linted in their missions (issue 28 item 3) ------------
+HOOK = ["--skip-non-trees", "--allow-empty"]   # what .pre-commit-hooks.yaml passes
+
+
+def test_the_hook_with_safety_accepts_a_change_to_an_included_file_of_the_clean_layout(ex):
+    """pre-commit passes only the changed files: trees/auv/execution.xml alone was linted as a
+    whole mission (S104) and the commit refused."""
+    for f in ("trees/auv/execution.xml", "trees/auv/execution.yaml", "trees/auv/safety.xml",
+              "trees/auv/finalisation.xml", "trees/auv/preparation.yaml"):
+        r = validate(*HOOK, "--safety", f)
+        assert r.exit_code == 0, (f, r.output)
+        assert r.stdout == "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)\n"
+    r = validate(*HOOK, "--safety", "trees/auv/execution.xml")
+    assert r.stderr == ("note: 2 safety finding(s) in trees/auv/execution.xml come from mission "
+                        "trees/fragile_mission.xml, which is not checked here; they are placed there "
+                        "(btrun validate --safety trees/fragile_mission.xml)\n")
+
+
+def test_validate_safety_trees_places_the_fragile_findings_at_the_fragile_tree(ex):
+    out = json.loads(validate("--safety", "--format", "json", "trees/").stdout)
+    placed = {f for f, ds in out["files"].items() if ds}
+    assert placed == {"trees/fragile_mission.xml", "trees/fragile_mission.yaml"}
+    s104 = [d for d in out["files"]["trees/fragile_mission.xml"] if d["code"] == "S104"]
+    assert {(d["file"], d["line"]) for d in s104} == {("trees/fragile_mission.xml", n) for n in (15, 16, 17, 18)}
+    assert s104[0]["message"] == ("long-running action KeepDistance has no Timeout ancestor and no safety check "
+                                  "re-checked while it runs [S104 unguarded-long-action] (at "
+                                  "trees/auv/preparation.xml:12:11, through SubTree 'Preparation')")
+    assert out["errors"] == 24
+    r = validate("--safety", "trees/")
+    assert r.exit_code == 1 and "trees/auv/" not in "".join(
+        line.split(":")[0] for line in r.stdout.splitlines() if ": error: " in line)
+
+
+def test_a_problem_of_the_included_file_itself_is_reported_there(ex):
+    """A finding every including mission shows belongs to the library: the hook refuses it."""
+    f = ex / "trees" / "auv" / "execution.xml"
+    text = f.read_text(encoding="utf-8")
+    # the survey leg under a plain Sequence after a safety check: S101 in every mission
+    f.write_text(text.replace("</BehaviorTree>", "</BehaviorTree>\n  <BehaviorTree ID=\"Leg\"><Sequence><NoLeaks/>"
+                              "<GoToTargetWaypoint/></Sequence></BehaviorTree>", 1)
+                 .replace('<ReactiveFallback name="Execution">', '<ReactiveFallback name="Execution">'
+                          '<SubTree ID="Leg"/>', 1), encoding="utf-8")
+    assert '<SubTree ID="Leg"/>' in f.read_text(encoding="utf-8")
+    r = validate(*HOOK, "--safety", "trees/auv/execution.xml")
+    assert r.exit_code == 1, r.output
+    errors = [line for line in r.stdout.splitlines() if ": error: " in line]
+    assert errors and all(line.startswith("trees/auv/execution.xml:") for line in errors), errors
+    assert any("S101 safety-not-reactive" in line for line in errors)
+
+
+def test_a_library_with_a_single_mission_is_judged_in_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "lib").mkdir()
+    lib = ('<root BTCPP_format="4"><BehaviorTree ID="Leg"><Sleep msec="10"/></BehaviorTree></root>\n')
+    (tmp_path / "lib" / "leg.xml").write_text(lib, encoding="utf-8")
+    mission = ('<root BTCPP_format="4" main_tree_to_execute="M"><include path="lib/leg.xml"/>'
+               '<BehaviorTree ID="M"><Sequence><SubTree ID="Leg"/></Sequence></BehaviorTree></root>\n')
+    (tmp_path / "m.xml").write_text(mission, encoding="utf-8")
+    r = validate("--no-config", "--safety", "lib/leg.xml")
+    assert r.exit_code == 1
+    assert r.stdout.startswith("lib/leg.xml:1:47: error: long-running action Sleep has no Timeout ancestor"), r.stdout
+    # guarded by its mission: clean, although alone it would be a mission with an unguarded Sleep
+    (tmp_path / "m.xml").write_text(mission.replace("<Sequence>", '<Timeout msec="100">').replace(
+        "</Sequence>", "</Timeout>"), encoding="utf-8")
+    r = validate("--no-config", "--safety", "lib/leg.xml")
+    assert (r.exit_code, r.stdout) == (0, "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)\n"), r.output
+    # a mission found through an include root, outside the library's folder chain
+    (tmp_path / "missions").mkdir()
+    (tmp_path / "m.xml").rename(tmp_path / "missions" / "m.xml")
+    (tmp_path / "missions" / "m.xml").write_text(mission.replace("lib/leg.xml", "../lib/leg.xml"), encoding="utf-8")
+    r = validate("--no-config", "--safety", "--include-root", ".", "lib/leg.xml")
+    assert r.exit_code == 1 and r.stdout.startswith("lib/leg.xml:1:47: error: long-running action Sleep"), r.output
