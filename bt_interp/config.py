@@ -120,7 +120,10 @@ def _read(path: Path) -> dict[str, Any]:
     text = _text(path)
     try:
         return dict(tomllib.loads(text))
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:
+        if not isinstance(exc, tomllib.TOMLDecodeError):  # an int over Python's 4,300-digit limit
+            from .yamlloc import huge_int_diagnostic
+            raise LoadError([huge_int_diagnostic(text, path, None, exc)]) from None
         line, col = _toml_pos(str(exc), text)
         raise LoadError(f"{path.name} is not valid TOML: {exc}", SourceLoc(str(path), line, col),
                         code="config") from None

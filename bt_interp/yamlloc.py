@@ -8,6 +8,7 @@ parser, `formats/yaml.py`).
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -73,10 +74,12 @@ def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], An
         try:
             root, data = _single(_CLoader, text)
             return data, _indexed(root, path, src)
-        except yaml.YAMLError:
+        except (yaml.YAMLError, ValueError):
             pass
     try:
         root, data = _single(_NoAliasLoader, text)
+    except ValueError as exc:   # int() of a scalar over Python's 4,300-digit limit: located, not exit 70
+        raise LoadError([huge_int_diagnostic(text, path, src, exc)]) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         alias = "alias" in str(exc.problem or "")
@@ -88,6 +91,26 @@ def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], An
         raise LoadError(f"invalid YAML: {exc}", SourceLoc(str(path) if path else None, text=src),
                         code="yaml-syntax") from None
     return data, _indexed(root, path, src)
+
+
+#: Python refuses to convert integers of more digits than this from text (`sys.get_int_max_str_digits`)
+INT_DIGITS_LIMIT = 4300
+_LONG_DIGITS = re.compile(r"[0-9_]{%d,}" % (INT_DIGITS_LIMIT + 1))
+
+
+def huge_int_diagnostic(text: str, path: Path | str | None, src: str | None, exc: Exception) -> Diagnostic:
+    """The error for an integer over Python's int-str limit in a YAML or TOML file (what `int()`
+    raises ValueError for), at the first run of that many digits."""
+    m = _LONG_DIGITS.search(text)
+    if m is None:   # some other ValueError of a constructor: still a located error of the file
+        return Diagnostic(f"invalid value: {str(exc)[:200]}", SourceLoc(str(path) if path else None, 1, 1, src),
+                          code="yaml-syntax")
+    line = text.count("\n", 0, m.start()) + 1
+    col = m.start() - (text.rfind("\n", 0, m.start()) + 1) + 1
+    digits = len(m.group().replace("_", ""))
+    return Diagnostic(f"a number of {digits:,} digits: integers are limited to {INT_DIGITS_LIMIT:,} digits",
+                      SourceLoc(str(path) if path else None, line, col, src),
+                      hint="no setting needs a number this long: write the value you mean", code="number-too-long")
 
 
 def _indexed(root: Any, path: Path | None, src: str | None) -> dict[tuple[Any, ...], Any]:
@@ -249,4 +272,4 @@ def schema_validator(schema_path: Path) -> _SchemaValidator:
     return _SchemaValidator(json.loads(Path(schema_path).read_text(encoding="utf-8")))
 
 
-__all__ = ["MAX_CONFIG_BYTES", "recognise", "nonfinite_diagnostics", "mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]
+__all__ = ["huge_int_diagnostic", "INT_DIGITS_LIMIT", "MAX_CONFIG_BYTES", "recognise", "nonfinite_diagnostics", "mark_loc", "index_nodes", "Locator", "path_text", "schema_validator", "compose", "read_text"]

@@ -170,3 +170,54 @@ def test_yaml_btcpp_format_4_in_either_spelling_is_fine(tmp_path):
         f = tmp_path / "t.yaml"
         f.write_text(f"btcpp_format: {version}\nmain_tree: M\ntrees:\n  M:\n    AlwaysSuccess: {{}}\n", encoding="utf-8")
         assert CliRunner().invoke(main, ["validate", "--no-config", str(f)]).exit_code == 0
+
+
+# ---- integers over Python's 4,300-digit int-str limit: located errors, never exit 70 ----------
+HUGE = "9" * 5000
+
+
+@pytest.mark.parametrize("name,text,where", [
+    ("btrun.toml", f"exclude = []\nwarnings_as_errors = {HUGE}\n", "btrun.toml:2:22"),
+    ("pyproject.toml", f"[tool.btrun]\nexclude = [{HUGE}]\n", "pyproject.toml:2:12"),
+    ("pyproject.toml", f"[tool.btrun]\nexclude = [-{HUGE}_1]\n", "pyproject.toml:2:13"),
+])
+def test_a_huge_integer_in_the_settings_is_a_located_error(tmp_path, monkeypatch, name, text, where):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / name).write_text(text, encoding="utf-8")
+    (tmp_path / "t.xml").write_text(tree("<AlwaysSuccess/>"), encoding="utf-8")
+    r = CliRunner().invoke(main, ["validate", "t.xml"])
+    assert r.exit_code == 2, r.output
+    assert f"{tmp_path}/{where}: error: a number of 5,00" in r.stderr and "internal error" not in r.output
+
+
+def _with_huge_seed(src, dst, key="seed"):
+    lines = src.read_text(encoding="utf-8").splitlines()
+    (i,) = [n for n, line in enumerate(lines) if line.startswith(f"{key}:")][:1]
+    lines[i] = f"{key}: {HUGE}"
+    dst.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return i + 1
+
+
+def test_a_huge_integer_in_a_scenario_or_a_plan_is_a_located_error(tmp_path, monkeypatch):
+    from pathlib import Path
+    repo = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(tmp_path)
+    line = _with_huge_seed(repo / "scenarios" / "nominal.yaml", tmp_path / "big.yaml")
+    r = CliRunner().invoke(main, ["run", "--no-default-plugins", "--plugin", str(repo / "plugins" / "auv.py"),
+                                  str(repo / "trees" / "auv_mission.xml"), "--sim", "--scenario", "big.yaml"])
+    assert r.exit_code == 2, r.output
+    assert r.stderr.startswith(f"big.yaml:{line}:7: error: a number of 5,000 digits: integers are limited to "
+                               "4,300 digits\n"), r.stderr
+    line = _with_huge_seed(repo / "campaigns" / "faults.yaml", tmp_path / "plan.yaml")
+    r = CliRunner().invoke(main, ["campaign", "--no-default-plugins", "--plugin", str(repo / "plugins" / "auv.py"),
+                                  str(repo / "trees" / "auv_mission.xml"), "--plan", "plan.yaml", "-o", "out"])
+    assert r.exit_code == 2, r.output
+    assert f"plan.yaml:{line}:7: error: a number of 5,000 digits" in r.stderr, r.stderr
+
+
+def test_a_huge_integer_in_a_yaml_tree_is_a_port_error(tmp_path):
+    f = tmp_path / "t.yaml"
+    f.write_text(f"btcpp_format: 4\nmain_tree: M\ntrees:\n  M:\n    Repeat:\n      num_cycles: {HUGE}\n"
+                 "      children: [AlwaysSuccess: {}]\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["validate", "--no-config", str(f)])
+    assert r.exit_code == 1 and f"{f}:6:19: error: port 'num_cycles' of node 'Repeat': '999" in r.stdout
