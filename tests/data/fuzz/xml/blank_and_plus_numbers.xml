@@ -1,0 +1,1 @@
+<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M"><Sequence><Repeat num_cycles=" 10 "><AlwaysSuccess/></Repeat><Repeat num_cycles="+5"><AlwaysSuccess/></Repeat><Repeat num_cycles="0x10"><AlwaysSuccess/></Repeat></Sequence></BehaviorTree></root>

@@ -1,0 +1,1 @@
+<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M"><ReactiveSequence><ForceSuccess><AlwaysSuccess/></ForceSuccess><AlwaysSuccess _skipIf="true" _successIf="1 == 1" _while="false" _failureIf="!true"/><Sleep msec="1"/></ReactiveSequence></BehaviorTree></root>

@@ -1,0 +1,1 @@
+<tree><BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></tree>

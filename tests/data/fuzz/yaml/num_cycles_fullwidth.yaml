@@ -1,0 +1,7 @@
+btcpp_format: 4
+main_tree: M
+trees:
+  M:
+    Repeat:
+      num_cycles: "１０"
+      children: [AlwaysSuccess: {}]
