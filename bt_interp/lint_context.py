@@ -173,7 +173,11 @@ class MissionLinter:
                             if cand2 is not None:
                                 for target in cand2.includes:
                                     rev.setdefault(target, []).append(c2)
-        included = {t for c in upstream for t in (self.candidate(c).includes if self.candidate(c) else [])}
+        included: set[str] = set()
+        for c in upstream:
+            cu = self.candidate(c)
+            if cu is not None:
+                included.update(cu.includes)
         out = []
         for c in upstream:
             cand = self.candidate(c)
