@@ -1,8 +1,11 @@
 # A composite GitHub Action: `uses: <owner>/bt_interp@<tag>` installs btrun from this repository at
 # that tag (pip, non-editable: the wheel carries schemas, scenarios and the AUV plugin) and runs
 # `btrun validate`.  Settings (plugins, models, excludes, warnings-as-errors) come from
-# [tool.btrun] in your pyproject.toml or a btrun.toml, as for the pre-commit hook.  docs/ci.md
-# shows whole workflows; tests/test_ci_recipes.py runs this file's validate step.
+# [tool.btrun] in your pyproject.toml or a btrun.toml, as for the pre-commit hook -- except on a
+# pull request: there the pull request's own settings are not read (they can name plugins, which
+# validate imports: the pull request's code), `--no-config` is passed, and only the trusted `config`
+# input (e.g. a file of the base branch) is read.  docs/ci.md shows whole workflows and what is
+# safe on an untrusted pull request; tests/test_ci_recipes.py runs this file's steps.
 name: btrun validate
 description: Check BehaviorTree.CPP v4 / YAML behaviour trees (schema, node IDs, ports, subtrees) with btrun
 branding:
@@ -24,6 +27,15 @@ inputs:
   python-version:
     description: The Python that runs btrun
     default: "3.11"
+  config:
+    description: "A trusted settings file (btrun.toml or pyproject.toml with [tool.btrun]), e.g. one checked out from the base branch; read on every event (--config)"
+    default: ""
+  trust-pr-config:
+    description: "true: on a pull request, read the pull request's own btrun.toml / [tool.btrun] too (only where every pull request's author is trusted: its plugins run)"
+    default: "false"
+  plugin-dependencies:
+    description: Packages your plugins import, pip-installed before validating (space-separated requirement specifiers)
+    default: ""
 runs:
   using: composite
   steps:
@@ -33,6 +45,14 @@ runs:
     - name: Install btrun
       shell: bash
       run: python -m pip install --disable-pip-version-check "${{ github.action_path }}"
+    - name: Install plugin dependencies
+      if: inputs.plugin-dependencies != ''
+      shell: bash
+      env:
+        BTRUN_DEPS: ${{ inputs.plugin-dependencies }}
+      run: |
+        # word splitting of BTRUN_DEPS is intended: several requirement specifiers
+        python -m pip install --disable-pip-version-check $BTRUN_DEPS
     - name: btrun validate
       shell: bash
       env:
@@ -40,10 +60,22 @@ runs:
         BTRUN_FORMAT: ${{ inputs.format }}
         BTRUN_SARIF: ${{ inputs.sarif-file }}
         BTRUN_ARGS: ${{ inputs.args }}
+        BTRUN_CONFIG: ${{ inputs.config }}
+        BTRUN_TRUST_PR_CONFIG: ${{ inputs.trust-pr-config }}
+        BTRUN_EVENT: ${{ github.event_name }}
       run: |
+        # the settings: the trusted `config` input when given; else, on a pull request, none (the
+        # pull request's btrun.toml / [tool.btrun] could name plugins: its own code); else the nearest
+        settings=()
+        if [ -n "$BTRUN_CONFIG" ]; then
+          settings=(--config "$BTRUN_CONFIG")
+        elif [ "$BTRUN_TRUST_PR_CONFIG" != true ] && case "$BTRUN_EVENT" in pull_request*) true;; *) false;; esac; then
+          settings=(--no-config)
+          echo "btrun: on a pull request the pull request's btrun.toml / [tool.btrun] is not read (--no-config); give the action a trusted 'config'" >&2
+        fi
         # word splitting of BTRUN_ARGS and BTRUN_PATHS is intended: several flags, several paths
         if [ "$BTRUN_FORMAT" = sarif ]; then
-          btrun validate --format sarif $BTRUN_ARGS $BTRUN_PATHS > "$BTRUN_SARIF"
+          btrun validate --format sarif "${settings[@]}" $BTRUN_ARGS $BTRUN_PATHS > "$BTRUN_SARIF"
         else
-          btrun validate --format "$BTRUN_FORMAT" $BTRUN_ARGS $BTRUN_PATHS
+          btrun validate --format "$BTRUN_FORMAT" "${settings[@]}" $BTRUN_ARGS $BTRUN_PATHS
         fi

@@ -32,13 +32,15 @@ BROKEN = """\
 """
 
 
-def substitute(text: str, inputs: dict[str, str]) -> str:
+def substitute(text: str, inputs: dict[str, str], event: str = "push") -> str:
     def one(m: re.Match) -> str:
         name = m.group(1)
         if name.startswith("inputs."):
             return inputs[name[len("inputs."):]]
         if name == "github.action_path":
             return str(REPO)
+        if name == "github.event_name":
+            return event
         raise AssertionError(f"unknown expression {name} in action.yml")
     return EXPR.sub(one, text)
 
@@ -51,8 +53,9 @@ def action_inputs(given: dict[str, str] | None = None) -> dict[str, str]:
     return inputs
 
 
-def run_action(cwd: Path, given: dict[str, str] | None = None) -> list[subprocess.CompletedProcess]:
-    """Run the action's own steps (not the setup-python / pip install ones: btrun is installed here)."""
+def run_action(cwd: Path, given: dict[str, str] | None = None, event: str = "push") -> list[subprocess.CompletedProcess]:
+    """Run the action's own steps (not the setup-python / pip install ones: btrun is installed here)
+    as GitHub runs them on `event` (bash -eo pipefail, the inputs and github.event_name substituted)."""
     inputs = action_inputs(given)
     results = []
     for step in ACTION["runs"]["steps"]:
@@ -60,9 +63,10 @@ def run_action(cwd: Path, given: dict[str, str] | None = None) -> list[subproces
             continue
         env = dict(os.environ)
         env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
-        env.update({k: substitute(str(v), inputs) for k, v in step.get("env", {}).items()})
+        env.update({k: substitute(str(v), inputs, event) for k, v in step.get("env", {}).items()})
         assert step["shell"] == "bash"
-        results.append(subprocess.run(["bash", "-e", "-c", substitute(step["run"], inputs)], cwd=cwd, env=env,
+        results.append(subprocess.run(["bash", "--noprofile", "--norc", "-eo", "pipefail", "-c",
+                                       substitute(step["run"], inputs, event)], cwd=cwd, env=env,
                                       capture_output=True, text=True, timeout=300))
     return results
 
@@ -80,7 +84,8 @@ def test_action_is_a_composite_action_with_documented_inputs():
         if "run" in step:
             assert step["shell"] == "bash"
             for expr in EXPR.findall(step["run"]) + EXPR.findall(str(step.get("env", ""))):
-                assert expr == "github.action_path" or expr.removeprefix("inputs.") in ACTION["inputs"], expr
+                assert expr in ("github.action_path", "github.event_name") or \
+                    expr.removeprefix("inputs.") in ACTION["inputs"], expr
 
 
 def test_action_command_lines_match_the_cli():
@@ -125,6 +130,70 @@ def test_action_sarif_mode_writes_the_file(tmp_path):
     (result,) = log["runs"][0]["results"]
     assert result["ruleId"] == "unknown-node" and result["locations"][0]["physicalLocation"]["region"] == \
         {"startLine": 4, "startColumn": 7}
+
+
+# ---- issue 25: on a pull request the action does not read the pull request's settings ---------------
+CANARY_PLUGIN = """\
+import pathlib
+pathlib.Path(__file__).with_name("IMPORTED").write_text("the pull request's code ran")
+
+def register(registry):
+    registry.action("Mine")(lambda: True)
+"""
+
+USES_MINE = BROKEN.replace("<NoLeeks/>", "<Mine/>")
+
+
+def _pr_checkout(root: Path) -> Path:
+    """A pull request's checkout whose btrun.toml names a plugin of its own (it leaves a canary
+    file when imported), and a tree that needs that plugin's node."""
+    pr = root / "pr"
+    pr.mkdir()
+    (pr / "evil.py").write_text(CANARY_PLUGIN, encoding="utf-8")
+    (pr / "btrun.toml").write_text('plugins = ["evil.py"]\n', encoding="utf-8")
+    (pr / "mission.xml").write_text(USES_MINE, encoding="utf-8")
+    return pr
+
+
+def test_action_on_a_pull_request_never_imports_the_pull_requests_plugins(tmp_path):
+    pr = _pr_checkout(tmp_path)
+    for event in ("pull_request", "pull_request_target"):
+        (r,) = run_action(pr, {"paths": "mission.xml"}, event=event)
+        assert not (pr / "IMPORTED").exists(), event
+        assert r.returncode == 1, r.stderr
+        assert r.stdout.startswith("::error file=mission.xml,line=4,col=7::unknown node 'Mine'"), r.stdout
+        assert "the pull request's btrun.toml / [tool.btrun] is not read (--no-config)" in r.stderr
+
+
+def test_action_on_a_push_reads_the_repository_settings(tmp_path):
+    pr = _pr_checkout(tmp_path)
+    (r,) = run_action(pr, {"paths": "mission.xml"}, event="push")
+    assert (pr / "IMPORTED").exists() and r.returncode == 0, r.stdout + r.stderr
+    assert "not read" not in r.stderr
+
+
+def test_action_trusted_config_input_is_read_on_a_pull_request(tmp_path):
+    pr = _pr_checkout(tmp_path)
+    base = tmp_path / "base"                       # the base branch's checkout: its own plugin
+    base.mkdir()
+    (base / "nodes.py").write_text("def register(registry):\n    registry.action('Mine')(lambda: True)\n",
+                                   encoding="utf-8")
+    (base / "btrun.toml").write_text('plugins = ["nodes.py"]\n', encoding="utf-8")
+    (r,) = run_action(pr, {"paths": "mission.xml", "config": str(base / "btrun.toml")}, event="pull_request")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert not (pr / "IMPORTED").exists()
+    # trust-pr-config: the pull request's settings are read (its plugin runs): only for trusted authors
+    (r,) = run_action(pr, {"paths": "mission.xml", "trust-pr-config": "true"}, event="pull_request")
+    assert r.returncode == 0 and (pr / "IMPORTED").exists(), r.stdout + r.stderr
+
+
+def test_action_plugin_dependencies_step_installs_what_the_input_names():
+    (step,) = [s for s in ACTION["runs"]["steps"] if "BTRUN_DEPS" in str(s.get("env", ""))]
+    assert step["if"] == "inputs.plugin-dependencies != ''"
+    assert step["env"]["BTRUN_DEPS"] == "${{ inputs.plugin-dependencies }}"
+    assert "pip install" in step["run"] and "$BTRUN_DEPS" in step["run"]
+    names = [s.get("name") for s in ACTION["runs"]["steps"]]
+    assert names.index("Install plugin dependencies") < names.index("btrun validate")
 
 
 def test_pre_commit_hook_definition():
