@@ -33,6 +33,7 @@ class DefaultGroup(click.Group):
     def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
         from .interrupts import end_startup
         end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
+        _DEBUG["on"] = False              # (--debug sets it again for this command)
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         if not args or args[0] != "run":  # `btrun run` resumes the cyclic GC once set up (_fly)
@@ -50,6 +51,32 @@ def _include_root_option(fn: F) -> F:
                         type=click.Path(exists=True, file_okay=False),
                         help="Also read referenced files (includes, grids, plan bases) inside DIR "
                              "(repeatable; default: only the folder of the file named).")(fn)
+
+
+#: `--debug`: a plugin's exception is printed with its whole traceback
+_DEBUG = {"on": False}
+
+
+def _set_debug(ctx: click.Context, param: click.Parameter, value: bool) -> bool:
+    if value:
+        _DEBUG["on"] = True
+    return value
+
+
+def _debug_option(fn: F) -> F:
+    return click.option("--debug", is_flag=True, callback=_set_debug, expose_value=True, is_eager=True,
+                        help="Print the whole traceback of a plugin's exception (loading or ticking).")(fn)
+
+
+def _echo_traceback(exc: BaseException) -> None:
+    """`--debug`: the traceback of what a plugin raised (the exception a bt_interp error wraps)."""
+    if not _DEBUG["on"]:
+        return
+    inner = getattr(exc, "original", None) or exc.__cause__
+    if inner is None or inner.__traceback__ is None:
+        return
+    import traceback
+    _echo_err("".join(traceback.format_exception(type(inner), inner, inner.__traceback__)).rstrip("\n"))
 
 
 def _echo_err(text: str) -> None:
@@ -79,6 +106,7 @@ def _handled() -> Iterator[None]:
     except click.ClickException:
         raise
     except BTError as exc:
+        _echo_traceback(exc)
         sys.exit(_report(exc))
     except KeyboardInterrupt as exc:
         from .interrupts import Interrupted
@@ -150,12 +178,15 @@ def main() -> None:
               help="Interface the Groot2 server binds (0.0.0.0: every interface).")
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
+@click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, scenarios folders).")
+@_debug_option
 @_include_root_option
 def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backend: str | None, connect: str | None,
             vehicle_config: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
             ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
             plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
-            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = ()) -> None:
+            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = (),
+            no_config: bool = False, debug: bool = False) -> None:
     """Load, build and tick a tree file.
 
     \b
@@ -168,6 +199,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
+    from .project import project_options
+    plugins, no_default_plugins, scenario = project_options(file, plugins, no_default_plugins, scenario,
+                                                            use_config=not no_config)
     # every option is checked before anything flies
     if plot and Path(plot).suffix.lower() not in _plot_formats():
         raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
@@ -255,6 +289,7 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         narrative.progress_total = opts.time_limit
 
     def plugin_error(err: BTError) -> None:
+        _echo_traceback(err)
         text = err.format() if hasattr(err, "format") else str(err)
         if view is not None:  # on the screen, not under it; the summary repeats it
             view.events.append(text.splitlines()[0])
@@ -484,6 +519,13 @@ def _plot_formats() -> Any:
 def _warn_entry_points(registry: Registry) -> None:
     for name, msg in registry.entry_point_errors:
         _echo_err(f"warning: installed plugin '{name}' could not be loaded: {msg}")
+    for name, module, spec in registry.replaced_defaults:
+        _echo_err(f"note: plugin {_shown(spec)} replaces the installed plugin '{name}' ({module})")
+
+
+def _shown(spec: str) -> str:
+    from .errors import shown_path
+    return shown_path(spec) if spec.endswith(".py") else spec
 
 
 def _gh_escape(s: str) -> str:
@@ -768,8 +810,9 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
 
 @main.command("campaign")
 @click.argument("tree", type=click.Path(exists=True, dir_okay=False))
-@click.option("--plan", required=True, type=click.Path(exists=True, dir_okay=False),
-              help="Campaign plan (YAML): base scenario, variations, properties.")
+@click.option("--plan", required=True, type=click.Path(dir_okay=False), metavar="NAME_OR_PATH",
+              help="Campaign plan (YAML): base scenario, variations, properties; a name is looked up in the "
+                   "project's campaigns/ first, then the shipped plans.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Local worker processes.")
 @click.option("--dask", metavar="ADDRESS", help="Run on a Dask cluster: tcp://host:8786, or local:N.")
@@ -778,9 +821,11 @@ def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float,
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
+@click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, campaigns folders).")
 @_include_root_option
 def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, plugins: tuple[str, ...],
-                 no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = ()) -> None:
+                 no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = (),
+                 no_config: bool = False) -> None:
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -795,6 +840,16 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
 
     from .render.progress import ProgressReport
 
+    from .project import project_options
+    plugins, no_default_plugins, found_plan = project_options(tree, plugins, no_default_plugins, None,
+                                                              use_config=not no_config, plan=plan)
+    plan = found_plan or plan
+    if not no_default_plugins:
+        from .registry import replaced_defaults
+        for ep, spec in replaced_defaults(plugins):
+            if spec is not None:
+                _echo_err(f"note: plugin {_shown(spec)} replaces the installed plugin '{ep.name}' "
+                          f"({ep.value.split(':')[0]})")
     state = {"done": 0, "total": 0}
     report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
@@ -846,8 +901,9 @@ def examples_cmd(folder: str, force: bool) -> None:
         written = copy_examples(folder, force=force)
     except FileExistsError as exc:
         raise click.UsageError(str(exc))
-    kinds = sorted({p.relative_to(folder).parts[0] for p in written})
-    click.echo(f"wrote {len(written)} file(s) to {folder}/ ({', '.join(k + '/' for k in kinds)})")
+    kinds = sorted({p.relative_to(folder).parts[0] for p in written if len(p.relative_to(folder).parts) > 1})
+    click.echo(f"wrote {len(written)} file(s) to {folder}/ ({', '.join(k + '/' for k in kinds)}, btrun.toml: "
+               f"the copied plugins/auv.py replaces the installed one there)")
     click.echo(f"try: cd {folder} && btrun trees/auv_mission.xml --sim")
 
 

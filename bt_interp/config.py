@@ -11,6 +11,11 @@ So that CI and the pre-commit hook need no long command line::
     default_plugins = true             # false: --no-default-plugins
     safety = true                      # --safety: also run the safety lints
     lint_disable = ["S105"]            # --lint-disable: safety-lint rules not to report
+    scenarios = ["sims"]               # more folders --scenario NAME looks in (bt_interp.project)
+    campaigns = ["plans"]              # more folders --plan NAME looks in
+
+`btrun run` and `btrun campaign` read `plugins`, `default_plugins`, `scenarios` and `campaigns`
+(their own flags override them; `--no-config` ignores the file); `validate` reads all but the last two.
 
 Found by walking up from the current folder to the first folder that has a `btrun.toml` or a
 `pyproject.toml` with a `[tool.btrun]` table (a `btrun.toml` wins when a folder has both); the
@@ -44,6 +49,8 @@ KEYS: dict[str, tuple[type, bool]] = {
     "default_plugins": (bool, False),
     "safety": (bool, False),
     "lint_disable": (list, False),
+    "scenarios": (list, True),
+    "campaigns": (list, True),
 }
 
 
@@ -59,6 +66,8 @@ class Settings:
     default_plugins: bool = True
     safety: bool = False
     lint_disable: list[str] = field(default_factory=list)
+    scenarios: list[str] = field(default_factory=list)
+    campaigns: list[str] = field(default_factory=list)
     #: the file the settings were read from, None when none was found
     file: str | None = None
     #: key -> "default", "<file>" or "command line"

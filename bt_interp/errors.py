@@ -240,6 +240,11 @@ class NodeExecutionError(BTError):
         else:
             from .interrupts import safe_str
             msg = f"node '{node_path}' raised {type(original).__name__}: {safe_str(original)}"
+            from .pyfile import plugin_frame
+            frame = plugin_frame(original)
+            if frame is not None:  # where in the plugin: its file, line, function and source line
+                file, line, func, text = frame
+                msg += f", at {shown_path(file)}:{line} in {func}()" + (f": {text}" if text else "")
             hint = then
         #: what raised, for the user: "script error" when the node's script (a built-in) failed,
         #: "port error" / "logic error" for the tree's own tick-time problems, else "plugin error"
@@ -249,6 +254,16 @@ class NodeExecutionError(BTError):
         super().__init__(msg, loc, hint=hint, code=self.label.replace(" ", "-"))
         self.node_path = node_path
         self.original = original
+
+
+def shown_path(file: str) -> str:
+    """A file as the user knows it: relative to the current folder when inside it."""
+    import os
+    try:
+        rel = os.path.relpath(file)
+    except ValueError:
+        return file
+    return rel if not rel.startswith("..") else file
 
 
 class ScriptError(BTError):
@@ -289,5 +304,5 @@ __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_LOAD", "EXIT_PLUGIN", "EXIT_INTERNAL",
     "Diagnostic", "BTError", "LoadError", "BuildError", "RegistrationError",
     "NodeExecutionError", "ScriptError", "TickError", "LogicError", "PortReadError", "BadResult",
-    "TICK_TIME_ERRORS", "did_you_mean", "printable", "safe_line", "safe_lines", "HintBudget",
+    "TICK_TIME_ERRORS", "did_you_mean", "shown_path", "printable", "safe_line", "safe_lines", "HintBudget",
 ]

@@ -60,4 +60,35 @@ def failure_location(exc: BaseException) -> SourceLoc | None:
     return None
 
 
-__all__ = ["import_file", "module_name", "failure_location", "NotSourceFile"]
+def _is_ours(filename: str) -> bool:
+    """A file of bt_interp itself (its installed AUV plugin, `bt_interp/plugins/`, is a plugin)."""
+    ours = Path(__file__).resolve().parent
+    try:
+        rel = Path(filename).resolve().relative_to(ours)
+    except (ValueError, OSError):
+        return False
+    return not (rel.parts and rel.parts[0] == "plugins")
+
+
+def _is_python_own(filename: str) -> bool:
+    import sysconfig
+    roots = {sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib")}
+    return filename.startswith(tuple(r + "/" for r in roots if r))
+
+
+def plugin_frame(exc: BaseException) -> "tuple[str, int, str, str] | None":
+    """The last frame of a plugin's code in the traceback of what it raised: (file, line, function,
+    source line), skipping bt_interp's own frames and Python's library (so an AttributeError raised
+    inside a library call is placed at the plugin's line that made the call). None when no frame is
+    the plugin's (a C function called by bt_interp directly)."""
+    import traceback
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if not f.filename.startswith("<") and not _is_ours(f.filename)]
+    own = [f for f in frames if not _is_python_own(f.filename) and "site-packages" not in Path(f.filename).parts]
+    pick = (own or [f for f in frames if not _is_python_own(f.filename)] or [None])[-1]
+    if pick is None:
+        return None
+    return pick.filename, pick.lineno or 0, pick.name, (pick.line or "").strip()
+
+
+__all__ = ["import_file", "module_name", "failure_location", "plugin_frame", "NotSourceFile"]

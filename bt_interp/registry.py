@@ -28,7 +28,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Callable, Iterator, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, TypeVar
 
 from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
@@ -204,6 +204,9 @@ class Registry:
         self._types: dict[str, NodeType] = {}
         self.plugins_loaded: list[str] = []
         self.entry_point_errors: list[tuple[str, str]] = []
+        #: installed plugins left out because a plugin of the same name was given
+        #: (`load_entry_points(replaced_by=...)`): (entry-point name, its module, the plugin given)
+        self.replaced_defaults: list[tuple[str, str, str]] = []
         if builtins:
             from .nodes import BUILTIN_CLASSES
             for cls in BUILTIN_CLASSES:
@@ -250,8 +253,11 @@ class Registry:
         existing = self._types.get(name)
         if existing is not None and not replace and not (fn is not None and _same_callable(existing.fn, fn)):
             what = "a built-in node" if existing.builtin else f"already registered by {existing.source}"
-            raise RegistrationError(f"node ID '{name}' is {what}",
-                                    hint="pick another ID, or pass replace=True to override it")
+            hint = "pick another ID" if existing.builtin else (
+                "pick another ID; a plugin file or module named like an installed plugin (auv.py for "
+                "'auv') replaces it, and --no-default-plugins leaves the installed plugins out "
+                "(in Python: replace=True)")
+            raise RegistrationError(f"node ID '{name}' is {what}", hint=hint)
 
     def _register_callable(self, name: str, fn: Callable[..., Any], kind: str, description: str, replace: bool) -> NodeType:
         if not callable(fn):
@@ -341,13 +347,22 @@ class Registry:
         self.plugins_loaded.append(getattr(module, "__name__", str(module_or_path)))
         return sorted(set(self._types) - before)
 
-    def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False) -> list[str]:
+    def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False,
+                          replaced_by: Sequence[str] = ()) -> list[str]:
         """Load every installed plugin of the entry-point group. A plugin that fails to import is
-        recorded in `entry_point_errors` (name, message) and skipped, unless `strict`."""
+        recorded in `entry_point_errors` (name, message) and skipped, unless `strict`.
+
+        `replaced_by`: the plugins the user names (command line, settings); an installed plugin of
+        the same name as one of them (`plugin_name`: `plugins/auv.py` and the entry point `auv`, or
+        its module `bt_interp.plugins.auv`) is not loaded, so the user's copy replaces it; each one
+        left out is recorded in `replaced_defaults`."""
         from .entrypoints import entry_points
         added: list[str] = []
         from .interrupts import is_stop, safe_str
-        for ep in entry_points(group=group):
+        for ep, spec in replaced_defaults(replaced_by, group):
+            if spec is not None:
+                self.replaced_defaults.append((ep.name, ep.value.split(":")[0], spec))
+                continue
             try:
                 added += self.load_plugin(ep.load())
             except BaseException as exc:  # noqa: BLE001 - one broken plugin must not disable the others
@@ -386,6 +401,31 @@ class Registry:
         r._types = dict(self._types)
         r.plugins_loaded = list(self.plugins_loaded)
         return r
+
+
+def plugin_name(spec: str) -> str:
+    """The name a plugin goes by: a file's stem (`plugins/auv.py` -> `auv`), a module's last part
+    (`bt_interp.plugins.auv` -> `auv`)."""
+    if spec.endswith(".py") or "/" in spec or "\\" in spec:
+        return Path(spec).stem
+    return spec.rsplit(".", 1)[-1].split(":")[0]
+
+
+def replaced_defaults(plugins: Sequence[str], group: str = "bt_interp.plugins") -> list[tuple[Any, str | None]]:
+    """Each installed plugin of `group`, with the plugin of `plugins` that replaces it (one of the
+    same `plugin_name` as the entry point's name or its module's), or None."""
+    from .entrypoints import entry_points
+    names = {plugin_name(p): p for p in plugins}
+    out: list[tuple[Any, str | None]] = []
+    for ep in entry_points(group=group):
+        module = ep.value.split(":")[0].strip()
+        spec = names.get(ep.name)
+        if spec is None:
+            spec = names.get(plugin_name(module))
+        if spec == module:
+            spec = None                    # the installed module itself, named again: nothing replaced
+        out.append((ep, spec))
+    return out
 
 
 def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationError:
@@ -435,4 +475,5 @@ def condition(node_id: str, *, description: str = "", safety: bool = False) -> C
     return _mark("Condition", node_id, description, safety)
 
 
-__all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name"]
+__all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name", "plugin_name",
+           "replaced_defaults"]

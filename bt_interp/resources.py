@@ -74,11 +74,22 @@ def _shipped(rel: Path) -> bool:
         and rel.name != "__init__.py"
 
 
+#: the settings `btrun examples` writes: the copied plugin is the one used there
+EXAMPLES_SETTINGS = """\
+# btrun's settings for this folder, written by `btrun examples` (docs/ci.md, "Settings").
+# The copy of the AUV plugin replaces the installed one (both are named 'auv'), so what you edit in
+# plugins/auv.py is what `btrun run`, `btrun validate` and `btrun campaign` use from this folder.
+# Scenarios and campaign plans are found by name in scenarios/ and campaigns/ here first.
+plugins = ["plugins/auv.py"]
+"""
+
+
 def copy_examples(dest: str | Path, *, force: bool = False) -> list[Path]:
     """Copy the shipped trees, scenarios, campaign plans and the AUV plugin into `dest`.
 
-    Layout: `dest/trees/`, `dest/scenarios/`, `dest/campaigns/`, `dest/plugins/auv.py`; the
-    trees' includes are relative, so they resolve there too.  Refuses to overwrite an existing
+    Layout: `dest/trees/`, `dest/scenarios/`, `dest/campaigns/`, `dest/plugins/auv.py` and a
+    `dest/btrun.toml` that names that plugin (so it replaces the installed one); the trees'
+    includes are relative, so they resolve there too.  Refuses to overwrite an existing
     file unless `force`.  Returns the files written, sorted."""
     dest = Path(dest)
     plan: list[tuple[Path, Path]] = []
@@ -90,14 +101,16 @@ def copy_examples(dest: str | Path, *, force: bool = False) -> list[Path]:
                 continue
             plan.append((src, dest / kind / rel))
     import shutil
-    existing = [d for _, d in plan if d.exists()]
+    settings = dest / "btrun.toml"
+    existing = [d for _, d in plan if d.exists()] + ([settings] if settings.exists() else [])
     if existing and not force:
         raise FileExistsError(f"{existing[0]} already exists ({len(existing)} file(s) would be overwritten); "
                               f"pick an empty folder or pass --force")
     for src, dst in plan:
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src, dst)
-    return sorted(d for _, d in plan)
+    settings.write_text(EXAMPLES_SETTINGS, encoding="utf-8")
+    return sorted([d for _, d in plan] + [settings])
 
 
 __all__ = ["KINDS", "data_dir", "data_file", "source", "copy_examples"]

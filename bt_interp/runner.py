@@ -91,7 +91,7 @@ class RunResult:
 def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> Registry:
     reg = Registry()
     if default_plugins:
-        reg.load_entry_points()
+        reg.load_entry_points(replaced_by=plugins)  # a plugin given replaces the installed one of its name
     for p in plugins:
         reg.load_plugin(p)
     return reg

@@ -2,8 +2,12 @@
 
 Each leaf is a small function: conditions answer at once, long actions are generators
 that `yield` while running and clean up in `finally` (a halt is `generator.close()`).
-Loading this module changes nothing; `register(registry)` registers every node
-(`btrun --plugin plugins/auv.py`, or the `auv` entry point of group `bt_interp.plugins`).
+Loading this module changes nothing; `register(registry)` registers every node.  Installed, it is
+the `auv` entry point of group `bt_interp.plugins` (module `bt_interp.plugins.auv`), loaded by
+default.  A copy made by `btrun examples` replaces the installed one wherever it is named: `btrun
+trees/auv_mission.xml --sim --plugin plugins/auv.py`, or the copied folder's `btrun.toml`
+(`plugins = ["plugins/auv.py"]`), which `btrun run`, `validate` and `campaign` read there; btrun
+says so once ("note: plugin plugins/auv.py replaces the installed plugin 'auv'").
 
 Where the numbers come from
     Mission parameters are input ports whose defaults point at the blackboard entries

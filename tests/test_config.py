@@ -108,7 +108,9 @@ def test_show_config_says_where_each_value_came_from(tmp_path, monkeypatch):
         'warnings_as_errors = false                      # command line',
         'default_plugins = true                          # default',
         'safety = false                                  # default',
-        'lint_disable = []                               # default']
+        'lint_disable = []                               # default',
+        'scenarios = []                                  # default',
+        'campaigns = []                                  # default']
     r = CliRunner().invoke(main, ["validate", "--show-config", "--format", "json", "--no-default-plugins"])
     data = json.loads(r.stdout)
     assert data["default_plugins"] is False and data["origin"]["default_plugins"] == "command line"

@@ -193,12 +193,15 @@ def test_shipped_tree_flies_in_the_simulator(venv, user_dir):
 def test_examples_then_fly_them_and_read_a_shipped_plan(venv, user_dir):
     r = btrun(venv, user_dir, "examples", "ex")
     assert r.returncode == 0, r.stderr
-    n_files = sum(1 for k in ("trees", "scenarios", "campaigns") for f in (REPO / k).rglob("*") if f.is_file()) + 1
-    assert r.stdout.startswith(f"wrote {n_files} file(s) to ex/ (campaigns/, plugins/, scenarios/, trees/)")
+    n_files = sum(1 for k in ("trees", "scenarios", "campaigns") for f in (REPO / k).rglob("*") if f.is_file()) + 2
+    assert r.stdout.startswith(f"wrote {n_files} file(s) to ex/ (campaigns/, plugins/, scenarios/, trees/, btrun.toml: "
+                               "the copied plugins/auv.py replaces the installed one there)")
     ex = user_dir / "ex"
     assert (ex / "trees" / "auv" / "safety.xml").is_file() and (ex / "plugins" / "auv.py").is_file()
     r = btrun(venv, ex, "trees/auv_mission.xml", "--sim", "--quiet", "--scenario", "scenarios/replan.yaml")
     assert r.returncode == 0 and r.stdout.lstrip().startswith("outcome: mission finalised"), r.stdout + r.stderr
+    # the copy of the plugin is the one flown (btrun.toml names it), said once (issue 28 item 1)
+    assert r.stderr.count("note: plugin plugins/auv.py replaces the installed plugin 'auv' (bt_interp.plugins.auv)") == 1
     r = btrun(venv, ex, "validate", ".")
     assert r.returncode == 0, r.stdout + r.stderr
     n_trees = sum(1 for f in (REPO / "trees").rglob("*") if f.suffix in (".xml", ".yaml"))

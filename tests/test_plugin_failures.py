@@ -13,7 +13,7 @@ from click.testing import CliRunner
 
 from bt_interp import ManualClock, Output, Registry, Status, loads
 from bt_interp.cli import main
-from bt_interp.errors import NodeExecutionError, RegistrationError
+from bt_interp.errors import NodeExecutionError, RegistrationError, shown_path
 from bt_interp.interrupts import handle_signals
 
 PLUGIN = '''
@@ -67,6 +67,17 @@ TREE = '''<root BTCPP_format="4" main_tree_to_execute="T">
 </root>
 '''
 
+def at(plugin_file: str, source: str, func: str = "hazard") -> str:
+    """The plugin frame a raised exception's message ends with (issue 28 item 7): file, line,
+    function and source line of the statement that raised."""
+    line = PLUGIN.splitlines().index(" " * 12 + source) + 1
+    return f", at {shown_path(plugin_file)}:{line} in {func}(): {source}"
+
+
+#: what raised, by mode, for the plugin frame in the message
+RAISED_AT = {"base": 'raise Fatal("deep trouble")', "badstr": "raise BadStr()", "exit": "sys.exit(5)",
+             "kbd": 'raise KeyboardInterrupt("not the user")'}
+
 MESSAGES = {
     "base": "raised Fatal: deep trouble",
     "badstr": "raised BadStr: <unprintable BadStr: its __str__ raised ValueError>",
@@ -113,7 +124,7 @@ def test_every_plugin_failure_is_a_failure_at_the_node_and_the_fallback_runs(plu
             assert tree.blackboard["fallback_ran"] is True
     assert len(seen) == 1                   # reported once
     err = seen[0]
-    assert err.message == f"node 'T/Hazard' {MESSAGES[mode]}"
+    assert err.message == f"node 'T/Hazard' {MESSAGES[mode]}" + (at(plugin, RAISED_AT[mode]) if mode in RAISED_AT else "")
     assert (err.loc.line, err.loc.col) == (4, 7)
     assert tree.plugin_errors["T/Hazard"].count == 3
 
@@ -148,7 +159,7 @@ def test_strict_mode_raises_the_wrapped_error_with_a_strict_hint(plugin):
     tree = loads(TREE.format(node="Hazard", mode="exit"), registry=reg, clock=ManualClock(), strict=True)
     with pytest.raises(NodeExecutionError) as ei:
         tree.tick()
-    assert ei.value.message == "node 'T/Hazard' raised SystemExit: 5"
+    assert ei.value.message == "node 'T/Hazard' raised SystemExit: 5" + at(plugin, "sys.exit(5)")
     assert "run with --strict" not in ei.value.hint and ei.value.hint.startswith("--strict stops the run")
 
 
@@ -362,7 +373,10 @@ def test_a_users_node_class_that_raises_is_a_plugin_error_at_the_node():
     with handle_signals():
         for _ in range(3):
             assert tree.tick() is Status.SUCCESS and tree.blackboard["fallback_ran"] is True
-    assert [e.message for e in seen] == ["node 'T/Flaky' raised SystemExit: class-level trouble"]
+    line = open(__file__, encoding="utf-8").read().splitlines().index(' ' * 12 + 'raise SystemExit("class-level trouble")') + 1
+    assert [e.message for e in seen] == ["node 'T/Flaky' raised SystemExit: class-level trouble, at "
+                                         f"{shown_path(__file__)}:{line} in tick(): "
+                                         'raise SystemExit("class-level trouble")']
     assert tree.plugin_errors["T/Flaky"].count == 3
     strict = loads(TREE.format(node="Flaky", mode="x").replace(' mode="x"', ""), registry=reg, clock=ManualClock(),
                    strict=True)

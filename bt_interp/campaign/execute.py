@@ -55,7 +55,7 @@ def _registry(plugins: tuple[str, ...], default_plugins: bool) -> Any:
         import importlib
         reg = Registry()
         if default_plugins:
-            reg.load_entry_points()
+            reg.load_entry_points(replaced_by=plugins)  # a plugin given replaces the installed one of its name
         for p in plugins:
             mod = _import_plugin(p) if (p.endswith(".py") or "/" in p) else importlib.import_module(p)
             if callable(getattr(mod, "register", None)) or any(
