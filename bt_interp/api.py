@@ -61,7 +61,8 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
     with _no_gc():
         # the rules btrun validate reports from, with runnable=True; validate=False skips the schema only
         from .validation import raise_for_errors
-        raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate)
+        raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate,
+                         known_keys=tuple(blackboard or ()))
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:

@@ -16,7 +16,7 @@ of several trees needs no main tree (see `bt_interp.rules`).
 from __future__ import annotations
 
 import os
-from typing import Any, Mapping, Sequence
+from typing import Any, Collection, Mapping, Sequence
 
 from .errors import BuildError, Diagnostic, LoadError
 from .model import Document, NodeModel, NodeSpec
@@ -69,12 +69,13 @@ def _is_text(source: str) -> bool:
 
 
 def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None, tree_id: str | None = None,
-          runnable: bool = False, models: Mapping[str, NodeModel] | None = None, schema: bool = True
-          ) -> tuple[list[Diagnostic], bool]:
+          runnable: bool = False, models: Mapping[str, NodeModel] | None = None, schema: bool = True,
+          known_keys: Collection[str] = ()) -> tuple[list[Diagnostic], bool]:
     """Steps 2-4 on a parsed document: (every diagnostic, whether the schema found an error).
 
     `shapes`: the node shapes the reader collected (a quicker schema check, same result);
-    `schema=False` skips the schema (`load(..., validate=False)`)."""
+    `schema=False` skips the schema (`load(..., validate=False)`); `known_keys`: blackboard entries
+    set before the first tick (`load`'s `blackboard`), besides the mission parameters (`bt_interp.bbkeys`)."""
     diags: list[Diagnostic] = []
     schema_failed = False
     if schema:
@@ -89,15 +90,19 @@ def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
     looked_at: list[NodeSpec] = []
     diags += check_document(doc, registry, tree_id=tree_id, runnable=runnable, models=models, v3_nodes=looked_at,
                             index=getattr(shapes, "node_index", None))  # the XML reader's (formats.xml.NodeIndex)
+    if not any(d.severity == "error" for d in diags):
+        from .bbkeys import unwritten_keys         # a misspelt {key}: issue 28 item 5
+        diags += unwritten_keys(doc, registry, models=models, known=known_keys)
     from .formats import v3
     return v3.explain(doc, diags, looked_at), schema_failed
 
 
 def raise_for_errors(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
-                     tree_id: str | None = None, schema: bool = True) -> None:
+                     tree_id: str | None = None, schema: bool = True, known_keys: Collection[str] = ()) -> None:
     """What `load` does before building: the pipeline with `runnable=True`; its errors (with the v3
     explanations of the file) raised as one LoadError (BuildError when the schema found none)."""
-    diags, schema_failed = judge(doc, registry, shapes=shapes, tree_id=tree_id, runnable=True, schema=schema)
+    diags, schema_failed = judge(doc, registry, shapes=shapes, tree_id=tree_id, runnable=True, schema=schema,
+                                 known_keys=known_keys)
     errors = [d for d in diags if d.severity == "error"]
     if errors:
         shown = [d for d in diags if d.severity == "error" or d.code == "v3"]

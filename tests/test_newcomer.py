@@ -221,3 +221,61 @@ def test_the_copied_plugins_docstring_says_what_the_tests_above_show(ex):
         'plugins = ["plugins/auv.py"]')
     assert "\"note: plugin plugins/auv.py replaces the installed plugin 'auv'\"" in flat and REPLACED.startswith(
         "note: plugin plugins/auv.py replaces the installed plugin 'auv'")
+
+
+# ---- 5: a misspelt blackboard key is found before flying ----------------------------------------------
+MISSPELT = ("trees/auv/safety.xml:18:33: error: port 'max_depth' of node 'DepthOkay' reads the blackboard entry "
+            "'maxdepth', which no node, script or mission parameter writes")
+
+
+def test_a_misspelt_key_fails_validate_and_is_refused_before_flying(ex):
+    edit(ex / "trees" / "auv" / "safety.xml", "<DepthOkay/>", '<DepthOkay max_depth="{maxdepth}"/>')
+    for args in (["validate", "trees/auv_mission.xml"], ["validate", "--runnable", "trees/auv_mission.xml"]):
+        code, out, err = btrun(*args)
+        assert code == 1
+        assert out.startswith(MISSPELT + "\n"), out
+        assert "  hint: did you mean 'max_depth' or 'safe_depth' or 'target_depth'? (a misspelt entry fails the " \
+               "node on every tick)" in out
+    code, out, err = btrun("trees/auv_mission.xml", "--sim", "-q")
+    assert code == 2 and MISSPELT in err and "outcome" not in out
+
+
+def test_keys_written_by_a_script_an_output_port_or_a_subtree_are_not_reported(ex):
+    (ex / "k.xml").write_text("""\
+<root BTCPP_format="4" main_tree_to_execute="M">
+  <BehaviorTree ID="M">
+    <Sequence>
+      <Script code="depth_limit := 12"/>
+      <SetBlackboard output_key="limit_b" value="3"/>
+      <DepthOkay max_depth="{depth_limit}"/>
+      <DepthOkay max_depth="{limit_b}"/>
+      <SubTree ID="Inner" lim="{depth_limit}"/>
+    </Sequence>
+  </BehaviorTree>
+  <BehaviorTree ID="Inner">
+    <DepthOkay max_depth="{lim}"/>
+  </BehaviorTree>
+</root>
+""", encoding="utf-8")
+    code, out, err = btrun("validate", "k.xml")
+    assert code == 0, out
+    edit(ex / "k.xml", 'max_depth="{limit_b}"', 'max_depth="{limit_c}"')
+    code, out, err = btrun("validate", "k.xml")
+    assert code == 1 and "reads the blackboard entry 'limit_c'" in out and "did you mean 'limit_b' or 'lim'?" in out, out
+
+
+def test_a_key_with_no_near_neighbour_is_left_to_the_run(ex):
+    """Documented limit: a key nothing in the file writes and nothing known is close to may be
+    set by the program or backend; validate cannot know, so it says nothing (the run reports it)."""
+    (ex / "k.xml").write_text(PROBE_TREE.replace("<Probe/>", '<DepthOkay max_depth="{qqq_zz}"/>'), encoding="utf-8")
+    code, out, err = btrun("validate", "k.xml")
+    assert code == 0, out
+
+
+def test_mission_keys_are_what_the_simulator_seeds():
+    from bt_interp.backends.sim import load_scenario, shipped_scenarios
+    from bt_interp.bbkeys import MISSION_KEYS
+    seeded = set()
+    for name in shipped_scenarios():
+        seeded |= set(load_scenario(name).mission_parameters())
+    assert seeded <= MISSION_KEYS and MISSION_KEYS - seeded <= {"speed"} | {"target_altitude", "target_depth"}
