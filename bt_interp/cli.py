@@ -163,8 +163,8 @@ def main() -> None:
               help="Tick rate in Hz (of simulated time under --sim).")
 @click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
 @click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
-@click.option("--quiet", "-q", is_flag=True, help="No narrative; only the summary.")
-@click.option("--verbose", "-v", is_flag=True, help="Narrate halts of running actions too.")
+@click.option("--quiet", "-q", is_flag=True, help="Say less: no narrative, only the summary.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: narrate halts of running actions too.")
 @click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
 @click.option("--realtime", type=click.FloatRange(min=0.01), metavar="FACTOR",
@@ -377,7 +377,8 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
               metavar="PALETTE", help="A file whose <TreeNodesModel> declares more nodes (repeatable).")
 @click.option("--warnings-as-errors/--no-warnings-as-errors", "-W", default=None, help="Exit 1 on warnings too.")
 @click.option("--exclude", "excludes", multiple=True, metavar="GLOB", help="Skip paths matching GLOB (repeatable).")
-@click.option("--verbose", "-v", is_flag=True, help="List the files skipped as not trees, and why.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: list the files skipped as not trees (and why), "
+              "and each clean tree's size with its SubTrees expanded.")
 @click.option("--config", "config_file", type=click.Path(exists=True, dir_okay=False), metavar="FILE",
               help="Settings file (btrun.toml or pyproject.toml); default: the nearest one.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun].")
@@ -663,8 +664,9 @@ def _loads_back(out: str, fmt: str, file: str) -> None:
 @main.command("replay")
 @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
-@click.option("--quiet", "-q", is_flag=True, help="Only the summary.")
-def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
+@click.option("--quiet", "-q", is_flag=True, help="Say less: no narrative, only the summary.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: narrate halts of running actions too.")
+def replay_cmd(trace: str, plot: str | None, quiet: bool, verbose: bool = False) -> None:
     """Re-read a trace written with --trace: narrative, summary, plot.
 
     \b
@@ -689,7 +691,7 @@ def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
     if records and records[0].get("type") != "run":
         raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
                                  "record)", param_hint="TRACE")
-    replay(records, click.echo, quiet=quiet)
+    replay(records, click.echo, quiet=quiet, verbose=verbose)
     if plot:
         from .render.plot import plot_records
         plot_records(records, plot)
@@ -703,7 +705,9 @@ def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
 @click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
               help="The tree file the trace was recorded from (default: the one the trace names).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
-def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[str, ...]) -> None:
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[str, ...],
+               no_default_plugins: bool = False) -> None:
     """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
 
     \b
@@ -713,14 +717,18 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
     from .groot.cli import export_trace
     from .runner import make_registry
 
-    n, src = export_trace(trace, output, make_registry(plugins, True), tree_file=tree_file)
+    registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
+    n, src = export_trace(trace, output, registry, tree_file=tree_file)
     click.echo(f"wrote {output}: {n} transitions of {src}")
 
 
 @main.command("draw")
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="Output file: .svg, .dot, .md (Mermaid in Markdown) or .mmd.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="Output file: .svg, .dot, .md (Mermaid in Markdown) or .mmd (default: print to stdout).")
+@click.option("--format", "fmt", type=click.Choice(["svg", "dot", "mermaid", "md"]), default=None,
+              help="The diagram format (default: from --output's extension; mermaid on stdout).")
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to draw (default: main tree).")
 @click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
 @click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
@@ -731,9 +739,11 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
 @click.option("--wrap", type=click.IntRange(min=0), default=1600, show_default=True, metavar="PX",
               help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @_include_root_option
-def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_expand: bool, layout: str,
-             depth: int | None, wrap: int, plugins: tuple[str, ...], include_roots: tuple[str, ...] = ()) -> None:
+def draw_cmd(file: str, output: str | None, tree_id: str | None, trace: str | None, no_expand: bool, layout: str,
+             depth: int | None, wrap: int, plugins: tuple[str, ...], include_roots: tuple[str, ...] = (),
+             fmt: str | None = None, no_default_plugins: bool = False) -> None:
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
@@ -741,15 +751,27 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
       btrun draw trees/auv_mission.xml -o auv.svg
       btrun draw trees/auv_mission.xml -o auv.md --trace run.jsonl
       btrun draw trees/auv_mission.xml -o auv.svg --layout lr --depth 1
+      btrun draw trees/auv_mission.xml --depth 0          Mermaid on stdout (--format dot|svg|md)
     """
     from .render.draw import draw_file
     from .runner import make_registry
 
-    if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
+    if output is not None and not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
-    registry = make_registry(plugins, True)
-    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
-              layout=layout, depth=depth, wrap=wrap or None, include_roots=include_roots)
+    registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
+    if output is None or fmt is not None:   # to stdout, or a format that the extension does not say
+        from .render.draw import to_text
+        text = to_text(file, fmt or "mermaid", tree_id=tree_id, trace=trace, registry=registry,
+                       expand_subtrees=not no_expand, layout=layout, depth=depth, wrap=wrap or None,
+                       include_roots=include_roots)
+        if output is None:
+            click.echo(safe_lines(text), nl=False)
+            return
+        Path(output).write_text(text, encoding="utf-8")
+    else:
+        draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
+                  layout=layout, depth=depth, wrap=wrap or None, include_roots=include_roots)
     click.echo(f"wrote {output}")
 
 
@@ -769,7 +791,7 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
               "a warning, nothing).")
 @click.option("--link-loss", metavar="START:DURATION",
               help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
-@click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")
+@click.option("--quiet", "-q", is_flag=True, help="Say less: do not print the vehicle's events.")
 def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float, vehicle_config: str | None,
                   gcs_timeout: float, gcs_failsafe: str, link_loss: str | None, quiet: bool) -> None:
     """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.

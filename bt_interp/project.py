@@ -78,7 +78,8 @@ def resolve(kind: str, ref: str, near: str | Path | None, configured: Sequence[s
         for suffix in (".yaml", ".yml"):
             cand = d / f"{ref}{suffix}"
             if cand.is_file():
-                return str(cand)
+                from .errors import shown_path
+                return shown_path(str(cand))
     from .resources import data_dir
     shipped = data_dir(kind)
     if (shipped / f"{ref}.yaml").is_file():

@@ -340,8 +340,9 @@ class Registry:
                 else:
                     self.register_action(node_id, attr, description=description)
             if not found:
+                shown = module_or_path if isinstance(module_or_path, str) else getattr(module, "__name__", "?")
                 raise RegistrationError(
-                    f"plugin {getattr(module, '__name__', module_or_path)!r} registers nothing",
+                    f"plugin '{shown}' registers nothing (no register(registry) function, no marked function)",
                     hint="define register(registry), or mark functions with @bt_interp.action('ID') / "
                          "@bt_interp.condition('ID')")
         self.plugins_loaded.append(getattr(module, "__name__", str(module_or_path)))
@@ -438,11 +439,27 @@ def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationEr
                              code="plugin-load")
 
 
+def _file_hint(path: Path) -> str:
+    """A did-you-mean over the .py files of the folder the missing plugin file was looked for in."""
+    folder = path.parent
+    try:
+        names = sorted(p.name for p in folder.glob("*.py") if p.is_file())[:1000] if folder.is_dir() else []
+    except OSError:
+        names = []
+    close = did_you_mean(path.name, names)
+    where = f"'{folder}'" if str(folder) not in ("", ".") else "the current folder"
+    if close:
+        return f"{close} (in {where})"
+    if not folder.is_dir():
+        return f"there is no folder {where}; give the path of a .py file or a module name"
+    return f"{where} has no such .py file" + (f" (it has: {', '.join(names[:10])})" if names else "")
+
+
 def _import_plugin(spec: str) -> ModuleType:
     path = Path(spec)
     if spec.endswith(".py") or path.is_file():
         if not path.is_file():
-            raise RegistrationError(f"plugin file not found: {spec}")
+            raise RegistrationError(f"plugin file not found: {spec}", hint=_file_hint(path), code="file-not-found")
         from .pyfile import NotSourceFile, import_file, module_name
         try:
             return import_file(path, module_name(path, "bt_interp_plugin_"))

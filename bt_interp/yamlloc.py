@@ -82,6 +82,11 @@ def compose(text: str, path: Path | None) -> tuple[Any, dict[tuple[Any, ...], An
         alias = "alias" in str(exc.problem or "")
         hint = ("write the value out: anchors and aliases are not supported" if alias
                 else "check the indentation and the ':' after each key")
+        if exc.context == "while scanning a quoted scalar" and exc.context_mark is not None:
+            # the scanner stops at the end of the file: the quote that opened the value is the place
+            raise LoadError([Diagnostic("invalid YAML: this quoted value has no closing quote",
+                                        mark_loc(exc.context_mark, path, src),
+                                        hint="close the quote where the value ends", code="yaml-syntax")]) from None
         raise LoadError([Diagnostic(f"invalid YAML: {exc.problem or exc.context}", mark_loc(mark, path, src),
                                     hint=hint, code="yaml-syntax")]) from None
     except yaml.YAMLError as exc:

@@ -279,3 +279,156 @@ def test_mission_keys_are_what_the_simulator_seeds():
     for name in shipped_scenarios():
         seeded |= set(load_scenario(name).mission_parameters())
     assert seeded <= MISSION_KEYS and MISSION_KEYS - seeded <= {"speed"} | {"target_altitude", "target_depth"}
+
+
+# ---- 9: small ones ----------------------------------------------------------------------------------
+def test_replay_of_a_btlog_says_what_it_holds_not_ticks_none(ex):
+    code, out, err = btrun("trees/auv_mission.xml", "--sim", "-q", "--ticks", "50", "--log", "r.btlog")
+    assert code == 1 and (ex / "r.btlog").is_file(), err
+    code, out, err = btrun("replay", "r.btlog")
+    assert code == 0, err
+    assert "None" not in out
+    last = out.rstrip().splitlines()[-1]
+    assert re.fullmatch(r"status changes: [\d,]+ over \d+\.\d{3}s  \(the log records no ticks\)", last), last
+
+
+def test_an_empty_plugin_is_named_as_given(ex):
+    (ex / "empty.py").write_text("# nothing yet\n", encoding="utf-8")
+    code, out, err = btrun("trees/auv_mission.xml", "--sim", "--plugin", "empty.py")
+    assert code == 2
+    assert err.endswith("error: plugin 'empty.py' registers nothing (no register(registry) function, no marked "
+                        "function)\n  hint: define register(registry), or mark functions with "
+                        "@bt_interp.action('ID') / @bt_interp.condition('ID')\n"), err
+    assert "bt_interp_plugin_" not in err
+
+
+@pytest.mark.parametrize("given,hint", [
+    ("plugins/avu.py", "hint: did you mean 'auv.py'? (in 'plugins')"),
+    ("plugins/zzz.py", "hint: 'plugins' has no such .py file (it has: auv.py)"),
+    ("nowhere/auv.py", "hint: there is no folder 'nowhere'; give the path of a .py file or a module name"),
+])
+def test_plugin_file_not_found_has_a_did_you_mean(ex, given, hint):
+    for cmd in (["trees/auv_mission.xml", "--sim"], ["validate", "trees/auv_mission.xml"], ["nodes"]):
+        code, out, err = btrun(*cmd, "--plugin", given)
+        assert code == 2, (cmd, err)
+        assert err.endswith(f"error: plugin file not found: {given}\n  {hint}\n"), (cmd, err)
+
+
+UNCLOSED = [
+    ("q.xml", '<root BTCPP_format="4">\n  <BehaviorTree ID="M">\n    <Sequence name="a>\n      <AlwaysSuccess/>\n'
+              '    </Sequence>\n  </BehaviorTree>\n</root>\n',
+     'q.xml:3:20: error: malformed XML: the value of attribute \'name\' has no closing quote\n'
+     '        <Sequence name="a>\n                       ^\n  hint: close it where the value ends: name="..."\n'),
+    ("q2.xml", "<root BTCPP_format='4'>\n  <BehaviorTree ID='M'>\n    <AlwaysSuccess name='a/>\n"
+              "  </BehaviorTree>\n</root>\n",
+     "q2.xml:3:25: error: malformed XML: the value of attribute 'name' has no closing quote\n"
+     "        <AlwaysSuccess name='a/>\n                            ^\n"),
+    ("q.yaml", 'btcpp_format: 4\nmain_tree: M\ntrees:\n  M:\n    Sequence:\n      name: "abc\n      children:\n'
+               '        - AlwaysSuccess\n',
+     'q.yaml:6:13: error: malformed YAML: this quoted value has no closing quote\n          name: "abc\n'
+     '                ^\n  hint: close it with " where the value ends\n'),
+    ("q2.yaml", "btcpp_format: 4\nmain_tree: M\ntrees:\n  M:\n    Script: {code: 'x := 1}\n",
+     "q2.yaml:5:20: error: malformed YAML: this quoted value has no closing quote\n"),
+]
+
+
+@pytest.mark.parametrize("name,text,expected", UNCLOSED)
+def test_an_unclosed_quote_is_reported_where_it_opens(ex, name, text, expected):
+    (ex / name).write_text(text, encoding="utf-8")
+    code, out, err = btrun("validate", name)
+    assert code == 1 and out.startswith(expected), out
+
+
+def test_an_unclosed_quote_in_a_scenario_is_reported_where_it_opens(ex):
+    (ex / "scenarios" / "bad.yaml").write_text('name: "x\nmission: {}\n', encoding="utf-8")
+    code, out, err = btrun("trees/auv_mission.xml", "--scenario", "bad", "-q")
+    assert code == 2
+    assert err.endswith('scenarios/bad.yaml:1:7: error: invalid YAML: this quoted value has no closing quote\n'
+                        '    name: "x\n          ^\n  hint: close the quote where the value ends\n'), err
+
+
+COUNTDOWN = '''\
+from bt_interp import Status
+from bt_interp.nodes import LeafNode
+from bt_interp.ports import PortInfo
+
+
+class CountDown(LeafNode):
+    ID = "CountDown"
+    KIND = "Action"
+    PORTS = {"n": PortInfo("n", "input", int, default=2)}
+    STATE = (("left", None),)
+
+    def _tick(self):
+        if self.status is not Status.RUNNING:
+            self.left = self.input("n")
+        self.left -= 1
+        return Status.RUNNING if self.left > 0 else Status.SUCCESS
+
+
+def register(registry):
+    registry.register_class(CountDown)
+'''
+
+
+def test_a_class_node_with_portinfo_as_the_readme_shows(ex):
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert "bt_interp.ports.PortInfo(name, direction," in " ".join(readme.split()) or \
+        "`bt_interp.ports.PortInfo(name, direction," in readme
+    assert "from bt_interp.ports import PortInfo" in readme
+    (ex / "count.py").write_text(COUNTDOWN, encoding="utf-8")
+    (ex / "c.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><CountDown n="3"/></BehaviorTree></root>',
+                              encoding="utf-8")
+    code, out, err = btrun("c.xml", "--plugin", "count.py", "--no-default-plugins", "--json", "--rate", "1000")
+    import json
+    assert code == 0 and json.loads(out)["ticks"] == 3, out + err
+    (ex / "c.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><CountDown n="x"/></BehaviorTree></root>',
+                              encoding="utf-8")
+    code, out, err = btrun("validate", "c.xml", "--plugin", "count.py")
+    assert code == 1 and "port 'n' of node 'CountDown': 'x' is not an integer" in out, out
+
+
+# ---- 10: one vocabulary in --help -------------------------------------------------------------------
+def _options(command: str) -> dict[str, str]:
+    cmd = main.commands[command]
+    return {o: p.help or "" for p in cmd.params for o in getattr(p, "opts", [])}
+
+
+def test_every_command_that_loads_plugins_takes_no_default_plugins():
+    for name, cmd in main.commands.items():
+        opts = _options(name)
+        if "--plugin" in opts:
+            assert "--no-default-plugins" in opts, name
+            assert opts["--no-default-plugins"] == "Do not load installed plugins (entry points).", name
+
+
+def test_verbose_and_quiet_mean_say_more_and_say_less_everywhere():
+    seen = set()
+    for name in main.commands:
+        opts = _options(name)
+        for flag, word in (("-v", "Say more: "), ("-q", "Say less: ")):
+            if flag in opts:
+                seen.add((name, flag))
+                assert opts[flag].startswith(word), (name, flag, opts[flag])
+        if "--verbose" in opts:
+            assert "-v" in opts, name
+    assert {("run", "-v"), ("run", "-q"), ("validate", "-v"), ("replay", "-v"), ("replay", "-q")} <= seen
+
+
+def test_draw_prints_to_stdout_as_show_does(ex):
+    code, out, err = btrun("draw", "trees/general_mission.xml")
+    assert code == 0 and out.startswith("flowchart TD\n  n1[\"→ GeneralMission"), out[:200]
+    code, out, err = btrun("draw", "trees/general_mission.xml", "--format", "dot")
+    assert code == 0 and out.startswith('digraph "GeneralMission" {'), out[:100]
+    code, out, err = btrun("draw", "trees/general_mission.xml", "--format", "svg")
+    assert code == 0 and out.startswith("<svg"), out[:100]
+    code, out, err = btrun("draw", "trees/general_mission.xml", "-o", "g.md")
+    assert code == 0 and out == "wrote g.md\n" and (ex / "g.md").read_text(encoding="utf-8").startswith("```mermaid")
+    code, out, err = btrun("draw", "trees/auv_mission.xml", "--no-default-plugins")
+    assert code == 0, err
+
+
+def test_export_takes_no_default_plugins(ex):
+    code, out, err = btrun("trees/general_mission.xml", "--sim", "-q", "--ticks", "5", "--trace", "t.jsonl")
+    code, out, err = btrun("export", "t.jsonl", "-o", "t.btlog", "--no-default-plugins", "--plugin", "plugins/auv.py")
+    assert code == 0 and out.startswith("wrote t.btlog: "), out + err

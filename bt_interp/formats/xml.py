@@ -304,8 +304,44 @@ class _Reader:
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_UNCLOSED_TOKEN):
             hint = "a tag, comment or CDATA section is not finished (is the file truncated?)"
         elif exc.code == expat.errors.codes.get(expat.errors.XML_ERROR_INVALID_TOKEN):
+            unclosed = self._unclosed_quote(exc.lineno, exc.offset)
+            if unclosed is not None:
+                name, line, col = unclosed
+                return Diagnostic(f"malformed XML: the value of attribute '{name}' has no closing quote",
+                                  self.loc(line, col), f"close it where the value ends: {name}=\"...\"",
+                                  code="xml-syntax")
             hint = "attributes need a space between them and quoted values; '<' and '&' in values must be escaped"
         return Diagnostic(f"malformed XML: {msg}", self.loc(exc.lineno, exc.offset + 1), hint, code="xml-syntax")
+
+    def _unclosed_quote(self, line: int, offset: int) -> tuple[str, int, int] | None:
+        """An attribute value whose quote is still open where expat stopped (its next '<' is the
+        invalid token, often lines below): (attribute name, line, column of its opening quote)."""
+        import re
+        lines = self.text.splitlines(keepends=True)
+        if not 0 < line <= len(lines):
+            return None
+        end = sum(len(x) for x in lines[:line - 1]) + offset
+        start = self.text.rfind("<", 0, end)
+        if start < 0 or end - start > 1_000_000:
+            return None
+        segment = self.text[start:end]
+        pos, found = 0, None
+        attr = re.compile(r"([A-Za-z_:][\w:.-]*)\s*=\s*([\"'])")
+        while True:
+            m = attr.search(segment, pos)
+            if m is None:
+                break
+            close = segment.find(m.group(2), m.end())
+            if close < 0:
+                found = m
+                break
+            pos = close + 1
+        if found is None:
+            return None
+        at = start + found.start(2)
+        qline = self.text.count("\n", 0, at) + 1
+        qcol = at - (self.text.rfind("\n", 0, at) + 1) + 1
+        return found.group(1), qline, qcol
 
     def _closing_tag_at(self, line: int, offset: int) -> str | None:
         """The name in the `</name>` that expat stopped at (line from 1, offset from 0)."""

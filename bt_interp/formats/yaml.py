@@ -205,6 +205,14 @@ def _yaml_error_diag(exc: _pyyaml.YAMLError, path: str | None, text: str) -> Dia
         hint = "indent YAML with spaces, not tabs"
     elif "could not find expected ':'" in problem:
         hint = "a key needs ': ' after it; text with '{', '[' or '#' must be quoted"
+    context_mark = getattr(exc, "context_mark", None)
+    if context == "while scanning a quoted scalar" and context_mark is not None:
+        # the scanner stops where the file (or the document) ends: the quote that opened it is the place
+        quote = text.splitlines()[context_mark.line][context_mark.column:context_mark.column + 1] \
+            if context_mark.line < len(text.splitlines()) else '"'
+        return Diagnostic("malformed YAML: this quoted value has no closing quote",
+                          SourceLoc(path, context_mark.line + 1, context_mark.column + 1, loc_text),
+                          f"close it with {quote or chr(34)} where the value ends", code="yaml-syntax")
     if mark is None:
         return Diagnostic(msg, SourceLoc(path, 1, 1, loc_text), hint, code="yaml-syntax")
     return Diagnostic(msg, SourceLoc(path, mark.line + 1, mark.column + 1, loc_text), hint, code="yaml-syntax")

@@ -552,6 +552,16 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
         got = f"'{ext}'" if ext else "no extension"
         raise ValueError(f"cannot draw to '{out_path}': {got} is not a diagram format "
                          f"(use {', '.join(EXTENSIONS)})")
+    text = to_text(tree_path, fmt, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=expand_subtrees,
+                   layout=layout, depth=depth, wrap=wrap, include_roots=include_roots)
+    with open(out_path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
+def to_text(tree_path: str, fmt: str, *, tree_id: str | None = None, trace: str | None = None,
+            registry=None, expand_subtrees: bool = True, layout: str = "tb", depth: int | None = None,
+            wrap: float | None = WRAP_WIDTH, include_roots=()) -> str:
+    """`btrun draw FILE [--format FMT]`: the diagram of the tree file as text (`draw`'s formats)."""
     from ..formats import load_file
 
     doc = load_file(tree_path, include_roots=include_roots)
@@ -562,10 +572,8 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
     if trace:
         from ..trace import read_jsonl
         statuses = statuses_from_trace(read_jsonl(trace))
-    text = draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry,
+    return draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry,
                 layout=layout, depth=depth, wrap=wrap)
-    with open(out_path, "w", encoding="utf-8") as fh:
-        fh.write(text)
 
 
-__all__ = ["draw", "draw_file", "statuses_from_trace", "FORMATS", "LAYOUTS", "WRAP_WIDTH", "EXTENSIONS", "STATUS_COLORS", "KIND_COLORS"]
+__all__ = ["draw", "draw_file", "to_text", "statuses_from_trace", "FORMATS", "LAYOUTS", "WRAP_WIDTH", "EXTENSIONS", "STATUS_COLORS", "KIND_COLORS"]

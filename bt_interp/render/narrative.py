@@ -150,6 +150,11 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             speed = d["sim_time"] / wall if wall > 0 else float("inf")
             text += f"   wall time: {wall:.2f}s ({speed:,.0f}x real time)"
         lines.append(text)
+    elif d.get("ticks") is None:        # a log of BT.CPP's (.btlog) holds status changes, not ticks
+        n = d.get("transitions")
+        lines.append((f"status changes: {n:,}" if isinstance(n, int) else "ticks: not recorded")
+                     + (f" over {d['span']:.3f}s" if isinstance(d.get("span"), float) else "")
+                     + "  (the log records no ticks)")
     else:
         lines.append(f"ticks: {d.get('ticks')}" + (f"   wall time: {wall:.2f}s" if wall is not None else ""))
     s = d.get("summary") or {}
@@ -200,11 +205,12 @@ def mission_phase(tree) -> str:
     return node.name if node is not tree.root else "-"
 
 
-def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet: bool = False) -> None:
-    """Print a recorded trace as the run printed it."""
+def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet: bool = False,
+           verbose: bool = False) -> None:
+    """Print a recorded trace as the run printed it (`verbose`: as `btrun run -v` did, halts too)."""
     from ..trace import StatusChange
 
-    nar = Narrative(echo, quiet=quiet)
+    nar = Narrative(echo, quiet=quiet, verbose=verbose)
     head = next((r for r in records if r.get("type") == "run"), None)
     if head:
         what = f"tree {head.get('tree')}"
