@@ -404,7 +404,9 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     Files are recognised by content: XML whose root is <root>, YAML with the tree keys
     (btcpp_format, main_tree, trees); others are skipped. Folders are walked, but not hidden
     folders or virtual environments. Settings come from btrun.toml or [tool.btrun] in
-    pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors); flags override.
+    pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors, default_plugins,
+    safety, lint_disable); flags override. `btrun run` and `campaign` read plugins and
+    default_plugins too, and the scenarios and campaigns folders.
 
     \b
     Examples:

@@ -257,7 +257,8 @@ class Registry:
                 "pick another ID; a plugin file or module named like an installed plugin (auv.py for "
                 "'auv') replaces it, and --no-default-plugins leaves the installed plugins out "
                 "(in Python: replace=True)")
-            raise RegistrationError(f"node ID '{name}' is {what}", hint=hint)
+            raise RegistrationError(f"node ID '{name}' is {what}", _fn_loc(fn) if fn is not None else None,
+                                    hint=hint, code="duplicate-id")
 
     def _register_callable(self, name: str, fn: Callable[..., Any], kind: str, description: str, replace: bool) -> NodeType:
         if not callable(fn):

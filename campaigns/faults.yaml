@@ -4,9 +4,10 @@
 #
 # 11 fault kinds x 5 phases, plus one fault-free run: 56 runs of up to 90 simulated
 # minutes each (under a minute of wall time on 2 cores).  The paper's tree passes every run;
-# trees/fragile_mission.xml (safety under a plain Sequence) fails surfaces_after_abort,
-# aborts_within and surfaced_after_abort for faults injected during the long survey legs, and
-# no_timeout when a stuck propeller leaves it steering for a waypoint it cannot reach.
+# trees/fragile_mission.xml (safety under a plain Sequence) fails surfaces_after_abort and
+# aborts_within for faults injected during the long survey legs, and no_timeout when a stuck
+# propeller leaves it steering for a waypoint it cannot reach; surfaced_after_abort is n/a in
+# its runs (it never latches the abort, so there is no abort to surface after).
 name: faults
 description: every fault type in each mission phase
 base: nominal                # scenarios/nominal.yaml

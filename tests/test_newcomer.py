@@ -85,7 +85,8 @@ def test_a_clash_with_an_installed_plugin_of_another_name_names_the_cli_ways_out
     code, out, err = btrun("trees/auv_mission.xml", "--sim", "--ticks", "1", "--no-config", "--plugin",
                            "plugins/mine.py")
     assert code == 2
-    assert "node ID 'NoLeaks' is already registered by bt_interp.plugins.auv" in err
+    assert f"{ex / 'plugins' / 'mine.py'}:2:1: error: node ID 'NoLeaks' is already registered by " \
+           "bt_interp.plugins.auv" in err, err
     assert ("hint: pick another ID; a plugin file or module named like an installed plugin (auv.py for 'auv') "
             "replaces it, and --no-default-plugins leaves the installed plugins out (in Python: replace=True)") in err
 
@@ -432,3 +433,47 @@ def test_export_takes_no_default_plugins(ex):
     code, out, err = btrun("trees/general_mission.xml", "--sim", "-q", "--ticks", "5", "--trace", "t.jsonl")
     code, out, err = btrun("export", "t.jsonl", "-o", "t.btlog", "--no-default-plugins", "--plugin", "plugins/auv.py")
     assert code == 0 and out.startswith("wrote t.btlog: "), out + err
+
+
+# ---- 13: documented claims ----------------------------------------------------------------------------
+def test_faults_yaml_header_says_what_the_fragile_tree_fails(ex):
+    import csv
+    header = " ".join(line.lstrip("# ") for line in
+                      (ex / "campaigns" / "faults.yaml").read_text(encoding="utf-8").splitlines() if line.startswith("#"))
+    claim = re.search(r"fails (\w+) and (\w+) for faults injected during the long survey legs, and (\w+) when a "
+                      r"stuck propeller .*; (\w+) is n/a in its runs", header)
+    assert claim, header
+    during_legs, stuck, na = claim.group(1, 2), claim.group(3), claim.group(4)
+    plan = (ex / "campaigns" / "faults.yaml").read_text(encoding="utf-8")
+    plan = re.sub(r"(?m)^  kinds: .*$", "  kinds: [leak, prop_stuck]", plan)
+    plan = re.sub(r"(?m)^  inject: .*$", "  inject: [mid_leg]", plan).replace("sim_time: 5400", "sim_time: 2500")
+    (ex / "campaigns" / "short.yaml").write_text(plan, encoding="utf-8")
+    code, out, err = btrun("campaign", "trees/fragile_mission.xml", "--plan", "short", "-j", "2", "-o", "res")
+    assert code == 1 and "2 runs, 0 passed every property, 2 failed" in out, out + err
+    rows = {r["fault"]: r for r in csv.DictReader(open(ex / "res" / "runs.csv", newline="", encoding="utf-8"))}
+    for prop in during_legs:
+        assert rows["leak"][f"prop.{prop}"] == "fail", prop
+    assert rows["prop_stuck"][f"prop.{stuck}"] == "fail"
+    assert {r[f"prop.{na}"] for r in rows.values()} == {"n/a"}
+
+
+def test_validate_help_lists_every_settings_key():
+    from bt_interp.config import KEYS
+    r = CliRunner().invoke(main, ["validate", "--help"])
+    text = " ".join(r.output.split())
+    listed = re.search(r"Settings come from btrun.toml or \[tool.btrun\] in pyproject.toml \(([^)]*)\)", text)
+    assert listed, text
+    assert sorted(k.strip() for k in listed.group(1).split(",")) == sorted(
+        k for k in KEYS if k not in ("scenarios", "campaigns"))
+
+
+def test_readme_says_which_errors_are_located(ex):
+    """README: file errors and a plugin's are `file:line:col: error:`; command-line mistakes are usage errors."""
+    readme = " ".join((REPO / "README.md").read_text(encoding="utf-8").split())
+    assert "A plugin's errors are located too, at the plugin's own line" in readme
+    (ex / "bad.py").write_text("import nope_zz_module\n", encoding="utf-8")
+    code, out, err = btrun("trees/auv_mission.xml", "--plugin", "bad.py")
+    assert code == 2 and err.startswith(f"{ex / 'bad.py'}:1:1: error: plugin 'bad.py' failed while importing: "
+                                        "ModuleNotFoundError: No module named 'nope_zz_module'"), err
+    code, out, err = btrun("trees/auv_mission.xml", "--bogus")
+    assert code == 2 and "Usage: " in err and "Error: No such option '--bogus'" in err
