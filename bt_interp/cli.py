@@ -35,6 +35,7 @@ class DefaultGroup(click.Group):
     def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
         from .interrupts import end_startup
         end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
+        _DEBUG["on"] = False              # (--debug sets it again for this command)
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         if not args or args[0] != "run":  # `btrun run` resumes the cyclic GC once set up (_fly)
@@ -52,6 +53,32 @@ def _include_root_option(fn: F) -> F:
                         type=click.Path(exists=True, file_okay=False),
                         help="Also read referenced files (includes, grids, plan bases) inside DIR "
                              "(repeatable; default: only the folder of the file named).")(fn)
+
+
+#: `--debug`: a plugin's exception is printed with its whole traceback
+_DEBUG = {"on": False}
+
+
+def _set_debug(ctx: click.Context, param: click.Parameter, value: bool) -> bool:
+    if value:
+        _DEBUG["on"] = True
+    return value
+
+
+def _debug_option(fn: F) -> F:
+    return click.option("--debug", is_flag=True, callback=_set_debug, expose_value=True, is_eager=True,
+                        help="Print the whole traceback of a plugin's exception (loading or ticking).")(fn)
+
+
+def _echo_traceback(exc: BaseException) -> None:
+    """`--debug`: the traceback of what a plugin raised (the exception a bt_interp error wraps)."""
+    if not _DEBUG["on"]:
+        return
+    inner = getattr(exc, "original", None) or exc.__cause__
+    if inner is None or inner.__traceback__ is None:
+        return
+    import traceback
+    _echo_err("".join(traceback.format_exception(type(inner), inner, inner.__traceback__)).rstrip("\n"))
 
 
 def _echo_err(text: str) -> None:
@@ -83,6 +110,7 @@ def _handled() -> Iterator[None]:
     except click.ClickException:
         raise
     except BTError as exc:
+        _echo_traceback(exc)
         sys.exit(_report(exc))
     except KeyboardInterrupt as exc:
         from .interrupts import Interrupted
@@ -143,8 +171,8 @@ def main() -> None:
               help="Tick rate in Hz (of simulated time under --sim).")
 @click.option("--trace", type=click.Path(dir_okay=False), help="Write every status change as JSON Lines.")
 @click.option("--strict", is_flag=True, help="A plugin exception stops the run (exit code 3).")
-@click.option("--quiet", "-q", is_flag=True, help="No narrative; only the summary.")
-@click.option("--verbose", "-v", is_flag=True, help="Narrate halts of running actions too.")
+@click.option("--quiet", "-q", is_flag=True, help="Say less: no narrative, only the summary.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: narrate halts of running actions too.")
 @click.option("--live", is_flag=True, help="Show the tree with live statuses in the terminal.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
 @click.option("--realtime", type=FiniteFloat(min=0.01), metavar="FACTOR",
@@ -158,12 +186,15 @@ def main() -> None:
               help="Interface the Groot2 server binds (0.0.0.0: every interface).")
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
+@click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, scenarios folders).")
+@_debug_option
 @_include_root_option
 def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backend: str | None, connect: str | None,
             vehicle_config: str | None, mission: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
             ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
             plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
-            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = ()) -> None:
+            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = (),
+            no_config: bool = False, debug: bool = False) -> None:
     """Load, build and tick a tree file.
 
     \b
@@ -176,6 +207,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
+    from .project import project_options
+    plugins, no_default_plugins, scenario = project_options(file, plugins, no_default_plugins, scenario,
+                                                            use_config=not no_config)
     # every option is checked before anything flies
     if plot and Path(plot).suffix.lower() not in _plot_formats():
         raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
@@ -276,6 +310,7 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         narrative.progress_total = opts.time_limit
 
     def plugin_error(err: BTError) -> None:
+        _echo_traceback(err)
         text = err.format() if hasattr(err, "format") else str(err)
         if view is not None:  # on the screen, not under it; the summary repeats it
             view.events.append(text.splitlines()[0])
@@ -363,7 +398,8 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
               metavar="PALETTE", help="A file whose <TreeNodesModel> declares more nodes (repeatable).")
 @click.option("--warnings-as-errors/--no-warnings-as-errors", "-W", default=None, help="Exit 1 on warnings too.")
 @click.option("--exclude", "excludes", multiple=True, metavar="GLOB", help="Skip paths matching GLOB (repeatable).")
-@click.option("--verbose", "-v", is_flag=True, help="List the files skipped as not trees, and why.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: list the files skipped as not trees (and why), "
+              "and each clean tree's size with its SubTrees expanded.")
 @click.option("--skip-non-trees", is_flag=True, help="Skip the named files that are not trees (by content, as in "
               "folders) instead of reporting them as errors (the pre-commit hook passes it).")
 @click.option("--allow-empty", is_flag=True, help="Exit 0 when no tree file was checked (default: exit 2).")
@@ -395,7 +431,8 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     (each named in the summary). --skip-non-trees treats named files so too. A run that checked
     no file exits 2 unless --allow-empty. Settings come from btrun.toml or [tool.btrun] in
     pyproject.toml (plugins, models, include_roots, exclude, warnings_as_errors, safety,
-    lint_disable, default_plugins); flags override.
+    lint_disable, default_plugins); flags override. `btrun run` and
+    `campaign` read plugins and default_plugins too, and the scenarios and campaigns folders.
 
     \b
     Examples:
@@ -524,6 +561,13 @@ def _plot_formats() -> Any:
 def _warn_entry_points(registry: Registry) -> None:
     for name, msg in registry.entry_point_errors:
         _echo_err(f"warning: installed plugin '{name}' could not be loaded: {msg}")
+    for name, module, spec in registry.replaced_defaults:
+        _echo_err(f"note: plugin {_shown(spec)} replaces the installed plugin '{name}' ({module})")
+
+
+def _shown(spec: str) -> str:
+    from .errors import shown_path
+    return shown_path(spec) if spec.endswith(".py") else spec
 
 
 def _gh_escape(s: str) -> str:
@@ -663,8 +707,9 @@ def _loads_back(out: str, fmt: str, file: str) -> None:
 @main.command("replay")
 @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
 @click.option("--plot", type=click.Path(dir_okay=False), help="Save a picture of the run (.png or .svg).")
-@click.option("--quiet", "-q", is_flag=True, help="Only the summary.")
-def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
+@click.option("--quiet", "-q", is_flag=True, help="Say less: no narrative, only the summary.")
+@click.option("--verbose", "-v", is_flag=True, help="Say more: narrate halts of running actions too.")
+def replay_cmd(trace: str, plot: str | None, quiet: bool, verbose: bool = False) -> None:
     """Re-read a trace written with --trace: narrative, summary, plot.
 
     \b
@@ -689,7 +734,7 @@ def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
     if records and records[0].get("type") != "run":
         raise click.BadParameter(f"'{trace}' is not a trace written by --trace (it does not start with a run "
                                  "record)", param_hint="TRACE")
-    replay(records, click.echo, quiet=quiet)
+    replay(records, click.echo, quiet=quiet, verbose=verbose)
     if plot:
         from .render.plot import plot_records
         plot_records(records, plot)
@@ -703,7 +748,9 @@ def replay_cmd(trace: str, plot: str | None, quiet: bool) -> None:
 @click.option("--tree-file", type=click.Path(exists=True, dir_okay=False),
               help="The tree file the trace was recorded from (default: the one the trace names).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
-def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[str, ...]) -> None:
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
+def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[str, ...],
+               no_default_plugins: bool = False) -> None:
     """Write a --trace JSONL file in BT.CPP's log formats (.btlog or .db3).
 
     \b
@@ -713,7 +760,9 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
     from .groot.cli import export_trace
     from .runner import make_registry
 
-    n, src = export_trace(trace, output, make_registry(plugins, True), tree_file=tree_file)
+    registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
+    n, src = export_trace(trace, output, registry, tree_file=tree_file)
     click.echo(f"wrote {output}: {n} transitions of {src}")
 
 
@@ -758,8 +807,10 @@ def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | 
 
 @main.command("draw")
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="Output file: .svg, .dot, .md (Mermaid in Markdown) or .mmd.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="Output file: .svg, .dot, .md (Mermaid in Markdown) or .mmd (default: print to stdout).")
+@click.option("--format", "fmt", type=click.Choice(["svg", "dot", "mermaid", "md"]), default=None,
+              help="The diagram format (default: from --output's extension; mermaid on stdout).")
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to draw (default: main tree).")
 @click.option("--trace", type=click.Path(exists=True, dir_okay=False), help="Colour nodes by their last status.")
 @click.option("--no-expand", is_flag=True, help="Draw SubTrees as single nodes.")
@@ -770,9 +821,11 @@ def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | 
 @click.option("--wrap", type=click.IntRange(min=0), default=1600, show_default=True, metavar="PX",
               help="SVG, top-down: put children wider than PX pixels on several rows (0: never).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @_include_root_option
-def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_expand: bool, layout: str,
-             depth: int | None, wrap: int, plugins: tuple[str, ...], include_roots: tuple[str, ...] = ()) -> None:
+def draw_cmd(file: str, output: str | None, tree_id: str | None, trace: str | None, no_expand: bool, layout: str,
+             depth: int | None, wrap: int, plugins: tuple[str, ...], include_roots: tuple[str, ...] = (),
+             fmt: str | None = None, no_default_plugins: bool = False) -> None:
     """Draw a tree with the paper's symbols (→ ? ⇉ ◇, boxes for actions, ovals for conditions).
 
     \b
@@ -780,15 +833,27 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
       btrun draw trees/auv_mission.xml -o auv.svg
       btrun draw trees/auv_mission.xml -o auv.md --trace run.jsonl
       btrun draw trees/auv_mission.xml -o auv.svg --layout lr --depth 1
+      btrun draw trees/auv_mission.xml --depth 0          Mermaid on stdout (--format dot|svg|md)
     """
     from .render.draw import draw_file
     from .runner import make_registry
 
-    if not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
+    if output is not None and not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
-    registry = make_registry(plugins, True)
-    draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
-              layout=layout, depth=depth, wrap=wrap or None, include_roots=include_roots)
+    registry = make_registry(plugins, not no_default_plugins)
+    _warn_entry_points(registry)
+    if output is None or fmt is not None:   # to stdout, or a format that the extension does not say
+        from .render.draw import to_text
+        text = to_text(file, fmt or "mermaid", tree_id=tree_id, trace=trace, registry=registry,
+                       expand_subtrees=not no_expand, layout=layout, depth=depth, wrap=wrap or None,
+                       include_roots=include_roots)
+        if output is None:
+            click.echo(safe_lines(text), nl=False)
+            return
+        Path(output).write_text(text, encoding="utf-8")
+    else:
+        draw_file(file, output, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=not no_expand,
+                  layout=layout, depth=depth, wrap=wrap or None, include_roots=include_roots)
     click.echo(f"wrote {output}")
 
 
@@ -808,7 +873,7 @@ def draw_cmd(file: str, output: str, tree_id: str | None, trace: str | None, no_
               "a warning, nothing).")
 @click.option("--link-loss", metavar="START:DURATION",
               help="Cut the link from vehicle second START for DURATION vehicle seconds (testing).")
-@click.option("--quiet", "-q", is_flag=True, help="Do not print the vehicle's events.")
+@click.option("--quiet", "-q", is_flag=True, help="Say less: do not print the vehicle's events.")
 def serve_sim_cmd(connect: str, scenario: str, seed: int | None, speedup: float, vehicle_config: str | None,
                   gcs_timeout: float, gcs_failsafe: str, link_loss: str | None, quiet: bool) -> None:
     """Serve the built-in simulator as an ArduSub-flavoured MAVLink vehicle.
@@ -881,8 +946,9 @@ def send_cmd(kind: str, data: str | None, connect: str, target_system: int, syst
 
 @main.command("campaign")
 @click.argument("tree", type=click.Path(exists=True, dir_okay=False))
-@click.option("--plan", required=True, type=click.Path(exists=True, dir_okay=False),
-              help="Campaign plan (YAML): base scenario, variations, properties.")
+@click.option("--plan", required=True, type=click.Path(dir_okay=False), metavar="NAME_OR_PATH",
+              help="Campaign plan (YAML): base scenario, variations, properties; a name is looked up in the "
+                   "project's campaigns/ first, then the shipped plans.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Local worker processes.")
 @click.option("--dask", metavar="ADDRESS", help="Run on a Dask cluster: tcp://host:8786, or local:N.")
@@ -891,9 +957,11 @@ def send_cmd(kind: str, data: str | None, connect: str, target_system: int, syst
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
+@click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, campaigns folders).")
 @_include_root_option
 def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, plugins: tuple[str, ...],
-                 no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = ()) -> None:
+                 no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = (),
+                 no_config: bool = False) -> None:
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -908,6 +976,16 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
 
     from .render.progress import ProgressReport
 
+    from .project import project_options
+    plugins, no_default_plugins, found_plan = project_options(tree, plugins, no_default_plugins, None,
+                                                              use_config=not no_config, plan=plan)
+    plan = found_plan or plan
+    if not no_default_plugins:
+        from .registry import replaced_defaults
+        for ep, spec in replaced_defaults(plugins):
+            if spec is not None:
+                _echo_err(f"note: plugin {_shown(spec)} replaces the installed plugin '{ep.name}' "
+                          f"({ep.value.split(':')[0]})")
     state = {"done": 0, "total": 0}
     report = ProgressReport("campaign", sys.stderr)  # a bar on a terminal, plain lines in a log
 
@@ -963,8 +1041,9 @@ def examples_cmd(folder: str, force: bool) -> None:
         written = copy_examples(folder, force=force)
     except FileExistsError as exc:
         raise click.UsageError(str(exc))
-    kinds = sorted({p.relative_to(folder).parts[0] for p in written})
-    click.echo(f"wrote {len(written)} file(s) to {folder}/ ({', '.join(k + '/' for k in kinds)})")
+    kinds = sorted({p.relative_to(folder).parts[0] for p in written if len(p.relative_to(folder).parts) > 1})
+    click.echo(f"wrote {len(written)} file(s) to {folder}/ ({', '.join(k + '/' for k in kinds)}, btrun.toml: "
+               f"the copied plugins/auv.py replaces the installed one there)")
     click.echo(f"try: cd {folder} && btrun trees/auv_mission.xml --sim")
 
 

@@ -28,7 +28,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Callable, Iterator, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, TypeVar
 
 from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
@@ -211,6 +211,9 @@ class Registry:
         self._types: dict[str, NodeType] = {}
         self.plugins_loaded: list[str] = []
         self.entry_point_errors: list[tuple[str, str]] = []
+        #: installed plugins left out because a plugin of the same name was given
+        #: (`load_entry_points(replaced_by=...)`): (entry-point name, its module, the plugin given)
+        self.replaced_defaults: list[tuple[str, str, str]] = []
         if builtins:
             from .nodes import BUILTIN_CLASSES
             for cls in BUILTIN_CLASSES:
@@ -276,8 +279,12 @@ class Registry:
         existing = self._types.get(name)
         if existing is not None and not replace and not (fn is not None and _same_callable(existing.fn, fn)):
             what = "a built-in node" if existing.builtin else f"already registered by {existing.source}"
-            raise RegistrationError(f"node ID '{name}' is {what}",
-                                    hint="pick another ID, or pass replace=True to override it")
+            hint = "pick another ID" if existing.builtin else (
+                "pick another ID; a plugin file or module named like an installed plugin (auv.py for "
+                "'auv') replaces it, and --no-default-plugins leaves the installed plugins out "
+                "(in Python: replace=True)")
+            raise RegistrationError(f"node ID '{name}' is {what}", _fn_loc(fn) if fn is not None else None,
+                                    hint=hint, code="duplicate-id")
 
     def _register_callable(self, name: str, fn: Callable[..., Any], kind: str, description: str, replace: bool) -> NodeType:
         if not callable(fn):
@@ -360,20 +367,30 @@ class Registry:
                 else:
                     self.register_action(node_id, attr, description=description)
             if not found:
+                shown = module_or_path if isinstance(module_or_path, str) else getattr(module, "__name__", "?")
                 raise RegistrationError(
-                    f"plugin {getattr(module, '__name__', module_or_path)!r} registers nothing",
+                    f"plugin '{shown}' registers nothing (no register(registry) function, no marked function)",
                     hint="define register(registry), or mark functions with @bt_interp.action('ID') / "
                          "@bt_interp.condition('ID')")
         self.plugins_loaded.append(getattr(module, "__name__", str(module_or_path)))
         return sorted(set(self._types) - before)
 
-    def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False) -> list[str]:
+    def load_entry_points(self, group: str = "bt_interp.plugins", *, strict: bool = False,
+                          replaced_by: Sequence[str] = ()) -> list[str]:
         """Load every installed plugin of the entry-point group. A plugin that fails to import is
-        recorded in `entry_point_errors` (name, message) and skipped, unless `strict`."""
+        recorded in `entry_point_errors` (name, message) and skipped, unless `strict`.
+
+        `replaced_by`: the plugins the user names (command line, settings); an installed plugin of
+        the same name as one of them (`plugin_name`: `plugins/auv.py` and the entry point `auv`, or
+        its module `bt_interp.plugins.auv`) is not loaded, so the user's copy replaces it; each one
+        left out is recorded in `replaced_defaults`."""
         from .entrypoints import entry_points
         added: list[str] = []
         from .interrupts import is_stop, safe_str
-        for ep in entry_points(group=group):
+        for ep, spec in replaced_defaults(replaced_by, group):
+            if spec is not None:
+                self.replaced_defaults.append((ep.name, ep.value.split(":")[0], spec))
+                continue
             try:
                 added += self.load_plugin(ep.load())
             except BaseException as exc:  # noqa: BLE001 - one broken plugin must not disable the others
@@ -414,6 +431,31 @@ class Registry:
         return r
 
 
+def plugin_name(spec: str) -> str:
+    """The name a plugin goes by: a file's stem (`plugins/auv.py` -> `auv`), a module's last part
+    (`bt_interp.plugins.auv` -> `auv`)."""
+    if spec.endswith(".py") or "/" in spec or "\\" in spec:
+        return Path(spec).stem
+    return spec.rsplit(".", 1)[-1].split(":")[0]
+
+
+def replaced_defaults(plugins: Sequence[str], group: str = "bt_interp.plugins") -> list[tuple[Any, str | None]]:
+    """Each installed plugin of `group`, with the plugin of `plugins` that replaces it (one of the
+    same `plugin_name` as the entry point's name or its module's), or None."""
+    from .entrypoints import entry_points
+    names = {plugin_name(p): p for p in plugins}
+    out: list[tuple[Any, str | None]] = []
+    for ep in entry_points(group=group):
+        module = ep.value.split(":")[0].strip()
+        spec = names.get(ep.name)
+        if spec is None:
+            spec = names.get(plugin_name(module))
+        if spec == module:
+            spec = None                    # the installed module itself, named again: nothing replaced
+        out.append((ep, spec))
+    return out
+
+
 def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationError:
     """A plugin raised while loading: located at the plugin's own line (a SyntaxError's position,
     else the deepest traceback frame in the plugin's file)."""
@@ -424,11 +466,27 @@ def _plugin_failure(name: str, stage: str, exc: BaseException) -> RegistrationEr
                              code="plugin-load")
 
 
+def _file_hint(path: Path) -> str:
+    """A did-you-mean over the .py files of the folder the missing plugin file was looked for in."""
+    folder = path.parent
+    try:
+        names = sorted(p.name for p in folder.glob("*.py") if p.is_file())[:1000] if folder.is_dir() else []
+    except OSError:
+        names = []
+    close = did_you_mean(path.name, names)
+    where = f"'{folder}'" if str(folder) not in ("", ".") else "the current folder"
+    if close:
+        return f"{close} (in {where})"
+    if not folder.is_dir():
+        return f"there is no folder {where}; give the path of a .py file or a module name"
+    return f"{where} has no such .py file" + (f" (it has: {', '.join(names[:10])})" if names else "")
+
+
 def _import_plugin(spec: str) -> ModuleType:
     path = Path(spec)
     if spec.endswith(".py") or path.is_file():
         if not path.is_file():
-            raise RegistrationError(f"plugin file not found: {spec}")
+            raise RegistrationError(f"plugin file not found: {spec}", hint=_file_hint(path), code="file-not-found")
         from .pyfile import NotSourceFile, import_file, module_name
         try:
             return import_file(path, module_name(path, "bt_interp_plugin_"))
@@ -461,4 +519,5 @@ def condition(node_id: str, *, description: str = "", safety: bool = False) -> C
     return _mark("Condition", node_id, description, safety)
 
 
-__all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name"]
+__all__ = ["Registry", "NodeType", "RESERVED_PARAMS", "action", "condition", "type_name", "plugin_name",
+           "replaced_defaults"]
