@@ -63,6 +63,7 @@ UPDATES = "@waypoint_updates"
 DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
+ABORT_REASON = "@abort_reason"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0}
@@ -173,6 +174,11 @@ def mission_not_aborted(blackboard) -> bool:
     return not blackboard.get(ABORTED, False)
 
 
+def no_abort_command(vehicle) -> bool:
+    """No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort)."""
+    return not vehicle.has_message("abort")
+
+
 def able_to_ascend(vehicle) -> bool:
     """The buoyancy and fins can make the vehicle rise."""
     return bool(vehicle.can_ascend)
@@ -280,11 +286,14 @@ def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
     return battery is not None and battery >= min_battery
 
 
-def set_mission_abort(blackboard, clock) -> bool:
-    """Latch the mission abort on the blackboard (`mission_aborted` = true)."""
+def set_mission_abort(vehicle, blackboard, clock) -> bool:
+    """Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued
+    operator abort off the queue, and record why (`abort_reason`)."""
+    operator = vehicle.pop_message("abort") is not None
     if not blackboard.get(ABORTED, False):
         blackboard[ABORTED] = True
         blackboard[ABORT_TIME] = clock.now() if clock is not None else None
+        blackboard[ABORT_REASON] = "operator" if operator else "safety check"
     return True
 
 
@@ -659,7 +668,7 @@ def _step_until(cond, gen):
 
 def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery) -> bool:
     """Not aborted, and every health and envelope check of the AUV safety module passes."""
-    return (mission_not_aborted(blackboard) and able_to_ascend(vehicle) and able_to_descend(vehicle)
+    return (mission_not_aborted(blackboard) and no_abort_command(vehicle) and able_to_ascend(vehicle) and able_to_descend(vehicle)
             and actuator_operational(vehicle) and prop_operational(vehicle) and no_leaks(vehicle)
             and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
             and battery_okay(vehicle, min_battery))
@@ -687,7 +696,7 @@ def perform_safety_action(vehicle, blackboard, node, clock, max_depth: float = "
                 if sub is not None:
                     sub.close()
                     sub = None
-                set_mission_abort(blackboard, clock)
+                set_mission_abort(vehicle, blackboard, clock)
                 yield from drop_weight(vehicle)
                 yield from go_to_surface(vehicle, blackboard, node)
                 yield from wait_for_recovery(vehicle, blackboard, node)
@@ -780,6 +789,7 @@ def finalise_mission(vehicle, blackboard, node):
 CONDITIONS = {
     # safety
     "MissionNotAborted": mission_not_aborted,
+    "NoAbortCommand": no_abort_command,
     "AbleToAscend": able_to_ascend,
     "AbleToDescend": able_to_descend,
     "ActuatorOperational": actuator_operational,
@@ -841,9 +851,24 @@ ACTIONS = {
 }
 
 #: the conditions that are safety checks (`safety=True` in the registry: `btrun validate --safety`)
-SAFETY_CHECKS = ("MissionNotAborted", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
+SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
                  "NoLeaks", "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree",
                  "Safe")
+
+#: the operator message kinds each node takes off the queue: a tree obeys a kind when it holds one of
+#: its handlers (every kind `schemas/scenario.schema.json` accepts has one in each shipped tree)
+MESSAGE_HANDLERS = {
+    "WaitForGo": ("go",), "WaitForContinue": ("continue",), "NoGoToSurfaceCommand": ("surface",),
+    "UpdateCommandedWaypoints": ("waypoints",), "NoAbortCommand": ("abort",),
+    # the general tree's
+    "DoSystemPreparations": ("go", "continue"), "UpdateMission": ("surface", "waypoints"), "Safe": ("abort",),
+}
+
+
+def handled_message_kinds(node_ids) -> set[str]:
+    """The operator message kinds a tree made of `node_ids` obeys (see `MESSAGE_HANDLERS`)."""
+    return {kind for n in node_ids for kind in MESSAGE_HANDLERS.get(n, ())}
+
 
 #: the nodes the general tree (Fig. "gbt") uses; the rest are the AUV tree's (Fig. "sbt")
 GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSystemPreparations",
@@ -877,4 +902,5 @@ def register(registry) -> None:
         registry.register_action(name, fn)
 
 
-__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS"]
+__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS",
+           "MESSAGE_HANDLERS", "handled_message_kinds"]

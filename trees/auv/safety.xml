@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Safety (paper, Fig. "sbt"): abort on inability to ascend/descend, actuator or propeller
+<!-- Safety (paper, Fig. "sbt"): abort on the operator's abort command, on inability to ascend/descend, actuator or propeller
      problems, leaks, over depth, under altitude (or no altimeter reading for longer than the
      grace period) or a flat battery: latch the abort, drop the weight, surface and stay there.
      Without bottom lock, climb to the safe depth until the lock is back.  Then obstacle safety:
@@ -18,6 +18,7 @@
           <DepthOkay/>
           <AltitudeOkay/>
           <BatteryOkay/>
+          <NoAbortCommand/>
         </ReactiveSequence>
         <Sequence name="AbortMission">
           <SetMissionAbort/>
@@ -52,7 +53,7 @@
       <description>Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`).</description>
     </Action>
     <Action ID="SetMissionAbort">
-      <description>Latch the mission abort on the blackboard (`mission_aborted` = true).</description>
+      <description>Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued operator abort off the queue, and record why (`abort_reason`).</description>
     </Action>
     <Action ID="WaitForRecovery">
       <description>Stay at the surface until picked up: never finishes (the operator ends the run).</description>
@@ -83,6 +84,9 @@
     </Condition>
     <Condition ID="MissionNotAborted">
       <description>The mission abort has not been set (it is latched: once set, this stays False).</description>
+    </Condition>
+    <Condition ID="NoAbortCommand">
+      <description>No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).</description>
     </Condition>
     <Condition ID="NoLeaks">
       <description>No leak sensor reports water in the hull (no reading is not a dry hull).</description>

@@ -20,6 +20,7 @@ trees:
                     - DepthOkay
                     - AltitudeOkay
                     - BatteryOkay
+                    - NoAbortCommand
               - Sequence:
                   name: AbortMission
                   children:
@@ -55,7 +56,7 @@ models:
     description: "Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`)."
   SetMissionAbort:
     kind: Action
-    description: "Latch the mission abort on the blackboard (`mission_aborted` = true)."
+    description: "Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued operator abort off the queue, and record why (`abort_reason`)."
   WaitForRecovery:
     kind: Action
     description: "Stay at the surface until picked up: never finishes (the operator ends the run)."
@@ -72,18 +73,23 @@ models:
     description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
-    description: State of charge at least min_battery (a fraction); a missing reading is not okay.
+    description: "State of charge at least min_battery (a fraction); a missing reading is not okay."
     ports:
       min_battery: {type: double, default: "{min_battery}"}
   DepthOkay:
     kind: Condition
-    description: Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.
+    description: "Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."
     ports:
       max_depth: {type: double, default: "{max_depth}"}
   MissionNotAborted:
     kind: Condition
     description: "The mission abort has not been set (it is latched: once set, this stays False)."
-  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull (no reading is not a dry hull).}
+  NoAbortCommand:
+    kind: Condition
+    description: No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).
+  NoLeaks:
+    kind: Condition
+    description: No leak sensor reports water in the hull (no reading is not a dry hull).
   PathObstacleFree:
     kind: Condition
     description: The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.
