@@ -350,6 +350,8 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
+@click.option("--backend", "lint_backend", type=click.Choice(["sim", "mavlink"]), default=None,
+              help="With --safety: warn about safety checks this backend has no reading for (S109).")
 @click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
               "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")
 @_include_root_option
@@ -357,7 +359,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                  model_files: tuple[str, ...], warnings_as_errors: bool | None, excludes: tuple[str, ...],
                  verbose: bool, config_file: str | None, no_config: bool, show_config: bool, safety: bool = False,
                  lint_disable: tuple[str, ...] = (), include_roots: tuple[str, ...] = (),
-                 runnable: bool = False) -> None:
+                 runnable: bool = False, lint_backend: str | None = None) -> None:
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -378,6 +380,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
       btrun validate --show-config
       btrun validate --safety trees/auv_mission.xml
+      btrun validate --safety --backend mavlink trees/auv_mission.xml
     """
     from . import formats
     from .config import load_settings
@@ -415,10 +418,15 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     results = {f: validate_file(f, registry, models=models, include_roots=roots, runnable=runnable) for f in files}
     if settings.safety:
         from .lint import included_libraries, lint_file
+        caps = None
+        if lint_backend is not None:
+            from .backends.base import backend_capabilities
+            caps = backend_capabilities(lint_backend)
         libraries = included_libraries(files)   # linted as part of the files that include them
         for f, ds in results.items():
             if f not in libraries and not any(d.severity == "error" for d in ds):
-                ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable)))
+                ds.extend(lint_file(f, registry, models=models, disabled=tuple(settings.lint_disable),
+                                    capabilities=caps, backend=lint_backend or ""))
     n_err = sum(1 for ds in results.values() for d in ds if d.severity == "error")
     n_warn = sum(1 for ds in results.values() for d in ds if d.severity != "error")
     if fmt == "json":

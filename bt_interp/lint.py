@@ -24,6 +24,8 @@ S106  key-never-written         warning    a blackboard key read but written now
 S107  key-never-read            warning    a blackboard key written but read nowhere
 S108  reactive-multiple-async   warning    a ReactiveSequence/ReactiveFallback with more than
                                            one asynchronous child
+S109  unmonitored-check         warning    a safety check needs a reading the backend named by
+                                           ``--backend`` has no source for: it cannot fail
 ====  ========================  =========  ==================================================
 
 `btrun validate --safety DIR` lints each mission file with its includes; a file without
@@ -64,6 +66,7 @@ RULES: dict[str, Rule] = {r.code: r for r in (
     Rule("S106", "key-never-written", "warning", "a blackboard key is read but never written"),
     Rule("S107", "key-never-read", "warning", "a blackboard key is written but never read"),
     Rule("S108", "reactive-multiple-async", "warning", "a reactive control has several asynchronous children"),
+    Rule("S109", "unmonitored-check", "warning", "a safety check needs a reading the backend cannot supply"),
 )}
 
 SEQUENCES = {"Sequence", "SequenceWithMemory", "SequenceStar", "ReactiveSequence", "AsyncSequence"}
@@ -95,7 +98,10 @@ def _off(node: NodeSpec) -> set[str]:
 
 
 class _Linter:
-    def __init__(self, doc: Document, registry, disabled: Iterable[str], known_keys: Iterable[str]):
+    def __init__(self, doc: Document, registry, disabled: Iterable[str], known_keys: Iterable[str],
+                 capabilities: frozenset[str] | None = None, backend: str = ""):
+        self.capabilities = capabilities
+        self.backend = backend
         self.doc = doc
         self.registry = registry
         self.disabled = {c.upper() for c in disabled}
@@ -209,6 +215,8 @@ class _Linter:
             seen = seen + (node.ref,)
         kids = self.children(node)
         kind = self.kind(node)
+        if self.capabilities is not None and self.is_safety(node):
+            self.check_readings(node, off)
         if kind == "Action" and not kids and self.is_async_leaf(node) and not guarded and not timed:
             self.report("S104", node, off, f"long-running action {self.label(node)} has no Timeout ancestor "
                         "and no safety check re-checked while it runs",
@@ -262,6 +270,19 @@ class _Linter:
             if node.id in ("Parallel", "ParallelAll") and any(self.has_safety(c) for c in kids if c is not child):
                 g = True
             self.visit(child, off, g, timed, seen)
+
+    def check_readings(self, node: NodeSpec, off: set[str]) -> None:
+        """S109: the readings a safety check's plugin declares it needs (its callable's `readings`)
+        that the backend does not supply."""
+        nt = self.registry.get(node.id) if self.registry is not None else None
+        needs = tuple(getattr(getattr(nt, "fn", None), "readings", ()) or ())
+        missing = [r for r in needs if r not in (self.capabilities or ())]
+        if missing:
+            self.report("S109", node, off, f"safety check {self.label(node)} needs the reading(s) "
+                        f"{', '.join(missing)}, which the {self.backend or 'chosen'} backend cannot supply: "
+                        "what needs them is unmonitored (passes unchecked)",
+                        "add a check the backend can evaluate, or monitor it beside the tree "
+                        "(the vehicle's own failsafes); the run's summary lists it as unmonitored")
 
     def check_latch(self, node: NodeSpec, kids: list[NodeSpec], off: set[str]) -> None:
         checks = [n for c in kids[:1] for n in self.walk(c)]
@@ -397,13 +418,16 @@ class _Linter:
 
 
 def lint_document(doc: Document, registry, *, disabled: Iterable[str] = (),
-                  known_keys: Iterable[str] = ()) -> list[Diagnostic]:
+                  known_keys: Iterable[str] = (), capabilities: frozenset[str] | None = None,
+                  backend: str = "") -> list[Diagnostic]:
     """The safety-lint diagnostics of `doc`'s main tree (includes resolved), in file order.
 
-    disabled:   rule codes not to report (e.g. from a config file's entry)
-    known_keys: blackboard keys the backend seeds (mission parameters): they count as written
+    disabled:     rule codes not to report (e.g. from a config file's entry)
+    known_keys:   blackboard keys the backend seeds (mission parameters): they count as written
+    capabilities: the readings the backend (named `backend`) supplies (`Vehicle.capabilities`):
+                  S109 reports the safety checks needing others; None: no backend named, no S109
     """
-    return _Linter(doc, registry, disabled, known_keys).run()
+    return _Linter(doc, registry, disabled, known_keys, capabilities, backend).run()
 
 
 #: blackboard keys the shipped backends seed (the scenario's mission parameters)
@@ -413,7 +437,8 @@ SEEDED_KEYS = ("waypoints", "waypoint_tolerance", "depth_tolerance", "max_depth"
 
 
 def lint_file(path: str, registry, *, models=None, disabled: Iterable[str] = (),
-              known_keys: Iterable[str] = SEEDED_KEYS) -> list[Diagnostic]:
+              known_keys: Iterable[str] = SEEDED_KEYS, capabilities: frozenset[str] | None = None,
+              backend: str = "") -> list[Diagnostic]:
     """Load `path` (includes resolved) and lint it; a file that does not load gives no lint."""
     from . import formats
     from .errors import LoadError
@@ -423,7 +448,8 @@ def lint_file(path: str, registry, *, models=None, disabled: Iterable[str] = (),
         return []
     for node_id, model in (models or {}).items():
         doc.models.setdefault(node_id, model)
-    return lint_document(doc, registry, disabled=disabled, known_keys=known_keys)
+    return lint_document(doc, registry, disabled=disabled, known_keys=known_keys, capabilities=capabilities,
+                         backend=backend)
 
 
 def included_libraries(paths: Iterable[str]) -> set[str]:

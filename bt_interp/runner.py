@@ -409,6 +409,9 @@ def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: f
     visited = tree.blackboard.get("waypoints_visited")
     if summary and isinstance(visited, int):
         summary["waypoints_reached"] = visited  # the plugins count updated waypoints too
+    unmonitored = tree.blackboard.get("unmonitored")  # safety checks the backend cannot feed (plugins/auv.py)
+    if unmonitored:
+        summary["unmonitored"] = list(unmonitored)
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
                "label": getattr(rec.error, "label", "plugin error"),
                "where": rec.error.loc.format() if rec.error.loc else None}

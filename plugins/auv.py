@@ -48,7 +48,7 @@ from __future__ import annotations
 import math
 import os
 
-from bt_interp.backends.base import wrap_angle
+from bt_interp.backends.base import capabilities_of, wrap_angle
 
 # ---- blackboard keys (root entries) ---------------------------------------------------
 ABORTED = "@mission_aborted"
@@ -64,6 +64,7 @@ DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
 ABORT_REASON = "@abort_reason"
+UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0}
@@ -179,34 +180,59 @@ def no_abort_command(vehicle) -> bool:
     return not vehicle.has_message("abort")
 
 
-def able_to_ascend(vehicle) -> bool:
-    """The buoyancy and fins can make the vehicle rise."""
+def _unmonitored(vehicle, blackboard, check: str) -> bool:
+    """True when the backend has no source for the reading `check` needs (its `capabilities`): the
+    check then passes unmonitored, and its name joins `unmonitored` on the blackboard (the run's
+    summary says so).  A reading the backend has but is missing now is not this: it fails the check."""
+    if READINGS[check] in capabilities_of(vehicle):
+        return False
+    if blackboard is not None:
+        seen = blackboard.get(UNMONITORED) or ()
+        if check not in seen:
+            blackboard[UNMONITORED] = tuple(sorted((*seen, check)))
+    return True
+
+
+def able_to_ascend(vehicle, blackboard=None) -> bool:
+    """The buoyancy and fins can make the vehicle rise (no reading: no)."""
+    if _unmonitored(vehicle, blackboard, "AbleToAscend"):
+        return True
     return bool(vehicle.can_ascend)
 
 
-def able_to_descend(vehicle) -> bool:
-    """The buoyancy and fins can make the vehicle dive."""
+def able_to_descend(vehicle, blackboard=None) -> bool:
+    """The buoyancy and fins can make the vehicle dive (no reading: no)."""
+    if _unmonitored(vehicle, blackboard, "AbleToDescend"):
+        return True
     return bool(vehicle.can_descend)
 
 
-def actuator_operational(vehicle) -> bool:
-    """No fin/rudder actuator is stuck."""
+def actuator_operational(vehicle, blackboard=None) -> bool:
+    """No fin/rudder actuator is stuck (no reading: not known to be free)."""
+    if _unmonitored(vehicle, blackboard, "ActuatorOperational"):
+        return True
     return bool(vehicle.actuator_ok)
 
 
-def prop_operational(vehicle) -> bool:
-    """The propeller is not stuck."""
+def prop_operational(vehicle, blackboard=None) -> bool:
+    """The propeller is not stuck (no reading: not known to turn)."""
+    if _unmonitored(vehicle, blackboard, "PropOperational"):
+        return True
     return bool(vehicle.prop_ok)
 
 
-def no_leaks(vehicle) -> bool:
+def no_leaks(vehicle, blackboard=None) -> bool:
     """No leak sensor reports water in the hull (no reading is not a dry hull)."""
+    if _unmonitored(vehicle, blackboard, "NoLeaks"):
+        return True
     leak = vehicle.leak
     return leak is not None and not leak
 
 
-def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
+def depth_okay(vehicle, blackboard=None, max_depth: float = "{max_depth}") -> bool:
     """Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."""
+    if _unmonitored(vehicle, blackboard, "DepthOkay"):
+        return True
     depth = vehicle.depth
     return depth is not None and depth <= max_depth
 
@@ -258,6 +284,8 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
 def bottom_lock_okay(vehicle, blackboard, clock) -> bool:
     """The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not
     need the lock: `bottom_lock_required` false)."""
+    if _unmonitored(vehicle, blackboard, "BottomLockOkay"):
+        return True
     return _lock_lost(blackboard, clock, vehicle.at_surface or vehicle.altitude is not None) is None
 
 
@@ -280,8 +308,10 @@ def climb_to_safe_depth(vehicle, blackboard, node):
         _release(blackboard, me, vehicle)
 
 
-def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
+def battery_okay(vehicle, blackboard=None, min_battery: float = "{min_battery}") -> bool:
     """State of charge at least min_battery (a fraction); a missing reading is not okay."""
+    if _unmonitored(vehicle, blackboard, "BatteryOkay"):
+        return True
     battery = vehicle.battery
     return battery is not None and battery >= min_battery
 
@@ -350,7 +380,10 @@ def wait_for_recovery(vehicle, blackboard, node):
 
 
 def path_obstacle_free(vehicle, blackboard) -> bool:
-    """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way."""
+    """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way (a blind
+    sonar, None, does not see a clear path)."""
+    if _unmonitored(vehicle, blackboard, "PathObstacleFree"):
+        return blackboard.get(DETOUR) is None
     ahead = vehicle.obstacle_ahead
     return ahead is not None and not ahead and blackboard.get(DETOUR) is None
 
@@ -358,8 +391,21 @@ def path_obstacle_free(vehicle, blackboard) -> bool:
 def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
                     tolerance: float = "{waypoint_tolerance}"):
     """Side-step `clearance` m perpendicular to the heading, on the side of the target
-    waypoint (right when it is dead ahead), then hand back to the mission."""
+    waypoint (right when it is dead ahead), then hand back to the mission.  Blind (the sonar
+    gives no reading): stop until it sees again."""
     me = node.path  # once: a leaf builds its path on each read
+    if vehicle.obstacle_ahead is None or vehicle.heading is None:
+        # blind (no sonar picture, or no heading to side-step from): no way on without eyes; stop,
+        # drift up on the positive buoyancy, until the sonar is back (the mission's time budget, or
+        # the operator, ends a wait that lasts)
+        try:
+            while vehicle.obstacle_ahead is None or vehicle.heading is None:
+                if _command(blackboard, me, vehicle.stop):
+                    return False
+                yield
+            return True
+        finally:
+            _release(blackboard, me, vehicle)
     detour = blackboard.get(DETOUR)
     if detour is None:
         h = vehicle.heading
@@ -668,10 +714,11 @@ def _step_until(cond, gen):
 
 def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery) -> bool:
     """Not aborted, and every health and envelope check of the AUV safety module passes."""
-    return (mission_not_aborted(blackboard) and no_abort_command(vehicle) and able_to_ascend(vehicle) and able_to_descend(vehicle)
-            and actuator_operational(vehicle) and prop_operational(vehicle) and no_leaks(vehicle)
-            and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
-            and battery_okay(vehicle, min_battery))
+    return (mission_not_aborted(blackboard) and no_abort_command(vehicle) and able_to_ascend(vehicle, blackboard)
+            and able_to_descend(vehicle, blackboard) and actuator_operational(vehicle, blackboard)
+            and prop_operational(vehicle, blackboard) and no_leaks(vehicle, blackboard)
+            and depth_okay(vehicle, blackboard, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
+            and battery_okay(vehicle, blackboard, min_battery))
 
 
 def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
@@ -870,6 +917,17 @@ def handled_message_kinds(node_ids) -> set[str]:
     return {kind for n in node_ids for kind in MESSAGE_HANDLERS.get(n, ())}
 
 
+#: the reading (`Vehicle.capabilities`) each safety check needs: without it the check is unmonitored
+READINGS = {"AbleToAscend": "buoyancy", "AbleToDescend": "buoyancy", "ActuatorOperational": "actuator",
+            "PropOperational": "prop", "NoLeaks": "leak", "DepthOkay": "depth", "AltitudeOkay": "altitude",
+            "BatteryOkay": "battery", "BottomLockOkay": "altitude", "PathObstacleFree": "sonar"}
+#: the same, as the readings each registered check needs (`Safe` runs them all): what
+#: `btrun validate --safety --backend NAME` reads (the callable's `readings` attribute)
+for _name, _fn in CONDITIONS.items():
+    if _name in READINGS:
+        _fn.readings = (READINGS[_name],)
+safe.readings = tuple(sorted(set(READINGS.values())))
+
 #: the nodes the general tree (Fig. "gbt") uses; the rest are the AUV tree's (Fig. "sbt")
 GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSystemPreparations",
                  "MissionSynchronised", "UpdateMission", "MissionComplete", "ExecuteMission",
@@ -903,4 +961,4 @@ def register(registry) -> None:
 
 
 __all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS",
-           "MESSAGE_HANDLERS", "handled_message_kinds"]
+           "MESSAGE_HANDLERS", "handled_message_kinds", "READINGS"]

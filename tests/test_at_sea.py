@@ -90,3 +90,90 @@ def test_operator_abort_reason_is_on_the_blackboard():
         sim.clock.sleep(0.1)
     assert t.blackboard.get("abort_reason") == "operator"
     assert not sim.vehicle.has_message("abort")   # taken off the queue
+
+
+# ---- 4. unknown is not safe -------------------------------------------------------------
+def limited_sim(scenario, seed):
+    """A backend factory (`--backend tests/test_at_sea.py:limited_sim`): the simulator declaring
+    what the MAVLink backend declares (no buoyancy reading, no sonar)."""
+    from bt_interp.backends.base import backend_capabilities
+    from bt_interp.backends.sim import Simulator
+    sim = Simulator(scenario, seed=seed)
+    sim.vehicle.capabilities = backend_capabilities("mavlink")
+    return sim
+
+
+@pytest.mark.parametrize("tree", TREES)
+def test_blind_sonar_with_an_obstacle_on_the_path_does_not_collide(tree):
+    result, events, changes = fly(tree, "blind_sonar_obstacle")
+    assert result.outcome == "mission finalised", result.outcome
+    assert result.summary["collisions"] == 0 and not kinds(events, "collision")
+    # while blind, the vehicle was stopped: a stop command between the dropout and the obstacle
+    blind = next(e["time"] for e in kinds(events, "fault_injected") if e["data"]["fault"] == "sensor_dropout")
+    stops = [e for e in kinds(events, "command") if e["data"]["command"] == "stop" and e["time"] >= blind]
+    assert stops and stops[0]["time"] - blind < 1.0
+
+
+def test_blind_sonar_reads_none_not_clear():
+    from bt_interp.backends.sim import Simulator
+    data = load_scenario("nominal").as_dict()
+    data["messages"] = []
+    data["faults"] = [{"kind": "sensor_dropout", "sensor": "sonar", "at": 1}]
+    sim = Simulator(data)
+    assert sim.vehicle.obstacle_ahead is False          # no obstacle, a sonar that works: clear
+    sim.step(2.0)
+    assert sim.vehicle.obstacle_ahead is None and sim.vehicle.obstacle_distance is None
+
+
+@pytest.mark.parametrize("sensor,reading,check", [
+    ("depth", "depth", "DepthOkay"), ("battery", "battery", "BatteryOkay"), ("leak", "leak", "NoLeaks"),
+    ("prop", "prop_ok", "PropOperational"), ("actuator", "actuator_ok", "ActuatorOperational"),
+    ("buoyancy", "can_ascend", "AbleToAscend"), ("buoyancy", "can_descend", "AbleToDescend"),
+    ("sonar", "obstacle_ahead", "PathObstacleFree"), ("heading", "heading", None),
+])
+def test_every_simulated_sensor_can_drop_out_and_its_check_fails(sensor, reading, check):
+    from bt_interp import ManualClock, loads
+    from bt_interp.backends.sim import Simulator
+    data = load_scenario("nominal").as_dict()
+    data["messages"] = []
+    data["faults"] = [{"kind": "sensor_dropout", "sensor": sensor, "at": 1, "clears_at": 5}]
+    sim = Simulator(data)
+    assert getattr(sim.vehicle, reading) is not None
+    sim.step(2.0)
+    assert getattr(sim.vehicle, reading) is None
+    if check is not None:
+        xml = f'<root BTCPP_format="4"><BehaviorTree ID="T"><{check}/></BehaviorTree></root>'
+        t = loads(xml, registry=registry(), backend=sim.vehicle, clock=ManualClock(), blackboard=dict(sim.mission))
+        assert t.tick().value == "FAILURE"
+    sim.step(4.0)
+    assert getattr(sim.vehicle, reading) is not None     # the sensor is back
+
+
+def test_checks_the_backend_cannot_feed_are_unmonitored_in_the_summary():
+    from bt_interp.render.narrative import summary_lines
+    result = run_file(RunOptions(file="trees/auv_mission.xml", backend="tests/test_at_sea.py:limited_sim",
+                                 scenario="nominal", default_plugins=False, signals=False, ticks=50),
+                      registry=registry())
+    assert result.summary["unmonitored"] == ["AbleToAscend", "AbleToDescend", "PathObstacleFree"]
+    line = [x for x in summary_lines({"outcome": result.outcome, "status": result.status.value,
+                                      "summary": result.summary}) if x.startswith("unmonitored")]
+    assert line == ["unmonitored (the backend has no reading for them; they passed unchecked): "
+                    "AbleToAscend, AbleToDescend, PathObstacleFree"]
+    # the simulator supplies every reading: nothing is unmonitored
+    full, _, _ = fly("trees/auv_mission.xml", "nominal", ticks=50)
+    assert "unmonitored" not in full.summary
+
+
+def test_validate_safety_backend_mavlink_warns_about_the_unmonitored_checks():
+    from click.testing import CliRunner
+    from bt_interp.cli import main
+    res = CliRunner().invoke(main, ["validate", "--safety", "--backend", "mavlink", "--no-default-plugins",
+                                    "--plugin", PLUGIN, "trees/auv_mission.xml"])
+    assert res.exit_code == 0, res.output
+    warned = [line.split("safety check ")[1].split(" ")[0] for line in res.output.splitlines()
+              if "[S109 unmonitored-check]" in line]
+    assert warned == ["AbleToAscend", "AbleToDescend", "PathObstacleFree"]
+    assert "which the mavlink backend cannot supply" in res.output
+    res = CliRunner().invoke(main, ["validate", "--safety", "--backend", "sim", "--no-default-plugins",
+                                    "--plugin", PLUGIN, "trees/auv_mission.xml"])
+    assert res.exit_code == 0 and "S109" not in res.output

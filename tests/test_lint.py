@@ -22,6 +22,7 @@ def registry() -> Registry:
     @reg.condition("NoLeaks", safety=True)
     def no_leaks(vehicle) -> bool:
         return not vehicle.leak
+    no_leaks.readings = ("leak",)  # what S109 reads: the backend must supply the leak reading
 
     @reg.condition("DepthOkay", safety=True)
     def depth_okay(vehicle) -> bool:
@@ -160,7 +161,19 @@ CASES = {
              <ReactiveFallback><AtGoal/><Transit/></ReactiveFallback>
              <Survey/>
            </ReactiveSequence>"""),
+    "S109": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>"""),
 }
+#: the lint's arguments for a case (positive, negative): S109 needs a backend's capabilities
+CASE_KW = {"S109": ({"capabilities": frozenset({"depth"}), "backend": "mavlink"},
+                    {"capabilities": frozenset({"depth", "leak"}), "backend": "mavlink"})}
 
 
 def test_every_rule_has_a_case():
@@ -169,7 +182,7 @@ def test_every_rule_has_a_case():
 
 @pytest.mark.parametrize("code", sorted(CASES))
 def test_positive_tree_triggers_the_rule(code):
-    ds = [d for d in lint(tree(CASES[code][0])) if d.code == code]
+    ds = [d for d in lint(tree(CASES[code][0]), **CASE_KW.get(code, ({}, {}))[0]) if d.code == code]
     assert ds, code
     d = ds[0]
     assert d.severity == RULES[code].severity
@@ -179,7 +192,15 @@ def test_positive_tree_triggers_the_rule(code):
 
 @pytest.mark.parametrize("code", sorted(CASES))
 def test_negative_tree_is_clean_of_the_rule(code):
-    assert code not in codes(tree(CASES[code][1]))
+    assert code not in codes(tree(CASES[code][1]), **CASE_KW.get(code, ({}, {}))[1])
+
+
+def test_unmonitored_check_names_the_reading_and_the_backend():
+    (d,) = [d for d in lint(tree(CASES["S109"][0]), **CASE_KW["S109"][0]) if d.code == "S109"]
+    assert d.message.startswith("safety check NoLeaks needs the reading(s) leak, which the mavlink backend "
+                                "cannot supply")
+    assert (d.loc.file, d.loc.line, d.loc.col) == ("t.xml", 4, 18)   # the <NoLeaks/> element
+    assert "S109" not in codes(tree(CASES["S109"][0]))     # no backend named: nothing to judge
 
 
 def test_messages_and_locations():

@@ -528,7 +528,7 @@ def test_battery_empty_stops_propulsion():
 @pytest.mark.parametrize("sensor,check", [
     ("altitude", lambda v: v.altitude is None),
     ("gps", lambda v: not v.gps_fix),
-    ("sonar", lambda v: not v.obstacle_ahead and v.obstacle_distance is None),
+    ("sonar", lambda v: v.obstacle_ahead is None and v.obstacle_distance is None),   # blind: not "clear"
 ])
 def test_sensor_dropout(sensor, check):
     s = {"world.obstacles": [{"x": 15, "y": 0, "radius": 3}]}

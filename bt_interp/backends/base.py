@@ -44,6 +44,13 @@ Waypoint = tuple[float, float]
 #: the message kinds the shipped plugins understand (a backend may deliver others)
 MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
 
+#: the readings a backend may supply (`Vehicle.capabilities`), by name:
+#: ``position`` (x, y), ``depth``, ``altitude``, ``heading``, ``speed``, ``battery``, ``gps``,
+#: ``leak``, ``prop`` (prop_ok), ``actuator`` (actuator_ok), ``buoyancy`` (can_ascend, can_descend),
+#: ``sonar`` (obstacle_ahead, obstacle_distance)
+CAPABILITIES = frozenset({"position", "depth", "altitude", "heading", "speed", "battery", "gps", "leak", "prop",
+                          "actuator", "buoyancy", "sonar"})
+
 
 @dataclass(frozen=True)
 class Message:
@@ -82,6 +89,14 @@ class Vehicle(Protocol):
     Every state member is a property that changes only when the backend
     advances (simulator: each step); every command returns immediately.
     """
+
+    # ---- what the backend can sense --------------------------------------------------
+    #: the readings this backend has a source for (names from `CAPABILITIES`).  A reading it
+    #: has no source for is not a reading: a safety check that needs it is *unmonitored* (it
+    #: passes, and the run says so), and `btrun validate --safety --backend NAME` warns about it.
+    #: A reading it has a source for may still be missing now (None: dropout, stale, lost link).
+    #: `capabilities_of` gives the documented default for a backend written before this member.
+    capabilities: frozenset[str]
 
     # ---- navigation -------------------------------------------------------------
     @property
@@ -347,6 +362,25 @@ class Backend(Protocol):
         ...
 
 
+def capabilities_of(vehicle: Any) -> frozenset[str]:
+    """`vehicle.capabilities`; for a backend written before that member existed, every reading
+    (`CAPABILITIES`): the protocol asked each backend for all of them."""
+    caps = getattr(vehicle, "capabilities", None)
+    return CAPABILITIES if caps is None else frozenset(caps)
+
+
+def backend_capabilities(name: str) -> frozenset[str]:
+    """The readings the built-in backend `name` (``sim``, ``mavlink``) declares, for
+    `btrun validate --safety --backend NAME`.  ValueError for any other name."""
+    if name == "sim":
+        from .sim.vehicle import SimVehicle
+        return frozenset(SimVehicle.capabilities)
+    if name == "mavlink":
+        from .mavlink.vehicle import MavlinkVehicle
+        return frozenset(MavlinkVehicle.capabilities)
+    raise ValueError(f"no built-in backend '{name}' (built-in: sim, mavlink)")
+
+
 def wrap_angle(a: float) -> float:
     """`a` wrapped to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -401,6 +435,8 @@ class NullVehicle:
     mission = property(lambda self: self._mission)
     link_ok = property(lambda self: True)
     armed = property(lambda self: True)
+    #: it answers every member (with fixed values): nothing is unmonitored
+    capabilities = CAPABILITIES
     mode = property(lambda self: None)
 
     def arm(self, on: bool = True) -> None:
@@ -527,5 +563,5 @@ def null_backend(scenario: Mapping[str, Any] | None = None, seed: int = 0) -> Nu
     return NullBackend(mission=scenario.get("mission"), time_limit=scenario.get("time_limit"))
 
 
-__all__ = ["Waypoint", "MESSAGE_KINDS", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
+__all__ = ["Waypoint", "MESSAGE_KINDS", "CAPABILITIES", "capabilities_of", "backend_capabilities", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
            "NullBackend", "NullWorld", "CountingClock", "null_backend", "wrap_angle", "heading_to"]

@@ -164,6 +164,9 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
         harm = _harm_text(s)
         if harm:
             lines.append("harm: " + harm)
+        if s.get("unmonitored"):
+            lines.append("unmonitored (the backend has no reading for them; they passed unchecked): "
+                         + ", ".join(str(c) for c in s["unmonitored"]))
     for e in d.get("plugin_errors") or []:
         lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
     return lines

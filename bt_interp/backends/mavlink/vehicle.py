@@ -45,6 +45,11 @@ STREAM_RATES = {"ATTITUDE": 10.0, "GLOBAL_POSITION_INT": 10.0, "LOCAL_POSITION_N
 class MavlinkVehicle:
     """See the module docstring; `link` is a started `Link`."""
 
+    #: what ArduSub telemetry gives (prop and actuator: SYS_STATUS's motor outputs health bit).
+    #: No source for buoyancy (can_ascend/descend) or a forward sonar: those checks are unmonitored.
+    capabilities = frozenset({"position", "depth", "altitude", "heading", "speed", "battery", "gps", "leak",
+                              "prop", "actuator"})
+
     def __init__(self, link: Link, mission: Mapping[str, Any] | None = None):
         self.link = link
         self.cfg: VehicleConfig = link.cfg

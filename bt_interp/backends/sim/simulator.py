@@ -44,6 +44,10 @@ from .world import World
 PI = math.pi
 TWO_PI = 2.0 * math.pi  # as `wrap_angle` computes it (the step inlines it, bit for bit)
 
+#: the `sensor_dropout` sensors whose reading the vehicle then gives as None (altitude, gps and sonar
+#: have their own models: no bottom lock, no fix, no sonar picture)
+BLIND_READINGS = frozenset({"depth", "heading", "battery", "leak", "prop", "actuator", "buoyancy"})
+
 #: what harm does by default (scenario ``harm:`` overrides): the faults each kind of harm raises
 HARM_DEFAULTS = {"collision": {"leak": True, "prop_stuck": False},
                  "seabed_contact": {"leak": False, "prop_stuck": True}}
@@ -259,6 +263,7 @@ class Simulator:
         sensors = {f.spec.get("sensor", "altitude") for f in active if f.kind == "sensor_dropout"}
         v._gps_ok = "gps" not in sensors
         v._sonar_ok = "sonar" not in sensors
+        v._blind = frozenset(sensors & BLIND_READINGS)
         self._altimeter_ok = "altitude" not in sensors
         self._links_down = {f.spec.get("channel", "acoustic") for f in active if f.kind == "comms_loss"}
         for k in [f.kind for f in active] + sorted(self._harm_kinds):
@@ -531,7 +536,7 @@ class Simulator:
         if kind == "low_battery":
             return bool(v._battery < m["min_battery"])
         if kind == "obstacle":
-            return v.obstacle_ahead
+            return bool(v.obstacle_ahead)
         return True  # a dropout or a lost link shows as the missing reading or message itself
 
 

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping, Protocol
 
-from ..base import Message, _pop
+from ..base import CAPABILITIES, Message, _pop
 from .sensing import Navigation
 from .world import World
 
@@ -96,6 +96,8 @@ class SimVehicle:
         self._calibration_left: float | None = None
         self._gps_ok = True
         self._sonar_ok = True
+        #: the sensors a `sensor_dropout` fault has silenced now (their readings are None)
+        self._blind: frozenset[str] = frozenset()
         self._surface_threshold = float(params.get("surface_threshold", 0.5))
         self._messages: list[Message] = []
         self._proposals: list[Message] = []
@@ -132,17 +134,20 @@ class SimVehicle:
         nav = self._sim.nav
         return self._y if nav is None else self._y + nav.ey
 
+    #: every reading the simulator models (each can drop out: a `sensor_dropout` fault)
+    capabilities = CAPABILITIES
+
     @property
-    def depth(self) -> float:
-        return self._depth
+    def depth(self) -> float | None:
+        return None if "depth" in self._blind else self._depth
 
     @property
     def altitude(self) -> float | None:
         return self._altitude
 
     @property
-    def heading(self) -> float:
-        return self._heading
+    def heading(self) -> float | None:
+        return None if "heading" in self._blind else self._heading
 
     @property
     def speed(self) -> float:
@@ -157,28 +162,28 @@ class SimVehicle:
         return self._gps_ok and self._depth <= self._surface_threshold
 
     @property
-    def battery(self) -> float:
-        return self._battery
+    def battery(self) -> float | None:
+        return None if "battery" in self._blind else self._battery
 
     @property
-    def leak(self) -> bool:
-        return self._leak
+    def leak(self) -> bool | None:
+        return None if "leak" in self._blind else self._leak
 
     @property
-    def prop_ok(self) -> bool:
-        return self._prop_ok
+    def prop_ok(self) -> bool | None:
+        return None if "prop" in self._blind else self._prop_ok
 
     @property
-    def actuator_ok(self) -> bool:
-        return self._actuator_ok
+    def actuator_ok(self) -> bool | None:
+        return None if "actuator" in self._blind else self._actuator_ok
 
     @property
-    def can_ascend(self) -> bool:
-        return self._can_ascend
+    def can_ascend(self) -> bool | None:
+        return None if "buoyancy" in self._blind else self._can_ascend
 
     @property
-    def can_descend(self) -> bool:
-        return self._can_descend
+    def can_descend(self) -> bool | None:
+        return None if "buoyancy" in self._blind else self._can_descend
 
     @property
     def weight_dropped(self) -> bool:
@@ -208,8 +213,10 @@ class SimVehicle:
         return self._obstacle_cache[1]
 
     @property
-    def obstacle_ahead(self) -> bool:
-        if not self._sonar_ok or not self._sim.world.obstacle_list:
+    def obstacle_ahead(self) -> bool | None:
+        if not self._sonar_ok:
+            return None  # a blind sonar does not say the way is clear
+        if not self._sim.world.obstacle_list:
             return False  # what `obstacle_distance` answers then (None), without casting the ray
         return self.obstacle_distance is not None
 
