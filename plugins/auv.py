@@ -67,7 +67,8 @@ ABORT_REASON = "@abort_reason"
 UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
-HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0}
+HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0,
+                   "drop_weight_limit": 10.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -333,16 +334,50 @@ def _failed(vehicle, command: str) -> bool:
     return failure is not None and failure(command) is not None
 
 
-def drop_weight(vehicle):
-    """Release the drop weight; done once the vehicle reports it released, failed when the
-    vehicle reports the release command failed."""
+def drop_weight(vehicle, blackboard, clock):
+    """Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle
+    reports the release failed (refused), or has not released it within `drop_weight_limit` s
+    (a stuck release): the abort then surfaces under power (EmergencySurface)."""
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "drop_weight_limit"))
     vehicle.drop_weight()
     while not vehicle.weight_dropped:
         yield
         if _failed(vehicle, "drop_weight"):
             return False
+        if start is not None and clock.now() - start > limit:
+            return False
         vehicle.drop_weight()
     return True
+
+
+def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float]:
+    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it)."""
+    ship = blackboard.get("ship") or (0.0, 0.0)
+    sx, sy = float(ship[0]), float(ship[1])
+    bx, by = vehicle.x - sx, vehicle.y - sy
+    n = math.hypot(bx, by)
+    if n < 1e-6:
+        h = vehicle.heading or 0.0
+        bx, by, n = math.cos(h), math.sin(h), 1.0
+    return vehicle.x + bx / n * reach, vehicle.y + by / n * reach
+
+
+def emergency_surface(vehicle, blackboard, node):
+    """The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface
+    under power, on a straight course away from the ship; done at the surface.  Never gives up."""
+    me = node.path  # once: a leaf builds its path on each read
+    aim = _away_from_ship(vehicle, blackboard)
+    done = False
+    try:
+        while not vehicle.at_surface:
+            _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
 
 
 def go_to_surface(vehicle, blackboard, node):
@@ -721,6 +756,15 @@ def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_batte
             and battery_okay(vehicle, blackboard, min_battery))
 
 
+def _abort_procedure(vehicle, blackboard, node, clock):
+    """The AUV tree's AbortMission after SetMissionAbort, step for step: drop the weight and
+    surface, else (the release failed) surface under power; then stay there.  Never finishes."""
+    if not (yield from drop_weight(vehicle, blackboard, clock)) or \
+            not (yield from go_to_surface(vehicle, blackboard, node)):
+        yield from emergency_surface(vehicle, blackboard, node)
+    yield from wait_for_recovery(vehicle, blackboard, node)
+
+
 def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
          min_battery: float = "{min_battery}") -> bool:
     """Not aborted, every health and envelope check of the AUV safety module passes, the
@@ -744,9 +788,7 @@ def perform_safety_action(vehicle, blackboard, node, clock, max_depth: float = "
                     sub.close()
                     sub = None
                 set_mission_abort(vehicle, blackboard, clock)
-                yield from drop_weight(vehicle)
-                yield from go_to_surface(vehicle, blackboard, node)
-                yield from wait_for_recovery(vehicle, blackboard, node)
+                yield from _abort_procedure(vehicle, blackboard, node, clock)
             if not bottom_lock_okay(vehicle, blackboard, clock):
                 want = "climb"
             elif not path_obstacle_free(vehicle, blackboard):
@@ -874,6 +916,7 @@ CONDITIONS = {
 ACTIONS = {
     "SetMissionAbort": set_mission_abort,
     "DropWeight": drop_weight,
+    "EmergencySurface": emergency_surface,
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,
     "AvoidObstacles": avoid_obstacles,

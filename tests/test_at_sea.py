@@ -177,3 +177,44 @@ def test_validate_safety_backend_mavlink_warns_about_the_unmonitored_checks():
     res = CliRunner().invoke(main, ["validate", "--safety", "--backend", "sim", "--no-default-plugins",
                                     "--plugin", PLUGIN, "trees/auv_mission.xml"])
     assert res.exit_code == 0 and "S109" not in res.output
+
+
+# ---- 3. an abort that cannot fail silently ----------------------------------------------------
+def stuck_weight(mode: str) -> dict:
+    data = load_scenario("drop_weight_stuck").as_dict()
+    for f in data["faults"]:
+        if f["kind"] == "drop_weight_stuck":
+            f["mode"] = mode
+    return data
+
+
+@pytest.mark.parametrize("tree", TREES)
+@pytest.mark.parametrize("mode", ["refused", "stuck"])
+def test_a_stuck_drop_weight_falls_back_to_a_powered_emergency_ascent(tree, mode):
+    result, events, changes = fly(tree, stuck_weight(mode))
+    assert result.outcome == "aborted and surfaced" and result.aborted
+    assert not kinds(events, "weight_dropped") and not result.summary["weight_dropped"]
+    (failed,) = kinds(events, "weight_release_failed")
+    assert ("refused" if mode == "refused" else "stuck") in failed["detail"]
+    leak = next(e["time"] for e in kinds(events, "fault_injected") if e["data"]["fault"] == "leak")
+    up = [e["time"] for e in kinds(events, "surfaced") if e["time"] > leak]
+    assert up and up[0] - leak < 60                       # surfaced under power, soon
+    # the ascent was a powered one: a go_to to depth 0 after the release failed
+    assert any(e["data"]["command"] == "go_to" and e["data"]["kwargs"].get("depth") == 0
+               and e["time"] >= failed["time"] for e in kinds(events, "command"))
+    if tree == "trees/auv_mission.xml":
+        seq = [(c.node_id, c.new.value) for c in changes if c.node_id in ("DropWeight", "EmergencySurface")]
+        assert seq[:3] == [("DropWeight", "RUNNING"), ("DropWeight", "FAILURE"), ("EmergencySurface", "RUNNING")]
+        assert ("EmergencySurface", "SUCCESS") in seq
+    assert result.summary["weight_dropped"] is False
+
+
+def test_the_stuck_release_is_refused_by_the_simulator_and_says_why():
+    from bt_interp.backends.sim import Simulator
+    data = load_scenario("nominal").as_dict()
+    data["faults"] = [{"kind": "drop_weight_stuck", "at": 0}]
+    sim = Simulator(data)
+    sim.step(0.2)
+    sim.vehicle.drop_weight()
+    assert not sim.vehicle.weight_dropped
+    assert sim.vehicle.command_failure("drop_weight") == "the drop weight release was refused"

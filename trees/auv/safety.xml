@@ -22,8 +22,13 @@
         </ReactiveSequence>
         <Sequence name="AbortMission">
           <SetMissionAbort/>
-          <DropWeight/>
-          <GoToSurface/>
+          <Fallback name="Ascend">
+            <Sequence name="WeightAscent">
+              <DropWeight/>
+              <GoToSurface/>
+            </Sequence>
+            <EmergencySurface/>
+          </Fallback>
           <WaitForRecovery/>
         </Sequence>
       </ReactiveFallback>
@@ -47,7 +52,10 @@
       <description>Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over).</description>
     </Action>
     <Action ID="DropWeight">
-      <description>Release the drop weight; done once the vehicle reports it released.</description>
+      <description>Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle reports the release failed (refused), or has not released it within `drop_weight_limit` s (a stuck release): the abort then surfaces under power (EmergencySurface).</description>
+    </Action>
+    <Action ID="EmergencySurface">
+      <description>The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up.</description>
     </Action>
     <Action ID="GoToSurface">
       <description>Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`).</description>

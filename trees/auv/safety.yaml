@@ -25,8 +25,15 @@ trees:
                   name: AbortMission
                   children:
                     - SetMissionAbort
-                    - DropWeight
-                    - GoToSurface
+                    - Fallback:
+                        name: Ascend
+                        children:
+                          - Sequence:
+                              name: WeightAscent
+                              children:
+                                - DropWeight
+                                - GoToSurface
+                          - EmergencySurface
                     - WaitForRecovery
         - ReactiveFallback:
             name: BottomLock
@@ -50,7 +57,10 @@ models:
     description: "Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."
   DropWeight:
     kind: Action
-    description: "Release the drop weight; done once the vehicle reports it released."
+    description: "Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle reports the release failed (refused), or has not released it within `drop_weight_limit` s (a stuck release): the abort then surfaces under power (EmergencySurface)."
+  EmergencySurface:
+    kind: Action
+    description: "The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up."
   GoToSurface:
     kind: Action
     description: "Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`)."

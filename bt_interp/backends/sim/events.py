@@ -245,7 +245,7 @@ FAULT_TEXT = {
     "cannot_ascend": "cannot ascend", "cannot_descend": "cannot descend",
     "over_depth": "pushed over depth", "under_altitude": "seabed rises (under altitude)",
     "obstacle": "obstacle on the path", "low_battery": "low battery",
-    "sensor_dropout": "sensor dropout", "comms_loss": "comms loss",
+    "sensor_dropout": "sensor dropout", "comms_loss": "comms loss", "drop_weight_stuck": "drop weight stuck",
 }
 
 
@@ -276,6 +276,8 @@ class Fault:
             extra = f" ({self.spec.get('sensor', 'altitude')})"
         elif self.kind == "comms_loss":
             extra = f" ({self.spec.get('channel', 'acoustic')})"
+        elif self.kind == "drop_weight_stuck":
+            extra = f" ({self.spec.get('mode', 'refused')})"
         return FAULT_TEXT[self.kind] + extra
 
     def poll(self, sim: SimulatorView) -> bool:

@@ -366,6 +366,7 @@ _FAULT_PARAMS: dict[str, set[str]] = {
     "cannot_ascend": {"sink_rate"}, "cannot_descend": {"rise_rate"}, "over_depth": {"sink_rate"},
     "under_altitude": {"altitude", "radius"}, "obstacle": {"distance", "radius"},
     "low_battery": {"level", "drain"}, "sensor_dropout": {"sensor"}, "comms_loss": {"channel"},
+    "drop_weight_stuck": {"mode"},
 }
 FAULT_KINDS = tuple(_FAULT_PARAMS)
 _MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")

@@ -266,6 +266,9 @@ class Simulator:
         v._blind = frozenset(sensors & BLIND_READINGS)
         self._altimeter_ok = "altitude" not in sensors
         self._links_down = {f.spec.get("channel", "acoustic") for f in active if f.kind == "comms_loss"}
+        #: how a release of the drop weight fails now: "refused", "stuck", or None (it works)
+        v._weight_release = next((str(f.spec.get("mode", "refused")) for f in active
+                                  if f.kind == "drop_weight_stuck"), None)
         for k in [f.kind for f in active] + sorted(self._harm_kinds):
             if k not in self.faults_seen:
                 self.faults_seen.append(k)

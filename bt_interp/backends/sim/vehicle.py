@@ -98,6 +98,10 @@ class SimVehicle:
         self._sonar_ok = True
         #: the sensors a `sensor_dropout` fault has silenced now (their readings are None)
         self._blind: frozenset[str] = frozenset()
+        #: a `drop_weight_stuck` fault: "refused" (the release command fails, and says so) or
+        #: "stuck" (accepted, and the weight stays on); None: the release works
+        self._weight_release: str | None = None
+        self._stuck_said = False
         self._surface_threshold = float(params.get("surface_threshold", 0.5))
         self._messages: list[Message] = []
         self._proposals: list[Message] = []
@@ -317,9 +321,20 @@ class SimVehicle:
         self.speed_cmd = min(self.loiter_speed, self.max_speed)
 
     def drop_weight(self) -> None:
-        if not self._weight_dropped:
+        if self._weight_dropped:
+            return
+        how = self._weight_release
+        if how is None:
+            self._failures.pop("drop_weight", None)
             self._weight_dropped = True
             self._sim._event("weight_dropped", "drop weight released")
+        elif how == "refused":
+            if "drop_weight" not in self._failures:
+                self._sim._event("weight_release_failed", "drop weight release refused")
+            self._failures["drop_weight"] = "the drop weight release was refused"
+        elif not self._stuck_said:   # stuck: accepted, and nothing happens
+            self._stuck_said = True
+            self._sim._event("weight_release_failed", "drop weight release accepted but stuck")
 
     def set_payload(self, on: bool) -> None:
         on = bool(on)
