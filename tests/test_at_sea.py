@@ -181,7 +181,7 @@ def test_validate_safety_backend_mavlink_warns_about_the_unmonitored_checks():
 
 # ---- 3. an abort that cannot fail silently ----------------------------------------------------
 def stuck_weight(mode: str) -> dict:
-    data = load_scenario("drop_weight_stuck").as_dict()
+    data = load_scenario("fault_drop_weight_stuck").as_dict()
     for f in data["faults"]:
         if f["kind"] == "drop_weight_stuck":
             f["mode"] = mode

@@ -28,6 +28,8 @@ ABORTING = {"leak": "NoLeaks", "prop_stuck": "PropOperational", "actuator_stuck"
             "cannot_ascend": "AbleToAscend", "cannot_descend": "AbleToDescend", "over_depth": "DepthOkay",
             "under_altitude": "AltitudeOkay", "low_battery": "BatteryOkay"}
 CONTINUING = ("obstacle", "comms_loss", "sensor_dropout")
+#: faults of the abort itself, shipped with a fault that calls for the abort (tests/test_at_sea.py)
+OF_THE_ABORT = ("drop_weight_stuck",)
 SAFETY_ACTIONS = ("SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery")
 
 
@@ -54,7 +56,7 @@ def fly(tree: str, scenario: str):
 
 def test_every_fault_kind_has_a_scenario_and_a_test():
     kinds = {load_scenario(n).data["faults"][0]["kind"] for n in shipped_scenarios() if n.startswith("fault_")}
-    assert kinds == set(ABORTING) | set(CONTINUING)
+    assert kinds == set(ABORTING) | set(CONTINUING) | set(OF_THE_ABORT)
 
 
 @pytest.mark.parametrize("kind", sorted(ABORTING))

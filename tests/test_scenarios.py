@@ -68,7 +68,10 @@ def test_every_shipped_scenario_loads_and_builds(name):
     sim.step(10.0)
     assert sim.time == pytest.approx(10.0)
     if name.startswith("fault_"):
-        assert [f["kind"] for f in sc.data["faults"]] == [name[len("fault_"):]]
+        # the named fault first; a fault of the abort itself comes with a fault that calls for one
+        kinds = [f["kind"] for f in sc.data["faults"]]
+        assert kinds[0] == name[len("fault_"):]
+        assert kinds[1:] == ([] if kinds[0] != "drop_weight_stuck" else ["leak"])
 
 
 def test_leak_scenario_is_the_papers_second_example():

@@ -1,7 +1,7 @@
 # Issue 24: a leak at 15 minutes that never stops, and the drop weight does not release
 # (the release command is refused).  The abort falls back from the weight to a powered
 # emergency ascent (EmergencySurface, cf. SMaRC SAM's A_EmergencySurfaceByForce).
-name: drop_weight_stuck
+name: fault_drop_weight_stuck
 description: a leak, and the drop weight release is refused
 seed: 1
 time_limit: 5400            # s
@@ -47,8 +47,8 @@ messages:
     retry: 60
 
 faults:
-  - kind: leak
-    at: 900
-  - kind: drop_weight_stuck          # with the leak (the abort latency counts from the leak)
+  - kind: drop_weight_stuck          # with the leak (the abort latency counts from both)
     at: 900
     mode: refused
+  - kind: leak
+    at: 900
