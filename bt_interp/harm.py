@@ -86,7 +86,8 @@ class AbortWatch:
         if self.sim is not None and result.summary is not None and "collisions" in result.summary:
             result.summary["abort_latency"] = seconds
             result.summary["abort_latency_ticks"] = ticks
-            hurt = result.summary.get("collisions") or result.summary.get("seabed_contacts")
+            hurt = (result.summary.get("collisions") or result.summary.get("seabed_contacts")
+                    or result.summary.get("surfaced_under_ship"))
             if hurt and result.outcome == "mission finalised":
                 result.outcome = HARMED
 

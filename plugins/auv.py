@@ -68,7 +68,8 @@ UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0,
-                   "drop_weight_limit": 10.0}
+                   "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
+                   "leave_ship_limit": 60.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -361,6 +362,45 @@ def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, f
         h = vehicle.heading or 0.0
         bx, by, n = math.cos(h), math.sin(h), 1.0
     return vehicle.x + bx / n * reach, vehicle.y + by / n * reach
+
+
+def _propelled(vehicle) -> bool:
+    """The vehicle can drive itself (propeller and fins answer, battery not flat)."""
+    battery = vehicle.battery
+    return bool(vehicle.prop_ok) and bool(vehicle.actuator_ok) and (battery is None or battery > 0.0)
+
+
+def clear_of_ship(vehicle, blackboard) -> bool:
+    """Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at
+    the surface, or there is no propulsion to move away with (the ascent then comes first)."""
+    if vehicle.at_surface or not _propelled(vehicle):
+        return True
+    ship = blackboard.get("ship") or (0.0, 0.0)
+    reach = float(_param(blackboard, "ship_radius")) + float(_param(blackboard, "ship_clearance"))
+    return vehicle.distance_to(float(ship[0]), float(ship[1])) >= reach
+
+
+def leave_ship(vehicle, blackboard, node, clock):
+    """Drive straight away from the ship at the current depth until ClearOfShip holds; gives up
+    (succeeds) after `leave_ship_limit` s: then the ascent matters more."""
+    me = node.path  # once: a leaf builds its path on each read
+    aim = _away_from_ship(vehicle, blackboard)
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "leave_ship_limit"))
+    depth = vehicle.depth
+    done = False
+    try:
+        while not clear_of_ship(vehicle, blackboard):
+            if start is not None and clock.now() - start > limit:
+                break
+            if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], **({} if depth is None else {"depth": depth})):
+                break
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
 
 
 def emergency_surface(vehicle, blackboard, node):
@@ -757,8 +797,11 @@ def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_batte
 
 
 def _abort_procedure(vehicle, blackboard, node, clock):
-    """The AUV tree's AbortMission after SetMissionAbort, step for step: drop the weight and
-    surface, else (the release failed) surface under power; then stay there.  Never finishes."""
+    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship, drop the
+    weight and surface, else (the release failed) surface under power; then stay there.  Never
+    finishes."""
+    if not clear_of_ship(vehicle, blackboard):
+        yield from leave_ship(vehicle, blackboard, node, clock)
     if not (yield from drop_weight(vehicle, blackboard, clock)) or \
             not (yield from go_to_surface(vehicle, blackboard, node)):
         yield from emergency_surface(vehicle, blackboard, node)
@@ -888,6 +931,7 @@ CONDITIONS = {
     "AltitudeOkay": altitude_okay,
     "BatteryOkay": battery_okay,
     "PathObstacleFree": path_obstacle_free,
+    "ClearOfShip": clear_of_ship,
     "BottomLockOkay": bottom_lock_okay,
     # preparation
     "ContinueCommandReceived": continue_command_received,
@@ -917,6 +961,7 @@ ACTIONS = {
     "SetMissionAbort": set_mission_abort,
     "DropWeight": drop_weight,
     "EmergencySurface": emergency_surface,
+    "LeaveShip": leave_ship,
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,
     "AvoidObstacles": avoid_obstacles,

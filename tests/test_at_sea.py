@@ -218,3 +218,58 @@ def test_the_stuck_release_is_refused_by_the_simulator_and_says_why():
     sim.vehicle.drop_weight()
     assert not sim.vehicle.weight_dropped
     assert sim.vehicle.command_failure("drop_weight") == "the drop weight release was refused"
+
+
+# ---- 7. the ship has a hull ----------------------------------------------------------------
+def _surface_sim(x: float, depth: float, **ship):
+    from bt_interp.backends.sim import Simulator
+    data = load_scenario("nominal").as_dict()
+    data["messages"], data["faults"] = [], []
+    data["vehicle"]["start"] = {"x": x, "y": 0.0, "depth": depth, "heading": 0.0}
+    data["world"]["ship"].update(ship)
+    return Simulator(data)
+
+
+def test_surfacing_inside_the_footprint_is_harm_outside_it_is_not():
+    inside = _surface_sim(10.0, 6.0)            # the default footprint: 25 m
+    inside.vehicle.surface()
+    inside.run_until(lambda s: s.vehicle.at_surface, 120)
+    assert inside.summary()["surfaced_under_ship"] == 1
+    (ev,) = [e for e in inside.events if e["kind"] == "surfaced_under_ship"]
+    assert "inside its 25 m footprint" in ev["detail"]
+    outside = _surface_sim(10.0, 6.0, radius=5)  # a smaller ship, from the scenario
+    outside.vehicle.surface()
+    outside.run_until(lambda s: s.vehicle.at_surface, 120)
+    assert outside.summary()["surfaced_under_ship"] == 0
+
+
+def test_meeting_the_hull_submerged_is_a_collision_with_its_consequence():
+    sim = _surface_sim(40.0, 2.0)               # shallower than the 3 m draft
+    sim.vehicle.go_to(0.0, 0.0, depth=2.0)
+    sim.run_until(lambda s: s.collisions > 0, 120)
+    assert sim.collisions == 1 and "leak" in sim.active_fault_kinds
+    assert [e["detail"] for e in sim.events if e["kind"] == "collision"] == ["the vehicle hits the ship's hull"]
+    deep = _surface_sim(40.0, 8.0)              # under the keel: no contact
+    deep.vehicle.go_to(0.0, 0.0, depth=8.0)
+    deep.step(40.0)
+    assert deep.collisions == 0
+
+
+@pytest.mark.parametrize("tree", TREES)
+def test_a_leak_beside_the_ship_surfaces_clear_of_its_footprint(tree):
+    import math
+    result, events, changes = fly(tree, "leak_beside_ship")
+    assert result.outcome == "aborted and surfaced"
+    assert result.summary["surfaced_under_ship"] == 0 and result.summary["collisions"] == 0
+    assert result.summary["weight_dropped"]
+    # the abort drove away from the ship before the weight went: the drop is outside the footprint
+    drop = next(e["time"] for e in kinds(events, "weight_dropped"))
+    gotos = [e for e in kinds(events, "command") if e["data"]["command"] == "go_to" and e["time"] <= drop]
+    assert gotos and math.hypot(*gotos[-1]["data"]["args"][:2]) > 100
+
+
+def test_surfacing_under_the_ship_is_in_the_verdict():
+    from bt_interp.render.narrative import summary_lines
+    lines = summary_lines({"outcome": "aborted and surfaced", "status": "RUNNING",
+                           "summary": {"distance": 10, "battery": 0.9, "surfaced_under_ship": 1}})
+    assert "harm: 1 surfacing under the ship" in lines

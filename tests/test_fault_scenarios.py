@@ -30,7 +30,9 @@ ABORTING = {"leak": "NoLeaks", "prop_stuck": "PropOperational", "actuator_stuck"
 CONTINUING = ("obstacle", "comms_loss", "sensor_dropout")
 #: faults of the abort itself, shipped with a fault that calls for the abort (tests/test_at_sea.py)
 OF_THE_ABORT = ("drop_weight_stuck",)
-SAFETY_ACTIONS = ("SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery")
+SAFETY_ACTIONS = ("SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery",
+                  # issue 24: the abort clears the ship, and falls back to a powered ascent
+                  "ClearOfShip", "LeaveShip", "EmergencySurface")
 
 
 def registry() -> Registry:

@@ -26,8 +26,8 @@ from ..errors import LoadError
 FIXED_HEAD = ("run_id", "key", "seed", "status", "outcome", "passed")
 FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks", "wall_time")
 #: the harm measures of every run (the simulator's summary and the runner's abort latency)
-HARM_COLS = ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth_excess", "abort_latency",
-             "abort_latency_ticks")
+HARM_COLS = ("collisions", "seabed_contacts", "surfaced_under_ship", "time_in_unsafe_state", "max_depth_excess",
+             "abort_latency", "abort_latency_ticks")
 
 
 #: columns read back as text: a hex key of digits only must not become a number (and lose zeros)

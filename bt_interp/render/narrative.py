@@ -176,7 +176,8 @@ def _harm_text(s: dict) -> str:
     """The harm measures worth a line: only what happened (a clean run prints nothing)."""
     parts = []
     for key, one, many in (("collisions", "collision", "collisions"),
-                           ("seabed_contacts", "seabed contact", "seabed contacts")):
+                           ("seabed_contacts", "seabed contact", "seabed contacts"),
+                           ("surfaced_under_ship", "surfacing under the ship", "surfacings under the ship")):
         n = s.get(key) or 0
         if n:
             parts.append(f"{n} {one if n == 1 else many}")

@@ -22,6 +22,10 @@
         </ReactiveSequence>
         <Sequence name="AbortMission">
           <SetMissionAbort/>
+          <ReactiveFallback name="ClearShip">
+            <ClearOfShip/>
+            <LeaveShip/>
+          </ReactiveFallback>
           <Fallback name="Ascend">
             <Sequence name="WeightAscent">
               <DropWeight/>
@@ -57,6 +61,9 @@
     <Action ID="EmergencySurface">
       <description>The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up.</description>
     </Action>
+    <Action ID="LeaveShip">
+      <description>Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more.</description>
+    </Action>
     <Action ID="GoToSurface">
       <description>Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`).</description>
     </Action>
@@ -85,6 +92,9 @@
     <Condition ID="BatteryOkay">
       <input_port name="min_battery" type="double" default="{min_battery}"/>
       <description>State of charge at least min_battery (a fraction); a missing reading is not okay.</description>
+    </Condition>
+    <Condition ID="ClearOfShip">
+      <description>Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first).</description>
     </Condition>
     <Condition ID="DepthOkay">
       <input_port name="max_depth" type="double" default="{max_depth}"/>

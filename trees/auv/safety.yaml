@@ -25,6 +25,11 @@ trees:
                   name: AbortMission
                   children:
                     - SetMissionAbort
+                    - ReactiveFallback:
+                        name: ClearShip
+                        children:
+                          - ClearOfShip
+                          - LeaveShip
                     - Fallback:
                         name: Ascend
                         children:
@@ -61,6 +66,9 @@ models:
   EmergencySurface:
     kind: Action
     description: "The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up."
+  LeaveShip:
+    kind: Action
+    description: "Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more."
   GoToSurface:
     kind: Action
     description: "Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`)."
@@ -86,6 +94,9 @@ models:
     description: "State of charge at least min_battery (a fraction); a missing reading is not okay."
     ports:
       min_battery: {type: double, default: "{min_battery}"}
+  ClearOfShip:
+    kind: Condition
+    description: "Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first)."
   DepthOkay:
     kind: Condition
     description: "Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."

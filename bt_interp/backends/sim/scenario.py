@@ -73,6 +73,7 @@ class Scenario:
             "min_battery": float(m.get("min_battery", 0.15)),
             "ship": (float(ship["x"]), float(ship["y"])),
             "stand_off": float(ship.get("stand_off", 50.0)),
+            "ship_radius": float(ship.get("radius", 25.0)),
         }
         if "target_altitude" in m:
             out["target_altitude"] = float(m["target_altitude"])

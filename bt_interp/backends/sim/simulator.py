@@ -21,8 +21,9 @@ The model, per step of h seconds (defaults in `VehicleParams`):
 * the battery drains with hotel load, payload power and a term in speed³.
 
 Harm has consequences (scenario ``harm:``; defaults: a collision holes the hull, a leak; a
-seabed contact fouls the propeller) and is measured: `summary()` counts ``collisions`` and
-``seabed_contacts`` and gives ``time_in_unsafe_state`` (s over max_depth, under min_altitude
+seabed contact fouls the propeller) and is measured: `summary()` counts ``collisions`` (an
+obstacle, or the ship's hull: submerged shallower than its draft inside its footprint),
+``seabed_contacts`` and ``surfaced_under_ship`` (surfacing inside the ship's footprint) and gives ``time_in_unsafe_state`` (s over max_depth, under min_altitude
 while submerged, or touching the seabed or an obstacle) and ``max_depth_excess`` (m).
 Sensing is ideal unless the scenario's ``sensing:`` block says otherwise (see `sensing`);
 `detections` says when the vehicle's readings first show each injected fault.
@@ -128,6 +129,10 @@ class Simulator:
         self._harm_faults: list[dict[str, Any]] = []
         self.collisions = 0
         self.seabed_contacts = 0
+        #: times the vehicle surfaced inside the ship's footprint (`World.ship_radius`)
+        self.surfaced_under_ship = 0
+        #: inside the ship's footprint after the last step
+        self._under_hull = self.world.ship_distance(self.vehicle._x, self.vehicle._y) < self.world.ship_radius
         self.time_in_unsafe_state = 0.0
         self.max_depth_excess = 0.0
         #: when each injected fault first showed in the vehicle's readings: {"time", "fault", "index"}
@@ -212,6 +217,7 @@ class Simulator:
     def harm(self) -> dict[str, Any]:
         """The harm measures so far (see the module docstring)."""
         out = {"collisions": self.collisions, "seabed_contacts": self.seabed_contacts,
+               "surfaced_under_ship": self.surfaced_under_ship,
                "time_in_unsafe_state": round(self.time_in_unsafe_state, 2),
                "max_depth_excess": round(self.max_depth_excess, 3)}
         if self.nav is not None:
@@ -434,6 +440,19 @@ class Simulator:
             self._event("surfaced" if surf else "submerged", "at the surface" if surf else "submerged")
             if surf and v.v_mode == SURFACE and v.h_mode == LOITER:
                 v.h_mode, v.speed_cmd = STOP, 0.0     # surface(): stop once there
+            if surf and w.ship_distance(v._x, v._y) < w.ship_radius:
+                self.surfaced_under_ship += 1
+                self._event("surfaced_under_ship", f"surfaced {w.ship_distance(v._x, v._y):.0f} m from the ship, "
+                            f"inside its {w.ship_radius:g} m footprint", distance=round(w.ship_distance(v._x, v._y), 1))
+        # the hull: a submerged vehicle that enters the footprint shallower than the draft meets it
+        # (one that rises inside the footprint is counted when it surfaces: surfaced_under_ship)
+        inside = (v._x - w.ship[0]) ** 2 + (v._y - w.ship[1]) ** 2 < w.ship_radius * w.ship_radius
+        if inside != self._under_hull:
+            self._under_hull = inside
+            if inside and not surf and v._depth <= w.ship_draft:
+                self.collisions += 1
+                self._event("collision", "the vehicle hits the ship's hull", x=w.ship[0], y=w.ship[1])
+                self._harm("collision")
         if w.obstacle_list:
             o = w.inside_obstacle(v._x, v._y)
             if o is not None and id(o) not in self._collided:

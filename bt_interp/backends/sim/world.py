@@ -14,6 +14,11 @@ from typing import Any, Callable, Mapping
 from .survey import Waypoint, lawnmower, survey_waypoints
 
 
+#: the ship's footprint radius and hull draft when the scenario does not give them, m
+SHIP_RADIUS = 25.0
+SHIP_DRAFT = 3.0
+
+
 class AnalyticBathymetry:
     """Seabed depth = depth + slope·(x, y) - hills + ripple, clamped to >= 0.1 m.
 
@@ -213,6 +218,10 @@ class World:
         ship = w["ship"]
         self.ship: Waypoint = (float(ship["x"]), float(ship["y"]))
         self.stand_off = float(ship.get("stand_off", 50.0))
+        #: the ship's footprint (m) and the hull's draft (m): surfacing inside the footprint, or meeting
+        #: the hull submerged, is harm
+        self.ship_radius = float(ship.get("radius", SHIP_RADIUS))
+        self.ship_draft = float(ship.get("draft", SHIP_DRAFT))
         self._seabed = make_bathymetry(w["bathymetry"])
         cur = w.get("current", {})
         self.current: tuple[float, float] = (float(cur.get("north", 0.0)), float(cur.get("east", 0.0)))
@@ -286,7 +295,8 @@ class World:
         return None
 
     def as_dict(self) -> dict[str, Any]:
-        return {"ship": list(self.ship), "stand_off": self.stand_off, "current": list(self.current),
+        return {"ship": list(self.ship), "stand_off": self.stand_off, "ship_radius": self.ship_radius,
+                "current": list(self.current),
                 "obstacles": [list(o) for o in self.obstacles],
                 "waypoints": [list(w) for w in self.waypoints],
                 "anomaly": list(self.anomaly) if self.anomaly else None}
