@@ -26,12 +26,15 @@ Mission state (on the root blackboard, `@key`, so every SubTree shares it and tr
     detour              the point AvoidObstacles steers to, None when not avoiding
     motion_owner        path of the node that gave the last motion command
     bottom_lock_lost_at simulated time the altimeter lost bottom lock while submerged (None: it has one)
+    bottom_lock_seen    the altimeter has had bottom lock in this dive (reset at the surface)
 
 Sensor health (a missing or stale reading is `None` on the `Vehicle`, and unsafe for the checks
 that need it).  Parameters, read from the blackboard (seeded from the scenario's mission block,
 or set with SetBlackboard), with these defaults when a backend does not give them:
-    bottom_lock_required   true: a submerged vehicle must keep the altimeter's bottom lock
-                           (false for a mission flying at depth over water deeper than its range)
+    bottom_lock_required   auto (default): a submerged vehicle must keep the altimeter's bottom
+                           lock when it flies at constant altitude, or at constant depth once
+                           this dive has had the lock (so water deeper than the altimeter's
+                           range aborts nothing); true: always; false: never
     bottom_lock_grace      180 s: how long a submerged vehicle may be without bottom lock
                            (holding or climbing to `safe_depth`) before AltitudeOkay fails: abort
     safe_depth             5 m: ClimbToSafeDepth's depth while the lock is lost (a shallower
@@ -63,11 +66,12 @@ UPDATES = "@waypoint_updates"
 DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
+LOCK_SEEN = "@bottom_lock_seen"
 ABORT_REASON = "@abort_reason"
 UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
-HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0,
+HEALTH_DEFAULTS = {"bottom_lock_required": "auto", "bottom_lock_grace": 180.0, "safe_depth": 5.0,
                    "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
                    "leave_ship_limit": 60.0}
 
@@ -245,18 +249,29 @@ def _param(bb, key: str):
 
 
 def _lock_required(bb):
-    """`bottom_lock_required` (a string from a file: false/0/no/off are false)."""
+    """`bottom_lock_required`: true, false (a string from a file: false/0/no/off are false), or
+    ``auto`` (the default): required when the mission flies at constant altitude (it needs the
+    reading to fly), and on a constant-depth mission once the altimeter has had bottom lock in
+    this dive (then losing it is a failure, not deep water: the seabed was in range)."""
     required = _param(bb, "bottom_lock_required")
     if isinstance(required, str):
-        required = required.strip().lower() not in ("false", "0", "no", "off")
+        word = required.strip().lower()
+        if word == "auto":
+            return bb.get("target_altitude") is not None or bool(bb.get(LOCK_SEEN))
+        required = word not in ("false", "0", "no", "off")
     return required
 
 
-def _lock_lost(bb, clock, locked: bool) -> float | None:
+def _lock_lost(bb, clock, locked: bool, surfaced: bool = False) -> float | None:
     """Seconds the altimeter has been without bottom lock while submerged; None while it has a
     reading or is at the surface (`locked`: the caller read the vehicle once, it does not read it
-    again here), or when the mission does not require the lock.  Keeps the time the lock was
-    lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
+    again here; `surfaced`: because it is at the surface), or when the mission does not require
+    the lock.  Keeps the time the lock was lost on the blackboard (`bottom_lock_lost_at`), so every
+    node sees the same loss, and whether this dive has had the lock (`bottom_lock_seen`)."""
+    if locked:
+        seen = not surfaced
+        if bool(bb.get(LOCK_SEEN)) != seen:
+            bb[LOCK_SEEN] = seen
     if locked or not _lock_required(bb):
         if bb.get(LOCK_LOST_AT) is not None:
             bb[LOCK_LOST_AT] = None
@@ -273,7 +288,7 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
     (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than
     `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."""
     if vehicle.at_surface:
-        _lock_lost(blackboard, clock, True)
+        _lock_lost(blackboard, clock, True, surfaced=True)
         return True
     alt = vehicle.altitude
     if alt is None:
@@ -288,7 +303,8 @@ def bottom_lock_okay(vehicle, blackboard, clock) -> bool:
     need the lock: `bottom_lock_required` false)."""
     if _unmonitored(vehicle, blackboard, "BottomLockOkay"):
         return True
-    return _lock_lost(blackboard, clock, vehicle.at_surface or vehicle.altitude is not None) is None
+    surfaced = bool(vehicle.at_surface)
+    return _lock_lost(blackboard, clock, surfaced or vehicle.altitude is not None, surfaced) is None
 
 
 def climb_to_safe_depth(vehicle, blackboard, node):

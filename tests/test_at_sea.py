@@ -273,3 +273,31 @@ def test_surfacing_under_the_ship_is_in_the_verdict():
     lines = summary_lines({"outcome": "aborted and surfaced", "status": "RUNNING",
                            "summary": {"distance": 10, "battery": 0.9, "surfaced_under_ship": 1}})
     assert "harm: 1 surfacing under the ship" in lines
+
+
+# ---- 8. defaults that fit the water ------------------------------------------------------------
+@pytest.mark.parametrize("tree", TREES)
+def test_a_healthy_mission_in_150_m_of_water_finalises(tree):
+    result, events, changes = fly(tree, "deep_water")
+    assert result.outcome == "mission finalised" and not result.aborted
+    assert not [c for c in changes if c.node_id == "ClimbToSafeDepth"]
+
+
+def test_the_bottom_lock_requirement_is_a_mission_parameter():
+    data = load_scenario("deep_water").as_dict()
+    assert load_scenario("deep_water").mission.get("bottom_lock_required") is None   # the default: auto
+    data["mission"]["bottom_lock_required"] = True          # the old default: deep water aborts
+    data["mission"]["bottom_lock_grace"] = 60
+    result, events, changes = fly("trees/auv_mission.xml", data, time_limit=1200)
+    assert result.outcome == "aborted and surfaced"
+    aborted = result.harm["abort_time"]
+    climbs = [c.time for c in changes if c.node_id == "ClimbToSafeDepth" and c.new.value == "RUNNING"]
+    assert climbs and 60 <= aborted - climbs[0] <= 61
+
+
+def test_losing_a_lock_the_dive_has_had_is_a_failure_at_constant_depth():
+    data = load_scenario("nominal").as_dict()       # 40 m of water: the altimeter has the lock
+    data["faults"] = [{"kind": "sensor_dropout", "sensor": "altitude", "when": {"waypoint_reached": 1}}]
+    result, events, changes = fly("trees/auv_mission.xml", data)
+    assert result.outcome == "aborted and surfaced"
+    assert [c.new.value for c in changes if c.node_id == "ClimbToSafeDepth"][:1] == ["RUNNING"]

@@ -112,11 +112,13 @@ def test_a_missing_altitude_is_unsafe_after_the_grace_period(reg):
     s = sim(**{"vehicle.start.depth": 12.0, "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
     s.step(0.2)
     assert s.vehicle.altitude is None
+    # (required: this dive has never had the lock, which `auto`, the default, takes for deep water)
     t = tree(reg, '<ReactiveSequence><AltitudeOkay min_altitude="2"/><BottomLockOkay/></ReactiveSequence>',
-             s.vehicle, s.clock, bottom_lock_grace=30.0)
+             s.vehicle, s.clock, bottom_lock_grace=30.0, bottom_lock_required=True)
     assert t.tick() is Status.FAILURE          # BottomLockOkay: the lock is lost...
     assert t.blackboard["bottom_lock_lost_at"] == pytest.approx(0.2)
-    only = tree(reg, '<AltitudeOkay min_altitude="2"/>', s.vehicle, s.clock, bottom_lock_grace=30.0)
+    only = tree(reg, '<AltitudeOkay min_altitude="2"/>', s.vehicle, s.clock, bottom_lock_grace=30.0,
+                bottom_lock_required=True)
     only.blackboard["@bottom_lock_lost_at"] = 0.2
     s.step(30.0)
     assert only.tick() is Status.SUCCESS       # ...AltitudeOkay holds through the grace period...
@@ -147,7 +149,7 @@ def test_a_missing_reading_fails_the_check_that_needs_it(reg, check):
 def test_the_lock_returning_resets_the_grace_and_the_surface_is_safe(reg):
     s = sim(**{"vehicle.start.depth": 12.0,
                "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude", "clears_at": 10}]})
-    t = tree(reg, "<BottomLockOkay/>", s.vehicle, s.clock)
+    t = tree(reg, "<BottomLockOkay/>", s.vehicle, s.clock, bottom_lock_required=True)
     s.step(0.2)
     assert t.tick() is Status.FAILURE and t.blackboard["bottom_lock_lost_at"] is not None
     s.step(10.0)
@@ -159,6 +161,21 @@ def test_the_lock_returning_resets_the_grace_and_the_surface_is_safe(reg):
     assert up.vehicle.at_surface and up.vehicle.altitude is None
     assert tree(reg, "<Sequence><BottomLockOkay/><AltitudeOkay/></Sequence>", up.vehicle, up.clock).tick() \
         is Status.SUCCESS
+
+
+def test_bottom_lock_auto_requires_a_lock_the_dive_has_had(reg):
+    # issue 24: at constant depth, never having had the lock is deep water, not a failure
+    s = sim(**{"vehicle.start.depth": 12.0,
+               "faults": [{"kind": "sensor_dropout", "at": 5, "sensor": "altitude"}]})
+    t = tree(reg, "<BottomLockOkay/>", s.vehicle, s.clock, bottom_lock_required="auto")
+    assert t.tick() is Status.SUCCESS and t.blackboard["bottom_lock_seen"] is True
+    s.step(5.2)
+    assert s.vehicle.altitude is None and t.tick() is Status.FAILURE      # lost a lock it had
+    never = sim(**{"vehicle.start.depth": 12.0, "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
+    never.step(0.2)
+    assert tree(reg, "<BottomLockOkay/>", never.vehicle, never.clock).tick() is Status.SUCCESS   # default: auto
+    alt = tree(reg, "<BottomLockOkay/>", never.vehicle, never.clock, target_altitude=8.0)
+    assert alt.tick() is Status.FAILURE        # terrain following needs the reading from the start
 
 
 def test_bottom_lock_not_required_keeps_the_blind_hold(reg):
@@ -176,7 +193,7 @@ def test_climb_to_safe_depth_stops_the_track_and_climbs_then_releases(reg):
                "faults": [{"kind": "sensor_dropout", "at": 0, "sensor": "altitude"}]})
     s.vehicle.go_to(1000.0, 0.0, depth=14.0)
     t = tree(reg, '<ReactiveFallback><BottomLockOkay/><ClimbToSafeDepth/></ReactiveFallback>', s.vehicle,
-             s.clock, safe_depth=5.0)
+             s.clock, safe_depth=5.0, bottom_lock_required=True)
     for _ in range(600):
         s.step(0.1)
         assert t.tick() is Status.RUNNING

@@ -82,7 +82,8 @@ class Scenario:
         if "speed" in m:
             out["speed"] = float(m["speed"])
         # sensor-health parameters (plugins/auv.py has the same defaults for other backends)
-        out["bottom_lock_required"] = bool(m.get("bottom_lock_required", True))
+        lock = m.get("bottom_lock_required", "auto")
+        out["bottom_lock_required"] = lock if lock == "auto" else bool(lock)
         out["bottom_lock_grace"] = float(m.get("bottom_lock_grace", 180.0))
         out["safe_depth"] = float(m.get("safe_depth", 5.0))
         return out
