@@ -410,6 +410,8 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
+@click.option("--backend", "lint_backend", type=click.Choice(["sim", "mavlink"]), default=None,
+              help="With --safety: warn about safety checks this backend has no reading for (S109).")
 @click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
               "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")
 @_include_root_option
@@ -417,7 +419,8 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                  model_files: tuple[str, ...], warnings_as_errors: bool | None, excludes: tuple[str, ...],
                  verbose: bool, config_file: str | None, no_config: bool, show_config: bool, safety: bool = False,
                  lint_disable: tuple[str, ...] = (), include_roots: tuple[str, ...] = (),
-                 runnable: bool = False, skip_non_trees: bool = False, allow_empty: bool = False) -> None:
+                 runnable: bool = False, skip_non_trees: bool = False, allow_empty: bool = False,
+                 lint_backend: str | None = None) -> None:
     """Check tree files (or directories of them) without running them.
 
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
@@ -442,6 +445,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
       btrun validate --models nav2_tree_nodes.xml behavior_trees/
       btrun validate --show-config
       btrun validate --safety trees/auv_mission.xml
+      btrun validate --safety --backend mavlink trees/auv_mission.xml
     """
     from . import formats
     from .config import load_settings
@@ -480,8 +484,13 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     notes: list[str] = []
     if settings.safety:
         from .lint_context import MissionLinter   # a file others include is linted in their missions
+        caps = None
+        if lint_backend is not None:
+            from .backends.base import backend_capabilities
+            caps = backend_capabilities(lint_backend)
         linter = MissionLinter(registry, models=models, disabled=tuple(settings.lint_disable), include_roots=roots,
-                               named_dirs=[p for p in paths if os.path.isdir(p)], checked=files)
+                               named_dirs=[p for p in paths if os.path.isdir(p)], checked=files,
+                               capabilities=caps, backend=lint_backend or "")
         for f, ds in results.items():
             if vr.is_tree_suffix(f) and not any(d.severity == "error" for d in ds):
                 ds.extend(linter.for_file(f))

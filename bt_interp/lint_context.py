@@ -63,8 +63,11 @@ class MissionLinter:
     """Lints the checked files of one `validate --safety` run (see the module docstring)."""
 
     def __init__(self, registry: Any, *, models: Mapping[str, Any] | None, disabled: Iterable[str],
-                 include_roots: Sequence[str], named_dirs: Sequence[str] = (), checked: Sequence[str] = ()):
+                 include_roots: Sequence[str], named_dirs: Sequence[str] = (), checked: Sequence[str] = (),
+                 capabilities: frozenset[str] | None = None, backend: str = ""):
         self.registry = registry
+        self.capabilities = capabilities     # `--backend NAME`: the readings it can supply (S110)
+        self.backend = backend
         self.models = models
         self.disabled = tuple(disabled)
         self.roots = tuple(include_roots)
@@ -200,7 +203,8 @@ class MissionLinter:
             return None
         for node_id, model in (self.models or {}).items():
             doc.models.setdefault(node_id, model)
-        ds = lint_document(doc, self.registry, disabled=self.disabled, known_keys=SEEDED_KEYS)
+        ds = lint_document(doc, self.registry, disabled=self.disabled, known_keys=SEEDED_KEYS,
+                           capabilities=self.capabilities, backend=self.backend)
         self._docs[real] = doc
         self._lints[real] = ds
         return ds

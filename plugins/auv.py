@@ -30,12 +30,15 @@ Mission state (on the root blackboard, `@key`, so every SubTree shares it and tr
     detour              the point AvoidObstacles steers to, None when not avoiding
     motion_owner        path of the node that gave the last motion command
     bottom_lock_lost_at simulated time the altimeter lost bottom lock while submerged (None: it has one)
+    bottom_lock_seen    the altimeter has had bottom lock in this dive (reset at the surface)
 
 Sensor health (a missing or stale reading is `None` on the `Vehicle`, and unsafe for the checks
 that need it).  Parameters, read from the blackboard (seeded from the scenario's mission block,
 or set with SetBlackboard), with these defaults when a backend does not give them:
-    bottom_lock_required   true: a submerged vehicle must keep the altimeter's bottom lock
-                           (false for a mission flying at depth over water deeper than its range)
+    bottom_lock_required   auto (default): a submerged vehicle must keep the altimeter's bottom
+                           lock when it flies at constant altitude, or at constant depth once
+                           this dive has had the lock (so water deeper than the altimeter's
+                           range aborts nothing); true: always; false: never
     bottom_lock_grace      180 s: how long a submerged vehicle may be without bottom lock
                            (holding or climbing to `safe_depth`) before AltitudeOkay fails: abort
     safe_depth             5 m: ClimbToSafeDepth's depth while the lock is lost (a shallower
@@ -52,7 +55,7 @@ from __future__ import annotations
 import math
 import os
 
-from bt_interp.backends.base import wrap_angle
+from bt_interp.backends.base import capabilities_of, wrap_angle
 
 # ---- blackboard keys (root entries) ---------------------------------------------------
 ABORTED = "@mission_aborted"
@@ -67,9 +70,14 @@ UPDATES = "@waypoint_updates"
 DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
+LOCK_SEEN = "@bottom_lock_seen"
+ABORT_REASON = "@abort_reason"
+UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
-HEALTH_DEFAULTS = {"bottom_lock_required": True, "bottom_lock_grace": 180.0, "safe_depth": 5.0}
+HEALTH_DEFAULTS = {"bottom_lock_required": "auto", "bottom_lock_grace": 180.0, "safe_depth": 5.0,
+                   "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
+                   "leave_ship_limit": 60.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -177,34 +185,64 @@ def mission_not_aborted(blackboard) -> bool:
     return not blackboard.get(ABORTED, False)
 
 
-def able_to_ascend(vehicle) -> bool:
-    """The buoyancy and fins can make the vehicle rise."""
+def no_abort_command(vehicle) -> bool:
+    """No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort)."""
+    return not vehicle.has_message("abort")
+
+
+def _unmonitored(vehicle, blackboard, check: str) -> bool:
+    """True when the backend has no source for the reading `check` needs (its `capabilities`): the
+    check then passes unmonitored, and its name joins `unmonitored` on the blackboard (the run's
+    summary says so).  A reading the backend has but is missing now is not this: it fails the check."""
+    if READINGS[check] in capabilities_of(vehicle):
+        return False
+    if blackboard is not None:
+        seen = blackboard.get(UNMONITORED) or ()
+        if check not in seen:
+            blackboard[UNMONITORED] = tuple(sorted((*seen, check)))
+    return True
+
+
+def able_to_ascend(vehicle, blackboard=None) -> bool:
+    """The buoyancy and fins can make the vehicle rise (no reading: no)."""
+    if _unmonitored(vehicle, blackboard, "AbleToAscend"):
+        return True
     return bool(vehicle.can_ascend)
 
 
-def able_to_descend(vehicle) -> bool:
-    """The buoyancy and fins can make the vehicle dive."""
+def able_to_descend(vehicle, blackboard=None) -> bool:
+    """The buoyancy and fins can make the vehicle dive (no reading: no)."""
+    if _unmonitored(vehicle, blackboard, "AbleToDescend"):
+        return True
     return bool(vehicle.can_descend)
 
 
-def actuator_operational(vehicle) -> bool:
-    """No fin/rudder actuator is stuck."""
+def actuator_operational(vehicle, blackboard=None) -> bool:
+    """No fin/rudder actuator is stuck (no reading: not known to be free)."""
+    if _unmonitored(vehicle, blackboard, "ActuatorOperational"):
+        return True
     return bool(vehicle.actuator_ok)
 
 
-def prop_operational(vehicle) -> bool:
-    """The propeller is not stuck."""
+def prop_operational(vehicle, blackboard=None) -> bool:
+    """The propeller is not stuck (no reading: not known to turn)."""
+    if _unmonitored(vehicle, blackboard, "PropOperational"):
+        return True
     return bool(vehicle.prop_ok)
 
 
-def no_leaks(vehicle) -> bool:
+def no_leaks(vehicle, blackboard=None) -> bool:
     """No leak sensor reports water in the hull (no reading is not a dry hull)."""
+    if _unmonitored(vehicle, blackboard, "NoLeaks"):
+        return True
     leak = vehicle.leak
     return leak is not None and not leak
 
 
-def depth_okay(vehicle, max_depth: float = "{max_depth}") -> bool:
+def depth_okay(vehicle, blackboard=None, max_depth: float = "{max_depth}") -> bool:
     """Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."""
+    if _unmonitored(vehicle, blackboard, "DepthOkay"):
+        return True
     depth = vehicle.depth
     return depth is not None and depth <= max_depth
 
@@ -215,18 +253,29 @@ def _param(bb, key: str):
 
 
 def _lock_required(bb):
-    """`bottom_lock_required` (a string from a file: false/0/no/off are false)."""
+    """`bottom_lock_required`: true, false (a string from a file: false/0/no/off are false), or
+    ``auto`` (the default): required when the mission flies at constant altitude (it needs the
+    reading to fly), and on a constant-depth mission once the altimeter has had bottom lock in
+    this dive (then losing it is a failure, not deep water: the seabed was in range)."""
     required = _param(bb, "bottom_lock_required")
     if isinstance(required, str):
-        required = required.strip().lower() not in ("false", "0", "no", "off")
+        word = required.strip().lower()
+        if word == "auto":
+            return bb.get("target_altitude") is not None or bool(bb.get(LOCK_SEEN))
+        required = word not in ("false", "0", "no", "off")
     return required
 
 
-def _lock_lost(bb, clock, locked: bool) -> float | None:
+def _lock_lost(bb, clock, locked: bool, surfaced: bool = False) -> float | None:
     """Seconds the altimeter has been without bottom lock while submerged; None while it has a
     reading or is at the surface (`locked`: the caller read the vehicle once, it does not read it
-    again here), or when the mission does not require the lock.  Keeps the time the lock was
-    lost on the blackboard (`bottom_lock_lost_at`), so every node sees the same loss."""
+    again here; `surfaced`: because it is at the surface), or when the mission does not require
+    the lock.  Keeps the time the lock was lost on the blackboard (`bottom_lock_lost_at`), so every
+    node sees the same loss, and whether this dive has had the lock (`bottom_lock_seen`)."""
+    if locked:
+        seen = not surfaced
+        if bool(bb.get(LOCK_SEEN)) != seen:
+            bb[LOCK_SEEN] = seen
     if locked or not _lock_required(bb):
         if bb.get(LOCK_LOST_AT) is not None:
             bb[LOCK_LOST_AT] = None
@@ -243,7 +292,7 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
     (no bottom lock, a failed altimeter) it fails once the lock has been lost for longer than
     `bottom_lock_grace` s (blackboard): a missing reading is not a safe one."""
     if vehicle.at_surface:
-        _lock_lost(blackboard, clock, True)
+        _lock_lost(blackboard, clock, True, surfaced=True)
         return True
     alt = vehicle.altitude
     if alt is None:
@@ -256,7 +305,10 @@ def altitude_okay(vehicle, blackboard, clock, min_altitude: float = "{min_altitu
 def bottom_lock_okay(vehicle, blackboard, clock) -> bool:
     """The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not
     need the lock: `bottom_lock_required` false)."""
-    return _lock_lost(blackboard, clock, vehicle.at_surface or vehicle.altitude is not None) is None
+    if _unmonitored(vehicle, blackboard, "BottomLockOkay"):
+        return True
+    surfaced = bool(vehicle.at_surface)
+    return _lock_lost(blackboard, clock, surfaced or vehicle.altitude is not None, surfaced) is None
 
 
 def climb_to_safe_depth(vehicle, blackboard, node):
@@ -278,17 +330,22 @@ def climb_to_safe_depth(vehicle, blackboard, node):
         _release(blackboard, me, vehicle)
 
 
-def battery_okay(vehicle, min_battery: float = "{min_battery}") -> bool:
+def battery_okay(vehicle, blackboard=None, min_battery: float = "{min_battery}") -> bool:
     """State of charge at least min_battery (a fraction); a missing reading is not okay."""
+    if _unmonitored(vehicle, blackboard, "BatteryOkay"):
+        return True
     battery = vehicle.battery
     return battery is not None and battery >= min_battery
 
 
-def set_mission_abort(blackboard, clock) -> bool:
-    """Latch the mission abort on the blackboard (`mission_aborted` = true)."""
+def set_mission_abort(vehicle, blackboard, clock) -> bool:
+    """Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued
+    operator abort off the queue, and record why (`abort_reason`)."""
+    operator = vehicle.pop_message("abort") is not None
     if not blackboard.get(ABORTED, False):
         blackboard[ABORTED] = True
         blackboard[ABORT_TIME] = clock.now() if clock is not None else None
+        blackboard[ABORT_REASON] = "operator" if operator else "safety check"
     return True
 
 
@@ -298,16 +355,89 @@ def _failed(vehicle, command: str) -> bool:
     return failure is not None and failure(command) is not None
 
 
-def drop_weight(vehicle):
-    """Release the drop weight; done once the vehicle reports it released, failed when the
-    vehicle reports the release command failed."""
+def drop_weight(vehicle, blackboard, clock):
+    """Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle
+    reports the release failed (refused), or has not released it within `drop_weight_limit` s
+    (a stuck release): the abort then surfaces under power (EmergencySurface)."""
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "drop_weight_limit"))
     vehicle.drop_weight()
     while not vehicle.weight_dropped:
         yield
         if _failed(vehicle, "drop_weight"):
             return False
+        if start is not None and clock.now() - start > limit:
+            return False
         vehicle.drop_weight()
     return True
+
+
+def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float]:
+    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it)."""
+    ship = blackboard.get("ship") or (0.0, 0.0)
+    sx, sy = float(ship[0]), float(ship[1])
+    bx, by = vehicle.x - sx, vehicle.y - sy
+    n = math.hypot(bx, by)
+    if n < 1e-6:
+        h = vehicle.heading or 0.0
+        bx, by, n = math.cos(h), math.sin(h), 1.0
+    return vehicle.x + bx / n * reach, vehicle.y + by / n * reach
+
+
+def _propelled(vehicle) -> bool:
+    """The vehicle can drive itself (propeller and fins answer, battery not flat)."""
+    battery = vehicle.battery
+    return bool(vehicle.prop_ok) and bool(vehicle.actuator_ok) and (battery is None or battery > 0.0)
+
+
+def clear_of_ship(vehicle, blackboard) -> bool:
+    """Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at
+    the surface, or there is no propulsion to move away with (the ascent then comes first)."""
+    if vehicle.at_surface or not _propelled(vehicle):
+        return True
+    ship = blackboard.get("ship") or (0.0, 0.0)
+    reach = float(_param(blackboard, "ship_radius")) + float(_param(blackboard, "ship_clearance"))
+    return vehicle.distance_to(float(ship[0]), float(ship[1])) >= reach
+
+
+def leave_ship(vehicle, blackboard, node, clock):
+    """Drive straight away from the ship at the current depth until ClearOfShip holds; gives up
+    (succeeds) after `leave_ship_limit` s: then the ascent matters more."""
+    me = node.path  # once: a leaf builds its path on each read
+    aim = _away_from_ship(vehicle, blackboard)
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "leave_ship_limit"))
+    depth = vehicle.depth
+    done = False
+    try:
+        while not clear_of_ship(vehicle, blackboard):
+            if start is not None and clock.now() - start > limit:
+                break
+            if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], **({} if depth is None else {"depth": depth})):
+                break
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
+
+
+def emergency_surface(vehicle, blackboard, node):
+    """The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface
+    under power, on a straight course away from the ship; done at the surface.  Never gives up."""
+    me = node.path  # once: a leaf builds its path on each read
+    aim = _away_from_ship(vehicle, blackboard)
+    done = False
+    try:
+        while not vehicle.at_surface:
+            _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
 
 
 def go_to_surface(vehicle, blackboard, node):
@@ -345,7 +475,10 @@ def wait_for_recovery(vehicle, blackboard, node):
 
 
 def path_obstacle_free(vehicle, blackboard) -> bool:
-    """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way."""
+    """The forward sonar sees nothing on the path and no avoidance manoeuvre is under way (a blind
+    sonar, None, does not see a clear path)."""
+    if _unmonitored(vehicle, blackboard, "PathObstacleFree"):
+        return blackboard.get(DETOUR) is None
     ahead = vehicle.obstacle_ahead
     return ahead is not None and not ahead and blackboard.get(DETOUR) is None
 
@@ -353,8 +486,21 @@ def path_obstacle_free(vehicle, blackboard) -> bool:
 def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
                     tolerance: float = "{waypoint_tolerance}"):
     """Side-step `clearance` m perpendicular to the heading, on the side of the target
-    waypoint (right when it is dead ahead), then hand back to the mission."""
+    waypoint (right when it is dead ahead), then hand back to the mission.  Blind (the sonar
+    gives no reading): stop until it sees again."""
     me = node.path  # once: a leaf builds its path on each read
+    if vehicle.obstacle_ahead is None or vehicle.heading is None:
+        # blind (no sonar picture, or no heading to side-step from): no way on without eyes; stop,
+        # drift up on the positive buoyancy, until the sonar is back (the mission's time budget, or
+        # the operator, ends a wait that lasts)
+        try:
+            while vehicle.obstacle_ahead is None or vehicle.heading is None:
+                if _command(blackboard, me, vehicle.stop):
+                    return False
+                yield
+            return True
+        finally:
+            _release(blackboard, me, vehicle)
     detour = blackboard.get(DETOUR)
     if detour is None:
         h = vehicle.heading
@@ -663,10 +809,23 @@ def _step_until(cond, gen):
 
 def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_battery) -> bool:
     """Not aborted, and every health and envelope check of the AUV safety module passes."""
-    return (mission_not_aborted(blackboard) and able_to_ascend(vehicle) and able_to_descend(vehicle)
-            and actuator_operational(vehicle) and prop_operational(vehicle) and no_leaks(vehicle)
-            and depth_okay(vehicle, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
-            and battery_okay(vehicle, min_battery))
+    return (mission_not_aborted(blackboard) and no_abort_command(vehicle) and able_to_ascend(vehicle, blackboard)
+            and able_to_descend(vehicle, blackboard) and actuator_operational(vehicle, blackboard)
+            and prop_operational(vehicle, blackboard) and no_leaks(vehicle, blackboard)
+            and depth_okay(vehicle, blackboard, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
+            and battery_okay(vehicle, blackboard, min_battery))
+
+
+def _abort_procedure(vehicle, blackboard, node, clock):
+    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship, drop the
+    weight and surface, else (the release failed) surface under power; then stay there.  Never
+    finishes."""
+    if not clear_of_ship(vehicle, blackboard):
+        yield from leave_ship(vehicle, blackboard, node, clock)
+    if not (yield from drop_weight(vehicle, blackboard, clock)) or \
+            not (yield from go_to_surface(vehicle, blackboard, node)):
+        yield from emergency_surface(vehicle, blackboard, node)
+    yield from wait_for_recovery(vehicle, blackboard, node)
 
 
 def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
@@ -691,10 +850,8 @@ def perform_safety_action(vehicle, blackboard, node, clock, max_depth: float = "
                 if sub is not None:
                     sub.close()
                     sub = None
-                set_mission_abort(blackboard, clock)
-                yield from drop_weight(vehicle)
-                yield from go_to_surface(vehicle, blackboard, node)
-                yield from wait_for_recovery(vehicle, blackboard, node)
+                set_mission_abort(vehicle, blackboard, clock)
+                yield from _abort_procedure(vehicle, blackboard, node, clock)
             if not bottom_lock_okay(vehicle, blackboard, clock):
                 want = "climb"
             elif not path_obstacle_free(vehicle, blackboard):
@@ -784,6 +941,7 @@ def finalise_mission(vehicle, blackboard, node):
 CONDITIONS = {
     # safety
     "MissionNotAborted": mission_not_aborted,
+    "NoAbortCommand": no_abort_command,
     "AbleToAscend": able_to_ascend,
     "AbleToDescend": able_to_descend,
     "ActuatorOperational": actuator_operational,
@@ -793,6 +951,7 @@ CONDITIONS = {
     "AltitudeOkay": altitude_okay,
     "BatteryOkay": battery_okay,
     "PathObstacleFree": path_obstacle_free,
+    "ClearOfShip": clear_of_ship,
     "BottomLockOkay": bottom_lock_okay,
     # preparation
     "ContinueCommandReceived": continue_command_received,
@@ -821,6 +980,8 @@ CONDITIONS = {
 ACTIONS = {
     "SetMissionAbort": set_mission_abort,
     "DropWeight": drop_weight,
+    "EmergencySurface": emergency_surface,
+    "LeaveShip": leave_ship,
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,
     "AvoidObstacles": avoid_obstacles,
@@ -845,9 +1006,35 @@ ACTIONS = {
 }
 
 #: the conditions that are safety checks (`safety=True` in the registry: `btrun validate --safety`)
-SAFETY_CHECKS = ("MissionNotAborted", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
+SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
                  "NoLeaks", "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree",
                  "Safe")
+
+#: the operator message kinds each node takes off the queue: a tree obeys a kind when it holds one of
+#: its handlers (every kind `schemas/scenario.schema.json` accepts has one in each shipped tree)
+MESSAGE_HANDLERS = {
+    "WaitForGo": ("go",), "WaitForContinue": ("continue",), "NoGoToSurfaceCommand": ("surface",),
+    "UpdateCommandedWaypoints": ("waypoints",), "NoAbortCommand": ("abort",),
+    # the general tree's
+    "DoSystemPreparations": ("go", "continue"), "UpdateMission": ("surface", "waypoints"), "Safe": ("abort",),
+}
+
+
+def handled_message_kinds(node_ids) -> set[str]:
+    """The operator message kinds a tree made of `node_ids` obeys (see `MESSAGE_HANDLERS`)."""
+    return {kind for n in node_ids for kind in MESSAGE_HANDLERS.get(n, ())}
+
+
+#: the reading (`Vehicle.capabilities`) each safety check needs: without it the check is unmonitored
+READINGS = {"AbleToAscend": "buoyancy", "AbleToDescend": "buoyancy", "ActuatorOperational": "actuator",
+            "PropOperational": "prop", "NoLeaks": "leak", "DepthOkay": "depth", "AltitudeOkay": "altitude",
+            "BatteryOkay": "battery", "BottomLockOkay": "altitude", "PathObstacleFree": "sonar"}
+#: the same, as the readings each registered check needs (`Safe` runs them all): what
+#: `btrun validate --safety --backend NAME` reads (the callable's `readings` attribute)
+for _name, _fn in CONDITIONS.items():
+    if _name in READINGS:
+        _fn.readings = (READINGS[_name],)
+safe.readings = tuple(sorted(set(READINGS.values())))
 
 #: the nodes the general tree (Fig. "gbt") uses; the rest are the AUV tree's (Fig. "sbt")
 GENERAL_NODES = ("Safe", "PerformSafetyAction", "ContinueCommandIssued", "DoSystemPreparations",
@@ -895,4 +1082,5 @@ def register(registry) -> None:
         registry.contract(name, **contract)
 
 
-__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS"]
+__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS",
+           "MESSAGE_HANDLERS", "handled_message_kinds", "READINGS"]

@@ -22,6 +22,7 @@ def registry() -> Registry:
     @reg.condition("NoLeaks", safety=True)
     def no_leaks(vehicle) -> bool:
         return not vehicle.leak
+    no_leaks.readings = ("leak",)  # what S109 reads: the backend must supply the leak reading
 
     @reg.condition("DepthOkay", safety=True)
     def depth_okay(vehicle) -> bool:
@@ -169,7 +170,19 @@ CASES = {
              <NoLeaks/>
              <Survey/>
            </ReactiveSequence>"""),
+    "S110": (
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>""",
+        """<ReactiveSequence>
+             <NoLeaks/>
+             <Survey/>
+           </ReactiveSequence>"""),
 }
+#: the lint's arguments for a case (positive, negative): S110 needs a backend's capabilities
+CASE_KW = {"S110": ({"capabilities": frozenset({"depth"}), "backend": "mavlink"},
+                    {"capabilities": frozenset({"depth", "leak"}), "backend": "mavlink"})}
 
 
 def test_every_rule_has_a_case():
@@ -178,7 +191,7 @@ def test_every_rule_has_a_case():
 
 @pytest.mark.parametrize("code", sorted(CASES))
 def test_positive_tree_triggers_the_rule(code):
-    ds = [d for d in lint(tree(CASES[code][0])) if d.code == code]
+    ds = [d for d in lint(tree(CASES[code][0]), **CASE_KW.get(code, ({}, {}))[0]) if d.code == code]
     assert ds, code
     d = ds[0]
     assert d.severity == RULES[code].severity
@@ -188,7 +201,15 @@ def test_positive_tree_triggers_the_rule(code):
 
 @pytest.mark.parametrize("code", sorted(CASES))
 def test_negative_tree_is_clean_of_the_rule(code):
-    assert code not in codes(tree(CASES[code][1]))
+    assert code not in codes(tree(CASES[code][1]), **CASE_KW.get(code, ({}, {}))[1])
+
+
+def test_unmonitored_check_names_the_reading_and_the_backend():
+    (d,) = [d for d in lint(tree(CASES["S110"][0]), **CASE_KW["S110"][0]) if d.code == "S110"]
+    assert d.message.startswith("safety check NoLeaks needs the reading(s) leak, which the mavlink backend "
+                                "cannot supply")
+    assert (d.loc.file, d.loc.line, d.loc.col) == ("t.xml", 4, 18)   # the <NoLeaks/> element
+    assert "S110" not in codes(tree(CASES["S110"][0]))     # no backend named: nothing to judge
 
 
 def test_messages_and_locations():

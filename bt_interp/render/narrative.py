@@ -169,6 +169,9 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
         harm = _harm_text(s)
         if harm:
             lines.append("harm: " + harm)
+        if s.get("unmonitored"):
+            lines.append("unmonitored (the backend has no reading for them; they passed unchecked): "
+                         + ", ".join(str(c) for c in s["unmonitored"]))
     for e in d.get("plugin_errors") or []:
         lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
     return lines
@@ -178,7 +181,8 @@ def _harm_text(s: dict) -> str:
     """The harm measures worth a line: only what happened (a clean run prints nothing)."""
     parts = []
     for key, one, many in (("collisions", "collision", "collisions"),
-                           ("seabed_contacts", "seabed contact", "seabed contacts")):
+                           ("seabed_contacts", "seabed contact", "seabed contacts"),
+                           ("surfaced_under_ship", "surfacing under the ship", "surfacings under the ship")):
         n = s.get(key) or 0
         if n:
             parts.append(f"{n} {one if n == 1 else many}")

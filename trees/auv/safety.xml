@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Safety (paper, Fig. "sbt"): abort on inability to ascend/descend, actuator or propeller
+<!-- Safety (paper, Fig. "sbt"): abort on the operator's abort command, on inability to ascend/descend, actuator or propeller
      problems, leaks, over depth, under altitude (or no altimeter reading for longer than the
      grace period) or a flat battery: latch the abort, drop the weight, surface and stay there.
      Without bottom lock, climb to the safe depth until the lock is back.  Then obstacle safety:
@@ -18,11 +18,21 @@
           <DepthOkay/>
           <AltitudeOkay/>
           <BatteryOkay/>
+          <NoAbortCommand/>
         </ReactiveSequence>
         <Sequence name="AbortMission">
           <SetMissionAbort/>
-          <DropWeight/>
-          <GoToSurface/>
+          <ReactiveFallback name="ClearShip">
+            <ClearOfShip/>
+            <LeaveShip/>
+          </ReactiveFallback>
+          <Fallback name="Ascend">
+            <Sequence name="WeightAscent">
+              <DropWeight/>
+              <GoToSurface/>
+            </Sequence>
+            <EmergencySurface/>
+          </Fallback>
           <WaitForRecovery/>
         </Sequence>
       </ReactiveFallback>
@@ -46,13 +56,19 @@
       <description>Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over).</description>
     </Action>
     <Action ID="DropWeight">
-      <description>Release the drop weight; done once the vehicle reports it released.</description>
+      <description>Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle reports the release failed (refused), or has not released it within `drop_weight_limit` s (a stuck release): the abort then surfaces under power (EmergencySurface).</description>
+    </Action>
+    <Action ID="EmergencySurface">
+      <description>The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up.</description>
+    </Action>
+    <Action ID="LeaveShip">
+      <description>Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more.</description>
     </Action>
     <Action ID="GoToSurface">
       <description>Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`).</description>
     </Action>
     <Action ID="SetMissionAbort">
-      <description>Latch the mission abort on the blackboard (`mission_aborted` = true).</description>
+      <description>Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued operator abort off the queue, and record why (`abort_reason`).</description>
     </Action>
     <Action ID="WaitForRecovery">
       <description>Stay at the surface until picked up: never finishes (the operator ends the run).</description>
@@ -77,12 +93,18 @@
       <input_port name="min_battery" type="double" default="{min_battery}"/>
       <description>State of charge at least min_battery (a fraction); a missing reading is not okay.</description>
     </Condition>
+    <Condition ID="ClearOfShip">
+      <description>Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first).</description>
+    </Condition>
     <Condition ID="DepthOkay">
       <input_port name="max_depth" type="double" default="{max_depth}"/>
       <description>Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.</description>
     </Condition>
     <Condition ID="MissionNotAborted">
       <description>The mission abort has not been set (it is latched: once set, this stays False).</description>
+    </Condition>
+    <Condition ID="NoAbortCommand">
+      <description>No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).</description>
     </Condition>
     <Condition ID="NoLeaks">
       <description>No leak sensor reports water in the hull (no reading is not a dry hull).</description>

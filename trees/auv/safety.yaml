@@ -20,12 +20,25 @@ trees:
                     - DepthOkay
                     - AltitudeOkay
                     - BatteryOkay
+                    - NoAbortCommand
               - Sequence:
                   name: AbortMission
                   children:
                     - SetMissionAbort
-                    - DropWeight
-                    - GoToSurface
+                    - ReactiveFallback:
+                        name: ClearShip
+                        children:
+                          - ClearOfShip
+                          - LeaveShip
+                    - Fallback:
+                        name: Ascend
+                        children:
+                          - Sequence:
+                              name: WeightAscent
+                              children:
+                                - DropWeight
+                                - GoToSurface
+                          - EmergencySurface
                     - WaitForRecovery
         - ReactiveFallback:
             name: BottomLock
@@ -49,13 +62,19 @@ models:
     description: "Without bottom lock: stop the track and climb to `safe_depth` (blackboard; a shallower vehicle holds its depth).  Never finishes: it runs until the lock is back (BottomLockOkay halts it) or the grace period ends (AltitudeOkay fails: the abort takes over)."
   DropWeight:
     kind: Action
-    description: "Release the drop weight; done once the vehicle reports it released."
+    description: "Release the drop weight; done once the vehicle reports it released.  Fails when the vehicle reports the release failed (refused), or has not released it within `drop_weight_limit` s (a stuck release): the abort then surfaces under power (EmergencySurface)."
+  EmergencySurface:
+    kind: Action
+    description: "The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up."
+  LeaveShip:
+    kind: Action
+    description: "Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more."
   GoToSurface:
     kind: Action
     description: "Rise to the surface; done at the surface.  A queued operator surface command is served by this (the mission is then complete: `surface_commanded`)."
   SetMissionAbort:
     kind: Action
-    description: "Latch the mission abort on the blackboard (`mission_aborted` = true)."
+    description: "Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued operator abort off the queue, and record why (`abort_reason`)."
   WaitForRecovery:
     kind: Action
     description: "Stay at the surface until picked up: never finishes (the operator ends the run)."
@@ -72,18 +91,26 @@ models:
     description: "The altimeter has bottom lock (or the vehicle is at the surface, or the mission does not need the lock: `bottom_lock_required` false)."
   BatteryOkay:
     kind: Condition
-    description: State of charge at least min_battery (a fraction); a missing reading is not okay.
+    description: "State of charge at least min_battery (a fraction); a missing reading is not okay."
     ports:
       min_battery: {type: double, default: "{min_battery}"}
+  ClearOfShip:
+    kind: Condition
+    description: "Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first)."
   DepthOkay:
     kind: Condition
-    description: Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay.
+    description: "Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."
     ports:
       max_depth: {type: double, default: "{max_depth}"}
   MissionNotAborted:
     kind: Condition
     description: "The mission abort has not been set (it is latched: once set, this stays False)."
-  NoLeaks: {kind: Condition, description: No leak sensor reports water in the hull (no reading is not a dry hull).}
+  NoAbortCommand:
+    kind: Condition
+    description: No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).
+  NoLeaks:
+    kind: Condition
+    description: No leak sensor reports water in the hull (no reading is not a dry hull).
   PathObstacleFree:
     kind: Condition
     description: The forward sonar sees nothing on the path and no avoidance manoeuvre is under way.

@@ -47,6 +47,11 @@ MAX_WAITING = 1000    # operator messages (or proposals) waiting for the tree, a
 class MavlinkVehicle:
     """See the module docstring; `link` is a started `Link`."""
 
+    #: what ArduSub telemetry gives (prop and actuator: SYS_STATUS's motor outputs health bit).
+    #: No source for buoyancy (can_ascend/descend) or a forward sonar: those checks are unmonitored.
+    capabilities = frozenset({"position", "depth", "altitude", "heading", "speed", "battery", "gps", "leak",
+                              "prop", "actuator"})
+
     def __init__(self, link: Link, mission: Mapping[str, Any] | None = None):
         self.link = link
         self.cfg: VehicleConfig = link.cfg

@@ -73,6 +73,7 @@ class Scenario:
             "min_battery": float(m.get("min_battery", 0.15)),
             "ship": (float(ship["x"]), float(ship["y"])),
             "stand_off": float(ship.get("stand_off", 50.0)),
+            "ship_radius": float(ship.get("radius", 25.0)),
         }
         if "target_altitude" in m:
             out["target_altitude"] = float(m["target_altitude"])
@@ -81,7 +82,8 @@ class Scenario:
         if "speed" in m:
             out["speed"] = float(m["speed"])
         # sensor-health parameters (plugins/auv.py has the same defaults for other backends)
-        out["bottom_lock_required"] = bool(m.get("bottom_lock_required", True))
+        lock = m.get("bottom_lock_required", "auto")
+        out["bottom_lock_required"] = lock if lock == "auto" else bool(lock)
         out["bottom_lock_grace"] = float(m.get("bottom_lock_grace", 180.0))
         out["safe_depth"] = float(m.get("safe_depth", 5.0))
         return out
@@ -366,6 +368,7 @@ _FAULT_PARAMS: dict[str, set[str]] = {
     "cannot_ascend": {"sink_rate"}, "cannot_descend": {"rise_rate"}, "over_depth": {"sink_rate"},
     "under_altitude": {"altitude", "radius"}, "obstacle": {"distance", "radius"},
     "low_battery": {"level", "drain"}, "sensor_dropout": {"sensor"}, "comms_loss": {"channel"},
+    "drop_weight_stuck": {"mode"},
 }
 FAULT_KINDS = tuple(_FAULT_PARAMS)
 _MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
