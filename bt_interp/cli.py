@@ -1,7 +1,9 @@
 """`btrun`: the command line. The only place that prints and picks exit codes.
 
 Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation clean;
-1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode.
+1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode;
+4 a safe abort (aborted and surfaced); 5 finalised with harm or missed waypoints
+(`bt_interp.verdict`); 128 + N a signal; 70 a bug of bt_interp.
 """
 
 from __future__ import annotations
@@ -163,6 +165,14 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
       btrun trees/auv_mission.xml --sim
       btrun trees/auv_mission.xml --sim --scenario leak --trace leak.jsonl
       btrun my_tree.xml --plugin my_nodes.py --ticks 100
+
+    \b
+    Exit codes:
+      0  the mission finalised (a tree without the mission's phases: returned SUCCESS)
+      1  the tree returned FAILURE, timed out, hit --ticks, aborted below the surface
+      4  a safe abort: aborted and surfaced
+      5  finalised, but measured otherwise: harm, or waypoints missed at the true position
+      2  load or usage error; 3 plugin error with --strict; 128+N signal N
     """
     from .runner import RunOptions
 

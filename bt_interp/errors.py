@@ -32,6 +32,10 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_LOAD = 2
 EXIT_PLUGIN = 3
+#: a run whose mission was aborted safely: the vehicle reached the surface and stayed (`bt_interp.verdict`)
+EXIT_ABORTED = 4
+#: a run whose tree finalised the mission while the measures say otherwise: harm, waypoints missed
+EXIT_NOT_ACHIEVED = 5
 #: a bug of bt_interp itself (BSD's EX_SOFTWARE); nothing a user's file or plugin does gives it
 EXIT_INTERNAL = 70
 

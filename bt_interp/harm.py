@@ -10,8 +10,8 @@ runner watches the abort latch tick by tick (`AbortWatch`) and adds to the run's
                           the fault (the simulator steps between ticks, so 1 is the least)
 
 A run that finalised its mission after a collision or a seabed contact is not called
-"mission finalised": its outcome is ``mission finalised with harm`` (exit status 1), so the
-verdict never hides harm.
+"mission finalised": its outcome is ``mission finalised with harm`` (exit status 5,
+`bt_interp.verdict`), so the verdict never hides harm.
 
 `RunResult.harm` keeps the detail a campaign property needs: each injected fault with its
 tick and the tick it became detectable (showed in the vehicle's readings), and the abort's.

@@ -82,10 +82,8 @@ class RunResult:
 
     @property
     def exit_code(self) -> int:
-        if self.signal is not None:
-            import signal as _signal
-            return 128 + int(_signal.Signals[self.signal])
-        return 0 if self.outcome in ("mission finalised", SUCCESS_WORDS) else 1
+        from .verdict import exit_code   # 0, 1, 4 a safe abort, 5 finalised but not achieved, 128 + N
+        return exit_code(self.outcome, self.signal)
 
 
 def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> Registry:
@@ -230,6 +228,8 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
         result.events = events
         if abort_watch is not None:
             abort_watch.finish(result)
+        from .verdict import judge         # the waypoints missed at the true position
+        result.outcome = judge(result.outcome, result.summary)
         if trace is not None:
             rec = {"type": "summary", "status": result.status.value, "outcome": result.outcome,
                    "ticks": result.ticks, "sim_time": result.sim_time, "summary": result.summary,
@@ -407,8 +407,12 @@ def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: f
         tree.halt()
     summary = sim.summary() if sim is not None and hasattr(sim, "summary") else {}
     visited = tree.blackboard.get("waypoints_visited")
-    if summary and isinstance(visited, int):
-        summary["waypoints_reached"] = visited  # the plugins count updated waypoints too
+    if summary and isinstance(visited, int) and not isinstance(visited, bool):
+        # what the tree believed, beside what the simulator measured at the true position
+        # (`waypoints_reached`, `backends.sim.truth`)
+        summary["waypoints_believed"] = visited
+    elif "waypoints_passed" in summary:
+        summary["waypoints_believed"] = summary["waypoints_passed"]
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
                "label": getattr(rec.error, "label", "plugin error"),
                "where": rec.error.loc.format() if rec.error.loc else None}

@@ -53,8 +53,9 @@ SKIPPED_PREFIXES = {
                                                       "it against serve-sim",
 }
 #: commands whose documented exit code is not 0
-EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 1,
-        "btrun trees/auv_mission.xml --sim --scenario leak --log leak.btlog": 1}
+EXIT = {"btrun trees/auv_mission.xml --sim --scenario leak": 4,          # a safe abort
+        "btrun trees/auv_mission.xml --sim --scenario leak --log leak.btlog": 4,
+        "btrun trees/auv_mission.xml --sim --scenario nav_drift": 5}    # finalised, waypoints missed
 
 V3_TREE = """\
 <root main_tree_to_execute="Main">

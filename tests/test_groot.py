@@ -307,7 +307,7 @@ def test_log_export_and_replay_agree_with_the_trace(tmp_path) -> None:
     tree_file = os.path.join(REPO, "trees/auv_mission.xml")
     trace, log, db = str(tmp_path / "run.jsonl"), str(tmp_path / "run.btlog"), str(tmp_path / "run.db3")
     run = CliRunner().invoke(main, [tree_file, "--sim", "--scenario", "leak", "-q", "--trace", trace, "--log", log])
-    assert run.exit_code in (0, 1), run.output
+    assert run.exit_code == 4, run.output       # the leak: aborted and surfaced
     r = CliRunner()
     from_trace = r.invoke(main, ["replay", trace])
     from_log = r.invoke(main, ["replay", log, "--plot", str(tmp_path / "run.png")])

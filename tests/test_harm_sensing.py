@@ -183,7 +183,7 @@ def test_navigation_drifts_submerged_and_a_surface_fix_resets_it():
     err = math.hypot(s.vehicle.x - s.vehicle._x, s.vehicle.y - s.vehicle._y)
     assert err == pytest.approx(0.02 * travelled, rel=0.02)
     assert s.vehicle.y - s.vehicle._y == pytest.approx(err, rel=1e-6)     # drifting east
-    assert s.summary()["nav_error"] == pytest.approx(err, abs=0.01)
+    assert s.summary()["nav_error_end"] == pytest.approx(err, abs=0.01)
     s.vehicle.surface()
     assert s.run_until(lambda x: x.vehicle.at_surface and x.vehicle.gps_fix, 200)
     s.step()
@@ -214,12 +214,24 @@ def test_waypoint_accuracy_and_margins_hold_under_navigation_error():
         return r, misses
 
     good, misses = fly(0.001)
-    assert good.outcome == "mission finalised" and len(misses) == 12
+    assert len(misses) == 12
     assert all(true <= 1.5 + err + 0.05 for true, err in misses)
     assert max(err for _, err in misses) > 1.0     # the drift is real: beyond the tolerance alone
     assert good.summary["time_in_unsafe_state"] == 0.0 and good.summary["collisions"] == 0
+    # the verdict says what the true position missed (issue 24): the simulator's closest approach
+    # is no farther than the distance when the tree moved on, so it misses at most the waypoints
+    # this test saw beyond the tolerance, and at least one here
+    s = good.summary
+    beyond = sum(true > 1.5 for true, _ in misses)
+    assert 0 < s["waypoints_missed"] <= beyond and s["waypoints_believed"] == 12
+    assert s["waypoints_reached"] == 12 - s["waypoints_missed"]
+    assert good.outcome == f"mission finalised, {s['waypoints_missed']} of 12 waypoints missed"
+    assert s["waypoint_miss_max"] <= max(true for true, _ in misses) + 0.01
+    assert s["nav_error_max"] == pytest.approx(max(err for _, err in misses), abs=0.01)
+    assert [w["nav_error"] for w in s["waypoint_log"]] == pytest.approx([err for _, err in misses], abs=0.01)
     bad, misses = fly(0.02)
     assert max(true for true, _ in misses) > 10.0
+    assert bad.summary["waypoint_miss_max"] > 10.0 and bad.exit_code == 5
 
 
 # ---- defaults keep today's outcomes --------------------------------------------------------
@@ -237,13 +249,13 @@ def test_defaults_are_ideal_sensing(name):
 
 
 # ---- the verdict does not hide harm ---------------------------------------------------------
-def test_a_mission_finalised_after_a_collision_says_so_and_exits_1():
+def test_a_mission_finalised_after_a_collision_says_so_and_exits_5():
     from click.testing import CliRunner
 
     from bt_interp.cli import main
     r = CliRunner().invoke(main, ["trees/fragile_mission.xml", "--sim", "--scenario", "fault_obstacle", "-q",
                                   "--no-default-plugins", "--plugin", "plugins/auv.py"])
-    assert r.exit_code == 1
+    assert r.exit_code == 5                  # finalised, but not achieved (bt_interp.verdict)
     assert "outcome: mission finalised with harm  (root SUCCESS)" in r.output
     assert "harm: 1 collision, " in r.output and "faults seen: obstacle, leak" in r.output
     r = CliRunner().invoke(main, ["trees/auv_mission.xml", "--sim", "--scenario", "fault_leak", "--json",

@@ -187,7 +187,7 @@ def test_shipped_tree_flies_in_the_simulator(venv, user_dir):
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.lstrip().startswith("outcome: mission finalised")
     r = btrun(venv, user_dir, str(trees / "auv_mission.xml"), "--sim", "--quiet", "--scenario", "leak")
-    assert r.returncode == 1 and "faults seen: leak" in r.stdout, r.stdout + r.stderr
+    assert r.returncode == 4 and "faults seen: leak" in r.stdout, r.stdout + r.stderr   # a safe abort
 
 
 def test_examples_then_fly_them_and_read_a_shipped_plan(venv, user_dir):

@@ -60,7 +60,7 @@ def tick_of(screen: list[str]) -> int:
 def test_every_frame_shows_header_running_path_and_safety_and_the_leak_abort(terminal, cols, rows):
     term = terminal(cols, rows, MISSION, "--sim", "--scenario", "leak", "--live")
     code = term.finish()
-    assert code == 1  # aborted and surfaced: not a finalised mission
+    assert code == 4  # aborted and surfaced: a safe abort, not a finalised mission
     frames = term.frames
     # redrawn in place at a bounded rate: a handful of frames for 6,347 ticks, not one per tick
     assert 5 <= len(frames) < 400
@@ -116,7 +116,7 @@ def test_keys_pause_step_speed_and_quit(terminal):
 def test_not_a_terminal_falls_back_to_the_narrative():
     out = subprocess.run(BTRUN + [MISSION, "--sim", "--scenario", "leak", "--live"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
-    assert out.returncode == 1
+    assert out.returncode == 4                  # the leak: aborted and surfaced, a safe abort
     assert out.stderr.splitlines()[0] == "note: --live needs a terminal; narrating instead"
     assert "\x1b[" not in out.stdout
     assert re.search(r"^\s+\d+\.\s+9m51.3s  NoLeaks\? no$", out.stdout, re.M)

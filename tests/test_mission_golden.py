@@ -269,10 +269,10 @@ def test_cli_nominal_exits_0():
     assert "WaitForGo done" in res.output and "ShutdownPayload done" in res.output
 
 
-def test_cli_leak_exits_1():
+def test_cli_leak_exits_4_a_safe_abort():
     res = CliRunner().invoke(main, ["trees/auv_mission.xml", "--sim", "--scenario", "leak",
                                     "--no-default-plugins", "--plugin", PLUGIN])
-    assert res.exit_code == 1, res.output
+    assert res.exit_code == 4, res.output      # aborted and surfaced: not the 1 of a tree FAILURE
     assert "outcome: aborted and surfaced" in res.output
     out = res.output
     assert out.index("NoLeaks? no") < out.index("SetMissionAbort done") < out.index("DropWeight done") \

@@ -62,13 +62,13 @@ def test_non_mission_tree_that_succeeds_under_sim_is_not_a_finalised_mission(tmp
 def test_replay_shows_what_the_run_showed(tmp_path):
     trace = tmp_path / "leak.jsonl"
     live = CliRunner().invoke(main, [AUV, "--sim", "--scenario", "leak", "--trace", str(trace)])
-    assert live.exit_code == 1
+    assert live.exit_code == 4                       # a safe abort: aborted and surfaced
     rep = CliRunner().invoke(main, ["replay", str(trace)])
     assert rep.exit_code == 0
     head, *rest = rep.output.splitlines()
     assert head == f"replay of {AUV} (tree AUVMission, scenario leak, seed 1)"
     assert rest == live.output.splitlines()
-    assert "distance: 767 m   waypoints visited: 2   battery: 93%" in rest
+    assert "distance: 767 m   waypoints reached: 2 (believed: 2)   battery: 93%" in rest
     # the same for the default scenario and an explicit seed
     CliRunner().invoke(main, [AUV, "--sim", "--seed", "7", "--ticks", "5", "--trace", str(trace)])
     rep = CliRunner().invoke(main, ["replay", str(trace)])

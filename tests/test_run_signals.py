@@ -208,8 +208,8 @@ def test_a_run_whose_stdout_is_closed_from_the_start_still_flies_and_writes_its_
     finally:
         os.close(w)
     recs = assert_complete_trace(trace)
-    assert p.returncode == (0 if recs[-1]["outcome"] == "mission finalised" else 1)
     assert recs[-1]["outcome"] == "aborted and surfaced" and p.stderr == ""
+    assert p.returncode == 4                    # the run's own code: a safe abort
 
 
 def test_a_signal_the_process_was_started_ignoring_stays_ignored(tmp_path):

@@ -143,7 +143,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
 def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
     from ..runner import ABORT_KEY, RunOptions, run_file
     from .properties import RunRecord, check
-    from .results import HARM_COLS
+    from .results import HARM_COLS, TRUTH_COLS
 
     run = task["run"]
     plugins = tuple(task.get("plugins", ()))
@@ -225,7 +225,7 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
             "ticks": result.ticks, "time_to_surface": rec.time_to_surface(),
             "fault_time": f[0] if f else None, "abort_time": rec.abort_time,
             "verdicts": verdicts, "track": samples if task.get("keep_track", True) else [],
-            **{k: result.summary.get(k) for k in HARM_COLS}}
+            **{k: result.summary.get(k) for k in HARM_COLS + TRUTH_COLS}}
 
 
 def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,

@@ -28,10 +28,16 @@ Built-in properties (the paper's safety claims, checked from the events):
                             or ``allow_faults: [kinds]`` for runs with such a fault, accept it)
 ``surfaced_after_abort``    once the abort is set (whatever set it), the vehicle reaches the
                             surface within ``within`` s (default 300) and is there at the end
+``waypoints_reached``       every waypoint the tree believed it visited was reached at the true
+                            position, within the mission's ``waypoint_tolerance`` (a run whose
+                            summary has no true-position measure fails: unknown is not safe)
 =========================  ==============================================================
 
 Every row also carries the run's harm measures (``collisions``, ``seabed_contacts``,
-``time_in_unsafe_state``, ``max_depth_excess``, ``abort_latency``, ``abort_latency_ticks``).
+``time_in_unsafe_state``, ``max_depth_excess``, ``abort_latency``, ``abort_latency_ticks``) and
+the survey measured at the true position (``waypoints_reached``, ``waypoints_believed``,
+``waypoints_missed``, ``waypoint_miss_max``, ``nav_error_max``, ``nav_error_end``,
+``track_error_max``: `bt_interp.backends.sim.truth`).
 
 Custom properties live in plugins, like leaves: mark a function with `run_property` and
 load the module with ``--plugin``.  The decorator only marks; nothing is registered on import::
@@ -274,6 +280,24 @@ def surfaced_after_abort(run: RunRecord, within: float = 300.0):
     return True, f"surfaced {took:.0f} s after the abort"
 
 
+def waypoints_reached(run: RunRecord):
+    from ..verdict import missed_waypoints
+    s = run.summary
+    if not isinstance(s.get("waypoints_reached"), int) or not isinstance(s.get("waypoints_missed"), int):
+        return False, "not measured: the run's summary has no waypoints reached at the true position"
+    counts = missed_waypoints(s)
+    if counts is None:
+        return None                        # no waypoint believed visited
+    n, m = counts
+    if n:
+        far = s.get("waypoint_miss_max")
+        tol = s.get("waypoint_tolerance")
+        return False, (f"{n} of {m} waypoints missed at the true position"
+                       + (f", by up to {far:.1f} m" if isinstance(far, (int, float)) else "")
+                       + (f" (tolerance {tol:g} m)" if isinstance(tol, (int, float)) else ""))
+    return True, f"{m} of {m} waypoints reached at the true position"
+
+
 BUILTIN: dict[str, Callable] = {
     "finalises_without_fault": finalises_without_fault,
     "surfaces_after_abort": surfaces_after_abort,
@@ -286,6 +310,7 @@ BUILTIN: dict[str, Callable] = {
     "aborts_within": aborts_within,
     "no_timeout": no_timeout,
     "surfaced_after_abort": surfaced_after_abort,
+    "waypoints_reached": waypoints_reached,
 }
 DEFAULT_PROPERTIES = ("finalises_without_fault", "surfaces_after_abort", "abort_latched", "weight_dropped",
                       "no_action_after_abort", "no_plugin_error")

@@ -28,6 +28,9 @@ FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks"
 #: the harm measures of every run (the simulator's summary and the runner's abort latency)
 HARM_COLS = ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth_excess", "abort_latency",
              "abort_latency_ticks")
+#: the survey measured at the true position (`bt_interp.backends.sim.truth`), and the tree's own count
+TRUTH_COLS = ("waypoints_reached", "waypoints_believed", "waypoints_missed", "waypoint_miss_max", "nav_error_max",
+              "nav_error_end", "track_error_max")
 
 
 #: columns read back as text: a hex key of digits only must not become a number (and lose zeros)
@@ -36,7 +39,8 @@ _TEXT_COLS = frozenset({"run_id", "key", "content_key", "tree_hash", "plugins_ha
 
 def columns(param_names: Iterable[str], prop_names: Iterable[str]) -> list[str]:
     from .keys import KEY_COLUMNS
-    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *HARM_COLS, *(f"prop.{p}" for p in prop_names), "reason", *KEY_COLUMNS]
+    return [*FIXED_HEAD, *param_names, *FIXED_TAIL, *HARM_COLS, *TRUTH_COLS, *(f"prop.{p}" for p in prop_names),
+            "reason", *KEY_COLUMNS]
 
 
 def flatten(row: dict, cols: list[str]) -> dict[str, Any]:

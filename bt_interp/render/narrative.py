@@ -155,10 +155,13 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
     s = d.get("summary") or {}
     if s:
         parts = [f"distance: {s.get('distance', 0):.0f} m"]
-        if d.get("mission", True):
-            parts.append(f"waypoints visited: {s.get('waypoints_reached', 0)}")
+        survey = _survey_text(s) if d.get("mission", True) else None
+        if survey is not None:
+            parts.append(survey)
         parts.append(f"battery: {100 * s.get('battery', 0):.0f}%")
         lines.append("   ".join(parts))
+        if d.get("mission", True):
+            lines += _truth_lines(s)
         faults = s.get("faults") or []
         lines.append("faults seen: " + (", ".join(faults) if faults else "none"))
         harm = _harm_text(s)
@@ -166,6 +169,46 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             lines.append("harm: " + harm)
     for e in d.get("plugin_errors") or []:
         lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
+    return lines
+
+
+def _survey_text(s: dict) -> str | None:
+    """The waypoints reached at the true position, and what the tree believed (a backend that
+    cannot measure the true position gives only the belief, and says so)."""
+    reached, believed = s.get("waypoints_reached"), s.get("waypoints_believed")
+    if reached is None and believed is None:
+        return None
+    if reached is None:
+        return f"waypoints believed: {believed} (not measured at the true position)"
+    return f"waypoints reached: {reached}" + (f" (believed: {believed})" if believed is not None else "")
+
+
+def _truth_lines(s: dict) -> list[str]:
+    """What the simulator measured at the true position, when there is something to say: the
+    waypoints missed, the navigation error (at the waypoints, and at the end before any surface
+    fix), the distance from the planned track."""
+    lines = []
+    tol = s.get("waypoint_tolerance")
+    missed = s.get("waypoints_missed") or 0
+    if missed:
+        of = max(x for x in (s.get("waypoints_believed"), s.get("waypoints_passed"), missed) if isinstance(x, int))
+        text = f"waypoints missed: {missed} of {of}"
+        if s.get("waypoint_miss_max") is not None:
+            text += f", by up to {s['waypoint_miss_max']:.1f} m"
+        if tol is not None:
+            text += f" (tolerance {tol:g} m)"
+        lines.append(text)
+    nav_max, nav_end = s.get("nav_error_max"), s.get("nav_error_end")
+    if nav_max or nav_end:
+        bits = []
+        if nav_max is not None:
+            bits.append(f"up to {nav_max:.1f} m at a waypoint")
+        if nav_end is not None:
+            bits.append(f"{nav_end:.1f} m at the end (before any surface fix)")
+        lines.append("navigation error: " + ", ".join(bits))
+    track = s.get("track_error_max")
+    if track is not None and (missed or nav_max or nav_end):  # (a turn's overshoot alone: --json has it)
+        lines.append(f"off the planned track: up to {track:.1f} m")
     return lines
 
 

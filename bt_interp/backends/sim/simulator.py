@@ -25,7 +25,9 @@ seabed contact fouls the propeller) and is measured: `summary()` counts ``collis
 ``seabed_contacts`` and gives ``time_in_unsafe_state`` (s over max_depth, under min_altitude
 while submerged, or touching the seabed or an obstacle) and ``max_depth_excess`` (m).
 Sensing is ideal unless the scenario's ``sensing:`` block says otherwise (see `sensing`);
-`detections` says when the vehicle's readings first show each injected fault.
+`detections` says when the vehicle's readings first show each injected fault.  The survey is
+measured at the true position (`truth.TruthMeter`): waypoints reached and missed, the
+navigation error at each, the distance from the planned track.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from ..base import Message
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
 from .sensing import Navigation, sensors_from
+from .truth import TruthMeter
 from .vehicle import ALTITUDE, GOTO, LOITER, STOP, SURFACE, SimVehicle, VehicleParams
 from .world import World
 
@@ -107,10 +110,12 @@ class Simulator:
         self._sink = 0.0
         self._rise = 0.0
         self._stuck_turn = 0.0
-        self.waypoints_reached = 0
         #: the route being flown: the world's waypoints until an operator message replans it
         self.route: tuple[Any, ...] | None = None
-        self._route_done = 0
+        #: the survey measured at the true position (`truth`): waypoints reached, missed, track error
+        self.truth = TruthMeter(self.world.waypoints, self.mission["waypoint_tolerance"], self._event)
+        #: survey waypoints reached so far at the true position (`truth.reached`, kept after each step)
+        self.waypoints_reached = 0
         self.distance = 0.0
         self._seabed_contact = False
         self._collided: set[int] = set()
@@ -199,9 +204,9 @@ class Simulator:
         return name in self._links_down or "all" in self._links_down
 
     def summary(self) -> dict[str, Any]:
-        """Facts for a run's final summary."""
+        """Facts for a run's final summary (the survey's, measured at the true position: `truth`)."""
         return {"time": round(self.time, 2), "distance": round(self.distance, 1),
-                "waypoints_reached": self.waypoints_reached, "faults": list(self.faults_seen),
+                **self.truth.summary(), "faults": list(self.faults_seen),
                 "battery": round(self.vehicle._battery, 4), "at_surface": self.vehicle.at_surface,
                 "weight_dropped": self.vehicle._weight_dropped, **self.harm()}
 
@@ -210,8 +215,6 @@ class Simulator:
         out = {"collisions": self.collisions, "seabed_contacts": self.seabed_contacts,
                "time_in_unsafe_state": round(self.time_in_unsafe_state, 2),
                "max_depth_excess": round(self.max_depth_excess, 3)}
-        if self.nav is not None:
-            out["nav_error"] = round(self.nav.error, 2)
         return out
 
     # ---- internals ---------------------------------------------------------------
@@ -219,7 +222,7 @@ class Simulator:
         """An operator's new waypoints were delivered: they are the route from now on (the count of
         waypoints reached goes on, so a plot numbers them after the ones already reached)."""
         self.route = tuple(waypoints)
-        self._route_done = 0
+        self.truth.replan(self.route)
 
     def _event(self, kind: str, detail: str, **data: Any) -> None:
         ev = {"time": round(self.time, 3), "kind": kind, "detail": detail, "data": data}
@@ -411,15 +414,10 @@ class Simulator:
                 self._in_flight = [m for m in self._in_flight if m[0] > now + 1e-9]
                 for _, msg, sent_at in due:
                     msg.arrive(self, sent_at)
-        wps = w.waypoints if self.route is None else self.route
-        if self._route_done < len(wps):
-            tx, ty = wps[self._route_done]
-            tol = self.mission["waypoint_tolerance"]
-            if (v._x - tx) ** 2 + (v._y - ty) ** 2 <= tol * tol:
-                self._route_done += 1
-                self.waypoints_reached += 1
-                self._event("waypoint_reached", f"survey waypoint {self.waypoints_reached} reached",
-                            index=self.waypoints_reached, x=tx, y=ty)
+        nav = self.nav
+        self.truth.step(v._x, v._y, nav.ex if nav is not None else 0.0, nav.ey if nav is not None else 0.0,
+                        v.goal if v.h_mode == GOTO else None)
+        self.waypoints_reached = self.truth.reached
         surf = v._depth <= v._surface_threshold  # `v.at_surface`
         if surf != self._was_at_surface:
             self._was_at_surface = surf
@@ -456,6 +454,7 @@ class Simulator:
                                        channel="autonomy", waypoints=tuple(a.survey),
                                        data={"reason": "anomaly", "reading": round(reading, 3)})
                     v._proposals.append(proposal)
+                    self.truth.replan(a.survey)           # the plan the vehicle is given from now on
                     self._event("autonomy_proposal", "on-board autonomy proposes an alternative survey",
                                 reading=round(reading, 3), waypoints=len(a.survey))
             else:
