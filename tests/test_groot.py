@@ -441,7 +441,7 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
         out.close()
         err.close()
     stdout, stderr = (tmp_path / "out.txt").read_text(), (tmp_path / "err.txt").read_text()
-    assert proc.returncode in (0, 1), stdout + stderr
+    assert proc.returncode == 4, stdout + stderr      # the leak: aborted and surfaced (a safe abort)
     assert f"Groot2: serving 'AUVMission' on tcp://127.0.0.1:{port}" in stderr
     assert "monitors at most 20 nodes" in stderr
     assert "DropWeight done" in stdout and "aborted and surfaced" in stdout
