@@ -302,17 +302,31 @@ def test_a_campaign_row_carries_the_measures_and_the_property_fails_the_drift(tm
     plan = {"name": "drift", "base": "nav_drift", "seed": 3,
             "limits": {"sim_time": 5400, "wall_time": 120},
             "grid": {"sensing.navigation.drift": [0.0, 0.005]},
-            "properties": ["waypoints_reached", "finalises_without_fault"]}
+            "properties": ["waypoints_reached", "finalises_without_fault", "flies_the_rows"]}
     p = tmp_path / "plan.yaml"
     p.write_text(yaml.safe_dump(plan))
+    # a property of the user's own sees the true position too (the record's samples), not the
+    # estimate the vehicle steers by (its believed track bows up to 8 m off a row after each turn:
+    # it steers for the point, not the line; the true one drifts farther)
+    (tmp_path / "props.py").write_text(
+        "from bt_interp.campaign import run_property\n\n"
+        "@run_property('flies_the_rows')\n"
+        "def flies_the_rows(run):\n"
+        "    rows = (-100, -60, -20, 20, 60, 100)\n"
+        "    off = max(min(abs(s['y'] - r) for r in rows) for s in run.samples\n"
+        "              if 150 < s['x'] < 550 and s['depth'] > 5)\n"
+        "    return off < 12.0, f'{off:.0f} m off the rows'\n")
     out = tmp_path / "out"
-    r = CliRunner().invoke(main, ["campaign", AUV, "--plan", str(p), "-o", str(out), "-j", "2", *PLUGIN])
+    r = CliRunner().invoke(main, ["campaign", AUV, "--plan", str(p), "-o", str(out), "-j", "2", *PLUGIN,
+                                  "--plugin", str(tmp_path / "props.py")])
     assert r.exit_code == 1, r.output
     assert "| waypoints_reached | 1 | 1 | 0 |" in (out / "report.md").read_text()
     with open(out / "runs.csv", newline="") as fh:
         rows = {float(row["sensing.navigation.drift"]): row for row in csv.DictReader(fh)}
     ideal, drift = rows[0.0], rows[0.005]
     assert ideal["prop.waypoints_reached"] == "pass" and ideal["outcome"] == "mission finalised"
+    assert ideal["prop.flies_the_rows"] == "pass" and drift["prop.flies_the_rows"] == "fail"
+    assert "flies_the_rows: 18 m off the rows" in drift["reason"]
     assert (ideal["waypoints_reached"], ideal["waypoints_believed"], ideal["waypoints_missed"]) == ("12", "12", "0")
     assert drift["prop.waypoints_reached"] == "fail" and drift["prop.finalises_without_fault"] == "fail"
     assert drift["outcome"] == "mission finalised, 11 of 12 waypoints missed"

@@ -189,7 +189,8 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
             if alt is not None and alt < min_altitude:
                 state["under"] = now
         if now >= state["next_sample"]:
-            samples.append({"t": round(now, 2), "x": round(v.x, 2), "y": round(v.y, 2),
+            x, y = _where(v)
+            samples.append({"t": round(now, 2), "x": round(x, 2), "y": round(y, 2),
                             "depth": round(v.depth, 2), "at_surface": bool(v.at_surface)})
             state["next_sample"] = now + every
         if time.perf_counter() > deadline:
@@ -204,9 +205,10 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
     v = tree.vehicle if tree is not None else None
     final = {}
     if v is not None:
-        final = {"x": v.x, "y": v.y, "depth": v.depth, "at_surface": bool(v.at_surface),
+        x, y = _where(v)
+        final = {"x": x, "y": y, "depth": v.depth, "at_surface": bool(v.at_surface),
                  "weight_dropped": bool(v.weight_dropped), "aborted": result.aborted}
-        samples.append({"t": round(tree.clock.now(), 2), "x": round(v.x, 2), "y": round(v.y, 2),
+        samples.append({"t": round(tree.clock.now(), 2), "x": round(x, 2), "y": round(y, 2),
                         "depth": round(v.depth, 2), "at_surface": bool(v.at_surface)})
     rec = RunRecord(params=run["params"], seed=run["seed"], scenario=run["scenario"], outcome=result.outcome,
                     sim_time=result.sim_time, ticks=result.ticks, events=result.events, status_changes=changes,
@@ -226,6 +228,13 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
             "fault_time": f[0] if f else None, "abort_time": rec.abort_time,
             "verdicts": verdicts, "track": samples if task.get("keep_track", True) else [],
             **{k: result.summary.get(k) for k in HARM_COLS + TRUTH_COLS}}
+
+
+def _where(v: Any) -> tuple[float, float]:
+    """The vehicle's true position for the run's record (the simulator's `true_position`), not the
+    estimate it steers by; a backend without ground truth gives its own position."""
+    true = getattr(v, "true_position", None)
+    return (float(true[0]), float(true[1])) if true is not None else (float(v.x), float(v.y))
 
 
 def task_for(r: RunSpec, tree: str, plugins: tuple[str, ...], default_plugins: bool, tree_id: str | None,

@@ -133,6 +133,12 @@ class SimVehicle:
         return self._y if nav is None else self._y + nav.ey
 
     @property
+    def true_position(self) -> tuple[float, float]:
+        """Where the vehicle really is (x, y), navigation error aside: the simulator's ground truth,
+        for measures and campaign records (a plugin steers by `x`, `y`, as on a real vehicle)."""
+        return self._x, self._y
+
+    @property
     def depth(self) -> float:
         return self._depth
 
