@@ -108,6 +108,11 @@ _SHAPES: dict[str, dict[str, tuple[bool, tuple[type, ...]]]] = {
                 "sim_time": (False, _OPT_NUM), "summary": (False, (dict, type(None))),
                 "plugin_errors": (False, (list, type(None)))},
 }
+#: the run summary's figures that a replay formats as numbers (each may be null: not measured)
+_SUMMARY_NUMBERS = ("battery", "waypoints_believed", "waypoints_passed", "waypoints_missed", "waypoint_miss_max",
+                    "nav_error_max", "nav_error_end", "track_error_max", "waypoint_tolerance", "collisions",
+                    "seabed_contacts", "time_in_unsafe_state", "max_depth_excess", "abort_latency",
+                    "abort_latency_ticks")
 _STATUSES = frozenset(s.value for s in Status)
 _JSON_NAMES = {dict: "an object", list: "a list", str: "a string", int: "an integer", float: "a number",
                bool: "true or false", type(None): "null"}
@@ -176,6 +181,11 @@ def check_record(rec: Any, path: str, line: int) -> dict[str, Any]:
         for field in ("distance", "waypoints_reached"):
             if field in summ and (isinstance(summ[field], bool) or not isinstance(summ[field], _NUM)):
                 raise _bad(path, line, f"'summary' record: \"summary.{field}\" must be a number")
+        # what the summary prints as numbers (`render.narrative.summary_lines`): a number, or null
+        for field in _SUMMARY_NUMBERS:
+            v = summ.get(field)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, _NUM)):
+                raise _bad(path, line, f"'summary' record: \"summary.{field}\" must be a number or null")
         faults = summ.get("faults")
         if faults is not None and not (isinstance(faults, list) and all(isinstance(f, str) for f in faults)):
             raise _bad(path, line, "'summary' record: \"summary.faults\" must be a list of strings")

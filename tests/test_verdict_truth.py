@@ -336,3 +336,17 @@ def test_a_campaign_row_carries_the_measures_and_the_property_fails_the_drift(tm
     for col in ("waypoint_miss_max", "nav_error_max", "nav_error_end", "track_error_max"):
         assert float(drift[col]) > 10.0, col
     assert float(ideal["nav_error_end"]) == 0.0 and math.isfinite(float(ideal["track_error_max"]))
+
+
+@pytest.mark.parametrize("field,value", [("waypoint_miss_max", "far"), ("waypoints_missed", True),
+                                         ("nav_error_end", [1]), ("battery", "full")])
+def test_a_trace_whose_summary_figures_are_not_numbers_is_refused_where_it_says_so(tmp_path, field, value):
+    trace = tmp_path / "t.jsonl"
+    summary = {"distance": 10.0, "waypoints_reached": 1, "waypoints_missed": 1, "waypoint_miss_max": 3.0,
+               "battery": 0.5, field: value}
+    trace.write_text(json.dumps({"type": "run", "file": "x.xml", "tree": "T", "sim": True}) + "\n"
+                     + json.dumps({"type": "summary", "status": "SUCCESS", "outcome": "mission finalised",
+                                   "ticks": 1, "sim_time": 1.0, "mission": True, "summary": summary}) + "\n")
+    r = CliRunner().invoke(main, ["replay", str(trace)])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    assert f"{trace}:2:1: error: 'summary' record: \"summary.{field}\" must be a number or null" in r.output
