@@ -142,6 +142,12 @@ class SimVehicle:
     capabilities = CAPABILITIES
 
     @property
+    def true_position(self) -> tuple[float, float]:
+        """Where the vehicle really is (x, y), navigation error aside: the simulator's ground truth,
+        for measures and campaign records (a plugin steers by `x`, `y`, as on a real vehicle)."""
+        return self._x, self._y
+
+    @property
     def depth(self) -> float | None:
         return None if "depth" in self._blind else self._depth
 
