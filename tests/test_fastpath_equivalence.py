@@ -374,3 +374,166 @@ def test_a_generator_action_ticked_in_place_starts_resumes_ends_and_fails_as_its
     (path, count, first), = fast[-2]  # it raises, returns None and 7 in each round of the plan
     assert path.endswith("/G") and "boom" in first and count >= 2, fast[-2]
     assert fast[:-1] == slow[:-1]
+
+
+# -- plugin results of every odd kind ---------------------------------------------------------------
+class _RaisingHash:
+    def __hash__(self):
+        raise ValueError("no hash for you")
+
+
+class _RaisingEq:
+    """Hashes as SUCCESS does, so a dict lookup must compare it, and its comparison raises."""
+
+    def __hash__(self):
+        return hash(bt_interp.Status.SUCCESS)
+
+    def __eq__(self, other):
+        raise RuntimeError("no comparison either")
+
+
+class _RaisingBool:
+    def __bool__(self):
+        raise RuntimeError("neither true nor false")
+
+    def __len__(self):
+        raise RuntimeError("no length")
+
+
+class _RaisingRepr:
+    def __repr__(self):
+        raise RuntimeError("unprintable")
+
+
+class _RaisingEverything(_RaisingHash, _RaisingBool, _RaisingRepr):
+    def __eq__(self, other):
+        raise RuntimeError("no comparison")
+
+    __hash__ = _RaisingHash.__hash__
+
+
+def _odd_results() -> list[Any]:
+    return [_RaisingHash(), _RaisingEq(), _RaisingBool(), _RaisingRepr(), _RaisingEverything(),
+            10 ** 5000, -(10 ** 4301), 1, 0, 1.0, "SUCCESS", None, [], {}, bt_interp.Status.RUNNING,
+            bt_interp.Status.IDLE, bt_interp.Status.SKIPPED, float("nan"), b"\xff"]
+
+
+_ODD_CONTROLS = _CONTROLS + ["AsyncSequence", "AsyncFallback"]
+
+
+def _odd_registry(log: list) -> Any:
+    """O0..O3: conditions, B0..B1: plain function actions, returning True/False/SUCCESS and odd
+    objects in turn (a different odd kind each time); G0: a generator action that returns odd objects;
+    H0: one that runs, and raises when it is closed (halted)."""
+    odd = _odd_results()
+    calls = iter(range(10 ** 6))
+
+    def make(name: str, offset: int):
+        def fn():
+            i = next(calls)
+            log.append((name, "call"))
+            k = (i + offset) % 4
+            if k == 0:
+                return True
+            if k == 1:
+                return bt_interp.Status.FAILURE
+            if k == 2:
+                return False
+            return odd[(i // 4 + offset) % len(odd)]
+        return fn
+
+    def g0():
+        i = next(calls)
+        log.append(("G0", "start"))
+        yield
+        return odd[i % len(odd)] if i % 3 else bt_interp.Status.SUCCESS
+
+    def h0():
+        log.append(("H0", "start"))
+        try:
+            while True:
+                yield
+        finally:
+            log.append(("H0", "close"))
+            raise RuntimeError("cleanup failed")  # noqa: B012 - the case under test
+
+    reg = bt_interp.Registry()
+    for j in range(4):
+        reg.register_condition(f"O{j}", make(f"O{j}", j))
+    for j in range(2):
+        reg.register_action(f"B{j}", make(f"B{j}", j + 1))
+    reg.register_action("G0", g0)
+    reg.register_action("H0", h0)
+    return reg
+
+
+def _odd_trees() -> list[tuple[str, str]]:
+    leaves = ["<O0/>", "<O1/>", "<B0/>", "<O2/>", "<G0/>", "<B1/>", "<O3/>", "<H0/>"]
+    trees = []
+    for i, parent in enumerate(_ODD_CONTROLS):
+        kids = leaves[i % 3:] + leaves[:i % 3]
+        flat = f"<{parent}>{''.join(kids)}</{parent}>"
+        trees.append((f"{parent}", flat))
+        only = "".join(k for k in kids if k[1] in "OB")  # instant children only
+        trees.append((f"{parent} instant", f"<{parent}>{only}</{parent}>"))
+        wide = "".join(kids * 3)  # more children than are unrolled: the loop form
+        trees.append((f"{parent} wide", f"<{parent}>{wide}</{parent}>"))
+        trees.append((f"{parent} guarded", f"<{parent}>" + "".join(k.replace("/>", ' _skipIf="false"/>')
+                                                                    for k in kids) + f"</{parent}>"))
+        trees.append((f"{parent} nested", f"<ReactiveFallback><{parent}>{only}</{parent}>"
+                                          f"<Inverter><Sequence>{''.join(kids[:3])}</Sequence></Inverter>"
+                                          f"<SubTree ID=\"S\"/></ReactiveFallback>"))
+        trees.append((f"{parent} chain", f"<{parent}><ForceFailure><Fallback><SubTree ID=\"S\"/></Fallback>"
+                                         f"</ForceFailure></{parent}>"))
+    return trees
+
+
+def _odd_run(body: str, fast: bool) -> list[Any]:
+    xml = (f'<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main">{body}</BehaviorTree>'
+           f'<BehaviorTree ID="S"><ReactiveSequence><O1/><B0/><O2/></ReactiveSequence></BehaviorTree></root>')
+    log: list = []
+    reg = _odd_registry(log)
+    if fast:
+        tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+    else:
+        with fastpath.disabled():
+            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+    events: list[tuple] = []
+    tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+    rows: list[Any] = []
+
+    def row(label: str) -> None:
+        rows.append((label, list(log), list(events), [(n.path, n.status.name) for n in tree.nodes],
+                     sorted((p, r.count, str(r.error)) for p, r in tree.plugin_errors.items())))
+        log.clear()
+        events.clear()
+
+    for i in range(TICKS + 6):
+        try:
+            label = tree.tick().name
+        except Exception as exc:  # noqa: BLE001 - recorded: neither path may raise (asserted below)
+            row(f"tick {i}: {type(exc).__name__}")
+            return rows
+        row(label)
+    tree.halt()
+    row("halt")
+    rows.append(("fast nodes", sum(1 for n in tree.nodes if n._fast) > 0 if fast else None))
+    return rows
+
+
+@pytest.mark.xfail(strict=True, reason="issue 26: the fast path's copy of FunctionCondition._tick drifted "
+                   "(except Exception vs except (KeyError, TypeError)); fixed in the next commit")
+@pytest.mark.parametrize("name,body", _odd_trees(), ids=[name for name, _ in _odd_trees()])
+def test_plugin_results_of_every_odd_kind_are_the_same_plugin_error_on_every_tick(name, body):
+    # an object whose __hash__, __eq__, __bool__ or __repr__ raises, an int too long to print, a
+    # generator whose cleanup raises: each is the plugin's error at its node (FAILURE, reported once,
+    # the run goes on), on tick 1 as on every later tick and with the fast path on or off
+    fast, slow = _odd_run(body, True), _odd_run(body, False)
+    for rows in (fast, slow):
+        raised = [r[0] for r in rows if r[0].startswith("tick")]
+        assert not raised, (name, raised, rows[-2][-1] if len(rows) > 1 else rows)
+    assert fast[-1] == ("fast nodes", True)
+    assert fast[:-1] == slow[:-1], name
+    errors = fast[-2][-1]
+    assert errors and all(isinstance(msg, str) and msg for _, _, msg in errors), errors
+    assert all(len(msg) < 2000 for _, _, msg in errors), [len(m) for _, _, m in errors]
