@@ -48,7 +48,7 @@ from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, INSTANT, composite_source
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
-from .nodes.leaves import _RESULT, FunctionAction, FunctionCondition, GeneratorAction
+from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
 from .nodes.base import Node
 from .nodes.decorators import ForceFailure, ForceSuccess, Inverter, SubTree
 from .status import SKIPPED, Status
@@ -62,7 +62,7 @@ ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 _CACHE: dict[tuple[Any, ...], Any] = {}
 from .errors import ScriptError  # noqa: E402
 
-_ENV = {**ENV, "RES": _RESULT, "ScriptError": ScriptError}
+_ENV = {**ENV, "ScriptError": ScriptError}
 
 
 def _kind(child: Node) -> str:
@@ -355,15 +355,12 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 f"{ind}except BaseException as e:",
                 f"{ind}    cs = {c}._fail(e)",
                 f"{ind}else:",
-                f"{ind}    if r is True:",
+                f"{ind}    if r is True or r is SUCCESS:",
                 f"{ind}        cs = SUCCESS",
-                f"{ind}    elif r is False:",
+                f"{ind}    elif r is False or r is FAILURE:",
                 f"{ind}        cs = FAILURE",
                 f"{ind}    else:",
-                f"{ind}        try:",
-                f"{ind}            cs = RES[r]",
-                f"{ind}        except Exception:",
-                f"{ind}            cs = {c}._bad_result(r)",
+                f"{ind}        cs = {c}._bad_result(r)",
                 *keep,
                 f"{ind}if cs is not {c}._last:",
                 f"{ind}    {c}._note(cs)"]

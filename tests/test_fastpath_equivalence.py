@@ -418,6 +418,8 @@ def _odd_results() -> list[Any]:
             bt_interp.Status.IDLE, bt_interp.Status.SKIPPED, float("nan"), b"\xff"]
 
 
+#: made once: both runs of a tree see the same objects (their reprs name their addresses)
+_ODD = _odd_results()
 _ODD_CONTROLS = _CONTROLS + ["AsyncSequence", "AsyncFallback"]
 
 
@@ -425,7 +427,7 @@ def _odd_registry(log: list) -> Any:
     """O0..O3: conditions, B0..B1: plain function actions, returning True/False/SUCCESS and odd
     objects in turn (a different odd kind each time); G0: a generator action that returns odd objects;
     H0: one that runs, and raises when it is closed (halted)."""
-    odd = _odd_results()
+    odd = _ODD
     calls = iter(range(10 ** 6))
 
     def make(name: str, offset: int):
@@ -521,8 +523,6 @@ def _odd_run(body: str, fast: bool) -> list[Any]:
     return rows
 
 
-@pytest.mark.xfail(strict=True, reason="issue 26: the fast path's copy of FunctionCondition._tick drifted "
-                   "(except Exception vs except (KeyError, TypeError)); fixed in the next commit")
 @pytest.mark.parametrize("name,body", _odd_trees(), ids=[name for name, _ in _odd_trees()])
 def test_plugin_results_of_every_odd_kind_are_the_same_plugin_error_on_every_tick(name, body):
     # an object whose __hash__, __eq__, __bool__ or __repr__ raises, an int too long to print, a
@@ -537,3 +537,29 @@ def test_plugin_results_of_every_odd_kind_are_the_same_plugin_error_on_every_tic
     errors = fast[-2][-1]
     assert errors and all(isinstance(msg, str) and msg for _, _, msg in errors), errors
     assert all(len(msg) < 2000 for _, _, msg in errors), [len(m) for _, _, m in errors]
+
+
+@pytest.mark.parametrize("result,shown", [
+    (10 ** 5000, "<a int that cannot be shown: its repr raised ValueError>"),
+    (_RaisingRepr(), "<a _RaisingRepr that cannot be shown: its repr raised RuntimeError>"),
+    ("x" * 300, repr("x" * 300)[:200] + "... (302 characters)"),
+    (_RaisingHash(), None),
+], ids=["huge-int", "raising-repr", "long-text", "raising-hash"])
+def test_an_odd_result_is_named_in_its_message_without_raising(result, shown):
+    reg = bt_interp.Registry()
+    reg.register_condition("Odd", lambda: result)
+    xml = '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><Odd/><AlwaysSuccess/></Sequence></BehaviorTree></root>'
+    for fast in (True, False):
+        if fast:
+            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        else:
+            with fastpath.disabled():
+                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        assert [tree.tick() for _ in range(3)] == [bt_interp.Status.FAILURE] * 3
+        (rec,) = tree.plugin_errors.values()
+        assert rec.count == 3
+        msg = rec.error.message
+        assert msg.startswith("node 'M/Odd' returned ") and msg.endswith(
+            "; a condition must return a bool or Status.SUCCESS/FAILURE"), msg
+        if shown is not None:
+            assert msg == f"node 'M/Odd' returned {shown}; a condition must return a bool or Status.SUCCESS/FAILURE"

@@ -11,7 +11,14 @@ passes the plugin its ports and context, so the tick path does no argument work.
 Whatever the plugin raises (any `BaseException`: `SystemExit`, its own `KeyboardInterrupt`,
 an exception whose `__str__` raises) goes to the tree's error policy (`Node._fail`), which
 lets only bt_interp's own stops through (`bt_interp.interrupts`).  A result is a bool or a
-Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.
+Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.  A result is told by
+identity alone (`r is True`, `r is SUCCESS`): the plugin's object is never hashed, compared or asked
+its truth, so an object whose `__hash__`, `__eq__` or `__bool__` raises is a bad result like any other,
+and its message shows it through `shown()`, which cannot raise.
+
+The fast path (`bt_interp.fastpath`) inlines a function leaf's tick in its parent's generated code:
+the call, the containment of what it raises and the two identity tests; everything else (a bad
+result, a plugin error) goes through these classes' own `_bad_result` / `_result` / `_fail`.
 """
 
 from __future__ import annotations
@@ -19,17 +26,30 @@ from __future__ import annotations
 from typing import Any, Callable, Generator
 
 from ..errors import BadResult  # its home is bt_interp.errors; imported here as before
+from ..interrupts import is_stop
 from ..status import Status
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode, Node
 
-# Status hashes by identity, so only the members themselves match (1 == True does not sneak in);
-# bools are tested with `is` before the lookup
-_RESULT = {SUCCESS: SUCCESS, FAILURE: FAILURE}
-_RESULT_WITH_SKIP = {**_RESULT, SKIPPED: SKIPPED}
+#: the longest text of a plugin's result shown in a message
+SHOWN_MAX = 200
+
+
+def shown(value: Any) -> str:
+    """`repr(value)` for a message about a plugin's result: at most `SHOWN_MAX` characters, and
+    never an exception (a `__repr__` that raises or returns no string, an int too long to print)."""
+    try:
+        text = repr(value)
+    except BaseException as exc:  # noqa: BLE001 - the plugin's object, not our error
+        if is_stop(exc):
+            raise
+        return f"<a {type(value).__name__} that cannot be shown: its repr raised {type(exc).__name__}>"
+    if type(text) is not str:
+        return f"<a {type(value).__name__} that cannot be shown>"
+    return text if len(text) <= SHOWN_MAX else text[:SHOWN_MAX] + f"... ({len(text)} characters)"
 
 
 def _bad(node: Any, value: Any, what: str) -> BadResult:
-    return BadResult(f"node '{node.path}' returned {value!r}; {what}", node.loc,
+    return BadResult(f"node '{node.path}' returned {shown(value)}; {what}", node.loc,
                      hint="return True/False or Status.SUCCESS/Status.FAILURE"
                      + (", or make it a generator that yields while running" if "RUNNING" in what else ""))
 
@@ -45,20 +65,15 @@ class FunctionCondition(LeafNode):
         try:
             r = self.call()
         except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
-            s = self._fail(exc)
-        else:
-            if r is True:
-                s = SUCCESS
-            elif r is False:
-                s = FAILURE
-            else:
-                try:
-                    s = _RESULT[r]
-                except (KeyError, TypeError):
-                    s = self._bad_result(r)
-        return s
+            return self._fail(exc)
+        if r is True or r is SUCCESS:
+            return SUCCESS
+        if r is False or r is FAILURE:
+            return FAILURE
+        return self._bad_result(r)
 
     def _bad_result(self, r: Any) -> Status:
+        """Anything but True, False, SUCCESS or FAILURE: a plugin error at this node."""
         return self._fail(_bad(self, r, self.WHAT))
 
 
@@ -101,16 +116,17 @@ class GeneratorAction(LeafNode):
         return s
 
     def _result(self, value: Any) -> Status:
-        if value is True:
+        """The generator's `return` value as a status (told by identity, see the module docstring)."""
+        if value is True or value is SUCCESS:
             return SUCCESS
-        if value is False:
+        if value is False or value is FAILURE:
             return FAILURE
-        try:
-            return _RESULT_WITH_SKIP[value]
-        except (KeyError, TypeError):
-            if value is None:
-                return self._fail(_bad(self, value, "a generator action must `return` its result"))
-            return self._fail(_bad(self, value, "an action must return a bool or Status"))
+        if value is SKIPPED:
+            skipped: Status = SKIPPED
+            return skipped
+        if value is None:
+            return self._fail(_bad(self, value, "a generator action must `return` its result"))
+        return self._fail(_bad(self, value, "an action must return a bool or Status"))
 
     def _halt(self) -> None:
         g = self.gen
@@ -133,4 +149,4 @@ def contain(node: Node) -> Node:
 
 LEAF_CLASSES = {"condition": FunctionCondition, "action": FunctionAction, "generator": GeneratorAction}
 
-__all__ = ["contain", "FunctionCondition", "FunctionAction", "GeneratorAction", "BadResult", "LEAF_CLASSES", "Status"]
+__all__ = ["shown", "contain", "FunctionCondition", "FunctionAction", "GeneratorAction", "BadResult", "LEAF_CLASSES", "Status"]
