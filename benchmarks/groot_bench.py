@@ -8,9 +8,10 @@ process, as Groot2 does while monitoring (both sides get the same client). Print
 node-ticks/s, the publisher's cost as a ratio to no publisher, and bt_interp with its publisher
 against BT.CPP with its publisher.
 
-While a publisher (or logger) is attached bt_interp's generated fast path is bypassed (every
-stored-status change goes through the watching listener, `bt_interp/watch.py`): that is most of
-the overhead measured here.
+While a publisher (or logger) is attached, bt_interp's generated fast path is generated for the
+tree's status sink (`bt_interp/watch.py`): every stored-status change, resets to IDLE included, is a
+call of the publisher's listener, as BT.CPP's status-change signal calls its publisher; those calls
+are the overhead measured here.
 """
 
 from __future__ import annotations

@@ -534,13 +534,20 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
+@click.option("--compiled", is_flag=True, help="Build the tree and print the Python code generated to tick it "
+              "(as tracebacks name it).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH",
+              help="--compiled: load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="--compiled: do not load installed plugins.")
 @_include_root_option
-def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[str, ...] = ()) -> None:
-    """Print a tree as a unicode outline (node IDs, names, ports).
+def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = False, plugins: tuple[str, ...] = (),
+             no_default_plugins: bool = False, include_roots: tuple[str, ...] = ()) -> None:
+    """Print a tree as a unicode outline (node IDs, names, ports), or the code that ticks it.
 
     \b
-    Example:
+    Examples:
       btrun show trees/auv_mission.xml --expand
+      btrun show trees/auv_mission.xml --compiled
     """
     from . import formats
     from .errors import did_you_mean
@@ -550,6 +557,14 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
+    if compiled:  # built as `btrun run` builds it (no vehicle, nothing ticked), then specialised
+        from .api import load
+        from .fastpath import compiled_listing
+        from .runner import make_registry
+        tree = load(file, make_registry(plugins, not no_default_plugins), tree_id=tree_id, include_roots=include_roots)
+        tree.specialise()
+        click.echo(safe_lines(compiled_listing(tree.nodes)), nl=False)
+        return
     if expand:
         from .expansion import check_expansion
         check_expansion(doc, tree_id or doc.main_tree_id())

@@ -45,7 +45,7 @@ from collections import Counter
 from typing import Any, Callable, cast
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
-from .nodes.composite import ENV, INSTANT, composite_source
+from .nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, observed_stores
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
@@ -59,7 +59,24 @@ MAX_CHILDREN = 8
 MAX_INSTANT_CHILDREN = 16
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
-_CACHE: dict[tuple[Any, ...], Any] = {}
+#: the generated factories by shape: for unwatched trees, and for watched ones (`_OBSERVED`)
+_CACHES: tuple[dict[tuple[Any, ...], Any], dict[tuple[Any, ...], Any]] = ({}, {})
+_CACHE = _CACHES[0]
+#: True while generating for a watched tree (`specialise(nodes, sink)`): every status store is kept
+#: and told to the tree's status sink (`nodes.composite.observed_stores`), the factories take `sink`
+_OBSERVED = [False]
+
+
+def _cache() -> dict[tuple[Any, ...], Any]:
+    return _CACHES[_OBSERVED[0]]
+
+
+def _finish(code_lines: list[str]) -> tuple[list[str], list[str]]:
+    """(the `make` parameters to add, the lines) for the current mode: a watched tree's code tells
+    its stores to `sink`."""
+    if _OBSERVED[0]:
+        return ["sink"], observed_stores(code_lines)
+    return [], code_lines
 from .errors import ScriptError  # noqa: E402
 
 _ENV = {**ENV, "ScriptError": ScriptError}
@@ -98,6 +115,32 @@ def _own(node: Node, name: str) -> bool:
 
 #: the simple decorators done in place ("M"): a completed child's status goes through `MAP`
 _MAPPED = (Inverter, ForceSuccess, ForceFailure)
+
+
+#: what the kind letters stand for, in the names of the generated sources
+_KIND_NAMES = {"L": "function", "N": "call", "Y": "generator", "P": "guarded function", "G": "guarded function",
+               "S": "AlwaysSuccess", "F": "AlwaysFailure", "T": "SubTree", "M": "decorator"}
+
+
+def _shape_name(kinds: tuple[str, ...]) -> str:
+    """The children's kinds in words: "function, call, Sequence(function, function)"."""
+    out: list[str] = []
+    for k in kinds:
+        if k[0] == "C":
+            cls, inner = _NESTED[k]
+            out.append(f"{cls.__name__}({_shape_name(inner)})")
+        elif len(k) > 1:
+            out.append(f"{_KIND_NAMES[k[0]]}({_shape_name((k[1:],))})")
+        else:
+            out.append(_KIND_NAMES.get(k, k))
+    runs: list[list[Any]] = []
+    for name in out:  # "3 x function" for a run of the same kind
+        if runs and runs[-1][0] == name:
+            runs[-1][1] += 1
+        else:
+            runs.append([name, 1])
+    text = ", ".join(name if n == 1 else f"{n} x {name}" for name, n in runs)
+    return text if len(text) <= 120 else text[:117] + "..."  # a long name is still unique (`compiled`)
 
 
 def _unrolled(kinds: tuple[str, ...]) -> bool:
@@ -206,16 +249,16 @@ def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
             + [f"{ind}@@cs = {pre}s"])
 
 
-_BODIES: dict[str, list[str]] = {}
+_BODIES: dict[tuple[str, bool], list[str]] = {}
 
 
 def _nested_body(k: str) -> list[str]:
     """The lines of `_nested` for kind `k`, unindented, every name marked `@@` (made once per kind)."""
-    lines = _BODIES.get(k)
+    lines = _BODIES.get((k, _OBSERVED[0]))
     if lines is not None:
         return lines
     cls, kinds = _NESTED[k]
-    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0])  # type: ignore[attr-defined]
     body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
              "        node._note(s)"]
     lines = []
@@ -223,7 +266,7 @@ def _nested_body(k: str) -> list[str]:
         assert line.startswith("    ") and "return" not in line, line
         # a line of a control nested in this one is marked already
         lines.append(line[4:] if "@@" in line else _mark(line[4:]))
-    _BODIES[k] = lines
+    _BODIES[(k, _OBSERVED[0])] = lines
     return lines
 
 
@@ -444,10 +487,10 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
     wide node gets `_loop_factory`'s); `guarded`: the node itself has one pure pre-condition, checked
     first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
-    fac: Callable[..., Any] | None = _CACHE.get(key)
+    fac: Callable[..., Any] | None = _cache().get(key)
     if fac is not None:
         return fac
-    body = composite_source(cls.RULE, kinds, _leaf)  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0])  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
@@ -457,16 +500,21 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
     # that has any: every marked name is one of this function's
     marked = any("@@" in line for line in body)
     body = [line if "@@" in line or not marked else _mark(line) for line in body]
-    src = [f"def make({', '.join(params)}):", "  def tick():"]
-    src += ["  " + line.replace("@@", "") for line in body + _epilogue()]
+    extra, lines = _finish([line.replace("@@", "") for line in body + _epilogue()])
+    src = [f"def make({', '.join(params + extra)}):", "  def tick():"]
+    src += ["  " + line for line in lines]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} {''.join(kinds)}>", "exec"), dict(_ENV), ns)
+    ns = compiled(code, f"bt_interp.fastpath {cls.__name__} over {_shape_name(kinds)}"
+                        f"{' guarded' if guarded else ''}{_mode_name()}", dict(_ENV))
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
-    _CACHE[key] = made
+    _cache()[key] = made
     return made
+
+
+def _mode_name() -> str:
+    return ", watched" if _OBSERVED[0] else ""
 
 
 #: the kinds a loop-form node (too many children to unroll) ticks in its own code, each child by its
@@ -516,19 +564,20 @@ def _loop_factory(cls: type[Node], present: tuple[str, ...]) -> Callable[..., An
     """`make(node, children, ticks, codes, grand, maps) -> execute_tick`: the class's rule in the loop
     form, each child ticked in place by its kind (`_loop_child`)."""
     key = ("loop", cls, present)
-    fac: Callable[..., Any] | None = _CACHE.get(key)
+    fac: Callable[..., Any] | None = _cache().get(key)
     if fac is not None:
         return fac
     body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
-    src = ["def make(node, children, ticks, codes, grand, maps):", "  def tick():"]
-    src += ["  " + line for line in body + _epilogue()]
+    extra, lines = _finish(body + _epilogue())
+    src = [f"def make({', '.join(['node', 'children', 'ticks', 'codes', 'grand', 'maps'] + extra)}):", "  def tick():"]
+    src += ["  " + line for line in lines]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.fastpath {cls.__name__} loop {''.join(present)}>", "exec"), dict(_ENV), ns)
+    ns = compiled(code, f"bt_interp.fastpath {cls.__name__} loop over {_shape_name(present)}{_mode_name()}",
+                  dict(_ENV))
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
-    _CACHE[key] = made
+    _cache()[key] = made
     return made
 
 
@@ -570,7 +619,7 @@ def _loop_tick(node: Node) -> Callable[[], Status]:
                 if k == "M":
                     maps[i] = c.MAP
     tick: Callable[[], Status] = _loop_factory(type(node), present)(
-        node, children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps))
+        node, children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps), *_SINK)
     return tick
 
 
@@ -594,7 +643,7 @@ def _chain_factory(roles: str, kind: str) -> Callable[..., Any]:
     level's bookkeeping on the way down, the child, every level's on the way up, no call per level.
     """
     key = ("chain", roles, kind)
-    fac: Callable[..., Any] | None = _CACHE.get(key)
+    fac: Callable[..., Any] | None = _cache().get(key)
     if fac is not None:
         return fac
     ind = "    "
@@ -630,13 +679,14 @@ def _chain_factory(roles: str, kind: str) -> Callable[..., Any]:
     L.append(f"{ind}return cs")
     params = ([f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
               + [f"m{j}" for j, role in enumerate(roles) if role == "M"])
-    src = [f"def make({', '.join(params)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
+    extra, L = _finish(L)
+    src = [f"def make({', '.join(params + extra)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.fastpath chain{length}{kind} {roles}>", "exec"), dict(_ENV), ns)
+    ns = compiled(code, f"bt_interp.fastpath chain of {length} ({roles}) over {_shape_name((kind,))}{_mode_name()}",
+                  dict(_ENV))
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
-    _CACHE[key] = made
+    _cache()[key] = made
     return made
 
 
@@ -674,10 +724,38 @@ def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
 _CHAIN = object()
 
 
-def specialise(nodes: list[Any]) -> int:
-    """Install generated ticks on every eligible control node (children first). Returns how many."""
+#: the extra argument of every `make` while generating for a watched tree: the tree's status sink
+_SINK: list[Any] = []
+
+
+def specialise(nodes: list[Any], sink: Callable[..., None] | None = None) -> int:
+    """Install generated ticks on every eligible control node (children first). Returns how many.
+
+    `sink`: the tree's status sink (`TreeContext.sink`) while it is watched: the generated code then
+    stores every status and tells each change to it, as `Node.set_status` does."""
     if not ENABLED:
         return 0
+    _OBSERVED[0] = sink is not None
+    _SINK[:] = [sink] if sink is not None else []
+    try:
+        return _specialise(nodes)
+    finally:
+        _OBSERVED[0] = False
+        _SINK[:] = []
+
+
+def unspecialise(nodes: Any) -> None:
+    """Take the generated ticks off (the classes' own code runs again); `specialise` puts them back."""
+    for node in nodes:
+        if not node._fast:
+            continue
+        d = node.__dict__
+        d.pop("execute_tick", None)
+        d.pop("_tick", None)
+        d["_fast"] = False
+
+
+def _specialise(nodes: list[Any]) -> int:
     chains = _chains(nodes)
     members = {id(n) for chain in chains.values() for n in chain[1:]}
     nesting = len(nodes) <= MAX_NESTING_TREE
@@ -707,8 +785,9 @@ def specialise(nodes: list[Any]) -> int:
             else:
                 kinds = None
         todo.append((node, kinds, guard))
-    new = sorted((k for k in freq if k not in _CACHE), key=lambda k: -freq[k])
-    allowed = set(_CACHE) | set(new[:MAX_NEW_SHAPES])
+    cache = _cache()
+    new = sorted((k for k in freq if k not in cache), key=lambda k: -freq[k])
+    allowed = set(cache) | set(new[:MAX_NEW_SHAPES])
     # top-down: a control generated inside its parent's function gets no function of its own
     inside: set[int] = set()
     plan: list[tuple[Any, tuple[str, ...] | None, Any]] = []
@@ -722,7 +801,7 @@ def specialise(nodes: list[Any]) -> int:
             kinds = None
             if nesting:  # the shape without nested children, if it is compiled already
                 flat = tuple(_kind(c) for c in node.children)
-                if _unrolled(flat) and (type(node), flat, guard is not None) in _CACHE:
+                if _unrolled(flat) and (type(node), flat, guard is not None) in cache:
                     kinds = flat
         if nesting and kinds is not None:
             _mark_nested(node.children, kinds, inside)
@@ -739,7 +818,7 @@ def specialise(nodes: list[Any]) -> int:
             extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
             roles = "".join(_role(n) or "C" for n in chain)
             extra += [cast(Any, n).MAP for n, role in zip(chain, roles) if role == "M"]
-            node.execute_tick = _chain_factory(roles, k)(*chain, x, *extra)
+            node.execute_tick = _chain_factory(roles, k)(*chain, x, *extra, *_SINK)
             node._fast = True
         elif kinds is None:
             # the loop form, each child ticked by its kind's code
@@ -751,7 +830,7 @@ def specialise(nodes: list[Any]) -> int:
                 args += [state, rb, res, node.blackboard.version, node.blackboard]
             for c, k in zip(node.children, kinds):
                 args += _child_args(c, k)
-            fast = _factory(cls, kinds, guard is not None)(*args)
+            fast = _factory(cls, kinds, guard is not None)(*args, *_SINK)
             if guard is not None:
                 node.execute_tick = fast  # its only condition is in the generated code
                 node._fast = True
@@ -828,13 +907,51 @@ def source_for(node: Node) -> str | None:
     guard = _single_guard(node) is not None
     nested = _kinds_of([], _chains(list(node.iter_nodes())), set())
     for kind in (nested, _kind):  # with the controls generated inside it, else without
-        fac = _CACHE.get((cls, tuple(kind(c) for c in node.children), guard))
-        if fac is not None:
-            return getattr(fac, "__source__", None)
+        for cache in _CACHES:
+            fac = cache.get((cls, tuple(kind(c) for c in node.children), guard))
+            if fac is not None:
+                return getattr(fac, "__source__", None)
     return None
 
 
-__all__ = ["specialise", "source_for", "MAX_CHILDREN", "MAX_INSTANT_CHILDREN", "ENABLED"]
+def _generated(fn: Any) -> str | None:
+    """The registered file name of a generated function (or a method made of one), else None."""
+    code = getattr(getattr(fn, "__func__", fn), "__code__", None)
+    name = code.co_filename if code is not None else ""
+    return name if name in SOURCES else None
+
+
+def compiled_sources(nodes: list[Any]) -> list[tuple[str, str, list[str]]]:
+    """What a (built, specialised) tree's nodes run that was generated: (file name, source, the paths
+    of the nodes it ticks), in the order first met in preorder. A control generated inside its
+    parent's function is listed with the parent's; a class's compiled `_tick` with every node of it
+    that runs it."""
+    found: dict[str, list[str]] = {}
+    for n in nodes:
+        if n._fast and _generated(getattr(n, "execute_tick", None)) is None and \
+                _generated(getattr(type(n), "_tick", None)) == _generated(getattr(n, "_tick", None)):
+            continue  # ticked by its parent's generated code: nothing of its own runs
+        for attr in ("execute_tick", "_tick"):
+            name = _generated(getattr(n, attr, None))
+            if name is not None:
+                found.setdefault(name, []).append(n.path)
+                break
+    return [(name, SOURCES[name], paths) for name, paths in found.items()]
+
+
+def compiled_listing(nodes: list[Any]) -> str:
+    """`btrun show --compiled`: every generated source a tree runs, each under a header naming it
+    (as tracebacks name it) and the nodes it ticks."""
+    out = [] if ENABLED else ["# the fast path is off (BT_INTERP_NO_FASTPATH): only the classes' own code runs", ""]
+    for name, code, paths in compiled_sources(nodes):
+        shown = ", ".join(paths[:5]) + (f" and {len(paths) - 5} more" if len(paths) > 5 else "")
+        out.append(f"# {name}: ticks {shown}")
+        out.append(code.rstrip("\n"))
+        out.append("")
+    return "\n".join(out) + ("\n" if out else "")
+
+
+__all__ = ["specialise", "unspecialise", "source_for", "compiled_sources", "compiled_listing", "MAX_CHILDREN", "MAX_INSTANT_CHILDREN", "ENABLED"]
 
 
 class disabled:

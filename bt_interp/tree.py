@@ -51,6 +51,7 @@ class Tree:
         #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
         #: unless the tree was built with the fast path disabled
         from . import fastpath
+        self._fast_enabled = fastpath.ENABLED
         self._specialise_pending = fastpath.ENABLED
         ctx.tree = self
         ctx.on_error = self._plugin_error
@@ -82,19 +83,25 @@ class Tree:
         root = self.root
         s = root.execute_tick()
         if s is SUCCESS or s is FAILURE:
-            root.status = IDLE
+            root.set_status(IDLE)
         self.status = s
         return s
 
     def specialise(self) -> int:
-        """Install the generated fast-path ticks now (done automatically before the second tick)."""
-        from .fastpath import specialise
+        """Install the generated fast-path ticks now (done automatically before the second tick), for
+        the tree's status sink as it is (`TreeContext.sink`: a watched tree's code tells it every store)."""
+        from .fastpath import specialise, unspecialise
         self._specialise_pending = False
-        if self._watch is not None and self._watch.listeners:
-            return 0  # bypassed while every status change is watched (bt_interp.watch)
         with _no_gc():
-            n = specialise(self.nodes)
+            unspecialise(self.nodes)
+            n = specialise(self.nodes, self.ctx.sink)
         return n
+
+    def respecialise(self) -> None:
+        """Derive the generated ticks again before the next tick: the status sink, a node's hooks
+        (`bt_interp.groot`) or anything else they were specialised for changed. Safe from another
+        thread: the ticking thread does it, between two ticks."""
+        self._specialise_pending = self._fast_enabled
 
     def halt(self) -> None:
         """Halt the whole tree: running actions run their cleanup; every node ends IDLE."""
@@ -109,9 +116,9 @@ class Tree:
         # each node's children, then the node (no `_onHalted`: nothing was running)
         for n in self.nodes:
             for c in n.children:
-                c.status = IDLE
-            n.status = IDLE
-        root.status = IDLE
+                c.set_status(IDLE)
+            n.set_status(IDLE)
+        root.set_status(IDLE)
         self.status = IDLE
 
     def run(self, rate: float = 10.0, max_ticks: int | None = None, *, clock=None,

@@ -6,98 +6,48 @@ completed nodes back to IDLE (`resetStatus()`), which tell Groot2 that a node is
 `tree.add_listener(fn, resets=True)` asks for that stream: `fn` gets a `StatusChange` for every
 change of `node.status` (old != new), in the order BT.CPP's `setStatus`/`resetStatus` make them.
 
-How, at no cost when nobody asks: while at least one such listener is attached, each node of the
-tree is switched to a subclass of its own class, made for this tree, whose `status` is a
-descriptor with only a `__set__`: a read is still the plain instance attribute, a write stores
-the value and reports a change; every write of `status` anywhere (node logic, resets, halts)
-goes through it. When the last one is removed the nodes get their classes back, so
-the tick path is exactly what it was.
-
-The fast path (`bt_interp.fastpath`) is *bypassed* while watching: its generated ticks skip
-storing a leaf's status when the parent resets it before anyone can see it (a watcher would miss
-those changes), and they inline children, which hooks (breakpoints, `bt_interp.groot`) must see
-tick; so the generated ticks are removed when watching starts and the tree is specialised again
-on its next tick after watching stops. The semantics are the same either
-way (the differential tests run both).
+How: through the tree's one status sink, `TreeContext.sink` (BT.CPP's status-change signal). Every
+stored status is written by `Node.set_status`, which tells a change to the sink, and the compiled
+form of a watched tree (`bt_interp.fastpath`, generated for it when watching starts or stops) tells
+each of its stores to the same sink (`nodes.composite.observed_stores`): the nodes keep their
+classes, nothing is put on an instance, and the fast path stays on. While nobody watches the sink
+is None and the compiled form is the unwatched one, which leaves out the stores nothing could see.
 """
 
 from __future__ import annotations
 
 from typing import Any, Callable
 
-from .status import IDLE, Status
+from .status import Status
 from .trace import StatusChange
 
 __all__ = ["add", "remove", "watching"]
 
 
 class _Watch:
-    """The per-tree state: listeners and the watched subclasses (one per node class)."""
+    """The per-tree state: the raw listeners, `fn(node, old, new)`, called from the ticking thread."""
 
-    __slots__ = ("tree", "listeners", "classes", "call")
+    __slots__ = ("tree", "listeners")
 
     def __init__(self, tree: Any) -> None:
         self.tree = tree
-        #: raw listeners, `fn(node, old, new)`, called from the ticking thread
         self.listeners: list[Callable[..., None]] = []
-        self.classes: dict[type, type] = {}
-        self.call: Callable[..., None] = _nothing
 
-    def _refresh(self) -> None:
+    def refresh(self) -> None:
+        """Make the tree's status sink call the listeners; a tree whose sink changes gets its compiled
+        ticks again, for the new sink, before its next tick."""
         fns = tuple(self.listeners)
-        if len(fns) == 1:
-            self.call = fns[0]
-        else:
-            def fan_out(node: Any, old: Status, new: Status) -> None:
-                for fn in fns:
-                    fn(node, old, new)
-            self.call = fan_out
-
-    def _watched(self, base: type) -> type:
-        sub = self.classes.get(base)
-        if sub is None:
-            sub = type(base.__name__, (base,), {"status": _StatusSetter(self), "_watch_base": base,
-                                                "__module__": base.__module__, "__qualname__": base.__qualname__})
-            self.classes[base] = sub
-        return sub
-
-    def start(self) -> None:
+        sink: Callable[..., None] | None = None if not fns else fns[0] if len(fns) == 1 else _fan_out(fns)
         tree = self.tree
-        _unspecialise(tree.nodes)
-        tree._specialise_pending = False
-        for node in tree.nodes:
-            node.__dict__.setdefault("status", IDLE)
-            node.__class__ = self._watched(type(node))
-
-    def stop(self) -> None:
-        from . import fastpath
-        tree = self.tree
-        for node in tree.nodes:
-            base = type(node).__dict__.get("_watch_base")
-            if base is not None:
-                node.__class__ = base
-        tree._specialise_pending = fastpath.ENABLED
+        tree.ctx.sink = sink
+        tree.respecialise()
 
 
-def _nothing(node: Any, old: Status, new: Status) -> None:
-    pass
-
-
-class _StatusSetter:
-    """`status` of a watched node: a descriptor with `__set__` and no `__get__`, so a read is the
-    plain instance attribute (no cost) and only a write comes here."""
-
-    __slots__ = ("w",)
-
-    def __init__(self, w: _Watch) -> None:
-        self.w = w
-
-    def __set__(self, node: Any, new: Status) -> None:
-        d = node.__dict__
-        old = d["status"]
-        d["status"] = new
-        if new is not old:
-            self.w.call(node, old, new)
+def _fan_out(fns: tuple[Callable[..., None], ...]) -> Callable[..., None]:
+    def sink(node: Any, old: Status, new: Status) -> None:
+        for fn in fns:
+            fn(node, old, new)
+    return sink
 
 
 def event_adapter(tree: Any, fn: Callable[[StatusChange], None]) -> Callable[..., None]:
@@ -112,17 +62,6 @@ def event_adapter(tree: Any, fn: Callable[[StatusChange], None]) -> Callable[...
     return raw
 
 
-def _unspecialise(nodes: Any) -> None:
-    """Take the generated fast-path ticks off (scripted conditions live in `execute_tick`)."""
-    for node in nodes:
-        if not node._fast:
-            continue
-        d = node.__dict__
-        d.pop("execute_tick", None)
-        d.pop("_tick", None)
-        d["_fast"] = False
-
-
 def watching(tree: Any) -> bool:
     w = getattr(tree, "_watch", None)
     return bool(w is not None and w.listeners)
@@ -135,9 +74,7 @@ def add(tree: Any, fn: Callable[..., None], *, raw: bool = False) -> None:
     if w is None:
         w = tree._watch = _Watch(tree)
     w.listeners.append(fn if raw else event_adapter(tree, fn))
-    w._refresh()
-    if len(w.listeners) == 1:
-        w.start()
+    w.refresh()
 
 
 def remove(tree: Any, fn: Any) -> bool:
@@ -151,7 +88,5 @@ def remove(tree: Any, fn: Any) -> bool:
             break
     else:
         return False
-    w._refresh()
-    if not w.listeners:
-        w.stop()
+    w.refresh()
     return True

@@ -16,7 +16,7 @@ pytest.importorskip("msgpack")
 from click.testing import CliRunner  # noqa: E402
 from grootclient import Client, free_port_pair, hook_json, status_map, wait_for  # noqa: E402
 
-from bt_interp import ManualClock, Registry, Status, loads  # noqa: E402
+from bt_interp import ManualClock, Registry, Status, fastpath, loads  # noqa: E402
 from bt_interp.cli import main  # noqa: E402
 from bt_interp.groot import FileLogger2, Publisher, SqliteLogger, read_btlog, tree_info  # noqa: E402
 from bt_interp.groot.btlog import btlog_records  # noqa: E402
@@ -72,7 +72,9 @@ def test_watching_listener_sees_resets_the_trace_omits() -> None:
     assert {(e.path, e.new) for e in plain} <= {(e.path, e.new) for e in every}
 
 
-def test_watching_bypasses_the_fast_path_and_gives_it_back() -> None:
+def test_watching_keeps_the_classes_and_the_fast_path() -> None:
+    # issue 26: watching goes through the tree's status sink; it used to swap every node's class for
+    # a watched subclass and take the generated ticks off (a Groot2 publisher made a tree 10x slower)
     tree = make_tree()
     tree.tick()
     tree.tick()  # specialised before the second tick
@@ -81,19 +83,27 @@ def test_watching_bypasses_the_fast_path_and_gives_it_back() -> None:
     assert fast, "the fast path should have specialised something"
     seen = []
     tree.add_listener(seen.append, resets=True)
-    assert not any(n._fast or "tick" in n.__dict__ for n in tree.nodes)
-    assert all(type(n).__bases__[0] is c for n, c in zip(tree.nodes, classes))
     tree.tick()
-    assert seen
-    tree.specialise()  # refused while watched
-    assert not any(n._fast for n in tree.nodes)
+    assert [type(n) for n in tree.nodes] == classes and not any("tick" in n.__dict__ for n in tree.nodes)
+    assert {n.path for n in tree.nodes if n._fast} == fast   # compiled again, for the sink
+    assert tree.ctx.sink is not None and seen
+    watched = [(e.path, e.old, e.new) for e in seen]
+    plain = make_tree()
+    plain_seen: list = []
+    with fastpath.disabled():
+        plain = make_tree()
+    plain.add_listener(plain_seen.append, resets=True)
+    for _ in range(3):
+        plain.tick()
+    # the same stream as the classes' own code gives, resets included
+    assert watched == [(e.path, e.old, e.new) for e in plain_seen if e.tick == 3]
     tree.remove_listener(seen.append)
-    assert [type(n) for n in tree.nodes] == classes  # nothing left on the tick path
+    assert tree.ctx.sink is None
     n = len(seen)
     tree.tick()
     tree.tick()
     assert len(seen) == n
-    assert {n.path for n in tree.nodes if n._fast} == fast
+    assert {n.path for n in tree.nodes if n._fast} == fast and [type(n) for n in tree.nodes] == classes
 
 
 def test_watched_and_fast_runs_tick_the_same() -> None:

@@ -436,6 +436,7 @@ class Publisher:
         self._wrapped[uid] = node.__dict__.get("_guarded")
         node._hooks = _NodeHooks(self, uid)
         node._guarded = True
+        self.tree.respecialise()  # its parent's generated code calls it, and so runs its hooks
 
     def _uninstall_if_unused(self, uid: int) -> None:
         if uid in self._pre or uid in self._post or uid not in self._wrapped:
@@ -448,6 +449,7 @@ class Publisher:
             d.pop("_guarded", None)
         else:
             d["_guarded"] = previous
+        self.tree.respecialise()
 
     def _run_hook(self, hook: _Hook, node) -> Status:
         """The body of an injected callback (the ticking thread): announce, wait if a breakpoint."""

@@ -37,13 +37,17 @@ EPS = 1e-9
 class TreeContext:
     """What every node of one tree shares: clock, vehicle, error policy, the trace hook."""
 
-    __slots__ = ("clock", "vehicle", "strict", "emit", "on_error", "tree", "tick_count")
+    __slots__ = ("clock", "vehicle", "strict", "emit", "sink", "on_error", "tree", "tick_count")
 
     def __init__(self, clock: Any, vehicle: Any = None, strict: bool = False) -> None:
         self.clock = clock
         self.vehicle = vehicle
         self.strict = strict
         self.emit: Callable[["Node", Status, Status], None] | None = None
+        #: the tree's status sink, BT.CPP's status-change signal: `sink(node, old, new)` for every change
+        #: of a node's stored status (resets to IDLE included), or None while nobody watches
+        #: (`bt_interp.watch`); `Node.set_status` and the compiled ticks call it
+        self.sink: Callable[["Node", Status, Status], None] | None = None
         self.on_error: Callable[["Node", BaseException], Status] | None = None
         self.tree: Any = None  # the Tree, once built
         self.tick_count = 0
@@ -200,11 +204,21 @@ class Node:
             s = self._tick()
         except BaseException as exc:  # noqa: BLE001 - routed by _tick_error
             s = self._tick_error(exc)
-        if s is not SKIPPED:
-            self.status = s
+        if s is not SKIPPED and s is not self.status:
+            self.set_status(s)
         if s is not self._last:
             self._note(s)
         return s
+
+    def set_status(self, new: Status) -> None:
+        """BT.CPP's `setStatus`: store `new`; a change is told to the tree's status sink
+        (`TreeContext.sink`, while something watches). Every stored status is written through it."""
+        old = self.status
+        self.status = new
+        if new is not old:
+            sink = self.ctx.sink
+            if sink is not None:
+                sink(self, old, new)
 
     def _full_tick(self) -> Status:
         """`execute_tick` of a node with scripted conditions or Groot2 hooks, in BT.CPP's order:
@@ -249,7 +263,7 @@ class Node:
     def halt(self) -> None:
         """Stop whatever the node is doing and go IDLE (BT.CPP's `halt()`)."""
         self._halt()
-        self.status = IDLE
+        self.set_status(IDLE)
 
     def halt_node(self) -> None:
         """BT.CPP's `haltNode()`: `halt()` then the `_onHalted` script; reported as RUNNING -> IDLE."""
@@ -259,7 +273,7 @@ class Node:
             if not self._contained:
                 raise
             self._fail(exc)  # a plugin's own class failed to halt: report it, keep halting
-            self.status = IDLE
+            self.set_status(IDLE)
         if self._on_halted is not None:
             self._on_halted(self)
         if self._last is not IDLE:
@@ -268,8 +282,8 @@ class Node:
     def _decided(self, s: Status) -> Status:
         """End a tick with `s` (`execute_tick`'s bookkeeping, for the full path and a Groot2 hook
         that substitutes the result): store it (a SKIPPED node keeps its status), report a change."""
-        if s is not SKIPPED:
-            self.status = s
+        if s is not SKIPPED and s is not self.status:
+            self.set_status(s)
         if s is not self._last:
             self._note(s)
         return s
@@ -545,19 +559,19 @@ class ControlNode(Node):
         for c in self.children:
             if c.status is RUNNING:
                 c.halt_node()
-            c.status = IDLE
+            c.set_status(IDLE)
 
     def halt_child(self, i: int) -> None:
         c = self.children[i]
         if c.status is RUNNING:
             c.halt_node()
-        c.status = IDLE
+        c.set_status(IDLE)
 
     def halt_children(self, first: int = 0) -> None:
         for c in self.children[first:]:
             if c.status is RUNNING:
                 c.halt_node()
-            c.status = IDLE
+            c.set_status(IDLE)
 
     def _halt(self) -> None:
         self.reset_children()
@@ -575,7 +589,7 @@ class DecoratorNode(Node):
         c = self.children[0]
         if c.status is RUNNING:
             c.halt_node()
-        c.status = IDLE
+        c.set_status(IDLE)
 
     def execute_tick(self) -> Status:
         """BT.CPP's `DecoratorNode::executeTick`: the node's tick, then a child that completed
@@ -584,7 +598,7 @@ class DecoratorNode(Node):
         c = self.children[0]
         cs = c.status
         if cs is SUCCESS or cs is FAILURE:
-            c.status = IDLE
+            c.set_status(IDLE)
         return s
 
     def _halt(self) -> None:

@@ -6,19 +6,22 @@ Sequence, Fallback, their Async variants and SequenceWithMemory resume at the ru
 FAILURE, async, whether a stop keeps the position); `composite_source` turns a rule into the
 body of a tick function, in one of two forms:
 
-* the *loop* form (`kinds=None`): over `node.children`, any number of them, each ticked with
-  `child.execute_tick()`. It is the class's `_tick` (compiled when the class is defined);
+* the *loop* form (`kinds=None`): over `node.children`, any number of them (the fast path's form
+  for a node with more children than are unrolled, `bound=True`, each child ticked by its kind);
 * the *unrolled* form, for one node's exact children (`kinds`, one letter per child, see
   `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`. The
   fast path installs it, with `execute_tick`'s bookkeeping appended, as the node's
   `execute_tick`.
 
-Both forms come from the same lines below, so the two cannot drift apart; the
-always-on property test (tests/test_fastpath_equivalence.py) ticks both on random trees.
+Both forms come from the same lines below, so the two cannot drift apart. The classes' own
+`_tick` (`nodes.controls`) is the hand-written reference, in BT.CPP's shape; the always-on property
+test (tests/test_fastpath_equivalence.py) ticks it against the generated forms on random trees.
 """
 
 from __future__ import annotations
 
+import linecache
+import re
 from typing import Any, Callable, NamedTuple
 
 from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
@@ -86,11 +89,33 @@ def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: L
 
 
 def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None,
-                     bound: bool = False, child: Child | None = None) -> list[str]:
+                     bound: bool = False, child: Child | None = None, observed: bool = False) -> list[str]:
     """The body (indented 4) of a function that leaves the node's status in `s`. `bound` (loop
     form only): `children` and their bound `ticks` are the function's free variables; `child`
-    (with `bound`): how each child is ticked, instead of `ticks[i]()`."""
-    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child)
+    (with `bound`): how each child is ticked, instead of `ticks[i]()`. `observed`: every status is
+    stored as it changes (no store is left out because nothing could see it: a status sink sees
+    every one; see `observed_stores`)."""
+    return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child, observed)
+
+
+_STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
+
+
+def observed_stores(lines: list[str]) -> list[str]:
+    """Generated lines with each status store (`x.status = v`, a line of its own) told to the tree's
+    status sink, as `Node.set_status` tells it: the compiled form of a watched tree (the function has
+    `sink`, the tree's `TreeContext.sink`, among its free variables)."""
+    out: list[str] = []
+    for line in lines:
+        m = _STORE.match(line)
+        if m is None:
+            assert ".status = " not in line, line  # every store is a line of its own
+            out.append(line)
+            continue
+        ind, target, value = m.groups()
+        out += [f"{ind}_o = {target}.status", f"{ind}{target}.status = {value}",
+                f"{ind}if _o is not {value}:", f"{ind}    sink({target}, _o, {value})"]
+    return out
 
 
 def _bound_child(child: Child | None, index: str, ind: str, tick: str) -> list[str]:
@@ -100,7 +125,7 @@ def _bound_child(child: Child | None, index: str, ind: str, tick: str) -> list[s
 
 
 def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool,
-            child: Child | None = None) -> list[str]:
+            child: Child | None = None, observed: bool = False) -> list[str]:
     """Resume at the running child; `go_on` moves on; `stop` resets all (or, keeping the position,
     the children from there) and is returned; SKIPPED moves on; after the last child reset all
     and return `done` (SKIPPED if every child was skipped)."""
@@ -110,7 +135,8 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     # unrolled, two shapes need no memory: children that all answer at once (the node never
     # returns RUNNING, every child is IDLE again when it returns, so their statuses need not
     # even be stored), and a single child (always the one to resume)
-    sync = not loop and not rule.asynch and not rule.keep_position and all(k in INSTANT for k in kinds or ())
+    sync = (not observed and not loop and not rule.asynch and not rule.keep_position
+            and all(k in INSTANT for k in kinds or ()))
     single = not loop and len(kinds or ()) == 1 and not sync
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     if loop:
@@ -198,14 +224,14 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
 
 
 def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None, bound: bool,
-              child: Child | None = None) -> list[str]:
+              child: Child | None = None, observed: bool = False) -> list[str]:
     """Every child from the first on every tick: `go_on` goes on; RUNNING halts every other child
     and is returned; `stop` resets all and is returned; SKIPPED resets that child and goes on;
     after the last child reset all and return `done` (SKIPPED if every child was skipped)."""
     go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
     loop = kinds is None
     # unrolled, children that all answer at once need no resets: nothing can see their statuses
-    sync = not loop and all(k in INSTANT for k in kinds or ())
+    sync = not observed and not loop and all(k in INSTANT for k in kinds or ())
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     ind = "        "
     if bound and child is not None:
@@ -248,14 +274,26 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
     return L
 
 
-def compile_tick(rule: CompositeRule, name: str) -> Callable[[Any], Status]:
-    """The loop form of `rule` as a `_tick(node)` method."""
-    code = "\n".join(["def _tick(node):", *composite_source(rule, None), "    return s"]) + "\n"
+#: the file names of every generated source registered with `linecache` (`compiled`), in order
+SOURCES: dict[str, str] = {}
+
+
+def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
+    """Run generated `code` (the definitions it makes, returned) as the file `<name>`, registered with
+    `linecache` so that a traceback through it shows its lines, and `SOURCES` lists it (`btrun show
+    --compiled`). `name` says what the code is, and is unique per code (a later code of the same name
+    gets a number)."""
+    filename = f"<{name}>"
+    n = 1
+    while SOURCES.get(filename, code) != code:
+        n += 1
+        filename = f"<{name} #{n}>"
+    SOURCES[filename] = code
+    # (no modification time: linecache.checkcache keeps the entry, as it keeps its own for <stdin>)
+    linecache.cache[filename] = (len(code), None, code.splitlines(True), filename)
     ns: dict[str, Any] = {}
-    exec(compile(code, f"<bt_interp.nodes.composite {name}>", "exec"), dict(ENV), ns)  # noqa: S102
-    tick: Callable[[Any], Status] = ns["_tick"]
-    tick.__source__ = code  # type: ignore[attr-defined]
-    return tick
+    exec(compile(code, filename, "exec"), env, ns)  # noqa: S102 - generated from a rule of ours
+    return ns
 
 
-__all__ = ["CompositeRule", "composite_source", "compile_tick", "INSTANT", "GUARDED"]
+__all__ = ["CompositeRule", "composite_source", "compiled", "SOURCES", "observed_stores", "INSTANT", "GUARDED"]

@@ -13,17 +13,19 @@ Each class states its rules; the code follows BT.CPP's, including its quirks:
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 from ..ports import PortInfo
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, Status, _Pointer
-from .composite import CompositeRule, compile_tick
+from .composite import CompositeRule
 
 
 class _Composite(ControlNode):
     """Sequence, Fallback and their variants: one rule each, declared by the class attributes
-    below and compiled into the class's `_tick` when the class is defined (`nodes.composite`:
-    the fast path compiles the same rule, unrolled for a node's exact children)."""
+    below. The class's `_tick` is the reference, written out as BT.CPP's `sequence_node.cpp` and
+    `reactive_sequence.cpp` are (one switch over the child's status); the fast path
+    (`bt_interp.fastpath`) compiles the same rule (`RULE`, `nodes.composite`), unrolled for a node's
+    exact children, and tests/test_fastpath_equivalence.py ticks both on random trees."""
 
     REACTIVE = False
     GO_ON = SUCCESS
@@ -35,16 +37,7 @@ class _Composite(ControlNode):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        rule = CompositeRule(cls.REACTIVE, cls.GO_ON, cls.STOP, cls.DONE, cls.ASYNC, cls.KEEP_POSITION)
-        cls.RULE = rule
-        if "_tick" not in cls.__dict__ and rule != getattr(cls.__mro__[1], "RULE", None):
-            tick = _TICKS.get(rule)
-            if tick is None:
-                tick = _TICKS[rule] = compile_tick(rule, cls.__name__)
-            cls._tick = tick  # type: ignore[method-assign,assignment]
-
-
-_TICKS: dict[CompositeRule, Callable[[Any], Status]] = {}
+        cls.RULE = CompositeRule(cls.REACTIVE, cls.GO_ON, cls.STOP, cls.DONE, cls.ASYNC, cls.KEEP_POSITION)
 
 
 class _MemoryComposite(_Composite):
@@ -59,6 +52,46 @@ class _MemoryComposite(_Composite):
     STATE = (("idx", 0), ("skipped", 0))
     idx: int
     skipped: int
+
+    def _tick(self) -> Status:
+        go_on, stop = self.GO_ON, self.STOP
+        children = self.children
+        n = len(children)
+        st = self.status
+        if st is IDLE or st is SKIPPED:       # a new activation: nothing skipped yet
+            self.skipped = 0
+        self.set_status(RUNNING)
+        idx = self.idx
+        while idx < n:
+            child = children[idx]
+            prev = child.status
+            cs = child.execute_tick()
+            if cs is go_on:
+                idx += 1
+                if self.ASYNC and prev is IDLE and idx < n:   # yield between children
+                    self.idx = idx
+                    return RUNNING
+            elif cs is stop:
+                if self.KEEP_POSITION:          # SequenceWithMemory: resume at the failed child
+                    self.idx = idx
+                    self.halt_children(idx)
+                else:
+                    self.reset_children()
+                    self.idx = 0
+                return stop
+            elif cs is RUNNING:
+                self.idx = idx
+                return RUNNING
+            elif cs is SKIPPED:
+                idx += 1
+                self.skipped += 1
+            else:                               # IDLE: BT.CPP throws a LogicError
+                return self._tick_error(self._idle_child())
+        all_skipped = self.skipped == n
+        self.reset_children()
+        self.idx = 0
+        self.skipped = 0
+        return SKIPPED if all_skipped else self.DONE
 
     def _halt(self) -> None:
         self.idx = 0
@@ -137,6 +170,34 @@ class _Reactive(_Composite):
     """
 
     REACTIVE = True
+
+    def _tick(self) -> Status:
+        go_on, stop = self.GO_ON, self.STOP
+        self.set_status(RUNNING)
+        all_skipped = True
+        children = self.children
+        for i, child in enumerate(children):
+            cs = child.execute_tick()
+            if cs is go_on:
+                all_skipped = False
+            elif cs is stop:
+                self.reset_children()
+                return stop
+            elif cs is RUNNING:                 # halt every other child
+                for j, other in enumerate(children):
+                    if j != i:
+                        if other.status is RUNNING:
+                            other.halt_node()
+                        other.set_status(IDLE)
+                return RUNNING
+            elif cs is SKIPPED:
+                if child.status is RUNNING:
+                    child.halt_node()
+                child.set_status(IDLE)
+            else:                               # IDLE: BT.CPP throws a LogicError
+                return self._tick_error(self._idle_child())
+        self.reset_children()
+        return SKIPPED if all_skipped else self.DONE
 
 
 class ReactiveSequence(_Reactive):
@@ -224,7 +285,7 @@ class Parallel(ControlNode):
         if n < need_failure:
             raise LogicError(f"[{self.path}]: Parallel has {n} children, fewer than failure_count "
                              f"{need_failure}: it can never fail", self.loc)
-        self.status = RUNNING
+        self.set_status(RUNNING)
         skipped = 0
         completed = self.completed
         s = None
@@ -292,7 +353,7 @@ class ParallelAll(ControlNode):
         if n < threshold:
             raise LogicError(f"[{self.path}]: ParallelAll has {n} children, fewer than max_failures "
                              f"{threshold}: it can never fail", self.loc)
-        self.status = RUNNING
+        self.set_status(RUNNING)
         skipped = 0
         completed = self.completed
         for i in range(n):
@@ -341,7 +402,7 @@ class IfThenElse(ControlNode):
     def _tick(self) -> Status:
         children = self.children
         n = len(children)
-        self.status = RUNNING
+        self.set_status(RUNNING)
         s = None
         if self.branch == 0:
             cs = children[0].execute_tick()
@@ -387,7 +448,7 @@ class WhileDoElse(ControlNode):
     def _tick(self) -> Status:
         children = self.children
         n = len(children)
-        self.status = RUNNING
+        self.set_status(RUNNING)
         cs = children[0].execute_tick()
         if cs is RUNNING:
             s = RUNNING
@@ -554,7 +615,7 @@ class TryCatch(ControlNode):
         if st is IDLE or st is SKIPPED:
             self.skipped = 0
             self.in_catch = False
-        self.status = RUNNING
+        self.set_status(RUNNING)
         n_try = len(children) - 1
         if self.in_catch:
             cs = children[-1].execute_tick()

@@ -17,14 +17,14 @@ class _Mapped(DecoratorNode):
     MAP: dict[Status, Status] = {}
 
     def _tick(self) -> Status:
-        self.status = RUNNING
+        self.set_status(RUNNING)
         c = self.children[0]
         cs = c.execute_tick()
         s: Status = self.MAP.get(cs, cs)
         if cs is SUCCESS or cs is FAILURE:
             if c.status is RUNNING:
                 c.halt_node()
-            c.status = IDLE
+            c.set_status(IDLE)
         elif cs is IDLE:
             raise self._idle_child()
         return s
@@ -47,7 +47,7 @@ class KeepRunningUntilFailure(DecoratorNode):
     DESCRIPTION = "re-tick the child while it succeeds; FAILURE when it fails"
 
     def _tick(self) -> Status:
-        self.status = RUNNING
+        self.set_status(RUNNING)
         c = self.children[0]
         cs = c.execute_tick()
         if cs is FAILURE:
@@ -88,7 +88,7 @@ class _Looping(DecoratorNode):
         n = self._limit()
         again = self.AGAIN
         loop = self.count < n or n == -1
-        self.status = RUNNING
+        self.set_status(RUNNING)
         c = self.children[0]
         s = None
         while loop:
@@ -181,7 +181,7 @@ class RunOnce(DecoratorNode):
                 skip = skip.read(self, True)
             s = SKIPPED if skip else self.result
             return s
-        self.status = RUNNING
+        self.set_status(RUNNING)
         s = self.children[0].execute_tick()
         if s is SUCCESS or s is FAILURE:
             self.done = True
@@ -213,7 +213,7 @@ class Timeout(DecoratorNode):
             if msec.__class__ is _Pointer:
                 msec = msec.read(self)
             self.started = True
-            self.status = RUNNING
+            self.set_status(RUNNING)
             self.deadline = clock.now() + msec / 1000.0 if msec > 0 else None
         c = self.children[0]
         if self.deadline is not None and c.status is RUNNING and clock.now() >= self.deadline - EPS:
@@ -250,7 +250,7 @@ class Delay(DecoratorNode):
             if msec.__class__ is _Pointer:
                 msec = msec.read(self)
             self.started = True
-            self.status = RUNNING
+            self.set_status(RUNNING)
             self.until = clock.now() + msec / 1000.0
         if clock.now() >= self.until - EPS:
             cs = self.children[0].execute_tick()
@@ -277,7 +277,7 @@ class SubTree(DecoratorNode):
 
     def _tick(self) -> Status:
         if self.status is IDLE:
-            self.status = RUNNING
+            self.set_status(RUNNING)
         c = self.children[0]
         cs = c.execute_tick()
         if cs is SUCCESS or cs is FAILURE:

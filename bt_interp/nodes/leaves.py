@@ -131,7 +131,7 @@ class GeneratorAction(LeafNode):
     def _halt(self) -> None:
         g = self.gen
         self.gen = None
-        self.status = IDLE  # before the generator's cleanup runs, as a halt is reported
+        self.set_status(IDLE)  # before the generator's cleanup runs, as a halt is reported
         if g is not None:
             try:
                 g.close()

@@ -182,7 +182,7 @@ class _Loop(DecoratorNode):
         if not popped and not self.child_running:
             return _returned_status(self, "if_empty")
         if self.status is IDLE:
-            self.status = RUNNING
+            self.set_status(RUNNING)
         cs = self.children[0].execute_tick()
         self.child_running = cs is RUNNING
         if cs is SUCCESS or cs is FAILURE:
