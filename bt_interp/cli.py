@@ -148,6 +148,9 @@ def main() -> None:
                                      "a simulation then runs at real time unless --realtime is given.")
 @click.option("--groot-address", default="127.0.0.1", show_default=True, metavar="ADDRESS",
               help="Interface the Groot2 server binds (0.0.0.0: every interface).")
+@click.option("--groot-control", is_flag=True,
+              help="Let Groot2 clients insert hooks and breakpoints (they decide results: marked in the trace, "
+                   "narrative and summary); without it --groot is watch-only.")
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @_include_root_option
@@ -155,7 +158,8 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
             vehicle_config: str | None, tree_id: str | None, plugins: tuple[str, ...], no_default_plugins: bool,
             ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
             plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
-            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = ()) -> None:
+            groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = (),
+            groot_control: bool = False) -> None:
     """Load, build and tick a tree file.
 
     \b
@@ -175,11 +179,13 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
         sim = True
     if (connect or vehicle_config) and backend != "mavlink":
         raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
+    if groot_control and groot_port is None:
+        raise click.UsageError("--groot-control goes with --groot [PORT]")
     attach = None
     if groot_port is not None or log_file:
         from .groot.cli import Attachments
         attach = Attachments(groot=groot_port, address=groot_address, log=log_file, registry=None,
-                             echo=lambda text: click.echo(text, err=True))
+                             echo=lambda text: click.echo(text, err=True), control=groot_control)
         if groot_port is not None and sim and realtime is None:
             realtime = 1.0  # a simulation Groot2 can follow
     tmp_trace = None
@@ -191,7 +197,8 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
     opts = RunOptions(file=file, tree_id=tree_id, plugins=tuple(plugins), default_plugins=not no_default_plugins,
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
-                      connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots))
+                      connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots),
+                      groot_control=groot_control)
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     try:
@@ -246,6 +253,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
             _echo_err(f"note: {why}; narrating instead")
             live = False
     narrative = Narrative(_say, quiet=quiet or as_json, live=live, verbose=verbose)
+    if attach is not None:
+        attach.on_decision = narrative.on_hook  # a result a Groot2 hook decided is always said
     report = None
     show_progress = quiet and not as_json and view is None
     if show_progress:  # a bar on a terminal, a line every 10 s in a log
@@ -304,6 +313,9 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
             data["signal"] = result.signal
         if result.overruns:
             data["overruns"] = result.overruns
+        if result.hook_decision_count:
+            data["hook_decisions"] = {"count": result.hook_decision_count, "first": result.hook_decisions[:10],
+                                      "groot_control": result.groot_control}
         _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)

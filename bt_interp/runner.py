@@ -57,6 +57,8 @@ class RunOptions:
     vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
     #: folders besides the tree's (and the scenario's) own whose files they may refer to
     include_roots: tuple[str, ...] = ()
+    #: hooks may decide results (btrun --groot-control): a hook-decided result keeps the tree's exit code
+    groot_control: bool = False
 
 
 @dataclass
@@ -79,12 +81,19 @@ class RunResult:
     #: abort and fault timing for the harm measures: faults [{"fault", "time", "tick",
     #: "detectable_time", "detectable_tick"}], abort_time, abort_tick (see `harm.AbortWatch`)
     harm: dict[str, Any] = field(default_factory=dict)
+    #: results a hook decided instead of a node (`Tree.hook_decisions`), and how many there were
+    hook_decisions: list[dict[str, Any]] = field(default_factory=list)
+    hook_decision_count: int = 0
+    #: hooks were allowed to decide results (`RunOptions.groot_control`)
+    groot_control: bool = False
 
     @property
     def exit_code(self) -> int:
         if self.signal is not None:
             import signal as _signal
             return 128 + int(_signal.Signals[self.signal])
+        if self.hook_decision_count and not self.groot_control:
+            return 1  # the verdict is not the tree's own, and nobody asked for that
         return 0 if self.outcome in ("mission finalised", SUCCESS_WORDS) else 1
 
 
@@ -187,6 +196,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                               "rate": opts.rate,
                               "world": _world_record(sim)})
                 tree.add_listener(trace)
+                tree.add_decision_listener(trace.record)
             if on_event is not None:
                 tree.add_listener(on_event)
             if on_plugin_error is not None:
@@ -228,6 +238,8 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             else:
                 result.outcome, result.signal = "interrupted", sig.name
         result.events = events
+        result.hook_decisions, result.hook_decision_count = list(tree.hook_decisions), tree.hook_decision_count
+        result.groot_control = opts.groot_control
         if abort_watch is not None:
             abort_watch.finish(result)
         if trace is not None:
@@ -239,6 +251,9 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 rec["signal"] = result.signal
             if result.overruns:
                 rec["overruns"] = result.overruns
+            if result.hook_decision_count:
+                rec["hook_decisions"] = result.hook_decision_count
+                rec["groot_control"] = result.groot_control
             trace.record(rec)
         return result
     finally:

@@ -14,6 +14,10 @@ from .status import FAILURE, IDLE, RUNNING, SUCCESS, Status
 from .trace import StatusChange
 
 
+#: the hook decisions a tree keeps as records (`Tree.hook_decisions`; all are counted)
+MAX_HOOK_RECORDS = 1000
+
+
 class PluginErrorRecord:
     """One node's plugin failures: the first error in full, and how often it happened."""
 
@@ -46,6 +50,11 @@ class Tree:
         self.plugin_errors: dict[str, PluginErrorRecord] = {}
         #: listeners of every stored-status change, resets included (bt_interp.watch)
         self._watch: Any = None
+        #: results that a hook (a Groot2 REPLACE hook or unlocked breakpoint, `bt_interp.groot`) decided
+        #: instead of the node: the first `MAX_HOOK_RECORDS` records (`hook_decided`), and how many in all
+        self.hook_decisions: list[dict[str, Any]] = []
+        self.hook_decision_count = 0
+        self._decision_listeners: list[Callable[[dict[str, Any]], None]] = []
         #: the registry the tree was built with (api.load sets it; Groot2's node models come from it)
         self.registry: Any = None
         #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
@@ -172,6 +181,25 @@ class Tree:
                 return
         self._listeners.remove(fn)
         self._install_emit()
+
+    def hook_decided(self, node: Node, status: Status, by: str, own: Status | None = None) -> None:
+        """A hook decided `node`'s result (`status`) instead of the node (`own`: what the node had
+        returned, for a hook after it): recorded (`hook_decisions`) and told to the decision
+        listeners (the trace, the narrative), so a run's verdict never hides it."""
+        self.hook_decision_count += 1
+        rec: dict[str, Any] = {"type": "hook", "tick": self.ctx.tick_count, "time": round(self.ctx.clock.now(), 6),
+                               "path": node.path, "node_id": node.node_id, "name": node.name, "uid": node.uid,
+                               "status": status.value, "by": by}
+        if own is not None:
+            rec["instead_of"] = own.value
+        if len(self.hook_decisions) < MAX_HOOK_RECORDS:
+            self.hook_decisions.append(rec)
+        for fn in self._decision_listeners:
+            fn(rec)
+
+    def add_decision_listener(self, fn: Callable[[dict[str, Any]], None]) -> None:
+        """Call `fn(record)` for every result a hook decides (`hook_decided`)."""
+        self._decision_listeners.append(fn)
 
     def add_error_listener(self, fn: Callable[[NodeExecutionError], None]) -> None:
         """Call `fn(error)` the first time each node's plugin raises."""

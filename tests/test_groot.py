@@ -127,7 +127,7 @@ def test_breakpoint_pauses_before_the_node_until_unlocked_with_a_status() -> Non
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port) as pub, Client(port, sub=True) as c:
+    with Publisher(tree, port, control=True) as pub, Client(port, sub=True) as c:
         assert c.request("I", hook_json(uid))[0] != b"error"
         wait_for(lambda: c.sub.poll(0) == 0 or True)
         t, out = _ticking(tree, 1)
@@ -151,7 +151,7 @@ def test_replace_hook_substitutes_without_stopping() -> None:
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port), Client(port) as c:
+    with Publisher(tree, port, control=True), Client(port) as c:
         c.request("I", hook_json(uid, mode=1, desired="FAILURE"))
         assert tree.tick() is Status.FAILURE and calls == []
         dump = json.loads(c.request("D")[1])
@@ -166,7 +166,7 @@ def test_post_breakpoint_pauses_after_the_node_and_overrides_its_result() -> Non
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port) as pub, Client(port) as c:
+    with Publisher(tree, port, control=True) as pub, Client(port) as c:
         c.request("I", hook_json(uid, position=1))
         t, out = _ticking(tree, 1)
         wait_for(lambda: pub.paused_at == uid)
@@ -182,7 +182,7 @@ def test_heartbeat_loss_disables_hooks_and_a_paused_tree_goes_on() -> None:
     tree = make_tree()
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port, max_heartbeat_delay=0.3) as pub:
+    with Publisher(tree, port, max_heartbeat_delay=0.3, control=True) as pub:
         with Client(port) as c:
             c.request("I", hook_json(uid))
             t, out = _ticking(tree, 1)
@@ -200,7 +200,7 @@ def test_close_wakes_a_paused_tree_and_restores_it() -> None:
     uid = tree.find("Main/first").uid
     classes = [type(n) for n in tree.nodes]
     port = free_port_pair()
-    pub = Publisher(tree, port)
+    pub = Publisher(tree, port, control=True)
     with Client(port) as c:
         c.request("I", hook_json(uid))
     t, out = _ticking(tree, 1)
@@ -411,7 +411,8 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
     port = free_port_pair()
     out, err = open(tmp_path / "out.txt", "w"), open(tmp_path / "err.txt", "w")
     cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
-           "--sim", "--scenario", "leak", "--groot", str(port), "--realtime", "200", "--time-limit", "1200"]
+           "--sim", "--scenario", "leak", "--groot", str(port), "--groot-control", "--realtime", "200",
+           "--time-limit", "1200"]
     proc = subprocess.Popen(cmd, stdout=out, stderr=err, cwd=str(tmp_path))
     try:
         with Client(port, sub=True, timeout=30) as c:
@@ -465,7 +466,7 @@ def test_ctrl_c_ends_a_run_stopped_at_a_breakpoint(tmp_path) -> None:
     port = free_port_pair()
     err, out = open(tmp_path / "err.txt", "w"), open(tmp_path / "out.txt", "w")
     cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
-           "--sim", "--groot", str(port), "-q"]
+           "--sim", "--groot", str(port), "--groot-control", "-q"]
     proc = subprocess.Popen(cmd, stdout=out, stderr=err, cwd=str(tmp_path))
     try:
         with Client(port, sub=True, timeout=30) as c:

@@ -215,7 +215,7 @@ def test_error_replies_equal(tmp_path) -> None:
         return out
 
     port = free_port_pair()
-    with Publisher(ours_tree, port):
+    with Publisher(ours_tree, port, control=True):  # hooks allowed, as BT.CPP allows them
         ours = replies(port)
     port = free_port_pair()
     pub = bt.Groot2Publisher(theirs_tree, port)
@@ -271,7 +271,7 @@ def test_replace_hook_substitutes_as_btcpp(seed) -> None:
     uid = 2 + seed % max(len(ours_tree.nodes) - 1, 1)
     desired = "SUCCESS" if seed % 2 == 0 else "FAILURE"
     port = free_port_pair()
-    with Publisher(ours_tree, port), Client(port) as c:
+    with Publisher(ours_tree, port, control=True), Client(port) as c:
         ours = _hooked_run(lambda: ours_tree.tick().name, ours_tree.halt, ours_leaves, c, uid, desired)
     port = free_port_pair()
     cpub = bt.Groot2Publisher(theirs_tree, port)

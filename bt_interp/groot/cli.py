@@ -35,8 +35,12 @@ class Attachments:
     """`on_tree` for `run_file`: starts the Groot2 publisher and/or a log on the built tree."""
 
     def __init__(self, *, groot: int | None, address: str, log: str | None, registry,
-                 echo: Callable[[str], None]):
+                 echo: Callable[[str], None], control: bool = False):
         self.groot, self.address, self.log, self.registry, self.echo = groot, address, log, registry, echo
+        #: Groot2 may insert hooks and breakpoints (--groot-control); else it only watches
+        self.control = control
+        #: told every result a hook decides (the narrative)
+        self.on_decision: Callable[[dict], None] | None = None
         self.items: list = []
         if groot is not None:
             from .publisher import GrootError, require_extra
@@ -58,15 +62,20 @@ class Attachments:
         if self.groot is not None:
             from .publisher import GrootError, Publisher
             try:
-                pub = Publisher(tree, self.groot, address=self.address, registry=self.registry)
+                pub = Publisher(tree, self.groot, address=self.address, registry=self.registry,
+                                control=self.control)
             except GrootError as exc:
                 raise _problem(str(exc), hint="pick another port: --groot PORT (it uses PORT and PORT+1)") from None
             self.items.append(pub)
             n = len(tree.nodes)
             note = (f"; Groot2's free edition monitors at most 20 nodes, this tree has {n}"
                     if n > 20 else "")
+            if self.on_decision is not None:
+                tree.add_decision_listener(self.on_decision)
+            mode = ("hooks and breakpoints allowed (--groot-control)" if self.control else
+                    "watch-only: hooks and breakpoints need --groot-control")
             self.echo(f"Groot2: serving '{tree.tree_id}' on tcp://{self.address}:{self.groot} "
-                      f"(and {self.groot + 1}){note}")
+                      f"(and {self.groot + 1}), {mode}{note}")
 
     def close(self) -> None:
         for item in reversed(self.items):

@@ -10,8 +10,13 @@ stopping. When no request has arrived for `max_heartbeat_delay` seconds (Groot2 
 hook is disabled and a paused tree goes on; hooks are enabled again when requests come back.
 
 Differences from BT.CPP, on purpose: the server binds 127.0.0.1 unless `address` says otherwise
-(a breakpoint stops a vehicle: exposing that on every interface must be asked for); a malformed
-JSON payload gets an error reply (BT.CPP 4.8 ends the server thread).
+(a breakpoint stops a vehicle: exposing that on every interface must be asked for); watching is
+read-only unless `control=True` (`btrun --groot-control`): any local process can reach the port, and
+a hook decides a node's result, so without it a hook or breakpoint request gets an error reply
+(`CONTROL_REFUSED`); every result a hook decides is reported to the tree (`Tree.hook_decided`: the
+trace, the narrative and the summary mark it). A request is bounded (`MAX_REQUEST_BYTES` per part,
+`MAX_REQUEST_PARTS` parts, larger ones are dropped by ZMQ or here) and a bad one of any kind gets an
+error reply and the server goes on (BT.CPP 4.8 ends the server thread on a malformed JSON payload).
 """
 
 from __future__ import annotations
@@ -29,7 +34,18 @@ from .. import watch
 from . import protocol as P
 from .treeinfo import _model_of, tree_info, write_tree_xml
 
-__all__ = ["Publisher", "GrootError", "require_extra"]
+__all__ = ["Publisher", "GrootError", "require_extra", "CONTROL_REFUSED", "MAX_REQUEST_BYTES", "MAX_REQUEST_PARTS"]
+
+#: the largest message part a client may send (ZMQ's MAXMSGSIZE: a larger one drops the connection);
+#: Groot2's requests are a header, a hook's JSON or a list of subtree names: a few hundred bytes
+MAX_REQUEST_BYTES = 1 << 20
+#: Groot2's requests have at most 2 parts: the parts after the first few are read and dropped
+MAX_REQUEST_PARTS = 4
+#: the error reply to a hook or breakpoint request while the tree is watched read-only
+CONTROL_REFUSED = (b"hooks and breakpoints are refused: this tree is watched read-only "
+                   b"(run btrun with --groot-control to let Groot2 decide results)")
+#: the requests that change how the tree ticks
+_CONTROL_KINDS = (P.HOOK_INSERT, P.BREAKPOINT_UNLOCK)
 
 
 class _NodeHooks:
@@ -47,8 +63,10 @@ class _NodeHooks:
         if h is not None:
             st = node.status
             if st is IDLE or st is RUNNING:
+                mode = h.mode
                 o = self.pub._run_hook(h, node)
                 if o is SUCCESS or o is FAILURE:
+                    _decided(node, o, "pre", mode, None)
                     return o
         return None
 
@@ -56,10 +74,19 @@ class _NodeHooks:
         """The result that replaces `s`, or None."""
         h = self.pub._post.get(self.uid)
         if h is not None:
+            mode = h.mode
             o = self.pub._run_hook(h, node)
             if o is SUCCESS or o is FAILURE:
+                _decided(node, o, "post", mode, s)
                 return o
         return None
+
+
+def _decided(node: Any, status: Status, position: str, mode: int, own: Status | None) -> None:
+    """Tell the node's tree that a Groot2 hook decided its result (`Tree.hook_decided`)."""
+    tree = node.ctx.tree
+    if tree is not None:
+        tree.hook_decided(node, status, f"Groot2 {'breakpoint' if mode == 0 else 'REPLACE hook'} ({position})", own)
 
 
 class GrootError(RuntimeError):
@@ -142,9 +169,11 @@ class Publisher:
     """Serve `tree` to Groot2 on `port` (REP) and `port + 1` (PUB). Close it (or use `with`)."""
 
     def __init__(self, tree, port: int = 1667, *, address: str = "127.0.0.1", registry=None,
-                 max_heartbeat_delay: float = 5.0):
+                 max_heartbeat_delay: float = 5.0, control: bool = False):
         zmq, self._msgpack = require_extra()
         self.tree = tree
+        #: hooks and breakpoints allowed (`btrun --groot-control`); else watching is read-only
+        self.control = bool(control)
         self.port = int(port)
         self.address = address
         self.max_heartbeat_delay = float(max_heartbeat_delay)
@@ -180,6 +209,8 @@ class Publisher:
         for s in (self._server, self._pub):
             s.setsockopt(zmq.LINGER, 0)
             s.setsockopt(zmq.SNDTIMEO, 1000)
+        # a client sending a larger message part is disconnected by ZMQ before it is stored
+        self._server.setsockopt(zmq.MAXMSGSIZE, MAX_REQUEST_BYTES)
         try:
             self._server.bind(f"tcp://{address}:{self.port}")
             self._pub.bind(f"tcp://{address}:{self.port + 1}")
@@ -195,12 +226,26 @@ class Publisher:
         self._now = tree.clock.now
         self._code = dict(P.STATUS_CODE)
         self._idle_code = {k: 10 + v for k, v in P.STATUS_CODE.items()}
-        watch.add(tree, self._on_change, raw=True)
+        self._listener = self._make_listener()
+        watch.add(tree, self._listener, raw=True)
 
     # -- status changes (the ticking thread) -------------------------------------------------
-    def _on_change(self, node, old, new) -> None:
+    def _make_listener(self) -> Any:
+        """`_on_change` with what it reads bound once (it runs for every status change of the tree)."""
+        status, offset, code, idle_code, unsets = self._status, self._offset, self._code, self._idle_code, self._unsets
+        on_change = self._on_change
+
+        def listener(node: Any, old: Status, new: Status) -> None:
+            uid = node.uid
+            status[offset[uid]] = idle_code[old] if new is IDLE else code[new]
+            if self._recording or (new is SUCCESS and uid in unsets):
+                on_change(node, old, new, False)
+        return listener
+
+    def _on_change(self, node, old, new, buffer: bool = True) -> None:
         uid = node.uid
-        self._status[self._offset[uid]] = self._idle_code[old] if new is IDLE else self._code[new]
+        if buffer:
+            self._status[self._offset[uid]] = self._idle_code[old] if new is IDLE else self._code[new]
         if self._recording:
             usec = int(round((self._now() - self._rec_t0) * 1e6))
             self._transitions.append((max(usec, 0), uid, new))
@@ -220,7 +265,7 @@ class Publisher:
             end = time.monotonic() + 5.0
             while self._in_hook and time.monotonic() < end:
                 self._lock.wait(0.05)
-        watch.remove(self.tree, self._on_change)
+        watch.remove(self.tree, self._listener)
         self._server.close()
         self._pub.close()
         self._ctx.term()
@@ -234,27 +279,64 @@ class Publisher:
     # -- the server thread ---------------------------------------------------------------------
     def _serve(self) -> None:
         zmq = self._zmq
+        poller = zmq.Poller()
+        poller.register(self._server, zmq.POLLIN)
+        while not self._closing:
+            try:
+                if not poller.poll(20):
+                    self._check_heartbeat()
+                    continue
+                self._serve_one(zmq)
+            except Exception:  # noqa: BLE001 - whatever one request did, the server goes on
+                poller = self._renew_server(poller)
+
+    def _serve_one(self, zmq: Any) -> None:
+        """Answer one request: read at most `MAX_REQUEST_PARTS` parts (the rest is read and dropped),
+        reply (an error reply for a bad request of any kind)."""
         sock = self._server
+        try:
+            parts = [sock.recv(zmq.NOBLOCK)]
+            while sock.getsockopt(zmq.RCVMORE):
+                part = sock.recv(zmq.NOBLOCK)
+                if len(parts) < MAX_REQUEST_PARTS:
+                    parts.append(part)
+        except zmq.Again:
+            return
+        self._last_heartbeat = time.monotonic()
+        self._check_heartbeat()
+        try:
+            reply = self.handle(parts)
+        except Exception as exc:  # noqa: BLE001 - a bad request must not end the server
+            from ..interrupts import safe_str
+            reply = [b"error", safe_str(exc).encode("utf-8", "replace")[:1000]]
+        sock.send_multipart(reply)
+
+    def _renew_server(self, poller: Any) -> Any:
+        """A REP socket left in a bad state (a reply that could not be sent): a new one on the same port."""
+        zmq = self._zmq
+        try:
+            poller.unregister(self._server)
+        except (KeyError, zmq.ZMQError):
+            pass
+        self._server.close()
+        time.sleep(0.05)
+        for _ in range(50):
+            try:
+                sock = self._ctx.socket(zmq.REP)
+                sock.setsockopt(zmq.LINGER, 0)
+                sock.setsockopt(zmq.SNDTIMEO, 1000)
+                sock.setsockopt(zmq.MAXMSGSIZE, MAX_REQUEST_BYTES)
+                sock.bind(f"tcp://{self.address}:{self.port}")
+                break
+            except zmq.ZMQError:
+                sock.close()
+                time.sleep(0.1)
+        else:
+            raise GrootError(f"the Groot2 server on port {self.port} could not be restarted")
+        self._server = sock
         poller = zmq.Poller()
         poller.register(sock, zmq.POLLIN)
-        while not self._closing:
-            if not poller.poll(20):
-                self._check_heartbeat()
-                continue
-            try:
-                parts = sock.recv_multipart(zmq.NOBLOCK)
-            except zmq.ZMQError:
-                continue
-            self._last_heartbeat = time.monotonic()
-            self._check_heartbeat()
-            try:
-                reply = self.handle(parts)
-            except Exception as exc:  # noqa: BLE001 - a bad request must not end the server
-                reply = [b"error", str(exc).encode()]
-            try:
-                sock.send_multipart(reply)
-            except zmq.ZMQError:
-                break
+        return poller
 
     def _check_heartbeat(self) -> None:
         has = time.monotonic() - self._last_heartbeat < self.max_heartbeat_delay
@@ -276,6 +358,8 @@ class Publisher:
             return [head, self.xml.encode()]
         if kind == P.STATUS:
             return [head, bytes(self._status)]
+        if kind in _CONTROL_KINDS and not self.control:
+            return [b"error", CONTROL_REFUSED]
         if kind in (P.BLACKBOARD, P.HOOK_INSERT, P.BREAKPOINT_UNLOCK, P.HOOK_REMOVE, P.TOGGLE_RECORDING):
             data = payload()
             if data is None:
@@ -371,7 +455,12 @@ class Publisher:
 
     def insert_hook(self, js: dict) -> bool:
         """Insert a hook (BT.CPP's HOOK_INSERT); an existing one at the same place is updated (a
-        BREAKPOINT turned into REPLACE lets a paused tree go on)."""
+        BREAKPOINT turned into REPLACE lets a paused tree go on). Refused (PermissionError) unless
+        the publisher was made with `control=True`."""
+        if not self.control:
+            raise PermissionError(CONTROL_REFUSED.decode())
+        if not isinstance(js, dict):
+            raise ValueError("a hook must be a JSON object")
         uid, position = int(js["uid"]), int(js["position"])
         with self._lock:
             hook = self._table(position).get(uid)

@@ -99,6 +99,14 @@ class Narrative:
             return
         self._line(ev.time, text)
 
+    def on_hook(self, rec: dict) -> None:
+        """A result a hook decided instead of the node (`Tree.hook_decided`): always said."""
+        if self.quiet or self.live:
+            return
+        instead = f" instead of {rec['instead_of']}" if rec.get("instead_of") else ""
+        self._line(rec.get("time"), f"{rec.get('name') or rec.get('node_id')}: {rec.get('status')}{instead} "
+                                    f"DECIDED BY A {str(rec.get('by', 'hook')).upper()}, not by the node")
+
     def on_sim_event(self, ev: dict) -> None:
         if self.quiet or self.live:
             return
@@ -132,7 +140,10 @@ class Narrative:
 def _as_summary(result) -> dict[str, Any]:
     return {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
             "sim_time": result.sim_time, "wall_time": result.wall_time, "summary": result.summary,
-            "plugin_errors": result.plugin_errors, "mission": getattr(result, "mission", True)}
+            "plugin_errors": result.plugin_errors, "mission": getattr(result, "mission", True),
+            "hook_decisions": getattr(result, "hook_decision_count", 0),
+            "groot_control": getattr(result, "groot_control", False),
+            "first_hook": (getattr(result, "hook_decisions", None) or [None])[0]}
 
 
 def summary_lines(d: dict[str, Any]) -> list[str]:
@@ -142,6 +153,9 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
     head = f"outcome: {outcome}"
     if not str(outcome).startswith("tree returned"):
         head += f"  (root {status})"
+    hooked = d.get("hook_decisions") or 0
+    if hooked:
+        head += "  (DECIDED BY A HOOK, not by the tree alone)"
     lines = ["", head]
     wall = d.get("wall_time")
     if d.get("sim_time") is not None:
@@ -166,6 +180,14 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             lines.append("harm: " + harm)
     for e in d.get("plugin_errors") or []:
         lines.append(f"{e.get('label', 'plugin error')}: {e['node']}: {e['message']} ({e['count']}x)")
+    if hooked:
+        first = d.get("first_hook")
+        text = f"hook decisions: {hooked} result(s) decided by a hook instead of the node"
+        if isinstance(first, dict):
+            text += f" (first: {first.get('path')} {first.get('status')} at tick {first.get('tick')}, {first.get('by')})"
+        text += ("; allowed by --groot-control" if d.get("groot_control") else
+                 "; not asked for (no --groot-control): exit 1")
+        lines.append(text)
     return lines
 
 
@@ -219,6 +241,8 @@ def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet:
             nar.on_status(ev)
         elif t == "sim":
             nar.on_sim_event(r)
+        elif t == "hook":
+            nar.on_hook(r)
     summ = next((r for r in records if r.get("type") == "summary"), None)
     if summ:
         for line in summary_lines(summ):
