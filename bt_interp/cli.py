@@ -186,6 +186,9 @@ def main() -> None:
                                      "a simulation then runs at real time unless --realtime is given.")
 @click.option("--groot-address", default="127.0.0.1", show_default=True, metavar="ADDRESS",
               help="Interface the Groot2 server binds (0.0.0.0: every interface).")
+@click.option("--groot-control", is_flag=True,
+              help="Let Groot2 clients insert hooks and breakpoints (they decide results: marked in the trace, "
+                   "narrative and summary); without it --groot is watch-only.")
 @click.option("--log", "log_file", type=click.Path(dir_okay=False), metavar="FILE",
               help="Log every status change in BT.CPP's format: FILE.btlog (Groot2 replays it) or FILE.db3.")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, scenarios folders).")
@@ -196,7 +199,7 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
             ticks: int | None, rate: float, trace: str | None, strict: bool, quiet: bool, verbose: bool, live: bool,
             plot: str | None, realtime: float | None, time_limit: float | None, as_json: bool, groot_port: int | None,
             groot_address: str, log_file: str | None, include_roots: tuple[str, ...] = (),
-            no_config: bool = False, debug: bool = False) -> None:
+            no_config: bool = False, debug: bool = False, groot_control: bool = False) -> None:
     """Load, build and tick a tree file.
 
     \b
@@ -229,11 +232,13 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
         raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
     if mission and not (sim or backend):
         raise click.UsageError("--mission goes with --sim or --backend (without a vehicle nothing reads it)")
+    if groot_control and groot_port is None:
+        raise click.UsageError("--groot-control goes with --groot [PORT]")
     attach = None
     if groot_port is not None or log_file:
         from .groot.cli import Attachments
         attach = Attachments(groot=groot_port, address=groot_address, log=log_file, registry=None,
-                             echo=lambda text: click.echo(text, err=True))
+                             echo=lambda text: click.echo(text, err=True), control=groot_control)
         if groot_port is not None and sim and realtime is None:
             realtime = 1.0  # a simulation Groot2 can follow
     tmp_trace = None
@@ -246,7 +251,7 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
                       sim=sim, scenario=scenario, seed=seed, backend=backend, ticks=ticks, rate=rate, trace=trace,
                       strict=strict, realtime=realtime, time_limit=time_limit, need_backend=not (sim or backend),
                       connect=connect, vehicle_config=vehicle_config, include_roots=tuple(include_roots),
-                      mission=mission)
+                      mission=mission, groot_control=groot_control)
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     from .stdio import release, streams
@@ -311,6 +316,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
             _echo_err(f"note: {why}; narrating instead")
             live = False
     narrative = Narrative(_say, quiet=quiet or as_json, live=live, verbose=verbose)
+    if attach is not None:
+        attach.on_decision = narrative.on_hook  # a result a Groot2 hook decided is always said
     report = None
     show_progress = quiet and not as_json and view is None
     if show_progress:  # a bar on a terminal, a line every 10 s in a log
@@ -370,6 +377,9 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
             data["signal"] = result.signal
         if result.overruns:
             data["overruns"] = result.overruns
+        if result.hook_decision_count:
+            data["hook_decisions"] = {"count": result.hook_decision_count, "first": result.hook_decisions[:10],
+                                      "groot_control": result.groot_control}
         _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)
@@ -638,13 +648,20 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--tree", "tree_id", metavar="ID", help="The tree to show (default: main tree).")
 @click.option("--expand", is_flag=True, help="Show SubTrees expanded in place.")
+@click.option("--compiled", is_flag=True, help="Build the tree and print the Python code generated to tick it "
+              "(as tracebacks name it).")
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH",
+              help="--compiled: load a plugin (repeatable).")
+@click.option("--no-default-plugins", is_flag=True, help="--compiled: do not load installed plugins.")
 @_include_root_option
-def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[str, ...] = ()) -> None:
-    """Print a tree as a unicode outline (node IDs, names, ports).
+def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = False, plugins: tuple[str, ...] = (),
+             no_default_plugins: bool = False, include_roots: tuple[str, ...] = ()) -> None:
+    """Print a tree as a unicode outline (node IDs, names, ports), or the code that ticks it.
 
     \b
-    Example:
+    Examples:
       btrun show trees/auv_mission.xml --expand
+      btrun show trees/auv_mission.xml --compiled
     """
     from . import formats
     from .errors import did_you_mean
@@ -654,6 +671,14 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[
     if tree_id and tree_id not in doc.trees:
         hint = did_you_mean(tree_id, doc.trees)
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
+    if compiled:  # built as `btrun run` builds it (no vehicle, nothing ticked), then specialised
+        from .api import load
+        from .fastpath import compiled_listing
+        from .runner import make_registry
+        tree = load(file, make_registry(plugins, not no_default_plugins), tree_id=tree_id, include_roots=include_roots)
+        tree.specialise()
+        click.echo(safe_lines(compiled_listing(tree.nodes)), nl=False)
+        return
     if expand:
         from .expansion import check_expansion
         check_expansion(doc, tree_id or doc.main_tree_id())

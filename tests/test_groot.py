@@ -16,7 +16,7 @@ pytest.importorskip("msgpack")
 from click.testing import CliRunner  # noqa: E402
 from grootclient import Client, free_port_pair, hook_json, status_map, wait_for  # noqa: E402
 
-from bt_interp import ManualClock, Registry, Status, loads  # noqa: E402
+from bt_interp import ManualClock, Registry, Status, fastpath, loads  # noqa: E402
 from bt_interp.cli import main  # noqa: E402
 from bt_interp.groot import FileLogger2, Publisher, SqliteLogger, read_btlog, tree_info  # noqa: E402
 from bt_interp.groot.btlog import btlog_records  # noqa: E402
@@ -72,7 +72,9 @@ def test_watching_listener_sees_resets_the_trace_omits() -> None:
     assert {(e.path, e.new) for e in plain} <= {(e.path, e.new) for e in every}
 
 
-def test_watching_bypasses_the_fast_path_and_gives_it_back() -> None:
+def test_watching_keeps_the_classes_and_the_fast_path() -> None:
+    # issue 26: watching goes through the tree's status sink; it used to swap every node's class for
+    # a watched subclass and take the generated ticks off (a Groot2 publisher made a tree 10x slower)
     tree = make_tree()
     tree.tick()
     tree.tick()  # specialised before the second tick
@@ -81,19 +83,27 @@ def test_watching_bypasses_the_fast_path_and_gives_it_back() -> None:
     assert fast, "the fast path should have specialised something"
     seen = []
     tree.add_listener(seen.append, resets=True)
-    assert not any(n._fast or "tick" in n.__dict__ for n in tree.nodes)
-    assert all(type(n).__bases__[0] is c for n, c in zip(tree.nodes, classes))
     tree.tick()
-    assert seen
-    tree.specialise()  # refused while watched
-    assert not any(n._fast for n in tree.nodes)
+    assert [type(n) for n in tree.nodes] == classes and not any("tick" in n.__dict__ for n in tree.nodes)
+    assert {n.path for n in tree.nodes if n._fast} == fast   # compiled again, for the sink
+    assert tree.ctx.sink is not None and seen
+    watched = [(e.path, e.old, e.new) for e in seen]
+    plain = make_tree()
+    plain_seen: list = []
+    with fastpath.disabled():
+        plain = make_tree()
+    plain.add_listener(plain_seen.append, resets=True)
+    for _ in range(3):
+        plain.tick()
+    # the same stream as the classes' own code gives, resets included
+    assert watched == [(e.path, e.old, e.new) for e in plain_seen if e.tick == 3]
     tree.remove_listener(seen.append)
-    assert [type(n) for n in tree.nodes] == classes  # nothing left on the tick path
+    assert tree.ctx.sink is None
     n = len(seen)
     tree.tick()
     tree.tick()
     assert len(seen) == n
-    assert {n.path for n in tree.nodes if n._fast} == fast
+    assert {n.path for n in tree.nodes if n._fast} == fast and [type(n) for n in tree.nodes] == classes
 
 
 def test_watched_and_fast_runs_tick_the_same() -> None:
@@ -117,7 +127,7 @@ def test_breakpoint_pauses_before_the_node_until_unlocked_with_a_status() -> Non
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port) as pub, Client(port, sub=True) as c:
+    with Publisher(tree, port, control=True) as pub, Client(port, sub=True) as c:
         assert c.request("I", hook_json(uid))[0] != b"error"
         wait_for(lambda: c.sub.poll(0) == 0 or True)
         t, out = _ticking(tree, 1)
@@ -141,7 +151,7 @@ def test_replace_hook_substitutes_without_stopping() -> None:
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port), Client(port) as c:
+    with Publisher(tree, port, control=True), Client(port) as c:
         c.request("I", hook_json(uid, mode=1, desired="FAILURE"))
         assert tree.tick() is Status.FAILURE and calls == []
         dump = json.loads(c.request("D")[1])
@@ -156,7 +166,7 @@ def test_post_breakpoint_pauses_after_the_node_and_overrides_its_result() -> Non
     tree = make_tree(calls)
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port) as pub, Client(port) as c:
+    with Publisher(tree, port, control=True) as pub, Client(port) as c:
         c.request("I", hook_json(uid, position=1))
         t, out = _ticking(tree, 1)
         wait_for(lambda: pub.paused_at == uid)
@@ -172,7 +182,7 @@ def test_heartbeat_loss_disables_hooks_and_a_paused_tree_goes_on() -> None:
     tree = make_tree()
     uid = tree.find("Main/first").uid
     port = free_port_pair()
-    with Publisher(tree, port, max_heartbeat_delay=0.3) as pub:
+    with Publisher(tree, port, max_heartbeat_delay=0.3, control=True) as pub:
         with Client(port) as c:
             c.request("I", hook_json(uid))
             t, out = _ticking(tree, 1)
@@ -190,7 +200,7 @@ def test_close_wakes_a_paused_tree_and_restores_it() -> None:
     uid = tree.find("Main/first").uid
     classes = [type(n) for n in tree.nodes]
     port = free_port_pair()
-    pub = Publisher(tree, port)
+    pub = Publisher(tree, port, control=True)
     with Client(port) as c:
         c.request("I", hook_json(uid))
     t, out = _ticking(tree, 1)
@@ -401,7 +411,8 @@ def test_btrun_auv_mission_groot_breakpoint_on_dropweight(tmp_path) -> None:
     port = free_port_pair()
     out, err = open(tmp_path / "out.txt", "w"), open(tmp_path / "err.txt", "w")
     cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
-           "--sim", "--scenario", "leak", "--groot", str(port), "--realtime", "200", "--time-limit", "1200"]
+           "--sim", "--scenario", "leak", "--groot", str(port), "--groot-control", "--realtime", "200",
+           "--time-limit", "1200"]
     proc = subprocess.Popen(cmd, stdout=out, stderr=err, cwd=str(tmp_path))
     try:
         with Client(port, sub=True, timeout=30) as c:
@@ -455,7 +466,7 @@ def test_ctrl_c_ends_a_run_stopped_at_a_breakpoint(tmp_path) -> None:
     port = free_port_pair()
     err, out = open(tmp_path / "err.txt", "w"), open(tmp_path / "out.txt", "w")
     cmd = [sys.executable, "-c", "from bt_interp.cli import main; main()", os.path.join(REPO, "trees/auv_mission.xml"),
-           "--sim", "--groot", str(port), "-q"]
+           "--sim", "--groot", str(port), "--groot-control", "-q"]
     proc = subprocess.Popen(cmd, stdout=out, stderr=err, cwd=str(tmp_path))
     try:
         with Client(port, sub=True, timeout=30) as c:
