@@ -272,3 +272,29 @@ def test_a_vehicle_config_naming_an_output_the_vehicle_cannot_work_stops_before_
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "drop_weight: servo 3 is in use (SERVO3_FUNCTION 35); ArduSub refuses DO_SET_SERVO on it" in proc.stderr
+
+
+def test_a_vehicle_that_never_sends_the_depth_source_is_not_flown(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("depth: scaled_pressure3\nground_pressure: 1013.25\nready_timeout: 2\n")
+    server = serve("nominal")
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--scenario",
+                                   "nominal", "--vehicle-config", str(config)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert (f"error: the vehicle on {server.connect} is not ready after 2 s: not heard depth (SCALED_PRESSURE3)"
+            in proc.stderr)
+    time.sleep(0.5)
+    assert "[armed]" not in server.text and "first command" not in server.text
+
+
+def test_without_the_ground_pressure_the_depth_sensor_is_not_read(tmp_path, serve):
+    config = tmp_path / "vehicle.yaml"
+    config.write_text("depth: scaled_pressure3\n")             # serve-sim has no BARO3_GND_PRESS
+    server = serve("nominal")
+    proc = subprocess.run(BTRUN + [TREE, "--backend", "mavlink", "--connect", server.connect, "--scenario",
+                                   "nominal", "--vehicle-config", str(config)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "cannot read the ground pressure of the depth sensor (BARO3_GND_PRESS: no answer)" in proc.stderr
+    assert "give ground_pressure: HPA in --vehicle-config" in proc.stderr

@@ -679,3 +679,19 @@ def test_a_chunked_statustext_that_never_ends_is_dropped_not_gathered_for_ever()
     from bt_interp.backends.mavlink.protocol import chunks
     link.feed(b"".join(console.text(part, 6, 8, seq) for seq, part in enumerate(chunks(text))))
     assert [m.kind for m in v.messages()] == ["go"]           # and the next one is heard whole
+
+
+def test_the_first_tick_waits_for_status_depth_and_position():
+    wall, cap = Wall(), Capture()
+    link = Link("tcp:127.0.0.1:1", from_dict({"ground_pressure": GROUND}), wall=wall, transport=cap)
+    fake = FakeVehicle()
+    assert link.ready_missing() == ["HEARTBEAT", "SYS_STATUS", "depth (SCALED_PRESSURE2)",
+                                    "position estimate (LOCAL_POSITION_NED)"]
+    link.feed(fake.heartbeat() + fake.pack(D.MAVLink_sys_status_message(0, 0, 0, 0, 16000, -1, 90, 0, 0, 0, 0, 0,
+                                                                          0, 0, 0, 0)))
+    link.feed(fake.pack(D.MAVLink_scaled_pressure2_message(1000, GROUND + 2 * HPA_PER_M, 0, 1500)))
+    assert link.ready_missing() == ["position estimate (LOCAL_POSITION_NED)"]   # SITL before its EKF has GPS
+    link.feed(fake.pack(D.MAVLink_local_position_ned_message(1000, float("nan"), 0, 2, 0, 0, 0)))
+    assert link.ready_missing() == ["position estimate (LOCAL_POSITION_NED)"]   # a NaN position is none
+    link.feed(fake.pack(D.MAVLink_local_position_ned_message(1100, 1.0, 2.0, 2, 0, 0, 0)))
+    assert link.ready_missing() == []
