@@ -357,7 +357,8 @@ def ground_station_session(connect: str) -> dict:
             if t == "HEARTBEAT" and (not modes or modes[-1] != msg.custom_mode):
                 modes.append(msg.custom_mode)
             if t == "PARAM_VALUE":
-                params[msg.param_id] = msg.param_value
+                params[msg.param_id] = (msg.param_value if msg.param_id.endswith("_FUNCTION") else None,
+                                        msg.param_type)
             if want is not None and want(msg):
                 return msg
         return None
@@ -380,17 +381,18 @@ def ground_station_session(connect: str) -> dict:
         for name in ("FS_GCS_ENABLE", "FS_LEAK_ENABLE", "BARO2_GND_PRESS", "RELAY1_FUNCTION", "SERVO12_FUNCTION"):
             m.mav.param_request_read_send(1, 1, name.encode(), -1)
             pump(3, lambda x, n=name: x.get_type() == "PARAM_VALUE" and x.param_id == n)
-        out["params answered"] = sorted(params)
+        out["params answered"] = sorted(params.items())     # names, types, the outputs' functions
         out["mode 99"] = cmd(176, 1, 99)
         out["mode AUTO"] = cmd(176, 1, 3)
         out["relay 0 on"] = cmd(181, 0, 1)
         out["relay 3 on"] = cmd(181, 3, 1)
         out["servo 10"] = cmd(183, 10, 1900)
         out["servo 12"] = cmd(183, 12, 1900)
+        # ArduSub's arming checks pass once its EKF is up: wait for the position estimate, as btrun does
+        assert pump(120, lambda x: x.get_type() == "LOCAL_POSITION_NED"), "no position estimate"
         out["arm"] = cmd(400, 1)
         out["mode ALT_HOLD"] = cmd(176, 1, 2)
         pump(1.0)                      # a HEARTBEAT or more in each mode
-        assert pump(120, lambda x: x.get_type() == "LOCAL_POSITION_NED"), "no position estimate"
         out["mode GUIDED"] = cmd(176, 1, 4)
         m.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 3, 2, 1, 0, 0, 0, 0, 0, 0, 0, 0)
         pump(2)

@@ -149,8 +149,8 @@ class SimServer:
 
     def send_param(self, name: str) -> None:
         names = list(self.params)
-        self.send(self.d.MAVLink_param_value_message(name.encode(), self.params[name], 9, len(names),
-                                                     names.index(name)))
+        self.send(self.d.MAVLink_param_value_message(name.encode(), self.params[name], param_type(name),
+                                                     len(names), names.index(name)))
 
     # ---- time ---------------------------------------------------------------------------------
     @property
@@ -526,6 +526,17 @@ class SimServer:
             v.hold()
         elif name == "SURFTRAK":
             v.go_to_altitude(v._altitude if v._altitude is not None else 0.0)
+
+
+def param_type(name: str) -> int:
+    """The MAV_PARAM_TYPE ArduSub gives parameter `name` (as measured on SITL 4.7): INT8 (2) for
+    enables and functions of relays, INT16 (4) for ids, pins and servo functions, REAL32 (9) else."""
+    if name in ("FS_GCS_ENABLE", "FS_LEAK_ENABLE", "SYSID_THISMAV") or (name.startswith("RELAY")
+                                                                         and name.endswith("_FUNCTION")):
+        return 2
+    if name == "SYSID_MYGCS" or name.endswith("_PIN") or (name.startswith("SERVO") and name.endswith("_FUNCTION")):
+        return 4
+    return 9
 
 
 def _param_id(field) -> str:
