@@ -350,3 +350,22 @@ def test_a_trace_whose_summary_figures_are_not_numbers_is_refused_where_it_says_
     r = CliRunner().invoke(main, ["replay", str(trace)])
     assert r.exit_code == 2 and "Traceback" not in r.output
     assert f"{trace}:2:1: error: 'summary' record: \"summary.{field}\" must be a number or null" in r.output
+
+
+def test_a_tree_that_moves_on_by_a_wider_tolerance_than_the_missions_is_judged_at_the_missions(tmp_path):
+    # the tree believes a waypoint visited at 6 m; the mission's tolerance is 1.5 m: the
+    # simulator's meter waits at the first waypoint, and the verdict counts every waypoint the
+    # tree believed and the meter never saw reached as missed (ideal navigation: no drift at all)
+    import shutil
+    shutil.copytree(REPO / "trees", tmp_path / "trees")
+    wide = tmp_path / "trees" / "wide.xml"
+    wide.write_text('<root BTCPP_format="4" main_tree_to_execute="Wide"><include path="auv_mission.xml"/>'
+                    '<BehaviorTree ID="Wide"><Sequence>'
+                    '<SetBlackboard output_key="waypoint_tolerance" value="6"/>'
+                    '<SubTree ID="AUVMission" _autoremap="true"/></Sequence></BehaviorTree></root>')
+    r = CliRunner().invoke(main, [str(wide), "--sim", "-q", *PLUGIN])
+    assert r.exit_code == 5, r.output
+    block = summary_block(r.output)
+    assert block[0] == "outcome: mission finalised, 12 of 12 waypoints missed  (root SUCCESS)"
+    assert block[1].endswith("waypoints reached: 0 (believed: 12)   battery: 86%")
+    assert block[2] == "waypoints missed: 12 of 12 (tolerance 1.5 m)"

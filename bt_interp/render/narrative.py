@@ -187,11 +187,11 @@ def _truth_lines(s: dict) -> list[str]:
     """What the simulator measured at the true position, when there is something to say: the
     waypoints missed, the navigation error (at the waypoints, and at the end before any surface
     fix), the distance from the planned track."""
+    from ..verdict import missed_waypoints    # the verdict's own count: the line and the outcome agree
     lines = []
     tol = s.get("waypoint_tolerance")
-    missed = s.get("waypoints_missed") or 0
+    missed, of = missed_waypoints(s) or (0, 0)
     if missed:
-        of = max(x for x in (s.get("waypoints_believed"), s.get("waypoints_passed"), missed) if isinstance(x, int))
         text = f"waypoints missed: {missed} of {of}"
         if s.get("waypoint_miss_max") is not None:
             text += f", by up to {s['waypoint_miss_max']:.1f} m"
