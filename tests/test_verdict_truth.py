@@ -369,3 +369,9 @@ def test_a_tree_that_moves_on_by_a_wider_tolerance_than_the_missions_is_judged_a
     assert block[0] == "outcome: mission finalised, 12 of 12 waypoints missed  (root SUCCESS)"
     assert block[1].endswith("waypoints reached: 0 (believed: 12)   battery: 86%")
     assert block[2] == "waypoints missed: 12 of 12 (tolerance 1.5 m)"
+
+
+def test_docs_show_what_the_drift_run_prints():
+    text = (REPO / "docs" / "auv-mission.md").read_text(encoding="utf-8")
+    block = text.split("reckoning that drifts by 0.5 % of the distance travelled, ends\n\n```\n", 1)[1].split("```")[0]
+    assert block.splitlines() == [line for line in DRIFT_SUMMARY if not line.startswith("faults seen")]
