@@ -141,6 +141,11 @@ def test_a_problem_of_the_included_file_itself_is_reported_there(ex):
     errors = [line for line in r.stdout.splitlines() if ": error: " in line]
     assert errors and all(line.startswith("trees/auv/execution.xml:") for line in errors), errors
     assert any("S101 safety-not-reactive" in line for line in errors)
+    # with every file checked it is still one finding, at the library, reached from both missions
+    r = validate("--safety", "trees/auv_mission.xml", "trees/fragile_mission.xml", "trees/auv/execution.xml")
+    s101 = [line for line in r.stdout.splitlines() if "S101" in line and line.startswith("trees/auv/execution.xml")]
+    assert len(s101) == 1 and s101[0].endswith(
+        "(reached from trees/auv_mission.xml, trees/fragile_mission.xml)"), r.stdout
 
 
 def test_a_library_with_a_single_mission_is_judged_in_it(tmp_path, monkeypatch):
