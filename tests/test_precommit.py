@@ -132,3 +132,39 @@ def test_broken_tree_is_blocked_with_the_located_error(project, git_env):
     assert "broken" not in git(project, "log", "--format=%s", env=git_env).stdout.split()
     git(project, "reset", "-q", "HEAD", "--", "trees/dive.xml", env=git_env)
     (project / "trees" / "dive.xml").unlink()
+
+
+def test_a_commit_without_trees_passes_and_says_it_checked_none(project, git_env):
+    """The hook passes --skip-non-trees --allow-empty: a commit of non-trees only is not refused."""
+    r = commit(project, git_env, {"notes/plan.yaml": "name: p\nbase: nominal\n"}, "plan only")
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    assert "Passed" in out
+
+
+def test_safety_hook_accepts_a_change_to_an_included_file_of_the_shipped_layout(project, git_env):
+    """Issue 28 item 3: only the changed trees/auv/execution.xml is passed; it was linted as a whole
+    mission (S104) and the commit refused."""
+    import shutil
+    shutil.copytree(REPO / "trees", project / "trees", dirs_exist_ok=True)
+    assert git(project, "add", "trees", env=git_env).returncode == 0
+    assert git(project, "commit", "-q", "--no-verify", "-m", "layout", env=git_env).returncode == 0
+    config = (project / ".pre-commit-config.yaml").read_text(encoding="utf-8")
+    safety = config.replace("hooks: [{id: btrun-validate}]", "hooks: [{id: btrun-validate, args: [--safety]}]")
+    assert safety != config
+    execution = (project / "trees" / "auv" / "execution.xml").read_text(encoding="utf-8")
+    edited = execution.replace("<root ", "<!-- edited -->\n<root ", 1)
+    r = commit(project, git_env, {".pre-commit-config.yaml": safety, "trees/auv/execution.xml": edited}, "edit")
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    assert "Passed" in out
+    # the same hook refuses the fragile mission itself
+    fragile = (project / "trees" / "fragile_mission.xml").read_text(encoding="utf-8")
+    r = commit(project, git_env, {"trees/fragile_mission.xml": fragile.replace("<root ", "<!-- x -->\n<root ", 1)},
+               "fragile")
+    out = r.stdout + r.stderr
+    assert r.returncode != 0 and "S101 safety-not-reactive" in out, out
+    git(project, "reset", "-q", "--hard", "HEAD", env=git_env)
+    (project / ".pre-commit-config.yaml").write_text(config, encoding="utf-8")   # the plain hook again
+    git(project, "add", ".pre-commit-config.yaml", env=git_env)
+    assert git(project, "commit", "-q", "--no-verify", "-m", "plain hook", env=git_env).returncode == 0
