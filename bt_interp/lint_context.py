@@ -132,12 +132,17 @@ class MissionLinter:
                 names = sorted(os.listdir(folder))
             except OSError:
                 continue
-            found += [os.path.join(folder, n) for n in names if Path(n).suffix.lower() in TREE_EXTENSIONS]
+            for n in names:
+                f = os.path.join(folder, n)
+                # a link is not followed here (it may point anywhere): the reader refuses it anyway
+                if Path(n).suffix.lower() in TREE_EXTENSIONS and not os.path.islink(f):
+                    found.append(f)
         for root in self.roots:
             r = _real(root)
             if _inside(real, r):
                 from .discover import discover
-                found += [_real(f) for f in discover([root]).trees[:MAX_CANDIDATES]]
+                found += [f for f in discover([root]).trees[:MAX_CANDIDATES]
+                          if not os.path.islink(f) and _inside(_real(f), r)]
         found += list(self.checked)
         return [_real(f) for f in found if os.path.isfile(f)]
 

@@ -4,6 +4,7 @@ through `btrun validate`, in a folder made as `btrun examples` makes it."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -170,3 +171,36 @@ def test_a_library_with_a_single_mission_is_judged_in_it(tmp_path, monkeypatch):
     (tmp_path / "missions" / "m.xml").write_text(mission.replace("lib/leg.xml", "../lib/leg.xml"), encoding="utf-8")
     r = validate("--no-config", "--safety", "--include-root", ".", "lib/leg.xml")
     assert r.exit_code == 1 and r.stdout.startswith("lib/leg.xml:1:47: error: long-running action Sleep"), r.output
+
+
+_opened: list[str] = []
+_watching = [False]
+
+
+def _audit(event, args):
+    if _watching[0] and event == "open" and isinstance(args[0], (str, bytes)):
+        _opened.append(str(args[0]))
+
+
+import sys  # noqa: E402
+sys.addaudithook(_audit)
+
+
+def test_looking_for_includers_opens_no_file_through_a_link(tmp_path, monkeypatch):
+    """A tree-named link beside the library (`trees/evil.xml -> ../secret.xml`) is not followed."""
+    proj = tmp_path / "proj"
+    (proj / "trees" / "lib").mkdir(parents=True)
+    secret = tmp_path / "secret.xml"
+    secret.write_text('<root BTCPP_format="4"><BehaviorTree ID="S"><Canary/></BehaviorTree></root>\n')
+    (proj / "trees" / "evil.xml").symlink_to(secret)
+    (proj / "trees" / "lib" / "leg.xml").write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="Leg"><Sleep msec="10"/></BehaviorTree></root>\n')
+    monkeypatch.chdir(proj)
+    _opened.clear()
+    _watching[0] = True
+    try:
+        r = validate("--no-config", "--safety", "trees/lib/leg.xml")
+    finally:
+        _watching[0] = False
+    assert r.exit_code == 1 and r.stdout.startswith("trees/lib/leg.xml:1:47: error: long-running action Sleep")
+    assert not any(os.path.realpath(p) == str(secret.resolve()) for p in _opened), _opened
