@@ -280,6 +280,10 @@ class _Linter:
             return "failure"
         if "_successIf" in node.conditions and constant_truth(node.conditions["_successIf"]) is True:
             return "success"
+        if node.id == "ScriptCondition" and "code" in node.ports:
+            truth = constant_truth(node.ports["code"])   # `code="true"`, `code="1 == 1"`: a constant
+            if truth is not None:
+                return "success" if truth else "failure"
         if node.id in ALWAYS_SUCCESS or node.id == "ForceSuccess":
             return "success"
         if node.id in ALWAYS_FAILURE or node.id == "ForceFailure":

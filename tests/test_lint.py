@@ -313,6 +313,8 @@ NEUTRALISED = {
                            "_successIf=\"true\" on SubTree 'Checks' is always true: it succeeds without being ticked",
                            (3, 56)),
     "Fallback-AlwaysSuccess": ("<Fallback><NoLeaks/><AlwaysSuccess/></Fallback>", None, None),
+    # (these two get S104; the fallback itself still "uses" the check as a guard of its response)
+    "Fallback-ScriptCondition-true": ('<Fallback><NoLeaks/><ScriptCondition code="1 == 1"/></Fallback>', None, None),
 }
 
 
