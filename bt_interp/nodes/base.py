@@ -546,6 +546,26 @@ def port_defaults(ports: dict[str, PortInfo]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
+def _reset(children: "list[Node] | tuple[Node, ...]", sink: Callable[[Node, Status, Status], None] | None) -> None:
+    """BT.CPP's reset of children: halt a RUNNING one (`halt_node`, which reports it), then IDLE, each
+    change told to the tree's status sink (`Node.set_status`, written out: a wide node resets
+    hundreds of children a tick)."""
+    if sink is None:
+        for c in children:
+            if c.status is RUNNING:
+                c.halt_node()
+            c.status = IDLE
+        return
+    for c in children:
+        st = c.status
+        if st is RUNNING:
+            c.halt_node()
+            st = c.status
+        c.status = IDLE
+        if st is not IDLE:
+            sink(c, st, IDLE)
+
+
 class LeafNode(Node):
     KIND = "Action"
     CHILDREN = (0, 0)
@@ -556,22 +576,13 @@ class ControlNode(Node):
     CHILDREN: tuple[int, int | None] = (1, None)
 
     def reset_children(self) -> None:
-        for c in self.children:
-            if c.status is RUNNING:
-                c.halt_node()
-            c.set_status(IDLE)
+        _reset(self.children, self.ctx.sink)
 
     def halt_child(self, i: int) -> None:
-        c = self.children[i]
-        if c.status is RUNNING:
-            c.halt_node()
-        c.set_status(IDLE)
+        _reset((self.children[i],), self.ctx.sink)
 
     def halt_children(self, first: int = 0) -> None:
-        for c in self.children[first:]:
-            if c.status is RUNNING:
-                c.halt_node()
-            c.set_status(IDLE)
+        _reset(self.children[first:], self.ctx.sink)
 
     def _halt(self) -> None:
         self.reset_children()
@@ -586,10 +597,7 @@ class DecoratorNode(Node):
         return self.children[0]
 
     def reset_child(self) -> None:
-        c = self.children[0]
-        if c.status is RUNNING:
-            c.halt_node()
-        c.set_status(IDLE)
+        _reset(self.children, self.ctx.sink)
 
     def execute_tick(self) -> Status:
         """BT.CPP's `DecoratorNode::executeTick`: the node's tick, then a child that completed

@@ -66,10 +66,12 @@ class FunctionCondition(LeafNode):
             r = self.call()
         except BaseException as exc:  # noqa: BLE001 - a plugin's failure must not crash the tree
             return self._fail(exc)
-        if r is True or r is SUCCESS:
+        if r is True:
             return SUCCESS
-        if r is False or r is FAILURE:
+        if r is False:
             return FAILURE
+        if r is SUCCESS or r is FAILURE:
+            return r
         return self._bad_result(r)
 
     def _bad_result(self, r: Any) -> Status:
