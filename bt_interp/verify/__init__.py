@@ -16,7 +16,8 @@ import types
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-from ..errors import Diagnostic, LoadError, SourceLoc
+from ..errors import Diagnostic, LoadError
+from ..model import SourceLoc
 from ..registry import Registry
 from ..status import Status
 from .cex import TickRecord, rerun
@@ -131,9 +132,10 @@ def verify(path: str | os.PathLike[str], properties: Sequence[str] | None = None
     for n in names:
         if n not in DEFAULT_PROPERTIES and n not in user_names:
             from ..errors import did_you_mean
-            raise _usage(f"unknown property '{n}'" + did_you_mean(n, list(DEFAULT_PROPERTIES) + user_names),
-                         hint="the default properties: " + ", ".join(DEFAULT_PROPERTIES)
-                         + ("; the spec's: " + ", ".join(user_names) if user_names else ""))
+            close = did_you_mean(n, list(DEFAULT_PROPERTIES) + user_names)
+            known = ("the default properties: " + ", ".join(DEFAULT_PROPERTIES)
+                     + ("; the spec's: " + ", ".join(user_names) if user_names else ""))
+            raise _usage(f"unknown property '{n}'", hint=f"{close}; {known}" if close else known)
     if user is not None:
         for p in user.properties:
             if p.name not in names and (not properties or p.name in properties):
@@ -149,7 +151,7 @@ def verify(path: str | os.PathLike[str], properties: Sequence[str] | None = None
         user.resolve(tree, registry, spec or "")
 
     def make_model(t: Any) -> Model:
-        return Model(t, registry, watched=watched, stuck_false=stuck)  # type: ignore[arg-type]
+        return Model(t, registry, watched=watched, stuck_false=stuck)
 
     model = make_model(tree)
     t0 = time.perf_counter()

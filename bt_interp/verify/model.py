@@ -240,8 +240,8 @@ class Model:
         for r in self.regions:
             for root in r.roots:
                 for x in root.iter_nodes():
-                    li = self.leaves.get(x.uid) if not x.children else None
-                    if li is not None and li.kind == "Action" and li.latch:
+                    found = self.leaves.get(x.uid) if not x.children else None
+                    if found is not None and found.kind == "Action" and found.latch:
                         r.abort = True
 
     def response_of(self, uid: int) -> list[int]:
@@ -282,7 +282,7 @@ class Model:
                 opts = (FAILURE,)
             r = model.replay
             if r is not None:
-                s = r.take(("leaf", uid))
+                s: Status = r.take(("leaf", uid))
             else:
                 c = model.choices
                 s = opts[c.choose(len(opts))] if len(opts) > 1 else opts[0]

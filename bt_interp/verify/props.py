@@ -203,7 +203,7 @@ class AbortCompletes(Monitor):
         return None
 
     def pending(self, mon: Any) -> bool:
-        return mon == "wait"
+        return bool(mon == "wait")
 
     def step(self, mon: Any, edge: Edge, graph: Graph) -> tuple[Any, str | None]:
         for e in edge.label:

@@ -6,7 +6,8 @@ from __future__ import annotations
 import json
 from typing import Any, Callable, Sequence
 
-from ..errors import Diagnostic, SourceLoc
+from ..errors import Diagnostic
+from ..model import SourceLoc
 from ..errors import printable
 from . import EXIT_HOLDS, EXIT_INCOMPLETE, EXIT_VIOLATED, VerifyResult
 

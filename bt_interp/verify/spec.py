@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ..errors import Diagnostic, LoadError, SourceLoc, did_you_mean
+from ..errors import Diagnostic, LoadError, did_you_mean
+from ..model import SourceLoc
 from ..status import RUNNING, Status
 from .explore import END, Edge, Graph
 from .props import Monitor, PropResult, check_monitor
