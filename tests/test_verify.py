@@ -248,3 +248,21 @@ def test_github_action_verify_input(tmp_path: Path) -> None:
     assert r.returncode == 0 and "every property holds" in r.stdout, r.stdout + r.stderr
     (r,) = run_action(tmp_path, {}, command="btrun verify")
     assert (r.returncode, r.stdout) == (0, "")
+
+
+def test_hostile_spec_expressions(tmp_path: Path) -> None:
+    spec = tmp_path / "s.yaml"
+    deep = "(" * 300 + "ticked(NoLeaks)" + ")" * 300
+    spec.write_text(f"properties:\n  - name: x\n    always: '{deep}'\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec)])
+    assert r.exit_code == 2 and "nested more than 40 parentheses" in r.output, r.output
+    nots = "not " * 400 + "ticked(NoLeaks)"
+    spec.write_text(f"properties:\n  - name: x\n    never: '{nots[:990]}'\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec)])
+    assert r.exit_code in (0, 1, 2) and "Traceback" not in r.output and "internal error" not in r.output, r.output
+
+
+def test_trace_takes_one_tree(tmp_path: Path) -> None:
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), str(TREES / "fragile_mission.xml"),
+                                  *PLUGIN, "--trace", str(tmp_path / "c.jsonl")])
+    assert r.exit_code == 2 and "--trace writes one counterexample" in r.output

@@ -127,6 +127,9 @@ def run(trees: Sequence[str], *, properties: Sequence[str], spec: str | None, tr
     from ..runner import make_registry
     from . import verify
 
+    if trace and len(trees) > 1:
+        from ..errors import LoadError
+        raise LoadError("--trace writes one counterexample: give one tree with it", code="usage")
     registry = make_registry(tuple(plugins), default_plugins)
     results = []
     locs: dict[str, Any] = {}

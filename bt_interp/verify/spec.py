@@ -38,6 +38,8 @@ from .explore import END, Edge, Graph
 from .props import Monitor, PropResult, check_monitor
 
 SPEC_KEYS = ("verify", "assume", "properties")
+#: the deepest parenthesised expression read (the parser recurses)
+MAX_NESTING = 40
 _STATUS_NAMES = ("SUCCESS", "FAILURE", "RUNNING", "SKIPPED", "IDLE")
 
 
@@ -217,6 +219,11 @@ def parse(text: str, loc: SourceLoc | None = None) -> Expr:
     """`a -> b`, `a or b`, `a and b`, `not a`, atoms (see the module docstring)."""
     toks: list[str] = []
     pos = 0
+    depth = 0
+    for ch in text:
+        depth += 1 if ch == "(" else -1 if ch == ")" else 0
+        if depth > MAX_NESTING:
+            raise _bad(f"expression nested more than {MAX_NESTING} parentheses deep", loc)
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if m is None:
@@ -260,10 +267,14 @@ def parse(text: str, loc: SourceLoc | None = None) -> Expr:
         return a
 
     def neg() -> Expr:
-        if peek() == "not":
+        n = 0
+        while peek() == "not":
             take()
-            return Expr("not", [neg()], loc)
-        return atom()
+            n += 1
+        e = atom()
+        for _ in range(n):
+            e = Expr("not", [e], loc)
+        return e
 
     def atom() -> Expr:
         t = take()
