@@ -71,6 +71,10 @@ class NodeType:
     latch: str = ""
     abort_goal: bool = False
     outcomes: tuple[str, ...] = ()
+    #: "" (an action sets the latch whenever ticked; a condition is exactly "not latched") or "may" (an
+    #: action may latch when ticked, then returns only `latched_outcomes`; a condition fails once latched)
+    latch_mode: str = ""
+    latched_outcomes: tuple[str, ...] = ()
 
     @property
     def children_text(self) -> str:
@@ -251,22 +255,30 @@ class Registry:
         return nt
 
     def contract(self, name: str, *, latch: str = "", abort_goal: bool = False,
-                 outcomes: tuple[str, ...] = ()) -> NodeType:
+                 outcomes: tuple[str, ...] = (), latch_mode: str = "",
+                 latched_outcomes: tuple[str, ...] = ()) -> NodeType:
         """Declare what `btrun verify` may assume of the registered leaf `name` (docs/verify.md):
         `latch="@key"` (an action: ticking it latches the abort in that entry; a condition: reads it back,
         FAILURE once it is latched, SUCCESS before), `abort_goal=True` (the action an abort must reach: surfacing), `outcomes` (the
-        statuses an action can return, e.g. ("RUNNING",) for one that never finishes)."""
+        statuses an action can return, e.g. ("RUNNING",) for one that never finishes); `latch_mode="may"`:
+        the action latches the abort only on some ticks (then returns `latched_outcomes` from then on),
+        the condition fails once it is latched and is free before."""
         nt = self._types.get(name)
         if nt is None or nt.kind not in ("Action", "Condition"):
             raise RegistrationError(f"contract for '{name}': no such action or condition is registered")
-        bad = [o for o in outcomes if o not in ("SUCCESS", "FAILURE", "RUNNING")]
+        if latch_mode not in ("", "may"):
+            raise RegistrationError(f"contract for '{name}': latch_mode {latch_mode!r} is not '' or 'may'")
+        if (latch_mode or latched_outcomes) and not latch:
+            raise RegistrationError(f"contract for '{name}': latch_mode and latched_outcomes need a latch")
+        bad = [o for o in tuple(outcomes) + tuple(latched_outcomes) if o not in ("SUCCESS", "FAILURE", "RUNNING")]
         if bad or (outcomes and nt.kind == "Condition"):
             raise RegistrationError(f"contract for '{name}': outcomes {tuple(outcomes)!r} are not statuses "
                                     f"a{'' if nt.kind == 'Action' else ' condition'} can return",
                                     hint="outcomes of an action: a subset of SUCCESS, FAILURE, RUNNING")
-        if "RUNNING" in outcomes and not nt.is_generator and nt.fn is not None:
+        if "RUNNING" in tuple(outcomes) + tuple(latched_outcomes) and not nt.is_generator and nt.fn is not None:
             raise RegistrationError(f"contract for '{name}': a plain function action cannot return RUNNING")
         nt.latch, nt.abort_goal, nt.outcomes = latch, bool(abort_goal), tuple(outcomes)
+        nt.latch_mode, nt.latched_outcomes = latch_mode, tuple(latched_outcomes)
         return nt
 
     def _check_name(self, name: str, replace: bool, fn: Callable[..., Any] | None = None) -> None:

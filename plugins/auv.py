@@ -860,6 +860,11 @@ VERIFY_CONTRACTS = {
     "GoToSurface": {"abort_goal": True},
     "WaitForRecovery": {"outcomes": ("RUNNING",)},
     "ClimbToSafeDepth": {"outcomes": ("RUNNING", "FAILURE")},
+    # the general tree: Safe fails once the abort is latched; PerformSafetyAction latches it on some
+    # ticks (a failed health check) and from then on drops the weight, surfaces and stays (never ends)
+    "Safe": {"latch": ABORTED, "latch_mode": "may"},
+    "PerformSafetyAction": {"latch": ABORTED, "latch_mode": "may", "latched_outcomes": ("RUNNING",),
+                            "abort_goal": True},
 }
 
 

@@ -50,11 +50,23 @@ def test_auv_mission_classification(registry) -> None:
     assert res.complete and res.states > 1
 
 
-def test_general_mission_says_the_abort_properties_are_vacuous(registry) -> None:
+def test_general_mission_abort_is_a_may_latch(registry) -> None:
+    """The general tree's abort is inside PerformSafetyAction: its contract says it may latch, then runs on."""
     res = bt_interp.verify(TREES / "general_mission.xml", registry=registry)
+    assert res.exit_code == 0
+    assert {r.name: r.note for r in res.results} == {n: "" for n in bt_interp.verify.DEFAULT_PROPERTIES}
+    assert res.classification["abort latch"] == ["PerformSafetyAction"]
+
+
+def test_vacuous_abort_properties_are_said(tmp_path: Path, registry) -> None:
+    tree = tmp_path / "t.xml"
+    tree.write_text("""<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M">
+      <ReactiveSequence><ReactiveFallback><NoLeaks/><DropWeight/></ReactiveFallback><KeepDistance/>
+      </ReactiveSequence></BehaviorTree></root>""", encoding="utf-8")
+    res = bt_interp.verify(tree, registry=registry)
     notes = {r.name: r.note for r in res.results}
-    assert notes["reactive-safety"] == ""
-    assert notes["abort-latched"].startswith("vacuous")
+    assert res.exit_code == 0 and notes["reactive-safety"] == ""
+    assert notes["abort-latched"].startswith("vacuous: no action of the tree latches an abort")
 
 
 def test_fragile_mission_shortest_counterexample_and_trace(tmp_path: Path) -> None:

@@ -108,6 +108,17 @@ UNSAFE = {
     "general-inverted-check (a wrapped check)": (
         "general_mission.xml", "general_mission.xml",
         lambda t: _edit(t, "<Safe/>", "<Inverter><Safe/></Inverter>"), "reactive-safety"),
+    "general-safety-last (a reordered phase)": (
+        "general_mission.xml", "general_mission.xml",
+        lambda t: _edit(_edit(t, """      <ReactiveFallback name="Safety">
+        <Safe/>
+        <PerformSafetyAction clearance="15"/>
+      </ReactiveFallback>
+""", ""), "    </ReactiveSequence>", """      <ReactiveFallback name="Safety">
+        <Safe/>
+        <PerformSafetyAction clearance="15"/>
+      </ReactiveFallback>
+    </ReactiveSequence>"""), "checks-every-tick"),
     "general-unreachable-action (a dead branch)": (
         "general_mission.xml", "general_mission.xml",
         lambda t: _edit(t, "<MissionComplete/>", "<AlwaysSuccess/>"), "reachable"),

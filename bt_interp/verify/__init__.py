@@ -202,7 +202,7 @@ def _abstracted(model: Model, user: Any) -> list[str]:
     conds = [li for li in model.leaves.values() if li.kind == "Condition"]
     acts = [li for li in model.leaves.values() if li.kind == "Action"]
     out = [f"{len(conds)} plugin condition(s): free SUCCESS/FAILURE each tick"
-           + (" (a latch reader: FAILURE exactly when its latch is set)" if any(li.latch for li in conds) else ""),
+           + (" (one reading a latch back: FAILURE once it is set)" if any(li.latch for li in conds) else ""),
            f"{len(acts)} plugin action(s): any status their contract allows each tick (synchronous: never RUNNING)",
            "plugin code and the vehicle are not run; blackboard entries they write are not modelled"
            + (" (except the abort latch " + ", ".join(model.latch_keys) + ")" if model.latch_keys else "")]

@@ -59,7 +59,8 @@ def rerun(build: Callable[[Any], Tree], make_model: Callable[[Tree], Model], run
             used = values[start:model.replay.i]
             if s is not e.status:
                 raise ReplayMismatch(f"tick {k + 1}: the re-run's root returned {s.name}, the explorer's {e.status.name}")
-            leaves = [(model.describe(model.leaves[v[1]]), v[2].name) for v in used if v[0] == "leaf"]
+            leaves = [(model.describe(model.leaves[v[1]]), v[2].name + (" (latches)" if v[3] else ""))
+                      for v in used if v[0] == "leaf"]
             timers = [bool(v[1]) for v in used if v[0] == "clock"]
             out.append(TickRecord(k + 1, s, leaves, timers, tuple(model.replay_label), events[n0:]))
             clock.advance(TICK_SECONDS)

@@ -107,13 +107,15 @@ class Replay:
         self.i = 0
 
     def take(self, what: tuple[Any, ...]) -> Any:
+        """The next recorded choice, which must be one of `what` (its last item for a clock, the whole
+        record for a leaf)."""
         if self.i >= len(self.values):
             raise ReplayMismatch(f"the re-run asked for {what} after the {self.i} recorded choices")
         v = self.values[self.i]
         self.i += 1
         if v[:len(what)] != what:
             raise ReplayMismatch(f"the re-run asked for {what}, the explorer had chosen {v}")
-        return v[-1]
+        return v if v[0] == "leaf" else v[-1]
 
 
 class ReplayMismatch(Exception):
@@ -136,6 +138,8 @@ class LeafInfo:
     regions: tuple[int, ...] = ()  # the response regions this leaf is the root of
     watched: bool = False          # a user property names it
     stuck_false: bool = False      # assume: stays false once false
+    latch_mode: str = ""           # "may": latches on some ticks only (an action), free until latched (a condition)
+    latched: tuple[Status, ...] = ()  # what a "may" latch action returns once latched
 
 
 @dataclass
@@ -259,7 +263,9 @@ class Model:
             options = (SUCCESS, FAILURE, RUNNING)
         li = LeafInfo(n, n.uid, n.name, n.node_id, nt.kind, options, safety=bool(nt.safety),
                       latch=nt.latch, goal=bool(nt.abort_goal), watched=n.name in self.watched or
-                      n.node_id in self.watched, stuck_false=n.name in stuck or n.node_id in stuck)
+                      n.node_id in self.watched, stuck_false=n.name in stuck or n.node_id in stuck,
+                      latch_mode=nt.latch_mode if nt.latch else "",
+                      latched=tuple(_STATUS[o] for o in nt.latched_outcomes) or options)
         if li.stuck_false:
             n._stuck = False  # type: ignore[attr-defined]
         adapter.stand_in_leaf(n, self._leaf_tick(li), _no_halt)
@@ -274,25 +280,39 @@ class Model:
         bb = node.blackboard
         uid = li.uid
 
+        may = li.latch_mode == "may"
+        latched_opts = li.latched
+
         def tick() -> Status:
             opts = options
+            latch_now = bool(latch_set and not may)
+            is_latched = bool(li.latch) and bb.get(li.latch, False) is True
             if latch_read:
-                opts = (FAILURE,) if bb.get(li.latch, False) is True else (SUCCESS,)
+                if is_latched:
+                    opts = (FAILURE,)
+                elif not may:
+                    opts = (SUCCESS,)
             elif li.stuck_false and node._stuck:  # type: ignore[attr-defined]
                 opts = (FAILURE,)
+            elif latch_set and may and is_latched:
+                opts = latched_opts
+            choices: list[tuple[Status, bool]] = [(o, latch_now) for o in opts]
+            if latch_set and may and not is_latched:
+                choices += [(o, True) for o in latched_opts]
             r = model.replay
             if r is not None:
-                s: Status = r.take(("leaf", uid))
+                v = r.take(("leaf", uid))
+                s, latch_now = v[2], bool(v[3])
             else:
                 c = model.choices
-                s = opts[c.choose(len(opts))] if len(opts) > 1 else opts[0]
-                c.stack[-1].trace.append(("leaf", uid, s))
+                s, latch_now = choices[c.choose(len(choices))] if len(choices) > 1 else choices[0]
+                c.stack[-1].trace.append(("leaf", uid, s, latch_now))
             if li.stuck_false and s is FAILURE:
                 node._stuck = True  # type: ignore[attr-defined]
-            if latch_set:
+            if latch_now:
                 bb[li.latch] = True
             model.ticked.add(uid)
-            model.leaf_events(li, s)
+            model.leaf_events(li, s, latch_now)
             return s
         return tick
 
@@ -305,13 +325,13 @@ class Model:
 
     replay_label: list[Any] = []
 
-    def leaf_events(self, li: LeafInfo, s: Status) -> None:
+    def leaf_events(self, li: LeafInfo, s: Status, latched: bool = False) -> None:
         ev: list[Any] = []
         if li.safety:
             ev.append(("c", li.uid, s is SUCCESS))
         if li.mission:
             ev.append(("M", None if (self.project and self.replay is None) else li.uid))
-        if li.kind == "Action" and li.latch:
+        if li.kind == "Action" and li.latch and latched:
             ev.append(("L", li.uid))
         if li.goal:
             ev.append(("G", li.uid))

@@ -109,7 +109,7 @@ class ReactiveSafety(Monitor):
                     continue
                 how = "returns FAILURE"
             else:
-                if li.latch and not latched:
+                if li.latch and not li.latch_mode and not latched:
                     continue  # it reads the latch, which is not set: it would be true
                 p, how = -1, "is false (not ticked)"
             if any(r in handled for r in m.response_of(li.uid)):
@@ -124,7 +124,7 @@ class ReactiveSafety(Monitor):
                 return (f"{_names(m, false_ticked)} returns FAILURE and no response to it (abort branch) is "
                         "ticked in that tick")
         else:
-            unseen = [li for li in m.safety if li.uid not in pos and not (li.latch and not latched)]
+            unseen = [li for li in m.safety if li.uid not in pos and not (li.latch and not li.latch_mode and not latched)]
             bad = [li for li in unseen if not any(r in ticked for r in m.response_of(li.uid))]
             if bad:
                 one = len(bad) == 1
