@@ -704,8 +704,8 @@ def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | 
     \b
     Examples:
       btrun verify trees/auv_mission.xml
-      btrun verify trees/fragile_mission.xml --trace cex.jsonl && btrun replay cex.jsonl
-      btrun verify trees/auv_mission.xml --spec mission.verify.yaml --property leak-surfaces
+      btrun verify trees/fragile_mission.xml --trace cex.jsonl; btrun replay cex.jsonl
+      btrun verify trees/auv_mission.xml --spec docs/auv_mission.verify.yaml --property leak-aborts
     """
     from .verify.report import run as verify_run
 

@@ -278,3 +278,23 @@ def test_trace_takes_one_tree(tmp_path: Path) -> None:
     r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), str(TREES / "fragile_mission.xml"),
                                   *PLUGIN, "--trace", str(tmp_path / "c.jsonl")])
     assert r.exit_code == 2 and "--trace writes one counterexample" in r.output
+
+
+def test_help_examples_run_as_written(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+    import sys
+    r = CliRunner().invoke(main, ["verify", "--help"])
+    lines = r.output.split("Examples:")[1].split("Options:")[0].strip().splitlines()
+    assert len(lines) == 3
+    for name in ("trees", "docs", "plugins"):
+        shutil.copytree(ROOT / name, tmp_path / name)
+    env = {"PATH": str(Path(sys.executable).parent) + ":/usr/bin:/bin", "HOME": str(tmp_path)}
+    codes = []
+    for line in lines:
+        p = subprocess.run(["bash", "-c", line.strip()], cwd=tmp_path, capture_output=True, text=True, env=env,
+                           timeout=300)
+        assert "Traceback" not in p.stdout + p.stderr and "internal error" not in p.stdout + p.stderr
+        codes.append(p.returncode)
+    assert codes == [0, 0, 0]  # the second line ends with the replay, which exits 0
+    assert (tmp_path / "cex.jsonl").is_file()

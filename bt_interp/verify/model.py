@@ -302,7 +302,8 @@ class Model:
             r = model.replay
             if r is not None:
                 v = r.take(("leaf", uid))
-                s, latch_now = v[2], bool(v[3])
+                s: Status = v[2]
+                latch_now = bool(v[3])
             else:
                 c = model.choices
                 s, latch_now = choices[c.choose(len(choices))] if len(choices) > 1 else choices[0]
@@ -346,7 +347,8 @@ class Model:
 
     # -- snapshots --------------------------------------------------------------------------
     def snap(self, idxs: tuple[int, ...]) -> tuple[Any, ...]:
-        return self._snappers[idxs][0]()  # type: ignore[no-any-return]
+        snap: tuple[Any, ...] = self._snappers[idxs][0]()
+        return snap
 
     def put(self, idxs: tuple[int, ...], snap: tuple[Any, ...]) -> None:
         self._snappers[idxs][1](snap)

@@ -87,6 +87,15 @@ def diagnostics(res: VerifyResult, loc: SourceLoc | None) -> list[Diagnostic]:
     return out
 
 
+def _gh_escape(s: str) -> str:
+    """A workflow command's message, escaped as GitHub's toolkit does (as `btrun validate`)."""
+    return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+def _gh_property(s: str) -> str:
+    return _gh_escape(s).replace(":", "%3A").replace(",", "%2C")
+
+
 def emit(results: Sequence[VerifyResult], fmt: str, echo: Callable[[str], None],
          locs: dict[str, SourceLoc | None]) -> None:
     if fmt == "json":
@@ -100,7 +109,6 @@ def emit(results: Sequence[VerifyResult], fmt: str, echo: Callable[[str], None],
                                  version("bt_interp")), indent=2))
         return
     if fmt == "github":
-        from ..cli import _gh_escape, _gh_property
         for r in results:
             for d in diagnostics(r, locs.get(r.file)):
                 loc = d.loc
