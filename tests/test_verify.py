@@ -298,3 +298,15 @@ def test_help_examples_run_as_written(tmp_path: Path) -> None:
         codes.append(p.returncode)
     assert codes == [0, 0, 0]  # the second line ends with the replay, which exits 0
     assert (tmp_path / "cex.jsonl").is_file()
+
+
+def test_spec_sees_a_node_that_is_an_only_child(tmp_path: Path) -> None:
+    """ticked()/returned() of an inner node under a decorator (not summarised on its own) are seen."""
+    tree = tmp_path / "t.xml"
+    tree.write_text("""<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M">
+      <ReactiveSequence><NoLeaks/><Inverter><ReactiveFallback name="Inner"><PayloadOn/><TurnOnPayload/>
+      </ReactiveFallback></Inverter></ReactiveSequence></BehaviorTree></root>""", encoding="utf-8")
+    spec = tmp_path / "s.yaml"
+    spec.write_text("properties:\n  - name: inner-never\n    never: returned(Inner, SUCCESS)\n", encoding="utf-8")
+    code, out = btrun("verify", str(tree), *PLUGIN, "--spec", str(spec))
+    assert code == 1 and "inner-never  VIOLATED at tick 1" in out, out

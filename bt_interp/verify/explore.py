@@ -94,6 +94,9 @@ class Explorer:
                 only_child = up is not None and len(up.children) == 1
                 if n is not root and n.children and not only_child:
                     adapter.stand_in_tick(n, self._interceptor(n))
+                elif n is not root and n.children and (n.name in model.watched or n.node_id in model.watched
+                                                       or id(n) in model.region_of_root):
+                    adapter.stand_in_tick(n, self._observer(n))  # its parent's summary sees its events
         else:
             for n in model.nodes:
                 if n is not root and n.children and (id(n) in model.region_of_root or n.name in model.watched
