@@ -310,3 +310,13 @@ def test_spec_sees_a_node_that_is_an_only_child(tmp_path: Path) -> None:
     spec.write_text("properties:\n  - name: inner-never\n    never: returned(Inner, SUCCESS)\n", encoding="utf-8")
     code, out = btrun("verify", str(tree), *PLUGIN, "--spec", str(spec))
     assert code == 1 and "inner-never  VIOLATED at tick 1" in out, out
+
+
+def test_spec_running_atom(tmp_path: Path) -> None:
+    spec = tmp_path / "s.yaml"
+    spec.write_text("properties:\n  - name: halted-on-abort\n    never: running(KeepDistance) and bb.mission_aborted\n"
+                    "  - name: never-keeps-distance\n    never: running(KeepDistance)\n", encoding="utf-8")
+    code, out = btrun("verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec))
+    assert code == 1, out
+    assert any(line.split()[:2] == ["halted-on-abort", "holds"] for line in out.splitlines()), out
+    assert "never-keeps-distance  VIOLATED at tick 1: the expression holds in this tick" in out
