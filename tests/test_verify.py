@@ -50,11 +50,23 @@ def test_auv_mission_classification(registry) -> None:
     assert res.complete and res.states > 1
 
 
-def test_general_mission_says_the_abort_properties_are_vacuous(registry) -> None:
+def test_general_mission_abort_is_a_may_latch(registry) -> None:
+    """The general tree's abort is inside PerformSafetyAction: its contract says it may latch, then runs on."""
     res = bt_interp.verify(TREES / "general_mission.xml", registry=registry)
+    assert res.exit_code == 0
+    assert {r.name: r.note for r in res.results} == {n: "" for n in bt_interp.verify.DEFAULT_PROPERTIES}
+    assert res.classification["abort latch"] == ["PerformSafetyAction"]
+
+
+def test_vacuous_abort_properties_are_said(tmp_path: Path, registry) -> None:
+    tree = tmp_path / "t.xml"
+    tree.write_text("""<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M">
+      <ReactiveSequence><ReactiveFallback><NoLeaks/><DropWeight/></ReactiveFallback><KeepDistance/>
+      </ReactiveSequence></BehaviorTree></root>""", encoding="utf-8")
+    res = bt_interp.verify(tree, registry=registry)
     notes = {r.name: r.note for r in res.results}
-    assert notes["reactive-safety"] == ""
-    assert notes["abort-latched"].startswith("vacuous")
+    assert res.exit_code == 0 and notes["reactive-safety"] == ""
+    assert notes["abort-latched"].startswith("vacuous: no action of the tree latches an abort")
 
 
 def test_fragile_mission_shortest_counterexample_and_trace(tmp_path: Path) -> None:
@@ -248,3 +260,63 @@ def test_github_action_verify_input(tmp_path: Path) -> None:
     assert r.returncode == 0 and "every property holds" in r.stdout, r.stdout + r.stderr
     (r,) = run_action(tmp_path, {}, command="btrun verify")
     assert (r.returncode, r.stdout) == (0, "")
+
+
+def test_hostile_spec_expressions(tmp_path: Path) -> None:
+    spec = tmp_path / "s.yaml"
+    deep = "(" * 300 + "ticked(NoLeaks)" + ")" * 300
+    spec.write_text(f"properties:\n  - name: x\n    always: '{deep}'\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec)])
+    assert r.exit_code == 2 and "nested more than 40 parentheses" in r.output, r.output
+    nots = "not " * 400 + "ticked(NoLeaks)"
+    spec.write_text(f"properties:\n  - name: x\n    never: '{nots[:990]}'\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec)])
+    assert r.exit_code in (0, 1, 2) and "Traceback" not in r.output and "internal error" not in r.output, r.output
+
+
+def test_trace_takes_one_tree(tmp_path: Path) -> None:
+    r = CliRunner().invoke(main, ["verify", str(TREES / "auv_mission.xml"), str(TREES / "fragile_mission.xml"),
+                                  *PLUGIN, "--trace", str(tmp_path / "c.jsonl")])
+    assert r.exit_code == 2 and "--trace writes one counterexample" in r.output
+
+
+def test_help_examples_run_as_written(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+    import sys
+    r = CliRunner().invoke(main, ["verify", "--help"])
+    lines = r.output.split("Examples:")[1].split("Options:")[0].strip().splitlines()
+    assert len(lines) == 3
+    for name in ("trees", "docs", "plugins"):
+        shutil.copytree(ROOT / name, tmp_path / name)
+    env = {"PATH": str(Path(sys.executable).parent) + ":/usr/bin:/bin", "HOME": str(tmp_path)}
+    codes = []
+    for line in lines:
+        p = subprocess.run(["bash", "-c", line.strip()], cwd=tmp_path, capture_output=True, text=True, env=env,
+                           timeout=300)
+        assert "Traceback" not in p.stdout + p.stderr and "internal error" not in p.stdout + p.stderr
+        codes.append(p.returncode)
+    assert codes == [0, 0, 0]  # the second line ends with the replay, which exits 0
+    assert (tmp_path / "cex.jsonl").is_file()
+
+
+def test_spec_sees_a_node_that_is_an_only_child(tmp_path: Path) -> None:
+    """ticked()/returned() of an inner node under a decorator (not summarised on its own) are seen."""
+    tree = tmp_path / "t.xml"
+    tree.write_text("""<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M">
+      <ReactiveSequence><NoLeaks/><Inverter><ReactiveFallback name="Inner"><PayloadOn/><TurnOnPayload/>
+      </ReactiveFallback></Inverter></ReactiveSequence></BehaviorTree></root>""", encoding="utf-8")
+    spec = tmp_path / "s.yaml"
+    spec.write_text("properties:\n  - name: inner-never\n    never: returned(Inner, SUCCESS)\n", encoding="utf-8")
+    code, out = btrun("verify", str(tree), *PLUGIN, "--spec", str(spec))
+    assert code == 1 and "inner-never  VIOLATED at tick 1" in out, out
+
+
+def test_spec_running_atom(tmp_path: Path) -> None:
+    spec = tmp_path / "s.yaml"
+    spec.write_text("properties:\n  - name: halted-on-abort\n    never: running(KeepDistance) and bb.mission_aborted\n"
+                    "  - name: never-keeps-distance\n    never: running(KeepDistance)\n", encoding="utf-8")
+    code, out = btrun("verify", str(TREES / "auv_mission.xml"), *PLUGIN, "--spec", str(spec))
+    assert code == 1, out
+    assert any(line.split()[:2] == ["halted-on-abort", "holds"] for line in out.splitlines()), out
+    assert "never-keeps-distance  VIOLATED at tick 1: the expression holds in this tick" in out

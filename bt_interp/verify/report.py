@@ -6,7 +6,8 @@ from __future__ import annotations
 import json
 from typing import Any, Callable, Sequence
 
-from ..errors import Diagnostic, SourceLoc
+from ..errors import Diagnostic
+from ..model import SourceLoc
 from ..errors import printable
 from . import EXIT_HOLDS, EXIT_INCOMPLETE, EXIT_VIOLATED, VerifyResult
 
@@ -86,6 +87,15 @@ def diagnostics(res: VerifyResult, loc: SourceLoc | None) -> list[Diagnostic]:
     return out
 
 
+def _gh_escape(s: str) -> str:
+    """A workflow command's message, escaped as GitHub's toolkit does (as `btrun validate`)."""
+    return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+def _gh_property(s: str) -> str:
+    return _gh_escape(s).replace(":", "%3A").replace(",", "%2C")
+
+
 def emit(results: Sequence[VerifyResult], fmt: str, echo: Callable[[str], None],
          locs: dict[str, SourceLoc | None]) -> None:
     if fmt == "json":
@@ -99,7 +109,6 @@ def emit(results: Sequence[VerifyResult], fmt: str, echo: Callable[[str], None],
                                  version("bt_interp")), indent=2))
         return
     if fmt == "github":
-        from ..cli import _gh_escape, _gh_property
         for r in results:
             for d in diagnostics(r, locs.get(r.file)):
                 loc = d.loc
@@ -126,6 +135,9 @@ def run(trees: Sequence[str], *, properties: Sequence[str], spec: str | None, tr
     from ..runner import make_registry
     from . import verify
 
+    if trace and len(trees) > 1:
+        from ..errors import LoadError
+        raise LoadError("--trace writes one counterexample: give one tree with it", code="usage")
     registry = make_registry(tuple(plugins), default_plugins)
     results = []
     locs: dict[str, Any] = {}
