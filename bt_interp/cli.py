@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 
 import click
 
+from ._version import __version__
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
@@ -130,7 +131,7 @@ def _handled() -> Iterator[None]:
 
 
 @click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="bt_interp")
+@click.version_option(version=__version__, prog_name="btrun")
 def main() -> None:
     """btrun: run, validate and convert BehaviorTree.CPP v4 trees (XML or YAML).
 
@@ -464,10 +465,8 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                                "errors": n_err, "warnings": n_warn,
                                "skipped": {f: why for f, why in found.skipped}}, indent=2))
     elif fmt == "sarif":
-        from importlib.metadata import version
-
         from .sarif import to_sarif
-        click.echo(json.dumps(to_sarif(results, version("bt_interp")), indent=2))
+        click.echo(json.dumps(to_sarif(results, __version__), indent=2))
     elif fmt == "github":
         for f, ds in results.items():
             for d in ds:

@@ -30,6 +30,8 @@ import pytest
 import yaml
 
 from test_ci_recipes import run_action
+
+from bt_interp._version import __version__
 from test_install import REPO, copy_source
 
 DOCS = ["README.md", *sorted(p.relative_to(REPO).as_posix() for p in (REPO / "docs").glob("*.md"))]
@@ -140,6 +142,7 @@ def project(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("project")
     r = sh("btrun examples .", d)
     assert r.returncode == 0, r.stderr
+    (d / "btrun.toml").unlink()  # the user's settings are their pyproject.toml's (a btrun.toml would win)
     (plugin,) = [t for f, _, lang, t in ALL if f == "README.md" and lang == "python" and "def register" in t]
     (d / "my_nodes.py").write_text(plugin, encoding="utf-8")
     (d / "palettes").mkdir()
@@ -217,14 +220,17 @@ def test_yaml_block(checkout, project, doc, line, lang, text, tmp_path):
     if isinstance(data, dict) and "repos" in data:  # a .pre-commit-config.yaml
         hooks = {h["id"] for h in yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))}
         for repo in data["repos"]:
-            assert repo["repo"] == "https://github.com/<owner>/bt_interp" and repo["rev"] == "v0.1.0", where
+            assert repo["repo"] == "https://github.com/<owner>/bt_interp" and repo["rev"] == f"v{__version__}", where
             assert {h["id"] for h in repo["hooks"]} <= hooks, where
     elif isinstance(data, dict) and "jobs" in data:  # a GitHub workflow
-        assert data.get("on", data.get(True)), where  # YAML 1.1 reads a bare `on` as true
+        on = data.get("on", data.get(True))  # YAML 1.1 reads a bare `on` as true
+        assert on, where
+        # a workflow only for pull requests runs as one (the action then reads no settings of the PR's)
+        event = "pull_request" if list(on) == ["pull_request"] else "push"
         for job in data["jobs"].values():
             assert job["runs-on"]
             for step in _steps(job):
-                _run_github_step(step, project, where)
+                _run_github_step(step, project, where, event)
     elif isinstance(data, dict) and any(isinstance(v, dict) and "script" in v for v in data.values()):  # GitLab CI
         for job in data.values():
             for cmd in job["script"]:
@@ -260,11 +266,17 @@ def test_yaml_block(checkout, project, doc, line, lang, text, tmp_path):
         pytest.fail(f"{where}: a YAML block this test does not know how to run: {list(data)[:5]}")
 
 
-def _run_github_step(step: dict, project: Path, where: str) -> None:
+def _run_github_step(step: dict, project: Path, where: str, event: str = "push") -> None:
     uses = step.get("uses", "")
     if uses.startswith("<owner>/bt_interp@"):
-        for r in run_action(project, {k: str(v) for k, v in step.get("with", {}).items()}):
+        for r in run_action(project, {k: str(v) for k, v in step.get("with", {}).items()}, event=event):
             assert r.returncode == 0, f"{where}: the action's step failed\n{r.stdout}{r.stderr}"
+    elif uses.startswith("actions/checkout@") and "path" in step.get("with", {}):
+        # a second checkout (the base branch) beside the pull request's: here, the same project
+        import shutil
+        base = project / step["with"]["path"]
+        if not base.exists():
+            shutil.copytree(project, base, ignore=shutil.ignore_patterns(step["with"]["path"]))
     elif uses.startswith("github/codeql-action/upload-sarif@"):
         log = json.loads((project / step["with"]["sarif_file"]).read_text(encoding="utf-8"))
         import jsonschema
@@ -274,7 +286,7 @@ def _run_github_step(step: dict, project: Path, where: str) -> None:
     elif uses:
         assert uses.split("@")[0] in ("actions/checkout", "actions/setup-python"), f"{where}: {uses}"
     elif step["run"].startswith("pip install"):
-        assert "bt_interp @ git+https://github.com/<owner>/bt_interp@v0.1.0" in step["run"], where
+        assert f"bt_interp @ git+https://github.com/<owner>/bt_interp@v{__version__}" in step["run"], where
     else:
         r = sh(step["run"], project)
         assert r.returncode == 0, f"{where}: `{step['run']}`\n{r.stdout}{r.stderr}"

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from bt_interp._version import __version__
+
 pytestmark = pytest.mark.install
 
 REPO = Path(__file__).resolve().parent.parent
@@ -141,7 +143,7 @@ def test_the_wheel_carries_the_data_and_no_top_level_plugins_package(wheel):
         for f in (REPO / kind).rglob("*"):
             if f.is_file() and "__pycache__" not in f.parts:
                 assert f"bt_interp/data/{kind}/{f.relative_to(REPO / kind).as_posix()}" in names
-    entry_points = zipfile.ZipFile(wheel).read("bt_interp-0.1.0.dist-info/entry_points.txt").decode()
+    entry_points = zipfile.ZipFile(wheel).read(f"bt_interp-{__version__}.dist-info/entry_points.txt").decode()
     assert "auv = bt_interp.plugins.auv" in entry_points
 
 
@@ -158,12 +160,12 @@ def test_bt_interp_comes_from_the_wheel_and_reads_package_data(venv, user_dir):
 
 def test_version(venv, user_dir):
     r = btrun(venv, user_dir, "--version")
-    assert (r.returncode, r.stdout.strip()) == (0, "btrun, version 0.1.0")
+    assert (r.returncode, r.stdout.strip()) == (0, f"btrun, version {__version__}")
 
 
 def test_python_dash_m(venv, user_dir):
     r = py(venv, user_dir, "-m", "bt_interp", "--version")
-    assert (r.returncode, r.stdout.strip()) == (0, "btrun, version 0.1.0")
+    assert (r.returncode, r.stdout.strip()) == (0, f"btrun, version {__version__}")
     r = py(venv, user_dir, "-m", "bt_interp", "validate", "mission.xml")
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)"
