@@ -23,7 +23,7 @@ import pytest
 
 from bt_interp._version import __version__
 
-pytestmark = pytest.mark.install
+pytestmark = [pytest.mark.install, pytest.mark.xdist_group("install")]  # one worker: one wheel build
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -22,7 +22,7 @@ import pytest
 
 from test_install import BROKEN_TREE, CLEAN_TREE, REPO, clean_env, copy_source
 
-pytestmark = pytest.mark.install
+pytestmark = [pytest.mark.install, pytest.mark.xdist_group("install")]  # one worker: one wheel build
 
 WORKFLOW = """\
 name: trees
