@@ -605,9 +605,11 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, include_roots: tuple[
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output file (format from its extension).")
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
+@click.option("--with-includes", is_flag=True, help="Copy the included files beside the output (default: rebase "
+              "the include paths, when the output can still read them from where it is written).")
 @_include_root_option
 def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool,
-                include_roots: tuple[str, ...] = ()) -> None:
+                include_roots: tuple[str, ...] = (), with_includes: bool = False) -> None:
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
     \b
@@ -617,6 +619,8 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
     """
     from . import formats
 
+    copies: list[tuple[str, str]] = []
+    note = ""
     if from_v3:
         from . import confine
         from .formats import limits, v3
@@ -630,8 +634,10 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
     else:
         doc = formats.load_file(file, resolve_includes=False, include_roots=include_roots)
         if output:
-            from .formats.rebase import rebase_includes
-            doc = rebase_includes(doc, file, output)  # includes stay relative to the file that has them
+            from .formats.rebase import plan_includes
+            # includes stay relative to the file that has them, and must load from where it is written
+            doc, copies, note = plan_includes(doc, file, output, with_includes=with_includes,
+                                              include_roots=include_roots)
         if to_fmt is None:
             if output:
                 to_fmt = "yaml" if output.endswith((".yaml", ".yml")) else "xml"
@@ -640,8 +646,17 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
         out = formats.dumps(doc, to_fmt)
     _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
+        for src, dst in copies if not from_v3 else ():
+            if Path(dst).exists() and Path(dst).read_bytes() != Path(src).read_bytes():
+                raise click.UsageError(f"--with-includes: {dst} already exists (and differs from {src}); "
+                                       "nothing was written")
+        for src, dst in copies if not from_v3 else ():
+            Path(dst).parent.mkdir(parents=True, exist_ok=True)
+            Path(dst).write_bytes(Path(src).read_bytes())
         Path(output).write_text(out, encoding="utf-8")
-        click.echo(f"wrote {output}")
+        click.echo(f"wrote {output}" + (f" {note}" if not from_v3 and note.startswith("with") else ""))
+        if not from_v3 and note and not note.startswith("with"):
+            click.echo(note)
     else:
         click.echo(out, nl=False)
 

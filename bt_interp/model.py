@@ -228,6 +228,8 @@ class Document:
     source_format: str = "xml"  # "xml" | "yaml"
     loc: SourceLoc | None = None
     meta: dict[str, str] = field(default_factory=dict)
+    #: the comments at the top of the file, before its first element or key (kept by `convert`)
+    comments: list[str] = field(default_factory=list, compare=False, repr=False)
 
     def main_tree_id(self) -> str | None:
         """BT.CPP's rule: `main_tree_to_execute`, else the only tree, else None."""

@@ -85,9 +85,10 @@ def plugin_frame(exc: BaseException) -> "tuple[str, int, str, str] | None":
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
               if not f.filename.startswith("<") and not _is_ours(f.filename)]
     own = [f for f in frames if not _is_python_own(f.filename) and "site-packages" not in Path(f.filename).parts]
-    pick = (own or [f for f in frames if not _is_python_own(f.filename)] or [None])[-1]
-    if pick is None:
+    candidates = own or [f for f in frames if not _is_python_own(f.filename)]
+    if not candidates:
         return None
+    pick = candidates[-1]
     return pick.filename, pick.lineno or 0, pick.name, (pick.line or "").strip()
 
 

@@ -24,10 +24,14 @@ def test_convert_to_another_folder_rebases_includes_both_ways(tmp_path, monkeypa
     full = formats.load_file("auv_mission.yaml")
     assert "Safety" in full.trees and len(full.trees) == len(formats.load_file("trees/auv_mission.xml").trees)
     (tmp_path / "out" / "deep").mkdir(parents=True)
+    # named from the new place they would be outside its folder: it could not load (issue 28 item 4)
     r = CliRunner().invoke(main, ["convert", "auv_mission.yaml", "-o", "out/deep/m.xml"])
+    assert r.exit_code == 2 and not Path("out/deep/m.xml").exists()
+    assert "the include 'trees/auv/safety.xml' would become '../../trees/auv/safety.xml' in out/deep/m.xml" in r.output
+    # with the folder that holds them as an include root, the same files, named from the new place
+    r = CliRunner().invoke(main, ["convert", "auv_mission.yaml", "-o", "out/deep/m.xml", "--include-root", "."])
     assert r.exit_code == 0, r.output
-    # the same files, named from the new place (whether a reader lets a file include from
-    # outside its own folder is the include confinement's business, not convert's)
+    assert formats.load_file("out/deep/m.xml", include_roots=["."]).trees.keys() == full.trees.keys()
     deep = formats.load_file("out/deep/m.xml", resolve_includes=False)
     assert [i.path for i in deep.includes] == [f"../../trees/auv/{n}.xml" for n in
                                                ("safety", "preparation", "synchronisation", "execution", "finalisation")]

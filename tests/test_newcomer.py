@@ -477,3 +477,68 @@ def test_readme_says_which_errors_are_located(ex):
                                         "ModuleNotFoundError: No module named 'nope_zz_module'"), err
     code, out, err = btrun("trees/auv_mission.xml", "--bogus")
     assert code == 2 and "Usage: " in err and "Error: No such option '--bogus'" in err
+
+
+# ---- 4: convert writes what loads where it is written, comments kept ---------------------------------
+def test_convert_into_another_folder_refuses_what_would_not_load(ex, tmp_path):
+    out = tmp_path / "elsewhere"
+    out.mkdir()
+    code, stdout, err = btrun("convert", "trees/auv_mission.xml", "-o", str(out / "m.yaml"))
+    assert code == 2 and not (out / "m.yaml").exists()
+    assert err.startswith("trees/auv_mission.xml:8:3: error: the include 'auv/safety.xml' would become "
+                          "'../ex/trees/auv/safety.xml' in "), err
+    assert "hint: pass --with-includes to write the included files beside it" in err
+
+
+def test_convert_with_includes_writes_them_beside_it_and_it_loads(ex, tmp_path):
+    out = tmp_path / "elsewhere"
+    out.mkdir()
+    code, stdout, err = btrun("convert", "trees/auv_mission.xml", "-o", str(out / "m.yaml"), "--with-includes")
+    assert code == 0, err
+    assert stdout == (f"wrote {out / 'm.yaml'} with its 5 included file(s) beside it (auv/safety.xml, "
+                      "auv/preparation.xml, auv/synchronisation.xml, auv/execution.xml, auv/finalisation.xml)\n")
+    assert (out / "auv" / "safety.xml").read_bytes() == (ex / "trees" / "auv" / "safety.xml").read_bytes()
+    code, stdout, err = btrun("validate", "--runnable", str(out / "m.yaml"))
+    assert code == 0 and "1 clean" in stdout, stdout
+    code, stdout, err = btrun(str(out / "m.yaml"), "--sim", "--ticks", "3", "-q")
+    assert code == 1 and "outcome: tick limit" in stdout, err
+
+
+def test_convert_in_the_project_rebases_and_says_so(ex):
+    code, stdout, err = btrun("convert", "trees/auv_mission.xml", "-o", "auv_mission.yaml")
+    assert code == 0, err
+    assert stdout.splitlines() == ["wrote auv_mission.yaml", "includes rebased: " + ", ".join(
+        f"auv/{n}.xml -> trees/auv/{n}.xml" for n in ("safety", "preparation", "synchronisation", "execution",
+                                                      "finalisation"))]
+    code, stdout, err = btrun("validate", "--runnable", "auv_mission.yaml")
+    assert code == 0, stdout
+
+
+def test_comments_survive_the_round_trip(ex):
+    header = (ex / "trees" / "auv_mission.xml").read_text(encoding="utf-8").split("<!--", 1)[1].split("-->", 1)[0]
+    assert "The paper's AUV mission BT" in header
+    assert btrun("convert", "trees/auv_mission.xml", "-o", "trees/m.yaml")[0] == 0
+    yaml_text = (ex / "trees" / "m.yaml").read_text(encoding="utf-8")
+    assert "# The paper's AUV mission BT (Sprague et al. 2018" in yaml_text
+    assert btrun("convert", "trees/m.yaml", "-o", "trees/m.xml")[0] == 0
+    back = (ex / "trees" / "m.xml").read_text(encoding="utf-8")
+    assert back.split("<!--", 1)[1].split("-->", 1)[0] == header
+    # comments on trees and nodes too, in order, XML -> YAML -> XML
+    (ex / "c.xml").write_text("""<?xml version="1.0" encoding="UTF-8"?>
+<!-- header: what this mission does -->
+<root BTCPP_format="4" main_tree_to_execute="M">
+  <!-- the main tree -->
+  <BehaviorTree ID="M">
+    <Sequence>
+      <!-- first, the check -->
+      <AlwaysSuccess/>
+      <!-- then the action -->
+      <AlwaysSuccess name="act"/>
+    </Sequence>
+  </BehaviorTree>
+</root>
+""", encoding="utf-8")
+    assert btrun("convert", "c.xml", "-o", "c.yaml")[0] == 0
+    assert btrun("convert", "c.yaml", "-o", "c2.xml")[0] == 0
+    found = [c.strip() for c in re.findall(r"<!--(.*?)-->", (ex / "c2.xml").read_text(encoding="utf-8"), re.S)]
+    assert found == ["header: what this mission does", "the main tree", "first, the check", "then the action"]

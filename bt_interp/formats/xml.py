@@ -578,6 +578,7 @@ class _Reader:
             raise _Abort(depth_error(loc, "elements"))
         if kind == -1:
             self.root_seen = True
+            self.doc.comments = comments  # the file's header comments (before <root>)
             if tag != "root":
                 self.error(f"the top element must be <root>, found <{tag}>", loc,
                            hint='BT.CPP v4 files start with <root BTCPP_format="4">', code="structure")
@@ -836,6 +837,8 @@ def own_models(doc: Document) -> list[NodeModel]:
 def dumps(doc: Document) -> str:
     """The document as BT.CPP v4 XML, the way Groot2 writes it."""
     out = ['<?xml version="1.0" encoding="UTF-8"?>']
+    for c in doc.comments:
+        out.append(f"<!--{_esc_comment(c)}-->")
     root_attrs = [("BTCPP_format", doc.format_version or "4")]
     main = doc.main_tree if doc.main_tree is not None else None
     if main is not None:

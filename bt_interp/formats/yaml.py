@@ -231,6 +231,23 @@ class _Builder:
     def loc(self, lc: tuple[int, int]) -> SourceLoc:
         return SourceLoc(self.path, lc[0], lc[1], self.loc_text)
 
+    def header_comments(self) -> list[str]:
+        """The comment lines at the top of the file (before its first key), as one comment;
+        the line `dumps` writes first is not the file's own."""
+        lines = []
+        for raw in self.lines:
+            s = raw.strip()
+            if not s:
+                if lines:
+                    break
+                continue
+            if not s.startswith("#"):
+                break
+            lines.append(raw.lstrip()[1:])
+        if lines and "#" + lines[0].rstrip() == YAML_HEADER:
+            lines = lines[1:]
+        return ["\n".join(lines)] if lines else []
+
     def comments_above(self, line: int) -> list[str]:
         out = []
         i = line - 2
@@ -246,6 +263,7 @@ class _Builder:
     def build(self) -> Document:
         data = self.data
         doc = Document(path=self.path, source_format="yaml", loc=SourceLoc(self.path, 1, 1, self.loc_text))
+        doc.comments = self.header_comments()
         doc.format_version = data.get("btcpp_format")
         doc.main_tree = data.get("main_tree")
         doc.meta = dict(data.get("meta") or {})
@@ -468,10 +486,16 @@ def _write_plain(value: Any, indent: str, out: list[str]) -> None:
                 out.append(f"{indent}- {_scalar(v)}")
 
 
+#: the first line `dumps` writes (not a comment of the file's own: not read back as one)
+YAML_HEADER = "# Behaviour tree (bt_interp YAML form of BT.CPP v4; see docs/yaml-format.md)"
+
+
 def dumps(doc: Document) -> str:
     """The document as YAML (trees and models of its own file; includes stay includes)."""
     data = to_data(doc, own_only=True)
-    out = ["# Behaviour tree (bt_interp YAML form of BT.CPP v4; see docs/yaml-format.md)"]
+    out = [YAML_HEADER]
+    for c in doc.comments:
+        _comment_lines([c], "", out)
     head = {k: data[k] for k in ("btcpp_format", "main_tree", "includes", "meta") if k in data}
     _write_plain(head, "", out)
     trees = own_trees(doc)
