@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parent.parent
 PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "bt_interp/resources.py",
           "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py"]
 #: the modules issue 16 (part C) typed: `--strict` too (pyproject.toml's strict override lists them)
-STRICT = ["bt_interp/clock.py", "bt_interp/gcpause.py", "bt_interp/_startup.py", "bt_interp/_version.py",
+STRICT = ["bt_interp/project.py", "bt_interp/bbkeys.py", "bt_interp/clock.py", "bt_interp/gcpause.py", "bt_interp/_startup.py", "bt_interp/_version.py",
           "bt_interp/pyfile.py", "bt_interp/formats/data.py", "bt_interp/formats/yaml.py", "bt_interp/schema.py",
           "bt_interp/yamlloc.py", "bt_interp/registry.py", "bt_interp/runner.py", "bt_interp/interrupts.py",
           "bt_interp/backends/__init__.py", "bt_interp/backends/base.py", "bt_interp/backends/sim/__init__.py",

@@ -234,7 +234,7 @@ class _Builder:
     def header_comments(self) -> list[str]:
         """The comment lines at the top of the file (before its first key), as one comment;
         the line `dumps` writes first is not the file's own."""
-        lines = []
+        lines: list[str] = []
         for raw in self.lines:
             s = raw.strip()
             if not s:
