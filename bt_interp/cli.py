@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 import click
 
 from .cliopts import FiniteFloat
+from ._version import __version__
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
@@ -136,7 +137,7 @@ def _handled() -> Iterator[None]:
 
 
 @click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="bt_interp")
+@click.version_option(version=__version__, prog_name="btrun")
 def main() -> None:
     """btrun: run, validate and convert BehaviorTree.CPP v4 trees (XML or YAML).
 
@@ -528,10 +529,8 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                                "skipped_folders": {f: why for f, why in vr.skipped_folders(found.skipped)},
                                "summary": summary}, indent=2))
     elif fmt == "sarif":
-        from importlib.metadata import version
-
         from .sarif import to_sarif
-        click.echo(json.dumps(to_sarif(shown, version("bt_interp"), skipped=found.skipped, summary=summary),
+        click.echo(json.dumps(to_sarif(shown, __version__, skipped=found.skipped, summary=summary),
                               indent=2))
     elif fmt == "github":
         for f, ds in shown.items():
@@ -690,9 +689,11 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = Fals
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output file (format from its extension).")
 @click.option("--to", "to_fmt", type=click.Choice(["xml", "yaml"]), help="Output format (default: the other one).")
 @click.option("--from-v3", is_flag=True, help="Rewrite a BT.CPP v3 XML file as v4.")
+@click.option("--with-includes", is_flag=True, help="Copy the included files beside the output (default: rebase "
+              "the include paths, when the output can still read them from where it is written).")
 @_include_root_option
 def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool,
-                include_roots: tuple[str, ...] = ()) -> None:
+                include_roots: tuple[str, ...] = (), with_includes: bool = False) -> None:
     """Convert XML <-> YAML, or a BT.CPP v3 file to v4.
 
     \b
@@ -702,6 +703,8 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
     """
     from . import formats
 
+    copies: list[tuple[str, str]] = []
+    note = ""
     if from_v3:
         from . import confine
         from .formats import limits, v3
@@ -715,8 +718,10 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
     else:
         doc = formats.load_file(file, resolve_includes=False, include_roots=include_roots)
         if output:
-            from .formats.rebase import rebase_includes
-            doc = rebase_includes(doc, file, output)  # includes stay relative to the file that has them
+            from .formats.rebase import plan_includes
+            # includes stay relative to the file that has them, and must load from where it is written
+            doc, copies, note = plan_includes(doc, file, output, with_includes=with_includes,
+                                              include_roots=include_roots)
         if to_fmt is None:
             if output:
                 to_fmt = "yaml" if output.endswith((".yaml", ".yml")) else "xml"
@@ -725,9 +730,18 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
         out = formats.dumps(doc, to_fmt)
     _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
-        from .safewrite import write_text
+        from .safewrite import make_dir, write_bytes, write_text
+        for src, dst in copies if not from_v3 else ():
+            if Path(dst).exists() and Path(dst).read_bytes() != Path(src).read_bytes():
+                raise click.UsageError(f"--with-includes: {dst} already exists (and differs from {src}); "
+                                       "nothing was written")
+        for src, dst in copies if not from_v3 else ():
+            make_dir(Path(dst).parent)
+            write_bytes(dst, Path(src).read_bytes())     # never through a link already there
         write_text(output, out)
-        click.echo(f"wrote {output}")
+        click.echo(f"wrote {output}" + (f" {note}" if not from_v3 and note.startswith("with") else ""))
+        if not from_v3 and note and not note.startswith("with"):
+            click.echo(note)
     else:
         click.echo(out, nl=False)
 
