@@ -230,11 +230,17 @@ class Document:
     meta: dict[str, str] = field(default_factory=dict)
 
     def main_tree_id(self) -> str | None:
-        """BT.CPP's rule: `main_tree_to_execute`, else the only tree, else None."""
+        """BT.CPP's rule: `main_tree_to_execute`, else the only tree, else None; and, for a file
+        BT.CPP wrote itself (writeTreeToXML with metadata: Groot2's FULLTREE, a .btlog), which
+        names no main tree but marks every tree with its instance path `_fullpath`, the tree whose
+        path is empty: the root of the tree BT.CPP was running."""
         if self.main_tree:
             return self.main_tree
         if len(self.trees) == 1:
             return next(iter(self.trees))
+        roots = [t.id for t in self.trees.values() if t.meta.get("_fullpath") == ""]
+        if len(roots) == 1 and all("_fullpath" in t.meta for t in self.trees.values()):
+            return roots[0]
         return None
 
 

@@ -223,6 +223,8 @@ class _Reader:
         self.unnamed_trees: list[TreeSpec] = []
         self.tree_count = 0
         self.root_seen = False
+        #: (copy, first) of each <BehaviorTree> that repeats an ID as BT.CPP writes SubTree instances
+        self.instance_copies: list[tuple[TreeSpec, TreeSpec]] = []
 
     def loc(self, line: int, col: int) -> SourceLoc:
         return SourceLoc(self.path, line, col, self.src.loc_text)
@@ -609,6 +611,10 @@ class _Reader:
                 tree = TreeSpec(id=tid or "", root=None, loc=loc, meta=attrs, comments=comments)
                 if not tid:
                     self.unnamed_trees.append(tree)
+                elif tid in self.doc.trees and "_fullpath" in attrs and "_fullpath" in self.doc.trees[tid].meta:
+                    # BT.CPP's writeTreeToXML (Groot2's FULLTREE, a .btlog) writes one <BehaviorTree> per
+                    # SubTree *instance*, each with its `_fullpath`: the copies are checked in `_finish`
+                    self.instance_copies.append((tree, self.doc.trees[tid]))
                 elif tid in self.doc.trees:
                     first = self.doc.trees[tid].loc
                     self.error(f"duplicate BehaviorTree ID '{tid}' (first defined at line {first.line})", loc,
@@ -702,6 +708,16 @@ class _Reader:
                            hint="put one node (e.g. a <Sequence>) inside <BehaviorTree>", code="tree-roots")
 
     def _finish(self) -> None:
+        if self.instance_copies:
+            for copy, first in self.instance_copies:
+                if not same_tree(copy, first):
+                    self.error(f"duplicate BehaviorTree ID '{copy.id}' (first defined at line {first.loc.line})"
+                               if first.loc else f"duplicate BehaviorTree ID '{copy.id}'", copy.loc,
+                               hint="BT.CPP writes one <BehaviorTree> per SubTree instance (_fullpath), all "
+                                    "alike; this one differs from the first: tree IDs must be unique",
+                               code="duplicate-tree")
+            # the reader's node index counted the copies' nodes: let the rules walk the trees kept
+            self.shapes.node_index = None
         if self.unnamed_trees:
             if self.tree_count == 1:
                 # BT.CPP's name for the one unnamed tree of a file
@@ -715,6 +731,34 @@ class _Reader:
         doc = self.doc
         if doc.main_tree is not None and doc.main_tree == "":
             self.error("main_tree_to_execute is empty", doc.loc or self.loc(1, 1), code="main-tree")
+
+
+#: attributes BT.CPP's writeTreeToXML adds to each element it writes (`add_metadata`): they differ
+#: between the copies of one tree it writes per SubTree instance
+INSTANCE_ATTRS = frozenset(("_uid", "_fullpath"))
+
+
+def _same_node(a: NodeSpec, b: NodeSpec) -> bool:
+    return (a.id == b.id and a.ref == b.ref and a.name == b.name and a.kind_hint == b.kind_hint
+            and a.ports == b.ports and a.conditions == b.conditions
+            and {k: v for k, v in a.meta.items() if k not in INSTANCE_ATTRS}
+            == {k: v for k, v in b.meta.items() if k not in INSTANCE_ATTRS}
+            and len(a.children) == len(b.children))
+
+
+def same_tree(a: TreeSpec, b: TreeSpec) -> bool:
+    """Whether two trees are the same but for BT.CPP's per-instance attributes (`INSTANCE_ATTRS`)."""
+    if (a.root is None) != (b.root is None):
+        return False
+    if a.root is None or b.root is None:
+        return True
+    stack = [(a.root, b.root)]
+    while stack:  # an explicit stack: a deep tree must not exhaust Python's
+        x, y = stack.pop()
+        if not _same_node(x, y):
+            return False
+        stack.extend(zip(x.children, y.children))
+    return True
 
 
 def parse(data: str | bytes, *, path: str | None = None) -> Document:
