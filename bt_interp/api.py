@@ -61,8 +61,8 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
     with _no_gc():
         # the rules btrun validate reports from, with runnable=True; validate=False skips the schema only
         from .validation import raise_for_errors
-        raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate,
-                         known_keys=tuple(blackboard or ()))
+        warnings = raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate,
+                                    known_keys=tuple(blackboard or ()))
         ctx = make_context(clock, backend, strict)
         bb = Blackboard(name=tree_id or doc.main_tree_id() or "")
         if blackboard:
@@ -71,6 +71,9 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
         root, nodes, bb, tid = build_tree(doc, registry, tree_id=tree_id, ctx=ctx, blackboard=bb, checked=True)
         tree = Tree(root, nodes, bb, ctx, tree_id=tid, document=doc)
         tree.registry = registry  # what Groot2's node models are written from (bt_interp.groot)
+        # what `validate` warns about how the file is read (no BTCPP_format, v3 names), as BT.CPP warns
+        # when it loads a file without BTCPP_format: `btrun` prints them (set here: tree.py is the engine's)
+        setattr(tree, "load_warnings", warnings)
         return tree
 
 

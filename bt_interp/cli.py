@@ -356,12 +356,12 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         if view is not None:
             result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
                               on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry,
-                              on_overrun=overrun, on_tree=attach)
+                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
         else:
             result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
                               on_plugin_error=plugin_error,
                               on_tick=narrative.on_tick if show_progress else None, registry=registry,
-                              on_overrun=overrun, on_tree=attach)
+                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
     finally:                              # (a strict-mode error goes on to _handled: exit 3)
         if view is not None:
             view.close()
@@ -585,6 +585,17 @@ def _echo_expanded_sizes(files: list[str], results: Mapping[str, list[Diagnostic
 def _plot_formats() -> Any:
     from .render.plot import FORMATS  # imported only for --plot: the plot module is not start-up's cost
     return FORMATS
+
+
+def _load_warnings_then(attach: Any) -> Callable[[Any], None]:
+    """The run's on_tree: print what loading warned about (`validate`'s v3 warnings: no BTCPP_format),
+    then attach Groot2 / the log (`attach`, or None)."""
+    def on_tree(tree: Any) -> None:
+        for d in getattr(tree, "load_warnings", ()):
+            _echo_err(d.format())
+        if attach is not None:
+            attach(tree)
+    return on_tree
 
 
 def _warn_entry_points(registry: Registry) -> None:

@@ -197,7 +197,9 @@ class LoadError(BTError):
         if isinstance(diagnostics, str):
             diagnostics = [Diagnostic(diagnostics, loc, hint, code=code)]
         self._diags = list(diagnostics)
-        first = self._diags[0] if self._diags else Diagnostic("unknown load error")
+        # the headline (message, loc) is the first error: a warning shown beside them (v3) is not the failure
+        first = next((d for d in self._diags if d.severity == "error"), None) or (
+            self._diags[0] if self._diags else Diagnostic("unknown load error"))
         super().__init__(first.message, first.loc, first.hint, first.code)
 
     @property
@@ -209,7 +211,7 @@ class LoadError(BTError):
         for d in self._diags:
             where = d.loc.format() + ": " if d.loc else ""
             hint = f" (hint: {d.hint})" if d.hint else ""
-            parts.append(f"{where}{d.message}{hint}")
+            parts.append(f"{where}{'warning: ' if d.severity == 'warning' else ''}{d.message}{hint}")
         return "\n".join(parts)
 
 

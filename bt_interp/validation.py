@@ -98,12 +98,17 @@ def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
 
 
 def raise_for_errors(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
-                     tree_id: str | None = None, schema: bool = True, known_keys: Collection[str] = ()) -> None:
+                     tree_id: str | None = None, schema: bool = True,
+                     known_keys: Collection[str] = ()) -> list[Diagnostic]:
     """What `load` does before building: the pipeline with `runnable=True`; its errors (with the v3
-    explanations of the file) raised as one LoadError (BuildError when the schema found none)."""
+    explanations of the file) raised as one LoadError (BuildError when the schema found none).
+
+    Returns the warnings about how the file is read (code "v3": no BTCPP_format, which BT.CPP loads
+    with a warning, v3 names), the ones `validate` reports too, for the loader to pass on."""
     diags, schema_failed = judge(doc, registry, shapes=shapes, tree_id=tree_id, runnable=True, schema=schema,
                                  known_keys=known_keys)
     errors = [d for d in diags if d.severity == "error"]
     if errors:
         shown = [d for d in diags if d.severity == "error" or d.code == "v3"]
         raise (LoadError if schema_failed else BuildError)(shown)
+    return [d for d in diags if d.code == "v3"]
