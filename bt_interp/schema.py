@@ -52,26 +52,61 @@ def load_schema(name: str = "tree") -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=None)
 def _fast(name: str, definition: str | None = None) -> Callable[[Any], bool] | None:
-    """A compiled validator's is_valid for the schema or one of its definitions: `bt_interp.schemacheck`'s
-    (pure Python, no import cost) until the process has spent its small budget, then jsonschema-rs's
-    (Rust); None when neither can compile the schema."""
+    """jsonschema-rs's validity check for the schema or one of its definitions (`compiled_check`);
+    None without jsonschema-rs (then `jsonschema` answers alone)."""
     if os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
         return None
-    from .schemacheck import budgeted
     schema = load_schema(name)
+    if definition is not None:
+        schema = {"$schema": schema.get("$schema"), "$ref": f"#/definitions/{definition}",
+                  "definitions": schema["definitions"]}
+    return compiled_check(schema)
 
-    def rust() -> Callable[[Any], bool] | None:
+
+def compiled_check(schema: dict[str, Any]) -> Callable[[Any], bool] | None:
+    """`check(data) -> bool`: jsonschema-rs (Rust) says `data` is valid.  False also when it cannot
+    take the data (a YAML date, bytes, a non-string key, an integer beyond 64 bits): False only
+    sends the data to `jsonschema`, the complete validator, which gives the verdict and the errors,
+    so a True is the one answer this check gives alone.  None without jsonschema-rs."""
+    try:
+        import jsonschema_rs
+    except ImportError:
+        return None
+    rust_is_valid = jsonschema_rs.validator_for(schema).is_valid
+
+    def check(data: Any) -> bool:
+        if not plain_json(data):
+            return False
         try:
-            import jsonschema_rs
-        except ImportError:
-            return None
-        wrapped = schema
-        if definition is not None:
-            wrapped = {"$schema": schema.get("$schema"), "$ref": f"#/definitions/{definition}",
-                       "definitions": schema["definitions"]}
-        return jsonschema_rs.validator_for(wrapped).is_valid
+            return bool(rust_is_valid(data))
+        except (ValueError, TypeError, OverflowError, RecursionError):
+            return False
+    return check
 
-    return budgeted(schema, None if definition is None else f"#/definitions/{definition}", rust)
+
+_SCALARS = (str, int, float, bool, type(None))
+
+
+def plain_json(data: Any) -> bool:
+    """Whether `data` is made of what `jsonschema` and jsonschema-rs both read alike: dicts with
+    text keys, lists, text, numbers, booleans and None.  jsonschema-rs reads a tuple as an array
+    (jsonschema does not) and some other values its own way: such data is left to jsonschema."""
+    stack = [data]
+    pop, push = stack.pop, stack.extend
+    while stack:
+        x = pop()
+        if isinstance(x, _SCALARS):
+            continue
+        if isinstance(x, dict):
+            for k in x:
+                if not isinstance(k, str):
+                    return False
+            push(x.values())
+        elif isinstance(x, list):
+            push(x)
+        else:
+            return False
+    return True
 
 
 @functools.lru_cache(maxsize=None)
@@ -475,5 +510,5 @@ def shapes_decide() -> bool:
     return "node" in defs and "tree" in defs and item_ok(defs["node"]) and item_ok(defs["tree"])
 
 
-__all__ = ["schema_path", "load_schema", "is_valid", "schema_errors", "check_data", "validate_document",
+__all__ = ["schema_path", "load_schema", "compiled_check", "plain_json", "is_valid", "schema_errors", "check_data", "validate_document",
            "locate_in_document", "describe_path", "shapes_decide"]

@@ -219,19 +219,18 @@ def path_text(path: tuple[Any, ...]) -> str:
 
 
 class _SchemaValidator:
-    """`iter_errors(data)` of a schema file: a compiled check answers the common case, valid data,
-    in microseconds (`bt_interp.schemacheck`'s pure-Python one first, so a short run does not
-    import jsonschema-rs; jsonschema-rs once the process has checked a lot); the complete
-    `jsonschema` validator is built (and the schema itself checked) only when the data is
-    invalid, to collect every error with its path."""
+    """`iter_errors(data)` of a schema file: jsonschema-rs (`schema.compiled_check`) answers the
+    common case, valid data, in microseconds; the complete `jsonschema` validator is built (and
+    the schema itself checked) only when the data is not known valid, to collect every error
+    with its path."""
 
     def __init__(self, schema: dict[str, Any]):
         self.schema = schema
         self._full = None
         self._fast = None
         if not os.environ.get("BT_INTERP_NO_FAST_SCHEMA"):
-            from .schemacheck import budgeted
-            self._fast = budgeted(schema, None, lambda: _rust_is_valid(schema))
+            from .schema import compiled_check
+            self._fast = compiled_check(schema)
 
     def full(self) -> Any:
         if self._full is None:
@@ -259,15 +258,6 @@ class _SchemaValidator:
             return iter(())
         errors: Iterator[Any] = self.full().iter_errors(data)
         return errors
-
-
-def _rust_is_valid(schema: dict[str, Any]) -> Any:
-    """jsonschema-rs's is_valid for `schema`; None when it is not installed."""
-    try:
-        import jsonschema_rs
-    except ImportError:
-        return None
-    return jsonschema_rs.validator_for(schema).is_valid
 
 
 def schema_validator(schema_path: Path) -> _SchemaValidator:
