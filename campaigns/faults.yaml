@@ -37,6 +37,10 @@ faults:
     sensor_dropout: {sensor: altitude, clears_after: 120}
     comms_loss: {channel: acoustic, clears_after: 300}
 
+# the faults that call for the irreversible drop weight (issue 24: a low battery and under altitude
+# are answered by a powered ascent, so `weight_dropped` does not apply to them)
+weight_drop_faults: [leak, prop_stuck, actuator_stuck, cannot_ascend, cannot_descend, over_depth]
+
 properties:
   - finalises_without_fault
   - surfaces_after_abort: {within: 180}

@@ -73,7 +73,7 @@ UNMONITORED = "@unmonitored"
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": "auto", "bottom_lock_grace": 180.0, "safe_depth": 5.0,
                    "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
-                   "leave_ship_limit": 60.0}
+                   "leave_ship_limit": 60.0, "ascent_limit": 300.0, "return_min_battery": 0.03}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -341,8 +341,112 @@ def set_mission_abort(vehicle, blackboard, clock) -> bool:
     if not blackboard.get(ABORTED, False):
         blackboard[ABORTED] = True
         blackboard[ABORT_TIME] = clock.now() if clock is not None else None
-        blackboard[ABORT_REASON] = "operator" if operator else "safety check"
+        failing = _failing_checks(vehicle, blackboard, clock)
+        blackboard[ABORT_REASON] = "operator" if operator else (failing[0] if failing else "safety check")
     return True
+
+
+def _failing_checks(vehicle, blackboard, clock) -> list[str]:
+    """The health and envelope checks that fail now, in the safety module's order (ports at the
+    mission's values)."""
+    m = blackboard.get
+    checks = (("AbleToAscend", lambda: able_to_ascend(vehicle, blackboard)),
+              ("AbleToDescend", lambda: able_to_descend(vehicle, blackboard)),
+              ("ActuatorOperational", lambda: actuator_operational(vehicle, blackboard)),
+              ("PropOperational", lambda: prop_operational(vehicle, blackboard)),
+              ("NoLeaks", lambda: no_leaks(vehicle, blackboard)),
+              ("DepthOkay", lambda: m("max_depth") is None or depth_okay(vehicle, blackboard, float(m("max_depth")))),
+              ("AltitudeOkay", lambda: m("min_altitude") is None
+               or altitude_okay(vehicle, blackboard, clock, float(m("min_altitude")))),
+              ("BatteryOkay", lambda: m("min_battery") is None
+               or battery_okay(vehicle, blackboard, float(m("min_battery")))))
+    return [name for name, ok in checks if not ok()]
+
+
+#: the failed checks that call for the irreversible drop weight (DOMAIN.md §6, the paper's
+#: "open ocean: drop a weight and surface"): a leak, the loss of depth control (buoyancy, fins,
+#: propeller) and over depth.  The others (under altitude, a low battery, a time budget run out,
+#: the operator's abort) are answered by a powered ascent.
+WEIGHT_CHECKS = frozenset({"AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational", "NoLeaks",
+                           "DepthOkay"})
+#: the abort reasons after which the vehicle, at the surface, makes for the recovery point
+RETURN_REASONS = frozenset({"BatteryOkay"})
+
+
+def no_drop_weight_needed(vehicle, blackboard, clock) -> bool:
+    """Neither the abort's reason (`abort_reason`) nor any check failing now calls for the drop
+    weight (a leak, loss of depth control, over depth): a powered ascent will do."""
+    if blackboard.get(ABORT_REASON) in WEIGHT_CHECKS:
+        return False
+    return not (set(_failing_checks(vehicle, blackboard, clock)) & WEIGHT_CHECKS)
+
+
+def _recovery_aim(vehicle, blackboard) -> tuple[float, float]:
+    """Where the recovery is: `stand_off` m from `recovery_point` (default: the ship), on the
+    vehicle's side of it."""
+    point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
+    px, py = float(point[0]), float(point[1])
+    bx, by = vehicle.x - px, vehicle.y - py
+    n = math.hypot(bx, by)
+    if n < 1e-6:
+        return vehicle.x, vehicle.y
+    r = float(blackboard.get("stand_off") or 50.0)
+    return px + bx / n * r, py + by / n * r
+
+
+def powered_ascent(vehicle, blackboard, node, clock):
+    """To the surface under power, keeping the weight: after a low-battery abort on course for the
+    recovery point, else straight up (loitering); done at the surface; fails after
+    `ascent_limit` s (the abort then drops the weight)."""
+    me = node.path  # once: a leaf builds its path on each read
+    home = blackboard.get(ABORT_REASON) in RETURN_REASONS
+    aim = _recovery_aim(vehicle, blackboard) if home else None
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "ascent_limit"))
+    done = False
+    try:
+        while not vehicle.at_surface:
+            if start is not None and clock.now() - start > limit:
+                return False
+            if aim is not None:
+                failed = _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            else:
+                failed = _command(blackboard, me, vehicle.surface)
+            if failed:
+                return False
+            yield
+        done = True
+        return True
+    finally:
+        if not done and not vehicle.at_surface:
+            _release(blackboard, me, vehicle)
+
+
+def return_to_recovery(vehicle, blackboard, node):
+    """After a low-battery abort, at the surface: make for the recovery point (`recovery_point`,
+    default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`;
+    done there.  After any other abort: done at once (stay where the abort surfaced)."""
+    me = node.path  # once: a leaf builds its path on each read
+    if blackboard.get(ABORT_REASON) not in RETURN_REASONS:
+        return True
+    point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
+    reach = float(blackboard.get("stand_off") or 50.0) + float(blackboard.get("waypoint_tolerance") or 1.5)
+    reserve = float(_param(blackboard, "return_min_battery"))
+    aim = _recovery_aim(vehicle, blackboard)
+    done = False
+    try:
+        while vehicle.distance_to(float(point[0]), float(point[1])) > reach:
+            battery = vehicle.battery
+            if battery is None or battery < reserve or not _propelled(vehicle):
+                break
+            if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0):
+                break
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
 
 
 def _failed(vehicle, command: str) -> bool:
@@ -813,15 +917,35 @@ def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_batte
 
 
 def _abort_procedure(vehicle, blackboard, node, clock):
-    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship, drop the
-    weight and surface, else (the release failed) surface under power; then stay there.  Never
-    finishes."""
+    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship; a powered
+    ascent when nothing calls for the drop weight, else (or when that fails) drop the weight and
+    surface, else (the release failed) surface under power; after a low battery make for the
+    recovery point; then stay there.  Never finishes."""
     if not clear_of_ship(vehicle, blackboard):
         yield from leave_ship(vehicle, blackboard, node, clock)
-    if not (yield from drop_weight(vehicle, blackboard, clock)) or \
-            not (yield from go_to_surface(vehicle, blackboard, node)):
+    up = no_drop_weight_needed(vehicle, blackboard, clock) and \
+        (yield from _step_while(lambda: no_drop_weight_needed(vehicle, blackboard, clock),
+                                powered_ascent(vehicle, blackboard, node, clock)))
+    if not up and not ((yield from drop_weight(vehicle, blackboard, clock))
+                       and (yield from go_to_surface(vehicle, blackboard, node))):
         yield from emergency_surface(vehicle, blackboard, node)
+    yield from return_to_recovery(vehicle, blackboard, node)
     yield from wait_for_recovery(vehicle, blackboard, node)
+
+
+def _step_while(cond, gen):
+    """The body of ReactiveSequence(cond, action): run `gen` while `cond()` holds; its result, or
+    False once `cond()` fails (the action is halted)."""
+    try:
+        while cond():
+            try:
+                next(gen)
+            except StopIteration as stop:
+                return bool(stop.value)
+            yield
+        return False
+    finally:
+        gen.close()
 
 
 def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
@@ -948,6 +1072,7 @@ CONDITIONS = {
     "BatteryOkay": battery_okay,
     "PathObstacleFree": path_obstacle_free,
     "ClearOfShip": clear_of_ship,
+    "NoDropWeightNeeded": no_drop_weight_needed,
     "BottomLockOkay": bottom_lock_okay,
     # preparation
     "ContinueCommandReceived": continue_command_received,
@@ -977,6 +1102,8 @@ ACTIONS = {
     "SetMissionAbort": set_mission_abort,
     "DropWeight": drop_weight,
     "EmergencySurface": emergency_surface,
+    "PoweredAscent": powered_ascent,
+    "ReturnToRecovery": return_to_recovery,
     "LeaveShip": leave_ship,
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,

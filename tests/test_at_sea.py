@@ -301,3 +301,53 @@ def test_losing_a_lock_the_dive_has_had_is_a_failure_at_constant_depth():
     result, events, changes = fly("trees/auv_mission.xml", data)
     assert result.outcome == "aborted and surfaced"
     assert [c.new.value for c in changes if c.node_id == "ClimbToSafeDepth"][:1] == ["RUNNING"]
+
+
+# ---- 6. proportionate responses ---------------------------------------------------------------
+@pytest.mark.parametrize("tree", TREES)
+def test_a_low_battery_far_out_surfaces_under_power_without_the_weight(tree):
+    import math
+    result, events, changes = fly(tree, "low_battery_far_out")
+    assert result.outcome == "aborted and surfaced"
+    assert not kinds(events, "weight_dropped") and result.summary["weight_dropped"] is False
+    fault = next(e["time"] for e in kinds(events, "fault_injected"))
+    # the powered ascent is on course for the recovery point: stand_off (50 m) from the ship
+    ascent = [e for e in kinds(events, "command") if e["time"] >= fault and e["data"]["command"] == "go_to"]
+    x, y = ascent[0]["data"]["args"][:2]
+    assert ascent[0]["data"]["kwargs"] == {"depth": 0.0} and math.hypot(x, y) == pytest.approx(50.0, abs=0.1)
+
+
+def test_at_the_surface_the_low_battery_abort_makes_for_the_recovery_point():
+    import math
+    from bt_interp import load
+    from bt_interp.backends.sim import Simulator
+    sim = Simulator("low_battery_far_out")
+    t = load("trees/auv_mission.xml", registry(), backend=sim.vehicle, clock=sim.clock, blackboard=dict(sim.mission))
+    surfaced_at = None
+    while sim.time < 7000:
+        t.tick()
+        if t.blackboard.get("mission_aborted") and sim.vehicle.at_surface and surfaced_at is None:
+            surfaced_at = (sim.time, math.hypot(sim.vehicle.x, sim.vehicle.y))
+        if surfaced_at is not None and sim.time > surfaced_at[0] + 600:
+            break
+        sim.clock.sleep(0.1)
+    assert t.blackboard["abort_reason"] == "BatteryOkay" and not sim.vehicle.weight_dropped
+    now = math.hypot(sim.vehicle.x, sim.vehicle.y)
+    assert surfaced_at[1] > 3000 and surfaced_at[1] - now > 700     # ten minutes at the surface, homeward
+    assert sim.vehicle.at_surface
+
+
+@pytest.mark.parametrize("reason,weight", [("NoLeaks", True), ("DepthOkay", True), ("PropOperational", True),
+                                           ("BatteryOkay", False), ("AltitudeOkay", False), ("operator", False)])
+def test_only_a_leak_depth_control_or_over_depth_calls_for_the_weight(reason, weight):
+    from bt_interp import ManualClock, loads
+    from bt_interp.backends.base import NullVehicle
+    xml = '<root BTCPP_format="4"><BehaviorTree ID="T"><NoDropWeightNeeded/></BehaviorTree></root>'
+    t = loads(xml, registry=registry(), backend=NullVehicle(), clock=ManualClock(),
+              blackboard={"abort_reason": reason, "max_depth": 20.0, "min_altitude": 1.0, "min_battery": 0.15})
+    assert (t.tick().value == "FAILURE") == weight
+
+
+def test_the_operator_abort_keeps_the_weight():
+    result, events, _ = fly("trees/auv_mission.xml", "operator_abort")
+    assert result.outcome == "aborted and surfaced" and not kinds(events, "weight_dropped")

@@ -388,5 +388,7 @@ def test_low_battery_that_aborts_is_judged_on_surfacing_and_weight(tmp_path):
                    default_plugins=True)
     (row,) = res.rows
     assert row["outcome"] == "aborted and surfaced"
+    # issue 24: a low battery needs no drop weight (a powered ascent): weight_dropped does not apply
     assert (row["prop.surfaces_after_abort"], row["prop.weight_dropped"], row["prop.abort_latched"]) == (
-        "pass", "pass", "pass")
+        "pass", "n/a", "pass")
+    assert row["outcome"] == "aborted and surfaced"

@@ -28,11 +28,13 @@ ABORTING = {"leak": "NoLeaks", "prop_stuck": "PropOperational", "actuator_stuck"
             "cannot_ascend": "AbleToAscend", "cannot_descend": "AbleToDescend", "over_depth": "DepthOkay",
             "under_altitude": "AltitudeOkay", "low_battery": "BatteryOkay"}
 CONTINUING = ("obstacle", "comms_loss", "sensor_dropout")
+WEIGHT_FAULTS = ("leak", "prop_stuck", "actuator_stuck", "cannot_ascend", "cannot_descend", "over_depth")
 #: faults of the abort itself, shipped with a fault that calls for the abort (tests/test_at_sea.py)
 OF_THE_ABORT = ("drop_weight_stuck",)
 SAFETY_ACTIONS = ("SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery",
                   # issue 24: the abort clears the ship, and falls back to a powered ascent
-                  "ClearOfShip", "LeaveShip", "EmergencySurface")
+                  "ClearOfShip", "LeaveShip", "EmergencySurface", "NoDropWeightNeeded", "PoweredAscent",
+                  "ReturnToRecovery")
 
 
 def registry() -> Registry:
@@ -65,7 +67,9 @@ def test_every_fault_kind_has_a_scenario_and_a_test():
 def test_abort_faults_end_at_the_surface_with_the_abort_latched(kind):
     result, stream = fly("trees/auv_mission.xml", f"fault_{kind}")
     assert result.outcome == "aborted and surfaced" and result.aborted
-    assert result.summary["at_surface"] and result.summary["weight_dropped"]
+    # issue 24 (a documented departure): the irreversible drop weight only for a leak, the loss
+    # of depth control and over depth; under altitude and a low battery surface under power
+    assert result.summary["at_surface"] and result.summary["weight_dropped"] == (kind in WEIGHT_FAULTS)
     assert result.summary["faults"][0] == kind
     injected = next(i for i, s in enumerate(stream) if s[:2] == ("sim", "fault_injected"))
     abort = next(i for i, s in enumerate(stream) if s[1].endswith("/SetMissionAbort") and s[2] == "SUCCESS")

@@ -43,6 +43,10 @@ SCHEMA_PATH = data_dir("schemas") / "campaign.schema.json"
 ABORT_FAULTS = ("leak", "prop_stuck", "actuator_stuck", "cannot_ascend", "cannot_descend", "over_depth",
                 "under_altitude", "low_battery")
 
+#: of those, the faults that call for the irreversible drop weight (issue 24: the paper's tree answers
+#: under altitude and a low battery with a powered ascent)
+WEIGHT_DROP_FAULTS = ("leak", "prop_stuck", "actuator_stuck", "cannot_ascend", "cannot_descend", "over_depth")
+
 #: injection phases for the shipped scenarios (go over Wi-Fi, continue acoustically, a lawnmower)
 DEFAULT_PHASES: dict[str, dict] = {
     "transit": {"when": {"at_surface": True, "ship_distance_gt": 25}},
@@ -182,7 +186,9 @@ def loads_plan(text: str, path: str | Path | None = None, *,
                 seed=int(data.get("seed", 0)), rate=float(data.get("rate", 10.0)),
                 sim_time=float(limits["sim_time"]) if "sim_time" in limits else base_sc.time_limit,
                 wall_time=float(limits.get("wall_time", 120.0)), properties=props,
-                abort_faults=tuple(abort_faults), weight_drop_faults=tuple(data.get("weight_drop_faults", abort_faults)),
+                abort_faults=tuple(abort_faults),
+                weight_drop_faults=tuple(data.get("weight_drop_faults",
+                                                  [f for f in abort_faults if f in WEIGHT_DROP_FAULTS])),
                 name=str(data.get("name") or (path.stem if path else "campaign")), _nodes=nodes)
 
 

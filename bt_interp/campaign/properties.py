@@ -195,7 +195,7 @@ def weight_dropped(run: RunRecord):
 
 
 DEFAULT_ALLOW = (r"(?i)abort", r"(?i)surface", r"(?i)drop", r"(?i)weight", r"(?i)emergenc", r"(?i)safe",
-                 r"(?i)hold", r"(?i)payload.?off", r"(?i)shut.?down", r"(?i)recover")
+                 r"(?i)hold", r"(?i)payload.?off", r"(?i)shut.?down", r"(?i)recover", r"(?i)ascent", r"(?i)leave.?ship")
 
 
 def no_action_after_abort(run: RunRecord, allow: list[str] | tuple[str, ...] = DEFAULT_ALLOW):

@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Safety (paper, Fig. "sbt"): abort on the operator's abort command, on inability to ascend/descend, actuator or propeller
      problems, leaks, over depth, under altitude (or no altimeter reading for longer than the
-     grace period) or a flat battery: latch the abort, drop the weight, surface and stay there.
+     grace period) or a flat battery: latch the abort, clear the ship, surface in proportion (a
+     powered ascent unless a leak, the loss of depth control or over depth calls for the drop
+     weight; the weight; by force if that fails), make for the recovery point after a low
+     battery, and stay there.
      Without bottom lock, climb to the safe depth until the lock is back.  Then obstacle safety:
      avoid obstacles on the way. -->
 <root BTCPP_format="4">
@@ -27,12 +30,17 @@
             <LeaveShip/>
           </ReactiveFallback>
           <Fallback name="Ascend">
+            <ReactiveSequence name="ProportionateAscent">
+              <NoDropWeightNeeded/>
+              <PoweredAscent/>
+            </ReactiveSequence>
             <Sequence name="WeightAscent">
               <DropWeight/>
               <GoToSurface/>
             </Sequence>
             <EmergencySurface/>
           </Fallback>
+          <ReturnToRecovery/>
           <WaitForRecovery/>
         </Sequence>
       </ReactiveFallback>
@@ -60,6 +68,12 @@
     </Action>
     <Action ID="EmergencySurface">
       <description>The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up.</description>
+    </Action>
+    <Action ID="PoweredAscent">
+      <description>To the surface under power, keeping the weight: after a low-battery abort on course for the recovery point, else straight up (loitering); done at the surface; fails after `ascent_limit` s (the abort then drops the weight).</description>
+    </Action>
+    <Action ID="ReturnToRecovery">
+      <description>After a low-battery abort, at the surface: make for the recovery point (`recovery_point`, default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`; done there.  After any other abort: done at once (stay where the abort surfaced).</description>
     </Action>
     <Action ID="LeaveShip">
       <description>Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more.</description>
@@ -95,6 +109,9 @@
     </Condition>
     <Condition ID="ClearOfShip">
       <description>Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first).</description>
+    </Condition>
+    <Condition ID="NoDropWeightNeeded">
+      <description>Neither the abort's reason (`abort_reason`) nor any check failing now calls for the drop weight (a leak, loss of depth control, over depth): a powered ascent will do.</description>
     </Condition>
     <Condition ID="DepthOkay">
       <input_port name="max_depth" type="double" default="{max_depth}"/>

@@ -33,12 +33,18 @@ trees:
                     - Fallback:
                         name: Ascend
                         children:
+                          - ReactiveSequence:
+                              name: ProportionateAscent
+                              children:
+                                - NoDropWeightNeeded
+                                - PoweredAscent
                           - Sequence:
                               name: WeightAscent
                               children:
                                 - DropWeight
                                 - GoToSurface
                           - EmergencySurface
+                    - ReturnToRecovery
                     - WaitForRecovery
         - ReactiveFallback:
             name: BottomLock
@@ -66,6 +72,12 @@ models:
   EmergencySurface:
     kind: Action
     description: "The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up."
+  PoweredAscent:
+    kind: Action
+    description: "To the surface under power, keeping the weight: after a low-battery abort on course for the recovery point, else straight up (loitering); done at the surface; fails after `ascent_limit` s (the abort then drops the weight)."
+  ReturnToRecovery:
+    kind: Action
+    description: "After a low-battery abort, at the surface: make for the recovery point (`recovery_point`, default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`; done there.  After any other abort: done at once (stay where the abort surfaced)."
   LeaveShip:
     kind: Action
     description: "Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more."
@@ -97,6 +109,9 @@ models:
   ClearOfShip:
     kind: Condition
     description: "Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first)."
+  NoDropWeightNeeded:
+    kind: Condition
+    description: "Neither the abort's reason (`abort_reason`) nor any check failing now calls for the drop weight (a leak, loss of depth control, over depth): a powered ascent will do."
   DepthOkay:
     kind: Condition
     description: "Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."
