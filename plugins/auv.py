@@ -67,13 +67,16 @@ DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
 LOCK_SEEN = "@bottom_lock_seen"
+DEADLINE = "@deadline"
 ABORT_REASON = "@abort_reason"
 UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": "auto", "bottom_lock_grace": 180.0, "safe_depth": 5.0,
                    "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
-                   "leave_ship_limit": 60.0, "ascent_limit": 300.0, "return_min_battery": 0.03}
+                   "leave_ship_limit": 60.0, "ascent_limit": 300.0, "return_min_battery": 0.03,
+                   "leg_time_factor": 2.0, "leg_time_margin": 180.0, "operator_wait_limit": 900.0,
+                   "calibration_limit": 300.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -334,6 +337,51 @@ def battery_okay(vehicle, blackboard=None, min_battery: float = "{min_battery}")
     return battery is not None and battery >= min_battery
 
 
+def _budget(bb, clock, key: tuple, seconds: float, what: str) -> None:
+    """Start the time budget `key` (`seconds` from now, for `what`) unless it is the one running: a
+    halt and a restart of the same step (a climb without bottom lock, an obstacle) do not reset it.
+    TimeBudgetOkay fails once it has run out."""
+    if clock is None:
+        return
+    current = bb.get(DEADLINE)
+    if current is not None and current[2] == key:
+        return
+    bb[DEADLINE] = (clock.now() + float(seconds), what, key)
+
+
+def _budget_done(bb, key: tuple) -> None:
+    """The step with budget `key` finished in time: its budget ends."""
+    current = bb.get(DEADLINE)
+    if current is not None and current[2] == key:
+        bb[DEADLINE] = None
+
+
+def _leg_key(bb) -> tuple:
+    return ("leg", int(bb.get(UPDATES, 0) or 0), int(bb.get(INDEX, 0) or 0))
+
+
+def _leg_budget(bb, distance: float) -> float:
+    """Seconds for `distance` m at the mission's speed: `leg_time_factor` x the time it takes, plus
+    `leg_time_margin` (turns, dives, a climb or a detour on the way)."""
+    speed = float(bb.get("speed") or 1.5)
+    return (float(_param(bb, "leg_time_factor")) * distance / max(speed, 0.1)
+            + float(_param(bb, "leg_time_margin")))
+
+
+def time_budget_okay(blackboard, clock) -> bool:
+    """The running mission step is within its time budget (`deadline`): a survey leg (distance and
+    speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the
+    transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort
+    surfaces under power and waits there (lost comms: surface and wait)."""
+    d = blackboard.get(DEADLINE)
+    if d is None or clock is None:
+        return True
+    until, _what, key = d
+    if key[0] == "leg" and tuple(key) != _leg_key(blackboard):
+        return True          # the leg it timed is no longer the target
+    return clock.now() <= until
+
+
 def set_mission_abort(vehicle, blackboard, clock) -> bool:
     """Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued
     operator abort off the queue, and record why (`abort_reason`)."""
@@ -359,7 +407,8 @@ def _failing_checks(vehicle, blackboard, clock) -> list[str]:
               ("AltitudeOkay", lambda: m("min_altitude") is None
                or altitude_okay(vehicle, blackboard, clock, float(m("min_altitude")))),
               ("BatteryOkay", lambda: m("min_battery") is None
-               or battery_okay(vehicle, blackboard, float(m("min_battery")))))
+               or battery_okay(vehicle, blackboard, float(m("min_battery")))),
+              ("TimeBudgetOkay", lambda: time_budget_okay(blackboard, clock)))
     return [name for name, ok in checks if not ok()]
 
 
@@ -540,20 +589,31 @@ def emergency_surface(vehicle, blackboard, node):
             _release(blackboard, me, vehicle)
 
 
-def go_to_surface(vehicle, blackboard, node):
+def go_to_surface(vehicle, blackboard, node, clock=None):
     """Rise to the surface; done at the surface.  A queued operator surface command is
-    served by this (the mission is then complete: `surface_commanded`)."""
+    served by this (the mission is then complete: `surface_commanded`).  Within `ascent_limit` s:
+    after the abort it fails then (the abort surfaces by force); otherwise that is its time
+    budget (TimeBudgetOkay)."""
     me = node.path  # once: a leaf builds its path on each read
     if vehicle.has_message("surface"):
         vehicle.pop_message("surface")
         blackboard[SURFACE_COMMANDED] = True
+    limit = float(_param(blackboard, "ascent_limit"))
+    aborted = bool(blackboard.get(ABORTED, False))
+    start = clock.now() if clock is not None else None
+    if not aborted:
+        _budget(blackboard, clock, ("surface",), limit, "the ascent")
     done = False
     try:
         while not vehicle.at_surface:
+            if aborted and start is not None and clock.now() - start > limit:
+                return False
             if _command(blackboard, me, vehicle.surface):
                 return False
             yield
         done = True
+        if not aborted:
+            _budget_done(blackboard, ("surface",))
         return True
     finally:
         if not done and not vehicle.at_surface:
@@ -639,8 +699,8 @@ def away_from_ship(vehicle, ship: list[float] = "{ship}", stand_off: float = "{s
     return vehicle.distance_to(float(ship[0]), float(ship[1])) >= stand_off
 
 
-def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand_off: float = "{stand_off}",
-                  margin: float = 10.0):
+def keep_distance(vehicle, blackboard, node, clock=None, ship: list[float] = "{ship}",
+                  stand_off: float = "{stand_off}", margin: float = 10.0):
     """Transit radially away from the ship, at the current depth, to stand_off + margin (m)."""
     me = node.path  # once: a leaf builds its path on each read
     sx, sy = float(ship[0]), float(ship[1])
@@ -651,6 +711,7 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
         bx, by, n = math.cos(vehicle.heading), math.sin(vehicle.heading), 1.0
     # aim beyond the goal: the vehicle does not stop at a go_to point
     aim = (sx + bx / n * (goal + margin), sy + by / n * (goal + margin))
+    _budget(blackboard, clock, ("transit",), _leg_budget(blackboard, max(0.0, goal - n)), "the transit")
     done = False
     try:
         while vehicle.distance_to(sx, sy) < goal:
@@ -658,6 +719,7 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
                 return False
             yield
         done = True
+        _budget_done(blackboard, ("transit",))
         return True
     finally:
         if not done:
@@ -669,8 +731,10 @@ def go_command_received(blackboard) -> bool:
     return bool(blackboard.get(GO, False))
 
 
-def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool = False):
+def _wait_for(kind: str, key: str, vehicle, blackboard, node, clock=None, at_surface: bool = False):
     me = node.path  # once: a leaf builds its path on each read
+    _budget(blackboard, clock, ("wait", kind), float(_param(blackboard, "operator_wait_limit")),
+            f"the operator's {kind}")
     done = False
     try:
         while True:
@@ -678,6 +742,7 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
             if msg is not None:
                 blackboard[key] = True
                 done = True
+                _budget_done(blackboard, ("wait", kind))
                 return True
             move = vehicle.surface if at_surface and not vehicle.at_surface else vehicle.hold
             if _command(blackboard, me, move):
@@ -688,10 +753,10 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
             _release(blackboard, me, vehicle)
 
 
-def wait_for_go(vehicle, blackboard, node):
+def wait_for_go(vehicle, blackboard, node, clock=None):
     """Wait at the surface for the operator's *go* (Wi-Fi reaches only a surfaced vehicle): a
     vehicle below the surface climbs back first; take the go off the queue."""
-    return (yield from _wait_for("go", GO, vehicle, blackboard, node, at_surface=True))
+    return (yield from _wait_for("go", GO, vehicle, blackboard, node, clock, at_surface=True))
 
 
 def compass_calibrated(vehicle) -> bool:
@@ -699,8 +764,11 @@ def compass_calibrated(vehicle) -> bool:
     return bool(vehicle.compass_calibrated)
 
 
-def calibrate_compass(vehicle):
+def calibrate_compass(vehicle, blackboard=None, clock=None):
     """Run the in-water compass calibration; done when the vehicle reports it calibrated."""
+    if blackboard is not None:
+        _budget(blackboard, clock, ("compass",), float(_param(blackboard, "calibration_limit")),
+                "the compass calibration")
     if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
         vehicle.calibrate_compass()
     while not vehicle.compass_calibrated:
@@ -733,11 +801,14 @@ def at_target_depth(vehicle, blackboard, tolerance: float = "{depth_tolerance}")
     return _at_vertical(vehicle, mode, target, tolerance)
 
 
-def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance}"):
+def adjust_depth(vehicle, blackboard, node, clock=None, tolerance: float = "{depth_tolerance}"):
     """Go to the target depth (or altitude), diving on the way to the target waypoint
     (an AUV needs way on to dive); loiter down when there is no waypoint."""
     me = node.path  # once: a leaf builds its path on each read
     mode, target = _vertical(blackboard)
+    depth = vehicle.depth
+    change = abs(target - depth) if mode == "depth" and depth is not None else target
+    _budget(blackboard, clock, ("depth",), _leg_budget(blackboard, 6.0 * change), "the dive")  # ~0.25 m/s
     done = False
     try:
         while not _at_vertical(vehicle, mode, target, tolerance):
@@ -759,9 +830,9 @@ def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance
             _release(blackboard, me, vehicle)
 
 
-def wait_for_continue(vehicle, blackboard, node):
+def wait_for_continue(vehicle, blackboard, node, clock=None):
     """Hold at depth until the operator's acoustic *continue* arrives; take it off the queue."""
-    return (yield from _wait_for("continue", CONTINUE, vehicle, blackboard, node))
+    return (yield from _wait_for("continue", CONTINUE, vehicle, blackboard, node, clock))
 
 
 # =========================================================================================
@@ -817,7 +888,7 @@ def at_target_waypoint(vehicle, blackboard, tolerance: float = "{waypoint_tolera
     return t is not None and vehicle.distance_to(*t) <= tolerance
 
 
-def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+def go_to_target_waypoint(vehicle, blackboard, node, clock=None, tolerance: float = "{waypoint_tolerance}"):
     """Steer to the target waypoint at the mission's depth or altitude (following the plan
     as it changes); done within tolerance (m).  Fails when there is no target."""
     me = node.path  # once: a leaf builds its path on each read
@@ -827,6 +898,10 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
     # tick looked up once: this runs on every tick of a survey leg
     owner, go_to, distance_to = _reader(blackboard, OWNER), vehicle.go_to, vehicle.distance_to
     failure = getattr(vehicle, "command_failure", None)
+    t = _target(blackboard)
+    if t is not None:
+        _budget(blackboard, clock, _leg_key(blackboard), _leg_budget(blackboard, distance_to(*t)),
+                "the survey leg")
     reached = False
     try:
         while True:
@@ -836,6 +911,7 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             x, y = t
             if distance_to(x, y) <= tolerance:
                 reached = True
+                _budget_done(blackboard, _leg_key(blackboard))
                 return True
             if owner() != me:
                 blackboard[OWNER] = me
@@ -913,7 +989,7 @@ def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_batte
             and able_to_descend(vehicle, blackboard) and actuator_operational(vehicle, blackboard)
             and prop_operational(vehicle, blackboard) and no_leaks(vehicle, blackboard)
             and depth_okay(vehicle, blackboard, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
-            and battery_okay(vehicle, blackboard, min_battery))
+            and battery_okay(vehicle, blackboard, min_battery) and time_budget_okay(blackboard, clock))
 
 
 def _abort_procedure(vehicle, blackboard, node, clock):
@@ -927,7 +1003,7 @@ def _abort_procedure(vehicle, blackboard, node, clock):
         (yield from _step_while(lambda: no_drop_weight_needed(vehicle, blackboard, clock),
                                 powered_ascent(vehicle, blackboard, node, clock)))
     if not up and not ((yield from drop_weight(vehicle, blackboard, clock))
-                       and (yield from go_to_surface(vehicle, blackboard, node))):
+                       and (yield from go_to_surface(vehicle, blackboard, node, clock))):
         yield from emergency_surface(vehicle, blackboard, node)
     yield from return_to_recovery(vehicle, blackboard, node)
     yield from wait_for_recovery(vehicle, blackboard, node)
@@ -999,20 +1075,20 @@ def continue_command_issued(blackboard) -> bool:
     return continue_command_received(blackboard)
 
 
-def do_system_preparations(vehicle, blackboard, node, ship: list[float] = "{ship}",
+def do_system_preparations(vehicle, blackboard, node, clock, ship: list[float] = "{ship}",
                            stand_off: float = "{stand_off}", margin: float = 10.0,
                            depth_tolerance: float = "{depth_tolerance}"):
     """Keep away from the ship, wait for go, calibrate the compass, payload on, go to the
     target depth, wait for continue: each step only when its condition does not hold."""
     steps = (
         (lambda: away_from_ship(vehicle, ship, stand_off),
-         lambda: keep_distance(vehicle, blackboard, node, ship, stand_off, margin)),
-        (lambda: go_command_received(blackboard), lambda: wait_for_go(vehicle, blackboard, node)),
-        (lambda: compass_calibrated(vehicle), lambda: calibrate_compass(vehicle)),
+         lambda: keep_distance(vehicle, blackboard, node, clock, ship, stand_off, margin)),
+        (lambda: go_command_received(blackboard), lambda: wait_for_go(vehicle, blackboard, node, clock)),
+        (lambda: compass_calibrated(vehicle), lambda: calibrate_compass(vehicle, blackboard, clock)),
         (lambda: payload_on(vehicle), lambda: turn_on_payload(vehicle)),
         (lambda: at_target_depth(vehicle, blackboard, depth_tolerance),
-         lambda: adjust_depth(vehicle, blackboard, node, depth_tolerance)),
-        (lambda: continue_command_received(blackboard), lambda: wait_for_continue(vehicle, blackboard, node)),
+         lambda: adjust_depth(vehicle, blackboard, node, clock, depth_tolerance)),
+        (lambda: continue_command_received(blackboard), lambda: wait_for_continue(vehicle, blackboard, node, clock)),
     )
     for cond, action in steps:
         if not cond() and not (yield from _step_until(cond, action())):
@@ -1032,7 +1108,7 @@ def update_mission(vehicle, blackboard) -> bool:
     return True
 
 
-def execute_mission(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+def execute_mission(vehicle, blackboard, node, clock, tolerance: float = "{waypoint_tolerance}"):
     """Visit the plan's waypoints in order (the plan may change while it runs)."""
     while not _complete(blackboard):
         if at_target_waypoint(vehicle, blackboard, tolerance):
@@ -1042,15 +1118,15 @@ def execute_mission(vehicle, blackboard, node, tolerance: float = "{waypoint_tol
             continue
         ok = yield from _step_until(lambda: at_target_waypoint(vehicle, blackboard, tolerance) or
                                     _complete(blackboard),
-                                    go_to_target_waypoint(vehicle, blackboard, node, tolerance))
+                                    go_to_target_waypoint(vehicle, blackboard, node, clock, tolerance))
         if not ok:
             return False
     return True
 
 
-def finalise_mission(vehicle, blackboard, node):
+def finalise_mission(vehicle, blackboard, node, clock):
     """Surface, then power the payload off."""
-    if not (yield from _step_until(lambda: at_surface(vehicle), go_to_surface(vehicle, blackboard, node))):
+    if not (yield from _step_until(lambda: at_surface(vehicle), go_to_surface(vehicle, blackboard, node, clock))):
         return False
     return (yield from _step_until(lambda: payload_off(vehicle), shutdown_payload(vehicle)))
 
@@ -1062,6 +1138,7 @@ CONDITIONS = {
     # safety
     "MissionNotAborted": mission_not_aborted,
     "NoAbortCommand": no_abort_command,
+    "TimeBudgetOkay": time_budget_okay,
     "AbleToAscend": able_to_ascend,
     "AbleToDescend": able_to_descend,
     "ActuatorOperational": actuator_operational,
@@ -1129,7 +1206,7 @@ ACTIONS = {
 }
 
 #: the conditions that are safety checks (`safety=True` in the registry: `btrun validate --safety`)
-SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
+SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "TimeBudgetOkay", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
                  "NoLeaks", "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree",
                  "Safe")
 

@@ -351,3 +351,47 @@ def test_only_a_leak_depth_control_or_over_depth_calls_for_the_weight(reason, we
 def test_the_operator_abort_keeps_the_weight():
     result, events, _ = fly("trees/auv_mission.xml", "operator_abort")
     assert result.outcome == "aborted and surfaced" and not kinds(events, "weight_dropped")
+
+
+# ---- 5. timeouts and lost comms ----------------------------------------------------------------
+@pytest.mark.parametrize("tree", TREES)
+@pytest.mark.parametrize("scenario,what", [("strong_current", "the survey leg"),
+                                           ("comms_lost_for_good", "the operator's continue")])
+def test_a_budget_that_runs_out_surfaces_under_power_before_the_time_limit(tree, scenario, what):
+    from bt_interp import load
+    from bt_interp.backends.sim import Simulator
+    result, events, changes = fly(tree, scenario)
+    assert result.outcome == "aborted and surfaced"
+    assert result.sim_time < load_scenario(scenario).time_limit / 2
+    assert not kinds(events, "weight_dropped")            # a powered ascent: nothing calls for the weight
+    # the budget that ran out is the one named
+    sim = Simulator(scenario)
+    t = load(tree, registry(), backend=sim.vehicle, clock=sim.clock, blackboard=dict(sim.mission))
+    while not t.blackboard.get("mission_aborted") and sim.time < 5000:
+        deadline = t.blackboard.get("deadline")
+        t.tick()
+        sim.clock.sleep(0.1)
+    assert t.blackboard["abort_reason"] == "TimeBudgetOkay" and deadline[1] == what
+    assert t.blackboard["abort_time"] == pytest.approx(deadline[0], abs=0.25)
+
+
+def test_the_leg_budget_comes_from_distance_and_speed_scaled_by_a_mission_parameter():
+    import plugins.auv as auv
+    bb = {"speed": 1.5}
+    assert auv._leg_budget(bb, 300.0) == pytest.approx(2.0 * 200.0 + 180.0)
+    bb["leg_time_factor"] = 3.0
+    assert auv._leg_budget(bb, 300.0) == pytest.approx(3.0 * 200.0 + 180.0)
+
+
+def test_a_halted_leg_keeps_its_budget_and_a_new_leg_gets_its_own():
+    import plugins.auv as auv
+    from bt_interp import ManualClock
+    clock, bb = ManualClock(), {"@waypoints": [(0, 0), (10, 0)], "@waypoint_index": 0}   # root keys
+    auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")
+    clock.advance(60.0)
+    auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")   # restarted after a halt
+    assert bb["@deadline"][0] == 100.0 and auv.time_budget_okay(bb, clock)
+    clock.advance(41.0)
+    assert not auv.time_budget_okay(bb, clock)
+    bb["@waypoint_index"] = 1                                            # the next leg: not that budget
+    assert auv.time_budget_okay(bb, clock)

@@ -22,6 +22,7 @@
           <AltitudeOkay/>
           <BatteryOkay/>
           <NoAbortCommand/>
+          <TimeBudgetOkay/>
         </ReactiveSequence>
         <Sequence name="AbortMission">
           <SetMissionAbort/>
@@ -122,6 +123,9 @@
     </Condition>
     <Condition ID="NoAbortCommand">
       <description>No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).</description>
+    </Condition>
+    <Condition ID="TimeBudgetOkay">
+      <description>The running mission step is within its time budget (`deadline`): a survey leg (distance and speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort surfaces under power and waits there (lost comms: surface and wait).</description>
     </Condition>
     <Condition ID="NoLeaks">
       <description>No leak sensor reports water in the hull (no reading is not a dry hull).</description>

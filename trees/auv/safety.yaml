@@ -21,6 +21,7 @@ trees:
                     - AltitudeOkay
                     - BatteryOkay
                     - NoAbortCommand
+                    - TimeBudgetOkay
               - Sequence:
                   name: AbortMission
                   children:
@@ -123,6 +124,9 @@ models:
   NoAbortCommand:
     kind: Condition
     description: No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).
+  TimeBudgetOkay:
+    kind: Condition
+    description: "The running mission step is within its time budget (`deadline`): a survey leg (distance and speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort surfaces under power and waits there (lost comms: surface and wait)."
   NoLeaks:
     kind: Condition
     description: No leak sensor reports water in the hull (no reading is not a dry hull).
