@@ -420,7 +420,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         from .lint import included_libraries, lint_file
         caps = None
         if lint_backend is not None:
-            from .backends.base import backend_capabilities
+            from .lint import backend_capabilities
             caps = backend_capabilities(lint_backend)
         libraries = included_libraries(files)   # linted as part of the files that include them
         for f, ds in results.items():

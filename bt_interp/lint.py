@@ -417,6 +417,18 @@ class _Linter:
         return self.diags
 
 
+def backend_capabilities(name: str) -> frozenset[str]:
+    """The readings the built-in backend `name` (``sim``, ``mavlink``) declares (its vehicle class's
+    `capabilities`), for `btrun validate --safety --backend NAME`.  ValueError for any other name."""
+    if name == "sim":
+        from .backends.sim.vehicle import SimVehicle
+        return frozenset(SimVehicle.capabilities)
+    if name == "mavlink":
+        from .backends.mavlink.vehicle import MavlinkVehicle
+        return frozenset(MavlinkVehicle.capabilities)
+    raise ValueError(f"no built-in backend '{name}' (built-in: sim, mavlink)")
+
+
 def lint_document(doc: Document, registry, *, disabled: Iterable[str] = (),
                   known_keys: Iterable[str] = (), capabilities: frozenset[str] | None = None,
                   backend: str = "") -> list[Diagnostic]:
@@ -483,4 +495,4 @@ def rules_text() -> str:
     return "\n".join(f"{r.code}  {r.name:<24} {r.severity:<8} {r.summary}" for r in RULES.values())
 
 
-__all__ = ["lint_document", "lint_file", "RULES", "Rule", "rules_text", "SEEDED_KEYS"]
+__all__ = ["lint_document", "lint_file", "backend_capabilities", "RULES", "Rule", "rules_text", "SEEDED_KEYS"]

@@ -67,7 +67,7 @@ DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
 LOCK_SEEN = "@bottom_lock_seen"
-DEADLINE = "@deadline"
+DEADLINES = "@deadlines"
 ABORT_REASON = "@abort_reason"
 UNMONITORED = "@unmonitored"
 
@@ -338,22 +338,22 @@ def battery_okay(vehicle, blackboard=None, min_battery: float = "{min_battery}")
 
 
 def _budget(bb, clock, key: tuple, seconds: float, what: str) -> None:
-    """Start the time budget `key` (`seconds` from now, for `what`) unless it is the one running: a
-    halt and a restart of the same step (a climb without bottom lock, an obstacle) do not reset it.
-    TimeBudgetOkay fails once it has run out."""
+    """Start the time budget `key` (`seconds` from now, for `what`) unless it is running: a halt and
+    a restart of the same step (a climb without bottom lock, an obstacle, two steps taking turns)
+    do not reset it.  TimeBudgetOkay fails once one has run out."""
     if clock is None:
         return
-    current = bb.get(DEADLINE)
-    if current is not None and current[2] == key:
+    budgets = bb.get(DEADLINES) or {}
+    if key in budgets:
         return
-    bb[DEADLINE] = (clock.now() + float(seconds), what, key)
+    bb[DEADLINES] = {**budgets, key: (clock.now() + float(seconds), what)}
 
 
 def _budget_done(bb, key: tuple) -> None:
-    """The step with budget `key` finished in time: its budget ends."""
-    current = bb.get(DEADLINE)
-    if current is not None and current[2] == key:
-        bb[DEADLINE] = None
+    """The step with budget `key` has reached its goal: its budget ends."""
+    budgets = bb.get(DEADLINES) or {}
+    if key in budgets:
+        bb[DEADLINES] = {k: v for k, v in budgets.items() if k != key}
 
 
 def _leg_key(bb) -> tuple:
@@ -369,17 +369,37 @@ def _leg_budget(bb, distance: float) -> float:
 
 
 def time_budget_okay(blackboard, clock) -> bool:
-    """The running mission step is within its time budget (`deadline`): a survey leg (distance and
-    speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the
+    """Every running mission step is within its time budget (`deadlines`): a survey leg (distance
+    and speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the
     transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort
     surfaces under power and waits there (lost comms: surface and wait)."""
-    d = blackboard.get(DEADLINE)
-    if d is None or clock is None:
+    budgets = blackboard.get(DEADLINES)
+    if not budgets or clock is None:
         return True
-    until, _what, key = d
-    if key[0] == "leg" and tuple(key) != _leg_key(blackboard):
-        return True          # the leg it timed is no longer the target
-    return clock.now() <= until
+    now = clock.now()
+    leg = None
+    for key, (until, _what) in budgets.items():
+        if now <= until:
+            continue
+        if key[0] == "leg":
+            leg = _leg_key(blackboard) if leg is None else leg
+            if tuple(key) != leg:
+                continue     # the leg it timed is no longer the target
+        elif key[0] != "surface" and blackboard.get(CONTINUE, False):
+            continue         # a preparation step's budget: the preparation is over
+        return False
+    return True
+
+
+def expired_budget(blackboard, clock) -> str | None:
+    """What the budget that ran out was for ("the survey leg", "the operator's continue"...), or None."""
+    budgets = blackboard.get(DEADLINES) or {}
+    for key, (until, what) in budgets.items():
+        probe = {DEADLINES: {key: (until, what)}, INDEX: blackboard.get(INDEX), UPDATES: blackboard.get(UPDATES),
+                 CONTINUE: blackboard.get(CONTINUE)}
+        if not time_budget_okay(probe, clock):
+            return what
+    return None
 
 
 def set_mission_abort(vehicle, blackboard, clock) -> bool:
@@ -612,10 +632,10 @@ def go_to_surface(vehicle, blackboard, node, clock=None):
                 return False
             yield
         done = True
-        if not aborted:
-            _budget_done(blackboard, ("surface",))
         return True
     finally:
+        if vehicle.at_surface:
+            _budget_done(blackboard, ("surface",))
         if not done and not vehicle.at_surface:
             _release(blackboard, me, vehicle)
 
@@ -670,7 +690,12 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
             bearing = math.atan2(target[1] - vehicle.y, target[0] - vehicle.x)
             if wrap_angle(bearing - h) < -1e-3:
                 side = -1.0
-        detour = (vehicle.x - side * clearance * math.sin(h), vehicle.y + side * clearance * math.cos(h))
+        # an obstacle closer than the clearance (the sonar came back after a blind stop): side-step
+        # backwards too, a sharp turn away instead of an arc towards it
+        near = vehicle.obstacle_distance
+        back = clearance if near is not None and near < clearance else 0.0
+        detour = (vehicle.x - side * clearance * math.sin(h) - back * math.cos(h),
+                  vehicle.y + side * clearance * math.cos(h) - back * math.sin(h))
         blackboard[DETOUR] = detour
     done = False
     try:
@@ -719,9 +744,10 @@ def keep_distance(vehicle, blackboard, node, clock=None, ship: list[float] = "{s
                 return False
             yield
         done = True
-        _budget_done(blackboard, ("transit",))
         return True
     finally:
+        if vehicle.distance_to(sx, sy) >= stand_off:   # AwayFromShip holds: the transit is over
+            _budget_done(blackboard, ("transit",))
         if not done:
             _release(blackboard, me, vehicle)
 
@@ -769,15 +795,19 @@ def calibrate_compass(vehicle, blackboard=None, clock=None):
     if blackboard is not None:
         _budget(blackboard, clock, ("compass",), float(_param(blackboard, "calibration_limit")),
                 "the compass calibration")
-    if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
-        vehicle.calibrate_compass()
-    while not vehicle.compass_calibrated:
-        yield
-        if _failed(vehicle, "calibrate_compass"):
-            return False
+    try:
         if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
             vehicle.calibrate_compass()
-    return True
+        while not vehicle.compass_calibrated:
+            yield
+            if _failed(vehicle, "calibrate_compass"):
+                return False
+            if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+                vehicle.calibrate_compass()
+        return True
+    finally:
+        if blackboard is not None and vehicle.compass_calibrated:
+            _budget_done(blackboard, ("compass",))
 
 
 def payload_on(vehicle) -> bool:
@@ -826,7 +856,10 @@ def adjust_depth(vehicle, blackboard, node, clock=None, tolerance: float = "{dep
         return True
     finally:
         # halted at the target level (AtTargetDepth turned true): the next action takes over
-        if not done and not _at_vertical(vehicle, mode, target, tolerance):
+        at_level = _at_vertical(vehicle, mode, target, tolerance)
+        if at_level:
+            _budget_done(blackboard, ("depth",))
+        if not done and not at_level:
             _release(blackboard, me, vehicle)
 
 
@@ -925,6 +958,8 @@ def go_to_target_waypoint(vehicle, blackboard, node, clock=None, tolerance: floa
             t = _target(blackboard)
             if t is None or vehicle.distance_to(*t) > tolerance:
                 _release(blackboard, me, vehicle)
+            else:
+                _budget_done(blackboard, _leg_key(blackboard))
 
 
 def update_target_waypoint(blackboard):

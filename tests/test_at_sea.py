@@ -96,7 +96,7 @@ def test_operator_abort_reason_is_on_the_blackboard():
 def limited_sim(scenario, seed):
     """A backend factory (`--backend tests/test_at_sea.py:limited_sim`): the simulator declaring
     what the MAVLink backend declares (no buoyancy reading, no sonar)."""
-    from bt_interp.backends.base import backend_capabilities
+    from bt_interp.lint import backend_capabilities
     from bt_interp.backends.sim import Simulator
     sim = Simulator(scenario, seed=seed)
     sim.vehicle.capabilities = backend_capabilities("mavlink")
@@ -367,12 +367,12 @@ def test_a_budget_that_runs_out_surfaces_under_power_before_the_time_limit(tree,
     # the budget that ran out is the one named
     sim = Simulator(scenario)
     t = load(tree, registry(), backend=sim.vehicle, clock=sim.clock, blackboard=dict(sim.mission))
+    import plugins.auv as auv
     while not t.blackboard.get("mission_aborted") and sim.time < 5000:
-        deadline = t.blackboard.get("deadline")
         t.tick()
         sim.clock.sleep(0.1)
-    assert t.blackboard["abort_reason"] == "TimeBudgetOkay" and deadline[1] == what
-    assert t.blackboard["abort_time"] == pytest.approx(deadline[0], abs=0.25)
+    assert t.blackboard["abort_reason"] == "TimeBudgetOkay"
+    assert auv.expired_budget(t.blackboard, sim.clock) == what
 
 
 def test_the_leg_budget_comes_from_distance_and_speed_scaled_by_a_mission_parameter():
@@ -389,8 +389,11 @@ def test_a_halted_leg_keeps_its_budget_and_a_new_leg_gets_its_own():
     clock, bb = ManualClock(), {"@waypoints": [(0, 0), (10, 0)], "@waypoint_index": 0}   # root keys
     auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")
     clock.advance(60.0)
+    auv._budget(bb, clock, ("compass",), 30.0, "the compass calibration")   # another step takes a turn
     auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")   # restarted after a halt
-    assert bb["@deadline"][0] == 100.0 and auv.time_budget_okay(bb, clock)
+    assert bb["@deadlines"][auv._leg_key(bb)] == (100.0, "the survey leg")
+    auv._budget_done(bb, ("compass",))
+    assert auv.time_budget_okay(bb, clock)
     clock.advance(41.0)
     assert not auv.time_budget_okay(bb, clock)
     bb["@waypoint_index"] = 1                                            # the next leg: not that budget

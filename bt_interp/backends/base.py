@@ -369,18 +369,6 @@ def capabilities_of(vehicle: Any) -> frozenset[str]:
     return CAPABILITIES if caps is None else frozenset(caps)
 
 
-def backend_capabilities(name: str) -> frozenset[str]:
-    """The readings the built-in backend `name` (``sim``, ``mavlink``) declares, for
-    `btrun validate --safety --backend NAME`.  ValueError for any other name."""
-    if name == "sim":
-        from .sim.vehicle import SimVehicle
-        return frozenset(SimVehicle.capabilities)
-    if name == "mavlink":
-        from .mavlink.vehicle import MavlinkVehicle
-        return frozenset(MavlinkVehicle.capabilities)
-    raise ValueError(f"no built-in backend '{name}' (built-in: sim, mavlink)")
-
-
 def wrap_angle(a: float) -> float:
     """`a` wrapped to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -563,5 +551,5 @@ def null_backend(scenario: Mapping[str, Any] | None = None, seed: int = 0) -> Nu
     return NullBackend(mission=scenario.get("mission"), time_limit=scenario.get("time_limit"))
 
 
-__all__ = ["Waypoint", "MESSAGE_KINDS", "CAPABILITIES", "capabilities_of", "backend_capabilities", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
+__all__ = ["Waypoint", "MESSAGE_KINDS", "CAPABILITIES", "capabilities_of", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
            "NullBackend", "NullWorld", "CountingClock", "null_backend", "wrap_angle", "heading_to"]
