@@ -8,9 +8,9 @@
 #   btrun campaign trees/auv_mission.xml --plan campaigns/at_sea.yaml -j 2
 #
 # 5 cases x 4 draws: 20 runs.  The paper's trees (auv_mission.xml, general_mission.xml) pass
-# every run; trees/fragile_mission.xml fails surfaced_after_abort / surfaces_after_abort /
-# aborts_within (the leak during the survey), no_collision (the obstacle) and no_timeout (lost
-# comms).  The other cases of the issue (operator abort, strong current, leak beside the ship,
+# every run; trees/fragile_mission.xml (safety under a plain Sequence) fails 16: surfaces_after_abort,
+# abort_latched and aborts_within (the leak and the low battery during the survey go unnoticed),
+# no_collision (the obstacle met blind) and no_timeout (it waits for a continue that never comes).  The other cases of the issue (operator abort, strong current, leak beside the ship,
 # low battery far out) are shipped scenarios flown by tests/test_at_sea.py.
 name: at_sea
 description: issue 24's cases across seeds

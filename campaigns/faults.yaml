@@ -3,10 +3,11 @@
 #   btrun campaign trees/auv_mission.xml --plan campaigns/faults.yaml -j 2
 #
 # 11 fault kinds x 5 phases, plus one fault-free run: 56 runs of up to 90 simulated
-# minutes each (under a minute of wall time on 2 cores).  The paper's tree passes every run;
-# trees/fragile_mission.xml (safety under a plain Sequence) fails surfaces_after_abort,
-# aborts_within and surfaced_after_abort for faults injected during the long survey legs, and
-# no_timeout when a stuck propeller leaves it steering for a waypoint it cannot reach.
+# minutes each (under a minute of wall time on 2 cores).  The paper's trees (auv_mission.xml and
+# general_mission.xml) pass every run; trees/fragile_mission.xml (safety under a plain Sequence)
+# fails 43: abort_latched, aborts_within, weight_dropped and surfaces_after_abort for faults it
+# never notices, no_timeout when a stuck propeller leaves it steering for a waypoint it cannot
+# reach, no_seabed_contact and no_collision.
 name: faults
 description: every fault type in each mission phase
 base: nominal                # scenarios/nominal.yaml

@@ -398,3 +398,31 @@ def test_a_halted_leg_keeps_its_budget_and_a_new_leg_gets_its_own():
     assert not auv.time_budget_okay(bb, clock)
     bb["@waypoint_index"] = 1                                            # the next leg: not that budget
     assert auv.time_budget_okay(bb, clock)
+
+
+# ---- the at-sea campaign plan ------------------------------------------------------------------
+def test_the_at_sea_plan_makes_its_cases_across_seeds():
+    from bt_interp.campaign.plan import expand, load_plan
+    plan = load_plan("campaigns/at_sea.yaml")
+    runs = expand(plan)
+    assert len(runs) == 20 and len({r.seed for r in runs}) == 20
+    cases = {tuple(f["kind"] for f in r.scenario["faults"]) for r in runs}
+    assert cases == {(), ("drop_weight_stuck", "leak"), ("sensor_dropout", "obstacle"), ("comms_loss",),
+                     ("low_battery",)}
+    assert {r.scenario["world"]["bathymetry"]["depth"] for r in runs} == {40, 150}
+
+
+def test_the_at_sea_campaign_passes_on_the_papers_tree_and_fails_on_the_fragile_one(tmp_path):
+    """One draw of each case (the whole plan: `btrun campaign ... --plan campaigns/at_sea.yaml`)."""
+    import yaml
+    from bt_interp.campaign import run_campaign
+    data = yaml.safe_load(open("campaigns/at_sea.yaml"))
+    data["samples"]["count"] = 1           # (the base is the shipped name 'nominal')
+    plan = tmp_path / "at_sea_one.yaml"
+    plan.write_text(yaml.safe_dump(data))
+    paper = run_campaign("trees/auv_mission.xml", str(plan), jobs=2, out=str(tmp_path / "paper"), report=False)
+    assert paper.total == 5 and paper.failed == 0, [r["reason"] for r in paper.failures]
+    fragile = run_campaign("trees/fragile_mission.xml", str(plan), jobs=2, out=str(tmp_path / "fragile"),
+                           report=False)
+    failed = {k for r in fragile.failures for k, v in r.items() if k.startswith("prop.") and v == "fail"}
+    assert {"prop.no_timeout", "prop.surfaces_after_abort"} <= failed
