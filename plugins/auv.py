@@ -455,6 +455,8 @@ def _recovery_aim(vehicle, blackboard) -> tuple[float, float]:
     vehicle's side of it."""
     point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
     px, py = float(point[0]), float(point[1])
+    if vehicle.x is None or vehicle.y is None:
+        return px, py
     bx, by = vehicle.x - px, vehicle.y - py
     n = math.hypot(bx, by)
     if n < 1e-6:
@@ -496,7 +498,7 @@ def return_to_recovery(vehicle, blackboard, node):
     default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`;
     done there.  After any other abort: done at once (stay where the abort surfaced)."""
     me = node.path  # once: a leaf builds its path on each read
-    if blackboard.get(ABORT_REASON) not in RETURN_REASONS:
+    if blackboard.get(ABORT_REASON) not in RETURN_REASONS or vehicle.x is None or vehicle.y is None:
         return True
     point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
     reach = float(blackboard.get("stand_off") or 50.0) + float(blackboard.get("waypoint_tolerance") or 1.5)
@@ -535,14 +537,19 @@ def drop_weight(vehicle, blackboard, clock):
         yield
         if _failed(vehicle, "drop_weight"):
             return False
+        if start is not None and not vehicle.link_ok:
+            start = clock.now()          # the limit counts while the vehicle hears the command
         if start is not None and clock.now() - start > limit:
             return False
         vehicle.drop_weight()
     return True
 
 
-def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float]:
-    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it)."""
+def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float] | None:
+    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it); None
+    when the vehicle does not know where it is (a lost link)."""
+    if vehicle.x is None or vehicle.y is None:
+        return None
     ship = blackboard.get("ship") or (0.0, 0.0)
     sx, sy = float(ship[0]), float(ship[1])
     bx, by = vehicle.x - sx, vehicle.y - sy
@@ -562,7 +569,7 @@ def _propelled(vehicle) -> bool:
 def clear_of_ship(vehicle, blackboard) -> bool:
     """Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at
     the surface, or there is no propulsion to move away with (the ascent then comes first)."""
-    if vehicle.at_surface or not _propelled(vehicle):
+    if vehicle.at_surface or not _propelled(vehicle) or vehicle.x is None or vehicle.y is None:
         return True
     ship = blackboard.get("ship") or (0.0, 0.0)
     reach = float(_param(blackboard, "ship_radius")) + float(_param(blackboard, "ship_clearance"))
@@ -579,7 +586,7 @@ def leave_ship(vehicle, blackboard, node, clock):
     depth = vehicle.depth
     done = False
     try:
-        while not clear_of_ship(vehicle, blackboard):
+        while aim is not None and not clear_of_ship(vehicle, blackboard):
             if start is not None and clock.now() - start > limit:
                 break
             if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], **({} if depth is None else {"depth": depth})):
@@ -600,7 +607,10 @@ def emergency_surface(vehicle, blackboard, node):
     done = False
     try:
         while not vehicle.at_surface:
-            _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            if aim is None:
+                _command(blackboard, me, vehicle.surface)
+            else:
+                _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
             yield
         done = True
         return True
@@ -690,10 +700,10 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
             bearing = math.atan2(target[1] - vehicle.y, target[0] - vehicle.x)
             if wrap_angle(bearing - h) < -1e-3:
                 side = -1.0
-        # an obstacle closer than the clearance (the sonar came back after a blind stop): side-step
+        # stopped close to an obstacle (the sonar came back after a blind stop): side-step
         # backwards too, a sharp turn away instead of an arc towards it
         near = vehicle.obstacle_distance
-        back = clearance if near is not None and near < clearance else 0.0
+        back = clearance if near is not None and near < clearance and (vehicle.speed or 0.0) < 0.5 else 0.0
         detour = (vehicle.x - side * clearance * math.sin(h) - back * math.cos(h),
                   vehicle.y + side * clearance * math.cos(h) - back * math.sin(h))
         blackboard[DETOUR] = detour

@@ -139,7 +139,8 @@ def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve,
     assert summary["summary"]["faults"] == ["leak"]
     actions = mission_actions(recs)
     assert actions == mission_actions(with_sim(tmp_path, "leak"))
-    assert actions[-4:] == ["SetMissionAbort", "DropWeight", "GoToSurface", "WaitForRecovery"]
+    # issue 24: the abort ends with ReturnToRecovery (done at once after a leak) before the wait
+    assert actions[-5:] == ["SetMissionAbort", "DropWeight", "GoToSurface", "ReturnToRecovery", "WaitForRecovery"]
     events = [r["kind"] for r in recs if r.get("type") == "sim"]
     assert events.index("leak") < events.index("weight_dropped")
     log = server.text
