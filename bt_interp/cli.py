@@ -507,7 +507,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
         from .lint_context import MissionLinter   # a file others include is linted in their missions
         caps = None
         if lint_backend is not None:
-            from .backends.base import backend_capabilities
+            from .lint import backend_capabilities
             caps = backend_capabilities(lint_backend)
         linter = MissionLinter(registry, models=models, disabled=tuple(settings.lint_disable), include_roots=roots,
                                named_dirs=[p for p in paths if os.path.isdir(p)], checked=files,

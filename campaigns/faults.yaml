@@ -3,11 +3,12 @@
 #   btrun campaign trees/auv_mission.xml --plan campaigns/faults.yaml -j 2
 #
 # 11 fault kinds x 5 phases, plus one fault-free run: 56 runs of up to 90 simulated
-# minutes each (under a minute of wall time on 2 cores).  The paper's tree passes every run;
-# trees/fragile_mission.xml (safety under a plain Sequence) fails surfaces_after_abort and
-# aborts_within for faults injected during the long survey legs, and no_timeout when a stuck
-# propeller leaves it steering for a waypoint it cannot reach; surfaced_after_abort is n/a in
-# its runs (it never latches the abort, so there is no abort to surface after).
+# minutes each (under a minute of wall time on 2 cores).  The paper's trees (auv_mission.xml and
+# general_mission.xml) pass every run; trees/fragile_mission.xml (safety under a plain Sequence)
+# fails 43: abort_latched, aborts_within, weight_dropped and surfaces_after_abort for faults it
+# never notices, no_timeout when a stuck propeller leaves it steering for a waypoint it cannot
+# reach, no_seabed_contact and no_collision; surfaced_after_abort is n/a
+# in its runs (it never latches the abort, so there is no abort to surface after).
 name: faults
 description: every fault type in each mission phase
 base: nominal                # scenarios/nominal.yaml
@@ -37,6 +38,10 @@ faults:
     low_battery: {level: 0.1}
     sensor_dropout: {sensor: altitude, clears_after: 120}
     comms_loss: {channel: acoustic, clears_after: 300}
+
+# the faults that call for the irreversible drop weight (issue 24: a low battery and under altitude
+# are answered by a powered ascent, so `weight_dropped` does not apply to them)
+weight_drop_faults: [leak, prop_stuck, actuator_stuck, cannot_ascend, cannot_descend, over_depth]
 
 properties:
   - finalises_without_fault

@@ -71,13 +71,16 @@ DETOUR = "@detour"
 OWNER = "@motion_owner"
 LOCK_LOST_AT = "@bottom_lock_lost_at"
 LOCK_SEEN = "@bottom_lock_seen"
+DEADLINES = "@deadlines"
 ABORT_REASON = "@abort_reason"
 UNMONITORED = "@unmonitored"
 
 #: sensor-health parameters (blackboard key: default when the backend does not seed it)
 HEALTH_DEFAULTS = {"bottom_lock_required": "auto", "bottom_lock_grace": 180.0, "safe_depth": 5.0,
                    "drop_weight_limit": 10.0, "ship_radius": 25.0, "ship_clearance": 10.0,
-                   "leave_ship_limit": 60.0}
+                   "leave_ship_limit": 60.0, "ascent_limit": 300.0, "return_min_battery": 0.03,
+                   "leg_time_factor": 2.0, "leg_time_margin": 180.0, "operator_wait_limit": 900.0,
+                   "calibration_limit": 300.0}
 
 
 # ---- helpers ---------------------------------------------------------------------------
@@ -338,6 +341,71 @@ def battery_okay(vehicle, blackboard=None, min_battery: float = "{min_battery}")
     return battery is not None and battery >= min_battery
 
 
+def _budget(bb, clock, key: tuple, seconds: float, what: str) -> None:
+    """Start the time budget `key` (`seconds` from now, for `what`) unless it is running: a halt and
+    a restart of the same step (a climb without bottom lock, an obstacle, two steps taking turns)
+    do not reset it.  TimeBudgetOkay fails once one has run out."""
+    if clock is None:
+        return
+    budgets = bb.get(DEADLINES) or {}
+    if key in budgets:
+        return
+    bb[DEADLINES] = {**budgets, key: (clock.now() + float(seconds), what)}
+
+
+def _budget_done(bb, key: tuple) -> None:
+    """The step with budget `key` has reached its goal: its budget ends."""
+    budgets = bb.get(DEADLINES) or {}
+    if key in budgets:
+        bb[DEADLINES] = {k: v for k, v in budgets.items() if k != key}
+
+
+def _leg_key(bb) -> tuple:
+    return ("leg", int(bb.get(UPDATES, 0) or 0), int(bb.get(INDEX, 0) or 0))
+
+
+def _leg_budget(bb, distance: float) -> float:
+    """Seconds for `distance` m at the mission's speed: `leg_time_factor` x the time it takes, plus
+    `leg_time_margin` (turns, dives, a climb or a detour on the way)."""
+    speed = float(bb.get("speed") or 1.5)
+    return (float(_param(bb, "leg_time_factor")) * distance / max(speed, 0.1)
+            + float(_param(bb, "leg_time_margin")))
+
+
+def time_budget_okay(blackboard, clock) -> bool:
+    """Every running mission step is within its time budget (`deadlines`): a survey leg (distance
+    and speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the
+    transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort
+    surfaces under power and waits there (lost comms: surface and wait)."""
+    budgets = blackboard.get(DEADLINES)
+    if not budgets or clock is None:
+        return True
+    now = clock.now()
+    leg = None
+    for key, (until, _what) in budgets.items():
+        if now <= until:
+            continue
+        if key[0] == "leg":
+            leg = _leg_key(blackboard) if leg is None else leg
+            if tuple(key) != leg:
+                continue     # the leg it timed is no longer the target
+        elif key[0] != "surface" and blackboard.get(CONTINUE, False):
+            continue         # a preparation step's budget: the preparation is over
+        return False
+    return True
+
+
+def expired_budget(blackboard, clock) -> str | None:
+    """What the budget that ran out was for ("the survey leg", "the operator's continue"...), or None."""
+    budgets = blackboard.get(DEADLINES) or {}
+    for key, (until, what) in budgets.items():
+        probe = {DEADLINES: {key: (until, what)}, INDEX: blackboard.get(INDEX), UPDATES: blackboard.get(UPDATES),
+                 CONTINUE: blackboard.get(CONTINUE)}
+        if not time_budget_okay(probe, clock):
+            return what
+    return None
+
+
 def set_mission_abort(vehicle, blackboard, clock) -> bool:
     """Latch the mission abort on the blackboard (`mission_aborted` = true), take a queued
     operator abort off the queue, and record why (`abort_reason`)."""
@@ -345,8 +413,115 @@ def set_mission_abort(vehicle, blackboard, clock) -> bool:
     if not blackboard.get(ABORTED, False):
         blackboard[ABORTED] = True
         blackboard[ABORT_TIME] = clock.now() if clock is not None else None
-        blackboard[ABORT_REASON] = "operator" if operator else "safety check"
+        failing = _failing_checks(vehicle, blackboard, clock)
+        blackboard[ABORT_REASON] = "operator" if operator else (failing[0] if failing else "safety check")
     return True
+
+
+def _failing_checks(vehicle, blackboard, clock) -> list[str]:
+    """The health and envelope checks that fail now, in the safety module's order (ports at the
+    mission's values)."""
+    m = blackboard.get
+    checks = (("AbleToAscend", lambda: able_to_ascend(vehicle, blackboard)),
+              ("AbleToDescend", lambda: able_to_descend(vehicle, blackboard)),
+              ("ActuatorOperational", lambda: actuator_operational(vehicle, blackboard)),
+              ("PropOperational", lambda: prop_operational(vehicle, blackboard)),
+              ("NoLeaks", lambda: no_leaks(vehicle, blackboard)),
+              ("DepthOkay", lambda: m("max_depth") is None or depth_okay(vehicle, blackboard, float(m("max_depth")))),
+              ("AltitudeOkay", lambda: m("min_altitude") is None
+               or altitude_okay(vehicle, blackboard, clock, float(m("min_altitude")))),
+              ("BatteryOkay", lambda: m("min_battery") is None
+               or battery_okay(vehicle, blackboard, float(m("min_battery")))),
+              ("TimeBudgetOkay", lambda: time_budget_okay(blackboard, clock)))
+    return [name for name, ok in checks if not ok()]
+
+
+#: the failed checks that call for the irreversible drop weight (DOMAIN.md §6, the paper's
+#: "open ocean: drop a weight and surface"): a leak, the loss of depth control (buoyancy, fins,
+#: propeller) and over depth.  The others (under altitude, a low battery, a time budget run out,
+#: the operator's abort) are answered by a powered ascent.
+WEIGHT_CHECKS = frozenset({"AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational", "NoLeaks",
+                           "DepthOkay"})
+#: the abort reasons after which the vehicle, at the surface, makes for the recovery point
+RETURN_REASONS = frozenset({"BatteryOkay"})
+
+
+def no_drop_weight_needed(vehicle, blackboard, clock) -> bool:
+    """Neither the abort's reason (`abort_reason`) nor any check failing now calls for the drop
+    weight (a leak, loss of depth control, over depth): a powered ascent will do."""
+    if blackboard.get(ABORT_REASON) in WEIGHT_CHECKS:
+        return False
+    return not (set(_failing_checks(vehicle, blackboard, clock)) & WEIGHT_CHECKS)
+
+
+def _recovery_aim(vehicle, blackboard) -> tuple[float, float]:
+    """Where the recovery is: `stand_off` m from `recovery_point` (default: the ship), on the
+    vehicle's side of it."""
+    point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
+    px, py = float(point[0]), float(point[1])
+    if vehicle.x is None or vehicle.y is None:
+        return px, py
+    bx, by = vehicle.x - px, vehicle.y - py
+    n = math.hypot(bx, by)
+    if n < 1e-6:
+        return vehicle.x, vehicle.y
+    r = float(blackboard.get("stand_off") or 50.0)
+    return px + bx / n * r, py + by / n * r
+
+
+def powered_ascent(vehicle, blackboard, node, clock):
+    """To the surface under power, keeping the weight: after a low-battery abort on course for the
+    recovery point, else straight up (loitering); done at the surface; fails after
+    `ascent_limit` s (the abort then drops the weight)."""
+    me = node.path  # once: a leaf builds its path on each read
+    home = blackboard.get(ABORT_REASON) in RETURN_REASONS
+    aim = _recovery_aim(vehicle, blackboard) if home else None
+    start = clock.now() if clock is not None else None
+    limit = float(_param(blackboard, "ascent_limit"))
+    done = False
+    try:
+        while not vehicle.at_surface:
+            if start is not None and clock.now() - start > limit:
+                return False
+            if aim is not None:
+                failed = _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            else:
+                failed = _command(blackboard, me, vehicle.surface)
+            if failed:
+                return False
+            yield
+        done = True
+        return True
+    finally:
+        if not done and not vehicle.at_surface:
+            _release(blackboard, me, vehicle)
+
+
+def return_to_recovery(vehicle, blackboard, node):
+    """After a low-battery abort, at the surface: make for the recovery point (`recovery_point`,
+    default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`;
+    done there.  After any other abort: done at once (stay where the abort surfaced)."""
+    me = node.path  # once: a leaf builds its path on each read
+    if blackboard.get(ABORT_REASON) not in RETURN_REASONS or vehicle.x is None or vehicle.y is None:
+        return True
+    point = blackboard.get("recovery_point") or blackboard.get("ship") or (0.0, 0.0)
+    reach = float(blackboard.get("stand_off") or 50.0) + float(blackboard.get("waypoint_tolerance") or 1.5)
+    reserve = float(_param(blackboard, "return_min_battery"))
+    aim = _recovery_aim(vehicle, blackboard)
+    done = False
+    try:
+        while vehicle.distance_to(float(point[0]), float(point[1])) > reach:
+            battery = vehicle.battery
+            if battery is None or battery < reserve or not _propelled(vehicle):
+                break
+            if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0):
+                break
+            yield
+        done = True
+        return True
+    finally:
+        if not done:
+            _release(blackboard, me, vehicle)
 
 
 def _failed(vehicle, command: str) -> bool:
@@ -366,14 +541,19 @@ def drop_weight(vehicle, blackboard, clock):
         yield
         if _failed(vehicle, "drop_weight"):
             return False
+        if start is not None and not vehicle.link_ok:
+            start = clock.now()          # the limit counts while the vehicle hears the command
         if start is not None and clock.now() - start > limit:
             return False
         vehicle.drop_weight()
     return True
 
 
-def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float]:
-    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it)."""
+def _away_from_ship(vehicle, blackboard, reach: float = 200.0) -> tuple[float, float] | None:
+    """A point `reach` m from the vehicle, straight away from the ship (ahead when over it); None
+    when the vehicle does not know where it is (a lost link)."""
+    if vehicle.x is None or vehicle.y is None:
+        return None
     ship = blackboard.get("ship") or (0.0, 0.0)
     sx, sy = float(ship[0]), float(ship[1])
     bx, by = vehicle.x - sx, vehicle.y - sy
@@ -393,7 +573,7 @@ def _propelled(vehicle) -> bool:
 def clear_of_ship(vehicle, blackboard) -> bool:
     """Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at
     the surface, or there is no propulsion to move away with (the ascent then comes first)."""
-    if vehicle.at_surface or not _propelled(vehicle):
+    if vehicle.at_surface or not _propelled(vehicle) or vehicle.x is None or vehicle.y is None:
         return True
     ship = blackboard.get("ship") or (0.0, 0.0)
     reach = float(_param(blackboard, "ship_radius")) + float(_param(blackboard, "ship_clearance"))
@@ -410,7 +590,7 @@ def leave_ship(vehicle, blackboard, node, clock):
     depth = vehicle.depth
     done = False
     try:
-        while not clear_of_ship(vehicle, blackboard):
+        while aim is not None and not clear_of_ship(vehicle, blackboard):
             if start is not None and clock.now() - start > limit:
                 break
             if _command(blackboard, me, vehicle.go_to, aim[0], aim[1], **({} if depth is None else {"depth": depth})):
@@ -431,7 +611,10 @@ def emergency_surface(vehicle, blackboard, node):
     done = False
     try:
         while not vehicle.at_surface:
-            _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
+            if aim is None:
+                _command(blackboard, me, vehicle.surface)
+            else:
+                _command(blackboard, me, vehicle.go_to, aim[0], aim[1], depth=0.0)
             yield
         done = True
         return True
@@ -440,22 +623,33 @@ def emergency_surface(vehicle, blackboard, node):
             _release(blackboard, me, vehicle)
 
 
-def go_to_surface(vehicle, blackboard, node):
+def go_to_surface(vehicle, blackboard, node, clock=None):
     """Rise to the surface; done at the surface.  A queued operator surface command is
-    served by this (the mission is then complete: `surface_commanded`)."""
+    served by this (the mission is then complete: `surface_commanded`).  Within `ascent_limit` s:
+    after the abort it fails then (the abort surfaces by force); otherwise that is its time
+    budget (TimeBudgetOkay)."""
     me = node.path  # once: a leaf builds its path on each read
     if vehicle.has_message("surface"):
         vehicle.pop_message("surface")
         blackboard[SURFACE_COMMANDED] = True
+    limit = float(_param(blackboard, "ascent_limit"))
+    aborted = bool(blackboard.get(ABORTED, False))
+    start = clock.now() if clock is not None else None
+    if not aborted:
+        _budget(blackboard, clock, ("surface",), limit, "the ascent")
     done = False
     try:
         while not vehicle.at_surface:
+            if aborted and start is not None and clock.now() - start > limit:
+                return False
             if _command(blackboard, me, vehicle.surface):
                 return False
             yield
         done = True
         return True
     finally:
+        if vehicle.at_surface:
+            _budget_done(blackboard, ("surface",))
         if not done and not vehicle.at_surface:
             _release(blackboard, me, vehicle)
 
@@ -510,7 +704,12 @@ def avoid_obstacles(vehicle, blackboard, node, clearance: float = 15.0,
             bearing = math.atan2(target[1] - vehicle.y, target[0] - vehicle.x)
             if wrap_angle(bearing - h) < -1e-3:
                 side = -1.0
-        detour = (vehicle.x - side * clearance * math.sin(h), vehicle.y + side * clearance * math.cos(h))
+        # stopped close to an obstacle (the sonar came back after a blind stop): side-step
+        # backwards too, a sharp turn away instead of an arc towards it
+        near = vehicle.obstacle_distance
+        back = clearance if near is not None and near < clearance and (vehicle.speed or 0.0) < 0.5 else 0.0
+        detour = (vehicle.x - side * clearance * math.sin(h) - back * math.cos(h),
+                  vehicle.y + side * clearance * math.cos(h) - back * math.sin(h))
         blackboard[DETOUR] = detour
     done = False
     try:
@@ -539,8 +738,8 @@ def away_from_ship(vehicle, ship: list[float] = "{ship}", stand_off: float = "{s
     return vehicle.distance_to(float(ship[0]), float(ship[1])) >= stand_off
 
 
-def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand_off: float = "{stand_off}",
-                  margin: float = 10.0):
+def keep_distance(vehicle, blackboard, node, clock=None, ship: list[float] = "{ship}",
+                  stand_off: float = "{stand_off}", margin: float = 10.0):
     """Transit radially away from the ship, at the current depth, to stand_off + margin (m)."""
     me = node.path  # once: a leaf builds its path on each read
     sx, sy = float(ship[0]), float(ship[1])
@@ -551,6 +750,7 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
         bx, by, n = math.cos(vehicle.heading), math.sin(vehicle.heading), 1.0
     # aim beyond the goal: the vehicle does not stop at a go_to point
     aim = (sx + bx / n * (goal + margin), sy + by / n * (goal + margin))
+    _budget(blackboard, clock, ("transit",), _leg_budget(blackboard, max(0.0, goal - n)), "the transit")
     done = False
     try:
         while vehicle.distance_to(sx, sy) < goal:
@@ -560,6 +760,8 @@ def keep_distance(vehicle, blackboard, node, ship: list[float] = "{ship}", stand
         done = True
         return True
     finally:
+        if vehicle.distance_to(sx, sy) >= stand_off:   # AwayFromShip holds: the transit is over
+            _budget_done(blackboard, ("transit",))
         if not done:
             _release(blackboard, me, vehicle)
 
@@ -569,8 +771,10 @@ def go_command_received(blackboard) -> bool:
     return bool(blackboard.get(GO, False))
 
 
-def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool = False):
+def _wait_for(kind: str, key: str, vehicle, blackboard, node, clock=None, at_surface: bool = False):
     me = node.path  # once: a leaf builds its path on each read
+    _budget(blackboard, clock, ("wait", kind), float(_param(blackboard, "operator_wait_limit")),
+            f"the operator's {kind}")
     done = False
     try:
         while True:
@@ -578,6 +782,7 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
             if msg is not None:
                 blackboard[key] = True
                 done = True
+                _budget_done(blackboard, ("wait", kind))
                 return True
             move = vehicle.surface if at_surface and not vehicle.at_surface else vehicle.hold
             if _command(blackboard, me, move):
@@ -588,10 +793,10 @@ def _wait_for(kind: str, key: str, vehicle, blackboard, node, at_surface: bool =
             _release(blackboard, me, vehicle)
 
 
-def wait_for_go(vehicle, blackboard, node):
+def wait_for_go(vehicle, blackboard, node, clock=None):
     """Wait at the surface for the operator's *go* (Wi-Fi reaches only a surfaced vehicle): a
     vehicle below the surface climbs back first; take the go off the queue."""
-    return (yield from _wait_for("go", GO, vehicle, blackboard, node, at_surface=True))
+    return (yield from _wait_for("go", GO, vehicle, blackboard, node, clock, at_surface=True))
 
 
 def compass_calibrated(vehicle) -> bool:
@@ -599,17 +804,24 @@ def compass_calibrated(vehicle) -> bool:
     return bool(vehicle.compass_calibrated)
 
 
-def calibrate_compass(vehicle):
+def calibrate_compass(vehicle, blackboard=None, clock=None):
     """Run the in-water compass calibration; done when the vehicle reports it calibrated."""
-    if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
-        vehicle.calibrate_compass()
-    while not vehicle.compass_calibrated:
-        yield
-        if _failed(vehicle, "calibrate_compass"):
-            return False
+    if blackboard is not None:
+        _budget(blackboard, clock, ("compass",), float(_param(blackboard, "calibration_limit")),
+                "the compass calibration")
+    try:
         if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
             vehicle.calibrate_compass()
-    return True
+        while not vehicle.compass_calibrated:
+            yield
+            if _failed(vehicle, "calibrate_compass"):
+                return False
+            if not vehicle.compass_calibrated and not vehicle.compass_calibrating:
+                vehicle.calibrate_compass()
+        return True
+    finally:
+        if blackboard is not None and vehicle.compass_calibrated:
+            _budget_done(blackboard, ("compass",))
 
 
 def payload_on(vehicle) -> bool:
@@ -633,11 +845,14 @@ def at_target_depth(vehicle, blackboard, tolerance: float = "{depth_tolerance}")
     return _at_vertical(vehicle, mode, target, tolerance)
 
 
-def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance}"):
+def adjust_depth(vehicle, blackboard, node, clock=None, tolerance: float = "{depth_tolerance}"):
     """Go to the target depth (or altitude), diving on the way to the target waypoint
     (an AUV needs way on to dive); loiter down when there is no waypoint."""
     me = node.path  # once: a leaf builds its path on each read
     mode, target = _vertical(blackboard)
+    depth = vehicle.depth
+    change = abs(target - depth) if mode == "depth" and depth is not None else target
+    _budget(blackboard, clock, ("depth",), _leg_budget(blackboard, 6.0 * change), "the dive")  # ~0.25 m/s
     done = False
     try:
         while not _at_vertical(vehicle, mode, target, tolerance):
@@ -655,13 +870,16 @@ def adjust_depth(vehicle, blackboard, node, tolerance: float = "{depth_tolerance
         return True
     finally:
         # halted at the target level (AtTargetDepth turned true): the next action takes over
-        if not done and not _at_vertical(vehicle, mode, target, tolerance):
+        at_level = _at_vertical(vehicle, mode, target, tolerance)
+        if at_level:
+            _budget_done(blackboard, ("depth",))
+        if not done and not at_level:
             _release(blackboard, me, vehicle)
 
 
-def wait_for_continue(vehicle, blackboard, node):
+def wait_for_continue(vehicle, blackboard, node, clock=None):
     """Hold at depth until the operator's acoustic *continue* arrives; take it off the queue."""
-    return (yield from _wait_for("continue", CONTINUE, vehicle, blackboard, node))
+    return (yield from _wait_for("continue", CONTINUE, vehicle, blackboard, node, clock))
 
 
 # =========================================================================================
@@ -717,7 +935,7 @@ def at_target_waypoint(vehicle, blackboard, tolerance: float = "{waypoint_tolera
     return t is not None and vehicle.distance_to(*t) <= tolerance
 
 
-def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+def go_to_target_waypoint(vehicle, blackboard, node, clock=None, tolerance: float = "{waypoint_tolerance}"):
     """Steer to the target waypoint at the mission's depth or altitude (following the plan
     as it changes); done within tolerance (m).  Fails when there is no target."""
     me = node.path  # once: a leaf builds its path on each read
@@ -727,6 +945,10 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
     # tick looked up once: this runs on every tick of a survey leg
     owner, go_to, distance_to = _reader(blackboard, OWNER), vehicle.go_to, vehicle.distance_to
     failure = getattr(vehicle, "command_failure", None)
+    t = _target(blackboard)
+    if t is not None:
+        _budget(blackboard, clock, _leg_key(blackboard), _leg_budget(blackboard, distance_to(*t)),
+                "the survey leg")
     reached = False
     try:
         while True:
@@ -736,6 +958,7 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             x, y = t
             if distance_to(x, y) <= tolerance:
                 reached = True
+                _budget_done(blackboard, _leg_key(blackboard))
                 return True
             if owner() != me:
                 blackboard[OWNER] = me
@@ -749,6 +972,8 @@ def go_to_target_waypoint(vehicle, blackboard, node, tolerance: float = "{waypoi
             t = _target(blackboard)
             if t is None or vehicle.distance_to(*t) > tolerance:
                 _release(blackboard, me, vehicle)
+            else:
+                _budget_done(blackboard, _leg_key(blackboard))
 
 
 def update_target_waypoint(blackboard):
@@ -813,19 +1038,39 @@ def _abort_checks(vehicle, blackboard, clock, max_depth, min_altitude, min_batte
             and able_to_descend(vehicle, blackboard) and actuator_operational(vehicle, blackboard)
             and prop_operational(vehicle, blackboard) and no_leaks(vehicle, blackboard)
             and depth_okay(vehicle, blackboard, max_depth) and altitude_okay(vehicle, blackboard, clock, min_altitude)
-            and battery_okay(vehicle, blackboard, min_battery))
+            and battery_okay(vehicle, blackboard, min_battery) and time_budget_okay(blackboard, clock))
 
 
 def _abort_procedure(vehicle, blackboard, node, clock):
-    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship, drop the
-    weight and surface, else (the release failed) surface under power; then stay there.  Never
-    finishes."""
+    """The AUV tree's AbortMission after SetMissionAbort, step for step: clear the ship; a powered
+    ascent when nothing calls for the drop weight, else (or when that fails) drop the weight and
+    surface, else (the release failed) surface under power; after a low battery make for the
+    recovery point; then stay there.  Never finishes."""
     if not clear_of_ship(vehicle, blackboard):
         yield from leave_ship(vehicle, blackboard, node, clock)
-    if not (yield from drop_weight(vehicle, blackboard, clock)) or \
-            not (yield from go_to_surface(vehicle, blackboard, node)):
+    up = no_drop_weight_needed(vehicle, blackboard, clock) and \
+        (yield from _step_while(lambda: no_drop_weight_needed(vehicle, blackboard, clock),
+                                powered_ascent(vehicle, blackboard, node, clock)))
+    if not up and not ((yield from drop_weight(vehicle, blackboard, clock))
+                       and (yield from go_to_surface(vehicle, blackboard, node, clock))):
         yield from emergency_surface(vehicle, blackboard, node)
+    yield from return_to_recovery(vehicle, blackboard, node)
     yield from wait_for_recovery(vehicle, blackboard, node)
+
+
+def _step_while(cond, gen):
+    """The body of ReactiveSequence(cond, action): run `gen` while `cond()` holds; its result, or
+    False once `cond()` fails (the action is halted)."""
+    try:
+        while cond():
+            try:
+                next(gen)
+            except StopIteration as stop:
+                return bool(stop.value)
+            yield
+        return False
+    finally:
+        gen.close()
 
 
 def safe(vehicle, blackboard, clock, max_depth: float = "{max_depth}", min_altitude: float = "{min_altitude}",
@@ -879,20 +1124,20 @@ def continue_command_issued(blackboard) -> bool:
     return continue_command_received(blackboard)
 
 
-def do_system_preparations(vehicle, blackboard, node, ship: list[float] = "{ship}",
+def do_system_preparations(vehicle, blackboard, node, clock, ship: list[float] = "{ship}",
                            stand_off: float = "{stand_off}", margin: float = 10.0,
                            depth_tolerance: float = "{depth_tolerance}"):
     """Keep away from the ship, wait for go, calibrate the compass, payload on, go to the
     target depth, wait for continue: each step only when its condition does not hold."""
     steps = (
         (lambda: away_from_ship(vehicle, ship, stand_off),
-         lambda: keep_distance(vehicle, blackboard, node, ship, stand_off, margin)),
-        (lambda: go_command_received(blackboard), lambda: wait_for_go(vehicle, blackboard, node)),
-        (lambda: compass_calibrated(vehicle), lambda: calibrate_compass(vehicle)),
+         lambda: keep_distance(vehicle, blackboard, node, clock, ship, stand_off, margin)),
+        (lambda: go_command_received(blackboard), lambda: wait_for_go(vehicle, blackboard, node, clock)),
+        (lambda: compass_calibrated(vehicle), lambda: calibrate_compass(vehicle, blackboard, clock)),
         (lambda: payload_on(vehicle), lambda: turn_on_payload(vehicle)),
         (lambda: at_target_depth(vehicle, blackboard, depth_tolerance),
-         lambda: adjust_depth(vehicle, blackboard, node, depth_tolerance)),
-        (lambda: continue_command_received(blackboard), lambda: wait_for_continue(vehicle, blackboard, node)),
+         lambda: adjust_depth(vehicle, blackboard, node, clock, depth_tolerance)),
+        (lambda: continue_command_received(blackboard), lambda: wait_for_continue(vehicle, blackboard, node, clock)),
     )
     for cond, action in steps:
         if not cond() and not (yield from _step_until(cond, action())):
@@ -912,7 +1157,7 @@ def update_mission(vehicle, blackboard) -> bool:
     return True
 
 
-def execute_mission(vehicle, blackboard, node, tolerance: float = "{waypoint_tolerance}"):
+def execute_mission(vehicle, blackboard, node, clock, tolerance: float = "{waypoint_tolerance}"):
     """Visit the plan's waypoints in order (the plan may change while it runs)."""
     while not _complete(blackboard):
         if at_target_waypoint(vehicle, blackboard, tolerance):
@@ -922,15 +1167,15 @@ def execute_mission(vehicle, blackboard, node, tolerance: float = "{waypoint_tol
             continue
         ok = yield from _step_until(lambda: at_target_waypoint(vehicle, blackboard, tolerance) or
                                     _complete(blackboard),
-                                    go_to_target_waypoint(vehicle, blackboard, node, tolerance))
+                                    go_to_target_waypoint(vehicle, blackboard, node, clock, tolerance))
         if not ok:
             return False
     return True
 
 
-def finalise_mission(vehicle, blackboard, node):
+def finalise_mission(vehicle, blackboard, node, clock):
     """Surface, then power the payload off."""
-    if not (yield from _step_until(lambda: at_surface(vehicle), go_to_surface(vehicle, blackboard, node))):
+    if not (yield from _step_until(lambda: at_surface(vehicle), go_to_surface(vehicle, blackboard, node, clock))):
         return False
     return (yield from _step_until(lambda: payload_off(vehicle), shutdown_payload(vehicle)))
 
@@ -942,6 +1187,7 @@ CONDITIONS = {
     # safety
     "MissionNotAborted": mission_not_aborted,
     "NoAbortCommand": no_abort_command,
+    "TimeBudgetOkay": time_budget_okay,
     "AbleToAscend": able_to_ascend,
     "AbleToDescend": able_to_descend,
     "ActuatorOperational": actuator_operational,
@@ -952,6 +1198,7 @@ CONDITIONS = {
     "BatteryOkay": battery_okay,
     "PathObstacleFree": path_obstacle_free,
     "ClearOfShip": clear_of_ship,
+    "NoDropWeightNeeded": no_drop_weight_needed,
     "BottomLockOkay": bottom_lock_okay,
     # preparation
     "ContinueCommandReceived": continue_command_received,
@@ -981,6 +1228,8 @@ ACTIONS = {
     "SetMissionAbort": set_mission_abort,
     "DropWeight": drop_weight,
     "EmergencySurface": emergency_surface,
+    "PoweredAscent": powered_ascent,
+    "ReturnToRecovery": return_to_recovery,
     "LeaveShip": leave_ship,
     "GoToSurface": go_to_surface,
     "WaitForRecovery": wait_for_recovery,
@@ -1006,7 +1255,7 @@ ACTIONS = {
 }
 
 #: the conditions that are safety checks (`safety=True` in the registry: `btrun validate --safety`)
-SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
+SAFETY_CHECKS = ("MissionNotAborted", "NoAbortCommand", "TimeBudgetOkay", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational",
                  "NoLeaks", "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree",
                  "Safe")
 

@@ -96,7 +96,7 @@ def test_operator_abort_reason_is_on_the_blackboard():
 def limited_sim(scenario, seed):
     """A backend factory (`--backend tests/test_at_sea.py:limited_sim`): the simulator declaring
     what the MAVLink backend declares (no buoyancy reading, no sonar)."""
-    from bt_interp.backends.base import backend_capabilities
+    from bt_interp.lint import backend_capabilities
     from bt_interp.backends.sim import Simulator
     sim = Simulator(scenario, seed=seed)
     sim.vehicle.capabilities = backend_capabilities("mavlink")
@@ -301,3 +301,128 @@ def test_losing_a_lock_the_dive_has_had_is_a_failure_at_constant_depth():
     result, events, changes = fly("trees/auv_mission.xml", data)
     assert result.outcome == "aborted and surfaced"
     assert [c.new.value for c in changes if c.node_id == "ClimbToSafeDepth"][:1] == ["RUNNING"]
+
+
+# ---- 6. proportionate responses ---------------------------------------------------------------
+@pytest.mark.parametrize("tree", TREES)
+def test_a_low_battery_far_out_surfaces_under_power_without_the_weight(tree):
+    import math
+    result, events, changes = fly(tree, "low_battery_far_out")
+    assert result.outcome == "aborted and surfaced"
+    assert not kinds(events, "weight_dropped") and result.summary["weight_dropped"] is False
+    fault = next(e["time"] for e in kinds(events, "fault_injected"))
+    # the powered ascent is on course for the recovery point: stand_off (50 m) from the ship
+    ascent = [e for e in kinds(events, "command") if e["time"] >= fault and e["data"]["command"] == "go_to"]
+    x, y = ascent[0]["data"]["args"][:2]
+    assert ascent[0]["data"]["kwargs"] == {"depth": 0.0} and math.hypot(x, y) == pytest.approx(50.0, abs=0.1)
+
+
+def test_at_the_surface_the_low_battery_abort_makes_for_the_recovery_point():
+    import math
+    from bt_interp import load
+    from bt_interp.backends.sim import Simulator
+    sim = Simulator("low_battery_far_out")
+    t = load("trees/auv_mission.xml", registry(), backend=sim.vehicle, clock=sim.clock, blackboard=dict(sim.mission))
+    surfaced_at = None
+    while sim.time < 7000:
+        t.tick()
+        if t.blackboard.get("mission_aborted") and sim.vehicle.at_surface and surfaced_at is None:
+            surfaced_at = (sim.time, math.hypot(sim.vehicle.x, sim.vehicle.y))
+        if surfaced_at is not None and sim.time > surfaced_at[0] + 600:
+            break
+        sim.clock.sleep(0.1)
+    assert t.blackboard["abort_reason"] == "BatteryOkay" and not sim.vehicle.weight_dropped
+    now = math.hypot(sim.vehicle.x, sim.vehicle.y)
+    assert surfaced_at[1] > 3000 and surfaced_at[1] - now > 700     # ten minutes at the surface, homeward
+    assert sim.vehicle.at_surface
+
+
+@pytest.mark.parametrize("reason,weight", [("NoLeaks", True), ("DepthOkay", True), ("PropOperational", True),
+                                           ("BatteryOkay", False), ("AltitudeOkay", False), ("operator", False)])
+def test_only_a_leak_depth_control_or_over_depth_calls_for_the_weight(reason, weight):
+    from bt_interp import ManualClock, loads
+    from bt_interp.backends.base import NullVehicle
+    xml = '<root BTCPP_format="4"><BehaviorTree ID="T"><NoDropWeightNeeded/></BehaviorTree></root>'
+    t = loads(xml, registry=registry(), backend=NullVehicle(), clock=ManualClock(),
+              blackboard={"abort_reason": reason, "max_depth": 20.0, "min_altitude": 1.0, "min_battery": 0.15})
+    assert (t.tick().value == "FAILURE") == weight
+
+
+def test_the_operator_abort_keeps_the_weight():
+    result, events, _ = fly("trees/auv_mission.xml", "operator_abort")
+    assert result.outcome == "aborted and surfaced" and not kinds(events, "weight_dropped")
+
+
+# ---- 5. timeouts and lost comms ----------------------------------------------------------------
+@pytest.mark.parametrize("tree", TREES)
+@pytest.mark.parametrize("scenario,what", [("strong_current", "the survey leg"),
+                                           ("comms_lost_for_good", "the operator's continue")])
+def test_a_budget_that_runs_out_surfaces_under_power_before_the_time_limit(tree, scenario, what):
+    from bt_interp import load
+    from bt_interp.backends.sim import Simulator
+    result, events, changes = fly(tree, scenario)
+    assert result.outcome == "aborted and surfaced"
+    assert result.sim_time < load_scenario(scenario).time_limit / 2
+    assert not kinds(events, "weight_dropped")            # a powered ascent: nothing calls for the weight
+    # the budget that ran out is the one named
+    sim = Simulator(scenario)
+    t = load(tree, registry(), backend=sim.vehicle, clock=sim.clock, blackboard=dict(sim.mission))
+    import plugins.auv as auv
+    while not t.blackboard.get("mission_aborted") and sim.time < 5000:
+        t.tick()
+        sim.clock.sleep(0.1)
+    assert t.blackboard["abort_reason"] == "TimeBudgetOkay"
+    assert auv.expired_budget(t.blackboard, sim.clock) == what
+
+
+def test_the_leg_budget_comes_from_distance_and_speed_scaled_by_a_mission_parameter():
+    import plugins.auv as auv
+    bb = {"speed": 1.5}
+    assert auv._leg_budget(bb, 300.0) == pytest.approx(2.0 * 200.0 + 180.0)
+    bb["leg_time_factor"] = 3.0
+    assert auv._leg_budget(bb, 300.0) == pytest.approx(3.0 * 200.0 + 180.0)
+
+
+def test_a_halted_leg_keeps_its_budget_and_a_new_leg_gets_its_own():
+    import plugins.auv as auv
+    from bt_interp import ManualClock
+    clock, bb = ManualClock(), {"@waypoints": [(0, 0), (10, 0)], "@waypoint_index": 0}   # root keys
+    auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")
+    clock.advance(60.0)
+    auv._budget(bb, clock, ("compass",), 30.0, "the compass calibration")   # another step takes a turn
+    auv._budget(bb, clock, auv._leg_key(bb), 100.0, "the survey leg")   # restarted after a halt
+    assert bb["@deadlines"][auv._leg_key(bb)] == (100.0, "the survey leg")
+    auv._budget_done(bb, ("compass",))
+    assert auv.time_budget_okay(bb, clock)
+    clock.advance(41.0)
+    assert not auv.time_budget_okay(bb, clock)
+    bb["@waypoint_index"] = 1                                            # the next leg: not that budget
+    assert auv.time_budget_okay(bb, clock)
+
+
+# ---- the at-sea campaign plan ------------------------------------------------------------------
+def test_the_at_sea_plan_makes_its_cases_across_seeds():
+    from bt_interp.campaign.plan import expand, load_plan
+    plan = load_plan("campaigns/at_sea.yaml")
+    runs = expand(plan)
+    assert len(runs) == 20 and len({r.seed for r in runs}) == 20
+    cases = {tuple(f["kind"] for f in r.scenario["faults"]) for r in runs}
+    assert cases == {(), ("drop_weight_stuck", "leak"), ("sensor_dropout", "obstacle"), ("comms_loss",),
+                     ("low_battery",)}
+    assert {r.scenario["world"]["bathymetry"]["depth"] for r in runs} == {40, 150}
+
+
+def test_the_at_sea_campaign_passes_on_the_papers_tree_and_fails_on_the_fragile_one(tmp_path):
+    """One draw of each case (the whole plan: `btrun campaign ... --plan campaigns/at_sea.yaml`)."""
+    import yaml
+    from bt_interp.campaign import run_campaign
+    data = yaml.safe_load(open("campaigns/at_sea.yaml"))
+    data["samples"]["count"] = 1           # (the base is the shipped name 'nominal')
+    plan = tmp_path / "at_sea_one.yaml"
+    plan.write_text(yaml.safe_dump(data))
+    paper = run_campaign("trees/auv_mission.xml", str(plan), jobs=2, out=str(tmp_path / "paper"), report=False)
+    assert paper.total == 5 and paper.failed == 0, [r["reason"] for r in paper.failures]
+    fragile = run_campaign("trees/fragile_mission.xml", str(plan), jobs=2, out=str(tmp_path / "fragile"),
+                           report=False)
+    failed = {k for r in fragile.failures for k, v in r.items() if k.startswith("prop.") and v == "fail"}
+    assert {"prop.no_timeout", "prop.surfaces_after_abort"} <= failed

@@ -21,6 +21,7 @@ trees:
                     - AltitudeOkay
                     - BatteryOkay
                     - NoAbortCommand
+                    - TimeBudgetOkay
               - Sequence:
                   name: AbortMission
                   children:
@@ -33,12 +34,18 @@ trees:
                     - Fallback:
                         name: Ascend
                         children:
+                          - ReactiveSequence:
+                              name: ProportionateAscent
+                              children:
+                                - NoDropWeightNeeded
+                                - PoweredAscent
                           - Sequence:
                               name: WeightAscent
                               children:
                                 - DropWeight
                                 - GoToSurface
                           - EmergencySurface
+                    - ReturnToRecovery
                     - WaitForRecovery
         - ReactiveFallback:
             name: BottomLock
@@ -66,6 +73,12 @@ models:
   EmergencySurface:
     kind: Action
     description: "The last resort of the abort (SMaRC SAM's A_EmergencySurfaceByForce): drive to the surface under power, on a straight course away from the ship; done at the surface.  Never gives up."
+  PoweredAscent:
+    kind: Action
+    description: "To the surface under power, keeping the weight: after a low-battery abort on course for the recovery point, else straight up (loitering); done at the surface; fails after `ascent_limit` s (the abort then drops the weight)."
+  ReturnToRecovery:
+    kind: Action
+    description: "After a low-battery abort, at the surface: make for the recovery point (`recovery_point`, default the ship) until `stand_off` m from it, while the battery holds `return_min_battery`; done there.  After any other abort: done at once (stay where the abort surfaced)."
   LeaveShip:
     kind: Action
     description: "Drive straight away from the ship at the current depth until ClearOfShip holds; gives up (succeeds) after `leave_ship_limit` s: then the ascent matters more."
@@ -97,6 +110,9 @@ models:
   ClearOfShip:
     kind: Condition
     description: "Surfacing here is clear of the ship: `ship_radius` + `ship_clearance` m from it, or already at the surface, or there is no propulsion to move away with (the ascent then comes first)."
+  NoDropWeightNeeded:
+    kind: Condition
+    description: "Neither the abort's reason (`abort_reason`) nor any check failing now calls for the drop weight (a leak, loss of depth control, over depth): a powered ascent will do."
   DepthOkay:
     kind: Condition
     description: "Not deeper than max_depth (m); a missing depth reading (stale telemetry, lost link) is not okay."
@@ -108,6 +124,9 @@ models:
   NoAbortCommand:
     kind: Condition
     description: No operator abort is waiting (SetMissionAbort takes it off the queue and latches the abort).
+  TimeBudgetOkay:
+    kind: Condition
+    description: "The running mission step is within its time budget (`deadline`): a survey leg (distance and speed, scaled by `leg_time_factor`), the wait for the operator (`operator_wait_limit`), the transit, the dive, the calibration, the final ascent.  Once one runs out this fails: the abort surfaces under power and waits there (lost comms: surface and wait)."
   NoLeaks:
     kind: Condition
     description: No leak sensor reports water in the hull (no reading is not a dry hull).
