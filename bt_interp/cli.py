@@ -432,7 +432,7 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
 @click.option("--backend", "lint_backend", type=click.Choice(["sim", "mavlink"]), default=None,
-              help="With --safety: warn about safety checks this backend has no reading for (S109).")
+              help="With --safety: warn about safety checks this backend has no reading for (S110).")
 @click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
               "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")
 @_include_root_option
@@ -447,7 +447,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     Checks well-formedness, the JSON Schema, unknown node IDs (registry, plugins and each
     file's TreeNodesModel), child counts, ports and their value types, SubTree references,
     include and recursion cycles and BT.CPP v3 constructs. --safety adds the safety lints
-    (S101-S109, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
+    (S101-S110, docs/safety-lints.md). Exit 0 clean, 1 problems, 2 usage.
 
     A file named here is always checked as a tree (not a tree: an error). In folders, files
     are recognised by content: XML whose root is <root>, YAML with the tree keys (btcpp_format,

@@ -22,7 +22,7 @@ def registry() -> Registry:
     @reg.condition("NoLeaks", safety=True)
     def no_leaks(vehicle) -> bool:
         return not vehicle.leak
-    no_leaks.readings = ("leak",)  # what S109 reads: the backend must supply the leak reading
+    no_leaks.readings = ("leak",)  # what S110 reads: the backend must supply the leak reading
 
     @reg.condition("DepthOkay", safety=True)
     def depth_okay(vehicle) -> bool:
