@@ -1298,6 +1298,10 @@ VERIFY_CONTRACTS = {
     "SetMissionAbort": {"latch": ABORTED, "outcomes": ("SUCCESS",)},
     "MissionNotAborted": {"latch": ABORTED},
     "GoToSurface": {"abort_goal": True},
+    # the abort's other ways up (issue 24): a powered ascent when the weight is not needed, and the
+    # powered emergency ascent when the weight does not release
+    "PoweredAscent": {"abort_goal": True},
+    "EmergencySurface": {"abort_goal": True},
     "WaitForRecovery": {"outcomes": ("RUNNING",)},
     "ClimbToSafeDepth": {"outcomes": ("RUNNING", "FAILURE")},
     # the general tree: Safe fails once the abort is latched; PerformSafetyAction latches it on some

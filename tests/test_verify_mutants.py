@@ -20,7 +20,10 @@ from bt_interp.verify import verify
 ROOT = Path(__file__).resolve().parent.parent
 TREES = ROOT / "trees"
 CHECKS = ("<MissionNotAborted/>", "<AbleToAscend/>", "<AbleToDescend/>", "<ActuatorOperational/>",
-          "<PropOperational/>", "<NoLeaks/>", "<DepthOkay/>", "<AltitudeOkay/>", "<BatteryOkay/>")
+          "<PropOperational/>", "<NoLeaks/>", "<DepthOkay/>", "<AltitudeOkay/>", "<BatteryOkay/>",
+          "<NoAbortCommand/>", "<TimeBudgetOkay/>")
+#: the abort's ways up (issue 24: proportionate, by the weight, by force), one Fallback
+ASCEND = re.compile(r'\n          <Fallback name="Ascend">.*?\n          </Fallback>', re.S)
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +55,15 @@ def _move_safety_after_preparation(t: str) -> str:
 
 
 def _swap_surface_and_recovery(t: str) -> str:
-    t = _edit(t, "          <GoToSurface/>\n          <WaitForRecovery/>",
-              "          <WaitForRecovery/>\n          <GoToSurface/>")
-    return t
+    ascend = ASCEND.search(t)
+    assert ascend, "mutation target <Fallback name=\"Ascend\"> not found"
+    t = t.replace(ascend.group(0), "")
+    return _edit(t, "          <WaitForRecovery/>\n", "          <WaitForRecovery/>" + ascend.group(0) + "\n")
+
+
+def _no_surfacing(t: str) -> str:
+    assert ASCEND.search(t), "mutation target <Fallback name=\"Ascend\"> not found"
+    return ASCEND.sub("", t)
 
 
 UNSAFE = {
@@ -84,7 +93,7 @@ UNSAFE = {
         lambda t: _edit(t, "          <MissionNotAborted/>\n", ""), "abort-latched"),
     "abort-branch-removed": (
         "auv/safety.xml", "auv_mission.xml",
-        lambda t: re.sub(r'<Sequence name="AbortMission">.*?</Sequence>', "<AlwaysFailure/>", t, flags=re.S),
+        lambda t: re.sub(r'<Sequence name="AbortMission">.*?\n        </Sequence>', "<AlwaysFailure/>", t, flags=re.S),
         "reactive-safety"),
     "safety-after-preparation (a reordered phase)": (
         "auv_mission.xml", "auv_mission.xml", _move_safety_after_preparation, "checks-every-tick"),
@@ -94,8 +103,7 @@ UNSAFE = {
         "abort-latched"),
     "no-surfacing (a missing surfacing step)": (
         "auv/safety.xml", "auv_mission.xml",
-        lambda t: _edit(t, "          <GoToSurface/>\n          <WaitForRecovery/>", "          <WaitForRecovery/>"),
-        "abort-completes"),
+        _no_surfacing, "abort-completes"),
     "recovery-before-surfacing (a reordered abort)": (
         "auv/safety.xml", "auv_mission.xml", _swap_surface_and_recovery, "abort-completes"),
     "abort-ends (the abort branch finishes)": (
@@ -155,8 +163,8 @@ EQUIVALENT = {
     "checks-under-plain-sequence": ("auv/safety.xml", "auv_mission.xml",
                                     lambda t: _edit(_edit(t, '<ReactiveSequence name="SafetyChecks">',
                                                           '<Sequence name="SafetyChecks">'),
-                                                    "          <BatteryOkay/>\n        </ReactiveSequence>",
-                                                    "          <BatteryOkay/>\n        </Sequence>")),
+                                                    "          <TimeBudgetOkay/>\n        </ReactiveSequence>",
+                                                    "          <TimeBudgetOkay/>\n        </Sequence>")),
     "general-renamed": ("general_mission.xml", "general_mission.xml",
                         lambda t: _edit(t, '<ReactiveFallback name="Safety">', '<ReactiveFallback name="Guard">')),
 }
