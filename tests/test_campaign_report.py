@@ -277,3 +277,46 @@ def test_an_interrupted_report_leaves_no_drawing_child(tmp_path, monkeypatch):
     except ProcessLookupError:
         alive = False
     assert not alive                            # killed and reaped
+
+
+# -- units: each column's from the one table (issue 28 item 8) -----------------------------------
+def test_every_measure_column_has_its_unit_or_is_a_count():
+    from bt_interp.campaign.results import FIXED_TAIL, HARM_COLS, UNITS
+    counts = {"collisions", "seabed_contacts"}
+    assert set(FIXED_TAIL) | set(HARM_COLS) <= set(UNITS) | counts
+    assert not counts & set(UNITS)
+    assert (UNITS["max_depth_excess"], UNITS["abort_latency_ticks"], UNITS["time_in_unsafe_state"]) == \
+        ("m", "ticks", "s")
+
+
+def report_md(tree, out):
+    from click.testing import CliRunner
+    from bt_interp.cli import main
+    r = CliRunner().invoke(main, ["campaign", tree, "--plan", PLAN, "-o", str(out), "--plugin", PLUGIN,
+                                  "--no-default-plugins"])
+    assert r.exit_code in (0, 1), r.output
+    return re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", (out / "report.md").read_text())
+
+
+def test_the_report_writes_each_value_with_its_columns_unit(tmp_path):
+    md = report_md(TREE, tmp_path / "good")           # its leak runs abort: abort latencies
+    worst = md.split("## Worst runs", 1)[1].split("\n## ", 1)[0]
+    lines = [line for line in worst.splitlines() if line.startswith("fault=")]
+    assert lines, worst
+    for line in lines:
+        cells = dict(kv.split("=", 1) for kv in line.split(";")[0].split(", "))
+        assert re.fullmatch(r"\d+", cells["collisions"]) and re.fullmatch(r"\d+", cells["seabed_contacts"]), line
+        assert re.fullmatch(r"[\d.e+-]+ m", cells["max_depth_excess"]), line
+        assert re.fullmatch(r"[\d.e+-]+ s", cells["time_in_unsafe_state"]), line
+        if "abort_latency_ticks" in cells:
+            assert re.fullmatch(r"1 tick|\d+ ticks", cells["abort_latency_ticks"]), line
+            assert re.fullmatch(r"[\d.e+-]+ s", cells["abort_latency"]), line
+        assert re.fullmatch(r"[\d.e+-]+ s|[a-z_]+", cells["inject"]), line
+    assert "abort_latency_ticks=" in worst, worst
+    md = report_md(FRAGILE, tmp_path / "bad")
+    failing = md.split("## Failing runs", 1)[1]
+    head = next(line for line in failing.splitlines() if line.startswith("| run |"))
+    row = next(line for line in failing.splitlines() if line.startswith("| r0"))
+    cells = dict(zip([c.strip() for c in head.strip("|").split("|")], [c.strip() for c in row.strip("|").split("|")]))
+    assert re.fullmatch(r"\d+", cells["collisions"]) and cells["max_depth_excess"].endswith(" m"), cells
+    assert cells["time_in_unsafe_state"].endswith(" s"), cells

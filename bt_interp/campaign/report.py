@@ -59,10 +59,10 @@ def md_code(v: Any) -> str:
     return f"{fence} {text} {fence}" if runs or text[:1] == " " or text[-1:] == " " else f"{fence}{text}{fence}"
 
 
-def _label(v: Any) -> str:
-    if v is None:
-        return "-"
-    return f"{v:g} s" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+def _label(v: Any, column: str) -> str:
+    """`v` of `column` with its unit (`results.UNITS`, the one table)."""
+    from .results import with_unit
+    return with_unit(column, v)
 
 
 def passfail_figure(rows: list[dict[str, Any]], out: Path) -> Path | None:
@@ -87,7 +87,7 @@ def passfail_figure(rows: list[dict[str, Any]], out: Path) -> Path | None:
                 grid[i, j] = sum(vals) / len(vals)
                 ax.text(j, i, f"{sum(vals)}/{len(vals)}", ha="center", va="center", fontsize=8)
     im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
-    ax.set_xticks(range(len(injects)), [_label(i) for i in injects], rotation=30, ha="right")
+    ax.set_xticks(range(len(injects)), [_label(i, "inject") for i in injects], rotation=30, ha="right")
     ax.set_yticks(range(len(kinds)), kinds)
     ax.set_xlabel("injection (time or phase)")
     ax.set_title("runs passing every property")
@@ -155,7 +155,7 @@ def _differs(flown: dict[str, Any], recorded: dict[str, Any]) -> str:
     from .results import flatten, read_back
     cols = [c for c in recorded if c not in _NOT_COMPARED]
     again = read_back(flatten(flown, cols), cols)
-    diff = [f"{c} {_label(recorded[c])} -> {_label(again[c])}" for c in cols if again[c] != recorded[c]]
+    diff = [f"{c} {_label(recorded[c], c)} -> {_label(again[c], c)}" for c in cols if again[c] != recorded[c]]
     return ", ".join(diff[:3]) + (f" and {len(diff) - 3} more" if len(diff) > 3 else "")
 
 
@@ -390,9 +390,9 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
     if worst_pics:
         doc.append(("h2", "Worst runs"))
         for r, png, why in worst_pics:
-            params = ", ".join(f"{m(c)}={m(_label(r.get(c)))}" for c in param_cols if r.get(c) is not None)
+            params = ", ".join(f"{m(c)}={m(_label(r.get(c), c))}" for c in param_cols if r.get(c) is not None)
             doc.append(("h3", f"{m(r['run_id'])}: {m(r['outcome'])} ({'passed' if r['passed'] else 'FAILED'})"))
-            doc.append(("p", f"{params}; seed {m(r['seed'])}; time to surface {m(_label(r.get('time_to_surface')))}."
+            doc.append(("p", f"{params}; seed {m(r['seed'])}; time to surface {m(_label(r.get('time_to_surface'), 'time_to_surface'))}."
                         + (f" {m(r['reason'])}" if r.get("reason") else "")))
             if png is not None:
                 doc.append(("img", f"worst/{png.name}", f"run {m(r['run_id'])}"))
@@ -404,7 +404,7 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
         doc.append(("h2", f"Failing runs ({len(failures)})"))
         doc.append(("p", "Each is saved as a scenario with its seed; `btrun TREE --sim --scenario FILE` replays it."))
         doc.append(("table", ["run", *param_cols, "outcome", "reason", "scenario"],
-                    [[r["run_id"], *[_label(r.get(c)) for c in param_cols], r["outcome"], r.get("reason") or "",
+                    [[r["run_id"], *[_label(r.get(c), c) for c in param_cols], r["outcome"], r.get("reason") or "",
                       f"failures/{r['run_id']}.yaml"] for r in failures[:200]]))
         if len(failures) > 200:
             doc.append(("p", f"... and {len(failures) - 200} more (see runs.csv)."))

@@ -39,6 +39,29 @@ HARM_COLS = ("collisions", "seabed_contacts", "time_in_unsafe_state", "max_depth
              "abort_latency_ticks")
 
 
+#: the one table of units: the unit of each column's numbers, as the report writes them
+#: ("collisions=0", "max_depth_excess=2.3 m", "abort_latency_ticks=3 ticks"); a column that is
+#: not here (a count, a plan's own parameter whose unit the plan does not say) is written bare
+UNITS: dict[str, str] = {
+    "time_to_surface": "s", "fault_time": "s", "abort_time": "s", "sim_time": "s", "wall_time": "s",
+    "ticks": "ticks",
+    "time_in_unsafe_state": "s", "max_depth_excess": "m", "abort_latency": "s", "abort_latency_ticks": "ticks",
+    "inject": "s",          # a fault's injection: a time (a phase's name is text)
+}
+
+
+def with_unit(column: str, v: Any) -> str:
+    """A cell's value as the report shows it: '-' for none, a number with its column's unit."""
+    if v is None:
+        return "-"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        unit = UNITS.get(column)
+        if unit == "ticks" and v == 1:
+            unit = "tick"
+        return f"{v:g} {unit}" if unit else f"{v:g}"
+    return str(v)
+
+
 #: columns read back as text: a hex key of digits only must not become a number (and lose zeros)
 _TEXT_COLS = frozenset({"run_id", "key", "content_key", "tree_hash", "plugins_hash", "bt_interp_version",
                         "row_digest"})
