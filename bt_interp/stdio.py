@@ -79,8 +79,8 @@ def streams() -> tuple[Any, Any]:
         if isinstance(out, Guard) or isinstance(err, Guard):   # pragma: no cover - guarded already
             return out, err
         _STREAMS["out"], _STREAMS["err"] = _private(out), _private(err)
-        sys.stdout = Guard(out, "stdout")  # type: ignore[assignment]
-        sys.stderr = Guard(err, "stderr")  # type: ignore[assignment]
+        sys.stdout = Guard(out, "stdout")
+        sys.stderr = Guard(err, "stderr")
     return _STREAMS["out"], _STREAMS["err"]
 
 

@@ -1,5 +1,6 @@
 """Fuzzing every reader of outside input (hypothesis): tree files (XML, YAML, includes), the
-script lexer/parser/evaluator, scenarios, campaign plans and traces.
+script lexer/parser/evaluator, scenarios, campaign plans, traces, `.btlog` and `.db3` logs and
+a campaign's `runs.csv`.
 
 Inputs are structure-aware (trees built from real node IDs, includes aimed inside and outside
 the root, scripts from the language's tokens) and byte or line mutations of real files (the
@@ -208,8 +209,87 @@ def trace_target(data: bytes) -> None:
     guarded("trace", data, run)
 
 
+def btlog_target(data: bytes) -> None:
+    """`btrun replay X.btlog`: read, expand the tree, narrate; a BtLogError is the clear error
+    the CLI prints (exit 2)."""
+    from bt_interp.groot.btlog import BtLogError, btlog_records, read_btlog
+    from bt_interp.render.narrative import replay
+    path = ROOT / "fuzz.btlog"
+    path.write_bytes(data)
+
+    def run():
+        try:
+            records = btlog_records(read_btlog(str(path)), file=str(path))
+        except BtLogError as exc:
+            _check_text(str(exc)[:2000])
+            return
+        lines: list[str] = []
+        replay(records, lines.append)
+        for line in lines:
+            _check_text(line)
+    guarded("btlog", data, run)
+
+
+_LOG_TREE = None
+
+
+def db3_target(data: bytes) -> None:
+    """`btrun TREE --log X.db3` on a file that is there: judged (`check_log_file`), then written
+    as BT.CPP's logger writes it; a LogFileError is the clear error the CLI prints (exit 2)."""
+    import sqlite3
+
+    from bt_interp import loads
+    from bt_interp.groot.sqlite import LogFileError, SqliteLogger, check_log_file
+    global _LOG_TREE
+    if _LOG_TREE is None:
+        _LOG_TREE = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><AlwaysSuccess/>'
+                          '<AlwaysFailure/></Sequence></BehaviorTree></root>')
+    path = ROOT / "fuzz.db3"
+    for leftover in (path, ROOT / "fuzz.db3-journal"):
+        leftover.unlink(missing_ok=True)
+    path.write_bytes(data)
+
+    def run():
+        try:
+            check_log_file(str(path))
+            with SqliteLogger(_LOG_TREE, str(path)):
+                _LOG_TREE.tick()
+                _LOG_TREE.halt()
+        except LogFileError as exc:
+            _check_text(str(exc)[:2000])
+            return
+        con = sqlite3.connect(path)
+        try:
+            assert con.execute("SELECT COUNT(*) FROM Definitions").fetchone()[0] == 1
+        finally:
+            con.close()
+    guarded("db3", data, run)
+
+
+def runs_csv_target(data: bytes) -> None:
+    """A campaign's resume over a `runs.csv` it finds: every row it keeps is one btrun wrote (its
+    digest matches, it parses strictly and agrees with itself); anything else is flown again, a
+    file it cannot read is a located LoadError (exit 2)."""
+    from bt_interp.campaign.results import ResultsTable, check_row
+    d = ROOT / "campaign"
+    d.mkdir(exist_ok=True)
+    (d / "runs.csv").write_bytes(data)
+
+    def run():
+        table = ResultsTable(d, _CSV_COLS)
+        found = table.resume()
+        for key, row in found.items():
+            assert check_row(row, _CSV_COLS) == "" and row["key"] == key
+            assert isinstance(row["passed"], bool)
+        table.keep(found.values())
+        again = ResultsTable(d, _CSV_COLS).resume()      # what it kept reads back the same
+        assert again.keys() == found.keys()
+    guarded("runs_csv", data, run)
+
+
 TARGETS = {"xml": tree_target, "yaml": lambda d: tree_target(d, ".yaml"), "script": script_target,
-           "scenario": scenario_target, "plan": plan_target, "trace": trace_target}
+           "scenario": scenario_target, "plan": plan_target, "trace": trace_target, "btlog": btlog_target,
+           "db3": db3_target, "runs_csv": runs_csv_target}
 
 
 # -- inputs ----------------------------------------------------------------------------------------
@@ -346,6 +426,118 @@ def _real_trace() -> bytes:
 TRACE_SEEDS = [_real_trace()]
 
 
+def _real_btlog() -> bytes:
+    from bt_interp import loads
+    from bt_interp.groot.btlog import FileLogger2
+    tree = loads('<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence><AlwaysSuccess/>'
+                 '<SubTree ID="S" _autoremap="true"/><Sleep msec="1"/></Sequence></BehaviorTree>'
+                 '<BehaviorTree ID="S"><Fallback><AlwaysFailure/><AlwaysSuccess name="x"/></Fallback>'
+                 "</BehaviorTree></root>")
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "seed.btlog")
+        with FileLogger2(tree, path):
+            for _ in range(3):
+                tree.tick()
+        return Path(path).read_bytes()
+
+
+def _real_db3() -> bytes:
+    from bt_interp import loads
+    from bt_interp.groot.sqlite import SqliteLogger
+    tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><AlwaysSuccess/><Sleep msec="1"/>'
+                 "</Sequence></BehaviorTree></root>")
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "seed.db3")
+        with SqliteLogger(tree, path):
+            for _ in range(2):
+                tree.tick()
+        return Path(path).read_bytes()
+
+
+def _csv_cols() -> list[str]:
+    from bt_interp.campaign.results import columns
+    return columns(["fault", "inject"], ["abort_latched", "no_plugin_error"])
+
+
+_CSV_COLS = _csv_cols()
+
+
+def _real_runs_csv() -> bytes:
+    import tempfile
+
+    from bt_interp.campaign.results import ResultsTable
+    with tempfile.TemporaryDirectory() as d:
+        t = ResultsTable(d, _CSV_COLS)
+        t.open()
+        for i, (status, fault, verdicts) in enumerate([
+                ("ok", "none", {"abort_latched": ("n/a", ""), "no_plugin_error": ("pass", "")}),
+                ("ok", "leak", {"abort_latched": ("fail", "never set"), "no_plugin_error": ("pass", "")}),
+                ("crash", "leak", {}), ("worker lost", "prop_stuck", {})]):
+            passed = status == "ok" and all(v[0] != "fail" for v in verdicts.values())
+            t.append({"run_id": f"r{i:05d}", "key": f"{i:016x}", "seed": 1000 + i, "status": status,
+                      "outcome": "mission finalised" if status == "ok" else status, "passed": passed,
+                      "params": {"fault": fault, "inject": 15.5 if i % 2 else "first_leg"}, "verdicts": verdicts,
+                      "reason": "; ".join(f"{k}: {v[1]}" for k, v in verdicts.items() if v[0] == "fail"),
+                      "time_to_surface": 12.25 if i == 1 else None, "sim_time": 100.0 + i, "ticks": 1000 + i,
+                      "wall_time": 0.5, "collisions": 0, "max_depth_excess": 0.0, "abort_latency_ticks": 1,
+                      "content_key": "ab" * 16, "tree_hash": "cd" * 8, "plugins_hash": "ef" * 8,
+                      "bt_interp_version": "0.1.0+src.0"})
+        t.close()
+        return (Path(d) / "runs.csv").read_bytes()
+
+
+BTLOG_SEEDS = [_real_btlog()]
+DB3_SEEDS = [_real_db3()]
+CSV_SEEDS = [_real_runs_csv()]
+CSV_TOKENS = [b"FALSE", b"TRUE", b"false", b"1", b"nan", b"inf", b"1e999", b"\xef\xbc\x91", b"[" * 40, b"{\"a\":",
+              b"\"", b"\r", b"\n", b",", b"\x00", b"x" * 300, b"r99999", b"pass", b"fail", b"n/a", b"-0"]
+
+
+@st.composite
+def csv_edits(draw):
+    """The seed table with cells replaced as a spreadsheet or an editor would."""
+    import csv
+    import io
+    rows = list(csv.reader(io.StringIO(CSV_SEEDS[0].decode())))
+    for _ in range(draw(st.integers(1, 4))):
+        r = draw(st.integers(0, len(rows) - 1))
+        c = draw(st.integers(0, len(rows[r]) - 1))
+        rows[r][c] = draw(st.sampled_from(CSV_TOKENS)).decode("utf-8", "replace") if draw(st.booleans()) \
+            else rows[r][c].upper()
+    buf = io.StringIO()
+    csv.writer(buf).writerows(rows)
+    return buf.getvalue().encode()
+
+
+@st.composite
+def btlog_structured(draw):
+    """A .btlog with a generated tree: SubTrees naming trees through _fullpath (themselves, each
+    other, several times), odd UIDs, random transitions."""
+    import struct
+    names = ["", "A", "B", "C"]
+    uid = [0]
+
+    def node(depth):
+        uid[0] += 1
+        u = draw(st.sampled_from([str(uid[0]), "0", "65535", "65536", "x", "-1", "1e3", str(uid[0])]))
+        if depth > 3 or draw(st.integers(0, 3)) == 0:
+            if draw(st.booleans()):
+                ref = draw(st.sampled_from(names))
+                return f'<SubTree ID="{ref or "Main"}" _fullpath="{ref}" _uid="{u}"/>'
+            return f'<AlwaysSuccess _uid="{u}"/>'
+        kids = "".join(node(depth + 1) for _ in range(draw(st.integers(0, 3))))
+        return f'<Sequence _uid="{u}">{kids}</Sequence>'
+    trees = "".join(f'<BehaviorTree ID="{n or "Main"}" _fullpath="{n}">{node(0)}</BehaviorTree>'
+                    for n in draw(st.lists(st.sampled_from(names), min_size=1, max_size=4, unique=True)))
+    xml = f'<root BTCPP_format="4">{trees}</root>'.encode()
+    body = b"".join((t & 0xFFFFFFFFFFFF).to_bytes(6, "little") + struct.pack("<HB", u, c) for t, u, c in draw(
+        st.lists(st.tuples(st.integers(0, 2 ** 48 - 1), st.integers(0, uid[0] + 1), st.integers(0, 5)), max_size=30)))
+    return (b"BTCPP4-FileLogger2\x01" + struct.pack("<i", len(xml)) + xml + struct.pack("<q", draw(
+        st.integers(-2 ** 63, 2 ** 63 - 1))) + body + draw(st.binary(max_size=8)))
+
+
 # -- the tests -----------------------------------------------------------------------------------
 @profile(250)
 @given(mutated(XML_SEEDS))
@@ -388,6 +580,24 @@ def test_fuzz_plan(data):
 @given(st.one_of(mutated(TRACE_SEEDS), trace_lines(), st.binary(max_size=200)))
 def test_fuzz_trace(data):
     trace_target(data)
+
+
+@profile(200)
+@given(st.one_of(mutated(BTLOG_SEEDS), btlog_structured(), st.binary(max_size=64)))
+def test_fuzz_btlog(data):
+    btlog_target(data)
+
+
+@profile(60)
+@given(st.one_of(mutated(DB3_SEEDS), st.binary(max_size=200)))
+def test_fuzz_db3(data):
+    db3_target(data)
+
+
+@profile(150)
+@given(st.one_of(mutated(CSV_SEEDS), csv_edits()))
+def test_fuzz_runs_csv(data):
+    runs_csv_target(data)
 
 
 KEPT = sorted(glob.glob(str(CORPUS_DIR / "*" / "*")))

@@ -233,10 +233,12 @@ class ResultsTable:
                        "they cannot be checked against this tree, its plugins and plan")
             else:
                 msg = f"'{self.path}' holds results of a different plan (its columns differ)"
-            raise LoadError(msg, hint="start over with --fresh, or use another output directory (-o)",
+            from ..model import SourceLoc
+            raise LoadError(msg, SourceLoc(str(self.path), 1, 1),
+                            hint="start over with --fresh, or use another output directory (-o)",
                             code="results-mismatch")
         found: dict[str, dict[str, Any]] = {}
-        self.untrusted: dict[str, str] = {}
+        self.untrusted = {}
         while True:
             try:
                 rec = next(reader, None)

@@ -88,8 +88,11 @@ class Attachments:
                 from .btlog import FileLogger2
                 self.items.append(FileLogger2(tree, self.log, registry=self.registry))
             else:
-                from .sqlite import SqliteLogger
-                self.items.append(SqliteLogger(tree, self.log, registry=self.registry))
+                from .sqlite import LogFileError, SqliteLogger
+                try:
+                    self.items.append(SqliteLogger(tree, self.log, registry=self.registry))
+                except LogFileError as exc:
+                    raise _problem(f"--log {exc}", hint=exc.hint) from None
         if self.groot is not None:
             from .publisher import GrootError, Publisher
             try:

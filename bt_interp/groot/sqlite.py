@@ -12,6 +12,7 @@ from __future__ import annotations
 import sqlite3
 import time
 
+from ..errors import printable
 from ..status import IDLE, RUNNING
 from .. import watch
 from .protocol import STATUS_CODE
@@ -96,7 +97,7 @@ def check_log_file(path: str) -> None:
         finally:
             con.close()
     except sqlite3.Error as exc:
-        raise LogFileError(f"'{p}' is not a readable SQLite database ({exc})") from None
+        raise LogFileError(f"'{p}' is not a readable SQLite database ({printable(str(exc))})") from None
     other = sorted(tables - set(_TABLES))
     wrong = sorted(t for t, c in cols.items() if c != _TABLES[t])
     if other or wrong:
@@ -119,12 +120,16 @@ def _open(path: str, append: bool) -> sqlite3.Connection:
     from ..safewrite import open_stream
     open_stream(p, "ab").close()            # a link there is replaced by a file, never followed
     con = sqlite3.connect(p, check_same_thread=False)
-    for stmt in SCHEMA:
-        con.execute(stmt)
-    if not append:
-        con.execute("DELETE from Transitions;")
-        con.execute("DELETE from Definitions;")
-        con.execute("DELETE from Nodes;")
+    try:
+        for stmt in SCHEMA:
+            con.execute(stmt)
+        if not append:
+            con.execute("DELETE from Transitions;")
+            con.execute("DELETE from Definitions;")
+            con.execute("DELETE from Nodes;")
+    except sqlite3.Error as exc:            # damaged past its header and table list
+        con.close()
+        raise LogFileError(f"'{p}' is not a usable SQLite database ({printable(str(exc))})") from None
     return con
 
 
