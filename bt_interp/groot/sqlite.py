@@ -117,8 +117,13 @@ def _open(path: str, append: bool) -> sqlite3.Connection:
     if not (p.endswith(".db3") or p.endswith(".btdb")):
         raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
     check_log_file(p)
-    from ..safewrite import open_stream
-    open_stream(p, "ab").close()            # a link there is replaced by a file, never followed
+    from ..safewrite import open_stream, replace, temp_beside
+    if append:
+        open_stream(p, "ab").close()        # a link there is replaced by a file, never followed
+    else:
+        # every row would be deleted (BT.CPP's append=false): start from a new, empty file, so
+        # that nothing of the old one (a page damaged past its table list) is written into
+        replace(temp_beside(p), p)
     con = sqlite3.connect(p, check_same_thread=False)
     try:
         for stmt in SCHEMA:
