@@ -90,18 +90,20 @@ def check_log_file(path: str) -> None:
         raise LogFileError(f"'{p}' exists and is not an SQLite database: btrun does not overwrite it")
     try:
         con = sqlite3.connect(f"file:{_uri(p)}?mode=ro", uri=True)
+        con.text_factory = lambda b: b.decode("utf-8", "replace")   # names in a file need not be UTF-8
         try:
             tables = {name for (name,) in con.execute(
                 "SELECT name FROM sqlite_master WHERE type='table' AND name NOT LIKE 'sqlite_%'")}
             cols = {t: [r[1] for r in con.execute(f'PRAGMA table_info("{t}")')] for t in tables & set(_TABLES)}
         finally:
             con.close()
-    except sqlite3.Error as exc:
-        raise LogFileError(f"'{p}' is not a readable SQLite database ({printable(str(exc))})") from None
+    except (sqlite3.Error, UnicodeDecodeError) as exc:    # (sqlite's own message may not be UTF-8)
+        why = "its text is not UTF-8" if isinstance(exc, UnicodeDecodeError) else printable(str(exc))
+        raise LogFileError(f"'{p}' is not a readable SQLite database ({why})") from None
     other = sorted(tables - set(_TABLES))
     wrong = sorted(t for t, c in cols.items() if c != _TABLES[t])
     if other or wrong:
-        what = (f"other tables ({', '.join(other[:5])})" if other
+        what = (f"other tables ({printable(', '.join(other[:5]))[:200]})" if other
                 else f"table {wrong[0]} with other columns than BT.CPP's logger's")
         raise LogFileError(f"'{p}' is an SQLite database with {what}: it is not a BT.CPP log, btrun does not "
                            "overwrite it")
@@ -132,9 +134,10 @@ def _open(path: str, append: bool) -> sqlite3.Connection:
             con.execute("DELETE from Transitions;")
             con.execute("DELETE from Definitions;")
             con.execute("DELETE from Nodes;")
-    except sqlite3.Error as exc:            # damaged past its header and table list
+    except (sqlite3.Error, UnicodeDecodeError) as exc:    # damaged past its header and table list
         con.close()
-        raise LogFileError(f"'{p}' is not a usable SQLite database ({printable(str(exc))})") from None
+        why = "its text is not UTF-8" if isinstance(exc, UnicodeDecodeError) else printable(str(exc))
+        raise LogFileError(f"'{p}' is not a usable SQLite database ({why})") from None
     return con
 
 
