@@ -12,6 +12,7 @@ from __future__ import annotations
 import sqlite3
 import time
 
+from ..errors import printable
 from ..status import IDLE, RUNNING
 from .. import watch
 from .protocol import STATUS_CODE
@@ -89,18 +90,20 @@ def check_log_file(path: str) -> None:
         raise LogFileError(f"'{p}' exists and is not an SQLite database: btrun does not overwrite it")
     try:
         con = sqlite3.connect(f"file:{_uri(p)}?mode=ro", uri=True)
+        con.text_factory = lambda b: b.decode("utf-8", "replace")   # names in a file need not be UTF-8
         try:
             tables = {name for (name,) in con.execute(
                 "SELECT name FROM sqlite_master WHERE type='table' AND name NOT LIKE 'sqlite_%'")}
             cols = {t: [r[1] for r in con.execute(f'PRAGMA table_info("{t}")')] for t in tables & set(_TABLES)}
         finally:
             con.close()
-    except sqlite3.Error as exc:
-        raise LogFileError(f"'{p}' is not a readable SQLite database ({exc})") from None
+    except (sqlite3.Error, UnicodeDecodeError) as exc:    # (sqlite's own message may not be UTF-8)
+        why = "its text is not UTF-8" if isinstance(exc, UnicodeDecodeError) else printable(str(exc))
+        raise LogFileError(f"'{p}' is not a readable SQLite database ({why})") from None
     other = sorted(tables - set(_TABLES))
     wrong = sorted(t for t, c in cols.items() if c != _TABLES[t])
     if other or wrong:
-        what = (f"other tables ({', '.join(other[:5])})" if other
+        what = (f"other tables ({printable(', '.join(other[:5]))[:200]})" if other
                 else f"table {wrong[0]} with other columns than BT.CPP's logger's")
         raise LogFileError(f"'{p}' is an SQLite database with {what}: it is not a BT.CPP log, btrun does not "
                            "overwrite it")
@@ -116,15 +119,25 @@ def _open(path: str, append: bool) -> sqlite3.Connection:
     if not (p.endswith(".db3") or p.endswith(".btdb")):
         raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
     check_log_file(p)
-    from ..safewrite import open_stream
-    open_stream(p, "ab").close()            # a link there is replaced by a file, never followed
+    from ..safewrite import open_stream, replace, temp_beside
+    if append:
+        open_stream(p, "ab").close()        # a link there is replaced by a file, never followed
+    else:
+        # every row would be deleted (BT.CPP's append=false): start from a new, empty file, so
+        # that nothing of the old one (a page damaged past its table list) is written into
+        replace(temp_beside(p), p)
     con = sqlite3.connect(p, check_same_thread=False)
-    for stmt in SCHEMA:
-        con.execute(stmt)
-    if not append:
-        con.execute("DELETE from Transitions;")
-        con.execute("DELETE from Definitions;")
-        con.execute("DELETE from Nodes;")
+    try:
+        for stmt in SCHEMA:
+            con.execute(stmt)
+        if not append:
+            con.execute("DELETE from Transitions;")
+            con.execute("DELETE from Definitions;")
+            con.execute("DELETE from Nodes;")
+    except (sqlite3.Error, UnicodeDecodeError) as exc:    # damaged past its header and table list
+        con.close()
+        why = "its text is not UTF-8" if isinstance(exc, UnicodeDecodeError) else printable(str(exc))
+        raise LogFileError(f"'{p}' is not a usable SQLite database ({why})") from None
     return con
 
 
