@@ -259,7 +259,7 @@ def test_the_papers_tree_finalises_at_the_true_position_with_operator_go_and_con
     assert math.hypot(north - LAST_WAYPOINT[0], east - LAST_WAYPOINT[1]) < 4.0, (north, east)
     last = [r for r in recs if r.get("type") == "sample"][-1]
     assert math.hypot(last["x"] - north, last["y"] - east) < 1.0     # btrun's position is the vehicle's
-    assert last["at_surface"] and s["summary"]["waypoints_reached"] == 2
+    assert last["at_surface"] and s["summary"]["waypoints_believed"] == 2   # the truth: GLOBAL_POSITION_INT above
     # the tree keeps up with the vehicle at --speedup 5: at least 70% of the 10 Hz ticks of vehicle time
     assert s["ticks"] >= 0.7 * 10 * s["sim_time"], (s["ticks"], s["sim_time"])
     # one mode for the whole mission, as the vehicle's HEARTBEATs say on the observer's link: GUIDED
@@ -286,7 +286,7 @@ def test_a_leak_reported_by_ardusub_aborts_and_surfaces(tmp_path, sitl):
         if detector is not None:
             detector.close()
     s, recs = result["summary"], records(trace)
-    assert (s["outcome"], result["code"]) == ("aborted and surfaced", 1), result["stderr"][-3000:]
+    assert (s["outcome"], result["code"]) == ("aborted and surfaced", 4), result["stderr"][-3000:]
     sim = [r for r in recs if r.get("type") == "sim"]
     leak = [r for r in sim if r["kind"] == "leak"]
     assert leak and leak[0]["detail"] == "leak reported by the vehicle (STATUSTEXT 'Leak Detected'); latched"
@@ -316,7 +316,7 @@ def test_a_lost_ground_station_heartbeat_trips_ardusubs_failsafe_and_the_tree_ab
             proc.kill()
         gcs.close()
     s, recs = result["summary"], records(trace)
-    assert (s["outcome"], result["code"]) == ("aborted and surfaced", 1), result["stderr"][-3000:]
+    assert (s["outcome"], result["code"]) == ("aborted and surfaced", 4), result["stderr"][-3000:]
     sim = [r for r in recs if r.get("type") == "sim"]
     texts = [r["detail"] for r in sim if r["kind"] == "statustext"]
     assert any(t.startswith("MYGCS: 255, heartbeat lost") for t in texts), texts

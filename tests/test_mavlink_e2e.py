@@ -160,8 +160,11 @@ def test_lost_link_fires_the_vehicle_failsafe_and_the_tree_safety_branch(tmp_pat
     assert ("SafetyChecks", "FAILURE") not in [(n, s) for _, n, s in stream[:stream.index(("link_lost", None, None))]]
     after = stream[stream.index(("link_lost", None, None)):]
     names = [(n, s) for _, n, s in after]
-    assert names.index(("SafetyChecks", "FAILURE")) < names.index(("SetMissionAbort", "SUCCESS")) \
-        < names.index(("DropWeight", "SUCCESS"))
+    # the release is commanded while the link is down; it lands after the link is back, past
+    # DropWeight's drop_weight_limit, so the abort surfaces by force (issue 24's fallback): either
+    # way up ends the abort at the surface
+    up = [i for i, x in enumerate(names) if x in (("GoToSurface", "SUCCESS"), ("EmergencySurface", "SUCCESS"))]
+    assert up and names.index(("SafetyChecks", "FAILURE")) < names.index(("SetMissionAbort", "SUCCESS")) < up[0]
     kinds = [k for k, _, _ in after]
     assert kinds.index("link_restored") < kinds.index("weight_dropped")
 

@@ -288,9 +288,9 @@ def btlog_records(log: BtLog, file: str = "") -> list[dict]:
         how = {"SUCCESS": "success", "FAILURE": "failure"}.get(status.value, "still running")
         if end is IDLE and before is RUNNING:
             how = "halted"
-        changes = [r for r in records if r["type"] == "status"]
-        span = float(changes[-1]["time"] - changes[0]["time"]) if changes else 0.0
+        status_recs = [r for r in records if r["type"] == "status"]
+        span = float(status_recs[-1]["time"] - status_recs[0]["time"]) if status_recs else 0.0
         records.append({"type": "summary", "status": status.value, "outcome": f"the log ends: {how}",
-                        "ticks": None, "sim_time": None, "summary": {}, "transitions": len(changes),
+                        "ticks": None, "sim_time": None, "summary": {}, "transitions": len(status_recs),
                         "span": span})
     return records
