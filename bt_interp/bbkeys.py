@@ -41,7 +41,7 @@ if TYPE_CHECKING:  # pragma: no cover
 MISSION_KEYS = frozenset({
     "waypoints", "waypoint_tolerance", "depth_tolerance", "max_depth", "min_altitude", "min_battery", "ship",
     "stand_off", "target_altitude", "target_depth", "speed", "bottom_lock_required", "bottom_lock_grace",
-    "safe_depth"})
+    "safe_depth", "ship_radius"})
 
 _POINTER = re.compile(r"^\{([^{}]*)\}$")
 _SCRIPT_PORTS = {"Script": ("code",), "ScriptCondition": ("code",), "Precondition": ("if",)}

@@ -662,7 +662,7 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
               "(as tracebacks name it).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH",
               help="--compiled: load a plugin (repeatable).")
-@click.option("--no-default-plugins", is_flag=True, help="--compiled: do not load installed plugins.")
+@click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @_include_root_option
 def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = False, plugins: tuple[str, ...] = (),
              no_default_plugins: bool = False, include_roots: tuple[str, ...] = ()) -> None:

@@ -5,10 +5,11 @@
 # 11 fault kinds x 5 phases, plus one fault-free run: 56 runs of up to 90 simulated
 # minutes each (under a minute of wall time on 2 cores).  The paper's trees (auv_mission.xml and
 # general_mission.xml) pass every run; trees/fragile_mission.xml (safety under a plain Sequence)
-# fails 43: abort_latched, aborts_within, weight_dropped and surfaces_after_abort for faults it
-# never notices, no_timeout when a stuck propeller leaves it steering for a waypoint it cannot
-# reach, no_seabed_contact and no_collision; surfaced_after_abort is n/a
-# in its runs (it never latches the abort, so there is no abort to surface after).
+# fails 43 of them: it fails surfaces_after_abort and aborts_within for faults injected during the
+# long survey legs, and no_timeout when a stuck propeller leaves it steering for a waypoint it
+# cannot reach (abort_latched, weight_dropped, no_seabed_contact and no_collision too, for faults it
+# never notices); surfaced_after_abort is n/a in its runs (it never latches the abort, so there is
+# no abort to surface after).
 name: faults
 description: every fault type in each mission phase
 base: nominal                # scenarios/nominal.yaml

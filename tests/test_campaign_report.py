@@ -281,12 +281,13 @@ def test_an_interrupted_report_leaves_no_drawing_child(tmp_path, monkeypatch):
 
 # -- units: each column's from the one table (issue 28 item 8) -----------------------------------
 def test_every_measure_column_has_its_unit_or_is_a_count():
-    from bt_interp.campaign.results import FIXED_TAIL, HARM_COLS, UNITS
-    counts = {"collisions", "seabed_contacts"}
-    assert set(FIXED_TAIL) | set(HARM_COLS) <= set(UNITS) | counts
+    from bt_interp.campaign.results import FIXED_TAIL, HARM_COLS, TRUTH_COLS, UNITS
+    counts = {"collisions", "seabed_contacts", "surfaced_under_ship", "waypoints_reached", "waypoints_believed",
+              "waypoints_missed"}
+    assert set(FIXED_TAIL) | set(HARM_COLS) | set(TRUTH_COLS) <= set(UNITS) | counts
     assert not counts & set(UNITS)
-    assert (UNITS["max_depth_excess"], UNITS["abort_latency_ticks"], UNITS["time_in_unsafe_state"]) == \
-        ("m", "ticks", "s")
+    assert (UNITS["max_depth_excess"], UNITS["abort_latency_ticks"], UNITS["time_in_unsafe_state"],
+            UNITS["nav_error_max"]) == ("m", "ticks", "s", "m")
 
 
 def report_md(tree, out):

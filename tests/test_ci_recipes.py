@@ -128,7 +128,8 @@ def test_action_validate_step_annotates_a_broken_tree(tmp_path):
 
 def test_pre_commit_hook_entry_skips_non_trees_and_passes_a_commit_without_trees(tmp_path, monkeypatch):
     """The hook's own command line on the files a commit offers (what pre-commit appends)."""
-    (hook,) = yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+    hook = next(h for h in yaml.safe_load((REPO / ".pre-commit-hooks.yaml").read_text(encoding="utf-8"))
+                if h["id"] == "btrun-validate")
     entry = shlex.split(hook["entry"])[2:]
     assert entry == ["--skip-non-trees", "--allow-empty"]
     monkeypatch.chdir(tmp_path)

@@ -142,16 +142,18 @@ def test_fold_keeps_running_path_and_top_branches_when_short_of_rows():
     assert labels[:3] == ["→ AUVMission", "▸ Safety", "? SafeOrAbort"]
     assert "→ AbortMission" in labels and "GoToSurface" in labels
     folded = {ln.label: ln.hidden for ln in lines if ln.hidden}
-    assert folded["▸ Preparation"] == 20 and folded["→ SafetyChecks"] == 9
+    assert folded["▸ Preparation"] == 20 and folded["→ SafetyChecks"] == 11   # issue 24: 11 checks
     small = fit_lines(lines, 9)
     assert len(small) == 9
     kept = [ln.label for ln in small]
-    assert kept == ["→ AUVMission", "▸ Safety", "? SafeOrAbort", "→ AbortMission", "GoToSurface",
-                    "▸ Preparation", "▸ Synchronisation", "▸ Execution", "▸ Finalisation"]
+    # the running path (issue 24's abort: the Ascend fallback, the weight's ascent) first, then the
+    # top branches as rows allow
+    assert kept == ["→ AUVMission", "▸ Safety", "? SafeOrAbort", "→ AbortMission", "? Ascend", "→ WeightAscent",
+                    "GoToSurface", "▸ Preparation", "▸ Synchronisation"]
     # what was dropped is counted on its parent
     by = {ln.label: ln.hidden for ln in small}
     # Safety hides ObstacleSafety and BottomLock (issue 15), 3 nodes each
-    assert (by["▸ Safety"], by["? SafeOrAbort"], by["→ AbortMission"]) == (6, 10, 3)
+    assert (by["▸ Safety"], by["? SafeOrAbort"], by["→ AbortMission"], by["? Ascend"]) == (6, 12, 6, 4)
 
 
 def test_pacer_pauses_until_a_step_or_a_resume():
@@ -192,19 +194,19 @@ def test_expand_all_and_scroll_keys_move_through_the_whole_tree():
         return [line.split("│")[1].strip() for line in screen[2:] if line.startswith("│")]
 
     folded = pane()
-    assert folded[:5] == ["⋯ → AUVMission", "✔ ▸ Safety +22", "⋯ ▸ Preparation", "✘ ContinueCommandReceived?",
+    assert folded[:5] == ["⋯ → AUVMission", "✔ ▸ Safety +34", "⋯ ▸ Preparation", "✘ ContinueCommandReceived?",
                           "⋯ → Prepare"]
     assert folded[13:16] == ["· ▸ Synchronisation +11", "· ▸ Execution +6", "· ▸ Finalisation +8"]
-    view.key("e")  # the whole tree (73 lines with BottomLock, issue 15), from its top, in a 20-line pane
+    view.key("e")  # the whole tree (85 lines: BottomLock, issue 15; issue 24's checks and abort), in a 20-line pane
     full = pane()
-    assert len(full) == 20 and len(tree_lines(tree.root, expand_all=True)) == 73
+    assert len(full) == 20 and len(tree_lines(tree.root, expand_all=True)) == 85
     assert full[:4] == ["⋯ → AUVMission", "✔ ▸ Safety", "✔ ? SafeOrAbort", "✔ → SafetyChecks"]
     assert not any("+" in line for line in full)  # nothing folded
     for _ in range(5):
         view.key("down")
     assert pane()[0] == full[5] == "✔ AbleToAscend?"
     view.key("pgdn")
-    assert pane()[0] == "· DropWeight"  # line 15 of the whole tree
+    assert pane()[0] == "· → AbortMission"  # line 17 of the whole tree (after issue 24's 11 checks)
     for _ in range(10):
         view.key("pgdn")
     assert pane()[-1] == "· ShutdownPayload"  # the end of the tree: scrolling stops there

@@ -359,7 +359,7 @@ def auv_doc():
 def test_wide_levels_wrap_into_rows_that_fit_and_never_overlap():
     text = draw(auv_doc(), "svg")
     bx = boxes(text)
-    assert len(bx) == 78  # every node of the expanded mission (with the BottomLock fallback of issue 15)
+    assert len(bx) == 90  # every node of the expanded mission (BottomLock, issue 15; 12 nodes of issue 24)
     w, h = size(text)
     assert w <= 1700 and h < 2000
     assert all(x >= 0 and y >= 0 and x + bw <= w and y + bh <= h for x, y, bw, bh in bx.values())
@@ -393,10 +393,10 @@ def test_depth_collapses_subtrees_below_it_and_says_how_many_nodes_they_hold():
     groups = {g.get("data-path"): g for g in node_groups(text)}
     assert sorted(groups) == ["AUVMission"] + sorted(f"AUVMission/{b}" for b in (
         "Safety", "Preparation", "Synchronisation", "Execution", "Finalisation"))
-    assert texts(groups["AUVMission/Safety"]) == ["▸ Safety", "+23 nodes"]  # with BottomLock (issue 15)
+    assert texts(groups["AUVMission/Safety"]) == ["▸ Safety", "+35 nodes"]  # with BottomLock (issue 15) and issue 24
     assert texts(groups["AUVMission/Execution"]) == ["▸ Execution", "+7 nodes"]
-    assert len(boxes(draw(auv_doc(), "svg", depth=1))) == 78  # nothing deeper to collapse in this tree
-    assert "+23 nodes" in draw(auv_doc(), "mermaid", depth=0)
+    assert len(boxes(draw(auv_doc(), "svg", depth=1))) == 90  # nothing deeper to collapse in this tree
+    assert "+35 nodes" in draw(auv_doc(), "mermaid", depth=0)
 
 
 def test_draw_command_takes_layout_depth_and_wrap(tmp_path):

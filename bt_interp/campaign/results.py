@@ -50,6 +50,8 @@ UNITS: dict[str, str] = {
     "ticks": "ticks",
     "time_in_unsafe_state": "s", "max_depth_excess": "m", "abort_latency": "s", "abort_latency_ticks": "ticks",
     "inject": "s",          # a fault's injection: a time (a phase's name is text)
+    # the survey at the true position (TRUTH_COLS; the waypoint counts are bare)
+    "waypoint_miss_max": "m", "nav_error_max": "m", "nav_error_end": "m", "track_error_max": "m",
 }
 
 
