@@ -361,13 +361,13 @@ def test_wide_levels_wrap_into_rows_that_fit_and_never_overlap():
     bx = boxes(text)
     assert len(bx) == 90  # every node of the expanded mission (BottomLock, issue 15; 12 nodes of issue 24)
     w, h = size(text)
-    assert w <= 1700 and h < 2000
+    assert w <= 1700 and h < 2200   # 90 nodes (issue 24) in rows that fit 1,700 px
     assert all(x >= 0 and y >= 0 and x + bw <= w and y + bh <= h for x, y, bw, bh in bx.values())
     assert no_overlaps(bx)
     # the root's five branches no longer share one row: Execution and Finalisation sit below Safety
     assert bx["AUVMission/Execution"][1] > bx["AUVMission/Safety"][1]
     edges = svg_root(text).find(f".//{SVG_NS}g[@class='edges']")
-    assert len(edges.findall(f"{SVG_NS}path")) == 77
+    assert len(edges.findall(f"{SVG_NS}path")) == 89
     # without wrapping: the old single row
     one_row = draw(auv_doc(), "svg", wrap=None)
     assert size(one_row)[0] > 6000 and no_overlaps(boxes(one_row))

@@ -534,7 +534,7 @@ def test_plan_run_count_is_bounded(tmp_path):
     f.write_text("base: nominal\nfaults: {kinds: all, inject: [" + ", ".join(str(i) for i in range(1000))
                  + "]}\ngrid:\n  world.current.north: [" + ", ".join(["0.1"] * 1000) + "]\n")
     code, out = btrun_bounded("campaign", TREES / "auv_mission.xml", "--plan", f, "-o", tmp_path / "r")
-    assert code == 2 and "error: the plan makes 11,000,000 runs (the limit is 100,000)" in out, out
+    assert code == 2 and "error: the plan makes 12,000,000 runs (the limit is 100,000)" in out, out
 
 
 def test_validate_verbose_reports_each_trees_expanded_size(tmp_path):
