@@ -22,6 +22,7 @@ SECOND_STEP = ("slow", "install")
 SLOW: list[tuple[str, str, int, str]] = [
     ("test_fuzz.py", "test_fuzz_", 0, "hypothesis fuzzing of every reader (the kept corpus is replayed in the first step)"),
     ("test_diff_btcpp.py", "test_random_tree", 100, "random trees ticked in BT.CPP and bt_interp: 100 of 400 first"),
+    ("test_verify_spin.py", "test_spin_agrees", 0, "btrun verify's graphs model-checked again by SPIN (minutes)"),
 ]
 
 
