@@ -273,7 +273,8 @@ def test_every_float_option_is_checked():
 @pytest.mark.parametrize("value", ["nan", "NaN", "inf", "-inf", "1e999"])
 def test_non_finite_float_options_are_usage_errors(work, command, option, value):
     args = {"run": ["tree.xml", "--no-default-plugins"],
-            "serve-sim": ["--mavlink", "udpin:127.0.0.1:9"]}[command]
+            "serve-sim": ["--mavlink", "udpin:127.0.0.1:9"],
+            "send": ["go", "--connect", "udpout:127.0.0.1:9"]}[command]
     r = btrun(command, *args, option, value)
     assert r.exit_code == 2, r.output
     assert f"Invalid value for '{option}'" in r.output and "is not a finite number" in r.output, r.output

@@ -65,7 +65,7 @@ def test_an_edit_to_the_copied_plugin_is_what_runs(ex):
                 '    raise RuntimeError("my edit runs")\n')
     code, out, err = btrun("trees/auv_mission.xml", "--sim", "--ticks", "3", "-q", "--strict")
     assert code == 3, err
-    assert ("trees/auv/safety.xml:17:11: error: node 'AUVMission/Safety/Safety/SafeOrAbort/SafetyChecks/NoLeaks' "
+    assert ("trees/auv/safety.xml:20:11: error: node 'AUVMission/Safety/Safety/SafeOrAbort/SafetyChecks/NoLeaks' "
             f"raised RuntimeError: my edit runs, at plugins/auv.py:{line} in no_leaks(): "
             "raise RuntimeError(\"my edit runs\")") in err, err
     # validate loads the copy too (its settings), and so does a campaign (checked in test_campaign_by_name)
@@ -177,7 +177,8 @@ def test_an_unknown_scenario_has_a_did_you_mean_over_the_project_and_shipped_one
     code, out, err = btrun("trees/auv_mission.xml", "--scenario", "mysurvy", "--ticks", "1")
     assert code == 2
     assert err.startswith("error: unknown scenario 'mysurvy'\n  hint: did you mean 'mysurvey'? (scenarios/ has "), err
-    assert "mysurvey, nominal" in err
+    listing = err.split("(scenarios/ has ", 1)[1].split(";", 1)[0].split(", ")
+    assert "mysurvey" in listing and "nominal" in listing, listing
 
 
 def test_scenario_folders_from_the_settings(ex):
@@ -225,7 +226,7 @@ def test_the_copied_plugins_docstring_says_what_the_tests_above_show(ex):
 
 
 # ---- 5: a misspelt blackboard key is found before flying ----------------------------------------------
-MISSPELT = ("trees/auv/safety.xml:18:33: error: port 'max_depth' of node 'DepthOkay' reads the blackboard entry "
+MISSPELT = ("trees/auv/safety.xml:21:33: error: port 'max_depth' of node 'DepthOkay' reads the blackboard entry "
             "'maxdepth', which no node, script or mission parameter writes")
 
 
@@ -235,7 +236,7 @@ def test_a_misspelt_key_fails_validate_and_is_refused_before_flying(ex):
         code, out, err = btrun(*args)
         assert code == 1
         assert out.startswith(MISSPELT + "\n"), out
-        assert "  hint: did you mean 'max_depth' or 'safe_depth' or 'target_depth'? (a misspelt entry fails the " \
+        assert "  hint: did you mean 'max_depth' or 'depth' or 'safe_depth'? (a misspelt entry fails the " \
                "node on every tick)" in out
     code, out, err = btrun("trees/auv_mission.xml", "--sim", "-q")
     assert code == 2 and MISSPELT in err and "outcome" not in out

@@ -107,7 +107,8 @@ def test_the_hook_with_safety_accepts_a_change_to_an_included_file_of_the_clean_
         assert r.exit_code == 0, (f, r.output)
         assert r.stdout == "1 file(s) checked: 1 clean, 0 error(s), 0 warning(s)\n"
     r = validate(*HOOK, "--safety", "trees/auv/execution.xml")
-    assert r.stderr == ("note: 2 safety finding(s) in trees/auv/execution.xml come from mission "
+    assert r.stderr == ("note: plugin plugins/auv.py replaces the installed plugin 'auv' (bt_interp.plugins.auv)\n"
+                        "note: 2 safety finding(s) in trees/auv/execution.xml come from mission "
                         "trees/fragile_mission.xml, which is not checked here; they are placed there "
                         "(btrun validate --safety trees/fragile_mission.xml)\n")
 

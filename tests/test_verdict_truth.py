@@ -320,7 +320,7 @@ def test_a_campaign_row_carries_the_measures_and_the_property_fails_the_drift(tm
     r = CliRunner().invoke(main, ["campaign", AUV, "--plan", str(p), "-o", str(out), "-j", "2", *PLUGIN,
                                   "--plugin", str(tmp_path / "props.py")])
     assert r.exit_code == 1, r.output
-    assert "| waypoints_reached | 1 | 1 | 0 |" in (out / "report.md").read_text()
+    assert "| waypoints\\_reached | 1 | 1 | 0 |" in (out / "report.md").read_text()   # Markdown-escaped (issue 25)
     with open(out / "runs.csv", newline="") as fh:
         rows = {float(row["sensing.navigation.drift"]): row for row in csv.DictReader(fh)}
     ideal, drift = rows[0.0], rows[0.005]

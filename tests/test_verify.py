@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -44,7 +45,7 @@ def test_auv_mission_classification(registry) -> None:
     c = res.classification
     assert "NoLeaks" in c["safety checks"] and "MissionNotAborted" in c["safety checks"]
     assert c["abort latch"] == ["SetMissionAbort"]
-    assert c["abort goal"] == ["GoToSurface"]
+    assert c["abort goal"] == ["EmergencySurface", "GoToSurface", "PoweredAscent"]   # issue 24's ways up
     assert "AbortMission" in c["safety responses"] and "ClimbToSafeDepth" in c["safety responses"]
     assert "KeepDistance" in c["mission actions"] and "DropWeight" not in c["mission actions"]
     assert res.complete and res.states > 1
@@ -182,8 +183,12 @@ def test_a_fair_cycle_is_a_counterexample(tmp_path: Path, registry) -> None:
     import shutil
     shutil.copytree(TREES, tmp_path / "trees")
     f = tmp_path / "trees" / "auv" / "safety.xml"
-    f.write_text(f.read_text(encoding="utf-8").replace("<GoToSurface/>\n          <WaitForRecovery/>",
-                                                       "<WaitForRecovery/>\n          <GoToSurface/>"), encoding="utf-8")
+    text = f.read_text(encoding="utf-8")
+    ascend = re.search(r'\n          <Fallback name="Ascend">.*?\n          </Fallback>', text, re.S)
+    assert ascend, "the abort's Ascend fallback (issue 24) not found"
+    text = text.replace(ascend.group(0), "").replace("          <WaitForRecovery/>\n",
+                                                      "          <WaitForRecovery/>" + ascend.group(0) + "\n")
+    f.write_text(text, encoding="utf-8")
     res = bt_interp.verify(tmp_path / "trees" / "auv_mission.xml", ["abort-completes"], registry=registry)
     cx = res.counterexamples["abort-completes"]
     assert cx.loop_from is not None and cx.loop_from <= len(cx.ticks)
