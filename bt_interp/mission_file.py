@@ -52,28 +52,10 @@ class MissionFile:
         return survey_waypoints(self.mission["survey"])
 
     def parameters(self) -> dict[str, Any]:
-        """The blackboard's mission parameters, with a scenario's defaults for what the file omits."""
-        m = self.mission
-        out: dict[str, Any] = {
-            "waypoints": self.waypoints(),
-            "waypoint_tolerance": float(m.get("waypoint_tolerance", 1.5)),
-            "depth_tolerance": float(m.get("depth_tolerance", 0.5)),
-            "max_depth": float(m.get("max_depth", 20.0)),
-            "min_altitude": float(m.get("min_altitude", 1.0)),
-            "min_battery": float(m.get("min_battery", 0.15)),
-            "ship": self.ship,
-            "stand_off": self.stand_off,
-            "bottom_lock_required": bool(m.get("bottom_lock_required", True)),
-            "bottom_lock_grace": float(m.get("bottom_lock_grace", 180.0)),
-            "safe_depth": float(m.get("safe_depth", 5.0)),
-        }
-        if "target_altitude" in m:
-            out["target_altitude"] = float(m["target_altitude"])
-        else:
-            out["target_depth"] = float(m.get("target_depth", 10.0))
-        if "speed" in m:
-            out["speed"] = float(m["speed"])
-        return out
+        """The blackboard's mission parameters, with a scenario's defaults for what the file omits
+        (the one table: `backends.sim.scenario.mission_parameters`)."""
+        from .backends.sim.scenario import mission_parameters
+        return mission_parameters(self.mission, self.waypoints(), self.ship, self.stand_off)
 
     def apply_to_scenario(self, scenario: dict[str, Any]) -> dict[str, Any]:
         """A copy of scenario data (``Scenario.as_dict()``) flying this mission: its mission

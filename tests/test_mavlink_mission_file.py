@@ -204,3 +204,16 @@ def test_the_mission_file_in_docs_mavlink_md_is_valid(tmp_path):
     m = loads_mission(block)
     assert m.parameters()["waypoints"] == [(20.0, 10.0), (20.0, 25.0)] and m.stand_off == 8.0
     assert m.parameters()["bottom_lock_required"] is False
+
+
+def test_a_mission_file_and_a_scenario_seed_the_same_parameters_with_the_same_defaults(tmp_path):
+    """One table for both (`backends.sim.scenario.mission_parameters`): a mission file that names no
+    bottom-lock rule gets the scenario's `auto` (issue 24: deep water must not abort a healthy
+    mission) and the ship's footprint radius, as a scenario does."""
+    from bt_interp.backends.sim import load_scenario
+    params = load_mission(write(tmp_path, GOOD)).parameters()
+    seeded = load_scenario("nominal").mission_parameters()
+    assert params["bottom_lock_required"] == seeded["bottom_lock_required"] == "auto"
+    assert params["ship_radius"] == seeded["ship_radius"] == 25.0
+    assert set(params) == set(seeded)
+    assert loads_mission(GOOD + "bottom_lock_required: auto\n").parameters()["bottom_lock_required"] == "auto"

@@ -62,31 +62,9 @@ class Scenario:
 
     def mission_parameters(self) -> dict[str, Any]:
         """The mission parameters a tree's blackboard is seeded from (see `Vehicle.mission`)."""
-        m = self.mission
         ship = self.data["world"]["ship"]
-        out: dict[str, Any] = {
-            "waypoints": self.waypoints,
-            "waypoint_tolerance": float(m.get("waypoint_tolerance", 1.5)),
-            "depth_tolerance": float(m.get("depth_tolerance", 0.5)),
-            "max_depth": float(m.get("max_depth", 20.0)),
-            "min_altitude": float(m.get("min_altitude", 1.0)),
-            "min_battery": float(m.get("min_battery", 0.15)),
-            "ship": (float(ship["x"]), float(ship["y"])),
-            "stand_off": float(ship.get("stand_off", 50.0)),
-            "ship_radius": float(ship.get("radius", 25.0)),
-        }
-        if "target_altitude" in m:
-            out["target_altitude"] = float(m["target_altitude"])
-        else:
-            out["target_depth"] = float(m.get("target_depth", 10.0))
-        if "speed" in m:
-            out["speed"] = float(m["speed"])
-        # sensor-health parameters (plugins/auv.py has the same defaults for other backends)
-        lock = m.get("bottom_lock_required", "auto")
-        out["bottom_lock_required"] = lock if lock == "auto" else bool(lock)
-        out["bottom_lock_grace"] = float(m.get("bottom_lock_grace", 180.0))
-        out["safe_depth"] = float(m.get("safe_depth", 5.0))
-        return out
+        return mission_parameters(self.mission, self.waypoints, (float(ship["x"]), float(ship["y"])),
+                                  float(ship.get("stand_off", 50.0)), float(ship.get("radius", 25.0)))
 
     def loc(self, *path: Any) -> SourceLoc | None:
         """Where the value at `path` (keys and indices) is in the file, if known."""
@@ -392,6 +370,35 @@ def _resolve_files(data: dict[str, Any], path: Path | None) -> dict[str, Any]:
         bathy["grid"] = str((base / bathy["grid"]).resolve())
     return data
 
+
+
+def mission_parameters(m: Mapping[str, Any], waypoints: list[Waypoint], ship: tuple[float, float],
+                       stand_off: float, ship_radius: float = 25.0) -> dict[str, Any]:
+    """The blackboard's mission parameters from a mission section (a scenario's `mission:` or a
+    mission file), with the documented defaults for what it omits: one table for both."""
+    out: dict[str, Any] = {
+        "waypoints": waypoints,
+        "waypoint_tolerance": float(m.get("waypoint_tolerance", 1.5)),
+        "depth_tolerance": float(m.get("depth_tolerance", 0.5)),
+        "max_depth": float(m.get("max_depth", 20.0)),
+        "min_altitude": float(m.get("min_altitude", 1.0)),
+        "min_battery": float(m.get("min_battery", 0.15)),
+        "ship": ship,
+        "stand_off": stand_off,
+        "ship_radius": ship_radius,
+    }
+    if "target_altitude" in m:
+        out["target_altitude"] = float(m["target_altitude"])
+    else:
+        out["target_depth"] = float(m.get("target_depth", 10.0))
+    if "speed" in m:
+        out["speed"] = float(m["speed"])
+    # sensor-health parameters (plugins/auv.py has the same defaults for other backends)
+    lock = m.get("bottom_lock_required", "auto")
+    out["bottom_lock_required"] = lock if lock == "auto" else bool(lock)
+    out["bottom_lock_grace"] = float(m.get("bottom_lock_grace", 180.0))
+    out["safe_depth"] = float(m.get("safe_depth", 5.0))
+    return out
 
 __all__ = ["Scenario", "load_scenario", "loads_scenario", "scenario_from_dict", "as_scenario",
            "shipped_scenarios", "resolve_scenario_path", "survey_waypoints", "lawnmower",
