@@ -25,6 +25,11 @@ from bt_interp.runner import RunOptions, run_file  # noqa: E402
 BTRUN = [sys.executable, "-m", "bt_interp.cli"]
 TREE = "trees/auv_mission.xml"
 SPEEDUP = "300"
+#: UDP has no back-pressure (a TCP server's sends block when btrun falls behind, so it waits for
+#: btrun): at 300x the vehicle's streams are tens of thousands of datagrams a wall second, more than
+#: btrun reads on a loaded 2-core machine, and its readings then go stale for real (ActuatorOperational
+#: "no": a true abort, not the leak's).  UDP flies at a speed-up a loaded machine keeps up with.
+UDP_SPEEDUP = "40"
 LEGS = ("GoToTargetWaypoint", "UpdateTargetWaypoint")
 
 
@@ -48,7 +53,7 @@ class Server:
         self._out = open(self.log, "w")
         listen = f"{'udpin' if udp else 'tcpin'}:127.0.0.1:{self.port}"
         self.proc = subprocess.Popen(BTRUN + ["serve-sim", "--mavlink", listen,
-                                              "--scenario", scenario, "--speedup", SPEEDUP, *extra],
+                                              "--scenario", scenario, "--speedup", UDP_SPEEDUP if udp else SPEEDUP, *extra],
                                      stdout=self._out, stderr=subprocess.PIPE, text=True)
         line = self.proc.stderr.readline()     # "serving ... waiting for a ground station"
         assert line.startswith("serving scenario"), line + self.proc.stderr.read()
@@ -136,7 +141,7 @@ def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve,
     assert proc.returncode == 4                 # a safe abort (bt_interp.verdict)
     assert summary["outcome"] == "aborted and surfaced"
     assert summary["summary"]["weight_dropped"] and summary["summary"]["at_surface"]
-    assert summary["summary"]["faults"] == ["leak"]
+    assert summary["summary"]["faults"] == ["leak"], (summary, server.text[-4000:])
     actions = mission_actions(recs)
     assert actions == mission_actions(with_sim(tmp_path, "leak"))
     # issue 24: the abort ends with ReturnToRecovery (done at once after a leak) before the wait

@@ -37,6 +37,9 @@ from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_REL
                        MAV_STATE_CRITICAL, MODE_NAMES, MODES)
 
 SETPOINT_REFRESH = 1.0   # vehicle s: a set-point is resent this often (and whenever it changes)
+#: m below `surface_depth`: a vehicle that ArduSub's SURFACE mode brought to the top (and handed over to
+#: ALT_HOLD) bobs around the at-surface depth; it is sent SURFACE again only once it sinks this much deeper
+SURFACE_REARM = 1.0
 #: the telemetry asked for at connection, Hz
 STREAM_RATES = {"ATTITUDE": 10.0, "GLOBAL_POSITION_INT": 10.0, "LOCAL_POSITION_NED": 10.0, "DISTANCE_SENSOR": 10.0,
                 "VFR_HUD": 5.0, "SYS_STATUS": 1.0, "GPS_RAW_INT": 1.0, "SCALED_PRESSURE2": 5.0}
@@ -199,8 +202,10 @@ class MavlinkVehicle:
                 and (arm is None or arm.state == "failed")):
             self.arm(True)   # once: a vehicle disarmed later (failsafe, pilot) stays disarmed
         cmd = link.commands.get(name)
+        depth = self.depth
         surfaced = (name == "surface" and cmd is not None and cmd.state == "accepted"
-                    and link.mode == MODES["ALT_HOLD"] and self.at_surface)
+                    and link.mode == MODES["ALT_HOLD"] and depth is not None
+                    and depth <= self.cfg.surface_depth + SURFACE_REARM)
         if link.mode != MODES[mode] and not surfaced:   # ArduSub's SURFACE hands over to ALT_HOLD at the top
             if cmd is not None and cmd.state == "accepted":
                 link.forget(name)   # the mode changed since (failsafe, pilot): ask again
