@@ -1026,11 +1026,14 @@ def send_cmd(kind: str, data: str | None, connect: str, target_system: int, syst
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--fresh", is_flag=True, help="Discard the results folder's earlier runs and fly every run.")
+@click.option("--no-report", is_flag=True,
+              help="Write runs.csv and the failure files only, no report.md/report.html (no re-flown, "
+                   "drawn failures: faster, for CI gates).")
 @click.option("--no-config", is_flag=True, help="Ignore btrun.toml / [tool.btrun] (plugins, campaigns folders).")
 @_include_root_option
 def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, plugins: tuple[str, ...],
                  no_default_plugins: bool, fresh: bool, include_roots: tuple[str, ...] = (),
-                 no_config: bool = False) -> None:
+                 no_config: bool = False, no_report: bool = False) -> None:
     """Fly the mission under every fault and condition of a plan; check safety properties.
 
     Exit 0 when every run satisfies every property, 1 otherwise.
@@ -1068,7 +1071,7 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
         with handle_signals():
             result = run_campaign(tree, plan, jobs=jobs, dask=dask, out=out, plugins=tuple(plugins),
                                   progress=progress, default_plugins=not no_default_plugins, fresh=fresh,
-                                  include_roots=tuple(include_roots))
+                                  include_roots=tuple(include_roots), report=not no_report)
     except Interrupted as exc:
         report.close()
         _echo_err(f"interrupted by {exc.name}: {state['done']} of {state['total']} runs are recorded in "

@@ -119,7 +119,9 @@ def _top_level_keys(text: str) -> list[str] | None:
     depth = 0
     mapping_doc = False
     in_map = expect_key = False
-    for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+    # libyaml's parser where PyYAML has it: the pure-Python scanner takes seconds (quadratic) on a
+    # 10 KB line of nested flow collections, and folders are full of files nobody vetted
+    for ev in yaml.parse(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
         if isinstance(ev, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
             if depth == 0:
                 in_map = isinstance(ev, yaml.MappingStartEvent)  # this document's top level

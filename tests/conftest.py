@@ -23,10 +23,35 @@ SLOW: list[tuple[str, str, int, str]] = [
     ("test_fuzz.py", "test_fuzz_", 0, "hypothesis fuzzing of every reader (the kept corpus is replayed in the first step)"),
     ("test_diff_btcpp.py", "test_random_tree", 100, "random trees ticked in BT.CPP and bt_interp: 100 of 400 first"),
     ("test_verify_spin.py", "test_spin_agrees", 0, "btrun verify's graphs model-checked again by SPIN (minutes)"),
+    ("test_fastpath_equivalence.py", "test_the_random_trees_cover_the_shapes", 0,
+     "the full seed sets of every random-tree generator loaded and counted (the full equivalence runs' premise)"),
+    ("test_verify_mutants.py", "test_unsafe_mutant_is_found[abort-ends", 0,
+     "the abort-ends mutant's graph is the largest (a minute)"),
+    ("test_ardusub_sitl.py", "test_", 0, "flies ArduSub SITL in real time (a minute each)"),
+    ("test_mavlink_e2e.py", "test_nominal_mission_finalises_over_mavlink", 0,
+     "the whole nominal mission over MAVLink and again in the simulator"),
+    ("test_mavlink_e2e.py", "test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink[udp]", 0,
+     "UDP flies at 40x (no back-pressure): 20 s"),
+    ("test_mavlink_e2e.py", "test_lost_link_fires_the_vehicle_failsafe", 0, "a link loss long enough for the failsafe"),
+    ("test_typing.py", "test_", 0, "mypy over the package (minutes of CPU)"),
+    ("test_groot.py", "test_log_export_and_replay_agree_with_the_trace", 0,
+     "the whole mission logged, exported to every format and replayed"),
+    ("test_docs.py", "test_shell_block[docs/groot2.md:11]", 0, "a whole mission with a Groot2 publisher and its log"),
+    ("test_untrusted_input.py", "test_long_one_line_files_are_linear", 0, "times readers on megabyte lines"),
 ]
 
 
+@pytest.fixture(params=["sample", "full"])
+def depth(request: pytest.FixtureRequest) -> str:
+    """A sampling test (random trees, mutants, hypothesis examples) that takes this fixture runs
+    twice: "sample" (a fixed share of its cases, in the first step) and "full" (all of them,
+    marked slow: CI's second step).  `pytest -m slow -k full` runs the full sizes only."""
+    return str(request.param)
+
+
 def _slow(item: pytest.Item) -> bool:
+    if getattr(getattr(item, "callspec", None), "params", {}).get("depth") == "full":
+        return True
     name = item.name
     for file, prefix, keep, _ in SLOW:
         if item.path.name != file or not name.startswith(prefix):

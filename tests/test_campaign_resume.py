@@ -160,6 +160,20 @@ def test_cli_names_what_changed_and_the_report_states_the_hashes(tmp_path):
     assert "0 of 5 rows reused" in md
 
 
+def test_no_report_writes_the_rows_only_and_leaves_no_earlier_report_behind(tmp_path):
+    out = tmp_path / "out"
+    args = ["campaign", FRAGILE, "--plan", PLAN, "-o", str(out), "--plugin", PLUGIN, "--no-default-plugins"]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 1 and f"report: {out / 'report.md'}" in r.output
+    assert (out / "report.md").is_file() and (out / "report.html").is_file()
+    r = CliRunner().invoke(main, args + ["--no-report", "--fresh"])
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output
+    assert "report:" not in r.output
+    # the earlier report described other runs: it is gone, not left to be read as this one's
+    assert not (out / "report.md").exists() and not (out / "report.html").exists()
+    assert len(csv_rows(out)) == 5 and len(list((out / "failures").glob("r*.yaml"))) == 4
+
+
 GATE = """\
 import os, time
 from pathlib import Path
@@ -257,7 +271,8 @@ def test_the_shipped_fragile_tree_fails_in_a_folder_the_paper_tree_filled(tmp_pa
 
 # -- rows are trusted only as btrun wrote them (issue 25) -----------------------------------------
 def cli_campaign(tree, out, *extra, plugins=(PLUGIN,)):
-    args = ["campaign", tree, "--plan", PLAN, "-o", str(out), "--no-default-plugins", *extra]
+    # no report: these tests are about runs.csv (the report's own tests write it)
+    args = ["campaign", tree, "--plan", PLAN, "-o", str(out), "--no-default-plugins", "--no-report", *extra]
     for p in plugins:
         args += ["--plugin", p]
     return CliRunner().invoke(main, args)

@@ -43,7 +43,9 @@ def write(root: Path, rel: str, text: str) -> Path:
      "YAML without the tree keys (btcpp_format/main_tree/trees); top-level keys: list, map, name"),
     ("later.yaml", "meta: {a: [1, {b: 2}]}\nnotes: x\ntrees: {}\n", None),
     ("two.yaml", "name: a\n---\nbtcpp_format: 4\n", None),
-    ("deep.yaml", "a: " + "[" * 5000 + "]" * 5000 + "\n", "YAML without the tree keys "
+    # (libyaml refuses nesting over 1,000 levels, as btrun's loader refuses it over 776)
+    ("deep.yaml", "a: " + "[" * 5000 + "]" * 5000 + "\n", "YAML that does not parse and has no tree keys"),
+    ("deep_ok.yaml", "a: " + "[" * 500 + "]" * 500 + "\n", "YAML without the tree keys "
      "(btcpp_format/main_tree/trees); top-level keys: a"),
     ("tagged.yaml", "x: !!python/object:os.system echo\n", "YAML without the tree keys "
      "(btcpp_format/main_tree/trees); top-level keys: x"),

@@ -180,10 +180,12 @@ FEWER_SEEDS = {"subtree-chain": range(40)}
 
 
 @pytest.mark.parametrize("kind", sorted(GENERATORS))
-def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind):
+def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind, depth):
     make = GENERATORS[kind]
     specialised = 0
     seeds = FEWER_SEEDS.get(kind, SEEDS)
+    if depth == "sample":   # every fourth seed in the first step, all of them in the second
+        seeds = seeds[::4]
     for seed in seeds:
         case = make(seed)
         fast, slow = _run(case, True), _run(case, False)

@@ -264,9 +264,11 @@ def workdir(tmp_path_factory):
     shutil.rmtree(d, ignore_errors=True)
 
 
-def test_mutants_of_the_projects_trees_agree(workdir, registry):
-    mutants = _mutants(OWN, MUTANTS_PER_FILE_OWN, workdir, registry, SEED)
-    assert len(mutants) >= 200
+def test_mutants_of_the_projects_trees_agree(workdir, registry, depth):
+    # a quarter of the mutants in the first step (the `depth` fixture), all of them in the second
+    per_file = MUTANTS_PER_FILE_OWN if depth == "full" else MUTANTS_PER_FILE_OWN // 4
+    mutants = _mutants(OWN, per_file, workdir, registry, SEED)
+    assert len(mutants) >= (200 if depth == "full" else 50)
     bad = _disagreements(mutants, registry)
     assert not bad, f"{len(bad)} of {len(mutants)} disagree:\n" + "\n".join(bad[:30])
 

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -120,18 +120,28 @@ def _case(seed: int, scripted: bool) -> str:
     return case.xml
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10**6), scripted=st.booleans())
-def test_explorer_equals_brute_force(seed: int, scripted: bool) -> None:
+def _agree(seed: int, scripted: bool) -> None:
     xml = _case(seed, scripted)
     try:
         brute = _brute_force(xml)
     except _TooBig:
         return
-    except Exception as exc:  # a tree the interpreter refuses (out-of-range Parallel thresholds)
-        pytest.skip(f"seed {seed}: {type(exc).__name__}")
+    except Exception:  # noqa: BLE001 - a tree the interpreter refuses (out-of-range Parallel thresholds)
+        assume(False)
+        return
     assert _explored(xml, True) == brute, xml
     assert _explored(xml, False) == brute, xml
+
+
+def test_explorer_equals_brute_force(depth: str) -> None:
+    """60 random trees in CI's second step, 8 in the first (the `depth` fixture, tests/conftest.py)."""
+    @settings(max_examples=60 if depth == "full" else 8, deadline=None, database=None,
+              derandomize=depth == "sample",   # the first step's sample is the same on every run
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(seed=st.integers(0, 10**6), scripted=st.booleans())
+    def check(seed: int, scripted: bool) -> None:
+        _agree(seed, scripted)
+    check()
 
 
 def test_brute_force_can_tell_trees_apart() -> None:

@@ -192,7 +192,13 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
     try:
         result.rows = table.sorted_rows()
         result.parquet_path = table.write_parquet()
-        if report:
+        if not report:
+            # an earlier campaign's report in this folder would now describe other results
+            for name in ("report.md", "report.html"):
+                stale = Path(out) / name
+                if stale.is_symlink() or stale.is_file():
+                    stale.unlink()
+        else:
             from .report import write_report
             result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
                                               worst=worst, tree_id=tree_id, default_plugins=default_plugins,
