@@ -848,7 +848,7 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE_OR_PATH", help="Load a plugin (repeatable).")
 @click.option("--no-default-plugins", is_flag=True, help="Do not load installed plugins (entry points).")
 @click.option("--max-states", type=click.IntRange(1, 10_000_000), default=200_000, show_default=True,
-              help="Stop exploring after this many states (the verdict is then incomplete, exit 4).")
+              help="Stop exploring after this many states (the verdict is then incomplete, exit 6).")
 @_include_root_option
 def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | None, trace: str | None, fmt: str,
                plugins: tuple[str, ...], no_default_plugins: bool, max_states: int,
@@ -859,7 +859,7 @@ def verify_cmd(trees: tuple[str, ...], properties: tuple[str, ...], spec: str | 
     plugin action returns any status it can; controls, decorators, scripts and halts run as they
     do in flight. Default properties: reactive-safety, abort-latched, no-mission-after-abort,
     abort-completes, checks-every-tick, reachable. Exit 0 every property holds, 1 a
-    counterexample (the shortest run is printed), 2 usage or load error, 4 incomplete.
+    counterexample (the shortest run is printed), 2 usage or load error, 6 incomplete (--max-states reached).
 
     \b
     Examples:

@@ -36,6 +36,9 @@ EXIT_PLUGIN = 3
 EXIT_ABORTED = 4
 #: a run whose tree finalised the mission while the measures say otherwise: harm, waypoints missed
 EXIT_NOT_ACHIEVED = 5
+#: a check that did not look at everything it was asked to: `btrun verify` stopped at `--max-states`
+#: (never "holds"; distinct from every run code, so a script can tell it from a safe abort)
+EXIT_INCOMPLETE = 6
 #: a bug of bt_interp itself (BSD's EX_SOFTWARE); nothing a user's file or plugin does gives it
 EXIT_INTERNAL = 70
 

@@ -325,3 +325,22 @@ def test_spec_running_atom(tmp_path: Path) -> None:
     assert code == 1, out
     assert any(line.split()[:2] == ["halted-on-abort", "holds"] for line in out.splitlines()), out
     assert "never-keeps-distance  VIOLATED at tick 1: the expression holds in this tick" in out
+
+
+def test_a_state_limit_reached_is_not_decided_with_its_own_exit_code() -> None:
+    """Stopped at --max-states, nothing is claimed: exit 6 (never 0, and not 4, a run's safe abort)."""
+    tree = str(TREES / "auv_mission.xml")
+    code, out = btrun("verify", tree, *PLUGIN, "--max-states", "5")
+    assert code == bt_interp.errors.EXIT_INCOMPLETE == 6, out
+    assert out.splitlines()[0].endswith("not decided: the exploration was incomplete (nothing is proved)")
+    assert "  reactive-safety         UNKNOWN  (exploration incomplete)" in out.splitlines()
+    assert "INCOMPLETE (state limit reached)" in out and " holds over every run" not in out
+    code, out = btrun("verify", tree, *PLUGIN, "--max-states", "5", "--format", "json")
+    d = json.loads(out)
+    assert (code, d["verdict"], d["exit_code"]) == (6, "incomplete", 6)
+    assert [p["holds"] for p in d["properties"] if p["name"] != "reachable"] == [None] * 5
+    code, out = btrun("verify", tree, *PLUGIN, "--max-states", "5", "--format", "github")
+    assert code == 6 and "::warning file=" in out and "verify reactive-safety: not decided (exploration incomplete)" in out
+    # a counterexample found before the limit is still a counterexample: exit 1
+    code, out = btrun("verify", str(TREES / "fragile_mission.xml"), *PLUGIN, "--max-states", "5")
+    assert code == 1 and "reactive-safety         VIOLATED at tick 2" in out

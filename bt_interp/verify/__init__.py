@@ -25,7 +25,7 @@ from .explore import Explorer, Graph
 from .model import Model
 from .props import DEFAULT_PROPERTIES, DESCRIPTIONS, MONITORS, PropResult, check
 
-EXIT_HOLDS, EXIT_VIOLATED, EXIT_USAGE, EXIT_INCOMPLETE = 0, 1, 2, 4
+EXIT_HOLDS, EXIT_VIOLATED, EXIT_USAGE, EXIT_INCOMPLETE = 0, 1, 2, 6   # bt_interp.errors
 
 #: the most states explored before the verdict is "incomplete" (never "holds")
 MAX_STATES = 200_000
