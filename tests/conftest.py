@@ -27,6 +27,7 @@ SLOW: list[tuple[str, str, int, str]] = [
      "the full seed sets of every random-tree generator loaded and counted (the full equivalence runs' premise)"),
     ("test_verify_mutants.py", "test_unsafe_mutant_is_found[abort-ends", 0,
      "the abort-ends mutant's graph is the largest (a minute)"),
+    ("test_verify_mutants.py", "test_unsafe_mutant_is_found", 6, "each mutant is a whole verify: 6 kinds of 16 first"),
     ("test_ardusub_sitl.py", "test_", 0, "flies ArduSub SITL in real time (a minute each)"),
     ("test_mavlink_e2e.py", "test_nominal_mission_finalises_over_mavlink", 0,
      "the whole nominal mission over MAVLink and again in the simulator"),
@@ -98,3 +99,4 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: p
     if _defaults_apply(config):  # (the controller of `-n 2` collects nothing itself: said always)
         terminalreporter.write_line("tests marked slow or install are left for CI's second step: "
                                     "pytest -n 2 --dist loadgroup -m 'slow or install'")
+

@@ -184,8 +184,8 @@ def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind, depth):
     make = GENERATORS[kind]
     specialised = 0
     seeds = FEWER_SEEDS.get(kind, SEEDS)
-    if depth == "sample":   # every fourth seed in the first step, all of them in the second
-        seeds = seeds[::4]
+    if depth == "sample":   # every eighth seed in the first step, all of them in the second
+        seeds = seeds[::8]
     for seed in seeds:
         case = make(seed)
         fast, slow = _run(case, True), _run(case, False)

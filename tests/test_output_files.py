@@ -179,7 +179,7 @@ def test_campaign_files_replace_links_and_never_follow_them(work):
     # --fresh removes its own files, never through a link to another folder
     (out / "failures").rename(work / "old-failures")
     (out / "failures").symlink_to(outside)
-    r = campaign(out, MINI_FRAGILE, "--fresh")
+    r = campaign(out, MINI_FRAGILE, "--fresh", "--no-report")
     assert r.exit_code == 1, r.output
     assert sorted(p.name for p in outside.iterdir()) == ["r00001.yaml", "r00002.png"]
 

@@ -140,17 +140,18 @@ def test_corpus_files_agree():
 
 
 @pytest.mark.parametrize("registered", [True, False], ids=["leaves-registered", "leaves-unknown"])
-def test_random_trees_and_their_mutants_agree(registered):
+def test_random_trees_and_their_mutants_agree(registered, depth):
     used = []
     fallbacks = 0
-    for seed in range(60):
+    seeds = range(60) if depth == "full" else range(0, 60, 4)   # a quarter first (tests/conftest.py)
+    for seed in seeds:
         case = treegen.generate(seed) if seed % 2 else treegen.generate_scripted(seed)
         for text in [case.xml, *_mutants(case.xml, seed)]:
             got = _compare(text, _registry(text, registered))
             if got is not None:
                 used.append(got)
                 fallbacks += not got
-    assert len(used) > 300
+    assert len(used) > (300 if depth == "full" else 60)
     assert fallbacks < len(used) // 4  # the walk is the exception
 
 
