@@ -95,6 +95,17 @@ def test_random_trees_mostly_run() -> None:
 # ----------------------------------------------------------------------------------
 
 FOCUSED: dict[str, tuple[str, Script]] = {
+    # --- UnsetBlackboard: the key is looked up as written, `@x` included (BT.CPP 4.8 erases only a
+    # local entry of that exact name, so `@x` is left set: a no-op, here as there) ----------------
+    "unset-blackboard-of-an-at-key-leaves-it-set": (
+        xml_of('<Sequence><Script code="@x := 5; y := 3; @z := 1"/><UnsetBlackboard key="@x"/>'
+               '<UnsetBlackboard key="y"/><UnsetBlackboard key="z"/><UnsetBlackboard key="nothing"/></Sequence>',),
+        sc()),
+    "unset-blackboard-in-a-subtree-of-an-at-key": (
+        xml_of('<Sequence><Script code="@x := 5"/><SubTree ID="Sub"/></Sequence>',
+               ("Sub", '<Sequence><Script code="s := 1"/><UnsetBlackboard key="@x"/><UnsetBlackboard key="x"/>'
+                       '</Sequence>')),
+        sc()),
     # --- pre-conditions: only when IDLE, in BT.CPP's order ---------------------------
     "failureIf-before-successIf-before-skipIf": (
         xml_of('<Sequence><Script code="n := 0"/><Fallback>'
