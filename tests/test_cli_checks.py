@@ -112,26 +112,35 @@ def test_strict_hint_does_not_say_run_with_strict(runner, tmp_path, plugin):
 
 def test_quiet_on_a_terminal_shows_progress_and_does_not_crash(tmp_path):
     import pty
+    import threading
     master, slave = pty.openpty()
+    chunks: list[bytes] = []
+
+    def drain() -> None:
+        # read the terminal while btrun writes to it, as a terminal does: a pty nobody reads holds
+        # a few KiB, and a slow (loaded) run's progress updates then block btrun's writes for good
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            chunks.append(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
     try:
         p = subprocess.run([sys.executable, "-m", "bt_interp.cli", AUV, "--sim", "-q"], cwd=REPO, stdout=subprocess.PIPE,
                            stderr=slave, text=True, timeout=300)
         os.close(slave)
         slave = -1
-        err = b""
-        while True:
-            try:
-                chunk = os.read(master, 65536)
-            except OSError:
-                break
-            if not chunk:
-                break
-            err += chunk
+        reader.join(timeout=30)
     finally:
         if slave != -1:
             os.close(slave)
         os.close(master)
-    text = err.decode(errors="replace")
+    text = b"".join(chunks).decode(errors="replace")
     assert p.returncode == 0, text
     assert "internal error" not in text and "_next_progress" not in text
     assert "outcome: mission finalised" in p.stdout
