@@ -39,6 +39,12 @@ SLOW: list[tuple[str, str, int, str]] = [
      "the whole mission logged, exported to every format and replayed"),
     ("test_docs.py", "test_shell_block[docs/groot2.md:11]", 0, "a whole mission with a Groot2 publisher and its log"),
     ("test_untrusted_input.py", "test_long_one_line_files_are_linear", 0, "times readers on megabyte lines"),
+    # whole campaigns of the paper's mission (each fault and condition also has its own test in the first step)
+    ("test_at_sea.py", "test_the_at_sea_campaign_passes_on_the_papers_tree", 0, "the at_sea.yaml campaign, both trees"),
+    ("test_campaign_safety.py", "test_the_papers_tree_passes_every_fault_of_faults_yaml", 0,
+     "the faults.yaml campaign (56 whole missions)"),
+    ("test_newcomer.py", "test_faults_yaml_header_says_what_the_fragile_tree_fails", 0,
+     "the faults.yaml campaign on the fragile tree"),
 ]
 
 
