@@ -31,7 +31,9 @@ HARMED = "mission finalised with harm"
 class AbortWatch:
     """Records fault injections, their detectability and the abort, with ticks and times."""
 
-    def __init__(self, tree: Any, sim: Any) -> None:
+    def __init__(self, tree: Any, sim: Any, aborted: Callable[[], bool] | None = None) -> None:
+        """`aborted`: the run's mission hook's `aborted` (`bt_interp.mission`); None: the AUV
+        trees' latch, `mission_aborted` on the root blackboard."""
         self.tree = tree
         self.sim = sim
         self.faults: list[dict[str, Any]] = []
@@ -40,7 +42,10 @@ class AbortWatch:
         self._seen_detections = 0
         bb = tree.blackboard  # read every tick: a bound reader (one lookup), a mapping's own get else
         reader = getattr(bb, "reader", None)
-        self._aborted = reader(ABORT_KEY, False) if reader is not None else lambda: bb.get(ABORT_KEY, False)
+        if aborted is not None:
+            self._aborted = aborted
+        else:
+            self._aborted = reader(ABORT_KEY, False) if reader is not None else lambda: bb.get(ABORT_KEY, False)
 
     def on_sim_event(self, ev: dict[str, Any]) -> None:
         if ev.get("kind") == "fault_injected":

@@ -34,6 +34,7 @@ from .errors import RegistrationError, did_you_mean
 from .ports import REQUIRED, InOut, Output, PortInfo, type_name
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .mission import MissionHookFactory
     from .model import SourceLoc
     from .nodes.base import Node
 
@@ -218,6 +219,8 @@ class Registry:
         #: installed plugins left out because a plugin of the same name was given
         #: (`load_entry_points(replaced_by=...)`): (entry-point name, its module, the plugin given)
         self.replaced_defaults: list[tuple[str, str, str]] = []
+        #: the mission hooks plugins declared (`register_mission_hook`), in declaration order
+        self._mission_hooks: dict[str, MissionHookFactory] = {}
         if builtins:
             from .nodes import BUILTIN_CLASSES
             for cls in BUILTIN_CLASSES:
@@ -284,6 +287,21 @@ class Registry:
         nt.latch_mode, nt.latched_outcomes = latch_mode, tuple(latched_outcomes)
         return nt
 
+    def register_mission_hook(self, name: str, factory: MissionHookFactory) -> None:
+        """Declare the domain's mission rules (`bt_interp.mission`): `factory(context)` makes the
+        run's `MissionHook`, or returns None for a tree that is not one of the domain's missions.
+        A run uses the last declared hook that accepts its tree.  Declaring `name` again replaces
+        it (a plugin loaded twice, as an entry point and by path)."""
+        if not isinstance(name, str) or not name or not callable(factory):
+            raise RegistrationError(f"mission hook {name!r}: give a name and a factory (a MissionHook subclass)")
+        self._mission_hooks.pop(name, None)
+        self._mission_hooks[name] = factory
+
+    @property
+    def mission_hooks(self) -> dict[str, MissionHookFactory]:
+        """The declared mission hooks by name, in declaration order (a copy)."""
+        return dict(self._mission_hooks)
+
     def _check_name(self, name: str, replace: bool, fn: Callable[..., Any] | None = None) -> None:
         if not isinstance(name, str) or not _NAME_RE.match(name):
             raise RegistrationError(f"invalid node ID {name!r}: use letters, digits and '_' "
@@ -331,12 +349,13 @@ class Registry:
         """
         before = set(self._types)
         saved, loaded, modules = dict(self._types), list(self.plugins_loaded), set(sys.modules)
+        hooks = dict(self._mission_hooks)
         try:
             return self._load_plugin(module_or_path, before)
         except BaseException:
             # all or nothing: a register() that raised midway leaves no half of the plugin behind,
             # and the plugin file imported for it is forgotten (a fixed file loads afresh)
-            self._types, self.plugins_loaded = saved, loaded
+            self._types, self.plugins_loaded, self._mission_hooks = saved, loaded, hooks
             for name in set(sys.modules) - modules:
                 if name.startswith("bt_interp_plugin_"):
                     sys.modules.pop(name, None)
@@ -440,6 +459,7 @@ class Registry:
         r = Registry(builtins=False)
         r._types = dict(self._types)
         r.plugins_loaded = list(self.plugins_loaded)
+        r._mission_hooks = dict(self._mission_hooks)
         return r
 
 

@@ -11,17 +11,10 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 from .errors import BTError
+from .mission import FAILURE_WORDS, SUCCESS_WORDS, MissionHook, MissionState
 from .registry import Registry
-from .status import FAILURE, RUNNING, SUCCESS, Status
+from .status import RUNNING, SUCCESS, Status
 from .trace import JsonlTrace, StatusChange
-
-#: blackboard key the AUV plugins latch when the mission is aborted
-ABORT_KEY = "mission_aborted"
-SUCCESS_WORDS = "tree returned SUCCESS"
-FAILURE_WORDS = "tree returned FAILURE"
-#: the node whose presence makes a tree's SUCCESS a finalised mission
-MISSION_FINAL_NODE = "MissionFinalised"
-MISSION_FINAL_PHASE = "Finalisation"
 
 
 @dataclass
@@ -42,7 +35,7 @@ class RunOptions:
     strict: bool = False
     realtime: float | None = None  # slow a simulation down to FACTOR x real time
     time_limit: float | None = None  # simulated seconds
-    surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
+    surface_hold: float = 30.0  # the AUV mission hook's: an aborted vehicle surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
     #: SIGINT, SIGTERM and SIGHUP halt the tree and end the run (`bt_interp.interrupts`); a
     #: campaign worker, whose coordinator decides when to stop, turns this off
@@ -73,7 +66,8 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
-    #: the tree has the mission's phases (see `has_mission_phases`): the summary speaks of waypoints
+    #: the tree is one of its mission hook's missions (`MissionHook.is_mission`; the AUV's: it has the
+    #: mission's phases): the summary speaks of waypoints
     mission: bool = False
     #: the signal that ended the run ("SIGTERM"), or None
     signal: str | None = None
@@ -87,13 +81,17 @@ class RunResult:
     hook_decision_count: int = 0
     #: hooks were allowed to decide results (`RunOptions.groot_control`)
     groot_control: bool = False
+    #: the mission hook's verdict (`bt_interp.mission`), and its words before any measure changed
+    #: them; None: the outcome is the tree's own result or the run's (tick limit, timed out ...)
+    mission_state: MissionState | None = None
+    mission_words: str | None = None
 
     @property
     def exit_code(self) -> int:
         if self.signal is None and self.hook_decision_count and not self.groot_control:
             return 1  # the verdict is not the tree's own, and nobody asked for that
-        from .verdict import exit_code   # 0, 1, 4 a safe abort, 5 finalised but not achieved, 128 + N
-        return exit_code(self.outcome, self.signal)
+        from .verdict import run_exit_code   # 0, 1, 4 a safe abort, 5 finalised but not achieved, 128 + N
+        return run_exit_code(self.outcome, self.signal, self.mission_state, self.mission_words)
 
 
 def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> Registry:
@@ -192,6 +190,9 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             sim.close()
         raise
 
+    from .mission import MissionContext, choose_hook
+    mission = choose_hook(registry.mission_hooks, getattr(sim, "mission_hook", None),
+                          MissionContext(tree=tree, vehicle=vehicle if sim is not None else None, options=opts))
     if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
         on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
@@ -215,7 +216,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             if on_plugin_error is not None:
                 tree.add_error_listener(on_plugin_error)
             from .harm import AbortWatch
-            abort_watch = AbortWatch(tree, sim)
+            abort_watch = AbortWatch(tree, sim, aborted=mission.aborted)
             if sim is not None and hasattr(sim, "add_listener"):
                 def sim_event(ev: dict[str, Any]) -> None:
                     events.append(ev)
@@ -229,14 +230,14 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
             # the abort latency is a simulator measure: no per-tick watch without one
             result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick) if sim is not None else on_tick,
-                           watch)
+                           watch, mission)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
             # the signal came outside the tick loop (setting up, writing the trace): same ending
             if tree.status is RUNNING:
                 tree.halt()
-            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [])
+            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [], mission)
         except BaseException as exc:
             # a strict-mode plugin error, a campaign's wall limit: the trace still says how it ended
             if trace is not None:
@@ -250,6 +251,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 result.signal = sig.name      # it came after the tree had finished: keep the outcome
             else:
                 result.outcome, result.signal = "interrupted", sig.name
+                result.mission_state = None
         result.events = events
         result.hook_decisions, result.hook_decision_count = list(tree.hook_decisions), tree.hook_decision_count
         result.groot_control = opts.groot_control
@@ -294,11 +296,6 @@ def _scenario_name(sim: Any, opts: RunOptions) -> str | None:
     return opts.scenario or ("nominal" if opts.sim else None)
 
 
-def has_mission_phases(tree: Any) -> bool:
-    """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
-    named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
-    "returned SUCCESS"."""
-    return any(n.node_id == MISSION_FINAL_NODE or n.name == MISSION_FINAL_PHASE for n in tree.iter_nodes())
 def _ended_by(exc: BaseException) -> str:
     from .errors import NodeExecutionError
     if isinstance(exc, NodeExecutionError):
@@ -361,7 +358,7 @@ class _SleepPacer:
 
 
 def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
-          on_tick: Callable[[Any, Status], None] | None, watch: Any = None) -> RunResult:
+          on_tick: Callable[[Any, Status], None] | None, watch: Any, mission: MissionHook) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     pacer = opts.pacer
@@ -372,16 +369,15 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         pacer = _SleepPacer(period / opts.realtime)
     wall0 = time.perf_counter()
     next_sample = 0.0
-    surfaced_since = None
     outcome = None
+    verdict = None
     s = RUNNING
     n = 0
     pending = watch.pending if watch is not None else None
     # what stays the same for the whole run, looked up once (the loop runs every tick)
     tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
     sampling = sim is not None and trace is not None and hasattr(sim, "sample")
-    reader = getattr(blackboard, "reader", None)  # the abort latch, read every tick: one lookup
-    abort_latched = reader(ABORT_KEY, False) if reader is not None else lambda: blackboard.get(ABORT_KEY, False)
+    mission_state, may_end, undecided = mission.state, mission.may_end, MissionState.RUNNING
     try:
         while True:
             s = tick()
@@ -398,14 +394,11 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
             if max_ticks is not None and n >= max_ticks:
                 outcome = "tick limit"
                 break
+            state = mission_state(s)           # the mission hook's rules (the AUV's surface hold)
+            if state is not undecided and may_end(state, clock.now()):
+                verdict = state
+                break
             if sim is not None:
-                if abort_latched() and getattr(sim.vehicle, "at_surface", False):
-                    surfaced_since = clock.now() if surfaced_since is None else surfaced_since
-                    if clock.now() - surfaced_since >= opts.surface_hold:
-                        outcome = "aborted and surfaced"
-                        break
-                else:
-                    surfaced_since = None
                 if getattr(sim, "expired", False):
                     outcome = "timed out"
                     break
@@ -416,44 +409,35 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         tree.halt()
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
-    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [])
+    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [], mission, verdict)
 
 
-def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any]) -> RunResult:
+def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any],
+            mission: MissionHook, verdict: MissionState | None = None) -> RunResult:
+    from .mission import tree_outcome
     clock = tree.clock
-    aborted = bool(tree.blackboard.get(ABORT_KEY, False))
-    mission = has_mission_phases(tree)
-    if outcome is None:
-        if s is SUCCESS and aborted:
-            surfaced = getattr(sim.vehicle, "at_surface", False) if sim is not None else False
-            outcome = "aborted and surfaced" if surfaced else "aborted"
-        elif s is SUCCESS:
-            outcome = "mission finalised" if sim is not None and mission else SUCCESS_WORDS
-        elif s is FAILURE:
-            outcome = FAILURE_WORDS
+    aborted = mission.aborted()
+    if outcome is None and verdict is None:
+        state = mission.state(s) if s is SUCCESS else MissionState.RUNNING  # FAILURE: always the tree's
+        if state is MissionState.RUNNING:
+            outcome = tree_outcome(s)
         else:
-            outcome = s.value.lower()
-    if outcome != "mission finalised" and s is RUNNING:
+            verdict = state
+    words = mission.outcome(verdict) if verdict is not None else None
+    if words is not None:
+        outcome = words
+    if s is RUNNING:
         tree.halt()
     summary = sim.summary() if sim is not None and hasattr(sim, "summary") else {}
-    visited = tree.blackboard.get("waypoints_visited")
-    if summary and isinstance(visited, int) and not isinstance(visited, bool):
-        # what the tree believed, beside what the simulator measured at the true position
-        # (`waypoints_reached`, `backends.sim.truth`)
-        summary["waypoints_believed"] = visited
-    elif "waypoints_passed" in summary:
-        summary["waypoints_believed"] = summary["waypoints_passed"]
-    unmonitored = tree.blackboard.get("unmonitored")  # safety checks the backend cannot feed (plugins/auv.py)
-    if unmonitored:
-        summary["unmonitored"] = list(unmonitored)
+    mission.summarise(summary)
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
                "label": getattr(rec.error, "label", "plugin error"),
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
+    assert outcome is not None
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,
-                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted, mission=mission,
-                     overruns=list(overruns))
+                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted,
+                     mission=mission.is_mission, overruns=list(overruns), mission_state=verdict, mission_words=words)
 
 
-__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "has_mission_phases", "ABORT_KEY",
-           "SUCCESS_WORDS", "FAILURE_WORDS"]
+__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "SUCCESS_WORDS", "FAILURE_WORDS"]

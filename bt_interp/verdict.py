@@ -30,9 +30,12 @@ Exit codes of a run (`RunResult.exit_code`, ``btrun TREE``; README "Exit codes")
 from __future__ import annotations
 
 import signal as _signal
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from .errors import EXIT_ABORTED, EXIT_FAILURE, EXIT_NOT_ACHIEVED, EXIT_OK
+
+if TYPE_CHECKING:
+    from .mission import MissionState
 
 FINALISED = "mission finalised"
 SAFE_ABORT = "aborted and surfaced"
@@ -78,4 +81,17 @@ def exit_code(outcome: str, signal: str | None = None) -> int:
     return EXIT_FAILURE
 
 
-__all__ = ["judge", "exit_code", "missed_waypoints", "FINALISED", "SAFE_ABORT", "SUCCESS_OUTCOMES"]
+def run_exit_code(outcome: str, signal: str | None = None, state: MissionState | None = None,
+                  words: str | None = None) -> int:
+    """The exit code of a run (`RunResult.exit_code`): the mission hook's verdict `state` when it
+    decided one (`bt_interp.mission.EXIT_CODES`; a finalised mission whose `words` a measure
+    changed, e.g. "..., 1 of 12 waypoints missed", exits 5), else `exit_code(outcome)`."""
+    if signal is not None or state is None:
+        return exit_code(outcome, signal)
+    from .mission import EXIT_CODES, MissionState
+    if state is MissionState.FINALISED and outcome != words:
+        return EXIT_NOT_ACHIEVED
+    return EXIT_CODES.get(state, EXIT_FAILURE)
+
+
+__all__ = ["judge", "exit_code", "run_exit_code", "missed_waypoints", "FINALISED", "SAFE_ABORT", "SUCCESS_OUTCOMES"]

@@ -56,6 +56,8 @@ import math
 import os
 
 from bt_interp.backends.base import capabilities_of, wrap_angle
+from bt_interp.mission import MissionHook, MissionState
+from bt_interp.status import SUCCESS
 
 # ---- blackboard keys (root entries) ---------------------------------------------------
 ABORTED = "@mission_aborted"
@@ -1320,8 +1322,83 @@ def _same_source(existing, fn) -> bool:
             and os.path.realpath(code.co_filename) == os.path.realpath(mine.co_filename))
 
 
+#: the node whose presence makes a tree's SUCCESS a finalised mission, and the phase's name
+MISSION_FINAL_NODE = "MissionFinalised"
+MISSION_FINAL_PHASE = "Finalisation"
+
+
+def has_mission_phases(tree) -> bool:
+    """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
+    named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
+    "returned SUCCESS"."""
+    return any(n.node_id == MISSION_FINAL_NODE or n.name == MISSION_FINAL_PHASE for n in tree.iter_nodes())
+
+
+class AuvMission(MissionHook):
+    """The AUV mission's rules (`bt_interp.mission`), which the runner asks after every tick:
+
+    - aborted: `mission_aborted` is latched on the root blackboard; aborted and safe: latched and
+      the vehicle is at the surface;
+    - finalised: a tree with the finalisation phase (`has_mission_phases`) returned SUCCESS with a
+      vehicle (a backend) flying it;
+    - an aborted vehicle that has stayed at the surface for `RunOptions.surface_hold` seconds ends
+      the run ("aborted and surfaced"), the tree still running (WaitForRecovery never ends).
+
+    Every tree with a backend follows them (the latch is the AUV trees' convention), so the
+    built-in simulator names this hook too (`Simulator.mission_hook`)."""
+
+    words = {MissionState.FINALISED: "mission finalised", MissionState.ABORTED: "aborted",
+             MissionState.ABORTED_SAFE: "aborted and surfaced"}
+
+    def __init__(self, context) -> None:
+        super().__init__(context)
+        tree = context.tree
+        self._tree = tree
+        self._aborted = _reader(tree.blackboard, "mission_aborted", False)  # read every tick: one lookup
+        self._vehicle = context.vehicle
+        self._hold = float(context.options.surface_hold)
+        self._since = None   # when the aborted vehicle was last seen reaching the surface
+        self.is_mission = has_mission_phases(tree)
+
+    def state(self, status) -> MissionState:
+        if self._aborted():
+            v = self._vehicle
+            if v is not None and v.at_surface:
+                return MissionState.ABORTED_SAFE
+            self._since = None
+            return MissionState.ABORTED
+        self._since = None
+        if status is SUCCESS and self.is_mission and self._vehicle is not None:
+            return MissionState.FINALISED
+        return MissionState.RUNNING
+
+    def aborted(self) -> bool:
+        return bool(self._aborted())
+
+    def may_end(self, state: MissionState, now: float) -> bool:
+        if state is not MissionState.ABORTED_SAFE:
+            return False
+        if self._since is None:
+            self._since = now
+        return now - self._since >= self._hold
+
+    def summarise(self, summary: dict) -> None:
+        bb = self._tree.blackboard
+        visited = bb.get("waypoints_visited")
+        if summary and isinstance(visited, int) and not isinstance(visited, bool):
+            # what the tree believed, beside what the simulator measured at the true position
+            # (`waypoints_reached`, `backends.sim.truth`)
+            summary["waypoints_believed"] = visited
+        elif "waypoints_passed" in summary:
+            summary["waypoints_believed"] = summary["waypoints_passed"]
+        unmonitored = bb.get("unmonitored")  # safety checks the backend cannot feed
+        if unmonitored:
+            summary["unmonitored"] = list(unmonitored)
+
+
 def register(registry) -> None:
-    """Register every AUV condition and action (and the general tree's) in `registry`.
+    """Register every AUV condition and action (and the general tree's) in `registry`, and the
+    mission's rules (`AuvMission`).
 
     Loading this module twice (as the `auv` entry point and again by path) is harmless:
     a node this file registered already is left as it is.
@@ -1338,7 +1415,8 @@ def register(registry) -> None:
         registry.register_action(name, fn)
     for name, contract in VERIFY_CONTRACTS.items():
         registry.contract(name, **contract)
+    registry.register_mission_hook("auv", AuvMission)
 
 
-__all__ = ["register", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS",
+__all__ = ["register", "AuvMission", "has_mission_phases", "CONDITIONS", "ACTIONS", "GENERAL_NODES", "SAFETY_CHECKS", "ABORTED", "HEALTH_DEFAULTS",
            "MESSAGE_HANDLERS", "handled_message_kinds", "READINGS"]

@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Any, Iterator
 
 #: parent-side grace beyond the per-run wall limit before a silent worker counts as hung
 HANG_GRACE = 10.0
+#: the AUV trees' abort latch (plugins/auv.py `ABORTED`), which a campaign's abort measures watch
+ABORT_KEY = "mission_aborted"
 
 
 from ..interrupts import RunStop
@@ -141,7 +143,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
-    from ..runner import ABORT_KEY, RunOptions, run_file
+    from ..runner import RunOptions, run_file
     from .properties import RunRecord, check
     from .results import HARM_COLS, TRUTH_COLS
 

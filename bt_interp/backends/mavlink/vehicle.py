@@ -554,6 +554,12 @@ class MavlinkBackend:
     def expired(self) -> bool:
         return self.time_limit is not None and self.time >= float(self.time_limit) - 1e-9
 
+    def mission_hook(self, context):
+        """The rules an ArduSub mission follows (`bt_interp.mission`): the AUV mission's
+        (`bt_interp.plugins.auv.AuvMission`), for a run whose plugins declare none."""
+        import importlib
+        return importlib.import_module("bt_interp.plugins.auv").AuvMission(context)
+
     def add_listener(self, fn) -> None:
         """Call `fn(event)` for every event, starting with those of the connection."""
         for ev in self.events:

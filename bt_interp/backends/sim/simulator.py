@@ -169,6 +169,12 @@ class Simulator:
         limit = self.time_limit
         return limit is not None and round(self._steps * self.dt, 9) >= limit - 1e-9
 
+    def mission_hook(self, context: Any) -> Any:
+        """The rules the simulator's missions follow (`bt_interp.mission`): the AUV mission's
+        (`bt_interp.plugins.auv.AuvMission`), for a run whose plugins declare none."""
+        import importlib
+        return importlib.import_module("bt_interp.plugins.auv").AuvMission(context)
+
     def add_listener(self, fn: Callable[[dict[str, Any]], None]) -> None:
         """Call `fn(event_dict)` for every event from now on."""
         self._listeners.append(fn)
