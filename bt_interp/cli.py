@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 
 import click
 
-from .cliopts import FiniteFloat
+from .cliopts import BackendName, FiniteFloat
 from ._version import __version__
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
@@ -156,8 +156,8 @@ def main() -> None:
 @click.option("--sim", is_flag=True, help="Fly against the built-in AUV simulator (simulated time).")
 @click.option("--scenario", metavar="NAME_OR_PATH", help="Simulator scenario (default: nominal).")
 @click.option("--seed", type=int, default=None, help="Random seed of the simulator (default: the scenario's).")
-@click.option("--backend", metavar="MODULE:FACTORY", help="Another vehicle backend: FACTORY(scenario, seed); "
-              "'mavlink' flies a MAVLink vehicle (ArduSub).")
+@click.option("--backend", type=BackendName(), help="Another vehicle backend: a registered name (entry points "
+              "bt_interp.backends; 'mavlink' flies a MAVLink vehicle, ArduSub) or MODULE:FACTORY, FACTORY(scenario, seed).")
 @click.option("--connect", metavar="CONNECTION", help="--backend mavlink: tcp:HOST:PORT, udpin:HOST:PORT, "
               "udpout:HOST:PORT or a serial device (default tcp:127.0.0.1:5760).")
 @click.option("--vehicle-config", metavar="NAME_OR_PATH",
@@ -229,8 +229,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
         raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
     if scenario and not sim and not backend:
         sim = True
-    if (connect or vehicle_config) and backend != "mavlink":
-        raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
+    from .backends import check_backend_options   # an option only some backend reads goes with that one
+    check_backend_options("sim" if sim else backend, {f: flag for f, flag, v in (
+        ("connect", "--connect", connect), ("vehicle_config", "--vehicle-config", vehicle_config)) if v is not None})
     if mission and not (sim or backend):
         raise click.UsageError("--mission goes with --sim or --backend (without a vehicle nothing reads it)")
     if groot_control and groot_port is None:
@@ -431,7 +432,7 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
-@click.option("--backend", "lint_backend", type=click.Choice(["sim", "mavlink"]), default=None,
+@click.option("--backend", "lint_backend", type=BackendName(factories=False), default=None,
               help="With --safety: warn about safety checks this backend has no reading for (S110).")
 @click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
               "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")

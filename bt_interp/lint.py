@@ -536,15 +536,17 @@ class _Linter:
 
 
 def backend_capabilities(name: str) -> frozenset[str]:
-    """The readings the built-in backend `name` (``sim``, ``mavlink``) declares (its vehicle class's
-    `capabilities`), for `btrun validate --safety --backend NAME`.  ValueError for any other name."""
-    if name == "sim":
-        from .backends.sim.vehicle import SimVehicle
-        return frozenset(SimVehicle.capabilities)
-    if name == "mavlink":
-        from .backends.mavlink.vehicle import MavlinkVehicle
-        return frozenset(MavlinkVehicle.capabilities)
-    raise ValueError(f"no built-in backend '{name}' (built-in: sim, mavlink)")
+    """The readings the registered backend `name` (``sim``, ``mavlink``, an installed package's)
+    declares (`BackendFactory.capabilities`), for `btrun validate --safety --backend NAME`; known
+    without connecting.  ValueError for a name no backend is registered under."""
+    from .backends import backend_factory, backend_names
+    from .errors import LoadError
+    if name not in backend_names():
+        raise ValueError(f"no backend '{name}' (registered: {', '.join(backend_names())})")
+    try:
+        return frozenset(backend_factory(name).capabilities)
+    except LoadError as exc:
+        raise ValueError(exc.message) from None
 
 
 def lint_document(doc: Document, registry, *, disabled: Iterable[str] = (),

@@ -135,41 +135,15 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
     from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
-    sim: Any = None  # the simulator, or any backend shaped like it (--backend)
     blackboard: dict[str, Any] = {}
-    if opts.sim or opts.backend:
-        from .backends.sim import Simulator, load_scenario
-        scenario: Any
-        if opts.scenario_data is not None:
-            scenario = opts.scenario_data
-        elif opts.scenario or opts.sim:
-            scenario = load_scenario(opts.scenario or "nominal", include_roots=opts.include_roots)
-        else:
-            scenario = None
-        mission_file = None
-        if opts.mission:
-            from .mission_file import load_mission
-            mission_file = load_mission(opts.mission)
-            if opts.sim:   # the file's mission and ship over the scenario's
-                scenario = mission_file.apply_to_scenario(
-                    scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {}))
-        if opts.sim:
-            sim = Simulator(scenario, seed=opts.seed)
-        elif opts.backend == "mavlink":
-            from .backends.mavlink import MavlinkBackend, load_vehicle_config
-            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            # connected once the tree is loaded and its mission parameters are all there
-            sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
-                                 data, start=False,
-                                 mission=mission_file.parameters() if mission_file is not None else None)
-        else:
-            # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
-            from .backends import create_backend
-            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            sim = create_backend(opts.backend or "", data, opts.seed or 0)  # set: not --sim
+    from .backends import open_backend
+    from .backends.base import features_of
+    sim: Any = open_backend(opts)  # --sim, --backend NAME (entry points) or MODULE:FACTORY; None: no backend
+    features = features_of(sim)  # what it declares beyond the protocol (backends.base.BACKEND_FEATURES)
+    if sim is not None:
         vehicle, clock = sim.vehicle, sim.clock
-        mission = getattr(sim, "mission", None) or {}
-        blackboard.update(mission)
+        if "mission" in features:
+            blackboard.update(sim.mission or {})
         if opts.time_limit is not None:
             sim.time_limit = opts.time_limit
     else:
@@ -183,15 +157,15 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
         if sim is not None:
             from .mission_file import refuse_missing_parameters
             refuse_missing_parameters(tree, opts.file, bool(opts.sim))
-            if opts.backend == "mavlink":
+            if "start" in features:
                 sim.start()   # a live link: connect only now, before the first tick
     except BaseException:
-        if hasattr(sim, "close"):
+        if "close" in features:
             sim.close()
         raise
 
     from .mission import MissionContext, choose_hook
-    mission = choose_hook(registry.mission_hooks, getattr(sim, "mission_hook", None),
+    mission = choose_hook(registry.mission_hooks, sim.mission_hook if "mission_hook" in features else None,
                           MissionContext(tree=tree, vehicle=vehicle if sim is not None else None, options=opts))
     if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
         on_tree(tree)
@@ -206,9 +180,10 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
                               # the effective scenario and seed, not only what was asked: a replay
                               # says what ran
-                              "scenario": _scenario_name(sim, opts), "seed": getattr(sim, "seed", opts.seed),
+                              "scenario": _scenario_name(sim, opts, features),
+                              "seed": sim.seed if "scenario" in features else opts.seed,
                               "rate": opts.rate,
-                              "world": _world_record(sim)})
+                              "world": _world_record(sim.world if sim is not None else None)})
                 tree.add_listener(trace)
                 tree.add_decision_listener(trace.record)
             if on_event is not None:
@@ -217,7 +192,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 tree.add_error_listener(on_plugin_error)
             from .harm import AbortWatch
             abort_watch = AbortWatch(tree, sim, aborted=mission.aborted)
-            if sim is not None and hasattr(sim, "add_listener"):
+            if "events" in features:
                 def sim_event(ev: dict[str, Any]) -> None:
                     events.append(ev)
                     abort_watch.on_sim_event(ev)
@@ -230,14 +205,14 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
             # the abort latency is a simulator measure: no per-tick watch without one
             result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick) if sim is not None else on_tick,
-                           watch, mission)
+                           watch, mission, features)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
             # the signal came outside the tick loop (setting up, writing the trace): same ending
             if tree.status is RUNNING:
                 tree.halt()
-            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [], mission)
+            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [], mission, features)
         except BaseException as exc:
             # a strict-mode plugin error, a campaign's wall limit: the trace still says how it ended
             if trace is not None:
@@ -280,15 +255,14 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             tree.halt()
         if trace is not None:
             trace.close()
-        if hasattr(sim, "close"):
+        if "close" in features:
             sim.close()  # a live link (MAVLink) stops its thread
 
 
-def _scenario_name(sim: Any, opts: RunOptions) -> str | None:
+def _scenario_name(sim: Any, opts: RunOptions, features: frozenset[str]) -> str | None:
     if sim is None:
         return None
-    sc = getattr(sim, "scenario", None)
-    name = getattr(sc, "name", None)
+    name = sim.scenario.name if "scenario" in features else None
     if name:
         return str(name)
     if opts.scenario_data is not None:
@@ -322,10 +296,9 @@ def _refuse_without_backend(tree: Any, registry: Registry, file: str) -> None:
                         "without either there is no vehicle to drive", code="usage")
 
 
-def _world_record(sim: Any) -> Any:
-    if sim is None or not hasattr(sim, "world"):
+def _world_record(w: Any) -> Any:
+    if w is None:
         return None
-    w = sim.world
     if hasattr(w, "as_dict"):
         return _jsonable(w.as_dict())
     rec = {}
@@ -358,7 +331,8 @@ class _SleepPacer:
 
 
 def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
-          on_tick: Callable[[Any, Status], None] | None, watch: Any, mission: MissionHook) -> RunResult:
+          on_tick: Callable[[Any, Status], None] | None, watch: Any, mission: MissionHook,
+          features: frozenset[str]) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     pacer = opts.pacer
@@ -376,7 +350,8 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
     pending = watch.pending if watch is not None else None
     # what stays the same for the whole run, looked up once (the loop runs every tick)
     tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
-    sampling = sim is not None and trace is not None and hasattr(sim, "sample")
+    sampling = sim is not None and trace is not None
+    expiry = "expiry" in features
     mission_state, may_end, undecided = mission.state, mission.may_end, MissionState.RUNNING
     try:
         while True:
@@ -398,10 +373,9 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
             if state is not undecided and may_end(state, clock.now()):
                 verdict = state
                 break
-            if sim is not None:
-                if getattr(sim, "expired", False):
-                    outcome = "timed out"
-                    break
+            if expiry and sim.expired:
+                outcome = "timed out"
+                break
             if pacer is not None:
                 pacer.wait(clock.now() + period)
             sleep(period)
@@ -409,11 +383,12 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         tree.halt()
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
-    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [], mission, verdict)
+    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [], mission, features,
+                   verdict)
 
 
 def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any],
-            mission: MissionHook, verdict: MissionState | None = None) -> RunResult:
+            mission: MissionHook, features: frozenset[str], verdict: MissionState | None = None) -> RunResult:
     from .mission import tree_outcome
     clock = tree.clock
     aborted = mission.aborted()
@@ -428,10 +403,10 @@ def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: f
         outcome = words
     if s is RUNNING:
         tree.halt()
-    summary = sim.summary() if sim is not None and hasattr(sim, "summary") else {}
+    summary = sim.summary() if "summary" in features else {}
     mission.summarise(summary)
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
-               "label": getattr(rec.error, "label", "plugin error"),
+               "label": rec.error.label,   # a NodeExecutionError's: "plugin error", "port error" ...
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
     assert outcome is not None

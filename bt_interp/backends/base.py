@@ -26,8 +26,10 @@ Conventions (shared by every backend):
   until a plugin pops it, so a condition can peek (`has_message`) and the
   action that handles it can consume it (`pop_message`).
 
-A backend is selected by the CLI with ``--sim`` (the simulator) or
-``--backend MODULE:FACTORY``: see `Backend` for the factory's contract and
+A backend is selected by the CLI with ``--sim`` (the simulator), ``--backend NAME`` (a
+`BackendFactory` registered in the entry-point group ``bt_interp.backends``: ``sim``,
+``mavlink``, ``null`` and any installed package's) or ``--backend MODULE:FACTORY``: see `Backend`
+for what a backend is, `BACKEND_FEATURES` for what it may declare beyond that, and
 ``docs/backends.md`` for a walk-through.
 """
 
@@ -50,6 +52,23 @@ MESSAGE_KINDS = ("go", "continue", "surface", "waypoints", "abort")
 #: ``sonar`` (obstacle_ahead, obstacle_distance)
 CAPABILITIES = frozenset({"position", "depth", "altitude", "heading", "speed", "battery", "gps", "leak", "prop",
                           "actuator", "buoyancy", "sonar"})
+
+
+#: what a backend may offer beyond the required members, declared in `Backend.features` (the
+#: runner reads the declaration; it probes nothing):
+#: ``events``: ``add_listener(fn)`` calls ``fn(event)`` for every event from then on;
+#: ``summary``: ``summary() -> dict``, the run's summary numbers;
+#: ``close``: ``close()``, called once the run is over (a live link stops its thread);
+#: ``start``: ``start()``, called once the tree is loaded and checked, before the first tick (a live
+#: link connects only then);
+#: ``expiry``: ``expired``, True once the backend's time limit is reached (the run ends "timed out");
+#: ``mission``: ``mission``, the mission parameters that seed the tree's blackboard;
+#: ``mission_hook``: ``mission_hook(context)``, the mission rules its missions follow when the
+#: plugins declare none (`bt_interp.mission`);
+#: ``scenario``: ``scenario.name`` and ``seed``, the scenario flown and the seed used (the trace's
+#: run record)
+BACKEND_FEATURES = frozenset({"events", "summary", "close", "start", "expiry", "mission", "mission_hook",
+                              "scenario"})
 
 
 @dataclass(frozen=True)
@@ -342,6 +361,9 @@ class Backend(Protocol):
     vehicle: Vehicle
     clock: Clock
     events: list[Any]
+    #: the optional members it has (names from `BACKEND_FEATURES`); `features_of` gives the
+    #: default for a backend written before this member
+    features: frozenset[str]
 
     @property
     def time(self) -> float:
@@ -367,6 +389,42 @@ def capabilities_of(vehicle: Any) -> frozenset[str]:
     (`CAPABILITIES`): the protocol asked each backend for all of them."""
     caps = getattr(vehicle, "capabilities", None)
     return CAPABILITIES if caps is None else frozenset(caps)
+
+
+def features_of(backend: Any) -> frozenset[str]:
+    """`backend.features` (no backend: none).  A backend written before that member existed gets
+    the features its members show, looked up here once a run: the one place that probes."""
+    if backend is None:
+        return frozenset()
+    declared = getattr(backend, "features", None)
+    if declared is not None:
+        return frozenset(declared)
+    members = {"events": "add_listener", "summary": "summary", "close": "close", "start": "start",
+               "expiry": "expired", "mission": "mission", "mission_hook": "mission_hook", "scenario": "scenario"}
+    return frozenset(f for f, member in members.items() if hasattr(backend, member))
+
+
+@dataclass(frozen=True)
+class BackendFactory:
+    """A backend as ``--backend NAME`` finds it: what the entry point of group
+    ``bt_interp.backends`` names (a plain function taking the run's options is made one).
+
+    create:       ``create(options) -> Backend``, called with the run's options
+                  (`bt_interp.runner.RunOptions`: scenario, scenario_data, seed, mission,
+                  include_roots, and the options below); it validates what it reads (a `LoadError`
+                  for a bad value, before anything flies)
+    options:      the run options only this backend reads (RunOptions field names, e.g.
+                  ``("connect", "vehicle_config")``): given with another backend, they are a usage
+                  error naming this one (``--connect and --vehicle-config go with --backend mavlink``)
+    capabilities: the readings its vehicles declare (`Vehicle.capabilities`), known without
+                  connecting: ``btrun validate --safety --backend NAME`` reads them
+    description:  one line for ``btrun run --help``
+    """
+
+    create: Callable[[Any], Any]
+    options: tuple[str, ...] = ()
+    capabilities: frozenset[str] = CAPABILITIES
+    description: str = ""
 
 
 def wrap_angle(a: float) -> float:
@@ -526,6 +584,8 @@ class NullWorld:
 class NullBackend:
     """A `Backend` around a `NullVehicle`: time passes, nothing else happens."""
 
+    features: frozenset[str] = frozenset()
+
     def __init__(self, mission: Mapping[str, Any] | None = None, time_limit: float | None = None):
         self.vehicle = NullVehicle(mission)
         self.clock = CountingClock()
@@ -551,5 +611,6 @@ def null_backend(scenario: Mapping[str, Any] | None = None, seed: int = 0) -> Nu
     return NullBackend(mission=scenario.get("mission"), time_limit=scenario.get("time_limit"))
 
 
-__all__ = ["Waypoint", "MESSAGE_KINDS", "CAPABILITIES", "capabilities_of", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
+__all__ = ["Waypoint", "MESSAGE_KINDS", "CAPABILITIES", "capabilities_of", "BACKEND_FEATURES", "features_of",
+           "BackendFactory", "Message", "Vehicle", "Clock", "Backend", "NullVehicle",
            "NullBackend", "NullWorld", "CountingClock", "null_backend", "wrap_angle", "heading_to"]

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-from ..base import Message, NullWorld, _pop
+from ..base import BackendFactory, Message, NullWorld, _pop
 from .config import DEPTH_SOURCES, VehicleConfig
 from .link import Link
 from .protocol import (CMD_COMPONENT_ARM_DISARM, CMD_DO_SET_MODE, CMD_DO_SET_RELAY, CMD_DO_SET_SERVO,
@@ -554,6 +554,9 @@ class MavlinkBackend:
     def expired(self) -> bool:
         return self.time_limit is not None and self.time >= float(self.time_limit) - 1e-9
 
+    #: the optional members it has (`bt_interp.backends.base.BACKEND_FEATURES`)
+    features = frozenset({"events", "summary", "close", "start", "expiry", "mission", "mission_hook"})
+
     def mission_hook(self, context):
         """The rules an ArduSub mission follows (`bt_interp.mission`): the AUV mission's
         (`bt_interp.plugins.auv.AuvMission`), for a run whose plugins declare none."""
@@ -605,4 +608,25 @@ def create_backend(scenario: Mapping[str, Any] | None, *, connect: str, config: 
     return MavlinkBackend(connect, config, scenario)
 
 
-__all__ = ["MavlinkVehicle", "MavlinkClock", "MavlinkBackend", "create_backend"]
+def from_options(options: Any) -> MavlinkBackend:
+    """``--backend mavlink``: the link `options.connect` (default tcp:127.0.0.1:5760), the vehicle
+    mapping `options.vehicle_config`, the mission from ``--mission`` (the only source when given)
+    else the scenario's.  It connects in `start()`, once the tree is loaded and checked."""
+    from .. import scenario_dict, scenario_for
+    from .config import load_vehicle_config
+    scenario = scenario_for(options)
+    mission = None
+    if options.mission:
+        from ...mission_file import load_mission
+        mission = load_mission(options.mission).parameters()
+    return MavlinkBackend(options.connect or "tcp:127.0.0.1:5760", load_vehicle_config(options.vehicle_config),
+                          scenario_dict(scenario), start=False, mission=mission)
+
+
+#: the ``mavlink`` entry point of group ``bt_interp.backends``
+BACKEND = BackendFactory(create=from_options, options=("connect", "vehicle_config"),
+                         capabilities=frozenset(MavlinkVehicle.capabilities),
+                         description="a MAVLink vehicle (ArduSub): --connect, --vehicle-config")
+
+
+__all__ = ["MavlinkVehicle", "MavlinkClock", "MavlinkBackend", "create_backend", "from_options", "BACKEND"]

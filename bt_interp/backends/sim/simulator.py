@@ -37,7 +37,7 @@ import math
 import random
 from typing import Any, Callable, Mapping
 
-from ..base import Message
+from ..base import BackendFactory, Message
 from .events import LINK_DEFAULTS, Fault, Link, OperatorMessage
 from .scenario import Scenario, as_scenario
 from .sensing import Navigation, sensors_from
@@ -168,6 +168,9 @@ class Simulator:
     def expired(self) -> bool:
         limit = self.time_limit
         return limit is not None and round(self._steps * self.dt, 9) >= limit - 1e-9
+
+    #: the optional members it has (`bt_interp.backends.base.BACKEND_FEATURES`)
+    features = frozenset({"events", "summary", "expiry", "mission", "mission_hook", "scenario"})
 
     def mission_hook(self, context: Any) -> Any:
         """The rules the simulator's missions follow (`bt_interp.mission`): the AUV mission's
@@ -568,5 +571,21 @@ class Simulator:
 
 
 def create(scenario: Mapping[str, Any] | Scenario | str, seed: int = 0) -> Simulator:
-    """The backend factory (``--backend bt_interp.backends.sim:create``, what ``--sim`` uses)."""
+    """The old-style factory (``--backend bt_interp.backends.sim:create``): FACTORY(scenario, seed)."""
     return Simulator(scenario, seed=seed)
+
+
+def from_options(options: Any) -> Simulator:
+    """``--sim`` and ``--backend sim``: the scenario given (default: nominal), with the mission
+    file's mission and ship over it (``--mission``), and the seed given (default: the scenario's)."""
+    from .. import scenario_dict, scenario_for
+    scenario = scenario_for(options, default="nominal")
+    if options.mission:
+        from ...mission_file import load_mission
+        scenario = load_mission(options.mission).apply_to_scenario(scenario_dict(scenario))
+    return Simulator(scenario, seed=options.seed)
+
+
+#: the ``sim`` entry point of group ``bt_interp.backends``
+BACKEND = BackendFactory(create=from_options, capabilities=frozenset(SimVehicle.capabilities),
+                         description="the built-in AUV simulator, in simulated time (what --sim flies)")
