@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 from bt_interp.render.live import KeyReader, LiveView  # noqa: E402
 from bt_interp.render.narrative import Narrative  # noqa: E402
-from bt_interp.runner import RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
 
 TREE = str(ROOT / "trees" / "auv_mission.xml")
 
@@ -42,6 +42,19 @@ def _console(cols: int, rows: int):
                    color_system="truecolor")
 
 
+class _Told(RunObserver):
+    """The narrative as `btrun` feeds it without --live: status changes and events, no ticks."""
+
+    def __init__(self, nar):
+        self.nar = nar
+
+    def on_status(self, change):
+        self.nar.on_status(change)
+
+    def on_sim_event(self, event):
+        self.nar.on_sim_event(event)
+
+
 def one(reg, mode: str, size: tuple[int, int], realtime: float | None = None, time_limit: float | None = None):
     opts = RunOptions(file=TREE, sim=True, scenario="leak" if time_limit is None else "nominal",
                       realtime=realtime, time_limit=time_limit)
@@ -52,14 +65,13 @@ def one(reg, mode: str, size: tuple[int, int], realtime: float | None = None, ti
             view = LiveView(_console(*size), keys=_NoKeys(), realtime=realtime)
             opts.pacer = view.pacer
             t0 = time.perf_counter()
-            res = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event, on_tick=view.on_tick,
-                           registry=reg)
+            res = run_file(opts, observer=view, registry=reg)   # the --live screen is a RunObserver
             view.close()
             wall = time.perf_counter() - t0
             return wall, res, (view.frames, view.draw_time)
         nar = Narrative(lambda line: None)
         t0 = time.perf_counter()
-        res = run_file(opts, on_event=nar.on_status, on_sim_event=nar.on_sim_event, registry=reg)
+        res = run_file(opts, observer=_Told(nar), registry=reg)
         return time.perf_counter() - t0, res, (0, 0.0)
     finally:
         gc.unfreeze()

@@ -35,7 +35,17 @@ sys.path.insert(0, str(ROOT))
 
 from bt_interp.backends.sim import Simulator, load_scenario  # noqa: E402
 from bt_interp.backends.sim.pilot import fly  # noqa: E402
-from bt_interp.runner import RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
+
+
+class _Loaded(RunObserver):
+    """Marks when the tree is built (before the first tick)."""
+
+    def __init__(self, marks):
+        self.marks = marks
+
+    def on_tree(self, tree):
+        self.marks.setdefault("loaded", time.perf_counter())
 
 TREE = str(ROOT / "trees" / "auv_mission.xml")
 
@@ -127,7 +137,7 @@ def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
         with _Timed(Tree, "tick") as tick, _Timed(Simulator, "step") as step:
             t0 = time.perf_counter()
             res = run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=path, rate=10.0), registry=reg,
-                           on_tree=lambda _tree: marks.setdefault("loaded", time.perf_counter()))
+                           observer=_Loaded(marks))
             total = time.perf_counter() - t0
     finally:
         gc.unfreeze()

@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from bt_interp.backends.sim import load_scenario  # noqa: E402
-from bt_interp.runner import RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
 
 TREE = str(REPO / "trees" / "auv_mission.xml")
 MINI = REPO / "tests" / "data" / "campaign"
@@ -99,7 +99,11 @@ def long_mission(hours: float) -> dict:
     gc.collect()
     start = (round(rss_mb(), 1), fds())
     t0 = time.perf_counter()
-    res = run_file(RunOptions(file=TREE, sim=True, scenario_data=data, seed=7), on_tick=on_tick)
+    class Hourly(RunObserver):
+        def on_tick(self, tree, status):
+            on_tick(tree, status)
+
+    res = run_file(RunOptions(file=TREE, sim=True, scenario_data=data, seed=7), observer=Hourly())
     if res.signal:
         raise SystemExit(res.exit_code)
     wall = time.perf_counter() - t0

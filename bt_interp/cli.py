@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 import click
 
 from .cliopts import BackendName, FiniteFloat
+from .observer import RunObserver
 from ._version import __version__
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
@@ -355,15 +356,9 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     from ._startup import resume_gc
     resume_gc(freeze=True)                # (the GC was paused while btrun started: bt_interp._startup)
     try:
-        if view is not None:
-            result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
-                              on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry,
-                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
-        else:
-            result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                              on_plugin_error=plugin_error,
-                              on_tick=narrative.on_tick if show_progress else None, registry=registry,
-                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
+        shown: Any = view if view is not None else narrative
+        fly = _TickingFlyObserver if view is not None or show_progress else _FlyObserver
+        result = run_file(opts, registry=registry, observer=fly(shown, plugin_error, overrun, _load_warnings_then(attach)))
     finally:                              # (a strict-mode error goes on to _handled: exit 3)
         if view is not None:
             view.close()
@@ -585,6 +580,42 @@ def _echo_expanded_sizes(files: list[str], results: Mapping[str, list[Diagnostic
 def _plot_formats() -> Any:
     from .render.plot import FORMATS  # imported only for --plot: the plot module is not start-up's cost
     return FORMATS
+
+
+class _FlyObserver(RunObserver):
+    """`btrun run`'s observer: the narrative (or the --live screen, `shown`) tells the status
+    changes and the backend's events (`_TickingFlyObserver`: each tick too, for the progress and the
+    screen); plugin errors and overruns go to stderr; `on_tree` attaches --groot / --log before the
+    first tick."""
+
+    def __init__(self, shown: Any, plugin_error: Callable[[BTError], None],
+                 overrun: Callable[[dict[str, Any]], None], on_tree: Callable[[Any], None]) -> None:
+        self.shown, self.plugin_error, self.overrun, self.tree_ready = shown, plugin_error, overrun, on_tree
+
+    def on_tree(self, tree: Any) -> None:
+        self.tree_ready(tree)
+
+    def on_status(self, change: Any) -> None:
+        self.shown.on_status(change)
+
+    def on_sim_event(self, event: dict[str, Any]) -> None:
+        self.shown.on_sim_event(event)
+
+    def on_mission(self, state: Any) -> None:
+        self.shown.on_mission(state)
+
+    def on_plugin_error(self, error: BTError) -> None:
+        self.plugin_error(error)
+
+    def on_overrun(self, record: dict[str, Any]) -> None:
+        self.overrun(record)
+
+
+class _TickingFlyObserver(_FlyObserver):
+    """`_FlyObserver` that shows each tick too (a method left out is not called: no cost a tick)."""
+
+    def on_tick(self, tree: Any, status: Any) -> None:
+        self.shown.on_tick(tree, status)
 
 
 def _load_warnings_then(attach: Any) -> Callable[[Any], None]:

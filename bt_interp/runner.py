@@ -12,6 +12,7 @@ from typing import Any, Callable, Sequence
 
 from .errors import BTError
 from .mission import FAILURE_WORDS, SUCCESS_WORDS, MissionHook, MissionState
+from .observer import RunObserver
 from .registry import Registry
 from .status import RUNNING, SUCCESS, Status
 from .trace import JsonlTrace, StatusChange
@@ -103,33 +104,47 @@ def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> 
     return reg
 
 
-def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | None = None,
+def run_file(opts: RunOptions, *, observer: RunObserver | None = None, registry: Registry | None = None,
+             on_event: Callable[[StatusChange], None] | None = None,
              on_sim_event: Callable[[dict[str, Any]], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
-             registry: Registry | None = None,
              on_overrun: Callable[[dict[str, Any]], None] | None = None,
              on_tree: Callable[[Any], None] | None = None) -> RunResult:
-    """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
-    and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
-    its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
+    """Load `opts.file` and fly it to the end, telling `observer` (a `RunObserver`) what happens.
+    With `opts.signals` (the default), SIGINT, SIGTERM and SIGHUP end the run as Ctrl-C does: the
+    tree is halted (actions clean up), the trace gets its summary record (``"signal": "SIGTERM"``)
+    and `RunResult.exit_code` is 128 + the signal.
+
+    The keyword callbacks (``on_event`` ... ``on_tree``) are deprecated: an observer's methods of
+    the same names (``on_event`` is `RunObserver.on_status`) replace them."""
     from contextlib import nullcontext
 
     from .interrupts import SignalState, handle_signals
+    from .observer import CallbackObserver, hooks_of
+    old: dict[str, Any] = {name: fn for name, fn in (("on_event", on_event), ("on_sim_event", on_sim_event),
+                                     ("on_plugin_error", on_plugin_error), ("on_tick", on_tick),
+                                     ("on_overrun", on_overrun), ("on_tree", on_tree)) if fn is not None}
+    if old:
+        if observer is not None:
+            raise TypeError("run_file: give observer= or the old callbacks (" + ", ".join(old) + "), not both")
+        import warnings
+        warnings.warn(f"run_file({', '.join(k + '=...' for k in old)}) is deprecated: pass "
+                      "observer=RunObserver() with those methods (on_event is on_status; bt_interp.observer)",
+                      DeprecationWarning, stacklevel=2)
+        observer = CallbackObserver(**old)
+    hooks = hooks_of(observer)
     guard = handle_signals() if opts.signals else nullcontext(SignalState())
     with guard as sig:
         try:
-            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
-                             on_tree)
+            return _run_file(opts, sig, hooks, registry)
         finally:
             sig.armed = False
 
 
-def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], None] | None,
-              on_sim_event: Callable[[dict[str, Any]], None] | None,
-              on_plugin_error: Callable[[BTError], None] | None, on_tick: Callable[[Any, Status], None] | None,
-              registry: Registry | None, on_overrun: Callable[[dict[str, Any]], None] | None,
-              on_tree: Callable[[Any], None] | None = None) -> RunResult:
+def _run_file(opts: RunOptions, sig: Any, hooks: Any, registry: Registry | None) -> RunResult:
+    on_event, on_sim_event, on_plugin_error = hooks.on_status, hooks.on_sim_event, hooks.on_plugin_error
+    on_tick, on_overrun, on_tree = hooks.on_tick, hooks.on_overrun, hooks.on_tree
     from .api import load
     from .clock import WallClock
     from .interrupts import Interrupted
@@ -205,7 +220,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
             # the abort latency is a simulator measure: no per-tick watch without one
             result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick) if sim is not None else on_tick,
-                           watch, mission, features)
+                           watch, mission, features, hooks)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
@@ -247,6 +262,8 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 rec["hook_decisions"] = result.hook_decision_count
                 rec["groot_control"] = result.groot_control
             trace.record(rec)
+        if hooks.on_end is not None:
+            hooks.on_end(result)
         return result
     finally:
         if watch is not None:
@@ -332,7 +349,7 @@ class _SleepPacer:
 
 def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
           on_tick: Callable[[Any, Status], None] | None, watch: Any, mission: MissionHook,
-          features: frozenset[str]) -> RunResult:
+          features: frozenset[str], hooks: Any) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     pacer = opts.pacer
@@ -350,26 +367,35 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
     pending = watch.pending if watch is not None else None
     # what stays the same for the whole run, looked up once (the loop runs every tick)
     tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
-    sampling = sim is not None and trace is not None
+    on_sample, on_mission = hooks.on_sample, hooks.on_mission
+    sampling = sim is not None and (trace is not None or on_sample is not None)
     expiry = "expiry" in features
     mission_state, may_end, undecided = mission.state, mission.may_end, MissionState.RUNNING
+    told = undecided  # the state the observer was last told of
     try:
         while True:
             s = tick()
             n += 1
             if pending:
                 watch.flush()
+            state = mission_state(s)           # the mission hook's rules (the AUV's surface hold)
+            if state is not told and on_mission is not None:
+                told = state
+                on_mission(state)
             if on_tick is not None:
                 on_tick(tree, s)
             if sampling and clock.now() >= next_sample:
-                trace.record({"type": "sample", "tick": n, **sim.sample()})  # type: ignore[union-attr]
+                sample = sim.sample()
+                if trace is not None:
+                    trace.record({"type": "sample", "tick": n, **sample})
+                if on_sample is not None:
+                    on_sample(sample)
                 next_sample = clock.now() + opts.sample_every
             if s is not RUNNING:
                 break
             if max_ticks is not None and n >= max_ticks:
                 outcome = "tick limit"
                 break
-            state = mission_state(s)           # the mission hook's rules (the AUV's surface hold)
             if state is not undecided and may_end(state, clock.now()):
                 verdict = state
                 break
@@ -415,4 +441,4 @@ def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: f
                      mission=mission.is_mission, overruns=list(overruns), mission_state=verdict, mission_words=words)
 
 
-__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "SUCCESS_WORDS", "FAILURE_WORDS"]
+__all__ = ["RunOptions", "RunResult", "RunObserver", "run_file", "make_registry", "SUCCESS_WORDS", "FAILURE_WORDS"]

@@ -22,7 +22,7 @@ STRICT = ["bt_interp/project.py", "bt_interp/bbkeys.py", "bt_interp/clock.py", "
           "bt_interp/backends/sim/vehicle.py", "bt_interp/backends/sim/world.py", "bt_interp/campaign/keys.py",
           "bt_interp/campaign/run.py", "bt_interp/cli.py", "bt_interp/campaign/execute.py",
           "bt_interp/campaign/report.py", "bt_interp/harm.py", "bt_interp/formats/xml.py",
-          "bt_interp/backends/sim/truth.py", "bt_interp/verdict.py"]
+          "bt_interp/backends/sim/truth.py", "bt_interp/verdict.py", "bt_interp/mission.py", "bt_interp/observer.py"]
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> str:

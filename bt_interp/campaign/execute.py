@@ -143,7 +143,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
-    from ..runner import RunOptions, run_file
+    from ..runner import RunObserver, RunOptions, run_file
     from .properties import RunRecord, check
     from .results import HARM_COLS, TRUTH_COLS
 
@@ -202,7 +202,14 @@ def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
                       include_roots=tuple(task.get("include_roots", ())),
                       scenario_data=run["scenario"], seed=run["seed"], rate=float(task.get("rate", 10.0)),
                       trace=task.get("trace"), signals=False, overrun_factor=0.0)
-    result = run_file(opts, on_event=on_event, on_tick=on_tick, registry=registry)
+    class Measures(RunObserver):          # the abort and limit measures, as the run flies
+        def on_status(self, change: Any) -> None:
+            on_event(change)
+
+        def on_tick(self, tree: Any, status: Any) -> None:
+            on_tick(tree, status)
+
+    result = run_file(opts, observer=Measures(), registry=registry)
     tree = state["tree"]
     v = tree.vehicle if tree is not None else None
     final = {}

@@ -62,7 +62,8 @@ def check_uids(tree, what: str, who: str) -> None:
 
 
 class Attachments:
-    """`on_tree` for `run_file`: starts the Groot2 publisher and/or a log on the built tree."""
+    """What `btrun run`'s observer calls in `RunObserver.on_tree` (`attach(tree)`): starts the
+    Groot2 publisher and/or a log on the built tree, before the first tick."""
 
     def __init__(self, *, groot: int | None, address: str, log: str | None, registry,
                  echo: Callable[[str], None], control: bool = False):

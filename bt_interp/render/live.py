@@ -29,6 +29,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from ..mission import ABORTED_STATES
+from ..observer import RunObserver
 from ..pacing import Pacer
 from ..status import Status
 from .narrative import Narrative, _fmt_time, mission_phase
@@ -40,7 +42,6 @@ STATUS_STYLE = {"RUNNING": "bold yellow", "SUCCESS": "green", "FAILURE": "bold r
 _URGENT_EVENTS = ("fault_injected", "fault_cleared", "message_delivered", "surfaced", "collision",
                   "seabed_contact", "battery_empty", "weight_dropped")
 LIVE_MARK = {**STATUS_MARK, "IDLE": "·"}
-ABORT_KEY = "mission_aborted"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -185,8 +186,8 @@ def _split_keys(text: str) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------
-class LiveView:
-    """The --live screen. Feed it the run's callbacks (`on_status`, `on_sim_event`, `on_tick`) and
+class LiveView(RunObserver):
+    """The --live screen: a `RunObserver` (`on_status`, `on_sim_event`, `on_tick`, `on_mission`);
     give `pacer` to the run loop; `close()` leaves the last frame on the terminal."""
 
     def __init__(self, console=None, *, title: str = "", fps: float = 10.0, realtime: float | None = None,
@@ -229,6 +230,13 @@ class LiveView:
         if kind.startswith(_URGENT_EVENTS):
             self._urgent = True
 
+    def on_mission(self, state) -> None:
+        """The mission hook's state: an abort (or its end) is drawn at once."""
+        aborted = state in ABORTED_STATES
+        if aborted != self._aborted:
+            self._aborted = aborted
+            self._urgent = True
+
     def on_tick(self, tree, status) -> None:
         self.tree = tree
         self.status = status
@@ -236,10 +244,6 @@ class LiveView:
             self._sim0 = tree.clock.now()
             self._wall0 = time.perf_counter()  # the achieved factor counts from the first tick
             self._start()
-        aborted = bool(tree.blackboard.get(ABORT_KEY, False))
-        if aborted != self._aborted:
-            self._aborted = aborted
-            self._urgent = True
         if (self._urgent or status is not Status.RUNNING or self.pacer.paused
                 or time.perf_counter() >= self._next_frame):
             self.draw()

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from ..errors import safe_line
+from ..observer import RunObserver
 from ..status import Status
 
 _LEAF_KINDS = ("Action", "Condition")
@@ -31,7 +32,9 @@ def _fmt_time(t: float | None) -> str:
     return f"{t:7.1f}s"
 
 
-class Narrative:
+class Narrative(RunObserver):
+    """The numbered story of a run, as a `RunObserver` (`on_status`, `on_sim_event`, `on_tick`)."""
+
     def __init__(self, echo: Callable[[str], None], *, quiet: bool = False, live: bool = False,
                  verbose: bool = False):
         self.echo = echo
