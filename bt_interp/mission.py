@@ -26,7 +26,7 @@ import enum
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Optional
 
-from .errors import EXIT_ABORTED, EXIT_FAILURE, EXIT_NOT_ACHIEVED, EXIT_OK
+from .errors import EXIT_ABORTED, EXIT_FAILURE, EXIT_NOT_ACHIEVED, EXIT_OK, EXIT_PLUGIN, BTError
 from .status import FAILURE, SUCCESS, Status
 
 SUCCESS_WORDS = "tree returned SUCCESS"
@@ -110,17 +110,77 @@ class PlainMission(MissionHook):
 MissionHookFactory = Callable[[MissionContext], Optional[MissionHook]]
 
 
+class MissionHookError(BTError):
+    """A mission hook raised: the run stops (exit 3), the error located in the hook's code."""
+
+    exit_code = EXIT_PLUGIN
+
+
+def _failed(name: str, what: str, exc: Exception) -> MissionHookError:
+    from .interrupts import safe_str
+    from .pyfile import failure_location
+    return MissionHookError(f"mission hook '{name}' failed in {what}: {type(exc).__name__}: {safe_str(exc)}",
+                            failure_location(exc), hint="the error is in the hook's code, at the line shown",
+                            code="mission-hook")
+
+
+class GuardedHook(MissionHook):
+    """`hook` with every call's exception turned into a `MissionHookError` naming it (what the
+    runner uses: a hook's bug is the plugin's error, exit 3, never a traceback)."""
+
+    def __init__(self, hook: MissionHook, name: str) -> None:
+        super().__init__(hook.context)
+        self.hook, self.name = hook, name
+        self.words, self.is_mission = hook.words, bool(hook.is_mission)
+
+    def state(self, status: Status) -> MissionState:
+        try:
+            return self.hook.state(status)
+        except Exception as exc:
+            raise _failed(self.name, "state()", exc) from None
+
+    def may_end(self, state: MissionState, now: float) -> bool:
+        try:
+            return bool(self.hook.may_end(state, now))
+        except Exception as exc:
+            raise _failed(self.name, "may_end()", exc) from None
+
+    def aborted(self) -> bool:
+        try:
+            return bool(self.hook.aborted())
+        except Exception as exc:
+            raise _failed(self.name, "aborted()", exc) from None
+
+    def outcome(self, state: MissionState) -> str:
+        try:
+            return str(self.hook.outcome(state))
+        except Exception as exc:
+            raise _failed(self.name, "outcome()", exc) from None
+
+    def summarise(self, summary: dict[str, Any]) -> None:
+        try:
+            self.hook.summarise(summary)
+        except Exception as exc:
+            raise _failed(self.name, "summarise()", exc) from None
+
+
 def choose_hook(declared: Mapping[str, MissionHookFactory], backend_hook: MissionHookFactory | None,
                 context: MissionContext) -> MissionHook:
-    """The run's hook: the last declared one accepting the tree, else the backend's, else plain."""
-    for factory in reversed(list(declared.values())):
-        hook = factory(context)
-        if hook is not None:
-            return hook
+    """The run's hook (guarded): the last declared one accepting the tree, else the backend's,
+    else plain."""
+    candidates = [(name, f) for name, f in reversed(list(declared.items()))]
     if backend_hook is not None:
-        hook = backend_hook(context)
+        candidates.append(("(the backend's)", backend_hook))
+    for name, factory in candidates:
+        try:
+            hook = factory(context)
+        except Exception as exc:
+            raise _failed(name, "its factory", exc) from None
         if hook is not None:
-            return hook
+            if not isinstance(hook, MissionHook):
+                raise MissionHookError(f"mission hook '{name}' made a {type(hook).__name__}, not a MissionHook",
+                                       hint="subclass bt_interp.mission.MissionHook", code="mission-hook")
+            return GuardedHook(hook, name)
     return PlainMission(context)
 
 
@@ -133,5 +193,6 @@ def tree_outcome(status: Status) -> str:
     return status.value.lower()
 
 
-__all__ = ["MissionState", "MissionContext", "MissionHook", "PlainMission", "MissionHookFactory", "EXIT_CODES",
+__all__ = ["MissionState", "MissionContext", "MissionHook", "PlainMission", "MissionHookFactory", "MissionHookError",
+           "GuardedHook", "EXIT_CODES",
            "ABORTED_STATES", "SUCCESS_WORDS", "FAILURE_WORDS", "choose_hook", "tree_outcome"]

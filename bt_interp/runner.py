@@ -294,6 +294,9 @@ def _ended_by(exc: BaseException) -> str:
     from .interrupts import RunStop
     if isinstance(exc, RunStop):
         return "stopped"
+    from .mission import MissionHookError
+    if isinstance(exc, MissionHookError):
+        return "mission hook error"
     return "internal error"
 
 

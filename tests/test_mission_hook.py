@@ -164,3 +164,20 @@ def test_the_cli_gives_the_hooks_exit_code(tmp_path):
     r = CliRunner().invoke(main, [write(tmp_path, "<AlwaysSuccess/>"), "--plugin", str(plugin), "-q",
                                   "--no-default-plugins"])
     assert r.exit_code == 4 and "outcome: stood down  (root SUCCESS)" in r.output, r.output
+
+
+@pytest.mark.parametrize("body, where", [
+    ("    def state(self, status):\n        return 1 / 0\n", "state()"),
+    ("    def __init__(self, context):\n        raise KeyError('nope')\n", "its factory"),
+    ("    def summarise(self, summary):\n        summary['x'] = summary['missing']\n", "summarise()"),
+])
+def test_a_hook_that_raises_is_the_plugins_error_not_a_traceback(tmp_path, body, where):
+    plugin = tmp_path / "bad_hook.py"
+    plugin.write_text("from bt_interp.mission import MissionHook\n"
+                      "class Bad(MissionHook):\n" + body +
+                      "def register(reg):\n    reg.register_mission_hook('bad', Bad)\n")
+    r = CliRunner().invoke(main, [write(tmp_path, "<AlwaysSuccess/>"), "--plugin", str(plugin), "-q",
+                                  "--no-default-plugins", "--trace", str(tmp_path / "t.jsonl")])
+    assert r.exit_code == 3, r.output
+    assert f"mission hook 'bad' failed in {where}" in r.output and "Traceback" not in r.output
+    assert f"{plugin}:" in r.output                      # located in the hook's code
