@@ -225,3 +225,11 @@ def test_a_backend_entry_point_that_does_not_load_is_a_clear_error(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "backend 'broken' (no_such_module_xyz:create) does not load: ModuleNotFoundError" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_backend_whose_factory_raises_is_its_error(acme):
+    (acme / "site" / "acme_backend.py").write_text(BACKEND + "\n\ndef create(options):\n    return {}['no link']\n")
+    r = btrun(acme, "dive.xml", "--backend", "acme", "--plugin", "nodes.py")
+    assert r.returncode == 2, r.stderr
+    assert "backend 'acme' failed while starting: KeyError: 'no link'" in r.stderr and "Traceback" not in r.stderr
+    assert "acme_backend.py:" in r.stderr                 # located in the backend's code

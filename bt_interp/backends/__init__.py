@@ -15,7 +15,7 @@ import importlib
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from ..errors import LoadError
+from ..errors import BTError, LoadError
 from .base import (Backend, BackendFactory, Clock, Message, MESSAGE_KINDS, NullBackend, NullVehicle, Vehicle,
                    null_backend)
 
@@ -195,7 +195,16 @@ def open_backend(options: Any) -> Any:
     if not name:
         return None
     factory = _legacy(name) if ":" in name else backend_factory(name)
-    return factory.create(options)
+    try:
+        return factory.create(options)
+    except BTError:
+        raise
+    except Exception as exc:  # the backend's own code failed: its error, located, not a traceback
+        from ..interrupts import safe_str
+        from ..pyfile import failure_location
+        raise LoadError(f"backend '{name}' failed while starting: {type(exc).__name__}: {safe_str(exc)}",
+                        failure_location(exc), hint="the error is in the backend's code, at the line shown",
+                        code="bad-backend") from None
 
 
 def _null_from_options(options: Any) -> NullBackend:
