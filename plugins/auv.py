@@ -18,8 +18,9 @@ Where the numbers come from
     (`margin`, `clearance`) are ports with a default, set explicitly in the shipped trees.
 
 Mission state (on the root blackboard, `@key`, so every SubTree shares it and traces show it)
-    mission_aborted     latched True by SetMissionAbort; never cleared by a plugin (the runner
-                        ends an aborted run once the vehicle has stayed at the surface)
+    mission_aborted     latched True by SetMissionAbort; never cleared by a plugin (`AuvMission`,
+                        the mission hook, ends an aborted run once the vehicle has stayed at
+                        the surface)
     abort_time          simulated time of the abort
     go_received, continue_received    latched when WaitForGo / WaitForContinue take the message
     surface_commanded   latched when a surface command is served: the mission is then complete
