@@ -47,8 +47,8 @@ class RunOptions:
     overrun_factor: float = 10.0
     #: holds the run to real time and pauses it (`bt_interp.pacing.Pacer`; --live passes its own)
     pacer: Any = None
-    connect: str | None = None  # --backend mavlink: the connection string
-    vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
+    connect: str | None = None  # --connect: read by the backends that declare it (BackendFactory.options)
+    vehicle_config: str | None = None  # --vehicle-config: the same
     mission: str | None = None  # --mission FILE: the mission parameters (bt_interp.mission_file)
     #: folders besides the tree's (and the scenario's) own whose files they may refer to
     include_roots: tuple[str, ...] = ()

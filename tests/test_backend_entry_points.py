@@ -233,3 +233,12 @@ def test_a_backend_whose_factory_raises_is_its_error(acme):
     assert r.returncode == 2, r.stderr
     assert "backend 'acme' failed while starting: KeyError: 'no link'" in r.stderr and "Traceback" not in r.stderr
     assert "acme_backend.py:" in r.stderr                 # located in the backend's code
+
+
+def test_the_runner_and_the_cli_name_no_backend():
+    runner = (REPO / "bt_interp" / "runner.py").read_text()
+    for word in ("mavlink", "Mavlink", "Simulator", "backends.sim", "load_scenario"):
+        assert word not in runner, word
+    cli = (REPO / "bt_interp" / "cli.py").read_text()
+    for text in ('backend == "mavlink"', 'backend != "mavlink"', 'Choice(["sim", "mavlink"])'):
+        assert text not in cli, text
