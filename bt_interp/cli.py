@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 
 import click
 
-from .cliopts import FiniteFloat
+from .cliopts import BackendName, FiniteFloat
+from .observer import RunObserver
 from ._version import __version__
 from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
@@ -156,8 +157,8 @@ def main() -> None:
 @click.option("--sim", is_flag=True, help="Fly against the built-in AUV simulator (simulated time).")
 @click.option("--scenario", metavar="NAME_OR_PATH", help="Simulator scenario (default: nominal).")
 @click.option("--seed", type=int, default=None, help="Random seed of the simulator (default: the scenario's).")
-@click.option("--backend", metavar="MODULE:FACTORY", help="Another vehicle backend: FACTORY(scenario, seed); "
-              "'mavlink' flies a MAVLink vehicle (ArduSub).")
+@click.option("--backend", type=BackendName(), help="Another vehicle backend: a registered name (entry points "
+              "bt_interp.backends; 'mavlink' flies a MAVLink vehicle, ArduSub) or MODULE:FACTORY, FACTORY(scenario, seed).")
 @click.option("--connect", metavar="CONNECTION", help="--backend mavlink: tcp:HOST:PORT, udpin:HOST:PORT, "
               "udpout:HOST:PORT or a serial device (default tcp:127.0.0.1:5760).")
 @click.option("--vehicle-config", metavar="NAME_OR_PATH",
@@ -229,8 +230,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
         raise click.BadParameter(f"cannot write a plot to '{plot}': use .png or .svg", param_hint="--plot")
     if scenario and not sim and not backend:
         sim = True
-    if (connect or vehicle_config) and backend != "mavlink":
-        raise click.UsageError("--connect and --vehicle-config go with --backend mavlink")
+    from .backends import check_backend_options   # an option only some backend reads goes with that one
+    check_backend_options("sim" if sim else backend, {f: flag for f, flag, v in (
+        ("connect", "--connect", connect), ("vehicle_config", "--vehicle-config", vehicle_config)) if v is not None})
     if mission and not (sim or backend):
         raise click.UsageError("--mission goes with --sim or --backend (without a vehicle nothing reads it)")
     if groot_control and groot_port is None:
@@ -354,15 +356,9 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     from ._startup import resume_gc
     resume_gc(freeze=True)                # (the GC was paused while btrun started: bt_interp._startup)
     try:
-        if view is not None:
-            result = run_file(opts, on_event=view.on_status, on_sim_event=view.on_sim_event,
-                              on_plugin_error=plugin_error, on_tick=view.on_tick, registry=registry,
-                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
-        else:
-            result = run_file(opts, on_event=narrative.on_status, on_sim_event=narrative.on_sim_event,
-                              on_plugin_error=plugin_error,
-                              on_tick=narrative.on_tick if show_progress else None, registry=registry,
-                              on_overrun=overrun, on_tree=_load_warnings_then(attach))
+        shown: Any = view if view is not None else narrative
+        fly = _TickingFlyObserver if view is not None or show_progress else _FlyObserver
+        result = run_file(opts, registry=registry, observer=fly(shown, plugin_error, overrun, _load_warnings_then(attach)))
     finally:                              # (a strict-mode error goes on to _handled: exit 3)
         if view is not None:
             view.close()
@@ -431,7 +427,7 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
 @click.option("--safety", is_flag=True, help="Also run the safety lints (docs/safety-lints.md).")
 @click.option("--lint-disable", "lint_disable", multiple=True, metavar="CODE",
               help="A safety-lint rule not to report, e.g. S105 (repeatable).")
-@click.option("--backend", "lint_backend", type=click.Choice(["sim", "mavlink"]), default=None,
+@click.option("--backend", "lint_backend", type=BackendName(factories=False), default=None,
               help="With --safety: warn about safety checks this backend has no reading for (S110).")
 @click.option("--runnable", is_flag=True, help="Judge as `btrun run` loads: every node implemented by the "
               "registry or a plugin (a TreeNodesModel declaration is not enough), a main tree chosen.")
@@ -584,6 +580,42 @@ def _echo_expanded_sizes(files: list[str], results: Mapping[str, list[Diagnostic
 def _plot_formats() -> Any:
     from .render.plot import FORMATS  # imported only for --plot: the plot module is not start-up's cost
     return FORMATS
+
+
+class _FlyObserver(RunObserver):
+    """`btrun run`'s observer: the narrative (or the --live screen, `shown`) tells the status
+    changes and the backend's events (`_TickingFlyObserver`: each tick too, for the progress and the
+    screen); plugin errors and overruns go to stderr; `on_tree` attaches --groot / --log before the
+    first tick."""
+
+    def __init__(self, shown: Any, plugin_error: Callable[[BTError], None],
+                 overrun: Callable[[dict[str, Any]], None], on_tree: Callable[[Any], None]) -> None:
+        self.shown, self.plugin_error, self.overrun, self.tree_ready = shown, plugin_error, overrun, on_tree
+
+    def on_tree(self, tree: Any) -> None:
+        self.tree_ready(tree)
+
+    def on_status(self, change: Any) -> None:
+        self.shown.on_status(change)
+
+    def on_sim_event(self, event: dict[str, Any]) -> None:
+        self.shown.on_sim_event(event)
+
+    def on_mission(self, state: Any) -> None:
+        self.shown.on_mission(state)
+
+    def on_plugin_error(self, error: BTError) -> None:
+        self.plugin_error(error)
+
+    def on_overrun(self, record: dict[str, Any]) -> None:
+        self.overrun(record)
+
+
+class _TickingFlyObserver(_FlyObserver):
+    """`_FlyObserver` that shows each tick too (a method left out is not called: no cost a tick)."""
+
+    def on_tick(self, tree: Any, status: Any) -> None:
+        self.shown.on_tick(tree, status)
 
 
 def _load_warnings_then(attach: Any) -> Callable[[Any], None]:

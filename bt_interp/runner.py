@@ -11,17 +11,11 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 from .errors import BTError
+from .mission import FAILURE_WORDS, SUCCESS_WORDS, MissionHook, MissionState
+from .observer import RunObserver
 from .registry import Registry
-from .status import FAILURE, RUNNING, SUCCESS, Status
+from .status import RUNNING, SUCCESS, Status
 from .trace import JsonlTrace, StatusChange
-
-#: blackboard key the AUV plugins latch when the mission is aborted
-ABORT_KEY = "mission_aborted"
-SUCCESS_WORDS = "tree returned SUCCESS"
-FAILURE_WORDS = "tree returned FAILURE"
-#: the node whose presence makes a tree's SUCCESS a finalised mission
-MISSION_FINAL_NODE = "MissionFinalised"
-MISSION_FINAL_PHASE = "Finalisation"
 
 
 @dataclass
@@ -42,7 +36,7 @@ class RunOptions:
     strict: bool = False
     realtime: float | None = None  # slow a simulation down to FACTOR x real time
     time_limit: float | None = None  # simulated seconds
-    surface_hold: float = 30.0  # an aborted vehicle that stays surfaced this long ends the run
+    surface_hold: float = 30.0  # the AUV mission hook's: an aborted vehicle surfaced this long ends the run
     sample_every: float = 1.0  # vehicle state samples in the trace, simulated seconds
     #: SIGINT, SIGTERM and SIGHUP halt the tree and end the run (`bt_interp.interrupts`); a
     #: campaign worker, whose coordinator decides when to stop, turns this off
@@ -53,8 +47,8 @@ class RunOptions:
     overrun_factor: float = 10.0
     #: holds the run to real time and pauses it (`bt_interp.pacing.Pacer`; --live passes its own)
     pacer: Any = None
-    connect: str | None = None  # --backend mavlink: the connection string
-    vehicle_config: str | None = None  # --backend mavlink: the vehicle mapping file
+    connect: str | None = None  # --connect: read by the backends that declare it (BackendFactory.options)
+    vehicle_config: str | None = None  # --vehicle-config: the same
     mission: str | None = None  # --mission FILE: the mission parameters (bt_interp.mission_file)
     #: folders besides the tree's (and the scenario's) own whose files they may refer to
     include_roots: tuple[str, ...] = ()
@@ -73,7 +67,8 @@ class RunResult:
     plugin_errors: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     aborted: bool = False
-    #: the tree has the mission's phases (see `has_mission_phases`): the summary speaks of waypoints
+    #: the tree is one of its mission hook's missions (`MissionHook.is_mission`; the AUV's: it has the
+    #: mission's phases): the summary speaks of waypoints
     mission: bool = False
     #: the signal that ended the run ("SIGTERM"), or None
     signal: str | None = None
@@ -87,13 +82,17 @@ class RunResult:
     hook_decision_count: int = 0
     #: hooks were allowed to decide results (`RunOptions.groot_control`)
     groot_control: bool = False
+    #: the mission hook's verdict (`bt_interp.mission`), and its words before any measure changed
+    #: them; None: the outcome is the tree's own result or the run's (tick limit, timed out ...)
+    mission_state: MissionState | None = None
+    mission_words: str | None = None
 
     @property
     def exit_code(self) -> int:
         if self.signal is None and self.hook_decision_count and not self.groot_control:
             return 1  # the verdict is not the tree's own, and nobody asked for that
-        from .verdict import exit_code   # 0, 1, 4 a safe abort, 5 finalised but not achieved, 128 + N
-        return exit_code(self.outcome, self.signal)
+        from .verdict import run_exit_code   # 0, 1, 4 a safe abort, 5 finalised but not achieved, 128 + N
+        return run_exit_code(self.outcome, self.signal, self.mission_state, self.mission_words)
 
 
 def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> Registry:
@@ -105,73 +104,61 @@ def make_registry(plugins: Sequence[str] = (), default_plugins: bool = True) -> 
     return reg
 
 
-def run_file(opts: RunOptions, *, on_event: Callable[[StatusChange], None] | None = None,
+def run_file(opts: RunOptions, *, observer: RunObserver | None = None, registry: Registry | None = None,
+             on_event: Callable[[StatusChange], None] | None = None,
              on_sim_event: Callable[[dict[str, Any]], None] | None = None,
              on_plugin_error: Callable[[BTError], None] | None = None,
              on_tick: Callable[[Any, Status], None] | None = None,
-             registry: Registry | None = None,
              on_overrun: Callable[[dict[str, Any]], None] | None = None,
              on_tree: Callable[[Any], None] | None = None) -> RunResult:
-    """Load `opts.file` and fly it to the end.  With `opts.signals` (the default), SIGINT, SIGTERM
-    and SIGHUP end the run as Ctrl-C does: the tree is halted (actions clean up), the trace gets
-    its summary record (``"signal": "SIGTERM"``) and `RunResult.exit_code` is 128 + the signal."""
+    """Load `opts.file` and fly it to the end, telling `observer` (a `RunObserver`) what happens.
+    With `opts.signals` (the default), SIGINT, SIGTERM and SIGHUP end the run as Ctrl-C does: the
+    tree is halted (actions clean up), the trace gets its summary record (``"signal": "SIGTERM"``)
+    and `RunResult.exit_code` is 128 + the signal.
+
+    The keyword callbacks (``on_event`` ... ``on_tree``) are deprecated: an observer's methods of
+    the same names (``on_event`` is `RunObserver.on_status`) replace them."""
     from contextlib import nullcontext
 
     from .interrupts import SignalState, handle_signals
+    from .observer import CallbackObserver, hooks_of
+    old: dict[str, Any] = {name: fn for name, fn in (("on_event", on_event), ("on_sim_event", on_sim_event),
+                                     ("on_plugin_error", on_plugin_error), ("on_tick", on_tick),
+                                     ("on_overrun", on_overrun), ("on_tree", on_tree)) if fn is not None}
+    if old:
+        if observer is not None:
+            raise TypeError("run_file: give observer= or the old callbacks (" + ", ".join(old) + "), not both")
+        import warnings
+        warnings.warn(f"run_file({', '.join(k + '=...' for k in old)}) is deprecated: pass "
+                      "observer=RunObserver() with those methods (on_event is on_status; bt_interp.observer)",
+                      DeprecationWarning, stacklevel=2)
+        observer = CallbackObserver(**old)
+    hooks = hooks_of(observer)
     guard = handle_signals() if opts.signals else nullcontext(SignalState())
     with guard as sig:
         try:
-            return _run_file(opts, sig, on_event, on_sim_event, on_plugin_error, on_tick, registry, on_overrun,
-                             on_tree)
+            return _run_file(opts, sig, hooks, registry)
         finally:
             sig.armed = False
 
 
-def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], None] | None,
-              on_sim_event: Callable[[dict[str, Any]], None] | None,
-              on_plugin_error: Callable[[BTError], None] | None, on_tick: Callable[[Any, Status], None] | None,
-              registry: Registry | None, on_overrun: Callable[[dict[str, Any]], None] | None,
-              on_tree: Callable[[Any], None] | None = None) -> RunResult:
+def _run_file(opts: RunOptions, sig: Any, hooks: Any, registry: Registry | None) -> RunResult:
+    on_event, on_sim_event, on_plugin_error = hooks.on_status, hooks.on_sim_event, hooks.on_plugin_error
+    on_tick, on_overrun, on_tree = hooks.on_tick, hooks.on_overrun, hooks.on_tree
     from .api import load
     from .clock import WallClock
     from .interrupts import Interrupted
 
     registry = registry or make_registry(opts.plugins, opts.default_plugins)
-    sim: Any = None  # the simulator, or any backend shaped like it (--backend)
     blackboard: dict[str, Any] = {}
-    if opts.sim or opts.backend:
-        from .backends.sim import Simulator, load_scenario
-        scenario: Any
-        if opts.scenario_data is not None:
-            scenario = opts.scenario_data
-        elif opts.scenario or opts.sim:
-            scenario = load_scenario(opts.scenario or "nominal", include_roots=opts.include_roots)
-        else:
-            scenario = None
-        mission_file = None
-        if opts.mission:
-            from .mission_file import load_mission
-            mission_file = load_mission(opts.mission)
-            if opts.sim:   # the file's mission and ship over the scenario's
-                scenario = mission_file.apply_to_scenario(
-                    scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {}))
-        if opts.sim:
-            sim = Simulator(scenario, seed=opts.seed)
-        elif opts.backend == "mavlink":
-            from .backends.mavlink import MavlinkBackend, load_vehicle_config
-            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            # connected once the tree is loaded and its mission parameters are all there
-            sim = MavlinkBackend(opts.connect or "tcp:127.0.0.1:5760", load_vehicle_config(opts.vehicle_config),
-                                 data, start=False,
-                                 mission=mission_file.parameters() if mission_file is not None else None)
-        else:
-            # --backend MODULE:FACTORY: FACTORY(scenario_dict, seed), shaped like the simulator
-            from .backends import create_backend
-            data = scenario.as_dict() if hasattr(scenario, "as_dict") else dict(scenario or {})
-            sim = create_backend(opts.backend or "", data, opts.seed or 0)  # set: not --sim
+    from .backends import open_backend
+    from .backends.base import features_of
+    sim: Any = open_backend(opts)  # --sim, --backend NAME (entry points) or MODULE:FACTORY; None: no backend
+    features = features_of(sim)  # what it declares beyond the protocol (backends.base.BACKEND_FEATURES)
+    if sim is not None:
         vehicle, clock = sim.vehicle, sim.clock
-        mission = getattr(sim, "mission", None) or {}
-        blackboard.update(mission)
+        if "mission" in features:
+            blackboard.update(sim.mission or {})
         if opts.time_limit is not None:
             sim.time_limit = opts.time_limit
     else:
@@ -185,13 +172,16 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
         if sim is not None:
             from .mission_file import refuse_missing_parameters
             refuse_missing_parameters(tree, opts.file, bool(opts.sim))
-            if opts.backend == "mavlink":
+            if "start" in features:
                 sim.start()   # a live link: connect only now, before the first tick
     except BaseException:
-        if hasattr(sim, "close"):
+        if "close" in features:
             sim.close()
         raise
 
+    from .mission import MissionContext, choose_hook
+    mission = choose_hook(registry.mission_hooks, sim.mission_hook if "mission_hook" in features else None,
+                          MissionContext(tree=tree, vehicle=vehicle if sim is not None else None, options=opts))
     if on_tree is not None:  # before the first tick (btrun --groot / --log attach here)
         on_tree(tree)
     trace = JsonlTrace(opts.trace) if opts.trace else None
@@ -205,9 +195,10 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 trace.record({"type": "run", "file": opts.file, "tree": tree.tree_id, "sim": bool(sim),
                               # the effective scenario and seed, not only what was asked: a replay
                               # says what ran
-                              "scenario": _scenario_name(sim, opts), "seed": getattr(sim, "seed", opts.seed),
+                              "scenario": _scenario_name(sim, opts, features),
+                              "seed": sim.seed if "scenario" in features else opts.seed,
                               "rate": opts.rate,
-                              "world": _world_record(sim)})
+                              "world": _world_record(sim.world if sim is not None else None)})
                 tree.add_listener(trace)
                 tree.add_decision_listener(trace.record)
             if on_event is not None:
@@ -215,8 +206,8 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             if on_plugin_error is not None:
                 tree.add_error_listener(on_plugin_error)
             from .harm import AbortWatch
-            abort_watch = AbortWatch(tree, sim)
-            if sim is not None and hasattr(sim, "add_listener"):
+            abort_watch = AbortWatch(tree, sim, aborted=mission.aborted)
+            if "events" in features:
                 def sim_event(ev: dict[str, Any]) -> None:
                     events.append(ev)
                     abort_watch.on_sim_event(ev)
@@ -229,14 +220,14 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             watch = OverrunWatch(tree, 1.0 / opts.rate, opts.overrun_factor, on_overrun)
             # the abort latency is a simulator measure: no per-tick watch without one
             result = _loop(tree, sim, opts, trace, abort_watch.chain(on_tick) if sim is not None else on_tick,
-                           watch)
+                           watch, mission, features, hooks)
             watch.close()                     # judges a call that was still running at the end
             result.overruns = list(watch.overruns)
         except (KeyboardInterrupt, Interrupted):
             # the signal came outside the tick loop (setting up, writing the trace): same ending
             if tree.status is RUNNING:
                 tree.halt()
-            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [])
+            result = _result(tree, sim, tree.status, "interrupted", tree.tick_count, 0.0, [], mission, features)
         except BaseException as exc:
             # a strict-mode plugin error, a campaign's wall limit: the trace still says how it ended
             if trace is not None:
@@ -250,6 +241,7 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 result.signal = sig.name      # it came after the tree had finished: keep the outcome
             else:
                 result.outcome, result.signal = "interrupted", sig.name
+                result.mission_state = None
         result.events = events
         result.hook_decisions, result.hook_decision_count = list(tree.hook_decisions), tree.hook_decision_count
         result.groot_control = opts.groot_control
@@ -270,6 +262,8 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
                 rec["hook_decisions"] = result.hook_decision_count
                 rec["groot_control"] = result.groot_control
             trace.record(rec)
+        if hooks.on_end is not None:
+            hooks.on_end(result)
         return result
     finally:
         if watch is not None:
@@ -278,15 +272,14 @@ def _run_file(opts: RunOptions, sig: Any, on_event: Callable[[StatusChange], Non
             tree.halt()
         if trace is not None:
             trace.close()
-        if hasattr(sim, "close"):
+        if "close" in features:
             sim.close()  # a live link (MAVLink) stops its thread
 
 
-def _scenario_name(sim: Any, opts: RunOptions) -> str | None:
+def _scenario_name(sim: Any, opts: RunOptions, features: frozenset[str]) -> str | None:
     if sim is None:
         return None
-    sc = getattr(sim, "scenario", None)
-    name = getattr(sc, "name", None)
+    name = sim.scenario.name if "scenario" in features else None
     if name:
         return str(name)
     if opts.scenario_data is not None:
@@ -294,11 +287,6 @@ def _scenario_name(sim: Any, opts: RunOptions) -> str | None:
     return opts.scenario or ("nominal" if opts.sim else None)
 
 
-def has_mission_phases(tree: Any) -> bool:
-    """The tree has the paper's finalisation phase (a `MissionFinalised` node, or a node or SubTree
-    named "Finalisation"), so its SUCCESS means "mission finalised"; any other tree only
-    "returned SUCCESS"."""
-    return any(n.node_id == MISSION_FINAL_NODE or n.name == MISSION_FINAL_PHASE for n in tree.iter_nodes())
 def _ended_by(exc: BaseException) -> str:
     from .errors import NodeExecutionError
     if isinstance(exc, NodeExecutionError):
@@ -306,6 +294,9 @@ def _ended_by(exc: BaseException) -> str:
     from .interrupts import RunStop
     if isinstance(exc, RunStop):
         return "stopped"
+    from .mission import MissionHookError
+    if isinstance(exc, MissionHookError):
+        return "mission hook error"
     return "internal error"
 
 
@@ -325,10 +316,9 @@ def _refuse_without_backend(tree: Any, registry: Registry, file: str) -> None:
                         "without either there is no vehicle to drive", code="usage")
 
 
-def _world_record(sim: Any) -> Any:
-    if sim is None or not hasattr(sim, "world"):
+def _world_record(w: Any) -> Any:
+    if w is None:
         return None
-    w = sim.world
     if hasattr(w, "as_dict"):
         return _jsonable(w.as_dict())
     rec = {}
@@ -361,7 +351,8 @@ class _SleepPacer:
 
 
 def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
-          on_tick: Callable[[Any, Status], None] | None, watch: Any = None) -> RunResult:
+          on_tick: Callable[[Any, Status], None] | None, watch: Any, mission: MissionHook,
+          features: frozenset[str], hooks: Any) -> RunResult:
     period = 1.0 / opts.rate
     clock = tree.clock
     pacer = opts.pacer
@@ -372,43 +363,48 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         pacer = _SleepPacer(period / opts.realtime)
     wall0 = time.perf_counter()
     next_sample = 0.0
-    surfaced_since = None
     outcome = None
+    verdict = None
     s = RUNNING
     n = 0
     pending = watch.pending if watch is not None else None
     # what stays the same for the whole run, looked up once (the loop runs every tick)
     tick, sleep, blackboard, max_ticks = tree.tick, clock.sleep, tree.blackboard, opts.ticks
-    sampling = sim is not None and trace is not None and hasattr(sim, "sample")
-    reader = getattr(blackboard, "reader", None)  # the abort latch, read every tick: one lookup
-    abort_latched = reader(ABORT_KEY, False) if reader is not None else lambda: blackboard.get(ABORT_KEY, False)
+    on_sample, on_mission = hooks.on_sample, hooks.on_mission
+    sampling = sim is not None and (trace is not None or on_sample is not None)
+    expiry = "expiry" in features
+    mission_state, may_end, undecided = mission.state, mission.may_end, MissionState.RUNNING
+    told = undecided  # the state the observer was last told of
     try:
         while True:
             s = tick()
             n += 1
             if pending:
                 watch.flush()
+            state = mission_state(s)           # the mission hook's rules (the AUV's surface hold)
+            if state is not told and on_mission is not None:
+                told = state
+                on_mission(state)
             if on_tick is not None:
                 on_tick(tree, s)
             if sampling and clock.now() >= next_sample:
-                trace.record({"type": "sample", "tick": n, **sim.sample()})  # type: ignore[union-attr]
+                sample = sim.sample()
+                if trace is not None:
+                    trace.record({"type": "sample", "tick": n, **sample})
+                if on_sample is not None:
+                    on_sample(sample)
                 next_sample = clock.now() + opts.sample_every
             if s is not RUNNING:
                 break
             if max_ticks is not None and n >= max_ticks:
                 outcome = "tick limit"
                 break
-            if sim is not None:
-                if abort_latched() and getattr(sim.vehicle, "at_surface", False):
-                    surfaced_since = clock.now() if surfaced_since is None else surfaced_since
-                    if clock.now() - surfaced_since >= opts.surface_hold:
-                        outcome = "aborted and surfaced"
-                        break
-                else:
-                    surfaced_since = None
-                if getattr(sim, "expired", False):
-                    outcome = "timed out"
-                    break
+            if state is not undecided and may_end(state, clock.now()):
+                verdict = state
+                break
+            if expiry and sim.expired:
+                outcome = "timed out"
+                break
             if pacer is not None:
                 pacer.wait(clock.now() + period)
             sleep(period)
@@ -416,44 +412,36 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         tree.halt()
         outcome = "interrupted"
     wall = time.perf_counter() - wall0
-    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [])
+    return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [], mission, features,
+                   verdict)
 
 
-def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any]) -> RunResult:
+def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any],
+            mission: MissionHook, features: frozenset[str], verdict: MissionState | None = None) -> RunResult:
+    from .mission import tree_outcome
     clock = tree.clock
-    aborted = bool(tree.blackboard.get(ABORT_KEY, False))
-    mission = has_mission_phases(tree)
-    if outcome is None:
-        if s is SUCCESS and aborted:
-            surfaced = getattr(sim.vehicle, "at_surface", False) if sim is not None else False
-            outcome = "aborted and surfaced" if surfaced else "aborted"
-        elif s is SUCCESS:
-            outcome = "mission finalised" if sim is not None and mission else SUCCESS_WORDS
-        elif s is FAILURE:
-            outcome = FAILURE_WORDS
+    aborted = mission.aborted()
+    if outcome is None and verdict is None:
+        state = mission.state(s) if s is SUCCESS else MissionState.RUNNING  # FAILURE: always the tree's
+        if state is MissionState.RUNNING:
+            outcome = tree_outcome(s)
         else:
-            outcome = s.value.lower()
-    if outcome != "mission finalised" and s is RUNNING:
+            verdict = state
+    words = mission.outcome(verdict) if verdict is not None else None
+    if words is not None:
+        outcome = words
+    if s is RUNNING:
         tree.halt()
-    summary = sim.summary() if sim is not None and hasattr(sim, "summary") else {}
-    visited = tree.blackboard.get("waypoints_visited")
-    if summary and isinstance(visited, int) and not isinstance(visited, bool):
-        # what the tree believed, beside what the simulator measured at the true position
-        # (`waypoints_reached`, `backends.sim.truth`)
-        summary["waypoints_believed"] = visited
-    elif "waypoints_passed" in summary:
-        summary["waypoints_believed"] = summary["waypoints_passed"]
-    unmonitored = tree.blackboard.get("unmonitored")  # safety checks the backend cannot feed (plugins/auv.py)
-    if unmonitored:
-        summary["unmonitored"] = list(unmonitored)
+    summary = sim.summary() if "summary" in features else {}
+    mission.summarise(summary)
     errors = [{"node": path, "message": rec.error.message, "count": rec.count,
-               "label": getattr(rec.error, "label", "plugin error"),
+               "label": rec.error.label,   # a NodeExecutionError's: "plugin error", "port error" ...
                "where": rec.error.loc.format() if rec.error.loc else None}
               for path, rec in tree.plugin_errors.items()]
+    assert outcome is not None
     return RunResult(status=s, outcome=outcome, ticks=n, sim_time=clock.now() if sim is not None else None,
-                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted, mission=mission,
-                     overruns=list(overruns))
+                     wall_time=wall, summary=summary, plugin_errors=errors, aborted=aborted,
+                     mission=mission.is_mission, overruns=list(overruns), mission_state=verdict, mission_words=words)
 
 
-__all__ = ["RunOptions", "RunResult", "run_file", "make_registry", "has_mission_phases", "ABORT_KEY",
-           "SUCCESS_WORDS", "FAILURE_WORDS"]
+__all__ = ["RunOptions", "RunResult", "RunObserver", "run_file", "make_registry", "SUCCESS_WORDS", "FAILURE_WORDS"]
