@@ -112,6 +112,12 @@ def mission_actions(recs: list[dict]) -> list[str]:
     return out
 
 
+#: the nominal mission's actions, in order (legs between survey waypoints as one step)
+NOMINAL = ["KeepDistance", "WaitForGo", "CalibrateCompass", "TurnOnPayload", "AdjustDepth",
+           "WaitForContinue", "waypoint legs", "UpdateCommandedWaypoints", "waypoint legs",
+           "GoToSurface", "ShutdownPayload"]
+
+
 def with_sim(tmp_path, scenario: str) -> list[dict]:
     trace = tmp_path / f"sim-{scenario}.jsonl"
     run_file(RunOptions(file=TREE, sim=True, scenario=scenario, trace=str(trace)))
@@ -124,9 +130,7 @@ def test_nominal_mission_finalises_over_mavlink_as_in_the_simulator(tmp_path, se
     assert proc.returncode == 0, proc.stderr
     assert summary["outcome"] == "mission finalised" and summary["status"] == "SUCCESS"
     assert summary["plugin_errors"] == [] and summary["summary"]["link_losses"] == 0
-    expected = ["KeepDistance", "WaitForGo", "CalibrateCompass", "TurnOnPayload", "AdjustDepth",
-                "WaitForContinue", "waypoint legs", "UpdateCommandedWaypoints", "waypoint legs",
-                "GoToSurface", "ShutdownPayload"]
+    expected = NOMINAL
     assert mission_actions(with_sim(tmp_path, "nominal")) == expected
     assert mission_actions(recs) == expected
     log = server.text
@@ -142,10 +146,16 @@ def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve,
     assert summary["outcome"] == "aborted and surfaced"
     assert summary["summary"]["weight_dropped"] and summary["summary"]["at_surface"]
     assert summary["summary"]["faults"] == ["leak"], (summary, server.text[-4000:])
-    actions = mission_actions(recs)
-    assert actions == mission_actions(with_sim(tmp_path, "leak"))
+    actions, in_sim = mission_actions(recs), mission_actions(with_sim(tmp_path, "leak"))
     # issue 24: the abort ends with ReturnToRecovery (done at once after a leak) before the wait
-    assert actions[-5:] == ["SetMissionAbort", "DropWeight", "GoToSurface", "ReturnToRecovery", "WaitForRecovery"]
+    abort = ["SetMissionAbort", "DropWeight", "GoToSurface", "ReturnToRecovery", "WaitForRecovery"]
+    assert actions[-5:] == in_sim[-5:] == abort
+    # before it, the nominal mission's actions in order, as far as the simulator got when the leak
+    # came; over MAVLink at 300x a loaded machine's tree may tick one action later or sooner than
+    # the simulator's (the leak is at a vehicle time, the ticks are paced by the link)
+    before, sim_before = actions[:-5], in_sim[:-5]
+    assert before == NOMINAL[:len(before)] and sim_before == NOMINAL[:len(sim_before)], (before, sim_before)
+    assert abs(len(before) - len(sim_before)) <= 1, (before, sim_before)
     events = [r["kind"] for r in recs if r.get("type") == "sim"]
     assert events.index("leak") < events.index("weight_dropped")
     log = server.text
