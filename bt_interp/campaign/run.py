@@ -195,9 +195,9 @@ def run_campaign(tree: str, plan: str, *, jobs: int = 1, dask: str | None = None
         if not report:
             # an earlier campaign's report in this folder would now describe other results
             for name in ("report.md", "report.html"):
-                stale = Path(out) / name
-                if stale.is_symlink() or stale.is_file():
-                    stale.unlink()
+                earlier = Path(out) / name
+                if earlier.is_symlink() or earlier.is_file():
+                    earlier.unlink()
         else:
             from .report import write_report
             result.report_path = write_report(result, tree=tree_path, plugins=plugins, runs=runs, out=Path(out),
