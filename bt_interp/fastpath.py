@@ -49,7 +49,7 @@ from .nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, 
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
-from .nodes.base import Node
+from .nodes.base import SNAPSHOT_SINK, Node
 from .nodes.decorators import ForceFailure, ForceSuccess, Inverter, SubTree
 from .status import SKIPPED, Status
 
@@ -59,12 +59,16 @@ MAX_CHILDREN = 8
 MAX_INSTANT_CHILDREN = 16
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
-#: the generated factories by shape: for unwatched trees, and for watched ones (`_OBSERVED`)
-_CACHES: tuple[dict[tuple[Any, ...], Any], dict[tuple[Any, ...], Any]] = ({}, {})
+#: the generated factories by shape: for unwatched trees, for watched ones and for those watched by
+#: snapshot observers only (`_OBSERVED`)
+_CACHES: tuple[dict[tuple[Any, ...], Any], ...] = ({}, {}, {})
 _CACHE = _CACHES[0]
-#: True while generating for a watched tree (`specialise(nodes, sink)`): every status store is kept
-#: and told to the tree's status sink (`nodes.composite.observed_stores`), the factories take `sink`
-_OBSERVED = [False]
+#: the tree being generated for (`specialise(nodes, sink)`): 0 unwatched; 1 watched, every status
+#: store is kept and told to the tree's status sink (`nodes.composite.observed_stores`), the factories
+#: take `sink`; 2 watched by snapshot observers only (`SNAPSHOT_SINK`): every store is kept, each reset
+#: keeps the node's previous status in `_prev`, nothing is called
+_OBSERVED = [0]
+_WATCHED, _SNAPSHOT = 1, 2
 
 
 def _cache() -> dict[tuple[Any, ...], Any]:
@@ -74,8 +78,10 @@ def _cache() -> dict[tuple[Any, ...], Any]:
 def _finish(code_lines: list[str]) -> tuple[list[str], list[str]]:
     """(the `make` parameters to add, the lines) for the current mode: a watched tree's code tells
     its stores to `sink`."""
-    if _OBSERVED[0]:
+    if _OBSERVED[0] == _WATCHED:
         return ["sink"], observed_stores(code_lines)
+    if _OBSERVED[0] == _SNAPSHOT:
+        return [], observed_stores(code_lines, snapshot=True)
     return [], code_lines
 from .errors import ScriptError  # noqa: E402
 
@@ -249,7 +255,7 @@ def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
             + [f"{ind}@@cs = {pre}s"])
 
 
-_BODIES: dict[tuple[str, bool], list[str]] = {}
+_BODIES: dict[tuple[str, int], list[str]] = {}
 
 
 def _nested_body(k: str) -> list[str]:
@@ -258,7 +264,7 @@ def _nested_body(k: str) -> list[str]:
     if lines is not None:
         return lines
     cls, kinds = _NESTED[k]
-    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0])  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
     body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
              "        node._note(s)"]
     lines = []
@@ -379,19 +385,32 @@ def _guarded_leaf(i: int, ind: str, store: bool, single: bool = False) -> list[s
     return head + [f"{ind}if cs is None:",
                    *["    " + line for line in _leaf(i, "L", ind, store)],
                    f"{ind}else:",
-                   *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else []),
+                   *([f"{ind}    if cs is not SKIPPED:", f"{ind}        {c}.status = cs"] if store else
+                     [f"{ind}    if cs is not SKIPPED:", *_snapshot_keep(c, "cs", ind + "        ")]
+                     if _OBSERVED[0] == _SNAPSHOT else []),
                    f"{ind}    if cs is not {c}._last:",
                    f"{ind}        {c}._note(cs)"]
+
+
+def _snapshot_keep(c: str, value: str, ind: str) -> list[str]:
+    """In a node whose children all answer at once (their statuses are not stored, `_leaf`), what a
+    child's store then reset leave, for a tree watched by snapshot observers only: `_prev` is the
+    child's result (its status stays IDLE). A snapshot read between the child's tick and its parent's
+    return so shows the child already reset (10 + its result) where BT.CPP's buffer would still show
+    its result: the state the same tick reaches a few stores later."""
+    return [f"{ind}{c}._prev = {value}"] if _OBSERVED[0] == _SNAPSHOT else []
 
 
 def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
     """Code that ticks child i and leaves its status in `cs`.
 
     `store=False` skips writing the leaf's status: in a node whose children all answer at
-    once, every child is reset to IDLE before the node returns, so nothing can see it.
+    once, every child is reset to IDLE before the node returns, so nothing can see it. For a tree
+    watched by snapshot observers only, such a leaf's status then reset is written as what they
+    leave: the leaf stays IDLE, `_prev` is its result (`_snapshot_keep`).
     """
     c = f"c{i}"
-    keep = [f"{ind}{c}.status = cs"] if store else []
+    keep = [f"{ind}{c}.status = cs"] if store else _snapshot_keep(c, "cs", ind)
     if k == "L":
         return [f"{ind}try:",
                 f"{ind}    r = f{i}()",
@@ -416,7 +435,7 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
     if k in "SF":
         st = "SUCCESS" if k == "S" else "FAILURE"
         return [f"{ind}cs = {st}",
-                *([f"{ind}{c}.status = {st}"] if store else []),
+                *([f"{ind}{c}.status = {st}"] if store else _snapshot_keep(c, st, ind)),
                 f"{ind}if {c}._last is not {st}:",
                 f"{ind}    {c}._note({st})"]
     if k[0] == "T" or k[0] == "M":
@@ -492,7 +511,7 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
     fac: Callable[..., Any] | None = _cache().get(key)
     if fac is not None:
         return fac
-    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0])  # type: ignore[attr-defined]
+    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
@@ -516,7 +535,7 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
 
 
 def _mode_name() -> str:
-    return ", watched" if _OBSERVED[0] else ""
+    return ("", ", watched", ", snapshot")[_OBSERVED[0]]
 
 
 #: the kinds a loop-form node (too many children to unroll) ticks in its own code, each child by its
@@ -734,15 +753,16 @@ def specialise(nodes: list[Any], sink: Callable[..., None] | None = None) -> int
     """Install generated ticks on every eligible control node (children first). Returns how many.
 
     `sink`: the tree's status sink (`TreeContext.sink`) while it is watched: the generated code then
-    stores every status and tells each change to it, as `Node.set_status` does."""
+    stores every status and tells each change to it, as `Node.set_status` does (for `SNAPSHOT_SINK`,
+    which is never called, it keeps each reset node's previous status inline, in `_prev`)."""
     if not ENABLED:
         return 0
-    _OBSERVED[0] = sink is not None
-    _SINK[:] = [sink] if sink is not None else []
+    _OBSERVED[0] = 0 if sink is None else _SNAPSHOT if sink is SNAPSHOT_SINK else _WATCHED
+    _SINK[:] = [sink] if _OBSERVED[0] == _WATCHED else []
     try:
         return _specialise(nodes)
     finally:
-        _OBSERVED[0] = False
+        _OBSERVED[0] = 0
         _SINK[:] = []
 
 

@@ -12,33 +12,48 @@ form of a watched tree (`bt_interp.fastpath`, generated for it when watching sta
 each of its stores to the same sink (`nodes.composite.observed_stores`): the nodes keep their
 classes, nothing is put on an instance, and the fast path stays on. While nobody watches the sink
 is None and the compiled form is the unwatched one, which leaves out the stores nothing could see.
+
+Snapshot observers (`add_snapshot(tree, owner)`) need no call per change: they read each node's
+stored status when asked, and for an IDLE node `node._prev`, the status it had before its last
+reset (BT.CPP's Groot2 buffer shows 10 + that status). While a tree has snapshot observers and no
+listener its sink is `nodes.base.SNAPSHOT_SINK`, which nothing calls: the compiled form keeps every
+store and writes `_prev` inline at each reset. Any sink keeps `_prev` (listeners' trees too), so an
+observer may move between the two kinds (the Groot2 publisher becomes a listener while Groot2
+records transitions) without losing what it shows.
 """
 
 from __future__ import annotations
 
 from typing import Any, Callable
 
+from .nodes.base import SNAPSHOT_SINK
 from .status import Status
 from .trace import StatusChange
 
-__all__ = ["add", "remove", "watching"]
+__all__ = ["add", "remove", "watching", "add_snapshot", "remove_snapshot", "SNAPSHOT_SINK"]
 
 
 class _Watch:
     """The per-tree state: the raw listeners, `fn(node, old, new)`, called from the ticking thread."""
 
-    __slots__ = ("tree", "listeners")
+    __slots__ = ("tree", "listeners", "snapshots")
 
     def __init__(self, tree: Any) -> None:
         self.tree = tree
         self.listeners: list[Callable[..., None]] = []
+        #: the snapshot observers (`add_snapshot`), by identity
+        self.snapshots: list[Any] = []
 
     def refresh(self) -> None:
-        """Make the tree's status sink call the listeners; a tree whose sink changes gets its compiled
-        ticks again, for the new sink, before its next tick."""
+        """Make the tree's status sink call the listeners (`SNAPSHOT_SINK` for snapshot observers
+        only); a tree whose sink changes gets its compiled ticks again, for the new sink, before its
+        next tick."""
         fns = tuple(self.listeners)
-        sink: Callable[..., None] | None = None if not fns else fns[0] if len(fns) == 1 else _fan_out(fns)
+        sink: Callable[..., None] | None = (fns[0] if len(fns) == 1 else _fan_out(fns) if fns
+                                            else SNAPSHOT_SINK if self.snapshots else None)
         tree = self.tree
+        if tree.ctx.sink is sink:
+            return
         tree.ctx.sink = sink
         tree.respecialise()
 
@@ -63,18 +78,48 @@ def event_adapter(tree: Any, fn: Callable[[StatusChange], None]) -> Callable[...
 
 
 def watching(tree: Any) -> bool:
+    """Whether something watches the tree's stored statuses (a listener or a snapshot observer)."""
     w = getattr(tree, "_watch", None)
-    return bool(w is not None and w.listeners)
+    return bool(w is not None and (w.listeners or w.snapshots))
+
+
+def _state(tree: Any) -> _Watch:
+    w: _Watch | None = getattr(tree, "_watch", None)
+    if w is None:
+        w = tree._watch = _Watch(tree)
+    return w
 
 
 def add(tree: Any, fn: Callable[..., None], *, raw: bool = False) -> None:
     """Watch every stored-status change: `fn(StatusChange)`, or with `raw=True` `fn(node, old, new)`
     (cheaper: bt_interp.groot's publisher and loggers use it)."""
-    w = getattr(tree, "_watch", None)
-    if w is None:
-        w = tree._watch = _Watch(tree)
+    w = _state(tree)
     w.listeners.append(fn if raw else event_adapter(tree, fn))
     w.refresh()
+
+
+def add_snapshot(tree: Any, owner: Any) -> None:
+    """`owner` reads the tree's stored statuses when it needs them (`node.status`, and `node._prev`
+    for an IDLE node): nothing is called per change, every reset keeps `_prev` from now on. A node
+    reset before (or never reset) while nothing watched has `_prev` IDLE, or what an earlier watch
+    left: an observer that must show only what happened since it came compares with its own start."""
+    w = _state(tree)
+    if not any(o is owner for o in w.snapshots):
+        w.snapshots.append(owner)
+    w.refresh()
+
+
+def remove_snapshot(tree: Any, owner: Any) -> bool:
+    """Remove a snapshot observer; False when it was not one."""
+    w = getattr(tree, "_watch", None)
+    if w is None:
+        return False
+    for i, o in enumerate(w.snapshots):
+        if o is owner:
+            del w.snapshots[i]
+            w.refresh()
+            return True
+    return False
 
 
 def remove(tree: Any, fn: Any) -> bool:

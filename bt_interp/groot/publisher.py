@@ -1,9 +1,14 @@
 """`Publisher(tree, port)`: a running tree served to Groot2 as BT.CPP's `Groot2Publisher` serves it.
 
 A ZMQ REP server on PORT answers Groot2's requests (a thread of its own); a PUB socket on PORT+1
-announces breakpoints reached. Status changes come from the tree's watching listener
-(`tree.add_listener(fn, resets=True)`, `bt_interp.watch`), so the STATUS buffer carries the
-resets to IDLE that BT.CPP reports (10 + previous status). Hooks wrap the node's `tick` on the
+announces breakpoints reached. The STATUS buffer is made when Groot2 asks for it, from each node's
+stored status, and for an IDLE node the status it had before its last reset (`Node._prev`, BT.CPP's
+10 + previous status), which the engine keeps while the publisher observes the tree
+(`bt_interp.watch.add_snapshot`): watching costs no call per status change. While Groot2 records
+transitions, or the tree has an UnsetBlackboard whose removal the blackboard dumps must show, the
+publisher is a listener of every change instead (`bt_interp.watch.add`), as BT.CPP's is; and from
+its start until every node that was not IDLE (or had been reset while watched) has changed once,
+so that those show 0, as in BT.CPP's buffer, until they change. Hooks wrap the node's `tick` on the
 instance while they exist; a BREAKPOINT blocks the ticking thread before (or after) the node
 until Groot2 unlocks it with the status to use, a REPLACE hook substitutes its status without
 stopping. When no request has arrived for `max_heartbeat_delay` seconds (Groot2 is gone) every
@@ -186,6 +191,10 @@ class Publisher:
         for i, n in enumerate(nodes):
             struct.pack_into("<HB", self._status, 3 * i, n.uid, 0)
             self._offset[n.uid] = 3 * i + 2
+        #: (offset of its status byte, node) in the buffer's order
+        self._slots = [(3 * i + 2, n) for i, n in enumerate(nodes)]
+        #: the nodes shown as 0 until they change (`_start_watching`)
+        self._unchanged: set[int] = set()
         self._removed: set[tuple[int, str]] = set()
         self._unsets: dict[int, tuple[Any, str]] = {}
         self._declared = self._declared_keys()
@@ -225,33 +234,78 @@ class Publisher:
         self._thread.start()
         self._now = tree.clock.now
         self._code = dict(P.STATUS_CODE)
+        #: an IDLE node's byte by its `_prev`: 10 + the status it was reset from, 0 if never reset
         self._idle_code = {k: 10 + v for k, v in P.STATUS_CODE.items()}
+        self._idle_code[IDLE] = 0
         self._listener = self._make_listener()
-        watch.add(tree, self._listener, raw=True)
+        #: how the publisher observes the tree: "listener" (a call per change) or "snapshot"
+        self.mode = ""
+        self._mode_lock = threading.RLock()
+        self._start_watching()
 
-    # -- status changes (the ticking thread) -------------------------------------------------
+    # -- status changes ----------------------------------------------------------------------
+    def _start_watching(self) -> None:
+        """Observe the tree. BT.CPP's buffer shows every node IDLE (0) until it changes: a node that is
+        not IDLE now, or whose `_prev` an earlier watch set, is shown 0 until its first change, which
+        the listener sees; once all have changed (at once on a tree not yet ticked) a snapshot is exact."""
+        with self._mode_lock:
+            self._unchanged = {n.uid for _, n in self._slots if n.status is not IDLE or n._prev is not IDLE}
+            self._update_mode()
+
+    def _update_mode(self) -> None:
+        """A snapshot observer when the buffer is all Groot2 needs, else a listener of every change."""
+        with self._mode_lock:
+            want = "listener" if (self._recording or self._unsets or self._unchanged) else "snapshot"
+            if want == self.mode or self._closing:
+                return
+            if want == "listener":
+                watch.add(self.tree, self._listener, raw=True)
+                watch.remove_snapshot(self.tree, self)
+            else:
+                watch.add_snapshot(self.tree, self)
+                watch.remove(self.tree, self._listener)
+            self.mode = want
+
     def _make_listener(self) -> Any:
-        """`_on_change` with what it reads bound once (it runs for every status change of the tree)."""
-        status, offset, code, idle_code, unsets = self._status, self._offset, self._code, self._idle_code, self._unsets
+        """`_on_change` with what it reads bound once (it runs for every status change of the tree
+        while the publisher is a listener)."""
+        unsets = self._unsets
         on_change = self._on_change
 
         def listener(node: Any, old: Status, new: Status) -> None:
-            uid = node.uid
-            status[offset[uid]] = idle_code[old] if new is IDLE else code[new]
-            if self._recording or (new is SUCCESS and uid in unsets):
-                on_change(node, old, new, False)
+            if self._recording or self._unchanged or (new is SUCCESS and node.uid in unsets):
+                on_change(node, old, new)
         return listener
 
-    def _on_change(self, node, old, new, buffer: bool = True) -> None:
+    def _on_change(self, node: Any, old: Status, new: Status) -> None:
         uid = node.uid
-        if buffer:
-            self._status[self._offset[uid]] = self._idle_code[old] if new is IDLE else self._code[new]
         if self._recording:
             usec = int(round((self._now() - self._rec_t0) * 1e6))
             self._transitions.append((max(usec, 0), uid, new))
         if new is SUCCESS and uid in self._unsets:
             bb, key = self._unsets[uid]
             self._removed.add((id(bb), key))
+        unchanged = self._unchanged
+        if unchanged and uid in unchanged:
+            unchanged.discard(uid)
+            if not unchanged:
+                self._update_mode()
+
+    def status_buffer(self) -> bytes:
+        """The STATUS reply's buffer, BT.CPP's: per node its uid and status byte, 10 + previous status
+        for a node reset to IDLE, 0 for one that has not changed since the publisher started. Made
+        from the stored statuses when asked; read while the tree ticks, it is a state between two
+        stores, as BT.CPP's own buffer read mid-tick is."""
+        buf = self._status
+        code, idle_code, unchanged = self._code, self._idle_code, self._unchanged
+        for off, node in self._slots:
+            st = node.status
+            buf[off] = code[st] if st is not IDLE else idle_code[node._prev]
+        if unchanged:
+            offset = self._offset
+            for uid in list(unchanged):
+                buf[offset[uid]] = 0
+        return bytes(buf)
 
     # -- lifecycle ----------------------------------------------------------------------------
     def close(self) -> None:
@@ -265,7 +319,9 @@ class Publisher:
             end = time.monotonic() + 5.0
             while self._in_hook and time.monotonic() < end:
                 self._lock.wait(0.05)
-        watch.remove(self.tree, self._listener)
+        with self._mode_lock:
+            watch.remove(self.tree, self._listener)
+            watch.remove_snapshot(self.tree, self)
         self._server.close()
         self._pub.close()
         self._ctx.term()
@@ -357,7 +413,7 @@ class Publisher:
         if kind == P.FULLTREE:
             return [head, self.xml.encode()]
         if kind == P.STATUS:
-            return [head, bytes(self._status)]
+            return [head, self.status_buffer()]
         if kind in _CONTROL_KINDS and not self.control:
             return [b"error", CONTROL_REFUSED]
         if kind in (P.BLACKBOARD, P.HOOK_INSERT, P.BREAKPOINT_UNLOCK, P.HOOK_REMOVE, P.TOGGLE_RECORDING):
@@ -373,9 +429,11 @@ class Publisher:
                         self._rec_t0 = self.tree.clock.now()
                         self._transitions.clear()
                         self._recording = True
+                    self._update_mode()
                     return [head, str(int(time.time() * 1e6)).encode()]
                 if cmd == "stop":
                     self._recording = False
+                    self._update_mode()
                 return [head]
             js = json.loads(data.decode())
             if kind == P.HOOK_INSERT:

@@ -34,6 +34,15 @@ _NUMBER_TYPES = (int, float, bool)
 EPS = 1e-9
 
 
+def SNAPSHOT_SINK(node: "Node", old: Status, new: Status) -> None:
+    """The status sink of a tree watched only by snapshot observers (`bt_interp.watch.add_snapshot`:
+    the Groot2 publisher answering STATUS requests from the stored statuses): nothing is called per
+    change. Like every sink it makes the engine keep `Node._prev`, the status a node had before it was
+    last reset to IDLE (what BT.CPP's Groot2 buffer shows as 10 + previous); the compiled form of a
+    tree with this sink writes `_prev` inline at each reset (`nodes.composite.observed_stores`), and
+    `Node.set_status` and the resets never call it."""
+
+
 class TreeContext:
     """What every node of one tree shares: clock, vehicle, error policy, the trace hook."""
 
@@ -46,7 +55,8 @@ class TreeContext:
         self.emit: Callable[["Node", Status, Status], None] | None = None
         #: the tree's status sink, BT.CPP's status-change signal: `sink(node, old, new)` for every change
         #: of a node's stored status (resets to IDLE included), or None while nobody watches
-        #: (`bt_interp.watch`); `Node.set_status` and the compiled ticks call it
+        #: (`bt_interp.watch`); `Node.set_status` and the compiled ticks call it (except `SNAPSHOT_SINK`,
+        #: which they never call); while it is not None every reset to IDLE keeps `Node._prev`
         self.sink: Callable[["Node", Status, Status], None] | None = None
         self.on_error: Callable[["Node", BaseException], Status] | None = None
         self.tree: Any = None  # the Tree, once built
@@ -110,6 +120,11 @@ class Node:
     #: a built node's parent and its own path segment: `path` is made from them when read
     _up: "Node | None" = None
     _seg = ""
+
+    #: the status the node had before it was last reset to IDLE, kept while the tree is watched (any
+    #: status sink, `TreeContext.sink`): a snapshot observer shows an IDLE node as 10 + this status, as
+    #: BT.CPP's Groot2 buffer does; IDLE for a node not reset while watched
+    _prev: Status = IDLE
 
     #: the per-instance state a subclass adds, in order: (attribute, initial value); an initial
     #: value that is a type (`set`) is called for a fresh object per instance.  Declaring state
@@ -214,10 +229,15 @@ class Node:
         """BT.CPP's `setStatus`: store `new`; a change is told to the tree's status sink
         (`TreeContext.sink`, while something watches). Every stored status is written through it."""
         old = self.status
-        self.status = new
         if new is not old:
             sink = self.ctx.sink
-            if sink is not None:
+            if sink is None:
+                self.status = new
+                return
+            if new is IDLE:
+                self._prev = old  # (before the store: a snapshot read between the two sees a consistent pair)
+            self.status = new
+            if sink is not SNAPSHOT_SINK:
                 sink(self, old, new)
 
     def _full_tick(self) -> Status:
@@ -371,7 +391,7 @@ def _prime_keys(cls: "type[Node]") -> None:
         dummy = object.__new__(cls)
     except TypeError:  # a class that cannot be made this way: nothing to prime
         return
-    names = ["name", "ctx", "blackboard", "_spec", "status", "_last", "node_id",
+    names = ["name", "ctx", "blackboard", "_spec", "status", "_last", "_prev", "node_id",
              *(attr for attr, _ in cls.STATE), *_BUILT_KEYS, *(_INNER_KEYS if cls.CHILDREN != (0, 0) else ())]
     for attr in dict.fromkeys(names):
         owner = next((k.__dict__[attr] for k in cls.__mro__ if attr in k.__dict__), None)
@@ -548,22 +568,25 @@ def port_defaults(ports: dict[str, PortInfo]) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 def _reset(children: "list[Node] | tuple[Node, ...]", sink: Callable[[Node, Status, Status], None] | None) -> None:
     """BT.CPP's reset of children: halt a RUNNING one (`halt_node`, which reports it), then IDLE, each
-    change told to the tree's status sink (`Node.set_status`, written out: a wide node resets
-    hundreds of children a tick)."""
+    change kept in `_prev` and told to the tree's status sink (`Node.set_status`, written out: a wide
+    node resets hundreds of children a tick)."""
     if sink is None:
         for c in children:
             if c.status is RUNNING:
                 c.halt_node()
             c.status = IDLE
         return
+    call = sink is not SNAPSHOT_SINK
     for c in children:
         st = c.status
         if st is RUNNING:
             c.halt_node()
             st = c.status
-        c.status = IDLE
         if st is not IDLE:
-            sink(c, st, IDLE)
+            c._prev = st
+            c.status = IDLE
+            if call:
+                sink(c, st, IDLE)
 
 
 class LeafNode(Node):
@@ -613,6 +636,6 @@ class DecoratorNode(Node):
         self.reset_child()
 
 
-__all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "LogicError",
+__all__ = ["Node", "LeafNode", "ControlNode", "DecoratorNode", "TreeContext", "SNAPSHOT_SINK", "LogicError",
            "PortReadError", "TICK_ERRORS", "resolve_port_value", "port_defaults", "IDLE", "RUNNING", "SUCCESS",
            "FAILURE", "SKIPPED", "Status"]

@@ -101,10 +101,15 @@ def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: L
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
 
 
-def observed_stores(lines: list[str]) -> list[str]:
-    """Generated lines with each status store (`x.status = v`, a line of its own) told to the tree's
-    status sink, as `Node.set_status` tells it: the compiled form of a watched tree (the function has
-    `sink`, the tree's `TreeContext.sink`, among its free variables)."""
+def observed_stores(lines: list[str], snapshot: bool = False) -> list[str]:
+    """Generated lines with each status store (`x.status = v`, a line of its own) done as
+    `Node.set_status` does it for a watched tree: a reset to IDLE keeps the status it ends in
+    `x._prev`, and each change is told to the tree's status sink (the function has `sink`, the tree's
+    `TreeContext.sink`, among its free variables). `snapshot`: the tree's sink is
+    `nodes.base.SNAPSHOT_SINK`, which is never called: only `_prev` is kept, inline.
+
+    (A status stored from a variable is never IDLE: a node's tick that gives IDLE is an error, its
+    FAILURE, before anything stores it.)"""
     out: list[str] = []
     for line in lines:
         m = _STORE.match(line)
@@ -113,8 +118,15 @@ def observed_stores(lines: list[str]) -> list[str]:
             out.append(line)
             continue
         ind, target, value = m.groups()
-        out += [f"{ind}_o = {target}.status", f"{ind}{target}.status = {value}",
-                f"{ind}if _o is not {value}:", f"{ind}    sink({target}, _o, {value})"]
+        if value == "IDLE":  # (`_prev` before the store: a snapshot read between them sees a consistent pair)
+            out += [f"{ind}_o = {target}.status", f"{ind}if _o is not IDLE:",
+                    f"{ind}    {target}._prev = _o", f"{ind}    {target}.status = IDLE",
+                    *([] if snapshot else [f"{ind}    sink({target}, _o, IDLE)"])]
+        elif snapshot:
+            out.append(line)
+        else:
+            out += [f"{ind}_o = {target}.status", f"{ind}{target}.status = {value}",
+                    f"{ind}if _o is not {value}:", f"{ind}    sink({target}, _o, {value})"]
     return out
 
 
