@@ -8,10 +8,12 @@ process, as Groot2 does while monitoring (both sides get the same client). Print
 node-ticks/s, the publisher's cost as a ratio to no publisher, and bt_interp with its publisher
 against BT.CPP with its publisher.
 
-While a publisher (or logger) is attached, bt_interp's generated fast path is generated for the
-tree's status sink (`bt_interp/watch.py`): every stored-status change, resets to IDLE included, is a
-call of the publisher's listener, as BT.CPP's status-change signal calls its publisher; those calls
-are the overhead measured here.
+A connected publisher answers STATUS from the stored statuses (`bt_interp/groot/publisher.py`): the
+tree's compiled form keeps every store and, at each reset to IDLE, the status before it (`Node._prev`,
+what the buffer shows as 10 + previous), inline, with no call per change (`bt_interp/watch.py`,
+snapshot observers); that is the overhead of the "connected" case. While Groot2 records transitions
+(the "recording" case) or a .btlog logger is attached, every stored-status change, resets to IDLE
+included, is a call of the listener, as BT.CPP's status-change signal calls its publisher.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def free_port_pair() -> int:
 class Poller:
     """A Groot2-like client: STATUS every `period` seconds until stopped."""
 
-    def __init__(self, port: int, period: float = 0.05):
+    def __init__(self, port: int, period: float = 0.05, record: bool = False):
         import zmq
         self.ctx = zmq.Context()
         self.sock = self.ctx.socket(zmq.REQ)
@@ -59,6 +61,9 @@ class Poller:
         self.sock.connect(f"tcp://127.0.0.1:{port}")
         self.sock.send_multipart([struct.pack("<BcI", 2, b"T", 1)])
         self.sock.recv_multipart()  # connected: the tree was received
+        if record:  # Groot2's recording button: every transition is kept from now on
+            self.sock.send_multipart([struct.pack("<BcI", 2, b"r", 3), b"start"])
+            self.sock.recv_multipart()
         self.period = period
         self.polls = 0
         self._stop = threading.Event()
@@ -80,9 +85,15 @@ class Poller:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--rounds", type=int, default=7)
-    ap.add_argument("--round-seconds", type=float, default=0.3)
+    ap.add_argument("--rounds", type=int, default=None, help="timed rounds (default 7, 3 with --quick)")
+    ap.add_argument("--round-seconds", type=float, default=None,
+                    help="length of one round (default 0.3, 0.1 with --quick)")
+    ap.add_argument("--quick", action="store_true", help="short rounds, 3 of them (while iterating)")
     args = ap.parse_args(argv)
+    if args.rounds is None:
+        args.rounds = 3 if args.quick else 7
+    if args.round_seconds is None:
+        args.round_seconds = 0.1 if args.quick else 0.3
     from bt_interp.groot import FileLogger2, Publisher
 
     shape = common.auv()
@@ -103,6 +114,12 @@ def main(argv: list[str] | None = None) -> int:
     poller = Poller(port)
     closers += [poller.close, pub.close]
     cases["bt_interp + Publisher (connected)"] = common.Case(with_pub.tick)
+    with_rec = tick_bench.build_bt_interp(shape, "callbacks")
+    rport = free_port_pair()
+    rpub = Publisher(with_rec, rport)
+    rpoller = Poller(rport, record=True)
+    closers += [rpoller.close, rpub.close]
+    cases["bt_interp + Publisher (connected, recording)"] = common.Case(with_rec.tick)
     with_log = tick_bench.build_bt_interp(shape, "callbacks")
     log = FileLogger2(with_log, os.path.join(tmp, "ours.btlog"))
     closers.append(log.close)
@@ -143,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"bt_interp with a connected publisher: {r('bt_interp + Publisher (connected)', 'bt_interp')} "
           f"the speed without")
+    print(f"bt_interp with a connected publisher recording transitions: "
+          f"{r('bt_interp + Publisher (connected, recording)', 'bt_interp')} the speed without")
     print(f"BT.CPP with a connected publisher:    {r('BT.CPP + Groot2Publisher (connected)', 'BT.CPP')} "
           f"the speed without")
     print(f"bt_interp vs BT.CPP, both publishing: "

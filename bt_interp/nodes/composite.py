@@ -99,6 +99,8 @@ def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: L
 
 
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
+#: the first line of a reset that halts a running child (`_reset_one`)
+_HALT = re.compile(r"^(\s*)if (\w+)\.status is RUNNING:$")
 
 
 def observed_stores(lines: list[str], snapshot: bool = False) -> list[str]:
@@ -111,7 +113,21 @@ def observed_stores(lines: list[str], snapshot: bool = False) -> list[str]:
     (A status stored from a variable is never IDLE: a node's tick that gives IDLE is an error, its
     FAILURE, before anything stores it.)"""
     out: list[str] = []
-    for line in lines:
+    i, n = 0, len(lines)
+    while i < n:
+        line = lines[i]
+        i += 1
+        h = _HALT.match(line) if snapshot else None
+        if h is not None and lines[i:i + 2] == [f"{h[1]}    {h[2]}.halt_node()", f"{h[1]}{h[2]}.status = IDLE"]:
+            # the reset of a child that may be running (`_reset_one`), with one read of its status
+            ind, x = h[1], h[2]
+            out += [f"{ind}_o = {x}.status", f"{ind}if _o is not IDLE:", f"{ind}    if _o is RUNNING:",
+                    f"{ind}        {x}.halt_node()", f"{ind}        _o = {x}.status",
+                    f"{ind}        if _o is not IDLE:", f"{ind}            {x}._prev = _o",
+                    f"{ind}            {x}.status = IDLE", f"{ind}    else:", f"{ind}        {x}._prev = _o",
+                    f"{ind}        {x}.status = IDLE"]
+            i += 2
+            continue
         m = _STORE.match(line)
         if m is None:
             assert ".status = " not in line, line  # every store is a line of its own
