@@ -754,16 +754,22 @@ def specialise(nodes: list[Any], sink: Callable[..., None] | None = None) -> int
 
     `sink`: the tree's status sink (`TreeContext.sink`) while it is watched: the generated code then
     stores every status and tells each change to it, as `Node.set_status` does (for `SNAPSHOT_SINK`,
-    which is never called, it keeps each reset node's previous status inline, in `_prev`)."""
-    if not ENABLED:
-        return 0
-    _OBSERVED[0] = 0 if sink is None else _SNAPSHOT if sink is SNAPSHOT_SINK else _WATCHED
-    _SINK[:] = [sink] if _OBSERVED[0] == _WATCHED else []
+    which is never called, it keeps each reset node's previous status inline, in `_prev`). Then the
+    tree's `watch.after_install` callbacks run."""
     try:
-        return _specialise(nodes)
+        if not ENABLED:
+            return 0
+        _OBSERVED[0] = 0 if sink is None else _SNAPSHOT if sink is SNAPSHOT_SINK else _WATCHED
+        _SINK[:] = [sink] if _OBSERVED[0] == _WATCHED else []
+        try:
+            return _specialise(nodes)
+        finally:
+            _OBSERVED[0] = 0
+            _SINK[:] = []
     finally:
-        _OBSERVED[0] = 0
-        _SINK[:] = []
+        if nodes:
+            from . import watch
+            watch.installed(nodes[0].ctx.tree)
 
 
 def unspecialise(nodes: Any) -> None:

@@ -30,19 +30,23 @@ from .nodes.base import SNAPSHOT_SINK
 from .status import Status
 from .trace import StatusChange
 
-__all__ = ["add", "remove", "watching", "add_snapshot", "remove_snapshot", "SNAPSHOT_SINK"]
+__all__ = ["add", "remove", "watching", "add_snapshot", "remove_snapshot", "SNAPSHOT_SINK", "after_install",
+           "cancel_after_install", "installed"]
 
 
 class _Watch:
     """The per-tree state: the raw listeners, `fn(node, old, new)`, called from the ticking thread."""
 
-    __slots__ = ("tree", "listeners", "snapshots")
+    __slots__ = ("tree", "listeners", "snapshots", "on_install")
 
     def __init__(self, tree: Any) -> None:
         self.tree = tree
         self.listeners: list[Callable[..., None]] = []
         #: the snapshot observers (`add_snapshot`), by identity
         self.snapshots: list[Any] = []
+        #: called once, in the ticking thread, when the compiled ticks for the sink are next installed
+        #: (`after_install`)
+        self.on_install: list[Callable[[], None]] = []
 
     def refresh(self) -> None:
         """Make the tree's status sink call the listeners (`SNAPSHOT_SINK` for snapshot observers
@@ -107,6 +111,29 @@ def add_snapshot(tree: Any, owner: Any) -> None:
     if not any(o is owner for o in w.snapshots):
         w.snapshots.append(owner)
     w.refresh()
+
+
+def after_install(tree: Any, fn: Callable[[], None]) -> None:
+    """Call `fn()` once, from the ticking thread, when the tree's compiled ticks are next installed
+    (`bt_interp.fastpath.specialise`, between two ticks): from then on the ticks run the code made for
+    the sink as it is now. (An observer that must see every change from a moment on waits for it: a
+    tick under way when the sink changed runs the code made for the sink before.)"""
+    _state(tree).on_install.append(fn)
+
+
+def cancel_after_install(tree: Any, fn: Callable[[], None]) -> None:
+    w = getattr(tree, "_watch", None)
+    if w is not None and fn in w.on_install:
+        w.on_install.remove(fn)
+
+
+def installed(tree: Any) -> None:
+    """The tree's compiled ticks were installed: run the `after_install` callbacks (the ticking thread)."""
+    w = getattr(tree, "_watch", None)
+    if w is not None and w.on_install:
+        fns, w.on_install = w.on_install, []
+        for fn in fns:
+            fn()
 
 
 def remove_snapshot(tree: Any, owner: Any) -> bool:

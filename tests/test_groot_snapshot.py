@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import random
 import struct
+import threading
 from typing import Any
 
 import pytest
@@ -18,7 +19,7 @@ import pytest
 pytest.importorskip("zmq")
 pytest.importorskip("msgpack")
 
-from grootclient import free_port_pair  # noqa: E402
+from grootclient import Client, free_port_pair, wait_for  # noqa: E402
 
 from bt_interp import ManualClock, Registry, Status, fastpath, loads, watch  # noqa: E402
 from bt_interp.groot import Publisher  # noqa: E402
@@ -74,11 +75,14 @@ class Script:
         self.skip_e = rng.random() < 0.2
 
 
-def make_tree(script: Script) -> Any:
+def make_tree(script: Script, pause: Any = None) -> Any:
+    """The tree of `XML` over `script`; `pause(node)`, when given, is called before each Check."""
     reg = Registry()
 
     @reg.condition("Check")
     def check(node) -> bool:
+        if pause is not None:
+            pause(node)
         return script.results[node.name]
 
     @reg.action("Work")
@@ -339,3 +343,59 @@ def test_closing_the_publisher_leaves_the_tree_unwatched(publish) -> None:
     assert tree.ctx.sink is None and not watch.watching(tree)
     tree.tick()
     assert not any(name.endswith("snapshot>") for name, _, _ in fastpath.compiled_sources(tree.nodes))
+
+
+def test_recording_requested_mid_tick_starts_at_the_next_tick(publish) -> None:
+    # Groot2 asks while a tick runs the compiled code made for the snapshot (which calls nothing): the
+    # recording starts when the listener's code is installed, before the next tick, and the reply
+    # waits for it, so the recording has every transition from its start on and none of the tick
+    # under way (whose halts, done by the classes' code, would be told to the listener at once)
+    k = 12
+    states = []
+    rng = random.Random(5)
+    for i in range(60):
+        st = Script()
+        if i < k:
+            st.results.update(a=True, b=False, c=False)
+            st.runs["w1"] = 50
+        elif i == k:
+            st.results.update(a=False)  # halts the Fallback and its RUNNING action
+        else:
+            st.randomise(rng)
+        states.append(st)
+    script_a, script_b = Script(), Script()
+    reached, gate = threading.Event(), threading.Event()
+
+    def pause(node) -> None:
+        if node.name == "a" and node.ctx.tick_count == k + 1:
+            reached.set()
+            assert gate.wait(10)
+
+    a, b = make_tree(script_a, pause), make_tree(script_b)
+    pub = publish(a)
+    ref = Reference(b)
+
+    def run() -> None:
+        for st in states:
+            script_a.__dict__.update(st.__dict__)
+            tick(a, script_a)
+
+    worker = threading.Thread(target=run)
+    worker.start()
+    with Client(pub.port) as client:
+        assert reached.wait(10)
+        assert pub.mode == "snapshot"
+        client.req.send_multipart([P.request_header(P.TOGGLE_RECORDING, 1), b"start"])
+        wait_for(lambda: pub.mode == "listener" and a._watch.on_install)
+        gate.set()
+        reply = client.req.recv_multipart()
+        assert reply[1].isdigit()
+        worker.join(10)
+        assert not worker.is_alive()
+        got = P.unpack_transitions(client.request("t")[1])
+    for i, st in enumerate(states):
+        ref.recording = i > k
+        script_b.__dict__.update(st.__dict__)
+        tick(b, script_b)
+    assert len(ref.transitions) > 100
+    assert [(uid, code) for _, uid, code in got] == ref.transitions

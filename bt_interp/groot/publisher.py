@@ -255,7 +255,8 @@ class Publisher:
     def _update_mode(self) -> None:
         """A snapshot observer when the buffer is all Groot2 needs, else a listener of every change."""
         with self._mode_lock:
-            want = "listener" if (self._recording or self._unsets or self._unchanged) else "snapshot"
+            want = ("listener" if (self._recording or self._unsets or self._unchanged or self._wrapped)
+                    else "snapshot")
             if want == self.mode or self._closing:
                 return
             if want == "listener":
@@ -290,6 +291,39 @@ class Publisher:
             unchanged.discard(uid)
             if not unchanged:
                 self._update_mode()
+
+    #: how long a recording request waits for the tick under way to end (`start_recording`)
+    RECORDING_WAIT = 0.5
+
+    def start_recording(self, wait: bool = False) -> float:
+        """Record every transition from now on (Groot2's recording button); the start, wall-clock
+        seconds. The publisher becomes a listener of every change: a tick under way still runs the
+        compiled code made for the snapshot, which calls nothing, so with `wait` (the server thread,
+        while the tree ticks in another) the recording starts when the ticks for the listener are
+        installed, before the next tick, and the reply waits for that (at most `RECORDING_WAIT`
+        seconds: a tree that is not ticking has no transitions to lose)."""
+        tree = self.tree
+        started = [time.time()]
+        done = threading.Event()
+
+        def at_boundary() -> None:
+            with self._lock:
+                self._rec_t0 = tree.clock.now()
+                self._transitions.clear()
+            started[0] = time.time()
+            done.set()
+
+        with self._lock:
+            self._rec_t0 = tree.clock.now()
+            self._transitions.clear()
+            self._recording = True
+        was = self.mode
+        self._update_mode()
+        if wait and was == "snapshot" and tree.ctx.tick_count and tree._specialise_pending:
+            watch.after_install(tree, at_boundary)
+            if not done.wait(self.RECORDING_WAIT):
+                watch.cancel_after_install(tree, at_boundary)
+        return started[0]
 
     def status_buffer(self) -> bytes:
         """The STATUS reply's buffer, BT.CPP's: per node its uid and status byte, 10 + previous status
@@ -425,12 +459,8 @@ class Publisher:
             if kind == P.TOGGLE_RECORDING:
                 cmd = data.decode()
                 if cmd == "start":
-                    with self._lock:
-                        self._rec_t0 = self.tree.clock.now()
-                        self._transitions.clear()
-                        self._recording = True
-                    self._update_mode()
-                    return [head, str(int(time.time() * 1e6)).encode()]
+                    started = self.start_recording(wait=threading.current_thread() is self._thread)
+                    return [head, str(int(started * 1e6)).encode()]
                 if cmd == "stop":
                     self._recording = False
                     self._update_mode()
@@ -584,6 +614,7 @@ class Publisher:
         node._hooks = _NodeHooks(self, uid)
         node._guarded = True
         self.tree.respecialise()  # its parent's generated code calls it, and so runs its hooks
+        self._update_mode()  # a listener while hooks exist: a recording started at a breakpoint misses nothing
 
     def _uninstall_if_unused(self, uid: int) -> None:
         if uid in self._pre or uid in self._post or uid not in self._wrapped:
@@ -597,6 +628,7 @@ class Publisher:
         else:
             d["_guarded"] = previous
         self.tree.respecialise()
+        self._update_mode()
 
     def _run_hook(self, hook: _Hook, node) -> Status:
         """The body of an injected callback (the ticking thread): announce, wait if a breakpoint."""
