@@ -12,7 +12,7 @@ A connected publisher answers STATUS from the stored statuses (`bt_interp/groot/
 tree's compiled form keeps every store and, at each reset to IDLE, the status before it (`Node._prev`,
 what the buffer shows as 10 + previous), inline, with no call per change (`bt_interp/watch.py`,
 snapshot observers); that is the overhead of the "connected" case. While Groot2 records transitions
-(the "recording" case) or a .btlog logger is attached, every stored-status change, resets to IDLE
+(the "recording" case, with `--recording`) or a .btlog logger is attached, every stored-status change, resets to IDLE
 included, is a call of the listener, as BT.CPP's status-change signal calls its publisher.
 """
 
@@ -89,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--round-seconds", type=float, default=None,
                     help="length of one round (default 0.3, 0.1 with --quick)")
     ap.add_argument("--quick", action="store_true", help="short rounds, 3 of them (while iterating)")
+    ap.add_argument("--recording", action="store_true",
+                    help="also a publisher whose client records transitions (a listener of every change)")
     args = ap.parse_args(argv)
     if args.rounds is None:
         args.rounds = 3 if args.quick else 7
@@ -114,12 +116,13 @@ def main(argv: list[str] | None = None) -> int:
     poller = Poller(port)
     closers += [poller.close, pub.close]
     cases["bt_interp + Publisher (connected)"] = common.Case(with_pub.tick)
-    with_rec = tick_bench.build_bt_interp(shape, "callbacks")
-    rport = free_port_pair()
-    rpub = Publisher(with_rec, rport)
-    rpoller = Poller(rport, record=True)
-    closers += [rpoller.close, rpub.close]
-    cases["bt_interp + Publisher (connected, recording)"] = common.Case(with_rec.tick)
+    if args.recording:
+        with_rec = tick_bench.build_bt_interp(shape, "callbacks")
+        rport = free_port_pair()
+        rpub = Publisher(with_rec, rport)
+        rpoller = Poller(rport, record=True)
+        closers += [rpoller.close, rpub.close]
+        cases["bt_interp + Publisher (connected, recording)"] = common.Case(with_rec.tick)
     with_log = tick_bench.build_bt_interp(shape, "callbacks")
     log = FileLogger2(with_log, os.path.join(tmp, "ours.btlog"))
     closers.append(log.close)
@@ -160,8 +163,9 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"bt_interp with a connected publisher: {r('bt_interp + Publisher (connected)', 'bt_interp')} "
           f"the speed without")
-    print(f"bt_interp with a connected publisher recording transitions: "
-          f"{r('bt_interp + Publisher (connected, recording)', 'bt_interp')} the speed without")
+    if args.recording:
+        print(f"bt_interp with a connected publisher recording transitions: "
+              f"{r('bt_interp + Publisher (connected, recording)', 'bt_interp')} the speed without")
     print(f"BT.CPP with a connected publisher:    {r('BT.CPP + Groot2Publisher (connected)', 'BT.CPP')} "
           f"the speed without")
     print(f"bt_interp vs BT.CPP, both publishing: "
