@@ -105,7 +105,7 @@ def add(tree: Any, fn: Callable[..., None], *, raw: bool = False) -> None:
 def add_snapshot(tree: Any, owner: Any) -> None:
     """`owner` reads the tree's stored statuses when it needs them (`node.status`, and `node._prev`
     for an IDLE node): nothing is called per change, every reset keeps `_prev` from now on. A node
-    reset before (or never reset) while nothing watched has `_prev` IDLE, or what an earlier watch
+    reset before (or never reset) while nothing watched has `_prev` None, or what an earlier watch
     left: an observer that must show only what happened since it came compares with its own start."""
     w = _state(tree)
     if not any(o is owner for o in w.snapshots):

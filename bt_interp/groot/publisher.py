@@ -235,8 +235,8 @@ class Publisher:
         self._now = tree.clock.now
         self._code = dict(P.STATUS_CODE)
         #: an IDLE node's byte by its `_prev`: 10 + the status it was reset from, 0 if never reset
-        self._idle_code = {k: 10 + v for k, v in P.STATUS_CODE.items()}
-        self._idle_code[IDLE] = 0
+        self._idle_code: dict[Status | None, int] = {k: 10 + v for k, v in P.STATUS_CODE.items()}
+        self._idle_code[None] = self._idle_code[IDLE] = 0
         self._listener = self._make_listener()
         #: how the publisher observes the tree: "listener" (a call per change) or "snapshot"
         self.mode = ""
@@ -249,7 +249,7 @@ class Publisher:
         not IDLE now, or whose `_prev` an earlier watch set, is shown 0 until its first change, which
         the listener sees; once all have changed (at once on a tree not yet ticked) a snapshot is exact."""
         with self._mode_lock:
-            self._unchanged = {n.uid for _, n in self._slots if n.status is not IDLE or n._prev is not IDLE}
+            self._unchanged = {n.uid for _, n in self._slots if n.status is not IDLE or n._prev is not None}
             self._update_mode()
 
     def _update_mode(self) -> None:

@@ -123,8 +123,10 @@ class Node:
 
     #: the status the node had before it was last reset to IDLE, kept while the tree is watched (any
     #: status sink, `TreeContext.sink`): a snapshot observer shows an IDLE node as 10 + this status, as
-    #: BT.CPP's Groot2 buffer does; IDLE for a node not reset while watched
-    _prev: Status = IDLE
+    #: BT.CPP's Groot2 buffer does; None for a node not reset while watched. (The class default is
+    #: None, not IDLE: CPython does not specialise stores of an attribute whose class value is of a
+    #: mutable class, an Enum's, so each store in the generated ticks would take the slow path.)
+    _prev: Status | None = None
 
     #: the per-instance state a subclass adds, in order: (attribute, initial value); an initial
     #: value that is a type (`set`) is called for a fresh object per instance.  Declaring state
