@@ -99,22 +99,50 @@ def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: L
 
 
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
+#: the first line of a reset that halts a running child (`_reset_one`)
+_HALT = re.compile(r"^(\s*)if (\w+)\.status is RUNNING:$")
 
 
-def observed_stores(lines: list[str]) -> list[str]:
-    """Generated lines with each status store (`x.status = v`, a line of its own) told to the tree's
-    status sink, as `Node.set_status` tells it: the compiled form of a watched tree (the function has
-    `sink`, the tree's `TreeContext.sink`, among its free variables)."""
+def observed_stores(lines: list[str], snapshot: bool = False) -> list[str]:
+    """Generated lines with each status store (`x.status = v`, a line of its own) done as
+    `Node.set_status` does it for a watched tree: a reset to IDLE keeps the status it ends in
+    `x._prev`, and each change is told to the tree's status sink (the function has `sink`, the tree's
+    `TreeContext.sink`, among its free variables). `snapshot`: the tree's sink is
+    `nodes.base.SNAPSHOT_SINK`, which is never called: only `_prev` is kept, inline.
+
+    (A status stored from a variable is never IDLE: a node's tick that gives IDLE is an error, its
+    FAILURE, before anything stores it.)"""
     out: list[str] = []
-    for line in lines:
+    i, n = 0, len(lines)
+    while i < n:
+        line = lines[i]
+        i += 1
+        h = _HALT.match(line) if snapshot else None
+        if h is not None and lines[i:i + 2] == [f"{h[1]}    {h[2]}.halt_node()", f"{h[1]}{h[2]}.status = IDLE"]:
+            # the reset of a child that may be running (`_reset_one`), with one read of its status
+            ind, x = h[1], h[2]
+            out += [f"{ind}_o = {x}.status", f"{ind}if _o is not IDLE:", f"{ind}    if _o is RUNNING:",
+                    f"{ind}        {x}.halt_node()", f"{ind}        _o = {x}.status",
+                    f"{ind}        if _o is not IDLE:", f"{ind}            {x}._prev = _o",
+                    f"{ind}            {x}.status = IDLE", f"{ind}    else:", f"{ind}        {x}._prev = _o",
+                    f"{ind}        {x}.status = IDLE"]
+            i += 2
+            continue
         m = _STORE.match(line)
         if m is None:
             assert ".status = " not in line, line  # every store is a line of its own
             out.append(line)
             continue
         ind, target, value = m.groups()
-        out += [f"{ind}_o = {target}.status", f"{ind}{target}.status = {value}",
-                f"{ind}if _o is not {value}:", f"{ind}    sink({target}, _o, {value})"]
+        if value == "IDLE":  # (`_prev` before the store: a snapshot read between them sees a consistent pair)
+            out += [f"{ind}_o = {target}.status", f"{ind}if _o is not IDLE:",
+                    f"{ind}    {target}._prev = _o", f"{ind}    {target}.status = IDLE",
+                    *([] if snapshot else [f"{ind}    sink({target}, _o, IDLE)"])]
+        elif snapshot:
+            out.append(line)
+        else:
+            out += [f"{ind}_o = {target}.status", f"{ind}{target}.status = {value}",
+                    f"{ind}if _o is not {value}:", f"{ind}    sink({target}, _o, {value})"]
     return out
 
 
