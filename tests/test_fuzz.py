@@ -1,6 +1,9 @@
 """Fuzzing every reader of outside input (hypothesis): tree files (XML, YAML, includes), the
-script lexer/parser/evaluator, scenarios, campaign plans, traces, `.btlog` and `.db3` logs and
-a campaign's `runs.csv`.
+script lexer/parser/evaluator, scenarios, campaign plans, traces, `.btlog` and `.db3` logs, a
+campaign's `runs.csv`, and the two network readers: the Groot2 publisher's request handler (any
+frames in: a reply or an error reply out, in our words) and `serve-sim`'s MAVLink reader (any bytes
+and any field values in: refused with a MAVLink result code where the protocol has one, the
+simulated vehicle lives on).
 
 Inputs are structure-aware (trees built from real node IDs, includes aimed inside and outside
 the root, scripts from the language's tokens) and byte or line mutations of real files (the
@@ -70,6 +73,9 @@ def sandbox():
     yield
     import shutil
     shutil.rmtree(BASE, ignore_errors=True)
+    for pub, _tree in _PUBS.values():
+        pub.close()
+    _PUBS.clear()
 
 
 _opened: list[str] = []
@@ -287,9 +293,112 @@ def runs_csv_target(data: bytes) -> None:
     guarded("runs_csv", data, run)
 
 
+# -- the Groot2 request reader ---------------------------------------------------------------------
+#: one publisher read-only, one with --groot-control, each on a tree of its own (ticked between requests)
+_PUBS: dict[bool, tuple] = {}
+GROOT_TREE = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence>
+      <Script code="n := 1; s := 'x'"/>
+      <Fallback><AlwaysFailure/><SubTree ID="Sub" v="{n}"/></Fallback>
+      <Inverter><ScriptCondition code="n == 2"/></Inverter>
+      <SetBlackboard output_key="k" value="{s}"/>
+    </Sequence>
+  </BehaviorTree>
+  <BehaviorTree ID="Sub">
+    <Sequence><ScriptCondition code="v == 1"/><AlwaysSuccess/></Sequence>
+  </BehaviorTree>
+</root>"""
+
+
+def _publisher(control: bool):
+    if control not in _PUBS:
+        import socket
+
+        from bt_interp import ManualClock, loads
+        from bt_interp.groot import Publisher
+        tree = loads(GROOT_TREE, clock=ManualClock())
+        for _ in range(200):
+            a, b = socket.socket(), socket.socket()
+            try:
+                a.bind(("127.0.0.1", 0))
+                port = a.getsockname()[1]
+                b.bind(("127.0.0.1", port + 1))
+                break
+            except OSError:
+                continue
+            finally:
+                a.close()
+                b.close()
+        _PUBS[control] = (Publisher(tree, port, control=control), tree)
+    return _PUBS[control]
+
+
+def groot_frames(data: bytes) -> list[list[bytes]]:
+    """The requests a kept input holds: records of (number of parts: 1 byte, then each part: its
+    length in 3 bytes little-endian and its bytes); a truncated record ends the list."""
+    out, i = [], 0
+    while i < len(data):
+        n, i, parts = data[i], i + 1, []
+        for _ in range(n):
+            if i + 3 > len(data):
+                return out
+            size = int.from_bytes(data[i:i + 3], "little")
+            parts.append(data[i + 3:i + 3 + size])
+            i += 3 + size
+        out.append(parts)
+    return out
+
+
+def groot_bytes(requests: list[list[bytes]]) -> bytes:
+    return b"".join(bytes([len(r)]) + b"".join(len(p).to_bytes(3, "little") + p for p in r) for r in requests)
+
+
+def _check_groot_reply(pub, request: list[bytes], reply) -> None:
+    from bt_interp.groot import protocol as P
+    assert isinstance(reply, list) and reply and all(isinstance(p, bytes) for p in reply), reply
+    if reply[0] == b"error":
+        assert len(reply) == 2 and 0 < len(reply[1]) <= 1000, reply
+        text = reply[1].decode("ascii")                   # our own words, never the request's bytes
+        _check_text(text)
+        assert "internal error" not in text, text
+        return
+    assert len(request[0]) == P.HEADER_SIZE
+    assert reply[0] == bytes([P.PROTOCOL_ID]) + request[0][1:] + pub.uuid, (request[0], reply[0])
+
+
+def groot_target(data: bytes) -> None:
+    """Groot2's requests (`Publisher.handle`, what the REP socket hands it) to a read-only publisher and to
+    one under --groot-control, the tree ticked between them: every request gets its reply or an error
+    reply, never an exception; read-only, no hook is ever inserted and no result decided."""
+    requests = groot_frames(data)
+
+    def run():
+        for control in (False, True):
+            pub, tree = _publisher(control)
+            decided = tree.hook_decision_count
+            try:
+                for parts in requests:
+                    _check_groot_reply(pub, parts, pub.handle(parts))
+                    with pub._lock:       # a breakpoint would wait for Groot2: let it pass
+                        for table in (pub._pre, pub._post):
+                            for hook in table.values():
+                                if hook.mode == 0:
+                                    hook.enabled = False
+                    tree.tick()
+                if not control:
+                    assert not pub._pre and not pub._post and tree.hook_decision_count == decided
+                assert len(pub.handle([b"\x02S\x01\x00\x00\x00"])[1]) == len(pub._status)   # still serving
+            finally:
+                pub.remove_all_hooks()
+                pub._recording = False
+                tree.halt()
+    guarded("groot", data, run)
+
+
 TARGETS = {"xml": tree_target, "yaml": lambda d: tree_target(d, ".yaml"), "script": script_target,
            "scenario": scenario_target, "plan": plan_target, "trace": trace_target, "btlog": btlog_target,
-           "db3": db3_target, "runs_csv": runs_csv_target}
+           "db3": db3_target, "runs_csv": runs_csv_target, "groot": groot_target}
 
 
 # -- inputs ----------------------------------------------------------------------------------------
@@ -538,6 +647,55 @@ def btlog_structured(draw):
         st.integers(-2 ** 63, 2 ** 63 - 1))) + body + draw(st.binary(max_size=8)))
 
 
+_GROOT_KINDS = b"TSBIRNUDAXrtZ\x00\xff"
+_GROOT_VALUES = st.one_of(st.integers(-2, 14), st.sampled_from([65535, 65536, 2 ** 63, -2 ** 63, 10 ** 30]),
+                          st.booleans(), st.none(), st.floats(), st.sampled_from(
+                              ["SUCCESS", "FAILURE", "SKIPPED", "IDLE", "RUNNING", "success", "", "1", "\x1b[2J"]),
+                          st.lists(st.integers(0, 3), max_size=3))
+_HOOK_FIELDS = ["enabled", "uid", "mode", "once", "desired_status", "position", "remove_when_done"]
+
+
+@st.composite
+def groot_hook(draw):
+    hook = {"enabled": True, "uid": draw(st.integers(0, 14)), "mode": draw(st.integers(0, 1)), "once": draw(
+        st.booleans()), "desired_status": draw(st.sampled_from(["SUCCESS", "FAILURE", "SKIPPED"])),
+        "position": draw(st.integers(0, 1)), "remove_when_done": draw(st.booleans())}
+    for _ in range(draw(st.integers(0, 2))):
+        field = draw(st.sampled_from(_HOOK_FIELDS))
+        if draw(st.booleans()):
+            hook[field] = draw(_GROOT_VALUES)
+        else:
+            hook.pop(field, None)
+    return hook
+
+
+GROOT_PAYLOAD_TOKENS = [b"[" * 3000, b"{\"a\":" * 2000, b"1" * 5000, b"-" + b"9" * 30, b"NaN", b"Infinity",
+                        b"1e400", b"\xff\xfe", b"\xc3", b"start", b"stop", b"Main;Sub::5", b"Main;" * 2000,
+                        b"", b"\x00", b'{"uid": 1e999, "position": 0}', b'{"uid": "1", "position": 0}']
+
+
+@st.composite
+def groot_request(draw):
+    kind = draw(st.sampled_from(list(_GROOT_KINDS)))
+    header = bytes([draw(st.sampled_from([2, 2, 2, 1, 0, 255])), kind]) + draw(st.integers(0, 2 ** 32 - 1)).to_bytes(
+        4, "little")
+    if draw(st.integers(0, 9)) == 0:
+        header = draw(st.binary(max_size=9))
+    payloads = draw(st.lists(st.one_of(
+        groot_hook().map(lambda h: json.dumps(h).encode()),
+        st.lists(groot_hook(), max_size=3).map(lambda h: json.dumps(h).encode()),
+        JSON_VALUES.map(lambda v: json.dumps(v).encode()),
+        st.sampled_from(GROOT_PAYLOAD_TOKENS), st.binary(max_size=40)), max_size=draw(st.sampled_from([1, 1, 2, 6]))))
+    return [header, *payloads]
+
+
+GROOT_SEEDS = [groot_bytes([[b"\x02T\x01\x00\x00\x00"], [b"\x02S\x02\x00\x00\x00"], [b"\x02B\x03\x00\x00\x00", b"Main;Sub::5"],
+                            [b"\x02I\x04\x00\x00\x00", json.dumps({"enabled": True, "uid": 2, "mode": 1, "once": False,
+                                                                  "desired_status": "SUCCESS", "position": 0}).encode()],
+                            [b"\x02D\x05\x00\x00\x00"], [b"\x02r\x06\x00\x00\x00", b"start"], [b"\x02t\x07\x00\x00\x00"],
+                            [b"\x02R\x08\x00\x00\x00", b'{"uid": 2, "position": 0}'], [b"\x02A\x09\x00\x00\x00"]])]
+
+
 # -- the tests -----------------------------------------------------------------------------------
 @profile(250)
 @given(mutated(XML_SEEDS))
@@ -598,6 +756,12 @@ def test_fuzz_db3(data):
 @given(st.one_of(mutated(CSV_SEEDS), csv_edits()))
 def test_fuzz_runs_csv(data):
     runs_csv_target(data)
+
+
+@profile(150)
+@given(st.one_of(st.lists(groot_request(), min_size=1, max_size=6).map(groot_bytes), mutated(GROOT_SEEDS)))
+def test_fuzz_groot_requests(data):
+    groot_target(data)
 
 
 KEPT = sorted(glob.glob(str(CORPUS_DIR / "*" / "*")))

@@ -34,7 +34,8 @@ from .. import watch
 from . import protocol as P
 from .treeinfo import _model_of, tree_info, write_tree_xml
 
-__all__ = ["Publisher", "GrootError", "require_extra", "CONTROL_REFUSED", "MAX_REQUEST_BYTES", "MAX_REQUEST_PARTS"]
+__all__ = ["Publisher", "GrootError", "BadRequest", "require_extra", "CONTROL_REFUSED", "MAX_REQUEST_BYTES",
+           "MAX_REQUEST_PARTS", "REQUEST_TOO_LARGE"]
 
 #: the largest message part a client may send (ZMQ's MAXMSGSIZE: a larger one drops the connection);
 #: Groot2's requests are a header, a hook's JSON or a list of subtree names: a few hundred bytes
@@ -44,6 +45,9 @@ MAX_REQUEST_PARTS = 4
 #: the error reply to a hook or breakpoint request while the tree is watched read-only
 CONTROL_REFUSED = (b"hooks and breakpoints are refused: this tree is watched read-only "
                    b"(run btrun with --groot-control to let Groot2 decide results)")
+#: the error reply to a request of more than MAX_REQUEST_PARTS parts or a part over MAX_REQUEST_BYTES
+#: (handed to `handle` by another transport: the server's socket never lets one through)
+REQUEST_TOO_LARGE = b"the request is too large"
 #: the requests that change how the tree ticks
 _CONTROL_KINDS = (P.HOOK_INSERT, P.BREAKPOINT_UNLOCK)
 
@@ -117,15 +121,84 @@ class _Hook:
         self.ready = False
 
     def update(self, js: dict) -> None:
-        """BT.CPP's `from_json`: every field is required."""
-        enabled, uid, once = js["enabled"], js["uid"], js["once"]
-        mode, position, desired = int(js["mode"]), int(js["position"]), str(js["desired_status"])
-        try:
-            status = Status(desired)
-        except ValueError:
-            raise ValueError(f"Cannot convert this to NodeStatus: {desired}") from None
-        self.enabled, self.uid, self.once = bool(enabled), int(uid), bool(once)
-        self.mode, self.position, self.desired = mode, position, status
+        """BT.CPP's `from_json`: every field is required (a `BadRequest` names the one that is not right)."""
+        enabled, uid, once = _bool_field(js, "enabled"), _int_field(js, "uid", 65535), _bool_field(js, "once")
+        mode, position = _int_field(js, "mode", 1), _int_field(js, "position", 1)
+        desired = _str_field(js, "desired_status")
+        if desired not in _STATUS_NAMES:
+            raise BadRequest("Cannot convert this to NodeStatus: desired_status is none of "
+                             + ", ".join(_STATUS_NAMES))
+        self.enabled, self.uid, self.once = enabled, uid, once
+        self.mode, self.position, self.desired = mode, position, Status(desired)
+
+
+_STATUS_NAMES = tuple(s.value for s in Status)
+
+
+class BadRequest(ValueError):
+    """A Groot2 request that cannot be answered: its message (ours, never the request's bytes) is the
+    error reply."""
+
+
+def _field(js: Any, name: str) -> Any:
+    if not isinstance(js, dict):
+        raise BadRequest("the payload is not a JSON object")
+    if name not in js:
+        raise BadRequest(f"the field '{name}' is missing")
+    return js[name]
+
+
+def _int_field(js: Any, name: str, top: int) -> int:
+    """An integer from 0 to `top` (JSON numbers only: BT.CPP's `get<int>` refuses strings and booleans)."""
+    v = _field(js, name)
+    if isinstance(v, float) and v.is_integer():
+        v = int(v)
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= top:
+        raise BadRequest(f"the field '{name}' is not an integer from 0 to {top}")
+    return v
+
+
+def _bool_field(js: Any, name: str) -> bool:
+    v = _field(js, name)
+    if not isinstance(v, bool):
+        raise BadRequest(f"the field '{name}' is not true or false")
+    return v
+
+
+def _str_field(js: Any, name: str) -> str:
+    v = _field(js, name)
+    if not isinstance(v, str):
+        raise BadRequest(f"the field '{name}' is not a string")
+    return v
+
+
+def _int_literal(text: str) -> int:
+    if len(text.lstrip("-")) > 20:
+        raise BadRequest("the payload holds an integer of more than 20 digits")
+    return int(text)
+
+
+def _no_constant(name: str) -> Any:
+    raise BadRequest(f"the payload holds {name}, which is not JSON")
+
+
+def _payload_text(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise BadRequest("the payload is not UTF-8 text") from None
+
+
+def _payload_json(data: bytes) -> Any:
+    """The JSON of a payload part, or a `BadRequest`: bounded integers, no NaN/Infinity, no nesting
+    beyond what Python's parser can take."""
+    text = _payload_text(data)
+    try:
+        return json.loads(text, parse_int=_int_literal, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise BadRequest(f"the payload is not JSON: {exc.msg} at character {exc.pos}") from None
+    except RecursionError:
+        raise BadRequest("the payload's JSON is nested too deeply") from None
 
 
 def _json_value(v: Any) -> Any:
@@ -291,25 +364,20 @@ class Publisher:
                 poller = self._renew_server(poller)
 
     def _serve_one(self, zmq: Any) -> None:
-        """Answer one request: read at most `MAX_REQUEST_PARTS` parts (the rest is read and dropped),
-        reply (an error reply for a bad request of any kind)."""
+        """Answer one request: keep at most one part more than `MAX_REQUEST_PARTS` (the rest is read and
+        dropped; `handle` refuses such a request), reply (an error reply for a bad request of any kind)."""
         sock = self._server
         try:
             parts = [sock.recv(zmq.NOBLOCK)]
             while sock.getsockopt(zmq.RCVMORE):
                 part = sock.recv(zmq.NOBLOCK)
-                if len(parts) < MAX_REQUEST_PARTS:
+                if len(parts) <= MAX_REQUEST_PARTS:
                     parts.append(part)
         except zmq.Again:
             return
         self._last_heartbeat = time.monotonic()
         self._check_heartbeat()
-        try:
-            reply = self.handle(parts)
-        except Exception as exc:  # noqa: BLE001 - a bad request must not end the server
-            from ..interrupts import safe_str
-            reply = [b"error", safe_str(exc).encode("utf-8", "replace")[:1000]]
-        sock.send_multipart(reply)
+        sock.send_multipart(self.handle(parts))
 
     def _renew_server(self, poller: Any) -> Any:
         """A REP socket left in a bad state (a reply that could not be sent): a new one on the same port."""
@@ -345,7 +413,21 @@ class Publisher:
             self.enable_all_hooks(has)
 
     def handle(self, parts: list[bytes]) -> list[bytes]:
-        """The reply to one request (public for tests and other transports)."""
+        """The reply to one request (public for tests and other transports); never raises: a request of
+        any shape or size gets its reply or an error reply `[b"error", message]`, and the message is
+        bt_interp's own text (a request's bytes are never echoed)."""
+        try:
+            if len(parts) > MAX_REQUEST_PARTS or any(len(p) > MAX_REQUEST_BYTES for p in parts):
+                return [b"error", REQUEST_TOO_LARGE]
+            return self._handle(parts)
+        except BadRequest as exc:
+            return [b"error", str(exc).encode("ascii", "replace")]
+        except PermissionError:
+            return [b"error", CONTROL_REFUSED]
+        except Exception as exc:  # noqa: BLE001 - a bug of ours must not end the server either
+            return [b"error", f"internal error answering the request: {type(exc).__name__}".encode()]
+
+    def _handle(self, parts: list[bytes]) -> list[bytes]:
         if not parts or len(parts[0]) != P.HEADER_SIZE:
             return [b"error", b"wrong request header"]
         _proto, kind, rid = P.parse_request_header(parts[0])
@@ -365,9 +447,9 @@ class Publisher:
             if data is None:
                 return [b"error", b"must be 2 parts message"]
             if kind == P.BLACKBOARD:
-                return [head, self.blackboards_dump(data.decode())]
+                return [head, self.blackboards_dump(_payload_text(data))]
             if kind == P.TOGGLE_RECORDING:
-                cmd = data.decode()
+                cmd = _payload_text(data)
                 if cmd == "start":
                     with self._lock:
                         self._rec_t0 = self.tree.clock.now()
@@ -377,15 +459,18 @@ class Publisher:
                 if cmd == "stop":
                     self._recording = False
                 return [head]
-            js = json.loads(data.decode())
+            js = _payload_json(data)
             if kind == P.HOOK_INSERT:
-                for item in (js if isinstance(js, list) else [js]):
+                items = js if isinstance(js, list) else [js]
+                for item in items:          # all checked before any is inserted
+                    _Hook(0, 0).update(item)
+                for item in items:
                     self.insert_hook(item)
                 return [head]
-            uid, position = int(js["uid"]), int(js["position"])
+            uid, position = _int_field(js, "uid", 65535), _int_field(js, "position", 1)
             if kind == P.BREAKPOINT_UNLOCK:
-                desired = {"SUCCESS": SUCCESS, "FAILURE": FAILURE}.get(str(js["desired_status"]), SKIPPED)
-                ok = self.unlock_breakpoint(position, uid, desired, bool(js["remove_when_done"]))
+                desired = {"SUCCESS": SUCCESS, "FAILURE": FAILURE}.get(_str_field(js, "desired_status"), SKIPPED)
+                ok = self.unlock_breakpoint(position, uid, desired, _bool_field(js, "remove_when_done"))
             else:
                 ok = self.remove_hook(position, uid)
             return [head] if ok else [b"error", b"Node ID not found"]
@@ -438,7 +523,7 @@ class Publisher:
                 typed.setdefault((id(owner), k), cpp)
             if (id(owner), k) not in self._removed:
                 declared.setdefault(id(owner), set()).add(k)
-        for name in names.split(";"):
+        for name in dict.fromkeys(names.split(";")):   # each subtree once, however often it is named
             sub = by_key.get(name)
             if sub is None:
                 continue
@@ -460,8 +545,8 @@ class Publisher:
         if not self.control:
             raise PermissionError(CONTROL_REFUSED.decode())
         if not isinstance(js, dict):
-            raise ValueError("a hook must be a JSON object")
-        uid, position = int(js["uid"]), int(js["position"])
+            raise BadRequest("a hook must be a JSON object")
+        uid, position = _int_field(js, "uid", 65535), _int_field(js, "position", 1)
         with self._lock:
             hook = self._table(position).get(uid)
             if hook is not None:
