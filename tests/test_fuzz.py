@@ -396,9 +396,94 @@ def groot_target(data: bytes) -> None:
     guarded("groot", data, run)
 
 
+# -- serve-sim's MAVLink reader ----------------------------------------------------------------------
+_MAV: dict[str, object] = {}
+
+
+class _Link:
+    """serve-sim's byte transport in memory (the bytes a TCP peer would deliver, 4 KiB a read)."""
+
+    def __init__(self, data: bytes) -> None:
+        self.inbox = [data[i:i + 4096] for i in range(0, len(data), 4096)]
+        self.out = bytearray()
+
+    def recv(self) -> bytes:
+        return self.inbox.pop(0) if self.inbox else b""
+
+    def write(self, data: bytes) -> None:
+        self.out += data
+
+    def fileno(self) -> None:
+        return None
+
+    def close(self) -> None:
+        pass
+
+
+def _mav():
+    if not _MAV:
+        pytest.importorskip("pymavlink")
+        from bt_interp.backends.mavlink.protocol import dialect
+        from bt_interp.backends.sim import load_scenario
+        _MAV["D"] = dialect()
+        _MAV["scenario"] = load_scenario("nominal")
+    return _MAV["D"], _MAV["scenario"]
+
+
+def mavlink_target(data: bytes) -> None:
+    """Bytes from a ground station into `btrun serve-sim`'s vehicle (`SimServer.poll`: pymavlink's
+    parser, then the command handler), then vehicle time: no exception escapes, every COMMAND_LONG /
+    COMMAND_INT for this vehicle is answered with a COMMAND_ACK carrying a MAVLink result code, what the
+    vehicle sends is well-formed MAVLink 2, the simulated vehicle's state stays finite and it flies on
+    and still obeys a good command."""
+    import math
+
+    from bt_interp.backends.mavlink import SimServer
+    from bt_interp.backends.mavlink.protocol import RESULT_NAMES
+    D, scenario = _mav()
+
+    def run():
+        wall = [0.0]
+        link = _Link(data)
+        server = SimServer(scenario, "tcpin:127.0.0.1:0", transport=link, wall=lambda: wall[0],
+                           log=lambda line: _check_text(line), seed=1)
+        # then a good command, after enough bytes for any frame the input left open to end
+        gcs = D.MAVLink(None, srcSystem=255, srcComponent=190)
+        good = [b"\x00" * 300, D.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs)]
+        ref = D.MAVLink(None)                          # what the vehicle's parser sees in the same bytes
+        ref.robust_parsing = True
+        expected = []
+        for chunk in link.inbox + good:
+            for m in ref.parse_buffer(chunk) or []:
+                if m.get_type() in ("COMMAND_LONG", "COMMAND_INT") and m.target_system in (0, 1):
+                    expected.append(m.command)
+        while link.inbox:
+            server.poll()
+        for _ in range(10):
+            wall[0] += 0.1
+            server.step()
+            server.poll()
+        link.inbox += good
+        while link.inbox:
+            server.poll()
+        v = server.sim.vehicle
+        assert server.armed and server.sim.time > 0
+        for value in (v._x, v._y, v._depth, v._heading, v._speed, v._battery):
+            assert math.isfinite(value), (v._x, v._y, v._depth, v._heading, v._speed, v._battery)
+        out = D.MAVLink(None)
+        out.robust_parsing = False
+        sent = out.parse_buffer(bytes(link.out)) or []
+        assert all(m.get_type() != "BAD_DATA" for m in sent)
+        acks = [m for m in sent if m.get_type() == "COMMAND_ACK"]
+        assert [a.command for a in acks] == expected and expected[-1] == 400, ([a.command for a in acks], expected)
+        assert all(a.result in RESULT_NAMES for a in acks) and acks[-1].result == 0
+    guarded("mavlink", data, run)
+
+
 TARGETS = {"xml": tree_target, "yaml": lambda d: tree_target(d, ".yaml"), "script": script_target,
            "scenario": scenario_target, "plan": plan_target, "trace": trace_target, "btlog": btlog_target,
-           "db3": db3_target, "runs_csv": runs_csv_target, "groot": groot_target}
+           "db3": db3_target, "runs_csv": runs_csv_target, "groot": groot_target,
+           "mavlink": mavlink_target}
 
 
 # -- inputs ----------------------------------------------------------------------------------------
@@ -696,6 +781,80 @@ GROOT_SEEDS = [groot_bytes([[b"\x02T\x01\x00\x00\x00"], [b"\x02S\x02\x00\x00\x00
                             [b"\x02R\x08\x00\x00\x00", b'{"uid": 2, "position": 0}'], [b"\x02A\x09\x00\x00\x00"]])]
 
 
+#: what a ground station sends serve-sim, and the commands it answers
+MAV_MESSAGES = ["COMMAND_LONG", "COMMAND_INT", "SET_MODE", "PARAM_SET", "PARAM_REQUEST_READ", "PARAM_REQUEST_LIST",
+                "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", "HEARTBEAT", "MISSION_REQUEST_LIST",
+                "MANUAL_CONTROL", "STATUSTEXT"]
+MAV_COMMANDS = [176, 400, 181, 183, 42424, 511, 512, 520, 178, 0, 65535]
+_INT_RANGES = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535), "int16_t": (-32768, 32767),
+               "uint32_t": (0, 2 ** 32 - 1), "int32_t": (-2 ** 31, 2 ** 31 - 1), "uint64_t": (0, 2 ** 64 - 1),
+               "int64_t": (-2 ** 63, 2 ** 63 - 1)}
+_MAV_FLOATS = st.one_of(st.floats(width=32), st.sampled_from([float("nan"), float("inf"), -float("inf"), 3.4e38,
+                                                               -3.4e38, 1e-45, 0.0, 1.0, 2.0, 4.0, 9.0, 19.0, 21.0]))
+
+
+@st.composite
+def mav_message(draw):
+    D, _ = _mav()
+    name = draw(st.sampled_from(MAV_MESSAGES + ["COMMAND_LONG", "COMMAND_LONG", "COMMAND_INT"]))
+    cls = getattr(D, f"MAVLink_{name.lower()}_message")
+    args = []
+    for field, kind in zip(cls.fieldnames, cls.fieldtypes):
+        length = cls.array_lengths[cls.ordered_fieldnames.index(field)]
+        if kind == "char":
+            v = draw(st.one_of(st.sampled_from([b"FS_GCS_ENABLE", b"FS_GCS_TIMEOUT", b"SYSID_MYGCS", b"FS_LEAK_ENABLE",
+                                                b"RELAY1_FUNCTION", b"BT {\"kind\":"]), st.binary(max_size=length)))
+            v = v[:length]
+        elif kind in ("float", "double"):
+            v = draw(_MAV_FLOATS)
+        elif field in ("target_system", "target_component"):
+            v = draw(st.sampled_from([0, 1, 1, 1, 2, 255]))
+        elif field == "command":
+            v = draw(st.sampled_from(MAV_COMMANDS))
+        elif field == "custom_mode":
+            v = draw(st.one_of(st.sampled_from([0, 2, 3, 4, 9, 16, 19, 21]), st.integers(0, 2 ** 32 - 1)))
+        else:
+            lo, hi = _INT_RANGES[kind]
+            v = draw(st.one_of(st.integers(lo, hi), st.sampled_from([lo, hi, min(max(0, lo), hi), min(1, hi)])))
+        args.append([v] * length if length and kind != "char" else v)
+    floats = [i for i, kind in enumerate(cls.fieldtypes) if kind == "float"]
+    if floats and draw(st.integers(0, 2)) == 0:      # one parameter not finite: the classic
+        args[draw(st.sampled_from(floats))] = draw(st.sampled_from([float("nan"), float("inf"), -float("inf")]))
+    msg = cls(*args)
+    gcs = D.MAVLink(None, srcSystem=draw(st.sampled_from([255, 255, 1, 0])), srcComponent=190)
+    if draw(st.integers(0, 9)) == 0:
+        gcs.WIRE_PROTOCOL_VERSION = "1.0"
+    return msg.pack(gcs, force_mavlink1=draw(st.integers(0, 9)) == 0)
+
+
+@st.composite
+def mav_stream(draw):
+    """Messages a ground station might send, some damaged (a byte changed, cut, noise between)."""
+    out = bytearray()
+    for _ in range(draw(st.integers(1, 8))):
+        frame = bytearray(draw(mav_message()))
+        if draw(st.integers(0, 5)) == 0 and frame:
+            frame[draw(st.integers(0, len(frame) - 1))] = draw(st.integers(0, 255))
+        if draw(st.integers(0, 7)) == 0:
+            del frame[draw(st.integers(0, len(frame))):]
+        out += frame
+        if draw(st.integers(0, 5)) == 0:
+            out += draw(st.one_of(st.binary(max_size=20), st.sampled_from([b"\xfd", b"\xfe", b"\xfd\xff" * 10])))
+    return bytes(out)
+
+
+def _mav_seed() -> bytes:
+    D, _ = _mav()
+    gcs = D.MAVLink(None, srcSystem=255, srcComponent=190)
+    msgs = [D.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3), D.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0),
+            D.MAVLink_command_long_message(1, 1, 176, 0, 1, 4, 0, 0, 0, 0, 0),
+            D.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0b110111111000, 20, 5, 3, 0, 0, 0, 0, 0, 0, 0, 0),
+            D.MAVLink_param_set_message(1, 1, b"FS_GCS_TIMEOUT", 2.5, 9), D.MAVLink_param_request_list_message(1, 1),
+            D.MAVLink_command_int_message(1, 1, 6, 176, 0, 0, 1, 2, 0, 0, 0, 0, 0),
+            D.MAVLink_set_mode_message(1, 1, 9), D.MAVLink_command_long_message(1, 1, 181, 0, 0, 1, 0, 0, 0, 0, 0)]
+    return b"".join(m.pack(gcs) for m in msgs)
+
+
 # -- the tests -----------------------------------------------------------------------------------
 @profile(250)
 @given(mutated(XML_SEEDS))
@@ -762,6 +921,12 @@ def test_fuzz_runs_csv(data):
 @given(st.one_of(st.lists(groot_request(), min_size=1, max_size=6).map(groot_bytes), mutated(GROOT_SEEDS)))
 def test_fuzz_groot_requests(data):
     groot_target(data)
+
+
+@profile(80)
+@given(st.one_of(mav_stream(), st.deferred(lambda: mutated([_mav_seed()])), st.binary(max_size=300)))
+def test_fuzz_mavlink_commands(data):
+    mavlink_target(data)
 
 
 KEPT = sorted(glob.glob(str(CORPUS_DIR / "*" / "*")))
