@@ -262,8 +262,8 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
              attach=attach)
     finally:
         for what in release():
-            _echo_err(f"warning: a plugin closed {what} during the run (os.close); btrun's narrative and "
-                      "summary went to a copy of it, and it is open again")
+            _echo_err(f"warning: a plugin closed {what} during the run out of btrun's sight (not through "
+                      "os.close: C code); btrun's narrative and summary went to a copy of it, and it is open again")
         if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
             Path(tmp_trace).unlink(missing_ok=True)
 

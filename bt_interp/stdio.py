@@ -6,9 +6,15 @@ A plugin runs in btrun's process and shares its stdout and stderr.  One that clo
 
 * btrun writes its narrative, summary and messages to duplicates of file descriptors 1 and 2
   of its own (`streams`): a plugin's `os.close(1)` closes the plugin's stdout only;
-* `sys.stdout` and `sys.stderr` are guards: `close()` on them raises `StreamClosed` in the
-  plugin, so it is a plugin error at that node (FAILURE, reported with the node's location),
-  and the run goes on; everything else (write, print, fileno, isatty) is the stream's own.
+* `sys.stdout`, `sys.stderr` and `sys.stdin` are guards: `close()` on them raises `StreamClosed`
+  in the plugin, so it is a plugin error at that node (FAILURE, reported with the node's
+  location), and the run goes on; everything else (write, print, fileno, isatty) is the stream's own;
+* `os.close` and `os.closerange` refuse descriptors 0, 1 and 2 the same way (`StreamClosed`, at the
+  node), so a plugin's `os.close(1)` closes nothing; a close the guard cannot see (C code, `ctypes`)
+  is found when the flight ends (`release`: a warning, and the descriptor opened again), and btrun's
+  output still reaches the user through its duplicates.
+
+In a process forked by a plugin the guards step aside (the child's stdio is its own business).
 """
 
 from __future__ import annotations
@@ -24,16 +30,32 @@ class StreamClosed(RuntimeError):
     """A plugin tried to close btrun's stdout or stderr."""
 
 
+#: what each standard descriptor is to btrun, for the messages
+_ROLE = {0: "stdin is btrun's input", 1: "btrun's narrative and summary go to stdout",
+         2: "btrun's messages go to stderr"}
+
+
+def _refusal(what: str, fd: int) -> StreamClosed:
+    how = "read from" if fd == 0 else "write to"
+    return StreamClosed(f"{what}: {_ROLE[fd]} (file descriptor {fd}); it stays open "
+                        f"(a plugin may {how} it, not close it)")
+
+
 class Guard:
-    """`sys.stdout` / `sys.stderr` as a plugin sees it: the stream, except that it cannot be closed."""
+    """`sys.stdout` / `sys.stderr` / `sys.stdin` as a plugin sees it: the stream, except that it
+    cannot be closed."""
 
     def __init__(self, inner: Any, name: str) -> None:
         object.__setattr__(self, "_inner", inner)
         object.__setattr__(self, "_name", name)
+        object.__setattr__(self, "_pid", os.getpid())
 
     def close(self) -> None:
-        raise StreamClosed(f"sys.{self._name}.close(): btrun's narrative and summary go to {self._name}; "
-                           "it stays open (a plugin may write to it, not close it)")
+        if os.getpid() != self._pid:          # a child a plugin forked: its streams are its own
+            self._inner.close()
+            return
+        fd = {"stdin": 0, "stdout": 1, "stderr": 2}[self._name]
+        raise _refusal(f"sys.{self._name}.close()", fd)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
@@ -52,6 +74,36 @@ class Guard:
 
 
 _STREAMS: dict[str, IO[str]] = {}
+#: the os functions replaced while a tree flies, to put back
+_OS: dict[str, Any] = {}
+
+
+def _guard_os() -> None:
+    """`os.close` / `os.closerange` that refuse the standard descriptors open now (in this process)."""
+    real_close, real_range = os.close, os.closerange
+    pid = os.getpid()
+    guarded = set()
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+            guarded.add(fd)
+        except OSError:
+            pass
+
+    def close(fd: int) -> None:
+        if fd in guarded and os.getpid() == pid:
+            raise _refusal(f"os.close({fd})", fd)
+        real_close(fd)
+
+    def closerange(fd_low: int, fd_high: int) -> None:
+        hit = sorted(fd for fd in guarded if fd_low <= fd < fd_high)
+        if hit and os.getpid() == pid:
+            raise _refusal(f"os.closerange({fd_low}, {fd_high})", hit[0])
+        real_range(fd_low, fd_high)
+
+    close.__doc__, closerange.__doc__ = real_close.__doc__, real_range.__doc__
+    _OS.update(close=real_close, closerange=real_range)
+    os.close, os.closerange = close, closerange  # type: ignore[assignment]
 
 
 def _private(stream: Any) -> Any:
@@ -81,6 +133,9 @@ def streams() -> tuple[Any, Any]:
         _STREAMS["out"], _STREAMS["err"] = _private(out), _private(err)
         sys.stdout = Guard(out, "stdout")
         sys.stderr = Guard(err, "stderr")
+        if sys.stdin is not None and not isinstance(sys.stdin, Guard):
+            sys.stdin = Guard(sys.stdin, "stdin")
+        _guard_os()
     return _STREAMS["out"], _STREAMS["err"]
 
 
@@ -93,8 +148,13 @@ def release() -> list[str]:
     """After the flight: the real `sys.stdout` / `sys.stderr` back, and a descriptor 1 or 2 that
     a plugin closed opened again on what it was (so Python's last flush at exit cannot fail and
     change the exit code); btrun's duplicates closed.  Returns the descriptors found closed
-    ("file descriptor 1 (stdout)"): `os.close` is not attributable to a node."""
+    ("file descriptor 1 (stdout)"): a close the guards did not see (C code) is not attributable
+    to a node."""
     closed: list[str] = []
+    if _OS:
+        os.close, os.closerange = _OS.pop("close"), _OS.pop("closerange")  # type: ignore[assignment]
+    if isinstance(sys.stdin, Guard):
+        sys.stdin = sys.stdin._inner
     for name, fd in (("out", 1), ("err", 2)):
         guard = getattr(sys, "std" + name)
         if isinstance(guard, Guard):

@@ -286,9 +286,9 @@ def test_link_loss_refuses_non_finite_numbers(value):
     assert r.exit_code == 2 and "expected START:DURATION in vehicle seconds" in r.output, r.output
 
 
-# -- a plugin that closes stdout or stderr ----------------------------------------------------------
+# -- a plugin that closes stdout, stderr or stdin ---------------------------------------------------
 CLOSER = """\
-import os, sys
+import ctypes, os, sys
 
 def register(reg):
     @reg.action("CloseStream")
@@ -297,13 +297,14 @@ def register(reg):
             sys.stdout.close()
         elif how == "sys.stderr":
             sys.stderr.close()
-        elif how == "fd1":
-            os.close(1)
-        elif how == "fd2":
-            os.close(2)
-        elif how == "both":
-            os.close(1)
-            sys.stdout.close()
+        elif how == "sys.stdin":
+            sys.stdin.close()
+        elif how.startswith("fd"):
+            os.close(int(how[2:]))
+        elif how == "closerange":
+            os.closerange(0, 64)
+        elif how == "libc":
+            ctypes.CDLL(None).close(1)       # out of Python's sight
         return True
 
     @reg.action("Shout")
@@ -312,9 +313,25 @@ def register(reg):
         return True
 """
 
+REFUSED = {
+    "sys.stdout": "sys.stdout.close(): btrun's narrative and summary go to stdout (file descriptor 1); it stays open "
+                  "(a plugin may write to it, not close it)",
+    "sys.stderr": "sys.stderr.close(): btrun's messages go to stderr (file descriptor 2); it stays open "
+                  "(a plugin may write to it, not close it)",
+    "sys.stdin": "sys.stdin.close(): stdin is btrun's input (file descriptor 0); it stays open "
+                 "(a plugin may read from it, not close it)",
+    "fd0": "os.close(0): stdin is btrun's input (file descriptor 0); it stays open (a plugin may read from it, "
+           "not close it)",
+    "fd1": "os.close(1): btrun's narrative and summary go to stdout (file descriptor 1); it stays open "
+           "(a plugin may write to it, not close it)",
+    "fd2": "os.close(2): btrun's messages go to stderr (file descriptor 2); it stays open "
+           "(a plugin may write to it, not close it)",
+    "closerange": "os.closerange(0, 64): stdin is btrun's input (file descriptor 0); it stays open "
+                  "(a plugin may read from it, not close it)",
+}
 
-@pytest.mark.parametrize("how", ["sys.stdout", "sys.stderr", "fd1", "fd2", "both"])
-def test_a_plugin_that_closes_stdout_does_not_stop_the_flight(tmp_path, how):
+
+def _closer_run(tmp_path, how, *extra):
     (tmp_path / "closer.py").write_text(CLOSER)
     (tmp_path / "t.xml").write_text(f"""<root BTCPP_format="4" main_tree_to_execute="Main">
   <BehaviorTree ID="Main">
@@ -328,30 +345,46 @@ def test_a_plugin_that_closes_stdout_does_not_stop_the_flight(tmp_path, how):
 </root>
 """)
     res = subprocess.run([sys.executable, "-m", "bt_interp.cli", "t.xml", "--plugin", "closer.py",
-                          "--no-default-plugins", "--trace", "run.jsonl"], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=120)
+                          "--no-default-plugins", "--trace", "run.jsonl", *extra], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120, stdin=subprocess.PIPE)
     out, err = res.stdout, res.stderr
     assert "internal error" not in out + err and "Traceback" not in out + err, (out, err)
-    # stdout closed under the plugins: the next plugin that prints fails, at its node (honestly)
-    gone = how in ("fd1", "both")
-    assert res.returncode == (1 if gone else 0), (res.returncode, out, err)
-    # the narrative and the summary reach the user; the trace is complete
-    assert f"outcome: tree returned {'FAILURE' if gone else 'SUCCESS'}" in out, out
-    assert ("Shout failed" if gone else "ScriptCondition? yes") in out, out
+    assert res.returncode != 70
     last = json.loads((tmp_path / "run.jsonl").read_text().splitlines()[-1])
-    assert last["type"] == "summary" and last["status"] == ("FAILURE" if gone else "SUCCESS")
-    errors = [e["node"] for e in last["plugin_errors"]]
-    if how in ("sys.stdout", "sys.stderr", "both"):
-        stream = "stderr" if how == "sys.stderr" else "stdout"
-        assert (f"t.xml:4:17: error: node 'Main/Fallback/CloseStream' raised StreamClosed: sys.{stream}.close(): "
-                f"btrun's narrative and summary go to {stream}; it stays open") in err, err
-        assert errors[0] == "Main/Fallback/CloseStream"
-    if gone:
-        assert "t.xml:5:7: error: node 'Main/Shout' raised OSError: [Errno 9] Bad file descriptor" in err, err
-        assert errors[-1] == "Main/Shout"
-    if how in ("fd1", "fd2", "both"):
-        n = "2" if how == "fd2" else "1"
-        assert (f"warning: a plugin closed file descriptor {n} (std{'out' if n == '1' else 'err'}) during the run "
-                "(os.close); btrun's narrative and summary went to a copy of it, and it is open again") in err
-    if how in ("sys.stdout", "sys.stderr", "fd2"):
-        assert "plugin speaking" in out and not errors[1:]
+    assert last["type"] == "summary"
+    return res.returncode, out, err, last
+
+
+@pytest.mark.parametrize("how", list(REFUSED))
+@pytest.mark.parametrize("as_json", [False, True])
+def test_a_plugin_that_closes_a_standard_stream_fails_at_its_node_and_the_flight_goes_on(tmp_path, how, as_json):
+    code, out, err, last = _closer_run(tmp_path, how, *(["--json"] if as_json else []))
+    # refused at the node: nothing was closed, the fallback took over, the rest of the tree flew
+    assert code == 0, (code, out, err)
+    assert (f"t.xml:4:17: error: node 'Main/Fallback/CloseStream' raised StreamClosed: {REFUSED[how]}") in err, err
+    assert "plugin speaking" in out and "warning: a plugin closed" not in err
+    assert last["status"] == "SUCCESS" and [e["node"] for e in last["plugin_errors"]] == ["Main/Fallback/CloseStream"]
+    if as_json:                                   # the JSON summary is delivered, whole, on stdout
+        data = json.loads(out[out.index("{"):])
+        assert data["status"] == "SUCCESS" and data["outcome"] == "tree returned SUCCESS"
+        assert [e["node"] for e in data["plugin_errors"]] == ["Main/Fallback/CloseStream"]
+    else:
+        assert "outcome: tree returned SUCCESS" in out and "ScriptCondition? yes" in out, out
+
+
+@pytest.mark.parametrize("as_json", [False, True])
+def test_a_close_out_of_pythons_sight_still_delivers_the_summary_and_says_so(tmp_path, as_json):
+    """`close(1)` from C (ctypes): the guards cannot see it; btrun's output goes to its own copy of
+    the descriptor, so the summary (and --json) still arrive; the next plugin that prints fails at its
+    own node, and at the end btrun says what happened."""
+    code, out, err, last = _closer_run(tmp_path, "libc", *(["--json"] if as_json else []))
+    assert code == 1, (code, out, err)
+    assert "t.xml:5:7: error: node 'Main/Shout' raised OSError: [Errno 9] Bad file descriptor" in err, err
+    assert ("warning: a plugin closed file descriptor 1 (stdout) during the run out of btrun's sight (not through "
+            "os.close: C code); btrun's narrative and summary went to a copy of it, and it is open again") in err
+    assert last["status"] == "FAILURE" and [e["node"] for e in last["plugin_errors"]] == ["Main/Shout"]
+    if as_json:
+        data = json.loads(out[out.index("{"):])
+        assert data["status"] == "FAILURE" and [e["node"] for e in data["plugin_errors"]] == ["Main/Shout"]
+    else:
+        assert "outcome: tree returned FAILURE" in out and "Shout failed" in out, out
