@@ -256,7 +256,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     from .stdio import release, streams
+    from .trace import on_write_error
     streams()                               # btrun's output out of the plugins' reach (bt_interp.stdio)
+    on_write_error(lambda msg: _echo_err(f"error: {msg}"))  # a log the disk cannot take: said at once
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
              attach=attach)
@@ -305,6 +307,7 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     """`btrun run` once every option is checked: fly, print, exit with the run's code."""
     from .render.narrative import Narrative
     from .runner import make_registry, run_file
+    from .trace import EXIT_WRITE_FAILED, write_errors
 
     view = None
     if live and not as_json:
@@ -381,6 +384,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         if result.hook_decision_count:
             data["hook_decisions"] = {"count": result.hook_decision_count, "first": result.hook_decisions[:10],
                                       "groot_control": result.groot_control}
+        if write_errors():
+            data["write_errors"] = write_errors()
         _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)
@@ -391,7 +396,11 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         from .render.plot import plot_trace_file
         plot_trace_file(opts.trace, plot)
         _say(f"plot written to {plot}")
-    sys.exit(result.exit_code)
+    code = result.exit_code
+    for msg in write_errors():              # the record is incomplete: said again under the summary
+        _echo_err(f"error: {msg.split(': could not write', 1)[0]} is incomplete (could not write it, above)")
+        code = EXIT_WRITE_FAILED if code == 0 else code
+    sys.exit(code)
 
 
 # ---------------------------------------------------------------------------------------------

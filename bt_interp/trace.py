@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import IO, Any, NamedTuple
+from typing import IO, Any, Callable, NamedTuple
 
 from .errors import Diagnostic, LoadError
 from .model import SourceLoc
@@ -34,17 +34,65 @@ class StatusChange(NamedTuple):
                 "old": self.old.value, "new": self.new.value}
 
 
-class JsonlTrace:
-    """Writes status changes (and any extra records) as JSON Lines."""
+# -- a log that cannot be written any more (disk full, a file-size limit, an I/O error) ---------------
+#: exit code of `btrun run` when the flight reached an outcome that would exit 0 but a file it was asked
+#: to write (--trace, --log) could not be written to the end
+EXIT_WRITE_FAILED = 6
+_WRITE_ERRORS: list[str] = []
+#: told each failure as it happens (`btrun run` prints it on stderr at once)
+_ON_WRITE_ERROR: list[Callable[[str], None]] = []
 
-    def __init__(self, path_or_file: str | IO[str]):
+
+def write_failed(option: str, path: str, exc: BaseException) -> str:
+    """Record that the file `option` names cannot be written any more (the sink stops writing, the tree
+    flies on) and tell the listener; returns the message (`--log x.db3: could not write x.db3: ...`)."""
+    if isinstance(exc, OSError):
+        reason = exc.strerror or type(exc).__name__
+    else:   # sqlite3.Error: its own message ("database or disk is full", "disk I/O error")
+        from .interrupts import safe_str
+        reason = safe_str(exc) or type(exc).__name__
+    reason = "".join(ch if ch.isprintable() else " " for ch in reason)[:200]
+    msg = (f"{option} {path}: could not write {path}: {reason}; nothing more is written to it "
+           "(the tree flies on)")
+    _WRITE_ERRORS.append(msg)
+    for fn in list(_ON_WRITE_ERROR):
+        fn(msg)
+    return msg
+
+
+def write_errors() -> list[str]:
+    """The write failures of this process so far (`write_failed`), oldest first."""
+    return list(_WRITE_ERRORS)
+
+
+def on_write_error(fn: Callable[[str], None] | None) -> None:
+    """Tell `fn` each write failure from now on (None: nobody)."""
+    _ON_WRITE_ERROR.clear()
+    if fn is not None:
+        _ON_WRITE_ERROR.append(fn)
+
+
+def _drop(*_args: Any) -> None:
+    """The write of a sink that failed: nothing."""
+
+
+class JsonlTrace:
+    """Writes status changes (and any extra records) as JSON Lines.  A write that fails (disk full)
+    stops the trace, never the tree: `write_failed` says so and later records are dropped."""
+
+    def __init__(self, path_or_file: str | IO[str], option: str = "--trace"):
         if isinstance(path_or_file, str):
             from .safewrite import open_stream
             self._fh: IO[str] = open_stream(path_or_file, "w", encoding="utf-8")  # never through a link
             self._own = True
+            self.path = path_or_file
         else:
             self._fh = path_or_file
             self._own = False
+            self.path = getattr(path_or_file, "name", "the trace")
+        self.option = option
+        #: why the trace stopped (None: every record was written)
+        self.failed: str | None = None
         self._write = self._fh.write
         self.count = 0
         # `json.dumps(obj, separators=..., default=...)` builds this encoder on every call; one
@@ -53,21 +101,49 @@ class JsonlTrace:
         self._record = json.JSONEncoder(separators=(",", ":"), default=_default).encode
 
     def __call__(self, event: StatusChange) -> None:
-        self._write(self._status(event.as_dict()) + "\n")
+        try:
+            self._write(self._status(event.as_dict()) + "\n")
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+            return
         self.count += 1
 
     def record(self, obj: dict[str, Any]) -> None:
-        self._write(self._record(obj) + "\n")
+        try:
+            self._write(self._record(obj) + "\n")
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: BaseException) -> None:
+        if self.failed is not None:
+            return
+        if isinstance(exc, ValueError) and not self._fh.closed:
+            raise exc           # not a write failure: a record that cannot be encoded is a bug
+        self._write = _drop
+        self.failed = write_failed(self.option, self.path, exc if isinstance(exc, OSError) else OSError(
+            0, "the file was closed"))
+        if self._own:
+            try:
+                self._fh.close()
+            except OSError:
+                pass            # what is buffered cannot be written either
 
     def flush(self) -> None:
-        self._fh.flush()
+        if self.failed is None:
+            try:
+                self._fh.flush()
+            except (OSError, ValueError) as exc:
+                self._fail(exc)
 
     def close(self) -> None:
         if self._fh.closed:
             return
-        self._fh.flush()
-        if self._own:
-            self._fh.close()
+        self.flush()
+        if self._own and not self._fh.closed:
+            try:
+                self._fh.close()
+            except OSError as exc:
+                self._fail(exc)
 
     def __enter__(self):
         return self
@@ -240,4 +316,5 @@ def read_jsonl(path: str) -> list[dict[str, Any]]:
     return out
 
 
-__all__ = ["StatusChange", "JsonlTrace", "read_jsonl", "check_record", "TraceError", "MAX_TRACE_BYTES", "MAX_TRACE_LINE"]
+__all__ = ["StatusChange", "JsonlTrace", "read_jsonl", "check_record", "TraceError", "MAX_TRACE_BYTES", "MAX_TRACE_LINE",
+           "write_failed", "write_errors", "on_write_error", "EXIT_WRITE_FAILED"]

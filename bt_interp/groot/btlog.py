@@ -36,6 +36,10 @@ def _header(xml: str, start_usec: int) -> bytes:
     return MAGIC + bytes([1]) + struct.pack("<i", len(data)) + data + struct.pack("<q", start_usec)
 
 
+def _nothing(_data: bytes) -> None:
+    """The write of a log that failed."""
+
+
 class FileLogger2:
     """Log every status change of `tree` to `path` (.btlog) until `close()`."""
 
@@ -46,27 +50,54 @@ class FileLogger2:
         self.path = str(path)
         from ..safewrite import open_stream
         self._fh = open_stream(path, "wb")        # never through a link
-        self._fh.write(_header(write_tree_xml(tree, registry), int(time.time() * 1e6)))
         self._now = tree.clock.now
         self._t0 = self._now()
         self._write = self._fh.write
         self._code = dict(STATUS_CODE)
         self.count = 0
+        #: why the log stopped (None: every change was written)
+        self.failed: str | None = None
+        try:
+            self._write(_header(write_tree_xml(tree, registry), int(time.time() * 1e6)))
+        except OSError as exc:
+            self._fail(exc)
         watch.add(tree, self._on_change, raw=True)
 
     def _on_change(self, node, old, new) -> None:
         usec = int((self._now() - self._t0) * 1e6 + 0.5)
-        self._write(_TRANSITION(usec & 0xFFFFFFFF, (usec >> 32) & 0xFFFF, node.uid, self._code[new]))
+        try:
+            self._write(_TRANSITION(usec & 0xFFFFFFFF, (usec >> 32) & 0xFFFF, node.uid, self._code[new]))
+        except OSError as exc:   # disk full: the log stops, never the tree
+            self._fail(exc)
+            return
         self.count += 1
 
+    def _fail(self, exc: OSError) -> None:
+        from ..trace import write_failed
+        if self.failed is not None:
+            return
+        self.failed = write_failed("--log", self.path, exc)
+        self._write = _nothing       # (the watch stays until close: no re-specialising mid-tick)
+        try:
+            self._fh.close()
+        except OSError:
+            pass                 # what is buffered cannot be written either
+
     def flush(self) -> None:
-        self._fh.flush()
+        if self.failed is None:
+            try:
+                self._fh.flush()
+            except OSError as exc:
+                self._fail(exc)
 
     def close(self) -> None:
+        watch.remove(self.tree, self._on_change)
         if self._fh.closed:
             return
-        watch.remove(self.tree, self._on_change)
-        self._fh.close()
+        try:
+            self._fh.close()
+        except OSError as exc:
+            self._fail(exc)
 
     def __enter__(self):
         return self

@@ -183,6 +183,8 @@ class SqliteLogger:
         self._epoch = int(time.time() * 1e6)
         self._now = tree.clock.now
         self._t0 = self._now()
+        #: why the log stopped (None: every change was written)
+        self.failed: str | None = None
         watch.add(tree, self._on_change, raw=True)
 
     def _on_change(self, node, old, new) -> None:
@@ -191,21 +193,40 @@ class SqliteLogger:
             self.flush()
 
     def flush(self) -> None:
+        """Write the rows gathered so far.  A write that fails (disk full, an I/O error) stops the log,
+        never the tree: `bt_interp.trace.write_failed` says so and nothing more is logged."""
         rows, self._rows.rows = self._rows.rows, []
         if self._con is None:
             return
-        if rows:
-            self._con.executemany("INSERT INTO Transitions VALUES (?, ?, ?, ?, ?, ?)", rows)
-        self._con.commit()
+        try:
+            if rows:
+                self._con.executemany("INSERT INTO Transitions VALUES (?, ?, ?, ?, ?, ?)", rows)
+            self._con.commit()
+        except (sqlite3.Error, OSError) as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: BaseException) -> None:
+        from ..trace import write_failed
+        self.failed = write_failed("--log", self.path, exc)
+        con, self._con = self._con, None  # (the watch stays until close: no re-specialising mid-tick)
+        if con is not None:
+            try:
+                con.close()      # what was not committed is rolled back: the rows before it stay
+            except sqlite3.Error:
+                pass
 
     def close(self) -> None:
+        watch.remove(self.tree, self._on_change)
         if self._con is None:
             return
-        watch.remove(self.tree, self._on_change)
         self.flush()
-        assert self._con is not None
-        self._con.execute("PRAGMA optimize;")
-        self._con.close()
+        if self._con is None:    # the last rows could not be written
+            return
+        try:
+            self._con.execute("PRAGMA optimize;")
+            self._con.close()
+        except (sqlite3.Error, OSError) as exc:
+            self._fail(exc)
         self._con = None
 
     def __enter__(self):

@@ -1,0 +1,90 @@
+"""A log whose writes fail mid-run (issue 25): disk full (a file-size limit, RLIMIT_FSIZE, in the
+child btrun; /dev/full), for `--trace`, `--log x.btlog` and `--log x.db3`.  The write fails inside a
+tick (one tick of thousands of status changes); the tree flies on to its outcome (a log is a record,
+not a control: docs/guarantees.md), the user is told at once on stderr, the summary and --json are
+delivered, and the exit is 6 (not 0, never 70) unless the outcome's own code is already non-zero."""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+
+import pytest
+
+#: 5,000 cycles, one a tick (in simulated time: --sim), about 40,000 status changes: far more than
+#: 50 kB of any log; the .db3 logger writes every 4,096 changes, from inside a tick
+TREE = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence>
+      <Repeat num_cycles="5000">
+        <Sequence><AlwaysSuccess/><Inverter><AlwaysFailure/></Inverter></Sequence>
+      </Repeat>
+      <{last}/>
+    </Sequence>
+  </BehaviorTree>
+</root>
+"""
+LIMIT = 50_000   # bytes any file of the child may grow to
+
+
+def _limited() -> None:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (LIMIT, LIMIT))
+
+
+def btrun(tmp_path, *args, last="AlwaysSuccess", limit=True):
+    (tmp_path / "t.xml").write_text(TREE.format(last=last))
+    res = subprocess.run([sys.executable, "-m", "bt_interp.cli", "t.xml", "--no-default-plugins", "--sim", "-q", *args],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                         preexec_fn=_limited if limit else None)
+    assert "Traceback" not in res.stdout + res.stderr and "internal error" not in res.stdout + res.stderr, res
+    assert res.returncode != 70
+    return res.returncode, res.stdout, res.stderr
+
+
+REASON = {"t.jsonl": "File too large", "x.btlog": "File too large", "x.db3": "disk I/O error"}
+
+
+@pytest.mark.parametrize("option,path", [("--trace", "t.jsonl"), ("--log", "x.btlog"), ("--log", "x.db3")])
+def test_a_log_the_disk_cannot_take_is_said_and_the_tree_flies_to_its_outcome(tmp_path, option, path):
+    code, out, err = btrun(tmp_path, option, path)
+    assert code == 6, (code, out, err)
+    assert (f"error: {option} {path}: could not write {path}: {REASON[path]}; nothing more is written to it "
+            "(the tree flies on)") in err, err
+    assert err.rstrip().endswith(f"error: {option} {path} is incomplete (could not write it, above)"), err
+    assert err.count("could not write") == 2
+    assert "outcome: tree returned SUCCESS" in out, out          # flew on: the last node ran too
+    assert (tmp_path / path).stat().st_size <= LIMIT
+
+
+def test_with_json_the_summary_is_delivered_and_names_the_failure(tmp_path):
+    code, out, err = btrun(tmp_path, "--trace", "t.jsonl", "--log", "x.btlog", "--json")
+    assert code == 6, (code, out, err)
+    data = json.loads(out)
+    assert data["status"] == "SUCCESS" and data["outcome"] == "tree returned SUCCESS"
+    assert [m.split(":")[0] for m in data["write_errors"]] == ["--log x.btlog", "--trace t.jsonl"] or \
+        [m.split(":")[0] for m in data["write_errors"]] == ["--trace t.jsonl", "--log x.btlog"]
+
+
+def test_the_outcomes_own_exit_code_is_kept(tmp_path):
+    code, out, err = btrun(tmp_path, "--log", "x.db3", last="AlwaysFailure")
+    assert code == 1 and "outcome: tree returned FAILURE" in out, (code, out, err)
+    assert "error: --log x.db3: could not write x.db3: disk I/O error" in err
+
+
+def test_a_trace_to_a_full_device(tmp_path):
+    code, out, err = btrun(tmp_path, "--trace", "/dev/full", limit=False)
+    assert code == 6, (code, out, err)
+    assert ("error: --trace /dev/full: could not write /dev/full: No space left on device; nothing more is "
+            "written to it (the tree flies on)") in err, err
+
+
+def test_without_a_limit_the_same_runs_write_their_logs_whole(tmp_path):
+    import sqlite3
+    code, out, err = btrun(tmp_path, "--trace", "t.jsonl", "--log", "x.db3", limit=False)
+    assert code == 0 and "could not write" not in err, (code, out, err)
+    assert json.loads((tmp_path / "t.jsonl").read_text().splitlines()[-1])["type"] == "summary"
+    con = sqlite3.connect(tmp_path / "x.db3")
+    assert con.execute("SELECT COUNT(*) FROM Transitions").fetchone()[0] > 20_000
+    con.close()
