@@ -94,3 +94,16 @@ def test_many_names_of_one_subtree_are_dumped_once(groot):
     pub = groot[True]
     reply = pub.handle([_head("B"), b"M;" * 100_000])
     assert reply[0] == _head("B") + pub.uuid and list(msgpack.unpackb(reply[1])) == ["M"]
+
+
+# -- operator messages heard over MAVLink ----------------------------------------------------------
+@pytest.mark.parametrize("waypoints", ["[[NaN, 1]]", "[[1, Infinity]]", "[[-Infinity, 0]]", "[[1e7, 0]]",
+                                       "[[0, -1e300]]", "[" + ",".join(["[1, 2]"] * 201) + "]"])
+def test_an_operator_message_with_waypoints_btrun_send_refuses_is_no_message(waypoints):
+    """What `btrun send` refuses (non-finite, 1e7 m away or more, more than 200) is ignored when it is
+    heard from any other sender: a NaN waypoint never reaches the tree."""
+    pytest.importorskip("pymavlink")
+    from bt_interp.backends.mavlink.protocol import decode_operator
+    assert decode_operator('BT {"k":"waypoints","w":' + waypoints + "}") is None
+    ok = decode_operator('BT {"k":"waypoints","w":[[40, -20], [9999999, 0]]}')
+    assert ok is not None and ok["waypoints"] == ((40.0, -20.0), (9999999.0, 0.0))

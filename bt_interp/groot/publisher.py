@@ -42,6 +42,14 @@ __all__ = ["Publisher", "GrootError", "BadRequest", "require_extra", "CONTROL_RE
 MAX_REQUEST_BYTES = 1 << 20
 #: Groot2's requests have at most 2 parts: the parts after the first few are read and dropped
 MAX_REQUEST_PARTS = 4
+#: status changes kept for GET_TRANSITIONS while recording (older ones are dropped)
+MAX_TRANSITIONS = 1000
+#: wall s without a request after which Groot2 is taken for gone: hooks disabled, a paused tree goes on
+HEARTBEAT_DELAY = 5.0
+#: the most digits of an integer in a request's JSON
+MAX_INT_DIGITS = 20
+#: ms a reply (or a breakpoint's announcement) may wait for a slow client before it is dropped
+SEND_TIMEOUT_MS = 1000
 #: the error reply to a hook or breakpoint request while the tree is watched read-only
 CONTROL_REFUSED = (b"hooks and breakpoints are refused: this tree is watched read-only "
                    b"(run btrun with --groot-control to let Groot2 decide results)")
@@ -173,8 +181,8 @@ def _str_field(js: Any, name: str) -> str:
 
 
 def _int_literal(text: str) -> int:
-    if len(text.lstrip("-")) > 20:
-        raise BadRequest("the payload holds an integer of more than 20 digits")
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise BadRequest(f"the payload holds an integer of more than {MAX_INT_DIGITS} digits")
     return int(text)
 
 
@@ -242,7 +250,7 @@ class Publisher:
     """Serve `tree` to Groot2 on `port` (REP) and `port + 1` (PUB). Close it (or use `with`)."""
 
     def __init__(self, tree, port: int = 1667, *, address: str = "127.0.0.1", registry=None,
-                 max_heartbeat_delay: float = 5.0, control: bool = False):
+                 max_heartbeat_delay: float = HEARTBEAT_DELAY, control: bool = False):
         zmq, self._msgpack = require_extra()
         self.tree = tree
         #: hooks and breakpoints allowed (`btrun --groot-control`); else watching is read-only
@@ -268,7 +276,7 @@ class Publisher:
         self._wrapped: dict[int, Any] = {}   # uid -> the node's `_guarded` before its hooks were installed
         self._recording = False
         self._rec_t0 = 0.0
-        self._transitions: collections.deque = collections.deque(maxlen=1000)
+        self._transitions: collections.deque = collections.deque(maxlen=MAX_TRANSITIONS)
         self._last_heartbeat = time.monotonic()
         self._has_heartbeat = True
         self._closing = False
@@ -281,7 +289,7 @@ class Publisher:
         self._pub = self._ctx.socket(zmq.PUB)
         for s in (self._server, self._pub):
             s.setsockopt(zmq.LINGER, 0)
-            s.setsockopt(zmq.SNDTIMEO, 1000)
+            s.setsockopt(zmq.SNDTIMEO, SEND_TIMEOUT_MS)
         # a client sending a larger message part is disconnected by ZMQ before it is stored
         self._server.setsockopt(zmq.MAXMSGSIZE, MAX_REQUEST_BYTES)
         try:
@@ -392,7 +400,7 @@ class Publisher:
             try:
                 sock = self._ctx.socket(zmq.REP)
                 sock.setsockopt(zmq.LINGER, 0)
-                sock.setsockopt(zmq.SNDTIMEO, 1000)
+                sock.setsockopt(zmq.SNDTIMEO, SEND_TIMEOUT_MS)
                 sock.setsockopt(zmq.MAXMSGSIZE, MAX_REQUEST_BYTES)
                 sock.bind(f"tcp://{self.address}:{self.port}")
                 break

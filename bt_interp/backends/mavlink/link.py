@@ -44,7 +44,7 @@ from typing import Any, Callable
 
 from .config import DEPTH_SOURCES, VehicleConfig
 from .protocol import (CMD_DO_SET_MODE, EARTH_RADIUS, LEAK_TEXT, MAG_CAL_SUCCESS, MAV_AUTOPILOT_INVALID,
-                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_SENSOR_ROTATION_PITCH_270,
+                       MAV_MODE_FLAG_SAFETY_ARMED, MAX_OPERATOR_MESSAGES, MAV_SENSOR_ROTATION_PITCH_270,
                        MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, MAV_SYS_STATUS_SENSOR_WATER, MAV_STATE_ACTIVE,
                        MAV_TYPE_GCS, MODE_NAMES, RESULT_ACCEPTED, RESULT_IN_PROGRESS, RESULT_NAMES,
                        MAV_STATE_CRITICAL, StatustextAssembler, decode_operator, dialect, finite, text_of)
@@ -626,7 +626,7 @@ class Link:
             return
         op = decode_operator(text)
         if op is not None:
-            if len(self.messages) < 1000:   # a flood of operator messages is bounded
+            if len(self.messages) < MAX_OPERATOR_MESSAGES:   # a flood of operator messages is bounded
                 op["time_received"] = self._vt
                 op["sender"] = m.get_srcSystem()
                 self.messages.append(op)

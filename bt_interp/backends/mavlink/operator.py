@@ -18,13 +18,17 @@ import time
 from typing import Any
 
 from ...errors import LoadError
-from .protocol import MAV_AUTOPILOT_INVALID, MAV_SEVERITY_INFO, MAV_STATE_ACTIVE, MAV_TYPE_GCS, chunks, dialect, \
-    encode_operator
+from .protocol import MAV_AUTOPILOT_INVALID, MAV_SEVERITY_INFO, MAV_STATE_ACTIVE, MAV_TYPE_GCS, MAX_COORDINATE, \
+    MAX_WAYPOINTS, chunks, dialect, encode_operator
 from .transport import open_transport, wait_readable
 
 #: the kinds `btrun send` sends (those the shipped plugins understand)
 SEND_KINDS = ("go", "continue", "surface", "abort", "waypoints")
 CHANNELS = ("wifi", "acoustic")
+#: the longest --data
+MAX_DATA = 16384
+#: wall s `btrun send` waits for the vehicle's HEARTBEAT
+HEARTBEAT_WAIT = 10.0
 
 
 def operator_message(kind: str, data: str | None) -> Any:
@@ -39,7 +43,7 @@ def operator_message(kind: str, data: str | None) -> Any:
                         code="bad-message")
     fields: Any = {}
     if data is not None:
-        if len(data) > 16384:
+        if len(data) > MAX_DATA:
             raise LoadError("--data is longer than 16 KiB", code="bad-message")
         try:
             fields = json.loads(data, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
@@ -63,9 +67,9 @@ def operator_message(kind: str, data: str | None) -> Any:
     if wps is not None:
         if kind != "waypoints":
             raise LoadError(f"'{kind}' takes no waypoints", code="bad-message")
-        ok = isinstance(wps, list) and 0 < len(wps) <= 200 and all(
+        ok = isinstance(wps, list) and 0 < len(wps) <= MAX_WAYPOINTS and all(
             isinstance(w, list) and len(w) == 2 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
-                                                         and math.isfinite(c) and abs(c) < 1e7 for c in w)
+                                                         and math.isfinite(c) and abs(c) < MAX_COORDINATE for c in w)
             for w in wps)
         if not ok:
             raise LoadError("waypoints must be a list of 1-200 [north, east] pairs of finite numbers (metres)",
@@ -78,7 +82,7 @@ def operator_message(kind: str, data: str | None) -> Any:
 
 
 def send_operator(message: Any, connect: str, *, target_system: int = 1, system_id: int = 254,
-                  component_id: int = 190, timeout: float = 10.0) -> int:
+                  component_id: int = 190, timeout: float = HEARTBEAT_WAIT) -> int:
     """Wait (at most `timeout` wall s) for the vehicle's HEARTBEAT on `connect`, then send
     `message` as a ground station's STATUSTEXT(s); the number of STATUSTEXTs sent.  A LoadError
     when the vehicle is not heard."""

@@ -82,6 +82,10 @@ LEAK_TEXT = "Leak Detected"
 OPERATOR_PREFIX = "BT "
 STATUSTEXT_LEN = 50
 MAX_CHUNKS = 64   # chunks of one STATUSTEXT at most (3,200 characters)
+MAX_OPEN_TEXTS = 64   # chunked texts being gathered at once (the oldest is dropped)
+MAX_OPERATOR_MESSAGES = 1000   # operator messages heard and not yet taken by the tree, at most
+MAX_WAYPOINTS = 200   # waypoints in one operator message
+MAX_COORDINATE = 1e7  # m: |north|, |east| of an operator waypoint below this
 
 EARTH_RADIUS = 6378137.0  # m, WGS-84 equatorial (as ArduPilot's Location uses)
 
@@ -132,6 +136,9 @@ def decode_operator(text: str) -> dict | None:
         waypoints = tuple((float(w[0]), float(w[1])) for w in wps)
     except (TypeError, ValueError, IndexError):
         return None
+    if len(waypoints) > MAX_WAYPOINTS or not all(math.isfinite(c) and abs(c) < MAX_COORDINATE
+                                                 for w in waypoints for c in w):
+        return None   # NaN, infinite or far-away waypoints are no waypoints (what `btrun send` refuses)
     data = d.get("d", {})
     return {"kind": d["k"], "channel": str(d.get("c", "acoustic")), "waypoints": waypoints,
             "data": data if isinstance(data, dict) else {}, "time_sent": d.get("t")}
@@ -172,7 +179,7 @@ class StatustextAssembler:
             self._parts.pop(key, None)
             return "".join(parts)
         self._parts[key] = parts
-        if len(self._parts) > 64:   # a sender that never finishes its texts
+        if len(self._parts) > MAX_OPEN_TEXTS:   # a sender that never finishes its texts
             self._parts.pop(next(iter(self._parts)))
         return None
 
