@@ -374,9 +374,10 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         if attach is not None:
             attach.close()
     if as_json:
-        data = {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
-                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
-                "summary": result.summary, "plugin_errors": result.plugin_errors}
+        data: dict[str, Any] = {
+            "status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+            "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
+            "summary": result.summary, "plugin_errors": result.plugin_errors}
         if result.signal:
             data["signal"] = result.signal
         if result.overruns:

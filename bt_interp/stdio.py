@@ -103,7 +103,7 @@ def _guard_os() -> None:
 
     close.__doc__, closerange.__doc__ = real_close.__doc__, real_range.__doc__
     _OS.update(close=real_close, closerange=real_range)
-    os.close, os.closerange = close, closerange  # type: ignore[assignment]
+    os.close, os.closerange = close, closerange
 
 
 def _private(stream: Any) -> Any:
@@ -152,7 +152,7 @@ def release() -> list[str]:
     to a node."""
     closed: list[str] = []
     if _OS:
-        os.close, os.closerange = _OS.pop("close"), _OS.pop("closerange")  # type: ignore[assignment]
+        os.close, os.closerange = _OS.pop("close"), _OS.pop("closerange")
     if isinstance(sys.stdin, Guard):
         sys.stdin = sys.stdin._inner
     for name, fd in (("out", 1), ("err", 2)):

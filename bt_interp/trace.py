@@ -72,8 +72,9 @@ def on_write_error(fn: Callable[[str], None] | None) -> None:
         _ON_WRITE_ERROR.append(fn)
 
 
-def _drop(*_args: Any) -> None:
+def _drop(_text: str) -> int:
     """The write of a sink that failed: nothing."""
+    return 0
 
 
 class JsonlTrace:

@@ -36,8 +36,9 @@ def _header(xml: str, start_usec: int) -> bytes:
     return MAGIC + bytes([1]) + struct.pack("<i", len(data)) + data + struct.pack("<q", start_usec)
 
 
-def _nothing(_data: bytes) -> None:
+def _nothing(_data: Any) -> int:
     """The write of a log that failed."""
+    return 0
 
 
 class FileLogger2:
@@ -52,7 +53,7 @@ class FileLogger2:
         self._fh = open_stream(path, "wb")        # never through a link
         self._now = tree.clock.now
         self._t0 = self._now()
-        self._write = self._fh.write
+        self._write: Any = self._fh.write
         self._code = dict(STATUS_CODE)
         self.count = 0
         #: why the log stopped (None: every change was written)
