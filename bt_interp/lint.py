@@ -35,7 +35,10 @@ S110  unmonitored-check         warning    a safety check needs a reading the ba
 
 A check that cannot fail is no check: only the safety checks whose result can reach the control
 that uses them count as checks for S101-S104 (the same tree without the check gets the same
-findings), and one that reaches no control at all is S109.
+findings), and one that reaches no control at all is S109.  A SubTree is judged at each place it is
+used, as if written there: a check its caller neutralises (ForceSuccess around the SubTree,
+``_skipIf="true"`` on the SubTree node) is S109 at that call site even when the same SubTree is live
+at another.
 
 `btrun validate --safety` lints each mission file with its includes; a file that other tree
 files include is linted as part of each mission that includes it, named or not, and a finding
@@ -139,10 +142,15 @@ class _Linter:
         self.known = set(known_keys)
         self.diags: list[Diagnostic] = []
         self._reported: set = set()
-        self._checks: dict[int, tuple[list[NodeSpec], list[tuple[NodeSpec, NodeSpec, str, SourceLoc]]]] = {}
-        #: safety checks that count somewhere / that some control sees neutralised (S109)
-        self._effective: set[int] = set()
-        self._neutralised: dict[int, tuple[NodeSpec, NodeSpec, str, SourceLoc]] = {}
+        self._checks: dict[tuple[int, tuple[int, ...]],
+                           tuple[list[NodeSpec], list[tuple[NodeSpec, NodeSpec, str, SourceLoc]]]] = {}
+        #: safety checks that count somewhere / that some control sees neutralised (S109), each as
+        #: (the check, the SubTree call sites it is reached through): a SubTree used at two places is
+        #: two copies of its checks, as if written inline at each
+        self._effective: set[tuple[int, tuple[int, ...]]] = set()
+        self._neutralised: dict[tuple[int, tuple[int, ...]], tuple[NodeSpec, NodeSpec, str, SourceLoc]] = {}
+        #: the SubTree call sites `visit` is under now
+        self._inst: tuple[int, ...] = ()
 
     # ---- node facts ----------------------------------------------------------------------
     def kind(self, node: NodeSpec) -> str:
@@ -219,13 +227,17 @@ class _Linter:
     def checks(self, node: NodeSpec) -> tuple[list[NodeSpec], list[tuple[NodeSpec, NodeSpec, str, SourceLoc]]]:
         """(the safety checks under `node` that can decide its result, the ones that cannot:
         (check, the node at fault, why, where))."""
-        cached = self._checks.get(id(node))
+        cache = (id(node), self._inst)
+        cached = self._checks.get(cache)
         if cached is not None:
             return cached
         eff: list[NodeSpec] = []
         neut: list[tuple[NodeSpec, NodeSpec, str, SourceLoc]] = []
+        eff_keys: list[tuple[int, tuple[int, ...]]] = []
+        neut_keys: list[tuple[int, tuple[int, ...]]] = []
 
-        def go(n: NodeSpec, blocked: tuple[NodeSpec, str, SourceLoc] | None, seen: tuple) -> None:
+        def go(n: NodeSpec, blocked: tuple[NodeSpec, str, SourceLoc] | None, seen: tuple,
+               inst: tuple[int, ...]) -> None:
             if blocked is None:
                 own = self.neutraliser(n)
                 if own is not None:
@@ -233,12 +245,15 @@ class _Linter:
             if self.is_safety(n):
                 if blocked is None:
                     eff.append(n)
+                    eff_keys.append((id(n), inst))
                 else:
                     neut.append((n, *blocked))
+                    neut_keys.append((id(n), inst))
             if n.id == "SubTree":
                 if n.ref in seen:
                     return
                 seen = seen + (n.ref,)
+                inst = inst + (id(n),)
             kids = self.children(n)
             for i, c in enumerate(kids):
                 why = blocked
@@ -247,14 +262,13 @@ class _Linter:
                     later = next((k for k in kids[i + 1:] if self.always(k) == "success"), None)
                     if later is not None:
                         why = (later, f"{self.label(later)} after it in {n.id} always succeeds", later.loc)
-                go(c, why, seen)
+                go(c, why, seen, inst)
 
-        go(node, None, ())
-        for c in eff:
-            self._effective.add(id(c))
-        for item in neut:
-            self._neutralised.setdefault(id(item[0]), item)
-        self._checks[id(node)] = (eff, neut)
+        go(node, None, (), self._inst)
+        self._effective.update(eff_keys)
+        for key, item in zip(neut_keys, neut):
+            self._neutralised.setdefault(key, item)
+        self._checks[cache] = (eff, neut)
         return eff, neut
 
     def report_neutralised(self) -> None:
@@ -324,10 +338,12 @@ class _Linter:
     # ---- the structural rules ------------------------------------------------------------
     def visit(self, node: NodeSpec, off: set[str], guarded: bool, timed: bool, seen: tuple) -> None:
         off = off | _off(node)
+        inst = self._inst
         if node.id == "SubTree":
             if node.ref in seen:
                 return
             seen = seen + (node.ref,)
+            inst = inst + (id(node),)
         kids = self.children(node)
         kind = self.kind(node)
         if self.capabilities is not None and self.is_safety(node):
@@ -386,7 +402,11 @@ class _Linter:
                 g = True   # never ticked (S105 says so): nothing of it runs unguarded
             if node.id in ("Parallel", "ParallelAll") and any(self.has_safety(c) for c in kids if c is not child):
                 g = True
-            self.visit(child, off, g, timed, seen)
+            outer, self._inst = self._inst, inst   # (a SubTree's children are under its call site)
+            try:
+                self.visit(child, off, g, timed, seen)
+            finally:
+                self._inst = outer
 
     def check_readings(self, node: NodeSpec, off: set[str]) -> None:
         """S110: the readings a safety check's plugin declares it needs (its callable's `readings`)
