@@ -66,8 +66,10 @@ def write_errors() -> list[str]:
 
 
 def on_write_error(fn: Callable[[str], None] | None) -> None:
-    """Tell `fn` each write failure from now on (None: nobody)."""
+    """Tell `fn` each write failure from now on (None: nobody), and forget the ones recorded before
+    (`btrun run` calls it before each flight: one run's failures are not the next one's)."""
     _ON_WRITE_ERROR.clear()
+    _WRITE_ERRORS.clear()
     if fn is not None:
         _ON_WRITE_ERROR.append(fn)
 

@@ -88,3 +88,16 @@ def test_without_a_limit_the_same_runs_write_their_logs_whole(tmp_path):
     con = sqlite3.connect(tmp_path / "x.db3")
     assert con.execute("SELECT COUNT(*) FROM Transitions").fetchone()[0] > 20_000
     con.close()
+
+
+def test_one_runs_failure_is_not_the_next_ones(tmp_path, monkeypatch):
+    """In one process (the API, a test runner): a run after one whose log failed exits on its own."""
+    from click.testing import CliRunner
+
+    from bt_interp.cli import main
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "t.xml").write_text(TREE.format(last="AlwaysSuccess").replace('num_cycles="5000"', 'num_cycles="3"'))
+    failed = CliRunner().invoke(main, ["t.xml", "--no-default-plugins", "--sim", "-q", "--trace", "/dev/full"])
+    assert failed.exit_code == 6 and "could not write /dev/full: No space left on device" in failed.output
+    again = CliRunner().invoke(main, ["t.xml", "--no-default-plugins", "--sim", "-q", "--trace", "ok.jsonl"])
+    assert again.exit_code == 0 and "could not write" not in again.output, again.output
