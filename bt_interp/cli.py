@@ -3,7 +3,8 @@
 Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation clean;
 1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode;
 4 a safe abort (aborted and surfaced); 5 finalised with harm or missed waypoints
-(`bt_interp.verdict`); 128 + N a signal; 70 a bug of bt_interp.
+(`bt_interp.verdict`); 6 an outcome of 0 with a --trace/--log file that could not be written;
+128 + N a signal; 70 a bug of bt_interp.
 """
 
 from __future__ import annotations
@@ -215,6 +216,7 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
       1  the tree returned FAILURE, timed out, hit --ticks, aborted below the surface
       4  a safe abort: aborted and surfaced
       5  finalised, but measured otherwise: harm, or waypoints missed at the true position
+      6  it would exit 0, but a --trace or --log file could not be written (disk full)
       2  load or usage error; 3 plugin error with --strict; 128+N signal N
     """
     from .runner import RunOptions

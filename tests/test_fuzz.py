@@ -434,12 +434,12 @@ def mavlink_target(data: bytes) -> None:
     """Bytes from a ground station into `btrun serve-sim`'s vehicle (`SimServer.poll`: pymavlink's
     parser, then the command handler), then vehicle time: no exception escapes, every COMMAND_LONG /
     COMMAND_INT for this vehicle is answered with a COMMAND_ACK carrying a MAVLink result code, what the
-    vehicle sends is well-formed MAVLink 2, the simulated vehicle's state stays finite and it flies on
+    vehicle sends is well-formed MAVLink 2, one with a parameter not finite is DENIED, the simulated vehicle's state stays finite and it flies on
     and still obeys a good command."""
     import math
 
     from bt_interp.backends.mavlink import SimServer
-    from bt_interp.backends.mavlink.protocol import RESULT_NAMES
+    from bt_interp.backends.mavlink.protocol import RESULT_DENIED, RESULT_NAMES
     D, scenario = _mav()
 
     def run():
@@ -452,11 +452,14 @@ def mavlink_target(data: bytes) -> None:
         good = [b"\x00" * 300, D.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(gcs)]
         ref = D.MAVLink(None)                          # what the vehicle's parser sees in the same bytes
         ref.robust_parsing = True
-        expected = []
+        expected, denied = [], []
         for chunk in link.inbox + good:
             for m in ref.parse_buffer(chunk) or []:
                 if m.get_type() in ("COMMAND_LONG", "COMMAND_INT") and m.target_system in (0, 1):
+                    params = [m.param1, m.param2, m.param3, m.param4] + (
+                        [m.param5, m.param6, m.param7] if m.get_type() == "COMMAND_LONG" else [m.z])
                     expected.append(m.command)
+                    denied.append(not all(math.isfinite(p) for p in params))
         while link.inbox:
             server.poll()
         for _ in range(10):
@@ -477,6 +480,8 @@ def mavlink_target(data: bytes) -> None:
         acks = [m for m in sent if m.get_type() == "COMMAND_ACK"]
         assert [a.command for a in acks] == expected and expected[-1] == 400, ([a.command for a in acks], expected)
         assert all(a.result in RESULT_NAMES for a in acks) and acks[-1].result == 0
+        for ack, bad in zip(acks, denied):     # a command with a parameter not finite: DENIED, never acted on
+            assert ack.result == RESULT_DENIED or not bad, (ack, bad)
     guarded("mavlink", data, run)
 
 
