@@ -3,7 +3,8 @@
 Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation clean;
 1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode;
 4 a safe abort (aborted and surfaced); 5 finalised with harm or missed waypoints
-(`bt_interp.verdict`); 128 + N a signal; 70 a bug of bt_interp.
+(`bt_interp.verdict`); 6 an outcome of 0 with a --trace/--log file that could not be written;
+128 + N a signal; 70 a bug of bt_interp.
 """
 
 from __future__ import annotations
@@ -216,6 +217,7 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
       1  the tree returned FAILURE, timed out, hit --ticks, aborted below the surface
       4  a safe abort: aborted and surfaced
       5  finalised, but measured otherwise: harm, or waypoints missed at the true position
+      6  it would exit 0, but a --trace or --log file could not be written (disk full)
       2  load or usage error; 3 plugin error with --strict; 128+N signal N
     """
     from .runner import RunOptions
@@ -258,14 +260,16 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
     from .stdio import release, streams
+    from .trace import on_write_error
     streams()                               # btrun's output out of the plugins' reach (bt_interp.stdio)
+    on_write_error(lambda msg: _echo_err(f"error: {msg}"))  # a log the disk cannot take: said at once
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
              attach=attach)
     finally:
         for what in release():
-            _echo_err(f"warning: a plugin closed {what} during the run (os.close); btrun's narrative and "
-                      "summary went to a copy of it, and it is open again")
+            _echo_err(f"warning: a plugin closed {what} during the run out of btrun's sight (not through "
+                      "os.close: C code); btrun's narrative and summary went to a copy of it, and it is open again")
         if tmp_trace:                       # whatever the ending (exit 2, 3, a signal): no temporary left
             Path(tmp_trace).unlink(missing_ok=True)
 
@@ -307,6 +311,7 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     """`btrun run` once every option is checked: fly, print, exit with the run's code."""
     from .render.narrative import Narrative
     from .runner import make_registry, run_file
+    from .trace import EXIT_WRITE_FAILED, write_errors
 
     view = None
     if live and not as_json:
@@ -367,9 +372,10 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         if attach is not None:
             attach.close()
     if as_json:
-        data = {"status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
-                "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
-                "summary": result.summary, "plugin_errors": result.plugin_errors}
+        data: dict[str, Any] = {
+            "status": result.status.value, "outcome": result.outcome, "ticks": result.ticks,
+            "sim_time": result.sim_time, "wall_time": round(result.wall_time, 3),
+            "summary": result.summary, "plugin_errors": result.plugin_errors}
         if result.signal:
             data["signal"] = result.signal
         if result.overruns:
@@ -377,6 +383,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         if result.hook_decision_count:
             data["hook_decisions"] = {"count": result.hook_decision_count, "first": result.hook_decisions[:10],
                                       "groot_control": result.groot_control}
+        if write_errors():
+            data["write_errors"] = write_errors()
         _say(json.dumps(data, indent=2))
     else:
         narrative.summary(result)
@@ -387,7 +395,11 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
         from .render.plot import plot_trace_file
         plot_trace_file(opts.trace, plot)
         _say(f"plot written to {plot}")
-    sys.exit(result.exit_code)
+    code = result.exit_code
+    for msg in write_errors():              # the record is incomplete: said again under the summary
+        _echo_err(f"error: {msg.split(': could not write', 1)[0]} is incomplete (could not write it, above)")
+        code = EXIT_WRITE_FAILED if code == 0 else code
+    sys.exit(code)
 
 
 # ---------------------------------------------------------------------------------------------

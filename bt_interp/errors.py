@@ -36,8 +36,9 @@ EXIT_PLUGIN = 3
 EXIT_ABORTED = 4
 #: a run whose tree finalised the mission while the measures say otherwise: harm, waypoints missed
 EXIT_NOT_ACHIEVED = 5
-#: a check that did not look at everything it was asked to: `btrun verify` stopped at `--max-states`
-#: (never "holds"; distinct from every run code, so a script can tell it from a safe abort)
+#: incomplete: what was asked for was not wholly done. `btrun verify` stopped at `--max-states` (never
+#: "holds"), or a run that would exit 0 could not write its --trace/--log to the end
+#: (`trace.EXIT_WRITE_FAILED`); distinct from every outcome code, so a script can tell it from a safe abort
 EXIT_INCOMPLETE = 6
 #: a bug of bt_interp itself (BSD's EX_SOFTWARE); nothing a user's file or plugin does gives it
 EXIT_INTERNAL = 70
