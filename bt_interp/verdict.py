@@ -20,6 +20,9 @@ Exit codes of a run (`RunResult.exit_code`, ``btrun TREE``; README "Exit codes")
 5     the tree finalised the mission, but what was measured says it did not achieve it:
       harm on the way ("mission finalised with harm") or waypoints missed at the true
       position ("mission finalised, N of M waypoints missed"), or both
+6     (``btrun TREE`` only) the run would exit 0 but a ``--trace``/``--log`` file could not
+      be written to its end (`bt_interp.trace.EXIT_WRITE_FAILED`; ``RunResult.exit_code``
+      keeps the outcome's code)
 128+N ended by signal N
 ====  ============================================================================
 

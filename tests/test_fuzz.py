@@ -39,12 +39,14 @@ from bt_interp.registry import Registry
 REPO = Path(__file__).resolve().parent.parent
 CORPUS_DIR = Path(__file__).resolve().parent / "data" / "fuzz"
 LONG = bool(os.environ.get("FUZZ_LONG"))
+#: under FUZZ_LONG, each target runs this many times its CI examples (FUZZ_MULT=4 for short rounds in a loop)
+LONG_MULT = int(os.environ.get("FUZZ_MULT", "40"))
 SAVE = bool(os.environ.get("FUZZ_SAVE")) or LONG
 CANARY = "FUZZ-CANARY-91b2"
 
 
 def profile(ci_examples: int):
-    return settings(max_examples=ci_examples * 40 if LONG else ci_examples, deadline=None,
+    return settings(max_examples=ci_examples * LONG_MULT if LONG else ci_examples, deadline=None,
                     derandomize=not LONG, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.filter_too_much, HealthCheck.function_scoped_fixture])
