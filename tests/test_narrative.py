@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import re
 import textwrap
@@ -73,3 +75,14 @@ def test_replay_shows_what_the_run_showed(tmp_path):
     CliRunner().invoke(main, [AUV, "--sim", "--seed", "7", "--ticks", "5", "--trace", str(trace)])
     rep = CliRunner().invoke(main, ["replay", str(trace)])
     assert rep.output.splitlines()[0] == f"replay of {AUV} (tree AUVMission, scenario nominal, seed 7)"
+
+
+@pytest.mark.parametrize("battery,said", [(0.953, "battery: 95%"), (float("nan"), "battery: unknown"),
+                                          (None, "battery: unknown"), (float("inf"), "battery: unknown")])
+def test_an_unknown_battery_is_said_unknown_not_nan_percent(battery, said):
+    from bt_interp.render.narrative import summary_lines
+    lines = summary_lines({"outcome": "aborted", "status": "FAILURE", "ticks": 3,
+                           "summary": {"distance": 12.0, "battery": battery, "faults": []}, "mission": False})
+    (line,) = [x for x in lines if x.startswith("distance:")]
+    assert line == f"distance: 12 m   {said}", lines
+    assert "nan" not in "\n".join(lines)

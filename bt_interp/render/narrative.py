@@ -8,6 +8,8 @@ changed, so "NoLeak: SUCCESS -> FAILURE" followed by "SetMissionAbort: SUCCESS" 
 
 from __future__ import annotations
 
+import math
+
 from typing import Any, Callable
 
 from ..errors import safe_line
@@ -180,7 +182,11 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
         survey = _survey_text(s) if d.get("mission", True) else None
         if survey is not None:
             parts.append(survey)
-        parts.append(f"battery: {100 * s.get('battery', 0):.0f}%")
+        battery = s.get("battery")
+        known = isinstance(battery, (int, float)) and not isinstance(battery, bool) and math.isfinite(battery)
+        # unknown is said as unknown ("battery: nan%" read like a value); a summary without one: 0%, as before
+        parts.append(f"battery: {100 * battery:.0f}%" if known else
+                     "battery: 0%" if "battery" not in s else "battery: unknown")
         lines.append("   ".join(parts))
         if d.get("mission", True):
             lines += _truth_lines(s)
