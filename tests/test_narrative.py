@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import re
 import textwrap
+
+import pytest
 
 from click.testing import CliRunner
 
