@@ -13,7 +13,8 @@ internal error), print no raw control character, open no file outside the root (
 the secret next to the root is never opened) and stay small (a tracemalloc peak).
 
 Profiles: CI runs a bounded, derandomised one (about a minute in all); `FUZZ_LONG=1` runs many
-more examples with fresh randomness.  An input that ever failed is kept under
+more examples with fresh randomness (`python tests/fuzz_long.py TARGET 600`: rounds of them for ten
+minutes).  An input that ever failed is kept under
 `tests/data/fuzz/<target>/` and replayed by `test_fuzz_corpus` (with `FUZZ_SAVE=1`, a failing
 input found here is written there).
 """
