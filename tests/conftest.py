@@ -11,6 +11,11 @@ exactly what they name.
 
 from __future__ import annotations
 
+import os
+import shutil
+import sys
+import tempfile
+
 import pytest
 
 #: marks left out of a plain run of the whole suite (CI's second step runs them)
@@ -106,3 +111,28 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: p
         terminalreporter.write_line("tests marked slow or install are left for CI's second step: "
                                     "pytest -n 2 --dist loadgroup -m 'slow or install'")
 
+
+
+_PYCACHE: list[str] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """One bytecode cache for the session, outside the checkout.  Where PYTHONDONTWRITEBYTECODE is
+    set (this machine sets it), every `btrun` the tests start compiled bt_interp from source again,
+    0.2 s of CPU a process, hundreds of processes a run: here the session's processes (the xdist
+    workers and every `btrun` they start inherit the environment) share a private cache in a fresh
+    temporary folder (`PYTHONPYCACHEPREFIX`), removed at the end; nothing is written into the tree."""
+    if hasattr(config, "workerinput") or not os.environ.get("PYTHONDONTWRITEBYTECODE") \
+            or os.environ.get("PYTHONPYCACHEPREFIX"):
+        return
+    prefix = tempfile.mkdtemp(prefix="bt_interp-pycache-")
+    _PYCACHE.append(prefix)
+    del os.environ["PYTHONDONTWRITEBYTECODE"]
+    os.environ["PYTHONPYCACHEPREFIX"] = prefix
+    sys.pycache_prefix = prefix
+    sys.dont_write_bytecode = False
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    for prefix in _PYCACHE:
+        shutil.rmtree(prefix, ignore_errors=True)
