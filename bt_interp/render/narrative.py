@@ -183,10 +183,11 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
         if survey is not None:
             parts.append(survey)
         battery = s.get("battery")
-        known = isinstance(battery, (int, float)) and not isinstance(battery, bool) and math.isfinite(battery)
         # unknown is said as unknown ("battery: nan%" read like a value); a summary without one: 0%, as before
-        parts.append(f"battery: {100 * battery:.0f}%" if known else
-                     "battery: 0%" if "battery" not in s else "battery: unknown")
+        if isinstance(battery, (int, float)) and not isinstance(battery, bool) and math.isfinite(battery):
+            parts.append(f"battery: {100 * battery:.0f}%")
+        else:
+            parts.append("battery: 0%" if "battery" not in s else "battery: unknown")
         lines.append("   ".join(parts))
         if d.get("mission", True):
             lines += _truth_lines(s)
