@@ -143,16 +143,26 @@ GENERATORS: dict[str, Callable[[int], treegen.Case]] = {
 TICKS = 10
 
 
+def _load(xml: str, reg: Any, fast: bool) -> Any:
+    """The tree with the generated fast path (fast) or with the plain class ticks only."""
+    if fast:
+        return bt_interp.loads(xml, registry=reg, clock=ManualClock())
+    with fastpath.disabled():
+        return bt_interp.loads(xml, registry=reg, clock=ManualClock())
+
+
+def _recorded(tree: Any) -> list[tuple]:
+    """Every status change the tree reports, as (path, old, new), from now on."""
+    events: list[tuple] = []
+    tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+    return events
+
+
 def _run(case: treegen.Case, fast: bool) -> list[Any]:
     leaves = Leaves(case.script)
     reg = make_bt_interp_registry(leaves)
-    if fast:
-        tree = bt_interp.loads(case.xml, registry=reg, clock=ManualClock())
-    else:
-        with fastpath.disabled():
-            tree = bt_interp.loads(case.xml, registry=reg, clock=ManualClock())
-    events: list[tuple] = []
-    tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+    tree = _load(case.xml, reg, fast)
+    events = _recorded(tree)
     rows: list[Any] = []
 
     def row(label: str) -> None:
@@ -282,13 +292,8 @@ def test_subtrees_and_decorators_in_place_handle_a_child_breaking_the_contract(w
         leaves = Leaves(script)
         reg = make_bt_interp_registry(leaves)
         reg.register_class(_Odd)
-        if fast:
-            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-        else:
-            with fastpath.disabled():
-                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-        events: list[tuple] = []
-        tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+        tree = _load(xml, reg, fast)
+        events = _recorded(tree)
         rows = []
         for _ in range(2 * len(_Odd.PLAN)):
             rows.append((tree.tick().name, list(events), [(n.path, n.status.name) for n in tree.nodes]))
@@ -355,13 +360,8 @@ def test_a_generator_action_ticked_in_place_starts_resumes_ends_and_fails_as_its
         if where == "nested":
             body = f"<ReactiveFallback><{parent}>{kids}</{parent}><AlwaysSuccess/></ReactiveFallback>"
         xml = f'<root BTCPP_format="4"><BehaviorTree ID="Main">{body}</BehaviorTree></root>'
-        if fast:
-            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-        else:
-            with fastpath.disabled():
-                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-        events: list[tuple] = []
-        tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+        tree = _load(xml, reg, fast)
+        events = _recorded(tree)
         rows: list[Any] = []
         for _ in range(24):
             rows.append((tree.tick().name, list(events), [(n.path, n.status.name) for n in tree.nodes]))
@@ -497,13 +497,8 @@ def _odd_run(body: str, fast: bool) -> list[Any]:
            f'<BehaviorTree ID="S"><ReactiveSequence><O1/><B0/><O2/></ReactiveSequence></BehaviorTree></root>')
     log: list = []
     reg = _odd_registry(log)
-    if fast:
-        tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-    else:
-        with fastpath.disabled():
-            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-    events: list[tuple] = []
-    tree.add_listener(lambda e: events.append((e.path, e.old.name, e.new.name)))
+    tree = _load(xml, reg, fast)
+    events = _recorded(tree)
     rows: list[Any] = []
 
     def row(label: str) -> None:
@@ -552,11 +547,7 @@ def test_an_odd_result_is_named_in_its_message_without_raising(result, shown):
     reg.register_condition("Odd", lambda: result)
     xml = '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><Odd/><AlwaysSuccess/></Sequence></BehaviorTree></root>'
     for fast in (True, False):
-        if fast:
-            tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
-        else:
-            with fastpath.disabled():
-                tree = bt_interp.loads(xml, registry=reg, clock=ManualClock())
+        tree = _load(xml, reg, fast)
         assert [tree.tick() for _ in range(3)] == [bt_interp.Status.FAILURE] * 3
         (rec,) = tree.plugin_errors.values()
         assert rec.count == 3
