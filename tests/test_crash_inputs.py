@@ -242,6 +242,29 @@ def test_hostile_btlogs_are_clear_errors_in_bounded_memory(work, case, message):
     assert code == 2 and message in out, out
 
 
+@pytest.mark.parametrize("n,fan", [(1, 1), (3, 2), (5, 3), (9, 3)])
+def test_a_btlogs_expansion_is_counted_per_tree_before_any_path_is_built(n, fan):
+    """The bound on a log's expanded tree is checked by counting each tree once (`_expanded_size`),
+    so a 4 KB log of trees naming the next one twice is refused at once, not after 65,535 paths
+    were built (it took seconds); the count is exactly the number of nodes the walk visits."""
+    from lxml import etree
+    from bt_interp.groot.btlog import MAX_LOG_NODES, _expanded_size, _node_table
+    xml = levels(n, fan)
+    root = etree.fromstring(xml.encode())
+    by_fullpath = {t.get("_fullpath", ""): t for t in root.findall("BehaviorTree")}
+    size = _expanded_size(root.find("BehaviorTree"), by_fullpath)
+    expected = 1                             # L<n>: one AlwaysSuccess; L<i>: a Sequence of `fan` SubTrees
+    for _ in range(n):
+        expected = 1 + fan * (1 + expected)
+    assert size == expected
+    assert len(_node_table(xml)[1]) == xml.count("_uid=")    # and the walk numbers each element (by _uid)
+    big = etree.fromstring(levels(40, 2).encode())
+    assert _expanded_size(big.find("BehaviorTree"), {t.get("_fullpath", ""): t for t in big.findall("BehaviorTree")}) \
+        == MAX_LOG_NODES + 1
+    cyc = etree.fromstring(levels(3, 1).replace('_fullpath="L3" _uid', '_fullpath="" _uid').encode())
+    assert _expanded_size(cyc.find("BehaviorTree"), {t.get("_fullpath", ""): t for t in cyc.findall("BehaviorTree")}) == 0
+
+
 def test_a_long_btlog_of_resets_reads_in_bounded_memory(work):
     """Resets (back to IDLE) are not records: 3 million of them cost no memory beyond the file."""
     xml = '<root><BehaviorTree ID="M" _fullpath=""><Sequence _uid="1"/></BehaviorTree></root>'

@@ -240,6 +240,9 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
                              f"from 0 to {MAX_LOG_NODES}")
         return int(raw)
 
+    if _expanded_size(main, by_fullpath) > MAX_LOG_NODES:   # said before a single path is built
+        raise BtLogError(f"the log's tree expands to more than {MAX_LOG_NODES:,} nodes (the most a .btlog "
+                         "can number)")
     main_id = main.get("ID", "Main")
     root_uid = 0
     count = 0
@@ -281,6 +284,53 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
         for k, lab in reversed(list(zip(kids, labels))):
             todo.append((k, f"{path}/{lab}", depth + 1, chain))
     return main_id, table, root_uid
+
+
+def _expanded_size(main: Any, by_fullpath: dict[str, Any]) -> int:
+    """How many nodes `_node_table` would walk (its SubTrees expanded), counted per tree once, not
+    per expansion: a 4 KB log whose trees each name the next one twice expands to 2^n nodes, and
+    building their paths before the bound is met took seconds. At most MAX_LOG_NODES + 1; 0 for a
+    tree that expands a tree it is inside of (the walk itself says that, at the place it meets it)."""
+    def inner(e: Any) -> Any:
+        return by_fullpath.get(e.get("_fullpath", "")) if e.tag == "SubTree" else None
+
+    own: dict[Any, tuple[int, list[Any]]] = {}
+
+    def scan(tree: Any) -> tuple[int, list[Any]]:
+        count, refs = 0, []
+        todo = [k for k in tree if isinstance(k.tag, str)]
+        while todo:
+            e = todo.pop()
+            count += 1
+            t = inner(e)
+            if t is not None:
+                refs.append(t)
+            elif e.tag != "SubTree":
+                todo.extend(k for k in e if isinstance(k.tag, str))
+        return count, refs
+
+    sizes: dict[Any, int] = {}
+    started: set[Any] = set()
+    stack = [main]
+    while stack:
+        tree = stack[-1]
+        if tree in sizes:
+            stack.pop()
+            continue
+        if tree not in own:
+            own[tree] = scan(tree)
+        count, refs = own[tree]
+        if tree not in started:
+            started.add(tree)
+            if any(r in started and r not in sizes for r in refs):
+                return 0
+            missing = [r for r in refs if r not in sizes]
+            if missing:
+                stack.extend(missing)
+                continue
+        sizes[tree] = min(MAX_LOG_NODES + 1, count + sum(sizes[r] for r in refs))
+        stack.pop()
+    return sizes[main]
 
 
 def btlog_records(log: BtLog, file: str = "") -> list[dict]:
