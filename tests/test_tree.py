@@ -394,3 +394,26 @@ def test_loading_moves_the_new_tree_to_the_oldest_gc_generation_without_unfreezi
         gc.unfreeze()
     del keep, tree, tree2
     gc.collect()
+
+
+def test_trees_loaded_and_dropped_over_and_over_are_collected():
+    """The objects `no_gc` moves to the oldest generation count towards a full collection
+    (`bt_interp.gcpause`): CPython's own count leaves them out, and a process that only loaded
+    trees (a script, a test worker) kept every dropped tree's objects alive (480,000 objects after
+    300 loads of the AUV mission; the collection that finally came took 19 s in a test worker)."""
+    import gc
+
+    text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
+    gc.unfreeze()  # in-process CLI tests leave btrun's frozen heap behind
+    gc.collect()
+    before = len(gc.get_objects())
+    for _ in range(400):
+        tree = bt_interp.loads(text, clock=ManualClock())
+        assert tree.tick() is S
+        del tree
+    grown = len(gc.get_objects()) - before
+    one = bt_interp.loads(text, clock=ManualClock())
+    per_tree = len(gc.get_objects()) - before - grown
+    del one
+    assert per_tree > 1000                                   # a tree is many objects...
+    assert grown < 60 * per_tree, (grown, per_tree)          # ...and 400 dropped ones are not kept
