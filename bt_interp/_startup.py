@@ -39,11 +39,11 @@ def install() -> None:
 
 def resume_gc(freeze: bool = False) -> None:
     """Turn the cyclic GC back on if `install` paused it; `freeze`: first move everything alive
-    now to the permanent generation (`gc.freeze`), for a process that keeps it to the end."""
+    now to the permanent generation (`gc.freeze`), for a process that keeps it to the end: the
+    btrun command only. Called in a process of the user's own (the CLI run in-process, as tests
+    and scripts do), nothing is frozen: what was garbage then would never be collected."""
     if _gc_paused[0]:
         _gc_paused[0] = False
         if freeze:
             _gc.freeze()
         _gc.enable()
-    elif freeze:
-        _gc.freeze()

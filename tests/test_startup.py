@@ -52,6 +52,17 @@ def test_other_commands_run_with_the_gc_on(tmp_path: Path) -> None:
     assert "PAUSED True AFTER True" in r.stdout, r.stdout
 
 
+def test_the_cli_run_in_a_process_of_ones_own_freezes_nothing(tmp_path: Path) -> None:
+    """`btrun` freezes what is alive when its run starts (it lives to the end); `main()` called in a
+    script's or a test's own process must not: what was garbage then would never be collected."""
+    (tmp_path / "t.xml").write_text(TREE.replace("<GcState/>", "<AlwaysSuccess/>"))
+    code = ("import gc, sys\nfrom bt_interp.cli import main\ngc.collect()\n"
+            "sys.argv = ['python', 't.xml', '--ticks', '2', '--quiet', '--no-default-plugins']\n"
+            "try:\n    main()\nexcept SystemExit as e:\n    print('EXIT', e.code, 'FROZEN', gc.get_freeze_count())\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert "EXIT 0 FROZEN 0" in r.stdout, (r.stdout, r.stderr)
+
+
 def test_importing_bt_interp_outside_btrun_leaves_the_gc_alone() -> None:
     r = subprocess.run([sys.executable, "-c", "import gc, bt_interp; print(gc.isenabled())"], capture_output=True,
                        text=True, timeout=60)
