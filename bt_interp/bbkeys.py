@@ -48,7 +48,7 @@ _SCRIPT_PORTS = {"Script": ("code",), "ScriptCondition": ("code",), "Preconditio
 
 
 def _key(value: str, port: str) -> str | None:
-    m = _POINTER.match(value.strip()) if value else None
+    m = _POINTER.match(value.strip()) if value and "{" in value else None
     if m is None:
         return None
     key = m.group(1).strip()
@@ -112,6 +112,34 @@ def _plugin_strings(fn: Any, out: set[str], seen: set[int]) -> None:
                 out.add(value.lstrip("@"))
 
 
+_UNSEEN = object()
+
+
+def _ports_of(node_id: str, registry: Registry, models: Mapping[str, NodeModel], written: set[str],
+              seen: set[int]) -> tuple[dict[str, str], dict[str, str]] | None:
+    """(port -> direction, port -> default string) of a node ID, from its registration or its model
+    (None: neither); a plugin that takes the blackboard adds the strings it names to `written`."""
+    nt = registry.get(node_id)
+    directions: dict[str, str] = {}
+    defaults: dict[str, str] = {}
+    if nt is not None:
+        for name, info in nt.ports.items():
+            directions[name] = info.direction
+            if isinstance(info.default, str):
+                defaults[name] = info.default
+        if nt.fn is not None and ("blackboard" in nt.context_params or "node" in nt.context_params):
+            _plugin_strings(nt.fn, written, seen)
+        return directions, defaults
+    model = models.get(node_id)
+    if model is None:
+        return None
+    for pm in model.ports:
+        directions[pm.name] = pm.direction
+        if pm.default:
+            defaults[pm.name] = pm.default
+    return directions, defaults
+
+
 def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, NodeModel] | None = None,
                    known: Collection[str] = ()) -> list[Diagnostic]:
     """The reads of the document's `{key}` ports that nothing writes and that are close to a key
@@ -121,6 +149,7 @@ def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, No
     written: set[str] = set(MISSION_KEYS) | {k.lstrip("@") for k in known}
     reads: list[tuple[str, str, NodeSpec]] = []       # (key, port, node)
     seen: set[int] = set()
+    kinds: dict[str, Any] = {}                        # node ID -> its ports' directions and defaults
     for spec in _walk(doc):
         for attr, script in spec.conditions.items():
             _script_writes(script, written)
@@ -137,24 +166,12 @@ def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, No
         if spec.id == "SetBlackboard" and "output_key" in spec.ports:
             value = spec.ports["output_key"]
             written.add((_key(value, "output_key") or value.strip()).lstrip("@"))
-        nt = registry.get(spec.id)
-        directions: dict[str, str] = {}
-        defaults: dict[str, str] = {}
-        if nt is not None:
-            for name, info in nt.ports.items():
-                directions[name] = info.direction
-                if isinstance(info.default, str):
-                    defaults[name] = info.default
-            if nt.fn is not None and ("blackboard" in nt.context_params or "node" in nt.context_params):
-                _plugin_strings(nt.fn, written, seen)
-        else:
-            model = all_models.get(spec.id)
-            if model is None:
-                continue                       # an unknown node: its own error
-            for pm in model.ports:
-                directions[pm.name] = pm.direction
-                if pm.default:
-                    defaults[pm.name] = pm.default
+        ports = kinds.get(spec.id, _UNSEEN)
+        if ports is _UNSEEN:
+            ports = kinds[spec.id] = _ports_of(spec.id, registry, all_models, written, seen)
+        if ports is None:
+            continue                           # an unknown node: its own error
+        directions, defaults = ports
         for name, value in spec.ports.items():
             key = _key(value, name)
             if key is None:

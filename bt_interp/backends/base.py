@@ -388,7 +388,9 @@ def capabilities_of(vehicle: Any) -> frozenset[str]:
     """`vehicle.capabilities`; for a backend written before that member existed, every reading
     (`CAPABILITIES`): the protocol asked each backend for all of them."""
     caps = getattr(vehicle, "capabilities", None)
-    return CAPABILITIES if caps is None else frozenset(caps)
+    if caps is None:
+        return CAPABILITIES
+    return caps if type(caps) is frozenset else frozenset(caps)   # (asked by every check, every tick)
 
 
 def features_of(backend: Any) -> frozenset[str]:
