@@ -25,7 +25,6 @@ given on the command line overrides the key (a repeated flag replaces the whole 
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,10 +33,14 @@ from typing import Any
 from .errors import Diagnostic, LoadError, did_you_mean
 from .model import SourceLoc
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+
+def _tomllib() -> Any:
+    """The TOML reader, imported when a settings file is read (a run with none does not pay it)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+    return tomllib
 
 #: key -> (type name, is a list of paths)
 KEYS: dict[str, tuple[type, bool]] = {
@@ -85,6 +88,7 @@ class Settings:
                 "origin": {k: self.origin.get(k, "default") for k in KEYS}}
 
     def format(self) -> str:
+        import json
         lines = [f"# settings from {self.file}" if self.file else
                  "# no btrun.toml or [tool.btrun] found; defaults and command line"]
         for k in KEYS:
@@ -127,6 +131,7 @@ def _text(path: Path) -> str:
 
 def _read(path: Path) -> dict[str, Any]:
     text = _text(path)
+    tomllib = _tomllib()
     try:
         return dict(tomllib.loads(text))
     except ValueError as exc:
