@@ -402,3 +402,22 @@ def test_scale_child_times_loads_in_cpu_time_when_asked(tmp_path, monkeypatch):
     calls.clear()
     scale_bench.child_time(["bt_interp"], "wide", str(path), case.nodes, 2, 0.01)
     assert calls == []
+
+
+def test_leaf_forms_bench_counts_every_form_and_prints_each_against_btcpp(capsys):
+    import leaf_forms_bench as lf
+    shape = common.auv()
+    # every bt_interp form calls its 21 leaves a tick (the counter sees the functions' own code)
+    for form, (yes, no) in lf.FORMS.items():
+        tree = lf.load(shape, lf.registry_for(form))
+        counts = lf.leaf_calls_per_tick(tree, {yes.__code__, no.__code__, lf.running.__code__}, ticks=3)
+        assert counts[1:] == [lf.LEAF_TICKS, lf.LEAF_TICKS], (form, counts)
+        assert str(tree.tick()) == "RUNNING"
+    # a form whose leaves are not all called is an error row, not a rate
+    tree = lf.load(shape, lf.registry_for(lf.PLAIN))
+    assert lf.leaf_calls_per_tick(tree, {lf.true_plain.__code__}, ticks=2)[1] == 4
+    assert lf.main(["--rounds", "1", "--round-seconds", "0.005"]) == 0
+    out = capsys.readouterr().out
+    assert "bt_interp def f(): return bt_interp.Status.SUCCESS" in out and "the engine" in out
+    if tick_bench.btcpp_available():
+        assert "BT.CPP built-in leaves" in out and "1.00x" in out
