@@ -8,16 +8,28 @@ BEFORE and AFTER are checkouts (git worktrees), each with its own virtual enviro
 '.[test]'`); `--python-before/--python-after` name other interpreters.  Each benchmark is the
 checkout's own script run by the checkout's own interpreter, so each side measures its own code:
 
-  tick     benchmarks/tick_bench.py --quick --json: per shape, bt_interp "Python functions, trace on"
+  tick     benchmarks/tick_bench.py --quick --rounds 7 --json: per shape, bt_interp "Python functions, trace on"
            in M node-ticks/s and its ratio to BT.CPP's built-in leaves in the same run
-  load     benchmarks/load_bench.py --quick --json: `bt_interp.loads` of the 10,000-node file in
+  load     benchmarks/load_bench.py --quick --rounds 7 --json: `bt_interp.loads` of the 10,000-node file in
            ms and its ratio to BT.CPP's create_tree_from_text in the same run
-  mission  benchmarks/mission_bench.py --repeat 1: the nominal mission's simulated seconds per wall
-           second, tracing on and off, and each against the scripted pilot of the same run
+  mission  benchmarks/mission_bench.py --repeat 1: the nominal mission's simulated seconds per CPU
+           second of the process, tracing on and off, and each against the scripted pilot of the
+           same run (the pilot flies each checkout's own simulator)
   startup  measured here, from outside, as a user waits: the whole process
            `btrun trees/auv_mission.xml --sim --ticks 1 --quiet` against the whole process
            `python -c "import lxml.etree, yaml, click"` of the same interpreter, in pairs; cpu is
            user + system of the finished child (the kernel's accounting), wall the clock around it
+
+Counted figures (`--no-counts` leaves them out), once per side, not timed: the Python bytecodes
+executed (`sys.settrace` opcode events), the same on a loaded machine as on a quiet one, so they
+say whether the work changed when the timings are too noisy to:
+  tick     tick_bench's shapes with Python-function and built-in leaves: bytecodes a tick
+  load     one `bt_interp.loads` of load_bench's 10,000-node file (after a first, warm-up load)
+  mission  mission_bench.py --ops: bytecodes a tick of the tree's tick, the simulator's step and
+           the run loop over the nominal mission (the tree and simulator of each checkout)
+A bytecode is not a unit of time (work in C counts as the one bytecode that called it: the
+schema check in jsonschema-rs, the XML reader's expat), so these explain a timed change, they do
+not replace it.
 
 Rounds alternate the order (before, after; then after, before; ...) so that drift on a shared
 machine hits both alike; each figure is the median over rounds (startup: over every pair of every
@@ -80,7 +92,7 @@ def _json_of(side: Side, script: str, *args: str) -> Any:
 
 
 def tick_figures(side: Side) -> dict[str, float]:
-    data = _json_of(side, "tick_bench.py", "--quick")
+    data = _json_of(side, "tick_bench.py", "--quick", "--rounds", "7")
     by = {(r["shape"], r["impl"], r["variant"]): r for r in data["results"]}
     out = {}
     for shape in dict.fromkeys(r["shape"] for r in data["results"]):
@@ -94,7 +106,7 @@ def tick_figures(side: Side) -> dict[str, float]:
 
 
 def load_figures(side: Side) -> dict[str, float]:
-    res = _json_of(side, "load_bench.py", "--quick")["results"]
+    res = _json_of(side, "load_bench.py", "--quick", "--rounds", "7")["results"]
     loads = res.get("bt_interp loads (parse+validate+build)", {}).get("ms")
     ref = res.get("BT.CPP create_tree_from_text", {}).get("ms")
     out = {}
@@ -105,7 +117,8 @@ def load_figures(side: Side) -> dict[str, float]:
     return out
 
 
-_MISSION_ROW = re.compile(r"^(tree, trace on|tree, trace off)\s+([\d,]+)\s+([\d.]+)x")
+# "tree, trace on   2,345   0.31x   3,456   0.32x": x real time, vs pilot, cpu x real, cpu vs pilot
+_MISSION_ROW = re.compile(r"^(tree, trace on|tree, trace off)\s+([\d,]+)\s+([\d.]+)x\s+([\d,]+)\s+([\d.]+)x")
 
 
 def mission_figures(side: Side) -> dict[str, float]:
@@ -114,10 +127,77 @@ def mission_figures(side: Side) -> dict[str, float]:
     for line in text.splitlines():
         m = _MISSION_ROW.match(line)
         if m:
-            out[f"mission: {m.group(1)} (x real time)"] = float(m.group(2).replace(",", ""))
-            out[f"mission: {m.group(1)} / scripted pilot (same run)"] = float(m.group(3))
+            out[f"mission: {m.group(1)} (x real time per CPU second)"] = float(m.group(4).replace(",", ""))
+            out[f"mission: {m.group(1)} / scripted pilot, CPU (same run)"] = float(m.group(5))
     if not out:
         raise SystemExit(f"mission_bench printed no rows I can read:\n{text}")
+    return out
+
+
+_OPCODES = """
+def count(run):
+    n = [0]
+    def tracer(frame, event, arg):
+        frame.f_trace_opcodes = True
+        if event == "opcode":
+            n[0] += 1
+        return tracer
+    sys.settrace(tracer)
+    try:
+        run()
+    finally:
+        sys.settrace(None)
+    return n[0]
+"""
+
+_TICK_COUNTS = """import sys, json
+sys.path.insert(0, sys.argv[1])
+import common, tick_bench
+""" + _OPCODES + """
+out = {}
+for shape in common.shapes():
+    for leaves in ("callbacks", "builtins"):
+        tree = tick_bench.build_bt_interp(shape, leaves, trace=[])
+        for _ in range(3):
+            tree.tick()
+        def run():
+            for _ in range(20):
+                tree.tick()
+        out[f"tick {shape.name}, {leaves}: bytecodes a tick (counted)"] = count(run) / 20
+print(json.dumps(out))
+"""
+
+_LOAD_COUNTS = """import sys, json, gc
+sys.path.insert(0, sys.argv[1])
+import load_bench, bt_interp
+""" + _OPCODES + """
+text = load_bench.generate().to_xml()
+reg = load_bench.bt_interp_registry()
+load = lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock())
+load()
+gc.collect()
+print(json.dumps({"load: bytecodes of one bt_interp.loads, 10,000 nodes (counted)": count(load)}))
+"""
+
+_OPS_ROW = re.compile(r"^(tree, trace off|scripted pilot \(no tree\))\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)\s+\d+")
+
+
+def counted_figures(side: Side, only: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    bench = str(side.root / "benchmarks")
+    if "tick" in only:
+        out.update(json.loads(_run([side.python, "-c", _TICK_COUNTS, bench], side.root)))
+    if "load" in only:
+        out.update(json.loads(_run([side.python, "-c", _LOAD_COUNTS, bench], side.root)))
+    if "mission" in only:
+        text = _run(side.script("mission_bench.py", "--ops"), side.root)
+        for line in text.splitlines():
+            m = _OPS_ROW.match(line)
+            if m and m.group(1) == "tree, trace off":
+                for part, value in zip(("tree's tick", "simulator step", "run loop", "total"), m.groups()[1:]):
+                    out[f"mission: bytecodes a tick, {part} (counted)"] = float(value)
+            elif m:
+                out["mission: bytecodes a tick, the pilot's simulator step (counted)"] = float(m.group(3))
     return out
 
 
@@ -154,6 +234,8 @@ def compile_bytecode(side: Side) -> None:
 
 
 def lower_is_better(figure: str) -> bool:
+    if figure.endswith("(counted)"):
+        return True
     if figure.startswith("tick "):
         return False
     if figure.startswith("load"):
@@ -172,6 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ",".join(BENCHES))
     ap.add_argument("--startup-runs", type=int, default=10, help="start-up pairs per side per round")
+    ap.add_argument("--no-counts", action="store_true", help="leave out the counted (bytecode) figures")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     only = [b.strip() for b in args.only.split(",") if b.strip()]
@@ -195,6 +278,11 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 for k, v in runners[bench](side).items():
                     figures[side.name].setdefault(k, []).append(v)
+    if not args.no_counts:
+        for side in sides:
+            print(f"# counting: {side.name}", file=sys.stderr, flush=True)
+            for k, v in counted_figures(side, only).items():
+                figures[side.name].setdefault(k, []).append(v)
     med = statistics.median
     for s in sides:
         pairs = startup[s.name]
