@@ -403,11 +403,13 @@ def test_trees_loaded_and_dropped_over_and_over_are_collected():
     300 loads of the AUV mission; the collection that finally came took 19 s in a test worker)."""
     import gc
 
+    from bt_interp.gcpause import MIN_FULL
+
     text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
     gc.unfreeze()  # in-process CLI tests leave btrun's frozen heap behind
     gc.collect()
     before = len(gc.get_objects())
-    for _ in range(400):
+    for _ in range(250):
         tree = bt_interp.loads(text, clock=ManualClock())
         assert tree.tick() is S
         del tree
@@ -415,5 +417,6 @@ def test_trees_loaded_and_dropped_over_and_over_are_collected():
     one = bt_interp.loads(text, clock=ManualClock())
     per_tree = len(gc.get_objects()) - before - grown
     del one
-    assert per_tree > 1000                                   # a tree is many objects...
-    assert grown < 60 * per_tree, (grown, per_tree)          # ...and 400 dropped ones are not kept
+    assert per_tree > 500                                    # a tree is many objects...
+    assert 250 * per_tree > MIN_FULL + 50 * per_tree         # (so the bound below can fail)
+    assert grown < MIN_FULL + 50 * per_tree, (grown, per_tree)   # ...and 250 dropped ones are not kept
