@@ -27,6 +27,10 @@ SECOND_STEP = ("slow", "install")
 SLOW: list[tuple[str, str, int, str]] = [
     ("test_fuzz.py", "test_fuzz_", 0, "hypothesis fuzzing of every reader (the kept corpus is replayed in the first step)"),
     ("test_diff_btcpp.py", "test_random_tree", 100, "random trees ticked in BT.CPP and bt_interp: 100 of 400 first"),
+    ("test_groot_diff.py", "test_random_tree_protocol_and_btlog", 10,
+     "random trees served to a Groot2 client and logged, by BT.CPP and bt_interp: 10 of 40 first"),
+    ("test_groot_diff.py", "test_random_scripted_tree_protocol_and_btlog", 10, "the same, scripted trees: 10 of 40 first"),
+    ("test_groot_diff.py", "test_replace_hook_substitutes_as_btcpp", 12, "REPLACE hooks against BT.CPP: 12 of 40 first"),
     ("test_verify_spin.py", "test_spin_agrees", 0, "btrun verify's graphs model-checked again by SPIN (minutes)"),
     ("test_fastpath_equivalence.py", "test_the_random_trees_cover_the_shapes", 0,
      "the full seed sets of every random-tree generator loaded and counted (the full equivalence runs' premise)"),

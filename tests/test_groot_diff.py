@@ -249,7 +249,7 @@ def _hooked_run(tick, halt, leaves: O.Leaves, client: Client, uid: int, desired:
     return rows
 
 
-@pytest.mark.parametrize("seed", [*range(20), *(f"s{i}" for i in range(20))])
+@pytest.mark.parametrize("seed", [x for i in range(20) for x in (i, f"s{i}")])   # plain and scripted in turn
 def test_replace_hook_substitutes_as_btcpp(seed) -> None:
     # a REPLACE hook on one node (chosen by the seed) with SUCCESS or FAILURE: the node is not
     # ticked while it is IDLE or RUNNING, its status is the hook's; the rest of the tree follows.
