@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from .errors import Diagnostic, LoadError
-from .formats.limits import MAX_DEPTH
+from .formats.limits import MAX_DEPTH, ensure_recursion_limit  # noqa: F401 - a name of this module too
 from .model import Document, NodeSpec
 
 #: the most nodes a tree may have with its SubTrees expanded (a 10,000-node mission is large)
@@ -146,20 +146,6 @@ def expansion_diagnostics(doc: Document, tree_id: str | None = None,
 
 def _over(e: Expanded | None) -> bool:
     return e is not None and (e.nodes > MAX_EXPANDED_NODES or e.depth > MAX_DEPTH)
-
-
-#: Python frames one tree level may take while building, ticking or halting (a decorator's
-#: tick, its child's execute_tick, a generator's send...), measured with margin
-FRAMES_PER_LEVEL = 8
-
-
-def ensure_recursion_limit() -> None:
-    """Raise Python's recursion limit (never lower it) so that a tree as deep as the format
-    allows (`limits.MAX_DEPTH` levels, SubTrees expanded) builds, ticks and halts."""
-    import sys
-    need = MAX_DEPTH * FRAMES_PER_LEVEL + 1000  # + what the caller's own stack may use
-    if sys.getrecursionlimit() < need:
-        sys.setrecursionlimit(need)
 
 
 def check_expansion(doc: Document, tree_id: str | None = None) -> None:

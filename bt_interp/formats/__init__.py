@@ -66,8 +66,7 @@ def _note(data: str | bytes, path: str | None, fmt: str) -> None:
 
 def _deep_enough() -> None:
     # the readers and writers recurse once or more per node level, up to limits.MAX_DEPTH
-    from ..expansion import ensure_recursion_limit
-    ensure_recursion_limit()
+    limits.ensure_recursion_limit()
 
 
 def parse(data: str | bytes, *, path: str | None = None, format: str | None = None) -> Document:

@@ -29,6 +29,22 @@ MAX_FILE_NODES = 100_000
 MAX_YAML_VALUES = 3 * MAX_FILE_NODES
 
 
+#: Python frames one tree level may take while building, ticking or halting (a decorator's
+#: tick, its child's execute_tick, a generator's send...), measured with margin
+FRAMES_PER_LEVEL = 8
+
+
+def ensure_recursion_limit() -> None:
+    """Raise Python's recursion limit (never lower it) so that a tree as deep as the format
+    allows (`MAX_DEPTH` levels, SubTrees expanded) builds, ticks and halts.  Here, beside the
+    limit it serves: the readers and writers need it first, and the build after them
+    (`bt_interp.expansion` hands it on)."""
+    import sys
+    need = MAX_DEPTH * FRAMES_PER_LEVEL + 1000  # + what the caller's own stack may use
+    if sys.getrecursionlimit() < need:
+        sys.setrecursionlimit(need)
+
+
 def count_error(loc: SourceLoc, what: str, limit: int) -> Diagnostic:
     return Diagnostic(f"the file has more than {limit:,} {what}", loc,
                       hint="tree files are small; split it into several files (<include>)", code="size-limit")
@@ -121,4 +137,5 @@ def _binary_error(data: bytes, offset: int, path: str | None) -> LoadError:
                                  hint="tree files are UTF-8 text (XML or YAML)", code="binary")])
 
 
-__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "MAX_FILE_NODES", "MAX_YAML_VALUES", "count_error", "MAX_YAML_NESTING", "tree_depth_diagnostics", "decode_source", "size_error", "depth_error"]
+__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_INCLUDE_DEPTH", "MAX_FILE_NODES", "MAX_YAML_VALUES", "count_error", "MAX_YAML_NESTING", "tree_depth_diagnostics", "decode_source", "size_error", "depth_error",
+           "FRAMES_PER_LEVEL", "ensure_recursion_limit"]
