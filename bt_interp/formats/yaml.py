@@ -355,7 +355,7 @@ class _Builder:
 
 def parse(data: str | bytes, *, path: str | None = None) -> Document:
     """Parse a YAML tree file into a Document (includes recorded, not resolved). Raises LoadError."""
-    from ..schema import check_data
+    from .schema import check_data
 
     text = decode_source(data, path)
     diags: list[Diagnostic] = []
