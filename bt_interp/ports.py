@@ -218,7 +218,7 @@ class OutputPort:
 
     __slots__ = ("name", "_bb", "_key", "type")
 
-    def __init__(self, name: str, blackboard, key: str | None, tp: Any = None):
+    def __init__(self, name: str, blackboard: Any, key: str | None, tp: Any = None):
         self.name = name
         self._bb = blackboard
         self._key = key

@@ -374,7 +374,7 @@ def install(namespace: Mapping[str, object]) -> None:
         if module is not None:
             sys.modules.setdefault(_PREFIX + old, module)
     if not any(isinstance(f, _Finder) for f in sys.meta_path):
-        sys.meta_path.append(_Finder())  # type: ignore[arg-type]
+        sys.meta_path.append(_Finder())
 
 
 def moved(name: str) -> ModuleType | None:
