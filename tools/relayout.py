@@ -39,11 +39,12 @@ PKG = "bt_interp"
 
 #: the new packages, bottom layer first, with what each holds (their __init__'s docstring)
 PACKAGES = {
-    "core": "What every layer shares: the error family, the parsed model, node statuses, how a run is "
-            "interrupted, importing a plugin file, and the one safe way to read and write files.",
+    "core": "What every layer shares: the error family, the parsed model, node statuses, the mission hooks "
+            "(a domain's word on how a run ends), how a run is interrupted, importing a plugin file, and the "
+            "one safe way to read and write files.",
     "engine": "Ticking a built tree: the tree and its run loop, the compiled fast path, status changes "
-              "(watch, trace), the blackboard, clocks, scripted conditions, the registry of node kinds "
-              "and the mission hooks plugins declare.  It reads no file.",
+              "(watch, trace), the blackboard, clocks, scripted conditions, and the registry of what "
+              "plugins declare.  It reads no file.",
     "loading": "A file's model judged against the registry and built into a runnable tree: the semantic "
                "rules, `bt_interp.validate`, unwritten blackboard keys, the safety lints, the build, and "
                "what `btrun validate` reports (text, SARIF).",
@@ -56,14 +57,14 @@ PLACE = {
     # core: the vocabulary and the outside world, imported by every layer
     "errors": "core", "model": "core", "status": "core", "interrupts": "core", "_startup": "core",
     "pyfile": "core", "confine": "core", "safewrite": "core", "resources": "core", "entrypoints": "core",
-    "gcpause": "core",
+    "gcpause": "core", "mission": "core",
     # formats: reading files (tree files, their JSON Schema and limits; YAML data with locations)
     "schema": "formats", "yamlloc": "formats", "expansion": "formats", "discover": "formats",
     # nodes: what a node is made of
     "ports": "nodes",
     # engine
     "tree": "engine", "fastpath": "engine", "watch": "engine", "trace": "engine", "blackboard": "engine",
-    "clock": "engine", "conditions": "engine", "registry": "engine", "mission": "engine",
+    "clock": "engine", "conditions": "engine", "registry": "engine",
     # backends: the mission file is what the backends fly (it reads the simulator's survey)
     "mission_file": "backends",
     # loading
@@ -269,6 +270,7 @@ def text_rewriters(plan: Plan, collide: set[str]) -> list[tuple[re.Pattern[str],
             # `bt_interp.build` is also the public function `build`: only a module's uses move
             out.append((re.compile(rf"(?<![\w.])((?:from|import)\s+){re.escape(old)}(?![\w])"), rf"\g<1>{new}"))
             out.append((re.compile(rf"(?<![\w.]){re.escape(old)}(?=\.\w)"), new))
+            out.append((re.compile(rf"""(["']){re.escape(old)}\1"""), rf"\g<1>{new}\g<1>"))  # a module's name as data
         else:
             out.append((re.compile(rf"(?<![\w.]){re.escape(old)}(?![\w])"), new))
         out.append((re.compile(rf"(?<![\w.]){PKG}/{re.escape(name)}\.py\b"), f"{PKG}/{dest}/{name}.py"))
@@ -312,7 +314,7 @@ The modules that sat directly in `bt_interp/` live in packages by layer now (`co
 `nodes`, `engine`, `backends`, `loading`, `run`; `tests/test_layout.py` holds the layers' rules).
 Their old names stay, for plugins and scripts written against them: `import bt_interp.runner`,
 `from bt_interp.mission import MissionHook` and `bt_interp.trace.read_jsonl` give the very module
-objects of `bt_interp.run.runner`, `bt_interp.engine.mission` and `bt_interp.engine.trace`.
+objects of `bt_interp.run.runner`, `bt_interp.core.mission` and `bt_interp.engine.trace`.
 
 Nothing is imported for it.  At start-up a moved module that is already imported is entered under
 its old name too (a dict lookup each); any other is imported the first time its old name is
@@ -530,6 +532,13 @@ def main(argv: list[str] | None = None) -> int:
         if new != text:
             contents[plan.files.get(path, path)] = new
             changed.append(path)
+    for path, anchor, added in (("pyproject.toml", '"bt_interp.__main__",', ' "bt_interp._moved",'),
+                                ("tests/test_typing.py", '"bt_interp/_version.py",', ' "bt_interp/_moved.py",')):
+        text = contents.get(path) or ((root / path).read_text(encoding="utf-8") if (root / path).is_file() else "")
+        if anchor in text and added not in text:  # _moved.py is checked as strictly as the public modules
+            contents[path] = text.replace(anchor, anchor + added, 1)
+        else:
+            notes.append(f"{path}: no {anchor.strip()} to add {added.strip()} beside: mypy --strict does not name it")
     init = f"{PKG}/__init__.py"
     contents[init] = hook_init(contents.get(init) or (root / init).read_text(encoding="utf-8"))
     readme = None
@@ -681,7 +690,7 @@ def test_old_names_in_a_fresh_process():
 import sys
 import bt_interp
 from bt_interp.mission import MissionHook, MissionState
-from bt_interp.engine.mission import MissionHook as M2
+from bt_interp.core.mission import MissionHook as M2
 assert MissionHook is M2
 import bt_interp.runner
 from bt_interp.run import runner
