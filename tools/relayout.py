@@ -384,6 +384,14 @@ def moved(name: str) -> ModuleType | None:
     return importlib.import_module(_PREFIX + name) if name in MOVED else None
 '''
 
+CHANGELOG_ENTRY = """\
+- bt_interp's modules are grouped by layer (issue 26): `core/`, `formats/`, `nodes/`, `engine/`,
+  `backends/`, `loading/` and `run/` under `api.py` and `cli.py` (README's "Layout";
+  `tests/test_layout.py` holds the rules: no import runs up). The old module names
+  (`bt_interp.runner`, `bt_interp.mission`, `bt_interp.ports`, ...) still import, as the same
+  modules (`bt_interp/_moved.py`).
+"""
+
 INIT_HOOK = '''
 
 # the old names of the modules that moved into layer packages (bt_interp/_moved.py)
@@ -539,6 +547,21 @@ def main(argv: list[str] | None = None) -> int:
             contents[path] = text.replace(anchor, anchor + added, 1)
         else:
             notes.append(f"{path}: no {anchor.strip()} to add {added.strip()} beside: mypy --strict does not name it")
+    changelog = root / "CHANGELOG.md"
+    if changelog.is_file():
+        text = changelog.read_text(encoding="utf-8")
+        m = re.search(r"^## Unreleased\n", text, re.M)
+        if m:
+            end = re.compile(r"^## ", re.M).search(text, m.end())
+            section = text[m.end():end.start() if end else len(text)]
+            changed_at = re.search(r"^### Changed\n", section, re.M)
+            if changed_at:
+                at = m.end() + changed_at.end()
+                contents["CHANGELOG.md"] = text[:at] + CHANGELOG_ENTRY + text[at:]
+            else:
+                contents["CHANGELOG.md"] = text[:m.end()] + "\n### Changed\n" + CHANGELOG_ENTRY + text[m.end():]
+        else:
+            notes.append("CHANGELOG.md: no '## Unreleased' heading: no entry written")
     init = f"{PKG}/__init__.py"
     contents[init] = hook_init(contents.get(init) or (root / init).read_text(encoding="utf-8"))
     readme = None
@@ -567,6 +590,7 @@ def main(argv: list[str] | None = None) -> int:
         print("relayout: FAILED while writing; put the work tree back with "
               "`git reset -q --hard && git clean -fdq bt_interp tests`", file=sys.stderr)
         raise
+    report_layers(root, notes)
     print(f"relayout: rewrote {len(changed)} file(s):")
     for path in changed:
         print(f"  {plan.files.get(path, path)}")
@@ -577,6 +601,40 @@ def main(argv: list[str] | None = None) -> int:
     print("relayout: done, staged, not committed; check with `pytest tests/test_layout.py tests/test_import_cycles.py "
           "tests/test_typing.py tests/test_docs.py -q`, then commit")
     return 0
+
+
+def unit_of(module: str) -> str | None:
+    best = None
+    for layer in LAYERS:
+        for unit in layer:
+            if (module == unit or (unit != PKG and module.startswith(unit + "."))) and \
+                    (best is None or len(unit) > len(best)):
+                best = unit
+    return best
+
+
+def report_layers(root: Path, notes: list[str]) -> None:
+    """The layers' rules over the moved tree, as tests/test_layout.py checks them (with the import
+    graph of tests/test_import_cycles.py), so that a module the table placed badly shows now."""
+    import importlib.util
+    path = root / "tests" / "test_import_cycles.py"
+    spec = importlib.util.spec_from_file_location("_relayout_cycles", path)
+    if spec is None or spec.loader is None or not path.is_file():
+        notes.append("tests/test_import_cycles.py missing: the layers were not checked")
+        return
+    cycles = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cycles)
+    graph = cycles._graph()
+    rank = {unit: i for i, layer in enumerate(LAYERS) for unit in layer}
+    homeless = sorted(m for m in graph if unit_of(m) is None)
+    bad = sorted(f"{a} -> {b}" for a, ts in graph.items() for b in ts
+                 if unit_of(a) and unit_of(b) and unit_of(a) != unit_of(b) and rank[unit_of(b)] >= rank[unit_of(a)])
+    for m in homeless:
+        notes.append(f"LAYERS: {m} is in no layer (add its package to LAYERS in tests/test_layout.py)")
+    for arrow in bad:
+        notes.append(f"LAYERS: {arrow} runs up or across (tests/test_layout.py fails until it is mended)")
+    print(f"relayout: layers checked: {len(graph)} modules, {len(homeless)} in no layer, "
+          f"{len(bad)} import(s) running up or across")
 
 
 def layout_test(plan: Plan) -> str:
