@@ -776,6 +776,39 @@ print("ok")
     assert (r.returncode, r.stdout.strip(), r.stderr) == (0, "ok", "")
 
 
+def test_a_plugin_file_written_against_the_old_names_runs(tmp_path):
+    """A third-party plugin file that imports the old names loads and ticks, and what it imported
+    is what bt_interp uses (the plugin checks that its MissionHook is the one bt_interp has)."""
+    import textwrap
+
+    import bt_interp
+
+    f = tmp_path / "old_style.py"
+    f.write_text(textwrap.dedent("""
+        from bt_interp.errors import LoadError
+        from bt_interp.mission import MissionHook, MissionState
+        from bt_interp.ports import PortInfo
+        from bt_interp.status import SUCCESS, FAILURE
+        import bt_interp.core.mission, bt_interp.nodes.ports
+
+        SAME = MissionHook is bt_interp.core.mission.MissionHook and PortInfo is bt_interp.nodes.ports.PortInfo
+
+        def register(registry):
+            @registry.action("Even")
+            def even(n: int):
+                return SUCCESS if n % 2 == 0 else FAILURE
+
+            @registry.condition("Same")
+            def same() -> bool:
+                return SAME
+    """))
+    reg = bt_interp.Registry()
+    assert reg.load_plugin(str(f)) == ["Even", "Same"]
+    xml = '<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><Same/><Even n="{n}"/></Sequence></BehaviorTree></root>'
+    assert bt_interp.loads(xml.format(n=4), registry=reg).tick() is bt_interp.Status.SUCCESS
+    assert bt_interp.loads(xml.format(n=3), registry=reg).tick() is bt_interp.Status.FAILURE
+
+
 def test_old_names_import_nothing_at_start_up():
     """The old names cost no import: a module bt_interp's own start-up does not import (the SARIF
     writer, the linting in context) is not imported for its old name until it is asked for."""
