@@ -7,7 +7,8 @@
 `load_file` reads exactly the file it is given and the files its `<include>`
 elements name (relative to the including file), nothing else.  Every reader
 first checks size and encoding (`limits`), so hostile input ends in a located
-LoadError quickly.
+LoadError quickly; the YAML reader checks a file against its JSON Schema (`schema`) as
+written.  The readers import nothing above them: no rule, registry or engine.
 """
 
 from __future__ import annotations
