@@ -145,7 +145,7 @@ class Plan:
             self.moves[f"{PKG}.{name}"] = f"{PKG}.{dest}.{name}"
             self.files[rel(old, root)] = rel(new, root)
         for dest in sorted(set(place.values())):
-            if not (self.pkg / dest).is_dir():
+            if not (self.pkg / dest / "__init__.py").is_file():  # a folder left with only caches is no package
                 if dest not in PACKAGES:
                     refuse(f"no package bt_interp/{dest}/ and no description of it in PACKAGES")
                 self.new_packages.append(dest)
@@ -577,7 +577,7 @@ def main(argv: list[str] | None = None) -> int:
         contents[f"{PKG}/{dest}/__init__.py"] = f'"""{body}\n"""\n'
     try:
         for dest in plan.new_packages:
-            (pkg / dest).mkdir()
+            (pkg / dest).mkdir(exist_ok=True)
         for old, new in sorted(plan.files.items()):
             git("mv", old, new)
         for s in plan.standins:
