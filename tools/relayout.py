@@ -804,7 +804,8 @@ def test_a_plugin_file_written_against_the_old_names_runs(tmp_path):
     """))
     reg = bt_interp.Registry()
     assert reg.load_plugin(str(f)) == ["Even", "Same"]
-    xml = '<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence><Same/><Even n="{n}"/></Sequence></BehaviorTree></root>'
+    xml = ('<root BTCPP_format="4"><BehaviorTree ID="T">'
+           '<Sequence><Same/><Even n="{n}"/></Sequence></BehaviorTree></root>')
     assert bt_interp.loads(xml.format(n=4), registry=reg).tick() is bt_interp.Status.SUCCESS
     assert bt_interp.loads(xml.format(n=3), registry=reg).tick() is bt_interp.Status.FAILURE
 
