@@ -109,8 +109,8 @@ def ignored_tail(value: str, tp: Any) -> str | None:
         got = int_prefix(value)
         return got[1] if got is not None and got[1] else None
     if tp is float:
-        from .script.evaluator import _STRTOD
-        m = _STRTOD.match(value)
+        from .strtod import STRTOD
+        m = STRTOD.match(value)
         return value[m.end():] if m is not None and m.end() < len(value) else None
     return None
 
@@ -138,11 +138,11 @@ def convert(value: Any, tp: Any) -> Any:
     if tp is str:
         return s
     if tp is float:
-        from .script.evaluator import EvalError, stod
+        from .strtod import StodError, stod
         try:
             return stod(s)
-        except EvalError as exc:
-            why = " (out of range)" if exc.hint else ""
+        except StodError as exc:
+            why = " (out of range)" if exc.out_of_range else ""
             raise ConversionError(f"'{_shown(s)}' is not a number{why}") from None
     if tp is int:
         got = int_prefix(s)

@@ -30,6 +30,7 @@ NOT_NEEDED = (
     "bt_interp.watch",                                           # breakpoints, watching
     "bt_interp.formats.yaml", "bt_interp.formats.rebase",        # YAML trees, btrun convert
     "bt_interp.backends.sim.pilot",                              # the benchmarks' scripted pilot
+    "bt_interp.script",           # a tree without scripts (its float ports convert with bt_interp.strtod)
     "jsonschema",                 # the complete validator: only to describe invalid data's errors
     "importlib.metadata",         # entry points are read by bt_interp.entrypoints
     "importlib.resources", "zipfile", "tempfile", "shutil", "subprocess", "difflib",

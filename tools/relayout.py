@@ -57,7 +57,7 @@ PLACE = {
     # core: the vocabulary and the outside world, imported by every layer
     "errors": "core", "model": "core", "status": "core", "interrupts": "core", "_startup": "core",
     "pyfile": "core", "confine": "core", "safewrite": "core", "resources": "core", "entrypoints": "core",
-    "gcpause": "core", "mission": "core",
+    "gcpause": "core", "mission": "core", "strtod": "core",
     # formats: reading files (tree files, their JSON Schema and limits; YAML data with locations)
     "schema": "formats", "yamlloc": "formats", "expansion": "formats", "discover": "formats",
     # nodes: what a node is made of

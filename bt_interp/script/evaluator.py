@@ -42,6 +42,7 @@ import operator
 import re
 from typing import Any, Callable
 
+from .. import strtod as _strtod
 from .parser import Assign, Binary, Compare, Literal, Name, Ternary, Unary
 
 FLT_EPSILON = 1.1920928955078125e-07
@@ -50,7 +51,6 @@ INT64_MIN = -(1 << 63)
 _MAX_EXACT = (1 << 53) - 1
 _TWO63 = float(1 << 63)
 _NEG_NAN = -float("nan")  # what x86 produces for 0/0 (printed "-nan" by C)
-_DBL_MIN = 2.2250738585072014e-308
 
 Value = Any  # int | float | str | bool | None
 Fn = Callable[[Any], Any]
@@ -89,41 +89,17 @@ def to_double(v: Value) -> float:
                     f"floating point:{int(v)}")
 
 
-_STRTOD = re.compile(
-    r"[ \t\n\v\f\r]*([+-]?)(?:"
-    r"(inf(?:inity)?)|"
-    r"(nan(?:\([0-9a-z_]*\))?)|"
-    r"(0x(?:[0-9a-f]+\.?[0-9a-f]*|\.[0-9a-f]+)(?:p[+-]?[0-9]+)?)|"
-    r"((?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:e[+-]?[0-9]+)?))",
-    re.IGNORECASE)
+_STRTOD = _strtod.STRTOD
 
 
 def stod(s: str) -> float:
     """std::stod: C strtod on the longest valid prefix, an error when nothing converts
-    or the value is out of range."""
-    m = _STRTOD.match(s)
-    if m is None:
-        raise EvalError("Any failed string to number conversion")
-    sign, inf, nan, hexa, dec = m.groups()
-    if inf:
-        v = math.inf
-    elif nan:
-        v = math.nan
-    elif hexa:
-        body = hexa[2:]
-        if "p" not in body.lower():
-            body += "p0"
-        v = float.fromhex("0x" + body)
-        mant = hexa
-    else:
-        v = float(dec)
-        mant = dec.lower().split("e")[0]
-    if not (inf or nan):
-        tiny = v != 0.0 and abs(v) < _DBL_MIN
-        zero_from_nonzero = v == 0.0 and any(c not in "0.x" for c in mant.lower())
-        if math.isinf(v) or tiny or zero_from_nonzero:
-            raise EvalError("Any failed string to number conversion", "the number is out of range")
-    return -v if sign == "-" else v
+    or the value is out of range (`bt_interp.strtod`)."""
+    try:
+        return _strtod.stod(s)
+    except _strtod.StodError as exc:
+        raise EvalError("Any failed string to number conversion",
+                        "the number is out of range" if exc.out_of_range else None) from None
 
 
 def string_to_double(s: str, env: Any) -> float:
