@@ -125,7 +125,9 @@ def pytest_configure(config: pytest.Config) -> None:
     set (this machine sets it), every `btrun` the tests start compiled bt_interp from source again,
     0.2 s of CPU a process, hundreds of processes a run: here the session's processes (the xdist
     workers and every `btrun` they start inherit the environment) share a private cache in a fresh
-    temporary folder (`PYTHONPYCACHEPREFIX`), removed at the end; nothing is written into the tree."""
+    temporary folder (`PYTHONPYCACHEPREFIX`), removed at the end; nothing is written into the tree.
+    A test that starts a child under a file-size limit gives it PYTHONDONTWRITEBYTECODE: CPython
+    would write a .pyc cut at the limit into this shared cache (test_log_write_failures)."""
     if hasattr(config, "workerinput") or not os.environ.get("PYTHONDONTWRITEBYTECODE") \
             or os.environ.get("PYTHONPYCACHEPREFIX"):
         return

@@ -7,6 +7,7 @@ delivered, and the exit is 6 (not 0, never 70) unless the outcome's own code is 
 from __future__ import annotations
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -33,11 +34,21 @@ def _limited() -> None:
     resource.setrlimit(resource.RLIMIT_FSIZE, (LIMIT, LIMIT))
 
 
+def _no_bytecode() -> dict[str, str]:
+    """The child writes no bytecode: under the file-size limit CPython writes a .pyc cut at the
+    limit and renames it into place (its raw write is not retried), and every later process that
+    imports the module fails with "marshal data too short" (tests/conftest.py shares one bytecode
+    cache among the session's processes)."""
+    env = dict(os.environ)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
+
+
 def btrun(tmp_path, *args, last="AlwaysSuccess", limit=True):
     (tmp_path / "t.xml").write_text(TREE.format(last=last))
     res = subprocess.run([sys.executable, "-m", "bt_interp.cli", "t.xml", "--no-default-plugins", "--sim", "-q", *args],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                         preexec_fn=_limited if limit else None)
+                         preexec_fn=_limited if limit else None, env=_no_bytecode())
     assert "Traceback" not in res.stdout + res.stderr and "internal error" not in res.stdout + res.stderr, res
     assert res.returncode != 70
     return res.returncode, res.stdout, res.stderr
