@@ -57,8 +57,8 @@ class Tree:
         self._decision_listeners: list[Callable[[dict[str, Any]], None]] = []
         #: the registry the tree was built with (api.load sets it; Groot2's node models come from it)
         self.registry: Any = None
-        #: generated fast-path ticks are installed before the second tick (bt_interp.fastpath),
-        #: unless the tree was built with the fast path disabled
+        #: generated fast-path ticks are installed before the first tick (bt_interp.fastpath), so
+        #: every tick runs the same code, unless the tree was built with the fast path disabled
         from . import fastpath
         self._fast_enabled = fastpath.ENABLED
         self._specialise_pending = fastpath.ENABLED
@@ -86,7 +86,7 @@ class Tree:
     def tick(self) -> Status:
         """Exactly one tick of the root (BT.CPP `tickExactlyOnce`)."""
         ctx = self.ctx
-        if self._specialise_pending and ctx.tick_count:
+        if self._specialise_pending:
             self.specialise()
         ctx.tick_count += 1
         root = self.root
@@ -97,7 +97,7 @@ class Tree:
         return s
 
     def specialise(self) -> int:
-        """Install the generated fast-path ticks now (done automatically before the second tick), for
+        """Install the generated fast-path ticks now (done automatically before the first tick), for
         the tree's status sink as it is (`TreeContext.sink`: a watched tree's code tells it every store)."""
         from .fastpath import specialise, unspecialise
         self._specialise_pending = False

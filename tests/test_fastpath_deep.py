@@ -66,8 +66,8 @@ def test_a_chain_of_single_child_subtrees_ticks_in_one_frame_per_chain(wrap):
     assert statuses == slow_statuses == ["SUCCESS"] * 3
     # off: every node is a frame or more (SubTree: execute_tick, _tick; Sequence: execute_tick, _tick)
     assert slow[1] >= 4 * levels
-    # the first tick is the classes' own (the fast path is installed before the second)
-    assert first == slow[0]
+    # the fast path is installed before the first tick: every tick runs the same code
+    assert first == second
     nodes = levels * (3 if wrap else 2) - (levels // 2 if wrap else 0)
     assert second == third <= nodes // fastpath.MAX_CHAIN + 3
 
