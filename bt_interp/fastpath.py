@@ -31,8 +31,10 @@ children's kinds, its conditions):
 
 Nothing here restates a rule: tests/test_fastpath_equivalence.py ticks random trees with the fast
 path on and off, and the differential tests against BT.CPP run through it. Sources are cached
-per shape. A `Tree` specialises itself before its second tick, so loading stays fast and a tree
-ticked once pays nothing. Set `BT_INTERP_NO_FASTPATH=1` to disable it (for comparison).
+per shape. A `Tree` specialises itself before its first tick, so every tick of a tree runs the
+same code; a large generated function's compiled code is kept on disk (`nodes.composite.compiled`,
+in `~/.cache/bt_interp/compiled`, `BT_INTERP_CODE_CACHE=off` to not), so a short run does not pay
+for compiling it again. Set `BT_INTERP_NO_FASTPATH=1` to disable the fast path (for comparison).
 """
 
 from __future__ import annotations
@@ -276,8 +278,20 @@ def _nested_body(k: str) -> list[str]:
     return lines
 
 
+def _mark_name(m: re.Match[str]) -> str:
+    name = m.group(0)
+    return name if name in _KEEP else "@@" + name
+
+
+#: marked lines by line (the same lines recur in every control of a kind)
+_MARKED: dict[str, str] = {}
+
+
 def _mark(line: str) -> str:
-    return _NAME.sub(lambda m: m.group(0) if m.group(0) in _KEEP else "@@" + m.group(0), line)
+    marked = _MARKED.get(line)
+    if marked is None:
+        marked = _MARKED[line] = _NAME.sub(_mark_name, line)
+    return marked
 
 
 def _child_params(i: int, k: str) -> list[str]:

@@ -320,8 +320,96 @@ def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
     # (no modification time: linecache.checkcache keeps the entry, as it keeps its own for <stdin>)
     linecache.cache[filename] = (len(code), None, code.splitlines(True), filename)
     ns: dict[str, Any] = {}
-    exec(compile(code, filename, "exec"), env, ns)  # noqa: S102 - generated from a rule of ours
+    exec(_code_object(code, filename), env, ns)  # noqa: S102 - generated from a rule of ours
     return ns
+
+
+# -- the on-disk cache of compiled code ------------------------------------------------------------
+# Compiling a whole tree's generated function (the AUV mission: about 3,000 lines) costs more than
+# making its source, and a tree is specialised before its first tick: a run of one tick would pay it
+# every time. So a large code object is kept in the user's cache folder, under a key made of its
+# source, its file name and the Python that compiled it. A file is used only if it is ours (its
+# header), for this key (the key is in it) and whole (a digest of its content); anything else -- a
+# corrupt, truncated, foreign or old file, a folder we cannot write -- is ignored and the code is
+# compiled. Files are written whole, then renamed (a reader never sees half a file).
+
+#: sources smaller than this compile faster than a file is read
+CODE_CACHE_MIN = 8192
+#: a cache file larger than this is not read
+CODE_CACHE_MAX_BYTES = 16 << 20
+_MAGIC = b"bt_interp compiled 1\n"
+
+
+def code_cache_dir() -> str | None:
+    """The folder of the on-disk code cache: `$BT_INTERP_CODE_CACHE` if set (empty or "off": no
+    cache), else `$XDG_CACHE_HOME/bt_interp/compiled`, else `~/.cache/bt_interp/compiled`."""
+    import os
+    env = os.environ.get("BT_INTERP_CODE_CACHE")
+    if env is not None:
+        return None if env in ("", "off", "0") else env
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # (unset, or relative: invalid by the XDG spec, and ignored)
+        base = os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "bt_interp", "compiled")
+
+
+def _digest(data: bytes) -> bytes:
+    try:
+        from _blake2 import blake2b  # (hashlib would load OpenSSL: several ms of start-up)
+    except ImportError:  # pragma: no cover - CPython always has it
+        from hashlib import blake2b
+    return blake2b(data, digest_size=32).digest()
+
+
+def _code_object(code: str, filename: str) -> Any:
+    """`compile(code, filename, "exec")`, through the on-disk cache for a large code."""
+    folder = code_cache_dir() if len(code) >= CODE_CACHE_MIN else None
+    if folder is None:
+        return compile(code, filename, "exec")
+    import marshal
+    import os
+    import sys
+    from importlib.util import MAGIC_NUMBER
+    key = _digest(b"\0".join([MAGIC_NUMBER, sys.version.encode(), filename.encode("utf-8", "surrogatepass"),
+                              code.encode("utf-8", "surrogatepass")]))
+    path = os.path.join(folder, key.hex() + ".bin")
+    head = _MAGIC + key
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        try:
+            data = os.read(fd, CODE_CACHE_MAX_BYTES + 1)
+        finally:
+            os.close(fd)
+    except OSError:
+        data = b""
+    if len(data) <= CODE_CACHE_MAX_BYTES and data.startswith(head):
+        body = data[len(head) + 32:]
+        if data[len(head):len(head) + 32] == _digest(body):
+            try:
+                obj = marshal.loads(body)
+            except Exception:  # noqa: BLE001 - a damaged file is ignored
+                obj = None
+            if type(obj) is type(_code_object.__code__) and obj.co_filename == filename:
+                return obj
+    obj = compile(code, filename, "exec")
+    body = marshal.dumps(obj)
+    tmp = f"{path}.{os.getpid()}.tmp"
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+        try:
+            out = memoryview(head + _digest(body) + body)
+            while out:
+                out = out[os.write(fd, out):]
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    return obj
 
 
 __all__ = ["CompositeRule", "composite_source", "compiled", "SOURCES", "observed_stores", "INSTANT", "GUARDED"]

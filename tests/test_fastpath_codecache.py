@@ -1,0 +1,160 @@
+"""The on-disk cache of compiled generated code (`nodes.composite._code_object`).
+
+A tree is specialised before its first tick, so compiling a large tree's generated function would
+be paid by every short run; its code object is kept in the user's cache folder. A file there is
+used only if it is whole and made for the same source, name and Python: anything else is ignored.
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+
+import pytest
+
+import bt_interp
+from bt_interp.nodes import composite
+from bt_interp.nodes.composite import CODE_CACHE_MIN, SOURCES, code_cache_dir
+
+#: a generated-looking source large enough to be cached; it raises at a known line
+_LINES = [f"    v{i} = {i}" for i in range(CODE_CACHE_MIN // 10)]
+_CODE = "def make():\n  def tick(x):\n" + "\n".join(_LINES) + \
+        "\n    if x:\n      raise ValueError('boom')\n    return v7\n  return tick\n"
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("BT_INTERP_CODE_CACHE", str(folder))
+    compiles: list[str] = []
+    real = compile
+
+    def counting(src, filename, mode, *a, **k):
+        compiles.append(filename)
+        return real(src, filename, mode, *a, **k)
+
+    monkeypatch.setattr(composite, "compile", counting, raising=False)
+    return folder, compiles
+
+
+def _make(name: str = "bt_interp.fastpath test code") -> object:
+    tick = composite.compiled(_CODE, name, {})["make"]()
+    assert tick(False) == 7
+    return tick
+
+
+def _files(folder) -> list:
+    return sorted(p for p in folder.iterdir() if p.suffix == ".bin") if folder.exists() else []
+
+
+def test_a_large_code_is_compiled_once_then_read_from_the_cache(cache):
+    folder, compiles = cache
+    _make()
+    assert len(compiles) == 1 and len(_files(folder)) == 1
+    _make()
+    assert len(compiles) == 1  # read, not compiled
+    assert [p.name for p in folder.iterdir()] == [_files(folder)[0].name]  # no temporary file left
+
+
+def test_code_read_from_the_cache_still_shows_its_lines_in_a_traceback(cache):
+    _make()
+    tick = _make()
+    with pytest.raises(ValueError) as info:
+        tick(True)  # type: ignore[operator]
+    frame = traceback.extract_tb(info.tb)[-1]
+    assert frame.filename in SOURCES and frame.filename.startswith("<bt_interp.fastpath test code")
+    assert frame.line == "raise ValueError('boom')"
+
+
+@pytest.mark.parametrize("damage", ["flip a byte of the code", "truncate", "empty", "foreign", "another key"])
+def test_a_damaged_or_foreign_file_is_ignored_and_replaced(cache, damage):
+    folder, compiles = cache
+    _make()
+    (path,) = _files(folder)
+    data = path.read_bytes()
+    if damage == "flip a byte of the code":
+        data = data[:-40] + bytes([data[-40] ^ 0x55]) + data[-39:]
+    elif damage == "truncate":
+        data = data[: len(data) // 2]
+    elif damage == "empty":
+        data = b""
+    elif damage == "foreign":
+        data = b"\x00" * 64 + data[64:]
+    else:  # a whole, valid file made for another source, under this source's name
+        other = _CODE.replace("return v7", "return v8")
+        composite.compiled(other, "bt_interp.fastpath other code", {})
+        (newer,) = [p for p in _files(folder) if p != path]
+        data = newer.read_bytes()
+    path.write_bytes(data)
+    before = len(compiles)
+    _make()
+    assert len(compiles) == before + 1  # compiled again: the file was not used
+    _make()
+    assert len(compiles) == before + 1  # and the file written again is whole
+
+
+def test_the_same_source_under_another_name_is_another_entry(cache):
+    folder, compiles = cache
+    _make("bt_interp.fastpath one")
+    _make("bt_interp.fastpath two")
+    assert len(compiles) == 2 and len(_files(folder)) == 2
+
+
+def test_small_code_is_not_cached(cache):
+    folder, compiles = cache
+    assert composite.compiled("def make():\n  return 3\n", "bt_interp.fastpath small", {})["make"]() == 3
+    assert compiles and not _files(folder)
+
+
+def test_a_folder_that_cannot_be_made_leaves_compiling_as_it_was(cache, tmp_path, monkeypatch):
+    blocker = tmp_path / "a file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("BT_INTERP_CODE_CACHE", str(blocker / "cache"))
+    _make()
+    _make()
+    assert len(cache[1]) == 2
+
+
+def test_a_symlinked_cache_file_is_not_followed(cache, tmp_path):
+    folder, compiles = cache
+    _make()
+    (path,) = _files(folder)
+    target = tmp_path / "elsewhere.bin"
+    target.write_bytes(path.read_bytes())
+    path.unlink()
+    path.symlink_to(target)
+    _make()
+    assert len(compiles) == 2  # not read through the link
+
+
+def test_where_the_cache_is(monkeypatch, tmp_path):
+    monkeypatch.setenv("BT_INTERP_CODE_CACHE", "off")
+    assert code_cache_dir() is None
+    monkeypatch.setenv("BT_INTERP_CODE_CACHE", "")
+    assert code_cache_dir() is None
+    monkeypatch.delenv("BT_INTERP_CODE_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert code_cache_dir() == os.path.join(str(tmp_path), "bt_interp", "compiled")
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # invalid by the XDG spec: ~/.cache
+    assert code_cache_dir() == os.path.join(os.path.expanduser("~"), ".cache", "bt_interp", "compiled")
+
+
+def test_the_auv_mission_runs_the_same_from_the_cache(cache, monkeypatch):
+    """The mission's generated function is large: compiled on the first build, read on the second
+    (the process's own cache of generated code emptied in between), and both trees tick as the classes' own code does."""
+    from bt_interp import fastpath
+    from bt_interp.runner import make_registry
+
+    folder, compiles = cache
+    statuses, large = [], []
+    for _ in range(2):
+        monkeypatch.setattr(fastpath, "_CACHES", ({}, {}, {}))
+        del compiles[:]
+        tree = bt_interp.load("trees/auv_mission.xml", make_registry((), True))
+        statuses.append([tree.tick().name for _ in range(3)])
+        large.append([name for name in compiles if len(SOURCES[name]) >= CODE_CACHE_MIN])
+    assert large[0] and len(_files(folder)) == len(large[0])
+    assert large[1] == []
+    with fastpath.disabled():  # the classes' own code
+        tree = bt_interp.load("trees/auv_mission.xml", make_registry((), True))
+    assert statuses[0] == statuses[1] == [tree.tick().name for _ in range(3)]
