@@ -137,6 +137,9 @@ def _shape_name(kinds: tuple[str, ...]) -> str:
         if k[0] == "C":
             cls, inner = _NESTED[k]
             out.append(f"{cls.__name__}({_shape_name(inner)})")
+        elif k[0] == "W":
+            cls, inner = _WIDE[k]
+            out.append(f"{cls.__name__} loop({_shape_name(inner)})")
         elif len(k) > 1:
             out.append(f"{_KIND_NAMES[k[0]]}({_shape_name((k[1:],))})")
         else:
@@ -229,9 +232,26 @@ def _nested_kind(cls: type[Node], kinds: tuple[str, ...]) -> str:
     return k
 
 
+#: wide kinds: "W<n>" -> (class, the kinds of its children present, most common first): a control
+#: with too many children to unroll, generated as the loop form (`_loop_child`): each child ticked
+#: by its kind's code, its call, grandchild and map read from tuples (`_wide_args`)
+_WIDE: dict[str, tuple[type[Node], tuple[str, ...]]] = {}
+_WIDE_IDS: dict[tuple[Any, ...], str] = {}
+
+
+def _wide_kind(cls: type[Node], present: tuple[str, ...]) -> str:
+    key = (cls, present)
+    k = _WIDE_IDS.get(key)
+    if k is None:
+        k = _WIDE_IDS[key] = f"W{len(_WIDE_IDS)}"
+        _WIDE[k] = key
+        _SIZE[k] = (1 + len(present), 1)
+    return k
+
+
 def _size(k: str) -> tuple[int, int]:
     """(nodes, nesting depth) of a child of kind `k` in its parent's function."""
-    if k[0] == "C":
+    if k[0] == "C" or k[0] == "W":
         return _SIZE[k]
     if len(k) > 1:  # a SubTree or decorator over a nested control
         n, d = _SIZE[k[1:]]
@@ -265,8 +285,12 @@ def _nested_body(k: str) -> list[str]:
     lines = _BODIES.get((k, _OBSERVED[0]))
     if lines is not None:
         return lines
-    cls, kinds = _NESTED[k]
-    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
+    if k[0] == "W":
+        cls, present = _WIDE[k]
+        body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+    else:
+        cls, kinds = _NESTED[k]
+        body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
     body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
              "        node._note(s)"]
     lines = []
@@ -307,7 +331,7 @@ def _child_params(i: int, k: str) -> list[str]:
         return [c, f"f{i}", f"gs{i}", f"grb{i}", f"gres{i}", f"ver{i}", f"bb{i}"]
     if k == "G":
         return [c, f"f{i}", f"g{i}", f"ver{i}", f"bb{i}"]
-    if k[0] == "C":
+    if k[0] == "C" or k[0] == "W":
         return [c, *_nested_params(i, k)]
     if k[0] == "T" or k[0] == "M":
         grand = [f"t{i}"] if len(k) == 1 else _nested_params(i, k[1:])
@@ -316,8 +340,15 @@ def _child_params(i: int, k: str) -> list[str]:
 
 
 def _nested_params(i: int, k: str) -> list[str]:
+    return [f"q{i}_{p}" for p in _own_params(k)]
+
+
+def _own_params(k: str) -> list[str]:
+    """The parameters of a control of kind `k` ("C<n>", "W<n>"), for its body's own names."""
+    if k[0] == "W":
+        return ["children", "ticks", "codes", "grand", "maps"]
     _, kinds = _NESTED[k]
-    return [f"q{i}_{p}" for j, kj in enumerate(kinds) for p in _child_params(j, kj)]
+    return [p for j, kj in enumerate(kinds) for p in _child_params(j, kj)]
 
 
 def _child_args(c: Any, k: str) -> list[Any]:
@@ -332,7 +363,7 @@ def _child_args(c: Any, k: str) -> list[Any]:
         return [c, c.call, state, rb, res, c.blackboard.version, c.blackboard]
     if k == "G":
         return [c, c.call, _pure_guards(c), c.blackboard.version, c.blackboard]
-    if k[0] == "C":
+    if k[0] == "C" or k[0] == "W":
         return [c, *_nested_args(c, k)]
     if k[0] == "T" or k[0] == "M":
         x = c.children[0]
@@ -342,6 +373,8 @@ def _child_args(c: Any, k: str) -> list[Any]:
 
 
 def _nested_args(node: Node, k: str) -> list[Any]:
+    if k[0] == "W":
+        return _wide_args(node, _WIDE[k][1])[1]
     _, kinds = _NESTED[k]
     return [a for c, kc in zip(node.children, kinds) for a in _child_args(c, kc)]
 
@@ -454,7 +487,7 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 f"{ind}    {c}._note({st})"]
     if k[0] == "T" or k[0] == "M":
         return _wrapper(i, k, ind)
-    if k[0] == "C":
+    if k[0] == "C" or k[0] == "W":
         return _nested(i, k, ind, f"c{i}")
     if k == "Y":
         # a generator action: its `_tick` (entering the generator is onStart, each resume
@@ -481,14 +514,6 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 f"{ind}if cs is not {c}._last:",
                 f"{ind}    {c}._note(cs)"]
     return [f"{ind}cs = t{i}()"]
-
-
-def _epilogue() -> list[str]:
-    return ["    if s is not SKIPPED:",
-            "        node.status = s",
-            "    if s is not node._last:",
-            "        node._note(s)",
-            "    return s"]
 
 
 #: the classes whose rule (`nodes.composite.CompositeRule`) the fast path compiles
@@ -523,28 +548,28 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
     first (see _GUARD_PRELUDE)."""
     key = (cls, kinds, guarded)
     fac: Callable[..., Any] | None = _cache().get(key)
-    if fac is not None:
-        return fac
-    body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
+    if fac is None:
+        fac = _cache()[key] = _make(_nested_kind(cls, kinds), guarded,
+                                    f"{cls.__name__} over {_shape_name(kinds)}{' guarded' if guarded else ''}")
+    return fac
+
+
+def _make(k: str, guarded: bool, what: str) -> Callable[..., Any]:
+    """The one way a function is made: `make(node, <the parameters of kind k>) -> tick`, whose body is
+    the code of a control of kind `k` (`_nested_body`: the same code that ticks such a control inside
+    its parent's function), its names as they are, returning its status."""
+    body = ["    " + line.replace("@@", "") for line in _nested_body(k)] + ["    return s"]
     if guarded:
         body = _GUARD_PRELUDE + body
-    params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else [])
-    for i, k in enumerate(kinds):
-        params += _child_params(i, k)
-    # the lines of nested controls are marked (`_nested`), and so are the own lines of a body
-    # that has any: every marked name is one of this function's
-    marked = any("@@" in line for line in body)
-    body = [line if "@@" in line or not marked else _mark(line) for line in body]
-    extra, lines = _finish([line.replace("@@", "") for line in body + _epilogue()])
+    params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else []) + _own_params(k)
+    extra, lines = _finish(body)
     src = [f"def make({', '.join(params + extra)}):", "  def tick():"]
     src += ["  " + line for line in lines]
     src += ["  return tick"]
     code = "\n".join(src) + "\n"
-    ns = compiled(code, f"bt_interp.fastpath {cls.__name__} over {_shape_name(kinds)}"
-                        f"{' guarded' if guarded else ''}{_mode_name()}", dict(_ENV))
+    ns = compiled(code, f"bt_interp.fastpath {what}{_mode_name()}", dict(_ENV))
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
-    _cache()[key] = made
     return made
 
 
@@ -600,24 +625,22 @@ def _loop_factory(cls: type[Node], present: tuple[str, ...]) -> Callable[..., An
     form, each child ticked in place by its kind (`_loop_child`)."""
     key = ("loop", cls, present)
     fac: Callable[..., Any] | None = _cache().get(key)
-    if fac is not None:
-        return fac
-    body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
-    extra, lines = _finish(body + _epilogue())
-    src = [f"def make({', '.join(['node', 'children', 'ticks', 'codes', 'grand', 'maps'] + extra)}):", "  def tick():"]
-    src += ["  " + line for line in lines]
-    src += ["  return tick"]
-    code = "\n".join(src) + "\n"
-    ns = compiled(code, f"bt_interp.fastpath {cls.__name__} loop over {_shape_name(present)}{_mode_name()}",
-                  dict(_ENV))
-    made: Callable[..., Any] = ns["make"]
-    made.__source__ = code  # type: ignore[attr-defined]
-    _cache()[key] = made
-    return made
+    if fac is None:
+        fac = _cache()[key] = _make(_wide_kind(cls, present), False,
+                                    f"{cls.__name__} loop over {_shape_name(present)}")
+    return fac
 
 
 def _loop_tick(node: Node) -> Callable[[], Status]:
     """The generated loop-form tick of `node` over its children (`_loop_factory`)."""
+    present, args = _wide_args(node)
+    tick: Callable[[], Status] = _loop_factory(type(node), present)(node, *args, *_SINK)
+    return tick
+
+
+def _wide_args(node: Node, present: tuple[str, ...] | None = None) -> tuple[tuple[str, ...], list[Any]]:
+    """(the kinds of its children present, most common first; the values of a wide node's parameters
+    `children, ticks, codes, grand, maps`: `_own_params`). `present`: as computed before."""
     children: tuple[Any, ...] = tuple(node.children)
     kinds: list[str] = []
     add = kinds.append
@@ -630,8 +653,9 @@ def _loop_tick(node: Node) -> Callable[[], Status]:
         add(k)
         if k != "S" and k != "F":
             others.append(i)
-    counts = Counter(kinds)
-    present = tuple(sorted(counts, key=lambda k: (-counts[k], LOOP_KINDS.index(k))))
+    if present is None:
+        counts = Counter(kinds)
+        present = tuple(sorted(counts, key=lambda k: (-counts[k], LOOP_KINDS.index(k))))
     index = {k: i for i, k in enumerate(present)}
     # what the kinds present read (`_loop_child`): a call per child, a grandchild and a map per child
     ticks: list[Any] = []
@@ -653,9 +677,7 @@ def _loop_tick(node: Node) -> Callable[[], Status]:
                 grand[i] = c.children[0]
                 if k == "M":
                     maps[i] = c.MAP
-    tick: Callable[[], Status] = _loop_factory(type(node), present)(
-        node, children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps), *_SINK)
-    return tick
+    return present, [children, tuple(ticks), tuple(map(index.__getitem__, kinds)), tuple(grand), tuple(maps)]
 
 
 _CONSTANT_KINDS: dict[type, str] = {AlwaysSuccess: "S", AlwaysFailure: "F", FunctionCondition: "L",
@@ -894,14 +916,15 @@ def _kinds_of(nodes: list[Any], chains: dict[int, list[Node]], members: set[int]
         k = _kind(c)
         if k == "N" and type(c) in _SHAPES and not c._guarded and id(c) not in chains and id(c) not in members:
             inner = tuple(kind(g) for g in c.children)
-            if _unrolled(inner):
-                nk = _nested_kind(type(c), inner)
+            nk = (_nested_kind(type(c), inner) if _unrolled(inner) else
+                  _wide_kind(type(c), _wide_args(c)[0]) if inner else "N")
+            if nk != "N":
                 n, d = _SIZE[nk]
                 if n <= MAX_NESTED_NODES and d <= MAX_NESTED_DEPTH:
                     k = nk
         elif k == "T" or k == "M":
             xk = kind(c.children[0])
-            if xk[0] == "C":
+            if xk[0] == "C" or xk[0] == "W":
                 n, d = _SIZE[xk]
                 if n < MAX_NESTED_NODES:
                     k += xk
@@ -915,15 +938,13 @@ def _mark_nested(children: Any, kinds: tuple[str, ...], inside: set[int]) -> Non
     """Mark the controls whose code is generated in their parent's: they get no function of their
     own, and are `_fast` (ticked by generated code) all the same."""
     for c, k in zip(children, kinds):
-        if k[0] == "C":
+        if (k[0] == "T" or k[0] == "M") and len(k) > 1:
+            c, k = c.children[0], k[1:]
+        if k[0] == "C" or k[0] == "W":
             inside.add(id(c))
             c._fast = True
-            _mark_nested(c.children, _NESTED[k][1], inside)
-        elif (k[0] == "T" or k[0] == "M") and len(k) > 1:
-            x = c.children[0]
-            inside.add(id(x))
-            x._fast = True
-            _mark_nested(x.children, _NESTED[k[1:]][1], inside)
+            if k[0] == "C":  # (the children of a wide control are ticked in its loop, or called)
+                _mark_nested(c.children, _NESTED[k][1], inside)
 
 
 def _single_guard(node: Node) -> tuple[Status, list[Any], Callable[[Any], bool]] | None:
