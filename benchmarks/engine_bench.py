@@ -7,7 +7,7 @@ nodes and more, each level a Sequence of leaves ending in the next level's SubTr
 Sequence over n-1 AlwaysSuccess leaves). Each case runs in a fresh process, in CPU time
 (`time.process_time`, so a shared machine's waiting is left out):
 
-* codegen: `Tree.specialise()` (what the fast path costs before a tree's second tick), on the first
+* codegen: `Tree.specialise()` (what the fast path costs before a tree's first tick), on the first
   tree of the shape in the process and again on a second one (its shapes' code cached);
 * tick: ns per node a tick, the median of 7 rounds;
 * the rounds' system time and minor page faults: CPython maps and unmaps a 16 KiB frame-stack chunk
@@ -46,10 +46,10 @@ def child(shape: str, n: int, rounds: int) -> dict:
     tree = None
     for _ in range(2):
         tree = bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock())
-        tree.tick()
         t0 = time.process_time()
-        tree.specialise()
+        tree.specialise()  # (what the first tick would do)
         codegen.append((time.process_time() - t0) * 1e3)
+        tree.tick()
     assert tree is not None
     tree.tick()
     reps = max(3, 200_000 // n)

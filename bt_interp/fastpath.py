@@ -1,40 +1,45 @@
 """The fast path: `execute_tick` compiled for the hot control nodes (generated Python, same semantics).
 
-The paper's trees are mostly Sequences and Fallbacks (reactive or not) over conditions
-and actions.  In the plain object design each child costs a method call plus attribute
-traffic on both sides.  Here, after a tree is built, each Sequence / Fallback /
-ReactiveSequence / ReactiveFallback (and the Async variants, SequenceWithMemory) gets a
-function equal to its `execute_tick` over its subtree, compiled from (the node's class, its
-children's kinds, its conditions):
+The paper's trees are mostly Sequences and Fallbacks (reactive or not) over conditions and actions.
+In the plain object design each child costs a method call plus attribute traffic on both sides.
+Here, before a tree's first tick (`Tree.tick` calls `Tree.specialise`), each Sequence / Fallback /
+ReactiveSequence / ReactiveFallback (and the Async variants, SequenceWithMemory) that is not
+generated inside its parent's function gets a function equal to its `execute_tick` over its
+subtree. There is one generator, and it is recursive:
 
-* the class's rule (`nodes.composite.CompositeRule`) is compiled by `nodes.composite`, the same
-  source that makes the class's own `_tick`: unrolled for the node's exact children when it has
-  at most `MAX_CHILDREN`, otherwise the loop form; the bookkeeping of `execute_tick` is appended;
-* plugin-function leaves (`FunctionCondition`, `FunctionAction`, also behind pure pre-conditions)
-  and `AlwaysSuccess` / `AlwaysFailure` are inlined: the plugin is called directly and the
-  leaf's `execute_tick` is done in place (`_leaf`);
-* a SubTree child ("T") and a child that is one of the simple decorators Inverter, ForceSuccess,
-  ForceFailure ("M") are done in place too: their grandchild is ticked through its (generated)
-  `execute_tick` and the SubTree's or decorator's own rule and bookkeeping (`SubTree._tick`,
-  `_Mapped._tick`, `DecoratorNode.execute_tick`) are generated around it (`_wrapper`), so a
-  SubTree boundary costs no call of its own;
-* in a tree of up to `MAX_NESTING_TREE` nodes, a control child (unguarded, not in a chain) is
-  generated inside its parent's function ("C<n>", `_nested`: its names prefixed `q<i>_`), also
-  under a SubTree or a simple decorator ("TC<n>", "MC<n>"), while the function stays within
-  `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels: one function for a small subtree;
-* other children are called through their bound `execute_tick`;
-* a node with more children than are unrolled gets the loop form, which ticks each child by its
-  kind's code all the same (`_loop_tick`: plugin functions, constants, generator actions, SubTrees
-  and simple decorators in place, `LOOP_KINDS`), so a wide node costs no call per child either;
-* a chain of single-child controls, SubTrees and simple decorators becomes one function
-  (`_chain_factory`), whatever the size of the tree.
+* every child has a *kind* (`_kind`, `_kinds_of`), and each kind has one emitter, code that ticks
+  the child and leaves its status in `cs` (`_leaf`): a plugin function "L" (behind pure
+  pre-conditions "P"/"G"), `AlwaysSuccess`/`AlwaysFailure` "S"/"F" and a generator action "Y" are
+  done in place (the plugin called directly, the leaf's `execute_tick` bookkeeping inline); a
+  SubTree "T" and a simple decorator (Inverter, ForceSuccess, ForceFailure) "M" have their own
+  rule and bookkeeping generated around their child's code (`_wrapper`); any other node "N" is
+  called through its bound `execute_tick`;
+* a control is a kind too: "C<n>", its class's rule (`nodes.composite.CompositeRule`, compiled by
+  `nodes.composite.composite_source`, the same rule the class's hand-written `_tick` follows)
+  unrolled over its children's kinds, their code generated inside it; or, with more children than
+  are unrolled (`MAX_CHILDREN`, `MAX_INSTANT_CHILDREN`), "W<n>", the loop form of the same rule,
+  each child ticked by its kind's code read from tuples (`_loop_child`, `_wide_args`). A control
+  with one child that may run is straight-line code (`nodes.composite._one_child`), so a chain of
+  single-child controls, SubTrees and decorators nests without a block per level;
+* a control's code, and a wrapper's, nested in its parent's has its names prefixed `q<i>_` (`_nested`,
+  `_nested_body`: the same lines whatever the depth); `_make` turns the code of the kind of the node
+  that gets a function into that function: the one way a function is made;
+* the size bound: a control is generated inside its parent while the parent's function stays within
+  `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels of loops; past it the control gets its own
+  function (a function is cut at a control, never at a wrapper). In a tree of more than
+  `MAX_NESTING_TREE` nodes only single-child controls are nested (their other shapes are too varied
+  to be worth a function each), and at most `MAX_NEW_SHAPES` new shapes are compiled per tree.
 
-Nothing here restates a rule: tests/test_fastpath_equivalence.py ticks random trees with the fast
-path on and off, and the differential tests against BT.CPP run through it. Sources are cached
-per shape. A `Tree` specialises itself before its first tick, so every tick of a tree runs the
-same code; a large generated function's compiled code is kept on disk (`nodes.composite.compiled`,
-in `~/.cache/bt_interp/compiled`, `BT_INTERP_CODE_CACHE=off` to not), so a short run does not pay
-for compiling it again. Set `BT_INTERP_NO_FASTPATH=1` to disable the fast path (for comparison).
+A watched tree's code tells every status it stores to the tree's status sink (`_OBSERVED`,
+`nodes.composite.observed_stores`). Nothing here restates a rule: tests/test_fastpath_equivalence.py
+ticks random trees with the fast path on and off, tests/test_fastpath_onegen.py the shapes the
+generator folds together, and the differential tests against BT.CPP run through it. Sources are
+cached per shape, registered with `linecache` under a name that says what they tick (`btrun show
+--compiled TREE` prints them). A tree specialises itself before its first tick, so every tick of a
+tree runs the same code; a large generated function's compiled code is kept on disk
+(`nodes.composite.compiled`, in `~/.cache/bt_interp/compiled`, `BT_INTERP_CODE_CACHE=off` to not),
+so a short run does not pay for compiling it again. Set `BT_INTERP_NO_FASTPATH=1` to disable the
+fast path (for comparison).
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ import keyword
 import os
 import re
 from collections import Counter
-from typing import Any, Callable, cast
+from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
 from .nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, observed_stores
@@ -160,12 +165,13 @@ def _unrolled(kinds: tuple[str, ...]) -> bool:
     return 1 <= n <= MAX_CHILDREN or (n <= MAX_INSTANT_CHILDREN and all(k in INSTANT for k in kinds))
 
 
-def _wrapper(i: int, k: str, ind: str) -> list[str]:
+def _wrapper(i: int, k: str, ind: str, c: str = "") -> list[str]:
     """Child i is a SubTree ("T") or a mapped decorator ("M") over the node x{i}, ticked with t{i}:
     its `execute_tick` in place (`Node.execute_tick` over `SubTree._tick` / `_Mapped._tick`, then
     `DecoratorNode.execute_tick`'s reset of a completed child), its status left in `cs`.  Whatever
-    x{i} lets escape passes through, as it does through the parent's own generated code."""
-    c, x = f"c{i}", f"x{i}"
+    x{i} lets escape passes through, as it does through the parent's own generated code. `c`: the
+    wrapper's name, if not c{i}."""
+    c, x = c or f"c{i}", f"x{i}"
     # the grandchild: called, or (k = "T" or "M" + its nested kind) its body generated here
     tick = [f"{ind}cs = t{i}()"] if len(k) == 1 else _nested(i, k[1:], ind, x)
     if len(k) > 1:  # the grandchild's lines are marked (`_nested`): so must the wrapper's be
@@ -214,10 +220,14 @@ _NESTED: dict[str, tuple[type[Node], tuple[str, ...]]] = {}
 _NESTED_IDS: dict[tuple[Any, ...], str] = {}
 #: how many nodes a kind stands for, and how deeply its generated code nests
 _SIZE: dict[str, tuple[int, int]] = {}
-#: a control is generated inside its parent while the parent's function stays this small
+#: a control is generated inside its parent while the parent's function stays this small: this many
+#: nodes, and this many levels of loops (a control with one child adds none)
 MAX_NESTED_NODES = 40
 MAX_NESTED_DEPTH = 5
-#: larger trees get one function per control (their shapes are too varied to nest them)
+#: (a chain of single-child nodes is cut into a function every MAX_NESTED_NODES nodes)
+MAX_CHAIN = MAX_NESTED_NODES
+#: in larger trees only single-child controls are generated inside their parent (chains: their other
+#: shapes are too varied to nest them)
 MAX_NESTING_TREE = 400
 
 
@@ -225,10 +235,13 @@ def _nested_kind(cls: type[Node], kinds: tuple[str, ...]) -> str:
     key = (cls, kinds)
     k = _NESTED_IDS.get(key)
     if k is None:
-        k = _NESTED_IDS[key] = f"C{len(_NESTED_IDS)}"
-        _NESTED[k] = key
+        k = f"C{len(_NESTED_IDS)}"
         sizes = [_size(kj) for kj in kinds]
-        _SIZE[k] = (1 + sum(n for n, _ in sizes), 1 + max(d for _, d in sizes))
+        # (one child that may run: straight-line code, `nodes.composite._one_child`, no block of its own)
+        block = 0 if len(kinds) == 1 and kinds[0] not in INSTANT else 1
+        _SIZE[k] = (1 + sum(n for n, _ in sizes), block + max(d for _, d in sizes))
+        _NESTED[k] = key
+        _NESTED_IDS[key] = k
     return k
 
 
@@ -253,10 +266,21 @@ def _size(k: str) -> tuple[int, int]:
     """(nodes, nesting depth) of a child of kind `k` in its parent's function."""
     if k[0] == "C" or k[0] == "W":
         return _SIZE[k]
-    if len(k) > 1:  # a SubTree or decorator over a nested control
-        n, d = _SIZE[k[1:]]
+    if len(k) > 1:  # a SubTree or decorator over a nested control (or over such a wrapper)
+        n, d = _size(k[1:])
         return n + 1, d
     return 1, 0
+
+
+#: the leaves whose code is generated in their parent's (the others are called: "N")
+_INLINED = ("L", "P", "G", "S", "F", "Y")
+_C0 = re.compile(r"\bc0\b")
+
+
+def _nestable(k: str) -> bool:
+    """Whether kind `k` is generated inside its parent's function with names of its own (`_nested`):
+    a control ("C<n>", "W<n>"), or a SubTree or simple decorator over one ("T"/"M" + such a kind)."""
+    return k[0] == "C" or k[0] == "W" or len(k) > 1
 
 
 _KEEP = frozenset(_ENV) | frozenset(dir(builtins)) | frozenset(keyword.kwlist)
@@ -285,14 +309,19 @@ def _nested_body(k: str) -> list[str]:
     lines = _BODIES.get((k, _OBSERVED[0]))
     if lines is not None:
         return lines
-    if k[0] == "W":
-        cls, present = _WIDE[k]
-        body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+    if k[0] == "T" or k[0] == "M":  # a wrapper (under a wrapper): its code as its parent's child 0
+        body = _wrapper(0, k, "    ", "node") + ["    s = cs"]
+    elif k in _INLINED:  # a leaf under a wrapper
+        body = [_C0.sub("node", line) for line in _leaf(0, k, "    ")] + ["    s = cs"]
     else:
-        cls, kinds = _NESTED[k]
-        body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
-    body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
-             "        node._note(s)"]
+        if k[0] == "W":
+            cls, present = _WIDE[k]
+            body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+        else:
+            cls, kinds = _NESTED[k]
+            body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
+        body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
+                 "        node._note(s)"]
     lines = []
     for line in body:
         assert line.startswith("    ") and "return" not in line, line
@@ -347,6 +376,8 @@ def _own_params(k: str) -> list[str]:
     """The parameters of a control of kind `k` ("C<n>", "W<n>"), for its body's own names."""
     if k[0] == "W":
         return ["children", "ticks", "codes", "grand", "maps"]
+    if k[0] == "T" or k[0] == "M" or k in _INLINED:  # (the wrapper or leaf itself is the body's `node`)
+        return _child_params(0, k)[1:]
     _, kinds = _NESTED[k]
     return [p for j, kj in enumerate(kinds) for p in _child_params(j, kj)]
 
@@ -375,6 +406,8 @@ def _child_args(c: Any, k: str) -> list[Any]:
 def _nested_args(node: Node, k: str) -> list[Any]:
     if k[0] == "W":
         return _wide_args(node, _WIDE[k][1])[1]
+    if k[0] == "T" or k[0] == "M" or k in _INLINED:
+        return _child_args(node, k)[1:]
     _, kinds = _NESTED[k]
     return [a for c, kc in zip(node.children, kinds) for a in _child_args(c, kc)]
 
@@ -684,101 +717,8 @@ _CONSTANT_KINDS: dict[type, str] = {AlwaysSuccess: "S", AlwaysFailure: "F", Func
                                     FunctionAction: "L"}
 
 
-MAX_CHAIN = 40
 #: at most this many new shapes are compiled per tree; rarer shapes use the loop variants
 MAX_NEW_SHAPES = 48
-
-
-def _chain_factory(roles: str, kind: str) -> Callable[..., Any]:
-    """A chain of single-child nodes over one child of `kind`, in one function: `roles` has a letter
-    per node, "C" a control, "T" a SubTree, "M" a simple decorator (the head is always a control).
-
-    With one child, Sequence, Fallback and their reactive and async variants all behave the
-    same: set RUNNING, tick the child, reset it once it completed or was skipped, return its
-    status (SKIPPED not stored). A SubTree or a simple decorator is its `_wrapper` code split around
-    its child's tick. So a chain `n0 -> n1 -> ... -> x` unrolls into straight-line code: every
-    level's bookkeeping on the way down, the child, every level's on the way up, no call per level.
-    """
-    key = ("chain", roles, kind)
-    fac: Callable[..., Any] | None = _cache().get(key)
-    if fac is not None:
-        return fac
-    ind = "    "
-    length = len(roles)
-    down: list[str] = []
-    up: list[list[str]] = []
-    for j, role in enumerate(roles):
-        child = "x" if j == length - 1 else f"n{j + 1}"
-        if role == "C":
-            down.append(f"{ind}n{j}.status = RUNNING")
-            lines = [f"{ind}if cs is not RUNNING:",
-                     f"{ind}    if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:"]
-            if kind in "NY" or j < length - 1:
-                lines += [f"{ind}        if {child}.status is RUNNING:",
-                          f"{ind}            {child}.halt_node()"]
-            lines += [f"{ind}        {child}.status = IDLE",
-                      f"{ind}    else:",
-                      f"{ind}        cs = n{j}._tick_error(n{j}._idle_child())",
-                      f"{ind}if cs is not SKIPPED:",
-                      f"{ind}    n{j}.status = cs",
-                      f"{ind}if cs is not n{j}._last:",
-                      f"{ind}    n{j}._note(cs)"]
-            up.append(lines)
-        else:
-            lines = _wrapper_lines(j, role, ind, f"n{j}", child, ["@@tick"])
-            cut = lines.index("@@tick")
-            down += lines[:cut]
-            up.append(lines[cut + 1:])
-    L = down
-    L += [line.replace("c0", "x").replace("f0", "fx").replace("t0", "tx") for line in _leaf(0, kind, ind)]
-    for lines in reversed(up):
-        L += lines
-    L.append(f"{ind}return cs")
-    params = ([f"n{j}" for j in range(length)] + ["x"] + (["fx"] if kind in "LY" else ["tx"] if kind == "N" else [])
-              + [f"m{j}" for j, role in enumerate(roles) if role == "M"])
-    extra, L = _finish(L)
-    src = [f"def make({', '.join(params + extra)}):", "  def tick():"] + ["  " + line for line in L] + ["  return tick"]
-    code = "\n".join(src) + "\n"
-    ns = compiled(code, f"bt_interp.fastpath chain of {length} ({roles}) over {_shape_name((kind,))}{_mode_name()}",
-                  dict(_ENV))
-    made: Callable[..., Any] = ns["make"]
-    made.__source__ = code  # type: ignore[attr-defined]
-    _cache()[key] = made
-    return made
-
-
-def _chainable(node: Node) -> bool:
-    return (type(node) in _SHAPES and not node._guarded and node._hooks is None
-            and len(node.children) == 1)
-
-
-def _role(node: Node) -> str | None:
-    """A node's role in a chain (`_chain_factory`), or None if it cannot be in one."""
-    if _chainable(node):
-        return "C"
-    k = _kind(node)
-    return k if k == "T" or k == "M" else None
-
-
-def _chains(nodes: list[Node]) -> dict[int, list[Node]]:
-    """Top-down: the chains of single-child nodes, each headed by a control (head id -> the chain's nodes)."""
-    chains: dict[int, list[Node]] = {}
-    inner: set[int] = set()
-    shapes = _SHAPES
-    for node in nodes:  # preorder: a head comes before its chain
-        if type(node) not in shapes or id(node) in inner or not _chainable(node):  # (most nodes: the first test)
-            continue
-        chain = [node]
-        while len(chain) < MAX_CHAIN and _role(chain[-1].children[0]) is not None:
-            chain.append(chain[-1].children[0])
-        if len(chain) >= 2:
-            chains[id(node)] = chain
-            inner.update(id(n) for n in chain[1:])
-    return chains
-
-
-#: in `specialise`'s plan, the head of a chain (`_chain_factory`)
-_CHAIN = object()
 
 
 #: the extra argument of every `make` while generating for a watched tree: the tree's status sink
@@ -820,71 +760,38 @@ def unspecialise(nodes: Any) -> None:
 
 
 def _specialise(nodes: list[Any]) -> int:
-    chains = _chains(nodes)
-    members = {id(n) for chain in chains.values() for n in chain[1:]}
     nesting = len(nodes) <= MAX_NESTING_TREE
-    kind = _kinds_of(nodes, chains, members) if nesting else _kind
+    kind = _kinds_of(nesting)
     # every control to compile, in preorder: (node, its children's kinds (None: the loop form),
-    # its single pure guard, or _CHAIN); the most common new shapes only are compiled, so a large,
-    # varied tree costs little
+    # its single pure guard)
     todo: list[tuple[Any, tuple[str, ...] | None, Any]] = []
-    freq: dict[tuple[Any, ...], int] = {}
     for node in nodes:
         cls = type(node)
-        if cls not in _SHAPES or node._fast or node._hooks is not None or id(node) in members:
+        if cls not in _SHAPES or node._fast or node._hooks is not None:
             continue
         children = node.children
-        if id(node) in chains:
-            todo.append((node, None, _CHAIN))
-            continue
         if not children:
             continue
         guard = _single_guard(node)
         kinds: tuple[str, ...] | None = None
         if len(children) <= MAX_INSTANT_CHILDREN:
-            kinds = tuple(kind(c) for c in children)
-            if _unrolled(kinds):
-                key = (cls, kinds, guard is not None)
-                freq[key] = freq.get(key, 0) + 1
-            else:
+            kinds = tuple(map(kind if nesting or len(children) == 1 else _kind, children))
+            if not _unrolled(kinds):
                 kinds = None
         todo.append((node, kinds, guard))
+    # the functions to make: the most common new shapes only are compiled, so a large, varied tree
+    # costs little (counted over the functions a first plan makes)
     cache = _cache()
+    freq = Counter((type(node), kinds, guard is not None) for node, kinds, guard in _plan(todo, None)[0]
+                   if kinds is not None)
     new = sorted((k for k in freq if k not in cache), key=lambda k: -freq[k])
-    allowed = set(cache) | set(new[:MAX_NEW_SHAPES])
-    # top-down: a control generated inside its parent's function gets no function of its own
-    inside: set[int] = set()
-    plan: list[tuple[Any, tuple[str, ...] | None, Any]] = []
-    for node, kinds, guard in todo:
-        if guard is _CHAIN:
-            plan.append((node, kinds, guard))
-            continue
-        if nesting and id(node) in inside:
-            continue
-        if kinds is not None and (type(node), kinds, guard is not None) not in allowed:
-            kinds = None
-            if nesting:  # the shape without nested children, if it is compiled already
-                flat = tuple(_kind(c) for c in node.children)
-                if _unrolled(flat) and (type(node), flat, guard is not None) in cache:
-                    kinds = flat
-        if nesting and kinds is not None:
-            _mark_nested(node.children, kinds, inside)
-        plan.append((node, kinds, guard))
+    plan, inside = _plan(todo, set(cache) | set(new[:MAX_NEW_SHAPES]))
+    for node in inside.values():
+        node._fast = True  # ticked by generated code: its parent's
     count = 0
     for node, kinds, guard in reversed(plan):  # children first: a parent binds their ticks
         cls = type(node)
-        if guard is _CHAIN:
-            chain = chains[id(node)]
-            x: Any = chain[-1].children[0]
-            k = _kind(x)
-            if k not in "LNYSF":
-                k = "N"  # a guarded leaf, a SubTree, a decorator: the chain ends in its execute_tick
-            extra = [x.call] if k in ("L", "Y") else [x.execute_tick] if k == "N" else []
-            roles = "".join(_role(n) or "C" for n in chain)
-            extra += [cast(Any, n).MAP for n, role in zip(chain, roles) if role == "M"]
-            node.execute_tick = _chain_factory(roles, k)(*chain, x, *extra, *_SINK)
-            node._fast = True
-        elif kinds is None:
+        if kinds is None:
             # the loop form, each child ticked by its kind's code
             _install(node, _loop_tick(node))
         else:
@@ -904,9 +811,11 @@ def _specialise(nodes: list[Any]) -> int:
     return count
 
 
-def _kinds_of(nodes: list[Any], chains: dict[int, list[Node]], members: set[int]) -> Callable[[Node], str]:
-    """`_kind`, with the controls that can be generated inside their parent as nested kinds
-    (`_nested_kind`): unguarded, not part of a chain, unrolled, and small enough."""
+def _kinds_of(nesting: bool) -> Callable[[Node], str]:
+    """`_kind`, with the controls that are generated inside their parent as kinds of their own:
+    unguarded, small enough (`MAX_NESTED_NODES`, `MAX_NESTED_DEPTH`), unrolled ("C<n>",
+    `_nested_kind`) or wide ("W<n>", `_wide_kind`), also under a SubTree or a simple decorator. In a
+    large tree (not `nesting`), only the controls with one child (chains of single-child nodes)."""
     memo: dict[int, str] = {}
 
     def kind(c: Node) -> str:
@@ -914,35 +823,54 @@ def _kinds_of(nodes: list[Any], chains: dict[int, list[Node]], members: set[int]
         if k is not None:
             return k
         k = _kind(c)
-        if k == "N" and type(c) in _SHAPES and not c._guarded and id(c) not in chains and id(c) not in members:
-            inner = tuple(kind(g) for g in c.children)
-            nk = (_nested_kind(type(c), inner) if _unrolled(inner) else
-                  _wide_kind(type(c), _wide_args(c)[0]) if inner else "N")
-            if nk != "N":
-                n, d = _SIZE[nk]
-                if n <= MAX_NESTED_NODES and d <= MAX_NESTED_DEPTH:
-                    k = nk
+        children = c.children
+        if k == "N" and type(c) in _SHAPES and not c._guarded and children and (nesting or len(children) == 1):
+            inner = tuple(map(kind, children)) if len(children) <= MAX_INSTANT_CHILDREN else ()
+            nk = _nested_kind(type(c), inner) if inner and _unrolled(inner) else _wide_kind(type(c), _wide_args(c)[0])
+            n, d = _SIZE[nk]
+            if n <= MAX_NESTED_NODES and d <= MAX_NESTED_DEPTH:
+                k = nk
         elif k == "T" or k == "M":
-            xk = kind(c.children[0])
-            if xk[0] == "C" or xk[0] == "W":
-                n, d = _SIZE[xk]
-                if n < MAX_NESTED_NODES:
-                    k += xk
+            xk = kind(children[0])
+            if xk != "N":  # its child's code in its own (a function is cut at a control, never at a
+                k += xk    # wrapper: its class's code would run, a frame or two of its own)
         memo[id(c)] = k
         return k
 
     return kind
 
 
-def _mark_nested(children: Any, kinds: tuple[str, ...], inside: set[int]) -> None:
-    """Mark the controls whose code is generated in their parent's: they get no function of their
+Plan = list[tuple[Any, "tuple[str, ...] | None", Any]]
+
+
+def _plan(todo: Plan, allowed: set[tuple[Any, ...]] | None) -> tuple[Plan, dict[int, Node]]:
+    """Top-down, the controls that get a function of their own (a control generated inside its
+    parent's function gets none), and those generated inside their parent's (by id). A function
+    whose shape is not `allowed` is made without nested children if that shape is compiled already,
+    else in the loop form."""
+    cache = _cache()
+    inside: dict[int, Node] = {}
+    plan: Plan = []
+    for node, kinds, guard in todo:
+        if id(node) in inside:
+            continue
+        if allowed is not None and kinds is not None and (type(node), kinds, guard is not None) not in allowed:
+            flat = tuple(_kind(c) for c in node.children)
+            kinds = flat if (type(node), flat, guard is not None) in cache and _unrolled(flat) else None
+        if kinds is not None:
+            _mark_nested(node.children, kinds, inside)
+        plan.append((node, kinds, guard))
+    return plan, inside
+
+
+def _mark_nested(children: Any, kinds: tuple[str, ...], inside: dict[int, Node]) -> None:
+    """Collect the controls whose code is generated in their parent's: they get no function of their
     own, and are `_fast` (ticked by generated code) all the same."""
     for c, k in zip(children, kinds):
-        if (k[0] == "T" or k[0] == "M") and len(k) > 1:
+        while (k[0] == "T" or k[0] == "M") and len(k) > 1:
             c, k = c.children[0], k[1:]
         if k[0] == "C" or k[0] == "W":
-            inside.add(id(c))
-            c._fast = True
+            inside[id(c)] = c
             if k[0] == "C":  # (the children of a wide control are ticked in its loop, or called)
                 _mark_nested(c.children, _NESTED[k][1], inside)
 
@@ -968,8 +896,7 @@ def source_for(node: Node) -> str | None:
     if cls not in _SHAPES:
         return None
     guard = _single_guard(node) is not None
-    nested = _kinds_of([], _chains(list(node.iter_nodes())), set())
-    for kind in (nested, _kind):  # with the controls generated inside it, else without
+    for kind in (_kinds_of(True), _kinds_of(False), _kind):  # with the controls generated inside it, else without
         for cache in _CACHES:
             fac = cache.get((cls, tuple(kind(c) for c in node.children), guard))
             if fac is not None:

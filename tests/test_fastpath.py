@@ -65,13 +65,13 @@ def test_the_fast_path_is_used_for_the_shapes_it_knows():
             f'<Sequence><Sequence><Inverter><C/></Inverter></Sequence></Sequence></ReactiveSequence>'
             f'</BehaviorTree></root>')
     tree = bt_interp.loads(text, registry=reg)
-    assert not any(n._fast for n in tree.nodes)  # loading stays cheap: specialised before the 2nd tick
+    assert not any(n._fast for n in tree.nodes)  # loading stays cheap: specialised at the first tick
     assert tree.tick() is bt_interp.Status.SUCCESS
     assert tree.tick() is bt_interp.Status.SUCCESS
     fast = {n.path for n in tree.nodes if n._fast}
     assert "M" in fast and "M/Sequence#1" in fast and "M/Sequence#2" in fast
     assert "M/Sequence#1/Fallback#7" in fast
-    assert "M/Sequence#2/Sequence" not in fast  # inner member of a chain: ticked by the chain's head
+    assert "M/Sequence#2/Sequence" in fast  # inner member of a chain: generated in its head's function
     assert fastpath.source_for(tree.find("M/Sequence#1/Fallback#7")) is not None
 
 

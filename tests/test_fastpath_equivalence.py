@@ -206,6 +206,30 @@ def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind, depth):
     assert specialised > len(seeds) // 2, specialised
 
 
+def _role(node) -> str | None:
+    """A node's role in a chain of single-child nodes: "C" a control, "T" a SubTree, "M" a simple
+    decorator (the fast path generates a chain in one function, `fastpath._one_child`), else None."""
+    if type(node) in fastpath._SHAPES and not node._guarded and len(node.children) == 1:
+        return "C"
+    k = fastpath._kind(node)
+    return k if k in ("T", "M") else None
+
+
+def _chains(nodes) -> list[list]:
+    """The chains of at least two single-child nodes, each headed by a control, top-down."""
+    chains, inner = [], set()
+    for node in nodes:
+        if id(node) in inner or _role(node) != "C":
+            continue
+        chain = [node]
+        while _role(chain[-1].children[0]) is not None:
+            chain.append(chain[-1].children[0])
+        if len(chain) >= 2:
+            chains.append(chain)
+            inner.update(id(n) for n in chain[1:])
+    return chains
+
+
 def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
     kinds: set[str] = set()
     loop_kinds: set[str] = set()
@@ -223,9 +247,9 @@ def test_the_random_trees_cover_the_shapes_the_fast_path_treats_specially():
                     guarded_controls += n._guarded
                     if len(n.children) > fastpath.MAX_INSTANT_CHILDREN:  # the loop form
                         loop_kinds.update(fastpath._loop_kind(c) for c in n.children)
-            found = fastpath._chains(tree.nodes)
+            found = _chains(tree.nodes)
             chains += len(found)
-            roles.update(fastpath._role(n) for chain in found.values() for n in chain)
+            roles.update(_role(n) for chain in found for n in chain)
             big += len(tree.nodes) > fastpath.MAX_NESTING_TREE
             deep += sum(1 for n in tree.nodes if type(n) is bt_interp.nodes.decorators.SubTree) >= 30
     assert kinds == {"L", "N", "P", "G", "S", "F", "Y", "T", "M"}

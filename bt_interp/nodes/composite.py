@@ -9,9 +9,10 @@ body of a tick function, in one of two forms:
 * the *loop* form (`kinds=None`): over `node.children`, any number of them (the fast path's form
   for a node with more children than are unrolled, `bound=True`, each child ticked by its kind);
 * the *unrolled* form, for one node's exact children (`kinds`, one letter per child, see
-  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`. The
-  fast path installs it, with `execute_tick`'s bookkeeping appended, as the node's
-  `execute_tick`.
+  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`; for one
+  child that may run, `_one_child` (every rule then ends as its child ends: no loop, so chains of
+  single-child nodes nest without a block per level). The fast path generates it, with
+  `execute_tick`'s bookkeeping appended, inside the node's parent's function or as the node's own.
 
 Both forms come from the same lines below, so the two cannot drift apart. The classes' own
 `_tick` (`nodes.controls`) is the hand-written reference, in BT.CPP's shape; the always-on property
@@ -95,7 +96,35 @@ def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: L
     (with `bound`): how each child is ticked, instead of `ticks[i]()`. `observed`: every status is
     stored as it changes (no store is left out because nothing could see it: a status sink sees
     every one; see `observed_stores`)."""
+    if kinds is not None and len(kinds) == 1 and leaf is not None and not synchronous(rule, kinds, observed):
+        return _one_child(kinds[0], leaf)
     return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child, observed)
+
+
+def synchronous(rule: CompositeRule, kinds: tuple[str, ...], observed: bool = False) -> bool:
+    """Whether the unrolled form over `kinds` is the synchronous one: children that all answer at
+    once (never RUNNING), in a node that keeps no position and yields nowhere, need neither memory
+    nor resets (every child is IDLE again when the node returns), and, unless the tree is watched,
+    not even their statuses stored."""
+    if observed or not all(k in INSTANT for k in kinds):
+        return False
+    return rule.reactive or not (rule.asynch or rule.keep_position)
+
+
+def _one_child(kind: str, leaf: Leaf) -> list[str]:
+    """A node with one child, whatever its rule: with one child `go_on` ends it as `done` and `stop`
+    as `stop` (Sequence: SUCCESS and FAILURE; Fallback: FAILURE and SUCCESS), there is no position to
+    keep and nothing to yield after, so the node ends as its child ends, the child reset once it
+    completed or was skipped. Straight-line code, no loop: a chain of single-child nodes nests its
+    children's code without a block per level (Python allows 20 nested blocks in a function)."""
+    return ["    node.status = RUNNING",
+            *leaf(0, kind, "    ", True),
+            "    if cs is not RUNNING:",
+            "        if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:",
+            *_reset_one("c0", kind, "            "),
+            "        else:",
+            "            cs = node._tick_error(node._idle_child())",
+            "    s = cs"]
 
 
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
@@ -160,12 +189,9 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
     loop = kinds is None
     n = "n" if kinds is None else str(len(kinds))
-    # unrolled, two shapes need no memory: children that all answer at once (the node never
-    # returns RUNNING, every child is IDLE again when it returns, so their statuses need not
-    # even be stored), and a single child (always the one to resume)
-    sync = (not observed and not loop and not rule.asynch and not rule.keep_position
-            and all(k in INSTANT for k in kinds or ()))
-    single = not loop and len(kinds or ()) == 1 and not sync
+    # unrolled, children that all answer at once need no memory (`synchronous`); a single child
+    # has a form of its own (`_one_child`)
+    sync = not loop and synchronous(rule, kinds or (), observed)
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     if loop:
         L = ([] if bound else ["    children = node.children"]) + ["    n = len(children)"]
@@ -173,8 +199,6 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         L = []
     if sync:
         L += (["    node.status = RUNNING", "    skipped = 0"] if can_skip else []) + ["    while True:"]
-    elif single:
-        L += ["    node.status = RUNNING", "    while True:"]
     else:
         L += ["    st = node.status",
               "    if st is IDLE or st is SKIPPED:",
@@ -182,14 +206,14 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
               "    node.status = RUNNING",
               "    idx = node.idx",
               "    while idx < n:" if loop else "    while True:"]
-    skip_count = "skipped += 1" if sync else "pass" if single else "node.skipped += 1"
+    skip_count = "skipped += 1" if sync else "node.skipped += 1"
     for i, k in enumerate(kinds if kinds is not None else (None,)):
         if loop:
             ind = "        "
             c, here, last = "c", "idx", None
             if not bound or rule.asynch or child is not None:
                 L.append(f"{ind}c = children[idx]")
-        elif sync or single:
+        elif sync:
             ind, c, here, last = "        ", f"c{i}", str(i), i == len(kinds or ()) - 1
         else:
             ind, c, here, last = "            ", f"c{i}", str(i), i == len(kinds or ()) - 1
@@ -219,13 +243,11 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
                   [line for j, kj in enumerate(kinds or ()) if j >= i for line in _reset_one(f"c{j}", kj, ind + "    ")])
         elif not sync:
             L += _reset(kinds, ind + "    ")
-            if not single:
-                L.append(f"{ind}    node.idx = 0")
+            L.append(f"{ind}    node.idx = 0")
         L += [f"{ind}    s = {stop}", f"{ind}    break"]
         if ticks_running:
             L.append(f"{ind}elif cs is RUNNING:")
-            if not single:
-                L.append(f"{ind}    node.idx = {here}")
+            L.append(f"{ind}    node.idx = {here}")
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:"]
             if loop:
                 L.append(f"{ind}    idx += 1")
@@ -234,16 +256,12 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {skip_count}"]
     if loop:
         L.append("    else:")
-    if single:
-        L += ["        all_skipped = cs is SKIPPED"]
-    elif not sync:
+    if not sync:
         L += [f"        all_skipped = node.skipped == {n}"]
     if not sync:
         L += _reset(kinds, "        ")
     if sync:
         L += [f"        s = SKIPPED if skipped == {n} else {done}" if can_skip else f"        s = {done}"]
-    elif single:
-        L += [f"        s = SKIPPED if all_skipped else {done}"]
     else:
         L += ["        node.idx = 0",
               "        node.skipped = 0",
@@ -259,7 +277,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
     go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
     loop = kinds is None
     # unrolled, children that all answer at once need no resets: nothing can see their statuses
-    sync = not observed and not loop and all(k in INSTANT for k in kinds or ())
+    sync = not loop and synchronous(rule, kinds or (), observed)
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     ind = "        "
     if bound and child is not None:
