@@ -24,7 +24,7 @@ subtree. There is one generator, and it is recursive:
 * a control's code, and a wrapper's, nested in its parent's has its names prefixed `q<i>_` (`_nested`,
   `_nested_body`: the same lines whatever the depth); `_make` turns the code of the kind of the node
   that gets a function into that function: the one way a function is made;
-* the size bound: a control is generated inside its parent while the parent's function stays within
+* the size bound: a control is generated inside its parent while its own code stays within
   `MAX_NESTED_NODES` nodes and `MAX_NESTED_DEPTH` levels of loops; past it the control gets its own
   function (a function is cut at a control, never at a wrapper). In a tree of more than
   `MAX_NESTING_TREE` nodes only single-child controls are nested (their other shapes are too varied
@@ -52,7 +52,7 @@ from collections import Counter
 from typing import Any, Callable
 
 from .nodes.actions import AlwaysFailure, AlwaysSuccess
-from .nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, observed_stores
+from .nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, observed_stores, one_child
 from .nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                              Sequence, SequenceWithMemory)
 from .nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
@@ -220,8 +220,8 @@ _NESTED: dict[str, tuple[type[Node], tuple[str, ...]]] = {}
 _NESTED_IDS: dict[tuple[Any, ...], str] = {}
 #: how many nodes a kind stands for, and how deeply its generated code nests
 _SIZE: dict[str, tuple[int, int]] = {}
-#: a control is generated inside its parent while the parent's function stays this small: this many
-#: nodes, and this many levels of loops (a control with one child adds none)
+#: a control is generated inside its parent while its own code stays this small: this many nodes
+#: (its subtree's, as far as generated with it), and this many levels of loops (one child adds none)
 MAX_NESTED_NODES = 40
 MAX_NESTED_DEPTH = 5
 #: (a chain of single-child nodes is cut into a function every MAX_NESTED_NODES nodes)
@@ -283,52 +283,58 @@ def _nestable(k: str) -> bool:
     return k[0] == "C" or k[0] == "W" or len(k) > 1
 
 
+#: the names never prefixed: the generated code's globals and Python's
 _KEEP = frozenset(_ENV) | frozenset(dir(builtins)) | frozenset(keyword.kwlist)
 _NAME = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
 
 
 def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
-    """The body of the nested control `k` (child i of the function being generated, `name` in it),
+    """The code of the nested kind `k` (child i of the function being generated, `name` in it),
     its `execute_tick` bookkeeping included, its status left in `cs`: every name of its own is
     prefixed `q{i}_` so it cannot touch the parent's.
 
     Names are returned marked `@@` (names of the function being generated): the body of an
-    enclosing nested control marks only its own lines, and `_factory` removes the marks."""
+    enclosing nested control marks only its own lines, and `_make` removes the marks."""
     pre = "@@" + f"q{i}_"
     mine = "@@" + name
     own = pre + "node"
-    return ([ind + line.replace("@@", pre).replace(own, mine) for line in _nested_body(k)]
-            + [f"{ind}@@cs = {pre}s"])
+    lines, result = _nested_body(k)
+    return [ind + line.replace("@@", pre).replace(own, mine) for line in lines] + [f"{ind}@@cs = {pre}{result}"]
 
 
-_BODIES: dict[tuple[str, int], list[str]] = {}
+_BODIES: dict[tuple[str, int], tuple[list[str], str]] = {}
 
 
-def _nested_body(k: str) -> list[str]:
-    """The lines of `_nested` for kind `k`, unindented, every name marked `@@` (made once per kind)."""
-    lines = _BODIES.get((k, _OBSERVED[0]))
-    if lines is not None:
-        return lines
+def _nested_body(k: str) -> tuple[list[str], str]:
+    """The lines of `_nested` for kind `k`, unindented, every name marked `@@` (made once per kind),
+    and the variable they leave the status in (`s` for a control of more than one child, else `cs`)."""
+    made = _BODIES.get((k, _OBSERVED[0]))
+    if made is not None:
+        return made
+    result = "cs"
     if k[0] == "T" or k[0] == "M":  # a wrapper (under a wrapper): its code as its parent's child 0
-        body = _wrapper(0, k, "    ", "node") + ["    s = cs"]
+        body = _wrapper(0, k, "    ", "node")
     elif k in _INLINED:  # a leaf under a wrapper
-        body = [_C0.sub("node", line) for line in _leaf(0, k, "    ")] + ["    s = cs"]
+        body = [_C0.sub("node", line) for line in _leaf(0, k, "    ")]
     else:
+        observed = _OBSERVED[0] == _WATCHED
         if k[0] == "W":
             cls, present = _WIDE[k]
             body = composite_source(cls.RULE, None, None, bound=True, child=_loop_child(present))  # type: ignore[attr-defined]
+            result = "s"
         else:
             cls, kinds = _NESTED[k]
-            body = composite_source(cls.RULE, kinds, _leaf, observed=_OBSERVED[0] == _WATCHED)  # type: ignore[attr-defined]
-        body += ["    if s is not SKIPPED:", "        node.status = s", "    if s is not node._last:",
-                 "        node._note(s)"]
+            body = composite_source(cls.RULE, kinds, _leaf, observed=observed)  # type: ignore[attr-defined]
+            result = "cs" if one_child(cls.RULE, kinds, observed) else "s"  # type: ignore[attr-defined]
+        body += [f"    if {result} is not SKIPPED:", f"        node.status = {result}",
+                 f"    if {result} is not node._last:", f"        node._note({result})"]
     lines = []
     for line in body:
         assert line.startswith("    ") and "return" not in line, line
         # a line of a control nested in this one is marked already
         lines.append(line[4:] if "@@" in line else _mark(line[4:]))
-    _BODIES[(k, _OBSERVED[0])] = lines
-    return lines
+    _BODIES[(k, _OBSERVED[0])] = lines, result
+    return lines, result
 
 
 def _mark_name(m: re.Match[str]) -> str:
@@ -540,8 +546,8 @@ def _leaf(i: int, k: str, ind: str, store: bool = True) -> list[str]:
                 f"{ind}    except BaseException as e:",
                 f"{ind}        {c}.gen = None",
                 f"{ind}        cs = {c}._fail(e)",
-                f"{ind}else:",
-                f"{ind}    cs = ys  # completed and not reset by the parent: the same status again",
+                f"{ind}else:",  # completed and not reset by the parent: the same status again
+                f"{ind}    cs = ys",
                 f"{ind}if cs is not SKIPPED:",
                 f"{ind}    {c}.status = cs",
                 f"{ind}if cs is not {c}._last:",
@@ -591,7 +597,8 @@ def _make(k: str, guarded: bool, what: str) -> Callable[..., Any]:
     """The one way a function is made: `make(node, <the parameters of kind k>) -> tick`, whose body is
     the code of a control of kind `k` (`_nested_body`: the same code that ticks such a control inside
     its parent's function), its names as they are, returning its status."""
-    body = ["    " + line.replace("@@", "") for line in _nested_body(k)] + ["    return s"]
+    lines, result = _nested_body(k)
+    body = ["    " + line.replace("@@", "") for line in lines] + [f"    return {result}"]
     if guarded:
         body = _GUARD_PRELUDE + body
     params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else []) + _own_params(k)

@@ -91,14 +91,21 @@ def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: L
 
 def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None,
                      bound: bool = False, child: Child | None = None, observed: bool = False) -> list[str]:
-    """The body (indented 4) of a function that leaves the node's status in `s`. `bound` (loop
+    """The body (indented 4) of a function that leaves the node's status in `s` (in `cs` for the
+    one-child form, `one_child`). `bound` (loop
     form only): `children` and their bound `ticks` are the function's free variables; `child`
     (with `bound`): how each child is ticked, instead of `ticks[i]()`. `observed`: every status is
     stored as it changes (no store is left out because nothing could see it: a status sink sees
     every one; see `observed_stores`)."""
-    if kinds is not None and len(kinds) == 1 and leaf is not None and not synchronous(rule, kinds, observed):
+    if kinds is not None and leaf is not None and one_child(rule, kinds, observed):
         return _one_child(kinds[0], leaf)
     return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child, observed)
+
+
+def one_child(rule: CompositeRule, kinds: tuple[str, ...], observed: bool = False) -> bool:
+    """Whether the unrolled form over `kinds` is `_one_child`'s, which leaves the status in `cs`
+    (not `s`): one child, not synchronous."""
+    return len(kinds) == 1 and not synchronous(rule, kinds, observed)
 
 
 def synchronous(rule: CompositeRule, kinds: tuple[str, ...], observed: bool = False) -> bool:
@@ -115,16 +122,16 @@ def _one_child(kind: str, leaf: Leaf) -> list[str]:
     """A node with one child, whatever its rule: with one child `go_on` ends it as `done` and `stop`
     as `stop` (Sequence: SUCCESS and FAILURE; Fallback: FAILURE and SUCCESS), there is no position to
     keep and nothing to yield after, so the node ends as its child ends, the child reset once it
-    completed or was skipped. Straight-line code, no loop: a chain of single-child nodes nests its
-    children's code without a block per level (Python allows 20 nested blocks in a function)."""
+    completed or was skipped; its status is left in `cs`. Straight-line code, no loop: a chain of
+    single-child nodes nests its children's code without a block per level (Python allows 20 nested
+    blocks in a function)."""
     return ["    node.status = RUNNING",
             *leaf(0, kind, "    ", True),
             "    if cs is not RUNNING:",
             "        if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:",
             *_reset_one("c0", kind, "            "),
             "        else:",
-            "            cs = node._tick_error(node._idle_child())",
-            "    s = cs"]
+            "            cs = node._tick_error(node._idle_child())"]
 
 
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
@@ -430,4 +437,5 @@ def _code_object(code: str, filename: str) -> Any:
     return obj
 
 
-__all__ = ["CompositeRule", "composite_source", "compiled", "SOURCES", "observed_stores", "INSTANT", "GUARDED"]
+__all__ = ["CompositeRule", "composite_source", "one_child", "compiled", "SOURCES", "observed_stores", "INSTANT",
+           "GUARDED"]
