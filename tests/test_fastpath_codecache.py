@@ -100,6 +100,22 @@ def test_the_same_source_under_another_name_is_another_entry(cache):
     assert len(compiles) == 2 and len(_files(folder)) == 2
 
 
+def test_the_folder_keeps_the_files_written_last(cache, monkeypatch):
+    folder, compiles = cache
+    monkeypatch.setattr(composite, "CODE_CACHE_MAX_FILES", 3)
+    for n in range(5):
+        composite.compiled(_CODE.replace("return v7", f"return v{n}"), f"bt_interp.fastpath code {n}", {})
+        newest = max(_files(folder), key=os.path.getmtime)
+        os.utime(newest, (1000 + n, 1000 + n))  # (distinct times in order: a coarse clock would tie them)
+    assert len(_files(folder)) == 3
+    (folder / "notes.txt").write_text("not ours")
+    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.fastpath code 9", {})
+    assert len(_files(folder)) == 3 and (folder / "notes.txt").exists()  # only its own files are pruned
+    before = len(compiles)
+    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.fastpath code 9", {})
+    assert len(compiles) == before  # the newest is kept
+
+
 def test_small_code_is_not_cached(cache):
     folder, compiles = cache
     assert composite.compiled("def make():\n  return 3\n", "bt_interp.fastpath small", {})["make"]() == 3

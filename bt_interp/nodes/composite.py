@@ -358,8 +358,11 @@ def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
 # corrupt, truncated, foreign or old file, a folder we cannot write -- is ignored and the code is
 # compiled. Files are written whole, then renamed (a reader never sees half a file).
 
-#: sources smaller than this compile faster than a file is read
-CODE_CACHE_MIN = 8192
+#: sources smaller than this compile in a few milliseconds at most: not worth a file
+CODE_CACHE_MIN = 32768
+#: the folder keeps the files written last, at most this many (random trees in a test run, say,
+#: would otherwise fill it: each new shape is a new file)
+CODE_CACHE_MAX_FILES = 64
 #: a cache file larger than this is not read
 CODE_CACHE_MAX_BYTES = 16 << 20
 _MAGIC = b"bt_interp compiled 1\n"
@@ -429,12 +432,29 @@ def _code_object(code: str, filename: str) -> Any:
         finally:
             os.close(fd)
         os.replace(tmp, path)
+        _prune(folder)
     except OSError:
         try:
             os.unlink(tmp)
         except OSError:
             pass
     return obj
+
+
+def _prune(folder: str) -> None:
+    """Keep the `CODE_CACHE_MAX_FILES` files of the cache written last (only ours: hex names)."""
+    import os
+    with os.scandir(folder) as entries:
+        files = [(e.stat().st_mtime, e.path) for e in entries
+                 if e.name.endswith(".bin") and len(e.name) == 68 and e.is_file(follow_symlinks=False)]
+    if len(files) <= CODE_CACHE_MAX_FILES:
+        return
+    files.sort()
+    for _, path in files[:len(files) - CODE_CACHE_MAX_FILES]:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
 
 
 __all__ = ["CompositeRule", "composite_source", "one_child", "compiled", "SOURCES", "observed_stores", "INSTANT",
