@@ -9,9 +9,10 @@ body of a tick function, in one of two forms:
 * the *loop* form (`kinds=None`): over `node.children`, any number of them (the fast path's form
   for a node with more children than are unrolled, `bound=True`, each child ticked by its kind);
 * the *unrolled* form, for one node's exact children (`kinds`, one letter per child, see
-  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`. The
-  fast path installs it, with `execute_tick`'s bookkeeping appended, as the node's
-  `execute_tick`.
+  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`; for one
+  child that may run, `_one_child` (every rule then ends as its child ends: no loop, so chains of
+  single-child nodes nest without a block per level). The fast path generates it, with
+  `execute_tick`'s bookkeeping appended, inside the node's parent's function or as the node's own.
 
 Both forms come from the same lines below, so the two cannot drift apart. The classes' own
 `_tick` (`nodes.controls`) is the hand-written reference, in BT.CPP's shape; the always-on property
@@ -90,12 +91,47 @@ def _tick_child(c: str, i: int, kind: str | None, ind: str, store: bool, leaf: L
 
 def composite_source(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | None = None,
                      bound: bool = False, child: Child | None = None, observed: bool = False) -> list[str]:
-    """The body (indented 4) of a function that leaves the node's status in `s`. `bound` (loop
+    """The body (indented 4) of a function that leaves the node's status in `s` (in `cs` for the
+    one-child form, `one_child`). `bound` (loop
     form only): `children` and their bound `ticks` are the function's free variables; `child`
     (with `bound`): how each child is ticked, instead of `ticks[i]()`. `observed`: every status is
     stored as it changes (no store is left out because nothing could see it: a status sink sees
     every one; see `observed_stores`)."""
+    if kinds is not None and leaf is not None and one_child(rule, kinds, observed):
+        return _one_child(kinds[0], leaf)
     return (_reactive if rule.reactive else _memory)(rule, kinds, leaf, bound, child, observed)
+
+
+def one_child(rule: CompositeRule, kinds: tuple[str, ...], observed: bool = False) -> bool:
+    """Whether the unrolled form over `kinds` is `_one_child`'s, which leaves the status in `cs`
+    (not `s`): one child, not synchronous."""
+    return len(kinds) == 1 and not synchronous(rule, kinds, observed)
+
+
+def synchronous(rule: CompositeRule, kinds: tuple[str, ...], observed: bool = False) -> bool:
+    """Whether the unrolled form over `kinds` is the synchronous one: children that all answer at
+    once (never RUNNING), in a node that keeps no position and yields nowhere, need neither memory
+    nor resets (every child is IDLE again when the node returns), and, unless the tree is watched,
+    not even their statuses stored."""
+    if observed or not all(k in INSTANT for k in kinds):
+        return False
+    return rule.reactive or not (rule.asynch or rule.keep_position)
+
+
+def _one_child(kind: str, leaf: Leaf) -> list[str]:
+    """A node with one child, whatever its rule: with one child `go_on` ends it as `done` and `stop`
+    as `stop` (Sequence: SUCCESS and FAILURE; Fallback: FAILURE and SUCCESS), there is no position to
+    keep and nothing to yield after, so the node ends as its child ends, the child reset once it
+    completed or was skipped; its status is left in `cs`. Straight-line code, no loop: a chain of
+    single-child nodes nests its children's code without a block per level (Python allows 20 nested
+    blocks in a function)."""
+    return ["    node.status = RUNNING",
+            *leaf(0, kind, "    ", True),
+            "    if cs is not RUNNING:",
+            "        if cs is SUCCESS or cs is FAILURE or cs is SKIPPED:",
+            *_reset_one("c0", kind, "            "),
+            "        else:",
+            "            cs = node._tick_error(node._idle_child())"]
 
 
 _STORE = re.compile(r"^(\s*)(\w+)\.status = (\w+)$")
@@ -160,12 +196,9 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
     go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
     loop = kinds is None
     n = "n" if kinds is None else str(len(kinds))
-    # unrolled, two shapes need no memory: children that all answer at once (the node never
-    # returns RUNNING, every child is IDLE again when it returns, so their statuses need not
-    # even be stored), and a single child (always the one to resume)
-    sync = (not observed and not loop and not rule.asynch and not rule.keep_position
-            and all(k in INSTANT for k in kinds or ()))
-    single = not loop and len(kinds or ()) == 1 and not sync
+    # unrolled, children that all answer at once need no memory (`synchronous`); a single child
+    # has a form of its own (`_one_child`)
+    sync = not loop and synchronous(rule, kinds or (), observed)
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     if loop:
         L = ([] if bound else ["    children = node.children"]) + ["    n = len(children)"]
@@ -173,8 +206,6 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
         L = []
     if sync:
         L += (["    node.status = RUNNING", "    skipped = 0"] if can_skip else []) + ["    while True:"]
-    elif single:
-        L += ["    node.status = RUNNING", "    while True:"]
     else:
         L += ["    st = node.status",
               "    if st is IDLE or st is SKIPPED:",
@@ -182,14 +213,14 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
               "    node.status = RUNNING",
               "    idx = node.idx",
               "    while idx < n:" if loop else "    while True:"]
-    skip_count = "skipped += 1" if sync else "pass" if single else "node.skipped += 1"
+    skip_count = "skipped += 1" if sync else "node.skipped += 1"
     for i, k in enumerate(kinds if kinds is not None else (None,)):
         if loop:
             ind = "        "
             c, here, last = "c", "idx", None
             if not bound or rule.asynch or child is not None:
                 L.append(f"{ind}c = children[idx]")
-        elif sync or single:
+        elif sync:
             ind, c, here, last = "        ", f"c{i}", str(i), i == len(kinds or ()) - 1
         else:
             ind, c, here, last = "            ", f"c{i}", str(i), i == len(kinds or ()) - 1
@@ -219,13 +250,11 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
                   [line for j, kj in enumerate(kinds or ()) if j >= i for line in _reset_one(f"c{j}", kj, ind + "    ")])
         elif not sync:
             L += _reset(kinds, ind + "    ")
-            if not single:
-                L.append(f"{ind}    node.idx = 0")
+            L.append(f"{ind}    node.idx = 0")
         L += [f"{ind}    s = {stop}", f"{ind}    break"]
         if ticks_running:
             L.append(f"{ind}elif cs is RUNNING:")
-            if not single:
-                L.append(f"{ind}    node.idx = {here}")
+            L.append(f"{ind}    node.idx = {here}")
             L += [f"{ind}    s = RUNNING", f"{ind}    break", f"{ind}elif cs is SKIPPED:"]
             if loop:
                 L.append(f"{ind}    idx += 1")
@@ -234,16 +263,12 @@ def _memory(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | Non
             L += [f"{ind}elif cs is SKIPPED:", f"{ind}    {skip_count}"]
     if loop:
         L.append("    else:")
-    if single:
-        L += ["        all_skipped = cs is SKIPPED"]
-    elif not sync:
+    if not sync:
         L += [f"        all_skipped = node.skipped == {n}"]
     if not sync:
         L += _reset(kinds, "        ")
     if sync:
         L += [f"        s = SKIPPED if skipped == {n} else {done}" if can_skip else f"        s = {done}"]
-    elif single:
-        L += [f"        s = SKIPPED if all_skipped else {done}"]
     else:
         L += ["        node.idx = 0",
               "        node.skipped = 0",
@@ -259,7 +284,7 @@ def _reactive(rule: CompositeRule, kinds: tuple[str, ...] | None, leaf: Leaf | N
     go_on, stop, done = rule.go_on.name, rule.stop.name, rule.done.name
     loop = kinds is None
     # unrolled, children that all answer at once need no resets: nothing can see their statuses
-    sync = not observed and not loop and all(k in INSTANT for k in kinds or ())
+    sync = not loop and synchronous(rule, kinds or (), observed)
     can_skip = loop or any(k in GUARDED for k in kinds or ())
     ind = "        "
     if bound and child is not None:
@@ -320,8 +345,117 @@ def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
     # (no modification time: linecache.checkcache keeps the entry, as it keeps its own for <stdin>)
     linecache.cache[filename] = (len(code), None, code.splitlines(True), filename)
     ns: dict[str, Any] = {}
-    exec(compile(code, filename, "exec"), env, ns)  # noqa: S102 - generated from a rule of ours
+    exec(_code_object(code, filename), env, ns)  # noqa: S102 - generated from a rule of ours
     return ns
 
 
-__all__ = ["CompositeRule", "composite_source", "compiled", "SOURCES", "observed_stores", "INSTANT", "GUARDED"]
+# -- the on-disk cache of compiled code ------------------------------------------------------------
+# Compiling a whole tree's generated function (the AUV mission: about 3,000 lines) costs more than
+# making its source, and a tree is specialised before its first tick: a run of one tick would pay it
+# every time. So a large code object is kept in the user's cache folder, under a key made of its
+# source, its file name and the Python that compiled it. A file is used only if it is ours (its
+# header), for this key (the key is in it) and whole (a digest of its content); anything else -- a
+# corrupt, truncated, foreign or old file, a folder we cannot write -- is ignored and the code is
+# compiled. Files are written whole, then renamed (a reader never sees half a file).
+
+#: sources smaller than this compile in a few milliseconds at most: not worth a file
+CODE_CACHE_MIN = 32768
+#: the folder keeps the files written last, at most this many (random trees in a test run, say,
+#: would otherwise fill it: each new shape is a new file)
+CODE_CACHE_MAX_FILES = 64
+#: a cache file larger than this is not read
+CODE_CACHE_MAX_BYTES = 16 << 20
+_MAGIC = b"bt_interp compiled 1\n"
+
+
+def code_cache_dir() -> str | None:
+    """The folder of the on-disk code cache: `$BT_INTERP_CODE_CACHE` if set (empty or "off": no
+    cache), else `$XDG_CACHE_HOME/bt_interp/compiled`, else `~/.cache/bt_interp/compiled`."""
+    import os
+    env = os.environ.get("BT_INTERP_CODE_CACHE")
+    if env is not None:
+        return None if env in ("", "off", "0") else env
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # (unset, or relative: invalid by the XDG spec, and ignored)
+        base = os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "bt_interp", "compiled")
+
+
+def _digest(data: bytes) -> bytes:
+    try:
+        from _blake2 import blake2b  # (hashlib would load OpenSSL: several ms of start-up)
+    except ImportError:  # pragma: no cover - CPython always has it
+        from hashlib import blake2b
+    return blake2b(data, digest_size=32).digest()
+
+
+def _code_object(code: str, filename: str) -> Any:
+    """`compile(code, filename, "exec")`, through the on-disk cache for a large code."""
+    folder = code_cache_dir() if len(code) >= CODE_CACHE_MIN else None
+    if folder is None:
+        return compile(code, filename, "exec")
+    import marshal
+    import os
+    import sys
+    from importlib.util import MAGIC_NUMBER
+    key = _digest(b"\0".join([MAGIC_NUMBER, sys.version.encode(), filename.encode("utf-8", "surrogatepass"),
+                              code.encode("utf-8", "surrogatepass")]))
+    path = os.path.join(folder, key.hex() + ".bin")
+    head = _MAGIC + key
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        try:
+            data = os.read(fd, CODE_CACHE_MAX_BYTES + 1)
+        finally:
+            os.close(fd)
+    except OSError:
+        data = b""
+    if len(data) <= CODE_CACHE_MAX_BYTES and data.startswith(head):
+        body = data[len(head) + 32:]
+        if data[len(head):len(head) + 32] == _digest(body):
+            try:
+                obj = marshal.loads(body)
+            except Exception:  # noqa: BLE001 - a damaged file is ignored
+                obj = None
+            if type(obj) is type(_code_object.__code__) and obj.co_filename == filename:
+                return obj
+    obj = compile(code, filename, "exec")
+    body = marshal.dumps(obj)
+    tmp = f"{path}.{os.getpid()}.tmp"
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+        try:
+            out = memoryview(head + _digest(body) + body)
+            while out:
+                out = out[os.write(fd, out):]
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+        _prune(folder)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    return obj
+
+
+def _prune(folder: str) -> None:
+    """Keep the `CODE_CACHE_MAX_FILES` files of the cache written last (only ours: hex names)."""
+    import os
+    with os.scandir(folder) as entries:
+        files = [(e.stat().st_mtime, e.path) for e in entries
+                 if e.name.endswith(".bin") and len(e.name) == 68 and e.is_file(follow_symlinks=False)]
+    if len(files) <= CODE_CACHE_MAX_FILES:
+        return
+    files.sort()
+    for _, path in files[:len(files) - CODE_CACHE_MAX_FILES]:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+
+
+__all__ = ["CompositeRule", "composite_source", "one_child", "compiled", "SOURCES", "observed_stores", "INSTANT",
+           "GUARDED"]
