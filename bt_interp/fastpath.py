@@ -750,9 +750,10 @@ def specialise(nodes: list[Any], sink: Callable[..., None] | None = None) -> int
             _OBSERVED[0] = 0
             _SINK[:] = []
     finally:
-        if nodes:
+        tree = nodes[0].ctx.tree if nodes else None
+        if getattr(tree, "_watch", None) is not None:   # (an unwatched run never imports bt_interp.watch)
             from . import watch
-            watch.installed(nodes[0].ctx.tree)
+            watch.installed(tree)
 
 
 def unspecialise(nodes: Any) -> None:

@@ -128,8 +128,15 @@ def pytest_configure(config: pytest.Config) -> None:
     temporary folder (`PYTHONPYCACHEPREFIX`), removed at the end; nothing is written into the tree.
     A test that starts a child under a file-size limit gives it PYTHONDONTWRITEBYTECODE: CPython
     would write a .pyc cut at the limit into this shared cache (test_log_write_failures)."""
-    if hasattr(config, "workerinput") or not os.environ.get("PYTHONDONTWRITEBYTECODE") \
-            or os.environ.get("PYTHONPYCACHEPREFIX"):
+    if hasattr(config, "workerinput"):
+        return
+    if not os.environ.get("BT_INTERP_CODE_CACHE"):
+        # the fast path's on-disk cache of compiled code (bt_interp.nodes.composite): the session's
+        # own, not the user's ~/.cache (tests/test_fastpath_codecache.py sets its own per test)
+        cache = tempfile.mkdtemp(prefix="bt_interp-codecache-")
+        _PYCACHE.append(cache)
+        os.environ["BT_INTERP_CODE_CACHE"] = cache
+    if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("PYTHONPYCACHEPREFIX"):
         return
     prefix = tempfile.mkdtemp(prefix="bt_interp-pycache-")
     _PYCACHE.append(prefix)
