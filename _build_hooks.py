@@ -2,7 +2,7 @@
 
 `schemas/`, `scenarios/`, `trees/` and `campaigns/` are copied to `bt_interp/data/<name>/`, and
 `plugins/*.py` (but its `__init__.py`) to `bt_interp/plugins/`, in the build folder only.  An
-editable install skips this: `bt_interp.resources` reads the checkout's folders then.
+editable install skips this: `bt_interp.core.resources` reads the checkout's folders then.
 """
 
 from __future__ import annotations

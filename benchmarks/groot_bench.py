@@ -10,7 +10,7 @@ against BT.CPP with its publisher.
 
 A connected publisher answers STATUS from the stored statuses (`bt_interp/groot/publisher.py`): the
 tree's compiled form keeps every store and, at each reset to IDLE, the status before it (`Node._prev`,
-what the buffer shows as 10 + previous), inline, with no call per change (`bt_interp/watch.py`,
+what the buffer shows as 10 + previous), inline, with no call per change (`bt_interp/engine/watch.py`,
 snapshot observers); that is the overhead of the "connected" case. While Groot2 records transitions
 (the "recording" case, with `--recording`) or a .btlog logger is attached, every stored-status change, resets to IDLE
 included, is a call of the listener, as BT.CPP's status-change signal calls its publisher.

@@ -19,7 +19,7 @@ Rows (bt_interp: `bt_interp.loads` of the same XML BT.CPP reads, functions regis
   bt_interp built-in leaves         AlwaysFailure/AlwaysSuccess/Sleep: no plugin function is called
   lambda: True / False              tick_bench.py's "Python functions": closures over a bool
   def f(): return True / False      module-level functions, the plain form users write
-  def f(): return SUCCESS           `from bt_interp.status import SUCCESS, FAILURE`: a module global
+  def f(): return SUCCESS           `from bt_interp.core.status import SUCCESS, FAILURE`: a module global
   def f(): return Status.SUCCESS    `from bt_interp import Status`: a global and an Enum member
   def f(): return bt_interp.Status.SUCCESS   the issue's form: a module attribute, then the member
 The leaf calls of every bt_interp row are counted (`sys.setprofile`) before it is timed: 21 a tick
@@ -45,7 +45,7 @@ from common import CALLBACK_IDS, CONDITION, RUNNING, SUCCESS  # noqa: E402
 
 import bt_interp  # noqa: E402
 from bt_interp import Registry, Status  # noqa: E402
-from bt_interp.status import FAILURE as _FAILURE, SUCCESS as _SUCCESS  # noqa: E402
+from bt_interp.core.status import FAILURE as _FAILURE, SUCCESS as _SUCCESS  # noqa: E402
 
 LEAF_TICKS = 21  # (4+5+6+5) conditions + the RUNNING action, every tick after the first
 

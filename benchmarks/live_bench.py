@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 from bt_interp.render.live import KeyReader, LiveView  # noqa: E402
 from bt_interp.render.narrative import Narrative  # noqa: E402
-from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.run.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
 
 TREE = str(ROOT / "trees" / "auv_mission.xml")
 

@@ -256,7 +256,7 @@ def build_py_trees(gen: Generated):
 def to_document(gen: Generated):
     """The generated file as bt_interp's inert model, built directly (what
     `formats.parse` returns for `gen.to_xml()`, minus source locations)."""
-    from bt_interp.model import Document, NodeModel, NodeSpec, SourceLoc, TreeSpec
+    from bt_interp.core.model import Document, NodeModel, NodeSpec, SourceLoc, TreeSpec
 
     loc = SourceLoc(None)
 
@@ -357,10 +357,10 @@ def main(argv: list[str] | None = None) -> int:
         import bt_interp
         reg = bt_interp_registry()
         parse = optional_stage("bt_interp.formats", "parse")
-        validate = optional_stage("bt_interp.schema", "validate_document")
+        validate = optional_stage("bt_interp.formats.schema", "validate_document")
         record("bt_interp loads (parse+validate+build)",
                lambda: bt_interp.loads(text, registry=reg, clock=bt_interp.ManualClock()),
-               "" if validate else "no schema check yet: bt_interp.schema is missing")
+               "" if validate else "no schema check yet: bt_interp.formats.schema is missing")
         doc = shapes = None
         parse_with_shapes = optional_stage("bt_interp.formats", "parse_with_shapes")
         if parse_with_shapes is not None:

@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 
 from bt_interp.backends.sim import Simulator, load_scenario  # noqa: E402
 from bt_interp.backends.sim.pilot import fly  # noqa: E402
-from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.run.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
 
 
 class _Loaded(RunObserver):
@@ -124,7 +124,7 @@ def _calls(fn, n: int) -> float:
 
 def split_tree_run(scenario: str, trace: bool) -> dict[str, float]:
     """One tree mission's wall time split into load, tree ticks, simulator steps and the rest."""
-    from bt_interp.tree import Tree
+    from bt_interp.engine.tree import Tree
     reg = make_registry()
     path = None
     if trace:
@@ -155,7 +155,7 @@ def split_pilot_run(scenario: str, tree_between: bool = False) -> dict[str, floa
     the CPU caches cold for the step that follows, whatever the tree commanded."""
     from bt_interp.api import load as load_tree
     from bt_interp.backends.sim.pilot import ScriptedPilot
-    from bt_interp.tree import Tree
+    from bt_interp.engine.tree import Tree
     t0 = time.perf_counter()
     sim = Simulator(load_scenario(scenario), seed=1)
     load = time.perf_counter() - t0
@@ -230,7 +230,7 @@ def _count(fn, current: list[str]) -> dict[str, int]:
 def ops_tree_run(scenario: str, ticks: int | None = None) -> dict[str, int]:
     """Bytecodes of one tree mission (trace off; at most `ticks` ticks), by part: load (scenario,
     tree, plugins), tick (`Tree.tick`), step (`Simulator.step`), loop (the rest of the run)."""
-    from bt_interp.tree import Tree
+    from bt_interp.engine.tree import Tree
     reg = make_registry()
     current, calls = ["load"], {"tick": 0, "step": 0}
     out: dict[str, Any] = {}

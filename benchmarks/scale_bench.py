@@ -234,11 +234,12 @@ def stages(shape: str, n: int, rounds: int, cpu: bool = False) -> list[tuple[str
     import behaviortreepy  # noqa: F401
     import inspect
 
-    from bt_interp import api, formats, schema
-    from bt_interp.build import build_tree
-    from bt_interp.expansion import check_expansion
+    from bt_interp import api, formats
+    from bt_interp.formats import schema
+    from bt_interp.loading.build import build_tree
+    from bt_interp.formats.expansion import check_expansion
     try:  # issue 16: loads checks the tree by the rules `btrun validate` reports from, then builds
-        from bt_interp.validation import raise_for_errors
+        from bt_interp.loading.validation import raise_for_errors
     except ImportError:
         raise_for_errors = None
     checked = {"checked": True} if "checked" in inspect.signature(build_tree).parameters else {}

@@ -30,7 +30,7 @@ def environments():
             "mode": "", "msg": "", "done": False}
     yield "DictEnv", lambda: DictEnv(dict(data))
     try:
-        from bt_interp.blackboard import Blackboard
+        from bt_interp.engine.blackboard import Blackboard
     except ImportError:  # pragma: no cover - the runtime is optional here
         return
 

@@ -3,7 +3,7 @@
 Three parts, all measured in this one invocation:
 
 * **missions**: N consecutive nominal missions of the paper's tree (trees/auv_mission.xml on
-  scenarios/nominal, each with its own seed) through the public API (`bt_interp.runner.run_file`
+  scenarios/nominal, each with its own seed) through the public API (`bt_interp.run.runner.run_file`
   with one registry), resident memory (RSS) and open file descriptors after the first mission
   and after the last: no growth beyond noise;
 * **long mission**: one survey of 24 simulated hours (a lawnmower over a 2 km box that never
@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from bt_interp.backends.sim import load_scenario  # noqa: E402
-from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.run.runner import RunObserver, RunOptions, make_registry, run_file  # noqa: E402
 
 TREE = str(REPO / "trees" / "auv_mission.xml")
 MINI = REPO / "tests" / "data" / "campaign"

@@ -270,7 +270,7 @@ def bt_interp_can_parse() -> bool:
 def bt_interp_document(shape: Shape, leaves: str = "callbacks"):
     """The shape as bt_interp's inert model, for when `bt_interp.formats` cannot parse yet
     (the same nodes `loads` would produce from `common.to_xml`)."""
-    from bt_interp.model import Document, NodeSpec, SourceLoc, TreeSpec
+    from bt_interp.core.model import Document, NodeSpec, SourceLoc, TreeSpec
 
     loc = SourceLoc(None)
 
@@ -334,7 +334,7 @@ def bt_interp_tick_counts(shape: Shape, leaves: str = "callbacks", ticks: int = 
     shadowed by a counting wrapper (parents call `child.execute_tick()` through the instance).
     The generated fast path inlines leaves, so the count is taken on a tree built without it
     (the differential tests show both paths tick the same nodes)."""
-    from bt_interp import fastpath
+    from bt_interp.engine import fastpath
     with fastpath.disabled():
         tree = build_bt_interp(shape, leaves)
     counter = count_node_ticks(tree.root.iter_nodes())

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bt_interp import Registry, loads  # noqa: E402
-from bt_interp.runner import make_registry  # noqa: E402
+from bt_interp.run.runner import make_registry  # noqa: E402
 from bt_interp.verify import verify  # noqa: E402
 from bt_interp.verify.explore import Explorer  # noqa: E402
 from bt_interp.verify.model import Model  # noqa: E402

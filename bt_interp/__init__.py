@@ -11,23 +11,23 @@ The public API::
     status = tree.tick()
 """
 
-from ._startup import _startup_sigint, install as _install_startup_sigint
+from .core._startup import _startup_sigint, install as _install_startup_sigint
 from ._version import __version__
 
 _install_startup_sigint()  # first thing: a Ctrl-C while the modules below import exits 130, quietly
 
 from .api import build, load, loads
-from .blackboard import Blackboard
-from .clock import Clock, ManualClock, WallClock
-from .errors import (BadResult, BTError, BuildError, Diagnostic, LoadError, LogicError, NodeExecutionError,
-                     PortReadError, RegistrationError, ScriptError, TickError)
-from .model import Document, NodeSpec, SourceLoc, TreeSpec
-from .ports import InOut, Output, OutputPort
-from .registry import Registry, action, condition
-from .status import Status
-from .trace import JsonlTrace, StatusChange
-from .tree import Tree
-from .validation import validate
+from .engine.blackboard import Blackboard
+from .engine.clock import Clock, ManualClock, WallClock
+from .core.errors import (BadResult, BTError, BuildError, Diagnostic, LoadError, LogicError, NodeExecutionError,
+                          PortReadError, RegistrationError, ScriptError, TickError)
+from .core.model import Document, NodeSpec, SourceLoc, TreeSpec
+from .nodes.ports import InOut, Output, OutputPort
+from .engine.registry import Registry, action, condition
+from .core.status import Status
+from .engine.trace import JsonlTrace, StatusChange
+from .engine.tree import Tree
+from .loading.validation import validate
 
 __all__ = [
     "Status", "Registry", "action", "condition", "load", "loads", "build", "validate", "Tree", "Blackboard",
@@ -41,7 +41,16 @@ __all__ = [
 def __getattr__(name: str) -> object:
     """`bt_interp.verify(...)` (`btrun verify`, docs/verify.md), imported when first used: the
     subpackage `bt_interp.verify` is itself callable as its `verify` function."""
+    moved = _moved_module(name)  # an old module name (bt_interp/_moved.py)
+    if moved is not None:
+        return moved
     if name == "verify":
         import importlib
         return importlib.import_module(".verify", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+# the old names of the modules that moved into layer packages (bt_interp/_moved.py)
+from ._moved import install as _install_moved, moved as _moved_module  # noqa: E402
+
+_install_moved(globals())

@@ -5,12 +5,12 @@ from __future__ import annotations
 import os
 from typing import Any, Mapping, Sequence
 
-from .blackboard import Blackboard
-from .build import build_tree
-from .gcpause import no_gc as _no_gc
-from .model import Document
-from .registry import Registry
-from .tree import Tree, make_context
+from .engine.blackboard import Blackboard
+from .loading.build import build_tree
+from .core.gcpause import no_gc as _no_gc
+from .core.model import Document
+from .engine.registry import Registry
+from .engine.tree import Tree, make_context
 
 
 def loads(text: str | bytes, registry: Registry | None = None, format: str = "xml", *,
@@ -36,7 +36,7 @@ def load(path: str, registry: Registry | None = None, *, tree_id: str | None = N
          validate: bool = True, include_roots: Sequence[str | os.PathLike[str]] = ()) -> Tree:
     """Read a tree file (.xml or .yaml/.yml; `<include>`s resolved relative to it) and build it.
 
-    Included files must be inside the file's folder or `include_roots` (`bt_interp.confine`)."""
+    Included files must be inside the file's folder or `include_roots` (`bt_interp.core.confine`)."""
     from . import formats
 
     with _no_gc():
@@ -60,7 +60,7 @@ def _build(doc: Document, shapes: list[Any] | None, registry: Registry | None, *
     registry = registry if registry is not None else Registry()
     with _no_gc():
         # the rules btrun validate reports from, with runnable=True; validate=False skips the schema only
-        from .validation import raise_for_errors
+        from .loading.validation import raise_for_errors
         warnings = raise_for_errors(doc, registry, shapes=shapes, tree_id=tree_id, schema=validate,
                                     known_keys=tuple(blackboard or ()))
         ctx = make_context(clock, backend, strict)

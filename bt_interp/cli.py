@@ -3,7 +3,7 @@
 Exit codes: 0 the tree returned SUCCESS / the mission finalised / validation clean;
 1 FAILURE / problems found; 2 load or usage error; 3 a plugin crashed in --strict mode;
 4 a safe abort (aborted and surfaced); 5 finalised with harm or missed waypoints
-(`bt_interp.verdict`); 6 an outcome of 0 with a --trace/--log file that could not be written;
+(`bt_interp.run.verdict`); 6 an outcome of 0 with a --trace/--log file that could not be written;
 128 + N a signal; 70 a bug of bt_interp.
 """
 
@@ -20,16 +20,16 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Ty
 import click
 
 from .cliopts import BackendName, FiniteFloat
-from .observer import RunObserver
+from .run.observer import RunObserver
 from ._version import __version__
-from .errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
+from .core.errors import EXIT_INTERNAL, EXIT_LOAD, BTError, Diagnostic, printable, safe_line, safe_lines
 
 from .formats import TREE_EXTENSIONS as TREE_SUFFIXES  # noqa: E402 - the one suffix table
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .model import NodeModel
-    from .registry import Registry
-    from .runner import RunOptions
+    from .core.model import NodeModel
+    from .engine.registry import Registry
+    from .run.runner import RunOptions
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -38,13 +38,13 @@ class DefaultGroup(click.Group):
     """`btrun FILE ...` means `btrun run FILE ...`."""
 
     def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
-        from .interrupts import end_startup
+        from .core.interrupts import end_startup
         end_startup()                     # from here a Ctrl-C is a KeyboardInterrupt that _handled reports
         _DEBUG["on"] = False              # (--debug sets it again for this command)
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
             args = ["run"] + list(args)
         if not args or args[0] != "run":  # `btrun run` resumes the cyclic GC once set up (_fly)
-            from ._startup import resume_gc
+            from .core._startup import resume_gc
             resume_gc()
         return super().parse_args(ctx, args)
 
@@ -87,8 +87,8 @@ def _echo_traceback(exc: BaseException) -> None:
 
 
 def _echo_err(text: str) -> None:
-    from .stdio import current
-    own = current()                         # while a tree flies: btrun's own stderr (bt_interp.stdio)
+    from .run.stdio import current
+    own = current()                         # while a tree flies: btrun's own stderr (bt_interp.run.stdio)
     click.echo(safe_lines(text), err=True, **({"file": own[1]} if own else {}))
 
 
@@ -118,7 +118,7 @@ def _handled() -> Iterator[None]:
         _echo_traceback(exc)
         sys.exit(_report(exc))
     except KeyboardInterrupt as exc:
-        from .interrupts import Interrupted
+        from .core.interrupts import Interrupted
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         _echo_err("interrupted" + (f" by {exc.name}" if isinstance(exc, Interrupted) else ""))
         sys.exit(128 + signum)
@@ -220,11 +220,11 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
       6  it would exit 0, but a --trace or --log file could not be written (disk full)
       2  load or usage error; 3 plugin error with --strict; 128+N signal N
     """
-    from .runner import RunOptions
+    from .run.runner import RunOptions
 
     if not Path(file).exists():
         raise click.BadParameter(f"'{file}' does not exist", param_hint="FILE")
-    from .project import project_options
+    from .run.project import project_options
     plugins, no_default_plugins, scenario = project_options(file, plugins, no_default_plugins, scenario,
                                                             use_config=not no_config)
     # every option is checked before anything flies
@@ -259,9 +259,9 @@ def run_cmd(file: str, sim: bool, scenario: str | None, seed: int | None, backen
                       mission=mission, groot_control=groot_control)
     if groot_port is not None and hasattr(opts, "overrun_factor"):
         opts.overrun_factor = 0.0  # a tick held at a breakpoint is no overrun
-    from .stdio import release, streams
-    from .trace import on_write_error
-    streams()                               # btrun's output out of the plugins' reach (bt_interp.stdio)
+    from .run.stdio import release, streams
+    from .engine.trace import on_write_error
+    streams()                               # btrun's output out of the plugins' reach (bt_interp.run.stdio)
     on_write_error(lambda msg: _echo_err(f"error: {msg}"))  # a log the disk cannot take: said at once
     try:
         _fly(opts, quiet=quiet, verbose=verbose, live=live, plot=plot, as_json=as_json, show_trace=not tmp_trace,
@@ -284,8 +284,8 @@ class _Stdout:
     def echo(cls, text: str = "", **kw: Any) -> None:
         if cls.closed:
             return
-        from .stdio import current
-        own = current()                     # while a tree flies: btrun's own stdout (bt_interp.stdio)
+        from .run.stdio import current
+        own = current()                     # while a tree flies: btrun's own stdout (bt_interp.run.stdio)
         if own is not None:
             kw.setdefault("file", own[1] if kw.pop("err", False) else own[0])
         try:
@@ -310,8 +310,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
          show_trace: bool, attach: Any = None) -> None:
     """`btrun run` once every option is checked: fly, print, exit with the run's code."""
     from .render.narrative import Narrative
-    from .runner import make_registry, run_file
-    from .trace import EXIT_WRITE_FAILED, write_errors
+    from .run.runner import make_registry, run_file
+    from .engine.trace import EXIT_WRITE_FAILED, write_errors
 
     view = None
     if live and not as_json:
@@ -343,7 +343,7 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
             _echo_err(text)
 
     def overrun(rec: dict[str, Any]) -> None:
-        from .overrun import describe
+        from .run.overrun import describe
         _echo_err(describe(rec))
 
     registry = make_registry(opts.plugins, opts.default_plugins)
@@ -358,8 +358,8 @@ def _fly(opts: RunOptions, *, quiet: bool, verbose: bool, live: bool, plot: str 
     # this process runs one tree and exits: what is alive now (imports, plugins) lives to the
     # end, so keep the cyclic GC from rescanning it during the run (no collect first: start-up
     # leaves little garbage, and a full collection costs more than it frees)
-    from ._startup import resume_gc
-    resume_gc(freeze=True)                # (the GC was paused while btrun started: bt_interp._startup)
+    from .core._startup import resume_gc
+    resume_gc(freeze=True)                # (the GC was paused while btrun started: bt_interp.core._startup)
     try:
         shown: Any = view if view is not None else narrative
         fly = _TickingFlyObserver if view is not None or show_progress else _FlyObserver
@@ -411,7 +411,7 @@ def validate_file(path: str, registry: Registry, *, resolve_includes: bool = Tru
     `models`: extra node declarations (NodeModel by ID, e.g. from a Groot palette file).
     `include_roots`: folders besides the file's own whose files it may include.
     `runnable`: judge as `btrun run` does (every node implemented, a main tree chosen)."""
-    from .validation import validate
+    from .loading.validation import validate
 
     return validate(Path(path), registry=registry, models=models, include_roots=include_roots,
                     resolve_includes=resolve_includes, runnable=runnable)
@@ -477,10 +477,10 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
       btrun validate --safety --backend mavlink trees/auv_mission.xml
     """
     from . import formats
-    from .config import load_settings
-    from . import validate_report as vr
-    from .discover import discover
-    from .runner import make_registry
+    from .run.config import load_settings
+    from .loading import validate_report as vr
+    from .formats.discover import discover
+    from .run.runner import make_registry
 
     settings = load_settings(config_file, use_config=not no_config)
     settings.override("plugins", plugins)
@@ -496,7 +496,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
     if not paths:
         raise click.UsageError("give the tree files or folders to check (or --show-config)")
     # a folder named on the command line is an include root of every file found in it, and so is
-    # each --include-root / include_roots setting (see bt_interp.confine)
+    # each --include-root / include_roots setting (see bt_interp.core.confine)
     roots = tuple(p for p in paths if os.path.isdir(p)) + tuple(include_roots) + tuple(settings.include_roots or ())
     registry = make_registry(tuple(settings.plugins), settings.default_plugins)
     _warn_entry_points(registry)
@@ -512,10 +512,10 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                if vr.is_tree_suffix(f) else [vr.not_a_tree_file(f)] for f in files}
     notes: list[str] = []
     if settings.safety:
-        from .lint_context import MissionLinter   # a file others include is linted in their missions
+        from .loading.lint_context import MissionLinter   # a file others include is linted in their missions
         caps = None
         if lint_backend is not None:
-            from .lint import backend_capabilities
+            from .loading.lint import backend_capabilities
             caps = backend_capabilities(lint_backend)
         linter = MissionLinter(registry, models=models, disabled=tuple(settings.lint_disable), include_roots=roots,
                                named_dirs=[p for p in paths if os.path.isdir(p)], checked=files,
@@ -537,7 +537,7 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
                                "skipped_folders": {f: why for f, why in vr.skipped_folders(found.skipped)},
                                "summary": summary}, indent=2))
     elif fmt == "sarif":
-        from .sarif import to_sarif
+        from .loading.sarif import to_sarif
         click.echo(json.dumps(to_sarif(shown, __version__, skipped=found.skipped, summary=summary),
                               indent=2))
     elif fmt == "github":
@@ -569,10 +569,10 @@ def validate_cmd(paths: tuple[str, ...], fmt: str, plugins: tuple[str, ...], no_
 def _echo_expanded_sizes(files: list[str], results: Mapping[str, list[Diagnostic]],
                          roots: Sequence[str]) -> None:
     """`validate -v`: each clean file's main tree as it will run, SubTrees expanded (the
-    bound that `bt_interp.expansion` enforces; a file past it already has its error)."""
+    bound that `bt_interp.formats.expansion` enforces; a file past it already has its error)."""
     from . import formats
-    from .errors import LoadError
-    from .expansion import MAX_EXPANDED_NODES, expand_sizes
+    from .core.errors import LoadError
+    from .formats.expansion import MAX_EXPANDED_NODES, expand_sizes
     from .formats.limits import MAX_DEPTH
 
     for f in files:
@@ -649,7 +649,7 @@ def _warn_entry_points(registry: Registry) -> None:
 
 
 def _shown(spec: str) -> str:
-    from .errors import shown_path
+    from .core.errors import shown_path
     return shown_path(spec) if spec.endswith(".py") else spec
 
 
@@ -682,7 +682,7 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
       btrun nodes --plugin my_nodes.py --groot -o my_palette.xml
     """
     from .render.palette import groot_palette, node_table
-    from .runner import make_registry
+    from .run.runner import make_registry
 
     # --no-builtins --plugin my.py: the palette of my.py alone, not of every installed plugin too
     only_given = plugins and not builtins
@@ -691,7 +691,7 @@ def nodes_cmd(plugins: tuple[str, ...], no_default_plugins: bool, groot: bool, b
     types = [nt for nt in registry if builtins or not nt.builtin]
     text = groot_palette(types) if groot else node_table(types)
     if output:
-        from .safewrite import write_text
+        from .core.safewrite import write_text
         write_text(output, text)
         click.echo(f"wrote {len(types)} node(s) to {output}")
     else:
@@ -718,7 +718,7 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = Fals
       btrun show trees/auv_mission.xml --compiled
     """
     from . import formats
-    from .errors import did_you_mean
+    from .core.errors import did_you_mean
     from .render.outline import outline
 
     doc = formats.load_file(file, include_roots=include_roots)
@@ -727,14 +727,14 @@ def show_cmd(file: str, tree_id: str | None, expand: bool, compiled: bool = Fals
         raise click.BadParameter(f"no tree '{tree_id}'" + (f"; {hint}" if hint else ""), param_hint="--tree")
     if compiled:  # built as `btrun run` builds it (no vehicle, nothing ticked), then specialised
         from .api import load
-        from .fastpath import compiled_listing
-        from .runner import make_registry
+        from .engine.fastpath import compiled_listing
+        from .run.runner import make_registry
         tree = load(file, make_registry(plugins, not no_default_plugins), tree_id=tree_id, include_roots=include_roots)
         tree.specialise()
         click.echo(safe_lines(compiled_listing(tree.nodes)), nl=False)
         return
     if expand:
-        from .expansion import check_expansion
+        from .formats.expansion import check_expansion
         check_expansion(doc, tree_id or doc.main_tree_id())
     click.echo(safe_lines(outline(doc, tree_id, expand_subtrees=expand)), nl=False)
 
@@ -761,7 +761,7 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
     copies: list[tuple[str, str]] = []
     note = ""
     if from_v3:
-        from . import confine
+        from .core import confine
         from .formats import limits, v3
         confine.resolve(file, confine.roots_for(file, include_roots), None, "tree file")
         text = limits.decode_source(formats.read_file(file), file)  # a regular file, size-checked
@@ -785,7 +785,7 @@ def convert_cmd(file: str, output: str | None, to_fmt: str | None, from_v3: bool
         out = formats.dumps(doc, to_fmt)
     _loads_back(out, to_fmt or ("yaml" if output and output.endswith((".yaml", ".yml")) else "xml"), file)
     if output:
-        from .safewrite import make_dir, write_bytes, write_text
+        from .core.safewrite import make_dir, write_bytes, write_text
         for src, dst in copies if not from_v3 else ():
             if Path(dst).exists() and Path(dst).read_bytes() != Path(src).read_bytes():
                 raise click.UsageError(f"--with-includes: {dst} already exists (and differs from {src}); "
@@ -805,8 +805,8 @@ def _loads_back(out: str, fmt: str, file: str) -> None:
     """Whatever `convert` writes must load: refuse (exit 2) rather than write a file `btrun` would
     then reject (a limit of the output format that the input format does not have)."""
     from . import formats
-    from .errors import LoadError
-    from .model import SourceLoc
+    from .core.errors import LoadError
+    from .core.model import SourceLoc
     try:
         formats.parse(out, format=fmt)
     except LoadError as exc:
@@ -830,7 +830,7 @@ def replay_cmd(trace: str, plot: str | None, quiet: bool, verbose: bool = False)
       btrun replay leak.jsonl --plot leak.png
     """
     from .render.narrative import replay
-    from .trace import read_jsonl
+    from .engine.trace import read_jsonl
 
     if Path(trace).suffix.lower() in TREE_SUFFIXES:
         raise click.BadParameter(f"'{trace}' is a tree file, not a trace; `btrun {trace} --sim --trace run.jsonl` "
@@ -871,7 +871,7 @@ def export_cmd(trace: str, output: str, tree_file: str | None, plugins: tuple[st
       btrun export leak.jsonl -o leak.btlog
     """
     from .groot.cli import export_trace
-    from .runner import make_registry
+    from .run.runner import make_registry
 
     registry = make_registry(plugins, not no_default_plugins)
     _warn_entry_points(registry)
@@ -949,7 +949,7 @@ def draw_cmd(file: str, output: str | None, tree_id: str | None, trace: str | No
       btrun draw trees/auv_mission.xml --depth 0          Mermaid on stdout (--format dot|svg|md)
     """
     from .render.draw import draw_file
-    from .runner import make_registry
+    from .run.runner import make_registry
 
     if output is not None and not output.lower().endswith((".svg", ".dot", ".gv", ".md", ".mmd")):
         raise click.BadParameter("use .svg, .dot, .md or .mmd", param_hint="--output")
@@ -1088,16 +1088,16 @@ def campaign_cmd(tree: str, plan: str, jobs: int, dask: str | None, out: str, pl
       btrun campaign trees/auv_mission.xml --plan campaigns/montecarlo.yaml --dask local:2
     """
     from .campaign import run_campaign
-    from .interrupts import Interrupted, handle_signals
+    from .core.interrupts import Interrupted, handle_signals
 
     from .render.progress import ProgressReport
 
-    from .project import project_options
+    from .run.project import project_options
     plugins, no_default_plugins, found_plan = project_options(tree, plugins, no_default_plugins, None,
                                                               use_config=not no_config, plan=plan)
     plan = found_plan or plan
     if not no_default_plugins:
-        from .registry import replaced_defaults
+        from .engine.registry import replaced_defaults
         for ep, spec in replaced_defaults(plugins):
             if spec is not None:
                 _echo_err(f"note: plugin {_shown(spec)} replaces the installed plugin '{ep.name}' "
@@ -1151,7 +1151,7 @@ def examples_cmd(folder: str, force: bool) -> None:
       btrun examples my_missions && cd my_missions
       btrun trees/auv_mission.xml --sim --scenario scenarios/leak.yaml
     """
-    from .resources import copy_examples
+    from .core.resources import copy_examples
 
     try:
         written = copy_examples(folder, force=force)

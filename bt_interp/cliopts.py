@@ -52,7 +52,7 @@ class BackendName(click.ParamType):
         names = backend_names()
         if text in names:
             return text
-        from .errors import did_you_mean
+        from .core.errors import did_you_mean
         hint = did_you_mean(text, names)
         shown = text if len(text) <= 80 else text[:77] + "..."
         own = "; or MODULE:FACTORY for a factory of your own" if self.factories else ""

@@ -57,8 +57,8 @@ import math
 import os
 
 from bt_interp.backends.base import capabilities_of, wrap_angle
-from bt_interp.mission import MissionHook, MissionState
-from bt_interp.status import SUCCESS
+from bt_interp.core.mission import MissionHook, MissionState
+from bt_interp.core.status import SUCCESS
 
 # ---- blackboard keys (root entries) ---------------------------------------------------
 ABORTED = "@mission_aborted"
@@ -1336,7 +1336,7 @@ def has_mission_phases(tree) -> bool:
 
 
 class AuvMission(MissionHook):
-    """The AUV mission's rules (`bt_interp.mission`), which the runner asks after every tick:
+    """The AUV mission's rules (`bt_interp.core.mission`), which the runner asks after every tick:
 
     - aborted: `mission_aborted` is latched on the root blackboard; aborted and safe: latched and
       the vehicle is at the surface;

@@ -300,7 +300,7 @@ def _final_bt_interp(tree: Any, keys: "list[str] | None") -> "dict[str, str | No
 def run_bt_interp(xml: str, script: Script, ticks: int = 12, keys: "list[str] | None" = None) -> Run:
     """Build ``xml`` in bt_interp with the scripted leaves, tick it, halt it."""
     from bt_interp import ManualClock, loads
-    from bt_interp.errors import BTError
+    from bt_interp.core.errors import BTError
 
     leaves = Leaves(script)
     reg = make_bt_interp_registry(leaves)
@@ -361,7 +361,7 @@ def steps_btcpp(xml: str, script: Script, steps: list[Step]) -> list[Row]:
 def steps_bt_interp(xml: str, script: Script, steps: list[Step]) -> list[Row]:
     """Run a tick/halt program in bt_interp on a ManualClock starting at 0."""
     from bt_interp import ManualClock, loads
-    from bt_interp.errors import BTError
+    from bt_interp.core.errors import BTError
 
     leaves = Leaves(script)
     reg = make_bt_interp_registry(leaves)

@@ -18,7 +18,7 @@ import common  # noqa: E402
 import tick_bench  # noqa: E402
 
 import bt_interp  # noqa: E402
-from bt_interp import fastpath  # noqa: E402
+from bt_interp.engine import fastpath  # noqa: E402
 
 KINDS = ("Sequence", "Fallback", "ReactiveSequence", "ReactiveFallback")
 

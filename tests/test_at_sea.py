@@ -11,7 +11,7 @@ import pytest
 from bt_interp import Registry
 from bt_interp.backends.sim import load_scenario
 from bt_interp.formats import load_file
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.run.runner import RunOptions, run_file
 
 PLUGIN = "plugins/auv.py"
 TREES = ("trees/auv_mission.xml", "trees/general_mission.xml")
@@ -96,7 +96,7 @@ def test_operator_abort_reason_is_on_the_blackboard():
 def limited_sim(scenario, seed):
     """A backend factory (`--backend tests/test_at_sea.py:limited_sim`): the simulator declaring
     what the MAVLink backend declares (no buoyancy reading, no sonar)."""
-    from bt_interp.lint import backend_capabilities
+    from bt_interp.loading.lint import backend_capabilities
     from bt_interp.backends.sim import Simulator
     sim = Simulator(scenario, seed=seed)
     sim.vehicle.capabilities = backend_capabilities("mavlink")

@@ -19,7 +19,7 @@ from click.testing import CliRunner
 from bt_interp.backends import backend_factory, backend_names, check_backend_options
 from bt_interp.backends.base import BACKEND_FEATURES, BackendFactory, features_of
 from bt_interp.cli import main
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 
 REPO = Path(__file__).resolve().parents[1]
 TREE = str(REPO / "trees" / "auv_mission.xml")
@@ -236,7 +236,7 @@ def test_a_backend_whose_factory_raises_is_its_error(acme):
 
 
 def test_the_runner_and_the_cli_name_no_backend():
-    runner = (REPO / "bt_interp" / "runner.py").read_text()
+    runner = (REPO / "bt_interp" / "run" / "runner.py").read_text()
     for word in ("mavlink", "Mavlink", "Simulator", "backends.sim", "load_scenario"):
         assert word not in runner, word
     cli = (REPO / "bt_interp" / "cli.py").read_text()

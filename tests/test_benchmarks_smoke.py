@@ -251,7 +251,8 @@ def test_scale_shapes_refuse_sizes_they_cannot_make():
 @pytest.mark.parametrize("make,n", [("wide", 100), ("chain", 100), ("chain", 1000)])
 def test_scale_shapes_bt_interp_enters_every_node_each_tick(make, n):
     import bt_interp
-    from bt_interp import expansion, fastpath
+    from bt_interp.formats import expansion
+    from bt_interp.engine import fastpath
     import scale_bench
 
     case = scale_bench.MAKERS[make](n)

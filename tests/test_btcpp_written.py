@@ -19,11 +19,11 @@ from click.testing import CliRunner
 
 import bt_interp
 from bt_interp.cli import main
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import xml as bxml
 from bt_interp.groot.btlog import read_btlog
-from bt_interp.registry import Registry
-from bt_interp.status import Status
+from bt_interp.engine.registry import Registry
+from bt_interp.core.status import Status
 
 DATA = Path(__file__).parent / "data" / "btcpp_written"
 

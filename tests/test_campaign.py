@@ -14,8 +14,8 @@ import pytest
 
 from bt_interp.campaign import load_plan, loads_plan, run_campaign
 from bt_interp.campaign.plan import derive_seed
-from bt_interp.errors import LoadError
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.core.errors import LoadError
+from bt_interp.run.runner import RunOptions, run_file
 
 DATA = Path(__file__).parent / "data" / "campaign"
 REPO = Path(__file__).resolve().parent.parent

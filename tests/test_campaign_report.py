@@ -13,8 +13,8 @@ import re
 from pathlib import Path
 
 from bt_interp.campaign import load_plan, run_campaign
-from bt_interp.runner import RunOptions, run_file
-from bt_interp.trace import read_jsonl
+from bt_interp.run.runner import RunOptions, run_file
+from bt_interp.engine.trace import read_jsonl
 
 DATA = Path(__file__).parent / "data" / "campaign"
 PLUGIN = str(DATA / "mini_auv.py")

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from bt_interp.campaign import run_campaign
 from bt_interp.cli import main
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 
 DATA = Path(__file__).parent / "data" / "campaign"
 PLUGIN = str(DATA / "mini_auv.py")

@@ -205,7 +205,7 @@ def test_a_blocking_synchronous_plugin_is_reported_once_with_node_and_time(runne
 
 
 def test_the_overrunning_node_is_found_in_the_fast_path_among_siblings_of_the_same_plugin(tmp_path, plugin):
-    from bt_interp.runner import RunOptions, run_file
+    from bt_interp.run.runner import RunOptions, run_file
     t = tmp_path / "siblings.xml"
     t.write_text('''<root BTCPP_format="4" main_tree_to_execute="T">
   <BehaviorTree ID="T">

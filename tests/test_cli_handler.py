@@ -11,8 +11,8 @@ from click.testing import CliRunner
 
 from bt_interp import cli
 from bt_interp.cli import main
-from bt_interp.errors import LoadError, PortReadError
-from bt_interp.model import SourceLoc
+from bt_interp.core.errors import LoadError, PortReadError
+from bt_interp.core.model import SourceLoc
 
 
 @pytest.fixture
@@ -60,9 +60,9 @@ def test_btrun_debug_lets_the_traceback_through(raising):
 
 
 @pytest.mark.parametrize("args,target", [
-    (["nodes"], "bt_interp.runner.make_registry"),
-    (["validate", "trees/auv_mission.xml"], "bt_interp.runner.make_registry"),
-    (["trees/auv_mission.xml", "--ticks", "1"], "bt_interp.runner.make_registry"),
+    (["nodes"], "bt_interp.run.runner.make_registry"),
+    (["validate", "trees/auv_mission.xml"], "bt_interp.run.runner.make_registry"),
+    (["trees/auv_mission.xml", "--ticks", "1"], "bt_interp.run.runner.make_registry"),
     (["draw", "trees/auv_mission.xml", "-o", "{tmp}/x.svg"], "bt_interp.render.draw.draw_file"),
     (["campaign", "trees/auv_mission.xml", "--plan", "campaigns/faults.yaml", "-o", "{tmp}/out"],
      "bt_interp.campaign.run_campaign"),

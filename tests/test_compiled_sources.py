@@ -11,7 +11,8 @@ import traceback
 from click.testing import CliRunner
 
 import bt_interp
-from bt_interp import ManualClock, fastpath
+from bt_interp import ManualClock
+from bt_interp.engine import fastpath
 from bt_interp.cli import main
 from bt_interp.nodes.composite import SOURCES
 
@@ -71,7 +72,7 @@ def test_a_traceback_through_generated_code_shows_its_lines():
         raise AssertionError("the bug did not escape")
     except ZeroDivisionError:
         text = traceback.format_exc()
-    frame = [line for line in text.splitlines() if "bt_interp.fastpath ReactiveSequence" in line]
+    frame = [line for line in text.splitlines() if "bt_interp.engine.fastpath ReactiveSequence" in line]
     assert frame, text
     name = frame[0].split('"')[1]
     assert name in SOURCES and name in linecache.cache
@@ -87,7 +88,7 @@ def test_show_compiled_prints_every_source_a_tree_runs(tmp_path):
                                     "--no-default-plugins"])
     assert res.exit_code == 0, res.output
     headers = [line for line in res.output.splitlines() if line.startswith("# <")]
-    assert headers == ["# <bt_interp.fastpath ReactiveSequence over function, Fallback(function, call)>: ticks Main"]
+    assert headers == ["# <bt_interp.engine.fastpath ReactiveSequence over function, Fallback(function, call)>: ticks Main"]
     name = headers[0][2:headers[0].index(">:") + 1]
     body = res.output.split(headers[0] + "\n", 1)[1]
     assert body.rstrip("\n") == SOURCES[name].rstrip("\n")
@@ -100,7 +101,7 @@ def test_show_compiled_of_the_auv_mission_names_one_function_per_compiled_node()
     headers = [line for line in res.output.splitlines() if line.startswith("# <")]
     assert headers and all(h.split(">: ticks ")[0][3:] and h[2:h.index(">:") + 1] in SOURCES for h in headers)
     tree = bt_interp.load(os.path.join(REPO, "trees/auv_mission.xml"),
-                          registry=__import__("bt_interp.runner", fromlist=["x"]).make_registry())
+                          registry=__import__("bt_interp.run.runner", fromlist=["x"]).make_registry())
     tree.specialise()
     assert len(headers) == len(fastpath.compiled_sources(tree.nodes))
 
@@ -116,4 +117,4 @@ def test_show_compiled_without_the_fast_path_says_so(tmp_path, monkeypatch):
                                     "--plugin", str(tmp_path / "p.py")])
     assert res.exit_code == 0, res.output
     assert res.output.startswith("# the fast path is off (BT_INTERP_NO_FASTPATH)")
-    assert "# <bt_interp.fastpath" not in res.output
+    assert "# <bt_interp.engine.fastpath" not in res.output

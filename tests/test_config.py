@@ -1,4 +1,4 @@
-"""Settings from [tool.btrun] / btrun.toml (bt_interp.config): found, located errors, flags override."""
+"""Settings from [tool.btrun] / btrun.toml (bt_interp.run.config): found, located errors, flags override."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.config import load_settings
+from bt_interp.run.config import load_settings
 
 PLUGIN = textwrap.dedent("""
     def register(registry):
@@ -49,7 +49,7 @@ def test_pyproject_table_is_found_from_a_subfolder_and_paths_are_relative_to_it(
     assert s.plugins == [str(root / "nodes" / "my_nodes.py")] and s.include_roots == [str(root / "trees")]
     assert s.exclude == ["generated"] and s.warnings_as_errors is True and s.default_plugins is True
     assert s.origin["plugins"] == str(root / "pyproject.toml") and "models" not in s.origin
-    r = CliRunner().invoke(main, ["validate", "m.xml"])  # applied: an include root (bt_interp.confine)
+    r = CliRunner().invoke(main, ["validate", "m.xml"])  # applied: an include root (bt_interp.core.confine)
     assert r.exit_code == 0
     assert "include_roots" not in r.stderr
 

@@ -14,8 +14,9 @@ import re
 
 import pytest
 
-from bt_interp import formats, schema
-from bt_interp.errors import LoadError
+from bt_interp import formats
+from bt_interp.formats import schema
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import v3
 
 CORPUS = "/work/shared/corpus/btcpp"

@@ -78,7 +78,7 @@ def scripts_of(doc) -> list[tuple[str, str, object]]:
 def standin_registry(doc):
     """A Registry with one stand-in per node ID of `doc` that is neither built in nor a tree."""
     from bt_interp import Output, Registry, Status
-    from bt_interp.ports import PortInfo
+    from bt_interp.nodes.ports import PortInfo
 
     reg = Registry()
     used: dict[str, list] = {}
@@ -143,7 +143,7 @@ def test_every_script_compiles(path: Path) -> None:
 @pytest.mark.parametrize("path", FILES, ids=[short(p) for p in FILES])
 def test_loads_with_standins(path: Path) -> None:
     import bt_interp
-    from bt_interp.errors import BTError
+    from bt_interp.core.errors import BTError
 
     doc = document(path)
     reg = standin_registry(doc)
@@ -195,7 +195,7 @@ def test_auto_apms_my_behavior_tree_succeeds() -> None:
 def test_moveit_pro_scripts_evaluate_as_written() -> None:
     # ml_move_boxes_to_loading_zone: the loop's Script and ScriptConditions, run on their
     # own against a blackboard (the tree itself needs subtrees from other files)
-    from bt_interp.blackboard import Blackboard
+    from bt_interp.engine.blackboard import Blackboard
     from bt_interp.script import compile_script
 
     doc = document(corpus_file("ml_move_boxes_to_loading_zone"))

@@ -264,7 +264,7 @@ def test_focused_cases_are_not_vacuous() -> None:
 def _fails_at_tick_time(body: str, message: str) -> None:
     """A tick-time error is the node's FAILURE (reported once), or stops a strict run (exit 3)."""
     from bt_interp import Status, loads
-    from bt_interp.errors import NodeExecutionError
+    from bt_interp.core.errors import NodeExecutionError
 
     text = xml_of(body)
     tree = loads(text)
@@ -283,7 +283,7 @@ def test_precondition_else_idle_is_an_error_not_a_status() -> None:
 
 def test_precondition_else_unknown_status_is_a_located_build_error() -> None:
     from bt_interp import loads
-    from bt_interp.errors import LoadError
+    from bt_interp.core.errors import LoadError
 
     with pytest.raises(LoadError) as err:
         loads(xml_of('<Precondition if="false" else="NOPE"><AlwaysSuccess/></Precondition>'))

@@ -1,4 +1,4 @@
-"""Which files `btrun validate DIR` and the hook treat as trees (bt_interp.discover), through the CLI too."""
+"""Which files `btrun validate DIR` and the hook treat as trees (bt_interp.formats.discover), through the CLI too."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.discover import discover, tree_kind
+from bt_interp.formats.discover import discover, tree_kind
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -241,7 +241,7 @@ def test_a_marker_file_does_not_hide_a_folder(tmp_path, monkeypatch, marker):
 
 @pytest.mark.parametrize("kind", ["venv", "venv-windows", "conda", "conda-windows"])
 def test_a_real_looking_venv_is_skipped_and_named_in_every_format(tmp_path, monkeypatch, kind):
-    from bt_interp.discover import looks_like_venv
+    from bt_interp.formats.discover import looks_like_venv
     monkeypatch.chdir(tmp_path)
     write(tmp_path, "trees/a.xml", TREE_XML)
     write(tmp_path, "env/lib/b.xml", TREE_XML.replace("AlwaysSuccess", "Nope"))
@@ -297,7 +297,7 @@ def test_validate_dir_checks_every_suffix_btrun_runs(tmp_path):
     """One suffix table (formats.TREE_EXTENSIONS): `validate DIR` used to skip the .groot and .bt
     files that `btrun f.groot` runs."""
     from bt_interp import formats
-    from bt_interp.discover import TREE_SUFFIXES
+    from bt_interp.formats.discover import TREE_SUFFIXES
 
     assert TREE_SUFFIXES == formats.TREE_EXTENSIONS
     tree = '<root BTCPP_format="4"><BehaviorTree ID="T"><AlwaysSuccess/></BehaviorTree></root>'

@@ -1,4 +1,4 @@
-"""bt_interp.entrypoints: installed plugins found without importlib.metadata, with its answers."""
+"""bt_interp.core.entrypoints: installed plugins found without importlib.metadata, with its answers."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from bt_interp import Registry
-from bt_interp.entrypoints import entry_points
+from bt_interp.core.entrypoints import entry_points
 
 
 @pytest.mark.parametrize("group", ["bt_interp.plugins", "console_scripts", "pytest11"])

@@ -10,7 +10,8 @@ from __future__ import annotations
 import pytest
 
 import bt_interp
-from bt_interp import Registry, fastpath
+from bt_interp import Registry
+from bt_interp.engine import fastpath
 
 from btcpp_oracle import run_bt_interp
 import treegen

@@ -37,7 +37,7 @@ def cache(tmp_path, monkeypatch):
     return folder, compiles
 
 
-def _make(name: str = "bt_interp.fastpath test code") -> object:
+def _make(name: str = "bt_interp.engine.fastpath test code") -> object:
     tick = composite.compiled(_CODE, name, {})["make"]()
     assert tick(False) == 7
     return tick
@@ -62,7 +62,7 @@ def test_code_read_from_the_cache_still_shows_its_lines_in_a_traceback(cache):
     with pytest.raises(ValueError) as info:
         tick(True)  # type: ignore[operator]
     frame = traceback.extract_tb(info.tb)[-1]
-    assert frame.filename in SOURCES and frame.filename.startswith("<bt_interp.fastpath test code")
+    assert frame.filename in SOURCES and frame.filename.startswith("<bt_interp.engine.fastpath test code")
     assert frame.line == "raise ValueError('boom')"
 
 
@@ -82,7 +82,7 @@ def test_a_damaged_or_foreign_file_is_ignored_and_replaced(cache, damage):
         data = b"\x00" * 64 + data[64:]
     else:  # a whole, valid file made for another source, under this source's name
         other = _CODE.replace("return v7", "return v8")
-        composite.compiled(other, "bt_interp.fastpath other code", {})
+        composite.compiled(other, "bt_interp.engine.fastpath other code", {})
         (newer,) = [p for p in _files(folder) if p != path]
         data = newer.read_bytes()
     path.write_bytes(data)
@@ -95,8 +95,8 @@ def test_a_damaged_or_foreign_file_is_ignored_and_replaced(cache, damage):
 
 def test_the_same_source_under_another_name_is_another_entry(cache):
     folder, compiles = cache
-    _make("bt_interp.fastpath one")
-    _make("bt_interp.fastpath two")
+    _make("bt_interp.engine.fastpath one")
+    _make("bt_interp.engine.fastpath two")
     assert len(compiles) == 2 and len(_files(folder)) == 2
 
 
@@ -104,21 +104,21 @@ def test_the_folder_keeps_the_files_written_last(cache, monkeypatch):
     folder, compiles = cache
     monkeypatch.setattr(composite, "CODE_CACHE_MAX_FILES", 3)
     for n in range(5):
-        composite.compiled(_CODE.replace("return v7", f"return v{n}"), f"bt_interp.fastpath code {n}", {})
+        composite.compiled(_CODE.replace("return v7", f"return v{n}"), f"bt_interp.engine.fastpath code {n}", {})
         newest = max(_files(folder), key=os.path.getmtime)
         os.utime(newest, (1000 + n, 1000 + n))  # (distinct times in order: a coarse clock would tie them)
     assert len(_files(folder)) == 3
     (folder / "notes.txt").write_text("not ours")
-    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.fastpath code 9", {})
+    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.engine.fastpath code 9", {})
     assert len(_files(folder)) == 3 and (folder / "notes.txt").exists()  # only its own files are pruned
     before = len(compiles)
-    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.fastpath code 9", {})
+    composite.compiled(_CODE.replace("return v7", "return v9"), "bt_interp.engine.fastpath code 9", {})
     assert len(compiles) == before  # the newest is kept
 
 
 def test_small_code_is_not_cached(cache):
     folder, compiles = cache
-    assert composite.compiled("def make():\n  return 3\n", "bt_interp.fastpath small", {})["make"]() == 3
+    assert composite.compiled("def make():\n  return 3\n", "bt_interp.engine.fastpath small", {})["make"]() == 3
     assert compiles and not _files(folder)
 
 
@@ -158,8 +158,8 @@ def test_where_the_cache_is(monkeypatch, tmp_path):
 def test_the_auv_mission_runs_the_same_from_the_cache(cache, monkeypatch):
     """The mission's generated function is large: compiled on the first build, read on the second
     (the process's own cache of generated code emptied in between), and both trees tick as the classes' own code does."""
-    from bt_interp import fastpath
-    from bt_interp.runner import make_registry
+    from bt_interp.engine import fastpath
+    from bt_interp.run.runner import make_registry
 
     folder, compiles = cache
     statuses, large = [], []

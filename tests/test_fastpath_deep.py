@@ -13,8 +13,9 @@ import sys
 import pytest
 
 import bt_interp
-from bt_interp import ManualClock, fastpath
-from bt_interp.tree import Tree
+from bt_interp import ManualClock
+from bt_interp.engine import fastpath
+from bt_interp.engine.tree import Tree
 
 
 def _frames_below_tick() -> int:

@@ -15,7 +15,8 @@ from typing import Any, Callable
 import pytest
 
 import bt_interp
-from bt_interp import ManualClock, fastpath
+from bt_interp import ManualClock
+from bt_interp.engine import fastpath
 
 import treegen
 from btcpp_oracle import Leaves, make_bt_interp_registry

@@ -1,6 +1,6 @@
 """The fast path's one generator on the shapes it folds together.
 
-`bt_interp.fastpath` makes every function the same way (`_make`, over the code of one control's
+`bt_interp.engine.fastpath` makes every function the same way (`_make`, over the code of one control's
 kind, its children's code generated inside it by their kinds): a wide control (too many children
 to unroll: the loop form) and a chain of single-child controls, SubTrees and decorators are kinds
 of that generator, so they are generated inside their parent's function too. These trees put them
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from bt_interp import fastpath
+from bt_interp.engine import fastpath
 
 from btcpp_oracle import run_bt_interp
 import treegen

@@ -21,7 +21,7 @@ import pytest
 
 from bt_interp import Registry
 from bt_interp.backends.sim import load_scenario, shipped_scenarios
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.run.runner import RunOptions, run_file
 
 PLUGIN = "plugins/auv.py"
 ABORTING = {"leak": "NoLeaks", "prop_stuck": "PropOperational", "actuator_stuck": "ActuatorOperational",

@@ -8,9 +8,9 @@ import textwrap
 import pytest
 
 from bt_interp import formats
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import xml as bxml
-from bt_interp.model import NodeSpec, SourceLoc
+from bt_interp.core.model import NodeSpec, SourceLoc
 
 DATA = os.path.join(os.path.dirname(__file__), "data", "formats")
 
@@ -408,7 +408,7 @@ def test_locations_made_on_demand_equal_expat_s_own(raw, monkeypatch):
 def test_built_nodes_and_diagnostics_get_the_lazy_locations():
     import bt_interp
     text = '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n  <Sequence>\n    <Inverter/>\n  </Sequence>\n</BehaviorTree>\n</root>\n'
-    with pytest.raises(bt_interp.errors.BuildError) as err:
+    with pytest.raises(bt_interp.core.errors.BuildError) as err:
         bt_interp.loads(text)
     (d,) = err.value.diagnostics
     assert (d.loc.line, d.loc.col) == (4, 5) and "Inverter" in d.message

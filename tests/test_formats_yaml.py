@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_interp import formats
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import xml as bxml
 from bt_interp.formats import yaml as byaml
-from bt_interp.model import CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc, TreeSpec
+from bt_interp.core.model import CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc, TreeSpec
 
 
 def parse(text: str, path: str | None = None) -> Document:
@@ -267,5 +267,5 @@ def test_xml_yaml_xml_round_trip_keeps_the_model(doc):
 @settings(max_examples=60, deadline=None)
 @given(documents())
 def test_generated_documents_are_schema_valid(doc):
-    from bt_interp import schema
+    from bt_interp.formats import schema
     assert schema.is_valid(byaml.to_data(doc))

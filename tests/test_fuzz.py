@@ -34,8 +34,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_interp import formats
-from bt_interp.errors import BTError
-from bt_interp.registry import Registry
+from bt_interp.core.errors import BTError
+from bt_interp.engine.registry import Registry
 
 REPO = Path(__file__).resolve().parent.parent
 CORPUS_DIR = Path(__file__).resolve().parent / "data" / "fuzz"
@@ -168,7 +168,7 @@ def script_target(data: bytes) -> None:
     source = data.decode("utf-8", "replace")
 
     def run():
-        from bt_interp.model import SourceLoc
+        from bt_interp.core.model import SourceLoc
         script = compile_script(source, SourceLoc(None, 1, 1, text=source))
         env = DictEnv({"x": 1.0, "s": "ab", "flag": True})
         for _ in range(3):
@@ -204,7 +204,7 @@ def plan_target(data: bytes) -> None:
 def trace_target(data: bytes) -> None:
     from bt_interp.render.draw import statuses_from_trace
     from bt_interp.render.narrative import replay
-    from bt_interp.trace import read_jsonl
+    from bt_interp.engine.trace import read_jsonl
     path = ROOT / "trace.jsonl"
     path.write_bytes(data)
 
@@ -609,7 +609,7 @@ def trace_lines(draw):
 
 
 def _real_trace() -> bytes:
-    from bt_interp.trace import JsonlTrace
+    from bt_interp.engine.trace import JsonlTrace
     import io
     buf = io.StringIO()
     from bt_interp import loads

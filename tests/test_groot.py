@@ -16,7 +16,8 @@ pytest.importorskip("msgpack")
 from click.testing import CliRunner  # noqa: E402
 from grootclient import Client, free_port_pair, hook_json, status_map, wait_for  # noqa: E402
 
-from bt_interp import ManualClock, Registry, Status, fastpath, loads  # noqa: E402
+from bt_interp import ManualClock, Registry, Status, loads
+from bt_interp.engine import fastpath  # noqa: E402
 from bt_interp.cli import main  # noqa: E402
 from bt_interp.groot import FileLogger2, Publisher, SqliteLogger, read_btlog, tree_info  # noqa: E402
 from bt_interp.groot.btlog import btlog_records  # noqa: E402

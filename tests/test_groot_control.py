@@ -24,7 +24,7 @@ from grootclient import Client, free_port_pair, hook_json, wait_for  # noqa: E40
 from bt_interp import ManualClock, Registry, Status, loads  # noqa: E402
 from bt_interp.groot import Publisher  # noqa: E402
 from bt_interp.groot.publisher import CONTROL_REFUSED, MAX_REQUEST_BYTES  # noqa: E402
-from bt_interp.runner import RunOptions, run_file  # noqa: E402
+from bt_interp.run.runner import RunOptions, run_file  # noqa: E402
 
 #: a tree that can never succeed: it sleeps (long enough for a client to act), then fails
 NEVER = """<root BTCPP_format="4" main_tree_to_execute="Main">

@@ -36,7 +36,7 @@ from grootclient import Client, free_port_pair, hook_json, normalise_tree_xml, w
 from treegen import generate, generate_scripted  # noqa: E402
 
 from bt_interp import ManualClock, loads  # noqa: E402
-from bt_interp.errors import BTError  # noqa: E402
+from bt_interp.core.errors import BTError  # noqa: E402
 from bt_interp.groot import FileLogger2, Publisher, read_btlog, tree_info  # noqa: E402
 
 TICKS = 8

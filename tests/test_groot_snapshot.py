@@ -21,7 +21,8 @@ pytest.importorskip("msgpack")
 
 from grootclient import Client, free_port_pair, wait_for  # noqa: E402
 
-from bt_interp import ManualClock, Registry, Status, fastpath, loads, watch  # noqa: E402
+from bt_interp import ManualClock, Registry, Status, loads
+from bt_interp.engine import fastpath, watch  # noqa: E402
 from bt_interp.groot import Publisher  # noqa: E402
 from bt_interp.groot import protocol as P  # noqa: E402
 from bt_interp.nodes.base import SNAPSHOT_SINK  # noqa: E402

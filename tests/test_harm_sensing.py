@@ -1,5 +1,5 @@
 """Harm with consequences and its measures, and the realistic-sensing scenario options
-(bt_interp/backends/sim/simulator.py, sensing.py, bt_interp/harm.py)."""
+(bt_interp/backends/sim/simulator.py, sensing.py, bt_interp/run/harm.py)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 from bt_interp import Registry
 from bt_interp.backends.sim import Simulator, load_scenario
 from bt_interp.backends.sim.sensing import FaultSensor
-from bt_interp.errors import LoadError
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.core.errors import LoadError
+from bt_interp.run.runner import RunOptions, run_file
 
 BASE = {
     "seed": 3,
@@ -255,7 +255,7 @@ def test_a_mission_finalised_after_a_collision_says_so_and_exits_5():
     from bt_interp.cli import main
     r = CliRunner().invoke(main, ["trees/fragile_mission.xml", "--sim", "--scenario", "fault_obstacle", "-q",
                                   "--no-default-plugins", "--plugin", "plugins/auv.py"])
-    assert r.exit_code == 5                  # finalised, but not achieved (bt_interp.verdict)
+    assert r.exit_code == 5                  # finalised, but not achieved (bt_interp.run.verdict)
     assert "outcome: mission finalised with harm  (root SUCCESS)" in r.output
     assert "harm: 1 collision, " in r.output and "faults seen: obstacle, leak" in r.output
     r = CliRunner().invoke(main, ["trees/auv_mission.xml", "--sim", "--scenario", "fault_leak", "--json",

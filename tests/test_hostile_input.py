@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from bt_interp import formats
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import limits
 
 # -- an audit hook that records every file opened and every socket used while `watching` -------

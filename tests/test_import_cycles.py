@@ -116,6 +116,6 @@ def test_no_import_circles():
 def test_the_check_sees_a_circle():
     """The check can fail: the loop the issue named (tree <-> api through `_no_gc`) is one."""
     graph = _graph()
-    assert "bt_interp.tree" in graph["bt_interp.api"]
-    graph["bt_interp.tree"].add("bt_interp.api")
-    assert ["bt_interp.api", "bt_interp.tree"] in _circles(graph)
+    assert "bt_interp.engine.tree" in graph["bt_interp.api"]
+    graph["bt_interp.engine.tree"].add("bt_interp.api")
+    assert ["bt_interp.api", "bt_interp.engine.tree"] in _circles(graph)

@@ -182,7 +182,7 @@ def test_validate_clean_and_broken(venv, user_dir):
 
 
 def test_shipped_tree_flies_in_the_simulator(venv, user_dir):
-    r = py(venv, user_dir, "-c", "from bt_interp.resources import data_dir; print(data_dir('trees'))")
+    r = py(venv, user_dir, "-c", "from bt_interp.core.resources import data_dir; print(data_dir('trees'))")
     trees = Path(r.stdout.strip())
     assert trees.is_relative_to(venv)
     r = btrun(venv, user_dir, str(trees / "auv_mission.xml"), "--sim", "--quiet")

@@ -1,4 +1,4 @@
-"""Safety lints (bt_interp/lint.py, `btrun validate --safety`): every rule has a tree that
+"""Safety lints (bt_interp/loading/lint.py, `btrun validate --safety`): every rule has a tree that
 triggers it (positive) and a near-identical one that does not (negative); the shipped trees."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from bt_interp import Registry, formats
 from bt_interp.cli import main
-from bt_interp.lint import RULES, lint_document
-from bt_interp.ports import Output
+from bt_interp.loading.lint import RULES, lint_document
+from bt_interp.nodes.ports import Output
 
 
 def registry() -> Registry:
@@ -467,8 +467,8 @@ CORPUS = sorted((Path(__file__).resolve().parents[2] / "shared" / "corpus" / "bt
 
 @pytest.mark.skipif(not CORPUS, reason="shared corpus not found")
 def test_the_lints_run_over_the_real_corpus_and_locate_everything():
-    from bt_interp.errors import LoadError
-    from bt_interp.runner import make_registry
+    from bt_interp.core.errors import LoadError
+    from bt_interp.run.runner import make_registry
     reg = make_registry((), True)
     linted = 0
     for path in CORPUS:

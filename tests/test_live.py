@@ -126,7 +126,7 @@ def test_not_a_terminal_falls_back_to_the_narrative():
 def _mission_at(t_end: float, scenario: str = "leak"):
     import bt_interp
     from bt_interp.backends.sim import Simulator, load_scenario
-    from bt_interp.runner import make_registry
+    from bt_interp.run.runner import make_registry
     sim = Simulator(load_scenario(scenario))
     tree = bt_interp.load(MISSION, make_registry(), backend=sim.vehicle, clock=sim.clock, blackboard=sim.mission)
     while sim.clock.now() < t_end:
@@ -157,7 +157,7 @@ def test_fold_keeps_running_path_and_top_branches_when_short_of_rows():
 
 
 def test_pacer_pauses_until_a_step_or_a_resume():
-    from bt_interp.pacing import Pacer
+    from bt_interp.run.pacing import Pacer
     calls = []
     p = Pacer(None)
 

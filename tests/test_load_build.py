@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import bt_interp
 from bt_interp import ManualClock, Registry, Status
-from bt_interp.model import child_labels
+from bt_interp.core.model import child_labels
 from bt_interp.nodes.base import LeafNode
 
 TEXT = """<root BTCPP_format="4" main_tree_to_execute="Main">

@@ -13,8 +13,8 @@ from __future__ import annotations
 import pytest
 
 from bt_interp import Registry, formats, loads
-from bt_interp.build import _Builder
-from bt_interp.errors import LoadError
+from bt_interp.loading.build import _Builder
+from bt_interp.core.errors import LoadError
 from bt_interp.formats import xml as xml_format
 
 import treegen

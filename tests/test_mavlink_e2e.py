@@ -20,7 +20,7 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
-from bt_interp.runner import RunOptions, run_file  # noqa: E402
+from bt_interp.run.runner import RunOptions, run_file  # noqa: E402
 
 BTRUN = [sys.executable, "-m", "bt_interp.cli"]
 TREE = "trees/auv_mission.xml"
@@ -142,7 +142,7 @@ def test_nominal_mission_finalises_over_mavlink_as_in_the_simulator(tmp_path, se
 def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve, udp):
     server = serve("leak", udp=udp)
     proc, summary, recs = fly(tmp_path, server, "leak")
-    assert proc.returncode == 4                 # a safe abort (bt_interp.verdict)
+    assert proc.returncode == 4                 # a safe abort (bt_interp.run.verdict)
     assert summary["outcome"] == "aborted and surfaced"
     assert summary["summary"]["weight_dropped"] and summary["summary"]["at_surface"]
     assert summary["summary"]["faults"] == ["leak"], (summary, server.text[-4000:])

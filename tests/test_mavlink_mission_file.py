@@ -12,9 +12,9 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.errors import LoadError
-from bt_interp.mission_file import load_mission, loads_mission
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.core.errors import LoadError
+from bt_interp.backends.mission_file import load_mission, loads_mission
+from bt_interp.run.runner import RunOptions, run_file
 
 TREE = "trees/auv_mission.xml"
 GOOD = """\

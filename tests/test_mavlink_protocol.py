@@ -21,8 +21,8 @@ from bt_interp.backends.mavlink import Link, MavlinkVehicle, from_dict  # noqa: 
 from bt_interp.backends.mavlink.protocol import (MODES, chunks, decode_operator, dialect,  # noqa: E402
                                                  encode_operator)
 from bt_interp.backends.base import Message  # noqa: E402
-from bt_interp.clock import ManualClock  # noqa: E402
-from bt_interp.errors import LoadError  # noqa: E402
+from bt_interp.engine.clock import ManualClock  # noqa: E402
+from bt_interp.core.errors import LoadError  # noqa: E402
 
 D = dialect()
 GROUND = 1013.25                   # hPa: the fake vehicle's ground pressure
@@ -613,7 +613,7 @@ def test_a_vehicle_failsafe_fails_the_actuator_check_and_is_an_event():
 
 
 def test_a_vehicle_without_a_drop_weight_fails_the_drop_cleanly_and_sends_nothing():
-    from bt_interp.runner import make_registry
+    from bt_interp.run.runner import make_registry
     link, v, fake, cap, wall = make({"drop_weight": "none"})
     tree = loads('<root BTCPP_format="4"><BehaviorTree ID="T"><DropWeight/></BehaviorTree></root>',
                  registry=make_registry(), backend=v, clock=ManualClock())

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.errors import did_you_mean
+from bt_interp.core.errors import did_you_mean
 
 
 @pytest.fixture

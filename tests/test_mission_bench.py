@@ -17,8 +17,8 @@ import mission_bench  # noqa: E402
 
 from bt_interp.backends.sim import Simulator  # noqa: E402
 from bt_interp.backends.sim.pilot import ScriptedPilot  # noqa: E402
-from bt_interp.runner import RunOptions, make_registry, run_file  # noqa: E402
-from bt_interp.tree import Tree  # noqa: E402
+from bt_interp.run.runner import RunOptions, make_registry, run_file  # noqa: E402
+from bt_interp.engine.tree import Tree  # noqa: E402
 
 SHORT = "fault_under_altitude"
 

@@ -1,6 +1,6 @@
 """Golden runs of the paper's two example executions (Section V) in the simulator.
 
-The runs go through `bt_interp.runner.run_file`, as `btrun` does, and collect one ordered
+The runs go through `bt_interp.run.runner.run_file`, as `btrun` does, and collect one ordered
 stream of tree status changes and simulator events.  The assertions follow the paper's
 numbered lists: each step must appear in the stream in that order (other events may come
 between them); nothing is asserted on line counts or timings.
@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from bt_interp import Registry, Status
 from bt_interp.backends.sim import load_scenario, survey_waypoints
 from bt_interp.cli import main
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.run.runner import RunOptions, run_file
 
 PLUGIN = "plugins/auv.py"
 SAFETY_CHECKS = ("MissionNotAborted", "AbleToAscend", "AbleToDescend", "ActuatorOperational",

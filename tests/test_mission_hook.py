@@ -1,5 +1,5 @@
 """Issue 26 item 4: the engine knows no AUV.  A domain's mission rules are a hook its plugin
-declares (`bt_interp.mission`); the runner asks it every tick, and without one a run's outcome is
+declares (`bt_interp.core.mission`); the runner asks it every tick, and without one a run's outcome is
 the tree's own result.  The AUV's rules (abort latch, finalisation, the surface hold) are
 `plugins/auv.py`'s `AuvMission`."""
 
@@ -12,11 +12,11 @@ from click.testing import CliRunner
 
 from bt_interp import Registry, Status
 from bt_interp.cli import main
-from bt_interp.mission import MissionHook, MissionState, PlainMission
-from bt_interp.runner import RunOptions, make_registry, run_file
+from bt_interp.core.mission import MissionHook, MissionState, PlainMission
+from bt_interp.run.runner import RunOptions, make_registry, run_file
 
 REPO = Path(__file__).resolve().parents[1]
-RUNNER = REPO / "bt_interp" / "runner.py"
+RUNNER = REPO / "bt_interp" / "run" / "runner.py"
 
 
 def write(tmp_path, body: str, name: str = "t.xml") -> str:
@@ -142,7 +142,7 @@ def test_the_auv_rules_come_from_the_plugin_and_the_simulator(tmp_path):
 
 def test_a_plugin_that_fails_midway_leaves_no_hook(tmp_path):
     f = tmp_path / "half.py"
-    f.write_text("from bt_interp.mission import PlainMission\n"
+    f.write_text("from bt_interp.core.mission import PlainMission\n"
                  "def register(reg):\n    reg.register_mission_hook('half', PlainMission)\n    raise ValueError('boom')\n")
     reg = Registry()
     with pytest.raises(Exception):
@@ -155,7 +155,7 @@ def test_a_plugin_that_fails_midway_leaves_no_hook(tmp_path):
 
 def test_the_cli_gives_the_hooks_exit_code(tmp_path):
     plugin = tmp_path / "docking.py"
-    plugin.write_text("from bt_interp.mission import MissionHook, MissionState\n"
+    plugin.write_text("from bt_interp.core.mission import MissionHook, MissionState\n"
                       "class Safe(MissionHook):\n"
                       "    words = {MissionState.ABORTED_SAFE: 'stood down'}\n"
                       "    def state(self, status):\n"
@@ -173,7 +173,7 @@ def test_the_cli_gives_the_hooks_exit_code(tmp_path):
 ])
 def test_a_hook_that_raises_is_the_plugins_error_not_a_traceback(tmp_path, body, where):
     plugin = tmp_path / "bad_hook.py"
-    plugin.write_text("from bt_interp.mission import MissionHook\n"
+    plugin.write_text("from bt_interp.core.mission import MissionHook\n"
                       "class Bad(MissionHook):\n" + body +
                       "def register(reg):\n    reg.register_mission_hook('bad', Bad)\n")
     r = CliRunner().invoke(main, [write(tmp_path, "<AlwaysSuccess/>"), "--plugin", str(plugin), "-q",

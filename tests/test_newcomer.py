@@ -276,7 +276,7 @@ def test_a_key_with_no_near_neighbour_is_left_to_the_run(ex):
 
 def test_mission_keys_are_what_the_simulator_seeds():
     from bt_interp.backends.sim import load_scenario, shipped_scenarios
-    from bt_interp.bbkeys import MISSION_KEYS
+    from bt_interp.loading.bbkeys import MISSION_KEYS
     seeded = set()
     for name in shipped_scenarios():
         seeded |= set(load_scenario(name).mission_parameters())
@@ -352,7 +352,7 @@ def test_an_unclosed_quote_in_a_scenario_is_reported_where_it_opens(ex):
 COUNTDOWN = '''\
 from bt_interp import Status
 from bt_interp.nodes import LeafNode
-from bt_interp.ports import PortInfo
+from bt_interp.nodes.ports import PortInfo
 
 
 class CountDown(LeafNode):
@@ -375,9 +375,9 @@ def register(registry):
 
 def test_a_class_node_with_portinfo_as_the_readme_shows(ex):
     readme = (REPO / "README.md").read_text(encoding="utf-8")
-    assert "bt_interp.ports.PortInfo(name, direction," in " ".join(readme.split()) or \
-        "`bt_interp.ports.PortInfo(name, direction," in readme
-    assert "from bt_interp.ports import PortInfo" in readme
+    assert "bt_interp.nodes.ports.PortInfo(name, direction," in " ".join(readme.split()) or \
+        "`bt_interp.nodes.ports.PortInfo(name, direction," in readme
+    assert "from bt_interp.nodes.ports import PortInfo" in readme
     (ex / "count.py").write_text(COUNTDOWN, encoding="utf-8")
     (ex / "c.xml").write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><CountDown n="3"/></BehaviorTree></root>',
                               encoding="utf-8")
@@ -459,7 +459,7 @@ def test_faults_yaml_header_says_what_the_fragile_tree_fails(ex):
 
 
 def test_validate_help_lists_every_settings_key():
-    from bt_interp.config import KEYS
+    from bt_interp.run.config import KEYS
     r = CliRunner().invoke(main, ["validate", "--help"])
     text = " ".join(r.output.split())
     listed = re.search(r"Settings come from btrun.toml or \[tool.btrun\] in pyproject.toml \(([^)]*)\)", text)

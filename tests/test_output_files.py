@@ -1,4 +1,4 @@
-"""Every file btrun writes goes through `bt_interp.safewrite` (issue 25): never through a link
+"""Every file btrun writes goes through `bt_interp.core.safewrite` (issue 25): never through a link
 (a symbolic link, dangling or not, or a hard link at the target is replaced, and what it points
 at is left as it was), whole or not at all (no temporary left beside it), and a folder that is
 a link is refused.  Each writer, through the CLI."""

@@ -13,8 +13,8 @@ from click.testing import CliRunner
 
 from bt_interp import ManualClock, Output, Registry, Status, loads
 from bt_interp.cli import main
-from bt_interp.errors import NodeExecutionError, RegistrationError, shown_path
-from bt_interp.interrupts import handle_signals
+from bt_interp.core.errors import NodeExecutionError, RegistrationError, shown_path
+from bt_interp.core.interrupts import handle_signals
 
 PLUGIN = '''
 import sys

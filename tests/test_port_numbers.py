@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.ports import ConversionError, convert
+from bt_interp.nodes.ports import ConversionError, convert
 
 INTS = ["10", "１０", "١٠", "٣", "۳", " 10 ", " 10", "10 ", "\t5", "5\n", "+5", "-5", "0x10", "010", "10abc", "1e1",
         "10.0", "", "-", "- 5", "2147483647", "2147483648", "-2147483648", "-2147483649", "9" * 5000, "0b1"]

@@ -1,4 +1,4 @@
-"""One of each (issue 16): one importer of Python files by path (`bt_interp.pyfile`: plugins and
+"""One of each (issue 16): one importer of Python files by path (`bt_interp.core.pyfile`: plugins and
 backend modules alike) and one Clock protocol."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from click.testing import CliRunner
 from bt_interp import Registry
 from bt_interp.backends import resolve_factory
 from bt_interp.cli import main
-from bt_interp.errors import LoadError, RegistrationError
-from bt_interp.pyfile import NotSourceFile, import_file, module_name
+from bt_interp.core.errors import LoadError, RegistrationError
+from bt_interp.core.pyfile import NotSourceFile, import_file, module_name
 
 
 def test_two_files_of_one_name_are_two_modules_and_a_failed_one_leaves_nothing(tmp_path):

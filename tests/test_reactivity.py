@@ -21,8 +21,8 @@ import pytest
 from bt_interp import Registry, Status, load
 from bt_interp.backends.base import NullVehicle
 from bt_interp.backends.sim import load_scenario
-from bt_interp.clock import ManualClock
-from bt_interp.runner import RunOptions, run_file
+from bt_interp.engine.clock import ManualClock
+from bt_interp.run.runner import RunOptions, run_file
 
 SAFETY = ("MissionNotAborted", "AbleToAscend", "AbleToDescend", "ActuatorOperational", "PropOperational", "NoLeaks",
           "DepthOkay", "AltitudeOkay", "BatteryOkay", "BottomLockOkay", "PathObstacleFree")

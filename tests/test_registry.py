@@ -8,8 +8,8 @@ import pytest
 
 import bt_interp
 from bt_interp import Output, Registry, Status
-from bt_interp.errors import RegistrationError
-from bt_interp.ports import REQUIRED
+from bt_interp.core.errors import RegistrationError
+from bt_interp.nodes.ports import REQUIRED
 
 
 def test_fresh_registry_holds_every_builtin():

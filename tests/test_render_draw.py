@@ -11,7 +11,7 @@ from lxml import etree
 from bt_interp import ManualClock, Registry, Status, loads
 from bt_interp.formats import parse
 from bt_interp.render.draw import draw, draw_file, statuses_from_trace
-from bt_interp.trace import JsonlTrace, read_jsonl
+from bt_interp.engine.trace import JsonlTrace, read_jsonl
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 

@@ -10,9 +10,9 @@ from lxml import etree
 
 from bt_interp.render.plot import (PHASES, Phase, abort_time, build_figure, event_markers, phase_segments,
                                    plot_records, plot_result, plot_trace_file)
-from bt_interp.runner import RunOptions, RunResult, make_registry, run_file
-from bt_interp.status import Status
-from bt_interp.trace import JsonlTrace, read_jsonl
+from bt_interp.run.runner import RunOptions, RunResult, make_registry, run_file
+from bt_interp.core.status import Status
+from bt_interp.engine.trace import JsonlTrace, read_jsonl
 
 ROOT = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

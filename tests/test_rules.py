@@ -1,4 +1,4 @@
-"""`bt_interp.rules` / `bt_interp.validate`: each disagreement the judge
+"""`bt_interp.loading.rules` / `bt_interp.validate`: each disagreement the judge
 (tests/test_validate_load_agree.py) found between `btrun validate` and `load` before the rules
 were one set, pinned with its message, plus the public API's forms."""
 
@@ -171,7 +171,7 @@ def test_validate_registry_plugins_models_and_warnings(tmp_path):
     plugin = tmp_path / "drive_plugin.py"
     plugin.write_text("from bt_interp import action\n@action('Drive')\ndef drive():\n    return True\n")
     assert errors(text, plugins=[str(plugin)]) == []
-    from bt_interp.model import NodeModel
+    from bt_interp.core.model import NodeModel
     assert errors(text, models={"Drive": NodeModel("Drive", "Action")}) == []
     assert [d.severity for d in bt_interp.validate(text, registry=reg)] == []  # no warning: model has no ports
     warned = text.replace('<SubTree ID="S"/>', '<SubTree ID="S"><input_port name="goal" default="{g}"/></SubTree>')

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from bt_interp import Registry, formats, rules
+from bt_interp import Registry, formats
+from bt_interp.loading import rules
 from bt_interp.formats import xml as xml_format
-from bt_interp.validation import judge
+from bt_interp.loading.validation import judge
 
 import treegen
 
@@ -193,7 +194,7 @@ def test_when_the_hint_budget_runs_out_the_walk_decides_the_hints(used):
 def test_index_counts_and_depths_match_the_walk():
     case = treegen.generate(11)
     doc, shapes = formats.parse_with_shapes(case.xml, format="xml")
-    from bt_interp.expansion import tree_shape
+    from bt_interp.formats.expansion import tree_shape
     index = shapes.node_index
     assert [t[0] for t in index.trees] == list(doc.trees.values())
     for tree, off, count, depth, subtrees in index.trees:
@@ -207,7 +208,7 @@ def test_index_counts_and_depths_match_the_walk():
 def test_two_nodes_reporting_at_one_place_keep_the_walks_order(used):
     # a class rule that reports at another node's place: the walk (level order) puts the shallower
     # node's report first, though that node stands later in the file; the index hands this to the walk
-    from bt_interp.errors import Diagnostic
+    from bt_interp.core.errors import Diagnostic
     from bt_interp.nodes.controls import Sequence
 
     class Pointing(Sequence):

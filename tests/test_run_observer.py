@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from bt_interp import Status
-from bt_interp.errors import BTError
-from bt_interp.mission import MissionState
-from bt_interp.observer import HOOKS, hooks_of
-from bt_interp.runner import RunObserver, RunOptions, make_registry, run_file
+from bt_interp.core.errors import BTError
+from bt_interp.core.mission import MissionState
+from bt_interp.run.observer import HOOKS, hooks_of
+from bt_interp.run.runner import RunObserver, RunOptions, make_registry, run_file
 
 REPO = Path(__file__).resolve().parents[1]
 TREE = str(REPO / "trees" / "auv_mission.xml")
@@ -83,7 +83,7 @@ def test_the_old_keywords_warn_and_tell_the_same():
     assert events == rec.of("event") and ticks == rec.of("tick") and len(trees) == 1
     with pytest.raises(TypeError, match="not both"):
         run_file(RunOptions(file=TREE, sim=True, ticks=1), observer=rec, on_tick=lambda t, s: None)
-    with pytest.raises(TypeError, match="must be a bt_interp.runner.RunObserver"):
+    with pytest.raises(TypeError, match="must be a bt_interp.run.runner.RunObserver"):
         run_file(RunOptions(file=TREE, sim=True, ticks=1), observer=object())  # type: ignore[arg-type]
 
 

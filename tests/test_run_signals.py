@@ -88,7 +88,7 @@ def test_a_signal_halts_the_tree_writes_the_summary_and_exits_128_plus_n(tmp_pat
 
 
 def test_the_api_reports_the_signal_and_its_exit_code(tmp_path):
-    from bt_interp.runner import RunOptions, run_file
+    from bt_interp.run.runner import RunOptions, run_file
     (tmp_path / "p.py").write_text(SELF_KILL)
     tree = tmp_path / "t.xml"
     tree.write_text(TREE.format(sig="SIGTERM", log=tmp_path / "log"))

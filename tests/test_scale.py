@@ -13,7 +13,7 @@ import pytest
 import bt_interp
 from bt_interp import ManualClock, Registry
 from bt_interp.nodes.base import LeafNode
-from bt_interp.status import Status
+from bt_interp.core.status import Status
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
@@ -109,7 +109,7 @@ def test_a_node_class_with_its_own_init_is_given_its_path_in_init():
 
 
 def test_unknown_nodes_children_are_still_reported():
-    with pytest.raises(bt_interp.errors.BuildError) as err:
+    with pytest.raises(bt_interp.core.errors.BuildError) as err:
         bt_interp.loads('<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><Nope><Nada/></Nope>'
                         '</Sequence></BehaviorTree></root>', clock=ManualClock(), validate=False)
     assert [d.message for d in err.value.diagnostics] == ["unknown node 'Nope'", "unknown node 'Nada'"]

@@ -8,7 +8,7 @@ import pytest
 
 from bt_interp.backends.sim import (FAULT_KINDS, Simulator, lawnmower, load_scenario, loads_scenario,
                                     scenario_from_dict, shipped_scenarios)
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 
 GOOD = """\
 name: tiny

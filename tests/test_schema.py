@@ -1,4 +1,4 @@
-"""schemas/tree.schema.json and bt_interp.schema: one schema for both formats, errors at file lines."""
+"""schemas/tree.schema.json and bt_interp.formats.schema: one schema for both formats, errors at file lines."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import os
 import jsonschema
 import pytest
 
-from bt_interp import schema
+from bt_interp.formats import schema
 from bt_interp.formats import xml as bxml
 from bt_interp.formats.yaml import to_data
-from bt_interp.model import Document, NodeSpec, SourceLoc, TreeSpec
+from bt_interp.core.model import Document, NodeSpec, SourceLoc, TreeSpec
 
 
 def test_schema_path_and_file_is_a_valid_draft7_schema():
@@ -173,7 +173,7 @@ def test_the_shipped_schema_lets_shapes_decide():
 
 @pytest.mark.parametrize("path", _xml_files(), ids=os.path.basename)
 def test_shapes_stand_for_every_node(path):
-    from bt_interp.errors import LoadError
+    from bt_interp.core.errors import LoadError
     raw = open(path, "rb").read()
     try:
         doc, shapes = bxml.parse_with_shapes(raw, path=path)
@@ -233,7 +233,7 @@ def _random_xml(rng, faults: int) -> str:
 @pytest.mark.parametrize("seed", range(300))
 def test_shapes_decide_exactly_as_the_whole_document(seed):
     import random
-    from bt_interp.errors import LoadError
+    from bt_interp.core.errors import LoadError
     rng = random.Random(seed)
     text = _random_xml(rng, faults=[0, 0, 1, 2, 3][seed % 5])
     try:
@@ -302,7 +302,7 @@ def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
     assert sorted(n.id for n in shapes) == ["Check", "GoTo", "Inverter", "Sequence", "Sequence", "SubTree"]
     legs.write_text(legs.read_text().replace("<Check ", '<Action ID="bad id" '))
     import bt_interp
-    from bt_interp.errors import LoadError
+    from bt_interp.core.errors import LoadError
     with pytest.raises(LoadError) as err:
         bt_interp.load(str(main))
     # the schema's problem, and (as validate reports them) the rules' at the same node
@@ -314,7 +314,7 @@ def test_load_file_with_shapes_gathers_the_included_files(tmp_path):
 
 def test_loads_reports_schema_errors_located_in_the_file():
     import bt_interp
-    from bt_interp.errors import LoadError
+    from bt_interp.core.errors import LoadError
     text = ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n  <Action ID="GoTo"/>\n'
             '  <Action ID="has space"/>\n</Sequence>\n</BehaviorTree>\n</root>\n')
     with pytest.raises(LoadError) as err:

@@ -1,4 +1,4 @@
-"""The schema checks' fast path, jsonschema-rs (`bt_interp.schema.compiled_check`), against
+"""The schema checks' fast path, jsonschema-rs (`bt_interp.formats.schema.compiled_check`), against
 `jsonschema` (the complete validator that reports the errors): on every schema the project ships,
 shipped and mutated data alike, it never calls valid what jsonschema does not, and the verdict and
 messages of a check do not depend on what the process checked before (issue 26 item 3: the
@@ -19,8 +19,8 @@ import pytest
 import yaml
 
 import bt_interp
-from bt_interp import schema as bschema
-from bt_interp.schema import compiled_check
+from bt_interp.formats import schema as bschema
+from bt_interp.formats.schema import compiled_check
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -166,7 +166,7 @@ def test_data_it_cannot_take_is_not_known_valid_and_jsonschema_judges() -> None:
         deep = {"c": deep}
     assert check(deep) in (True, False)                     # no RecursionError escapes
     # a YAML scenario with a date where a number belongs: the complete validator gives the message
-    from bt_interp.yamlloc import schema_validator
+    from bt_interp.formats.yamlloc import schema_validator
     errors = list(schema_validator(ROOT / "schemas" / "scenario.schema.json")
                   .iter_errors({"when": datetime.date(2026, 1, 1)}))
     want = list(_full(_schema("scenario")).iter_errors({"when": datetime.date(2026, 1, 1)}))

@@ -10,8 +10,8 @@ import math
 
 import pytest
 
-from bt_interp.errors import ScriptError
-from bt_interp.model import SourceLoc
+from bt_interp.core.errors import ScriptError
+from bt_interp.core.model import SourceLoc
 from bt_interp.script import (BTCPP_4_10_DIFFERENCES, CompiledScript, DictEnv, ScriptEnv,
                               ScriptRuntimeError, ScriptSyntaxError, compile_script, to_bool,
                               to_string)

@@ -12,7 +12,7 @@ from bt_interp.backends import Backend, NullBackend, NullVehicle, Vehicle, creat
 from bt_interp.backends.base import Message, wrap_angle
 from bt_interp.backends.sim import GridBathymetry, Simulator, create, load_scenario
 from bt_interp.backends.sim.pilot import ScriptedPilot, fly
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 
 BASE = {
     "seed": 3,

@@ -88,7 +88,7 @@ def test_xml_files_named_trees_without_parsing_agree_with_lxml(monkeypatch) -> N
     import re
 
     import bt_interp.formats as formats
-    from bt_interp.discover import _xml_reason
+    from bt_interp.formats.discover import _xml_reason
     cases = [p.read_bytes() for p in sorted((ROOT / "trees").glob("*.xml"))] + [
         b'<root BTCPP_format="4"><BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></root>',
         b'\xef\xbb\xbf<?xml version="1.0"?>\n<!-- a comment -->\n<root/>',

@@ -25,14 +25,14 @@ NOT_NEEDED = (
     "bt_interp.render.live", "rich",                             # --live
     "bt_interp.render.draw", "bt_interp.render.outline",         # btrun draw / show
     "bt_interp.groot", "zmq", "msgpack",                         # --groot
-    "bt_interp.lint", "bt_interp.lint_context", "bt_interp.sarif", "bt_interp.validate_report",
-    "bt_interp.discover",                                        # btrun validate
-    "bt_interp.watch",                                           # breakpoints, watching
+    "bt_interp.loading.lint", "bt_interp.loading.lint_context", "bt_interp.loading.sarif", "bt_interp.loading.validate_report",
+    "bt_interp.formats.discover",                                        # btrun validate
+    "bt_interp.engine.watch",                                           # breakpoints, watching
     "bt_interp.formats.yaml", "bt_interp.formats.rebase",        # YAML trees, btrun convert
     "bt_interp.backends.sim.pilot",                              # the benchmarks' scripted pilot
-    "bt_interp.script",           # a tree without scripts (its float ports convert with bt_interp.strtod)
+    "bt_interp.script",           # a tree without scripts (its float ports convert with bt_interp.core.strtod)
     "jsonschema",                 # the complete validator: only to describe invalid data's errors
-    "importlib.metadata",         # entry points are read by bt_interp.entrypoints
+    "importlib.metadata",         # entry points are read by bt_interp.core.entrypoints
     "importlib.resources", "zipfile", "tempfile", "shutil", "subprocess", "difflib",
     "asyncio", "logging", "argparse", "unittest", "sqlite3", "csv", "pickle",
 )
@@ -66,14 +66,14 @@ def test_the_shipped_one_tick_run_imports_nothing_it_does_not_need() -> None:
     assert r.returncode == 1, r.stderr[-3000:]              # the tick limit: the tree is still RUNNING
     assert "outcome: tick limit" in r.stdout, r.stdout
     # the run did import what it flies with (so the module list is read right)
-    for needed in ("bt_interp.cli", "bt_interp.backends.sim.simulator", "bt_interp.runner", "bt_interp.formats.xml",
+    for needed in ("bt_interp.cli", "bt_interp.backends.sim.simulator", "bt_interp.run.runner", "bt_interp.formats.xml",
                    "yaml"):
         assert needed in modules, needed
     assert _not_needed(modules) == []
 
 
 def test_a_run_outside_any_project_reads_no_settings_file_and_imports_no_toml_reader(tmp_path: Path) -> None:
-    # the settings are looked for from the current folder up (bt_interp.config); none here
+    # the settings are looked for from the current folder up (bt_interp.run.config); none here
     work = tmp_path / "w"
     work.mkdir()
     (work / ".git").mkdir()                                  # the walk stops at a repository root

@@ -14,9 +14,10 @@ import pytest
 from click.testing import CliRunner
 
 import bt_interp
-from bt_interp import ManualClock, Registry, Status, fastpath
+from bt_interp import ManualClock, Registry, Status
+from bt_interp.engine import fastpath
 from bt_interp.cli import main
-from bt_interp.errors import NodeExecutionError
+from bt_interp.core.errors import NodeExecutionError
 from bt_interp.nodes import BUILTIN_CLASSES, Node
 from bt_interp.nodes.leaves import LEAF_CLASSES
 
@@ -145,7 +146,7 @@ def test_a_child_returning_idle_fails_its_parent_on_both_paths():
 PLUGIN = '''
 from bt_interp import Status
 from bt_interp.nodes import LeafNode
-from bt_interp.ports import PortInfo
+from bt_interp.nodes.ports import PortInfo
 
 
 class Pump(LeafNode):
@@ -288,7 +289,7 @@ def test_a_plugins_own_class_that_raises_in_tick_or_halt_is_a_plugin_error():
 
 # -- the core is typed ---------------------------------------------------------------------------
 
-CORE = ["bt_interp/nodes", "bt_interp/fastpath.py", "bt_interp/conditions.py", "bt_interp/watch.py"]
+CORE = ["bt_interp/nodes", "bt_interp/engine/fastpath.py", "bt_interp/engine/conditions.py", "bt_interp/engine/watch.py"]
 
 
 def test_mypy_strict_passes_on_the_tick_core(tmp_path):
@@ -320,7 +321,7 @@ def test_a_generator_action_that_returns_skipped_keeps_its_status_on_both_paths(
     assert [tree.tick() for _ in range(3)] == [R, S, R]
     assert tree.root._fast is fast  # the fast path inlines the generator action ("Y")
     assert (2, "M/Skipper", K) in events
-    # SKIPPED is returned and reported, never stored: the stored statuses (bt_interp.watch) say so
+    # SKIPPED is returned and reported, never stored: the stored statuses (bt_interp.engine.watch) say so
     stored = []
     tree.add_listener(lambda e: stored.append((e.path, e.new)), resets=True)
     assert [tree.tick() for _ in range(2)] == [S, R]

@@ -15,8 +15,8 @@ from click.testing import CliRunner
 
 from bt_interp import ManualClock, Registry, Status, loads
 from bt_interp.cli import main
-from bt_interp.errors import (EXIT_LOAD, EXIT_PLUGIN, TICK_TIME_ERRORS, BadResult, BTError, LoadError,
-                              LogicError, NodeExecutionError, PortReadError, ScriptError, TickError)
+from bt_interp.core.errors import (EXIT_LOAD, EXIT_PLUGIN, TICK_TIME_ERRORS, BadResult, BTError, LoadError,
+                                   LogicError, NodeExecutionError, PortReadError, ScriptError, TickError)
 
 PLUGIN = '''
 from bt_interp import Output, Status

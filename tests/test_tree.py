@@ -6,7 +6,7 @@ import pytest
 
 import bt_interp
 from bt_interp import ManualClock, Output, Registry, Status
-from bt_interp.errors import BuildError, NodeExecutionError
+from bt_interp.core.errors import BuildError, NodeExecutionError
 
 S, F, R, I = Status.SUCCESS, Status.FAILURE, Status.RUNNING, Status.IDLE
 
@@ -398,12 +398,12 @@ def test_loading_moves_the_new_tree_to_the_oldest_gc_generation_without_unfreezi
 
 def test_trees_loaded_and_dropped_over_and_over_are_collected():
     """The objects `no_gc` moves to the oldest generation count towards a full collection
-    (`bt_interp.gcpause`): CPython's own count leaves them out, and a process that only loaded
+    (`bt_interp.core.gcpause`): CPython's own count leaves them out, and a process that only loaded
     trees (a script, a test worker) kept every dropped tree's objects alive (480,000 objects after
     300 loads of the AUV mission; the collection that finally came took 19 s in a test worker)."""
     import gc
 
-    from bt_interp.gcpause import MIN_FULL
+    from bt_interp.core.gcpause import MIN_FULL
 
     text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
     gc.unfreeze()  # in-process CLI tests leave btrun's frozen heap behind

@@ -10,19 +10,19 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/errors.py", "bt_interp/resources.py",
-          "bt_interp/config.py", "bt_interp/discover.py", "bt_interp/sarif.py", "bt_interp/formats/rebase.py"]
+PUBLIC = ["bt_interp/__init__.py", "bt_interp/api.py", "bt_interp/core/errors.py", "bt_interp/core/resources.py",
+          "bt_interp/run/config.py", "bt_interp/formats/discover.py", "bt_interp/loading/sarif.py", "bt_interp/formats/rebase.py"]
 #: the modules issue 16 (part C) typed: `--strict` too (pyproject.toml's strict override lists them)
-STRICT = ["bt_interp/project.py", "bt_interp/bbkeys.py", "bt_interp/clock.py", "bt_interp/gcpause.py", "bt_interp/_startup.py", "bt_interp/_version.py",
-          "bt_interp/pyfile.py", "bt_interp/formats/data.py", "bt_interp/formats/yaml.py", "bt_interp/schema.py",
-          "bt_interp/yamlloc.py", "bt_interp/registry.py", "bt_interp/runner.py", "bt_interp/interrupts.py",
+STRICT = ["bt_interp/run/project.py", "bt_interp/loading/bbkeys.py", "bt_interp/engine/clock.py", "bt_interp/core/gcpause.py", "bt_interp/core/_startup.py", "bt_interp/_version.py", "bt_interp/_moved.py",
+          "bt_interp/core/pyfile.py", "bt_interp/formats/data.py", "bt_interp/formats/yaml.py", "bt_interp/formats/schema.py",
+          "bt_interp/formats/yamlloc.py", "bt_interp/engine/registry.py", "bt_interp/run/runner.py", "bt_interp/core/interrupts.py",
           "bt_interp/backends/__init__.py", "bt_interp/backends/base.py", "bt_interp/backends/sim/__init__.py",
           "bt_interp/backends/sim/events.py", "bt_interp/backends/sim/scenario.py",
           "bt_interp/backends/sim/simulator.py", "bt_interp/backends/sim/survey.py",
           "bt_interp/backends/sim/vehicle.py", "bt_interp/backends/sim/world.py", "bt_interp/campaign/keys.py",
           "bt_interp/campaign/run.py", "bt_interp/cli.py", "bt_interp/campaign/execute.py",
-          "bt_interp/campaign/report.py", "bt_interp/harm.py", "bt_interp/formats/xml.py",
-          "bt_interp/backends/sim/truth.py", "bt_interp/verdict.py", "bt_interp/mission.py", "bt_interp/observer.py"]
+          "bt_interp/campaign/report.py", "bt_interp/run/harm.py", "bt_interp/formats/xml.py",
+          "bt_interp/backends/sim/truth.py", "bt_interp/run/verdict.py", "bt_interp/core/mission.py", "bt_interp/run/observer.py"]
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> str:

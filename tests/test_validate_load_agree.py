@@ -23,8 +23,8 @@ import pytest
 
 import bt_interp
 from bt_interp import LoadError, formats
-from bt_interp.model import Document, NodeModel, NodeSpec, PortModel, TreeSpec
-from bt_interp.runner import make_registry
+from bt_interp.core.model import Document, NodeModel, NodeSpec, PortModel, TreeSpec
+from bt_interp.run.runner import make_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT.parent / "shared" / "corpus" / "btcpp"

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from bt_interp.cli import main
-from bt_interp.resources import copy_examples
+from bt_interp.core.resources import copy_examples
 
 
 @pytest.fixture

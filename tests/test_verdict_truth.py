@@ -25,9 +25,9 @@ from bt_interp.campaign import run_campaign
 from bt_interp.campaign.properties import BUILTIN, RunRecord, check
 from bt_interp.cli import main
 from bt_interp.render.narrative import summary_lines
-from bt_interp.runner import RunOptions, run_file
-from bt_interp.trace import read_jsonl
-from bt_interp.verdict import exit_code, judge, missed_waypoints
+from bt_interp.run.runner import RunOptions, run_file
+from bt_interp.engine.trace import read_jsonl
+from bt_interp.run.verdict import exit_code, judge, missed_waypoints
 
 REPO = Path(__file__).resolve().parent.parent
 AUV = "trees/auv_mission.xml"

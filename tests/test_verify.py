@@ -11,8 +11,8 @@ from click.testing import CliRunner
 
 import bt_interp
 from bt_interp.cli import main
-from bt_interp.runner import make_registry
-from bt_interp.trace import read_jsonl
+from bt_interp.run.runner import make_registry
+from bt_interp.engine.trace import read_jsonl
 
 ROOT = Path(__file__).resolve().parent.parent
 TREES = ROOT / "trees"
@@ -331,7 +331,7 @@ def test_a_state_limit_reached_is_not_decided_with_its_own_exit_code() -> None:
     """Stopped at --max-states, nothing is claimed: exit 6 (never 0, and not 4, a run's safe abort)."""
     tree = str(TREES / "auv_mission.xml")
     code, out = btrun("verify", tree, *PLUGIN, "--max-states", "5")
-    assert code == bt_interp.errors.EXIT_INCOMPLETE == 6, out
+    assert code == bt_interp.core.errors.EXIT_INCOMPLETE == 6, out
     assert out.splitlines()[0].endswith("not decided: the exploration was incomplete (nothing is proved)")
     assert "  reactive-safety         UNKNOWN  (exploration incomplete)" in out.splitlines()
     assert "INCOMPLETE (state limit reached)" in out and " holds over every run" not in out

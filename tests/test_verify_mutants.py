@@ -14,7 +14,7 @@ from typing import Callable
 
 import pytest
 
-from bt_interp.runner import make_registry
+from bt_interp.run.runner import make_registry
 from bt_interp.verify import verify
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from bt_interp import load
-from bt_interp.runner import make_registry
+from bt_interp.run.runner import make_registry
 from bt_interp.verify.explore import END, Explorer, Graph
 from bt_interp.verify.model import Model
 from bt_interp.verify.props import _latched, check

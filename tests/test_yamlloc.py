@@ -1,4 +1,4 @@
-"""Hostile input for the scenario and campaign-plan loaders (shared by bt_interp.yamlloc)."""
+"""Hostile input for the scenario and campaign-plan loaders (shared by bt_interp.formats.yamlloc)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 
 from bt_interp.backends.sim import load_scenario, loads_scenario
 from bt_interp.campaign.plan import load_plan, loads_plan
-from bt_interp.errors import LoadError
+from bt_interp.core.errors import LoadError
 
 BOMB = "".join(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9) if i else 'x'}]\n" for i in range(9))
 
@@ -64,7 +64,7 @@ def _variants():
 
 @pytest.mark.parametrize("schema,label,data", list(_variants()), ids=lambda x: x if isinstance(x, str) else "")
 def test_compiled_schema_check_agrees_with_jsonschema(schema, label, data):
-    from bt_interp.yamlloc import schema_validator
+    from bt_interp.formats.yamlloc import schema_validator
     v = schema_validator(schema)
     assert v._fast is not None  # jsonschema-rs is a dependency: the fast path is the one under test
     complete = list(v.full().iter_errors(data))
@@ -79,7 +79,7 @@ def test_libyaml_and_pure_python_composition_agree(monkeypatch):
     the same marks as the pure-Python loader, for every shipped scenario and plan."""
     from pathlib import Path
 
-    import bt_interp.yamlloc as yl
+    import bt_interp.formats.yamlloc as yl
     if yl._CLoader is None:
         pytest.skip("PyYAML without libyaml")
     root = Path(__file__).resolve().parent.parent
@@ -100,7 +100,7 @@ def test_libyaml_and_pure_python_composition_agree(monkeypatch):
 
 @pytest.mark.parametrize("loads", [loads_scenario, loads_plan])
 def test_yaml_errors_read_by_libyaml_keep_the_pure_python_message(loads, monkeypatch):
-    import bt_interp.yamlloc as yl
+    import bt_interp.formats.yamlloc as yl
     text = "name: x\nworld: {a: 1\nb: [\n"
     with pytest.raises(LoadError) as fast:
         loads(text)
@@ -115,7 +115,7 @@ def test_yaml_errors_read_by_libyaml_keep_the_pure_python_message(loads, monkeyp
 def test_a_key_written_twice_is_an_error_as_in_tree_files(loads, libyaml, monkeypatch):
     """YAML keeps the last of two equal keys and drops the first silently: a scenario's second
     `seed:` or a fault's second `at:` would win unseen.  Refused, located, as in tree files."""
-    import bt_interp.yamlloc as yl
+    import bt_interp.formats.yamlloc as yl
     if not libyaml:
         monkeypatch.setattr(yl, "_CLoader", None)
     with pytest.raises(LoadError) as ei:

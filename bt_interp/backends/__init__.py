@@ -15,7 +15,7 @@ import importlib
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from ..errors import BTError, LoadError
+from ..core.errors import BTError, LoadError
 from .base import (Backend, BackendFactory, Clock, Message, MESSAGE_KINDS, NullBackend, NullVehicle, Vehicle,
                    null_backend)
 
@@ -49,7 +49,7 @@ def resolve_factory(spec: str) -> Callable[[Mapping[str, Any], int], Any]:
             path = Path(module_name)
             if not path.is_file():
                 raise LoadError(f"backend module file '{module_name}' not found", code="bad-backend")
-            from ..pyfile import import_file, module_name as file_module_name
+            from ..core.pyfile import import_file, module_name as file_module_name
             module = import_file(path, file_module_name(path, "_bt_backend_"))
         else:
             module = importlib.import_module(module_name)
@@ -59,8 +59,8 @@ def resolve_factory(spec: str) -> Callable[[Mapping[str, Any], int], Any]:
         raise LoadError(f"cannot import backend module '{module_name}': {exc}",
                         hint="is it installed, or on PYTHONPATH?", code="bad-backend") from exc
     except (Exception, SystemExit) as exc:  # the backend's own code failed while importing
-        from ..interrupts import is_stop, safe_str
-        from ..pyfile import failure_location
+        from ..core.interrupts import is_stop, safe_str
+        from ..core.pyfile import failure_location
         if is_stop(exc):
             raise
         raise LoadError(f"backend module '{module_name}' failed while importing: {type(exc).__name__}: "
@@ -69,7 +69,7 @@ def resolve_factory(spec: str) -> Callable[[Mapping[str, Any], int], Any]:
     factory = getattr(module, attr, None)
     if factory is None or not callable(factory):
         names = [n for n in dir(module) if not n.startswith("_") and callable(getattr(module, n))]
-        from ..errors import did_you_mean
+        from ..core.errors import did_you_mean
         raise LoadError(f"backend module '{module_name}' has no callable '{attr}'",
                         hint=did_you_mean(attr, names) or "the factory takes (scenario: dict, seed: int)",
                         code="bad-backend")
@@ -84,7 +84,7 @@ def create_backend(spec: str, scenario: Mapping[str, Any] | None = None, seed: i
 
 def _registered() -> dict[str, Any]:
     """name -> entry point of every registered backend (the installed group's, first of a name wins)."""
-    from ..entrypoints import EntryPoint, entry_points
+    from ..core.entrypoints import EntryPoint, entry_points
     found: dict[str, Any] = {}
     for ep in entry_points(BACKEND_GROUP):
         found.setdefault(ep.name, ep)
@@ -104,7 +104,7 @@ def backend_factory(name: str) -> BackendFactory:
     found = _registered()
     ep = found.get(name)
     if ep is None:
-        from ..errors import did_you_mean
+        from ..core.errors import did_you_mean
         names = sorted(found)
         raise LoadError(f"unknown backend '{name}' (registered: {', '.join(names)})",
                         hint=(did_you_mean(name, names) or "a registered name") + ", or MODULE:FACTORY for a "
@@ -112,7 +112,7 @@ def backend_factory(name: str) -> BackendFactory:
     try:
         obj = ep.load()
     except Exception as exc:  # noqa: BLE001 - a broken third-party backend is that backend's error
-        from ..interrupts import safe_str
+        from ..core.interrupts import safe_str
         raise LoadError(f"backend '{name}' ({ep.value}) does not load: {type(exc).__name__}: {safe_str(exc)}",
                         hint=f"the entry point of group {BACKEND_GROUP} names a module:attribute that is not "
                              "there, or its module failed while importing", code="bad-backend") from None
@@ -183,7 +183,7 @@ def _legacy(spec: str) -> BackendFactory:
 
     def create(options: Any) -> Any:
         if options.mission:   # read (a bad file is an error) though such a factory takes no mission
-            from ..mission_file import load_mission
+            from .mission_file import load_mission
             load_mission(options.mission)
         return made(scenario_dict(scenario_for(options)), options.seed or 0)
     return BackendFactory(create=create)
@@ -200,8 +200,8 @@ def open_backend(options: Any) -> Any:
     except BTError:
         raise
     except Exception as exc:  # the backend's own code failed: its error, located, not a traceback
-        from ..interrupts import safe_str
-        from ..pyfile import failure_location
+        from ..core.interrupts import safe_str
+        from ..core.pyfile import failure_location
         raise LoadError(f"backend '{name}' failed while starting: {type(exc).__name__}: {safe_str(exc)}",
                         failure_location(exc), hint="the error is in the backend's code, at the line shown",
                         code="bad-backend") from None

@@ -39,7 +39,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
-from ..clock import Clock  # the one Clock protocol; a backend's `clock` is one (its sleep advances its world)
+from ..engine.clock import Clock  # the one Clock protocol; a backend's `clock` is one (its sleep advances its world)
 
 Waypoint = tuple[float, float]
 
@@ -64,7 +64,7 @@ CAPABILITIES = frozenset({"position", "depth", "altitude", "heading", "speed", "
 #: ``expiry``: ``expired``, True once the backend's time limit is reached (the run ends "timed out");
 #: ``mission``: ``mission``, the mission parameters that seed the tree's blackboard;
 #: ``mission_hook``: ``mission_hook(context)``, the mission rules its missions follow when the
-#: plugins declare none (`bt_interp.mission`);
+#: plugins declare none (`bt_interp.core.mission`);
 #: ``scenario``: ``scenario.name`` and ``seed``, the scenario flown and the seed used (the trace's
 #: run record)
 BACKEND_FEATURES = frozenset({"events", "summary", "close", "start", "expiry", "mission", "mission_hook",
@@ -412,7 +412,7 @@ class BackendFactory:
     ``bt_interp.backends`` names (a plain function taking the run's options is made one).
 
     create:       ``create(options) -> Backend``, called with the run's options
-                  (`bt_interp.runner.RunOptions`: scenario, scenario_data, seed, mission,
+                  (`bt_interp.run.runner.RunOptions`: scenario, scenario_data, seed, mission,
                   include_roots, and the options below); it validates what it reads (a `LoadError`
                   for a bad value, before anything flies)
     options:      the run options only this backend reads (RunOptions field names, e.g.

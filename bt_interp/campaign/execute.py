@@ -34,7 +34,7 @@ HANG_GRACE = 10.0
 ABORT_KEY = "mission_aborted"
 
 
-from ..interrupts import RunStop
+from ..core.interrupts import RunStop
 
 if TYPE_CHECKING:
     from .plan import Plan, RunSpec
@@ -52,8 +52,8 @@ def _registry(plugins: tuple[str, ...], default_plugins: bool) -> Any:
     key = (plugins, default_plugins)
     reg = _REGISTRIES.get(key)
     if reg is None:
-        from ..registry import Registry
-        from ..registry import _import_plugin  # same module objects as the registry would load
+        from ..engine.registry import Registry
+        from ..engine.registry import _import_plugin  # same module objects as the registry would load
         import importlib
         reg = Registry()
         if default_plugins:
@@ -81,7 +81,7 @@ _BUILTIN_IDS: frozenset[Any] | None = None
 def _builtin_ids() -> frozenset[Any]:
     global _BUILTIN_IDS
     if _BUILTIN_IDS is None:
-        from ..registry import Registry
+        from ..engine.registry import Registry
         _BUILTIN_IDS = frozenset(nt.id for nt in Registry())
     return _BUILTIN_IDS
 
@@ -124,7 +124,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
         row.update(status="timeout", outcome="wall time limit",
                    reason=f"exceeded the wall-clock limit of {task['wall_time']:g} s", verdicts={})
     except BaseException as exc:  # noqa: BLE001 - a crashing run (sys.exit at a plugin's import too) is that run's failure
-        from ..interrupts import safe_str
+        from ..core.interrupts import safe_str
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" ({os.path.basename(tb[-1].filename)}:{tb[-1].lineno})" if tb else ""
         row.update(status="crash", outcome="crash", reason=f"{type(exc).__name__}: {safe_str(exc)}{where}",
@@ -143,7 +143,7 @@ def fly(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _fly(task: dict[str, Any], t0: float) -> dict[str, Any]:
-    from ..runner import RunObserver, RunOptions, run_file
+    from ..run.runner import RunObserver, RunOptions, run_file
     from .properties import RunRecord, check
     from .results import HARM_COLS, TRUTH_COLS
 
@@ -333,7 +333,7 @@ def _context() -> Any:
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         # without the preload, a worker imports bt_interp after it has taken the coordinator's path
-        ctx.set_forkserver_preload([] if _shadowed() else ["bt_interp.campaign.execute", "bt_interp.runner",
+        ctx.set_forkserver_preload([] if _shadowed() else ["bt_interp.campaign.execute", "bt_interp.run.runner",
                                                           "bt_interp.backends.sim"])
         return ctx
     return mp.get_context("spawn")
@@ -472,14 +472,14 @@ def dask_client(address: str) -> tuple[Any, Any]:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:
-        from ..errors import LoadError
+        from ..core.errors import LoadError
         raise LoadError(f"--dask needs dask.distributed ({exc})",
                         hint="pip install 'dask[distributed]'", code="missing-dependency") from None
     if address.startswith("local:"):
         try:
             n = int(address.split(":", 1)[1])
         except ValueError:
-            from ..errors import LoadError
+            from ..core.errors import LoadError
             raise LoadError(f"--dask local:N needs a number of workers, got '{address}'",
                             hint="e.g. --dask local:4", code="usage") from None
         import logging

@@ -38,7 +38,7 @@ def _sha(data: bytes) -> str:
 
 def tree_files(path: str) -> list[str]:
     """The tree file and every file it includes, transitively (absolute paths, in include order)."""
-    from ..errors import LoadError
+    from ..core.errors import LoadError
     from ..formats import _include_target, parse, read_file
 
     out: list[str] = []
@@ -99,7 +99,7 @@ def _module_files(module: Any) -> list[str]:
 
 def plugin_modules(plugins: Iterable[str], default_plugins: bool) -> list[tuple[str, Any]]:
     """(name, module) of every plugin a campaign loads, installed entry points first."""
-    from ..registry import _import_plugin
+    from ..engine.registry import _import_plugin
 
     mods: list[tuple[str, Any]] = []
     if default_plugins:

@@ -31,11 +31,11 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 
-from ..errors import Diagnostic, LoadError, did_you_mean
-from ..model import SourceLoc
-from .. import confine
-from ..resources import data_dir
-from ..yamlloc import Locator, compose, nonfinite_diagnostics, path_text, read_text, recognise, schema_validator
+from ..core.errors import Diagnostic, LoadError, did_you_mean
+from ..core.model import SourceLoc
+from ..core import confine
+from ..core.resources import data_dir
+from ..formats.yamlloc import Locator, compose, nonfinite_diagnostics, path_text, read_text, recognise, schema_validator
 
 SCHEMA_PATH = data_dir("schemas") / "campaign.schema.json"
 
@@ -108,7 +108,7 @@ PLAN_KEYS = ("base", "faults", "grid", "samples", "properties", "phases", "limit
 
 def load_plan(path: str | Path, *, include_roots: Sequence[str | os.PathLike[str]] = ()) -> Plan:
     """Load a campaign plan.  Its `base:` scenario (and that scenario's grid) must be a shipped
-    scenario name or a file inside the plan's folder or `include_roots` (see `bt_interp.confine`)."""
+    scenario name or a file inside the plan's folder or `include_roots` (see `bt_interp.core.confine`)."""
     path = Path(path)
     if not path.is_file():
         shipped = data_dir("campaigns") / f"{path}.yaml"

@@ -59,8 +59,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from ..errors import Diagnostic, LoadError, did_you_mean
-from ..status import IDLE, SKIPPED
+from ..core.errors import Diagnostic, LoadError, did_you_mean
+from ..core.status import IDLE, SKIPPED
 
 MARK_ATTR = "__bt_run_property__"
 PASS, FAIL, NA = "pass", "fail", "n/a"
@@ -89,7 +89,7 @@ class RunRecord:
     ticks: int
     #: simulator events: {"time", "kind", "detail", "data"} (kinds: fault_injected, surfaced, ...)
     events: list[dict] = field(default_factory=list)
-    #: status changes (bt_interp.trace.StatusChange) in order
+    #: status changes (bt_interp.engine.trace.StatusChange) in order
     status_changes: list = field(default_factory=list)
     #: index into status_changes of the first change seen with the abort set (None: never set)
     abort_index: int | None = None
@@ -107,7 +107,7 @@ class RunRecord:
     abort_faults: tuple[str, ...] = ()
     weight_drop_faults: tuple[str, ...] = ()
     builtin_ids: frozenset = frozenset()
-    #: fault and abort timing in ticks (`bt_interp.harm.AbortWatch`): faults, abort_time, abort_tick
+    #: fault and abort timing in ticks (`bt_interp.run.harm.AbortWatch`): faults, abort_time, abort_tick
     harm: dict = field(default_factory=dict)
 
     # -- derived facts ------------------------------------------------------------------
@@ -281,7 +281,7 @@ def surfaced_after_abort(run: RunRecord, within: float = 300.0):
 
 
 def waypoints_reached(run: RunRecord):
-    from ..verdict import missed_waypoints
+    from ..run.verdict import missed_waypoints
     s = run.summary
     if not isinstance(s.get("waypoints_reached"), int) or not isinstance(s.get("waypoints_missed"), int):
         return False, "not measured: the run's summary has no waypoints reached at the true position"
@@ -322,7 +322,7 @@ DEFAULT_PROPERTIES = ("finalises_without_fault", "surfaces_after_abort", "abort_
 
 def find_properties(plugins: tuple[str, ...] | list[str]) -> dict[str, Callable]:
     """Built-ins plus every function marked with `run_property` in the plugin modules."""
-    from ..registry import _import_plugin
+    from ..engine.registry import _import_plugin
     import importlib
 
     found = dict(BUILTIN)
@@ -367,7 +367,7 @@ def check(run: RunRecord, props: list[tuple[str, dict]], available: dict[str, Ca
         try:
             r = available[name](run, **args)
         except BaseException as exc:  # noqa: BLE001 - a broken property fails that run's verdict, not the campaign
-            from ..interrupts import is_stop, safe_str
+            from ..core.interrupts import is_stop, safe_str
             if is_stop(exc):
                 raise
             out[name] = (FAIL, f"property raised {type(exc).__name__}: {safe_str(exc)}")

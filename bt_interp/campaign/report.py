@@ -324,7 +324,7 @@ def write_report(result: Any, *, tree: str, plugins: Sequence[str], runs: Sequen
     (None: a pool of `jobs` workers is started for them)."""
     plan = result.plan
     rows = result.rows
-    from ..safewrite import make_dir, write_text
+    from ..core.safewrite import make_dir, write_text
     from .results import _subdir
     make_dir(out)                                  # refused if it is a link
     bound = next((float(a.get("within", 300.0)) for n, a in plan.properties if n == "surfaces_after_abort"), None)

@@ -30,7 +30,7 @@ from typing import Any, Iterable
 
 import yaml
 
-from ..errors import LoadError
+from ..core.errors import LoadError
 
 FIXED_HEAD = ("run_id", "key", "seed", "status", "outcome", "passed")
 FIXED_TAIL = ("time_to_surface", "fault_time", "abort_time", "sim_time", "ticks", "wall_time")
@@ -203,7 +203,7 @@ class ResultsTable:
     """`runs.csv` in `out_dir`: `done_keys()` on resume, `append(row)` as runs finish."""
 
     def __init__(self, out_dir: str | Path, cols: list[str]):
-        from ..safewrite import make_dir
+        from ..core.safewrite import make_dir
         self.dir = make_dir(out_dir)               # refused if it is a link
         self.path = self.dir / "runs.csv"
         self.cols = cols
@@ -221,7 +221,7 @@ class ResultsTable:
             return {}
         raw = self.path.read_bytes()
         if not raw.endswith(b"\n"):               # a row cut short by a crash: drop it
-            from ..safewrite import write_bytes
+            from ..core.safewrite import write_bytes
             raw = raw[:raw.rfind(b"\n") + 1]
             write_bytes(self.path, raw)
         reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
@@ -238,7 +238,7 @@ class ResultsTable:
                        "they cannot be checked against this tree, its plugins and plan")
             else:
                 msg = f"'{self.path}' holds results of a different plan (its columns differ)"
-            from ..model import SourceLoc
+            from ..core.model import SourceLoc
             raise LoadError(msg, SourceLoc(str(self.path), 1, 1),
                             hint="start over with --fresh, or use another output directory (-o)",
                             code="results-mismatch")
@@ -271,8 +271,8 @@ class ResultsTable:
         return found
 
     def _unreadable(self, line: int, exc: csv.Error) -> LoadError:
-        from ..errors import Diagnostic
-        from ..model import SourceLoc
+        from ..core.errors import Diagnostic
+        from ..core.model import SourceLoc
         what = str(exc)
         if "field larger than field limit" in what:
             what = f"a cell is longer than {MAX_CELL:,} characters"
@@ -283,7 +283,7 @@ class ResultsTable:
 
     def keep(self, rows: Iterable[dict[str, Any]]) -> None:
         """Rewrite the file with exactly `rows` (atomically: a crash leaves the old file or the new)."""
-        from ..safewrite import atomic
+        from ..core.safewrite import atomic
         self.rows = list(rows)
         with atomic(self.path, "w", encoding="utf-8", newline="") as fh:   # a link there is replaced
             w = csv.writer(fh)
@@ -292,7 +292,7 @@ class ResultsTable:
                 w.writerow(_signed([_cell(r.get(c)) for c in self.cols[:-1]]))
 
     def open(self) -> None:
-        from ..safewrite import open_stream
+        from ..core.safewrite import open_stream
         self._fh = open_stream(self.path, "a", encoding="utf-8", newline="")   # never through a link
         new = os.fstat(self._fh.fileno()).st_size == 0
         self._writer = csv.writer(self._fh)
@@ -325,7 +325,7 @@ class ResultsTable:
             import pyarrow.parquet as pq
         except ImportError:
             return None
-        from ..safewrite import write_bytes
+        from ..core.safewrite import write_bytes
         data = {c: [_parquet_value(r.get(c)) for r in self.sorted_rows()] for c in self.cols}
         out = self.dir / "runs.parquet"
         buf = pa.BufferOutputStream()
@@ -367,7 +367,7 @@ def clear_results(out_dir: Path) -> None:
 def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, ...], rate: float,
                  tree_id: str | None) -> Path:
     """Write the failing run's scenario (with its seed) so that `btrun` replays it exactly."""
-    from ..safewrite import write_text
+    from ..core.safewrite import write_text
     fdir = _subdir(Path(out_dir) / "failures")
     path = fdir / f"{spec.run_id}.yaml"
     cmd = ["btrun", tree, "--sim", "--scenario", str(path)]
@@ -394,7 +394,7 @@ def save_failure(out_dir: Path, spec, row: dict, tree: str, plugins: tuple[str, 
 
 def _subdir(d: Path) -> Path:
     """A folder the campaign makes in its own: a link there is replaced by a folder."""
-    from ..safewrite import make_dir
+    from ..core.safewrite import make_dir
     if d.is_symlink():
         d.unlink()
     return make_dir(d)

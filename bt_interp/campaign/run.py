@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from ..errors import LoadError
+from ..core.errors import LoadError
 from .execute import task_for
 from .plan import Plan, load_plan
 

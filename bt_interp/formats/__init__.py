@@ -18,14 +18,14 @@ import os
 import re
 from typing import Sequence
 
-from .. import confine
-from ..errors import Diagnostic, LoadError
-from ..model import Document, IncludeSpec, SourceLoc, allow_excerpts
+from ..core import confine
+from ..core.errors import Diagnostic, LoadError
+from ..core.model import Document, IncludeSpec, SourceLoc, allow_excerpts
 from . import limits
 from . import xml as xml_format
 
 #: the one table of tree file suffixes: what `btrun FILE` reads as XML or YAML, what `btrun validate
-#: DIR` looks at (`bt_interp.discover`), what `btrun replay` refuses as a tree instead of a trace
+#: DIR` looks at (`bt_interp.formats.discover`), what `btrun replay` refuses as a tree instead of a trace
 XML_EXTENSIONS = (".xml", ".btproj", ".groot", ".bt")
 YAML_EXTENSIONS = (".yaml", ".yml")
 TREE_EXTENSIONS = XML_EXTENSIONS + YAML_EXTENSIONS
@@ -140,7 +140,7 @@ def load_file(path: str, *, resolve_includes: bool = True,
     """Read and parse a tree file; with `resolve_includes`, merge in the trees and models of its includes.
 
     Only files inside the include roots are read: the folder of `path`, and `include_roots`
-    (see `bt_interp.confine`); `path` itself must resolve inside them too (a symlink out of
+    (see `bt_interp.core.confine`); `path` itself must resolve inside them too (a symlink out of
     the folder is refused).  Raises LoadError carrying every problem found in the file and
     the files it includes.
     """

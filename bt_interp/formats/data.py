@@ -1,5 +1,5 @@
 """The data form of a model: plain dicts, lists and strings, shaped as the YAML format writes
-a tree (docs/yaml-format.md).  It is what `formats.yaml` dumps and what `bt_interp.schema` checks
+a tree (docs/yaml-format.md).  It is what `formats.yaml` dumps and what `bt_interp.formats.schema` checks
 (schemas/tree.schema.json), for a file of either format, so both import it from here.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 import gc
 from typing import Any
 
-from ..model import Document, NodeModel, NodeSpec
+from ..core.model import Document, NodeModel, NodeSpec
 from .xml import own_models, own_trees
 
 

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import codecs
 
-from ..errors import Diagnostic, LoadError
-from ..model import SourceLoc
+from ..core.errors import Diagnostic, LoadError
+from ..core.model import SourceLoc
 
 #: the largest tree file read (a 10,000-node file is about 0.5 MB; parsing a file near the limit still takes only seconds)
 MAX_FILE_BYTES = 8 * 1024 * 1024
 #: the deepest tree accepted, in node levels (the root node is level 1), the same for XML, YAML
-#: and SubTree chains (expanded; see `bt_interp.expansion`); libxml2's own default is 256
+#: and SubTree chains (expanded; see `bt_interp.formats.expansion`); libxml2's own default is 256
 MAX_DEPTH = 256
 #: the deepest raw YAML nesting (a named node with children is three levels: the node's mapping,
 #: its fields, the children list): a safety net before the node depth is checked
@@ -38,7 +38,7 @@ def ensure_recursion_limit() -> None:
     """Raise Python's recursion limit (never lower it) so that a tree as deep as the format
     allows (`MAX_DEPTH` levels, SubTrees expanded) builds, ticks and halts.  Here, beside the
     limit it serves: the readers and writers need it first, and the build after them
-    (`bt_interp.expansion` hands it on)."""
+    (`bt_interp.formats.expansion` hands it on)."""
     import sys
     need = MAX_DEPTH * FRAMES_PER_LEVEL + 1000  # + what the caller's own stack may use
     if sys.getrecursionlimit() < need:

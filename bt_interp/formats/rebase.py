@@ -5,7 +5,7 @@ auv_mission.yaml` must rewrite `auv/safety.xml` as `trees/auv/safety.xml` for th
 includes to resolve.  Absolute paths and ROS-package includes are kept as written.
 
 A rebased path must still load: an included file is read only inside the include roots (the new
-file's folder, and `--include-root` folders: `bt_interp.confine`), so `plan_includes` refuses a
+file's folder, and `--include-root` folders: `bt_interp.core.confine`), so `plan_includes` refuses a
 rebase that leaves them (`../my_missions/trees/auv/safety.xml` from another folder), naming
 `--with-includes`: the included files (and theirs) are then copied beside the new file, under
 the paths the source names them by, and the includes stay as written.
@@ -18,8 +18,8 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-from ..errors import Diagnostic, LoadError
-from ..model import Document
+from ..core.errors import Diagnostic, LoadError
+from ..core.model import Document
 
 
 def rebase_includes(doc: Document, source: str, dest: str) -> Document:

@@ -23,8 +23,8 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from ..errors import Diagnostic
-from ..model import Document, NodeSpec, SourceLoc
+from ..core.errors import Diagnostic
+from ..core.model import Document, NodeSpec, SourceLoc
 
 
 PathT = Sequence[Any]
@@ -33,7 +33,7 @@ Locator = Callable[[PathT, bool], "SourceLoc | None"]
 
 def schema_path(name: str = "tree") -> str:
     """The path of a schema file: `schema_path("tree")` -> .../schemas/tree.schema.json; "btcpp4.xsd" as named."""
-    from ..resources import data_dir
+    from ..core.resources import data_dir
 
     fname = name if name.endswith((".json", ".xsd")) else f"{name}.schema.json"
     d = data_dir("schemas")
@@ -299,7 +299,7 @@ def _message(error: Any, data: Any) -> tuple[str, str | None, list[Any], bool]:
             key = next(iter(inst))
             hint = f'in YAML {{{key}}} is a mapping: quote blackboard references, "{{{key}}}"'
         elif isinstance(inst, list) and path and isinstance(path[-1], str) and "string" in expected:
-            from ..errors import did_you_mean
+            from ..core.errors import did_you_mean
             hint = did_you_mean(path[-1], ["children"]) or hint
         return msg, hint, path, False
     if v == "additionalProperties" and isinstance(inst, dict):
@@ -310,7 +310,7 @@ def _message(error: Any, data: Any) -> tuple[str, str | None, list[Any], bool]:
         key = extra[0] if extra else None
         msg = f"unexpected key '{key}' in {what}" if key is not None else error.message
         if path == [] and key is not None:
-            from ..errors import did_you_mean
+            from ..core.errors import did_you_mean
             hint = did_you_mean(str(key), ["btcpp_format", "main_tree", "includes", "trees", "models", "meta"]) or hint
         return msg, hint, path + ([key] if key is not None else []), key is not None
     if v == "required":
@@ -318,7 +318,7 @@ def _message(error: Any, data: Any) -> tuple[str, str | None, list[Any], bool]:
         return f"{what} needs '{missing[0] if missing else '?'}'", hint, path, False
     if v == "enum":
         choices = ", ".join(str(c) for c in error.validator_value)
-        from ..errors import did_you_mean
+        from ..core.errors import did_you_mean
         dym = did_you_mean(str(inst), [str(c) for c in error.validator_value])
         return f"{what} is {inst!r}, expected one of: {choices}", dym or hint, path, False
     if v == "pattern":

@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import re
 
-from ..errors import Diagnostic, printable
-from ..model import Document, NodeSpec, SourceLoc
+from ..core.errors import Diagnostic, printable
+from ..core.model import Document, NodeSpec, SourceLoc
 
 RENAMES = {
     "SequenceStar": "SequenceWithMemory",
@@ -224,7 +224,7 @@ def _scan(doc: Document, fix: bool, nodes: list[NodeSpec] | None = None) -> list
 def explain(doc: Document, diags: list[Diagnostic], nodes: list[NodeSpec] | None = None) -> list[Diagnostic]:
     """`diags` (schema and rule problems) with the v3 constructs of `doc` put first: a problem at the
     location of a v3 error is that construct seen by a v4 rule, so only the v3 diagnostic, which names
-    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.validation`).
+    the v4 replacement, is kept.  The one place v3 knowledge meets the v4 rules (`bt_interp.loading.validation`).
 
     `nodes`: the document's nodes whose ID is in `LOOKED_AT`, when the caller's walk collected them."""
     def key(d: Diagnostic):

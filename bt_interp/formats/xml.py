@@ -22,9 +22,9 @@ import re
 import xml.parsers.expat as expat
 from typing import Any, Callable, Iterable, NoReturn
 
-from ..errors import Diagnostic, LoadError, did_you_mean
-from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
-                     TreeSpec)
+from ..core.errors import Diagnostic, LoadError, did_you_mean
+from ..core.model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
+                          TreeSpec)
 from .limits import MAX_DEPTH, MAX_FILE_NODES, count_error, decode_source, depth_error
 
 EXPLICIT_KINDS = ("Action", "Condition", "Control", "Decorator")

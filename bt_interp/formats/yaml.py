@@ -31,9 +31,9 @@ from typing import Any, Sequence
 
 import yaml as _pyyaml
 
-from ..errors import Diagnostic, LoadError
-from ..model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
-                     TreeSpec)
+from ..core.errors import Diagnostic, LoadError
+from ..core.model import (CONDITION_ATTRS, Document, IncludeSpec, NodeModel, NodeSpec, PortModel, SourceLoc,
+                          TreeSpec)
 from .limits import (MAX_DEPTH, MAX_YAML_NESTING, MAX_YAML_VALUES, count_error, decode_source, depth_error,
                      tree_depth_diagnostics)
 from .data import model_to_data, node_to_data, to_data  # noqa: F401 - model_to_data: still importable from here

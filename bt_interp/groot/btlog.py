@@ -17,8 +17,8 @@ import time
 from dataclasses import dataclass
 from typing import Any, Iterator, Optional
 
-from ..status import IDLE, RUNNING, Status
-from .. import watch
+from ..core.status import IDLE, RUNNING, Status
+from ..engine import watch
 from .protocol import CODE_STATUS, STATUS_CODE, pack_transition
 from .treeinfo import write_tree_xml
 
@@ -49,7 +49,7 @@ class FileLogger2:
             raise ValueError("FileLogger2: the file extension must be [.btlog]")
         self.tree = tree
         self.path = str(path)
-        from ..safewrite import open_stream
+        from ..core.safewrite import open_stream
         self._fh = open_stream(path, "wb")        # never through a link
         self._now = tree.clock.now
         self._t0 = self._now()
@@ -74,7 +74,7 @@ class FileLogger2:
         self.count += 1
 
     def _fail(self, exc: OSError) -> None:
-        from ..trace import write_failed
+        from ..engine.trace import write_failed
         if self.failed is not None:
             return
         self.failed = write_failed("--log", self.path, exc)
@@ -109,7 +109,7 @@ class FileLogger2:
 
 def write_btlog(path: str, xml: str, start_usec: int, transitions) -> int:
     """Write a whole .btlog from (usec, uid, Status) transitions (`btrun export`)."""
-    from ..safewrite import atomic
+    from ..core.safewrite import atomic
     n = 0
     with atomic(path, "wb") as fh:               # whole or not at all, never through a link
         fh.write(_header(xml, start_usec))
@@ -155,9 +155,9 @@ class BtLog:
 
 def read_btlog(path: str) -> BtLog:
     """Read a .btlog (ours or BT.CPP's). Raises ValueError saying what is wrong with the file."""
-    from ..confine import read_regular
-    from ..model import SourceLoc
-    from ..trace import MAX_TRACE_BYTES
+    from ..core.confine import read_regular
+    from ..core.model import SourceLoc
+    from ..engine.trace import MAX_TRACE_BYTES
     data = read_regular(path, SourceLoc(path), ".btlog", MAX_TRACE_BYTES)  # a regular file, bounded
     if not data.startswith(MAGIC):
         raise BtLogError(f"{path}: not a .btlog file (it does not start with {MAGIC.decode()})")
@@ -198,7 +198,7 @@ def _node_table(xml: str) -> tuple[str, dict[int, _NodeInfo], int]:
     several times at every level would otherwise expand exponentially), at most
     `limits.MAX_DEPTH` levels, and no SubTree that expands a tree it is already inside."""
     from ..formats.limits import MAX_DEPTH
-    from ..model import unique_labels as _unique_labels
+    from ..core.model import unique_labels as _unique_labels
 
     from lxml import etree
 
@@ -334,7 +334,7 @@ def _expanded_size(main: Any, by_fullpath: dict[str, Any]) -> int:
 
 
 def btlog_records(log: BtLog, file: str = "") -> list[dict]:
-    """The log as trace records (`bt_interp.trace` semantics: resets of completed nodes to IDLE are
+    """The log as trace records (`bt_interp.engine.trace` semantics: resets of completed nodes to IDLE are
     left out, a halt of a RUNNING node is RUNNING -> IDLE). A .btlog has no tick numbers (0)."""
     main_id, table, root_uid = _node_table(log.xml)
     records: list[dict] = [{"type": "run", "file": file, "tree": main_id, "sim": False, "source": "btlog",

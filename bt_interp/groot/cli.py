@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from typing import Callable
 
-from ..errors import BTError
+from ..core.errors import BTError
 
 LOG_SUFFIXES = (".btlog", ".db3", ".btdb")
 DEFAULT_PORT = 1667
@@ -141,8 +141,8 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
     trace's own UIDs and paths must match it. A trace records what nodes *returned*, so the
     export has no resets of completed nodes to IDLE (a live `--log` has them)."""
     from ..api import load
-    from ..status import Status
-    from ..trace import read_jsonl
+    from ..core.status import Status
+    from ..engine.trace import read_jsonl
     from .treeinfo import tree_info, write_tree_xml
 
     check_log_path(out, "-o")
@@ -155,7 +155,7 @@ def export_trace(trace: str, out: str, registry, tree_file: str | None = None) -
     if not tree_file:
         # a path read from the trace is untrusted: it must stay inside the current folder or the
         # trace's own (as includes stay inside their roots); --tree-file names any tree the user means
-        from ..confine import resolve
+        from ..core.confine import resolve
         resolve(src, (os.path.realpath(os.getcwd()), os.path.realpath(os.path.dirname(os.path.abspath(trace)))),
                 None, "the tree file named by the trace", shown=repr(src))
     if not os.path.exists(src):

@@ -12,7 +12,7 @@ import json
 import os
 import struct
 
-from ..status import Status
+from ..core.status import Status
 
 PROTOCOL_ID = 2
 HEADER_SIZE = 6

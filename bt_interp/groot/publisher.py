@@ -4,9 +4,9 @@ A ZMQ REP server on PORT answers Groot2's requests (a thread of its own); a PUB 
 announces breakpoints reached. The STATUS buffer is made when Groot2 asks for it, from each node's
 stored status, and for an IDLE node the status it had before its last reset (`Node._prev`, BT.CPP's
 10 + previous status), which the engine keeps while the publisher observes the tree
-(`bt_interp.watch.add_snapshot`): watching costs no call per status change. While Groot2 records
+(`bt_interp.engine.watch.add_snapshot`): watching costs no call per status change. While Groot2 records
 transitions, or the tree has an UnsetBlackboard whose removal the blackboard dumps must show, the
-publisher is a listener of every change instead (`bt_interp.watch.add`), as BT.CPP's is; and from
+publisher is a listener of every change instead (`bt_interp.engine.watch.add`), as BT.CPP's is; and from
 its start until every node that was not IDLE (or had been reset while watched) has changed once,
 so that those show 0, as in BT.CPP's buffer, until they change. Hooks wrap the node's `tick` on the
 instance while they exist; a BREAKPOINT blocks the ticking thread before (or after) the node
@@ -34,8 +34,8 @@ import threading
 import time
 from typing import Any
 
-from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
-from .. import watch
+from ..core.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+from ..engine import watch
 from . import protocol as P
 from .treeinfo import _model_of, tree_info, write_tree_xml
 
@@ -591,7 +591,7 @@ class Publisher:
     def _declared_keys(self) -> list[tuple[Any, str, str | None]]:
         """(blackboard, key) of every port remapped to an entry: BT.CPP creates those entries (empty)
         when it builds the tree, so they appear in its dumps (as null) before anything writes them."""
-        from ..ports import is_blackboard_pointer, strip_pointer
+        from ..nodes.ports import is_blackboard_pointer, strip_pointer
         out = []
         for n in self.tree.nodes:
             spec = n._spec

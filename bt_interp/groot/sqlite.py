@@ -12,9 +12,9 @@ from __future__ import annotations
 import sqlite3
 import time
 
-from ..errors import printable
-from ..status import IDLE, RUNNING
-from .. import watch
+from ..core.errors import printable
+from ..core.status import IDLE, RUNNING
+from ..engine import watch
 from .protocol import STATUS_CODE
 from .treeinfo import tree_info, write_tree_xml
 
@@ -119,7 +119,7 @@ def _open(path: str, append: bool) -> sqlite3.Connection:
     if not (p.endswith(".db3") or p.endswith(".btdb")):
         raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
     check_log_file(p)
-    from ..safewrite import open_stream, replace, temp_beside
+    from ..core.safewrite import open_stream, replace, temp_beside
     if append:
         open_stream(p, "ab").close()        # a link there is replaced by a file, never followed
     else:
@@ -194,7 +194,7 @@ class SqliteLogger:
 
     def flush(self) -> None:
         """Write the rows gathered so far.  A write that fails (disk full, an I/O error) stops the log,
-        never the tree: `bt_interp.trace.write_failed` says so and nothing more is logged."""
+        never the tree: `bt_interp.engine.trace.write_failed` says so and nothing more is logged."""
         rows, self._rows.rows = self._rows.rows, []
         if self._con is None:
             return
@@ -206,7 +206,7 @@ class SqliteLogger:
             self._fail(exc)
 
     def _fail(self, exc: BaseException) -> None:
-        from ..trace import write_failed
+        from ..engine.trace import write_failed
         self.failed = write_failed("--log", self.path, exc)
         con, self._con = self._con, None  # (the watch stays until close: no re-specialising mid-tick)
         if con is not None:
@@ -238,8 +238,8 @@ class SqliteLogger:
 
 def write_sqlite(path: str, xml: str, nodes, start_usec: int, changes) -> int:
     """A whole session from (usec since start, uid, old, new) changes (`btrun export`): made in a
-    temporary file beside `path` and moved over it when complete (`bt_interp.safewrite`)."""
-    from ..safewrite import replace, temp_beside
+    temporary file beside `path` and moved over it when complete (`bt_interp.core.safewrite`)."""
+    from ..core.safewrite import replace, temp_beside
     if not (str(path).endswith(".db3") or str(path).endswith(".btdb")):
         raise ValueError("SqliteLogger: the file extension must be [.db3] or [.btdb]")
     check_log_file(str(path))

@@ -103,7 +103,7 @@ def _model_of(node_id: str, registry) -> tuple[str, tuple] | None:
 
 
 def _port_model(p) -> tuple:
-    from ..ports import type_name
+    from ..nodes.ports import type_name
     tp = "BT::AnyTypeAllowed" if p.type is None else type_name(p.type)
     return (p.direction, p.name, tp, p.default_string or None, p.description or "")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
+from .ports import PortInfo, convert, ConversionError, is_blackboard_pointer, strip_pointer
 from .base import EPS, FAILURE, IDLE, RUNNING, SUCCESS, LeafNode, LogicError, Status, _Pointer
 
 

@@ -23,10 +23,10 @@ from __future__ import annotations
 from numbers import Real
 from typing import Any, Callable, Iterator
 
-from ..errors import TICK_TIME_ERRORS, LogicError, PortReadError  # their home is bt_interp.errors
-from ..model import SourceLoc
-from ..ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
-from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+from ..core.errors import TICK_TIME_ERRORS, LogicError, PortReadError  # their home is bt_interp.core.errors
+from ..core.model import SourceLoc
+from .ports import ConversionError, PortInfo, REQUIRED, convert, is_blackboard_pointer, strip_pointer
+from ..core.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 _MISSING = object()
 _NUMBER_TYPES = (int, float, bool)
@@ -35,7 +35,7 @@ EPS = 1e-9
 
 
 def SNAPSHOT_SINK(node: "Node", old: Status, new: Status) -> None:
-    """The status sink of a tree watched only by snapshot observers (`bt_interp.watch.add_snapshot`:
+    """The status sink of a tree watched only by snapshot observers (`bt_interp.engine.watch.add_snapshot`:
     the Groot2 publisher answering STATUS requests from the stored statuses): nothing is called per
     change. Like every sink it makes the engine keep `Node._prev`, the status a node had before it was
     last reset to IDLE (what BT.CPP's Groot2 buffer shows as 10 + previous); the compiled form of a
@@ -55,7 +55,7 @@ class TreeContext:
         self.emit: Callable[["Node", Status, Status], None] | None = None
         #: the tree's status sink, BT.CPP's status-change signal: `sink(node, old, new)` for every change
         #: of a node's stored status (resets to IDLE included), or None while nobody watches
-        #: (`bt_interp.watch`); `Node.set_status` and the compiled ticks call it (except `SNAPSHOT_SINK`,
+        #: (`bt_interp.engine.watch`); `Node.set_status` and the compiled ticks call it (except `SNAPSHOT_SINK`,
         #: which they never call); while it is not None every reset to IDLE keeps `Node._prev`
         self.sink: Callable[["Node", Status, Status], None] | None = None
         self.on_error: Callable[["Node", BaseException], Status] | None = None
@@ -100,10 +100,10 @@ class Node:
     #: True when `execute_tick` must take its full path: the instance has scripted pre/post
     #: conditions (`_conds`) or Groot2 hooks (`_hooks`)
     _guarded = False
-    #: True once `bt_interp.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance,
+    #: True once `bt_interp.engine.fastpath` installed a generated `execute_tick` (or `_tick`) on the instance,
     #: or generates the node's tick inside its parent's function
     _fast = False
-    #: the compiled pre/post conditions (`bt_interp.conditions.Conditions`), when the node has any
+    #: the compiled pre/post conditions (`bt_interp.engine.conditions.Conditions`), when the node has any
     _conds: Any = None
     #: the Groot2 pre/post tick hooks (`bt_interp.groot.publisher`), while some are installed
     _hooks: Any = None
@@ -214,7 +214,7 @@ class Node:
         """BT.CPP's `executeTick()`, the one place a node is ticked: pre-conditions, `_tick()`,
         store the status (SKIPPED is returned, never stored), report a change, post-conditions.
 
-        `bt_interp.fastpath` may put a generated function equal to this one on an instance."""
+        `bt_interp.engine.fastpath` may put a generated function equal to this one on an instance."""
         if self._guarded:
             return self._full_tick()
         try:
@@ -453,7 +453,7 @@ class _ChildSegment:
         spec = up._spec if up is not None else None
         if spec is None:
             return ""
-        from ..model import child_labels
+        from ..core.model import child_labels
         kids = up.children
         labels = child_labels(spec.children)
         # (the label is returned as found: reading `node.__dict__` would give the node a dict of its
@@ -545,7 +545,7 @@ class _Pointer:
 
 
 #: the errors of ours that a node's `_tick()` may raise: the node's FAILURE, or exit 3 in strict mode
-#: (`bt_interp.errors.TICK_TIME_ERRORS`: every TickError, and a script failing while it runs)
+#: (`bt_interp.core.errors.TICK_TIME_ERRORS`: every TickError, and a script failing while it runs)
 TICK_ERRORS: tuple[type[BaseException], ...] = TICK_TIME_ERRORS
 
 

@@ -9,7 +9,7 @@ body of a tick function, in one of two forms:
 * the *loop* form (`kinds=None`): over `node.children`, any number of them (the fast path's form
   for a node with more children than are unrolled, `bound=True`, each child ticked by its kind);
 * the *unrolled* form, for one node's exact children (`kinds`, one letter per child, see
-  `bt_interp.fastpath`): straight-line code with the children's ticks inlined by `leaf`; for one
+  `bt_interp.engine.fastpath`): straight-line code with the children's ticks inlined by `leaf`; for one
   child that may run, `_one_child` (every rule then ends as its child ends: no loop, so chains of
   single-child nodes nest without a block per level). The fast path generates it, with
   `execute_tick`'s bookkeeping appended, inside the node's parent's function or as the node's own.
@@ -25,7 +25,7 @@ import linecache
 import re
 from typing import Any, Callable, NamedTuple
 
-from ..status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
+from ..core.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, Status
 
 #: the names the generated code uses
 ENV: dict[str, Any] = {"IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE,

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..ports import PortInfo
+from .ports import PortInfo
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, ControlNode, LogicError, Status, _Pointer
 from .composite import CompositeRule
 
@@ -24,7 +24,7 @@ class _Composite(ControlNode):
     """Sequence, Fallback and their variants: one rule each, declared by the class attributes
     below. The class's `_tick` is the reference, written out as BT.CPP's `sequence_node.cpp` and
     `reactive_sequence.cpp` are (one switch over the child's status); the fast path
-    (`bt_interp.fastpath`) compiles the same rule (`RULE`, `nodes.composite`), unrolled for a node's
+    (`bt_interp.engine.fastpath`) compiles the same rule (`RULE`, `nodes.composite`), unrolled for a node's
     exact children, and tests/test_fastpath_equivalence.py ticks both on random trees."""
 
     REACTIVE = False
@@ -216,9 +216,9 @@ class ReactiveSequence(_Reactive):
 
     @classmethod
     def check_spec(cls, spec: Any, compile_script: Any = None) -> list[Any]:
-        """The build rule this class adds (`bt_interp.rules.node_class_rules`): one AsyncSequence child at most."""
+        """The build rule this class adds (`bt_interp.loading.rules.node_class_rules`): one AsyncSequence child at most."""
         if sum(c.id == "AsyncSequence" for c in spec.children) > 1:
-            from ..errors import Diagnostic
+            from ..core.errors import Diagnostic
             return [Diagnostic("a ReactiveSequence cannot have more than one AsyncSequence child (as in BT.CPP)",
                                spec.loc, code="children")]
         return []

@@ -7,7 +7,7 @@ mappings of the simple decorators are one table (`_MAPPED`), not one class each.
 
 from __future__ import annotations
 
-from ..ports import PortInfo
+from .ports import PortInfo
 from .base import EPS, FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LogicError, Status, _Pointer
 
 

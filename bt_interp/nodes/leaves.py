@@ -10,13 +10,13 @@
 passes the plugin its ports and context, so the tick path does no argument work.
 Whatever the plugin raises (any `BaseException`: `SystemExit`, its own `KeyboardInterrupt`,
 an exception whose `__str__` raises) goes to the tree's error policy (`Node._fail`), which
-lets only bt_interp's own stops through (`bt_interp.interrupts`).  A result is a bool or a
+lets only bt_interp's own stops through (`bt_interp.core.interrupts`).  A result is a bool or a
 Status and nothing else: `1`, `0`, `1.0` or `"SUCCESS"` are plugin errors.  A result is told by
 identity alone (`r is True`, `r is SUCCESS`): the plugin's object is never hashed, compared or asked
 its truth, so an object whose `__hash__`, `__eq__` or `__bool__` raises is a bad result like any other,
 and its message shows it through `shown()`, which cannot raise.
 
-The fast path (`bt_interp.fastpath`) inlines a function leaf's tick in its parent's generated code:
+The fast path (`bt_interp.engine.fastpath`) inlines a function leaf's tick in its parent's generated code:
 the call, the containment of what it raises and the two identity tests; everything else (a bad
 result, a plugin error) goes through these classes' own `_bad_result` / `_result` / `_fail`.
 """
@@ -25,9 +25,9 @@ from __future__ import annotations
 
 from typing import Any, Callable, Generator
 
-from ..errors import BadResult  # its home is bt_interp.errors; imported here as before
-from ..interrupts import is_stop
-from ..status import Status
+from ..core.errors import BadResult  # its home is bt_interp.core.errors; imported here as before
+from ..core.interrupts import is_stop
+from ..core.status import Status
 from .base import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, LeafNode, Node
 
 #: the longest text of a plugin's result shown in a message

@@ -11,13 +11,13 @@ from __future__ import annotations
 from collections import deque
 from typing import TYPE_CHECKING, Any
 
-from ..ports import PortInfo, convert
-from ..status import Status
+from .ports import PortInfo, convert
+from ..core.status import Status
 from .base import (FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, DecoratorNode, LeafNode, LogicError, Node,
                    PortReadError, _Pointer)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..model import NodeSpec
+    from ..core.model import NodeSpec
     from ..script import CompiledScript
 
 def _returned_status(node: Node, port: str) -> Status:
@@ -42,10 +42,10 @@ class _Scripted:
 
     @classmethod
     def check_spec(cls, spec: NodeSpec, compile_script: Any) -> list[Any]:
-        """The build rule this class adds (`bt_interp.rules.node_class_rules`): its script parses."""
+        """The build rule this class adds (`bt_interp.loading.rules.node_class_rules`): its script parses."""
         if cls.SCRIPT_PORT not in spec.ports:
             return []  # a missing required port, reported as one
-        from ..errors import Diagnostic, ScriptError
+        from ..core.errors import Diagnostic, ScriptError
         if compile_script is None:
             return [Diagnostic(f"node '{spec.display_name}' runs a script, which needs the script language",
                                spec.loc, code="script")]

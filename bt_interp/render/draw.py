@@ -27,8 +27,8 @@ import re
 from dataclasses import dataclass, field
 from xml.sax.saxutils import escape, quoteattr
 
-from ..model import child_labels  # trace paths and drawn paths name children alike
-from ..model import Document, NodeSpec
+from ..core.model import child_labels  # trace paths and drawn paths name children alike
+from ..core.model import Document, NodeSpec
 from .outline import SYMBOLS
 
 #: output formats and the file extensions `draw_file` maps to them
@@ -202,7 +202,7 @@ def _root_view(doc: Document, tree_id: str | None, registry, statuses, expand: b
     if tree.root is None:
         raise ValueError(f"tree '{tid}' has no root node")
     if registry is None:
-        from ..registry import Registry
+        from ..engine.registry import Registry
         registry = Registry()  # the built-ins, so Sequence/Timeout/Script are known
     return tid, _Builder(doc, registry, statuses, expand, depth).view(tree.root, tid, (tid,))
 
@@ -554,7 +554,7 @@ def draw_file(tree_path: str, out_path: str, *, tree_id: str | None = None, trac
                          f"(use {', '.join(EXTENSIONS)})")
     text = to_text(tree_path, fmt, tree_id=tree_id, trace=trace, registry=registry, expand_subtrees=expand_subtrees,
                    layout=layout, depth=depth, wrap=wrap, include_roots=include_roots)
-    from ..safewrite import write_text
+    from ..core.safewrite import write_text
     write_text(out_path, text)
 
 
@@ -566,11 +566,11 @@ def to_text(tree_path: str, fmt: str, *, tree_id: str | None = None, trace: str 
 
     doc = load_file(tree_path, include_roots=include_roots)
     if expand_subtrees:
-        from ..expansion import check_expansion
+        from ..formats.expansion import check_expansion
         check_expansion(doc, tree_id or doc.main_tree_id())
     statuses = None
     if trace:
-        from ..trace import read_jsonl
+        from ..engine.trace import read_jsonl
         statuses = statuses_from_trace(read_jsonl(trace))
     return draw(doc, fmt, tree_id=tree_id, expand_subtrees=expand_subtrees, statuses=statuses, registry=registry,
                 layout=layout, depth=depth, wrap=wrap)

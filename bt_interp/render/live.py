@@ -29,10 +29,10 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ..mission import ABORTED_STATES
-from ..observer import RunObserver
-from ..pacing import Pacer
-from ..status import Status
+from ..core.mission import ABORTED_STATES
+from ..run.observer import RunObserver
+from ..run.pacing import Pacer
+from ..core.status import Status
 from .narrative import Narrative, _fmt_time, mission_phase
 from .outline import SYMBOLS, STATUS_MARK
 

@@ -12,9 +12,9 @@ import math
 
 from typing import Any, Callable
 
-from ..errors import safe_line
-from ..observer import RunObserver
-from ..status import Status
+from ..core.errors import safe_line
+from ..run.observer import RunObserver
+from ..core.status import Status
 
 _LEAF_KINDS = ("Action", "Condition")
 _FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")
@@ -227,7 +227,7 @@ def _truth_lines(s: dict) -> list[str]:
     """What the simulator measured at the true position, when there is something to say: the
     waypoints missed, the navigation error (at the waypoints, and at the end before any surface
     fix), the distance from the planned track."""
-    from ..verdict import missed_waypoints    # the verdict's own count: the line and the outcome agree
+    from ..run.verdict import missed_waypoints    # the verdict's own count: the line and the outcome agree
     lines = []
     tol = s.get("waypoint_tolerance")
     missed, of = missed_waypoints(s) or (0, 0)
@@ -287,7 +287,7 @@ def mission_phase(tree) -> str:
 def replay(records: list[dict[str, Any]], echo: Callable[[str], None], *, quiet: bool = False,
            verbose: bool = False) -> None:
     """Print a recorded trace as the run printed it (`verbose`: as `btrun run -v` did, halts too)."""
-    from ..trace import StatusChange
+    from ..engine.trace import StatusChange
 
     nar = Narrative(echo, quiet=quiet, verbose=verbose)
     head = next((r for r in records if r.get("type") == "run"), None)

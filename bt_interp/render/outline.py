@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..errors import printable
-from ..model import Document, NodeSpec
+from ..core.errors import printable
+from ..core.model import Document, NodeSpec
 
 SYMBOLS = {
     "Sequence": "→", "SequenceWithMemory": "→*", "ReactiveSequence": "→", "AsyncSequence": "→",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from xml.sax.saxutils import escape, quoteattr
 
-from ..ports import type_name
+from ..nodes.ports import type_name
 
 
 def node_table(types) -> str:

@@ -679,10 +679,10 @@ def save_png(fig, out, *, dpi: float | None = None, metadata: dict | None = None
 
 
 def _write(out: Any, buf: io.BytesIO) -> None:
-    """The picture to `out`: a path through `bt_interp.safewrite` (whole, never through a link), or a
+    """The picture to `out`: a path through `bt_interp.core.safewrite` (whole, never through a link), or a
     file object as it is."""
     if isinstance(out, (str, os.PathLike)):
-        from ..safewrite import write_bytes
+        from ..core.safewrite import write_bytes
         write_bytes(out, buf.getvalue())
     else:
         out.write(buf.getvalue())
@@ -702,7 +702,7 @@ def plot_records(records: list[dict], out: str) -> None:
 
 def plot_trace_file(path: str, out: str) -> None:
     """`btrun replay TRACE --plot OUT` / `btrun run --trace TRACE --plot OUT`."""
-    from ..trace import read_jsonl
+    from ..engine.trace import read_jsonl
 
     _format_for(out)  # fail before reading a large trace
     plot_records(read_jsonl(path), out)

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable, Mapping, Protocol, runtime_checkable
 
-from ..errors import ScriptError, did_you_mean
-from ..model import SourceLoc
+from ..core.errors import ScriptError, did_you_mean
+from ..core.model import SourceLoc
 from .evaluator import EvalError, UnknownKey, compile_node, convert_from_string, to_bool, to_string
 from .parser import Name, ParseError, parse
 

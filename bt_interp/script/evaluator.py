@@ -42,7 +42,7 @@ import operator
 import re
 from typing import Any, Callable
 
-from .. import strtod as _strtod
+from ..core import strtod as _strtod
 from .parser import Assign, Binary, Compare, Literal, Name, Ternary, Unary
 
 FLT_EPSILON = 1.1920928955078125e-07
@@ -94,7 +94,7 @@ _STRTOD = _strtod.STRTOD
 
 def stod(s: str) -> float:
     """std::stod: C strtod on the longest valid prefix, an error when nothing converts
-    or the value is out of range (`bt_interp.strtod`)."""
+    or the value is out of range (`bt_interp.core.strtod`)."""
     try:
         return _strtod.stod(s)
     except _strtod.StodError as exc:

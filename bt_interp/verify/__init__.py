@@ -16,16 +16,16 @@ import types
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-from ..errors import Diagnostic, LoadError
-from ..model import SourceLoc
-from ..registry import Registry
-from ..status import Status
+from ..core.errors import Diagnostic, LoadError
+from ..core.model import SourceLoc
+from ..engine.registry import Registry
+from ..core.status import Status
 from .cex import TickRecord, rerun
 from .explore import Explorer, Graph
 from .model import Model
 from .props import DEFAULT_PROPERTIES, DESCRIPTIONS, MONITORS, PropResult, check
 
-EXIT_HOLDS, EXIT_VIOLATED, EXIT_USAGE, EXIT_INCOMPLETE = 0, 1, 2, 6   # bt_interp.errors
+EXIT_HOLDS, EXIT_VIOLATED, EXIT_USAGE, EXIT_INCOMPLETE = 0, 1, 2, 6   # bt_interp.core.errors
 
 #: the most states explored before the verdict is "incomplete" (never "holds")
 MAX_STATES = 200_000
@@ -119,7 +119,7 @@ def verify(path: str | os.PathLike[str], properties: Sequence[str] | None = None
 
     path = str(path)
     if registry is None:
-        from ..runner import make_registry
+        from ..run.runner import make_registry
         registry = make_registry(tuple(plugins), default_plugins)
     user = specmod.load_spec(spec) if spec else None
     if properties:
@@ -131,7 +131,7 @@ def verify(path: str | os.PathLike[str], properties: Sequence[str] | None = None
     user_names = [p.name for p in user.properties] if user else []
     for n in names:
         if n not in DEFAULT_PROPERTIES and n not in user_names:
-            from ..errors import did_you_mean
+            from ..core.errors import did_you_mean
             close = did_you_mean(n, list(DEFAULT_PROPERTIES) + user_names)
             known = ("the default properties: " + ", ".join(DEFAULT_PROPERTIES)
                      + ("; the spec's: " + ", ".join(user_names) if user_names else ""))

@@ -18,10 +18,10 @@ from __future__ import annotations
 from collections import deque
 from typing import Any, Callable, Iterable
 
-from ..blackboard import Blackboard
+from ..engine.blackboard import Blackboard
 from ..nodes.base import Node
-from ..status import FAILURE, IDLE, SUCCESS, Status
-from ..tree import Tree
+from ..core.status import FAILURE, IDLE, SUCCESS, Status
+from ..engine.tree import Tree
 
 Snapshot = tuple[Any, ...]
 

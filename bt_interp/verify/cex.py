@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from ..clock import ManualClock
-from ..status import Status
-from ..trace import JsonlTrace, StatusChange
-from ..tree import Tree
+from ..engine.clock import ManualClock
+from ..core.status import Status
+from ..engine.trace import JsonlTrace, StatusChange
+from ..engine.tree import Tree
 from .explore import Edge, Explorer
 from .model import Model, Replay, ReplayMismatch
 

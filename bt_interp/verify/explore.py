@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from ..nodes.base import Node
-from ..status import FAILURE, RUNNING, SUCCESS, Status
+from ..core.status import FAILURE, RUNNING, SUCCESS, Status
 from . import adapter
 from .model import Frame, Model, add_events
 

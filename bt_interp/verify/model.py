@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from ..nodes.base import Node
-from ..registry import Registry
-from ..status import FAILURE, IDLE, RUNNING, SUCCESS, Status
-from ..tree import Tree
+from ..engine.registry import Registry
+from ..core.status import FAILURE, IDLE, RUNNING, SUCCESS, Status
+from ..engine.tree import Tree
 from . import adapter
 
 FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")

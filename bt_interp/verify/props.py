@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from ..status import FAILURE, RUNNING, SUCCESS, Status
+from ..core.status import FAILURE, RUNNING, SUCCESS, Status
 from .explore import END, Edge, Graph
 from .model import LeafInfo, Model
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 from typing import Any, Callable, Sequence
 
-from ..errors import Diagnostic
-from ..model import SourceLoc
-from ..errors import printable
+from ..core.errors import Diagnostic
+from ..core.model import SourceLoc
+from ..core.errors import printable
 from . import EXIT_HOLDS, EXIT_INCOMPLETE, EXIT_VIOLATED, VerifyResult
 
 MAX_LEAVES_SHOWN = 60
@@ -104,7 +104,7 @@ def emit(results: Sequence[VerifyResult], fmt: str, echo: Callable[[str], None],
     if fmt == "sarif":
         from importlib.metadata import version
 
-        from ..sarif import to_sarif
+        from ..loading.sarif import to_sarif
         echo(json.dumps(to_sarif({r.file: diagnostics(r, locs.get(r.file)) for r in results},
                                  version("bt_interp")), indent=2))
         return
@@ -132,11 +132,11 @@ def run(trees: Sequence[str], *, properties: Sequence[str], spec: str | None, tr
         echo: Callable[[str], None]) -> int:
     """`btrun verify`: the exit code (0 every property holds, 1 a counterexample, 4 incomplete);
     a load, spec or usage problem raises LoadError (exit 2)."""
-    from ..runner import make_registry
+    from ..run.runner import make_registry
     from . import verify
 
     if trace and len(trees) > 1:
-        from ..errors import LoadError
+        from ..core.errors import LoadError
         raise LoadError("--trace writes one counterexample: give one tree with it", code="usage")
     registry = make_registry(tuple(plugins), default_plugins)
     results = []

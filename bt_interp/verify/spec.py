@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ..errors import Diagnostic, LoadError, did_you_mean
-from ..model import SourceLoc
-from ..status import RUNNING, Status
+from ..core.errors import Diagnostic, LoadError, did_you_mean
+from ..core.model import SourceLoc
+from ..core.status import RUNNING, Status
 from .explore import END, Edge, Graph
 from .props import Monitor, PropResult, check_monitor
 
@@ -128,19 +128,19 @@ _SCHEMA: Any = None
 def _validator() -> Any:
     global _SCHEMA
     if _SCHEMA is None:
-        from ..resources import data_dir
-        from ..yamlloc import schema_validator
+        from ..core.resources import data_dir
+        from ..formats.yamlloc import schema_validator
         _SCHEMA = schema_validator(data_dir("schemas") / "verify-spec.schema.json")
     return _SCHEMA
 
 
 def load_spec(path: str) -> Spec:
-    from ..confine import read_text
+    from ..core.confine import read_text
     return loads_spec(read_text(path, "verify spec"), path)
 
 
 def loads_spec(text: str, path: str | None = None) -> Spec:
-    from ..yamlloc import Locator, compose, path_text, recognise
+    from ..formats.yamlloc import Locator, compose, path_text, recognise
     p = Path(path) if path else None
     recognise(text, p, SPEC_KEYS, "verify spec")
     data, nodes = compose(text, p)

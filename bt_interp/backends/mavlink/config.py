@@ -43,8 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...errors import Diagnostic, LoadError, did_you_mean
-from ...yamlloc import Locator, compose, path_text, read_text
+from ...core.errors import Diagnostic, LoadError, did_you_mean
+from ...formats.yamlloc import Locator, compose, path_text, read_text
 
 DEFAULTS: dict[str, Any] = {
     "target_system": 1, "target_component": 1, "system_id": 255, "component_id": 190,

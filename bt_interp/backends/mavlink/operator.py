@@ -17,7 +17,7 @@ import math
 import time
 from typing import Any
 
-from ...errors import LoadError
+from ...core.errors import LoadError
 from .protocol import MAV_AUTOPILOT_INVALID, MAV_SEVERITY_INFO, MAV_STATE_ACTIVE, MAV_TYPE_GCS, MAX_COORDINATE, \
     MAX_WAYPOINTS, chunks, dialect, encode_operator
 from .transport import open_transport, wait_readable

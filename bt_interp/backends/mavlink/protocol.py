@@ -28,7 +28,7 @@ import math
 import os
 from typing import Any
 
-from ...errors import LoadError
+from ...core.errors import LoadError
 
 # ArduSub/mode.h, Mode::Number
 MODES = {"STABILIZE": 0, "ACRO": 1, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "CIRCLE": 7, "SURFACE": 9,

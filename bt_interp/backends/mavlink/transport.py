@@ -13,7 +13,7 @@ import select
 import socket
 import time
 
-from ...errors import LoadError
+from ...core.errors import LoadError
 
 PREFIXES = ("tcp:", "tcpin:", "udpin:", "udpout:", "udp:")
 HINT = "use tcp:HOST:PORT, tcpin:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device[:BAUD]"

@@ -448,7 +448,7 @@ class MavlinkBackend:
             self.link.start()
             if not self.link.wait_heartbeat(config.connect_timeout):
                 self.close()
-                from ...errors import LoadError
+                from ...core.errors import LoadError
                 raise LoadError(f"no HEARTBEAT from system {config.target_system} component "
                                 f"{config.target_component} on {connect} within {config.connect_timeout:g} s",
                                 hint="is the vehicle on and the connection string right? (check target_system "
@@ -464,7 +464,7 @@ class MavlinkBackend:
         """Before the first tick: the parameters set and verified, the ground pressure known, the
         streams asked for and heard (heartbeat, status, depth, position), what the vehicle cannot
         do said.  Anything wrong is a LoadError (exit 2) before anything is armed or commanded."""
-        from ...errors import LoadError
+        from ...core.errors import LoadError
         link = self.link
         wrong = []
         for name, value in config.params.items():
@@ -513,7 +513,7 @@ class MavlinkBackend:
         a relay needs RELAY<n>_FUNCTION 1 (relay) and a pin, a servo an output no function uses
         (SERVO<n>_FUNCTION 0, or an RC pass-through); else ArduSub refuses the command in flight
         ("Channel 10 is already in use").  A vehicle without the parameter is not checked."""
-        from ...errors import LoadError
+        from ...core.errors import LoadError
         problems = []
         for what, act in (("drop_weight", config.drop_weight), ("payload", config.payload)):
             if act is None:
@@ -558,7 +558,7 @@ class MavlinkBackend:
     features = frozenset({"events", "summary", "close", "start", "expiry", "mission", "mission_hook"})
 
     def mission_hook(self, context):
-        """The rules an ArduSub mission follows (`bt_interp.mission`): the AUV mission's
+        """The rules an ArduSub mission follows (`bt_interp.core.mission`): the AUV mission's
         (`bt_interp.plugins.auv.AuvMission`), for a run whose plugins declare none."""
         import importlib
         return importlib.import_module("bt_interp.plugins.auv").AuvMission(context)
@@ -617,7 +617,7 @@ def from_options(options: Any) -> MavlinkBackend:
     scenario = scenario_for(options)
     mission = None
     if options.mission:
-        from ...mission_file import load_mission
+        from ..mission_file import load_mission
         mission = load_mission(options.mission).parameters()
     return MavlinkBackend(options.connect or "tcp:127.0.0.1:5760", load_vehicle_config(options.vehicle_config),
                           scenario_dict(scenario), start=False, mission=mission)

@@ -20,12 +20,12 @@ from typing import Any, Callable, Mapping, Sequence
 
 
 
-from ...errors import Diagnostic, LoadError, did_you_mean
-from ...model import SourceLoc
-from ... import confine
-from ...resources import data_dir
-from ...yamlloc import (Locator, compose, mark_loc, nonfinite_diagnostics, path_text, read_text, recognise,
-                        schema_validator)
+from ...core.errors import Diagnostic, LoadError, did_you_mean
+from ...core.model import SourceLoc
+from ...core import confine
+from ...core.resources import data_dir
+from ...formats.yamlloc import (Locator, compose, mark_loc, nonfinite_diagnostics, path_text, read_text, recognise,
+                                schema_validator)
 from .survey import Waypoint, lawnmower, survey_waypoints  # noqa: F401 - lawnmower: also imported from here
 
 SCENARIO_DIR = data_dir("scenarios")
@@ -115,7 +115,7 @@ def load_scenario(name_or_path: str | Path, *, include_roots: Sequence[str | os.
     """Load and validate a scenario by shipped name or by path.  Raises LoadError.
 
     The file and its bathymetry grid must be inside the scenario's folder or `include_roots`
-    (see `bt_interp.confine`); `loc` is where the scenario was named (a plan's `base:`)."""
+    (see `bt_interp.core.confine`); `loc` is where the scenario was named (a plan's `base:`)."""
     path = resolve_scenario_path(name_or_path)
     roots = confine.roots_for(path, include_roots)
     confine.resolve(str(path), roots, loc, "scenario")

@@ -173,7 +173,7 @@ class Simulator:
     features = frozenset({"events", "summary", "expiry", "mission", "mission_hook", "scenario"})
 
     def mission_hook(self, context: Any) -> Any:
-        """The rules the simulator's missions follow (`bt_interp.mission`): the AUV mission's
+        """The rules the simulator's missions follow (`bt_interp.core.mission`): the AUV mission's
         (`bt_interp.plugins.auv.AuvMission`), for a run whose plugins declare none."""
         import importlib
         return importlib.import_module("bt_interp.plugins.auv").AuvMission(context)
@@ -581,7 +581,7 @@ def from_options(options: Any) -> Simulator:
     from .. import scenario_dict, scenario_for
     scenario = scenario_for(options, default="nominal")
     if options.mission:
-        from ...mission_file import load_mission
+        from ..mission_file import load_mission
         scenario = load_mission(options.mission).apply_to_scenario(scenario_dict(scenario))
     return Simulator(scenario, seed=options.seed)
 

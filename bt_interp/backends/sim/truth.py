@@ -17,7 +17,7 @@ an operator's replan or the on-board autonomy's proposal) one waypoint at a time
 With ideal navigation (no ``sensing.navigation``) passing and reaching are the same step, and the
 count is the one the simulator always gave.  A tree that moves on by a wider tolerance than the
 mission's leaves the meter waiting at that waypoint; the verdict then counts every waypoint the
-tree believed it visited and the meter did not see reached as missed (`bt_interp.verdict`).  `summary()` is merged into `Simulator.summary()`:
+tree believed it visited and the meter did not see reached as missed (`bt_interp.run.verdict`).  `summary()` is merged into `Simulator.summary()`:
 
 ``waypoints_reached``   waypoints reached at the true position
 ``waypoints_passed``    waypoints passed (the believed position within tolerance); the runner

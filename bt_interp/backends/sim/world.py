@@ -81,8 +81,8 @@ class GridBathymetry:
     def load(cls, path: str | Path, positive: str = "down") -> "GridBathymetry":
         """Read an ESRI ASCII grid (a regular file of at most MAX_BYTES).  ValueError says what
         is wrong and on which line, never what the line holds (the file may not be a grid)."""
-        from ...confine import read_regular
-        from ...errors import LoadError
+        from ...core.confine import read_regular
+        from ...core.errors import LoadError
         try:
             data = read_regular(str(path), None, "bathymetry grid", cls.MAX_BYTES)
         except LoadError as exc:

@@ -1,0 +1,207 @@
+"""Blackboard keys that a node reads and nothing writes: a misspelt `{key}` found before flying.
+
+`max_depth="{maxdepth}"` on a condition would fail that node on every tick (the safety branch
+aborting the mission on the first one); `unwritten_keys` finds it while the tree is judged
+(`bt_interp.validate`, `btrun validate`, and `load`, which runs the same judge).
+
+What is knowable without running, and so what counts as *written*:
+
+* an output or in/out port pointing at the key (`{key}`, `{=}`), of a registered node or one
+  declared in a TreeNodesModel;
+* a script assigning it (`key := ...`, `key += ...`: Script, ScriptCondition, Precondition and every
+  `_skipIf`/`_post`/... attribute);
+* SetBlackboard's `output_key`; a SubTree's port (the entry the parent passes in, and the parent's
+  entry it names);
+* a mission parameter the simulator seeds the blackboard with (`MISSION_KEYS`), and the entries
+  given to `load(..., blackboard=...)`;
+* any string a plugin that takes the `blackboard` or `node` parameter names in its code (a plugin
+  writing `blackboard["@mission_aborted"] = True` may write any entry it names).
+
+Keys are compared without their `@` (the root scope): all the file's trees are one namespace,
+since remapping and `_autoremap` may join them.  A read is reported only when the key is written
+by none of the above *and* a written key is close to it (did-you-mean): a key with no near
+neighbour may be an entry your own program or backend sets, which the judge cannot see, so it is
+left to the run (a port error at the node).  The report is an error (code `unwritten-key`) at the
+port's attribute.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import TYPE_CHECKING, Any, Collection, Iterator, Mapping
+
+from ..core.errors import Diagnostic, HintBudget
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..core.model import Document, NodeModel, NodeSpec
+    from ..engine.registry import Registry
+
+#: the entries the built-in simulator's scenarios seed a tree's blackboard with
+#: (`Scenario.mission_parameters`; tests/test_newcomer.py checks this list against it)
+MISSION_KEYS = frozenset({
+    "waypoints", "waypoint_tolerance", "depth_tolerance", "max_depth", "min_altitude", "min_battery", "ship",
+    "stand_off", "target_altitude", "target_depth", "speed", "bottom_lock_required", "bottom_lock_grace",
+    "safe_depth", "ship_radius"})
+
+_POINTER = re.compile(r"^\{([^{}]*)\}$")
+_SCRIPT_PORTS = {"Script": ("code",), "ScriptCondition": ("code",), "Precondition": ("if",)}
+
+
+def _key(value: str, port: str) -> str | None:
+    m = _POINTER.match(value.strip()) if value and "{" in value else None
+    if m is None:
+        return None
+    key = m.group(1).strip()
+    if key == "=":
+        key = port
+    return key.lstrip("@") or None
+
+
+def _walk(doc: Document) -> Iterator[NodeSpec]:
+    for tree in doc.trees.values():
+        if tree.root is not None:
+            stack = [tree.root]
+            while stack:
+                spec = stack.pop()
+                yield spec
+                stack.extend(spec.children)
+
+
+def _script_writes(source: str, out: set[str]) -> None:
+    try:
+        from ..script.parser import Assign, Name, parse
+        statements = parse(source)
+    except Exception:  # noqa: BLE001 - a script that does not parse has its own error
+        return
+    todo: list[object] = list(statements)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, Assign) and isinstance(node.target, Name):
+            out.add(node.target.name.lstrip("@"))
+        for attr in ("operand", "lhs", "rhs", "cond", "then", "other", "target", "value"):
+            child = getattr(node, attr, None)
+            if hasattr(child, "pos"):
+                todo.append(child)
+        todo.extend(getattr(node, "operands", ()) or ())
+
+
+def _strings(obj: Any, out: set[str], seen: set[int]) -> None:
+    """Every string constant of a function's code (nested functions included)."""
+    code = getattr(obj, "__code__", None)
+    if code is None or id(code) in seen:
+        return
+    seen.add(id(code))
+    todo = [code]
+    while todo:
+        c = todo.pop()
+        for const in c.co_consts:
+            if isinstance(const, str) and len(const) <= 200:
+                out.add(const.lstrip("@"))
+            elif hasattr(const, "co_consts"):
+                todo.append(const)
+
+
+def _plugin_strings(fn: Any, out: set[str], seen: set[int]) -> None:
+    _strings(fn, out, seen)
+    import sys
+    module = sys.modules.get(getattr(fn, "__module__", "") or "")
+    if module is not None and id(module) not in seen:
+        seen.add(id(module))
+        for value in vars(module).values():
+            if isinstance(value, str) and len(value) <= 200:
+                out.add(value.lstrip("@"))
+
+
+_UNSEEN = object()
+
+
+def _ports_of(node_id: str, registry: Registry, models: Mapping[str, NodeModel], written: set[str],
+              seen: set[int]) -> tuple[dict[str, str], dict[str, str]] | None:
+    """(port -> direction, port -> default string) of a node ID, from its registration or its model
+    (None: neither); a plugin that takes the blackboard adds the strings it names to `written`."""
+    nt = registry.get(node_id)
+    directions: dict[str, str] = {}
+    defaults: dict[str, str] = {}
+    if nt is not None:
+        for name, info in nt.ports.items():
+            directions[name] = info.direction
+            if isinstance(info.default, str):
+                defaults[name] = info.default
+        if nt.fn is not None and ("blackboard" in nt.context_params or "node" in nt.context_params):
+            _plugin_strings(nt.fn, written, seen)
+        return directions, defaults
+    model = models.get(node_id)
+    if model is None:
+        return None
+    for pm in model.ports:
+        directions[pm.name] = pm.direction
+        if pm.default:
+            defaults[pm.name] = pm.default
+    return directions, defaults
+
+
+def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, NodeModel] | None = None,
+                   known: Collection[str] = ()) -> list[Diagnostic]:
+    """The reads of the document's `{key}` ports that nothing writes and that are close to a key
+    something does write (see the module docstring); `known`: more entries that are set (the
+    blackboard `load` is given)."""
+    all_models = {**(models or {}), **doc.models}
+    written: set[str] = set(MISSION_KEYS) | {k.lstrip("@") for k in known}
+    reads: list[tuple[str, str, NodeSpec]] = []       # (key, port, node)
+    seen: set[int] = set()
+    kinds: dict[str, Any] = {}                        # node ID -> its ports' directions and defaults
+    for spec in _walk(doc):
+        for attr, script in spec.conditions.items():
+            _script_writes(script, written)
+        for port in _SCRIPT_PORTS.get(spec.id, ()):
+            if port in spec.ports:
+                _script_writes(spec.ports[port], written)
+        if spec.id == "SubTree":
+            for name, value in spec.ports.items():
+                written.add(name.lstrip("@"))
+                key = _key(value, name)
+                if key is not None:
+                    written.add(key)
+            continue
+        if spec.id == "SetBlackboard" and "output_key" in spec.ports:
+            value = spec.ports["output_key"]
+            written.add((_key(value, "output_key") or value.strip()).lstrip("@"))
+        ports = kinds.get(spec.id, _UNSEEN)
+        if ports is _UNSEEN:
+            ports = kinds[spec.id] = _ports_of(spec.id, registry, all_models, written, seen)
+        if ports is None:
+            continue                           # an unknown node: its own error
+        directions, defaults = ports
+        for name, value in spec.ports.items():
+            key = _key(value, name)
+            if key is None:
+                continue
+            direction = directions.get(name)
+            if direction in ("output", "inout"):
+                written.add(key)
+            if direction == "input":
+                reads.append((key, name, spec))
+        for name, value in defaults.items():
+            if name not in spec.ports and directions.get(name) == "input":
+                key = _key(value, name)
+                if key is not None:
+                    reads.append((key, name, spec))
+    out: list[Diagnostic] = []
+    hint_for = HintBudget()
+    choices = sorted(written)
+    for key, port, spec in reads:
+        if key in written:
+            continue
+        hint = hint_for(key, choices)
+        if hint is None:
+            continue
+        given = port in spec.ports
+        out.append(Diagnostic(
+            f"port '{port}' of node '{spec.display_name}' reads the blackboard entry '{key}', which no node, "
+            f"script or mission parameter writes" + ("" if given else f" (the port's default, '{{{key}}}')"),
+            spec.attr_locs.get(port, spec.loc) if given else spec.loc,
+            hint=f"{hint} (a misspelt entry fails the node on every tick)", code="unwritten-key"))
+    return out
+
+
+__all__ = ["MISSION_KEYS", "unwritten_keys"]
