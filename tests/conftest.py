@@ -1,6 +1,7 @@
 """What the whole suite runs by default, and what CI runs in its second step.
 
-`pytest -n 2` (README, `.ci/run`'s first step) runs every test but those marked `slow` (long
+`pytest -n 3` (README, `.ci/run`'s first step: three workers on two cores, the third using the time
+the others wait on real-time tests, sockets and child processes) runs every test but those marked `slow` (long
 fuzzing, soak and exhaustive differential runs) or `install` (a wheel built and installed into
 fresh venvs, pre-commit included): CI runs those in its second step,
 `pytest -n 2 --dist loadgroup -m "slow or install"` (the install tests share one worker, so the
@@ -111,7 +112,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: pytest.Config) -> None:
-    if _defaults_apply(config):  # (the controller of `-n 2` collects nothing itself: said always)
+    if _defaults_apply(config):  # (the controller of `-n 3` collects nothing itself: said always)
         terminalreporter.write_line("tests marked slow or install are left for CI's second step: "
                                     "pytest -n 2 --dist loadgroup -m 'slow or install'")
 

@@ -41,7 +41,7 @@ FENCE = re.compile(r"^```([\w-]*)[ \t]*\n(.*?)^```[ \t]*$", re.MULTILINE | re.DO
 SKIPPED = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test]' && btrun trees/auv_mission.xml --sim":
         ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
-    ". .venv/bin/activate && pytest -n 2": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
+    ". .venv/bin/activate && pytest -n 3": ".ci/run runs it (test_readme_opens_with_what_ci_runs)",
     "btrun trees/auv_mission.xml --sim --groot": "serves the mission at real time on the fixed port 1667; "
         "tests/test_groot.py flies it with --groot on a free port and a client (the DropWeight breakpoint)",
     "btrun trees/auv_mission.xml --sim --scenario leak --live --realtime 20":
@@ -168,7 +168,7 @@ def test_readme_opens_with_what_ci_runs():
     install, run = first.split(" && btrun ")
     assert "python3 -m venv" in ci and "pip install -e '.[test]'" in install and "pip install -e '.[test]'" in ci
     assert f"btrun {run}" in ci
-    assert second == ". .venv/bin/activate && pytest -n 2" and re.search(r"^pytest -n 2$", ci, re.MULTILINE)
+    assert second == ". .venv/bin/activate && pytest -n 3" and re.search(r"^pytest -n 3$", ci, re.MULTILINE)
     # the second step runs what the first leaves out (tests/conftest.py)
     assert re.search(r"""^pytest -n 2 --dist loadgroup -m "slow or install"$""", ci, re.MULTILINE)
 
