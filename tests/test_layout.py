@@ -1,7 +1,8 @@
 """bt_interp's layout (issue 26 item 5): packages by layer, no import running back up, old names kept.
 
-Written by the one-off script that moved the modules (tools/relayout.py, in the history at db3bf7c).  Every import counts, as in test_import_cycles.py (inside functions and
-under TYPE_CHECKING too): a lower layer never imports a higher one, and two units of one layer import
+Written by the one-off script that moved the modules (tools/relayout.py, in the history at
+db3bf7c).  Every import counts, as in test_import_cycles.py (inside functions and under
+TYPE_CHECKING too): a lower layer never imports a higher one, and two units of one layer import
 nothing of each other.  The modules that moved keep their old names, as the same objects.
 """
 
