@@ -33,9 +33,7 @@ class _WideGenerator(treegen._Generator):
 
 
 def wide_case(seed: int) -> treegen.Case:
-    gen = _WideGenerator(seed)
-    xml = gen.build()
-    return treegen.Case(seed, xml, treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+    return treegen.case_of(_WideGenerator, seed)
 
 
 @pytest.mark.parametrize("seed", range(150))

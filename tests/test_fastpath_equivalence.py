@@ -120,14 +120,10 @@ def _subtree_chain(seed: int) -> treegen.Case:
         out.append(f"    </{tag}>")
         out.append("  </BehaviorTree>")
     out.append("</root>")
-    script = treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers))
-    return treegen.Case(seed, "\n".join(out) + "\n", script)
+    return treegen.Case(seed, "\n".join(out) + "\n", treegen.script_of(gen))
 
 
-def _case(gen_cls: type, seed: int) -> treegen.Case:
-    gen = gen_cls(seed)
-    text = gen.build()
-    return treegen.Case(seed, text, treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+_case = treegen.case_of
 
 
 GENERATORS: dict[str, Callable[[int], treegen.Case]] = {

@@ -34,9 +34,7 @@ class _NestedWideGenerator(treegen._Generator):
 
 
 def nested_wide_case(seed: int) -> treegen.Case:
-    gen = _NestedWideGenerator(seed)
-    xml = gen.build()
-    return treegen.Case(seed, xml, treegen.Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+    return treegen.case_of(_NestedWideGenerator, seed)
 
 
 @pytest.mark.parametrize("seed", range(120))

@@ -30,6 +30,7 @@ Left out on purpose:
 from __future__ import annotations
 
 import random
+from typing import Any
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
@@ -251,11 +252,21 @@ def _written_keys(node: _Node, subtrees: dict[str, _Node]) -> set[str]:
     return keys
 
 
+def script_of(gen: Any) -> Script:
+    """What a generator's leaves do, as it drew them while building."""
+    return Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers))
+
+
+def case_of(gen_cls: type, seed: int) -> Case:
+    """The case a generator class builds for ``seed`` (deterministic)."""
+    gen = gen_cls(seed)
+    xml = gen.build()
+    return Case(seed, xml, script_of(gen))
+
+
 def generate(seed: int) -> Case:
     """The random case for ``seed`` (deterministic)."""
-    gen = _Generator(seed)
-    xml = gen.build()
-    return Case(seed, xml, Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+    return case_of(_Generator, seed)
 
 
 # ----------------------------------------------------------------------------------
@@ -455,9 +466,7 @@ class _ScriptedGenerator(_Generator):
 def generate_scripted(seed: int) -> Case:
     """A random tree for ``seed`` mixing scripted pre/post-conditions, script nodes and
     blackboard writes with the control nodes of `generate` (deterministic)."""
-    gen = _ScriptedGenerator(seed)
-    xml = gen.build()
-    return Case(seed, xml, Script(dict(gen.conditions), dict(gen.actions), dict(gen.readers)))
+    return case_of(_ScriptedGenerator, seed)
 
 
 if __name__ == "__main__":   # python tests/treegen.py SEED: print one case
