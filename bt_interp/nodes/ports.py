@@ -15,6 +15,8 @@ import typing
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from ..core.strtod import STRTOD, StodError, stod
+
 T = TypeVar("T")
 
 REQUIRED = inspect.Parameter.empty
@@ -109,7 +111,6 @@ def ignored_tail(value: str, tp: Any) -> str | None:
         got = int_prefix(value)
         return got[1] if got is not None and got[1] else None
     if tp is float:
-        from ..core.strtod import STRTOD
         m = STRTOD.match(value)
         return value[m.end():] if m is not None and m.end() < len(value) else None
     return None
@@ -138,7 +139,6 @@ def convert(value: Any, tp: Any) -> Any:
     if tp is str:
         return s
     if tp is float:
-        from ..core.strtod import StodError, stod
         try:
             return stod(s)
         except StodError as exc:
