@@ -174,3 +174,18 @@ def test_the_auv_mission_runs_the_same_from_the_cache(cache, monkeypatch):
     with fastpath.disabled():  # the classes' own code
         tree = bt_interp.load("trees/auv_mission.xml", make_registry((), True))
     assert statuses[0] == statuses[1] == [tree.tick().name for _ in range(3)]
+
+
+def test_a_cache_file_others_may_write_is_not_run(cache):
+    """In a shared folder a file that another user could have written is not trusted: its code
+    would run as ours. It is compiled again (and the file written anew, this user's, 0o600)."""
+    import os
+    folder, compiles = cache
+    _make()
+    (path,) = _files(folder)
+    os.chmod(path, 0o666)
+    _make()
+    assert len(compiles) == 2
+    assert os.stat(path).st_mode & 0o777 == 0o600
+    _make()
+    assert len(compiles) == 2

@@ -354,7 +354,8 @@ def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
 # making its source, and a tree is specialised before its first tick: a run of one tick would pay it
 # every time. So a large code object is kept in the user's cache folder, under a key made of its
 # source, its file name and the Python that compiled it. A file is used only if it is ours (its
-# header), for this key (the key is in it) and whole (a digest of its content); anything else -- a
+# header; this user's file, writable by nobody else), for this key (the key is in it) and whole (a
+# digest of its content); anything else -- a
 # corrupt, truncated, foreign or old file, a folder we cannot write -- is ignored and the code is
 # compiled. Files are written whole, then renamed (a reader never sees half a file).
 
@@ -405,7 +406,11 @@ def _code_object(code: str, filename: str) -> Any:
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
         try:
-            data = os.read(fd, CODE_CACHE_MAX_BYTES + 1)
+            st = os.fstat(fd)
+            # only a file this user made and nobody else may change: code from another user's
+            # file in a shared folder would run as ours
+            mine = not hasattr(os, "getuid") or (st.st_uid == os.getuid() and not st.st_mode & 0o022)
+            data = os.read(fd, CODE_CACHE_MAX_BYTES + 1) if mine else b""
         finally:
             os.close(fd)
     except OSError:
