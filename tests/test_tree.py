@@ -396,20 +396,23 @@ def test_loading_moves_the_new_tree_to_the_oldest_gc_generation_without_unfreezi
     gc.collect()
 
 
-def test_trees_loaded_and_dropped_over_and_over_are_collected():
+def test_trees_loaded_and_dropped_over_and_over_are_collected(monkeypatch):
     """The objects `no_gc` moves to the oldest generation count towards a full collection
     (`bt_interp.core.gcpause`): CPython's own count leaves them out, and a process that only loaded
     trees (a script, a test worker) kept every dropped tree's objects alive (480,000 objects after
     300 loads of the AUV mission; the collection that finally came took 19 s in a test worker)."""
     import gc
 
-    from bt_interp.core.gcpause import MIN_FULL
+    from bt_interp.core import gcpause
 
+    MIN_FULL = 20_000                                        # (the rule is the same at any floor)
+    monkeypatch.setattr(gcpause, "MIN_FULL", MIN_FULL)
+    LOADS = 100
     text = xml("<Sequence>" + "<AlwaysSuccess/>" * 300 + "</Sequence>")
     gc.unfreeze()  # in-process CLI tests leave btrun's frozen heap behind
     gc.collect()
     before = len(gc.get_objects())
-    for _ in range(250):
+    for _ in range(LOADS):
         tree = bt_interp.loads(text, clock=ManualClock())
         assert tree.tick() is S
         del tree
@@ -418,5 +421,5 @@ def test_trees_loaded_and_dropped_over_and_over_are_collected():
     per_tree = len(gc.get_objects()) - before - grown
     del one
     assert per_tree > 500                                    # a tree is many objects...
-    assert 250 * per_tree > MIN_FULL + 50 * per_tree         # (so the bound below can fail)
-    assert grown < MIN_FULL + 50 * per_tree, (grown, per_tree)   # ...and 250 dropped ones are not kept
+    assert LOADS * per_tree > MIN_FULL + 50 * per_tree         # (so the bound below can fail)
+    assert grown < MIN_FULL + 50 * per_tree, (grown, per_tree)   # ...and the dropped ones are not kept
