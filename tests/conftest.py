@@ -118,7 +118,7 @@ def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, config: p
 
 
 
-_PYCACHE: list[str] = []
+_SESSION_FOLDERS: list[str] = []
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -135,12 +135,12 @@ def pytest_configure(config: pytest.Config) -> None:
         # the fast path's on-disk cache of compiled code (bt_interp.nodes.composite): the session's
         # own, not the user's ~/.cache (tests/test_fastpath_codecache.py sets its own per test)
         cache = tempfile.mkdtemp(prefix="bt_interp-codecache-")
-        _PYCACHE.append(cache)
+        _SESSION_FOLDERS.append(cache)
         os.environ["BT_INTERP_CODE_CACHE"] = cache
     if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("PYTHONPYCACHEPREFIX"):
         return
     prefix = tempfile.mkdtemp(prefix="bt_interp-pycache-")
-    _PYCACHE.append(prefix)
+    _SESSION_FOLDERS.append(prefix)
     del os.environ["PYTHONDONTWRITEBYTECODE"]
     os.environ["PYTHONPYCACHEPREFIX"] = prefix
     sys.pycache_prefix = prefix
@@ -148,5 +148,5 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    for prefix in _PYCACHE:
+    for prefix in _SESSION_FOLDERS:
         shutil.rmtree(prefix, ignore_errors=True)
