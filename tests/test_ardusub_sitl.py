@@ -259,9 +259,9 @@ def test_the_papers_tree_finalises_at_the_true_position_with_operator_go_and_con
     assert math.hypot(north - LAST_WAYPOINT[0], east - LAST_WAYPOINT[1]) < 4.0, (north, east)
     last = [r for r in recs if r.get("type") == "sample"][-1]
     assert math.hypot(last["x"] - north, last["y"] - east) < 1.0     # btrun's position is the vehicle's
-    # samples are once a second and the run ends on the tree's own AtSurface: the last sample may
-    # be the last second of the ascent
-    assert last["at_surface"] or last["depth"] < 1.5, json.dumps([r for r in recs if r.get("type") == "sample"][-2:])
+    # samples are once a second, and one more on the last tick: the trace ends at the surface, where the
+    # tree's own AtSurface ended the run (it once ended up to a second earlier, 1.7 m down in the ascent)
+    assert last["at_surface"] and last["tick"] == s["ticks"], json.dumps([r for r in recs if r.get("type") == "sample"][-2:])
     # the truth is GLOBAL_POSITION_INT above; the summary keeps the tree's own count
     assert s["summary"].get("waypoints_believed") == 2, s["summary"]
     # the tree keeps up with the vehicle at --speedup 5: at least 70% of the 10 Hz ticks of vehicle time

@@ -66,7 +66,9 @@ def test_an_observer_is_told_the_whole_run_in_order():
     # a sample a simulated second (RunOptions.sample_every), with no trace asked for
     samples = rec.of("sample")
     assert samples[0] == 0.0 and len(samples) == pytest.approx(result.sim_time, abs=2)
-    assert all(b - a == pytest.approx(1.0, abs=0.11) for a, b in zip(samples, samples[1:]))
+    assert all(b - a == pytest.approx(1.0, abs=0.11) for a, b in zip(samples, samples[:-1][1:]))
+    # and one more on the last tick, where that is not a sample's own: the run ends on the vehicle's last state
+    assert 0 < samples[-1] - samples[-2] < 1.0 and samples[-1] == pytest.approx(result.sim_time)
     assert {c.path.split("/")[-1] for c in rec.of("status")} >= {"NoLeaks", "SetMissionAbort", "DropWeight"}
 
 

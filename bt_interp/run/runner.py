@@ -363,6 +363,7 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
         pacer = _SleepPacer(period / opts.realtime)
     wall0 = time.perf_counter()
     next_sample = 0.0
+    sampled = 0  # the tick of the last sample
     outcome = None
     verdict = None
     s = RUNNING
@@ -388,11 +389,8 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
             if on_tick is not None:
                 on_tick(tree, s)
             if sampling and clock.now() >= next_sample:
-                sample = sim.sample()
-                if trace is not None:
-                    trace.record({"type": "sample", "tick": n, **sample})
-                if on_sample is not None:
-                    on_sample(sample)
+                _sample(sim, trace, on_sample, n)
+                sampled = n
                 next_sample = clock.now() + opts.sample_every
             if s is not RUNNING:
                 break
@@ -411,9 +409,21 @@ def _loop(tree: Any, sim: Any, opts: RunOptions, trace: JsonlTrace | None,
     except KeyboardInterrupt:
         tree.halt()
         outcome = "interrupted"
+    if sampling and n and sampled != n:
+        # the vehicle's state on the last tick: a trace ends on what the vehicle did at the end, not up to
+        # a sample period before it (the last second of an ascent, a run cut by its tick limit)
+        _sample(sim, trace, on_sample, n)
     wall = time.perf_counter() - wall0
     return _result(tree, sim, s, outcome, n, wall, watch.overruns if watch is not None else [], mission, features,
                    verdict)
+
+
+def _sample(sim: Any, trace: Any, on_sample: Any, n: int) -> None:
+    sample = sim.sample()
+    if trace is not None:
+        trace.record({"type": "sample", "tick": n, **sample})
+    if on_sample is not None:
+        on_sample(sample)
 
 
 def _result(tree: Any, sim: Any, s: Status, outcome: str | None, n: int, wall: float, overruns: list[Any],
