@@ -21,6 +21,7 @@ from bt_interp.engine import fastpath  # noqa: E402
 from bt_interp.cli import main  # noqa: E402
 from bt_interp.groot import FileLogger2, Publisher, SqliteLogger, read_btlog, tree_info  # noqa: E402
 from bt_interp.groot.btlog import btlog_records  # noqa: E402
+from bt_interp.groot.protocol import CODE_STATUS  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -301,6 +302,30 @@ def test_groot_without_the_extra_names_it(monkeypatch, tmp_path) -> None:
     res = CliRunner().invoke(main, [os.path.join(REPO, "trees/auv_mission.xml"), "--sim", "--groot"])
     assert res.exit_code == 2
     assert "pip install 'bt_interp[groot]'" in res.output and "Traceback" not in res.output
+
+
+def test_a_btlog_holds_every_change_in_order_across_its_buffer_and_a_flush(tmp_path) -> None:
+    # the logger buffers its transitions (FileLogger2.BUFFER bytes): what a flush or close writes is
+    # every change the tree made, in order, stamped with the tree's clock, none twice, none lost
+    tree = make_tree()
+    every: list = []
+    tree.add_listener(every.append, resets=True)
+    log = tmp_path / "run.btlog"
+    logger = FileLogger2(tree, str(log))
+    logger.BUFFER = 9 * 7            # a drain every 7 changes, mid-tick
+    for _ in range(5):
+        tree.tick()
+        tree.clock.advance(0.25)
+    logger.flush()
+    flushed = len(read_btlog(str(log)).transitions)
+    assert flushed == logger.count == len(every) > 7
+    tree.tick()
+    assert len(read_btlog(str(log)).transitions) < logger.count     # the last tick waits in the buffer
+    logger.close()
+    got = read_btlog(str(log)).transitions
+    assert len(got) == logger.count == len(every)
+    assert [(uid, CODE_STATUS[code]) for _usec, uid, code in got] == [(e.uid, e.new) for e in every]
+    assert [usec for usec, _uid, _status in got] == [round(e.time * 1e6) for e in every]
 
 
 def test_log_with_an_unknown_suffix_is_a_usage_error(tmp_path) -> None:

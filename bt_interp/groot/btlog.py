@@ -23,8 +23,8 @@ from .protocol import CODE_STATUS, STATUS_CODE, pack_transition
 from .treeinfo import write_tree_xml
 
 MAGIC = b"BTCPP4-FileLogger2"
-#: one transition: the 6-byte time as a uint32 and a uint16, the UID, the status
-_TRANSITION = struct.Struct("<IHHB").pack
+#: the UID and the status after a transition's time
+_TAIL = struct.Struct("<HB").pack
 _KINDS = {"Action", "Condition", "Control", "Decorator", "SubTree"}
 
 __all__ = ["FileLogger2", "BtLog", "BtLogError", "read_btlog", "btlog_records", "write_btlog", "MAGIC",
@@ -42,7 +42,15 @@ def _nothing(_data: Any) -> int:
 
 
 class FileLogger2:
-    """Log every status change of `tree` to `path` (.btlog) until `close()`."""
+    """Log every status change of `tree` to `path` (.btlog) until `close()`.
+
+    A change costs an append to a buffer: the 6-byte time is packed once per clock reading (a
+    simulated tick makes some 60 changes at one time), and the buffer goes to the file every
+    `BUFFER` bytes, at `flush()` and at `close()`.
+    """
+
+    #: bytes of transitions kept before they are written (7,281 changes)
+    BUFFER = 65_529
 
     def __init__(self, tree, path: str, *, registry=None):
         if not str(path).endswith(".btlog"):
@@ -53,9 +61,12 @@ class FileLogger2:
         self._fh = open_stream(path, "wb")        # never through a link
         self._now = tree.clock.now
         self._t0 = self._now()
+        self._t = None                            # the clock reading `_stamp` packs
+        self._stamp = b""
+        self._buf = bytearray()
+        self._written = 0                         # transitions handed to the file
         self._write: Any = self._fh.write
         self._code = dict(STATUS_CODE)
-        self.count = 0
         #: why the log stopped (None: every change was written)
         self.failed: str | None = None
         try:
@@ -64,14 +75,33 @@ class FileLogger2:
             self._fail(exc)
         watch.add(tree, self._on_change, raw=True)
 
+    @property
+    def count(self) -> int:
+        """The status changes logged so far (written or waiting in the buffer)."""
+        return self._written + len(self._buf) // 9
+
     def _on_change(self, node, old, new) -> None:
-        usec = int((self._now() - self._t0) * 1e6 + 0.5)
+        t = self._now()
+        if t != self._t:
+            self._t = t
+            usec = int((t - self._t0) * 1e6 + 0.5)
+            self._stamp = (usec & 0xFFFFFFFFFFFF).to_bytes(6, "little")
+        buf = self._buf
+        buf += self._stamp
+        buf += _TAIL(node.uid, self._code[new])
+        if len(buf) >= self.BUFFER:
+            self._drain()
+
+    def _drain(self) -> None:
+        buf, self._buf = self._buf, bytearray()
+        if self.failed is not None:
+            return
         try:
-            self._write(_TRANSITION(usec & 0xFFFFFFFF, (usec >> 32) & 0xFFFF, node.uid, self._code[new]))
+            self._write(buf)
         except OSError as exc:   # disk full: the log stops, never the tree
             self._fail(exc)
             return
-        self.count += 1
+        self._written += len(buf) // 9
 
     def _fail(self, exc: OSError) -> None:
         from ..engine.trace import write_failed
@@ -86,6 +116,7 @@ class FileLogger2:
 
     def flush(self) -> None:
         if self.failed is None:
+            self._drain()
             try:
                 self._fh.flush()
             except OSError as exc:
@@ -95,6 +126,7 @@ class FileLogger2:
         watch.remove(self.tree, self._on_change)
         if self._fh.closed:
             return
+        self._drain()
         try:
             self._fh.close()
         except OSError as exc:

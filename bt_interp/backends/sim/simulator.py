@@ -64,8 +64,7 @@ class SimClock:
         self._sim = sim
 
     def now(self) -> float:
-        sim = self._sim  # `Simulator.time`, without the property's frame (the run loop asks every tick)
-        return round(sim._steps * sim.dt, 9)
+        return self._sim._now  # `Simulator.time`, kept at each step (asked at every status change of a log)
 
     def sleep(self, dt: float) -> None:
         self._sim.step(dt)
@@ -89,6 +88,7 @@ class Simulator:
         self.rng = random.Random(self.seed)
         self.dt = float(step if step is not None else data.get("step", 0.1))
         self._steps = 0
+        self._now = 0.0         # round(self._steps * self.dt, 9), kept with `_steps`
         self._target_steps = 0.0
         self.time_limit: float | None = self.scenario.time_limit
         vspec = data.get("vehicle", {})
@@ -158,7 +158,7 @@ class Simulator:
     @property
     def time(self) -> float:
         """Simulated seconds since the start."""
-        return round(self._steps * self.dt, 9)
+        return self._now
 
     @property
     def steps(self) -> int:
@@ -167,7 +167,7 @@ class Simulator:
     @property
     def expired(self) -> bool:
         limit = self.time_limit
-        return limit is not None and round(self._steps * self.dt, 9) >= limit - 1e-9
+        return limit is not None and self._now >= limit - 1e-9
 
     #: the optional members it has (`bt_interp.backends.base.BACKEND_FEATURES`)
     features = frozenset({"events", "summary", "expiry", "mission", "mission_hook", "scenario"})
@@ -416,6 +416,7 @@ class Simulator:
                 self._event("battery_empty", "battery empty: propulsion stops")
 
         self._steps += 1
+        self._now = round(self._steps * self.dt, 9)
         if self.nav is not None:
             self.nav.update(moved, not v.at_surface, v._gps_ok)
         self._after_step(seabed)
