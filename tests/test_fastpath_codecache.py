@@ -164,7 +164,7 @@ def test_the_auv_mission_runs_the_same_from_the_cache(cache, monkeypatch):
     folder, compiles = cache
     statuses, large = [], []
     for _ in range(2):
-        monkeypatch.setattr(fastpath, "_CACHES", ({}, {}, {}))
+        monkeypatch.setattr(fastpath, "_CACHES", tuple({} for _ in fastpath._CACHES))
         del compiles[:]
         tree = bt_interp.load("trees/auv_mission.xml", make_registry((), True))
         statuses.append([tree.tick().name for _ in range(3)])

@@ -155,11 +155,13 @@ def _recorded(tree: Any) -> list[tuple]:
     return events
 
 
-def _run(case: treegen.Case, fast: bool) -> list[Any]:
+def _run(case: treegen.Case, fast: bool, listened: bool = True) -> list[Any]:
+    """The rows of ten ticks and a halt. `listened=False`: no listener, so the fast path runs the code
+    that reports no change (`fastpath._unnoted`); the rows' events are then empty."""
     leaves = Leaves(case.script)
     reg = make_bt_interp_registry(leaves)
     tree = _load(case.xml, reg, fast)
-    events = _recorded(tree)
+    events = _recorded(tree) if listened else []
     rows: list[Any] = []
 
     def row(label: str) -> None:
@@ -195,10 +197,13 @@ def test_fast_path_on_and_off_tick_the_same_on_random_trees(kind, depth):
         seeds = seeds[::8]
     for seed in seeds:
         case = make(seed)
-        fast, slow = _run(case, True), _run(case, False)
+        fast, slow, unobserved = _run(case, True), _run(case, False), _run(case, True, listened=False)
         if fast[-1] == ("fast nodes", True):
             specialised += 1
         assert fast[:-1] == slow[:-1], f"{kind} {case.describe()}\nfast: {fast}\nslow: {slow}"
+        # a tree nothing listens to ticks the same, its code reporting nothing
+        unheard = [row[:2] + ([],) + row[3:] if len(row) == 5 else row for row in slow[:-1]]
+        assert unobserved[:-1] == unheard, f"{kind} {case.describe()}\nunobserved: {unobserved}\nslow: {slow}"
     # the comparison means something only if the fast path was really used
     assert specialised > len(seeds) // 2, specialised
 

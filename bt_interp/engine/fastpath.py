@@ -66,16 +66,18 @@ MAX_CHILDREN = 8
 MAX_INSTANT_CHILDREN = 16
 ENABLED = not os.environ.get("BT_INTERP_NO_FASTPATH")
 
-#: the generated factories by shape: for unwatched trees, for watched ones and for those watched by
-#: snapshot observers only (`_OBSERVED`)
-_CACHES: tuple[dict[tuple[Any, ...], Any], ...] = ({}, {}, {})
+#: the generated factories by shape: for unwatched trees with listeners, for watched ones, for those
+#: watched by snapshot observers only and for trees nothing observes (`_OBSERVED`)
+_CACHES: tuple[dict[tuple[Any, ...], Any], ...] = ({}, {}, {}, {})
 _CACHE = _CACHES[0]
 #: the tree being generated for (`specialise(nodes, sink)`): 0 unwatched; 1 watched, every status
 #: store is kept and told to the tree's status sink (`nodes.composite.observed_stores`), the factories
 #: take `sink`; 2 watched by snapshot observers only (`SNAPSHOT_SINK`): every store is kept, each reset
-#: keeps the node's previous status in `_prev`, nothing is called
+#: keeps the node's previous status in `_prev`, nothing is called; 3 observed by nothing (no
+#: listener, no sink, `TreeContext.emit` None): no change is reported, so the code keeps no
+#: reported status (`_last`, `Node._note`), see `_unnoted`
 _OBSERVED = [0]
-_WATCHED, _SNAPSHOT = 1, 2
+_WATCHED, _SNAPSHOT, _SILENT = 1, 2, 3
 
 
 def _cache() -> dict[tuple[Any, ...], Any]:
@@ -89,7 +91,43 @@ def _finish(code_lines: list[str]) -> tuple[list[str], list[str]]:
         return ["sink"], observed_stores(code_lines)
     if _OBSERVED[0] == _SNAPSHOT:
         return [], observed_stores(code_lines, snapshot=True)
+    if _OBSERVED[0] == _SILENT:
+        return [], _unnoted(code_lines)
     return [], code_lines
+
+
+#: a report of a change (`Node.execute_tick`'s "if s is not self._last: self._note(s)"), as generated
+_NOTE_IF = re.compile(r"^(\s*)if (?:(\w+) is not (\w+)\._last|(\w+)\._last is not (\w+)):$")
+
+
+def _unnoted(lines: list[str]) -> list[str]:
+    """Generated lines without their reports of a change, for a tree nothing observes: each
+    `if s is not x._last:` and its `x._note(s)` go (a block left empty gets `pass`). The reported
+    status, `_last`, is then not kept while nothing listens; `Tree._install_emit` sets it from the
+    stored status before the first listener hears anything."""
+    out: list[str] = []
+    i, n = 0, len(lines)
+    while i < n:
+        line = lines[i]
+        m = _NOTE_IF.match(line)
+        if m is not None and i + 1 < n:
+            ind, value, node = m[1], m[2] or m[5], m[3] or m[4]
+            if lines[i + 1] == f"{ind}    {node}._note({value})" and (i + 2 >= n or _indent(lines[i + 2]) <= len(ind)):
+                i += 2
+                continue
+        out.append(line)
+        i += 1
+    # a block whose only lines were reports
+    fixed: list[str] = []
+    for j, line in enumerate(out):
+        fixed.append(line)
+        if line.rstrip().endswith(":") and (j + 1 >= len(out) or _indent(out[j + 1]) <= _indent(line)):
+            fixed.append(" " * (_indent(line) + 4) + "pass")
+    return fixed
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip(" "))
 from ..core.errors import ScriptError  # noqa: E402
 
 _ENV = {**ENV, "ScriptError": ScriptError}
@@ -614,7 +652,7 @@ def _make(k: str, guarded: bool, what: str) -> Callable[..., Any]:
 
 
 def _mode_name() -> str:
-    return ("", ", watched", ", snapshot")[_OBSERVED[0]]
+    return ("", ", watched", ", snapshot", ", unobserved")[_OBSERVED[0]]
 
 
 #: the kinds a loop-form node (too many children to unroll) ticks in its own code, each child by its
@@ -732,17 +770,20 @@ MAX_NEW_SHAPES = 48
 _SINK: list[Any] = []
 
 
-def specialise(nodes: list[Any], sink: Callable[..., None] | None = None) -> int:
+def specialise(nodes: list[Any], sink: Callable[..., None] | None = None, observed: bool = True) -> int:
     """Install generated ticks on every eligible control node (children first). Returns how many.
 
     `sink`: the tree's status sink (`TreeContext.sink`) while it is watched: the generated code then
     stores every status and tells each change to it, as `Node.set_status` does (for `SNAPSHOT_SINK`,
-    which is never called, it keeps each reset node's previous status inline, in `_prev`). Then the
-    tree's `watch.after_install` callbacks run."""
+    which is never called, it keeps each reset node's previous status inline, in `_prev`).
+    `observed=False` (no sink, and no listener: `TreeContext.emit` is None): the code reports no
+    change and keeps no reported status (`_unnoted`). Then the tree's `watch.after_install`
+    callbacks run."""
     try:
         if not ENABLED:
             return 0
-        _OBSERVED[0] = 0 if sink is None else _SNAPSHOT if sink is SNAPSHOT_SINK else _WATCHED
+        _OBSERVED[0] = ((0 if observed else _SILENT) if sink is None else _SNAPSHOT if sink is SNAPSHOT_SINK
+                        else _WATCHED)
         _SINK[:] = [sink] if _OBSERVED[0] == _WATCHED else []
         try:
             return _specialise(nodes)

@@ -103,7 +103,7 @@ class Tree:
         self._specialise_pending = False
         with _no_gc():
             unspecialise(self.nodes)
-            n = specialise(self.nodes, self.ctx.sink)
+            n = specialise(self.nodes, self.ctx.sink, observed=self.ctx.emit is not None)
         return n
 
     def respecialise(self) -> None:
@@ -207,10 +207,18 @@ class Tree:
 
     def _install_emit(self) -> None:
         listeners = tuple(self._listeners)
-        if not listeners:
-            self.ctx.emit = None
-            return
         ctx = self.ctx
+        if not listeners:
+            if ctx.emit is not None:
+                ctx.emit = None
+                self.respecialise()   # the code that reports no change (`fastpath._unnoted`)
+            return
+        if ctx.emit is None:
+            # the first listener: code unobserved until now kept no reported status; each node's is
+            # its stored status from here on, and the next tick runs code that reports changes
+            for node in self.nodes:
+                node._last = node.status
+            self.respecialise()
         now = ctx.clock.now
 
         if len(listeners) == 1:
