@@ -129,6 +129,11 @@ def pytest_configure(config: pytest.Config) -> None:
     temporary folder (`PYTHONPYCACHEPREFIX`), removed at the end; nothing is written into the tree.
     A test that starts a child under a file-size limit gives it PYTHONDONTWRITEBYTECODE: CPython
     would write a .pyc cut at the limit into this shared cache (test_log_write_failures)."""
+    import signal
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        # started in the background of a shell (`cmd &`): SIGINT ignored, which every child would
+        # inherit, and the Ctrl-C tests need it heard: the children start with the default again
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if hasattr(config, "workerinput"):
         return
     if not os.environ.get("BT_INTERP_CODE_CACHE"):
