@@ -88,7 +88,9 @@ def test_show_compiled_prints_every_source_a_tree_runs(tmp_path):
                                     "--no-default-plugins"])
     assert res.exit_code == 0, res.output
     headers = [line for line in res.output.splitlines() if line.startswith("# <")]
-    assert headers == ["# <bt_interp.engine.fastpath ReactiveSequence over function, Fallback(function, call)>: ticks Main"]
+    # (the code a run with nothing listening runs: no change reported, `fastpath._unnoted`)
+    assert headers == ["# <bt_interp.engine.fastpath ReactiveSequence over function, Fallback(function, call), "
+                       "unobserved>: ticks Main"]
     name = headers[0][2:headers[0].index(">:") + 1]
     body = res.output.split(headers[0] + "\n", 1)[1]
     assert body.rstrip("\n") == SOURCES[name].rstrip("\n")

@@ -129,6 +129,7 @@ def _mission_at(t_end: float, scenario: str = "leak"):
     from bt_interp.run.runner import make_registry
     sim = Simulator(load_scenario(scenario))
     tree = bt_interp.load(MISSION, make_registry(), backend=sim.vehicle, clock=sim.clock, blackboard=sim.mission)
+    tree.add_listener(lambda change: None)     # as the live view listens (`btrun --live`: on_status)
     while sim.clock.now() < t_end:
         tree.tick()
         sim.clock.sleep(0.1)
@@ -235,3 +236,35 @@ def test_a_run_without_a_vehicle_shows_none_not_made_up_values(terminal, tmp_pat
     assert any("│ vehicle  none " in line for line in last)
     assert not any("battery" in line for line in last)
     assert [line.split("│")[1].strip() for line in last[2:5]] == ["✘ → Sequence", "✔ Sleep", "✘ AlwaysFailure"]
+
+
+def test_a_tree_nothing_listens_to_is_drawn_with_its_stored_statuses():
+    # unobserved code keeps no reported status (bt_interp.engine.fastpath): the view then shows what
+    # each node holds, never a status left from before the listener went
+    from bt_interp.render.outline import live_outline, reported_status
+    tree = _mission_at(592.0)
+    heard = {n.path: reported_status(n) for n in tree.nodes}
+    quiet = bt_interp_load_unlistened(592.0)
+    assert {n.path: reported_status(n) for n in quiet.nodes} == {n.path: n.status.value for n in quiet.nodes}
+    assert "RUNNING" in heard.values() and "SUCCESS" in heard.values()
+    assert [line.rsplit("[", 1)[1] for line in live_outline(quiet).splitlines()] == \
+        [f"{n.status.value}]" for n in _preorder(quiet.root)]
+
+
+def bt_interp_load_unlistened(t_end: float, scenario: str = "leak"):
+    import bt_interp
+    from bt_interp.backends.sim import Simulator, load_scenario
+    from bt_interp.run.runner import make_registry
+    sim = Simulator(load_scenario(scenario))
+    tree = bt_interp.load(MISSION, make_registry(), backend=sim.vehicle, clock=sim.clock, blackboard=sim.mission)
+    while sim.clock.now() < t_end:
+        tree.tick()
+        sim.clock.sleep(0.1)
+    assert tree.ctx.emit is None and tree.ctx.sink is None
+    return tree
+
+
+def _preorder(node):
+    yield node
+    for c in node.children:
+        yield from _preorder(c)

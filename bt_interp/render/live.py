@@ -34,7 +34,7 @@ from ..run.observer import RunObserver
 from ..run.pacing import Pacer
 from ..core.status import Status
 from .narrative import Narrative, _fmt_time, mission_phase
-from .outline import SYMBOLS, STATUS_MARK
+from .outline import SYMBOLS, STATUS_MARK, reported_status
 
 STATUS_STYLE = {"RUNNING": "bold yellow", "SUCCESS": "green", "FAILURE": "bold red", "IDLE": "bright_black",
                 "SKIPPED": "blue"}
@@ -60,8 +60,7 @@ def _is_subtree(node) -> bool:
 
 
 def _status_of(node) -> str:
-    st = getattr(node, "_last", None) or node.status
-    return st.value
+    return reported_status(node)
 
 
 def _label(node) -> str:

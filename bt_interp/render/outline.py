@@ -58,12 +58,22 @@ def _walk(doc, spec, prefix, last, lines, expand, stack):
         _walk(doc, c, child_prefix, i == len(kids) - 1, lines, expand, stack)
 
 
+def reported_status(node) -> str:
+    """What the node last reported (a completed node reset to IDLE shows its result), while the tree
+    is observed; a tree nothing listens to keeps no reported status (`bt_interp.engine.fastpath`'s
+    unobserved code): its stored status then."""
+    ctx = getattr(node, "ctx", None)
+    heard = ctx is not None and (ctx.emit is not None or ctx.sink is not None)
+    st = (getattr(node, "_last", None) if heard else None) or node.status
+    return str(st.value)
+
+
 def live_outline(tree) -> str:
     """The runtime tree with each node's last status (for --live)."""
     lines: list[str] = []
 
     def walk(node, prefix, last):
-        st = node._last.value if hasattr(node, "_last") else node.status.value
+        st = reported_status(node)
         sym = SYMBOLS.get(node.node_id, "")
         label = printable(f"{sym + ' ' if sym else ''}{node.name}")
         lines.append(f"{prefix}{'└── ' if last else '├── '}{STATUS_MARK.get(st, '?')} {label}  [{st}]")
@@ -75,4 +85,4 @@ def live_outline(tree) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["outline", "live_outline", "SYMBOLS"]
+__all__ = ["outline", "live_outline", "reported_status", "SYMBOLS"]
