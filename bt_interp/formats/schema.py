@@ -67,21 +67,144 @@ def compiled_check(schema: dict[str, Any]) -> Callable[[Any], bool] | None:
     """`check(data) -> bool`: jsonschema-rs (Rust) says `data` is valid.  False also when it cannot
     take the data (a YAML date, bytes, a non-string key, an integer beyond 64 bits): False only
     sends the data to `jsonschema`, the complete validator, which gives the verdict and the errors,
-    so a True is the one answer this check gives alone.  None without jsonschema-rs."""
-    try:
-        import jsonschema_rs
-    except ImportError:
+    so a True is the one answer this check gives alone.  None without jsonschema-rs.
+
+    Data this user's runs found valid before is known valid without jsonschema-rs
+    (`KnownValid`): a run of an unchanged file does not import it (10 ms and 11 MB of start-up)."""
+    rust_module = _rust_module()
+    if rust_module is None:
         return None
-    rust_is_valid = jsonschema_rs.validator_for(schema).is_valid
+    known = KnownValid.for_schema(schema, rust_module)
+    rust_is_valid: Callable[[Any], Any] | None = None
 
     def check(data: Any) -> bool:
+        nonlocal rust_is_valid
         if not plain_json(data):
             return False
+        key = known.key(data) if known is not None else None
+        if key is not None and key in known.keys:   # type: ignore[union-attr]
+            return True
+        if rust_is_valid is None:
+            import jsonschema_rs
+            rust_is_valid = jsonschema_rs.validator_for(schema).is_valid
         try:
-            return bool(rust_is_valid(data))
+            ok = bool(rust_is_valid(data))
         except (ValueError, TypeError, OverflowError, RecursionError):
             return False
+        if ok and key is not None:
+            known.add(key)   # type: ignore[union-attr]
+        return ok
     return check
+
+
+@functools.lru_cache(maxsize=None)
+def _rust_module() -> str | None:
+    """jsonschema-rs's file, if it is installed (found, not imported)."""
+    from importlib.util import find_spec
+    try:
+        spec = find_spec("jsonschema_rs")
+    except (ImportError, ValueError):
+        return None
+    return spec.origin if spec is not None and spec.origin else None
+
+
+class KnownValid:
+    """The data one schema found valid, as digests kept on disk between runs: a file per schema in
+    the code cache's folder (`nodes.composite.code_cache_dir()`, `valid/`; `BT_INTERP_CODE_CACHE=off`:
+    none). A digest is of the data's JSON text; the file's name is a digest of the schema's text and
+    of jsonschema-rs's file (another version judges again). Only a valid verdict is kept, and only
+    jsonschema-rs gives one: a digest that is not known sends the data to it as before.
+
+    A file is read only if it is this user's own, not writable by group or others, not a link, and
+    whole (its header and length); the newest `MAX_KEYS` digests are kept, written at exit,
+    atomically."""
+
+    MAX_KEYS = 4096
+    _MAGIC = b"bt_interp known-valid 1\n"
+    _SIZE = 16
+    _open: dict[str, "KnownValid"] = {}
+
+    def __init__(self, path: str):
+        self.path = path
+        self.keys: set[bytes] = set()
+        self._order: list[bytes] = []
+        self._new = False
+        data = b""
+        try:
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+            try:
+                st = os.fstat(fd)
+                mine = not hasattr(os, "getuid") or (st.st_uid == os.getuid() and not st.st_mode & 0o022)
+                limit = len(self._MAGIC) + self.MAX_KEYS * self._SIZE
+                data = os.read(fd, limit + 1) if mine and st.st_size <= limit else b""
+            finally:
+                os.close(fd)
+        except OSError:
+            pass
+        body = data[len(self._MAGIC):]
+        if data.startswith(self._MAGIC) and len(body) % self._SIZE == 0:
+            self._order = [body[i:i + self._SIZE] for i in range(0, len(body), self._SIZE)]
+            self.keys = set(self._order)
+
+    @classmethod
+    def for_schema(cls, schema: dict[str, Any], rust_module: str) -> "KnownValid | None":
+        from ..nodes.composite import code_cache_dir, _digest
+        folder = code_cache_dir()
+        if folder is None:
+            return None
+        try:
+            st = os.stat(rust_module)
+            text = json.dumps(schema, sort_keys=True, ensure_ascii=False)
+        except (OSError, TypeError, ValueError):
+            return None
+        name = _digest(b"\0".join([text.encode("utf-8", "surrogatepass"),
+                                   f"{rust_module}:{st.st_size}:{st.st_mtime_ns}".encode("utf-8", "surrogatepass")]))
+        path = os.path.join(folder, "valid", name.hex()[:32] + ".ok")
+        made = cls._open.get(path)
+        if made is None:
+            made = cls._open[path] = cls(path)
+        return made
+
+    def key(self, data: Any) -> bytes | None:
+        from ..nodes.composite import _digest
+        try:
+            text = json.dumps(data, ensure_ascii=False, separators=(",", ":"))
+        except (TypeError, ValueError, RecursionError):
+            return None
+        return _digest(text.encode("utf-8", "surrogatepass"))[:self._SIZE]
+
+    def add(self, key: bytes) -> None:
+        if key in self.keys:
+            return
+        self.keys.add(key)
+        self._order.append(key)
+        if not self._new:
+            self._new = True
+            import atexit
+            atexit.register(self.save)
+
+    def save(self) -> None:
+        if not self._new:
+            return
+        self._new = False
+        keys = self._order[-self.MAX_KEYS:]
+        folder = os.path.dirname(self.path)
+        tmp = f"{self.path}.{os.getpid()}.tmp"
+        try:
+            os.makedirs(folder, mode=0o700, exist_ok=True)
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+            try:
+                out = memoryview(self._MAGIC + b"".join(keys))
+                while out:
+                    out = out[os.write(fd, out):]
+            finally:
+                os.close(fd)
+            os.replace(tmp, self.path)
+        except OSError:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
 
 
 _SCALARS = (str, int, float, bool, type(None))
