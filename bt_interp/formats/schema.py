@@ -110,7 +110,7 @@ def _rust_module() -> str | None:
 
 class KnownValid:
     """The data one schema found valid, as digests kept on disk between runs: a file per schema in
-    the code cache's folder (`nodes.composite.code_cache_dir()`, `valid/`; `BT_INTERP_CODE_CACHE=off`:
+    the code cache's folder (`core.cachedir.code_cache_dir()`, `valid/`; `BT_INTERP_CODE_CACHE=off`:
     none). A digest is of the data's JSON text; the file's name is a digest of the schema's text and
     of jsonschema-rs's file (another version judges again). Only a valid verdict is kept, and only
     jsonschema-rs gives one: a digest that is not known sends the data to it as before.
@@ -148,7 +148,7 @@ class KnownValid:
 
     @classmethod
     def for_schema(cls, schema: dict[str, Any], rust_module: str) -> "KnownValid | None":
-        from ..nodes.composite import code_cache_dir, _digest
+        from ..core.cachedir import code_cache_dir, digest as _digest
         folder = code_cache_dir()
         if folder is None:
             return None
@@ -166,7 +166,7 @@ class KnownValid:
         return made
 
     def key(self, data: Any) -> bytes | None:
-        from ..nodes.composite import _digest
+        from ..core.cachedir import digest as _digest
         try:
             text = json.dumps(data, ensure_ascii=False, separators=(",", ":"))
         except (TypeError, ValueError, RecursionError):
