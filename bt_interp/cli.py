@@ -603,6 +603,11 @@ class _FlyObserver(RunObserver):
     def __init__(self, shown: Any, plugin_error: Callable[[BTError], None],
                  overrun: Callable[[dict[str, Any]], None], on_tree: Callable[[Any], None]) -> None:
         self.shown, self.plugin_error, self.overrun, self.tree_ready = shown, plugin_error, overrun, on_tree
+        if getattr(shown, "tells_status", True) is False:
+            # nothing is told of a status change (--quiet): the run does not listen for them, and
+            # the tree runs the code that reports none (bt_interp.engine.fastpath, "unobserved")
+            import types
+            self.on_status = types.MethodType(RunObserver.on_status, self)  # type: ignore[method-assign]
 
     def on_tree(self, tree: Any) -> None:
         self.tree_ready(tree)

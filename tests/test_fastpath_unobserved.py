@@ -102,3 +102,29 @@ def test_the_last_listener_removed_turns_the_reports_off_again():
     tree.tick()     # tick 3: the action ends; what changed is heard from the stored statuses
     assert heard and all(old is not new for _p, old, new in heard)
     assert ("Main/work/step", Status.RUNNING, Status.SUCCESS) in heard
+
+
+def test_btrun_quiet_runs_the_unobserved_code_and_flies_the_same_mission(monkeypatch):
+    # --quiet tells no status change, so the run does not listen for them (cli._FlyObserver); the
+    # narrative of a run without --quiet does, and both fly the same mission to the same summary
+    from click.testing import CliRunner
+    from bt_interp.cli import main
+    from bt_interp.engine import tree as tree_module
+    listened: list = []
+    tick = tree_module.Tree.tick
+
+    def recording_tick(self):
+        if self.ctx.tick_count == 1:
+            listened.append(self.ctx.emit is not None)
+        return tick(self)
+
+    monkeypatch.setattr(tree_module.Tree, "tick", recording_tick)
+    runs = {}
+    for flag in ("--quiet", "--verbose"):
+        res = CliRunner().invoke(main, ["trees/auv_mission.xml", "--sim", "--scenario", "leak", flag])
+        assert res.exit_code == 4, res.output
+        lines = res.output.splitlines()
+        start = max(i for i, line in enumerate(lines) if line.startswith("outcome:"))
+        runs[flag] = [line.split("wall time:")[0] for line in lines[start:]]
+    assert listened == [False, True]
+    assert runs["--quiet"] == runs["--verbose"] and runs["--quiet"][0].startswith("outcome: aborted and surfaced")

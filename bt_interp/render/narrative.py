@@ -51,6 +51,12 @@ class Narrative(RunObserver):
         self._tick = -1
         self._changes: list = []
 
+    @property
+    def tells_status(self) -> bool:
+        """Whether `on_status` tells anything (--quiet and --live: no): a run need not listen to
+        the tree's status changes for it, so the tree can run its unobserved code."""
+        return not (self.quiet or self.live)
+
     def on_status(self, ev) -> None:
         if self.quiet or self.live:
             return
