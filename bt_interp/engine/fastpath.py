@@ -330,7 +330,8 @@ _NAME = re.compile(r"(?<![.\w])[A-Za-z_]\w*")
 def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
     """The code of the nested kind `k` (child i of the function being generated, `name` in it),
     its `execute_tick` bookkeeping included, its status left in `cs`: every name of its own is
-    prefixed `q{i}_` so it cannot touch the parent's.
+    prefixed `q{i}_` so it cannot touch the parent's, except the variable its status ends in, which
+    is the parent's `cs` (the parent reads it only once the child's code is over).
 
     Names are returned marked `@@` (names of the function being generated): the body of an
     enclosing nested control marks only its own lines, and `_make` removes the marks."""
@@ -338,7 +339,9 @@ def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
     mine = "@@" + name
     own = pre + "node"
     lines, result = _nested_body(k)
-    return [ind + line.replace("@@", pre).replace(own, mine) for line in lines] + [f"{ind}@@cs = {pre}{result}"]
+    # its status is left in the parent's `cs` itself (no copy a level): no line of its own names it
+    theirs = re.compile(re.escape(pre + result) + r"\b")
+    return [theirs.sub("@@cs", ind + line.replace("@@", pre).replace(own, mine)) for line in lines]
 
 
 _BODIES: dict[tuple[str, int], tuple[list[str], str]] = {}
