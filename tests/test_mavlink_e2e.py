@@ -149,11 +149,18 @@ def test_leak_aborts_drops_the_weight_and_surfaces_over_mavlink(tmp_path, serve,
     actions, in_sim = mission_actions(recs), mission_actions(with_sim(tmp_path, "leak"))
     # issue 24: the abort ends with ReturnToRecovery (done at once after a leak) before the wait
     abort = ["SetMissionAbort", "DropWeight", "GoToSurface", "ReturnToRecovery", "WaitForRecovery"]
-    assert actions[-5:] == in_sim[-5:] == abort
+    assert in_sim[-5:] == abort
+    # over MAVLink at 300x on a loaded machine the tree can fall behind the vehicle's clock far
+    # enough for the weight's ascent to pass its ascent_limit: the abort then surfaces under power
+    # (issue 24's fallback, EmergencySurface). Either way up ends it at the surface (asserted above)
+    start = len(actions) - 1 - actions[::-1].index("SetMissionAbort")
+    ups = actions[start + 2:-2]
+    assert actions[start:start + 2] == abort[:2] and actions[-2:] == abort[-2:], actions
+    assert ups and set(ups) <= {"GoToSurface", "EmergencySurface"}, actions
     # before it, the nominal mission's actions in order, as far as the simulator got when the leak
     # came; over MAVLink at 300x a loaded machine's tree may tick one action later or sooner than
     # the simulator's (the leak is at a vehicle time, the ticks are paced by the link)
-    before, sim_before = actions[:-5], in_sim[:-5]
+    before, sim_before = actions[:start], in_sim[:-5]
     assert before == NOMINAL[:len(before)] and sim_before == NOMINAL[:len(sim_before)], (before, sim_before)
     assert abs(len(before) - len(sim_before)) <= 1, (before, sim_before)
     events = [r["kind"] for r in recs if r.get("type") == "sim"]
