@@ -110,21 +110,18 @@ def _unnoted(lines: list[str]) -> list[str]:
     i, n = 0, len(lines)
     while i < n:
         line = lines[i]
-        m = _NOTE_IF.match(line)
+        m = _NOTE_IF.match(line) if "._last" in line else None
         if m is not None and i + 1 < n:
             ind, value, node = m[1], m[2] or m[5], m[3] or m[4]
             if lines[i + 1] == f"{ind}    {node}._note({value})" and (i + 2 >= n or _indent(lines[i + 2]) <= len(ind)):
                 i += 2
+                head = out[-1] if out else ""
+                if head.endswith(":") and (i >= n or _indent(lines[i]) <= _indent(head)):
+                    out.append(" " * (_indent(head) + 4) + "pass")   # the block held only the report
                 continue
         out.append(line)
         i += 1
-    # a block whose only lines were reports
-    fixed: list[str] = []
-    for j, line in enumerate(out):
-        fixed.append(line)
-        if line.rstrip().endswith(":") and (j + 1 >= len(out) or _indent(out[j + 1]) <= _indent(line)):
-            fixed.append(" " * (_indent(line) + 4) + "pass")
-    return fixed
+    return out
 
 
 def _indent(line: str) -> int:
@@ -340,8 +337,13 @@ def _nested(i: int, k: str, ind: str, name: str) -> list[str]:
     own = pre + "node"
     lines, result = _nested_body(k)
     # its status is left in the parent's `cs` itself (no copy a level): no line of its own names it
-    theirs = re.compile(re.escape(pre + result) + r"\b")
-    return [theirs.sub("@@cs", ind + line.replace("@@", pre).replace(own, mine)) for line in lines]
+    status = pre + result
+    theirs = re.compile(re.escape(status) + r"\b")
+    out = []
+    for line in lines:
+        line = ind + line.replace("@@", pre).replace(own, mine)
+        out.append(theirs.sub("@@cs", line) if status in line else line)
+    return out
 
 
 _BODIES: dict[tuple[str, int], tuple[list[str], str]] = {}
