@@ -606,8 +606,7 @@ class _FlyObserver(RunObserver):
         if getattr(shown, "tells_status", True) is False:
             # nothing is told of a status change (--quiet): the run does not listen for them, and
             # the tree runs the code that reports none (bt_interp.engine.fastpath, "unobserved")
-            import types
-            self.on_status = types.MethodType(RunObserver.on_status, self)  # type: ignore[method-assign]
+            self.on_status = None  # type: ignore[assignment,method-assign]
 
     def on_tree(self, tree: Any) -> None:
         self.tree_ready(tree)

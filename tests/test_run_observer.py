@@ -132,3 +132,18 @@ def test_plugin_errors_and_overruns_reach_the_observer(tmp_path):
     assert r.outcome == "tree returned SUCCESS"
     assert len(obs.errors) == 1 and isinstance(obs.errors[0], BTError) and "RuntimeError: no" in obs.errors[0].message
     assert [o["node"].split("/")[-1] for o in obs.overruns] == ["Slow"]
+
+
+def test_a_hook_set_to_none_on_the_instance_is_not_called():
+    class Both(RunObserver):
+        def on_status(self, change):
+            raise AssertionError("called")
+
+        def on_tick(self, tree, status):
+            pass
+
+    quiet = Both()
+    quiet.on_status = None       # as btrun --quiet's observer does: its narrative tells no change
+    hooks = hooks_of(quiet)
+    assert hooks.on_status is None and hooks.on_tick is not None
+    assert hooks_of(Both()).on_status is not None

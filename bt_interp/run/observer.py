@@ -92,7 +92,8 @@ class ObserverHooks:
 
 
 def hooks_of(observer: RunObserver | None) -> ObserverHooks:
-    """The bound methods `observer` overrides (its class's, or set on the instance)."""
+    """The bound methods `observer` overrides (its class's, or set on the instance; one set to None on
+    the instance is not called)."""
     if observer is None:
         return ObserverHooks()
     if isinstance(observer, CallbackObserver):
@@ -103,7 +104,7 @@ def hooks_of(observer: RunObserver | None) -> ObserverHooks:
     base = vars(RunObserver)
     for name in HOOKS:
         fn = getattr(observer, name)
-        if getattr(fn, "__func__", None) is not base[name]:
+        if fn is not None and getattr(fn, "__func__", None) is not base[name]:  # (None on the instance: not called)
             found[name] = fn
     return ObserverHooks(**found)
 
