@@ -28,13 +28,14 @@ port's attribute.
 from __future__ import annotations
 
 import re
-from typing import TYPE_CHECKING, Any, Collection, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, Collection, Iterable, Iterator, Mapping
 
 from ..core.errors import Diagnostic, HintBudget
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..core.model import Document, NodeModel, NodeSpec
     from ..engine.registry import Registry
+    from ..formats.xml import NodeIndex
 
 #: the entries the built-in simulator's scenarios seed a tree's blackboard with
 #: (`Scenario.mission_parameters`; tests/test_newcomer.py checks this list against it)
@@ -140,39 +141,92 @@ def _ports_of(node_id: str, registry: Registry, models: Mapping[str, NodeModel],
     return directions, defaults
 
 
+def _plan(node_id: str, registry: Registry, models: Mapping[str, NodeModel], written: set[str],
+          seen: set[int]) -> tuple[dict[str, str], tuple[tuple[str, str], ...]] | None:
+    """(port -> direction, (port, key) of each input port whose default names a key) of a node ID,
+    or None for an unknown one (`_ports_of`)."""
+    ports = _ports_of(node_id, registry, models, written, seen)
+    if ports is None:
+        return None
+    directions, defaults = ports
+    reads = []
+    for name, value in defaults.items():
+        if directions.get(name) == "input":
+            key = _key(value, name)
+            if key is not None:
+                reads.append((name, key))
+    return directions, tuple(reads)
+
+
+def _describes(index: NodeIndex, doc: Document) -> bool:
+    """Whether the reader's index is of this document's trees (not of one they were merged into)."""
+    return len(index.trees) == len(doc.trees) and {id(t[0]) for t in index.trees} == {id(t) for t in doc.trees.values()}
+
+
+def _place(item: tuple[Any, ...]) -> tuple[str, int, int, str]:
+    loc = item[0]
+    return (loc.file or "", loc.line or 0, loc.col or 0, item[1]) if loc is not None else ("", 0, 0, item[1])
+
+
 def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, NodeModel] | None = None,
-                   known: Collection[str] = ()) -> list[Diagnostic]:
+                   known: Collection[str] = (), index: NodeIndex | None = None) -> list[Diagnostic]:
     """The reads of the document's `{key}` ports that nothing writes and that are close to a key
     something does write (see the module docstring); `known`: more entries that are set (the
-    blackboard `load` is given)."""
+    blackboard `load` is given); `index`: the XML reader's `NodeIndex` of the document as read,
+    whose groups of nodes of one shape let a shape that can neither read nor write (no ports, no
+    conditions, no port defaults: most of a tree) be passed over at once.  The reads are judged in
+    file order, so the result is the same with or without the index."""
     all_models = {**(models or {}), **doc.models}
     written: set[str] = set(MISSION_KEYS) | {k.lstrip("@") for k in known}
     reads: list[tuple[str, str, NodeSpec]] = []       # (key, port, node)
     seen: set[int] = set()
-    kinds: dict[str, Any] = {}                        # node ID -> its ports' directions and defaults
-    for spec in _walk(doc):
-        for attr, script in spec.conditions.items():
-            _script_writes(script, written)
-        for port in _SCRIPT_PORTS.get(spec.id, ()):
-            if port in spec.ports:
-                _script_writes(spec.ports[port], written)
-        if spec.id == "SubTree":
-            for name, value in spec.ports.items():
+    # node ID -> (port -> direction, the input ports' defaults that name a key) or None (unknown
+    # node): worked out once an ID
+    plans: dict[str, Any] = {}
+
+    def plan_of(sid: str) -> Any:
+        plan = plans.get(sid, _UNSEEN)
+        if plan is _UNSEEN:
+            plan = plans[sid] = _plan(sid, registry, all_models, written, seen)
+        return plan
+
+    def busy(members: list[NodeSpec]) -> bool:
+        rep = members[0]  # every node of a shape has its ID and its attribute names
+        if rep.ports or rep.conditions or rep.id == "SubTree":
+            return True
+        plan = plan_of(rep.id)                 # (a plugin's strings count as written)
+        return plan is not None and bool(plan[1])
+
+    specs: Iterable[NodeSpec]
+    if index is not None and _describes(index, doc):
+        specs = [m for members in index.groups if busy(members) for m in members]
+    else:
+        specs = _walk(doc)
+    for spec in specs:
+        sid = spec.id
+        ports = spec.ports
+        if spec.conditions:
+            for script in spec.conditions.values():
+                _script_writes(script, written)
+        if sid in _SCRIPT_PORTS:
+            for port in _SCRIPT_PORTS[sid]:
+                if port in ports:
+                    _script_writes(ports[port], written)
+        if sid == "SubTree":
+            for name, value in ports.items():
                 written.add(name.lstrip("@"))
                 key = _key(value, name)
                 if key is not None:
                     written.add(key)
             continue
-        if spec.id == "SetBlackboard" and "output_key" in spec.ports:
-            value = spec.ports["output_key"]
+        if sid == "SetBlackboard" and "output_key" in ports:
+            value = ports["output_key"]
             written.add((_key(value, "output_key") or value.strip()).lstrip("@"))
-        ports = kinds.get(spec.id, _UNSEEN)
-        if ports is _UNSEEN:
-            ports = kinds[spec.id] = _ports_of(spec.id, registry, all_models, written, seen)
-        if ports is None:
+        plan = plan_of(sid)
+        if plan is None:
             continue                           # an unknown node: its own error
-        directions, defaults = ports
-        for name, value in spec.ports.items():
+        directions, default_reads = plan
+        for name, value in ports.items():
             key = _key(value, name)
             if key is None:
                 continue
@@ -181,17 +235,16 @@ def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, No
                 written.add(key)
             if direction == "input":
                 reads.append((key, name, spec))
-        for name, value in defaults.items():
-            if name not in spec.ports and directions.get(name) == "input":
-                key = _key(value, name)
-                if key is not None:
-                    reads.append((key, name, spec))
+        for name, key in default_reads:
+            if name not in ports:
+                reads.append((key, name, spec))
     out: list[Diagnostic] = []
     hint_for = HintBudget()
     choices = sorted(written)
-    for key, port, spec in reads:
-        if key in written:
-            continue
+    unwritten = [(spec.attr_locs.get(port, spec.loc) if port in spec.ports else spec.loc, port, key, spec)
+                 for key, port, spec in reads if key not in written]
+    unwritten.sort(key=_place)  # the first in the file get the hints (HintBudget), with or without the index
+    for _, port, key, spec in unwritten:
         hint = hint_for(key, choices)
         if hint is None:
             continue

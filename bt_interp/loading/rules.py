@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from ..core.errors import Diagnostic, HintBudget, ScriptError, printable
 from ..core.model import Document, NodeModel, NodeSpec, TreeSpec
-from ..nodes.ports import ConversionError, convert, is_blackboard_pointer
+from ..nodes.ports import ConversionError, convert, ignored_tail, is_blackboard_pointer
 from ..engine.registry import NodeType, Registry
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -289,7 +289,8 @@ def model_ports(cx: Context, spec: NodeSpec, model: NodeModel) -> Diags:
 def _ignored_tail(spec: NodeSpec, pname: str, raw: str, tp: object, value: object) -> Diags:
     """A number whose end BT.CPP ignores (`'10abc'` is 10, `'0x10'` is 0): it converts, as in
     BT.CPP, but it is a warning, never silently clean."""
-    from ..nodes.ports import ignored_tail
+    if tp is not int and tp is not float:  # (only a number has a tail BT.CPP ignores)
+        return ()
     tail = ignored_tail(raw, tp)
     if tail is None or not tail.strip():
         return []

@@ -92,7 +92,8 @@ def judge(doc: Document, registry: Registry, *, shapes: list[Any] | None = None,
                             index=getattr(shapes, "node_index", None))  # the XML reader's (formats.xml.NodeIndex)
     if not any(d.severity == "error" for d in diags):
         from .bbkeys import unwritten_keys         # a misspelt {key}: issue 28 item 5
-        diags += unwritten_keys(doc, registry, models=models, known=known_keys)
+        diags += unwritten_keys(doc, registry, models=models, known=known_keys,
+                                index=getattr(shapes, "node_index", None))
     from ..formats import v3
     return v3.explain(doc, diags, looked_at), schema_failed
 
