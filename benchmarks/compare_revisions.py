@@ -16,7 +16,9 @@ checkout's own script run by the checkout's own interpreter, so each side measur
            second of the process, tracing on and off, and each against the scripted pilot of the
            same run (the pilot flies each checkout's own simulator)
   startup  measured here, from outside, as a user waits: the whole process
-           `btrun trees/auv_mission.xml --sim --ticks 1 --quiet` against the whole process
+           `btrun trees/auv_mission.xml --sim --ticks 1 --quiet` (`--startup-ticks N`: N ticks; a
+           revision that specialised its tree on the second tick, as 617c462 did, does the same work
+           as today's only from 2) against the whole process
            `python -c "import lxml.etree, yaml, click"` of the same interpreter, in pairs; cpu is
            user + system of the finished child (the kernel's accounting), wall the clock around it
 
@@ -54,7 +56,8 @@ from typing import Any, Callable
 
 BENCHES = ("tick", "load", "mission", "startup")
 TOLERANCE = 0.05
-STARTUP_TREE = ["trees/auv_mission.xml", "--sim", "--ticks", "1", "--quiet"]
+def startup_tree(ticks: int) -> list[str]:
+    return ["trees/auv_mission.xml", "--sim", "--ticks", str(ticks), "--quiet"]
 PEER_CODE = "import lxml.etree, yaml, click"
 
 
@@ -211,9 +214,9 @@ def _process(cmd: list[str], cwd: Path) -> tuple[float, float, int]:
     return usage.ru_utime + usage.ru_stime, wall, proc.returncode
 
 
-def startup_pairs(side: Side, runs: int) -> list[tuple[float, float, float, float]]:
+def startup_pairs(side: Side, runs: int, ticks: int = 1) -> list[tuple[float, float, float, float]]:
     """(btrun cpu, btrun wall, peer cpu, peer wall) of `runs` pairs, after one unmeasured pair."""
-    a = [side.btrun, *STARTUP_TREE]
+    a = [side.btrun, *startup_tree(ticks)]
     b = [side.python, "-c", PEER_CODE]
     out = []
     for i in range(runs + 1):
@@ -254,6 +257,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ",".join(BENCHES))
     ap.add_argument("--startup-runs", type=int, default=10, help="start-up pairs per side per round")
+    ap.add_argument("--startup-ticks", type=int, default=1,
+                    help="the start-up run's --ticks (2: a revision that specialises its tree on the second "
+                         "tick, as 617c462 did, does that work too)")
     ap.add_argument("--no-counts", action="store_true", help="leave out the counted (bytecode) figures")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
@@ -274,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
             for side in order:
                 print(f"# round {rnd + 1}/{args.rounds}: {bench}, {side.name}", file=sys.stderr, flush=True)
                 if bench == "startup":
-                    startup[side.name] += startup_pairs(side, args.startup_runs)
+                    startup[side.name] += startup_pairs(side, args.startup_runs, args.startup_ticks)
                     continue
                 for k, v in runners[bench](side).items():
                     figures[side.name].setdefault(k, []).append(v)
@@ -288,8 +294,8 @@ def main(argv: list[str] | None = None) -> int:
         pairs = startup[s.name]
         if pairs:
             f = figures[s.name]
-            f["start-up: btrun --ticks 1 cpu (ms)"] = [p[0] * 1000 for p in pairs]
-            f["start-up: btrun --ticks 1 wall (ms)"] = [p[1] * 1000 for p in pairs]
+            f[f"start-up: btrun --ticks {args.startup_ticks} cpu (ms)"] = [p[0] * 1000 for p in pairs]
+            f[f"start-up: btrun --ticks {args.startup_ticks} wall (ms)"] = [p[1] * 1000 for p in pairs]
             f["start-up: peer cpu (ms)"] = [p[2] * 1000 for p in pairs]
             f["start-up: btrun / peer, cpu (pairs)"] = [p[0] / p[2] for p in pairs]
             f["start-up: btrun / peer, wall (pairs)"] = [p[1] / p[3] for p in pairs]
