@@ -252,20 +252,30 @@ def documents(draw) -> Document:
     return doc
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(documents())
-def test_xml_yaml_xml_round_trip_keeps_the_model(doc):
-    xml1 = bxml.dumps(doc)
-    from_xml = bxml.parse(xml1)
-    from_xml.format_version = doc.format_version  # the writer always says which format it wrote
-    assert formats.canonical(from_xml) == formats.canonical(doc)
-    from_yaml = byaml.parse(byaml.dumps(from_xml))
-    assert formats.canonical(from_yaml) == formats.canonical(from_xml)
-    assert bxml.dumps(from_yaml) == xml1
+def test_xml_yaml_xml_round_trip_keeps_the_model(depth):
+    """`depth`: 40 documents in the first step, 150 in the second."""
+    @settings(max_examples=40 if depth == "sample" else 150, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(documents())
+    def round_trip(doc):
+        xml1 = bxml.dumps(doc)
+        from_xml = bxml.parse(xml1)
+        from_xml.format_version = doc.format_version  # the writer always says which format it wrote
+        assert formats.canonical(from_xml) == formats.canonical(doc)
+        from_yaml = byaml.parse(byaml.dumps(from_xml))
+        assert formats.canonical(from_yaml) == formats.canonical(from_xml)
+        assert bxml.dumps(from_yaml) == xml1
+
+    round_trip()
 
 
-@settings(max_examples=60, deadline=None)
-@given(documents())
-def test_generated_documents_are_schema_valid(doc):
+def test_generated_documents_are_schema_valid(depth):
+    """`depth`: 20 documents in the first step, 60 in the second."""
     from bt_interp.formats import schema
-    assert schema.is_valid(byaml.to_data(doc))
+
+    @settings(max_examples=20 if depth == "sample" else 60, deadline=None)
+    @given(documents())
+    def valid(doc):
+        assert schema.is_valid(byaml.to_data(doc))
+
+    valid()

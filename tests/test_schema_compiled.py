@@ -111,7 +111,8 @@ def _numbers_fit(x: Any) -> bool:
 
 
 @pytest.mark.parametrize("name", ["scenario", "campaign", "tree", "mission", "verify-spec"])
-def test_never_valid_where_jsonschema_is_not(name: str) -> None:
+def test_never_valid_where_jsonschema_is_not(name: str, depth: str) -> None:
+    """Mutated samples judged by both (`depth`: 300 of them in the first step, 1,500 in the second)."""
     schema = _schema(name)
     check = compiled_check(schema)
     assert check is not None
@@ -121,7 +122,8 @@ def test_never_valid_where_jsonschema_is_not(name: str) -> None:
         assert check(s) == full.is_valid(s)
     rng = random.Random(17)
     seen = {True: 0, False: 0}
-    for i in range(1500):
+    n = 300 if depth == "sample" else 1500
+    for i in range(n):
         data = _mutate(samples[i % len(samples)], rng)
         want = full.is_valid(data)
         got = check(data)
@@ -130,7 +132,7 @@ def test_never_valid_where_jsonschema_is_not(name: str) -> None:
             assert got == want, (name, i, data)
         seen[want] += 1
     if name in ("scenario", "campaign", "tree"):
-        assert seen[True] > 50 and seen[False] > 200          # both sides of the line are exercised
+        assert seen[True] > n // 30 and seen[False] > n // 8     # both sides of the line are exercised
 
 
 def test_tree_definitions_agree() -> None:
