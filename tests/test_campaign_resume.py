@@ -298,10 +298,25 @@ def rewrite_rows(out, edit, sign=False):
         csv.writer(fh).writerows([head, *body])
 
 
-def test_a_spreadsheet_that_saved_false_as_FALSE_cannot_turn_failures_into_passes(tmp_path):
-    out = tmp_path / "out"
+@pytest.fixture(scope="module")
+def _fragile_flown(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fragile") / "out"
     r = cli_campaign(FRAGILE, out)
-    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output
+    assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
+    return out
+
+
+@pytest.fixture
+def flown(_fragile_flown, tmp_path):
+    """The fragile tree's campaign folder (its 5 runs flown once for the module), copied for a test
+    that edits it as another program would and flies the campaign again."""
+    out = tmp_path / "out"
+    shutil.copytree(_fragile_flown, out, symlinks=True)
+    return out
+
+
+def test_a_spreadsheet_that_saved_false_as_FALSE_cannot_turn_failures_into_passes(flown):
+    out = flown
     rewrite_rows(out, lambda row: row.update(passed=row["passed"].upper()))
     assert sum(r["passed"] == "FALSE" for r in csv_rows(out)) == 4
     r = cli_campaign(FRAGILE, out)
@@ -315,9 +330,8 @@ def test_a_spreadsheet_that_saved_false_as_FALSE_cannot_turn_failures_into_passe
 
 
 @pytest.mark.parametrize("cell", ["FALSE", "false", "TRUE", "true", "1", "0", " False", "False ", "yes", ""])
-def test_a_boolean_is_True_or_False_only_even_with_a_matching_digest(tmp_path, cell):
-    out = tmp_path / "out"
-    assert cli_campaign(FRAGILE, out).exit_code == 1
+def test_a_boolean_is_True_or_False_only_even_with_a_matching_digest(flown, cell):
+    out = flown
     rewrite_rows(out, lambda row: row.update(passed=cell), sign=True)
     r = cli_campaign(FRAGILE, out)
     assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
@@ -332,18 +346,16 @@ def test_a_boolean_is_True_or_False_only_even_with_a_matching_digest(tmp_path, c
     (lambda row: row.update(sim_time="１０"), "the row's 'sim_time' cell is not a number"),
     (lambda row: row.update(ticks="1_000"), "the row's 'ticks' cell is not a number"),
 ])
-def test_a_signed_row_that_contradicts_itself_is_flown_again(tmp_path, edit, why):
-    out = tmp_path / "out"
-    assert cli_campaign(FRAGILE, out).exit_code == 1
+def test_a_signed_row_that_contradicts_itself_is_flown_again(flown, edit, why):
+    out = flown
     rewrite_rows(out, edit, sign=True)
     r = cli_campaign(FRAGILE, out)
     assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
     assert f"flown again: {why}" in r.output
 
 
-def test_a_cell_over_128_kib_is_a_located_error(tmp_path):
-    out = tmp_path / "out"
-    assert cli_campaign(FRAGILE, out).exit_code == 1
+def test_a_cell_over_128_kib_is_a_located_error(flown):
+    out = flown
     rewrite_rows(out, lambda row: row.update(reason="x" * (200 * 1024)) if row["run_id"] == "r00002" else False)
     r = cli_campaign(FRAGILE, out)
     assert r.exit_code == 2, r.output
@@ -355,9 +367,8 @@ def test_a_cell_over_128_kib_is_a_located_error(tmp_path):
 
 @pytest.mark.parametrize("column", ["sim_time", "reason", "seed"])
 @pytest.mark.parametrize("sign", [False, True])
-def test_a_deeply_nested_cell_is_bounded(tmp_path, column, sign):
-    out = tmp_path / "out"
-    assert cli_campaign(FRAGILE, out).exit_code == 1
+def test_a_deeply_nested_cell_is_bounded(flown, column, sign):
+    out = flown
     rewrite_rows(out, lambda row: row.update({column: "[" * 60000 + "]" * 60000}), sign=sign)
     r = cli_campaign(FRAGILE, out)
     assert r.exit_code == 1 and "5 runs, 1 passed every property, 4 failed" in r.output, r.output
