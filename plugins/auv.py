@@ -200,7 +200,10 @@ def _unmonitored(vehicle, blackboard, check: str) -> bool:
     """True when the backend has no source for the reading `check` needs (its `capabilities`): the
     check then passes unmonitored, and its name joins `unmonitored` on the blackboard (the run's
     summary says so).  A reading the backend has but is missing now is not this: it fails the check."""
-    if READINGS[check] in capabilities_of(vehicle):
+    caps = getattr(vehicle, "capabilities", None)
+    if type(caps) is not frozenset:   # (a frozenset, as declared, is read as it is: 10 checks a tick)
+        caps = capabilities_of(vehicle)
+    if READINGS[check] in caps:
         return False
     if blackboard is not None:
         seen = blackboard.get(UNMONITORED) or ()
