@@ -3,6 +3,8 @@
 A tree is specialised before its first tick, so compiling a large tree's generated function would
 be paid by every short run; its code object is kept in the user's cache folder. A file there is
 used only if it is whole and made for the same source, name and Python: anything else is ignored.
+The source itself is kept too (`.src`), under the key of what it is made from (the generator's
+files, the shape written out, the observer), so a second run does not generate it again.
 """
 
 from __future__ import annotations
@@ -189,3 +191,88 @@ def test_a_cache_file_others_may_write_is_not_run(cache):
     assert os.stat(path).st_mode & 0o777 == 0o600
     _make()
     assert len(compiles) == 2
+
+
+# -- the generated source of a tree shape, kept under the key of what it is made from ---------------
+def _auv_build(monkeypatch, generated: list) -> tuple[list[str], dict[str, str]]:
+    """Build and tick the AUV mission as a fresh process would (the process's generated code
+    emptied); `generated`: the bodies of the sources generated (not read) meanwhile; (statuses,
+    the large sources its nodes run)."""
+    from bt_interp.engine import fastpath
+    from bt_interp.run.runner import make_registry
+
+    monkeypatch.setattr(fastpath, "_CACHES", tuple({} for _ in fastpath._CACHES))
+    monkeypatch.setattr(fastpath, "_BODIES", {})
+    real = fastpath._finish
+
+    def finishing(body):   # (called only where a source is generated, not read)
+        extra, lines = real(body)
+        generated.append("\n".join(lines))
+        return extra, lines
+
+    monkeypatch.setattr(fastpath, "_finish", finishing)
+    tree = bt_interp.load("trees/auv_mission.xml", make_registry((), True))
+    statuses = [tree.tick().name for _ in range(3)]
+    sources = {name: code for name, code, _ in fastpath.compiled_sources(tree.nodes) if len(code) >= CODE_CACHE_MIN}
+    return statuses, sources
+
+
+def _sources(folder) -> list:
+    return sorted(p for p in folder.iterdir() if p.suffix == ".src") if folder.exists() else []
+
+
+def test_a_large_source_is_generated_once_then_read_from_the_cache(cache, monkeypatch):
+    folder, _ = cache
+    first: list = []
+    statuses, sources = _auv_build(monkeypatch, first)
+    assert sources and [c for c in first if len(c) >= CODE_CACHE_MIN] and len(_sources(folder)) >= 1
+    again: list = []
+    statuses2, sources2 = _auv_build(monkeypatch, again)
+    assert again == [] or all(len(c) < CODE_CACHE_MIN for c in again)   # read, not generated
+    assert sources2 == sources and statuses2 == statuses
+
+
+def test_another_generator_or_observer_is_another_source(cache, monkeypatch):
+    """The key holds the generator's files (a changed fast path generates its sources again), who
+    observes the tree and whether the node is guarded."""
+    from bt_interp.engine import fastpath
+    folder, _ = cache
+    _auv_build(monkeypatch, [])
+    kept = len(_sources(folder))
+    monkeypatch.setattr(fastpath, "_GENERATOR", [b"another generator"])
+    generated: list = []
+    _auv_build(monkeypatch, generated)
+    assert [c for c in generated if len(c) >= CODE_CACHE_MIN] and len(_sources(folder)) == 2 * kept
+    keys = set()
+    for mode in range(4):   # listened to, watched, snapshot, nothing observing: four codes
+        monkeypatch.setattr(fastpath, "_OBSERVED", [mode])
+        keys |= {fastpath._source_key("L", False), fastpath._source_key("L", True)}
+    assert len(keys) == 8
+
+
+@pytest.mark.parametrize("damage", ["cut", "byte", "foreign", "group-writable"])
+def test_a_damaged_or_foreign_source_file_is_ignored_and_made_again(cache, monkeypatch, damage):
+    folder, _ = cache
+    statuses, sources = _auv_build(monkeypatch, [])
+    for path in _sources(folder):
+        data = path.read_bytes()
+        if damage == "cut":
+            path.write_bytes(data[:-10])
+        elif damage == "byte":
+            path.write_bytes(data[:-10] + bytes([data[-10] ^ 1]) + data[-9:])
+        elif damage == "foreign":
+            path.write_bytes(b"not ours\n" + data)
+        else:
+            os.chmod(path, 0o664)
+    generated: list = []
+    statuses2, sources2 = _auv_build(monkeypatch, generated)
+    assert [c for c in generated if len(c) >= CODE_CACHE_MIN]       # generated again, not read
+    assert sources2 == sources and statuses2 == statuses
+
+
+def test_no_source_is_kept_with_the_cache_off(monkeypatch, tmp_path):
+    monkeypatch.setenv("BT_INTERP_CODE_CACHE", "off")
+    generated: list = []
+    _auv_build(monkeypatch, generated)
+    _auv_build(monkeypatch, generated)
+    assert len([c for c in generated if len(c) >= CODE_CACHE_MIN]) >= 2

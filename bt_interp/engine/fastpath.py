@@ -53,7 +53,9 @@ from collections import Counter
 from typing import Any, Callable
 
 from ..nodes.actions import AlwaysFailure, AlwaysSuccess
-from ..nodes.composite import ENV, INSTANT, SOURCES, composite_source, compiled, observed_stores, one_child
+from ..core.cachedir import code_cache_dir, digest as _digest
+from ..nodes.composite import (ENV, INSTANT, SOURCES, cached_source, composite_source, compiled, keep_source,
+                               observed_stores, one_child)
 from ..nodes.controls import (AsyncFallback, AsyncSequence, Fallback, ReactiveFallback, ReactiveSequence,
                               Sequence, SequenceWithMemory)
 from ..nodes.leaves import FunctionAction, FunctionCondition, GeneratorAction
@@ -640,21 +642,79 @@ def _factory(cls: type[Node], kinds: tuple[str, ...], guarded: bool = False) -> 
 def _make(k: str, guarded: bool, what: str) -> Callable[..., Any]:
     """The one way a function is made: `make(node, <the parameters of kind k>) -> tick`, whose body is
     the code of a control of kind `k` (`_nested_body`: the same code that ticks such a control inside
-    its parent's function), its names as they are, returning its status."""
-    lines, result = _nested_body(k)
-    body = ["    " + line.replace("@@", "") for line in lines] + [f"    return {result}"]
-    if guarded:
-        body = _GUARD_PRELUDE + body
-    params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else []) + _own_params(k)
-    extra, lines = _finish(body)
-    src = [f"def make({', '.join(params + extra)}):", "  def tick():"]
-    src += ["  " + line for line in lines]
-    src += ["  return tick"]
-    code = "\n".join(src) + "\n"
+    its parent's function), its names as they are, returning its status.
+
+    A large source is kept on disk under the key of what it is made from (`_source_key`), so that
+    a run of a tree met before reads it instead of generating it (the AUV mission's: 10-15 ms of
+    every start); the same source, so the same code."""
+    key = _source_key(k, guarded)
+    code = cached_source(key) if key is not None else None
+    if code is None:
+        lines, result = _nested_body(k)
+        body = ["    " + line.replace("@@", "") for line in lines] + [f"    return {result}"]
+        if guarded:
+            body = _GUARD_PRELUDE + body
+        params = ["node"] + (["ngs", "ngrb", "ngres", "nver", "nbb"] if guarded else []) + _own_params(k)
+        extra, lines = _finish(body)
+        src = [f"def make({', '.join(params + extra)}):", "  def tick():"]
+        src += ["  " + line for line in lines]
+        src += ["  return tick"]
+        code = "\n".join(src) + "\n"
+        if key is not None:
+            keep_source(key, code)
     ns = compiled(code, f"bt_interp.engine.fastpath {what}{_mode_name()}", dict(_ENV))
     made: Callable[..., Any] = ns["make"]
     made.__source__ = code  # type: ignore[attr-defined]
     return made
+
+
+#: the digest of what generates the sources (the files of this package and of `bt_interp.nodes`,
+#: whose rules and leaves it reads, and the Python that runs them), worked out once: [] not yet,
+#: [None] unreadable (no source is kept then)
+_GENERATOR: list[bytes | None] = []
+
+
+def _generator_digest() -> bytes | None:
+    if not _GENERATOR:
+        import sys
+        from .. import nodes
+        parts = [sys.version.encode()]
+        try:
+            for folder in (os.path.dirname(__file__), os.path.dirname(nodes.__file__ or "")):
+                for name in sorted(e.name for e in os.scandir(folder) if e.name.endswith(".py")):
+                    with open(os.path.join(folder, name), "rb") as fh:
+                        parts += [name.encode(), fh.read()]
+            _GENERATOR.append(_digest(b"\0".join(parts)))
+        except (OSError, TypeError):   # (no files: a frozen or zipped install)
+            _GENERATOR.append(None)
+    return _GENERATOR[0]
+
+
+def _source_key(k: str, guarded: bool) -> bytes | None:
+    """The key of the source `_make` makes for kind `k`: the generator (`_generator_digest`), the
+    shape `k` stands for written out in full (`_canonical`: the kind numbers are this process's
+    own), whether it is guarded and who observes the tree (`_OBSERVED`); None without the cache."""
+    if code_cache_dir() is None:
+        return None
+    gen = _generator_digest()
+    if gen is None:
+        return None
+    return _digest(b"\0".join([gen, _canonical(k).encode("utf-8", "surrogatepass"), b"g" if guarded else b"-",
+                               str(_OBSERVED[0]).encode()]))
+
+
+def _canonical(k: str) -> str:
+    """Kind `k` written out: each control's class (and its rule) over its children's kinds."""
+    first = k[0]
+    if first == "C":
+        cls, kinds = _NESTED[k]
+        return f"{cls.__module__}.{cls.__qualname__}={cls.RULE!r}({','.join(map(_canonical, kinds))})"  # type: ignore[attr-defined]
+    if first == "W":
+        cls, present = _WIDE[k]
+        return f"{cls.__module__}.{cls.__qualname__}={cls.RULE!r}[{','.join(present)}]"  # type: ignore[attr-defined]
+    if len(k) > 1:  # a SubTree or decorator over a nested kind
+        return f"{first}<{_canonical(k[1:])}>"
+    return k
 
 
 def _mode_name() -> str:

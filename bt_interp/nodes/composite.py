@@ -355,9 +355,11 @@ def compiled(code: str, name: str, env: dict[str, Any]) -> dict[str, Any]:
 # every time. So a large code object is kept in the user's cache folder, under a key made of its
 # source, its file name and the Python that compiled it. A file is used only if it is ours (its
 # header; this user's file, writable by nobody else), for this key (the key is in it) and whole (a
-# digest of its content); anything else -- a
-# corrupt, truncated, foreign or old file, a folder we cannot write -- is ignored and the code is
-# compiled. Files are written whole, then renamed (a reader never sees half a file).
+# digest of its content); anything else -- a corrupt, truncated, foreign or old file, a folder we
+# cannot write -- is ignored and the code is compiled. Files are written whole, then renamed (a
+# reader never sees half a file). A large generated source is kept the same way (`.src`:
+# `keep_source`, `cached_source`), under the key of what it is made from
+# (`engine.fastpath._source_key`): generating the AUV mission's takes 10-15 ms of each start.
 
 #: sources smaller than this compile in a few milliseconds at most: not worth a file
 CODE_CACHE_MIN = 32768
@@ -377,62 +379,97 @@ def _code_object(code: str, filename: str) -> Any:
     if folder is None:
         return compile(code, filename, "exec")
     import marshal
-    import os
     import sys
     from importlib.util import MAGIC_NUMBER
     key = _digest(b"\0".join([MAGIC_NUMBER, sys.version.encode(), filename.encode("utf-8", "surrogatepass"),
                               code.encode("utf-8", "surrogatepass")]))
-    path = os.path.join(folder, key.hex() + ".bin")
+    body = _cache_read(folder, key, ".bin")
+    if body is not None:
+        try:
+            obj = marshal.loads(body)
+        except Exception:  # noqa: BLE001 - a damaged file is ignored
+            obj = None
+        if type(obj) is type(_code_object.__code__) and obj.co_filename == filename:
+            return obj
+    obj = compile(code, filename, "exec")
+    _cache_write(folder, key, ".bin", marshal.dumps(obj))
+    return obj
+
+
+def cached_source(key: bytes) -> str | None:
+    """The generated source kept under `key` (`keep_source`), or None: the fast path's code for a
+    tree shape, so that a run of a tree met before does not generate it again (`fastpath._make`
+    makes the key of everything the source is made from)."""
+    folder = code_cache_dir()
+    body = _cache_read(folder, key, ".src") if folder is not None else None
+    if body is None:
+        return None
+    try:
+        return body.decode("utf-8", "surrogatepass")
+    except UnicodeDecodeError:
+        return None
+
+
+def keep_source(key: bytes, code: str) -> None:
+    """Keep a large generated source under `key` for `cached_source` (a small one is made again)."""
+    folder = code_cache_dir() if len(code) >= CODE_CACHE_MIN else None
+    if folder is not None:
+        _cache_write(folder, key, ".src", code.encode("utf-8", "surrogatepass"))
+
+
+def _cache_read(folder: str, key: bytes, suffix: str) -> bytes | None:
+    """The body of the cache file of `key`: only a file this user made and nobody else may change
+    (code from another user's file in a shared folder would run as ours), not a link, with our
+    header and this key, and whole (its digest); None for anything else."""
+    import os
+    path = os.path.join(folder, key.hex() + suffix)
     head = _MAGIC + key
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
         try:
             st = os.fstat(fd)
-            # only a file this user made and nobody else may change: code from another user's
-            # file in a shared folder would run as ours
             mine = not hasattr(os, "getuid") or (st.st_uid == os.getuid() and not st.st_mode & 0o022)
             data = os.read(fd, CODE_CACHE_MAX_BYTES + 1) if mine else b""
         finally:
             os.close(fd)
     except OSError:
-        data = b""
-    if len(data) <= CODE_CACHE_MAX_BYTES and data.startswith(head):
-        body = data[len(head) + 32:]
-        if data[len(head):len(head) + 32] == _digest(body):
-            try:
-                obj = marshal.loads(body)
-            except Exception:  # noqa: BLE001 - a damaged file is ignored
-                obj = None
-            if type(obj) is type(_code_object.__code__) and obj.co_filename == filename:
-                return obj
-    obj = compile(code, filename, "exec")
-    body = marshal.dumps(obj)
+        return None
+    if len(data) > CODE_CACHE_MAX_BYTES or not data.startswith(head):
+        return None
+    body = data[len(head) + 32:]
+    return body if data[len(head):len(head) + 32] == _digest(body) else None
+
+
+def _cache_write(folder: str, key: bytes, suffix: str, body: bytes) -> None:
+    """Write the cache file of `key` whole, then rename it into place (a reader never sees half a
+    file); a folder that cannot be made or written leaves things as they were."""
+    import os
+    path = os.path.join(folder, key.hex() + suffix)
     tmp = f"{path}.{os.getpid()}.tmp"
     try:
         os.makedirs(folder, mode=0o700, exist_ok=True)
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
         try:
-            out = memoryview(head + _digest(body) + body)
+            out = memoryview(_MAGIC + key + _digest(body) + body)
             while out:
                 out = out[os.write(fd, out):]
         finally:
             os.close(fd)
         os.replace(tmp, path)
-        _prune(folder)
+        _prune(folder, suffix)
     except OSError:
         try:
             os.unlink(tmp)
         except OSError:
             pass
-    return obj
 
 
-def _prune(folder: str) -> None:
-    """Keep the `CODE_CACHE_MAX_FILES` files of the cache written last (only ours: hex names)."""
+def _prune(folder: str, suffix: str = ".bin") -> None:
+    """Keep the `CODE_CACHE_MAX_FILES` files of a kind (`suffix`) written last (only ours: hex names)."""
     import os
     with os.scandir(folder) as entries:
         files = [(e.stat().st_mtime, e.path) for e in entries
-                 if e.name.endswith(".bin") and len(e.name) == 68 and e.is_file(follow_symlinks=False)]
+                 if e.name.endswith(suffix) and len(e.name) == 64 + len(suffix) and e.is_file(follow_symlinks=False)]
     if len(files) <= CODE_CACHE_MAX_FILES:
         return
     files.sort()
@@ -443,5 +480,5 @@ def _prune(folder: str) -> None:
             pass
 
 
-__all__ = ["CompositeRule", "composite_source", "one_child", "compiled", "SOURCES", "observed_stores", "INSTANT",
+__all__ = ["CompositeRule", "composite_source", "one_child", "compiled", "cached_source", "keep_source", "SOURCES", "observed_stores", "INSTANT",
            "GUARDED"]
