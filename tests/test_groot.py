@@ -529,3 +529,32 @@ def test_groot_port_in_use_exits_2_with_a_hint(tmp_path) -> None:
     assert res.exit_code == 2, res.output
     assert f"cannot serve Groot2 on 127.0.0.1 ports {port} and {port + 1}" in res.output
     assert "pick another port: --groot PORT" in res.output
+
+
+def test_a_btlog_that_cannot_be_written_counts_only_what_reached_the_file(tmp_path) -> None:
+    # a disk that fills (ENOSPC on a drain): the log stops, says why, and its count is the changes
+    # written before it, however many the tree makes after
+    import errno
+    tree = make_tree()
+    log = tmp_path / "run.btlog"
+    logger = FileLogger2(tree, str(log))
+    logger.BUFFER = 9 * 4
+    tree.tick()
+    logger.flush()
+    written = logger.count
+    assert written > 0 and logger.failed is None
+
+    def full(_data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    logger._write = full
+    logger.BUFFER = 9 * 4            # (a tick makes 15 changes: some wait in the buffer)
+    counts = []
+    for _ in range(4):
+        tree.clock.advance(0.25)
+        tree.tick()
+        counts.append(logger.count)
+    assert logger.failed is not None and "--log" in logger.failed
+    assert counts == [written] * 4
+    logger.close()
+    assert logger.count == written

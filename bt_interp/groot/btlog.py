@@ -19,12 +19,10 @@ from typing import Any, Iterator, Optional
 
 from ..core.status import IDLE, RUNNING, Status
 from ..engine import watch
-from .protocol import CODE_STATUS, STATUS_CODE, pack_transition
+from .protocol import CODE_STATUS, STATUS_CODE, TRANSITION_SIZE, pack_time, pack_transition, pack_transition_tail
 from .treeinfo import write_tree_xml
 
 MAGIC = b"BTCPP4-FileLogger2"
-#: the UID and the status after a transition's time
-_TAIL = struct.Struct("<HB").pack
 _KINDS = {"Action", "Condition", "Control", "Decorator", "SubTree"}
 
 __all__ = ["FileLogger2", "BtLog", "BtLogError", "read_btlog", "btlog_records", "write_btlog", "MAGIC",
@@ -77,18 +75,18 @@ class FileLogger2:
 
     @property
     def count(self) -> int:
-        """The status changes logged so far (written or waiting in the buffer)."""
-        return self._written + len(self._buf) // 9
+        """The status changes logged so far (written, or waiting in the buffer while the file takes them)."""
+        return self._written + (len(self._buf) // TRANSITION_SIZE if self.failed is None else 0)
 
     def _on_change(self, node, old, new) -> None:
         t = self._now()
         if t != self._t:
             self._t = t
             usec = int((t - self._t0) * 1e6 + 0.5)
-            self._stamp = (usec & 0xFFFFFFFFFFFF).to_bytes(6, "little")
+            self._stamp = pack_time(usec)
         buf = self._buf
         buf += self._stamp
-        buf += _TAIL(node.uid, self._code[new])
+        buf += pack_transition_tail(node.uid, self._code[new])
         if len(buf) >= self.BUFFER:
             self._drain()
 
@@ -101,7 +99,7 @@ class FileLogger2:
         except OSError as exc:   # disk full: the log stops, never the tree
             self._fail(exc)
             return
-        self._written += len(buf) // 9
+        self._written += len(buf) // TRANSITION_SIZE
 
     def _fail(self, exc: OSError) -> None:
         from ..engine.trace import write_failed

@@ -65,9 +65,20 @@ def status_byte(old: Status, new: Status) -> int:
     return STATUS_CODE[new]
 
 
+#: a transition's bytes: a 6-byte timestamp (µs), the UID (uint16), the status (uint8), little-endian
+TRANSITION_SIZE = 9
+#: the UID and status code after a transition's timestamp
+pack_transition_tail = struct.Struct("<HB").pack
+
+
+def pack_time(usec: int) -> bytes:
+    """A transition's 6-byte timestamp."""
+    return (usec & 0xFFFFFFFFFFFF).to_bytes(6, "little")
+
+
 def pack_transition(usec: int, uid: int, status: Status) -> bytes:
-    """9 bytes: a 6-byte timestamp (µs), the UID (uint16), the status (uint8), little-endian."""
-    return (usec & 0xFFFFFFFFFFFF).to_bytes(6, "little") + struct.pack("<HB", uid, STATUS_CODE[status])
+    """One transition's `TRANSITION_SIZE` bytes."""
+    return pack_time(usec) + pack_transition_tail(uid, STATUS_CODE[status])
 
 
 def unpack_transitions(data: bytes) -> list[tuple[int, int, int]]:
