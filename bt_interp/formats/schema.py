@@ -129,18 +129,8 @@ class KnownValid:
         self.keys: set[bytes] = set()
         self._order: list[bytes] = []
         self._new = False
-        data = b""
-        try:
-            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-            try:
-                st = os.fstat(fd)
-                mine = not hasattr(os, "getuid") or (st.st_uid == os.getuid() and not st.st_mode & 0o022)
-                limit = len(self._MAGIC) + self.MAX_KEYS * self._SIZE
-                data = os.read(fd, limit + 1) if mine and st.st_size <= limit else b""
-            finally:
-                os.close(fd)
-        except OSError:
-            pass
+        from ..core.cachedir import read_own
+        data = read_own(path, len(self._MAGIC) + self.MAX_KEYS * self._SIZE) or b""
         body = data[len(self._MAGIC):]
         if data.startswith(self._MAGIC) and len(body) % self._SIZE == 0:
             self._order = [body[i:i + self._SIZE] for i in range(0, len(body), self._SIZE)]
@@ -187,24 +177,8 @@ class KnownValid:
         if not self._new:
             return
         self._new = False
-        keys = self._order[-self.MAX_KEYS:]
-        folder = os.path.dirname(self.path)
-        tmp = f"{self.path}.{os.getpid()}.tmp"
-        try:
-            os.makedirs(folder, mode=0o700, exist_ok=True)
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
-            try:
-                out = memoryview(self._MAGIC + b"".join(keys))
-                while out:
-                    out = out[os.write(fd, out):]
-            finally:
-                os.close(fd)
-            os.replace(tmp, self.path)
-        except OSError:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+        from ..core.cachedir import write_whole
+        write_whole(self.path, self._MAGIC + b"".join(self._order[-self.MAX_KEYS:]))
 
 
 _SCALARS = (str, int, float, bool, type(None))

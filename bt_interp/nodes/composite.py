@@ -370,7 +370,7 @@ CODE_CACHE_MAX_FILES = 64
 CODE_CACHE_MAX_BYTES = 16 << 20
 _MAGIC = b"bt_interp compiled 1\n"
 
-from ..core.cachedir import code_cache_dir, digest as _digest  # noqa: E402
+from ..core.cachedir import code_cache_dir, digest as _digest, read_own, write_whole  # noqa: E402
 
 
 def _code_object(code: str, filename: str) -> Any:
@@ -418,48 +418,23 @@ def keep_source(key: bytes, code: str) -> None:
 
 
 def _cache_read(folder: str, key: bytes, suffix: str) -> bytes | None:
-    """The body of the cache file of `key`: only a file this user made and nobody else may change
-    (code from another user's file in a shared folder would run as ours), not a link, with our
-    header and this key, and whole (its digest); None for anything else."""
+    """The body of the cache file of `key`: a file of ours (`cachedir.read_own`) with our header
+    and this key, and whole (its digest); None for anything else."""
     import os
-    path = os.path.join(folder, key.hex() + suffix)
+    data = read_own(os.path.join(folder, key.hex() + suffix), CODE_CACHE_MAX_BYTES)
     head = _MAGIC + key
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-        try:
-            st = os.fstat(fd)
-            mine = not hasattr(os, "getuid") or (st.st_uid == os.getuid() and not st.st_mode & 0o022)
-            data = os.read(fd, CODE_CACHE_MAX_BYTES + 1) if mine else b""
-        finally:
-            os.close(fd)
-    except OSError:
-        return None
-    if len(data) > CODE_CACHE_MAX_BYTES or not data.startswith(head):
+    if data is None or not data.startswith(head):
         return None
     body = data[len(head) + 32:]
     return body if data[len(head):len(head) + 32] == _digest(body) else None
 
 
 def _cache_write(folder: str, key: bytes, suffix: str, body: bytes) -> None:
-    """Write the cache file of `key` whole, then rename it into place (a reader never sees half a
-    file); a folder that cannot be made or written leaves things as they were."""
+    """Write the cache file of `key` whole (`cachedir.write_whole`), then keep the newest files."""
     import os
-    path = os.path.join(folder, key.hex() + suffix)
-    tmp = f"{path}.{os.getpid()}.tmp"
-    try:
-        os.makedirs(folder, mode=0o700, exist_ok=True)
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+    if write_whole(os.path.join(folder, key.hex() + suffix), _MAGIC + key + _digest(body) + body):
         try:
-            out = memoryview(_MAGIC + key + _digest(body) + body)
-            while out:
-                out = out[os.write(fd, out):]
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
-        _prune(folder, suffix)
-    except OSError:
-        try:
-            os.unlink(tmp)
+            _prune(folder, suffix)
         except OSError:
             pass
 
