@@ -59,10 +59,6 @@ def _is_subtree(node) -> bool:
     return getattr(node, "KIND", "") == "SubTree"
 
 
-def _status_of(node) -> str:
-    return reported_status(node)
-
-
 def _label(node) -> str:
     if _is_subtree(node):
         return f"▸ {node.name}"
@@ -87,8 +83,8 @@ def tree_lines(root, *, expand_all: bool = False) -> list[TreeLine]:
         shown = node
         if _is_subtree(node) and len(node.children) == 1:
             shown = node.children[0]  # "▸ Safety" stands for the SubTree and its root
-        st = _status_of(node)
-        running = st == "RUNNING" or _status_of(shown) == "RUNNING"
+        st = reported_status(node)
+        running = st == "RUNNING" or reported_status(shown) == "RUNNING"
         expand = expand_all or running or depth == 0
         lines.append(TreeLine(depth, st, _label(node), 0 if expand else _count(shown), keep=running or top or
                               depth == 0, parent=parent))
