@@ -32,7 +32,8 @@ subtree. There is one generator, and it is recursive:
 
 A watched tree's code tells every status it stores to the tree's status sink (`_OBSERVED`,
 `nodes.composite.observed_stores`); a tree nothing observes (no listener, no sink) runs code without
-the reports of a change (`_unnoted`), and its first listener switches it back (`Tree._install_emit`). Nothing here restates a rule: tests/test_fastpath_equivalence.py
+the reports of a change (`_unnoted`), and its first listener switches it back
+(`Tree._install_emit`). Nothing here restates a rule: tests/test_fastpath_equivalence.py
 ticks random trees with the fast path on and off, tests/test_fastpath_onegen.py the shapes the
 generator folds together, and the differential tests against BT.CPP run through it. Sources are
 cached per shape, registered with `linecache` under a name that says what they tick (`btrun show
