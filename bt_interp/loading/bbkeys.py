@@ -22,7 +22,9 @@ since remapping and `_autoremap` may join them.  A read is reported only when th
 by none of the above *and* a written key is close to it (did-you-mean): a key with no near
 neighbour may be an entry your own program or backend sets, which the judge cannot see, so it is
 left to the run (a port error at the node).  The report is an error (code `unwritten-key`) at the
-port's attribute.
+port's attribute.  The did-you-mean is asked once a key, for the first 100 keys in the file
+(`HintBudget`); the reads of any further unwritten keys are not judged, and one warning says so and
+names them, so a file past that bound is never reported as clean of misspellings.
 """
 
 from __future__ import annotations
@@ -244,8 +246,16 @@ def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, No
     unwritten = [(spec.attr_locs.get(port, spec.loc) if port in spec.ports else spec.loc, port, key, spec)
                  for key, port, spec in reads if key not in written]
     unwritten.sort(key=_place)  # the first in the file get the hints (HintBudget), with or without the index
-    for _, port, key, spec in unwritten:
-        hint = hint_for(key, choices)
+    asked: dict[str, str | None] = {}   # key -> its hint: one question a key, however many nodes read it
+    unjudged: list[tuple[Any, str]] = []
+    for loc, port, key, spec in unwritten:
+        if key in asked:
+            hint = asked[key]
+        elif hint_for.left > 0:
+            hint = asked[key] = hint_for(key, choices)
+        else:
+            unjudged.append((loc, key))   # past the budget: not known to be fine, so said below
+            continue
         if hint is None:
             continue
         given = port in spec.ports
@@ -254,6 +264,15 @@ def unwritten_keys(doc: Document, registry: Registry, *, models: Mapping[str, No
             f"script or mission parameter writes" + ("" if given else f" (the port's default, '{{{key}}}')"),
             spec.attr_locs.get(port, spec.loc) if given else spec.loc,
             hint=f"{hint} (a misspelt entry fails the node on every tick)", code="unwritten-key"))
+    if unjudged:
+        keys = sorted({key for _, key in unjudged})
+        shown = ", ".join(f"'{k}'" for k in keys[:5]) + (f" and {len(keys) - 5:,} more" if len(keys) > 5 else "")
+        out.append(Diagnostic(
+            f"{len(keys):,} more blackboard {'entry' if len(keys) == 1 else 'entries'} that no node, script or "
+            f"mission parameter writes {'was' if len(keys) == 1 else 'were'} not checked for a misspelling "
+            f"({len(asked):,} were): {shown}", unjudged[0][0],
+            hint="entries your program or backend sets are fine; a misspelt one fails its node on every tick",
+            severity="warning", code="unwritten-key"))
     return out
 
 
